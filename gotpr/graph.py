@@ -1,0 +1,44 @@
+"""The in-memory scene graph shared by map cells and parsed text.
+
+Edge convention, for map and text alike: an edge ``(src, dst, relation)``
+reads "src is <relation> of dst" ("the parking (src) is north of the school
+(dst)"). ``near`` is undirected. A graph may hold one observer node (the
+person describing the scene, or the cell's reference point on the map side);
+its edges read "node is <relation> of the observer".
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+OBSERVER_LABEL = "observer"
+
+
+@dataclass
+class SceneGraph:
+    """Labels and relation edges of one scene.
+
+    Attributes
+    ----------
+    labels
+        One label per node, node ids are list positions.
+    edges
+        ``(src, dst, relation)`` triples, "src is <relation> of dst".
+    observer
+        Index of the observer node in ``labels``, or None.
+    key
+        The cell id or query id the graph belongs to.
+    """
+
+    labels: list[str]
+    edges: list[tuple[int, int, str]] = field(default_factory=list)
+    observer: int | None = None
+    key: object = None
+
+    @property
+    def n_nodes(self) -> int:
+        return len(self.labels)
+
+    def object_labels(self) -> list[str]:
+        """Labels of all nodes but the observer."""
+        return [lab for i, lab in enumerate(self.labels) if i != self.observer]

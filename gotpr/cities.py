@@ -20,7 +20,8 @@ SHIPPED_CITIES = Path(__file__).parent / "data" / "cities.toml"
 DEFAULT_CITY = "helsinki"
 EXTRACT_SUFFIXES = (".osm", ".osm.bz2", ".osm.gz", ".osm.pbf")
 _KNOWN_FIELDS = {
-    "bbox", "source", "spacing_m", "n_cells", "radius_m", "min_nodes", "edge_m", "description",
+    "bbox", "source", "spacing_m", "n_cells", "radius_m", "min_nodes", "edge_m", "k_neighbors",
+    "description",
 }
 
 
@@ -48,6 +49,7 @@ class City:
     radius_m: float = 50.0
     min_nodes: int = 6
     edge_m: float = 50.0
+    k_neighbors: int = 8
     description: str = ""
     origin: str = field(default="", compare=False)
 
@@ -141,6 +143,7 @@ def parse_city(name: str, table: dict, *, origin: str, base: Path) -> City:
         radius_m=_number(table, "radius_m", where, default=50.0),
         min_nodes=_number(table, "min_nodes", where, integer=True, default=6),
         edge_m=_number(table, "edge_m", where, default=50.0),
+        k_neighbors=_number(table, "k_neighbors", where, positive=False, integer=True, default=8),
         description=str(table.get("description", "")),
         origin=origin,
     )

@@ -1,0 +1,122 @@
+"""Steps 2-3: cells, scene-graph nodes and edges, with their asset checks."""
+
+
+import dagster as dg
+
+from gotpr import checks, plots, warehouse
+from gotpr.cells import build_scene_tables
+from gotpr.sources import city_bbox
+from pipelines.partitions import city_partitions
+from pipelines.resources import WarehouseResource
+
+SCENE_GROUP = "city_warehouse"
+
+
+def _label_histogram(nodes, top: int = 15) -> str:
+    counts = nodes["label"].value_counts().head(top)
+    rows = "\n".join(f"| {label} | {n} |" for label, n in counts.items())
+    return f"| label | nodes |\n|---|---|\n{rows}"
+
+
+@dg.multi_asset(
+    specs=[
+        dg.AssetSpec("cells", deps=["osm_features"], group_name=SCENE_GROUP,
+                     kinds={"parquet"}, description="Grid cells with >= min_nodes features."),
+        dg.AssetSpec("scene_nodes", deps=["osm_features"], group_name=SCENE_GROUP,
+                     kinds={"parquet"}, description="Scene-graph nodes: label, position."),
+        dg.AssetSpec("scene_edges", deps=["osm_features"], group_name=SCENE_GROUP,
+                     kinds={"parquet"}, description="Relation edges between close nodes."),
+    ],
+    partitions_def=city_partitions,
+)
+def scene_graphs(context: dg.AssetExecutionContext, store: WarehouseResource):
+    city = store.city(context.partition_key)
+    features = warehouse.read_table("osm_features", city.name, store.path())
+    cells, nodes, edges, _ = build_scene_tables(city, features, city_bbox(city))
+    context.log.info(f"{city.name}: {len(cells)} cells, {len(nodes)} nodes, {len(edges)} edges")
+    paths = {
+        name: warehouse.write_table(name, city.name, frame, store.path())
+        for name, frame in (("cells", cells), ("scene_nodes", nodes), ("scene_edges", edges))
+    }
+    png = plots.cell_map(
+        cells, features, warehouse.artifact_dir(city.name, store.path()) / "cells.png",
+        title=f"{city.name}: {len(cells)} cells",
+    )
+    splits = cells["split"].value_counts().to_dict()
+    yield dg.MaterializeResult(
+        asset_key="cells",
+        metadata={
+            "dagster/row_count": len(cells),
+            "bytes": paths["cells"].stat().st_size,
+            "splits": dg.MetadataValue.json({k: int(v) for k, v in splits.items()}),
+            "mean_nodes": float(cells["n_nodes"].mean()),
+            "map": dg.MetadataValue.md(plots.png_markdown(png, f"{city.name} cells")),
+            "map_path": dg.MetadataValue.path(str(png)),
+        },
+    )
+    yield dg.MaterializeResult(
+        asset_key="scene_nodes",
+        metadata={
+            "dagster/row_count": len(nodes),
+            "bytes": paths["scene_nodes"].stat().st_size,
+            "distinct_labels": int(nodes["label"].nunique()),
+            "label_histogram": dg.MetadataValue.md(_label_histogram(nodes)),
+        },
+    )
+    rel = edges["relation"].value_counts().to_dict()
+    yield dg.MaterializeResult(
+        asset_key="scene_edges",
+        metadata={
+            "dagster/row_count": len(edges),
+            "bytes": paths["scene_edges"].stat().st_size,
+            "relations": dg.MetadataValue.json({k: int(v) for k, v in rel.items()}),
+        },
+    )
+
+
+def _result(n_bad: int, message: str) -> dg.AssetCheckResult:
+    return dg.AssetCheckResult(passed=n_bad == 0, metadata={"bad_rows": n_bad, "detail": message})
+
+
+def _scene(context, store: WarehouseResource):
+    city = store.city(context.partition_key)
+    return (
+        city,
+        warehouse.read_table("cells", city.name, store.path()),
+        warehouse.read_table("scene_nodes", city.name, store.path()),
+        warehouse.read_table("scene_edges", city.name, store.path()),
+    )
+
+
+@dg.asset_check(asset="cells", description="Every cell has at least min_nodes nodes.")
+def cells_min_nodes(context: dg.AssetCheckExecutionContext, store: WarehouseResource):
+    city, cells, nodes, _ = _scene(context, store)
+    return _result(*checks.cells_have_min_nodes(cells, nodes, city.min_nodes))
+
+
+@dg.asset_check(asset="scene_edges", description="Every edge joins two nodes of its own cell.")
+def edges_in_own_cell(context: dg.AssetCheckExecutionContext, store: WarehouseResource):
+    _, _, nodes, edges = _scene(context, store)
+    return _result(*checks.edges_within_cell(nodes, edges))
+
+
+@dg.asset_check(asset="scene_edges", description="Relations agree with the node positions.")
+def relations_agree(context: dg.AssetCheckExecutionContext, store: WarehouseResource):
+    _, _, nodes, edges = _scene(context, store)
+    return _result(*checks.relations_match_positions(nodes, edges))
+
+
+@dg.asset_check(asset="scene_nodes", description="No NaN or infinite node position.")
+def positions_finite(context: dg.AssetCheckExecutionContext, store: WarehouseResource):
+    _, _, nodes, _ = _scene(context, store)
+    return _result(*checks.positions_finite(nodes))
+
+
+@dg.asset_check(asset="scene_nodes", description="Every node lies within the cell radius.")
+def positions_in_radius(context: dg.AssetCheckExecutionContext, store: WarehouseResource):
+    city, _, nodes, _ = _scene(context, store)
+    return _result(*checks.positions_within_radius(nodes, city.radius_m))
+
+
+scene_checks = [cells_min_nodes, edges_in_own_cell, relations_agree, positions_finite,
+                positions_in_radius]

@@ -1,0 +1,126 @@
+"""Cells: reference points on a grid, their features, and a geographic split."""
+
+from __future__ import annotations
+
+import hashlib
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+from gotpr.errors import EmptyAreaError
+from gotpr.geometry import EARTH_RADIUS_M
+from gotpr.scene import FeatureSet, relation_edges
+
+#: Side of a split block in metres. Cells are assigned train/val/test by block,
+#: so the overlapping 50 m discs of neighbouring cells mostly share a split.
+BLOCK_M = 300.0
+SPLIT_SHARES = (("train", 0.7), ("val", 0.15), ("test", 0.15))
+
+
+@dataclass(frozen=True)
+class Grid:
+    lats: np.ndarray
+    lons: np.ndarray
+    spacing_m: float
+
+
+def grid_points(bbox, *, spacing_m: float | None = None, n_cells: int | None = None) -> Grid:
+    """Grid points over ``bbox = (south, west, north, east)``.
+
+    With ``spacing_m`` the points are that many metres apart (measured at the
+    box's mid latitude). With ``n_cells`` (the paper's city runs) rows and
+    columns follow the box's aspect so that ``rows * cols`` is the closest
+    to ``n_cells``; points sit at cell centres.
+    """
+    south, west, north, east = bbox
+    lat_mid = math.radians((south + north) / 2)
+    height_m = math.radians(north - south) * EARTH_RADIUS_M
+    width_m = math.radians(east - west) * EARTH_RADIUS_M * max(math.cos(lat_mid), 1e-9)
+    if n_cells is not None:
+        spacing_m = math.sqrt(width_m * height_m / n_cells)
+        rows = max(1, round(height_m / spacing_m))
+        cols = max(1, round(n_cells / rows))
+    else:
+        rows = max(1, int(height_m // spacing_m) + 1)
+        cols = max(1, int(width_m // spacing_m) + 1)
+    lat_step = (north - south) / rows
+    lon_step = (east - west) / cols
+    if n_cells is not None:
+        lats = south + lat_step * (np.arange(rows) + 0.5)
+        lons = west + lon_step * (np.arange(cols) + 0.5)
+    else:
+        # Centre the spacing-based grid in the box.
+        d_lat = math.degrees(spacing_m / EARTH_RADIUS_M)
+        d_lon = d_lat / max(math.cos(lat_mid), 1e-9)
+        lats = south + (north - south - d_lat * (rows - 1)) / 2 + d_lat * np.arange(rows)
+        lons = west + (east - west - d_lon * (cols - 1)) / 2 + d_lon * np.arange(cols)
+    lat_grid, lon_grid = np.meshgrid(lats, lons, indexing="ij")
+    return Grid(lat_grid.ravel(), lon_grid.ravel(), float(spacing_m))
+
+
+def block_split(lats, lons, *, block_m: float = BLOCK_M, seed: int = 0) -> np.ndarray:
+    """Train/val/test by geographic block: a stable hash of the block's indices."""
+    lats = np.asarray(lats, float)
+    lons = np.asarray(lons, float)
+    d_lat = math.degrees(block_m / EARTH_RADIUS_M)
+    lat_mid = math.radians(float(np.mean(lats))) if len(lats) else 0.0
+    d_lon = d_lat / max(math.cos(lat_mid), 1e-9)
+    bi = np.floor(lats / d_lat).astype(np.int64)
+    bj = np.floor(lons / d_lon).astype(np.int64)
+    out = np.empty(len(lats), dtype=object)
+    cut = np.cumsum([share for _, share in SPLIT_SHARES])
+    for k, (a, b) in enumerate(zip(bi, bj, strict=True)):
+        digest = hashlib.blake2b(f"{seed}:{a}:{b}".encode(), digest_size=8).digest()
+        u = int.from_bytes(digest, "little") / 2**64
+        out[k] = SPLIT_SHARES[int(np.searchsorted(cut, u, side="right"))][0]
+    return out
+
+
+def build_scene_tables(city, features, bbox, *, seed: int = 0):
+    """Cells, scene nodes and scene edges of one city.
+
+    Parameters
+    ----------
+    city
+        A :class:`gotpr.cities.City` (grid, radius, min_nodes, edge_m).
+    features
+        The city's ``osm_features`` GeoDataFrame.
+    bbox
+        ``(south, west, north, east)`` for the grid.
+
+    Raises
+    ------
+    EmptyAreaError
+        When no grid point keeps ``min_nodes`` features.
+    """
+    fs = FeatureSet(features)
+    grid = grid_points(bbox, spacing_m=city.spacing_m, n_cells=city.n_cells)
+    nodes = fs.nodes_around(grid.lats, grid.lons, city.radius_m)
+    counts = nodes.groupby("point").size()
+    kept = counts[counts >= city.min_nodes].index.to_numpy()
+    if len(kept) == 0:
+        raise EmptyAreaError(
+            f"city {city.name!r}: none of {len(grid.lats)} grid points has >= {city.min_nodes} "
+            f"features within {city.radius_m:g} m ({len(fs)} features in the area)"
+        )
+    cell_of_point = pd.Series(np.arange(len(kept), dtype=np.int32), index=kept)
+    nodes = nodes[nodes["point"].isin(kept)].copy()
+    nodes.insert(0, "cell_id", cell_of_point.loc[nodes["point"]].to_numpy())
+    nodes.insert(1, "node_id", nodes.groupby("cell_id").cumcount().astype(np.int32))
+    nodes = nodes.drop(columns="point")
+    cells = pd.DataFrame(
+        {
+            "cell_id": np.arange(len(kept), dtype=np.int32),
+            "lat": grid.lats[kept],
+            "lon": grid.lons[kept],
+            "n_nodes": counts.loc[kept].to_numpy().astype(np.int32),
+            "split": block_split(grid.lats[kept], grid.lons[kept], seed=seed),
+        }
+    )
+    edges = relation_edges(nodes, city.edge_m, city.k_neighbors)
+    for frame in (cells, nodes, edges):
+        frame.insert(0, "city", city.name)
+    edges["cell_id"] = edges["cell_id"].astype(np.int32)
+    return cells, nodes.reset_index(drop=True), edges, fs

@@ -1,0 +1,34 @@
+"""The Dagster code location: ``dagster dev`` in the repo root loads this module."""
+
+
+import dagster as dg
+
+from assets import osm, scene
+from pipelines.resources import (
+    ModelResource,
+    OverpassResource,
+    TextResource,
+    WarehouseResource,
+)
+from pipelines.schedules import city_warehouse_job, weekly_city_refresh
+
+ALL_ASSETS = [osm.osm_features, scene.scene_graphs]
+ALL_CHECKS = [*scene.scene_checks]
+
+
+def default_resources() -> dict:
+    return {
+        "store": WarehouseResource(),
+        "overpass": OverpassResource(),
+        "model": ModelResource(),
+        "text": TextResource(),
+    }
+
+
+defs = dg.Definitions(
+    assets=ALL_ASSETS,
+    asset_checks=ALL_CHECKS,
+    jobs=[city_warehouse_job],
+    schedules=[weekly_city_refresh],
+    resources=default_resources(),
+)

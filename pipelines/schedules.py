@@ -1,0 +1,25 @@
+"""Weekly refresh of every configured city: one run request per partition."""
+
+
+import dagster as dg
+
+from pipelines.partitions import city_partitions
+
+city_warehouse_job = dg.define_asset_job(
+    "city_warehouse_job",
+    selection=dg.AssetSelection.groups("city_warehouse"),
+    partitions_def=city_partitions,
+    description="OSM features, cells, scene nodes and edges for one city.",
+)
+
+
+@dg.schedule(
+    cron_schedule="0 3 * * 1",
+    job=city_warehouse_job,
+    execution_timezone="UTC",
+    description="Every Monday 03:00 UTC: refetch and rebuild every configured city.",
+)
+def weekly_city_refresh(context: dg.ScheduleEvaluationContext):
+    stamp = context.scheduled_execution_time.strftime("%Y-%m-%d")
+    for city in city_partitions.get_partition_keys():
+        yield dg.RunRequest(run_key=f"{city}-{stamp}", partition_key=city)

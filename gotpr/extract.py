@@ -52,11 +52,27 @@ _TYPE_ORDER = {"node": 0, "way": 1, "relation": 2}
 # values that are linear features even when the way happens to be closed.
 _AREA_ALWAYS = frozenset(
     {
-        "amenity", "area:highway", "boundary", "building", "building:part", "craft",
-        "golf", "healthcare", "historic", "indoor", "landuse", "leisure", "military",
-        "office", "place", "public_transport", "ruins", "shop", "tourism",
+        "amenity",
+        "area:highway",
+        "boundary",
+        "building",
+        "building:part",
+        "craft",
+        "golf",
+        "healthcare",
+        "historic",
+        "indoor",
+        "landuse",
+        "leisure",
+        "military",
+        "office",
+        "place",
+        "public_transport",
+        "ruins",
+        "shop",
+        "tourism",
     }
-)  # fmt: skip
+)
 _AREA_ONLY_VALUES: dict[str, frozenset[str]] = {
     "barrier": frozenset({"city_wall", "ditch", "hedge", "retaining_wall", "spikes"}),
     "highway": frozenset({"elevator", "escape", "rest_area", "services"}),
@@ -156,7 +172,9 @@ def _osmium_file(path: str | Path) -> tuple[Path, osmium.io.File]:
         if name.endswith(suffix):
             return path, osmium.io.File(str(path), SUFFIX_FORMATS[suffix])
     supported = ", ".join(SUFFIX_FORMATS)
-    raise ExtractError(f"OSM extract {path} has an unsupported suffix (expected one of {supported})")
+    raise ExtractError(
+        f"OSM extract {path} has an unsupported suffix (expected one of {supported})"
+    )
 
 
 def check_bbox(
@@ -321,8 +339,10 @@ def _collect(osm_file: osmium.io.File, keys: Sequence[str]) -> _Collected:
     for osm_id, tags in relations.items():
         geom = relation_areas.get(osm_id)
         if geom is None or geom.is_empty:
-            kind = "area_relation_unassembled" if tags.get("type") in _AREA_RELATION_TYPES else (
-                "relation_not_area"
+            kind = (
+                "area_relation_unassembled"
+                if tags.get("type") in _AREA_RELATION_TYPES
+                else ("relation_not_area")
             )
             out.skipped[kind] += 1
             continue

@@ -75,6 +75,11 @@ TARGET_RECALL = 0.98
 #: Number of cell vectors sampled as tuning queries when none are given.
 TUNE_QUERIES = 256
 
+#: Batches smaller than this search on one OpenMP thread: on a busy 2-core host
+#: the fan-out and barrier of a parallel region cost far more (p50 0.2 ms -> 16 ms
+#: for one query over 10k flat vectors) than the scan itself.
+SINGLE_THREAD_BELOW = 16
+
 #: Milvus caps ``limit`` (top-k) at this value.
 MILVUS_MAX_K = 16_384
 
@@ -382,7 +387,15 @@ class CellIndex:
         return None
 
     def _raw_search(self, q: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
-        scores, pos = self._index.search(q, k, params=self._search_params)
+        if len(q) < SINGLE_THREAD_BELOW:
+            threads = faiss.omp_get_max_threads()
+            faiss.omp_set_num_threads(1)
+            try:
+                scores, pos = self._index.search(q, k, params=self._search_params)
+            finally:
+                faiss.omp_set_num_threads(threads)
+        else:
+            scores, pos = self._index.search(q, k, params=self._search_params)
         missing = (pos < 0).any(axis=1)
         if missing.any():
             # an approximate search can come back short (too few vectors in the
@@ -504,11 +517,13 @@ def _milvus_error(action: str, exc: Exception) -> GotprError:
     return GotprError(f"Milvus {action} failed: {exc}")
 
 
+#: kind -> (Milvus index type, build params, search params). AUTOINDEX is HNSW
+#: (FAISS) in Milvus Lite and the server's own choice on a Milvus server.
 _MILVUS_INDEX = {
-    "auto": ("AUTOINDEX", {}),
-    "flat": ("FLAT", {}),
-    "ivf": ("IVF_FLAT", {"nlist": 128}),
-    "hnsw": ("HNSW", {"M": HNSW_M, "efConstruction": HNSW_EF_CONSTRUCTION}),
+    "auto": ("AUTOINDEX", {}, {"ef": 128}),
+    "flat": ("FLAT", {}, {}),
+    "ivf": ("IVF_FLAT", {"nlist": 128}, {"nprobe": 16}),
+    "hnsw": ("HNSW", {"M": HNSW_M, "efConstruction": HNSW_EF_CONSTRUCTION}, {"ef": 128}),
 }
 
 
@@ -602,7 +617,7 @@ class MilvusCellIndex:
             client = cls._connect(str(tmp / MILVUS_DB))
         else:
             client = cls._connect(uri, token)
-        index_type, index_params = _MILVUS_INDEX[kind]
+        index_type, index_params, search_params = _MILVUS_INDEX[kind]
         try:
             if client.has_collection(collection):
                 client.drop_collection(collection)
@@ -638,6 +653,7 @@ class MilvusCellIndex:
             "collection": collection,
             "index_type": index_type,
             "index_params": index_params,
+            "search_params": search_params,
             "uri": uri,
         }
         out = cls(client, collection, d, n, kind, params)
@@ -654,17 +670,21 @@ class MilvusCellIndex:
     def search(self, queries: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
         """Top-``k`` cells per query; see :meth:`CellIndex.search`.
 
-        ``k`` is clamped to the number of cells and to Milvus' top-k cap of 16,384.
+        ``k`` is clamped to the number of cells and to Milvus' top-k cap of 16,384;
+        for HNSW / AUTOINDEX the beam width ``ef`` is raised to at least ``k``.
         """
         q = _check_queries(queries, self.d)
         k = min(_check_k(k, self.n), MILVUS_MAX_K)
+        params = dict(self.params.get("search_params", {}))
+        if "ef" in params:
+            params["ef"] = max(int(params["ef"]), k)  # HNSW returns at most ef hits
         try:
             hits = self._client.search(
                 self.collection,
                 data=q.tolist(),
                 limit=k,
                 anns_field="vector",
-                search_params={"metric_type": "COSINE"},
+                search_params={"metric_type": "COSINE", "params": params},
             )
         except Exception as exc:
             raise _milvus_error("search", exc) from exc

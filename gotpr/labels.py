@@ -322,15 +322,18 @@ def lexical_similarity(labels_a: Sequence[str], labels_b: Sequence[str]) -> np.n
     the last two scaled by ``0.75 + 0.25 * coverage`` where coverage is the
     shorter label's share of the longer one's characters, so "Sparkasse"
     against "Sparkasse Karlsruhe" stays high but a single word inside a long
-    name does not reach :data:`LEXICAL_GATE`. Equal normalised labels score 1.
+    name does not reach :data:`LEXICAL_GATE`. The subset and substring
+    ratios are computed only where they reach the gate themselves (faster;
+    below it they could not count anyway). Equal normalised labels score 1.
     """
     na = [normalize_label(s) for s in labels_a]
     nb = [normalize_label(s) for s in labels_b]
     if not na or not nb:
         return np.zeros((len(na), len(nb)), dtype=np.float32)
 
-    def cd(scorer) -> np.ndarray:
-        return process.cdist(na, nb, scorer=scorer, dtype=np.float32, workers=1) / 100.0
+    def cd(scorer, cutoff: float | None = None) -> np.ndarray:
+        out = process.cdist(na, nb, scorer=scorer, dtype=np.float32, score_cutoff=cutoff)
+        return out / 100.0
 
     la = np.array([len(s.replace(" ", "")) for s in na], dtype=np.float32)[:, None]
     lb = np.array([len(s.replace(" ", "")) for s in nb], dtype=np.float32)[None, :]
@@ -338,8 +341,9 @@ def lexical_similarity(labels_a: Sequence[str], labels_b: Sequence[str]) -> np.n
     coverage = short / np.maximum(np.maximum(la, lb), 1.0)
     penalty = 0.75 + 0.25 * coverage
     lex = np.maximum(cd(fuzz.ratio), cd(fuzz.token_sort_ratio))
-    subset = cd(fuzz.token_set_ratio) * penalty
-    partial = cd(fuzz.partial_ratio) * penalty
+    # Scaled by penalty <= 1, these can pass the gate only from above it.
+    subset = cd(fuzz.token_set_ratio, 100 * LEXICAL_GATE) * penalty
+    partial = cd(fuzz.partial_ratio, 100 * LEXICAL_GATE) * penalty
     lex = np.maximum(lex, np.where(short >= MIN_SUBSET_CHARS, subset, 0.0))
     lex = np.maximum(lex, np.where(short >= MIN_PARTIAL_CHARS, partial, 0.0))
     equal = np.array(na, dtype=object)[:, None] == np.array(nb, dtype=object)[None, :]

@@ -24,6 +24,7 @@ receiver", and the relation is a learned edge embedding.
 
 from __future__ import annotations
 
+import math
 import os
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, fields
@@ -238,6 +239,61 @@ class ModelConfig:
         return cls(**data)
 
 
+def _dense_conv(
+    conv: TransformerConv, xs: Tensor, xd: Tensor, adj: Tensor, edge_vecs: Tensor | None
+) -> Tensor:
+    """Dense batched evaluation of a ``TransformerConv`` (same weights, same maths).
+
+    Parameters
+    ----------
+    conv
+        The layer whose weights are used (``concat=True``, ``beta=False``).
+    xs, xd
+        Source and destination node states, ``(B, Ns, F)`` and ``(B, Nd, F)``.
+    adj
+        Edge counts: ``(B, Nd, Ns)`` without edge features, or
+        ``(B, Nd, Ns, R)`` per edge type ``r`` when ``edge_vecs`` is given.
+    edge_vecs
+        ``(R, heads * out_channels)``: ``conv.lin_edge`` applied to each edge
+        type's feature vector, or None.
+
+    Returns
+    -------
+    Tensor
+        ``(B, Nd, heads * out_channels)``, equal (to float rounding) to the
+        message-passing forward on the same edges; destination rows without
+        incoming edges get the root term only, as in PyG.
+    """
+    n_b, n_d, n_s = xd.shape[0], xd.shape[1], xs.shape[1]
+    heads, c = conv.heads, conv.out_channels
+    q = conv.lin_query(xd).view(n_b, n_d, heads, c).transpose(1, 2)
+    k = conv.lin_key(xs).view(n_b, n_s, heads, c).transpose(1, 2)
+    v = conv.lin_value(xs).view(n_b, n_s, heads, c).transpose(1, 2)
+    scale = 1.0 / math.sqrt(c)
+    scores = (q @ k.transpose(-1, -2)) * scale  # (B, H, Nd, Ns)
+    if edge_vecs is None:
+        weight = adj.unsqueeze(1)
+        flat_dims: tuple[int, ...] = (-1,)
+    else:
+        e = edge_vecs.view(-1, heads, c)  # (R, H, C)
+        qe = torch.einsum("bhic,rhc->bhir", q, e) * scale
+        scores = scores.unsqueeze(-1) + qe.unsqueeze(3)  # (B, H, Nd, Ns, R)
+        weight = adj.unsqueeze(1)
+        flat_dims = (-2, -1)
+    scores = scores.masked_fill(weight == 0, float("-inf"))
+    peak = scores.amax(dim=flat_dims, keepdim=True)
+    peak = torch.where(torch.isfinite(peak), peak, torch.zeros_like(peak))
+    w = weight * torch.exp(scores - peak)
+    p = w / (w.sum(dim=flat_dims, keepdim=True) + 1e-16)
+    p = F.dropout(p, p=conv.dropout, training=conv.training)
+    if edge_vecs is None:
+        out = p @ v
+    else:
+        out = p.sum(-1) @ v + torch.einsum("bhir,rhc->bhic", p.sum(-2), e)
+    out = out.transpose(1, 2).reshape(n_b, n_d, heads * c)
+    return out + conv.lin_skip(xd)
+
+
 class _SelfBlock(nn.Module):
     """TransformerConv over a graph's own edges, residual + LayerNorm."""
 
@@ -250,8 +306,14 @@ class _SelfBlock(nn.Module):
         self.norm = nn.LayerNorm(cfg.hidden)
         self.drop = nn.Dropout(cfg.dropout)
 
-    def forward(self, h: Tensor, edge_index: Tensor, edge_emb: Tensor) -> Tensor:
-        return self.norm(h + self.drop(F.gelu(self.conv(h, edge_index, edge_emb))))
+    def _out(self, h: Tensor, msg: Tensor) -> Tensor:
+        return self.norm(h + self.drop(F.gelu(msg)))
+
+    def sparse(self, h: Tensor, edge_index: Tensor, edge_feat: Tensor) -> Tensor:
+        return self._out(h, self.conv(h, edge_index, edge_feat))
+
+    def dense(self, h: Tensor, adj: Tensor, type_feat: Tensor) -> Tensor:
+        return self._out(h, _dense_conv(self.conv, h, h, adj, self.conv.lin_edge(type_feat)))
 
 
 class _CrossBlock(nn.Module):
@@ -266,12 +328,23 @@ class _CrossBlock(nn.Module):
         self.norm_b = nn.LayerNorm(cfg.hidden)
         self.drop = nn.Dropout(cfg.dropout)
 
-    def forward(self, ha: Tensor, hb: Tensor, a_idx: Tensor, b_idx: Tensor):
-        ab = torch.stack([a_idx, b_idx])  # messages a -> b
-        ba = torch.stack([b_idx, a_idx])  # messages b -> a
-        new_a = self.norm_a(ha + self.drop(F.gelu(self.to_a((hb, ha), ba))))
-        new_b = self.norm_b(hb + self.drop(F.gelu(self.to_b((ha, hb), ab))))
-        return new_a, new_b
+    def sparse(self, ha: Tensor, hb: Tensor, a_idx: Tensor, b_idx: Tensor):
+        """Flat node states; ``(a_idx[k], b_idx[k])`` are the bipartite edges."""
+        msg_a = self.to_a((hb, ha), torch.stack([b_idx, a_idx]))  # b -> a
+        msg_b = self.to_b((ha, hb), torch.stack([a_idx, b_idx]))  # a -> b
+        return (
+            self.norm_a(ha + self.drop(F.gelu(msg_a))),
+            self.norm_b(hb + self.drop(F.gelu(msg_b))),
+        )
+
+    def dense(self, ha: Tensor, hb: Tensor, adj_ab: Tensor):
+        """Padded states ``(P, Na, F)``/``(P, Nb, F)``; ``adj_ab[p, i, j]`` joins a_i, b_j."""
+        msg_a = _dense_conv(self.to_a, hb, ha, adj_ab, None)
+        msg_b = _dense_conv(self.to_b, ha, hb, adj_ab.transpose(1, 2), None)
+        return (
+            self.norm_a(ha + self.drop(F.gelu(msg_a))),
+            self.norm_b(hb + self.drop(F.gelu(msg_b))),
+        )
 
 
 def _mean_pool(h: Tensor, ptr: Tensor) -> Tensor:
@@ -281,6 +354,12 @@ def _mean_pool(h: Tensor, ptr: Tensor) -> Tensor:
     seg = torch.repeat_interleave(torch.arange(n_graphs), counts)
     out = h.new_zeros(n_graphs, h.shape[1]).index_add_(0, seg, h)
     return out / counts.clamp(min=1).unsqueeze(1).to(h.dtype)
+
+
+def _masked_mean(h: Tensor, mask: Tensor) -> Tensor:
+    """Mean over valid rows of padded ``(G, N, F)`` states; zeros for empty graphs."""
+    m = mask.unsqueeze(-1).to(h.dtype)
+    return (h * m).sum(1) / m.sum(1).clamp(min=1.0)
 
 
 def _gather_graphs(ptr: Tensor, index: Tensor) -> tuple[Tensor, Tensor]:
@@ -316,6 +395,48 @@ def bipartite_edges(ptr_a: Tensor, ptr_b: Tensor) -> tuple[Tensor, Tensor]:
     return ptr_a[:-1][pair] + local // nb_p, ptr_b[:-1][pair] + local % nb_p
 
 
+@dataclass
+class NodeStates:
+    """Self-module output of one batch, in the layout of the backend that made it.
+
+    ``flat`` (n_nodes, F) with CSR ``ptr`` for the sparse backend; ``padded``
+    (n_graphs, max_nodes, F) with boolean ``mask`` for the dense backend.
+    """
+
+    ptr: Tensor
+    flat: Tensor | None = None
+    padded: Tensor | None = None
+    mask: Tensor | None = None
+
+    @property
+    def n_graphs(self) -> int:
+        return self.ptr.numel() - 1
+
+    def pooled(self) -> Tensor:
+        if self.padded is not None:
+            return _masked_mean(self.padded, self.mask)
+        return _mean_pool(self.flat, self.ptr)
+
+    def to_flat(self) -> Tensor:
+        if self.flat is not None:
+            return self.flat
+        return self.padded[self.mask]
+
+
+def _padding(batch: Batch) -> tuple[Tensor, Tensor, Tensor, int]:
+    """Graph id, slot and padding mask of every node of a batch."""
+    ptr = batch.ptr
+    counts = ptr[1:] - ptr[:-1]
+    n_max = int(counts.max()) if counts.numel() else 0
+    graph = torch.repeat_interleave(torch.arange(counts.numel()), counts)
+    slot = torch.arange(graph.numel()) - ptr[:-1][graph]
+    mask = torch.arange(n_max).unsqueeze(0) < counts.unsqueeze(1)
+    return graph, slot, mask, n_max
+
+
+BACKENDS = ("dense", "sparse")
+
+
 class GraphEmbedder(nn.Module):
     """Graph transformer with a self module, a cross module and a matching head.
 
@@ -323,14 +444,21 @@ class GraphEmbedder(nn.Module):
     ----------
     config
         Hyper-parameters; ``in_dim`` must match the label-vector width.
+    backend
+        ``"dense"`` (default) evaluates every ``TransformerConv`` as padded,
+        batched attention over each graph's (or pair's) edge-count tensor,
+        which is several times faster on CPU for these small graphs;
+        ``"sparse"`` runs PyG message passing. Both use the same weights and
+        give the same outputs (tested to 1e-5); switch with :attr:`backend`.
     """
 
-    def __init__(self, config: ModelConfig | None = None):
+    def __init__(self, config: ModelConfig | None = None, backend: str = "dense"):
         super().__init__()
         cfg = config or ModelConfig()
         if cfg.hidden % cfg.heads:
             raise ValueError(f"hidden={cfg.hidden} must be divisible by heads={cfg.heads}")
         self.config = cfg
+        self.backend = backend
         self.lin_in = nn.Linear(cfg.in_dim, cfg.hidden)
         self.observer = nn.Parameter(torch.randn(cfg.hidden) * 0.1)
         self.rel_emb = nn.Embedding(len(RELATIONS), cfg.edge_dim)
@@ -348,63 +476,92 @@ class GraphEmbedder(nn.Module):
         #: log inverse temperature of the in-batch contrastive loss
         self.logit_scale = nn.Parameter(torch.tensor(float(np.log(1 / 0.07))))
 
+    @property
+    def backend(self) -> str:
+        return self._backend
+
+    @backend.setter
+    def backend(self, value: str) -> None:
+        if value not in BACKENDS:
+            raise ValueError(f"backend must be one of {BACKENDS}, got {value!r}")
+        self._backend = value
+
     # ---- self path
-    def encode_nodes(self, batch: Batch) -> Tensor:
-        """Self-module node states, shape ``(n_nodes, hidden)``."""
+    def states(self, batch: Batch) -> NodeStates:
+        """Self-module node states of ``batch`` (input of both scoring paths)."""
         h = self.lin_in(batch.x)
         if batch.is_observer.any():
             h = torch.where(batch.is_observer.unsqueeze(1), self.observer.expand_as(h), h)
-        edge_emb = self.rel_emb(batch.edge_attr)
+        if self.backend == "sparse":
+            edge_feat = self.rel_emb(batch.edge_attr)
+            for block in self.self_blocks:
+                h = block.sparse(h, batch.edge_index, edge_feat)
+            return NodeStates(ptr=batch.ptr, flat=h)
+        graph, slot, mask, n_max = _padding(batch)
+        padded = h.new_zeros(mask.shape[0], n_max, h.shape[1])
+        padded[graph, slot] = h
+        src, dst = batch.edge_index
+        adj = h.new_zeros(mask.shape[0], n_max, n_max, len(RELATIONS))
+        adj.index_put_(
+            (graph[dst], slot[dst], slot[src], batch.edge_attr),
+            torch.ones_like(src, dtype=h.dtype), accumulate=True,
+        )
         for block in self.self_blocks:
-            h = block(h, batch.edge_index, edge_emb)
-        return h
+            padded = block.dense(padded, adj, self.rel_emb.weight)
+        return NodeStates(ptr=batch.ptr, padded=padded, mask=mask)
 
-    def single_from_nodes(self, h: Tensor, ptr: Tensor) -> Tensor:
-        """L2-normalised graph vectors from self-module node states."""
-        return F.normalize(self.single_proj(_mean_pool(h, ptr)), dim=-1)
+    def encode_nodes(self, batch: Batch) -> Tensor:
+        """Self-module node states, ``(n_nodes, hidden)`` in batch node order."""
+        return self.states(batch).to_flat()
+
+    def single_from_states(self, states: NodeStates) -> Tensor:
+        """L2-normalised graph vectors from self-module states."""
+        return F.normalize(self.single_proj(states.pooled()), dim=-1)
 
     def embed_single(self, batch: Batch) -> Tensor:
         """Self-only graph embeddings, ``(n_graphs, hidden)``, unit length."""
-        return self.single_from_nodes(self.encode_nodes(batch), batch.ptr)
+        return self.single_from_states(self.states(batch))
 
     # ---- cross path
-    def cross_nodes(
-        self, ha: Tensor, ptr_a: Tensor, hb: Tensor, ptr_b: Tensor,
-        a_index: Tensor, b_index: Tensor,
-    ) -> tuple[Tensor, Tensor, Tensor, Tensor]:
+    def cross_states(
+        self, sa: NodeStates, sb: NodeStates, a_index: Tensor, b_index: Tensor
+    ) -> tuple[NodeStates, NodeStates]:
         """Cross-attend graph ``a_index[p]`` of A with graph ``b_index[p]`` of B.
 
-        Returns
-        -------
-        xa, pa, xb, pb
-            Cross-attended node states of the gathered A and B blocks and
-            their CSR offsets (one block per pair).
+        Every node of the A graph of a pair receives messages from every node
+        of its B graph and vice versa. Returns one block per pair.
         """
-        rows_a, pa = _gather_graphs(ptr_a, a_index)
-        rows_b, pb = _gather_graphs(ptr_b, b_index)
-        xa, xb = ha[rows_a], hb[rows_b]
+        if sa.padded is not None and sb.padded is not None:
+            xa, ma = sa.padded[a_index], sa.mask[a_index]
+            xb, mb = sb.padded[b_index], sb.mask[b_index]
+            adj = (ma.unsqueeze(2) & mb.unsqueeze(1)).to(xa.dtype)
+            for block in self.cross_blocks:
+                xa, xb = block.dense(xa, xb, adj)
+            ptr_a = torch.cat([a_index.new_zeros(1), torch.cumsum(ma.sum(1), 0)])
+            ptr_b = torch.cat([b_index.new_zeros(1), torch.cumsum(mb.sum(1), 0)])
+            return NodeStates(ptr_a, padded=xa, mask=ma), NodeStates(ptr_b, padded=xb, mask=mb)
+        rows_a, pa = _gather_graphs(sa.ptr, a_index)
+        rows_b, pb = _gather_graphs(sb.ptr, b_index)
+        xa, xb = sa.to_flat()[rows_a], sb.to_flat()[rows_b]
         a_idx, b_idx = bipartite_edges(pa, pb)
         for block in self.cross_blocks:
-            xa, xb = block(xa, xb, a_idx, b_idx)
-        return xa, pa, xb, pb
+            xa, xb = block.sparse(xa, xb, a_idx, b_idx)
+        return NodeStates(pa, flat=xa), NodeStates(pb, flat=xb)
 
-    def _head(self, a: Tensor, b: Tensor, cos: Tensor) -> Tensor:
-        feats = torch.cat([a, b, a * b, (a - b).abs()], dim=-1)
-        return self.head(feats).squeeze(-1) + self.cos_weight * cos
-
-    def score_from_nodes(
-        self, ha: Tensor, ptr_a: Tensor, hb: Tensor, ptr_b: Tensor,
-        a_index: Tensor, b_index: Tensor,
+    def score_states(
+        self, sa: NodeStates, sb: NodeStates, a_index: Tensor, b_index: Tensor,
         ea: Tensor | None = None, eb: Tensor | None = None,
     ) -> Tensor:
-        """Re-rank logits from precomputed self-module states (used in training)."""
+        """Re-rank logits from self-module states (``ea``/``eb``: their single embeddings)."""
         if ea is None:
-            ea = self.single_from_nodes(ha, ptr_a)
+            ea = self.single_from_states(sa)
         if eb is None:
-            eb = self.single_from_nodes(hb, ptr_b)
-        xa, pa, xb, pb = self.cross_nodes(ha, ptr_a, hb, ptr_b, a_index, b_index)
+            eb = self.single_from_states(sb)
+        ca, cb = self.cross_states(sa, sb, a_index, b_index)
+        a, b = ca.pooled(), cb.pooled()
+        feats = torch.cat([a, b, a * b, (a - b).abs()], dim=-1)
         cos = (ea[a_index] * eb[b_index]).sum(-1)
-        return self._head(_mean_pool(xa, pa), _mean_pool(xb, pb), cos)
+        return self.head(feats).squeeze(-1) + self.cos_weight * cos
 
     @staticmethod
     def _pair_index(n_a: int, n_b: int, a_index, b_index) -> tuple[Tensor, Tensor]:
@@ -435,19 +592,17 @@ class GraphEmbedder(nn.Module):
         a_index, b_index = self._pair_index(
             text_batch.num_graphs, map_batch.num_graphs, text_index, map_index
         )
-        ha = self.encode_nodes(text_batch)
-        hb = self.encode_nodes(map_batch)
-        return self.score_from_nodes(ha, text_batch.ptr, hb, map_batch.ptr, a_index, b_index)
+        return self.score_states(self.states(text_batch), self.states(map_batch), a_index, b_index)
 
     def cross_embed(self, text_batch: Batch, map_batch: Batch) -> dict[str, Tensor]:
         """Aligned pairs' cross-attended node states and pooled vectors (for inspection)."""
         a_index, b_index = self._pair_index(text_batch.num_graphs, map_batch.num_graphs, None, None)
-        ha = self.encode_nodes(text_batch)
-        hb = self.encode_nodes(map_batch)
-        xa, pa, xb, pb = self.cross_nodes(ha, text_batch.ptr, hb, map_batch.ptr, a_index, b_index)
+        ca, cb = self.cross_states(
+            self.states(text_batch), self.states(map_batch), a_index, b_index
+        )
         return {
-            "text_nodes": xa, "map_nodes": xb,
-            "text_vec": _mean_pool(xa, pa), "map_vec": _mean_pool(xb, pb),
+            "text_nodes": ca.to_flat(), "map_nodes": cb.to_flat(),
+            "text_vec": ca.pooled(), "map_vec": cb.pooled(),
         }
 
 

@@ -110,12 +110,12 @@ class FeatureSet:
         dlon = (np.asarray(near_lon) - lon_p + 180.0) % 360.0 - 180.0
         east = np.radians(dlon) * EARTH_RADIUS_M * np.cos(np.radians(lat_p))
         north = np.radians(np.asarray(near_lat) - lat_p) * EARTH_RADIUS_M
-        dist = np.hypot(east, north)
-        keep = dist <= radius_m
-        p_idx, f_idx = p_idx[keep], f_idx[keep]
         # Decimetres: OSM positions are no better, and Parquet stores repeats compactly.
-        east, north = np.round(east[keep], 1), np.round(north[keep], 1)
+        east, north = np.round(east, 1), np.round(north, 1)
         dist = np.round(np.hypot(east, north), 1)
+        keep = np.hypot(east, north) <= radius_m
+        p_idx, f_idx = p_idx[keep], f_idx[keep]
+        east, north, dist = east[keep], north[keep], dist[keep]
         out = pd.DataFrame(
             {
                 "point": p_idx.astype(np.int64),

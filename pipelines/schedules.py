@@ -8,7 +8,6 @@ from pipelines.partitions import city_partitions
 city_warehouse_job = dg.define_asset_job(
     "city_warehouse_job",
     selection=dg.AssetSelection.groups("city_warehouse"),
-    partitions_def=city_partitions,
     description="OSM features, cells, scene nodes and edges for one city.",
 )
 
@@ -20,6 +19,7 @@ city_warehouse_job = dg.define_asset_job(
     description="Every Monday 03:00 UTC: refetch and rebuild every configured city.",
 )
 def weekly_city_refresh(context: dg.ScheduleEvaluationContext):
-    stamp = context.scheduled_execution_time.strftime("%Y-%m-%d")
+    when = context.scheduled_execution_time
+    stamp = when.strftime("%Y-%m-%d") if when else "manual"
     for city in city_partitions.get_partition_keys():
         yield dg.RunRequest(run_key=f"{city}-{stamp}", partition_key=city)

@@ -647,7 +647,9 @@ MASS_FORMS: frozenset[str] = frozenset(
 )
 
 
-def everyday_words(tag_key: str | None, tag_value: str | None, label: str | None = None) -> tuple[str, ...]:
+def everyday_words(
+    tag_key: str | None, tag_value: str | None, label: str | None = None
+) -> tuple[str, ...]:
     """Everyday forms of a map feature's type, most common first.
 
     Parameters

@@ -1,0 +1,920 @@
+"""Parse free-form English place descriptions into text scene graphs.
+
+A description such as "I'm outside a pharmacy; there's a car park to my
+north and a church east of it." becomes a :class:`~gotpr.graph.SceneGraph`
+whose nodes are the objects mentioned (plus an observer node for first-person
+phrasing) and whose edges are the spatial relations between them, in the
+shared convention "src is <relation> of dst".
+
+How it works
+------------
+spaCy supplies tokens, part-of-speech tags, sentence boundaries and noun
+chunks. Object phrases come from the noun chunks. Relations do *not* come
+from the dependency tree: the small English model attaches direction words
+in many inconsistent ways ("north" as ``attr``, ``advmod``, ``acomp``,
+``nsubj``...), so relation phrases are matched on the token sequence and
+their two arguments are picked by position within the clause:
+
+* the *ground* (the reference object) is the phrase right after the
+  relation phrase ("north of **the school**"), or a possessive inside it
+  ("to **my** north", "to **its** north");
+* the *figure* (the object being located) is the nearest object before the
+  relation phrase in the same clause ("**the parking** is north of ..."),
+  else the first object after the ground ("North of the school is **a
+  parking**"), else the figure of the previous relation in the clause
+  ("the cafe is north of the bank and south of the school").
+
+Objects joined by "and"/commas share a role ("A supermarket and a bank are
+south of the tram stop"). "it", "its", "that", "which", "them" refer to the
+most recent object mentioned before them that is not the other side of the
+same relation.
+
+Documented decisions
+--------------------
+* Labels: determiners, possessive pronouns, numbers, ordinals and a short
+  list of purely descriptive adjectives ("big", "old", "nice") are dropped;
+  compounds and other modifiers are kept ("roadside parking lot", "public
+  toilets"). Proper nouns keep their surface case ("St. Mary's church",
+  "Karl-Wilhelm-Straße"); every other word is lower-cased. Matching
+  downstream is case-insensitive, so case is cosmetic.
+* Repeated mentions of the same label (case-insensitive) are one node, so
+  "the first house" and "the second house" collapse to one "house" node;
+  the self-edge that would create is dropped.
+* Intercardinal directions take their first named axis: "northeast" and
+  "north-east" read as north, "south-west" as south. This matches
+  :func:`gotpr.geometry.direction`, which breaks exact diagonals towards the
+  north/south axis, so a diagonal on the map and in the text agree.
+* "left", "right", "behind", "in front of", "opposite", "next to", "near",
+  "outside", "at", "on", "in" and similar give the undirected ``near``:
+  without a known heading, left/right carry no compass direction.
+* A relation without an explicit ground ("there is a cafe to the north")
+  is read from the observer when the text has first-person phrasing, and
+  dropped otherwise. "here" after a relation word ("north of here") is the
+  observer. Second person ("you") is not the observer.
+* The observer node (label :data:`gotpr.graph.OBSERVER_LABEL`) exists when
+  the text contains I, me, my, mine, myself, we, us, our, ours or
+  ourselves, or "here" as a ground.
+* Bad input: :func:`parse_description` raises :class:`TextInputError` for a
+  non-string, an empty/whitespace text, or one longer than
+  :data:`gotpr.settings.MAX_TEXT_CHARS`. :func:`parse_many` never raises for
+  these: it returns an empty graph whose ``reason`` names the problem, so
+  one bad row does not stop a batch. HTML/XML markup is stripped before
+  parsing. Text with no recognisable object or that does not look like
+  English gives an empty graph with a reason (an observer alone is not a
+  graph worth matching, so it is dropped too).
+"""
+
+from __future__ import annotations
+
+import html
+import re
+import unicodedata
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field
+from functools import lru_cache
+
+import pandas as pd
+
+from gotpr import settings
+from gotpr.errors import TextInputError
+from gotpr.geometry import NEAR
+from gotpr.graph import OBSERVER_LABEL, SceneGraph
+
+# ---------------------------------------------------------------------------
+# Word lists. These describe English spatial language, not OSM vocabulary,
+# so they generalise to text written by people.
+# ---------------------------------------------------------------------------
+
+#: Direction words and the relation they give; intercardinals take the
+#: first axis (see module docstring).
+_DIRECTION_WORDS: dict[str, str] = {}
+for _axis in ("north", "south", "east", "west"):
+    for _form in ("", "ern", "ward", "wards", "erly"):
+        _DIRECTION_WORDS[_axis + _form] = _axis
+for _ns in ("north", "south"):
+    for _ew in ("east", "west"):
+        for _form in ("", "ern", "ward", "wards", "erly"):
+            _DIRECTION_WORDS[_ns + _ew + _form] = _ns
+del _axis, _form, _ns, _ew
+
+#: Upper-case compass abbreviations, accepted only before "of"/"from".
+_DIRECTION_ABBREV = {"N": "north", "S": "south", "E": "east", "W": "west",
+                     "NE": "north", "NW": "north", "SE": "south", "SW": "south"}
+
+#: Nouns that may follow a direction word inside the relation phrase
+#: ("on the north side of", "at the northern end of").
+_SIDE_WORDS = {"side", "end", "part", "edge", "half", "corner", "direction", "bit"}
+
+#: Prepositions that may open a direction phrase ("to the north of").
+_DIRECTION_PREPS = {"to", "towards", "toward", "on", "in", "at", "just", "further", "farther"}
+
+_OBSERVER_POSS = {"my", "our"}
+_REF_POSS = {"its", "their"}
+
+#: Undirected proximity phrases. ``POSS`` stands for a possessive
+#: determiner that is itself the ground ("to my left"). Phrases marked
+#: bare take no ground after them ("across the street", "nearby").
+_NEAR_PHRASES: tuple[tuple[str, ...], ...] = tuple(
+    tuple(p.split())
+    for p in (
+        "next to", "right next to", "close to", "near to", "adjacent to", "next door to",
+        "in front of", "across from", "across the street from", "across the road from",
+        "on the other side of", "on the opposite side of", "opposite to", "opposite of",
+        "opposite", "beside", "by", "near", "outside of", "outside", "behind", "at",
+        "at the corner of", "on the corner of", "around the corner from",
+        "round the corner from", "alongside", "along", "between", "in between", "among",
+        "amongst", "surrounded by", "facing", "in", "inside of", "inside", "within", "on",
+        "around", "beyond", "past", "not far from", "a short walk from", "adjoining",
+        "bordering", "to the left of", "to the right of", "on the left of",
+        "on the right of", "on the left side of", "on the right side of", "left of",
+        "right of", "to POSS left", "to POSS right", "on POSS left", "on POSS right",
+        "on POSS left side", "on POSS right side", "in front of POSS",
+        # bare phrases
+        "on the left", "on the right", "to the left", "to the right", "nearby",
+        "near by", "close by", "next door", "across the street", "across the road",
+        "around the corner",
+    )
+)
+_BARE_NEAR = {
+    ("on", "the", "left"), ("on", "the", "right"), ("to", "the", "left"),
+    ("to", "the", "right"), ("nearby",), ("near", "by"), ("close", "by"),
+    ("next", "door"), ("across", "the", "street"), ("across", "the", "road"),
+    ("around", "the", "corner"),
+}
+# Longest first, so "at the corner of" wins over "at".
+_NEAR_PHRASES = tuple(sorted(_NEAR_PHRASES, key=len, reverse=True))
+
+#: Verbs after which "at" is about looking, not location ("looking at").
+_LOOK_VERBS = {"look", "looking", "looked", "stare", "staring", "glance", "glancing", "point",
+               "pointing", "see", "seeing"}
+
+_FIRST_PERSON = {"i", "me", "my", "mine", "myself", "we", "us", "our", "ours", "ourselves"}
+_OBSERVER_PRONOUNS = {"i", "me", "myself", "we", "us", "ourselves"}
+#: Nouns that, owned by the observer, mean the observer ("north of my position").
+_OBSERVER_NOUNS = {"position", "location", "spot", "place", "standpoint", "side"}
+_REF_WORDS = {"it", "its", "itself", "that", "this", "which", "them", "they", "these", "those"}
+
+#: Chunk heads that are never map objects.
+_GENERIC_NOUNS = {
+    "side", "left", "right", "front", "back", "middle", "way", "distance", "direction",
+    "bit", "lot", "lots", "couple", "number", "kind", "sort", "type", "thing", "things",
+    "something", "anything", "everything", "nothing", "someone", "anyone", "one", "ones",
+    "place", "spot", "location", "position", "area", "view", "end", "top", "bottom",
+    "corner", "moment", "time", "minute", "minutes", "second", "seconds", "hour", "hours",
+    "day", "night", "morning", "evening", "afternoon", "today", "metre", "metres", "meter",
+    "meters", "m", "km", "yard", "yards", "feet", "foot", "step", "steps", "block",
+    "blocks", "walk", "opinion", "experience", "north", "south", "east", "west", "here",
+    "there", "lot", "people", "person", "guy", "man", "woman", "friend", "robot", "help",
+    "please", "thanks", "address", "name", "description", "scene", "picture", "photo",
+    "neighbourhood", "neighborhood", "surroundings", "vicinity", "sight", "nothing",
+}
+
+#: Adjectives that describe rather than identify; a map label never has them.
+_DESCRIPTIVE_ADJ = {
+    "big", "bigger", "biggest", "small", "smaller", "smallest", "large", "larger", "little",
+    "huge", "tiny", "old", "older", "new", "newer", "nice", "beautiful", "pretty", "lovely",
+    "tall", "short", "busy", "quiet", "local", "nearby", "famous", "great", "cute", "ugly",
+    "modern", "same", "other", "another", "next", "last", "few", "several", "many", "some",
+    "favourite", "favorite", "usual", "only", "certain", "various", "such",
+    "different", "whole", "entire", "closest", "nearest", "near", "far", "obvious",
+}
+
+_ORDINALS = {
+    "first", "second", "third", "fourth", "fifth", "sixth", "seventh", "eighth", "ninth",
+    "tenth", "eleventh", "twelfth",
+}
+_ORDINAL_RE = re.compile(r"^\d+(st|nd|rd|th)$", re.IGNORECASE)
+
+#: Tokens joining members of a list ("a school, a park and a cafe").
+_CONNECTORS = {"and", ",", "or", "&", "plus", "as", "well", "also", "both", "either"}
+
+#: Common function words of languages the English model would mangle; used
+#: only to flag text that is not English.
+_FOREIGN_FUNCTION_WORDS = {
+    "der", "die", "das", "und", "ist", "nicht", "ein", "eine", "neben", "nördlich",
+    "südlich", "östlich", "westlich", "le", "la", "les", "et", "est", "une", "du", "des",
+    "à", "el", "los", "las", "y", "es", "una", "del", "il", "di", "che", "è", "och", "är",
+    "och", "het", "een", "niet", "van", "naar", "bij", "je", "suis", "ich", "bin", "estoy",
+    "sono", "nel", "della",
+}
+
+_TAG_RE = re.compile(r"<[^>]*>")
+_SCRIPT_RE = re.compile(r"<(script|style)\b[^>]*>.*?</\1\s*>", re.IGNORECASE | re.DOTALL)
+_SPACE_RE = re.compile(r"\s+")
+
+
+# ---------------------------------------------------------------------------
+# Public API
+# ---------------------------------------------------------------------------
+
+
+@dataclass
+class ParseResult:
+    """A parsed description.
+
+    Attributes
+    ----------
+    graph
+        The text scene graph; empty (no nodes) when nothing usable was found.
+    reason
+        Why the graph is empty ("no recognisable object", "empty
+        description", ...), or None when it holds at least one object.
+    """
+
+    graph: SceneGraph
+    reason: str | None = None
+
+
+@lru_cache(maxsize=1)
+def load_nlp():
+    """Load the spaCy pipeline once per process.
+
+    The named-entity recogniser and the lemmatiser are disabled: the parser
+    relies on tags, the dependency parse (sentences, noun chunks) and token
+    text only, and dropping them saves about a third of the pipeline time.
+
+    Returns
+    -------
+    spacy.language.Language
+    """
+    import spacy  # imported here so that importing gotpr.parse stays cheap
+
+    return spacy.load(settings.SPACY_MODEL, disable=["ner", "lemmatizer"])
+
+
+def parse_description(text: str, nlp=None) -> ParseResult:
+    """Parse one description into a text scene graph.
+
+    Parameters
+    ----------
+    text
+        Free-form English text, at most :data:`gotpr.settings.MAX_TEXT_CHARS`
+        characters. HTML/XML tags are stripped first.
+    nlp
+        A loaded spaCy pipeline; defaults to :func:`load_nlp`.
+
+    Returns
+    -------
+    ParseResult
+
+    Raises
+    ------
+    TextInputError
+        If ``text`` is not a string, is empty or whitespace only, or is
+        longer than ``MAX_TEXT_CHARS``.
+    """
+    _check_text(text)
+    cleaned = clean_text(text)
+    if not cleaned:
+        return _empty("no text left after removing markup")
+    nlp = nlp or load_nlp()
+    return _result_from_doc(nlp(cleaned))
+
+
+def parse_many(texts: Iterable[str], nlp=None, batch_size: int = 64) -> list[ParseResult]:
+    """Parse many descriptions with spaCy's batched ``nlp.pipe``.
+
+    Unlike :func:`parse_description` this never raises for a bad text: an
+    empty, oversized or non-string entry gives an empty graph whose
+    ``reason`` says why, so one bad row does not abort a batch job.
+
+    Parameters
+    ----------
+    texts
+        The descriptions, in order.
+    nlp
+        A loaded spaCy pipeline; defaults to :func:`load_nlp`.
+    batch_size
+        Texts per ``nlp.pipe`` batch.
+
+    Returns
+    -------
+    list of ParseResult
+        One per input text, in input order.
+    """
+    texts = list(texts)
+    results: list[ParseResult | None] = [None] * len(texts)
+    todo_idx: list[int] = []
+    todo_text: list[str] = []
+    for i, text in enumerate(texts):
+        try:
+            _check_text(text)
+        except TextInputError as exc:
+            results[i] = _empty(str(exc))
+            continue
+        cleaned = clean_text(text)
+        if not cleaned:
+            results[i] = _empty("no text left after removing markup")
+            continue
+        todo_idx.append(i)
+        todo_text.append(cleaned)
+    if todo_text:
+        nlp = nlp or load_nlp()
+        for i, doc in zip(todo_idx, nlp.pipe(todo_text, batch_size=batch_size), strict=True):
+            results[i] = _result_from_doc(doc)
+    return results  # type: ignore[return-value]
+
+
+def graphs_to_tables(
+    city: str, query_ids: Sequence[str], results: Sequence[ParseResult | SceneGraph]
+) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """Flatten parsed graphs into the ``text_nodes`` and ``text_edges`` tables.
+
+    Parameters
+    ----------
+    city
+        City the descriptions belong to.
+    query_ids
+        One query id per result.
+    results
+        Parse results (or bare graphs), aligned with ``query_ids``.
+
+    Returns
+    -------
+    (text_nodes, text_edges)
+        DataFrames with exactly the columns of :data:`gotpr.schema.TEXT_NODES`
+        and :data:`gotpr.schema.TEXT_EDGES`, in that order.
+    """
+    from gotpr.schema import TEXT_EDGES, TEXT_NODES
+
+    if len(query_ids) != len(results):
+        raise ValueError(f"{len(query_ids)} query ids for {len(results)} results")
+    node_rows: list[tuple] = []
+    edge_rows: list[tuple] = []
+    for qid, res in zip(query_ids, results, strict=True):
+        graph = res.graph if isinstance(res, ParseResult) else res
+        for node_id, label in enumerate(graph.labels):
+            node_rows.append((city, str(qid), node_id, label, node_id == graph.observer))
+        for src, dst, rel in graph.edges:
+            edge_rows.append((city, str(qid), src, dst, rel))
+    nodes = pd.DataFrame(node_rows, columns=TEXT_NODES.names)
+    edges = pd.DataFrame(edge_rows, columns=TEXT_EDGES.names)
+    nodes = nodes.astype({"city": object, "query_id": object, "node_id": "int32",
+                          "label": object, "is_observer": bool})
+    edges = edges.astype({"city": object, "query_id": object, "src": "int32",
+                          "dst": "int32", "relation": object})
+    return nodes, edges
+
+
+def clean_text(text: str) -> str:
+    """Strip markup and entities and collapse whitespace.
+
+    ``<script>``/``<style>`` blocks are removed with their content; other
+    tags are replaced by a space so that "<p>a</p><p>b</p>" keeps its
+    words apart.
+    """
+    text = _SCRIPT_RE.sub(" ", text)
+    text = _TAG_RE.sub(" ", text)
+    text = html.unescape(text)
+    # Control characters confuse the tokenizer and never carry meaning here.
+    text = "".join(ch if unicodedata.category(ch)[0] != "C" else " " for ch in text)
+    return _SPACE_RE.sub(" ", text).strip()
+
+
+# ---------------------------------------------------------------------------
+# Input checks
+# ---------------------------------------------------------------------------
+
+
+def _check_text(text) -> None:
+    if not isinstance(text, str):
+        raise TextInputError(f"description must be a string, got {type(text).__name__}")
+    if not text.strip():
+        raise TextInputError("empty description")
+    if len(text) > settings.MAX_TEXT_CHARS:
+        raise TextInputError(
+            f"description is {len(text)} characters, over the limit of "
+            f"{settings.MAX_TEXT_CHARS} (settings.MAX_TEXT_CHARS)"
+        )
+
+
+def _empty(reason: str) -> ParseResult:
+    return ParseResult(graph=SceneGraph(labels=[]), reason=reason)
+
+
+def _looks_foreign(doc) -> bool:
+    """Heuristic: is this text in another language than English?"""
+    letters = [ch for ch in doc.text if ch.isalpha()]
+    if letters:
+        non_latin = sum(1 for ch in letters if not _is_latin(ch))
+        if non_latin / len(letters) > 0.5:
+            return True
+    words = [t.lower_ for t in doc if t.is_alpha]
+    if len(words) < 4:
+        return False
+    english = sum(1 for t in doc if t.is_alpha and t.is_stop)
+    foreign = sum(1 for w in words if w in _FOREIGN_FUNCTION_WORDS)
+    # A name list ("Westpac, Tim Hortons, Karl-Wilhelm-Straße") has few
+    # English stop words too, so foreign function words must outnumber them.
+    return foreign >= 2 and foreign > english
+
+
+@lru_cache(maxsize=4096)
+def _is_latin(ch: str) -> bool:
+    try:
+        return "LATIN" in unicodedata.name(ch)
+    except ValueError:
+        return False
+
+
+# ---------------------------------------------------------------------------
+# Core: doc -> graph
+# ---------------------------------------------------------------------------
+
+
+@dataclass
+class _Unit:
+    """An argument candidate: an object phrase, the observer or a pronoun."""
+
+    kind: str  # "obj" | "obs" | "ref"
+    start: int
+    end: int  # exclusive token index
+    root: int
+    label: str = ""
+
+
+@dataclass
+class _Rel:
+    """A relation phrase found in the token sequence."""
+
+    relation: str
+    start: int
+    end: int  # exclusive
+    ground: str  # "next" (ground follows), "obs", "ref", "none"
+    ground_token: int = -1  # the possessive token when ground == "ref"
+
+
+@dataclass
+class _Builder:
+    """Accumulates nodes and edges for one text."""
+
+    labels: list[str] = field(default_factory=list)
+    index: dict[str, int] = field(default_factory=dict)
+    edges: list[tuple[int, int, str]] = field(default_factory=list)
+    seen: set = field(default_factory=set)
+    observer: int | None = None
+
+    def node(self, label: str) -> int:
+        key = label.casefold()
+        if key not in self.index:
+            self.index[key] = len(self.labels)
+            self.labels.append(label)
+        return self.index[key]
+
+    def obs(self) -> int:
+        if self.observer is None:
+            self.observer = len(self.labels)
+            self.labels.append(OBSERVER_LABEL)
+        return self.observer
+
+    def edge(self, src: int, dst: int, rel: str) -> None:
+        if src == dst:
+            return
+        key = (min(src, dst), max(src, dst), rel) if rel == NEAR else (src, dst, rel)
+        if key not in self.seen:
+            self.seen.add(key)
+            self.edges.append((src, dst, rel))
+
+
+def _result_from_doc(doc) -> ParseResult:
+    if _looks_foreign(doc):
+        return _empty("text does not look like English")
+    low = [t.lower_ for t in doc]
+    rels = _find_relations(doc, low)
+    consumed = [False] * len(doc)
+    for rel in rels:
+        for i in range(rel.start, rel.end):
+            consumed[i] = True
+    units = _find_units(doc, low, consumed, rels)
+
+    has_first_person = any(t.lower_ in _FIRST_PERSON and t.pos_ == "PRON" for t in doc) or any(
+        u.kind == "obs" for u in units
+    )
+    b = _Builder()
+    # Nodes in order of first mention; the observer where first-person
+    # phrasing first appears.
+    obs_pos = next((t.i for t in doc if t.lower_ in _FIRST_PERSON and t.pos_ == "PRON"), None)
+    for u in units:
+        if obs_pos is not None and obs_pos < u.start:
+            b.obs()
+        if u.kind == "obj":
+            b.node(u.label)
+        elif u.kind == "obs":
+            b.obs()
+    if has_first_person:
+        b.obs()
+
+    _link(doc, low, rels, units, b)
+
+    if not [lab for i, lab in enumerate(b.labels) if i != b.observer]:
+        return _empty("no recognisable object")
+    graph = SceneGraph(labels=b.labels, edges=b.edges, observer=b.observer)
+    return ParseResult(graph=graph, reason=None)
+
+
+# ---------------------------------------------------------------------------
+# Relation phrases
+# ---------------------------------------------------------------------------
+
+
+def _find_relations(doc, low: list[str]) -> list[_Rel]:
+    """Scan left to right for direction and proximity phrases."""
+    rels: list[_Rel] = []
+    i = 0
+    n = len(doc)
+    while i < n:
+        cand = [r for r in (_match_direction(doc, low, i), _match_near(doc, low, i)) if r]
+        if cand:
+            best = max(cand, key=lambda r: r.end)
+            rels.append(best)
+            i = best.end
+        else:
+            i += 1
+    return rels
+
+
+def _match_direction(doc, low: list[str], i: int) -> _Rel | None:
+    n = len(doc)
+    j = i
+    prep = False
+    ground, ground_tok = "none", -1
+    while j < n and low[j] in _DIRECTION_PREPS and j - i < 2:
+        prep = True
+        j += 1
+    if j < n and low[j] == "the":
+        j += 1
+    elif j < n and low[j] in _OBSERVER_POSS:
+        ground, j = "obs", j + 1
+    elif j < n and low[j] in _REF_POSS:
+        ground, ground_tok, j = "ref", j, j + 1
+    if j >= n:
+        return None
+    word = doc[j]
+    rel = _DIRECTION_WORDS.get(low[j])
+    abbrev = False
+    if rel is None and word.text in _DIRECTION_ABBREV:
+        rel, abbrev = _DIRECTION_ABBREV[word.text], True
+    if rel is None:
+        return None
+    # A capitalised direction word followed by another capitalised word is
+    # part of a name ("North Sydney", "East Street"), not a relation.
+    if (
+        word.text[:1].isupper()
+        and j + 1 < n
+        and doc[j + 1].text[:1].isupper()
+        and doc[j + 1].is_alpha
+        and low[j + 1] not in ("of", "from")
+    ):
+        return None
+    if j > 0 and doc[j - 1].tag_ == "POS" and ground == "none":
+        # "the school's north": the possessor before "'s" is the ground.
+        ground, ground_tok = "possnoun", j - 2
+    k = j + 1
+    # "north-east", "north east": the second axis only refines the first.
+    if k + 1 < n and low[k] == "-" and low[k + 1] in _DIRECTION_WORDS:
+        k += 2
+    elif k < n and low[k] in _DIRECTION_WORDS and _DIRECTION_WORDS[low[k]] != rel:
+        k += 1
+    if k < n and low[k] in _SIDE_WORDS:
+        k += 1
+    if k < n and low[k] in ("of", "from"):
+        if ground == "none":
+            ground = "next"
+        k += 1
+    elif abbrev:
+        return None
+    elif k < n and doc[k].pos_ in ("NOUN", "PROPN") and low[k] not in _GENERIC_NOUNS:
+        if ground == "none" and not prep:
+            # "the north entrance", "an east-facing shop": a modifier.
+            return None
+    if not prep and ground == "none" and j > i:
+        return None  # "the north" alone
+    start = i if (prep or j > i) else j
+    return _Rel(relation=rel, start=start, end=k, ground=ground, ground_token=ground_tok)
+
+
+def _match_near(doc, low: list[str], i: int) -> _Rel | None:
+    n = len(doc)
+    for phrase in _NEAR_PHRASES:
+        m = len(phrase)
+        if i + m > n:
+            continue
+        ground, ground_tok = "next", -1
+        ok = True
+        for off, word in enumerate(phrase):
+            tok = low[i + off]
+            if word == "POSS":
+                if tok in _OBSERVER_POSS:
+                    ground = "obs"
+                elif tok in _REF_POSS:
+                    ground, ground_tok = "ref", i + off
+                else:
+                    ok = False
+                    break
+            elif tok != word:
+                ok = False
+                break
+        if not ok:
+            continue
+        if phrase in _BARE_NEAR:
+            ground = "none"
+        first = doc[i]
+        if phrase == ("by",) and i > 0 and doc[i - 1].tag_ == "VBN":
+            continue  # passive agent: "run by the council"
+        if phrase == ("at",) and i > 0 and low[i - 1] in _LOOK_VERBS:
+            continue
+        if m == 1 and first.pos_ not in ("ADP", "ADV", "SCONJ", "ADJ", "VERB"):
+            continue  # e.g. "in" inside a name tagged PROPN
+        return _Rel(relation=NEAR, start=i, end=i + m, ground=ground, ground_token=ground_tok)
+    return None
+
+
+# ---------------------------------------------------------------------------
+# Argument units
+# ---------------------------------------------------------------------------
+
+
+def _find_units(doc, low: list[str], consumed: list[bool], rels: list[_Rel]) -> list[_Unit]:
+    units: list[_Unit] = []
+    covered = [False] * len(doc)
+    for chunk in doc.noun_chunks:
+        idx = [t.i for t in chunk if not consumed[t.i]]
+        if not idx:
+            continue
+        # Keep one contiguous run: the one holding the head if it survived.
+        runs = _runs(idx)
+        run = next((r for r in runs if chunk.root.i in r), runs[0])
+        if consumed[chunk.root.i] and len(run) > 1 and doc[run[-1]].tag_ == "POS":
+            run = run[:-1]  # "the school's north": the possessor is the unit
+        elif (
+            chunk.end < len(doc)
+            and doc[chunk.end].tag_ == "POS"
+            and doc[chunk.end - 1].pos_ == "PROPN"
+            and not doc[chunk.end - 1].whitespace_
+            and run[-1] == chunk.end - 1
+        ):
+            run = [*run, chunk.end]  # "McDonald's": the chunker leaves the "'s" out
+        for t in run:
+            covered[t] = True
+        unit = _unit_from_span(doc, run)
+        if unit is not None:
+            units.append(unit)
+    # Nouns the chunker missed (tagger slips, fragments): one unit per run.
+    loose = [
+        t.i
+        for t in doc
+        if not covered[t.i]
+        and not consumed[t.i]
+        and t.pos_ in ("NOUN", "PROPN")
+    ]
+    for run in _runs(loose):
+        unit = _unit_from_span(doc, run)
+        if unit is not None:
+            units.append(unit)
+            for t in run:
+                covered[t] = True
+    # Pronouns that are not inside a chunk that became a unit.
+    for t in doc:
+        if covered[t.i] or consumed[t.i]:
+            continue
+        if low[t.i] in _OBSERVER_PRONOUNS and t.pos_ == "PRON":
+            units.append(_Unit("obs", t.i, t.i + 1, t.i))
+        elif low[t.i] in _REF_WORDS and (t.pos_ == "PRON" or t.tag_ == "WDT"):
+            units.append(_Unit("ref", t.i, t.i + 1, t.i))
+    units.sort(key=lambda u: u.start)
+    return units
+
+
+def _runs(idx: list[int]) -> list[list[int]]:
+    runs: list[list[int]] = []
+    for i in idx:
+        if runs and runs[-1][-1] == i - 1:
+            runs[-1].append(i)
+        else:
+            runs.append([i])
+    return runs
+
+
+def _unit_from_span(doc, run: list[int]) -> _Unit | None:
+    toks = [doc[i] for i in run]
+    start, end = run[0], run[-1] + 1
+    root = max(toks, key=lambda t: (t.head.i not in run or t.head.i == t.i, t.i))
+    lows = [t.lower_ for t in toks]
+    # Observer pronouns and references carried by a chunk.
+    if len(toks) == 1 and lows[0] in _OBSERVER_PRONOUNS and toks[0].pos_ == "PRON":
+        return _Unit("obs", start, end, start)
+    if len(toks) == 1 and lows[0] in _REF_WORDS and toks[0].pos_ in ("PRON", "DET"):
+        return _Unit("ref", start, end, start)
+    if root.lower_ in _OBSERVER_NOUNS and any(w in _OBSERVER_POSS for w in lows):
+        return _Unit("obs", start, end, root.i)
+    label = _label(toks)
+    if not label or label.casefold() in _GENERIC_NOUNS:
+        return None
+    return _Unit("obj", start, end, root.i, label)
+
+
+def _label(toks) -> str:
+    """Object label from chunk tokens (see module docstring for the rules)."""
+    keep = []
+    for pos, t in enumerate(toks):
+        w = t.lower_
+        nxt = toks[pos + 1] if pos + 1 < len(toks) else None
+        glued_hyphen = nxt is not None and nxt.text == "-" and not t.whitespace_
+        if t.pos_ in ("DET", "PRON") and t.tag_ not in ("NNP", "NNPS"):
+            continue
+        if t.tag_ == "PRP$" or w in _FIRST_PERSON or w in _REF_POSS:
+            continue
+        prv = toks[pos - 1] if pos > 0 else None
+        glued_hyphen = glued_hyphen or (
+            prv is not None and prv.text == "-" and not prv.whitespace_
+        )
+        if (t.like_num or t.pos_ == "NUM") and not glued_hyphen:
+            continue  # "house 2" -> "house", but "7-Eleven" stays whole
+        if w in _ORDINALS or _ORDINAL_RE.match(w):
+            continue
+        if t.pos_ == "ADJ" and w in _DESCRIPTIVE_ADJ:
+            continue
+        if w in _DESCRIPTIVE_ADJ and t.pos_ != "PROPN" and t.dep_ != "compound":
+            continue
+        if t.is_punct and t.text not in ("-", ".", "'", "&"):
+            continue
+        if t.tag_ == "POS" and not keep:
+            continue
+        keep.append(t)
+    # Trim punctuation that ended up at the edges ("- Bakery", "Street -").
+    while keep and (keep[0].is_punct or keep[0].tag_ == "POS"):
+        keep.pop(0)
+    while keep and keep[-1].is_punct and keep[-1].text != ".":
+        keep.pop()
+    if keep and keep[-1].text == "." and not _is_abbrev(keep):
+        keep.pop()
+    if not keep:
+        return ""
+    parts = []
+    for pos, t in enumerate(keep):
+        parts.append(t.text if _keeps_case(t) else t.lower_)
+        nxt = keep[pos + 1] if pos + 1 < len(keep) else None
+        if nxt is not None and (t.whitespace_ or nxt.i != t.i + 1):
+            parts.append(" ")
+    label = "".join(parts).strip().strip("'\"")
+    return _SPACE_RE.sub(" ", label)
+
+
+def _is_abbrev(keep) -> bool:
+    # "St." inside "St. Mary's church" keeps its period; a final one does not.
+    return len(keep) >= 2 and keep[-2].text[:1].isupper() and len(keep[-2].text) <= 3
+
+
+def _keeps_case(t) -> bool:
+    if t.pos_ != "PROPN":
+        return False
+    # A capitalised common word at the start of a sentence is often tagged
+    # PROPN by the small model; keep case only when the word is capitalised
+    # where a common noun would not be.
+    if t.is_sent_start and t.text.istitle() and t.tag_ == "NNP" and t.head.pos_ != "PROPN":
+        return t.text.lower() != t.text and not t.is_stop and t.i + 1 < len(t.doc) and (
+            t.doc[t.i + 1].pos_ == "PROPN"
+        )
+    return True
+
+
+# ---------------------------------------------------------------------------
+# Linking relations to their arguments
+# ---------------------------------------------------------------------------
+
+
+def _clauses(doc, low: list[str]) -> list[tuple[int, int]]:
+    """Clause spans: sentences further split at semicolons."""
+    spans = []
+    for sent in doc.sents:
+        s = sent.start
+        for t in sent:
+            if low[t.i] == ";":
+                if t.i > s:
+                    spans.append((s, t.i))
+                s = t.i + 1
+        if sent.end > s:
+            spans.append((s, sent.end))
+    return spans
+
+
+def _link(doc, low: list[str], rels: list[_Rel], units: list[_Unit], b: _Builder) -> None:
+    """Turn each relation phrase into edges between its figure and ground."""
+    obj_units = [u for u in units if u.kind == "obj"]
+    for c_start, c_end in _clauses(doc, low):
+        c_rels = [r for r in rels if c_start <= r.start < c_end]
+        c_units = [u for u in units if c_start <= u.start < c_end]
+        cursor = c_start
+        prev_fig: list[_Unit] = []
+        for k, rel in enumerate(c_rels):
+            nxt_rel = c_rels[k + 1].start if k + 1 < len(c_rels) else c_end
+            ground_units, ground_end = _ground(rel, c_units, units, doc, low, nxt_rel)
+            taken = {id(u) for u in ground_units}
+            before = [
+                u
+                for u in c_units
+                if cursor <= u.start and u.end <= rel.start and id(u) not in taken
+            ]
+            if before:
+                figure = _group_backward(before, low)
+                fig_end = rel.end
+            else:
+                after = [
+                    u
+                    for u in c_units
+                    if ground_end <= u.start < nxt_rel and id(u) not in taken
+                ]
+                figure = _group_forward(after, doc, low) if after else []
+                fig_end = figure[-1].end if figure else ground_end
+                if not figure:
+                    figure = prev_fig
+            cursor = max(ground_end, fig_end, rel.end)
+            if not figure:
+                continue
+            prev_fig = figure
+            fig_nodes = [_resolve(u, obj_units, b, exclude=ground_units) for u in figure]
+            if rel.ground == "none" or (rel.ground == "next" and not ground_units):
+                # No explicit ground: the speaker's position, if there is one.
+                gnd_nodes = [b.observer] if b.observer is not None else []
+            else:
+                gnd_nodes = [_resolve(u, obj_units, b, exclude=figure) for u in ground_units]
+            for f in fig_nodes:
+                for g in gnd_nodes:
+                    if f is not None and g is not None:
+                        b.edge(f, g, rel.relation)
+
+
+def _ground(rel: _Rel, c_units, all_units, doc, low, limit: int) -> tuple[list[_Unit], int]:
+    """Ground units of a relation and the token index where they end."""
+    if rel.ground == "obs":
+        return [_Unit("obs", rel.start, rel.end, rel.start)], rel.end
+    if rel.ground == "ref":
+        t = rel.ground_token
+        return [_Unit("ref", t, t + 1, t)], rel.end
+    if rel.ground == "possnoun":
+        owner = [u for u in all_units if u.start <= rel.ground_token < u.end]
+        return owner[:1], rel.end
+    if rel.ground != "next":
+        return [], rel.end
+    # "here" right after the phrase is the observer ("north of here").
+    if rel.end < len(doc) and low[rel.end] == "here":
+        return [_Unit("obs", rel.end, rel.end + 1, rel.end)], rel.end + 1
+    follow = [u for u in c_units if rel.end <= u.start < min(limit, rel.end + 4)]
+    if not follow:
+        return [], rel.end
+    first = follow[0]
+    group = [first]
+    rest = [u for u in c_units if u.start >= first.end and u.start < limit]
+    group += _conj_followers(first, rest, doc, low)
+    return group, group[-1].end
+
+
+def _only_connectors(low: list[str], start: int, end: int) -> bool:
+    between = low[start:end]
+    return bool(between) and all(w in _CONNECTORS for w in between)
+
+
+def _group_backward(before: list[_Unit], low: list[str]) -> list[_Unit]:
+    """The nearest unit before a relation plus list members joined to it."""
+    group = [before[-1]]
+    for u in reversed(before[:-1]):
+        if u.kind == "obj" and _only_connectors(low, u.end, group[0].start):
+            group.insert(0, u)
+        else:
+            break
+    return group
+
+
+def _group_forward(after: list[_Unit], doc, low: list[str]) -> list[_Unit]:
+    first = after[0]
+    return [first, *_conj_followers(first, after[1:], doc, low)]
+
+
+def _conj_followers(first: _Unit, rest: list[_Unit], doc, low: list[str]) -> list[_Unit]:
+    """List members after ``first``: joined by connectors *and* parsed as conj.
+
+    The parse check keeps "north of the school and a bank is south of it"
+    from reading the bank as a second ground.
+    """
+    out: list[_Unit] = []
+    last = first
+    for u in rest:
+        if u.kind == "obj" and _only_connectors(low, last.end, u.start) and doc[u.root].dep_ == "conj":
+            out.append(u)
+            last = u
+        else:
+            break
+    return out
+
+
+def _resolve(u: _Unit, obj_units: list[_Unit], b: _Builder, exclude: list[_Unit]) -> int | None:
+    """Node id of a unit; pronouns go to the most recent earlier object."""
+    if u.kind == "obs":
+        return b.obs()
+    if u.kind == "obj":
+        return b.node(u.label)
+    excluded = {x.label.casefold() for x in exclude if x.kind == "obj"}
+    for cand in reversed(obj_units):
+        if cand.end <= u.start and cand.label.casefold() not in excluded:
+            return b.node(cand.label)
+    return None

@@ -1,0 +1,172 @@
+"""Label vectors from the packaged sentence model, and lexical name matching."""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+import pyarrow.parquet as pq
+import pytest
+
+from gotpr import labels as L
+from gotpr.labels import (
+    LEXICAL_GATE,
+    LabelVectors,
+    label_similarity,
+    lexical_similarity,
+    normalize_label,
+)
+
+NAME_VARIANTS = [
+    ("Karl-Wilhelm-Straße", "Karl Wilhelm Strasse"),
+    ("St. Mary's", "Saint Mary"),
+    ("the Sparkasse branch", "Sparkasse"),
+    ("Café Müller", "cafe mueller"),
+    ("Hauptstr.", "Hauptstraße"),
+    ("Sparkasse", "Sparkasse Karlsruhe"),
+    ("McDonald's", "McDonalds"),
+]
+UNRELATED_NAME = "Volksbank Rheinstetten"
+
+
+@pytest.fixture(scope="module")
+def counting_encoder():
+    """The real model's encoder, counting the texts it is given."""
+    model = L.load_sentence_model()
+    calls: list[list[str]] = []
+
+    def encode(texts):
+        calls.append(list(texts))
+        return model.encode(texts, normalize_embeddings=True, show_progress_bar=False)
+
+    encode.calls = calls
+    return encode
+
+
+@pytest.fixture(scope="module")
+def vecs(counting_encoder) -> LabelVectors:
+    return LabelVectors(None, encoder=counting_encoder)
+
+
+def test_model_loads_from_package_offline():
+    path = L.model_path()
+    assert (path / "model.safetensors").is_file()
+    model = L.load_sentence_model()
+    assert os.environ["HF_HUB_OFFLINE"] == "1"
+    assert model.encode(['x']).shape[1] == L.DIM
+
+
+@pytest.mark.parametrize(
+    ("label", "expected"),
+    [
+        ("Karl-Wilhelm-Straße", "karl wilhelm street"),
+        ("Karl Wilhelm Strasse", "karl wilhelm street"),
+        ("St. Mary's", "saint mary"),
+        ("Saint Mary", "saint mary"),
+        ("Main St.", "main street"),
+        ("the Sparkasse branch", "sparkasse"),
+        ("Hauptstr.", "haupt street"),
+        ("  ÉCOLE  Élémentaire ", "ecole elementaire"),
+        ("fast_food", "fast food"),
+        ("the", "the"),
+        ("", ""),
+    ],
+)
+def test_normalize_label(label, expected):
+    assert normalize_label(label) == expected
+
+
+def test_vectors_shape_dtype_norm(vecs):
+    out = vecs.vectors(["pharmacy", "church", "pharmacy"])
+    assert out.shape == (3, L.DIM)
+    assert out.dtype == np.float32
+    np.testing.assert_allclose(np.linalg.norm(out, axis=1), 1.0, atol=1e-5)
+    np.testing.assert_array_equal(out[0], out[2])
+    assert vecs.vectors([]).shape == (0, L.DIM)
+
+
+@pytest.mark.parametrize(
+    ("query", "near", "far"),
+    [("car park", "parking", "church"), ("coffee shop", "cafe", "school")],
+)
+def test_semantic_neighbours(vecs, query, near, far):
+    sim = vecs.semantic_similarity([query], [near, far])[0]
+    assert sim[0] > sim[1] + 0.1
+    combined = label_similarity([query], [near, far], vectors=vecs)[0]
+    assert combined[0] > combined[1]
+
+
+@pytest.mark.parametrize(("a", "b"), NAME_VARIANTS)
+def test_name_variants_match(vecs, a, b):
+    sim = label_similarity([a], [b, UNRELATED_NAME], vectors=vecs)[0]
+    assert sim[0] >= LEXICAL_GATE
+    assert sim[0] > sim[1] + 0.3
+
+
+def test_lexical_signal_is_selective():
+    lex = lexical_similarity(
+        ["Karl-Wilhelm-Straße", "St. Mary's", "bar", "street"],
+        ["Kaiserstraße", "St. Paul's", "barber", "Karl-Wilhelm-Straße"],
+    )
+    assert np.all(np.diag(lex) < LEXICAL_GATE)
+    assert lexical_similarity([], ["x"]).shape == (0, 1)
+    assert lexical_similarity([""], ["x"])[0, 0] == 0.0
+
+
+def test_cache_embeds_only_new_labels(tmp_path, counting_encoder):
+    path = tmp_path / "vec" / "labels.parquet"
+    first = LabelVectors(path, encoder=counting_encoder)
+    a = first.vectors(["pharmacy", "bakery", "Bäckerei Schmidt"])
+    assert first.n_encoded == 3
+    again = first.vectors(["bakery", "pharmacy"])
+    assert first.n_encoded == 3
+    np.testing.assert_array_equal(again, a[[1, 0]])
+    first.vectors(["pharmacy", "tram stop"])
+    assert first.n_encoded == 4
+    # A spelling variant with the same normalised text reuses its vector.
+    first.vectors(["the Pharmacy"])
+    assert first.n_encoded == 4
+
+    reloaded = LabelVectors(path, encoder=counting_encoder)
+    assert len(reloaded) == 5
+    back = reloaded.vectors(["bakery", "pharmacy", "Bäckerei Schmidt"])
+    np.testing.assert_array_equal(back, a[[1, 0, 2]])
+    assert reloaded.n_encoded == 0
+
+    table = pq.read_table(path)
+    assert table.column_names == ["label", "text", "vector"]
+    assert table.num_rows == 5
+    assert not [p for p in path.parent.iterdir() if p.name != path.name]
+
+
+def test_cache_write_is_atomic(tmp_path, monkeypatch, counting_encoder):
+    path = tmp_path / "labels.parquet"
+    LabelVectors(path, encoder=counting_encoder).vectors(["pharmacy"])
+    before = path.read_bytes()
+
+    def broken_replace(src, dst):
+        raise OSError("disk full")
+
+    monkeypatch.setattr(L.os, "replace", broken_replace)
+    with pytest.raises(OSError, match="disk full"):
+        LabelVectors(path, encoder=counting_encoder).vectors(["church"])
+    assert path.read_bytes() == before
+    assert [p.name for p in tmp_path.iterdir()] == ["labels.parquet"]
+
+
+def test_corrupt_cache_is_rebuilt(tmp_path, counting_encoder):
+    path = tmp_path / "labels.parquet"
+    path.write_bytes(b"not parquet")
+    with pytest.warns(UserWarning, match="unreadable"):
+        vecs = LabelVectors(path, encoder=counting_encoder)
+    vecs.vectors(["pharmacy"])
+    assert len(LabelVectors(path, encoder=counting_encoder)) == 1
+
+
+def test_caches_of_two_writers_merge(tmp_path, counting_encoder):
+    path = tmp_path / "labels.parquet"
+    one = LabelVectors(path, encoder=counting_encoder)
+    two = LabelVectors(path, encoder=counting_encoder)
+    one.vectors(["pharmacy"])
+    two.vectors(["church"])
+    assert set(L.read_cache(path)) == {"pharmacy", "church"}

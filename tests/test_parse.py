@@ -1,0 +1,422 @@
+"""Tests for gotpr.parse and gotpr.parse_quality with the real spaCy model."""
+
+from __future__ import annotations
+
+import json
+import math
+import pathlib
+
+import pandas as pd
+import pytest
+from hypothesis import HealthCheck, given, settings, strategies as st
+
+from gotpr import settings as gotpr_settings
+from gotpr.errors import TextInputError
+from gotpr.graph import OBSERVER_LABEL, SceneGraph
+from gotpr.parse import ParseResult, graphs_to_tables, load_nlp, parse_description, parse_many
+from gotpr.parse_quality import COLUMNS, match_labels, normalise, parse_quality
+from gotpr.schema import TEXT_EDGES, TEXT_NODES
+
+OBS = OBSERVER_LABEL
+
+
+@pytest.fixture(scope="module")
+def nlp():
+    return load_nlp()
+
+
+def triples(result: ParseResult) -> set[tuple[str, str, str]]:
+    g = result.graph
+    return {(g.labels[s], g.labels[d], r) for s, d, r in g.edges}
+
+
+def parse(text, nlp):
+    result = parse_description(text, nlp)
+    g = result.graph
+    # Every graph the parser builds must be well formed.
+    assert len(set(label.casefold() for label in g.labels)) == len(g.labels)
+    for s, d, r in g.edges:
+        assert 0 <= s < g.n_nodes and 0 <= d < g.n_nodes and s != d
+        assert r in ("north", "south", "east", "west", "near")
+    return result
+
+
+# --- sentence shapes -------------------------------------------------------
+
+CASES = [
+    (
+        "The parking is north of the school.",
+        ["parking", "school"],
+        {("parking", "school", "north")},
+    ),
+    (
+        "North of the school is a parking.",
+        ["school", "parking"],
+        {("parking", "school", "north")},
+    ),
+    (
+        "There is a cafe to the east of the bank.",
+        ["cafe", "bank"],
+        {("cafe", "bank", "east")},
+    ),
+    (
+        "A bakery lies west of the church, and a pharmacy is south of it.",
+        ["bakery", "church", "pharmacy"],
+        {("bakery", "church", "west"), ("pharmacy", "church", "south")},
+    ),
+    (
+        "To my north there is a car park.",
+        [OBS, "car park"],
+        {("car park", OBS, "north")},
+    ),
+    ("East of me is a church.", [OBS, "church"], {("church", OBS, "east")}),
+    ("I'm standing next to a bus stop.", [OBS, "bus stop"], {(OBS, "bus stop", "near")}),
+    (
+        "I am outside a pharmacy; there's a car park to my north and a church east of it.",
+        [OBS, "pharmacy", "car park", "church"],
+        {
+            (OBS, "pharmacy", "near"),
+            ("car park", OBS, "north"),
+            ("church", "car park", "east"),
+        },
+    ),
+    ("There are a school, a park and a cafe.", ["school", "park", "cafe"], set()),
+    (
+        "A supermarket and a bank are south of the tram stop.",
+        ["supermarket", "bank", "tram stop"],
+        {("supermarket", "tram stop", "south"), ("bank", "tram stop", "south")},
+    ),
+    ("I am north of the church.", [OBS, "church"], {(OBS, "church", "north")}),
+    (
+        "The cafe is north of the bank and south of the school.",
+        ["cafe", "bank", "school"],
+        {("cafe", "bank", "north"), ("cafe", "school", "south")},
+    ),
+    (
+        "To the north of the school are a cafe and a bakery.",
+        ["school", "cafe", "bakery"],
+        {("cafe", "school", "north"), ("bakery", "school", "north")},
+    ),
+    (
+        "There's a church with a car park to its north.",
+        ["church", "car park"],
+        {("car park", "church", "north")},
+    ),
+    (
+        "The bank is on the north side of the square.",
+        ["bank", "square"],
+        {("bank", "square", "north")},
+    ),
+    (
+        "The cafe is between the bank and the school.",
+        ["cafe", "bank", "school"],
+        {("cafe", "bank", "near"), ("cafe", "school", "near")},
+    ),
+    (
+        "A church, which is north of the bank, is next to a pharmacy.",
+        ["church", "bank", "pharmacy"],
+        {("church", "bank", "north"), ("church", "pharmacy", "near")},
+    ),
+    (
+        "To the school's north is a playground.",
+        ["school", "playground"],
+        {("playground", "school", "north")},
+    ),
+    (
+        "Opposite the church there is a bakery.",
+        ["church", "bakery"],
+        {("bakery", "church", "near")},
+    ),
+]
+
+
+@pytest.mark.parametrize(("text", "labels", "edges"), CASES, ids=[c[0][:40] for c in CASES])
+def test_sentence_shapes(nlp, text, labels, edges):
+    result = parse(text, nlp)
+    assert result.reason is None
+    assert result.graph.labels == labels
+    assert triples(result) == edges
+
+
+def test_observer_node_is_marked(nlp):
+    g = parse("East of me is a church.", nlp).graph
+    assert g.observer is not None and g.labels[g.observer] == OBS
+    assert g.object_labels() == ["church"]
+    assert parse("The parking is north of the school.", nlp).graph.observer is None
+
+
+# --- directions ------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("text", "relation"),
+    [
+        ("The cafe is northeast of the bank.", "north"),
+        ("The cafe is north-east of the bank.", "north"),
+        ("The cafe is north east of the bank.", "north"),
+        ("The cafe is to the south-west of the bank.", "south"),
+        ("The cafe is southeast of the bank.", "south"),
+        ("The cafe is just west of the bank.", "west"),
+        ("The cafe is NE of the bank.", "north"),
+        ("The cafe is on the eastern side of the bank.", "east"),
+        ("The cafe is next to the bank.", "near"),
+        ("The cafe is beside the bank.", "near"),
+        ("The cafe is across from the bank.", "near"),
+        ("The cafe is near the bank.", "near"),
+        ("The cafe is opposite the bank.", "near"),
+        ("The cafe is by the bank.", "near"),
+        ("The cafe is adjacent to the bank.", "near"),
+        ("The cafe is in front of the bank.", "near"),
+        ("The cafe is to the left of the bank.", "near"),
+    ],
+)
+def test_relation_words(nlp, text, relation):
+    assert triples(parse(text, nlp)) == {("cafe", "bank", relation)}
+
+
+@pytest.mark.parametrize("side", ["left", "right"])
+def test_left_right_is_near_the_observer(nlp, side):
+    result = parse(f"There's a bank on my {side}.", nlp)
+    assert triples(result) == {("bank", OBS, "near")}
+
+
+def test_relation_without_ground_uses_observer_only_when_present(nlp):
+    assert triples(parse("I can see a cafe to the north.", nlp)) == {("cafe", OBS, "north")}
+    result = parse("There is a cafe to the north.", nlp)
+    assert result.graph.labels == ["cafe"] and result.graph.edges == []
+
+
+# --- object phrases ----------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("text", "labels"),
+    [
+        ("The roadside parking lot is next to St. Mary's church.",
+         ["roadside parking lot", "St. Mary's church"]),
+        ("Karl-Wilhelm-Straße is south of Tim Hortons.", ["Karl-Wilhelm-Straße", "Tim Hortons"]),
+        ("The Westpac branch is northeast of the second house.", ["Westpac branch", "house"]),
+        ("House 2 is west of the 3rd bus stop.", ["house", "bus stop"]),
+        ("McDonald's is near the 7-Eleven.", ["McDonald's", "7-Eleven"]),
+        ("North Sydney station is next to the East Street bakery.",
+         ["North Sydney station", "East Street bakery"]),
+        ("A big old church is north of a nice little cafe.", ["church", "cafe"]),
+    ],
+)
+def test_object_labels(nlp, text, labels):
+    assert parse(text, nlp).graph.labels == labels
+
+
+def test_repeated_mentions_are_one_node(nlp):
+    result = parse("The school is west of the park. The School has a car park north of it.", nlp)
+    assert result.graph.labels == ["school", "park", "car park"]
+    assert triples(result) == {("school", "park", "west"), ("car park", "school", "north")}
+
+
+def test_pronouns_are_not_objects(nlp):
+    result = parse("I think it is here, we can see it.", nlp)
+    assert result.reason == "no recognisable object"
+    assert result.graph.labels == []
+
+
+# --- bad input ---------------------------------------------------------------
+
+
+@pytest.mark.parametrize("text", ["", "   ", "\n\t "])
+def test_empty_text_raises(nlp, text):
+    with pytest.raises(TextInputError, match="empty description"):
+        parse_description(text, nlp)
+
+
+def test_oversized_text_raises_naming_the_limit(nlp):
+    text = "The cafe is north of the bank. " * 100
+    assert len(text) > gotpr_settings.MAX_TEXT_CHARS
+    with pytest.raises(TextInputError, match=str(gotpr_settings.MAX_TEXT_CHARS)):
+        parse_description(text, nlp)
+
+
+def test_non_string_raises(nlp):
+    with pytest.raises(TextInputError, match="string"):
+        parse_description(None, nlp)  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize(
+    ("text", "reason"),
+    [
+        ("hello there, how are you?", "no recognisable object"),
+        ("!!! ??? ...", "no recognisable object"),
+        ("Die Apotheke ist nördlich der Kirche und neben dem Bahnhof.",
+         "text does not look like English"),
+        ("薬局は教会の北にあります", "text does not look like English"),
+        ("<div><br/></div>", "no text left after removing markup"),
+    ],
+)
+def test_unusable_text_gives_empty_graph_with_reason(nlp, text, reason):
+    result = parse_description(text, nlp)
+    assert result.graph.labels == [] and result.graph.edges == []
+    assert result.reason == reason
+
+
+def test_markup_is_stripped(nlp):
+    text = "<p>The <b>cafe</b> is north&nbsp;of the bank.</p><script>var x = 'church';</script>"
+    result = parse(text, nlp)
+    assert result.graph.labels == ["cafe", "bank"]
+    assert triples(result) == {("cafe", "bank", "north")}
+
+
+def test_parse_many_matches_single_and_never_raises(nlp):
+    texts = [
+        "The parking is north of the school.",
+        "",
+        "x" * (gotpr_settings.MAX_TEXT_CHARS + 1),
+        "East of me is a church.",
+        None,
+    ]
+    results = parse_many(texts, nlp, batch_size=2)
+    assert len(results) == 5
+    assert triples(results[0]) == triples(parse_description(texts[0], nlp))
+    assert results[1].reason == "empty description" and results[1].graph.labels == []
+    assert "limit" in results[2].reason
+    assert triples(results[3]) == {("church", OBS, "east")}
+    assert "string" in results[4].reason
+
+
+# --- property tests ------------------------------------------------------------
+
+WORDS = [
+    "the", "a", "north", "south", "east", "west", "of", "to", "my", "me", "I", "it", "is",
+    "and", ",", ".", ";", "next", "near", "opposite", "left", "right", "cafe", "bank",
+    "school", "car", "park", "St.", "Mary's", "Karl-Wilhelm-Straße", "there", "'s", "2",
+    "second", "northeast", "-", "between", "behind", "its", "which", "<b>", "</b>", "&amp;",
+]
+
+
+def _check_graph(text, nlp):
+    try:
+        result = parse_description(text, nlp)
+    except TextInputError:
+        return
+    g = result.graph
+    for s, d, r in g.edges:
+        assert 0 <= s < g.n_nodes and 0 <= d < g.n_nodes and s != d
+        assert r in ("north", "south", "east", "west", "near")
+    assert (result.reason is None) == bool(g.object_labels())
+    assert g.observer is None or g.labels[g.observer] == OBS
+
+
+@settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.text(max_size=300))
+def test_random_text_never_crashes(text):
+    _check_graph(text, load_nlp())
+
+
+@settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.lists(st.sampled_from(WORDS), max_size=40))
+def test_word_soup_never_crashes(words):
+    _check_graph(" ".join(words), load_nlp())
+
+
+# --- tables ------------------------------------------------------------------
+
+
+def test_graphs_to_tables(nlp):
+    results = parse_many(["East of me is a church.", "", "The cafe is near the bank."], nlp)
+    nodes, edges = graphs_to_tables("krems", ["q0", "q1", "q2"], results)
+    assert list(nodes.columns) == TEXT_NODES.names
+    assert list(edges.columns) == TEXT_EDGES.names
+    assert nodes.to_dict("records") == [
+        {"city": "krems", "query_id": "q0", "node_id": 0, "label": OBS, "is_observer": True},
+        {"city": "krems", "query_id": "q0", "node_id": 1, "label": "church",
+         "is_observer": False},
+        {"city": "krems", "query_id": "q2", "node_id": 0, "label": "cafe", "is_observer": False},
+        {"city": "krems", "query_id": "q2", "node_id": 1, "label": "bank", "is_observer": False},
+    ]
+    assert edges.to_dict("records") == [
+        {"city": "krems", "query_id": "q0", "src": 1, "dst": 0, "relation": "east"},
+        {"city": "krems", "query_id": "q2", "src": 0, "dst": 1, "relation": "near"},
+    ]
+    assert nodes["node_id"].dtype == "int32" and edges["src"].dtype == "int32"
+    empty_nodes, empty_edges = graphs_to_tables("krems", [], [])
+    assert list(empty_nodes.columns) == TEXT_NODES.names and len(empty_edges) == 0
+
+
+def test_graphs_to_tables_rejects_misaligned_input():
+    with pytest.raises(ValueError):
+        graphs_to_tables("krems", ["q0"], [])
+
+
+# --- parse quality -------------------------------------------------------------
+
+
+def _row(tier, nodes, edges):
+    return {"tier": tier, "truth_nodes": json.dumps(nodes), "truth_edges": json.dumps(edges)}
+
+
+def test_parse_quality_hand_written_truth():
+    descriptions = pd.DataFrame(
+        [
+            # Perfect parse, the edge written the other way round.
+            _row(
+                "paper",
+                [{"id": 0, "label": "parking", "surface": "parking"},
+                 {"id": 3, "label": "school", "surface": "the school"}],
+                [{"src": 3, "dst": 0, "relation": "south"}],
+            ),
+            # One label by containment, one missed, one wrong edge, observer edge right.
+            _row(
+                "paraphrased",
+                [{"id": 1, "label": "Westpac", "surface": "Westpac branch"},
+                 {"id": 2, "label": "parking", "surface": "car park"},
+                 {"id": 4, "label": "church", "surface": "church"}],
+                [{"src": 1, "dst": -1, "relation": "north"},
+                 {"src": 2, "dst": 1, "relation": "east"}],
+            ),
+            _row("paraphrased", [{"id": 0, "label": "cafe", "surface": "cafe"}], []),
+        ]
+    )
+    results = [
+        SceneGraph(labels=["parking", "school"], edges=[(0, 1, "north")]),
+        SceneGraph(
+            labels=[OBS, "branch", "Church", "tree"],
+            edges=[(1, 0, "north"), (3, 1, "east"), (2, 1, "near")],
+            observer=0,
+        ),
+        ParseResult(graph=SceneGraph(labels=[]), reason="no recognisable object"),
+    ]
+    table = parse_quality(descriptions, results)
+    assert list(table.columns) == COLUMNS
+    assert list(table["tier"]) == ["paper", "paraphrased"]
+    paper = table.iloc[0]
+    assert paper["n_descriptions"] == 1 and paper["empty_graphs"] == 0
+    assert paper["label_precision"] == 1.0 and paper["label_recall"] == 1.0
+    assert paper["relation_precision"] == 1.0 and paper["relation_recall"] == 1.0
+    para = table.iloc[1]
+    assert para["n_descriptions"] == 2 and para["empty_graphs"] == 1
+    assert para["label_precision"] == pytest.approx(2 / 3)  # branch, Church of 3 objects
+    assert para["label_recall"] == pytest.approx(2 / 4)  # of 4 truth nodes
+    assert para["relation_precision"] == pytest.approx(1 / 3)
+    assert para["relation_recall"] == pytest.approx(1 / 2)
+
+
+def test_parse_quality_no_edges_is_nan():
+    descriptions = pd.DataFrame([_row("paper", [{"id": 0, "label": "cafe", "surface": "cafe"}],
+                                      [])])
+    table = parse_quality(descriptions, [SceneGraph(labels=["cafe"])])
+    assert math.isnan(table.iloc[0]["relation_precision"])
+    assert math.isnan(table.iloc[0]["relation_recall"])
+
+
+def test_label_matching_rules():
+    assert normalise("The St. Mary's Church!") == "st mary s church"
+    assert normalise("Karl-Wilhelm-Straße") == "karl wilhelm strasse"
+    # exact beats containment, one-to-one
+    assert match_labels(["bus stop", "stop"], ["stop", "bus stop"]) == {0: 1, 1: 0}
+    assert match_labels(["park"], ["car park", "parking"]) == {0: 0}
+    assert match_labels(["parking"], ["car park"]) == {}
+
+
+def test_parser_does_not_read_the_generator_lexicon():
+    source = pathlib.Path(__file__).resolve().parents[1] / "gotpr"
+    for name in ("parse.py", "parse_quality.py"):
+        text = (source / name).read_text()
+        assert "gotpr.describe" not in text and "from gotpr import describe" not in text

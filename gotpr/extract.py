@@ -339,12 +339,8 @@ def _collect(osm_file: osmium.io.File, keys: Sequence[str]) -> _Collected:
     for osm_id, tags in relations.items():
         geom = relation_areas.get(osm_id)
         if geom is None or geom.is_empty:
-            kind = (
-                "area_relation_unassembled"
-                if tags.get("type") in _AREA_RELATION_TYPES
-                else ("relation_not_area")
-            )
-            out.skipped[kind] += 1
+            assemblable = tags.get("type") in _AREA_RELATION_TYPES
+            out.skipped["area_relation_unassembled" if assemblable else "relation_not_area"] += 1
             continue
         if isinstance(geom, MultiPolygon) and len(geom.geoms) == 1:
             geom = geom.geoms[0]
@@ -353,14 +349,21 @@ def _collect(osm_file: osmium.io.File, keys: Sequence[str]) -> _Collected:
 
 
 def _way_polygon(line: shapely.LineString):
-    """Polygon of a closed way's ring, repaired if it self-intersects; the line if too short."""
+    """Polygon of a closed way's ring, repaired if it self-intersects; the line if arealess."""
     coords = shapely.get_coordinates(line)
     if len(coords) < 4:
         # a closed way of two distinct nodes has no interior
         return line
     polygon = Polygon(coords)
-    # downstream nearest-point queries fail on invalid rings (bow-tie buildings)
-    return polygon if polygon.is_valid else shapely.make_valid(polygon)
+    if polygon.is_valid:
+        return polygon
+    # downstream nearest-point queries fail on invalid rings (bow-tie buildings);
+    # repairing may also yield stray lines, of which only the polygonal parts are kept
+    repaired = shapely.make_valid(polygon)
+    parts = [p for p in shapely.get_parts(repaired) if isinstance(p, Polygon) and not p.is_empty]
+    if not parts:
+        return line
+    return parts[0] if len(parts) == 1 else MultiPolygon(parts)
 
 
 def _has_any_object(osm_file: osmium.io.File, path: Path) -> bool:

@@ -42,3 +42,17 @@ class SceneGraph:
     def object_labels(self) -> list[str]:
         """Labels of all nodes but the observer."""
         return [lab for i, lab in enumerate(self.labels) if i != self.observer]
+
+
+def text_graphs_from_tables(nodes, edges) -> dict[str, SceneGraph]:
+    """Rebuild parsed text graphs from ``text_nodes`` / ``text_edges`` rows, by query id."""
+    graphs: dict[str, SceneGraph] = {}
+    for qid, g in nodes.sort_values(["query_id", "node_id"]).groupby("query_id", sort=False):
+        observer = g.index[g["is_observer"].to_numpy()]
+        obs = int(g.loc[observer[0], "node_id"]) if len(observer) else None
+        graphs[qid] = SceneGraph(labels=g["label"].tolist(), observer=obs, key=qid)
+    for qid, g in edges.groupby("query_id", sort=False):
+        if qid in graphs:
+            graphs[qid].edges = list(zip(g["src"].tolist(), g["dst"].tolist(),
+                                         g["relation"].tolist(), strict=True))
+    return graphs

@@ -180,8 +180,7 @@ def _purge_unreadable_cache(cache_dir: Path) -> int:
         except (ValueError, OSError):
             path.unlink(missing_ok=True)
             removed += 1
-    for path in cache_dir.glob(".*.tmp"):
-        path.unlink(missing_ok=True)
+    _purge_stale_tmp(cache_dir)
     return removed
 
 
@@ -318,8 +317,15 @@ def _fetch_with_retries(
             attempt += 1
 
 
+def _is_timeout(exc: BaseException) -> bool:
+    # requests reports a read timeout in the middle of the body as a ConnectionError
+    return isinstance(exc, requests.Timeout) or (
+        isinstance(exc, requests.ConnectionError) and "timed out" in str(exc).lower()
+    )
+
+
 def _describe(exc: BaseException) -> str:
-    if isinstance(exc, requests.Timeout):
+    if _is_timeout(exc):
         return f"timed out ({type(exc).__name__})"
     if isinstance(exc, requests.ConnectionError):
         return f"connection failed ({exc})"
@@ -327,7 +333,7 @@ def _describe(exc: BaseException) -> str:
 
 
 def _final_error(exc: BaseException, url: str, attempts: int) -> OverpassError:
-    if isinstance(exc, requests.ConnectionError) and not isinstance(exc, requests.Timeout):
+    if isinstance(exc, requests.ConnectionError) and not _is_timeout(exc):
         return OverpassError(
             f"Overpass at {url} is unreachable (offline, or the server refused the "
             f"connection) after {attempts} attempt(s): {exc}"

@@ -141,8 +141,12 @@ _BARE_NEAR = {
     ("next", "door"), ("across", "the", "street"), ("across", "the", "road"),
     ("around", "the", "corner"),
 }
-# Longest first, so "at the corner of" wins over "at".
-_NEAR_PHRASES = tuple(sorted(_NEAR_PHRASES, key=len, reverse=True))
+# Indexed by first word (never POSS), longest first, so "at the corner of"
+# wins over "at".
+_NEAR_BY_FIRST: dict[str, list[tuple[str, ...]]] = {}
+for _phrase in sorted(_NEAR_PHRASES, key=len, reverse=True):
+    _NEAR_BY_FIRST.setdefault(_phrase[0], []).append(_phrase)
+del _phrase
 
 #: Verbs after which "at" is about looking, not location ("looking at").
 _LOOK_VERBS = {"look", "looking", "looked", "stare", "staring", "glance", "glancing", "point",
@@ -164,9 +168,9 @@ _GENERIC_NOUNS = {
     "day", "night", "morning", "evening", "afternoon", "today", "metre", "metres", "meter",
     "meters", "m", "km", "yard", "yards", "feet", "foot", "step", "steps", "block",
     "blocks", "walk", "opinion", "experience", "north", "south", "east", "west", "here",
-    "there", "lot", "people", "person", "guy", "man", "woman", "friend", "robot", "help",
+    "there", "people", "person", "guy", "man", "woman", "friend", "robot", "help",
     "please", "thanks", "address", "name", "description", "scene", "picture", "photo",
-    "neighbourhood", "neighborhood", "surroundings", "vicinity", "sight", "nothing",
+    "neighbourhood", "neighborhood", "surroundings", "vicinity", "sight",
 }
 
 #: Adjectives that describe rather than identify; a map label never has them.
@@ -194,7 +198,7 @@ _FOREIGN_FUNCTION_WORDS = {
     "der", "die", "das", "und", "ist", "nicht", "ein", "eine", "neben", "nördlich",
     "südlich", "östlich", "westlich", "le", "la", "les", "et", "est", "une", "du", "des",
     "à", "el", "los", "las", "y", "es", "una", "del", "il", "di", "che", "è", "och", "är",
-    "och", "het", "een", "niet", "van", "naar", "bij", "je", "suis", "ich", "bin", "estoy",
+    "het", "een", "niet", "van", "naar", "bij", "je", "suis", "ich", "bin", "estoy",
     "sono", "nel", "della",
 }
 
@@ -485,11 +489,8 @@ def _result_from_doc(doc) -> ParseResult:
     for rel in rels:
         for i in range(rel.start, rel.end):
             consumed[i] = True
-    units = _find_units(doc, low, consumed, rels)
+    units = _find_units(doc, low, consumed)
 
-    has_first_person = any(t.lower_ in _FIRST_PERSON and t.pos_ == "PRON" for t in doc) or any(
-        u.kind == "obs" for u in units
-    )
     b = _Builder()
     # Nodes in order of first mention; the observer where first-person
     # phrasing first appears.
@@ -501,7 +502,7 @@ def _result_from_doc(doc) -> ParseResult:
             b.node(u.label)
         elif u.kind == "obs":
             b.obs()
-    if has_first_person:
+    if obs_pos is not None:
         b.obs()
 
     _link(doc, low, rels, units, b)
@@ -595,7 +596,7 @@ def _match_direction(doc, low: list[str], i: int) -> _Rel | None:
 
 def _match_near(doc, low: list[str], i: int) -> _Rel | None:
     n = len(doc)
-    for phrase in _NEAR_PHRASES:
+    for phrase in _NEAR_BY_FIRST.get(low[i], ()):
         m = len(phrase)
         if i + m > n:
             continue
@@ -634,9 +635,10 @@ def _match_near(doc, low: list[str], i: int) -> _Rel | None:
 # ---------------------------------------------------------------------------
 
 
-def _find_units(doc, low: list[str], consumed: list[bool], rels: list[_Rel]) -> list[_Unit]:
+def _find_units(doc, low: list[str], consumed: list[bool]) -> list[_Unit]:
     units: list[_Unit] = []
     covered = [False] * len(doc)
+    chunk_runs: list[list[int]] = []
     for chunk in doc.noun_chunks:
         idx = [t.i for t in chunk if not consumed[t.i]]
         if not idx:
@@ -654,6 +656,8 @@ def _find_units(doc, low: list[str], consumed: list[bool], rels: list[_Rel]) -> 
             and run[-1] == chunk.end - 1
         ):
             run = [*run, chunk.end]  # "McDonald's": the chunker leaves the "'s" out
+        chunk_runs.append(run)
+    for run in _merge_names(doc, chunk_runs, consumed):
         for t in run:
             covered[t] = True
         unit = _unit_from_span(doc, run)
@@ -683,6 +687,36 @@ def _find_units(doc, low: list[str], consumed: list[bool], rels: list[_Rel]) -> 
             units.append(_Unit("ref", t.i, t.i + 1, t.i))
     units.sort(key=lambda u: u.start)
     return units
+
+
+def _merge_names(doc, runs: list[list[int]], consumed: list[bool]) -> list[list[int]]:
+    """Join chunks that the chunker split inside one name.
+
+    "Marks & Spencer", "Church of St. Mary", "University of Toronto": two
+    chunks joined by "&", or by a free "of" between capitalised words, are
+    one name. A relation's "of" ("north of") is consumed and never joins.
+    """
+    out: list[list[int]] = []
+    for run in runs:
+        if out:
+            prev = out[-1]
+            gap = list(range(prev[-1] + 1, run[0]))
+            if len(gap) == 1 and not consumed[gap[0]] and _joins_name(doc, prev, gap[0], run):
+                out[-1] = [*prev, gap[0], *run]
+                continue
+        out.append(run)
+    return out
+
+
+def _joins_name(doc, left: list[int], mid: int, right: list[int]) -> bool:
+    word = doc[mid].lower_
+    last = doc[left[-1]]
+    words = [doc[i] for i in right if doc[i].pos_ != "DET"]
+    if not words or not all(t.text[:1].isupper() for t in words):
+        return False
+    if word == "&":
+        return True
+    return word == "of" and last.text[:1].isupper() and not last.is_sent_start
 
 
 def _runs(idx: list[int]) -> list[list[int]]:
@@ -720,8 +754,14 @@ def _label(toks) -> str:
         w = t.lower_
         nxt = toks[pos + 1] if pos + 1 < len(toks) else None
         glued_hyphen = nxt is not None and nxt.text == "-" and not t.whitespace_
-        if t.pos_ in ("DET", "PRON") and t.tag_ not in ("NNP", "NNPS"):
-            continue
+        if t.pos_ in ("DET", "PRON", "ADV", "INTJ", "AUX", "SCONJ", "PART") and t.tag_ not in (
+            "NNP",
+            "NNPS",
+            "POS",
+        ):
+            continue  # "also a park" -> "park"
+        if t.pos_ in ("CCONJ", "ADP") and not (keep and keep[-1].text[:1].isupper()):
+            continue  # kept only inside names: "Marks & Spencer", "Church of St. Mary"
         if t.tag_ == "PRP$" or w in _FIRST_PERSON or w in _REF_POSS:
             continue
         prv = toks[pos - 1] if pos > 0 else None
@@ -899,7 +939,8 @@ def _conj_followers(first: _Unit, rest: list[_Unit], doc, low: list[str]) -> lis
     out: list[_Unit] = []
     last = first
     for u in rest:
-        if u.kind == "obj" and _only_connectors(low, last.end, u.start) and doc[u.root].dep_ == "conj":
+        joined = _only_connectors(low, last.end, u.start)
+        if u.kind == "obj" and joined and doc[u.root].dep_ == "conj":
             out.append(u)
             last = u
         else:

@@ -83,22 +83,29 @@ def make_view(features: pd.DataFrame):
     """``view(lat, lon, radius)``: features within radius, metres east/north of the point."""
     f_lat = features["lat"].to_numpy()
     f_lon = features["lon"].to_numpy()
+    cols = {
+        c: features[c].to_numpy()
+        for c in ("osm_type", "osm_id", "label", "name", "tag_key", "tag_value")
+    }
 
     def view(lat, lon, radius_m):
         east = np.radians(f_lon - lon) * EARTH_RADIUS_M * math.cos(math.radians(lat))
         north = np.radians(f_lat - lat) * EARTH_RADIUS_M
         dist = np.hypot(east, north)
         keep = np.flatnonzero(dist <= radius_m)
-        keep = keep[np.lexsort((features["osm_id"].to_numpy()[keep], dist[keep]))]
-        out = features.iloc[keep][["osm_type", "osm_id", "label", "name", "tag_key", "tag_value"]]
-        out = out.assign(
-            east_m=east[keep].astype(np.float32),
-            north_m=north[keep].astype(np.float32),
-            dist_m=dist[keep].astype(np.float32),
-            bearing=(np.degrees(np.arctan2(east[keep], north[keep])) % 360).astype(np.float32),
-        ).reset_index(drop=True)
-        out.insert(0, "node_id", np.arange(len(out), dtype=np.int32))
-        return out
+        keep = keep[np.lexsort((cols["osm_id"][keep], dist[keep]))]
+        return pd.DataFrame(
+            {
+                "node_id": np.arange(len(keep), dtype=np.int32),
+                **{c: v[keep] for c, v in cols.items()},
+                "east_m": east[keep].astype(np.float32),
+                "north_m": north[keep].astype(np.float32),
+                "dist_m": dist[keep].astype(np.float32),
+                "bearing": (np.degrees(np.arctan2(east[keep], north[keep])) % 360).astype(
+                    np.float32
+                ),
+            }
+        )
 
     return view
 
@@ -188,7 +195,8 @@ def test_paper_tier_uses_map_labels_and_true_relations(city, frame):
             assert e["relation"] == direction(a.east_m - b.east_m, a.north_m - b.north_m)
             assert math.hypot(a.east_m - b.east_m, a.north_m - b.north_m) < 50.0
             assert e["correct"] is True
-            assert f"he {a.label} {'are' if a.label == 'apartments' else 'is'} {e['relation']} of the {b.label}" in row.text
+            verb = "are" if a.label == "apartments" else "is"
+            assert f"he {a.label} {verb} {e['relation']} of the {b.label}" in row.text
         # A spanning set: every node in an edge or in a "There is" sentence, no cycles.
         linked = {e["src"] for e in edges} | {e["dst"] for e in edges}
         assert len(edges) <= len(truth) - 1

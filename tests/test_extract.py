@@ -9,11 +9,11 @@ import textwrap
 
 import pytest
 import shapely
-from shapely.geometry import box
+from shapely.geometry import LineString, box
 
 from gotpr import settings
 from gotpr.errors import ExtractError
-from gotpr.extract import FEATURE_COLUMNS, extract_bounds, is_area, read_extract
+from gotpr.extract import FEATURE_COLUMNS, _way_polygon, extract_bounds, is_area, read_extract
 
 # (file, minimum and maximum number of features): wide ranges, they catch a
 # reader that drops a whole element type or lets every untagged node through
@@ -226,6 +226,13 @@ def test_bounds_computed_for_hand_made_file(small_osm):
 )
 def test_is_area(tags, expected):
     assert is_area(tags) is expected
+
+
+def test_self_intersecting_ring_is_repaired():
+    bow_tie = _way_polygon(LineString([(0, 0), (1, 1), (1, 0), (0, 1), (0, 0)]))
+    assert bow_tie.is_valid and bow_tie.geom_type == "MultiPolygon"
+    flat = LineString([(0, 0), (1, 0), (2, 0), (0, 0)])
+    assert _way_polygon(flat).geom_type == "LineString"  # no interior: stays a line
 
 
 # ---------------------------------------------------------------- bad input

@@ -8,7 +8,8 @@ import pathlib
 
 import pandas as pd
 import pytest
-from hypothesis import HealthCheck, given, settings, strategies as st
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from gotpr import settings as gotpr_settings
 from gotpr.errors import TextInputError

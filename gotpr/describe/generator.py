@@ -169,20 +169,23 @@ def scene_objects(frame: pd.DataFrame) -> list[SceneObject]:
     missing = [c for c in _NODE_COLUMNS if c not in frame.columns]
     if missing:
         raise DescribeError(f"scene nodes lack columns {missing}")
+    # Plain lists per column: DataFrame row access costs milliseconds per scene.
+    n = len(frame)
+    col = {c: frame[c].tolist() if c in frame.columns else [None] * n for c in (
+        *_NODE_COLUMNS, "name", "osm_type", "osm_id")}
     out = []
-    for row in frame.to_dict("records"):
-        name = row.get("name")
-        osm_id = row.get("osm_id")
-        osm_type = row.get("osm_type")
+    for r in range(n):
+        name, osm_id, osm_type = col["name"][r], col["osm_id"][r], col["osm_type"][r]
+        key, value = col["tag_key"][r], col["tag_value"][r]
         out.append(
             SceneObject(
-                node_id=int(row["node_id"]),
-                label=str(row["label"]),
+                node_id=int(col["node_id"][r]),
+                label=str(col["label"][r]),
                 name=name if isinstance(name, str) and name.strip() else None,
-                tag_key=row["tag_key"] if isinstance(row["tag_key"], str) else "",
-                tag_value=row["tag_value"] if isinstance(row["tag_value"], str) else "",
-                east=float(row["east_m"]),
-                north=float(row["north_m"]),
+                tag_key=key if isinstance(key, str) else "",
+                tag_value=value if isinstance(value, str) else "",
+                east=float(col["east_m"][r]),
+                north=float(col["north_m"][r]),
                 osm_type=osm_type if isinstance(osm_type, str) else None,
                 osm_id=None if osm_id is None or pd.isna(osm_id) else int(osm_id),
             )
@@ -305,6 +308,9 @@ def _article(word: str) -> str:
 
 
 def _cap(text: str) -> str:
+    """Sentence case; also folds the doubled stop of an abbreviation at the end ("Str..")."""
+    if text.endswith(".."):
+        text = text[:-1]
     return text[:1].upper() + text[1:]
 
 
@@ -355,13 +361,16 @@ def template_description(objs: Sequence[SceneObject], edge_m: float, rng) -> Des
 
 
 def _the(p: Phrase) -> str:
-    # The paper templates put "the" before every label, names included ("the Lidl").
+    # The paper templates put "the" before every label, names included ("the Lidl"),
+    # unless the name brings its own ("The Domain").
+    if p.kind == "name" and p.surface.lower().startswith("the "):
+        return p.surface
     return f"the {p.surface}"
 
 
 def _there_is(p: Phrase) -> str:
     if p.kind == "name" or p.kind == "mass":
-        return f"There is {p.surface}."
+        return _cap(f"There is {p.surface}.")
     if p.plural:
         return f"There are {p.surface}."
     return f"There is {_article(p.surface)} {p.surface}."
@@ -380,6 +389,8 @@ _EDGE_SHAPES: tuple[Callable[[str, Phrase, str, str], str], ...] = (
     lambda s, p, r, o: f"{s} {p.be()} on the {r} side of {o}.",
 )
 
+_EDGE_SHAPES_KNOWN = tuple(s for i, s in enumerate(_EDGE_SHAPES) if i not in (2, 5))
+
 # Observer shapes for "x is <r> of me".
 _OBSERVER_SHAPES: tuple[Callable[[str, Phrase, str], str], ...] = (
     lambda x, p, r: f"To my {r} there {p.be()} {x}.",
@@ -390,6 +401,8 @@ _OBSERVER_SHAPES: tuple[Callable[[str, Phrase, str], str], ...] = (
     lambda x, p, r: f"I have {x} to my {r}.",
     lambda x, p, r: f"{x} {p.be()} {r} of where I'm standing.",
 )
+
+_OBSERVER_SHAPES_KNOWN = tuple(s for i, s in enumerate(_OBSERVER_SHAPES) if i not in (0, 1))
 
 _NEAR_SHAPES: tuple[Callable[[str, Phrase], str], ...] = (
     lambda x, p: f"I'm standing next to {x}.",
@@ -406,6 +419,12 @@ _EXIST_SHAPES: tuple[Callable[[str, Phrase], str], ...] = (
     lambda x, p: f"{p.there()} also {x}.",
     lambda x, p: f"I can also see {x}.",
     lambda x, p: f"{x} {p.be()} around here too.",
+)
+
+
+_FIRST_EXIST_SHAPES: tuple[Callable[[str, Phrase], str], ...] = (
+    lambda x, p: f"{p.there()} {x} here.",
+    lambda x, p: f"I can see {x}.",
 )
 
 
@@ -429,9 +448,14 @@ class _Writer:
 
     def subject(self, i: int) -> str:
         # First mention introduces ("a car park"), later ones refer back ("the car park").
-        text = self.phrases[i].definite() if i in self.mentioned else self.phrases[i].indefinite()
+        p = self.phrases[i]
+        if i in self.mentioned:
+            return p.definite()
         self.mentioned.add(i)
-        return text
+        others = self.mentioned - {i}
+        if p.kind == "sg" and any(self.phrases[j].surface == p.surface for j in others):
+            return f"another {p.surface}"
+        return p.indefinite()
 
     def obj(self, i: int) -> str:
         # People say "east of the bank" even for a bank they have not mentioned.
@@ -440,7 +464,9 @@ class _Writer:
 
     def edge(self, rel: Relation) -> str:
         p = self.phrases[rel.src]
-        shape = _pick(_EDGE_SHAPES, self.rng)
+        # "There's the car park ..." reads wrong for something already introduced.
+        shapes = _EDGE_SHAPES if rel.src not in self.mentioned else _EDGE_SHAPES_KNOWN
+        shape = _pick(shapes, self.rng)
         # Shapes that open with the object mention it before the subject.
         if shape is _EDGE_SHAPES[1]:
             o = self.obj(rel.dst)
@@ -463,6 +489,7 @@ class _Writer:
     def observer(self, rel: Relation) -> str:
         i = rel.src
         p, o = self.phrases[i], self.objs[i]
+        known = i in self.mentioned
         x = self.subject(i)
         if rel.relation == NEAR:
             shapes = list(_NEAR_SHAPES)
@@ -471,10 +498,13 @@ class _Writer:
             elif p.kind in ("sg", "name") and o.tag_key in _OUTSIDE_KEYS:
                 shapes += _OUTSIDE_SHAPES
             return _cap(_pick(shapes, self.rng)(x, p))
-        return _cap(_pick(_OBSERVER_SHAPES, self.rng)(x, p, rel.relation))
+        shapes = _OBSERVER_SHAPES_KNOWN if known else _OBSERVER_SHAPES
+        return _cap(_pick(shapes, self.rng)(x, p, rel.relation))
 
-    def exists(self, i: int) -> str:
-        return _cap(_pick(_EXIST_SHAPES, self.rng)(self.subject(i), self.phrases[i]))
+    def exists(self, i: int, first: bool) -> str:
+        # "also" and "too" need something said before them.
+        shapes = _FIRST_EXIST_SHAPES if first else _EXIST_SHAPES
+        return _cap(_pick(shapes, self.rng)(self.subject(i), self.phrases[i]))
 
 
 def _observer_relation(obj: SceneObject, rng: np.random.Generator) -> str:
@@ -545,8 +575,8 @@ def paraphrased_description(objs: Sequence[SceneObject], edge_m: float, rng) -> 
             j += 1
     if not observer_first:
         obs_text = [writer.observer(r) for r in observer_rel]
-    exist_text = [writer.exists(i) for i in exists if i not in writer.mentioned]
     parts = [*obs_text, *edge_text] if observer_first else [*edge_text, *obs_text]
+    exist_text = [writer.exists(i, first=not parts and j == 0) for j, i in enumerate(exists)]
     text = " ".join([*parts, *exist_text])
     return Description(
         text, objs, {i: p.surface for i, p in enumerate(phrases)}, [*observer_rel, *edge_rel]

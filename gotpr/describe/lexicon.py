@@ -624,7 +624,8 @@ KEY_FORMATS: dict[str, str] = {
 #: Forms that take plural agreement ("the houses are north of ...").
 PLURAL_FORMS: frozenset[str] = frozenset(
     {
-        "houses", "flats", "shops", "fields", "stands", "bleachers", "stables", "docks",
+        "houses", "traffic signals", "greenhouse horticulture", "flats", "shops", "fields",
+        "stands", "bleachers", "stables", "docks",
         "apartments", "terraced houses", "row houses", "garages", "lock-up garages",
         "allotments", "garden plots", "playing fields", "greenhouses", "woods", "trees",
         "row of trees", "bushes", "shrubs", "flowers", "rocks", "loose rocks", "pebbles",

@@ -1,0 +1,28 @@
+# Two commands do everything on a fresh machine:
+#   make demo   create .venv, install gotpr, build the default city (Helsinki, offline)
+#   make test   create .venv if needed, run the test suite
+PYTHON ?= python3.11
+VENV   ?= .venv
+BIN    := $(VENV)/bin
+
+.PHONY: setup demo test lint bench
+
+$(BIN)/gotpr: pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/pip install --quiet --upgrade pip
+	$(BIN)/pip install --quiet -e '.[dev]'
+	@touch $(BIN)/gotpr
+
+setup: $(BIN)/gotpr
+
+demo: setup
+	HF_HUB_OFFLINE=1 $(BIN)/gotpr build helsinki
+
+test: setup
+	HF_HUB_OFFLINE=1 $(BIN)/pytest -q
+
+lint: setup
+	$(BIN)/ruff check .
+
+bench: setup
+	$(BIN)/python bench/bench_build.py

@@ -1,0 +1,116 @@
+"""A city's map graphs in memory, laid out for fast scoring.
+
+Nodes are padded into a dense ``(n_cells, max_nodes)`` layout of label ids and
+positions, so a query can be scored against every cell with a few numpy ops.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from gotpr import warehouse
+from gotpr.geometry import direction
+from gotpr.graph import OBSERVER_LABEL, SceneGraph
+
+
+@dataclass
+class CityGraphs:
+    """Cells of one city with their nodes, edges and distinct labels.
+
+    Attributes
+    ----------
+    cell_ids, lat, lon, split
+        One entry per cell, in ``cells`` order.
+    labels
+        Distinct node labels of the city.
+    label_idx
+        ``(n_cells, max_nodes)`` int32 index into ``labels``; -1 pads.
+    pos
+        ``(n_cells, max_nodes, 2)`` float32 east/north metres; 0 pads.
+    df
+        Number of cells holding each label (for IDF weights).
+    """
+
+    city: str
+    cell_ids: np.ndarray
+    lat: np.ndarray
+    lon: np.ndarray
+    split: np.ndarray
+    labels: list[str]
+    label_idx: np.ndarray
+    pos: np.ndarray
+    df: np.ndarray
+    nodes: pd.DataFrame
+    edges: pd.DataFrame
+    _edge_groups: dict | None = field(default=None, repr=False)
+
+    @classmethod
+    def from_tables(cls, city: str, cells: pd.DataFrame, nodes: pd.DataFrame,
+                    edges: pd.DataFrame) -> CityGraphs:
+        cells = cells.sort_values("cell_id").reset_index(drop=True)
+        nodes = nodes.sort_values(["cell_id", "node_id"]).reset_index(drop=True)
+        labels, codes = np.unique(nodes["label"].to_numpy(dtype=object), return_inverse=True)
+        row_of_cell = pd.Series(np.arange(len(cells)), index=cells["cell_id"].to_numpy())
+        rows = row_of_cell.loc[nodes["cell_id"].to_numpy()].to_numpy()
+        cols = nodes["node_id"].to_numpy()
+        width = int(cols.max()) + 1 if len(cols) else 1
+        label_idx = np.full((len(cells), width), -1, dtype=np.int32)
+        label_idx[rows, cols] = codes
+        pos = np.zeros((len(cells), width, 2), dtype=np.float32)
+        pos[rows, cols, 0] = nodes["east_m"].to_numpy()
+        pos[rows, cols, 1] = nodes["north_m"].to_numpy()
+        pairs = pd.DataFrame({"cell": rows, "label": codes}).drop_duplicates()
+        df = np.bincount(pairs["label"], minlength=len(labels)).astype(np.float32)
+        return cls(
+            city=city, cell_ids=cells["cell_id"].to_numpy(np.int64),
+            lat=cells["lat"].to_numpy(float), lon=cells["lon"].to_numpy(float),
+            split=cells["split"].to_numpy(dtype=object), labels=list(labels),
+            label_idx=label_idx, pos=pos, df=df, nodes=nodes, edges=edges,
+        )
+
+    @classmethod
+    def load(cls, city: str, root: Path | None = None) -> CityGraphs:
+        return cls.from_tables(
+            city,
+            warehouse.read_table("cells", city, root),
+            warehouse.read_table("scene_nodes", city, root),
+            warehouse.read_table("scene_edges", city, root),
+        )
+
+    def __len__(self) -> int:
+        return len(self.cell_ids)
+
+    def row_of(self, cell_ids) -> np.ndarray:
+        lookup = pd.Series(np.arange(len(self.cell_ids)), index=self.cell_ids)
+        return lookup.loc[np.asarray(cell_ids)].to_numpy()
+
+    def graph(self, row: int, with_observer: bool = True) -> SceneGraph:
+        """The map scene graph of the cell at ``row``.
+
+        With ``with_observer`` the cell's reference point is an extra node, and
+        each object gets an edge "object is <direction> of observer" from its
+        bearing, so observer-centric text ("a bakery to my north") can match.
+        """
+        valid = self.label_idx[row] >= 0
+        labels = [self.labels[i] for i in self.label_idx[row][valid]]
+        cell_id = int(self.cell_ids[row])
+        if self._edge_groups is None:
+            self._edge_groups = dict(tuple(self.edges.groupby("cell_id")))
+        sub = self._edge_groups.get(cell_id)
+        edges = [] if sub is None else list(
+            zip(sub["src"].tolist(), sub["dst"].tolist(), sub["relation"].tolist(), strict=True))
+        observer = None
+        if with_observer:
+            observer = len(labels)
+            labels.append(OBSERVER_LABEL)
+            for i, (e, n) in enumerate(self.pos[row][valid]):
+                edges.append((i, observer, direction(float(e), float(n))))
+        return SceneGraph(labels=labels, edges=edges, observer=observer, key=cell_id)
+
+    def graphs(self, rows=None, with_observer: bool = True) -> list[SceneGraph]:
+        rows = range(len(self)) if rows is None else rows
+        return [self.graph(int(r), with_observer) for r in rows]

@@ -1,0 +1,111 @@
+"""Structured label-and-relation matching of a text graph against every cell.
+
+A fast, model-free scorer (and the re-ranker's strong partner):
+
+* each text object is matched to the most similar node of a cell
+  (semantic cosine raised by the lexical name signal, see :mod:`gotpr.labels`),
+  weighted by how rare the matched label is in the city (IDF: a "building"
+  matches everywhere and says little, "Sparkasse" says a lot);
+* each text relation is checked against the positions of the matched nodes
+  (the best of the top-3 matches of either end), softly: the cosine between
+  the displacement and the stated direction, so a slightly rotated scene, or
+  a node jittered across the diagonal, still earns most of the credit;
+* observer relations ("a bakery to my north") are checked against the
+  node's position relative to the cell point.
+
+Everything is numpy over the padded layout of :class:`gotpr.citygraphs.CityGraphs`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from gotpr.citygraphs import CityGraphs
+from gotpr.geometry import OPPOSITE
+from gotpr.graph import SceneGraph
+
+SimFn = Callable[[Sequence[str], Sequence[str]], np.ndarray]
+
+UNIT = {"north": (0.0, 1.0), "south": (0.0, -1.0), "east": (1.0, 0.0), "west": (-1.0, 0.0)}
+
+
+@dataclass(frozen=True)
+class MatchParams:
+    """Knobs of the matcher (chosen on training regions, never on target cities)."""
+
+    sim_floor: float = 0.4  # similarity below this is no match at all
+    relation_weight: float = 0.5
+    near_scale_m: float = 20.0
+    top_m: int = 3
+
+
+def _relation_credit(d: np.ndarray, relation: str, params: MatchParams) -> np.ndarray:
+    """Soft agreement of displacements ``d[..., 2]`` with a relation word, in [0, 1]."""
+    length = np.linalg.norm(d, axis=-1)
+    if relation == "near" or relation not in UNIT:
+        return np.exp(-length / params.near_scale_m)
+    u = np.asarray(UNIT[relation], dtype=np.float32)
+    cos = (d @ u) / np.maximum(length, 1e-6)
+    return np.where(length < 1.0, 0.5, np.clip(cos, 0.0, 1.0))
+
+
+def match_scores(text: SceneGraph, city: CityGraphs, sim_fn: SimFn, rows=None,
+                 params: MatchParams = MatchParams(), label_sim: np.ndarray | None = None):
+    """Score of ``text`` against the cells at ``rows`` (default: all), higher is better.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(len(rows),)`` float32 in [0, 1 + relation_weight].
+    """
+    rows = np.arange(len(city)) if rows is None else np.asarray(rows)
+    objects = [i for i in range(text.n_nodes) if i != text.observer]
+    if not objects or len(rows) == 0:
+        return np.zeros(len(rows), dtype=np.float32)
+    t_labels = [text.labels[i] for i in objects]
+    sim = label_sim if label_sim is not None else sim_fn(t_labels, city.labels)
+    f = np.clip((sim - params.sim_floor) / (1.0 - params.sim_floor), 0.0, 1.0)
+    idf = np.log((len(city) + 1.0) / (city.df + 0.5)).astype(np.float32)
+    best_label = sim.argmax(axis=1)
+    weight = np.where(f.max(axis=1) > 0, idf[best_label], 0.0) + 1e-3
+    f_ext = np.concatenate([f, np.zeros((len(objects), 1), np.float32)], axis=1)
+    idx = city.label_idx[rows]  # (C, N); -1 indexes the zero column
+    F = f_ext[:, idx]  # (T, C, N)
+    best = F.max(axis=2)
+    node_score = (weight[:, None] * best).sum(axis=0) / weight.sum()
+    if not text.edges:
+        return node_score.astype(np.float32)
+    m = min(params.top_m, F.shape[2])
+    top = np.argpartition(-F, m - 1, axis=2)[:, :, :m] if F.shape[2] > m else \
+        np.broadcast_to(np.arange(F.shape[2]), F.shape).copy()
+    top_f = np.take_along_axis(F, top, axis=2)  # (T, C, m)
+    pos = city.pos[rows]  # (C, N, 2)
+    slot = {node: k for k, node in enumerate(objects)}
+    credit, total_w = np.zeros(len(rows), np.float32), 0.0
+    c_index = np.arange(len(rows))[:, None]
+    for src, dst, relation in text.edges:
+        if src in slot and dst in slot:
+            a, b = slot[src], slot[dst]
+            pa = pos[c_index, top[a]]  # (C, m, 2)
+            pb = pos[c_index, top[b]]
+            d = pa[:, :, None, :] - pb[:, None, :, :]  # (C, m, m, 2)
+            both = top_f[a][:, :, None] * top_f[b][:, None, :]
+            score = (both * _relation_credit(d, relation, params)).max(axis=(1, 2))
+            w = (weight[a] + weight[b]) / 2
+        elif src in slot or dst in slot:
+            # one end is the observer: "src is <relation> of observer" (or the reverse)
+            a = slot[src] if src in slot else slot[dst]
+            rel = relation if src in slot else OPPOSITE.get(relation, relation)
+            pa = pos[c_index, top[a]]  # (C, m, 2), displacement from the cell point
+            score = (top_f[a] * _relation_credit(pa, rel, params)).max(axis=1)
+            w = weight[a]
+        else:
+            continue
+        credit += w * score
+        total_w += w
+    if total_w > 0:
+        node_score = node_score + params.relation_weight * credit / total_w
+    return node_score.astype(np.float32)

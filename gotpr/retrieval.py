@@ -1,0 +1,286 @@
+"""Retrieval methods over one city's cells, side by side.
+
+Methods (all return cell rows ranked best first, with scores):
+
+``candidates``
+    FAISS vector search with the self-only graph embedding of the query.
+``rerank_all``
+    The joint (cross-attention) model scores the query against every cell.
+``rerank``
+    ``candidates`` top-n (10, as the paper) re-ranked by the joint model.
+``match``
+    Structured label-and-relation matching (:mod:`gotpr.match`), no learning.
+``hybrid`` (the default of ``gotpr locate``)
+    ``match`` and ``candidates`` scores fused over all cells (cheap), top-n of
+    the fusion re-ranked by the joint model, the final score a fixed blend.
+``ged``
+    Graph edit distance (networkx, per-pair timeout) over the ``match`` top-n
+    candidates; GED over every cell is far too slow to be a method (11 pairs/s).
+``bm25``
+    Okapi BM25 over each cell's names and tag values: the keyword baseline.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from gotpr import settings, warehouse
+from gotpr.bm25 import BM25Index, tokenize
+from gotpr.citygraphs import CityGraphs
+from gotpr.errors import GotprError, NotBuiltError
+from gotpr.graph import SceneGraph
+from gotpr.labels import LabelVectors, combine_similarity, lexical_similarity
+from gotpr.match import MatchParams, match_scores
+
+METHODS = ("candidates", "rerank", "rerank_all", "match", "hybrid", "ged", "bm25")
+MODEL_METHODS = {"candidates", "rerank", "rerank_all", "hybrid"}
+DEFAULT_CHECKPOINT = "gotpr-embedder.pt"
+
+
+def label_vectors_path(city: str, root: Path | None = None) -> Path:
+    return warehouse.partition_dir("label_vectors", city, root) / "part-0.parquet"
+
+
+def index_dir(city: str, root: Path | None = None) -> Path:
+    return warehouse.root(root) / "artifacts" / city / "cell_index"
+
+
+def checkpoint_path(name: str | None = None) -> Path:
+    path = Path(name) if name else settings.models_dir() / DEFAULT_CHECKPOINT
+    return path if path.is_absolute() or path.exists() else settings.models_dir() / path
+
+
+@dataclass
+class Ranking:
+    rows: np.ndarray
+    scores: np.ndarray
+    timings_ms: dict = field(default_factory=dict)
+    pairs_scored: int = 0
+
+
+class Similarity:
+    """Label similarity with a per-city vector cache (only unseen labels are embedded).
+
+    The city's own label matrix is looked up once, since every query is
+    compared against the same distinct map labels.
+    """
+
+    def __init__(self, vectors: LabelVectors, map_labels=None):
+        self.vectors = vectors
+        self._map_labels = list(map_labels) if map_labels is not None else None
+        self._map_matrix = vectors.vectors(self._map_labels) if map_labels is not None else None
+
+    def __call__(self, text_labels, map_labels) -> np.ndarray:
+        if self._map_labels is not None and (
+            map_labels is self._map_labels or list(map_labels) == self._map_labels
+        ):
+            right = self._map_matrix
+        else:
+            right = self.vectors.vectors(map_labels)
+        semantic = self.vectors.vectors(text_labels) @ right.T
+        return combine_similarity(semantic, lexical_similarity(text_labels, map_labels))
+
+
+def cell_documents(city: CityGraphs) -> list[list[str]]:
+    """Per cell, the tokens of its names and tag values (the BM25 documents)."""
+    docs: list[list[str]] = [[] for _ in range(len(city))]
+    rows = city.row_of(city.nodes["cell_id"].to_numpy())
+    words = (city.nodes["name"].fillna("") + " " + city.nodes["tag_value"].fillna("")
+             .str.replace("_", " ") + " " + city.nodes["label"].fillna(""))
+    for r, text in zip(rows, words.tolist(), strict=True):
+        docs[r].extend(tokenize(text))
+    return docs
+
+
+class Retriever:
+    """Everything needed to rank one city's cells for a text graph."""
+
+    def __init__(self, city: CityGraphs, sim: Similarity, *, model=None, builder=None,
+                 index=None, params: MatchParams | None = None):
+        self.city = city
+        self.sim = sim
+        self.model = model
+        self.builder = builder
+        self.index = index
+        self.params = params or MatchParams()
+        self._bm25: BM25Index | None = None
+        self._map_encoded = None
+        self._map_graphs = None
+
+    # ------------------------------------------------------------------ loading
+    @classmethod
+    def open(cls, city_name: str, root: Path | None = None, *, checkpoint: str | None = None,
+             need_model: bool = True) -> Retriever:
+        """Load a built city: graphs, label cache, model and index.
+
+        Raises
+        ------
+        NotBuiltError
+            Naming the asset to materialize when a table or artifact is missing.
+        """
+        city = CityGraphs.load(city_name, root)
+        vectors = LabelVectors(label_vectors_path(city_name, root))
+        model = builder = index = None
+        if need_model:
+            from gotpr.index import open_index
+            from gotpr.model import GraphBatchBuilder, load_checkpoint
+
+            ckpt = checkpoint_path(checkpoint)
+            if not ckpt.exists():
+                raise NotBuiltError(f"no embedder checkpoint at {ckpt}; materialize 'embedder'")
+            model, _ = load_checkpoint(ckpt)
+            builder = GraphBatchBuilder(vectors.vectors)
+            directory = index_dir(city_name, root)
+            if not directory.exists():
+                raise NotBuiltError(
+                    f"city {city_name!r} has no cell index at {directory}; materialize the "
+                    f"'cell_index' asset for {city_name!r} (gotpr build {city_name})")
+            index = open_index(directory)
+        return cls(city, Similarity(vectors, city.labels), model=model, builder=builder, index=index)
+
+    # ------------------------------------------------------------------ pieces
+    @property
+    def map_graphs(self) -> list[SceneGraph]:
+        if self._map_graphs is None:
+            self._map_graphs = self.city.graphs()
+        return self._map_graphs
+
+    def map_encoded(self):
+        if self._map_encoded is None:
+            self._map_encoded = [self.builder.encode(g) for g in self.map_graphs]
+        return self._map_encoded
+
+    def bm25(self) -> BM25Index:
+        if self._bm25 is None:
+            self._bm25 = BM25Index.build(np.arange(len(self.city)), cell_documents(self.city))
+        return self._bm25
+
+    def _require_model(self, method: str) -> None:
+        if self.model is None:
+            raise GotprError(f"method {method!r} needs the embedder; open the retriever with it")
+
+    def embed_query(self, graph: SceneGraph) -> np.ndarray:
+        import torch
+
+        with torch.inference_mode():
+            self.model.eval()
+            return self.model.embed_single(self.builder.batch([graph])).numpy()
+
+    def cell_vectors(self, batch_size: int = 512) -> np.ndarray:
+        """Self-only embeddings of every cell (the index contents)."""
+        from gotpr.model import embed_graphs
+
+        return embed_graphs(self.model, self.builder, self.map_graphs, batch_size)
+
+    def model_scores(self, graph: SceneGraph, rows: np.ndarray) -> np.ndarray:
+        import torch
+
+        enc = self.map_encoded()
+        t = self.builder.encode(graph)
+        out = []
+        with torch.inference_mode():
+            self.model.eval()
+            for s in range(0, len(rows), 512):
+                chunk = rows[s:s + 512]
+                tb = self.builder.collate([t] * len(chunk))
+                mb = self.builder.collate([enc[r] for r in chunk])
+                out.append(self.model.score_pairs(tb, mb).numpy())
+        return np.concatenate(out) if out else np.zeros(0, np.float32)
+
+    def match(self, graph: SceneGraph, rows=None) -> np.ndarray:
+        return match_scores(graph, self.city, self.sim, rows, self.params)
+
+    # ------------------------------------------------------------------ methods
+    def rank(self, graph: SceneGraph, method: str = "hybrid", *, top_n: int = 10,
+             text: str | None = None, ged_timeout_s: float = 0.02) -> Ranking:
+        """Rank every cell (best first) for ``graph`` with ``method``."""
+        if method not in METHODS:
+            raise GotprError(f"unknown method {method!r}; choose from {', '.join(METHODS)}")
+        if method in MODEL_METHODS:
+            self._require_model(method)
+        n = len(self.city)
+        timings: dict[str, float] = {}
+        t0 = time.perf_counter()
+
+        def lap(name):
+            nonlocal t0
+            now = time.perf_counter()
+            timings[name] = (now - t0) * 1000
+            t0 = now
+
+        if graph.n_nodes == 0 and method != "bm25":
+            return Ranking(np.arange(n), np.zeros(n, np.float32), {"empty": 0.0})
+        if method == "bm25":
+            tokens = tokenize(text if text is not None else " ".join(graph.object_labels()))
+            scores = self.bm25().scores(tokens)
+            lap("bm25")
+            order = np.argsort(-scores, kind="stable")
+            return Ranking(order, scores[order], timings)
+        if method == "match":
+            scores = self.match(graph)
+            lap("match")
+            order = np.argsort(-scores, kind="stable")
+            return Ranking(order, scores[order], timings)
+        if method == "ged":
+            from gotpr.ged import ged_score
+
+            coarse = self.match(graph)
+            lap("match")
+            cand = np.argsort(-coarse, kind="stable")[:top_n]
+            ged = np.array([ged_score(graph, self.map_graphs[r], self.sim,
+                                      timeout_s=ged_timeout_s) for r in cand], np.float32)
+            lap("ged")
+            order = cand[np.argsort(-ged, kind="stable")]
+            rest = np.setdiff1d(np.argsort(-coarse, kind="stable"), cand, assume_unique=True)
+            rest = rest[np.argsort(-coarse[rest], kind="stable")]
+            return Ranking(np.r_[order, rest], np.r_[np.sort(ged)[::-1], coarse[rest] - 10],
+                           timings, pairs_scored=len(cand))
+        q = self.embed_query(graph)
+        lap("embed")
+        if method == "candidates":
+            ids, scores = self.index.search(q, n)
+            lap("search")
+            return Ranking(self.city.row_of(ids[0]), scores[0], timings)
+        if method == "rerank_all":
+            rows = np.arange(n)
+            scores = self.model_scores(graph, rows)
+            lap("rerank")
+            order = np.argsort(-scores, kind="stable")
+            return Ranking(order, scores[order], timings, pairs_scored=n)
+        if method == "rerank":
+            ids, cos = self.index.search(q, n)
+            rows = self.city.row_of(ids[0])
+            lap("search")
+            head = rows[:top_n]
+            scores = self.model_scores(graph, head)
+            lap("rerank")
+            order = np.argsort(-scores, kind="stable")
+            return Ranking(np.r_[head[order], rows[top_n:]],
+                           np.r_[scores[order], cos[0][top_n:] - 100], timings,
+                           pairs_scored=len(head))
+        # hybrid: fuse cheap scores over all cells, re-rank the head with the joint model
+        ids, cos = self.index.search(q, n)
+        vec = np.zeros(n, np.float32)
+        vec[self.city.row_of(ids[0])] = cos[0]
+        lap("search")
+        structured = self.match(graph)
+        lap("match")
+        coarse = _zscore(structured) + 0.5 * _zscore(vec)
+        cand = np.argsort(-coarse, kind="stable")[:top_n]
+        model = self.model_scores(graph, cand)
+        lap("rerank")
+        final = coarse[cand] + 0.5 * _zscore(model)
+        order = np.argsort(-final, kind="stable")
+        rest = np.argsort(-coarse, kind="stable")[top_n:]
+        return Ranking(np.r_[cand[order], rest], np.r_[final[order], coarse[rest] - 100],
+                       timings, pairs_scored=len(cand))
+
+
+def _zscore(x: np.ndarray) -> np.ndarray:
+    x = np.asarray(x, np.float32)
+    sd = float(x.std())
+    return (x - float(x.mean())) / (sd if sd > 1e-9 else 1.0)

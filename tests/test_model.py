@@ -1,0 +1,337 @@
+"""The graph transformer: featurisation, cross module, batching, checkpoints, training.
+
+Label vectors here are hashed random unit vectors (a deterministic fake of
+the sentence model), which is all the model's mechanics need.
+"""
+
+from __future__ import annotations
+
+import hashlib
+
+import numpy as np
+import pytest
+import torch
+
+from gotpr.errors import CheckpointError
+from gotpr.geometry import OPPOSITE, RELATIONS
+from gotpr.graph import SceneGraph
+from gotpr.model import (
+    RELATION_ID,
+    GraphBatchBuilder,
+    GraphEmbedder,
+    ModelConfig,
+    embed_graphs,
+    load_checkpoint,
+    n_parameters,
+    save_checkpoint,
+    score_graph_pairs,
+)
+from gotpr.train import evaluate_recall, train_embedder
+
+DIM = 24
+TINY = ModelConfig(in_dim=DIM, hidden=32, heads=2, self_layers=2, edge_dim=8, head_hidden=32)
+
+
+def fake_vecs(labels: list[str]) -> np.ndarray:
+    rows = []
+    for lab in labels:
+        seed = int.from_bytes(hashlib.sha1(lab.encode()).digest()[:8], "little")
+        v = np.random.default_rng(seed).standard_normal(DIM).astype(np.float32)
+        rows.append(v / np.linalg.norm(v))
+    return np.stack(rows) if rows else np.zeros((0, DIM), np.float32)
+
+
+def random_graph(rng: np.random.Generator, n: int, key=None, vocab: int = 60) -> SceneGraph:
+    labels = [f"thing{rng.integers(vocab)}" for _ in range(n)]
+    edges = [
+        (i, j, RELATIONS[rng.integers(len(RELATIONS))])
+        for i in range(n) for j in range(i + 1, n) if rng.random() < 0.4
+    ]
+    return SceneGraph(labels, edges, key=key)
+
+
+def noisy_text(rng: np.random.Generator, g: SceneGraph, k: int = 6) -> SceneGraph:
+    """Six of the map's nodes with their edges, one label swapped, plus an observer."""
+    keep = sorted(rng.choice(g.n_nodes, size=min(k, g.n_nodes), replace=False).tolist())
+    pos = {old: new for new, old in enumerate(keep)}
+    labels = [g.labels[i] for i in keep]
+    labels[rng.integers(len(labels))] = f"thing{rng.integers(60)}"
+    edges = [(pos[s], pos[d], r) for s, d, r in g.edges if s in pos and d in pos]
+    obs = len(labels)
+    edges += [(i, obs, RELATIONS[rng.integers(4)]) for i in range(2)]
+    return SceneGraph([*labels, "observer"], edges, observer=obs, key=g.key)
+
+
+def synthetic_pairs(n: int, seed: int):
+    rng = np.random.default_rng(seed)
+    maps = [random_graph(rng, int(rng.integers(8, 13)), key=i) for i in range(n)]
+    return [(noisy_text(rng, m), m, m.key) for m in maps]
+
+
+@pytest.fixture()
+def builder() -> GraphBatchBuilder:
+    return GraphBatchBuilder(fake_vecs)
+
+
+def tiny_model(seed: int = 0, backend: str = "dense") -> GraphEmbedder:
+    torch.manual_seed(seed)
+    return GraphEmbedder(TINY, backend=backend).eval()
+
+
+# --------------------------------------------------------------------------- featurisation
+
+
+def test_builder_adds_reverse_edges_and_flags_observer(builder):
+    g = SceneGraph(["parking", "school", "observer"],
+                   [(0, 1, "north"), (1, 2, "near")], observer=2)
+    b = builder.batch([g])
+    pairs = {(int(s), int(d), RELATIONS[int(r)])
+             for (s, d), r in zip(b.edge_index.T.tolist(), b.edge_attr, strict=True)}
+    assert pairs == {(0, 1, "north"), (1, 0, "south"), (1, 2, "near"), (2, 1, "near")}
+    assert b.is_observer.tolist() == [False, False, True]
+    assert torch.all(b.x[2] == 0)
+    assert torch.allclose(b.x[0], torch.from_numpy(fake_vecs(["parking"])[0]))
+    assert RELATION_ID[OPPOSITE["east"]] == RELATION_ID["west"]
+
+
+def test_builder_caches_label_vectors():
+    calls = []
+
+    def counting(labels):
+        calls.append(list(labels))
+        return fake_vecs(labels)
+
+    b = GraphBatchBuilder(counting)
+    b.batch([SceneGraph(["a", "b", "a"]), SceneGraph(["b", "c"])])
+    b.batch([SceneGraph(["c", "a"])])
+    assert sorted(lab for call in calls for lab in call) == ["a", "b", "c"]
+
+
+def test_builder_rejects_bad_graphs(builder):
+    with pytest.raises(ValueError, match="outside"):
+        builder.batch([SceneGraph(["a"], [(0, 3, "north")])])
+    with pytest.raises(ValueError, match="unknown relation"):
+        builder.batch([SceneGraph(["a", "b"], [(0, 1, "above")])])
+    with pytest.raises(ValueError, match="observer"):
+        builder.batch([SceneGraph(["a"], observer=4)])
+
+
+# --------------------------------------------------------------------------- cross module
+
+
+@pytest.mark.parametrize("backend", ["dense", "sparse"])
+def test_cross_module_passes_messages_between_graphs(builder, backend):
+    model = tiny_model(backend=backend)
+    text = SceneGraph(["bakery", "church", "observer"], [(0, 2, "north"), (1, 0, "east")], 2)
+    map_b = SceneGraph(["bakery", "church", "parking", "tree"],
+                       [(0, 1, "west"), (2, 0, "north"), (3, 2, "near")])
+    relabelled = SceneGraph(["bakery", "church", "school", "tree"], map_b.edges)
+    rewired = SceneGraph(map_b.labels, [(0, 1, "east"), (2, 0, "north"), (3, 2, "near")])
+    tb = builder.batch([text])
+    with torch.inference_mode():
+        base = model.cross_embed(tb, builder.batch([map_b]))
+        single = model.embed_single(tb)
+        for other in (relabelled, rewired):
+            out = model.cross_embed(tb, builder.batch([other]))
+            node_change = (out["text_nodes"] - base["text_nodes"]).abs().max()
+            assert node_change > 1e-4, "text nodes received nothing from the map graph"
+            assert (out["text_vec"] - base["text_vec"]).abs().max() > 1e-4
+            assert torch.equal(model.embed_single(tb), single)
+        # and the other way: changing the text changes the map's cross-attended nodes
+        other_text = SceneGraph(["pharmacy", "church", "observer"], text.edges, 2)
+        out = model.cross_embed(builder.batch([other_text]), builder.batch([map_b]))
+        assert (out["map_nodes"] - base["map_nodes"]).abs().max() > 1e-4
+
+
+def test_dense_backend_equals_message_passing(builder):
+    pairs = synthetic_pairs(12, seed=3)
+    tb = builder.batch([t for t, _, _ in pairs])
+    mb = builder.batch([m for _, m, _ in pairs])
+    model = tiny_model()
+    with torch.inference_mode():
+        dense = model.score_pairs(tb, mb), model.embed_single(mb), model.encode_nodes(tb)
+        model.backend = "sparse"
+        sparse = model.score_pairs(tb, mb), model.embed_single(mb), model.encode_nodes(tb)
+    for d, s in zip(dense, sparse, strict=True):
+        assert torch.allclose(d, s, atol=1e-5), (d - s).abs().max()
+
+
+def test_duplicate_edges_count_like_message_passing(builder):
+    g = SceneGraph(["a", "b", "c"], [(0, 1, "north"), (1, 0, "south"), (0, 1, "east")])
+    b = builder.batch([g])
+    model = tiny_model()
+    with torch.inference_mode():
+        dense = model.encode_nodes(b)
+        model.backend = "sparse"
+        assert torch.allclose(dense, model.encode_nodes(b), atol=1e-5)
+
+
+# --------------------------------------------------------------------------- batching
+
+
+@pytest.mark.parametrize("backend", ["dense", "sparse"])
+def test_batched_scores_equal_one_by_one(builder, backend):
+    pairs = synthetic_pairs(9, seed=1)
+    pairs.append((SceneGraph(["lonely"]), SceneGraph(["x", "y"]), "edge-less"))
+    texts = [t for t, _, _ in pairs]
+    maps = [m for _, m, _ in pairs]
+    model = tiny_model(backend=backend)
+    with torch.inference_mode():
+        batched = model.score_pairs(builder.batch(texts), builder.batch(maps))
+        alone = torch.cat([model.score_pairs(builder.batch([t]), builder.batch([m]))
+                           for t, m in zip(texts, maps, strict=True)])
+        emb = model.embed_single(builder.batch(maps))
+        emb_alone = torch.cat([model.embed_single(builder.batch([m])) for m in maps])
+    assert batched.shape == (len(pairs),)
+    assert torch.allclose(batched, alone, atol=1e-5)
+    assert torch.allclose(emb, emb_alone, atol=1e-5)
+    assert torch.allclose(emb.norm(dim=1), torch.ones(len(maps)), atol=1e-5)
+
+
+def test_one_text_broadcasts_and_index_pairs(builder):
+    pairs = synthetic_pairs(5, seed=2)
+    maps = [m for _, m, _ in pairs]
+    text = pairs[0][0]
+    model = tiny_model()
+    with torch.inference_mode():
+        tb, mb = builder.batch([text]), builder.batch(maps)
+        broadcast = model.score_pairs(tb, mb)
+        explicit = model.score_pairs(tb, mb, torch.zeros(5, dtype=torch.long), torch.arange(5))
+    assert torch.allclose(broadcast, explicit)
+    helper = score_graph_pairs(model, builder, [text], maps)
+    assert np.allclose(helper, broadcast.numpy(), atol=1e-5)
+    assert embed_graphs(model, builder, maps).shape == (5, TINY.hidden)
+    with pytest.raises(ValueError, match="align"):
+        model.score_pairs(builder.batch(maps[:2]), mb)
+
+
+# --------------------------------------------------------------------------- checkpoints
+
+
+def _scores(model, builder, pairs):
+    with torch.inference_mode():
+        return model.score_pairs(builder.batch([t for t, _, _ in pairs]),
+                                 builder.batch([m for _, m, _ in pairs]))
+
+
+def test_checkpoint_round_trip(tmp_path, builder):
+    model = tiny_model(seed=5)
+    pairs = synthetic_pairs(6, seed=4)
+    path = save_checkpoint(model, tmp_path / "ckpt" / "embedder.pt", {"seed": 5, "data": ["x"]})
+    loaded, meta = load_checkpoint(path, in_dim=DIM)
+    assert meta == {"seed": 5, "data": ["x"]}
+    assert loaded.config == TINY
+    assert torch.equal(_scores(model, builder, pairs), _scores(loaded, builder, pairs))
+    assert [p.name for p in path.parent.iterdir()] == ["embedder.pt"]  # no temp file left
+
+
+def test_checkpoint_refuses_unstorable_meta(tmp_path):
+    with pytest.raises(TypeError, match="meta"):
+        save_checkpoint(tiny_model(), tmp_path / "m.pt", {"when": object()})
+    assert not (tmp_path / "m.pt").exists()
+
+
+def test_missing_checkpoint(tmp_path):
+    with pytest.raises(CheckpointError, match="not found"):
+        load_checkpoint(tmp_path / "nope.pt")
+
+
+def test_corrupt_checkpoint(tmp_path):
+    path = tmp_path / "bad.pt"
+    path.write_bytes(b"this is not a checkpoint at all")
+    with pytest.raises(CheckpointError, match="corrupt"):
+        load_checkpoint(path)
+    good = save_checkpoint(tiny_model(), tmp_path / "good.pt")
+    truncated = tmp_path / "truncated.pt"
+    truncated.write_bytes(good.read_bytes()[: good.stat().st_size // 2])
+    with pytest.raises(CheckpointError):
+        load_checkpoint(truncated)
+
+
+def test_checkpoint_with_foreign_pickle_is_refused(tmp_path):
+    path = tmp_path / "pickle.pt"
+    torch.save({"format": "gotpr-embedder/1", "config": object()}, path)
+    with pytest.raises(CheckpointError, match="corrupt"):
+        load_checkpoint(path)
+
+
+def test_mismatched_checkpoint(tmp_path):
+    path = save_checkpoint(tiny_model(), tmp_path / "m.pt")
+    payload = torch.load(path, weights_only=True)
+    payload["config"]["hidden"] = 64
+    torch.save(payload, tmp_path / "shapes.pt")
+    with pytest.raises(CheckpointError, match="does not fit"):
+        load_checkpoint(tmp_path / "shapes.pt")
+    payload["config"] = {"hidden": 32, "colour": "red"}
+    torch.save(payload, tmp_path / "config.pt")
+    with pytest.raises(CheckpointError, match="invalid config"):
+        load_checkpoint(tmp_path / "config.pt")
+    torch.save({"weights": torch.zeros(2)}, tmp_path / "other.pt")
+    with pytest.raises(CheckpointError, match="not a gotpr-embedder"):
+        load_checkpoint(tmp_path / "other.pt")
+    with pytest.raises(CheckpointError, match="label vectors"):
+        load_checkpoint(path, in_dim=384)
+
+
+# --------------------------------------------------------------------------- training
+
+
+@pytest.fixture(scope="module")
+def trained():
+    pairs = synthetic_pairs(200, seed=7)
+    steps = []
+    model, history = train_embedder(
+        pairs, fake_vecs, epochs=6, batch_size=32, lr=3e-3, seed=0, config=TINY,
+        val_pairs=pairs[:100], progress=lambda e, s, loss: steps.append((e, s, loss)),
+    )
+    return model, history, steps, pairs
+
+
+def test_training_reduces_loss_and_retrieves(trained):
+    model, history, steps, pairs = trained
+    assert len(history) == 6 and len(steps) == 6 * (200 // 32)
+    assert steps[0][:2] == (1, 1)
+    assert history[-1]["loss"] < 0.6 * history[0]["loss"]
+    last = history[-1]
+    assert last["pairs_per_s"] > 0
+    # 100 cells in the validation database: chance recall@1 is 0.01
+    assert last["val_recall@1"] >= 0.4
+    assert last["val_recall@5"] >= last["val_recall@1"]
+    assert last["val_rerank_recall@1"] >= 0.4
+    assert not model.training
+
+
+def test_evaluate_recall_masks_same_cell(trained):
+    model, _, _, pairs = trained
+    b = GraphBatchBuilder(fake_vecs)
+    # two texts per cell: the database still holds each cell once
+    doubled = pairs[:20] + [(t, m, g) for t, m, g in pairs[:20]]
+    out = evaluate_recall(model, b, doubled)
+    assert out["n_cells"] == 20 and out["n_queries"] == 40
+
+
+def test_training_is_deterministic():
+    pairs = synthetic_pairs(48, seed=11)
+    runs = [train_embedder(pairs, fake_vecs, epochs=2, batch_size=16, seed=3, config=TINY)
+            for _ in range(2)]
+    (m1, h1), (m2, h2) = runs
+    assert [h["loss"] for h in h1] == [h["loss"] for h in h2]
+    for (k, v1), v2 in zip(m1.state_dict().items(), m2.state_dict().values(), strict=True):
+        assert torch.equal(v1, v2), k
+    _, h3 = train_embedder(pairs, fake_vecs, epochs=2, batch_size=16, seed=4, config=TINY)
+    assert [h["loss"] for h in h3] != [h["loss"] for h in h1]
+
+
+def test_paper_loss_trains(builder):
+    pairs = synthetic_pairs(48, seed=12)
+    model, history = train_embedder(
+        pairs, fake_vecs, epochs=2, batch_size=16, seed=0, config=TINY, loss="paper",
+        builder=builder,
+    )
+    assert all(np.isfinite(h["loss"]) for h in history)
+    with pytest.raises(ValueError, match="loss"):
+        train_embedder(pairs, fake_vecs, epochs=1, loss="triplet")
+
+
+def test_parameter_count_of_default_model():
+    assert 200_000 < n_parameters(GraphEmbedder(ModelConfig())) < 1_000_000

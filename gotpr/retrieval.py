@@ -140,7 +140,8 @@ class Retriever:
                     f"city {city_name!r} has no cell index at {directory}; materialize the "
                     f"'cell_index' asset for {city_name!r} (gotpr build {city_name})")
             index = open_index(directory)
-        return cls(city, Similarity(vectors, city.labels), model=model, builder=builder, index=index)
+        sim = Similarity(vectors, city.labels)
+        return cls(city, sim, model=model, builder=builder, index=index)
 
     # ------------------------------------------------------------------ pieces
     @property

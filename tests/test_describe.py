@@ -472,3 +472,13 @@ def test_tiers_on_a_real_extract(shared_osm):
     assert para["text"].str.len().min() > 10
     reworded = [n for t in para.truth_nodes for n in json.loads(t) if n["surface"] != n["label"]]
     assert len(reworded) >= len(para)
+
+
+def test_names_with_their_own_article_and_abbreviations_read_cleanly():
+    objs = [
+        gen.SceneObject(0, "The Domain", "The Domain", "leisure", "park", 0.0, 30.0),
+        gen.SceneObject(1, "traffic signals", None, "highway", "traffic_signals", 0.0, 0.0),
+    ]
+    text = gen.template_description(objs, 50.0, np.random.default_rng(1)).text
+    assert "the The" not in text and "The traffic signals are" in text or "The Domain is" in text
+    assert gen._cap("there's Kaiserstr..") == "There's Kaiserstr."

@@ -480,5 +480,13 @@ def test_names_with_their_own_article_and_abbreviations_read_cleanly():
         gen.SceneObject(1, "traffic signals", None, "highway", "traffic_signals", 0.0, 0.0),
     ]
     text = gen.template_description(objs, 50.0, np.random.default_rng(1)).text
-    assert "the The" not in text and "The traffic signals are" in text or "The Domain is" in text
+    assert text in (
+        "The Domain is north of the traffic signals.",
+        "The traffic signals are south of The Domain.",
+    )
     assert gen._cap("there's Kaiserstr..") == "There's Kaiserstr."
+
+
+def test_articles_by_sound():
+    words = ("university building", "apartment block", "ATM", "car park")
+    assert [gen._article(w) for w in words] == ["a", "an", "an", "a"]

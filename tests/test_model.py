@@ -68,6 +68,15 @@ def synthetic_pairs(n: int, seed: int):
     return [(noisy_text(rng, m), m, m.key) for m in maps]
 
 
+@pytest.fixture(autouse=True, scope="module")
+def one_thread():
+    """Tiny tensors: one thread is faster, and immune to a busy shared CPU."""
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(before)
+
+
 @pytest.fixture()
 def builder() -> GraphBatchBuilder:
     return GraphBatchBuilder(fake_vecs)

@@ -301,10 +301,15 @@ class Phrase:
 
 
 def _article(word: str) -> str:
-    # By sound for the common cases: "an ATM", "an hour"-type words are rare on maps.
-    if word[:1].isupper() and word.isupper():
+    """The indefinite article by sound ("an ATM", "a university"), for map words."""
+    if word.isupper():  # initialisms read letter by letter: "an ATM", "a GP practice"
         return "an" if word[:1] in "AEFHILMNORSX" else "a"
-    return "an" if word[:1].lower() in "aeiou" else "a"
+    low = word.lower()
+    if low.startswith(("uni", "use", "usu", "eu", "one", "once")):
+        return "a"  # "a university", "a one-way street"
+    if low.startswith(("hour", "honest", "heir")):
+        return "an"
+    return "an" if low[:1] in "aeiou" else "a"
 
 
 def _cap(text: str) -> str:

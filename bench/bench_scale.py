@@ -230,8 +230,10 @@ def main(argv: list[str] | None = None) -> int:
             return proc.returncode
         rows.append(json.loads(proc.stdout.strip().splitlines()[-1]))
     print_table(rows)
-    out = Path(args.out) if args.out else (
-        warehouse_dir() / "parquet" / "bench_scale" / "bench_scale.parquet"
+    out = (
+        Path(args.out)
+        if args.out
+        else (warehouse_dir() / "parquet" / "bench_scale" / "bench_scale.parquet")
     )
     write_parquet(rows, out)
     print(f"source: {rows[0]['source']}; noise {args.noise}; faiss threads {rows[0]['threads']}")

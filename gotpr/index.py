@@ -20,14 +20,14 @@ Index kinds (``kind=`` of :meth:`CellIndex.build`)
 --------------------------------------------------
 ``"flat"``
     ``IndexFlatIP``: exact brute force. ``"auto"`` picks it up to
-    :data:`FLAT_MAX` (100,000) vectors; at d=128 a single query scans 100k
-    vectors in a few ms on one core.
+    :data:`FLAT_MAX` (100,000) vectors; at d=128 one query over 100k vectors
+    took 14 ms p50 on one thread of the shared 2-core host (0.2 ms at 10k).
 ``"ivf"``
     ``IndexIVFFlat`` (inner product) with ``nlist = 4 * sqrt(n)`` lists, capped at
     ``n / 39`` so k-means has the 39 points per centroid FAISS asks for, trained
     on at most ``39 * nlist`` sampled vectors with 10 k-means iterations.
     ``"auto"`` picks it above :data:`FLAT_MAX`: it builds several times faster
-    than HNSW on two cores and uses no memory beyond the raw vectors.
+    than HNSW on two cores and needs little memory beyond the raw vectors.
 ``"hnsw"``
     ``IndexHNSWFlat`` (inner product), ``M = 32``, ``efConstruction = 64``.
 
@@ -36,10 +36,27 @@ for HNSW) is tuned at build time: the smallest value on a doubling ladder whose
 recall@10 against exact search reaches ``target_recall`` (default 0.98) on a
 sample of tuning queries (256 sampled cell vectors, or ``tune_queries`` when the
 caller has real query vectors). The chosen value, the recall it measured and the
-ladder are written to ``index.json`` under ``params``. Measured on 20,000 random
-d=128 cells with perturbed-cell queries, IVF (nlist 512) tuned to nprobe 32 to
-64 and HNSW to efSearch 64 to 128, both with recall@10 >= 0.97 on held-out
-queries; ``bench/bench_scale.py`` reports the values at 1k to 1M cells.
+ladder are written to ``index.json`` under ``params``.
+
+Measured (recall@10 vs flat on 200 held-out queries near random cells, d=128):
+
+====================================  ================================  =====
+data                                  tuned parameters                  R@10
+====================================  ================================  =====
+20k isotropic random (no structure)   IVF nlist 512: nprobe 512 (all)   1.000
+20k isotropic random                  HNSW M 32: efSearch 256           0.987
+20k around 400 centres                IVF nlist 512: nprobe 2           0.996
+20k around 400 centres                HNSW M 32: efSearch 16            0.998
+100k tiled (1000 cells x 100 copies)  IVF nlist 1265: nprobe 2          0.998
+100k tiled                            HNSW M 32: efSearch 4096          0.945
+1M tiled (1000 cells x 1000 copies)   IVF nlist 4000: nprobe 8          1.000
+====================================  ================================  =====
+
+HNSW degrades on tiled data (clusters of near-duplicates break its graph
+navigation: 23 ms p50 at efSearch 4096 for 0.945), while IVF stays at
+nprobe 2-8 and about 0.05-0.25 ms per query, which is why ``"auto"`` uses IVF
+above :data:`FLAT_MAX`. Isotropic random vectors are IVF's worst case (tuning
+then ends at nprobe = nlist, i.e. exact); real cell embeddings are clustered.
 """
 
 from __future__ import annotations
@@ -517,6 +534,12 @@ def _milvus_error(action: str, exc: Exception) -> GotprError:
     return GotprError(f"Milvus {action} failed: {exc}")
 
 
+def _drop_lite_tmp(tmp: Path) -> None:
+    """Stop the Milvus Lite server of an unsaved temporary database and delete it."""
+    MilvusCellIndex._release_lite(tmp / MILVUS_DB)
+    shutil.rmtree(tmp, ignore_errors=True)
+
+
 #: kind -> (Milvus index type, build params, search params). AUTOINDEX is HNSW
 #: (FAISS) in Milvus Lite and the server's own choice on a Milvus server.
 _MILVUS_INDEX = {
@@ -665,7 +688,7 @@ class MilvusCellIndex:
         if self._cleanup is not None:
             self._cleanup()
         self._tmp = tmp
-        self._cleanup = weakref.finalize(self, shutil.rmtree, tmp, True) if tmp else None
+        self._cleanup = weakref.finalize(self, _drop_lite_tmp, tmp) if tmp else None
 
     def search(self, queries: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
         """Top-``k`` cells per query; see :meth:`CellIndex.search`.

@@ -471,6 +471,9 @@ class GraphEmbedder(nn.Module):
             nn.Dropout(cfg.dropout),
             nn.Linear(cfg.head_hidden, 1),
         )
+        # zero-initialised output: an untrained head ranks exactly by the cosine term
+        nn.init.zeros_(self.head[-1].weight)
+        nn.init.zeros_(self.head[-1].bias)
         #: weight of the single-embedding cosine added to the head's logit
         self.cos_weight = nn.Parameter(torch.tensor(5.0))
         #: log inverse temperature of the in-batch contrastive loss

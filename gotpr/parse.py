@@ -435,6 +435,8 @@ class _Unit:
     end: int  # exclusive token index
     root: int
     label: str = ""
+    fresh: bool = False  # "another bank": a new object with a known label
+    node: int | None = None
 
 
 @dataclass
@@ -458,9 +460,13 @@ class _Builder:
     seen: set = field(default_factory=set)
     observer: int | None = None
 
-    def node(self, label: str) -> int:
+    def node(self, label: str, fresh: bool = False) -> int:
+        """Node of a label; ``fresh`` makes a new one even if the label exists.
+
+        Later mentions of the label refer to the newest node with it.
+        """
         key = label.casefold()
-        if key not in self.index:
+        if fresh or key not in self.index:
             self.index[key] = len(self.labels)
             self.labels.append(label)
         return self.index[key]
@@ -499,9 +505,9 @@ def _result_from_doc(doc) -> ParseResult:
         if obs_pos is not None and obs_pos < u.start:
             b.obs()
         if u.kind == "obj":
-            b.node(u.label)
+            u.node = b.node(u.label, fresh=u.fresh)
         elif u.kind == "obs":
-            b.obs()
+            u.node = b.obs()
     if obs_pos is not None:
         b.obs()
 
@@ -579,8 +585,10 @@ def _match_direction(doc, low: list[str], i: int) -> _Rel | None:
     if k < n and low[k] in _SIDE_WORDS:
         k += 1
     if k < n and low[k] in ("of", "from"):
-        if ground == "none":
-            ground = "next"
+        if ground in ("none", "possnoun"):
+            # An explicit "of" wins: in "a baker's west of me" the "'s" is
+            # part of the name, not a possessive of the direction.
+            ground, ground_tok = "next", -1
         k += 1
     elif abbrev:
         return None
@@ -636,47 +644,42 @@ def _match_near(doc, low: list[str], i: int) -> _Rel | None:
 
 
 def _find_units(doc, low: list[str], consumed: list[bool]) -> list[_Unit]:
-    units: list[_Unit] = []
-    covered = [False] * len(doc)
-    chunk_runs: list[list[int]] = []
+    """Object phrases, observer phrases and pronouns, in text order."""
+    runs: list[list[int]] = []
+    in_chunk = [False] * len(doc)
     for chunk in doc.noun_chunks:
         idx = [t.i for t in chunk if not consumed[t.i]]
+        for t in chunk:
+            in_chunk[t.i] = True
         if not idx:
             continue
         # Keep one contiguous run: the one holding the head if it survived.
-        runs = _runs(idx)
-        run = next((r for r in runs if chunk.root.i in r), runs[0])
+        parts = _runs(idx)
+        run = next((r for r in parts if chunk.root.i in r), parts[0])
         if consumed[chunk.root.i] and len(run) > 1 and doc[run[-1]].tag_ == "POS":
             run = run[:-1]  # "the school's north": the possessor is the unit
-        elif (
-            chunk.end < len(doc)
-            and doc[chunk.end].tag_ == "POS"
-            and doc[chunk.end - 1].pos_ == "PROPN"
-            and not doc[chunk.end - 1].whitespace_
-            and run[-1] == chunk.end - 1
-        ):
-            run = [*run, chunk.end]  # "McDonald's": the chunker leaves the "'s" out
-        chunk_runs.append(run)
-    for run in _merge_names(doc, chunk_runs, consumed):
-        for t in run:
-            covered[t] = True
-        unit = _unit_from_span(doc, run)
-        if unit is not None:
-            units.append(unit)
-    # Nouns the chunker missed (tagger slips, fragments): one unit per run.
+        runs.append(run)
+    # Nouns the chunker missed (tagger slips, fragments).
     loose = [
         t.i
         for t in doc
-        if not covered[t.i]
-        and not consumed[t.i]
-        and t.pos_ in ("NOUN", "PROPN")
+        if not in_chunk[t.i] and not consumed[t.i] and _nominal(doc, t)
     ]
-    for run in _runs(loose):
+    runs.extend(_runs(loose))
+    for k, run in enumerate(runs):
+        runs[k] = _trim_run(doc, run, consumed)
+    runs = [r for r in runs if r]
+    runs = _merge_names(doc, _merge_overlaps([_glue(doc, r, consumed) for r in runs]), consumed)
+    runs = [r for r in (_trim_run(doc, r, consumed) for r in runs) if r]
+
+    units: list[_Unit] = []
+    covered = [False] * len(doc)
+    for run in runs:
         unit = _unit_from_span(doc, run)
         if unit is not None:
             units.append(unit)
-            for t in run:
-                covered[t] = True
+            for i in run:
+                covered[i] = True
     # Pronouns that are not inside a chunk that became a unit.
     for t in doc:
         if covered[t.i] or consumed[t.i]:
@@ -689,12 +692,106 @@ def _find_units(doc, low: list[str], consumed: list[bool]) -> list[_Unit]:
     return units
 
 
+def _nominal(doc, t) -> bool:
+    """Whether a token outside every noun chunk still names an object."""
+    if t.pos_ in ("NOUN", "PROPN"):
+        return True
+    nxt = doc[t.i + 1] if t.i + 1 < len(doc) else None
+    # Map labels that are adjectives or participles in English: "the
+    # residential is south of ...", "the convenience", "the parking".
+    if t.pos_ in ("ADJ", "VERB") and t.i > 0 and doc[t.i - 1].lower_ in ("the", "a", "an"):
+        return nxt is None or nxt.pos_ not in ("NOUN", "PROPN", "ADJ", "NUM")
+    # A noun mis-tagged as a verb still fills a noun's slot: "a bike rack".
+    if t.pos_ == "VERB" and t.dep_ in _NOMINAL_DEPS and t.i > 0 and doc[t.i - 1].pos_ == "NOUN":
+        return True
+    # "the trash can lies", "the bus stop lies": a modal or a plain verb is
+    # never followed by a finite verb, so this word ends a compound noun.
+    if t.tag_ in ("MD", "VB", "VBP") and t.i > 0 and doc[t.i - 1].pos_ == "NOUN":
+        if nxt is not None and nxt.tag_ in ("VBZ", "VBD"):
+            return True
+        # "I can see the bus stop to the east" read as "see [the bus] [stop]":
+        # a singular noun with a bare verb under "see"/"have" is a compound.
+        return t.tag_ == "VB" and t.dep_ == "ccomp" and doc[t.i - 1].tag_ == "NN"
+    return False
+
+
+_NOMINAL_DEPS = {"nsubj", "nsubjpass", "dobj", "pobj", "attr", "conj", "appos"}
+#: Verbs the small model reads as plural nouns ("a baker's lies west of",
+#: "the place of worship lies east of").
+_POSTURE_VERBS = {"lies", "stands", "sits"}
+_SENTENCE_PUNCT = {".", "!", "?", ";"}
+
+
+def _trim_run(doc, run: list[int], consumed: list[bool]) -> list[int]:
+    """Cut a candidate run at sentence punctuation and a trailing "lies"."""
+    for pos, i in enumerate(run):
+        # A chunk never crosses a sentence; when one does, the sentence
+        # splitter missed a boundary ("... of the bin. 7-Eleven is ...").
+        if doc[i].text in _SENTENCE_PUNCT and pos > 0:
+            run = run[:pos]
+            break
+    if run and doc[run[0]].text in _SENTENCE_PUNCT:
+        run = run[1:]
+    if len(run) > 1 and doc[run[-1]].lower_ in _POSTURE_VERBS:
+        nxt = run[-1] + 1
+        if nxt >= len(doc) or consumed[nxt] or doc[nxt].pos_ in ("ADV", "ADP"):
+            run = run[:-1]
+    return run
+
+
+def _glue(doc, run: list[int], consumed: list[bool]) -> list[int]:
+    """Extend a run over hyphens written without spaces and a closing "'s".
+
+    The chunker sometimes splits "Karl-Wilhelm-Straße" into three chunks,
+    and leaves out the "'s" of a standalone "McDonald's" or "baker's".
+    """
+    start, end = run[0], run[-1] + 1
+    n = len(doc)
+    while start >= 2 and doc[start - 1].text == "-" and not doc[start - 1].whitespace_ and (
+        not doc[start - 2].whitespace_
+        and not consumed[start - 2]
+        and doc[start - 2].text[:1].isalnum()
+    ):
+        start -= 2
+    while end + 1 < n and doc[end].text == "-" and not doc[end - 1].whitespace_ and (
+        not doc[end].whitespace_ and not consumed[end + 1] and doc[end + 1].text[:1].isalnum()
+    ):
+        end += 2
+    if (
+        end + 1 < n
+        and doc[end - 1].lower_ in ("place", "somewhere", "spot")
+        and doc[end].lower_ == "to"
+        and doc[end + 1].tag_ == "VB"
+    ):
+        end += 2  # "a place to eat", "somewhere to park"
+    if end < n and doc[end].tag_ == "POS" and not doc[end - 1].whitespace_ and not consumed[end]:
+        after = doc[end + 1] if end + 1 < n else None
+        # Keep the "'s" only when it closes the phrase: "a baker's is ...";
+        # before a noun it marks a possessor ("the school's car park").
+        if after is None or after.pos_ not in ("NOUN", "PROPN", "ADJ", "NUM"):
+            end += 1
+    return list(range(start, end))
+
+
+def _merge_overlaps(runs: list[list[int]]) -> list[list[int]]:
+    out: list[list[int]] = []
+    for run in sorted(runs, key=lambda r: r[0]):
+        # Overlapping runs, or touching ones (a noun chunk and the loose
+        # "can" of "trash can"), are one phrase.
+        if out and run[0] <= out[-1][-1] + 1:
+            out[-1] = list(range(out[-1][0], max(out[-1][-1], run[-1]) + 1))
+        else:
+            out.append(run)
+    return out
+
+
 def _merge_names(doc, runs: list[list[int]], consumed: list[bool]) -> list[list[int]]:
     """Join chunks that the chunker split inside one name.
 
     "Marks & Spencer", "Church of St. Mary", "University of Toronto": two
     chunks joined by "&", or by a free "of" between capitalised words, are
-    one name. A relation's "of" ("north of") is consumed and never joins.
+    one name; so is "place of worship". A relation's "of" ("north of") is
+    consumed and never joins.
     """
     out: list[list[int]] = []
     for run in runs:
@@ -711,11 +808,15 @@ def _merge_names(doc, runs: list[list[int]], consumed: list[bool]) -> list[list[
 def _joins_name(doc, left: list[int], mid: int, right: list[int]) -> bool:
     word = doc[mid].lower_
     last = doc[left[-1]]
+    if word == "of" and last.lower_ == "place":
+        return True
     words = [doc[i] for i in right if doc[i].pos_ != "DET"]
     if not words or not all(t.text[:1].isupper() for t in words):
         return False
     if word == "&":
         return True
+    if doc[mid].tag_ == "POS":
+        return last.pos_ == "PROPN"  # "St. Mary" + "'s" + "Church"
     return word == "of" and last.text[:1].isupper() and not last.is_sent_start
 
 
@@ -744,7 +845,8 @@ def _unit_from_span(doc, run: list[int]) -> _Unit | None:
     label = _label(toks)
     if not label or label.casefold() in _GENERIC_NOUNS:
         return None
-    return _Unit("obj", start, end, root.i, label)
+    fresh = any(w == "another" for w in lows)
+    return _Unit("obj", start, end, root.i, label, fresh=fresh)
 
 
 def _label(toks) -> str:
@@ -754,14 +856,21 @@ def _label(toks) -> str:
         w = t.lower_
         nxt = toks[pos + 1] if pos + 1 < len(toks) else None
         glued_hyphen = nxt is not None and nxt.text == "-" and not t.whitespace_
-        if t.pos_ in ("DET", "PRON", "ADV", "INTJ", "AUX", "SCONJ", "PART") and t.tag_ not in (
+        last = pos == len(toks) - 1
+        if t.pos_ == "AUX" and last and t.lower_ == "can" and keep:
+            pass  # "trash can" (see _nominal)
+        elif t.tag_ == "TO" and keep and not last:
+            pass  # "place to eat"
+        elif t.pos_ in ("DET", "PRON", "ADV", "INTJ", "AUX", "SCONJ", "PART") and t.tag_ not in (
             "NNP",
             "NNPS",
             "POS",
         ):
             continue  # "also a park" -> "park"
-        if t.pos_ in ("CCONJ", "ADP") and not (keep and keep[-1].text[:1].isupper()):
-            continue  # kept only inside names: "Marks & Spencer", "Church of St. Mary"
+        if t.pos_ in ("CCONJ", "ADP") and (not keep or last):
+            # Inside a run only when names were joined: "Marks & Spencer",
+            # "Church of St. Mary", "place of worship".
+            continue
         if t.tag_ == "PRP$" or w in _FIRST_PERSON or w in _REF_POSS:
             continue
         prv = toks[pos - 1] if pos > 0 else None
@@ -776,8 +885,8 @@ def _label(toks) -> str:
             continue
         if w in _DESCRIPTIVE_ADJ and t.pos_ != "PROPN" and t.dep_ != "compound":
             continue
-        if t.is_punct and t.text not in ("-", ".", "'", "&"):
-            continue
+        if t.is_punct and t.text not in ("-", "'", "&"):
+            continue  # a lone "." is sentence punctuation; "St." is one token
         if t.tag_ == "POS" and not keep:
             continue
         keep.append(t)
@@ -806,16 +915,11 @@ def _is_abbrev(keep) -> bool:
 
 
 def _keeps_case(t) -> bool:
-    if t.pos_ != "PROPN":
-        return False
-    # A capitalised common word at the start of a sentence is often tagged
-    # PROPN by the small model; keep case only when the word is capitalised
-    # where a common noun would not be.
-    if t.is_sent_start and t.text.istitle() and t.tag_ == "NNP" and t.head.pos_ != "PROPN":
-        return t.text.lower() != t.text and not t.is_stop and t.i + 1 < len(t.doc) and (
-            t.doc[t.i + 1].pos_ == "PROPN"
-        )
-    return True
+    # Names keep their case. A capitalised word that is not a proper noun
+    # keeps it too unless it opens a sentence, where capitals say nothing.
+    if t.pos_ == "PROPN":
+        return True
+    return t.text[:1].isupper() and not t.is_sent_start
 
 
 # ---------------------------------------------------------------------------
@@ -824,12 +928,13 @@ def _keeps_case(t) -> bool:
 
 
 def _clauses(doc, low: list[str]) -> list[tuple[int, int]]:
-    """Clause spans: sentences further split at semicolons."""
+    """Clause spans: sentences further split at semicolons and at sentence
+    punctuation the sentence splitter missed."""
     spans = []
     for sent in doc.sents:
         s = sent.start
         for t in sent:
-            if low[t.i] == ";":
+            if low[t.i] in _SENTENCE_PUNCT:
                 if t.i > s:
                     spans.append((s, t.i))
                 s = t.i + 1
@@ -953,9 +1058,9 @@ def _resolve(u: _Unit, obj_units: list[_Unit], b: _Builder, exclude: list[_Unit]
     if u.kind == "obs":
         return b.obs()
     if u.kind == "obj":
-        return b.node(u.label)
-    excluded = {x.label.casefold() for x in exclude if x.kind == "obj"}
+        return u.node
+    excluded = {x.node for x in exclude if x.kind == "obj"}
     for cand in reversed(obj_units):
-        if cand.end <= u.start and cand.label.casefold() not in excluded:
-            return b.node(cand.label)
+        if cand.end <= u.start and cand.node not in excluded:
+            return cand.node
     return None

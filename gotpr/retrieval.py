@@ -285,3 +285,23 @@ def _zscore(x: np.ndarray) -> np.ndarray:
     x = np.asarray(x, np.float32)
     sd = float(x.std())
     return (x - float(x.mean())) / (sd if sd > 1e-9 else 1.0)
+
+
+def build_cell_index(city_name: str, root: Path | None = None,
+                     checkpoint: str | None = None) -> dict:
+    """Embed every cell of a built city and save its FAISS index; returns a summary."""
+    from gotpr.index import CellIndex
+    from gotpr.model import GraphBatchBuilder, load_checkpoint
+
+    graphs = CityGraphs.load(city_name, root)
+    vectors = LabelVectors(label_vectors_path(city_name, root))
+    net, _ = load_checkpoint(checkpoint_path(checkpoint))
+    retriever = Retriever(graphs, None, model=net, builder=GraphBatchBuilder(vectors.vectors))
+    cell_vecs = retriever.cell_vectors()
+    vectors.save()
+    index = CellIndex.build(cell_vecs.astype(np.float32), graphs.cell_ids)
+    directory = index_dir(city_name, root)
+    index.save(directory)
+    size = sum(p.stat().st_size for p in directory.iterdir())
+    return {"cells": len(graphs), "kind": index.meta()["kind"], "dim": int(cell_vecs.shape[1]),
+            "bytes": size, "path": str(directory)}

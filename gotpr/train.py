@@ -54,7 +54,9 @@ def _encode_pairs(
     return texts, maps, groups, [first[g] for g in range(len(gid))]
 
 
-def _infonce_loss(model: GraphEmbedder, st, sm, et: Tensor, em: Tensor, groups: Tensor):
+def _infonce_loss(
+    model: GraphEmbedder, st, sm, et: Tensor, em: Tensor, groups: Tensor, hard: int
+):
     n = et.shape[0]
     scale = model.logit_scale.exp().clamp(max=100.0)
     sims = scale * et @ em.T
@@ -65,15 +67,22 @@ def _infonce_loss(model: GraphEmbedder, st, sm, et: Tensor, em: Tensor, groups: 
     nce = 0.5 * (F.cross_entropy(logits, target) + F.cross_entropy(logits.T, target))
     with torch.no_grad():
         wrong = sims.detach().masked_fill(same, float("-inf"))
-        has_neg = ~same.all(1)
-        rows = torch.arange(n)[has_neg]
-        hard_map = wrong.argmax(1)[has_neg]  # for text i: hardest map of another cell
-        hard_text = wrong.argmax(0)[has_neg]  # for map j: hardest text of another cell
-    a_index = torch.cat([target, rows, hard_text])
-    b_index = torch.cat([target, hard_map, rows])
-    labels = torch.cat([torch.ones(n), torch.zeros(2 * rows.numel())])
+        k = min(hard, n - 1)
+        # for text i: its k most similar maps of other cells; for map j: its k hardest texts
+        t_val, t_map = wrong.topk(k, dim=1)
+        m_val, m_text = wrong.topk(k, dim=0)
+        t_ok, m_ok = torch.isfinite(t_val), torch.isfinite(m_val)
+        rows = target.unsqueeze(1).expand(n, k)
+        cols = target.unsqueeze(0).expand(k, n)
+    a_index = torch.cat([target, rows[t_ok], m_text[m_ok]])
+    b_index = torch.cat([target, t_map[t_ok], cols[m_ok]])
+    labels = torch.zeros(a_index.numel())
+    labels[:n] = 1.0
     logits_pair = model.score_states(st, sm, a_index, b_index, et, em)
-    bce = F.binary_cross_entropy_with_logits(logits_pair, labels)
+    # positives and negatives weigh the same in total
+    weight = torch.where(labels > 0, 0.5 / n, 0.5 / max(a_index.numel() - n, 1))
+    bce = (F.binary_cross_entropy_with_logits(logits_pair, labels, reduction="none")
+           * weight).sum()
     return nce + bce
 
 
@@ -185,6 +194,7 @@ def train_embedder(
     weight_decay: float = 1e-4,
     builder: GraphBatchBuilder | None = None,
     show_progress: bool = False,
+    hard_negatives: int = 3,
 ) -> tuple[GraphEmbedder, list[dict]]:
     """Train a :class:`GraphEmbedder` on (text graph, map graph, group id) pairs.
 
@@ -215,6 +225,9 @@ def train_embedder(
         from ``label_vecs`` otherwise.
     show_progress
         Show a tqdm bar per epoch.
+    hard_negatives
+        ``"infonce"`` only: hardest in-batch wrong cells per text (and
+        wrong texts per map) that the cross head is trained to reject.
 
     Returns
     -------
@@ -261,7 +274,7 @@ def train_embedder(
             st, sm = model.states(tb), model.states(mb)
             et, em = model.single_from_states(st), model.single_from_states(sm)
             if loss == "infonce":
-                value = _infonce_loss(model, st, sm, et, em, g)
+                value = _infonce_loss(model, st, sm, et, em, g, hard_negatives)
             else:
                 value = _paper_loss(model, st, sm, et, em, g, gen)
             opt.zero_grad(set_to_none=True)

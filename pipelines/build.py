@@ -34,7 +34,10 @@ def build_city(city_name: str, *, cities_file: str | None = None, select: str = 
     unknown = [g for g in groups if g not in GROUPS]
     if unknown:
         raise ValueError(f"unknown group(s) {unknown}; choose from {', '.join(GROUPS)}")
-    selection = dg.AssetSelection.groups(*(GROUPS[g] for g in groups))
+    # The embedder and the cross-city report are not per city: they are loaded or
+    # materialized on their own (``dagster asset materialize --select embedder``).
+    selection = dg.AssetSelection.groups(*(GROUPS[g] for g in groups)) - dg.AssetSelection.assets(
+        "embedder", "evaluation_report")
     started = time.perf_counter()
     result = dg.materialize(
         [*definitions.ALL_ASSETS, *definitions.ALL_CHECKS],

@@ -3,7 +3,7 @@
 
 import dagster as dg
 
-from assets import osm, scene
+from assets import evaluation, osm, retrieval, scene, text
 from pipelines.resources import (
     ModelResource,
     OverpassResource,
@@ -12,7 +12,11 @@ from pipelines.resources import (
 )
 from pipelines.schedules import city_warehouse_job, weekly_city_refresh
 
-ALL_ASSETS = [osm.osm_features, scene.scene_graphs]
+ALL_ASSETS = [
+    osm.osm_features, scene.scene_graphs, text.descriptions, text.text_graphs,
+    retrieval.label_vectors, retrieval.embedder, retrieval.cell_index, evaluation.evaluation,
+    evaluation.evaluation_report,
+]
 ALL_CHECKS = [*scene.scene_checks]
 
 

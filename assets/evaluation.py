@@ -1,0 +1,127 @@
+"""Step 9: recall, timings and sizes per city, and the cross-city report."""
+
+from pathlib import Path
+
+import dagster as dg
+import pandas as pd
+
+from gotpr import plots, warehouse
+from gotpr.evaluate import PAPER, evaluate_city, recall_markdown, time_parse
+from gotpr.graph import text_graphs_from_tables
+from gotpr.parse import load_nlp
+from gotpr.retrieval import METHODS, Retriever, checkpoint_path, index_dir
+from gotpr.training_data import TRAIN_REGIONS
+from pipelines.partitions import city_partitions
+from pipelines.resources import ModelResource, TextResource, WarehouseResource
+
+EVAL_GROUP = "evaluation"
+#: Slow methods are evaluated on a seeded sample of queries.
+SAMPLED = {"ged": 60, "rerank_all": 150}
+
+
+def query_cells(city, cells: pd.DataFrame) -> pd.DataFrame:
+    """Test-split cells for a city whose extract is a training region, else every cell."""
+    trained_on = any(Path(city.source).name == r for r in TRAIN_REGIONS)
+    return cells[cells["split"] == "test"] if trained_on else cells
+
+
+def _md(frame: pd.DataFrame) -> str:
+    cols = list(frame.columns)
+    out = ["| " + " | ".join(map(str, cols)) + " |", "|" + "---|" * len(cols)]
+    for row in frame.itertuples(index=False):
+        out.append("| " + " | ".join(f"{v:.3f}" if isinstance(v, float) else str(v)
+                                     for v in row) + " |")
+    return "\n".join(out)
+
+
+def city_sizes(city: str, root: Path, checkpoint: str | None = None) -> pd.DataFrame:
+    n_cells = len(warehouse.read_table("cells", city, root))
+    rows = [(t, warehouse.partition_bytes(t, city, root))
+            for t in ("cells", "scene_nodes", "scene_edges", "osm_features", "label_vectors")]
+    idx = index_dir(city, root)
+    rows.append(("cell_index", sum(p.stat().st_size for p in idx.iterdir())
+                 if idx.exists() else 0))
+    ckpt = checkpoint_path(checkpoint)
+    rows.append(("embedder", ckpt.stat().st_size if ckpt.exists() else 0))
+    frame = pd.DataFrame(rows, columns=["artifact", "bytes"])
+    graphs_index = frame[frame["artifact"].isin(["cells", "scene_nodes", "scene_edges",
+                                                 "cell_index"])]["bytes"].sum()
+    frame = pd.concat([frame, pd.DataFrame([("graphs+index", graphs_index)],
+                                           columns=["artifact", "bytes"])])
+    frame.insert(0, "city", city)
+    frame["n_cells"] = n_cells
+    frame["mb_per_1000_cells"] = frame["bytes"] / 1e6 / max(n_cells, 1) * 1000
+    return frame.reset_index(drop=True)
+
+
+@dg.multi_asset(
+    specs=[
+        dg.AssetSpec("recall", group_name=EVAL_GROUP, kinds={"parquet"},
+                     deps=["cell_index", "text_nodes", "text_edges", "descriptions"],
+                     description="Recall@1/3/5/10 (exact cell, within 25 m) per method, tier."),
+        dg.AssetSpec("timings", group_name=EVAL_GROUP, kinds={"parquet"},
+                     deps=["cell_index", "text_nodes"],
+                     description="Latency p50/p95 per query (parse in/excluded), pairs/s."),
+        dg.AssetSpec("sizes", group_name=EVAL_GROUP, kinds={"parquet"}, deps=["cell_index"],
+                     description="Bytes of graph tables, index and model, per 1000 cells."),
+    ],
+    partitions_def=city_partitions,
+)
+def evaluation(context: dg.AssetExecutionContext, store: WarehouseResource,
+               model: ModelResource, text: TextResource):
+    city = store.city(context.partition_key)
+    root = store.path()
+    retriever = Retriever.open(city.name, root, checkpoint=model.checkpoint or None)
+    desc = warehouse.read_table("descriptions", city.name, root)
+    cells = query_cells(city, warehouse.read_table("cells", city.name, root))
+    queries = desc[desc["cell_id"].isin(cells["cell_id"])].reset_index(drop=True)
+    graphs = text_graphs_from_tables(warehouse.read_table("text_nodes", city.name, root),
+                                     warehouse.read_table("text_edges", city.name, root))
+    parse_ms = time_parse(queries["text"].tolist(), queries["query_id"].tolist(), load_nlp())
+    recall, timings = evaluate_city(retriever, queries, graphs, METHODS, parse_ms=parse_ms,
+                                    max_queries=SAMPLED, progress=context.log.info)
+    sizes = city_sizes(city.name, root, model.checkpoint or None)
+    for name, frame in (("recall", recall), ("timings", timings), ("sizes", sizes)):
+        warehouse.write_table(name, city.name, frame, root)
+    png = plots.recall_curve(recall, warehouse.artifact_dir(city.name, root) / "recall.png",
+                             title=city.name)
+    yield dg.MaterializeResult(asset_key="recall", metadata={
+        "dagster/row_count": len(recall),
+        "recall_exact_cell": dg.MetadataValue.md(recall_markdown(recall)),
+        "recall_within_25m": dg.MetadataValue.md(recall_markdown(recall, within=True)),
+        "plot": dg.MetadataValue.md(plots.png_markdown(png, "recall@k")),
+        "n_queries": len(queries), "n_cells": len(retriever.city),
+    })
+    yield dg.MaterializeResult(asset_key="timings", metadata={
+        "table": dg.MetadataValue.md(_md(timings.drop(columns=["city"]))),
+    })
+    yield dg.MaterializeResult(asset_key="sizes", metadata={
+        "table": dg.MetadataValue.md(_md(sizes.drop(columns=["city"]))),
+    })
+
+
+@dg.asset(group_name=EVAL_GROUP, kinds={"parquet"}, deps=["recall", "timings", "sizes"],
+          description="Every built city's recall, latency and size beside the paper's figures.")
+def evaluation_report(context: dg.AssetExecutionContext, store: WarehouseResource):
+    root = store.path()
+    frames = {t: [] for t in ("recall", "timings", "sizes")}
+    for city in city_partitions.get_partition_keys():
+        for t in frames:
+            if warehouse.has_table(t, city, root):
+                frames[t].append(warehouse.read_table(t, city, root))
+    if not frames["recall"]:
+        raise dg.Failure("no city has a recall table yet; materialize 'recall' for a city")
+    recall = pd.concat(frames["recall"])
+    wide = recall.pivot_table(index=["city", "tier", "method"], columns="k",
+                              values="recall_cell").reset_index()
+    wide.columns = [f"R@{c}" if isinstance(c, int) else c for c in wide.columns]
+    paper = pd.DataFrame([{"city": f"paper:{c}", "tier": "paper", "method": "GOTPR",
+                           "R@1": v["r1"], "R@3": v["r3"], "R@5": v["r5"]}
+                          for c, v in PAPER.items()])
+    report = pd.concat([wide, paper], ignore_index=True)
+    warehouse.write_table("report", "all", report, root)
+    return dg.MaterializeResult(metadata={
+        "recall": dg.MetadataValue.md(_md(report)),
+        "timings": dg.MetadataValue.md(_md(pd.concat(frames["timings"]))),
+        "sizes": dg.MetadataValue.md(_md(pd.concat(frames["sizes"]))),
+    })

@@ -239,8 +239,15 @@ class ModelConfig:
         return cls(**data)
 
 
+def _fused_linear(x: Tensor, layers: Sequence[nn.Module]) -> list[Tensor]:
+    """Apply several Linear layers to the same input as one matrix product."""
+    weight = torch.cat([lin.weight for lin in layers])
+    bias = torch.cat([lin.bias for lin in layers])
+    return list(F.linear(x, weight, bias).split([lin.weight.shape[0] for lin in layers], -1))
+
+
 def _dense_conv(
-    conv: TransformerConv, xs: Tensor, xd: Tensor, adj: Tensor, edge_vecs: Tensor | None
+    conv: TransformerConv, xs: Tensor, xd: Tensor, edges: Tensor, edge_vecs: Tensor | None
 ) -> Tensor:
     """Dense batched evaluation of a ``TransformerConv`` (same weights, same maths).
 
@@ -250,9 +257,11 @@ def _dense_conv(
         The layer whose weights are used (``concat=True``, ``beta=False``).
     xs, xd
         Source and destination node states, ``(B, Ns, F)`` and ``(B, Nd, F)``.
-    adj
-        Edge counts: ``(B, Nd, Ns)`` without edge features, or
-        ``(B, Nd, Ns, R)`` per edge type ``r`` when ``edge_vecs`` is given.
+    edges
+        Without edge features: boolean ``(B, Nd, Ns)``, True where source
+        ``j`` sends to destination ``i``. With edge features: long
+        ``(B, Nd, Ns, K)`` edge-type ids in ``K`` slots (several edges may
+        join the same nodes), -1 for an empty slot.
     edge_vecs
         ``(R, heads * out_channels)``: ``conv.lin_edge`` applied to each edge
         type's feature vector, or None.
@@ -266,32 +275,62 @@ def _dense_conv(
     """
     n_b, n_d, n_s = xd.shape[0], xd.shape[1], xs.shape[1]
     heads, c = conv.heads, conv.out_channels
-    q = conv.lin_query(xd).view(n_b, n_d, heads, c).transpose(1, 2)
-    k = conv.lin_key(xs).view(n_b, n_s, heads, c).transpose(1, 2)
-    v = conv.lin_value(xs).view(n_b, n_s, heads, c).transpose(1, 2)
+    if xs is xd:
+        q, k, v, skip = _fused_linear(xd, [conv.lin_query, conv.lin_key, conv.lin_value,
+                                           conv.lin_skip])
+    else:
+        q, skip = _fused_linear(xd, [conv.lin_query, conv.lin_skip])
+        k, v = _fused_linear(xs, [conv.lin_key, conv.lin_value])
+    q = q.reshape(n_b, n_d, heads, c).transpose(1, 2)
+    k = k.reshape(n_b, n_s, heads, c).transpose(1, 2)
+    v = v.reshape(n_b, n_s, heads, c).transpose(1, 2)
     scale = 1.0 / math.sqrt(c)
     scores = (q @ k.transpose(-1, -2)) * scale  # (B, H, Nd, Ns)
     if edge_vecs is None:
-        weight = adj.unsqueeze(1)
-        flat_dims: tuple[int, ...] = (-1,)
+        valid = edges.unsqueeze(1)
+        dims: tuple[int, ...] = (-1,)
     else:
+        n_slots = edges.shape[-1]
         e = edge_vecs.view(-1, heads, c)  # (R, H, C)
-        qe = torch.einsum("bhic,rhc->bhir", q, e) * scale
-        scores = scores.unsqueeze(-1) + qe.unsqueeze(3)  # (B, H, Nd, Ns, R)
-        weight = adj.unsqueeze(1)
-        flat_dims = (-2, -1)
-    scores = scores.masked_fill(weight == 0, float("-inf"))
-    peak = scores.amax(dim=flat_dims, keepdim=True)
+        qe = torch.einsum("bhic,rhc->bhir", q, e) * scale  # (B, H, Nd, R)
+        types = edges.clamp(min=0).view(n_b, 1, n_d, n_s * n_slots).expand(-1, heads, -1, -1)
+        edge_term = torch.gather(qe, 3, types).view(n_b, heads, n_d, n_s, n_slots)
+        scores = scores.unsqueeze(-1) + edge_term  # (B, H, Nd, Ns, K)
+        valid = (edges >= 0).unsqueeze(1)
+        dims = (-2, -1)
+    scores = scores.masked_fill(~valid, float("-inf"))
+    peak = scores.amax(dim=dims, keepdim=True)
     peak = torch.where(torch.isfinite(peak), peak, torch.zeros_like(peak))
-    w = weight * torch.exp(scores - peak)
-    p = w / (w.sum(dim=flat_dims, keepdim=True) + 1e-16)
+    w = torch.exp(scores - peak)  # exactly 0 where masked
+    p = w / (w.sum(dim=dims, keepdim=True) + 1e-16)
     p = F.dropout(p, p=conv.dropout, training=conv.training)
     if edge_vecs is None:
         out = p @ v
     else:
-        out = p.sum(-1) @ v + torch.einsum("bhir,rhc->bhic", p.sum(-2), e)
+        per_type = qe.new_zeros(qe.shape).scatter_add_(
+            3, types, p.reshape(n_b, heads, n_d, n_s * n_slots)
+        )
+        out = p.sum(-1) @ v + torch.einsum("bhir,rhc->bhic", per_type, e)
     out = out.transpose(1, 2).reshape(n_b, n_d, heads * c)
-    return out + conv.lin_skip(xd)
+    return out + skip
+
+
+def _edge_slots(batch: Batch, graph: Tensor, slot: Tensor, n_graphs: int, n_max: int) -> Tensor:
+    """``(G, N, N, K)`` edge types by (graph, dst slot, src slot, k), -1 where empty."""
+    src, dst = batch.edge_index
+    if src.numel() == 0:
+        return torch.full((n_graphs, n_max, n_max, 1), -1, dtype=torch.long)
+    g = graph[dst]
+    key = (g * n_max + slot[dst]) * n_max + slot[src]
+    order = torch.argsort(key, stable=True)
+    sk = key[order]
+    pos = torch.arange(sk.numel())
+    starts = torch.ones_like(sk, dtype=torch.bool)
+    starts[1:] = sk[1:] != sk[:-1]
+    rank = pos - torch.cummax(torch.where(starts, pos, 0), 0).values
+    out = torch.full((n_graphs, n_max, n_max, int(rank.max()) + 1), -1, dtype=torch.long)
+    out[g[order], slot[dst][order], slot[src][order], rank] = batch.edge_attr[order]
+    return out
 
 
 class _SelfBlock(nn.Module):
@@ -312,8 +351,8 @@ class _SelfBlock(nn.Module):
     def sparse(self, h: Tensor, edge_index: Tensor, edge_feat: Tensor) -> Tensor:
         return self._out(h, self.conv(h, edge_index, edge_feat))
 
-    def dense(self, h: Tensor, adj: Tensor, type_feat: Tensor) -> Tensor:
-        return self._out(h, _dense_conv(self.conv, h, h, adj, self.conv.lin_edge(type_feat)))
+    def dense(self, h: Tensor, edges: Tensor, type_feat: Tensor) -> Tensor:
+        return self._out(h, _dense_conv(self.conv, h, h, edges, self.conv.lin_edge(type_feat)))
 
 
 class _CrossBlock(nn.Module):
@@ -338,7 +377,7 @@ class _CrossBlock(nn.Module):
         )
 
     def dense(self, ha: Tensor, hb: Tensor, adj_ab: Tensor):
-        """Padded states ``(P, Na, F)``/``(P, Nb, F)``; ``adj_ab[p, i, j]`` joins a_i, b_j."""
+        """Padded ``(P, Na, F)``/``(P, Nb, F)``; boolean ``adj_ab[p, i, j]`` joins a_i, b_j."""
         msg_a = _dense_conv(self.to_a, hb, ha, adj_ab, None)
         msg_b = _dense_conv(self.to_b, ha, hb, adj_ab.transpose(1, 2), None)
         return (
@@ -503,14 +542,9 @@ class GraphEmbedder(nn.Module):
         graph, slot, mask, n_max = _padding(batch)
         padded = h.new_zeros(mask.shape[0], n_max, h.shape[1])
         padded[graph, slot] = h
-        src, dst = batch.edge_index
-        adj = h.new_zeros(mask.shape[0], n_max, n_max, len(RELATIONS))
-        adj.index_put_(
-            (graph[dst], slot[dst], slot[src], batch.edge_attr),
-            torch.ones_like(src, dtype=h.dtype), accumulate=True,
-        )
+        edges = _edge_slots(batch, graph, slot, mask.shape[0], n_max)
         for block in self.self_blocks:
-            padded = block.dense(padded, adj, self.rel_emb.weight)
+            padded = block.dense(padded, edges, self.rel_emb.weight)
         return NodeStates(ptr=batch.ptr, padded=padded, mask=mask)
 
     def encode_nodes(self, batch: Batch) -> Tensor:
@@ -537,7 +571,7 @@ class GraphEmbedder(nn.Module):
         if sa.padded is not None and sb.padded is not None:
             xa, ma = sa.padded[a_index], sa.mask[a_index]
             xb, mb = sb.padded[b_index], sb.mask[b_index]
-            adj = (ma.unsqueeze(2) & mb.unsqueeze(1)).to(xa.dtype)
+            adj = ma.unsqueeze(2) & mb.unsqueeze(1)
             for block in self.cross_blocks:
                 xa, xb = block.dense(xa, xb, adj)
             ptr_a = torch.cat([a_index.new_zeros(1), torch.cumsum(ma.sum(1), 0)])

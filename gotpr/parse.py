@@ -39,7 +39,15 @@ Documented decisions
   downstream is case-insensitive, so case is cosmetic.
 * Repeated mentions of the same label (case-insensitive) are one node, so
   "the first house" and "the second house" collapse to one "house" node;
-  the self-edge that would create is dropped.
+  the self-edge that would create is dropped. Only "another X" starts a new
+  node with a label already seen; later mentions of X refer to the newest.
+* The small model's common tagging slips are repaired where the grammar
+  leaves no doubt: "the trash can lies" / "the bus stop lies" (a modal or
+  bare verb before a finite verb is a noun), "a baker's lies" ("lies" is
+  the verb), "the residential is" (a determiner and an adjective with no
+  noun), hyphenated names split over chunks ("Karl-Wilhelm-Straße"), and
+  names with "&", "of" or "'s" inside ("Marks & Spencer", "Church of
+  St. Mary", "place of worship").
 * Intercardinal directions take their first named axis: "northeast" and
   "north-east" read as north, "south-west" as south. This matches
   :func:`gotpr.geometry.direction`, which breaks exact diagonals towards the
@@ -768,9 +776,26 @@ def _glue(doc, run: list[int], consumed: list[bool]) -> list[int]:
         after = doc[end + 1] if end + 1 < n else None
         # Keep the "'s" only when it closes the phrase: "a baker's is ...";
         # before a noun it marks a possessor ("the school's car park").
-        if after is None or after.pos_ not in ("NOUN", "PROPN", "ADJ", "NUM"):
+        if after is None or (
+            _explicit_of(doc, end + 1, consumed)
+            if consumed[end + 1]
+            else after.pos_ not in ("NOUN", "PROPN", "ADJ", "NUM")
+        ):
             end += 1
     return list(range(start, end))
+
+
+def _explicit_of(doc, i: int, consumed: list[bool]) -> bool:
+    """Whether the relation phrase starting at ``i`` names its ground with "of".
+
+    In "a baker's north of me" the "'s" belongs to the name; in "the
+    school's north" it makes the school the ground.
+    """
+    while i < len(doc) and consumed[i]:
+        if doc[i].lower_ in ("of", "from"):
+            return True
+        i += 1
+    return False
 
 
 def _merge_overlaps(runs: list[list[int]]) -> list[list[int]]:

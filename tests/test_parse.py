@@ -202,6 +202,14 @@ def test_relation_without_ground_uses_observer_only_when_present(nlp):
         ("North Sydney station is next to the East Street bakery.",
          ["North Sydney station", "East Street bakery"]),
         ("A big old church is north of a nice little cafe.", ["church", "cafe"]),
+        ("The place of worship lies east of the residential.", ["place of worship", "residential"]),
+        ("The trash can lies north of the bus stop.", ["trash can", "bus stop"]),
+        ("The bus stop lies west of the bike parking.", ["bus stop", "bike parking"]),
+        ("I can see the bike rack to the west.", [OBS, "bike rack"]),
+        ("There's a baker's north of me. The baker's is near a place to eat.",
+         ["baker's", OBS, "place to eat"]),
+        ("Marks & Spencer is north of the Church of St. Mary.",
+         ["Marks & Spencer", "Church of St. Mary"]),
     ],
 )
 def test_object_labels(nlp, text, labels):
@@ -212,6 +220,13 @@ def test_repeated_mentions_are_one_node(nlp):
     result = parse("The school is west of the park. The School has a car park north of it.", nlp)
     assert result.graph.labels == ["school", "park", "car park"]
     assert triples(result) == {("school", "park", "west"), ("car park", "school", "north")}
+
+
+def test_another_makes_a_new_node(nlp):
+    result = parse_description("A bank is west of me. There's another bank to my east.", nlp)
+    g = result.graph
+    assert g.labels == ["bank", OBS, "bank"]
+    assert set(g.edges) == {(0, 1, "west"), (2, 1, "east")}
 
 
 def test_pronouns_are_not_objects(nlp):

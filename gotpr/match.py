@@ -40,6 +40,12 @@ class MatchParams:
     relation_weight: float = 0.5
     near_scale_m: float = 20.0
     top_m: int = 3
+    # People describe what is close to them: a match farther than ``close_m`` from the
+    # cell point earns less, down to ``far_credit`` at the cell radius. Neighbouring
+    # cells share most objects; distances tell them apart.
+    close_m: float = 25.0
+    far_m: float = 50.0
+    far_credit: float = 0.75
 
 
 def _relation_credit(d: np.ndarray, relation: str, params: MatchParams) -> np.ndarray:
@@ -74,6 +80,10 @@ def match_scores(text: SceneGraph, city: CityGraphs, sim_fn: SimFn, rows=None,
     f_ext = np.concatenate([f, np.zeros((len(objects), 1), np.float32)], axis=1)
     idx = city.label_idx[rows]  # (C, N); -1 indexes the zero column
     F = f_ext[:, idx]  # (T, C, N)
+    if params.far_credit < 1.0:
+        r = np.linalg.norm(city.pos[rows], axis=2)
+        ramp = np.clip((r - params.close_m) / max(params.far_m - params.close_m, 1e-6), 0, 1)
+        F = F * (1.0 - (1.0 - params.far_credit) * ramp)[None, :, :]
     best = F.max(axis=2)
     node_score = (weight[:, None] * best).sum(axis=0) / weight.sum()
     if not text.edges:

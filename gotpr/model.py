@@ -15,6 +15,11 @@ Two scoring paths share one self module:
   cross-attended vectors, plus a learned multiple of the single-embedding
   cosine, gives the re-rank logit.
 
+Every ``TransformerConv`` runs in one of two backends with the same weights:
+PyG message passing (``backend="sparse"``), or an equivalent padded, batched
+attention (``backend="dense"``, the default) that is several times faster on
+CPU for graphs of a few dozen nodes; tests hold the two equal to 1e-5.
+
 Message direction follows the scene-graph convention: a graph edge
 ``(src, dst, rel)`` reads "src is <rel> of dst" and becomes the message
 ``src -> dst`` with relation ``rel`` plus the reverse message ``dst -> src``
@@ -221,7 +226,7 @@ class ModelConfig:
     in_dim: int = 384
     hidden: int = 128
     heads: int = 2
-    self_layers: int = 2
+    self_layers: int = 1
     cross_layers: int = 1
     edge_dim: int = 16
     head_hidden: int = 128

@@ -100,9 +100,13 @@ def cmd_parse(args) -> int:
 
 
 def cmd_locate(args) -> int:
+    import time
+
     from gotpr.locate import Locator
 
+    started = time.perf_counter()
     locator = Locator.open(args.city, cities_file=args.cities_file)
+    load_s = time.perf_counter() - started
     answer = locator.locate(args.text, top_k=args.top_k, method=args.method)
     if args.map:
         from gotpr.locate import write_map
@@ -114,7 +118,8 @@ def cmd_locate(args) -> int:
     import pandas as pd
 
     _print_frame(pd.DataFrame([r.__dict__ for r in answer.results]))
-    print("timings (ms): " + ", ".join(f"{k} {v:.2f}" for k, v in answer.timings_ms.items()))
+    print("timings (ms): " + ", ".join(f"{k} {v:.2f}" for k, v in answer.timings_ms.items())
+          + f" (loading the city and models once: {load_s:.1f} s)")
     for note in answer.notes:
         print(f"note: {note}")
     return 0
@@ -160,8 +165,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("text")
     city_opts(p)
     p.add_argument("--top-k", type=int, default=5)
-    p.add_argument("--method", default="rerank",
-                   help="candidates, rerank_all, rerank (candidates + re-rank), ged, bm25")
+    p.add_argument("--method", default="hybrid",
+                   help="hybrid (default), candidates, rerank (candidates + re-rank), "
+                        "rerank_all, match, ged, bm25")
     p.add_argument("--json", action="store_true")
     p.add_argument("--map", default=None, help="write an HTML map of the top-k cells")
     p.set_defaults(func=cmd_locate)

@@ -1,0 +1,140 @@
+"""Where is this description? The query side of the pipeline, for the CLI and for code.
+
+    >>> from gotpr.locate import Locator
+    >>> loc = Locator.open("helsinki")                       # doctest: +SKIP
+    >>> answer = loc.locate("a tram stop north of me, a cafe to the east", top_k=3)
+    >>> answer.results[0].lat, answer.results[0].lon          # doctest: +SKIP
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from gotpr import warehouse
+from gotpr.cities import get_city
+from gotpr.errors import GotprError, NotBuiltError
+from gotpr.graph import SceneGraph
+from gotpr.parse import load_nlp, parse_description
+from gotpr.retrieval import METHODS, Retriever
+
+#: Below this best match score the answer carries a "weak match" note.
+WEAK_MATCH = 0.25
+
+
+@dataclass
+class Result:
+    rank: int
+    cell_id: int
+    lat: float
+    lon: float
+    score: float
+
+
+@dataclass
+class Answer:
+    city: str
+    method: str
+    query_graph: SceneGraph
+    results: list[Result]
+    timings_ms: dict[str, float]
+    notes: list[str] = field(default_factory=list)
+
+    def to_json(self) -> dict:
+        g = self.query_graph
+        return {
+            "city": self.city,
+            "method": self.method,
+            "query_graph": {
+                "nodes": [{"id": i, "label": lab, "observer": i == g.observer}
+                          for i, lab in enumerate(g.labels)],
+                "edges": [{"src": s, "dst": d, "relation": r} for s, d, r in g.edges],
+            },
+            "results": [asdict(r) for r in self.results],
+            "timings_ms": {k: round(v, 3) for k, v in self.timings_ms.items()},
+            "notes": self.notes,
+        }
+
+
+class Locator:
+    """A built city, loaded once, answering descriptions."""
+
+    def __init__(self, retriever: Retriever, nlp=None):
+        self.retriever = retriever
+        self.nlp = nlp or load_nlp()
+
+    @classmethod
+    def open(cls, city: str, *, root: Path | None = None, cities_file: str | None = None,
+             checkpoint: str | None = None) -> Locator:
+        """Load ``city``; an unknown or unbuilt city is a clear error naming what to do."""
+        get_city(city, cities_file)
+        for table in ("cells", "scene_nodes", "scene_edges"):
+            if not warehouse.has_table(table, city, root):
+                raise NotBuiltError(
+                    f"city {city!r} is not built yet (no {table!r} table); run "
+                    f"`gotpr build {city}` or materialize its assets in `dagster dev`")
+        return cls(Retriever.open(city, root, checkpoint=checkpoint))
+
+    def locate(self, text: str, *, top_k: int = 5, method: str = "hybrid",
+               top_n: int = 10) -> Answer:
+        """Ranked cells for ``text``; timings per stage, parse included."""
+        if method not in METHODS:
+            raise GotprError(f"unknown method {method!r}; choose from {', '.join(METHODS)}")
+        if top_k < 1:
+            raise GotprError(f"top-k must be at least 1, got {top_k}")
+        started = time.perf_counter()
+        parsed = parse_description(text, nlp=self.nlp)
+        parse_ms = (time.perf_counter() - started) * 1000
+        notes = []
+        city = self.retriever.city
+        if top_k > len(city):
+            notes.append(f"top-k {top_k} is more than the city's {len(city)} cells; "
+                         f"showing all {len(city)}")
+            top_k = len(city)
+        if parsed.graph.n_nodes == 0:
+            notes.append(f"no object recognised ({parsed.reason}); ranking is uninformative")
+        ranking = self.retriever.rank(parsed.graph, method, top_n=top_n, text=text)
+        rows = ranking.rows[:top_k]
+        results = [Result(rank=i + 1, cell_id=int(city.cell_ids[r]), lat=float(city.lat[r]),
+                          lon=float(city.lon[r]), score=float(s))
+                   for i, (r, s) in enumerate(zip(rows, ranking.scores[:top_k], strict=True))]
+        if parsed.graph.n_nodes and method in ("match", "hybrid"):
+            best = float(self.retriever.match(parsed.graph, rows[:1])[0]) if len(rows) else 0.0
+            if best < WEAK_MATCH:
+                notes.append(f"weak match: no cell holds objects like "
+                             f"{', '.join(parsed.graph.object_labels()[:4])} (best match "
+                             f"score {best:.2f})")
+        timings = {"parse": parse_ms, **ranking.timings_ms,
+                   "total": (time.perf_counter() - started) * 1000}
+        return Answer(city.city, method, parsed.graph, results, timings, notes)
+
+
+def write_map(answer: Answer, path: Path, locator: Locator | None = None) -> Path:
+    """An HTML map (folium) of the top-k cells, their 50 m discs and the query's objects."""
+    import folium
+
+    if not answer.results:
+        raise GotprError("nothing to map: the answer has no results")
+    lat = float(np.mean([r.lat for r in answer.results]))
+    lon = float(np.mean([r.lon for r in answer.results]))
+    fmap = folium.Map(location=[lat, lon], zoom_start=17, tiles=None)
+    folium.TileLayer("OpenStreetMap").add_to(fmap)
+    objects = ", ".join(answer.query_graph.object_labels()) or "(none)"
+    for r in answer.results:
+        folium.Circle([r.lat, r.lon], radius=50, weight=1, fill=True, fill_opacity=0.08,
+                      color="#d62728" if r.rank == 1 else "#1f77b4").add_to(fmap)
+        folium.Marker([r.lat, r.lon], tooltip=f"#{r.rank} cell {r.cell_id} score {r.score:.3f}",
+                      popup=f"query objects: {objects}").add_to(fmap)
+    path = Path(path)
+    tmp = path.with_suffix(".tmp.html")
+    fmap.save(str(tmp))
+    tmp.replace(path)
+    return path
+
+
+def answer_json(answer: Answer) -> str:
+    return json.dumps(answer.to_json(), ensure_ascii=False)

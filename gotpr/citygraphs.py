@@ -16,6 +16,10 @@ from gotpr import warehouse
 from gotpr.geometry import direction
 from gotpr.graph import OBSERVER_LABEL, SceneGraph
 
+#: Objects this close to the cell point also get a "near" edge to the observer,
+#: mirroring "I'm standing next to a bus stop".
+NEXT_TO_M = 12.0
+
 
 @dataclass
 class CityGraphs:
@@ -109,6 +113,8 @@ class CityGraphs:
             labels.append(OBSERVER_LABEL)
             for i, (e, n) in enumerate(self.pos[row][valid]):
                 edges.append((i, observer, direction(float(e), float(n))))
+                if e * e + n * n <= NEXT_TO_M**2:
+                    edges.append((i, observer, "near"))
         return SceneGraph(labels=labels, edges=edges, observer=observer, key=cell_id)
 
     def graphs(self, rows=None, with_observer: bool = True) -> list[SceneGraph]:

@@ -125,6 +125,16 @@ def cmd_locate(args) -> int:
     return 0
 
 
+def cmd_train(args) -> int:
+    from gotpr.embedder import train_default
+
+    meta = train_default(Path(args.out), per_cell=args.per_cell, epochs=args.epochs,
+                         seed=args.seed)
+    print(f"wrote {args.out} ({meta['parameters']:,} parameters, "
+          f"{meta['train_seconds']:.0f} s training) and its model card")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="gotpr", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -144,6 +154,14 @@ def build_parser() -> argparse.ArgumentParser:
                    help="asset groups: all, warehouse, text, retrieval or evaluation "
                         "(comma separated)")
     p.set_defaults(func=cmd_build)
+
+    p = sub.add_parser("train", help="train the embedder on the training regions")
+    p.add_argument("--out", default="models/gotpr-embedder.pt")
+    p.add_argument("--epochs", type=int, default=6)
+    p.add_argument("--per-cell", type=int, default=1,
+                   help="descriptions per cell and tier")
+    p.add_argument("--seed", type=int, default=0)
+    p.set_defaults(func=cmd_train)
 
     p = sub.add_parser("sql", help="read-only SQL over the warehouse tables")
     p.add_argument("query", help="a SELECT statement, or a .sql file (sql/examples/ names work)")

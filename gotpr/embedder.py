@@ -17,8 +17,8 @@ from gotpr.train import train_embedder
 from gotpr.training_data import TRAIN_REGIONS, training_pairs
 
 
-def train_default(out: Path, *, regions: Sequence[str] = TRAIN_REGIONS, per_cell: int = 2,
-                  epochs: int = 8, batch_size: int = 128, seed: int = 0,
+def train_default(out: Path, *, regions: Sequence[str] = TRAIN_REGIONS, per_cell: int = 1,
+                  epochs: int = 6, batch_size: int = 128, seed: int = 0,
                   log: Callable[[str], None] = print) -> dict:
     """Build pairs from ``regions``, train, save ``out`` and ``out.with_suffix('.md')``.
 
@@ -28,6 +28,7 @@ def train_default(out: Path, *, regions: Sequence[str] = TRAIN_REGIONS, per_cell
     started = time.perf_counter()
     vectors = LabelVectors(settings.warehouse_dir() / "cache" / "label_vectors_train.parquet")
     data = training_pairs(regions, per_cell=per_cell, seed=seed, log=log)
+    log("training pairs ready")
     train = [p for r in data for p in r.train]
     val = [p for r in data for p in r.val]
     vectors.save()

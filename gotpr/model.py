@@ -471,7 +471,7 @@ def _padding(batch: Batch) -> tuple[Tensor, Tensor, Tensor, int]:
     """Graph id, slot and padding mask of every node of a batch."""
     ptr = batch.ptr
     counts = ptr[1:] - ptr[:-1]
-    n_max = int(counts.max()) if counts.numel() else 0
+    n_max = max(int(counts.max()) if counts.numel() else 0, 1)  # >= 1 keeps shapes valid
     graph = torch.repeat_interleave(torch.arange(counts.numel()), counts)
     slot = torch.arange(graph.numel()) - ptr[:-1][graph]
     mask = torch.arange(n_max).unsqueeze(0) < counts.unsqueeze(1)
@@ -536,7 +536,8 @@ class GraphEmbedder(nn.Module):
     # ---- self path
     def states(self, batch: Batch) -> NodeStates:
         """Self-module node states of ``batch`` (input of both scoring paths)."""
-        h = self.lin_in(batch.x)
+        x = batch.x if batch.x.shape[0] else batch.x.new_zeros(0, self.config.in_dim)
+        h = self.lin_in(x)
         if batch.is_observer.any():
             h = torch.where(batch.is_observer.unsqueeze(1), self.observer.expand_as(h), h)
         if self.backend == "sparse":

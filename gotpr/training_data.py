@@ -43,10 +43,15 @@ class RegionPairs:
     n_cells: int
 
 
-def region_pairs(path: Path, *, per_cell: int = 2, seed: int = 0,
+def region_pairs(path: Path, *, per_cell: int = 1, seed: int = 0, max_cells: int = 2000,
                  tiers: Sequence[str] = ("paper", "jittered", "paraphrased"),
                  nlp=None, log: Callable[[str], None] = print) -> RegionPairs:
-    """Pairs (parsed text graph, map graph, cell key) of one region, split by block."""
+    """Pairs (parsed text graph, map graph, cell key) of one region, split by block.
+
+    At most ``max_cells`` train/val cells are described (a seeded sample), so a
+    large region (Liechtenstein has ~13,700 cells at 50 m) does not swamp the others
+    or the 10-minute training budget.
+    """
     name = Path(path).name.split(".")[0]
     if any(m in name.lower() for m in TARGET_MARKERS):
         raise ValueError(f"{name} is a target city; it must never be trained on")
@@ -57,6 +62,8 @@ def region_pairs(path: Path, *, per_cell: int = 2, seed: int = 0,
                                                  seed=seed)
     graphs = CityGraphs.from_tables(name, cells, nodes, edges)
     cells = cells[cells["split"].isin(["train", "val"])]
+    if len(cells) > max_cells:
+        cells = cells.sample(n=max_cells, random_state=seed).sort_values("cell_id")
     desc = generate_descriptions(name, cells, nodes, fs.view, k=per_cell, tiers=tiers,
                                  seed=seed, edge_m=city.edge_m)
     results = parse_many(desc["text"].tolist(), nlp=nlp or load_nlp())

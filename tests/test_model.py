@@ -344,3 +344,13 @@ def test_paper_loss_trains(builder):
 
 def test_parameter_count_of_default_model():
     assert 200_000 < n_parameters(GraphEmbedder(ModelConfig())) < 1_000_000
+
+
+@pytest.mark.parametrize("backend", ["dense", "sparse"])
+def test_empty_graph_scores_finite(builder, backend):
+    model = tiny_model(backend=backend)
+    with torch.inference_mode():
+        empty = builder.batch([SceneGraph([])])
+        score = model.score_pairs(empty, builder.batch([SceneGraph(["a", "b"])]))
+        emb = model.embed_single(empty)
+    assert torch.isfinite(score).all() and torch.isfinite(emb).all()

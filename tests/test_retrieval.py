@@ -1,0 +1,122 @@
+"""Retrieval end to end on a small real city: every method, locate, evaluation, bad input."""
+
+import json
+
+import dagster as dg
+import numpy as np
+import pytest
+
+from gotpr import warehouse
+from gotpr.cli import main as cli
+from gotpr.errors import GotprError, NotBuiltError, UnknownCityError
+from gotpr.graph import SceneGraph
+from gotpr.locate import Locator
+from gotpr.retrieval import METHODS, Retriever, checkpoint_path
+from pipelines import definitions
+from pipelines.resources import TextResource, WarehouseResource
+
+pytestmark = pytest.mark.skipif(not checkpoint_path().exists(),
+                                reason="the committed embedder checkpoint is missing")
+
+
+@pytest.fixture(scope="module")
+def built(tmp_path_factory):
+    root = tmp_path_factory.mktemp("wh")
+    resources = definitions.default_resources() | {
+        "store": WarehouseResource(root=str(root)), "text": TextResource(per_cell=1)}
+    result = dg.materialize(
+        [*definitions.ALL_ASSETS, *definitions.ALL_CHECKS],
+        selection=dg.AssetSelection.all() - dg.AssetSelection.assets("evaluation_report"),
+        partition_key="kitti", resources=resources,
+    )
+    assert result.success
+    return root, result
+
+
+@pytest.fixture(scope="module")
+def retriever(built):
+    root, _ = built
+    return Retriever.open("kitti", root)
+
+
+def test_every_asset_materialized_with_metadata(built):
+    root, result = built
+    keys = {m.asset_key.to_user_string() for m in result.get_asset_materialization_events()}
+    assert {"descriptions", "text_nodes", "parse_quality", "label_vectors", "embedder",
+            "cell_index", "recall", "timings", "sizes"} <= keys
+    recall = warehouse.read_table("recall", "kitti", root)
+    assert set(recall["method"]) == set(METHODS)
+    assert set(recall["tier"]) == {"paper", "jittered", "paraphrased"}
+    assert recall["recall_cell"].between(0, 1).all()
+    # recall@k never falls as k grows
+    for _, g in recall.groupby(["method", "tier"]):
+        assert np.all(np.diff(g.sort_values("k")["recall_cell"].to_numpy()) >= -1e-9)
+    sizes = warehouse.read_table("sizes", "kitti", root)
+    assert sizes.set_index("artifact").loc["cell_index", "bytes"] > 0
+
+
+def test_learned_and_structured_methods_beat_chance(built):
+    root, _ = built
+    recall = warehouse.read_table("recall", "kitti", root)
+    paper = recall[(recall["tier"] == "paper") & (recall["k"] == 5)].set_index("method")
+    n_cells = int(recall["n_cells"].iloc[0])
+    for method in ("match", "hybrid", "candidates", "rerank"):
+        assert paper.loc[method, "recall_cell"] > 3 * 5 / n_cells, method
+
+
+@pytest.mark.parametrize("method", METHODS)
+def test_each_method_ranks_every_cell_once(retriever, method):
+    graph = SceneGraph(labels=["parking", "school", "observer"],
+                       edges=[(0, 1, "north"), (0, 2, "east")], observer=2)
+    ranking = retriever.rank(graph, method, text="a parking north of the school")
+    assert sorted(ranking.rows.tolist()) == list(range(len(retriever.city)))
+    assert np.all(np.isfinite(ranking.scores))
+
+
+def test_index_holds_one_vector_per_cell_and_finds_itself(retriever):
+    vecs = retriever.cell_vectors()
+    ids, _ = retriever.index.search(vecs[:5], 1)
+    assert ids[:, 0].tolist() == retriever.city.cell_ids[:5].tolist()
+
+
+def test_locate_json_and_map(built, tmp_path, capsys, monkeypatch):
+    root, _ = built
+    monkeypatch.setenv("GOTPR_WAREHOUSE", str(root))
+    out = tmp_path / "map.html"
+    assert cli(["locate", "kitti", "There is a parking north of me and a tram stop.",
+                "--top-k", "3", "--json", "--map", str(out)]) == 0
+    answer = json.loads(capsys.readouterr().out)
+    assert answer["city"] == "kitti" and len(answer["results"]) == 3
+    assert [r["rank"] for r in answer["results"]] == [1, 2, 3]
+    assert {"cell_id", "lat", "lon", "score"} <= set(answer["results"][0])
+    assert "parse" in answer["timings_ms"] and "total" in answer["timings_ms"]
+    assert any(n["observer"] for n in answer["query_graph"]["nodes"])
+    assert out.exists() and "leaflet" in out.read_text().lower()
+
+
+def test_locate_finds_a_described_cell(built):
+    root, _ = built
+    loc = Locator.open("kitti", root=root)
+    desc = warehouse.read_table("descriptions", "kitti", root)
+    paper = desc[desc["tier"] == "paper"].head(20)
+    hits = sum(int(row.cell_id) in [r.cell_id for r in loc.locate(row.text, top_k=5).results]
+               for row in paper.itertuples())
+    assert hits >= 10
+
+
+def test_bad_inputs(built, monkeypatch):
+    root, _ = built
+    loc = Locator.open("kitti", root=root)
+    with pytest.raises(GotprError, match="empty description"):
+        loc.locate("   ")
+    answer = loc.locate("a purple elephant juggling", top_k=3)
+    assert answer.notes and len(answer.results) == 3
+    big = loc.locate("a parking", top_k=10_000)
+    assert len(big.results) == len(loc.retriever.city)
+    assert any("more than the city's" in n for n in big.notes)
+    with pytest.raises(GotprError, match="unknown method"):
+        loc.locate("a parking", method="magic")
+    with pytest.raises(UnknownCityError):
+        Locator.open("atlantis", root=root)
+    with pytest.raises(NotBuiltError, match="gotpr build sydney_cbd"):
+        Locator.open("sydney_cbd", root=root)

@@ -20,6 +20,11 @@ from gotpr.graph import OBSERVER_LABEL, SceneGraph
 #: mirroring "I'm standing next to a bus stop".
 NEXT_TO_M = 12.0
 
+#: The learned model and GED see a cell's nearest objects only (node ids are ordered by
+#: distance): dense cells hold 200+ features within 50 m, attention over all of them
+#: costs ~20x more, and people describe what is close to them.
+MODEL_MAX_NODES = 32
+
 
 @dataclass
 class CityGraphs:
@@ -92,7 +97,8 @@ class CityGraphs:
         lookup = pd.Series(np.arange(len(self.cell_ids)), index=self.cell_ids)
         return lookup.loc[np.asarray(cell_ids)].to_numpy()
 
-    def graph(self, row: int, with_observer: bool = True) -> SceneGraph:
+    def graph(self, row: int, with_observer: bool = True,
+              max_nodes: int | None = MODEL_MAX_NODES) -> SceneGraph:
         """The map scene graph of the cell at ``row``.
 
         With ``with_observer`` the cell's reference point is an extra node, and
@@ -100,11 +106,15 @@ class CityGraphs:
         bearing, so observer-centric text ("a bakery to my north") can match.
         """
         valid = self.label_idx[row] >= 0
+        if max_nodes is not None:
+            valid[max_nodes:] = False
         labels = [self.labels[i] for i in self.label_idx[row][valid]]
         cell_id = int(self.cell_ids[row])
         if self._edge_groups is None:
             self._edge_groups = dict(tuple(self.edges.groupby("cell_id")))
         sub = self._edge_groups.get(cell_id)
+        if sub is not None and max_nodes is not None:
+            sub = sub[(sub["src"] < max_nodes) & (sub["dst"] < max_nodes)]
         edges = [] if sub is None else list(
             zip(sub["src"].tolist(), sub["dst"].tolist(), sub["relation"].tolist(), strict=True))
         observer = None
@@ -117,6 +127,7 @@ class CityGraphs:
                     edges.append((i, observer, "near"))
         return SceneGraph(labels=labels, edges=edges, observer=observer, key=cell_id)
 
-    def graphs(self, rows=None, with_observer: bool = True) -> list[SceneGraph]:
+    def graphs(self, rows=None, with_observer: bool = True,
+               max_nodes: int | None = MODEL_MAX_NODES) -> list[SceneGraph]:
         rows = range(len(self)) if rows is None else rows
-        return [self.graph(int(r), with_observer) for r in rows]
+        return [self.graph(int(r), with_observer, max_nodes) for r in rows]

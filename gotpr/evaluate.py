@@ -118,14 +118,12 @@ def evaluate_city(retriever: Retriever, queries: pd.DataFrame, graphs: dict[str,
 def recall_markdown(recall: pd.DataFrame, within: bool = False) -> str:
     """Recall@1/3/5/10 as a markdown table, one row per tier and method."""
     col = "recall_within_m" if within else "recall_cell"
-    wide = recall.pivot_table(index=["tier", "method"], columns="k", values=col).reset_index()
-    n = recall.groupby(["tier", "method"])["n_queries"].first().reset_index()
-    wide = wide.merge(n, on=["tier", "method"])
-    head = "| tier | method | " + " | ".join(f"R@{k}" for k in KS) + " | n_queries |"
-    lines = [head, "|" + "---|" * (len(KS) + 3)]
-    for r in wide.itertuples(index=False):
-        vals = " | ".join(f"{getattr(r, f'_{i + 2}'):.3f}" for i in range(len(KS)))
-        lines.append(f"| {r.tier} | {r.method} | {vals} | {r.n_queries} |")
+    lines = ["| tier | method | " + " | ".join(f"R@{k}" for k in KS) + " | n_queries |",
+             "|" + "---|" * (len(KS) + 3)]
+    for (tier, method), g in recall.groupby(["tier", "method"], sort=True):
+        by_k = g.set_index("k")[col]
+        vals = " | ".join(f"{by_k.get(k, float('nan')):.3f}" for k in KS)
+        lines.append(f"| {tier} | {method} | {vals} | {int(g['n_queries'].iloc[0])} |")
     return "\n".join(lines)
 
 

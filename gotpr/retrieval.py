@@ -54,6 +54,14 @@ def checkpoint_path(name: str | None = None) -> Path:
     return path if path.is_absolute() or path.exists() else settings.models_dir() / path
 
 
+@dataclass(frozen=True)
+class HybridParams:
+    """Weights of the hybrid fusion (chosen on training-region validation cells)."""
+
+    vector_weight: float = 0.5  # z-scored candidate cosine, added to the z-scored match
+    model_weight: float = 0.5  # z-scored joint-model logit, added for the re-ranked head
+
+
 @dataclass
 class Ranking:
     rows: np.ndarray
@@ -100,13 +108,15 @@ class Retriever:
     """Everything needed to rank one city's cells for a text graph."""
 
     def __init__(self, city: CityGraphs, sim: Similarity, *, model=None, builder=None,
-                 index=None, params: MatchParams | None = None):
+                 index=None, params: MatchParams | None = None,
+                 hybrid: HybridParams | None = None):
         self.city = city
         self.sim = sim
         self.model = model
         self.builder = builder
         self.index = index
         self.params = params or MatchParams()
+        self.hybrid = hybrid or HybridParams()
         self._bm25: BM25Index | None = None
         self._map_encoded = None
         self._map_graphs = None
@@ -270,11 +280,12 @@ class Retriever:
         lap("search")
         structured = self.match(graph)
         lap("match")
-        coarse = _zscore(structured) + 0.5 * _zscore(vec)
+        hp = self.hybrid
+        coarse = _zscore(structured) + hp.vector_weight * _zscore(vec)
         cand = np.argsort(-coarse, kind="stable")[:top_n]
         model = self.model_scores(graph, cand)
         lap("rerank")
-        final = coarse[cand] + 0.5 * _zscore(model)
+        final = coarse[cand] + hp.model_weight * _zscore(model)
         order = np.argsort(-final, kind="stable")
         rest = np.argsort(-coarse, kind="stable")[top_n:]
         return Ranking(np.r_[cand[order], rest], np.r_[final[order], coarse[rest] - 100],

@@ -120,3 +120,24 @@ def test_bad_inputs(built, monkeypatch):
         Locator.open("atlantis", root=root)
     with pytest.raises(NotBuiltError, match="gotpr build sydney_cbd"):
         Locator.open("sydney_cbd", root=root)
+
+
+def test_cli_commands(built, capsys, monkeypatch):
+    root, _ = built
+    monkeypatch.setenv("GOTPR_WAREHOUSE", str(root))
+    assert cli(["cities", "--format", "csv"]) == 0
+    assert "kitti" in capsys.readouterr().out
+    assert cli(["describe", "kitti", "0"]) == 0
+    out = capsys.readouterr().out
+    assert "[paper 0-paper-0]" in out and "[paraphrased" in out
+    assert cli(["parse", "The parking is north of the school.", "--json"]) == 0
+    parsed = json.loads(capsys.readouterr().out)
+    assert [n["label"] for n in parsed["nodes"]] == ["parking", "school"]
+    assert parsed["edges"] == [{"src": 0, "dst": 1, "relation": "north"}]
+    assert cli(["sql", "SELECT count(*) AS n FROM descriptions", "--format", "csv"]) == 0
+    assert int(capsys.readouterr().out.split()[1]) > 0
+    assert cli(["sql", "DROP VIEW cells"]) == 2
+    assert "only read-only" in capsys.readouterr().err
+    assert cli(["locate", "atlantis", "a cafe"]) == 2
+    assert "unknown city" in capsys.readouterr().err
+    assert cli(["describe", "kitti", "99999"]) == 2

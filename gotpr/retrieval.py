@@ -58,8 +58,8 @@ def checkpoint_path(name: str | None = None) -> Path:
 class HybridParams:
     """Weights of the hybrid fusion (chosen on training-region validation cells)."""
 
-    vector_weight: float = 0.5  # z-scored candidate cosine, added to the z-scored match
-    model_weight: float = 0.5  # z-scored joint-model logit, added for the re-ranked head
+    vector_weight: float = 0.3  # z-scored candidate cosine, added to the z-scored match
+    model_weight: float = 1.0  # z-scored joint-model logit, added for the re-ranked head
 
 
 @dataclass

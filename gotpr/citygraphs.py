@@ -56,6 +56,7 @@ class CityGraphs:
     nodes: pd.DataFrame
     edges: pd.DataFrame
     _edge_groups: dict | None = field(default=None, repr=False)
+    _proximity: dict = field(default_factory=dict, repr=False)
 
     @classmethod
     def from_tables(cls, city: str, cells: pd.DataFrame, nodes: pd.DataFrame,
@@ -96,6 +97,18 @@ class CityGraphs:
     def row_of(self, cell_ids) -> np.ndarray:
         lookup = pd.Series(np.arange(len(self.cell_ids)), index=self.cell_ids)
         return lookup.loc[np.asarray(cell_ids)].to_numpy()
+
+    def proximity(self, close_m: float, far_m: float, far_credit: float) -> np.ndarray:
+        """``(n_cells, max_nodes)`` credit factor of each node's distance from its cell point.
+
+        1 within ``close_m``, falling linearly to ``far_credit`` at ``far_m``; cached.
+        """
+        key = (close_m, far_m, far_credit)
+        if key not in self._proximity:
+            r = np.linalg.norm(self.pos, axis=2)
+            ramp = np.clip((r - close_m) / max(far_m - close_m, 1e-6), 0.0, 1.0)
+            self._proximity[key] = (1.0 - (1.0 - far_credit) * ramp).astype(np.float32)
+        return self._proximity[key]
 
     def graph(self, row: int, with_observer: bool = True,
               max_nodes: int | None = MODEL_MAX_NODES) -> SceneGraph:

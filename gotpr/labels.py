@@ -326,8 +326,17 @@ def lexical_similarity(labels_a: Sequence[str], labels_b: Sequence[str]) -> np.n
     ratios are computed only where they reach the gate themselves (faster;
     below it they could not count anyway). Equal normalised labels score 1.
     """
-    na = [normalize_label(s) for s in labels_a]
-    nb = [normalize_label(s) for s in labels_b]
+    return lexical_similarity_normalized(
+        [normalize_label(s) for s in labels_a], [normalize_label(s) for s in labels_b]
+    )
+
+
+def lexical_similarity_normalized(na: Sequence[str], nb: Sequence[str]) -> np.ndarray:
+    """:func:`lexical_similarity` of labels already passed through :func:`normalize_label`.
+
+    Lets a caller that compares many queries against one fixed label set
+    (a city's map labels) normalise that set once.
+    """
     if not na or not nb:
         return np.zeros((len(na), len(nb)), dtype=np.float32)
 

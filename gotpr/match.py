@@ -46,6 +46,9 @@ class MatchParams:
     close_m: float = 25.0
     far_m: float = 50.0
     far_credit: float = 0.75
+    # Relations are checked on the best cells by label match only: they re-order good
+    # candidates and cannot lift a cell whose objects do not match.
+    relation_rows: int = 200
 
 
 def _relation_credit(d: np.ndarray, relation: str, params: MatchParams) -> np.ndarray:
@@ -81,21 +84,27 @@ def match_scores(text: SceneGraph, city: CityGraphs, sim_fn: SimFn, rows=None,
     idx = city.label_idx[rows]  # (C, N); -1 indexes the zero column
     F = f_ext[:, idx]  # (T, C, N)
     if params.far_credit < 1.0:
-        r = np.linalg.norm(city.pos[rows], axis=2)
-        ramp = np.clip((r - params.close_m) / max(params.far_m - params.close_m, 1e-6), 0, 1)
-        F = F * (1.0 - (1.0 - params.far_credit) * ramp)[None, :, :]
+        F = F * city.proximity(params.close_m, params.far_m, params.far_credit)[rows][None, :, :]
     best = F.max(axis=2)
     node_score = (weight[:, None] * best).sum(axis=0) / weight.sum()
     if not text.edges:
         return node_score.astype(np.float32)
+    head = np.argsort(-node_score, kind="stable")[: params.relation_rows]
+    node_score[head] += _relation_score(text, objects, weight, F[:, head], city.pos[rows[head]],
+                                        params)
+    return node_score.astype(np.float32)
+
+
+def _relation_score(text: SceneGraph, objects: list[int], weight: np.ndarray, F: np.ndarray,
+                    pos: np.ndarray, params: MatchParams) -> np.ndarray:
+    """Weighted relation credit of the cells in ``F`` (T, C, N) with positions ``pos``."""
     m = min(params.top_m, F.shape[2])
     top = np.argpartition(-F, m - 1, axis=2)[:, :, :m] if F.shape[2] > m else \
         np.broadcast_to(np.arange(F.shape[2]), F.shape).copy()
     top_f = np.take_along_axis(F, top, axis=2)  # (T, C, m)
-    pos = city.pos[rows]  # (C, N, 2)
     slot = {node: k for k, node in enumerate(objects)}
-    credit, total_w = np.zeros(len(rows), np.float32), 0.0
-    c_index = np.arange(len(rows))[:, None]
+    credit, total_w = np.zeros(F.shape[1], np.float32), 0.0
+    c_index = np.arange(F.shape[1])[:, None]
     for src, dst, relation in text.edges:
         if src in slot and dst in slot:
             a, b = slot[src], slot[dst]
@@ -116,6 +125,4 @@ def match_scores(text: SceneGraph, city: CityGraphs, sim_fn: SimFn, rows=None,
             continue
         credit += w * score
         total_w += w
-    if total_w > 0:
-        node_score = node_score + params.relation_weight * credit / total_w
-    return node_score.astype(np.float32)
+    return params.relation_weight * credit / total_w if total_w > 0 else credit

@@ -33,7 +33,12 @@ from gotpr.bm25 import BM25Index, tokenize
 from gotpr.citygraphs import CityGraphs
 from gotpr.errors import GotprError, NotBuiltError
 from gotpr.graph import SceneGraph
-from gotpr.labels import LabelVectors, combine_similarity, lexical_similarity
+from gotpr.labels import (
+    LabelVectors,
+    combine_similarity,
+    lexical_similarity_normalized,
+    normalize_label,
+)
 from gotpr.match import MatchParams, match_scores
 
 METHODS = ("candidates", "rerank", "rerank_all", "match", "hybrid", "ged", "bm25")
@@ -73,24 +78,28 @@ class Ranking:
 class Similarity:
     """Label similarity with a per-city vector cache (only unseen labels are embedded).
 
-    The city's own label matrix is looked up once, since every query is
-    compared against the same distinct map labels.
+    The city's own labels are embedded and normalised once, since every query
+    is compared against the same distinct map labels.
     """
 
     def __init__(self, vectors: LabelVectors, map_labels=None):
         self.vectors = vectors
         self._map_labels = list(map_labels) if map_labels is not None else None
-        self._map_matrix = vectors.vectors(self._map_labels) if map_labels is not None else None
+        if self._map_labels is not None:
+            self._map_matrix = vectors.vectors(self._map_labels)
+            self._map_norm = [normalize_label(s) for s in self._map_labels]
 
     def __call__(self, text_labels, map_labels) -> np.ndarray:
+        text_norm = [normalize_label(s) for s in text_labels]
         if self._map_labels is not None and (
             map_labels is self._map_labels or list(map_labels) == self._map_labels
         ):
-            right = self._map_matrix
+            right, right_norm = self._map_matrix, self._map_norm
         else:
             right = self.vectors.vectors(map_labels)
+            right_norm = [normalize_label(s) for s in map_labels]
         semantic = self.vectors.vectors(text_labels) @ right.T
-        return combine_similarity(semantic, lexical_similarity(text_labels, map_labels))
+        return combine_similarity(semantic, lexical_similarity_normalized(text_norm, right_norm))
 
 
 def cell_documents(city: CityGraphs) -> list[list[str]]:

@@ -1,0 +1,62 @@
+"""Query latency of ``gotpr locate`` with everything loaded once, parse included.
+
+For each built city: ``--n`` descriptions from its ``descriptions`` table are
+answered one by one through :class:`gotpr.locate.Locator`; prints p50/p95 of
+the total (parse + rank) and of each stage per method, and writes the table to
+``<warehouse>/parquet/bench_locate/``.
+
+    GOTPR_CITIES=cities.toml .venv/bin/python bench/bench_locate.py CITY [CITY ...]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+
+import numpy as np
+import pandas as pd
+
+from gotpr import warehouse
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("cities", nargs="+")
+    parser.add_argument("--n", type=int, default=300)
+    parser.add_argument("--methods", nargs="*", default=["hybrid", "rerank", "candidates",
+                                                          "match", "bm25"])
+    args = parser.parse_args()
+    os.environ.setdefault("HF_HUB_OFFLINE", "1")
+    import torch
+
+    torch.set_num_threads(2)
+    from gotpr.locate import Locator
+
+    rows = []
+    for city in args.cities:
+        loc = Locator.open(city)
+        desc = warehouse.read_table("descriptions", city)
+        texts = desc.sample(n=min(args.n, len(desc)), random_state=0)["text"].tolist()
+        for method in args.methods:
+            loc.locate(texts[0], method=method)  # warm caches once
+            stages: dict[str, list[float]] = {}
+            for text in texts:
+                answer = loc.locate(text, top_k=10, method=method)
+                for k, v in answer.timings_ms.items():
+                    stages.setdefault(k, []).append(v)
+            row = {"city": city, "method": method, "n_cells": len(loc.retriever.city),
+                   "n_queries": len(texts)}
+            for k, v in stages.items():
+                row[f"{k}_p50_ms"] = float(np.percentile(v, 50))
+            row["total_p95_ms"] = float(np.percentile(stages["total"], 95))
+            rows.append(row)
+            print(f"{city} {method}: total p50 {row['total_p50_ms']:.2f} ms, "
+                  f"p95 {row['total_p95_ms']:.2f} ms", flush=True)
+    table = pd.DataFrame(rows)
+    with pd.option_context("display.width", 220, "display.max_columns", 30):
+        print(table.round(2).to_string(index=False))
+    warehouse.write_table("bench_locate", "all", table)
+
+
+if __name__ == "__main__":
+    main()

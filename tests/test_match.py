@@ -1,0 +1,66 @@
+"""The structured matcher on hand-placed cells: labels, relations, observer, proximity."""
+
+import numpy as np
+import pandas as pd
+
+from gotpr.citygraphs import CityGraphs
+from gotpr.ged import exact_similarity
+from gotpr.graph import SceneGraph
+from gotpr.match import MatchParams, match_scores
+
+
+def city(cells: dict[int, list[tuple[str, float, float]]]) -> CityGraphs:
+    rows = [{"city": "t", "cell_id": c, "node_id": i, "label": lab, "name": None,
+             "tag_key": "amenity", "tag_value": lab, "east_m": e, "north_m": n,
+             "dist_m": float(np.hypot(e, n)), "bearing": 0.0}
+            for c, objs in cells.items() for i, (lab, e, n) in enumerate(objs)]
+    nodes = pd.DataFrame(rows)
+    frame = pd.DataFrame({"city": "t", "cell_id": list(cells), "lat": 0.0, "lon": 0.0,
+                          "n_nodes": [len(v) for v in cells.values()], "split": "test"})
+    edges = pd.DataFrame(columns=["city", "cell_id", "src", "dst", "relation", "dist_m"])
+    return CityGraphs.from_tables("t", frame, nodes, edges)
+
+
+CELLS = {
+    0: [("parking", 0, 20), ("school", 0, -5), ("bench", 30, 30)],  # parking north of school
+    1: [("parking", 0, -20), ("school", 0, 5), ("bench", 30, 30)],  # parking south of school
+    2: [("church", 0, 0), ("bench", 10, 10), ("tree", 5, 5)],
+}
+
+
+def test_labels_pick_the_cells_holding_them():
+    c = city(CELLS)
+    scores = match_scores(SceneGraph(["church", "tree"]), c, exact_similarity)
+    assert int(np.argmax(scores)) == 2
+
+
+def test_relation_decides_between_cells_with_the_same_objects():
+    c = city(CELLS)
+    north = SceneGraph(["parking", "school"], edges=[(0, 1, "north")])
+    south = SceneGraph(["parking", "school"], edges=[(0, 1, "south")])
+    assert np.argmax(match_scores(north, c, exact_similarity)[:2]) == 0
+    assert np.argmax(match_scores(south, c, exact_similarity)[:2]) == 1
+
+
+def test_observer_relation_uses_the_position_from_the_cell_point():
+    c = city(CELLS)
+    graph = SceneGraph(["parking", "observer"], edges=[(0, 1, "north")], observer=1)
+    scores = match_scores(graph, c, exact_similarity)
+    assert scores[0] > scores[1]
+
+
+def test_rare_labels_weigh_more_and_unknown_objects_score_nothing():
+    c = city(CELLS)
+    scores = match_scores(SceneGraph(["bench", "church"]), c, exact_similarity)
+    assert int(np.argmax(scores)) == 2  # the church is rare, benches are everywhere
+    none = match_scores(SceneGraph(["volcano"]), c, exact_similarity)
+    assert np.allclose(none, none[0])
+
+
+def test_proximity_prefers_the_cell_where_the_object_is_close():
+    c = city({0: [("kiosk", 2, 2), ("tree", 40, 0)], 1: [("kiosk", 45, 0), ("tree", 2, 2)]})
+    scores = match_scores(SceneGraph(["kiosk"]), c, exact_similarity)
+    assert scores[0] > scores[1]
+    flat = match_scores(SceneGraph(["kiosk"]), c, exact_similarity, params=MatchParams(
+        far_credit=1.0))
+    assert flat[0] == flat[1]

@@ -39,6 +39,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--cities", nargs="*", default=list(TARGETS))
     parser.add_argument("--skip-build", action="store_true", help="reuse built cities")
+    parser.add_argument("--select", default="all",
+                        help="asset groups to (re)build, as for `gotpr build --select`")
     args = parser.parse_args()
     os.environ.setdefault("HF_HUB_OFFLINE", "1")
     os.environ["GOTPR_CITIES"] = str(cities_file(Path(tempfile.mkdtemp())))
@@ -46,7 +48,7 @@ def main() -> None:
 
     for city in args.cities:
         if not args.skip_build:
-            build_city(city)
+            build_city(city, select=args.select)
     frames = {t: pd.concat([warehouse.read_table(t, c) for c in args.cities])
               for t in ("recall", "timings", "sizes", "parse_quality")}
     from gotpr.evaluate import PAPER

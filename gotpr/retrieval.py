@@ -116,11 +116,13 @@ def cell_documents(city: CityGraphs) -> list[list[str]]:
 class Retriever:
     """Everything needed to rank one city's cells for a text graph."""
 
-    def __init__(self, city: CityGraphs, sim: Similarity, *, model=None, builder=None,
+    def __init__(self, city: CityGraphs, sim: Similarity | None, *, model=None, builder=None,
                  index=None, params: MatchParams | None = None,
                  hybrid: HybridParams | None = None):
         self.city = city
         self.sim = sim
+        if model is not None:
+            single_thread_inference()
         self.model = model
         self.builder = builder
         self.index = index
@@ -299,6 +301,18 @@ class Retriever:
         rest = np.argsort(-coarse, kind="stable")[top_n:]
         return Ranking(np.r_[cand[order], rest], np.r_[final[order], coarse[rest] - 100],
                        timings, pairs_scored=len(cand))
+
+
+def single_thread_inference() -> None:
+    """One thread for torch and BLAS: a query scores ~10 small graphs, where threads only
+    add hand-offs, and on a busy 2-core machine torch's and OpenBLAS's spinning thread
+    pools starve each other (measured: re-rank 4 ms on one thread, 80 ms on two while
+    another process ran)."""
+    import torch
+    from threadpoolctl import threadpool_limits
+
+    torch.set_num_threads(1)
+    threadpool_limits(1, "blas")
 
 
 def _zscore(x: np.ndarray) -> np.ndarray:

@@ -93,7 +93,8 @@ def cmd_parse(args) -> int:
         for n in out["nodes"]:
             print(f"node {n['id']}: {n['label']}" + (" (observer)" if n["observer"] else ""))
         for s, d, r in g.edges:
-            print(f"edge: {g.labels[s]} is {r} of {g.labels[d]}")
+            words = "near" if r == "near" else f"{r} of"
+            print(f"edge: {g.labels[s]} is {words} {g.labels[d]}")
         if result.reason:
             print(f"note: {result.reason}")
     return 0

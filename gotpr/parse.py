@@ -709,6 +709,10 @@ def _nominal(doc, t) -> bool:
     # residential is south of ...", "the convenience", "the parking".
     if t.pos_ in ("ADJ", "VERB") and t.i > 0 and doc[t.i - 1].lower_ in ("the", "a", "an"):
         return nxt is None or nxt.pos_ not in ("NOUN", "PROPN", "ADJ", "NUM")
+    # Heads of street-furniture compounds that the small model reads as verbs in
+    # lower-case text: "the tram stop is north of", "the car park is east of me".
+    if t.lower_ in _COMPOUND_HEADS and t.i > 0 and doc[t.i - 1].pos_ == "NOUN":
+        return True
     # A noun mis-tagged as a verb still fills a noun's slot: "a bike rack".
     if t.pos_ == "VERB" and t.dep_ in _NOMINAL_DEPS and t.i > 0 and doc[t.i - 1].pos_ == "NOUN":
         return True
@@ -723,6 +727,7 @@ def _nominal(doc, t) -> bool:
     return False
 
 
+_COMPOUND_HEADS = {"stop", "park", "crossing", "stand", "rack", "station", "lot"}
 _NOMINAL_DEPS = {"nsubj", "nsubjpass", "dobj", "pobj", "attr", "conj", "appos"}
 #: Verbs the small model reads as plural nouns ("a baker's lies west of",
 #: "the place of worship lies east of").

@@ -204,6 +204,10 @@ class Retriever:
         enc = self.map_encoded()
         t = self.builder.encode(graph)
         out = []
+        # Large batches (re-rank all) gain from both cores; a query's ~10 pairs do not.
+        threads = 2 if len(rows) > 64 else 1
+        previous = torch.get_num_threads()
+        torch.set_num_threads(threads)
         with torch.inference_mode():
             self.model.eval()
             for s in range(0, len(rows), 512):
@@ -211,6 +215,7 @@ class Retriever:
                 tb = self.builder.collate([t] * len(chunk))
                 mb = self.builder.collate([enc[r] for r in chunk])
                 out.append(self.model.score_pairs(tb, mb).numpy())
+        torch.set_num_threads(previous)
         return np.concatenate(out) if out else np.zeros(0, np.float32)
 
     def match(self, graph: SceneGraph, rows=None) -> np.ndarray:

@@ -128,6 +128,9 @@ def test_two_cities_in_parallel_with_the_multiprocess_executor(tmp_path):
     root = tmp_path / "wh"
     env = os.environ | {"DAGSTER_HOME": str(home), "GOTPR_WAREHOUSE": str(root)}
     dagster = os.path.join(os.path.dirname(sys.executable), "dagster")
+    # Create the instance's storage once: two runs creating it at once race on its tables.
+    subprocess.run([dagster, "instance", "migrate"], env=env, check=True, capture_output=True,
+                   timeout=120)
     procs = [
         subprocess.Popen(
             [dagster, "job", "execute", "-m", "pipelines.definitions", "-j",

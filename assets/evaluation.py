@@ -8,6 +8,7 @@ import pandas as pd
 from gotpr import plots, warehouse
 from gotpr.evaluate import PAPER, evaluate_city, recall_markdown, time_parse
 from gotpr.graph import text_graphs_from_tables
+from gotpr.markdown import markdown_table
 from gotpr.parse import load_nlp
 from gotpr.retrieval import METHODS, Retriever, checkpoint_path, index_dir
 from gotpr.training_data import TRAIN_REGIONS
@@ -23,15 +24,6 @@ def query_cells(city, cells: pd.DataFrame) -> pd.DataFrame:
     """Test-split cells for a city whose extract is a training region, else every cell."""
     trained_on = any(Path(city.source).name == r for r in TRAIN_REGIONS)
     return cells[cells["split"] == "test"] if trained_on else cells
-
-
-def _md(frame: pd.DataFrame) -> str:
-    cols = list(frame.columns)
-    out = ["| " + " | ".join(map(str, cols)) + " |", "|" + "---|" * len(cols)]
-    for row in frame.itertuples(index=False):
-        out.append("| " + " | ".join(f"{v:.3f}" if isinstance(v, float) else str(v)
-                                     for v in row) + " |")
-    return "\n".join(out)
 
 
 def city_sizes(city: str, root: Path, checkpoint: str | None = None) -> pd.DataFrame:
@@ -93,10 +85,10 @@ def evaluation(context: dg.AssetExecutionContext, store: WarehouseResource,
         "n_queries": len(queries), "n_cells": len(retriever.city),
     })
     yield dg.MaterializeResult(asset_key="timings", metadata={
-        "table": dg.MetadataValue.md(_md(timings.drop(columns=["city"]))),
+        "table": dg.MetadataValue.md(markdown_table(timings.drop(columns=["city"]))),
     })
     yield dg.MaterializeResult(asset_key="sizes", metadata={
-        "table": dg.MetadataValue.md(_md(sizes.drop(columns=["city"]))),
+        "table": dg.MetadataValue.md(markdown_table(sizes.drop(columns=["city"]))),
     })
 
 
@@ -121,7 +113,7 @@ def evaluation_report(context: dg.AssetExecutionContext, store: WarehouseResourc
     report = pd.concat([wide, paper], ignore_index=True)
     warehouse.write_table("report", "all", report, root)
     return dg.MaterializeResult(metadata={
-        "recall": dg.MetadataValue.md(_md(report)),
-        "timings": dg.MetadataValue.md(_md(pd.concat(frames["timings"]))),
-        "sizes": dg.MetadataValue.md(_md(pd.concat(frames["sizes"]))),
+        "recall": dg.MetadataValue.md(markdown_table(report)),
+        "timings": dg.MetadataValue.md(markdown_table(pd.concat(frames["timings"]))),
+        "sizes": dg.MetadataValue.md(markdown_table(pd.concat(frames["sizes"]))),
     })

@@ -2,9 +2,11 @@
 
 
 import dagster as dg
+import pandas as pd
 
 from gotpr import checks, plots, warehouse
 from gotpr.cells import build_scene_tables
+from gotpr.markdown import markdown_table
 from gotpr.sources import city_bbox
 from pipelines.partitions import city_partitions
 from pipelines.resources import WarehouseResource
@@ -14,8 +16,7 @@ SCENE_GROUP = "city_warehouse"
 
 def _label_histogram(nodes, top: int = 15) -> str:
     counts = nodes["label"].value_counts().head(top)
-    rows = "\n".join(f"| {label} | {n} |" for label, n in counts.items())
-    return f"| label | nodes |\n|---|---|\n{rows}"
+    return markdown_table(pd.DataFrame({"label": counts.index, "nodes": counts.to_numpy()}))
 
 
 @dg.multi_asset(

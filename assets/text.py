@@ -7,6 +7,7 @@ import numpy as np
 
 from gotpr import warehouse
 from gotpr.describe import generate_descriptions
+from gotpr.markdown import markdown_table
 from gotpr.parse import graphs_to_tables, load_nlp, parse_many
 from gotpr.parse_quality import parse_quality
 from gotpr.scene import FeatureSet
@@ -14,15 +15,6 @@ from pipelines.partitions import city_partitions
 from pipelines.resources import TextResource, WarehouseResource
 
 TEXT_GROUP = "text"
-
-
-def _md_table(frame, digits: int = 3) -> str:
-    cols = list(frame.columns)
-    lines = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
-    for row in frame.itertuples(index=False):
-        lines.append("| " + " | ".join(
-            f"{v:.{digits}f}" if isinstance(v, float) else str(v) for v in row) + " |")
-    return "\n".join(lines)
 
 
 @dg.asset(
@@ -44,7 +36,7 @@ def descriptions(context: dg.AssetExecutionContext, store: WarehouseResource,
         "dagster/row_count": len(frame),
         "bytes": path.stat().st_size,
         "per_tier": dg.MetadataValue.json(frame["tier"].value_counts().to_dict()),
-        "samples": dg.MetadataValue.md(_md_table(samples)),
+        "samples": dg.MetadataValue.md(markdown_table(samples)),
     })
 
 
@@ -84,5 +76,5 @@ def text_graphs(context: dg.AssetExecutionContext, store: WarehouseResource):
     })
     yield dg.MaterializeResult(asset_key="parse_quality", metadata={
         "dagster/row_count": len(quality),
-        "table": dg.MetadataValue.md(_md_table(quality.drop(columns="city"))),
+        "table": dg.MetadataValue.md(markdown_table(quality.drop(columns="city"))),
     })

@@ -30,7 +30,7 @@ DEFAULT_EXTRACTS = [
 
 
 def _index_stage(city_name: str, root: Path):
-    """Embed every cell and build its FAISS index, if the retrieval stack is importable."""
+    """Embed the city's labels (MiniLM) and cells (embedder), and build the FAISS index."""
     try:
         from gotpr.retrieval import build_cell_index
     except ImportError:
@@ -74,7 +74,8 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         for name in args.extracts:
             path = Path(name) if Path(name).exists() else settings.shared_dir() / "osm" / name
-            runs = [run_once(path, Path(tmp)) for _ in range(args.repeat)]
+            # A fresh warehouse per run: label vectors are embedded from scratch each time.
+            runs = [run_once(path, Path(tempfile.mkdtemp(dir=tmp))) for _ in range(args.repeat)]
             row = dict(runs[0])
             for key in ("read_s", "graphs_s", "write_s", "total_s"):
                 row[key] = statistics.median(r[key] for r in runs)

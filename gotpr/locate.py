@@ -102,8 +102,8 @@ class Locator:
         results = [Result(rank=i + 1, cell_id=int(city.cell_ids[r]), lat=float(city.lat[r]),
                           lon=float(city.lon[r]), score=float(s))
                    for i, (r, s) in enumerate(zip(rows, ranking.scores[:top_k], strict=True))]
-        if parsed.graph.n_nodes and method in ("match", "hybrid"):
-            best = float(self.retriever.match(parsed.graph, rows[:1])[0]) if len(rows) else 0.0
+        if parsed.graph.n_nodes and ranking.best_match is not None:
+            best = ranking.best_match
             if best < WEAK_MATCH:
                 notes.append(f"weak match: no cell holds objects like "
                              f"{', '.join(parsed.graph.object_labels()[:4])} (best match "

@@ -73,6 +73,7 @@ class Ranking:
     scores: np.ndarray
     timings_ms: dict = field(default_factory=dict)
     pairs_scored: int = 0
+    best_match: float | None = None  # the structured match score of the best cell, if computed
 
 
 class Similarity:
@@ -251,7 +252,7 @@ class Retriever:
             scores = self.match(graph)
             lap("match")
             order = np.argsort(-scores, kind="stable")
-            return Ranking(order, scores[order], timings)
+            return Ranking(order, scores[order], timings, best_match=float(scores[order[0]]))
         if method == "ged":
             from gotpr.ged import ged_score
 
@@ -305,7 +306,7 @@ class Retriever:
         order = np.argsort(-final, kind="stable")
         rest = np.argsort(-coarse, kind="stable")[top_n:]
         return Ranking(np.r_[cand[order], rest], np.r_[final[order], coarse[rest] - 100],
-                       timings, pairs_scored=len(cand))
+                       timings, pairs_scored=len(cand), best_match=float(structured.max()))
 
 
 def single_thread_inference() -> None:

@@ -95,10 +95,13 @@ def builtin_texts(n: int, seed: int) -> list[str]:
 
 def warehouse_descriptions(n: int, seed: int) -> pd.DataFrame | None:
     """Up to ``n`` rows of the descriptions table, or None when it is absent."""
-    path = settings.warehouse_dir() / "parquet" / "descriptions"
-    if not path.exists():
+    from gotpr import warehouse
+
+    cities = [p.name.split("=", 1)[1] for p in
+              (settings.warehouse_dir() / "parquet" / "descriptions").glob("city=*")]
+    if not cities:
         return None
-    df = pd.read_parquet(path)
+    df = pd.concat([warehouse.read_table("descriptions", c) for c in cities], ignore_index=True)
     if df.empty:
         return None
     return df.sample(n=min(n, len(df)), random_state=seed).reset_index(drop=True)

@@ -141,3 +141,14 @@ def test_cli_commands(built, capsys, monkeypatch):
     assert cli(["locate", "atlantis", "a cafe"]) == 2
     assert "unknown city" in capsys.readouterr().err
     assert cli(["describe", "kitti", "99999"]) == 2
+
+
+def test_training_regions_are_evaluated_on_test_cells_only():
+    import pandas as pd
+
+    from assets.evaluation import query_cells
+    from gotpr.cities import get_city
+
+    cells = pd.DataFrame({"cell_id": [0, 1, 2], "split": ["train", "test", "val"]})
+    assert query_cells(get_city("helsinki"), cells)["cell_id"].tolist() == [1]
+    assert len(query_cells(get_city("kitti"), cells)) == 3

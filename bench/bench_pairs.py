@@ -48,7 +48,7 @@ def main() -> None:
             for s in range(0, len(rows), args.batch):
                 chunk = rows[s:s + args.batch]
                 r.model.score_pairs(r.builder.collate([t] * len(chunk)),
-                                    r.builder.collate([enc[i] for i in chunk]))
+                                    r.builder.collate([enc[i] for i in chunk]))  # noqa: B023
             rates.append(len(rows) / (time.perf_counter() - started))
     row = {"city": args.city, "n_cells": len(rows), "threads": args.threads,
            "batch": args.batch, "queries": len(graphs),

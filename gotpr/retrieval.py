@@ -168,14 +168,29 @@ class Retriever:
     # ------------------------------------------------------------------ pieces
     @property
     def map_graphs(self) -> list[SceneGraph]:
+        """Every cell's model graph (built once; for bulk work such as the index)."""
         if self._map_graphs is None:
             self._map_graphs = self.city.graphs()
         return self._map_graphs
 
-    def map_encoded(self):
+    def map_graph(self, row: int) -> SceneGraph:
+        if self._map_graphs is not None:
+            return self._map_graphs[row]
+        return self.city.graph(int(row))
+
+    def map_encoded(self, rows=None) -> list:
+        """Encoded model graphs of ``rows`` (default all), cached: a one-off query encodes
+        only its candidates instead of the whole city."""
         if self._map_encoded is None:
-            self._map_encoded = [self.builder.encode(g) for g in self.map_graphs]
-        return self._map_encoded
+            self._map_encoded = {}
+        rows = range(len(self.city)) if rows is None else rows
+        out = []
+        for r in rows:
+            r = int(r)
+            if r not in self._map_encoded:
+                self._map_encoded[r] = self.builder.encode(self.map_graph(r))
+            out.append(self._map_encoded[r])
+        return out
 
     def bm25(self) -> BM25Index:
         if self._bm25 is None:
@@ -202,7 +217,6 @@ class Retriever:
     def model_scores(self, graph: SceneGraph, rows: np.ndarray) -> np.ndarray:
         import torch
 
-        enc = self.map_encoded()
         t = self.builder.encode(graph)
         out = []
         # Large batches (re-rank all) gain from both cores; a query's ~10 pairs do not.
@@ -214,7 +228,7 @@ class Retriever:
             for s in range(0, len(rows), 512):
                 chunk = rows[s:s + 512]
                 tb = self.builder.collate([t] * len(chunk))
-                mb = self.builder.collate([enc[r] for r in chunk])
+                mb = self.builder.collate(self.map_encoded(chunk))
                 out.append(self.model.score_pairs(tb, mb).numpy())
         torch.set_num_threads(previous)
         return np.concatenate(out) if out else np.zeros(0, np.float32)
@@ -259,7 +273,7 @@ class Retriever:
             coarse = self.match(graph)
             lap("match")
             cand = np.argsort(-coarse, kind="stable")[:top_n]
-            ged = np.array([ged_score(graph, self.map_graphs[r], self.sim,
+            ged = np.array([ged_score(graph, self.map_graph(r), self.sim,
                                       timeout_s=ged_timeout_s) for r in cand], np.float32)
             lap("ged")
             order = cand[np.argsort(-ged, kind="stable")]

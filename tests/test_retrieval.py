@@ -152,3 +152,14 @@ def test_training_regions_are_evaluated_on_test_cells_only():
     cells = pd.DataFrame({"cell_id": [0, 1, 2], "split": ["train", "test", "val"]})
     assert query_cells(get_city("helsinki"), cells)["cell_id"].tolist() == [1]
     assert len(query_cells(get_city("kitti"), cells)) == 3
+
+
+def test_cross_city_report(built):
+    root, _ = built
+    resources = definitions.default_resources() | {"store": WarehouseResource(root=str(root))}
+    result = dg.materialize([*definitions.ALL_ASSETS], selection=["evaluation_report"],
+                            resources=resources)
+    assert result.success
+    report = warehouse.read_table("report", "all", root)
+    assert {"kitti", "paper:karlsruhe"} <= set(report["city"])
+    assert {"R@1", "R@3", "R@5", "R@10"} <= set(report.columns)

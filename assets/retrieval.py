@@ -48,7 +48,8 @@ def embedder(context: dg.AssetExecutionContext, model: ModelResource):
 
         out = settings.warehouse_dir() / "models" / "gotpr-embedder.pt"
         out.parent.mkdir(parents=True, exist_ok=True)
-        train_default(out, epochs=model.epochs or 8, seed=model.seed, log=context.log.info)
+        options = {"epochs": model.epochs} if model.epochs else {}
+        train_default(out, seed=model.seed, log=context.log.info, **options)
     else:
         out = checkpoint_path(model.checkpoint or None)
     net, meta = load_checkpoint(out)

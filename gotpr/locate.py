@@ -8,7 +8,6 @@
 
 from __future__ import annotations
 
-import json
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -134,7 +133,3 @@ def write_map(answer: Answer, path: Path, locator: Locator | None = None) -> Pat
     fmap.save(str(tmp))
     tmp.replace(path)
     return path
-
-
-def answer_json(answer: Answer) -> str:
-    return json.dumps(answer.to_json(), ensure_ascii=False)

@@ -34,9 +34,9 @@ class OverpassResource(dg.ConfigurableResource):
 class ModelResource(dg.ConfigurableResource):
     """Embedder: load the committed checkpoint (default) or train a new one."""
 
-    checkpoint: str = ""
+    checkpoint: str = ""  # empty: models/gotpr-embedder.pt
     train: bool = False
-    epochs: int = 0
+    epochs: int = 0  # 0: the default of gotpr.embedder.train_default
     seed: int = 0
 
 

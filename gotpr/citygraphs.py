@@ -95,8 +95,14 @@ class CityGraphs:
         return len(self.cell_ids)
 
     def row_of(self, cell_ids) -> np.ndarray:
-        lookup = pd.Series(np.arange(len(self.cell_ids)), index=self.cell_ids)
-        return lookup.loc[np.asarray(cell_ids)].to_numpy()
+        """Rows of ``cell_ids`` (``cell_ids`` is sorted, so a binary search; on every query)."""
+        ids = np.asarray(cell_ids)
+        rows = np.searchsorted(self.cell_ids, ids)
+        rows = np.minimum(rows, len(self.cell_ids) - 1)
+        if not np.array_equal(self.cell_ids[rows], ids):
+            missing = ids[self.cell_ids[rows] != ids][:5]
+            raise KeyError(f"cell ids not in city {self.city!r}: {missing}")
+        return rows
 
     def proximity(self, close_m: float, far_m: float, far_credit: float) -> np.ndarray:
         """``(n_cells, max_nodes)`` credit factor of each node's distance from its cell point.

@@ -268,6 +268,12 @@ def _ladder(start: int, stop: int) -> list[int]:
     return values
 
 
+def _meta(index) -> dict[str, Any]:
+    """The ``index.json`` fields both backends write."""
+    return {"format_version": FORMAT_VERSION, "backend": index.backend, "kind": index.kind,
+            "d": index.d, "n": index.n, "params": index.params}
+
+
 class CellIndex:
     """FAISS index over cell vectors with a cell-id mapping.
 
@@ -455,15 +461,7 @@ class CellIndex:
 
     def meta(self) -> dict[str, Any]:
         """The ``index.json`` content of this index."""
-        return {
-            "format_version": FORMAT_VERSION,
-            "backend": self.backend,
-            "kind": self.kind,
-            "d": self.d,
-            "n": self.n,
-            "params": self.params,
-            "faiss_version": faiss.__version__,
-        }
+        return {**_meta(self), "faiss_version": faiss.__version__}
 
     def save(self, directory: str | os.PathLike) -> Path:
         """Write ``index.faiss``, ``ids.npy`` and ``index.json`` to ``directory`` atomically."""
@@ -722,14 +720,7 @@ class MilvusCellIndex:
 
     def meta(self) -> dict[str, Any]:
         """The ``index.json`` content of this index."""
-        return {
-            "format_version": FORMAT_VERSION,
-            "backend": self.backend,
-            "kind": self.kind,
-            "d": self.d,
-            "n": self.n,
-            "params": self.params,
-        }
+        return _meta(self)
 
     def save(self, directory: str | os.PathLike) -> Path:
         """Write ``index.json`` (and, for Milvus Lite, ``milvus.db``) to ``directory`` atomically.

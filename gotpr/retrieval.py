@@ -85,6 +85,7 @@ class Similarity:
 
     def __init__(self, vectors: LabelVectors, map_labels=None):
         self.vectors = vectors
+        self._map_ref = map_labels  # callers pass the same list object on every query
         self._map_labels = list(map_labels) if map_labels is not None else None
         if self._map_labels is not None:
             self._map_matrix = vectors.vectors(self._map_labels)
@@ -93,7 +94,7 @@ class Similarity:
     def __call__(self, text_labels, map_labels) -> np.ndarray:
         text_norm = [normalize_label(s) for s in text_labels]
         if self._map_labels is not None and (
-            map_labels is self._map_labels or list(map_labels) == self._map_labels
+            map_labels is self._map_ref or list(map_labels) == self._map_labels
         ):
             right, right_norm = self._map_matrix, self._map_norm
         else:

@@ -1,14 +1,24 @@
-"""The ``gotpr`` command line: cities, build, sql, describe, parse, locate."""
+"""The ``gotpr`` command line: cities, build, sql, describe, parse, locate, doctor.
+
+Every error a user can cause ends as one line, ``gotpr: error: ...``, and exit
+code 2; an interrupted command (SIGINT or SIGTERM) as one line and exit code 130.
+"""
 
 from __future__ import annotations
 
 import argparse
 import json
 import os
+import signal
 import sys
 from pathlib import Path
 
-from gotpr.errors import GotprError
+from gotpr.errors import BuildInterrupted, GotprError
+
+#: Exit codes: a user error; interrupted (by SIGINT or SIGTERM: inside a run Dagster
+#: handles both alike, so which one it was is not known there).
+EXIT_ERROR = 2
+EXIT_INTERRUPTED = 130
 
 
 def _print_frame(frame, fmt: str = "table") -> None:
@@ -34,21 +44,44 @@ def cmd_cities(args) -> int:
 
     from gotpr.cities import load_cities
 
-    rows = []
+    rows, missing = [], []
     for c in load_cities(args.cities_file).values():
         grid = f"{c.spacing_m:g} m" if c.spacing_m else f"{c.n_cells} cells"
-        rows.append({"city": c.name, "source": c.source, "bbox": "" if c.bbox is None else
-                     ", ".join(f"{v:g}" for v in c.bbox), "grid": grid, "radius_m": c.radius_m,
-                     "min_nodes": c.min_nodes, "edge_m": c.edge_m})
+        status = "live" if c.is_live else "ok" if Path(c.source).exists() else "MISSING"
+        if status == "MISSING":
+            missing.append(c)
+        rows.append({"city": c.name, "source": c.source, "status": status,
+                     "bbox": "" if c.bbox is None else ", ".join(f"{v:g}" for v in c.bbox),
+                     "grid": grid, "radius_m": c.radius_m, "min_nodes": c.min_nodes,
+                     "edge_m": c.edge_m})
     _print_frame(pd.DataFrame(rows), args.format)
+    for c in missing:
+        print(f"gotpr: warning: city {c.name!r} ({c.origin}): extract not found: {c.source}",
+              file=sys.stderr)
     return 0
 
 
 def cmd_build(args) -> int:
+    from pipelines.groups import parse_select
+
+    parse_select(args.select)  # before Dagster is imported: a typo is refused at once
     from pipelines.build import build_city
 
     build_city(args.city, cities_file=args.cities_file, select=args.select)
     return 0
+
+
+def cmd_doctor(args) -> int:
+    from gotpr import warehouse
+
+    stale = warehouse.leftovers(stale_only=True)
+    for path in stale:
+        if args.fix:
+            warehouse.remove_path(path)
+        print(f"{'removed' if args.fix else 'stale'}: {path}")
+    if not stale:
+        print(f"warehouse {warehouse.root()}: no leftovers of killed writes")
+    return 1 if stale and not args.fix else 0
 
 
 def cmd_sql(args) -> int:
@@ -59,6 +92,9 @@ def cmd_sql(args) -> int:
         path = Path(text)
         if not path.exists():
             path = EXAMPLES_DIR / text
+        if not path.is_file():
+            raise GotprError(f"no such SQL file: {text} (looked in the current folder and "
+                             f"{EXAMPLES_DIR})")
         text = path.read_text(encoding="utf-8")
     _print_frame(query(text), args.format)
     return 0
@@ -103,8 +139,10 @@ def cmd_parse(args) -> int:
 def cmd_locate(args) -> int:
     import time
 
-    from gotpr.locate import Locator
+    from gotpr.locate import Locator, check_request
 
+    # Before the city and the models load (seconds): a typo is refused at once.
+    check_request(args.method, args.top_k)
     started = time.perf_counter()
     locator = Locator.open(args.city, cities_file=args.cities_file)
     load_s = time.perf_counter() - started
@@ -190,17 +228,43 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true")
     p.add_argument("--map", default=None, help="write an HTML map of the top-k cells")
     p.set_defaults(func=cmd_locate)
+
+    p = sub.add_parser("doctor", help="list (or --fix: remove) leftovers of killed writes")
+    p.add_argument("--fix", action="store_true", help="remove the stale leftovers")
+    p.set_defaults(func=cmd_doctor)
     return parser
+
+
+def _one_line(exc: BaseException) -> str:
+    return " ".join(str(exc).split()) or type(exc).__name__
+
+
+def _os_error(exc: OSError) -> str:
+    where = f": {exc.filename}" if exc.filename else ""
+    return f"{exc.strerror or _one_line(exc)}{where}"
+
+
+def _sigterm(signum, frame):
+    raise KeyboardInterrupt("SIGTERM")
 
 
 def main(argv: list[str] | None = None) -> int:
     os.environ.setdefault("HF_HUB_OFFLINE", "1")
     args = build_parser().parse_args(argv)
+    # SIGTERM as SIGINT (Dagster does the same inside a run), so either ends in one line.
+    if signal.getsignal(signal.SIGTERM) == signal.SIG_DFL:
+        signal.signal(signal.SIGTERM, _sigterm)
     try:
         return args.func(args)
-    except GotprError as exc:
-        print(f"gotpr: error: {exc}", file=sys.stderr)
-        return 2
+    except GotprError as exc:  # BuildInterrupted included: it says what was kept
+        print(f"gotpr: error: {_one_line(exc)}", file=sys.stderr)
+        return EXIT_INTERRUPTED if isinstance(exc, BuildInterrupted) else EXIT_ERROR
+    except OSError as exc:  # missing file, unwritable folder, disk full
+        print(f"gotpr: error: {_os_error(exc)}", file=sys.stderr)
+        return EXIT_ERROR
+    except KeyboardInterrupt:
+        print("gotpr: error: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
 
 
 if __name__ == "__main__":

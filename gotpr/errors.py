@@ -43,3 +43,15 @@ class TextInputError(GotprError):
 
 class CheckpointError(GotprError):
     """A model checkpoint is missing, corrupt, or does not fit the model."""
+
+
+class LockedError(WarehouseError):
+    """Another live process holds the lock of a city or a partition."""
+
+
+class BuildError(GotprError):
+    """A Dagster build failed; the message names the step, its error and the log file."""
+
+
+class BuildInterrupted(BuildError):
+    """A build was stopped by SIGTERM or SIGINT; what was written before is kept."""

@@ -169,6 +169,9 @@ class LabelVectors:
         packaged sentence model. Tests pass a counting wrapper.
     batch_size
         Texts per model batch.
+    read_only
+        Never write the cache (the query path): unseen labels are embedded in
+        memory only, so a query cannot change the warehouse.
 
     Attributes
     ----------
@@ -181,8 +184,10 @@ class LabelVectors:
         cache_path: Path | None = None,
         encoder: Callable[[list[str]], np.ndarray] | None = None,
         batch_size: int = 256,
+        read_only: bool = False,
     ) -> None:
         self.cache_path = Path(cache_path) if cache_path is not None else None
+        self.read_only = read_only
         self._encoder = encoder
         self.batch_size = batch_size
         self.n_encoded = 0
@@ -244,15 +249,15 @@ class LabelVectors:
                     self._by_text[text] = vec
             for lab in missing:
                 self._by_label[lab] = self._by_text[embedding_text(lab)]
-            if self.cache_path is not None:
+            if self.cache_path is not None and not self.read_only:
                 self.save()
         if not labels:
             return np.zeros((0, DIM), dtype=np.float32)
         return np.stack([self._by_label[lab] for lab in labels]).astype(np.float32, copy=False)
 
     def save(self) -> None:
-        """Write the cache file atomically, keeping rows other writers added."""
-        if self.cache_path is None:
+        """Write the cache file atomically, keeping rows other writers added (not read-only)."""
+        if self.cache_path is None or self.read_only:
             return
         if self.cache_path.exists():
             try:

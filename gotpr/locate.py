@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from gotpr import warehouse
+from gotpr import locks, warehouse
 from gotpr.cities import get_city
 from gotpr.errors import GotprError, NotBuiltError
 from gotpr.graph import SceneGraph
@@ -59,8 +59,20 @@ class Answer:
         }
 
 
+def check_request(method: str, top_k: int) -> None:
+    """Refuse an unknown method or a top-k below 1 (cheap: before anything loads)."""
+    if method not in METHODS:
+        raise GotprError(f"unknown method {method!r}; choose from {', '.join(METHODS)}")
+    if top_k < 1:
+        raise GotprError(f"top-k must be at least 1, got {top_k}")
+
+
 class Locator:
-    """A built city, loaded once, answering descriptions."""
+    """A built city, loaded once, answering descriptions.
+
+    Read-only: nothing on the query path writes the warehouse; labels the
+    build never saw are embedded in memory for the life of the locator.
+    """
 
     def __init__(self, retriever: Retriever, nlp=None):
         self.retriever = retriever
@@ -81,10 +93,7 @@ class Locator:
     def locate(self, text: str, *, top_k: int = 5, method: str = "hybrid",
                top_n: int = 10) -> Answer:
         """Ranked cells for ``text``; timings per stage, parse included."""
-        if method not in METHODS:
-            raise GotprError(f"unknown method {method!r}; choose from {', '.join(METHODS)}")
-        if top_k < 1:
-            raise GotprError(f"top-k must be at least 1, got {top_k}")
+        check_request(method, top_k)
         started = time.perf_counter()
         parsed = parse_description(text, nlp=self.nlp)
         parse_ms = (time.perf_counter() - started) * 1000
@@ -129,7 +138,10 @@ def write_map(answer: Answer, path: Path, locator: Locator | None = None) -> Pat
         folium.Marker([r.lat, r.lon], tooltip=f"#{r.rank} cell {r.cell_id} score {r.score:.3f}",
                       popup=f"query objects: {objects}").add_to(fmap)
     path = Path(path)
-    tmp = path.with_suffix(".tmp.html")
-    fmap.save(str(tmp))
-    tmp.replace(path)
+    tmp = locks.temp_sibling(path)  # unique: two maps to one path at once must not collide
+    try:
+        fmap.save(str(tmp))
+        tmp.replace(path)
+    finally:
+        tmp.unlink(missing_ok=True)
     return path

@@ -146,7 +146,8 @@ class Retriever:
             Naming the asset to materialize when a table or artifact is missing.
         """
         city = CityGraphs.load(city_name, root)
-        vectors = LabelVectors(label_vectors_path(city_name, root))
+        # Read-only: the query path never writes the warehouse (unseen labels stay in memory).
+        vectors = LabelVectors(label_vectors_path(city_name, root), read_only=True)
         model = builder = index = None
         if need_model:
             from gotpr.index import open_index

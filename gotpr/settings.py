@@ -61,3 +61,29 @@ def cities_file() -> Path | None:
     """User cities file from ``$GOTPR_CITIES``, or None for the shipped defaults only."""
     value = os.environ.get("GOTPR_CITIES")
     return Path(value).resolve() if value else None
+
+
+#: Default most grid points of one city: about a 70 x 70 km box at 50 m spacing.
+DEFAULT_MAX_CELLS: int = 2_000_000
+
+
+def max_cells() -> int:
+    """Most grid points one city may have: ``$GOTPR_MAX_CELLS`` or :data:`DEFAULT_MAX_CELLS`."""
+    value = os.environ.get("GOTPR_MAX_CELLS", "")
+    if not value:
+        return DEFAULT_MAX_CELLS
+    try:
+        limit = int(value.replace("_", ""))
+    except ValueError:
+        limit = 0
+    if limit < 1:
+        from gotpr.errors import CityConfigError
+
+        raise CityConfigError(f"GOTPR_MAX_CELLS must be a whole number >= 1, got {value!r}")
+    return limit
+
+
+def log_dir() -> Path:
+    """Where build logs go: ``$GOTPR_LOGS`` or ``logs/`` in the warehouse."""
+    value = os.environ.get("GOTPR_LOGS")
+    return Path(value).resolve() if value else warehouse_dir() / "logs"

@@ -1,17 +1,19 @@
 """The warehouse: Parquet per table and city partition, DuckDB views over them.
 
 Layout: ``<root>/parquet/<table>/city=<city>/part-0.parquet`` plus artifacts
-(indexes, plots) under ``<root>/artifacts/<city>/``. Each partition is written
-into a temporary sibling folder and swapped in with a rename, so readers and
-parallel city runs never see a half-written partition, and a failed write
-leaves the previous partition in place.
+(indexes, plots) under ``<root>/artifacts/<city>/`` and ``gotpr.duckdb`` (views
+only, rewritten after every partition write). Each partition is written into a
+uniquely named temporary sibling folder and swapped in with a rename under the
+partition's lock, so readers and parallel runs never see a half-written
+partition, and a failed write leaves the previous partition in place. Siblings
+that a killed writer left (``.city=X.tmp-<pid>-*``, ``.city=X.old-<pid>-*``)
+are removed at the next write of that partition.
 """
 
 from __future__ import annotations
 
 import os
 import shutil
-import uuid
 from pathlib import Path
 
 import geopandas as gpd
@@ -19,8 +21,11 @@ import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from gotpr import schema, settings
+from gotpr import locks, schema, settings
 from gotpr.errors import NotBuiltError, WarehouseError
+
+#: How long a partition write waits for another writer's swap (a rename or two).
+SWAP_WAIT_S = 120.0
 
 
 def root(path: Path | None = None) -> Path:
@@ -37,9 +42,74 @@ def artifact_dir(city: str, warehouse: Path | None = None) -> Path:
     return path
 
 
+def lock_path(name: str, warehouse: Path | None = None) -> Path:
+    """The lock file called ``name`` (a city build, a partition, the views file)."""
+    return root(warehouse) / "locks" / f"{name}.lock"
+
+
+def partition_lock(table: str, city: str, warehouse: Path | None = None,
+                   wait_s: float = SWAP_WAIT_S) -> locks.FileLock:
+    """The lock serialising swaps (and leftover removal) of one partition."""
+    return locks.FileLock(lock_path(f"{table}.city={city}", warehouse),
+                          f"partition {table}/city={city}", wait_s=wait_s)
+
+
+def leftovers(warehouse: Path | None = None, *, city: str | None = None,
+              stale_only: bool = True) -> list[Path]:
+    """Temporary and moved-aside siblings under ``parquet/`` and ``artifacts/``.
+
+    Parameters
+    ----------
+    city
+        Only those of this city's partitions and artifacts; None for all.
+    stale_only
+        Keep only those whose writer is gone (see :func:`gotpr.locks.is_stale`).
+    """
+    base = root(warehouse)
+    found = []
+    for top in (base / "parquet", base / "artifacts"):
+        if not top.exists():
+            continue
+        for parent, dirs, files in os.walk(top):
+            for name in [*dirs, *files]:
+                if locks.is_leftover_name(name):
+                    found.append(Path(parent) / name)
+            dirs[:] = [d for d in dirs if not locks.is_leftover_name(d)]
+    if city is not None:
+        found = [p for p in found if _belongs_to(p.relative_to(base), city)]
+    return sorted(p for p in found if not stale_only or locks.is_stale(p))
+
+
+def _belongs_to(relative: Path, city: str) -> bool:
+    parts = relative.parts
+    if parts[0] == "artifacts":
+        return len(parts) > 2 and parts[1] == city
+    # parquet/<table>/.city=<city>.tmp-* or parquet/<table>/city=<city>/.<file>
+    return len(parts) > 2 and (parts[2] == f"city={city}"
+                               or parts[2].startswith(f".city={city}."))
+
+
+def remove_path(path: Path) -> None:
+    """Remove a file or a folder tree; already gone is fine."""
+    if path.is_dir() and not path.is_symlink():
+        shutil.rmtree(path, ignore_errors=True)
+    else:
+        path.unlink(missing_ok=True)
+
+
+def _remove_stale_siblings(final: Path) -> list[Path]:
+    stale = [p for p in final.parent.glob(f".{final.name}.*")
+             if locks.is_leftover_name(p.name) and locks.is_stale(p)]
+    if final.exists():  # files a killed writer left inside the partition (label cache)
+        stale += [p for p in final.glob(".*") if locks.is_stale(p)]
+    for path in stale:
+        remove_path(path)
+    return stale
+
+
 def _swap_in(tmp: Path, final: Path) -> None:
     """Replace ``final`` by ``tmp``; the old folder is moved aside first, then removed."""
-    old = final.with_name(f".{final.name}.old-{uuid.uuid4().hex[:8]}")
+    old = final.with_name(f".{final.name}{locks.unique_suffix('old')}")
     if final.exists():
         os.replace(final, old)
     os.replace(tmp, final)
@@ -64,7 +134,9 @@ def write_table(table: str, city: str, frame: pd.DataFrame, warehouse: Path | No
     """
     final = partition_dir(table, city, warehouse)
     final.parent.mkdir(parents=True, exist_ok=True)
-    tmp = final.with_name(f".{final.name}.tmp-{uuid.uuid4().hex[:8]}")
+    with partition_lock(table, city, warehouse):
+        _remove_stale_siblings(final)
+    tmp = final.with_name(f".{final.name}{locks.unique_suffix('tmp')}")
     tmp.mkdir()
     try:
         target = tmp / "part-0.parquet"
@@ -72,11 +144,19 @@ def write_table(table: str, city: str, frame: pd.DataFrame, warehouse: Path | No
             frame.to_parquet(target, index=False, compression="zstd")
         else:
             pq.write_table(_to_arrow(table, frame), target, compression="zstd")
-        _swap_in(tmp, final)
+        with partition_lock(table, city, warehouse):
+            _swap_in(tmp, final)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
+    _refresh_views(warehouse)
     return final / "part-0.parquet"
+
+
+def _refresh_views(warehouse: Path | None) -> None:
+    from gotpr.sql import refresh_views  # sql imports this module
+
+    refresh_views(warehouse)
 
 
 def read_table(table: str, city: str, warehouse: Path | None = None) -> pd.DataFrame:
@@ -97,7 +177,9 @@ def has_table(table: str, city: str, warehouse: Path | None = None) -> bool:
 
 
 def drop_partition(table: str, city: str, warehouse: Path | None = None) -> None:
-    shutil.rmtree(partition_dir(table, city, warehouse), ignore_errors=True)
+    with partition_lock(table, city, warehouse):
+        shutil.rmtree(partition_dir(table, city, warehouse), ignore_errors=True)
+    _refresh_views(warehouse)
 
 
 def partition_bytes(table: str, city: str, warehouse: Path | None = None) -> int:

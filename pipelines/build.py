@@ -1,58 +1,185 @@
-"""``gotpr build``: materialize one city's assets in-process through Dagster."""
+"""``gotpr build``: materialize one city's assets in-process through Dagster.
+
+One build per city at a time: the build holds the city's lock file and a second
+one fails at once naming the holder. Dagster's own log (tens of lines per step,
+stacks on failure) goes to a file; a failure comes back as one
+:class:`BuildError` naming the step, its error and that file.
+"""
+
+from __future__ import annotations
 
 import os
+import sys
 import time
+from contextlib import contextmanager
+from pathlib import Path
 
-import dagster as dg
-
-from gotpr import warehouse
+from gotpr import locks, settings, warehouse
 from gotpr.cities import get_city
+from gotpr.errors import BuildError, BuildInterrupted, ExtractError, WarehouseError
+from pipelines.groups import GROUPS, parse_select
 
-GROUPS = {
-    "warehouse": "city_warehouse",
-    "text": "text",
-    "retrieval": "retrieval",
-    "evaluation": "evaluation",
-}
+__all__ = ["GROUPS", "build_city"]
 
 
-def _instance() -> dg.DagsterInstance:
+def _instance():
+    import dagster as dg
+
     # With DAGSTER_HOME set the run shows up in `dagster dev`; otherwise keep nothing.
     if os.environ.get("DAGSTER_HOME"):
         return dg.DagsterInstance.get()
     return dg.DagsterInstance.ephemeral()
 
 
+def check_writable(folder: Path, what: str) -> Path:
+    """Create ``folder`` and prove a file can be written there, or say why not."""
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        probe = folder / f".write-probe{locks.unique_suffix()}"
+        probe.write_bytes(b"")
+        probe.unlink()
+    except OSError as exc:
+        raise WarehouseError(f"{what} {folder} is not writable: {exc.strerror or exc}") from exc
+    return folder
+
+
+def _log_path(city: str) -> Path:
+    folder = settings.log_dir()
+    try:
+        check_writable(folder, "log folder")
+    except WarehouseError:
+        import tempfile
+
+        folder = Path(tempfile.gettempdir()) / "gotpr-logs"
+        folder.mkdir(parents=True, exist_ok=True)
+    stamp = time.strftime("%Y%m%d-%H%M%S")
+    return folder / f"build-{city}-{stamp}-{os.getpid()}.log"
+
+
+@contextmanager
+def _output_to(path: Path):
+    """Send this process's stdout and stderr (file descriptors, so C code too) to ``path``."""
+    sys.stdout.flush()
+    sys.stderr.flush()
+    saved = os.dup(1), os.dup(2)
+    with open(path, "ab") as log:
+        os.dup2(log.fileno(), 1)
+        os.dup2(log.fileno(), 2)
+        try:
+            yield
+        finally:
+            sys.stdout.flush()
+            sys.stderr.flush()
+            os.dup2(saved[0], 1)
+            os.dup2(saved[1], 2)
+            os.close(saved[0])
+            os.close(saved[1])
+
+
+def _root_error(info) -> tuple[str, str]:
+    """``(class name, message)`` of the innermost cause of a Dagster error."""
+    while info is not None and getattr(info, "cause", None) is not None:
+        info = info.cause
+    if info is None:
+        return "Error", "unknown error"
+    message = (info.message or "").strip().splitlines()
+    text = message[0] if message else info.cls_name or "error"
+    prefix = f"{info.cls_name}: " if info.cls_name else ""
+    return info.cls_name or "Error", text[len(prefix):] if text.startswith(prefix) else text
+
+
+def _kept(city: str) -> str:
+    built = [t for t in warehouse.tables() if warehouse.has_table(t, city)]
+    return ", ".join(built) if built else "nothing"
+
+
+def _failure(result, city: str, log: Path) -> BuildError:
+    failures = [e for e in result.all_events if e.event_type_value == "STEP_FAILURE"]
+    if not failures:
+        return BuildError(f"build of {city!r} failed; see the Dagster log {log}")
+    event = failures[0]
+    cls, message = _root_error(event.event_specific_data.error)
+    if "Interrupt" in cls:
+        return BuildInterrupted(f"build of {city!r} interrupted in step {event.step_key}; "
+                                f"kept: {_kept(city)} (Dagster log {log})")
+    if cls.startswith(("EmptyAreaError", "ExtractError", "CityConfigError", "OverpassError")) \
+            or "Error" not in cls:
+        what = message
+    else:
+        what = f"{cls}: {message}"
+    return BuildError(f"build of {city!r} failed in step {event.step_key}: {what} "
+                      f"(Dagster log {log})")
+
+
 def build_city(city_name: str, *, cities_file: str | None = None, select: str = "all"):
-    """Materialize the selected asset groups of ``city_name``; returns the Dagster result."""
+    """Materialize the selected asset groups of ``city_name``; returns the Dagster result.
+
+    Raises
+    ------
+    GotprError
+        An unknown group or city, an unwritable warehouse, a grid over the
+        limit, or a city another build holds (:class:`LockedError`).
+    BuildError
+        A step failed; the message names it, its error and the log file.
+    BuildInterrupted
+        SIGTERM or SIGINT stopped the build; finished partitions are kept.
+    """
+    groups = parse_select(select)
     if cities_file:
         os.environ["GOTPR_CITIES"] = str(cities_file)
-    get_city(city_name)  # an unknown city fails here, with the list of known ones
+    city = get_city(city_name)  # an unknown city fails here, with the list of known ones
+    if not city.is_live and not Path(city.source).is_file():
+        raise ExtractError(f"city {city_name!r} ({city.origin}): extract not found: "
+                           f"{city.source}")
+    if city.bbox is not None:  # an extract's own bounds are checked when its grid is made
+        from gotpr.cells import check_grid
+
+        check_grid(city.bbox, spacing_m=city.spacing_m, n_cells=city.n_cells, city=city.name)
+    root = check_writable(warehouse.root(), "warehouse folder (GOTPR_WAREHOUSE)")
+    lock = locks.FileLock(warehouse.lock_path(f"build.city={city_name}", root),
+                          f"city {city_name!r}", doing="built")
+    with lock:
+        for leftover in warehouse.leftovers(root, city=city_name):
+            warehouse.remove_path(leftover)
+        result, elapsed, log = _materialize(city_name, groups)
+    if not result.success:
+        raise _failure(result, city_name, log)
+    from gotpr.sql import refresh_views
+
+    refresh_views(root)  # label vectors and the index are written outside write_table
+    _summary(city_name, elapsed, log)
+    return result
+
+
+def _materialize(city_name: str, groups: list[str]):
+    import dagster as dg
+
     from pipelines import definitions
 
-    groups = list(GROUPS) if select == "all" else [g.strip() for g in select.split(",")]
-    unknown = [g for g in groups if g not in GROUPS]
-    if unknown:
-        raise ValueError(f"unknown group(s) {unknown}; choose from {', '.join(GROUPS)}")
     # The embedder and the cross-city report are not per city: they are loaded or
     # materialized on their own (``dagster asset materialize --select embedder``).
     selection = dg.AssetSelection.groups(*(GROUPS[g] for g in groups)) - dg.AssetSelection.assets(
         "embedder", "evaluation_report")
+    log = _log_path(city_name)
     started = time.perf_counter()
-    result = dg.materialize(
-        [*definitions.ALL_ASSETS, *definitions.ALL_CHECKS],
-        selection=selection,
-        partition_key=city_name,
-        resources=definitions.default_resources(),
-        instance=_instance(),
-        raise_on_error=True,
-    )
-    elapsed = time.perf_counter() - started
-    _summary(city_name, elapsed)
-    return result
+    try:
+        with _output_to(log):
+            result = dg.materialize(
+                [*definitions.ALL_ASSETS, *definitions.ALL_CHECKS],
+                selection=selection,
+                partition_key=city_name,
+                resources=definitions.default_resources(),
+                instance=_instance(),
+                raise_on_error=False,
+            )
+    except (KeyboardInterrupt, dg.DagsterExecutionInterruptedError) as exc:
+        raise BuildInterrupted(f"build of {city_name!r} interrupted; kept: {_kept(city_name)} "
+                               f"(Dagster log {log})") from exc
+    return result, time.perf_counter() - started, log
 
 
-def _summary(city: str, elapsed: float) -> None:
+def _summary(city: str, elapsed: float, log: Path) -> None:
+    import pyarrow.parquet as pq
     from rich.console import Console
     from rich.table import Table
 
@@ -60,11 +187,11 @@ def _summary(city: str, elapsed: float) -> None:
     table.add_column("table")
     table.add_column("rows", justify="right")
     table.add_column("bytes", justify="right")
-    import pyarrow.parquet as pq
-
     for name in warehouse.tables():
         path = warehouse.partition_dir(name, city) / "part-0.parquet"
         if path.exists():
             rows = pq.ParquetFile(path).metadata.num_rows
             table.add_row(name, f"{rows:,}", f"{path.stat().st_size:,}")
-    Console(stderr=True).print(table)
+    console = Console(stderr=True)
+    console.print(table)
+    console.print(f"Dagster log: {log}", soft_wrap=True)

@@ -22,10 +22,13 @@ def _label_histogram(nodes, top: int = 15) -> str:
 @dg.multi_asset(
     specs=[
         dg.AssetSpec("cells", deps=["osm_features"], group_name=SCENE_GROUP,
+                     code_version="1",
                      kinds={"parquet"}, description="Grid cells with >= min_nodes features."),
         dg.AssetSpec("scene_nodes", deps=["osm_features"], group_name=SCENE_GROUP,
+                     code_version="1",
                      kinds={"parquet"}, description="Scene-graph nodes: label, position."),
         dg.AssetSpec("scene_edges", deps=["osm_features"], group_name=SCENE_GROUP,
+                     code_version="1",
                      kinds={"parquet"}, description="Relation edges between close nodes."),
     ],
     partitions_def=city_partitions,
@@ -89,31 +92,36 @@ def _scene(context, store: WarehouseResource):
     )
 
 
-@dg.asset_check(asset="cells", description="Every cell has at least min_nodes nodes.")
+@dg.asset_check(asset="cells", blocking=True,
+                description="Every cell has at least min_nodes nodes.")
 def cells_min_nodes(context: dg.AssetCheckExecutionContext, store: WarehouseResource):
     city, cells, nodes, _ = _scene(context, store)
     return _result(*checks.cells_have_min_nodes(cells, nodes, city.min_nodes))
 
 
-@dg.asset_check(asset="scene_edges", description="Every edge joins two nodes of its own cell.")
+@dg.asset_check(asset="scene_edges", blocking=True,
+                description="Every edge joins two nodes of its own cell.")
 def edges_in_own_cell(context: dg.AssetCheckExecutionContext, store: WarehouseResource):
     _, _, nodes, edges = _scene(context, store)
     return _result(*checks.edges_within_cell(nodes, edges))
 
 
-@dg.asset_check(asset="scene_edges", description="Relations agree with the node positions.")
+@dg.asset_check(asset="scene_edges", blocking=True,
+                description="Relations agree with the node positions.")
 def relations_agree(context: dg.AssetCheckExecutionContext, store: WarehouseResource):
     _, _, nodes, edges = _scene(context, store)
     return _result(*checks.relations_match_positions(nodes, edges))
 
 
-@dg.asset_check(asset="scene_nodes", description="No NaN or infinite node position.")
+@dg.asset_check(asset="scene_nodes", blocking=True,
+                description="No NaN or infinite node position.")
 def positions_finite(context: dg.AssetCheckExecutionContext, store: WarehouseResource):
     _, _, nodes, _ = _scene(context, store)
     return _result(*checks.positions_finite(nodes))
 
 
-@dg.asset_check(asset="scene_nodes", description="Every node lies within the cell radius.")
+@dg.asset_check(asset="scene_nodes", blocking=True,
+                description="Every node lies within the cell radius.")
 def positions_in_radius(context: dg.AssetCheckExecutionContext, store: WarehouseResource):
     city, _, nodes, _ = _scene(context, store)
     return _result(*checks.positions_within_radius(nodes, city.radius_m))

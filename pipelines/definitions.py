@@ -12,12 +12,14 @@ from pipelines.resources import (
 )
 from pipelines.schedules import city_warehouse_job, weekly_city_refresh
 
+# A failing step of a refresh (a blocking check included) rolls the city's tables back.
 ALL_ASSETS = [
-    osm.osm_features, scene.scene_graphs, text.descriptions, text.text_graphs,
+    *osm.with_rollback([osm.osm_features, scene.scene_graphs, osm.city_snapshot]),
+    text.descriptions, text.text_graphs,
     retrieval.label_vectors, retrieval.embedder, retrieval.cell_index, evaluation.evaluation,
     evaluation.evaluation_report,
 ]
-ALL_CHECKS = [*scene.scene_checks]
+ALL_CHECKS = osm.with_rollback([*scene.scene_checks])
 
 
 def default_resources() -> dict:

@@ -11,6 +11,8 @@ warehouse tables and can open no network connection.
 
 from __future__ import annotations
 
+import shutil
+import tempfile
 from pathlib import Path
 
 import duckdb
@@ -86,14 +88,18 @@ def refresh_views(warehouse_root: Path | None = None) -> Path:
     base = warehouse.root(warehouse_root)
     base.mkdir(parents=True, exist_ok=True)
     path = base / VIEWS_FILE
-    with locks.FileLock(warehouse.lock_path("views", base), "the views file", wait_s=60):
+    with locks.FileLock(warehouse.lock_path("views", base), "the views file", wait_s=60), \
+            tempfile.TemporaryDirectory(prefix="gotpr-views-") as scratch:
+        # Built in a plain folder: DuckDB mangles the WAL name of a database whose path has
+        # a '?', and a warehouse path may. Copied beside the target, then renamed over it.
+        fresh = Path(scratch) / VIEWS_FILE
+        connect(base, str(fresh)).close()
         tmp = locks.temp_sibling(path)
         try:
-            connect(base, str(tmp)).close()
+            shutil.copyfile(fresh, tmp)
             tmp.replace(path)
         finally:
             tmp.unlink(missing_ok=True)
-            tmp.with_name(tmp.name + ".wal").unlink(missing_ok=True)
     return path
 
 
@@ -120,8 +126,10 @@ def _explained(text: str) -> str:
     return text[tokens[i][0]:] if i < len(tokens) else ""
 
 
-def _refuse(kind: str) -> WarehouseError:
-    return WarehouseError(f"only read-only SELECT queries are allowed, got a {kind} statement")
+def _refuse(kind: str, explained: bool = False) -> WarehouseError:
+    article = "an" if kind[:1] in "AEIOU" else "a"
+    what = f"an EXPLAIN of {article} {kind}" if explained else f"{article} {kind}"
+    return WarehouseError(f"only read-only SELECT queries are allowed, got {what} statement")
 
 
 def check_read_only(query: str) -> None:
@@ -146,7 +154,7 @@ def check_read_only(query: str) -> None:
             raise _refuse(kind)
         inner = duckdb.extract_statements(_explained(stmt.query))
         if len(inner) != 1 or _kind(inner[0]) != "SELECT":
-            raise _refuse("EXPLAIN " + (_kind(inner[0]) if inner else "(empty)"))
+            raise _refuse(_kind(inner[0]) if inner else "empty", explained=True)
 
 
 def _first_line(exc: BaseException) -> str:

@@ -1,0 +1,88 @@
+"""Two cities built through Dagster's Dask executor on a real two-worker cluster.
+
+The cluster is a ``distributed.LocalCluster`` with two worker processes; every
+step of both runs executes in one of them. The tables they write into one
+warehouse must equal an in-process build of the same cities. Skips when the
+``[distributed]`` extra is not installed.
+"""
+
+import os
+import time
+
+import dagster as dg
+import pandas as pd
+import pytest
+
+distributed = pytest.importorskip("distributed", reason="the [distributed] extra is not installed")
+pytest.importorskip("dagster_dask", reason="the [distributed] extra is not installed")
+
+from gotpr import snapshots, warehouse  # noqa: E402
+from pipelines import definitions  # noqa: E402
+from pipelines.resources import WarehouseResource  # noqa: E402
+
+CITIES = ("kitti", "toronto_downtown")
+TABLES = ("osm_features", "cells", "scene_nodes", "scene_edges")
+
+
+@pytest.fixture(scope="module")
+def cluster():
+    with distributed.LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
+        dashboard_address=None, silence_logs=40,
+    ) as local, distributed.Client(local) as client:
+        yield local, set(client.run(os.getpid).values())
+
+
+def _frame(table, city, root):
+    frame = warehouse.read_table(table, city, root)
+    if table == "osm_features":  # compare geometries as their WKB bytes
+        wkb = frame.geometry.to_wkb()
+        frame = pd.DataFrame(frame.drop(columns="geometry")).assign(geometry=wkb)
+    return frame
+
+
+@pytest.mark.timeout(300)
+def test_two_cities_on_dask_equal_an_in_process_build(tmp_path, cluster):
+    from pipelines import distributed as dask_location
+
+    local, worker_pids = cluster
+    assert len(worker_pids) == 2 and os.getpid() not in worker_pids
+    (tmp_path / "dagster_home").mkdir()
+    instance = dg.DagsterInstance.local_temp(str(tmp_path / "dagster_home"))
+    root = tmp_path / "dask_wh"
+    step_pids = {}
+    for city in CITIES:
+        started = time.perf_counter()
+        with dg.execute_job(
+            dg.reconstructable(dask_location.dask_job),
+            instance=instance,
+            run_config=dask_location.dask_run_config(local.scheduler_address, str(root)),
+            tags={"dagster/partition": city},
+        ) as result:
+            assert result.success, city
+            for event in result.all_events:
+                if event.event_type_value == "STEP_START":
+                    step_pids[(city, event.step_key)] = event.pid
+            steps = sorted(e.step_key for e in result.get_step_success_events())
+            print(city, "steps on dask:", steps, f"{time.perf_counter() - started:.1f} s")
+    # every step ran in a worker process, and both workers were used
+    assert set(step_pids.values()) <= worker_pids, step_pids
+    assert len(set(step_pids.values())) == 2
+    assert {step for _, step in step_pids} >= {"osm_features", "scene_graphs", "snapshots"}
+
+    local_root = tmp_path / "local_wh"
+    resources = definitions.default_resources() | {"store": WarehouseResource(root=str(local_root))}
+    for city in CITIES:
+        assert dg.materialize(
+            [*definitions.ALL_ASSETS, *definitions.ALL_CHECKS],
+            selection=dg.AssetSelection.groups("city_warehouse"), partition_key=city,
+            resources=resources,
+        ).success
+    for city in CITIES:
+        for table in TABLES:
+            pd.testing.assert_frame_equal(_frame(table, city, root),
+                                          _frame(table, city, local_root), obj=f"{city}/{table}")
+        on_dask, in_process = (snapshots.latest(city, r) for r in (root, local_root))
+        assert on_dask["content_hash"] == in_process["content_hash"]
+        assert on_dask["tables"] == in_process["tables"]
+    print("step pids:", sorted(set(step_pids.values())), "workers:", sorted(worker_pids))

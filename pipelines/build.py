@@ -22,13 +22,21 @@ from pipelines.groups import GROUPS, parse_select
 __all__ = ["GROUPS", "build_city"]
 
 
+def dagster_home() -> Path:
+    """``$DAGSTER_HOME``, else ``.dagster_home/`` in the repo (git-ignored), created."""
+    home = Path(os.environ.get("DAGSTER_HOME") or settings.REPO_ROOT / ".dagster_home")
+    home.mkdir(parents=True, exist_ok=True)
+    return home.resolve()
+
+
 def _instance():
     import dagster as dg
 
-    # With DAGSTER_HOME set the run shows up in `dagster dev`; otherwise keep nothing.
-    if os.environ.get("DAGSTER_HOME"):
-        return dg.DagsterInstance.get()
-    return dg.DagsterInstance.ephemeral()
+    # A persistent instance, the one `dagster dev` opens (README): the build's runs,
+    # materializations, metadata and check results are in the UI, and the next
+    # refresh sees the data versions this one recorded.
+    os.environ["DAGSTER_HOME"] = str(dagster_home())
+    return dg.DagsterInstance.get()
 
 
 def check_writable(folder: Path, what: str) -> Path:

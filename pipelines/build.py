@@ -66,18 +66,21 @@ def _log_path(city: str) -> Path:
 
 @contextmanager
 def _output_to(path: Path):
-    """Send this process's stdout and stderr (file descriptors, so C code too) to ``path``."""
+    """Send stdout and stderr to ``path``: the file descriptors (C code, child processes)
+    and ``sys.stdout``/``sys.stderr`` (which a caller may have replaced, as pytest does)."""
     sys.stdout.flush()
     sys.stderr.flush()
     saved = os.dup(1), os.dup(2)
-    with open(path, "ab") as log:
+    streams = sys.stdout, sys.stderr
+    with open(path, "a", encoding="utf-8", buffering=1) as log:
         os.dup2(log.fileno(), 1)
         os.dup2(log.fileno(), 2)
+        sys.stdout = sys.stderr = log
         try:
             yield
         finally:
-            sys.stdout.flush()
-            sys.stderr.flush()
+            log.flush()
+            sys.stdout, sys.stderr = streams
             os.dup2(saved[0], 1)
             os.dup2(saved[1], 2)
             os.close(saved[0])
@@ -90,10 +93,13 @@ def _root_error(info) -> tuple[str, str]:
         info = info.cause
     if info is None:
         return "Error", "unknown error"
-    message = (info.message or "").strip().splitlines()
-    text = message[0] if message else info.cls_name or "error"
-    prefix = f"{info.cls_name}: " if info.cls_name else ""
-    return info.cls_name or "Error", text[len(prefix):] if text.startswith(prefix) else text
+    lines = (info.message or "").strip().splitlines()
+    text = lines[0] if lines else info.cls_name or "error"
+    # Dagster writes "module.Class: message"; our own errors need no class to be clear.
+    head, sep, rest = text.partition(": ")
+    if sep and head.rsplit(".", 1)[-1] == info.cls_name:
+        text = rest if head.startswith("gotpr.") else f"{info.cls_name}: {rest}"
+    return info.cls_name or "Error", text
 
 
 def _kept(city: str) -> str:
@@ -110,12 +116,7 @@ def _failure(result, city: str, log: Path) -> BuildError:
     if "Interrupt" in cls:
         return BuildInterrupted(f"build of {city!r} interrupted in step {event.step_key}; "
                                 f"kept: {_kept(city)} (Dagster log {log})")
-    if cls.startswith(("EmptyAreaError", "ExtractError", "CityConfigError", "OverpassError")) \
-            or "Error" not in cls:
-        what = message
-    else:
-        what = f"{cls}: {message}"
-    return BuildError(f"build of {city!r} failed in step {event.step_key}: {what} "
+    return BuildError(f"build of {city!r} failed in step {event.step_key}: {message} "
                       f"(Dagster log {log})")
 
 

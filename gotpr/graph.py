@@ -28,12 +28,16 @@ class SceneGraph:
         Index of the observer node in ``labels``, or None.
     key
         The cell id or query id the graph belongs to.
+    distances
+        Distances from the observer the text states, by node id.
     """
 
     labels: list[str]
     edges: list[tuple[int, int, str]] = field(default_factory=list)
     observer: int | None = None
     key: object = None
+    #: Stated distances from the observer, by node id ("about 30 m north": 30.0).
+    distances: dict[int, float] = field(default_factory=dict)
 
     @property
     def n_nodes(self) -> int:
@@ -50,7 +54,13 @@ def text_graphs_from_tables(nodes, edges) -> dict[str, SceneGraph]:
     for qid, g in nodes.sort_values(["query_id", "node_id"]).groupby("query_id", sort=False):
         observer = g.index[g["is_observer"].to_numpy()]
         obs = int(g.loc[observer[0], "node_id"]) if len(observer) else None
-        graphs[qid] = SceneGraph(labels=g["label"].tolist(), observer=obs, key=qid)
+        dist = {}
+        if "dist_m" in g.columns:
+            known = g[g["dist_m"].notna()]
+            dist = dict(zip(known["node_id"].astype(int), known["dist_m"].astype(float),
+                            strict=True))
+        graphs[qid] = SceneGraph(labels=g["label"].tolist(), observer=obs, key=qid,
+                                 distances=dist)
     for qid, g in edges.groupby("query_id", sort=False):
         if qid in graphs:
             graphs[qid].edges = list(zip(g["src"].tolist(), g["dst"].tolist(),

@@ -48,10 +48,10 @@ Documented decisions
   noun), hyphenated names split over chunks ("Karl-Wilhelm-Straße"), and
   names with "&", "of" or "'s" inside ("Marks & Spencer", "Church of
   St. Mary", "place of worship").
-* Intercardinal directions take their first named axis: "northeast" and
-  "north-east" read as north, "south-west" as south. This matches
-  :func:`gotpr.geometry.direction`, which breaks exact diagonals towards the
-  north/south axis, so a diagonal on the map and in the text agree.
+* Intercardinal directions ("northeast", "north-east", "north east", "NE")
+  give two edges, one per axis: the map stores one dominant axis per pair of
+  nodes, which may be either, and :mod:`gotpr.match` reads the pair back as
+  one diagonal direction.
 * "left", "right", "behind", "in front of", "opposite", "next to", "near",
   "outside", "at", "on", "in" and similar give the undirected ``near``:
   without a known heading, left/right carry no compass direction.
@@ -102,12 +102,18 @@ for _axis in ("north", "south", "east", "west"):
 for _ns in ("north", "south"):
     for _ew in ("east", "west"):
         for _form in ("", "ern", "ward", "wards", "erly"):
-            _DIRECTION_WORDS[_ns + _ew + _form] = _ns
+            _DIRECTION_WORDS[_ns + _ew + _form] = _ns + _ew
 del _axis, _form, _ns, _ew
+
+#: Intercardinal relations are kept as both of their axes ("northeast" gives a north
+#: and an east edge), so that the map side, which stores one dominant axis per pair,
+#: matches either; the matcher reads the pair back as one diagonal.
+_DIAGONAL_AXES = {ns + ew: (ns, ew) for ns in ("north", "south") for ew in ("east", "west")}
 
 #: Upper-case compass abbreviations, accepted only before "of"/"from".
 _DIRECTION_ABBREV = {"N": "north", "S": "south", "E": "east", "W": "west",
-                     "NE": "north", "NW": "north", "SE": "south", "SW": "south"}
+                     "NE": "northeast", "NW": "northwest", "SE": "southeast",
+                     "SW": "southwest"}
 
 #: Nouns that may follow a direction word inside the relation phrase
 #: ("on the north side of", "at the northern end of").
@@ -162,6 +168,9 @@ _LOOK_VERBS = {"look", "looking", "looked", "stare", "staring", "glance", "glanc
 
 _FIRST_PERSON = {"i", "me", "my", "mine", "myself", "we", "us", "our", "ours", "ourselves"}
 _OBSERVER_PRONOUNS = {"i", "me", "myself", "we", "us", "ourselves"}
+#: Object pronouns that mean the speaker whatever the tagger says: in fragments
+#: ("Music shop just southeast of me, ...") the small model tags "me" as a noun.
+_OBJECT_ME = {"me", "myself"}
 #: Nouns that, owned by the observer, mean the observer ("north of my position").
 _OBSERVER_NOUNS = {"position", "location", "spot", "place", "standpoint", "side"}
 _REF_WORDS = {"it", "its", "itself", "that", "this", "which", "them", "they", "these", "those"}
@@ -174,7 +183,7 @@ _GENERIC_NOUNS = {
     "place", "spot", "location", "position", "area", "view", "end", "top", "bottom",
     "corner", "moment", "time", "minute", "minutes", "second", "seconds", "hour", "hours",
     "day", "night", "morning", "evening", "afternoon", "today", "metre", "metres", "meter",
-    "meters", "m", "km", "yard", "yards", "feet", "foot", "step", "steps", "block",
+    "meters", "m", "km", "yard", "yards", "feet", "foot", "block",
     "blocks", "walk", "opinion", "experience", "north", "south", "east", "west", "here",
     "there", "people", "person", "guy", "man", "woman", "friend", "robot", "help",
     "please", "thanks", "address", "name", "description", "scene", "picture", "photo",
@@ -199,6 +208,12 @@ _ORDINAL_RE = re.compile(r"^\d+(st|nd|rd|th)$", re.IGNORECASE)
 
 #: Tokens joining members of a list ("a school, a park and a cafe").
 _CONNECTORS = {"and", ",", "or", "&", "plus", "as", "well", "also", "both", "either"}
+#: Before a relation, "with" joins too: "a garage with a petrol pump northeast of me"
+#: puts both there.
+_BACKWARD_JOINERS = _CONNECTORS | {"with"}
+#: Quantity words between list members ("a dentist and a couple of embassies").
+_LIST_FILLERS = {"a", "an", "the", "couple", "of", "few", "some", "two", "three", "several",
+                 "pair", "lots", "lot", "its", "their", "then"}
 
 #: Common function words of languages the English model would mangle; used
 #: only to flag text that is not English.
@@ -356,13 +371,14 @@ def graphs_to_tables(
     for qid, res in zip(query_ids, results, strict=True):
         graph = res.graph if isinstance(res, ParseResult) else res
         for node_id, label in enumerate(graph.labels):
-            node_rows.append((city, str(qid), node_id, label, node_id == graph.observer))
+            node_rows.append((city, str(qid), node_id, label, node_id == graph.observer,
+                              graph.distances.get(node_id)))
         for src, dst, rel in graph.edges:
             edge_rows.append((city, str(qid), src, dst, rel))
     nodes = pd.DataFrame(node_rows, columns=TEXT_NODES.names)
     edges = pd.DataFrame(edge_rows, columns=TEXT_EDGES.names)
     nodes = nodes.astype({"city": object, "query_id": object, "node_id": "int32",
-                          "label": object, "is_observer": bool})
+                          "label": object, "is_observer": bool, "dist_m": "float32"})
     edges = edges.astype({"city": object, "query_id": object, "src": "int32",
                           "dst": "int32", "relation": object})
     return nodes, edges
@@ -467,6 +483,7 @@ class _Builder:
     edges: list[tuple[int, int, str]] = field(default_factory=list)
     seen: set = field(default_factory=set)
     observer: int | None = None
+    dist: dict[int, float] = field(default_factory=dict)
 
     def node(self, label: str, fresh: bool = False) -> int:
         """Node of a label; ``fresh`` makes a new one even if the label exists.
@@ -488,6 +505,10 @@ class _Builder:
     def edge(self, src: int, dst: int, rel: str) -> None:
         if src == dst:
             return
+        if rel in _DIAGONAL_AXES:
+            for axis in _DIAGONAL_AXES[rel]:
+                self.edge(src, dst, axis)
+            return
         key = (min(src, dst), max(src, dst), rel) if rel == NEAR else (src, dst, rel)
         if key not in self.seen:
             self.seen.add(key)
@@ -502,6 +523,10 @@ def _result_from_doc(doc) -> ParseResult:
     consumed = [False] * len(doc)
     for rel in rels:
         for i in range(rel.start, rel.end):
+            consumed[i] = True
+    spans = _distance_spans(doc, low)
+    for start, end, _ in spans:
+        for i in range(start, end):
             consumed[i] = True
     units = _find_units(doc, low, consumed)
 
@@ -519,11 +544,12 @@ def _result_from_doc(doc) -> ParseResult:
     if obs_pos is not None:
         b.obs()
 
-    _link(doc, low, rels, units, b)
+    _link(doc, low, rels, units, b, [sp for sp in spans if sp[2] is not None])
 
     if not [lab for i, lab in enumerate(b.labels) if i != b.observer]:
         return _empty("no recognisable object")
-    graph = SceneGraph(labels=b.labels, edges=b.edges, observer=b.observer)
+    graph = SceneGraph(labels=b.labels, edges=b.edges, observer=b.observer,
+                       distances=dict(b.dist))
     return ParseResult(graph=graph, reason=None)
 
 
@@ -585,10 +611,12 @@ def _match_direction(doc, low: list[str], i: int) -> _Rel | None:
         # "the school's north": the possessor before "'s" is the ground.
         ground, ground_tok = "possnoun", j - 2
     k = j + 1
-    # "north-east", "north east": the second axis only refines the first.
+    # "north-east", "north east": one diagonal.
     if k + 1 < n and low[k] == "-" and low[k + 1] in _DIRECTION_WORDS:
+        rel = _diagonal(rel, _DIRECTION_WORDS[low[k + 1]])
         k += 2
     elif k < n and low[k] in _DIRECTION_WORDS and _DIRECTION_WORDS[low[k]] != rel:
+        rel = _diagonal(rel, _DIRECTION_WORDS[low[k]])
         k += 1
     if k < n and low[k] in _SIDE_WORDS:
         k += 1
@@ -610,8 +638,41 @@ def _match_direction(doc, low: list[str], i: int) -> _Rel | None:
     return _Rel(relation=rel, start=start, end=k, ground=ground, ground_token=ground_tok)
 
 
+def _diagonal(first: str, second: str) -> str:
+    """"north" + "east" -> "northeast"; a second word on the same axis is ignored."""
+    ns = {"north", "south"}
+    if first in ns and second not in ns and second in ("east", "west"):
+        return first + second
+    if second in ns and first in ("east", "west"):
+        return second + first
+    return first
+
+
+#: Capitalised prepositions that open German street and place names ("Am Steinacker",
+#: "An den Rotmainauen", "In der Egerta", "Zur Post"): part of the name, not a relation.
+_NAME_PREPS = {"Am", "Im", "An", "In", "Auf", "Zum", "Zur", "Unter", "Hinter", "Vor", "Beim",
+               "Bei", "Ober", "Obere", "Untere", "Auf'm"}
+_NAME_ARTICLES = {"der", "den", "dem", "die", "das", "alten", "alte", "oberen", "unteren",
+                  "langen", "hohen", "neuen", "grossen", "großen", "kleinen"}
+
+
+def _name_prefix_end(doc, i: int) -> int:
+    """End of a name-opening preposition at ``i`` ("An den" in "An den Rotmainauen"),
+    or ``i`` when there is none."""
+    if doc[i].text not in _NAME_PREPS:
+        return i
+    j = i + 1
+    while j < len(doc) and doc[j].lower_ in _NAME_ARTICLES and j - i <= 2:
+        j += 1
+    if j < len(doc) and doc[j].text[:1].isupper() and doc[j].is_alpha and doc[j].text != "I":
+        return j
+    return i
+
+
 def _match_near(doc, low: list[str], i: int) -> _Rel | None:
     n = len(doc)
+    if _name_prefix_end(doc, i) > i:
+        return None
     for phrase in _NEAR_BY_FIRST.get(low[i], ()):
         m = len(phrase)
         if i + m > n:
@@ -646,6 +707,79 @@ def _match_near(doc, low: list[str], i: int) -> _Rel | None:
     return None
 
 
+_UNITS = {"m", "metres", "meters", "metre", "meter", "km", "kilometres", "kilometers",
+          "yards", "yard", "ft", "feet", "foot", "steps", "paces", "blocks", "block",
+          "minutes", "minute", "min", "mins"}
+_HEDGES = {"about", "around", "roughly", "approximately", "approx", "approx.", "maybe",
+           "perhaps", "like", "some", "only", "just", "nearly", "almost", "over", "under",
+           "less", "more", "than", "within", "barely", "or", "so", "a", "few", "couple",
+           "of", "good", "the", "another", "further", "farther", "other"}
+_DEGREE = ("a little bit", "a little", "a bit", "a tad", "a touch", "bit", "slightly",
+           "each way", "either way", "or so", "that way", "over that way",
+           "further along", "further up", "further down", "further on", "up ahead")
+_DEGREE_SEQ = sorted((tuple(p.split()) for p in _DEGREE), key=len, reverse=True)
+
+
+_UNIT_M = {"m": 1.0, "metres": 1.0, "meters": 1.0, "metre": 1.0, "meter": 1.0,
+           "km": 1000.0, "kilometres": 1000.0, "kilometers": 1000.0, "yards": 0.9,
+           "yard": 0.9, "ft": 0.3, "feet": 0.3, "foot": 0.3, "steps": 0.75, "paces": 0.75,
+           "blocks": 100.0, "block": 100.0, "minutes": 80.0, "minute": 80.0, "min": 80.0,
+           "mins": 80.0}
+_NUMBER_WORDS = {"one": 1, "two": 2, "three": 3, "four": 4, "five": 5, "six": 6, "seven": 7,
+                 "eight": 8, "nine": 9, "ten": 10, "fifteen": 15, "twenty": 20, "thirty": 30,
+                 "forty": 40, "fifty": 50, "sixty": 60, "hundred": 100, "few": 4,
+                 "couple": 3}
+
+
+def _number(tokens: list[str]) -> float | None:
+    for w in reversed(tokens):
+        w = w.rstrip(".")
+        try:
+            return float(w)
+        except ValueError:
+            if w in _NUMBER_WORDS:
+                return float(_NUMBER_WORDS[w])
+    return None
+
+
+def _distance_spans(doc, low: list[str]) -> list[tuple[int, int, float | None]]:
+    """Distances and degrees ("about 30 m", "a few metres", "a bit") as token spans
+    ``(start, end, metres)``; ``metres`` is None for a degree word. They are never
+    part of an object's label and no object of their own; a distance next to a
+    relation to the speaker says how far the object is."""
+    out: list[tuple[int, int, float | None]] = []
+    n = len(doc)
+    for i in range(n):
+        m = re.fullmatch(r"(\d+(?:\.\d+)?)(m|km|ft|yds?)\.?", low[i])
+        if low[i] in _UNITS and i > 0 and (doc[i - 1].like_num or low[i - 1] in
+                                           ("few", "couple", "of", "several")):
+            if low[i] == "steps" and not doc[i - 1].like_num and low[i - 1] != "few":
+                continue  # "a couple of steps" may be stairs
+            j = i - 1
+            while j >= 0 and (doc[j].like_num or low[j] in _HEDGES or low[j] == "-"):
+                j -= 1
+            value = _number(low[j + 1:i])
+            out.append((j + 1, i + 1, value * _UNIT_M[low[i]] if value is not None else None))
+        elif doc[i].like_num and i + 1 < n and low[i + 1] in ("m.", "m"):
+            value = _number([low[i]])
+            out.append((i, i + 2, value))
+        elif m:
+            j = i - 1
+            while j >= 0 and low[j] in _HEDGES:
+                j -= 1
+            unit = {"m": 1.0, "km": 1000.0, "ft": 0.3}.get(m.group(2), 0.9)
+            out.append((j + 1, i + 1, float(m.group(1)) * unit))
+    taken = {k for a, b, _ in out for k in range(a, b)}
+    for i in range(n):
+        if i in taken:
+            continue
+        for seq in _DEGREE_SEQ:
+            if tuple(low[i:i + len(seq)]) == seq:
+                out.append((i, i + len(seq), None))
+                break
+    return sorted(out)
+
+
 # ---------------------------------------------------------------------------
 # Argument units
 # ---------------------------------------------------------------------------
@@ -671,7 +805,7 @@ def _find_units(doc, low: list[str], consumed: list[bool]) -> list[_Unit]:
     loose = [
         t.i
         for t in doc
-        if not in_chunk[t.i] and not consumed[t.i] and _nominal(doc, t)
+        if not in_chunk[t.i] and not consumed[t.i] and _nominal(doc, t, consumed)
     ]
     runs.extend(_runs(loose))
     for k, run in enumerate(runs):
@@ -692,7 +826,7 @@ def _find_units(doc, low: list[str], consumed: list[bool]) -> list[_Unit]:
     for t in doc:
         if covered[t.i] or consumed[t.i]:
             continue
-        if low[t.i] in _OBSERVER_PRONOUNS and t.pos_ == "PRON":
+        if low[t.i] in _OBSERVER_PRONOUNS and (t.pos_ == "PRON" or low[t.i] in _OBJECT_ME):
             units.append(_Unit("obs", t.i, t.i + 1, t.i))
         elif low[t.i] in _REF_WORDS and (t.pos_ == "PRON" or t.tag_ == "WDT"):
             units.append(_Unit("ref", t.i, t.i + 1, t.i))
@@ -700,11 +834,17 @@ def _find_units(doc, low: list[str], consumed: list[bool]) -> list[_Unit]:
     return units
 
 
-def _nominal(doc, t) -> bool:
+def _nominal(doc, t, consumed: list[bool] | None = None) -> bool:
     """Whether a token outside every noun chunk still names an object."""
     if t.pos_ in ("NOUN", "PROPN"):
         return True
     nxt = doc[t.i + 1] if t.i + 1 < len(doc) else None
+    # Fragments: "Playground about 30 m to the northwest", ", parking about 30 m north":
+    # a clause-opening word followed by a distance or a relation is the object.
+    if t.pos_ in ("VERB", "ADJ") and consumed is not None and (
+            t.i == 0 or doc[t.i - 1].text in (",", ".", ";", ":", "and")) and (
+            nxt is not None and consumed[nxt.i]) and t.lower_ not in _CLAUSE_VERBS:
+        return True
     # Map labels that are adjectives or participles in English: "the
     # residential is south of ...", "the convenience", "the parking".
     if t.pos_ in ("ADJ", "VERB") and t.i > 0 and doc[t.i - 1].lower_ in ("the", "a", "an"):
@@ -728,11 +868,18 @@ def _nominal(doc, t) -> bool:
 
 
 _COMPOUND_HEADS = {"stop", "park", "crossing", "stand", "rack", "station", "lot"}
+#: Verbs that open a clause about the speaker, never an object: "standing next to".
+_CLAUSE_VERBS = {"standing", "sitting", "waiting", "walking", "stand", "sit", "wait", "look",
+                 "looking", "head", "heading", "turn", "go", "come", "meet", "find", "see",
+                 "just", "right", "straight", "located", "situated", "parked"}
 _NOMINAL_DEPS = {"nsubj", "nsubjpass", "dobj", "pobj", "attr", "conj", "appos"}
 #: Verbs the small model reads as plural nouns ("a baker's lies west of",
 #: "the place of worship lies east of").
-_POSTURE_VERBS = {"lies", "stands", "sits"}
-_SENTENCE_PUNCT = {".", "!", "?", ";"}
+_POSTURE_VERBS = {"lies", "stands", "sits", "runs", "goes", "leads", "branches", "starts",
+                  "ends", "turns", "bends", "continues", "crosses", "passes", "heads",
+                  "comes", "meets", "joins", "curves", "winds", "opens", "rises", "climbs",
+                  "run", "go", "lead", "start", "begin", "begins", "stand", "lie", "end"}
+_SENTENCE_PUNCT = {".", "!", "?", ";", ":"}
 
 
 def _trim_run(doc, run: list[int], consumed: list[bool]) -> list[int]:
@@ -760,6 +907,11 @@ def _glue(doc, run: list[int], consumed: list[bool]) -> list[int]:
     """
     start, end = run[0], run[-1] + 1
     n = len(doc)
+    for back in (1, 2, 3):
+        if start - back >= 0 and not consumed[start - back] and \
+                start <= _name_prefix_end(doc, start - back) < end:
+            start -= back  # "Am Steinacker", "An den Rotmainauen"
+            break
     while start >= 2 and doc[start - 1].text == "-" and not doc[start - 1].whitespace_ and (
         not doc[start - 2].whitespace_
         and not consumed[start - 2]
@@ -866,7 +1018,8 @@ def _unit_from_span(doc, run: list[int]) -> _Unit | None:
     root = max(toks, key=lambda t: (t.head.i not in run or t.head.i == t.i, t.i))
     lows = [t.lower_ for t in toks]
     # Observer pronouns and references carried by a chunk.
-    if len(toks) == 1 and lows[0] in _OBSERVER_PRONOUNS and toks[0].pos_ == "PRON":
+    if len(toks) == 1 and lows[0] in _OBSERVER_PRONOUNS and (
+            toks[0].pos_ == "PRON" or lows[0] in _OBJECT_ME):
         return _Unit("obs", start, end, start)
     if len(toks) == 1 and lows[0] in _REF_WORDS and toks[0].pos_ in ("PRON", "DET"):
         return _Unit("ref", start, end, start)
@@ -882,8 +1035,12 @@ def _unit_from_span(doc, run: list[int]) -> _Unit | None:
 def _label(toks) -> str:
     """Object label from chunk tokens (see module docstring for the rules)."""
     keep = []
+    name_until = _name_prefix_end(toks[0].doc, toks[0].i) if toks else -1
     for pos, t in enumerate(toks):
         w = t.lower_
+        if t.i < name_until:
+            keep.append(t)  # "Am", "An den": they open the name
+            continue
         nxt = toks[pos + 1] if pos + 1 < len(toks) else None
         glued_hyphen = nxt is not None and nxt.text == "-" and not t.whitespace_
         last = pos == len(toks) - 1
@@ -973,14 +1130,28 @@ def _clauses(doc, low: list[str]) -> list[tuple[int, int]]:
     return spans
 
 
-def _link(doc, low: list[str], rels: list[_Rel], units: list[_Unit], b: _Builder) -> None:
-    """Turn each relation phrase into edges between its figure and ground."""
+def _link(doc, low: list[str], rels: list[_Rel], units: list[_Unit], b: _Builder,
+          distances: Sequence[tuple[int, int, float]] = ()) -> None:
+    """Turn each relation phrase into edges between its figure and ground.
+
+    The figure is the nearest object before the phrase in its clause. Without one:
+    the ground of the phrase just before, when nothing but a distance lies between
+    ("next to a pavilion about 15 m east of me"); for a direction, the first object
+    after the ground when the phrase opens the scene ("North of the school is a
+    car park"), unless that object is the next list item with its own phrase
+    ("behind me to the south, a bank to the east"); else the previous figure of the
+    clause. A locative with no figure at all ("On Main Street by the church", "Just
+    south of the bridge") places the speaker: descriptions for a robot are said
+    from where the speaker stands, with or without "I".
+    """
     obj_units = [u for u in units if u.kind == "obj"]
     for c_start, c_end in _clauses(doc, low):
         c_rels = [r for r in rels if c_start <= r.start < c_end]
         c_units = [u for u in units if c_start <= u.start < c_end]
         cursor = c_start
         prev_fig: list[_Unit] = []
+        prev_ground: list[_Unit] = []
+        prev_end = -1
         for k, rel in enumerate(c_rels):
             nxt_rel = c_rels[k + 1].start if k + 1 < len(c_rels) else c_end
             ground_units, ground_end = _ground(rel, c_units, units, doc, low, nxt_rel)
@@ -990,33 +1161,84 @@ def _link(doc, low: list[str], rels: list[_Rel], units: list[_Unit], b: _Builder
                 for u in c_units
                 if cursor <= u.start and u.end <= rel.start and id(u) not in taken
             ]
+            adjacent = prev_end >= 0 and _only_filler(doc, low, prev_end, rel.start)
             if before:
-                figure = _group_backward(before, low)
+                # "a church with a car park to its north": "its" is the church.
+                figure = _group_backward(before, low, with_joins=rel.ground != "ref")
                 fig_end = rel.end
+            elif adjacent and prev_ground and all(u.kind == "obj" for u in prev_ground) \
+                    and rel.relation != NEAR:
+                figure, fig_end = prev_ground, rel.end
+            elif adjacent and prev_fig and rel.relation == NEAR:
+                figure, fig_end = prev_fig, rel.end  # "south of me on Pfarrplatz"
             else:
                 after = [
                     u
                     for u in c_units
                     if ground_end <= u.start < nxt_rel and id(u) not in taken
                 ]
-                figure = _group_forward(after, doc, low) if after else []
-                fig_end = figure[-1].end if figure else ground_end
+                if after and (rel.relation != NEAR or _existential(low, ground_end, after[0])) \
+                        and not _own_phrase(after[0], nxt_rel, doc, low, ground_end):
+                    figure = _group_forward(after, doc, low)
+                    fig_end = figure[-1].end
+                else:
+                    figure, fig_end = [], ground_end
                 if not figure:
                     figure = prev_fig
+                    if not figure and rel.ground in ("next", "ref", "possnoun") and ground_units:
+                        figure = [_Unit("obs", rel.start, rel.start, rel.start)]
             cursor = max(ground_end, fig_end, rel.end)
+            prev_end = ground_end
+            prev_ground = ground_units
             if not figure:
                 continue
             prev_fig = figure
             fig_nodes = [_resolve(u, obj_units, b, exclude=ground_units) for u in figure]
             if rel.ground == "none" or (rel.ground == "next" and not ground_units):
-                # No explicit ground: the speaker's position, if there is one.
-                gnd_nodes = [b.observer] if b.observer is not None else []
+                # No explicit ground: the speaker's position.
+                gnd_nodes = [b.obs()]
             else:
                 gnd_nodes = [_resolve(u, obj_units, b, exclude=figure) for u in ground_units]
             for f in fig_nodes:
                 for g in gnd_nodes:
                     if f is not None and g is not None:
                         b.edge(f, g, rel.relation)
+            metres = _distance_of(rel, ground_end, distances, doc, low)
+            if metres is not None:
+                if gnd_nodes == [b.observer]:
+                    b.dist.update({f: metres for f in fig_nodes if f is not None})
+                elif fig_nodes == [b.observer]:
+                    b.dist.update({g: metres for g in gnd_nodes if g is not None})
+
+
+def _distance_of(rel: _Rel, ground_end: int, distances, doc, low: list[str]) -> float | None:
+    """The distance said with a relation: "about 30 m north", "just east, about 25 m"."""
+    for start, end, metres in distances:
+        if end <= rel.start and _only_filler(doc, low, end, rel.start):
+            return metres
+        if start >= ground_end and all(w == "," for w in low[ground_end:start]):
+            return metres
+    return None
+
+
+def _only_filler(doc, low: list[str], start: int, end: int) -> bool:
+    """Whether only distance or degree words (or nothing) lie between two tokens."""
+    between = low[start:end]
+    return all(w in _HEDGES or w in _UNITS or doc[start + k].like_num or w == "-"
+               or w in ("right", "directly", "straight", "then")
+               for k, w in enumerate(between))
+
+
+def _existential(low: list[str], start: int, u: _Unit) -> bool:
+    """"Opposite the church there is a bakery": a verb of being before the object."""
+    return any(w in ("there", "is", "are", "'s", "stands", "lies", "sits", "you")
+               for w in low[start:u.start])
+
+
+def _own_phrase(u: _Unit, nxt_rel: int, doc, low: list[str], ground_end: int) -> bool:
+    """Whether ``u`` is a new list item whose own relation phrase follows it."""
+    return (_only_filler(doc, low, u.end, nxt_rel) and nxt_rel > u.end - 1
+            and any(w in _CONNECTORS for w in low[ground_end:u.start]))
 
 
 def _ground(rel: _Rel, c_units, all_units, doc, low, limit: int) -> tuple[list[_Unit], int]:
@@ -1044,16 +1266,20 @@ def _ground(rel: _Rel, c_units, all_units, doc, low, limit: int) -> tuple[list[_
     return group, group[-1].end
 
 
-def _only_connectors(low: list[str], start: int, end: int) -> bool:
+def _only_connectors(low: list[str], start: int, end: int, joiners=None) -> bool:
     between = low[start:end]
-    return bool(between) and all(w in _CONNECTORS for w in between)
+    joiners = _CONNECTORS if joiners is None else joiners
+    return (bool(between) and any(w in joiners for w in between)
+            and all(w in joiners or w in _LIST_FILLERS for w in between))
 
 
-def _group_backward(before: list[_Unit], low: list[str]) -> list[_Unit]:
+def _group_backward(before: list[_Unit], low: list[str], with_joins: bool = True
+                    ) -> list[_Unit]:
     """The nearest unit before a relation plus list members joined to it."""
     group = [before[-1]]
+    joiners = _BACKWARD_JOINERS if with_joins else _CONNECTORS
     for u in reversed(before[:-1]):
-        if u.kind == "obj" and _only_connectors(low, u.end, group[0].start):
+        if u.kind == "obj" and _only_connectors(low, u.end, group[0].start, joiners):
             group.insert(0, u)
         else:
             break

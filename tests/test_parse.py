@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 
 from gotpr import settings as gotpr_settings
 from gotpr.errors import TextInputError
-from gotpr.graph import OBSERVER_LABEL, SceneGraph
+from gotpr.graph import OBSERVER_LABEL, SceneGraph, text_graphs_from_tables
 from gotpr.parse import ParseResult, graphs_to_tables, load_nlp, parse_description, parse_many
 from gotpr.parse_quality import COLUMNS, match_labels, normalise, parse_quality
 from gotpr.schema import TEXT_EDGES, TEXT_NODES
@@ -152,13 +152,7 @@ def test_observer_node_is_marked(nlp):
 @pytest.mark.parametrize(
     ("text", "relation"),
     [
-        ("The cafe is northeast of the bank.", "north"),
-        ("The cafe is north-east of the bank.", "north"),
-        ("The cafe is north east of the bank.", "north"),
-        ("The cafe is to the south-west of the bank.", "south"),
-        ("The cafe is southeast of the bank.", "south"),
         ("The cafe is just west of the bank.", "west"),
-        ("The cafe is NE of the bank.", "north"),
         ("The cafe is on the eastern side of the bank.", "east"),
         ("The cafe is next to the bank.", "near"),
         ("The cafe is beside the bank.", "near"),
@@ -181,10 +175,72 @@ def test_left_right_is_near_the_observer(nlp, side):
     assert triples(result) == {("bank", OBS, "near")}
 
 
-def test_relation_without_ground_uses_observer_only_when_present(nlp):
+@pytest.mark.parametrize(
+    ("text", "axes"),
+    [
+        ("The cafe is northeast of the bank.", {"north", "east"}),
+        ("The cafe is north-east of the bank.", {"north", "east"}),
+        ("The cafe is north east of the bank.", {"north", "east"}),
+        ("The cafe is to the south-west of the bank.", {"south", "west"}),
+        ("The cafe is southeast of the bank.", {"south", "east"}),
+        ("The cafe is NE of the bank.", {"north", "east"}),
+    ],
+)
+def test_diagonals_keep_both_axes(nlp, text, axes):
+    assert triples(parse(text, nlp)) == {("cafe", "bank", a) for a in axes}
+
+
+def test_relation_without_ground_is_from_the_speaker(nlp):
+    # A description for a robot is said from where the speaker stands, "I" or not.
     assert triples(parse("I can see a cafe to the north.", nlp)) == {("cafe", OBS, "north")}
-    result = parse("There is a cafe to the north.", nlp)
-    assert result.graph.labels == ["cafe"] and result.graph.edges == []
+    assert triples(parse("There is a cafe to the north.", nlp)) == {("cafe", OBS, "north")}
+    assert triples(parse("Bus stop just northeast, a bakery to the west.", nlp)) == {
+        ("bus stop", OBS, "north"), ("bus stop", OBS, "east"), ("bakery", OBS, "west")}
+
+
+# --- shapes of hand-written descriptions (from the dev set's tune half) -------
+
+
+@pytest.mark.parametrize(
+    ("text", "edges"),
+    [
+        # a locative opening a fragment places the speaker
+        ("On the Marktplatz by the Schloss: the castle is just southwest of me.",
+         {(OBS, "Marktplatz", "near"), (OBS, "Schloss", "near"), ("castle", OBS, "south"),
+          ("castle", OBS, "west")}),
+        ("Just south of Zollstrasse among the houses.",
+         {(OBS, "Zollstrasse", "south"), (OBS, "houses", "near")}),
+        # a locative after a relation continues its figure; list items keep their own
+        ("The Italian restaurant Halil is just south of me on Pfarrplatz, the "
+         "Piaristenkirche is north and the St. Veit parish church is south.",
+         {("Italian restaurant Halil", OBS, "south"),
+          ("Italian restaurant Halil", "Pfarrplatz", "near"),
+          ("Piaristenkirche", OBS, "north"), ("St. Veit parish church", OBS, "south")}),
+        # distances are neither objects nor parts of labels
+        ("In the park, right next to a restaurant pavilion about 15 m east of me.",
+         {(OBS, "park", "near"), (OBS, "restaurant pavilion", "near"),
+          ("restaurant pavilion", OBS, "east")}),
+        ("Hotel Linde about 20 m southwest, and the Volksbank a bit further southeast.",
+         {("Hotel Linde", OBS, "south"), ("Hotel Linde", OBS, "west"),
+          ("Volksbank", OBS, "south"), ("Volksbank", OBS, "east")}),
+        # "with" and quantities join the figure list
+        ("There's a Toyota garage with a petrol pump northeast of me.",
+         {("Toyota garage", OBS, "north"), ("Toyota garage", OBS, "east"),
+          ("petrol pump", OBS, "north"), ("petrol pump", OBS, "east")}),
+        ("Same building has a dentist and a couple of embassies just east of me.",
+         {("dentist", OBS, "east"), ("embassies", OBS, "east")}),
+        # a verb is not part of the label
+        ("The Treppelweg cycle path runs a bit southeast of me.",
+         {("Treppelweg cycle path", OBS, "south"), ("Treppelweg cycle path", OBS, "east")}),
+        # "behind me to the south" is one object, the next list item has its own
+        ("The pub is behind me to the south, a bank to the east.",
+         {("pub", OBS, "near"), ("pub", OBS, "south"), ("bank", OBS, "east")}),
+        ("There is a cafe to my north and to the east there is a church.",
+         {("cafe", OBS, "north"), ("church", OBS, "east")}),
+    ],
+)
+def test_human_shapes(nlp, text, edges):
+    assert triples(parse(text, nlp)) == edges
 
 
 # --- object phrases ----------------------------------------------------------
@@ -336,10 +392,17 @@ def test_word_soup_never_crashes(words):
 
 
 def test_graphs_to_tables(nlp):
-    results = parse_many(["East of me is a church.", "", "The cafe is near the bank."], nlp)
-    nodes, edges = graphs_to_tables("krems", ["q0", "q1", "q2"], results)
+    results = parse_many(["East of me is a church.", "", "The cafe is near the bank.",
+                          "A bakery about 30 m north of me."], nlp)
+    nodes, edges = graphs_to_tables("krems", ["q0", "q1", "q2", "q3"], results)
     assert list(nodes.columns) == TEXT_NODES.names
     assert list(edges.columns) == TEXT_EDGES.names
+    # the stated distance travels with the node; unstated ones are null
+    assert nodes["dist_m"].tolist()[-2:] == [30.0, pytest.approx(float("nan"), nan_ok=True)]
+    assert nodes["dist_m"].iloc[:4].isna().all()
+    assert text_graphs_from_tables(nodes, edges)["q3"].distances == {0: 30.0}
+    nodes = nodes[nodes["query_id"] != "q3"].drop(columns="dist_m")
+    edges = edges[edges["query_id"] != "q3"]
     assert nodes.to_dict("records") == [
         {"city": "krems", "query_id": "q0", "node_id": 0, "label": OBS, "is_observer": True},
         {"city": "krems", "query_id": "q0", "node_id": 1, "label": "church",

@@ -16,12 +16,15 @@ RETRIEVAL_GROUP = "retrieval"
 
 @dg.asset(
     partitions_def=city_partitions, group_name=RETRIEVAL_GROUP,
-    deps=["scene_nodes", "text_nodes"], kinds={"parquet"},
-    description="A vector for every distinct map and text label of the city (MiniLM), cached.",
+    deps=["scene_nodes", "scene_node_terms", "text_nodes"], kinds={"parquet"},
+    description="A vector for every distinct map label, node term and text label of the "
+                "city (MiniLM), cached.",
 )
 def label_vectors(context: dg.AssetExecutionContext, store: WarehouseResource):
     city = store.city(context.partition_key)
     labels = set(warehouse.read_table("scene_nodes", city.name, store.path())["label"])
+    if warehouse.has_table("scene_node_terms", city.name, store.path()):
+        labels |= set(warehouse.read_table("scene_node_terms", city.name, store.path())["term"])
     if warehouse.has_table("text_nodes", city.name, store.path()):
         labels |= set(warehouse.read_table("text_nodes", city.name, store.path())["label"])
     path = label_vectors_path(city.name, store.path())

@@ -8,6 +8,7 @@ from gotpr import checks, plots, warehouse
 from gotpr.cells import build_scene_tables
 from gotpr.markdown import markdown_table
 from gotpr.sources import city_bbox
+from gotpr.terms import node_terms
 from pipelines.partitions import city_partitions
 from pipelines.resources import WarehouseResource
 
@@ -30,6 +31,12 @@ def _label_histogram(nodes, top: int = 15) -> str:
         dg.AssetSpec("scene_edges", deps=["osm_features"], group_name=SCENE_GROUP,
                      code_version="1",
                      kinds={"parquet"}, description="Relation edges between close nodes."),
+        dg.AssetSpec("scene_node_terms", deps=["osm_features"], group_name=SCENE_GROUP,
+                     code_version="1",
+                     kinds={"parquet"},
+                     description="Every name and kind of each scene-node element "
+                                 "(name, brand, operator, class values, cuisine, religion, "
+                                 "sport...), joined to scene_nodes on osm_type, osm_id."),
     ],
     partitions_def=city_partitions,
 )
@@ -37,10 +44,14 @@ def scene_graphs(context: dg.AssetExecutionContext, store: WarehouseResource):
     city = store.city(context.partition_key)
     features = warehouse.read_table("osm_features", city.name, store.path())
     cells, nodes, edges, _ = build_scene_tables(city, features, city_bbox(city))
-    context.log.info(f"{city.name}: {len(cells)} cells, {len(nodes)} nodes, {len(edges)} edges")
+    terms = node_terms(features, zip(nodes["osm_type"], nodes["osm_id"], strict=True))
+    terms.insert(0, "city", city.name)
+    context.log.info(f"{city.name}: {len(cells)} cells, {len(nodes)} nodes, {len(edges)} edges, "
+                     f"{len(terms)} node terms")
     paths = {
         name: warehouse.write_table(name, city.name, frame, store.path())
-        for name, frame in (("cells", cells), ("scene_nodes", nodes), ("scene_edges", edges))
+        for name, frame in (("cells", cells), ("scene_nodes", nodes), ("scene_edges", edges),
+                            ("scene_node_terms", terms))
     }
     png = plots.cell_map(
         cells, features, warehouse.artifact_dir(city.name, store.path()) / "cells.png",
@@ -65,6 +76,16 @@ def scene_graphs(context: dg.AssetExecutionContext, store: WarehouseResource):
             "bytes": paths["scene_nodes"].stat().st_size,
             "distinct_labels": int(nodes["label"].nunique()),
             "label_histogram": dg.MetadataValue.md(_label_histogram(nodes)),
+        },
+    )
+    kinds = terms["kind"].value_counts().to_dict()
+    yield dg.MaterializeResult(
+        asset_key="scene_node_terms",
+        metadata={
+            "dagster/row_count": len(terms),
+            "bytes": paths["scene_node_terms"].stat().st_size,
+            "kinds": dg.MetadataValue.json({k: int(v) for k, v in kinds.items()}),
+            "distinct_terms": int(terms["term"].str.lower().nunique()),
         },
     )
     rel = edges["relation"].value_counts().to_dict()

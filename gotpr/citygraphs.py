@@ -42,6 +42,11 @@ class CityGraphs:
         ``(n_cells, max_nodes, 2)`` float32 east/north metres; 0 pads.
     df
         Number of cells holding each label (for IDF weights).
+    terms, term_idx, term_df
+        Every descriptor a node can be called by (its label, names, kinds; see
+        :mod:`gotpr.terms`), ``(n_cells, max_nodes, max_terms)`` indices into
+        ``terms`` (-1 pads) and the number of cells holding each term. Without a
+        ``scene_node_terms`` table a node's only term is its label.
     """
 
     city: str
@@ -55,12 +60,15 @@ class CityGraphs:
     df: np.ndarray
     nodes: pd.DataFrame
     edges: pd.DataFrame
+    terms: list[str] = field(default_factory=list)
+    term_idx: np.ndarray | None = None
+    term_df: np.ndarray | None = None
     _edge_groups: dict | None = field(default=None, repr=False)
     _proximity: dict = field(default_factory=dict, repr=False)
 
     @classmethod
     def from_tables(cls, city: str, cells: pd.DataFrame, nodes: pd.DataFrame,
-                    edges: pd.DataFrame) -> CityGraphs:
+                    edges: pd.DataFrame, terms: pd.DataFrame | None = None) -> CityGraphs:
         cells = cells.sort_values("cell_id").reset_index(drop=True)
         nodes = nodes.sort_values(["cell_id", "node_id"]).reset_index(drop=True)
         labels, codes = np.unique(nodes["label"].to_numpy(dtype=object), return_inverse=True)
@@ -75,20 +83,25 @@ class CityGraphs:
         pos[rows, cols, 1] = nodes["north_m"].to_numpy()
         pairs = pd.DataFrame({"cell": rows, "label": codes}).drop_duplicates()
         df = np.bincount(pairs["label"], minlength=len(labels)).astype(np.float32)
+        term_list, term_idx, term_df = _term_layout(nodes, rows, cols, width, len(cells), terms)
         return cls(
             city=city, cell_ids=cells["cell_id"].to_numpy(np.int64),
             lat=cells["lat"].to_numpy(float), lon=cells["lon"].to_numpy(float),
             split=cells["split"].to_numpy(dtype=object), labels=list(labels),
             label_idx=label_idx, pos=pos, df=df, nodes=nodes, edges=edges,
+            terms=term_list, term_idx=term_idx, term_df=term_df,
         )
 
     @classmethod
     def load(cls, city: str, root: Path | None = None) -> CityGraphs:
+        terms = (warehouse.read_table("scene_node_terms", city, root)
+                 if warehouse.has_table("scene_node_terms", city, root) else None)
         return cls.from_tables(
             city,
             warehouse.read_table("cells", city, root),
             warehouse.read_table("scene_nodes", city, root),
             warehouse.read_table("scene_edges", city, root),
+            terms,
         )
 
     def __len__(self) -> int:
@@ -150,3 +163,38 @@ class CityGraphs:
                max_nodes: int | None = MODEL_MAX_NODES) -> list[SceneGraph]:
         rows = range(len(self)) if rows is None else rows
         return [self.graph(int(r), with_observer, max_nodes) for r in rows]
+
+
+#: A node keeps at most this many descriptors for matching (label first, then names,
+#: then kinds in the order :func:`gotpr.terms.element_terms` gives them).
+MAX_TERMS = 8
+
+
+def _term_layout(nodes: pd.DataFrame, rows: np.ndarray, cols: np.ndarray, width: int,
+                 n_cells: int, terms: pd.DataFrame | None):
+    """Distinct terms, the ``(cells, nodes, terms)`` index array and per-term cell counts."""
+    long = pd.DataFrame({"row": rows, "col": cols, "term": nodes["label"].to_numpy(object),
+                         "order": 0})
+    if terms is not None and len(terms):
+        t = terms[["osm_type", "osm_id", "term"]].copy()
+        t["order"] = t.groupby(["osm_type", "osm_id"]).cumcount() + 1
+        keyed = pd.DataFrame({"row": rows, "col": cols, "osm_type": nodes["osm_type"].to_numpy(),
+                              "osm_id": nodes["osm_id"].to_numpy()})
+        extra = keyed.merge(t, on=["osm_type", "osm_id"], how="inner")
+        long = pd.concat([long, extra[["row", "col", "term", "order"]]], ignore_index=True)
+    # One spelling per term: "Church" and "church" are the same descriptor.
+    long["key"] = long["term"].astype(str).str.strip().str.lower()
+    long = long[long["key"] != ""]
+    long = long.sort_values(["row", "col", "order"], kind="stable")
+    long = long.drop_duplicates(["row", "col", "key"])
+    long["slot"] = long.groupby(["row", "col"]).cumcount()
+    long = long[long["slot"] < MAX_TERMS]
+    keys, first = np.unique(long["key"].to_numpy(object), return_index=True)
+    codes = np.searchsorted(keys, long["key"].to_numpy(object))
+    term_list = long["term"].to_numpy(object)[first].tolist()
+    k = int(long["slot"].max()) + 1 if len(long) else 1
+    idx = np.full((n_cells, width, k), -1, dtype=np.int32)
+    idx[long["row"].to_numpy(), long["col"].to_numpy(), long["slot"].to_numpy()] = codes
+    pairs = pd.DataFrame({"cell": long["row"].to_numpy(), "term": codes}).drop_duplicates()
+    df = np.bincount(pairs["term"], minlength=len(term_list)).astype(np.float32)
+    return [str(t) for t in term_list], idx, df

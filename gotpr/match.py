@@ -49,16 +49,61 @@ class MatchParams:
     # Relations are checked on the best cells by label match only: they re-order good
     # candidates and cannot lift a cell whose objects do not match.
     relation_rows: int = 200
+    # A stated distance ("about 30 m north") scales an observer relation's credit.
+    distance_weight: float = 0.5
+    distance_tolerance_m: float = 10.0
 
 
-def _relation_credit(d: np.ndarray, relation: str, params: MatchParams) -> np.ndarray:
-    """Soft agreement of displacements ``d[..., 2]`` with a relation word, in [0, 1]."""
+def _relation_credit(d: np.ndarray, relation, params: MatchParams) -> np.ndarray:
+    """Soft agreement of displacements ``d[..., 2]`` with a relation, in [0, 1].
+
+    ``relation`` is a word of :data:`UNIT`, ``near``, or a unit vector (a diagonal).
+    """
     length = np.linalg.norm(d, axis=-1)
-    if relation == "near" or relation not in UNIT:
+    if isinstance(relation, str) and (relation == "near" or relation not in UNIT):
         return np.exp(-length / params.near_scale_m)
-    u = np.asarray(UNIT[relation], dtype=np.float32)
+    u = np.asarray(UNIT[relation] if isinstance(relation, str) else relation, np.float32)
     cos = (d @ u) / np.maximum(length, 1e-6)
     return np.where(length < 1.0, 0.5, np.clip(cos, 0.0, 1.0))
+
+
+def _distance_credit(d: np.ndarray, metres: float, params: MatchParams) -> np.ndarray:
+    """How well node distances ``|d|`` agree with a stated distance, in
+    [1 - distance_weight, 1]: people round and guess, so the tolerance grows with it."""
+    r = np.linalg.norm(d, axis=-1)
+    tolerance = params.distance_tolerance_m + 0.5 * metres
+    agree = np.clip(1.0 - np.abs(r - metres) / tolerance, 0.0, 1.0)
+    return (1.0 - params.distance_weight) + params.distance_weight * agree
+
+
+def directed_relations(edges) -> list[tuple[int, int, object]]:
+    """Text edges with each perpendicular pair on one ordered pair of nodes merged.
+
+    The parser writes "northeast of" as a north and an east edge; here they become one
+    relation whose direction is the diagonal unit vector.
+    """
+    by_pair: dict[tuple[int, int], list[str]] = {}
+    out: list[tuple[int, int, object]] = []
+    for src, dst, rel in edges:
+        if rel in UNIT:
+            by_pair.setdefault((src, dst), []).append(rel)
+        else:
+            out.append((src, dst, rel))
+    for (src, dst), rels in by_pair.items():
+        ns = [r for r in rels if r in ("north", "south")]
+        ew = [r for r in rels if r in ("east", "west")]
+        if len(ns) == 1 and len(ew) == 1:
+            v = np.add(UNIT[ns[0]], UNIT[ew[0]]) / np.sqrt(2.0)
+            out.append((src, dst, (float(v[0]), float(v[1]))))
+        else:
+            out.extend((src, dst, r) for r in rels)
+    return out
+
+
+def _opposite(relation):
+    if isinstance(relation, str):
+        return OPPOSITE.get(relation, relation)
+    return (-relation[0], -relation[1])
 
 
 def match_scores(text: SceneGraph, city: CityGraphs, sim_fn: SimFn, rows=None,
@@ -75,14 +120,18 @@ def match_scores(text: SceneGraph, city: CityGraphs, sim_fn: SimFn, rows=None,
     if not objects or len(rows) == 0:
         return np.zeros(len(rows), dtype=np.float32)
     t_labels = [text.labels[i] for i in objects]
-    sim = label_sim if label_sim is not None else sim_fn(t_labels, city.labels)
+    terms, term_idx, term_df = _descriptors(city)
+    sim = label_sim if label_sim is not None else sim_fn(t_labels, terms)
     f = np.clip((sim - params.sim_floor) / (1.0 - params.sim_floor), 0.0, 1.0)
-    idf = np.log((len(city) + 1.0) / (city.df + 0.5)).astype(np.float32)
-    best_label = sim.argmax(axis=1)
-    weight = np.where(f.max(axis=1) > 0, idf[best_label], 0.0) + 1e-3
+    idf = np.log((len(city) + 1.0) / (term_df + 0.5)).astype(np.float32)
+    best_term = sim.argmax(axis=1)
+    weight = np.where(f.max(axis=1) > 0, idf[best_term], 0.0) + 1e-3
     f_ext = np.concatenate([f, np.zeros((len(objects), 1), np.float32)], axis=1)
-    idx = city.label_idx[rows]  # (C, N); -1 indexes the zero column
-    F = f_ext[:, idx]  # (T, C, N)
+    idx = term_idx[rows]  # (C, N, K); -1 indexes the zero column
+    # A node answers to its best descriptor: "the church" and "St. Michael" both find it.
+    F = f_ext[:, idx[:, :, 0]]  # (T, C, N)
+    for k in range(1, idx.shape[2]):
+        np.maximum(F, f_ext[:, idx[:, :, k]], out=F)
     if params.far_credit < 1.0:
         F = F * city.proximity(params.close_m, params.far_m, params.far_credit)[rows][None, :, :]
     best = F.max(axis=2)
@@ -95,6 +144,13 @@ def match_scores(text: SceneGraph, city: CityGraphs, sim_fn: SimFn, rows=None,
     return node_score.astype(np.float32)
 
 
+def _descriptors(city: CityGraphs):
+    """The city's terms layout, or its labels as one-term nodes (older warehouses)."""
+    if city.term_idx is not None:
+        return city.terms, city.term_idx, city.term_df
+    return city.labels, city.label_idx[:, :, None], city.df
+
+
 def _relation_score(text: SceneGraph, objects: list[int], weight: np.ndarray, F: np.ndarray,
                     pos: np.ndarray, params: MatchParams) -> np.ndarray:
     """Weighted relation credit of the cells in ``F`` (T, C, N) with positions ``pos``."""
@@ -105,7 +161,7 @@ def _relation_score(text: SceneGraph, objects: list[int], weight: np.ndarray, F:
     slot = {node: k for k, node in enumerate(objects)}
     credit, total_w = np.zeros(F.shape[1], np.float32), 0.0
     c_index = np.arange(F.shape[1])[:, None]
-    for src, dst, relation in text.edges:
+    for src, dst, relation in directed_relations(text.edges):
         if src in slot and dst in slot:
             a, b = slot[src], slot[dst]
             pa = pos[c_index, top[a]]  # (C, m, 2)
@@ -117,9 +173,13 @@ def _relation_score(text: SceneGraph, objects: list[int], weight: np.ndarray, F:
         elif src in slot or dst in slot:
             # one end is the observer: "src is <relation> of observer" (or the reverse)
             a = slot[src] if src in slot else slot[dst]
-            rel = relation if src in slot else OPPOSITE.get(relation, relation)
+            rel = relation if src in slot else _opposite(relation)
             pa = pos[c_index, top[a]]  # (C, m, 2), displacement from the cell point
-            score = (top_f[a] * _relation_credit(pa, rel, params)).max(axis=1)
+            credit_a = _relation_credit(pa, rel, params)
+            obj = src if src in slot else dst
+            if obj in text.distances:
+                credit_a = credit_a * _distance_credit(pa, text.distances[obj], params)
+            score = (top_f[a] * credit_a).max(axis=1)
             w = weight[a]
         else:
             continue

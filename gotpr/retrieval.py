@@ -18,6 +18,10 @@ Methods (all return cell rows ranked best first, with scores):
     candidates; GED over every cell is far too slow to be a method (11 pairs/s).
 ``bm25``
     Okapi BM25 over each cell's names and tag values: the keyword baseline.
+``bm25_dir``
+    ``bm25`` plus a compass bonus: a query object stated in a direction from the
+    observer earns credit where a node sharing one of its words lies that way. The
+    fair keyword baseline for descriptions that give directions.
 """
 
 from __future__ import annotations
@@ -41,7 +45,7 @@ from gotpr.labels import (
 )
 from gotpr.match import MatchParams, match_scores
 
-METHODS = ("candidates", "rerank", "rerank_all", "match", "hybrid", "ged", "bm25")
+METHODS = ("candidates", "rerank", "rerank_all", "match", "hybrid", "ged", "bm25", "bm25_dir")
 MODEL_METHODS = {"candidates", "rerank", "rerank_all", "hybrid"}
 DEFAULT_CHECKPOINT = "gotpr-embedder.pt"
 
@@ -65,6 +69,8 @@ class HybridParams:
 
     vector_weight: float = 0.3  # z-scored candidate cosine, added to the z-scored match
     model_weight: float = 1.0  # z-scored joint-model logit, added for the re-ranked head
+    lexical_weight: float = 0.0  # z-scored BM25 over node descriptors
+    direction_weight: float = 1.0  # compass bonus per observer relation (``bm25_dir``)
 
 
 @dataclass
@@ -104,6 +110,22 @@ class Similarity:
         return combine_similarity(semantic, lexical_similarity_normalized(text_norm, right_norm))
 
 
+def term_documents(city: CityGraphs) -> list[list[str]]:
+    """Per cell, the tokens of every descriptor of its nodes (names, kinds, details).
+
+    The lexical signal inside ``hybrid``: richer than :func:`cell_documents`, so "an
+    italian restaurant" and "a catholic church" find their words in the map.
+    """
+    if city.term_idx is None:
+        return cell_documents(city)
+    term_tokens = [tokenize(t) for t in city.terms]
+    docs: list[list[str]] = []
+    for row in range(len(city)):
+        idx = city.term_idx[row]
+        docs.append([tok for t in idx[idx >= 0].tolist() for tok in term_tokens[t]])
+    return docs
+
+
 def cell_documents(city: CityGraphs) -> list[list[str]]:
     """Per cell, the tokens of its names and tag values (the BM25 documents)."""
     docs: list[list[str]] = [[] for _ in range(len(city))]
@@ -131,6 +153,8 @@ class Retriever:
         self.params = params or MatchParams()
         self.hybrid = hybrid or HybridParams()
         self._bm25: BM25Index | None = None
+        self._bm25_terms: BM25Index | None = None
+        self._postings: dict[str, tuple[np.ndarray, np.ndarray]] | None = None
         self._map_encoded = None
         self._map_graphs = None
 
@@ -164,7 +188,7 @@ class Retriever:
                     f"city {city_name!r} has no cell index at {directory}; materialize the "
                     f"'cell_index' asset for {city_name!r} (gotpr build {city_name})")
             index = open_index(directory)
-        sim = Similarity(vectors, city.labels)
+        sim = Similarity(vectors, city.terms or city.labels)
         return cls(city, sim, model=model, builder=builder, index=index)
 
     # ------------------------------------------------------------------ pieces
@@ -198,6 +222,59 @@ class Retriever:
         if self._bm25 is None:
             self._bm25 = BM25Index.build(np.arange(len(self.city)), cell_documents(self.city))
         return self._bm25
+
+    def bm25_terms(self) -> BM25Index:
+        if self._bm25_terms is None:
+            self._bm25_terms = BM25Index.build(np.arange(len(self.city)),
+                                               term_documents(self.city))
+        return self._bm25_terms
+
+    def postings(self) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+        """Token -> (cell rows, node columns) of the nodes whose descriptors hold it."""
+        if self._postings is None:
+            city = self.city
+            per_token: dict[str, list[tuple[int, int]]] = {}
+            if city.term_idx is not None:
+                term_tokens = [set(tokenize(t)) for t in city.terms]
+                r, c, k = np.nonzero(city.term_idx >= 0)
+                for row, col, t in zip(r.tolist(), c.tolist(),
+                                       city.term_idx[r, c, k].tolist(), strict=True):
+                    for tok in term_tokens[t]:
+                        per_token.setdefault(tok, []).append((row, col))
+            self._postings = {tok: (np.array([p[0] for p in v]), np.array([p[1] for p in v]))
+                              for tok, v in per_token.items()}
+        return self._postings
+
+    def direction_bonus(self, graph: SceneGraph) -> np.ndarray:
+        """Per cell, the summed compass agreement of the query's observer relations.
+
+        For "a bakery to my north": the best ``cos(bearing, north)`` (clipped at 0) over
+        the cell's nodes sharing a word with "bakery". Lexical only: the baseline's bonus.
+        """
+        from gotpr.match import UNIT, directed_relations
+
+        out = np.zeros(len(self.city), np.float32)
+        if graph.observer is None:
+            return out
+        postings = self.postings()
+        for src, dst, rel in directed_relations(graph.edges):
+            if rel == "near" or graph.observer not in (src, dst) or src == dst:
+                continue
+            obj = dst if src == graph.observer else src
+            u = np.asarray(UNIT[rel] if isinstance(rel, str) else rel, np.float32)
+            if src != obj:
+                u = -u
+            hits = [postings[t] for t in tokenize(graph.labels[obj]) if t in postings]
+            if not hits:
+                continue
+            rows = np.concatenate([h[0] for h in hits])
+            cols = np.concatenate([h[1] for h in hits])
+            p = self.city.pos[rows, cols]
+            cos = np.clip((p @ u) / np.maximum(np.linalg.norm(p, axis=1), 1e-6), 0.0, 1.0)
+            best = np.zeros(len(self.city), np.float32)
+            np.maximum.at(best, rows, cos)
+            out += best
+        return out
 
     def _require_model(self, method: str) -> None:
         if self.model is None:
@@ -256,12 +333,15 @@ class Retriever:
             timings[name] = (now - t0) * 1000
             t0 = now
 
-        if graph.n_nodes == 0 and method != "bm25":
+        if graph.n_nodes == 0 and method not in ("bm25", "bm25_dir"):
             return Ranking(np.arange(n), np.zeros(n, np.float32), {"empty": 0.0})
-        if method == "bm25":
+        if method in ("bm25", "bm25_dir"):
             tokens = tokenize(text if text is not None else " ".join(graph.object_labels()))
             scores = self.bm25().scores(tokens)
-            lap("bm25")
+            if method == "bm25_dir":
+                scores = _zscore(scores) + self.hybrid.direction_weight * \
+                    self.direction_bonus(graph)
+            lap(method)
             order = np.argsort(-scores, kind="stable")
             return Ranking(order, scores[order], timings)
         if method == "match":
@@ -315,6 +395,9 @@ class Retriever:
         lap("match")
         hp = self.hybrid
         coarse = _zscore(structured) + hp.vector_weight * _zscore(vec)
+        if hp.lexical_weight:
+            tokens = tokenize(text if text is not None else " ".join(graph.object_labels()))
+            coarse = coarse + hp.lexical_weight * _zscore(self.bm25_terms().scores(tokens))
         cand = np.argsort(-coarse, kind="stable")[:top_n]
         model = self.model_scores(graph, cand)
         lap("rerank")

@@ -49,6 +49,16 @@ SCENE_NODES = pa.schema(
     ]
 )
 
+SCENE_NODE_TERMS = pa.schema(
+    [
+        ("city", pa.string()),
+        ("osm_type", pa.string()),  # joins scene_nodes on (city, osm_type, osm_id)
+        ("osm_id", pa.int64()),
+        ("term", pa.string()),  # "St. Michael", "church", "catholic church", "italian"
+        ("kind", pa.string()),  # name | brand | operator | class | detail
+    ]
+)
+
 SCENE_EDGES = pa.schema(
     [
         ("city", pa.string()),
@@ -83,6 +93,7 @@ TEXT_NODES = pa.schema(
         ("node_id", pa.int32()),
         ("label", pa.string()),
         ("is_observer", pa.bool_()),
+        ("dist_m", pa.float32()),  # distance from the observer the text states, or null
     ]
 )
 
@@ -101,6 +112,7 @@ TABLES: dict[str, pa.Schema] = {
     "cells": CELLS,
     "scene_nodes": SCENE_NODES,
     "scene_edges": SCENE_EDGES,
+    "scene_node_terms": SCENE_NODE_TERMS,
     "descriptions": DESCRIPTIONS,
     "text_nodes": TEXT_NODES,
     "text_edges": TEXT_EDGES,

@@ -1,0 +1,101 @@
+"""Hand-written development set: recall within 40 m per method, tune and check, in one run.
+
+Builds each dev region (its dense centre, 50 m spacing) through Dagster up to the cell
+index, then ranks every hand-written description of that region with each method and
+prints R@1/5/10 for named and name-free descriptions, ``tune`` and ``check`` halves,
+with per-method latency beside parse alone (measured in the same run). Tables are
+written to ``<warehouse>/parquet/bench_human_*``.
+
+    .venv/bin/python bench/bench_human.py [--regions krems helsinki] [--skip-build]
+        [--split tune] [--methods hybrid bm25] [--show-misses]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+DEFAULT_METHODS = ["hybrid", "match", "rerank", "bm25", "bm25_dir"]
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--regions", nargs="*", default=None)
+    ap.add_argument("--methods", nargs="*", default=DEFAULT_METHODS)
+    ap.add_argument("--split", choices=["tune", "check", "both"], default="both")
+    ap.add_argument("--skip-build", action="store_true", help="reuse built dev cities")
+    ap.add_argument("--show-misses", metavar="METHOD", default=None,
+                    help="print each description METHOD missed at R@1, with its parse "
+                         "(tune rows only)")
+    args = ap.parse_args()
+    os.environ.setdefault("HF_HUB_OFFLINE", "1")
+    os.environ.setdefault("GOTPR_WAREHOUSE", str(Path(tempfile.gettempdir()) / "gotpr_human_wh"))
+    from gotpr import human
+
+    cities_path = Path(os.environ["GOTPR_WAREHOUSE"]) / "human_dev_cities.toml"
+    cities_path.parent.mkdir(parents=True, exist_ok=True)
+    human.write_dev_cities(cities_path)
+    os.environ["GOTPR_CITIES"] = str(cities_path)
+    from gotpr import warehouse
+    from gotpr.parse import load_nlp, parse_description
+    from gotpr.retrieval import Retriever
+    from pipelines.build import build_city
+
+    queries = human.load_set()
+    if args.split != "both":
+        queries = queries[queries["split"] == args.split]
+    regions = args.regions or sorted(queries["region"].unique())
+    nlp = load_nlp()
+    per_query = []
+    for region in regions:
+        city = human.DEV_CITY_PREFIX + region
+        if not args.skip_build:
+            build_city(city, select="warehouse,retrieval")
+        retriever = Retriever.open(city)
+        rows = human.rows_in_city(queries[queries["region"] == region],
+                                  retriever.city.lat, retriever.city.lon)
+        _, pq_ = human.evaluate(retriever, rows, args.methods, nlp=nlp)
+        pq_.insert(0, "region", region)
+        per_query.append(pq_)
+        print(f"{region}: {len(rows)} descriptions, {len(retriever.city)} cells")
+        if args.show_misses:
+            _show_misses(rows, pq_, nlp, parse_description, args.show_misses)
+    per_query = pd.concat(per_query, ignore_index=True)
+    recall = human.recall_table(per_query)
+    parse_ms = []
+    for text in queries["text"]:
+        t0 = time.perf_counter()
+        parse_description(text, nlp=nlp)
+        parse_ms.append((time.perf_counter() - t0) * 1000)
+    with pd.option_context("display.width", 200, "display.max_rows", 200):
+        print("\n== recall within 40 m (hand-written descriptions) ==")
+        print(human.wide(recall).to_string())
+        lat = per_query.groupby("method")["ms"].median().rename("p50_ms").to_frame()
+        lat["p95_ms"] = per_query.groupby("method")["ms"].quantile(0.95)
+        lat["x_parse"] = lat["p50_ms"] / float(np.median(parse_ms))
+        print(f"\n== ranking latency (ms, parse excluded); parse alone p50 "
+              f"{np.median(parse_ms):.2f} ms in this run ==")
+        print(lat.round(2).to_string())
+    warehouse.write_table("bench_human_recall", "all", recall)
+    warehouse.write_table("bench_human_queries", "all", per_query)
+
+
+def _show_misses(rows, per_query, nlp, parse_description, method) -> None:
+    hybrid = per_query[(per_query["method"] == method) & (per_query["split"] == "tune")]
+    for q in rows.itertuples():
+        got = hybrid[hybrid["id"] == q.id]
+        if got.empty or got["hit@1"].iloc[0]:
+            continue
+        g = parse_description(q.text, nlp=nlp).graph
+        print(f"  MISS {q.id} first hit {got['first_hit'].iloc[0]}: {q.text}")
+        print(f"       nodes {g.labels} edges {g.edges}")
+
+
+if __name__ == "__main__":
+    main()

@@ -53,10 +53,14 @@ def main() -> None:
     regions = args.regions or sorted(queries["region"].unique())
     nlp = load_nlp()
     per_query = []
+    tables = []
     for region in regions:
         city = human.DEV_CITY_PREFIX + region
         if not args.skip_build:
             build_city(city, select="warehouse,retrieval")
+        if args.methods == DEFAULT_METHODS and args.split == "both":
+            _materialize_asset(city)
+            tables.append(warehouse.read_table("human_dev_recall", city))
         retriever = Retriever.open(city)
         rows = human.rows_in_city(queries[queries["region"] == region],
                                   retriever.city.lat, retriever.city.lon)
@@ -68,6 +72,16 @@ def main() -> None:
             _show_misses(rows, pq_, nlp, parse_description, args.show_misses)
     per_query = pd.concat(per_query, ignore_index=True)
     recall = human.recall_table(per_query)
+    if tables:
+        # The asset's table, pooled over regions: the same figures as this run's own.
+        pooled = pd.concat(tables, ignore_index=True)
+        pooled["hits"] = pooled["recall"] * pooled["n_queries"]
+        pooled = pooled.groupby(["method", "split", "names", "k"], as_index=False)[
+            ["hits", "n_queries"]].sum()
+        pooled["recall"] = pooled["hits"] / pooled["n_queries"]
+        assert np.allclose(pooled.sort_values(["method", "split", "names", "k"])["recall"],
+                           recall.sort_values(["method", "split", "names", "k"])["recall"],
+                           equal_nan=True), "asset and bench disagree"
     parse_ms = []
     for text in queries["text"]:
         t0 = time.perf_counter()
@@ -84,6 +98,16 @@ def main() -> None:
         print(lat.round(2).to_string())
     warehouse.write_table("bench_human_recall", "all", recall)
     warehouse.write_table("bench_human_queries", "all", per_query)
+
+
+def _materialize_asset(city: str) -> None:
+    import dagster as dg
+
+    from pipelines import definitions
+
+    dg.materialize(definitions.ALL_ASSETS, selection=["human_dev_recall"], partition_key=city,
+                   resources=definitions.default_resources(),
+                   instance=dg.DagsterInstance.ephemeral(), raise_on_error=True)
 
 
 def _show_misses(rows, per_query, nlp, parse_description, method) -> None:

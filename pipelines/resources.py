@@ -45,3 +45,9 @@ class TextResource(dg.ConfigurableResource):
 
     per_cell: int = 3
     seed: int = 0
+
+
+class HumanSetResource(dg.ConfigurableResource):
+    """Hand-written descriptions to evaluate on: a ``.jsonl`` file or a folder of them."""
+
+    path: str = ""  # empty: the development set in bench/data/human_dev/

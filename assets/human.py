@@ -1,0 +1,45 @@
+"""Recall on hand-written descriptions: the spots of the human set that lie in this city."""
+
+import dagster as dg
+import pandas as pd
+
+from gotpr import human, warehouse
+from gotpr.markdown import markdown_table
+from gotpr.parse import load_nlp
+from gotpr.retrieval import Retriever
+from pipelines.partitions import city_partitions
+from pipelines.resources import HumanSetResource, ModelResource, WarehouseResource
+
+#: The default method, its parts, the paper's method and the two keyword baselines.
+HUMAN_METHODS = ("hybrid", "match", "rerank", "bm25", "bm25_dir")
+
+
+@dg.asset(
+    partitions_def=city_partitions, group_name="evaluation", kinds={"parquet"},
+    deps=["cell_index", "scene_node_terms"],
+    description="Recall@1/5/10 within 40 m on the hand-written descriptions whose spot "
+                "lies in this city, per method, named vs name-free, tune vs check.",
+)
+def human_dev_recall(context: dg.AssetExecutionContext, store: WarehouseResource,
+                     model: ModelResource, human_set: HumanSetResource):
+    city = store.city(context.partition_key)
+    queries = human.load_set(human_set.path or None)
+    retriever = Retriever.open(city.name, store.path(), checkpoint=model.checkpoint or None)
+    rows = human.rows_in_city(queries, retriever.city.lat, retriever.city.lon)
+    if rows.empty:
+        recall = human.recall_table(pd.DataFrame())
+        context.log.info(f"{city.name}: no hand-written description has its spot here")
+    else:
+        recall, per_query = human.evaluate(retriever, rows, HUMAN_METHODS, nlp=load_nlp())
+        context.log.info(f"{city.name}: {len(rows)} hand-written descriptions evaluated")
+    recall.insert(0, "city", city.name)
+    path = warehouse.write_table("human_dev_recall", city.name, recall, store.path())
+    metadata = {"dagster/row_count": len(recall), "descriptions": len(rows),
+                "path": dg.MetadataValue.path(str(path))}
+    if not rows.empty:
+        table = human.wide(recall).reset_index()
+        metadata["recall"] = dg.MetadataValue.md(markdown_table(table))
+        metadata["hybrid_r1_name_free"] = float(
+            recall.query("method == 'hybrid' and names == 'name_free' and k == 1")
+            ["recall"].mean())
+    return dg.MaterializeResult(metadata=metadata)

@@ -1,23 +1,35 @@
-"""Step 9: recall, timings and sizes per city, and the cross-city report."""
+"""Step 9: recall, timings and sizes per city, and the cross-city report.
 
+The ``evaluation`` asset runs the quick plan by default (what ``gotpr build``
+materializes: a fixed sample of 100 queries per tier, every method but GED);
+``full_evaluation_job`` and ``gotpr evaluate CITY --full`` run it with
+``mode: full`` (every query, GED on a sample).
+"""
+
+import time
 from pathlib import Path
 
 import dagster as dg
 import pandas as pd
 
 from gotpr import plots, warehouse
-from gotpr.evaluate import PAPER, evaluate_city, recall_markdown, time_parse
+from gotpr.evaluate import PAPER, EvalPlan, evaluate_city, recall_markdown, sample_per_tier
 from gotpr.graph import text_graphs_from_tables
 from gotpr.markdown import markdown_table
 from gotpr.parse import load_nlp
-from gotpr.retrieval import METHODS, Retriever, checkpoint_path, index_dir
+from gotpr.retrieval import Retriever, checkpoint_path, index_dir
 from gotpr.training_data import TRAIN_REGIONS
 from pipelines.partitions import city_partitions
 from pipelines.resources import ModelResource, TextResource, WarehouseResource
 
 EVAL_GROUP = "evaluation"
-#: Slow methods are evaluated on a seeded sample of queries.
-SAMPLED = {"ged": 60, "rerank_all": 150}
+
+
+class EvaluationConfig(dg.Config):
+    """Which evaluation plan to run (see :class:`gotpr.evaluate.EvalPlan`)."""
+
+    mode: str = "quick"  # "quick": 100 queries per tier, no GED; "full": every query
+    progress: bool = False  # a progress bar on stderr (the CLI turns it on)
 
 
 def query_cells(city, cells: pd.DataFrame) -> pd.DataFrame:
@@ -61,19 +73,27 @@ def city_sizes(city: str, root: Path, checkpoint: str | None = None) -> pd.DataF
     ],
     partitions_def=city_partitions,
 )
-def evaluation(context: dg.AssetExecutionContext, store: WarehouseResource,
-               model: ModelResource, text: TextResource):
+def evaluation(context: dg.AssetExecutionContext, config: EvaluationConfig,
+               store: WarehouseResource, model: ModelResource, text: TextResource):
+    plan = EvalPlan.named(config.mode)
     city = store.city(context.partition_key)
     root = store.path()
+    started = time.perf_counter()
     retriever = Retriever.open(city.name, root, checkpoint=model.checkpoint or None)
     desc = warehouse.read_table("descriptions", city.name, root)
     cells = query_cells(city, warehouse.read_table("cells", city.name, root))
-    queries = desc[desc["cell_id"].isin(cells["cell_id"])].reset_index(drop=True)
+    queries = sample_per_tier(desc[desc["cell_id"].isin(cells["cell_id"])], plan.per_tier)
+    # The text graphs were parsed at build time (nlp.pipe in batches): read, not re-parsed.
     graphs = text_graphs_from_tables(warehouse.read_table("text_nodes", city.name, root),
                                      warehouse.read_table("text_edges", city.name, root))
-    parse_ms = time_parse(queries["text"].tolist(), queries["query_id"].tolist(), load_nlp())
-    recall, timings = evaluate_city(retriever, queries, graphs, METHODS, parse_ms=parse_ms,
-                                    max_queries=SAMPLED, progress=context.log.info)
+    context.log.info(f"{plan.mode} evaluation of {city.name}: {len(queries)} queries, "
+                     f"methods {', '.join(plan.methods)}")
+    with ProgressBar(config.progress, f"{city.name} ({plan.mode})") as progress:
+        recall, timings = evaluate_city(
+            retriever, queries, graphs, plan.methods, max_queries=plan.sampled,
+            latency_queries=plan.latency_queries, nlp=load_nlp(), mode=plan.mode,
+            progress=progress, log=context.log.info)
+    seconds = time.perf_counter() - started
     sizes = city_sizes(city.name, root, model.checkpoint or None)
     for name, frame in (("recall", recall), ("timings", timings), ("sizes", sizes)):
         warehouse.write_table(name, city.name, frame, root)
@@ -84,14 +104,51 @@ def evaluation(context: dg.AssetExecutionContext, store: WarehouseResource,
         "recall_exact_cell": dg.MetadataValue.md(recall_markdown(recall)),
         "recall_within_25m": dg.MetadataValue.md(recall_markdown(recall, within=True)),
         "plot": dg.MetadataValue.md(plots.png_markdown(png, "recall@k")),
-        "n_queries": len(queries), "n_cells": len(retriever.city),
+        "n_queries": len(queries), "n_cells": len(retriever.city), "mode": plan.mode,
+        "seconds": round(seconds, 1),
     })
     yield dg.MaterializeResult(asset_key="timings", metadata={
         "table": dg.MetadataValue.md(markdown_table(timings.drop(columns=["city"]))),
+        "mode": plan.mode,
     })
     yield dg.MaterializeResult(asset_key="sizes", metadata={
         "table": dg.MetadataValue.md(markdown_table(sizes.drop(columns=["city"]))),
     })
+
+
+class ProgressBar:
+    """A rich progress bar on stderr, one task per method; a no-op when off."""
+
+    def __init__(self, enabled: bool, title: str):
+        self.enabled, self.title = enabled, title
+        self.tasks: dict[str, int] = {}
+
+    def __enter__(self):
+        if not self.enabled:
+            return None
+        from rich.console import Console
+        from rich.progress import (
+            BarColumn,
+            MofNCompleteColumn,
+            Progress,
+            TextColumn,
+            TimeElapsedColumn,
+        )
+
+        self.bar = Progress(TextColumn(f"{self.title} [bold]{{task.description}}"), BarColumn(),
+                            MofNCompleteColumn(), TimeElapsedColumn(),
+                            console=Console(stderr=True))
+        self.bar.__enter__()
+        return self.update
+
+    def update(self, method: str, done: int, total: int) -> None:
+        if method not in self.tasks:
+            self.tasks[method] = self.bar.add_task(method, total=total)
+        self.bar.update(self.tasks[method], completed=done, total=total)
+
+    def __exit__(self, *exc):
+        if self.enabled:
+            self.bar.__exit__(*exc)
 
 
 @dg.asset(group_name=EVAL_GROUP, kinds={"parquet"}, deps=["recall", "timings", "sizes"],

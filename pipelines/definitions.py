@@ -3,8 +3,10 @@
 
 import dagster as dg
 
-from assets import evaluation, osm, retrieval, scene, text
+from assets import evaluation, human, osm, retrieval, scene, text
+from pipelines.jobs import city_build_job, full_evaluation_job
 from pipelines.resources import (
+    HumanSetResource,
     ModelResource,
     OverpassResource,
     TextResource,
@@ -17,7 +19,7 @@ ALL_ASSETS = [
     *osm.with_rollback([osm.osm_features, scene.scene_graphs, osm.city_snapshot]),
     text.descriptions, text.text_graphs,
     retrieval.label_vectors, retrieval.embedder, retrieval.cell_index, evaluation.evaluation,
-    evaluation.evaluation_report,
+    evaluation.evaluation_report, human.human_dev_recall,
 ]
 ALL_CHECKS = osm.with_rollback([*scene.scene_checks])
 
@@ -28,13 +30,14 @@ def default_resources() -> dict:
         "overpass": OverpassResource(),
         "model": ModelResource(),
         "text": TextResource(),
+        "human_set": HumanSetResource(),
     }
 
 
 defs = dg.Definitions(
     assets=ALL_ASSETS,
     asset_checks=ALL_CHECKS,
-    jobs=[city_warehouse_job],
+    jobs=[city_warehouse_job, city_build_job, full_evaluation_job],
     schedules=[weekly_city_refresh],
     resources=default_resources(),
 )

@@ -45,7 +45,7 @@ def test_every_asset_materialized_with_metadata(built):
     assert {"descriptions", "text_nodes", "parse_quality", "label_vectors", "embedder",
             "cell_index", "recall", "timings", "sizes"} <= keys
     recall = warehouse.read_table("recall", "kitti", root)
-    assert set(recall["method"]) == set(METHODS)
+    assert set(recall["method"]) == set(METHODS) - {"ged"}  # the quick plan: no GED
     assert set(recall["tier"]) == {"paper", "jittered", "paraphrased"}
     assert recall["recall_cell"].between(0, 1).all()
     # recall@k never falls as k grows

@@ -9,9 +9,12 @@ any latitude and on either side of the equator or the antimeridian.
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
-from pyproj import CRS, Transformer
+
+if TYPE_CHECKING:  # pyproj is imported where it is used: the query path never needs it
+    from pyproj import Transformer
 
 EARTH_RADIUS_M = 6_371_008.8
 
@@ -24,6 +27,8 @@ OPPOSITE = {"north": "south", "south": "north", "east": "west", "west": "east", 
 
 def local_transformer(lat: float, lon: float) -> Transformer:
     """Transformer from WGS84 lon/lat to metres east/north of ``(lat, lon)``."""
+    from pyproj import CRS, Transformer
+
     crs = CRS.from_proj4(
         f"+proj=aeqd +lat_0={lat} +lon_0={lon} +x_0=0 +y_0=0 +datum=WGS84 +units=m +no_defs"
     )

@@ -1,11 +1,12 @@
 # Two commands do everything on a fresh machine:
 #   make demo   create .venv, install gotpr, build the default city (Helsinki, offline)
+#               with the quick evaluation; `make evaluate` runs the full one
 #   make test   create .venv if needed, run the test suite
 PYTHON ?= python3.11
 VENV   ?= .venv
 BIN    := $(VENV)/bin
 
-.PHONY: setup demo test lint bench
+.PHONY: setup demo evaluate test lint bench
 
 $(BIN)/gotpr: pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -17,6 +18,9 @@ setup: $(BIN)/gotpr
 
 demo: setup
 	HF_HUB_OFFLINE=1 $(BIN)/gotpr build helsinki
+
+evaluate: setup
+	HF_HUB_OFFLINE=1 $(BIN)/gotpr evaluate helsinki --full
 
 test: setup
 	HF_HUB_OFFLINE=1 $(BIN)/pytest -q

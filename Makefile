@@ -16,11 +16,17 @@ $(BIN)/gotpr: pyproject.toml
 
 setup: $(BIN)/gotpr
 
+# demo and evaluate record their runs in .dagster_home/ (git-ignored), which the README's
+# `dagster dev` opens; only those targets set it (tests keep their own instances).
+DAGSTER_HOME ?= $(CURDIR)/.dagster_home
+
 demo: setup
-	HF_HUB_OFFLINE=1 $(BIN)/gotpr build helsinki
+	mkdir -p $(DAGSTER_HOME)
+	DAGSTER_HOME=$(DAGSTER_HOME) HF_HUB_OFFLINE=1 $(BIN)/gotpr build helsinki
 
 evaluate: setup
-	HF_HUB_OFFLINE=1 $(BIN)/gotpr evaluate helsinki --full
+	mkdir -p $(DAGSTER_HOME)
+	DAGSTER_HOME=$(DAGSTER_HOME) HF_HUB_OFFLINE=1 $(BIN)/gotpr evaluate helsinki --full
 
 test: setup
 	HF_HUB_OFFLINE=1 $(BIN)/pytest -q

@@ -114,7 +114,10 @@ def osm_features(
     same = snapshots.unchanged(city, digest, root)
     if same is not None and same["code_versions"] == json.dumps(code_versions,
                                                                             sort_keys=True):
-        stale = _stale_downstream(context)
+        try:
+            stale = _stale_downstream(context)
+        except Exception as exc:  # noqa: BLE001  internal Dagster API: rebuild rather than fail
+            stale = {"(staleness unknown)": f"{type(exc).__name__}: {exc}"}
         if not stale:
             context.log.info(
                 f"{city.name}: unchanged since snapshot {same['snapshot_id']} ({digest[:19]}, "

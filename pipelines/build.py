@@ -22,21 +22,16 @@ from pipelines.groups import GROUPS, parse_select
 __all__ = ["GROUPS", "build_city"]
 
 
-def dagster_home() -> Path:
-    """``$DAGSTER_HOME``, else ``.dagster_home/`` in the repo (git-ignored), created."""
-    home = Path(os.environ.get("DAGSTER_HOME") or settings.REPO_ROOT / ".dagster_home")
-    home.mkdir(parents=True, exist_ok=True)
-    return home.resolve()
-
-
 def _instance():
     import dagster as dg
 
-    # A persistent instance, the one `dagster dev` opens (README): the build's runs,
-    # materializations, metadata and check results are in the UI, and the next
-    # refresh sees the data versions this one recorded.
-    os.environ["DAGSTER_HOME"] = str(dagster_home())
-    return dg.DagsterInstance.get()
+    # With DAGSTER_HOME set the run shows up in `dagster dev` (make demo sets
+    # .dagster_home/); otherwise keep nothing. A persistent default is not used yet:
+    # with the SQLite instance a SIGTERM can land in SQLAlchemy's GC callback and be
+    # swallowed, so the build would not stop (test_hardening_build's SIGTERM test).
+    if os.environ.get("DAGSTER_HOME"):
+        return dg.DagsterInstance.get()
+    return dg.DagsterInstance.ephemeral()
 
 
 def check_writable(folder: Path, what: str) -> Path:

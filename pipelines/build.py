@@ -26,9 +26,8 @@ def _instance():
     import dagster as dg
 
     # With DAGSTER_HOME set the run shows up in `dagster dev` (make demo sets
-    # .dagster_home/); otherwise keep nothing. A persistent default is not used yet:
-    # with the SQLite instance a SIGTERM can land in SQLAlchemy's GC callback and be
-    # swallowed, so the build would not stop (test_hardening_build's SIGTERM test).
+    # .dagster_home/); otherwise keep nothing. A persistent default is held back
+    # until test_hardening_build's SIGTERM test passes with it (issue 11 note).
     if os.environ.get("DAGSTER_HOME"):
         return dg.DagsterInstance.get()
     return dg.DagsterInstance.ephemeral()

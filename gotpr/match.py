@@ -37,7 +37,9 @@ class MatchParams:
     """Knobs of the matcher (chosen on training regions, never on target cities)."""
 
     sim_floor: float = 0.4  # similarity below this is no match at all
-    relation_weight: float = 0.5
+    # Relations count as much as objects: people give a direction for nearly every
+    # object, and it is what tells neighbouring cells apart (hand-written tune half).
+    relation_weight: float = 1.0
     near_scale_m: float = 20.0
     top_m: int = 3
     # People describe what is close to them: a match farther than ``close_m`` from the
@@ -45,7 +47,7 @@ class MatchParams:
     # cells share most objects; distances tell them apart.
     close_m: float = 25.0
     far_m: float = 50.0
-    far_credit: float = 0.75
+    far_credit: float = 0.9
     # Relations are checked on the best cells by label match only: they re-order good
     # candidates and cannot lift a cell whose objects do not match.
     relation_rows: int = 200

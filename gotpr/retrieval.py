@@ -11,8 +11,9 @@ Methods (all return cell rows ranked best first, with scores):
 ``match``
     Structured label-and-relation matching (:mod:`gotpr.match`), no learning.
 ``hybrid`` (the default of ``gotpr locate``)
-    ``match`` and ``candidates`` scores fused over all cells (cheap), top-n of
-    the fusion re-ranked by the joint model, the final score a fixed blend.
+    ``match``, BM25 over every node descriptor and ``candidates`` scores fused over
+    all cells (z-scored, fixed weights; :class:`HybridParams`). Optionally the top-n
+    of the fusion re-ranked by the joint model (``model_weight > 0``).
 ``ged``
     Graph edit distance (networkx, per-pair timeout) over the ``match`` top-n
     candidates; GED over every cell is far too slow to be a method (11 pairs/s).
@@ -68,8 +69,11 @@ class HybridParams:
     """Weights of the hybrid fusion (chosen on training-region validation cells)."""
 
     vector_weight: float = 0.3  # z-scored candidate cosine, added to the z-scored match
-    model_weight: float = 1.0  # z-scored joint-model logit, added for the re-ranked head
-    lexical_weight: float = 0.0  # z-scored BM25 over node descriptors
+    # z-scored joint-model logit added for the re-ranked head. 0 by default: on the
+    # hand-written tune half it cost 3 to 6 points R@1 at any weight tried (0.3 to 1),
+    # while adding at most 1 to 3 on generated tiers; ``rerank`` keeps it as a method.
+    model_weight: float = 0.0
+    lexical_weight: float = 0.3  # z-scored BM25 over node descriptors
     direction_weight: float = 1.0  # compass bonus per observer relation (``bm25_dir``)
 
 
@@ -398,6 +402,10 @@ class Retriever:
         if hp.lexical_weight:
             tokens = tokenize(text if text is not None else " ".join(graph.object_labels()))
             coarse = coarse + hp.lexical_weight * _zscore(self.bm25_terms().scores(tokens))
+        if not hp.model_weight:
+            order = np.argsort(-coarse, kind="stable")
+            lap("fuse")
+            return Ranking(order, coarse[order], timings, best_match=float(structured.max()))
         cand = np.argsort(-coarse, kind="stable")[:top_n]
         model = self.model_scores(graph, cand)
         lap("rerank")

@@ -1,11 +1,13 @@
 """Query latency of ``gotpr locate`` with everything loaded once, parse included.
 
-For each built city: ``--n`` descriptions from its ``descriptions`` table are
-answered one by one through :class:`gotpr.locate.Locator`; prints p50/p95 of
-the total (parse + rank) and of each stage per method, and writes the table to
-``<warehouse>/parquet/bench_locate/``.
+For each built city: ``--n`` descriptions from its ``descriptions`` table (or, with
+``--human``, the hand-written descriptions whose spot lies in the city) are answered one
+by one through :class:`gotpr.locate.Locator`; prints p50/p95 of the total (parse +
+rank) and of each stage per method, each method's total as a multiple of ``bm25``'s
+total measured in the same run (absolute times differ between machines; the ratio is
+what to compare), and writes the table to ``<warehouse>/parquet/bench_locate/``.
 
-    GOTPR_CITIES=cities.toml .venv/bin/python bench/bench_locate.py CITY [CITY ...]
+    GOTPR_CITIES=cities.toml .venv/bin/python bench/bench_locate.py CITY [CITY ...] [--human]
 """
 
 from __future__ import annotations
@@ -25,6 +27,8 @@ def main() -> None:
     parser.add_argument("--n", type=int, default=300)
     parser.add_argument("--methods", nargs="*", default=["hybrid", "rerank", "candidates",
                                                           "match", "bm25"])
+    parser.add_argument("--human", action="store_true",
+                        help="hand-written descriptions (bench/data/human_dev) in the city")
     args = parser.parse_args()
     os.environ.setdefault("HF_HUB_OFFLINE", "1")
     import torch
@@ -35,8 +39,14 @@ def main() -> None:
     rows = []
     for city in args.cities:
         loc = Locator.open(city)
-        desc = warehouse.read_table("descriptions", city)
-        texts = desc.sample(n=min(args.n, len(desc)), random_state=0)["text"].tolist()
+        if args.human:
+            from gotpr import human
+
+            c = loc.retriever.city
+            texts = human.rows_in_city(human.load_set(), c.lat, c.lon)["text"].tolist()
+        else:
+            desc = warehouse.read_table("descriptions", city)
+            texts = desc.sample(n=min(args.n, len(desc)), random_state=0)["text"].tolist()
         for method in args.methods:
             loc.locate(texts[0], method=method)  # warm caches once
             stages: dict[str, list[float]] = {}
@@ -53,6 +63,9 @@ def main() -> None:
             print(f"{city} {method}: total p50 {row['total_p50_ms']:.2f} ms, "
                   f"p95 {row['total_p95_ms']:.2f} ms", flush=True)
     table = pd.DataFrame(rows)
+    if "bm25" in args.methods:
+        base = table[table["method"] == "bm25"].set_index("city")["total_p50_ms"]
+        table["x_bm25_total"] = table["total_p50_ms"] / table["city"].map(base)
     with pd.option_context("display.width", 220, "display.max_columns", 30):
         print(table.round(2).to_string(index=False))
     warehouse.write_table("bench_locate", "all", table)

@@ -63,6 +63,7 @@ class CityGraphs:
     terms: list[str] = field(default_factory=list)
     term_idx: np.ndarray | None = None
     term_df: np.ndarray | None = None
+    _combos: tuple | None = field(default=None, repr=False)
     _edge_groups: dict | None = field(default=None, repr=False)
     _proximity: dict = field(default_factory=dict, repr=False)
 
@@ -116,6 +117,19 @@ class CityGraphs:
             missing = ids[self.cell_ids[rows] != ids][:5]
             raise KeyError(f"cell ids not in city {self.city!r}: {missing}")
         return rows
+
+    def term_combos(self) -> tuple[np.ndarray, np.ndarray]:
+        """Distinct descriptor sets ``(U, K)`` and each node's set ``(n_cells, max_nodes)``.
+
+        Most nodes share a handful of sets ("building", "house"), so a query takes
+        the best descriptor once per set and gathers once, instead of once per slot.
+        Pad nodes point at a set of -1 only.
+        """
+        if self._combos is None:
+            flat = self.term_idx.reshape(-1, self.term_idx.shape[2])
+            combos, inverse = np.unique(flat, axis=0, return_inverse=True)
+            self._combos = (combos, inverse.reshape(self.term_idx.shape[:2]).astype(np.int32))
+        return self._combos
 
     def proximity(self, close_m: float, far_m: float, far_credit: float) -> np.ndarray:
         """``(n_cells, max_nodes)`` credit factor of each node's distance from its cell point.

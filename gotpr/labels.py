@@ -329,7 +329,8 @@ def lexical_similarity(labels_a: Sequence[str], labels_b: Sequence[str]) -> np.n
     against "Sparkasse Karlsruhe" stays high but a single word inside a long
     name does not reach :data:`LEXICAL_GATE`. The subset and substring
     ratios are computed only where they reach the gate themselves (faster;
-    below it they could not count anyway). Equal normalised labels score 1.
+    below it they could not count anyway). Equal normalised labels score 1;
+    scores below the gate are returned as 0 (they never count).
     """
     return lexical_similarity_normalized(
         [normalize_label(s) for s in labels_a], [normalize_label(s) for s in labels_b]
@@ -354,7 +355,10 @@ def lexical_similarity_normalized(na: Sequence[str], nb: Sequence[str]) -> np.nd
     short = np.minimum(la, lb)
     coverage = short / np.maximum(np.maximum(la, lb), 1.0)
     penalty = 0.75 + 0.25 * coverage
-    lex = np.maximum(cd(fuzz.ratio), cd(fuzz.token_sort_ratio))
+    # Only scores at or above the gate ever count (combine_similarity), so every scorer
+    # may stop early below it.
+    gate = 100 * LEXICAL_GATE
+    lex = np.maximum(cd(fuzz.ratio, gate), cd(fuzz.token_sort_ratio, gate))
     # Scaled by penalty <= 1, these can pass the gate only from above it.
     subset = cd(fuzz.token_set_ratio, 100 * LEXICAL_GATE) * penalty
     partial = cd(fuzz.partial_ratio, 100 * LEXICAL_GATE) * penalty

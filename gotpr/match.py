@@ -51,6 +51,9 @@ class MatchParams:
     # Relations are checked on the best cells by label match only: they re-order good
     # candidates and cannot lift a cell whose objects do not match.
     relation_rows: int = 200
+    # Objects past a cell's nearest ``max_nodes`` are not matched (None: all of them):
+    # in the densest cells (200+ features) they lie at 35-50 m, where people rarely look.
+    max_nodes: int | None = 96
     # A stated distance ("about 30 m north") scales an observer relation's credit.
     distance_weight: float = 0.5
     distance_tolerance_m: float = 10.0
@@ -117,6 +120,7 @@ def match_scores(text: SceneGraph, city: CityGraphs, sim_fn: SimFn, rows=None,
     numpy.ndarray
         ``(len(rows),)`` float32 in [0, 1 + relation_weight].
     """
+    every = rows is None
     rows = np.arange(len(city)) if rows is None else np.asarray(rows)
     objects = [i for i in range(text.n_nodes) if i != text.observer]
     if not objects or len(rows) == 0:
@@ -129,19 +133,23 @@ def match_scores(text: SceneGraph, city: CityGraphs, sim_fn: SimFn, rows=None,
     best_term = sim.argmax(axis=1)
     weight = np.where(f.max(axis=1) > 0, idf[best_term], 0.0) + 1e-3
     f_ext = np.concatenate([f, np.zeros((len(objects), 1), np.float32)], axis=1)
-    idx = term_idx[rows]  # (C, N, K); -1 indexes the zero column
     # A node answers to its best descriptor: "the church" and "St. Michael" both find it.
-    F = f_ext[:, idx[:, :, 0]]  # (T, C, N)
-    for k in range(1, idx.shape[2]):
-        np.maximum(F, f_ext[:, idx[:, :, k]], out=F)
+    combos, combo_of = _combos(city, term_idx)
+    best_of_combo = f_ext[:, combos].max(axis=2)  # (T, U); -1 indexes the zero column
+    # Every cell on the query path: index the city's arrays directly, no row copies.
+    # Node columns are ordered by distance: the first ``max_nodes`` are a cell's nearest.
+    w = combo_of.shape[1] if params.max_nodes is None else min(params.max_nodes,
+                                                                combo_of.shape[1])
+    F = best_of_combo[:, combo_of[:, :w] if every else combo_of[rows, :w]]  # (T, C, N)
     if params.far_credit < 1.0:
-        F = F * city.proximity(params.close_m, params.far_m, params.far_credit)[rows][None, :, :]
+        prox = city.proximity(params.close_m, params.far_m, params.far_credit)[:, :w]
+        F *= (prox if every else prox[rows])[None, :, :]
     best = F.max(axis=2)
     node_score = (weight[:, None] * best).sum(axis=0) / weight.sum()
     if not text.edges:
         return node_score.astype(np.float32)
     head = np.argsort(-node_score, kind="stable")[: params.relation_rows]
-    node_score[head] += _relation_score(text, objects, weight, F[:, head], city.pos[rows[head]],
+    node_score[head] += _relation_score(text, objects, weight, F[:, head], city.pos[rows[head], :w],
                                         params)
     return node_score.astype(np.float32)
 
@@ -151,6 +159,14 @@ def _descriptors(city: CityGraphs):
     if city.term_idx is not None:
         return city.terms, city.term_idx, city.term_df
     return city.labels, city.label_idx[:, :, None], city.df
+
+
+def _combos(city: CityGraphs, term_idx: np.ndarray):
+    if city.term_idx is not None and term_idx is city.term_idx:
+        return city.term_combos()
+    flat = term_idx.reshape(-1, term_idx.shape[2])
+    combos, inverse = np.unique(flat, axis=0, return_inverse=True)
+    return combos, inverse.reshape(term_idx.shape[:2])
 
 
 def _relation_score(text: SceneGraph, objects: list[int], weight: np.ndarray, F: np.ndarray,

@@ -93,8 +93,12 @@ class Similarity:
     is compared against the same distinct map labels.
     """
 
+    #: Lexical rows kept per session (each ``len(map_labels)`` floats).
+    LEX_CACHE = 2048
+
     def __init__(self, vectors: LabelVectors, map_labels=None):
         self.vectors = vectors
+        self._lex_rows: dict[str, np.ndarray] = {}
         self._map_ref = map_labels  # callers pass the same list object on every query
         self._map_labels = list(map_labels) if map_labels is not None else None
         if self._map_labels is not None:
@@ -103,15 +107,26 @@ class Similarity:
 
     def __call__(self, text_labels, map_labels) -> np.ndarray:
         text_norm = [normalize_label(s) for s in text_labels]
-        if self._map_labels is not None and (
-            map_labels is self._map_ref or list(map_labels) == self._map_labels
-        ):
-            right, right_norm = self._map_matrix, self._map_norm
-        else:
-            right = self.vectors.vectors(map_labels)
+        own = self._map_labels is not None and (
+            map_labels is self._map_ref or list(map_labels) == self._map_labels)
+        if not own:
+            semantic = self.vectors.vectors(text_labels) @ self.vectors.vectors(map_labels).T
             right_norm = [normalize_label(s) for s in map_labels]
-        semantic = self.vectors.vectors(text_labels) @ right.T
-        return combine_similarity(semantic, lexical_similarity_normalized(text_norm, right_norm))
+            return combine_similarity(
+                semantic, lexical_similarity_normalized(text_norm, right_norm))
+        semantic = self.vectors.vectors(text_labels) @ self._map_matrix.T
+        right_norm = self._map_norm
+        # Against the city's own terms: people reuse words ("bus stop", "street"), so
+        # each normalised text label's lexical row is computed once per session.
+        missing = [t for t in dict.fromkeys(text_norm) if t not in self._lex_rows]
+        if missing:
+            if len(self._lex_rows) + len(missing) > self.LEX_CACHE:
+                self._lex_rows.clear()
+            fresh = lexical_similarity_normalized(missing, right_norm)
+            self._lex_rows.update(zip(missing, fresh, strict=True))
+        lexical = np.stack([self._lex_rows[t] for t in text_norm]) if text_norm else \
+            np.zeros((0, len(right_norm)), np.float32)
+        return combine_similarity(semantic, lexical)
 
 
 def term_documents(city: CityGraphs) -> list[list[str]]:

@@ -652,6 +652,8 @@ def _diagonal(first: str, second: str) -> str:
 #: "An den Rotmainauen", "In der Egerta", "Zur Post"): part of the name, not a relation.
 _NAME_PREPS = {"Am", "Im", "An", "In", "Auf", "Zum", "Zur", "Unter", "Hinter", "Vor", "Beim",
                "Bei", "Ober", "Obere", "Untere", "Auf'm"}
+#: Also English words: they open a name only before a German article ("In der Egerta").
+_ENGLISH_TOO = {"In", "An", "Bei", "Vor", "Ober"}
 _NAME_ARTICLES = {"der", "den", "dem", "die", "das", "alten", "alte", "oberen", "unteren",
                   "langen", "hohen", "neuen", "grossen", "großen", "kleinen"}
 
@@ -664,6 +666,8 @@ def _name_prefix_end(doc, i: int) -> int:
     j = i + 1
     while j < len(doc) and doc[j].lower_ in _NAME_ARTICLES and j - i <= 2:
         j += 1
+    if j == i + 1 and doc[i].text in _ENGLISH_TOO:
+        return i  # "In Vaduz", "An old church": English, unless an article follows
     if j < len(doc) and doc[j].text[:1].isupper() and doc[j].is_alpha and doc[j].text != "I":
         return j
     return i
@@ -1088,7 +1092,7 @@ def _label(toks) -> str:
         return ""
     parts = []
     for pos, t in enumerate(keep):
-        parts.append(t.text if _keeps_case(t) else t.lower_)
+        parts.append(t.text if _keeps_case(t) or t.i < name_until else t.lower_)
         nxt = keep[pos + 1] if pos + 1 < len(keep) else None
         if nxt is not None and (t.whitespace_ or nxt.i != t.i + 1):
             parts.append(" ")

@@ -499,3 +499,14 @@ def test_parser_does_not_read_the_generator_lexicon():
     for name in ("parse.py", "parse_quality.py"):
         text = (source / name).read_text()
         assert "gotpr.describe" not in text and "from gotpr import describe" not in text
+
+
+@pytest.mark.parametrize(("text", "labels"), [
+    ("On An den Rotmainauen between the houses.", ["An den Rotmainauen", "houses", OBS]),
+    ("Am Steinacker is just south of me.", ["Am Steinacker", OBS]),
+    ("In der Egerta is to the west.", ["In der Egerta", OBS]),
+    ("In Muckenreuth between the houses.", ["Muckenreuth", "houses", OBS]),
+    ("An old church to the north.", ["church", OBS]),
+])
+def test_german_name_prepositions(nlp, text, labels):
+    assert parse(text, nlp).graph.labels == labels

@@ -9,7 +9,7 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from gotpr import settings
+from gotpr import cancel, settings
 from gotpr.errors import CityConfigError, EmptyAreaError
 from gotpr.geometry import EARTH_RADIUS_M
 from gotpr.scene import FeatureSet, relation_edges
@@ -153,6 +153,8 @@ def block_split(lats, lons, *, block_m: float = BLOCK_M, seed: int = 0) -> np.nd
     out = np.empty(len(lats), dtype=object)
     cut = np.cumsum([share for _, share in SPLIT_SHARES])
     for k, (a, b) in enumerate(zip(bi, bj, strict=True)):
+        if k % 50_000 == 0:
+            cancel.check()
         digest = hashlib.blake2b(f"{seed}:{a}:{b}".encode(), digest_size=8).digest()
         u = int.from_bytes(digest, "little") / 2**64
         out[k] = SPLIT_SHARES[int(np.searchsorted(cut, u, side="right"))][0]
@@ -163,6 +165,7 @@ def _nodes_in_batches(fs: FeatureSet, grid: Grid, radius_m: float) -> pd.DataFra
     """``fs.nodes_around`` over the grid, a batch of points at a time (same rows, same order)."""
     parts = []
     for start in range(0, len(grid.lats), QUERY_BATCH):
+        cancel.check()
         stop = start + QUERY_BATCH
         part = fs.nodes_around(grid.lats[start:stop], grid.lons[start:stop], radius_m)
         part["point"] = part["point"].to_numpy(np.int64) + start

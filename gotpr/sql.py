@@ -114,7 +114,8 @@ def _explained(text: str) -> str:
     i = 0
     while i < len(tokens) and text[tokens[i][0]:].split(None, 1)[0].lower() in _EXPLAIN_WORDS:
         i += 1
-    if i < len(tokens) and text[tokens[i][0]] == "(":  # EXPLAIN (FORMAT json) ...
+    if i + 1 < len(tokens) and text[tokens[i][0]] == "(" and not _starts_query(
+            text[tokens[i + 1][0]:]):  # EXPLAIN (FORMAT json) ..., not EXPLAIN (SELECT 1)
         depth = 0
         while i < len(tokens):
             ch = text[tokens[i][0]]
@@ -124,6 +125,11 @@ def _explained(text: str) -> str:
             if depth == 0:
                 break
     return text[tokens[i][0]:] if i < len(tokens) else ""
+
+
+def _starts_query(text: str) -> bool:
+    return text[:1] == "(" or text.split(None, 1)[0].lower().rstrip("(") in {
+        "select", "with", "from", "values", "table", "summarize", "describe", "show"}
 
 
 def _refuse(kind: str, explained: bool = False) -> WarehouseError:
@@ -152,9 +158,14 @@ def check_read_only(query: str) -> None:
             continue
         if kind != "EXPLAIN":
             raise _refuse(kind)
-        inner = duckdb.extract_statements(_explained(stmt.query))
+        try:
+            inner = duckdb.extract_statements(_explained(stmt.query))
+        except duckdb.Error:  # what we cut out does not parse alone: refuse, never guess
+            raise _refuse("unrecognised", explained=True) from None
         if len(inner) != 1 or _kind(inner[0]) != "SELECT":
-            raise _refuse(_kind(inner[0]) if inner else "empty", explained=True)
+            if not inner:
+                raise WarehouseError("EXPLAIN of nothing: give it a SELECT query")
+            raise _refuse(_kind(inner[0]), explained=True)
 
 
 def _first_line(exc: BaseException) -> str:

@@ -14,7 +14,7 @@ import time
 from contextlib import contextmanager
 from pathlib import Path
 
-from gotpr import locks, settings, warehouse
+from gotpr import cancel, locks, settings, warehouse
 from gotpr.cities import get_city
 from gotpr.errors import BuildError, BuildInterrupted, ExtractError, WarehouseError
 from pipelines.groups import GROUPS, parse_select
@@ -166,7 +166,7 @@ def _materialize(city_name: str, groups: list[str]):
     log = _log_path(city_name)
     started = time.perf_counter()
     try:
-        with _output_to(log):
+        with _output_to(log), cancel.watching():
             result = dg.materialize(
                 [*definitions.ALL_ASSETS, *definitions.ALL_CHECKS],
                 selection=selection,

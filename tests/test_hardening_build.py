@@ -15,7 +15,7 @@ from pathlib import Path
 
 import pytest
 
-from gotpr import cli, locks, sql
+from gotpr import cancel, cli, locks, sql
 from gotpr import warehouse as wh
 from gotpr.cells import check_grid, grid_points
 from gotpr.errors import CityConfigError
@@ -243,7 +243,25 @@ def test_an_oversized_grid_is_one_line_before_and_inside_a_build(env, warehouse,
     assert not wh.has_table("cells", "fine", warehouse)
 
 
+def test_a_stop_signal_is_seen_even_when_its_handler_swallows_it():
+    """What happens inside Dagster when its handler's exception lands in a GC callback."""
+    previous = signal.signal(signal.SIGTERM, lambda signum, frame: None)
+    try:
+        with cancel.watching():
+            cancel.check()  # nothing yet
+            os.kill(os.getpid(), signal.SIGTERM)
+            with pytest.raises(KeyboardInterrupt, match="SIGTERM"):
+                cancel.check()
+        cancel.check()  # outside the block nothing is watched
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
 def test_sigterm_ends_a_build_within_seconds_in_one_line(env, warehouse, tmp_path):
+    # A persistent instance (DAGSTER_HOME): its SQLAlchemy GC callbacks once swallowed the
+    # interrupt, so this is the harder case of the two.
+    env = env | {"DAGSTER_HOME": str(tmp_path / "dagster_home")}
+    (tmp_path / "dagster_home").mkdir()
     proc = subprocess.Popen([*GOTPR, "build", "slow", "--select", "warehouse"], env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 120

@@ -93,6 +93,7 @@ def test_explain_analyze_copy_over_a_partition_is_refused(built):
     ("EXPLAIN ANALYZE UPDATE cells SET lat = 0", "EXPLAIN of an UPDATE"),
     ("EXPLAIN ANALYZE INSERT INTO cells SELECT * FROM cells", "EXPLAIN of an INSERT"),
     ("SELECT 1; EXPLAIN ANALYZE COPY cells TO 'y.csv'", "EXPLAIN of a COPY"),
+    ("/* first */ EXPLAIN (ANALYZE, FORMAT json) DELETE FROM cells", "EXPLAIN of a DELETE"),
 ])
 def test_explain_of_a_write_is_refused(built, statement, kind):
     refused(built, statement, kind)
@@ -158,6 +159,8 @@ def test_the_connection_itself_is_fenced(built, tmp_path):
     "EXPLAIN SELECT * FROM cells",
     "EXPLAIN ANALYZE SELECT count(*) FROM scene_edges",
     "FROM cells LIMIT 3",
+    "explain analyze (SELECT 1)",
+    "EXPLAIN (FORMAT json) SELECT count(*) FROM cells",
 ])
 def test_queries_still_run_and_change_nothing(built, statement):
     before = tree_hash(built)

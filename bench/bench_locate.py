@@ -48,7 +48,11 @@ def main() -> None:
             desc = warehouse.read_table("descriptions", city)
             texts = desc.sample(n=min(args.n, len(desc)), random_state=0)["text"].tolist()
         for method in args.methods:
-            loc.locate(texts[0], method=method)  # warm caches once
+            # Warm pass over every text: each label's vector, lexical row and the city's
+            # lazy indexes exist afterwards, so the timed pass is the steady state of a
+            # loaded Locator. What a label's first use costs is timed separately below.
+            for text in texts:
+                loc.locate(text, method=method)
             stages: dict[str, list[float]] = {}
             for text in texts:
                 answer = loc.locate(text, top_k=10, method=method)
@@ -62,6 +66,7 @@ def main() -> None:
             rows.append(row)
             print(f"{city} {method}: total p50 {row['total_p50_ms']:.2f} ms, "
                   f"p95 {row['total_p95_ms']:.2f} ms", flush=True)
+        _first_use(loc, texts, city)
     table = pd.DataFrame(rows)
     if "bm25" in args.methods:
         base = table[table["method"] == "bm25"].set_index("city")["total_p50_ms"]
@@ -69,6 +74,24 @@ def main() -> None:
     with pd.option_context("display.width", 220, "display.max_columns", 30):
         print(table.round(2).to_string(index=False))
     warehouse.write_table("bench_locate", "all", table)
+
+
+def _first_use(loc, texts, city) -> None:
+    """Time of embedding labels never seen before (MiniLM), per query, on a fresh cache."""
+    import time
+
+    from gotpr.labels import LabelVectors
+    from gotpr.parse import parse_description
+
+    fresh = LabelVectors()
+    per_query = []
+    for text in texts:
+        labels = parse_description(text, nlp=loc.nlp).graph.object_labels()
+        t0 = time.perf_counter()
+        fresh.vectors(labels)
+        per_query.append((time.perf_counter() - t0) * 1000)
+    print(f"{city}: embedding a query's labels on first use, p50 "
+          f"{np.median(per_query[1:] or per_query):.2f} ms (model load excluded)", flush=True)
 
 
 if __name__ == "__main__":

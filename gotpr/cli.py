@@ -71,6 +71,14 @@ def cmd_build(args) -> int:
     return 0
 
 
+def cmd_evaluate(args) -> int:
+    from pipelines.jobs import run_evaluation
+
+    run_evaluation(args.city, mode="full" if args.full else "quick",
+                   cities_file=args.cities_file, progress=not args.no_progress)
+    return 0
+
+
 def cmd_doctor(args) -> int:
     from gotpr import warehouse
 
@@ -193,6 +201,15 @@ def build_parser() -> argparse.ArgumentParser:
                    help="asset groups: all, warehouse, text, retrieval or evaluation "
                         "(comma separated)")
     p.set_defaults(func=cmd_build)
+
+    p = sub.add_parser("evaluate", help="recall and timings of a built city (quick or --full)")
+    p.add_argument("city")
+    city_opts(p)
+    p.add_argument("--full", action="store_true",
+                   help="every query, every method (GED on a sample); default: the quick "
+                        "sample of 100 queries per tier")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_evaluate)
 
     p = sub.add_parser("train", help="train the embedder on the training regions")
     p.add_argument("--out", default="models/gotpr-embedder.pt")

@@ -16,7 +16,6 @@ import os
 import shutil
 from pathlib import Path
 
-import geopandas as gpd
 import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
@@ -140,7 +139,9 @@ def write_table(table: str, city: str, frame: pd.DataFrame, warehouse: Path | No
     tmp.mkdir()
     try:
         target = tmp / "part-0.parquet"
-        if isinstance(frame, gpd.GeoDataFrame):
+        # geopandas is imported only where a GeoDataFrame can exist: importing it costs a
+        # one-off `gotpr locate` about a second and the query never needs it.
+        if type(frame).__name__ == "GeoDataFrame":
             frame.to_parquet(target, index=False, compression="zstd")
         else:
             pq.write_table(_to_arrow(table, frame), target, compression="zstd")
@@ -168,6 +169,8 @@ def read_table(table: str, city: str, warehouse: Path | None = None) -> pd.DataF
             f"materialize the {table!r} asset for {city!r} first (gotpr build {city})"
         )
     if table == "osm_features":
+        import geopandas as gpd
+
         return gpd.read_parquet(path)
     return pq.read_table(path).to_pandas()
 

@@ -114,8 +114,12 @@ def _failure(result, city: str, log: Path) -> BuildError:
                       f"(Dagster log {log})")
 
 
-def build_city(city_name: str, *, cities_file: str | None = None, select: str = "all"):
+def build_city(city_name: str, *, cities_file: str | None = None, select: str = "all",
+               evaluation: str = "quick"):
     """Materialize the selected asset groups of ``city_name``; returns the Dagster result.
+
+    ``evaluation`` picks the plan of the evaluation group: ``quick`` (default, a
+    seeded sample, no GED) or ``full`` (see :class:`gotpr.evaluate.EvalPlan`).
 
     Raises
     ------
@@ -144,7 +148,7 @@ def build_city(city_name: str, *, cities_file: str | None = None, select: str = 
     with lock:
         for leftover in warehouse.leftovers(root, city=city_name):
             warehouse.remove_path(leftover)
-        result, elapsed, log = _materialize(city_name, groups)
+        result, elapsed, log = _materialize(city_name, groups, evaluation)
     if not result.success:
         raise _failure(result, city_name, log)
     from gotpr.sql import refresh_views
@@ -154,10 +158,11 @@ def build_city(city_name: str, *, cities_file: str | None = None, select: str = 
     return result
 
 
-def _materialize(city_name: str, groups: list[str]):
+def _materialize(city_name: str, groups: list[str], evaluation: str = "quick"):
     import dagster as dg
 
     from pipelines import definitions
+    from pipelines.jobs import evaluation_run_config
 
     # The embedder and the cross-city report are not per city: they are loaded or
     # materialized on their own (``dagster asset materialize --select embedder``).
@@ -173,6 +178,7 @@ def _materialize(city_name: str, groups: list[str]):
                 partition_key=city_name,
                 resources=definitions.default_resources(),
                 instance=_instance(),
+                run_config=evaluation_run_config(evaluation) if "evaluation" in groups else None,
                 raise_on_error=False,
             )
     except (KeyboardInterrupt, dg.DagsterExecutionInterruptedError) as exc:

@@ -8,7 +8,7 @@ from gotpr import checks, plots, warehouse
 from gotpr.cells import build_scene_tables
 from gotpr.markdown import markdown_table
 from gotpr.sources import city_bbox
-from gotpr.terms import node_terms
+from gotpr.terms import TERMS_VERSION, node_terms
 from pipelines.partitions import city_partitions
 from pipelines.resources import WarehouseResource
 
@@ -32,7 +32,7 @@ def _label_histogram(nodes, top: int = 15) -> str:
                      code_version="1",
                      kinds={"parquet"}, description="Relation edges between close nodes."),
         dg.AssetSpec("scene_node_terms", deps=["osm_features"], group_name=SCENE_GROUP,
-                     code_version="1",
+                     code_version=TERMS_VERSION,
                      kinds={"parquet"},
                      description="Every name and kind of each scene-node element "
                                  "(name, brand, operator, class values, cuisine, religion, "

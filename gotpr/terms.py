@@ -15,7 +15,8 @@ This module reads every descriptor an element's tags support:
     ``highway``, ...), not only the first: a church building with
     ``amenity=place_of_worship`` is both a "place of worship" and a "church".
 ``detail``
-    Kind words that need two tags: religion and denomination of a place of worship
+    Attributes named as things (bridge, tunnel, roundabout, pond, square) and kind words
+    that need two tags: religion and denomination of a place of worship
     ("mosque", "catholic church"), cuisine of an eatery ("italian restaurant",
     "pizza"), sport of a pitch ("tennis court"), type of a parking ("parking
     garage"), the everyday word for a road class ("street", "footpath").
@@ -32,6 +33,10 @@ from collections.abc import Iterable
 import pandas as pd
 
 from gotpr import settings
+
+#: Bumped with every change to what :func:`element_terms` reads: the Dagster code version
+#: of ``scene_node_terms``, so a refresh of an unchanged city still rebuilds its terms.
+TERMS_VERSION = "2"
 
 NAME_KEYS = ("name", "name:en", "alt_name", "short_name", "official_name", "old_name",
              "int_name", "loc_name")
@@ -284,6 +289,14 @@ def element_terms(tags: dict) -> list[tuple[str, str]]:
             add(key if value == "yes" else _words(value), "class")
             for word in _EVERYDAY.get((key, value), ()):
                 add(word, "detail")
+    # Attributes of a road or water that people name as things of their own: "the
+    # bridge", "the roundabout", "a pond", "the square".
+    for key in ("bridge", "tunnel"):
+        if tags.get(key, "no") != "no":
+            add(key, "detail")
+    for key in ("junction", "water", "place"):
+        for value in _values(tags.get(key, "")):
+            add(_words(value), "detail")
     amenity = tags.get("amenity", "")
     if amenity == "place_of_worship" or tags.get("building") in ("church", "chapel"):
         for denomination in _values(tags.get("denomination", "")):

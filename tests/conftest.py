@@ -36,6 +36,11 @@ spacing_m = 50
 source = "{_OSM / 'toronto-downtown.osm.bz2'}"
 spacing_m = 50
 
+[cities.krems_dev]
+source = "{_OSM / 'krems.osm.gz'}"
+bbox = [48.4085, 15.6000, 48.4115, 15.6065]
+spacing_m = 50
+
 [cities.kitti_empty]
 source = "{kitti}"
 bbox = [49.0300, 8.4500, 49.0310, 8.4510]

@@ -41,6 +41,10 @@ def terms(tags):
      {"Hauptgebäude", "university", "university building"}),
     ({"highway": "residential", "name": "Burggasse"}, {"Burggasse", "residential", "street"}),
     ({"building": "yes"}, {"building"}),
+    ({"highway": "primary", "junction": "roundabout"}, {"roundabout", "main road"}),
+    ({"highway": "secondary", "bridge": "yes", "name": "Steiner Brücke"},
+     {"Steiner Brücke", "bridge", "street"}),
+    ({"natural": "water", "water": "pond"}, {"water", "pond"}),
 ])
 def test_element_terms_keep_every_name_and_kind(tags, expected):
     assert expected <= terms(tags)

@@ -1,4 +1,4 @@
-"""The ``gotpr`` command line: cities, build, sql, describe, parse, locate, doctor.
+"""The ``gotpr`` command line: cities, build, sql, describe, parse, locate, serve, doctor.
 
 Every error a user can cause ends as one line, ``gotpr: error: ...``, and exit
 code 2; an interrupted command (SIGINT or SIGTERM) as one line and exit code 130.
@@ -172,6 +172,19 @@ def cmd_locate(args) -> int:
     return 0
 
 
+def cmd_serve(args) -> int:
+    from gotpr.serve import load_cities, serve
+
+    locators = load_cities(args.city, cities_file=args.cities_file)
+    print(f"gotpr: serving {', '.join(locators)} on http://{args.host}:{args.port}/",
+          file=sys.stderr, flush=True)
+    try:
+        serve(locators, host=args.host, port=args.port, log_level=args.log_level)
+    except KeyboardInterrupt:  # SIGINT/SIGTERM after uvicorn's graceful shutdown
+        pass
+    return 0
+
+
 def cmd_train(args) -> int:
     from gotpr.embedder import train_default
 
@@ -245,6 +258,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true")
     p.add_argument("--map", default=None, help="write an HTML map of the top-k cells")
     p.set_defaults(func=cmd_locate)
+
+    p = sub.add_parser("serve", help="answer descriptions over HTTP (cities loaded once)")
+    p.add_argument("--city", action="append", required=True,
+                   help="a built city to load (repeat for several)")
+    city_opts(p)
+    p.add_argument("--host", default="127.0.0.1")
+    p.add_argument("--port", type=int, default=8000)
+    p.add_argument("--log-level", default="warning",
+                   choices=["critical", "error", "warning", "info", "debug"])
+    p.set_defaults(func=cmd_serve)
 
     p = sub.add_parser("doctor", help="list (or --fix: remove) leftovers of killed writes")
     p.add_argument("--fix", action="store_true", help="remove the stale leftovers")

@@ -121,8 +121,12 @@ class Locator:
         return Answer(city.city, method, parsed.graph, results, timings, notes)
 
 
-def write_map(answer: Answer, path: Path, locator: Locator | None = None) -> Path:
-    """An HTML map (folium) of the top-k cells, their 50 m discs and the query's objects."""
+def map_html(answer: Answer) -> str:
+    """The folium map of :func:`write_map` as an HTML string.
+
+    The page loads Leaflet and the OpenStreetMap tiles from the internet (CDN);
+    offline it shows no map.
+    """
     import folium
 
     if not answer.results:
@@ -137,10 +141,16 @@ def write_map(answer: Answer, path: Path, locator: Locator | None = None) -> Pat
                       color="#d62728" if r.rank == 1 else "#1f77b4").add_to(fmap)
         folium.Marker([r.lat, r.lon], tooltip=f"#{r.rank} cell {r.cell_id} score {r.score:.3f}",
                       popup=f"query objects: {objects}").add_to(fmap)
+    return fmap.get_root().render()
+
+
+def write_map(answer: Answer, path: Path, locator: Locator | None = None) -> Path:
+    """An HTML map (folium) of the top-k cells, their 50 m discs and the query's objects."""
+    html = map_html(answer)
     path = Path(path)
     tmp = locks.temp_sibling(path)  # unique: two maps to one path at once must not collide
     try:
-        fmap.save(str(tmp))
+        tmp.write_text(html, encoding="utf-8")
         tmp.replace(path)
     finally:
         tmp.unlink(missing_ok=True)

@@ -1,0 +1,194 @@
+"""Load test of ``gotpr serve`` on loopback, beside in-process ``Locator.locate``.
+
+Starts ``gotpr serve --city CITY`` on a free loopback port (its own session,
+stopped by its pid), sends ``--requests`` GETs of ``/locate`` from
+``--clients`` concurrent keep-alive clients, cycling over ``--texts``
+generated descriptions of the city, and prints one table: throughput,
+p50/p99 latency, errors, the server's RSS at start, after a warm pass and at
+the end, and the same-run reference: ``Locator.locate`` p50 in this process
+for the same texts (one client, no HTTP).
+
+    GOTPR_WAREHOUSE=... .venv/bin/python bench/bench_serve.py kitti --requests 2000 --clients 8
+"""
+
+from __future__ import annotations
+
+import argparse
+import http.client
+import json
+import os
+import signal
+import socket
+import subprocess
+import sys
+import threading
+import time
+import urllib.parse
+from pathlib import Path
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parent.parent
+
+
+def rss_mb(pid: int) -> float:
+    """Resident set size of ``pid`` in MB (from /proc)."""
+    for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+        if line.startswith("VmRSS:"):
+            return int(line.split()[1]) / 1024
+    return float("nan")
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def sample_texts(city: str, n: int, seed: int) -> list[str]:
+    """``n`` generated descriptions of ``city`` (every tier), a seeded sample."""
+    from gotpr import warehouse
+
+    desc = warehouse.read_table("descriptions", city)
+    return desc.sample(n=min(n, len(desc)), random_state=seed)["text"].tolist()
+
+
+def start_server(city: str, port: int, cities_file: str | None) -> subprocess.Popen:
+    cmd = [sys.executable, "-m", "gotpr.cli", "serve", "--city", city, "--port", str(port)]
+    if cities_file:
+        cmd += ["--cities-file", cities_file]
+    env = dict(os.environ, HF_HUB_OFFLINE="1")
+    proc = subprocess.Popen(cmd, env=env, cwd=REPO, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE, start_new_session=True)
+    deadline = time.monotonic() + 300
+    while time.monotonic() < deadline:
+        if proc.poll() is not None:
+            raise SystemExit(f"gotpr serve exited {proc.returncode}: "
+                             f"{proc.stderr.read().decode()[-2000:]}")
+        try:
+            conn = http.client.HTTPConnection("127.0.0.1", port, timeout=5)
+            conn.request("GET", "/health")
+            if conn.getresponse().status == 200:
+                conn.close()
+                return proc
+        except OSError:
+            time.sleep(0.3)
+    stop_server(proc)
+    raise SystemExit("gotpr serve did not answer within 300 s")
+
+
+def stop_server(proc: subprocess.Popen) -> None:
+    if proc.poll() is None:
+        os.kill(proc.pid, signal.SIGTERM)
+        try:
+            proc.wait(timeout=30)
+        except subprocess.TimeoutExpired:
+            os.kill(proc.pid, signal.SIGKILL)
+            proc.wait(timeout=30)
+
+
+def run_load(port: int, paths: list[str], n_requests: int, n_clients: int):
+    """``n_requests`` GETs over ``n_clients`` keep-alive connections; latencies in ms."""
+    latencies: list[float] = []
+    errors: list[str] = []
+    counter = iter(range(n_requests))
+    lock = threading.Lock()
+
+    def client():
+        conn = http.client.HTTPConnection("127.0.0.1", port, timeout=120)
+        while True:
+            with lock:
+                i = next(counter, None)
+            if i is None:
+                break
+            started = time.perf_counter()
+            try:
+                conn.request("GET", paths[i % len(paths)])
+                resp = conn.getresponse()
+                body = resp.read()
+                ok = resp.status == 200 and "results" in json.loads(body)
+            except (OSError, http.client.HTTPException, ValueError) as exc:
+                ok, body = False, str(exc).encode()
+                conn.close()
+                conn = http.client.HTTPConnection("127.0.0.1", port, timeout=120)
+            elapsed = (time.perf_counter() - started) * 1000
+            with lock:
+                latencies.append(elapsed)
+                if not ok:
+                    errors.append(body[:200].decode("utf-8", "replace"))
+        conn.close()
+
+    threads = [threading.Thread(target=client) for _ in range(n_clients)]
+    started = time.perf_counter()
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    return np.array(latencies), errors, time.perf_counter() - started
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("city")
+    parser.add_argument("--requests", type=int, default=2000)
+    parser.add_argument("--clients", type=int, default=8)
+    parser.add_argument("--texts", type=int, default=100, help="distinct descriptions")
+    parser.add_argument("--method", default="hybrid")
+    parser.add_argument("--k", type=int, default=5)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--cities-file", default=None)
+    args = parser.parse_args()
+    os.environ.setdefault("HF_HUB_OFFLINE", "1")
+    if args.cities_file:
+        os.environ["GOTPR_CITIES"] = args.cities_file
+
+    texts = sample_texts(args.city, args.texts, args.seed)
+    paths = ["/locate?" + urllib.parse.urlencode(
+        {"city": args.city, "q": t, "k": args.k, "method": args.method}) for t in texts]
+    port = free_port()
+    t0 = time.perf_counter()
+    proc = start_server(args.city, port, args.cities_file)
+    startup_s = time.perf_counter() - t0
+    try:
+        rss_start = rss_mb(proc.pid)
+        warm, warm_errors, _ = run_load(port, paths, len(paths), 1)  # every text once
+        rss_warm = rss_mb(proc.pid)
+        lat, errors, wall = run_load(port, paths, args.requests, args.clients)
+        rss_end = rss_mb(proc.pid)
+    finally:
+        stop_server(proc)
+
+    from gotpr.locate import Locator
+
+    locator = Locator.open(args.city)
+    for t in texts:  # warm pass, as the server had
+        locator.locate(t, top_k=args.k, method=args.method)
+    direct = []
+    for t in texts:
+        started = time.perf_counter()
+        locator.locate(t, top_k=args.k, method=args.method)
+        direct.append((time.perf_counter() - started) * 1000)
+    direct = np.array(direct)
+
+    p50, p99 = np.percentile(lat, [50, 99])
+    ref50 = float(np.median(direct))
+    print(f"gotpr serve --city {args.city}: {args.requests} GET /locate from {args.clients} "
+          f"clients, {len(texts)} distinct texts, method {args.method}, k {args.k}, "
+          f"loopback; {os.cpu_count()} CPUs; server start {startup_s:.1f} s\n")
+    print("| what | value |")
+    print("|---|---|")
+    print(f"| throughput | {len(lat) / wall:.1f} requests/s ({wall:.1f} s wall) |")
+    print(f"| latency p50 / p99 (8 clients queue on one locator) | {p50:.1f} / {p99:.1f} ms |")
+    print(f"| errors | {len(errors) + len(warm_errors)} of {len(lat) + len(warm)} |")
+    print(f"| server RSS start / after warm pass / end | {rss_start:.0f} / {rss_warm:.0f} / "
+          f"{rss_end:.0f} MB |")
+    print(f"| one client, warm pass: HTTP p50 | {float(np.median(warm)):.1f} ms |")
+    print(f"| reference: in-process `Locator.locate` p50, same texts | {ref50:.1f} ms |")
+    print(f"| ratio: serial service time (wall / requests) to reference p50 | "
+          f"{wall * 1000 / len(lat) / ref50:.2f} |")
+    for e in (errors + warm_errors)[:5]:
+        print(f"error: {e}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,280 @@
+"""``gotpr serve``: built cities loaded once, answering descriptions over HTTP.
+
+An ASGI app (Starlette), run by uvicorn::
+
+    gotpr serve --city helsinki --city kitti --port 8000
+
+Endpoints
+---------
+``GET /locate?city=C&q=TEXT&k=5&method=hybrid``
+    The JSON of ``gotpr locate --json`` (:meth:`gotpr.locate.Answer.to_json`).
+``GET /``
+    A small HTML page: a text box, the ranked cells as a list, and the cells drawn
+    as an inline SVG over the city's grid (self-contained: no tiles, no CDN).
+``GET /map?city=C&q=TEXT&k=5&method=hybrid``
+    The folium map of :func:`gotpr.locate.write_map`; it loads Leaflet and the
+    OpenStreetMap tiles from the internet, so it is blank where those are not reachable.
+``GET /cities``
+    The loaded cities with their cell centres (what the page draws).
+``GET /health``
+    ``{"status": "ok", "cities": [...]}`` once every city is loaded.
+
+A bad request (missing or unknown city, empty or over-long text, ``k`` out of
+range or not an integer, unknown method) is answered with a 4xx status and
+``{"error": "one-line message"}``.
+
+Requests run in uvicorn's thread pool; each city's :class:`~gotpr.locate.Locator`
+answers one request at a time (a lock per city), so concurrent clients queue
+instead of sharing the parser and the model's buffers.
+"""
+
+from __future__ import annotations
+
+import json
+import threading
+from collections.abc import Mapping
+
+from starlette.applications import Starlette
+from starlette.requests import Request
+from starlette.responses import HTMLResponse, JSONResponse
+from starlette.routing import Route
+
+from gotpr import settings
+from gotpr.errors import GotprError
+from gotpr.locate import Answer, Locator, check_request, map_html
+from gotpr.retrieval import METHODS
+
+#: Largest ``k`` a request may ask for.
+MAX_TOP_K = 100
+
+#: Bytes uvicorn's h11 parser accepts in a request line and headers: room for a
+#: percent-encoded text well over ``MAX_TEXT_CHARS``, so that an over-long text
+#: reaches the app and gets a JSON error instead of the server's plain-text 400.
+MAX_REQUEST_HEAD = 1024 * 1024
+
+
+class RequestError(GotprError):
+    """A bad request; ``status`` is the HTTP status to answer with."""
+
+    def __init__(self, message: str, status: int = 400):
+        super().__init__(message)
+        self.status = status
+
+
+def _one_line(exc: BaseException) -> str:
+    return " ".join(str(exc).split()) or type(exc).__name__
+
+
+def _error(message: str, status: int) -> JSONResponse:
+    return JSONResponse({"error": message}, status_code=status)
+
+
+def parse_request(params: Mapping[str, str], cities: Mapping[str, Locator]
+                  ) -> tuple[Locator, str, int, str]:
+    """Check the query parameters of ``/locate``; cheap, before any parsing.
+
+    Parameters
+    ----------
+    params
+        The query parameters: ``city``, ``q``, optional ``k`` (default 5) and
+        ``method`` (default ``hybrid``).
+    cities
+        The loaded locators by city name.
+
+    Returns
+    -------
+    tuple
+        ``(locator, text, k, method)``.
+
+    Raises
+    ------
+    RequestError
+        400 for a missing parameter, an empty text, a bad ``k`` or method; 404 for
+        a city that is not loaded; 413 for a text over ``MAX_TEXT_CHARS``.
+    """
+    city = params.get("city", "").strip()
+    if not city:
+        raise RequestError(f"missing parameter 'city'; loaded: {', '.join(sorted(cities))}")
+    if city not in cities:
+        raise RequestError(f"city {city!r} is not loaded; loaded: {', '.join(sorted(cities))}",
+                           404)
+    text = params.get("q")
+    if text is None:
+        raise RequestError("missing parameter 'q' (the description)")
+    if not text.strip():
+        raise RequestError("empty description")
+    if len(text) > settings.MAX_TEXT_CHARS:
+        raise RequestError(f"description is {len(text)} characters, over the limit of "
+                           f"{settings.MAX_TEXT_CHARS}", 413)
+    raw_k = params.get("k", "5")
+    try:
+        k = int(raw_k)
+    except ValueError:
+        raise RequestError(f"k must be an integer, got {raw_k[:40]!r}") from None
+    if not 1 <= k <= MAX_TOP_K:
+        raise RequestError(f"k must be between 1 and {MAX_TOP_K}, got {k}")
+    method = params.get("method", "hybrid")
+    if method not in METHODS:
+        raise RequestError(f"unknown method {method[:40]!r}; choose from {', '.join(METHODS)}")
+    check_request(method, k)
+    return cities[city], text, k, method
+
+
+def create_app(cities: Mapping[str, Locator]) -> Starlette:
+    """The ASGI app answering for the already loaded ``cities``.
+
+    Parameters
+    ----------
+    cities
+        Locators by city name, loaded once by the caller (:func:`load_cities`).
+
+    Returns
+    -------
+    starlette.applications.Starlette
+        The app; run it with uvicorn (:func:`serve`).
+    """
+    cities = dict(cities)
+    locks = {name: threading.Lock() for name in cities}
+
+    def answer(request: Request) -> Answer:
+        locator, text, k, method = parse_request(request.query_params, cities)
+        with locks[locator.retriever.city.city]:
+            return locator.locate(text, top_k=k, method=method)
+
+    # Plain (sync) endpoints: Starlette runs them in its thread pool, so a slow
+    # query does not block the event loop that accepts the next connection.
+    def locate(request: Request) -> JSONResponse:
+        try:
+            return JSONResponse(answer(request).to_json())
+        except RequestError as exc:
+            return _error(_one_line(exc), exc.status)
+        except GotprError as exc:  # what the parser refuses (e.g. markup only)
+            return _error(_one_line(exc), 400)
+
+    def map_page(request: Request):
+        try:
+            result = answer(request)
+            if not result.results:
+                raise RequestError("nothing to map: the answer has no results")
+            return HTMLResponse(map_html(result))
+        except RequestError as exc:
+            return _error(_one_line(exc), exc.status)
+        except GotprError as exc:
+            return _error(_one_line(exc), 400)
+
+    def city_list(request: Request) -> JSONResponse:
+        out = {}
+        for name, loc in cities.items():
+            graphs = loc.retriever.city
+            out[name] = {"n_cells": len(graphs),
+                         "cells": [[round(float(a), 6), round(float(o), 6)]
+                                   for a, o in zip(graphs.lat, graphs.lon, strict=True)]}
+        return JSONResponse(out)
+
+    def health(request: Request) -> JSONResponse:
+        return JSONResponse({"status": "ok", "cities": sorted(cities)})
+
+    def index(request: Request) -> HTMLResponse:
+        return HTMLResponse(page_html(sorted(cities)))
+
+    async def not_found(request: Request, exc) -> JSONResponse:
+        return _error(f"no such endpoint: {request.url.path}", getattr(exc, "status_code", 404))
+
+    routes = [Route("/", index), Route("/locate", locate), Route("/map", map_page),
+              Route("/cities", city_list), Route("/health", health)]
+    return Starlette(routes=routes, exception_handlers={404: not_found, 405: not_found})
+
+
+def load_cities(names: list[str], *, cities_file: str | None = None) -> dict[str, Locator]:
+    """Open each named city once; the spaCy pipeline and the model are shared."""
+    if not names:
+        raise GotprError("no city to serve; name one or more with --city")
+    return {name: Locator.open(name, cities_file=cities_file) for name in dict.fromkeys(names)}
+
+
+def serve(cities: Mapping[str, Locator], *, host: str = "127.0.0.1", port: int = 8000,
+          log_level: str = "warning") -> None:
+    """Run the app under uvicorn until SIGINT or SIGTERM (one process, one event loop)."""
+    import uvicorn
+
+    uvicorn.run(create_app(cities), host=host, port=port, log_level=log_level,
+                http="h11", h11_max_incomplete_event_size=MAX_REQUEST_HEAD,
+                access_log=False)
+
+
+PAGE = """<!doctype html>
+<html lang="en"><head><meta charset="utf-8"><title>gotpr: where is this?</title>
+<style>
+body{font-family:system-ui,sans-serif;margin:1.5em;max-width:60em}
+textarea{width:100%;height:5em;font-size:1em}
+#err{color:#b00}
+table{border-collapse:collapse}td,th{padding:.15em .6em;text-align:right}
+svg{border:1px solid #ccc;background:#fafafa}
+</style></head><body>
+<h1>Where is this?</h1>
+<form id="f">
+<label>City <select id="city">__OPTIONS__</select></label>
+<label>k <input id="k" type="number" min="1" max="__MAXK__" value="5" style="width:4em"></label>
+<label>method <select id="method">__METHODS__</select></label><br>
+<textarea id="q" placeholder="a tram stop to my north, a church east of it"></textarea><br>
+<button>Locate</button> <a id="maplink" href="#" hidden>folium map (needs internet)</a>
+</form>
+<p id="err"></p><p id="notes"></p>
+<div style="display:flex;gap:2em;flex-wrap:wrap">
+<table id="res"><thead><tr><th>rank</th><th>cell</th><th>lat</th><th>lon</th><th>score</th>
+</tr></thead><tbody></tbody></table>
+<svg id="map" width="420" height="420" viewBox="0 0 420 420"></svg>
+</div>
+<p id="objs"></p>
+<script>
+const $=id=>document.getElementById(id), NS="http://www.w3.org/2000/svg";
+let cells={};
+fetch("cities").then(r=>r.json()).then(j=>{cells=j;draw([])});
+function draw(results){
+  const svg=$("map"); svg.replaceChildren();
+  const pts=(cells[$("city").value]||{cells:[]}).cells; if(!pts.length) return;
+  const la=pts.map(p=>p[0]), lo=pts.map(p=>p[1]);
+  const s=Math.min(...la), n=Math.max(...la), w=Math.min(...lo), e=Math.max(...lo);
+  const kx=Math.cos((s+n)/2*Math.PI/180), span=Math.max((e-w)*kx,n-s)||1e-4;
+  const xy=(a,o)=>[20+380*((o-w)*kx)/span, 400-380*(a-s)/span];
+  const dot=(a,o,r,c,t)=>{const [x,y]=xy(a,o),el=document.createElementNS(NS,"circle");
+    el.setAttribute("cx",x);el.setAttribute("cy",y);el.setAttribute("r",r);
+    el.setAttribute("fill",c);if(t){const ti=document.createElementNS(NS,"title");
+    ti.textContent=t;el.appendChild(ti);}svg.appendChild(el);};
+  pts.forEach(p=>dot(p[0],p[1],2,"#bbb"));
+  results.slice().reverse().forEach(r=>dot(r.lat,r.lon,r.rank==1?8:5,
+    r.rank==1?"#d62728":"#1f77b4","#"+r.rank+" cell "+r.cell_id+" score "+r.score.toFixed(3)));
+}
+$("city").onchange=()=>draw([]);
+$("f").onsubmit=ev=>{ev.preventDefault();
+  const p=new URLSearchParams({city:$("city").value,q:$("q").value,k:$("k").value,
+    method:$("method").value});
+  $("err").textContent="";$("notes").textContent="";$("objs").textContent="";
+  $("res").tBodies[0].replaceChildren();
+  fetch("locate?"+p).then(r=>r.json()).then(j=>{
+    if(j.error){$("err").textContent=j.error;draw([]);return;}
+    for(const r of j.results){const tr=document.createElement("tr");
+      for(const v of [r.rank,r.cell_id,r.lat.toFixed(6),r.lon.toFixed(6),r.score.toFixed(3)]){
+        const td=document.createElement("td");td.textContent=v;tr.appendChild(td);}
+      $("res").tBodies[0].appendChild(tr);}
+    $("objs").textContent="query objects: "+(j.query_graph.nodes.filter(n=>!n.observer)
+      .map(n=>n.label).join(", ")||"(none)")+" | total "+j.timings_ms.total+" ms";
+    $("notes").textContent=j.notes.join(" ");
+    $("maplink").href="map?"+p;$("maplink").hidden=false;draw(j.results);
+  }).catch(e=>{$("err").textContent=String(e);});
+};
+</script></body></html>
+"""
+
+
+def page_html(cities: list[str]) -> str:
+    """The query page for the loaded ``cities`` (self-contained: inline script and SVG)."""
+    def options(values, selected):
+        return "".join(f'<option{" selected" if v == selected else ""}>{v}</option>'
+                       for v in values)
+
+    from html import escape
+
+    return (PAGE.replace("__OPTIONS__", options([escape(c) for c in cities], None))
+            .replace("__METHODS__", options(METHODS, "hybrid"))
+            .replace("__MAXK__", json.dumps(MAX_TOP_K)))

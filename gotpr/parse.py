@@ -1265,8 +1265,10 @@ def _ground(rel: _Rel, c_units, all_units, doc, low, limit: int) -> tuple[list[_
         return [], rel.end
     first = follow[0]
     group = [first]
-    rest = [u for u in c_units if u.start >= first.end and u.start < limit]
-    group += _conj_followers(first, rest, doc, low)
+    if first.kind == "obj":
+        # "past it, and a side street to the east": a pronoun ground takes no list.
+        rest = [u for u in c_units if u.start >= first.end and u.start < limit]
+        group += _conj_followers(first, rest, doc, low)
     return group, group[-1].end
 
 

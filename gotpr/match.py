@@ -56,7 +56,7 @@ class MatchParams:
     max_nodes: int | None = 96
     # A stated distance ("about 30 m north") scales an observer relation's credit.
     distance_weight: float = 0.5
-    distance_tolerance_m: float = 10.0
+    distance_tolerance_m: float = 15.0
 
 
 def _relation_credit(d: np.ndarray, relation, params: MatchParams) -> np.ndarray:

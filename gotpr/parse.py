@@ -765,8 +765,10 @@ def _distance_spans(doc, low: list[str]) -> list[tuple[int, int, float | None]]:
             value = _number(low[j + 1:i])
             out.append((j + 1, i + 1, value * _UNIT_M[low[i]] if value is not None else None))
         elif doc[i].like_num and i + 1 < n and low[i + 1] in ("m.", "m"):
-            value = _number([low[i]])
-            out.append((i, i + 2, value))
+            j = i - 1
+            while j >= 0 and low[j] in _HEDGES:
+                j -= 1
+            out.append((j + 1, i + 2, _number([low[i]])))
         elif m:
             j = i - 1
             while j >= 0 and low[j] in _HEDGES:
@@ -1222,7 +1224,23 @@ def _distance_of(rel: _Rel, ground_end: int, distances, doc, low: list[str]) -> 
             return metres
         if start >= ground_end and all(w == "," for w in low[ground_end:start]):
             return metres
+    # No number: the degree words right before or inside the phrase ("just north",
+    # "right next to", "a bit further east") say roughly how far.
+    words = set(low[rel.start:rel.end])
+    i = rel.start - 1
+    while i >= 0 and (low[i] in _HEDGES or low[i] in _DEGREE_HINTS):
+        words.add(low[i])
+        i -= 1
+    for hint, metres in _DEGREE_HINTS.items():
+        if hint in words:
+            return metres
     return None
+
+
+#: Rough distances of degree words, checked in this order.
+_DEGREE_HINTS = {"further": 45.0, "farther": 45.0, "bit": 25.0, "little": 25.0,
+                 "slightly": 25.0, "right": 10.0, "just": 12.0, "directly": 10.0,
+                 "immediately": 10.0}
 
 
 def _only_filler(doc, low: list[str], start: int, end: int) -> bool:

@@ -510,3 +510,17 @@ def test_parser_does_not_read_the_generator_lexicon():
 ])
 def test_german_name_prepositions(nlp, text, labels):
     assert parse(text, nlp).graph.labels == labels
+
+
+@pytest.mark.parametrize(("text", "distances"), [
+    ("A bakery about 30 m north of me.", {"bakery": 30.0}),
+    ("Hotel Espel is just east, about 25 m.", {"Hotel Espel": 25.0}),
+    ("A playground a few metres to the west.", {"playground": 4.0}),
+    ("The bakery is just north of me, a church a bit further east.",
+     {"bakery": 12.0, "church": 45.0}),
+    ("Right next to me is a bench.", {"bench": 10.0}),
+    ("The cafe is north of the bank.", {}),  # only distances from the speaker are kept
+])
+def test_stated_distances(nlp, text, distances):
+    g = parse(text, nlp).graph
+    assert {g.labels[i]: d for i, d in g.distances.items()} == distances

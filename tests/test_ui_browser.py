@@ -66,7 +66,11 @@ def _wait_for_code_location(port: int, proc: subprocess.Popen, log: Path,
 
 @pytest.fixture()
 def sync_playwright():
-    """Playwright's ``sync_playwright``, or a skip saying what is missing."""
+    """Playwright's ``sync_playwright``, or a skip saying what is missing.
+
+    Requested before ``demo_ui``, so that a machine without a browser skips before the
+    build.
+    """
     if not CHROMIUM.exists():
         pytest.skip(f"{CHROMIUM} not found: install Debian's chromium package "
                     "(apt-get install chromium; .ci/run does)")
@@ -171,7 +175,8 @@ def _assert_rendered_png(dialog, what: str) -> None:
         f"{what}: images not rendered: {images}")
 
 
-def test_dagster_ui_in_headless_chromium(demo_ui, sync_playwright, tmp_path):
+def test_dagster_ui_in_headless_chromium(sync_playwright, demo_ui, tmp_path):
+    """Graph, partitions, metadata images and tables, checks and the schedule render."""
     shots = tmp_path / "screenshots"
     shots.mkdir()
     started = time.monotonic()

@@ -34,17 +34,20 @@ import os
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, fields
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import torch
 import torch.nn.functional as F
 from torch import Tensor, nn
-from torch_geometric.data import Batch
-from torch_geometric.nn import TransformerConv
 
 from gotpr.errors import CheckpointError
 from gotpr.geometry import OPPOSITE, RELATIONS
 from gotpr.graph import SceneGraph
+
+if TYPE_CHECKING:  # torch_geometric (seconds to import) loads where a batch or layer is made
+    from torch_geometric.data import Batch
+    from torch_geometric.nn import TransformerConv
 
 LabelVecs = Callable[[list[str]], np.ndarray]
 
@@ -202,6 +205,8 @@ class GraphBatchBuilder:
         obs = rows < 0
         if (~obs).any():
             x[~obs] = table[rows[~obs]]
+        from torch_geometric.data import Batch
+
         return Batch(
             x=torch.from_numpy(x),
             edge_index=torch.from_numpy(np.stack([src, dst])),
@@ -343,6 +348,8 @@ class _SelfBlock(nn.Module):
 
     def __init__(self, cfg: ModelConfig):
         super().__init__()
+        from torch_geometric.nn import TransformerConv
+
         self.conv = TransformerConv(
             cfg.hidden, cfg.hidden // cfg.heads, heads=cfg.heads, edge_dim=cfg.edge_dim,
             dropout=cfg.dropout,
@@ -365,6 +372,8 @@ class _CrossBlock(nn.Module):
 
     def __init__(self, cfg: ModelConfig):
         super().__init__()
+        from torch_geometric.nn import TransformerConv
+
         c, h = cfg.hidden // cfg.heads, cfg.heads
         self.to_a = TransformerConv((cfg.hidden, cfg.hidden), c, heads=h, dropout=cfg.dropout)
         self.to_b = TransformerConv((cfg.hidden, cfg.hidden), c, heads=h, dropout=cfg.dropout)

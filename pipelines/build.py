@@ -25,12 +25,14 @@ __all__ = ["GROUPS", "build_city"]
 def _instance():
     import dagster as dg
 
-    # With DAGSTER_HOME set the run shows up in `dagster dev` (make demo sets
-    # .dagster_home/); otherwise keep nothing. A persistent default is held back
-    # until test_hardening_build's SIGTERM test passes with it (issue 11 note).
-    if os.environ.get("DAGSTER_HOME"):
-        return dg.DagsterInstance.get()
-    return dg.DagsterInstance.ephemeral()
+    # Runs go to the instance `dagster dev` opens (settings.dagster_home), so a build's
+    # materializations, metadata and check results are there when the UI starts.
+    home = settings.dagster_home()
+    if home is None:
+        return dg.DagsterInstance.ephemeral()
+    home.mkdir(parents=True, exist_ok=True)
+    os.environ["DAGSTER_HOME"] = str(home)
+    return dg.DagsterInstance.get()
 
 
 def check_writable(folder: Path, what: str) -> Path:

@@ -57,6 +57,9 @@ spacing_m = 50
 
 TEST_CITIES = _write_test_cities()
 os.environ["GOTPR_CITIES"] = str(TEST_CITIES)
+# `gotpr build` records into .dagster_home/ by default; tests keep nothing unless they set
+# DAGSTER_HOME themselves (subprocesses inherit this).
+os.environ["GOTPR_DAGSTER_EPHEMERAL"] = "1"
 
 
 def _shared_file(relative: str) -> Path:

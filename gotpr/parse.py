@@ -713,7 +713,7 @@ def _match_near(doc, low: list[str], i: int) -> _Rel | None:
 
 _UNITS = {"m", "metres", "meters", "metre", "meter", "km", "kilometres", "kilometers",
           "yards", "yard", "ft", "feet", "foot", "steps", "paces", "blocks", "block",
-          "minutes", "minute", "min", "mins"}
+          "minutes", "minute", "min", "mins", "doors"}
 _HEDGES = {"about", "around", "roughly", "approximately", "approx", "approx.", "maybe",
            "perhaps", "like", "some", "only", "just", "nearly", "almost", "over", "under",
            "less", "more", "than", "within", "barely", "or", "so", "a", "few", "couple",
@@ -728,7 +728,7 @@ _UNIT_M = {"m": 1.0, "metres": 1.0, "meters": 1.0, "metre": 1.0, "meter": 1.0,
            "km": 1000.0, "kilometres": 1000.0, "kilometers": 1000.0, "yards": 0.9,
            "yard": 0.9, "ft": 0.3, "feet": 0.3, "foot": 0.3, "steps": 0.75, "paces": 0.75,
            "blocks": 100.0, "block": 100.0, "minutes": 80.0, "minute": 80.0, "min": 80.0,
-           "mins": 80.0}
+           "mins": 80.0, "doors": 8.0}
 _NUMBER_WORDS = {"one": 1, "two": 2, "three": 3, "four": 4, "five": 5, "six": 6, "seven": 7,
                  "eight": 8, "nine": 9, "ten": 10, "fifteen": 15, "twenty": 20, "thirty": 30,
                  "forty": 40, "fifty": 50, "sixty": 60, "hundred": 100, "few": 4,
@@ -1247,7 +1247,8 @@ def _only_filler(doc, low: list[str], start: int, end: int) -> bool:
     """Whether only distance or degree words (or nothing) lie between two tokens."""
     between = low[start:end]
     return all(w in _HEDGES or w in _UNITS or doc[start + k].like_num or w == "-"
-               or w in ("right", "directly", "straight", "then")
+               or w in ("right", "directly", "straight", "then", "down", "up", "along",
+                        "away", "off", "over")
                for k, w in enumerate(between))
 
 

@@ -39,7 +39,7 @@ def human_dev_recall(context: dg.AssetExecutionContext, store: WarehouseResource
     if not rows.empty:
         table = human.wide(recall).reset_index()
         metadata["recall"] = dg.MetadataValue.md(markdown_table(table))
-        metadata["hybrid_r1_name_free"] = float(
-            recall.query("method == 'hybrid' and names == 'name_free' and k == 1")
-            ["recall"].mean())
+        free = per_query[(per_query["method"] == "hybrid") & ~per_query["named"]]
+        if len(free):
+            metadata["hybrid_r1_name_free"] = float(free["hit@1"].mean())
     return dg.MaterializeResult(metadata=metadata)

@@ -46,7 +46,7 @@ class CityGraphs:
         Every descriptor a node can be called by (its label, names, kinds; see
         :mod:`gotpr.terms`), ``(n_cells, max_nodes, max_terms)`` indices into
         ``terms`` (-1 pads) and the number of cells holding each term. Without a
-        ``scene_node_terms`` table a node's only term is its label.
+        ``scene_node_terms`` table (an older warehouse) a node's only term is its label.
     """
 
     city: str
@@ -60,9 +60,9 @@ class CityGraphs:
     df: np.ndarray
     nodes: pd.DataFrame
     edges: pd.DataFrame
-    terms: list[str] = field(default_factory=list)
-    term_idx: np.ndarray | None = None
-    term_df: np.ndarray | None = None
+    terms: list[str]
+    term_idx: np.ndarray
+    term_df: np.ndarray
     _combos: tuple | None = field(default=None, repr=False)
     _edge_groups: dict | None = field(default=None, repr=False)
     _proximity: dict = field(default_factory=dict, repr=False)

@@ -116,13 +116,13 @@ def rows_in_city(queries: pd.DataFrame, lat: np.ndarray, lon: np.ndarray) -> pd.
     return queries[np.asarray(keep, bool)]
 
 
-def hits(rows: np.ndarray, q_lat: float, q_lon: float, lat: np.ndarray, lon: np.ndarray,
-         ks: Sequence[int] = KS) -> dict[int, bool]:
-    """Whether the top-k ranked cell rows hold a point within :data:`SUCCESS_M` of the spot."""
-    kmax = max(ks)
-    d = haversine_m(q_lat, q_lon, lat[rows[:kmax]], lon[rows[:kmax]])
-    close = np.asarray(d) <= SUCCESS_M
-    return {k: bool(close[:k].any()) for k in ks}
+def first_hit(rows: np.ndarray, q_lat: float, q_lon: float, lat: np.ndarray,
+              lon: np.ndarray, depth: int = max(KS)) -> float:
+    """Rank (1-based) of the first of the top ``depth`` cell rows within :data:`SUCCESS_M`
+    of the spot, or ``inf``; a query is a hit at k when this is <= k."""
+    d = haversine_m(q_lat, q_lon, lat[rows[:depth]], lon[rows[:depth]])
+    close = np.flatnonzero(np.asarray(d) <= SUCCESS_M)
+    return float(close[0] + 1) if len(close) else np.inf
 
 
 def evaluate(retriever, queries: pd.DataFrame, methods: Sequence[str], nlp=None,
@@ -146,13 +146,10 @@ def evaluate(retriever, queries: pd.DataFrame, methods: Sequence[str], nlp=None,
             t0 = time.perf_counter()
             ranking = retriever.rank(p.graph, method, text=q.text)
             ms = (time.perf_counter() - t0) * 1000
-            h = hits(ranking.rows, q.lat, q.lon, city.lat, city.lon, ks)
-            first = next((k for k in range(1, 11)
-                          if hits(ranking.rows, q.lat, q.lon, city.lat, city.lon, (k,))[k]),
-                         np.inf)
+            first = first_hit(ranking.rows, q.lat, q.lon, city.lat, city.lon, max(ks))
             records.append({"method": method, "id": q.id, "split": q.split,
                             "named": bool(q.has_names), "first_hit": first, "ms": ms,
-                            **{f"hit@{k}": v for k, v in h.items()}})
+                            **{f"hit@{k}": first <= k for k in ks}})
     per_query = pd.DataFrame(records)
     return recall_table(per_query, ks), per_query
 

@@ -126,15 +126,14 @@ def match_scores(text: SceneGraph, city: CityGraphs, sim_fn: SimFn, rows=None,
     if not objects or len(rows) == 0:
         return np.zeros(len(rows), dtype=np.float32)
     t_labels = [text.labels[i] for i in objects]
-    terms, term_idx, term_df = _descriptors(city)
-    sim = label_sim if label_sim is not None else sim_fn(t_labels, terms)
+    sim = label_sim if label_sim is not None else sim_fn(t_labels, city.terms)
     f = np.clip((sim - params.sim_floor) / (1.0 - params.sim_floor), 0.0, 1.0)
-    idf = np.log((len(city) + 1.0) / (term_df + 0.5)).astype(np.float32)
+    idf = np.log((len(city) + 1.0) / (city.term_df + 0.5)).astype(np.float32)
     best_term = sim.argmax(axis=1)
     weight = np.where(f.max(axis=1) > 0, idf[best_term], 0.0) + 1e-3
     f_ext = np.concatenate([f, np.zeros((len(objects), 1), np.float32)], axis=1)
     # A node answers to its best descriptor: "the church" and "St. Michael" both find it.
-    combos, combo_of = _combos(city, term_idx)
+    combos, combo_of = city.term_combos()
     best_of_combo = f_ext[:, combos].max(axis=2)  # (T, U); -1 indexes the zero column
     # Every cell on the query path: index the city's arrays directly, no row copies.
     # Node columns are ordered by distance: the first ``max_nodes`` are a cell's nearest.
@@ -152,21 +151,6 @@ def match_scores(text: SceneGraph, city: CityGraphs, sim_fn: SimFn, rows=None,
     node_score[head] += _relation_score(text, objects, weight, F[:, head], city.pos[rows[head], :w],
                                         params)
     return node_score.astype(np.float32)
-
-
-def _descriptors(city: CityGraphs):
-    """The city's terms layout, or its labels as one-term nodes (older warehouses)."""
-    if city.term_idx is not None:
-        return city.terms, city.term_idx, city.term_df
-    return city.labels, city.label_idx[:, :, None], city.df
-
-
-def _combos(city: CityGraphs, term_idx: np.ndarray):
-    if city.term_idx is not None and term_idx is city.term_idx:
-        return city.term_combos()
-    flat = term_idx.reshape(-1, term_idx.shape[2])
-    combos, inverse = np.unique(flat, axis=0, return_inverse=True)
-    return combos, inverse.reshape(term_idx.shape[:2])
 
 
 def _relation_score(text: SceneGraph, objects: list[int], weight: np.ndarray, F: np.ndarray,

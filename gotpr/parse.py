@@ -711,7 +711,7 @@ def _match_near(doc, low: list[str], i: int) -> _Rel | None:
     return None
 
 
-_UNITS = {"m", "metres", "meters", "metre", "meter", "km", "kilometres", "kilometers",
+_UNITS = {"m", "m.", "metres", "meters", "metre", "meter", "km", "kilometres", "kilometers",
           "yards", "yard", "ft", "feet", "foot", "steps", "paces", "blocks", "block",
           "minutes", "minute", "min", "mins", "doors"}
 _HEDGES = {"about", "around", "roughly", "approximately", "approx", "approx.", "maybe",
@@ -724,7 +724,7 @@ _DEGREE = ("a little bit", "a little", "a bit", "a tad", "a touch", "bit", "slig
 _DEGREE_SEQ = sorted((tuple(p.split()) for p in _DEGREE), key=len, reverse=True)
 
 
-_UNIT_M = {"m": 1.0, "metres": 1.0, "meters": 1.0, "metre": 1.0, "meter": 1.0,
+_UNIT_M = {"m": 1.0, "m.": 1.0, "metres": 1.0, "meters": 1.0, "metre": 1.0, "meter": 1.0,
            "km": 1000.0, "kilometres": 1000.0, "kilometers": 1000.0, "yards": 0.9,
            "yard": 0.9, "ft": 0.3, "feet": 0.3, "foot": 0.3, "steps": 0.75, "paces": 0.75,
            "blocks": 100.0, "block": 100.0, "minutes": 80.0, "minute": 80.0, "min": 80.0,
@@ -746,6 +746,15 @@ def _number(tokens: list[str]) -> float | None:
     return None
 
 
+def _hedged_start(doc, low: list[str], i: int, numbers: bool = False) -> int:
+    """First token of the hedges ("about", "maybe a few") and, with ``numbers``, the
+    numbers right before token ``i``."""
+    j = i - 1
+    while j >= 0 and (low[j] in _HEDGES or numbers and (doc[j].like_num or low[j] == "-")):
+        j -= 1
+    return j + 1
+
+
 def _distance_spans(doc, low: list[str]) -> list[tuple[int, int, float | None]]:
     """Distances and degrees ("about 30 m", "a few metres", "a bit") as token spans
     ``(start, end, metres)``; ``metres`` is None for a degree word. They are never
@@ -759,22 +768,12 @@ def _distance_spans(doc, low: list[str]) -> list[tuple[int, int, float | None]]:
                                            ("few", "couple", "of", "several")):
             if low[i] == "steps" and not doc[i - 1].like_num and low[i - 1] != "few":
                 continue  # "a couple of steps" may be stairs
-            j = i - 1
-            while j >= 0 and (doc[j].like_num or low[j] in _HEDGES or low[j] == "-"):
-                j -= 1
-            value = _number(low[j + 1:i])
-            out.append((j + 1, i + 1, value * _UNIT_M[low[i]] if value is not None else None))
-        elif doc[i].like_num and i + 1 < n and low[i + 1] in ("m.", "m"):
-            j = i - 1
-            while j >= 0 and low[j] in _HEDGES:
-                j -= 1
-            out.append((j + 1, i + 2, _number([low[i]])))
-        elif m:
-            j = i - 1
-            while j >= 0 and low[j] in _HEDGES:
-                j -= 1
+            start = _hedged_start(doc, low, i, numbers=True)
+            value = _number(low[start:i])
+            out.append((start, i + 1, value * _UNIT_M[low[i]] if value is not None else None))
+        elif m:  # "25m", "40yds": one token
             unit = {"m": 1.0, "km": 1000.0, "ft": 0.3}.get(m.group(2), 0.9)
-            out.append((j + 1, i + 1, float(m.group(1)) * unit))
+            out.append((_hedged_start(doc, low, i), i + 1, float(m.group(1)) * unit))
     taken = {k for a, b, _ in out for k in range(a, b)}
     for i in range(n):
         if i in taken:

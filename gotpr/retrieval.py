@@ -129,15 +129,13 @@ class Similarity:
         return combine_similarity(semantic, lexical)
 
 
-def term_documents(city: CityGraphs) -> list[list[str]]:
+def term_documents(city: CityGraphs, term_tokens: list[list[str]]) -> list[list[str]]:
     """Per cell, the tokens of every descriptor of its nodes (names, kinds, details).
 
     The lexical signal inside ``hybrid``: richer than :func:`cell_documents`, so "an
     italian restaurant" and "a catholic church" find their words in the map.
+    ``term_tokens`` are the tokens of each of ``city.terms``.
     """
-    if city.term_idx is None:
-        return cell_documents(city)
-    term_tokens = [tokenize(t) for t in city.terms]
     docs: list[list[str]] = []
     for row in range(len(city)):
         idx = city.term_idx[row]
@@ -174,6 +172,7 @@ class Retriever:
         self._bm25: BM25Index | None = None
         self._bm25_terms: BM25Index | None = None
         self._postings: dict[str, tuple[np.ndarray, np.ndarray]] | None = None
+        self._term_tokens: list[list[str]] | None = None
         self._map_encoded = None
         self._map_graphs = None
 
@@ -207,7 +206,7 @@ class Retriever:
                     f"city {city_name!r} has no cell index at {directory}; materialize the "
                     f"'cell_index' asset for {city_name!r} (gotpr build {city_name})")
             index = open_index(directory)
-        sim = Similarity(vectors, city.terms or city.labels)
+        sim = Similarity(vectors, city.terms)
         return cls(city, sim, model=model, builder=builder, index=index)
 
     # ------------------------------------------------------------------ pieces
@@ -245,21 +244,26 @@ class Retriever:
     def bm25_terms(self) -> BM25Index:
         if self._bm25_terms is None:
             self._bm25_terms = BM25Index.build(np.arange(len(self.city)),
-                                               term_documents(self.city))
+                                               term_documents(self.city, self.term_tokens()))
         return self._bm25_terms
+
+    def term_tokens(self) -> list[list[str]]:
+        """BM25 tokens of each of the city's terms (shared by the two lexical indexes)."""
+        if self._term_tokens is None:
+            self._term_tokens = [tokenize(t) for t in self.city.terms]
+        return self._term_tokens
 
     def postings(self) -> dict[str, tuple[np.ndarray, np.ndarray]]:
         """Token -> (cell rows, node columns) of the nodes whose descriptors hold it."""
         if self._postings is None:
             city = self.city
             per_token: dict[str, list[tuple[int, int]]] = {}
-            if city.term_idx is not None:
-                term_tokens = [set(tokenize(t)) for t in city.terms]
-                r, c, k = np.nonzero(city.term_idx >= 0)
-                for row, col, t in zip(r.tolist(), c.tolist(),
-                                       city.term_idx[r, c, k].tolist(), strict=True):
-                    for tok in term_tokens[t]:
-                        per_token.setdefault(tok, []).append((row, col))
+            term_tokens = [set(toks) for toks in self.term_tokens()]
+            r, c, k = np.nonzero(city.term_idx >= 0)
+            for row, col, t in zip(r.tolist(), c.tolist(), city.term_idx[r, c, k].tolist(),
+                                   strict=True):
+                for tok in term_tokens[t]:
+                    per_token.setdefault(tok, []).append((row, col))
             self._postings = {tok: (np.array([p[0] for p in v]), np.array([p[1] for p in v]))
                               for tok, v in per_token.items()}
         return self._postings

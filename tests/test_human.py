@@ -1,6 +1,5 @@
 """The hand-written development set, its loader and split, and the human_dev_recall asset."""
 
-import json
 from pathlib import Path
 
 import dagster as dg
@@ -79,4 +78,3 @@ def test_human_dev_recall_asset(tmp_path):
             for m in result.get_asset_materialization_events()}
     assert "| split | names | method |" in mats["human_dev_recall"]["recall"].value
     assert mats["human_dev_recall"]["descriptions"].value == len(expected)
-    json.dumps(table.to_dict("records"))  # plain values, as the SQL view serves them

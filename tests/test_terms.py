@@ -29,7 +29,7 @@ def terms(tags):
      {"Ulu Cami", "place of worship", "mosque"}),
     ({"amenity": "place_of_worship", "religion": "christian", "denomination": "catholic",
       "building": "church", "name": "St. Michael"},
-     {"St. Michael", "church", "catholic church", "place of worship", "building"} - {"building"}),
+     {"St. Michael", "church", "catholic church", "place of worship"}),
     ({"amenity": "restaurant", "cuisine": "italian;pizza", "name": "Al Capone"},
      {"Al Capone", "restaurant", "italian restaurant", "italian", "pizza restaurant", "pizza"}),
     ({"amenity": "parking", "parking": "multi-storey", "name": "Parkhaus Mitte"},

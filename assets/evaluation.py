@@ -12,13 +12,14 @@ from pathlib import Path
 import dagster as dg
 import pandas as pd
 
-from gotpr import plots, warehouse
-from gotpr.evaluate import PAPER, EvalPlan, evaluate_city, recall_markdown, sample_per_tier
-from gotpr.graph import text_graphs_from_tables
-from gotpr.markdown import markdown_table
-from gotpr.parse import load_nlp
-from gotpr.retrieval import Retriever, checkpoint_path, index_dir
-from gotpr.training_data import TRAIN_REGIONS
+from gotpr.evaluate.tiers import PAPER, EvalPlan, evaluate_city, recall_markdown, sample_per_tier
+from gotpr.model.training_data import TRAIN_REGIONS
+from gotpr.report import plots
+from gotpr.report.markdown import markdown_table
+from gotpr.retrieval.methods import Retriever, checkpoint_path, index_dir
+from gotpr.scene.graph import text_graphs_from_tables
+from gotpr.store import warehouse
+from gotpr.text.parse import load_nlp
 from pipelines.partitions import city_partitions
 from pipelines.resources import ModelResource, TextResource, WarehouseResource
 
@@ -26,7 +27,7 @@ EVAL_GROUP = "evaluation"
 
 
 class EvaluationConfig(dg.Config):
-    """Which evaluation plan to run (see :class:`gotpr.evaluate.EvalPlan`)."""
+    """Which evaluation plan to run (see :class:`gotpr.evaluate.tiers.EvalPlan`)."""
 
     mode: str = "quick"  # "quick": 100 queries per tier, no GED; "full": every query
     progress: bool = False  # a progress bar on stderr (the CLI turns it on)

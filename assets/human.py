@@ -3,10 +3,11 @@
 import dagster as dg
 import pandas as pd
 
-from gotpr import human, warehouse
-from gotpr.markdown import markdown_table
-from gotpr.parse import load_nlp
-from gotpr.retrieval import Retriever
+from gotpr.evaluate import human
+from gotpr.report.markdown import markdown_table
+from gotpr.retrieval.methods import Retriever
+from gotpr.store import warehouse
+from gotpr.text.parse import load_nlp
 from pipelines.partitions import city_partitions
 from pipelines.resources import HumanSetResource, ModelResource, WarehouseResource
 

@@ -5,7 +5,7 @@ of the features; when the hash and the city's settings equal the newest
 snapshot's and Dagster reports every selected downstream asset fresh (same code
 version, same upstream data versions), it materializes nothing, and Dagster
 skips every step downstream. Otherwise it keeps the current tables in the
-history (:func:`gotpr.snapshots.begin`) before overwriting them. The
+history (:func:`gotpr.store.snapshots.begin`) before overwriting them. The
 ``snapshots`` asset runs after the blocking scene checks and publishes the new
 snapshot; a failure anywhere in between rolls the tables back
 (:data:`rollback_on_failure`).
@@ -17,9 +17,9 @@ import time
 import dagster as dg
 import pandas as pd
 
-from gotpr import snapshots, warehouse
-from gotpr.markdown import markdown_table
-from gotpr.sources import load_features
+from gotpr.osm.sources import load_features
+from gotpr.report.markdown import markdown_table
+from gotpr.store import snapshots, warehouse
 from pipelines.partitions import city_partitions
 from pipelines.resources import OverpassResource, WarehouseResource
 

@@ -5,9 +5,10 @@ from pathlib import Path
 
 import dagster as dg
 
-from gotpr import settings, warehouse
-from gotpr.labels import LabelVectors
-from gotpr.retrieval import build_cell_index, checkpoint_path, label_vectors_path
+from gotpr import settings
+from gotpr.retrieval.labels import LabelVectors
+from gotpr.retrieval.methods import build_cell_index, checkpoint_path, label_vectors_path
+from gotpr.store import warehouse
 from pipelines.partitions import city_partitions
 from pipelines.resources import ModelResource, WarehouseResource
 
@@ -44,10 +45,10 @@ def label_vectors(context: dg.AssetExecutionContext, store: WarehouseResource):
           description="The graph-transformer embedder: the committed checkpoint, or trained "
                       "on the training regions (never the target cities).")
 def embedder(context: dg.AssetExecutionContext, model: ModelResource):
-    from gotpr.model import load_checkpoint, n_parameters
+    from gotpr.model.net import load_checkpoint, n_parameters
 
     if model.train:
-        from gotpr.embedder import train_default
+        from gotpr.model.embedder import train_default
 
         out = settings.warehouse_dir() / "models" / "gotpr-embedder.pt"
         out.parent.mkdir(parents=True, exist_ok=True)

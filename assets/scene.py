@@ -4,11 +4,13 @@
 import dagster as dg
 import pandas as pd
 
-from gotpr import checks, plots, warehouse
-from gotpr.cells import build_scene_tables
-from gotpr.markdown import markdown_table
-from gotpr.sources import city_bbox
-from gotpr.terms import TERMS_VERSION, node_terms
+from gotpr.osm.sources import city_bbox
+from gotpr.report import plots
+from gotpr.report.markdown import markdown_table
+from gotpr.scene import checks
+from gotpr.scene.cells import build_scene_tables
+from gotpr.scene.terms import TERMS_VERSION, node_terms
+from gotpr.store import warehouse
 from pipelines.partitions import city_partitions
 from pipelines.resources import WarehouseResource
 

@@ -5,12 +5,12 @@ import time
 import dagster as dg
 import numpy as np
 
-from gotpr import warehouse
-from gotpr.describe import generate_descriptions
-from gotpr.markdown import markdown_table
-from gotpr.parse import graphs_to_tables, load_nlp, parse_many
-from gotpr.parse_quality import parse_quality
-from gotpr.scene import FeatureSet
+from gotpr.report.markdown import markdown_table
+from gotpr.scene.build import FeatureSet
+from gotpr.store import warehouse
+from gotpr.text.describe import generate_descriptions
+from gotpr.text.parse import graphs_to_tables, load_nlp, parse_many
+from gotpr.text.parse_quality import parse_quality
 from pipelines.partitions import city_partitions
 from pipelines.resources import TextResource, WarehouseResource
 

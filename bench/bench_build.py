@@ -16,10 +16,11 @@ from pathlib import Path
 
 import pandas as pd
 
-from gotpr import settings, warehouse
-from gotpr.cells import build_scene_tables
+from gotpr import settings
 from gotpr.cities import City
-from gotpr.extract import read_extract
+from gotpr.osm.extract import read_extract
+from gotpr.scene.cells import build_scene_tables
+from gotpr.store import warehouse
 
 DEFAULT_EXTRACTS = [
     "karlsruhe-kitti-0005.osm.bz2",
@@ -32,7 +33,7 @@ DEFAULT_EXTRACTS = [
 def _index_stage(city_name: str, root: Path):
     """Embed the city's labels (MiniLM) and cells (embedder), and build the FAISS index."""
     try:
-        from gotpr.retrieval import build_cell_index
+        from gotpr.retrieval.methods import build_cell_index
     except ImportError:
         return None
     started = time.perf_counter()

@@ -17,7 +17,8 @@ from pathlib import Path
 
 import pandas as pd
 
-from gotpr import settings, warehouse
+from gotpr import settings
+from gotpr.store import warehouse
 
 TARGETS = {
     "karlsruhe_kitti": "karlsruhe-kitti-0005.osm.bz2",
@@ -51,7 +52,7 @@ def main() -> None:
             build_city(city, select=args.select)
     frames = {t: pd.concat([warehouse.read_table(t, c) for c in args.cities])
               for t in ("recall", "timings", "sizes", "parse_quality")}
-    from gotpr.evaluate import PAPER
+    from gotpr.evaluate.tiers import PAPER
 
     with pd.option_context("display.width", 220, "display.max_rows", 500,
                            "display.max_columns", 30):

@@ -36,15 +36,15 @@ def main() -> None:
     args = ap.parse_args()
     os.environ.setdefault("HF_HUB_OFFLINE", "1")
     os.environ.setdefault("GOTPR_WAREHOUSE", str(Path(tempfile.gettempdir()) / "gotpr_human_wh"))
-    from gotpr import human
+    from gotpr.evaluate import human
 
     cities_path = Path(os.environ["GOTPR_WAREHOUSE"]) / "human_dev_cities.toml"
     cities_path.parent.mkdir(parents=True, exist_ok=True)
     human.write_dev_cities(cities_path)
     os.environ["GOTPR_CITIES"] = str(cities_path)
-    from gotpr import warehouse
-    from gotpr.parse import load_nlp, parse_description
-    from gotpr.retrieval import Retriever
+    from gotpr.retrieval.methods import Retriever
+    from gotpr.store import warehouse
+    from gotpr.text.parse import load_nlp, parse_description
     from pipelines.build import build_city
 
     queries = human.load_set()

@@ -2,7 +2,7 @@
 
 For each built city: ``--n`` descriptions from its ``descriptions`` table (or, with
 ``--human``, the hand-written descriptions whose spot lies in the city) are answered one
-by one through :class:`gotpr.locate.Locator`; prints p50/p95 of the total (parse +
+by one through :class:`gotpr.retrieval.locate.Locator`; prints p50/p95 of the total (parse +
 rank) and of each stage per method, each method's total as a multiple of ``bm25``'s
 total measured in the same run (absolute times differ between machines; the ratio is
 what to compare), and writes the table to ``<warehouse>/parquet/bench_locate/``.
@@ -18,7 +18,7 @@ import os
 import numpy as np
 import pandas as pd
 
-from gotpr import warehouse
+from gotpr.store import warehouse
 
 
 def main() -> None:
@@ -34,13 +34,13 @@ def main() -> None:
     import torch
 
     torch.set_num_threads(2)
-    from gotpr.locate import Locator
+    from gotpr.retrieval.locate import Locator
 
     rows = []
     for city in args.cities:
         loc = Locator.open(city)
         if args.human:
-            from gotpr import human
+            from gotpr.evaluate import human
 
             c = loc.retriever.city
             texts = human.rows_in_city(human.load_set(), c.lat, c.lon)["text"].tolist()
@@ -80,8 +80,8 @@ def _first_use(loc, texts, city) -> None:
     """Time of embedding labels never seen before (MiniLM), per query, on a fresh cache."""
     import time
 
-    from gotpr.labels import LabelVectors
-    from gotpr.parse import parse_description
+    from gotpr.retrieval.labels import LabelVectors
+    from gotpr.text.parse import parse_description
 
     fresh = LabelVectors()
     per_query = []

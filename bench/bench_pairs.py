@@ -16,7 +16,7 @@ import time
 
 import pandas as pd
 
-from gotpr import warehouse
+from gotpr.store import warehouse
 
 
 def main() -> None:
@@ -30,8 +30,8 @@ def main() -> None:
     import numpy as np
     import torch
 
-    from gotpr.graph import text_graphs_from_tables
-    from gotpr.retrieval import Retriever
+    from gotpr.retrieval.methods import Retriever
+    from gotpr.scene.graph import text_graphs_from_tables
 
     r = Retriever.open(args.city)
     torch.set_num_threads(args.threads)

@@ -9,7 +9,7 @@ Parses ``n`` descriptions one call at a time (``parse_description``) and in
 per description. The texts come from a built-in set of varied, realistic
 sentences, composed with a fixed seed; when a ``descriptions`` table exists
 under ``$GOTPR_WAREHOUSE/parquet/descriptions`` its texts are benchmarked as
-well, and its ground truth scored with :func:`gotpr.parse_quality.parse_quality`.
+well, and its ground truth scored with :func:`gotpr.text.parse_quality.parse_quality`.
 The spaCy model is loaded once, before any timing.
 """
 
@@ -23,8 +23,8 @@ import time
 import pandas as pd
 
 from gotpr import settings
-from gotpr.parse import load_nlp, parse_description, parse_many
-from gotpr.parse_quality import parse_quality
+from gotpr.text.parse import load_nlp, parse_description, parse_many
+from gotpr.text.parse_quality import parse_quality
 
 #: Hand-written descriptions in the shapes people use.
 SENTENCES = [
@@ -95,7 +95,7 @@ def builtin_texts(n: int, seed: int) -> list[str]:
 
 def warehouse_descriptions(n: int, seed: int) -> pd.DataFrame | None:
     """Up to ``n`` rows of the descriptions table, or None when it is absent."""
-    from gotpr import warehouse
+    from gotpr.store import warehouse
 
     cities = [p.name.split("=", 1)[1] for p in
               (settings.warehouse_dir() / "parquet" / "descriptions").glob("city=*")]

@@ -47,14 +47,14 @@ def free_port() -> int:
 
 def sample_texts(city: str, n: int, seed: int) -> list[str]:
     """``n`` generated descriptions of ``city`` (every tier), a seeded sample."""
-    from gotpr import warehouse
+    from gotpr.store import warehouse
 
     desc = warehouse.read_table("descriptions", city)
     return desc.sample(n=min(n, len(desc)), random_state=seed)["text"].tolist()
 
 
 def start_server(city: str, port: int, cities_file: str | None) -> subprocess.Popen:
-    cmd = [sys.executable, "-m", "gotpr.cli", "serve", "--city", city, "--port", str(port)]
+    cmd = [sys.executable, "-m", "pipelines.cli", "serve", "--city", city, "--port", str(port)]
     if cities_file:
         cmd += ["--cities-file", cities_file]
     env = dict(os.environ, HF_HUB_OFFLINE="1")
@@ -158,7 +158,7 @@ def main() -> None:
     finally:
         stop_server(proc)
 
-    from gotpr.locate import Locator
+    from gotpr.retrieval.locate import Locator
 
     locator = Locator.open(args.city)
     for t in texts:  # warm pass, as the server had

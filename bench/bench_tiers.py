@@ -32,9 +32,9 @@ def main() -> None:
     os.environ.setdefault("GOTPR_WAREHOUSE", str(Path(tempfile.gettempdir()) / "gotpr_tiers_wh"))
     Path(os.environ["GOTPR_WAREHOUSE"]).mkdir(parents=True, exist_ok=True)
     os.environ["GOTPR_CITIES"] = str(cities_file(Path(os.environ["GOTPR_WAREHOUSE"])))
-    from gotpr import warehouse
-    from gotpr.parse import load_nlp, parse_many
-    from gotpr.retrieval import Retriever
+    from gotpr.retrieval.methods import Retriever
+    from gotpr.store import warehouse
+    from gotpr.text.parse import load_nlp, parse_many
 
     nlp = load_nlp()
     rows = []

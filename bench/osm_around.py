@@ -21,7 +21,7 @@ import geopandas as gpd
 import numpy as np
 import shapely
 
-from gotpr.human import DEV_REGIONS
+from gotpr.evaluate.human import DEV_REGIONS
 
 REGIONS = {region: extract for region, (extract, _) in DEV_REGIONS.items()}
 DEV_BOXES = {region: box for region, (_, box) in DEV_REGIONS.items()}
@@ -32,7 +32,7 @@ SKIP_KEYS = {"source", "created_by", "note", "fixme", "wikidata", "wikipedia", "
 
 def features(region: str) -> gpd.GeoDataFrame:
     from gotpr import settings
-    from gotpr.extract import read_extract
+    from gotpr.osm.extract import read_extract
 
     cached = CACHE / f"{region}.parquet"
     if cached.exists():

@@ -7,12 +7,12 @@ An ASGI app (Starlette), run by uvicorn::
 Endpoints
 ---------
 ``GET /locate?city=C&q=TEXT&k=5&method=hybrid``
-    The JSON of ``gotpr locate --json`` (:meth:`gotpr.locate.Answer.to_json`).
+    The JSON of ``gotpr locate --json`` (:meth:`gotpr.retrieval.locate.Answer.to_json`).
 ``GET /``
     A small HTML page: a text box, the ranked cells as a list, and the cells drawn
     as an inline SVG over the city's grid (self-contained: no tiles, no CDN).
 ``GET /map?city=C&q=TEXT&k=5&method=hybrid``
-    The folium map of :func:`gotpr.locate.write_map`; it loads Leaflet and the
+    The folium map of :func:`gotpr.retrieval.locate.write_map`; it loads Leaflet and the
     OpenStreetMap tiles from the internet, so it is blank where those are not reachable.
 ``GET /cities``
     The loaded cities with their cell centres (what the page draws).
@@ -23,7 +23,7 @@ A bad request (missing or unknown city, empty or over-long text, ``k`` out of
 range or not an integer, unknown method) is answered with a 4xx status and
 ``{"error": "one-line message"}``.
 
-Requests run in uvicorn's thread pool; each city's :class:`~gotpr.locate.Locator`
+Requests run in uvicorn's thread pool; each city's :class:`~gotpr.retrieval.locate.Locator`
 answers one request at a time (a lock per city), so concurrent clients queue
 instead of sharing the parser and the model's buffers.
 """
@@ -41,8 +41,8 @@ from starlette.routing import Route
 
 from gotpr import settings
 from gotpr.errors import GotprError
-from gotpr.locate import Answer, Locator, check_request, map_html
-from gotpr.retrieval import METHODS
+from gotpr.retrieval.locate import Answer, Locator, check_request, map_html
+from gotpr.retrieval.methods import METHODS
 
 #: Largest ``k`` a request may ask for.
 MAX_TOP_K = 100

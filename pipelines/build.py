@@ -14,9 +14,10 @@ import time
 from contextlib import contextmanager
 from pathlib import Path
 
-from gotpr import cancel, locks, settings, warehouse
+from gotpr import cancel, settings
 from gotpr.cities import get_city
 from gotpr.errors import BuildError, BuildInterrupted, ExtractError, WarehouseError
+from gotpr.store import locks, warehouse
 from pipelines.groups import GROUPS, parse_select
 
 __all__ = ["GROUPS", "build_city"]
@@ -121,7 +122,7 @@ def build_city(city_name: str, *, cities_file: str | None = None, select: str = 
     """Materialize the selected asset groups of ``city_name``; returns the Dagster result.
 
     ``evaluation`` picks the plan of the evaluation group: ``quick`` (default, a
-    seeded sample, no GED) or ``full`` (see :class:`gotpr.evaluate.EvalPlan`).
+    seeded sample, no GED) or ``full`` (see :class:`gotpr.evaluate.tiers.EvalPlan`).
 
     Raises
     ------
@@ -141,7 +142,7 @@ def build_city(city_name: str, *, cities_file: str | None = None, select: str = 
         raise ExtractError(f"city {city_name!r} ({city.origin}): extract not found: "
                            f"{city.source}")
     if city.bbox is not None:  # an extract's own bounds are checked when its grid is made
-        from gotpr.cells import check_grid
+        from gotpr.scene.cells import check_grid
 
         check_grid(city.bbox, spacing_m=city.spacing_m, n_cells=city.n_cells, city=city.name)
     root = check_writable(warehouse.root(), "warehouse folder (GOTPR_WAREHOUSE)")
@@ -153,7 +154,7 @@ def build_city(city_name: str, *, cities_file: str | None = None, select: str = 
         result, elapsed, log = _materialize(city_name, groups, evaluation)
     if not result.success:
         raise _failure(result, city_name, log)
-    from gotpr.sql import refresh_views
+    from gotpr.store.sql import refresh_views
 
     refresh_views(root)  # label vectors and the index are written outside write_table
     _summary(city_name, elapsed, log)

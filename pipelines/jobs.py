@@ -54,13 +54,13 @@ def run_evaluation(city_name: str, *, mode: str = "full", cities_file: str | Non
 
     from gotpr.cities import get_city
     from gotpr.errors import GotprError
-    from gotpr.evaluate import EvalPlan
+    from gotpr.evaluate.tiers import EvalPlan
 
     if cities_file:
         os.environ["GOTPR_CITIES"] = str(cities_file)
     get_city(city_name)  # an unknown city fails here, with the list of known ones
     EvalPlan.named(mode)  # an unknown mode too, before Dagster starts
-    from gotpr.retrieval import index_dir
+    from gotpr.retrieval.methods import index_dir
 
     if not index_dir(city_name).exists():
         from gotpr.errors import NotBuiltError
@@ -97,7 +97,7 @@ def _print_summary(city: str, mode: str, elapsed: float) -> None:
     from rich.console import Console
     from rich.table import Table
 
-    from gotpr import warehouse
+    from gotpr.store import warehouse
 
     recall = warehouse.read_table("recall", city)
     timings = warehouse.read_table("timings", city).set_index("method")

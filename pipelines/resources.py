@@ -36,7 +36,7 @@ class ModelResource(dg.ConfigurableResource):
 
     checkpoint: str = ""  # empty: models/gotpr-embedder.pt
     train: bool = False
-    epochs: int = 0  # 0: the default of gotpr.embedder.train_default
+    epochs: int = 0  # 0: the default of gotpr.model.embedder.train_default
     seed: int = 0
 
 

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from gotpr.bm25 import BM25Index, tokenize
 from gotpr.errors import GotprError
+from gotpr.retrieval.bm25 import BM25Index, tokenize
 
 
 def test_tokenize_normalises_and_drops_stopwords():

@@ -13,7 +13,10 @@ import pandas as pd
 import pyarrow as pa
 import pytest
 
-from gotpr.describe import (
+from gotpr.errors import EmptyAreaError
+from gotpr.scene.geometry import EARTH_RADIUS_M, direction, haversine_m, offset_latlon
+from gotpr.store.schema import DESCRIPTIONS
+from gotpr.text.describe import (
     TIERS,
     DescribeError,
     describe_cell,
@@ -21,10 +24,7 @@ from gotpr.describe import (
     lexicon,
     row_seed,
 )
-from gotpr.describe import generator as gen
-from gotpr.errors import EmptyAreaError
-from gotpr.geometry import EARTH_RADIUS_M, direction, haversine_m, offset_latlon
-from gotpr.schema import DESCRIPTIONS
+from gotpr.text.describe import generator as gen
 
 REPO = Path(__file__).resolve().parent.parent
 LAT0, LON0 = 49.0093, 8.4040  # Karlsruhe
@@ -369,7 +369,7 @@ def test_bad_arguments_are_named(city):
 
 # ------------------------------------------------------------------ lexicon isolation
 
-_LEXICON = "gotpr.describe.lexicon"
+_LEXICON = "gotpr.text.describe.lexicon"
 
 
 def _module_name(path: Path, root: Path) -> str:
@@ -417,18 +417,18 @@ def test_nothing_outside_describe_imports_the_lexicon():
     files = list(_checked_files())
     assert len(files) > 5
     offenders = {str(p.relative_to(REPO)): h for p in files if (h := _lexicon_uses(p))}
-    assert not offenders, f"the lexicon is private to gotpr.describe: {offenders}"
+    assert not offenders, f"the lexicon is private to gotpr.text.describe: {offenders}"
 
 
 def test_isolation_check_catches_every_form(tmp_path):
     bad = {
-        "gotpr/a.py": "import gotpr.describe.lexicon\n",
-        "gotpr/b.py": "from gotpr.describe import lexicon\n",
-        "gotpr/c.py": "from gotpr.describe.lexicon import VALUE_WORDS\n",
-        "gotpr/parse/d.py": "from ..describe import lexicon\n",
+        "gotpr/a.py": "import gotpr.text.describe.lexicon\n",
+        "gotpr/b.py": "from gotpr.text.describe import lexicon\n",
+        "gotpr/c.py": "from gotpr.text.describe.lexicon import VALUE_WORDS\n",
+        "gotpr/text/parse/d.py": "from ..describe import lexicon\n",
         "gotpr/e.py": "from .describe.lexicon import everyday_words\n",
-        "gotpr/f.py": "import gotpr.describe\nW = gotpr.describe.lexicon.VALUE_WORDS\n",
-        "assets/g.py": "import importlib\nimportlib.import_module('gotpr.describe.lexicon')\n",
+        "gotpr/f.py": "import gotpr.text.describe\nW = gotpr.text.describe.lexicon.VALUE_WORDS\n",
+        "assets/g.py": "import importlib\nimportlib.import_module('gotpr.text.describe.lexicon')\n",
     }
     for rel, src in bad.items():
         path = tmp_path / rel
@@ -436,12 +436,12 @@ def test_isolation_check_catches_every_form(tmp_path):
         path.write_text(src)
         assert _lexicon_uses(path, tmp_path), rel
     fine = tmp_path / "gotpr" / "ok.py"
-    fine.write_text("from gotpr.describe import generate_descriptions\n")
+    fine.write_text("from gotpr.text.describe import generate_descriptions\n")
     assert not _lexicon_uses(fine, tmp_path)
 
 
 def test_public_api_does_not_reexport_the_lexicon():
-    import gotpr.describe as describe
+    import gotpr.text.describe as describe
 
     assert "lexicon" not in describe.__all__
     assert not set(describe.__all__) & {"VALUE_WORDS", "everyday_words", "KEY_VALUE_WORDS"}
@@ -451,9 +451,9 @@ def test_public_api_does_not_reexport_the_lexicon():
 
 
 def test_tiers_on_a_real_extract(shared_osm):
-    from gotpr.cells import build_scene_tables
     from gotpr.cities import City
-    from gotpr.extract import read_extract
+    from gotpr.osm.extract import read_extract
+    from gotpr.scene.cells import build_scene_tables
 
     path = shared_osm("karlsruhe-kitti-0005.osm.bz2")
     feats = read_extract(path)

@@ -16,7 +16,7 @@ import pytest
 distributed = pytest.importorskip("distributed", reason="the [distributed] extra is not installed")
 pytest.importorskip("dagster_dask", reason="the [distributed] extra is not installed")
 
-from gotpr import snapshots, warehouse  # noqa: E402
+from gotpr.store import snapshots, warehouse  # noqa: E402
 from pipelines import definitions  # noqa: E402
 from pipelines.resources import WarehouseResource  # noqa: E402
 

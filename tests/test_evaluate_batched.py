@@ -9,13 +9,13 @@ import dagster as dg
 import numpy as np
 import pytest
 
-from gotpr import warehouse
-from gotpr.cli import main as cli
 from gotpr.errors import GotprError
-from gotpr.evaluate import BatchedPieces, EvalPlan, sample_per_tier
-from gotpr.graph import text_graphs_from_tables
-from gotpr.retrieval import Retriever, checkpoint_path
+from gotpr.evaluate.tiers import BatchedPieces, EvalPlan, sample_per_tier
+from gotpr.retrieval.methods import Retriever, checkpoint_path
+from gotpr.scene.graph import text_graphs_from_tables
+from gotpr.store import warehouse
 from pipelines import definitions
+from pipelines.cli import main as cli
 from pipelines.jobs import EVALUATION_ASSETS, evaluation_run_config
 from pipelines.resources import TextResource, WarehouseResource
 
@@ -56,7 +56,7 @@ def test_sample_per_tier_is_fixed_and_capped(city):
 
 
 def test_plans_quick_leaves_out_ged_full_has_every_method():
-    from gotpr.retrieval import METHODS
+    from gotpr.retrieval.methods import METHODS
 
     quick, full = EvalPlan.named("quick"), EvalPlan.named("full")
     assert "ged" not in quick.methods and set(quick.methods) == set(METHODS) - {"ged"}

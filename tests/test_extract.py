@@ -13,7 +13,7 @@ from shapely.geometry import LineString, box
 
 from gotpr import settings
 from gotpr.errors import ExtractError
-from gotpr.extract import FEATURE_COLUMNS, _way_polygon, extract_bounds, is_area, read_extract
+from gotpr.osm.extract import FEATURE_COLUMNS, _way_polygon, extract_bounds, is_area, read_extract
 
 # (file, minimum and maximum number of features): wide ranges, they catch a
 # reader that drops a whole element type or lets every untagged node through

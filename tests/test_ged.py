@@ -7,7 +7,7 @@ import time
 import numpy as np
 import pytest
 
-from gotpr.ged import (
+from gotpr.retrieval.ged import (
     bipartite_distance,
     canonical_edges,
     exact_similarity,
@@ -16,8 +16,8 @@ from gotpr.ged import (
     node_costs,
     rank_ged,
 )
-from gotpr.graph import OBSERVER_LABEL, SceneGraph
-from gotpr.labels import lexical_similarity
+from gotpr.retrieval.labels import lexical_similarity
+from gotpr.scene.graph import OBSERVER_LABEL, SceneGraph
 
 
 def scene(labels, edges, key=None, observer=True) -> SceneGraph:

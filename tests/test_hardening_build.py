@@ -15,18 +15,22 @@ from pathlib import Path
 
 import pytest
 
-from gotpr import cancel, cli, locks, sql
-from gotpr import warehouse as wh
-from gotpr.cells import check_grid, grid_points
+from gotpr import cancel
 from gotpr.errors import CityConfigError
+from gotpr.scene.cells import check_grid, grid_points
+from gotpr.store import locks, sql
+from gotpr.store import warehouse as wh
 
 # Dagster's partitions are fixed when pipelines is first imported: import it now, with
 # conftest's cities, before a test here points GOTPR_CITIES at its own file.
-from pipelines import definitions  # noqa: F401, E402
+from pipelines import (
+    cli,
+    definitions,  # noqa: F401, E402
+)
 
 KITTI = "karlsruhe-kitti-0005.osm.bz2"
 KITTI_BOX = (49.008, 8.419, 49.020, 8.431)
-GOTPR = [sys.executable, "-m", "gotpr.cli"]
+GOTPR = [sys.executable, "-m", "pipelines.cli"]
 
 
 @pytest.fixture()
@@ -115,7 +119,7 @@ def warehouse_cells(root):
 HOLDER = """
 import sys, time
 from pathlib import Path
-from gotpr import locks, warehouse
+from gotpr.store import locks, warehouse
 root = Path(sys.argv[1])
 lock = locks.FileLock(warehouse.lock_path("build.city=kitti", root), "city 'kitti'").acquire()
 final = warehouse.partition_dir("cells", "kitti", root)
@@ -193,7 +197,7 @@ def test_concurrent_plots_to_one_path(tmp_path, env):
         import sys
         from pathlib import Path
         import pandas as pd
-        from gotpr import plots
+        from gotpr.report import plots
         cells = pd.DataFrame({"lat": [49.0, 49.001], "lon": [8.4, 8.401],
                               "split": ["train", "test"], "n_nodes": [6, 9]})
         for _ in range(6):

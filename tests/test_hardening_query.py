@@ -8,12 +8,13 @@ from pathlib import Path
 
 import pytest
 
-from gotpr import cli, warehouse
-from gotpr.cells import build_scene_tables
 from gotpr.cities import get_city
-from gotpr.locate import Locator, write_map
-from gotpr.retrieval import build_cell_index
-from gotpr.sources import city_bbox, load_features
+from gotpr.osm.sources import city_bbox, load_features
+from gotpr.retrieval.locate import Locator, write_map
+from gotpr.retrieval.methods import build_cell_index
+from gotpr.scene.cells import build_scene_tables
+from gotpr.store import warehouse
+from pipelines import cli
 
 UNSEEN = "zorbleflax"  # a word no map or description of KITTI holds
 CITY = "kitti_corner"

@@ -17,9 +17,9 @@ import duckdb
 import pandas as pd
 import pytest
 
-from gotpr import cli, sql, warehouse
 from gotpr.errors import WarehouseError
-from pipelines import definitions
+from gotpr.store import sql, warehouse
+from pipelines import cli, definitions
 from pipelines.resources import WarehouseResource
 
 

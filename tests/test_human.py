@@ -5,8 +5,9 @@ from pathlib import Path
 import dagster as dg
 import pytest
 
-from gotpr import human, warehouse
 from gotpr.errors import GotprError
+from gotpr.evaluate import human
+from gotpr.store import warehouse
 from pipelines import definitions
 from pipelines.resources import WarehouseResource
 
@@ -29,10 +30,10 @@ def test_dev_set_is_what_the_issue_asks_for():
 
 
 def test_the_generator_never_reads_the_set():
-    describe = Path(human.__file__).parent / "describe"
+    describe = Path(human.__file__).parents[1] / "text" / "describe"
     for source in describe.glob("*.py"):
         text = source.read_text(encoding="utf-8")
-        assert "human_dev" not in text and "gotpr.human" not in text, source
+        assert "human_dev" not in text and "gotpr.evaluate.human" not in text, source
 
 
 @pytest.mark.parametrize(("lines", "message"), [

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from gotpr.errors import GotprError, NotBuiltError
-from gotpr.index import (
+from gotpr.retrieval.index import (
     FLAT_MAX,
     CellIndex,
     MilvusCellIndex,

@@ -8,8 +8,8 @@ import numpy as np
 import pyarrow.parquet as pq
 import pytest
 
-from gotpr import labels as L
-from gotpr.labels import (
+from gotpr.retrieval import labels as L
+from gotpr.retrieval.labels import (
     LEXICAL_GATE,
     LabelVectors,
     label_similarity,

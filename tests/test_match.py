@@ -3,10 +3,10 @@
 import numpy as np
 import pandas as pd
 
-from gotpr.citygraphs import CityGraphs
-from gotpr.ged import exact_similarity
-from gotpr.graph import SceneGraph
-from gotpr.match import MatchParams, match_scores
+from gotpr.retrieval.citygraphs import CityGraphs
+from gotpr.retrieval.ged import exact_similarity
+from gotpr.retrieval.match import MatchParams, match_scores
+from gotpr.scene.graph import SceneGraph
 
 
 def city(cells: dict[int, list[tuple[str, float, float]]]) -> CityGraphs:

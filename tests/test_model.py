@@ -13,9 +13,7 @@ import pytest
 import torch
 
 from gotpr.errors import CheckpointError
-from gotpr.geometry import OPPOSITE, RELATIONS
-from gotpr.graph import SceneGraph
-from gotpr.model import (
+from gotpr.model.net import (
     RELATION_ID,
     GraphBatchBuilder,
     GraphEmbedder,
@@ -26,7 +24,9 @@ from gotpr.model import (
     save_checkpoint,
     score_graph_pairs,
 )
-from gotpr.train import evaluate_recall, train_embedder
+from gotpr.model.train import evaluate_recall, train_embedder
+from gotpr.scene.geometry import OPPOSITE, RELATIONS
+from gotpr.scene.graph import SceneGraph
 
 DIM = 24
 TINY = ModelConfig(in_dim=DIM, hidden=32, heads=2, self_layers=2, edge_dim=8, head_hidden=32)

@@ -11,8 +11,8 @@ from fake_overpass import FakeOverpass, OsmStore
 from osmnx import _http as ox_http
 
 from gotpr.errors import EmptyAreaError, OverpassError
-from gotpr.extract import FEATURE_COLUMNS, read_extract
-from gotpr.overpass import fetch_overpass
+from gotpr.osm.extract import FEATURE_COLUMNS, read_extract
+from gotpr.osm.overpass import fetch_overpass
 
 EXTRACT = "karlsruhe-kitti-0005.osm.bz2"
 BBOX = (49.010, 8.420, 49.016, 8.428)  # south, west, north, east, inside the extract

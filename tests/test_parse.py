@@ -1,4 +1,4 @@
-"""Tests for gotpr.parse and gotpr.parse_quality with the real spaCy model."""
+"""Tests for gotpr.text.parse and gotpr.text.parse_quality with the real spaCy model."""
 
 from __future__ import annotations
 
@@ -13,10 +13,10 @@ from hypothesis import strategies as st
 
 from gotpr import settings as gotpr_settings
 from gotpr.errors import TextInputError
-from gotpr.graph import OBSERVER_LABEL, SceneGraph, text_graphs_from_tables
-from gotpr.parse import ParseResult, graphs_to_tables, load_nlp, parse_description, parse_many
-from gotpr.parse_quality import COLUMNS, match_labels, normalise, parse_quality
-from gotpr.schema import TEXT_EDGES, TEXT_NODES
+from gotpr.scene.graph import OBSERVER_LABEL, SceneGraph, text_graphs_from_tables
+from gotpr.store.schema import TEXT_EDGES, TEXT_NODES
+from gotpr.text.parse import ParseResult, graphs_to_tables, load_nlp, parse_description, parse_many
+from gotpr.text.parse_quality import COLUMNS, match_labels, normalise, parse_quality
 
 OBS = OBSERVER_LABEL
 
@@ -495,10 +495,10 @@ def test_label_matching_rules():
 
 
 def test_parser_does_not_read_the_generator_lexicon():
-    source = pathlib.Path(__file__).resolve().parents[1] / "gotpr"
+    source = pathlib.Path(__file__).resolve().parents[1] / "gotpr" / "text"
     for name in ("parse.py", "parse_quality.py"):
         text = (source / name).read_text()
-        assert "gotpr.describe" not in text and "from gotpr import describe" not in text
+        assert "gotpr.text.describe" not in text and "from gotpr.text import describe" not in text
 
 
 @pytest.mark.parametrize(("text", "labels"), [

@@ -8,8 +8,8 @@ import time
 import dagster as dg
 import pytest
 
-from gotpr import sql, warehouse
 from gotpr.errors import WarehouseError
+from gotpr.store import sql, warehouse
 from pipelines import definitions
 from pipelines.partitions import city_partitions
 from pipelines.resources import WarehouseResource

@@ -6,13 +6,13 @@ import dagster as dg
 import numpy as np
 import pytest
 
-from gotpr import warehouse
-from gotpr.cli import main as cli
 from gotpr.errors import GotprError, NotBuiltError, UnknownCityError
-from gotpr.graph import SceneGraph
-from gotpr.locate import Locator
-from gotpr.retrieval import METHODS, Retriever, checkpoint_path
+from gotpr.retrieval.locate import Locator
+from gotpr.retrieval.methods import METHODS, Retriever, checkpoint_path
+from gotpr.scene.graph import SceneGraph
+from gotpr.store import warehouse
 from pipelines import definitions
+from pipelines.cli import main as cli
 from pipelines.resources import TextResource, WarehouseResource
 
 pytestmark = pytest.mark.skipif(not checkpoint_path().exists(),

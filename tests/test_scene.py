@@ -8,13 +8,13 @@ import pytest
 from pyproj import Geod
 from shapely.geometry import LineString, Point, box
 
-from gotpr import checks
-from gotpr.cells import block_split, build_scene_tables, grid_points
 from gotpr.cities import City
 from gotpr.errors import EmptyAreaError
-from gotpr.extract import read_extract
-from gotpr.geometry import direction, offset_latlon
-from gotpr.scene import FeatureSet, label_for, relation_edges
+from gotpr.osm.extract import read_extract
+from gotpr.scene import checks
+from gotpr.scene.build import FeatureSet, label_for, relation_edges
+from gotpr.scene.cells import block_split, build_scene_tables, grid_points
+from gotpr.scene.geometry import direction, offset_latlon
 
 GEOD = Geod(ellps="WGS84")
 

@@ -16,8 +16,8 @@ import urllib.request
 import pytest
 
 from gotpr import settings
-from gotpr.locate import Locator
-from gotpr.retrieval import checkpoint_path
+from gotpr.retrieval.locate import Locator
+from gotpr.retrieval.methods import checkpoint_path
 from gotpr.serve import MAX_TOP_K
 
 TEST_CITIES = os.environ["GOTPR_CITIES"]  # the test cities file tests/conftest.py writes
@@ -72,7 +72,7 @@ def server(built, tmp_path_factory):
     log = tmp_path_factory.mktemp("serve_log") / "serve.log"
     with open(log, "wb") as out:
         proc = subprocess.Popen(
-            [sys.executable, "-m", "gotpr.cli", "serve", "--city", CITY, "--port", str(port)],
+            [sys.executable, "-m", "pipelines.cli", "serve", "--city", CITY, "--port", str(port)],
             env=env, stdout=out, stderr=subprocess.STDOUT, start_new_session=True)
     base = f"http://127.0.0.1:{port}"
     try:
@@ -211,7 +211,7 @@ def test_sigterm_stops_the_server_cleanly(built, tmp_path):
     env = dict(os.environ, GOTPR_WAREHOUSE=str(built), GOTPR_CITIES=str(TEST_CITIES),
                HF_HUB_OFFLINE="1")
     proc = subprocess.Popen(
-        [sys.executable, "-m", "gotpr.cli", "serve", "--city", CITY, "--port", str(port)],
+        [sys.executable, "-m", "pipelines.cli", "serve", "--city", CITY, "--port", str(port)],
         env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, start_new_session=True)
     try:
         deadline = time.monotonic() + 180
@@ -235,7 +235,7 @@ def test_sigterm_stops_the_server_cleanly(built, tmp_path):
 def test_serve_refuses_an_unbuilt_city(tmp_path):
     env = dict(os.environ, GOTPR_WAREHOUSE=str(tmp_path / "empty"),
                GOTPR_CITIES=str(TEST_CITIES), HF_HUB_OFFLINE="1")
-    done = subprocess.run([sys.executable, "-m", "gotpr.cli", "serve", "--city", CITY,
+    done = subprocess.run([sys.executable, "-m", "pipelines.cli", "serve", "--city", CITY,
                            "--port", str(_free_port())], env=env, capture_output=True,
                           text=True, timeout=120, start_new_session=True)
     assert done.returncode == 2

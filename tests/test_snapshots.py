@@ -15,7 +15,7 @@ import osmium
 import pandas as pd
 import pytest
 
-from gotpr import snapshots, sql, warehouse
+from gotpr.store import snapshots, sql, warehouse
 from pipelines import definitions
 from pipelines.resources import WarehouseResource
 
@@ -220,7 +220,7 @@ def test_rollback_of_a_first_build_leaves_no_tables(tmp_path, shared_osm):
     from gotpr.cities import get_city
 
     city = get_city(CITY)
-    from gotpr.sources import load_features
+    from gotpr.osm.sources import load_features
 
     frame = load_features(city, tmp_path)
     pending = snapshots.begin(city, snapshots.content_hash(frame), None, tmp_path)

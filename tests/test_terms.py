@@ -6,16 +6,16 @@ import dagster as dg
 import numpy as np
 import pytest
 
-from gotpr import sql, warehouse
-from gotpr.cells import build_scene_tables
 from gotpr.cities import parse_city
-from gotpr.citygraphs import CityGraphs
-from gotpr.extract import read_extract
-from gotpr.graph import SceneGraph
-from gotpr.labels import LabelVectors
-from gotpr.match import match_scores
-from gotpr.retrieval import Similarity
-from gotpr.terms import element_terms, node_terms
+from gotpr.osm.extract import read_extract
+from gotpr.retrieval.citygraphs import CityGraphs
+from gotpr.retrieval.labels import LabelVectors
+from gotpr.retrieval.match import match_scores
+from gotpr.retrieval.methods import Similarity
+from gotpr.scene.cells import build_scene_tables
+from gotpr.scene.graph import SceneGraph
+from gotpr.scene.terms import element_terms, node_terms
+from gotpr.store import sql, warehouse
 from pipelines import definitions
 from pipelines.resources import WarehouseResource
 

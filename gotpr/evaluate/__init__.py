@@ -1,0 +1,1 @@
+"""Recall, latency and throughput on generated tiers and hand-written sets."""

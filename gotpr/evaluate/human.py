@@ -1,0 +1,176 @@
+"""Hand-written descriptions: the development set and distance-based recall on it.
+
+The set (``bench/data/human_dev/*.jsonl``) holds descriptions written by people
+looking at the OSM features around a spot in a non-target region; each row has
+``id, region, lat, lon, text, has_names`` (and ``flaw`` where one detail is
+wrong on purpose). Success for a query is a top-k cell whose point lies within
+:data:`SUCCESS_M` of the spot: cells overlap, so the exact cell is not the
+question a person asks.
+
+Rows are split into ``tune`` (60 %) and ``check`` (40 %) by a stable hash of the
+id, so that adding rows never moves old ones between halves. Code is changed
+while looking at ``tune`` only; ``check`` is reported beside it.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import time
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from gotpr import settings
+from gotpr.errors import GotprError
+from gotpr.scene.geometry import haversine_m
+
+#: A top-k cell point within this distance of the spot is a success.
+SUCCESS_M = 40.0
+KS = (1, 5, 10)
+TUNE_SHARE = 0.6
+REQUIRED = ("id", "region", "lat", "lon", "text", "has_names")
+
+#: Where the dev set's spots lie: each region's dense centre [south, west, north, east],
+#: in a shared extract. The evaluation city is the box plus :data:`MARGIN_DEG`.
+DEV_REGIONS = {
+    "krems": ("krems.osm.gz", (48.400, 15.590, 48.420, 15.620)),
+    "helsinki": ("helsinki.osm.pbf", (60.164, 24.935, 60.179, 24.953)),
+    "andorra": ("andorra.osm.pbf", (42.500, 1.510, 42.516, 1.545)),
+    "liechtenstein": ("liechtenstein-2013.osm.pbf", (47.125, 9.500, 47.175, 9.530)),
+    "bayreuth": ("bayreuth-north.osm.gz", (50.005, 11.485, 50.025, 11.510)),
+}
+DEV_CITY_PREFIX = "dev_"
+MARGIN_DEG = 0.0015
+
+
+def dev_set_dir() -> Path:
+    return settings.REPO_ROOT / "bench" / "data" / "human_dev"
+
+
+def write_dev_cities(path: Path) -> Path:
+    """A cities file with one city ``dev_<region>`` per dev region (50 m spacing)."""
+    osm = settings.shared_dir() / "osm"
+    parts = []
+    for region, (extract, (s, w, n, e)) in DEV_REGIONS.items():
+        m = MARGIN_DEG
+        box = ", ".join(f"{v:.4f}" for v in (s - m, w - m, n + m, e + m))
+        parts.append(f'[cities.{DEV_CITY_PREFIX}{region}]\nsource = "{osm / extract}"\n'
+                     f"bbox = [{box}]\nspacing_m = 50\n")
+    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+    tmp.write_text("\n".join(parts), encoding="utf-8")
+    tmp.replace(path)
+    return path
+
+
+def split_of(query_id: str) -> str:
+    """``tune`` or ``check``, from a stable hash of the id (not Python's salted hash)."""
+    h = int.from_bytes(hashlib.sha256(query_id.encode("utf-8")).digest()[:8], "big")
+    return "tune" if h / 2**64 < TUNE_SHARE else "check"
+
+
+def load_set(path: Path | str | None = None) -> pd.DataFrame:
+    """All rows of a hand-written set (a ``.jsonl`` file or a folder of them), with ``split``.
+
+    Raises
+    ------
+    GotprError
+        A missing file, a line that is not JSON, a missing field or a duplicate id;
+        the message names the file and line.
+    """
+    path = Path(path) if path is not None else dev_set_dir()
+    files = sorted(path.glob("*.jsonl")) if path.is_dir() else [path]
+    if not files or not all(f.exists() for f in files):
+        raise GotprError(f"no hand-written descriptions at {path}")
+    rows = []
+    for f in files:
+        for n, line in enumerate(f.read_text(encoding="utf-8").splitlines(), 1):
+            if not line.strip():
+                continue
+            try:
+                row = json.loads(line)
+            except json.JSONDecodeError as exc:
+                raise GotprError(f"{f}:{n}: not a JSON object ({exc.msg})") from exc
+            missing = [k for k in REQUIRED if k not in row]
+            if missing:
+                raise GotprError(f"{f}:{n}: missing field(s) {', '.join(missing)}")
+            rows.append(row)
+    frame = pd.DataFrame(rows)
+    dup = frame["id"][frame["id"].duplicated()].tolist()
+    if dup:
+        raise GotprError(f"duplicate description ids in {path}: {dup[:5]}")
+    frame["split"] = frame["id"].map(split_of)
+    frame["has_names"] = frame["has_names"].astype(bool)
+    return frame.reset_index(drop=True)
+
+
+def rows_in_city(queries: pd.DataFrame, lat: np.ndarray, lon: np.ndarray) -> pd.DataFrame:
+    """The queries whose spot has a cell point within :data:`SUCCESS_M` (answerable)."""
+    if queries.empty or len(lat) == 0:
+        return queries.iloc[:0]
+    keep = [float(haversine_m(q.lat, q.lon, lat, lon).min()) <= SUCCESS_M
+            for q in queries.itertuples()]
+    return queries[np.asarray(keep, bool)]
+
+
+def first_hit(rows: np.ndarray, q_lat: float, q_lon: float, lat: np.ndarray,
+              lon: np.ndarray, depth: int = max(KS)) -> float:
+    """Rank (1-based) of the first of the top ``depth`` cell rows within :data:`SUCCESS_M`
+    of the spot, or ``inf``; a query is a hit at k when this is <= k."""
+    d = haversine_m(q_lat, q_lon, lat[rows[:depth]], lon[rows[:depth]])
+    close = np.flatnonzero(np.asarray(d) <= SUCCESS_M)
+    return float(close[0] + 1) if len(close) else np.inf
+
+
+def evaluate(retriever, queries: pd.DataFrame, methods: Sequence[str], nlp=None,
+             ks: Sequence[int] = KS) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """Recall within :data:`SUCCESS_M` per method, split and names / no names.
+
+    Returns
+    -------
+    recall, per_query
+        ``recall(method, split, names, k, recall, n_queries)`` with ``names`` one of
+        ``named``, ``name_free``, ``all``; ``per_query`` has each query's rank of the
+        first successful cell (``inf`` when none in the top 10) and latency.
+    """
+    from gotpr.text.parse import parse_many
+
+    city = retriever.city
+    parsed = parse_many(queries["text"].tolist(), nlp=nlp)
+    records = []
+    for method in methods:
+        for q, p in zip(queries.itertuples(), parsed, strict=True):
+            t0 = time.perf_counter()
+            ranking = retriever.rank(p.graph, method, text=q.text)
+            ms = (time.perf_counter() - t0) * 1000
+            first = first_hit(ranking.rows, q.lat, q.lon, city.lat, city.lon, max(ks))
+            records.append({"method": method, "id": q.id, "split": q.split,
+                            "named": bool(q.has_names), "first_hit": first, "ms": ms,
+                            **{f"hit@{k}": first <= k for k in ks}})
+    per_query = pd.DataFrame(records)
+    return recall_table(per_query, ks), per_query
+
+
+def recall_table(per_query: pd.DataFrame, ks: Sequence[int] = KS) -> pd.DataFrame:
+    out = []
+    if per_query.empty:
+        return pd.DataFrame(columns=["method", "split", "names", "k", "recall", "n_queries"])
+    for (method, split), g in per_query.groupby(["method", "split"]):
+        for names, sub in (("named", g[g["named"]]), ("name_free", g[~g["named"]]), ("all", g)):
+            for k in ks:
+                out.append({"method": method, "split": split, "names": names, "k": k,
+                            "recall": float(sub[f"hit@{k}"].mean()) if len(sub) else np.nan,
+                            "n_queries": len(sub)})
+    return pd.DataFrame(out)
+
+
+def wide(recall: pd.DataFrame) -> pd.DataFrame:
+    """One row per split, names and method; columns R@k (for printing)."""
+    table = recall.pivot_table(index=["split", "names", "method"], columns="k",
+                               values="recall").round(3)
+    table.columns = [f"R@{k}" for k in table.columns]
+    table["n"] = recall.groupby(["split", "names", "method"])["n_queries"].first()
+    return table

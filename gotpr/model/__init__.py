@@ -1,0 +1,1 @@
+"""The graph-transformer embedder: network, training data, training, checkpoints."""

@@ -1,0 +1,1 @@
+"""OpenStreetMap in: local extracts, Overpass, one entry point per city."""

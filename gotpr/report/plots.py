@@ -1,0 +1,71 @@
+"""Pictures people would rather look at than tables: cell maps and recall curves."""
+
+from __future__ import annotations
+
+import base64
+import math
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import pandas as pd  # noqa: E402
+
+from gotpr.store import locks  # noqa: E402
+
+SPLIT_COLOURS = {"train": "#4c72b0", "val": "#dd8452", "test": "#55a868"}
+
+
+def _save(fig, path: Path) -> Path:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    # Unique per writer: two runs of one city once both wrote ``cells.tmp.png``.
+    tmp = locks.temp_sibling(path)
+    try:
+        fig.savefig(tmp, dpi=110, bbox_inches="tight", format="png")
+        tmp.replace(path)
+    finally:
+        plt.close(fig)
+        tmp.unlink(missing_ok=True)
+    return path
+
+
+def cell_map(cells: pd.DataFrame, features=None, path: Path | None = None, title: str = "") -> Path:
+    """Cells coloured by split over the city's features, as a PNG."""
+    fig, ax = plt.subplots(figsize=(7, 7))
+    if features is not None and len(features):
+        features.plot(ax=ax, color="#bbbbbb", linewidth=0.4, markersize=1)
+    for split, colour in SPLIT_COLOURS.items():
+        sub = cells[cells["split"] == split]
+        ax.scatter(sub["lon"], sub["lat"], s=8 + sub["n_nodes"] / 2, c=colour,
+                   label=f"{split} ({len(sub)})", alpha=0.8, edgecolors="none")
+    ax.set_xlabel("lon")
+    ax.set_ylabel("lat")
+    ax.set_aspect(1 / max(0.05, math.cos(math.radians(float(cells["lat"].mean())))))
+    ax.legend(loc="upper right", fontsize=8)
+    ax.set_title(title or f"{len(cells)} cells")
+    return _save(fig, path)
+
+
+def recall_curve(recall: pd.DataFrame, path: Path, title: str = "") -> Path:
+    """Recall@k lines per method and tier."""
+    tiers = sorted(recall["tier"].unique())
+    fig, axes = plt.subplots(1, len(tiers), figsize=(4.5 * len(tiers), 3.6), squeeze=False)
+    for ax, tier in zip(axes[0], tiers, strict=True):
+        sub = recall[recall["tier"] == tier]
+        for method, g in sub.groupby("method"):
+            g = g.sort_values("k")
+            ax.plot(g["k"], g["recall_cell"], marker="o", label=method)
+        ax.set_title(f"{title} {tier}".strip())
+        ax.set_xlabel("k")
+        ax.set_ylabel("recall@k (exact cell)")
+        ax.set_ylim(0, 1)
+        ax.grid(alpha=0.3)
+    axes[0][-1].legend(fontsize=7)
+    return _save(fig, path)
+
+
+def png_markdown(path: Path, alt: str = "plot") -> str:
+    """Markdown embedding a PNG as a data URI (shown inline in the Dagster UI)."""
+    data = base64.b64encode(Path(path).read_bytes()).decode()
+    return f"![{alt}](data:image/png;base64,{data})"

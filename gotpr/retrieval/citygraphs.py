@@ -1,0 +1,214 @@
+"""A city's map graphs in memory, laid out for fast scoring.
+
+Nodes are padded into a dense ``(n_cells, max_nodes)`` layout of label ids and
+positions, so a query can be scored against every cell with a few numpy ops.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from gotpr.scene.geometry import direction
+from gotpr.scene.graph import OBSERVER_LABEL, SceneGraph
+from gotpr.store import warehouse
+
+#: Objects this close to the cell point also get a "near" edge to the observer,
+#: mirroring "I'm standing next to a bus stop".
+NEXT_TO_M = 12.0
+
+#: The learned model and GED see a cell's nearest objects only (node ids are ordered by
+#: distance): dense cells hold 200+ features within 50 m, attention over all of them
+#: costs ~20x more, and people describe what is close to them.
+MODEL_MAX_NODES = 32
+
+
+@dataclass
+class CityGraphs:
+    """Cells of one city with their nodes, edges and distinct labels.
+
+    Attributes
+    ----------
+    cell_ids, lat, lon, split
+        One entry per cell, in ``cells`` order.
+    labels
+        Distinct node labels of the city.
+    label_idx
+        ``(n_cells, max_nodes)`` int32 index into ``labels``; -1 pads.
+    pos
+        ``(n_cells, max_nodes, 2)`` float32 east/north metres; 0 pads.
+    df
+        Number of cells holding each label (for IDF weights).
+    terms, term_idx, term_df
+        Every descriptor a node can be called by (its label, names, kinds; see
+        :mod:`gotpr.scene.terms`), ``(n_cells, max_nodes, max_terms)`` indices into
+        ``terms`` (-1 pads) and the number of cells holding each term. Without a
+        ``scene_node_terms`` table (an older warehouse) a node's only term is its label.
+    """
+
+    city: str
+    cell_ids: np.ndarray
+    lat: np.ndarray
+    lon: np.ndarray
+    split: np.ndarray
+    labels: list[str]
+    label_idx: np.ndarray
+    pos: np.ndarray
+    df: np.ndarray
+    nodes: pd.DataFrame
+    edges: pd.DataFrame
+    terms: list[str]
+    term_idx: np.ndarray
+    term_df: np.ndarray
+    _combos: tuple | None = field(default=None, repr=False)
+    _edge_groups: dict | None = field(default=None, repr=False)
+    _proximity: dict = field(default_factory=dict, repr=False)
+
+    @classmethod
+    def from_tables(cls, city: str, cells: pd.DataFrame, nodes: pd.DataFrame,
+                    edges: pd.DataFrame, terms: pd.DataFrame | None = None) -> CityGraphs:
+        cells = cells.sort_values("cell_id").reset_index(drop=True)
+        nodes = nodes.sort_values(["cell_id", "node_id"]).reset_index(drop=True)
+        labels, codes = np.unique(nodes["label"].to_numpy(dtype=object), return_inverse=True)
+        row_of_cell = pd.Series(np.arange(len(cells)), index=cells["cell_id"].to_numpy())
+        rows = row_of_cell.loc[nodes["cell_id"].to_numpy()].to_numpy()
+        cols = nodes["node_id"].to_numpy()
+        width = int(cols.max()) + 1 if len(cols) else 1
+        label_idx = np.full((len(cells), width), -1, dtype=np.int32)
+        label_idx[rows, cols] = codes
+        pos = np.zeros((len(cells), width, 2), dtype=np.float32)
+        pos[rows, cols, 0] = nodes["east_m"].to_numpy()
+        pos[rows, cols, 1] = nodes["north_m"].to_numpy()
+        pairs = pd.DataFrame({"cell": rows, "label": codes}).drop_duplicates()
+        df = np.bincount(pairs["label"], minlength=len(labels)).astype(np.float32)
+        term_list, term_idx, term_df = _term_layout(nodes, rows, cols, width, len(cells), terms)
+        return cls(
+            city=city, cell_ids=cells["cell_id"].to_numpy(np.int64),
+            lat=cells["lat"].to_numpy(float), lon=cells["lon"].to_numpy(float),
+            split=cells["split"].to_numpy(dtype=object), labels=list(labels),
+            label_idx=label_idx, pos=pos, df=df, nodes=nodes, edges=edges,
+            terms=term_list, term_idx=term_idx, term_df=term_df,
+        )
+
+    @classmethod
+    def load(cls, city: str, root: Path | None = None) -> CityGraphs:
+        terms = (warehouse.read_table("scene_node_terms", city, root)
+                 if warehouse.has_table("scene_node_terms", city, root) else None)
+        return cls.from_tables(
+            city,
+            warehouse.read_table("cells", city, root),
+            warehouse.read_table("scene_nodes", city, root),
+            warehouse.read_table("scene_edges", city, root),
+            terms,
+        )
+
+    def __len__(self) -> int:
+        return len(self.cell_ids)
+
+    def row_of(self, cell_ids) -> np.ndarray:
+        """Rows of ``cell_ids`` (``cell_ids`` is sorted, so a binary search; on every query)."""
+        ids = np.asarray(cell_ids)
+        rows = np.searchsorted(self.cell_ids, ids)
+        rows = np.minimum(rows, len(self.cell_ids) - 1)
+        if not np.array_equal(self.cell_ids[rows], ids):
+            missing = ids[self.cell_ids[rows] != ids][:5]
+            raise KeyError(f"cell ids not in city {self.city!r}: {missing}")
+        return rows
+
+    def term_combos(self) -> tuple[np.ndarray, np.ndarray]:
+        """Distinct descriptor sets ``(U, K)`` and each node's set ``(n_cells, max_nodes)``.
+
+        Most nodes share a handful of sets ("building", "house"), so a query takes
+        the best descriptor once per set and gathers once, instead of once per slot.
+        Pad nodes point at a set of -1 only.
+        """
+        if self._combos is None:
+            flat = self.term_idx.reshape(-1, self.term_idx.shape[2])
+            combos, inverse = np.unique(flat, axis=0, return_inverse=True)
+            self._combos = (combos, inverse.reshape(self.term_idx.shape[:2]).astype(np.int32))
+        return self._combos
+
+    def proximity(self, close_m: float, far_m: float, far_credit: float) -> np.ndarray:
+        """``(n_cells, max_nodes)`` credit factor of each node's distance from its cell point.
+
+        1 within ``close_m``, falling linearly to ``far_credit`` at ``far_m``; cached.
+        """
+        key = (close_m, far_m, far_credit)
+        if key not in self._proximity:
+            r = np.linalg.norm(self.pos, axis=2)
+            ramp = np.clip((r - close_m) / max(far_m - close_m, 1e-6), 0.0, 1.0)
+            self._proximity[key] = (1.0 - (1.0 - far_credit) * ramp).astype(np.float32)
+        return self._proximity[key]
+
+    def graph(self, row: int, with_observer: bool = True,
+              max_nodes: int | None = MODEL_MAX_NODES) -> SceneGraph:
+        """The map scene graph of the cell at ``row``.
+
+        With ``with_observer`` the cell's reference point is an extra node, and
+        each object gets an edge "object is <direction> of observer" from its
+        bearing, so observer-centric text ("a bakery to my north") can match.
+        """
+        valid = self.label_idx[row] >= 0
+        if max_nodes is not None:
+            valid[max_nodes:] = False
+        labels = [self.labels[i] for i in self.label_idx[row][valid]]
+        cell_id = int(self.cell_ids[row])
+        if self._edge_groups is None:
+            self._edge_groups = dict(tuple(self.edges.groupby("cell_id")))
+        sub = self._edge_groups.get(cell_id)
+        if sub is not None and max_nodes is not None:
+            sub = sub[(sub["src"] < max_nodes) & (sub["dst"] < max_nodes)]
+        edges = [] if sub is None else list(
+            zip(sub["src"].tolist(), sub["dst"].tolist(), sub["relation"].tolist(), strict=True))
+        observer = None
+        if with_observer:
+            observer = len(labels)
+            labels.append(OBSERVER_LABEL)
+            for i, (e, n) in enumerate(self.pos[row][valid]):
+                edges.append((i, observer, direction(float(e), float(n))))
+                if e * e + n * n <= NEXT_TO_M**2:
+                    edges.append((i, observer, "near"))
+        return SceneGraph(labels=labels, edges=edges, observer=observer, key=cell_id)
+
+    def graphs(self, rows=None, with_observer: bool = True,
+               max_nodes: int | None = MODEL_MAX_NODES) -> list[SceneGraph]:
+        rows = range(len(self)) if rows is None else rows
+        return [self.graph(int(r), with_observer, max_nodes) for r in rows]
+
+
+#: A node keeps at most this many descriptors for matching (label first, then names,
+#: then kinds in the order :func:`gotpr.scene.terms.element_terms` gives them).
+MAX_TERMS = 8
+
+
+def _term_layout(nodes: pd.DataFrame, rows: np.ndarray, cols: np.ndarray, width: int,
+                 n_cells: int, terms: pd.DataFrame | None):
+    """Distinct terms, the ``(cells, nodes, terms)`` index array and per-term cell counts."""
+    long = pd.DataFrame({"row": rows, "col": cols, "term": nodes["label"].to_numpy(object),
+                         "order": 0})
+    if terms is not None and len(terms):
+        t = terms[["osm_type", "osm_id", "term"]].copy()
+        t["order"] = t.groupby(["osm_type", "osm_id"]).cumcount() + 1
+        keyed = pd.DataFrame({"row": rows, "col": cols, "osm_type": nodes["osm_type"].to_numpy(),
+                              "osm_id": nodes["osm_id"].to_numpy()})
+        extra = keyed.merge(t, on=["osm_type", "osm_id"], how="inner")
+        long = pd.concat([long, extra[["row", "col", "term", "order"]]], ignore_index=True)
+    # One spelling per term: "Church" and "church" are the same descriptor.
+    long["key"] = long["term"].astype(str).str.strip().str.lower()
+    long = long[long["key"] != ""]
+    long = long.sort_values(["row", "col", "order"], kind="stable")
+    long = long.drop_duplicates(["row", "col", "key"])
+    long["slot"] = long.groupby(["row", "col"]).cumcount()
+    long = long[long["slot"] < MAX_TERMS]
+    keys, first = np.unique(long["key"].to_numpy(object), return_index=True)
+    codes = np.searchsorted(keys, long["key"].to_numpy(object))
+    term_list = long["term"].to_numpy(object)[first].tolist()
+    k = int(long["slot"].max()) + 1 if len(long) else 1
+    idx = np.full((n_cells, width, k), -1, dtype=np.int32)
+    idx[long["row"].to_numpy(), long["col"].to_numpy(), long["slot"].to_numpy()] = codes
+    pairs = pd.DataFrame({"cell": long["row"].to_numpy(), "term": codes}).drop_duplicates()
+    df = np.bincount(pairs["term"], minlength=len(term_list)).astype(np.float32)
+    return [str(t) for t in term_list], idx, df

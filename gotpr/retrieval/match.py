@@ -1,0 +1,190 @@
+"""Structured label-and-relation matching of a text graph against every cell.
+
+A fast, model-free scorer (and the re-ranker's strong partner):
+
+* each text object is matched to the most similar node of a cell
+  (semantic cosine raised by the lexical name signal, see :mod:`gotpr.retrieval.labels`),
+  weighted by how rare the matched label is in the city (IDF: a "building"
+  matches everywhere and says little, "Sparkasse" says a lot);
+* each text relation is checked against the positions of the matched nodes
+  (the best of the top-3 matches of either end), softly: the cosine between
+  the displacement and the stated direction, so a slightly rotated scene, or
+  a node jittered across the diagonal, still earns most of the credit;
+* observer relations ("a bakery to my north") are checked against the
+  node's position relative to the cell point.
+
+Everything is numpy over the padded layout of :class:`gotpr.retrieval.citygraphs.CityGraphs`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from gotpr.retrieval.citygraphs import CityGraphs
+from gotpr.scene.geometry import OPPOSITE
+from gotpr.scene.graph import SceneGraph
+
+SimFn = Callable[[Sequence[str], Sequence[str]], np.ndarray]
+
+UNIT = {"north": (0.0, 1.0), "south": (0.0, -1.0), "east": (1.0, 0.0), "west": (-1.0, 0.0)}
+
+
+@dataclass(frozen=True)
+class MatchParams:
+    """Knobs of the matcher (chosen on training regions, never on target cities)."""
+
+    sim_floor: float = 0.4  # similarity below this is no match at all
+    # Relations count as much as objects: people give a direction for nearly every
+    # object, and it is what tells neighbouring cells apart (hand-written tune half).
+    relation_weight: float = 1.0
+    near_scale_m: float = 20.0
+    top_m: int = 3
+    # People describe what is close to them: a match farther than ``close_m`` from the
+    # cell point earns less, down to ``far_credit`` at the cell radius. Neighbouring
+    # cells share most objects; distances tell them apart.
+    close_m: float = 25.0
+    far_m: float = 50.0
+    far_credit: float = 0.9
+    # Relations are checked on the best cells by label match only: they re-order good
+    # candidates and cannot lift a cell whose objects do not match.
+    relation_rows: int = 200
+    # Objects past a cell's nearest ``max_nodes`` are not matched (None: all of them):
+    # in the densest cells (200+ features) they lie at 35-50 m, where people rarely look.
+    max_nodes: int | None = 96
+    # A stated distance ("about 30 m north") scales an observer relation's credit.
+    distance_weight: float = 0.5
+    distance_tolerance_m: float = 15.0
+
+
+def _relation_credit(d: np.ndarray, relation, params: MatchParams) -> np.ndarray:
+    """Soft agreement of displacements ``d[..., 2]`` with a relation, in [0, 1].
+
+    ``relation`` is a word of :data:`UNIT`, ``near``, or a unit vector (a diagonal).
+    """
+    length = np.linalg.norm(d, axis=-1)
+    if isinstance(relation, str) and (relation == "near" or relation not in UNIT):
+        return np.exp(-length / params.near_scale_m)
+    u = np.asarray(UNIT[relation] if isinstance(relation, str) else relation, np.float32)
+    cos = (d @ u) / np.maximum(length, 1e-6)
+    return np.where(length < 1.0, 0.5, np.clip(cos, 0.0, 1.0))
+
+
+def _distance_credit(d: np.ndarray, metres: float, params: MatchParams) -> np.ndarray:
+    """How well node distances ``|d|`` agree with a stated distance, in
+    [1 - distance_weight, 1]: people round and guess, so the tolerance grows with it."""
+    r = np.linalg.norm(d, axis=-1)
+    tolerance = params.distance_tolerance_m + 0.5 * metres
+    agree = np.clip(1.0 - np.abs(r - metres) / tolerance, 0.0, 1.0)
+    return (1.0 - params.distance_weight) + params.distance_weight * agree
+
+
+def directed_relations(edges) -> list[tuple[int, int, object]]:
+    """Text edges with each perpendicular pair on one ordered pair of nodes merged.
+
+    The parser writes "northeast of" as a north and an east edge; here they become one
+    relation whose direction is the diagonal unit vector.
+    """
+    by_pair: dict[tuple[int, int], list[str]] = {}
+    out: list[tuple[int, int, object]] = []
+    for src, dst, rel in edges:
+        if rel in UNIT:
+            by_pair.setdefault((src, dst), []).append(rel)
+        else:
+            out.append((src, dst, rel))
+    for (src, dst), rels in by_pair.items():
+        ns = [r for r in rels if r in ("north", "south")]
+        ew = [r for r in rels if r in ("east", "west")]
+        if len(ns) == 1 and len(ew) == 1:
+            v = np.add(UNIT[ns[0]], UNIT[ew[0]]) / np.sqrt(2.0)
+            out.append((src, dst, (float(v[0]), float(v[1]))))
+        else:
+            out.extend((src, dst, r) for r in rels)
+    return out
+
+
+def _opposite(relation):
+    if isinstance(relation, str):
+        return OPPOSITE.get(relation, relation)
+    return (-relation[0], -relation[1])
+
+
+def match_scores(text: SceneGraph, city: CityGraphs, sim_fn: SimFn, rows=None,
+                 params: MatchParams = MatchParams(), label_sim: np.ndarray | None = None):
+    """Score of ``text`` against the cells at ``rows`` (default: all), higher is better.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(len(rows),)`` float32 in [0, 1 + relation_weight].
+    """
+    every = rows is None
+    rows = np.arange(len(city)) if rows is None else np.asarray(rows)
+    objects = [i for i in range(text.n_nodes) if i != text.observer]
+    if not objects or len(rows) == 0:
+        return np.zeros(len(rows), dtype=np.float32)
+    t_labels = [text.labels[i] for i in objects]
+    sim = label_sim if label_sim is not None else sim_fn(t_labels, city.terms)
+    f = np.clip((sim - params.sim_floor) / (1.0 - params.sim_floor), 0.0, 1.0)
+    idf = np.log((len(city) + 1.0) / (city.term_df + 0.5)).astype(np.float32)
+    best_term = sim.argmax(axis=1)
+    weight = np.where(f.max(axis=1) > 0, idf[best_term], 0.0) + 1e-3
+    f_ext = np.concatenate([f, np.zeros((len(objects), 1), np.float32)], axis=1)
+    # A node answers to its best descriptor: "the church" and "St. Michael" both find it.
+    combos, combo_of = city.term_combos()
+    best_of_combo = f_ext[:, combos].max(axis=2)  # (T, U); -1 indexes the zero column
+    # Every cell on the query path: index the city's arrays directly, no row copies.
+    # Node columns are ordered by distance: the first ``max_nodes`` are a cell's nearest.
+    w = combo_of.shape[1] if params.max_nodes is None else min(params.max_nodes,
+                                                                combo_of.shape[1])
+    F = best_of_combo[:, combo_of[:, :w] if every else combo_of[rows, :w]]  # (T, C, N)
+    if params.far_credit < 1.0:
+        prox = city.proximity(params.close_m, params.far_m, params.far_credit)[:, :w]
+        F *= (prox if every else prox[rows])[None, :, :]
+    best = F.max(axis=2)
+    node_score = (weight[:, None] * best).sum(axis=0) / weight.sum()
+    if not text.edges:
+        return node_score.astype(np.float32)
+    head = np.argsort(-node_score, kind="stable")[: params.relation_rows]
+    node_score[head] += _relation_score(text, objects, weight, F[:, head], city.pos[rows[head], :w],
+                                        params)
+    return node_score.astype(np.float32)
+
+
+def _relation_score(text: SceneGraph, objects: list[int], weight: np.ndarray, F: np.ndarray,
+                    pos: np.ndarray, params: MatchParams) -> np.ndarray:
+    """Weighted relation credit of the cells in ``F`` (T, C, N) with positions ``pos``."""
+    m = min(params.top_m, F.shape[2])
+    top = np.argpartition(-F, m - 1, axis=2)[:, :, :m] if F.shape[2] > m else \
+        np.broadcast_to(np.arange(F.shape[2]), F.shape).copy()
+    top_f = np.take_along_axis(F, top, axis=2)  # (T, C, m)
+    slot = {node: k for k, node in enumerate(objects)}
+    credit, total_w = np.zeros(F.shape[1], np.float32), 0.0
+    c_index = np.arange(F.shape[1])[:, None]
+    for src, dst, relation in directed_relations(text.edges):
+        if src in slot and dst in slot:
+            a, b = slot[src], slot[dst]
+            pa = pos[c_index, top[a]]  # (C, m, 2)
+            pb = pos[c_index, top[b]]
+            d = pa[:, :, None, :] - pb[:, None, :, :]  # (C, m, m, 2)
+            both = top_f[a][:, :, None] * top_f[b][:, None, :]
+            score = (both * _relation_credit(d, relation, params)).max(axis=(1, 2))
+            w = (weight[a] + weight[b]) / 2
+        elif src in slot or dst in slot:
+            # one end is the observer: "src is <relation> of observer" (or the reverse)
+            a = slot[src] if src in slot else slot[dst]
+            rel = relation if src in slot else _opposite(relation)
+            pa = pos[c_index, top[a]]  # (C, m, 2), displacement from the cell point
+            credit_a = _relation_credit(pa, rel, params)
+            obj = src if src in slot else dst
+            if obj in text.distances:
+                credit_a = credit_a * _distance_credit(pa, text.distances[obj], params)
+            score = (top_f[a] * credit_a).max(axis=1)
+            w = weight[a]
+        else:
+            continue
+        credit += w * score
+        total_w += w
+    return params.relation_weight * credit / total_w if total_w > 0 else credit

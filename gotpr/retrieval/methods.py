@@ -1,0 +1,474 @@
+"""Retrieval methods over one city's cells, side by side.
+
+Methods (all return cell rows ranked best first, with scores):
+
+``candidates``
+    FAISS vector search with the self-only graph embedding of the query.
+``rerank_all``
+    The joint (cross-attention) model scores the query against every cell.
+``rerank``
+    ``candidates`` top-n (10, as the paper) re-ranked by the joint model.
+``match``
+    Structured label-and-relation matching (:mod:`gotpr.retrieval.match`), no learning.
+``hybrid`` (the default of ``gotpr locate``)
+    ``match``, BM25 over every node descriptor and ``candidates`` scores fused over
+    all cells (z-scored, fixed weights; :class:`HybridParams`). Optionally the top-n
+    of the fusion re-ranked by the joint model (``model_weight > 0``).
+``ged``
+    Graph edit distance (networkx, per-pair timeout) over the ``match`` top-n
+    candidates; GED over every cell is far too slow to be a method (11 pairs/s).
+``bm25``
+    Okapi BM25 over each cell's names and tag values: the keyword baseline.
+``bm25_dir``
+    ``bm25`` plus a compass bonus: a query object stated in a direction from the
+    observer earns credit where a node sharing one of its words lies that way. The
+    fair keyword baseline for descriptions that give directions.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from gotpr import settings
+from gotpr.errors import GotprError, NotBuiltError
+from gotpr.retrieval.bm25 import BM25Index, tokenize
+from gotpr.retrieval.citygraphs import CityGraphs
+from gotpr.retrieval.labels import (
+    LabelVectors,
+    combine_similarity,
+    lexical_similarity_normalized,
+    normalize_label,
+)
+from gotpr.retrieval.match import MatchParams, match_scores
+from gotpr.scene.graph import SceneGraph
+from gotpr.store import warehouse
+
+METHODS = ("candidates", "rerank", "rerank_all", "match", "hybrid", "ged", "bm25", "bm25_dir")
+MODEL_METHODS = {"candidates", "rerank", "rerank_all", "hybrid"}
+DEFAULT_CHECKPOINT = "gotpr-embedder.pt"
+
+
+def label_vectors_path(city: str, root: Path | None = None) -> Path:
+    return warehouse.partition_dir("label_vectors", city, root) / "part-0.parquet"
+
+
+def index_dir(city: str, root: Path | None = None) -> Path:
+    return warehouse.root(root) / "artifacts" / city / "cell_index"
+
+
+def checkpoint_path(name: str | None = None) -> Path:
+    path = Path(name) if name else settings.models_dir() / DEFAULT_CHECKPOINT
+    return path if path.is_absolute() or path.exists() else settings.models_dir() / path
+
+
+@dataclass(frozen=True)
+class HybridParams:
+    """Weights of the hybrid fusion (chosen on training-region validation cells)."""
+
+    vector_weight: float = 0.3  # z-scored candidate cosine, added to the z-scored match
+    # z-scored joint-model logit added for the re-ranked head. 0 by default: on the
+    # hand-written tune half it cost 3 to 6 points R@1 at any weight tried (0.3 to 1),
+    # while adding at most 1 to 3 on generated tiers; ``rerank`` keeps it as a method.
+    model_weight: float = 0.0
+    lexical_weight: float = 0.3  # z-scored BM25 over node descriptors
+    direction_weight: float = 1.0  # compass bonus per observer relation (``bm25_dir``)
+
+
+@dataclass
+class Ranking:
+    rows: np.ndarray
+    scores: np.ndarray
+    timings_ms: dict = field(default_factory=dict)
+    pairs_scored: int = 0
+    best_match: float | None = None  # the structured match score of the best cell, if computed
+
+
+class Similarity:
+    """Label similarity with a per-city vector cache (only unseen labels are embedded).
+
+    The city's own labels are embedded and normalised once, since every query
+    is compared against the same distinct map labels.
+    """
+
+    #: Lexical rows kept per session (each ``len(map_labels)`` floats).
+    LEX_CACHE = 2048
+
+    def __init__(self, vectors: LabelVectors, map_labels=None):
+        self.vectors = vectors
+        self._lex_rows: dict[str, np.ndarray] = {}
+        self._map_ref = map_labels  # callers pass the same list object on every query
+        self._map_labels = list(map_labels) if map_labels is not None else None
+        if self._map_labels is not None:
+            self._map_matrix = vectors.vectors(self._map_labels)
+            self._map_norm = [normalize_label(s) for s in self._map_labels]
+
+    def __call__(self, text_labels, map_labels) -> np.ndarray:
+        text_norm = [normalize_label(s) for s in text_labels]
+        own = self._map_labels is not None and (
+            map_labels is self._map_ref or list(map_labels) == self._map_labels)
+        if not own:
+            semantic = self.vectors.vectors(text_labels) @ self.vectors.vectors(map_labels).T
+            right_norm = [normalize_label(s) for s in map_labels]
+            return combine_similarity(
+                semantic, lexical_similarity_normalized(text_norm, right_norm))
+        semantic = self.vectors.vectors(text_labels) @ self._map_matrix.T
+        right_norm = self._map_norm
+        # Against the city's own terms: people reuse words ("bus stop", "street"), so
+        # each normalised text label's lexical row is computed once per session.
+        missing = [t for t in dict.fromkeys(text_norm) if t not in self._lex_rows]
+        if missing:
+            if len(self._lex_rows) + len(missing) > self.LEX_CACHE:
+                self._lex_rows.clear()
+            fresh = lexical_similarity_normalized(missing, right_norm)
+            self._lex_rows.update(zip(missing, fresh, strict=True))
+        lexical = np.stack([self._lex_rows[t] for t in text_norm]) if text_norm else \
+            np.zeros((0, len(right_norm)), np.float32)
+        return combine_similarity(semantic, lexical)
+
+
+def term_documents(city: CityGraphs, term_tokens: list[list[str]]) -> list[list[str]]:
+    """Per cell, the tokens of every descriptor of its nodes (names, kinds, details).
+
+    The lexical signal inside ``hybrid``: richer than :func:`cell_documents`, so "an
+    italian restaurant" and "a catholic church" find their words in the map.
+    ``term_tokens`` are the tokens of each of ``city.terms``.
+    """
+    docs: list[list[str]] = []
+    for row in range(len(city)):
+        idx = city.term_idx[row]
+        docs.append([tok for t in idx[idx >= 0].tolist() for tok in term_tokens[t]])
+    return docs
+
+
+def cell_documents(city: CityGraphs) -> list[list[str]]:
+    """Per cell, the tokens of its names and tag values (the BM25 documents)."""
+    docs: list[list[str]] = [[] for _ in range(len(city))]
+    rows = city.row_of(city.nodes["cell_id"].to_numpy())
+    words = (city.nodes["name"].fillna("") + " " + city.nodes["tag_value"].fillna("")
+             .str.replace("_", " ") + " " + city.nodes["label"].fillna(""))
+    for r, text in zip(rows, words.tolist(), strict=True):
+        docs[r].extend(tokenize(text))
+    return docs
+
+
+class Retriever:
+    """Everything needed to rank one city's cells for a text graph."""
+
+    def __init__(self, city: CityGraphs, sim: Similarity | None, *, model=None, builder=None,
+                 index=None, params: MatchParams | None = None,
+                 hybrid: HybridParams | None = None):
+        self.city = city
+        self.sim = sim
+        if model is not None:
+            single_thread_inference()
+        self.model = model
+        self.builder = builder
+        self.index = index
+        self.params = params or MatchParams()
+        self.hybrid = hybrid or HybridParams()
+        self._bm25: BM25Index | None = None
+        self._bm25_terms: BM25Index | None = None
+        self._postings: dict[str, tuple[np.ndarray, np.ndarray]] | None = None
+        self._term_tokens: list[list[str]] | None = None
+        self._map_encoded = None
+        self._map_graphs = None
+
+    # ------------------------------------------------------------------ loading
+    @classmethod
+    def open(cls, city_name: str, root: Path | None = None, *, checkpoint: str | None = None,
+             need_model: bool = True) -> Retriever:
+        """Load a built city: graphs, label cache, model and index.
+
+        Raises
+        ------
+        NotBuiltError
+            Naming the asset to materialize when a table or artifact is missing.
+        """
+        city = CityGraphs.load(city_name, root)
+        # Read-only: the query path never writes the warehouse (unseen labels stay in memory).
+        vectors = LabelVectors(label_vectors_path(city_name, root), read_only=True)
+        model = builder = index = None
+        if need_model:
+            from gotpr.model.net import GraphBatchBuilder, load_checkpoint
+            from gotpr.retrieval.index import open_index
+
+            ckpt = checkpoint_path(checkpoint)
+            if not ckpt.exists():
+                raise NotBuiltError(f"no embedder checkpoint at {ckpt}; materialize 'embedder'")
+            model, _ = load_checkpoint(ckpt)
+            builder = GraphBatchBuilder(vectors.vectors)
+            directory = index_dir(city_name, root)
+            if not directory.exists():
+                raise NotBuiltError(
+                    f"city {city_name!r} has no cell index at {directory}; materialize the "
+                    f"'cell_index' asset for {city_name!r} (gotpr build {city_name})")
+            index = open_index(directory)
+        sim = Similarity(vectors, city.terms)
+        return cls(city, sim, model=model, builder=builder, index=index)
+
+    # ------------------------------------------------------------------ pieces
+    @property
+    def map_graphs(self) -> list[SceneGraph]:
+        """Every cell's model graph (built once; for bulk work such as the index)."""
+        if self._map_graphs is None:
+            self._map_graphs = self.city.graphs()
+        return self._map_graphs
+
+    def map_graph(self, row: int) -> SceneGraph:
+        if self._map_graphs is not None:
+            return self._map_graphs[row]
+        return self.city.graph(int(row))
+
+    def map_encoded(self, rows=None) -> list:
+        """Encoded model graphs of ``rows`` (default all), cached: a one-off query encodes
+        only its candidates instead of the whole city."""
+        if self._map_encoded is None:
+            self._map_encoded = {}
+        rows = range(len(self.city)) if rows is None else rows
+        out = []
+        for r in rows:
+            r = int(r)
+            if r not in self._map_encoded:
+                self._map_encoded[r] = self.builder.encode(self.map_graph(r))
+            out.append(self._map_encoded[r])
+        return out
+
+    def bm25(self) -> BM25Index:
+        if self._bm25 is None:
+            self._bm25 = BM25Index.build(np.arange(len(self.city)), cell_documents(self.city))
+        return self._bm25
+
+    def bm25_terms(self) -> BM25Index:
+        if self._bm25_terms is None:
+            self._bm25_terms = BM25Index.build(np.arange(len(self.city)),
+                                               term_documents(self.city, self.term_tokens()))
+        return self._bm25_terms
+
+    def term_tokens(self) -> list[list[str]]:
+        """BM25 tokens of each of the city's terms (shared by the two lexical indexes)."""
+        if self._term_tokens is None:
+            self._term_tokens = [tokenize(t) for t in self.city.terms]
+        return self._term_tokens
+
+    def postings(self) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+        """Token -> (cell rows, node columns) of the nodes whose descriptors hold it."""
+        if self._postings is None:
+            city = self.city
+            per_token: dict[str, list[tuple[int, int]]] = {}
+            term_tokens = [set(toks) for toks in self.term_tokens()]
+            r, c, k = np.nonzero(city.term_idx >= 0)
+            for row, col, t in zip(r.tolist(), c.tolist(), city.term_idx[r, c, k].tolist(),
+                                   strict=True):
+                for tok in term_tokens[t]:
+                    per_token.setdefault(tok, []).append((row, col))
+            self._postings = {tok: (np.array([p[0] for p in v]), np.array([p[1] for p in v]))
+                              for tok, v in per_token.items()}
+        return self._postings
+
+    def direction_bonus(self, graph: SceneGraph) -> np.ndarray:
+        """Per cell, the summed compass agreement of the query's observer relations.
+
+        For "a bakery to my north": the best ``cos(bearing, north)`` (clipped at 0) over
+        the cell's nodes sharing a word with "bakery". Lexical only: the baseline's bonus.
+        """
+        from gotpr.retrieval.match import UNIT, directed_relations
+
+        out = np.zeros(len(self.city), np.float32)
+        if graph.observer is None:
+            return out
+        postings = self.postings()
+        for src, dst, rel in directed_relations(graph.edges):
+            if rel == "near" or graph.observer not in (src, dst) or src == dst:
+                continue
+            obj = dst if src == graph.observer else src
+            u = np.asarray(UNIT[rel] if isinstance(rel, str) else rel, np.float32)
+            if src != obj:
+                u = -u
+            hits = [postings[t] for t in tokenize(graph.labels[obj]) if t in postings]
+            if not hits:
+                continue
+            rows = np.concatenate([h[0] for h in hits])
+            cols = np.concatenate([h[1] for h in hits])
+            p = self.city.pos[rows, cols]
+            cos = np.clip((p @ u) / np.maximum(np.linalg.norm(p, axis=1), 1e-6), 0.0, 1.0)
+            best = np.zeros(len(self.city), np.float32)
+            np.maximum.at(best, rows, cos)
+            out += best
+        return out
+
+    def _require_model(self, method: str) -> None:
+        if self.model is None:
+            raise GotprError(f"method {method!r} needs the embedder; open the retriever with it")
+
+    def embed_query(self, graph: SceneGraph) -> np.ndarray:
+        import torch
+
+        with torch.inference_mode():
+            self.model.eval()
+            return self.model.embed_single(self.builder.batch([graph])).numpy()
+
+    def cell_vectors(self, batch_size: int = 512) -> np.ndarray:
+        """Self-only embeddings of every cell (the index contents)."""
+        from gotpr.model.net import embed_graphs
+
+        return embed_graphs(self.model, self.builder, self.map_graphs, batch_size)
+
+    def model_scores(self, graph: SceneGraph, rows: np.ndarray) -> np.ndarray:
+        import torch
+
+        t = self.builder.encode(graph)
+        out = []
+        # Large batches (re-rank all) gain from both cores; a query's ~10 pairs do not.
+        threads = 2 if len(rows) > 64 else 1
+        previous = torch.get_num_threads()
+        torch.set_num_threads(threads)
+        with torch.inference_mode():
+            self.model.eval()
+            for s in range(0, len(rows), 512):
+                chunk = rows[s:s + 512]
+                tb = self.builder.collate([t] * len(chunk))
+                mb = self.builder.collate(self.map_encoded(chunk))
+                out.append(self.model.score_pairs(tb, mb).numpy())
+        torch.set_num_threads(previous)
+        return np.concatenate(out) if out else np.zeros(0, np.float32)
+
+    def match(self, graph: SceneGraph, rows=None) -> np.ndarray:
+        return match_scores(graph, self.city, self.sim, rows, self.params)
+
+    # ------------------------------------------------------------------ methods
+    def rank(self, graph: SceneGraph, method: str = "hybrid", *, top_n: int = 10,
+             text: str | None = None, ged_timeout_s: float = 0.02) -> Ranking:
+        """Rank every cell (best first) for ``graph`` with ``method``."""
+        if method not in METHODS:
+            raise GotprError(f"unknown method {method!r}; choose from {', '.join(METHODS)}")
+        if method in MODEL_METHODS:
+            self._require_model(method)
+        n = len(self.city)
+        timings: dict[str, float] = {}
+        t0 = time.perf_counter()
+
+        def lap(name):
+            nonlocal t0
+            now = time.perf_counter()
+            timings[name] = (now - t0) * 1000
+            t0 = now
+
+        if graph.n_nodes == 0 and method not in ("bm25", "bm25_dir"):
+            return Ranking(np.arange(n), np.zeros(n, np.float32), {"empty": 0.0})
+        if method in ("bm25", "bm25_dir"):
+            tokens = tokenize(text if text is not None else " ".join(graph.object_labels()))
+            scores = self.bm25().scores(tokens)
+            if method == "bm25_dir":
+                scores = _zscore(scores) + self.hybrid.direction_weight * \
+                    self.direction_bonus(graph)
+            lap(method)
+            order = np.argsort(-scores, kind="stable")
+            return Ranking(order, scores[order], timings)
+        if method == "match":
+            scores = self.match(graph)
+            lap("match")
+            order = np.argsort(-scores, kind="stable")
+            return Ranking(order, scores[order], timings, best_match=float(scores[order[0]]))
+        if method == "ged":
+            from gotpr.retrieval.ged import ged_score
+
+            coarse = self.match(graph)
+            lap("match")
+            cand = np.argsort(-coarse, kind="stable")[:top_n]
+            ged = np.array([ged_score(graph, self.map_graph(r), self.sim,
+                                      timeout_s=ged_timeout_s) for r in cand], np.float32)
+            lap("ged")
+            order = cand[np.argsort(-ged, kind="stable")]
+            rest = np.setdiff1d(np.argsort(-coarse, kind="stable"), cand, assume_unique=True)
+            rest = rest[np.argsort(-coarse[rest], kind="stable")]
+            return Ranking(np.r_[order, rest], np.r_[np.sort(ged)[::-1], coarse[rest] - 10],
+                           timings, pairs_scored=len(cand))
+        q = self.embed_query(graph)
+        lap("embed")
+        if method == "candidates":
+            ids, scores = self.index.search(q, n)
+            lap("search")
+            return Ranking(self.city.row_of(ids[0]), scores[0], timings)
+        if method == "rerank_all":
+            rows = np.arange(n)
+            scores = self.model_scores(graph, rows)
+            lap("rerank")
+            order = np.argsort(-scores, kind="stable")
+            return Ranking(order, scores[order], timings, pairs_scored=n)
+        if method == "rerank":
+            ids, cos = self.index.search(q, n)
+            rows = self.city.row_of(ids[0])
+            lap("search")
+            head = rows[:top_n]
+            scores = self.model_scores(graph, head)
+            lap("rerank")
+            order = np.argsort(-scores, kind="stable")
+            return Ranking(np.r_[head[order], rows[top_n:]],
+                           np.r_[scores[order], cos[0][top_n:] - 100], timings,
+                           pairs_scored=len(head))
+        # hybrid: fuse cheap scores over all cells, re-rank the head with the joint model
+        ids, cos = self.index.search(q, n)
+        vec = np.zeros(n, np.float32)
+        vec[self.city.row_of(ids[0])] = cos[0]
+        lap("search")
+        structured = self.match(graph)
+        lap("match")
+        hp = self.hybrid
+        coarse = _zscore(structured) + hp.vector_weight * _zscore(vec)
+        if hp.lexical_weight:
+            tokens = tokenize(text if text is not None else " ".join(graph.object_labels()))
+            coarse = coarse + hp.lexical_weight * _zscore(self.bm25_terms().scores(tokens))
+        if not hp.model_weight:
+            order = np.argsort(-coarse, kind="stable")
+            lap("fuse")
+            return Ranking(order, coarse[order], timings, best_match=float(structured.max()))
+        cand = np.argsort(-coarse, kind="stable")[:top_n]
+        model = self.model_scores(graph, cand)
+        lap("rerank")
+        final = coarse[cand] + hp.model_weight * _zscore(model)
+        order = np.argsort(-final, kind="stable")
+        rest = np.argsort(-coarse, kind="stable")[top_n:]
+        return Ranking(np.r_[cand[order], rest], np.r_[final[order], coarse[rest] - 100],
+                       timings, pairs_scored=len(cand), best_match=float(structured.max()))
+
+
+def single_thread_inference() -> None:
+    """One thread for torch and BLAS: a query scores ~10 small graphs, where threads only
+    add hand-offs, and on a busy 2-core machine torch's and OpenBLAS's spinning thread
+    pools starve each other (measured: re-rank 4 ms on one thread, 80 ms on two while
+    another process ran)."""
+    import torch
+    from threadpoolctl import threadpool_limits
+
+    torch.set_num_threads(1)
+    threadpool_limits(1, "blas")
+
+
+def _zscore(x: np.ndarray) -> np.ndarray:
+    x = np.asarray(x, np.float32)
+    sd = float(x.std())
+    return (x - float(x.mean())) / (sd if sd > 1e-9 else 1.0)
+
+
+def build_cell_index(city_name: str, root: Path | None = None,
+                     checkpoint: str | None = None) -> dict:
+    """Embed every cell of a built city and save its FAISS index; returns a summary."""
+    from gotpr.model.net import GraphBatchBuilder, load_checkpoint
+    from gotpr.retrieval.index import CellIndex
+
+    graphs = CityGraphs.load(city_name, root)
+    vectors = LabelVectors(label_vectors_path(city_name, root))
+    net, _ = load_checkpoint(checkpoint_path(checkpoint))
+    retriever = Retriever(graphs, None, model=net, builder=GraphBatchBuilder(vectors.vectors))
+    cell_vecs = retriever.cell_vectors()
+    vectors.save()
+    index = CellIndex.build(cell_vecs.astype(np.float32), graphs.cell_ids)
+    directory = index_dir(city_name, root)
+    index.save(directory)
+    size = sum(p.stat().st_size for p in directory.iterdir())
+    return {"cells": len(graphs), "kind": index.meta()["kind"], "dim": int(cell_vecs.shape[1]),
+            "bytes": size, "path": str(directory)}

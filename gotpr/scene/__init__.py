@@ -1,0 +1,1 @@
+"""Map scene graphs: cells, nodes, relation edges, node terms and their checks."""

@@ -1,0 +1,1 @@
+"""The warehouse: Parquet partitions, DuckDB views, snapshots, locks."""

@@ -1,0 +1,200 @@
+"""Read-only SQL over the warehouse through DuckDB views.
+
+Two fences keep ``gotpr sql`` from writing or reaching out. The statement
+check admits only queries (SELECT, WITH ... SELECT, and EXPLAIN [ANALYZE] of
+one), looking inside EXPLAIN because ``EXPLAIN ANALYZE`` executes its
+statement. The connection then runs with external access off except for the
+warehouse's Parquet folder, no extension installs or loads, and its
+configuration locked, so even a query the check let through can read only
+warehouse tables and can open no network connection.
+"""
+
+from __future__ import annotations
+
+import shutil
+import tempfile
+from pathlib import Path
+
+import duckdb
+import pandas as pd
+
+from gotpr import settings
+from gotpr.errors import WarehouseError
+from gotpr.store import locks, warehouse
+
+VIEWS_SQL = settings.REPO_ROOT / "sql" / "views.sql"
+EXAMPLES_DIR = settings.REPO_ROOT / "sql" / "examples"
+VIEWS_FILE = "gotpr.duckdb"
+
+#: Words that may follow EXPLAIN before the statement it explains.
+_EXPLAIN_WORDS = {"explain", "analyze", "analyse"}
+
+
+def quote_literal(text: str) -> str:
+    """``text`` as a SQL string literal (quotes doubled): paths may hold a ``'``."""
+    return "'" + str(text).replace("'", "''") + "'"
+
+
+def _view_statements(parquet: Path) -> list[str]:
+    template = VIEWS_SQL.read_text(encoding="utf-8")
+    body = "\n".join(line for line in template.splitlines() if not line.startswith("--"))
+    stmts = []
+    for table in warehouse.tables(parquet.parent):
+        # Listed, not globbed: a warehouse path may hold glob characters ([, ?, *).
+        files = sorted((parquet / table).glob("city=*/part-0.parquet"))
+        if files:
+            listed = ", ".join(quote_literal(f.as_posix()) for f in files)
+            stmts.append(body.format(table=table, files=f"[{listed}]").strip())
+    return stmts
+
+
+def connect(warehouse_root: Path | None = None, database: str = ":memory:"):
+    """A DuckDB connection with one view per warehouse table (not sandboxed)."""
+    base = warehouse.root(warehouse_root)
+    con = duckdb.connect(database)
+    try:
+        for stmt in _view_statements(base / "parquet"):
+            con.execute(stmt)
+    except BaseException:
+        con.close()
+        raise
+    return con
+
+
+def sandboxed(warehouse_root: Path | None = None):
+    """An in-memory connection that can read the warehouse's Parquet files and nothing else."""
+    base = warehouse.root(warehouse_root)
+    con = connect(base)
+    parquet = (base / "parquet").as_posix().rstrip("/") + "/"
+    for setting in (
+        "SET temp_directory = ''",  # else DuckDB allows its spill folder too
+        f"SET allowed_directories = [{quote_literal(parquet)}]",
+        "SET enable_external_access = false",
+        "SET autoinstall_known_extensions = false",
+        "SET autoload_known_extensions = false",
+        "SET allow_community_extensions = false",
+        "SET lock_configuration = true",
+    ):
+        con.execute(setting)
+    return con
+
+
+def refresh_views(warehouse_root: Path | None = None) -> Path:
+    """Rewrite ``gotpr.duckdb`` in the warehouse so it holds the current views.
+
+    Written under a unique temporary name and renamed into place (under the
+    views lock, so the last writer's listing is the newest), so readers see
+    the old or the new file, never a part.
+    """
+    base = warehouse.root(warehouse_root)
+    base.mkdir(parents=True, exist_ok=True)
+    path = base / VIEWS_FILE
+    with locks.FileLock(warehouse.lock_path("views", base), "the views file", wait_s=60), \
+            tempfile.TemporaryDirectory(prefix="gotpr-views-") as scratch:
+        # Built in a plain folder: DuckDB mangles the WAL name of a database whose path has
+        # a '?', and a warehouse path may. Copied beside the target, then renamed over it.
+        fresh = Path(scratch) / VIEWS_FILE
+        connect(base, str(fresh)).close()
+        tmp = locks.temp_sibling(path)
+        try:
+            shutil.copyfile(fresh, tmp)
+            tmp.replace(path)
+        finally:
+            tmp.unlink(missing_ok=True)
+    return path
+
+
+def _kind(stmt) -> str:
+    return str(stmt.type).rsplit(".", 1)[-1]
+
+
+def _explained(text: str) -> str:
+    """The statement an ``EXPLAIN [ANALYZE] [(options)]`` statement explains."""
+    tokens = [(pos, kind) for pos, kind in duckdb.tokenize(text)
+              if kind != duckdb.token_type.comment]
+    i = 0
+    while i < len(tokens) and text[tokens[i][0]:].split(None, 1)[0].lower() in _EXPLAIN_WORDS:
+        i += 1
+    if i + 1 < len(tokens) and text[tokens[i][0]] == "(" and not _starts_query(
+            text[tokens[i + 1][0]:]):  # EXPLAIN (FORMAT json) ..., not EXPLAIN (SELECT 1)
+        depth = 0
+        while i < len(tokens):
+            ch = text[tokens[i][0]]
+            depth += ch == "("
+            depth -= ch == ")"
+            i += 1
+            if depth == 0:
+                break
+    return text[tokens[i][0]:] if i < len(tokens) else ""
+
+
+def _starts_query(text: str) -> bool:
+    return text[:1] == "(" or text.split(None, 1)[0].lower().rstrip("(") in {
+        "select", "with", "from", "values", "table", "summarize", "describe", "show"}
+
+
+def _refuse(kind: str, explained: bool = False) -> WarehouseError:
+    article = "an" if kind[:1] in "AEIOU" else "a"
+    what = f"an EXPLAIN of {article} {kind}" if explained else f"{article} {kind}"
+    return WarehouseError(f"only read-only SELECT queries are allowed, got {what} statement")
+
+
+def check_read_only(query: str) -> None:
+    """Refuse anything but queries: SELECT, WITH ... SELECT, or EXPLAIN [ANALYZE] of one.
+
+    Raises
+    ------
+    WarehouseError
+        Naming the refused statement type, or the parse error.
+    """
+    try:
+        statements = duckdb.extract_statements(query)
+    except duckdb.Error as exc:
+        raise WarehouseError(f"cannot parse query: {_first_line(exc)}") from exc
+    if not statements:
+        raise WarehouseError("empty query")
+    for stmt in statements:
+        kind = _kind(stmt)
+        if kind == "SELECT":
+            continue
+        if kind != "EXPLAIN":
+            raise _refuse(kind)
+        try:
+            inner = duckdb.extract_statements(_explained(stmt.query))
+        except duckdb.Error:  # what we cut out does not parse alone: refuse, never guess
+            raise _refuse("unrecognised", explained=True) from None
+        if len(inner) != 1 or _kind(inner[0]) != "SELECT":
+            if not inner:
+                raise WarehouseError("EXPLAIN of nothing: give it a SELECT query")
+            raise _refuse(_kind(inner[0]), explained=True)
+
+
+def _first_line(exc: BaseException) -> str:
+    """DuckDB's message without the echoed query and caret lines that follow it."""
+    text = str(exc).split("\n\nLINE ", 1)[0]
+    return " ".join(line.strip() for line in text.splitlines() if line.strip())
+
+
+def query(sql: str, warehouse_root: Path | None = None) -> pd.DataFrame:
+    """Run a read-only query against the warehouse views.
+
+    Raises
+    ------
+    WarehouseError
+        When the statement is refused, reads outside the warehouse, names an
+        unknown table, or fails in DuckDB.
+    """
+    check_read_only(sql)
+    con = sandboxed(warehouse_root)
+    try:
+        return con.sql(sql).df()
+    except duckdb.CatalogException as exc:
+        built = ", ".join(warehouse.tables(warehouse_root)) or "none"
+        raise WarehouseError(f"{_first_line(exc)} (tables built so far: {built})") from exc
+    except duckdb.PermissionException as exc:
+        raise WarehouseError(
+            f"refused: queries may read only the warehouse tables ({_first_line(exc)})") from exc
+    except duckdb.Error as exc:
+        raise WarehouseError(_first_line(exc)) from exc
+    finally:
+        con.close()

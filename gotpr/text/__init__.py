@@ -1,0 +1,1 @@
+"""Text in: generated descriptions and the parser that turns text into scene graphs."""

@@ -409,7 +409,7 @@ def _lexicon_uses(path: Path, root: Path = REPO) -> list[str]:
 def _checked_files():
     for top in ("gotpr", "assets", "pipelines"):
         for path in sorted((REPO / top).rglob("*.py")):
-            if (REPO / "gotpr" / "describe") not in path.parents:
+            if (REPO / "gotpr" / "text" / "describe") not in path.parents:
                 yield path
 
 
@@ -426,7 +426,7 @@ def test_isolation_check_catches_every_form(tmp_path):
         "gotpr/b.py": "from gotpr.text.describe import lexicon\n",
         "gotpr/c.py": "from gotpr.text.describe.lexicon import VALUE_WORDS\n",
         "gotpr/text/parse/d.py": "from ..describe import lexicon\n",
-        "gotpr/e.py": "from .describe.lexicon import everyday_words\n",
+        "gotpr/text/e.py": "from .describe.lexicon import everyday_words\n",
         "gotpr/f.py": "import gotpr.text.describe\nW = gotpr.text.describe.lexicon.VALUE_WORDS\n",
         "assets/g.py": "import importlib\nimportlib.import_module('gotpr.text.describe.lexicon')\n",
     }

@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
 import time
 from collections.abc import Sequence
 from pathlib import Path
@@ -27,6 +26,7 @@ import pandas as pd
 from gotpr import settings
 from gotpr.errors import GotprError
 from gotpr.scene.geometry import haversine_m
+from gotpr.store.atomic import atomic_file
 
 #: A top-k cell point within this distance of the spot is a success.
 SUCCESS_M = 40.0
@@ -60,9 +60,8 @@ def write_dev_cities(path: Path) -> Path:
         box = ", ".join(f"{v:.4f}" for v in (s - m, w - m, n + m, e + m))
         parts.append(f'[cities.{DEV_CITY_PREFIX}{region}]\nsource = "{osm / extract}"\n'
                      f"bbox = [{box}]\nspacing_m = 50\n")
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-    tmp.write_text("\n".join(parts), encoding="utf-8")
-    tmp.replace(path)
+    with atomic_file(path) as tmp:
+        tmp.write_text("\n".join(parts), encoding="utf-8")
     return path
 
 

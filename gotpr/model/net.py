@@ -44,6 +44,7 @@ from torch import Tensor, nn
 from gotpr.errors import CheckpointError
 from gotpr.scene.geometry import OPPOSITE, RELATIONS
 from gotpr.scene.graph import SceneGraph
+from gotpr.store.atomic import atomic_file
 
 if TYPE_CHECKING:  # torch_geometric (seconds to import) loads where a batch or layer is made
     from torch_geometric.data import Batch
@@ -741,13 +742,8 @@ def save_checkpoint(
         "state_dict": {k: v.detach().cpu().clone() for k, v in model.state_dict().items()},
         "meta": meta,
     }
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-    try:
+    with atomic_file(path) as tmp:
         torch.save(payload, tmp)
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
     return path
 
 

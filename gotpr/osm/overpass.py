@@ -28,7 +28,6 @@ import contextlib
 import json
 import logging
 import math
-import os
 import socket
 import threading
 import time
@@ -47,6 +46,8 @@ from osmnx._errors import InsufficientResponseError, ResponseStatusCodeError
 from gotpr import settings
 from gotpr.errors import EmptyAreaError, OverpassError
 from gotpr.osm.extract import check_bbox, features_frame, tags_json
+from gotpr.store import locks
+from gotpr.store.atomic import atomic_file
 
 log = logging.getLogger(__name__)
 
@@ -133,14 +134,9 @@ def _atomic_save_to_cache(url: str, response_json: Any, ok: bool) -> None:  # no
     if not ok or (isinstance(response_json, dict) and "remark" in response_json):
         return
     target = ox_http._resolve_cache_filepath(url)
-    target.parent.mkdir(parents=True, exist_ok=True)
     # the temporary name does not end in ".json", so osmnx never reads it as a hit
-    tmp = target.with_name(f".{target.name}.{os.getpid()}.{threading.get_ident()}.tmp")
-    try:
+    with atomic_file(target, keep_suffix=False) as tmp:
         tmp.write_text(json.dumps(response_json), encoding="utf-8")
-        os.replace(tmp, target)
-    finally:
-        tmp.unlink(missing_ok=True)
 
 
 @contextlib.contextmanager
@@ -258,8 +254,10 @@ def fetch_overpass(
 
 def _purge_stale_tmp(cache_dir: Path) -> None:
     # temporary files survive only a killed process; they are never valid entries
-    for path in cache_dir.glob(".*.tmp"):
-        path.unlink(missing_ok=True)
+    # (``.*.tmp``: the names older versions wrote)
+    for path in cache_dir.glob(".*"):
+        if path.is_file() and (locks.is_leftover_name(path.name) or path.name.endswith(".tmp")):
+            path.unlink(missing_ok=True)
 
 
 def _fetch_with_retries(

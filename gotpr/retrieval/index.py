@@ -66,7 +66,6 @@ import math
 import os
 import shutil
 import tempfile
-import uuid
 import weakref
 from pathlib import Path
 from typing import Any, Protocol
@@ -75,6 +74,7 @@ import faiss
 import numpy as np
 
 from gotpr.errors import GotprError, NotBuiltError
+from gotpr.store.atomic import atomic_dir
 
 #: Version of the on-disk layout written to ``index.json``.
 FORMAT_VERSION = 1
@@ -195,32 +195,6 @@ def exact_neighbours(queries: np.ndarray, vectors: np.ndarray, k: int) -> np.nda
     """Row positions of the exact top-``k`` inner-product neighbours (blocked, no n*m matrix)."""
     _, pos = faiss.knn(queries, vectors, k, metric=faiss.METRIC_INNER_PRODUCT)
     return pos
-
-
-def _write_dir_atomically(directory: Path, fill) -> Path:
-    """Create ``directory`` by filling a sibling temp folder and renaming it into place.
-
-    ``fill(tmp)`` writes the files. An existing ``directory`` is swapped out and
-    removed only after the new one is in place, so a failure leaves the old index.
-    """
-    directory = Path(directory).resolve()
-    directory.parent.mkdir(parents=True, exist_ok=True)
-    tag = uuid.uuid4().hex[:8]
-    tmp = directory.parent / f".{directory.name}.tmp-{tag}"
-    old = directory.parent / f".{directory.name}.old-{tag}"
-    tmp.mkdir()
-    try:
-        fill(tmp)
-        if directory.exists():
-            os.replace(directory, old)
-        os.replace(tmp, directory)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        if old.exists() and not directory.exists():
-            os.replace(old, directory)
-        raise
-    shutil.rmtree(old, ignore_errors=True)
-    return directory
 
 
 def read_meta(directory: str | os.PathLike) -> dict[str, Any]:
@@ -466,12 +440,12 @@ class CellIndex:
     def save(self, directory: str | os.PathLike) -> Path:
         """Write ``index.faiss``, ``ids.npy`` and ``index.json`` to ``directory`` atomically."""
 
-        def fill(tmp: Path) -> None:
+        directory = Path(directory).resolve()
+        with atomic_dir(directory) as tmp:
             faiss.write_index(self._index, str(tmp / INDEX_FILE))
             np.save(tmp / IDS_FILE, self._ids, allow_pickle=False)
             _write_meta(tmp, self.meta())
-
-        return _write_dir_atomically(Path(directory), fill)
+        return directory
 
     @classmethod
     def load(cls, directory: str | os.PathLike, *, mmap: bool = False) -> CellIndex:
@@ -730,20 +704,19 @@ class MilvusCellIndex:
         """
         directory = Path(directory).resolve()
         if not self.is_lite:
-            return _write_dir_atomically(directory, lambda tmp: _write_meta(tmp, self.meta()))
+            with atomic_dir(directory) as tmp:
+                _write_meta(tmp, self.meta())
+            return directory
         source = self._lite_db()
         self._client.close()
         self._release_lite(source)
         try:
-
-            def fill(tmp: Path) -> None:
+            with atomic_dir(directory) as tmp:
                 if self._tmp is not None:
                     shutil.move(str(source), tmp / MILVUS_DB)
                 else:
                     shutil.copytree(source, tmp / MILVUS_DB, ignore=shutil.ignore_patterns("LOCK"))
                 _write_meta(tmp, self.meta())
-
-            _write_dir_atomically(directory, fill)
         except BaseException:
             if source.exists():
                 self._client = self._open_lite(source.parent, self.collection)

@@ -23,7 +23,6 @@ import functools
 import os
 import re
 import unicodedata
-import uuid
 import warnings
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -36,6 +35,7 @@ from unidecode import unidecode
 
 from gotpr import settings
 from gotpr.errors import GotprError
+from gotpr.store.atomic import atomic_file
 
 #: Width of the sentence model's vectors.
 DIM = 384
@@ -311,12 +311,8 @@ def write_cache(path: Path, by_label: dict[str, np.ndarray]) -> None:
             ),
         }
     )
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.{uuid.uuid4().hex}.tmp")
-    try:
+    with atomic_file(path) as tmp:
         pq.write_table(table, tmp)
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
 
 
 def lexical_similarity(labels_a: Sequence[str], labels_b: Sequence[str]) -> np.ndarray:

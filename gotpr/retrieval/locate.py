@@ -18,7 +18,8 @@ from gotpr.cities import get_city
 from gotpr.errors import GotprError, NotBuiltError
 from gotpr.retrieval.methods import METHODS, Retriever
 from gotpr.scene.graph import SceneGraph
-from gotpr.store import locks, warehouse
+from gotpr.store import warehouse
+from gotpr.store.atomic import atomic_file
 from gotpr.text.parse import load_nlp, parse_description
 
 #: Below this best match score the answer carries a "weak match" note.
@@ -148,10 +149,6 @@ def write_map(answer: Answer, path: Path, locator: Locator | None = None) -> Pat
     """An HTML map (folium) of the top-k cells, their 50 m discs and the query's objects."""
     html = map_html(answer)
     path = Path(path)
-    tmp = locks.temp_sibling(path)  # unique: two maps to one path at once must not collide
-    try:
+    with atomic_file(path) as tmp:  # unique: two maps to one path at once must not collide
         tmp.write_text(html, encoding="utf-8")
-        tmp.replace(path)
-    finally:
-        tmp.unlink(missing_ok=True)
     return path

@@ -40,6 +40,7 @@ import shapely
 from gotpr.cities import City
 from gotpr.errors import WarehouseError
 from gotpr.store import warehouse
+from gotpr.store.atomic import atomic_file
 
 #: The tables a snapshot covers: what one refresh of a city rewrites.
 TABLES: tuple[str, ...] = (
@@ -326,13 +327,8 @@ def read_pending(city: str, root: Path | None = None) -> dict | None:
 
 
 def _write_json(path: Path, payload: dict) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp-{uuid.uuid4().hex[:8]}")
-    try:
+    with atomic_file(path) as tmp:
         tmp.write_text(json.dumps(payload, indent=1, default=str), encoding="utf-8")
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
 
 
 def adopt(city: City, root: Path | None = None, code_versions: dict | None = None) -> dict | None:

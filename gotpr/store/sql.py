@@ -21,6 +21,7 @@ import pandas as pd
 from gotpr import settings
 from gotpr.errors import WarehouseError
 from gotpr.store import locks, warehouse
+from gotpr.store.atomic import atomic_file
 
 VIEWS_SQL = settings.REPO_ROOT / "sql" / "views.sql"
 EXAMPLES_DIR = settings.REPO_ROOT / "sql" / "examples"
@@ -95,12 +96,8 @@ def refresh_views(warehouse_root: Path | None = None) -> Path:
         # a '?', and a warehouse path may. Copied beside the target, then renamed over it.
         fresh = Path(scratch) / VIEWS_FILE
         connect(base, str(fresh)).close()
-        tmp = locks.temp_sibling(path)
-        try:
+        with atomic_file(path) as tmp:
             shutil.copyfile(fresh, tmp)
-            tmp.replace(path)
-        finally:
-            tmp.unlink(missing_ok=True)
     return path
 
 

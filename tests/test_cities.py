@@ -2,7 +2,14 @@
 
 import pytest
 
-from gotpr.cities import DEFAULT_CITY, get_city, load_cities, read_cities_file
+from gotpr import settings
+from gotpr.cities import (
+    DEFAULT_CITY,
+    get_city,
+    load_cities,
+    read_cities_file,
+    training_cities,
+)
 from gotpr.errors import CityConfigError, UnknownCityError
 
 
@@ -80,6 +87,9 @@ def test_unknown_city_lists_the_known_ones():
         ('[cities.Big]\nsource = "a.osm"\nspacing_m = 50\n', "lower-case"),
         ('[places.a]\nsource = "a.osm"\n', r"\[cities.NAME\]"),
         ('[cities.a\nsource = ', "not valid TOML"),
+        ('[cities.a]\nsource = "a.osm"\nspacing_m = 50\nrole = "test"\n', "'role' must be one"),
+        ('[cities.sydney-west]\nsource = "a.osm"\nspacing_m = 50\nrole = "both"\n',
+         "target city; it must never be trained on"),
     ],
 )
 def test_malformed_cities_file(tmp_path, body, message):
@@ -90,3 +100,15 @@ def test_malformed_cities_file(tmp_path, body, message):
 def test_missing_cities_file(tmp_path):
     with pytest.raises(CityConfigError, match="cities file not found"):
         load_cities(tmp_path / "nope.toml")
+
+
+def test_roles_say_which_cities_are_trained_on(tmp_path):
+    cities = load_cities()
+    assert {c.name for c in training_cities(cities)} == {
+        "andorra", "bayreuth-north", "helsinki", "krems", "liechtenstein"}
+    assert all(cities[t].role == "eval" for t in ("karlsruhe", "sydney", "toronto"))
+    assert cities["helsinki"].query_split == "test" and cities["sydney"].query_split is None
+    # shared: sources are files of $GOTPR_SHARED, resolved on this machine
+    assert cities["krems"].source == str(settings.shared_dir() / "osm" / "krems.osm.gz")
+    user = read_cities_file(write(tmp_path, '[cities.a]\nsource = "a.osm"\nspacing_m = 50\n'))
+    assert user["a"].role == "eval" and not user["a"].is_training

@@ -1,4 +1,4 @@
-"""Train the default embedder on the training regions, and write its model card."""
+"""Train the embedder on the pairs of the training cities, and write its model card."""
 
 from __future__ import annotations
 
@@ -10,29 +10,37 @@ from pathlib import Path
 
 import torch
 
-from gotpr import settings
+from gotpr.errors import GotprError
 from gotpr.model.net import n_parameters, save_checkpoint
 from gotpr.model.train import train_embedder
-from gotpr.model.training_data import TRAIN_REGIONS, training_pairs
+from gotpr.model.training_data import RegionPairs
 from gotpr.retrieval.labels import LabelVectors
 
 
-def train_default(out: Path, *, regions: Sequence[str] = TRAIN_REGIONS, per_cell: int = 1,
+def train_from_pairs(out: Path, data: Sequence[RegionPairs], vectors: LabelVectors, *,
                   epochs: int = 6, batch_size: int = 128, seed: int = 0,
+                  per_cell: int = 1, data_seconds: float = 0.0,
                   log: Callable[[str], None] = print) -> dict:
-    """Build pairs from ``regions``, train, save ``out`` and ``out.with_suffix('.md')``.
+    """Train on the pairs of the training cities, save ``out`` and ``out.with_suffix('.md')``.
+
+    Parameters
+    ----------
+    data
+        One :class:`~gotpr.model.training_data.RegionPairs` per training city.
+    vectors
+        The label-vector cache to read (and extend with unseen labels).
+    data_seconds
+        How long building ``data`` took, for the model card.
 
     Returns the checkpoint's metadata (also the model card's content).
     """
     torch.set_num_threads(max(1, min(2, torch.get_num_threads())))
-    started = time.perf_counter()
-    vectors = LabelVectors(settings.warehouse_dir() / "cache" / "label_vectors_train.parquet")
-    data = training_pairs(regions, per_cell=per_cell, seed=seed, log=log)
-    log("training pairs ready")
     train = [p for r in data for p in r.train]
     val = [p for r in data for p in r.val]
-    vectors.save()
-    data_s = time.perf_counter() - started
+    if not train:
+        raise GotprError("no training pairs: the training cities have no described "
+                         "train-split cells")
+    data_s = data_seconds
     log(f"{len(train)} train / {len(val)} val pairs in {data_s:.0f} s; training")
     t0 = time.perf_counter()
 

@@ -1,6 +1,6 @@
 """Scale benchmark of the candidate index: 1k to 1M tiled cells.
 
-For each size the script builds a :class:`gotpr.retrieval.index.CellIndex` (``kind="auto"``
+For each size the script builds a :class:`gotpr.retrieval.faiss_index.CellIndex` (``kind="auto"``
 unless ``--kind`` says otherwise) over tiled cell vectors and reports
 
 - the index kind and its tuned parameters (nlist / nprobe, M / efSearch),
@@ -104,7 +104,7 @@ def run_one(args: argparse.Namespace) -> dict:
     """Benchmark one size in this process and return its row."""
     import faiss
 
-    from gotpr.retrieval.index import CellIndex, exact_neighbours, recall_at_k
+    from gotpr.retrieval.faiss_index import CellIndex, exact_neighbours, recall_at_k
 
     n = args.size
     base, source = base_vectors(args.vectors, args.base, args.dim, args.seed)

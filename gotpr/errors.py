@@ -45,6 +45,10 @@ class CheckpointError(GotprError):
     """A model checkpoint is missing, corrupt, or does not fit the model."""
 
 
+class MissingExtraError(GotprError):
+    """A feature needs an optional extra (``pip install 'gotpr[milvus]'``) that is not installed."""
+
+
 class LockedError(WarehouseError):
     """Another live process holds the lock of a city or a partition."""
 

@@ -1,23 +1,22 @@
-"""Tests of the candidate index: real FAISS indexes and a real embedded Milvus Lite."""
+"""Tests of the candidate index: real FAISS indexes and a real embedded Milvus Lite.
+
+The Milvus tests need the optional ``[milvus]`` extra (in ``[dev]``, so CI runs them)
+and are skipped when it is not installed.
+"""
 
 from __future__ import annotations
 
 import json
 import shutil
+import sys
 
 import numpy as np
 import pytest
 
-from gotpr.errors import GotprError, NotBuiltError
-from gotpr.retrieval.index import (
-    FLAT_MAX,
-    CellIndex,
-    MilvusCellIndex,
-    exact_neighbours,
-    normalise,
-    open_index,
-    recall_at_k,
-)
+from gotpr.errors import GotprError, MissingExtraError, NotBuiltError
+from gotpr.retrieval.faiss_index import FLAT_MAX, CellIndex, exact_neighbours, recall_at_k
+from gotpr.retrieval.index import normalise, open_index
+from gotpr.retrieval.milvus_index import MilvusCellIndex
 
 
 def _random(n: int, d: int, seed: int = 0) -> np.ndarray:
@@ -220,7 +219,14 @@ def test_ivf_recall_on_clustered_vectors(clustered_20k):
 # ---------------------------------------------------------------- Milvus Lite
 
 
-def test_milvus_lite_round_trip(tmp_path):
+@pytest.fixture
+def milvus():
+    """Skip the test when the optional ``[milvus]`` extra is not installed."""
+    pytest.importorskip("pymilvus", reason="needs the optional [milvus] extra")
+    pytest.importorskip("milvus_lite", reason="needs the optional [milvus] extra")
+
+
+def test_milvus_lite_round_trip(tmp_path, milvus):
     x = _random(300, 16, seed=21)
     ids = np.arange(300) + 5000
     q = _near(x, 20, seed=22)
@@ -247,10 +253,16 @@ def test_milvus_lite_round_trip(tmp_path):
         loaded.close()
 
 
-def test_milvus_missing_db_raises_not_built(tmp_path):
+def test_milvus_missing_db_raises_not_built(tmp_path, milvus):
     index = MilvusCellIndex.build(_random(10, 4), np.arange(10))
     index.save(tmp_path / "m")
     index.close()
     shutil.rmtree(tmp_path / "m" / "milvus.db")
     with pytest.raises(NotBuiltError, match="milvus.db is missing"):
         open_index(tmp_path / "m")
+
+
+def test_milvus_without_the_extra_names_it(monkeypatch):
+    monkeypatch.setitem(sys.modules, "pymilvus", None)  # `import pymilvus` now fails
+    with pytest.raises(MissingExtraError, match=r"gotpr\[milvus\]"):
+        MilvusCellIndex.build(_random(10, 4), np.arange(10))

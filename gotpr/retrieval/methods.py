@@ -458,7 +458,7 @@ def build_cell_index(city_name: str, root: Path | None = None,
                      checkpoint: str | None = None) -> dict:
     """Embed every cell of a built city and save its FAISS index; returns a summary."""
     from gotpr.model.net import GraphBatchBuilder, load_checkpoint
-    from gotpr.retrieval.index import CellIndex
+    from gotpr.retrieval.faiss_index import CellIndex
 
     graphs = CityGraphs.load(city_name, root)
     vectors = LabelVectors(label_vectors_path(city_name, root))

@@ -45,7 +45,8 @@ def label_vectors(context: dg.AssetExecutionContext, store: WarehouseResource):
           description="The graph-transformer embedder: the committed checkpoint, or trained "
                       "on the training regions (never the target cities).")
 def embedder(context: dg.AssetExecutionContext, model: ModelResource):
-    from gotpr.model.net import load_checkpoint, n_parameters
+    from gotpr.model.checkpoint import load_checkpoint
+    from gotpr.model.modules import n_parameters
 
     if model.train:
         from gotpr.model.embedder import train_default

@@ -13,15 +13,13 @@ import pytest
 import torch
 
 from gotpr.errors import CheckpointError
-from gotpr.model.net import (
-    RELATION_ID,
-    GraphBatchBuilder,
+from gotpr.model.checkpoint import load_checkpoint, save_checkpoint
+from gotpr.model.features import RELATION_ID, GraphBatchBuilder
+from gotpr.model.modules import (
     GraphEmbedder,
     ModelConfig,
     embed_graphs,
-    load_checkpoint,
     n_parameters,
-    save_checkpoint,
     score_graph_pairs,
 )
 from gotpr.model.train import evaluate_recall, train_embedder

@@ -11,7 +11,8 @@ from pathlib import Path
 import torch
 
 from gotpr.errors import GotprError
-from gotpr.model.net import n_parameters, save_checkpoint
+from gotpr.model.checkpoint import save_checkpoint
+from gotpr.model.modules import n_parameters
 from gotpr.model.train import train_embedder
 from gotpr.model.training_data import RegionPairs
 from gotpr.retrieval.labels import LabelVectors
@@ -79,7 +80,7 @@ def write_model_card(meta: dict, path: Path, checkpoint_name: str) -> Path:
     )
     text = f"""# Model card: {checkpoint_name}
 
-Joint-embedding graph transformer (`gotpr.model.net.GraphEmbedder`): TransformerConv self
+Joint-embedding graph transformer (`gotpr.model.modules.GraphEmbedder`): TransformerConv self
 module with relation edge features, a cross module with real bipartite message passing
 between the text and the map graph, mean pooling, and an MLP matching head.
 

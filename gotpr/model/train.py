@@ -1,4 +1,4 @@
-"""Training and validation of the :class:`~gotpr.model.net.GraphEmbedder`.
+"""Training and validation of the :class:`~gotpr.model.modules.GraphEmbedder`.
 
 Two objectives are offered:
 
@@ -27,7 +27,8 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor
 
-from gotpr.model.net import EncodedGraph, GraphBatchBuilder, GraphEmbedder, LabelVecs, ModelConfig
+from gotpr.model.features import EncodedGraph, GraphBatchBuilder, LabelVecs
+from gotpr.model.modules import GraphEmbedder, ModelConfig
 from gotpr.scene.graph import SceneGraph
 
 Pair = tuple[SceneGraph, SceneGraph, Hashable]

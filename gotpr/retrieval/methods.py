@@ -193,7 +193,8 @@ class Retriever:
         vectors = LabelVectors(label_vectors_path(city_name, root), read_only=True)
         model = builder = index = None
         if need_model:
-            from gotpr.model.net import GraphBatchBuilder, load_checkpoint
+            from gotpr.model.checkpoint import load_checkpoint
+            from gotpr.model.features import GraphBatchBuilder
             from gotpr.retrieval.index import open_index
 
             ckpt = checkpoint_path(checkpoint)
@@ -313,7 +314,7 @@ class Retriever:
 
     def cell_vectors(self, batch_size: int = 512) -> np.ndarray:
         """Self-only embeddings of every cell (the index contents)."""
-        from gotpr.model.net import embed_graphs
+        from gotpr.model.modules import embed_graphs
 
         return embed_graphs(self.model, self.builder, self.map_graphs, batch_size)
 
@@ -457,7 +458,8 @@ def _zscore(x: np.ndarray) -> np.ndarray:
 def build_cell_index(city_name: str, root: Path | None = None,
                      checkpoint: str | None = None) -> dict:
     """Embed every cell of a built city and save its FAISS index; returns a summary."""
-    from gotpr.model.net import GraphBatchBuilder, load_checkpoint
+    from gotpr.model.checkpoint import load_checkpoint
+    from gotpr.model.features import GraphBatchBuilder
     from gotpr.retrieval.faiss_index import CellIndex
 
     graphs = CityGraphs.load(city_name, root)

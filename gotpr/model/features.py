@@ -1,0 +1,190 @@
+"""Featurisation: scene graphs to integer arrays, and those to torch_geometric batches.
+
+Message direction follows the scene-graph convention: a graph edge
+``(src, dst, rel)`` reads "src is <rel> of dst" and becomes the message
+``src -> dst`` with relation ``rel`` plus the reverse message ``dst -> src``
+with ``OPPOSITE[rel]``. Every message thus reads "sender is <rel> of
+receiver", and the relation is a learned edge embedding
+(:class:`gotpr.model.modules.GraphEmbedder`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+import torch
+
+from gotpr.scene.geometry import OPPOSITE, RELATIONS
+from gotpr.scene.graph import SceneGraph
+
+if TYPE_CHECKING:  # torch_geometric (seconds to import) loads where a batch is made
+    from torch_geometric.data import Batch
+
+LabelVecs = Callable[[list[str]], np.ndarray]
+
+#: Relation name -> edge type id.
+RELATION_ID: dict[str, int] = {rel: i for i, rel in enumerate(RELATIONS)}
+_OPPOSITE_ID = np.array([RELATION_ID[OPPOSITE[rel]] for rel in RELATIONS], dtype=np.int64)
+
+
+@dataclass(frozen=True)
+class EncodedGraph:
+    """A scene graph reduced to integer arrays, ready for collation.
+
+    Attributes
+    ----------
+    label_rows
+        Row of each node's label in the builder's vector table; -1 for the
+        observer node.
+    src, dst, rel
+        Directed message edges (both directions already added).
+    """
+
+    label_rows: np.ndarray
+    src: np.ndarray
+    dst: np.ndarray
+    rel: np.ndarray
+
+    @property
+    def n_nodes(self) -> int:
+        return int(self.label_rows.shape[0])
+
+
+class GraphBatchBuilder:
+    """Turns :class:`SceneGraph` objects into torch_geometric batches.
+
+    Label vectors are computed once per distinct label and kept in a table;
+    the observer node gets a zero row and is flagged in ``is_observer`` so the
+    model can substitute its learned observer embedding.
+
+    Parameters
+    ----------
+    label_vecs
+        ``label_vecs(labels) -> (n, D)`` float32 array, one L2-normalised row
+        per label.
+    dim
+        Expected vector width ``D``; inferred from the first call if None.
+    """
+
+    def __init__(self, label_vecs: LabelVecs, dim: int | None = None):
+        self._label_vecs = label_vecs
+        self.dim = dim
+        self._rows: dict[str, int] = {}
+        self._chunks: list[np.ndarray] = []
+        self._table: np.ndarray | None = None
+
+    # ---- label table
+    def _add_labels(self, labels: Sequence[str]) -> None:
+        new = list(dict.fromkeys(lab for lab in labels if lab not in self._rows))
+        if not new:
+            return
+        vecs = np.asarray(self._label_vecs(new), dtype=np.float32)
+        if vecs.ndim != 2 or vecs.shape[0] != len(new):
+            raise ValueError(
+                f"label_vecs returned shape {vecs.shape} for {len(new)} labels; "
+                "expected (n_labels, D)"
+            )
+        if self.dim is None:
+            self.dim = int(vecs.shape[1])
+        elif vecs.shape[1] != self.dim:
+            raise ValueError(f"label_vecs returned width {vecs.shape[1]}, expected {self.dim}")
+        start = sum(c.shape[0] for c in self._chunks)
+        for i, lab in enumerate(new):
+            self._rows[lab] = start + i
+        self._chunks.append(vecs)
+        self._table = None
+
+    @property
+    def table(self) -> np.ndarray:
+        """All cached label vectors, one row per distinct label."""
+        if self._table is None:
+            if not self._chunks:
+                return np.zeros((0, self.dim or 0), dtype=np.float32)
+            self._table = np.concatenate(self._chunks, axis=0)
+            self._chunks = [self._table]
+        return self._table
+
+    def vectors(self, labels: Sequence[str]) -> np.ndarray:
+        """Cached label vectors of ``labels``, shape ``(len(labels), D)``."""
+        self._add_labels(labels)
+        return self.table[[self._rows[lab] for lab in labels]]
+
+    # ---- graphs
+    def encode(self, graph: SceneGraph) -> EncodedGraph:
+        """Validate ``graph`` and reduce it to integer arrays.
+
+        Raises
+        ------
+        ValueError
+            On an edge naming a node that does not exist, an unknown relation,
+            or an observer index out of range.
+        """
+        n = graph.n_nodes
+        obs = graph.observer
+        if obs is not None and not 0 <= obs < n:
+            raise ValueError(f"graph {graph.key!r}: observer index {obs} out of range (n={n})")
+        self._add_labels([lab for i, lab in enumerate(graph.labels) if i != obs])
+        rows = np.array(
+            [-1 if i == obs else self._rows[lab] for i, lab in enumerate(graph.labels)],
+            dtype=np.int64,
+        )
+        src, dst, rel = [], [], []
+        for s, d, r in graph.edges:
+            if not (0 <= s < n and 0 <= d < n):
+                raise ValueError(f"graph {graph.key!r}: edge ({s}, {d}) outside 0..{n - 1}")
+            if r not in RELATION_ID:
+                raise ValueError(f"graph {graph.key!r}: unknown relation {r!r}; use {RELATIONS}")
+            if s == d:
+                continue
+            src.append(s)
+            dst.append(d)
+            rel.append(RELATION_ID[r])
+        s_arr = np.asarray(src, dtype=np.int64)
+        d_arr = np.asarray(dst, dtype=np.int64)
+        r_arr = np.asarray(rel, dtype=np.int64)
+        return EncodedGraph(
+            label_rows=rows,
+            src=np.concatenate([s_arr, d_arr]),
+            dst=np.concatenate([d_arr, s_arr]),
+            rel=np.concatenate([r_arr, _OPPOSITE_ID[r_arr]]),
+        )
+
+    def collate(self, encoded: Sequence[EncodedGraph]) -> Batch:
+        """Concatenate encoded graphs into one :class:`~torch_geometric.data.Batch`.
+
+        The batch holds ``x`` (label vectors, zeros for observers), ``edge_index``,
+        ``edge_attr`` (relation ids, long), ``is_observer``, ``batch`` and ``ptr``.
+        """
+        counts = np.array([e.n_nodes for e in encoded], dtype=np.int64)
+        ptr = np.zeros(len(encoded) + 1, dtype=np.int64)
+        np.cumsum(counts, out=ptr[1:])
+        if len(encoded):
+            rows = np.concatenate([e.label_rows for e in encoded])
+            src = np.concatenate([e.src + o for e, o in zip(encoded, ptr[:-1], strict=True)])
+            dst = np.concatenate([e.dst + o for e, o in zip(encoded, ptr[:-1], strict=True)])
+            rel = np.concatenate([e.rel for e in encoded])
+        else:
+            rows = src = dst = rel = np.zeros(0, dtype=np.int64)
+        dim = self.dim or 0
+        table = self.table
+        x = np.zeros((rows.shape[0], dim), dtype=np.float32)
+        obs = rows < 0
+        if (~obs).any():
+            x[~obs] = table[rows[~obs]]
+        from torch_geometric.data import Batch
+
+        return Batch(
+            x=torch.from_numpy(x),
+            edge_index=torch.from_numpy(np.stack([src, dst])),
+            edge_attr=torch.from_numpy(rel),
+            is_observer=torch.from_numpy(obs),
+            batch=torch.from_numpy(np.repeat(np.arange(len(encoded)), counts)),
+            ptr=torch.from_numpy(ptr),
+        )
+
+    def batch(self, graphs: Sequence[SceneGraph]) -> Batch:
+        """Featurise and collate ``graphs`` in one call."""
+        return self.collate([self.encode(g) for g in graphs])

@@ -19,7 +19,7 @@ from gotpr.retrieval.methods import Retriever, checkpoint_path, index_dir
 from gotpr.scene.graph import text_graphs_from_tables
 from gotpr.store import warehouse
 from gotpr.text.parse import load_nlp
-from pipelines.io_manager import ALLOW_MISSING
+from pipelines.io_manager import ALLOW_MISSING, TABLE
 from pipelines.resources import ModelResource, TextResource, WarehouseResource
 
 EVAL_GROUP = "evaluation"
@@ -180,7 +180,8 @@ def build_assets(partitions: dg.PartitionsDefinition) -> list[dg.AssetsDefinitio
     # Every city's tables; a city not evaluated yet is left out.
     every_city = dg.AssetIn(metadata={ALLOW_MISSING: True})
     report = dg.asset(
-        name="evaluation_report", key=None, group_name=EVAL_GROUP, kinds={"parquet"},
+        name="evaluation_report", group_name=EVAL_GROUP, kinds={"parquet"},
+        metadata={TABLE: "report"},
         ins={"recall": every_city, "timings": every_city, "sizes": every_city},
         description="Every built city's recall, latency and size beside the paper's figures.",
     )(_evaluation_report)

@@ -6,22 +6,14 @@ import pandas as pd
 from gotpr.evaluate import human
 from gotpr.report.markdown import markdown_table
 from gotpr.retrieval.methods import Retriever
-from gotpr.store import warehouse
 from gotpr.text.parse import load_nlp
-from pipelines.partitions import city_partitions
 from pipelines.resources import HumanSetResource, ModelResource, WarehouseResource
 
 #: The default method, its parts, the paper's method and the two keyword baselines.
 HUMAN_METHODS = ("hybrid", "match", "rerank", "bm25", "bm25_dir")
 
 
-@dg.asset(
-    partitions_def=city_partitions, group_name="evaluation", kinds={"parquet"},
-    deps=["cell_index", "scene_node_terms"],
-    description="Recall@1/5/10 within 40 m on the hand-written descriptions whose spot "
-                "lies in this city, per method, named vs name-free, tune vs check.",
-)
-def human_dev_recall(context: dg.AssetExecutionContext, store: WarehouseResource,
+def _human_dev_recall(context: dg.AssetExecutionContext, store: WarehouseResource,
                      model: ModelResource, human_set: HumanSetResource):
     city = store.city(context.partition_key)
     queries = human.load_set(human_set.path or None)
@@ -34,13 +26,23 @@ def human_dev_recall(context: dg.AssetExecutionContext, store: WarehouseResource
         recall, per_query = human.evaluate(retriever, rows, HUMAN_METHODS, nlp=load_nlp())
         context.log.info(f"{city.name}: {len(rows)} hand-written descriptions evaluated")
     recall.insert(0, "city", city.name)
-    path = warehouse.write_table("human_dev_recall", city.name, recall, store.path())
-    metadata = {"dagster/row_count": len(recall), "descriptions": len(rows),
-                "path": dg.MetadataValue.path(str(path))}
+    metadata = {"descriptions": len(rows)}
     if not rows.empty:
         table = human.wide(recall).reset_index()
         metadata["recall"] = dg.MetadataValue.md(markdown_table(table))
         free = per_query[(per_query["method"] == "hybrid") & ~per_query["named"]]
         if len(free):
             metadata["hybrid_r1_name_free"] = float(free["hit@1"].mean())
-    return dg.MaterializeResult(metadata=metadata)
+    return dg.Output(recall, metadata=metadata)
+
+
+def build_assets(partitions: dg.PartitionsDefinition) -> list[dg.AssetsDefinition]:
+    """``human_dev_recall`` partitioned by ``partitions``."""
+    return [dg.asset(
+        name="human_dev_recall", partitions_def=partitions, group_name="evaluation",
+        kinds={"parquet"},
+        # The retriever opens the city's index, node terms and scene tables itself.
+        deps=["cell_index", "scene_node_terms"],
+        description="Recall@1/5/10 within 40 m on the hand-written descriptions whose spot "
+                    "lies in this city, per method, named vs name-free, tune vs check.",
+    )(_human_dev_recall)]

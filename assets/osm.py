@@ -19,8 +19,7 @@ import pandas as pd
 
 from gotpr.osm.sources import load_features
 from gotpr.report.markdown import markdown_table
-from gotpr.store import snapshots, warehouse
-from pipelines.partitions import city_partitions
+from gotpr.store import snapshots
 from pipelines.resources import OverpassResource, WarehouseResource
 
 OSM_CODE_VERSION = "1"
@@ -83,16 +82,7 @@ def _stale_downstream(context: dg.AssetExecutionContext) -> dict[str, str]:
     return stale
 
 
-@dg.asset(
-    partitions_def=city_partitions,
-    group_name="city_warehouse",
-    kinds={"python", "parquet"},
-    code_version=OSM_CODE_VERSION,
-    output_required=False,
-    description="Every OSM element with a queried tag key or a name (GeoParquet). "
-    "Data version: the content hash; an unchanged refresh skips everything downstream.",
-)
-def osm_features(
+def _osm_features(
     context: dg.AssetExecutionContext, store: WarehouseResource, overpass: OverpassResource
 ):
     city = store.city(context.partition_key)
@@ -133,40 +123,27 @@ def osm_features(
         context.log.info(f"{city.name}: features unchanged, but downstream is not fresh: {stale}")
 
     pending = snapshots.begin(city, digest, stamp, root, code_versions)
-    path = warehouse.write_table("osm_features", city.name, features, root)
     by_type = features["osm_type"].value_counts().to_dict()
     context.log.info(
         f"{city.name}: snapshot {pending['snapshot_id']} ({digest[:19]}, data timestamp "
         f"{stamp_text}) replaces {pending['previous_id'] or 'nothing'}"
     )
-    yield dg.MaterializeResult(
+    # The IO manager writes the table (and adds its rows, bytes, path and schema).
+    yield dg.Output(
+        features,
         data_version=dg.DataVersion(digest),
         metadata={
-            "dagster/row_count": len(features),
-            "bytes": path.stat().st_size,
             "by_type": dg.MetadataValue.json({k: int(v) for k, v in by_type.items()}),
             "source": city.source,
             "content_hash": digest,
             "data_timestamp": stamp_text,
             "snapshot_id": pending["snapshot_id"],
             "previous_snapshot": pending["previous_id"] or "",
-            "path": dg.MetadataValue.path(str(path)),
         },
     )
 
 
-@dg.asset(
-    key="snapshots",
-    partitions_def=city_partitions,
-    group_name="city_warehouse",
-    kinds={"parquet"},
-    code_version=SNAPSHOT_CODE_VERSION,
-    deps=["osm_features", "cells", "scene_nodes", "scene_edges"],
-    description="Publishes a refresh once the blocking scene checks passed: one row per "
-    "snapshot and table (source, data timestamp, hash, rows, bytes, built at); the "
-    "superseded tables stay queryable as <table>_history.",
-)
-def city_snapshot(context: dg.AssetExecutionContext, store: WarehouseResource):
+def _city_snapshot(context: dg.AssetExecutionContext, store: WarehouseResource):
     city = store.city(context.partition_key)
     root = store.path()
     record = snapshots.publish(city, root)
@@ -188,3 +165,31 @@ def city_snapshot(context: dg.AssetExecutionContext, store: WarehouseResource):
         metadata["changes_since_previous"] = dg.MetadataValue.json(change)
         context.log.info(f"{city.name}: since {previous}: {change}")
     return dg.MaterializeResult(metadata=metadata)
+
+
+def build_assets(partitions: dg.PartitionsDefinition) -> list[dg.AssetsDefinition]:
+    """``osm_features`` and ``snapshots`` partitioned by ``partitions`` (hooks not attached)."""
+    osm_features = dg.asset(
+        name="osm_features",
+        partitions_def=partitions,
+        group_name="city_warehouse",
+        kinds={"python", "parquet"},
+        code_version=OSM_CODE_VERSION,
+        # Not produced when the refresh finds the city unchanged: downstream is skipped.
+        output_required=False,
+        description="Every OSM element with a queried tag key or a name (GeoParquet). "
+        "Data version: the content hash; an unchanged refresh skips everything downstream.",
+    )(_osm_features)
+    city_snapshot = dg.asset(
+        key="snapshots",
+        partitions_def=partitions,
+        group_name="city_warehouse",
+        kinds={"parquet"},
+        code_version=SNAPSHOT_CODE_VERSION,
+        # Publishing copies the partitions themselves (gotpr.store.snapshots), it loads none.
+        deps=["osm_features", "cells", "scene_nodes", "scene_edges"],
+        description="Publishes a refresh once the blocking scene checks passed: one row per "
+        "snapshot and table (source, data timestamp, hash, rows, bytes, built at); the "
+        "superseded tables stay queryable as <table>_history.",
+    )(_city_snapshot)
+    return [osm_features, city_snapshot]

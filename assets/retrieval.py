@@ -4,30 +4,27 @@ import time
 from pathlib import Path
 
 import dagster as dg
+import pandas as pd
 
 from gotpr import settings
 from gotpr.retrieval.labels import LabelVectors
 from gotpr.retrieval.methods import build_cell_index, checkpoint_path, label_vectors_path
-from gotpr.store import warehouse
-from pipelines.partitions import city_partitions
+from pipelines.io_manager import ALLOW_MISSING
 from pipelines.resources import ModelResource, WarehouseResource
 
 RETRIEVAL_GROUP = "retrieval"
 
 
-@dg.asset(
-    partitions_def=city_partitions, group_name=RETRIEVAL_GROUP,
-    deps=["scene_nodes", "scene_node_terms", "text_nodes"], kinds={"parquet"},
-    description="A vector for every distinct map label, node term and text label of the "
-                "city (MiniLM), cached.",
-)
-def label_vectors(context: dg.AssetExecutionContext, store: WarehouseResource):
+def _label_vectors(context: dg.AssetExecutionContext, store: WarehouseResource,
+                   scene_nodes: pd.DataFrame, scene_node_terms: pd.DataFrame | None,
+                   text_nodes: pd.DataFrame | None):
     city = store.city(context.partition_key)
-    labels = set(warehouse.read_table("scene_nodes", city.name, store.path())["label"])
-    if warehouse.has_table("scene_node_terms", city.name, store.path()):
-        labels |= set(warehouse.read_table("scene_node_terms", city.name, store.path())["term"])
-    if warehouse.has_table("text_nodes", city.name, store.path()):
-        labels |= set(warehouse.read_table("text_nodes", city.name, store.path())["label"])
+    labels = set(scene_nodes["label"])
+    if scene_node_terms is not None:
+        labels |= set(scene_node_terms["term"])
+    if text_nodes is not None:
+        labels |= set(text_nodes["label"])
+    # The label cache is its own file (gotpr.retrieval.labels), not an IO-managed table.
     path = label_vectors_path(city.name, store.path())
     vectors = LabelVectors(path)
     before = len(vectors)
@@ -69,14 +66,8 @@ def embedder(context: dg.AssetExecutionContext, model: ModelResource):
     })
 
 
-@dg.asset(
-    partitions_def=city_partitions, group_name=RETRIEVAL_GROUP,
-    deps=["cells", "scene_nodes", "scene_edges", "label_vectors", "embedder"],
-    kinds={"faiss"},
-    description="One L2-normalised vector per cell in a FAISS index, with its id mapping.",
-)
-def cell_index(context: dg.AssetExecutionContext, store: WarehouseResource,
-               model: ModelResource):
+def _cell_index(context: dg.AssetExecutionContext, store: WarehouseResource,
+                model: ModelResource):
     city = store.city(context.partition_key)
     started = time.perf_counter()
     meta = build_cell_index(city.name, store.path(), model.checkpoint or None)
@@ -85,3 +76,25 @@ def cell_index(context: dg.AssetExecutionContext, store: WarehouseResource,
         "bytes": meta["bytes"], "seconds": round(time.perf_counter() - started, 2),
         "path": dg.MetadataValue.path(meta["path"]),
     })
+
+
+def build_assets(partitions: dg.PartitionsDefinition) -> list[dg.AssetsDefinition]:
+    """``label_vectors``, ``embedder`` (not partitioned) and ``cell_index``."""
+    optional = {ALLOW_MISSING: True}
+    label_vectors = dg.asset(
+        name="label_vectors", partitions_def=partitions, group_name=RETRIEVAL_GROUP,
+        kinds={"parquet"},
+        # Either table may be absent (a build selecting retrieval without text): skip it.
+        ins={"scene_node_terms": dg.AssetIn(metadata=optional),
+             "text_nodes": dg.AssetIn(metadata=optional)},
+        description="A vector for every distinct map label, node term and text label of the "
+                    "city (MiniLM), cached.",
+    )(_label_vectors)
+    cell_index = dg.asset(
+        name="cell_index", partitions_def=partitions, group_name=RETRIEVAL_GROUP,
+        # build_cell_index reads the scene tables and the label cache itself.
+        deps=["cells", "scene_nodes", "scene_edges", label_vectors, embedder],
+        kinds={"faiss"},
+        description="One L2-normalised vector per cell in a FAISS index, with its id mapping.",
+    )(_cell_index)
+    return [label_vectors, embedder, cell_index]

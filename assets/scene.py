@@ -11,7 +11,6 @@ from gotpr.scene import checks
 from gotpr.scene.cells import build_scene_tables
 from gotpr.scene.terms import TERMS_VERSION, node_terms
 from gotpr.store import warehouse
-from pipelines.partitions import city_partitions
 from pipelines.resources import WarehouseResource
 
 SCENE_GROUP = "city_warehouse"
@@ -22,83 +21,61 @@ def _label_histogram(nodes, top: int = 15) -> str:
     return markdown_table(pd.DataFrame({"label": counts.index, "nodes": counts.to_numpy()}))
 
 
-@dg.multi_asset(
-    specs=[
-        dg.AssetSpec("cells", deps=["osm_features"], group_name=SCENE_GROUP,
-                     code_version="1",
-                     kinds={"parquet"}, description="Grid cells with >= min_nodes features."),
-        dg.AssetSpec("scene_nodes", deps=["osm_features"], group_name=SCENE_GROUP,
-                     code_version="1",
-                     kinds={"parquet"}, description="Scene-graph nodes: label, position."),
-        dg.AssetSpec("scene_edges", deps=["osm_features"], group_name=SCENE_GROUP,
-                     code_version="1",
-                     kinds={"parquet"}, description="Relation edges between close nodes."),
-        dg.AssetSpec("scene_node_terms", deps=["osm_features"], group_name=SCENE_GROUP,
-                     code_version=TERMS_VERSION,
-                     kinds={"parquet"},
-                     description="Every name and kind of each scene-node element "
-                                 "(name, brand, operator, class values, cuisine, religion, "
-                                 "sport...), joined to scene_nodes on osm_type, osm_id."),
-    ],
-    partitions_def=city_partitions,
-)
-def scene_graphs(context: dg.AssetExecutionContext, store: WarehouseResource):
+def _outs() -> dict[str, dg.AssetOut]:
+    return {
+        "cells": dg.AssetOut(group_name=SCENE_GROUP, code_version="1", kinds={"parquet"},
+                             description="Grid cells with >= min_nodes features."),
+        "scene_nodes": dg.AssetOut(group_name=SCENE_GROUP, code_version="1", kinds={"parquet"},
+                                   description="Scene-graph nodes: label, position."),
+        "scene_edges": dg.AssetOut(group_name=SCENE_GROUP, code_version="1", kinds={"parquet"},
+                                   description="Relation edges between close nodes."),
+        "scene_node_terms": dg.AssetOut(
+            group_name=SCENE_GROUP, code_version=TERMS_VERSION, kinds={"parquet"},
+            description="Every name and kind of each scene-node element "
+                        "(name, brand, operator, class values, cuisine, religion, "
+                        "sport...), joined to scene_nodes on osm_type, osm_id."),
+    }
+
+
+def _scene_graphs(context: dg.AssetExecutionContext, store: WarehouseResource,
+                  osm_features: pd.DataFrame):
     city = store.city(context.partition_key)
-    features = warehouse.read_table("osm_features", city.name, store.path())
+    features = osm_features
     cells, nodes, edges, _ = build_scene_tables(city, features, city_bbox(city))
     terms = node_terms(features, zip(nodes["osm_type"], nodes["osm_id"], strict=True))
     terms.insert(0, "city", city.name)
     context.log.info(f"{city.name}: {len(cells)} cells, {len(nodes)} nodes, {len(edges)} edges, "
                      f"{len(terms)} node terms")
-    paths = {
-        name: warehouse.write_table(name, city.name, frame, store.path())
-        for name, frame in (("cells", cells), ("scene_nodes", nodes), ("scene_edges", edges),
-                            ("scene_node_terms", terms))
-    }
     png = plots.cell_map(
         cells, features, warehouse.artifact_dir(city.name, store.path()) / "cells.png",
         title=f"{city.name}: {len(cells)} cells",
     )
     splits = cells["split"].value_counts().to_dict()
-    yield dg.MaterializeResult(
-        asset_key="cells",
-        metadata={
-            "dagster/row_count": len(cells),
-            "bytes": paths["cells"].stat().st_size,
-            "splits": dg.MetadataValue.json({k: int(v) for k, v in splits.items()}),
-            "mean_nodes": float(cells["n_nodes"].mean()),
-            "map": dg.MetadataValue.md(plots.png_markdown(png, f"{city.name} cells")),
-            "map_path": dg.MetadataValue.path(str(png)),
-        },
-    )
-    yield dg.MaterializeResult(
-        asset_key="scene_nodes",
-        metadata={
-            "dagster/row_count": len(nodes),
-            "bytes": paths["scene_nodes"].stat().st_size,
-            "distinct_labels": int(nodes["label"].nunique()),
-            "label_histogram": dg.MetadataValue.md(_label_histogram(nodes)),
-        },
-    )
+    yield dg.Output(cells, output_name="cells", metadata={
+        "splits": dg.MetadataValue.json({k: int(v) for k, v in splits.items()}),
+        "mean_nodes": float(cells["n_nodes"].mean()),
+        "map": dg.MetadataValue.md(plots.png_markdown(png, f"{city.name} cells")),
+        "map_path": dg.MetadataValue.path(str(png)),
+    })
+    yield dg.Output(nodes, output_name="scene_nodes", metadata={
+        "distinct_labels": int(nodes["label"].nunique()),
+        "label_histogram": dg.MetadataValue.md(_label_histogram(nodes)),
+    })
     kinds = terms["kind"].value_counts().to_dict()
-    yield dg.MaterializeResult(
-        asset_key="scene_node_terms",
-        metadata={
-            "dagster/row_count": len(terms),
-            "bytes": paths["scene_node_terms"].stat().st_size,
-            "kinds": dg.MetadataValue.json({k: int(v) for k, v in kinds.items()}),
-            "distinct_terms": int(terms["term"].str.lower().nunique()),
-        },
-    )
+    yield dg.Output(terms, output_name="scene_node_terms", metadata={
+        "kinds": dg.MetadataValue.json({k: int(v) for k, v in kinds.items()}),
+        "distinct_terms": int(terms["term"].str.lower().nunique()),
+    })
     rel = edges["relation"].value_counts().to_dict()
-    yield dg.MaterializeResult(
-        asset_key="scene_edges",
-        metadata={
-            "dagster/row_count": len(edges),
-            "bytes": paths["scene_edges"].stat().st_size,
-            "relations": dg.MetadataValue.json({k: int(v) for k, v in rel.items()}),
-        },
-    )
+    yield dg.Output(edges, output_name="scene_edges", metadata={
+        "relations": dg.MetadataValue.json({k: int(v) for k, v in rel.items()}),
+    })
+
+
+def build_assets(partitions: dg.PartitionsDefinition) -> list[dg.AssetsDefinition]:
+    """The ``scene_graphs`` multi-asset (cells, scene nodes, edges, node terms)."""
+    return [dg.multi_asset(name="scene_graphs", outs=_outs(), partitions_def=partitions)(
+        _scene_graphs)]
 
 
 def _result(n_bad: int, message: str) -> dg.AssetCheckResult:

@@ -135,9 +135,8 @@ def build_city(city_name: str, *, cities_file: str | None = None, select: str = 
         SIGTERM or SIGINT stopped the build; finished partitions are kept.
     """
     groups = parse_select(select)
-    if cities_file:
-        os.environ["GOTPR_CITIES"] = str(cities_file)
-    city = get_city(city_name)  # an unknown city fails here, with the list of known ones
+    # An unknown city fails here, with the list of known ones.
+    city = get_city(city_name, cities_file)
     if not city.is_live and not Path(city.source).is_file():
         raise ExtractError(f"city {city_name!r} ({city.origin}): extract not found: "
                            f"{city.source}")
@@ -151,7 +150,7 @@ def build_city(city_name: str, *, cities_file: str | None = None, select: str = 
     with lock:
         for leftover in warehouse.leftovers(root, city=city_name):
             warehouse.remove_path(leftover)
-        result, elapsed, log = _materialize(city_name, groups, evaluation)
+        result, elapsed, log = _materialize(city_name, groups, evaluation, cities_file, root)
     if not result.success:
         raise _failure(result, city_name, log)
     from gotpr.store.sql import refresh_views
@@ -161,10 +160,11 @@ def build_city(city_name: str, *, cities_file: str | None = None, select: str = 
     return result
 
 
-def _materialize(city_name: str, groups: list[str], evaluation: str = "quick"):
+def _materialize(city_name: str, groups: list[str], evaluation: str = "quick",
+                 cities_file: str | None = None, root: Path | None = None):
     import dagster as dg
 
-    from pipelines import definitions
+    from pipelines.definitions import build_definitions, materialize
     from pipelines.jobs import evaluation_run_config
 
     # The embedder and the cross-city report are not per city: they are loaded or
@@ -175,11 +175,10 @@ def _materialize(city_name: str, groups: list[str], evaluation: str = "quick"):
     started = time.perf_counter()
     try:
         with _output_to(log), cancel.watching():
-            result = dg.materialize(
-                [*definitions.ALL_ASSETS, *definitions.ALL_CHECKS],
+            result = materialize(
+                build_definitions(cities_file, root),
                 selection=selection,
                 partition_key=city_name,
-                resources=definitions.default_resources(),
                 instance=_instance(),
                 run_config=evaluation_run_config(evaluation) if "evaluation" in groups else None,
                 raise_on_error=False,

@@ -1,10 +1,23 @@
-"""The Dagster code location: ``dagster dev`` in the repo root loads this module."""
+"""The Dagster code location: ``dagster dev`` in the repo root loads :data:`defs`.
 
+:func:`build_definitions` is the one way to get the pipeline for a cities file
+and a warehouse: the city partitions, assets, checks, jobs, schedule and
+resources all come from its two arguments. ``gotpr build``, the tests and the
+benchmarks call it; :data:`defs` is its result for the settings at load
+(``$GOTPR_CITIES``, ``$GOTPR_WAREHOUSE``).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
 
 import dagster as dg
 
 from assets import evaluation, human, osm, retrieval, scene, text
+from gotpr import settings
+from pipelines.io_manager import WarehouseIOManager
 from pipelines.jobs import city_build_job, full_evaluation_job
+from pipelines.partitions import city_partitions
 from pipelines.resources import (
     HumanSetResource,
     ModelResource,
@@ -14,19 +27,34 @@ from pipelines.resources import (
 )
 from pipelines.schedules import city_warehouse_job, weekly_city_refresh
 
-# A failing step of a refresh (a blocking check included) rolls the city's tables back.
-ALL_ASSETS = [
-    *osm.with_rollback([osm.osm_features, scene.scene_graphs, osm.city_snapshot]),
-    text.descriptions, text.text_graphs,
-    retrieval.label_vectors, retrieval.embedder, retrieval.cell_index, evaluation.evaluation,
-    evaluation.evaluation_report, human.human_dev_recall,
-]
+#: The blocking scene checks; a failing one rolls the city's refresh back.
 ALL_CHECKS = osm.with_rollback([*scene.scene_checks])
 
 
-def default_resources() -> dict:
+def build_assets(partitions: dg.PartitionsDefinition) -> list[dg.AssetsDefinition]:
+    """Every asset, the city ones partitioned by ``partitions``."""
+    # A failing step of a refresh (a blocking check included) rolls the city's tables back.
+    osm_features, snapshot = osm.build_assets(partitions)
+    return [
+        *osm.with_rollback([osm_features, *scene.build_assets(partitions), snapshot]),
+        *text.build_assets(partitions),
+        *retrieval.build_assets(partitions),
+        *evaluation.build_assets(partitions),
+        *human.build_assets(partitions),
+    ]
+
+
+def default_resources(cities_file: Path | str | None = None,
+                      warehouse: Path | str | None = None) -> dict:
+    """The resources, the ``store`` and the IO manager on one warehouse root.
+
+    Empty or None values fall back to the settings when a step runs
+    (``$GOTPR_CITIES``, ``$GOTPR_WAREHOUSE``).
+    """
+    root = str(warehouse or "")
     return {
-        "store": WarehouseResource(),
+        "store": WarehouseResource(root=root, cities_file=str(cities_file or "")),
+        "io_manager": WarehouseIOManager(root=root),
         "overpass": OverpassResource(),
         "model": ModelResource(),
         "text": TextResource(),
@@ -34,10 +62,36 @@ def default_resources() -> dict:
     }
 
 
-defs = dg.Definitions(
-    assets=ALL_ASSETS,
-    asset_checks=ALL_CHECKS,
-    jobs=[city_warehouse_job, city_build_job, full_evaluation_job],
-    schedules=[weekly_city_refresh],
-    resources=default_resources(),
-)
+def build_definitions(cities_file: Path | str | None = None,
+                      warehouse: Path | str | None = None) -> dg.Definitions:
+    """The whole pipeline for the cities of ``cities_file`` and the warehouse ``warehouse``.
+
+    Parameters
+    ----------
+    cities_file
+        TOML file adding or overriding cities; None for the settings default
+        (``$GOTPR_CITIES``, else the shipped cities only), resolved here once.
+    warehouse
+        Warehouse root; None for ``$GOTPR_WAREHOUSE`` (read when a step runs).
+    """
+    cities_file = cities_file or settings.cities_file()
+    partitions = city_partitions(cities_file)
+    return dg.Definitions(
+        assets=build_assets(partitions),
+        asset_checks=ALL_CHECKS,
+        jobs=[city_warehouse_job, city_build_job, full_evaluation_job],
+        schedules=[weekly_city_refresh(partitions)],
+        resources=default_resources(cities_file, warehouse),
+    )
+
+
+def materialize(definitions: dg.Definitions, selection, partition_key: str | None = None,
+                **kwargs) -> dg.ExecuteInProcessResult:
+    """:func:`dagster.materialize` of ``selection`` with the assets, checks and resources of
+    ``definitions`` (``resources=`` in ``kwargs`` adds to or replaces some of them)."""
+    resources = dict(definitions.resources or {}) | kwargs.pop("resources", {})
+    return dg.materialize([*definitions.assets, *definitions.asset_checks], selection=selection,
+                          partition_key=partition_key, resources=resources, **kwargs)
+
+
+defs = build_definitions()

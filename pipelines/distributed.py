@@ -12,7 +12,9 @@ loads this module again. Point it at a scheduler with run config::
 
 and run ``dagster job execute -m pipelines.distributed -j city_warehouse_dask_job
 -c dask.yaml --tags '{"dagster/partition": "kitti"}'``. The run's instance must
-be persistent (``DAGSTER_HOME``): workers report their events to it.
+be persistent (``DAGSTER_HOME``): workers report their events to it. From code,
+:func:`reconstructable_dask_job` names a cities file that the workers rebuild
+the job with.
 """
 
 import dagster as dg
@@ -32,18 +34,29 @@ def dask_run_config(address: str, warehouse_root: str | None = None) -> dict:
     """Run config sending the steps to the Dask scheduler at ``address``."""
     config: dict = {"execution": {"config": {"cluster": {"existing": {"address": address}}}}}
     if warehouse_root:
-        config["resources"] = {"store": {"config": {"root": warehouse_root}}}
+        # The store resource and the IO manager must name the same root.
+        config["resources"] = {key: {"config": {"root": warehouse_root}}
+                               for key in ("store", "io_manager")}
     return config
 
 
-defs = dg.Definitions(
-    assets=definitions.ALL_ASSETS,
-    asset_checks=definitions.ALL_CHECKS,
-    jobs=[city_warehouse_dask_job],
-    resources=definitions.default_resources(),
-)
+def dask_definitions(cities_file: str | None = None) -> dg.Definitions:
+    """The assets, checks and resources of :func:`build_definitions`, the Dask job."""
+    base = definitions.build_definitions(cities_file)
+    return dg.Definitions(assets=base.assets, asset_checks=base.asset_checks,
+                          jobs=[city_warehouse_dask_job], resources=base.resources)
 
 
-def dask_job() -> dg.JobDefinition:
-    """The resolved job, for :func:`dagster.reconstructable` (workers rebuild it by name)."""
-    return defs.resolve_job_def("city_warehouse_dask_job")
+defs = dask_definitions()
+
+
+def dask_job(cities_file: str | None = None) -> dg.JobDefinition:
+    """The resolved job for ``cities_file`` (None: the settings default); workers call it
+    again with the same argument to rebuild the job."""
+    return dask_definitions(cities_file).resolve_job_def("city_warehouse_dask_job")
+
+
+def reconstructable_dask_job(cities_file: str | None = None):
+    """:func:`dask_job` for ``cities_file``, in a form the Dask workers can rebuild."""
+    return dg.build_reconstructable_job("pipelines.distributed", "dask_job",
+                                        reconstructable_args=(cities_file,))

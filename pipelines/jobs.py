@@ -50,15 +50,11 @@ def run_evaluation(city_name: str, *, mode: str = "full", cities_file: str | Non
         An unknown city or mode, or a city not built up to its cell index
         (:class:`NotBuiltError`, naming what to build).
     """
-    import os
-
     from gotpr.cities import get_city
     from gotpr.errors import GotprError
     from gotpr.evaluate.tiers import EvalPlan
 
-    if cities_file:
-        os.environ["GOTPR_CITIES"] = str(cities_file)
-    get_city(city_name)  # an unknown city fails here, with the list of known ones
+    get_city(city_name, cities_file)  # an unknown city fails here, with the list of known ones
     EvalPlan.named(mode)  # an unknown mode too, before Dagster starts
     from gotpr.retrieval.methods import index_dir
 
@@ -67,18 +63,17 @@ def run_evaluation(city_name: str, *, mode: str = "full", cities_file: str | Non
 
         raise NotBuiltError(f"city {city_name!r} has no cell index; build it first "
                             f"(gotpr build {city_name})")
-    from pipelines import definitions
     from pipelines.build import _instance
+    from pipelines.definitions import build_definitions, materialize
 
     config = evaluation_run_config(mode, progress)
     config["loggers"] = {"console": {"config": {"log_level": "CRITICAL"}}}
     started = time.perf_counter()
     try:
-        result = dg.materialize(
-            [*definitions.ALL_ASSETS, *definitions.ALL_CHECKS],
+        result = materialize(
+            build_definitions(cities_file),
             selection=dg.AssetSelection.assets(*EVALUATION_ASSETS),
             partition_key=city_name,
-            resources=definitions.default_resources(),
             instance=_instance(),
             run_config=config,
             raise_on_error=True,

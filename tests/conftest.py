@@ -10,8 +10,8 @@ import pytest
 
 from gotpr import settings
 
-# Dagster's city partitions are read from GOTPR_CITIES when pipelines is imported,
-# so the test cities file must exist before any test module imports it.
+# The test cities, written once per session: test modules pass TEST_CITIES to
+# pipelines.definitions.build_definitions (see pipeline_defs below).
 TEST_ROOT = Path(tempfile.mkdtemp(prefix="gotpr-tests-"))
 _OSM = settings.shared_dir() / "osm"
 
@@ -56,10 +56,25 @@ spacing_m = 50
 
 
 TEST_CITIES = _write_test_cities()
-os.environ["GOTPR_CITIES"] = str(TEST_CITIES)
-# `gotpr build` records into .dagster_home/ by default; tests keep nothing unless they set
-# DAGSTER_HOME themselves (subprocesses inherit this).
-os.environ["GOTPR_DAGSTER_EPHEMERAL"] = "1"
+
+
+def pipeline_defs(warehouse: Path | None = None, cities_file: Path | None = None):
+    """The pipeline's Definitions for the test cities (or ``cities_file``) on ``warehouse``."""
+    from pipelines.definitions import build_definitions
+
+    return build_definitions(cities_file or TEST_CITIES, warehouse)
+
+
+@pytest.fixture(scope="session", autouse=True)
+def _run_time_settings():
+    """The settings the CLI and the library read when they run, for the whole session: the
+    test cities (``gotpr locate kitti`` in-process and in subprocesses), and no Dagster
+    instance kept (``gotpr build`` records into .dagster_home/ by default). Nothing reads
+    them at import: the definitions of a test come from :func:`pipeline_defs`."""
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setenv("GOTPR_CITIES", str(TEST_CITIES))
+        patch.setenv("GOTPR_DAGSTER_EPHEMERAL", "1")
+        yield
 
 
 def _shared_file(relative: str) -> Path:

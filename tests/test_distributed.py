@@ -16,9 +16,10 @@ import pytest
 distributed = pytest.importorskip("distributed", reason="the [distributed] extra is not installed")
 pytest.importorskip("dagster_dask", reason="the [distributed] extra is not installed")
 
+from conftest import TEST_CITIES, pipeline_defs  # noqa: E402
+
 from gotpr.store import snapshots, warehouse  # noqa: E402
-from pipelines import definitions  # noqa: E402
-from pipelines.resources import WarehouseResource  # noqa: E402
+from pipelines.definitions import materialize  # noqa: E402
 
 CITIES = ("kitti", "toronto_downtown")
 TABLES = ("osm_features", "cells", "scene_nodes", "scene_edges")
@@ -54,7 +55,7 @@ def test_two_cities_on_dask_equal_an_in_process_build(tmp_path, cluster):
     for city in CITIES:
         started = time.perf_counter()
         with dg.execute_job(
-            dg.reconstructable(dask_location.dask_job),
+            dask_location.reconstructable_dask_job(str(TEST_CITIES)),
             instance=instance,
             run_config=dask_location.dask_run_config(local.scheduler_address, str(root)),
             tags={"dagster/partition": city},
@@ -71,13 +72,10 @@ def test_two_cities_on_dask_equal_an_in_process_build(tmp_path, cluster):
     assert {step for _, step in step_pids} >= {"osm_features", "scene_graphs", "snapshots"}
 
     local_root = tmp_path / "local_wh"
-    resources = definitions.default_resources() | {"store": WarehouseResource(root=str(local_root))}
+    local = pipeline_defs(local_root)
     for city in CITIES:
-        assert dg.materialize(
-            [*definitions.ALL_ASSETS, *definitions.ALL_CHECKS],
-            selection=dg.AssetSelection.groups("city_warehouse"), partition_key=city,
-            resources=resources,
-        ).success
+        assert materialize(local, dg.AssetSelection.groups("city_warehouse"),
+                           partition_key=city).success
     for city in CITIES:
         for table in TABLES:
             pd.testing.assert_frame_equal(_frame(table, city, root),

@@ -8,16 +8,17 @@ quick and full plans through Dagster with real resources.
 import dagster as dg
 import numpy as np
 import pytest
+from conftest import pipeline_defs
 
 from gotpr.errors import GotprError
 from gotpr.evaluate.tiers import BatchedPieces, EvalPlan, sample_per_tier
 from gotpr.retrieval.methods import Retriever, checkpoint_path
 from gotpr.scene.graph import text_graphs_from_tables
 from gotpr.store import warehouse
-from pipelines import definitions
 from pipelines.cli import main as cli
+from pipelines.definitions import materialize
 from pipelines.jobs import EVALUATION_ASSETS, evaluation_run_config
-from pipelines.resources import TextResource, WarehouseResource
+from pipelines.resources import TextResource
 
 pytestmark = pytest.mark.skipif(not checkpoint_path().exists(),
                                 reason="the committed embedder checkpoint is missing")
@@ -27,14 +28,13 @@ pytestmark = pytest.mark.skipif(not checkpoint_path().exists(),
 def built(tmp_path_factory, shared_osm):
     shared_osm("karlsruhe-kitti-0005.osm.bz2")
     root = tmp_path_factory.mktemp("wh")
-    resources = definitions.default_resources() | {
-        "store": WarehouseResource(root=str(root)), "text": TextResource(per_cell=1)}
+    defs = pipeline_defs(root)
+    resources = {"text": TextResource(per_cell=1)}
     selection = (dg.AssetSelection.groups("city_warehouse", "text", "retrieval")
                  - dg.AssetSelection.assets("embedder"))
-    result = dg.materialize([*definitions.ALL_ASSETS, *definitions.ALL_CHECKS],
-                            selection=selection, partition_key="kitti", resources=resources)
+    result = materialize(defs, selection, partition_key="kitti", resources=resources)
     assert result.success
-    return root, resources
+    return root, (defs, resources)
 
 
 @pytest.fixture(scope="module")
@@ -90,10 +90,9 @@ def test_batched_pieces_rank_like_the_retriever(city):
 
 
 def test_quick_then_full_evaluation_through_dagster(built):
-    root, resources = built
-    evaluation = [*definitions.ALL_ASSETS, *definitions.ALL_CHECKS]
-    quick = dg.materialize(evaluation, selection=dg.AssetSelection.assets(*EVALUATION_ASSETS),
-                           partition_key="kitti", resources=resources)
+    root, (defs, resources) = built
+    quick = materialize(defs, dg.AssetSelection.assets(*EVALUATION_ASSETS),
+                        partition_key="kitti", resources=resources)
     assert quick.success
     recall = warehouse.read_table("recall", "kitti", root)
     timings = warehouse.read_table("timings", "kitti", root)
@@ -101,11 +100,11 @@ def test_quick_then_full_evaluation_through_dagster(built):
     assert timings.set_index("method").loc["rerank_all", "n_queries"] == 10
     assert timings["queries_per_s"].gt(0).all() and timings["n_latency"].gt(0).all()
 
-    job = definitions.defs.resolve_job_def("full_evaluation_job")
+    job = defs.resolve_job_def("full_evaluation_job")
     assert job.partitions_def is not None
-    full = dg.materialize(evaluation, selection=dg.AssetSelection.assets(*EVALUATION_ASSETS),
-                          partition_key="kitti", resources=resources,
-                          run_config=evaluation_run_config("full"))
+    full = materialize(defs, dg.AssetSelection.assets(*EVALUATION_ASSETS),
+                       partition_key="kitti", resources=resources,
+                       run_config=evaluation_run_config("full"))
     assert full.success
     recall = warehouse.read_table("recall", "kitti", root)
     assert set(recall["mode"]) == {"full"} and "ged" in set(recall["method"])

@@ -20,13 +20,7 @@ from gotpr.errors import CityConfigError
 from gotpr.scene.cells import check_grid, grid_points
 from gotpr.store import locks, sql
 from gotpr.store import warehouse as wh
-
-# Dagster's partitions are fixed when pipelines is first imported: import it now, with
-# conftest's cities, before a test here points GOTPR_CITIES at its own file.
-from pipelines import (
-    cli,
-    definitions,  # noqa: F401, E402
-)
+from pipelines import cli
 
 KITTI = "karlsruhe-kitti-0005.osm.bz2"
 KITTI_BOX = (49.008, 8.419, 49.020, 8.431)

@@ -16,11 +16,12 @@ import dagster as dg
 import duckdb
 import pandas as pd
 import pytest
+from conftest import pipeline_defs
 
 from gotpr.errors import WarehouseError
 from gotpr.store import sql, warehouse
-from pipelines import cli, definitions
-from pipelines.resources import WarehouseResource
+from pipelines import cli
+from pipelines.definitions import materialize
 
 
 def tree_hash(root: Path) -> dict[str, str]:
@@ -32,12 +33,8 @@ def tree_hash(root: Path) -> dict[str, str]:
 @pytest.fixture(scope="module")
 def built(tmp_path_factory):
     root = tmp_path_factory.mktemp("wh")
-    resources = definitions.default_resources() | {"store": WarehouseResource(root=str(root))}
-    result = dg.materialize(
-        [*definitions.ALL_ASSETS, *definitions.ALL_CHECKS],
-        selection=dg.AssetSelection.groups("city_warehouse"), partition_key="kitti",
-        resources=resources,
-    )
+    result = materialize(pipeline_defs(root), dg.AssetSelection.groups("city_warehouse"),
+                         partition_key="kitti")
     assert result.success
     return root
 

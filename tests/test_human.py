@@ -4,12 +4,12 @@ from pathlib import Path
 
 import dagster as dg
 import pytest
+from conftest import pipeline_defs
 
 from gotpr.errors import GotprError
 from gotpr.evaluate import human
 from gotpr.store import warehouse
-from pipelines import definitions
-from pipelines.resources import WarehouseResource
+from pipelines.definitions import materialize
 
 
 def test_dev_set_is_what_the_issue_asks_for():
@@ -53,12 +53,10 @@ def test_bad_sets_are_refused_with_file_and_line(tmp_path, lines, message):
 
 def test_human_dev_recall_asset(tmp_path):
     root = tmp_path / "wh"
-    resources = definitions.default_resources() | {"store": WarehouseResource(root=str(root))}
     selection = (dg.AssetSelection.groups("city_warehouse", "retrieval")
                  | dg.AssetSelection.assets("human_dev_recall")) - dg.AssetSelection.assets(
         "embedder")
-    result = dg.materialize([*definitions.ALL_ASSETS, *definitions.ALL_CHECKS],
-                            selection=selection, partition_key="krems_dev", resources=resources)
+    result = materialize(pipeline_defs(root), selection, partition_key="krems_dev")
     assert result.success
     table = warehouse.read_table("human_dev_recall", "krems_dev", root)
     cells = warehouse.read_table("cells", "krems_dev", root)

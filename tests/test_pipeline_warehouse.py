@@ -7,26 +7,23 @@ import time
 
 import dagster as dg
 import pytest
+from conftest import TEST_CITIES, pipeline_defs
 
 from gotpr.errors import WarehouseError
 from gotpr.store import sql, warehouse
-from pipelines import definitions
-from pipelines.partitions import city_partitions
-from pipelines.resources import WarehouseResource
-from pipelines.schedules import weekly_city_refresh
+from pipelines.definitions import materialize
 
 WAREHOUSE_ASSETS = dg.AssetSelection.groups("city_warehouse")
 
 
 def run_city(city, root, raise_on_error=True):
-    resources = definitions.default_resources() | {"store": WarehouseResource(root=str(root))}
-    return dg.materialize(
-        [*definitions.ALL_ASSETS, *definitions.ALL_CHECKS],
-        selection=WAREHOUSE_ASSETS,
-        partition_key=city,
-        resources=resources,
-        raise_on_error=raise_on_error,
-    )
+    return materialize(pipeline_defs(root), WAREHOUSE_ASSETS, partition_key=city,
+                       raise_on_error=raise_on_error)
+
+
+def city_keys() -> list[str]:
+    cells = pipeline_defs().resolve_asset_graph().get(dg.AssetKey("cells"))
+    return cells.partitions_def.get_partition_keys()
 
 
 @pytest.fixture(scope="module")
@@ -37,7 +34,7 @@ def built(tmp_path_factory):
 
 
 def test_partitions_are_the_configured_cities():
-    keys = city_partitions.get_partition_keys()
+    keys = city_keys()
     assert {"helsinki", "karlsruhe", "sydney", "toronto", "kitti"} <= set(keys)
 
 
@@ -110,13 +107,14 @@ def test_weekly_schedule_requests_every_city():
 
     when = datetime.datetime(2026, 12, 14, 3, tzinfo=datetime.UTC)
     context = dg.build_schedule_context(scheduled_execution_time=when)
-    requests = list(weekly_city_refresh(context))
-    assert sorted(r.partition_key for r in requests) == sorted(city_partitions.get_partition_keys())
+    schedule = pipeline_defs().resolve_schedule_def("weekly_city_refresh")
+    requests = list(schedule(context))
+    assert sorted(r.partition_key for r in requests) == sorted(city_keys())
     assert len({r.run_key for r in requests}) == len(requests)
 
 
 def test_definitions_load():
-    defs = definitions.defs
+    defs = pipeline_defs()
     assert defs.resolve_job_def("city_warehouse_job") is not None
     assert defs.resolve_schedule_def("weekly_city_refresh").cron_schedule == "0 3 * * 1"
 
@@ -126,7 +124,9 @@ def test_two_cities_in_parallel_with_the_multiprocess_executor(tmp_path):
     home = tmp_path / "dagster_home"
     home.mkdir()
     root = tmp_path / "wh"
-    env = os.environ | {"DAGSTER_HOME": str(home), "GOTPR_WAREHOUSE": str(root)}
+    # The code location reads the cities and the warehouse from the settings when it loads.
+    env = os.environ | {"DAGSTER_HOME": str(home), "GOTPR_WAREHOUSE": str(root),
+                        "GOTPR_CITIES": str(TEST_CITIES)}
     dagster = os.path.join(os.path.dirname(sys.executable), "dagster")
     # Create the instance's storage once: two runs creating it at once race on its tables.
     subprocess.run([dagster, "instance", "migrate"], env=env, check=True, capture_output=True,

@@ -5,15 +5,16 @@ import json
 import dagster as dg
 import numpy as np
 import pytest
+from conftest import pipeline_defs
 
 from gotpr.errors import GotprError, NotBuiltError, UnknownCityError
 from gotpr.retrieval.locate import Locator
 from gotpr.retrieval.methods import METHODS, Retriever, checkpoint_path
 from gotpr.scene.graph import SceneGraph
 from gotpr.store import warehouse
-from pipelines import definitions
 from pipelines.cli import main as cli
-from pipelines.resources import TextResource, WarehouseResource
+from pipelines.definitions import materialize
+from pipelines.resources import TextResource
 
 pytestmark = pytest.mark.skipif(not checkpoint_path().exists(),
                                 reason="the committed embedder checkpoint is missing")
@@ -22,12 +23,10 @@ pytestmark = pytest.mark.skipif(not checkpoint_path().exists(),
 @pytest.fixture(scope="module")
 def built(tmp_path_factory):
     root = tmp_path_factory.mktemp("wh")
-    resources = definitions.default_resources() | {
-        "store": WarehouseResource(root=str(root)), "text": TextResource(per_cell=1)}
-    result = dg.materialize(
-        [*definitions.ALL_ASSETS, *definitions.ALL_CHECKS],
-        selection=dg.AssetSelection.all() - dg.AssetSelection.assets("evaluation_report"),
-        partition_key="kitti", resources=resources,
+    result = materialize(
+        pipeline_defs(root),
+        dg.AssetSelection.all() - dg.AssetSelection.assets("evaluation_report"),
+        partition_key="kitti", resources={"text": TextResource(per_cell=1)},
     )
     assert result.success
     return root, result
@@ -156,9 +155,7 @@ def test_training_regions_are_evaluated_on_test_cells_only():
 
 def test_cross_city_report(built):
     root, _ = built
-    resources = definitions.default_resources() | {"store": WarehouseResource(root=str(root))}
-    result = dg.materialize([*definitions.ALL_ASSETS], selection=["evaluation_report"],
-                            resources=resources)
+    result = materialize(pipeline_defs(root), ["evaluation_report"])
     assert result.success
     report = warehouse.read_table("report", "all", root)
     assert {"kitti", "paper:karlsruhe"} <= set(report["city"])

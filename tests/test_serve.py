@@ -13,6 +13,7 @@ import urllib.error
 import urllib.parse
 import urllib.request
 
+import conftest
 import pytest
 
 from gotpr import settings
@@ -20,7 +21,7 @@ from gotpr.retrieval.locate import Locator
 from gotpr.retrieval.methods import checkpoint_path
 from gotpr.serve import MAX_TOP_K
 
-TEST_CITIES = os.environ["GOTPR_CITIES"]  # the test cities file tests/conftest.py writes
+TEST_CITIES = str(conftest.TEST_CITIES)  # the test cities file tests/conftest.py writes
 
 pytestmark = pytest.mark.skipif(not checkpoint_path().exists(),
                                 reason="the committed embedder checkpoint is missing")

@@ -14,9 +14,10 @@ import dagster as dg
 import osmium
 import pandas as pd
 import pytest
+from conftest import pipeline_defs
 
 from gotpr.store import snapshots, sql, warehouse
-from pipelines import definitions
+from pipelines.definitions import ALL_CHECKS
 from pipelines.resources import WarehouseResource
 
 CITY = "kitti"  # a partition of the test cities file; its source is overridden below
@@ -48,14 +49,12 @@ def derive(source, target, untag=frozenset(), rename=None):
 
 
 def refresh(instance, root, cities, extra_checks=()):
-    resources = definitions.default_resources() | {
-        "store": WarehouseResource(root=str(root), cities_file=str(cities))
-    }
+    defs = pipeline_defs(root, cities_file=cities)
     return dg.materialize(
-        [*definitions.ALL_ASSETS, *definitions.ALL_CHECKS, *extra_checks],
+        [*defs.assets, *defs.asset_checks, *extra_checks],
         selection=dg.AssetSelection.groups("city_warehouse"),
         partition_key=CITY,
-        resources=resources,
+        resources=defs.resources,
         instance=instance,
         raise_on_error=False,
     )
@@ -209,9 +208,9 @@ def definitions_with_check():
 
 
 def test_scene_checks_are_blocking_and_assets_versioned():
-    checks = [spec for c in definitions.ALL_CHECKS for spec in c.check_specs]
+    checks = [spec for c in ALL_CHECKS for spec in c.check_specs]
     assert len(checks) >= 5 and all(spec.blocking for spec in checks)
-    graph = definitions.defs.resolve_asset_graph()
+    graph = pipeline_defs().resolve_asset_graph()
     for key in ("osm_features", "cells", "scene_nodes", "scene_edges", "snapshots"):
         assert graph.get(dg.AssetKey(key)).code_version
 

@@ -5,6 +5,7 @@ import json
 import dagster as dg
 import numpy as np
 import pytest
+from conftest import pipeline_defs
 
 from gotpr.cities import parse_city
 from gotpr.osm.extract import read_extract
@@ -16,8 +17,7 @@ from gotpr.scene.cells import build_scene_tables
 from gotpr.scene.graph import SceneGraph
 from gotpr.scene.terms import element_terms, node_terms
 from gotpr.store import sql, warehouse
-from pipelines import definitions
-from pipelines.resources import WarehouseResource
+from pipelines.definitions import materialize
 
 
 def terms(tags):
@@ -134,10 +134,8 @@ def test_diagonal_and_distance_pick_the_right_cell(krems_centre, krems_graphs):
 
 def test_scene_node_terms_asset_and_sql(tmp_path):
     root = tmp_path / "wh"
-    resources = definitions.default_resources() | {"store": WarehouseResource(root=str(root))}
-    result = dg.materialize([*definitions.ALL_ASSETS, *definitions.ALL_CHECKS],
-                            selection=dg.AssetSelection.groups("city_warehouse"),
-                            partition_key="kitti", resources=resources)
+    result = materialize(pipeline_defs(root), dg.AssetSelection.groups("city_warehouse"),
+                         partition_key="kitti")
     assert result.success
     t = warehouse.read_table("scene_node_terms", "kitti", root)
     assert list(t.columns) == ["city", "osm_type", "osm_id", "term", "kind"]

@@ -44,12 +44,12 @@ def main() -> None:
                         help="asset groups to (re)build, as for `gotpr build --select`")
     args = parser.parse_args()
     os.environ.setdefault("HF_HUB_OFFLINE", "1")
-    os.environ["GOTPR_CITIES"] = str(cities_file(Path(tempfile.mkdtemp())))
+    cities = cities_file(Path(tempfile.mkdtemp()))
     from pipelines.build import build_city
 
     for city in args.cities:
         if not args.skip_build:
-            build_city(city, select=args.select)
+            build_city(city, cities_file=str(cities), select=args.select)
     frames = {t: pd.concat([warehouse.read_table(t, c) for c in args.cities])
               for t in ("recall", "timings", "sizes", "parse_quality")}
     from gotpr.evaluate.tiers import PAPER

@@ -41,7 +41,6 @@ def main() -> None:
     cities_path = Path(os.environ["GOTPR_WAREHOUSE"]) / "human_dev_cities.toml"
     cities_path.parent.mkdir(parents=True, exist_ok=True)
     human.write_dev_cities(cities_path)
-    os.environ["GOTPR_CITIES"] = str(cities_path)
     from gotpr.retrieval.methods import Retriever
     from gotpr.store import warehouse
     from gotpr.text.parse import load_nlp, parse_description
@@ -57,9 +56,9 @@ def main() -> None:
     for region in regions:
         city = human.DEV_CITY_PREFIX + region
         if not args.skip_build:
-            build_city(city, select="warehouse,retrieval")
+            build_city(city, cities_file=str(cities_path), select="warehouse,retrieval")
         if args.methods == DEFAULT_METHODS and args.split == "both":
-            _materialize_asset(city)
+            _materialize_asset(city, cities_path)
             tables.append(warehouse.read_table("human_dev_recall", city))
         retriever = Retriever.open(city)
         rows = human.rows_in_city(queries[queries["region"] == region],
@@ -100,14 +99,13 @@ def main() -> None:
     warehouse.write_table("bench_human_queries", "all", per_query)
 
 
-def _materialize_asset(city: str) -> None:
+def _materialize_asset(city: str, cities_path: Path) -> None:
     import dagster as dg
 
-    from pipelines import definitions
+    from pipelines.definitions import build_definitions, materialize
 
-    dg.materialize(definitions.ALL_ASSETS, selection=["human_dev_recall"], partition_key=city,
-                   resources=definitions.default_resources(),
-                   instance=dg.DagsterInstance.ephemeral(), raise_on_error=True)
+    materialize(build_definitions(cities_path), ["human_dev_recall"], partition_key=city,
+                instance=dg.DagsterInstance.ephemeral(), raise_on_error=True)
 
 
 def _show_misses(rows, per_query, nlp, parse_description, method) -> None:

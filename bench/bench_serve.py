@@ -139,8 +139,6 @@ def main() -> None:
     parser.add_argument("--cities-file", default=None)
     args = parser.parse_args()
     os.environ.setdefault("HF_HUB_OFFLINE", "1")
-    if args.cities_file:
-        os.environ["GOTPR_CITIES"] = args.cities_file
 
     texts = sample_texts(args.city, args.texts, args.seed)
     paths = ["/locate?" + urllib.parse.urlencode(
@@ -160,7 +158,7 @@ def main() -> None:
 
     from gotpr.retrieval.locate import Locator
 
-    locator = Locator.open(args.city)
+    locator = Locator.open(args.city, cities_file=args.cities_file)
     for t in texts:  # warm pass, as the server had
         locator.locate(t, top_k=args.k, method=args.method)
     direct = []

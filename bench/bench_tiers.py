@@ -31,7 +31,7 @@ def main() -> None:
     os.environ.setdefault("HF_HUB_OFFLINE", "1")
     os.environ.setdefault("GOTPR_WAREHOUSE", str(Path(tempfile.gettempdir()) / "gotpr_tiers_wh"))
     Path(os.environ["GOTPR_WAREHOUSE"]).mkdir(parents=True, exist_ok=True)
-    os.environ["GOTPR_CITIES"] = str(cities_file(Path(os.environ["GOTPR_WAREHOUSE"])))
+    cities = cities_file(Path(os.environ["GOTPR_WAREHOUSE"]))
     from gotpr.retrieval.methods import Retriever
     from gotpr.store import warehouse
     from gotpr.text.parse import load_nlp, parse_many
@@ -42,7 +42,7 @@ def main() -> None:
         if not args.skip_build:
             from pipelines.build import build_city
 
-            build_city(city, select="warehouse,text,retrieval")
+            build_city(city, cities_file=str(cities), select="warehouse,text,retrieval")
         retriever = Retriever.open(city)
         desc = warehouse.read_table("descriptions", city)
         for tier, group in desc.groupby("tier"):

@@ -9,6 +9,8 @@ import sys
 import time
 import urllib.request
 
+import pytest
+
 from gotpr import settings
 
 QUERY = """{ assetNodes { assetKey { path } hasAssetChecks }
@@ -29,8 +31,11 @@ def _graphql(port: int) -> dict:
         return json.loads(resp.read())["data"]
 
 
+# Slow (a server start), but in the default run: `pytest -m "not slow"` leaves it out.
+@pytest.mark.slow
 def test_dagster_dev_serves_the_code_location(tmp_path):
     port = _free_port()
+    # The code location reads the cities file and the warehouse from the settings at load.
     env = os.environ | {"DAGSTER_HOME": str(tmp_path), "GOTPR_WAREHOUSE": str(tmp_path / "wh")}
     dagster = os.path.join(os.path.dirname(sys.executable), "dagster")
     # dagster dev ignores SIGTERM from a non-interactive parent; run it in its own session

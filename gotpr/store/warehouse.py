@@ -23,6 +23,7 @@ import pyarrow.parquet as pq
 from gotpr import settings
 from gotpr.errors import NotBuiltError, WarehouseError
 from gotpr.store import locks, schema
+from gotpr.store.atomic import atomic_dir
 
 #: How long a partition write waits for another writer's swap (a rename or two).
 SWAP_WAIT_S = 120.0
@@ -107,15 +108,6 @@ def _remove_stale_siblings(final: Path) -> list[Path]:
     return stale
 
 
-def _swap_in(tmp: Path, final: Path) -> None:
-    """Replace ``final`` by ``tmp``; the old folder is moved aside first, then removed."""
-    old = final.with_name(f".{final.name}{locks.unique_suffix('old')}")
-    if final.exists():
-        os.replace(final, old)
-    os.replace(tmp, final)
-    shutil.rmtree(old, ignore_errors=True)
-
-
 def _to_arrow(table: str, frame: pd.DataFrame) -> pa.Table:
     target = schema.TABLES.get(table)
     if target is None:
@@ -136,9 +128,8 @@ def write_table(table: str, city: str, frame: pd.DataFrame, warehouse: Path | No
     final.parent.mkdir(parents=True, exist_ok=True)
     with partition_lock(table, city, warehouse):
         _remove_stale_siblings(final)
-    tmp = final.with_name(f".{final.name}{locks.unique_suffix('tmp')}")
-    tmp.mkdir()
-    try:
+    # Written into a unique hidden sibling, swapped in under the partition's lock.
+    with atomic_dir(final, swap_lock=partition_lock(table, city, warehouse)) as tmp:
         target = tmp / "part-0.parquet"
         # geopandas is imported only where a GeoDataFrame can exist: importing it costs a
         # one-off `gotpr locate` about a second and the query never needs it.
@@ -146,11 +137,6 @@ def write_table(table: str, city: str, frame: pd.DataFrame, warehouse: Path | No
             frame.to_parquet(target, index=False, compression="zstd")
         else:
             pq.write_table(_to_arrow(table, frame), target, compression="zstd")
-        with partition_lock(table, city, warehouse):
-            _swap_in(tmp, final)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
     _refresh_views(warehouse)
     return final / "part-0.parquet"
 

@@ -47,8 +47,6 @@ from gotpr.retrieval.match import MatchParams, match_scores
 from gotpr.scene.graph import SceneGraph
 from gotpr.store import warehouse
 
-METHODS = ("candidates", "rerank", "rerank_all", "match", "hybrid", "ged", "bm25", "bm25_dir")
-MODEL_METHODS = {"candidates", "rerank", "rerank_all", "hybrid"}
 DEFAULT_CHECKPOINT = "gotpr-embedder.pt"
 
 
@@ -343,98 +341,269 @@ class Retriever:
     # ------------------------------------------------------------------ methods
     def rank(self, graph: SceneGraph, method: str = "hybrid", *, top_n: int = 10,
              text: str | None = None, ged_timeout_s: float = 0.02) -> Ranking:
-        """Rank every cell (best first) for ``graph`` with ``method``."""
-        if method not in METHODS:
-            raise GotprError(f"unknown method {method!r}; choose from {', '.join(METHODS)}")
-        if method in MODEL_METHODS:
+        """Rank every cell (best first) for ``graph`` with ``method`` (one of :data:`METHODS`).
+
+        ``top_n`` is the head that ``rerank``, ``ged`` and the model part of ``hybrid``
+        re-score; ``text`` is the description itself, for the lexical methods (default:
+        the graph's object labels); ``ged_timeout_s`` bounds each GED pair.
+        """
+        how = method_named(method)
+        if how.needs_model:
             self._require_model(method)
-        n = len(self.city)
-        timings: dict[str, float] = {}
-        t0 = time.perf_counter()
-
-        def lap(name):
-            nonlocal t0
-            now = time.perf_counter()
-            timings[name] = (now - t0) * 1000
-            t0 = now
-
-        if graph.n_nodes == 0 and method not in ("bm25", "bm25_dir"):
+        call = _Call(graph, top_n, text, ged_timeout_s)
+        if graph.n_nodes == 0 and not how.ranks_without_objects:
+            n = len(self.city)
             return Ranking(np.arange(n), np.zeros(n, np.float32), {"empty": 0.0})
-        if method in ("bm25", "bm25_dir"):
-            tokens = tokenize(text if text is not None else " ".join(graph.object_labels()))
-            scores = self.bm25().scores(tokens)
-            if method == "bm25_dir":
-                scores = _zscore(scores) + self.hybrid.direction_weight * \
-                    self.direction_bonus(graph)
-            lap(method)
-            order = np.argsort(-scores, kind="stable")
-            return Ranking(order, scores[order], timings)
-        if method == "match":
-            scores = self.match(graph)
-            lap("match")
-            order = np.argsort(-scores, kind="stable")
-            return Ranking(order, scores[order], timings, best_match=float(scores[order[0]]))
-        if method == "ged":
-            from gotpr.retrieval.ged import ged_score
+        return how.rank(self, call)
 
-            coarse = self.match(graph)
-            lap("match")
-            cand = np.argsort(-coarse, kind="stable")[:top_n]
-            ged = np.array([ged_score(graph, self.map_graph(r), self.sim,
-                                      timeout_s=ged_timeout_s) for r in cand], np.float32)
-            lap("ged")
-            order = cand[np.argsort(-ged, kind="stable")]
-            rest = np.setdiff1d(np.argsort(-coarse, kind="stable"), cand, assume_unique=True)
-            rest = rest[np.argsort(-coarse[rest], kind="stable")]
-            return Ranking(np.r_[order, rest], np.r_[np.sort(ged)[::-1], coarse[rest] - 10],
-                           timings, pairs_scored=len(cand))
-        q = self.embed_query(graph)
-        lap("embed")
-        if method == "candidates":
-            ids, scores = self.index.search(q, n)
-            lap("search")
-            return Ranking(self.city.row_of(ids[0]), scores[0], timings)
-        if method == "rerank_all":
-            rows = np.arange(n)
-            scores = self.model_scores(graph, rows)
-            lap("rerank")
-            order = np.argsort(-scores, kind="stable")
-            return Ranking(order, scores[order], timings, pairs_scored=n)
-        if method == "rerank":
-            ids, cos = self.index.search(q, n)
-            rows = self.city.row_of(ids[0])
-            lap("search")
-            head = rows[:top_n]
-            scores = self.model_scores(graph, head)
-            lap("rerank")
-            order = np.argsort(-scores, kind="stable")
-            return Ranking(np.r_[head[order], rows[top_n:]],
-                           np.r_[scores[order], cos[0][top_n:] - 100], timings,
-                           pairs_scored=len(head))
-        # hybrid: fuse cheap scores over all cells, re-rank the head with the joint model
-        ids, cos = self.index.search(q, n)
+
+# --------------------------------------------------------------------------- the methods
+
+#: Cells outside a re-scored head get their coarse score minus an offset, so that the
+#: scores column stays sorted with the ranks: the head's new scores live on another scale
+#: than the tail's coarse ones. After GED the head holds GED similarities in [0, 1] and
+#: the tail structured-match scores in [0, 1 + relation_weight]; minus 10 puts the whole
+#: tail below the head and keeps its own order.
+GED_TAIL_OFFSET = 10.0
+#: After a joint-model re-rank the head holds model logits (or fused z-scores plus a
+#: weighted model z-score) and the tail cosines in [-1, 1] (or fused z-scores): minus 100
+#: is below any of them on a city's cells.
+MODEL_TAIL_OFFSET = 100.0
+
+
+class _Call:
+    """One :meth:`Retriever.rank` call: its inputs and the per-stage timings it records."""
+
+    def __init__(self, graph: SceneGraph, top_n: int, text: str | None, ged_timeout_s: float):
+        self.graph, self.top_n, self.text, self.ged_timeout_s = graph, top_n, text, ged_timeout_s
+        self.timings: dict[str, float] = {}
+        self._t0 = time.perf_counter()
+
+    def lap(self, name: str) -> None:
+        """Record the time since the previous lap (or the start) as stage ``name``."""
+        now = time.perf_counter()
+        self.timings[name] = (now - self._t0) * 1000
+        self._t0 = now
+
+    def tokens(self) -> list[str]:
+        """BM25 tokens of the description (of the graph's object labels when no text)."""
+        return tokenize(self.text if self.text is not None
+                        else " ".join(self.graph.object_labels()))
+
+
+class Method:
+    """How one retrieval method scores a city's cells; one subclass per method.
+
+    Attributes
+    ----------
+    name
+        The name callers pass (``gotpr locate --method``); registered in :data:`METHODS`.
+    needs_model
+        Whether it needs the embedder (and the cell index).
+    ranks_without_objects
+        Whether it still ranks when the parse found no object (the lexical baselines
+        read the text itself); otherwise such a query gets every cell at score 0.
+    """
+
+    name: str
+    needs_model = False
+    ranks_without_objects = False
+
+    def rank(self, r: Retriever, call: _Call) -> Ranking:
+        raise NotImplementedError
+
+
+_REGISTRY: dict[str, Method] = {}
+
+
+def _register(cls: type[Method]) -> type[Method]:
+    _REGISTRY[cls.name] = cls()
+    return cls
+
+
+def method_named(name: str) -> Method:
+    """The registered :class:`Method` called ``name``.
+
+    Raises
+    ------
+    GotprError
+        For a name not in :data:`METHODS`, listing them.
+    """
+    how = _REGISTRY.get(name) if isinstance(name, str) else None
+    if how is None:
+        raise GotprError(f"unknown method {name!r}; choose from {', '.join(METHODS)}")
+    return how
+
+
+def _sorted(scores: np.ndarray, call: _Call, **extra) -> Ranking:
+    order = np.argsort(-scores, kind="stable")
+    return Ranking(order, scores[order], call.timings, **extra)
+
+
+# Registered in the order of METHODS (the order tables and the CLI list them in).
+
+
+@_register
+class _Candidates(Method):
+    """FAISS search with the self-only embedding of the query."""
+
+    name = "candidates"
+    needs_model = True
+
+    def rank(self, r: Retriever, call: _Call) -> Ranking:
+        q = r.embed_query(call.graph)
+        call.lap("embed")
+        ids, scores = r.index.search(q, len(r.city))
+        call.lap("search")
+        return Ranking(r.city.row_of(ids[0]), scores[0], call.timings)
+
+
+@_register
+class _Rerank(Method):
+    """``candidates`` top-n re-scored by the joint model; the rest keep their cosine order."""
+
+    name = "rerank"
+    needs_model = True
+
+    def rank(self, r: Retriever, call: _Call) -> Ranking:
+        q = r.embed_query(call.graph)
+        call.lap("embed")
+        ids, cos = r.index.search(q, len(r.city))
+        rows = r.city.row_of(ids[0])
+        call.lap("search")
+        head = rows[:call.top_n]
+        scores = r.model_scores(call.graph, head)
+        call.lap("rerank")
+        order = np.argsort(-scores, kind="stable")
+        return Ranking(np.r_[head[order], rows[call.top_n:]],
+                       np.r_[scores[order], cos[0][call.top_n:] - MODEL_TAIL_OFFSET],
+                       call.timings, pairs_scored=len(head))
+
+
+@_register
+class _RerankAll(Method):
+    """The joint model scores the query against every cell."""
+
+    name = "rerank_all"
+    needs_model = True
+
+    def rank(self, r: Retriever, call: _Call) -> Ranking:
+        r.embed_query(call.graph)  # timed like the other model methods' embedding stage
+        call.lap("embed")
+        n = len(r.city)
+        scores = r.model_scores(call.graph, np.arange(n))
+        call.lap("rerank")
+        return _sorted(scores, call, pairs_scored=n)
+
+
+@_register
+class _Match(Method):
+    """Structured label-and-relation matching, no learning."""
+
+    name = "match"
+
+    def rank(self, r: Retriever, call: _Call) -> Ranking:
+        scores = r.match(call.graph)
+        call.lap("match")
+        order = np.argsort(-scores, kind="stable")
+        return Ranking(order, scores[order], call.timings, best_match=float(scores[order[0]]))
+
+
+@_register
+class _Hybrid(Method):
+    """Match, BM25 over node descriptors and candidate cosines fused over all cells.
+
+    With ``HybridParams.model_weight > 0`` the fusion's top-n is re-ranked by adding
+    the weighted z-scored joint-model logit.
+    """
+
+    name = "hybrid"
+    needs_model = True
+
+    def rank(self, r: Retriever, call: _Call) -> Ranking:
+        n = len(r.city)
+        q = r.embed_query(call.graph)
+        call.lap("embed")
+        ids, cos = r.index.search(q, n)
         vec = np.zeros(n, np.float32)
-        vec[self.city.row_of(ids[0])] = cos[0]
-        lap("search")
-        structured = self.match(graph)
-        lap("match")
-        hp = self.hybrid
+        vec[r.city.row_of(ids[0])] = cos[0]
+        call.lap("search")
+        structured = r.match(call.graph)
+        call.lap("match")
+        hp = r.hybrid
         coarse = _zscore(structured) + hp.vector_weight * _zscore(vec)
         if hp.lexical_weight:
-            tokens = tokenize(text if text is not None else " ".join(graph.object_labels()))
-            coarse = coarse + hp.lexical_weight * _zscore(self.bm25_terms().scores(tokens))
+            coarse = coarse + hp.lexical_weight * _zscore(r.bm25_terms().scores(call.tokens()))
+        best = float(structured.max())
         if not hp.model_weight:
             order = np.argsort(-coarse, kind="stable")
-            lap("fuse")
-            return Ranking(order, coarse[order], timings, best_match=float(structured.max()))
-        cand = np.argsort(-coarse, kind="stable")[:top_n]
-        model = self.model_scores(graph, cand)
-        lap("rerank")
+            call.lap("fuse")
+            return Ranking(order, coarse[order], call.timings, best_match=best)
+        cand = np.argsort(-coarse, kind="stable")[:call.top_n]
+        model = r.model_scores(call.graph, cand)
+        call.lap("rerank")
         final = coarse[cand] + hp.model_weight * _zscore(model)
         order = np.argsort(-final, kind="stable")
-        rest = np.argsort(-coarse, kind="stable")[top_n:]
-        return Ranking(np.r_[cand[order], rest], np.r_[final[order], coarse[rest] - 100],
-                       timings, pairs_scored=len(cand), best_match=float(structured.max()))
+        rest = np.argsort(-coarse, kind="stable")[call.top_n:]
+        return Ranking(np.r_[cand[order], rest],
+                       np.r_[final[order], coarse[rest] - MODEL_TAIL_OFFSET],
+                       call.timings, pairs_scored=len(cand), best_match=best)
+
+
+@_register
+class _Ged(Method):
+    """Graph edit distance over the ``match`` top-n; the rest keep their match order."""
+
+    name = "ged"
+
+    def rank(self, r: Retriever, call: _Call) -> Ranking:
+        from gotpr.retrieval.ged import ged_score
+
+        coarse = r.match(call.graph)
+        call.lap("match")
+        cand = np.argsort(-coarse, kind="stable")[:call.top_n]
+        ged = np.array([ged_score(call.graph, r.map_graph(row), r.sim,
+                                  timeout_s=call.ged_timeout_s) for row in cand], np.float32)
+        call.lap("ged")
+        order = cand[np.argsort(-ged, kind="stable")]
+        rest = np.setdiff1d(np.argsort(-coarse, kind="stable"), cand, assume_unique=True)
+        rest = rest[np.argsort(-coarse[rest], kind="stable")]
+        return Ranking(np.r_[order, rest],
+                       np.r_[np.sort(ged)[::-1], coarse[rest] - GED_TAIL_OFFSET],
+                       call.timings, pairs_scored=len(cand))
+
+
+@_register
+class _Bm25(Method):
+    """Okapi BM25 over each cell's names and tag values: the keyword baseline."""
+
+    name = "bm25"
+    ranks_without_objects = True
+
+    def scores(self, r: Retriever, call: _Call) -> np.ndarray:
+        return r.bm25().scores(call.tokens())
+
+    def rank(self, r: Retriever, call: _Call) -> Ranking:
+        scores = self.scores(r, call)
+        call.lap(self.name)
+        return _sorted(scores, call)
+
+
+@_register
+class _Bm25Dir(_Bm25):
+    """``bm25`` plus a compass bonus for query objects stated in a direction."""
+
+    name = "bm25_dir"
+
+    def scores(self, r: Retriever, call: _Call) -> np.ndarray:
+        return _zscore(super().scores(r, call)) + \
+            r.hybrid.direction_weight * r.direction_bonus(call.graph)
+
+
+#: Every method's name, in the order tables and the CLI list them.
+METHODS = tuple(_REGISTRY)
+#: The methods that need the embedder and the cell index.
+MODEL_METHODS = {name for name, how in _REGISTRY.items() if how.needs_model}
 
 
 def single_thread_inference() -> None:

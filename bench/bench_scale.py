@@ -29,7 +29,7 @@ Output
 ------
 A table on stdout, and the same rows as Parquet at
 ``$GOTPR_WAREHOUSE/parquet/bench_scale/bench_scale.parquet`` (written aside,
-then renamed). Targets (DESIGN.md): at 1M cells candidate search <= 50 ms p50,
+then renamed). Targets (docs/design.md): at 1M cells candidate search <= 50 ms p50,
 peak memory <= 3 GB.
 
 Usage::

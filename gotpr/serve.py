@@ -114,9 +114,7 @@ def parse_request(params: Mapping[str, str], cities: Mapping[str, Locator]
     if not 1 <= k <= MAX_TOP_K:
         raise RequestError(f"k must be between 1 and {MAX_TOP_K}, got {k}")
     method = params.get("method", "hybrid")
-    if method not in METHODS:
-        raise RequestError(f"unknown method {method[:40]!r}; choose from {', '.join(METHODS)}")
-    check_request(method, k)
+    check_request(method, k)  # an unknown method: a GotprError, answered with 400
     return cities[city], text, k, method
 
 

@@ -125,12 +125,7 @@ def cmd_parse(args) -> int:
 
     result = parse_description(args.text)
     g = result.graph
-    out = {
-        "nodes": [{"id": i, "label": lab, "observer": i == g.observer}
-                  for i, lab in enumerate(g.labels)],
-        "edges": [{"src": s, "dst": d, "relation": r} for s, d, r in g.edges],
-        "reason": result.reason,
-    }
+    out = {**g.to_json(), "reason": result.reason}
     if args.json:
         print(json.dumps(out, ensure_ascii=False))
     else:

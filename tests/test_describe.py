@@ -19,7 +19,6 @@ from gotpr.store.schema import DESCRIPTIONS
 from gotpr.text.describe import (
     TIERS,
     DescribeError,
-    describe_cell,
     generate_descriptions,
     lexicon,
     row_seed,
@@ -169,13 +168,12 @@ def test_same_seed_same_frame_other_seed_other_texts(city, frame):
     assert (other["seed"] != frame["seed"]).all()
 
 
-def test_describe_cell_rows_equal_the_full_run(city, frame):
+def test_one_cell_rows_equal_the_full_run(city, frame):
     cells, nodes, view = city
-    rows = describe_cell("toy", 3, cells, nodes, view, k=3, seed=11)
+    one = cells[cells["cell_id"].astype(int) == 3]
+    rows = generate_descriptions("toy", one, nodes, view, k=3, seed=11).to_dict("records")
     expected = frame[frame["cell_id"] == 3].to_dict("records")
     assert rows == expected
-    with pytest.raises(DescribeError, match="cell 999"):
-        describe_cell("toy", 999, cells, nodes, view)
 
 
 def test_paper_tier_uses_map_labels_and_true_relations(city, frame):

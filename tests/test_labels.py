@@ -12,10 +12,10 @@ from gotpr.retrieval import labels as L
 from gotpr.retrieval.labels import (
     LEXICAL_GATE,
     LabelVectors,
-    label_similarity,
     lexical_similarity,
     normalize_label,
 )
+from gotpr.retrieval.methods import Similarity
 
 NAME_VARIANTS = [
     ("Karl-Wilhelm-Straße", "Karl Wilhelm Strasse"),
@@ -92,13 +92,13 @@ def test_vectors_shape_dtype_norm(vecs):
 def test_semantic_neighbours(vecs, query, near, far):
     sim = vecs.semantic_similarity([query], [near, far])[0]
     assert sim[0] > sim[1] + 0.1
-    combined = label_similarity([query], [near, far], vectors=vecs)[0]
+    combined = Similarity(vecs)([query], [near, far])[0]
     assert combined[0] > combined[1]
 
 
 @pytest.mark.parametrize(("a", "b"), NAME_VARIANTS)
 def test_name_variants_match(vecs, a, b):
-    sim = label_similarity([a], [b, UNRELATED_NAME], vectors=vecs)[0]
+    sim = Similarity(vecs)([a], [b, UNRELATED_NAME])[0]
     assert sim[0] >= LEXICAL_GATE
     assert sim[0] > sim[1] + 0.3
 

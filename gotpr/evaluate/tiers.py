@@ -1,9 +1,9 @@
 """Evaluation: recall, latency and throughput per city, tier and method.
 
-Protocol (DESIGN.md): queries from the query cells only, the database holds
-every cell of the city. Recall@k counts the exact cell (the paper's measure)
-and, fairer on an overlapping grid, any top-k cell within 25 m of the query
-point. Every figure carries n_queries and n_cells.
+Protocol (docs/design.md, *Evaluation protocol*): queries from the query cells
+only, the database holds every cell of the city. Recall@k counts the exact cell
+(the paper's measure) and, fairer on an overlapping grid, any top-k cell within
+25 m of the query point. Every figure carries n_queries and n_cells.
 
 Two plans (:class:`EvalPlan`):
 

@@ -12,13 +12,9 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from gotpr.scene.geometry import direction
+from gotpr.scene.geometry import NEXT_TO_MAP_M, direction
 from gotpr.scene.graph import OBSERVER_LABEL, SceneGraph
 from gotpr.store import warehouse
-
-#: Objects this close to the cell point also get a "near" edge to the observer,
-#: mirroring "I'm standing next to a bus stop".
-NEXT_TO_M = 12.0
 
 #: The learned model and GED see a cell's nearest objects only (node ids are ordered by
 #: distance): dense cells hold 200+ features within 50 m, attention over all of them
@@ -169,7 +165,7 @@ class CityGraphs:
             labels.append(OBSERVER_LABEL)
             for i, (e, n) in enumerate(self.pos[row][valid]):
                 edges.append((i, observer, direction(float(e), float(n))))
-                if e * e + n * n <= NEXT_TO_M**2:
+                if e * e + n * n <= NEXT_TO_MAP_M**2:  # "I'm standing next to ..."
                     edges.append((i, observer, "near"))
         return SceneGraph(labels=labels, edges=edges, observer=observer, key=cell_id)
 

@@ -208,7 +208,7 @@ def ged_score(
         The two graphs.
     sim_fn
         ``sim_fn(labels_a, labels_b) -> (n, m)`` similarity matrix, for
-        instance :func:`gotpr.retrieval.labels.label_similarity`; default
+        instance a :class:`gotpr.retrieval.methods.Similarity`; default
         :func:`exact_similarity`.
     timeout_s
         Per-pair search budget in seconds.
@@ -259,11 +259,3 @@ def rank_ged(
         order = order[:k]
     return [map_graphs[i].key for i in order], scores[order]
 
-
-def pairs_per_second(
-    text_graph: SceneGraph, map_graphs: Sequence[SceneGraph], timeout_s: float = 0.05
-) -> float:
-    """Measured GED pairs per second for one text graph against ``map_graphs``."""
-    start = time.perf_counter()
-    rank_ged(text_graph, map_graphs, timeout_s=timeout_s)
-    return len(map_graphs) / max(time.perf_counter() - start, 1e-9)

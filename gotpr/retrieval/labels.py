@@ -8,9 +8,10 @@ Parquet file ``(label, text, vector)`` written atomically.
 
 Semantic cosine alone is weak on proper names written in another spelling
 ("Karl-Wilhelm-Straße" against "Karl Wilhelm Strasse" is 0.63), so
-:func:`label_similarity` adds a lexical signal on normalised strings that
-counts only for strong string matches: ``sim = max(cos, lexical)`` where the
-lexical score is kept only at or above :data:`LEXICAL_GATE`.
+:func:`combine_similarity` (applied by :class:`gotpr.retrieval.methods.Similarity`)
+adds a lexical signal on normalised strings that counts only for strong string
+matches: ``sim = max(cos, lexical)`` where the lexical score is kept only at or
+above :data:`LEXICAL_GATE`.
 
 Normalisation deals with spelling, not meaning: it knows a few street and
 saint abbreviations but no synonym list ("car park" and "parking" are left to
@@ -36,6 +37,7 @@ from unidecode import unidecode
 from gotpr import settings
 from gotpr.errors import GotprError
 from gotpr.store.atomic import atomic_file
+from gotpr.text.parse_quality import ARTICLES
 
 #: Width of the sentence model's vectors.
 DIM = 384
@@ -48,7 +50,6 @@ LEXICAL_GATE = 0.85
 MIN_PARTIAL_CHARS = 5
 MIN_SUBSET_CHARS = 3
 
-_ARTICLES = frozenset({"the", "a", "an"})
 #: Words that only say "one of a chain" and are dropped at the end of a label.
 _GENERIC_TAIL = frozenset({"branch", "outlet", "location"})
 _WORD_MAP = {
@@ -114,7 +115,7 @@ def normalize_label(label: str) -> str:
             out.extend((compound.group(1), "street"))
             continue
         out.append(_WORD_MAP.get(tok, tok))
-    while len(out) > 1 and out[0] in _ARTICLES:
+    while len(out) > 1 and out[0] in ARTICLES:
         out.pop(0)
     while len(out) > 1 and out[-1] in _GENERIC_TAIL:
         out.pop()
@@ -267,10 +268,6 @@ class LabelVectors:
             self._merge({k: v for k, v in on_disk.items() if k not in self._by_label})
         write_cache(self.cache_path, self._by_label)
 
-    def similarity(self, text_labels: Sequence[str], map_labels: Sequence[str]) -> np.ndarray:
-        """Combined similarity matrix; see :func:`label_similarity`."""
-        return label_similarity(text_labels, map_labels, vectors=self)
-
     def semantic_similarity(
         self, text_labels: Sequence[str], map_labels: Sequence[str]
     ) -> np.ndarray:
@@ -370,34 +367,3 @@ def combine_similarity(semantic: np.ndarray, lexical: np.ndarray) -> np.ndarray:
     """``max(semantic, lexical)`` where lexical counts only at or above the gate."""
     gated = np.where(lexical >= LEXICAL_GATE, lexical, 0.0)
     return np.clip(np.maximum(semantic, gated), -1.0, 1.0).astype(np.float32)
-
-
-@functools.lru_cache(maxsize=1)
-def _default_vectors() -> LabelVectors:
-    return LabelVectors(None)
-
-
-def label_similarity(
-    text_labels: Sequence[str],
-    map_labels: Sequence[str],
-    vectors: LabelVectors | None = None,
-) -> np.ndarray:
-    """Similarity of every text label to every map label.
-
-    Parameters
-    ----------
-    text_labels, map_labels
-        Labels of the two sides.
-    vectors
-        Where the vectors come from; default an in-memory instance shared by
-        the process.
-
-    Returns
-    -------
-    numpy.ndarray
-        ``(len(text_labels), len(map_labels))`` float32, semantic cosine
-        raised to the lexical score where names match strongly.
-    """
-    vectors = vectors if vectors is not None else _default_vectors()
-    semantic = vectors.semantic_similarity(text_labels, map_labels)
-    return combine_similarity(semantic, lexical_similarity(text_labels, map_labels))

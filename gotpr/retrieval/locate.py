@@ -16,7 +16,7 @@ import numpy as np
 
 from gotpr.cities import get_city
 from gotpr.errors import GotprError, NotBuiltError
-from gotpr.retrieval.methods import METHODS, Retriever
+from gotpr.retrieval.methods import Retriever, method_named
 from gotpr.scene.graph import SceneGraph
 from gotpr.store import warehouse
 from gotpr.store.atomic import atomic_file
@@ -45,15 +45,10 @@ class Answer:
     notes: list[str] = field(default_factory=list)
 
     def to_json(self) -> dict:
-        g = self.query_graph
         return {
             "city": self.city,
             "method": self.method,
-            "query_graph": {
-                "nodes": [{"id": i, "label": lab, "observer": i == g.observer}
-                          for i, lab in enumerate(g.labels)],
-                "edges": [{"src": s, "dst": d, "relation": r} for s, d, r in g.edges],
-            },
+            "query_graph": self.query_graph.to_json(),
             "results": [asdict(r) for r in self.results],
             "timings_ms": {k: round(v, 3) for k, v in self.timings_ms.items()},
             "notes": self.notes,
@@ -62,8 +57,7 @@ class Answer:
 
 def check_request(method: str, top_k: int) -> None:
     """Refuse an unknown method or a top-k below 1 (cheap: before anything loads)."""
-    if method not in METHODS:
-        raise GotprError(f"unknown method {method!r}; choose from {', '.join(METHODS)}")
+    method_named(method)
     if top_k < 1:
         raise GotprError(f"top-k must be at least 1, got {top_k}")
 

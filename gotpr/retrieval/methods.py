@@ -58,6 +58,16 @@ def index_dir(city: str, root: Path | None = None) -> Path:
     return warehouse.root(root) / "artifacts" / city / "cell_index"
 
 
+def require_cell_index(city: str, root: Path | None = None) -> Path:
+    """The folder of ``city``'s cell index, or a :class:`NotBuiltError` naming what to build."""
+    directory = index_dir(city, root)
+    if not directory.exists():
+        raise NotBuiltError(
+            f"city {city!r} has no cell index at {directory}; materialize the "
+            f"'cell_index' asset for {city!r} (gotpr build {city})")
+    return directory
+
+
 def checkpoint_path(name: str | None = None) -> Path:
     path = Path(name) if name else settings.models_dir() / DEFAULT_CHECKPOINT
     return path if path.is_absolute() or path.exists() else settings.models_dir() / path
@@ -109,7 +119,7 @@ class Similarity:
         own = self._map_labels is not None and (
             map_labels is self._map_ref or list(map_labels) == self._map_labels)
         if not own:
-            semantic = self.vectors.vectors(text_labels) @ self.vectors.vectors(map_labels).T
+            semantic = self.vectors.semantic_similarity(text_labels, map_labels)
             right_norm = [normalize_label(s) for s in map_labels]
             return combine_similarity(
                 semantic, lexical_similarity_normalized(text_norm, right_norm))
@@ -200,12 +210,7 @@ class Retriever:
                 raise NotBuiltError(f"no embedder checkpoint at {ckpt}; materialize 'embedder'")
             model, _ = load_checkpoint(ckpt)
             builder = GraphBatchBuilder(vectors.vectors)
-            directory = index_dir(city_name, root)
-            if not directory.exists():
-                raise NotBuiltError(
-                    f"city {city_name!r} has no cell index at {directory}; materialize the "
-                    f"'cell_index' asset for {city_name!r} (gotpr build {city_name})")
-            index = open_index(directory)
+            index = open_index(require_cell_index(city_name, root))
         sim = Similarity(vectors, city.terms)
         return cls(city, sim, model=model, builder=builder, index=index)
 
@@ -431,7 +436,8 @@ def method_named(name: str) -> Method:
     """
     how = _REGISTRY.get(name) if isinstance(name, str) else None
     if how is None:
-        raise GotprError(f"unknown method {name!r}; choose from {', '.join(METHODS)}")
+        shown = name[:40] if isinstance(name, str) else name  # a request may send anything
+        raise GotprError(f"unknown method {shown!r}; choose from {', '.join(METHODS)}")
     return how
 
 

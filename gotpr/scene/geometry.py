@@ -24,6 +24,17 @@ NEAR = "near"
 RELATIONS: tuple[str, ...] = (*DIRECTIONS, NEAR)
 OPPOSITE = {"north": "south", "south": "north", "east": "west", "west": "east", "near": "near"}
 
+#: "Next to" the observer (relation ``near``), in metres, on each side of the matching.
+#: Text side: the description generator may call an object this close to the speaker
+#: "next to" them (``gotpr.text.describe``).
+NEXT_TO_TEXT_M = 10.0
+#: Map side: a cell's observer gets a ``near`` edge to every object this close to the
+#: cell point (``gotpr.retrieval.citygraphs``), 2 m more than the text side's reach.
+#: The two are kept apart on purpose: one value would change either every generated
+#: description (and so the tests' and benchmarks' query sets) or every cell's graph and
+#: its embedding (and so the recall tables), which a refactor must not.
+NEXT_TO_MAP_M = 12.0
+
 
 def local_transformer(lat: float, lon: float) -> Transformer:
     """Transformer from WGS84 lon/lat to metres east/north of ``(lat, lon)``."""
@@ -59,8 +70,3 @@ def direction(d_east: float, d_north: float) -> str:
     if abs(d_north) >= abs(d_east):
         return "north" if d_north >= 0 else "south"
     return "east" if d_east > 0 else "west"
-
-
-def bearing_deg(d_east: float, d_north: float) -> float:
-    """Compass bearing in degrees (0 = north, 90 = east) of a displacement."""
-    return math.degrees(math.atan2(d_east, d_north)) % 360.0

@@ -47,6 +47,14 @@ class SceneGraph:
         """Labels of all nodes but the observer."""
         return [lab for i, lab in enumerate(self.labels) if i != self.observer]
 
+    def to_json(self) -> dict:
+        """``{"nodes": [{id, label, observer}], "edges": [{src, dst, relation}]}`` (CLI, HTTP)."""
+        return {
+            "nodes": [{"id": i, "label": lab, "observer": i == self.observer}
+                      for i, lab in enumerate(self.labels)],
+            "edges": [{"src": s, "dst": d, "relation": r} for s, d, r in self.edges],
+        }
+
 
 def text_graphs_from_tables(nodes, edges) -> dict[str, SceneGraph]:
     """Rebuild parsed text graphs from ``text_nodes`` / ``text_edges`` rows, by query id."""

@@ -44,7 +44,8 @@ COLUMNS = [
     "empty_graphs",
 ]
 
-_ARTICLES = {"a", "an", "the"}
+#: Articles dropped before labels are compared (here and in label normalisation).
+ARTICLES = frozenset({"a", "an", "the"})
 _NON_WORD = re.compile(r"[^\w]+")
 OBSERVER_ID = -1
 
@@ -159,7 +160,7 @@ def normalise(text: str) -> str:
     text = unicodedata.normalize("NFKD", str(text).casefold())
     text = "".join(ch for ch in text if not unicodedata.combining(ch))
     words = _NON_WORD.sub(" ", text).replace("_", " ").split()
-    return " ".join(w for w in words if w not in _ARTICLES)
+    return " ".join(w for w in words if w not in ARTICLES)
 
 
 def _contains(small: list[str], big: list[str]) -> bool:

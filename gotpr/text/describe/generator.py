@@ -1,6 +1,6 @@
 """Seeded English descriptions of cells, with their ground truth.
 
-Three tiers (see DESIGN.md, evaluation protocol):
+Three tiers (see docs/design.md, *Evaluation protocol*):
 
 ``paper``
     The authors' protocol: up to ``n_objects`` nodes of the cell's own graph,
@@ -43,7 +43,14 @@ import numpy as np
 import pandas as pd
 
 from gotpr.errors import EmptyAreaError, GotprError
-from gotpr.scene.geometry import DIRECTIONS, NEAR, OPPOSITE, direction, offset_latlon
+from gotpr.scene.geometry import (
+    DIRECTIONS,
+    NEAR,
+    NEXT_TO_TEXT_M,
+    OPPOSITE,
+    direction,
+    offset_latlon,
+)
 from gotpr.store.schema import DESCRIPTIONS
 from gotpr.text.describe import lexicon
 
@@ -56,8 +63,6 @@ VIEW_RADIUS_M = 25.0
 VIEW_EDGE_M = 25.0
 #: Radii tried, in order, when fewer than 2 features lie within VIEW_RADIUS_M.
 FALLBACK_RADII_M: tuple[float, ...] = (40.0, 60.0)
-#: Objects this close to the observer may be "next to" them (relation ``near``).
-NEAR_M = 10.0
 #: Closer than this a compass direction from the observer means nothing: always ``near``.
 ON_M = 2.0
 #: Chance that a named feature is called by its name rather than its type word.
@@ -513,7 +518,7 @@ class _Writer:
 
 
 def _observer_relation(obj: SceneObject, rng: np.random.Generator) -> str:
-    if obj.dist < ON_M or (obj.dist <= NEAR_M and rng.random() < 0.7):
+    if obj.dist < ON_M or (obj.dist <= NEXT_TO_TEXT_M and rng.random() < 0.7):
         return NEAR
     # "node is <dir> of observer": the node's own position is its offset from the observer.
     return direction(obj.east, obj.north)
@@ -719,29 +724,3 @@ def _frame(rows: list[dict]) -> pd.DataFrame:
     return frame.astype(
         {"cell_id": "int32", "lat": "float64", "lon": "float64", "seed": "int64"}
     ).reset_index(drop=True)
-
-
-def describe_cell(
-    city: str,
-    cell_id: int,
-    cells: pd.DataFrame,
-    nodes: pd.DataFrame,
-    view: ViewFn | None,
-    **options,
-) -> list[dict]:
-    """One cell's descriptions as row dicts (for ``gotpr describe CITY CELL_ID``).
-
-    Rows equal the cell's rows of :func:`generate_descriptions` with the same
-    options, since every row is seeded by its own identity.
-
-    Raises
-    ------
-    DescribeError
-        ``cell_id`` is not a cell of ``city``.
-    """
-    sel = cells["cell_id"].astype(int) == int(cell_id)
-    if "city" in cells.columns:
-        sel &= cells["city"] == city
-    if not sel.any():
-        raise DescribeError(f"cell {cell_id} is not a cell of city {city!r}")
-    return generate_descriptions(city, cells[sel], nodes, view, **options).to_dict("records")

@@ -15,12 +15,12 @@ import pandas as pd
 from gotpr.evaluate.tiers import PAPER, EvalPlan, evaluate_city, recall_markdown, sample_per_tier
 from gotpr.report import plots
 from gotpr.report.markdown import markdown_table
-from gotpr.retrieval.methods import Retriever, checkpoint_path, index_dir
+from gotpr.retrieval.methods import Retriever, index_dir
 from gotpr.scene.graph import text_graphs_from_tables
 from gotpr.store import warehouse
 from gotpr.text.parse import load_nlp
 from pipelines.io_manager import ALLOW_MISSING, TABLE
-from pipelines.resources import ModelResource, TextResource, WarehouseResource
+from pipelines.resources import TextResource, WarehouseResource
 
 EVAL_GROUP = "evaluation"
 
@@ -39,15 +39,14 @@ def query_cells(city, cells: pd.DataFrame) -> pd.DataFrame:
     return cells[cells["split"] == split] if split else cells
 
 
-def city_sizes(city: str, root: Path, checkpoint: str | None = None) -> pd.DataFrame:
+def city_sizes(city: str, root: Path, checkpoint: Path) -> pd.DataFrame:
     n_cells = len(warehouse.read_table("cells", city, root))
     rows = [(t, warehouse.partition_bytes(t, city, root))
             for t in ("cells", "scene_nodes", "scene_edges", "osm_features", "label_vectors")]
     idx = index_dir(city, root)
     rows.append(("cell_index", sum(p.stat().st_size for p in idx.iterdir())
                  if idx.exists() else 0))
-    ckpt = checkpoint_path(checkpoint)
-    rows.append(("embedder", ckpt.stat().st_size if ckpt.exists() else 0))
+    rows.append(("embedder", checkpoint.stat().st_size if checkpoint.exists() else 0))
     frame = pd.DataFrame(rows, columns=["artifact", "bytes"])
     graphs_index = frame[frame["artifact"].isin(["cells", "scene_nodes", "scene_edges",
                                                  "cell_index"])]["bytes"].sum()
@@ -60,14 +59,14 @@ def city_sizes(city: str, root: Path, checkpoint: str | None = None) -> pd.DataF
 
 
 def _evaluation(context: dg.AssetExecutionContext, config: EvaluationConfig,
-                store: WarehouseResource, model: ModelResource, text: TextResource,
+                store: WarehouseResource, text: TextResource, embedder: Path,
                 descriptions: pd.DataFrame, cells: pd.DataFrame, text_nodes: pd.DataFrame,
                 text_edges: pd.DataFrame):
     plan = EvalPlan.named(config.mode)
     city = store.city(context.partition_key)
     root = store.path()
     started = time.perf_counter()
-    retriever = Retriever.open(city.name, root, checkpoint=model.checkpoint or None)
+    retriever = Retriever.open(city.name, root, checkpoint=str(embedder))
     desc = descriptions
     cells = query_cells(city, cells)
     queries = sample_per_tier(desc[desc["cell_id"].isin(cells["cell_id"])], plan.per_tier)
@@ -81,7 +80,7 @@ def _evaluation(context: dg.AssetExecutionContext, config: EvaluationConfig,
             latency_queries=plan.latency_queries, nlp=load_nlp(), mode=plan.mode,
             progress=progress, log=context.log.info)
     seconds = time.perf_counter() - started
-    sizes = city_sizes(city.name, root, model.checkpoint or None)
+    sizes = city_sizes(city.name, root, embedder)
     png = plots.recall_curve(recall, warehouse.artifact_dir(city.name, root) / "recall.png",
                              title=city.name)
     yield dg.Output(recall, output_name="recall", metadata={

@@ -1,5 +1,7 @@
 """Recall on hand-written descriptions: the spots of the human set that lie in this city."""
 
+from pathlib import Path
+
 import dagster as dg
 import pandas as pd
 
@@ -7,17 +9,17 @@ from gotpr.evaluate import human
 from gotpr.report.markdown import markdown_table
 from gotpr.retrieval.methods import Retriever
 from gotpr.text.parse import load_nlp
-from pipelines.resources import HumanSetResource, ModelResource, WarehouseResource
+from pipelines.resources import HumanSetResource, WarehouseResource
 
 #: The default method, its parts, the paper's method and the two keyword baselines.
 HUMAN_METHODS = ("hybrid", "match", "rerank", "bm25", "bm25_dir")
 
 
 def _human_dev_recall(context: dg.AssetExecutionContext, store: WarehouseResource,
-                     model: ModelResource, human_set: HumanSetResource):
+                     human_set: HumanSetResource, embedder: Path):
     city = store.city(context.partition_key)
     queries = human.load_set(human_set.path or None)
-    retriever = Retriever.open(city.name, store.path(), checkpoint=model.checkpoint or None)
+    retriever = Retriever.open(city.name, store.path(), checkpoint=str(embedder))
     rows = human.rows_in_city(queries, retriever.city.lat, retriever.city.lon)
     if rows.empty:
         recall = human.recall_table(pd.DataFrame())
@@ -43,6 +45,7 @@ def build_assets(partitions: dg.PartitionsDefinition) -> list[dg.AssetsDefinitio
         kinds={"parquet"},
         # The retriever opens the city's index, node terms and scene tables itself.
         deps=["cell_index", "scene_node_terms"],
+        ins={"embedder": dg.AssetIn()},
         description="Recall@1/5/10 within 40 m on the hand-written descriptions whose spot "
                     "lies in this city, per method, named vs name-free, tune vs check.",
     )(_human_dev_recall)]

@@ -6,9 +6,12 @@ from pathlib import Path
 import dagster as dg
 import pandas as pd
 
-from gotpr import settings
+from gotpr.errors import CityConfigError
+from gotpr.model.checkpoint import load_checkpoint
 from gotpr.retrieval.labels import LabelVectors
 from gotpr.retrieval.methods import build_cell_index, checkpoint_path, label_vectors_path
+from gotpr.store import warehouse
+from pipelines.checkpoint_io import CHECKPOINT_IO
 from pipelines.io_manager import ALLOW_MISSING
 from pipelines.resources import ModelResource, WarehouseResource
 
@@ -38,39 +41,49 @@ def _label_vectors(context: dg.AssetExecutionContext, store: WarehouseResource,
     })
 
 
-@dg.asset(group_name=RETRIEVAL_GROUP, kinds={"pytorch"},
-          description="The graph-transformer embedder: the committed checkpoint, or trained "
-                      "on the training regions (never the target cities).")
-def embedder(context: dg.AssetExecutionContext, model: ModelResource):
-    from gotpr.model.checkpoint import load_checkpoint
-    from gotpr.model.modules import n_parameters
+def _embedder(context: dg.AssetExecutionContext, model: ModelResource,
+              store: WarehouseResource):
+    """The committed (or named) checkpoint, or a model trained on the training cities."""
+    if not model.train:
+        path = checkpoint_path(model.checkpoint or None)
+        meta = load_checkpoint(path)[1]
+        context.add_output_metadata(_model_metadata(meta))
+        return path
+    from gotpr.model.embedder import train_from_pairs
+    from gotpr.model.training_data import TRAINING_TABLES, region_pairs
 
-    if model.train:
-        from gotpr.model.embedder import train_default
+    started = time.perf_counter()
+    data = []
+    for city in store.training_cities(model.regions):
+        tables = {t: warehouse.read_table(t, city.name, store.path()) for t in TRAINING_TABLES
+                  if warehouse.has_table(t, city.name, store.path())}
+        data.append(region_pairs(city.name, tables, per_cell=model.per_cell,
+                                 max_cells=model.max_cells, seed=model.seed,
+                                 log=context.log.info))
+    if not data:
+        raise CityConfigError("no training city: give a city role = 'train' or 'both' in "
+                              "the cities file")
+    vectors = LabelVectors(store.path() / "cache" / "label_vectors_train.parquet")
+    options = {"epochs": model.epochs} if model.epochs else {}
+    trained = train_from_pairs(data, vectors, seed=model.seed, per_cell=model.per_cell,
+                               data_seconds=time.perf_counter() - started,
+                               log=context.log.info, **options)
+    context.add_output_metadata(_model_metadata(trained.meta))
+    return trained
 
-        out = settings.warehouse_dir() / "models" / "gotpr-embedder.pt"
-        out.parent.mkdir(parents=True, exist_ok=True)
-        options = {"epochs": model.epochs} if model.epochs else {}
-        train_default(out, seed=model.seed, log=context.log.info, **options)
-    else:
-        out = checkpoint_path(model.checkpoint or None)
-    net, meta = load_checkpoint(out)
-    card = Path(out).with_suffix(".md")
-    return dg.MaterializeResult(metadata={
-        "checkpoint": dg.MetadataValue.path(str(out)),
-        "bytes": Path(out).stat().st_size,
-        "parameters": n_parameters(net),
+
+def _model_metadata(meta: dict) -> dict:
+    return {
+        "parameters": int(meta.get("parameters", 0)),
         "train_seconds": meta.get("train_seconds", float("nan")),
         "regions": dg.MetadataValue.json(meta.get("regions", [])),
-        "model_card": dg.MetadataValue.md(card.read_text() if card.exists() else "(none)"),
-    })
+    }
 
 
-def _cell_index(context: dg.AssetExecutionContext, store: WarehouseResource,
-                model: ModelResource):
+def _cell_index(context: dg.AssetExecutionContext, store: WarehouseResource, embedder: Path):
     city = store.city(context.partition_key)
     started = time.perf_counter()
-    meta = build_cell_index(city.name, store.path(), model.checkpoint or None)
+    meta = build_cell_index(city.name, store.path(), str(embedder))
     return dg.MaterializeResult(metadata={
         "dagster/row_count": meta["cells"], "kind": meta["kind"], "dim": meta["dim"],
         "bytes": meta["bytes"], "seconds": round(time.perf_counter() - started, 2),
@@ -78,9 +91,26 @@ def _cell_index(context: dg.AssetExecutionContext, store: WarehouseResource,
     })
 
 
-def build_assets(partitions: dg.PartitionsDefinition) -> list[dg.AssetsDefinition]:
-    """``label_vectors``, ``embedder`` (not partitioned) and ``cell_index``."""
+def build_assets(partitions: dg.PartitionsDefinition,
+                 training: list[str]) -> list[dg.AssetsDefinition]:
+    """``label_vectors``, ``embedder`` (not partitioned) and ``cell_index``.
+
+    ``training`` names the training cities, whose tables a retraining ``embedder`` reads.
+    """
     optional = {ALLOW_MISSING: True}
+    from_training = dg.SpecificPartitionsPartitionMapping(training)
+    embedder = dg.asset(
+        name="embedder", group_name=RETRIEVAL_GROUP, kinds={"pytorch"},
+        io_manager_key=CHECKPOINT_IO,
+        # Read only when retraining (ModelResource.train), so they are dependencies, not
+        # inputs: a default build never loads the training cities' tables.
+        deps=[dg.AssetDep(table, partition_mapping=from_training) for table in
+              ("cells", "scene_nodes", "scene_edges", "descriptions", "text_nodes",
+               "text_edges")],
+        description="The graph-transformer embedder: the committed checkpoint, or trained on "
+                    "the train/val cells of the training cities (role train or both; never "
+                    "the target cities).",
+    )(_embedder)
     label_vectors = dg.asset(
         name="label_vectors", partitions_def=partitions, group_name=RETRIEVAL_GROUP,
         kinds={"parquet"},
@@ -93,7 +123,8 @@ def build_assets(partitions: dg.PartitionsDefinition) -> list[dg.AssetsDefinitio
     cell_index = dg.asset(
         name="cell_index", partitions_def=partitions, group_name=RETRIEVAL_GROUP,
         # build_cell_index reads the scene tables and the label cache itself.
-        deps=["cells", "scene_nodes", "scene_edges", label_vectors, embedder],
+        deps=["cells", "scene_nodes", "scene_edges", label_vectors],
+        ins={"embedder": dg.AssetIn()},
         kinds={"faiss"},
         description="One L2-normalised vector per cell in a FAISS index, with its id mapping.",
     )(_cell_index)

@@ -20,7 +20,7 @@ from gotpr.errors import BuildError, BuildInterrupted, ExtractError, WarehouseEr
 from gotpr.store import locks, warehouse
 from pipelines.groups import GROUPS, parse_select
 
-__all__ = ["GROUPS", "build_city"]
+__all__ = ["GROUPS", "build_city", "train_model"]
 
 
 def _instance():
@@ -187,6 +187,61 @@ def _materialize(city_name: str, groups: list[str], evaluation: str = "quick",
         raise BuildInterrupted(f"build of {city_name!r} interrupted; kept: {_kept(city_name)} "
                                f"(Dagster log {log})") from exc
     return result, time.perf_counter() - started, log
+
+
+def train_model(*, cities_file: str | None = None, epochs: int = 6, per_cell: int = 1,
+                max_cells: int = 2000, seed: int = 0, regions: list[str] | None = None,
+                out: Path | None = None) -> Path:
+    """Materialize the ``embedder`` asset retrained on the training cities' tables.
+
+    The training cities (role ``train`` or ``both``) must have been built
+    (``gotpr build CITY --select warehouse,text``); the checkpoint lands in the
+    warehouse (``models/gotpr-embedder.pt``, used by every later ``cell_index`` and
+    evaluation) and, with ``out``, is also copied there with its model card.
+    ``regions`` picks some of the training cities (default: all of them).
+
+    Raises
+    ------
+    NotBuiltError
+        A training city lacks one of the tables training reads; the message lists the
+        builds to run.
+    BuildError
+        Training failed; the message names the error and the Dagster log.
+    """
+    import shutil
+
+    from gotpr.errors import NotBuiltError
+    from gotpr.model.training_data import TRAINING_TABLES
+    from gotpr.store.atomic import atomic_file
+    from pipelines.checkpoint_io import CHECKPOINT
+    from pipelines.definitions import build_definitions, materialize
+    from pipelines.resources import ModelResource, WarehouseResource
+
+    root = check_writable(warehouse.root(), "warehouse folder (GOTPR_WAREHOUSE)")
+    model = ModelResource(train=True, epochs=epochs, per_cell=per_cell, max_cells=max_cells,
+                          seed=seed, regions=list(regions or []))
+    store = WarehouseResource(root=str(root), cities_file=str(cities_file or ""))
+    missing = [c.name for c in store.training_cities(model.regions)
+               if not all(warehouse.has_table(t, c.name, root) for t in TRAINING_TABLES)]
+    if missing:
+        raise NotBuiltError("training cities not built: " + ", ".join(missing) + "; run "
+                            + "; ".join(f"gotpr build {c} --select warehouse,text"
+                                        for c in missing))
+    log = _log_path("embedder")
+    with _output_to(log), cancel.watching():
+        result = materialize(build_definitions(cities_file, root), selection=["embedder"],
+                             instance=_instance(), resources={"model": model},
+                             raise_on_error=False)
+    if not result.success:
+        raise _failure(result, "embedder", log)
+    trained = root / CHECKPOINT
+    if out is not None:
+        out = Path(out)
+        out.parent.mkdir(parents=True, exist_ok=True)
+        for suffix in (".pt", ".md"):
+            with atomic_file(out.with_suffix(suffix)) as tmp:
+                shutil.copyfile(trained.with_suffix(suffix), tmp)
+    return trained
 
 
 def _summary(city: str, elapsed: float, log: Path) -> None:

@@ -181,12 +181,13 @@ def cmd_serve(args) -> int:
 
 
 def cmd_train(args) -> int:
-    from gotpr.model.embedder import train_default
+    from pipelines.build import train_model
 
-    meta = train_default(Path(args.out), per_cell=args.per_cell, epochs=args.epochs,
-                         seed=args.seed)
-    print(f"wrote {args.out} ({meta['parameters']:,} parameters, "
-          f"{meta['train_seconds']:.0f} s training) and its model card")
+    path = train_model(cities_file=args.cities_file, epochs=args.epochs, per_cell=args.per_cell,
+                       max_cells=args.max_cells, seed=args.seed,
+                       regions=[r for r in (args.regions or "").split(",") if r],
+                       out=Path(args.out) if args.out else None)
+    print(f"wrote {path} and its model card" + (f"; copied to {args.out}" if args.out else ""))
     return 0
 
 
@@ -219,12 +220,21 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_evaluate)
 
-    p = sub.add_parser("train", help="train the embedder on the training regions")
-    p.add_argument("--out", default="models/gotpr-embedder.pt")
+    p = sub.add_parser("train", help="retrain the embedder on the training cities' tables "
+                                     "(role train or both; build them first)")
+    p.add_argument("--out", default=None,
+                   help="also copy the checkpoint and its card here (e.g. "
+                        "models/gotpr-embedder.pt to replace the committed default)")
     p.add_argument("--epochs", type=int, default=6)
     p.add_argument("--per-cell", type=int, default=1,
                    help="descriptions per cell and tier")
+    p.add_argument("--max-cells", type=int, default=2000,
+                   help="train/val cells sampled per training city")
+    p.add_argument("--regions", default=None,
+                   help="comma-separated training cities to use (default: every city of "
+                        "role train or both)")
     p.add_argument("--seed", type=int, default=0)
+    city_opts(p)
     p.set_defaults(func=cmd_train)
 
     p = sub.add_parser("sql", help="read-only SQL over the warehouse tables")

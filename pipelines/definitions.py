@@ -15,6 +15,8 @@ import dagster as dg
 
 from assets import evaluation, human, osm, retrieval, scene, text
 from gotpr import settings
+from gotpr.cities import load_cities, training_cities
+from pipelines.checkpoint_io import CHECKPOINT_IO, CheckpointIOManager
 from pipelines.io_manager import WarehouseIOManager
 from pipelines.jobs import city_build_job, full_evaluation_job
 from pipelines.partitions import city_partitions
@@ -31,14 +33,16 @@ from pipelines.schedules import city_warehouse_job, weekly_city_refresh
 ALL_CHECKS = osm.with_rollback([*scene.scene_checks])
 
 
-def build_assets(partitions: dg.PartitionsDefinition) -> list[dg.AssetsDefinition]:
-    """Every asset, the city ones partitioned by ``partitions``."""
+def build_assets(partitions: dg.PartitionsDefinition,
+                 training: list[str]) -> list[dg.AssetsDefinition]:
+    """Every asset, the city ones partitioned by ``partitions``; ``training`` names the
+    training cities (the embedder's sources when it retrains)."""
     # A failing step of a refresh (a blocking check included) rolls the city's tables back.
     osm_features, snapshot = osm.build_assets(partitions)
     return [
         *osm.with_rollback([osm_features, *scene.build_assets(partitions), snapshot]),
         *text.build_assets(partitions),
-        *retrieval.build_assets(partitions),
+        *retrieval.build_assets(partitions, training),
         *evaluation.build_assets(partitions),
         *human.build_assets(partitions),
     ]
@@ -55,6 +59,7 @@ def default_resources(cities_file: Path | str | None = None,
     return {
         "store": WarehouseResource(root=root, cities_file=str(cities_file or "")),
         "io_manager": WarehouseIOManager(root=root),
+        CHECKPOINT_IO: CheckpointIOManager(root=root),
         "overpass": OverpassResource(),
         "model": ModelResource(),
         "text": TextResource(),
@@ -76,8 +81,9 @@ def build_definitions(cities_file: Path | str | None = None,
     """
     cities_file = cities_file or settings.cities_file()
     partitions = city_partitions(cities_file)
+    training = [c.name for c in training_cities(load_cities(cities_file))]
     return dg.Definitions(
-        assets=build_assets(partitions),
+        assets=build_assets(partitions, training),
         asset_checks=ALL_CHECKS,
         jobs=[city_warehouse_job, city_build_job, full_evaluation_job],
         schedules=[weekly_city_refresh(partitions)],

@@ -6,7 +6,8 @@ from pathlib import Path
 import dagster as dg
 
 from gotpr import settings
-from gotpr.cities import City, get_city
+from gotpr.cities import City, get_city, load_cities, training_cities
+from gotpr.errors import CityConfigError
 
 
 class WarehouseResource(dg.ConfigurableResource):
@@ -20,6 +21,20 @@ class WarehouseResource(dg.ConfigurableResource):
 
     def city(self, name: str) -> City:
         return get_city(name, self.cities_file or None)
+
+    def training_cities(self, names: list[str] | None = None) -> list[City]:
+        """The cities whose role (train or both) makes them training regions, or those of
+        them called ``names``; a name that is not a training city is a CityConfigError."""
+        cities = training_cities(load_cities(self.cities_file or None))
+        if not names:
+            return cities
+        known = {c.name: c for c in cities}
+        unknown = [n for n in names if n not in known]
+        if unknown:
+            raise CityConfigError(f"not a training city (role train or both): "
+                                  f"{', '.join(unknown)}; training cities: "
+                                  f"{', '.join(known) or '(none)'}")
+        return [known[n] for n in names]
 
 
 class OverpassResource(dg.ConfigurableResource):
@@ -35,8 +50,11 @@ class ModelResource(dg.ConfigurableResource):
     """Embedder: load the committed checkpoint (default) or train a new one."""
 
     checkpoint: str = ""  # empty: models/gotpr-embedder.pt
-    train: bool = False
-    epochs: int = 0  # 0: the default of gotpr.model.embedder.train_default
+    train: bool = False  # train on the training cities' train/val cells
+    epochs: int = 0  # 0: the default of gotpr.model.embedder.train_from_pairs
+    per_cell: int = 1  # descriptions per cell and tier used for training
+    max_cells: int = 2000  # train/val cells sampled per training city
+    regions: list[str] = []  # training cities to use; empty: every city of role train/both
     seed: int = 0
 
 

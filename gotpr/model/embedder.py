@@ -6,23 +6,32 @@ import json
 import platform
 import time
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 
 import torch
 
 from gotpr.errors import GotprError
 from gotpr.model.checkpoint import save_checkpoint
-from gotpr.model.modules import n_parameters
+from gotpr.model.modules import GraphEmbedder, n_parameters
 from gotpr.model.train import train_embedder
 from gotpr.model.training_data import RegionPairs
 from gotpr.retrieval.labels import LabelVectors
 
 
-def train_from_pairs(out: Path, data: Sequence[RegionPairs], vectors: LabelVectors, *,
+@dataclass
+class Trained:
+    """A freshly trained embedder and its metadata."""
+
+    model: GraphEmbedder
+    meta: dict
+
+
+def train_from_pairs(data: Sequence[RegionPairs], vectors: LabelVectors, *,
                   epochs: int = 6, batch_size: int = 128, seed: int = 0,
                   per_cell: int = 1, data_seconds: float = 0.0,
-                  log: Callable[[str], None] = print) -> dict:
-    """Train on the pairs of the training cities, save ``out`` and ``out.with_suffix('.md')``.
+                  log: Callable[[str], None] = print) -> Trained:
+    """Train on the pairs of the training cities.
 
     Parameters
     ----------
@@ -33,7 +42,11 @@ def train_from_pairs(out: Path, data: Sequence[RegionPairs], vectors: LabelVecto
     data_seconds
         How long building ``data`` took, for the model card.
 
-    Returns the checkpoint's metadata (also the model card's content).
+    Returns
+    -------
+    Trained
+        The model and its metadata (the model card's content); :func:`save_trained`
+        writes both.
     """
     torch.set_num_threads(max(1, min(2, torch.get_num_threads())))
     train = [p for r in data for p in r.train]
@@ -65,9 +78,14 @@ def train_from_pairs(out: Path, data: Sequence[RegionPairs], vectors: LabelVecto
         "machine": f"{platform.machine()} {platform.processor() or ''}".strip(),
         "history": history,
     }
-    save_checkpoint(model, out, json.loads(json.dumps(meta)))
-    write_model_card(meta, out.with_suffix(".md"), out.name)
-    return meta
+    return Trained(model, json.loads(json.dumps(meta)))
+
+
+def save_trained(trained: Trained, out: Path) -> Path:
+    """Write the checkpoint ``out`` and its model card ``out.with_suffix('.md')``."""
+    save_checkpoint(trained.model, out, trained.meta)
+    write_model_card(trained.meta, out.with_suffix(".md"), out.name)
+    return out
 
 
 def write_model_card(meta: dict, path: Path, checkpoint_name: str) -> Path:

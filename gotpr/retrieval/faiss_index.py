@@ -285,14 +285,18 @@ class CellIndex:
         """The ``index.json`` content of this index."""
         return {**_meta(self), "faiss_version": faiss.__version__}
 
-    def save(self, directory: str | os.PathLike) -> Path:
-        """Write ``index.faiss``, ``ids.npy`` and ``index.json`` to ``directory`` atomically."""
+    def save(self, directory: str | os.PathLike, built_with: dict | None = None) -> Path:
+        """Write ``index.faiss``, ``ids.npy`` and ``index.json`` to ``directory`` atomically.
 
+        ``built_with`` (JSON values) goes into ``index.json`` as what made the vectors,
+        e.g. the embedder checkpoint that queries must be embedded with.
+        """
         directory = Path(directory).resolve()
+        meta = self.meta() | ({"built_with": built_with} if built_with else {})
         with atomic_dir(directory) as tmp:
             faiss.write_index(self._index, str(tmp / INDEX_FILE))
             np.save(tmp / IDS_FILE, self._ids, allow_pickle=False)
-            _write_meta(tmp, self.meta())
+            _write_meta(tmp, meta)
         return directory
 
     @classmethod

@@ -68,6 +68,14 @@ def require_cell_index(city: str, root: Path | None = None) -> Path:
     return directory
 
 
+def index_checkpoint(directory: Path) -> str | None:
+    """The checkpoint a cell index was built with (queries must be embedded with the same
+    model), or None for an index that does not record it (the committed default)."""
+    from gotpr.retrieval.index import read_meta
+
+    return read_meta(directory).get("built_with", {}).get("checkpoint")
+
+
 def checkpoint_path(name: str | None = None) -> Path:
     path = Path(name) if name else settings.models_dir() / DEFAULT_CHECKPOINT
     return path if path.is_absolute() or path.exists() else settings.models_dir() / path
@@ -205,12 +213,13 @@ class Retriever:
             from gotpr.model.features import GraphBatchBuilder
             from gotpr.retrieval.index import open_index
 
-            ckpt = checkpoint_path(checkpoint)
+            directory = require_cell_index(city_name, root)
+            ckpt = checkpoint_path(checkpoint or index_checkpoint(directory))
             if not ckpt.exists():
                 raise NotBuiltError(f"no embedder checkpoint at {ckpt}; materialize 'embedder'")
             model, _ = load_checkpoint(ckpt)
             builder = GraphBatchBuilder(vectors.vectors)
-            index = open_index(require_cell_index(city_name, root))
+            index = open_index(directory)
         sim = Similarity(vectors, city.terms)
         return cls(city, sim, model=model, builder=builder, index=index)
 
@@ -639,13 +648,14 @@ def build_cell_index(city_name: str, root: Path | None = None,
 
     graphs = CityGraphs.load(city_name, root)
     vectors = LabelVectors(label_vectors_path(city_name, root))
-    net, _ = load_checkpoint(checkpoint_path(checkpoint))
+    ckpt = checkpoint_path(checkpoint).resolve()
+    net, _ = load_checkpoint(ckpt)
     retriever = Retriever(graphs, None, model=net, builder=GraphBatchBuilder(vectors.vectors))
     cell_vecs = retriever.cell_vectors()
     vectors.save()
     index = CellIndex.build(cell_vecs.astype(np.float32), graphs.cell_ids)
     directory = index_dir(city_name, root)
-    index.save(directory)
+    index.save(directory, built_with={"checkpoint": str(ckpt)})
     size = sum(p.stat().st_size for p in directory.iterdir())
     return {"cells": len(graphs), "kind": index.meta()["kind"], "dim": int(cell_vecs.shape[1]),
             "bytes": size, "path": str(directory)}

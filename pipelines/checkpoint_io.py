@@ -1,0 +1,65 @@
+"""The IO manager that owns the embedder checkpoint of a warehouse.
+
+The ``embedder`` asset returns a :class:`~gotpr.model.embedder.Trained` model (a fresh
+training run) or the :class:`~pathlib.Path` of an existing checkpoint (the committed
+default, or one named by ``ModelResource.checkpoint``). Either way the checkpoint the
+pipeline uses lands at ``<root>/models/gotpr-embedder.pt`` with its model card beside
+it, written aside and renamed, and every asset downstream (``cell_index``,
+``evaluation``, ``human_dev_recall``) loads that path, so the index and the
+evaluation always use the model that the ``embedder`` asset produced.
+"""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import dagster as dg
+
+from gotpr.model.embedder import Trained, save_trained
+from gotpr.retrieval.methods import checkpoint_path
+from gotpr.store.atomic import atomic_file
+from pipelines.io_manager import warehouse_root
+
+#: Resource key of :class:`CheckpointIOManager`.
+CHECKPOINT_IO = "checkpoint_io_manager"
+
+#: The checkpoint's place in a warehouse; its model card is the same name with ``.md``.
+CHECKPOINT = Path("models") / "gotpr-embedder.pt"
+
+
+class CheckpointIOManager(dg.ConfigurableIOManager):
+    """The ``embedder`` output <-> ``<root>/models/gotpr-embedder.pt``."""
+
+    root: str = ""
+
+    def path(self) -> Path:
+        return warehouse_root(self.root) / CHECKPOINT
+
+    def handle_output(self, context: dg.OutputContext, obj: Trained | Path) -> None:
+        out = self.path()
+        if isinstance(obj, Trained):
+            save_trained(obj, out)
+        else:
+            source = Path(obj)
+            for suffix in (".pt", ".md"):
+                src = source.with_suffix(suffix)
+                if src.exists() and src.resolve() != out.with_suffix(suffix).resolve():
+                    with atomic_file(out.with_suffix(suffix)) as tmp:
+                        shutil.copyfile(src, tmp)
+        card = out.with_suffix(".md")
+        context.add_output_metadata({
+            "checkpoint": dg.MetadataValue.path(str(out)),
+            "bytes": out.stat().st_size,
+            "model_card": dg.MetadataValue.md(card.read_text(encoding="utf-8")
+                                              if card.exists() else "(none)"),
+        })
+
+    def load_input(self, context: dg.InputContext) -> Path:
+        out = self.path()
+        if out.exists():
+            return out
+        # A warehouse built before the embedder asset ran (or by a selection without it)
+        # uses the committed checkpoint, as the embedder asset would by default.
+        context.log.warning(f"no checkpoint at {out}; using the committed {checkpoint_path()}")
+        return checkpoint_path()

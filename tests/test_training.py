@@ -1,0 +1,99 @@
+"""Training regions are cities of the pipeline: the embedder retrains from their tables,
+and the index and evaluation downstream use the checkpoint it produced."""
+
+import dagster as dg
+import pytest
+import torch
+from conftest import pipeline_defs
+
+from gotpr.errors import CityConfigError, NotBuiltError
+from gotpr.model.checkpoint import load_checkpoint
+from gotpr.model.training_data import TRAINING_TABLES, region_pairs
+from gotpr.retrieval.methods import checkpoint_path
+from gotpr.store import warehouse as store
+from pipelines import definitions
+from pipelines.build import train_model
+from pipelines.checkpoint_io import CHECKPOINT
+from pipelines.resources import ModelResource
+
+CITY = "krems_train"
+
+
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory, shared_osm):
+    """A tiny training city built (warehouse + text), then the embedder retrained on it."""
+    base = tmp_path_factory.mktemp("train")
+    cities = base / "cities.toml"
+    cities.write_text(f"""
+[cities.{CITY}]
+source = "{shared_osm('krems.osm.gz')}"
+bbox = [48.4085, 15.6000, 48.4115, 15.6065]
+spacing_m = 50
+role = "both"
+""", encoding="utf-8")
+    root = base / "wh"
+    defs = pipeline_defs(root, cities)
+    built = definitions.materialize(defs, dg.AssetSelection.groups("city_warehouse", "text"),
+                                    partition_key=CITY)
+    assert built.success
+    model = ModelResource(train=True, epochs=1, regions=[CITY], max_cells=40)
+    result = definitions.materialize(defs, ["embedder"], resources={"model": model})
+    return root, cities, defs, result
+
+
+def test_pairs_come_from_the_city_tables(trained):
+    root, *_ = trained
+    tables = {t: store.read_table(t, CITY, root) for t in TRAINING_TABLES}
+    pairs = region_pairs(CITY, tables, max_cells=40, log=lambda _: None)
+    cells = tables["cells"].set_index("cell_id")["split"]
+    assert pairs.train and pairs.n_cells == len(cells)
+    for text, _, key in pairs.train + pairs.val:
+        assert cells[int(key.split(":")[1])] in ("train", "val") and text.n_nodes > 0
+    # one description per cell and tier by default, two with per_cell=2
+    twice = region_pairs(CITY, tables, per_cell=2, max_cells=40, log=lambda _: None)
+    assert len(twice.train) > len(pairs.train)
+    with pytest.raises(NotBuiltError, match="not built: no text_edges"):
+        region_pairs(CITY, {t: tables[t] for t in TRAINING_TABLES[:-1]})
+
+
+def test_the_embedder_writes_its_checkpoint_into_the_warehouse(trained):
+    root, _, _, result = trained
+    assert result.success
+    path = root / CHECKPOINT
+    net, meta = load_checkpoint(path)
+    assert meta["regions"] == [CITY] and meta["epochs"] == 1
+    assert path.with_suffix(".md").read_text().startswith("# Model card")
+    mat = result.asset_materializations_for_node("embedder")[0]
+    assert mat.metadata["checkpoint"].value == str(path)
+    assert "krems_train" in mat.metadata["model_card"].value
+    # a retrained model is not the committed one
+    committed, _ = load_checkpoint(checkpoint_path())
+    assert not all(torch.equal(a, b) for a, b in
+                   zip(net.state_dict().values(), committed.state_dict().values(), strict=True))
+
+
+def test_the_index_uses_the_checkpoint_the_embedder_produced(trained):
+    root, _, defs, _ = trained
+    result = definitions.materialize(defs, ["label_vectors", "cell_index"], partition_key=CITY)
+    assert result.success
+    loaded = [e for e in result.all_events if e.event_type_value == "LOADED_INPUT"
+              and e.step_key == "cell_index"]
+    assert loaded, "cell_index loaded no embedder input"
+    from gotpr.retrieval.index import read_meta
+    from gotpr.retrieval.methods import Retriever, index_dir
+
+    built_with = read_meta(index_dir(CITY, root))["built_with"]
+    assert built_with["checkpoint"] == str((root / CHECKPOINT).resolve())
+    # the query side embeds with the model the index was built with
+    retriever = Retriever.open(CITY, root)
+    trained_net, _ = load_checkpoint(root / CHECKPOINT)
+    assert all(torch.equal(a, b) for a, b in zip(retriever.model.state_dict().values(),
+                                                 trained_net.state_dict().values(), strict=True))
+
+
+def test_training_needs_built_training_cities(warehouse, trained):
+    _, cities, *_ = trained
+    with pytest.raises(NotBuiltError, match=f"gotpr build {CITY} --select warehouse,text"):
+        train_model(cities_file=str(cities), regions=[CITY], epochs=1)
+    with pytest.raises(CityConfigError, match="not a training city"):
+        train_model(cities_file=str(cities), regions=["sydney"], epochs=1)

@@ -143,6 +143,7 @@ def write_map(answer: Answer, path: Path, locator: Locator | None = None) -> Pat
     """An HTML map (folium) of the top-k cells, their 50 m discs and the query's objects."""
     html = map_html(answer)
     path = Path(path)
-    with atomic_file(path) as tmp:  # unique: two maps to one path at once must not collide
+    # unique: two maps to one path at once must not collide; a missing folder is an error
+    with atomic_file(path, parents=False) as tmp:
         tmp.write_text(html, encoding="utf-8")
     return path

@@ -29,17 +29,21 @@ from gotpr.store import locks
 
 
 @contextlib.contextmanager
-def atomic_file(path: str | os.PathLike, *, keep_suffix: bool = True) -> Iterator[Path]:
+def atomic_file(path: str | os.PathLike, *, keep_suffix: bool = True,
+                parents: bool = True) -> Iterator[Path]:
     """Yield a temporary sibling of ``path``; rename it over ``path`` when the block succeeds.
 
     Parameters
     ----------
     path
-        The target file; its folder is created.
+        The target file.
     keep_suffix
         End the temporary name in ``path``'s suffix (``.png``) for writers that
         pick a format from it. False for caches whose reader takes any file
         with that suffix as an entry.
+    parents
+        Create the target's folder; False where a missing folder is the caller's
+        mistake to report (``gotpr locate --map no/such/dir/m.html``).
 
     Yields
     ------
@@ -47,7 +51,8 @@ def atomic_file(path: str | os.PathLike, *, keep_suffix: bool = True) -> Iterato
         The temporary file to write (it does not exist yet).
     """
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
+    if parents:
+        path.parent.mkdir(parents=True, exist_ok=True)
     tmp = locks.temp_sibling(path) if keep_suffix else path.with_name(
         f".{path.name}{locks.unique_suffix()}")
     try:

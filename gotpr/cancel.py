@@ -44,7 +44,7 @@ def watching():
         os.close(write_fd)
 
 
-def requested() -> int | None:
+def _requested() -> int | None:
     """The first stop signal received inside :func:`watching`, or None."""
     if _read_fd is not None:
         try:
@@ -56,6 +56,6 @@ def requested() -> int | None:
 
 def check() -> None:
     """Raise :class:`KeyboardInterrupt` if a stop signal arrived; cheap, call it often."""
-    signum = requested()
+    signum = _requested()
     if signum is not None:
         raise KeyboardInterrupt(signal.Signals(signum).name)

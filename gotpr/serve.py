@@ -50,7 +50,7 @@ MAX_TOP_K = 100
 #: Bytes uvicorn's h11 parser accepts in a request line and headers: room for a
 #: percent-encoded text well over ``MAX_TEXT_CHARS``, so that an over-long text
 #: reaches the app and gets a JSON error instead of the server's plain-text 400.
-MAX_REQUEST_HEAD = 1024 * 1024
+_MAX_REQUEST_HEAD = 1024 * 1024
 
 
 class RequestError(GotprError):
@@ -69,7 +69,7 @@ def _error(message: str, status: int) -> JSONResponse:
     return JSONResponse({"error": message}, status_code=status)
 
 
-def parse_request(params: Mapping[str, str], cities: Mapping[str, Locator]
+def _parse_request(params: Mapping[str, str], cities: Mapping[str, Locator]
                   ) -> tuple[Locator, str, int, str]:
     """Check the query parameters of ``/locate``; cheap, before any parsing.
 
@@ -135,7 +135,7 @@ def create_app(cities: Mapping[str, Locator]) -> Starlette:
     locks = {name: threading.Lock() for name in cities}
 
     def answer(request: Request) -> Answer:
-        locator, text, k, method = parse_request(request.query_params, cities)
+        locator, text, k, method = _parse_request(request.query_params, cities)
         with locks[locator.retriever.city.city]:
             return locator.locate(text, top_k=k, method=method)
 
@@ -173,7 +173,7 @@ def create_app(cities: Mapping[str, Locator]) -> Starlette:
         return JSONResponse({"status": "ok", "cities": sorted(cities)})
 
     def index(request: Request) -> HTMLResponse:
-        return HTMLResponse(page_html(sorted(cities)))
+        return HTMLResponse(_page_html(sorted(cities)))
 
     async def not_found(request: Request, exc) -> JSONResponse:
         return _error(f"no such endpoint: {request.url.path}", getattr(exc, "status_code", 404))
@@ -196,11 +196,11 @@ def serve(cities: Mapping[str, Locator], *, host: str = "127.0.0.1", port: int =
     import uvicorn
 
     uvicorn.run(create_app(cities), host=host, port=port, log_level=log_level,
-                http="h11", h11_max_incomplete_event_size=MAX_REQUEST_HEAD,
+                http="h11", h11_max_incomplete_event_size=_MAX_REQUEST_HEAD,
                 access_log=False)
 
 
-PAGE = """<!doctype html>
+_PAGE = """<!doctype html>
 <html lang="en"><head><meta charset="utf-8"><title>gotpr: where is this?</title>
 <style>
 body{font-family:system-ui,sans-serif;margin:1.5em;max-width:60em}
@@ -265,7 +265,7 @@ $("f").onsubmit=ev=>{ev.preventDefault();
 """
 
 
-def page_html(cities: list[str]) -> str:
+def _page_html(cities: list[str]) -> str:
     """The query page for the loaded ``cities`` (self-contained: inline script and SVG)."""
     def options(values, selected):
         return "".join(f'<option{" selected" if v == selected else ""}>{v}</option>'
@@ -273,6 +273,6 @@ def page_html(cities: list[str]) -> str:
 
     from html import escape
 
-    return (PAGE.replace("__OPTIONS__", options([escape(c) for c in cities], None))
+    return (_PAGE.replace("__OPTIONS__", options([escape(c) for c in cities], None))
             .replace("__METHODS__", options(METHODS, "hybrid"))
             .replace("__MAXK__", json.dumps(MAX_TOP_K)))

@@ -4,7 +4,7 @@ The set (``bench/data/human_dev/*.jsonl``) holds descriptions written by people
 looking at the OSM features around a spot in a non-target region; each row has
 ``id, region, lat, lon, text, has_names`` (and ``flaw`` where one detail is
 wrong on purpose). Success for a query is a top-k cell whose point lies within
-:data:`SUCCESS_M` of the spot: cells overlap, so the exact cell is not the
+:data:`_SUCCESS_M` of the spot: cells overlap, so the exact cell is not the
 question a person asks.
 
 Rows are split into ``tune`` (60 %) and ``check`` (40 %) by a stable hash of the
@@ -29,10 +29,10 @@ from gotpr.scene.geometry import haversine_m
 from gotpr.store.atomic import atomic_file
 
 #: A top-k cell point within this distance of the spot is a success.
-SUCCESS_M = 40.0
+_SUCCESS_M = 40.0
 KS = (1, 5, 10)
-TUNE_SHARE = 0.6
-REQUIRED = ("id", "region", "lat", "lon", "text", "has_names")
+_TUNE_SHARE = 0.6
+_REQUIRED = ("id", "region", "lat", "lon", "text", "has_names")
 
 #: Where the dev set's spots lie: each region's dense centre [south, west, north, east],
 #: in a shared extract. The evaluation city is the box plus :data:`MARGIN_DEG`.
@@ -47,7 +47,7 @@ DEV_CITY_PREFIX = "dev_"
 MARGIN_DEG = 0.0015
 
 
-def dev_set_dir() -> Path:
+def _dev_set_dir() -> Path:
     return settings.REPO_ROOT / "bench" / "data" / "human_dev"
 
 
@@ -68,7 +68,7 @@ def write_dev_cities(path: Path) -> Path:
 def split_of(query_id: str) -> str:
     """``tune`` or ``check``, from a stable hash of the id (not Python's salted hash)."""
     h = int.from_bytes(hashlib.sha256(query_id.encode("utf-8")).digest()[:8], "big")
-    return "tune" if h / 2**64 < TUNE_SHARE else "check"
+    return "tune" if h / 2**64 < _TUNE_SHARE else "check"
 
 
 def load_set(path: Path | str | None = None) -> pd.DataFrame:
@@ -80,7 +80,7 @@ def load_set(path: Path | str | None = None) -> pd.DataFrame:
         A missing file, a line that is not JSON, a missing field or a duplicate id;
         the message names the file and line.
     """
-    path = Path(path) if path is not None else dev_set_dir()
+    path = Path(path) if path is not None else _dev_set_dir()
     files = sorted(path.glob("*.jsonl")) if path.is_dir() else [path]
     if not files or not all(f.exists() for f in files):
         raise GotprError(f"no hand-written descriptions at {path}")
@@ -93,7 +93,7 @@ def load_set(path: Path | str | None = None) -> pd.DataFrame:
                 row = json.loads(line)
             except json.JSONDecodeError as exc:
                 raise GotprError(f"{f}:{n}: not a JSON object ({exc.msg})") from exc
-            missing = [k for k in REQUIRED if k not in row]
+            missing = [k for k in _REQUIRED if k not in row]
             if missing:
                 raise GotprError(f"{f}:{n}: missing field(s) {', '.join(missing)}")
             rows.append(row)
@@ -107,26 +107,26 @@ def load_set(path: Path | str | None = None) -> pd.DataFrame:
 
 
 def rows_in_city(queries: pd.DataFrame, lat: np.ndarray, lon: np.ndarray) -> pd.DataFrame:
-    """The queries whose spot has a cell point within :data:`SUCCESS_M` (answerable)."""
+    """The queries whose spot has a cell point within :data:`_SUCCESS_M` (answerable)."""
     if queries.empty or len(lat) == 0:
         return queries.iloc[:0]
-    keep = [float(haversine_m(q.lat, q.lon, lat, lon).min()) <= SUCCESS_M
+    keep = [float(haversine_m(q.lat, q.lon, lat, lon).min()) <= _SUCCESS_M
             for q in queries.itertuples()]
     return queries[np.asarray(keep, bool)]
 
 
 def first_hit(rows: np.ndarray, q_lat: float, q_lon: float, lat: np.ndarray,
               lon: np.ndarray, depth: int = max(KS)) -> float:
-    """Rank (1-based) of the first of the top ``depth`` cell rows within :data:`SUCCESS_M`
+    """Rank (1-based) of the first of the top ``depth`` cell rows within :data:`_SUCCESS_M`
     of the spot, or ``inf``; a query is a hit at k when this is <= k."""
     d = haversine_m(q_lat, q_lon, lat[rows[:depth]], lon[rows[:depth]])
-    close = np.flatnonzero(np.asarray(d) <= SUCCESS_M)
+    close = np.flatnonzero(np.asarray(d) <= _SUCCESS_M)
     return float(close[0] + 1) if len(close) else np.inf
 
 
 def evaluate(retriever, queries: pd.DataFrame, methods: Sequence[str], nlp=None,
              ks: Sequence[int] = KS) -> tuple[pd.DataFrame, pd.DataFrame]:
-    """Recall within :data:`SUCCESS_M` per method, split and names / no names.
+    """Recall within :data:`_SUCCESS_M` per method, split and names / no names.
 
     Returns
     -------

@@ -8,7 +8,7 @@ only, the database holds every cell of the city. Recall@k counts the exact cell
 Two plans (:class:`EvalPlan`):
 
 ``quick`` (what ``gotpr build`` runs)
-    A fixed seeded sample of :data:`QUICK_PER_TIER` queries per tier, every
+    A fixed seeded sample of :data:`_QUICK_PER_TIER` queries per tier, every
     method but GED (``rerank_all`` on a smaller sample): a first build stays
     about a minute.
 ``full`` (``gotpr evaluate CITY --full``, the ``full_evaluation_job``)
@@ -42,12 +42,12 @@ from gotpr.scene.geometry import haversine_m
 from gotpr.scene.graph import SceneGraph
 
 KS = (1, 3, 5, 10)
-WITHIN_M = 25.0
+_WITHIN_M = 25.0
 
 #: Queries per tier in the quick evaluation.
-QUICK_PER_TIER = 100
+_QUICK_PER_TIER = 100
 #: Single-call latency is timed on this many queries per method (seeded sample).
-LATENCY_QUERIES = {"quick": 30, "full": 100}
+_LATENCY_QUERIES = {"quick": 30, "full": 100}
 
 #: The paper's city-scale figures (R@1/3/5, seconds per query, MB) to print beside ours.
 PAPER = {
@@ -94,11 +94,11 @@ class EvalPlan:
         from gotpr.retrieval.methods import METHODS
 
         if mode == "quick":
-            return cls("quick", tuple(m for m in METHODS if m != "ged"), QUICK_PER_TIER,
-                       {"rerank_all": 10}, LATENCY_QUERIES["quick"])
+            return cls("quick", tuple(m for m in METHODS if m != "ged"), _QUICK_PER_TIER,
+                       {"rerank_all": 10}, _LATENCY_QUERIES["quick"])
         if mode == "full":
             return cls("full", tuple(METHODS), None, {"ged": 60, "rerank_all": 50},
-                       LATENCY_QUERIES["full"])
+                       _LATENCY_QUERIES["full"])
         from gotpr.errors import GotprError
 
         raise GotprError(f"unknown evaluation mode {mode!r}; choose quick or full")
@@ -478,7 +478,7 @@ def evaluate_city(retriever, queries: pd.DataFrame, graphs: dict[str, SceneGraph
             top = ranking.rows[:max_k]
             dist = haversine_m(lat_q_deg[qi], lon_q_deg[qi], city.lat[top], city.lon[top])
             hits_cell[n] = [truth_row[qi] in top[:k] for k in KS]
-            hits_near[n] = [bool((dist[:k] <= WITHIN_M).any()) for k in KS]
+            hits_near[n] = [bool((dist[:k] <= _WITHIN_M).any()) for k in KS]
             if progress and ((n + 1) % 25 == 0 or n + 1 == len(sel)):
                 progress(method, n + 1, len(sel))
         busy += _share(method, methods, shared_s)

@@ -16,7 +16,7 @@ from gotpr.errors import CheckpointError
 from gotpr.model.modules import GraphEmbedder, ModelConfig
 from gotpr.store.atomic import atomic_file
 
-CHECKPOINT_FORMAT = "gotpr-embedder/1"
+_CHECKPOINT_FORMAT = "gotpr-embedder/1"
 
 _META_SCALARS = (str, int, float, bool, type(None))
 
@@ -50,7 +50,7 @@ def save_checkpoint(
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     payload = {
-        "format": CHECKPOINT_FORMAT,
+        "format": _CHECKPOINT_FORMAT,
         "config": model.config.to_dict(),
         "state_dict": {k: v.detach().cpu().clone() for k, v in model.state_dict().items()},
         "meta": meta,
@@ -91,8 +91,8 @@ def load_checkpoint(
         payload = torch.load(path, map_location="cpu", weights_only=True)
     except Exception as exc:  # noqa: BLE001 - any failure to unpickle means a bad file
         raise CheckpointError(f"checkpoint {path} is corrupt or not a torch file: {exc}") from exc
-    if not isinstance(payload, dict) or payload.get("format") != CHECKPOINT_FORMAT:
-        raise CheckpointError(f"{path} is not a {CHECKPOINT_FORMAT} checkpoint")
+    if not isinstance(payload, dict) or payload.get("format") != _CHECKPOINT_FORMAT:
+        raise CheckpointError(f"{path} is not a {_CHECKPOINT_FORMAT} checkpoint")
     for key in ("config", "state_dict", "meta"):
         if key not in payload:
             raise CheckpointError(f"checkpoint {path} lacks {key!r}")

@@ -131,7 +131,7 @@ class _CrossBlock(nn.Module):
         )
 
 
-BACKENDS = ("dense", "sparse")
+_BACKENDS = ("dense", "sparse")
 
 
 class GraphEmbedder(nn.Module):
@@ -182,8 +182,8 @@ class GraphEmbedder(nn.Module):
 
     @backend.setter
     def backend(self, value: str) -> None:
-        if value not in BACKENDS:
-            raise ValueError(f"backend must be one of {BACKENDS}, got {value!r}")
+        if value not in _BACKENDS:
+            raise ValueError(f"backend must be one of {_BACKENDS}, got {value!r}")
         self._backend = value
 
     # ---- self path

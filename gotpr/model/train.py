@@ -33,7 +33,7 @@ from gotpr.scene.graph import SceneGraph
 
 Pair = tuple[SceneGraph, SceneGraph, Hashable]
 Progress = Callable[[int, int, float], None]
-LOSSES = ("infonce", "paper")
+_LOSSES = ("infonce", "paper")
 
 
 def _encode_pairs(
@@ -237,8 +237,8 @@ def train_embedder(
         ``epoch``, ``loss``, ``seconds``, ``pairs_per_s`` and, with
         validation, ``val_recall@1/5`` and ``val_rerank_recall@1/5``.
     """
-    if loss not in LOSSES:
-        raise ValueError(f"loss must be one of {LOSSES}, got {loss!r}")
+    if loss not in _LOSSES:
+        raise ValueError(f"loss must be one of {_LOSSES}, got {loss!r}")
     if len(pairs) < 2:
         raise ValueError("need at least 2 training pairs")
     if batch_size < 2:

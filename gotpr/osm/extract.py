@@ -37,7 +37,7 @@ FEATURE_COLUMNS: tuple[str, ...] = ("osm_type", "osm_id", "name", "tags", "geome
 
 #: File suffix -> osmium format string. Explicit so that ``x.pbf`` or ``x.osm.xz`` fail
 #: with a clear message instead of an osmium guess.
-SUFFIX_FORMATS: dict[str, str] = {
+_SUFFIX_FORMATS: dict[str, str] = {
     ".osm": "osm",
     ".osm.bz2": "osm.bz2",
     ".osm.gz": "osm.gz",
@@ -168,10 +168,10 @@ def _osmium_file(path: str | Path) -> tuple[Path, osmium.io.File]:
         raise ExtractError(f"OSM extract {path} is not a file")
     name = path.name.lower()
     # longest suffix first so that ".osm.bz2" is not taken for ".osm"
-    for suffix in sorted(SUFFIX_FORMATS, key=len, reverse=True):
+    for suffix in sorted(_SUFFIX_FORMATS, key=len, reverse=True):
         if name.endswith(suffix):
-            return path, osmium.io.File(str(path), SUFFIX_FORMATS[suffix])
-    supported = ", ".join(SUFFIX_FORMATS)
+            return path, osmium.io.File(str(path), _SUFFIX_FORMATS[suffix])
+    supported = ", ".join(_SUFFIX_FORMATS)
     raise ExtractError(
         f"OSM extract {path} has an unsupported suffix (expected one of {supported})"
     )

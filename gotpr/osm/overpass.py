@@ -52,14 +52,14 @@ from gotpr.store.atomic import atomic_file
 log = logging.getLogger(__name__)
 
 #: Public Overpass instance used when no endpoint is given.
-DEFAULT_ENDPOINT = "https://overpass-api.de/api"
+_DEFAULT_ENDPOINT = "https://overpass-api.de/api"
 
 #: Server-side query timeout written into the query. It stays fixed (unless the
 #: client waits longer) so that the cache key does not depend on ``timeout_s``.
-SERVER_TIMEOUT_S = 180
+_SERVER_TIMEOUT_S = 180
 
 #: Longest wait honoured from a ``Retry-After`` header, in seconds.
-MAX_RETRY_AFTER_S = 60.0
+_MAX_RETRY_AFTER_S = 60.0
 
 _LOCK = threading.Lock()
 
@@ -93,7 +93,7 @@ class _RemarkError(Exception):
 def _retry_after(response: requests.Response) -> float | None:
     value = response.headers.get("Retry-After")
     try:
-        return min(float(value), MAX_RETRY_AFTER_S) if value is not None else None
+        return min(float(value), _MAX_RETRY_AFTER_S) if value is not None else None
     except ValueError:
         return None  # an HTTP date; the exponential backoff is used instead
 
@@ -150,7 +150,7 @@ def _osmnx_configured(endpoint: str, cache_dir: Path, timeout_s: float) -> Itera
         ox.settings.cache_folder = str(cache_dir)
         ox.settings.cache_only_mode = False
         ox.settings.overpass_url = endpoint
-        server_timeout = max(SERVER_TIMEOUT_S, math.ceil(timeout_s))
+        server_timeout = max(_SERVER_TIMEOUT_S, math.ceil(timeout_s))
         ox.settings.overpass_settings = f"[out:json][timeout:{server_timeout}]{{maxsize}}"
         # our own capped backoff replaces osmnx's unbounded /status wait
         ox.settings.overpass_rate_limit = False
@@ -181,7 +181,7 @@ def _purge_unreadable_cache(cache_dir: Path) -> int:
 
 
 def _normalize_endpoint(endpoint: str | None) -> str:
-    url = (endpoint or DEFAULT_ENDPOINT).rstrip("/")
+    url = (endpoint or _DEFAULT_ENDPOINT).rstrip("/")
     # accept the full interpreter URL too; osmnx appends "/interpreter" itself
     return url.removesuffix("/interpreter")
 
@@ -207,7 +207,7 @@ def fetch_overpass(
         Folder for osmnx's response cache; a repeated query is answered from it
         without a request.
     endpoint
-        Overpass API base URL (``.../api``); default :data:`DEFAULT_ENDPOINT`.
+        Overpass API base URL (``.../api``); default :data:`_DEFAULT_ENDPOINT`.
     tag_keys
         An element is kept when it has one of these keys or a ``name``.
     max_retries

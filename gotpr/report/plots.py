@@ -14,7 +14,7 @@ import pandas as pd  # noqa: E402
 
 from gotpr.store.atomic import atomic_file  # noqa: E402
 
-SPLIT_COLOURS = {"train": "#4c72b0", "val": "#dd8452", "test": "#55a868"}
+_SPLIT_COLOURS = {"train": "#4c72b0", "val": "#dd8452", "test": "#55a868"}
 
 
 def _save(fig, path: Path) -> Path:
@@ -32,7 +32,7 @@ def cell_map(cells: pd.DataFrame, features=None, path: Path | None = None, title
     fig, ax = plt.subplots(figsize=(7, 7))
     if features is not None and len(features):
         features.plot(ax=ax, color="#bbbbbb", linewidth=0.4, markersize=1)
-    for split, colour in SPLIT_COLOURS.items():
+    for split, colour in _SPLIT_COLOURS.items():
         sub = cells[cells["split"] == split]
         ax.scatter(sub["lon"], sub["lat"], s=8 + sub["n_nodes"] / 2, c=colour,
                    label=f"{split} ({len(sub)})", alpha=0.8, edgecolors="none")

@@ -19,7 +19,7 @@ from gotpr.errors import GotprError
 from gotpr.retrieval.labels import normalize_label
 
 #: Function words of English descriptions that never name a place.
-STOPWORDS = frozenset(
+_STOPWORDS = frozenset(
     """a an the and or of to in on at by for with from is are am be there here
     i im me my we our you your it its this that these those some any one
     what which who where can see stand standing located near next""".split()
@@ -37,7 +37,7 @@ def tokenize(text: str) -> list[str]:
     their tokens. Idempotent on its own output.
     """
     text = text.replace("_", " ")
-    return [t for t in _SPLIT.split(normalize_label(text)) if t and t not in STOPWORDS]
+    return [t for t in _SPLIT.split(normalize_label(text)) if t and t not in _STOPWORDS]
 
 
 def _doc_tokens(doc: str | Iterable[str]) -> list[str]:

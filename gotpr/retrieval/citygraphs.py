@@ -19,7 +19,7 @@ from gotpr.store import warehouse
 #: The learned model and GED see a cell's nearest objects only (node ids are ordered by
 #: distance): dense cells hold 200+ features within 50 m, attention over all of them
 #: costs ~20x more, and people describe what is close to them.
-MODEL_MAX_NODES = 32
+_MODEL_MAX_NODES = 32
 
 
 @dataclass
@@ -140,7 +140,7 @@ class CityGraphs:
         return self._proximity[key]
 
     def graph(self, row: int, with_observer: bool = True,
-              max_nodes: int | None = MODEL_MAX_NODES) -> SceneGraph:
+              max_nodes: int | None = _MODEL_MAX_NODES) -> SceneGraph:
         """The map scene graph of the cell at ``row``.
 
         With ``with_observer`` the cell's reference point is an extra node, and
@@ -170,14 +170,14 @@ class CityGraphs:
         return SceneGraph(labels=labels, edges=edges, observer=observer, key=cell_id)
 
     def graphs(self, rows=None, with_observer: bool = True,
-               max_nodes: int | None = MODEL_MAX_NODES) -> list[SceneGraph]:
+               max_nodes: int | None = _MODEL_MAX_NODES) -> list[SceneGraph]:
         rows = range(len(self)) if rows is None else rows
         return [self.graph(int(r), with_observer, max_nodes) for r in rows]
 
 
 #: A node keeps at most this many descriptors for matching (label first, then names,
 #: then kinds in the order :func:`gotpr.scene.terms.element_terms` gives them).
-MAX_TERMS = 8
+_MAX_TERMS = 8
 
 
 def _term_layout(nodes: pd.DataFrame, rows: np.ndarray, cols: np.ndarray, width: int,
@@ -198,7 +198,7 @@ def _term_layout(nodes: pd.DataFrame, rows: np.ndarray, cols: np.ndarray, width:
     long = long.sort_values(["row", "col", "order"], kind="stable")
     long = long.drop_duplicates(["row", "col", "key"])
     long["slot"] = long.groupby(["row", "col"]).cumcount()
-    long = long[long["slot"] < MAX_TERMS]
+    long = long[long["slot"] < _MAX_TERMS]
     keys, first = np.unique(long["key"].to_numpy(object), return_index=True)
     codes = np.searchsorted(keys, long["key"].to_numpy(object))
     term_list = long["term"].to_numpy(object)[first].tolist()

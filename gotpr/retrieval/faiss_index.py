@@ -61,18 +61,18 @@ HNSW_M = 32
 HNSW_EF_CONSTRUCTION = 64
 
 #: Recall@10 the build-time tuning of nprobe / efSearch aims for.
-TARGET_RECALL = 0.98
+_TARGET_RECALL = 0.98
 
 #: Number of cell vectors sampled as tuning queries when none are given.
-TUNE_QUERIES = 256
+_TUNE_QUERIES = 256
 
 #: Batches smaller than this search on one OpenMP thread: on a busy 2-core host
 #: the fan-out and barrier of a parallel region cost far more (p50 0.2 ms -> 16 ms
 #: for one query over 10k flat vectors) than the scan itself.
-SINGLE_THREAD_BELOW = 16
+_SINGLE_THREAD_BELOW = 16
 
-INDEX_FILE = "index.faiss"
-IDS_FILE = "ids.npy"
+_INDEX_FILE = "index.faiss"
+_IDS_FILE = "ids.npy"
 
 
 def recall_at_k(found: np.ndarray, truth: np.ndarray) -> float:
@@ -131,7 +131,7 @@ class CellIndex:
         cell_ids: np.ndarray,
         kind: str = "auto",
         *,
-        target_recall: float = TARGET_RECALL,
+        target_recall: float = _TARGET_RECALL,
         tune_queries: np.ndarray | None = None,
         seed: int = 0,
     ) -> CellIndex:
@@ -195,7 +195,7 @@ class CellIndex:
 
     def _tune(self, x, tune_queries, target_recall, rng) -> None:
         if tune_queries is None:
-            m = min(TUNE_QUERIES, self.n)
+            m = min(_TUNE_QUERIES, self.n)
             queries = x[np.sort(rng.choice(self.n, m, replace=False))]
             source = "sampled cells"
         else:
@@ -232,7 +232,7 @@ class CellIndex:
         return None
 
     def _raw_search(self, q: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
-        if len(q) < SINGLE_THREAD_BELOW:
+        if len(q) < _SINGLE_THREAD_BELOW:
             threads = faiss.omp_get_max_threads()
             faiss.omp_set_num_threads(1)
             try:
@@ -294,8 +294,8 @@ class CellIndex:
         directory = Path(directory).resolve()
         meta = self.meta() | ({"built_with": built_with} if built_with else {})
         with atomic_dir(directory) as tmp:
-            faiss.write_index(self._index, str(tmp / INDEX_FILE))
-            np.save(tmp / IDS_FILE, self._ids, allow_pickle=False)
+            faiss.write_index(self._index, str(tmp / _INDEX_FILE))
+            np.save(tmp / _IDS_FILE, self._ids, allow_pickle=False)
             _write_meta(tmp, meta)
         return directory
 
@@ -321,25 +321,25 @@ class CellIndex:
         meta = read_meta(directory)
         if meta["backend"] != cls.backend:
             raise GotprError(f"{directory} holds a {meta['backend']!r} index, not a FAISS one")
-        for name in (INDEX_FILE, IDS_FILE):
+        for name in (_INDEX_FILE, _IDS_FILE):
             if not (directory / name).is_file():
                 raise NotBuiltError(f"incomplete cell index at {directory}: {name} is missing")
         flags = faiss.IO_FLAG_MMAP | faiss.IO_FLAG_READ_ONLY if mmap else 0
         try:
-            index = faiss.read_index(str(directory / INDEX_FILE), flags)
+            index = faiss.read_index(str(directory / _INDEX_FILE), flags)
         except RuntimeError as exc:
             first = str(exc).strip().splitlines()[-1] if str(exc).strip() else "unreadable"
-            raise GotprError(f"corrupt cell index: {directory / INDEX_FILE} ({first})") from exc
+            raise GotprError(f"corrupt cell index: {directory / _INDEX_FILE} ({first})") from exc
         try:
-            ids = np.load(directory / IDS_FILE, allow_pickle=False)
+            ids = np.load(directory / _IDS_FILE, allow_pickle=False)
         except (OSError, ValueError, EOFError) as exc:
-            raise GotprError(f"corrupt cell index: {directory / IDS_FILE} ({exc})") from exc
+            raise GotprError(f"corrupt cell index: {directory / _IDS_FILE} ({exc})") from exc
         if ids.ndim != 1 or not np.issubdtype(ids.dtype, np.integer):
-            raise GotprError(f"corrupt cell index: {IDS_FILE} is not a 1-D integer array")
+            raise GotprError(f"corrupt cell index: {_IDS_FILE} is not a 1-D integer array")
         if not (index.d == meta["d"] and index.ntotal == meta["n"] == ids.shape[0]):
             raise GotprError(
-                f"corrupt cell index at {directory}: {INDEX_FILE} has d={index.d} "
-                f"n={index.ntotal}, {IDS_FILE} has {ids.shape[0]} ids, "
+                f"corrupt cell index at {directory}: {_INDEX_FILE} has d={index.d} "
+                f"n={index.ntotal}, {_IDS_FILE} has {ids.shape[0]} ids, "
                 f"{META_FILE} says d={meta['d']} n={meta['n']}"
             )
         expected = {"flat": faiss.IndexFlat, "ivf": faiss.IndexIVF, "hnsw": faiss.IndexHNSW}

@@ -41,10 +41,10 @@ from gotpr.scene.graph import SceneGraph
 SimFn = Callable[[Sequence[str], Sequence[str]], np.ndarray]
 
 #: Cost of substituting an edge of one relation by one of another.
-NEAR_SUBST_COST = 0.5
+_NEAR_SUBST_COST = 0.5
 
 #: Seconds per cost-matrix element networkx spends before its timeout clock starts.
-SETUP_S_PER_CELL = 150e-9
+_SETUP_S_PER_CELL = 150e-9
 
 _CANONICAL = {"south": "north", "west": "east"}
 
@@ -73,7 +73,7 @@ def canonical_edges(graph: SceneGraph) -> dict[tuple[int, int], str]:
     return out
 
 
-def to_networkx(graph: SceneGraph) -> nx.DiGraph:
+def _to_networkx(graph: SceneGraph) -> nx.DiGraph:
     """The graph as a DiGraph: node attr ``i`` (position), edge attr ``relation``."""
     g = nx.DiGraph()
     g.add_nodes_from((i, {"i": i}) for i in range(graph.n_nodes))
@@ -81,12 +81,12 @@ def to_networkx(graph: SceneGraph) -> nx.DiGraph:
     return g
 
 
-def edge_cost(rel_a: str, rel_b: str) -> float:
+def _edge_cost(rel_a: str, rel_b: str) -> float:
     """Substitution cost of an edge with relation ``rel_a`` by one with ``rel_b``."""
     if rel_a == rel_b:
         return 0.0
     if NEAR in (rel_a, rel_b):
-        return NEAR_SUBST_COST
+        return _NEAR_SUBST_COST
     return 1.0
 
 
@@ -130,7 +130,7 @@ def bipartite_distance(
     for (s, d), rel in edges_a.items():
         key = (mapping.get(s, -1), mapping.get(d, -1))
         if key in edges_b:
-            total += edge_cost(rel, edges_b[key])
+            total += _edge_cost(rel, edges_b[key])
             matched_b.add(key)
         else:
             total += 1.0
@@ -141,10 +141,10 @@ def _setup_estimate_s(n1: int, n2: int, e1: int, e2: int) -> float:
     """Seconds networkx spends building its cost matrices (before its clock runs).
 
     Its set-up fills ``(n1 + n2)**2`` and ``(e1 + e2)**2`` matrices element by
-    element in Python; :data:`SETUP_S_PER_CELL` is a conservative per-element
+    element in Python; :data:`_SETUP_S_PER_CELL` is a conservative per-element
     time (about 80 ns measured on a 2-core CPU runner).
     """
-    return SETUP_S_PER_CELL * ((n1 + n2) ** 2 + (e1 + e2) ** 2)
+    return _SETUP_S_PER_CELL * ((n1 + n2) ** 2 + (e1 + e2) ** 2)
 
 
 def ged_distance(
@@ -174,19 +174,19 @@ def ged_distance(
     budget = timeout_s - (time.perf_counter() - start) - setup_s
     if budget < timeout_s / 4:
         return bound  # networkx's set-up alone would eat the budget
-    g1, g2 = to_networkx(text_graph), to_networkx(map_graph)
+    g1, g2 = _to_networkx(text_graph), _to_networkx(map_graph)
     found = nx.graph_edit_distance(
         g1,
         g2,
         node_subst_cost=lambda a, b: cost[a["i"], b["i"]],
-        edge_subst_cost=lambda a, b: edge_cost(a["relation"], b["relation"]),
+        edge_subst_cost=lambda a, b: _edge_cost(a["relation"], b["relation"]),
         upper_bound=bound + 1e-9,
         timeout=budget,
     )
     return bound if found is None else min(float(found), bound)
 
 
-def max_distance(text_graph: SceneGraph, map_graph: SceneGraph) -> float:
+def _max_distance(text_graph: SceneGraph, map_graph: SceneGraph) -> float:
     """Cost of deleting one graph entirely and inserting the other."""
     return float(
         text_graph.n_nodes + len(canonical_edges(text_graph))
@@ -221,7 +221,7 @@ def ged_score(
     sim_fn = sim_fn or exact_similarity
     sim = sim_fn(text_graph.labels, map_graph.labels)
     dist = ged_distance(text_graph, map_graph, sim, timeout_s)
-    return 1.0 - dist / max(max_distance(text_graph, map_graph), 1.0)
+    return 1.0 - dist / max(_max_distance(text_graph, map_graph), 1.0)
 
 
 def rank_ged(
@@ -253,7 +253,7 @@ def rank_ged(
         else:
             sim = sim_all[:, [column[lab] for lab in g.labels]]
         dist = ged_distance(text_graph, g, sim, timeout_s)
-        scores[idx] = 1.0 - dist / max(max_distance(text_graph, g), 1.0)
+        scores[idx] = 1.0 - dist / max(_max_distance(text_graph, g), 1.0)
     order = np.argsort(-scores, kind="stable")
     if k is not None:
         order = order[:k]

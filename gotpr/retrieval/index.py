@@ -34,7 +34,7 @@ if TYPE_CHECKING:
     from gotpr.retrieval.milvus_index import MilvusCellIndex
 
 #: Version of the on-disk layout written to ``index.json``.
-FORMAT_VERSION = 1
+_FORMAT_VERSION = 1
 
 META_FILE = "index.json"
 
@@ -141,7 +141,7 @@ def _write_meta(directory: Path, meta: dict[str, Any]) -> None:
 
 def _meta(index) -> dict[str, Any]:
     """The ``index.json`` fields both backends write."""
-    return {"format_version": FORMAT_VERSION, "backend": index.backend, "kind": index.kind,
+    return {"format_version": _FORMAT_VERSION, "backend": index.backend, "kind": index.kind,
             "d": index.d, "n": index.n, "params": index.params}
 
 

@@ -47,8 +47,8 @@ LEXICAL_GATE = 0.85
 
 #: Shortest normalised label (characters, spaces excluded) allowed a partial
 #: (substring) match, and a token-subset match.
-MIN_PARTIAL_CHARS = 5
-MIN_SUBSET_CHARS = 3
+_MIN_PARTIAL_CHARS = 5
+_MIN_SUBSET_CHARS = 3
 
 #: Words that only say "one of a chain" and are dropped at the end of a label.
 _GENERIC_TAIL = frozenset({"branch", "outlet", "location"})
@@ -122,7 +122,7 @@ def normalize_label(label: str) -> str:
     return " ".join(out)
 
 
-def embedding_text(label: str) -> str:
+def _embedding_text(label: str) -> str:
     """Text fed to the sentence model for ``label``: its normalised form.
 
     Spelling variants of one name share one vector this way; an empty
@@ -205,7 +205,7 @@ class LabelVectors:
 
     def _merge(self, rows: dict[str, tuple[str, np.ndarray]]) -> None:
         for label, (text, vec) in rows.items():
-            if text != embedding_text(label):
+            if text != _embedding_text(label):
                 continue  # written under another normalisation: embed again
             self._by_label[label] = vec
             self._by_text[text] = vec
@@ -242,14 +242,14 @@ class LabelVectors:
         labels = [str(lab) for lab in labels]
         missing = [lab for lab in dict.fromkeys(labels) if lab not in self._by_label]
         if missing:
-            new_texts = [t for t in dict.fromkeys(map(embedding_text, missing))
+            new_texts = [t for t in dict.fromkeys(map(_embedding_text, missing))
                          if t not in self._by_text]
             for start in range(0, len(new_texts), self.batch_size):
                 chunk = new_texts[start : start + self.batch_size]
                 for text, vec in zip(chunk, self._encode(chunk), strict=True):
                     self._by_text[text] = vec
             for lab in missing:
-                self._by_label[lab] = self._by_text[embedding_text(lab)]
+                self._by_label[lab] = self._by_text[_embedding_text(lab)]
             if self.cache_path is not None and not self.read_only:
                 self.save()
         if not labels:
@@ -266,7 +266,7 @@ class LabelVectors:
             except LabelModelError:
                 on_disk = {}
             self._merge({k: v for k, v in on_disk.items() if k not in self._by_label})
-        write_cache(self.cache_path, self._by_label)
+        _write_cache(self.cache_path, self._by_label)
 
     def semantic_similarity(
         self, text_labels: Sequence[str], map_labels: Sequence[str]
@@ -293,7 +293,7 @@ def read_cache(path: Path) -> dict[str, tuple[str, np.ndarray]]:
     return {lab: (txt, vecs[i]) for i, (lab, txt) in enumerate(zip(labels, texts, strict=True))}
 
 
-def write_cache(path: Path, by_label: dict[str, np.ndarray]) -> None:
+def _write_cache(path: Path, by_label: dict[str, np.ndarray]) -> None:
     """Write ``{label: vector}`` to ``path`` atomically (temp file, then rename)."""
     path.parent.mkdir(parents=True, exist_ok=True)
     labels = sorted(by_label)
@@ -302,7 +302,7 @@ def write_cache(path: Path, by_label: dict[str, np.ndarray]) -> None:
     table = pa.table(
         {
             "label": pa.array(labels, pa.string()),
-            "text": pa.array([embedding_text(lab) for lab in labels], pa.string()),
+            "text": pa.array([_embedding_text(lab) for lab in labels], pa.string()),
             "vector": pa.FixedSizeListArray.from_arrays(
                 pa.array(vecs.reshape(-1), pa.float32()), DIM
             ),
@@ -355,8 +355,8 @@ def lexical_similarity_normalized(na: Sequence[str], nb: Sequence[str]) -> np.nd
     # Scaled by penalty <= 1, these can pass the gate only from above it.
     subset = cd(fuzz.token_set_ratio, 100 * LEXICAL_GATE) * penalty
     partial = cd(fuzz.partial_ratio, 100 * LEXICAL_GATE) * penalty
-    lex = np.maximum(lex, np.where(short >= MIN_SUBSET_CHARS, subset, 0.0))
-    lex = np.maximum(lex, np.where(short >= MIN_PARTIAL_CHARS, partial, 0.0))
+    lex = np.maximum(lex, np.where(short >= _MIN_SUBSET_CHARS, subset, 0.0))
+    lex = np.maximum(lex, np.where(short >= _MIN_PARTIAL_CHARS, partial, 0.0))
     equal = np.array(na, dtype=object)[:, None] == np.array(nb, dtype=object)[None, :]
     lex = np.where(equal, 1.0, lex)
     empty = (la == 0) | (lb == 0)

@@ -23,7 +23,7 @@ from gotpr.store.atomic import atomic_file
 from gotpr.text.parse import load_nlp, parse_description
 
 #: Below this best match score the answer carries a "weak match" note.
-WEAK_MATCH = 0.25
+_WEAK_MATCH = 0.25
 
 
 @dataclass
@@ -107,7 +107,7 @@ class Locator:
                    for i, (r, s) in enumerate(zip(rows, ranking.scores[:top_k], strict=True))]
         if parsed.graph.n_nodes and ranking.best_match is not None:
             best = ranking.best_match
-            if best < WEAK_MATCH:
+            if best < _WEAK_MATCH:
                 notes.append(f"weak match: no cell holds objects like "
                              f"{', '.join(parsed.graph.object_labels()[:4])} (best match "
                              f"score {best:.2f})")

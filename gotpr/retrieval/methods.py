@@ -47,7 +47,7 @@ from gotpr.retrieval.match import MatchParams, match_scores
 from gotpr.scene.graph import SceneGraph
 from gotpr.store import warehouse
 
-DEFAULT_CHECKPOINT = "gotpr-embedder.pt"
+_DEFAULT_CHECKPOINT = "gotpr-embedder.pt"
 
 
 def label_vectors_path(city: str, root: Path | None = None) -> Path:
@@ -77,7 +77,7 @@ def index_checkpoint(directory: Path) -> str | None:
 
 
 def checkpoint_path(name: str | None = None) -> Path:
-    path = Path(name) if name else settings.models_dir() / DEFAULT_CHECKPOINT
+    path = Path(name) if name else settings.models_dir() / _DEFAULT_CHECKPOINT
     return path if path.is_absolute() or path.exists() else settings.models_dir() / path
 
 
@@ -146,10 +146,10 @@ class Similarity:
         return combine_similarity(semantic, lexical)
 
 
-def term_documents(city: CityGraphs, term_tokens: list[list[str]]) -> list[list[str]]:
+def _term_documents(city: CityGraphs, term_tokens: list[list[str]]) -> list[list[str]]:
     """Per cell, the tokens of every descriptor of its nodes (names, kinds, details).
 
-    The lexical signal inside ``hybrid``: richer than :func:`cell_documents`, so "an
+    The lexical signal inside ``hybrid``: richer than :func:`_cell_documents`, so "an
     italian restaurant" and "a catholic church" find their words in the map.
     ``term_tokens`` are the tokens of each of ``city.terms``.
     """
@@ -160,7 +160,7 @@ def term_documents(city: CityGraphs, term_tokens: list[list[str]]) -> list[list[
     return docs
 
 
-def cell_documents(city: CityGraphs) -> list[list[str]]:
+def _cell_documents(city: CityGraphs) -> list[list[str]]:
     """Per cell, the tokens of its names and tag values (the BM25 documents)."""
     docs: list[list[str]] = [[] for _ in range(len(city))]
     rows = city.row_of(city.nodes["cell_id"].to_numpy())
@@ -180,7 +180,7 @@ class Retriever:
         self.city = city
         self.sim = sim
         if model is not None:
-            single_thread_inference()
+            _single_thread_inference()
         self.model = model
         self.builder = builder
         self.index = index
@@ -252,13 +252,13 @@ class Retriever:
 
     def bm25(self) -> BM25Index:
         if self._bm25 is None:
-            self._bm25 = BM25Index.build(np.arange(len(self.city)), cell_documents(self.city))
+            self._bm25 = BM25Index.build(np.arange(len(self.city)), _cell_documents(self.city))
         return self._bm25
 
     def bm25_terms(self) -> BM25Index:
         if self._bm25_terms is None:
             self._bm25_terms = BM25Index.build(np.arange(len(self.city)),
-                                               term_documents(self.city, self.term_tokens()))
+                                               _term_documents(self.city, self.term_tokens()))
         return self._bm25_terms
 
     def term_tokens(self) -> list[list[str]]:
@@ -378,11 +378,11 @@ class Retriever:
 #: than the tail's coarse ones. After GED the head holds GED similarities in [0, 1] and
 #: the tail structured-match scores in [0, 1 + relation_weight]; minus 10 puts the whole
 #: tail below the head and keeps its own order.
-GED_TAIL_OFFSET = 10.0
+_GED_TAIL_OFFSET = 10.0
 #: After a joint-model re-rank the head holds model logits (or fused z-scores plus a
 #: weighted model z-score) and the tail cosines in [-1, 1] (or fused z-scores): minus 100
 #: is below any of them on a city's cells.
-MODEL_TAIL_OFFSET = 100.0
+_MODEL_TAIL_OFFSET = 100.0
 
 
 class _Call:
@@ -491,7 +491,7 @@ class _Rerank(Method):
         call.lap("rerank")
         order = np.argsort(-scores, kind="stable")
         return Ranking(np.r_[head[order], rows[call.top_n:]],
-                       np.r_[scores[order], cos[0][call.top_n:] - MODEL_TAIL_OFFSET],
+                       np.r_[scores[order], cos[0][call.top_n:] - _MODEL_TAIL_OFFSET],
                        call.timings, pairs_scored=len(head))
 
 
@@ -561,7 +561,7 @@ class _Hybrid(Method):
         order = np.argsort(-final, kind="stable")
         rest = np.argsort(-coarse, kind="stable")[call.top_n:]
         return Ranking(np.r_[cand[order], rest],
-                       np.r_[final[order], coarse[rest] - MODEL_TAIL_OFFSET],
+                       np.r_[final[order], coarse[rest] - _MODEL_TAIL_OFFSET],
                        call.timings, pairs_scored=len(cand), best_match=best)
 
 
@@ -584,7 +584,7 @@ class _Ged(Method):
         rest = np.setdiff1d(np.argsort(-coarse, kind="stable"), cand, assume_unique=True)
         rest = rest[np.argsort(-coarse[rest], kind="stable")]
         return Ranking(np.r_[order, rest],
-                       np.r_[np.sort(ged)[::-1], coarse[rest] - GED_TAIL_OFFSET],
+                       np.r_[np.sort(ged)[::-1], coarse[rest] - _GED_TAIL_OFFSET],
                        call.timings, pairs_scored=len(cand))
 
 
@@ -621,7 +621,7 @@ METHODS = tuple(_REGISTRY)
 MODEL_METHODS = {name for name, how in _REGISTRY.items() if how.needs_model}
 
 
-def single_thread_inference() -> None:
+def _single_thread_inference() -> None:
     """One thread for torch and BLAS: a query scores ~10 small graphs, where threads only
     add hand-offs, and on a busy 2-core machine torch's and OpenBLAS's spinning thread
     pools starve each other (measured: re-rank 4 ms on one thread, 80 ms on two while

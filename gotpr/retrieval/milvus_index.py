@@ -35,9 +35,9 @@ from gotpr.retrieval.index import (
 from gotpr.store.atomic import atomic_dir
 
 #: Milvus caps ``limit`` (top-k) at this value.
-MILVUS_MAX_K = 16_384
+_MILVUS_MAX_K = 16_384
 
-MILVUS_DB = "milvus.db"
+_MILVUS_DB = "milvus.db"
 
 
 def _require_extra() -> None:
@@ -57,7 +57,7 @@ def _milvus_error(action: str, exc: Exception) -> GotprError:
 
 def _drop_lite_tmp(tmp: Path) -> None:
     """Stop the Milvus Lite server of an unsaved temporary database and delete it."""
-    MilvusCellIndex._release_lite(tmp / MILVUS_DB)
+    MilvusCellIndex._release_lite(tmp / _MILVUS_DB)
     shutil.rmtree(tmp, ignore_errors=True)
 
 
@@ -116,7 +116,7 @@ class MilvusCellIndex:
         server_manager_instance.release_server(str(db_path))
 
     def _lite_db(self) -> Path:
-        return (self._tmp if self._tmp is not None else Path(self._lite_dir)) / MILVUS_DB
+        return (self._tmp if self._tmp is not None else Path(self._lite_dir)) / _MILVUS_DB
 
     @property
     def is_lite(self) -> bool:
@@ -160,7 +160,7 @@ class MilvusCellIndex:
         tmp = None
         if uri is None:
             tmp = Path(tempfile.mkdtemp(prefix="gotpr-milvus-"))
-            client = cls._connect(str(tmp / MILVUS_DB))
+            client = cls._connect(str(tmp / _MILVUS_DB))
         else:
             client = cls._connect(uri, token)
         index_type, index_params, search_params = _MILVUS_INDEX[kind]
@@ -220,7 +220,7 @@ class MilvusCellIndex:
         for HNSW / AUTOINDEX the beam width ``ef`` is raised to at least ``k``.
         """
         q = _check_queries(queries, self.d)
-        k = min(_check_k(k, self.n), MILVUS_MAX_K)
+        k = min(_check_k(k, self.n), _MILVUS_MAX_K)
         params = dict(self.params.get("search_params", {}))
         if "ef" in params:
             params["ef"] = max(int(params["ef"]), k)  # HNSW returns at most ef hits
@@ -264,9 +264,9 @@ class MilvusCellIndex:
         try:
             with atomic_dir(directory) as tmp:
                 if self._tmp is not None:
-                    shutil.move(str(source), tmp / MILVUS_DB)
+                    shutil.move(str(source), tmp / _MILVUS_DB)
                 else:
-                    shutil.copytree(source, tmp / MILVUS_DB, ignore=shutil.ignore_patterns("LOCK"))
+                    shutil.copytree(source, tmp / _MILVUS_DB, ignore=shutil.ignore_patterns("LOCK"))
                 _write_meta(tmp, self.meta())
         except BaseException:
             if source.exists():
@@ -279,12 +279,12 @@ class MilvusCellIndex:
 
     @classmethod
     def _open_lite(cls, directory: Path, collection: str):
-        client = cls._connect(str(Path(directory) / MILVUS_DB))
+        client = cls._connect(str(Path(directory) / _MILVUS_DB))
         try:
             if not client.has_collection(collection):
                 raise GotprError(
                     f"corrupt cell index at {directory}: "
-                    f"no collection {collection!r} in {MILVUS_DB}"
+                    f"no collection {collection!r} in {_MILVUS_DB}"
                 )
             client.load_collection(collection)
         except GotprError:
@@ -292,7 +292,7 @@ class MilvusCellIndex:
             raise
         except Exception as exc:
             client.close()
-            raise _milvus_error(f"load of {directory / MILVUS_DB}", exc) from exc
+            raise _milvus_error(f"load of {directory / _MILVUS_DB}", exc) from exc
         return client
 
     @classmethod
@@ -313,8 +313,9 @@ class MilvusCellIndex:
         params = dict(meta["params"])
         collection = params.get("collection", "cells")
         if params.get("uri") is None:
-            if not (directory / MILVUS_DB).is_dir():
-                raise NotBuiltError(f"incomplete cell index at {directory}: {MILVUS_DB} is missing")
+            if not (directory / _MILVUS_DB).is_dir():
+                raise NotBuiltError(
+                    f"incomplete cell index at {directory}: {_MILVUS_DB} is missing")
             client = cls._open_lite(directory, collection)
         else:
             client = cls._connect(params["uri"], token)

@@ -22,9 +22,9 @@ from gotpr.scene.geometry import EARTH_RADIUS_M, local_transformer
 
 #: Tag keys by how telling their value is for a label: the first present key wins.
 #: Specific uses (amenity, shop, ...) beat generic fabric (building, landuse, highway).
-LABEL_KEY_PRIORITY: tuple[str, ...] = settings.TAG_KEYS
+_LABEL_KEY_PRIORITY: tuple[str, ...] = settings.TAG_KEYS
 
-NODE_COLUMNS = [
+_NODE_COLUMNS = [
     "osm_type", "osm_id", "label", "name", "tag_key", "tag_value",
     "east_m", "north_m", "dist_m", "bearing",
 ]
@@ -34,11 +34,11 @@ def label_for(tags: dict) -> tuple[str, str, str, str | None]:
     """Label, tag key, tag value and name of an element.
 
     The label is the ``name`` when present, else the value of the first key in
-    :data:`LABEL_KEY_PRIORITY`, with ``yes`` replaced by the key itself
+    :data:`_LABEL_KEY_PRIORITY`, with ``yes`` replaced by the key itself
     (``building=yes`` -> ``building``) and underscores turned into spaces.
     """
     key, value = "name", ""
-    for candidate in LABEL_KEY_PRIORITY:
+    for candidate in _LABEL_KEY_PRIORITY:
         if candidate in tags and tags[candidate] not in ("no", ""):
             key, value = candidate, str(tags[candidate])
             break
@@ -90,14 +90,14 @@ class FeatureSet:
         -------
         DataFrame
             One row per (point, feature) with ``point`` (index into the inputs)
-            and :data:`NODE_COLUMNS`, ordered by point then distance.
+            and :data:`_NODE_COLUMNS`, ordered by point then distance.
         """
         lats = np.atleast_1d(np.asarray(lats, float))
         lons = np.atleast_1d(np.asarray(lons, float))
         pts_xy = self.to_plane(lats, lons)
         points = shapely.points(pts_xy)
         if len(self) == 0 or len(points) == 0:
-            return pd.DataFrame(columns=["point", *NODE_COLUMNS])
+            return pd.DataFrame(columns=["point", *_NODE_COLUMNS])
         p_idx, f_idx = self.tree.query(points, predicate="dwithin", distance=radius_m)
         # Nearest point of each geometry to its query point, found on the area plane.
         lines = shapely.shortest_line(self.geoms[f_idx], points[p_idx])

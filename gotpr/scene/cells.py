@@ -16,16 +16,16 @@ from gotpr.scene.geometry import EARTH_RADIUS_M
 
 #: Side of a split block in metres. Cells are assigned train/val/test by block,
 #: so the overlapping 50 m discs of neighbouring cells mostly share a split.
-BLOCK_M = 300.0
-SPLIT_SHARES = (("train", 0.7), ("val", 0.15), ("test", 0.15))
+_BLOCK_M = 300.0
+_SPLIT_SHARES = (("train", 0.7), ("val", 0.15), ("test", 0.15))
 
 #: Lower bound of the memory one grid point costs while its scene is built: the point's
 #: coordinates (several float64 copies), its GEOS point and its share of the tree query.
-BYTES_PER_POINT = 200
+_BYTES_PER_POINT = 200
 
 #: Grid points per batch of the feature query: small enough that a SIGTERM (which Python
 #: handles only between bytecodes) ends a build within seconds, large enough to be fast.
-QUERY_BATCH = 20_000
+_QUERY_BATCH = 20_000
 
 
 @dataclass(frozen=True)
@@ -36,7 +36,7 @@ class Grid:
 
 
 @dataclass(frozen=True)
-class GridShape:
+class _GridShape:
     """Rows, columns and spacing of a grid, computed without allocating it."""
 
     rows: int
@@ -51,10 +51,10 @@ class GridShape:
 
     @property
     def bytes(self) -> int:
-        return self.points * BYTES_PER_POINT
+        return self.points * _BYTES_PER_POINT
 
 
-def grid_shape(bbox, *, spacing_m: float | None = None, n_cells: int | None = None) -> GridShape:
+def _grid_shape(bbox, *, spacing_m: float | None = None, n_cells: int | None = None) -> _GridShape:
     """The shape :func:`grid_points` would give ``bbox``; plain arithmetic, no arrays."""
     south, west, north, east = bbox
     lat_mid = math.radians((south + north) / 2)
@@ -67,7 +67,7 @@ def grid_shape(bbox, *, spacing_m: float | None = None, n_cells: int | None = No
     else:
         rows = max(1, int(height_m // spacing_m) + 1)
         cols = max(1, int(width_m // spacing_m) + 1)
-    return GridShape(rows, cols, float(spacing_m), height_m, width_m)
+    return _GridShape(rows, cols, float(spacing_m), height_m, width_m)
 
 
 def _size(n_bytes: float) -> str:
@@ -79,7 +79,7 @@ def _size(n_bytes: float) -> str:
 
 
 def check_grid(bbox, *, spacing_m: float | None = None, n_cells: int | None = None,
-               city: str = "", limit: int | None = None) -> GridShape:
+               city: str = "", limit: int | None = None) -> _GridShape:
     """The grid's shape, or a :class:`CityConfigError` when it has too many points.
 
     Parameters
@@ -94,7 +94,7 @@ def check_grid(bbox, *, spacing_m: float | None = None, n_cells: int | None = No
         Naming the points asked for, the memory they would take, the limit and
         the setting that raises it.
     """
-    shape = grid_shape(bbox, spacing_m=spacing_m, n_cells=n_cells)
+    shape = _grid_shape(bbox, spacing_m=spacing_m, n_cells=n_cells)
     limit = settings.max_cells() if limit is None else limit
     if shape.points > limit:
         asked = f"spacing_m = {spacing_m:g}" if n_cells is None else f"n_cells = {n_cells:,}"
@@ -141,7 +141,7 @@ def grid_points(bbox, *, spacing_m: float | None = None, n_cells: int | None = N
     return Grid(lat_grid.ravel(), lon_grid.ravel(), float(spacing_m))
 
 
-def block_split(lats, lons, *, block_m: float = BLOCK_M, seed: int = 0) -> np.ndarray:
+def block_split(lats, lons, *, block_m: float = _BLOCK_M, seed: int = 0) -> np.ndarray:
     """Train/val/test by geographic block: a stable hash of the block's indices."""
     lats = np.asarray(lats, float)
     lons = np.asarray(lons, float)
@@ -151,22 +151,22 @@ def block_split(lats, lons, *, block_m: float = BLOCK_M, seed: int = 0) -> np.nd
     bi = np.floor(lats / d_lat).astype(np.int64)
     bj = np.floor(lons / d_lon).astype(np.int64)
     out = np.empty(len(lats), dtype=object)
-    cut = np.cumsum([share for _, share in SPLIT_SHARES])
+    cut = np.cumsum([share for _, share in _SPLIT_SHARES])
     for k, (a, b) in enumerate(zip(bi, bj, strict=True)):
         if k % 50_000 == 0:
             cancel.check()
         digest = hashlib.blake2b(f"{seed}:{a}:{b}".encode(), digest_size=8).digest()
         u = int.from_bytes(digest, "little") / 2**64
-        out[k] = SPLIT_SHARES[int(np.searchsorted(cut, u, side="right"))][0]
+        out[k] = _SPLIT_SHARES[int(np.searchsorted(cut, u, side="right"))][0]
     return out
 
 
 def _nodes_in_batches(fs: FeatureSet, grid: Grid, radius_m: float) -> pd.DataFrame:
     """``fs.nodes_around`` over the grid, a batch of points at a time (same rows, same order)."""
     parts = []
-    for start in range(0, len(grid.lats), QUERY_BATCH):
+    for start in range(0, len(grid.lats), _QUERY_BATCH):
         cancel.check()
-        stop = start + QUERY_BATCH
+        stop = start + _QUERY_BATCH
         part = fs.nodes_around(grid.lats[start:stop], grid.lons[start:stop], radius_m)
         part["point"] = part["point"].to_numpy(np.int64) + start
         # An empty batch is an untyped frame: concatenated, it would make every column object.

@@ -38,9 +38,9 @@ from gotpr import settings
 #: of ``scene_node_terms``, so a refresh of an unchanged city still rebuilds its terms.
 TERMS_VERSION = "2"
 
-NAME_KEYS = ("name", "name:en", "alt_name", "short_name", "official_name", "old_name",
+_NAME_KEYS = ("name", "name:en", "alt_name", "short_name", "official_name", "old_name",
              "int_name", "loc_name")
-TERM_COLUMNS = ["osm_type", "osm_id", "term", "kind"]
+_TERM_COLUMNS = ["osm_type", "osm_id", "term", "kind"]
 
 #: Everyday words for values whose tag value alone is not what people say.
 _EVERYDAY = {
@@ -278,7 +278,7 @@ def element_terms(tags: dict) -> list[tuple[str, str]]:
         if term and term.lower() not in out:
             out[term.lower()] = (term, kind)
 
-    for key in NAME_KEYS:
+    for key in _NAME_KEYS:
         if tags.get(key):
             add(tags[key], "name")
     for key in ("brand", "operator"):
@@ -336,5 +336,5 @@ def node_terms(features: pd.DataFrame, elements: Iterable[tuple[str, int]] | Non
     rows = [(t, int(i), term, kind)
             for t, i, tags in zip(frame["osm_type"], frame["osm_id"], frame["tags"], strict=True)
             for term, kind in element_terms(json.loads(tags))]
-    out = pd.DataFrame(rows, columns=TERM_COLUMNS)
+    out = pd.DataFrame(rows, columns=_TERM_COLUMNS)
     return out.drop_duplicates(["osm_type", "osm_id", "term"]).reset_index(drop=True)

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import pyarrow as pa
 
-OSM_FEATURES = pa.schema(
+_OSM_FEATURES = pa.schema(
     [
         ("city", pa.string()),
         ("osm_type", pa.string()),  # node | way | relation
@@ -31,7 +31,7 @@ CELLS = pa.schema(
     ]
 )
 
-SCENE_NODES = pa.schema(
+_SCENE_NODES = pa.schema(
     [
         ("city", pa.string()),
         ("cell_id", pa.int32()),
@@ -49,7 +49,7 @@ SCENE_NODES = pa.schema(
     ]
 )
 
-SCENE_NODE_TERMS = pa.schema(
+_SCENE_NODE_TERMS = pa.schema(
     [
         ("city", pa.string()),
         ("osm_type", pa.string()),  # joins scene_nodes on (city, osm_type, osm_id)
@@ -59,7 +59,7 @@ SCENE_NODE_TERMS = pa.schema(
     ]
 )
 
-SCENE_EDGES = pa.schema(
+_SCENE_EDGES = pa.schema(
     [
         ("city", pa.string()),
         ("cell_id", pa.int32()),
@@ -108,11 +108,11 @@ TEXT_EDGES = pa.schema(
 )
 
 TABLES: dict[str, pa.Schema] = {
-    "osm_features": OSM_FEATURES,
+    "osm_features": _OSM_FEATURES,
     "cells": CELLS,
-    "scene_nodes": SCENE_NODES,
-    "scene_edges": SCENE_EDGES,
-    "scene_node_terms": SCENE_NODE_TERMS,
+    "scene_nodes": _SCENE_NODES,
+    "scene_edges": _SCENE_EDGES,
+    "scene_node_terms": _SCENE_NODE_TERMS,
     "descriptions": DESCRIPTIONS,
     "text_nodes": TEXT_NODES,
     "text_edges": TEXT_EDGES,

@@ -46,10 +46,10 @@ from gotpr.store.atomic import atomic_file
 TABLES: tuple[str, ...] = (
     "osm_features", "cells", "scene_nodes", "scene_edges", "scene_node_terms",
 )
-SNAPSHOTS = "snapshots"
-HISTORY_SUFFIX = "_history"
+_SNAPSHOTS = "snapshots"
+_HISTORY_SUFFIX = "_history"
 #: Superseded snapshots kept per city (``$GOTPR_KEEP_SNAPSHOTS``): four weekly refreshes.
-DEFAULT_KEEP = 4
+_DEFAULT_KEEP = 4
 
 _COLUMNS = (
     "city", "snapshot_id", "table_name", "source", "data_timestamp", "content_hash",
@@ -59,7 +59,7 @@ _COLUMNS = (
 
 def keep() -> int:
     """Superseded snapshots kept per city and table (at least one)."""
-    value = os.environ.get("GOTPR_KEEP_SNAPSHOTS", str(DEFAULT_KEEP))
+    value = os.environ.get("GOTPR_KEEP_SNAPSHOTS", str(_DEFAULT_KEEP))
     try:
         n = int(value)
     except ValueError:
@@ -99,7 +99,7 @@ def content_hash(features: pd.DataFrame) -> str:
     return f"sha256:{digest.hexdigest()}"
 
 
-def config_hash(city: City) -> str:
+def _config_hash(city: City) -> str:
     """Hash of the city settings that shape its cells (grid, radius, edges)."""
     skip = ("origin", "description")
     fields = {k: v for k, v in dataclasses.asdict(city).items() if k not in skip}
@@ -180,9 +180,9 @@ def _snapshot_frame(rows: list[dict]) -> pd.DataFrame:
 
 def history(city: str, root: Path | None = None) -> pd.DataFrame:
     """The ``snapshots`` rows of ``city``, oldest first (empty when none)."""
-    if not warehouse.has_table(SNAPSHOTS, city, root):
+    if not warehouse.has_table(_SNAPSHOTS, city, root):
         return _snapshot_frame([])
-    frame = warehouse.read_table(SNAPSHOTS, city, root)
+    frame = warehouse.read_table(_SNAPSHOTS, city, root)
     return frame.sort_values(["built_at", "snapshot_id"], kind="stable").reset_index(drop=True)
 
 
@@ -201,7 +201,7 @@ def latest(city: str, root: Path | None = None) -> dict | None:
     return {k: (None if v is pd.NA or v is pd.NaT else v) for k, v in record.items()}
 
 
-def new_id(when: dt.datetime, digest: str) -> str:
+def _new_id(when: dt.datetime, digest: str) -> str:
     """A snapshot id that sorts by build time: ``20261216T070124Z-<hash8>-<rand4>``."""
     short = digest.removeprefix("sha256:")[:8]
     return f"{when:%Y%m%dT%H%M%SZ}-{short}-{uuid.uuid4().hex[:4]}"
@@ -224,7 +224,7 @@ def _append(record: dict, root: Path | None) -> pd.DataFrame:
         for table, count in record["tables"].items()
     ]
     frame = pd.concat([history(record["city"], root), _snapshot_frame(rows)], ignore_index=True)
-    warehouse.write_table(SNAPSHOTS, record["city"], _snapshot_frame(frame.to_dict("records")),
+    warehouse.write_table(_SNAPSHOTS, record["city"], _snapshot_frame(frame.to_dict("records")),
                           root)
     return frame
 
@@ -232,13 +232,13 @@ def _append(record: dict, root: Path | None) -> pd.DataFrame:
 # --------------------------------------------------------------------------- history files
 
 
-def history_table(table: str) -> str:
+def _history_table(table: str) -> str:
     """The warehouse table holding the kept versions of ``table``: ``<table>_history``."""
-    return f"{table}{HISTORY_SUFFIX}"
+    return f"{table}{_HISTORY_SUFFIX}"
 
 
 def _read_history(table: str, city: str, root: Path | None) -> pd.DataFrame | None:
-    name = history_table(table)
+    name = _history_table(table)
     if not warehouse.has_table(name, city, root):
         return None
     # read with pyarrow alone: osm_features geometry stays WKB bytes, as it is stored
@@ -258,7 +258,7 @@ def _archive(table: str, city: str, snapshot_id: str, root: Path | None) -> bool
     current = pq.read_table(source).to_pandas()
     current["snapshot_id"] = snapshot_id
     frame = current if kept is None else pd.concat([kept, current], ignore_index=True)
-    warehouse.write_table(history_table(table), city, frame, root)
+    warehouse.write_table(_history_table(table), city, frame, root)
     return True
 
 
@@ -290,13 +290,13 @@ def kept_ids(city: str, root: Path | None = None) -> list[str]:
     """Snapshot ids with at least one kept table version, oldest first."""
     ids: set[str] = set()
     for table in TABLES:
-        path = warehouse.partition_dir(history_table(table), city, root) / "part-0.parquet"
+        path = warehouse.partition_dir(_history_table(table), city, root) / "part-0.parquet"
         if path.exists():
             ids.update(pq.read_table(path, columns=["snapshot_id"])["snapshot_id"].to_pylist())
     return sorted(ids)
 
 
-def prune(city: str, root: Path | None = None, n_keep: int | None = None) -> list[str]:
+def _prune(city: str, root: Path | None = None, n_keep: int | None = None) -> list[str]:
     """Drop all but the newest ``n_keep`` kept snapshots; returns the dropped ids."""
     n_keep = keep() if n_keep is None else n_keep
     dropped = kept_ids(city, root)[:-n_keep]
@@ -308,9 +308,9 @@ def prune(city: str, root: Path | None = None, n_keep: int | None = None) -> lis
             continue
         left = kept[~kept["snapshot_id"].isin(dropped)].reset_index(drop=True)
         if left.empty:
-            warehouse.drop_partition(history_table(table), city, root)
+            warehouse.drop_partition(_history_table(table), city, root)
         elif len(left) < len(kept):
-            warehouse.write_table(history_table(table), city, left, root)
+            warehouse.write_table(_history_table(table), city, left, root)
     return dropped
 
 
@@ -331,7 +331,7 @@ def _write_json(path: Path, payload: dict) -> None:
         tmp.write_text(json.dumps(payload, indent=1, default=str), encoding="utf-8")
 
 
-def adopt(city: City, root: Path | None = None, code_versions: dict | None = None) -> dict | None:
+def _adopt(city: City, root: Path | None = None, code_versions: dict | None = None) -> dict | None:
     """Record tables built before snapshots existed as a snapshot, so they can be kept.
 
     Returns the recorded snapshot, or None when ``city`` has no ``osm_features`` yet
@@ -345,8 +345,8 @@ def adopt(city: City, root: Path | None = None, code_versions: dict | None = Non
     built = dt.datetime.fromtimestamp(path.stat().st_mtime, dt.UTC)
     digest = content_hash(features)
     record = {
-        "city": city.name, "snapshot_id": new_id(built, digest), "source": city.source,
-        "data_timestamp": None, "content_hash": digest, "config_hash": config_hash(city),
+        "city": city.name, "snapshot_id": _new_id(built, digest), "source": city.source,
+        "data_timestamp": None, "content_hash": digest, "config_hash": _config_hash(city),
         "built_at": built, "code_versions": json.dumps(code_versions or {}, sort_keys=True),
         "previous_id": None, "tables": _table_counts(city.name, root),
     }
@@ -369,7 +369,7 @@ def begin(
         The pending snapshot: ``snapshot_id``, ``previous_id`` and what :func:`publish`
         records.
     """
-    adopt(city, root, code_versions)
+    _adopt(city, root, code_versions)
     current = latest(city.name, root)
     previous_id = current["snapshot_id"] if current else None
     if previous_id:
@@ -377,8 +377,8 @@ def begin(
             _archive(table, city.name, previous_id, root)
     now = dt.datetime.now(dt.UTC)
     pending = {
-        "city": city.name, "snapshot_id": new_id(now, digest), "previous_id": previous_id,
-        "source": city.source, "content_hash": digest, "config_hash": config_hash(city),
+        "city": city.name, "snapshot_id": _new_id(now, digest), "previous_id": previous_id,
+        "source": city.source, "content_hash": digest, "config_hash": _config_hash(city),
         "data_timestamp": data_timestamp.isoformat() if data_timestamp else None,
         "code_versions": json.dumps(code_versions or {}, sort_keys=True),
         "started_at": now.isoformat(),
@@ -407,7 +407,7 @@ def publish(city: City, root: Path | None = None) -> dict:
         "tables": _table_counts(city.name, root),
     }
     _append(record, root)
-    record["pruned"] = prune(city.name, root)
+    record["pruned"] = _prune(city.name, root)
     _pending_path(city.name, root).unlink(missing_ok=True)
     return record
 
@@ -459,7 +459,7 @@ def unchanged(city: City, digest: str, root: Path | None = None) -> dict | None:
     current = latest(city.name, root)
     if current is None or current["content_hash"] != digest:
         return None
-    if current["config_hash"] != config_hash(city):
+    if current["config_hash"] != _config_hash(city):
         return None
     if any(not warehouse.has_table(t, city.name, root) for t in current["tables"]):
         return None

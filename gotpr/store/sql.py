@@ -23,7 +23,7 @@ from gotpr.errors import WarehouseError
 from gotpr.store import locks, warehouse
 from gotpr.store.atomic import atomic_file
 
-VIEWS_SQL = settings.REPO_ROOT / "sql" / "views.sql"
+_VIEWS_SQL = settings.REPO_ROOT / "sql" / "views.sql"
 EXAMPLES_DIR = settings.REPO_ROOT / "sql" / "examples"
 VIEWS_FILE = "gotpr.duckdb"
 
@@ -31,20 +31,20 @@ VIEWS_FILE = "gotpr.duckdb"
 _EXPLAIN_WORDS = {"explain", "analyze", "analyse"}
 
 
-def quote_literal(text: str) -> str:
+def _quote_literal(text: str) -> str:
     """``text`` as a SQL string literal (quotes doubled): paths may hold a ``'``."""
     return "'" + str(text).replace("'", "''") + "'"
 
 
 def _view_statements(parquet: Path) -> list[str]:
-    template = VIEWS_SQL.read_text(encoding="utf-8")
+    template = _VIEWS_SQL.read_text(encoding="utf-8")
     body = "\n".join(line for line in template.splitlines() if not line.startswith("--"))
     stmts = []
     for table in warehouse.tables(parquet.parent):
         # Listed, not globbed: a warehouse path may hold glob characters ([, ?, *).
         files = sorted((parquet / table).glob("city=*/part-0.parquet"))
         if files:
-            listed = ", ".join(quote_literal(f.as_posix()) for f in files)
+            listed = ", ".join(_quote_literal(f.as_posix()) for f in files)
             stmts.append(body.format(table=table, files=f"[{listed}]").strip())
     return stmts
 
@@ -69,7 +69,7 @@ def sandboxed(warehouse_root: Path | None = None):
     parquet = (base / "parquet").as_posix().rstrip("/") + "/"
     for setting in (
         "SET temp_directory = ''",  # else DuckDB allows its spill folder too
-        f"SET allowed_directories = [{quote_literal(parquet)}]",
+        f"SET allowed_directories = [{_quote_literal(parquet)}]",
         "SET enable_external_access = false",
         "SET autoinstall_known_extensions = false",
         "SET autoload_known_extensions = false",
@@ -136,7 +136,7 @@ def _refuse(kind: str, explained: bool = False) -> WarehouseError:
     return WarehouseError(f"only read-only SELECT queries are allowed, got {what} statement")
 
 
-def check_read_only(query: str) -> None:
+def _check_read_only(query: str) -> None:
     """Refuse anything but queries: SELECT, WITH ... SELECT, or EXPLAIN [ANALYZE] of one.
 
     Raises
@@ -181,7 +181,7 @@ def query(sql: str, warehouse_root: Path | None = None) -> pd.DataFrame:
         When the statement is refused, reads outside the warehouse, names an
         unknown table, or fails in DuckDB.
     """
-    check_read_only(sql)
+    _check_read_only(sql)
     con = sandboxed(warehouse_root)
     try:
         return con.sql(sql).df()

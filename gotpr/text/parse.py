@@ -291,7 +291,7 @@ def parse_description(text: str, nlp=None) -> ParseResult:
         longer than ``MAX_TEXT_CHARS``.
     """
     _check_text(text)
-    cleaned = clean_text(text)
+    cleaned = _clean_text(text)
     if not cleaned:
         return _empty("no text left after removing markup")
     nlp = nlp or load_nlp()
@@ -329,7 +329,7 @@ def parse_many(texts: Iterable[str], nlp=None, batch_size: int = 64) -> list[Par
         except TextInputError as exc:
             results[i] = _empty(str(exc))
             continue
-        cleaned = clean_text(text)
+        cleaned = _clean_text(text)
         if not cleaned:
             results[i] = _empty("no text left after removing markup")
             continue
@@ -384,7 +384,7 @@ def graphs_to_tables(
     return nodes, edges
 
 
-def clean_text(text: str) -> str:
+def _clean_text(text: str) -> str:
     """Strip markup and entities and collapse whitespace.
 
     ``<script>``/``<style>`` blocks are removed with their content; other

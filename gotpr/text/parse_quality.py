@@ -47,7 +47,7 @@ COLUMNS = [
 #: Articles dropped before labels are compared (here and in label normalisation).
 ARTICLES = frozenset({"a", "an", "the"})
 _NON_WORD = re.compile(r"[^\w]+")
-OBSERVER_ID = -1
+_OBSERVER_ID = -1
 
 
 def parse_quality(descriptions_df: pd.DataFrame, results: Sequence) -> pd.DataFrame:
@@ -72,7 +72,7 @@ def parse_quality(descriptions_df: pd.DataFrame, results: Sequence) -> pd.DataFr
     totals: dict[str, dict[str, int]] = {}
     for row, res in zip(descriptions_df.itertuples(index=False), results, strict=True):
         graph = res if isinstance(res, SceneGraph) else res.graph
-        counts = score_one(graph, _load(row.truth_nodes), _load(row.truth_edges))
+        counts = _score_one(graph, _load(row.truth_nodes), _load(row.truth_edges))
         tier_totals = totals.setdefault(str(row.tier), dict.fromkeys(counts, 0) | {"n": 0})
         tier_totals["n"] += 1
         for key, value in counts.items():
@@ -94,7 +94,7 @@ def parse_quality(descriptions_df: pd.DataFrame, results: Sequence) -> pd.DataFr
     return pd.DataFrame(rows, columns=COLUMNS)
 
 
-def score_one(graph: SceneGraph, truth_nodes: list[dict], truth_edges: list[dict]) -> dict:
+def _score_one(graph: SceneGraph, truth_nodes: list[dict], truth_edges: list[dict]) -> dict:
     """Match counts for one description (the terms of the tier sums)."""
     objects = [i for i in range(graph.n_nodes) if i != graph.observer]
     mapping = match_labels(
@@ -103,7 +103,7 @@ def score_one(graph: SceneGraph, truth_nodes: list[dict], truth_edges: list[dict
     )
     node_map = {objects[p]: int(truth_nodes[t]["id"]) for p, t in mapping.items()}
     if graph.observer is not None:
-        node_map[graph.observer] = OBSERVER_ID
+        node_map[graph.observer] = _OBSERVER_ID
 
     truth = {_canonical(int(e["src"]), int(e["dst"]), e["relation"]) for e in truth_edges}
     parsed = {_canonical(s, d, r) for s, d, r in graph.edges}

@@ -57,23 +57,23 @@ from gotpr.text.describe import lexicon
 TIERS: tuple[str, ...] = ("paper", "jittered", "paraphrased")
 
 #: Largest offset of a jittered query point from the cell point (authors: ~10 m).
-JITTER_M = 10.0
+_JITTER_M = 10.0
 #: Radius and edge threshold of the scene seen from a jittered point (authors: 25 m).
-VIEW_RADIUS_M = 25.0
-VIEW_EDGE_M = 25.0
-#: Radii tried, in order, when fewer than 2 features lie within VIEW_RADIUS_M.
-FALLBACK_RADII_M: tuple[float, ...] = (40.0, 60.0)
+_VIEW_RADIUS_M = 25.0
+_VIEW_EDGE_M = 25.0
+#: Radii tried, in order, when fewer than 2 features lie within _VIEW_RADIUS_M.
+_FALLBACK_RADII_M: tuple[float, ...] = (40.0, 60.0)
 #: Closer than this a compass direction from the observer means nothing: always ``near``.
-ON_M = 2.0
+_ON_M = 2.0
 #: Chance that a named feature is called by its name rather than its type word.
-NAME_P = 0.5
+_NAME_P = 0.5
 #: Chance that a direction in the paraphrased tier is written wrong on purpose.
-FLIP_P = 0.1
+_FLIP_P = 0.1
 
-OBSERVER = -1
+_OBSERVER = -1
 
 #: A ``view(lat, lon, radius_m)`` returning scene-node rows positioned relative to the point.
-ViewFn = Callable[[float, float, float], pd.DataFrame]
+_ViewFn = Callable[[float, float, float], pd.DataFrame]
 
 _NODE_COLUMNS = ("node_id", "label", "tag_key", "tag_value", "east_m", "north_m")
 _CELL_COLUMNS = ("cell_id", "lat", "lon", "split")
@@ -109,7 +109,7 @@ class SceneObject:
 
 @dataclass
 class Relation:
-    """Relation "src is <relation> of dst" between scene indices (OBSERVER = observer)."""
+    """Relation "src is <relation> of dst" between scene indices (_OBSERVER = observer)."""
 
     src: int
     dst: int
@@ -140,7 +140,7 @@ class Description:
 
     def truth_edges(self) -> list[dict]:
         def nid(i: int) -> int:
-            return OBSERVER if i == OBSERVER else self.objects[i].node_id
+            return _OBSERVER if i == _OBSERVER else self.objects[i].node_id
 
         return [
             {"src": nid(r.src), "dst": nid(r.dst), "relation": r.relation, "correct": r.correct}
@@ -161,7 +161,7 @@ def row_seed(seed: int, city: str, cell_id: int, tier: str, k: int) -> int:
     return int.from_bytes(hashlib.blake2b(key, digest_size=8).digest(), "big") & (2**63 - 1)
 
 
-def jitter_point(lat: float, lon: float, rng: np.random.Generator, max_m: float = JITTER_M):
+def _jitter_point(lat: float, lon: float, rng: np.random.Generator, max_m: float = _JITTER_M):
     """A point uniform in the disc of radius ``max_m`` around ``(lat, lon)``."""
     # sqrt of a uniform radius fraction gives uniform density over the disc's area.
     r = max_m * math.sqrt(rng.random())
@@ -169,7 +169,7 @@ def jitter_point(lat: float, lon: float, rng: np.random.Generator, max_m: float 
     return offset_latlon(lat, lon, r * math.sin(theta), r * math.cos(theta))
 
 
-def scene_objects(frame: pd.DataFrame) -> list[SceneObject]:
+def _scene_objects(frame: pd.DataFrame) -> list[SceneObject]:
     """Scene-node rows as :class:`SceneObject`, ordered by node id."""
     missing = [c for c in _NODE_COLUMNS if c not in frame.columns]
     if missing:
@@ -198,17 +198,17 @@ def scene_objects(frame: pd.DataFrame) -> list[SceneObject]:
     return sorted(out, key=lambda o: o.node_id)
 
 
-def visible_objects(view: ViewFn, lat: float, lon: float) -> list[SceneObject]:
+def _visible_objects(view: _ViewFn, lat: float, lon: float) -> list[SceneObject]:
     """Features seen from a query point, as the authors' jittered queries saw them.
 
     Fewer than 2 features within 25 m make no graph, so (unlike the authors,
-    who dropped such queries) the radius grows through FALLBACK_RADII_M until
+    who dropped such queries) the radius grows through _FALLBACK_RADII_M until
     2 are visible; a cell always has 6 nodes within 50 m of a point at most
     10 m away, so 60 m suffices.
     """
     objs: list[SceneObject] = []
-    for radius in (VIEW_RADIUS_M, *FALLBACK_RADII_M):
-        objs = scene_objects(view(lat, lon, radius))
+    for radius in (_VIEW_RADIUS_M, *_FALLBACK_RADII_M):
+        objs = _scene_objects(view(lat, lon, radius))
         if len(objs) >= 2:
             break
     return objs
@@ -222,7 +222,7 @@ def choose(objs: Sequence[SceneObject], n: int, rng: np.random.Generator) -> lis
     return [objs[i] for i in picked]
 
 
-def spanning_tree(
+def _spanning_tree(
     objs: Sequence[SceneObject],
     edge_m: float,
     rng: np.random.Generator,
@@ -272,7 +272,7 @@ def _relation(a: SceneObject, b: SceneObject) -> str:
 
 
 @dataclass(frozen=True)
-class Phrase:
+class _Phrase:
     """How an object is written: surface words and grammatical kind (name/sg/pl/mass)."""
 
     surface: str
@@ -324,27 +324,27 @@ def _cap(text: str) -> str:
     return text[:1].upper() + text[1:]
 
 
-def map_phrase(obj: SceneObject) -> Phrase:
+def _map_phrase(obj: SceneObject) -> _Phrase:
     """The map's own label as a phrase (paper and jittered tiers)."""
     if obj.name:
-        return Phrase(obj.label, "name")
-    return Phrase(obj.label, lexicon.grammatical_number(obj.label))
+        return _Phrase(obj.label, "name")
+    return _Phrase(obj.label, lexicon.grammatical_number(obj.label))
 
 
-def everyday_phrase(obj: SceneObject, rng: np.random.Generator, taken: set[str]) -> Phrase:
-    """An everyday phrase for an object: its name (~NAME_P) or a type word."""
-    if obj.name and (not obj.typed or rng.random() < NAME_P):
+def _everyday_phrase(obj: SceneObject, rng: np.random.Generator, taken: set[str]) -> _Phrase:
+    """An everyday phrase for an object: its name (~_NAME_P) or a type word."""
+    if obj.name and (not obj.typed or rng.random() < _NAME_P):
         surface = obj.name
         if lexicon.is_way_name(obj.tag_key):
             variants = lexicon.street_name_variants(obj.name)
             if len(variants) > 1 and rng.random() < 0.5:
                 surface = variants[int(rng.integers(1, len(variants)))]
-        return Phrase(surface, "name")
+        return _Phrase(surface, "name")
     words = lexicon.everyday_words(obj.tag_key, obj.tag_value, None if obj.name else obj.label)
     # Prefer a word not yet used for another object: "the house north of the house" confuses.
     fresh = [w for w in words if w not in taken] or list(words)
     word = fresh[int(rng.integers(len(fresh)))]
-    return Phrase(word, lexicon.grammatical_number(word))
+    return _Phrase(word, lexicon.grammatical_number(word))
 
 
 # --------------------------------------------------------------------------- template tiers
@@ -353,10 +353,10 @@ def everyday_phrase(obj: SceneObject, rng: np.random.Generator, taken: set[str])
 def template_description(objs: Sequence[SceneObject], edge_m: float, rng) -> Description:
     """Paper/jittered text: one "The X is <rel> of the Y." per spanning-set edge."""
     objs = list(objs)
-    phrases = [map_phrase(o) for o in objs]
+    phrases = [_map_phrase(o) for o in objs]
     sentences, relations = [], []
     linked: set[int] = set()
-    for child, parent in spanning_tree(objs, edge_m, rng):
+    for child, parent in _spanning_tree(objs, edge_m, rng):
         src, dst = (child, parent) if rng.random() < 0.5 else (parent, child)
         rel = _relation(objs[src], objs[dst])
         a, b = phrases[src], phrases[dst]
@@ -370,7 +370,7 @@ def template_description(objs: Sequence[SceneObject], edge_m: float, rng) -> Des
     return Description(" ".join(sentences), objs, surfaces, relations)
 
 
-def _the(p: Phrase) -> str:
+def _the(p: _Phrase) -> str:
     # The paper templates put "the" before every label, names included ("the Lidl"),
     # unless the name brings its own ("The Domain").
     if p.kind == "name" and p.surface.lower().startswith("the "):
@@ -378,7 +378,7 @@ def _the(p: Phrase) -> str:
     return f"the {p.surface}"
 
 
-def _there_is(p: Phrase) -> str:
+def _there_is(p: _Phrase) -> str:
     if p.kind == "name" or p.kind == "mass":
         return _cap(f"There is {p.surface}.")
     if p.plural:
@@ -389,7 +389,7 @@ def _there_is(p: Phrase) -> str:
 # --------------------------------------------------------------------------- paraphrased tier
 
 # Object-object shapes: s = subject phrase, o = object, r = relation word.
-_EDGE_SHAPES: tuple[Callable[[str, Phrase, str, str], str], ...] = (
+_EDGE_SHAPES: tuple[Callable[[str, _Phrase, str, str], str], ...] = (
     lambda s, p, r, o: f"{s} {p.be()} {r} of {o}.",
     lambda s, p, r, o: f"{_cap(r)} of {o} {p.be()} {s}.",
     lambda s, p, r, o: f"{p.there()} {s} to the {r} of {o}.",
@@ -402,7 +402,7 @@ _EDGE_SHAPES: tuple[Callable[[str, Phrase, str, str], str], ...] = (
 _EDGE_SHAPES_KNOWN = tuple(s for i, s in enumerate(_EDGE_SHAPES) if i not in (2, 5))
 
 # Observer shapes for "x is <r> of me".
-_OBSERVER_SHAPES: tuple[Callable[[str, Phrase, str], str], ...] = (
+_OBSERVER_SHAPES: tuple[Callable[[str, _Phrase, str], str], ...] = (
     lambda x, p, r: f"To my {r} there {p.be()} {x}.",
     lambda x, p, r: f"{p.there()} {x} {r} of me.",
     lambda x, p, r: f"{x} {p.be()} to my {r}.",
@@ -414,7 +414,7 @@ _OBSERVER_SHAPES: tuple[Callable[[str, Phrase, str], str], ...] = (
 
 _OBSERVER_SHAPES_KNOWN = tuple(s for i, s in enumerate(_OBSERVER_SHAPES) if i not in (0, 1))
 
-_NEAR_SHAPES: tuple[Callable[[str, Phrase], str], ...] = (
+_NEAR_SHAPES: tuple[Callable[[str, _Phrase], str], ...] = (
     lambda x, p: f"I'm standing next to {x}.",
     lambda x, p: f"I'm right next to {x}.",
     lambda x, p: f"Right beside me {p.be()} {x}.",
@@ -425,14 +425,14 @@ _OUTSIDE_SHAPES = (lambda x, p: f"I'm outside {x}.", lambda x, p: f"I'm in front
 _OUTSIDE_KEYS = frozenset({"amenity", "shop", "building", "tourism", "office"})
 _ON_SHAPES = (lambda x, p: f"I'm standing on {x}.", lambda x, p: f"I'm on {x}.")
 
-_EXIST_SHAPES: tuple[Callable[[str, Phrase], str], ...] = (
+_EXIST_SHAPES: tuple[Callable[[str, _Phrase], str], ...] = (
     lambda x, p: f"{p.there()} also {x}.",
     lambda x, p: f"I can also see {x}.",
     lambda x, p: f"{x} {p.be()} around here too.",
 )
 
 
-_FIRST_EXIST_SHAPES: tuple[Callable[[str, Phrase], str], ...] = (
+_FIRST_EXIST_SHAPES: tuple[Callable[[str, _Phrase], str], ...] = (
     lambda x, p: f"{p.there()} {x} here.",
     lambda x, p: f"I can see {x}.",
 )
@@ -452,7 +452,7 @@ def _wrong_direction(rel: str, rng: np.random.Generator) -> str:
 class _Writer:
     """Sentence state for one paraphrased text: phrases and what was mentioned."""
 
-    def __init__(self, objs: Sequence[SceneObject], phrases: Sequence[Phrase], rng):
+    def __init__(self, objs: Sequence[SceneObject], phrases: Sequence[_Phrase], rng):
         self.objs, self.phrases, self.rng = objs, phrases, rng
         self.mentioned: set[int] = set()
 
@@ -518,13 +518,13 @@ class _Writer:
 
 
 def _observer_relation(obj: SceneObject, rng: np.random.Generator) -> str:
-    if obj.dist < ON_M or (obj.dist <= NEXT_TO_TEXT_M and rng.random() < 0.7):
+    if obj.dist < _ON_M or (obj.dist <= NEXT_TO_TEXT_M and rng.random() < 0.7):
         return NEAR
     # "node is <dir> of observer": the node's own position is its offset from the observer.
     return direction(obj.east, obj.north)
 
 
-def paraphrased_description(objs: Sequence[SceneObject], edge_m: float, rng) -> Description:
+def _paraphrased_description(objs: Sequence[SceneObject], edge_m: float, rng) -> Description:
     """A person-like description of a scene seen from the query point."""
     objs = list(objs)
     if len(objs) > 1:
@@ -534,7 +534,7 @@ def paraphrased_description(objs: Sequence[SceneObject], edge_m: float, rng) -> 
     taken: set[str] = set()
     phrases = []
     for o in objs:
-        phrases.append(everyday_phrase(o, rng, taken))
+        phrases.append(_everyday_phrase(o, rng, taken))
         taken.add(phrases[-1].surface)
     n = len(objs)
 
@@ -545,7 +545,7 @@ def paraphrased_description(objs: Sequence[SceneObject], edge_m: float, rng) -> 
         anchors.append(by_dist[0])
     if n > 1 and rng.random() < 0.3:
         anchors.append(_pick([i for i in range(n) if i not in anchors], rng))
-    tree = spanning_tree(objs, edge_m, rng, roots=anchors[:1])
+    tree = _spanning_tree(objs, edge_m, rng, roots=anchors[:1])
     linked = {i for e in tree for i in e}
     exists = []
     for i in range(n):
@@ -553,14 +553,14 @@ def paraphrased_description(objs: Sequence[SceneObject], edge_m: float, rng) -> 
             # An object with no close neighbour is placed relative to the speaker instead.
             (anchors if rng.random() < 0.7 else exists).append(i)
 
-    observer_rel = [Relation(i, OBSERVER, _observer_relation(objs[i], rng)) for i in anchors]
+    observer_rel = [Relation(i, _OBSERVER, _observer_relation(objs[i], rng)) for i in anchors]
     edge_rel = []
     for child, parent in tree:
         # Mostly the new object is placed relative to the known one, as people do.
         src, dst = (child, parent) if rng.random() < 0.75 else (parent, child)
         edge_rel.append(Relation(src, dst, _relation(objs[src], objs[dst])))
     for rel in (*observer_rel, *edge_rel):
-        if rel.relation != NEAR and rng.random() < FLIP_P:
+        if rel.relation != NEAR and rng.random() < _FLIP_P:
             rel.relation, rel.correct = _wrong_direction(rel.relation, rng), False
 
     writer = _Writer(objs, phrases, rng)
@@ -619,12 +619,12 @@ def _describe_row(city, cell, tier, k_i, cell_objs, view, seed, edge_m, n_object
     if tier == "paper":
         desc = template_description(choose(cell_objs, n_objects, rng), edge_m, rng)
     else:
-        lat, lon = jitter_point(lat, lon, rng)
-        seen = choose(visible_objects(view, lat, lon), n_objects, rng)
+        lat, lon = _jitter_point(lat, lon, rng)
+        seen = choose(_visible_objects(view, lat, lon), n_objects, rng)
         if tier == "jittered":
-            desc = template_description(seen, VIEW_EDGE_M, rng)
+            desc = template_description(seen, _VIEW_EDGE_M, rng)
         else:
-            desc = paraphrased_description(seen, VIEW_EDGE_M, rng)
+            desc = _paraphrased_description(seen, _VIEW_EDGE_M, rng)
     if not desc.objects:
         return None  # nothing to describe from here: no query rather than an empty text
     return {
@@ -646,7 +646,7 @@ def generate_descriptions(
     city: str,
     cells: pd.DataFrame,
     nodes: pd.DataFrame,
-    view: ViewFn | None,
+    view: _ViewFn | None,
     *,
     k: int = 3,
     tiers: Sequence[str] = TIERS,
@@ -705,7 +705,7 @@ def generate_descriptions(
         raise DescribeError("scene nodes lack column 'cell_id'")
     wanted = set(city_cells["cell_id"].astype(int))
     by_cell = {
-        int(cid): scene_objects(group)
+        int(cid): _scene_objects(group)
         for cid, group in city_nodes[city_nodes["cell_id"].isin(wanted)].groupby("cell_id")
     }
     rows = []

@@ -593,7 +593,7 @@ KEY_VALUE_WORDS: dict[tuple[str, str], tuple[str, ...]] = {
 }
 
 #: Words for ``<key>=yes`` (labelled with the key) and for an unknown value.
-KEY_WORDS: dict[str, tuple[str, ...]] = {
+_KEY_WORDS: dict[str, tuple[str, ...]] = {
     "building": ("building",),
     "amenity": ("facility",),
     "shop": ("shop", "store"),
@@ -614,7 +614,7 @@ KEY_WORDS: dict[str, tuple[str, ...]] = {
 }
 
 #: How an unknown value of a key is read: ``shop=hats`` -> "hats shop".
-KEY_FORMATS: dict[str, str] = {
+_KEY_FORMATS: dict[str, str] = {
     "shop": "{} shop",
     "office": "{} office",
     "building": "{} building",
@@ -622,7 +622,7 @@ KEY_FORMATS: dict[str, str] = {
 }
 
 #: Forms that take plural agreement ("the houses are north of ...").
-PLURAL_FORMS: frozenset[str] = frozenset(
+_PLURAL_FORMS: frozenset[str] = frozenset(
     {
         "houses", "traffic signals", "greenhouse horticulture", "flats", "shops", "fields",
         "stands", "bleachers", "stables", "docks",
@@ -639,7 +639,7 @@ PLURAL_FORMS: frozenset[str] = frozenset(
 )
 
 #: Forms that read without an article ("some grass", "the grass").
-MASS_FORMS: frozenset[str] = frozenset(
+_MASS_FORMS: frozenset[str] = frozenset(
     {
         "grass", "scrub", "farmland", "water", "sand", "woodland", "heathland", "heath",
         "wasteland", "open land", "grassland", "bare rock", "shingle", "scree", "outdoor seating",
@@ -674,8 +674,8 @@ def everyday_words(
     if (key, value) in KEY_VALUE_WORDS:
         return KEY_VALUE_WORDS[(key, value)]
     if value in ("", "yes"):
-        if key in KEY_WORDS:
-            return KEY_WORDS[key]
+        if key in _KEY_WORDS:
+            return _KEY_WORDS[key]
         value = ""
     if value in VALUE_WORDS:
         return VALUE_WORDS[value]
@@ -684,16 +684,16 @@ def everyday_words(
         if as_value in VALUE_WORDS:
             return VALUE_WORDS[as_value]
     if value:
-        return (KEY_FORMATS.get(key, "{}").format(value.replace("_", " ")),)
+        return (_KEY_FORMATS.get(key, "{}").format(value.replace("_", " ")),)
     return ((label or key or "thing").strip(),)
 
 
 def grammatical_number(phrase: str) -> str:
     """``"pl"``, ``"mass"`` or ``"sg"``: how a type word agrees in a sentence."""
     low = phrase.strip().lower()
-    if low in PLURAL_FORMS:
+    if low in _PLURAL_FORMS:
         return "pl"
-    if low in MASS_FORMS:
+    if low in _MASS_FORMS:
         return "mass"
     return "sg"
 

@@ -21,8 +21,10 @@ import urllib.request
 from pathlib import Path
 
 import pytest
+from conftest import TEST_CITIES
 
 from gotpr import settings
+from gotpr.cities import load_cities
 
 CHROMIUM = Path("/usr/bin/chromium")
 CITY = "kitti"
@@ -205,7 +207,8 @@ def test_dagster_ui_in_headless_chromium(sync_playwright, demo_ui, tmp_path):
             _at_least(page.get_by_text("2 / 2 Passed"), 2)  # scene_nodes, scene_edges
             _at_least(page.get_by_text("1 / 1 Passed"), 1)  # cells
             _at_least(page.get_by_text("Latest event"), len(WAREHOUSE_ASSETS))
-            _at_least(page.get_by_text("10 partitions"), len(WAREHOUSE_ASSETS))
+            n_cities = len(load_cities(TEST_CITIES))
+            _at_least(page.get_by_text(f"{n_cities} partitions"), len(WAREHOUSE_ASSETS))
             ui.shot("city-warehouse-graph")
 
             # The city partitions of an asset; kitti is the materialized one.

@@ -1,9 +1,10 @@
 """Dense batching: ``TransformerConv`` as padded, batched attention, and the padded layout.
 
 Every ``TransformerConv`` of :class:`gotpr.model.modules.GraphEmbedder` runs in
-one of two backends with the same weights: PyG message passing
-(``backend="sparse"``), or the equivalent padded, batched attention here
-(``backend="dense"``, the default), which is several times faster on CPU for
+one of two backends with the same weights: message passing over the edge list
+(``backend="sparse"``, :mod:`gotpr.model.attention`), or the equivalent padded,
+batched attention here (``backend="dense"``, the default), which is several times
+faster on CPU for
 graphs of a few dozen nodes; tests hold the two equal to 1e-5.
 :class:`NodeStates` carries a batch's node states in either layout.
 """
@@ -19,9 +20,9 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor, nn
 
-if TYPE_CHECKING:  # torch_geometric (seconds to import) loads where a batch or layer is made
-    from torch_geometric.data import Batch
-    from torch_geometric.nn import TransformerConv
+if TYPE_CHECKING:
+    from gotpr.model.attention import TransformerConv
+    from gotpr.model.features import GraphBatch as Batch
 
 
 def _fused_linear(x: Tensor, layers: Sequence[nn.Module]) -> list[Tensor]:

@@ -1,4 +1,4 @@
-"""Featurisation: scene graphs to integer arrays, and those to torch_geometric batches.
+"""Featurisation: scene graphs to integer arrays, and those to batches of tensors.
 
 Message direction follows the scene-graph convention: a graph edge
 ``(src, dst, rel)`` reads "src is <rel> of dst" and becomes the message
@@ -12,16 +12,13 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
 import numpy as np
 import torch
+from torch import Tensor
 
 from gotpr.scene.geometry import OPPOSITE, RELATIONS
 from gotpr.scene.graph import SceneGraph
-
-if TYPE_CHECKING:  # torch_geometric (seconds to import) loads where a batch is made
-    from torch_geometric.data import Batch
 
 LabelVecs = Callable[[list[str]], np.ndarray]
 
@@ -53,8 +50,40 @@ class EncodedGraph:
         return int(self.label_rows.shape[0])
 
 
+@dataclass
+class GraphBatch:
+    """Several graphs as one disjoint union of tensors (the layout PyG's ``Batch`` uses).
+
+    Attributes
+    ----------
+    x
+        ``(n_nodes, dim)`` label vectors, zeros for observers.
+    edge_index
+        ``(2, n_edges)`` senders and receivers, as node rows of the union.
+    edge_attr
+        ``(n_edges,)`` relation ids (long).
+    is_observer
+        ``(n_nodes,)`` True for observer nodes.
+    batch
+        ``(n_nodes,)`` the graph each node belongs to.
+    ptr
+        ``(n_graphs + 1,)`` CSR offsets of each graph's nodes.
+    """
+
+    x: Tensor
+    edge_index: Tensor
+    edge_attr: Tensor
+    is_observer: Tensor
+    batch: Tensor
+    ptr: Tensor
+
+    @property
+    def num_graphs(self) -> int:
+        return int(self.ptr.shape[0]) - 1
+
+
 class GraphBatchBuilder:
-    """Turns :class:`SceneGraph` objects into torch_geometric batches.
+    """Turns :class:`SceneGraph` objects into :class:`GraphBatch` batches.
 
     Label vectors are computed once per distinct label and kept in a table;
     the observer node gets a zero row and is flagged in ``is_observer`` so the
@@ -152,8 +181,8 @@ class GraphBatchBuilder:
             rel=np.concatenate([r_arr, _OPPOSITE_ID[r_arr]]),
         )
 
-    def collate(self, encoded: Sequence[EncodedGraph]) -> Batch:
-        """Concatenate encoded graphs into one :class:`~torch_geometric.data.Batch`.
+    def collate(self, encoded: Sequence[EncodedGraph]) -> GraphBatch:
+        """Concatenate encoded graphs into one :class:`GraphBatch`.
 
         The batch holds ``x`` (label vectors, zeros for observers), ``edge_index``,
         ``edge_attr`` (relation ids, long), ``is_observer``, ``batch`` and ``ptr``.
@@ -174,9 +203,7 @@ class GraphBatchBuilder:
         obs = rows < 0
         if (~obs).any():
             x[~obs] = table[rows[~obs]]
-        from torch_geometric.data import Batch
-
-        return Batch(
+        return GraphBatch(
             x=torch.from_numpy(x),
             edge_index=torch.from_numpy(np.stack([src, dst])),
             edge_attr=torch.from_numpy(rel),
@@ -185,6 +212,6 @@ class GraphBatchBuilder:
             ptr=torch.from_numpy(ptr),
         )
 
-    def batch(self, graphs: Sequence[SceneGraph]) -> Batch:
+    def batch(self, graphs: Sequence[SceneGraph]) -> GraphBatch:
         """Featurise and collate ``graphs`` in one call."""
         return self.collate([self.encode(g) for g in graphs])

@@ -15,9 +15,10 @@ Two scoring paths share one self module:
   cross-attended vectors, plus a learned multiple of the single-embedding
   cosine, gives the re-rank logit.
 
-Every ``TransformerConv`` runs in one of two backends with the same weights
-(``backend="dense"``, the default, see :mod:`gotpr.model.batching`, or
-``"sparse"``, PyG message passing). Graphs come in as batches from
+Every ``TransformerConv`` (:mod:`gotpr.model.attention`, plain torch with PyG's
+parameter names, so torch_geometric is never imported) runs in one of two backends with
+the same weights (``backend="dense"``, the default, see :mod:`gotpr.model.batching`, or
+``"sparse"``, message passing over the edge list). Graphs come in as batches from
 :class:`gotpr.model.features.GraphBatchBuilder`; weights go to and from disk
 through :mod:`gotpr.model.checkpoint`.
 """
@@ -33,6 +34,7 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor, nn
 
+from gotpr.model.attention import TransformerConv
 from gotpr.model.batching import (
     NodeStates,
     bipartite_edges,
@@ -45,8 +47,8 @@ from gotpr.model.features import GraphBatchBuilder
 from gotpr.scene.geometry import RELATIONS
 from gotpr.scene.graph import SceneGraph
 
-if TYPE_CHECKING:  # torch_geometric (seconds to import) loads where a batch or layer is made
-    from torch_geometric.data import Batch
+if TYPE_CHECKING:
+    from gotpr.model.features import GraphBatch as Batch
 
 
 @dataclass(frozen=True)
@@ -79,8 +81,6 @@ class _SelfBlock(nn.Module):
 
     def __init__(self, cfg: ModelConfig):
         super().__init__()
-        from torch_geometric.nn import TransformerConv
-
         self.conv = TransformerConv(
             cfg.hidden, cfg.hidden // cfg.heads, heads=cfg.heads, edge_dim=cfg.edge_dim,
             dropout=cfg.dropout,
@@ -103,8 +103,6 @@ class _CrossBlock(nn.Module):
 
     def __init__(self, cfg: ModelConfig):
         super().__init__()
-        from torch_geometric.nn import TransformerConv
-
         c, h = cfg.hidden // cfg.heads, cfg.heads
         self.to_a = TransformerConv((cfg.hidden, cfg.hidden), c, heads=h, dropout=cfg.dropout)
         self.to_b = TransformerConv((cfg.hidden, cfg.hidden), c, heads=h, dropout=cfg.dropout)
@@ -145,7 +143,7 @@ class GraphEmbedder(nn.Module):
         ``"dense"`` (default) evaluates every ``TransformerConv`` as padded,
         batched attention over each graph's (or pair's) edge-count tensor,
         which is several times faster on CPU for these small graphs;
-        ``"sparse"`` runs PyG message passing. Both use the same weights and
+        ``"sparse"`` runs message passing over the edge list. Both use the same weights and
         give the same outputs (tested to 1e-5); switch with :attr:`backend`.
     """
 

@@ -56,13 +56,9 @@ def run_evaluation(city_name: str, *, mode: str = "full", cities_file: str | Non
 
     get_city(city_name, cities_file)  # an unknown city fails here, with the list of known ones
     EvalPlan.named(mode)  # an unknown mode too, before Dagster starts
-    from gotpr.retrieval.methods import index_dir
+    from gotpr.retrieval.methods import require_cell_index
 
-    if not index_dir(city_name).exists():
-        from gotpr.errors import NotBuiltError
-
-        raise NotBuiltError(f"city {city_name!r} has no cell index; build it first "
-                            f"(gotpr build {city_name})")
+    require_cell_index(city_name)
     from pipelines.build import _instance
     from pipelines.definitions import build_definitions, materialize
 

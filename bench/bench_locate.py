@@ -1,11 +1,12 @@
 """Query latency of ``gotpr locate`` with everything loaded once, parse included.
 
 For each built city: ``--n`` descriptions from its ``descriptions`` table (or, with
-``--human``, the hand-written descriptions whose spot lies in the city) are answered one
-by one through :class:`gotpr.retrieval.locate.Locator`; prints p50/p95 of the total (parse +
-rank) and of each stage per method, each method's total as a multiple of ``bm25``'s
-total measured in the same run (absolute times differ between machines; the ratio is
-what to compare), and writes the table to ``<warehouse>/parquet/bench_locate/``.
+``--human``, the hand-written descriptions whose spot lies in the city, or all of them
+when none does) are answered one by one through :class:`gotpr.retrieval.locate.Locator`;
+prints p50/p95 of the total (parse + rank) and of each stage per method, each method's
+total as a multiple of ``bm25``'s total measured in the same run (absolute times differ
+between machines; the ratio is what to compare), and writes the table to
+``<warehouse>/parquet/bench_locate/``.
 
     GOTPR_CITIES=cities.toml .venv/bin/python bench/bench_locate.py CITY [CITY ...] [--human]
 """
@@ -43,7 +44,12 @@ def main() -> None:
             from gotpr.evaluate import human
 
             c = loc.retriever.city
-            texts = human.rows_in_city(human.load_set(), c.lat, c.lon)["text"].tolist()
+            every = human.load_set()
+            texts = human.rows_in_city(every, c.lat, c.lon)["text"].tolist()
+            if not texts:
+                # No spot in this city (e.g. a generated-only patch): latency does not
+                # depend on where the text was written, so time every hand-written text.
+                texts = every["text"].tolist()
         else:
             desc = warehouse.read_table("descriptions", city)
             texts = desc.sample(n=min(args.n, len(desc)), random_state=0)["text"].tolist()

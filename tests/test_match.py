@@ -64,3 +64,16 @@ def test_proximity_prefers_the_cell_where_the_object_is_close():
     flat = match_scores(SceneGraph(["kiosk"]), c, exact_similarity, params=MatchParams(
         far_credit=1.0))
     assert flat[0] == flat[1]
+
+
+def test_sparse_match_equals_the_dense_form():
+    c = city({**CELLS, 3: [("parking", 5, 5)] * 5})
+    graphs = [SceneGraph(["parking", "school", "observer"], [(0, 1, "north"), (0, 2, "east")],
+                         observer=2),
+              SceneGraph(["bench", "tree"]), SceneGraph(["volcano"]), SceneGraph(["parking"])]
+    for params in (MatchParams(), MatchParams(far_credit=1.0, max_nodes=None),
+                   MatchParams(max_nodes=2, top_m=1)):
+        for g in graphs:
+            assert np.array_equal(match_scores(g, c, exact_similarity, params=params),
+                                  match_scores(g, c, exact_similarity, params=params,
+                                               dense=True))

@@ -60,6 +60,7 @@ class CityGraphs:
     term_idx: np.ndarray
     term_df: np.ndarray
     _combos: tuple | None = field(default=None, repr=False)
+    _combo_nodes: dict = field(default_factory=dict, repr=False)
     _edge_groups: dict | None = field(default=None, repr=False)
     _proximity: dict = field(default_factory=dict, repr=False)
 
@@ -122,10 +123,38 @@ class CityGraphs:
         Pad nodes point at a set of -1 only.
         """
         if self._combos is None:
-            flat = self.term_idx.reshape(-1, self.term_idx.shape[2])
-            combos, inverse = np.unique(flat, axis=0, return_inverse=True)
-            self._combos = (combos, inverse.reshape(self.term_idx.shape[:2]).astype(np.int32))
+            self._combos = _distinct_rows(self.term_idx.reshape(-1, self.term_idx.shape[2]))
+            self._combos = (self._combos[0],
+                            self._combos[1].reshape(self.term_idx.shape[:2]))
         return self._combos
+
+    def combo_nodes(self, max_nodes: int | None, prox: np.ndarray | None = None
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+        """The real nodes among each cell's first ``max_nodes``, grouped by descriptor set.
+
+        Returns ``(indptr, rows, prox_of_node)``: the nodes of set ``u`` (see
+        :meth:`term_combos`) are ``rows[indptr[u]:indptr[u + 1]]`` (their cell rows) and
+        ``prox_of_node`` the matching entries of ``prox`` (the ``(n_cells, max_nodes)``
+        :meth:`proximity`, or None). The sparse side of :func:`gotpr.retrieval.match.
+        match_scores`: a query label matches ~3 % of nodes, so it visits those only.
+        Cached per ``max_nodes`` (and ``prox`` object).
+        """
+        combos, combo_of = self.term_combos()
+        w = combo_of.shape[1] if max_nodes is None else min(max_nodes, combo_of.shape[1])
+        key = (w, id(prox))
+        cached = self._combo_nodes.get(key)
+        if cached is None or cached[0] is not prox:
+            # A node without any descriptor (pads) sits in the set of -1 only; it never matches.
+            real = self.term_idx[:, :w, 0] >= 0
+            r, c = np.nonzero(real)
+            u = combo_of[:, :w][r, c]
+            order = np.argsort(u, kind="stable")
+            indptr = np.zeros(len(combos) + 1, np.int64)
+            np.cumsum(np.bincount(u, minlength=len(combos)), out=indptr[1:])
+            node_prox = None if prox is None else prox[:, :w][r, c][order]
+            cached = (prox, (indptr, r[order].astype(np.int64), node_prox))
+            self._combo_nodes[key] = cached
+        return cached[1]
 
     def proximity(self, close_m: float, far_m: float, far_credit: float) -> np.ndarray:
         """``(n_cells, max_nodes)`` credit factor of each node's distance from its cell point.
@@ -173,6 +202,32 @@ class CityGraphs:
                max_nodes: int | None = _MODEL_MAX_NODES) -> list[SceneGraph]:
         rows = range(len(self)) if rows is None else rows
         return [self.graph(int(r), with_observer, max_nodes) for r in rows]
+
+
+def _distinct_rows(flat: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``np.unique(flat, axis=0, return_inverse=True)`` for the term layout, in a few ms.
+
+    ``np.unique`` over rows sorts a structured view (~190 ms on a 670-cell city's 70k
+    node slots); here only the rows of real nodes are sorted (``lexsort``, ~20 % of the
+    slots), and every row whose first slot is -1 is the all -1 row (slots fill in order),
+    which sorts first. Same distinct rows, same order, same inverse.
+    """
+    flat = np.ascontiguousarray(flat)
+    inverse = np.zeros(len(flat), np.int32)
+    real = np.flatnonzero(flat[:, 0] >= 0)
+    sub = flat[real]
+    pad = len(real) < len(flat)
+    if not len(real):
+        return flat[:1].copy(), inverse
+    order = np.lexsort(sub.T[::-1])
+    sorted_rows = sub[order]
+    new = np.r_[True, np.any(sorted_rows[1:] != sorted_rows[:-1], axis=1)]
+    group = np.cumsum(new) - 1 + int(pad)
+    inverse[real[order]] = group
+    combos = sorted_rows[new]
+    if pad:
+        combos = np.concatenate([np.full((1, flat.shape[1]), -1, flat.dtype), combos])
+    return combos, inverse
 
 
 #: A node keeps at most this many descriptors for matching (label first, then names,

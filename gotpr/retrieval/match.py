@@ -112,8 +112,13 @@ def _opposite(relation):
 
 
 def match_scores(text: SceneGraph, city: CityGraphs, sim_fn: SimFn, rows=None,
-                 params: MatchParams = MatchParams(), label_sim: np.ndarray | None = None):
+                 params: MatchParams = MatchParams(), label_sim: np.ndarray | None = None,
+                 dense: bool = False):
     """Score of ``text`` against the cells at ``rows`` (default: all), higher is better.
+
+    ``dense`` scores every cell through the full ``(objects, cells, nodes)`` credit
+    array (the straightforward form, kept to test the sparse one against); the result
+    is the same.
 
     Returns
     -------
@@ -135,22 +140,58 @@ def match_scores(text: SceneGraph, city: CityGraphs, sim_fn: SimFn, rows=None,
     # A node answers to its best descriptor: "the church" and "St. Michael" both find it.
     combos, combo_of = city.term_combos()
     best_of_combo = f_ext[:, combos].max(axis=2)  # (T, U); -1 indexes the zero column
-    # Every cell on the query path: index the city's arrays directly, no row copies.
     # Node columns are ordered by distance: the first ``max_nodes`` are a cell's nearest.
     w = combo_of.shape[1] if params.max_nodes is None else min(params.max_nodes,
                                                                 combo_of.shape[1])
-    F = best_of_combo[:, combo_of[:, :w] if every else combo_of[rows, :w]]  # (T, C, N)
-    if params.far_credit < 1.0:
-        prox = city.proximity(params.close_m, params.far_m, params.far_credit)[:, :w]
-        F *= (prox if every else prox[rows])[None, :, :]
-    best = F.max(axis=2)
+    prox = (city.proximity(params.close_m, params.far_m, params.far_credit)
+            if params.far_credit < 1.0 else None)
+    if every and not dense:
+        best = _best_per_cell(best_of_combo, city, w, prox)
+    else:
+        best = _node_credit(best_of_combo, combo_of, prox, rows, w).max(axis=2)
     node_score = (weight[:, None] * best).sum(axis=0) / weight.sum()
     if not text.edges:
         return node_score.astype(np.float32)
     head = np.argsort(-node_score, kind="stable")[: params.relation_rows]
-    node_score[head] += _relation_score(text, objects, weight, F[:, head], city.pos[rows[head], :w],
+    # Relations look at the head only: its (T, head, N) credits, as the dense path has them.
+    F = _node_credit(best_of_combo, combo_of, prox, rows[head], w)
+    node_score[head] += _relation_score(text, objects, weight, F, city.pos[rows[head], :w],
                                         params)
     return node_score.astype(np.float32)
+
+
+def _node_credit(best_of_combo: np.ndarray, combo_of: np.ndarray, prox: np.ndarray | None,
+                 rows: np.ndarray, w: int) -> np.ndarray:
+    """``(T, len(rows), w)`` credit of each text object for each node of the cells at ``rows``."""
+    F = best_of_combo[:, combo_of[rows, :w]]
+    if prox is not None:
+        F *= prox[rows, :w][None, :, :]
+    return F
+
+
+def _best_per_cell(best_of_combo: np.ndarray, city: CityGraphs, w: int,
+                   prox: np.ndarray | None) -> np.ndarray:
+    """``(T, n_cells)`` best node credit per text object, visiting matching nodes only.
+
+    Equal to ``_node_credit(...).max(axis=2)`` over every cell (the same float32
+    products, and a max is exact), without the dense ``(T, cells, nodes)`` array: a
+    query label matches ~3 % of a city's nodes (median on the hand-written set).
+    """
+    indptr, node_rows, node_prox = city.combo_nodes(w, prox)
+    t_idx, u_idx = np.nonzero(best_of_combo > 0)
+    starts, counts = indptr[u_idx], indptr[u_idx + 1] - indptr[u_idx]
+    pair = np.repeat(np.arange(len(u_idx)), counts)
+    # node entry of each (object, set) pair's k-th node: start of its range plus k
+    entry = np.arange(len(pair)) - np.repeat(np.cumsum(counts) - counts, counts) + starts[pair]
+    values = best_of_combo[t_idx, u_idx][pair]
+    if node_prox is not None:
+        values = values * node_prox[entry]
+    n_t = len(best_of_combo)
+    best = np.zeros(len(city) * n_t, np.float32)
+    np.maximum.at(best, node_rows[entry] * n_t + t_idx[pair], values)
+    # Objects vary fastest, as in the dense gather's result: the weighted sum over
+    # objects then adds in the same order, to the last bit.
+    return best.reshape(len(city), n_t).T
 
 
 def _relation_score(text: SceneGraph, objects: list[int], weight: np.ndarray, F: np.ndarray,

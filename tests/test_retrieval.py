@@ -78,6 +78,50 @@ def test_index_holds_one_vector_per_cell_and_finds_itself(retriever):
     assert ids[:, 0].tolist() == retriever.city.cell_ids[:5].tolist()
 
 
+_QUERIES = ["There is a parking north of me and a tram stop.",
+            "a school to my east, a church south of the school, about 30 m",
+            "I'm by a bakery; a bus stop is northwest of me and a pharmacy to the west",
+            "a purple elephant juggling", "the tram stop is south of the parking"]
+
+
+def test_fast_paths_equal_the_straightforward_ones(retriever):
+    """The sparse match, the term layout and the BM25 indexes built from shared parts
+    give the results of the plain forms, to the last bit, on a real city."""
+    from gotpr.retrieval import methods
+    from gotpr.retrieval.bm25 import BM25Index, tokenize
+    from gotpr.retrieval.match import match_scores
+    from gotpr.text.parse import parse_description
+
+    city = retriever.city
+    flat = city.term_idx.reshape(-1, city.term_idx.shape[2])
+    combos, inverse = np.unique(flat, axis=0, return_inverse=True)
+    fast_combos, fast_of = city.term_combos()
+    assert np.array_equal(combos, fast_combos)
+    assert np.array_equal(inverse.reshape(fast_of.shape), fast_of)
+    cells = np.arange(len(city))
+    plain_terms = BM25Index.build(cells, methods._term_documents(city, retriever.term_tokens()))
+    plain_cells = BM25Index.build(cells, methods._cell_documents(city))
+    for plain, fast in ((plain_terms, retriever.bm25_terms()), (plain_cells, retriever.bm25())):
+        assert list(plain.vocab.items()) == list(fast.vocab.items())
+        assert (plain.weights != fast.weights).nnz == 0
+    for text in _QUERIES:
+        graph = parse_description(text).graph
+        assert np.array_equal(match_scores(graph, city, retriever.sim),
+                              match_scores(graph, city, retriever.sim, dense=True)), text
+        for plain, fast in ((plain_terms, retriever.bm25_terms()),
+                            (plain_cells, retriever.bm25())):
+            assert np.array_equal(plain.scores(tokenize(text)), fast.scores(tokenize(text)))
+
+
+def test_open_prepares_what_the_first_query_needs(built):
+    root, _ = built
+    loc = Locator.open("kitti", root=root)
+    r = loc.retriever
+    assert r._bm25_terms is not None and r.city._combos is not None and r.city._combo_nodes
+    before = loc.locate(_QUERIES[0], top_k=3)
+    assert loc.locate(_QUERIES[0], top_k=3).results == before.results
+
+
 def test_locate_json_and_map(built, tmp_path, capsys, monkeypatch):
     root, _ = built
     monkeypatch.setenv("GOTPR_WAREHOUSE", str(root))

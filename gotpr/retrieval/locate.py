@@ -83,7 +83,7 @@ class Locator:
                 raise NotBuiltError(
                     f"city {city!r} is not built yet (no {table!r} table); run "
                     f"`gotpr build {city}` or materialize its assets in `dagster dev`")
-        return cls(Retriever.open(city, root, checkpoint=checkpoint))
+        return cls(Retriever.open(city, root, checkpoint=checkpoint).prepare())
 
     def locate(self, text: str, *, top_k: int = 5, method: str = "hybrid",
                top_n: int = 10) -> Answer:

@@ -164,11 +164,34 @@ def _cell_documents(city: CityGraphs) -> list[list[str]]:
     """Per cell, the tokens of its names and tag values (the BM25 documents)."""
     docs: list[list[str]] = [[] for _ in range(len(city))]
     rows = city.row_of(city.nodes["cell_id"].to_numpy())
-    words = (city.nodes["name"].fillna("") + " " + city.nodes["tag_value"].fillna("")
-             .str.replace("_", " ") + " " + city.nodes["label"].fillna(""))
-    for r, text in zip(rows, words.tolist(), strict=True):
+    for r, text in zip(rows, _node_words(city).tolist(), strict=True):
         docs[r].extend(tokenize(text))
     return docs
+
+
+def _node_words(city: CityGraphs):
+    """Each node's name, tag value and label, as one text (what ``bm25`` reads)."""
+    return (city.nodes["name"].fillna("") + " " + city.nodes["tag_value"].fillna("")
+            .str.replace("_", " ") + " " + city.nodes["label"].fillna(""))
+
+
+def _term_index(city: CityGraphs, term_tokens: list[list[str]]) -> BM25Index:
+    """``BM25Index.build`` over :func:`_term_documents`, each term tokenized once.
+
+    A cell's document is its nodes' descriptors in layout order (``term_idx`` row-major).
+    """
+    rows, _, _ = np.nonzero(city.term_idx >= 0)
+    terms = city.term_idx[city.term_idx >= 0]
+    return BM25Index.build_from_parts(np.arange(len(city)), rows, terms, term_tokens)
+
+
+def _cell_index(city: CityGraphs) -> BM25Index:
+    """``BM25Index.build`` over :func:`_cell_documents`, each distinct node text tokenized
+    once (nodes sorted by cell come in document order)."""
+    rows = city.row_of(city.nodes["cell_id"].to_numpy())
+    texts, part = np.unique(_node_words(city).to_numpy(object), return_inverse=True)
+    return BM25Index.build_from_parts(np.arange(len(city)), rows, part.ravel(),
+                                      [tokenize(t) for t in texts.tolist()])
 
 
 class Retriever:
@@ -223,6 +246,28 @@ class Retriever:
         sim = Similarity(vectors, city.terms)
         return cls(city, sim, model=model, builder=builder, index=index)
 
+    def prepare(self) -> Retriever:
+        """Build now what the first ``hybrid`` query would build lazily; returns self.
+
+        The descriptor sets and their node lists of the structured match, the node
+        proximity credits, the BM25 index over node descriptors, and a first call
+        through the embedder and the index (their first call allocates, ~7 ms): about
+        20 ms at load on a 670-cell city, so a one-off query costs what the tenth does
+        (it was 180-290 ms, against 7-11 ms warm). Still lazy: ``bm25``/``bm25_dir``
+        indexes, and per text label its lexical row (the first time a label is seen).
+        """
+        p = self.params
+        prox = (self.city.proximity(p.close_m, p.far_m, p.far_credit)
+                if p.far_credit < 1.0 else None)
+        self.city.combo_nodes(p.max_nodes, prox)
+        if self.hybrid.lexical_weight:
+            self.bm25_terms()
+        if self.model is not None and self.index is not None and self.city.terms:
+            # A map term: its vector is in the label cache, so no sentence model loads.
+            q = self.embed_query(SceneGraph(labels=[self.city.terms[0]]))
+            self.index.search(q, len(self.city))
+        return self
+
     # ------------------------------------------------------------------ pieces
     @property
     def map_graphs(self) -> list[SceneGraph]:
@@ -252,13 +297,12 @@ class Retriever:
 
     def bm25(self) -> BM25Index:
         if self._bm25 is None:
-            self._bm25 = BM25Index.build(np.arange(len(self.city)), _cell_documents(self.city))
+            self._bm25 = _cell_index(self.city)
         return self._bm25
 
     def bm25_terms(self) -> BM25Index:
         if self._bm25_terms is None:
-            self._bm25_terms = BM25Index.build(np.arange(len(self.city)),
-                                               _term_documents(self.city, self.term_tokens()))
+            self._bm25_terms = _term_index(self.city, self.term_tokens())
         return self._bm25_terms
 
     def term_tokens(self) -> list[list[str]]:
@@ -321,8 +365,13 @@ class Retriever:
         import torch
 
         with torch.inference_mode():
-            self.model.eval()
+            self._eval_mode()
             return self.model.embed_single(self.builder.batch([graph])).numpy()
+
+    def _eval_mode(self) -> None:
+        # eval() walks every submodule (~0.4 ms a call, a fifth of embedding one query).
+        if self.model.training:
+            self.model.eval()
 
     def cell_vectors(self, batch_size: int = 512) -> np.ndarray:
         """Self-only embeddings of every cell (the index contents)."""

@@ -89,6 +89,38 @@ def test_batched_pieces_rank_like_the_retriever(city):
             assert all(np.array_equal(a, b) for a, b in zip(plain[m], served[m], strict=True))
 
 
+def test_pair_scorer_scores_like_score_pairs_on_kitti(city):
+    """The evaluation's and the Retriever's pair scorer (self-module states once per
+    graph, cells cached across calls) against the straightforward score_pairs: same
+    logits to 1e-5 and the same rankings, one query at a time and all at once."""
+    import torch
+
+    from gotpr.model.scoring import PairScorer
+
+    retriever, desc, graphs = city
+    qgraphs = [graphs[q] for q in sample_per_tier(desc, 4)["query_id"]
+               if q in graphs and graphs[q].n_nodes]
+    model, builder = retriever.model, retriever.builder
+    n = len(retriever.city)
+    rows = np.arange(n)
+    with torch.inference_mode():
+        model.eval()
+        maps = builder.collate(retriever.map_encoded(rows))
+        plain = np.stack([model.score_pairs(builder.collate([builder.encode(g)] * n),
+                                            maps).numpy() for g in qgraphs])
+    scorer = PairScorer(model, builder, retriever.map_encoded, pairs_per_batch=64)
+    texts = [builder.encode(g) for g in qgraphs]
+    together = scorer.score(texts, np.repeat(np.arange(len(texts)), n),
+                            np.tile(rows, len(texts))).reshape(len(texts), n)
+    alone = np.stack([retriever.model_scores(g, rows) for g in qgraphs])
+    heads = np.stack([retriever.model_scores(g, rows[::7][:10]) for g in qgraphs])
+    for fast in (together, alone):
+        assert np.abs(fast - plain).max() < 1e-5
+        assert np.array_equal(np.argsort(-fast, axis=1, kind="stable"),
+                              np.argsort(-plain, axis=1, kind="stable"))
+    assert np.abs(heads - plain[:, rows[::7][:10]]).max() < 1e-5
+
+
 def test_quick_then_full_evaluation_through_dagster(built):
     root, (defs, resources) = built
     quick = materialize(defs, dg.AssetSelection.assets(*EVALUATION_ASSETS),

@@ -212,6 +212,42 @@ def test_one_text_broadcasts_and_index_pairs(builder):
         model.score_pairs(builder.batch(maps[:2]), mb)
 
 
+@pytest.mark.parametrize("cross_layers", [1, 2])
+def test_pair_scorer_equals_score_pairs(builder, cross_layers):
+    """PairScorer (each graph's states once, pairs in size-sorted batches) gives
+    score_pairs' logits for any pairing, on repeated calls (cached map states)."""
+    from dataclasses import replace
+
+    from gotpr.model.scoring import PairScorer
+
+    pairs = synthetic_pairs(14, seed=6)
+    texts = [t for t, _, _ in pairs] + [SceneGraph(["lonely"]), SceneGraph([])]
+    maps = [m for _, m, _ in pairs] + [SceneGraph(["x", "y"]), SceneGraph([])]
+    torch.manual_seed(1)
+    model = GraphEmbedder(replace(TINY, cross_layers=cross_layers)).eval()
+    torch.nn.init.normal_(model.head[-1].weight)  # a trained head, not the zero init
+    rng = np.random.default_rng(0)
+    ti, mi = rng.integers(len(texts), size=120), rng.integers(len(maps), size=120)
+    with torch.inference_mode():
+        plain = model.score_pairs(builder.batch(texts), builder.batch(maps),
+                                  torch.as_tensor(ti), torch.as_tensor(mi)).numpy()
+    encoded = [builder.encode(m) for m in maps]
+    asked: list[int] = []
+
+    def map_encoded(rows):
+        asked.extend(rows)
+        return [encoded[r] for r in rows]
+
+    scorer = PairScorer(model, builder, map_encoded, pairs_per_batch=17)
+    enc_texts = [builder.encode(t) for t in texts]
+    first = scorer.score(enc_texts, ti[:30], mi[:30])
+    full = scorer.score(enc_texts, ti, mi)
+    assert np.allclose(first, plain[:30], atol=1e-5)
+    assert np.allclose(full, plain, atol=1e-5), np.abs(full - plain).max()
+    assert sorted(asked) == sorted(set(mi.tolist()))  # each map cell encoded once
+    assert scorer.score(enc_texts, [], []).shape == (0,)
+
+
 # --------------------------------------------------------------------------- checkpoints
 
 

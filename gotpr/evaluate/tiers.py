@@ -20,9 +20,11 @@ on the method are computed once for all queries and handed to ``rank`` from a
 cache (:class:`BatchedPieces`): query embeddings in one batched forward pass,
 one batched FAISS search, label similarities of every distinct text label in
 one call, one structured match per query shared by ``match``, ``hybrid`` and
-``ged``, and the joint-model pairs of all queries' re-rank heads scored in
-large batches. A piece the cache does not hold falls back to the Retriever's
-own code, so a change inside the Retriever can cost speed, never correctness.
+``ged``, and the joint-model pairs of all queries' re-rank heads scored in one
+call of the Retriever's :class:`gotpr.model.scoring.PairScorer` (each query and
+each cell through the self module once, however many pairs it is in). A piece
+the cache does not hold falls back to the Retriever's own code, so a change
+inside the Retriever can cost speed, never correctness.
 
 Latency is therefore measured separately, on a seeded sample of single
 uncached ``rank`` calls (what one warm query costs), and throughput
@@ -234,37 +236,37 @@ class BatchedPieces:
                     if g.n_nodes:
                         self.r.rank(g, method, top_n=top_n)
         items = list(wanted.items())
-        per_chunk = max(1, 512 // max(top_n, 1))  # ~512 pairs per forward pass
-        # Batches this large gain from both cores (the Retriever's own rule for > 64 pairs).
+        # One thread: on this 2-core machine shared with other work, two threads scored
+        # 1.3x faster when the other core was idle and up to 40x slower when it was not
+        # (bench/bench_pairs.py); the Retriever's queries run on one thread too.
         threads = torch.get_num_threads()
-        torch.set_num_threads(2)
+        torch.set_num_threads(1)
         try:
-            self._score_heads(items, per_chunk, progress)
+            self._score_heads(items, progress)
         finally:
             torch.set_num_threads(threads)
         self.seconds["model_heads"] = time.perf_counter() - started
 
-    def _score_heads(self, items, per_chunk: int, progress: Progress | None) -> None:
-        import torch
-
-        builder, model = self.r.builder, self.r.model
-        with torch.inference_mode():
-            model.eval()
-            for s in range(0, len(items), per_chunk):
-                chunk = items[s:s + per_chunk]
-                text = builder.collate([builder.encode(g) for _, (g, _) in chunk])
-                rows = np.concatenate([r for _, (_, r) in chunk])
-                uniq_rows, map_index = np.unique(rows, return_inverse=True)
-                maps = builder.collate(self.r.map_encoded(uniq_rows))
-                text_index = np.repeat(np.arange(len(chunk)), [len(r) for _, (_, r) in chunk])
-                out = model.score_pairs(text, maps, torch.as_tensor(text_index),
-                                        torch.as_tensor(map_index.ravel())).numpy()
-                at = 0
-                for key, (_, r) in chunk:
-                    self._heads[key] = out[at:at + len(r)]
-                    at += len(r)
-                if progress:
-                    progress("re-rank heads", min(s + per_chunk, len(items)), len(items))
+    def _score_heads(self, items, progress: Progress | None) -> None:
+        # One call of the Retriever's pair scorer for every pair: each query graph and
+        # each cell runs through the self module once, however many pairs it is in.
+        builder = self.r.builder
+        text_of: dict[int, int] = {}
+        texts = []
+        for _, (g, _) in items:
+            if id(g) not in text_of:
+                text_of[id(g)] = len(texts)
+                texts.append(builder.encode(g))
+        text_index = np.concatenate([np.full(len(r), text_of[id(g)], np.int64)
+                                     for _, (g, r) in items] or [np.zeros(0, np.int64)])
+        rows = np.concatenate([r for _, (_, r) in items] or [np.zeros(0, np.int64)])
+        report = (lambda done, total: progress("re-rank heads", done, total)) if progress \
+            else None
+        out = self.r.pair_scorer().score(texts, text_index, rows, progress=report)
+        at = 0
+        for key, (_, r) in items:
+            self._heads[key] = out[at:at + len(r)]
+            at += len(r)
 
     # ------------------------------------------------------------------ serving
     def _sim(self, text_labels, map_labels):
@@ -438,6 +440,7 @@ def evaluate_city(retriever, queries: pd.DataFrame, graphs: dict[str, SceneGraph
     parse_ms = _time_parse(texts, sorted(set().union(*timed.values())) if timed else [], nlp)
 
     shared_s: dict[str, float] = {}
+    heads: list[str] = []
     pieces = None
     if batched:
         pieces = BatchedPieces(retriever, qgraphs)
@@ -445,7 +448,10 @@ def evaluate_city(retriever, queries: pd.DataFrame, graphs: dict[str, SceneGraph
         uses_model = any(m in MODEL_METHODS for m in methods) and retriever.model is not None
         pieces.prepare(model=uses_model, match=uses_match)
         with pieces:
-            heads = [m for m in methods if m in ("rerank", "hybrid")]
+            # hybrid re-ranks its head only with a model weight (0 by default): otherwise
+            # its recording pass would rank every query once more for no pair.
+            heads = [m for m in methods
+                     if m == "rerank" or (m == "hybrid" and retriever.hybrid.model_weight)]
             if heads and retriever.model is not None:
                 pieces.prepare_model_heads(heads, top_n, progress)
         shared_s = dict(pieces.seconds)
@@ -481,7 +487,7 @@ def evaluate_city(retriever, queries: pd.DataFrame, graphs: dict[str, SceneGraph
             hits_near[n] = [bool((dist[:k] <= _WITHIN_M).any()) for k in KS]
             if progress and ((n + 1) % 25 == 0 or n + 1 == len(sel)):
                 progress(method, n + 1, len(sel))
-        busy += _share(method, methods, shared_s)
+        busy += _share(method, methods, shared_s, heads)
         tiers = queries["tier"].to_numpy()[sel]
         for tier in sorted(set(tiers)):
             mask = tiers == tier
@@ -518,15 +524,17 @@ class _Null:
         return None
 
 
-def _share(method: str, methods: Sequence[str], shared_s: dict[str, float]) -> float:
-    """This method's share of the batched pieces' time (split evenly among their users),
-    so queries/s is not flattered by work done up front."""
+def _share(method: str, methods: Sequence[str], shared_s: dict[str, float],
+           heads: Sequence[str]) -> float:
+    """This method's share of the batched pieces' time (split evenly among their users;
+    ``heads``: the methods whose re-rank heads were scored up front), so queries/s is
+    not flattered by work done up front."""
     from gotpr.retrieval.methods import MODEL_METHODS
 
     users = {
         "match": [m for m in methods if m in ("match", "hybrid", "ged")],
         "embed_search": [m for m in methods if m in MODEL_METHODS],
-        "model_heads": [m for m in methods if m in ("rerank", "hybrid")],
+        "model_heads": list(heads),
     }
     return sum(s / len(users[k]) for k, s in shared_s.items()
                if k in users and method in users[k])

@@ -25,7 +25,7 @@ if TYPE_CHECKING:
     from gotpr.model.features import GraphBatch as Batch
 
 
-def _fused_linear(x: Tensor, layers: Sequence[nn.Module]) -> list[Tensor]:
+def fused_linear(x: Tensor, layers: Sequence[nn.Module]) -> list[Tensor]:
     """Apply several Linear layers to the same input as one matrix product."""
     weight = torch.cat([lin.weight for lin in layers])
     bias = torch.cat([lin.bias for lin in layers])
@@ -59,14 +59,29 @@ def dense_conv(
         message-passing forward on the same edges; destination rows without
         incoming edges get the root term only, as in PyG.
     """
-    n_b, n_d, n_s = xd.shape[0], xd.shape[1], xs.shape[1]
-    heads, c = conv.heads, conv.out_channels
     if xs is xd:
-        q, k, v, skip = _fused_linear(xd, [conv.lin_query, conv.lin_key, conv.lin_value,
-                                           conv.lin_skip])
+        q, k, v, skip = fused_linear(xd, [conv.lin_query, conv.lin_key, conv.lin_value,
+                                          conv.lin_skip])
     else:
-        q, skip = _fused_linear(xd, [conv.lin_query, conv.lin_skip])
-        k, v = _fused_linear(xs, [conv.lin_key, conv.lin_value])
+        q, skip = fused_linear(xd, [conv.lin_query, conv.lin_skip])
+        k, v = fused_linear(xs, [conv.lin_key, conv.lin_value])
+    return dense_attend(conv, q, k, v, skip, edges, edge_vecs)
+
+
+def dense_attend(
+    conv: TransformerConv, q: Tensor, k: Tensor, v: Tensor, skip: Tensor, edges: Tensor,
+    edge_vecs: Tensor | None,
+) -> Tensor:
+    """The attention part of :func:`dense_conv`, from projected node states.
+
+    ``q`` and ``skip`` are ``conv.lin_query``/``conv.lin_skip`` of the destination
+    nodes ``(B, Nd, heads * C)``, ``k`` and ``v`` ``conv.lin_key``/``conv.lin_value``
+    of the source nodes ``(B, Ns, heads * C)``. The projections act on each node
+    alone, so a caller that pairs the same graph many times (the cross module over a
+    query's candidates) projects each graph once and gathers the rows per pair.
+    """
+    n_b, n_d, n_s = q.shape[0], q.shape[1], k.shape[1]
+    heads, c = conv.heads, conv.out_channels
     q = q.reshape(n_b, n_d, heads, c).transpose(1, 2)
     k = k.reshape(n_b, n_s, heads, c).transpose(1, 2)
     v = v.reshape(n_b, n_s, heads, c).transpose(1, 2)
@@ -128,7 +143,7 @@ def _mean_pool(h: Tensor, ptr: Tensor) -> Tensor:
     return out / counts.clamp(min=1).unsqueeze(1).to(h.dtype)
 
 
-def _masked_mean(h: Tensor, mask: Tensor) -> Tensor:
+def masked_mean(h: Tensor, mask: Tensor) -> Tensor:
     """Mean over valid rows of padded ``(G, N, F)`` states; zeros for empty graphs."""
     m = mask.unsqueeze(-1).to(h.dtype)
     return (h * m).sum(1) / m.sum(1).clamp(min=1.0)
@@ -186,7 +201,7 @@ class NodeStates:
 
     def pooled(self) -> Tensor:
         if self.padded is not None:
-            return _masked_mean(self.padded, self.mask)
+            return masked_mean(self.padded, self.mask)
         return _mean_pool(self.flat, self.ptr)
 
     def to_flat(self) -> Tensor:

@@ -18,7 +18,10 @@ Two scoring paths share one self module:
 Every ``TransformerConv`` (:mod:`gotpr.model.attention`, plain torch with PyG's
 parameter names, so torch_geometric is never imported) runs in one of two backends with
 the same weights (``backend="dense"``, the default, see :mod:`gotpr.model.batching`, or
-``"sparse"``, message passing over the edge list). Graphs come in as batches from
+``"sparse"``, message passing over the edge list). Many pairs that share graphs
+(a query's candidates, a cell that is a candidate of many queries) are scored by
+:class:`gotpr.model.scoring.PairScorer`, which runs each graph's own part once
+(:meth:`_CrossBlock.project_a`, :meth:`_CrossBlock.attend`). Graphs come in as batches from
 :class:`gotpr.model.features.GraphBatchBuilder`; weights go to and from disk
 through :mod:`gotpr.model.checkpoint`.
 """
@@ -38,8 +41,10 @@ from gotpr.model.attention import TransformerConv
 from gotpr.model.batching import (
     NodeStates,
     bipartite_edges,
+    dense_attend,
     dense_conv,
     edge_slots,
+    fused_linear,
     gather_graphs,
     padding,
 )
@@ -114,19 +119,42 @@ class _CrossBlock(nn.Module):
         """Flat node states; ``(a_idx[k], b_idx[k])`` are the bipartite edges."""
         msg_a = self.to_a((hb, ha), torch.stack([b_idx, a_idx]))  # b -> a
         msg_b = self.to_b((ha, hb), torch.stack([a_idx, b_idx]))  # a -> b
+        return self._out(ha, hb, msg_a, msg_b)
+
+    def _out(self, ha: Tensor, hb: Tensor, msg_a: Tensor, msg_b: Tensor):
         return (
             self.norm_a(ha + self.drop(F.gelu(msg_a))),
             self.norm_b(hb + self.drop(F.gelu(msg_b))),
         )
 
+    def project_a(self, ha: Tensor) -> list[Tensor]:
+        """What the A side's nodes contribute to both directions: query and root term as
+        receivers (``to_a``), key and value as senders (``to_b``), each ``(..., hidden)``.
+
+        Each node's projections depend on that node alone, so a graph that takes part
+        in many pairs is projected once (:class:`gotpr.model.scoring.PairScorer`).
+        """
+        return fused_linear(ha, [self.to_a.lin_query, self.to_a.lin_skip,
+                                 self.to_b.lin_key, self.to_b.lin_value])
+
+    def project_b(self, hb: Tensor) -> list[Tensor]:
+        """The B side's projections: key and value for ``to_a``, query and root term for
+        ``to_b``."""
+        return fused_linear(hb, [self.to_a.lin_key, self.to_a.lin_value,
+                                 self.to_b.lin_query, self.to_b.lin_skip])
+
+    def attend(self, ha: Tensor, hb: Tensor, pa: Sequence[Tensor], pb: Sequence[Tensor],
+               adj_ab: Tensor):
+        """:meth:`dense` from the nodes' projections (``project_a(ha)``, ``project_b(hb)``)."""
+        q_a, skip_a, k_b, v_b = pa
+        k_a, v_a, q_b, skip_b = pb
+        msg_a = dense_attend(self.to_a, q_a, k_a, v_a, skip_a, adj_ab, None)  # b -> a
+        msg_b = dense_attend(self.to_b, q_b, k_b, v_b, skip_b, adj_ab.transpose(1, 2), None)
+        return self._out(ha, hb, msg_a, msg_b)
+
     def dense(self, ha: Tensor, hb: Tensor, adj_ab: Tensor):
         """Padded ``(P, Na, F)``/``(P, Nb, F)``; boolean ``adj_ab[p, i, j]`` joins a_i, b_j."""
-        msg_a = dense_conv(self.to_a, hb, ha, adj_ab, None)
-        msg_b = dense_conv(self.to_b, ha, hb, adj_ab.transpose(1, 2), None)
-        return (
-            self.norm_a(ha + self.drop(F.gelu(msg_a))),
-            self.norm_b(hb + self.drop(F.gelu(msg_b))),
-        )
+        return self.attend(ha, hb, self.project_a(ha), self.project_b(hb), adj_ab)
 
 
 _BACKENDS = ("dense", "sparse")
@@ -252,10 +280,13 @@ class GraphEmbedder(nn.Module):
         if eb is None:
             eb = self.single_from_states(sb)
         ca, cb = self.cross_states(sa, sb, a_index, b_index)
-        a, b = ca.pooled(), cb.pooled()
+        return self.pair_logits(ca.pooled(), cb.pooled(), ea[a_index], eb[b_index])
+
+    def pair_logits(self, a: Tensor, b: Tensor, ea: Tensor, eb: Tensor) -> Tensor:
+        """The matching head on pooled cross-attended vectors ``a``, ``b`` of each pair,
+        plus the weighted cosine of the pair's single embeddings ``ea``, ``eb``."""
         feats = torch.cat([a, b, a * b, (a - b).abs()], dim=-1)
-        cos = (ea[a_index] * eb[b_index]).sum(-1)
-        return self.head(feats).squeeze(-1) + self.cos_weight * cos
+        return self.head(feats).squeeze(-1) + self.cos_weight * (ea * eb).sum(-1)
 
     @staticmethod
     def _pair_index(n_a: int, n_b: int, a_index, b_index) -> tuple[Tensor, Tensor]:

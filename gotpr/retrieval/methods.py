@@ -215,6 +215,7 @@ class Retriever:
         self._term_tokens: list[list[str]] | None = None
         self._map_encoded = None
         self._map_graphs = None
+        self._pair_scorer = None
 
     # ------------------------------------------------------------------ loading
     @classmethod
@@ -379,24 +380,21 @@ class Retriever:
 
         return embed_graphs(self.model, self.builder, self.map_graphs, batch_size)
 
-    def model_scores(self, graph: SceneGraph, rows: np.ndarray) -> np.ndarray:
-        import torch
+    def pair_scorer(self):
+        """The joint model's :class:`gotpr.model.scoring.PairScorer`: it keeps the model
+        states of every cell it has scored, so a cell is encoded once per session."""
+        if self._pair_scorer is None:
+            from gotpr.model.scoring import PairScorer
 
-        t = self.builder.encode(graph)
-        out = []
-        # Large batches (re-rank all) gain from both cores; a query's ~10 pairs do not.
-        threads = 2 if len(rows) > 64 else 1
-        previous = torch.get_num_threads()
-        torch.set_num_threads(threads)
-        with torch.inference_mode():
-            self.model.eval()
-            for s in range(0, len(rows), 512):
-                chunk = rows[s:s + 512]
-                tb = self.builder.collate([t] * len(chunk))
-                mb = self.builder.collate(self.map_encoded(chunk))
-                out.append(self.model.score_pairs(tb, mb).numpy())
-        torch.set_num_threads(previous)
-        return np.concatenate(out) if out else np.zeros(0, np.float32)
+            self._pair_scorer = PairScorer(self.model, self.builder, self.map_encoded)
+        return self._pair_scorer
+
+    def model_scores(self, graph: SceneGraph, rows: np.ndarray) -> np.ndarray:
+        # One thread even for re-rank all (670 pairs: 29 ms on two idle cores, 37 on one;
+        # on two with the other core busy, 0.1 to 1.3 s): see _single_thread_inference.
+        rows = np.asarray(rows, np.int64)
+        return self.pair_scorer().score([self.builder.encode(graph)],
+                                        np.zeros(len(rows), np.int64), rows)
 
     def match(self, graph: SceneGraph, rows=None) -> np.ndarray:
         return match_scores(graph, self.city, self.sim, rows, self.params)

@@ -212,13 +212,17 @@ def test_one_text_broadcasts_and_index_pairs(builder):
         model.score_pairs(builder.batch(maps[:2]), mb)
 
 
-@pytest.mark.parametrize("cross_layers", [1, 2])
-def test_pair_scorer_equals_score_pairs(builder, cross_layers):
-    """PairScorer (each graph's states once, pairs in size-sorted batches) gives
-    score_pairs' logits for any pairing, on repeated calls (cached map states)."""
+@pytest.mark.parametrize(("cross_layers", "texts_per_block"), [(1, 512), (2, 512), (1, 4)])
+def test_pair_scorer_equals_score_pairs(builder, monkeypatch, cross_layers, texts_per_block):
+    """PairScorer (each graph's states once, pairs in size-sorted batches, texts in
+    blocks) gives score_pairs' logits for any pairing, on repeated calls (cached map
+    states)."""
     from dataclasses import replace
 
+    from gotpr.model import scoring
     from gotpr.model.scoring import PairScorer
+
+    monkeypatch.setattr(scoring, "TEXTS_PER_BLOCK", texts_per_block)
 
     pairs = synthetic_pairs(14, seed=6)
     texts = [t for t, _, _ in pairs] + [SceneGraph(["lonely"]), SceneGraph([])]

@@ -35,6 +35,8 @@ _GRAPHS_PER_BATCH = 256
 #: Pairs per cross-module batch: large enough to amortise the per-call overhead of
 #: a dozen small ops, small enough to stay in cache (measured on 2 cores).
 PAIRS_PER_BATCH = 256
+#: Text graphs whose states are held at once (their pairs are scored block by block).
+TEXTS_PER_BLOCK = 512
 
 
 class StateCache:
@@ -183,19 +185,35 @@ class PairScorer:
                 self.model.train()
 
     def _score(self, texts, text_index, rows, progress) -> np.ndarray:
-        model = self.model
         uniq = np.unique(rows).tolist()
         missing = [r for r in uniq if r not in self.maps]
         if missing:
             self.maps.fill(missing, self.map_encoded(missing))
-        text_cache = StateCache(model, self.builder, "a")
-        used = np.unique(text_index).tolist()
-        text_cache.fill(used, [texts[i] for i in used])
+        out = np.empty(len(rows), np.float32)
+        # Text states live for one block of texts: the evaluation's 6,000 queries at once
+        # would hold ~120 MB of them; a block's pairs are all its texts ever take part in.
+        used = np.unique(text_index)
+        done = 0
+        for s in range(0, len(used), TEXTS_PER_BLOCK):
+            block = used[s:s + TEXTS_PER_BLOCK]
+            pairs = np.flatnonzero(np.isin(text_index, block)) if len(used) > len(block) \
+                else np.arange(len(rows))
+            text_cache = StateCache(self.model, self.builder, "a")
+            text_cache.fill(block.tolist(), [texts[i] for i in block.tolist()])
+            for sel in self._batches(text_cache, text_index[pairs], rows[pairs]):
+                out[pairs[sel[0]]] = sel[1]
+                done += len(sel[0])
+                if progress:
+                    progress(done, len(rows))
+        return out
+
+    def _batches(self, text_cache: StateCache, text_index: np.ndarray, rows: np.ndarray):
+        """Yield (pair positions, logits) per dense batch of pairs of similar sizes."""
+        model = self.model
         a_start, a_count, a_slot = text_cache.layout(text_index.tolist())
         b_start, b_count, b_slot = self.maps.layout(rows.tolist())
         # Pairs of similar sizes side by side: each batch pads to its own largest graphs.
         order = np.lexsort((a_count, b_count))
-        out = np.empty(len(rows), np.float32)
         for s in range(0, len(order), self.pairs_per_batch):
             sel = order[s:s + self.pairs_per_batch]
             xa, ma = text_cache.gather(torch.from_numpy(a_start[sel]),
@@ -214,7 +232,4 @@ class PairScorer:
                 masked_mean(ha, ma), masked_mean(hb, mb),
                 text_cache.embeddings(torch.from_numpy(a_slot[sel])),
                 self.maps.embeddings(torch.from_numpy(b_slot[sel])))
-            out[sel] = logits.numpy()
-            if progress:
-                progress(min(s + self.pairs_per_batch, len(order)), len(order))
-        return out
+            yield sel, logits.numpy()

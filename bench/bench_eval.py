@@ -2,8 +2,10 @@
 
 Builds each city through Dagster (all assets, committed embedder), then prints
 recall@1/3/5/10 per tier and method, latency p50/p95 (parse excluded and
-included), pairs scored per second and sizes per 1000 cells, and writes the
-combined tables to ``<warehouse>/parquet/bench_eval_*``.
+included), pairs scored per second, queries/s beside ``bm25``'s and single-call
+p50 beside parse alone (same run), and sizes per 1000 cells, and writes the
+combined tables to ``<warehouse>/parquet/bench_eval_*``. For the full
+evaluation, run ``gotpr evaluate CITY --full`` first and pass ``--skip-build``.
 
     .venv/bin/python bench/bench_eval.py [--cities karlsruhe_kitti sydney_cbd toronto_downtown]
 """
@@ -36,6 +38,22 @@ def cities_file(directory: Path) -> Path:
     return path
 
 
+def throughput_ratios(timings: pd.DataFrame) -> pd.DataFrame:
+    """Per city and method, queries/s of the batched evaluation beside ``bm25``'s in the
+    same run, and the single-call p50 beside parse alone (the references a reader can
+    measure on their own machine)."""
+    out = []
+    for city, t in timings.groupby("city", sort=False):
+        by = t.set_index("method")
+        bm25 = by["queries_per_s"].get("bm25", float("nan"))
+        for method, row in by.iterrows():
+            out.append({"city": city, "method": method, "queries_per_s": row["queries_per_s"],
+                        "x_bm25_queries_per_s": row["queries_per_s"] / bm25,
+                        "p50_ms": row["p50_ms"], "parse_p50_ms": row["parse_p50_ms"],
+                        "p50_over_parse": row["p50_ms"] / row["parse_p50_ms"]})
+    return pd.DataFrame(out)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--cities", nargs="*", default=list(TARGETS))
@@ -64,6 +82,8 @@ def main() -> None:
             print(f"\n== {col} ==\n{wide.to_string()}")
         print("\n== timings (ms per query; pairs scored per second) ==")
         print(frames["timings"].round(3).to_string(index=False))
+        print("\n== throughput beside the same run's references ==")
+        print(throughput_ratios(frames["timings"]).round(3).to_string(index=False))
         print("\n== sizes ==")
         print(frames["sizes"].round(3).to_string(index=False))
         print("\n== parse quality ==")

@@ -5,7 +5,7 @@ import pandas as pd
 
 from gotpr.retrieval.citygraphs import CityGraphs
 from gotpr.retrieval.ged import exact_similarity
-from gotpr.retrieval.match import MatchParams, match_scores
+from gotpr.retrieval.match import MatchParams, _top_nodes, match_scores
 from gotpr.scene.graph import SceneGraph
 
 
@@ -77,3 +77,33 @@ def test_sparse_match_equals_the_dense_form():
             assert np.array_equal(match_scores(g, c, exact_similarity, params=params),
                                   match_scores(g, c, exact_similarity, params=params,
                                                dense=True))
+
+
+def test_top_nodes_pick_what_argpartition_picks_ties_included():
+    """Credits on a coarse grid (many ties, many zeros): the same matching nodes per row
+    as ``argpartition`` (which zero-credit columns fill a row does not matter)."""
+    rng = np.random.default_rng(0)
+    for _ in range(200):
+        shape = (rng.integers(1, 6), rng.integers(1, 40), rng.integers(4, 30))
+        F = (rng.integers(0, 4, shape) * (rng.random(shape) < rng.random())).astype(
+            np.float32) / 3
+        plain, fast = np.argpartition(-F, 2, axis=2)[:, :, :3], _top_nodes(F, 3)
+        for t in range(shape[0]):
+            for c in range(shape[1]):
+                want = {int(j) for j in plain[t, c] if F[t, c, j] > 0}
+                assert {int(j) for j in fast[t, c] if F[t, c, j] > 0} == want
+
+
+def test_relations_with_tied_nodes_score_as_with_argpartition(monkeypatch):
+    """Four equally close parkings: the tie at the third node goes the way it did."""
+    from gotpr.retrieval import match
+
+    c = city({0: [("parking", 5, 5), ("parking", -5, 5), ("parking", 5, -5),
+                  ("parking", -5, -5), ("school", 0, -20)],
+              1: [("parking", 0, 10), ("school", 0, 0)] * 3})
+    g = SceneGraph(["parking", "school", "observer"], [(0, 1, "north"), (0, 2, "east")],
+                   observer=2)
+    fast = match_scores(g, c, exact_similarity)
+    monkeypatch.setattr(match, "_top_nodes",
+                        lambda F, m: np.argpartition(-F, m - 1, axis=2)[:, :, :m])
+    assert np.array_equal(fast, match_scores(g, c, exact_similarity))

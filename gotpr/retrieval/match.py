@@ -194,11 +194,36 @@ def _best_per_cell(best_of_combo: np.ndarray, city: CityGraphs, w: int,
     return best.reshape(len(city), n_t).T
 
 
+def _top_nodes(F: np.ndarray, m: int) -> np.ndarray:
+    """``(T, C, m)`` node columns holding each row's ``m`` largest credits of ``F``.
+
+    The same nodes as ``argpartition(-F, m - 1)[..., :m]`` wherever that matters: the
+    relation score is a max of products with these credits, so which zero-credit
+    columns fill a row with fewer than ``m`` matches changes nothing. ``m`` argmax
+    passes find the top set; where it is not unique (the ``m``-th credit ties the
+    next, e.g. two equally close bus stops) those rows alone go through
+    ``argpartition``, which selects per row and so picks as it does over the whole
+    array. The partition over every head row was half of the match stage.
+    """
+    work = F.copy()
+    top = np.empty(F.shape[:2] + (m,), np.intp)
+    for k in range(m):
+        idx = work.argmax(axis=2)[:, :, None]
+        top[:, :, k] = idx[:, :, 0]
+        if k == m - 1:
+            last = np.take_along_axis(work, idx, axis=2)[:, :, 0]
+        np.put_along_axis(work, idx, -1.0, axis=2)
+    tied = (last > 0) & (work.max(axis=2) == last)
+    if tied.any():
+        top[tied] = np.argpartition(-F[tied], m - 1, axis=1)[:, :m]
+    return top
+
+
 def _relation_score(text: SceneGraph, objects: list[int], weight: np.ndarray, F: np.ndarray,
                     pos: np.ndarray, params: MatchParams) -> np.ndarray:
     """Weighted relation credit of the cells in ``F`` (T, C, N) with positions ``pos``."""
     m = min(params.top_m, F.shape[2])
-    top = np.argpartition(-F, m - 1, axis=2)[:, :, :m] if F.shape[2] > m else \
+    top = _top_nodes(F, m) if F.shape[2] > m else \
         np.broadcast_to(np.arange(F.shape[2]), F.shape).copy()
     top_f = np.take_along_axis(F, top, axis=2)  # (T, C, m)
     slot = {node: k for k, node in enumerate(objects)}

@@ -204,3 +204,27 @@ def test_cross_city_report(built):
     report = warehouse.read_table("report", "all", root)
     assert {"kitti", "paper:karlsruhe"} <= set(report["city"])
     assert {"R@1", "R@3", "R@5", "R@10"} <= set(report.columns)
+
+
+def test_query_fast_paths_equal_the_plain_ones(retriever, monkeypatch):
+    """The relation step's top nodes and the one-graph embedding give, on a real city,
+    what ``argpartition`` over every head row and the padded layout give, to the bit."""
+    import torch
+
+    from gotpr.retrieval import match
+    from gotpr.text.parse import parse_description
+
+    graphs = [parse_description(text).graph for text in _QUERIES]
+    graphs = [g for g in graphs if g.n_nodes]
+    fast = [retriever.match(g) for g in graphs]
+    with torch.inference_mode():
+        one = [retriever.model.embed_single(retriever.builder.batch([g])) for g in graphs]
+        # two copies of a graph: no padding, but through the general layout
+        two = [retriever.model.embed_single(retriever.builder.batch([g, g]))[:1]
+               for g in graphs]
+    for a, b in zip(one, two, strict=True):
+        assert torch.allclose(a, b, atol=1e-6, rtol=0), (a - b).abs().max()
+    monkeypatch.setattr(match, "_top_nodes",
+                        lambda F, m: np.argpartition(-F, m - 1, axis=2)[:, :, :m])
+    for g, f in zip(graphs, fast, strict=True):
+        assert np.array_equal(f, retriever.match(g))

@@ -228,3 +228,15 @@ def test_query_fast_paths_equal_the_plain_ones(retriever, monkeypatch):
                         lambda F, m: np.argpartition(-F, m - 1, axis=2)[:, :, :m])
     for g, f in zip(graphs, fast, strict=True):
         assert np.array_equal(f, retriever.match(g))
+
+
+def test_label_similarity_against_own_terms_equals_the_plain_form(retriever):
+    """The city's own terms (cached matrix, swapped product) score like any label list."""
+    from gotpr.text.parse import parse_description
+
+    sim, terms = retriever.sim, list(retriever.city.terms)
+    for text in _QUERIES:
+        labels = parse_description(text).graph.object_labels()
+        # reversed: not the city's own list, so the plain product answers
+        plain = sim(labels, terms[::-1])[:, ::-1]
+        assert np.allclose(sim(labels, terms), plain, atol=1e-6, rtol=0), text

@@ -392,3 +392,35 @@ def test_empty_graph_scores_finite(builder, backend):
         score = model.score_pairs(empty, builder.batch([SceneGraph(["a", "b"])]))
         emb = model.embed_single(empty)
     assert torch.isfinite(score).all() and torch.isfinite(emb).all()
+
+
+def test_stacked_parameters_follow_the_weights(builder):
+    """Without autograd the stacked projections are kept, and restacked once a weight
+    changes in place (a training step, a loaded state dict)."""
+    model = tiny_model()
+    graphs = [random_graph(np.random.default_rng(1), 6)]
+    with torch.inference_mode():
+        first = model.embed_single(builder.batch(graphs))
+        again = model.embed_single(builder.batch(graphs))
+    assert torch.equal(first, again)
+    with torch.no_grad():
+        model.self_blocks[0].conv.lin_query.weight.mul_(2.0)
+    with torch.inference_mode():
+        changed = model.embed_single(builder.batch(graphs))
+    fresh = tiny_model()
+    fresh.load_state_dict(model.state_dict())
+    with torch.inference_mode():
+        assert torch.equal(changed, fresh.embed_single(builder.batch(graphs)))
+    assert not torch.equal(changed, first)
+
+
+def test_one_graph_embeds_as_in_a_batch(builder):
+    """The one-graph layout of GraphEmbedder.states: the embedding it gets in a batch."""
+    rng = np.random.default_rng(5)
+    graphs = [random_graph(rng, n) for n in (1, 3, 9)]
+    model = tiny_model()
+    with torch.inference_mode():
+        for g in graphs:
+            alone = model.embed_single(builder.batch([g]))
+            in_batch = model.embed_single(builder.batch([g, g]))[:1]
+            assert torch.allclose(alone, in_batch, atol=1e-6, rtol=0)

@@ -12,6 +12,7 @@ graphs of a few dozen nodes; tests hold the two equal to 1e-5.
 from __future__ import annotations
 
 import math
+import weakref
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
@@ -25,11 +26,33 @@ if TYPE_CHECKING:
     from gotpr.model.features import GraphBatch as Batch
 
 
+#: Per first layer, its stacked parameters (weak: a dropped model takes them along).
+_FUSED: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
 def fused_linear(x: Tensor, layers: Sequence[nn.Module]) -> list[Tensor]:
     """Apply several Linear layers to the same input as one matrix product."""
-    weight = torch.cat([lin.weight for lin in layers])
-    bias = torch.cat([lin.bias for lin in layers])
+    weight, bias = _fused_parameters(layers)
     return list(F.linear(x, weight, bias).split([lin.weight.shape[0] for lin in layers], -1))
+
+
+def _fused_parameters(layers: Sequence[nn.Module]) -> tuple[Tensor, Tensor]:
+    """The layers' weights and biases stacked; without autograd kept on the first layer.
+
+    Stacking them was the largest single op of embedding one query (~60 us of ~0.5 ms).
+    The key holds each parameter's identity and version counter, so a training step
+    or a loaded state dict (both write the parameters in place) stacks them afresh.
+    """
+    params = [p for lin in layers for p in (lin.weight, lin.bias)]
+    if torch.is_grad_enabled():
+        return torch.cat(params[0::2]), torch.cat(params[1::2])
+    key = tuple((id(p), p.data_ptr(), p._version) for p in params)
+    cache = _FUSED.setdefault(layers[0], {})
+    if key not in cache:
+        if len(cache) > 8:
+            cache.clear()
+        cache[key] = (torch.cat(params[0::2]), torch.cat(params[1::2]))
+    return cache[key]
 
 
 def dense_conv(

@@ -1,9 +1,9 @@
 """Two cities built through Dagster's Dask executor on a real two-worker cluster.
 
 The cluster is a ``distributed.LocalCluster`` with two worker processes; every
-step of both runs executes in one of them. The tables they write into one
-warehouse must equal an in-process build of the same cities. Skips when the
-``[distributed]`` extra is not installed.
+step of both runs executes in one of them (which one is the scheduler's choice).
+The tables they write into one warehouse must equal an in-process build of the
+same cities. Skips when the ``[distributed]`` extra is not installed.
 """
 
 import os
@@ -66,9 +66,12 @@ def test_two_cities_on_dask_equal_an_in_process_build(tmp_path, cluster):
                     step_pids[(city, event.step_key)] = event.pid
             steps = sorted(e.step_key for e in result.get_step_success_events())
             print(city, "steps on dask:", steps, f"{time.perf_counter() - started:.1f} s")
-    # every step ran in a worker process, and both workers were used
+    # every step ran in a worker process of the cluster, none in this one. Which worker
+    # takes a step is the scheduler's choice (the steps of a run are sequential, and Dask
+    # may keep them all on one idle worker), so both being used is not asserted: it failed
+    # now and then on a loaded machine.
     assert set(step_pids.values()) <= worker_pids, step_pids
-    assert len(set(step_pids.values())) == 2
+    assert os.getpid() not in set(step_pids.values())
     assert {step for _, step in step_pids} >= {"osm_features", "scene_graphs", "snapshots"}
 
     local_root = tmp_path / "local_wh"

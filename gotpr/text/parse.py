@@ -256,9 +256,10 @@ class ParseResult:
 def load_nlp():
     """Load the spaCy pipeline once per process.
 
-    The named-entity recogniser and the lemmatiser are disabled: the parser
-    relies on tags, the dependency parse (sentences, noun chunks) and token
-    text only, and dropping them saves about a third of the pipeline time.
+    The named-entity recogniser and the lemmatiser are excluded (not even
+    loaded): the parser relies on tags, the dependency parse (sentences, noun
+    chunks) and token text only; dropping them saves about a third of the
+    pipeline time, and not loading them a few hundred ms of a one-off command.
 
     Returns
     -------
@@ -266,7 +267,7 @@ def load_nlp():
     """
     import spacy  # imported here so that importing gotpr.text.parse stays cheap
 
-    return spacy.load(settings.SPACY_MODEL, disable=["ner", "lemmatizer"])
+    return spacy.load(settings.SPACY_MODEL, exclude=["ner", "lemmatizer"])
 
 
 def parse_description(text: str, nlp=None) -> ParseResult:

@@ -23,7 +23,7 @@ from pipelines.groups import GROUPS, parse_select
 __all__ = ["GROUPS", "build_city", "train_model"]
 
 
-def _instance():
+def dagster_instance():
     import dagster as dg
 
     # Runs go to the instance `dagster dev` opens (settings.dagster_home), so a build's
@@ -179,7 +179,7 @@ def _materialize(city_name: str, groups: list[str], evaluation: str = "quick",
                 build_definitions(cities_file, root),
                 selection=selection,
                 partition_key=city_name,
-                instance=_instance(),
+                instance=dagster_instance(),
                 run_config=evaluation_run_config(evaluation) if "evaluation" in groups else None,
                 raise_on_error=False,
             )
@@ -208,11 +208,9 @@ def train_model(*, cities_file: str | None = None, epochs: int = 6, per_cell: in
     BuildError
         Training failed; the message names the error and the Dagster log.
     """
-    import shutil
-
     from gotpr.errors import NotBuiltError
+    from gotpr.model.checkpoint import copy_checkpoint
     from gotpr.model.training_data import TRAINING_TABLES
-    from gotpr.store.atomic import atomic_file
     from pipelines.checkpoint_io import CHECKPOINT
     from pipelines.definitions import build_definitions, materialize
     from pipelines.resources import ModelResource, WarehouseResource
@@ -230,17 +228,13 @@ def train_model(*, cities_file: str | None = None, epochs: int = 6, per_cell: in
     log = _log_path("embedder")
     with _output_to(log), cancel.watching():
         result = materialize(build_definitions(cities_file, root), selection=["embedder"],
-                             instance=_instance(), resources={"model": model},
+                             instance=dagster_instance(), resources={"model": model},
                              raise_on_error=False)
     if not result.success:
         raise _failure(result, "embedder", log)
     trained = root / CHECKPOINT
     if out is not None:
-        out = Path(out)
-        out.parent.mkdir(parents=True, exist_ok=True)
-        for suffix in (".pt", ".md"):
-            with atomic_file(out.with_suffix(suffix)) as tmp:
-                shutil.copyfile(trained.with_suffix(suffix), tmp)
+        copy_checkpoint(trained, out)
     return trained
 
 

@@ -11,14 +11,13 @@ evaluation always use the model that the ``embedder`` asset produced.
 
 from __future__ import annotations
 
-import shutil
 from pathlib import Path
 
 import dagster as dg
 
+from gotpr.model.checkpoint import copy_checkpoint
 from gotpr.model.embedder import Trained, save_trained
 from gotpr.retrieval.methods import checkpoint_path
-from gotpr.store.atomic import atomic_file
 from pipelines.io_manager import warehouse_root
 
 #: Resource key of :class:`CheckpointIOManager`.
@@ -41,12 +40,7 @@ class CheckpointIOManager(dg.ConfigurableIOManager):
         if isinstance(obj, Trained):
             save_trained(obj, out)
         else:
-            source = Path(obj)
-            for suffix in (".pt", ".md"):
-                src = source.with_suffix(suffix)
-                if src.exists() and src.resolve() != out.with_suffix(suffix).resolve():
-                    with atomic_file(out.with_suffix(suffix)) as tmp:
-                        shutil.copyfile(src, tmp)
+            copy_checkpoint(obj, out)
         card = out.with_suffix(".md")
         context.add_output_metadata({
             "checkpoint": dg.MetadataValue.path(str(out)),

@@ -59,7 +59,7 @@ def run_evaluation(city_name: str, *, mode: str = "full", cities_file: str | Non
     from gotpr.retrieval.methods import require_cell_index
 
     require_cell_index(city_name)
-    from pipelines.build import _instance
+    from pipelines.build import dagster_instance
     from pipelines.definitions import build_definitions, materialize
 
     config = evaluation_run_config(mode, progress)
@@ -70,7 +70,7 @@ def run_evaluation(city_name: str, *, mode: str = "full", cities_file: str | Non
             build_definitions(cities_file),
             selection=dg.AssetSelection.assets(*EVALUATION_ASSETS),
             partition_key=city_name,
-            instance=_instance(),
+            instance=dagster_instance(),
             run_config=config,
             raise_on_error=True,
         )

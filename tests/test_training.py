@@ -97,3 +97,13 @@ def test_training_needs_built_training_cities(warehouse, trained):
         train_model(cities_file=str(cities), regions=[CITY], epochs=1)
     with pytest.raises(CityConfigError, match="not a training city"):
         train_model(cities_file=str(cities), regions=["sydney"], epochs=1)
+
+
+def test_copy_checkpoint_takes_the_model_card_along(tmp_path):
+    from gotpr.model.checkpoint import copy_checkpoint
+
+    source = checkpoint_path()
+    target = copy_checkpoint(source, tmp_path / "deep" / "copy.pt")
+    assert target.read_bytes() == source.read_bytes()
+    assert target.with_suffix(".md").read_text() == source.with_suffix(".md").read_text()
+    assert copy_checkpoint(target, target) == target  # onto itself: nothing to do

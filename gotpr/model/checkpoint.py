@@ -8,6 +8,7 @@ A checkpoint is a ``torch.save`` of a plain dict ``{"format", "config",
 from __future__ import annotations
 
 import os
+import shutil
 from pathlib import Path
 
 import torch
@@ -111,3 +112,14 @@ def load_checkpoint(
         raise CheckpointError(f"checkpoint {path} does not fit its model config: {exc}") from exc
     model.eval()
     return model, payload["meta"]
+
+
+def copy_checkpoint(source: str | os.PathLike, target: str | os.PathLike) -> Path:
+    """Copy a checkpoint and its model card (same name, ``.md``, if present) atomically."""
+    source, target = Path(source), Path(target)
+    for suffix in (".pt", ".md"):
+        src, dst = source.with_suffix(suffix), target.with_suffix(suffix)
+        if src.exists() and src.resolve() != dst.resolve():
+            with atomic_file(dst) as tmp:
+                shutil.copyfile(src, tmp)
+    return target

@@ -41,15 +41,15 @@ import numpy as np
 
 from gotpr.errors import GotprError, NotBuiltError
 from gotpr.retrieval.index import (
-    _KINDS,
+    KINDS,
     META_FILE,
-    _check_ids,
-    _check_k,
-    _check_queries,
-    _meta,
-    _write_meta,
+    base_meta,
+    check_ids,
+    check_k,
+    check_queries,
     normalise,
     read_meta,
+    write_meta,
 )
 from gotpr.store.atomic import atomic_dir
 
@@ -156,11 +156,11 @@ class CellIndex:
         -------
         CellIndex
         """
-        if kind not in _KINDS:
-            raise GotprError(f"unknown index kind {kind!r}; choose one of {', '.join(_KINDS)}")
+        if kind not in KINDS:
+            raise GotprError(f"unknown index kind {kind!r}; choose one of {', '.join(KINDS)}")
         x = normalise(vectors, "cell vectors")
         n, d = x.shape
-        ids = _check_ids(cell_ids, n)
+        ids = check_ids(cell_ids, n)
         if kind == "auto":
             kind = "flat" if n <= FLAT_MAX else "ivf"
         rng = np.random.default_rng(seed)
@@ -199,7 +199,7 @@ class CellIndex:
             queries = x[np.sort(rng.choice(self.n, m, replace=False))]
             source = "sampled cells"
         else:
-            queries = _check_queries(tune_queries, self.d)
+            queries = check_queries(tune_queries, self.d)
             source = "caller queries"
         k = min(10, self.n)
         truth = exact_neighbours(queries, x, k)
@@ -274,8 +274,8 @@ class CellIndex:
         scores : numpy.ndarray
             ``(m, min(k, n))`` float32 cosine similarities.
         """
-        q = _check_queries(queries, self.d)
-        k = _check_k(k, self.n)
+        q = check_queries(queries, self.d)
+        k = check_k(k, self.n)
         scores, pos = self._raw_search(q, k)
         return self._ids[pos], scores
 
@@ -283,7 +283,7 @@ class CellIndex:
 
     def meta(self) -> dict[str, Any]:
         """The ``index.json`` content of this index."""
-        return {**_meta(self), "faiss_version": faiss.__version__}
+        return {**base_meta(self), "faiss_version": faiss.__version__}
 
     def save(self, directory: str | os.PathLike, built_with: dict | None = None) -> Path:
         """Write ``index.faiss``, ``ids.npy`` and ``index.json`` to ``directory`` atomically.
@@ -296,7 +296,7 @@ class CellIndex:
         with atomic_dir(directory) as tmp:
             faiss.write_index(self._index, str(tmp / _INDEX_FILE))
             np.save(tmp / _IDS_FILE, self._ids, allow_pickle=False)
-            _write_meta(tmp, meta)
+            write_meta(tmp, meta)
         return directory
 
     @classmethod

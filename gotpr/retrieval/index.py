@@ -39,7 +39,7 @@ _FORMAT_VERSION = 1
 META_FILE = "index.json"
 
 #: The ``kind=`` values both backends accept.
-_KINDS = ("auto", "flat", "ivf", "hnsw")
+KINDS = ("auto", "flat", "ivf", "hnsw")
 
 #: ``backend`` of ``index.json`` -> (module, class) that reads it.
 _BACKENDS = {
@@ -81,7 +81,7 @@ def normalise(vectors: np.ndarray, what: str = "vectors") -> np.ndarray:
     return out
 
 
-def _check_ids(cell_ids: np.ndarray, n: int) -> np.ndarray:
+def check_ids(cell_ids: np.ndarray, n: int) -> np.ndarray:
     ids = np.asarray(cell_ids)
     if ids.ndim != 1 or ids.shape[0] != n:
         raise GotprError(f"cell_ids must be 1-D, one per vector ({n}), got shape {ids.shape}")
@@ -93,13 +93,13 @@ def _check_ids(cell_ids: np.ndarray, n: int) -> np.ndarray:
     return ids
 
 
-def _check_k(k: int, n: int) -> int:
+def check_k(k: int, n: int) -> int:
     if isinstance(k, bool) or not isinstance(k, int | np.integer) or k < 1:
         raise GotprError(f"k must be a positive integer, got {k!r}")
     return int(min(k, n))
 
 
-def _check_queries(queries: np.ndarray, d: int) -> np.ndarray:
+def check_queries(queries: np.ndarray, d: int) -> np.ndarray:
     q = normalise(queries, "queries")
     if q.shape[1] != d:
         raise GotprError(f"queries have dimension {q.shape[1]}, the index has {d}")
@@ -134,12 +134,12 @@ def read_meta(directory: str | os.PathLike) -> dict[str, Any]:
     return meta
 
 
-def _write_meta(directory: Path, meta: dict[str, Any]) -> None:
+def write_meta(directory: Path, meta: dict[str, Any]) -> None:
     text = json.dumps(meta, indent=2, sort_keys=True)
     (directory / META_FILE).write_text(text + "\n", encoding="utf-8")
 
 
-def _meta(index) -> dict[str, Any]:
+def base_meta(index) -> dict[str, Any]:
     """The ``index.json`` fields both backends write."""
     return {"format_version": _FORMAT_VERSION, "backend": index.backend, "kind": index.kind,
             "d": index.d, "n": index.n, "params": index.params}

@@ -22,15 +22,15 @@ import numpy as np
 from gotpr.errors import GotprError, MissingExtraError, NotBuiltError
 from gotpr.retrieval.faiss_index import HNSW_EF_CONSTRUCTION, HNSW_M
 from gotpr.retrieval.index import (
-    _KINDS,
+    KINDS,
     META_FILE,
-    _check_ids,
-    _check_k,
-    _check_queries,
-    _meta,
-    _write_meta,
+    base_meta,
+    check_ids,
+    check_k,
+    check_queries,
     normalise,
     read_meta,
+    write_meta,
 )
 from gotpr.store.atomic import atomic_dir
 
@@ -153,10 +153,10 @@ class MilvusCellIndex:
         from pymilvus import DataType, MilvusClient
 
         if kind not in _MILVUS_INDEX:
-            raise GotprError(f"unknown index kind {kind!r}; choose one of {', '.join(_KINDS)}")
+            raise GotprError(f"unknown index kind {kind!r}; choose one of {', '.join(KINDS)}")
         x = normalise(vectors, "cell vectors")
         n, d = x.shape
-        ids = _check_ids(cell_ids, n)
+        ids = check_ids(cell_ids, n)
         tmp = None
         if uri is None:
             tmp = Path(tempfile.mkdtemp(prefix="gotpr-milvus-"))
@@ -219,8 +219,8 @@ class MilvusCellIndex:
         ``k`` is clamped to the number of cells and to Milvus' top-k cap of 16,384;
         for HNSW / AUTOINDEX the beam width ``ef`` is raised to at least ``k``.
         """
-        q = _check_queries(queries, self.d)
-        k = min(_check_k(k, self.n), _MILVUS_MAX_K)
+        q = check_queries(queries, self.d)
+        k = min(check_k(k, self.n), _MILVUS_MAX_K)
         params = dict(self.params.get("search_params", {}))
         if "ef" in params:
             params["ef"] = max(int(params["ef"]), k)  # HNSW returns at most ef hits
@@ -245,7 +245,7 @@ class MilvusCellIndex:
 
     def meta(self) -> dict[str, Any]:
         """The ``index.json`` content of this index."""
-        return _meta(self)
+        return base_meta(self)
 
     def save(self, directory: str | os.PathLike) -> Path:
         """Write ``index.json`` (and, for Milvus Lite, ``milvus.db``) to ``directory`` atomically.
@@ -256,7 +256,7 @@ class MilvusCellIndex:
         directory = Path(directory).resolve()
         if not self.is_lite:
             with atomic_dir(directory) as tmp:
-                _write_meta(tmp, self.meta())
+                write_meta(tmp, self.meta())
             return directory
         source = self._lite_db()
         self._client.close()
@@ -267,7 +267,7 @@ class MilvusCellIndex:
                     shutil.move(str(source), tmp / _MILVUS_DB)
                 else:
                     shutil.copytree(source, tmp / _MILVUS_DB, ignore=shutil.ignore_patterns("LOCK"))
-                _write_meta(tmp, self.meta())
+                write_meta(tmp, self.meta())
         except BaseException:
             if source.exists():
                 self._client = self._open_lite(source.parent, self.collection)

@@ -525,3 +525,19 @@ def test_german_name_prepositions(nlp, text, labels):
 def test_stated_distances(nlp, text, distances):
     g = parse(text, nlp).graph
     assert {g.labels[i]: d for i, d in g.distances.items()} == distances
+
+
+def test_spacy_loads_without_importing_torch():
+    """thinc would import torch (1.2 to 1.6 s) for interop the pipeline never uses; after
+    loading, torch still imports normally for code that needs it."""
+    import subprocess
+    import sys
+
+    code = ("import sys; from gotpr.text.parse import parse_description; "
+            "g = parse_description('a cafe north of me').graph; "
+            "print('torch' in sys.modules, g.object_labels()); "
+            "import torch; print(float(torch.ones(2).sum()))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout.split("\n")
+    assert out[0] == "False ['cafe']", out
+    assert out[1] == "2.0"

@@ -240,3 +240,65 @@ def test_label_similarity_against_own_terms_equals_the_plain_form(retriever):
         # reversed: not the city's own list, so the plain product answers
         plain = sim(labels, terms[::-1])[:, ::-1]
         assert np.allclose(sim(labels, terms), plain, atol=1e-6, rtol=0), text
+
+
+def test_queries_are_embedded_without_torch(built):
+    """A one-off hybrid locate embeds the query with the index's numpy encoder: neither
+    torch nor the joint model loads (they cost more than the rest of the command)."""
+    import subprocess
+    import sys
+
+    root, _ = built
+    assert (root / "artifacts" / "kitti" / "cell_index" / "query_encoder.npz").is_file()
+    code = ("import sys, json; from gotpr.retrieval.locate import Locator; "
+            f"loc = Locator.open('kitti', root={str(root)!r}); "
+            f"a = loc.locate({_QUERIES[0]!r}, top_k=3); "
+            "print(json.dumps([r.cell_id for r in a.results])); "
+            "print('torch' in sys.modules, loc.retriever._model is None)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout.split("\n")
+    assert out[1] == "False True", out
+    with_torch = Locator.open("kitti", root=root)
+    with_torch.retriever.query_encoder = None  # the torch path, for the same answer
+    assert json.loads(out[0]) == [r.cell_id for r in
+                                  with_torch.locate(_QUERIES[0], top_k=3).results]
+
+
+def test_numpy_query_embedding_equals_the_model(retriever):
+    import torch
+
+    from gotpr.text.parse import parse_description
+
+    assert retriever.query_encoder is not None
+    for text in _QUERIES:
+        graph = parse_description(text).graph
+        if not graph.n_nodes:
+            continue
+        with torch.inference_mode():
+            want = retriever.model.embed_single(retriever.builder.batch([graph])).numpy()
+        assert np.abs(retriever.embed_query(graph) - want).max() < 1e-5, text
+
+
+def test_joint_model_loads_when_a_method_needs_it(built):
+    root, _ = built
+    r = Retriever.open("kitti", root)
+    graph = SceneGraph(labels=["parking", "school"], edges=[(0, 1, "north")])
+    r.rank(graph, "hybrid")
+    assert r._model is None and r.has_model
+    ranking = r.rank(graph, "rerank")
+    assert r._model is not None and ranking.pairs_scored == 10
+
+
+def test_an_index_without_the_exported_encoder_embeds_with_torch(built, tmp_path):
+    import shutil
+
+    root, _ = built
+    copy = tmp_path / "wh"
+    shutil.copytree(root, copy)
+    (copy / "artifacts" / "kitti" / "cell_index" / "query_encoder.npz").unlink()
+    old = Retriever.open("kitti", copy)
+    new = Retriever.open("kitti", root)
+    assert old.query_encoder is None and old._model is not None
+    graph = SceneGraph(labels=["parking", "school"], edges=[(0, 1, "north")])
+    assert np.abs(old.embed_query(graph) - new.embed_query(graph)).max() < 1e-5
+    assert np.array_equal(old.rank(graph, "hybrid").rows[:5], new.rank(graph, "hybrid").rows[:5])

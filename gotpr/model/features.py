@@ -12,13 +12,15 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
-import torch
-from torch import Tensor
 
 from gotpr.scene.geometry import OPPOSITE, RELATIONS
 from gotpr.scene.graph import SceneGraph
+
+if TYPE_CHECKING:
+    from torch import Tensor
 
 LabelVecs = Callable[[list[str]], np.ndarray]
 
@@ -181,12 +183,24 @@ class GraphBatchBuilder:
             rel=np.concatenate([r_arr, _OPPOSITE_ID[r_arr]]),
         )
 
+    def node_features(self, encoded: EncodedGraph) -> tuple[np.ndarray, np.ndarray]:
+        """One encoded graph's ``(n_nodes, D)`` label vectors (zeros for the observer)
+        and its observer flags, as numpy (the torch-free query path)."""
+        rows = encoded.label_rows
+        obs = rows < 0
+        x = np.zeros((rows.shape[0], self.dim or 0), dtype=np.float32)
+        if (~obs).any():
+            x[~obs] = self.table[rows[~obs]]
+        return x, obs
+
     def collate(self, encoded: Sequence[EncodedGraph]) -> GraphBatch:
         """Concatenate encoded graphs into one :class:`GraphBatch`.
 
         The batch holds ``x`` (label vectors, zeros for observers), ``edge_index``,
         ``edge_attr`` (relation ids, long), ``is_observer``, ``batch`` and ``ptr``.
         """
+        import torch  # here, not at import: the query path featurises without torch
+
         counts = np.array([e.n_nodes for e in encoded], dtype=np.int64)
         ptr = np.zeros(len(encoded) + 1, dtype=np.int64)
         np.cumsum(counts, out=ptr[1:])

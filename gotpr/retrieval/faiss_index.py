@@ -285,17 +285,26 @@ class CellIndex:
         """The ``index.json`` content of this index."""
         return {**base_meta(self), "faiss_version": faiss.__version__}
 
-    def save(self, directory: str | os.PathLike, built_with: dict | None = None) -> Path:
+    def save(self, directory: str | os.PathLike, built_with: dict | None = None,
+             attachments: dict[str, bytes] | None = None) -> Path:
         """Write ``index.faiss``, ``ids.npy`` and ``index.json`` to ``directory`` atomically.
 
         ``built_with`` (JSON values) goes into ``index.json`` as what made the vectors,
-        e.g. the embedder checkpoint that queries must be embedded with.
+        e.g. the embedder checkpoint that queries must be embedded with. ``attachments``
+        are further files (name -> contents) written in the same swap, such as the
+        query encoder's weights, so they can never belong to another build.
         """
         directory = Path(directory).resolve()
         meta = self.meta() | ({"built_with": built_with} if built_with else {})
+        reserved = {_INDEX_FILE, _IDS_FILE, META_FILE}
+        for name in attachments or {}:
+            if name in reserved or Path(name).name != name:
+                raise ValueError(f"attachment name {name!r} is not a plain, free file name")
         with atomic_dir(directory) as tmp:
             faiss.write_index(self._index, str(tmp / _INDEX_FILE))
             np.save(tmp / _IDS_FILE, self._ids, allow_pickle=False)
+            for name, data in (attachments or {}).items():
+                (tmp / name).write_bytes(data)
             write_meta(tmp, meta)
         return directory
 

@@ -27,6 +27,7 @@ Methods (all return cell rows ranked best first, with scores):
 
 from __future__ import annotations
 
+import functools
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -35,6 +36,7 @@ import numpy as np
 
 from gotpr import settings
 from gotpr.errors import GotprError, NotBuiltError
+from gotpr.model.query_encoder import FILE_NAME as QUERY_ENCODER_FILE
 from gotpr.retrieval.bm25 import BM25Index, tokenize
 from gotpr.retrieval.citygraphs import CityGraphs
 from gotpr.retrieval.labels import (
@@ -203,12 +205,17 @@ class Retriever:
 
     def __init__(self, city: CityGraphs, sim: Similarity | None, *, model=None, builder=None,
                  index=None, params: MatchParams | None = None,
-                 hybrid: HybridParams | None = None):
+                 hybrid: HybridParams | None = None, query_encoder=None, load_model=None):
         self.city = city
         self.sim = sim
-        if model is not None:
-            _single_thread_inference()
+        self._model = None
+        self._load_model = load_model
         self.model = model
+        # A numpy QueryEncoder embeds queries without torch; the joint model (re-rank
+        # methods, cell vectors) still loads through ``load_model`` on first use.
+        self.query_encoder = query_encoder
+        if query_encoder is not None:
+            _single_thread_inference(torch=False)
         self.builder = builder
         self.index = index
         self.params = params or MatchParams()
@@ -221,11 +228,34 @@ class Retriever:
         self._map_graphs = None
         self._pair_scorer = None
 
+    @property
+    def model(self):
+        """The torch embedder, loaded on first use when the retriever was opened lazily."""
+        if self._model is None and self._load_model is not None:
+            loader, self._load_model = self._load_model, None
+            self.model = loader()
+        return self._model
+
+    @model.setter
+    def model(self, value) -> None:
+        if value is not None:
+            _single_thread_inference()
+        self._model = value
+
+    @property
+    def has_model(self) -> bool:
+        """Whether the embedder is here or loadable (without loading it)."""
+        return self._model is not None or self._load_model is not None
+
     # ------------------------------------------------------------------ loading
     @classmethod
     def open(cls, city_name: str, root: Path | None = None, *, checkpoint: str | None = None,
              need_model: bool = True) -> Retriever:
         """Load a built city: graphs, label cache, model and index.
+
+        Queries are embedded by the index's exported :class:`QueryEncoder` in numpy when
+        the index has one and ``checkpoint`` names no other model; torch and the joint
+        model then load only when a method needs them (``rerank``, ``rerank_all``).
 
         Raises
         ------
@@ -235,21 +265,31 @@ class Retriever:
         city = CityGraphs.load(city_name, root)
         # Read-only: the query path never writes the warehouse (unseen labels stay in memory).
         vectors = LabelVectors(label_vectors_path(city_name, root), read_only=True)
-        model = builder = index = None
+        builder = index = encoder = model = load_model = None
         if need_model:
-            from gotpr.model.checkpoint import load_checkpoint
             from gotpr.model.features import GraphBatchBuilder
             from gotpr.retrieval.index import open_index
 
             directory = require_cell_index(city_name, root)
-            ckpt = checkpoint_path(checkpoint or index_checkpoint(directory))
+            recorded = index_checkpoint(directory)
+            ckpt = checkpoint_path(checkpoint or recorded)
             if not ckpt.exists():
                 raise NotBuiltError(f"no embedder checkpoint at {ckpt}; materialize 'embedder'")
-            model, _ = load_checkpoint(ckpt)
             builder = GraphBatchBuilder(vectors.vectors)
             index = open_index(directory)
+            exported = directory / QUERY_ENCODER_FILE
+            same_model = checkpoint is None or (
+                recorded is not None and checkpoint_path(recorded).resolve() == ckpt.resolve())
+            if same_model and exported.is_file():
+                from gotpr.model.query_encoder import QueryEncoder
+
+                encoder = QueryEncoder.load(exported)
+                load_model = functools.partial(_load_model, ckpt)
+            else:  # an older index, or another model than the one it records
+                model = _load_model(ckpt)
         sim = Similarity(vectors, city.terms)
-        return cls(city, sim, model=model, builder=builder, index=index)
+        return cls(city, sim, model=model, builder=builder, index=index, query_encoder=encoder,
+                   load_model=load_model)
 
     def prepare(self) -> Retriever:
         """Build now what the first ``hybrid`` query would build lazily; returns self.
@@ -267,7 +307,7 @@ class Retriever:
         self.city.combo_nodes(p.max_nodes, prox)
         if self.hybrid.lexical_weight:
             self.bm25_terms()
-        if self.model is not None and self.index is not None and self.city.terms:
+        if self.index is not None and self.can_embed and self.city.terms:
             # A map term: its vector is in the label cache, so no sentence model loads.
             q = self.embed_query(SceneGraph(labels=[self.city.terms[0]]))
             self.index.search(q, len(self.city))
@@ -362,11 +402,20 @@ class Retriever:
             out += best
         return out
 
+    @property
+    def can_embed(self) -> bool:
+        """Whether queries can be embedded (numpy encoder, or the embedder)."""
+        return self.query_encoder is not None or self.has_model
+
     def _require_model(self, method: str) -> None:
-        if self.model is None:
+        if not self.can_embed or self.index is None:
             raise GotprError(f"method {method!r} needs the embedder; open the retriever with it")
 
     def embed_query(self, graph: SceneGraph) -> np.ndarray:
+        """The query's self-only embedding, ``(1, dim)``: numpy when the index exported its
+        encoder (no torch import), else the torch embedder."""
+        if self.query_encoder is not None:
+            return self.query_encoder.embed_graph(self.builder, graph)
         import torch
 
         with torch.inference_mode():
@@ -672,16 +721,29 @@ METHODS = tuple(_REGISTRY)
 MODEL_METHODS = {name for name, how in _REGISTRY.items() if how.needs_model}
 
 
-def _single_thread_inference() -> None:
+def _single_thread_inference(torch: bool = True) -> None:
     """One thread for torch and BLAS: a query scores ~10 small graphs, where threads only
     add hand-offs, and on a busy 2-core machine torch's and OpenBLAS's spinning thread
     pools starve each other (measured: re-rank 4 ms on one thread, 80 ms on two while
-    another process ran)."""
-    import torch
+    another process ran). ``torch=False`` for the numpy query path (no torch import)."""
     from threadpoolctl import threadpool_limits
 
-    torch.set_num_threads(1)
+    if torch:
+        import torch as torch_module
+
+        torch_module.set_num_threads(1)
     threadpool_limits(1, "blas")
+
+
+def _load_model(checkpoint: Path):
+    import torch
+
+    from gotpr.model.checkpoint import load_checkpoint
+
+    # Loaded on first use, maybe inside a caller's inference_mode block: parameters made
+    # there would be inference tensors, which the stacked-weight cache cannot version.
+    with torch.inference_mode(False):
+        return load_checkpoint(checkpoint)[0]
 
 
 def _zscore(x: np.ndarray) -> np.ndarray:
@@ -701,12 +763,15 @@ def build_cell_index(city_name: str, root: Path | None = None,
     vectors = LabelVectors(label_vectors_path(city_name, root))
     ckpt = checkpoint_path(checkpoint).resolve()
     net, _ = load_checkpoint(ckpt)
+    from gotpr.model.query_encoder import QueryEncoder
+
     retriever = Retriever(graphs, None, model=net, builder=GraphBatchBuilder(vectors.vectors))
     cell_vecs = retriever.cell_vectors()
     vectors.save()
     index = CellIndex.build(cell_vecs.astype(np.float32), graphs.cell_ids)
     directory = index_dir(city_name, root)
-    index.save(directory, built_with={"checkpoint": str(ckpt)})
+    index.save(directory, built_with={"checkpoint": str(ckpt)},
+               attachments={QUERY_ENCODER_FILE: QueryEncoder.from_model(net).to_bytes()})
     size = sum(p.stat().st_size for p in directory.iterdir())
     return {"cells": len(graphs), "kind": index.meta()["kind"], "dim": int(cell_vecs.shape[1]),
             "bytes": size, "path": str(directory)}

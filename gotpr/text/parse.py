@@ -265,9 +265,33 @@ def load_nlp():
     -------
     spacy.language.Language
     """
-    import spacy  # imported here so that importing gotpr.text.parse stays cheap
-
+    spacy = _import_spacy()
     return spacy.load(settings.SPACY_MODEL, exclude=["ner", "lemmatizer"])
+
+
+def _import_spacy():
+    """spaCy, imported (here, so that importing this module stays cheap) without torch.
+
+    thinc, spaCy's network library, imports torch when it is installed, only to offer
+    PyTorch interop that the small English pipeline never uses: 1.2 to 1.6 s of a
+    one-off ``gotpr locate`` that otherwise needs no torch. A None entry in
+    ``sys.modules`` makes that import fail at once (thinc then records that it has no
+    torch); the entry is removed right after, so torch imports normally for whoever
+    needs it later. When torch is loaded already, nothing is saved and nothing is done.
+    """
+    import sys
+
+    if "torch" in sys.modules or "spacy" in sys.modules:
+        import spacy
+
+        return spacy
+    sys.modules["torch"] = None
+    try:
+        import spacy
+    finally:
+        if "torch" in sys.modules and sys.modules["torch"] is None:
+            del sys.modules["torch"]
+    return spacy
 
 
 def parse_description(text: str, nlp=None) -> ParseResult:

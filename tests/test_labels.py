@@ -170,3 +170,27 @@ def test_caches_of_two_writers_merge(tmp_path, counting_encoder):
     one.vectors(["pharmacy"])
     two.vectors(["church"])
     assert set(L.read_cache(path)) == {"pharmacy", "church"}
+
+
+def test_term_lexicon_rows_are_the_computed_ones(tmp_path):
+    """Rows stored at build time equal what the first query would compute, to the bit."""
+    terms = ["Cafe Sacher", "cafe", "bus stop", "St. Mary's church", "Sparkasse",
+             "Sparkasse Karlsruhe", "bus stop", "Kaiserstrasse", "bakery", ""]
+    norm = [L.normalize_label(t) for t in terms]
+    path = tmp_path / L.TERM_LEXICAL_FILE
+    path.write_bytes(L.TermLexicon.build(norm, chunk=3).to_bytes())
+    lexicon = L.TermLexicon.load(path, norm)
+    for t in dict.fromkeys(norm):
+        assert np.array_equal(lexicon.row(t), L.lexical_similarity_normalized([t], norm)[0]), t
+    assert lexicon.row("pharmacy") is None
+    assert L.TermLexicon.load(path, norm[:-1]) is None  # written for other terms
+    assert L.TermLexicon.load(tmp_path / "missing.npz", norm) is None
+    (tmp_path / "junk.npz").write_bytes(b"junk")
+    assert L.TermLexicon.load(tmp_path / "junk.npz", norm) is None
+    vecs = L.LabelVectors(encoder=lambda texts: np.eye(len(texts), L.DIM, dtype=np.float32))
+    with_rows = Similarity(vecs, terms, lexicon)
+    assert with_rows.lexicon is lexicon
+    plain = Similarity(vecs, terms)
+    query = ["the cafe", "Sparkasse", "a pharmacy", "bus stop"]
+    assert np.array_equal(with_rows(query, terms), plain(query, terms))
+    assert Similarity(vecs, terms[:-1], lexicon).lexicon is None  # other terms: not used

@@ -24,6 +24,8 @@ from gotpr.text.parse import load_nlp, parse_description
 
 #: Below this best match score the answer carries a "weak match" note.
 _WEAK_MATCH = 0.25
+#: Parsed once at load.
+_WARM_UP = "I am at a corner; a cafe is to my north and a bus stop is east of the cafe."
 
 
 @dataclass
@@ -83,7 +85,10 @@ class Locator:
                 raise NotBuiltError(
                     f"city {city!r} is not built yet (no {table!r} table); run "
                     f"`gotpr build {city}` or materialize its assets in `dagster dev`")
-        return cls(Retriever.open(city, root, checkpoint=checkpoint).prepare())
+        locator = cls(Retriever.open(city, root, checkpoint=checkpoint).prepare())
+        # spaCy's first call sets up its buffers (~2 ms): paid here, not by the first query
+        locator.nlp(_WARM_UP)
+        return locator
 
     def locate(self, text: str, *, top_k: int = 5, method: str = "hybrid",
                top_n: int = 10) -> Answer:

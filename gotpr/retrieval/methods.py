@@ -40,7 +40,9 @@ from gotpr.model.query_encoder import FILE_NAME as QUERY_ENCODER_FILE
 from gotpr.retrieval.bm25 import BM25Index, tokenize
 from gotpr.retrieval.citygraphs import CityGraphs
 from gotpr.retrieval.labels import (
+    TERM_LEXICAL_FILE,
     LabelVectors,
+    TermLexicon,
     combine_similarity,
     lexical_similarity_normalized,
     normalize_label,
@@ -115,14 +117,18 @@ class Similarity:
     #: Lexical rows kept per session (each ``len(map_labels)`` floats).
     LEX_CACHE = 2048
 
-    def __init__(self, vectors: LabelVectors, map_labels=None):
+    def __init__(self, vectors: LabelVectors, map_labels=None, lexicon: TermLexicon | None = None):
         self.vectors = vectors
         self._lex_rows: dict[str, np.ndarray] = {}
+        self.lexicon = None
         self._map_ref = map_labels  # callers pass the same list object on every query
         self._map_labels = list(map_labels) if map_labels is not None else None
         if self._map_labels is not None:
             self._map_matrix = vectors.vectors(self._map_labels)
             self._map_norm = [normalize_label(s) for s in self._map_labels]
+            if lexicon is not None and lexicon.terms == self._map_norm:
+                # rows of the city's own terms computed at build time (with the cell index)
+                self.lexicon = lexicon
 
     def __call__(self, text_labels, map_labels) -> np.ndarray:
         text_norm = [normalize_label(s) for s in text_labels]
@@ -145,8 +151,13 @@ class Similarity:
         if missing:
             if len(self._lex_rows) + len(missing) > self.LEX_CACHE:
                 self._lex_rows.clear()
-            fresh = lexical_similarity_normalized(missing, right_norm)
-            self._lex_rows.update(zip(missing, fresh, strict=True))
+            if self.lexicon is not None:
+                known = {t: self.lexicon.row(t) for t in missing}
+                self._lex_rows.update((t, row) for t, row in known.items() if row is not None)
+                missing = [t for t in missing if known[t] is None]
+            if missing:
+                fresh = lexical_similarity_normalized(missing, right_norm)
+                self._lex_rows.update(zip(missing, fresh, strict=True))
         lexical = np.stack([self._lex_rows[t] for t in text_norm]) if text_norm else \
             np.zeros((0, len(right_norm)), np.float32)
         return combine_similarity(semantic, lexical)
@@ -265,7 +276,11 @@ class Retriever:
         city = CityGraphs.load(city_name, root)
         # Read-only: the query path never writes the warehouse (unseen labels stay in memory).
         vectors = LabelVectors(label_vectors_path(city_name, root), read_only=True)
-        builder = index = encoder = model = load_model = None
+        builder = index = encoder = model = load_model = lexicon = None
+        terms_norm = [normalize_label(t) for t in city.terms]
+        lexicon_file = index_dir(city_name, root) / TERM_LEXICAL_FILE
+        if lexicon_file.is_file():
+            lexicon = TermLexicon.load(lexicon_file, terms_norm)
         if need_model:
             from gotpr.model.features import GraphBatchBuilder
             from gotpr.retrieval.index import open_index
@@ -287,7 +302,7 @@ class Retriever:
                 load_model = functools.partial(_load_model, ckpt)
             else:  # an older index, or another model than the one it records
                 model = _load_model(ckpt)
-        sim = Similarity(vectors, city.terms)
+        sim = Similarity(vectors, city.terms, lexicon)
         return cls(city, sim, model=model, builder=builder, index=index, query_encoder=encoder,
                    load_model=load_model)
 
@@ -770,8 +785,10 @@ def build_cell_index(city_name: str, root: Path | None = None,
     vectors.save()
     index = CellIndex.build(cell_vecs.astype(np.float32), graphs.cell_ids)
     directory = index_dir(city_name, root)
+    lexicon = TermLexicon.build([normalize_label(t) for t in graphs.terms])
     index.save(directory, built_with={"checkpoint": str(ckpt)},
-               attachments={QUERY_ENCODER_FILE: QueryEncoder.from_model(net).to_bytes()})
+               attachments={QUERY_ENCODER_FILE: QueryEncoder.from_model(net).to_bytes(),
+                            TERM_LEXICAL_FILE: lexicon.to_bytes()})
     size = sum(p.stat().st_size for p in directory.iterdir())
     return {"cells": len(graphs), "kind": index.meta()["kind"], "dim": int(cell_vecs.shape[1]),
             "bytes": size, "path": str(directory)}

@@ -3,7 +3,8 @@
 For each built city: ``--n`` descriptions from its ``descriptions`` table (or, with
 ``--human``, the hand-written descriptions whose spot lies in the city, or all of them
 when none does) are answered one by one through :class:`gotpr.retrieval.locate.Locator`;
-prints p50/p95 of the total (parse + rank) and of each stage per method, each method's
+prints p50/p95 of the total (parse + rank) and of each stage per method (timed in
+turns of 16 texts per method, so that machine noise falls on all alike), each method's
 total as a multiple of ``bm25``'s total measured in the same run (absolute times differ
 between machines; the ratio is what to compare), and writes the table to
 ``<warehouse>/parquet/bench_locate/``.
@@ -20,6 +21,9 @@ import numpy as np
 import pandas as pd
 
 from gotpr.store import warehouse
+
+#: Texts per method turn in the timed pass.
+_BLOCK = 16
 
 
 def main() -> None:
@@ -59,16 +63,23 @@ def main() -> None:
             # loaded Locator. What a label's first use costs is timed separately below.
             for text in texts:
                 loc.locate(text, method=method)
-            stages: dict[str, list[float]] = {}
-            for text in texts:
-                answer = loc.locate(text, top_k=10, method=method)
-                for k, v in answer.timings_ms.items():
-                    stages.setdefault(k, []).append(v)
+        stages = {method: {} for method in args.methods}
+        # Timed in blocks of texts, the methods taking turns (their order rotating from
+        # block to block): a slow spell of a shared machine then falls on every method
+        # alike, while each block still runs in its own method's steady state.
+        for b, start in enumerate(range(0, len(texts), _BLOCK)):
+            turn = args.methods[b % len(args.methods):] + args.methods[:b % len(args.methods)]
+            for method in turn:
+                for text in texts[start:start + _BLOCK]:
+                    answer = loc.locate(text, top_k=10, method=method)
+                    for k, v in answer.timings_ms.items():
+                        stages[method].setdefault(k, []).append(v)
+        for method in args.methods:
             row = {"city": city, "method": method, "n_cells": len(loc.retriever.city),
                    "n_queries": len(texts)}
-            for k, v in stages.items():
+            for k, v in stages[method].items():
                 row[f"{k}_p50_ms"] = float(np.percentile(v, 50))
-            row["total_p95_ms"] = float(np.percentile(stages["total"], 95))
+            row["total_p95_ms"] = float(np.percentile(stages[method]["total"], 95))
             rows.append(row)
             print(f"{city} {method}: total p50 {row['total_p50_ms']:.2f} ms, "
                   f"p95 {row['total_p95_ms']:.2f} ms", flush=True)

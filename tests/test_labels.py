@@ -172,7 +172,7 @@ def test_caches_of_two_writers_merge(tmp_path, counting_encoder):
     assert set(L.read_cache(path)) == {"pharmacy", "church"}
 
 
-def test_term_lexicon_rows_are_the_computed_ones(tmp_path):
+def test_term_lexicon_rows_are_the_computed_ones(tmp_path, monkeypatch):
     """Rows stored at build time equal what the first query would compute, to the bit."""
     terms = ["Cafe Sacher", "cafe", "bus stop", "St. Mary's church", "Sparkasse",
              "Sparkasse Karlsruhe", "bus stop", "Kaiserstrasse", "bakery", ""]
@@ -194,3 +194,9 @@ def test_term_lexicon_rows_are_the_computed_ones(tmp_path):
     query = ["the cafe", "Sparkasse", "a pharmacy", "bus stop"]
     assert np.array_equal(with_rows(query, terms), plain(query, terms))
     assert Similarity(vecs, terms[:-1], lexicon).lexicon is None  # other terms: not used
+    monkeypatch.setattr(L.TermLexicon, "MAX_ROWS", 2)
+    frequency = [1, 5, 9, 1, 2, 1, 9, 1, 1, 1]
+    capped = L.TermLexicon.build(norm, frequency)
+    assert capped.row("bus stop") is not None and capped.row("cafe") is not None
+    assert capped.row("bakery") is None
+    assert np.array_equal(capped.row("cafe"), lexicon.row("cafe"))

@@ -390,11 +390,26 @@ class TermLexicon:
         self._slot = {t: i for i, t in enumerate(rows)}
         self._indptr, self._indices, self._data = indptr, indices, data
 
+    #: Rows stored at most: each costs ~1 us per term to build, so a big city's build
+    #: stays linear in its terms; the commonest words are the ones people reuse.
+    MAX_ROWS = 2000
+
     @classmethod
-    def build(cls, norm_terms: Sequence[str], chunk: int = 256) -> TermLexicon:
-        """Every distinct term's row against ``norm_terms`` (normalised labels)."""
+    def build(cls, norm_terms: Sequence[str], frequency: Sequence[float] | None = None,
+              chunk: int = 256) -> TermLexicon:
+        """The rows of the distinct terms against ``norm_terms`` (normalised labels).
+
+        With more than :attr:`MAX_ROWS` distinct terms, only the most frequent by
+        ``frequency`` (one value per term, e.g. its cell count) get a row.
+        """
         norm_terms = list(norm_terms)
         rows = list(dict.fromkeys(norm_terms))
+        if len(rows) > cls.MAX_ROWS:
+            best: dict[str, float] = {}
+            for t, f in zip(norm_terms, frequency if frequency is not None
+                            else [0.0] * len(norm_terms), strict=True):
+                best[t] = max(best.get(t, f), f)
+            rows = sorted(rows, key=lambda t: -best[t])[:cls.MAX_ROWS]  # stable: first seen
         indptr, indices, data = [np.zeros(1, np.int64)], [], []
         end = 0
         for start in range(0, len(rows), chunk):

@@ -785,7 +785,7 @@ def build_cell_index(city_name: str, root: Path | None = None,
     vectors.save()
     index = CellIndex.build(cell_vecs.astype(np.float32), graphs.cell_ids)
     directory = index_dir(city_name, root)
-    lexicon = TermLexicon.build([normalize_label(t) for t in graphs.terms])
+    lexicon = TermLexicon.build([normalize_label(t) for t in graphs.terms], graphs.term_df)
     index.save(directory, built_with={"checkpoint": str(ckpt)},
                attachments={QUERY_ENCODER_FILE: QueryEncoder.from_model(net).to_bytes(),
                             TERM_LEXICAL_FILE: lexicon.to_bytes()})

@@ -31,13 +31,15 @@ UNRELATED_NAME = "Volksbank Rheinstetten"
 
 @pytest.fixture(scope="module")
 def counting_encoder():
-    """The real model's encoder, counting the texts it is given."""
-    model = L.load_sentence_model()
+    """The pipeline's encoder of the real model, counting the texts it is given."""
+    from gotpr.retrieval.minilm import load_minilm
+
+    model = load_minilm()
     calls: list[list[str]] = []
 
     def encode(texts):
         calls.append(list(texts))
-        return model.encode(texts, normalize_embeddings=True, show_progress_bar=False)
+        return model.encode(texts)
 
     encode.calls = calls
     return encode
@@ -51,9 +53,18 @@ def vecs(counting_encoder) -> LabelVectors:
 def test_model_loads_from_package_offline():
     path = L.model_path()
     assert (path / "model.safetensors").is_file()
-    model = L.load_sentence_model()
+    model = L.load_sentence_model()  # the sentence-transformers reference
     assert os.environ["HF_HUB_OFFLINE"] == "1"
     assert model.encode(['x']).shape[1] == L.DIM
+
+
+def test_default_encoder_is_the_numpy_model():
+    vectors = LabelVectors()
+    got = vectors.vectors(["bus stop", "Café Müller"])
+    want = L.load_sentence_model().encode([L.normalize_label("bus stop"),
+                                           L.normalize_label("Café Müller")],
+                                          normalize_embeddings=True)
+    assert vectors.n_encoded == 2 and np.abs(got - want).max() < 1e-5
 
 
 @pytest.mark.parametrize(

@@ -12,10 +12,11 @@ import sys
 import numpy as np
 import pytest
 
+from gotpr.model.numeric import erf, gelu
 from gotpr.retrieval import labels as L
 from gotpr.retrieval import minilm as M
 from gotpr.retrieval.labels import LabelModelError
-from gotpr.retrieval.minilm import MiniLMEncoder, erf, gelu, load_minilm
+from gotpr.retrieval.minilm import MiniLMEncoder, load_minilm
 
 # Longer than max_seq_length (256) in WordPiece tokens, so truncation decides.
 LONG_TEXT = " ".join(

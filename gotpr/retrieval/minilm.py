@@ -35,6 +35,8 @@ from pathlib import Path
 
 import numpy as np
 
+from gotpr.model.numeric import gelu, layer_norm
+
 #: Texts per forward pass unless the caller says otherwise. Texts are sorted
 #: by token count first, so attention pads a batch little; larger batches
 #: amortise the per-call overhead of numpy and BLAS over more tokens (1,000
@@ -45,16 +47,6 @@ DEFAULT_BATCH_SIZE = 256
 #: size: bounds the padded attention buffers (about 100 MiB here) when the
 #: texts are long.
 _MAX_PADDED_TOKENS = 1 << 14
-
-# Abramowitz & Stegun 7.1.26: 1 - erf(z) = poly(t) exp(-z^2), t = 1 / (1 + p z),
-# for z >= 0, absolute error below 1.5e-7 (numpy has no erf of its own).
-_AS_P = 0.3275911
-_AS_COEFFS = (0.254829592, -0.284496736, 1.421413741, -1.453152027, 1.061405429)
-
-#: Beyond this |z|, 1 - erf(z) < 1.6e-8 is under half a float32 ulp of 1, so erf
-#: rounds to +-1 anyway; clipping there keeps exp(-z^2) out of the subnormal
-#: range, where float arithmetic is many times slower.
-_ERF_SATURATES = 4.0
 
 #: Token rows per block of the feed-forward layer (see ``_encoder_layer``):
 #: 256 x 1536 float32 is 1.5 MiB, within a 2 MiB L2 share, and still a
@@ -86,77 +78,6 @@ def _model_error(message: str) -> Exception:
     from gotpr.retrieval.labels import LabelModelError
 
     return LabelModelError(message)
-
-
-def _half_erf_abs(z: np.ndarray) -> np.ndarray:
-    """``erf(|z|) / 2`` as a new float32 array (Abramowitz & Stegun 7.1.26)."""
-    a = np.abs(z)
-    np.minimum(a, np.float32(_ERF_SATURATES), out=a)
-    t = a * np.float32(_AS_P)
-    t += np.float32(1.0)
-    np.reciprocal(t, out=t)
-    poly = t * np.float32(_AS_COEFFS[-1])
-    for c in reversed(_AS_COEFFS[:-1]):  # Horner; the polynomial has no constant term
-        poly += np.float32(c)
-        poly *= t
-    a *= a
-    np.negative(a, out=a)
-    np.exp(a, out=a)
-    poly *= a  # 1 - erf(|z|)
-    poly *= np.float32(-0.5)
-    poly += np.float32(0.5)
-    return poly
-
-
-def erf(x: np.ndarray) -> np.ndarray:
-    """Error function of a float32 array, elementwise.
-
-    Abramowitz & Stegun 7.1.26 (absolute error 1.5e-7) evaluated in float32:
-    absolute error below 6e-7, most of it float32 rounding in ``1 - poly *
-    exp`` near 0, where :func:`gelu` multiplies it by ``x / 2`` again.
-
-    Parameters
-    ----------
-    x
-        Values, cast to float32.
-
-    Returns
-    -------
-    numpy.ndarray
-        ``erf(x)``, float32.
-    """
-    x = np.asarray(x, dtype=np.float32)
-    half = _half_erf_abs(x)
-    np.copysign(half, x, out=half)
-    half *= np.float32(2.0)
-    return half
-
-
-def gelu(x: np.ndarray) -> np.ndarray:
-    """BERT's ``"gelu"``: the exact form ``x / 2 * (1 + erf(x / sqrt 2))``, float32.
-
-    The sign is applied with ``copysign`` rather than ``np.where``, which is
-    several times slower on arrays of mixed signs.
-    """
-    x = np.asarray(x, dtype=np.float32)
-    phi = _half_erf_abs(x * np.float32(1.0 / np.sqrt(2.0)))
-    np.copysign(phi, x, out=phi)
-    phi += np.float32(0.5)  # the normal CDF at x
-    phi *= x
-    return phi
-
-
-def _layer_norm(x: np.ndarray, weight: np.ndarray, bias: np.ndarray, eps: float) -> np.ndarray:
-    """LayerNorm over the last axis, biased variance as torch; overwrites nothing."""
-    centred = x - x.mean(axis=-1, keepdims=True)
-    var = np.einsum("...i,...i->...", centred, centred)[..., None]
-    var *= np.float32(1.0 / x.shape[-1])
-    var += np.float32(eps)
-    np.sqrt(var, out=var)
-    centred /= var
-    centred *= weight
-    centred += bias
-    return centred
 
 
 @dataclass(frozen=True)
@@ -456,7 +377,7 @@ class MiniLMEncoder:
         )
         positions = batch.slots % batch.length
         x = self._word[ids] + self._position[positions] + self._type0
-        x = _layer_norm(x, *self._emb_ln, cfg.layer_norm_eps)
+        x = layer_norm(x, *self._emb_ln, cfg.layer_norm_eps)
         for layer in self._layers:
             x = self._encoder_layer(x, layer, batch)
         # Mean over each text's tokens, which lie contiguous in the packed rows.
@@ -497,7 +418,7 @@ class MiniLMEncoder:
         attn = context @ layer.attn_out_w
         attn += layer.attn_out_b
         attn += x
-        x = _layer_norm(attn, layer.attn_ln_w, layer.attn_ln_b, cfg.layer_norm_eps)
+        x = layer_norm(attn, layer.attn_ln_w, layer.attn_ln_b, cfg.layer_norm_eps)
         out = np.empty_like(x)
         # The feed-forward block in row blocks: its (rows, intermediate) activations
         # then stay in cache through the many elementwise passes of the GELU.
@@ -508,7 +429,7 @@ class MiniLMEncoder:
             np.matmul(gelu(inter), layer.out_w, out=out[rows])
         out += layer.out_b
         out += x
-        return _layer_norm(out, layer.out_ln_w, layer.out_ln_b, cfg.layer_norm_eps)
+        return layer_norm(out, layer.out_ln_w, layer.out_ln_b, cfg.layer_norm_eps)
 
 
 @dataclass(frozen=True)

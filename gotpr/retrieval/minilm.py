@@ -483,6 +483,11 @@ def _batches(sorted_lengths: list[int], batch_size: int) -> list[slice]:
 
 
 def _load_tokenizer(path: Path, max_len: int):
+    import os
+
+    # Labels are a few tokens: threads gain nothing, and a process that forks after
+    # using them (Dagster's multiprocess executor) gets a warning from tokenizers.
+    os.environ.setdefault("TOKENIZERS_PARALLELISM", "false")
     from tokenizers import Tokenizer
 
     try:

@@ -187,7 +187,14 @@ def load_cities(names: list[str], *, cities_file: str | None = None) -> dict[str
     """Open each named city once; the spaCy pipeline and the model are shared."""
     if not names:
         raise GotprError("no city to serve; name one or more with --city")
-    return {name: Locator.open(name, cities_file=cities_file) for name in dict.fromkeys(names)}
+    locators = {name: Locator.open(name, cities_file=cities_file)
+                for name in dict.fromkeys(names)}
+    # A service meets unseen words sooner or later: load the sentence model now (~0.2 s)
+    # rather than in the first request that needs it. A one-off locate stays lazy.
+    from gotpr.retrieval.minilm import load_minilm
+
+    load_minilm()
+    return locators
 
 
 def serve(cities: Mapping[str, Locator], *, host: str = "127.0.0.1", port: int = 8000,

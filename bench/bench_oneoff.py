@@ -7,9 +7,11 @@ Each round runs, one after another (so a slow spell of the machine falls on all 
 * ``gotpr locate CITY TEXT --top-k 3`` with a description in the city's own words;
 * the same with words the label cache has never seen (the sentence model loads);
 * ``--method bm25``, the keyword baseline's one-off;
-* a fresh process answering ten hand-written descriptions in a row, each new to it:
-  its first query against the tenth (the first should cost no more), with the sentence
-  model loaded lazily (a one-off) and loaded with the city (``gotpr serve``).
+* fresh processes answering ten hand-written descriptions in a row, each new to them,
+  once in order and once reversed, so that the same two texts are the first and the
+  tenth query: their mean as the first against their mean as the tenth (the first
+  should cost no more), with the sentence model loaded lazily (a one-off) and loaded
+  with the city (``gotpr serve``).
 
 Prints the per-round figures and medians over rounds, each wall time also as a multiple of the
 spaCy reference, and writes the table to ``<warehouse>/parquet/bench_oneoff/``.
@@ -42,6 +44,8 @@ import json, sys, time
 from gotpr.evaluate import human
 from gotpr.retrieval.locate import Locator
 texts = human.load_set()["text"].tolist()[:10]
+if sys.argv[3] == "reverse":
+    texts = texts[::-1]
 loc = Locator.open(sys.argv[1])
 if sys.argv[2] == "preload":
     from gotpr.retrieval.minilm import load_minilm
@@ -84,12 +88,15 @@ def main() -> None:
             print(f"round {r + 1}  {case:30s} {wall:6.2f} s  {rss:6.0f} MB", flush=True)
         for mode, how in (("lazy", "sentence model loaded on first need, as a one-off"),
                           ("preload", "sentence model loaded with the city, as serve")):
-            _, _, out = _run([sys.executable, "-c", _TEN, args.city, mode])
-            totals = json.loads(out.strip().splitlines()[-1])
-            for which, t in (("first", totals[0]), ("tenth", totals[-1])):
+            # The same two texts first and tenth: forward and reversed in fresh processes.
+            fwd, rev = (json.loads(_run([sys.executable, "-c", _TEN, args.city, mode, order]
+                                        )[2].strip().splitlines()[-1])
+                        for order in ("forward", "reverse"))
+            for which, t in (("first", (fwd[0] + rev[0]) / 2), ("tenth", (fwd[-1] + rev[-1]) / 2)):
                 rows.append({"round": r + 1, "case": f"{which} query, {how}", "query_ms": t})
-            print(f"round {r + 1}  queries 1..10 of a fresh process ({mode}), ms: "
-                  f"{' '.join(f'{t:.1f}' for t in totals)}", flush=True)
+            print(f"round {r + 1}  ({mode}) queries 1..10 of a fresh process, ms: "
+                  f"{' '.join(f'{t:.1f}' for t in fwd)}; reversed: "
+                  f"{' '.join(f'{t:.1f}' for t in rev)}", flush=True)
     table = pd.DataFrame(rows)
     summary = table.groupby("case", sort=False).agg(
         wall_s=("wall_s", "median"), peak_rss_mb=("peak_rss_mb", "median"),

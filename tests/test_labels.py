@@ -58,12 +58,16 @@ def test_model_loads_from_package_offline():
     assert model.encode(['x']).shape[1] == L.DIM
 
 
-def test_default_encoder_is_the_numpy_model():
+def test_default_encoder_is_the_numpy_model(monkeypatch):
+    texts = [L.normalize_label("bus stop"), L.normalize_label("Café Müller")]
+    want = L.load_sentence_model().encode(texts, normalize_embeddings=True)
+
+    def refuse():
+        raise AssertionError("the pipeline must not encode through sentence-transformers")
+
+    monkeypatch.setattr(L, "load_sentence_model", refuse)
     vectors = LabelVectors()
     got = vectors.vectors(["bus stop", "Café Müller"])
-    want = L.load_sentence_model().encode([L.normalize_label("bus stop"),
-                                           L.normalize_label("Café Müller")],
-                                          normalize_embeddings=True)
     assert vectors.n_encoded == 2 and np.abs(got - want).max() < 1e-5
 
 
@@ -190,21 +194,23 @@ def test_term_lexicon_rows_are_the_computed_ones(tmp_path, monkeypatch):
     norm = [L.normalize_label(t) for t in terms]
     path = tmp_path / L.TERM_LEXICAL_FILE
     path.write_bytes(L.TermLexicon.build(norm, chunk=3).to_bytes())
-    lexicon = L.TermLexicon.load(path, norm)
+    lexicon = L.TermLexicon.load(path)
+    assert lexicon.terms == norm
     for t in dict.fromkeys(norm):
         assert np.array_equal(lexicon.row(t), L.lexical_similarity_normalized([t], norm)[0]), t
     assert lexicon.row("pharmacy") is None
-    assert L.TermLexicon.load(path, norm[:-1]) is None  # written for other terms
-    assert L.TermLexicon.load(tmp_path / "missing.npz", norm) is None
+    assert L.TermLexicon.load(tmp_path / "missing.npz") is None
     (tmp_path / "junk.npz").write_bytes(b"junk")
-    assert L.TermLexicon.load(tmp_path / "junk.npz", norm) is None
+    assert L.TermLexicon.load(tmp_path / "junk.npz") is None
     vecs = L.LabelVectors(encoder=lambda texts: np.eye(len(texts), L.DIM, dtype=np.float32))
-    with_rows = Similarity(vecs, terms, lexicon)
-    assert with_rows.lexicon is lexicon
+    with_rows = Similarity(vecs, terms)
+    assert with_rows.use_lexicon(lexicon) and with_rows.lexicon is lexicon
     plain = Similarity(vecs, terms)
     query = ["the cafe", "Sparkasse", "a pharmacy", "bus stop"]
     assert np.array_equal(with_rows(query, terms), plain(query, terms))
-    assert Similarity(vecs, terms[:-1], lexicon).lexicon is None  # other terms: not used
+    other = Similarity(vecs, terms[:-1])  # written for other terms: not used
+    assert not other.use_lexicon(lexicon) and other.lexicon is None
+    assert not plain.use_lexicon(None)
     monkeypatch.setattr(L.TermLexicon, "MAX_ROWS", 2)
     frequency = [1, 5, 9, 1, 2, 1, 9, 1, 1, 1]
     capped = L.TermLexicon.build(norm, frequency)

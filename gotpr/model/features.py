@@ -186,7 +186,10 @@ class GraphBatchBuilder:
     def node_features(self, encoded: EncodedGraph) -> tuple[np.ndarray, np.ndarray]:
         """One encoded graph's ``(n_nodes, D)`` label vectors (zeros for the observer)
         and its observer flags, as numpy (the torch-free query path)."""
-        rows = encoded.label_rows
+        return self._node_vectors(encoded.label_rows)
+
+    def _node_vectors(self, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Label vectors of table ``rows`` (zeros where -1, the observer) and the flags."""
         obs = rows < 0
         x = np.zeros((rows.shape[0], self.dim or 0), dtype=np.float32)
         if (~obs).any():
@@ -211,12 +214,7 @@ class GraphBatchBuilder:
             rel = np.concatenate([e.rel for e in encoded])
         else:
             rows = src = dst = rel = np.zeros(0, dtype=np.int64)
-        dim = self.dim or 0
-        table = self.table
-        x = np.zeros((rows.shape[0], dim), dtype=np.float32)
-        obs = rows < 0
-        if (~obs).any():
-            x[~obs] = table[rows[~obs]]
+        x, obs = self._node_vectors(rows)
         return GraphBatch(
             x=torch.from_numpy(x),
             edge_index=torch.from_numpy(np.stack([src, dst])),

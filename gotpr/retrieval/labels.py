@@ -384,6 +384,7 @@ class TermLexicon:
     first query that names the word. Computed at build time (:meth:`to_bytes`, stored
     with the cell index), a text label whose normalised form is a term gets its row
     from here, exactly as computed. Rows are gated, so mostly zero: kept sparse.
+    ``terms`` are the normalised labels the rows' columns stand for.
     """
 
     def __init__(self, terms: Sequence[str], rows: Sequence[str], indptr: np.ndarray,
@@ -449,16 +450,15 @@ class TermLexicon:
         return buf.getvalue()
 
     @classmethod
-    def load(cls, path: Path, norm_terms: Sequence[str]) -> TermLexicon | None:
-        """Read :meth:`to_bytes` output; None when missing, unreadable, or written for
-        other terms than ``norm_terms`` (rows are then computed on first use)."""
+    def load(cls, path: Path) -> TermLexicon | None:
+        """Read :meth:`to_bytes` output; None when missing or unreadable (rows are then
+        computed on first use). Whether it fits a city's terms is the caller's check
+        (:meth:`gotpr.retrieval.methods.Similarity.use_lexicon`)."""
         try:
             with np.load(path, allow_pickle=False) as f:
                 if str(f["format"]) != _TERM_LEXICAL_FORMAT:
                     return None
-                terms = f["terms"].tolist()
-                if terms != list(norm_terms):
-                    return None
-                return cls(terms, f["rows"].tolist(), f["indptr"], f["indices"], f["data"])
+                return cls(f["terms"].tolist(), f["rows"].tolist(), f["indptr"], f["indices"],
+                           f["data"])
         except (OSError, ValueError, KeyError):
             return None

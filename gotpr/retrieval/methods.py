@@ -117,18 +117,23 @@ class Similarity:
     #: Lexical rows kept per session (each ``len(map_labels)`` floats).
     LEX_CACHE = 2048
 
-    def __init__(self, vectors: LabelVectors, map_labels=None, lexicon: TermLexicon | None = None):
+    def __init__(self, vectors: LabelVectors, map_labels=None):
         self.vectors = vectors
         self._lex_rows: dict[str, np.ndarray] = {}
-        self.lexicon = None
+        self.lexicon: TermLexicon | None = None
         self._map_ref = map_labels  # callers pass the same list object on every query
         self._map_labels = list(map_labels) if map_labels is not None else None
         if self._map_labels is not None:
             self._map_matrix = vectors.vectors(self._map_labels)
             self._map_norm = [normalize_label(s) for s in self._map_labels]
-            if lexicon is not None and lexicon.terms == self._map_norm:
-                # rows of the city's own terms computed at build time (with the cell index)
-                self.lexicon = lexicon
+
+    def use_lexicon(self, lexicon: TermLexicon | None) -> bool:
+        """Take the city's own terms' lexical rows from ``lexicon`` (computed at build time,
+        stored with the cell index) if it was written for these map labels."""
+        fits = (lexicon is not None and self._map_labels is not None
+                and lexicon.terms == self._map_norm)
+        self.lexicon = lexicon if fits else None
+        return fits
 
     def __call__(self, text_labels, map_labels) -> np.ndarray:
         text_norm = [normalize_label(s) for s in text_labels]
@@ -276,11 +281,7 @@ class Retriever:
         city = CityGraphs.load(city_name, root)
         # Read-only: the query path never writes the warehouse (unseen labels stay in memory).
         vectors = LabelVectors(label_vectors_path(city_name, root), read_only=True)
-        builder = index = encoder = model = load_model = lexicon = None
-        terms_norm = [normalize_label(t) for t in city.terms]
-        lexicon_file = index_dir(city_name, root) / TERM_LEXICAL_FILE
-        if lexicon_file.is_file():
-            lexicon = TermLexicon.load(lexicon_file, terms_norm)
+        builder = index = encoder = model = load_model = None
         if need_model:
             from gotpr.model.features import GraphBatchBuilder
             from gotpr.retrieval.index import open_index
@@ -302,7 +303,8 @@ class Retriever:
                 load_model = functools.partial(_load_model, ckpt)
             else:  # an older index, or another model than the one it records
                 model = _load_model(ckpt)
-        sim = Similarity(vectors, city.terms, lexicon)
+        sim = Similarity(vectors, city.terms)
+        sim.use_lexicon(TermLexicon.load(index_dir(city_name, root) / TERM_LEXICAL_FILE))
         return cls(city, sim, model=model, builder=builder, index=index, query_encoder=encoder,
                    load_model=load_model)
 
@@ -565,6 +567,16 @@ def method_named(name: str) -> Method:
     return how
 
 
+def _vector_search(r: Retriever, call: _Call) -> tuple[np.ndarray, np.ndarray]:
+    """Cell rows by the query's cosine to their vectors, best first, and those cosines."""
+    q = r.embed_query(call.graph)
+    call.lap("embed")
+    ids, cos = r.index.search(q, len(r.city))
+    rows = r.city.row_of(ids[0])
+    call.lap("search")
+    return rows, cos[0]
+
+
 def _sorted(scores: np.ndarray, call: _Call, **extra) -> Ranking:
     order = np.argsort(-scores, kind="stable")
     return Ranking(order, scores[order], call.timings, **extra)
@@ -581,11 +593,8 @@ class _Candidates(Method):
     needs_model = True
 
     def rank(self, r: Retriever, call: _Call) -> Ranking:
-        q = r.embed_query(call.graph)
-        call.lap("embed")
-        ids, scores = r.index.search(q, len(r.city))
-        call.lap("search")
-        return Ranking(r.city.row_of(ids[0]), scores[0], call.timings)
+        rows, cos = _vector_search(r, call)
+        return Ranking(rows, cos, call.timings)
 
 
 @_register
@@ -596,17 +605,13 @@ class _Rerank(Method):
     needs_model = True
 
     def rank(self, r: Retriever, call: _Call) -> Ranking:
-        q = r.embed_query(call.graph)
-        call.lap("embed")
-        ids, cos = r.index.search(q, len(r.city))
-        rows = r.city.row_of(ids[0])
-        call.lap("search")
+        rows, cos = _vector_search(r, call)
         head = rows[:call.top_n]
         scores = r.model_scores(call.graph, head)
         call.lap("rerank")
         order = np.argsort(-scores, kind="stable")
         return Ranking(np.r_[head[order], rows[call.top_n:]],
-                       np.r_[scores[order], cos[0][call.top_n:] - _MODEL_TAIL_OFFSET],
+                       np.r_[scores[order], cos[call.top_n:] - _MODEL_TAIL_OFFSET],
                        call.timings, pairs_scored=len(head))
 
 
@@ -651,13 +656,9 @@ class _Hybrid(Method):
     needs_model = True
 
     def rank(self, r: Retriever, call: _Call) -> Ranking:
-        n = len(r.city)
-        q = r.embed_query(call.graph)
-        call.lap("embed")
-        ids, cos = r.index.search(q, n)
-        vec = np.zeros(n, np.float32)
-        vec[r.city.row_of(ids[0])] = cos[0]
-        call.lap("search")
+        rows, cos = _vector_search(r, call)
+        vec = np.zeros(len(r.city), np.float32)
+        vec[rows] = cos
         structured = r.match(call.graph)
         call.lap("match")
         hp = r.hybrid

@@ -35,7 +35,7 @@ from pathlib import Path
 
 import numpy as np
 
-from gotpr.model.numeric import gelu, layer_norm
+from gotpr.model.numeric import gelu, l2_normalize, layer_norm
 
 #: Texts per forward pass unless the caller says otherwise. Texts are sorted
 #: by token count first, so attention pads a batch little; larger batches
@@ -382,8 +382,7 @@ class MiniLMEncoder:
             x = self._encoder_layer(x, layer, batch)
         # Mean over each text's tokens, which lie contiguous in the packed rows.
         pooled = np.add.reduceat(x, batch.starts, axis=0) / lengths[:, None].astype(np.float32)
-        norms = np.linalg.norm(pooled, axis=1, keepdims=True)
-        return pooled / np.maximum(norms, np.float32(1e-12))
+        return l2_normalize(pooled)
 
     def _encoder_layer(self, x: np.ndarray, layer: _Layer, batch: _Batch) -> np.ndarray:
         """One BERT layer on the packed token states ``x``, ``(tokens, hidden)``."""

@@ -13,8 +13,10 @@ import dagster as dg
 import pandas as pd
 
 from gotpr.evaluate.tiers import PAPER, EvalPlan, evaluate_city, recall_markdown, sample_per_tier
+from gotpr.model.query_encoder import FILE_NAME as QUERY_ENCODER_FILE
 from gotpr.report import plots
 from gotpr.report.markdown import markdown_table
+from gotpr.retrieval.labels import TERM_LEXICAL_FILE
 from gotpr.retrieval.methods import Retriever, index_dir
 from gotpr.scene.graph import text_graphs_from_tables
 from gotpr.store import warehouse
@@ -44,8 +46,12 @@ def city_sizes(city: str, root: Path, checkpoint: Path) -> pd.DataFrame:
     rows = [(t, warehouse.partition_bytes(t, city, root))
             for t in ("cells", "scene_nodes", "scene_edges", "osm_features", "label_vectors")]
     idx = index_dir(city, root)
-    rows.append(("cell_index", sum(p.stat().st_size for p in idx.iterdir())
-                 if idx.exists() else 0))
+    files = {p.name: p.stat().st_size for p in idx.iterdir()} if idx.exists() else {}
+    # The index folder also carries model weights and a lexical cache for the query side;
+    # they are not per-cell index data, so they are counted on their own rows.
+    attached = {QUERY_ENCODER_FILE: "query_encoder", TERM_LEXICAL_FILE: "term_lexicon"}
+    rows.append(("cell_index", sum(b for name, b in files.items() if name not in attached)))
+    rows.extend((artifact, files.get(name, 0)) for name, artifact in attached.items())
     rows.append(("embedder", checkpoint.stat().st_size if checkpoint.exists() else 0))
     frame = pd.DataFrame(rows, columns=["artifact", "bytes"])
     graphs_index = frame[frame["artifact"].isin(["cells", "scene_nodes", "scene_edges",

@@ -50,8 +50,16 @@ def test_every_asset_materialized_with_metadata(built):
     # recall@k never falls as k grows
     for _, g in recall.groupby(["method", "tier"]):
         assert np.all(np.diff(g.sort_values("k")["recall_cell"].to_numpy()) >= -1e-9)
-    sizes = warehouse.read_table("sizes", "kitti", root)
-    assert sizes.set_index("artifact").loc["cell_index", "bytes"] > 0
+    sizes = warehouse.read_table("sizes", "kitti", root).set_index("artifact")["bytes"]
+    index_files = root / "artifacts" / "kitti" / "cell_index"
+    encoder = (index_files / "query_encoder.npz").stat().st_size
+    lexicon = (index_files / "term_lexical.npz").stat().st_size
+    assert (sizes["query_encoder"], sizes["term_lexicon"]) == (encoder, lexicon)
+    # the index row is the per-cell data only; its attachments have their own rows
+    assert sizes["cell_index"] == sum(p.stat().st_size for p in index_files.iterdir()) \
+        - encoder - lexicon > 0
+    assert sizes["graphs+index"] == sizes[["cells", "scene_nodes", "scene_edges",
+                                           "cell_index"]].sum()
 
 
 def test_learned_and_structured_methods_beat_chance(built):

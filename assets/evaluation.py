@@ -13,10 +13,10 @@ import dagster as dg
 import pandas as pd
 
 from gotpr.evaluate.tiers import PAPER, EvalPlan, evaluate_city, recall_markdown, sample_per_tier
+from gotpr.labels.lexicon import TERM_LEXICAL_FILE
 from gotpr.model.query_encoder import FILE_NAME as QUERY_ENCODER_FILE
 from gotpr.report import plots
 from gotpr.report.markdown import markdown_table
-from gotpr.retrieval.labels import TERM_LEXICAL_FILE
 from gotpr.retrieval.methods import Retriever, index_dir
 from gotpr.scene.graph import text_graphs_from_tables
 from gotpr.store import warehouse

@@ -7,8 +7,8 @@ import dagster as dg
 import pandas as pd
 
 from gotpr.errors import CityConfigError
+from gotpr.labels.vectors import LabelVectors
 from gotpr.model.checkpoint import load_checkpoint
-from gotpr.retrieval.labels import LabelVectors
 from gotpr.retrieval.methods import build_cell_index, checkpoint_path, label_vectors_path
 from gotpr.store import warehouse
 from pipelines.checkpoint_io import CHECKPOINT_IO
@@ -27,7 +27,7 @@ def _label_vectors(context: dg.AssetExecutionContext, store: WarehouseResource,
         labels |= set(scene_node_terms["term"])
     if text_nodes is not None:
         labels |= set(text_nodes["label"])
-    # The label cache is its own file (gotpr.retrieval.labels), not an IO-managed table.
+    # The label cache is its own file (gotpr.labels.vectors), not an IO-managed table.
     path = label_vectors_path(city.name, store.path())
     vectors = LabelVectors(path)
     before = len(vectors)

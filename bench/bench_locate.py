@@ -97,7 +97,7 @@ def _first_use(loc, texts, city) -> None:
     """Time of embedding labels never seen before (MiniLM), per query, on a fresh cache."""
     import time
 
-    from gotpr.retrieval.labels import LabelVectors
+    from gotpr.labels.vectors import LabelVectors
     from gotpr.text.parse import parse_description
 
     fresh = LabelVectors()

@@ -48,7 +48,7 @@ if sys.argv[3] == "reverse":
     texts = texts[::-1]
 loc = Locator.open(sys.argv[1])
 if sys.argv[2] == "preload":
-    from gotpr.retrieval.minilm import load_minilm
+    from gotpr.labels.minilm import load_minilm
     load_minilm()
 print(json.dumps([loc.locate(t, top_k=3).timings_ms["total"] for t in texts]))
 """

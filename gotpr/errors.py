@@ -59,3 +59,7 @@ class BuildError(GotprError):
 
 class BuildInterrupted(BuildError):
     """A build was stopped by SIGTERM or SIGINT; what was written before is kept."""
+
+
+class LabelModelError(GotprError):
+    """The packaged sentence model, or a label-vector cache, cannot be found or read."""

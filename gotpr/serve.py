@@ -191,7 +191,7 @@ def load_cities(names: list[str], *, cities_file: str | None = None) -> dict[str
                 for name in dict.fromkeys(names)}
     # A service meets unseen words sooner or later: load the sentence model now (~0.2 s)
     # rather than in the first request that needs it. A one-off locate stays lazy.
-    from gotpr.retrieval.minilm import load_minilm
+    from gotpr.labels.minilm import load_minilm
 
     load_minilm()
     return locators

@@ -7,6 +7,7 @@ import time
 import numpy as np
 import pytest
 
+from gotpr.labels.lexical import lexical_similarity
 from gotpr.retrieval.ged import (
     bipartite_distance,
     canonical_edges,
@@ -16,7 +17,6 @@ from gotpr.retrieval.ged import (
     node_costs,
     rank_ged,
 )
-from gotpr.retrieval.labels import lexical_similarity
 from gotpr.scene.graph import OBSERVER_LABEL, SceneGraph
 
 

@@ -8,14 +8,15 @@ import numpy as np
 import pyarrow.parquet as pq
 import pytest
 
-from gotpr.retrieval import labels as L
-from gotpr.retrieval.labels import (
-    LEXICAL_GATE,
-    LabelVectors,
-    lexical_similarity,
-    normalize_label,
-)
-from gotpr.retrieval.methods import Similarity
+from gotpr.labels import lexical as LX
+from gotpr.labels import lexicon as X
+from gotpr.labels import normalize as N
+from gotpr.labels import sentence_model as S
+from gotpr.labels import vectors as V
+from gotpr.labels.lexical import LEXICAL_GATE, lexical_similarity
+from gotpr.labels.normalize import normalize_label
+from gotpr.labels.similarity import Similarity
+from gotpr.labels.vectors import LabelVectors
 
 NAME_VARIANTS = [
     ("Karl-Wilhelm-Straße", "Karl Wilhelm Strasse"),
@@ -32,7 +33,7 @@ UNRELATED_NAME = "Volksbank Rheinstetten"
 @pytest.fixture(scope="module")
 def counting_encoder():
     """The pipeline's encoder of the real model, counting the texts it is given."""
-    from gotpr.retrieval.minilm import load_minilm
+    from gotpr.labels.minilm import load_minilm
 
     model = load_minilm()
     calls: list[list[str]] = []
@@ -51,21 +52,21 @@ def vecs(counting_encoder) -> LabelVectors:
 
 
 def test_model_loads_from_package_offline():
-    path = L.model_path()
+    path = S.model_path()
     assert (path / "model.safetensors").is_file()
-    model = L.load_sentence_model()  # the sentence-transformers reference
+    model = S.load_sentence_model()  # the sentence-transformers reference
     assert os.environ["HF_HUB_OFFLINE"] == "1"
-    assert model.encode(['x']).shape[1] == L.DIM
+    assert model.encode(['x']).shape[1] == V.DIM
 
 
 def test_default_encoder_is_the_numpy_model(monkeypatch):
-    texts = [L.normalize_label("bus stop"), L.normalize_label("Café Müller")]
-    want = L.load_sentence_model().encode(texts, normalize_embeddings=True)
+    texts = [N.normalize_label("bus stop"), N.normalize_label("Café Müller")]
+    want = S.load_sentence_model().encode(texts, normalize_embeddings=True)
 
     def refuse():
         raise AssertionError("the pipeline must not encode through sentence-transformers")
 
-    monkeypatch.setattr(L, "load_sentence_model", refuse)
+    monkeypatch.setattr(S, "load_sentence_model", refuse)
     vectors = LabelVectors()
     got = vectors.vectors(["bus stop", "Café Müller"])
     assert vectors.n_encoded == 2 and np.abs(got - want).max() < 1e-5
@@ -93,11 +94,11 @@ def test_normalize_label(label, expected):
 
 def test_vectors_shape_dtype_norm(vecs):
     out = vecs.vectors(["pharmacy", "church", "pharmacy"])
-    assert out.shape == (3, L.DIM)
+    assert out.shape == (3, V.DIM)
     assert out.dtype == np.float32
     np.testing.assert_allclose(np.linalg.norm(out, axis=1), 1.0, atol=1e-5)
     np.testing.assert_array_equal(out[0], out[2])
-    assert vecs.vectors([]).shape == (0, L.DIM)
+    assert vecs.vectors([]).shape == (0, V.DIM)
 
 
 @pytest.mark.parametrize(
@@ -162,7 +163,7 @@ def test_cache_write_is_atomic(tmp_path, monkeypatch, counting_encoder):
     def broken_replace(src, dst):
         raise OSError("disk full")
 
-    monkeypatch.setattr(L.os, "replace", broken_replace)
+    monkeypatch.setattr(os, "replace", broken_replace)
     with pytest.raises(OSError, match="disk full"):
         LabelVectors(path, encoder=counting_encoder).vectors(["church"])
     assert path.read_bytes() == before
@@ -184,25 +185,25 @@ def test_caches_of_two_writers_merge(tmp_path, counting_encoder):
     two = LabelVectors(path, encoder=counting_encoder)
     one.vectors(["pharmacy"])
     two.vectors(["church"])
-    assert set(L.read_cache(path)) == {"pharmacy", "church"}
+    assert set(V.read_cache(path)) == {"pharmacy", "church"}
 
 
 def test_term_lexicon_rows_are_the_computed_ones(tmp_path, monkeypatch):
     """Rows stored at build time equal what the first query would compute, to the bit."""
     terms = ["Cafe Sacher", "cafe", "bus stop", "St. Mary's church", "Sparkasse",
              "Sparkasse Karlsruhe", "bus stop", "Kaiserstrasse", "bakery", ""]
-    norm = [L.normalize_label(t) for t in terms]
-    path = tmp_path / L.TERM_LEXICAL_FILE
-    path.write_bytes(L.TermLexicon.build(norm, chunk=3).to_bytes())
-    lexicon = L.TermLexicon.load(path)
+    norm = [N.normalize_label(t) for t in terms]
+    path = tmp_path / X.TERM_LEXICAL_FILE
+    path.write_bytes(X.TermLexicon.build(norm, chunk=3).to_bytes())
+    lexicon = X.TermLexicon.load(path)
     assert lexicon.terms == norm
     for t in dict.fromkeys(norm):
-        assert np.array_equal(lexicon.row(t), L.lexical_similarity_normalized([t], norm)[0]), t
+        assert np.array_equal(lexicon.row(t), LX.lexical_similarity_normalized([t], norm)[0]), t
     assert lexicon.row("pharmacy") is None
-    assert L.TermLexicon.load(tmp_path / "missing.npz") is None
+    assert X.TermLexicon.load(tmp_path / "missing.npz") is None
     (tmp_path / "junk.npz").write_bytes(b"junk")
-    assert L.TermLexicon.load(tmp_path / "junk.npz") is None
-    vecs = L.LabelVectors(encoder=lambda texts: np.eye(len(texts), L.DIM, dtype=np.float32))
+    assert X.TermLexicon.load(tmp_path / "junk.npz") is None
+    vecs = V.LabelVectors(encoder=lambda texts: np.eye(len(texts), V.DIM, dtype=np.float32))
     with_rows = Similarity(vecs, terms)
     assert with_rows.use_lexicon(lexicon) and with_rows.lexicon is lexicon
     plain = Similarity(vecs, terms)
@@ -211,9 +212,9 @@ def test_term_lexicon_rows_are_the_computed_ones(tmp_path, monkeypatch):
     other = Similarity(vecs, terms[:-1])  # written for other terms: not used
     assert not other.use_lexicon(lexicon) and other.lexicon is None
     assert not plain.use_lexicon(None)
-    monkeypatch.setattr(L.TermLexicon, "MAX_ROWS", 2)
+    monkeypatch.setattr(X.TermLexicon, "MAX_ROWS", 2)
     frequency = [1, 5, 9, 1, 2, 1, 9, 1, 1, 1]
-    capped = L.TermLexicon.build(norm, frequency)
+    capped = X.TermLexicon.build(norm, frequency)
     assert capped.row("bus stop") is not None and capped.row("cafe") is not None
     assert capped.row("bakery") is None
     assert np.array_equal(capped.row("cafe"), lexicon.row("cafe"))

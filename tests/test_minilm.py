@@ -12,11 +12,12 @@ import sys
 import numpy as np
 import pytest
 
-from gotpr.model.numeric import erf, gelu
-from gotpr.retrieval import labels as L
-from gotpr.retrieval import minilm as M
-from gotpr.retrieval.labels import LabelModelError
-from gotpr.retrieval.minilm import MiniLMEncoder, load_minilm
+from gotpr.errors import LabelModelError
+from gotpr.labels import minilm as M
+from gotpr.labels import sentence_model as S
+from gotpr.labels import vectors as V
+from gotpr.labels.minilm import MiniLMEncoder, load_minilm
+from gotpr.numeric import erf, gelu
 
 # Longer than max_seq_length (256) in WordPiece tokens, so truncation decides.
 LONG_TEXT = " ".join(
@@ -52,7 +53,7 @@ def encoder() -> MiniLMEncoder:
 @pytest.fixture(scope="module")
 def reference():
     """sentence-transformers' vectors, the function the numpy encoder must equal."""
-    model = L.load_sentence_model()
+    model = S.load_sentence_model()
 
     def encode(texts: list[str]) -> np.ndarray:
         return model.encode(
@@ -66,7 +67,7 @@ def test_equals_sentence_transformers(encoder, reference):
     ours = encoder.encode(LABELS)
     theirs = reference(LABELS)
     assert ours.dtype == np.float32
-    assert ours.shape == (len(LABELS), L.DIM) == theirs.shape
+    assert ours.shape == (len(LABELS), V.DIM) == theirs.shape
     assert np.abs(ours - theirs).max() < 1e-5
     assert (ours * theirs).sum(axis=1).min() > 0.99999
     np.testing.assert_allclose(np.linalg.norm(ours, axis=1), 1.0, atol=1e-6)
@@ -123,14 +124,14 @@ def test_padded_token_bound_splits_a_call(encoder, reference, monkeypatch):
 
 def test_empty_input_and_bad_batch_size(encoder):
     out = encoder.encode([])
-    assert out.shape == (0, L.DIM) and out.dtype == np.float32
+    assert out.shape == (0, V.DIM) and out.dtype == np.float32
     with pytest.raises(ValueError, match="batch_size"):
         encoder.encode(["x"], batch_size=0)
 
 
 def test_loader_is_cached_per_folder():
     assert load_minilm() is load_minilm()
-    assert load_minilm(str(L.model_path())) is load_minilm()
+    assert load_minilm(str(S.model_path())) is load_minilm()
 
 
 def test_erf_and_gelu_accuracy():
@@ -147,7 +148,7 @@ def test_erf_and_gelu_accuracy():
 def test_encoding_imports_no_torch():
     code = (
         "import sys\n"
-        "from gotpr.retrieval.minilm import load_minilm\n"
+        "from gotpr.labels.minilm import load_minilm\n"
         "vecs = load_minilm().encode(['a kiosk', 'bus stop'])\n"
         "assert vecs.shape == (2, 384), vecs.shape\n"
         "heavy = ('torch', 'transformers', 'sentence_transformers')\n"
@@ -163,7 +164,7 @@ def test_encoding_imports_no_torch():
 
 def _model_copy(tmp_path, skip: str = ""):
     """The packaged model folder as symlinks (the 87 MiB weights are not copied)."""
-    src = L.model_path()
+    src = S.model_path()
     dst = tmp_path / "model"
     (dst / "1_Pooling").mkdir(parents=True)
     for rel in ("config.json", "tokenizer.json", "model.safetensors",

@@ -9,8 +9,8 @@ import torch
 from gotpr.errors import CheckpointError
 from gotpr.model.features import GraphBatchBuilder
 from gotpr.model.modules import GraphEmbedder, ModelConfig
-from gotpr.model.numeric import erf, gelu, layer_norm
 from gotpr.model.query_encoder import QueryEncoder
+from gotpr.numeric import erf, gelu, layer_norm
 from gotpr.scene.graph import SceneGraph
 
 

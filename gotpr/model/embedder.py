@@ -12,11 +12,11 @@ from pathlib import Path
 import torch
 
 from gotpr.errors import GotprError
+from gotpr.labels.vectors import LabelVectors
 from gotpr.model.checkpoint import save_checkpoint
 from gotpr.model.modules import GraphEmbedder, n_parameters
 from gotpr.model.train import train_embedder
 from gotpr.model.training_data import RegionPairs
-from gotpr.retrieval.labels import LabelVectors
 
 
 @dataclass

@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from gotpr.errors import CheckpointError
-from gotpr.model.numeric import gelu, l2_normalize, layer_norm
+from gotpr.numeric import gelu, l2_normalize, layer_norm
 
 #: File name of the exported weights inside a cell index folder.
 FILE_NAME = "query_encoder.npz"

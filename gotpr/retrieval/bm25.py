@@ -16,7 +16,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from gotpr.errors import GotprError
-from gotpr.retrieval.labels import normalize_label
+from gotpr.labels.normalize import normalize_label
 
 #: Function words of English descriptions that never name a place.
 _STOPWORDS = frozenset(
@@ -31,7 +31,7 @@ _SPLIT = re.compile(r"[^0-9a-z]+")
 def tokenize(text: str) -> list[str]:
     """Keyword tokens of ``text``: normalised as labels are, stopwords dropped.
 
-    Uses :func:`gotpr.retrieval.labels.normalize_label` (lowercase ASCII, accents
+    Uses :func:`gotpr.labels.normalize.normalize_label` (lowercase ASCII, accents
     stripped, ``-straße`` read as street, hyphens and underscores split), so a
     query "Karl Wilhelm Strasse" and a map name "Karl-Wilhelm-Straße" share
     their tokens. Idempotent on its own output.

@@ -34,7 +34,7 @@ import networkx as nx
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
-from gotpr.retrieval.labels import normalize_label
+from gotpr.labels.normalize import normalize_label
 from gotpr.scene.geometry import NEAR, OPPOSITE
 from gotpr.scene.graph import SceneGraph
 
@@ -208,7 +208,7 @@ def ged_score(
         The two graphs.
     sim_fn
         ``sim_fn(labels_a, labels_b) -> (n, m)`` similarity matrix, for
-        instance a :class:`gotpr.retrieval.methods.Similarity`; default
+        instance a :class:`gotpr.labels.similarity.Similarity`; default
         :func:`exact_similarity`.
     timeout_s
         Per-pair search budget in seconds.

@@ -3,7 +3,7 @@
 A fast, model-free scorer (and the re-ranker's strong partner):
 
 * each text object is matched to the most similar node of a cell
-  (semantic cosine raised by the lexical name signal, see :mod:`gotpr.retrieval.labels`),
+  (semantic cosine raised by the lexical name signal, see :mod:`gotpr.labels`),
   weighted by how rare the matched label is in the city (IDF: a "building"
   matches everywhere and says little, "Sparkasse" says a lot);
 * each text relation is checked against the positions of the matched nodes

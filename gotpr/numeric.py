@@ -1,7 +1,7 @@
 """Numpy versions of the few neural-network functions the torch-free paths need.
 
 A one-off ``gotpr locate`` embeds one query graph (:mod:`gotpr.model.query_encoder`) and
-maybe a few unseen labels (:mod:`gotpr.retrieval.minilm`); importing torch for that costs
+maybe a few unseen labels (:mod:`gotpr.labels.minilm`); importing torch for that costs
 more than everything else the query does. These match torch's functions to float32
 rounding (tests hold both encoders equal to their torch originals to 1e-5).
 """

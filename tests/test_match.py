@@ -3,9 +3,9 @@
 import numpy as np
 import pandas as pd
 
-from gotpr.retrieval.citygraphs import CityGraphs
 from gotpr.retrieval.ged import exact_similarity
 from gotpr.retrieval.match import MatchParams, _top_nodes, match_scores
+from gotpr.scene.citygraphs import CityGraphs
 from gotpr.scene.graph import SceneGraph
 
 

@@ -11,9 +11,9 @@ from gotpr.cities import parse_city
 from gotpr.labels.similarity import Similarity
 from gotpr.labels.vectors import LabelVectors
 from gotpr.osm.extract import read_extract
-from gotpr.retrieval.citygraphs import CityGraphs
 from gotpr.retrieval.match import match_scores
 from gotpr.scene.cells import build_scene_tables
+from gotpr.scene.citygraphs import CityGraphs
 from gotpr.scene.graph import SceneGraph
 from gotpr.scene.terms import element_terms, node_terms
 from gotpr.store import sql, warehouse

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import pandas as pd
 
 from gotpr.errors import NotBuiltError
-from gotpr.retrieval.citygraphs import CityGraphs
+from gotpr.scene.citygraphs import CityGraphs
 from gotpr.scene.graph import SceneGraph, text_graphs_from_tables
 
 Pair = tuple[SceneGraph, SceneGraph, str]

@@ -13,7 +13,7 @@ A fast, model-free scorer (and the re-ranker's strong partner):
 * observer relations ("a bakery to my north") are checked against the
   node's position relative to the cell point.
 
-Everything is numpy over the padded layout of :class:`gotpr.retrieval.citygraphs.CityGraphs`.
+Everything is numpy over the padded layout of :class:`gotpr.scene.citygraphs.CityGraphs`.
 """
 
 from __future__ import annotations
@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from gotpr.retrieval.citygraphs import CityGraphs
+from gotpr.scene.citygraphs import CityGraphs
 from gotpr.scene.geometry import OPPOSITE
 from gotpr.scene.graph import SceneGraph
 

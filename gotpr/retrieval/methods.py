@@ -42,8 +42,8 @@ from gotpr.labels.similarity import Similarity
 from gotpr.labels.vectors import LabelVectors
 from gotpr.model.query_encoder import FILE_NAME as QUERY_ENCODER_FILE
 from gotpr.retrieval.bm25 import BM25Index, tokenize
-from gotpr.retrieval.citygraphs import CityGraphs
 from gotpr.retrieval.match import MatchParams, match_scores
+from gotpr.scene.citygraphs import CityGraphs
 from gotpr.scene.graph import SceneGraph
 from gotpr.store import warehouse
 

@@ -29,7 +29,7 @@ OPPOSITE = {"north": "south", "south": "north", "east": "west", "west": "east", 
 #: "next to" them (``gotpr.text.describe``).
 NEXT_TO_TEXT_M = 10.0
 #: Map side: a cell's observer gets a ``near`` edge to every object this close to the
-#: cell point (``gotpr.retrieval.citygraphs``), 2 m more than the text side's reach.
+#: cell point (``gotpr.scene.citygraphs``), 2 m more than the text side's reach.
 #: The two are kept apart on purpose: one value would change either every generated
 #: description (and so the tests' and benchmarks' query sets) or every cell's graph and
 #: its embedding (and so the recall tables), which a refactor must not.

@@ -17,7 +17,8 @@ from gotpr.labels.lexicon import TERM_LEXICAL_FILE
 from gotpr.model.query_encoder import FILE_NAME as QUERY_ENCODER_FILE
 from gotpr.report import plots
 from gotpr.report.markdown import markdown_table
-from gotpr.retrieval.methods import Retriever, index_dir
+from gotpr.retrieval.paths import index_dir
+from gotpr.retrieval.retriever import Retriever
 from gotpr.scene.graph import text_graphs_from_tables
 from gotpr.store import warehouse
 from gotpr.text.parse import load_nlp

@@ -7,7 +7,7 @@ import pandas as pd
 
 from gotpr.evaluate import human
 from gotpr.report.markdown import markdown_table
-from gotpr.retrieval.methods import Retriever
+from gotpr.retrieval.retriever import Retriever
 from gotpr.text.parse import load_nlp
 from pipelines.resources import HumanSetResource, WarehouseResource
 

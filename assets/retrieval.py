@@ -9,7 +9,8 @@ import pandas as pd
 from gotpr.errors import CityConfigError
 from gotpr.labels.vectors import LabelVectors
 from gotpr.model.checkpoint import load_checkpoint
-from gotpr.retrieval.methods import build_cell_index, checkpoint_path, label_vectors_path
+from gotpr.retrieval.build_index import build_cell_index
+from gotpr.retrieval.paths import checkpoint_path, label_vectors_path
 from gotpr.store import warehouse
 from pipelines.checkpoint_io import CHECKPOINT_IO
 from pipelines.io_manager import ALLOW_MISSING

@@ -33,7 +33,7 @@ DEFAULT_EXTRACTS = [
 def _index_stage(city_name: str, root: Path):
     """Embed the city's labels (MiniLM) and cells (embedder), and build the FAISS index."""
     try:
-        from gotpr.retrieval.methods import build_cell_index
+        from gotpr.retrieval.build_index import build_cell_index
     except ImportError:
         return None
     started = time.perf_counter()

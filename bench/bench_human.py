@@ -41,7 +41,7 @@ def main() -> None:
     cities_path = Path(os.environ["GOTPR_WAREHOUSE"]) / "human_dev_cities.toml"
     cities_path.parent.mkdir(parents=True, exist_ok=True)
     human.write_dev_cities(cities_path)
-    from gotpr.retrieval.methods import Retriever
+    from gotpr.retrieval.retriever import Retriever
     from gotpr.store import warehouse
     from gotpr.text.parse import load_nlp, parse_description
     from pipelines.build import build_city

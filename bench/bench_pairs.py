@@ -42,7 +42,7 @@ def main() -> None:
     import torch
 
     from gotpr.model.scoring import PairScorer
-    from gotpr.retrieval.methods import Retriever
+    from gotpr.retrieval.retriever import Retriever
     from gotpr.scene.graph import text_graphs_from_tables
 
     r = Retriever.open(args.city)

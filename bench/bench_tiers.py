@@ -32,7 +32,7 @@ def main() -> None:
     os.environ.setdefault("GOTPR_WAREHOUSE", str(Path(tempfile.gettempdir()) / "gotpr_tiers_wh"))
     Path(os.environ["GOTPR_WAREHOUSE"]).mkdir(parents=True, exist_ok=True)
     cities = cities_file(Path(os.environ["GOTPR_WAREHOUSE"]))
-    from gotpr.retrieval.methods import Retriever
+    from gotpr.retrieval.retriever import Retriever
     from gotpr.store import warehouse
     from gotpr.text.parse import load_nlp, parse_many
 

@@ -11,14 +11,18 @@ osm
     OpenStreetMap in: local extracts (``.osm.pbf``/``.osm.bz2``) and the Overpass
     API, one features table per city.
 scene
-    Map scene graphs: the cell grid, nodes, relation edges, node terms, and the
-    local tangent-plane geometry they share.
+    Map scene graphs: the cell grid, nodes, relation edges, node terms, the local
+    tangent-plane geometry they share, and a city's graphs loaded for scoring.
 text
     Text in: seeded generated descriptions in tiers (``text.describe``) and the
     parser that turns a description into a scene graph (``text.parse``).
+labels
+    Label normalisation, label vectors (the packaged MiniLM in numpy), lexical
+    scores and the per-city label similarity.
 retrieval
-    The query side: lexical, structured and vector methods (``retrieval.methods``),
-    the candidate index (FAISS, optional Milvus) and :class:`Locator`.
+    The query side: :class:`Retriever`, one module per method
+    (``retrieval.methods``), the candidate index (FAISS, optional Milvus), its
+    building, and :class:`Locator`.
 model
     The graph-transformer embedder: featurisation, dense batching, modules,
     training and checkpoint I/O.
@@ -31,8 +35,9 @@ store
     writes.
 
 Top-level modules: ``cities`` (the configured cities and their roles), ``settings``
-(paths and constants), ``errors`` (:class:`GotprError` and its subclasses),
-``serve`` (the HTTP app of ``gotpr serve``), ``cancel`` (cooperative stop).
+(paths and constants), ``numeric`` (numpy network functions), ``errors``
+(:class:`GotprError` and its subclasses), ``serve`` (the HTTP app of ``gotpr serve``),
+``cancel`` (cooperative stop).
 
 Public API
 ----------
@@ -69,8 +74,8 @@ _EXPORTS: dict[str, str] = {
     "parse_description": "gotpr.text.parse",
     "generate_descriptions": "gotpr.text.describe",
     # retrieval
-    "METHODS": "gotpr.retrieval.methods",
-    "Retriever": "gotpr.retrieval.methods",
+    "METHODS": "gotpr.retrieval.methods.registry",
+    "Retriever": "gotpr.retrieval.retriever",
     "Locator": "gotpr.retrieval.locate",
     "Answer": "gotpr.retrieval.locate",
     "CellIndex": "gotpr.retrieval.faiss_index",
@@ -108,8 +113,9 @@ if TYPE_CHECKING:  # for type checkers and IDEs; at run time the names load lazi
     from gotpr.retrieval.faiss_index import CellIndex
     from gotpr.retrieval.index import open_index
     from gotpr.retrieval.locate import Answer, Locator
-    from gotpr.retrieval.methods import METHODS, Retriever
+    from gotpr.retrieval.methods.registry import METHODS
     from gotpr.retrieval.milvus_index import MilvusCellIndex
+    from gotpr.retrieval.retriever import Retriever
     from gotpr.scene.graph import SceneGraph
     from gotpr.store.sql import query
     from gotpr.store.warehouse import read_table, write_table

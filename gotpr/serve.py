@@ -42,7 +42,7 @@ from starlette.routing import Route
 from gotpr import settings
 from gotpr.errors import GotprError
 from gotpr.retrieval.locate import Answer, Locator, check_request, map_html
-from gotpr.retrieval.methods import METHODS
+from gotpr.retrieval.methods.registry import METHODS
 
 #: Largest ``k`` a request may ask for.
 MAX_TOP_K = 100

@@ -17,7 +17,7 @@ import dagster as dg
 
 from gotpr.model.checkpoint import copy_checkpoint
 from gotpr.model.embedder import Trained, save_trained
-from gotpr.retrieval.methods import checkpoint_path
+from gotpr.retrieval.paths import checkpoint_path
 from pipelines.io_manager import warehouse_root
 
 #: Resource key of :class:`CheckpointIOManager`.

@@ -56,7 +56,7 @@ def run_evaluation(city_name: str, *, mode: str = "full", cities_file: str | Non
 
     get_city(city_name, cities_file)  # an unknown city fails here, with the list of known ones
     EvalPlan.named(mode)  # an unknown mode too, before Dagster starts
-    from gotpr.retrieval.methods import require_cell_index
+    from gotpr.retrieval.paths import require_cell_index
 
     require_cell_index(city_name)
     from pipelines.build import dagster_instance

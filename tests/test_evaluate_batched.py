@@ -12,7 +12,8 @@ from conftest import pipeline_defs
 
 from gotpr.errors import GotprError
 from gotpr.evaluate.tiers import BatchedPieces, EvalPlan, sample_per_tier
-from gotpr.retrieval.methods import Retriever, checkpoint_path
+from gotpr.retrieval.paths import checkpoint_path
+from gotpr.retrieval.retriever import Retriever
 from gotpr.scene.graph import text_graphs_from_tables
 from gotpr.store import warehouse
 from pipelines.cli import main as cli
@@ -56,7 +57,7 @@ def test_sample_per_tier_is_fixed_and_capped(city):
 
 
 def test_plans_quick_leaves_out_ged_full_has_every_method():
-    from gotpr.retrieval.methods import METHODS
+    from gotpr.retrieval.methods.registry import METHODS
 
     quick, full = EvalPlan.named("quick"), EvalPlan.named("full")
     assert "ged" not in quick.methods and set(quick.methods) == set(METHODS) - {"ged"}

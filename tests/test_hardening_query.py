@@ -10,8 +10,8 @@ import pytest
 
 from gotpr.cities import get_city
 from gotpr.osm.sources import city_bbox, load_features
+from gotpr.retrieval.build_index import build_cell_index
 from gotpr.retrieval.locate import Locator, write_map
-from gotpr.retrieval.methods import build_cell_index
 from gotpr.scene.cells import build_scene_tables
 from gotpr.store import warehouse
 from pipelines import cli

@@ -9,7 +9,9 @@ from conftest import pipeline_defs
 
 from gotpr.errors import GotprError, NotBuiltError, UnknownCityError
 from gotpr.retrieval.locate import Locator
-from gotpr.retrieval.methods import METHODS, Retriever, checkpoint_path
+from gotpr.retrieval.methods.registry import METHODS
+from gotpr.retrieval.paths import checkpoint_path
+from gotpr.retrieval.retriever import Retriever
 from gotpr.scene.graph import SceneGraph
 from gotpr.store import warehouse
 from pipelines.cli import main as cli
@@ -95,9 +97,9 @@ _QUERIES = ["There is a parking north of me and a tram stop.",
 def test_fast_paths_equal_the_straightforward_ones(retriever):
     """The sparse match, the term layout and the BM25 indexes built from shared parts
     give the results of the plain forms, to the last bit, on a real city."""
-    from gotpr.retrieval import methods
     from gotpr.retrieval.bm25 import BM25Index, tokenize
     from gotpr.retrieval.match import match_scores
+    from gotpr.retrieval.methods import documents
     from gotpr.text.parse import parse_description
 
     city = retriever.city
@@ -107,8 +109,8 @@ def test_fast_paths_equal_the_straightforward_ones(retriever):
     assert np.array_equal(combos, fast_combos)
     assert np.array_equal(inverse.reshape(fast_of.shape), fast_of)
     cells = np.arange(len(city))
-    plain_terms = BM25Index.build(cells, methods._term_documents(city, retriever.term_tokens()))
-    plain_cells = BM25Index.build(cells, methods._cell_documents(city))
+    plain_terms = BM25Index.build(cells, documents.term_documents(city, retriever.term_tokens()))
+    plain_cells = BM25Index.build(cells, documents.cell_documents(city))
     for plain, fast in ((plain_terms, retriever.bm25_terms()), (plain_cells, retriever.bm25())):
         assert list(plain.vocab.items()) == list(fast.vocab.items())
         assert (plain.weights != fast.weights).nnz == 0

@@ -18,7 +18,7 @@ import pytest
 
 from gotpr import settings
 from gotpr.retrieval.locate import Locator
-from gotpr.retrieval.methods import checkpoint_path
+from gotpr.retrieval.paths import checkpoint_path
 from gotpr.serve import MAX_TOP_K
 
 TEST_CITIES = str(conftest.TEST_CITIES)  # the test cities file tests/conftest.py writes

@@ -9,7 +9,7 @@ from conftest import pipeline_defs
 from gotpr.errors import CityConfigError, NotBuiltError
 from gotpr.model.checkpoint import load_checkpoint
 from gotpr.model.training_data import TRAINING_TABLES, region_pairs
-from gotpr.retrieval.methods import checkpoint_path
+from gotpr.retrieval.paths import checkpoint_path
 from gotpr.store import warehouse as store
 from pipelines import definitions
 from pipelines.build import train_model
@@ -80,7 +80,8 @@ def test_the_index_uses_the_checkpoint_the_embedder_produced(trained):
               and e.step_key == "cell_index"]
     assert loaded, "cell_index loaded no embedder input"
     from gotpr.retrieval.index import read_meta
-    from gotpr.retrieval.methods import Retriever, index_dir
+    from gotpr.retrieval.paths import index_dir
+    from gotpr.retrieval.retriever import Retriever
 
     built_with = read_meta(index_dir(CITY, root))["built_with"]
     assert built_with["checkpoint"] == str((root / CHECKPOINT).resolve())

@@ -93,7 +93,7 @@ class EvalPlan:
     @classmethod
     def named(cls, mode: str) -> EvalPlan:
         """The ``quick`` or ``full`` plan."""
-        from gotpr.retrieval.methods import METHODS
+        from gotpr.retrieval.methods.registry import METHODS
 
         if mode == "quick":
             return cls("quick", tuple(m for m in METHODS if m != "ged"), _QUICK_PER_TIER,
@@ -145,7 +145,7 @@ class BatchedPieces:
     Parameters
     ----------
     retriever
-        An open :class:`gotpr.retrieval.methods.Retriever`.
+        An open :class:`gotpr.retrieval.retriever.Retriever`.
     graphs
         The query graphs, in query order.
     batch_size
@@ -385,7 +385,7 @@ def evaluate_city(retriever, queries: pd.DataFrame, graphs: dict[str, SceneGraph
     Parameters
     ----------
     retriever
-        An open :class:`gotpr.retrieval.methods.Retriever`.
+        An open :class:`gotpr.retrieval.retriever.Retriever`.
     queries
         ``descriptions`` rows to evaluate (query_id, cell_id, tier, text, lat, lon).
     graphs
@@ -420,7 +420,7 @@ def evaluate_city(retriever, queries: pd.DataFrame, graphs: dict[str, SceneGraph
         p95_with_parse_ms, parse_p50_ms, pairs_per_s, queries_per_s, n_queries,
         n_latency, n_cells)``.
     """
-    from gotpr.retrieval.methods import MODEL_METHODS
+    from gotpr.retrieval.methods.registry import MODEL_METHODS
 
     city = retriever.city
     n_cells = len(city)
@@ -529,7 +529,7 @@ def _share(method: str, methods: Sequence[str], shared_s: dict[str, float],
     """This method's share of the batched pieces' time (split evenly among their users;
     ``heads``: the methods whose re-rank heads were scored up front), so queries/s is
     not flattered by work done up front."""
-    from gotpr.retrieval.methods import MODEL_METHODS
+    from gotpr.retrieval.methods.registry import MODEL_METHODS
 
     users = {
         "match": [m for m in methods if m in ("match", "hybrid", "ged")],

@@ -16,7 +16,8 @@ import numpy as np
 
 from gotpr.cities import get_city
 from gotpr.errors import GotprError, NotBuiltError
-from gotpr.retrieval.methods import Retriever, method_named
+from gotpr.retrieval.methods.registry import method_named
+from gotpr.retrieval.retriever import Retriever
 from gotpr.scene.graph import SceneGraph
 from gotpr.store import warehouse
 from gotpr.store.atomic import atomic_file

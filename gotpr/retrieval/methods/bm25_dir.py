@@ -1,0 +1,26 @@
+"""``bm25_dir``: ``bm25`` plus a compass bonus. A query object stated in a direction
+from the observer earns credit where a node sharing one of its words lies that way:
+the fair keyword baseline for descriptions that give directions.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from gotpr.retrieval.methods.base import Call, zscore
+from gotpr.retrieval.methods.bm25 import Bm25
+
+if TYPE_CHECKING:
+    from gotpr.retrieval.retriever import Retriever
+
+
+class Bm25Dir(Bm25):
+    """``bm25`` plus a compass bonus for query objects stated in a direction."""
+
+    name = "bm25_dir"
+
+    def scores(self, r: Retriever, call: Call) -> np.ndarray:
+        return zscore(super().scores(r, call)) + \
+            r.hybrid.direction_weight * r.direction_bonus(call.graph)

@@ -1,0 +1,327 @@
+"""``Retriever``: one city's graphs, label caches, embedder and index, and ``rank``."""
+
+from __future__ import annotations
+
+import functools
+from pathlib import Path
+
+import numpy as np
+
+from gotpr.errors import GotprError, NotBuiltError
+from gotpr.labels.lexicon import TERM_LEXICAL_FILE, TermLexicon
+from gotpr.labels.similarity import Similarity
+from gotpr.labels.vectors import LabelVectors
+from gotpr.model.query_encoder import FILE_NAME as QUERY_ENCODER_FILE
+from gotpr.retrieval.bm25 import BM25Index, tokenize
+from gotpr.retrieval.match import MatchParams, match_scores
+from gotpr.retrieval.methods.base import Call, Ranking
+from gotpr.retrieval.methods.documents import cell_index, term_index
+from gotpr.retrieval.methods.hybrid import HybridParams
+from gotpr.retrieval.methods.registry import method_named
+from gotpr.retrieval.paths import (
+    checkpoint_path,
+    index_checkpoint,
+    index_dir,
+    label_vectors_path,
+    require_cell_index,
+)
+from gotpr.scene.citygraphs import CityGraphs
+from gotpr.scene.graph import SceneGraph
+
+
+class Retriever:
+    """Everything needed to rank one city's cells for a text graph."""
+
+    def __init__(self, city: CityGraphs, sim: Similarity | None, *, model=None, builder=None,
+                 index=None, params: MatchParams | None = None,
+                 hybrid: HybridParams | None = None, query_encoder=None, load_model=None):
+        self.city = city
+        self.sim = sim
+        self._model = None
+        self._load_model = load_model
+        self.model = model
+        # A numpy QueryEncoder embeds queries without torch; the joint model (re-rank
+        # methods, cell vectors) still loads through ``load_model`` on first use.
+        self.query_encoder = query_encoder
+        if query_encoder is not None:
+            _single_thread_inference(torch=False)
+        self.builder = builder
+        self.index = index
+        self.params = params or MatchParams()
+        self.hybrid = hybrid or HybridParams()
+        self._bm25: BM25Index | None = None
+        self._bm25_terms: BM25Index | None = None
+        self._postings: dict[str, tuple[np.ndarray, np.ndarray]] | None = None
+        self._term_tokens: list[list[str]] | None = None
+        self._map_encoded = None
+        self._map_graphs = None
+        self._pair_scorer = None
+
+    @property
+    def model(self):
+        """The torch embedder, loaded on first use when the retriever was opened lazily."""
+        if self._model is None and self._load_model is not None:
+            loader, self._load_model = self._load_model, None
+            self.model = loader()
+        return self._model
+
+    @model.setter
+    def model(self, value) -> None:
+        if value is not None:
+            _single_thread_inference()
+        self._model = value
+
+    @property
+    def has_model(self) -> bool:
+        """Whether the embedder is here or loadable (without loading it)."""
+        return self._model is not None or self._load_model is not None
+
+    # ------------------------------------------------------------------ loading
+    @classmethod
+    def open(cls, city_name: str, root: Path | None = None, *, checkpoint: str | None = None,
+             need_model: bool = True) -> Retriever:
+        """Load a built city: graphs, label cache, model and index.
+
+        Queries are embedded by the index's exported :class:`QueryEncoder` in numpy when
+        the index has one and ``checkpoint`` names no other model; torch and the joint
+        model then load only when a method needs them (``rerank``, ``rerank_all``).
+
+        Raises
+        ------
+        NotBuiltError
+            Naming the asset to materialize when a table or artifact is missing.
+        """
+        city = CityGraphs.load(city_name, root)
+        # Read-only: the query path never writes the warehouse (unseen labels stay in memory).
+        vectors = LabelVectors(label_vectors_path(city_name, root), read_only=True)
+        builder = index = encoder = model = load_model = None
+        if need_model:
+            from gotpr.model.features import GraphBatchBuilder
+            from gotpr.retrieval.index import open_index
+
+            directory = require_cell_index(city_name, root)
+            recorded = index_checkpoint(directory)
+            ckpt = checkpoint_path(checkpoint or recorded)
+            if not ckpt.exists():
+                raise NotBuiltError(f"no embedder checkpoint at {ckpt}; materialize 'embedder'")
+            builder = GraphBatchBuilder(vectors.vectors)
+            index = open_index(directory)
+            exported = directory / QUERY_ENCODER_FILE
+            same_model = checkpoint is None or (
+                recorded is not None and checkpoint_path(recorded).resolve() == ckpt.resolve())
+            if same_model and exported.is_file():
+                from gotpr.model.query_encoder import QueryEncoder
+
+                encoder = QueryEncoder.load(exported)
+                load_model = functools.partial(_load_model, ckpt)
+            else:  # an older index, or another model than the one it records
+                model = _load_model(ckpt)
+        sim = Similarity(vectors, city.terms)
+        sim.use_lexicon(TermLexicon.load(index_dir(city_name, root) / TERM_LEXICAL_FILE))
+        return cls(city, sim, model=model, builder=builder, index=index, query_encoder=encoder,
+                   load_model=load_model)
+
+    def prepare(self) -> Retriever:
+        """Build now what the first ``hybrid`` query would build lazily; returns self.
+
+        The descriptor sets and their node lists of the structured match, the node
+        proximity credits, the BM25 index over node descriptors, and a first call
+        through the embedder and the index (their first call allocates, ~7 ms): about
+        20 ms at load on a 670-cell city, so a one-off query costs what the tenth does
+        (it was 180-290 ms, against 7-11 ms warm). Still lazy: ``bm25``/``bm25_dir``
+        indexes, and per text label its lexical row (the first time a label is seen).
+        """
+        p = self.params
+        prox = (self.city.proximity(p.close_m, p.far_m, p.far_credit)
+                if p.far_credit < 1.0 else None)
+        self.city.combo_nodes(p.max_nodes, prox)
+        if self.hybrid.lexical_weight:
+            self.bm25_terms()
+        if self.index is not None and self.can_embed and self.city.terms:
+            # A map term: its vector is in the label cache, so no sentence model loads.
+            q = self.embed_query(SceneGraph(labels=[self.city.terms[0]]))
+            self.index.search(q, len(self.city))
+        return self
+
+    # ------------------------------------------------------------------ pieces
+    @property
+    def map_graphs(self) -> list[SceneGraph]:
+        """Every cell's model graph (built once; for bulk work such as the index)."""
+        if self._map_graphs is None:
+            self._map_graphs = self.city.graphs()
+        return self._map_graphs
+
+    def map_graph(self, row: int) -> SceneGraph:
+        if self._map_graphs is not None:
+            return self._map_graphs[row]
+        return self.city.graph(int(row))
+
+    def map_encoded(self, rows=None) -> list:
+        """Encoded model graphs of ``rows`` (default all), cached: a one-off query encodes
+        only its candidates instead of the whole city."""
+        if self._map_encoded is None:
+            self._map_encoded = {}
+        rows = range(len(self.city)) if rows is None else rows
+        out = []
+        for r in rows:
+            r = int(r)
+            if r not in self._map_encoded:
+                self._map_encoded[r] = self.builder.encode(self.map_graph(r))
+            out.append(self._map_encoded[r])
+        return out
+
+    def bm25(self) -> BM25Index:
+        if self._bm25 is None:
+            self._bm25 = cell_index(self.city)
+        return self._bm25
+
+    def bm25_terms(self) -> BM25Index:
+        if self._bm25_terms is None:
+            self._bm25_terms = term_index(self.city, self.term_tokens())
+        return self._bm25_terms
+
+    def term_tokens(self) -> list[list[str]]:
+        """BM25 tokens of each of the city's terms (shared by the two lexical indexes)."""
+        if self._term_tokens is None:
+            self._term_tokens = [tokenize(t) for t in self.city.terms]
+        return self._term_tokens
+
+    def postings(self) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+        """Token -> (cell rows, node columns) of the nodes whose descriptors hold it."""
+        if self._postings is None:
+            city = self.city
+            per_token: dict[str, list[tuple[int, int]]] = {}
+            term_tokens = [set(toks) for toks in self.term_tokens()]
+            r, c, k = np.nonzero(city.term_idx >= 0)
+            for row, col, t in zip(r.tolist(), c.tolist(), city.term_idx[r, c, k].tolist(),
+                                   strict=True):
+                for tok in term_tokens[t]:
+                    per_token.setdefault(tok, []).append((row, col))
+            self._postings = {tok: (np.array([p[0] for p in v]), np.array([p[1] for p in v]))
+                              for tok, v in per_token.items()}
+        return self._postings
+
+    def direction_bonus(self, graph: SceneGraph) -> np.ndarray:
+        """Per cell, the summed compass agreement of the query's observer relations.
+
+        For "a bakery to my north": the best ``cos(bearing, north)`` (clipped at 0) over
+        the cell's nodes sharing a word with "bakery". Lexical only: the baseline's bonus.
+        """
+        from gotpr.retrieval.match import UNIT, directed_relations
+
+        out = np.zeros(len(self.city), np.float32)
+        if graph.observer is None:
+            return out
+        postings = self.postings()
+        for src, dst, rel in directed_relations(graph.edges):
+            if rel == "near" or graph.observer not in (src, dst) or src == dst:
+                continue
+            obj = dst if src == graph.observer else src
+            u = np.asarray(UNIT[rel] if isinstance(rel, str) else rel, np.float32)
+            if src != obj:
+                u = -u
+            hits = [postings[t] for t in tokenize(graph.labels[obj]) if t in postings]
+            if not hits:
+                continue
+            rows = np.concatenate([h[0] for h in hits])
+            cols = np.concatenate([h[1] for h in hits])
+            p = self.city.pos[rows, cols]
+            cos = np.clip((p @ u) / np.maximum(np.linalg.norm(p, axis=1), 1e-6), 0.0, 1.0)
+            best = np.zeros(len(self.city), np.float32)
+            np.maximum.at(best, rows, cos)
+            out += best
+        return out
+
+    @property
+    def can_embed(self) -> bool:
+        """Whether queries can be embedded (numpy encoder, or the embedder)."""
+        return self.query_encoder is not None or self.has_model
+
+    def _require_model(self, method: str) -> None:
+        if not self.can_embed or self.index is None:
+            raise GotprError(f"method {method!r} needs the embedder; open the retriever with it")
+
+    def embed_query(self, graph: SceneGraph) -> np.ndarray:
+        """The query's self-only embedding, ``(1, dim)``: numpy when the index exported its
+        encoder (no torch import), else the torch embedder."""
+        if self.query_encoder is not None:
+            return self.query_encoder.embed_graph(self.builder, graph)
+        import torch
+
+        with torch.inference_mode():
+            self._eval_mode()
+            return self.model.embed_single(self.builder.batch([graph])).numpy()
+
+    def _eval_mode(self) -> None:
+        # eval() walks every submodule (~0.4 ms a call, a fifth of embedding one query).
+        if self.model.training:
+            self.model.eval()
+
+    def cell_vectors(self, batch_size: int = 512) -> np.ndarray:
+        """Self-only embeddings of every cell (the index contents)."""
+        from gotpr.model.modules import embed_graphs
+
+        return embed_graphs(self.model, self.builder, self.map_graphs, batch_size)
+
+    def pair_scorer(self):
+        """The joint model's :class:`gotpr.model.scoring.PairScorer`: it keeps the model
+        states of every cell it has scored, so a cell is encoded once per session."""
+        if self._pair_scorer is None:
+            from gotpr.model.scoring import PairScorer
+
+            self._pair_scorer = PairScorer(self.model, self.builder, self.map_encoded)
+        return self._pair_scorer
+
+    def model_scores(self, graph: SceneGraph, rows: np.ndarray) -> np.ndarray:
+        # One thread even for re-rank all (670 pairs: 29 ms on two idle cores, 37 on one;
+        # on two with the other core busy, 0.1 to 1.3 s): see _single_thread_inference.
+        rows = np.asarray(rows, np.int64)
+        return self.pair_scorer().score([self.builder.encode(graph)],
+                                        np.zeros(len(rows), np.int64), rows)
+
+    def match(self, graph: SceneGraph, rows=None) -> np.ndarray:
+        return match_scores(graph, self.city, self.sim, rows, self.params)
+
+    # ------------------------------------------------------------------ methods
+    def rank(self, graph: SceneGraph, method: str = "hybrid", *, top_n: int = 10,
+             text: str | None = None, ged_timeout_s: float = 0.02) -> Ranking:
+        """Rank every cell (best first) for ``graph`` with ``method``.
+
+        ``method`` is one of :data:`gotpr.retrieval.methods.registry.METHODS`; ``top_n``
+        is the head that ``rerank``, ``ged`` and the model part of ``hybrid``
+        re-score; ``text`` is the description itself, for the lexical methods (default:
+        the graph's object labels); ``ged_timeout_s`` bounds each GED pair.
+        """
+        how = method_named(method)
+        if how.needs_model:
+            self._require_model(method)
+        call = Call(graph, top_n, text, ged_timeout_s)
+        if graph.n_nodes == 0 and not how.ranks_without_objects:
+            n = len(self.city)
+            return Ranking(np.arange(n), np.zeros(n, np.float32), {"empty": 0.0})
+        return how.rank(self, call)
+
+
+def _single_thread_inference(torch: bool = True) -> None:
+    """One thread for torch and BLAS: a query scores ~10 small graphs, where threads only
+    add hand-offs, and on a busy 2-core machine torch's and OpenBLAS's spinning thread
+    pools starve each other (measured: re-rank 4 ms on one thread, 80 ms on two while
+    another process ran). ``torch=False`` for the numpy query path (no torch import)."""
+    from threadpoolctl import threadpool_limits
+
+    if torch:
+        import torch as torch_module
+
+        torch_module.set_num_threads(1)
+    threadpool_limits(1, "blas")
+
+
+def _load_model(checkpoint: Path):
+    import torch
+
+    from gotpr.model.checkpoint import load_checkpoint
+
+    # Loaded on first use, maybe inside a caller's inference_mode block: parameters made
+    # there would be inference tensors, which the stacked-weight cache cannot version.
+    with torch.inference_mode(False):
+        return load_checkpoint(checkpoint)[0]

@@ -33,6 +33,7 @@ test: setup
 
 lint: setup
 	$(BIN)/ruff check .
+	$(BIN)/python tools/check_layers.py
 
 bench: setup
 	$(BIN)/python bench/bench_build.py

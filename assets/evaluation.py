@@ -22,6 +22,7 @@ from gotpr.retrieval.retriever import Retriever
 from gotpr.scene.graph import text_graphs_from_tables
 from gotpr.store import warehouse
 from gotpr.text.parse import load_nlp
+from gotpr.threads import single_thread_inference
 from pipelines.io_manager import ALLOW_MISSING, TABLE
 from pipelines.resources import TextResource, WarehouseResource
 
@@ -73,6 +74,7 @@ def _evaluation(context: dg.AssetExecutionContext, config: EvaluationConfig,
     city = store.city(context.partition_key)
     root = store.path()
     started = time.perf_counter()
+    single_thread_inference()  # latency is timed as `gotpr locate` runs a query
     retriever = Retriever.open(city.name, root, checkpoint=str(embedder))
     desc = descriptions
     cells = query_cells(city, cells)

@@ -9,6 +9,7 @@ from gotpr.evaluate import human
 from gotpr.report.markdown import markdown_table
 from gotpr.retrieval.retriever import Retriever
 from gotpr.text.parse import load_nlp
+from gotpr.threads import single_thread_inference
 from pipelines.resources import HumanSetResource, WarehouseResource
 
 #: The default method, its parts, the paper's method and the two keyword baselines.
@@ -19,6 +20,7 @@ def _human_dev_recall(context: dg.AssetExecutionContext, store: WarehouseResourc
                      human_set: HumanSetResource, embedder: Path):
     city = store.city(context.partition_key)
     queries = human.load_set(human_set.path or None)
+    single_thread_inference()  # ranks as `gotpr locate` does
     retriever = Retriever.open(city.name, store.path(), checkpoint=str(embedder))
     rows = human.rows_in_city(queries, retriever.city.lat, retriever.city.lon)
     if rows.empty:

@@ -12,6 +12,7 @@ from gotpr.model.checkpoint import load_checkpoint
 from gotpr.retrieval.build_index import build_cell_index
 from gotpr.retrieval.paths import checkpoint_path, label_vectors_path
 from gotpr.store import warehouse
+from gotpr.threads import single_thread_inference
 from pipelines.checkpoint_io import CHECKPOINT_IO
 from pipelines.io_manager import ALLOW_MISSING
 from pipelines.resources import ModelResource, WarehouseResource
@@ -84,6 +85,8 @@ def _model_metadata(meta: dict) -> dict:
 def _cell_index(context: dg.AssetExecutionContext, store: WarehouseResource, embedder: Path):
     city = store.city(context.partition_key)
     started = time.perf_counter()
+    # One thread, as queries run: the stored cell vectors do not depend on the core count.
+    single_thread_inference()
     meta = build_cell_index(city.name, store.path(), str(embedder))
     return dg.MaterializeResult(metadata={
         "dagster/row_count": meta["cells"], "kind": meta["kind"], "dim": meta["dim"],

@@ -44,6 +44,7 @@ def main() -> None:
     from gotpr.retrieval.retriever import Retriever
     from gotpr.store import warehouse
     from gotpr.text.parse import load_nlp, parse_description
+    from gotpr.threads import single_thread_inference
     from pipelines.build import build_city
 
     queries = human.load_set()
@@ -51,6 +52,7 @@ def main() -> None:
         queries = queries[queries["split"] == args.split]
     regions = args.regions or sorted(queries["region"].unique())
     nlp = load_nlp()
+    single_thread_inference()  # ranks as `gotpr locate` does
     per_query = []
     tables = []
     for region in regions:

@@ -36,10 +36,10 @@ def main() -> None:
                         help="hand-written descriptions (bench/data/human_dev) in the city")
     args = parser.parse_args()
     os.environ.setdefault("HF_HUB_OFFLINE", "1")
-    import torch
-
-    torch.set_num_threads(2)
     from gotpr.retrieval.locate import Locator
+    from gotpr.threads import single_thread_inference
+
+    single_thread_inference()  # as ``gotpr locate`` and ``gotpr serve`` run
 
     rows = []
     for city in args.cities:

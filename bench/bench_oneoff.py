@@ -43,6 +43,8 @@ _TEN = """
 import json, sys, time
 from gotpr.evaluate import human
 from gotpr.retrieval.locate import Locator
+from gotpr.threads import single_thread_inference
+single_thread_inference()
 texts = human.load_set()["text"].tolist()[:10]
 if sys.argv[3] == "reverse":
     texts = texts[::-1]

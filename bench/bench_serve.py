@@ -157,7 +157,9 @@ def main() -> None:
         stop_server(proc)
 
     from gotpr.retrieval.locate import Locator
+    from gotpr.threads import single_thread_inference
 
+    single_thread_inference()  # as the server runs
     locator = Locator.open(args.city, cities_file=args.cities_file)
     for t in texts:  # warm pass, as the server had
         locator.locate(t, top_k=args.k, method=args.method)

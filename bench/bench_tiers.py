@@ -35,8 +35,10 @@ def main() -> None:
     from gotpr.retrieval.retriever import Retriever
     from gotpr.store import warehouse
     from gotpr.text.parse import load_nlp, parse_many
+    from gotpr.threads import single_thread_inference
 
     nlp = load_nlp()
+    single_thread_inference()  # ranks as `gotpr locate` does
     rows = []
     for city in args.cities:
         if not args.skip_build:

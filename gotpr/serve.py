@@ -43,6 +43,7 @@ from gotpr import settings
 from gotpr.errors import GotprError
 from gotpr.retrieval.locate import Answer, Locator, check_request, map_html
 from gotpr.retrieval.methods.registry import METHODS
+from gotpr.threads import single_thread_inference
 
 #: Largest ``k`` a request may ask for.
 MAX_TOP_K = 100
@@ -187,6 +188,8 @@ def load_cities(names: list[str], *, cities_file: str | None = None) -> dict[str
     """Open each named city once; the spaCy pipeline and the model are shared."""
     if not names:
         raise GotprError("no city to serve; name one or more with --city")
+    # Requests run side by side in the thread pool, each scoring a few small graphs.
+    single_thread_inference()
     locators = {name: Locator.open(name, cities_file=cities_file)
                 for name in dict.fromkeys(names)}
     # A service meets unseen words sooner or later: load the sentence model now (~0.2 s)

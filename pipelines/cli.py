@@ -143,9 +143,11 @@ def cmd_locate(args) -> int:
     import time
 
     from gotpr.retrieval.locate import Locator, check_request
+    from gotpr.threads import single_thread_inference
 
     # Before the city and the models load (seconds): a typo is refused at once.
     check_request(args.method, args.top_k)
+    single_thread_inference()  # one query: threads would only add hand-offs
     started = time.perf_counter()
     locator = Locator.open(args.city, cities_file=args.cities_file)
     load_s = time.perf_counter() - started

@@ -90,6 +90,40 @@ def test_batched_pieces_rank_like_the_retriever(city):
             assert all(np.array_equal(a, b) for a, b in zip(plain[m], served[m], strict=True))
 
 
+def test_retriever_leaves_thread_pools_to_the_entry_point(built, city, monkeypatch):
+    """Opening a retriever and ranking (the joint model loading on the way) keeps the
+    caller's BLAS and torch threads; single_thread_inference, which the CLI, serve and
+    the evaluation call, sets both to one, torch also when it loads later."""
+    import torch
+    from threadpoolctl import ThreadpoolController
+
+    from gotpr import threads
+
+    root, _ = built
+    _, _, graphs = city
+    graph = next(g for g in graphs.values() if g.n_nodes)
+    monkeypatch.setattr(threads, "_torch_threads", None)
+    controller = ThreadpoolController()
+    torch_before = torch.get_num_threads()
+
+    def blas():
+        return {i["num_threads"] for i in controller.info() if i["user_api"] == "blas"}
+
+    try:
+        with controller.limit(limits=2, user_api="blas"):
+            torch.set_num_threads(2)
+            fresh = Retriever.open("kitti", root)
+            fresh.rank(graph, "rerank")  # loads the joint model
+            assert fresh.model is not None and blas() == {2} and torch.get_num_threads() == 2
+            threads.single_thread_inference()
+            assert blas() == {1} and torch.get_num_threads() == 1
+            torch.set_num_threads(2)
+            threads.apply_to_torch(torch)  # what the model loader calls
+            assert torch.get_num_threads() == 1
+    finally:
+        torch.set_num_threads(torch_before)
+
+
 def test_pair_scorer_scores_like_score_pairs_on_kitti(city):
     """The evaluation's and the Retriever's pair scorer (self-module states once per
     graph, cells cached across calls) against the straightforward score_pairs: same

@@ -35,7 +35,8 @@ PACKAGES = ("gotpr", "assets", "pipelines")
 
 #: Lowest first; modules on one line (a tuple) share a layer.
 LAYERS: tuple[tuple[str, ...], ...] = (
-    ("gotpr.errors", "gotpr.settings", "gotpr.cancel", "gotpr.cities", "gotpr.numeric"),
+    ("gotpr.errors", "gotpr.settings", "gotpr.cancel", "gotpr.cities", "gotpr.numeric",
+     "gotpr.threads"),
     ("gotpr.store",),
     ("gotpr.osm",),
     ("gotpr.scene",),

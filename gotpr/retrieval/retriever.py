@@ -1,4 +1,8 @@
-"""``Retriever``: one city's graphs, label caches, embedder and index, and ``rank``."""
+"""``Retriever``: one city's graphs, label caches, embedder and index, and ``rank``.
+
+It changes nothing process-wide: thread pools are the entry points' choice
+(:mod:`gotpr.threads`).
+"""
 
 from __future__ import annotations
 
@@ -27,6 +31,7 @@ from gotpr.retrieval.paths import (
 )
 from gotpr.scene.citygraphs import CityGraphs
 from gotpr.scene.graph import SceneGraph
+from gotpr.threads import apply_to_torch
 
 
 class Retriever:
@@ -43,8 +48,6 @@ class Retriever:
         # A numpy QueryEncoder embeds queries without torch; the joint model (re-rank
         # methods, cell vectors) still loads through ``load_model`` on first use.
         self.query_encoder = query_encoder
-        if query_encoder is not None:
-            _single_thread_inference(torch=False)
         self.builder = builder
         self.index = index
         self.params = params or MatchParams()
@@ -67,8 +70,6 @@ class Retriever:
 
     @model.setter
     def model(self, value) -> None:
-        if value is not None:
-            _single_thread_inference()
         self._model = value
 
     @property
@@ -273,8 +274,7 @@ class Retriever:
         return self._pair_scorer
 
     def model_scores(self, graph: SceneGraph, rows: np.ndarray) -> np.ndarray:
-        # One thread even for re-rank all (670 pairs: 29 ms on two idle cores, 37 on one;
-        # on two with the other core busy, 0.1 to 1.3 s): see _single_thread_inference.
+        """Joint-model logits of ``graph`` against the cells at ``rows``."""
         rows = np.asarray(rows, np.int64)
         return self.pair_scorer().score([self.builder.encode(graph)],
                                         np.zeros(len(rows), np.int64), rows)
@@ -302,20 +302,6 @@ class Retriever:
         return how.rank(self, call)
 
 
-def _single_thread_inference(torch: bool = True) -> None:
-    """One thread for torch and BLAS: a query scores ~10 small graphs, where threads only
-    add hand-offs, and on a busy 2-core machine torch's and OpenBLAS's spinning thread
-    pools starve each other (measured: re-rank 4 ms on one thread, 80 ms on two while
-    another process ran). ``torch=False`` for the numpy query path (no torch import)."""
-    from threadpoolctl import threadpool_limits
-
-    if torch:
-        import torch as torch_module
-
-        torch_module.set_num_threads(1)
-    threadpool_limits(1, "blas")
-
-
 def _load_model(checkpoint: Path):
     import torch
 
@@ -324,4 +310,6 @@ def _load_model(checkpoint: Path):
     # Loaded on first use, maybe inside a caller's inference_mode block: parameters made
     # there would be inference tensors, which the stacked-weight cache cannot version.
     with torch.inference_mode(False):
-        return load_checkpoint(checkpoint)[0]
+        model = load_checkpoint(checkpoint)[0]
+    apply_to_torch(torch)  # the thread count an entry point asked for, if any
+    return model

@@ -1,8 +1,8 @@
 """Evaluation plans and batched evaluation on a small real city (KITTI patch).
 
-The batched path serves ``Retriever.rank`` precomputed pieces; these tests hold
-it to the same rankings as ranking every query from scratch, and check the
-quick and full plans through Dagster with real resources.
+The batched path (``Retriever.rank_batch``) fills query contexts with batched
+pieces; these tests hold it to the same rankings as ranking every query alone,
+and check the quick and full plans through Dagster with real resources.
 """
 
 import dagster as dg
@@ -11,7 +11,7 @@ import pytest
 from conftest import pipeline_defs
 
 from gotpr.errors import GotprError
-from gotpr.evaluate.tiers import BatchedPieces, EvalPlan, sample_per_tier
+from gotpr.evaluate.tiers import EvalPlan, sample_per_tier
 from gotpr.retrieval.paths import checkpoint_path
 from gotpr.retrieval.retriever import Retriever
 from gotpr.scene.graph import text_graphs_from_tables
@@ -66,28 +66,48 @@ def test_plans_quick_leaves_out_ged_full_has_every_method():
         EvalPlan.named("fast")
 
 
-def test_batched_pieces_rank_like_the_retriever(city):
+def test_rank_batch_ranks_like_rank(city):
+    """rank_batch fills the contexts with batched pieces and ranks each query through the
+    per-query code of rank: the same rankings, and it changes nothing on the Retriever."""
     retriever, desc, graphs = city
     queries = sample_per_tier(desc, 8)
     qgraphs = [graphs[q] for q in queries["query_id"] if q in graphs]
-    methods = ("candidates", "rerank", "match", "hybrid", "bm25")
-    plain = {m: [retriever.rank(g, m).rows[:10] for g in qgraphs] for m in methods}
-    pieces = BatchedPieces(retriever, qgraphs).prepare(model=True, match=True)
-    with pieces:
-        pieces.prepare_model_heads(["rerank", "hybrid"])
-    with pieces:
-        served = {m: [retriever.rank(g, m).rows[:10] for g in qgraphs] for m in methods}
-    # The pieces were used, not recomputed ...
-    assert pieces._match and pieces._emb and pieces._heads
-    # ... and the Retriever is itself again afterwards.
-    assert "match" not in retriever.__dict__ and "model_scores" not in retriever.__dict__
-    assert retriever.index is pieces.orig["index"] and retriever.sim is pieces.orig["sim"]
+    texts = [t for q, t in zip(queries["query_id"], queries["text"], strict=True) if q in graphs]
+    methods = ("candidates", "rerank", "match", "hybrid", "bm25", "bm25_dir")
+    plain = {m: [retriever.rank(g, m, text=t) for g, t in zip(qgraphs, texts, strict=True)]
+             for m in methods}
+    before = dict(vars(retriever))
+    some = list(range(0, len(qgraphs), 2))
+    batch = retriever.rank_batch(qgraphs, methods, texts=texts, subsets={"match": some})
+    assert vars(retriever).keys() == before.keys()
+    assert retriever.index is before["index"] and retriever.sim is before["sim"]
+    assert sorted(batch.rankings["match"]) == some
+    assert sorted(batch.rankings["hybrid"]) == list(range(len(qgraphs)))
+    # The batched stages filled what the methods read ...
+    full = [c for c in batch.contexts if c.graph.n_nodes]
+    assert full and all(c.search is not None and c.match is not None
+                        and c.label_sim is not None and c.head_scores for c in full)
+    assert set(batch.users["model_heads"]) == {"rerank"}
+    assert {"similarity", "match", "embed_search", "model_heads", "rank:hybrid"} \
+        <= set(batch.seconds)
+    # ... and each ranking carries its own context and timings.
+    ranked = batch.rankings["hybrid"][0]
+    assert ranked.context is batch.contexts[0] and ranked.timings_ms is not \
+        batch.rankings["match"][0].timings_ms
     for m in methods:
-        # Batched model passes may differ from single ones in the last float bits.
-        agree = np.mean([a[0] == b[0] for a, b in zip(plain[m], served[m], strict=True)])
+        served = batch.rankings[m]
+        for qi, ranking in served.items():
+            want = plain[m][qi]
+            # One index search and one similarity matrix for all queries are matrix
+            # products of another shape than a single query's: equal to float32 rounding.
+            assert np.allclose(ranking.scores, want.scores, atol=1e-5), m
+            if m in ("bm25", "bm25_dir"):  # no batched piece: exactly equal
+                assert np.array_equal(ranking.rows, want.rows), m
+                assert np.array_equal(ranking.scores, want.scores), m
+            if m == "match":
+                assert np.array_equal(ranking.rows[:10], want.rows[:10]), m
+        agree = np.mean([served[qi].rows[0] == plain[m][qi].rows[0] for qi in served])
         assert agree >= 0.9, m
-        if m in ("match", "bm25"):  # no model involved: exactly equal
-            assert all(np.array_equal(a, b) for a, b in zip(plain[m], served[m], strict=True))
 
 
 def test_retriever_leaves_thread_pools_to_the_entry_point(built, city, monkeypatch):

@@ -14,21 +14,17 @@ Two plans (:class:`EvalPlan`):
 ``full`` (``gotpr evaluate CITY --full``, the ``full_evaluation_job``)
     Every query; GED and ``rerank_all`` on seeded samples.
 
-Speed. Ranking goes through ``Retriever.rank`` query by query, so recall is
-exactly what ``gotpr locate`` would answer, but the pieces that do not depend
-on the method are computed once for all queries and handed to ``rank`` from a
-cache (:class:`BatchedPieces`): query embeddings in one batched forward pass,
-one batched FAISS search, label similarities of every distinct text label in
-one call, one structured match per query shared by ``match``, ``hybrid`` and
-``ged``, and the joint-model pairs of all queries' re-rank heads scored in one
-call of the Retriever's :class:`gotpr.model.scoring.PairScorer` (each query and
-each cell through the self module once, however many pairs it is in). A piece
-the cache does not hold falls back to the Retriever's own code, so a change
-inside the Retriever can cost speed, never correctness.
+Speed. The queries are ranked by ``Retriever.rank_batch``, the way an evaluator
+of sentence-transformers calls ``encode``: the Retriever computes the pieces that
+do not depend on the method in batches (label similarities of every distinct text
+label in one call, one structured match per query shared by ``match``, ``hybrid``
+and ``ged``, query embeddings and one index search, the joint-model pairs of all
+re-rank heads in one pair-scoring call) and ranks each query through the same
+per-query code as ``Retriever.rank``, so recall is what ``gotpr locate`` answers.
 
-Latency is therefore measured separately, on a seeded sample of single
-uncached ``rank`` calls (what one warm query costs), and throughput
-(``queries_per_s``) from the batched run (what evaluating many costs).
+Latency is measured separately, on a seeded sample of single ``rank`` calls
+(what one warm query costs), and throughput (``queries_per_s``) from the batched
+run (what evaluating many costs).
 """
 
 from __future__ import annotations
@@ -132,248 +128,6 @@ def _seeded(n: int, limit: int | None, seed: int = 0) -> np.ndarray:
     return sel
 
 
-class BatchedPieces:
-    """Method-independent pieces of ``Retriever.rank``, computed once for many queries.
-
-    Used as a context manager: while active, the Retriever's ``sim``,
-    ``embed_query``, ``index``, ``match`` and ``model_scores`` answer from the
-    caches filled by :meth:`prepare` and :meth:`prepare_model_heads`, and fall
-    back to the originals for anything not cached (another graph, other rows).
-    The originals are restored on exit. The caches are filled by calling the
-    Retriever's own pieces, so the ranking logic stays the Retriever's.
-
-    Parameters
-    ----------
-    retriever
-        An open :class:`gotpr.retrieval.retriever.Retriever`.
-    graphs
-        The query graphs, in query order.
-    batch_size
-        Graphs per batched model call.
-    """
-
-    PIECES = ("sim", "embed_query", "index", "match", "model_scores")
-
-    def __init__(self, retriever, graphs: Sequence[SceneGraph], batch_size: int = 256):
-        self.r = retriever
-        self.graphs = list(graphs)
-        self.batch_size = batch_size
-        self.orig = {name: getattr(retriever, name) for name in self.PIECES}
-        self._emb: dict[int, np.ndarray] = {}
-        self._search: dict[bytes, tuple[np.ndarray, np.ndarray]] = {}
-        self._match: dict[int, np.ndarray] = {}
-        # id(map label list) -> (the list, text label -> row, similarity matrix)
-        self._sim_cache: dict[int, tuple[Sequence[str], dict[str, int], np.ndarray]] = {}
-        self._sim_seen: dict[int, int] = {}
-        self._heads: dict[tuple[int, bytes], np.ndarray] = {}
-        self._stack: list[dict] = []
-        #: Seconds spent filling each cache (charged to the methods that use it).
-        self.seconds: dict[str, float] = {}
-
-    # ------------------------------------------------------------------ filling
-    def prepare(self, *, model: bool, match: bool) -> BatchedPieces:
-        """Fill the caches: label similarities and matches (``match``), query
-        embeddings and their searches (``model``)."""
-        if match:
-            started = time.perf_counter()
-            with self._patched(only=("sim",)):
-                for g in self.graphs:
-                    if g.n_nodes:
-                        self._match[id(g)] = np.asarray(self.orig["match"](g))
-            self.seconds["match"] = time.perf_counter() - started
-        if model and self.r.model is not None:
-            started = time.perf_counter()
-            self._prepare_embeddings()
-            self.seconds["embed_search"] = time.perf_counter() - started
-        return self
-
-    def _text_labels(self) -> list[str]:
-        return sorted({lab for g in self.graphs for i, lab in enumerate(g.labels)
-                       if i != g.observer})
-
-    def _prepare_embeddings(self) -> None:
-        import torch
-
-        todo = [g for g in self.graphs if g.n_nodes]
-        model, builder = self.r.model, self.r.builder
-        with torch.inference_mode():
-            model.eval()
-            for s in range(0, len(todo), self.batch_size):
-                chunk = todo[s:s + self.batch_size]
-                vecs = model.embed_single(builder.batch(chunk)).numpy()
-                for g, v in zip(chunk, vecs, strict=True):
-                    self._emb[id(g)] = v[None, :]
-        keys = list(self._emb)
-        n = len(self.r.city)
-        for s in range(0, len(keys), 1024):
-            chunk = keys[s:s + 1024]
-            ids, scores = self.orig["index"].search(np.concatenate([self._emb[k] for k in chunk]),
-                                                    n)
-            for j, k in enumerate(chunk):
-                self._search[self._emb[k].tobytes()] = (ids[j:j + 1], scores[j:j + 1])
-
-    def prepare_model_heads(self, methods: Sequence[str], top_n: int = 10,
-                            progress: Progress | None = None) -> None:
-        """Score the joint model on every query's re-rank head, in large batches.
-
-        A first pass runs ``rank`` with a recording stand-in for ``model_scores``
-        (everything before the re-rank is cached, so it is cheap) to learn which
-        rows each query re-ranks; the pairs are then scored many queries at a time.
-        """
-        import torch
-
-        wanted: dict[tuple[int, bytes], tuple[SceneGraph, np.ndarray]] = {}
-
-        def record(graph, rows):
-            rows = np.asarray(rows, np.int64)
-            wanted.setdefault((id(graph), rows.tobytes()), (graph, rows))
-            return np.zeros(len(rows), np.float32)
-
-        started = time.perf_counter()
-        with self._patched(model_scores=record):
-            for method in methods:
-                for g in self.graphs:
-                    if g.n_nodes:
-                        self.r.rank(g, method, top_n=top_n)
-        items = list(wanted.items())
-        # One thread: on this 2-core machine shared with other work, two threads scored
-        # 1.3x faster when the other core was idle and up to 40x slower when it was not
-        # (bench/bench_pairs.py); the Retriever's queries run on one thread too.
-        threads = torch.get_num_threads()
-        torch.set_num_threads(1)
-        try:
-            self._score_heads(items, progress)
-        finally:
-            torch.set_num_threads(threads)
-        self.seconds["model_heads"] = time.perf_counter() - started
-
-    def _score_heads(self, items, progress: Progress | None) -> None:
-        # One call of the Retriever's pair scorer for every pair: each query graph and
-        # each cell runs through the self module once, however many pairs it is in.
-        builder = self.r.builder
-        text_of: dict[int, int] = {}
-        texts = []
-        for _, (g, _) in items:
-            if id(g) not in text_of:
-                text_of[id(g)] = len(texts)
-                texts.append(builder.encode(g))
-        text_index = np.concatenate([np.full(len(r), text_of[id(g)], np.int64)
-                                     for _, (g, r) in items] or [np.zeros(0, np.int64)])
-        rows = np.concatenate([r for _, (_, r) in items] or [np.zeros(0, np.int64)])
-        report = (lambda done, total: progress("re-rank heads", done, total)) if progress \
-            else None
-        out = self.r.pair_scorer().score(texts, text_index, rows, progress=report)
-        at = 0
-        for key, (_, r) in items:
-            self._heads[key] = out[at:at + len(r)]
-            at += len(r)
-
-    # ------------------------------------------------------------------ serving
-    def _sim(self, text_labels, map_labels):
-        # The matcher compares every query with one fixed list (the city's labels or
-        # terms): from its second use, the rows of every distinct text label against
-        # that list come from one call. Rows of the matrix are independent, so each
-        # query gets exactly the rows it would have computed alone.
-        key = id(map_labels)
-        entry = self._sim_cache.get(key)
-        if entry is None:
-            self._sim_seen[key] = self._sim_seen.get(key, 0) + 1
-            if self._sim_seen[key] >= 2 and len(map_labels) > 1:
-                labels = self._text_labels()
-                entry = (map_labels, {lab: i for i, lab in enumerate(labels)},
-                         np.asarray(self.orig["sim"](labels, map_labels)))
-                self._sim_cache[key] = entry
-        if entry is not None and entry[0] is map_labels:
-            rows = entry[1]
-            if all(lab in rows for lab in text_labels):
-                return entry[2][[rows[lab] for lab in text_labels]]
-        return self.orig["sim"](text_labels, map_labels)
-
-    def _embed(self, graph):
-        hit = self._emb.get(id(graph))
-        return hit if hit is not None else self.orig["embed_query"](graph)
-
-    def _match_fn(self, graph, rows=None):
-        hit = self._match.get(id(graph)) if rows is None else None
-        return hit if hit is not None else self.orig["match"](graph, rows)
-
-    def _model_scores(self, graph, rows):
-        hit = self._heads.get((id(graph), np.asarray(rows, np.int64).tobytes()))
-        return hit if hit is not None else self.orig["model_scores"](graph, rows)
-
-    def _patched(self, only: Sequence[str] = PIECES, **override):
-        return _Patch(self, only, override)
-
-    def __enter__(self) -> BatchedPieces:
-        self._stack.append(_Patch(self, self.PIECES, {}))
-        self._stack[-1].__enter__()
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self._stack.pop().__exit__(*exc)
-
-
-class _Patch:
-    """Swap some of the Retriever's pieces for cached ones; restore them on exit."""
-
-    def __init__(self, pieces: BatchedPieces, names: Sequence[str], override: dict):
-        self.p, self.names, self.override = pieces, tuple(names), override
-
-    def __enter__(self):
-        p, r = self.p, self.p.r
-        self.before = {name: r.__dict__.get(name, _MISSING) for name in self.names}
-        served = {"sim": _CachedSim(p) if p.orig["sim"] is not None else None,
-                  "embed_query": p._embed, "match": p._match_fn,
-                  "model_scores": p._model_scores,
-                  "index": _CachedIndex(p) if p.orig["index"] is not None else None}
-        for name in self.names:
-            # Instance attributes shadow the class's methods, so rank() calls these.
-            r.__dict__[name] = self.override.get(name, served[name])
-        return self
-
-    def __exit__(self, *exc):
-        r = self.p.r
-        for name, value in self.before.items():
-            if value is _MISSING:
-                r.__dict__.pop(name, None)
-            else:
-                r.__dict__[name] = value
-
-
-_MISSING = object()
-
-
-class _CachedSim:
-    """The Retriever's label similarity, answering city-label rows from one matrix."""
-
-    def __init__(self, pieces: BatchedPieces):
-        self.p = pieces
-
-    def __getattr__(self, name):  # vectors, map labels: whatever else callers read
-        return getattr(self.p.orig["sim"], name)
-
-    def __call__(self, text_labels, map_labels):
-        return self.p._sim(text_labels, map_labels)
-
-
-class _CachedIndex:
-    """The cell index, answering whole-city searches of cached query vectors."""
-
-    def __init__(self, pieces: BatchedPieces):
-        self.p = pieces
-
-    def __getattr__(self, name):
-        return getattr(self.p.orig["index"], name)
-
-    def search(self, queries, k):
-        q = np.asarray(queries)
-        if q.ndim == 2 and len(q) == 1 and k == len(self.p.r.city):
-            hit = self.p._search.get(q.tobytes())
-            if hit is not None:
-                return hit
-        return self.p.orig["index"].search(queries, k)
-
-
 # ---------------------------------------------------------------------- evaluation
 def evaluate_city(retriever, queries: pd.DataFrame, graphs: dict[str, SceneGraph],
                   methods: Sequence[str], *, top_n: int = 10,
@@ -405,8 +159,9 @@ def evaluate_city(retriever, queries: pd.DataFrame, graphs: dict[str, SceneGraph
     mode
         Written into the tables (``quick`` or ``full``).
     batched
-        Serve method-independent pieces from :class:`BatchedPieces` (default);
-        False ranks every query from scratch (the reference for tests).
+        Rank the queries outside the latency sample with ``Retriever.rank_batch``
+        (default); False ranks every query with single ``rank`` calls (the
+        reference for tests).
     progress
         Called with ``(method, done, total)`` as queries are ranked.
     log
@@ -420,8 +175,6 @@ def evaluate_city(retriever, queries: pd.DataFrame, graphs: dict[str, SceneGraph
         p95_with_parse_ms, parse_p50_ms, pairs_per_s, queries_per_s, n_queries,
         n_latency, n_cells)``.
     """
-    from gotpr.retrieval.methods.registry import MODEL_METHODS
-
     city = retriever.city
     n_cells = len(city)
     max_k = max(KS)
@@ -432,29 +185,24 @@ def evaluate_city(retriever, queries: pd.DataFrame, graphs: dict[str, SceneGraph
     lat_q_deg, lon_q_deg = queries["lat"].to_numpy(float), queries["lon"].to_numpy(float)
     selections = {m: _seeded(len(queries), (max_queries or {}).get(m)) for m in methods}
 
-    # Per method, a seeded part of its queries is ranked as single uncached calls (timed:
-    # the latency columns); the rest are served from the batched pieces. Both paths rank
-    # alike, so every query counts for recall and no query is ranked twice.
+    # Per method, a seeded part of its queries is ranked as single calls (timed: the
+    # latency columns); the rest in one batched call. Both rank through the same
+    # per-query code, so every query counts for recall and no query is ranked twice.
     timed = {m: set(selections[m][_seeded(len(selections[m]), latency_queries, seed=1)]
                     .tolist()) for m in methods}
     parse_ms = _time_parse(texts, sorted(set().union(*timed.values())) if timed else [], nlp)
 
-    shared_s: dict[str, float] = {}
-    heads: list[str] = []
-    pieces = None
+    batch = None
     if batched:
-        pieces = BatchedPieces(retriever, qgraphs)
-        uses_match = any(m in ("match", "hybrid", "ged") for m in methods)
-        uses_model = any(m in MODEL_METHODS for m in methods) and retriever.model is not None
-        pieces.prepare(model=uses_model, match=uses_match)
-        with pieces:
-            # hybrid re-ranks its head only with a model weight (0 by default): otherwise
-            # its recording pass would rank every query once more for no pair.
-            heads = [m for m in methods
-                     if m == "rerank" or (m == "hybrid" and retriever.hybrid.model_weight)]
-            if heads and retriever.model is not None:
-                pieces.prepare_model_heads(heads, top_n, progress)
-        shared_s = dict(pieces.seconds)
+        rest = {m: [int(q) for q in selections[m] if q not in timed[m]] for m in methods}
+        total = {m: len(selections[m]) for m in methods}
+
+        def report(method, done, n):
+            if progress:
+                progress(method, done, total.get(method, n))
+
+        batch = retriever.rank_batch(qgraphs, methods, texts=texts, top_n=top_n,
+                                     subsets=rest, progress=report)
 
     recall_rows, timing_rows = [], []
     for method in methods:
@@ -465,29 +213,28 @@ def evaluate_city(retriever, queries: pd.DataFrame, graphs: dict[str, SceneGraph
         if timed[method]:  # one untimed call: first-use costs are not what a warm query pays
             q0 = min(timed[method])
             retriever.rank(qgraphs[q0], method, top_n=top_n, text=texts[q0])
-        busy = 0.0
-        ctx = pieces if pieces is not None else _Null()
+        busy = 0.0 if batch is None else \
+            batch.seconds.get(f"rank:{method}", 0.0) + _share(method, batch)
         for n, qi in enumerate(sel):
-            started = time.perf_counter()
-            if qi in timed[method]:
+            if batch is not None and qi not in timed[method]:
+                ranking = batch.rankings[method][int(qi)]
+            else:
+                started = time.perf_counter()
                 ranking = retriever.rank(qgraphs[qi], method, top_n=top_n, text=texts[qi])
                 elapsed = time.perf_counter() - started
-                lat_ms.append(elapsed * 1000)
-                lat_q.append(int(qi))
-                if ranking.pairs_scored:
-                    pairs += ranking.pairs_scored
-                    pair_s += elapsed
-            else:
-                with ctx:
-                    ranking = retriever.rank(qgraphs[qi], method, top_n=top_n, text=texts[qi])
-            busy += time.perf_counter() - started
+                busy += elapsed
+                if qi in timed[method]:
+                    lat_ms.append(elapsed * 1000)
+                    lat_q.append(int(qi))
+                    if ranking.pairs_scored:
+                        pairs += ranking.pairs_scored
+                        pair_s += elapsed
             top = ranking.rows[:max_k]
             dist = haversine_m(lat_q_deg[qi], lon_q_deg[qi], city.lat[top], city.lon[top])
             hits_cell[n] = [truth_row[qi] in top[:k] for k in KS]
             hits_near[n] = [bool((dist[:k] <= _WITHIN_M).any()) for k in KS]
             if progress and ((n + 1) % 25 == 0 or n + 1 == len(sel)):
                 progress(method, n + 1, len(sel))
-        busy += _share(method, methods, shared_s, heads)
         tiers = queries["tier"].to_numpy()[sel]
         for tier in sorted(set(tiers)):
             mask = tiers == tier
@@ -516,28 +263,11 @@ def evaluate_city(retriever, queries: pd.DataFrame, graphs: dict[str, SceneGraph
     return pd.DataFrame(recall_rows), pd.DataFrame(timing_rows)
 
 
-class _Null:
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        return None
-
-
-def _share(method: str, methods: Sequence[str], shared_s: dict[str, float],
-           heads: Sequence[str]) -> float:
-    """This method's share of the batched pieces' time (split evenly among their users;
-    ``heads``: the methods whose re-rank heads were scored up front), so queries/s is
-    not flattered by work done up front."""
-    from gotpr.retrieval.methods.registry import MODEL_METHODS
-
-    users = {
-        "match": [m for m in methods if m in ("match", "hybrid", "ged")],
-        "embed_search": [m for m in methods if m in MODEL_METHODS],
-        "model_heads": list(heads),
-    }
-    return sum(s / len(users[k]) for k, s in shared_s.items()
-               if k in users and method in users[k])
+def _share(method: str, batch) -> float:
+    """This method's share of the batched stages' time (split evenly among the methods
+    that read each stage), so queries/s is not flattered by work done up front."""
+    return sum(seconds / len(batch.users[stage]) for stage, seconds in batch.seconds.items()
+               if method in batch.users.get(stage, ()))
 
 
 def _pct(x: np.ndarray, q: float) -> float:

@@ -16,6 +16,7 @@ import numpy as np
 
 from gotpr.cities import get_city
 from gotpr.errors import GotprError, NotBuiltError
+from gotpr.retrieval.context import QueryContext
 from gotpr.retrieval.methods.registry import method_named
 from gotpr.retrieval.retriever import Retriever
 from gotpr.scene.graph import SceneGraph
@@ -46,6 +47,9 @@ class Answer:
     results: list[Result]
     timings_ms: dict[str, float]
     notes: list[str] = field(default_factory=list)
+    #: The ranking's :class:`~gotpr.retrieval.context.QueryContext` (match scores,
+    #: vector search, ...), for callers that refine the answer; not in the JSON.
+    context: QueryContext | None = field(default=None, repr=False, compare=False)
 
     def to_json(self) -> dict:
         return {
@@ -69,7 +73,9 @@ class Locator:
     """A built city, loaded once, answering descriptions.
 
     Read-only: nothing on the query path writes the warehouse; labels the
-    build never saw are embedded in memory for the life of the locator.
+    build never saw are embedded in memory for the life of the locator. Thread
+    pools are the caller's: ``gotpr locate`` and ``gotpr serve`` call
+    :func:`gotpr.threads.single_thread_inference` first.
     """
 
     def __init__(self, retriever: Retriever, nlp=None):
@@ -119,7 +125,8 @@ class Locator:
                              f"score {best:.2f})")
         timings = {"parse": parse_ms, **ranking.timings_ms,
                    "total": (time.perf_counter() - started) * 1000}
-        return Answer(city.city, method, parsed.graph, results, timings, notes)
+        return Answer(city.city, method, parsed.graph, results, timings, notes,
+                      context=ranking.context)
 
 
 def map_html(answer: Answer) -> str:

@@ -1,12 +1,19 @@
-"""``Retriever``: one city's graphs, label caches, embedder and index, and ``rank``.
+"""``Retriever``: one city's graphs, label caches, embedder and index; ``rank`` and
+``rank_batch``.
 
-It changes nothing process-wide: thread pools are the entry points' choice
-(:mod:`gotpr.threads`).
+The Retriever loads a city and keeps its caches; it changes nothing process-wide (thread
+pools are the entry points' choice: :mod:`gotpr.threads`). A query's shared pieces live
+in a :class:`~gotpr.retrieval.context.QueryContext`: :meth:`Retriever.rank` fills one
+context on first use, :meth:`Retriever.rank_batch` fills many with batched calls
+(:mod:`gotpr.retrieval.batch`) and then ranks each through the same per-query code.
 """
 
 from __future__ import annotations
 
 import functools
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -17,8 +24,9 @@ from gotpr.labels.similarity import Similarity
 from gotpr.labels.vectors import LabelVectors
 from gotpr.model.query_encoder import FILE_NAME as QUERY_ENCODER_FILE
 from gotpr.retrieval.bm25 import BM25Index, tokenize
+from gotpr.retrieval.context import QueryContext
 from gotpr.retrieval.match import MatchParams, match_scores
-from gotpr.retrieval.methods.base import Call, Ranking
+from gotpr.retrieval.methods.base import Ranking
 from gotpr.retrieval.methods.documents import cell_index, term_index
 from gotpr.retrieval.methods.hybrid import HybridParams
 from gotpr.retrieval.methods.registry import method_named
@@ -32,6 +40,9 @@ from gotpr.retrieval.paths import (
 from gotpr.scene.citygraphs import CityGraphs
 from gotpr.scene.graph import SceneGraph
 from gotpr.threads import apply_to_torch
+
+#: A progress callback: ``(method, queries done, queries of this method)``.
+Progress = Callable[[str, int, int], None]
 
 
 class Retriever:
@@ -282,7 +293,43 @@ class Retriever:
     def match(self, graph: SceneGraph, rows=None) -> np.ndarray:
         return match_scores(graph, self.city, self.sim, rows, self.params)
 
-    # ------------------------------------------------------------------ methods
+    # ------------------------------------------------------------- a query's pieces
+    # Each reads its field of the context, computing and storing it on first use.
+    def query_embedding(self, ctx: QueryContext) -> np.ndarray:
+        """``ctx.embedding``: the query's self-only embedding, ``(1, dim)``."""
+        if ctx.embedding is None:
+            ctx.embedding = self.embed_query(ctx.graph)
+        return ctx.embedding
+
+    def vector_search(self, ctx: QueryContext) -> tuple[np.ndarray, np.ndarray]:
+        """``ctx.search``: cell rows by the query's cosine to their vectors, best first,
+        and those cosines."""
+        if ctx.search is None:
+            q = self.query_embedding(ctx)
+            ctx.lap("embed")
+            ids, cos = self.index.search(q, len(self.city))
+            ctx.search = (self.city.row_of(ids[0]), cos[0])
+            ctx.lap("search")
+        return ctx.search
+
+    def structured_match(self, ctx: QueryContext) -> np.ndarray:
+        """``ctx.match``: the structured match score of every cell (from ``ctx.label_sim``
+        when it was filled)."""
+        if ctx.match is None:
+            ctx.match = match_scores(ctx.graph, self.city, self.sim, None, self.params,
+                                     label_sim=ctx.label_sim)
+        return ctx.match
+
+    def head_scores(self, ctx: QueryContext, rows: np.ndarray) -> np.ndarray:
+        """Joint-model logits of the query against the cells at ``rows`` (a re-scored
+        head), kept in ``ctx.head_scores``."""
+        rows = np.asarray(rows, np.int64)
+        key = rows.tobytes()
+        if key not in ctx.head_scores:
+            ctx.head_scores[key] = self.model_scores(ctx.graph, rows)
+        return ctx.head_scores[key]
+
+    # ------------------------------------------------------------------ ranking
     def rank(self, graph: SceneGraph, method: str = "hybrid", *, top_n: int = 10,
              text: str | None = None, ged_timeout_s: float = 0.02) -> Ranking:
         """Rank every cell (best first) for ``graph`` with ``method``.
@@ -290,16 +337,105 @@ class Retriever:
         ``method`` is one of :data:`gotpr.retrieval.methods.registry.METHODS`; ``top_n``
         is the head that ``rerank``, ``ged`` and the model part of ``hybrid``
         re-score; ``text`` is the description itself, for the lexical methods (default:
-        the graph's object labels); ``ged_timeout_s`` bounds each GED pair.
+        the graph's object labels); ``ged_timeout_s`` bounds each GED pair. The
+        ranking's ``context`` holds the pieces computed on the way.
         """
+        ctx = QueryContext(graph, text=text, top_n=top_n, ged_timeout_s=ged_timeout_s)
+        return self.rank_context(ctx, method)
+
+    def rank_context(self, ctx: QueryContext, method: str) -> Ranking:
+        """Rank every cell for the query of ``ctx`` with ``method``, reading (and filling)
+        the context's pieces."""
         how = method_named(method)
         if how.needs_model:
             self._require_model(method)
-        call = Call(graph, top_n, text, ged_timeout_s)
-        if graph.n_nodes == 0 and not how.ranks_without_objects:
+        timings = ctx.start()
+        if ctx.graph.n_nodes == 0 and not how.ranks_without_objects:
             n = len(self.city)
-            return Ranking(np.arange(n), np.zeros(n, np.float32), {"empty": 0.0})
-        return how.rank(self, call)
+            timings["empty"] = 0.0
+            ranking = Ranking(np.arange(n), np.zeros(n, np.float32), timings)
+        else:
+            ranking = how.rank(self, ctx)
+        ranking.context = ctx
+        return ranking
+
+    def rank_batch(self, graphs: Sequence[SceneGraph], methods: Sequence[str], *,
+                   texts: Sequence[str | None] | None = None, top_n: int = 10,
+                   ged_timeout_s: float = 0.02, subsets: Mapping[str, Sequence[int]] | None = None,
+                   batch_size: int = 256, progress: Progress | None = None) -> BatchRanking:
+        """Rank many queries with each of ``methods``: the pieces the methods share are
+        computed up front in batches, then every query is ranked as :meth:`rank` would.
+
+        Batched: the label similarity of every distinct text label to the city's terms
+        in one call; query embeddings and one index search for all queries; the joint
+        model on every query's re-scored head in one pair-scoring call. The structured
+        match is computed once per query and shared by the methods that read it.
+
+        Parameters
+        ----------
+        graphs, texts
+            The parsed queries and their descriptions (None: the graphs' labels).
+        methods
+            Methods to rank with.
+        subsets
+            Per method, the indices of the queries it ranks (default: all).
+        batch_size
+            Graphs per batched embedding call.
+        progress
+            Called with ``(method, done, total)`` as queries are ranked.
+
+        Returns
+        -------
+        BatchRanking
+            The contexts, per method the ranking of each query it ranked, and the
+            seconds each batched stage and each method took.
+        """
+        from gotpr.retrieval import batch
+
+        texts = list(texts) if texts is not None else [None] * len(graphs)
+        contexts = [QueryContext(g, text=t, top_n=top_n, ged_timeout_s=ged_timeout_s)
+                    for g, t in zip(graphs, texts, strict=True)]
+        hows = [method_named(m) for m in methods]
+        for how in hows:
+            if how.needs_model:
+                self._require_model(how.name)
+        chosen = {how.name: list(subsets[how.name]) if subsets and how.name in subsets
+                  else list(range(len(contexts))) for how in hows}
+        out = BatchRanking(contexts)
+        batch.fill(self, out, hows, chosen, batch_size=batch_size, progress=progress)
+        for how in hows:
+            started = time.perf_counter()
+            done: dict[int, Ranking] = {}
+            for n, qi in enumerate(chosen[how.name]):
+                done[qi] = self.rank_context(contexts[qi], how.name)
+                if progress and ((n + 1) % 25 == 0 or n + 1 == len(chosen[how.name])):
+                    progress(how.name, n + 1, len(chosen[how.name]))
+            out.rankings[how.name] = done
+            out.seconds[f"rank:{how.name}"] = time.perf_counter() - started
+        return out
+
+
+@dataclass
+class BatchRanking:
+    """What :meth:`Retriever.rank_batch` returns.
+
+    Attributes
+    ----------
+    contexts
+        One :class:`~gotpr.retrieval.context.QueryContext` per query, in order.
+    rankings
+        Per method, query index -> :class:`Ranking`.
+    seconds
+        Seconds of each batched stage (``similarity``, ``match``, ``embed_search``,
+        ``model_heads``) and of each method's ranking pass (``rank:<method>``).
+    users
+        Per batched stage, the methods that read it (to share its time among them).
+    """
+
+    contexts: list[QueryContext]
+    rankings: dict[str, dict[int, Ranking]] = field(default_factory=dict)
+    seconds: dict[str, float] = field(default_factory=dict)
+    users: dict[str, list[str]] = field(default_factory=dict)
 
 
 def _load_model(checkpoint: Path):

@@ -1,16 +1,14 @@
-"""What every retrieval method shares: the ranking it returns, the per-call state, the
-base class, and the steps several methods take (vector search, sorting, z-scores)."""
+"""What every retrieval method shares: the ranking it returns, the base class, and the
+small steps several methods take (sorting, z-scores, tail offsets)."""
 
 from __future__ import annotations
 
-import time
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 import numpy as np
 
-from gotpr.retrieval.bm25 import tokenize
-from gotpr.scene.graph import SceneGraph
+from gotpr.retrieval.context import QueryContext
 
 if TYPE_CHECKING:
     from gotpr.retrieval.retriever import Retriever
@@ -18,11 +16,18 @@ if TYPE_CHECKING:
 
 @dataclass
 class Ranking:
+    """Every cell row, best first, with its score.
+
+    ``context`` is the :class:`~gotpr.retrieval.context.QueryContext` the ranking was
+    computed from, for callers that read more than the order (match scores, timings).
+    """
+
     rows: np.ndarray
     scores: np.ndarray
     timings_ms: dict = field(default_factory=dict)
     pairs_scored: int = 0
     best_match: float | None = None  # the structured match score of the best cell, if computed
+    context: QueryContext | None = field(default=None, repr=False)
 
 
 #: Cells outside a re-scored head get their coarse score minus an offset, so that the
@@ -37,28 +42,12 @@ GED_TAIL_OFFSET = 10.0
 MODEL_TAIL_OFFSET = 100.0
 
 
-class Call:
-    """One :meth:`Retriever.rank` call: its inputs and the per-stage timings it records."""
-
-    def __init__(self, graph: SceneGraph, top_n: int, text: str | None, ged_timeout_s: float):
-        self.graph, self.top_n, self.text, self.ged_timeout_s = graph, top_n, text, ged_timeout_s
-        self.timings: dict[str, float] = {}
-        self._t0 = time.perf_counter()
-
-    def lap(self, name: str) -> None:
-        """Record the time since the previous lap (or the start) as stage ``name``."""
-        now = time.perf_counter()
-        self.timings[name] = (now - self._t0) * 1000
-        self._t0 = now
-
-    def tokens(self) -> list[str]:
-        """BM25 tokens of the description (of the graph's object labels when no text)."""
-        return tokenize(self.text if self.text is not None
-                        else " ".join(self.graph.object_labels()))
-
-
 class Method:
     """How one retrieval method scores a city's cells; one subclass per method.
+
+    A method reads the shared pieces of a query through the Retriever
+    (``r.vector_search(ctx)``, ``r.structured_match(ctx)``, ``r.head_scores(ctx, rows)``),
+    which computes each on first use or finds it filled by ``Retriever.rank_batch``.
 
     Attributes
     ----------
@@ -70,29 +59,29 @@ class Method:
     ranks_without_objects
         Whether it still ranks when the parse found no object (the lexical baselines
         read the text itself); otherwise such a query gets every cell at score 0.
+    uses_vectors, uses_match
+        Whether it reads the vector search and the structured match: what
+        ``rank_batch`` computes up front, in batches, for the methods it is given.
     """
 
     name: str
     needs_model = False
     ranks_without_objects = False
+    uses_vectors = False
+    uses_match = False
 
-    def rank(self, r: Retriever, call: Call) -> Ranking:
+    def rank(self, r: Retriever, ctx: QueryContext) -> Ranking:
         raise NotImplementedError
 
-
-def vector_search(r: Retriever, call: Call) -> tuple[np.ndarray, np.ndarray]:
-    """Cell rows by the query's cosine to their vectors, best first, and those cosines."""
-    q = r.embed_query(call.graph)
-    call.lap("embed")
-    ids, cos = r.index.search(q, len(r.city))
-    rows = r.city.row_of(ids[0])
-    call.lap("search")
-    return rows, cos[0]
+    def head_rows(self, r: Retriever, ctx: QueryContext) -> np.ndarray | None:
+        """The rows whose joint-model scores :meth:`rank` will ask for, or None when it
+        asks for none; ``rank_batch`` scores the heads of many queries in one call."""
+        return None
 
 
-def sorted_ranking(scores: np.ndarray, call: Call, **extra) -> Ranking:
+def sorted_ranking(scores: np.ndarray, ctx: QueryContext, **extra) -> Ranking:
     order = np.argsort(-scores, kind="stable")
-    return Ranking(order, scores[order], call.timings, **extra)
+    return Ranking(order, scores[order], ctx.timings, **extra)
 
 
 def zscore(x: np.ndarray) -> np.ndarray:

@@ -6,9 +6,10 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from gotpr.retrieval.methods.base import Call, Method, Ranking, sorted_ranking
+from gotpr.retrieval.methods.base import Method, Ranking, sorted_ranking
 
 if TYPE_CHECKING:
+    from gotpr.retrieval.context import QueryContext
     from gotpr.retrieval.retriever import Retriever
 
 
@@ -18,10 +19,10 @@ class Bm25(Method):
     name = "bm25"
     ranks_without_objects = True
 
-    def scores(self, r: Retriever, call: Call) -> np.ndarray:
-        return r.bm25().scores(call.tokens())
+    def scores(self, r: Retriever, ctx: QueryContext) -> np.ndarray:
+        return r.bm25().scores(ctx.tokens)
 
-    def rank(self, r: Retriever, call: Call) -> Ranking:
-        scores = self.scores(r, call)
-        call.lap(self.name)
-        return sorted_ranking(scores, call)
+    def rank(self, r: Retriever, ctx: QueryContext) -> Ranking:
+        scores = self.scores(r, ctx)
+        ctx.lap(self.name)
+        return sorted_ranking(scores, ctx)

@@ -9,10 +9,11 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from gotpr.retrieval.methods.base import Call, zscore
+from gotpr.retrieval.methods.base import zscore
 from gotpr.retrieval.methods.bm25 import Bm25
 
 if TYPE_CHECKING:
+    from gotpr.retrieval.context import QueryContext
     from gotpr.retrieval.retriever import Retriever
 
 
@@ -21,6 +22,6 @@ class Bm25Dir(Bm25):
 
     name = "bm25_dir"
 
-    def scores(self, r: Retriever, call: Call) -> np.ndarray:
-        return zscore(super().scores(r, call)) + \
-            r.hybrid.direction_weight * r.direction_bonus(call.graph)
+    def scores(self, r: Retriever, ctx: QueryContext) -> np.ndarray:
+        return zscore(super().scores(r, ctx)) + \
+            r.hybrid.direction_weight * r.direction_bonus(ctx.graph)

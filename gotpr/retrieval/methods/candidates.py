@@ -4,9 +4,10 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
-from gotpr.retrieval.methods.base import Call, Method, Ranking, vector_search
+from gotpr.retrieval.methods.base import Method, Ranking
 
 if TYPE_CHECKING:
+    from gotpr.retrieval.context import QueryContext
     from gotpr.retrieval.retriever import Retriever
 
 
@@ -15,7 +16,8 @@ class Candidates(Method):
 
     name = "candidates"
     needs_model = True
+    uses_vectors = True
 
-    def rank(self, r: Retriever, call: Call) -> Ranking:
-        rows, cos = vector_search(r, call)
-        return Ranking(rows, cos, call.timings)
+    def rank(self, r: Retriever, ctx: QueryContext) -> Ranking:
+        rows, cos = r.vector_search(ctx)
+        return Ranking(rows, cos, ctx.timings)

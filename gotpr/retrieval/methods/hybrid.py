@@ -11,16 +11,10 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from gotpr.retrieval.methods.base import (
-    MODEL_TAIL_OFFSET,
-    Call,
-    Method,
-    Ranking,
-    vector_search,
-    zscore,
-)
+from gotpr.retrieval.methods.base import MODEL_TAIL_OFFSET, Method, Ranking, zscore
 
 if TYPE_CHECKING:
+    from gotpr.retrieval.context import QueryContext
     from gotpr.retrieval.retriever import Retriever
 
 
@@ -30,8 +24,8 @@ class HybridParams:
 
     vector_weight: float = 0.3  # z-scored candidate cosine, added to the z-scored match
     # z-scored joint-model logit added for the re-ranked head. 0 by default: on the
-    # hand-written tune half it cost 3 to 6 points R@1 at any weight tried (0.3 to 1),
-    # while adding at most 1 to 3 on generated tiers; ``rerank`` keeps it as a method.
+    # hand-written tune half it cost R@1 at every weight tried, while adding little on
+    # generated tiers; ``rerank`` keeps the model as a method of its own.
     model_weight: float = 0.0
     lexical_weight: float = 0.3  # z-scored BM25 over node descriptors
     direction_weight: float = 1.0  # compass bonus per observer relation (``bm25_dir``)
@@ -46,28 +40,41 @@ class Hybrid(Method):
 
     name = "hybrid"
     needs_model = True
+    uses_vectors = True
+    uses_match = True
 
-    def rank(self, r: Retriever, call: Call) -> Ranking:
-        rows, cos = vector_search(r, call)
+    def _fuse(self, r: Retriever, ctx: QueryContext) -> tuple[np.ndarray, np.ndarray]:
+        """The fused score of every cell, and the structured match it started from."""
+        rows, cos = r.vector_search(ctx)
         vec = np.zeros(len(r.city), np.float32)
         vec[rows] = cos
-        structured = r.match(call.graph)
-        call.lap("match")
+        structured = r.structured_match(ctx)
+        ctx.lap("match")
         hp = r.hybrid
         coarse = zscore(structured) + hp.vector_weight * zscore(vec)
         if hp.lexical_weight:
-            coarse = coarse + hp.lexical_weight * zscore(r.bm25_terms().scores(call.tokens()))
+            coarse = coarse + hp.lexical_weight * zscore(r.bm25_terms().scores(ctx.tokens))
+        return coarse, structured
+
+    def head_rows(self, r: Retriever, ctx: QueryContext) -> np.ndarray | None:
+        if not r.hybrid.model_weight:
+            return None
+        return np.argsort(-self._fuse(r, ctx)[0], kind="stable")[:ctx.top_n]
+
+    def rank(self, r: Retriever, ctx: QueryContext) -> Ranking:
+        coarse, structured = self._fuse(r, ctx)
+        hp = r.hybrid
         best = float(structured.max())
         if not hp.model_weight:
             order = np.argsort(-coarse, kind="stable")
-            call.lap("fuse")
-            return Ranking(order, coarse[order], call.timings, best_match=best)
-        cand = np.argsort(-coarse, kind="stable")[:call.top_n]
-        model = r.model_scores(call.graph, cand)
-        call.lap("rerank")
+            ctx.lap("fuse")
+            return Ranking(order, coarse[order], ctx.timings, best_match=best)
+        cand = np.argsort(-coarse, kind="stable")[:ctx.top_n]
+        model = r.head_scores(ctx, cand)
+        ctx.lap("rerank")
         final = coarse[cand] + hp.model_weight * zscore(model)
         order = np.argsort(-final, kind="stable")
-        rest = np.argsort(-coarse, kind="stable")[call.top_n:]
+        rest = np.argsort(-coarse, kind="stable")[ctx.top_n:]
         return Ranking(np.r_[cand[order], rest],
                        np.r_[final[order], coarse[rest] - MODEL_TAIL_OFFSET],
-                       call.timings, pairs_scored=len(cand), best_match=best)
+                       ctx.timings, pairs_scored=len(cand), best_match=best)

@@ -6,9 +6,10 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from gotpr.retrieval.methods.base import Call, Method, Ranking
+from gotpr.retrieval.methods.base import Method, Ranking
 
 if TYPE_CHECKING:
+    from gotpr.retrieval.context import QueryContext
     from gotpr.retrieval.retriever import Retriever
 
 
@@ -16,9 +17,10 @@ class Match(Method):
     """Structured label-and-relation matching, no learning."""
 
     name = "match"
+    uses_match = True
 
-    def rank(self, r: Retriever, call: Call) -> Ranking:
-        scores = r.match(call.graph)
-        call.lap("match")
+    def rank(self, r: Retriever, ctx: QueryContext) -> Ranking:
+        scores = r.structured_match(ctx)
+        ctx.lap("match")
         order = np.argsort(-scores, kind="stable")
-        return Ranking(order, scores[order], call.timings, best_match=float(scores[order[0]]))
+        return Ranking(order, scores[order], ctx.timings, best_match=float(scores[order[0]]))

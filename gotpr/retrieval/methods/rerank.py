@@ -6,15 +6,10 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from gotpr.retrieval.methods.base import (
-    MODEL_TAIL_OFFSET,
-    Call,
-    Method,
-    Ranking,
-    vector_search,
-)
+from gotpr.retrieval.methods.base import MODEL_TAIL_OFFSET, Method, Ranking
 
 if TYPE_CHECKING:
+    from gotpr.retrieval.context import QueryContext
     from gotpr.retrieval.retriever import Retriever
 
 
@@ -23,13 +18,17 @@ class Rerank(Method):
 
     name = "rerank"
     needs_model = True
+    uses_vectors = True
 
-    def rank(self, r: Retriever, call: Call) -> Ranking:
-        rows, cos = vector_search(r, call)
-        head = rows[:call.top_n]
-        scores = r.model_scores(call.graph, head)
-        call.lap("rerank")
+    def head_rows(self, r: Retriever, ctx: QueryContext) -> np.ndarray:
+        return r.vector_search(ctx)[0][:ctx.top_n]
+
+    def rank(self, r: Retriever, ctx: QueryContext) -> Ranking:
+        rows, cos = r.vector_search(ctx)
+        head = rows[:ctx.top_n]
+        scores = r.head_scores(ctx, head)
+        ctx.lap("rerank")
         order = np.argsort(-scores, kind="stable")
-        return Ranking(np.r_[head[order], rows[call.top_n:]],
-                       np.r_[scores[order], cos[call.top_n:] - MODEL_TAIL_OFFSET],
-                       call.timings, pairs_scored=len(head))
+        return Ranking(np.r_[head[order], rows[ctx.top_n:]],
+                       np.r_[scores[order], cos[ctx.top_n:] - MODEL_TAIL_OFFSET],
+                       ctx.timings, pairs_scored=len(head))

@@ -6,9 +6,10 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from gotpr.retrieval.methods.base import Call, Method, Ranking, sorted_ranking
+from gotpr.retrieval.methods.base import Method, Ranking, sorted_ranking
 
 if TYPE_CHECKING:
+    from gotpr.retrieval.context import QueryContext
     from gotpr.retrieval.retriever import Retriever
 
 
@@ -18,10 +19,10 @@ class RerankAll(Method):
     name = "rerank_all"
     needs_model = True
 
-    def rank(self, r: Retriever, call: Call) -> Ranking:
-        r.embed_query(call.graph)  # timed like the other model methods' embedding stage
-        call.lap("embed")
+    def rank(self, r: Retriever, ctx: QueryContext) -> Ranking:
+        r.query_embedding(ctx)  # timed like the other model methods' embedding stage
+        ctx.lap("embed")
         n = len(r.city)
-        scores = r.model_scores(call.graph, np.arange(n))
-        call.lap("rerank")
-        return sorted_ranking(scores, call, pairs_scored=n)
+        scores = r.model_scores(ctx.graph, np.arange(n))
+        ctx.lap("rerank")
+        return sorted_ranking(scores, ctx, pairs_scored=n)

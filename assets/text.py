@@ -8,8 +8,9 @@ import pandas as pd
 
 from gotpr.report.markdown import markdown_table
 from gotpr.scene.build import FeatureSet
+from gotpr.scene.graph import graphs_to_tables
 from gotpr.text.describe import generate_descriptions
-from gotpr.text.parse import graphs_to_tables, load_nlp, parse_many
+from gotpr.text.parse import load_nlp, parse_many
 from gotpr.text.parse_quality import parse_quality
 from pipelines.resources import TextResource, WarehouseResource
 

@@ -9,7 +9,12 @@ its edges read "node is <relation> of the observer".
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 OBSERVER_LABEL = "observer"
 
@@ -74,3 +79,50 @@ def text_graphs_from_tables(nodes, edges) -> dict[str, SceneGraph]:
             graphs[qid].edges = list(zip(g["src"].tolist(), g["dst"].tolist(),
                                          g["relation"].tolist(), strict=True))
     return graphs
+
+
+def graphs_to_tables(city: str, query_ids: Sequence[str], results: Sequence
+                     ) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """Flatten parsed graphs into the ``text_nodes`` and ``text_edges`` tables.
+
+    The inverse of :func:`text_graphs_from_tables`.
+
+    Parameters
+    ----------
+    city
+        City the descriptions belong to.
+    query_ids
+        One query id per result.
+    results
+        Parse results (anything with a ``graph`` attribute, such as
+        :class:`gotpr.text.parse.ParseResult`) or bare :class:`SceneGraph`,
+        aligned with ``query_ids``.
+
+    Returns
+    -------
+    (text_nodes, text_edges)
+        DataFrames with exactly the columns of :data:`gotpr.store.schema.TEXT_NODES`
+        and :data:`gotpr.store.schema.TEXT_EDGES`, in that order.
+    """
+    import pandas as pd
+
+    from gotpr.store.schema import TEXT_EDGES, TEXT_NODES
+
+    if len(query_ids) != len(results):
+        raise ValueError(f"{len(query_ids)} query ids for {len(results)} results")
+    node_rows: list[tuple] = []
+    edge_rows: list[tuple] = []
+    for qid, res in zip(query_ids, results, strict=True):
+        graph = res if isinstance(res, SceneGraph) else res.graph
+        for node_id, label in enumerate(graph.labels):
+            node_rows.append((city, str(qid), node_id, label, node_id == graph.observer,
+                              graph.distances.get(node_id)))
+        for src, dst, rel in graph.edges:
+            edge_rows.append((city, str(qid), src, dst, rel))
+    nodes = pd.DataFrame(node_rows, columns=TEXT_NODES.names)
+    edges = pd.DataFrame(edge_rows, columns=TEXT_EDGES.names)
+    nodes = nodes.astype({"city": object, "query_id": object, "node_id": "int32",
+                          "label": object, "is_observer": bool, "dist_m": "float32"})
+    edges = edges.astype({"city": object, "query_id": object, "src": "int32",
+                          "dst": "int32", "relation": object})
+    return nodes, edges

@@ -81,12 +81,12 @@ from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from functools import lru_cache
 
-import pandas as pd
-
 from gotpr import settings
 from gotpr.errors import TextInputError
 from gotpr.scene.geometry import NEAR
-from gotpr.scene.graph import OBSERVER_LABEL, SceneGraph
+from gotpr.scene.graph import OBSERVER_LABEL, SceneGraph, graphs_to_tables
+
+__all__ = ["ParseResult", "graphs_to_tables", "load_nlp", "parse_description", "parse_many"]
 
 # ---------------------------------------------------------------------------
 # Word lists. These describe English spatial language, not OSM vocabulary,
@@ -365,48 +365,6 @@ def parse_many(texts: Iterable[str], nlp=None, batch_size: int = 64) -> list[Par
         for i, doc in zip(todo_idx, nlp.pipe(todo_text, batch_size=batch_size), strict=True):
             results[i] = _result_from_doc(doc)
     return results  # type: ignore[return-value]
-
-
-def graphs_to_tables(
-    city: str, query_ids: Sequence[str], results: Sequence[ParseResult | SceneGraph]
-) -> tuple[pd.DataFrame, pd.DataFrame]:
-    """Flatten parsed graphs into the ``text_nodes`` and ``text_edges`` tables.
-
-    Parameters
-    ----------
-    city
-        City the descriptions belong to.
-    query_ids
-        One query id per result.
-    results
-        Parse results (or bare graphs), aligned with ``query_ids``.
-
-    Returns
-    -------
-    (text_nodes, text_edges)
-        DataFrames with exactly the columns of :data:`gotpr.store.schema.TEXT_NODES`
-        and :data:`gotpr.store.schema.TEXT_EDGES`, in that order.
-    """
-    from gotpr.store.schema import TEXT_EDGES, TEXT_NODES
-
-    if len(query_ids) != len(results):
-        raise ValueError(f"{len(query_ids)} query ids for {len(results)} results")
-    node_rows: list[tuple] = []
-    edge_rows: list[tuple] = []
-    for qid, res in zip(query_ids, results, strict=True):
-        graph = res.graph if isinstance(res, ParseResult) else res
-        for node_id, label in enumerate(graph.labels):
-            node_rows.append((city, str(qid), node_id, label, node_id == graph.observer,
-                              graph.distances.get(node_id)))
-        for src, dst, rel in graph.edges:
-            edge_rows.append((city, str(qid), src, dst, rel))
-    nodes = pd.DataFrame(node_rows, columns=TEXT_NODES.names)
-    edges = pd.DataFrame(edge_rows, columns=TEXT_EDGES.names)
-    nodes = nodes.astype({"city": object, "query_id": object, "node_id": "int32",
-                          "label": object, "is_observer": bool, "dist_m": "float32"})
-    edges = edges.astype({"city": object, "query_id": object, "src": "int32",
-                          "dst": "int32", "relation": object})
-    return nodes, edges
 
 
 def _clean_text(text: str) -> str:

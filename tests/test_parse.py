@@ -496,8 +496,10 @@ def test_label_matching_rules():
 
 def test_parser_does_not_read_the_generator_lexicon():
     source = pathlib.Path(__file__).resolve().parents[1] / "gotpr" / "text"
-    for name in ("parse.py", "parse_quality.py"):
-        text = (source / name).read_text()
+    files = [*sorted((source / "parse").glob("*.py")), source / "parse_quality.py"]
+    assert len(files) > 2
+    for path in files:
+        text = path.read_text()
         assert "gotpr.text.describe" not in text and "from gotpr.text import describe" not in text
 
 

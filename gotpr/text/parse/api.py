@@ -1,0 +1,192 @@
+"""The parser's entry points and the doc -> graph pipeline (see :mod:`gotpr.text.parse`)."""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from dataclasses import dataclass
+from functools import lru_cache
+
+from gotpr import settings
+from gotpr.errors import TextInputError
+from gotpr.scene.graph import SceneGraph
+from gotpr.text.parse.builder import Builder
+from gotpr.text.parse.clean import check_text, clean_text, looks_foreign
+from gotpr.text.parse.distances import distance_spans
+from gotpr.text.parse.link import link_relations
+from gotpr.text.parse.relations import find_relations
+from gotpr.text.parse.units import find_units
+from gotpr.text.parse.words import FIRST_PERSON
+
+
+@dataclass
+class ParseResult:
+    """A parsed description.
+
+    Attributes
+    ----------
+    graph
+        The text scene graph; empty (no nodes) when nothing usable was found.
+    reason
+        Why the graph is empty ("no recognisable object", "empty
+        description", ...), or None when it holds at least one object.
+    """
+
+    graph: SceneGraph
+    reason: str | None = None
+
+
+@lru_cache(maxsize=1)
+def load_nlp():
+    """Load the spaCy pipeline once per process.
+
+    The named-entity recogniser and the lemmatiser are excluded (not even
+    loaded): the parser relies on tags, the dependency parse (sentences, noun
+    chunks) and token text only; dropping them saves about a third of the
+    pipeline time, and not loading them a few hundred ms of a one-off command.
+
+    Returns
+    -------
+    spacy.language.Language
+    """
+    spacy = _import_spacy()
+    return spacy.load(settings.SPACY_MODEL, exclude=["ner", "lemmatizer"])
+
+
+def _import_spacy():
+    """spaCy, imported (here, so that importing this module stays cheap) without torch.
+
+    thinc, spaCy's network library, imports torch when it is installed, only to offer
+    PyTorch interop that the small English pipeline never uses: 1.2 to 1.6 s of a
+    one-off ``gotpr locate`` that otherwise needs no torch. A None entry in
+    ``sys.modules`` makes that import fail at once (thinc then records that it has no
+    torch); the entry is removed right after, so torch imports normally for whoever
+    needs it later. When torch is loaded already, nothing is saved and nothing is done.
+    """
+    import sys
+
+    if "torch" in sys.modules or "spacy" in sys.modules:
+        import spacy
+
+        return spacy
+    sys.modules["torch"] = None
+    try:
+        import spacy
+    finally:
+        if "torch" in sys.modules and sys.modules["torch"] is None:
+            del sys.modules["torch"]
+    return spacy
+
+
+def parse_description(text: str, nlp=None) -> ParseResult:
+    """Parse one description into a text scene graph.
+
+    Parameters
+    ----------
+    text
+        Free-form English text, at most :data:`gotpr.settings.MAX_TEXT_CHARS`
+        characters. HTML/XML tags are stripped first.
+    nlp
+        A loaded spaCy pipeline; defaults to :func:`load_nlp`.
+
+    Returns
+    -------
+    ParseResult
+
+    Raises
+    ------
+    TextInputError
+        If ``text`` is not a string, is empty or whitespace only, or is
+        longer than ``MAX_TEXT_CHARS``.
+    """
+    check_text(text)
+    cleaned = clean_text(text)
+    if not cleaned:
+        return _empty("no text left after removing markup")
+    nlp = nlp or load_nlp()
+    return _result_from_doc(nlp(cleaned))
+
+
+def parse_many(texts: Iterable[str], nlp=None, batch_size: int = 64) -> list[ParseResult]:
+    """Parse many descriptions with spaCy's batched ``nlp.pipe``.
+
+    Unlike :func:`parse_description` this never raises for a bad text: an
+    empty, oversized or non-string entry gives an empty graph whose
+    ``reason`` says why, so one bad row does not abort a batch job.
+
+    Parameters
+    ----------
+    texts
+        The descriptions, in order.
+    nlp
+        A loaded spaCy pipeline; defaults to :func:`load_nlp`.
+    batch_size
+        Texts per ``nlp.pipe`` batch.
+
+    Returns
+    -------
+    list of ParseResult
+        One per input text, in input order.
+    """
+    texts = list(texts)
+    results: list[ParseResult | None] = [None] * len(texts)
+    todo_idx: list[int] = []
+    todo_text: list[str] = []
+    for i, text in enumerate(texts):
+        try:
+            check_text(text)
+        except TextInputError as exc:
+            results[i] = _empty(str(exc))
+            continue
+        cleaned = clean_text(text)
+        if not cleaned:
+            results[i] = _empty("no text left after removing markup")
+            continue
+        todo_idx.append(i)
+        todo_text.append(cleaned)
+    if todo_text:
+        nlp = nlp or load_nlp()
+        for i, doc in zip(todo_idx, nlp.pipe(todo_text, batch_size=batch_size), strict=True):
+            results[i] = _result_from_doc(doc)
+    return results  # type: ignore[return-value]
+
+
+def _empty(reason: str) -> ParseResult:
+    return ParseResult(graph=SceneGraph(labels=[]), reason=reason)
+
+
+def _result_from_doc(doc) -> ParseResult:
+    if looks_foreign(doc):
+        return _empty("text does not look like English")
+    low = [t.lower_ for t in doc]
+    rels = find_relations(doc, low)
+    consumed = [False] * len(doc)
+    for rel in rels:
+        for i in range(rel.start, rel.end):
+            consumed[i] = True
+    spans = distance_spans(doc, low)
+    for start, end, _ in spans:
+        for i in range(start, end):
+            consumed[i] = True
+    units = find_units(doc, low, consumed)
+
+    b = Builder()
+    # Nodes in order of first mention; the observer where first-person
+    # phrasing first appears.
+    obs_pos = next((t.i for t in doc if t.lower_ in FIRST_PERSON and t.pos_ == "PRON"), None)
+    for u in units:
+        if obs_pos is not None and obs_pos < u.start:
+            b.obs()
+        if u.kind == "obj":
+            u.node = b.node(u.label, fresh=u.fresh)
+        elif u.kind == "obs":
+            u.node = b.obs()
+    if obs_pos is not None:
+        b.obs()
+
+    link_relations(doc, low, rels, units, b, [sp for sp in spans if sp[2] is not None])
+
+    if not [lab for i, lab in enumerate(b.labels) if i != b.observer]:
+        return _empty("no recognisable object")
+    graph = SceneGraph(labels=b.labels, edges=b.edges, observer=b.observer,
+                       distances=dict(b.dist))
+    return ParseResult(graph=graph, reason=None)

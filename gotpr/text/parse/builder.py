@@ -1,0 +1,50 @@
+"""The node and edge accumulator of one parsed text."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from gotpr.scene.geometry import NEAR
+from gotpr.scene.graph import OBSERVER_LABEL
+from gotpr.text.parse.words import DIAGONAL_AXES
+
+
+@dataclass
+class Builder:
+    """Accumulates nodes and edges for one text."""
+
+    labels: list[str] = field(default_factory=list)
+    index: dict[str, int] = field(default_factory=dict)
+    edges: list[tuple[int, int, str]] = field(default_factory=list)
+    seen: set = field(default_factory=set)
+    observer: int | None = None
+    dist: dict[int, float] = field(default_factory=dict)
+
+    def node(self, label: str, fresh: bool = False) -> int:
+        """Node of a label; ``fresh`` makes a new one even if the label exists.
+
+        Later mentions of the label refer to the newest node with it.
+        """
+        key = label.casefold()
+        if fresh or key not in self.index:
+            self.index[key] = len(self.labels)
+            self.labels.append(label)
+        return self.index[key]
+
+    def obs(self) -> int:
+        if self.observer is None:
+            self.observer = len(self.labels)
+            self.labels.append(OBSERVER_LABEL)
+        return self.observer
+
+    def edge(self, src: int, dst: int, rel: str) -> None:
+        if src == dst:
+            return
+        if rel in DIAGONAL_AXES:
+            for axis in DIAGONAL_AXES[rel]:
+                self.edge(src, dst, axis)
+            return
+        key = (min(src, dst), max(src, dst), rel) if rel == NEAR else (src, dst, rel)
+        if key not in self.seen:
+            self.seen.add(key)
+            self.edges.append((src, dst, rel))

@@ -1,0 +1,57 @@
+"""Distances and degree words ("about 30 m", "25m", "a few metres", "a bit") as token spans."""
+
+from __future__ import annotations
+
+import re
+
+from gotpr.text.parse.words import DEGREE_SEQ, HEDGES, NUMBER_WORDS, UNIT_M, UNITS
+
+
+def _number(tokens: list[str]) -> float | None:
+    for w in reversed(tokens):
+        w = w.rstrip(".")
+        try:
+            return float(w)
+        except ValueError:
+            if w in NUMBER_WORDS:
+                return float(NUMBER_WORDS[w])
+    return None
+
+
+def _hedged_start(doc, low: list[str], i: int, numbers: bool = False) -> int:
+    """First token of the hedges ("about", "maybe a few") and, with ``numbers``, the
+    numbers right before token ``i``."""
+    j = i - 1
+    while j >= 0 and (low[j] in HEDGES or numbers and (doc[j].like_num or low[j] == "-")):
+        j -= 1
+    return j + 1
+
+
+def distance_spans(doc, low: list[str]) -> list[tuple[int, int, float | None]]:
+    """Distances and degrees ("about 30 m", "a few metres", "a bit") as token spans
+    ``(start, end, metres)``; ``metres`` is None for a degree word. They are never
+    part of an object's label and no object of their own; a distance next to a
+    relation to the speaker says how far the object is."""
+    out: list[tuple[int, int, float | None]] = []
+    n = len(doc)
+    for i in range(n):
+        m = re.fullmatch(r"(\d+(?:\.\d+)?)(m|km|ft|yds?)\.?", low[i])
+        if low[i] in UNITS and i > 0 and (doc[i - 1].like_num or low[i - 1] in
+                                           ("few", "couple", "of", "several")):
+            if low[i] == "steps" and not doc[i - 1].like_num and low[i - 1] != "few":
+                continue  # "a couple of steps" may be stairs
+            start = _hedged_start(doc, low, i, numbers=True)
+            value = _number(low[start:i])
+            out.append((start, i + 1, value * UNIT_M[low[i]] if value is not None else None))
+        elif m:  # "25m", "40yds": one token
+            unit = {"m": 1.0, "km": 1000.0, "ft": 0.3}.get(m.group(2), 0.9)
+            out.append((_hedged_start(doc, low, i), i + 1, float(m.group(1)) * unit))
+    taken = {k for a, b, _ in out for k in range(a, b)}
+    for i in range(n):
+        if i in taken:
+            continue
+        for seq in DEGREE_SEQ:
+            if tuple(low[i:i + len(seq)]) == seq:
+                out.append((i, i + len(seq), None))
+                break
+    return sorted(out)

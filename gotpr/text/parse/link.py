@@ -1,0 +1,240 @@
+"""Linking relation phrases to their figure and ground (see :mod:`gotpr.text.parse`)."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+from gotpr.scene.geometry import NEAR
+from gotpr.text.parse.builder import Builder
+from gotpr.text.parse.relations import Rel
+from gotpr.text.parse.units import Unit
+from gotpr.text.parse.words import (
+    BACKWARD_JOINERS,
+    CONNECTORS,
+    DEGREE_HINTS,
+    HEDGES,
+    LIST_FILLERS,
+    SENTENCE_PUNCT,
+    UNITS,
+)
+
+
+def _clauses(doc, low: list[str]) -> list[tuple[int, int]]:
+    """Clause spans: sentences further split at semicolons and at sentence
+    punctuation the sentence splitter missed."""
+    spans = []
+    for sent in doc.sents:
+        s = sent.start
+        for t in sent:
+            if low[t.i] in SENTENCE_PUNCT:
+                if t.i > s:
+                    spans.append((s, t.i))
+                s = t.i + 1
+        if sent.end > s:
+            spans.append((s, sent.end))
+    return spans
+
+
+def link_relations(doc, low: list[str], rels: list[Rel], units: list[Unit], b: Builder,
+          distances: Sequence[tuple[int, int, float]] = ()) -> None:
+    """Turn each relation phrase into edges between its figure and ground.
+
+    The figure is the nearest object before the phrase in its clause. Without one:
+    the ground of the phrase just before, when nothing but a distance lies between
+    ("next to a pavilion about 15 m east of me"); for a direction, the first object
+    after the ground when the phrase opens the scene ("North of the school is a
+    car park"), unless that object is the next list item with its own phrase
+    ("behind me to the south, a bank to the east"); else the previous figure of the
+    clause. A locative with no figure at all ("On Main Street by the church", "Just
+    south of the bridge") places the speaker: descriptions for a robot are said
+    from where the speaker stands, with or without "I".
+    """
+    obj_units = [u for u in units if u.kind == "obj"]
+    for c_start, c_end in _clauses(doc, low):
+        c_rels = [r for r in rels if c_start <= r.start < c_end]
+        c_units = [u for u in units if c_start <= u.start < c_end]
+        cursor = c_start
+        prev_fig: list[Unit] = []
+        prev_ground: list[Unit] = []
+        prev_end = -1
+        for k, rel in enumerate(c_rels):
+            nxt_rel = c_rels[k + 1].start if k + 1 < len(c_rels) else c_end
+            ground_units, ground_end = _ground(rel, c_units, units, doc, low, nxt_rel)
+            taken = {id(u) for u in ground_units}
+            before = [
+                u
+                for u in c_units
+                if cursor <= u.start and u.end <= rel.start and id(u) not in taken
+            ]
+            adjacent = prev_end >= 0 and _only_filler(doc, low, prev_end, rel.start)
+            if before:
+                # "a church with a car park to its north": "its" is the church.
+                figure = _group_backward(before, low, with_joins=rel.ground != "ref")
+                fig_end = rel.end
+            elif adjacent and prev_ground and all(u.kind == "obj" for u in prev_ground) \
+                    and rel.relation != NEAR:
+                figure, fig_end = prev_ground, rel.end
+            elif adjacent and prev_fig and rel.relation == NEAR:
+                figure, fig_end = prev_fig, rel.end  # "south of me on Pfarrplatz"
+            else:
+                after = [
+                    u
+                    for u in c_units
+                    if ground_end <= u.start < nxt_rel and id(u) not in taken
+                ]
+                if after and (rel.relation != NEAR or _existential(low, ground_end, after[0])) \
+                        and not _own_phrase(after[0], nxt_rel, doc, low, ground_end):
+                    figure = _group_forward(after, doc, low)
+                    fig_end = figure[-1].end
+                else:
+                    figure, fig_end = [], ground_end
+                if not figure:
+                    figure = prev_fig
+                    if not figure and rel.ground in ("next", "ref", "possnoun") and ground_units:
+                        figure = [Unit("obs", rel.start, rel.start, rel.start)]
+            cursor = max(ground_end, fig_end, rel.end)
+            prev_end = ground_end
+            prev_ground = ground_units
+            if not figure:
+                continue
+            prev_fig = figure
+            fig_nodes = [_resolve(u, obj_units, b, exclude=ground_units) for u in figure]
+            if rel.ground == "none" or (rel.ground == "next" and not ground_units):
+                # No explicit ground: the speaker's position.
+                gnd_nodes = [b.obs()]
+            else:
+                gnd_nodes = [_resolve(u, obj_units, b, exclude=figure) for u in ground_units]
+            for f in fig_nodes:
+                for g in gnd_nodes:
+                    if f is not None and g is not None:
+                        b.edge(f, g, rel.relation)
+            metres = _distance_of(rel, ground_end, distances, doc, low)
+            if metres is not None:
+                if gnd_nodes == [b.observer]:
+                    b.dist.update({f: metres for f in fig_nodes if f is not None})
+                elif fig_nodes == [b.observer]:
+                    b.dist.update({g: metres for g in gnd_nodes if g is not None})
+
+
+def _distance_of(rel: Rel, ground_end: int, distances, doc, low: list[str]) -> float | None:
+    """The distance said with a relation: "about 30 m north", "just east, about 25 m"."""
+    for start, end, metres in distances:
+        if end <= rel.start and _only_filler(doc, low, end, rel.start):
+            return metres
+        if start >= ground_end and all(w == "," for w in low[ground_end:start]):
+            return metres
+    # No number: the degree words right before or inside the phrase ("just north",
+    # "right next to", "a bit further east") say roughly how far.
+    words = set(low[rel.start:rel.end])
+    i = rel.start - 1
+    while i >= 0 and (low[i] in HEDGES or low[i] in DEGREE_HINTS):
+        words.add(low[i])
+        i -= 1
+    for hint, metres in DEGREE_HINTS.items():
+        if hint in words:
+            return metres
+    return None
+
+
+def _only_filler(doc, low: list[str], start: int, end: int) -> bool:
+    """Whether only distance or degree words (or nothing) lie between two tokens."""
+    between = low[start:end]
+    return all(w in HEDGES or w in UNITS or doc[start + k].like_num or w == "-"
+               or w in ("right", "directly", "straight", "then", "down", "up", "along",
+                        "away", "off", "over")
+               for k, w in enumerate(between))
+
+
+def _existential(low: list[str], start: int, u: Unit) -> bool:
+    """"Opposite the church there is a bakery": a verb of being before the object."""
+    return any(w in ("there", "is", "are", "'s", "stands", "lies", "sits", "you")
+               for w in low[start:u.start])
+
+
+def _own_phrase(u: Unit, nxt_rel: int, doc, low: list[str], ground_end: int) -> bool:
+    """Whether ``u`` is a new list item whose own relation phrase follows it."""
+    return (_only_filler(doc, low, u.end, nxt_rel) and nxt_rel > u.end - 1
+            and any(w in CONNECTORS for w in low[ground_end:u.start]))
+
+
+def _ground(rel: Rel, c_units, all_units, doc, low, limit: int) -> tuple[list[Unit], int]:
+    """Ground units of a relation and the token index where they end."""
+    if rel.ground == "obs":
+        return [Unit("obs", rel.start, rel.end, rel.start)], rel.end
+    if rel.ground == "ref":
+        t = rel.ground_token
+        return [Unit("ref", t, t + 1, t)], rel.end
+    if rel.ground == "possnoun":
+        owner = [u for u in all_units if u.start <= rel.ground_token < u.end]
+        return owner[:1], rel.end
+    if rel.ground != "next":
+        return [], rel.end
+    # "here" right after the phrase is the observer ("north of here").
+    if rel.end < len(doc) and low[rel.end] == "here":
+        return [Unit("obs", rel.end, rel.end + 1, rel.end)], rel.end + 1
+    follow = [u for u in c_units if rel.end <= u.start < min(limit, rel.end + 4)]
+    if not follow:
+        return [], rel.end
+    first = follow[0]
+    group = [first]
+    if first.kind == "obj":
+        # "past it, and a side street to the east": a pronoun ground takes no list.
+        rest = [u for u in c_units if u.start >= first.end and u.start < limit]
+        group += _conj_followers(first, rest, doc, low)
+    return group, group[-1].end
+
+
+def _only_connectors(low: list[str], start: int, end: int, joiners=None) -> bool:
+    between = low[start:end]
+    joiners = CONNECTORS if joiners is None else joiners
+    return (bool(between) and any(w in joiners for w in between)
+            and all(w in joiners or w in LIST_FILLERS for w in between))
+
+
+def _group_backward(before: list[Unit], low: list[str], with_joins: bool = True
+                    ) -> list[Unit]:
+    """The nearest unit before a relation plus list members joined to it."""
+    group = [before[-1]]
+    joiners = BACKWARD_JOINERS if with_joins else CONNECTORS
+    for u in reversed(before[:-1]):
+        if u.kind == "obj" and _only_connectors(low, u.end, group[0].start, joiners):
+            group.insert(0, u)
+        else:
+            break
+    return group
+
+
+def _group_forward(after: list[Unit], doc, low: list[str]) -> list[Unit]:
+    first = after[0]
+    return [first, *_conj_followers(first, after[1:], doc, low)]
+
+
+def _conj_followers(first: Unit, rest: list[Unit], doc, low: list[str]) -> list[Unit]:
+    """List members after ``first``: joined by connectors *and* parsed as conj.
+
+    The parse check keeps "north of the school and a bank is south of it"
+    from reading the bank as a second ground.
+    """
+    out: list[Unit] = []
+    last = first
+    for u in rest:
+        joined = _only_connectors(low, last.end, u.start)
+        if u.kind == "obj" and joined and doc[u.root].dep_ == "conj":
+            out.append(u)
+            last = u
+        else:
+            break
+    return out
+
+
+def _resolve(u: Unit, obj_units: list[Unit], b: Builder, exclude: list[Unit]) -> int | None:
+    """Node id of a unit; pronouns go to the most recent earlier object."""
+    if u.kind == "obs":
+        return b.obs()
+    if u.kind == "obj":
+        return u.node
+    excluded = {x.node for x in exclude if x.kind == "obj"}
+    for cand in reversed(obj_units):
+        if cand.end <= u.start and cand.node not in excluded:
+            return cand.node
+    return None

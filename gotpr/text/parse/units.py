@@ -1,0 +1,350 @@
+"""Argument units: object phrases from noun chunks and loose nouns, the observer and
+pronouns, and the labels of object phrases.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from gotpr.text.parse.clean import SPACE_RE
+from gotpr.text.parse.names import name_prefix_end
+from gotpr.text.parse.words import (
+    CLAUSE_VERBS,
+    COMPOUND_HEADS,
+    DESCRIPTIVE_ADJ,
+    FIRST_PERSON,
+    GENERIC_NOUNS,
+    NOMINAL_DEPS,
+    OBJECT_ME,
+    OBSERVER_NOUNS,
+    OBSERVER_POSS,
+    OBSERVER_PRONOUNS,
+    ORDINAL_RE,
+    ORDINALS,
+    POSTURE_VERBS,
+    REF_POSS,
+    REF_WORDS,
+    SENTENCE_PUNCT,
+)
+
+
+@dataclass
+class Unit:
+    """An argument candidate: an object phrase, the observer or a pronoun."""
+
+    kind: str  # "obj" | "obs" | "ref"
+    start: int
+    end: int  # exclusive token index
+    root: int
+    label: str = ""
+    fresh: bool = False  # "another bank": a new object with a known label
+    node: int | None = None
+
+
+def find_units(doc, low: list[str], consumed: list[bool]) -> list[Unit]:
+    """Object phrases, observer phrases and pronouns, in text order."""
+    runs: list[list[int]] = []
+    in_chunk = [False] * len(doc)
+    for chunk in doc.noun_chunks:
+        idx = [t.i for t in chunk if not consumed[t.i]]
+        for t in chunk:
+            in_chunk[t.i] = True
+        if not idx:
+            continue
+        # Keep one contiguous run: the one holding the head if it survived.
+        parts = _runs(idx)
+        run = next((r for r in parts if chunk.root.i in r), parts[0])
+        if consumed[chunk.root.i] and len(run) > 1 and doc[run[-1]].tag_ == "POS":
+            run = run[:-1]  # "the school's north": the possessor is the unit
+        runs.append(run)
+    # Nouns the chunker missed (tagger slips, fragments).
+    loose = [
+        t.i
+        for t in doc
+        if not in_chunk[t.i] and not consumed[t.i] and _nominal(doc, t, consumed)
+    ]
+    runs.extend(_runs(loose))
+    for k, run in enumerate(runs):
+        runs[k] = _trim_run(doc, run, consumed)
+    runs = [r for r in runs if r]
+    runs = _merge_names(doc, _merge_overlaps([_glue(doc, r, consumed) for r in runs]), consumed)
+    runs = [r for r in (_trim_run(doc, r, consumed) for r in runs) if r]
+
+    units: list[Unit] = []
+    covered = [False] * len(doc)
+    for run in runs:
+        unit = _unit_from_span(doc, run)
+        if unit is not None:
+            units.append(unit)
+            for i in run:
+                covered[i] = True
+    # Pronouns that are not inside a chunk that became a unit.
+    for t in doc:
+        if covered[t.i] or consumed[t.i]:
+            continue
+        if low[t.i] in OBSERVER_PRONOUNS and (t.pos_ == "PRON" or low[t.i] in OBJECT_ME):
+            units.append(Unit("obs", t.i, t.i + 1, t.i))
+        elif low[t.i] in REF_WORDS and (t.pos_ == "PRON" or t.tag_ == "WDT"):
+            units.append(Unit("ref", t.i, t.i + 1, t.i))
+    units.sort(key=lambda u: u.start)
+    return units
+
+
+def _nominal(doc, t, consumed: list[bool] | None = None) -> bool:
+    """Whether a token outside every noun chunk still names an object."""
+    if t.pos_ in ("NOUN", "PROPN"):
+        return True
+    nxt = doc[t.i + 1] if t.i + 1 < len(doc) else None
+    # Fragments: "Playground about 30 m to the northwest", ", parking about 30 m north":
+    # a clause-opening word followed by a distance or a relation is the object.
+    if t.pos_ in ("VERB", "ADJ") and consumed is not None and (
+            t.i == 0 or doc[t.i - 1].text in (",", ".", ";", ":", "and")) and (
+            nxt is not None and consumed[nxt.i]) and t.lower_ not in CLAUSE_VERBS:
+        return True
+    # Map labels that are adjectives or participles in English: "the
+    # residential is south of ...", "the convenience", "the parking".
+    if t.pos_ in ("ADJ", "VERB") and t.i > 0 and doc[t.i - 1].lower_ in ("the", "a", "an"):
+        return nxt is None or nxt.pos_ not in ("NOUN", "PROPN", "ADJ", "NUM")
+    # Heads of street-furniture compounds that the small model reads as verbs in
+    # lower-case text: "the tram stop is north of", "the car park is east of me".
+    if t.lower_ in COMPOUND_HEADS and t.i > 0 and doc[t.i - 1].pos_ == "NOUN":
+        return True
+    # A noun mis-tagged as a verb still fills a noun's slot: "a bike rack".
+    if t.pos_ == "VERB" and t.dep_ in NOMINAL_DEPS and t.i > 0 and doc[t.i - 1].pos_ == "NOUN":
+        return True
+    # "the trash can lies", "the bus stop lies": a modal or a plain verb is
+    # never followed by a finite verb, so this word ends a compound noun.
+    if t.tag_ in ("MD", "VB", "VBP") and t.i > 0 and doc[t.i - 1].pos_ == "NOUN":
+        if nxt is not None and nxt.tag_ in ("VBZ", "VBD"):
+            return True
+        # "I can see the bus stop to the east" read as "see [the bus] [stop]":
+        # a singular noun with a bare verb under "see"/"have" is a compound.
+        return t.tag_ == "VB" and t.dep_ == "ccomp" and doc[t.i - 1].tag_ == "NN"
+    return False
+
+
+def _trim_run(doc, run: list[int], consumed: list[bool]) -> list[int]:
+    """Cut a candidate run at sentence punctuation and a trailing "lies"."""
+    for pos, i in enumerate(run):
+        # A chunk never crosses a sentence; when one does, the sentence
+        # splitter missed a boundary ("... of the bin. 7-Eleven is ...").
+        if doc[i].text in SENTENCE_PUNCT and pos > 0:
+            run = run[:pos]
+            break
+    if run and doc[run[0]].text in SENTENCE_PUNCT:
+        run = run[1:]
+    if len(run) > 1 and doc[run[-1]].lower_ in POSTURE_VERBS:
+        nxt = run[-1] + 1
+        if nxt >= len(doc) or consumed[nxt] or doc[nxt].pos_ in ("ADV", "ADP"):
+            run = run[:-1]
+    return run
+
+
+def _glue(doc, run: list[int], consumed: list[bool]) -> list[int]:
+    """Extend a run over hyphens written without spaces and a closing "'s".
+
+    The chunker sometimes splits "Karl-Wilhelm-Straße" into three chunks,
+    and leaves out the "'s" of a standalone "McDonald's" or "baker's".
+    """
+    start, end = run[0], run[-1] + 1
+    n = len(doc)
+    for back in (1, 2, 3):
+        if start - back >= 0 and not consumed[start - back] and \
+                start <= name_prefix_end(doc, start - back) < end:
+            start -= back  # "Am Steinacker", "An den Rotmainauen"
+            break
+    while start >= 2 and doc[start - 1].text == "-" and not doc[start - 1].whitespace_ and (
+        not doc[start - 2].whitespace_
+        and not consumed[start - 2]
+        and doc[start - 2].text[:1].isalnum()
+    ):
+        start -= 2
+    while end + 1 < n and doc[end].text == "-" and not doc[end - 1].whitespace_ and (
+        not doc[end].whitespace_ and not consumed[end + 1] and doc[end + 1].text[:1].isalnum()
+    ):
+        end += 2
+    if (
+        end + 1 < n
+        and doc[end - 1].lower_ in ("place", "somewhere", "spot")
+        and doc[end].lower_ == "to"
+        and doc[end + 1].tag_ == "VB"
+    ):
+        end += 2  # "a place to eat", "somewhere to park"
+    if end < n and doc[end].tag_ == "POS" and not doc[end - 1].whitespace_ and not consumed[end]:
+        after = doc[end + 1] if end + 1 < n else None
+        # Keep the "'s" only when it closes the phrase: "a baker's is ...";
+        # before a noun it marks a possessor ("the school's car park").
+        if after is None or (
+            _explicit_of(doc, end + 1, consumed)
+            if consumed[end + 1]
+            else after.pos_ not in ("NOUN", "PROPN", "ADJ", "NUM")
+        ):
+            end += 1
+    return list(range(start, end))
+
+
+def _explicit_of(doc, i: int, consumed: list[bool]) -> bool:
+    """Whether the relation phrase starting at ``i`` names its ground with "of".
+
+    In "a baker's north of me" the "'s" belongs to the name; in "the
+    school's north" it makes the school the ground.
+    """
+    while i < len(doc) and consumed[i]:
+        if doc[i].lower_ in ("of", "from"):
+            return True
+        i += 1
+    return False
+
+
+def _merge_overlaps(runs: list[list[int]]) -> list[list[int]]:
+    out: list[list[int]] = []
+    for run in sorted(runs, key=lambda r: r[0]):
+        # Overlapping runs, or touching ones (a noun chunk and the loose
+        # "can" of "trash can"), are one phrase.
+        if out and run[0] <= out[-1][-1] + 1:
+            out[-1] = list(range(out[-1][0], max(out[-1][-1], run[-1]) + 1))
+        else:
+            out.append(run)
+    return out
+
+
+def _merge_names(doc, runs: list[list[int]], consumed: list[bool]) -> list[list[int]]:
+    """Join chunks that the chunker split inside one name.
+
+    "Marks & Spencer", "Church of St. Mary", "University of Toronto": two
+    chunks joined by "&", or by a free "of" between capitalised words, are
+    one name; so is "place of worship". A relation's "of" ("north of") is
+    consumed and never joins.
+    """
+    out: list[list[int]] = []
+    for run in runs:
+        if out:
+            prev = out[-1]
+            gap = list(range(prev[-1] + 1, run[0]))
+            if len(gap) == 1 and not consumed[gap[0]] and _joins_name(doc, prev, gap[0], run):
+                out[-1] = [*prev, gap[0], *run]
+                continue
+        out.append(run)
+    return out
+
+
+def _joins_name(doc, left: list[int], mid: int, right: list[int]) -> bool:
+    word = doc[mid].lower_
+    last = doc[left[-1]]
+    if word == "of" and last.lower_ == "place":
+        return True
+    words = [doc[i] for i in right if doc[i].pos_ != "DET"]
+    if not words or not all(t.text[:1].isupper() for t in words):
+        return False
+    if word == "&":
+        return True
+    if doc[mid].tag_ == "POS":
+        return last.pos_ == "PROPN"  # "St. Mary" + "'s" + "Church"
+    return word == "of" and last.text[:1].isupper() and not last.is_sent_start
+
+
+def _runs(idx: list[int]) -> list[list[int]]:
+    runs: list[list[int]] = []
+    for i in idx:
+        if runs and runs[-1][-1] == i - 1:
+            runs[-1].append(i)
+        else:
+            runs.append([i])
+    return runs
+
+
+def _unit_from_span(doc, run: list[int]) -> Unit | None:
+    toks = [doc[i] for i in run]
+    start, end = run[0], run[-1] + 1
+    root = max(toks, key=lambda t: (t.head.i not in run or t.head.i == t.i, t.i))
+    lows = [t.lower_ for t in toks]
+    # Observer pronouns and references carried by a chunk.
+    if len(toks) == 1 and lows[0] in OBSERVER_PRONOUNS and (
+            toks[0].pos_ == "PRON" or lows[0] in OBJECT_ME):
+        return Unit("obs", start, end, start)
+    if len(toks) == 1 and lows[0] in REF_WORDS and toks[0].pos_ in ("PRON", "DET"):
+        return Unit("ref", start, end, start)
+    if root.lower_ in OBSERVER_NOUNS and any(w in OBSERVER_POSS for w in lows):
+        return Unit("obs", start, end, root.i)
+    label = _label(toks)
+    if not label or label.casefold() in GENERIC_NOUNS:
+        return None
+    fresh = any(w == "another" for w in lows)
+    return Unit("obj", start, end, root.i, label, fresh=fresh)
+
+
+def _label(toks) -> str:
+    """Object label from chunk tokens (see module docstring for the rules)."""
+    keep = []
+    name_until = name_prefix_end(toks[0].doc, toks[0].i) if toks else -1
+    for pos, t in enumerate(toks):
+        w = t.lower_
+        if t.i < name_until:
+            keep.append(t)  # "Am", "An den": they open the name
+            continue
+        nxt = toks[pos + 1] if pos + 1 < len(toks) else None
+        glued_hyphen = nxt is not None and nxt.text == "-" and not t.whitespace_
+        last = pos == len(toks) - 1
+        if t.pos_ == "AUX" and last and t.lower_ == "can" and keep:
+            pass  # "trash can" (see _nominal)
+        elif t.tag_ == "TO" and keep and not last:
+            pass  # "place to eat"
+        elif t.pos_ in ("DET", "PRON", "ADV", "INTJ", "AUX", "SCONJ", "PART") and t.tag_ not in (
+            "NNP",
+            "NNPS",
+            "POS",
+        ):
+            continue  # "also a park" -> "park"
+        if t.pos_ in ("CCONJ", "ADP") and (not keep or last):
+            # Inside a run only when names were joined: "Marks & Spencer",
+            # "Church of St. Mary", "place of worship".
+            continue
+        if t.tag_ == "PRP$" or w in FIRST_PERSON or w in REF_POSS:
+            continue
+        prv = toks[pos - 1] if pos > 0 else None
+        glued_hyphen = glued_hyphen or (
+            prv is not None and prv.text == "-" and not prv.whitespace_
+        )
+        if (t.like_num or t.pos_ == "NUM") and not glued_hyphen:
+            continue  # "house 2" -> "house", but "7-Eleven" stays whole
+        if w in ORDINALS or ORDINAL_RE.match(w):
+            continue
+        if t.pos_ == "ADJ" and w in DESCRIPTIVE_ADJ:
+            continue
+        if w in DESCRIPTIVE_ADJ and t.pos_ != "PROPN" and t.dep_ != "compound":
+            continue
+        if t.is_punct and t.text not in ("-", "'", "&"):
+            continue  # a lone "." is sentence punctuation; "St." is one token
+        if t.tag_ == "POS" and not keep:
+            continue
+        keep.append(t)
+    # Trim punctuation that ended up at the edges ("- Bakery", "Street -").
+    while keep and (keep[0].is_punct or keep[0].tag_ == "POS"):
+        keep.pop(0)
+    while keep and keep[-1].is_punct and keep[-1].text != ".":
+        keep.pop()
+    if keep and keep[-1].text == "." and not _is_abbrev(keep):
+        keep.pop()
+    if not keep:
+        return ""
+    parts = []
+    for pos, t in enumerate(keep):
+        parts.append(t.text if _keeps_case(t) or t.i < name_until else t.lower_)
+        nxt = keep[pos + 1] if pos + 1 < len(keep) else None
+        if nxt is not None and (t.whitespace_ or nxt.i != t.i + 1):
+            parts.append(" ")
+    label = "".join(parts).strip().strip("'\"")
+    return SPACE_RE.sub(" ", label)
+
+
+def _is_abbrev(keep) -> bool:
+    # "St." inside "St. Mary's church" keeps its period; a final one does not.
+    return len(keep) >= 2 and keep[-2].text[:1].isupper() and len(keep[-2].text) <= 3
+
+
+def _keeps_case(t) -> bool:
+    # Names keep their case. A capitalised word that is not a proper noun
+    # keeps it too unless it opens a sentence, where capitals say nothing.
+    if t.pos_ == "PROPN":
+        return True
+    return t.text[:1].isupper() and not t.is_sent_start

@@ -41,9 +41,10 @@ def main() -> None:
     cities_path = Path(os.environ["GOTPR_WAREHOUSE"]) / "human_dev_cities.toml"
     cities_path.parent.mkdir(parents=True, exist_ok=True)
     human.write_dev_cities(cities_path)
-    from gotpr.retrieval.methods import Retriever
+    from gotpr.retrieval.retriever import Retriever
     from gotpr.store import warehouse
     from gotpr.text.parse import load_nlp, parse_description
+    from gotpr.threads import single_thread_inference
     from pipelines.build import build_city
 
     queries = human.load_set()
@@ -51,6 +52,7 @@ def main() -> None:
         queries = queries[queries["split"] == args.split]
     regions = args.regions or sorted(queries["region"].unique())
     nlp = load_nlp()
+    single_thread_inference()  # ranks as `gotpr locate` does
     per_query = []
     tables = []
     for region in regions:

@@ -12,7 +12,8 @@ from conftest import pipeline_defs
 
 from gotpr.errors import GotprError
 from gotpr.evaluate.tiers import BatchedPieces, EvalPlan, sample_per_tier
-from gotpr.retrieval.methods import Retriever, checkpoint_path
+from gotpr.retrieval.paths import checkpoint_path
+from gotpr.retrieval.retriever import Retriever
 from gotpr.scene.graph import text_graphs_from_tables
 from gotpr.store import warehouse
 from pipelines.cli import main as cli
@@ -56,7 +57,7 @@ def test_sample_per_tier_is_fixed_and_capped(city):
 
 
 def test_plans_quick_leaves_out_ged_full_has_every_method():
-    from gotpr.retrieval.methods import METHODS
+    from gotpr.retrieval.methods.registry import METHODS
 
     quick, full = EvalPlan.named("quick"), EvalPlan.named("full")
     assert "ged" not in quick.methods and set(quick.methods) == set(METHODS) - {"ged"}
@@ -87,6 +88,40 @@ def test_batched_pieces_rank_like_the_retriever(city):
         assert agree >= 0.9, m
         if m in ("match", "bm25"):  # no model involved: exactly equal
             assert all(np.array_equal(a, b) for a, b in zip(plain[m], served[m], strict=True))
+
+
+def test_retriever_leaves_thread_pools_to_the_entry_point(built, city, monkeypatch):
+    """Opening a retriever and ranking (the joint model loading on the way) keeps the
+    caller's BLAS and torch threads; single_thread_inference, which the CLI, serve and
+    the evaluation call, sets both to one, torch also when it loads later."""
+    import torch
+    from threadpoolctl import ThreadpoolController
+
+    from gotpr import threads
+
+    root, _ = built
+    _, _, graphs = city
+    graph = next(g for g in graphs.values() if g.n_nodes)
+    monkeypatch.setattr(threads, "_torch_threads", None)
+    controller = ThreadpoolController()
+    torch_before = torch.get_num_threads()
+
+    def blas():
+        return {i["num_threads"] for i in controller.info() if i["user_api"] == "blas"}
+
+    try:
+        with controller.limit(limits=2, user_api="blas"):
+            torch.set_num_threads(2)
+            fresh = Retriever.open("kitti", root)
+            fresh.rank(graph, "rerank")  # loads the joint model
+            assert fresh.model is not None and blas() == {2} and torch.get_num_threads() == 2
+            threads.single_thread_inference()
+            assert blas() == {1} and torch.get_num_threads() == 1
+            torch.set_num_threads(2)
+            threads.apply_to_torch(torch)  # what the model loader calls
+            assert torch.get_num_threads() == 1
+    finally:
+        torch.set_num_threads(torch_before)
 
 
 def test_pair_scorer_scores_like_score_pairs_on_kitti(city):

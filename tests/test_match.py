@@ -4,7 +4,7 @@ import numpy as np
 import pandas as pd
 
 from gotpr.retrieval.ged import exact_similarity
-from gotpr.retrieval.match import MatchParams, _top_nodes, match_scores
+from gotpr.retrieval.match import MatchParams, _top_nodes, match_scores, matched_nodes
 from gotpr.scene.citygraphs import CityGraphs
 from gotpr.scene.graph import SceneGraph
 
@@ -107,3 +107,19 @@ def test_relations_with_tied_nodes_score_as_with_argpartition(monkeypatch):
     monkeypatch.setattr(match, "_top_nodes",
                         lambda F, m: np.argpartition(-F, m - 1, axis=2)[:, :, :m])
     assert np.array_equal(fast, match_scores(g, c, exact_similarity))
+
+
+def test_matched_nodes_name_the_node_each_object_found():
+    c = city(CELLS)
+    graph = SceneGraph(["church", "tree", "observer", "volcano"], edges=[(0, 2, "north")],
+                       observer=2)
+    nodes, credit = matched_nodes(graph, c, exact_similarity, [2, 0])
+    assert nodes.shape == credit.shape == (3, 2)  # objects (observer left out) x rows
+    assert tuple(c.pos[2, nodes[0, 0]]) == (0, 0)  # the church of cell 2
+    assert tuple(c.pos[2, nodes[1, 0]]) == (5, 5)  # its tree
+    assert nodes[2, 0] == -1 and credit[2, 0] == 0  # the volcano is nowhere
+    assert (nodes[:, 1] == -1).all() and (credit[:, 1] == 0).all()  # cell 0 has neither
+    # One object, no relation: the match score is that object's credit.
+    alone = SceneGraph(["tree"])
+    _, credit = matched_nodes(alone, c, exact_similarity, np.arange(3))
+    assert np.allclose(credit[0], match_scores(alone, c, exact_similarity), atol=1e-6)

@@ -241,6 +241,24 @@ def test_query_fast_paths_equal_the_plain_ones(retriever, monkeypatch):
         assert np.array_equal(f, retriever.match(g))
 
 
+def test_a_ranking_carries_its_query_context(retriever):
+    """rank's context holds what the methods computed; the matched nodes of its top cells
+    read the same label similarities."""
+    from gotpr.text.parse import parse_description
+
+    graph = parse_description(_QUERIES[0]).graph
+    ranking = retriever.rank(graph, "hybrid", text=_QUERIES[0])
+    ctx = ranking.context
+    assert ctx is not None and ctx.graph is graph and ctx.search is not None
+    assert np.array_equal(ctx.match, retriever.match(graph))
+    assert set(ranking.timings_ms) >= {"embed", "search", "match", "fuse"}
+    nodes, credit = retriever.matched_nodes(ctx, ranking.rows[:3])
+    assert nodes.shape == credit.shape == (len(ctx.objects), 3)
+    assert ctx.label_sim.shape == (len(ctx.objects), len(retriever.city.terms))
+    hit = nodes >= 0
+    assert hit.any() and (credit[hit] > 0).all() and (credit[~hit] == 0).all()
+
+
 def test_label_similarity_against_own_terms_equals_the_plain_form(retriever):
     """The city's own terms (cached matrix, swapped product) score like any label list."""
     from gotpr.text.parse import parse_description

@@ -11,8 +11,10 @@ methods read the fields through the Retriever, never compute them on their own, 
 query ranks through the same code whichever way its context was filled.
 
 A context can be ranked by several methods; each call records its own stage timings.
-New consumers add a field here and fill it in the Retriever, the one place that knows
-how each piece is computed.
+Which map node each query object matched is asked of the Retriever for the few cells a
+caller looks at (``Retriever.matched_nodes(ctx, rows)``), from the context's similarity
+rows. New consumers add a field here and fill it in the Retriever, the one place that
+knows how each piece is computed.
 """
 
 from __future__ import annotations

@@ -130,6 +130,27 @@ def match_scores(text: SceneGraph, city: CityGraphs, sim_fn: SimFn, rows=None,
     objects = [i for i in range(text.n_nodes) if i != text.observer]
     if not objects or len(rows) == 0:
         return np.zeros(len(rows), dtype=np.float32)
+    weight, best_of_combo, combo_of, w, prox = _object_credits(text, objects, city, sim_fn,
+                                                               params, label_sim)
+    if every and not dense:
+        best = _best_per_cell(best_of_combo, city, w, prox)
+    else:
+        best = _node_credit(best_of_combo, combo_of, prox, rows, w).max(axis=2)
+    node_score = (weight[:, None] * best).sum(axis=0) / weight.sum()
+    if not text.edges:
+        return node_score.astype(np.float32)
+    head = np.argsort(-node_score, kind="stable")[: params.relation_rows]
+    # Relations look at the head only: its (T, head, N) credits, as the dense path has them.
+    F = _node_credit(best_of_combo, combo_of, prox, rows[head], w)
+    node_score[head] += _relation_score(text, objects, weight, F, city.pos[rows[head], :w],
+                                        params)
+    return node_score.astype(np.float32)
+
+
+def _object_credits(text: SceneGraph, objects: list[int], city: CityGraphs, sim_fn: SimFn,
+                    params: MatchParams, label_sim: np.ndarray | None):
+    """Per text object its weight and its credit for each set of node descriptors, with
+    the layout they index: ``(weight, best_of_combo, combo_of, w, prox)``."""
     t_labels = [text.labels[i] for i in objects]
     sim = label_sim if label_sim is not None else sim_fn(t_labels, city.terms)
     f = np.clip((sim - params.sim_floor) / (1.0 - params.sim_floor), 0.0, 1.0)
@@ -145,19 +166,34 @@ def match_scores(text: SceneGraph, city: CityGraphs, sim_fn: SimFn, rows=None,
                                                                 combo_of.shape[1])
     prox = (city.proximity(params.close_m, params.far_m, params.far_credit)
             if params.far_credit < 1.0 else None)
-    if every and not dense:
-        best = _best_per_cell(best_of_combo, city, w, prox)
-    else:
-        best = _node_credit(best_of_combo, combo_of, prox, rows, w).max(axis=2)
-    node_score = (weight[:, None] * best).sum(axis=0) / weight.sum()
-    if not text.edges:
-        return node_score.astype(np.float32)
-    head = np.argsort(-node_score, kind="stable")[: params.relation_rows]
-    # Relations look at the head only: its (T, head, N) credits, as the dense path has them.
-    F = _node_credit(best_of_combo, combo_of, prox, rows[head], w)
-    node_score[head] += _relation_score(text, objects, weight, F, city.pos[rows[head], :w],
-                                        params)
-    return node_score.astype(np.float32)
+    return weight, best_of_combo, combo_of, w, prox
+
+
+def matched_nodes(text: SceneGraph, city: CityGraphs, sim_fn: SimFn, rows,
+                  params: MatchParams = MatchParams(), label_sim: np.ndarray | None = None
+                  ) -> tuple[np.ndarray, np.ndarray]:
+    """Which node of each cell at ``rows`` each text object matched, and with what credit.
+
+    Returns
+    -------
+    nodes, credit : numpy.ndarray
+        ``(objects, len(rows))``: the node column (an index into ``city.pos[row]``) of
+        the object's best-credited node, -1 where no node earns credit; and that
+        credit, the per-object term of :func:`match_scores`' label part. Objects are
+        the graph's nodes but the observer, in order. Meant for a few rows (the top
+        of a ranking): it builds the ``(objects, rows, nodes)`` credits of those rows.
+    """
+    rows = np.asarray(rows, np.int64)
+    objects = [i for i in range(text.n_nodes) if i != text.observer]
+    if not objects or len(rows) == 0:
+        return (np.full((len(objects), len(rows)), -1, np.int64),
+                np.zeros((len(objects), len(rows)), np.float32))
+    _, best_of_combo, combo_of, w, prox = _object_credits(text, objects, city, sim_fn,
+                                                          params, label_sim)
+    F = _node_credit(best_of_combo, combo_of, prox, rows, w)  # (T, len(rows), w)
+    nodes = F.argmax(axis=2)
+    credit = np.take_along_axis(F, nodes[:, :, None], axis=2)[:, :, 0]
+    return np.where(credit > 0, nodes, -1), credit.astype(np.float32)
 
 
 def _node_credit(best_of_combo: np.ndarray, combo_of: np.ndarray, prox: np.ndarray | None,

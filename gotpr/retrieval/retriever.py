@@ -25,7 +25,7 @@ from gotpr.labels.vectors import LabelVectors
 from gotpr.model.query_encoder import FILE_NAME as QUERY_ENCODER_FILE
 from gotpr.retrieval.bm25 import BM25Index, tokenize
 from gotpr.retrieval.context import QueryContext
-from gotpr.retrieval.match import MatchParams, match_scores
+from gotpr.retrieval.match import MatchParams, match_scores, matched_nodes
 from gotpr.retrieval.methods.base import Ranking
 from gotpr.retrieval.methods.documents import cell_index, term_index
 from gotpr.retrieval.methods.hybrid import HybridParams
@@ -319,6 +319,16 @@ class Retriever:
             ctx.match = match_scores(ctx.graph, self.city, self.sim, None, self.params,
                                      label_sim=ctx.label_sim)
         return ctx.match
+
+    def matched_nodes(self, ctx: QueryContext, rows) -> tuple[np.ndarray, np.ndarray]:
+        """For the cells at ``rows`` (a few: the top of a ranking), which node each query
+        object matched and its credit (:func:`gotpr.retrieval.match.matched_nodes`);
+        the label similarity rows are kept in ``ctx.label_sim`` for the match."""
+        objects = ctx.objects
+        if ctx.label_sim is None and objects and self.sim is not None:
+            ctx.label_sim = self.sim([ctx.graph.labels[i] for i in objects], self.city.terms)
+        return matched_nodes(ctx.graph, self.city, self.sim, rows, self.params,
+                             label_sim=ctx.label_sim)
 
     def head_scores(self, ctx: QueryContext, rows: np.ndarray) -> np.ndarray:
         """Joint-model logits of the query against the cells at ``rows`` (a re-scored

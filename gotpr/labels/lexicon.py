@@ -18,8 +18,8 @@ _TERM_LEXICAL_FORMAT = "gotpr-term-lexical/1"
 class TermLexicon:
     """Lexical rows (:func:`lexical_similarity_normalized`) of a city's own terms, sparse.
 
-    People reuse the map's words ("cafe", "bus stop", "church"), and one such row costs
-    about 1 ms (rapidfuzz's token-set and partial ratios over every term), paid by the
+    People reuse the map's words ("cafe", "bus stop", "church"), and one such row
+    (rapidfuzz's token-set and partial ratios over every term) is a real part of the
     first query that names the word. Computed at build time (:meth:`to_bytes`, stored
     with the cell index), a text label whose normalised form is a term gets its row
     from here, exactly as computed. Rows are gated, so mostly zero: kept sparse.
@@ -32,8 +32,8 @@ class TermLexicon:
         self._slot = {t: i for i, t in enumerate(rows)}
         self._indptr, self._indices, self._data = indptr, indices, data
 
-    #: Rows stored at most: each costs ~1 us per term to build, so a big city's build
-    #: stays linear in its terms; the commonest words are the ones people reuse.
+    #: Rows stored at most: each row costs time per term to build, so a cap keeps a big
+    #: city's build linear in its terms; the commonest words are the ones people reuse.
     MAX_ROWS = 2000
 
     @classmethod

@@ -14,6 +14,8 @@ piece the per-query code would otherwise compute alone, and stores it in the que
     Query embeddings (the numpy query encoder graph by graph when the index exported
     one, as single queries are embedded; else the torch embedder in batches), then one
     index search for all of them (equal to single searches to float32 rounding).
+``load_model``
+    The joint model, loaded before the stages that use it (charged to no method).
 ``model_heads``
     The rows each query's method re-scores with the joint model (``Method.head_rows``),
     all pairs in one call of the Retriever's pair scorer: each query and each cell goes
@@ -68,6 +70,12 @@ def fill(r: Retriever, out: BatchRanking, methods: Sequence[Method],
         _fill_search(r, searched, batch_size)
         out.seconds["embed_search"] = time.perf_counter() - started
         out.users["embed_search"] = names
+    if any(how.uses_joint_model for how in methods):
+        # Loading the model (torch, the checkpoint) is no query's cost: its own stage,
+        # read by no method, so it is charged to none.
+        started = time.perf_counter()
+        r.model  # noqa: B018 - the property loads it
+        out.seconds["load_model"] = time.perf_counter() - started
     started = time.perf_counter()
     names = _fill_heads(r, contexts, methods, chosen, progress)
     if names:

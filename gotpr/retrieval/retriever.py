@@ -437,7 +437,8 @@ class BatchRanking:
         Per method, query index -> :class:`Ranking`.
     seconds
         Seconds of each batched stage (``similarity``, ``match``, ``embed_search``,
-        ``model_heads``) and of each method's ranking pass (``rank:<method>``).
+        ``load_model``, ``model_heads``) and of each method's ranking pass
+        (``rank:<method>``).
     users
         Per batched stage, the methods that read it (to share its time among them).
     """

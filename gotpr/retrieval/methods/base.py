@@ -62,6 +62,9 @@ class Method:
     uses_vectors, uses_match
         Whether it reads the vector search and the structured match: what
         ``rank_batch`` computes up front, in batches, for the methods it is given.
+    uses_joint_model
+        Whether it always scores pairs with the joint (torch) model, which
+        ``rank_batch`` then loads before its timed stages.
     """
 
     name: str
@@ -69,6 +72,7 @@ class Method:
     ranks_without_objects = False
     uses_vectors = False
     uses_match = False
+    uses_joint_model = False
 
     def rank(self, r: Retriever, ctx: QueryContext) -> Ranking:
         raise NotImplementedError

@@ -19,6 +19,7 @@ class Rerank(Method):
     name = "rerank"
     needs_model = True
     uses_vectors = True
+    uses_joint_model = True
 
     def head_rows(self, r: Retriever, ctx: QueryContext) -> np.ndarray:
         return r.vector_search(ctx)[0][:ctx.top_n]

@@ -18,6 +18,7 @@ class RerankAll(Method):
 
     name = "rerank_all"
     needs_model = True
+    uses_joint_model = True
 
     def rank(self, r: Retriever, ctx: QueryContext) -> Ranking:
         r.query_embedding(ctx)  # timed like the other model methods' embedding stage

@@ -23,6 +23,7 @@ from gotpr.labels.lexicon import TERM_LEXICAL_FILE, TermLexicon
 from gotpr.labels.similarity import Similarity
 from gotpr.labels.vectors import LabelVectors
 from gotpr.model.query_encoder import FILE_NAME as QUERY_ENCODER_FILE
+from gotpr.retrieval import batch
 from gotpr.retrieval.bm25 import BM25Index, tokenize
 from gotpr.retrieval.context import QueryContext
 from gotpr.retrieval.match import MatchParams, match_scores, matched_nodes
@@ -400,8 +401,6 @@ class Retriever:
             The contexts, per method the ranking of each query it ranked, and the
             seconds each batched stage and each method took.
         """
-        from gotpr.retrieval import batch
-
         texts = list(texts) if texts is not None else [None] * len(graphs)
         contexts = [QueryContext(g, text=t, top_n=top_n, ged_timeout_s=ged_timeout_s)
                     for g, t in zip(graphs, texts, strict=True)]

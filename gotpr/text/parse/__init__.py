@@ -83,5 +83,7 @@ Documented decisions
 
 from gotpr.scene.graph import graphs_to_tables
 from gotpr.text.parse.api import ParseResult, load_nlp, parse_description, parse_many
+from gotpr.text.parse.normalise import NameVocabulary, normalise_text
 
-__all__ = ["ParseResult", "graphs_to_tables", "load_nlp", "parse_description", "parse_many"]
+__all__ = ["NameVocabulary", "ParseResult", "graphs_to_tables", "load_nlp", "normalise_text",
+           "parse_description", "parse_many"]

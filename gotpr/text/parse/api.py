@@ -13,6 +13,7 @@ from gotpr.text.parse.builder import Builder
 from gotpr.text.parse.clean import check_text, clean_text, looks_foreign
 from gotpr.text.parse.distances import distance_spans
 from gotpr.text.parse.link import link_relations
+from gotpr.text.parse.normalise import NameVocabulary, normalise_text
 from gotpr.text.parse.relations import find_relations
 from gotpr.text.parse.units import find_units
 from gotpr.text.parse.words import FIRST_PERSON
@@ -26,6 +27,9 @@ class ParseResult:
     ----------
     graph
         The text scene graph; empty (no nodes) when nothing usable was found.
+    text
+        What the parser read: the description after cleaning and
+        :func:`~gotpr.text.parse.normalise.normalise_text` (None when nothing was read).
     reason
         Why the graph is empty ("no recognisable object", "empty
         description", ...), or None when it holds at least one object.
@@ -33,6 +37,7 @@ class ParseResult:
 
     graph: SceneGraph
     reason: str | None = None
+    text: str | None = None
 
 
 @lru_cache(maxsize=1)
@@ -77,7 +82,8 @@ def _import_spacy():
     return spacy
 
 
-def parse_description(text: str, nlp=None) -> ParseResult:
+def parse_description(text: str, nlp=None, *, names: NameVocabulary | None = None
+                      ) -> ParseResult:
     """Parse one description into a text scene graph.
 
     Parameters
@@ -87,6 +93,9 @@ def parse_description(text: str, nlp=None) -> ParseResult:
         characters. HTML/XML tags are stripped first.
     nlp
         A loaded spaCy pipeline; defaults to :func:`load_nlp`.
+    names
+        The city's names (:class:`NameVocabulary`): words of the text that are one of
+        them are read as names whatever their case (see :mod:`.normalise`).
 
     Returns
     -------
@@ -103,10 +112,11 @@ def parse_description(text: str, nlp=None) -> ParseResult:
     if not cleaned:
         return _empty("no text left after removing markup")
     nlp = nlp or load_nlp()
-    return _result_from_doc(nlp(cleaned))
+    return _result_from_doc(nlp(normalise_text(cleaned, names)))
 
 
-def parse_many(texts: Iterable[str], nlp=None, batch_size: int = 64) -> list[ParseResult]:
+def parse_many(texts: Iterable[str], nlp=None, batch_size: int = 64, *,
+               names: NameVocabulary | None = None) -> list[ParseResult]:
     """Parse many descriptions with spaCy's batched ``nlp.pipe``.
 
     Unlike :func:`parse_description` this never raises for a bad text: an
@@ -121,6 +131,8 @@ def parse_many(texts: Iterable[str], nlp=None, batch_size: int = 64) -> list[Par
         A loaded spaCy pipeline; defaults to :func:`load_nlp`.
     batch_size
         Texts per ``nlp.pipe`` batch.
+    names
+        The city's names, as for :func:`parse_description`.
 
     Returns
     -------
@@ -142,7 +154,7 @@ def parse_many(texts: Iterable[str], nlp=None, batch_size: int = 64) -> list[Par
             results[i] = _empty("no text left after removing markup")
             continue
         todo_idx.append(i)
-        todo_text.append(cleaned)
+        todo_text.append(normalise_text(cleaned, names))
     if todo_text:
         nlp = nlp or load_nlp()
         for i, doc in zip(todo_idx, nlp.pipe(todo_text, batch_size=batch_size), strict=True):
@@ -155,6 +167,12 @@ def _empty(reason: str) -> ParseResult:
 
 
 def _result_from_doc(doc) -> ParseResult:
+    result = _graph_of_doc(doc)
+    result.text = doc.text
+    return result
+
+
+def _graph_of_doc(doc) -> ParseResult:
     if looks_foreign(doc):
         return _empty("text does not look like English")
     low = [t.lower_ for t in doc]

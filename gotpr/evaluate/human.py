@@ -135,15 +135,16 @@ def evaluate(retriever, queries: pd.DataFrame, methods: Sequence[str], nlp=None,
         ``named``, ``name_free``, ``all``; ``per_query`` has each query's rank of the
         first successful cell (``inf`` when none in the top 10) and latency.
     """
+    from gotpr.retrieval.vocabulary import name_vocabulary
     from gotpr.text.parse import parse_many
 
     city = retriever.city
-    parsed = parse_many(queries["text"].tolist(), nlp=nlp)
+    parsed = parse_many(queries["text"].tolist(), nlp=nlp, names=name_vocabulary(city))
     records = []
     for method in methods:
         for q, p in zip(queries.itertuples(), parsed, strict=True):
             t0 = time.perf_counter()
-            ranking = retriever.rank(p.graph, method, text=q.text)
+            ranking = retriever.rank(p.graph, method, text=q.text, read_text=p.text)
             ms = (time.perf_counter() - t0) * 1000
             first = first_hit(ranking.rows, q.lat, q.lon, city.lat, city.lon, max(ks))
             records.append({"method": method, "id": q.id, "split": q.split,

@@ -471,17 +471,22 @@ class Retriever:
 
     # ------------------------------------------------------------------ methods
     def rank(self, graph: SceneGraph, method: str = "hybrid", *, top_n: int = 10,
-             text: str | None = None, ged_timeout_s: float = 0.02) -> Ranking:
+             text: str | None = None, ged_timeout_s: float = 0.02,
+             read_text: str | None = None) -> Ranking:
         """Rank every cell (best first) for ``graph`` with ``method`` (one of :data:`METHODS`).
 
         ``top_n`` is the head that ``rerank``, ``ged`` and the model part of ``hybrid``
         re-score; ``text`` is the description itself, for the lexical methods (default:
         the graph's object labels); ``ged_timeout_s`` bounds each GED pair.
+        ``read_text`` is the text as the parser read it (``ParseResult.text``: shorthand
+        expanded, names spelt as the map does); ``hybrid``'s lexical part reads it when
+        given, while the keyword baselines keep reading ``text`` as typed.
         """
         how = method_named(method)
         if how.needs_model:
             self._require_model(method)
         call = _Call(graph, top_n, text, ged_timeout_s)
+        call.read_text = read_text
         if graph.n_nodes == 0 and not how.ranks_without_objects:
             n = len(self.city)
             return Ranking(np.arange(n), np.zeros(n, np.float32), {"empty": 0.0})
@@ -515,6 +520,12 @@ class _Call:
         now = time.perf_counter()
         self.timings[name] = (now - self._t0) * 1000
         self._t0 = now
+
+    read_text: str | None = None
+
+    def read_tokens(self) -> list[str]:
+        """BM25 tokens of the text as the parser read it, else of :meth:`tokens`."""
+        return tokenize(self.read_text) if self.read_text is not None else self.tokens()
 
     def tokens(self) -> list[str]:
         """BM25 tokens of the description (of the graph's object labels when no text)."""
@@ -664,7 +675,7 @@ class _Hybrid(Method):
         hp = r.hybrid
         coarse = _zscore(structured) + hp.vector_weight * _zscore(vec)
         if hp.lexical_weight:
-            coarse = coarse + hp.lexical_weight * _zscore(r.bm25_terms().scores(call.tokens()))
+            coarse = coarse + hp.lexical_weight * _zscore(r.bm25_terms().scores(call.read_tokens()))
         best = float(structured.max())
         if not hp.model_weight:
             order = np.argsort(-coarse, kind="stable")

@@ -13,7 +13,7 @@ from gotpr.text.parse.builder import Builder
 from gotpr.text.parse.clean import check_text, clean_text, looks_foreign
 from gotpr.text.parse.distances import distance_spans
 from gotpr.text.parse.link import link_relations
-from gotpr.text.parse.normalise import NameVocabulary, normalise_text
+from gotpr.text.parse.normalise import NameVocabulary, Normalised, normalise
 from gotpr.text.parse.relations import find_relations
 from gotpr.text.parse.units import find_units
 from gotpr.text.parse.words import FIRST_PERSON
@@ -112,7 +112,8 @@ def parse_description(text: str, nlp=None, *, names: NameVocabulary | None = Non
     if not cleaned:
         return _empty("no text left after removing markup")
     nlp = nlp or load_nlp()
-    return _result_from_doc(nlp(normalise_text(cleaned, names)))
+    norm = normalise(cleaned, names)
+    return _result_from_doc(nlp(norm.text), norm)
 
 
 def parse_many(texts: Iterable[str], nlp=None, batch_size: int = 64, *,
@@ -142,7 +143,7 @@ def parse_many(texts: Iterable[str], nlp=None, batch_size: int = 64, *,
     texts = list(texts)
     results: list[ParseResult | None] = [None] * len(texts)
     todo_idx: list[int] = []
-    todo_text: list[str] = []
+    todo_text: list[Normalised] = []
     for i, text in enumerate(texts):
         try:
             check_text(text)
@@ -154,11 +155,12 @@ def parse_many(texts: Iterable[str], nlp=None, batch_size: int = 64, *,
             results[i] = _empty("no text left after removing markup")
             continue
         todo_idx.append(i)
-        todo_text.append(normalise_text(cleaned, names))
+        todo_text.append(normalise(cleaned, names))
     if todo_text:
         nlp = nlp or load_nlp()
-        for i, doc in zip(todo_idx, nlp.pipe(todo_text, batch_size=batch_size), strict=True):
-            results[i] = _result_from_doc(doc)
+        docs = nlp.pipe([n.text for n in todo_text], batch_size=batch_size)
+        for i, norm, doc in zip(todo_idx, todo_text, docs, strict=True):
+            results[i] = _result_from_doc(doc, norm)
     return results  # type: ignore[return-value]
 
 
@@ -166,10 +168,29 @@ def _empty(reason: str) -> ParseResult:
     return ParseResult(graph=SceneGraph(labels=[]), reason=reason)
 
 
-def _result_from_doc(doc) -> ParseResult:
+def _result_from_doc(doc, norm: Normalised | None = None) -> ParseResult:
+    if norm is not None and norm.names:
+        _names_are_proper(doc, norm.names)
     result = _graph_of_doc(doc)
     result.text = doc.text
     return result
+
+
+def _names_are_proper(doc, spans: list[tuple[int, int]]) -> None:
+    """Tag the words of the city's names found by :func:`normalise` as proper nouns.
+
+    Whatever the typist's casing made of them ("parquing" as a verb), they are names;
+    the noun chunks and the label rules read these tags.
+    """
+    k = 0
+    for tok in doc:
+        while k < len(spans) and spans[k][1] <= tok.idx:
+            k += 1
+        if k == len(spans):
+            break
+        if spans[k][0] <= tok.idx < spans[k][1] and not tok.is_punct and len(tok.text) > 1:
+            tok.tag_ = "NNP"
+            tok.pos_ = "PROPN"
 
 
 def _graph_of_doc(doc) -> ParseResult:

@@ -140,9 +140,11 @@ _FUNCTION_WORDS = frozenset({
     "small", "old", "new", "main", "little", "saint", "st", "north", "south", "east", "west",
 })
 
-_WORD_RE = re.compile(r"\d+(?:[.,]\d+)?|[^\W\d_]+(?:['\u2019][^\W\d_]+)*\.?|\S")
+_WORD_RE = re.compile(r"\d+(?:[.,]\d+)?|(?i:st|nr|opp|approx|dr)\.(?=\s|$)|(?i:c/)"
+                      r"|[^\W\d_]+(?:['\u2019][^\W\d_]+)*|\S")
+_POSSESSIVE = re.compile(r"['\u2019]s\b")
 _APOSTROPHES = re.compile(r"['\u2019\u2018`\u00b4]")
-_NON_ALNUM = re.compile(r"[^0-9a-z]+")
+_NAME_WORD = re.compile(r"[^\W_]+")
 
 #: Pre-token rewrites: forms the word splitter would cut apart, and glued units.
 _PRE = (
@@ -152,20 +154,38 @@ _PRE = (
     (re.compile(r"(?<=\s)@(?=\s)"), "at"),
     (re.compile(r"(?i)\bwhere\s+am\s+i\b\s*\?*\s*"), "Where am I? "),
     (re.compile(r"~\s*(?=\d)"), "about "),
-    # "20m", "20mtrs", "20 m.", "1.5km", "20-30m": number and unit apart
+    # "20m", "20mtrs", "1.5km", "20-30m": number and unit apart
     (re.compile(r"(?i)\b(\d+(?:[.,]\d+)?(?:\s*-\s*\d+(?:[.,]\d+)?)?)"
-                r"(m|km|ft|yds?|mtrs?|mts|metres?|meters?|mins?|k)\b"), r"\1 \2"),
-    (re.compile(r"(?i)\b(\d+)(st|nd|rd|th)\b(?=\s+(?:st|street|rd|road|ave|avenue|fl|floor))"),
-     r"\1\2"),
+                r"(m|km|ft|yds?|mtrs?|mts|metres?|meters?|mins?)\b"), r"\1 \2"),
 )
+
+#: Short forms of the words names are made of, tried when looking a name up
+#: ("kulmbacher str" is "Kulmbacher Straße", "av del fener" "Avinguda del Fener").
+_NAME_ABBREV = {
+    "str": ("strasse",), "st": ("street", "saint", "sankt", "strasse"),
+    "av": ("avinguda", "avenue", "avenida"), "ave": ("avenue", "avinguda", "avenida"),
+    "c": ("carrer", "calle"), "rd": ("road",), "pl": ("platz", "place", "placa", "plaza"),
+    "sq": ("square",), "dr": ("dr", "doktor", "doctor"), "mt": ("mount",), "hl": ("heilige",),
+}
 
 
 def fold(text: str) -> str:
     """Accent-, case- and punctuation-folded form of a name, for comparing spellings."""
+    return " ".join(w for _, w in _name_words(text))
+
+
+def _name_words(text: str) -> list[tuple[str, str]]:
+    """``(surface, folded)`` words of a name: "Carrer de l'Aigüeta" gives carrer, de, l,
+    aigueta; a possessive "'s" is dropped ("St. Mary's" gives st, mary)."""
     from unidecode import unidecode
 
-    text = unidecode(unicodedata.normalize("NFKC", text)).casefold()
-    return " ".join(_NON_ALNUM.sub(" ", _APOSTROPHES.sub("", text)).split())
+    text = _POSSESSIVE.sub("", unicodedata.normalize("NFKC", text))
+    out = []
+    for m in _NAME_WORD.finditer(text):
+        folded = "".join(ch for ch in unidecode(m.group()).casefold() if ch.isalnum())
+        if folded:
+            out.append((m.group(), folded))
+    return out
 
 
 @dataclass
@@ -173,10 +193,21 @@ class _Tok:
     text: str
     space: str  # whitespace before the token
     name: bool = False  # written as one of the city's names
+    retag: bool = False  # a name typed without capitals: the parser must be told
+
+
+@dataclass
+class Normalised:
+    """:func:`normalise` output: the text and where the city's names lie in it."""
+
+    text: str
+    #: ``(start, end)`` character spans in ``text`` of the names found that were typed
+    #: without capitals (spaCy's tags are not to be trusted there).
+    names: list[tuple[int, int]]
 
 
 class NameVocabulary:
-    """A city's names (``scene_node_terms`` of kind ``name``), for finding them in text.
+    """A city's names, for finding them in text typed without capitals or with typos.
 
     Parameters
     ----------
@@ -184,57 +215,104 @@ class NameVocabulary:
         The names as the map writes them ("Bulevardi", "Am Schutzdamm",
         "Karl-Wilhelm-Straße").
     common
-        Words that are never read as a name on their own (the city's kind words:
-        "bus stop", "church"); a name made only of such words is not looked for.
+        The city's other descriptors (kind words: "bus stop", "church"): their words,
+        like English function words and the parser's spatial words, are never read as
+        a name on their own.
+    english
+        Words of English ("private", "start"): never read as a name on their own and
+        never taken for a misspelt one, though a whole name may hold them ("Roter Main").
     """
 
     #: Longest name looked for, in words.
-    MAX_WORDS = 5
+    MAX_WORDS = 6
 
-    def __init__(self, names: Iterable[str], common: Iterable[str] = ()):
+    def __init__(self, names: Iterable[str], common: Iterable[str] = (),
+                 english: Iterable[str] = ()):
+        self.english = frozenset(english)
         common_words = set(_FUNCTION_WORDS) | set(GENERIC_NOUNS) | set(DIRECTION_WORDS)
+        common_words |= set(_SHORTHAND) | set(_SHORTHAND.values()) | set(_COMPASS)
         for term in common:
-            common_words.update(fold(term).split())
+            for _, w in _name_words(str(term)):
+                common_words.update((w, w + "s", w + "es"))
         self.common = frozenset(common_words)
         self.full: dict[str, str] = {}  # folded name -> surface
         surfaces: dict[str, dict[str, int]] = {}
         for name in names:
             name = str(name).strip()
-            key = fold(name)
-            words = key.split()
-            if not words or len(words) > self.MAX_WORDS or all(w in self.common for w in words):
+            words = _name_words(name)
+            folded = [w for _, w in words]
+            if not words or len(words) > self.MAX_WORDS or all(
+                    w in self.common or len(w) < 3 for w in folded):
                 continue
-            self.full.setdefault(key, name)
-            raw = [w for w in re.split(r"[\s\-/]+", name) if w]
-            if len(raw) == len(words):
-                for w, surface in zip(words, raw, strict=True):
-                    if w not in self.common and not w.isdigit():
-                        counts = surfaces.setdefault(w, {})
-                        counts[surface.strip(".,;:()")] = counts.get(surface, 0) + 1
+            self.full.setdefault(" ".join(folded), name)
+            for surface, w in words:
+                if len(w) >= 3 and w not in self.common and w not in self.english \
+                        and not w.isdigit():
+                    counts = surfaces.setdefault(w, {})
+                    counts[surface] = counts.get(surface, 0) + 1
         #: Folded name word -> the map's commonest spelling of it.
         self.words = {w: max(c, key=c.get) for w, c in surfaces.items()}
         self._word_list = sorted(self.words)
-        self._max_words = max((len(k.split()) for k in self.full), default=0)
+        self._common_list = sorted(w for w in self.common if len(w) >= 4)
+        self.max_words = max((len(k.split()) for k in self.full), default=0)
+        self._corrected: dict[str, str | None] = {}
 
     def __len__(self) -> int:
         return len(self.full)
 
-    def correct(self, word: str) -> str | None:
-        """The name word a near-miss spelling stands for, or None.
+    def correct(self, words: list[str]) -> dict[str, str]:
+        """The name words that near-miss spellings among ``words`` stand for.
 
-        Only long words (6+ letters) that are no common word, at most one edit in 6-9
-        letters and two from 10; a typo in a short word is the matcher's to forgive.
+        Words of 5 letters or more that are no common word: at most one letter added
+        or dropped up to 9 letters (a ratio of 88), a little more from 10; and the name
+        word must be closer than every common word ("resturant" stays a restaurant
+        even where a name holds "Restaurants").
         """
-        if len(word) < 6 or word in self.common or word in self.words:
-            return None
-        from rapidfuzz import fuzz, process
+        todo = [w for w in dict.fromkeys(words) if w not in self._corrected]
+        todo_fuzzy = [w for w in todo if len(w) >= 5 and w.isalpha() and w not in self.common
+                      and w not in self.words and w not in self.english]
+        # "gutenburgstr": compared as the "-strasse" it abbreviates
+        probe = [w + "asse" if w.endswith("str") else w for w in todo_fuzzy]
+        for w in todo:
+            self._corrected[w] = None
+        if todo_fuzzy and self._word_list:
+            import numpy as np
+            from rapidfuzz import fuzz, process
 
-        cutoff = 84.0 if len(word) < 10 else 80.0
-        hit = process.extractOne(word, self._word_list, scorer=fuzz.ratio,
-                                 score_cutoff=cutoff)
-        if hit is None or abs(len(hit[0]) - len(word)) > 2:
+            names = process.cdist(probe, self._word_list, scorer=fuzz.ratio,
+                                  score_cutoff=80.0, dtype=np.uint8)
+            common = process.cdist(probe, self._common_list, scorer=fuzz.ratio,
+                                   score_cutoff=80.0, dtype=np.uint8) \
+                if self._common_list else np.zeros((len(todo_fuzzy), 1), np.uint8)
+            best, score = names.argmax(axis=1), names.max(axis=1)
+            rival = common.max(axis=1)
+            for k, w in enumerate(todo_fuzzy):
+                need = 88 if len(w) < 10 else 82
+                if score[k] >= need and score[k] > rival[k]:
+                    self._corrected[w] = self._word_list[int(best[k])]
+        return {w: self._corrected[w] for w in words if self._corrected.get(w)}
+
+    def lookup(self, folded: list[str]) -> str | None:
+        """The name ``folded`` (words, folded) spells, trying the short forms of name
+        words ("str", "av", "c/"), or None."""
+        key = " ".join(folded)
+        if key in self.full:
+            return self.full[key]
+        options = []
+        for w in folded:
+            alt = [w, *_NAME_ABBREV.get(w, ())]
+            if w.endswith("str") and len(w) > 5:
+                alt.append(w + "asse")  # "gutenbergstr"
+            options.append(alt)
+        if all(len(o) == 1 for o in options):
             return None
-        return hit[0]
+        import itertools
+
+        for combo in itertools.islice(itertools.product(*options), 1, 64):
+            hit = self.full.get(" ".join(combo))
+            if hit is not None:
+                return hit
+        return None
 
 
 def normalise_text(text: str, names: NameVocabulary | None = None) -> str:
@@ -252,15 +330,28 @@ def normalise_text(text: str, names: NameVocabulary | None = None) -> str:
     str
         The rewritten text; equal to ``text`` when no rule applies.
     """
+    return normalise(text, names).text
+
+
+def normalise(text: str, names: NameVocabulary | None = None) -> Normalised:
+    """:func:`normalise_text`, with the character spans of the names it recognised."""
     work = text
     for pattern, repl in _PRE:
         work = pattern.sub(repl, work)
     toks = _tokens(work)
     if names is not None and len(names):
         _mark_names(toks, names)
-    out = _expand(toks)
-    out = _restore_breaks(out)
-    return "".join(t.space + t.text for t in out).strip()
+    toks = _restore_breaks(_join_lists(_expand(toks)))
+    out, spans, pos = [], [], 0
+    for t in toks:
+        out.append(t.space + t.text)
+        pos += len(t.space)
+        if t.retag:
+            spans.append((pos, pos + len(t.text)))
+        pos += len(t.text)
+    joined = "".join(out)
+    lead = len(joined) - len(joined.lstrip())
+    return Normalised(joined.strip(), [(a - lead, b - lead) for a, b in spans])
 
 
 def _tokens(text: str) -> list[_Tok]:
@@ -273,31 +364,32 @@ def _tokens(text: str) -> list[_Tok]:
 
 def _mark_names(toks: list[_Tok], names: NameVocabulary) -> None:
     """Write the city's names found in ``toks`` as the map does (longest run first)."""
-    folded = [fold(t.text) for t in toks]
-    for i, f in enumerate(folded):
-        if f and f not in names.words and " " not in f and toks[i].text[:1].isalpha():
-            fixed = names.correct(f)
-            if fixed is not None:
-                folded[i] = fixed
+    folded = []
+    for t in toks:
+        words = _name_words(t.text) if t.text[:1].isalnum() else []
+        folded.append(words[0][1] if len(words) == 1 else "")
+    fixes = names.correct([f for f in folded if f])
+    folded = [fixes.get(f, f) for f in folded]
     i = 0
     while i < len(toks):
         done = False
-        for n in range(min(names._max_words, len(toks) - i), 0, -1):
+        for n in range(min(names.max_words, len(toks) - i), 0, -1):
             span = folded[i:i + n]
-            if not all(span) or any(not toks[k].text[:1].isalnum() for k in (i, i + n - 1)):
+            if not all(span) or (n == 1 and (span[0] in names.common or len(span[0]) < 3)):
                 continue
-            key = " ".join(span)
-            surface = names.full.get(key)
-            if surface is None or (n == 1 and key in names.common):
+            surface = names.lookup(span)
+            if surface is None:
                 continue
-            toks[i] = _Tok(surface, toks[i].space, name=True)
+            typed = "".join(t.text for t in toks[i:i + n])
+            toks[i] = _Tok(surface, toks[i].space, name=True, retag=typed.islower())
             del toks[i + 1:i + n]
             del folded[i + 1:i + n]
             done = True
             break
-        if not done and folded[i] in names.words and folded[i] not in names.common:
+        if not done and folded[i] in names.words:
             # One word of a longer name ("makasiinikatu" of "Pohjoinen Makasiinikatu").
-            toks[i] = _Tok(names.words[folded[i]], toks[i].space, name=True)
+            toks[i] = _Tok(names.words[folded[i]], toks[i].space, name=True,
+                           retag=toks[i].text.islower())
         i += 1
 
 
@@ -308,6 +400,11 @@ def _cased(word: str, like: str) -> str:
 #: Words before "st" after which it opens a saint's name ("on st marys").
 _SAINT_PREV = {"", "the", "of", "at", "on", "by", "near", "to", "in", "past", "from", ".",
                ",", "opposite", "behind", "outside"}
+#: Tokens after a compass letter that end its phrase ("cafe w, bank e", "park s ~20 m").
+_BREAKS = {"", ",", ".", ";", "!", "?", ")", "(", "and", "or", "/", "+", "&", "-", "about",
+           "like", "just", "right", "rite", "but", "then", "too", "also", "abt", "approx",
+           "nr", "near", "next", "opposite", "opp", "across", "behind", "past", "by", "on",
+           "at", "in", "with", "w", "further", "farther", "maybe", "i", "im", "there"}
 
 
 def _expand(toks: list[_Tok]) -> list[_Tok]:
@@ -322,7 +419,8 @@ def _expand(toks: list[_Tok]) -> list[_Tok]:
             continue
         low = t.text.lower()
         lower = t.text == low
-        prev = out[-1].text.lower() if out else ""
+        prev_tok = out[-1] if out else None
+        prev = prev_tok.text.lower() if prev_tok is not None else ""
         nxt_tok = toks[i + 1] if i + 1 < n else None
         nxt = nxt_tok.text.lower() if nxt_tok is not None else ""
         word = None
@@ -332,10 +430,15 @@ def _expand(toks: list[_Tok]) -> list[_Tok]:
             saint = named_next or (prev in _SAINT_PREV and nxt[:1].isalpha()
                                    and nxt not in _FUNCTION_WORDS and nxt not in _CONTINUES)
             word = "saint" if saint else "street"
-        elif low in _COMPASS and (lower or t.text.isupper()) and _is_direction(low, prev, nxt):
+        elif low == "c/" and lower:
+            word = "street"  # "c/ sant salvador" where no such name is known
+        elif low in _COMPASS and (lower or t.text.isupper()) and (
+                _is_direction(low, prev_tok, nxt, nxt_tok) or _listed_direction(out)):
             word = _COMPASS[low]
         elif low == "w" and lower and nxt[:1].isalpha():
             word = "with"  # "bus stop w shelter"
+        elif low == "n" and lower and nxt[:1].isalpha() and prev[:1].isalpha():
+            word = "and"  # "park n ride", "tracks n platforms"
         elif low == "2" and nxt in _TO_NEXT and prev not in ("", "the", "of"):
             word = "to"  # "2 the north", "next 2 the bank"
         elif low == "like" and nxt[:1].isdigit():
@@ -344,8 +447,7 @@ def _expand(toks: list[_Tok]) -> list[_Tok]:
             word = t.text  # "behind of me"
             skip.add(i + 1)
         elif low in ("next", "nxt", "close") and nxt == "2":
-            word = _cased("next" if low == "nxt" else low, t.text)
-            out.append(_Tok(word, t.space))
+            out.append(_Tok(_cased("next" if low == "nxt" else low, t.text), t.space))
             out.append(_Tok("to", nxt_tok.space))
             skip.add(i + 1)
             continue
@@ -361,18 +463,47 @@ def _expand(toks: list[_Tok]) -> list[_Tok]:
 _TO_NEXT = {"the", "my", "me", "its", "your", "it", "left", "right", "a", "an"}
 
 
-def _is_direction(low: str, prev: str, nxt: str) -> bool:
-    """Whether a compass word stands for a direction where it is."""
-    if nxt == "-":
+def _is_direction(low: str, prev: _Tok | None, nxt: str, nxt_tok: _Tok | None) -> bool:
+    """Whether a compass word stands for a direction where it is: before "of", after a
+    distance or "to the", or after an object and before the end of its phrase."""
+    if nxt == "-" and nxt_tok is not None and not nxt_tok.space:
         return False  # "e-bike"
     if nxt in _AFTER_DIRECTION or low in _COMPASS_PAIRS or low in ("nth", "sth"):
         return True
-    return prev in _DIRECTION_CUES or prev[:1].isdigit()
+    p = prev.text.lower() if prev is not None else ""
+    if p in _DIRECTION_CUES or p[:1].isdigit():
+        return True
+    if prev is None or not (prev.text[:1].isalpha() or prev.text == ")"):
+        return False
+    return nxt in _BREAKS or nxt[:1].isdigit() or nxt in DIRECTION_WORDS
+
+
+def _listed_direction(out: list[_Tok]) -> bool:
+    """A compass word after "north /", "sw +", "e &": one more in a list of directions."""
+    return len(out) >= 2 and out[-1].text in ("/", "+", "&", ",") and \
+        out[-2].text.lower() in DIRECTION_WORDS
+
+
+def _join_lists(toks: list[_Tok]) -> list[_Tok]:
+    """"/", "+" and "&" between directions ("e / se", "sw + nw"), and "&" between two of
+    the city's names, read as "and"."""
+    out = list(toks)
+    for i in range(1, len(out) - 1):
+        t = out[i]
+        if t.text not in ("/", "+", "&"):
+            continue
+        a, b = out[i - 1], out[i + 1]
+        directions = a.text.lower() in DIRECTION_WORDS and b.text.lower() in DIRECTION_WORDS
+        if directions or t.text == "+" or (t.text == "&" and a.name and b.name):
+            out[i] = _Tok("and", t.space or " ")
+            if not b.space:
+                out[i + 1] = _Tok(b.text, " ", b.name)
+    return out
 
 
 def _restore_breaks(toks: list[_Tok]) -> list[_Tok]:
-    """Full stops before a new clause, commas after a relation that ends one, and the
-    first letter in capitals, where the typist left them out."""
+    """Full stops before a new clause and commas after a relation that ends one, where
+    the typist left them out."""
     out: list[_Tok] = []
     n = len(toks)
     for i, t in enumerate(toks):
@@ -386,14 +517,14 @@ def _restore_breaks(toks: list[_Tok]) -> list[_Tok]:
             nxt = toks[i + 1]
             if (nxt.text[:1].isalnum() or nxt.name) and nxt.text.lower() not in _CONTINUES:
                 out.append(_Tok(",", ""))
-    if out and out[0].text[:1].islower():
-        out[0] = _Tok(out[0].text[:1].upper() + out[0].text[1:], out[0].space, out[0].name)
     return out
 
 
 def _opens_clause(toks: list[_Tok], i: int) -> bool:
     low = toks[i].text.lower()
     nxt = toks[i + 1].text.lower() if i + 1 < len(toks) else ""
+    if toks[i].name:
+        return False
     if low in _CLAUSE_OPENERS:
         return True
     if low == "there" and nxt in ("is", "are", "'s"):

@@ -3,7 +3,7 @@
 A fast, model-free scorer (and the re-ranker's strong partner):
 
 * each text object is matched to the most similar node of a cell
-  (semantic cosine raised by the lexical name signal, see :mod:`gotpr.retrieval.labels`),
+  (semantic cosine raised by the lexical name signal, see :mod:`gotpr.labels`),
   weighted by how rare the matched label is in the city (IDF: a "building"
   matches everywhere and says little, "Sparkasse" says a lot);
 * each text relation is checked against the positions of the matched nodes
@@ -13,7 +13,7 @@ A fast, model-free scorer (and the re-ranker's strong partner):
 * observer relations ("a bakery to my north") are checked against the
   node's position relative to the cell point.
 
-Everything is numpy over the padded layout of :class:`gotpr.retrieval.citygraphs.CityGraphs`.
+Everything is numpy over the padded layout of :class:`gotpr.scene.citygraphs.CityGraphs`.
 """
 
 from __future__ import annotations
@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from gotpr.retrieval.citygraphs import CityGraphs
+from gotpr.scene.citygraphs import CityGraphs
 from gotpr.scene.geometry import OPPOSITE
 from gotpr.scene.graph import SceneGraph
 

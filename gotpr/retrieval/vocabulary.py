@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import functools
 
-from gotpr.retrieval.citygraphs import CityGraphs
+from gotpr.scene.citygraphs import CityGraphs
 from gotpr.text.parse import NameVocabulary
 
 
@@ -15,7 +15,7 @@ def english_words() -> frozenset[str]:
     About 21,000 common words (and a few famous names): what a typist means by a word
     that is in it is that word, never a misspelt name of the city.
     """
-    from gotpr.retrieval.labels import model_path
+    from gotpr.labels.sentence_model import model_path
 
     with open(model_path() / "vocab.txt", encoding="utf-8") as f:
         return frozenset(w for w in (line.strip() for line in f) if w.isalpha() and len(w) > 2)

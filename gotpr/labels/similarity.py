@@ -32,11 +32,79 @@ class Similarity:
         self.vectors = vectors
         self._lex_rows: dict[str, np.ndarray] = {}
         self.lexicon: TermLexicon | None = None
+        self._forgive_cols: np.ndarray | None = None  # see forgive_names
+        self._forgive_rows: dict[str, tuple | None] = {}
+        self._forgive_words: list[str] = []
+        self._english: frozenset[str] = frozenset()
+        self._known_words: set[str] = set()
         self._map_ref = map_labels  # callers pass the same list object on every query
         self._map_labels = list(map_labels) if map_labels is not None else None
         if self._map_labels is not None:
             self._map_matrix = vectors.vectors(self._map_labels)
             self._map_norm = [normalize_label(s) for s in self._map_labels]
+
+    #: A near-miss spelling of a name counts from this character ratio on (one letter
+    #: wrong, missing or doubled in a word of five or more).
+    FORGIVE_RATIO = 0.8
+
+    def forgive_names(self, columns, english: frozenset[str] = frozenset()) -> None:
+        """Read a misspelt word of a text label as the one-word name it nearly spells.
+
+        ``columns`` are the map labels (indices into this city's labels) that are
+        object names. A text word of five letters or more that is no English word,
+        no word of any map label, and within :attr:`FORGIVE_RATIO` of a name whose only
+        telling word it nearly is ("stockman" for "Stockmann", "caldia" for "Caldea")
+        makes the label about as similar to that name as its exact spelling would:
+        ``0.9 + 0.1 * ratio``. Typed words are left to :func:`combine_similarity`
+        otherwise. A name is rare where kind words are common, so a near-miss of it
+        outweighs an exact common word in the same label ("stockman department store"
+        is the store called Stockmann).
+        """
+        if self._map_labels is None:
+            return
+        self._english = english
+        known: set[str] = set()
+        for norm in self._map_norm:
+            known.update(norm.split())
+        self._known_words = known
+        one_word, cols = [], []
+        for c in columns:
+            words = [w for w in self._map_norm[int(c)].split()
+                     if len(w) >= 5 and w.isalpha() and w not in english]
+            if len(words) == 1:
+                one_word.append(words[0])
+                cols.append(int(c))
+        self._forgive_words = one_word
+        self._forgive_cols = np.asarray(cols, np.int64)
+        self._forgive_rows = {}
+
+    def _forgiven(self, text_norm: list[str]) -> np.ndarray | None:
+        cols = self._forgive_cols
+        if cols is None or not len(cols):
+            return None
+        missing = [t for t in dict.fromkeys(text_norm) if t not in self._forgive_rows]
+        for t in missing:
+            probes = [w for w in t.split() if len(w) >= 5 and w.isalpha()
+                      and w not in self._english and w not in self._known_words]
+            row = None
+            if probes:
+                from rapidfuzz import fuzz, process
+
+                ratio = process.cdist(probes, self._forgive_words, scorer=fuzz.ratio,
+                                      score_cutoff=100 * self.FORGIVE_RATIO,
+                                      dtype=np.float32).max(axis=0) / 100.0
+                hit = ratio > 0
+                if hit.any():
+                    row = (cols[hit], 0.9 + 0.1 * ratio[hit])
+            self._forgive_rows[t] = row
+        if not any(self._forgive_rows[t] is not None for t in text_norm):
+            return None
+        out = np.zeros((len(text_norm), len(self._map_norm)), np.float32)
+        for i, t in enumerate(text_norm):
+            row = self._forgive_rows[t]
+            if row is not None:
+                out[i, row[0]] = row[1]
+        return out
 
     def use_lexicon(self, lexicon: TermLexicon | None) -> bool:
         """Take the city's own terms' lexical rows from ``lexicon`` (computed at build time,
@@ -76,4 +144,6 @@ class Similarity:
                 self._lex_rows.update(zip(missing, fresh, strict=True))
         lexical = np.stack([self._lex_rows[t] for t in text_norm]) if text_norm else \
             np.zeros((0, len(right_norm)), np.float32)
-        return combine_similarity(semantic, lexical)
+        out = combine_similarity(semantic, lexical)
+        forgiven = self._forgiven(text_norm)
+        return out if forgiven is None else np.maximum(out, forgiven)

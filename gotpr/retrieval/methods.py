@@ -43,6 +43,7 @@ from gotpr.labels.vectors import LabelVectors
 from gotpr.model.query_encoder import FILE_NAME as QUERY_ENCODER_FILE
 from gotpr.retrieval.bm25 import BM25Index, tokenize
 from gotpr.retrieval.match import MatchParams, match_scores
+from gotpr.retrieval.vocabulary import english_words, name_columns
 from gotpr.scene.citygraphs import CityGraphs
 from gotpr.scene.graph import SceneGraph
 from gotpr.store import warehouse
@@ -240,6 +241,7 @@ class Retriever:
                 model = _load_model(ckpt)
         sim = Similarity(vectors, city.terms)
         sim.use_lexicon(TermLexicon.load(index_dir(city_name, root) / TERM_LEXICAL_FILE))
+        sim.forgive_names(name_columns(city), english_words())
         return cls(city, sim, model=model, builder=builder, index=index, query_encoder=encoder,
                    load_model=load_model)
 

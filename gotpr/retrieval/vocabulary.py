@@ -21,14 +21,24 @@ def english_words() -> frozenset[str]:
         return frozenset(w for w in (line.strip() for line in f) if w.isalpha() and len(w) > 2)
 
 
+def _names(city: CityGraphs) -> list[str]:
+    names = city.nodes["name"].dropna().astype(str).str.strip()
+    return sorted({n for n in names if n})
+
+
+def name_columns(city: CityGraphs) -> list[int]:
+    """Indices of ``city.terms`` that are some object's name."""
+    named = {n.casefold() for n in _names(city)}
+    return [i for i, t in enumerate(city.terms) if t.casefold() in named]
+
+
 def name_vocabulary(city: CityGraphs) -> NameVocabulary:
     """The names of ``city``'s map objects, with its other descriptors as common words.
 
     A descriptor that is also some object's name ("Post", "Parking") stays a name; the
     kind words ("bus stop", "church", "street") are the common words no name is read in.
     """
-    names = city.nodes["name"].dropna().astype(str).str.strip()
-    names = sorted({n for n in names if n})
+    names = _names(city)
     named = {n.casefold() for n in names}
     common = [t for t in city.terms if t.casefold() not in named]
     return NameVocabulary(names, common, english_words())

@@ -59,6 +59,8 @@ def test_human_dev_recall_asset(tmp_path):
     result = materialize(pipeline_defs(root), selection, partition_key="krems_dev")
     assert result.success
     table = warehouse.read_table("human_dev_recall", "krems_dev", root)
+    assert "clean" in set(table["set"]) and set(table["set"]) <= {"clean", "hurried"}
+    table = table[table["set"] == "clean"]
     cells = warehouse.read_table("cells", "krems_dev", root)
     expected = human.rows_in_city(human.load_set(), cells["lat"].to_numpy(),
                                   cells["lon"].to_numpy())

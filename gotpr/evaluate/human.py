@@ -47,8 +47,27 @@ DEV_CITY_PREFIX = "dev_"
 MARGIN_DEG = 0.0015
 
 
-def _dev_set_dir() -> Path:
-    return settings.REPO_ROOT / "bench" / "data" / "human_dev"
+#: The hand-written sets by name: ``clean`` written with care, ``hurried`` typed as on a
+#: phone in a hurry (lowercase, shorthand, typos; issue 21), at other spots of the same
+#: five regions.
+SETS = {"clean": "human_dev", "hurried": "human_hurried"}
+
+
+def _dev_set_dir(name: str = "clean") -> Path:
+    return settings.REPO_ROOT / "bench" / "data" / SETS[name]
+
+
+def set_path(name: str) -> Path:
+    """The folder of the hand-written set called ``name`` (one of :data:`SETS`).
+
+    Raises
+    ------
+    GotprError
+        For a name not in :data:`SETS`.
+    """
+    if name not in SETS:
+        raise GotprError(f"unknown hand-written set {name!r}; choose from {', '.join(SETS)}")
+    return _dev_set_dir(name)
 
 
 def write_dev_cities(path: Path) -> Path:
@@ -125,15 +144,20 @@ def first_hit(rows: np.ndarray, q_lat: float, q_lon: float, lat: np.ndarray,
 
 
 def evaluate(retriever, queries: pd.DataFrame, methods: Sequence[str], nlp=None,
-             ks: Sequence[int] = KS) -> tuple[pd.DataFrame, pd.DataFrame]:
+             ks: Sequence[int] = KS, set_name: str | None = None
+             ) -> tuple[pd.DataFrame, pd.DataFrame]:
     """Recall within :data:`_SUCCESS_M` per method, split and names / no names.
+
+    Descriptions are parsed with the city's names (:func:`gotpr.retrieval.vocabulary.
+    name_vocabulary`), as :class:`gotpr.retrieval.locate.Locator` parses them.
 
     Returns
     -------
     recall, per_query
         ``recall(method, split, names, k, recall, n_queries)`` with ``names`` one of
         ``named``, ``name_free``, ``all``; ``per_query`` has each query's rank of the
-        first successful cell (``inf`` when none in the top 10) and latency.
+        first successful cell (``inf`` when none in the top 10) and latency. With
+        ``set_name`` both carry a first column ``set`` holding it.
     """
     from gotpr.retrieval.vocabulary import name_vocabulary
     from gotpr.text.parse import parse_many
@@ -151,26 +175,32 @@ def evaluate(retriever, queries: pd.DataFrame, methods: Sequence[str], nlp=None,
                             "named": bool(q.has_names), "first_hit": first, "ms": ms,
                             **{f"hit@{k}": first <= k for k in ks}})
     per_query = pd.DataFrame(records)
+    if set_name is not None:
+        per_query.insert(0, "set", set_name)
     return recall_table(per_query, ks), per_query
 
 
 def recall_table(per_query: pd.DataFrame, ks: Sequence[int] = KS) -> pd.DataFrame:
+    """Recall per method, split and names (and ``set``, first, when ``per_query`` has it)."""
+    by_set = "set" in per_query.columns
+    keys = ["set", "method", "split"] if by_set else ["method", "split"]
+    columns = [*keys, "names", "k", "recall", "n_queries"]
     out = []
     if per_query.empty:
-        return pd.DataFrame(columns=["method", "split", "names", "k", "recall", "n_queries"])
-    for (method, split), g in per_query.groupby(["method", "split"]):
+        return pd.DataFrame(columns=columns)
+    for key, g in per_query.groupby(keys):
         for names, sub in (("named", g[g["named"]]), ("name_free", g[~g["named"]]), ("all", g)):
             for k in ks:
-                out.append({"method": method, "split": split, "names": names, "k": k,
+                out.append({**dict(zip(keys, key, strict=True)), "names": names, "k": k,
                             "recall": float(sub[f"hit@{k}"].mean()) if len(sub) else np.nan,
                             "n_queries": len(sub)})
-    return pd.DataFrame(out)
+    return pd.DataFrame(out, columns=columns)
 
 
 def wide(recall: pd.DataFrame) -> pd.DataFrame:
-    """One row per split, names and method; columns R@k (for printing)."""
-    table = recall.pivot_table(index=["split", "names", "method"], columns="k",
-                               values="recall").round(3)
+    """One row per (set,) split, names and method; columns R@k (for printing)."""
+    index = (["set"] if "set" in recall.columns else []) + ["split", "names", "method"]
+    table = recall.pivot_table(index=index, columns="k", values="recall").round(3)
     table.columns = [f"R@{k}" for k in table.columns]
-    table["n"] = recall.groupby(["split", "names", "method"])["n_queries"].first()
+    table["n"] = recall.groupby(index)["n_queries"].first()
     return table

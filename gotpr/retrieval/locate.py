@@ -17,6 +17,7 @@ import numpy as np
 from gotpr.cities import get_city
 from gotpr.errors import GotprError, NotBuiltError
 from gotpr.retrieval.methods import Retriever, method_named
+from gotpr.retrieval.vocabulary import name_vocabulary
 from gotpr.scene.graph import SceneGraph
 from gotpr.store import warehouse
 from gotpr.store.atomic import atomic_file
@@ -74,6 +75,9 @@ class Locator:
     def __init__(self, retriever: Retriever, nlp=None):
         self.retriever = retriever
         self.nlp = nlp or load_nlp()
+        # The city's names, so that names typed without capitals or misspelt are read
+        # as the map writes them (gotpr.text.parse.normalise).
+        self.names = name_vocabulary(retriever.city)
 
     @classmethod
     def open(cls, city: str, *, root: Path | None = None, cities_file: str | None = None,
@@ -95,7 +99,7 @@ class Locator:
         """Ranked cells for ``text``; timings per stage, parse included."""
         check_request(method, top_k)
         started = time.perf_counter()
-        parsed = parse_description(text, nlp=self.nlp)
+        parsed = parse_description(text, nlp=self.nlp, names=self.names)
         parse_ms = (time.perf_counter() - started) * 1000
         notes = []
         city = self.retriever.city
@@ -105,7 +109,8 @@ class Locator:
             top_k = len(city)
         if parsed.graph.n_nodes == 0:
             notes.append(f"no object recognised ({parsed.reason}); ranking is uninformative")
-        ranking = self.retriever.rank(parsed.graph, method, top_n=top_n, text=text)
+        ranking = self.retriever.rank(parsed.graph, method, top_n=top_n, text=text,
+                                      read_text=parsed.text)
         rows = ranking.rows[:top_k]
         results = [Result(rank=i + 1, cell_id=int(city.cell_ids[r]), lat=float(city.lat[r]),
                           lon=float(city.lon[r]), score=float(s))

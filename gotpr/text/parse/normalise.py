@@ -27,6 +27,7 @@ from dataclasses import dataclass
 
 from gotpr.text.parse.words import (
     BARE_NEAR,
+    DIRECTION_PREPS,
     DIRECTION_WORDS,
     GENERIC_NOUNS,
     HEDGES,
@@ -104,7 +105,7 @@ _AFTER_DIRECTION = {"of", "from", "side", "end", "part", "edge", "corner", "dire
 _DETERMINERS = {"a", "an", "the", "some", "another", "other", "few", "couple", "good"}
 #: Words that continue a clause after a direction word; any other word there starts a
 #: new object ("30 m north a bakery" -> "30 m north, a bakery").
-_CONTINUES = (set(SIDE_WORDS) | set(NEAR_BY_FIRST) | (HEDGES - _DETERMINERS) | UNITS | {
+_CONTINUES = (set(SIDE_WORDS) | set(NEAR_BY_FIRST) | HEDGES | UNITS | {
     "of", "from", "and", "or", "but", "then", "too", "also", "as", "is", "are", "was",
     "were", "be", "there", "here", "it", "its", "me", "us", "you", "him", "her", "them",
     "across", "past", "towards", "toward", "to", "with", "without", "through", "into",
@@ -115,7 +116,7 @@ _CONTINUES = (set(SIDE_WORDS) | set(NEAR_BY_FIRST) | (HEDGES - _DETERMINERS) | U
     "sitting", "waiting", "i", "im", "i'm", "can", "see", "could", "would", "should",
     "will", "might", "must", "do", "does", "did", "am", "has", "have", "had", "not", "no",
     "north", "south", "east", "west", "northeast", "northwest", "southeast", "southwest",
-})
+}) - _DETERMINERS
 #: Words that open a clause about the speaker or an existential: a sentence break goes
 #: before them when the typist left none ("... bus stop there's a cafe").
 _CLAUSE_OPENERS = {"there's", "i'm"}
@@ -432,8 +433,10 @@ def _expand(toks: list[_Tok]) -> list[_Tok]:
             word = "saint" if saint else "street"
         elif low == "c/" and lower:
             word = "street"  # "c/ sant salvador" where no such name is known
-        elif low in _COMPASS and (lower or t.text.isupper()) and (
-                _is_direction(low, prev_tok, nxt, nxt_tok) or _listed_direction(out)):
+        elif low in _COMPASS and (
+                lower and (_is_direction(low, prev_tok, nxt, nxt_tok) or _listed_direction(out))
+                or t.text.isupper() and (prev[:1].isdigit() or prev in UNITS)):
+            # Capitals only after a distance ("20m NW"): before "of" the parser reads them.
             word = _COMPASS[low]
         elif low == "w" and lower and nxt[:1].isalpha():
             word = "with"  # "bus stop w shelter"
@@ -441,6 +444,9 @@ def _expand(toks: list[_Tok]) -> list[_Tok]:
             word = "and"  # "park n ride", "tracks n platforms"
         elif low == "2" and nxt in _TO_NEXT and prev not in ("", "the", "of"):
             word = "to"  # "2 the north", "next 2 the bank"
+        elif lower and prev_tok is not None and prev_tok.text[:1].isupper() \
+                and nxt_tok is not None and nxt_tok.text[:1].isupper() and len(low) <= 2:
+            word = t.text  # "Rossell i Calva", "Kremser Bank u Sparkassen": inside a name
         elif low == "like" and nxt[:1].isdigit():
             word = "about"  # "like 20 m"
         elif low == "behind" and nxt == "of":
@@ -520,11 +526,18 @@ def _restore_breaks(toks: list[_Tok]) -> list[_Tok]:
     return out
 
 
+_GROUND_ENDS = {"me", "here", "us", "it", "them", "this", "that"}
+
+
 def _opens_clause(toks: list[_Tok], i: int) -> bool:
     low = toks[i].text.lower()
     nxt = toks[i + 1].text.lower() if i + 1 < len(toks) else ""
     if toks[i].name:
         return False
+    prev = toks[i - 1].text.lower() if i > 0 else ""
+    if low in ("there's", "there") and (prev in DIRECTION_WORDS or prev in _GROUND_ENDS
+                                        or _ends_relation(toks, i - 1)):
+        return False  # "to my north there is a gate": the fronted place of an existential
     if low in _CLAUSE_OPENERS:
         return True
     if low == "there" and nxt in ("is", "are", "'s"):
@@ -541,6 +554,9 @@ def _ends_relation(toks: list[_Tok], i: int) -> bool:
     if toks[i].name:
         return False
     if low in DIRECTION_WORDS:
+        before = toks[i - 2].text.lower() if i > 1 else ""
+        if prev in ("the", "my", "its"):
+            return before in DIRECTION_PREPS  # "to the north", not "the north entrance"
         return prev in _DIRECTION_CUES or prev[:1].isdigit()
     if low in ("me", "here", "us"):
         return prev in ("of", "to", "from", "opposite", "behind", "beside", "by", "near")

@@ -1,0 +1,210 @@
+"""Descriptions typed in a hurry (issue 21): the normaliser's rules, names found without
+capitals, the parse of phone-style text with the real spaCy model, and the matcher
+forgiving a misspelt name."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from gotpr.evaluate import human
+from gotpr.labels.similarity import Similarity
+from gotpr.labels.vectors import LabelVectors
+from gotpr.retrieval.vocabulary import english_words
+from gotpr.scene.graph import OBSERVER_LABEL
+from gotpr.text.parse import NameVocabulary, load_nlp, normalise_text, parse_description
+from gotpr.text.parse.clean import clean_text
+from gotpr.text.parse.normalise import normalise
+
+OBS = OBSERVER_LABEL
+
+
+@pytest.fixture(scope="module")
+def nlp():
+    return load_nlp()
+
+
+@pytest.fixture(scope="module")
+def names():
+    return NameVocabulary(
+        ["Bulevardi", "Kulmbacher Straße", "Stockmann", "Carrer de l'Aigüeta", "Privat",
+         "Avinguda del Fener", "Parquing del Fener", "Café Star Light", "Gutenbergstraße"],
+        common=["bus stop", "restaurant", "car park", "pharmacy", "street"],
+        english=english_words())
+
+
+def triples(result):
+    g = result.graph
+    return {(g.labels[s], g.labels[d], r) for s, d, r in g.edges}
+
+
+# --- the normaliser's rules ------------------------------------------------------------
+
+@pytest.mark.parametrize(("typed", "read"), [
+    ("nr the bank opp me", "near the bank opposite me"),
+    ("bus stop w/ shelter like 20m n", "bus stop with shelter about 20 m north"),
+    ("pharmacy ~30m w of me", "pharmacy about 30 m west of me"),
+    ("cafe abt 15m se", "cafe about 15 m southeast"),
+    ("hairdresser 2 the north", "hairdresser to the north"),
+    ("rite next to a bldg", "right next to a building"),
+    ("cafe accross the rd", "cafe across the road"),
+    ("standing infront of the church", "standing in front of the church"),
+    ("a bakery behind of me", "a bakery behind me"),
+    ("btwn the govt bldg and the sq", "between the government building and the square"),
+    ("cafe w, bank e, kiosk n ~10m", "cafe west, bank east, kiosk north about 10 m"),
+    ("houses n / w / s", "houses north and west and south"),
+    ("houses sw + nw", "houses southwest and northwest"),
+    ("park n ride", "park and ride"),
+    ("im nxt 2 a kiosk", "I'm next to a kiosk"),
+    # clause breaks the parser links within
+    ("dentist just e of me bus stop abt 30m s",
+     "dentist just east of me, bus stop about 30 m south"),
+    ("cafe to the north a bank to the east", "cafe to the north, a bank to the east"),
+    ("outside the bakery theres a kiosk", "outside the bakery. There's a kiosk"),
+    ("where am i? outside a chemist", "Where am I? outside a chemist"),
+    ("where am i outside a chemist", "Where am I? outside a chemist"),
+    # "st": saint before a name, street after one or alone
+    ("main st", "main street"),
+    ("across the st", "across the street"),
+    ("st marys church", "saint marys church"),
+])
+def test_shorthand_expanded(typed, read):
+    assert normalise_text(typed) == read
+
+
+@pytest.mark.parametrize("text", [
+    "St. Mary's church is north of me.",
+    "I'm on Collins St, the Ave cafe is east.",
+    "Corner of Kasarmikatu and Pohjoinen Makasiinikatu, a bank NE of me.",
+    "Carrer Josep Rossell i Calva is west of me.",
+    "The Kremser Bank u Sparkassen AG is south of the cycleway.",
+    "To my north there is a gate.",
+    "A bus stop about 20 m north of me, the cafe 25m east.",
+    "The north entrance of the school is by the e-bike rack.",
+])
+def test_careful_text_unchanged(text):
+    # Every rule needs a shorthand, a missing space or a missing break to act on;
+    # "25m" is split (the parser reads "25 m" alike).
+    assert normalise_text(text) == text.replace("25m", "25 m")
+
+
+def test_clean_dev_set_nearly_unchanged():
+    texts = [clean_text(t) for t in human.load_set()["text"]]
+    changed = [t for t in texts if normalise_text(t) != t]
+    assert len(changed) <= 2, changed
+
+
+def test_unknown_names_untouched():
+    # Without the city's names nothing is read as a name, capitals are not invented and
+    # a word the rules do not name is left as typed.
+    assert normalise_text("on kasarmitori near the stockman bldg") == \
+        "on kasarmitori near the stockman building"
+
+
+# --- names found without capitals -------------------------------------------------------
+
+@pytest.mark.parametrize(("typed", "read"), [
+    ("on bulevardi rite outside", "on Bulevardi right outside"),
+    ("kulmbacher str ~28m e", "Kulmbacher Straße about 28 m east"),
+    ("gutenburgstr e", "Gutenbergstraße east"),
+    ("the stockman dept store", "the Stockmann dept store"),
+    ("on carrer de l aiguetta", "on Carrer de l'Aigüeta"),
+    ("nxt to parquin del fener car park", "next to Parquing del Fener car park"),
+    ("av del fener ~20m s", "Avinguda del Fener about 20 m south"),
+])
+def test_city_names_found(names, typed, read):
+    assert normalise_text(typed, names) == read
+
+
+def test_common_and_english_words_never_names(names):
+    # "resturant" is nearer the city's "restaurant" than any name; "private" and "star"
+    # are English, though the city has a "Privat" and a "Café Star Light".
+    assert normalise_text("a private resturant by the star", names) == \
+        "a private resturant by the star"
+
+
+def test_name_spans_reported_only_when_typed_without_capitals(names):
+    norm = normalise("on bulevardi by Stockmann", names)
+    assert [norm.text[a:b] for a, b in norm.names] == ["Bulevardi"]
+
+
+# --- parses before / after, with the real spaCy model ---------------------------------
+
+def test_issue_example(nlp):
+    # Before: ['observer', 'chemist', 'sts', 'bus stop w/', 'restuarant', 'rd'] and one edge.
+    result = parse_description(
+        "where am i? outside a chemist nr the corner of 2 sts, bus stop w/ shelter like 20m "
+        "n, a restuarant opp me across the rd", nlp)
+    labels = result.graph.labels
+    assert {"chemist", "bus stop", "shelter", "restuarant", OBS} <= set(labels)
+    assert not any("w/" in lab or lab in ("rd", "sts") for lab in labels)
+    got = triples(result)
+    assert ("bus stop", OBS, "north") in got and ("restuarant", OBS, "near") in got
+    assert result.graph.distances[labels.index("bus stop")] == 20.0
+
+
+def test_lowercase_names_and_compass_letters(nlp, names):
+    # Before: ['observer', 'clothes shop', 'dentist e', 'bus stop', 's'], one near edge.
+    result = parse_description(
+        "im on bulevardi rite next to a clothes shop, dentist just e of me, bus stop abt "
+        "30m s", nlp, names=names)
+    assert result.graph.labels == [OBS, "Bulevardi", "clothes shop", "dentist", "bus stop"]
+    got = triples(result)
+    assert {("dentist", OBS, "east"), ("bus stop", OBS, "south"),
+            (OBS, "Bulevardi", "near")} <= got
+    assert result.text.startswith("I'm on Bulevardi right next to")
+
+
+def test_name_typed_lowercase_is_a_proper_noun(nlp, names):
+    # spaCy reads a lowercase "parquing" as a verb; as the city's name it stays whole.
+    result = parse_description("nxt to parquin del fener car park, av del fener ~20m s",
+                               nlp, names=names)
+    assert result.graph.labels[:1] == ["Parquing del Fener car park"]
+    assert ("Avinguda del Fener", OBS, "south") in triples(result)
+
+
+def test_directions_run_on(nlp):
+    # Before: no edge at all ("pharmacy", "hairdresser", "north tram", "nw").
+    result = parse_description("pharmacy ~30 m w of me hairdresser 2 the north", nlp)
+    assert {("pharmacy", OBS, "west"), ("hairdresser", OBS, "north")} <= triples(result)
+
+
+def test_relation_words_as_typed(nlp):
+    result = parse_description("standing infront of the church, cafe accross the st, "
+                               "bakery behind of me", nlp)
+    assert result.graph.labels == ["church", "cafe", "street", "bakery", OBS] or \
+        {("bakery", OBS, "near"), (OBS, "church", "near")} <= triples(result)
+    assert "st bakery" not in result.graph.labels
+
+
+# --- matching that forgives spelling ----------------------------------------------------
+
+@pytest.fixture(scope="module")
+def vectors():
+    return LabelVectors()
+
+
+def test_misspelt_rare_name_beats_exact_common_word(vectors):
+    terms = ["Stockmann", "department store", "restaurant", "Caldea", "spa"]
+    plain = Similarity(vectors, terms)
+    forgiving = Similarity(vectors, terms)
+    forgiving.forgive_names([0, 3], english_words())
+    labels = ["stockman department store", "caldia"]
+    before, after = plain(labels, terms), forgiving(labels, terms)
+    # Without it the common words win ("department store" exactly, the spa by meaning).
+    assert before[0, 0] < before[0, 1]
+    assert after[0, 0] > after[0, 1] and after[0, 0] > 0.95
+    assert after[1, 3] > 0.95 and after[1, 3] > after[1, 4]
+    # Nothing else moves.
+    keep = np.ones_like(after, bool)
+    keep[0, 0] = keep[1, 3] = False
+    assert np.array_equal(before[keep], after[keep])
+
+
+def test_exact_and_english_words_not_forgiven(vectors):
+    terms = ["Privat", "Stockmann", "private school"]
+    sim = Similarity(vectors, terms)
+    plain = sim(["private", "stockmann"], terms)
+    sim.forgive_names([0, 1], english_words())
+    # "private" is English; "stockmann" is spelt right and keeps its lexical score.
+    assert np.array_equal(sim(["private", "stockmann"], terms), plain)

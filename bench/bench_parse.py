@@ -2,7 +2,8 @@
 
 Usage::
 
-    python bench/bench_parse.py [-n 500] [--batch-size 64] [--seed 0]
+    python bench/bench_parse.py [-n 500] [--batch-size 64] [--seed 0] [--human]
+        [--names CITY]
 
 Parses ``n`` descriptions one call at a time (``parse_description``) and in
 ``nlp.pipe`` batches (``parse_many``) and prints median and p95 milliseconds
@@ -10,7 +11,9 @@ per description. The texts come from a built-in set of varied, realistic
 sentences, composed with a fixed seed; when a ``descriptions`` table exists
 under ``$GOTPR_WAREHOUSE/parquet/descriptions`` its texts are benchmarked as
 well, and its ground truth scored with :func:`gotpr.text.parse_quality.parse_quality`.
-The spaCy model is loaded once, before any timing.
+``--human`` adds the hand-written dev sets (clean and hurried, issue 21) as sources;
+``--names CITY`` parses every source with that built city's names as well (what
+``gotpr locate`` does), in extra rows. The spaCy model is loaded once, before any timing.
 """
 
 from __future__ import annotations
@@ -107,24 +110,41 @@ def warehouse_descriptions(n: int, seed: int) -> pd.DataFrame | None:
     return df.sample(n=min(n, len(df)), random_state=seed).reset_index(drop=True)
 
 
-def time_single(texts: list[str], nlp) -> list[float]:
+def time_single(texts: list[str], nlp, **names) -> list[float]:
     out = []
     for text in texts:
         t0 = time.perf_counter()
-        parse_description(text, nlp)
+        parse_description(text, nlp, **names)
         out.append((time.perf_counter() - t0) * 1000)
     return out
 
 
-def time_batched(texts: list[str], nlp, batch_size: int) -> list[float]:
+def time_batched(texts: list[str], nlp, batch_size: int, **names) -> list[float]:
     """Milliseconds per description of each batch (batch time / batch size)."""
     out = []
     for k in range(0, len(texts), batch_size):
         batch = texts[k : k + batch_size]
         t0 = time.perf_counter()
-        parse_many(batch, nlp, batch_size=batch_size)
+        parse_many(batch, nlp, batch_size=batch_size, **names)
         out.append((time.perf_counter() - t0) * 1000 / len(batch))
     return out
+
+
+def human_texts() -> dict[str, list[str]]:
+    """The hand-written dev sets' texts by set."""
+    from gotpr.evaluate import human
+
+    root = settings.REPO_ROOT / "bench" / "data"
+    return {f"human {name}": human.load_set(root / folder)["text"].tolist()
+            for name, folder in (("clean", "human_dev"), ("hurried", "human_hurried"))}
+
+
+def city_names(city: str):
+    """The name vocabulary of a built city (``gotpr locate`` parses with it)."""
+    from gotpr.retrieval.vocabulary import name_vocabulary
+    from gotpr.scene.citygraphs import CityGraphs
+
+    return name_vocabulary(CityGraphs.load(city))
 
 
 def _row(source: str, mode: str, ms: list[float], n: int) -> dict:
@@ -143,6 +163,9 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("-n", type=int, default=500, help="descriptions per source")
     ap.add_argument("--batch-size", type=int, default=64)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--human", action="store_true", help="add the hand-written dev sets")
+    ap.add_argument("--names", metavar="CITY", default=None,
+                    help="also parse with this built city's names")
     args = ap.parse_args(argv)
 
     t0 = time.perf_counter()
@@ -152,6 +175,9 @@ def main(argv: list[str] | None = None) -> None:
     table = warehouse_descriptions(args.n, args.seed)
     if table is not None:
         sources["warehouse"] = [str(t) for t in table["text"]]
+    if args.human:
+        sources.update(human_texts())
+    names = city_names(args.names) if args.names else None
 
     parse_many(sources["builtin"][:32], nlp)  # warm-up: first calls allocate
     rows = []
@@ -161,6 +187,9 @@ def main(argv: list[str] | None = None) -> None:
             _row(name, f"nlp.pipe batch {args.batch_size}",
                  time_batched(texts, nlp, args.batch_size), len(texts))
         )
+        if names is not None:
+            rows.append(_row(name, f"single call, {args.names} names",
+                             time_single(texts, nlp, names=names), len(texts)))
     print(f"spaCy model {settings.SPACY_MODEL} loaded in {load_s:.2f} s; "
           f"pipes: {', '.join(nlp.pipe_names)}")
     print(pd.DataFrame(rows).to_string(index=False))

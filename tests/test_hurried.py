@@ -29,7 +29,8 @@ def names():
     return NameVocabulary(
         ["Bulevardi", "Kulmbacher Straße", "Stockmann", "Carrer de l'Aigüeta", "Privat",
          "Avinguda del Fener", "Parquing del Fener", "Café Star Light", "Gutenbergstraße"],
-        common=["bus stop", "restaurant", "car park", "pharmacy", "street"],
+        common=["bus stop", "restaurant", "car park", "pharmacy", "street", "bridge",
+                "railway tracks", "fence"],
         english=english_words())
 
 
@@ -116,11 +117,19 @@ def test_city_names_found(names, typed, read):
     assert normalise_text(typed, names) == read
 
 
+def test_kind_words_misspelt(names):
+    # One edit (a swap counts one) from exactly one of the city's kind words; an English
+    # word with an ending ("fenced") is no misspelling.
+    assert normalise_text("brigde ~25m w, trakcs n, a fenced park", names) == \
+        "bridge about 25 m west, tracks north, a fenced park"
+
+
 def test_common_and_english_words_never_names(names):
-    # "resturant" is nearer the city's "restaurant" than any name; "private" and "star"
-    # are English, though the city has a "Privat" and a "Café Star Light".
+    # "resturant" is nearer the city's "restaurant" than any name (so it is read as that
+    # kind word); "private" and "star" are English, though the city has a "Privat" and
+    # a "Café Star Light".
     assert normalise_text("a private resturant by the star", names) == \
-        "a private resturant by the star"
+        "a private restaurant by the star"
 
 
 def test_name_spans_reported_only_when_typed_without_capitals(names):

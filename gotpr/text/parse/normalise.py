@@ -236,6 +236,12 @@ class NameVocabulary:
             for _, w in _name_words(str(term)):
                 common_words.update((w, w + "s", w + "es"))
         self.common = frozenset(common_words)
+        kinds = set()
+        for term in common:
+            kinds.update(w for _, w in _name_words(str(term)) if len(w) >= 5 and w.isalpha())
+        self._kind_list = sorted(kinds)
+        self._known = self.english | self.common
+        self._kind_fixed: dict[str, str | None] = {}
         self.full: dict[str, str] = {}  # folded name -> surface
         surfaces: dict[str, dict[str, int]] = {}
         for name in names:
@@ -292,6 +298,41 @@ class NameVocabulary:
                 if score[k] >= need and score[k] > rival[k]:
                     self._corrected[w] = self._word_list[int(best[k])]
         return {w: self._corrected[w] for w in words if self._corrected.get(w)}
+
+    def correct_kinds(self, words: list[str]) -> dict[str, str]:
+        """The city's kind words that misspellings among ``words`` stand for.
+
+        A word of 5 letters or more that is no English word, no name word and no kind
+        word, one edit (a letter wrong, missing, added, or two swapped) from exactly
+        one of the city's kind words ("brigde" -> "bridge", "trakcs" -> "tracks").
+        """
+        todo = [w for w in dict.fromkeys(words) if w not in self._kind_fixed]
+        probe = [w for w in todo if len(w) >= 5 and w.isalpha() and w not in self.common
+                 and w not in self.words and w not in self.english
+                 and not self._inflected(w)]
+        for w in todo:
+            self._kind_fixed[w] = None
+        if probe and self._kind_list:
+            import numpy as np
+            from rapidfuzz import process
+            from rapidfuzz.distance import DamerauLevenshtein
+
+            dist = process.cdist(probe, self._kind_list, scorer=DamerauLevenshtein.distance,
+                                 score_cutoff=1, dtype=np.int32)
+            for k, w in enumerate(probe):
+                hits = np.flatnonzero(dist[k] <= 1)
+                if len(hits) == 1:
+                    self._kind_fixed[w] = self._kind_list[int(hits[0])]
+        return {w: self._kind_fixed[w] for w in words if self._kind_fixed.get(w)}
+
+    def _inflected(self, word: str) -> bool:
+        """Whether ``word`` is an English or kind word with an ending ("fenced")."""
+        known = self._known
+        for suffix in ("ing", "ed", "es", "er", "ly", "s", "d", "y"):
+            stem = word[:-len(suffix)]
+            if word.endswith(suffix) and (stem in known or stem + "e" in known):
+                return True
+        return False
 
     def lookup(self, folded: list[str]) -> str | None:
         """The name ``folded`` (words, folded) spells, trying the short forms of name
@@ -370,6 +411,7 @@ def _mark_names(toks: list[_Tok], names: NameVocabulary) -> None:
         words = _name_words(t.text) if t.text[:1].isalnum() else []
         folded.append(words[0][1] if len(words) == 1 else "")
     fixes = names.correct([f for f in folded if f])
+    kinds = names.correct_kinds([f for f in folded if f and f not in fixes])
     folded = [fixes.get(f, f) for f in folded]
     i = 0
     while i < len(toks):
@@ -391,6 +433,8 @@ def _mark_names(toks: list[_Tok], names: NameVocabulary) -> None:
             # One word of a longer name ("makasiinikatu" of "Pohjoinen Makasiinikatu").
             toks[i] = _Tok(names.words[folded[i]], toks[i].space, name=True,
                            retag=toks[i].text.islower())
+        elif not done and folded[i] in kinds and toks[i].text.islower():
+            toks[i] = _Tok(kinds[folded[i]], toks[i].space)  # "brigde" -> "bridge"
         i += 1
 
 

@@ -7,8 +7,9 @@ import pandas as pd
 
 from gotpr.evaluate import human
 from gotpr.report.markdown import markdown_table
-from gotpr.retrieval.methods import Retriever
+from gotpr.retrieval.retriever import Retriever
 from gotpr.text.parse import load_nlp
+from gotpr.threads import single_thread_inference
 from pipelines.resources import HumanSetResource, WarehouseResource
 
 #: The default method, its parts, the paper's method and the two keyword baselines.
@@ -26,6 +27,7 @@ def _sets(human_set: HumanSetResource) -> list[tuple[str, Path | None]]:
 def _human_dev_recall(context: dg.AssetExecutionContext, store: WarehouseResource,
                      human_set: HumanSetResource, embedder: Path):
     city = store.city(context.partition_key)
+    single_thread_inference()  # ranks as `gotpr locate` does
     retriever = Retriever.open(city.name, store.path(), checkpoint=str(embedder))
     tables, metadata, nlp = [], {}, None
     for set_name, path in _sets(human_set):

@@ -61,7 +61,8 @@ def triples(result):
     ("dentist just e of me bus stop abt 30m s",
      "dentist just east of me, bus stop about 30 m south"),
     ("cafe to the north a bank to the east", "cafe to the north, a bank to the east"),
-    ("outside the bakery theres a kiosk", "outside the bakery. There's a kiosk"),
+    ("bus stop w/ shelter theres a kiosk", "bus stop with shelter. There's a kiosk"),
+    ("outside the bakery theres a kiosk", "outside the bakery there's a kiosk"),
     ("where am i? outside a chemist", "Where am I? outside a chemist"),
     ("where am i outside a chemist", "Where am I? outside a chemist"),
     # "st": saint before a name, street after one or alone

@@ -141,8 +141,8 @@ _FUNCTION_WORDS = frozenset({
     "small", "old", "new", "main", "little", "saint", "st", "north", "south", "east", "west",
 })
 
-_WORD_RE = re.compile(r"\d+(?:[.,]\d+)?|(?i:st|nr|opp|approx|dr)\.(?=\s|$)|(?i:c/)"
-                      r"|[^\W\d_]+(?:['\u2019][^\W\d_]+)*|\S")
+_WORD_RE = re.compile(r"\d+(?:st|nd|rd|th)\b|\d+(?:[.,]\d+)?"
+                      r"|(?i:st|nr|opp|approx|dr)\.(?=\s|$)|(?i:c/)|[^\W\d_]+(?:['\u2019][^\W\d_]+)*|\S")
 _POSSESSIVE = re.compile(r"['\u2019]s\b")
 _APOSTROPHES = re.compile(r"['\u2019\u2018`\u00b4]")
 _NAME_WORD = re.compile(r"[^\W_]+")
@@ -556,10 +556,15 @@ def _restore_breaks(toks: list[_Tok]) -> list[_Tok]:
     the typist left them out."""
     out: list[_Tok] = []
     n = len(toks)
+    opening = ""  # first word of the sentence so far
     for i, t in enumerate(toks):
         prev = out[-1] if out else None
+        if prev is None or prev.text in (".", "!", "?", ";"):
+            opening = t.text.lower()
         if prev is not None and prev.text[:1].isalnum() and _opens_clause(toks, i) \
-                and prev.text.lower() not in _NO_BREAK_BEFORE:
+                and prev.text.lower() not in _NO_BREAK_BEFORE \
+                and not (opening in _PLACE_OPENERS and toks[i].text.lower().startswith("there")):
+            # "Opposite the church there is a bakery": a fronted place, one clause
             out.append(_Tok(".", ""))
             t = _Tok(t.text[:1].upper() + t.text[1:], t.space, t.name)
         out.append(t)
@@ -571,6 +576,10 @@ def _restore_breaks(toks: list[_Tok]) -> list[_Tok]:
 
 
 _GROUND_ENDS = {"me", "here", "us", "it", "them", "this", "that"}
+#: Sentence openers after which "there is" is the same clause ("Opposite the church
+#: there is a bakery", "To my north there's a gate").
+_PLACE_OPENERS = (set(NEAR_BY_FIRST) | set(DIRECTION_PREPS) | set(DIRECTION_WORDS)
+                  | {"behind", "beyond", "across", "past", "opposite", "outside", "just"})
 
 
 def _opens_clause(toks: list[_Tok], i: int) -> bool:
@@ -598,6 +607,8 @@ def _ends_relation(toks: list[_Tok], i: int) -> bool:
     if toks[i].name:
         return False
     if low in DIRECTION_WORDS:
+        if toks[i].text[:1].isupper() and i + 1 < len(toks) and toks[i + 1].text[:1].isupper():
+            return False  # "the East Street bakery": a name
         before = toks[i - 2].text.lower() if i > 1 else ""
         if prev in ("the", "my", "its"):
             return before in DIRECTION_PREPS  # "to the north", not "the north entrance"

@@ -125,6 +125,13 @@ def test_kind_words_misspelt(names):
         "bridge about 25 m west, tracks north, a fenced park"
 
 
+def test_two_names_typed_together_kept_apart():
+    names = NameVocabulary(["Duxweg", "Duxkapelle", "Schaan Bushof"])
+    assert normalise_text("on duxweg duxkapele chapel", names) == "on Duxweg, Duxkapelle chapel"
+    assert normalise_text("at schaan bushof", names) == "at Schaan Bushof"
+    assert normalise_text("On Duxweg Duxkapelle", names) == "On Duxweg Duxkapelle"
+
+
 def test_common_and_english_words_never_names(names):
     # "resturant" is nearer the city's "restaurant" than any name (so it is read as that
     # kind word); "private" and "star" are English, though the city has a "Privat" and

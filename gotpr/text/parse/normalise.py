@@ -195,6 +195,7 @@ class _Tok:
     space: str  # whitespace before the token
     name: bool = False  # written as one of the city's names
     retag: bool = False  # a name typed without capitals: the parser must be told
+    whole: bool = False  # a whole name of the city, not one word of one
 
 
 @dataclass
@@ -424,7 +425,8 @@ def _mark_names(toks: list[_Tok], names: NameVocabulary) -> None:
             if surface is None:
                 continue
             typed = "".join(t.text for t in toks[i:i + n])
-            toks[i] = _Tok(surface, toks[i].space, name=True, retag=typed.islower())
+            toks[i] = _Tok(surface, toks[i].space, name=True, retag=typed.islower(),
+                           whole=True)
             del toks[i + 1:i + n]
             del folded[i + 1:i + n]
             done = True
@@ -561,7 +563,9 @@ def _restore_breaks(toks: list[_Tok]) -> list[_Tok]:
         prev = out[-1] if out else None
         if prev is None or prev.text in (".", "!", "?", ";"):
             opening = t.text.lower()
-        if prev is not None and prev.text[:1].isalnum() and _opens_clause(toks, i) \
+        if prev is not None and prev.whole and t.whole and t.space and t.retag:
+            out.append(_Tok(",", ""))  # "on duxweg duxkapelle chapel": two names
+        elif prev is not None and prev.text[:1].isalnum() and _opens_clause(toks, i) \
                 and prev.text.lower() not in _NO_BREAK_BEFORE \
                 and not (opening in _PLACE_OPENERS and toks[i].text.lower().startswith("there")):
             # "Opposite the church there is a bakery": a fronted place, one clause

@@ -20,6 +20,7 @@ rule needs a shorthand, a missing space or a missing break to act on.
 
 from __future__ import annotations
 
+import functools
 import re
 import unicodedata
 from collections.abc import Iterable
@@ -146,6 +147,7 @@ _WORD_RE = re.compile(r"\d+(?:st|nd|rd|th)\b|\d+(?:[.,]\d+)?"
 _POSSESSIVE = re.compile(r"['\u2019]s\b")
 _APOSTROPHES = re.compile(r"['\u2019\u2018`\u00b4]")
 _NAME_WORD = re.compile(r"[^\W_]+")
+_NOT_ALNUM = re.compile(r"[^0-9a-z]+")
 
 #: Pre-token rewrites: forms the word splitter would cut apart, and glued units.
 _PRE = (
@@ -178,15 +180,22 @@ def fold(text: str) -> str:
 def _name_words(text: str) -> list[tuple[str, str]]:
     """``(surface, folded)`` words of a name: "Carrer de l'Aigüeta" gives carrer, de, l,
     aigueta; a possessive "'s" is dropped ("St. Mary's" gives st, mary)."""
-    from unidecode import unidecode
-
     text = _POSSESSIVE.sub("", unicodedata.normalize("NFKC", text))
     out = []
     for m in _NAME_WORD.finditer(text):
-        folded = "".join(ch for ch in unidecode(m.group()).casefold() if ch.isalnum())
+        folded = _fold_word(m.group())
         if folded:
             out.append((m.group(), folded))
     return out
+
+
+@functools.lru_cache(maxsize=65536)
+def _fold_word(word: str) -> str:
+    if not word.isascii():
+        from unidecode import unidecode
+
+        word = unidecode(word)
+    return _NOT_ALNUM.sub("", word.casefold())
 
 
 @dataclass

@@ -22,6 +22,8 @@ def english_words() -> frozenset[str]:
 
 
 def _names(city: CityGraphs) -> list[str]:
+    if "name" not in city.nodes.columns:
+        return []
     names = city.nodes["name"].dropna().astype(str).str.strip()
     return sorted({n for n in names if n})
 

@@ -55,6 +55,7 @@ def triples(result):
     ("cafe w, bank e, kiosk n ~10m", "cafe west, bank east, kiosk north about 10 m"),
     ("houses n / w / s", "houses north and west and south"),
     ("houses sw + nw", "houses southwest and northwest"),
+    ("btwn 2 houses (w + e)", "between 2 houses (west and east)"),
     ("park n ride", "park and ride"),
     ("im nxt 2 a kiosk", "I'm next to a kiosk"),
     # clause breaks the parser links within

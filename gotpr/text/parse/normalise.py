@@ -534,6 +534,8 @@ def _is_direction(low: str, prev: _Tok | None, nxt: str, nxt_tok: _Tok | None) -
     p = prev.text.lower() if prev is not None else ""
     if p in _DIRECTION_CUES or p[:1].isdigit():
         return True
+    if prev is not None and prev.text == "(" and nxt in _BREAKS:
+        return True  # "2 houses (w + e)"
     if prev is None or not (prev.text[:1].isalpha() or prev.text == ")"):
         return False
     return nxt in _BREAKS or nxt[:1].isdigit() or nxt in DIRECTION_WORDS

@@ -130,6 +130,25 @@ def time_batched(texts: list[str], nlp, batch_size: int, **names) -> list[float]
     return out
 
 
+def rewrite_share(texts: list[str], nlp, names) -> tuple[float, float, float]:
+    """p50 of the whole parse and of its rewrite before spaCy, timed text by text in turn,
+    and parse / (parse - rewrite): what the rewrite costs against a parse without it."""
+    from gotpr.text.parse.clean import clean_text
+    from gotpr.text.parse.normalise import normalise
+
+    whole, rewrite = [], []
+    for text in texts:
+        t0 = time.perf_counter()
+        normalise(clean_text(text), names)
+        t1 = time.perf_counter()
+        parse_description(text, nlp, names=names)
+        t2 = time.perf_counter()
+        rewrite.append((t1 - t0) * 1000)
+        whole.append((t2 - t1) * 1000)
+    w, r = statistics.median(whole), statistics.median(rewrite)
+    return w, r, w / max(w - r, 1e-9)
+
+
 def human_texts() -> dict[str, list[str]]:
     """The hand-written dev sets' texts by set."""
     from gotpr.evaluate import human
@@ -193,6 +212,12 @@ def main(argv: list[str] | None = None) -> None:
     print(f"spaCy model {settings.SPACY_MODEL} loaded in {load_s:.2f} s; "
           f"pipes: {', '.join(nlp.pipe_names)}")
     print(pd.DataFrame(rows).to_string(index=False))
+    if names is not None:
+        print(f"\nrewrite before spaCy (issue 21), {args.names} names, text by text:")
+        for name, texts in sources.items():
+            w, r, ratio = rewrite_share(texts, nlp, names)
+            print(f"  {name:14s} parse p50 {w:6.2f} ms, rewrite p50 {r:5.3f} ms, "
+                  f"parse / (parse - rewrite) {ratio:.3f}")
 
     if table is not None and {"truth_nodes", "truth_edges", "tier"} <= set(table.columns):
         results = parse_many(sources["warehouse"], nlp, batch_size=args.batch_size)

@@ -46,23 +46,23 @@ _SHORTHAND: dict[str, str] = {
     "nr": "near", "nr.": "near", "opp": "opposite", "opp.": "opposite", "oppo": "opposite",
     "opps": "opposite", "oposite": "opposite", "opposit": "opposite", "opposte": "opposite",
     "oppsite": "opposite", "oppisite": "opposite", "oppposite": "opposite",
-    "btwn": "between", "btw": "between", "betw": "between", "betwn": "between",
+    "btwn": "between", "betw": "between", "betwn": "between",
     "btween": "between", "bween": "between", "betwen": "between", "inbetween": "in between",
     "rite": "right", "accross": "across", "acros": "across", "accros": "across",
-    "acress": "across", "accross,": "across", "infront": "in front", "infornt": "in front",
+    "acress": "across", "infront": "in front", "infornt": "in front",
     "frnt": "front", "behnd": "behind", "bhind": "behind", "behid": "behind",
     "besid": "beside", "outsde": "outside", "outsid": "outside", "ouside": "outside",
     "nxt": "next", "nearyb": "nearby", "aroud": "around", "arnd": "around",
     "thru": "through", "twds": "towards", "twrds": "towards",
     # compass words misspelt
     "nrth": "north", "noth": "north", "nroth": "north", "norht": "north", "nort": "north",
-    "sth": "south", "sout": "south", "souht": "south", "soth": "south", "suoth": "south",
+    "sout": "south", "souht": "south", "soth": "south", "suoth": "south",
     "esat": "east", "wset": "west", "wesst": "west",
     "nrtheast": "northeast", "nrthwest": "northwest", "sthwest": "southwest",
     "sthest": "southeast", "sthheast": "southeast",
     # distances
     "abt": "about", "approx": "about", "approx.": "about", "aprox": "about",
-    "appx": "about", "apprx": "about", "aprx": "about", "arnd.": "around",
+    "appx": "about", "apprx": "about", "aprx": "about",
     "mtr": "m", "mtrs": "m", "mts": "m", "mtres": "metres", "metrs": "metres",
     "meteres": "metres", "yds": "yards", "yd": "yards",
     # kinds and places
@@ -86,10 +86,10 @@ _SHORTHAND: dict[str, str] = {
 }
 #: Expanded in lower case only (capitalised they are names or name parts).
 _LOWER_ONLY = {"sq", "pk", "ave", "av", "rd", "rds", "blvd", "ln", "sts", "ctr", "uni",
-               "im", "i", "u", "ur", "ped", "apt", "stn", "sth", "nort"}
+               "im", "i", "u", "ur", "ped", "apt", "stn", "nort"}
 
 #: Compass letters typed for directions: read as such only where a direction fits
-#: (before "of"/"from", after a distance or "to the").
+#: (before "of"/"from", after a distance or "to the"; "sth" may be "something").
 _COMPASS = {"n": "north", "s": "south", "e": "east", "w": "west", "ne": "northeast",
             "nw": "northwest", "se": "southeast", "sw": "southwest", "nth": "north",
             "sth": "south", "nthwest": "northwest", "nthe": "northeast"}
@@ -529,7 +529,7 @@ def _is_direction(low: str, prev: _Tok | None, nxt: str, nxt_tok: _Tok | None) -
     distance or "to the", or after an object and before the end of its phrase."""
     if nxt == "-" and nxt_tok is not None and not nxt_tok.space:
         return False  # "e-bike"
-    if nxt in _AFTER_DIRECTION or low in _COMPASS_PAIRS or low in ("nth", "sth"):
+    if nxt in _AFTER_DIRECTION or low in _COMPASS_PAIRS:
         return True
     p = prev.text.lower() if prev is not None else ""
     if p in _DIRECTION_CUES or p[:1].isdigit():

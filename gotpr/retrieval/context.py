@@ -39,6 +39,9 @@ class QueryContext:
     text
         The description itself, for the lexical methods; None reads the graph's
         object labels instead.
+    read_text
+        The text as the parser read it (``ParseResult.text``), when the caller has it:
+        ``hybrid``'s lexical part reads it, the keyword baselines read ``text`` as typed.
     top_n
         The head that ``rerank``, ``ged`` and the model part of ``hybrid`` re-score.
     ged_timeout_s
@@ -60,6 +63,7 @@ class QueryContext:
 
     graph: SceneGraph
     text: str | None = None
+    read_text: str | None = None
     top_n: int = 10
     ged_timeout_s: float = 0.02
     embedding: np.ndarray | None = None
@@ -83,6 +87,11 @@ class QueryContext:
             self._tokens = tokenize(self.text if self.text is not None
                                     else " ".join(self.graph.object_labels()))
         return self._tokens
+
+    @property
+    def read_tokens(self) -> list[str]:
+        """BM25 tokens of the text as the parser read it, else :attr:`tokens`."""
+        return tokenize(self.read_text) if self.read_text is not None else self.tokens
 
     def start(self) -> dict[str, float]:
         """Begin a ranking call: a fresh timings dict (returned), the clock started."""

@@ -19,6 +19,7 @@ from gotpr.errors import GotprError, NotBuiltError
 from gotpr.retrieval.context import QueryContext
 from gotpr.retrieval.methods.registry import method_named
 from gotpr.retrieval.retriever import Retriever
+from gotpr.retrieval.vocabulary import name_vocabulary
 from gotpr.scene.graph import SceneGraph
 from gotpr.store import warehouse
 from gotpr.store.atomic import atomic_file
@@ -81,6 +82,9 @@ class Locator:
     def __init__(self, retriever: Retriever, nlp=None):
         self.retriever = retriever
         self.nlp = nlp or load_nlp()
+        # The city's names, so that names typed without capitals or misspelt are read
+        # as the map writes them (gotpr.text.parse.normalise).
+        self.names = name_vocabulary(retriever.city)
 
     @classmethod
     def open(cls, city: str, *, root: Path | None = None, cities_file: str | None = None,
@@ -102,7 +106,7 @@ class Locator:
         """Ranked cells for ``text``; timings per stage, parse included."""
         check_request(method, top_k)
         started = time.perf_counter()
-        parsed = parse_description(text, nlp=self.nlp)
+        parsed = parse_description(text, nlp=self.nlp, names=self.names)
         parse_ms = (time.perf_counter() - started) * 1000
         notes = []
         city = self.retriever.city
@@ -112,7 +116,8 @@ class Locator:
             top_k = len(city)
         if parsed.graph.n_nodes == 0:
             notes.append(f"no object recognised ({parsed.reason}); ranking is uninformative")
-        ranking = self.retriever.rank(parsed.graph, method, top_n=top_n, text=text)
+        ranking = self.retriever.rank(parsed.graph, method, top_n=top_n, text=text,
+                                      read_text=parsed.text)
         rows = ranking.rows[:top_k]
         results = [Result(rank=i + 1, cell_id=int(city.cell_ids[r]), lat=float(city.lat[r]),
                           lon=float(city.lon[r]), score=float(s))

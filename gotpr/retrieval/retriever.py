@@ -38,6 +38,7 @@ from gotpr.retrieval.paths import (
     label_vectors_path,
     require_cell_index,
 )
+from gotpr.retrieval.vocabulary import english_words, name_columns
 from gotpr.scene.citygraphs import CityGraphs
 from gotpr.scene.graph import SceneGraph
 from gotpr.threads import apply_to_torch
@@ -131,6 +132,7 @@ class Retriever:
                 model = _load_model(ckpt)
         sim = Similarity(vectors, city.terms)
         sim.use_lexicon(TermLexicon.load(index_dir(city_name, root) / TERM_LEXICAL_FILE))
+        sim.forgive_names(name_columns(city), english_words())
         return cls(city, sim, model=model, builder=builder, index=index, query_encoder=encoder,
                    load_model=load_model)
 
@@ -342,16 +344,21 @@ class Retriever:
 
     # ------------------------------------------------------------------ ranking
     def rank(self, graph: SceneGraph, method: str = "hybrid", *, top_n: int = 10,
-             text: str | None = None, ged_timeout_s: float = 0.02) -> Ranking:
+             text: str | None = None, ged_timeout_s: float = 0.02,
+             read_text: str | None = None) -> Ranking:
         """Rank every cell (best first) for ``graph`` with ``method``.
 
         ``method`` is one of :data:`gotpr.retrieval.methods.registry.METHODS`; ``top_n``
         is the head that ``rerank``, ``ged`` and the model part of ``hybrid``
         re-score; ``text`` is the description itself, for the lexical methods (default:
-        the graph's object labels); ``ged_timeout_s`` bounds each GED pair. The
+        the graph's object labels); ``ged_timeout_s`` bounds each GED pair.
+        ``read_text`` is the text as the parser read it (``ParseResult.text``: shorthand
+        expanded, names spelt as the map does); ``hybrid``'s lexical part reads it when
+        given, while the keyword baselines keep reading ``text`` as typed. The
         ranking's ``context`` holds the pieces computed on the way.
         """
-        ctx = QueryContext(graph, text=text, top_n=top_n, ged_timeout_s=ged_timeout_s)
+        ctx = QueryContext(graph, text=text, read_text=read_text, top_n=top_n,
+                           ged_timeout_s=ged_timeout_s)
         return self.rank_context(ctx, method)
 
     def rank_context(self, ctx: QueryContext, method: str) -> Ranking:
@@ -371,7 +378,8 @@ class Retriever:
         return ranking
 
     def rank_batch(self, graphs: Sequence[SceneGraph], methods: Sequence[str], *,
-                   texts: Sequence[str | None] | None = None, top_n: int = 10,
+                   texts: Sequence[str | None] | None = None,
+                   read_texts: Sequence[str | None] | None = None, top_n: int = 10,
                    ged_timeout_s: float = 0.02, subsets: Mapping[str, Sequence[int]] | None = None,
                    batch_size: int = 256, progress: Progress | None = None) -> BatchRanking:
         """Rank many queries with each of ``methods``: the pieces the methods share are
@@ -386,6 +394,8 @@ class Retriever:
         ----------
         graphs, texts
             The parsed queries and their descriptions (None: the graphs' labels).
+        read_texts
+            The descriptions as the parser read them (see :meth:`rank`), or None.
         methods
             Methods to rank with.
         subsets
@@ -402,8 +412,10 @@ class Retriever:
             seconds each batched stage and each method took.
         """
         texts = list(texts) if texts is not None else [None] * len(graphs)
-        contexts = [QueryContext(g, text=t, top_n=top_n, ged_timeout_s=ged_timeout_s)
-                    for g, t in zip(graphs, texts, strict=True)]
+        read_texts = list(read_texts) if read_texts is not None else [None] * len(graphs)
+        contexts = [QueryContext(g, text=t, read_text=rt, top_n=top_n,
+                                 ged_timeout_s=ged_timeout_s)
+                    for g, t, rt in zip(graphs, texts, read_texts, strict=True)]
         hows = [method_named(m) for m in methods]
         for how in hows:
             if how.needs_model:

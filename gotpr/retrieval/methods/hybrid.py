@@ -53,7 +53,7 @@ class Hybrid(Method):
         hp = r.hybrid
         coarse = zscore(structured) + hp.vector_weight * zscore(vec)
         if hp.lexical_weight:
-            coarse = coarse + hp.lexical_weight * zscore(r.bm25_terms().scores(ctx.tokens))
+            coarse = coarse + hp.lexical_weight * zscore(r.bm25_terms().scores(ctx.read_tokens))
         return coarse, structured
 
     def head_rows(self, r: Retriever, ctx: QueryContext) -> np.ndarray | None:

@@ -196,6 +196,8 @@ def train_embedder(
     builder: GraphBatchBuilder | None = None,
     show_progress: bool = False,
     hard_negatives: int = 3,
+    init: GraphEmbedder | None = None,
+    max_seconds: float | None = None,
 ) -> tuple[GraphEmbedder, list[dict]]:
     """Train a :class:`GraphEmbedder` on (text graph, map graph, group id) pairs.
 
@@ -229,6 +231,12 @@ def train_embedder(
     hard_negatives
         ``"infonce"`` only: hardest in-batch wrong cells per text (and
         wrong texts per map) that the cross head is trained to reject.
+    init
+        A model to continue training (fine-tuning) instead of a fresh one; its
+        configuration wins over ``config``.
+    max_seconds
+        Stop after the epoch during which this much training time has passed (a wall
+        clock cap; the history says how many epochs ran).
 
     Returns
     -------
@@ -251,8 +259,15 @@ def train_embedder(
     base = config or ModelConfig(in_dim=builder.dim)
     if base.in_dim != builder.dim:
         base = ModelConfig(**{**base.to_dict(), "in_dim": builder.dim})
-    model = GraphEmbedder(base)
+    if init is not None:
+        if init.config.in_dim != builder.dim:
+            raise ValueError(f"init model expects {init.config.in_dim}-d label vectors, "
+                             f"the builder gives {builder.dim}-d")
+        model = init
+    else:
+        model = GraphEmbedder(base)
     model.train()
+    started = time.perf_counter()
     opt = torch.optim.AdamW(model.parameters(), lr=lr, weight_decay=weight_decay)
     steps_per_epoch = max(len(pairs) // batch_size, 1)
     total = steps_per_epoch * epochs
@@ -298,5 +313,7 @@ def train_embedder(
             for key in ("recall@1", "recall@5", "rerank_recall@1", "rerank_recall@5"):
                 record[f"val_{key}"] = metrics[key]
         history.append(record)
+        if max_seconds is not None and time.perf_counter() - started > max_seconds:
+            break
     model.eval()
     return model, history

@@ -47,7 +47,7 @@ def main() -> None:
     from gotpr.model.train import train_embedder
     from gotpr.retrieval.paths import checkpoint_path
     from gotpr.retrieval.vocabulary import name_vocabulary
-    from gotpr.text.parse import load_nlp, parse_description
+    from gotpr.text.parse import load_nlp, parse_many
 
     torch.set_num_threads(2)
     nlp = load_nlp()
@@ -55,7 +55,7 @@ def main() -> None:
 
     def make_parse(graphs):
         names = name_vocabulary(graphs)
-        return lambda text: parse_description(text, nlp, names=names)
+        return lambda texts: parse_many(texts, nlp, names=names)
 
     t0 = time.perf_counter()
     train, val, stats_all = [], [], {}

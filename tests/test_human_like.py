@@ -13,7 +13,7 @@ from gotpr.model.train import train_embedder
 from gotpr.retrieval.paths import checkpoint_path
 from gotpr.retrieval.vocabulary import name_vocabulary
 from gotpr.store import warehouse as store
-from gotpr.text.parse import load_nlp, parse_description
+from gotpr.text.parse import load_nlp, parse_many
 
 CITY = "krems_humanlike"
 TABLES = ("cells", "scene_nodes", "scene_edges", "scene_node_terms")
@@ -47,9 +47,9 @@ def pairs(tables):
     def make_parse(graphs):
         names = name_vocabulary(graphs)
 
-        def parse(text):
-            texts.append(text)
-            return parse_description(text, nlp, names=names)
+        def parse(batch):
+            texts.extend(batch)
+            return parse_many(batch, nlp, names=names)
         return parse
 
     train, val, stats = human_like_pairs(CITY, tables, make_parse=make_parse, per_cell=3,
@@ -91,7 +91,7 @@ def test_dev_spots_are_kept_out(tables):
     keep = far_from(cells, np.array([spot["lat"]]), np.array([spot["lon"]]), 100.0)
     assert not keep[len(cells) // 2] and keep.any()
     train, val, _ = human_like_pairs(CITY, {**tables, "cells": cells},
-                                     make_parse=lambda g: (lambda t: parse_description(t)),
+                                     make_parse=lambda g: parse_many,
                                      per_cell=1, keep=keep,
                                      params=HumanLikeParams(wrong_detail=0.0))
     used = {int(k.split(":")[1]) for _, _, k in train + val}

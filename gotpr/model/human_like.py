@@ -184,8 +184,9 @@ def human_like_pairs(city: str, tables: dict[str, pd.DataFrame], *,
     tables
         The city's ``cells``, ``scene_nodes``, ``scene_edges`` and ``scene_node_terms``.
     make_parse
-        ``make_parse(city_graphs) -> parse``, where ``parse(text) -> ParseResult`` is the
-        real parser with the city's names (as a query of that city is parsed).
+        ``make_parse(city_graphs) -> parse``, where ``parse(texts) -> [ParseResult]`` is
+        the real parser with the city's names (as a query of that city is parsed;
+        :func:`gotpr.text.parse.parse_many` batches it).
     keep
         Mask over ``cells``: the cells that may be used (split train/val and away from
         the development spots); all train/val cells when None.
@@ -218,12 +219,12 @@ def human_like_pairs(city: str, tables: dict[str, pd.DataFrame], *,
     decoys = nodes["label"].drop_duplicates().sample(frac=1.0, random_state=seed).head(200)
     out: dict[str, list[Pair]] = {"train": [], "val": []}
     stats = {"texts": 0, "empty": 0, "named": 0, "terms_used": 0, "wrong": 0, "objects": []}
+    written: list[tuple[int, int, str]] = []
     for r in rows:
         cell_id = int(cells.at[r, "cell_id"])
         cell_nodes = by_cell.get(cell_id)
         if cell_nodes is None or len(cell_nodes) < 2:
             continue
-        map_graph = graphs.graph(int(r))
         for _ in range(per_cell):
             text, info = human_like_text(cell_nodes, terms, rng=rng, params=params,
                                          decoys=decoys.tolist())
@@ -232,10 +233,16 @@ def human_like_pairs(city: str, tables: dict[str, pd.DataFrame], *,
             stats["terms_used"] += info["terms_used"]
             stats["wrong"] += info["wrong"]
             stats["objects"].append(info["objects"])
-            graph = parse(text).graph
-            if graph.n_nodes == 0:
-                stats["empty"] += 1
-                continue
-            out[str(cells.at[r, "split"])].append((graph, map_graph, f"{city}:{cell_id}"))
+            written.append((int(r), cell_id, text))
+    parsed = parse([text for _, _, text in written])
+    map_graphs: dict[int, SceneGraph] = {}
+    for (r, cell_id, _), result in zip(written, parsed, strict=True):
+        if result.graph.n_nodes == 0:
+            stats["empty"] += 1
+            continue
+        if r not in map_graphs:
+            map_graphs[r] = graphs.graph(r)
+        out[str(cells.at[r, "split"])].append((result.graph, map_graphs[r],
+                                               f"{city}:{cell_id}"))
     stats["objects"] = float(np.mean(stats["objects"])) if stats["objects"] else 0.0
     return out["train"], out["val"], stats

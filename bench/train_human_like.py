@@ -18,6 +18,7 @@ import os
 import time
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 
 REGIONS = ["krems", "helsinki", "andorra", "liechtenstein", "bayreuth"]
@@ -34,6 +35,8 @@ def main() -> None:
     ap.add_argument("--exclude-m", type=float, default=150.0)
     ap.add_argument("--lr", type=float, default=5e-4)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--neighbour-batches", action="store_true",
+                    help="half the batches are tiles of neighbouring cells (hard negatives)")
     args = ap.parse_args()
     os.environ.setdefault("HF_HUB_OFFLINE", "1")
     import torch
@@ -58,7 +61,7 @@ def main() -> None:
         return lambda texts: parse_many(texts, nlp, names=names)
 
     t0 = time.perf_counter()
-    train, val, stats_all = [], [], {}
+    train, val, stats_all, where = [], [], {}, {}
     for region in REGIONS:
         city = human.DEV_CITY_PREFIX + region
         tables = {t: pd.read_parquet(args.warehouse / "parquet" / t / f"city={city}")
@@ -74,6 +77,11 @@ def main() -> None:
                      train_pairs=len(tr), val_pairs=len(va))
         print(city, stats, flush=True)
         stats_all[region] = stats
+        lat0 = float(cells["lat"].mean())
+        for cid, lat, lon in cells[["cell_id", "lat", "lon"]].itertuples(index=False):
+            where[f"{city}:{cid}"] = (
+                (lon - float(cells["lon"].mean())) * 111_320 * np.cos(np.radians(lat0))
+                + 1e6 * len(stats_all), (lat - lat0) * 110_540)
         train += tr
         val += va
     data_s = time.perf_counter() - t0
@@ -87,7 +95,9 @@ def main() -> None:
 
     model, history = train_embedder(train, vectors.vectors, epochs=args.epochs, lr=args.lr,
                                     seed=args.seed, val_pairs=val, progress=progress,
-                                    init=base, max_seconds=args.max_seconds)
+                                    init=base, max_seconds=args.max_seconds,
+                                    positions=np.array([where[k] for _, _, k in train])
+                                    if args.neighbour_batches else None)
     vectors.save()
     train_s = time.perf_counter() - t1
     for h in history:
@@ -99,7 +109,8 @@ def main() -> None:
         "tiers": ["human_like (gotpr.model.human_like, parsed)"],
         "epochs": len(history), "batch_size": 128, "seed": args.seed, "loss": "infonce",
         "lr": args.lr, "init": "models/gotpr-embedder.pt (fine-tuned)",
-        "exclude_m": args.exclude_m, "data_stats": stats_all,
+        "exclude_m": args.exclude_m, "neighbour_batches": args.neighbour_batches,
+        "data_stats": stats_all,
         "parameters": n_parameters(model), "data_seconds": round(data_s, 1),
         "train_seconds": round(train_s, 1), "torch_threads": torch.get_num_threads(),
         "machine": "x86_64, 2 shared CPU cores, nice 15", "history": history,

@@ -112,3 +112,21 @@ def test_fine_tuning_continues_the_committed_checkpoint(pairs):
     # the committed checkpoint itself is untouched: a fresh load gives its weights
     for k, v in load_checkpoint(checkpoint_path())[0].state_dict().items():
         assert torch.equal(v, before[k])
+
+
+def test_neighbour_batches_hold_nearby_cells():
+    from gotpr.model.train import _epoch_order
+
+    rng = np.random.default_rng(0)
+    pos = rng.uniform(0, 1200, size=(2048, 2))  # a dense city: ~1,400 pairs a km2
+    order = _epoch_order(np.random.default_rng(1), len(pos), 64, pos)
+    assert sorted(order.tolist()) == list(range(len(pos)))
+    def spread(b):
+        p = pos[order[b * 64:(b + 1) * 64]]
+        return float(np.median(np.linalg.norm(p - p.mean(0), axis=1)))
+    # tile batches (first half) cover a tile or two; random ones the whole area
+    near = np.median([spread(b) for b in range(16)])
+    far = np.median([spread(b) for b in range(16, 32)])
+    assert near < 0.5 * far
+    assert np.array_equal(_epoch_order(np.random.default_rng(1), 10, 4, None),
+                          np.random.default_rng(1).permutation(10))

@@ -180,6 +180,22 @@ def _lr_lambda(total: int, warmup: int) -> Callable[[int], float]:
     return f
 
 
+def _epoch_order(rng: np.random.Generator, n: int, batch_size: int,
+                 positions: np.ndarray | None) -> np.ndarray:
+    """Pair order of one epoch: random, or with ``positions`` half in spatial tiles."""
+    perm = rng.permutation(n)
+    if positions is None:
+        return perm
+    near, rest = perm[: n // 2], perm[n // 2:]
+    angle = rng.uniform(0, np.pi)
+    along = positions[near] @ np.array([np.cos(angle), np.sin(angle)])
+    across = positions[near] @ np.array([-np.sin(angle), np.cos(angle)])
+    # 300 m tiles in a random orientation, read tile by tile: a batch of a dense city's
+    # pairs covers a tile or two, its in-batch negatives the cells around its own
+    order = np.lexsort((along, across, np.floor(along / 300.0), np.floor(across / 300.0)))
+    return np.concatenate([near[order], rest])
+
+
 def train_embedder(
     pairs: Sequence[Pair],
     label_vecs: LabelVecs,
@@ -198,6 +214,7 @@ def train_embedder(
     hard_negatives: int = 3,
     init: GraphEmbedder | None = None,
     max_seconds: float | None = None,
+    positions: np.ndarray | None = None,
 ) -> tuple[GraphEmbedder, list[dict]]:
     """Train a :class:`GraphEmbedder` on (text graph, map graph, group id) pairs.
 
@@ -237,6 +254,11 @@ def train_embedder(
     max_seconds
         Stop after the epoch during which this much training time has passed (a wall
         clock cap; the history says how many epochs ran).
+    positions
+        ``(n_pairs, 2)`` east/north metres of each pair's cell (one frame per city, cities
+        far apart). Given, half of the batches are tiles of neighbouring cells (a
+        random orientation each epoch), so that the in-batch negatives include the
+        neighbouring cells a query is most often confused with.
 
     Returns
     -------
@@ -274,8 +296,10 @@ def train_embedder(
     sched = torch.optim.lr_scheduler.LambdaLR(opt, _lr_lambda(total, max(total // 20, 1)))
     history: list[dict] = []
     for epoch in range(1, epochs + 1):
-        perm = rng.permutation(len(pairs))
+        perm = _epoch_order(rng, len(pairs), batch_size, positions)
         batches = [perm[i * batch_size:(i + 1) * batch_size] for i in range(steps_per_epoch)]
+        if positions is not None:  # tile and random batches interleaved
+            batches = [batches[i] for i in rng.permutation(len(batches))]
         n_seen = sum(len(b) for b in batches)
         if show_progress:
             from tqdm.auto import tqdm

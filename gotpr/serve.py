@@ -7,13 +7,15 @@ An ASGI app (Starlette), run by uvicorn::
 Endpoints
 ---------
 ``GET /locate?city=C&q=TEXT&k=5&method=hybrid``
-    The JSON of ``gotpr locate --json`` (:meth:`gotpr.retrieval.locate.Answer.to_json`).
+    The JSON of ``gotpr locate --json`` (:meth:`gotpr.retrieval.locate.Answer.to_json`);
+    with ``&map=svg`` it also carries ``map_svg``, the answers' neighbourhood as one
+    ``<svg>`` element (:func:`gotpr.report.svgmap.render_svg`, every text escaped).
 ``GET /``
-    A small HTML page: a text box, the ranked cells as a list, and the cells drawn
-    as an inline SVG over the city's grid (self-contained: no tiles, no CDN).
+    A small HTML page: a text box, the ranked answers as a list and their neighbourhood
+    drawn from the city's own geometry (self-contained: no tiles, no CDN).
 ``GET /map?city=C&q=TEXT&k=5&method=hybrid``
-    The folium map of :func:`gotpr.retrieval.locate.write_map`; it loads Leaflet and the
-    OpenStreetMap tiles from the internet, so it is blank where those are not reachable.
+    The offline map page of ``gotpr locate --map`` (:func:`gotpr.retrieval.locate.map_html`):
+    inline SVG, no script.
 ``GET /cities``
     The loaded cities with their cell centres (what the page draws).
 ``GET /health``
@@ -25,7 +27,9 @@ range or not an integer, unknown method) is answered with a 4xx status and
 
 Requests run in uvicorn's thread pool; each city's :class:`~gotpr.retrieval.locate.Locator`
 answers one request at a time (a lock per city), so concurrent clients queue
-instead of sharing the parser and the model's buffers.
+instead of sharing the parser and the model's buffers. Each city's map geometry
+(:class:`~gotpr.report.svgmap.CityMap`) is read from the warehouse at its first map
+request and kept.
 """
 
 from __future__ import annotations
@@ -40,7 +44,8 @@ from starlette.responses import HTMLResponse, JSONResponse
 from starlette.routing import Route
 
 from gotpr import settings
-from gotpr.errors import GotprError
+from gotpr.errors import GotprError, NotBuiltError
+from gotpr.report.svgmap import CityMap, render_svg
 from gotpr.retrieval.locate import Answer, Locator, check_request, map_html
 from gotpr.retrieval.methods import METHODS
 
@@ -133,17 +138,48 @@ def create_app(cities: Mapping[str, Locator]) -> Starlette:
     """
     cities = dict(cities)
     locks = {name: threading.Lock() for name in cities}
+    maps: dict[str, CityMap] = {}
 
-    def answer(request: Request) -> Answer:
+    def city_map(name: str) -> CityMap:
+        # Called under the city's lock: loaded once, by the first map request.
+        if name not in maps:
+            try:
+                maps[name] = CityMap.load(name)
+            except NotBuiltError:  # no osm_features: the answers alone
+                maps[name] = CityMap.empty(name)
+        return maps[name]
+
+    def answer(request: Request, draw=None) -> tuple[Answer, str | None]:
+        """The answer, and ``draw(answer, city_map, text)`` when given, under the city's lock."""
         locator, text, k, method = _parse_request(request.query_params, cities)
-        with locks[locator.retriever.city.city]:
-            return locator.locate(text, top_k=k, method=method)
+        name = locator.retriever.city.city
+        with locks[name]:
+            result = locator.locate(text, top_k=k, method=method)
+            if draw is None:
+                return result, None
+            if not result.results:
+                raise RequestError("nothing to map: the answer has no results")
+            return result, draw(result, city_map(name), text)
+
+    def map_svg(result: Answer, city_map: CityMap, text: str) -> str:
+        return render_svg(city_map, result.results,
+                          title=f"the answers' neighbourhood in {result.city}")
+
+    def map_page_of(result: Answer, city_map: CityMap, text: str) -> str:
+        return map_html(result, text=text, city_map=city_map)
 
     # Plain (sync) endpoints: Starlette runs them in its thread pool, so a slow
     # query does not block the event loop that accepts the next connection.
     def locate(request: Request) -> JSONResponse:
         try:
-            return JSONResponse(answer(request).to_json())
+            if request.query_params.get("map", "") not in ("", "svg"):
+                raise RequestError("map must be 'svg' or left out")
+            wanted = request.query_params.get("map") == "svg"
+            result, svg = answer(request, map_svg if wanted else None)
+            doc = result.to_json()
+            if wanted:
+                doc["map_svg"] = svg
+            return JSONResponse(doc)
         except RequestError as exc:
             return _error(_one_line(exc), exc.status)
         except GotprError as exc:  # what the parser refuses (e.g. markup only)
@@ -151,10 +187,8 @@ def create_app(cities: Mapping[str, Locator]) -> Starlette:
 
     def map_page(request: Request):
         try:
-            result = answer(request)
-            if not result.results:
-                raise RequestError("nothing to map: the answer has no results")
-            return HTMLResponse(map_html(result))
+            _, page = answer(request, map_page_of)
+            return HTMLResponse(page)
         except RequestError as exc:
             return _error(_one_line(exc), exc.status)
         except GotprError as exc:
@@ -210,11 +244,11 @@ def serve(cities: Mapping[str, Locator], *, host: str = "127.0.0.1", port: int =
 _PAGE = """<!doctype html>
 <html lang="en"><head><meta charset="utf-8"><title>gotpr: where is this?</title>
 <style>
-body{font-family:system-ui,sans-serif;margin:1.5em;max-width:60em}
+body{font-family:system-ui,sans-serif;margin:1.5em;max-width:72em}
 textarea{width:100%;height:5em;font-size:1em}
 #err{color:#b00}
 table{border-collapse:collapse}td,th{padding:.15em .6em;text-align:right}
-svg{border:1px solid #ccc;background:#fafafa}
+svg{border:1px solid #ccc;background:#fafafa;max-width:100%;height:auto}
 </style></head><body>
 <h1>Where is this?</h1>
 <form id="f">
@@ -222,50 +256,60 @@ svg{border:1px solid #ccc;background:#fafafa}
 <label>k <input id="k" type="number" min="1" max="__MAXK__" value="5" style="width:4em"></label>
 <label>method <select id="method">__METHODS__</select></label><br>
 <textarea id="q" placeholder="a tram stop to my north, a church east of it"></textarea><br>
-<button>Locate</button> <a id="maplink" href="#" hidden>folium map (needs internet)</a>
+<button>Locate</button> <a id="maplink" href="#" hidden>map page (offline, printable)</a>
 </form>
 <p id="err"></p><p id="notes"></p>
-<div style="display:flex;gap:2em;flex-wrap:wrap">
-<table id="res"><thead><tr><th>rank</th><th>cell</th><th>lat</th><th>lon</th><th>score</th>
-</tr></thead><tbody></tbody></table>
+<div style="display:flex;gap:2em;flex-wrap:wrap;align-items:flex-start">
+<table id="res"><thead><tr><th>rank</th><th>lat</th><th>lon</th><th>&plusmn; m</th>
+<th>score</th><th>cell</th></tr></thead><tbody></tbody></table>
 <svg id="map" width="420" height="420" viewBox="0 0 420 420"></svg>
 </div>
 <p id="objs"></p>
 <script>
+// Data reaches the page only through textContent and setAttribute; the answers' map is
+// an SVG document the server escaped, parsed as XML and imported (never innerHTML).
 const $=id=>document.getElementById(id), NS="http://www.w3.org/2000/svg";
 let cells={};
-fetch("cities").then(r=>r.json()).then(j=>{cells=j;draw([])});
-function draw(results){
-  const svg=$("map"); svg.replaceChildren();
+fetch("cities").then(r=>r.json()).then(j=>{cells=j;overview();});
+function place(el){el.id="map";$("map").replaceWith(el);}
+function overview(){  // the city's cell centres, before the first answer
+  const svg=document.createElementNS(NS,"svg");
+  for(const [k,v] of [["width",420],["height",420],["viewBox","0 0 420 420"]])
+    svg.setAttribute(k,v);
+  place(svg);
   const pts=(cells[$("city").value]||{cells:[]}).cells; if(!pts.length) return;
   const la=pts.map(p=>p[0]), lo=pts.map(p=>p[1]);
   const s=Math.min(...la), n=Math.max(...la), w=Math.min(...lo), e=Math.max(...lo);
   const kx=Math.cos((s+n)/2*Math.PI/180), span=Math.max((e-w)*kx,n-s)||1e-4;
-  const xy=(a,o)=>[20+380*((o-w)*kx)/span, 400-380*(a-s)/span];
-  const dot=(a,o,r,c,t)=>{const [x,y]=xy(a,o),el=document.createElementNS(NS,"circle");
-    el.setAttribute("cx",x);el.setAttribute("cy",y);el.setAttribute("r",r);
-    el.setAttribute("fill",c);if(t){const ti=document.createElementNS(NS,"title");
-    ti.textContent=t;el.appendChild(ti);}svg.appendChild(el);};
-  pts.forEach(p=>dot(p[0],p[1],2,"#bbb"));
-  results.slice().reverse().forEach(r=>dot(r.lat,r.lon,r.rank==1?8:5,
-    r.rank==1?"#d62728":"#1f77b4","#"+r.rank+" cell "+r.cell_id+" score "+r.score.toFixed(3)));
+  for(const p of pts){const el=document.createElementNS(NS,"circle");
+    el.setAttribute("cx",20+380*((p[1]-w)*kx)/span);el.setAttribute("cy",400-380*(p[0]-s)/span);
+    el.setAttribute("r",2);el.setAttribute("fill","#bbb");svg.appendChild(el);}
 }
-$("city").onchange=()=>draw([]);
+function neighbourhood(text){
+  const doc=new DOMParser().parseFromString(text,"image/svg+xml");
+  const root=doc.documentElement;
+  if(root.namespaceURI!==NS||root.localName!=="svg"){$("err").textContent="the map "+
+    "could not be read";overview();return;}
+  place(document.importNode(root,true));
+}
+const fmt=(v,d)=>(typeof v==="number"&&isFinite(v))?v.toFixed(d):"\u2013";
+$("city").onchange=overview;
 $("f").onsubmit=ev=>{ev.preventDefault();
   const p=new URLSearchParams({city:$("city").value,q:$("q").value,k:$("k").value,
     method:$("method").value});
   $("err").textContent="";$("notes").textContent="";$("objs").textContent="";
   $("res").tBodies[0].replaceChildren();
-  fetch("locate?"+p).then(r=>r.json()).then(j=>{
-    if(j.error){$("err").textContent=j.error;draw([]);return;}
+  fetch("locate?"+p+"&map=svg").then(r=>r.json()).then(j=>{
+    if(j.error){$("err").textContent=j.error;overview();return;}
     for(const r of j.results){const tr=document.createElement("tr");
-      for(const v of [r.rank,r.cell_id,r.lat.toFixed(6),r.lon.toFixed(6),r.score.toFixed(3)]){
+      for(const v of [r.rank,fmt(r.lat,6),fmt(r.lon,6),fmt(r.radius_m,0),fmt(r.score,3),
+                      r.cell_id]){
         const td=document.createElement("td");td.textContent=v;tr.appendChild(td);}
       $("res").tBodies[0].appendChild(tr);}
     $("objs").textContent="query objects: "+(j.query_graph.nodes.filter(n=>!n.observer)
       .map(n=>n.label).join(", ")||"(none)")+" | total "+j.timings_ms.total+" ms";
     $("notes").textContent=j.notes.join(" ");
-    $("maplink").href="map?"+p;$("maplink").hidden=false;draw(j.results);
+    $("maplink").href="map?"+p;$("maplink").hidden=false;neighbourhood(j.map_svg);
   }).catch(e=>{$("err").textContent=String(e);});
 };
 </script></body></html>

@@ -153,7 +153,7 @@ def cmd_locate(args) -> int:
     if args.map:
         from gotpr.retrieval.locate import write_map
 
-        write_map(answer, Path(args.map))
+        write_map(answer, Path(args.map), text=args.text)
     if args.json:
         print(json.dumps(answer.to_json(), ensure_ascii=False))
         return 0
@@ -261,7 +261,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="hybrid (default), candidates, rerank (candidates + re-rank), "
                         "rerank_all, match, ged, bm25")
     p.add_argument("--json", action="store_true")
-    p.add_argument("--map", default=None, help="write an HTML map of the top-k cells")
+    p.add_argument("--map", default=None,
+                   help="write an offline HTML map of the answers (inline SVG of the city's "
+                        "streets, buildings, water and green; no tiles, no script)")
     p.set_defaults(func=cmd_locate)
 
     p = sub.add_parser("serve", help="answer descriptions over HTTP (cities loaded once)")

@@ -12,8 +12,6 @@ import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
-import numpy as np
-
 from gotpr.cities import get_city
 from gotpr.errors import GotprError, NotBuiltError
 from gotpr.retrieval.methods import Retriever, method_named
@@ -121,32 +119,38 @@ class Locator:
         return Answer(city.city, method, parsed.graph, results, timings, notes)
 
 
-def map_html(answer: Answer) -> str:
-    """The folium map of :func:`write_map` as an HTML string.
+def map_html(answer: Answer, *, text: str | None = None, city_map=None,
+             root: Path | None = None) -> str:
+    """The offline map page of ``answer`` (:func:`gotpr.report.mappage.answer_page`).
 
-    The page loads Leaflet and the OpenStreetMap tiles from the internet (CDN);
-    offline it shows no map.
+    Self-contained: the neighbourhood drawn as inline SVG from the city's own
+    ``osm_features``, no tiles, no CDN, no script; every text from the answer escaped.
+
+    Parameters
+    ----------
+    text
+        The description, shown on the page.
+    city_map
+        The city's :class:`~gotpr.report.svgmap.CityMap` (loaded from the warehouse at
+        ``root`` when None; a city without features gets a map of the answers alone).
     """
-    import folium
+    from gotpr.report.mappage import answer_page
+    from gotpr.report.svgmap import CityMap
 
     if not answer.results:
         raise GotprError("nothing to map: the answer has no results")
-    lat = float(np.mean([r.lat for r in answer.results]))
-    lon = float(np.mean([r.lon for r in answer.results]))
-    fmap = folium.Map(location=[lat, lon], zoom_start=17, tiles=None)
-    folium.TileLayer("OpenStreetMap").add_to(fmap)
-    objects = ", ".join(answer.query_graph.object_labels()) or "(none)"
-    for r in answer.results:
-        folium.Circle([r.lat, r.lon], radius=50, weight=1, fill=True, fill_opacity=0.08,
-                      color="#d62728" if r.rank == 1 else "#1f77b4").add_to(fmap)
-        folium.Marker([r.lat, r.lon], tooltip=f"#{r.rank} cell {r.cell_id} score {r.score:.3f}",
-                      popup=f"query objects: {objects}").add_to(fmap)
-    return fmap.get_root().render()
+    if city_map is None:
+        try:
+            city_map = CityMap.load(answer.city, root)
+        except NotBuiltError:
+            city_map = CityMap.empty(answer.city)
+    return answer_page(answer, city_map, text=text)
 
 
-def write_map(answer: Answer, path: Path, locator: Locator | None = None) -> Path:
-    """An HTML map (folium) of the top-k cells, their 50 m discs and the query's objects."""
-    html = map_html(answer)
+def write_map(answer: Answer, path: Path, *, text: str | None = None,
+              root: Path | None = None) -> Path:
+    """Write the offline map page of ``answer`` (:func:`map_html`) to ``path``."""
+    html = map_html(answer, text=text, root=root)
     path = Path(path)
     # unique: two maps to one path at once must not collide; a missing folder is an error
     with atomic_file(path, parents=False) as tmp:

@@ -162,6 +162,27 @@ def read_table(table: str, city: str, warehouse: Path | None = None) -> pd.DataF
     return pq.read_table(path).to_pandas()
 
 
+def read_columns(table: str, city: str, columns: list[str],
+                 warehouse: Path | None = None) -> pa.Table:
+    """Some columns of one city partition as an Arrow table, read with pyarrow alone.
+
+    Geometry stays WKB bytes (no geopandas import): what a reader on the query
+    path wants, such as the offline map (:mod:`gotpr.report.svgmap`).
+
+    Raises
+    ------
+    NotBuiltError
+        When the city has no partition of ``table``.
+    """
+    path = partition_dir(table, city, warehouse) / "part-0.parquet"
+    if not path.exists():
+        raise NotBuiltError(
+            f"table {table!r} has no partition for city {city!r} at {path}; "
+            f"materialize the {table!r} asset for {city!r} first (gotpr build {city})"
+        )
+    return pq.read_table(path, columns=columns)
+
+
 def has_table(table: str, city: str, warehouse: Path | None = None) -> bool:
     return (partition_dir(table, city, warehouse) / "part-0.parquet").exists()
 

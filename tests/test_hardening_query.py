@@ -41,7 +41,8 @@ spacing_m = 50
     city = get_city(CITY, cities)
     features = load_features(city, root)
     cells, nodes, edges, _ = build_scene_tables(city, features, city_bbox(city))
-    for name, frame in (("cells", cells), ("scene_nodes", nodes), ("scene_edges", edges)):
+    for name, frame in (("osm_features", features), ("cells", cells), ("scene_nodes", nodes),
+                        ("scene_edges", edges)):
         warehouse.write_table(name, CITY, frame, root)
     build_cell_index(CITY, root)
     return root, cities
@@ -69,9 +70,10 @@ def test_map_is_written_atomically_beside_nothing(built, locator, tmp_path):
     root, _ = built
     answer = locator.locate("a tram stop north of me", top_k=2)
     before = tree_hash(root)
-    out = write_map(answer, tmp_path / "top.html")
-    out2 = write_map(answer, tmp_path / "top.html")  # over an existing map
+    out = write_map(answer, tmp_path / "top.html", root=root)
+    out2 = write_map(answer, tmp_path / "top.html", root=root)  # over an existing map
     assert out == out2 and "<html" in out.read_text().lower()
+    assert 'class="building"' in out.read_text()  # drawn from the warehouse's features
     assert [p.name for p in tmp_path.iterdir()] == ["top.html"]
     assert tree_hash(root) == before
 

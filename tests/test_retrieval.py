@@ -143,7 +143,10 @@ def test_locate_json_and_map(built, tmp_path, capsys, monkeypatch):
     assert {"cell_id", "lat", "lon", "score"} <= set(answer["results"][0])
     assert "parse" in answer["timings_ms"] and "total" in answer["timings_ms"]
     assert any(n["observer"] for n in answer["query_graph"]["nodes"])
-    assert out.exists() and "leaflet" in out.read_text().lower()
+    page = out.read_text()  # the offline map: inline SVG of the city, no script, no CDN
+    assert "<svg" in page and 'class="uncertainty"' in page and page.count('class="answer"') == 3
+    assert "<script" not in page and "leaflet" not in page.lower()
+    assert "There is a parking north of me and a tram stop." in page
 
 
 def test_locate_finds_a_described_cell(built):

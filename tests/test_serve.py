@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import html
 import json
 import os
 import signal
@@ -12,6 +13,8 @@ import time
 import urllib.error
 import urllib.parse
 import urllib.request
+import xml.etree.ElementTree as ET
+from pathlib import Path
 
 import conftest
 import pytest
@@ -27,6 +30,7 @@ pytestmark = pytest.mark.skipif(not checkpoint_path().exists(),
                                 reason="the committed embedder checkpoint is missing")
 
 CITY = "kitti"
+CHROMIUM = Path("/usr/bin/chromium")
 TEXTS = [
     "a church north of me, a bank east of it",
     "I'm standing next to a tram stop; there is a cafe to my east and a pharmacy behind me",
@@ -155,11 +159,85 @@ def test_html_page_and_city_list(server):
     assert 48.9 < lat < 49.1 and 8.3 < lon < 8.5
 
 
-def test_folium_map_page(server):
+def test_offline_map_page(server):
+    """``/map``: the answers' neighbourhood drawn from the warehouse; no script, no CDN."""
     base, _ = server
     status, ctype, body = _get(f"{base}/map?city={CITY}&q=a+church+north+of+me&k=3")
+    page = body.decode("utf-8")
     assert status == 200 and ctype.startswith("text/html")
-    assert b"L.circle" in body and body.count(b"L.marker") == 3
+    assert page.count('class="uncertainty"') == 3 and 'class="building"' in page
+    assert "<script" not in page and "https://" not in page
+    assert "http://" not in page.replace('xmlns="http://www.w3.org/2000/svg"', "")
+
+
+#: Issue 20 row 4: this description ran script in folium's /map; markup beside it.
+XSS = ["a church and the X${alert(document.domain)}Y to my east",
+       'a "><img src=x onerror=alert(1)> cafe north of me, a <script>alert(2)</script> bank']
+
+
+@pytest.mark.parametrize("text", XSS)
+def test_description_text_never_becomes_markup(server, text):
+    """What a description says reaches /map and the page's SVG only as escaped text."""
+    base, _ = server
+    status, _, body = _get(f"{base}/map?{urllib.parse.urlencode({'city': CITY, 'q': text})}")
+    page = body.decode("utf-8")
+    assert status == 200 and "<script" not in page and "<img" not in page
+    assert html.escape(text, quote=True) in page  # the description, shown as text
+    status, _, body = _get(_locate_url(base, city=CITY, q=text, k=3, map="svg"))
+    served = json.loads(body)
+    svg = ET.fromstring(served["map_svg"])  # well-formed: the page's DOMParser takes it
+    assert svg.tag == "{http://www.w3.org/2000/svg}svg"
+    assert not [el for el in svg.iter() if el.tag.rsplit("}", 1)[-1] in ("script", "img",
+                                                                         "foreignObject")]
+    assert all(not key.startswith("on") for el in svg.iter() for key in el.attrib)
+    circles = [el for el in svg.iter() if el.get("class") == "uncertainty"]
+    assert len(circles) == len(served["results"]) == 3
+
+
+def test_locate_map_parameter_is_checked(server):
+    base, _ = server
+    status, _, body = _get(_locate_url(base, city=CITY, q="a church", map="png"))
+    assert status == 400 and json.loads(body)["error"] == "map must be 'svg' or left out"
+
+
+def test_page_draws_the_map_in_headless_chromium(server, tmp_path):
+    """The page draws the answers' SVG with its circles; the payload of issue 20 row 4
+    runs nowhere (a dialog or a page error fails the test)."""
+    if not CHROMIUM.exists():
+        pytest.skip(f"{CHROMIUM} not found: install Debian's chromium package")
+    sync_playwright = pytest.importorskip("playwright.sync_api").sync_playwright
+    base, _ = server
+    dialogs, errors = [], []
+    with sync_playwright() as pw:
+        browser = pw.chromium.launch(executable_path=str(CHROMIUM), headless=True)
+        try:
+            page = browser.new_page(viewport={"width": 1200, "height": 1000})
+            page.on("dialog", lambda d: (dialogs.append(d.message), d.dismiss()))
+            page.on("pageerror", lambda exc: errors.append(str(exc)))
+            page.set_default_timeout(30_000)
+            page.goto(base + "/")
+            page.locator("#map circle").first.wait_for(state="attached")  # the cell overview
+            for i, text in enumerate(XSS):
+                page.fill("#q", text)
+                page.fill("#k", "3")
+                page.click("button")
+                page.locator("#map.gotpr-map circle.uncertainty").nth(2).wait_for(
+                    state="attached")
+                assert page.locator("#map circle.uncertainty").count() == 3
+                assert page.locator("#map g.building path").count() >= 1
+                assert page.locator("#res tbody tr").count() == 3
+                page.screenshot(path=str(tmp_path / f"page-{i}.png"))
+                # the next query must replace the map, not keep this one
+                page.evaluate("document.getElementById('map').classList.remove('gotpr-map')")
+            page.goto(f"{base}/map?{urllib.parse.urlencode({'city': CITY, 'q': XSS[0]})}")
+            page.locator("svg circle.uncertainty").first.wait_for(state="attached")
+            assert page.get_by_text(XSS[0]).count() == 1
+            page.screenshot(path=str(tmp_path / "map.png"), full_page=True)
+        finally:
+            browser.close()
+    assert not dialogs, f"script from the description ran: {dialogs}"
+    assert not errors, f"JavaScript errors: {errors}"
+    print(f"screenshots in {tmp_path}")
 
 
 BAD = [

@@ -500,7 +500,9 @@ def render_svg(city_map: CityMap, results: Sequence, *, width_px: int = 760,
     rows = city_map.drawn_within(frame.lonlat_box())
     geoms = frame.project(city_map.geoms[rows])
     geoms = shapely.clip_by_rect(geoms, frame.x0, frame.y0, frame.x1, frame.y1)
-    geoms = shapely.simplify(geoms, tolerance, preserve_topology=True)
+    # Plain Douglas-Peucker: a drawing needs no valid topology, and what collapses
+    # below the tolerance is too small to see anyway.
+    geoms = shapely.simplify(geoms, tolerance, preserve_topology=False)
     keep = ~shapely.is_empty(geoms)
     rows, geoms = rows[keep], geoms[keep]
     kinds = city_map.kinds[rows]
@@ -545,7 +547,8 @@ def render_svg(city_map: CityMap, results: Sequence, *, width_px: int = 760,
     sel = kinds == "poi"
     if sel.any():
         pts = shapely.get_coordinates(geoms[sel])
-        d = "".join(f"M{_num(x)} {_num(y)}h0" for x, y in pts)
+        xy = list(map(str, np.round(pts, 1).ravel().tolist()))
+        d = "".join(f"M{x} {y}h0" for x, y in zip(xy[::2], xy[1::2], strict=True))
         out.append(f'<path class="poi" d="{d}" stroke="#9a8f86" stroke-width="2.4" '
                    f'stroke-linecap="round"/>')
 

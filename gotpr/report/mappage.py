@@ -73,7 +73,7 @@ def results_table(results: Sequence) -> str:
                  str(int(r.cell_id))]
         rows.append("<tr>" + "".join(f'<td class="n">{esc(c)}</td>' for c in cells)
                     + f"<td>{_why(r)}</td></tr>")
-    head = "".join(f"<th>{h}</th>" for h in ("rank", "lat", "lon", "\u00b1 m", "score",
+    head = "".join(f"<th>{h}</th>" for h in ("rank", "lat", "lon", "\u00b1\u00a0m", "score",
                                                "confidence", "cell", "why here"))
     return f"<table><thead><tr>{head}</tr></thead><tbody>{''.join(rows)}</tbody></table>"
 

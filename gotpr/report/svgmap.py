@@ -461,6 +461,17 @@ def _match_title(rank: int, match) -> str:
     return text
 
 
+def _match_shape(geom, title: str, font: float) -> str:
+    """One matched object, clipped to the frame, with its hover title."""
+    tid = shapely.get_type_id(geom)
+    if tid in (0, 4):
+        body = "".join(f'<circle cx="{_num(x)}" cy="{_num(y)}" r="{_num(font / 2)}"/>'
+                       for x, y in shapely.get_coordinates(geom))
+        return f"<g><title>{esc(title)}</title>{body}</g>"
+    line = ' fill="none" stroke-width="5"' if tid in (1, 5) else ""
+    return f'<path d="{_path_d(geom)}"{line}><title>{esc(title)}</title></path>'
+
+
 def render_svg(city_map: CityMap, results: Sequence, *, width_px: int = 760,
                margin_m: float = 60.0, min_span_m: float = 300.0, max_span_m: float = 1500.0,
                title: str | None = None) -> str:
@@ -558,11 +569,16 @@ def render_svg(city_map: CityMap, results: Sequence, *, width_px: int = 760,
     drawn: set[int] = set()
     links, match_labels = [], []
     placed = _Placed(font)
-    out.append('<g class="matches" fill="#ff7f0e" fill-opacity="0.45" stroke="#d95f02" '
-               'stroke-width="2" stroke-linejoin="round">')
+    for r in results:  # rank labels first: they matter most
+        if r.rank in shown:
+            x, y = frame.xy(float(r.lat), float(r.lon))
+            placed.add(placed.along(x + font * 0.7, y - font * 0.9, 0.0, font, font))
+            placed.add(placed.along(x, y, 0.0, font, font))  # the marker itself
+    top, other = [], []  # the top answer's matches stand out; the others' are outlined
     for r in results:
         if r.rank not in shown:
             continue
+        is_top = r is results[0]
         for m in _matches(r):
             row = city_map.index_of(getattr(m, "osm_type", ""), getattr(m, "osm_id", -1))
             if row is None:
@@ -573,26 +589,29 @@ def render_svg(city_map: CityMap, results: Sequence, *, width_px: int = 760,
                 continue
             if row not in drawn:
                 drawn.add(row)
-                tid = shapely.get_type_id(clipped)
-                if tid in (0, 4):
-                    body = "".join(f'<circle cx="{_num(x)}" cy="{_num(y)}" r="{_num(font / 2)}"/>'
-                                   for x, y in shapely.get_coordinates(clipped))
-                    out.append(f"<g><title>{esc(_match_title(r.rank, m))}</title>{body}</g>")
-                else:
-                    fill = ' fill="none" stroke-width="5"' if tid in (1, 5) else ""
-                    out.append(f'<path d="{_path_d(clipped)}"{fill}><title>'
-                               f"{esc(_match_title(r.rank, m))}</title></path>")
-            if r.rank == results[0].rank:
+                (top if is_top else other).append(_match_shape(clipped, _match_title(r.rank, m),
+                                                               font))
+            if is_top:
                 near = shapely.shortest_line(shapely.Point(top_x, top_y), clipped)
                 (_, _), (nx, ny) = shapely.get_coordinates(near)
                 links.append(f'<path d="M{_num(top_x)} {_num(top_y)}L{_num(nx)} {_num(ny)}"/>')
-                label = placed.along(nx, ny - font * 0.6, 0.0,
-                                     0.58 * font * len(str(getattr(m, "label", ""))), font)
-                if placed.free(label):
-                    placed.add(label)
-                    match_labels.append(_text(nx, ny - font * 0.6, getattr(m, "label", ""),
-                                              size=font, attrs=' text-anchor="middle" '
-                                              'class="match-name"'))
+                name = str(getattr(m, "label", ""))
+                half = 0.29 * font * len(name)
+                # Above the object's nearest part, else below, right or left of it.
+                for dx, dy in ((0, -font), (0, font * 1.2), (half + font, 0),
+                               (-half - font, 0)):
+                    label = placed.along(nx + dx, ny + dy, 0.0, 2 * half, font)
+                    if placed.free(label):
+                        placed.add(label)
+                        match_labels.append(_text(nx + dx, ny + dy, name, size=font,
+                                                  attrs=' text-anchor="middle" '
+                                                  'class="match-name"'))
+                        break
+    out.append('<g class="other-matches" fill="#ff7f0e" fill-opacity="0.12" stroke="#e08a3c" '
+               'stroke-width="1" stroke-dasharray="3 2" stroke-linejoin="round">'
+               + "".join(other) + "</g>")
+    out.append('<g class="matches" fill="#ff7f0e" fill-opacity="0.45" stroke="#d95f02" '
+               'stroke-width="2" stroke-linejoin="round">' + "".join(top))
     out.append("</g>")
     if links:
         out.append('<g class="links" stroke="#d95f02" stroke-width="1.2" '
@@ -616,10 +635,9 @@ def render_svg(city_map: CityMap, results: Sequence, *, width_px: int = 760,
     # Text last, with a white halo, so it stays readable over everything.
     out.append(f'<g class="labels" fill="#333" stroke="#fff" stroke-width="{_num(font / 4)}" '
                'stroke-linejoin="round" paint-order="stroke" dominant-baseline="central">')
-    for r in results:  # ranks first: they matter most
+    for r in results:
         if r.rank in shown:
             x, y = frame.xy(float(r.lat), float(r.lon))
-            placed.add(placed.along(x + font * 0.7, y - font * 0.9, 0.0, font, font))
             out.append(_text(x + font * 0.7, y - font * 0.9, str(int(r.rank)), size=font * 1.3,
                              attrs=' font-weight="bold" class="rank"'))
     out.extend(match_labels)

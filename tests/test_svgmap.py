@@ -103,6 +103,7 @@ def test_classify_follows_the_tags():
     assert classify({"highway": "footway"}, 1) == "path"
     assert classify({"highway": "pedestrian", "area": "yes"}, 3) == "paved"
     assert classify({"waterway": "river"}, 1) == "waterway"
+    assert classify({"natural": "coastline"}, 1) == "waterway"
     assert classify({"natural": "water"}, 6) == "water"
     assert classify({"leisure": "park"}, 3) == "green"
     assert classify({"railway": "tram"}, 1) == "rail"

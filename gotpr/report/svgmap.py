@@ -119,6 +119,8 @@ def classify(tags: dict, geom_type: int) -> str | None:
         return "building" if area else None
     if "waterway" in tags:
         return "water" if area else "waterway" if line else None
+    if tags.get("natural") == "coastline" and line:  # the sea has no polygon of its own
+        return "waterway"
     if "water" in tags or _one_of(tags, _WATER):
         return "water" if area else None
     if _one_of(tags, _GREEN):

@@ -509,17 +509,30 @@ def render_svg(city_map: CityMap, results: Sequence, *, width_px: int = 760,
                                max_span_m=max_span_m)
     span = max(frame.width, frame.height)
     font = max(span / 48, 3.0)
-    tolerance = span / 2000
     rows = city_map.drawn_within(frame.lonlat_box())
     geoms = frame.project(city_map.geoms[rows])
     geoms = shapely.clip_by_rect(geoms, frame.x0, frame.y0, frame.x1, frame.y1)
     # Plain Douglas-Peucker: a drawing needs no valid topology, and what collapses
     # below the tolerance is too small to see anyway.
-    geoms = shapely.simplify(geoms, tolerance, preserve_topology=False)
+    geoms = shapely.simplify(geoms, span / 2000, preserve_topology=False)
     keep = ~shapely.is_empty(geoms)
     rows, geoms = rows[keep], geoms[keep]
-    kinds = city_map.kinds[rows]
-    names = city_map.names[rows]
+    kinds, names = city_map.kinds[rows], city_map.names[rows]
+    shown = [r for r in results if r.rank not in set(off_map)]
+
+    placed = _Placed(font)
+    for r in shown:  # rank labels and markers first: they matter most
+        x, y = frame.xy(float(r.lat), float(r.lon))
+        placed.add(placed.along(x + font * 0.7, y - font * 0.9, 0.0, font, font))
+        placed.add(placed.along(x, y, 0.0, font, font))
+    # Then the corners' furniture (north arrow, scale bar, credit, the off-map note).
+    corners = [(frame.x1 - font * 1.5, frame.y0 + font * 2, font * 2),
+               (frame.x0 + font * 4, frame.y1 - font, font * 8),
+               (frame.x1 - font * 6, frame.y1 - font / 2, font * 12)]
+    if off_map:
+        corners.append((frame.x0 + font * 6, frame.y0 + font, font * 12))
+    for x, y, length in corners:
+        placed.add(placed.along(x, y, 0.0, length, font))
 
     height_px = round(width_px * frame.height / frame.width)
     out = [f'<svg xmlns="http://www.w3.org/2000/svg" class="gotpr-map" '
@@ -529,16 +542,45 @@ def render_svg(city_map: CityMap, results: Sequence, *, width_px: int = 760,
            f"<title>{esc(title or f'map of {city_map.city}')}</title>",
            f'<rect x="{_num(frame.x0)}" y="{_num(frame.y0)}" width="{_num(frame.width)}" '
            f'height="{_num(frame.height)}" fill="#f2efe9"/>']
+    out += _base_layers(kinds, names, geoms)
+    match_layers, match_labels = _match_layers(city_map, frame, shown, placed, font)
+    out += match_layers
+    out.append(_answer_layer(frame, shown, font))
+    # Text last, with a white halo, so it stays readable over everything.
+    out.append(f'<g class="labels" fill="#333" stroke="#fff" stroke-width="{_num(font / 4)}" '
+               'stroke-linejoin="round" paint-order="stroke" dominant-baseline="central">')
+    for r in shown:
+        x, y = frame.xy(float(r.lat), float(r.lon))
+        out.append(_text(x + font * 0.7, y - font * 0.9, str(int(r.rank)), size=font * 1.3,
+                         attrs=' font-weight="bold" class="rank"'))
+    out += match_labels
+    street = np.isin(kinds, _STREET_KINDS) & np.array([bool(n) for n in names], dtype=bool)
+    out += _street_labels([str(n) for n in names[street]], geoms[street], font, placed)
+    if off_map:
+        out.append(_text(frame.x0 + font, frame.y0 + font,
+                         "off this map: " + ", ".join(f"#{k}" for k in off_map),
+                         size=font * 0.9))
+    out.append("</g>")
+    out.append(_scale_bar(frame, font))
+    out.append(_north_arrow(frame, font))
+    out.append(_text(frame.x1 - font / 2, frame.y1 - font / 2,
+                     "\u00a9 OpenStreetMap contributors", size=font * 0.7,
+                     attrs=' text-anchor="end" fill="#555"'))
+    out.append("</svg>")
+    return "".join(out)
 
+
+def _base_layers(kinds: np.ndarray, names: np.ndarray, geoms: np.ndarray) -> list[str]:
+    """The city: areas, then lines (casing under fill), then the mapped points."""
+    out = []
     # Areas: one path per kind (rings oriented so holes stay holes), named ones apart
     # with a hover title.
     for kind, style in _AREA_STYLE.items():
         sel = kinds == kind
         if not sel.any():
             continue
-        oriented = shapely.orient_polygons(geoms[sel])
+        paths = _paths(shapely.orient_polygons(geoms[sel]))
         out.append(f'<g class="{kind}" {style}>')
-        paths = _paths(oriented)
         plain = "".join(d for d, n in zip(paths, names[sel], strict=True) if not n)
         if plain:
             out.append(f'<path d="{plain}"/>')
@@ -559,72 +601,67 @@ def render_svg(city_map: CityMap, results: Sequence, *, width_px: int = 760,
                    f'stroke-width="{line_w}"{extra}/>')
     sel = kinds == "poi"
     if sel.any():
-        pts = shapely.get_coordinates(geoms[sel])
-        xy = list(map(str, np.round(pts, 1).ravel().tolist()))
+        xy = list(map(str, np.round(shapely.get_coordinates(geoms[sel]), 1).ravel().tolist()))
         d = "".join(f"M{x} {y}h0" for x, y in zip(xy[::2], xy[1::2], strict=True))
         out.append(f'<path class="poi" d="{d}" stroke="#9a8f86" stroke-width="2.4" '
                    f'stroke-linecap="round"/>')
+    return out
 
-    # The matched objects, then the answers on top.
-    top_x, top_y = frame.xy(float(results[0].lat), float(results[0].lon))
-    shown = {r.rank for r in results} - set(off_map)
+
+def _match_layers(city_map: CityMap, frame: Frame, shown: list, placed: _Placed,
+                  font: float) -> tuple[list[str], list[str]]:
+    """The matched objects: the top answer's highlighted, labelled and joined to it by a
+    dashed line; the other answers' outlined. Returns ``(layers, labels)``."""
+    top_x, top_y = frame.xy(float(shown[0].lat), float(shown[0].lon))
     drawn: set[int] = set()
-    links, match_labels = [], []
-    placed = _Placed(font)
-    for r in results:  # rank labels first: they matter most
-        if r.rank in shown:
-            x, y = frame.xy(float(r.lat), float(r.lon))
-            placed.add(placed.along(x + font * 0.7, y - font * 0.9, 0.0, font, font))
-            placed.add(placed.along(x, y, 0.0, font, font))  # the marker itself
-    top, other = [], []  # the top answer's matches stand out; the others' are outlined
-    for r in results:
-        if r.rank not in shown:
-            continue
-        is_top = r is results[0]
+    top, other, links, labels = [], [], [], []
+    for r in shown:
+        is_top = r is shown[0]
         for m in _matches(r):
             row = city_map.index_of(getattr(m, "osm_type", ""), getattr(m, "osm_id", -1))
             if row is None:
                 continue
-            geom = frame.project(city_map.geoms[row])
-            clipped = shapely.clip_by_rect(geom, frame.x0, frame.y0, frame.x1, frame.y1)
+            clipped = shapely.clip_by_rect(frame.project(city_map.geoms[row]),
+                                           frame.x0, frame.y0, frame.x1, frame.y1)
             if shapely.is_empty(clipped):
                 continue
             if row not in drawn:
                 drawn.add(row)
-                (top if is_top else other).append(_match_shape(clipped, _match_title(r.rank, m),
-                                                               font))
-            if is_top:
-                near = shapely.shortest_line(shapely.Point(top_x, top_y), clipped)
-                (_, _), (nx, ny) = shapely.get_coordinates(near)
-                links.append(f'<path d="M{_num(top_x)} {_num(top_y)}L{_num(nx)} {_num(ny)}"/>')
-                name = str(getattr(m, "label", ""))
-                half = 0.29 * font * len(name)
-                # Above the object's nearest part, else below, right or left of it.
-                for dx, dy in ((0, -font), (0, font * 1.2), (half + font, 0),
-                               (-half - font, 0)):
-                    label = placed.along(nx + dx, ny + dy, 0.0, 2 * half, font)
-                    if placed.free(label):
-                        placed.add(label)
-                        match_labels.append(_text(nx + dx, ny + dy, name, size=font,
-                                                  attrs=' text-anchor="middle" '
-                                                  'class="match-name"'))
-                        break
-    out.append('<g class="other-matches" fill="#ff7f0e" fill-opacity="0.12" stroke="#e08a3c" '
-               'stroke-width="1" stroke-dasharray="3 2" stroke-linejoin="round">'
-               + "".join(other) + "</g>")
-    out.append('<g class="matches" fill="#ff7f0e" fill-opacity="0.45" stroke="#d95f02" '
-               'stroke-width="2" stroke-linejoin="round">' + "".join(top))
-    out.append("</g>")
+                (top if is_top else other).append(
+                    _match_shape(clipped, _match_title(r.rank, m), font))
+            if not is_top:
+                continue
+            near = shapely.shortest_line(shapely.Point(top_x, top_y), clipped)
+            (_, _), (nx, ny) = shapely.get_coordinates(near)
+            links.append(f'<path d="M{_num(top_x)} {_num(top_y)}L{_num(nx)} {_num(ny)}"/>')
+            name = str(getattr(m, "label", ""))
+            half = 0.29 * font * len(name)
+            # Above the object's nearest part, else below, right or left of it.
+            for dx, dy in ((0, -font), (0, font * 1.2), (half + font, 0), (-half - font, 0)):
+                label = placed.along(nx + dx, ny + dy, 0.0, 2 * half, font)
+                if placed.free(label):
+                    placed.add(label)
+                    labels.append(_text(nx + dx, ny + dy, name, size=font,
+                                        attrs=' text-anchor="middle" class="match-name"'))
+                    break
+    layers = [
+        '<g class="other-matches" fill="#ff7f0e" fill-opacity="0.12" stroke="#e08a3c" '
+        'stroke-width="1" stroke-dasharray="3 2" stroke-linejoin="round">'
+        + "".join(other) + "</g>",
+        '<g class="matches" fill="#ff7f0e" fill-opacity="0.45" stroke="#d95f02" '
+        'stroke-width="2" stroke-linejoin="round">' + "".join(top) + "</g>"]
     if links:
-        out.append('<g class="links" stroke="#d95f02" stroke-width="1.2" '
-                   f'stroke-dasharray="4 3" fill="none">{"".join(links)}</g>')
+        layers.append('<g class="links" stroke="#d95f02" stroke-width="1.2" '
+                      f'stroke-dasharray="4 3" fill="none">{"".join(links)}</g>')
+    return layers, labels
 
-    out.append('<g class="answers">')
-    for r in reversed(results):
-        if r.rank not in shown:
-            continue
+
+def _answer_layer(frame: Frame, shown: list, font: float) -> str:
+    """Each answer's uncertainty circle and marker, the top answer (red) on top."""
+    out = ['<g class="answers">']
+    for r in reversed(shown):
         x, y = frame.xy(float(r.lat), float(r.lon))
-        colour = "#d62728" if r is results[0] else "#1f77b4"
+        colour = "#d62728" if r is shown[0] else "#1f77b4"
         info = f"#{r.rank}: {float(r.lat):.6f}, {float(r.lon):.6f} \u00b1 {_radius(r):.0f} m"
         out.append(f'<g class="answer" data-rank="{int(r.rank)}"><title>{esc(info)}</title>'
                    f'<circle class="uncertainty" cx="{_num(x)}" cy="{_num(y)}" '
@@ -633,32 +670,4 @@ def render_svg(city_map: CityMap, results: Sequence, *, width_px: int = 760,
                    f'<circle cx="{_num(x)}" cy="{_num(y)}" r="{_num(font * 0.45)}" '
                    f'fill="{colour}" stroke="#fff" stroke-width="{_num(font / 8)}"/></g>')
     out.append("</g>")
-
-    # Text last, with a white halo, so it stays readable over everything.
-    out.append(f'<g class="labels" fill="#333" stroke="#fff" stroke-width="{_num(font / 4)}" '
-               'stroke-linejoin="round" paint-order="stroke" dominant-baseline="central">')
-    for r in results:
-        if r.rank in shown:
-            x, y = frame.xy(float(r.lat), float(r.lon))
-            out.append(_text(x + font * 0.7, y - font * 0.9, str(int(r.rank)), size=font * 1.3,
-                             attrs=' font-weight="bold" class="rank"'))
-    out.extend(match_labels)
-    # Keep street names off the corners' furniture (north arrow, scale bar, credit).
-    for x, y, length in ((frame.x1 - font * 1.5, frame.y0 + font * 2, font * 2),
-                         (frame.x0 + font * 4, frame.y1 - font, font * 8),
-                         (frame.x1 - font * 6, frame.y1 - font / 2, font * 12)):
-        placed.add(placed.along(x, y, 0.0, length, font))
-    street = np.isin(kinds, _STREET_KINDS) & np.array([bool(n) for n in names], dtype=bool)
-    out.extend(_street_labels([str(n) for n in names[street]], geoms[street], font, placed))
-    if off_map:
-        out.append(_text(frame.x0 + font, frame.y0 + font,
-                         "off this map: " + ", ".join(f"#{k}" for k in off_map),
-                         size=font * 0.9))
-    out.append("</g>")
-    out.append(_scale_bar(frame, font))
-    out.append(_north_arrow(frame, font))
-    out.append(_text(frame.x1 - font / 2, frame.y1 - font / 2,
-                     "\u00a9 OpenStreetMap contributors", size=font * 0.7,
-                     attrs=' text-anchor="end" fill="#555"'))
-    out.append("</svg>")
     return "".join(out)

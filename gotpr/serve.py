@@ -261,7 +261,7 @@ svg{border:1px solid #ccc;background:#fafafa;max-width:100%;height:auto}
 <p id="err"></p><p id="notes"></p>
 <div style="display:flex;gap:2em;flex-wrap:wrap;align-items:flex-start">
 <table id="res"><thead><tr><th>rank</th><th>lat</th><th>lon</th><th>&plusmn; m</th>
-<th>score</th><th>cell</th></tr></thead><tbody></tbody></table>
+<th>score</th><th>confidence</th><th>cell</th></tr></thead><tbody></tbody></table>
 <svg id="map" width="420" height="420" viewBox="0 0 420 420"></svg>
 </div>
 <p id="objs"></p>
@@ -303,7 +303,7 @@ $("f").onsubmit=ev=>{ev.preventDefault();
     if(j.error){$("err").textContent=j.error;overview();return;}
     for(const r of j.results){const tr=document.createElement("tr");
       for(const v of [r.rank,fmt(r.lat,6),fmt(r.lon,6),fmt(r.radius_m,0),fmt(r.score,3),
-                      r.cell_id]){
+                      fmt(r.confidence,2),r.cell_id]){
         const td=document.createElement("td");td.textContent=v;tr.appendChild(td);}
       $("res").tBodies[0].appendChild(tr);}
     $("objs").textContent="query objects: "+(j.query_graph.nodes.filter(n=>!n.observer)

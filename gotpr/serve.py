@@ -57,6 +57,10 @@ MAX_TOP_K = 100
 #: reaches the app and gets a JSON error instead of the server's plain-text 400.
 _MAX_REQUEST_HEAD = 1024 * 1024
 
+#: The map page has no script and loads nothing: a browser is told so, as a second
+#: line behind the escaping.
+_MAP_CSP = "default-src 'none'; style-src 'unsafe-inline'"
+
 
 class RequestError(GotprError):
     """A bad request; ``status`` is the HTTP status to answer with."""
@@ -188,7 +192,7 @@ def create_app(cities: Mapping[str, Locator]) -> Starlette:
     def map_page(request: Request):
         try:
             _, page = answer(request, map_page_of)
-            return HTMLResponse(page)
+            return HTMLResponse(page, headers={"Content-Security-Policy": _MAP_CSP})
         except RequestError as exc:
             return _error(_one_line(exc), exc.status)
         except GotprError as exc:

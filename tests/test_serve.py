@@ -165,6 +165,8 @@ def test_offline_map_page(server):
     status, ctype, body = _get(f"{base}/map?city={CITY}&q=a+church+north+of+me&k=3")
     page = body.decode("utf-8")
     assert status == 200 and ctype.startswith("text/html")
+    with urllib.request.urlopen(f"{base}/map?city={CITY}&q=a+church", timeout=60) as resp:
+        assert resp.headers["Content-Security-Policy"].startswith("default-src 'none'")
     assert page.count('class="uncertainty"') == 3 and 'class="building"' in page
     assert "<script" not in page and "https://" not in page
     assert "http://" not in page.replace('xmlns="http://www.w3.org/2000/svg"', "")

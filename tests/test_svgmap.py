@@ -107,6 +107,7 @@ def test_classify_follows_the_tags():
     assert classify({"natural": "water"}, 6) == "water"
     assert classify({"leisure": "park"}, 3) == "green"
     assert classify({"railway": "tram"}, 1) == "rail"
+    assert classify({"railway": "subway", "tunnel": "yes"}, 1) is None
     assert classify({"amenity": "cafe"}, 0) == "poi"
     assert classify({"landuse": "residential"}, 3) is None
     assert classify({"building": "yes"}, 1) is None  # a broken outline is not drawn

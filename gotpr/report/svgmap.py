@@ -126,7 +126,8 @@ def classify(tags: dict, geom_type: int) -> str | None:
     if _one_of(tags, _GREEN):
         return "green" if area else None
     if tags.get("railway") in _RAIL and line:
-        return "rail"
+        # A metro under the streets would cross the map where nobody can see it.
+        return None if tags.get("tunnel", "no") != "no" else "rail"
     highway = tags.get("highway")
     if highway is not None:
         if area:

@@ -14,7 +14,7 @@ Endpoints
     A small HTML page: a text box, the ranked answers as a list and their neighbourhood
     drawn from the city's own geometry (self-contained: no tiles, no CDN).
 ``GET /map?city=C&q=TEXT&k=5&method=hybrid``
-    The offline map page of ``gotpr locate --map`` (:func:`gotpr.retrieval.locate.map_html`):
+    The offline map page of ``gotpr locate --map`` (:func:`gotpr.report.mappage.map_html`):
     inline SVG, no script.
 ``GET /cities``
     The loaded cities with their cell centres (what the page draws).
@@ -45,8 +45,9 @@ from starlette.routing import Route
 
 from gotpr import settings
 from gotpr.errors import GotprError, NotBuiltError
+from gotpr.report.mappage import map_html
 from gotpr.report.svgmap import CityMap, render_svg
-from gotpr.retrieval.locate import Answer, Locator, check_request, map_html
+from gotpr.retrieval.locate import Answer, Locator, check_request
 from gotpr.retrieval.methods.registry import METHODS
 from gotpr.threads import single_thread_inference
 

@@ -153,7 +153,7 @@ def cmd_locate(args) -> int:
     load_s = time.perf_counter() - started
     answer = locator.locate(args.text, top_k=args.top_k, method=args.method)
     if args.map:
-        from gotpr.retrieval.locate import write_map
+        from gotpr.report.mappage import write_map
 
         write_map(answer, Path(args.map), text=args.text)
     if args.json:

@@ -10,8 +10,9 @@ import pytest
 
 from gotpr.cities import get_city
 from gotpr.osm.sources import city_bbox, load_features
+from gotpr.report.mappage import write_map
 from gotpr.retrieval.build_index import build_cell_index
-from gotpr.retrieval.locate import Locator, write_map
+from gotpr.retrieval.locate import Locator
 from gotpr.scene.cells import build_scene_tables
 from gotpr.store import warehouse
 from pipelines import cli

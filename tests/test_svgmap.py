@@ -13,9 +13,9 @@ import pytest
 
 from gotpr.cities import get_city
 from gotpr.osm.sources import load_features
-from gotpr.report.mappage import answer_page
+from gotpr.report.mappage import answer_page, map_html
 from gotpr.report.svgmap import DEFAULT_RADIUS_M, CityMap, classify, render_svg
-from gotpr.retrieval.locate import Answer, Result, map_html
+from gotpr.retrieval.locate import Answer, Result
 from gotpr.store import warehouse
 from gotpr.text.parse import parse_description
 

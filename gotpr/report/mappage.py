@@ -1,16 +1,20 @@
 """A self-contained HTML page of an answer: the offline map and the ranked answers.
 
-What ``gotpr locate --map FILE`` writes and ``GET /map`` serves. The page has no
-script, no external resource (tiles, fonts, CDN) and escapes every piece of text it
-takes from the answer, so a description cannot inject markup or script into it.
+What ``gotpr locate --map FILE`` writes (:func:`write_map`) and ``GET /map`` serves
+(:func:`map_html`). The page has no script, no external resource (tiles, fonts, CDN)
+and escapes every piece of text it takes from the answer, so a description cannot
+inject markup or script into it.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from pathlib import Path
 
+from gotpr.errors import GotprError, NotBuiltError
 from gotpr.report.svgmap import CityMap, esc, render_svg
+from gotpr.store.atomic import atomic_file
 
 _STYLE = """
 body{font-family:system-ui,sans-serif;margin:1.5em;max-width:64em;color:#222}
@@ -114,3 +118,41 @@ def answer_page(answer, city_map: CityMap, *, text: str | None = None) -> str:
                      + "</ul>")
     parts += [svg, _LEGEND, results_table(answer.results), "</body></html>"]
     return "\n".join(parts)
+
+
+def map_html(answer, *, text: str | None = None, city_map: CityMap | None = None,
+             root: Path | None = None) -> str:
+    """The offline map page of ``answer`` (a :class:`gotpr.retrieval.locate.Answer`).
+
+    Parameters
+    ----------
+    text
+        The description, shown on the page.
+    city_map
+        The city's geometry; loaded from the warehouse at ``root`` when None (a city
+        without ``osm_features`` gets a map of the answers alone).
+
+    Raises
+    ------
+    GotprError
+        When the answer has no results.
+    """
+    if not answer.results:
+        raise GotprError("nothing to map: the answer has no results")
+    if city_map is None:
+        try:
+            city_map = CityMap.load(answer.city, root)
+        except NotBuiltError:
+            city_map = CityMap.empty(answer.city)
+    return answer_page(answer, city_map, text=text)
+
+
+def write_map(answer, path: Path, *, text: str | None = None,
+              root: Path | None = None) -> Path:
+    """Write the offline map page of ``answer`` (:func:`map_html`) to ``path``."""
+    html = map_html(answer, text=text, root=root)
+    path = Path(path)
+    # unique: two maps to one path at once must not collide; a missing folder is an error
+    with atomic_file(path, parents=False) as tmp:
+        tmp.write_text(html, encoding="utf-8")
+    return path

@@ -18,7 +18,6 @@ from gotpr.retrieval.methods.registry import method_named
 from gotpr.retrieval.retriever import Retriever
 from gotpr.scene.graph import SceneGraph
 from gotpr.store import warehouse
-from gotpr.store.atomic import atomic_file
 from gotpr.text.parse import load_nlp, parse_description
 
 #: Below this best match score the answer carries a "weak match" note.
@@ -118,42 +117,3 @@ class Locator:
         timings = {"parse": parse_ms, **ranking.timings_ms,
                    "total": (time.perf_counter() - started) * 1000}
         return Answer(city.city, method, parsed.graph, results, timings, notes)
-
-
-def map_html(answer: Answer, *, text: str | None = None, city_map=None,
-             root: Path | None = None) -> str:
-    """The offline map page of ``answer`` (:func:`gotpr.report.mappage.answer_page`).
-
-    Self-contained: the neighbourhood drawn as inline SVG from the city's own
-    ``osm_features``, no tiles, no CDN, no script; every text from the answer escaped.
-
-    Parameters
-    ----------
-    text
-        The description, shown on the page.
-    city_map
-        The city's :class:`~gotpr.report.svgmap.CityMap` (loaded from the warehouse at
-        ``root`` when None; a city without features gets a map of the answers alone).
-    """
-    from gotpr.report.mappage import answer_page
-    from gotpr.report.svgmap import CityMap
-
-    if not answer.results:
-        raise GotprError("nothing to map: the answer has no results")
-    if city_map is None:
-        try:
-            city_map = CityMap.load(answer.city, root)
-        except NotBuiltError:
-            city_map = CityMap.empty(answer.city)
-    return answer_page(answer, city_map, text=text)
-
-
-def write_map(answer: Answer, path: Path, *, text: str | None = None,
-              root: Path | None = None) -> Path:
-    """Write the offline map page of ``answer`` (:func:`map_html`) to ``path``."""
-    html = map_html(answer, text=text, root=root)
-    path = Path(path)
-    # unique: two maps to one path at once must not collide; a missing folder is an error
-    with atomic_file(path, parents=False) as tmp:
-        tmp.write_text(html, encoding="utf-8")
-    return path

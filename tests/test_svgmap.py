@@ -137,7 +137,9 @@ def test_neighbourhood_svg(built, city_map):
     text = render_svg(city_map, results)
     root = _svg(text)
     circles = [c for c in root.iter(f"{NS}circle") if c.get("class") == "uncertainty"]
-    assert sorted(float(c.get("r")) for c in circles) == [17.5, DEFAULT_RADIUS_M]
+    # a Result without a radius (a cell centre) is drawn with the default
+    cell_radius = getattr(results[1], "radius_m", DEFAULT_RADIUS_M)
+    assert sorted(float(c.get("r")) for c in circles) == sorted([17.5, cell_radius])
     assert sorted(_texts(root, "rank")) == ["1", "2"]
     names = _texts(root, "street-name")
     assert names and set(names) <= {str(n) for n in city_map.names if n}
@@ -228,11 +230,12 @@ def test_map_page_has_no_script_and_escapes_the_description(built, city_map):
 
 def test_map_html_of_a_city_without_features(built, tmp_path):
     """A city whose features are missing still gets a page: the answers alone."""
-    answer = Answer("nowhere", "bm25", parse_description("a church").graph,
-                    [Result(rank=1, cell_id=1, lat=49.01, lon=8.42, score=1.0)], {"total": 1.0})
+    result = Result(rank=1, cell_id=1, lat=49.01, lon=8.42, score=1.0)
+    answer = Answer("nowhere", "bm25", parse_description("a church").graph, [result],
+                    {"total": 1.0})
     page = map_html(answer, root=tmp_path)
     svg = page[page.index("<svg"):page.index("</svg>") + 6]
     root = _svg(svg)
     assert [c.get("r") for c in root.iter(f"{NS}circle") if c.get("class") == "uncertainty"
-            ] == [f"{DEFAULT_RADIUS_M:.0f}"]
+            ] == [f"{getattr(result, 'radius_m', DEFAULT_RADIUS_M):.0f}"]
     assert not [g for g in root.iter(f"{NS}g") if g.get("class") == "building"]

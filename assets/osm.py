@@ -4,11 +4,11 @@
 of the features; when the hash and the city's settings equal the newest
 snapshot's and Dagster reports every selected downstream asset fresh (same code
 version, same upstream data versions), it materializes nothing, and Dagster
-skips every step downstream. Otherwise it keeps the current tables in the
-history (:func:`gotpr.store.snapshots.begin`) before overwriting them. The
+skips every step downstream. Otherwise it starts a new snapshot
+(:func:`gotpr.store.snapshots.begin`; the previous generation is kept). The
 ``snapshots`` asset runs after the blocking scene checks and publishes the new
-snapshot; a failure anywhere in between rolls the tables back
-(:data:`rollback_on_failure`).
+snapshot with the run's whole generation; a failure anywhere in between marks the
+build failed (:data:`rollback_on_failure`) and the current generation stays.
 """
 
 import json
@@ -19,26 +19,35 @@ import pandas as pd
 
 from gotpr.osm.sources import load_features
 from gotpr.report.markdown import markdown_table
-from gotpr.store import snapshots
+from gotpr.store import generations, snapshots
 from pipelines.resources import OverpassResource, WarehouseResource
 
+#: Every per-city asset: ``snapshots`` runs after those of them a run selects.
+PUBLISHED_AFTER = [
+    "osm_features", "cells", "scene_nodes", "scene_edges", "scene_node_terms",
+    "descriptions", "text_nodes", "text_edges", "parse_quality", "label_vectors",
+    "cell_index", "recall", "timings", "sizes", "human_dev_recall",
+]
 OSM_CODE_VERSION = "1"
 SNAPSHOT_CODE_VERSION = "1"
 
 
 @dg.failure_hook(required_resource_keys={"store"})
 def rollback_on_failure(context: dg.HookContext) -> None:
-    """A step of a refresh failed (a blocking check included): restore the previous tables."""
+    """A step of a city's build failed (a blocking check included): mark the build failed,
+    so nothing of it is published and the next build may start; the current generation
+    stays as it is."""
     run = context.instance.get_run_by_id(context.run_id)
     city = run.tags.get("dagster/partition") if run else None
     if not city:
         return
-    restored = snapshots.rollback(city, context.resources.store.path())
-    if restored is not None:
+    root = context.resources.store.path()
+    if generations.fail(root, city, context.run_id) is not None:
+        current = generations.current_name(root, city) or "none"
+        latest = snapshots.latest(city, root) if current != "none" else None
         context.log.warning(
-            f"{city}: step {context.step_key} failed; the refresh is rolled back to snapshot "
-            f"{restored['snapshot_id']} (restored {restored['restored']}, "
-            f"dropped {restored['dropped']})"
+            f"{city}: step {context.step_key} failed; the build is abandoned and generation "
+            f"{current} (snapshot {latest['snapshot_id'] if latest else 'none'}) stays current"
         )
 
 
@@ -71,7 +80,7 @@ def _stale_downstream(context: dg.AssetExecutionContext) -> dict[str, str]:
         instance=context.instance, asset_graph=graph,
     )
     resolver = CachingStaleStatusResolver(context.instance, graph, view)
-    stale = {}
+    stale = _missing_files(context, selected)
     for key in sorted(selected):
         if key == context.asset_key or not graph.has(key):
             continue
@@ -80,6 +89,25 @@ def _stale_downstream(context: dg.AssetExecutionContext) -> dict[str, str]:
         if status != StaleStatus.FRESH:
             stale[key.to_user_string()] = status.value
     return stale
+
+
+def _missing_files(context: dg.AssetExecutionContext, selected) -> dict[str, str]:
+    """Selected per-city assets whose table or index the current generation lacks (a
+    deleted file is rebuilt, whatever Dagster's records say)."""
+    root = context.resources.store.path()
+    gen = generations.current(root, context.partition_key)
+    if gen is None:
+        return {"(generation)": "none published"}
+    missing = {}
+    for key in selected:
+        name = key.to_user_string()
+        if name not in PUBLISHED_AFTER or name == "osm_features":
+            continue
+        path = (gen / generations.INDEX_DIR / "index.json" if name == "cell_index"
+                else gen / generations.TABLES_DIR / name / generations.PART)
+        if not path.is_file():
+            missing[name] = "missing from the current generation"
+    return missing
 
 
 def _osm_features(
@@ -122,7 +150,7 @@ def _osm_features(
             return
         context.log.info(f"{city.name}: features unchanged, but downstream is not fresh: {stale}")
 
-    pending = snapshots.begin(city, digest, stamp, root, code_versions)
+    pending = snapshots.begin(city, digest, stamp, root, code_versions, run_id=context.run.run_id)
     by_type = features["osm_type"].value_counts().to_dict()
     context.log.info(
         f"{city.name}: snapshot {pending['snapshot_id']} ({digest[:19]}, data timestamp "
@@ -146,9 +174,18 @@ def _osm_features(
 def _city_snapshot(context: dg.AssetExecutionContext, store: WarehouseResource):
     city = store.city(context.partition_key)
     root = store.path()
-    record = snapshots.publish(city, root)
+    record = snapshots.publish(city, root, run_id=context.run.run_id)
     kept = snapshots.kept_ids(city.name, root)
+    if record["dropped"]:
+        context.log.warning(f"{city.name}: left out of generation {record['generation']}, "
+                            f"no longer fitting its cells: {record['dropped']} (build the "
+                            f"retrieval group to rebuild it)")
+    from gotpr.store.sql import refresh_views
+
+    refresh_views(root)  # once per build: the views now read the new generation
     metadata = {
+        "generation": record["generation"],
+        "dropped": dg.MetadataValue.json(record["dropped"]),
         "snapshot_id": record["snapshot_id"],
         "previous_snapshot": record["previous_id"] or "",
         "content_hash": record["content_hash"],
@@ -160,7 +197,7 @@ def _city_snapshot(context: dg.AssetExecutionContext, store: WarehouseResource):
                 [{"table": t, **c} for t, c in sorted(record["tables"].items())]))),
     }
     previous = record["previous_id"]
-    if previous and previous in kept:
+    if previous and previous in kept and not record.get("unchanged"):
         change = snapshots.changes(city.name, previous, root)
         metadata["changes_since_previous"] = dg.MetadataValue.json(change)
         context.log.info(f"{city.name}: since {previous}: {change}")
@@ -186,10 +223,12 @@ def build_assets(partitions: dg.PartitionsDefinition) -> list[dg.AssetsDefinitio
         group_name="city_warehouse",
         kinds={"parquet"},
         code_version=SNAPSHOT_CODE_VERSION,
-        # Publishing copies the partitions themselves (gotpr.store.snapshots), it loads none.
-        deps=["osm_features", "cells", "scene_nodes", "scene_edges"],
-        description="Publishes a refresh once the blocking scene checks passed: one row per "
-        "snapshot and table (source, data timestamp, hash, rows, bytes, built at); the "
-        "superseded tables stay queryable as <table>_history.",
+        # Last step of every city run: after every selected asset of the city (and the
+        # blocking checks of the scene tables) it publishes the run's generation.
+        deps=PUBLISHED_AFTER,
+        description="Publishes the city's build generation (tables and index together, one "
+        "atomic swap) once every selected asset and blocking check passed, and records the "
+        "refresh's snapshot: one row per snapshot and table (source, data timestamp, hash, "
+        "rows, bytes, built at); superseded snapshots stay queryable as <table>_history.",
     )(_city_snapshot)
     return [osm_features, city_snapshot]

@@ -17,7 +17,7 @@ from pathlib import Path
 from gotpr import cancel, settings
 from gotpr.cities import get_city
 from gotpr.errors import BuildError, BuildInterrupted, ExtractError, WarehouseError
-from gotpr.store import locks, warehouse
+from gotpr.store import generations, locks, warehouse
 from pipelines.groups import GROUPS, parse_select
 
 __all__ = ["GROUPS", "build_city", "train_model"]
@@ -26,8 +26,9 @@ __all__ = ["GROUPS", "build_city", "train_model"]
 def dagster_instance():
     import dagster as dg
 
-    # Runs go to the instance `dagster dev` opens (settings.dagster_home), so a build's
-    # materializations, metadata and check results are there when the UI starts.
+    # Runs go to the warehouse's instance (settings.dagster_home), the one `dagster dev`
+    # opens with the same GOTPR_WAREHOUSE, so a build's materializations, metadata and
+    # check results are there when the UI starts.
     home = settings.dagster_home()
     if home is None:
         return dg.DagsterInstance.ephemeral()
@@ -100,21 +101,24 @@ def _root_error(info) -> tuple[str, str]:
 
 
 def _kept(city: str) -> str:
-    built = [t for t in warehouse.tables() if warehouse.has_table(t, city)]
-    return ", ".join(built) if built else "nothing"
+    """What a failed build leaves readers: the generation that stays current."""
+    name = generations.current_name(warehouse.root(), city)
+    if name is None:
+        return "nothing was published (the city has no generation yet)"
+    return f"generation {name} stays current"
 
 
 def _failure(result, city: str, log: Path) -> BuildError:
     failures = [e for e in result.all_events if e.event_type_value == "STEP_FAILURE"]
     if not failures:
-        return BuildError(f"build of {city!r} failed; see the Dagster log {log}")
+        return BuildError(f"build of {city!r} failed; {_kept(city)}; see the Dagster log {log}")
     event = failures[0]
     cls, message = _root_error(event.event_specific_data.error)
     if "Interrupt" in cls:
         return BuildInterrupted(f"build of {city!r} interrupted in step {event.step_key}; "
-                                f"kept: {_kept(city)} (Dagster log {log})")
-    return BuildError(f"build of {city!r} failed in step {event.step_key}: {message} "
-                      f"(Dagster log {log})")
+                                f"{_kept(city)} (Dagster log {log})")
+    return BuildError(f"build of {city!r} failed in step {event.step_key}: {message}; "
+                      f"{_kept(city)} (Dagster log {log})")
 
 
 def build_city(city_name: str, *, cities_file: str | None = None, select: str = "all",
@@ -148,14 +152,17 @@ def build_city(city_name: str, *, cities_file: str | None = None, select: str = 
     lock = locks.FileLock(warehouse.lock_path(f"build.city={city_name}", root),
                           f"city {city_name!r}", doing="built")
     with lock:
+        # A Dagster run (dagster dev, the schedule) may hold the city without this lock.
+        generations.check_free(root, city_name)
         for leftover in warehouse.leftovers(root, city=city_name):
             warehouse.remove_path(leftover)
-        result, elapsed, log = _materialize(city_name, groups, evaluation, cities_file, root)
+        try:
+            result, elapsed, log = _materialize(city_name, groups, evaluation, cities_file,
+                                                root)
+        finally:  # the run took the city's claim in this process; an unpublished one goes
+            generations.release(root, city_name)
     if not result.success:
         raise _failure(result, city_name, log)
-    from gotpr.store.sql import refresh_views
-
-    refresh_views(root)  # label vectors and the index are written outside write_table
     _summary(city_name, elapsed, log)
     return result
 
@@ -169,8 +176,10 @@ def _materialize(city_name: str, groups: list[str], evaluation: str = "quick",
 
     # The embedder and the cross-city report are not per city: they are loaded or
     # materialized on their own (``dagster asset materialize --select embedder``).
-    selection = dg.AssetSelection.groups(*(GROUPS[g] for g in groups)) - dg.AssetSelection.assets(
-        "embedder", "evaluation_report")
+    selection = (dg.AssetSelection.groups(*(GROUPS[g] for g in groups))
+                 - dg.AssetSelection.assets("embedder", "evaluation_report")
+                 # the last step of every city run: it publishes the run's generation
+                 | dg.AssetSelection.assets("snapshots"))
     log = _log_path(city_name)
     started = time.perf_counter()
     try:
@@ -184,7 +193,7 @@ def _materialize(city_name: str, groups: list[str], evaluation: str = "quick",
                 raise_on_error=False,
             )
     except (KeyboardInterrupt, dg.DagsterExecutionInterruptedError) as exc:
-        raise BuildInterrupted(f"build of {city_name!r} interrupted; kept: {_kept(city_name)} "
+        raise BuildInterrupted(f"build of {city_name!r} interrupted; {_kept(city_name)} "
                                f"(Dagster log {log})") from exc
     return result, time.perf_counter() - started, log
 
@@ -242,8 +251,10 @@ def _summary(city: str, elapsed: float, log: Path) -> None:
     import pyarrow.parquet as pq
     from rich.console import Console
     from rich.table import Table
+    from rich.text import Text
 
-    table = Table(title=f"{city}: built in {elapsed:.1f} s")
+    gen = generations.current_name(warehouse.root(), city) or "none"
+    table = Table(title=f"{city}: built in {elapsed:.1f} s (generation {gen})")
     table.add_column("table")
     table.add_column("rows", justify="right")
     table.add_column("bytes", justify="right")
@@ -251,7 +262,7 @@ def _summary(city: str, elapsed: float, log: Path) -> None:
         path = warehouse.partition_dir(name, city) / "part-0.parquet"
         if path.exists():
             rows = pq.ParquetFile(path).metadata.num_rows
-            table.add_row(name, f"{rows:,}", f"{path.stat().st_size:,}")
+            table.add_row(Text(name), f"{rows:,}", f"{path.stat().st_size:,}")
     console = Console(stderr=True)
     console.print(table)
-    console.print(f"Dagster log: {log}", soft_wrap=True)
+    console.print(f"Dagster log: {log}", soft_wrap=True, markup=False, highlight=False)

@@ -29,13 +29,15 @@ def _print_frame(frame, fmt: str = "table") -> None:
     else:
         from rich.console import Console
         from rich.table import Table
+        from rich.text import Text
 
+        # Cells are Text, never markup: data such as '[/x]' or '[b]' prints as it is.
         table = Table(show_lines=False)
         for col in frame.columns:
-            table.add_column(str(col))
+            table.add_column(Text(str(col)))
         for row in frame.itertuples(index=False):
-            table.add_row(*("" if v is None else f"{v:.6g}" if isinstance(v, float) else str(v)
-                            for v in row))
+            table.add_row(*(Text("" if v is None else f"{v:.6g}" if isinstance(v, float)
+                                 else str(v)) for v in row))
         Console(width=200).print(table)
 
 
@@ -80,16 +82,39 @@ def cmd_evaluate(args) -> int:
 
 
 def cmd_doctor(args) -> int:
-    from gotpr.store import warehouse
+    """Leftovers of killed writes and builds (removed with --fix), and each city's
+    generation checked whole: tables its manifest lists, an index of its own cells.
+    Never removes a published generation or the only copy of a table."""
+    from gotpr.store import generations, locks, warehouse
 
+    base = warehouse.root()
     stale = warehouse.leftovers(stale_only=True)
-    for path in stale:
+    kept = [p for p in warehouse.leftovers(stale_only=False) if warehouse.only_copy(p)
+            and locks.is_stale(p)]
+    abandoned, broken = [], []
+    top = base / "cities"
+    for city in sorted(p.name for p in top.iterdir() if p.is_dir()) if top.is_dir() else []:
+        claim = generations.read_claim(base, city)
+        live = claim.get("staging") if generations.claim_live(claim) else None
+        abandoned += [p for p in generations.stagings(base, city) if p.name != live]
+        name = generations.current_name(base, city)
+        gen = generations.current(base, city)
+        if name and gen is None:
+            broken.append((city, f"CURRENT names {name}, which is missing"))
+        elif gen is not None:
+            broken += [(city, problem) for problem in generations.problems(gen)]
+    for path in [*stale, *abandoned]:
         if args.fix:
             warehouse.remove_path(path)
         print(f"{'removed' if args.fix else 'stale'}: {path}")
-    if not stale:
-        print(f"warehouse {warehouse.root()}: no leftovers of killed writes")
-    return 1 if stale and not args.fix else 0
+    for path in kept:
+        print(f"kept: {path} is the only copy of {path.name.split('.old-')[0].lstrip('.')}; "
+              f"rename it back or rebuild")
+    for city, problem in broken:
+        print(f"city {city}: {problem}; run `gotpr build {city}` to repair it")
+    if not (stale or abandoned or kept or broken):
+        print(f"warehouse {base}: no leftovers of killed writes, every city whole")
+    return 1 if broken or kept or ((stale or abandoned) and not args.fix) else 0
 
 
 def cmd_sql(args) -> int:

@@ -29,7 +29,7 @@ from pipelines.resources import (
 )
 from pipelines.schedules import city_warehouse_job, weekly_city_refresh
 
-#: The blocking scene checks; a failing one rolls the city's refresh back.
+#: The blocking scene checks; a failing one abandons the city's build.
 ALL_CHECKS = osm.with_rollback([*scene.scene_checks])
 
 
@@ -37,15 +37,15 @@ def build_assets(partitions: dg.PartitionsDefinition,
                  training: list[str]) -> list[dg.AssetsDefinition]:
     """Every asset, the city ones partitioned by ``partitions``; ``training`` names the
     training cities (the embedder's sources when it retrains)."""
-    # A failing step of a refresh (a blocking check included) rolls the city's tables back.
     osm_features, snapshot = osm.build_assets(partitions)
-    return [
-        *osm.with_rollback([osm_features, *scene.build_assets(partitions), snapshot]),
+    # A failing step of a city's build (a blocking check included) abandons the build.
+    return osm.with_rollback([
+        osm_features, *scene.build_assets(partitions), snapshot,
         *text.build_assets(partitions),
         *retrieval.build_assets(partitions, training),
         *evaluation.build_assets(partitions),
         *human.build_assets(partitions),
-    ]
+    ])
 
 
 def default_resources(cities_file: Path | str | None = None,

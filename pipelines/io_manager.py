@@ -5,7 +5,9 @@ metadata), stored as the Parquet
 partition of :mod:`gotpr.store.warehouse` for the run's city
 (``<root>/parquet/<table>/city=<city>/part-0.parquet``; an unpartitioned asset
 is the partition ``all``). Writing goes through :func:`warehouse.write_table`
-(unique temporary folder, partition lock, atomic swap, DuckDB views refreshed),
+(unique temporary folder, partition lock, atomic swap) into the run's staging
+generation of the city (:mod:`gotpr.store.generations`; set up by
+:func:`pipelines.resources.join_build`),
 and the output's metadata gets the row count, the bytes, the path and the
 column schema, so the assets attach only what is particular to them.
 
@@ -21,9 +23,11 @@ from pathlib import Path
 
 import dagster as dg
 import pyarrow.parquet as pq
+from pydantic import PrivateAttr
 
 from gotpr import settings
-from gotpr.store import warehouse
+from gotpr.store import generations, warehouse
+from pipelines.resources import join_build
 
 #: The partition of an asset that is not partitioned by city (the cross-city report).
 UNPARTITIONED = "all"
@@ -58,9 +62,18 @@ class WarehouseIOManager(dg.ConfigurableIOManager):
     """
 
     root: str = ""
+    _joined: str | None = PrivateAttr(default=None)
 
     def path(self) -> Path:
         return warehouse_root(self.root)
+
+    def setup_for_execution(self, context: dg.InitResourceContext) -> None:
+        # Every step with an input or output sets this up: the step joins its run's build.
+        self._joined = join_build(context, self.path())
+
+    def teardown_after_execution(self, context: dg.InitResourceContext) -> None:
+        if self._joined:
+            generations.leave(self.path(), self._joined)
 
     def handle_output(self, context: dg.OutputContext, obj) -> None:
         if obj is None:  # an output that carries no table
@@ -68,6 +81,10 @@ class WarehouseIOManager(dg.ConfigurableIOManager):
         city = context.asset_partition_key if context.has_asset_partitions else UNPARTITIONED
         table = _table(context.asset_key, context.definition_metadata)
         path = warehouse.write_table(table, city, obj, self.path())
+        if city == UNPARTITIONED:  # a city's views are refreshed when it is published
+            from gotpr.store.sql import refresh_views
+
+            refresh_views(self.path())
         context.add_output_metadata({
             "dagster/row_count": len(obj),
             "bytes": path.stat().st_size,

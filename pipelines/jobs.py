@@ -30,7 +30,8 @@ city_build_job = dg.define_asset_job(
 
 full_evaluation_job = dg.define_asset_job(
     "full_evaluation_job",
-    selection=dg.AssetSelection.assets(*EVALUATION_ASSETS),
+    # ``snapshots`` publishes the city's generation with the new evaluation tables.
+    selection=dg.AssetSelection.assets(*EVALUATION_ASSETS, "snapshots"),
     config=evaluation_run_config("full"),
     description="Every query of one city with every method (GED and re-rank-all on samples).",
 )
@@ -68,7 +69,7 @@ def run_evaluation(city_name: str, *, mode: str = "full", cities_file: str | Non
     try:
         result = materialize(
             build_definitions(cities_file),
-            selection=dg.AssetSelection.assets(*EVALUATION_ASSETS),
+            selection=dg.AssetSelection.assets(*EVALUATION_ASSETS, "snapshots"),
             partition_key=city_name,
             instance=dagster_instance(),
             run_config=config,

@@ -4,10 +4,49 @@
 from pathlib import Path
 
 import dagster as dg
+from pydantic import PrivateAttr
 
 from gotpr import settings
 from gotpr.cities import City, get_city, load_cities, training_cities
-from gotpr.errors import CityConfigError
+from gotpr.errors import CityConfigError, WarehouseError
+from gotpr.store import generations
+
+#: The asset that publishes a city's generation; every run that writes a city includes it.
+PUBLISH_ASSET = "snapshots"
+
+
+def run_city(context) -> str | None:
+    """The city partition of the run a resource is set up for (None: no single city)."""
+    run = getattr(context, "run", None)
+    return run.tags.get("dagster/partition") if run is not None else None
+
+
+def _run_steps(instance, run) -> set[str] | None:
+    """The step keys a run executes, or None when the run does not say."""
+    if run.step_keys_to_execute is not None:
+        return set(run.step_keys_to_execute)
+    if instance is None or not run.execution_plan_snapshot_id:
+        return None
+    plan = instance.get_execution_plan_snapshot(run.execution_plan_snapshot_id)
+    return {step.key for step in plan.steps} if plan is not None else None
+
+
+def join_build(context, root: Path) -> str | None:
+    """Take part in the run's build of its city (see :func:`gotpr.store.generations.join`):
+    the city's lock, taken inside the pipeline whichever way the run started (``gotpr
+    build``, ``dagster dev``, ``dagster asset materialize``, the schedule, Dask).
+    Returns the city joined, or None for a run of no single city."""
+    city = run_city(context)
+    if not city:
+        return None
+    run = context.run
+    steps = _run_steps(context.instance, run)
+    if steps is not None and PUBLISH_ASSET not in steps:
+        raise WarehouseError(
+            f"a run that writes city {city!r} must include the {PUBLISH_ASSET!r} asset, which "
+            f"publishes what it built (add it to the selection)")
+    generations.join(root, city, run.run_id, instance=context.instance)
+    return city
 
 
 class WarehouseResource(dg.ConfigurableResource):
@@ -15,9 +54,17 @@ class WarehouseResource(dg.ConfigurableResource):
 
     root: str = ""
     cities_file: str = ""
+    _joined: str | None = PrivateAttr(default=None)
 
     def path(self) -> Path:
         return Path(self.root).resolve() if self.root else settings.warehouse_dir()
+
+    def setup_for_execution(self, context: dg.InitResourceContext) -> None:
+        self._joined = join_build(context, self.path())
+
+    def teardown_after_execution(self, context: dg.InitResourceContext) -> None:
+        if self._joined:
+            generations.leave(self.path(), self._joined)
 
     def city(self, name: str) -> City:
         return get_city(name, self.cities_file or None)

@@ -277,8 +277,10 @@ def test_sigterm_ends_a_build_within_seconds_in_one_line(env, warehouse, tmp_pat
     assert time.monotonic() - sent < 10
     assert proc.returncode == cli.EXIT_INTERRUPTED
     line = one_line(err)
-    assert "build of 'slow' interrupted in step scene_graphs; kept: osm_features" in line
-    assert wh.has_table("osm_features", "slow", warehouse)
+    # Nothing of an interrupted build is published: the city's first generation never was.
+    assert ("build of 'slow' interrupted in step scene_graphs; nothing was published (the city "
+            "has no generation yet)") in line
+    assert not wh.has_table("osm_features", "slow", warehouse)
     assert not wh.has_table("cells", "slow", warehouse)
     assert wh.leftovers(warehouse, stale_only=False) == []
 

@@ -16,7 +16,7 @@ import pandas as pd
 import pytest
 from conftest import pipeline_defs
 
-from gotpr.store import snapshots, sql, warehouse
+from gotpr.store import generations, snapshots, sql, warehouse
 from pipelines.definitions import ALL_CHECKS
 from pipelines.resources import WarehouseResource
 
@@ -189,7 +189,8 @@ def test_refresh_failing_a_blocking_check_leaves_the_previous_tables(setup, firs
     failed = {e.step_key for e in result.all_events if e.event_type_value == "STEP_FAILURE"}
     assert failed == {"scene_nodes_no_forbidden_name"}
     assert not result.asset_materializations_for_node("snapshots")
-    assert any("rolled back to snapshot " + current["snapshot_id"] in m
+    generation = generations.current_name(root, CITY)
+    assert any(f"generation {generation} (snapshot {current['snapshot_id']}) stays current" in m
                for m in log_lines(instance, result))
     for table, frame in before.items():
         restored = warehouse.read_table(table, CITY, root)
@@ -215,17 +216,22 @@ def test_scene_checks_are_blocking_and_assets_versioned():
         assert graph.get(dg.AssetKey(key)).code_version
 
 
-def test_rollback_of_a_first_build_leaves_no_tables(tmp_path, shared_osm):
+def test_a_failed_first_build_publishes_nothing_and_the_next_removes_it(tmp_path, shared_osm):
     from gotpr.cities import get_city
-
-    city = get_city(CITY)
     from gotpr.osm.sources import load_features
 
+    city = get_city(CITY)
     frame = load_features(city, tmp_path)
-    pending = snapshots.begin(city, snapshots.content_hash(frame), None, tmp_path)
-    warehouse.write_table("osm_features", CITY, frame, tmp_path)
-    assert pending["previous_id"] is None
-    done = snapshots.rollback(CITY, tmp_path)
-    assert done == {"snapshot_id": None, "restored": [], "dropped": ["osm_features"]}
-    assert not warehouse.has_table("osm_features", CITY, tmp_path)
-    assert snapshots.rollback(CITY, tmp_path) is None  # a second failing step finds nothing
+    staging = generations.join(tmp_path, CITY, "run-one")
+    try:
+        warehouse.write_table("osm_features", CITY, frame, tmp_path)
+        assert (staging / "tables" / "osm_features" / "part-0.parquet").is_file()
+    finally:
+        generations.leave(tmp_path, CITY)
+    assert generations.fail(tmp_path, CITY, "run-one") is not None
+    assert generations.current(tmp_path, CITY) is None
+    assert not warehouse.has_table("osm_features", CITY, tmp_path)  # nothing was published
+    assert generations.stagings(tmp_path, CITY) == [staging]  # recognisable, by its name
+    again = generations.join(tmp_path, CITY, "run-two")  # the next build removes it
+    generations.leave(tmp_path, CITY)
+    assert generations.stagings(tmp_path, CITY) == [again] and not staging.exists()

@@ -49,7 +49,7 @@ from gotpr.retrieval.labels import (
 )
 from gotpr.retrieval.match import MatchParams, match_scores
 from gotpr.scene.graph import SceneGraph
-from gotpr.store import warehouse
+from gotpr.store import generations, warehouse
 
 _DEFAULT_CHECKPOINT = "gotpr-embedder.pt"
 
@@ -59,7 +59,12 @@ def label_vectors_path(city: str, root: Path | None = None) -> Path:
 
 
 def index_dir(city: str, root: Path | None = None) -> Path:
-    return warehouse.root(root) / "artifacts" / city / "cell_index"
+    """The cell index folder in the city's generation (legacy: under ``artifacts/``)."""
+    base = warehouse.root(root)
+    gen = generations.resolve(base, city)
+    if gen is None:
+        return base / "artifacts" / generations.check_city_name(city) / "cell_index"
+    return gen / generations.INDEX_DIR
 
 
 def require_cell_index(city: str, root: Path | None = None) -> Path:
@@ -278,6 +283,13 @@ class Retriever:
         NotBuiltError
             Naming the asset to materialize when a table or artifact is missing.
         """
+        # One generation for every file below, kept until the city is opened again.
+        with warehouse.pinned(city_name, root):
+            return cls._open(city_name, root, checkpoint=checkpoint, need_model=need_model)
+
+    @classmethod
+    def _open(cls, city_name: str, root: Path | None, *, checkpoint: str | None,
+              need_model: bool) -> Retriever:
         city = CityGraphs.load(city_name, root)
         # Read-only: the query path never writes the warehouse (unseen labels stay in memory).
         vectors = LabelVectors(label_vectors_path(city_name, root), read_only=True)
@@ -778,6 +790,9 @@ def build_cell_index(city_name: str, root: Path | None = None,
     graphs = CityGraphs.load(city_name, root)
     vectors = LabelVectors(label_vectors_path(city_name, root))
     ckpt = checkpoint_path(checkpoint).resolve()
+    # Publishing checks that the index belongs to exactly the cells of its generation.
+    cells = generations.cells_fingerprint(
+        warehouse.partition_dir("cells", city_name, root) / "part-0.parquet")
     net, _ = load_checkpoint(ckpt)
     from gotpr.model.query_encoder import QueryEncoder
 
@@ -787,7 +802,7 @@ def build_cell_index(city_name: str, root: Path | None = None,
     index = CellIndex.build(cell_vecs.astype(np.float32), graphs.cell_ids)
     directory = index_dir(city_name, root)
     lexicon = TermLexicon.build([normalize_label(t) for t in graphs.terms], graphs.term_df)
-    index.save(directory, built_with={"checkpoint": str(ckpt)},
+    index.save(directory, built_with={"checkpoint": str(ckpt), "cells_fingerprint": cells},
                attachments={QUERY_ENCODER_FILE: QueryEncoder.from_model(net).to_bytes(),
                             TERM_LEXICAL_FILE: lexicon.to_bytes()})
     size = sum(p.stat().st_size for p in directory.iterdir())

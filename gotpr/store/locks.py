@@ -42,7 +42,7 @@ def temp_sibling(path: Path, kind: str = "tmp") -> Path:
     return path.with_name(f".{path.name}{unique_suffix(kind)}{path.suffix}")
 
 
-def _pid_alive(pid: int) -> bool:
+def pid_alive(pid: int) -> bool:
     """Whether a process with ``pid`` exists on this host (a zombie counts as gone)."""
     if pid <= 0:
         return False
@@ -65,7 +65,7 @@ def is_stale(path: Path, now: float | None = None) -> bool:
     if match is None:
         return False
     if match["pid"] is not None:
-        return not _pid_alive(int(match["pid"]))
+        return not pid_alive(int(match["pid"]))
     try:
         age = (now or time.time()) - Path(path).lstat().st_mtime
     except FileNotFoundError:

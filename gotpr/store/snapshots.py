@@ -1,25 +1,21 @@
 """Snapshots of a city's warehouse tables: what was built from which data, and when.
 
-A refresh of a city goes through three moments, each of them safe to interrupt:
+A snapshot names the data a city's tables were built from (source, content hash,
+the data's own timestamp, the city's settings). It lives in the city's build
+generation (:mod:`gotpr.store.generations`), in the ``snapshots`` table that each
+generation carries forward with one more snapshot per refresh:
 
-1. :func:`begin` (in ``osm_features``, before anything is overwritten): the tables
-   of the current snapshot are copied into ``<table>_history`` and a *pending*
-   marker names the new snapshot and the one it replaces.
-2. The new tables are written (each partition swapped in whole by
-   :mod:`gotpr.store.warehouse`) and checked.
+1. :func:`begin` (in ``osm_features``, when the data or the code changed) notes the
+   new snapshot in the build's claim; nothing is written yet.
+2. The new tables are written into the build's staging generation and checked.
 3. :func:`publish` (the ``snapshots`` asset, after the blocking checks passed)
-   appends the new snapshot to the ``snapshots`` table and prunes the history;
-   or :func:`rollback` (a failure hook on every step of the refresh) puts the
-   previous snapshot's tables back.
+   appends the snapshot to the ``snapshots`` table of the staging generation and
+   publishes the generation; a run that fails before leaves the previous generation
+   current (there is nothing to roll back).
 
-Layout under the warehouse root::
-
-    parquet/snapshots/city=<c>/part-0.parquet              one row per snapshot and table
-    parquet/<table>_history/city=<c>/part-0.parquet         the kept versions + snapshot_id
-    state/snapshots/<c>.pending.json                        the refresh in progress
-
-The history partitions are ordinary warehouse tables, so ``cells_history``,
-``scene_nodes_history``, ... are DuckDB views like any other.
+Superseded snapshots are the generations kept before the current one
+(``$GOTPR_KEEP_SNAPSHOTS`` of them); their tables are DuckDB views
+``cells_history``, ``scene_nodes_history``, ... with a ``snapshot_id`` column.
 """
 
 from __future__ import annotations
@@ -39,15 +35,11 @@ import shapely
 
 from gotpr.cities import City
 from gotpr.errors import WarehouseError
-from gotpr.store import warehouse
-from gotpr.store.atomic import atomic_file
+from gotpr.store import generations, warehouse
 
 #: The tables a snapshot covers: what one refresh of a city rewrites.
-TABLES: tuple[str, ...] = (
-    "osm_features", "cells", "scene_nodes", "scene_edges", "scene_node_terms",
-)
+TABLES: tuple[str, ...] = generations.HISTORY_TABLES
 _SNAPSHOTS = "snapshots"
-_HISTORY_SUFFIX = "_history"
 #: Superseded snapshots kept per city (``$GOTPR_KEEP_SNAPSHOTS``): four weekly refreshes.
 _DEFAULT_KEEP = 4
 
@@ -229,37 +221,11 @@ def _append(record: dict, root: Path | None) -> pd.DataFrame:
     return frame
 
 
-# --------------------------------------------------------------------------- history files
-
-
-def _history_table(table: str) -> str:
-    """The warehouse table holding the kept versions of ``table``: ``<table>_history``."""
-    return f"{table}{_HISTORY_SUFFIX}"
-
-
-def _read_history(table: str, city: str, root: Path | None) -> pd.DataFrame | None:
-    name = _history_table(table)
-    if not warehouse.has_table(name, city, root):
-        return None
-    # read with pyarrow alone: osm_features geometry stays WKB bytes, as it is stored
-    return pq.read_table(warehouse.partition_dir(name, city, root) / "part-0.parquet").to_pandas()
-
-
-def _archive(table: str, city: str, snapshot_id: str, root: Path | None) -> bool:
-    """Add the current partition of ``table`` to its history, tagged with ``snapshot_id``.
-
-    One ``part-0.parquet`` per city holds every kept version, so the DuckDB view
-    ``<table>_history`` sees them all. Returns False when there is nothing to add.
-    """
-    source = warehouse.partition_dir(table, city, root) / "part-0.parquet"
-    kept = _read_history(table, city, root)
-    if not source.exists() or (kept is not None and (kept["snapshot_id"] == snapshot_id).any()):
-        return False
-    current = pq.read_table(source).to_pandas()
-    current["snapshot_id"] = snapshot_id
-    frame = current if kept is None else pd.concat([kept, current], ignore_index=True)
-    warehouse.write_table(_history_table(table), city, frame, root)
-    return True
+def _kept_generation(city: str, snapshot_id: str, root: Path | None) -> Path | None:
+    for sid, gen in generations.kept(warehouse.root(root), city):
+        if sid == snapshot_id:
+            return gen
+    return None
 
 
 def read_version(table: str, city: str, snapshot_id: str, root: Path | None = None):
@@ -270,88 +236,26 @@ def read_version(table: str, city: str, snapshot_id: str, root: Path | None = No
     WarehouseError
         When that snapshot of the table is not kept.
     """
-    kept = _read_history(table, city, root)
-    if kept is None or not (kept["snapshot_id"] == snapshot_id).any():
+    gen = _kept_generation(city, snapshot_id, root)
+    part = gen / generations.TABLES_DIR / table / generations.PART if gen else None
+    if part is None or not part.is_file():
         raise WarehouseError(
             f"snapshot {snapshot_id!r} of table {table!r} for city {city!r} is not kept "
             f"(kept: {kept_ids(city, root) or 'none'})"
         )
-    frame = kept[kept["snapshot_id"] == snapshot_id].drop(columns="snapshot_id")
-    frame = frame.reset_index(drop=True)
     if table == "osm_features":
         import geopandas as gpd
 
-        frame["geometry"] = gpd.GeoSeries.from_wkb(frame["geometry"], crs="EPSG:4326")
-        return gpd.GeoDataFrame(frame, geometry="geometry", crs="EPSG:4326")
-    return frame
+        return gpd.read_parquet(part)
+    return pq.read_table(part).to_pandas()
 
 
 def kept_ids(city: str, root: Path | None = None) -> list[str]:
-    """Snapshot ids with at least one kept table version, oldest first."""
-    ids: set[str] = set()
-    for table in TABLES:
-        path = warehouse.partition_dir(_history_table(table), city, root) / "part-0.parquet"
-        if path.exists():
-            ids.update(pq.read_table(path, columns=["snapshot_id"])["snapshot_id"].to_pylist())
-    return sorted(ids)
-
-
-def _prune(city: str, root: Path | None = None, n_keep: int | None = None) -> list[str]:
-    """Drop all but the newest ``n_keep`` kept snapshots; returns the dropped ids."""
-    n_keep = keep() if n_keep is None else n_keep
-    dropped = kept_ids(city, root)[:-n_keep]
-    if not dropped:
-        return []
-    for table in TABLES:
-        kept = _read_history(table, city, root)
-        if kept is None:
-            continue
-        left = kept[~kept["snapshot_id"].isin(dropped)].reset_index(drop=True)
-        if left.empty:
-            warehouse.drop_partition(_history_table(table), city, root)
-        elif len(left) < len(kept):
-            warehouse.write_table(_history_table(table), city, left, root)
-    return dropped
+    """Ids of the superseded snapshots whose generation is kept, oldest first."""
+    return [sid for sid, _ in generations.kept(warehouse.root(root), city)]
 
 
 # --------------------------------------------------------------------------- refresh
-
-
-def _pending_path(city: str, root: Path | None) -> Path:
-    return warehouse.root(root) / "state" / "snapshots" / f"{city}.pending.json"
-
-
-def read_pending(city: str, root: Path | None = None) -> dict | None:
-    path = _pending_path(city, root)
-    return json.loads(path.read_text(encoding="utf-8")) if path.exists() else None
-
-
-def _write_json(path: Path, payload: dict) -> None:
-    with atomic_file(path) as tmp:
-        tmp.write_text(json.dumps(payload, indent=1, default=str), encoding="utf-8")
-
-
-def _adopt(city: City, root: Path | None = None, code_versions: dict | None = None) -> dict | None:
-    """Record tables built before snapshots existed as a snapshot, so they can be kept.
-
-    Returns the recorded snapshot, or None when ``city`` has no ``osm_features`` yet
-    or already has a snapshot.
-    """
-    if latest(city.name, root) is not None or not warehouse.has_table("osm_features", city.name,
-                                                                       root):
-        return None
-    features = warehouse.read_table("osm_features", city.name, root)
-    path = warehouse.partition_dir("osm_features", city.name, root) / "part-0.parquet"
-    built = dt.datetime.fromtimestamp(path.stat().st_mtime, dt.UTC)
-    digest = content_hash(features)
-    record = {
-        "city": city.name, "snapshot_id": _new_id(built, digest), "source": city.source,
-        "data_timestamp": None, "content_hash": digest, "config_hash": _config_hash(city),
-        "built_at": built, "code_versions": json.dumps(code_versions or {}, sort_keys=True),
-        "previous_id": None, "tables": _table_counts(city.name, root),
-    }
-    _append(record, root)
-    return record
 
 
 def begin(
@@ -360,8 +264,10 @@ def begin(
     data_timestamp: dt.datetime | None,
     root: Path | None = None,
     code_versions: dict | None = None,
+    *,
+    run_id: str | None = None,
 ) -> dict:
-    """Start a refresh: keep the current tables in the history, write the pending marker.
+    """Start a refresh: the snapshot the build will publish, noted in its claim.
 
     Returns
     -------
@@ -369,92 +275,62 @@ def begin(
         The pending snapshot: ``snapshot_id``, ``previous_id`` and what :func:`publish`
         records.
     """
-    _adopt(city, root, code_versions)
     current = latest(city.name, root)
-    previous_id = current["snapshot_id"] if current else None
-    if previous_id:
-        for table in TABLES:
-            _archive(table, city.name, previous_id, root)
     now = dt.datetime.now(dt.UTC)
     pending = {
-        "city": city.name, "snapshot_id": _new_id(now, digest), "previous_id": previous_id,
+        "city": city.name, "snapshot_id": _new_id(now, digest),
+        "previous_id": current["snapshot_id"] if current else None,
         "source": city.source, "content_hash": digest, "config_hash": _config_hash(city),
         "data_timestamp": data_timestamp.isoformat() if data_timestamp else None,
         "code_versions": json.dumps(code_versions or {}, sort_keys=True),
         "started_at": now.isoformat(),
     }
-    _write_json(_pending_path(city.name, root), pending)
+    if run_id is not None:
+        generations.update_claim(warehouse.root(root), city.name, run_id, snapshot=pending)
     return pending
 
 
-def publish(city: City, root: Path | None = None) -> dict:
-    """Record the refresh in progress as the city's newest snapshot and prune the history.
-
-    Raises
-    ------
-    WarehouseError
-        When no refresh is in progress (``osm_features`` did not run in this refresh).
-    """
-    pending = read_pending(city.name, root)
-    if pending is None:
-        raise WarehouseError(
-            f"no refresh of city {city.name!r} is in progress (no pending snapshot at "
-            f"{_pending_path(city.name, root)}); materialize osm_features with the scene tables"
-        )
-    record = {
-        **{k: pending.get(k) for k in _COLUMNS if k in pending},
-        "built_at": dt.datetime.now(dt.UTC),
-        "tables": _table_counts(city.name, root),
-    }
-    _append(record, root)
-    record["pruned"] = _prune(city.name, root)
-    _pending_path(city.name, root).unlink(missing_ok=True)
-    return record
+def read_pending(city: str, root: Path | None = None) -> dict | None:
+    """The snapshot a running build of ``city`` will publish, or None."""
+    claim = generations.read_claim(warehouse.root(root), city)
+    return claim.get("snapshot") if generations.claim_live(claim) else None
 
 
-def rollback(city: str, root: Path | None = None) -> dict | None:
-    """Put back the tables of the snapshot a failed refresh was replacing.
-
-    Safe to call from several failing steps at once: the first call claims the
-    pending marker, the others find none and return None. A first build that fails
-    leaves no tables (there is nothing previous to keep).
+def publish(city: City, root: Path | None = None, *, run_id: str) -> dict:
+    """Record the refresh's snapshot (if it started one) and publish the generation.
 
     Returns
     -------
-    dict or None
-        ``{"snapshot_id", "restored", "dropped"}``, or None when no refresh was pending.
+    dict
+        The snapshot record (``snapshot_id``, ``previous_id``, ``tables``, ...) with the
+        generation's ``generation``, ``dropped`` and ``pruned``.
     """
-    marker = _pending_path(city, root)
-    claimed = marker.with_name(f".{marker.name}.rollback-{uuid.uuid4().hex[:8]}")
-    try:
-        os.replace(marker, claimed)
-    except FileNotFoundError:
-        return None
-    pending = json.loads(claimed.read_text(encoding="utf-8"))
-    previous = pending.get("previous_id")
-    restored, dropped = [], []
-    kept = set(kept_ids(city, root)) if previous else set()
-    for table in TABLES:
-        if previous in kept and _has_version(table, city, previous, root):
-            warehouse.write_table(table, city, read_version(table, city, previous, root), root)
-            restored.append(table)
-        elif warehouse.has_table(table, city, root):
-            warehouse.drop_partition(table, city, root)
-            dropped.append(table)
-    claimed.unlink(missing_ok=True)
-    return {"snapshot_id": previous, "restored": restored, "dropped": dropped}
-
-
-def _has_version(table: str, city: str, snapshot_id: str, root: Path | None) -> bool:
-    kept = _read_history(table, city, root)
-    return kept is not None and bool((kept["snapshot_id"] == snapshot_id).any())
+    base = warehouse.root(root)
+    claim = generations.read_claim(base, city.name) or {}
+    pending = claim.get("snapshot") if claim.get("run_id") == run_id else None
+    if pending is not None:
+        record = {
+            **{k: pending.get(k) for k in _COLUMNS if k in pending},
+            "built_at": dt.datetime.now(dt.UTC),
+            "tables": _table_counts(city.name, root),
+        }
+        _append(record, root)
+    else:  # no new data: the generation carries the current snapshot forward
+        record = latest(city.name, root) or {"snapshot_id": None, "previous_id": None,
+                                              "tables": {}}
+        record = {**record, "unchanged": True}
+    published = generations.publish(base, city.name, run_id,
+                                    snapshot_id=record["snapshot_id"], keep=keep())
+    return {**record, "generation": published["generation"],
+            "dropped": published["dropped"], "pruned": published["pruned"]}
 
 
 def unchanged(city: City, digest: str, root: Path | None = None) -> dict | None:
     """The newest snapshot when it was built from the same features and settings.
 
-    None when there is no snapshot, the content or settings differ, or one of
-    the snapshot's tables is missing from the warehouse.
+    None when there is no snapshot, the content or settings differ, one of the
+    snapshot's tables is missing, or the current generation is not whole
+    (:func:`gotpr.store.generations.problems`).
     """
     current = latest(city.name, root)
     if current is None or current["content_hash"] != digest:
@@ -463,6 +339,9 @@ def unchanged(city: City, digest: str, root: Path | None = None) -> dict | None:
         return None
     if any(not warehouse.has_table(t, city.name, root) for t in current["tables"]):
         return None
+    published = generations.current(warehouse.root(root), city.name)
+    if published is not None and generations.problems(published):
+        return None  # a deleted table or index, or an index of other cells: rebuild
     return current
 
 

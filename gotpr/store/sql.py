@@ -20,7 +20,7 @@ import pandas as pd
 
 from gotpr import settings
 from gotpr.errors import WarehouseError
-from gotpr.store import locks, warehouse
+from gotpr.store import generations, locks, warehouse
 from gotpr.store.atomic import atomic_file
 
 _VIEWS_SQL = settings.REPO_ROOT / "sql" / "views.sql"
@@ -36,16 +36,33 @@ def _quote_literal(text: str) -> str:
     return "'" + str(text).replace("'", "''") + "'"
 
 
-def _view_statements(parquet: Path) -> list[str]:
+def _listed(files) -> str:
+    # Listed, not globbed: a warehouse path may hold glob characters ([, ?, *).
+    return "[" + ", ".join(_quote_literal(Path(f).as_posix()) for f in files) + "]"
+
+
+def _view_statements(base: Path) -> list[str]:
+    """One view per table over each city's current generation, and ``<table>_history``
+    views over the superseded snapshots the generations keep (with ``snapshot_id``)."""
     template = _VIEWS_SQL.read_text(encoding="utf-8")
     body = "\n".join(line for line in template.splitlines() if not line.startswith("--"))
     stmts = []
-    for table in warehouse.tables(parquet.parent):
-        # Listed, not globbed: a warehouse path may hold glob characters ([, ?, *).
-        files = sorted((parquet / table).glob("city=*/part-0.parquet"))
+    for table in warehouse.tables(base):
+        files = warehouse.partition_files(table, base)
         if files:
-            listed = ", ".join(_quote_literal(f.as_posix()) for f in files)
-            stmts.append(body.format(table=table, files=f"[{listed}]").strip())
+            stmts.append(body.format(table=table, files=_listed(files)).strip())
+    history: dict[str, list[str]] = {}
+    for city in generations.cities(base):
+        for snapshot_id, gen in generations.kept(base, city):
+            for table in generations.HISTORY_TABLES:
+                part = gen / generations.TABLES_DIR / table / generations.PART
+                if part.is_file():
+                    history.setdefault(table, []).append(
+                        f"SELECT *, {_quote_literal(snapshot_id)} AS snapshot_id "
+                        f"FROM read_parquet({_listed([part])})")
+    for table, selects in sorted(history.items()):
+        stmts.append(f"CREATE OR REPLACE VIEW {table}_history AS "
+                     + " UNION ALL BY NAME ".join(selects))
     return stmts
 
 
@@ -54,7 +71,7 @@ def connect(warehouse_root: Path | None = None, database: str = ":memory:"):
     base = warehouse.root(warehouse_root)
     con = duckdb.connect(database)
     try:
-        for stmt in _view_statements(base / "parquet"):
+        for stmt in _view_statements(base):
             con.execute(stmt)
     except BaseException:
         con.close()
@@ -66,10 +83,11 @@ def sandboxed(warehouse_root: Path | None = None):
     """An in-memory connection that can read the warehouse's Parquet files and nothing else."""
     base = warehouse.root(warehouse_root)
     con = connect(base)
-    parquet = (base / "parquet").as_posix().rstrip("/") + "/"
+    allowed = ", ".join(_quote_literal((base / sub).as_posix().rstrip("/") + "/")
+                        for sub in ("parquet", "cities"))
     for setting in (
         "SET temp_directory = ''",  # else DuckDB allows its spill folder too
-        f"SET allowed_directories = [{_quote_literal(parquet)}]",
+        f"SET allowed_directories = [{allowed}]",
         "SET enable_external_access = false",
         "SET autoinstall_known_extensions = false",
         "SET autoload_known_extensions = false",

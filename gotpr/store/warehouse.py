@@ -1,8 +1,12 @@
 """The warehouse: Parquet per table and city partition, DuckDB views over them.
 
-Layout: ``<root>/parquet/<table>/city=<city>/part-0.parquet`` plus artifacts
-(indexes, plots) under ``<root>/artifacts/<city>/`` and ``gotpr.duckdb`` (views
-only, rewritten after every partition write). Each partition is written into a
+A city's partitions live in its build generation
+(``<root>/cities/<city>/gen-<n>/tables/<table>/part-0.parquet``, see
+:mod:`gotpr.store.generations`); a partition that belongs to no city (the
+cross-city ``report``, partition ``all``) and cities built before generations
+existed use ``<root>/parquet/<table>/city=<city>/part-0.parquet``. Plots go under
+``<root>/artifacts/<city>/``; ``gotpr.duckdb`` holds views only (refreshed once per
+build by :func:`gotpr.store.sql.refresh_views`, not by each write). Each partition is written into a
 uniquely named temporary sibling folder and swapped in with a rename under the
 partition's lock, so readers and parallel runs never see a half-written
 partition, and a failed write leaves the previous partition in place. Siblings
@@ -13,6 +17,7 @@ are removed at the next write of that partition.
 from __future__ import annotations
 
 import os
+import re
 import shutil
 from pathlib import Path
 
@@ -22,7 +27,7 @@ import pyarrow.parquet as pq
 
 from gotpr import settings
 from gotpr.errors import NotBuiltError, WarehouseError
-from gotpr.store import locks, schema
+from gotpr.store import generations, locks, schema
 from gotpr.store.atomic import atomic_dir
 
 #: How long a partition write waits for another writer's swap (a rename or two).
@@ -34,11 +39,23 @@ def root(path: Path | None = None) -> Path:
 
 
 def partition_dir(table: str, city: str, warehouse: Path | None = None) -> Path:
-    return root(warehouse) / "parquet" / table / f"city={city}"
+    """The folder of one city partition: in the city's generation (the one this context
+    pinned, the staging one of a build running here, else the current one), or in the
+    legacy ``parquet/`` layout for a city without generations."""
+    base = root(warehouse)
+    gen = generations.resolve(base, city)
+    if gen is None:
+        return base / "parquet" / table / f"city={city}"
+    return gen / generations.TABLES_DIR / table
+
+
+def pinned(city: str, warehouse: Path | None = None):
+    """Context manager: every read of ``city`` inside it goes to one generation."""
+    return generations.pinned(root(warehouse), city)
 
 
 def artifact_dir(city: str, warehouse: Path | None = None) -> Path:
-    path = root(warehouse) / "artifacts" / city
+    path = root(warehouse) / "artifacts" / generations.check_city_name(city)
     path.mkdir(parents=True, exist_ok=True)
     return path
 
@@ -68,7 +85,7 @@ def leftovers(warehouse: Path | None = None, *, city: str | None = None,
     """
     base = root(warehouse)
     found = []
-    for top in (base / "parquet", base / "artifacts"):
+    for top in (base / "parquet", base / "artifacts", base / "cities"):
         if not top.exists():
             continue
         for parent, dirs, files in os.walk(top):
@@ -78,12 +95,20 @@ def leftovers(warehouse: Path | None = None, *, city: str | None = None,
             dirs[:] = [d for d in dirs if not locks.is_leftover_name(d)]
     if city is not None:
         found = [p for p in found if _belongs_to(p.relative_to(base), city)]
-    return sorted(p for p in found if not stale_only or locks.is_stale(p))
+    return sorted(p for p in found if (not stale_only or locks.is_stale(p))
+                  and not only_copy(p))
+
+
+def only_copy(path: Path) -> bool:
+    """Whether a moved-aside ``.<name>.old-*`` folder is all that is left of ``<name>``
+    (a writer killed between its two renames): it is kept, never removed as a leftover."""
+    match = re.match(r"^\.(?P<name>.+)\.old-(?:\d+-)?[0-9a-f]{6,32}(?:\.\w+)?$", path.name)
+    return bool(match) and not (path.parent / match["name"]).exists()
 
 
 def _belongs_to(relative: Path, city: str) -> bool:
     parts = relative.parts
-    if parts[0] == "artifacts":
+    if parts[0] in ("artifacts", "cities"):
         return len(parts) > 2 and parts[1] == city
     # parquet/<table>/.city=<city>.tmp-* or parquet/<table>/city=<city>/.<file>
     return len(parts) > 2 and (parts[2] == f"city={city}"
@@ -100,7 +125,7 @@ def remove_path(path: Path) -> None:
 
 def _remove_stale_siblings(final: Path) -> list[Path]:
     stale = [p for p in final.parent.glob(f".{final.name}.*")
-             if locks.is_leftover_name(p.name) and locks.is_stale(p)]
+             if locks.is_leftover_name(p.name) and locks.is_stale(p) and not only_copy(p)]
     if final.exists():  # files a killed writer left inside the partition (label cache)
         stale += [p for p in final.glob(".*") if locks.is_stale(p)]
     for path in stale:
@@ -137,14 +162,7 @@ def write_table(table: str, city: str, frame: pd.DataFrame, warehouse: Path | No
             frame.to_parquet(target, index=False, compression="zstd")
         else:
             pq.write_table(_to_arrow(table, frame), target, compression="zstd")
-    _refresh_views(warehouse)
     return final / "part-0.parquet"
-
-
-def _refresh_views(warehouse: Path | None) -> None:
-    from gotpr.store.sql import refresh_views  # sql imports this module
-
-    refresh_views(warehouse)
 
 
 def read_table(table: str, city: str, warehouse: Path | None = None) -> pd.DataFrame:
@@ -169,7 +187,6 @@ def has_table(table: str, city: str, warehouse: Path | None = None) -> bool:
 def drop_partition(table: str, city: str, warehouse: Path | None = None) -> None:
     with partition_lock(table, city, warehouse):
         shutil.rmtree(partition_dir(table, city, warehouse), ignore_errors=True)
-    _refresh_views(warehouse)
 
 
 def partition_bytes(table: str, city: str, warehouse: Path | None = None) -> int:
@@ -178,5 +195,27 @@ def partition_bytes(table: str, city: str, warehouse: Path | None = None) -> int
 
 
 def tables(warehouse: Path | None = None) -> list[str]:
-    base = root(warehouse) / "parquet"
-    return sorted(p.name for p in base.iterdir() if p.is_dir()) if base.exists() else []
+    """Every table with a partition: in a current generation or in the legacy layout."""
+    base = root(warehouse)
+    names = set()
+    if (base / "parquet").exists():
+        names.update(p.name for p in (base / "parquet").iterdir() if p.is_dir())
+    for city in generations.cities(base):
+        folder = generations.resolve(base, city) / generations.TABLES_DIR
+        if folder.is_dir():
+            names.update(p.name for p in folder.iterdir() if (p / "part-0.parquet").is_file())
+    return sorted(names)
+
+
+def partition_files(table: str, warehouse: Path | None = None) -> list[Path]:
+    """The Parquet file of ``table`` for each city that has one (current generations, and
+    the legacy layout for partitions of no city with a generation), sorted by path."""
+    base = root(warehouse)
+    with_gen = set(generations.cities(base))
+    files = [p for p in sorted((base / "parquet" / table).glob("city=*/part-0.parquet"))
+             if p.parent.name.removeprefix("city=") not in with_gen]
+    for city in sorted(with_gen):
+        part = generations.resolve(base, city) / generations.TABLES_DIR / table / "part-0.parquet"
+        if part.is_file():
+            files.append(part)
+    return files

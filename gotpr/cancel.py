@@ -14,9 +14,68 @@ from __future__ import annotations
 import os
 import signal
 import threading
+import time
 from contextlib import contextmanager
 
 _STOP = {signal.SIGINT, signal.SIGTERM}
+_local = threading.local()
+
+
+class Cancelled(Exception):  # noqa: N818  (a stop, not an error of the work itself)
+    """The work's :class:`Token` was cancelled (its client went away) or ran past its
+    deadline; ``reason`` says which."""
+
+    def __init__(self, reason: str):
+        super().__init__(reason)
+        self.reason = reason
+
+
+class Token:
+    """A request's budget: a deadline and a flag the request's owner may set.
+
+    Work that runs under :func:`scope` sees it through :func:`check`, which long loops
+    (GED pairs, joint-model batches) call between steps.
+    """
+
+    def __init__(self, budget_s: float | None = None):
+        self.deadline = None if budget_s is None else time.monotonic() + budget_s
+        self.budget_s = budget_s
+        self._event = threading.Event()
+        self.reason = ""
+
+    def cancel(self, reason: str) -> None:
+        if not self._event.is_set():
+            self.reason = reason
+            self._event.set()
+
+    def remaining(self) -> float:
+        return float("inf") if self.deadline is None else self.deadline - time.monotonic()
+
+    @property
+    def cancelled(self) -> bool:
+        if not self._event.is_set() and self.remaining() <= 0:
+            self.cancel(f"over its time budget of {self.budget_s:g} s")
+        return self._event.is_set()
+
+    def check(self) -> None:
+        if self.cancelled:
+            raise Cancelled(self.reason)
+
+    def acquire(self, lock: threading.Lock, poll_s: float = 0.05) -> None:
+        """Take ``lock``, giving up (:class:`Cancelled`) when the token is cancelled."""
+        while not lock.acquire(timeout=max(0.001, min(poll_s, self.remaining()))):
+            self.check()
+
+
+@contextmanager
+def scope(token: Token):
+    """Make ``token`` this thread's current one for :func:`check`."""
+    previous = getattr(_local, "token", None)
+    _local.token = token
+    try:
+        yield token
+    finally:
+        _local.token = previous
 _read_fd: int | None = None
 _seen: list[int] = []
 
@@ -55,7 +114,11 @@ def _requested() -> int | None:
 
 
 def check() -> None:
-    """Raise :class:`KeyboardInterrupt` if a stop signal arrived; cheap, call it often."""
+    """Raise :class:`KeyboardInterrupt` if a stop signal arrived, :class:`Cancelled` if this
+    thread's :class:`Token` was cancelled; cheap, call it often."""
+    token = getattr(_local, "token", None)
+    if token is not None:
+        token.check()
     signum = _requested()
     if signum is not None:
         raise KeyboardInterrupt(signal.Signals(signum).name)

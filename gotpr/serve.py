@@ -21,11 +21,18 @@ Endpoints
 
 A bad request (missing or unknown city, empty or over-long text, ``k`` out of
 range or not an integer, unknown method) is answered with a 4xx status and
-``{"error": "one-line message"}``.
+``{"error": "one-line message"}``; so is every other fault (403 for a heavy method
+the server does not offer, 405 for another HTTP method than GET, 503 for a request
+over its time budget, 500 for an unexpected error).
 
-Requests run in uvicorn's thread pool; each city's :class:`~gotpr.retrieval.locate.Locator`
+Requests run in the thread pool; each city's :class:`~gotpr.retrieval.locate.Locator`
 answers one request at a time (a lock per city), so concurrent clients queue
-instead of sharing the parser and the model's buffers.
+instead of sharing the parser and the model's buffers. Each request has a time
+budget (``--request-budget``, :mod:`gotpr.serve_limits`): at its end, or when its
+client hangs up, the request stops waiting for the lock and its GED or joint-model
+loop stops between steps. ``ged`` and ``rerank_all`` cost seconds a request and are
+served only with ``--allow-heavy``. A client must send its request head within a
+few seconds, and shutdown waits a few seconds for running requests.
 """
 
 from __future__ import annotations
@@ -39,10 +46,18 @@ from starlette.requests import Request
 from starlette.responses import HTMLResponse, JSONResponse
 from starlette.routing import Route
 
-from gotpr import settings
+from gotpr import cancel, settings
 from gotpr.errors import GotprError
 from gotpr.retrieval.locate import Answer, Locator, check_request, map_html
 from gotpr.retrieval.methods import METHODS
+from gotpr.serve_limits import (
+    DEFAULT_BUDGET_S,
+    HEAVY_METHODS,
+    SHUTDOWN_TIMEOUT_S,
+    HeadTimeoutProtocol,
+    OverBudget,
+    run_budgeted,
+)
 
 #: Largest ``k`` a request may ask for.
 MAX_TOP_K = 100
@@ -107,10 +122,10 @@ def _parse_request(params: Mapping[str, str], cities: Mapping[str, Locator]
         raise RequestError(f"description is {len(text)} characters, over the limit of "
                            f"{settings.MAX_TEXT_CHARS}", 413)
     raw_k = params.get("k", "5")
-    try:
-        k = int(raw_k)
-    except ValueError:
-        raise RequestError(f"k must be an integer, got {raw_k[:40]!r}") from None
+    # Digits only: int() would also take '5_0' (50), ' 5' and '+5'.
+    if not (raw_k.isascii() and raw_k.isdigit()):
+        raise RequestError(f"k must be an integer, got {raw_k[:40]!r}")
+    k = int(raw_k)
     if not 1 <= k <= MAX_TOP_K:
         raise RequestError(f"k must be between 1 and {MAX_TOP_K}, got {k}")
     method = params.get("method", "hybrid")
@@ -118,13 +133,18 @@ def _parse_request(params: Mapping[str, str], cities: Mapping[str, Locator]
     return cities[city], text, k, method
 
 
-def create_app(cities: Mapping[str, Locator]) -> Starlette:
+def create_app(cities: Mapping[str, Locator], *, allow_heavy: bool = False,
+               budget_s: float = DEFAULT_BUDGET_S) -> Starlette:
     """The ASGI app answering for the already loaded ``cities``.
 
     Parameters
     ----------
     cities
         Locators by city name, loaded once by the caller (:func:`load_cities`).
+    allow_heavy
+        Serve ``ged`` and ``rerank_all`` (seconds a request); refused with 403 otherwise.
+    budget_s
+        Seconds a request may take (waiting for its city included); 503 after.
 
     Returns
     -------
@@ -134,31 +154,55 @@ def create_app(cities: Mapping[str, Locator]) -> Starlette:
     cities = dict(cities)
     locks = {name: threading.Lock() for name in cities}
 
-    def answer(request: Request) -> Answer:
+    def parse(request: Request):
         locator, text, k, method = _parse_request(request.query_params, cities)
-        with locks[locator.retriever.city.city]:
-            return locator.locate(text, top_k=k, method=method)
+        if method in HEAVY_METHODS and not allow_heavy:
+            raise RequestError(f"method {method!r} is not served here (seconds a request); "
+                               f"start gotpr serve with --allow-heavy to offer it", 403)
+        return locator, text, k, method
 
-    # Plain (sync) endpoints: Starlette runs them in its thread pool, so a slow
-    # query does not block the event loop that accepts the next connection.
-    def locate(request: Request) -> JSONResponse:
+    def answer_in_budget(parsed, token: cancel.Token) -> Answer:
+        locator, text, k, method = parsed
+        lock = locks[locator.retriever.city.city]
+        token.acquire(lock)  # gives up when the budget ends or the client goes away
         try:
-            return JSONResponse(answer(request).to_json())
+            token.check()
+            return locator.locate(text, top_k=k, method=method)
+        finally:
+            lock.release()
+
+    async def answer(request: Request) -> Answer:
+        parsed = parse(request)  # cheap: a bad request is answered before any work
+        return await run_budgeted(request, lambda token: answer_in_budget(parsed, token),
+                                  budget_s)
+
+    async def respond(request: Request, render) -> JSONResponse | HTMLResponse:
+        try:
+            return render(await answer(request))
         except RequestError as exc:
             return _error(_one_line(exc), exc.status)
+        except OverBudget as exc:
+            return _error(_one_line(exc), 503)
+        except cancel.Cancelled as exc:  # the client is gone; the status is for the log
+            return _error(f"cancelled: {exc.reason}", 499)
         except GotprError as exc:  # what the parser refuses (e.g. markup only)
             return _error(_one_line(exc), 400)
 
-    def map_page(request: Request):
+    # The work runs in the thread pool (run_budgeted), so a slow query does not block
+    # the event loop that accepts the next connection and answers /health.
+    async def locate(request: Request) -> JSONResponse:
+        return await respond(request, lambda result: JSONResponse(result.to_json()))
+
+    def render_map(result: Answer) -> HTMLResponse:
+        if not result.results:
+            raise RequestError("nothing to map: the answer has no results")
+        return HTMLResponse(map_html(result))
+
+    async def map_page(request: Request):
         try:
-            result = answer(request)
-            if not result.results:
-                raise RequestError("nothing to map: the answer has no results")
-            return HTMLResponse(map_html(result))
+            return await respond(request, render_map)
         except RequestError as exc:
             return _error(_one_line(exc), exc.status)
-        except GotprError as exc:
-            return _error(_one_line(exc), 400)
 
     def city_list(request: Request) -> JSONResponse:
         out = {}
@@ -169,18 +213,26 @@ def create_app(cities: Mapping[str, Locator]) -> Starlette:
                                    for a, o in zip(graphs.lat, graphs.lon, strict=True)]}
         return JSONResponse(out)
 
-    def health(request: Request) -> JSONResponse:
+    async def health(request: Request) -> JSONResponse:  # on the event loop: never queued
         return JSONResponse({"status": "ok", "cities": sorted(cities)})
 
     def index(request: Request) -> HTMLResponse:
         return HTMLResponse(_page_html(sorted(cities)))
 
     async def not_found(request: Request, exc) -> JSONResponse:
-        return _error(f"no such endpoint: {request.url.path}", getattr(exc, "status_code", 404))
+        return _error(f"no such endpoint: {request.url.path}", 404)
+
+    async def not_allowed(request: Request, exc) -> JSONResponse:
+        return _error(f"method {request.method} is not allowed on {request.url.path}; "
+                      f"use GET", 405)
+
+    async def internal(request: Request, exc: Exception) -> JSONResponse:
+        return _error(f"internal error: {type(exc).__name__}: {_one_line(exc)}", 500)
 
     routes = [Route("/", index), Route("/locate", locate), Route("/map", map_page),
               Route("/cities", city_list), Route("/health", health)]
-    return Starlette(routes=routes, exception_handlers={404: not_found, 405: not_found})
+    return Starlette(routes=routes, exception_handlers={404: not_found, 405: not_allowed,
+                                                        Exception: internal})
 
 
 def load_cities(names: list[str], *, cities_file: str | None = None) -> dict[str, Locator]:
@@ -197,14 +249,35 @@ def load_cities(names: list[str], *, cities_file: str | None = None) -> dict[str
     return locators
 
 
+def check_port(host: str, port: int) -> None:
+    """A port uvicorn can listen on, or a :class:`GotprError` naming why not."""
+    import socket
+
+    if not 1 <= port <= 65535:
+        raise GotprError(f"--port must be between 1 and 65535, got {port}")
+    try:
+        infos = socket.getaddrinfo(host, port, type=socket.SOCK_STREAM)
+    except socket.gaierror as exc:
+        raise GotprError(f"--host {host!r} does not resolve: {exc.strerror}") from None
+    family, kind, proto, _, address = infos[0]
+    with socket.socket(family, kind, proto) as probe:
+        probe.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        try:
+            probe.bind(address)
+        except OSError as exc:
+            raise GotprError(f"cannot listen on {host}:{port}: {exc.strerror}") from None
+
+
 def serve(cities: Mapping[str, Locator], *, host: str = "127.0.0.1", port: int = 8000,
-          log_level: str = "warning") -> None:
+          log_level: str = "warning", allow_heavy: bool = False,
+          budget_s: float = DEFAULT_BUDGET_S) -> None:
     """Run the app under uvicorn until SIGINT or SIGTERM (one process, one event loop)."""
     import uvicorn
 
-    uvicorn.run(create_app(cities), host=host, port=port, log_level=log_level,
-                http="h11", h11_max_incomplete_event_size=_MAX_REQUEST_HEAD,
-                access_log=False)
+    uvicorn.run(create_app(cities, allow_heavy=allow_heavy, budget_s=budget_s), host=host,
+                port=port, log_level=log_level, http=HeadTimeoutProtocol,
+                h11_max_incomplete_event_size=_MAX_REQUEST_HEAD, access_log=False,
+                timeout_graceful_shutdown=SHUTDOWN_TIMEOUT_S)
 
 
 _PAGE = """<!doctype html>

@@ -94,6 +94,34 @@ def max_cells() -> int:
     return limit
 
 
+#: ``gotpr sql`` limits on a shared machine: seconds a query may run, memory, threads.
+SQL_DEFAULTS = {"GOTPR_SQL_TIMEOUT_S": "60", "GOTPR_SQL_MEMORY": "1GB", "GOTPR_SQL_THREADS": "2"}
+
+
+def sql_limits() -> tuple[float, str, int]:
+    """``(timeout_s, memory_limit, threads)`` of ``gotpr sql`` from ``$GOTPR_SQL_TIMEOUT_S``
+    (seconds, > 0), ``$GOTPR_SQL_MEMORY`` (a DuckDB size such as ``512MB``) and
+    ``$GOTPR_SQL_THREADS`` (>= 1), each with the default of :data:`SQL_DEFAULTS`."""
+    from gotpr.errors import WarehouseError
+
+    values = {k: os.environ.get(k) or v for k, v in SQL_DEFAULTS.items()}
+    try:
+        timeout = float(values["GOTPR_SQL_TIMEOUT_S"])
+        threads = int(values["GOTPR_SQL_THREADS"])
+    except ValueError:
+        raise WarehouseError("GOTPR_SQL_TIMEOUT_S must be a number of seconds and "
+                             "GOTPR_SQL_THREADS a whole number") from None
+    if not timeout > 0 or threads < 1:
+        raise WarehouseError("GOTPR_SQL_TIMEOUT_S must be > 0 and GOTPR_SQL_THREADS >= 1")
+    memory = values["GOTPR_SQL_MEMORY"].strip()
+    import re
+
+    if not re.fullmatch(r"\d+(\.\d+)?\s*(B|KB|MB|GB|TB|KiB|MiB|GiB|TiB)", memory, re.I):
+        raise WarehouseError(f"GOTPR_SQL_MEMORY must be a size such as 512MB or 2GB, "
+                             f"got {memory!r}")
+    return timeout, memory, threads
+
+
 def log_dir() -> Path:
     """Where build logs go: ``$GOTPR_LOGS`` or ``logs/`` in the warehouse."""
     value = os.environ.get("GOTPR_LOGS")

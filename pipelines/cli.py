@@ -193,13 +193,19 @@ def cmd_locate(args) -> int:
 
 
 def cmd_serve(args) -> int:
-    from gotpr.serve import load_cities, serve
+    from gotpr.serve import check_port, load_cities, serve
 
+    if not args.request_budget > 0:
+        raise GotprError(f"--request-budget must be > 0 seconds, got {args.request_budget:g}")
+    check_port(args.host, args.port)  # before the cities load: a busy port fails at once
     locators = load_cities(args.city, cities_file=args.cities_file)
-    print(f"gotpr: serving {', '.join(locators)} on http://{args.host}:{args.port}/",
+    check_port(args.host, args.port)
+    heavy = " (ged and rerank_all offered)" if args.allow_heavy else ""
+    print(f"gotpr: serving {', '.join(locators)} on http://{args.host}:{args.port}/{heavy}",
           file=sys.stderr, flush=True)
     try:
-        serve(locators, host=args.host, port=args.port, log_level=args.log_level)
+        serve(locators, host=args.host, port=args.port, log_level=args.log_level,
+              allow_heavy=args.allow_heavy, budget_s=args.request_budget)
     except KeyboardInterrupt:  # SIGINT/SIGTERM after uvicorn's graceful shutdown
         pass
     return 0
@@ -297,6 +303,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--port", type=int, default=8000)
     p.add_argument("--log-level", default="warning",
                    choices=["critical", "error", "warning", "info", "debug"])
+    p.add_argument("--allow-heavy", action="store_true",
+                   help="also serve ged and rerank_all (seconds a request)")
+    p.add_argument("--request-budget", type=float, default=10.0, metavar="SECONDS",
+                   help="time a request may take, queueing included (default 10)")
     p.set_defaults(func=cmd_serve)
 
     p = sub.add_parser("doctor", help="list (or --fix: remove) leftovers of killed writes")

@@ -199,3 +199,82 @@ def test_a_quote_and_glob_characters_in_the_warehouse_path(tmp_path):
         assert con.sql("SELECT count(*) FROM cells").fetchall()[0][0] == 1
     finally:
         con.close()
+
+
+# --------------------------------------------------------------------------- issue 20: limits
+
+SQL_ENV_KEYS = ("GOTPR_SQL_TIMEOUT_S", "GOTPR_SQL_MEMORY", "GOTPR_SQL_THREADS")
+ENDLESS = "SELECT count(*) FROM range(1000000000000)"
+
+
+def _gotpr_sql(built: Path, query: str, **env_extra):
+    import os
+    import subprocess
+    import sys
+
+    env = {k: v for k, v in os.environ.items() if k not in SQL_ENV_KEYS}
+    env |= {"GOTPR_WAREHOUSE": str(built),
+            "PYTHONPATH": str(Path(cli.__file__).parent.parent), **env_extra}
+    return subprocess.Popen([sys.executable, "-m", "pipelines.cli", "sql", query], env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+@pytest.mark.parametrize("signum", ["SIGINT", "SIGTERM"])
+def test_an_endless_query_stops_at_a_signal_in_one_line_exit_130(built, signum):
+    import signal
+    import time
+
+    proc = _gotpr_sql(built, ENDLESS)
+    time.sleep(8)  # past start-up, inside DuckDB
+    assert proc.poll() is None, proc.communicate()
+    sent = time.monotonic()
+    proc.send_signal(getattr(signal, signum))
+    _, err = proc.communicate(timeout=60)
+    print(f"{signum}: exited {time.monotonic() - sent:.2f} s after the signal")
+    assert proc.returncode == cli.EXIT_INTERRUPTED
+    assert err.strip() == "gotpr: error: interrupted"
+
+
+def test_the_time_and_memory_limits_end_a_query_in_one_line(built):
+    timed = _gotpr_sql(built, ENDLESS, GOTPR_SQL_TIMEOUT_S="2")
+    _, err = timed.communicate(timeout=120)
+    assert timed.returncode == 2
+    assert err.strip() == "gotpr: error: query stopped at its time limit of 2 s " \
+                          "(GOTPR_SQL_TIMEOUT_S)"
+    big = _gotpr_sql(built, "SELECT list(range) FROM range(100000000)", GOTPR_SQL_MEMORY="50MB")
+    _, err = big.communicate(timeout=120)
+    assert big.returncode == 2 and err.count("\n") == 1
+    assert "query stopped at its memory limit" in err and "GOTPR_SQL_MEMORY" in err
+    bad = _gotpr_sql(built, "SELECT 1", GOTPR_SQL_MEMORY="lots")
+    _, err = bad.communicate(timeout=120)
+    assert bad.returncode == 2 and "GOTPR_SQL_MEMORY must be a size" in err
+
+
+def test_the_defaults_suit_a_shared_machine(built):
+    con = sql.sandboxed(built)
+    try:
+        limit = con.sql("SELECT current_setting('memory_limit') AS m").fetchone()[0]
+        threads = con.sql("SELECT current_setting('threads') AS t").fetchone()[0]
+    finally:
+        con.close()
+    assert limit.replace(" ", "") in ("953.6MiB", "1.0GiB", "1GB", "1000.0MB") and threads == 2
+
+
+def test_data_is_printed_as_text_not_markup(built, capsys, tmp_path, monkeypatch):
+    monkeypatch.setenv("GOTPR_WAREHOUSE", str(built))
+    assert cli.main(["sql", "SELECT '[/x]' AS a, '[b]x[/b]' AS b, '[red]r' AS c"]) == 0
+    out = capsys.readouterr().out
+    assert "[/x]" in out and "[b]x[/b]" in out and "[red]r" in out
+    cities = tmp_path / "cities.toml"
+    cities.write_text('[cities.markup]\nsource = "[b]x[/b]/k.osm.bz2"\nspacing_m = 50\n',
+                      encoding="utf-8")
+    assert cli.main(["cities", "--cities-file", str(cities)]) == 0
+    assert "[b]x[/b]/k.osm.bz2" in capsys.readouterr().out
+
+
+def test_a_city_name_cannot_reach_outside_the_warehouse(built, capsys, monkeypatch):
+    monkeypatch.setenv("GOTPR_WAREHOUSE", str(built))
+    assert cli.main(["describe", "kitti/../../evil", "3"]) == 2
+    err = capsys.readouterr().err
+    assert err.strip() == ("gotpr: error: not a city name: 'kitti/../../evil' (letters, "
+                           "digits, '_', '-', '.')")

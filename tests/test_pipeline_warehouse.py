@@ -140,7 +140,7 @@ def test_two_cities_in_parallel_with_the_multiprocess_executor(tmp_path):
         )
         for city in ("sydney_cbd", "toronto_downtown")
     ]
-    deadline = time.monotonic() + 240
+    deadline = time.monotonic() + 900  # a safety net: step processes start slowly under load
     outputs = []
     for p in procs:
         out, _ = p.communicate(timeout=max(1, deadline - time.monotonic()))

@@ -177,6 +177,10 @@ BAD = [
     ({"city": CITY, "q": "a church", "k": str(MAX_TOP_K + 1)}, 400, "k must be between 1 and"),
     ({"city": CITY, "q": "a church", "k": "five"}, 400, "k must be an integer"),
     ({"city": CITY, "q": "a church", "method": "psychic"}, 400, "unknown method 'psychic'"),
+    ({"city": CITY, "q": "a church", "k": "5_0"}, 400, "k must be an integer"),
+    ({"city": CITY, "q": "a church", "k": " 5"}, 400, "k must be an integer"),
+    ({"city": CITY, "q": "a church", "method": "ged"}, 403, "start gotpr serve with --allow"),
+    ({"city": CITY, "q": "a church", "method": "rerank_all"}, 403, "is not served here"),
 ]
 
 
@@ -204,6 +208,121 @@ def test_unknown_endpoint_and_server_still_answers(server):
     assert status == 404 and json.loads(body)["error"] == "no such endpoint: /nowhere"
     status, _, _ = _get(_locate_url(base, city=CITY, q="a church north of me", k=1))
     assert status == 200 and proc.poll() is None
+
+
+def test_other_http_methods_get_a_json_405(server):
+    base, _ = server
+    request = urllib.request.Request(_locate_url(base, city=CITY, q="a church"), method="POST",
+                                     data=b"")
+    try:
+        urllib.request.urlopen(request, timeout=60)
+        raise AssertionError("POST was answered")
+    except urllib.error.HTTPError as exc:
+        assert exc.code == 405
+        assert json.loads(exc.read())["error"] == ("method POST is not allowed on /locate; "
+                                                   "use GET")
+
+
+def _start(built, *extra) -> tuple[str, subprocess.Popen]:
+    port = _free_port()
+    env = dict(os.environ, GOTPR_WAREHOUSE=str(built), GOTPR_CITIES=str(TEST_CITIES),
+               HF_HUB_OFFLINE="1")
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "pipelines.cli", "serve", "--city", CITY, "--port", str(port),
+         *extra], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+        start_new_session=True)
+    base = f"http://127.0.0.1:{port}"
+    deadline = time.monotonic() + 180
+    while time.monotonic() < deadline and proc.poll() is None:
+        try:
+            if _get(base + "/health")[0] == 200:
+                return base, proc
+        except OSError:
+            time.sleep(0.3)
+    proc.kill()
+    pytest.fail(f"gotpr serve did not start: {proc.communicate()[1][-2000:]}")
+
+
+def _stop(proc: subprocess.Popen) -> None:
+    if proc.poll() is None:
+        os.kill(proc.pid, signal.SIGTERM)
+        try:
+            proc.wait(timeout=30)
+        except subprocess.TimeoutExpired:
+            os.kill(proc.pid, signal.SIGKILL)
+            proc.wait(timeout=30)
+
+
+def _raw(port: int, head: bytes) -> socket.socket:
+    sock = socket.create_connection(("127.0.0.1", port), timeout=60)
+    sock.sendall(head)
+    return sock
+
+
+def _timed_get(url: str) -> float:
+    started = time.monotonic()
+    status, _, body = _get(url)
+    assert status == 200, body
+    return time.monotonic() - started
+
+
+@pytest.mark.slow
+def test_hung_up_heavy_requests_are_dropped_and_half_sent_heads_closed(built):
+    """Row 5: clients that hang up stop costing anything, and half-sent requests do not
+    hold connections. Times here are relative to one heavy request of the same run."""
+    base, proc = _start(built, "--allow-heavy", "--request-budget", "120")
+    port = int(base.rsplit(":", 1)[1])
+    try:
+        heavy = _locate_url(base, city=CITY, q=TEXTS[1], k=100, method="rerank_all")
+        one = min(_timed_get(heavy) for _ in range(3))
+        head = (f"GET {heavy[len(base):]} HTTP/1.1\r\nHost: x\r\n\r\n").encode()
+        n = 40
+        flood = [_raw(port, head) for _ in range(n)]
+        time.sleep(0.5)
+        for sock in flood:  # every client hangs up before its answer
+            sock.close()
+        # Queued behind n heavy requests this would take about n * one; dropped, it does not.
+        waited = _timed_get(_locate_url(base, city=CITY, q=TEXTS[0], k=3, method="bm25"))
+        print(f"one heavy request {one:.2f} s; bm25 after {n} hung-up heavy ones {waited:.2f} s")
+        assert waited < max(n * one / 4, 5 * one)
+
+        half = [_raw(port, b"GET /health HTTP/1.1\r\nHost: x\r\n") for _ in range(50)]
+        assert _get(base + "/health")[0] == 200  # still answering while they hang
+        deadline = time.monotonic() + 60
+        for sock in half:  # the server closes each after its head timeout
+            sock.settimeout(max(1.0, deadline - time.monotonic()))
+            assert sock.recv(1024) == b""
+            sock.close()
+        assert proc.poll() is None
+    finally:
+        _stop(proc)
+
+
+def test_a_request_over_its_budget_is_a_json_503(built):
+    base, proc = _start(built, "--allow-heavy", "--request-budget", "0.001")
+    try:
+        status, ctype, body = _get(_locate_url(base, city=CITY, q=TEXTS[1], k=5,
+                                               method="rerank_all"))
+        assert status == 503 and ctype.startswith("application/json")
+        assert "longer than its budget of 0.001 s" in json.loads(body)["error"]
+        assert _get(base + "/health")[0] == 200
+    finally:
+        _stop(proc)
+
+
+def test_a_busy_or_bad_port_is_one_line(built):
+    env = dict(os.environ, GOTPR_WAREHOUSE=str(built), GOTPR_CITIES=str(TEST_CITIES),
+               HF_HUB_OFFLINE="1")
+    with socket.socket() as busy:
+        busy.bind(("127.0.0.1", 0))
+        busy.listen()
+        for port, message in ((busy.getsockname()[1], "cannot listen on 127.0.0.1:"),
+                              (99999, "--port must be between 1 and 65535, got 99999")):
+            done = subprocess.run([sys.executable, "-m", "pipelines.cli", "serve", "--city",
+                                   CITY, "--port", str(port)], env=env, capture_output=True,
+                                  text=True, timeout=120, start_new_session=True)
+            assert done.returncode == 2, done.stderr
+            assert message in done.stderr and done.stderr.count("\n") == 1
 
 
 def test_sigterm_stops_the_server_cleanly(built, tmp_path):

@@ -26,6 +26,7 @@ import numpy as np
 import torch
 from torch import Tensor
 
+from gotpr import cancel
 from gotpr.model.batching import masked_mean
 from gotpr.model.features import EncodedGraph, GraphBatchBuilder
 from gotpr.model.modules import GraphEmbedder
@@ -215,6 +216,7 @@ class PairScorer:
         # Pairs of similar sizes side by side: each batch pads to its own largest graphs.
         order = np.lexsort((a_count, b_count))
         for s in range(0, len(order), self.pairs_per_batch):
+            cancel.check()  # a request's budget or its client's hang-up stops it here
             sel = order[s:s + self.pairs_per_batch]
             xa, ma = text_cache.gather(torch.from_numpy(a_start[sel]),
                                        torch.from_numpy(a_count[sel]))

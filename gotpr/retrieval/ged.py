@@ -34,6 +34,7 @@ import networkx as nx
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
+from gotpr import cancel
 from gotpr.retrieval.labels import normalize_label
 from gotpr.scene.geometry import NEAR, OPPOSITE
 from gotpr.scene.graph import SceneGraph
@@ -248,6 +249,7 @@ def rank_ged(
     sim_all = np.asarray(sim_fn(text_graph.labels, distinct)) if distinct else None
     scores = np.empty(len(map_graphs), dtype=np.float64)
     for idx, g in enumerate(map_graphs):
+        cancel.check()  # a request's budget or its client's hang-up stops it between pairs
         if sim_all is None or not g.labels:
             sim = np.zeros((text_graph.n_nodes, g.n_nodes))
         else:

@@ -22,6 +22,7 @@ the model).
 
 from __future__ import annotations
 
+import collections
 import functools
 import os
 import re
@@ -179,13 +180,18 @@ class LabelVectors:
         Texts per model batch.
     read_only
         Never write the cache (the query path): unseen labels are embedded in
-        memory only, so a query cannot change the warehouse.
+        memory only, so a query cannot change the warehouse. At most
+        :attr:`MAX_UNSEEN` of them are kept (least recently used go first), so a
+        long-running service's memory does not grow with every new word.
 
     Attributes
     ----------
     n_encoded
         How many texts this instance has sent to the model so far.
     """
+
+    #: Unseen labels a read-only instance keeps in memory (each a DIM float32 vector).
+    MAX_UNSEEN = 4096
 
     def __init__(
         self,
@@ -206,6 +212,8 @@ class LabelVectors:
                 self._merge(read_cache(self.cache_path))
             except LabelModelError as exc:  # a cache is rebuilt, never trusted half-read
                 warnings.warn(f"{exc}; rebuilding it", stacklevel=2)
+        self._stored_texts = set(self._by_text)
+        self._unseen: collections.OrderedDict[str, None] = collections.OrderedDict()
 
     def __len__(self) -> int:
         return len(self._by_label)
@@ -256,7 +264,24 @@ class LabelVectors:
                 self.save()
         if not labels:
             return np.zeros((0, DIM), dtype=np.float32)
-        return np.stack([self._by_label[lab] for lab in labels]).astype(np.float32, copy=False)
+        out = np.stack([self._by_label[lab] for lab in labels]).astype(np.float32, copy=False)
+        if self.read_only:
+            self._forget_old_unseen(labels, missing)
+        return out
+
+    def _forget_old_unseen(self, labels: list[str], missing: list[str]) -> None:
+        """Keep the :attr:`MAX_UNSEEN` most recently used labels the cache did not hold."""
+        for lab in missing:
+            self._unseen[lab] = None
+        for lab in labels:
+            if lab in self._unseen:
+                self._unseen.move_to_end(lab)
+        while len(self._unseen) > self.MAX_UNSEEN:
+            lab, _ = self._unseen.popitem(last=False)
+            self._by_label.pop(lab, None)
+            text = _embedding_text(lab)
+            if text not in self._stored_texts:
+                self._by_text.pop(text, None)
 
     def save(self) -> None:
         """Write the cache file atomically, keeping rows other writers added (not read-only)."""

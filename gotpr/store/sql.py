@@ -13,6 +13,8 @@ from __future__ import annotations
 
 import shutil
 import tempfile
+import threading
+import time
 from pathlib import Path
 
 import duckdb
@@ -79,10 +81,15 @@ def connect(warehouse_root: Path | None = None, database: str = ":memory:"):
     return con
 
 
-def sandboxed(warehouse_root: Path | None = None):
-    """An in-memory connection that can read the warehouse's Parquet files and nothing else."""
+def sandboxed(warehouse_root: Path | None = None, *, memory_limit: str | None = None,
+              threads: int | None = None):
+    """An in-memory connection that can read the warehouse's Parquet files and nothing else,
+    within ``memory_limit`` and ``threads`` (defaults: :func:`gotpr.settings.sql_limits`)."""
     base = warehouse.root(warehouse_root)
+    _, default_memory, default_threads = settings.sql_limits()
     con = connect(base)
+    con.execute(f"SET memory_limit = {_quote_literal(memory_limit or default_memory)}")
+    con.execute(f"SET threads = {int(threads or default_threads)}")
     allowed = ", ".join(_quote_literal((base / sub).as_posix().rstrip("/") + "/")
                         for sub in ("parquet", "cities"))
     for setting in (
@@ -190,26 +197,68 @@ def _first_line(exc: BaseException) -> str:
     return " ".join(line.strip() for line in text.splitlines() if line.strip())
 
 
-def query(sql: str, warehouse_root: Path | None = None) -> pd.DataFrame:
-    """Run a read-only query against the warehouse views.
+def query(sql: str, warehouse_root: Path | None = None, *,
+          timeout_s: float | None = None) -> pd.DataFrame:
+    """Run a read-only query against the warehouse views, within the SQL limits.
+
+    The query runs in a worker thread while this one waits, so a signal (SIGINT,
+    SIGTERM) or the time limit interrupts DuckDB at once instead of waiting for the
+    query to end.
 
     Raises
     ------
     WarehouseError
         When the statement is refused, reads outside the warehouse, names an
-        unknown table, or fails in DuckDB.
+        unknown table, runs past ``timeout_s`` (default ``$GOTPR_SQL_TIMEOUT_S``) or
+        the memory limit, or fails in DuckDB.
+    KeyboardInterrupt
+        A stop signal arrived; the query was interrupted.
     """
     _check_read_only(sql)
+    timeout = settings.sql_limits()[0] if timeout_s is None else timeout_s
     con = sandboxed(warehouse_root)
+    outcome: dict = {}
+    done = threading.Event()
+
+    def run() -> None:
+        try:
+            outcome["frame"] = con.sql(sql).df()
+        except BaseException as exc:  # noqa: BLE001  handed to the waiting thread
+            outcome["error"] = exc
+        finally:
+            done.set()
+
+    # An Event, not Thread.join: a signal arriving inside join can leave the thread
+    # looking finished while DuckDB still runs.
+    deadline = time.monotonic() + timeout
     try:
-        return con.sql(sql).df()
-    except duckdb.CatalogException as exc:
+        threading.Thread(target=run, name="gotpr-sql", daemon=True).start()
+        while not done.wait(min(0.05, max(0.001, deadline - time.monotonic()))):
+            if time.monotonic() >= deadline:
+                con.interrupt()
+                done.wait(5)
+                raise WarehouseError(
+                    f"query stopped at its time limit of {timeout:g} s (GOTPR_SQL_TIMEOUT_S)")
+    except KeyboardInterrupt:
+        con.interrupt()
+        done.wait(5)
+        raise
+    finally:
+        if done.is_set():
+            con.close()
+    exc = outcome.get("error")
+    if exc is None:
+        return outcome["frame"]
+    if isinstance(exc, duckdb.CatalogException):
         built = ", ".join(warehouse.tables(warehouse_root)) or "none"
         raise WarehouseError(f"{_first_line(exc)} (tables built so far: {built})") from exc
-    except duckdb.PermissionException as exc:
+    if isinstance(exc, duckdb.PermissionException):
         raise WarehouseError(
             f"refused: queries may read only the warehouse tables ({_first_line(exc)})") from exc
-    except duckdb.Error as exc:
+    if isinstance(exc, duckdb.OutOfMemoryException):
+        what = _first_line(exc).split(" Database is launched", 1)[0]
+        raise WarehouseError(f"query stopped at its memory limit ({what}; raise "
+                             f"GOTPR_SQL_MEMORY to allow more)") from exc
+    if isinstance(exc, duckdb.Error):
         raise WarehouseError(_first_line(exc)) from exc
-    finally:
-        con.close()
+    raise exc

@@ -9,6 +9,14 @@ the end, and the same-run reference: ``Locator.locate`` p50 in this process
 for the same texts (one client, no HTTP).
 
     GOTPR_WAREHOUSE=... .venv/bin/python bench/bench_serve.py kitti --requests 2000 --clients 8
+
+With ``--abuse`` it then starts a second server (``--allow-heavy`` when the flood's
+method is ``ged`` or ``rerank_all``) and measures
+the p99 of normal queries from one client alone (unloaded), and again while
+``--slow-clients`` connections send half a request head each (reconnecting when the
+server closes them) and ``--hangups`` clients keep sending heavy ``--heavy-method``
+requests and hanging up after 0.5 s; it prints both p99s and their ratio (issue 20:
+within 3x).
 """
 
 from __future__ import annotations
@@ -53,8 +61,10 @@ def sample_texts(city: str, n: int, seed: int) -> list[str]:
     return desc.sample(n=min(n, len(desc)), random_state=seed)["text"].tolist()
 
 
-def start_server(city: str, port: int, cities_file: str | None) -> subprocess.Popen:
-    cmd = [sys.executable, "-m", "pipelines.cli", "serve", "--city", city, "--port", str(port)]
+def start_server(city: str, port: int, cities_file: str | None,
+                 extra: tuple[str, ...] = ()) -> subprocess.Popen:
+    cmd = [sys.executable, "-m", "pipelines.cli", "serve", "--city", city, "--port", str(port),
+           *extra]
     if cities_file:
         cmd += ["--cities-file", cities_file]
     env = dict(os.environ, HF_HUB_OFFLINE="1")
@@ -127,6 +137,92 @@ def run_load(port: int, paths: list[str], n_requests: int, n_clients: int):
     return np.array(latencies), errors, time.perf_counter() - started
 
 
+def slow_clients(port: int, n: int, stop: threading.Event) -> list[int]:
+    """``n`` connections that each send half a request head and wait; when the server
+    closes one, another takes its place. Returns ``[closed by the server]``."""
+    closed = [0]
+
+    def one():
+        while not stop.is_set():
+            try:
+                sock = socket.create_connection(("127.0.0.1", port), timeout=30)
+                sock.sendall(b"GET /health HTTP/1.1\r\nHost: x\r\nX-Slow: ")
+                sock.settimeout(0.5)
+                while not stop.is_set():
+                    try:
+                        if sock.recv(64) == b"":
+                            closed[0] += 1
+                            break
+                    except TimeoutError:
+                        continue
+                sock.close()
+            except OSError:
+                time.sleep(0.1)
+
+    for _ in range(n):
+        threading.Thread(target=one, daemon=True).start()
+    return closed
+
+
+def hangup_flood(port: int, path: str, n: int, stop: threading.Event) -> list[int]:
+    """``n`` clients sending ``path`` and hanging up after 0.5 s, over and over."""
+    sent = [0]
+    head = f"GET {path} HTTP/1.1\r\nHost: x\r\n\r\n".encode()
+
+    def one():
+        while not stop.is_set():
+            try:
+                sock = socket.create_connection(("127.0.0.1", port), timeout=30)
+                sock.sendall(head)
+                sent[0] += 1
+                stop.wait(0.5)
+                sock.close()
+            except OSError:
+                time.sleep(0.1)
+
+    for _ in range(n):
+        threading.Thread(target=one, daemon=True).start()
+    return sent
+
+
+def abuse(args, texts: list[str], paths: list[str]) -> None:
+    """Normal-query p99 alone and under a slow-client and hang-up flood (one server)."""
+    heavy = "/locate?" + urllib.parse.urlencode(
+        {"city": args.city, "q": max(texts, key=len), "k": 100, "method": args.heavy_method})
+    port = free_port()
+    heavy_flag = ("--allow-heavy",) if args.heavy_method in ("ged", "rerank_all") else ()
+    proc = start_server(args.city, port, args.cities_file, heavy_flag)
+    try:
+        run_load(port, paths, len(paths), 1)  # warm
+        alone, alone_err, _ = run_load(port, paths, args.abuse_requests, 1)
+        one_heavy, _, _ = run_load(port, [heavy], 3, 1)
+        stop = threading.Event()
+        closed = slow_clients(port, args.slow_clients, stop)
+        sent = hangup_flood(port, heavy, args.hangups, stop)
+        time.sleep(2.0)  # the flood under way
+        loaded, loaded_err, _ = run_load(port, paths, args.abuse_requests, 1)
+        stop.set()
+        rss = rss_mb(proc.pid)
+    finally:
+        stop_server(proc)
+    p99a = float(np.percentile(alone, 99))
+    p99l = float(np.percentile(loaded, 99))
+    print(f"\nabuse: {args.slow_clients} slow clients (half a head each), {args.hangups} "
+          f"clients sending {args.heavy_method} k=100 and hanging up after 0.5 s; "
+          f"{args.abuse_requests} normal queries from one client alone, then during it\n")
+    print("| what | value |")
+    print("|---|---|")
+    print(f"| one {args.heavy_method} request (median of 3) | "
+          f"{float(np.median(one_heavy)):.0f} ms |")
+    print(f"| normal p50 / p99 alone | {float(np.median(alone)):.1f} / {p99a:.1f} ms |")
+    print(f"| normal p50 / p99 under abuse | {float(np.median(loaded)):.1f} / {p99l:.1f} ms |")
+    print(f"| ratio p99 under abuse / alone (target <= 3) | {p99l / p99a:.2f} |")
+    print(f"| heavy requests sent and hung up | {sent[0]} |")
+    print(f"| slow connections closed by the server | {closed[0]} |")
+    print(f"| errors alone / under abuse | {len(alone_err)} / {len(loaded_err)} |")
+    print(f"| server RSS at the end | {rss:.0f} MB |")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("city")
@@ -137,6 +233,14 @@ def main() -> None:
     parser.add_argument("--k", type=int, default=5)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--cities-file", default=None)
+    parser.add_argument("--abuse", action="store_true",
+                        help="also measure normal queries under a slow-client and hang-up flood")
+    parser.add_argument("--abuse-requests", type=int, default=300)
+    parser.add_argument("--slow-clients", type=int, default=200)
+    parser.add_argument("--hangups", type=int, default=20)
+    parser.add_argument("--heavy-method", default="hybrid",
+                        help="method of the hung-up flood (ged/rerank_all start the server "
+                             "with --allow-heavy)")
     args = parser.parse_args()
     os.environ.setdefault("HF_HUB_OFFLINE", "1")
 
@@ -186,6 +290,8 @@ def main() -> None:
           f"{wall * 1000 / len(lat) / ref50:.2f} |")
     for e in (errors + warm_errors)[:5]:
         print(f"error: {e}")
+    if args.abuse:
+        abuse(args, texts, paths)
 
 
 if __name__ == "__main__":

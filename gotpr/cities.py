@@ -114,6 +114,11 @@ def _resolve_source(value, where: str, base: Path) -> str:
     return str(path if path.is_absolute() else (base / path).resolve())
 
 
+#: Largest value of a city's distance and neighbour settings: beyond these a cell is no
+#: longer a place one stands in (a 1e12 m radius takes every feature of the extract).
+_MAXIMA = {"radius_m": 10_000.0, "edge_m": 10_000.0, "k_neighbors": 1_000, "min_nodes": 10_000}
+
+
 def _number(table: dict, key: str, where: str, *, positive=True, integer=False, default=None):
     if key not in table:
         return default
@@ -124,6 +129,10 @@ def _number(table: dict, key: str, where: str, *, positive=True, integer=False, 
         raise CityConfigError(f"{where}: {key!r} must be a whole number, got {value!r}")
     if positive and value <= 0:
         raise CityConfigError(f"{where}: {key!r} must be > 0, got {value!r}")
+    if not positive and value < 0:
+        raise CityConfigError(f"{where}: {key!r} must be >= 0, got {value!r}")
+    if key in _MAXIMA and value > _MAXIMA[key]:
+        raise CityConfigError(f"{where}: {key!r} must be at most {_MAXIMA[key]:g}, got {value!r}")
     return int(value) if integer else float(value)
 
 

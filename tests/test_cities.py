@@ -90,6 +90,10 @@ def test_unknown_city_lists_the_known_ones():
         ('[cities.a]\nsource = "a.osm"\nspacing_m = 50\nrole = "test"\n', "'role' must be one"),
         ('[cities.sydney-west]\nsource = "a.osm"\nspacing_m = 50\nrole = "both"\n',
          "target city; it must never be trained on"),
+        ('[cities.a]\nsource = "a.osm"\nspacing_m = 50\nk_neighbors = -3\n',
+         "'k_neighbors' must be >= 0, got -3"),
+        ('[cities.a]\nsource = "a.osm"\nspacing_m = 50\nradius_m = 1e12\n',
+         "'radius_m' must be at most 10000"),
     ],
 )
 def test_malformed_cities_file(tmp_path, body, message):

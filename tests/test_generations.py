@@ -256,3 +256,60 @@ def test_a_dagster_run_and_a_cli_build_of_one_city_exclude_each_other(site):
         _, err = proc.communicate(timeout=BUILD_TIMEOUT)
     assert proc.returncode == 0, err
     assert_whole(generations.current(root, CITY))
+
+
+@pytest.fixture()
+def small_disk(tmp_path):
+    """A real 24 MB file system (tmpfs), unmounted after the test; skipped where this
+    process may not mount one."""
+    mount = tmp_path / "disk"
+    mount.mkdir()
+    done = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=24m", "tmpfs", str(mount)],
+                          capture_output=True, text=True)
+    if done.returncode != 0:
+        pytest.skip(f"cannot mount a tmpfs here: {done.stderr.strip()}")
+    try:
+        yield mount
+    finally:
+        subprocess.run(["umount", "-l", str(mount)], check=False)
+
+
+def _fill(path: Path, leave: int) -> Path:
+    """Fill the file system of ``path`` up to ``leave`` free bytes with one file."""
+    filler = path / "filler.bin"
+    free = os.statvfs(path).f_bavail * os.statvfs(path).f_frsize
+    with open(filler, "wb") as out:
+        out.write(b"\0" * max(0, free - leave))
+    return filler
+
+
+def test_a_full_disk_midway_keeps_the_old_generation_and_the_next_build_repairs(
+        site, small_disk):
+    root = small_disk / "wh"
+    env = site["env"] | {"GOTPR_WAREHOUSE": str(root)}
+    write_cities(site["cities"], site["kitti"], 50)
+    first = subprocess.run([*GOTPR, "build", CITY, "--select", SELECT], env=env,
+                           capture_output=True, text=True, timeout=BUILD_TIMEOUT)
+    assert first.returncode == 0, first.stderr
+    before = generations.current(root, CITY)
+    assert_whole(before)
+
+    filler = _fill(small_disk, leave=200_000)  # room for a few tables, not a whole build
+    write_cities(site["cities"], site["kitti"], 40)
+    full = subprocess.run([*GOTPR, "build", CITY, "--select", SELECT], env=env,
+                          capture_output=True, text=True, timeout=BUILD_TIMEOUT)
+    assert full.returncode == 2, full.stderr
+    line = full.stderr.strip().splitlines()[-1]
+    print(line)
+    assert line.startswith("gotpr: error: ") and f"generation {before.name} stays current" in line
+    assert generations.current(root, CITY) == before
+    assert_whole(before)
+
+    filler.unlink()
+    repair = subprocess.run([*GOTPR, "build", CITY, "--select", SELECT], env=env,
+                            capture_output=True, text=True, timeout=BUILD_TIMEOUT)
+    assert repair.returncode == 0, repair.stderr
+    after = generations.current(root, CITY)
+    assert after != before and len(cell_ids(after)) > len(cell_ids(before))
+    assert_whole(after)
+    assert generations.stagings(root, CITY) == []

@@ -114,7 +114,8 @@ def read_meta(directory: str | os.PathLike) -> dict[str, Any]:
     NotBuiltError
         If the directory or its ``index.json`` does not exist.
     GotprError
-        If ``index.json`` is not valid JSON or lacks a required key.
+        If ``index.json`` is not valid JSON, lacks a required key or has another
+        format version.
     """
     directory = Path(directory)
     path = directory / META_FILE
@@ -131,6 +132,10 @@ def read_meta(directory: str | os.PathLike) -> dict[str, Any]:
     missing = [key for key in ("backend", "kind", "d", "n", "params") if key not in meta]
     if missing:
         raise GotprError(f"corrupt cell index: {path} lacks {', '.join(missing)}")
+    if meta.get("format_version") != _FORMAT_VERSION:
+        raise GotprError(f"cell index at {directory} has format version "
+                         f"{meta.get('format_version')!r}, this gotpr reads {_FORMAT_VERSION}; "
+                         "rebuild it (gotpr build CITY --select retrieval)")
     return meta
 
 

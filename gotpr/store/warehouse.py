@@ -151,8 +151,6 @@ def write_table(table: str, city: str, frame: pd.DataFrame, warehouse: Path | No
     """
     final = partition_dir(table, city, warehouse)
     final.parent.mkdir(parents=True, exist_ok=True)
-    with partition_lock(table, city, warehouse):
-        _remove_stale_siblings(final)
     # Written into a unique hidden sibling, swapped in under the partition's lock.
     with atomic_dir(final, swap_lock=partition_lock(table, city, warehouse)) as tmp:
         target = tmp / "part-0.parquet"
@@ -162,6 +160,9 @@ def write_table(table: str, city: str, frame: pd.DataFrame, warehouse: Path | No
             frame.to_parquet(target, index=False, compression="zstd")
         else:
             pq.write_table(_to_arrow(table, frame), target, compression="zstd")
+    # After the swap: a moved-aside folder a killed writer left is no longer the only copy.
+    with partition_lock(table, city, warehouse):
+        _remove_stale_siblings(final)
     return final / "part-0.parquet"
 
 

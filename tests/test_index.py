@@ -146,6 +146,12 @@ def test_missing_files_raise_not_built(tmp_path, flat):
             ),
             "unknown backend 'annoy'",
         ),
+        (
+            lambda d: (d / "index.json").write_text(
+                json.dumps({**json.loads((d / "index.json").read_text()), "format_version": 99})
+            ),
+            "has format version 99, this gotpr reads 1; rebuild it",
+        ),
     ],
 )
 def test_corrupt_files_raise_clear_error(tmp_path, flat, damage, message):

@@ -36,10 +36,10 @@ def main() -> None:
                         help="hand-written descriptions (bench/data/human_dev) in the city")
     args = parser.parse_args()
     os.environ.setdefault("HF_HUB_OFFLINE", "1")
-    import torch
-
-    torch.set_num_threads(2)
     from gotpr.retrieval.locate import Locator
+    from gotpr.threads import single_thread_inference
+
+    single_thread_inference()  # as ``gotpr locate`` and ``gotpr serve`` run
 
     rows = []
     for city in args.cities:
@@ -97,7 +97,7 @@ def _first_use(loc, texts, city) -> None:
     """Time of embedding labels never seen before (MiniLM), per query, on a fresh cache."""
     import time
 
-    from gotpr.retrieval.labels import LabelVectors
+    from gotpr.labels.vectors import LabelVectors
     from gotpr.text.parse import parse_description
 
     fresh = LabelVectors()

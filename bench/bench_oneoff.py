@@ -43,12 +43,14 @@ _TEN = """
 import json, sys, time
 from gotpr.evaluate import human
 from gotpr.retrieval.locate import Locator
+from gotpr.threads import single_thread_inference
+single_thread_inference()
 texts = human.load_set()["text"].tolist()[:10]
 if sys.argv[3] == "reverse":
     texts = texts[::-1]
 loc = Locator.open(sys.argv[1])
 if sys.argv[2] == "preload":
-    from gotpr.retrieval.minilm import load_minilm
+    from gotpr.labels.minilm import load_minilm
     load_minilm()
 print(json.dumps([loc.locate(t, top_k=3).timings_ms["total"] for t in texts]))
 """

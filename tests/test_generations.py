@@ -122,7 +122,7 @@ def test_sigterm_after_the_scene_tables_keeps_the_old_generation_and_the_next_bu
     assert generations.current(root, CITY) == before
     assert cell_ids(before) == old_cells
     assert_whole(before)
-    from gotpr.retrieval.methods import Retriever
+    from gotpr.retrieval.retriever import Retriever
 
     retriever = Retriever.open(CITY, root)
     assert sorted(retriever.city.cell_ids) == sorted(old_cells)
@@ -144,7 +144,7 @@ def test_sigterm_after_the_scene_tables_keeps_the_old_generation_and_the_next_bu
 
 
 def test_readers_during_a_rebuild_see_one_generation(site):
-    from gotpr.retrieval.methods import Retriever
+    from gotpr.retrieval.retriever import Retriever
 
     root, env = site["root"], site["env"]
     before = generations.current(root, CITY)

@@ -97,11 +97,10 @@ def warehouse_descriptions(n: int, seed: int) -> pd.DataFrame | None:
     """Up to ``n`` rows of the descriptions table, or None when it is absent."""
     from gotpr.store import warehouse
 
-    cities = [p.name.split("=", 1)[1] for p in
-              (settings.warehouse_dir() / "parquet" / "descriptions").glob("city=*")]
-    if not cities:
+    files = warehouse.partition_files("descriptions", settings.warehouse_dir())
+    if not files:
         return None
-    df = pd.concat([warehouse.read_table("descriptions", c) for c in cities], ignore_index=True)
+    df = pd.concat([pd.read_parquet(f) for f in files], ignore_index=True)
     if df.empty:
         return None
     return df.sample(n=min(n, len(df)), random_state=seed).reset_index(drop=True)

@@ -10,7 +10,7 @@ from conftest import pipeline_defs
 from gotpr.errors import GotprError, NotBuiltError, UnknownCityError
 from gotpr.retrieval.locate import Locator
 from gotpr.retrieval.methods.registry import METHODS
-from gotpr.retrieval.paths import checkpoint_path
+from gotpr.retrieval.paths import checkpoint_path, index_dir
 from gotpr.retrieval.retriever import Retriever
 from gotpr.scene.graph import SceneGraph
 from gotpr.store import warehouse
@@ -53,7 +53,7 @@ def test_every_asset_materialized_with_metadata(built):
     for _, g in recall.groupby(["method", "tier"]):
         assert np.all(np.diff(g.sort_values("k")["recall_cell"].to_numpy()) >= -1e-9)
     sizes = warehouse.read_table("sizes", "kitti", root).set_index("artifact")["bytes"]
-    index_files = root / "artifacts" / "kitti" / "cell_index"
+    index_files = index_dir("kitti", root)
     encoder = (index_files / "query_encoder.npz").stat().st_size
     lexicon = (index_files / "term_lexical.npz").stat().st_size
     assert (sizes["query_encoder"], sizes["term_lexicon"]) == (encoder, lexicon)
@@ -260,7 +260,7 @@ def test_queries_are_embedded_without_torch(built):
     import sys
 
     root, _ = built
-    assert (root / "artifacts" / "kitti" / "cell_index" / "query_encoder.npz").is_file()
+    assert (index_dir("kitti", root) / "query_encoder.npz").is_file()
     code = ("import sys, json; from gotpr.retrieval.locate import Locator; "
             f"loc = Locator.open('kitti', root={str(root)!r}); "
             f"a = loc.locate({_QUERIES[0]!r}, top_k=3); "
@@ -306,7 +306,7 @@ def test_an_index_without_the_exported_encoder_embeds_with_torch(built, tmp_path
     root, _ = built
     copy = tmp_path / "wh"
     shutil.copytree(root, copy)
-    (copy / "artifacts" / "kitti" / "cell_index" / "query_encoder.npz").unlink()
+    (index_dir("kitti", copy) / "query_encoder.npz").unlink()
     old = Retriever.open("kitti", copy)
     new = Retriever.open("kitti", root)
     assert old.query_encoder is None and old._model is not None

@@ -85,12 +85,11 @@ def cmd_doctor(args) -> int:
     """Leftovers of killed writes and builds (removed with --fix), and each city's
     generation checked whole: tables its manifest lists, an index of its own cells.
     Never removes a published generation or the only copy of a table."""
-    from gotpr.store import generations, locks, warehouse
+    from gotpr.store import generations, warehouse
 
     base = warehouse.root()
     stale = warehouse.leftovers(stale_only=True)
-    kept = [p for p in warehouse.leftovers(stale_only=False) if warehouse.only_copy(p)
-            and locks.is_stale(p)]
+    kept = [p for p in warehouse.leftovers(only_copies=True) if warehouse.only_copy(p)]
     abandoned, broken = [], []
     top = base / "cities"
     for city in sorted(p.name for p in top.iterdir() if p.is_dir()) if top.is_dir() else []:

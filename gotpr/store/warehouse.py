@@ -73,7 +73,7 @@ def partition_lock(table: str, city: str, warehouse: Path | None = None,
 
 
 def leftovers(warehouse: Path | None = None, *, city: str | None = None,
-              stale_only: bool = True) -> list[Path]:
+              stale_only: bool = True, only_copies: bool = False) -> list[Path]:
     """Temporary and moved-aside siblings under ``parquet/`` and ``artifacts/``.
 
     Parameters
@@ -82,6 +82,9 @@ def leftovers(warehouse: Path | None = None, *, city: str | None = None,
         Only those of this city's partitions and artifacts; None for all.
     stale_only
         Keep only those whose writer is gone (see :func:`gotpr.store.locks.is_stale`).
+    only_copies
+        Also list moved-aside folders that are the only copy of their target
+        (:func:`only_copy`); they are never to be removed.
     """
     base = root(warehouse)
     found = []
@@ -96,7 +99,7 @@ def leftovers(warehouse: Path | None = None, *, city: str | None = None,
     if city is not None:
         found = [p for p in found if _belongs_to(p.relative_to(base), city)]
     return sorted(p for p in found if (not stale_only or locks.is_stale(p))
-                  and not only_copy(p))
+                  and (only_copies or not only_copy(p)))
 
 
 def only_copy(path: Path) -> bool:

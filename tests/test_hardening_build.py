@@ -338,3 +338,12 @@ def test_a_failed_build_is_one_line_naming_its_log(warehouse, capsys, tmp_path, 
     text = log.read_text()
     assert "STEP_FAILURE" in text and "in load_features" in text  # the stack is kept
     assert not wh.has_table("osm_features", "kitti_empty", warehouse)
+
+
+def test_a_write_into_a_missing_folder_names_the_target_not_the_temp_file(tmp_path):
+    from gotpr.store.atomic import atomic_file
+
+    target = tmp_path / "no" / "such" / "map.html"
+    with pytest.raises(FileNotFoundError) as caught, atomic_file(target, parents=False) as tmp:
+        tmp.write_text("<html>", encoding="utf-8")
+    assert caught.value.filename == str(target) and ".tmp-" not in str(caught.value)

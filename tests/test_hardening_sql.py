@@ -278,3 +278,25 @@ def test_a_city_name_cannot_reach_outside_the_warehouse(built, capsys, monkeypat
     err = capsys.readouterr().err
     assert err.strip() == ("gotpr: error: not a city name: 'kitti/../../evil' (letters, "
                            "digits, '_', '-', '.')")
+
+
+def test_pivot_in_a_subquery_runs_and_two_statements_are_refused(built):
+    frame = sql.query("SELECT * FROM (PIVOT (SELECT split, 1 AS n FROM cells) ON split "
+                      "USING sum(n))", built)
+    assert len(frame) == 1 and {"train", "test"} & set(frame.columns)
+    with pytest.raises(WarehouseError, match=r"one statement at a time: got 2"):
+        sql.query("SELECT 1; SELECT 2", built)
+
+
+def test_a_truncated_table_is_one_line_naming_the_rebuild(tmp_path):
+    import pandas as pd
+
+    warehouse.write_table("cells", "k", pd.DataFrame({"city": ["k"], "cell_id": [0],
+                                                      "lat": [1.0], "lon": [2.0],
+                                                      "n_nodes": [6], "split": ["train"]}),
+                          tmp_path)
+    part = warehouse.partition_dir("cells", "k", tmp_path) / "part-0.parquet"
+    part.write_bytes(part.read_bytes()[:40])
+    with pytest.raises(WarehouseError, match=r"table 'cells' of city 'k' is unreadable at .*"
+                                             r"rebuild it \(gotpr build k\)"):
+        warehouse.read_table("cells", "k", tmp_path)

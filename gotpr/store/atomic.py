@@ -58,6 +58,11 @@ def atomic_file(path: str | os.PathLike, *, keep_suffix: bool = True,
     try:
         yield tmp
         os.replace(tmp, path)
+    except OSError as exc:
+        if exc.filename in (str(tmp), tmp) and exc.errno is not None:
+            # The temporary name is ours, not the caller's: the error names the target.
+            raise type(exc)(exc.errno, exc.strerror, str(path)) from None
+        raise
     finally:
         tmp.unlink(missing_ok=True)
 

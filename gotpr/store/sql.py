@@ -11,6 +11,7 @@ warehouse tables and can open no network connection.
 
 from __future__ import annotations
 
+import re
 import shutil
 import tempfile
 import threading
@@ -28,6 +29,8 @@ from gotpr.store.atomic import atomic_file
 _VIEWS_SQL = settings.REPO_ROOT / "sql" / "views.sql"
 EXAMPLES_DIR = settings.REPO_ROOT / "sql" / "examples"
 VIEWS_FILE = "gotpr.duckdb"
+
+_PIVOT = re.compile(r"\b(?:un)?pivot\b", re.IGNORECASE)
 
 #: Words that may follow EXPLAIN before the statement it explains.
 _EXPLAIN_WORDS = {"explain", "analyze", "analyse"}
@@ -175,9 +178,14 @@ def _check_read_only(query: str) -> None:
         raise WarehouseError(f"cannot parse query: {_first_line(exc)}") from exc
     if not statements:
         raise WarehouseError("empty query")
+    if len(statements) > 1:  # only the last result would be printed
+        raise WarehouseError(f"one statement at a time: got {len(statements)} (run each "
+                             "on its own)")
     for stmt in statements:
         kind = _kind(stmt)
-        if kind == "SELECT":
+        if kind == "SELECT" or (kind == "MULTI" and _PIVOT.search(query)):
+            # DuckDB expands a PIVOT without an IN list into statements of its own (the
+            # distinct values first): a query all the same.
             continue
         if kind != "EXPLAIN":
             raise _refuse(kind)

@@ -177,11 +177,16 @@ def read_table(table: str, city: str, warehouse: Path | None = None) -> pd.DataF
             f"table {table!r} has no partition for city {city!r} at {path}; "
             f"materialize the {table!r} asset for {city!r} first (gotpr build {city})"
         )
-    if table == "osm_features":
-        import geopandas as gpd
+    try:
+        if table == "osm_features":
+            import geopandas as gpd
 
-        return gpd.read_parquet(path)
-    return pq.read_table(path).to_pandas()
+            return gpd.read_parquet(path)
+        return pq.read_table(path).to_pandas()
+    except (OSError, pa.ArrowException, ValueError) as exc:  # truncated or not Parquet
+        reason = " ".join(str(exc).split())[:200]
+        raise WarehouseError(f"table {table!r} of city {city!r} is unreadable at {path} "
+                             f"({reason}); rebuild it (gotpr build {city})") from exc
 
 
 def has_table(table: str, city: str, warehouse: Path | None = None) -> bool:

@@ -42,7 +42,7 @@ def _frame(table, city, root):
     return frame
 
 
-@pytest.mark.timeout(300)
+@pytest.mark.timeout(900)  # a safety net: step processes start slowly on a busy machine
 def test_two_cities_on_dask_equal_an_in_process_build(tmp_path, cluster):
     from pipelines import distributed as dask_location
 

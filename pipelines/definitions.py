@@ -21,6 +21,7 @@ from pipelines.io_manager import WarehouseIOManager
 from pipelines.jobs import city_build_job, full_evaluation_job
 from pipelines.partitions import city_partitions
 from pipelines.resources import (
+    PUBLISH_ASSET,
     HumanSetResource,
     ModelResource,
     OverpassResource,
@@ -94,8 +95,15 @@ def build_definitions(cities_file: Path | str | None = None,
 def materialize(definitions: dg.Definitions, selection, partition_key: str | None = None,
                 **kwargs) -> dg.ExecuteInProcessResult:
     """:func:`dagster.materialize` of ``selection`` with the assets, checks and resources of
-    ``definitions`` (``resources=`` in ``kwargs`` adds to or replaces some of them)."""
+    ``definitions`` (``resources=`` in ``kwargs`` adds to or replaces some of them).
+
+    A city's run also materializes ``snapshots``, the step that publishes the run's
+    generation (:mod:`gotpr.store.generations`), whatever else ``selection`` names.
+    """
     resources = dict(definitions.resources or {}) | kwargs.pop("resources", {})
+    if partition_key is not None and selection is not None:
+        selection = (dg.AssetSelection.from_coercible(selection)
+                     | dg.AssetSelection.assets(PUBLISH_ASSET))
     return dg.materialize([*definitions.assets, *definitions.asset_checks], selection=selection,
                           partition_key=partition_key, resources=resources, **kwargs)
 

@@ -192,6 +192,7 @@ def test_a_quote_and_glob_characters_in_the_warehouse_path(tmp_path):
     frame = pd.DataFrame({"city": ["q"], "cell_id": [0], "lat": [1.0], "lon": [2.0],
                           "n_nodes": [6], "split": ["train"]})
     warehouse.write_table("cells", "q", frame, root)
+    sql.refresh_views(root)  # a build refreshes them once; write_table only writes
     got = sql.query("SELECT city, cell_id FROM cells", root)
     assert got.to_dict("records") == [{"city": "q", "cell_id": 0}]
     con = duckdb.connect(str(root / sql.VIEWS_FILE), read_only=True)
@@ -224,8 +225,8 @@ def test_an_endless_query_stops_at_a_signal_in_one_line_exit_130(built, signum):
     import signal
     import time
 
-    proc = _gotpr_sql(built, ENDLESS)
-    time.sleep(8)  # past start-up, inside DuckDB
+    proc = _gotpr_sql(built, ENDLESS, GOTPR_SQL_TIMEOUT_S="600")
+    time.sleep(8)  # past start-up (the signal may also come before DuckDB starts)
     assert proc.poll() is None, proc.communicate()
     sent = time.monotonic()
     proc.send_signal(getattr(signal, signum))
@@ -253,8 +254,8 @@ def test_the_time_and_memory_limits_end_a_query_in_one_line(built):
 def test_the_defaults_suit_a_shared_machine(built):
     con = sql.sandboxed(built)
     try:
-        limit = con.sql("SELECT current_setting('memory_limit') AS m").fetchone()[0]
-        threads = con.sql("SELECT current_setting('threads') AS t").fetchone()[0]
+        limit = con.execute("SELECT current_setting('memory_limit')").fetchone()[0]
+        threads = con.execute("SELECT current_setting('threads')").fetchone()[0]
     finally:
         con.close()
     assert limit.replace(" ", "") in ("953.6MiB", "1.0GiB", "1GB", "1000.0MB") and threads == 2

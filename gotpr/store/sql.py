@@ -178,9 +178,6 @@ def _check_read_only(query: str) -> None:
         raise WarehouseError(f"cannot parse query: {_first_line(exc)}") from exc
     if not statements:
         raise WarehouseError("empty query")
-    if len(statements) > 1:  # only the last result would be printed
-        raise WarehouseError(f"one statement at a time: got {len(statements)} (run each "
-                             "on its own)")
     for stmt in statements:
         kind = _kind(stmt)
         if kind == "SELECT" or (kind == "MULTI" and _PIVOT.search(query)):
@@ -197,12 +194,24 @@ def _check_read_only(query: str) -> None:
             if not inner:
                 raise WarehouseError("EXPLAIN of nothing: give it a SELECT query")
             raise _refuse(_kind(inner[0]), explained=True)
+    if len(statements) > 1:  # only the last result would be printed
+        raise WarehouseError(f"one statement at a time: got {len(statements)} (run each "
+                             "on its own)")
 
 
 def _first_line(exc: BaseException) -> str:
     """DuckDB's message without the echoed query and caret lines that follow it."""
     text = str(exc).split("\n\nLINE ", 1)[0]
     return " ".join(line.strip() for line in text.splitlines() if line.strip())
+
+
+def _interrupt(con, done: threading.Event, wait_s: float = 5.0) -> None:
+    """Interrupt ``con`` until its query ends: an interrupt that arrives before DuckDB
+    starts executing is forgotten when it does, so it is sent again until it holds."""
+    deadline = time.monotonic() + wait_s
+    while not done.is_set() and time.monotonic() < deadline:
+        con.interrupt()
+        done.wait(0.05)
 
 
 def query(sql: str, warehouse_root: Path | None = None, *,
@@ -243,13 +252,11 @@ def query(sql: str, warehouse_root: Path | None = None, *,
         threading.Thread(target=run, name="gotpr-sql", daemon=True).start()
         while not done.wait(min(0.05, max(0.001, deadline - time.monotonic()))):
             if time.monotonic() >= deadline:
-                con.interrupt()
-                done.wait(5)
+                _interrupt(con, done)
                 raise WarehouseError(
                     f"query stopped at its time limit of {timeout:g} s (GOTPR_SQL_TIMEOUT_S)")
     except KeyboardInterrupt:
-        con.interrupt()
-        done.wait(5)
+        _interrupt(con, done)
         raise
     finally:
         if done.is_set():

@@ -11,6 +11,7 @@ import json
 import os
 import signal
 import sys
+import threading
 from pathlib import Path
 
 from gotpr.errors import BuildInterrupted, GotprError
@@ -128,7 +129,18 @@ def cmd_sql(args) -> int:
             raise GotprError(f"no such SQL file: {text} (looked in the current folder and "
                              f"{EXAMPLES_DIR})")
         text = path.read_text(encoding="utf-8")
-    _print_frame(query(text), args.format)
+    try:
+        frame = query(text)
+    except (KeyboardInterrupt, GotprError) as exc:
+        if any(t.name == "gotpr-sql" and t.is_alive() for t in threading.enumerate()):
+            # DuckDB did not stop in time and would hold the interpreter's exit: leave now.
+            stopped = isinstance(exc, KeyboardInterrupt)
+            print(f"gotpr: error: {'interrupted' if stopped else _one_line(exc)}",
+                  file=sys.stderr, flush=True)
+            sys.stdout.flush()
+            os._exit(EXIT_INTERRUPTED if stopped else EXIT_ERROR)
+        raise
+    _print_frame(frame, args.format)
     return 0
 
 

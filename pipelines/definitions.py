@@ -16,6 +16,7 @@ import dagster as dg
 from assets import evaluation, human, osm, retrieval, scene, text
 from gotpr import settings
 from gotpr.cities import load_cities, training_cities
+from gotpr.store import generations
 from pipelines.checkpoint_io import CHECKPOINT_IO, CheckpointIOManager
 from pipelines.io_manager import WarehouseIOManager
 from pipelines.jobs import city_build_job, full_evaluation_job
@@ -104,8 +105,17 @@ def materialize(definitions: dg.Definitions, selection, partition_key: str | Non
     if partition_key is not None and selection is not None:
         selection = (dg.AssetSelection.from_coercible(selection)
                      | dg.AssetSelection.assets(PUBLISH_ASSET))
-    return dg.materialize([*definitions.assets, *definitions.asset_checks], selection=selection,
-                          partition_key=partition_key, resources=resources, **kwargs)
+    try:
+        return dg.materialize([*definitions.assets, *definitions.asset_checks],
+                              selection=selection, partition_key=partition_key,
+                              resources=resources, **kwargs)
+    finally:
+        store = resources.get("store")
+        if partition_key is not None and isinstance(store, WarehouseResource):
+            # The run ran in this process: a claim it left (a run that skipped its
+            # publish, the city being unchanged) must not hold the city for this
+            # process's next run.
+            generations.release(store.path(), partition_key)
 
 
 defs = build_definitions()

@@ -124,7 +124,8 @@ def _parse_request(params: Mapping[str, str], cities: Mapping[str, Locator]
                            f"{settings.MAX_TEXT_CHARS}", 413)
     raw_k = params.get("k", "5")
     # Digits only: int() would also take '5_0' (50), ' 5' and '+5'.
-    if not (raw_k.isascii() and raw_k.isdigit()):
+    digits = raw_k[1:] if raw_k.startswith("-") else raw_k
+    if not (digits.isascii() and digits.isdigit()):
         raise RequestError(f"k must be an integer, got {raw_k[:40]!r}")
     k = int(raw_k)
     if not 1 <= k <= MAX_TOP_K:

@@ -10,8 +10,8 @@ for the same texts (one client, no HTTP).
 
     GOTPR_WAREHOUSE=... .venv/bin/python bench/bench_serve.py kitti --requests 2000 --clients 8
 
-With ``--abuse`` it then starts a second server (``--allow-heavy`` when the flood's
-method is ``ged`` or ``rerank_all``) and measures
+With ``--abuse`` it then starts a second server (as deployed: without
+``--allow-heavy`` unless given) and measures
 the p99 of normal queries from one client alone (unloaded), and again while
 ``--slow-clients`` connections send half a request head each (reconnecting when the
 server closes them) and ``--hangups`` clients keep sending heavy ``--heavy-method``
@@ -190,12 +190,12 @@ def abuse(args, texts: list[str], paths: list[str]) -> None:
     heavy = "/locate?" + urllib.parse.urlencode(
         {"city": args.city, "q": max(texts, key=len), "k": 100, "method": args.heavy_method})
     port = free_port()
-    heavy_flag = ("--allow-heavy",) if args.heavy_method in ("ged", "rerank_all") else ()
-    proc = start_server(args.city, port, args.cities_file, heavy_flag)
+    proc = start_server(args.city, port, args.cities_file,
+                        ("--allow-heavy",) if args.allow_heavy else ())
     try:
         run_load(port, paths, len(paths), 1)  # warm
         alone, alone_err, _ = run_load(port, paths, args.abuse_requests, 1)
-        one_heavy, _, _ = run_load(port, [heavy], 3, 1)
+        one_heavy, _, _ = run_load(port, [heavy], 3, 1)  # errors when refused: expected
         stop = threading.Event()
         closed = slow_clients(port, args.slow_clients, stop)
         sent = hangup_flood(port, heavy, args.hangups, stop)
@@ -212,7 +212,7 @@ def abuse(args, texts: list[str], paths: list[str]) -> None:
           f"{args.abuse_requests} normal queries from one client alone, then during it\n")
     print("| what | value |")
     print("|---|---|")
-    print(f"| one {args.heavy_method} request (median of 3) | "
+    print(f"| one {args.heavy_method} request (median of 3; a 403 without --allow-heavy) | "
           f"{float(np.median(one_heavy)):.0f} ms |")
     print(f"| normal p50 / p99 alone | {float(np.median(alone)):.1f} / {p99a:.1f} ms |")
     print(f"| normal p50 / p99 under abuse | {float(np.median(loaded)):.1f} / {p99l:.1f} ms |")
@@ -238,9 +238,11 @@ def main() -> None:
     parser.add_argument("--abuse-requests", type=int, default=300)
     parser.add_argument("--slow-clients", type=int, default=200)
     parser.add_argument("--hangups", type=int, default=20)
-    parser.add_argument("--heavy-method", default="hybrid",
-                        help="method of the hung-up flood (ged/rerank_all start the server "
-                             "with --allow-heavy)")
+    parser.add_argument("--heavy-method", default="ged",
+                        help="method of the hung-up flood (default ged: refused by a server "
+                             "started without --allow-heavy)")
+    parser.add_argument("--allow-heavy", action="store_true",
+                        help="start the abuse server with --allow-heavy")
     args = parser.parse_args()
     os.environ.setdefault("HF_HUB_OFFLINE", "1")
 

@@ -186,17 +186,17 @@ def _city_snapshot(context: dg.AssetExecutionContext, store: WarehouseResource):
     metadata = {
         "generation": record["generation"],
         "dropped": dg.MetadataValue.json(record["dropped"]),
-        "snapshot_id": record["snapshot_id"],
-        "previous_snapshot": record["previous_id"] or "",
-        "content_hash": record["content_hash"],
-        "data_timestamp": str(record["data_timestamp"] or "unknown"),
+        "snapshot_id": record["snapshot_id"] or "",
+        "previous_snapshot": record.get("previous_id") or "",
+        "content_hash": record.get("content_hash") or "",
+        "data_timestamp": str(record.get("data_timestamp") or "unknown"),
         "kept_snapshots": dg.MetadataValue.json(kept),
         "pruned": dg.MetadataValue.json(record["pruned"]),
         "tables": dg.MetadataValue.md(markdown_table(
             pd.DataFrame(
                 [{"table": t, **c} for t, c in sorted(record["tables"].items())]))),
     }
-    previous = record["previous_id"]
+    previous = record.get("previous_id")
     if previous and previous in kept and not record.get("unchanged"):
         change = snapshots.changes(city.name, previous, root)
         metadata["changes_since_previous"] = dg.MetadataValue.json(change)

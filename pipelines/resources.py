@@ -17,7 +17,10 @@ PUBLISH_ASSET = "snapshots"
 
 def run_city(context) -> str | None:
     """The city partition of the run a resource is set up for (None: no single city)."""
-    run = getattr(context, "run", None)
+    try:
+        run = context.run
+    except Exception:  # noqa: BLE001  a context built outside any run has none
+        return None
     return run.tags.get("dagster/partition") if run is not None else None
 
 

@@ -11,7 +11,7 @@ from gotpr.labels.vectors import LabelVectors
 from gotpr.model.checkpoint import load_checkpoint
 from gotpr.retrieval.build_index import build_cell_index
 from gotpr.retrieval.paths import checkpoint_path, label_vectors_path
-from gotpr.store import warehouse
+from gotpr.store import generations, warehouse
 from gotpr.threads import single_thread_inference
 from pipelines.checkpoint_io import CHECKPOINT_IO
 from pipelines.io_manager import ALLOW_MISSING
@@ -91,7 +91,7 @@ def _cell_index(context: dg.AssetExecutionContext, store: WarehouseResource, emb
     return dg.MaterializeResult(metadata={
         "dagster/row_count": meta["cells"], "kind": meta["kind"], "dim": meta["dim"],
         "bytes": meta["bytes"], "seconds": round(time.perf_counter() - started, 2),
-        "path": dg.MetadataValue.path(meta["path"]),
+        "path": dg.MetadataValue.path(str(generations.published_path(meta["path"]))),
     })
 
 

@@ -88,7 +88,8 @@ class WarehouseIOManager(dg.ConfigurableIOManager):
         context.add_output_metadata({
             "dagster/row_count": len(obj),
             "bytes": path.stat().st_size,
-            "path": dg.MetadataValue.path(str(path)),
+            # where readers find it once the run's generation is published
+            "path": dg.MetadataValue.path(str(generations.published_path(path))),
             "dagster/column_schema": column_schema(path),
         })
 

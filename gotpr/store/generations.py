@@ -172,6 +172,17 @@ def stagings(base: Path, city: str) -> list[Path]:
     return sorted(p for p in folder.iterdir() if _STAGING.match(p.name))
 
 
+def published_path(path: Path) -> Path:
+    """Where a file written in a staging generation lies once the generation is published
+    (``.gen-000008.staging-<run>/x`` -> ``gen-000008/x``); other paths unchanged."""
+    parts = list(Path(path).parts)
+    for i, part in enumerate(parts):
+        match = _STAGING.match(part)
+        if match:
+            parts[i] = f"gen-{match[1]}"
+    return Path(*parts)
+
+
 def read_manifest(gen: Path) -> dict:
     try:
         return json.loads((Path(gen) / MANIFEST).read_text(encoding="utf-8"))

@@ -120,16 +120,17 @@ def current_name(base: Path, city: str) -> str | None:
 def resolve(base: Path, city: str) -> Path | None:
     """The generation folder a read or write of ``city`` goes to, or None (legacy layout).
 
-    A pin of this context (:func:`pinned`) first, then the staging folder of a build
-    running in this process, then the current generation.
+    The staging folder of a build running in this process first (its steps read what
+    they wrote, and a build never writes into a published generation), then a pin of
+    this context (:func:`pinned`), then the current generation.
     """
     key = _key(base, check_city_name(city))
-    pins = _PINS.get()
-    if pins and key in pins:
-        return pins[key]
     staged = _STAGED.get(key)
     if staged is not None:
         return staged[0]
+    pins = _PINS.get()
+    if pins and key in pins:
+        return pins[key]
     return current(base, city)
 
 

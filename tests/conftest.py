@@ -1,28 +1,37 @@
-"""Shared fixtures: real OSM extracts from ``$GOTPR_SHARED/osm`` and a scratch warehouse."""
+"""Shared fixtures: real OSM extracts from ``$GOTPR_SHARED/osm``, the test cities, scratch
+warehouses and one built KITTI warehouse for the whole session.
+
+Nothing is written at import: the test cities file is written by :func:`pytest_configure`
+(before collection, so test modules may name :data:`TEST_CITIES`) and removed at the end.
+"""
 
 from __future__ import annotations
 
 import os
+import shutil
 import tempfile
 from pathlib import Path
+from typing import NamedTuple
 
 import pytest
 
 from gotpr import settings
 
-# The test cities, written once per session: test modules pass TEST_CITIES to
-# pipelines.definitions.build_definitions (see pipeline_defs below).
-TEST_ROOT = Path(tempfile.mkdtemp(prefix="gotpr-tests-"))
+#: Where the session's test cities live; written by pytest_configure, not at import.
+TEST_ROOT = Path(tempfile.gettempdir()) / f"gotpr-tests-{os.getpid()}"
+#: The test cities: test modules pass it to pipelines.definitions.build_definitions
+#: (see pipeline_defs below); subprocesses find it through GOTPR_CITIES.
+TEST_CITIES = TEST_ROOT / "cities.toml"
 _OSM = settings.shared_dir() / "osm"
 
 
 def _write_test_cities() -> Path:
+    TEST_ROOT.mkdir(parents=True, exist_ok=True)
     kitti = _OSM / "karlsruhe-kitti-0005.osm.bz2"
     truncated = TEST_ROOT / "truncated.osm.bz2"
     if kitti.exists():
         truncated.write_bytes(kitti.read_bytes()[: kitti.stat().st_size // 2])
-    path = TEST_ROOT / "cities.toml"
-    path.write_text(
+    TEST_CITIES.write_text(
         f"""
 [cities.kitti]
 source = "{kitti}"
@@ -52,10 +61,15 @@ spacing_m = 50
 """,
         encoding="utf-8",
     )
-    return path
+    return TEST_CITIES
 
 
-TEST_CITIES = _write_test_cities()
+def pytest_configure(config):
+    _write_test_cities()
+
+
+def pytest_unconfigure(config):
+    shutil.rmtree(TEST_ROOT, ignore_errors=True)
 
 
 def pipeline_defs(warehouse: Path | None = None, cities_file: Path | None = None):
@@ -99,3 +113,43 @@ def warehouse(tmp_path, monkeypatch) -> Path:
     root.mkdir()
     monkeypatch.setenv("GOTPR_WAREHOUSE", str(root))
     return root
+
+
+class Built(NamedTuple):
+    """A warehouse built through Dagster: its root and the in-process run's result."""
+
+    root: Path
+    result: object
+
+
+@pytest.fixture(scope="session")
+def kitti_built(tmp_path_factory) -> Built:
+    """The KITTI patch built once for the session through Dagster with the pipeline's real
+    resources: every per-city asset (warehouse, text, retrieval, quick evaluation, human dev
+    recall) but the cross-city report, one description per cell and tier.
+
+    READ-ONLY: tests that write (a table, an index file, an evaluation) take
+    :func:`kitti_copy` instead.
+    """
+    _shared_file("osm/karlsruhe-kitti-0005.osm.bz2")
+    import dagster as dg
+
+    from pipelines.definitions import materialize
+    from pipelines.resources import TextResource
+
+    root = tmp_path_factory.mktemp("kitti_wh")
+    result = materialize(
+        pipeline_defs(root),
+        dg.AssetSelection.all() - dg.AssetSelection.assets("evaluation_report"),
+        partition_key="kitti", resources={"text": TextResource(per_cell=1)},
+    )
+    assert result.success
+    return Built(root, result)
+
+
+@pytest.fixture()
+def kitti_copy(kitti_built, tmp_path) -> Path:
+    """A private copy of :func:`kitti_built`'s warehouse, for a test that writes into it."""
+    copy = tmp_path / "kitti_wh"
+    shutil.copytree(kitti_built.root, copy)
+    return copy

@@ -12,8 +12,8 @@ from gotpr.store import warehouse
 from pipelines import definitions
 from pipelines.io_manager import WarehouseIOManager
 
-#: The smallest test city with features: a few cells of Krems (see tests/conftest.py).
-CITY = "krems_dev"
+#: The session's built KITTI warehouse (tests/conftest.py's kitti_built).
+CITY = "kitti"
 TABLES = ("osm_features", "cells", "scene_nodes", "scene_edges", "scene_node_terms",
           "descriptions", "text_nodes", "text_edges", "parse_quality")
 
@@ -61,12 +61,9 @@ def test_resources_share_one_warehouse_root(tmp_path):
 
 
 @pytest.fixture(scope="module")
-def small_city(tmp_path_factory):
-    root = tmp_path_factory.mktemp("wh")
-    result = definitions.materialize(pipeline_defs(root),
-                                     dg.AssetSelection.groups("city_warehouse", "text"),
-                                     partition_key=CITY)
-    return root, result
+def small_city(kitti_built):
+    """The session's KITTI warehouse and the run that built it: read, never written, here."""
+    return kitti_built
 
 
 def test_a_small_city_lands_where_the_io_manager_says(small_city):

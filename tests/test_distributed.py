@@ -21,6 +21,8 @@ from conftest import TEST_CITIES, pipeline_defs  # noqa: E402
 from gotpr.store import snapshots, warehouse  # noqa: E402
 from pipelines.definitions import materialize  # noqa: E402
 
+pytestmark = pytest.mark.slow  # a Dask cluster and two full city builds
+
 CITIES = ("kitti", "toronto_downtown")
 TABLES = ("osm_features", "cells", "scene_nodes", "scene_edges")
 

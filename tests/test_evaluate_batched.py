@@ -24,17 +24,13 @@ pytestmark = pytest.mark.skipif(not checkpoint_path().exists(),
                                 reason="the committed embedder checkpoint is missing")
 
 
+RESOURCES = {"text": TextResource(per_cell=1)}  # as tests/conftest.py's kitti_built
+
+
 @pytest.fixture(scope="module")
-def built(tmp_path_factory, shared_osm):
-    shared_osm("karlsruhe-kitti-0005.osm.bz2")
-    root = tmp_path_factory.mktemp("wh")
-    defs = pipeline_defs(root)
-    resources = {"text": TextResource(per_cell=1)}
-    selection = (dg.AssetSelection.groups("city_warehouse", "text", "retrieval")
-                 - dg.AssetSelection.assets("embedder"))
-    result = materialize(defs, selection, partition_key="kitti", resources=resources)
-    assert result.success
-    return root, (defs, resources)
+def built(kitti_built):
+    """The session's KITTI warehouse (tests/conftest.py): read, never written, here."""
+    return kitti_built.root, (pipeline_defs(kitti_built.root), RESOURCES)
 
 
 @pytest.fixture(scope="module")
@@ -121,8 +117,9 @@ def test_pair_scorer_scores_like_score_pairs_on_kitti(city):
     assert np.abs(heads - plain[:, rows[::7][:10]]).max() < 1e-5
 
 
-def test_quick_then_full_evaluation_through_dagster(built):
-    root, (defs, resources) = built
+@pytest.mark.slow
+def test_quick_then_full_evaluation_through_dagster(kitti_copy):
+    root, defs, resources = kitti_copy, pipeline_defs(kitti_copy), RESOURCES
     quick = materialize(defs, dg.AssetSelection.assets(*EVALUATION_ASSETS),
                         partition_key="kitti", resources=resources)
     assert quick.success

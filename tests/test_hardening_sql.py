@@ -12,16 +12,13 @@ import socket
 import threading
 from pathlib import Path
 
-import dagster as dg
 import duckdb
 import pandas as pd
 import pytest
-from conftest import pipeline_defs
 
 from gotpr.errors import WarehouseError
 from gotpr.store import sql, warehouse
 from pipelines import cli
-from pipelines.definitions import materialize
 
 
 def tree_hash(root: Path) -> dict[str, str]:
@@ -31,12 +28,9 @@ def tree_hash(root: Path) -> dict[str, str]:
 
 
 @pytest.fixture(scope="module")
-def built(tmp_path_factory):
-    root = tmp_path_factory.mktemp("wh")
-    result = materialize(pipeline_defs(root), dg.AssetSelection.groups("city_warehouse"),
-                         partition_key="kitti")
-    assert result.success
-    return root
+def built(kitti_built):
+    """The session's KITTI warehouse (tests/conftest.py): every refusal must leave it as is."""
+    return kitti_built.root
 
 
 @pytest.fixture()

@@ -51,6 +51,7 @@ def test_bad_sets_are_refused_with_file_and_line(tmp_path, lines, message):
         human.load_set(tmp_path / "missing.jsonl")
 
 
+@pytest.mark.slow
 def test_human_dev_recall_asset(tmp_path):
     root = tmp_path / "wh"
     selection = (dg.AssetSelection.groups("city_warehouse", "retrieval")

@@ -201,6 +201,7 @@ def _recall_vs_flat(index: CellIndex, x: np.ndarray, q: np.ndarray) -> float:
     return recall_at_k(found, truth)  # ids are row positions here
 
 
+@pytest.mark.slow
 def test_hnsw_recall_on_random_vectors(random_20k):
     x = random_20k
     index = CellIndex.build(x, np.arange(len(x)), kind="hnsw")

@@ -97,9 +97,13 @@ def test_order_preserved_with_mixed_lengths(encoder):
     np.testing.assert_allclose(backwards, together[::-1], atol=1e-6)
 
 
+@pytest.fixture(scope="module")
+def baseline(encoder) -> np.ndarray:
+    return encoder.encode(LABELS)
+
+
 @pytest.mark.parametrize("batch_size", [1, 2, 5, 64, 1000])
-def test_batch_size_does_not_change_vectors(encoder, batch_size):
-    baseline = encoder.encode(LABELS)
+def test_batch_size_does_not_change_vectors(encoder, baseline, batch_size):
     np.testing.assert_allclose(encoder.encode(LABELS, batch_size=batch_size), baseline, atol=1e-6)
 
 

@@ -27,10 +27,9 @@ def city_keys() -> list[str]:
 
 
 @pytest.fixture(scope="module")
-def built(tmp_path_factory):
-    root = tmp_path_factory.mktemp("wh")
-    result = run_city("kitti", root)
-    return root, result
+def built(kitti_built):
+    """The session's KITTI warehouse (tests/conftest.py), built with every per-city asset."""
+    return kitti_built
 
 
 def test_partitions_are_the_configured_cities():
@@ -82,7 +81,7 @@ def test_sql_refuses_writes(built, statement):
 def test_sql_unknown_table_names_what_is_built(built):
     root, _ = built
     with pytest.raises(WarehouseError, match="tables built so far: cells"):
-        sql.query("SELECT * FROM recall", root)
+        sql.query("SELECT * FROM report", root)  # the cross-city report: not built
 
 
 def test_empty_area_fails_clearly_and_leaves_no_partition(tmp_path):
@@ -119,6 +118,7 @@ def test_definitions_load():
     assert defs.resolve_schedule_def("weekly_city_refresh").cron_schedule == "0 3 * * 1"
 
 
+@pytest.mark.slow
 def test_two_cities_in_parallel_with_the_multiprocess_executor(tmp_path):
     """Two runs at once, each with Dagster's default multiprocess executor, one warehouse."""
     home = tmp_path / "dagster_home"

@@ -2,7 +2,6 @@
 
 import json
 
-import dagster as dg
 import numpy as np
 import pytest
 from conftest import pipeline_defs
@@ -14,22 +13,15 @@ from gotpr.scene.graph import SceneGraph
 from gotpr.store import warehouse
 from pipelines.cli import main as cli
 from pipelines.definitions import materialize
-from pipelines.resources import TextResource
 
 pytestmark = pytest.mark.skipif(not checkpoint_path().exists(),
                                 reason="the committed embedder checkpoint is missing")
 
 
 @pytest.fixture(scope="module")
-def built(tmp_path_factory):
-    root = tmp_path_factory.mktemp("wh")
-    result = materialize(
-        pipeline_defs(root),
-        dg.AssetSelection.all() - dg.AssetSelection.assets("evaluation_report"),
-        partition_key="kitti", resources={"text": TextResource(per_cell=1)},
-    )
-    assert result.success
-    return root, result
+def built(kitti_built):
+    """The session's KITTI warehouse (tests/conftest.py): read, never written, here."""
+    return kitti_built
 
 
 @pytest.fixture(scope="module")
@@ -206,8 +198,8 @@ def test_training_regions_are_evaluated_on_test_cells_only():
     assert len(query_cells(get_city("kitti"), cells)) == 3
 
 
-def test_cross_city_report(built):
-    root, _ = built
+def test_cross_city_report(kitti_copy):
+    root = kitti_copy
     result = materialize(pipeline_defs(root), ["evaluation_report"])
     assert result.success
     report = warehouse.read_table("report", "all", root)

@@ -35,19 +35,9 @@ TEXTS = [
 
 
 @pytest.fixture(scope="module")
-def built(tmp_path_factory, shared_osm):
-    """KITTI built through the Dagster pipeline (warehouse, text, retrieval) in a tmp dir."""
-    shared_osm("karlsruhe-kitti-0005.osm.bz2")
-    base = tmp_path_factory.mktemp("serve")
-    root = base / "wh"
-    with pytest.MonkeyPatch.context() as mp:
-        mp.setenv("GOTPR_WAREHOUSE", str(root))
-        mp.setenv("DAGSTER_HOME", str(base / "dagster_home"))
-        (base / "dagster_home").mkdir()
-        from pipelines.build import build_city
-
-        build_city(CITY, cities_file=str(TEST_CITIES), select="warehouse,text,retrieval")
-    return root
+def built(kitti_built):
+    """The session's KITTI warehouse (warehouse, text, retrieval; tests/conftest.py)."""
+    return kitti_built.root
 
 
 def _free_port() -> int:

@@ -20,6 +20,8 @@ from gotpr.store import snapshots, sql, warehouse
 from pipelines.definitions import ALL_CHECKS
 from pipelines.resources import WarehouseResource
 
+pytestmark = pytest.mark.slow  # several full warehouse builds and refreshes
+
 CITY = "kitti"  # a partition of the test cities file; its source is overridden below
 BBOX = [49.0080, 8.4190, 49.0150, 8.4300]  # fixed, so both versions share one grid
 RENAMES = 3

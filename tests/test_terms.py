@@ -2,10 +2,8 @@
 
 import json
 
-import dagster as dg
 import numpy as np
 import pytest
-from conftest import pipeline_defs
 
 from gotpr.cities import parse_city
 from gotpr.labels.similarity import Similarity
@@ -17,7 +15,6 @@ from gotpr.scene.citygraphs import CityGraphs
 from gotpr.scene.graph import SceneGraph
 from gotpr.scene.terms import element_terms, node_terms
 from gotpr.store import sql, warehouse
-from pipelines.definitions import materialize
 
 
 def terms(tags):
@@ -132,11 +129,8 @@ def test_diagonal_and_distance_pick_the_right_cell(krems_centre, krems_graphs):
     assert int(np.argmax(scores)) == int(np.argmax(fit))
 
 
-def test_scene_node_terms_asset_and_sql(tmp_path):
-    root = tmp_path / "wh"
-    result = materialize(pipeline_defs(root), dg.AssetSelection.groups("city_warehouse"),
-                         partition_key="kitti")
-    assert result.success
+def test_scene_node_terms_asset_and_sql(kitti_built):
+    root, result = kitti_built
     t = warehouse.read_table("scene_node_terms", "kitti", root)
     assert list(t.columns) == ["city", "osm_type", "osm_id", "term", "kind"]
     assert {"name", "class"} <= set(t["kind"])

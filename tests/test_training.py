@@ -16,6 +16,8 @@ from pipelines.build import train_model
 from pipelines.checkpoint_io import CHECKPOINT
 from pipelines.resources import ModelResource
 
+pytestmark = pytest.mark.slow  # a city build and an embedder training run
+
 CITY = "krems_train"
 
 

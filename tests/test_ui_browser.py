@@ -26,6 +26,8 @@ from conftest import TEST_CITIES
 from gotpr import settings
 from gotpr.cities import load_cities
 
+pytestmark = pytest.mark.slow  # a headless browser over a built city
+
 CHROMIUM = Path("/usr/bin/chromium")
 CITY = "kitti"
 WAREHOUSE_ASSETS = ("osm_features", "cells", "scene_nodes", "scene_edges",

@@ -39,6 +39,7 @@ test-fast: setup
 
 lint: setup
 	$(BIN)/ruff check .
+	$(BIN)/python tools/check_layers.py
 
 bench: setup
 	$(BIN)/python bench/bench_build.py

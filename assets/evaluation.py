@@ -23,10 +23,9 @@ from gotpr.scene.graph import text_graphs_from_tables
 from gotpr.store import warehouse
 from gotpr.text.parse import load_nlp
 from gotpr.threads import single_thread_inference
+from pipelines.groups import EVALUATION_GROUP
 from pipelines.io_manager import ALLOW_MISSING, TABLE
 from pipelines.resources import TextResource, WarehouseResource
-
-EVAL_GROUP = "evaluation"
 
 
 class EvaluationConfig(dg.Config):
@@ -172,13 +171,13 @@ def build_assets(partitions: dg.PartitionsDefinition) -> list[dg.AssetsDefinitio
         name="evaluation",
         outs={
             "recall": dg.AssetOut(
-                group_name=EVAL_GROUP, kinds={"parquet"},
+                group_name=EVALUATION_GROUP, kinds={"parquet"},
                 description="Recall@1/3/5/10 (exact cell, within 25 m) per method, tier."),
             "timings": dg.AssetOut(
-                group_name=EVAL_GROUP, kinds={"parquet"},
+                group_name=EVALUATION_GROUP, kinds={"parquet"},
                 description="Latency p50/p95 per query (parse in/excluded), pairs/s."),
             "sizes": dg.AssetOut(
-                group_name=EVAL_GROUP, kinds={"parquet"},
+                group_name=EVALUATION_GROUP, kinds={"parquet"},
                 description="Bytes of graph tables, index and model, per 1000 cells."),
         },
         # The retriever opens the city's index, label cache and scene tables itself.
@@ -188,7 +187,7 @@ def build_assets(partitions: dg.PartitionsDefinition) -> list[dg.AssetsDefinitio
     # Every city's tables; a city not evaluated yet is left out.
     every_city = dg.AssetIn(metadata={ALLOW_MISSING: True})
     report = dg.asset(
-        name="evaluation_report", group_name=EVAL_GROUP, kinds={"parquet"},
+        name="evaluation_report", group_name=EVALUATION_GROUP, kinds={"parquet"},
         metadata={TABLE: "report"},
         ins={"recall": every_city, "timings": every_city, "sizes": every_city},
         description="Every built city's recall, latency and size beside the paper's figures.",

@@ -10,6 +10,7 @@ from gotpr.report.markdown import markdown_table
 from gotpr.retrieval.retriever import Retriever
 from gotpr.text.parse import load_nlp
 from gotpr.threads import single_thread_inference
+from pipelines.groups import EVALUATION_GROUP
 from pipelines.resources import HumanSetResource, WarehouseResource
 
 #: The default method, its parts, the paper's method and the two keyword baselines.
@@ -43,7 +44,7 @@ def _human_dev_recall(context: dg.AssetExecutionContext, store: WarehouseResourc
 def build_assets(partitions: dg.PartitionsDefinition) -> list[dg.AssetsDefinition]:
     """``human_dev_recall`` partitioned by ``partitions``."""
     return [dg.asset(
-        name="human_dev_recall", partitions_def=partitions, group_name="evaluation",
+        name="human_dev_recall", partitions_def=partitions, group_name=EVALUATION_GROUP,
         kinds={"parquet"},
         # The retriever opens the city's index, node terms and scene tables itself.
         deps=["cell_index", "scene_node_terms"],

@@ -20,6 +20,7 @@ import pandas as pd
 from gotpr.osm.sources import load_features
 from gotpr.report.markdown import markdown_table
 from gotpr.store import snapshots
+from pipelines.groups import WAREHOUSE_GROUP
 from pipelines.resources import OverpassResource, WarehouseResource
 
 OSM_CODE_VERSION = "1"
@@ -52,7 +53,7 @@ def _code_versions(context: dg.AssetExecutionContext) -> dict[str, str]:
     return {
         key.to_user_string(): graph.get(key).code_version or ""
         for key in sorted(graph.get_all_asset_keys())
-        if graph.has(key) and graph.get(key).group_name == "city_warehouse"
+        if graph.has(key) and graph.get(key).group_name == WAREHOUSE_GROUP
     }
 
 
@@ -172,7 +173,7 @@ def build_assets(partitions: dg.PartitionsDefinition) -> list[dg.AssetsDefinitio
     osm_features = dg.asset(
         name="osm_features",
         partitions_def=partitions,
-        group_name="city_warehouse",
+        group_name=WAREHOUSE_GROUP,
         kinds={"python", "parquet"},
         code_version=OSM_CODE_VERSION,
         # Not produced when the refresh finds the city unchanged: downstream is skipped.
@@ -183,7 +184,7 @@ def build_assets(partitions: dg.PartitionsDefinition) -> list[dg.AssetsDefinitio
     city_snapshot = dg.asset(
         key="snapshots",
         partitions_def=partitions,
-        group_name="city_warehouse",
+        group_name=WAREHOUSE_GROUP,
         kinds={"parquet"},
         code_version=SNAPSHOT_CODE_VERSION,
         # Publishing copies the partitions themselves (gotpr.store.snapshots), it loads none.

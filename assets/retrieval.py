@@ -14,10 +14,9 @@ from gotpr.retrieval.paths import checkpoint_path, label_vectors_path
 from gotpr.store import warehouse
 from gotpr.threads import single_thread_inference
 from pipelines.checkpoint_io import CHECKPOINT_IO
+from pipelines.groups import RETRIEVAL_GROUP
 from pipelines.io_manager import ALLOW_MISSING
 from pipelines.resources import ModelResource, WarehouseResource
-
-RETRIEVAL_GROUP = "retrieval"
 
 
 def _label_vectors(context: dg.AssetExecutionContext, store: WarehouseResource,

@@ -11,9 +11,8 @@ from gotpr.scene import checks
 from gotpr.scene.cells import build_scene_tables
 from gotpr.scene.terms import TERMS_VERSION, node_terms
 from gotpr.store import warehouse
+from pipelines.groups import WAREHOUSE_GROUP
 from pipelines.resources import WarehouseResource
-
-SCENE_GROUP = "city_warehouse"
 
 
 def _label_histogram(nodes, top: int = 15) -> str:
@@ -23,14 +22,14 @@ def _label_histogram(nodes, top: int = 15) -> str:
 
 def _outs() -> dict[str, dg.AssetOut]:
     return {
-        "cells": dg.AssetOut(group_name=SCENE_GROUP, code_version="1", kinds={"parquet"},
+        "cells": dg.AssetOut(group_name=WAREHOUSE_GROUP, code_version="1", kinds={"parquet"},
                              description="Grid cells with >= min_nodes features."),
-        "scene_nodes": dg.AssetOut(group_name=SCENE_GROUP, code_version="1", kinds={"parquet"},
+        "scene_nodes": dg.AssetOut(group_name=WAREHOUSE_GROUP, code_version="1", kinds={"parquet"},
                                    description="Scene-graph nodes: label, position."),
-        "scene_edges": dg.AssetOut(group_name=SCENE_GROUP, code_version="1", kinds={"parquet"},
+        "scene_edges": dg.AssetOut(group_name=WAREHOUSE_GROUP, code_version="1", kinds={"parquet"},
                                    description="Relation edges between close nodes."),
         "scene_node_terms": dg.AssetOut(
-            group_name=SCENE_GROUP, code_version=TERMS_VERSION, kinds={"parquet"},
+            group_name=WAREHOUSE_GROUP, code_version=TERMS_VERSION, kinds={"parquet"},
             description="Every name and kind of each scene-node element "
                         "(name, brand, operator, class values, cuisine, religion, "
                         "sport...), joined to scene_nodes on osm_type, osm_id."),

@@ -12,9 +12,8 @@ from gotpr.scene.graph import graphs_to_tables
 from gotpr.text.describe import generate_descriptions
 from gotpr.text.parse import load_nlp, parse_many
 from gotpr.text.parse_quality import parse_quality
+from pipelines.groups import TEXT_GROUP
 from pipelines.resources import TextResource, WarehouseResource
-
-TEXT_GROUP = "text"
 
 
 def _descriptions(context: dg.AssetExecutionContext, text: TextResource,

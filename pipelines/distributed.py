@@ -21,10 +21,11 @@ import dagster as dg
 from dagster_dask import dask_executor
 
 from pipelines import definitions
+from pipelines.groups import WAREHOUSE_GROUP
 
 city_warehouse_dask_job = dg.define_asset_job(
     "city_warehouse_dask_job",
-    selection=dg.AssetSelection.groups("city_warehouse"),
+    selection=dg.AssetSelection.groups(WAREHOUSE_GROUP),
     executor_def=dask_executor,
     description="The city warehouse (OSM features, scene tables, checks, snapshot) on Dask.",
 )

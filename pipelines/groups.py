@@ -1,15 +1,26 @@
-"""Asset groups ``gotpr build --select`` accepts; no Dagster import, so checking is instant."""
+"""The Dagster asset groups: their names, spelled once here and imported by the assets,
+jobs, schedules and the Dask location, and the words ``gotpr build --select`` accepts.
+No Dagster import, so checking ``--select`` is instant."""
 
 from __future__ import annotations
 
 from gotpr.errors import GotprError
 
+#: OSM features, cells and scene graphs (steps 1-3).
+WAREHOUSE_GROUP = "city_warehouse"
+#: Generated descriptions and their parsed text graphs (steps 4-5).
+TEXT_GROUP = "text"
+#: Label vectors, the embedder and the per-city cell index (steps 6-8).
+RETRIEVAL_GROUP = "retrieval"
+#: Recall, timings and sizes per city, the human dev recall and the cross-city report.
+EVALUATION_GROUP = "evaluation"
+
 #: ``--select`` word -> Dagster asset group.
 GROUPS = {
-    "warehouse": "city_warehouse",
-    "text": "text",
-    "retrieval": "retrieval",
-    "evaluation": "evaluation",
+    "warehouse": WAREHOUSE_GROUP,
+    "text": TEXT_GROUP,
+    "retrieval": RETRIEVAL_GROUP,
+    "evaluation": EVALUATION_GROUP,
 }
 
 

@@ -12,6 +12,8 @@ import time
 
 import dagster as dg
 
+from pipelines.groups import EVALUATION_GROUP, RETRIEVAL_GROUP, TEXT_GROUP, WAREHOUSE_GROUP
+
 #: The per-city evaluation assets (one multi-asset, op ``evaluation``).
 EVALUATION_ASSETS = ("recall", "timings", "sizes")
 
@@ -23,7 +25,8 @@ def evaluation_run_config(mode: str, progress: bool = False) -> dict:
 
 city_build_job = dg.define_asset_job(
     "city_build_job",
-    selection=dg.AssetSelection.groups("city_warehouse", "text", "retrieval", "evaluation")
+    selection=dg.AssetSelection.groups(WAREHOUSE_GROUP, TEXT_GROUP, RETRIEVAL_GROUP,
+                                       EVALUATION_GROUP)
     - dg.AssetSelection.assets("embedder", "evaluation_report"),
     description="One city end to end with the quick evaluation (100 queries per tier, no GED).",
 )

@@ -3,9 +3,11 @@
 
 import dagster as dg
 
+from pipelines.groups import WAREHOUSE_GROUP
+
 city_warehouse_job = dg.define_asset_job(
     "city_warehouse_job",
-    selection=dg.AssetSelection.groups("city_warehouse"),
+    selection=dg.AssetSelection.groups(WAREHOUSE_GROUP),
     description="OSM features, cells, scene nodes and edges for one city.",
 )
 

@@ -248,7 +248,7 @@ def _summary(city: str, elapsed: float, log: Path) -> None:
     table.add_column("rows", justify="right")
     table.add_column("bytes", justify="right")
     for name in warehouse.tables():
-        path = warehouse.partition_dir(name, city) / "part-0.parquet"
+        path = warehouse.partition_file(name, city)
         if path.exists():
             rows = pq.ParquetFile(path).metadata.num_rows
             table.add_row(name, f"{rows:,}", f"{path.stat().st_size:,}")

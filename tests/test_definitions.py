@@ -72,7 +72,7 @@ def test_a_small_city_lands_where_the_io_manager_says(small_city):
     mats = {m.asset_key.to_user_string(): m.materialization
             for m in result.get_asset_materialization_events()}
     for table in TABLES:
-        path = warehouse.partition_dir(table, CITY, root) / "part-0.parquet"
+        path = warehouse.partition_file(table, CITY, root)
         assert path.is_file(), table
         metadata = mats[table].metadata
         assert metadata["path"].value == str(path)

@@ -122,7 +122,7 @@ final.parent.mkdir(parents=True, exist_ok=True)
 for kind in ("tmp", "old"):  # what a writer killed mid-swap leaves
     left = final.with_name("." + final.name + locks.unique_suffix(kind))
     left.mkdir()
-    (left / "part-0.parquet").write_bytes(b"half written")
+    (left / warehouse.PART_FILE).write_bytes(b"half written")
 print("locked", flush=True)
 time.sleep(120)
 """

@@ -69,7 +69,7 @@ OUTSIDE = "may read only the warehouse tables"
 
 
 def test_explain_analyze_copy_over_a_partition_is_refused(built):
-    target = warehouse.partition_dir("cells", "kitti", built) / "part-0.parquet"
+    target = warehouse.partition_file("cells", "kitti", built)
     cells_before = warehouse.read_table("cells", "kitti", built)
     refused(built, f"EXPLAIN ANALYZE COPY (SELECT 'x' AS city) TO '{target}' (FORMAT parquet)",
             "EXPLAIN of a COPY")

@@ -12,7 +12,7 @@ _DEFAULT_CHECKPOINT = "gotpr-embedder.pt"
 
 
 def label_vectors_path(city: str, root: Path | None = None) -> Path:
-    return warehouse.partition_dir("label_vectors", city, root) / "part-0.parquet"
+    return warehouse.partition_file("label_vectors", city, root)
 
 
 def index_dir(city: str, root: Path | None = None) -> Path:

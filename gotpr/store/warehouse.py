@@ -33,8 +33,17 @@ def root(path: Path | None = None) -> Path:
     return Path(path) if path is not None else settings.warehouse_dir()
 
 
+#: The one Parquet file of a city partition; only the store and the IO manager name it.
+PART_FILE = "part-0.parquet"
+
+
 def partition_dir(table: str, city: str, warehouse: Path | None = None) -> Path:
     return root(warehouse) / "parquet" / table / f"city={city}"
+
+
+def partition_file(table: str, city: str, warehouse: Path | None = None) -> Path:
+    """The Parquet file of one city partition of ``table`` (it may not exist yet)."""
+    return partition_dir(table, city, warehouse) / PART_FILE
 
 
 def artifact_dir(city: str, warehouse: Path | None = None) -> Path:
@@ -130,7 +139,7 @@ def write_table(table: str, city: str, frame: pd.DataFrame, warehouse: Path | No
         _remove_stale_siblings(final)
     # Written into a unique hidden sibling, swapped in under the partition's lock.
     with atomic_dir(final, swap_lock=partition_lock(table, city, warehouse)) as tmp:
-        target = tmp / "part-0.parquet"
+        target = tmp / PART_FILE
         # geopandas is imported only where a GeoDataFrame can exist: importing it costs a
         # one-off `gotpr locate` about a second and the query never needs it.
         if type(frame).__name__ == "GeoDataFrame":
@@ -138,7 +147,7 @@ def write_table(table: str, city: str, frame: pd.DataFrame, warehouse: Path | No
         else:
             pq.write_table(_to_arrow(table, frame), target, compression="zstd")
     _refresh_views(warehouse)
-    return final / "part-0.parquet"
+    return final / PART_FILE
 
 
 def _refresh_views(warehouse: Path | None) -> None:
@@ -149,7 +158,7 @@ def _refresh_views(warehouse: Path | None) -> None:
 
 def read_table(table: str, city: str, warehouse: Path | None = None) -> pd.DataFrame:
     """One city partition as a DataFrame (GeoDataFrame for ``osm_features``)."""
-    path = partition_dir(table, city, warehouse) / "part-0.parquet"
+    path = partition_file(table, city, warehouse)
     if not path.exists():
         raise NotBuiltError(
             f"table {table!r} has no partition for city {city!r} at {path}; "
@@ -163,7 +172,7 @@ def read_table(table: str, city: str, warehouse: Path | None = None) -> pd.DataF
 
 
 def has_table(table: str, city: str, warehouse: Path | None = None) -> bool:
-    return (partition_dir(table, city, warehouse) / "part-0.parquet").exists()
+    return partition_file(table, city, warehouse).exists()
 
 
 def drop_partition(table: str, city: str, warehouse: Path | None = None) -> None:

@@ -7,9 +7,32 @@ Dagster code location can point ``GOTPR_WAREHOUSE`` somewhere else at run time.
 from __future__ import annotations
 
 import os
+from importlib import resources
 from pathlib import Path
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
+
+#: Data folders shipped with gotpr: name -> the top-level folder of a checkout. A wheel
+#: carries each as ``gotpr/_data/<name>`` (setup.py copies them in at build time).
+PACKAGE_DATA: dict[str, str] = {
+    "sql": "sql",  # views.sql and the SQL examples
+    "models": "models",  # the committed checkpoints and their cards
+    "human_dev": "bench/data/human_dev",  # the hand-written development set
+    "human_hurried": "bench/data/human_hurried",  # its hurried rewording
+}
+
+
+def package_data(name: str) -> Path:
+    """A data folder shipped with gotpr (a key of :data:`PACKAGE_DATA`).
+
+    An installed wheel's copy (``gotpr/_data/<name>``, found through
+    :mod:`importlib.resources`) when there is one, else the checkout's top-level folder,
+    so ``pip install .`` works outside the checkout and a checkout needs no install.
+    """
+    installed = resources.files("gotpr") / "_data" / name
+    if installed.is_dir():
+        return Path(str(installed))
+    return REPO_ROOT / PACKAGE_DATA[name]
 
 #: Tag keys queried from OSM: the authors' list plus tourism, office, historic, man_made.
 TAG_KEYS: tuple[str, ...] = (
@@ -64,8 +87,10 @@ def shared_dir() -> Path:
 
 
 def models_dir() -> Path:
-    """Folder of committed checkpoints: ``$GOTPR_MODELS`` or ``models/`` in the repo."""
-    return Path(os.environ.get("GOTPR_MODELS", REPO_ROOT / "models")).resolve()
+    """Folder of committed checkpoints: ``$GOTPR_MODELS``, else the shipped ``models/``
+    (:func:`package_data`)."""
+    value = os.environ.get("GOTPR_MODELS")
+    return Path(value).resolve() if value else package_data("models").resolve()
 
 
 def cities_file() -> Path | None:

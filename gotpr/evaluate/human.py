@@ -48,7 +48,7 @@ MARGIN_DEG = 0.0015
 
 
 def _dev_set_dir() -> Path:
-    return settings.REPO_ROOT / "bench" / "data" / "human_dev"
+    return settings.package_data("human_dev")
 
 
 def write_dev_cities(path: Path) -> Path:

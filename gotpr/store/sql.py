@@ -23,8 +23,8 @@ from gotpr.errors import WarehouseError
 from gotpr.store import locks, warehouse
 from gotpr.store.atomic import atomic_file
 
-_VIEWS_SQL = settings.REPO_ROOT / "sql" / "views.sql"
-EXAMPLES_DIR = settings.REPO_ROOT / "sql" / "examples"
+_VIEWS_SQL = settings.package_data("sql") / "views.sql"
+EXAMPLES_DIR = settings.package_data("sql") / "examples"
 VIEWS_FILE = "gotpr.duckdb"
 
 #: Words that may follow EXPLAIN before the statement it explains.

@@ -1,4 +1,4 @@
-"""``gotpr build``: materialize one city's assets in-process through Dagster.
+"""``gotpr build`` and ``gotpr evaluate``: materialize one city's assets in-process through Dagster.
 
 One build per city at a time: the build holds the city's lock file and a second
 one fails at once naming the holder. Dagster's own log (tens of lines per step,
@@ -20,7 +20,7 @@ from gotpr.errors import BuildError, BuildInterrupted, ExtractError, WarehouseEr
 from gotpr.store import locks, warehouse
 from pipelines.groups import GROUPS, parse_select
 
-__all__ = ["GROUPS", "build_city", "train_model"]
+__all__ = ["GROUPS", "build_city", "run_evaluation", "train_model"]
 
 
 def dagster_instance():
@@ -236,6 +236,51 @@ def train_model(*, cities_file: str | None = None, epochs: int = 6, per_cell: in
     if out is not None:
         copy_checkpoint(trained, out)
     return trained
+
+
+def run_evaluation(city_name: str, *, mode: str = "full", cities_file: str | None = None,
+                   progress: bool = True):
+    """Materialize one city's evaluation assets in-process (``gotpr evaluate``); returns
+    the Dagster result.
+
+    Dagster's console log is silenced (a failure is raised as itself) so the
+    progress bar stays readable; the run's events are in the result (and in
+    ``dagster dev`` with DAGSTER_HOME).
+
+    Raises
+    ------
+    GotprError
+        An unknown city or mode, or a city not built up to its cell index
+        (:class:`NotBuiltError`, naming what to build).
+    """
+    from gotpr.errors import GotprError
+    from gotpr.evaluate.tiers import EvalPlan
+    from gotpr.retrieval.paths import require_cell_index
+
+    get_city(city_name, cities_file)  # an unknown city fails here, with the list of known ones
+    EvalPlan.named(mode)  # an unknown mode too, before Dagster starts
+    require_cell_index(city_name)
+    import dagster as dg
+
+    from pipelines.definitions import build_definitions, materialize
+    from pipelines.jobs import EVALUATION_ASSETS, evaluation_run_config
+
+    config = evaluation_run_config(mode, progress)
+    config["loggers"] = {"console": {"config": {"log_level": "CRITICAL"}}}
+    try:
+        return materialize(
+            build_definitions(cities_file),
+            selection=dg.AssetSelection.assets(*EVALUATION_ASSETS),
+            partition_key=city_name,
+            instance=dagster_instance(),
+            run_config=config,
+            raise_on_error=True,
+        )
+    except dg.DagsterUserCodeExecutionError as exc:
+        # A NotBuiltError inside the step reads best as itself, not as a Dagster trace.
+        if isinstance(exc.user_exception, GotprError):
+            raise exc.user_exception from None
+        raise
 
 
 def _summary(city: str, elapsed: float, log: Path) -> None:

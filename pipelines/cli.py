@@ -11,6 +11,7 @@ import json
 import os
 import signal
 import sys
+import time
 from pathlib import Path
 
 from gotpr.errors import BuildInterrupted, GotprError
@@ -72,11 +73,41 @@ def cmd_build(args) -> int:
 
 
 def cmd_evaluate(args) -> int:
-    from pipelines.jobs import run_evaluation
+    from pipelines.build import run_evaluation
 
-    run_evaluation(args.city, mode="full" if args.full else "quick",
-                   cities_file=args.cities_file, progress=not args.no_progress)
+    mode = "full" if args.full else "quick"
+    started = time.perf_counter()
+    run_evaluation(args.city, mode=mode, cities_file=args.cities_file,
+                   progress=not args.no_progress)
+    _print_evaluation(args.city, mode, time.perf_counter() - started)
     return 0
+
+
+def _print_evaluation(city: str, mode: str, elapsed: float) -> None:
+    """The recall and speed table ``gotpr evaluate`` prints (stderr), from the warehouse."""
+    from rich.console import Console
+    from rich.table import Table
+
+    from gotpr.store import warehouse
+
+    recall = warehouse.read_table("recall", city)
+    timings = warehouse.read_table("timings", city).set_index("method")
+    wide = recall[recall["k"].isin([1, 5])].pivot_table(
+        index="method", columns=["tier", "k"], values="recall_cell", sort=False)
+    table = Table(title=f"{city}: {mode} evaluation in {elapsed:.1f} s (recall of the exact "
+                        f"cell, R@1 / R@5)")
+    table.add_column("method")
+    tiers = sorted({t for t, _ in wide.columns})
+    for tier in tiers:
+        table.add_column(tier, justify="right")
+    for col in ("queries", "queries/s", "p50 ms"):
+        table.add_column(col, justify="right")
+    for method, row in wide.iterrows():
+        t = timings.loc[method]
+        table.add_row(method, *(f"{row[(tier, 1)]:.3f} / {row[(tier, 5)]:.3f}" for tier in tiers),
+                      f"{int(t['n_queries']):,}", f"{t['queries_per_s']:.1f}",
+                      f"{t['p50_ms']:.1f}")
+    Console(stderr=True).print(table)
 
 
 def cmd_doctor(args) -> int:

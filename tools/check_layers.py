@@ -61,12 +61,6 @@ ALLOWED: dict[tuple[str, str], str] = {
     # The views file is rebuilt by every partition write (issue 17, ``harden``).
     ("gotpr.store.sql", "gotpr.store.warehouse"): "issue 17: write_table only writes",
     ("gotpr.store.warehouse", "gotpr.store.sql"): "issue 17: write_table only writes",
-    # The in-process runner lives in jobs.py (issue 17, ``tidy``).
-    ("pipelines.build", "pipelines.definitions"): "issue 17: jobs.py only defines jobs",
-    ("pipelines.build", "pipelines.jobs"): "issue 17: jobs.py only defines jobs",
-    ("pipelines.definitions", "pipelines.jobs"): "issue 17: jobs.py only defines jobs",
-    ("pipelines.jobs", "pipelines.build"): "issue 17: jobs.py only defines jobs",
-    ("pipelines.jobs", "pipelines.definitions"): "issue 17: jobs.py only defines jobs",
 }
 
 

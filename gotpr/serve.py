@@ -192,7 +192,7 @@ def load_cities(names: list[str], *, cities_file: str | None = None) -> dict[str
     single_thread_inference()
     locators = {name: Locator.open(name, cities_file=cities_file)
                 for name in dict.fromkeys(names)}
-    # A service meets unseen words sooner or later: load the sentence model now (~0.2 s)
+    # A service meets unseen words sooner or later: load the sentence model now
     # rather than in the first request that needs it. A one-off locate stays lazy.
     from gotpr.labels.minilm import load_minilm
 

@@ -236,9 +236,9 @@ class BatchedPieces:
                     if g.n_nodes:
                         self.r.rank(g, method, top_n=top_n)
         items = list(wanted.items())
-        # One thread: on this 2-core machine shared with other work, two threads scored
-        # 1.3x faster when the other core was idle and up to 40x slower when it was not
-        # (bench/bench_pairs.py); the Retriever's queries run on one thread too.
+        # One thread: a second one gains little on an idle machine and loses many times
+        # that on a busy one (bench/bench_pairs.py); the Retriever's queries run on one
+        # thread too.
         threads = torch.get_num_threads()
         torch.set_num_threads(1)
         try:

@@ -18,9 +18,9 @@ _TERM_LEXICAL_FORMAT = "gotpr-term-lexical/1"
 class TermLexicon:
     """Lexical rows (:func:`lexical_similarity_normalized`) of a city's own terms, sparse.
 
-    People reuse the map's words ("cafe", "bus stop", "church"), and one such row costs
-    about 1 ms (rapidfuzz's token-set and partial ratios over every term), paid by the
-    first query that names the word. Computed at build time (:meth:`to_bytes`, stored
+    People reuse the map's words ("cafe", "bus stop", "church"), and one such row is
+    rapidfuzz's token-set and partial ratios over every term, paid by the first query
+    that names the word. Computed at build time (:meth:`to_bytes`, stored
     with the cell index), a text label whose normalised form is a term gets its row
     from here, exactly as computed. Rows are gated, so mostly zero: kept sparse.
     ``terms`` are the normalised labels the rows' columns stand for.
@@ -32,7 +32,7 @@ class TermLexicon:
         self._slot = {t: i for i, t in enumerate(rows)}
         self._indptr, self._indices, self._data = indptr, indices, data
 
-    #: Rows stored at most: each costs ~1 us per term to build, so a big city's build
+    #: Rows stored at most: each is a pass over every term to build, so a big city's build
     #: stays linear in its terms; the commonest words are the ones people reuse.
     MAX_ROWS = 2000
 

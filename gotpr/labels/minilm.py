@@ -41,8 +41,7 @@ from gotpr.numeric import gelu, l2_normalize, layer_norm
 
 #: Texts per forward pass unless the caller says otherwise. Texts are sorted
 #: by token count first, so attention pads a batch little; larger batches
-#: amortise the per-call overhead of numpy and BLAS over more tokens (1,000
-#: short labels: 1.68 s at 256, 1.82 s at 64).
+#: amortise the per-call overhead of numpy and BLAS over more tokens.
 DEFAULT_BATCH_SIZE = 256
 
 #: Most padded tokens (texts x longest) per forward pass, whatever the batch

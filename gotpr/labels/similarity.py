@@ -56,8 +56,8 @@ class Similarity:
             return combine_similarity(
                 semantic, lexical_similarity_normalized(text_norm, right_norm))
         # (map @ text.T).T: the same dot products (equal to the bit on the Sydney patch's
-        # queries) in ~0.15 instead of ~0.25 ms, BLAS running faster with the long side
-        # as rows than with a transposed view on the right.
+        # queries), faster: BLAS runs better with the long side as rows than with a
+        # transposed view on the right.
         semantic = np.ascontiguousarray(
             (self._map_matrix @ self.vectors.vectors(text_labels).T).T)
         right_norm = self._map_norm

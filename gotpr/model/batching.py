@@ -39,7 +39,8 @@ def fused_linear(x: Tensor, layers: Sequence[nn.Module]) -> list[Tensor]:
 def _fused_parameters(layers: Sequence[nn.Module]) -> tuple[Tensor, Tensor]:
     """The layers' weights and biases stacked; without autograd kept on the first layer.
 
-    Stacking them was the largest single op of embedding one query (~60 us of ~0.5 ms).
+    Stacked once and reused: stacking them per call would be the largest single op of
+    embedding one query.
     The key holds each parameter's identity and version counter, so a training step
     or a loaded state dict (both write the parameters in place) stacks them afresh.
     """

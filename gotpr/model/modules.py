@@ -226,7 +226,7 @@ class GraphEmbedder(nn.Module):
             return NodeStates(ptr=batch.ptr, flat=h)
         if batch.ptr.numel() == 2 and h.shape[0]:
             # One graph (a query): its nodes fill the only padded row, in order, so the
-            # layout is known without building it (the same tensors, ~0.15 ms less).
+            # layout is known without building it (the same tensors, less work).
             n_max = h.shape[0]
             graph = torch.zeros(n_max, dtype=torch.long)
             slot = torch.arange(n_max)

@@ -2,8 +2,8 @@
 
 ``candidates`` and ``hybrid`` (the default of ``gotpr locate``) need from the model only
 the self-only embedding of the query graph (:meth:`GraphEmbedder.embed_single`); the
-cells' vectors are in the index already. Importing torch takes 1.5 to 2 s on the 2-core
-machine, more than the rest of a one-off query, so the cell index stores the self path's
+cells' vectors are in the index already. Importing torch costs more than the rest of a
+one-off query (bench/bench_oneoff.py), so the cell index stores the self path's
 weights as ``query_encoder.npz`` (:meth:`QueryEncoder.to_bytes`) and the query side runs
 them here. The maths is that of :class:`gotpr.model.attention.TransformerConv` over the
 graph's own messages (``lin_in``, the learned observer row, ``self_layers`` blocks of

@@ -33,7 +33,7 @@ from gotpr.model.modules import GraphEmbedder
 #: Graphs per self-module batch when filling states.
 _GRAPHS_PER_BATCH = 256
 #: Pairs per cross-module batch: large enough to amortise the per-call overhead of
-#: a dozen small ops, small enough to stay in cache (measured on 2 cores).
+#: a dozen small ops, small enough to stay in cache (bench/bench_pairs.py).
 PAIRS_PER_BATCH = 256
 #: Text graphs whose states are held at once (their pairs are scored block by block).
 TEXTS_PER_BLOCK = 512

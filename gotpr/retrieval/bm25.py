@@ -119,8 +119,8 @@ class BM25Index:
         a cell is a sequence of node descriptors, and a city's 12,000 nodes share a
         thousand of them. The result equals :meth:`build` on those documents (the same
         vocabulary ids, in order of first appearance, and the same weights), in sparse
-        products instead of a Python loop over every token (~130 ms to ~5 ms on a
-        670-cell city). ``part_tokens`` must be :func:`tokenize` output.
+        products instead of a Python loop over every token. ``part_tokens`` must be
+        :func:`tokenize` output.
         """
         occ_doc = np.asarray(occ_doc, np.int64)
         occ_part = np.asarray(occ_part, np.int64)

@@ -8,14 +8,14 @@ Index kinds (``kind=`` of :meth:`CellIndex.build`)
 --------------------------------------------------
 ``"flat"``
     ``IndexFlatIP``: exact brute force. ``"auto"`` picks it up to
-    :data:`FLAT_MAX` (100,000) vectors; at d=128 one query over 100k vectors
-    took 14 ms p50 on one thread of the shared 2-core host (0.2 ms at 10k).
+    :data:`FLAT_MAX` (100,000) vectors: up to there an exact scan on one thread is
+    fast enough for an interactive query (docs/index-benchmark.md).
 ``"ivf"``
     ``IndexIVFFlat`` (inner product) with ``nlist = 4 * sqrt(n)`` lists, capped at
     ``n / 39`` so k-means has the 39 points per centroid FAISS asks for, trained
     on at most ``39 * nlist`` sampled vectors with 10 k-means iterations.
-    ``"auto"`` picks it above :data:`FLAT_MAX`: it builds several times faster
-    than HNSW on two cores and needs little memory beyond the raw vectors.
+    ``"auto"`` picks it above :data:`FLAT_MAX`: it builds faster than HNSW and
+    needs little memory beyond the raw vectors.
 ``"hnsw"``
     ``IndexHNSWFlat`` (inner product), ``M = 32``, ``efConstruction = 64``.
 
@@ -66,9 +66,8 @@ _TARGET_RECALL = 0.98
 #: Number of cell vectors sampled as tuning queries when none are given.
 _TUNE_QUERIES = 256
 
-#: Batches smaller than this search on one OpenMP thread: on a busy 2-core host
-#: the fan-out and barrier of a parallel region cost far more (p50 0.2 ms -> 16 ms
-#: for one query over 10k flat vectors) than the scan itself.
+#: Batches smaller than this search on one OpenMP thread: on a busy host the fan-out
+#: and barrier of a parallel region cost far more than the scan itself.
 _SINGLE_THREAD_BELOW = 16
 
 _INDEX_FILE = "index.faiss"

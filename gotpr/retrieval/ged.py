@@ -142,7 +142,7 @@ def _setup_estimate_s(n1: int, n2: int, e1: int, e2: int) -> float:
 
     Its set-up fills ``(n1 + n2)**2`` and ``(e1 + e2)**2`` matrices element by
     element in Python; :data:`_SETUP_S_PER_CELL` is a conservative per-element
-    time (about 80 ns measured on a 2-core CPU runner).
+    time.
     """
     return _SETUP_S_PER_CELL * ((n1 + n2) ** 2 + (e1 + e2) ** 2)
 

@@ -87,7 +87,7 @@ class Locator:
                     f"city {city!r} is not built yet (no {table!r} table); run "
                     f"`gotpr build {city}` or materialize its assets in `dagster dev`")
         locator = cls(Retriever.open(city, root, checkpoint=checkpoint).prepare())
-        # spaCy's first call sets up its buffers (~2 ms): paid here, not by the first query
+        # spaCy's first call sets up its buffers: paid here, not by the first query
         locator.nlp(_WARM_UP)
         return locator
 

@@ -127,10 +127,10 @@ class Retriever:
 
         The descriptor sets and their node lists of the structured match, the node
         proximity credits, the BM25 index over node descriptors, and a first call
-        through the embedder and the index (their first call allocates, ~7 ms): about
-        20 ms at load on a 670-cell city, so a one-off query costs what the tenth does
-        (it was 180-290 ms, against 7-11 ms warm). Still lazy: ``bm25``/``bm25_dir``
-        indexes, and per text label its lexical row (the first time a label is seen).
+        through the embedder and the index (their first call allocates): paid at load,
+        so a one-off query costs what the tenth does (bench/bench_oneoff.py). Still
+        lazy: ``bm25``/``bm25_dir`` indexes, and per text label its lexical row (the first
+        time a label is seen).
         """
         p = self.params
         prox = (self.city.proximity(p.close_m, p.far_m, p.far_credit)
@@ -254,7 +254,7 @@ class Retriever:
             return self.model.embed_single(self.builder.batch([graph])).numpy()
 
     def _eval_mode(self) -> None:
-        # eval() walks every submodule (~0.4 ms a call, a fifth of embedding one query).
+        # eval() walks every submodule, a real share of embedding one query: once only.
         if self.model.training:
             self.model.eval()
 

@@ -18,7 +18,7 @@ from gotpr.store import warehouse
 
 #: The learned model and GED see a cell's nearest objects only (node ids are ordered by
 #: distance): dense cells hold 200+ features within 50 m, attention over all of them
-#: costs ~20x more, and people describe what is close to them.
+#: costs many times more, and people describe what is close to them.
 _MODEL_MAX_NODES = 32
 
 
@@ -205,12 +205,12 @@ class CityGraphs:
 
 
 def _distinct_rows(flat: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``np.unique(flat, axis=0, return_inverse=True)`` for the term layout, in a few ms.
+    """``np.unique(flat, axis=0, return_inverse=True)`` for the term layout, cheaper.
 
-    ``np.unique`` over rows sorts a structured view (~190 ms on a 670-cell city's 70k
-    node slots); here only the rows of real nodes are sorted (``lexsort``, ~20 % of the
-    slots), and every row whose first slot is -1 is the all -1 row (slots fill in order),
-    which sorts first. Same distinct rows, same order, same inverse.
+    ``np.unique`` over rows sorts a structured view of every node slot; here only the
+    rows of real nodes are sorted (``lexsort``, a minority of the slots), and every row
+    whose first slot is -1 is the all -1 row (slots fill in order), which sorts first.
+    Same distinct rows, same order, same inverse.
     """
     flat = np.ascontiguousarray(flat)
     inverse = np.zeros(len(flat), np.int32)

@@ -56,7 +56,7 @@ def _import_spacy():
     """spaCy, imported (here, so that importing this module stays cheap) without torch.
 
     thinc, spaCy's network library, imports torch when it is installed, only to offer
-    PyTorch interop that the small English pipeline never uses: 1.2 to 1.6 s of a
+    PyTorch interop that the small English pipeline never uses: most of the start-up of a
     one-off ``gotpr locate`` that otherwise needs no torch. A None entry in
     ``sys.modules`` makes that import fail at once (thinc then records that it has no
     torch); the entry is removed right after, so torch imports normally for whoever

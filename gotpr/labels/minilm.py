@@ -1,10 +1,10 @@
 """The packaged all-MiniLM-L6-v2 sentence encoder in plain numpy.
 
 :func:`gotpr.labels.sentence_model.load_sentence_model` goes through
-sentence-transformers, whose import (transformers, torch) costs 6-7 s -- far
-more than embedding the few unseen labels of one query. This module computes
-the same function from the same files with only ``tokenizers`` (0.03 s to
-import), ``safetensors.numpy`` and numpy:
+sentence-transformers, whose import (transformers, torch) costs far more than
+embedding the few unseen labels of one query. This module computes the same
+function from the same files with only ``tokenizers`` (cheap to import),
+``safetensors.numpy`` and numpy:
 
 1. WordPiece tokens from ``tokenizer.json``, truncated to ``max_seq_length``
    of ``sentence_bert_config.json``;

@@ -140,8 +140,8 @@ def write_table(table: str, city: str, frame: pd.DataFrame, warehouse: Path | No
     # Written into a unique hidden sibling, swapped in under the partition's lock.
     with atomic_dir(final, swap_lock=partition_lock(table, city, warehouse)) as tmp:
         target = tmp / PART_FILE
-        # geopandas is imported only where a GeoDataFrame can exist: importing it costs a
-        # one-off `gotpr locate` about a second and the query never needs it.
+        # geopandas is imported only where a GeoDataFrame can exist: importing it is a
+        # large share of a one-off `gotpr locate`, and the query never needs it.
         if type(frame).__name__ == "GeoDataFrame":
             frame.to_parquet(target, index=False, compression="zstd")
         else:

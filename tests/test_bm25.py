@@ -68,6 +68,7 @@ def test_mismatched_inputs_rejected():
         BM25Index.build(["a", "b"], [["x"]])
 
 
+@pytest.mark.slow  # a large synthetic corpus
 def test_scales_to_many_docs():
     rng = np.random.default_rng(0)
     vocab = [f"w{i}" for i in range(2000)]

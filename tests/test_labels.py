@@ -51,6 +51,7 @@ def vecs(counting_encoder) -> LabelVectors:
     return LabelVectors(None, encoder=counting_encoder)
 
 
+@pytest.mark.slow  # loads sentence-transformers and torch
 def test_model_loads_from_package_offline():
     path = S.model_path()
     assert (path / "model.safetensors").is_file()

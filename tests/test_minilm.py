@@ -63,6 +63,7 @@ def reference():
     return encode
 
 
+@pytest.mark.slow  # the sentence-transformers reference (torch)
 def test_equals_sentence_transformers(encoder, reference):
     ours = encoder.encode(LABELS)
     theirs = reference(LABELS)
@@ -119,6 +120,7 @@ def test_batches_bound_texts_and_padded_tokens():
     assert M._batches([], batch_size=8) == []
 
 
+@pytest.mark.slow  # the sentence-transformers reference (torch)
 def test_padded_token_bound_splits_a_call(encoder, reference, monkeypatch):
     monkeypatch.setattr(M, "_MAX_PADDED_TOKENS", 24)  # a few short labels per pass
     texts = LABELS + [f"shop number {i}" for i in range(20)]

@@ -529,6 +529,7 @@ def test_stated_distances(nlp, text, distances):
     assert {g.labels[i]: d for i, d in g.distances.items()} == distances
 
 
+@pytest.mark.slow  # a fresh interpreter
 def test_spacy_loads_without_importing_torch():
     """thinc would import torch (1.2 to 1.6 s) for interop the pipeline never uses; after
     loading, torch still imports normally for code that needs it."""

@@ -245,6 +245,7 @@ def test_label_similarity_against_own_terms_equals_the_plain_form(retriever):
         assert np.allclose(sim(labels, terms), plain, atol=1e-6, rtol=0), text
 
 
+@pytest.mark.slow  # a fresh interpreter loading the city
 def test_queries_are_embedded_without_torch(built):
     """A one-off hybrid locate embeds the query with the index's numpy encoder: neither
     torch nor the joint model loads (they cost more than the rest of the command)."""

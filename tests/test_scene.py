@@ -118,8 +118,11 @@ def test_k_neighbour_edges_subset_of_full_graph():
     assert degree.min() >= 1
 
 
-@pytest.mark.parametrize("extract", ["karlsruhe-kitti-0005.osm.bz2", "sydney-cbd.osm.bz2",
-                                     "toronto-downtown.osm.bz2"])
+@pytest.mark.parametrize("extract", [
+    "karlsruhe-kitti-0005.osm.bz2",
+    pytest.param("sydney-cbd.osm.bz2", marks=pytest.mark.slow),  # the larger patches
+    pytest.param("toronto-downtown.osm.bz2", marks=pytest.mark.slow),
+])
 def test_scene_tables_on_real_extracts_pass_every_check(shared_osm, extract):
     feats = read_extract(shared_osm(extract))
     b = feats.total_bounds

@@ -196,6 +196,7 @@ def test_unknown_endpoint_and_server_still_answers(server):
     assert status == 200 and proc.poll() is None
 
 
+@pytest.mark.slow  # a second server process
 def test_sigterm_stops_the_server_cleanly(built, tmp_path):
     """A second server, stopped by SIGTERM to its pid: exit 0, port released."""
     port = _free_port()

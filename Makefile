@@ -17,7 +17,7 @@ $(BIN)/gotpr: pyproject.toml
 
 setup: $(BIN)/gotpr
 
-# demo and evaluate record their runs in .dagster_home/ (git-ignored), which the README's
+# demo and evaluate record their runs in .dagster_home/ (git-ignored), which docs/operations.md's
 # `dagster dev` opens; only those targets set it (tests keep their own instances).
 DAGSTER_HOME ?= $(CURDIR)/.dagster_home
 

@@ -172,7 +172,7 @@ def test_cli_refusal_is_one_line_exit_2(built, monkeypatch, capsys):
 
 
 def test_views_file_is_written_with_the_partitions(built):
-    """README: the warehouse holds gotpr.duckdb, with a view per built table."""
+    """docs/operations.md: the warehouse holds gotpr.duckdb, with a view per built table."""
     con = duckdb.connect(str(built / sql.VIEWS_FILE), read_only=True)
     try:
         n = con.sql("SELECT count(*) FROM cells").fetchall()[0][0]

@@ -125,7 +125,7 @@ between the text and the map graph, mean pooling, and an MLP matching head.
 {rows}
 
 Validation recall is over the in-region validation pairs (a gallery of their cells), not
-the city evaluation; see the README for city-scale recall.
+the city evaluation; see docs/results.md for city-scale recall.
 Final epoch: {json.dumps({k: v for k, v in last.items() if k != "epoch"})}
 """
     path.write_text(text, encoding="utf-8")

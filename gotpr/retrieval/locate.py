@@ -16,8 +16,10 @@ import numpy as np
 
 from gotpr.cities import get_city
 from gotpr.errors import GotprError, NotBuiltError
+from gotpr.retrieval.context import QueryContext
 from gotpr.retrieval.methods.registry import method_named
 from gotpr.retrieval.retriever import Retriever
+from gotpr.retrieval.vocabulary import name_vocabulary
 from gotpr.scene.graph import SceneGraph
 from gotpr.store import warehouse
 from gotpr.store.atomic import atomic_file
@@ -46,6 +48,9 @@ class Answer:
     results: list[Result]
     timings_ms: dict[str, float]
     notes: list[str] = field(default_factory=list)
+    #: The ranking's :class:`~gotpr.retrieval.context.QueryContext` (match scores,
+    #: vector search, ...), for callers that refine the answer; not in the JSON.
+    context: QueryContext | None = field(default=None, repr=False, compare=False)
 
     def to_json(self) -> dict:
         return {
@@ -69,12 +74,17 @@ class Locator:
     """A built city, loaded once, answering descriptions.
 
     Read-only: nothing on the query path writes the warehouse; labels the
-    build never saw are embedded in memory for the life of the locator.
+    build never saw are embedded in memory for the life of the locator. Thread
+    pools are the caller's: ``gotpr locate`` and ``gotpr serve`` call
+    :func:`gotpr.threads.single_thread_inference` first.
     """
 
     def __init__(self, retriever: Retriever, nlp=None):
         self.retriever = retriever
         self.nlp = nlp or load_nlp()
+        # The city's names, so that names typed without capitals or misspelt are read
+        # as the map writes them (gotpr.text.parse.normalise).
+        self.names = name_vocabulary(retriever.city)
 
     @classmethod
     def open(cls, city: str, *, root: Path | None = None, cities_file: str | None = None,
@@ -96,7 +106,7 @@ class Locator:
         """Ranked cells for ``text``; timings per stage, parse included."""
         check_request(method, top_k)
         started = time.perf_counter()
-        parsed = parse_description(text, nlp=self.nlp)
+        parsed = parse_description(text, nlp=self.nlp, names=self.names)
         parse_ms = (time.perf_counter() - started) * 1000
         notes = []
         city = self.retriever.city
@@ -106,7 +116,8 @@ class Locator:
             top_k = len(city)
         if parsed.graph.n_nodes == 0:
             notes.append(f"no object recognised ({parsed.reason}); ranking is uninformative")
-        ranking = self.retriever.rank(parsed.graph, method, top_n=top_n, text=text)
+        ranking = self.retriever.rank(parsed.graph, method, top_n=top_n, text=text,
+                                      read_text=parsed.text)
         rows = ranking.rows[:top_k]
         results = [Result(rank=i + 1, cell_id=int(city.cell_ids[r]), lat=float(city.lat[r]),
                           lon=float(city.lon[r]), score=float(s))
@@ -119,7 +130,8 @@ class Locator:
                              f"score {best:.2f})")
         timings = {"parse": parse_ms, **ranking.timings_ms,
                    "total": (time.perf_counter() - started) * 1000}
-        return Answer(city.city, method, parsed.graph, results, timings, notes)
+        return Answer(city.city, method, parsed.graph, results, timings, notes,
+                      context=ranking.context)
 
 
 def map_html(answer: Answer) -> str:

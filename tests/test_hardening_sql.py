@@ -12,16 +12,13 @@ import socket
 import threading
 from pathlib import Path
 
-import dagster as dg
 import duckdb
 import pandas as pd
 import pytest
-from conftest import pipeline_defs
 
 from gotpr.errors import WarehouseError
 from gotpr.store import sql, warehouse
 from pipelines import cli
-from pipelines.definitions import materialize
 
 
 def tree_hash(root: Path) -> dict[str, str]:
@@ -31,12 +28,9 @@ def tree_hash(root: Path) -> dict[str, str]:
 
 
 @pytest.fixture(scope="module")
-def built(tmp_path_factory):
-    root = tmp_path_factory.mktemp("wh")
-    result = materialize(pipeline_defs(root), dg.AssetSelection.groups("city_warehouse"),
-                         partition_key="kitti")
-    assert result.success
-    return root
+def built(kitti_built):
+    """The session's KITTI warehouse (tests/conftest.py): every refusal must leave it as is."""
+    return kitti_built.root
 
 
 @pytest.fixture()
@@ -75,7 +69,7 @@ OUTSIDE = "may read only the warehouse tables"
 
 
 def test_explain_analyze_copy_over_a_partition_is_refused(built):
-    target = warehouse.partition_dir("cells", "kitti", built) / "part-0.parquet"
+    target = warehouse.partition_file("cells", "kitti", built)
     cells_before = warehouse.read_table("cells", "kitti", built)
     refused(built, f"EXPLAIN ANALYZE COPY (SELECT 'x' AS city) TO '{target}' (FORMAT parquet)",
             "EXPLAIN of a COPY")
@@ -178,7 +172,7 @@ def test_cli_refusal_is_one_line_exit_2(built, monkeypatch, capsys):
 
 
 def test_views_file_is_written_with_the_partitions(built):
-    """README: the warehouse holds gotpr.duckdb, with a view per built table."""
+    """docs/operations.md: the warehouse holds gotpr.duckdb, with a view per built table."""
     con = duckdb.connect(str(built / sql.VIEWS_FILE), read_only=True)
     try:
         n = con.sql("SELECT count(*) FROM cells").fetchall()[0][0]

@@ -63,6 +63,7 @@ def reference():
     return encode
 
 
+@pytest.mark.slow  # the sentence-transformers reference (torch)
 def test_equals_sentence_transformers(encoder, reference):
     ours = encoder.encode(LABELS)
     theirs = reference(LABELS)
@@ -97,9 +98,13 @@ def test_order_preserved_with_mixed_lengths(encoder):
     np.testing.assert_allclose(backwards, together[::-1], atol=1e-6)
 
 
+@pytest.fixture(scope="module")
+def baseline(encoder) -> np.ndarray:
+    return encoder.encode(LABELS)
+
+
 @pytest.mark.parametrize("batch_size", [1, 2, 5, 64, 1000])
-def test_batch_size_does_not_change_vectors(encoder, batch_size):
-    baseline = encoder.encode(LABELS)
+def test_batch_size_does_not_change_vectors(encoder, baseline, batch_size):
     np.testing.assert_allclose(encoder.encode(LABELS, batch_size=batch_size), baseline, atol=1e-6)
 
 
@@ -115,6 +120,7 @@ def test_batches_bound_texts_and_padded_tokens():
     assert M._batches([], batch_size=8) == []
 
 
+@pytest.mark.slow  # the sentence-transformers reference (torch)
 def test_padded_token_bound_splits_a_call(encoder, reference, monkeypatch):
     monkeypatch.setattr(M, "_MAX_PADDED_TOKENS", 24)  # a few short labels per pass
     texts = LABELS + [f"shop number {i}" for i in range(20)]

@@ -59,12 +59,6 @@ LAYERS: tuple[tuple[str, ...], ...] = (
 #: Known violations ``(importer, imported)``, module names, each with the work that
 #: removes it. Listed here so the check passes until that work lands.
 ALLOWED: dict[tuple[str, str], str] = {
-    # The in-process runner lives in jobs.py (issue 17, ``tidy``).
-    ("pipelines.build", "pipelines.definitions"): "issue 17: jobs.py only defines jobs",
-    ("pipelines.build", "pipelines.jobs"): "issue 17: jobs.py only defines jobs",
-    ("pipelines.definitions", "pipelines.jobs"): "issue 17: jobs.py only defines jobs",
-    ("pipelines.jobs", "pipelines.build"): "issue 17: jobs.py only defines jobs",
-    ("pipelines.jobs", "pipelines.definitions"): "issue 17: jobs.py only defines jobs",
 }
 
 

@@ -54,7 +54,7 @@ SETS = {"clean": "human_dev", "hurried": "human_hurried"}
 
 
 def _dev_set_dir(name: str = "clean") -> Path:
-    return settings.REPO_ROOT / "bench" / "data" / SETS[name]
+    return settings.package_data(SETS[name])
 
 
 def set_path(name: str) -> Path:

@@ -1,10 +1,10 @@
 """The packaged all-MiniLM-L6-v2 sentence encoder in plain numpy.
 
 :func:`gotpr.labels.sentence_model.load_sentence_model` goes through
-sentence-transformers, whose import (transformers, torch) costs 6-7 s -- far
-more than embedding the few unseen labels of one query. This module computes
-the same function from the same files with only ``tokenizers`` (0.03 s to
-import), ``safetensors.numpy`` and numpy:
+sentence-transformers, whose import (transformers, torch) costs far more than
+embedding the few unseen labels of one query. This module computes the same
+function from the same files with only ``tokenizers`` (cheap to import),
+``safetensors.numpy`` and numpy:
 
 1. WordPiece tokens from ``tokenizer.json``, truncated to ``max_seq_length``
    of ``sentence_bert_config.json``;
@@ -41,8 +41,7 @@ from gotpr.numeric import gelu, l2_normalize, layer_norm
 
 #: Texts per forward pass unless the caller says otherwise. Texts are sorted
 #: by token count first, so attention pads a batch little; larger batches
-#: amortise the per-call overhead of numpy and BLAS over more tokens (1,000
-#: short labels: 1.68 s at 256, 1.82 s at 64).
+#: amortise the per-call overhead of numpy and BLAS over more tokens.
 DEFAULT_BATCH_SIZE = 256
 
 #: Most padded tokens (texts x longest) per forward pass, whatever the batch

@@ -38,6 +38,10 @@ def root(path: Path | None = None) -> Path:
     return Path(path) if path is not None else settings.warehouse_dir()
 
 
+#: The one Parquet file of a city partition; only the store and the IO manager name it.
+PART_FILE = "part-0.parquet"
+
+
 def partition_dir(table: str, city: str, warehouse: Path | None = None) -> Path:
     """The folder of one city partition: in the city's generation (the one this context
     pinned, the staging one of a build running here, else the current one), or in the
@@ -52,6 +56,11 @@ def partition_dir(table: str, city: str, warehouse: Path | None = None) -> Path:
 def pinned(city: str, warehouse: Path | None = None):
     """Context manager: every read of ``city`` inside it goes to one generation."""
     return generations.pinned(root(warehouse), city)
+
+
+def partition_file(table: str, city: str, warehouse: Path | None = None) -> Path:
+    """The Parquet file of one city partition of ``table`` (it may not exist yet)."""
+    return partition_dir(table, city, warehouse) / PART_FILE
 
 
 def artifact_dir(city: str, warehouse: Path | None = None) -> Path:
@@ -156,9 +165,9 @@ def write_table(table: str, city: str, frame: pd.DataFrame, warehouse: Path | No
     final.parent.mkdir(parents=True, exist_ok=True)
     # Written into a unique hidden sibling, swapped in under the partition's lock.
     with atomic_dir(final, swap_lock=partition_lock(table, city, warehouse)) as tmp:
-        target = tmp / "part-0.parquet"
-        # geopandas is imported only where a GeoDataFrame can exist: importing it costs a
-        # one-off `gotpr locate` about a second and the query never needs it.
+        target = tmp / PART_FILE
+        # geopandas is imported only where a GeoDataFrame can exist: importing it is a
+        # large share of a one-off `gotpr locate`, and the query never needs it.
         if type(frame).__name__ == "GeoDataFrame":
             frame.to_parquet(target, index=False, compression="zstd")
         else:
@@ -166,12 +175,12 @@ def write_table(table: str, city: str, frame: pd.DataFrame, warehouse: Path | No
     # After the swap: a moved-aside folder a killed writer left is no longer the only copy.
     with partition_lock(table, city, warehouse):
         _remove_stale_siblings(final)
-    return final / "part-0.parquet"
+    return final / PART_FILE
 
 
 def read_table(table: str, city: str, warehouse: Path | None = None) -> pd.DataFrame:
     """One city partition as a DataFrame (GeoDataFrame for ``osm_features``)."""
-    path = partition_dir(table, city, warehouse) / "part-0.parquet"
+    path = partition_file(table, city, warehouse)
     if not path.exists():
         raise NotBuiltError(
             f"table {table!r} has no partition for city {city!r} at {path}; "
@@ -190,7 +199,7 @@ def read_table(table: str, city: str, warehouse: Path | None = None) -> pd.DataF
 
 
 def has_table(table: str, city: str, warehouse: Path | None = None) -> bool:
-    return (partition_dir(table, city, warehouse) / "part-0.parquet").exists()
+    return partition_file(table, city, warehouse).exists()
 
 
 def drop_partition(table: str, city: str, warehouse: Path | None = None) -> None:

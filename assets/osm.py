@@ -187,7 +187,7 @@ def build_assets(partitions: dg.PartitionsDefinition) -> list[dg.AssetsDefinitio
         kinds={"parquet"},
         code_version=SNAPSHOT_CODE_VERSION,
         # Publishing copies the partitions themselves (gotpr.store.snapshots), it loads none.
-        deps=["osm_features", "cells", "scene_nodes", "scene_edges"],
+        deps=["osm_features", "cells", "scene_nodes", "scene_edges", "scene_node_geoms"],
         description="Publishes a refresh once the blocking scene checks passed: one row per "
         "snapshot and table (source, data timestamp, hash, rows, bytes, built at); the "
         "superseded tables stay queryable as <table>_history.",

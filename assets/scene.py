@@ -5,6 +5,7 @@ import dagster as dg
 import pandas as pd
 
 from gotpr.osm.sources import city_bbox
+from gotpr.position.geoms import node_geometries
 from gotpr.report import plots
 from gotpr.report.markdown import markdown_table
 from gotpr.scene import checks
@@ -72,10 +73,28 @@ def _scene_graphs(context: dg.AssetExecutionContext, store: WarehouseResource,
     })
 
 
+def _scene_node_geoms(context: dg.AssetExecutionContext, store: WarehouseResource,
+                      osm_features: pd.DataFrame, scene_nodes: pd.DataFrame) -> dg.Output:
+    city = store.city(context.partition_key)
+    geoms = node_geometries(osm_features, scene_nodes, city.name)
+    kinds = geoms["kind"].value_counts().to_dict()
+    context.log.info(f"{city.name}: {len(geoms)} node geometries {kinds}")
+    return dg.Output(geoms, metadata={
+        "kinds": dg.MetadataValue.json({k: int(v) for k, v in kinds.items()}),
+    })
+
+
 def build_assets(partitions: dg.PartitionsDefinition) -> list[dg.AssetsDefinition]:
-    """The ``scene_graphs`` multi-asset (cells, scene nodes, edges, node terms)."""
+    """The ``scene_graphs`` multi-asset (cells, scene nodes, edges, node terms) and
+    ``scene_node_geoms`` beside it."""
+    geoms = dg.asset(
+        name="scene_node_geoms", group_name=SCENE_GROUP, code_version="1", kinds={"parquet"},
+        partitions_def=partitions,
+        description="Each scene node's geometry (point, line, polygon) once per element, "
+                    "WKB lon/lat; joins scene_nodes on (city, osm_type, osm_id). Read by "
+                    "the query side to place the observer within a cell.")(_scene_node_geoms)
     return [dg.multi_asset(name="scene_graphs", outs=_outs(), partitions_def=partitions)(
-        _scene_graphs)]
+        _scene_graphs), geoms]
 
 
 def _result(n_bad: int, message: str) -> dg.AssetCheckResult:

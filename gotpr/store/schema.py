@@ -59,6 +59,16 @@ _SCENE_NODE_TERMS = pa.schema(
     ]
 )
 
+_SCENE_NODE_GEOMS = pa.schema(
+    [
+        ("city", pa.string()),
+        ("osm_type", pa.string()),  # joins scene_nodes on (city, osm_type, osm_id); one row
+        ("osm_id", pa.int64()),  # per element, however many cells see it
+        ("kind", pa.string()),  # point | line | polygon | mixed
+        ("geometry", pa.binary()),  # WKB, EPSG:4326 lon/lat
+    ]
+)
+
 _SCENE_EDGES = pa.schema(
     [
         ("city", pa.string()),
@@ -113,6 +123,7 @@ TABLES: dict[str, pa.Schema] = {
     "scene_nodes": _SCENE_NODES,
     "scene_edges": _SCENE_EDGES,
     "scene_node_terms": _SCENE_NODE_TERMS,
+    "scene_node_geoms": _SCENE_NODE_GEOMS,
     "descriptions": DESCRIPTIONS,
     "text_nodes": TEXT_NODES,
     "text_edges": TEXT_EDGES,

@@ -45,6 +45,7 @@ from gotpr.store.atomic import atomic_file
 #: The tables a snapshot covers: what one refresh of a city rewrites.
 TABLES: tuple[str, ...] = (
     "osm_features", "cells", "scene_nodes", "scene_edges", "scene_node_terms",
+    "scene_node_geoms",
 )
 _SNAPSHOTS = "snapshots"
 _HISTORY_SUFFIX = "_history"

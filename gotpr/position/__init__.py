@@ -1,0 +1,1 @@
+"""Where exactly: map geometry at query time, position refinement, distinct answers."""

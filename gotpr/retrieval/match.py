@@ -111,6 +111,29 @@ def _opposite(relation):
     return (-relation[0], -relation[1])
 
 
+def object_credits(text: SceneGraph, city: CityGraphs, sim_fn: SimFn,
+                   params: MatchParams = MatchParams(), label_sim: np.ndarray | None = None
+                   ) -> tuple[list[int], np.ndarray, np.ndarray]:
+    """The text's objects, their IDF weights and their label credit per descriptor set.
+
+    Returns ``(objects, weight, best_of_combo)``: the node ids of the text's objects
+    (the observer left out), ``(T,)`` weights (how rare the best-matching term is in
+    the city) and ``(T, U)`` credits in [0, 1] of each object for each descriptor set
+    of :meth:`CityGraphs.term_combos` (a node's credit is its set's).
+    """
+    objects = [i for i in range(text.n_nodes) if i != text.observer]
+    t_labels = [text.labels[i] for i in objects]
+    sim = label_sim if label_sim is not None else sim_fn(t_labels, city.terms)
+    f = np.clip((sim - params.sim_floor) / (1.0 - params.sim_floor), 0.0, 1.0)
+    idf = np.log((len(city) + 1.0) / (city.term_df + 0.5)).astype(np.float32)
+    best_term = sim.argmax(axis=1)
+    weight = np.where(f.max(axis=1) > 0, idf[best_term], 0.0) + 1e-3
+    f_ext = np.concatenate([f, np.zeros((len(objects), 1), np.float32)], axis=1)
+    # A node answers to its best descriptor: "the church" and "St. Michael" both find it.
+    combos, _ = city.term_combos()
+    return objects, weight, f_ext[:, combos].max(axis=2)  # -1 indexes the zero column
+
+
 def match_scores(text: SceneGraph, city: CityGraphs, sim_fn: SimFn, rows=None,
                  params: MatchParams = MatchParams(), label_sim: np.ndarray | None = None,
                  dense: bool = False):
@@ -130,16 +153,8 @@ def match_scores(text: SceneGraph, city: CityGraphs, sim_fn: SimFn, rows=None,
     objects = [i for i in range(text.n_nodes) if i != text.observer]
     if not objects or len(rows) == 0:
         return np.zeros(len(rows), dtype=np.float32)
-    t_labels = [text.labels[i] for i in objects]
-    sim = label_sim if label_sim is not None else sim_fn(t_labels, city.terms)
-    f = np.clip((sim - params.sim_floor) / (1.0 - params.sim_floor), 0.0, 1.0)
-    idf = np.log((len(city) + 1.0) / (city.term_df + 0.5)).astype(np.float32)
-    best_term = sim.argmax(axis=1)
-    weight = np.where(f.max(axis=1) > 0, idf[best_term], 0.0) + 1e-3
-    f_ext = np.concatenate([f, np.zeros((len(objects), 1), np.float32)], axis=1)
-    # A node answers to its best descriptor: "the church" and "St. Michael" both find it.
-    combos, combo_of = city.term_combos()
-    best_of_combo = f_ext[:, combos].max(axis=2)  # (T, U); -1 indexes the zero column
+    _, weight, best_of_combo = object_credits(text, city, sim_fn, params, label_sim)
+    combo_of = city.term_combos()[1]
     # Node columns are ordered by distance: the first ``max_nodes`` are a cell's nearest.
     w = combo_of.shape[1] if params.max_nodes is None else min(params.max_nodes,
                                                                 combo_of.shape[1])

@@ -167,3 +167,22 @@ def _part_owner(geoms: np.ndarray) -> np.ndarray:
     import shapely
 
     return np.repeat(np.arange(len(geoms)), shapely.get_num_geometries(geoms))
+
+
+def node_elements(nodes: pd.DataFrame, rows: np.ndarray, shape: tuple[int, int],
+                  geo: CityGeometry) -> np.ndarray:
+    """``shape`` (cells, node slots) array of each scene node's element in ``geo``; -1
+    for pads and for nodes the table lacks.
+
+    ``nodes`` is the scene-node table in :class:`~gotpr.retrieval.citygraphs.CityGraphs`
+    order and ``rows`` the cell row of each of its nodes.
+    """
+    keys = pd.DataFrame({"osm_type": [k[0] for k in geo.keys],
+                         "osm_id": np.array([k[1] for k in geo.keys], np.int64),
+                         "elem": np.arange(len(geo), dtype=np.int64)})
+    left = pd.DataFrame({"osm_type": nodes["osm_type"].astype(str).to_numpy(),
+                         "osm_id": nodes["osm_id"].to_numpy().astype(np.int64)})
+    elem = left.merge(keys, on=["osm_type", "osm_id"], how="left")["elem"]
+    out = np.full(shape, -1, np.int64)
+    out[rows, nodes["node_id"].to_numpy()] = elem.fillna(-1).to_numpy(np.int64)
+    return out

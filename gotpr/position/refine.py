@@ -1,0 +1,223 @@
+"""From ranked cells to distinct places: lattice search, probabilities, radius, features.
+
+For the best ``top_cells`` cells of a ranking, the observer's position is searched over a
+``step_m`` lattice covering their neighbourhoods (:mod:`gotpr.position.lattice`); each
+point's score is the structured match seen from it plus ``cell_weight`` times the
+ranking's score of the nearest of those cells (so the method's other signals, lexical
+and vector, still count). A softmax over the lattice (``temperature``) gives the
+probability mass; non-maximum suppression picks distinct places (no two within
+``nms_m``), each point's mass goes to its nearest place, and a place's radius holds
+``mass`` of its own share.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from gotpr.position.explain import Match, explain
+from gotpr.position.geoms import CityGeometry, node_elements
+from gotpr.position.lattice import (
+    LatticeParams,
+    Objects,
+    lattice_points,
+    score_points,
+    view,
+)
+from gotpr.retrieval.citygraphs import CityGraphs
+from gotpr.retrieval.match import MatchParams, object_credits
+from gotpr.scene.graph import SceneGraph
+
+
+@dataclass(frozen=True)
+class RefineParams:
+    """Knobs of the refinement (chosen on the hand-written ``tune`` half)."""
+
+    top_cells: int = 8
+    #: Candidates per text object: its best label matches among the top cells' nodes.
+    max_candidates: int = 24
+    cell_weight: float = 0.1
+    temperature: float = 0.05
+    nms_m: float = 30.0
+    mass: float = 0.68
+    #: The place is the probability-weighted mean of the lattice points within this
+    #: distance of the best one (0: the best point itself).
+    mean_m: float = 0.0
+    lattice: LatticeParams = field(default_factory=LatticeParams)
+
+
+@dataclass
+class Place:
+    """One distinct answer."""
+
+    lat: float
+    lon: float
+    row: int  # the cell row it came from (nearest top cell centre)
+    score: float
+    prob: float
+    radius_m: float
+    matches: list[Match]
+
+
+@dataclass
+class Refined:
+    places: list[Place]
+    features: dict[str, float]
+
+
+class PositionModel:
+    """A city's node geometry, ready to place the observer of a description."""
+
+    def __init__(self, city: CityGraphs, geo: CityGeometry):
+        self.city, self.geo = city, geo
+        nodes = city.nodes
+        rows = city.row_of(nodes["cell_id"].to_numpy())
+        self.elem_of = node_elements(nodes, rows, city.label_idx.shape, geo)
+        # one label per element: its name when it has one, else its kind word
+        first = nodes.assign(elem=self.elem_of[rows, nodes["node_id"].to_numpy()])
+        first = first[first["elem"] >= 0].drop_duplicates("elem")
+        self._label = dict(zip(first["elem"].to_numpy(), first["label"].astype(str), strict=True))
+        named = first["name"].notna().to_numpy()
+        self._named = set(first["elem"].to_numpy()[named].tolist())
+        self.centres = geo.to_plane(city.lat, city.lon)
+
+    @classmethod
+    def load(cls, city: CityGraphs, root: Path | None = None) -> PositionModel | None:
+        """None for a city built before ``scene_node_geoms`` existed."""
+        geo = CityGeometry.load(city.city, float(np.mean(city.lat)), float(np.mean(city.lon)),
+                                root)
+        return None if geo is None else cls(city, geo)
+
+    def describe(self, elem: int) -> tuple[str, str, int]:
+        osm_type, osm_id = self.geo.keys[elem]
+        return self._label.get(elem, ""), osm_type, osm_id
+
+    def candidates(self, best_of_combo: np.ndarray, rows: np.ndarray, match: MatchParams,
+                   params: RefineParams) -> Objects:
+        """Each text object's best label matches among the nodes of the cells ``rows``."""
+        combo_of = self.city.term_combos()[1]
+        w = combo_of.shape[1] if match.max_nodes is None else min(match.max_nodes,
+                                                                   combo_of.shape[1])
+        elem = self.elem_of[rows, :w].ravel()
+        combos = combo_of[rows, :w].ravel()
+        real = elem >= 0
+        elem, combos = elem[real], combos[real]
+        per_elem, per_credit = [], []
+        for t in range(best_of_combo.shape[0]):
+            f = best_of_combo[t, combos]
+            hit = f > 0
+            e, f = elem[hit], f[hit]
+            if len(e):
+                order = np.lexsort((e, -f))
+                e, f = e[order], f[order]
+                e, first = np.unique(e, return_index=True)
+                f = f[first]
+                keep = np.argsort(-f, kind="stable")[:params.max_candidates]
+                e, f = e[keep], f[keep]
+            per_elem.append(e)
+            per_credit.append(f.astype(np.float32))
+        elems = np.unique(np.concatenate(per_elem)) if per_elem else np.zeros(0, np.int64)
+        local = [np.searchsorted(elems, e) for e in per_elem]
+        return Objects(elems=elems, local=local, credit=per_credit)
+
+    def refine(self, text: SceneGraph, rows: np.ndarray, scores: np.ndarray, sim_fn,
+               *, top_k: int, match: MatchParams | None = None,
+               params: RefineParams | None = None) -> Refined:
+        """Distinct places for ``text`` around the ranked cells ``rows`` (best first)."""
+        match = match or MatchParams()
+        params = params or RefineParams()
+        objects, weight, best_of_combo = object_credits(text, self.city, sim_fn, match)
+        head = np.asarray(rows[:params.top_cells])
+        head_scores = np.asarray(scores[:params.top_cells], np.float64)
+        cand = self.candidates(best_of_combo, head, match, params)
+        centres = self.centres[head]
+        pts = lattice_points(centres, params.lattice)
+        seen = view(pts, self.geo, cand.elems, params.lattice)
+        scored = score_points(text, objects, weight, cand, seen, match, params.lattice)
+        nearest = np.argmin(((pts[:, None, :] - centres[None, :, :]) ** 2).sum(axis=2), axis=1)
+        total = scored.total + params.cell_weight * head_scores[nearest]
+        z = (total - total.max()) / params.temperature
+        prob = np.exp(z)
+        prob /= prob.sum()
+        picks = _nms(pts, total, top_k, params.nms_m)
+        owner = np.argmin(((pts[:, None, :] - pts[picks][None, :, :]) ** 2).sum(axis=2), axis=1)
+        places = []
+        for k, i in enumerate(picks):
+            mine = owner == k
+            xy = pts[i]
+            if params.mean_m > 0:
+                close = mine & (np.linalg.norm(pts - xy, axis=1) <= params.mean_m)
+                xy = (pts[close] * prob[close, None]).sum(axis=0) / prob[close].sum()
+            share = float(prob[mine].sum())
+            radius = _mass_radius(pts[mine], prob[mine], xy, params.mass,
+                                  params.lattice.step_m / 2)
+            lat, lon = self.geo.to_latlon(xy[None, :])
+            places.append(Place(lat=float(lat[0]), lon=float(lon[0]),
+                                row=int(head[nearest[i]]), score=float(total[i]),
+                                prob=share, radius_m=round(radius, 1), matches=[]))
+        # the answers' own views: exact positions (a mean may sit between lattice points)
+        at = np.array([self.geo.to_plane([p.lat], [p.lon])[0] for p in places])
+        here = view(at, self.geo, cand.elems, params.lattice)
+        here_scored = score_points(text, objects, weight, cand, here, match, params.lattice)
+        for k, place in enumerate(places):
+            place.matches = explain(
+                text, objects, [f[k] for f in here_scored.credit], here.disp[k], cand.local,
+                cand.elems, self.describe, match)
+        features = _features(places, text, objects, here_scored, cand, self._named, pts, prob,
+                             head_scores)
+        return Refined(places=places, features=features)
+
+
+def _nms(pts: np.ndarray, score: np.ndarray, k: int, min_m: float) -> list[int]:
+    """Up to ``k`` points, best first, none within ``min_m`` of a better one."""
+    work = score.astype(np.float64).copy()
+    picks = []
+    while len(picks) < k and np.isfinite(work).any():
+        i = int(np.argmax(work))
+        picks.append(i)
+        work[np.linalg.norm(pts - pts[i], axis=1) < min_m] = -np.inf
+    return picks
+
+
+def _mass_radius(pts: np.ndarray, prob: np.ndarray, xy: np.ndarray, mass: float,
+                 floor: float) -> float:
+    """Distance from ``xy`` within which ``mass`` of these points' probability lies."""
+    if not len(pts) or prob.sum() <= 0:
+        return floor
+    r = np.linalg.norm(pts - xy, axis=1)
+    order = np.argsort(r, kind="stable")
+    cum = np.cumsum(prob[order]) / prob.sum()
+    return float(max(r[order][np.searchsorted(cum, mass)], floor)) if cum[-1] > 0 else floor
+
+
+def _features(places, text, objects, here_scored, cand, named, pts, prob, head_scores):
+    """Uncalibrated evidence behind the top answer (the calibrator's inputs)."""
+    top = places[0]
+    second = places[1] if len(places) > 1 else None
+    matched = [float(f[0].max()) if f.shape[1] else 0.0 for f in here_scored.credit]
+    held = sum(len(m.held) for m in top.matches)
+    failed = sum(len(m.failed) for m in top.matches)
+    names = 0.0
+    for t, f in enumerate(here_scored.credit):
+        if f.shape[1] and f[0].max() >= 0.8:
+            best = int(cand.elems[cand.local[t][int(np.argmax(f[0]))]])
+            names = max(names, float(best in named))
+    xy = pts[int(np.argmax(prob))]
+    spread = float(np.sqrt((prob * ((pts - xy) ** 2).sum(axis=1)).sum()))
+    return {
+        "top_prob": float(top.prob),
+        "prob_margin": float(top.prob - (second.prob if second else 0.0)),
+        "score_margin": float(top.score - (second.score if second else top.score - 1.0)),
+        "radius_m": float(top.radius_m),
+        "spread_m": spread,
+        "n_objects": float(len(objects)),
+        "n_matched": float(sum(m > 0 for m in matched)),
+        "mean_credit": float(np.mean(matched)) if matched else 0.0,
+        "n_relations": float(len(text.edges)),
+        "held_frac": float(held / (held + failed)) if held + failed else 0.0,
+        "names_matched": names,
+        "cell_margin": float(head_scores[0] - head_scores[1]) if len(head_scores) > 1 else 0.0,
+        "lattice_score": float(top.score),
+    }

@@ -7,7 +7,9 @@ prints p50/p95 of the total (parse + rank) and of each stage per method (timed i
 turns of 16 texts per method, so that machine noise falls on all alike), each method's
 total as a multiple of ``bm25``'s total measured in the same run (absolute times differ
 between machines; the ratio is what to compare), and writes the table to
-``<warehouse>/parquet/bench_locate/``.
+``<warehouse>/parquet/bench_locate/``. Every method's answers are refined to positions
+(the ``refine`` stage, :mod:`gotpr.position.refine`) except ``bm25``'s: it is the plain
+reference the targets are stated against.
 
     GOTPR_CITIES=cities.toml .venv/bin/python bench/bench_locate.py CITY [CITY ...] [--human]
 """
@@ -62,7 +64,7 @@ def main() -> None:
             # lazy indexes exist afterwards, so the timed pass is the steady state of a
             # loaded Locator. What a label's first use costs is timed separately below.
             for text in texts:
-                loc.locate(text, method=method)
+                loc.locate(text, method=method, refine=method != "bm25")
         stages = {method: {} for method in args.methods}
         # Timed in blocks of texts, the methods taking turns (their order rotating from
         # block to block): a slow spell of a shared machine then falls on every method
@@ -71,7 +73,8 @@ def main() -> None:
             turn = args.methods[b % len(args.methods):] + args.methods[:b % len(args.methods)]
             for method in turn:
                 for text in texts[start:start + _BLOCK]:
-                    answer = loc.locate(text, top_k=10, method=method)
+                    answer = loc.locate(text, top_k=10, method=method,
+                                        refine=method != "bm25")
                     for k, v in answer.timings_ms.items():
                         stages[method].setdefault(k, []).append(v)
         for method in args.methods:

@@ -3,11 +3,12 @@ position, its distance and bearing, and which stated relations hold from there."
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from gotpr.retrieval.match import MatchParams, _opposite, _relation_credit, directed_relations
+from gotpr.retrieval.match import UNIT, MatchParams, _opposite, directed_relations
 from gotpr.scene.graph import SceneGraph
 
 #: A direction "holds" when its soft credit is at least this (the object lies within
@@ -42,14 +43,24 @@ def _word(relation) -> str:
     return ("north" if north > 0 else "south") + ("east" if east > 0 else "west")
 
 
+def _direction_holds(east: float, north: float, relation) -> bool:
+    """The scalar form of the match's soft direction credit, thresholded."""
+    length = math.hypot(east, north)
+    if length < 1.0:
+        return 0.5 >= DIRECTION_HOLDS
+    ux, uy = UNIT[relation] if isinstance(relation, str) else relation
+    return (east * ux + north * uy) / length >= DIRECTION_HOLDS
+
+
 def explain(text: SceneGraph, objects: list[int], credit: list[np.ndarray],
             disp: np.ndarray, local: list[np.ndarray], elems: np.ndarray,
-            describe, match: MatchParams) -> list[Match]:
+            describe, match: MatchParams, relations=None) -> list[Match]:
     """The :class:`Match` of each text object seen from one point.
 
     ``credit`` is per object the ``(E_t,)`` credit of its candidates from the point,
     ``disp`` the ``(E, 2)`` offsets to every candidate, ``local`` the candidates of each
-    object (indices into ``elems``) and ``describe(elem) -> (label, osm_type, osm_id)``.
+    object (indices into ``elems``) and ``describe(elem) -> (label, osm_type, osm_id)``;
+    ``relations`` the text's :func:`directed_relations` (computed when None).
     Objects with no candidate are left out.
     """
     chosen: dict[int, int] = {}
@@ -59,41 +70,40 @@ def explain(text: SceneGraph, objects: list[int], credit: list[np.ndarray],
     slot = {node: k for k, node in enumerate(objects)}
     held: dict[int, list[str]] = {k: [] for k in chosen}
     failed: dict[int, list[str]] = {k: [] for k in chosen}
-    for src, dst, relation in directed_relations(text.edges):
+    off = {k: (float(disp[e, 0]), float(disp[e, 1])) for k, e in chosen.items()}
+    for src, dst, relation in relations if relations is not None else directed_relations(
+            text.edges):
         if src in slot and dst in slot:
             a, b = slot[src], slot[dst]
             if a not in chosen or b not in chosen:
                 continue
-            d = disp[chosen[a]] - disp[chosen[b]]
-            ok = float(_relation_credit(d[None], relation, match)[0]) >= DIRECTION_HOLDS \
-                if relation != "near" else float(np.hypot(*d)) <= NEXT_TO_HOLDS_M
-            phrase = f"{_word(relation)} of {text.labels[dst]}"
-            (held if ok else failed)[a].append(phrase)
+            east, north = off[a][0] - off[b][0], off[a][1] - off[b][1]
+            ok = math.hypot(east, north) <= NEXT_TO_HOLDS_M if relation == "near" \
+                else _direction_holds(east, north, relation)
+            (held if ok else failed)[a].append(f"{_word(relation)} of {text.labels[dst]}")
         elif src in slot or dst in slot:
             a = slot[src] if src in slot else slot[dst]
             if a not in chosen:
                 continue
             rel = relation if src in slot else _opposite(relation)
-            d = disp[chosen[a]]
-            if rel == "near":
-                ok = float(np.hypot(*d)) <= NEXT_TO_HOLDS_M
-            else:
-                ok = float(_relation_credit(d[None], rel, match)[0]) >= DIRECTION_HOLDS
+            east, north = off[a]
+            ok = math.hypot(east, north) <= NEXT_TO_HOLDS_M if rel == "near" \
+                else _direction_holds(east, north, rel)
             (held if ok else failed)[a].append(_word(rel))
     for node, metres in text.distances.items():
         a = slot.get(node)
         if a is None or a not in chosen:
             continue
-        r = float(np.hypot(*disp[chosen[a]]))
+        r = math.hypot(*off[a])
         ok = abs(r - metres) <= match.distance_tolerance_m + 0.5 * metres
         (held if ok else failed)[a].append(f"{metres:g} m")
     out = []
     for k, e in sorted(chosen.items()):
         label, osm_type, osm_id = describe(int(elems[e]))
-        east, north = (float(v) for v in disp[e])
+        east, north = off[k]
         out.append(Match(
             query_label=text.labels[objects[k]], label=label, osm_type=osm_type,
-            osm_id=int(osm_id), dist_m=round(float(np.hypot(east, north)), 1),
-            bearing_deg=round(float(np.degrees(np.arctan2(east, north)) % 360.0), 1),
+            osm_id=int(osm_id), dist_m=round(math.hypot(east, north), 1),
+            bearing_deg=round(math.degrees(math.atan2(east, north)) % 360.0, 1),
             held=held[k], failed=failed[k]))
     return out

@@ -28,12 +28,23 @@ from gotpr.retrieval.match import (
 )
 from gotpr.scene.graph import SceneGraph
 
+#: Bits for a segment's index in the packed (distance, segment) key of :func:`view`.
+_SEG_BITS = 20
+#: Grid indices are shifted by this to pack into one non-negative int64 key.
+_GRID_OFFSET = 1 << 28
+
 
 @dataclass(frozen=True)
 class LatticeParams:
     """How far the lattice reaches and how far from it geometry is looked at."""
 
-    step_m: float = 5.0
+    #: The coarse lattice, over the top cells' neighbourhoods: it carries the
+    #: probability mass (each point stands for ``step_m`` squared).
+    step_m: float = 10.0
+    #: Around each distinct place the coarse lattice found, a fine one (``fine_step_m``
+    #: within ``fine_span_m`` on either axis) puts the answer where the score peaks.
+    fine_step_m: float = 5.0
+    fine_span_m: float = 5.0
     #: Radius around each top cell's centre that the lattice covers: a cell's own area
     #: (half the 50 m spacing, to its corners 35 m) and the border with its neighbours.
     reach_m: float = 35.0
@@ -45,6 +56,9 @@ class LatticeParams:
     fade_m: float = 15.0
     #: Object-object relations are checked on each object's best few candidates per point.
     pair_top: int = 4
+    #: Direction credits are raised to this power: within a cell the match's soft
+    #: cosine hardly tells two spots 10 m apart; a sharper one does.
+    direction_power: float = 4.0
 
 
 @dataclass
@@ -77,19 +91,29 @@ class View:
 
 def lattice_points(centres: np.ndarray, params: LatticeParams) -> np.ndarray:
     """``(P, 2)`` points of a ``step_m`` grid (aligned on the plane's origin) within
-    ``reach_m`` of any of ``centres``, each once."""
+    ``reach_m`` of any of ``centres`` (each centre snapped to the grid), each once."""
     step = params.step_m
     k = int(np.ceil(params.reach_m / step))
     off = np.arange(-k, k + 1)
     gx, gy = np.meshgrid(off, off)
     disc = (gx * gx + gy * gy) * step * step <= params.reach_m ** 2
-    local = np.column_stack([gx[disc], gy[disc]])
     base = np.round(np.asarray(centres, float) / step).astype(np.int64)
-    cells = (base[:, None, :] + local[None, :, :]).reshape(-1, 2)
-    cells = np.unique(cells, axis=0)
-    pts = cells.astype(np.float64) * step
-    near = np.min(np.linalg.norm(pts[:, None, :] - centres[None, :, :], axis=2), axis=1)
-    return pts[near <= params.reach_m + 1e-6]
+    ix = (base[:, 0:1] + gx[disc][None, :]).ravel()
+    iy = (base[:, 1:2] + gy[disc][None, :]).ravel()
+    # one integer key per grid node: a 1-d unique, not a sort of rows
+    key = np.unique(((ix + _GRID_OFFSET) << 32) | (iy + _GRID_OFFSET))
+    ix, iy = (key >> 32) - _GRID_OFFSET, (key & 0xFFFFFFFF) - _GRID_OFFSET
+    return np.column_stack([ix, iy]).astype(np.float64) * step
+
+
+def fine_points(picks: np.ndarray, params: LatticeParams) -> tuple[np.ndarray, np.ndarray]:
+    """Fine lattice points around each of ``picks`` ``(k, 2)`` and the pick each is for."""
+    k = int(round(params.fine_span_m / params.fine_step_m))
+    off = np.arange(-k, k + 1) * params.fine_step_m
+    gx, gy = np.meshgrid(off, off)
+    local = np.column_stack([gx.ravel(), gy.ravel()])
+    pts = (np.asarray(picks, float)[:, None, :] + local[None, :, :]).reshape(-1, 2)
+    return pts, np.repeat(np.arange(len(picks)), len(local))
 
 
 def view(points: np.ndarray, geo: CityGeometry, elems: np.ndarray,
@@ -109,8 +133,12 @@ def view(points: np.ndarray, geo: CityGeometry, elems: np.ndarray,
     poly = geo.polygon[elems]
     lo = points.min(axis=0) - params.clip_m
     hi = points.max(axis=0) + params.clip_m
-    keep = poly[owner] | ~((np.maximum(a, b) < lo).any(axis=1)
-                          | (np.minimum(a, b) > hi).any(axis=1))
+    seg_lo, seg_hi = np.minimum(a, b), np.maximum(a, b)
+    keep = ~((seg_hi < lo).any(axis=1) | (seg_lo > hi).any(axis=1))
+    # An area also keeps every segment a rightward ray from a point could cross.
+    p_lo, p_hi = points.min(axis=0), points.max(axis=0)
+    keep |= poly[owner] & (seg_hi[:, 1] >= p_lo[1]) & (seg_lo[:, 1] <= p_hi[1]) \
+        & (seg_hi[:, 0] >= p_lo[0])
     owner, a, b = owner[keep], a[keep], b[keep]
     if not len(owner):
         return View(dist, disp)
@@ -121,15 +149,17 @@ def view(points: np.ndarray, geo: CityGeometry, elems: np.ndarray,
     inv = np.where(length2 > 0, 1.0 / np.maximum(length2, 1e-12), 0.0).astype(np.float32)
     rx, ry = px - a[:, 0], py - a[:, 1]
     t = np.clip((rx * ab[:, 0] + ry * ab[:, 1]) * inv, 0.0, 1.0)
-    dx = a[:, 0] + t * ab[:, 0] - px
-    dy = a[:, 1] + t * ab[:, 1] - py
+    dx = t * ab[:, 0] - rx
+    dy = t * ab[:, 1] - ry
     d2 = dx * dx + dy * dy
-    # owner is sorted: each kept element's segments are one run
+    # owner is sorted: each kept element's segments are one run. The minimum and its
+    # segment in one pass: a non-negative float32's bits order as the float does, so
+    # (bits << 20) | segment reduces to both.
     present, first_seg = np.unique(owner, return_index=True)
-    dmin = np.minimum.reduceat(d2, first_seg, axis=1)
-    group = np.searchsorted(present, owner)
-    candidate = np.where(d2 <= dmin[:, group], np.arange(len(owner)), len(owner))
-    arg = np.minimum.reduceat(candidate, first_seg, axis=1)
+    key = (d2.view(np.int32).astype(np.int64) << _SEG_BITS) | np.arange(len(owner))
+    best = np.minimum.reduceat(key, first_seg, axis=1)
+    arg = best & ((1 << _SEG_BITS) - 1)
+    dmin = (best >> _SEG_BITS).astype(np.int32).view(np.float32)
     rows = np.arange(n_p)[:, None]
     dist[:, present] = np.sqrt(dmin)
     disp[:, present, 0] = dx[rows, arg]
@@ -137,25 +167,28 @@ def view(points: np.ndarray, geo: CityGeometry, elems: np.ndarray,
     if poly.any():
         inside = _inside(px, py, a, b, owner, poly)
         if inside is not None:
-            elems_in, mask = inside
-            dist[:, elems_in] = np.where(mask, 0.0, dist[:, elems_in])
-            disp[:, elems_in] = np.where(mask[:, :, None], 0.0, disp[:, elems_in])
+            p_in, e_in = inside
+            dist[p_in, e_in] = 0.0
+            disp[p_in, e_in] = 0.0
     return View(dist, disp)
 
 
 def _inside(px, py, a, b, owner, poly):
-    """Which points lie inside each area (even-odd rule over its ring segments)."""
-    sel = poly[owner]
-    if not sel.any():
+    """``(point, element)`` pairs where the point lies inside the area (even-odd rule
+    over its ring segments); None when no candidate is an area."""
+    sel = np.flatnonzero(poly[owner])
+    if not len(sel):
         return None
     a, b, own = a[sel], b[sel], owner[sel]
-    crosses_y = (a[:, 1] > py) != (b[:, 1] > py)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        x_at = a[:, 0] + (py - a[:, 1]) * (b[:, 0] - a[:, 0]) / (b[:, 1] - a[:, 1])
-    hit = crosses_y & (px < x_at)
-    present, first = np.unique(own, return_index=True)
-    parity = np.add.reduceat(hit.astype(np.int32), first, axis=1) % 2 == 1
-    return present, parity
+    # a rightward ray from a point crosses only segments spanning its y: few of them
+    p_idx, s_idx = np.nonzero((a[:, 1] > py) != (b[:, 1] > py))
+    ax, ay, bx, by = a[s_idx, 0], a[s_idx, 1], b[s_idx, 0], b[s_idx, 1]
+    x_at = ax + (py[p_idx, 0] - ay) * (bx - ax) / (by - ay)
+    hit = px[p_idx, 0] < x_at
+    pair = p_idx[hit].astype(np.int64) * (int(own.max()) + 1) + own[s_idx[hit]]
+    keys, n = np.unique(pair, return_counts=True)
+    keys = keys[n % 2 == 1]
+    return keys // (int(own.max()) + 1), keys % (int(own.max()) + 1)
 
 
 def proximity(dist: np.ndarray, match: MatchParams, params: LatticeParams) -> np.ndarray:
@@ -207,7 +240,7 @@ def score_points(text: SceneGraph, objects: list[int], weight: np.ndarray, cand:
                 pb = seen.disp[:, cand.local[b]][rows, ib]
                 d = pa[:, :, None, :] - pb[:, None, :, :]
                 both = fa[:, :, None] * fb[:, None, :]
-                score = (both * _relation_credit(d, relation, match)).max(axis=(1, 2))
+                score = (both * _credit(d, relation, match, params)).max(axis=(1, 2))
             w = (weight[a] + weight[b]) / 2
         elif src in slot or dst in slot:
             a = slot[src] if src in slot else slot[dst]
@@ -217,7 +250,7 @@ def score_points(text: SceneGraph, objects: list[int], weight: np.ndarray, cand:
                 score = np.zeros(n_p, np.float32)
             else:
                 d = seen.disp[:, cand.local[a]]
-                c = _relation_credit(d, rel, match)
+                c = _credit(d, rel, match, params)
                 if obj in text.distances:
                     c = c * _distance_credit(d, text.distances[obj], match)
                 score = (credit[a] * c).max(axis=1)
@@ -229,6 +262,14 @@ def score_points(text: SceneGraph, objects: list[int], weight: np.ndarray, cand:
     if total_w > 0:
         total = total + match.relation_weight * rel_credit / total_w
     return Scored(total.astype(np.float32), credit)
+
+
+def _credit(d: np.ndarray, relation, match: MatchParams, params: LatticeParams) -> np.ndarray:
+    """The match's relation credit, directions sharpened by ``direction_power``."""
+    c = _relation_credit(d, relation, match)
+    if params.direction_power != 1.0 and relation != "near":
+        c = c ** params.direction_power
+    return c
 
 
 def _top(f: np.ndarray, m: int) -> tuple[np.ndarray, np.ndarray]:

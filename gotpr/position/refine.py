@@ -12,7 +12,7 @@ probability mass; non-maximum suppression picks distinct places (no two within
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -22,12 +22,14 @@ from gotpr.position.geoms import CityGeometry, node_elements
 from gotpr.position.lattice import (
     LatticeParams,
     Objects,
+    Scored,
+    fine_points,
     lattice_points,
     score_points,
     view,
 )
 from gotpr.retrieval.citygraphs import CityGraphs
-from gotpr.retrieval.match import MatchParams, object_credits
+from gotpr.retrieval.match import MatchParams, directed_relations, object_credits
 from gotpr.scene.graph import SceneGraph
 
 
@@ -35,16 +37,16 @@ from gotpr.scene.graph import SceneGraph
 class RefineParams:
     """Knobs of the refinement (chosen on the hand-written ``tune`` half)."""
 
-    top_cells: int = 8
+    top_cells: int = 6
     #: Candidates per text object: its best label matches among the top cells' nodes.
     max_candidates: int = 24
     cell_weight: float = 0.1
     temperature: float = 0.05
     nms_m: float = 30.0
     mass: float = 0.68
-    #: The place is the probability-weighted mean of the lattice points within this
-    #: distance of the best one (0: the best point itself).
-    mean_m: float = 0.0
+    #: The match's stated-distance model seen from a point (None: the match's own).
+    distance_weight: float | None = 0.8
+    distance_tolerance_m: float | None = None
     lattice: LatticeParams = field(default_factory=LatticeParams)
 
 
@@ -128,43 +130,57 @@ class PositionModel:
         """Distinct places for ``text`` around the ranked cells ``rows`` (best first)."""
         match = match or MatchParams()
         params = params or RefineParams()
+        explain_match = match
+        overrides = {k: getattr(params, k) for k in ("distance_weight", "distance_tolerance_m")
+                     if getattr(params, k) is not None}
+        if overrides:
+            match = replace(match, **overrides)
         objects, weight, best_of_combo = object_credits(text, self.city, sim_fn, match)
         head = np.asarray(rows[:params.top_cells])
         head_scores = np.asarray(scores[:params.top_cells], np.float64)
         cand = self.candidates(best_of_combo, head, match, params)
         centres = self.centres[head]
-        pts = lattice_points(centres, params.lattice)
-        seen = view(pts, self.geo, cand.elems, params.lattice)
-        scored = score_points(text, objects, weight, cand, seen, match, params.lattice)
-        nearest = np.argmin(((pts[:, None, :] - centres[None, :, :]) ** 2).sum(axis=2), axis=1)
-        total = scored.total + params.cell_weight * head_scores[nearest]
-        z = (total - total.max()) / params.temperature
-        prob = np.exp(z)
+        lat_p = params.lattice
+
+        def total_at(pts: np.ndarray):
+            seen = view(pts, self.geo, cand.elems, lat_p)
+            scored = score_points(text, objects, weight, cand, seen, match, lat_p)
+            near = np.argmin(((pts[:, None, :] - centres[None, :, :]) ** 2).sum(axis=2), axis=1)
+            return scored.total + params.cell_weight * head_scores[near], near, seen, scored
+
+        pts = lattice_points(centres, lat_p)
+        total = total_at(pts)[0]
+        prob = np.exp((total - total.max()) / params.temperature)
         prob /= prob.sum()
-        picks = _nms(pts, total, top_k, params.nms_m)
-        owner = np.argmin(((pts[:, None, :] - pts[picks][None, :, :]) ** 2).sum(axis=2), axis=1)
+        # distinct places on the coarse lattice (a few spare: the fine step moves them)
+        picks = _nms(pts, total, top_k + 2, params.nms_m)
+        fine, pick_of = fine_points(pts[picks], lat_p)
+        fine_total, fine_near, seen, scored = total_at(fine)
+        spots = []
+        for k in range(len(picks)):
+            mine = np.flatnonzero(pick_of == k)
+            spots.append(int(mine[int(np.argmax(fine_total[mine]))]))
+        spots.sort(key=lambda j: -fine_total[j])
+        kept: list[int] = []
+        for j in spots:
+            if len(kept) < top_k and all(np.linalg.norm(fine[j] - fine[i]) >= params.nms_m
+                                         for i in kept):
+                kept.append(j)
+        xy_all = fine[kept]
+        owner = np.argmin(((pts[:, None, :] - xy_all[None, :, :]) ** 2).sum(axis=2), axis=1)
         places = []
-        for k, i in enumerate(picks):
+        lat, lon = self.geo.to_latlon(xy_all)
+        relations = directed_relations(text.edges)
+        for k, j in enumerate(kept):
             mine = owner == k
-            xy = pts[i]
-            if params.mean_m > 0:
-                close = mine & (np.linalg.norm(pts - xy, axis=1) <= params.mean_m)
-                xy = (pts[close] * prob[close, None]).sum(axis=0) / prob[close].sum()
-            share = float(prob[mine].sum())
-            radius = _mass_radius(pts[mine], prob[mine], xy, params.mass,
-                                  params.lattice.step_m / 2)
-            lat, lon = self.geo.to_latlon(xy[None, :])
-            places.append(Place(lat=float(lat[0]), lon=float(lon[0]),
-                                row=int(head[nearest[i]]), score=float(total[i]),
-                                prob=share, radius_m=round(radius, 1), matches=[]))
-        # the answers' own views: exact positions (a mean may sit between lattice points)
-        at = np.array([self.geo.to_plane([p.lat], [p.lon])[0] for p in places])
-        here = view(at, self.geo, cand.elems, params.lattice)
-        here_scored = score_points(text, objects, weight, cand, here, match, params.lattice)
-        for k, place in enumerate(places):
-            place.matches = explain(
-                text, objects, [f[k] for f in here_scored.credit], here.disp[k], cand.local,
-                cand.elems, self.describe, match)
+            radius = _mass_radius(pts[mine], prob[mine], fine[j], params.mass,
+                                  lat_p.fine_step_m)
+            matches = explain(text, objects, [f[j] for f in scored.credit], seen.disp[j],
+                              cand.local, cand.elems, self.describe, explain_match, relations)
+            places.append(Place(lat=float(lat[k]), lon=float(lon[k]), row=int(head[fine_near[j]]),
+                                score=float(fine_total[j]), prob=float(prob[mine].sum()),
+                                radius_m=round(radius, 1), matches=matches))
+        here_scored = Scored(total=fine_total[kept], credit=[f[kept] for f in scored.credit])
         features = _features(places, text, objects, here_scored, cand, self._named, pts, prob,
                              head_scores)
         return Refined(places=places, features=features)

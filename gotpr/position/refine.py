@@ -28,8 +28,8 @@ from gotpr.position.lattice import (
     score_points,
     view,
 )
-from gotpr.retrieval.citygraphs import CityGraphs
 from gotpr.retrieval.match import MatchParams, directed_relations, object_credits
+from gotpr.scene.citygraphs import CityGraphs
 from gotpr.scene.graph import SceneGraph
 
 

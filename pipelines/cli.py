@@ -139,6 +139,10 @@ def cmd_parse(args) -> int:
     return 0
 
 
+#: Answers whose "why here" lines ``gotpr locate`` prints (``--json`` carries every one).
+_WHY_SHOWN = 3
+
+
 def cmd_locate(args) -> int:
     import time
 
@@ -159,7 +163,17 @@ def cmd_locate(args) -> int:
         return 0
     import pandas as pd
 
-    _print_frame(pd.DataFrame([r.__dict__ for r in answer.results]))
+    from gotpr.position.explain import why_lines
+
+    shown = ["rank", "lat", "lon", "radius_m", "prob", "confidence", "cell_id", "score"]
+    rows = [{k: getattr(r, k) for k in shown} for r in answer.results]
+    for row in rows:  # degrees to the decimetre, not six significant digits (10 m)
+        row["lat"], row["lon"] = f"{row['lat']:.6f}", f"{row['lon']:.6f}"
+    _print_frame(pd.DataFrame(rows))
+    for r in answer.results[:_WHY_SHOWN]:
+        lines = why_lines(r.matches)
+        if lines:
+            print(f"why #{r.rank}: " + "\n        ".join(lines))
     print("timings (ms): " + ", ".join(f"{k} {v:.2f}" for k, v in answer.timings_ms.items())
           + f" (loading the city and models once: {load_s:.1f} s)")
     for note in answer.notes:

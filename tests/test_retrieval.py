@@ -311,3 +311,64 @@ def test_an_index_without_the_exported_encoder_embeds_with_torch(built, tmp_path
     graph = SceneGraph(labels=["parking", "school"], edges=[(0, 1, "north")])
     assert np.abs(old.embed_query(graph) - new.embed_query(graph)).max() < 1e-5
     assert np.array_equal(old.rank(graph, "hybrid").rows[:5], new.rank(graph, "hybrid").rows[:5])
+
+
+def test_locate_answers_distinct_positions_with_why_here(built, capsys, monkeypatch):
+    from gotpr.position.explain import Match
+    from gotpr.scene.geometry import haversine_m
+
+    root, _ = built
+    loc = Locator.open("kitti", root=root)
+    assert loc.position is not None
+    desc = warehouse.read_table("descriptions", "kitti", root)
+    jittered = desc[desc["tier"] == "jittered"].head(20)
+    nodes = warehouse.read_table("scene_nodes", "kitti", root)
+    known = set(zip(nodes["osm_type"], nodes["osm_id"], strict=True))
+    refined_err, cell_err = [], []
+    for row in jittered.itertuples():
+        answer = loc.locate(row.text, top_k=5)
+        res = answer.results
+        assert [r.rank for r in res] == list(range(1, len(res) + 1)) and len(res) == 5
+        lat, lon = np.array([r.lat for r in res]), np.array([r.lon for r in res])
+        gaps = haversine_m(lat[:, None], lon[:, None], lat[None], lon[None])
+        assert (gaps[np.triu_indices(len(res), 1)] >= 29.9).all()  # distinct places
+        assert all(r.radius_m > 0 and 0 <= r.prob <= 1 for r in res)
+        assert sum(r.prob for r in res) <= 1 + 1e-3 and res[0].prob > 0  # 4 decimals
+        assert all(r.confidence is None for r in res[1:])
+        assert int(res[0].cell_id) in set(loc.retriever.city.cell_ids.tolist())
+        for m in res[0].matches:
+            assert isinstance(m, Match) and (m.osm_type, m.osm_id) in known
+            assert m.dist_m >= 0 and 0 <= m.bearing_deg < 360
+        assert {"top_prob", "prob_margin", "radius_m", "n_matched", "names_matched"} <= set(
+            answer.features)
+        assert "refine" in answer.timings_ms
+        refined_err.append(float(haversine_m(row.lat, row.lon, res[0].lat, res[0].lon)))
+        cell_err.append(float(haversine_m(row.lat, row.lon, res[0].cell_lat, res[0].cell_lon)))
+    # the observer stands off the cell point: refined positions are nearer than cell centres
+    assert np.median(refined_err) < np.median(cell_err)
+    data = json.loads(json.dumps(answer.to_json()))
+    top = data["results"][0]
+    assert {"lat", "lon", "radius_m", "prob", "confidence", "cell_id", "cell_lat", "cell_lon",
+            "matches"} <= set(top)
+    assert top["matches"] and {"query_label", "label", "osm_type", "osm_id", "dist_m",
+                               "bearing_deg", "held", "failed"} == set(top["matches"][0])
+    assert data["features"]["top_prob"] == pytest.approx(answer.features["top_prob"], abs=1e-6)
+    monkeypatch.setenv("GOTPR_WAREHOUSE", str(root))
+    assert cli(["locate", "kitti", str(jittered.iloc[0].text)]) == 0
+    printed = capsys.readouterr().out
+    assert "radius_m" in printed and "why #1:" in printed and " -> " in printed
+
+
+def test_a_city_built_before_node_geometry_answers_cell_centres(built, tmp_path):
+    import shutil
+
+    root, _ = built
+    old = tmp_path / "old"
+    shutil.copytree(root, old)
+    warehouse.drop_partition("scene_node_geoms", "kitti", old)
+    loc = Locator.open("kitti", root=old)
+    assert loc.position is None
+    answer = loc.locate("There is a parking north of me and a tram stop.", top_k=3)
+    assert len(answer.results) == 3
+    assert all((r.lat, r.lon) == (r.cell_lat, r.cell_lon) for r in answer.results)
+    assert any("without node geometry" in n and "rebuild" in n for n in answer.notes)

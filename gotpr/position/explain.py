@@ -46,8 +46,8 @@ def _word(relation) -> str:
 def _direction_holds(east: float, north: float, relation) -> bool:
     """The scalar form of the match's soft direction credit, thresholded."""
     length = math.hypot(east, north)
-    if length < 1.0:
-        return 0.5 >= DIRECTION_HOLDS
+    if length < 1.0:  # standing on or inside it: no direction to tell
+        return False
     ux, uy = UNIT[relation] if isinstance(relation, str) else relation
     return (east * ux + north * uy) / length >= DIRECTION_HOLDS
 
@@ -107,3 +107,22 @@ def explain(text: SceneGraph, objects: list[int], credit: list[np.ndarray],
             bearing_deg=round(math.degrees(math.atan2(east, north)) % 360.0, 1),
             held=held[k], failed=failed[k]))
     return out
+
+
+_COMPASS = ("N", "NE", "E", "SE", "S", "SW", "W", "NW")
+
+
+def why_lines(matches: list[Match]) -> list[str]:
+    """One line per match: "pharmacy -> Apotheke am Markt (node 42), 12 m NE; held
+    north, 30 m; failed next to"."""
+    lines = []
+    for m in matches:
+        compass = _COMPASS[int((m.bearing_deg + 22.5) // 45) % 8]
+        where = "here (inside)" if m.dist_m < 0.5 else f"{m.dist_m:.0f} m {compass}"
+        line = f"{m.query_label} -> {m.label} ({m.osm_type} {m.osm_id}), {where}"
+        if m.held:
+            line += "; held " + ", ".join(m.held)
+        if m.failed:
+            line += "; failed " + ", ".join(m.failed)
+        lines.append(line)
+    return lines

@@ -94,6 +94,8 @@ class CityGeometry:
     seg_elem: np.ndarray
     seg_start: np.ndarray
     polygon: np.ndarray
+    #: ``(E,)`` the geometries on the plane (areas are tested for points inside them).
+    shapes: np.ndarray | None = None
 
     @classmethod
     def from_table(cls, table: pd.DataFrame, lat0: float, lon0: float) -> CityGeometry:
@@ -128,7 +130,7 @@ class CityGeometry:
                         strict=True))
         return cls(lat0=lat0, lon0=lon0, keys=keys, kind=table["kind"].to_numpy(object),
                    seg_a=seg_a, seg_b=seg_b, seg_elem=seg_elem.astype(np.int64),
-                   seg_start=seg_start, polygon=polygon)
+                   seg_start=seg_start, polygon=polygon, shapes=geoms)
 
     @classmethod
     def load(cls, city: str, lat0: float, lon0: float,
@@ -140,6 +142,20 @@ class CityGeometry:
 
     def __len__(self) -> int:
         return len(self.keys)
+
+    def inside(self, elems: np.ndarray, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(point, k)`` index pairs where ``points[point]`` lies inside the area
+        ``elems[k]`` (only areas are tested; each is prepared on first use)."""
+        import shapely
+
+        k = np.flatnonzero(self.polygon[elems])
+        if not len(k):
+            return np.zeros(0, np.int64), np.zeros(0, np.int64)
+        shapes = self.shapes[elems[k]]
+        shapely.prepare(shapes)
+        hit = shapely.contains_xy(shapes[:, None], points[None, :, 0], points[None, :, 1])
+        kk, p = np.nonzero(hit)
+        return p, k[kk]
 
     def to_plane(self, lat, lon) -> np.ndarray:
         """``(n, 2)`` metres east/north of the origin."""

@@ -20,8 +20,8 @@ import numpy as np
 
 from gotpr.position.geoms import CityGeometry
 from gotpr.retrieval.match import (
+    UNIT,
     MatchParams,
-    _distance_credit,
     _opposite,
     _relation_credit,
     directed_relations,
@@ -48,14 +48,17 @@ class LatticeParams:
     #: Radius around each top cell's centre that the lattice covers: a cell's own area
     #: (half the 50 m spacing, to its corners 35 m) and the border with its neighbours.
     reach_m: float = 35.0
-    #: Segments of lines farther than this outside the lattice's box are left out (a long
-    #: street's far stretches); areas keep every segment for the point-in-polygon test.
+    #: Segments farther than this outside the lattice's box are left out (a long street's
+    #: far stretches); whether a point is inside an area is tested on the area itself.
     clip_m: float = 60.0
     #: Beyond the match's ``far_m`` (the cell radius) an object's credit fades to zero
     #: over this many metres: from there it would not be part of the cell's scene.
     fade_m: float = 15.0
     #: Object-object relations are checked on each object's best few candidates per point.
     pair_top: int = 4
+    #: People describe what is close to them: from a point, an object's credit also
+    #: falls by this share of its distance over the cell radius (``far_m``).
+    closeness: float = 0.0
     #: Direction credits are raised to this power: within a cell the match's soft
     #: cosine hardly tells two spots 10 m apart; a sharper one does.
     direction_power: float = 4.0
@@ -130,15 +133,10 @@ def view(points: np.ndarray, geo: CityGeometry, elems: np.ndarray,
     seg = np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts, counts) \
         + np.repeat(starts, counts)
     a, b = geo.seg_a[seg], geo.seg_b[seg]
-    poly = geo.polygon[elems]
     lo = points.min(axis=0) - params.clip_m
     hi = points.max(axis=0) + params.clip_m
     seg_lo, seg_hi = np.minimum(a, b), np.maximum(a, b)
     keep = ~((seg_hi < lo).any(axis=1) | (seg_lo > hi).any(axis=1))
-    # An area also keeps every segment a rightward ray from a point could cross.
-    p_lo, p_hi = points.min(axis=0), points.max(axis=0)
-    keep |= poly[owner] & (seg_hi[:, 1] >= p_lo[1]) & (seg_lo[:, 1] <= p_hi[1]) \
-        & (seg_hi[:, 0] >= p_lo[0])
     owner, a, b = owner[keep], a[keep], b[keep]
     if not len(owner):
         return View(dist, disp)
@@ -155,7 +153,8 @@ def view(points: np.ndarray, geo: CityGeometry, elems: np.ndarray,
     # owner is sorted: each kept element's segments are one run. The minimum and its
     # segment in one pass: a non-negative float32's bits order as the float does, so
     # (bits << 20) | segment reduces to both.
-    present, first_seg = np.unique(owner, return_index=True)
+    first_seg = np.flatnonzero(np.r_[True, owner[1:] != owner[:-1]])
+    present = owner[first_seg]
     key = (d2.view(np.int32).astype(np.int64) << _SEG_BITS) | np.arange(len(owner))
     best = np.minimum.reduceat(key, first_seg, axis=1)
     arg = best & ((1 << _SEG_BITS) - 1)
@@ -164,31 +163,10 @@ def view(points: np.ndarray, geo: CityGeometry, elems: np.ndarray,
     dist[:, present] = np.sqrt(dmin)
     disp[:, present, 0] = dx[rows, arg]
     disp[:, present, 1] = dy[rows, arg]
-    if poly.any():
-        inside = _inside(px, py, a, b, owner, poly)
-        if inside is not None:
-            p_in, e_in = inside
-            dist[p_in, e_in] = 0.0
-            disp[p_in, e_in] = 0.0
+    p_in, e_in = geo.inside(elems, points)
+    dist[p_in, e_in] = 0.0
+    disp[p_in, e_in] = 0.0
     return View(dist, disp)
-
-
-def _inside(px, py, a, b, owner, poly):
-    """``(point, element)`` pairs where the point lies inside the area (even-odd rule
-    over its ring segments); None when no candidate is an area."""
-    sel = np.flatnonzero(poly[owner])
-    if not len(sel):
-        return None
-    a, b, own = a[sel], b[sel], owner[sel]
-    # a rightward ray from a point crosses only segments spanning its y: few of them
-    p_idx, s_idx = np.nonzero((a[:, 1] > py) != (b[:, 1] > py))
-    ax, ay, bx, by = a[s_idx, 0], a[s_idx, 1], b[s_idx, 0], b[s_idx, 1]
-    x_at = ax + (py[p_idx, 0] - ay) * (bx - ax) / (by - ay)
-    hit = px[p_idx, 0] < x_at
-    pair = p_idx[hit].astype(np.int64) * (int(own.max()) + 1) + own[s_idx[hit]]
-    keys, n = np.unique(pair, return_counts=True)
-    keys = keys[n % 2 == 1]
-    return keys // (int(own.max()) + 1), keys % (int(own.max()) + 1)
 
 
 def proximity(dist: np.ndarray, match: MatchParams, params: LatticeParams) -> np.ndarray:
@@ -197,6 +175,8 @@ def proximity(dist: np.ndarray, match: MatchParams, params: LatticeParams) -> np
     ramp = np.clip((dist - match.close_m) / max(match.far_m - match.close_m, 1e-6), 0.0, 1.0)
     base = 1.0 - (1.0 - match.far_credit) * ramp
     fade = np.clip(1.0 - (dist - match.far_m) / params.fade_m, 0.0, 1.0)
+    if params.closeness:
+        base = base * (1.0 - params.closeness * np.clip(dist / match.far_m, 0.0, 1.0))
     return (base * fade).astype(np.float32)
 
 
@@ -249,10 +229,11 @@ def score_points(text: SceneGraph, objects: list[int], weight: np.ndarray, cand:
             if not credit[a].shape[1]:
                 score = np.zeros(n_p, np.float32)
             else:
-                d = seen.disp[:, cand.local[a]]
-                c = _credit(d, rel, match, params)
+                loc = cand.local[a]
+                c = _observer_credit(seen.disp[:, loc], seen.dist[:, loc], rel, match, params)
                 if obj in text.distances:
-                    c = c * _distance_credit(d, text.distances[obj], match)
+                    c = c * _stated_distance_credit(seen.dist[:, loc], text.distances[obj],
+                                                    match)
                 score = (credit[a] * c).max(axis=1)
             w = weight[a]
         else:
@@ -264,12 +245,38 @@ def score_points(text: SceneGraph, objects: list[int], weight: np.ndarray, cand:
     return Scored(total.astype(np.float32), credit)
 
 
+def _observer_credit(disp: np.ndarray, dist: np.ndarray, relation, match: MatchParams,
+                     params: LatticeParams) -> np.ndarray:
+    """:func:`gotpr.retrieval.match._relation_credit` of offsets ``disp`` whose lengths
+    ``dist`` are known, directions sharpened by ``direction_power``."""
+    if isinstance(relation, str) and (relation == "near" or relation not in UNIT):
+        return np.exp(-dist / match.near_scale_m)
+    ux, uy = UNIT[relation] if isinstance(relation, str) else relation
+    cos = (disp[..., 0] * ux + disp[..., 1] * uy) / np.maximum(dist, 1e-6)
+    c = np.where(dist < 1.0, 0.5, np.clip(cos, 0.0, 1.0)).astype(np.float32)
+    return _power(c, params.direction_power)
+
+
+def _stated_distance_credit(dist: np.ndarray, metres: float, match: MatchParams) -> np.ndarray:
+    """:func:`gotpr.retrieval.match._distance_credit` of known distances."""
+    tolerance = match.distance_tolerance_m + 0.5 * metres
+    agree = np.clip(1.0 - np.abs(dist - metres) / tolerance, 0.0, 1.0)
+    return (1.0 - match.distance_weight) + match.distance_weight * agree
+
+
+def _power(c: np.ndarray, power: float) -> np.ndarray:
+    if power == 1.0:
+        return c
+    if power == 4.0:  # the default: two squarings, not a pow
+        c = c * c
+        return c * c
+    return c ** power
+
+
 def _credit(d: np.ndarray, relation, match: MatchParams, params: LatticeParams) -> np.ndarray:
     """The match's relation credit, directions sharpened by ``direction_power``."""
     c = _relation_credit(d, relation, match)
-    if params.direction_power != 1.0 and relation != "near":
-        c = c ** params.direction_power
-    return c
+    return c if relation == "near" else _power(c, params.direction_power)
 
 
 def _top(f: np.ndarray, m: int) -> tuple[np.ndarray, np.ndarray]:

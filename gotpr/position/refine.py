@@ -152,8 +152,8 @@ class PositionModel:
         total = total_at(pts)[0]
         prob = np.exp((total - total.max()) / params.temperature)
         prob /= prob.sum()
-        # distinct places on the coarse lattice (a few spare: the fine step moves them)
-        picks = _nms(pts, total, top_k + 2, params.nms_m)
+        # distinct places on the coarse lattice (spares: the fine step moves them)
+        picks = _nms(pts, total, top_k + 3, params.nms_m)
         fine, pick_of = fine_points(pts[picks], lat_p)
         fine_total, fine_near, seen, scored = total_at(fine)
         spots = []
@@ -178,12 +178,36 @@ class PositionModel:
             matches = explain(text, objects, [f[j] for f in scored.credit], seen.disp[j],
                               cand.local, cand.elems, self.describe, explain_match, relations)
             places.append(Place(lat=float(lat[k]), lon=float(lon[k]), row=int(head[fine_near[j]]),
-                                score=float(fine_total[j]), prob=float(prob[mine].sum()),
+                                score=float(fine_total[j]), prob=round(float(prob[mine].sum()), 4),
                                 radius_m=round(radius, 1), matches=matches))
         here_scored = Scored(total=fine_total[kept], credit=[f[kept] for f in scored.credit])
         features = _features(places, text, objects, here_scored, cand, self._named, pts, prob,
                              head_scores)
         return Refined(places=places, features=features)
+
+
+class RememberLast:
+    """A label-similarity function that keeps its last answer.
+
+    The ranking's structured match and the refinement ask for the same rows (the
+    description's labels against the city's terms) one after the other; wrapped once,
+    the second ask costs nothing. Other attributes are the wrapped object's.
+    """
+
+    def __init__(self, sim_fn):
+        self._fn = sim_fn
+        self._key = None
+        self._value = None
+
+    def __call__(self, text_labels, map_labels):
+        key = (tuple(text_labels), id(map_labels))
+        if key != self._key:
+            self._value = self._fn(text_labels, map_labels)
+            self._key = key
+        return self._value
+
+    def __getattr__(self, name):
+        return getattr(self._fn, name)
 
 
 def _nms(pts: np.ndarray, score: np.ndarray, k: int, min_m: float) -> list[int]:

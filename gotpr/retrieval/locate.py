@@ -17,7 +17,7 @@ import numpy as np
 from gotpr.cities import get_city
 from gotpr.errors import GotprError, NotBuiltError
 from gotpr.position.explain import Match
-from gotpr.position.refine import PositionModel, RefineParams
+from gotpr.position.refine import PositionModel, RefineParams, RememberLast
 from gotpr.retrieval.methods import Retriever, method_named
 from gotpr.scene.graph import SceneGraph
 from gotpr.store import warehouse
@@ -118,6 +118,8 @@ class Locator:
                     f"city {city!r} is not built yet (no {table!r} table); run "
                     f"`gotpr build {city}` or materialize its assets in `dagster dev`")
         retriever = Retriever.open(city, root, checkpoint=checkpoint).prepare()
+        # the match and the refinement ask for the same label rows, one after the other
+        retriever.sim = RememberLast(retriever.sim)
         locator = cls(retriever, position=PositionModel.load(retriever.city, root),
                       calibrator=load_calibrator())
         # spaCy's first call sets up its buffers (~2 ms): paid here, not by the first query

@@ -1,0 +1,135 @@
+"""Where exactly: the node geometry table, relations evaluated from lattice points on
+hand-placed geometry, distinct places, and answers of a real city (issue 16)."""
+
+import dagster as dg
+import numpy as np
+import pandas as pd
+import pyarrow.parquet as pq
+import pytest
+import shapely
+from conftest import pipeline_defs
+
+from gotpr.position.geoms import TABLE, CityGeometry
+from gotpr.position.lattice import LatticeParams, Objects, score_points, view
+from gotpr.position.refine import _mass_radius, _nms
+from gotpr.retrieval.match import MatchParams
+from gotpr.scene.geometry import offset_latlon
+from gotpr.scene.graph import SceneGraph
+from gotpr.store import schema, warehouse
+from pipelines.definitions import materialize
+
+CITY = "krems_dev"
+LAT0, LON0 = 48.41, 15.60
+
+
+@pytest.fixture(scope="module")
+def scene(tmp_path_factory):
+    root = tmp_path_factory.mktemp("wh")
+    result = materialize(pipeline_defs(root), dg.AssetSelection.groups("city_warehouse"),
+                         partition_key=CITY)
+    assert result.success
+    return root
+
+
+def test_geometry_table_has_its_schema_and_joins_scene_nodes_once_per_element(scene):
+    path = warehouse.partition_dir(TABLE, CITY, scene) / "part-0.parquet"
+    assert pq.read_schema(path).names == schema.TABLES[TABLE].names
+    geoms = warehouse.read_table(TABLE, CITY, scene)
+    nodes = warehouse.read_table("scene_nodes", CITY, scene)
+    assert not geoms.duplicated(["osm_type", "osm_id"]).any()
+    keys = nodes[["osm_type", "osm_id"]].drop_duplicates()
+    joined = keys.merge(geoms, on=["osm_type", "osm_id"], how="left")
+    assert joined["geometry"].notna().all() and len(geoms) == len(keys)
+    assert len(nodes) > len(geoms)  # an element seen from several cells is stored once
+    # the kind says what the geometry is, and a building stays an area
+    shapes = shapely.from_wkb(geoms["geometry"].to_numpy())
+    kind_of = {"Point": "point", "LineString": "line", "MultiLineString": "line",
+               "Polygon": "polygon", "MultiPolygon": "polygon"}
+    assert [kind_of.get(g.geom_type, "mixed") for g in shapes] == geoms["kind"].tolist()
+    buildings = nodes[nodes["tag_key"] == "building"][["osm_type", "osm_id"]].drop_duplicates()
+    kinds = buildings.merge(geoms, on=["osm_type", "osm_id"])["kind"]
+    assert len(kinds) and (kinds[buildings.merge(geoms, on=["osm_type", "osm_id"])[
+        "osm_type"] == "way"] == "polygon").all()
+    # lon/lat (not metres): every geometry reaches into the city's box
+    box = shapely.box(15.6000, 48.4085, 15.6065, 48.4115).buffer(0.001)
+    assert shapely.intersects(shapes, box).all()
+
+
+def _table(shapes: dict) -> pd.DataFrame:
+    """A ``scene_node_geoms`` table of shapes given in metres east/north of (LAT0, LON0)."""
+    def to_lonlat(xy):
+        out = [offset_latlon(LAT0, LON0, float(x), float(y)) for x, y in xy]
+        return np.array([[lon, lat] for lat, lon in out])
+
+    rows = []
+    for i, (kind, geom) in enumerate(shapes.values()):
+        rows.append({"city": "hand", "osm_type": "way", "osm_id": i + 1, "kind": kind,
+                     "geometry": shapely.to_wkb(shapely.transform(geom, to_lonlat))})
+    return pd.DataFrame(rows)
+
+
+@pytest.fixture(scope="module")
+def hand():
+    shapes = {
+        "building": ("polygon", shapely.box(0, 0, 10, 10)),
+        "street": ("line", shapely.LineString([(-50, 20), (60, 20)])),
+        "bench": ("point", shapely.Point(5, -15)),
+    }
+    return CityGeometry.from_table(_table(shapes), LAT0, LON0)
+
+
+def test_distances_offsets_and_inside_from_lattice_points(hand):
+    pts = hand.to_plane(*zip(*[offset_latlon(LAT0, LON0, x, y)
+                               for x, y in [(5, -20), (5, 5), (5, 30), (-10, 5)]], strict=True))
+    seen = view(pts, hand, np.arange(3), LatticeParams())
+    # from (5, -20) the building's nearest wall is 20 m north, the bench 5 m north
+    np.testing.assert_allclose(seen.disp[0, 0], [0, 20], atol=0.05)
+    np.testing.assert_allclose(seen.dist[0], [20, 40, 5], atol=0.05)
+    # inside the building: distance 0; from north of the street the street is 10 m south
+    assert seen.dist[1, 0] == 0 and np.allclose(seen.disp[1, 0], 0)
+    np.testing.assert_allclose(seen.disp[2, 1], [0, -10], atol=0.05)
+    np.testing.assert_allclose(seen.disp[3, 0], [10, 0], atol=0.05)  # wall to the east
+
+
+def _score(hand, graph, points, credit=1.0):
+    pts = hand.to_plane(*zip(*[offset_latlon(LAT0, LON0, x, y) for x, y in points], strict=True))
+    objects = [i for i in range(graph.n_nodes) if i != graph.observer]
+    cand = Objects(elems=np.array([0]), local=[np.array([0])] * len(objects),
+                   credit=[np.array([credit], np.float32)] * len(objects))
+    seen = view(pts, hand, cand.elems, LatticeParams())
+    return score_points(graph, objects, np.ones(len(objects)), cand, seen, MatchParams(),
+                        LatticeParams()).total
+
+
+def test_a_point_south_of_a_building_fits_the_building_is_north(hand):
+    north_of_me = SceneGraph(labels=["building", "observer"], edges=[(0, 1, "north")],
+                             observer=1)
+    south, diagonal, east, north = _score(hand, north_of_me,
+                                          [(5, -15), (25, -15), (25, 5), (5, 25)])
+    assert south > diagonal > east and diagonal > north
+    # "about 30 m north": 30 m south of the wall beats 10 m south of it
+    far = SceneGraph(labels=["building", "observer"], edges=[(0, 1, "north")], observer=1,
+                     distances={0: 30.0})
+    at_30, at_10 = _score(hand, far, [(5, -30), (5, -10)])
+    assert at_30 > at_10
+
+
+def test_inside_a_polygon_is_next_to_it(hand):
+    inside = SceneGraph(labels=["building", "observer"], edges=[(1, 0, "near")], observer=1)
+    centre, edge_out, away = _score(hand, inside, [(5, 5), (5, -5), (5, -40)])
+    assert centre >= edge_out > away
+
+
+def test_distinct_places_and_their_radius():
+    xs, ys = np.meshgrid(np.arange(0, 100, 5.0), np.arange(0, 50, 5.0))
+    pts = np.column_stack([xs.ravel(), ys.ravel()])
+    score = -np.minimum(np.hypot(*(pts - [20, 20]).T), np.hypot(*(pts - [80, 20]).T) + 1)
+    picks = _nms(pts, score, 5, 30.0)
+    assert pts[picks[0]].tolist() == [20, 20] and pts[picks[1]].tolist() == [80, 20]
+    chosen = pts[picks]
+    gaps = np.hypot(*(chosen[:, None] - chosen[None]).transpose(2, 0, 1))
+    assert (gaps[np.triu_indices(len(picks), 1)] >= 30).all()
+    prob = np.exp(score / 2.0)
+    r68 = _mass_radius(pts, prob / prob.sum(), np.array([20.0, 20.0]), 0.68, 2.5)
+    r95 = _mass_radius(pts, prob / prob.sum(), np.array([20.0, 20.0]), 0.95, 2.5)
+    assert 2.5 <= r68 < r95

@@ -324,7 +324,6 @@ def test_locate_answers_distinct_positions_with_why_here(built, capsys, monkeypa
     jittered = desc[desc["tier"] == "jittered"].head(20)
     nodes = warehouse.read_table("scene_nodes", "kitti", root)
     known = set(zip(nodes["osm_type"], nodes["osm_id"], strict=True))
-    refined_err, cell_err = [], []
     for row in jittered.itertuples():
         answer = loc.locate(row.text, top_k=5)
         res = answer.results
@@ -342,10 +341,9 @@ def test_locate_answers_distinct_positions_with_why_here(built, capsys, monkeypa
         assert {"top_prob", "prob_margin", "radius_m", "n_matched", "names_matched"} <= set(
             answer.features)
         assert "refine" in answer.timings_ms
-        refined_err.append(float(haversine_m(row.lat, row.lon, res[0].lat, res[0].lon)))
-        cell_err.append(float(haversine_m(row.lat, row.lon, res[0].cell_lat, res[0].cell_lon)))
-    # the observer stands off the cell point: refined positions are nearer than cell centres
-    assert np.median(refined_err) < np.median(cell_err)
+        if not any(answer.query_graph.observer in e[:2] for e in answer.query_graph.edges):
+            # objects related to each other only: nothing places the speaker among them
+            assert (res[0].lat, res[0].lon) == (res[0].cell_lat, res[0].cell_lon)
     data = json.loads(json.dumps(answer.to_json()))
     top = data["results"][0]
     assert {"lat", "lon", "radius_m", "prob", "confidence", "cell_id", "cell_lat", "cell_lon",
@@ -372,3 +370,40 @@ def test_a_city_built_before_node_geometry_answers_cell_centres(built, tmp_path)
     assert len(answer.results) == 3
     assert all((r.lat, r.lon) == (r.cell_lat, r.cell_lon) for r in answer.results)
     assert any("without node geometry" in n and "rebuild" in n for n in answer.notes)
+
+
+def test_a_spot_off_the_cell_point_is_found_from_its_distances_and_directions(built):
+    """Described from a spot 20 m off a cell point, with the nearest named objects' real
+    distances and directions, the answer lands nearer the spot than the cell centre."""
+    from gotpr.scene.geometry import haversine_m, offset_latlon
+
+    root, _ = built
+    loc = Locator.open("kitti", root=root)
+    geo, city = loc.position.geo, loc.retriever.city
+    names = loc.retriever.city.nodes.dropna(subset=["name"]).drop_duplicates(
+        ["osm_type", "osm_id"])
+    elems = loc.position.geo.element_index(names["osm_type"], names["osm_id"])
+    elems = elems[elems >= 0]
+    compass = ["north", "northeast", "east", "southeast", "south", "southwest", "west",
+               "northwest"]
+    tried = found = 0
+    for row in range(0, len(city), max(1, len(city) // 40)):
+        lat, lon = offset_latlon(float(city.lat[row]), float(city.lon[row]), 20.0, 0.0)
+        from gotpr.position.lattice import LatticeParams, view
+
+        seen = view(geo.to_plane([lat], [lon]), geo, elems, LatticeParams())
+        order = np.argsort(seen.dist[0])[:3]
+        if seen.dist[0, order[-1]] > 45 or seen.dist[0, order[0]] < 3:
+            continue
+        parts = []
+        for k in order:
+            east, north = seen.disp[0, k]
+            word = compass[int((np.degrees(np.arctan2(east, north)) % 360 + 22.5) // 45) % 8]
+            label = loc.position.describe(int(elems[k]))[0]
+            parts.append(f"{label} is about {seen.dist[0, k]:.0f} m {word} of me")
+        answer = loc.locate(". ".join(parts) + ".", top_k=3)
+        top = answer.results[0]
+        tried += 1
+        refined = haversine_m(lat, lon, top.lat, top.lon)
+        found += int(refined < 12 and refined < haversine_m(lat, lon, top.cell_lat, top.cell_lon))
+    assert tried >= 5 and found >= 0.6 * tried, (found, tried)

@@ -152,15 +152,25 @@ class PositionModel:
         total = total_at(pts)[0]
         prob = np.exp((total - total.max()) / params.temperature)
         prob /= prob.sum()
-        # distinct places on the coarse lattice (spares: the fine step moves them)
-        picks = _nms(pts, total, top_k + 3, params.nms_m)
-        fine, pick_of = fine_points(pts[picks], lat_p)
-        fine_total, fine_near, seen, scored = total_at(fine)
-        spots = []
-        for k in range(len(picks)):
-            mine = np.flatnonzero(pick_of == k)
-            spots.append(int(mine[int(np.argmax(fine_total[mine]))]))
-        spots.sort(key=lambda j: -fine_total[j])
+        is_anchored = anchored(text)
+        if is_anchored:
+            # distinct places on the coarse lattice (spares: the fine step moves them)
+            picks = _nms(pts, total, top_k + 3, params.nms_m)
+            fine, pick_of = fine_points(pts[picks], lat_p)
+            fine_total, fine_near, seen, scored = total_at(fine)
+            spots = []
+            for k in range(len(picks)):
+                mine = np.flatnonzero(pick_of == k)
+                spots.append(int(mine[int(np.argmax(fine_total[mine]))]))
+            spots.sort(key=lambda j: -fine_total[j])
+        else:
+            # Objects related to each other only: nothing says where among them the
+            # speaker stands, and the centre of the cell whose view holds them is the
+            # best guess there is (a lattice maximum would be an arbitrary point of a
+            # plateau). The places are the ranked cells' centres, their mass the lattice's.
+            fine = centres
+            fine_total, fine_near, seen, scored = total_at(fine)
+            spots = list(range(len(head)))
         kept: list[int] = []
         for j in spots:
             if len(kept) < top_k and all(np.linalg.norm(fine[j] - fine[i]) >= params.nms_m
@@ -169,7 +179,10 @@ class PositionModel:
         xy_all = fine[kept]
         owner = np.argmin(((pts[:, None, :] - xy_all[None, :, :]) ** 2).sum(axis=2), axis=1)
         places = []
-        lat, lon = self.geo.to_latlon(xy_all)
+        if is_anchored:
+            lat, lon = self.geo.to_latlon(xy_all)
+        else:  # the cells' own centres, not their round trip through the plane
+            lat, lon = self.city.lat[head[kept]], self.city.lon[head[kept]]
         relations = directed_relations(text.edges)
         for k, j in enumerate(kept):
             mine = owner == k
@@ -184,6 +197,13 @@ class PositionModel:
         features = _features(places, text, objects, here_scored, cand, self._named, pts, prob,
                              head_scores)
         return Refined(places=places, features=features)
+
+
+def anchored(text: SceneGraph) -> bool:
+    """Whether the description places its speaker: a relation to the observer or a
+    stated distance (else it only relates objects to each other)."""
+    return bool(text.distances) or (text.observer is not None and any(
+        text.observer in (src, dst) for src, dst, _ in text.edges))
 
 
 class RememberLast:

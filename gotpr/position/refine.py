@@ -41,7 +41,9 @@ class RefineParams:
     #: Candidates per text object: its best label matches among the top cells' nodes.
     max_candidates: int = 24
     cell_weight: float = 0.1
-    temperature: float = 0.05
+    #: The softmax temperature over lattice scores, chosen on the tune half so that a
+    #: place's 68 % radius holds the true spot about as often as it says.
+    temperature: float = 0.12
     nms_m: float = 30.0
     mass: float = 0.68
     #: The match's stated-distance model seen from a point (None: the match's own).

@@ -18,7 +18,8 @@ from gotpr.cities import get_city
 from gotpr.errors import GotprError, NotBuiltError
 from gotpr.position.explain import Match
 from gotpr.position.refine import PositionModel, RefineParams, RememberLast
-from gotpr.retrieval.methods import Retriever, method_named
+from gotpr.retrieval.methods.registry import method_named
+from gotpr.retrieval.retriever import Retriever
 from gotpr.scene.graph import SceneGraph
 from gotpr.store import warehouse
 from gotpr.store.atomic import atomic_file

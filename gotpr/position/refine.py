@@ -45,6 +45,9 @@ class RefineParams:
     #: place's 68 % radius holds the true spot about as often as it says.
     temperature: float = 0.12
     nms_m: float = 30.0
+    #: Places searched on the fine lattice (the best few); the others keep their coarse
+    #: lattice point, 10 m apart.
+    fine_places: int = 8
     mass: float = 0.68
     #: The match's stated-distance model seen from a point (None: the match's own).
     distance_weight: float | None = 0.8
@@ -158,7 +161,10 @@ class PositionModel:
         if is_anchored:
             # distinct places on the coarse lattice (spares: the fine step moves them)
             picks = _nms(pts, total, top_k + 3, params.nms_m)
-            fine, pick_of = fine_points(pts[picks], lat_p)
+            fine, pick_of = fine_points(pts[picks[:params.fine_places]], lat_p)
+            rest = np.asarray(picks[params.fine_places:], np.int64)
+            fine = np.concatenate([fine, pts[rest]])
+            pick_of = np.concatenate([pick_of, params.fine_places + np.arange(len(rest))])
             fine_total, fine_near, seen, scored = total_at(fine)
             spots = []
             for k in range(len(picks)):

@@ -4,12 +4,13 @@ hand-placed geometry, distinct places, and answers of a real city (issue 16)."""
 import dagster as dg
 import numpy as np
 import pandas as pd
+import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
 import shapely
 from conftest import pipeline_defs
 
-from gotpr.position.geoms import TABLE, CityGeometry
+from gotpr.position.geoms import TABLE, CityGeometry, coordinate_lists
 from gotpr.position.lattice import LatticeParams, Objects, score_points, view
 from gotpr.position.refine import _mass_radius, _nms
 from gotpr.retrieval.match import MatchParams
@@ -50,22 +51,30 @@ def test_geometry_table_has_its_schema_and_joins_scene_nodes_once_per_element(sc
     kinds = buildings.merge(geoms, on=["osm_type", "osm_id"])["kind"]
     assert len(kinds) and (kinds[buildings.merge(geoms, on=["osm_type", "osm_id"])[
         "osm_type"] == "way"] == "polygon").all()
+    # the plain coordinate lists are the WKB's own (an area's by its rings)
+    for row, shape in zip(geoms.head(50).itertuples(), shapes[:50], strict=True):
+        ring = shapely.boundary(shape) if row.kind == "polygon" else shape
+        assert np.allclose(np.asarray(row.coords).reshape(-1, 2), shapely.get_coordinates(ring))
+        assert sum(row.parts) * 2 == len(row.coords)
     # lon/lat (not metres): every geometry reaches into the city's box
     box = shapely.box(15.6000, 48.4085, 15.6065, 48.4115).buffer(0.001)
     assert shapely.intersects(shapes, box).all()
 
 
-def _table(shapes: dict) -> pd.DataFrame:
-    """A ``scene_node_geoms`` table of shapes given in metres east/north of (LAT0, LON0)."""
+def _table(shapes: dict):
+    """A ``scene_node_geoms`` table (Arrow) of shapes given in metres east/north of
+    (LAT0, LON0)."""
     def to_lonlat(xy):
         out = [offset_latlon(LAT0, LON0, float(x), float(y)) for x, y in xy]
         return np.array([[lon, lat] for lat, lon in out])
 
-    rows = []
-    for i, (kind, geom) in enumerate(shapes.values()):
-        rows.append({"city": "hand", "osm_type": "way", "osm_id": i + 1, "kind": kind,
-                     "geometry": shapely.to_wkb(shapely.transform(geom, to_lonlat))})
-    return pd.DataFrame(rows)
+    geoms = np.array([shapely.transform(g, to_lonlat) for _, g in shapes.values()])
+    kinds = np.array([k for k, _ in shapes.values()], dtype=object)
+    coords, parts = coordinate_lists(geoms, kinds == "polygon")
+    frame = pd.DataFrame({"city": "hand", "osm_type": "way",
+                          "osm_id": np.arange(1, len(geoms) + 1), "kind": kinds,
+                          "geometry": shapely.to_wkb(geoms), "coords": coords, "parts": parts})
+    return pa.Table.from_pandas(frame, schema=schema.TABLES[TABLE], preserve_index=False)
 
 
 @pytest.fixture(scope="module")
@@ -75,7 +84,7 @@ def hand():
         "street": ("line", shapely.LineString([(-50, 20), (60, 20)])),
         "bench": ("point", shapely.Point(5, -15)),
     }
-    return CityGeometry.from_table(_table(shapes), LAT0, LON0)
+    return CityGeometry.from_arrow(_table(shapes), LAT0, LON0)
 
 
 def test_distances_offsets_and_inside_from_lattice_points(hand):

@@ -8,15 +8,19 @@ any GIS tool and by the map drawing without knowing an origin, and the one
 conversion the query side needs (to a local plane about the city) is an
 equirectangular scaling done with numpy at load, so the query path imports no pyproj.
 
-At load (:meth:`CityGeometry.load`) every geometry becomes segments on that plane
-(a point is a zero-length segment, a polygon its rings) with, per element, its
-segment range, so distances, nearest points and point-in-polygon tests run
-vectorized over a lattice of observer positions (:mod:`gotpr.position.lattice`).
+Beside the WKB, each row carries the same coordinates as plain lists (``coords``: lon,
+lat pairs of every part in order; ``parts``: the coordinate count of each part, an
+area's parts being its rings), which the query side reads straight from Arrow: no
+shapely (nearly half a second to import) on the path of a one-off ``gotpr locate``.
+At load (:meth:`CityGeometry.load`) every geometry becomes segments on that plane (a
+point is a zero-length segment, an area its rings) with, per element, its segment
+range, so distances, nearest points and point-in-polygon tests run vectorized over a
+lattice of observer positions (:mod:`gotpr.position.lattice`).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -54,14 +58,36 @@ def node_geometries(features, nodes: pd.DataFrame, city: str) -> pd.DataFrame:
     rows = keys.merge(feats, on=["osm_type", "osm_id"], how="inner")
     rows = rows.sort_values(["osm_type", "osm_id"], kind="stable").reset_index(drop=True)
     geoms = rows["geom"].to_numpy()
-    kinds = [_KIND.get(g.geom_type, "mixed") for g in geoms]
+    kinds = np.array([_KIND.get(g.geom_type, "mixed") for g in geoms], dtype=object)
+    coords, parts = coordinate_lists(geoms, kinds == "polygon")
     return pd.DataFrame({
         "city": city,
         "osm_type": rows["osm_type"].astype(str),
         "osm_id": rows["osm_id"].astype(np.int64),
         "kind": kinds,
         "geometry": shapely.to_wkb(geoms),
+        "coords": coords,
+        "parts": parts,
     })
+
+
+def coordinate_lists(geoms: np.ndarray, polygon: np.ndarray) -> tuple[list, list]:
+    """Per geometry its lon/lat pairs flattened and the coordinate count of each part
+    (an area's parts are its rings: its boundary)."""
+    import shapely
+
+    pieces_of = np.array(geoms, dtype=object)
+    if polygon.any():
+        pieces_of[polygon] = shapely.boundary(geoms[polygon])
+    owner = np.repeat(np.arange(len(geoms)), shapely.get_num_geometries(pieces_of))
+    pieces = shapely.get_parts(pieces_of)
+    xy, idx = shapely.get_coordinates(pieces, return_index=True)
+    sizes = np.bincount(idx, minlength=len(pieces)).astype(np.int32)
+    c_end = np.cumsum(np.bincount(owner[idx], minlength=len(geoms)))
+    p_end = np.cumsum(np.bincount(owner, minlength=len(geoms)))
+    coords = np.split(xy.ravel(), 2 * c_end[:-1])
+    parts = np.split(sizes, p_end[:-1])
+    return coords, parts
 
 
 @dataclass
@@ -94,43 +120,37 @@ class CityGeometry:
     seg_elem: np.ndarray
     seg_start: np.ndarray
     polygon: np.ndarray
-    #: ``(E,)`` the geometries on the plane (areas are tested for points inside them).
-    shapes: np.ndarray | None = None
+    _sorted_keys: tuple | None = field(default=None, repr=False)
 
     @classmethod
-    def from_table(cls, table: pd.DataFrame, lat0: float, lon0: float) -> CityGeometry:
-        import shapely
-
-        geoms = shapely.from_wkb(table["geometry"].to_numpy())
+    def from_arrow(cls, table, lat0: float, lon0: float) -> CityGeometry:
+        """From the table's ``osm_type, osm_id, kind, coords, parts`` (a pyarrow Table)."""
+        coords = table.column("coords").combine_chunks()
+        parts = table.column("parts").combine_chunks()
+        lonlat = coords.values.to_numpy(zero_copy_only=False).reshape(-1, 2)
+        sizes = parts.values.to_numpy(zero_copy_only=False).astype(np.int64)
+        per_elem = np.diff(parts.offsets.to_numpy())
+        n = len(table)
         kx = np.radians(1.0) * EARTH_RADIUS_M * np.cos(np.radians(lat0))
         ky = np.radians(1.0) * EARTH_RADIUS_M
-        geoms = shapely.transform(
-            geoms, lambda xy: np.column_stack([((xy[:, 0] - lon0 + 180.0) % 360.0 - 180.0) * kx,
-                                               (xy[:, 1] - lat0) * ky]))
-        polygon = table["kind"].to_numpy() == "polygon"
-        # Segments: lines as they are, areas by their rings, points as zero-length pieces.
-        parts = np.where(polygon, shapely.boundary(geoms), geoms)
-        coords, idx = shapely.get_coordinates(shapely.get_parts(parts), return_index=True)
-        part_geom = _part_owner(parts)
-        owner = part_geom[idx]
-        # consecutive coordinates of one part form a segment; a lone point pairs with itself
-        same = np.r_[idx[1:] == idx[:-1], False]
-        single = ~same & np.r_[True, idx[1:] != idx[:-1]]
+        xy = np.column_stack([((lonlat[:, 0] - lon0 + 180.0) % 360.0 - 180.0) * kx,
+                              (lonlat[:, 1] - lat0) * ky]).astype(np.float32)
+        piece = np.repeat(np.arange(len(sizes)), sizes)  # piece of each coordinate
+        owner = np.repeat(np.arange(n), per_elem)[piece]  # element of each coordinate
+        # consecutive coordinates of one piece form a segment; a lone point pairs with itself
+        same = np.r_[piece[1:] == piece[:-1], False]
+        single = np.repeat(sizes == 1, sizes)
         a_idx = np.flatnonzero(same | single)
         b_idx = np.where(same[a_idx], a_idx + 1, a_idx)
-        seg_elem = owner[a_idx]
-        order = np.argsort(seg_elem, kind="stable")
-        seg_elem = seg_elem[order]
-        seg_a = coords[a_idx[order]].astype(np.float32)
-        seg_b = coords[b_idx[order]].astype(np.float32)
-        n = len(table)
+        seg_elem = owner[a_idx]  # coordinates are in element order: already sorted
         seg_start = np.zeros(n + 1, np.int64)
         np.cumsum(np.bincount(seg_elem, minlength=n), out=seg_start[1:])
-        keys = list(zip(table["osm_type"].astype(str), table["osm_id"].astype(np.int64).tolist(),
+        kind = np.asarray(table.column("kind").to_pylist(), dtype=object)
+        keys = list(zip(table.column("osm_type").to_pylist(), table.column("osm_id").to_pylist(),
                         strict=True))
-        return cls(lat0=lat0, lon0=lon0, keys=keys, kind=table["kind"].to_numpy(object),
-                   seg_a=seg_a, seg_b=seg_b, seg_elem=seg_elem.astype(np.int64),
-                   seg_start=seg_start, polygon=polygon, shapes=geoms)
+        return cls(lat0=lat0, lon0=lon0, keys=keys, kind=kind, seg_a=xy[a_idx], seg_b=xy[b_idx],
+                   seg_elem=seg_elem.astype(np.int64), seg_start=seg_start,
+                   polygon=kind == "polygon")
 
     @classmethod
     def load(cls, city: str, lat0: float, lon0: float,
@@ -138,24 +158,14 @@ class CityGeometry:
         """The city's geometry, or None for a city built before the table existed."""
         if not warehouse.has_table(TABLE, city, root):
             return None
-        return cls.from_table(warehouse.read_table(TABLE, city, root), lat0, lon0)
+        import pyarrow.parquet as pq
+
+        path = warehouse.partition_dir(TABLE, city, root) / "part-0.parquet"
+        return cls.from_arrow(pq.read_table(path, columns=[
+            "osm_type", "osm_id", "kind", "coords", "parts"]), lat0, lon0)
 
     def __len__(self) -> int:
         return len(self.keys)
-
-    def inside(self, elems: np.ndarray, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``(point, k)`` index pairs where ``points[point]`` lies inside the area
-        ``elems[k]`` (only areas are tested; each is prepared on first use)."""
-        import shapely
-
-        k = np.flatnonzero(self.polygon[elems])
-        if not len(k):
-            return np.zeros(0, np.int64), np.zeros(0, np.int64)
-        shapes = self.shapes[elems[k]]
-        shapely.prepare(shapes)
-        hit = shapely.contains_xy(shapes[:, None], points[None, :, 0], points[None, :, 1])
-        kk, p = np.nonzero(hit)
-        return p, k[kk]
 
     def to_plane(self, lat, lon) -> np.ndarray:
         """``(n, 2)`` metres east/north of the origin."""
@@ -173,16 +183,27 @@ class CityGeometry:
 
     def element_index(self, osm_type, osm_id) -> np.ndarray:
         """Element of each ``(osm_type, osm_id)``; -1 where the table lacks it."""
-        lookup = {k: i for i, k in enumerate(self.keys)}
-        return np.array([lookup.get((str(t), int(i)), -1)
-                         for t, i in zip(osm_type, osm_id, strict=True)], np.int64)
+        if self._sorted_keys is None:
+            own = _int_keys([k[0] for k in self.keys], [k[1] for k in self.keys])
+            order = np.argsort(own, kind="stable")
+            self._sorted_keys = (own[order], order)
+        own, order = self._sorted_keys
+        want = _int_keys(osm_type, osm_id)
+        at = np.minimum(np.searchsorted(own, want), max(len(own) - 1, 0))
+        found = (own[at] == want) if len(own) else np.zeros(len(want), bool)
+        return np.where(found, order[at] if len(own) else -1, -1).astype(np.int64)
 
 
-def _part_owner(geoms: np.ndarray) -> np.ndarray:
-    """Index of the geometry each part of ``shapely.get_parts(geoms)`` came from."""
-    import shapely
+#: OSM element types, numbered for a one-integer key (ids stay below 2**40).
+_TYPE_CODE = {"node": 0, "way": 1, "relation": 2}
 
-    return np.repeat(np.arange(len(geoms)), shapely.get_num_geometries(geoms))
+
+def _int_keys(osm_type, osm_id) -> np.ndarray:
+    t = np.asarray(osm_type, dtype=object)
+    codes = np.full(len(t), 3, np.int64)
+    for name, code in _TYPE_CODE.items():
+        codes[t == name] = code
+    return (codes << 40) | np.asarray(osm_id, np.int64)
 
 
 def node_elements(nodes: pd.DataFrame, rows: np.ndarray, shape: tuple[int, int],
@@ -193,12 +214,7 @@ def node_elements(nodes: pd.DataFrame, rows: np.ndarray, shape: tuple[int, int],
     ``nodes`` is the scene-node table in :class:`~gotpr.scene.citygraphs.CityGraphs`
     order and ``rows`` the cell row of each of its nodes.
     """
-    keys = pd.DataFrame({"osm_type": [k[0] for k in geo.keys],
-                         "osm_id": np.array([k[1] for k in geo.keys], np.int64),
-                         "elem": np.arange(len(geo), dtype=np.int64)})
-    left = pd.DataFrame({"osm_type": nodes["osm_type"].astype(str).to_numpy(),
-                         "osm_id": nodes["osm_id"].to_numpy().astype(np.int64)})
-    elem = left.merge(keys, on=["osm_type", "osm_id"], how="left")["elem"]
     out = np.full(shape, -1, np.int64)
-    out[rows, nodes["node_id"].to_numpy()] = elem.fillna(-1).to_numpy(np.int64)
+    out[rows, nodes["node_id"].to_numpy()] = geo.element_index(
+        nodes["osm_type"].to_numpy(), nodes["osm_id"].to_numpy())
     return out

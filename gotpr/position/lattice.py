@@ -48,8 +48,8 @@ class LatticeParams:
     #: Radius around each top cell's centre that the lattice covers: a cell's own area
     #: (half the 50 m spacing, to its corners 35 m) and the border with its neighbours.
     reach_m: float = 35.0
-    #: Segments farther than this outside the lattice's box are left out (a long street's
-    #: far stretches); whether a point is inside an area is tested on the area itself.
+    #: Segments of lines farther than this outside the lattice's box are left out (a long
+    #: street's far stretches); areas keep the segments the point-in-polygon test needs.
     clip_m: float = 60.0
     #: Beyond the match's ``far_m`` (the cell radius) an object's credit fades to zero
     #: over this many metres: from there it would not be part of the cell's scene.
@@ -137,6 +137,11 @@ def view(points: np.ndarray, geo: CityGeometry, elems: np.ndarray,
     hi = points.max(axis=0) + params.clip_m
     seg_lo, seg_hi = np.minimum(a, b), np.maximum(a, b)
     keep = ~((seg_hi < lo).any(axis=1) | (seg_lo > hi).any(axis=1))
+    # An area also keeps every segment a rightward ray from a point could cross.
+    poly = geo.polygon[elems]
+    p_lo, p_hi = points.min(axis=0), points.max(axis=0)
+    keep |= poly[owner] & (seg_hi[:, 1] >= p_lo[1]) & (seg_lo[:, 1] <= p_hi[1]) \
+        & (seg_hi[:, 0] >= p_lo[0])
     owner, a, b = owner[keep], a[keep], b[keep]
     if not len(owner):
         return View(dist, disp)
@@ -163,10 +168,28 @@ def view(points: np.ndarray, geo: CityGeometry, elems: np.ndarray,
     dist[:, present] = np.sqrt(dmin)
     disp[:, present, 0] = dx[rows, arg]
     disp[:, present, 1] = dy[rows, arg]
-    p_in, e_in = geo.inside(elems, points)
-    dist[p_in, e_in] = 0.0
-    disp[p_in, e_in] = 0.0
+    if poly.any():
+        p_in, e_in = _inside(px, py, a, b, owner, poly)
+        dist[p_in, e_in] = 0.0
+        disp[p_in, e_in] = 0.0
     return View(dist, disp)
+
+
+def _inside(px, py, a, b, owner, poly) -> tuple[np.ndarray, np.ndarray]:
+    """``(point, element)`` pairs where the point lies inside the area (even-odd rule
+    over its ring segments: holes count)."""
+    sel = np.flatnonzero(poly[owner])
+    a, b, own = a[sel], b[sel], owner[sel]
+    # a rightward ray from a point crosses only segments spanning its y: few of them
+    p_idx, s_idx = np.nonzero((a[:, 1] > py) != (b[:, 1] > py))
+    ax, ay, bx, by = a[s_idx, 0], a[s_idx, 1], b[s_idx, 0], b[s_idx, 1]
+    x_at = ax + (py[p_idx, 0] - ay) * (bx - ax) / (by - ay)
+    hit = px[p_idx, 0] < x_at
+    width = int(owner.max()) + 1
+    crossings = np.bincount(p_idx[hit].astype(np.int64) * width + own[s_idx[hit]],
+                            minlength=len(px) * width)
+    keys = np.flatnonzero(crossings % 2 == 1)
+    return keys // width, keys % width
 
 
 def proximity(dist: np.ndarray, match: MatchParams, params: LatticeParams) -> np.ndarray:

@@ -83,11 +83,13 @@ class PositionModel:
         rows = city.row_of(nodes["cell_id"].to_numpy())
         self.elem_of = node_elements(nodes, rows, city.label_idx.shape, geo)
         # one label per element: its name when it has one, else its kind word
-        first = nodes.assign(elem=self.elem_of[rows, nodes["node_id"].to_numpy()])
-        first = first[first["elem"] >= 0].drop_duplicates("elem")
-        self._label = dict(zip(first["elem"].to_numpy(), first["label"].astype(str), strict=True))
-        named = first["name"].notna().to_numpy()
-        self._named = set(first["elem"].to_numpy()[named].tolist())
+        elem = self.elem_of[rows, nodes["node_id"].to_numpy()]
+        seen, first = np.unique(elem, return_index=True)
+        first = first[seen >= 0]
+        self._label = np.full(len(geo), "", dtype=object)
+        self._label[elem[first]] = nodes["label"].to_numpy(dtype=object)[first]
+        named = nodes["name"].notna().to_numpy()[first]
+        self._named = set(elem[first][named].tolist())
         self.centres = geo.to_plane(city.lat, city.lon)
 
     @classmethod
@@ -99,7 +101,7 @@ class PositionModel:
 
     def describe(self, elem: int) -> tuple[str, str, int]:
         osm_type, osm_id = self.geo.keys[elem]
-        return self._label.get(elem, ""), osm_type, osm_id
+        return str(self._label[elem]), osm_type, osm_id
 
     def candidates(self, best_of_combo: np.ndarray, rows: np.ndarray, match: MatchParams,
                    params: RefineParams) -> Objects:

@@ -66,6 +66,8 @@ _SCENE_NODE_GEOMS = pa.schema(
         ("osm_id", pa.int64()),  # per element, however many cells see it
         ("kind", pa.string()),  # point | line | polygon | mixed
         ("geometry", pa.binary()),  # WKB, EPSG:4326 lon/lat
+        ("coords", pa.list_(pa.float64())),  # the same: lon, lat of every part in order
+        ("parts", pa.list_(pa.int32())),  # coordinates per part (an area's parts: its rings)
     ]
 )
 

@@ -11,6 +11,7 @@ import json
 import os
 import signal
 import sys
+import threading
 from pathlib import Path
 
 from gotpr.errors import BuildInterrupted, GotprError
@@ -29,13 +30,15 @@ def _print_frame(frame, fmt: str = "table") -> None:
     else:
         from rich.console import Console
         from rich.table import Table
+        from rich.text import Text
 
+        # Cells are Text, never markup: data such as '[/x]' or '[b]' prints as it is.
         table = Table(show_lines=False)
         for col in frame.columns:
-            table.add_column(str(col))
+            table.add_column(Text(str(col)))
         for row in frame.itertuples(index=False):
-            table.add_row(*("" if v is None else f"{v:.6g}" if isinstance(v, float) else str(v)
-                            for v in row))
+            table.add_row(*(Text("" if v is None else f"{v:.6g}" if isinstance(v, float)
+                                 else str(v)) for v in row))
         Console(width=200).print(table)
 
 
@@ -80,16 +83,38 @@ def cmd_evaluate(args) -> int:
 
 
 def cmd_doctor(args) -> int:
-    from gotpr.store import warehouse
+    """Leftovers of killed writes and builds (removed with --fix), and each city's
+    generation checked whole: tables its manifest lists, an index of its own cells.
+    Never removes a published generation or the only copy of a table."""
+    from gotpr.store import generations, warehouse
 
+    base = warehouse.root()
     stale = warehouse.leftovers(stale_only=True)
-    for path in stale:
+    kept = [p for p in warehouse.leftovers(only_copies=True) if warehouse.only_copy(p)]
+    abandoned, broken = [], []
+    top = base / "cities"
+    for city in sorted(p.name for p in top.iterdir() if p.is_dir()) if top.is_dir() else []:
+        claim = generations.read_claim(base, city)
+        live = claim.get("staging") if generations.claim_live(claim) else None
+        abandoned += [p for p in generations.stagings(base, city) if p.name != live]
+        name = generations.current_name(base, city)
+        gen = generations.current(base, city)
+        if name and gen is None:
+            broken.append((city, f"CURRENT names {name}, which is missing"))
+        elif gen is not None:
+            broken += [(city, problem) for problem in generations.problems(gen)]
+    for path in [*stale, *abandoned]:
         if args.fix:
             warehouse.remove_path(path)
         print(f"{'removed' if args.fix else 'stale'}: {path}")
-    if not stale:
-        print(f"warehouse {warehouse.root()}: no leftovers of killed writes")
-    return 1 if stale and not args.fix else 0
+    for path in kept:
+        print(f"kept: {path} is the only copy of {path.name.split('.old-')[0].lstrip('.')}; "
+              f"rename it back or rebuild")
+    for city, problem in broken:
+        print(f"city {city}: {problem}; run `gotpr build {city}` to repair it")
+    if not (stale or abandoned or kept or broken):
+        print(f"warehouse {base}: no leftovers of killed writes, every city whole")
+    return 1 if broken or kept or ((stale or abandoned) and not args.fix) else 0
 
 
 def cmd_sql(args) -> int:
@@ -104,7 +129,18 @@ def cmd_sql(args) -> int:
             raise GotprError(f"no such SQL file: {text} (looked in the current folder and "
                              f"{EXAMPLES_DIR})")
         text = path.read_text(encoding="utf-8")
-    _print_frame(query(text), args.format)
+    try:
+        frame = query(text)
+    except (KeyboardInterrupt, GotprError) as exc:
+        if any(t.name == "gotpr-sql" and t.is_alive() for t in threading.enumerate()):
+            # DuckDB did not stop in time and would hold the interpreter's exit: leave now.
+            stopped = isinstance(exc, KeyboardInterrupt)
+            print(f"gotpr: error: {'interrupted' if stopped else _one_line(exc)}",
+                  file=sys.stderr, flush=True)
+            sys.stdout.flush()
+            os._exit(EXIT_INTERRUPTED if stopped else EXIT_ERROR)
+        raise
+    _print_frame(frame, args.format)
     return 0
 
 
@@ -184,13 +220,19 @@ def cmd_locate(args) -> int:
 
 
 def cmd_serve(args) -> int:
-    from gotpr.serve import load_cities, serve
+    from gotpr.serve import check_port, load_cities, serve
 
+    if not args.request_budget > 0:
+        raise GotprError(f"--request-budget must be > 0 seconds, got {args.request_budget:g}")
+    check_port(args.host, args.port)  # before the cities load: a busy port fails at once
     locators = load_cities(args.city, cities_file=args.cities_file)
-    print(f"gotpr: serving {', '.join(locators)} on http://{args.host}:{args.port}/",
+    check_port(args.host, args.port)
+    heavy = " (ged and rerank_all offered)" if args.allow_heavy else ""
+    print(f"gotpr: serving {', '.join(locators)} on http://{args.host}:{args.port}/{heavy}",
           file=sys.stderr, flush=True)
     try:
-        serve(locators, host=args.host, port=args.port, log_level=args.log_level)
+        serve(locators, host=args.host, port=args.port, log_level=args.log_level,
+              allow_heavy=args.allow_heavy, budget_s=args.request_budget)
     except KeyboardInterrupt:  # SIGINT/SIGTERM after uvicorn's graceful shutdown
         pass
     return 0
@@ -288,6 +330,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--port", type=int, default=8000)
     p.add_argument("--log-level", default="warning",
                    choices=["critical", "error", "warning", "info", "debug"])
+    p.add_argument("--allow-heavy", action="store_true",
+                   help="also serve ged and rerank_all (seconds a request)")
+    p.add_argument("--request-budget", type=float, default=10.0, metavar="SECONDS",
+                   help="time a request may take, queueing included (default 10)")
     p.set_defaults(func=cmd_serve)
 
     p = sub.add_parser("doctor", help="list (or --fix: remove) leftovers of killed writes")

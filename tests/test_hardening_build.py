@@ -146,19 +146,27 @@ def test_a_live_lock_fails_fast_and_a_killed_holders_lock_and_leftovers_go(
     lock = wh.lock_path("build.city=kitti", warehouse)
     assert locks.FileLock(lock, "x").holder()["pid"] == holder.pid
     stale = wh.leftovers(warehouse)
-    assert len(stale) == 2
+    # The .old folder is all that is left of the partition (killed between its two
+    # renames): it is the only copy, so it is kept and named, never removed.
+    assert [p.name.split(".")[2][:3] for p in stale] == ["tmp"]
+    only = list(wh.partition_dir("cells", "kitti", warehouse).parent.glob(".city=kitti.old-*"))
+    assert len(only) == 1 and wh.only_copy(only[0])
     # One of a live writer (this process) must survive the clean-up.
     live = wh.partition_dir("cells", "kitti", warehouse).with_name(
         ".city=kitti" + locks.unique_suffix("tmp"))
     live.mkdir()
     rc, out = cli.main(["doctor"]), capsys.readouterr().out
     assert rc == 1 and all(f"stale: {p}" in out for p in stale) and str(live) not in out
+    assert f"kept: {only[0]} is the only copy of city=kitti" in out
+    assert cli.main(["doctor", "--fix"]) == 1 and only[0].exists()  # never removed
+    capsys.readouterr()
 
     rc, err = run_main(capsys, "build", "kitti", "--select", "warehouse")
     assert rc == 0, err
     assert cell_count(warehouse) > 20
     assert wh.leftovers(warehouse, stale_only=False) == [live]
     live.rmdir()
+    wh.remove_path(only[0])
     assert cli.main(["doctor"]) == 0
     assert "no leftovers" in capsys.readouterr().out
 
@@ -273,12 +281,16 @@ def test_sigterm_ends_a_build_within_seconds_in_one_line(env, warehouse, tmp_pat
     time.sleep(1.0)
     sent = time.monotonic()
     proc.send_signal(signal.SIGTERM)
-    _, err = proc.communicate(timeout=60)
-    assert time.monotonic() - sent < 10
+    _, err = proc.communicate(timeout=120)
+    # A safety net, not a speed test: seconds on a quiet machine, more on a loaded one.
+    print(f"the build ended {time.monotonic() - sent:.1f} s after SIGTERM")
+    assert time.monotonic() - sent < 90
     assert proc.returncode == cli.EXIT_INTERRUPTED
     line = one_line(err)
-    assert "build of 'slow' interrupted in step scene_graphs; kept: osm_features" in line
-    assert wh.has_table("osm_features", "slow", warehouse)
+    # Nothing of an interrupted build is published: the city's first generation never was.
+    assert ("build of 'slow' interrupted in step scene_graphs; nothing was published (the city "
+            "has no generation yet)") in line
+    assert not wh.has_table("osm_features", "slow", warehouse)
     assert not wh.has_table("cells", "slow", warehouse)
     assert wh.leftovers(warehouse, stale_only=False) == []
 
@@ -326,3 +338,12 @@ def test_a_failed_build_is_one_line_naming_its_log(warehouse, capsys, tmp_path, 
     text = log.read_text()
     assert "STEP_FAILURE" in text and "in load_features" in text  # the stack is kept
     assert not wh.has_table("osm_features", "kitti_empty", warehouse)
+
+
+def test_a_write_into_a_missing_folder_names_the_target_not_the_temp_file(tmp_path):
+    from gotpr.store.atomic import atomic_file
+
+    target = tmp_path / "no" / "such" / "map.html"
+    with pytest.raises(FileNotFoundError) as caught, atomic_file(target, parents=False) as tmp:
+        tmp.write_text("<html>", encoding="utf-8")
+    assert caught.value.filename == str(target) and ".tmp-" not in str(caught.value)

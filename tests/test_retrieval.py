@@ -10,7 +10,7 @@ from conftest import pipeline_defs
 from gotpr.errors import GotprError, NotBuiltError, UnknownCityError
 from gotpr.retrieval.locate import Locator
 from gotpr.retrieval.methods.registry import METHODS
-from gotpr.retrieval.paths import checkpoint_path
+from gotpr.retrieval.paths import checkpoint_path, index_dir
 from gotpr.retrieval.retriever import Retriever
 from gotpr.scene.graph import SceneGraph
 from gotpr.store import warehouse
@@ -53,7 +53,7 @@ def test_every_asset_materialized_with_metadata(built):
     for _, g in recall.groupby(["method", "tier"]):
         assert np.all(np.diff(g.sort_values("k")["recall_cell"].to_numpy()) >= -1e-9)
     sizes = warehouse.read_table("sizes", "kitti", root).set_index("artifact")["bytes"]
-    index_files = root / "artifacts" / "kitti" / "cell_index"
+    index_files = index_dir("kitti", root)
     encoder = (index_files / "query_encoder.npz").stat().st_size
     lexicon = (index_files / "term_lexical.npz").stat().st_size
     assert (sizes["query_encoder"], sizes["term_lexicon"]) == (encoder, lexicon)
@@ -241,6 +241,24 @@ def test_query_fast_paths_equal_the_plain_ones(retriever, monkeypatch):
         assert np.array_equal(f, retriever.match(g))
 
 
+def test_a_ranking_carries_its_query_context(retriever):
+    """rank's context holds what the methods computed; the matched nodes of its top cells
+    read the same label similarities."""
+    from gotpr.text.parse import parse_description
+
+    graph = parse_description(_QUERIES[0]).graph
+    ranking = retriever.rank(graph, "hybrid", text=_QUERIES[0])
+    ctx = ranking.context
+    assert ctx is not None and ctx.graph is graph and ctx.search is not None
+    assert np.array_equal(ctx.match, retriever.match(graph))
+    assert set(ranking.timings_ms) >= {"embed", "search", "match", "fuse"}
+    nodes, credit = retriever.matched_nodes(ctx, ranking.rows[:3])
+    assert nodes.shape == credit.shape == (len(ctx.objects), 3)
+    assert ctx.label_sim.shape == (len(ctx.objects), len(retriever.city.terms))
+    hit = nodes >= 0
+    assert hit.any() and (credit[hit] > 0).all() and (credit[~hit] == 0).all()
+
+
 def test_label_similarity_against_own_terms_equals_the_plain_form(retriever):
     """The city's own terms (cached matrix, swapped product) score like any label list."""
     from gotpr.text.parse import parse_description
@@ -260,7 +278,7 @@ def test_queries_are_embedded_without_torch(built):
     import sys
 
     root, _ = built
-    assert (root / "artifacts" / "kitti" / "cell_index" / "query_encoder.npz").is_file()
+    assert (index_dir("kitti", root) / "query_encoder.npz").is_file()
     code = ("import sys, json; from gotpr.retrieval.locate import Locator; "
             f"loc = Locator.open('kitti', root={str(root)!r}); "
             f"a = loc.locate({_QUERIES[0]!r}, top_k=3); "
@@ -306,7 +324,7 @@ def test_an_index_without_the_exported_encoder_embeds_with_torch(built, tmp_path
     root, _ = built
     copy = tmp_path / "wh"
     shutil.copytree(root, copy)
-    (copy / "artifacts" / "kitti" / "cell_index" / "query_encoder.npz").unlink()
+    (index_dir("kitti", copy) / "query_encoder.npz").unlink()
     old = Retriever.open("kitti", copy)
     new = Retriever.open("kitti", root)
     assert old.query_encoder is None and old._model is not None

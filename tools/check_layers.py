@@ -48,6 +48,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("gotpr.retrieval", "gotpr.position"),
     ("gotpr.evaluate",),
     ("gotpr.report",),
+    ("gotpr.serve_limits",),  # request budgets and the head timeout, under the service
     ("gotpr.serve",),
     ("gotpr",),  # the package facade (gotpr/__init__.py)
     # Dagster resources and IO managers: what assets are given, below the assets.
@@ -60,9 +61,6 @@ LAYERS: tuple[tuple[str, ...], ...] = (
 #: Known violations ``(importer, imported)``, module names, each with the work that
 #: removes it. Listed here so the check passes until that work lands.
 ALLOWED: dict[tuple[str, str], str] = {
-    # The views file is rebuilt by every partition write (issue 17, ``harden``).
-    ("gotpr.store.sql", "gotpr.store.warehouse"): "issue 17: write_table only writes",
-    ("gotpr.store.warehouse", "gotpr.store.sql"): "issue 17: write_table only writes",
     # The in-process runner lives in jobs.py (issue 17, ``tidy``).
     ("pipelines.build", "pipelines.definitions"): "issue 17: jobs.py only defines jobs",
     ("pipelines.build", "pipelines.jobs"): "issue 17: jobs.py only defines jobs",

@@ -14,6 +14,7 @@ from gotpr.model.query_encoder import FILE_NAME as QUERY_ENCODER_FILE
 from gotpr.retrieval.paths import checkpoint_path, index_dir, label_vectors_path
 from gotpr.retrieval.retriever import Retriever
 from gotpr.scene.citygraphs import CityGraphs
+from gotpr.store import generations, warehouse
 
 
 def build_cell_index(city_name: str, root: Path | None = None,
@@ -28,6 +29,9 @@ def build_cell_index(city_name: str, root: Path | None = None,
     graphs = CityGraphs.load(city_name, root)
     vectors = LabelVectors(label_vectors_path(city_name, root))
     ckpt = checkpoint_path(checkpoint).resolve()
+    # Publishing checks that the index belongs to exactly the cells of its generation.
+    cells = generations.cells_fingerprint(
+        warehouse.partition_dir("cells", city_name, root) / "part-0.parquet")
     net, _ = load_checkpoint(ckpt)
     retriever = Retriever(graphs, None, model=net, builder=GraphBatchBuilder(vectors.vectors))
     cell_vecs = retriever.cell_vectors()
@@ -35,7 +39,7 @@ def build_cell_index(city_name: str, root: Path | None = None,
     index = CellIndex.build(cell_vecs.astype(np.float32), graphs.cell_ids)
     directory = index_dir(city_name, root)
     lexicon = TermLexicon.build([normalize_label(t) for t in graphs.terms], graphs.term_df)
-    index.save(directory, built_with={"checkpoint": str(ckpt)},
+    index.save(directory, built_with={"checkpoint": str(ckpt), "cells_fingerprint": cells},
                attachments={QUERY_ENCODER_FILE: QueryEncoder.from_model(net).to_bytes(),
                             TERM_LEXICAL_FILE: lexicon.to_bytes()})
     size = sum(p.stat().st_size for p in directory.iterdir())

@@ -18,8 +18,10 @@ from gotpr.cities import get_city
 from gotpr.errors import GotprError, NotBuiltError
 from gotpr.position.explain import Match
 from gotpr.position.refine import PositionModel, RefineParams, RememberLast
+from gotpr.retrieval.context import QueryContext
 from gotpr.retrieval.methods.registry import method_named
 from gotpr.retrieval.retriever import Retriever
+from gotpr.retrieval.vocabulary import name_vocabulary
 from gotpr.scene.graph import SceneGraph
 from gotpr.store import warehouse
 from gotpr.store.atomic import atomic_file
@@ -73,6 +75,9 @@ class Answer:
     #: Uncalibrated evidence behind the top answer's confidence (see
     #: :func:`gotpr.position.refine.PositionModel.refine`); empty without refinement.
     features: dict[str, float] = field(default_factory=dict)
+    #: The ranking's :class:`~gotpr.retrieval.context.QueryContext` (match scores,
+    #: vector search, ...), for callers that refine the answer; not in the JSON.
+    context: QueryContext | None = field(default=None, repr=False, compare=False)
 
     def to_json(self) -> dict:
         return {
@@ -97,7 +102,9 @@ class Locator:
     """A built city, loaded once, answering descriptions.
 
     Read-only: nothing on the query path writes the warehouse; labels the
-    build never saw are embedded in memory for the life of the locator.
+    build never saw are embedded in memory for the life of the locator. Thread
+    pools are the caller's: ``gotpr locate`` and ``gotpr serve`` call
+    :func:`gotpr.threads.single_thread_inference` first.
     """
 
     def __init__(self, retriever: Retriever, nlp=None, position: PositionModel | None = None,
@@ -107,6 +114,9 @@ class Locator:
         self.position = position
         self.calibrator = calibrator
         self.refine_params = refine or RefineParams()
+        # The city's names, so that names typed without capitals or misspelt are read
+        # as the map writes them (gotpr.text.parse.normalise).
+        self.names = name_vocabulary(retriever.city)
 
     @classmethod
     def open(cls, city: str, *, root: Path | None = None, cities_file: str | None = None,
@@ -137,7 +147,7 @@ class Locator:
         """
         check_request(method, top_k)
         started = time.perf_counter()
-        parsed = parse_description(text, nlp=self.nlp)
+        parsed = parse_description(text, nlp=self.nlp, names=self.names)
         parse_ms = (time.perf_counter() - started) * 1000
         notes = []
         city = self.retriever.city
@@ -147,10 +157,11 @@ class Locator:
             top_k = len(city)
         if parsed.graph.n_nodes == 0:
             notes.append(f"no object recognised ({parsed.reason}); ranking is uninformative")
-        ranking = self.retriever.rank(parsed.graph, method, top_n=top_n, text=text)
+        ranking = self.retriever.rank(parsed.graph, method, top_n=top_n, text=text,
+                                      read_text=parsed.text)
         features: dict[str, float] = {}
         refine_started = time.perf_counter()
-        if self.position is not None and parsed.graph.n_nodes and refine:
+        if self.position is not None and parsed.graph.object_labels() and refine:
             refined = self.position.refine(
                 parsed.graph, ranking.rows, ranking.scores, self.retriever.sim, top_k=top_k,
                 match=self.retriever.params, params=self.refine_params)
@@ -186,8 +197,8 @@ class Locator:
                              f"score {best:.2f})")
         timings = {"parse": parse_ms, **ranking.timings_ms, "refine": timings_refine,
                    "total": (time.perf_counter() - started) * 1000}
-        answer = Answer(city.city, method, parsed.graph, results, timings, notes, features)
-        return answer
+        return Answer(city.city, method, parsed.graph, results, timings, notes, features,
+                      context=ranking.context)
 
 
 def load_calibrator():

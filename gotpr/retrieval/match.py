@@ -111,29 +111,6 @@ def _opposite(relation):
     return (-relation[0], -relation[1])
 
 
-def object_credits(text: SceneGraph, city: CityGraphs, sim_fn: SimFn,
-                   params: MatchParams = MatchParams(), label_sim: np.ndarray | None = None
-                   ) -> tuple[list[int], np.ndarray, np.ndarray]:
-    """The text's objects, their IDF weights and their label credit per descriptor set.
-
-    Returns ``(objects, weight, best_of_combo)``: the node ids of the text's objects
-    (the observer left out), ``(T,)`` weights (how rare the best-matching term is in
-    the city) and ``(T, U)`` credits in [0, 1] of each object for each descriptor set
-    of :meth:`CityGraphs.term_combos` (a node's credit is its set's).
-    """
-    objects = [i for i in range(text.n_nodes) if i != text.observer]
-    t_labels = [text.labels[i] for i in objects]
-    sim = label_sim if label_sim is not None else sim_fn(t_labels, city.terms)
-    f = np.clip((sim - params.sim_floor) / (1.0 - params.sim_floor), 0.0, 1.0)
-    idf = np.log((len(city) + 1.0) / (city.term_df + 0.5)).astype(np.float32)
-    best_term = sim.argmax(axis=1)
-    weight = np.where(f.max(axis=1) > 0, idf[best_term], 0.0) + 1e-3
-    f_ext = np.concatenate([f, np.zeros((len(objects), 1), np.float32)], axis=1)
-    # A node answers to its best descriptor: "the church" and "St. Michael" both find it.
-    combos, _ = city.term_combos()
-    return objects, weight, f_ext[:, combos].max(axis=2)  # -1 indexes the zero column
-
-
 def match_scores(text: SceneGraph, city: CityGraphs, sim_fn: SimFn, rows=None,
                  params: MatchParams = MatchParams(), label_sim: np.ndarray | None = None,
                  dense: bool = False):
@@ -153,13 +130,8 @@ def match_scores(text: SceneGraph, city: CityGraphs, sim_fn: SimFn, rows=None,
     objects = [i for i in range(text.n_nodes) if i != text.observer]
     if not objects or len(rows) == 0:
         return np.zeros(len(rows), dtype=np.float32)
-    _, weight, best_of_combo = object_credits(text, city, sim_fn, params, label_sim)
-    combo_of = city.term_combos()[1]
-    # Node columns are ordered by distance: the first ``max_nodes`` are a cell's nearest.
-    w = combo_of.shape[1] if params.max_nodes is None else min(params.max_nodes,
-                                                                combo_of.shape[1])
-    prox = (city.proximity(params.close_m, params.far_m, params.far_credit)
-            if params.far_credit < 1.0 else None)
+    weight, best_of_combo, combo_of, w, prox = _object_credits(text, objects, city, sim_fn,
+                                                               params, label_sim)
     if every and not dense:
         best = _best_per_cell(best_of_combo, city, w, prox)
     else:
@@ -173,6 +145,71 @@ def match_scores(text: SceneGraph, city: CityGraphs, sim_fn: SimFn, rows=None,
     node_score[head] += _relation_score(text, objects, weight, F, city.pos[rows[head], :w],
                                         params)
     return node_score.astype(np.float32)
+
+
+def object_credits(text: SceneGraph, city: CityGraphs, sim_fn: SimFn,
+                   params: MatchParams = MatchParams(), label_sim: np.ndarray | None = None
+                   ) -> tuple[list[int], np.ndarray, np.ndarray]:
+    """The text's objects, their IDF weights and their label credit per descriptor set.
+
+    Returns ``(objects, weight, best_of_combo)``: the node ids of the text's objects
+    (the observer left out), ``(T,)`` weights (how rare the best-matching term is in
+    the city) and ``(T, U)`` credits in [0, 1] of each object for each descriptor set
+    of :meth:`CityGraphs.term_combos` (a node's credit is its set's).
+    """
+    objects = [i for i in range(text.n_nodes) if i != text.observer]
+    weight, best_of_combo, *_ = _object_credits(text, objects, city, sim_fn, params,
+                                                label_sim)
+    return objects, weight, best_of_combo
+
+
+def _object_credits(text: SceneGraph, objects: list[int], city: CityGraphs, sim_fn: SimFn,
+                    params: MatchParams, label_sim: np.ndarray | None):
+    """Per text object its weight and its credit for each set of node descriptors, with
+    the layout they index: ``(weight, best_of_combo, combo_of, w, prox)``."""
+    t_labels = [text.labels[i] for i in objects]
+    sim = label_sim if label_sim is not None else sim_fn(t_labels, city.terms)
+    f = np.clip((sim - params.sim_floor) / (1.0 - params.sim_floor), 0.0, 1.0)
+    idf = np.log((len(city) + 1.0) / (city.term_df + 0.5)).astype(np.float32)
+    best_term = sim.argmax(axis=1)
+    weight = np.where(f.max(axis=1) > 0, idf[best_term], 0.0) + 1e-3
+    f_ext = np.concatenate([f, np.zeros((len(objects), 1), np.float32)], axis=1)
+    # A node answers to its best descriptor: "the church" and "St. Michael" both find it.
+    combos, combo_of = city.term_combos()
+    best_of_combo = f_ext[:, combos].max(axis=2)  # (T, U); -1 indexes the zero column
+    # Node columns are ordered by distance: the first ``max_nodes`` are a cell's nearest.
+    w = combo_of.shape[1] if params.max_nodes is None else min(params.max_nodes,
+                                                                combo_of.shape[1])
+    prox = (city.proximity(params.close_m, params.far_m, params.far_credit)
+            if params.far_credit < 1.0 else None)
+    return weight, best_of_combo, combo_of, w, prox
+
+
+def matched_nodes(text: SceneGraph, city: CityGraphs, sim_fn: SimFn, rows,
+                  params: MatchParams = MatchParams(), label_sim: np.ndarray | None = None
+                  ) -> tuple[np.ndarray, np.ndarray]:
+    """Which node of each cell at ``rows`` each text object matched, and with what credit.
+
+    Returns
+    -------
+    nodes, credit : numpy.ndarray
+        ``(objects, len(rows))``: the node column (an index into ``city.pos[row]``) of
+        the object's best-credited node, -1 where no node earns credit; and that
+        credit, the per-object term of :func:`match_scores`' label part. Objects are
+        the graph's nodes but the observer, in order. Meant for a few rows (the top
+        of a ranking): it builds the ``(objects, rows, nodes)`` credits of those rows.
+    """
+    rows = np.asarray(rows, np.int64)
+    objects = [i for i in range(text.n_nodes) if i != text.observer]
+    if not objects or len(rows) == 0:
+        return (np.full((len(objects), len(rows)), -1, np.int64),
+                np.zeros((len(objects), len(rows)), np.float32))
+    _, best_of_combo, combo_of, w, prox = _object_credits(text, objects, city, sim_fn,
+                                                          params, label_sim)
+    F = _node_credit(best_of_combo, combo_of, prox, rows, w)  # (T, len(rows), w)
+    nodes = F.argmax(axis=2)
+    credit = np.take_along_axis(F, nodes[:, :, None], axis=2)[:, :, 0]
+    return np.where(credit > 0, nodes, -1), credit.astype(np.float32)
 
 
 def _node_credit(best_of_combo: np.ndarray, combo_of: np.ndarray, prox: np.ndarray | None,

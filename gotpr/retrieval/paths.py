@@ -6,7 +6,7 @@ from pathlib import Path
 
 from gotpr import settings
 from gotpr.errors import NotBuiltError
-from gotpr.store import warehouse
+from gotpr.store import generations, warehouse
 
 _DEFAULT_CHECKPOINT = "gotpr-embedder.pt"
 
@@ -16,7 +16,12 @@ def label_vectors_path(city: str, root: Path | None = None) -> Path:
 
 
 def index_dir(city: str, root: Path | None = None) -> Path:
-    return warehouse.root(root) / "artifacts" / city / "cell_index"
+    """The cell index folder in the city's generation (legacy: under ``artifacts/``)."""
+    base = warehouse.root(root)
+    gen = generations.resolve(base, city)
+    if gen is None:
+        return base / "artifacts" / generations.check_city_name(city) / "cell_index"
+    return gen / generations.INDEX_DIR
 
 
 def require_cell_index(city: str, root: Path | None = None) -> Path:

@@ -1,12 +1,19 @@
-"""``Retriever``: one city's graphs, label caches, embedder and index, and ``rank``.
+"""``Retriever``: one city's graphs, label caches, embedder and index; ``rank`` and
+``rank_batch``.
 
-It changes nothing process-wide: thread pools are the entry points' choice
-(:mod:`gotpr.threads`).
+The Retriever loads a city and keeps its caches; it changes nothing process-wide (thread
+pools are the entry points' choice: :mod:`gotpr.threads`). A query's shared pieces live
+in a :class:`~gotpr.retrieval.context.QueryContext`: :meth:`Retriever.rank` fills one
+context on first use, :meth:`Retriever.rank_batch` fills many with batched calls
+(:mod:`gotpr.retrieval.batch`) and then ranks each through the same per-query code.
 """
 
 from __future__ import annotations
 
 import functools
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -16,9 +23,11 @@ from gotpr.labels.lexicon import TERM_LEXICAL_FILE, TermLexicon
 from gotpr.labels.similarity import Similarity
 from gotpr.labels.vectors import LabelVectors
 from gotpr.model.query_encoder import FILE_NAME as QUERY_ENCODER_FILE
+from gotpr.retrieval import batch
 from gotpr.retrieval.bm25 import BM25Index, tokenize
-from gotpr.retrieval.match import MatchParams, match_scores
-from gotpr.retrieval.methods.base import Call, Ranking
+from gotpr.retrieval.context import QueryContext
+from gotpr.retrieval.match import MatchParams, match_scores, matched_nodes
+from gotpr.retrieval.methods.base import Ranking
 from gotpr.retrieval.methods.documents import cell_index, term_index
 from gotpr.retrieval.methods.hybrid import HybridParams
 from gotpr.retrieval.methods.registry import method_named
@@ -29,9 +38,14 @@ from gotpr.retrieval.paths import (
     label_vectors_path,
     require_cell_index,
 )
+from gotpr.retrieval.vocabulary import english_words, name_columns
 from gotpr.scene.citygraphs import CityGraphs
 from gotpr.scene.graph import SceneGraph
+from gotpr.store import warehouse
 from gotpr.threads import apply_to_torch
+
+#: A progress callback: ``(method, queries done, queries of this method)``.
+Progress = Callable[[str, int, int], None]
 
 
 class Retriever:
@@ -92,6 +106,13 @@ class Retriever:
         NotBuiltError
             Naming the asset to materialize when a table or artifact is missing.
         """
+        # One generation for every file below, kept until the city is opened again.
+        with warehouse.pinned(city_name, root):
+            return cls._open(city_name, root, checkpoint=checkpoint, need_model=need_model)
+
+    @classmethod
+    def _open(cls, city_name: str, root: Path | None, *, checkpoint: str | None,
+              need_model: bool) -> Retriever:
         city = CityGraphs.load(city_name, root)
         # Read-only: the query path never writes the warehouse (unseen labels stay in memory).
         vectors = LabelVectors(label_vectors_path(city_name, root), read_only=True)
@@ -119,6 +140,7 @@ class Retriever:
                 model = _load_model(ckpt)
         sim = Similarity(vectors, city.terms)
         sim.use_lexicon(TermLexicon.load(index_dir(city_name, root) / TERM_LEXICAL_FILE))
+        sim.forgive_names(name_columns(city), english_words())
         return cls(city, sim, model=model, builder=builder, index=index, query_encoder=encoder,
                    load_model=load_model)
 
@@ -127,10 +149,10 @@ class Retriever:
 
         The descriptor sets and their node lists of the structured match, the node
         proximity credits, the BM25 index over node descriptors, and a first call
-        through the embedder and the index (their first call allocates, ~7 ms): about
-        20 ms at load on a 670-cell city, so a one-off query costs what the tenth does
-        (it was 180-290 ms, against 7-11 ms warm). Still lazy: ``bm25``/``bm25_dir``
-        indexes, and per text label its lexical row (the first time a label is seen).
+        through the embedder and the index (their first call allocates): paid at load,
+        so that a one-off query costs what a warm one does. Still lazy: the
+        ``bm25``/``bm25_dir`` indexes, and per text label its lexical row (the first
+        time a label is seen).
         """
         p = self.params
         prox = (self.city.proximity(p.close_m, p.far_m, p.far_credit)
@@ -254,7 +276,7 @@ class Retriever:
             return self.model.embed_single(self.builder.batch([graph])).numpy()
 
     def _eval_mode(self) -> None:
-        # eval() walks every submodule (~0.4 ms a call, a fifth of embedding one query).
+        # eval() walks every submodule: a real share of embedding one query, so skip it.
         if self.model.training:
             self.model.eval()
 
@@ -282,24 +304,168 @@ class Retriever:
     def match(self, graph: SceneGraph, rows=None) -> np.ndarray:
         return match_scores(graph, self.city, self.sim, rows, self.params)
 
-    # ------------------------------------------------------------------ methods
+    # ------------------------------------------------------------- a query's pieces
+    # Each reads its field of the context, computing and storing it on first use.
+    def query_embedding(self, ctx: QueryContext) -> np.ndarray:
+        """``ctx.embedding``: the query's self-only embedding, ``(1, dim)``."""
+        if ctx.embedding is None:
+            ctx.embedding = self.embed_query(ctx.graph)
+        return ctx.embedding
+
+    def vector_search(self, ctx: QueryContext) -> tuple[np.ndarray, np.ndarray]:
+        """``ctx.search``: cell rows by the query's cosine to their vectors, best first,
+        and those cosines."""
+        if ctx.search is None:
+            q = self.query_embedding(ctx)
+            ctx.lap("embed")
+            ids, cos = self.index.search(q, len(self.city))
+            ctx.search = (self.city.row_of(ids[0]), cos[0])
+            ctx.lap("search")
+        return ctx.search
+
+    def structured_match(self, ctx: QueryContext) -> np.ndarray:
+        """``ctx.match``: the structured match score of every cell (from ``ctx.label_sim``
+        when it was filled)."""
+        if ctx.match is None:
+            ctx.match = match_scores(ctx.graph, self.city, self.sim, None, self.params,
+                                     label_sim=ctx.label_sim)
+        return ctx.match
+
+    def matched_nodes(self, ctx: QueryContext, rows) -> tuple[np.ndarray, np.ndarray]:
+        """For the cells at ``rows`` (a few: the top of a ranking), which node each query
+        object matched and its credit (:func:`gotpr.retrieval.match.matched_nodes`);
+        the label similarity rows are kept in ``ctx.label_sim`` for the match."""
+        objects = ctx.objects
+        if ctx.label_sim is None and objects and self.sim is not None:
+            ctx.label_sim = self.sim([ctx.graph.labels[i] for i in objects], self.city.terms)
+        return matched_nodes(ctx.graph, self.city, self.sim, rows, self.params,
+                             label_sim=ctx.label_sim)
+
+    def head_scores(self, ctx: QueryContext, rows: np.ndarray) -> np.ndarray:
+        """Joint-model logits of the query against the cells at ``rows`` (a re-scored
+        head), kept in ``ctx.head_scores``."""
+        rows = np.asarray(rows, np.int64)
+        key = rows.tobytes()
+        if key not in ctx.head_scores:
+            ctx.head_scores[key] = self.model_scores(ctx.graph, rows)
+        return ctx.head_scores[key]
+
+    # ------------------------------------------------------------------ ranking
     def rank(self, graph: SceneGraph, method: str = "hybrid", *, top_n: int = 10,
-             text: str | None = None, ged_timeout_s: float = 0.02) -> Ranking:
+             text: str | None = None, ged_timeout_s: float = 0.02,
+             read_text: str | None = None) -> Ranking:
         """Rank every cell (best first) for ``graph`` with ``method``.
 
         ``method`` is one of :data:`gotpr.retrieval.methods.registry.METHODS`; ``top_n``
         is the head that ``rerank``, ``ged`` and the model part of ``hybrid``
         re-score; ``text`` is the description itself, for the lexical methods (default:
         the graph's object labels); ``ged_timeout_s`` bounds each GED pair.
+        ``read_text`` is the text as the parser read it (``ParseResult.text``: shorthand
+        expanded, names spelt as the map does); ``hybrid``'s lexical part reads it when
+        given, while the keyword baselines keep reading ``text`` as typed. The
+        ranking's ``context`` holds the pieces computed on the way.
         """
+        ctx = QueryContext(graph, text=text, read_text=read_text, top_n=top_n,
+                           ged_timeout_s=ged_timeout_s)
+        return self.rank_context(ctx, method)
+
+    def rank_context(self, ctx: QueryContext, method: str) -> Ranking:
+        """Rank every cell for the query of ``ctx`` with ``method``, reading (and filling)
+        the context's pieces."""
         how = method_named(method)
         if how.needs_model:
             self._require_model(method)
-        call = Call(graph, top_n, text, ged_timeout_s)
-        if graph.n_nodes == 0 and not how.ranks_without_objects:
+        timings = ctx.start()
+        if ctx.graph.n_nodes == 0 and not how.ranks_without_objects:
             n = len(self.city)
-            return Ranking(np.arange(n), np.zeros(n, np.float32), {"empty": 0.0})
-        return how.rank(self, call)
+            timings["empty"] = 0.0
+            ranking = Ranking(np.arange(n), np.zeros(n, np.float32), timings)
+        else:
+            ranking = how.rank(self, ctx)
+        ranking.context = ctx
+        return ranking
+
+    def rank_batch(self, graphs: Sequence[SceneGraph], methods: Sequence[str], *,
+                   texts: Sequence[str | None] | None = None,
+                   read_texts: Sequence[str | None] | None = None, top_n: int = 10,
+                   ged_timeout_s: float = 0.02, subsets: Mapping[str, Sequence[int]] | None = None,
+                   batch_size: int = 256, progress: Progress | None = None) -> BatchRanking:
+        """Rank many queries with each of ``methods``: the pieces the methods share are
+        computed up front in batches, then every query is ranked as :meth:`rank` would.
+
+        Batched: the label similarity of every distinct text label to the city's terms
+        in one call; query embeddings and one index search for all queries; the joint
+        model on every query's re-scored head in one pair-scoring call. The structured
+        match is computed once per query and shared by the methods that read it.
+
+        Parameters
+        ----------
+        graphs, texts
+            The parsed queries and their descriptions (None: the graphs' labels).
+        read_texts
+            The descriptions as the parser read them (see :meth:`rank`), or None.
+        methods
+            Methods to rank with.
+        subsets
+            Per method, the indices of the queries it ranks (default: all).
+        batch_size
+            Graphs per batched embedding call.
+        progress
+            Called with ``(method, done, total)`` as queries are ranked.
+
+        Returns
+        -------
+        BatchRanking
+            The contexts, per method the ranking of each query it ranked, and the
+            seconds each batched stage and each method took.
+        """
+        texts = list(texts) if texts is not None else [None] * len(graphs)
+        read_texts = list(read_texts) if read_texts is not None else [None] * len(graphs)
+        contexts = [QueryContext(g, text=t, read_text=rt, top_n=top_n,
+                                 ged_timeout_s=ged_timeout_s)
+                    for g, t, rt in zip(graphs, texts, read_texts, strict=True)]
+        hows = [method_named(m) for m in methods]
+        for how in hows:
+            if how.needs_model:
+                self._require_model(how.name)
+        chosen = {how.name: list(subsets[how.name]) if subsets and how.name in subsets
+                  else list(range(len(contexts))) for how in hows}
+        out = BatchRanking(contexts)
+        batch.fill(self, out, hows, chosen, batch_size=batch_size, progress=progress)
+        for how in hows:
+            started = time.perf_counter()
+            done: dict[int, Ranking] = {}
+            for n, qi in enumerate(chosen[how.name]):
+                done[qi] = self.rank_context(contexts[qi], how.name)
+                if progress and ((n + 1) % 25 == 0 or n + 1 == len(chosen[how.name])):
+                    progress(how.name, n + 1, len(chosen[how.name]))
+            out.rankings[how.name] = done
+            out.seconds[f"rank:{how.name}"] = time.perf_counter() - started
+        return out
+
+
+@dataclass
+class BatchRanking:
+    """What :meth:`Retriever.rank_batch` returns.
+
+    Attributes
+    ----------
+    contexts
+        One :class:`~gotpr.retrieval.context.QueryContext` per query, in order.
+    rankings
+        Per method, query index -> :class:`Ranking`.
+    seconds
+        Seconds of each batched stage (``similarity``, ``match``, ``embed_search``,
+        ``load_model``, ``model_heads``) and of each method's ranking pass
+        (``rank:<method>``).
+    users
+        Per batched stage, the methods that read it (to share its time among them).
+    """
+
+    contexts: list[QueryContext]
+    rankings: dict[str, dict[int, Ranking]] = field(default_factory=dict)
+    seconds: dict[str, float] = field(default_factory=dict)
+    users: dict[str, list[str]] = field(default_factory=dict)
 
 
 def _load_model(checkpoint: Path):

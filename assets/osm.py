@@ -26,7 +26,8 @@ from pipelines.resources import OverpassResource, WarehouseResource
 #: Every per-city asset: ``snapshots`` runs after those of them a run selects.
 PUBLISHED_AFTER = [
     "osm_features", "cells", "scene_nodes", "scene_edges", "scene_node_terms",
-    "descriptions", "text_nodes", "text_edges", "parse_quality", "label_vectors",
+    "scene_node_geoms", "descriptions", "text_nodes", "text_edges", "parse_quality",
+    "label_vectors",
     "cell_index", "recall", "timings", "sizes", "human_dev_recall",
 ]
 OSM_CODE_VERSION = "1"

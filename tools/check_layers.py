@@ -43,7 +43,9 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("gotpr.text",),
     ("gotpr.labels",),
     ("gotpr.model",),
-    ("gotpr.retrieval",),
+    # position refinement scores with the structured match and is the Locator's last
+    # stage: one layer with retrieval
+    ("gotpr.retrieval", "gotpr.position"),
     ("gotpr.evaluate",),
     ("gotpr.report",),
     ("gotpr.serve_limits",),  # request budgets and the head timeout, under the service

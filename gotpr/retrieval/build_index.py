@@ -31,7 +31,7 @@ def build_cell_index(city_name: str, root: Path | None = None,
     ckpt = checkpoint_path(checkpoint).resolve()
     # Publishing checks that the index belongs to exactly the cells of its generation.
     cells = generations.cells_fingerprint(
-        warehouse.partition_dir("cells", city_name, root) / "part-0.parquet")
+        warehouse.partition_file("cells", city_name, root))
     net, _ = load_checkpoint(ckpt)
     retriever = Retriever(graphs, None, model=net, builder=GraphBatchBuilder(vectors.vectors))
     cell_vecs = retriever.cell_vectors()

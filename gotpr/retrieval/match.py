@@ -147,6 +147,22 @@ def match_scores(text: SceneGraph, city: CityGraphs, sim_fn: SimFn, rows=None,
     return node_score.astype(np.float32)
 
 
+def object_credits(text: SceneGraph, city: CityGraphs, sim_fn: SimFn,
+                   params: MatchParams = MatchParams(), label_sim: np.ndarray | None = None
+                   ) -> tuple[list[int], np.ndarray, np.ndarray]:
+    """The text's objects, their IDF weights and their label credit per descriptor set.
+
+    Returns ``(objects, weight, best_of_combo)``: the node ids of the text's objects
+    (the observer left out), ``(T,)`` weights (how rare the best-matching term is in
+    the city) and ``(T, U)`` credits in [0, 1] of each object for each descriptor set
+    of :meth:`CityGraphs.term_combos` (a node's credit is its set's).
+    """
+    objects = [i for i in range(text.n_nodes) if i != text.observer]
+    weight, best_of_combo, *_ = _object_credits(text, objects, city, sim_fn, params,
+                                                label_sim)
+    return objects, weight, best_of_combo
+
+
 def _object_credits(text: SceneGraph, objects: list[int], city: CityGraphs, sim_fn: SimFn,
                     params: MatchParams, label_sim: np.ndarray | None):
     """Per text object its weight and its credit for each set of node descriptors, with

@@ -62,6 +62,7 @@ PART = "part-0.parquet"
 #: The tables of a refresh whose superseded versions stay queryable (``<table>_history``).
 HISTORY_TABLES: tuple[str, ...] = (
     "osm_features", "cells", "scene_nodes", "scene_edges", "scene_node_terms",
+    "scene_node_geoms",
 )
 
 _GEN = re.compile(r"^gen-(\d{6})$")

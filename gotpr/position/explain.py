@@ -1,0 +1,128 @@
+"""Why here: per object of the description, the map object it matched from an answer's
+position, its distance and bearing, and which stated relations hold from there."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from gotpr.retrieval.match import UNIT, MatchParams, _opposite, directed_relations
+from gotpr.scene.graph import SceneGraph
+
+#: A direction "holds" when its soft credit is at least this (the object lies within
+#: 60 degrees of the stated direction); "next to" within ``NEXT_TO_HOLDS_M``.
+DIRECTION_HOLDS = 0.5
+NEXT_TO_HOLDS_M = 15.0
+
+
+@dataclass
+class Match:
+    """One object of the description and the map object it matched.
+
+    ``dist_m`` and ``bearing_deg`` are from the answer's position to the object's
+    nearest part; ``held`` and ``failed`` list the stated relations ("north",
+    "30 m", "next to", "east of church") that hold or not from there.
+    """
+
+    query_label: str
+    label: str
+    osm_type: str
+    osm_id: int
+    dist_m: float
+    bearing_deg: float
+    held: list[str] = field(default_factory=list)
+    failed: list[str] = field(default_factory=list)
+
+
+def _word(relation) -> str:
+    if isinstance(relation, str):
+        return "next to" if relation == "near" else relation
+    east, north = relation
+    return ("north" if north > 0 else "south") + ("east" if east > 0 else "west")
+
+
+def _direction_holds(east: float, north: float, relation) -> bool:
+    """The scalar form of the match's soft direction credit, thresholded."""
+    length = math.hypot(east, north)
+    if length < 1.0:  # standing on or inside it: no direction to tell
+        return False
+    ux, uy = UNIT[relation] if isinstance(relation, str) else relation
+    return (east * ux + north * uy) / length >= DIRECTION_HOLDS
+
+
+def explain(text: SceneGraph, objects: list[int], credit: list[np.ndarray],
+            disp: np.ndarray, local: list[np.ndarray], elems: np.ndarray,
+            describe, match: MatchParams, relations=None) -> list[Match]:
+    """The :class:`Match` of each text object seen from one point.
+
+    ``credit`` is per object the ``(E_t,)`` credit of its candidates from the point,
+    ``disp`` the ``(E, 2)`` offsets to every candidate, ``local`` the candidates of each
+    object (indices into ``elems``) and ``describe(elem) -> (label, osm_type, osm_id)``;
+    ``relations`` the text's :func:`directed_relations` (computed when None).
+    Objects with no candidate are left out.
+    """
+    chosen: dict[int, int] = {}
+    for k, f in enumerate(credit):
+        if len(f) and f.max() > 0:
+            chosen[k] = int(local[k][int(np.argmax(f))])
+    slot = {node: k for k, node in enumerate(objects)}
+    held: dict[int, list[str]] = {k: [] for k in chosen}
+    failed: dict[int, list[str]] = {k: [] for k in chosen}
+    off = {k: (float(disp[e, 0]), float(disp[e, 1])) for k, e in chosen.items()}
+    for src, dst, relation in relations if relations is not None else directed_relations(
+            text.edges):
+        if src in slot and dst in slot:
+            a, b = slot[src], slot[dst]
+            if a not in chosen or b not in chosen:
+                continue
+            east, north = off[a][0] - off[b][0], off[a][1] - off[b][1]
+            ok = math.hypot(east, north) <= NEXT_TO_HOLDS_M if relation == "near" \
+                else _direction_holds(east, north, relation)
+            (held if ok else failed)[a].append(f"{_word(relation)} of {text.labels[dst]}")
+        elif src in slot or dst in slot:
+            a = slot[src] if src in slot else slot[dst]
+            if a not in chosen:
+                continue
+            rel = relation if src in slot else _opposite(relation)
+            east, north = off[a]
+            ok = math.hypot(east, north) <= NEXT_TO_HOLDS_M if rel == "near" \
+                else _direction_holds(east, north, rel)
+            (held if ok else failed)[a].append(_word(rel))
+    for node, metres in text.distances.items():
+        a = slot.get(node)
+        if a is None or a not in chosen:
+            continue
+        r = math.hypot(*off[a])
+        ok = abs(r - metres) <= match.distance_tolerance_m + 0.5 * metres
+        (held if ok else failed)[a].append(f"{metres:g} m")
+    out = []
+    for k, e in sorted(chosen.items()):
+        label, osm_type, osm_id = describe(int(elems[e]))
+        east, north = off[k]
+        out.append(Match(
+            query_label=text.labels[objects[k]], label=label, osm_type=osm_type,
+            osm_id=int(osm_id), dist_m=round(math.hypot(east, north), 1),
+            bearing_deg=round(math.degrees(math.atan2(east, north)) % 360.0, 1),
+            held=held[k], failed=failed[k]))
+    return out
+
+
+_COMPASS = ("N", "NE", "E", "SE", "S", "SW", "W", "NW")
+
+
+def why_lines(matches: list[Match]) -> list[str]:
+    """One line per match: "pharmacy -> Apotheke am Markt (node 42), 12 m NE; held
+    north, 30 m; failed next to"."""
+    lines = []
+    for m in matches:
+        compass = _COMPASS[int((m.bearing_deg + 22.5) // 45) % 8]
+        where = "here (inside)" if m.dist_m < 0.5 else f"{m.dist_m:.0f} m {compass}"
+        line = f"{m.query_label} -> {m.label} ({m.osm_type} {m.osm_id}), {where}"
+        if m.held:
+            line += "; held " + ", ".join(m.held)
+        if m.failed:
+            line += "; failed " + ", ".join(m.failed)
+        lines.append(line)
+    return lines

@@ -1,0 +1,311 @@
+"""The structured match evaluated from any observer position, vectorized over a lattice.
+
+:func:`gotpr.retrieval.match.match_scores` scores a cell as seen from its centre: each
+text object's best node (label credit times a proximity factor), then each stated
+relation checked on the nodes' positions relative to the cell point. Here the same
+credits and the same relation and distance functions are evaluated from every point of
+a lattice, with each matched object's position the nearest part of its real geometry
+(a street's nearest stretch, a building's nearest wall, zero inside a polygon), so the
+score says where in and around the cell the description fits best.
+
+Distances from ``P`` points to the ``S`` segments of the candidate objects are one
+``(P, S)`` numpy pass; the minimum per object is a ``reduceat`` over its segments.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from gotpr.position.geoms import CityGeometry
+from gotpr.retrieval.match import (
+    UNIT,
+    MatchParams,
+    _opposite,
+    _relation_credit,
+    directed_relations,
+)
+from gotpr.scene.graph import SceneGraph
+
+#: Bits for a segment's index in the packed (distance, segment) key of :func:`view`.
+_SEG_BITS = 20
+#: Grid indices are shifted by this to pack into one non-negative int64 key.
+_GRID_OFFSET = 1 << 28
+
+
+@dataclass(frozen=True)
+class LatticeParams:
+    """How far the lattice reaches and how far from it geometry is looked at."""
+
+    #: The coarse lattice, over the top cells' neighbourhoods: it carries the
+    #: probability mass (each point stands for ``step_m`` squared).
+    step_m: float = 10.0
+    #: Around each distinct place the coarse lattice found, a fine one (``fine_step_m``
+    #: within ``fine_span_m`` on either axis) puts the answer where the score peaks.
+    fine_step_m: float = 5.0
+    fine_span_m: float = 5.0
+    #: Radius around each top cell's centre that the lattice covers: a cell's own area
+    #: (half the 50 m spacing, to its corners 35 m) and the border with its neighbours.
+    reach_m: float = 35.0
+    #: Segments of lines farther than this outside the lattice's box are left out (a long
+    #: street's far stretches); areas keep the segments the point-in-polygon test needs.
+    clip_m: float = 60.0
+    #: Beyond the match's ``far_m`` (the cell radius) an object's credit fades to zero
+    #: over this many metres: from there it would not be part of the cell's scene.
+    fade_m: float = 15.0
+    #: Object-object relations are checked on each object's best few candidates per point.
+    pair_top: int = 4
+    #: People describe what is close to them: from a point, an object's credit also
+    #: falls by this share of its distance over the cell radius (``far_m``).
+    closeness: float = 0.0
+    #: Direction credits are raised to this power: within a cell the match's soft
+    #: cosine hardly tells two spots 10 m apart; a sharper one does.
+    direction_power: float = 4.0
+
+
+@dataclass
+class Objects:
+    """The candidate map objects of each text object.
+
+    Attributes
+    ----------
+    elems
+        ``(E,)`` elements of :class:`CityGeometry`, every text object's candidates.
+    local
+        Per text object, indices into ``elems`` of its candidates.
+    credit
+        Per text object, the label credit of each candidate (as ``local``).
+    """
+
+    elems: np.ndarray
+    local: list[np.ndarray]
+    credit: list[np.ndarray]
+
+
+@dataclass
+class View:
+    """What each point sees of each candidate: ``dist`` ``(P, E)`` metres to its nearest
+    part (0 inside an area) and ``disp`` ``(P, E, 2)`` the offset to that part."""
+
+    dist: np.ndarray
+    disp: np.ndarray
+
+
+def lattice_points(centres: np.ndarray, params: LatticeParams) -> np.ndarray:
+    """``(P, 2)`` points of a ``step_m`` grid (aligned on the plane's origin) within
+    ``reach_m`` of any of ``centres`` (each centre snapped to the grid), each once."""
+    step = params.step_m
+    k = int(np.ceil(params.reach_m / step))
+    off = np.arange(-k, k + 1)
+    gx, gy = np.meshgrid(off, off)
+    disc = (gx * gx + gy * gy) * step * step <= params.reach_m ** 2
+    base = np.round(np.asarray(centres, float) / step).astype(np.int64)
+    ix = (base[:, 0:1] + gx[disc][None, :]).ravel()
+    iy = (base[:, 1:2] + gy[disc][None, :]).ravel()
+    # one integer key per grid node: a 1-d unique, not a sort of rows
+    key = np.unique(((ix + _GRID_OFFSET) << 32) | (iy + _GRID_OFFSET))
+    ix, iy = (key >> 32) - _GRID_OFFSET, (key & 0xFFFFFFFF) - _GRID_OFFSET
+    return np.column_stack([ix, iy]).astype(np.float64) * step
+
+
+def fine_points(picks: np.ndarray, params: LatticeParams) -> tuple[np.ndarray, np.ndarray]:
+    """Fine lattice points around each of ``picks`` ``(k, 2)`` and the pick each is for."""
+    k = int(round(params.fine_span_m / params.fine_step_m))
+    off = np.arange(-k, k + 1) * params.fine_step_m
+    gx, gy = np.meshgrid(off, off)
+    local = np.column_stack([gx.ravel(), gy.ravel()])
+    pts = (np.asarray(picks, float)[:, None, :] + local[None, :, :]).reshape(-1, 2)
+    return pts, np.repeat(np.arange(len(picks)), len(local))
+
+
+def view(points: np.ndarray, geo: CityGeometry, elems: np.ndarray,
+         params: LatticeParams) -> View:
+    """Distances and offsets from each of ``points`` to each of ``elems``."""
+    n_p, n_e = len(points), len(elems)
+    dist = np.full((n_p, n_e), np.inf, np.float32)
+    disp = np.zeros((n_p, n_e, 2), np.float32)
+    if n_p == 0 or n_e == 0:
+        return View(dist, disp)
+    starts, ends = geo.seg_start[elems], geo.seg_start[elems + 1]
+    counts = ends - starts
+    owner = np.repeat(np.arange(n_e), counts)
+    seg = np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts, counts) \
+        + np.repeat(starts, counts)
+    a, b = geo.seg_a[seg], geo.seg_b[seg]
+    lo = points.min(axis=0) - params.clip_m
+    hi = points.max(axis=0) + params.clip_m
+    seg_lo, seg_hi = np.minimum(a, b), np.maximum(a, b)
+    keep = ~((seg_hi < lo).any(axis=1) | (seg_lo > hi).any(axis=1))
+    # An area also keeps every segment a rightward ray from a point could cross.
+    poly = geo.polygon[elems]
+    p_lo, p_hi = points.min(axis=0), points.max(axis=0)
+    keep |= poly[owner] & (seg_hi[:, 1] >= p_lo[1]) & (seg_lo[:, 1] <= p_hi[1]) \
+        & (seg_hi[:, 0] >= p_lo[0])
+    owner, a, b = owner[keep], a[keep], b[keep]
+    if not len(owner):
+        return View(dist, disp)
+    px = points[:, 0:1].astype(np.float32)
+    py = points[:, 1:2].astype(np.float32)
+    ab = b - a
+    length2 = (ab * ab).sum(axis=1)
+    inv = np.where(length2 > 0, 1.0 / np.maximum(length2, 1e-12), 0.0).astype(np.float32)
+    rx, ry = px - a[:, 0], py - a[:, 1]
+    t = np.clip((rx * ab[:, 0] + ry * ab[:, 1]) * inv, 0.0, 1.0)
+    dx = t * ab[:, 0] - rx
+    dy = t * ab[:, 1] - ry
+    d2 = dx * dx + dy * dy
+    # owner is sorted: each kept element's segments are one run. The minimum and its
+    # segment in one pass: a non-negative float32's bits order as the float does, so
+    # (bits << 20) | segment reduces to both.
+    first_seg = np.flatnonzero(np.r_[True, owner[1:] != owner[:-1]])
+    present = owner[first_seg]
+    key = (d2.view(np.int32).astype(np.int64) << _SEG_BITS) | np.arange(len(owner))
+    best = np.minimum.reduceat(key, first_seg, axis=1)
+    arg = best & ((1 << _SEG_BITS) - 1)
+    dmin = (best >> _SEG_BITS).astype(np.int32).view(np.float32)
+    rows = np.arange(n_p)[:, None]
+    dist[:, present] = np.sqrt(dmin)
+    disp[:, present, 0] = dx[rows, arg]
+    disp[:, present, 1] = dy[rows, arg]
+    if poly.any():
+        p_in, e_in = _inside(px, py, a, b, owner, poly)
+        dist[p_in, e_in] = 0.0
+        disp[p_in, e_in] = 0.0
+    return View(dist, disp)
+
+
+def _inside(px, py, a, b, owner, poly) -> tuple[np.ndarray, np.ndarray]:
+    """``(point, element)`` pairs where the point lies inside the area (even-odd rule
+    over its ring segments: holes count)."""
+    sel = np.flatnonzero(poly[owner])
+    a, b, own = a[sel], b[sel], owner[sel]
+    # a rightward ray from a point crosses only segments spanning its y: few of them
+    p_idx, s_idx = np.nonzero((a[:, 1] > py) != (b[:, 1] > py))
+    ax, ay, bx, by = a[s_idx, 0], a[s_idx, 1], b[s_idx, 0], b[s_idx, 1]
+    x_at = ax + (py[p_idx, 0] - ay) * (bx - ax) / (by - ay)
+    hit = px[p_idx, 0] < x_at
+    width = int(owner.max()) + 1
+    crossings = np.bincount(p_idx[hit].astype(np.int64) * width + own[s_idx[hit]],
+                            minlength=len(px) * width)
+    keys = np.flatnonzero(crossings % 2 == 1)
+    return keys // width, keys % width
+
+
+def proximity(dist: np.ndarray, match: MatchParams, params: LatticeParams) -> np.ndarray:
+    """The match's distance factor (1 within ``close_m``, ``far_credit`` at ``far_m``),
+    fading to 0 over ``fade_m`` beyond."""
+    ramp = np.clip((dist - match.close_m) / max(match.far_m - match.close_m, 1e-6), 0.0, 1.0)
+    base = 1.0 - (1.0 - match.far_credit) * ramp
+    fade = np.clip(1.0 - (dist - match.far_m) / params.fade_m, 0.0, 1.0)
+    if params.closeness:
+        base = base * (1.0 - params.closeness * np.clip(dist / match.far_m, 0.0, 1.0))
+    return (base * fade).astype(np.float32)
+
+
+@dataclass
+class Scored:
+    """Lattice scores with the parts the explanation reads."""
+
+    total: np.ndarray  # (P,)
+    credit: list[np.ndarray]  # per text object, (P, E_t) label x proximity credit
+
+
+def score_points(text: SceneGraph, objects: list[int], weight: np.ndarray, cand: Objects,
+                 seen: View, match: MatchParams, params: LatticeParams) -> Scored:
+    """The structured match score of the description from each point of ``seen``.
+
+    As :func:`gotpr.retrieval.match.match_scores`: the weighted mean over text objects
+    of their best candidate's credit, plus ``relation_weight`` times the weighted mean
+    relation credit; positions are the candidates' nearest parts from the point.
+    """
+    n_p = seen.dist.shape[0]
+    prox = proximity(seen.dist, match, params)
+    credit = [c[None, :] * prox[:, loc] for loc, c in zip(cand.local, cand.credit, strict=True)]
+    best = np.stack([f.max(axis=1) if f.shape[1] else np.zeros(n_p, np.float32)
+                     for f in credit], axis=1)  # (P, T)
+    total = (best * weight[None, :]).sum(axis=1) / weight.sum()
+    if not text.edges:
+        return Scored(total.astype(np.float32), credit)
+    slot = {node: k for k, node in enumerate(objects)}
+    rel_credit = np.zeros(n_p, np.float32)
+    total_w = 0.0
+    for src, dst, relation in directed_relations(text.edges):
+        if src in slot and dst in slot:
+            a, b = slot[src], slot[dst]
+            if not credit[a].shape[1] or not credit[b].shape[1]:
+                score = np.zeros(n_p, np.float32)
+            else:
+                ia, fa = _top(credit[a], params.pair_top)
+                ib, fb = _top(credit[b], params.pair_top)
+                rows = np.arange(n_p)[:, None]
+                pa = seen.disp[:, cand.local[a]][rows, ia]  # (P, m, 2), offsets from p
+                pb = seen.disp[:, cand.local[b]][rows, ib]
+                d = pa[:, :, None, :] - pb[:, None, :, :]
+                both = fa[:, :, None] * fb[:, None, :]
+                score = (both * _credit(d, relation, match, params)).max(axis=(1, 2))
+            w = (weight[a] + weight[b]) / 2
+        elif src in slot or dst in slot:
+            a = slot[src] if src in slot else slot[dst]
+            rel = relation if src in slot else _opposite(relation)
+            obj = src if src in slot else dst
+            if not credit[a].shape[1]:
+                score = np.zeros(n_p, np.float32)
+            else:
+                loc = cand.local[a]
+                c = _observer_credit(seen.disp[:, loc], seen.dist[:, loc], rel, match, params)
+                if obj in text.distances:
+                    c = c * _stated_distance_credit(seen.dist[:, loc], text.distances[obj],
+                                                    match)
+                score = (credit[a] * c).max(axis=1)
+            w = weight[a]
+        else:
+            continue
+        rel_credit += w * score
+        total_w += w
+    if total_w > 0:
+        total = total + match.relation_weight * rel_credit / total_w
+    return Scored(total.astype(np.float32), credit)
+
+
+def _observer_credit(disp: np.ndarray, dist: np.ndarray, relation, match: MatchParams,
+                     params: LatticeParams) -> np.ndarray:
+    """:func:`gotpr.retrieval.match._relation_credit` of offsets ``disp`` whose lengths
+    ``dist`` are known, directions sharpened by ``direction_power``."""
+    if isinstance(relation, str) and (relation == "near" or relation not in UNIT):
+        return np.exp(-dist / match.near_scale_m)
+    ux, uy = UNIT[relation] if isinstance(relation, str) else relation
+    cos = (disp[..., 0] * ux + disp[..., 1] * uy) / np.maximum(dist, 1e-6)
+    c = np.where(dist < 1.0, 0.5, np.clip(cos, 0.0, 1.0)).astype(np.float32)
+    return _power(c, params.direction_power)
+
+
+def _stated_distance_credit(dist: np.ndarray, metres: float, match: MatchParams) -> np.ndarray:
+    """:func:`gotpr.retrieval.match._distance_credit` of known distances."""
+    tolerance = match.distance_tolerance_m + 0.5 * metres
+    agree = np.clip(1.0 - np.abs(dist - metres) / tolerance, 0.0, 1.0)
+    return (1.0 - match.distance_weight) + match.distance_weight * agree
+
+
+def _power(c: np.ndarray, power: float) -> np.ndarray:
+    if power == 1.0:
+        return c
+    if power == 4.0:  # the default: two squarings, not a pow
+        c = c * c
+        return c * c
+    return c ** power
+
+
+def _credit(d: np.ndarray, relation, match: MatchParams, params: LatticeParams) -> np.ndarray:
+    """The match's relation credit, directions sharpened by ``direction_power``."""
+    c = _relation_credit(d, relation, match)
+    return c if relation == "near" else _power(c, params.direction_power)
+
+
+def _top(f: np.ndarray, m: int) -> tuple[np.ndarray, np.ndarray]:
+    """Columns of each row's ``m`` largest values of ``f`` ``(P, E)``, and those values."""
+    if f.shape[1] <= m:
+        idx = np.broadcast_to(np.arange(f.shape[1]), f.shape)
+        return idx, f
+    idx = np.argpartition(-f, m - 1, axis=1)[:, :m]
+    return idx, np.take_along_axis(f, idx, axis=1)

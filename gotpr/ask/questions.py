@@ -1,0 +1,205 @@
+"""Yes/no questions made from what the map says around the candidate places.
+
+A question is a predicate on the map around a point, under a stable key
+(``near|pharmacy``, ``street|street|Bay Street``, ``in|in a park``,
+``dir|way/123|north``): the same key is asked of every candidate and of the
+simulated caller. Each key has a *margin* at a point, in metres, positive for yes
+(``30 - distance`` for "within about 30 m", the depth inside a park, the sideways
+distance into a compass sector). Around a candidate the answer is soft: its position
+is uncertain by a few metres (its ``softness``), so a pharmacy 28 m away is a yes with
+a probability near one half. At the true spot (softness 0) it is the plain yes or no
+the map gives.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import re
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.special import ndtr
+
+from gotpr.ask.surroundings import CityMap
+from gotpr.ask.words import article
+
+#: "within about 30 m".
+NEAR_M = 30.0
+#: On a street: its centre line this close.
+STREET_M = 12.0
+#: On a path, a bridge, a tram street (a line setting).
+LINE_M = 6.0
+#: A landmark is asked about from at most this far, and from no closer than
+#: :data:`LANDMARK_MIN_M` (right beside it, its direction is no help).
+LANDMARK_M = 200.0
+LANDMARK_MIN_M = 15.0
+#: Compass sectors (centre bearing) of the direction questions.
+SECTORS = {"north": 0.0, "east": 90.0, "south": 180.0, "west": 270.0}
+#: Marks an area key in the reach table: its margin is the depth inside, else minus
+#: the distance.
+_AREA = -1.0
+
+_ID = re.compile(r"^q([0-9a-f]{3})([0-9a-f]{6})$")
+
+
+def city_tag(city: str) -> str:
+    return hashlib.sha1(city.encode("utf-8")).hexdigest()[:3]
+
+
+def question_id(city: str, key: str) -> str:
+    """A stable short id: ``q`` + 3 hex digits of the city + 6 of the question's key."""
+    return "q" + city_tag(city) + hashlib.sha1(key.encode("utf-8")).hexdigest()[:6]
+
+
+def id_city_part(qid: str) -> str | None:
+    """The city part of a well-formed question id, or None for a malformed one."""
+    m = _ID.match(qid)
+    return m.group(1) if m else None
+
+
+@dataclass
+class Pool:
+    """Every question the map supports around the candidates, and how each would answer.
+
+    ``p_yes[q, c]`` is the chance that candidate ``c``'s position answers yes to
+    ``keys[q]``; ``texts[q]`` the question in plain English.
+    """
+
+    keys: list[str]
+    texts: list[str]
+    p_yes: np.ndarray
+
+
+class Questioner:
+    """Every question a city's map can support, indexed for fast margins at many points.
+
+    Built once per city: each feature lists its question keys with the reach (metres)
+    that makes a yes (:data:`NEAR_M`, :data:`STREET_M`, :data:`LINE_M`) or the area mark.
+    """
+
+    def __init__(self, city_map: CityMap):
+        self.map = city_map
+        self.keys: list[str] = []
+        self.texts: list[str] = []
+        key_of: dict[str, int] = {}
+
+        def key_id(key: str, text: str) -> int:
+            if key not in key_of:
+                key_of[key] = len(self.keys)
+                self.keys.append(key)
+                self.texts.append(text)
+            return key_of[key]
+
+        indptr, ids, reach = [0], [], []
+        land = np.full((len(city_map), len(SECTORS)), -1, np.int64)
+        for f in range(len(city_map)):
+            name = city_map.name[f]
+            for noun in city_map.nouns[f]:
+                a = article(noun)
+                ids.append(key_id(f"near|{noun}", f"Is there {a} {noun} within about 30 m of you?"))
+                reach.append(NEAR_M)
+                if name:
+                    ids.append(key_id(f"named|{noun}|{name}",
+                                      f"Is there {a} {noun} called {name} within about 30 m "
+                                      f"of you?"))
+                    reach.append(NEAR_M)
+            if city_map.area[f] is not None:
+                ids.append(key_id(f"in|{city_map.area[f]}", f"Are you {city_map.area[f]}?"))
+                reach.append(_AREA)
+            for phrase in city_map.lines[f]:
+                ids.append(key_id(f"on|{phrase}", f"Are you {phrase}?"))
+                reach.append(LINE_M)
+            if city_map.street[f] is not None:
+                word, sname = city_map.street[f]
+                ids.append(key_id(f"street|{word}|{sname}",
+                                  f"Are you on {article(word)} {word} called {sname}?"))
+                reach.append(STREET_M)
+            indptr.append(len(ids))
+            if city_map.landmark[f] is not None:
+                noun = city_map.landmark[f]
+                what = f"the {noun} {name}" if name else f"the {noun}"
+                ref = f"{city_map.osm_type[f]}/{int(city_map.osm_id[f])}"
+                for j, word in enumerate(SECTORS):
+                    land[f, j] = key_id(f"dir|{ref}|{word}", f"Is {what} to your {word}?")
+        self.indptr = np.asarray(indptr, np.int64)
+        self.key_ids = np.asarray(ids, np.int64)
+        self.reach = np.asarray(reach, float)
+        self.land_keys = land
+        self._centres = np.array(list(SECTORS.values()))
+
+    def margins(self, lats: Sequence[float], lons: Sequence[float], reach_m: float = 0.0
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(point, key, margin)`` triples, one per point and key seen around it (the
+        best margin of its features); a key absent at a point is a clear no there.
+
+        ``reach_m`` widens the search so that a soft answer near its threshold still sees
+        the feature.
+        """
+        pts, keys, xs = [], [], []
+        for i, nb in enumerate(self.map.around(lats, lons, NEAR_M + reach_m)):
+            if not len(nb.idx):
+                continue
+            counts = self.indptr[nb.idx + 1] - self.indptr[nb.idx]
+            rep = np.repeat(np.arange(len(nb.idx)), counts)
+            flat = (np.repeat(self.indptr[nb.idx] - np.cumsum(counts) + counts, counts)
+                    + np.arange(counts.sum()))
+            r = self.reach[flat]
+            dist, depth = nb.dist[rep], nb.depth[rep]
+            x = np.where(r == _AREA, np.where(dist == 0, depth, -dist), r - dist)
+            pts.append(np.full(len(x), i))
+            keys.append(self.key_ids[flat])
+            xs.append(x)
+        lm = self.map.around(lats, lons, LANDMARK_M + reach_m, landmarks=True)
+        for i, nb in enumerate(lm):
+            ok = (nb.dist >= LANDMARK_MIN_M) & ~np.isnan(nb.bearing)
+            if not ok.any():
+                continue
+            f, dist, bearing = nb.idx[ok], nb.dist[ok], nb.bearing[ok]
+            off = np.abs((bearing[:, None] - self._centres[None, :] + 180.0) % 360.0 - 180.0)
+            # sideways metres into the sector, and the distance limit
+            x = np.minimum(dist[:, None] * np.radians(45.0 - off), (LANDMARK_M - dist)[:, None])
+            pts.append(np.full(x.size, i))
+            keys.append(self.land_keys[f].ravel())
+            xs.append(x.ravel())
+        if not pts:
+            return np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0)
+        p, k, x = np.concatenate(pts), np.concatenate(keys), np.concatenate(xs)
+        # best margin per (point, key): sort by margin, keep the last of each pair
+        order = np.lexsort((x, k, p))
+        p, k, x = p[order], k[order], x[order]
+        last = np.r_[(p[1:] != p[:-1]) | (k[1:] != k[:-1]), True]
+        return p[last], k[last], x[last]
+
+    def pool(self, lats: Sequence[float], lons: Sequence[float],
+             softness: Sequence[float]) -> Pool:
+        """The questions some candidate would answer yes to, with every candidate's chance.
+
+        Keys are sorted, so the pool (and the ids) are the same for the same candidates.
+        """
+        softness = np.asarray(softness, float)
+        p, k, x = self.margins(lats, lons, 3.0 * float(softness.max(initial=0.0)))
+        yes_keys = np.unique(k[x > 0])
+        keys = sorted(self.keys[i] for i in yes_keys)
+        row = {key: q for q, key in enumerate(keys)}
+        rows = np.array([row.get(self.keys[i], -1) for i in k], np.int64) if len(k) else k
+        keep = rows >= 0
+        out = np.zeros((len(keys), len(softness)))
+        s = softness[p[keep]]
+        xk = x[keep]
+        out[rows[keep], p[keep]] = np.where(s > 0, ndtr(xk / np.maximum(s, 1e-9)),
+                                            (xk > 0).astype(float))
+        texts = [self.texts[self._index[key]] for key in keys]
+        return Pool(keys=keys, texts=texts, p_yes=out)
+
+    @property
+    def _index(self) -> dict[str, int]:
+        if not hasattr(self, "_key_index"):
+            self._key_index = {key: i for i, key in enumerate(self.keys)}
+        return self._key_index
+
+    def truth(self, lat: float, lon: float, keys: Sequence[str]) -> list[bool]:
+        """What the map says at one exact point for each key (the simulated caller)."""
+        _, k, x = self.margins([lat], [lon])
+        yes = {self.keys[i] for i in k[x > 0]}
+        return [key in yes for key in keys]

@@ -1,0 +1,171 @@
+"""One round of asking back: re-rank the candidates by the answers given, pick the next
+questions.
+
+Stateless: the candidates come from the description alone, so the same text gives the
+same question pool and ids; a client sends back the answers it has, and each call
+re-scores from scratch (:func:`ask_round`).
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from gotpr.ask import choose, questions
+from gotpr.errors import GotprError
+
+#: Position uncertainty (metres) of a candidate that is a bare cell centre on a 50 m grid.
+CELL_SOFTNESS_M = 12.0
+#: A refined candidate's softness is its 68 % radius times this, never below the floor.
+RADIUS_TO_SOFTNESS = 0.7
+MIN_SOFTNESS_M = 4.0
+
+_VALUES = {"yes": True, "y": True, "true": True, "no": False, "n": False, "false": False,
+           "dontknow": None, "don't know": None, "dunno": None, "unknown": None, "skip": None}
+_ANSWER = re.compile(r"^\s*([^=:\s]+)\s*[=:]\s*(.+?)\s*$")
+
+
+class AskError(GotprError):
+    """A question id or answer that cannot be used (unknown, malformed, another city)."""
+
+
+@dataclass
+class Candidate:
+    cell_id: int
+    lat: float
+    lon: float
+    prob: float
+    radius_m: float | None = None
+
+    @property
+    def softness(self) -> float:
+        if self.radius_m is None:
+            return CELL_SOFTNESS_M
+        return max(MIN_SOFTNESS_M, RADIUS_TO_SOFTNESS * float(self.radius_m))
+
+
+@dataclass
+class Question:
+    """A yes/no question; ``splits`` are the candidates' cell ids that would answer yes."""
+
+    id: str
+    text: str
+    key: str
+    splits: list[int]
+    yes_prob: float
+    gain_bits: float
+
+    def to_json(self) -> dict:
+        return {"id": self.id, "text": self.text, "splits": self.splits,
+                "yes_prob": round(self.yes_prob, 3), "gain_bits": round(self.gain_bits, 3)}
+
+
+@dataclass
+class Round:
+    """Candidates' probabilities after the answers, best first, and the next questions."""
+
+    order: np.ndarray
+    prob: np.ndarray
+    questions: list[Question]
+    answered: list[tuple[str, bool | None]] = field(default_factory=list)
+
+
+def parse_value(value: str) -> bool | None:
+    v = value.strip().lower().replace("_", "").replace("-", "")
+    if v not in _VALUES:
+        raise AskError(f"answer {value!r} is not yes, no or dontknow")
+    return _VALUES[v]
+
+
+def parse_answer(text: str) -> tuple[str, bool | None]:
+    """``"ID=yes"`` (or ``ID:no``, ``ID=dontknow``) as ``(id, True | False | None)``."""
+    m = _ANSWER.match(text or "")
+    if not m:
+        raise AskError(f"malformed answer {text!r}: write ID=yes, ID=no or ID=dontknow")
+    return m.group(1), parse_value(m.group(2))
+
+
+def parse_answers(param: str) -> list[tuple[str, bool | None]]:
+    """A comma-separated list of answers (``q3..:yes,q7..:no``); empty gives none."""
+    return [parse_answer(part) for part in (param or "").split(",") if part.strip()]
+
+
+def check_answers(city: str, answers: Sequence) -> list[tuple[str, bool | None]]:
+    """Each answer as ``(id, value)`` with a well-formed id of ``city`` (before any work)."""
+    out = []
+    tag = questions.city_tag(city)
+    for item in answers:
+        if isinstance(item, str):
+            item = parse_answer(item)
+        try:
+            qid, value = item
+        except (TypeError, ValueError):
+            raise AskError(f"malformed answer {item!r}: expected (question id, "
+                           f"True | False | None)") from None
+        if isinstance(value, str):
+            value = parse_value(value)
+        if value not in (True, False, None):
+            raise AskError(f"answer to {qid!r} must be yes, no or don't know, got {value!r}")
+        id_part = questions.id_city_part(str(qid))
+        if id_part is None:
+            raise AskError(f"malformed question id {qid!r} (ids look like q1a2b3c4d5)")
+        if id_part != tag:
+            raise AskError(f"question {qid!r} was asked in another city, not {city!r}")
+        out.append((str(qid), value))
+    return out
+
+
+def ask_round(city: str, questioner: questions.Questioner, candidates: Sequence[Candidate],
+              answers: Sequence[tuple[str, bool | None]] = (), *,
+              confidence: float | None = None, max_questions: int = 3,
+              ask_below: float = choose.ASK_BELOW,
+              error_rate: float = choose.ERROR_RATE) -> Round:
+    """Re-score ``candidates`` with ``answers`` and choose the next questions.
+
+    Parameters
+    ----------
+    confidence
+        The top answer's calibrated confidence before any answer, if known; questions
+        are asked while it (after answers: the top posterior probability) is below
+        ``ask_below``.
+
+    Raises
+    ------
+    AskError
+        An answer to a question that is not one of this description's (unknown id).
+    """
+    answers = check_answers(city, answers)
+    prior = np.array([max(float(c.prob), 1e-9) for c in candidates])
+    prior = prior / prior.sum() if len(prior) else prior
+    pool = questioner.pool([c.lat for c in candidates], [c.lon for c in candidates],
+                          [c.softness for c in candidates])
+    ids = [questions.question_id(city, k) for k in pool.keys]
+    row_of = {qid: i for i, qid in enumerate(ids)}
+    rows, values = [], []
+    for qid, value in answers:
+        if qid not in row_of:
+            raise AskError(f"question {qid!r} is not one of this description's questions in "
+                           f"{city!r} (ask again without answers to get them)")
+        rows.append(row_of[qid])
+        values.append(value)
+    post = (choose.posterior(prior, pool.p_yes[rows], values, error_rate)
+            if rows else prior)
+    answered = [v for v in values if v is not None]
+    top = float(post.max()) if len(post) else 1.0
+    conf = top if answered or confidence is None else float(confidence)
+    chosen: list[Question] = []
+    if len(post) > 1 and conf < ask_below and max_questions > 0:
+        picked, gains = choose.choose(post, pool.p_yes, max_questions=max_questions,
+                                      error_rate=error_rate, exclude=rows)
+        for q, g in zip(picked, gains, strict=True):
+            p = pool.p_yes[q]
+            chosen.append(Question(
+                id=ids[q], text=pool.texts[q], key=pool.keys[q],
+                splits=[int(c.cell_id) for c, pc in zip(candidates, p, strict=True) if pc > 0.5],
+                yes_prob=float((post * choose.likelihood_yes(p, error_rate)).sum()),
+                gain_bits=g))
+    order = np.argsort(-post, kind="stable")
+    return Round(order=order, prob=post, questions=chosen, answered=list(answers))

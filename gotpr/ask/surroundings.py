@@ -1,0 +1,145 @@
+"""A city's map features on a local plane, and what lies around any point.
+
+The same :meth:`CityMap.around` serves the candidate places (to make questions) and
+the simulated caller at the true spot (to answer them), so a question means the same
+thing on both sides. Only features some question can name are kept (see
+:mod:`gotpr.ask.words`).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import shapely
+
+from gotpr.ask import words
+from gotpr.scene.geometry import EARTH_RADIUS_M
+from gotpr.store import warehouse
+
+
+@dataclass
+class Nearby:
+    """Features around one point: indices into the map's features, metres and degrees.
+
+    ``dist`` is to the feature's nearest part (0 on or inside it), ``bearing`` the compass
+    bearing of that part (NaN at distance 0), ``depth`` how far inside an area the point
+    lies (0 outside or for points and lines).
+    """
+
+    idx: np.ndarray
+    dist: np.ndarray
+    bearing: np.ndarray
+    depth: np.ndarray
+
+
+class CityMap:
+    """The nameable features of one city, for questions and for the simulated caller.
+
+    Parameters
+    ----------
+    features
+        The ``osm_features`` table: ``osm_type, osm_id, name, tags`` (JSON) and
+        ``geometry`` (WKB or shapely, EPSG:4326).
+    """
+
+    def __init__(self, features: pd.DataFrame):
+        tags = [json.loads(t) if isinstance(t, str) else dict(t) for t in features["tags"]]
+        info = [_describe(t) for t in tags]
+        keep = np.array([any(v[:5]) for v in info], bool)
+        geoms = features["geometry"].to_numpy(object)[keep]
+        geoms = np.array([shapely.from_wkb(g) if isinstance(g, bytes | bytearray) else g
+                          for g in geoms], dtype=object)
+        ok = ~(shapely.is_missing(geoms) | shapely.is_empty(geoms)) if len(geoms) else keep[:0]
+        info = [v for v, k in zip(info, keep, strict=True) if k]
+        info = [v for v, k in zip(info, ok, strict=True) if k]
+        geoms = geoms[ok]
+        self.osm_type = features["osm_type"].to_numpy(object)[keep][ok]
+        self.osm_id = features["osm_id"].to_numpy(np.int64)[keep][ok]
+        self.name = [t[5] for t in info]
+        self.nouns = [t[0] for t in info]
+        self.area = [t[1] for t in info]
+        self.lines = [t[2] for t in info]
+        self.street = [t[3] for t in info]
+        self.landmark = [t[4] for t in info]
+        if len(geoms):
+            minx, miny, maxx, maxy = shapely.total_bounds(geoms)
+        else:
+            minx = miny = maxx = maxy = 0.0
+        self.lat0, self.lon0 = (miny + maxy) / 2, (minx + maxx) / 2
+        self._kx = math.radians(1) * EARTH_RADIUS_M * math.cos(math.radians(self.lat0))
+        self._ky = math.radians(1) * EARTH_RADIUS_M
+        # Equirectangular about the city's centre: over a few km its distances are off
+        # by well under a metre, and it needs no projection library on the query path.
+        self.geoms = shapely.transform(
+            geoms, lambda xy: np.column_stack([(xy[:, 0] - self.lon0) * self._kx,
+                                               (xy[:, 1] - self.lat0) * self._ky]))
+        self.is_area = np.isin(shapely.get_type_id(self.geoms), (3, 6))
+        self.boundary = np.array([shapely.boundary(g) if a else None
+                                  for g, a in zip(self.geoms, self.is_area, strict=True)],
+                                 dtype=object)
+        self.is_landmark = np.array([lm is not None for lm in self.landmark], bool)
+        self.tree = shapely.STRtree(self.geoms)
+        # Landmarks are asked about from farther away; their own small tree keeps that
+        # query from visiting every shop within 200 m.
+        self.landmark_idx = np.flatnonzero(self.is_landmark)
+        self.landmark_tree = shapely.STRtree(self.geoms[self.landmark_idx])
+
+    @classmethod
+    def load(cls, city: str, root: Path | None = None) -> CityMap:
+        """The map of a built city (its ``osm_features`` table)."""
+        return cls(warehouse.read_table("osm_features", city, root))
+
+    def __len__(self) -> int:
+        return len(self.geoms)
+
+    def to_plane(self, lats, lons) -> np.ndarray:
+        lats, lons = np.atleast_1d(np.asarray(lats, float)), np.atleast_1d(np.asarray(lons, float))
+        return np.column_stack([(lons - self.lon0) * self._kx, (lats - self.lat0) * self._ky])
+
+    def around(self, lats, lons, radius_m: float, *, landmarks: bool = False) -> list[Nearby]:
+        """For each point, the features (``landmarks``: the landmarks only) within
+        ``radius_m`` of it (any part of them)."""
+        xy = self.to_plane(lats, lons)
+        points = shapely.points(xy)
+        empty = Nearby(np.zeros(0, np.int64), np.zeros(0), np.zeros(0), np.zeros(0))
+        if not len(self) or not len(points):
+            return [empty for _ in points]
+        tree = self.landmark_tree if landmarks else self.tree
+        p_idx, f_idx = tree.query(points, predicate="dwithin", distance=radius_m)
+        if landmarks:
+            f_idx = self.landmark_idx[f_idx]
+        order = np.lexsort((f_idx, p_idx))
+        p_idx, f_idx = p_idx[order], f_idx[order]
+        geoms, pts = self.geoms[f_idx], points[p_idx]
+        dist = shapely.distance(geoms, pts)
+        near = shapely.get_coordinates(shapely.get_point(shapely.shortest_line(pts, geoms), 1))
+        d = near - xy[p_idx]
+        bearing = np.where(dist > 0, np.degrees(np.arctan2(d[:, 0], d[:, 1])) % 360.0, np.nan)
+        depth = np.zeros(len(f_idx))
+        inside = (dist == 0) & self.is_area[f_idx]
+        if inside.any():
+            depth[inside] = shapely.distance(
+                np.asarray(list(self.boundary[f_idx[inside]]), dtype=object), pts[inside])
+        out = []
+        bounds = np.searchsorted(p_idx, np.arange(len(points) + 1))
+        for i in range(len(points)):
+            s = slice(bounds[i], bounds[i + 1])
+            out.append(Nearby(f_idx[s].astype(np.int64), dist[s], bearing[s], depth[s]))
+        return out
+
+
+def _describe(tags: dict) -> tuple:
+    """``(nouns, area setting, line settings, street, landmark noun, name)`` of a feature."""
+    name = str(tags.get("name", "")).strip() or None
+    word = words.street_word(tags)
+    street = (word, name) if word and name else None
+    nouns = words.kind_nouns(tags)
+    area = words.area_setting(tags)
+    lines = words.line_settings(tags)
+    landmark = words.landmark_noun(tags)
+    return nouns, area, lines, street, landmark, name

@@ -1,18 +1,34 @@
-"""Recall on hand-written descriptions: the spots of the human set that lie in this city."""
+"""Recall and positions on hand-written descriptions: the spots of the human set in this city."""
 
 from pathlib import Path
 
 import dagster as dg
 import pandas as pd
 
-from gotpr.evaluate import human
+from gotpr.evaluate import human, positions
+from gotpr.position.calibration import Calibrator, default_path
+from gotpr.report import plots
 from gotpr.report.markdown import markdown_table
+from gotpr.retrieval.locate import Locator
 from gotpr.retrieval.methods import Retriever
+from gotpr.store import warehouse
 from gotpr.text.parse import load_nlp
 from pipelines.resources import HumanSetResource, WarehouseResource
 
 #: The default method, its parts, the paper's method and the two keyword baselines.
 HUMAN_METHODS = ("hybrid", "match", "rerank", "bm25", "bm25_dir")
+#: The method ``gotpr locate`` answers with: its answers' positions are measured.
+POSITION_METHOD = "hybrid"
+
+
+def human_table(recall: pd.DataFrame, per_position: pd.DataFrame) -> pd.DataFrame:
+    """One row per split, names and method: R@1/5/10 within 40 m and, on the default
+    method's rows, the position and confidence columns (:mod:`gotpr.evaluate.positions`)."""
+    table = human.wide(recall).reset_index()
+    if per_position.empty:
+        return table
+    return positions.merge_recall(table, positions.position_table(per_position),
+                                  POSITION_METHOD)
 
 
 def _human_dev_recall(context: dg.AssetExecutionContext, store: WarehouseResource,
@@ -21,21 +37,48 @@ def _human_dev_recall(context: dg.AssetExecutionContext, store: WarehouseResourc
     queries = human.load_set(human_set.path or None)
     retriever = Retriever.open(city.name, store.path(), checkpoint=str(embedder))
     rows = human.rows_in_city(queries, retriever.city.lat, retriever.city.lon)
-    if rows.empty:
-        recall = human.recall_table(pd.DataFrame())
-        context.log.info(f"{city.name}: no hand-written description has its spot here")
-    else:
-        recall, per_query = human.evaluate(retriever, rows, HUMAN_METHODS, nlp=load_nlp())
-        context.log.info(f"{city.name}: {len(rows)} hand-written descriptions evaluated")
-    recall.insert(0, "city", city.name)
     metadata = {"descriptions": len(rows)}
-    if not rows.empty:
-        table = human.wide(recall).reset_index()
-        metadata["recall"] = dg.MetadataValue.md(markdown_table(table))
-        free = per_query[(per_query["method"] == "hybrid") & ~per_query["named"]]
-        if len(free):
-            metadata["hybrid_r1_name_free"] = float(free["hit@1"].mean())
-    return dg.Output(recall, metadata=metadata)
+    if rows.empty:
+        table = human_table(human.recall_table(pd.DataFrame()), pd.DataFrame())
+        context.log.info(f"{city.name}: no hand-written description has its spot here")
+        table.insert(0, "city", city.name)
+        return dg.Output(table, metadata=metadata)
+    nlp = load_nlp()
+    recall, per_query = human.evaluate(retriever, rows, HUMAN_METHODS, nlp=nlp)
+    calibrator = Calibrator.load() if default_path().is_file() else None
+    per_position = positions.locate_rows(Locator(retriever.prepare(), nlp), rows,
+                                         method=POSITION_METHOD, calibrator=calibrator)
+    context.log.info(f"{city.name}: {len(rows)} hand-written descriptions evaluated")
+    table = human_table(recall, per_position)
+    metadata["recall"] = dg.MetadataValue.md(markdown_table(
+        table[["split", "names", "method", "R@1", "R@5", "R@10", "n"]]))
+    pos = positions.position_table(per_position)
+    metadata["positions"] = dg.MetadataValue.md(markdown_table(pos.round(3)))
+    free = per_query[(per_query["method"] == "hybrid") & ~per_query["named"]]
+    if len(free):
+        metadata["hybrid_r1_name_free"] = float(free["hit@1"].mean())
+    if calibrator is not None:
+        png = reliability_png(per_position, warehouse.artifact_dir(city.name, store.path())
+                              / "reliability.png", title=city.name)
+        metadata["reliability"] = dg.MetadataValue.md(plots.png_markdown(png, "reliability"))
+        all_rows = pos[pos["names"] == "all"].set_index("split")
+        for split in all_rows.index:
+            metadata[f"ece_{split}"] = float(all_rows.loc[split, "ece"])
+    else:
+        context.log.info(f"no confidence calibrator at {default_path()}: confidence not scored")
+    table.insert(0, "city", city.name)
+    return dg.Output(table, metadata=metadata)
+
+
+def reliability_png(per_position: pd.DataFrame, path: Path, title: str = "") -> Path:
+    """The reliability diagram of the top answers' confidence, one panel per split."""
+    groups = {}
+    for split, g in per_position.groupby("split"):
+        hit = g["err_m"] <= positions.HIT_M
+        ece = positions.expected_calibration_error(g["confidence"], hit)
+        groups[f"{split} (n={len(g)}, ECE {ece:.3f})"] = positions.reliability(
+            g["confidence"], hit)
+    return plots.reliability_diagram(groups, path, title=title)
 
 
 def build_assets(partitions: dg.PartitionsDefinition) -> list[dg.AssetsDefinition]:
@@ -47,5 +90,9 @@ def build_assets(partitions: dg.PartitionsDefinition) -> list[dg.AssetsDefinitio
         deps=["cell_index", "scene_node_terms"],
         ins={"embedder": dg.AssetIn()},
         description="Recall@1/5/10 within 40 m on the hand-written descriptions whose spot "
-                    "lies in this city, per method, named vs name-free, tune vs check.",
+                    "lies in this city, per method, named vs name-free, tune vs check; on "
+                    "the default method's rows the top answer's error (within 10/25/40 m, "
+                    "median), any of the top 5 within 25 m, and the confidence's ECE and "
+                    "accuracy / coverage at >= 0.8, beside the cell-centre figures; the "
+                    "reliability diagram in the metadata.",
     )(_human_dev_recall)]

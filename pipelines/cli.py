@@ -72,10 +72,31 @@ def cmd_build(args) -> int:
 
 
 def cmd_evaluate(args) -> int:
+    if args.human:
+        return _evaluate_human(args)
     from pipelines.jobs import run_evaluation
 
     run_evaluation(args.city, mode="full" if args.full else "quick",
                    cities_file=args.cities_file, progress=not args.no_progress)
+    return 0
+
+
+def _evaluate_human(args) -> int:
+    from gotpr.evaluate.positions import as_mapping, evaluate_set
+
+    if args.full:
+        raise GotprError("--full evaluates the generated queries; leave it out with --human")
+    table, per_query = evaluate_set(args.city, Path(args.human), cities_file=args.cities_file)
+    if args.json:
+        for row in table.to_dict(orient="records"):
+            print(json.dumps({"city": args.city, **as_mapping(row)}, ensure_ascii=False))
+        return 0
+    print(f"{args.city}: {len(per_query)} hand-written descriptions from {args.human}; top "
+          f"answer of hybrid (refined position) and, as cell_*, the cell centres before")
+    _print_frame(table.drop(columns=["split"]).round(3))
+    if per_query["confidence"].isna().any():
+        print("note: no confidence calibrator (models/confidence.json): ece, acc_80 and "
+              "cov_80 are empty")
     return 0
 
 
@@ -218,6 +239,11 @@ def build_parser() -> argparse.ArgumentParser:
                    help="every query, every method (GED on a sample); default: the quick "
                         "sample of 100 queries per tier")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--human", default=None, metavar="FILE",
+                   help="score a hand-written set instead (JSON lines: id, lat, lon, text, "
+                        "has_names; optional flaw, region): errors of the top answer, "
+                        "confidence calibration")
+    p.add_argument("--json", action="store_true", help="with --human: JSON lines")
     p.set_defaults(func=cmd_evaluate)
 
     p = sub.add_parser("train", help="retrain the embedder on the training cities' tables "

@@ -3,9 +3,9 @@
 The set (``bench/data/human_dev/*.jsonl``) holds descriptions written by people
 looking at the OSM features around a spot in a non-target region; each row has
 ``id, region, lat, lon, text, has_names`` (and ``flaw`` where one detail is
-wrong on purpose). Success for a query is a top-k cell whose point lies within
-:data:`_SUCCESS_M` of the spot: cells overlap, so the exact cell is not the
-question a person asks.
+wrong on purpose; ``region`` is optional in a user's own set). Success for a
+query is a top-k cell whose point lies within :data:`_SUCCESS_M` of the spot:
+cells overlap, so the exact cell is not the question a person asks.
 
 Rows are split into ``tune`` (60 %) and ``check`` (40 %) by a stable hash of the
 id, so that adding rows never moves old ones between halves. Code is changed
@@ -32,7 +32,7 @@ from gotpr.store.atomic import atomic_file
 _SUCCESS_M = 40.0
 KS = (1, 5, 10)
 _TUNE_SHARE = 0.6
-_REQUIRED = ("id", "region", "lat", "lon", "text", "has_names")
+_REQUIRED = ("id", "lat", "lon", "text", "has_names")
 
 #: Where the dev set's spots lie: each region's dense centre [south, west, north, east],
 #: in a shared extract. The evaluation city is the box plus :data:`MARGIN_DEG`.
@@ -93,17 +93,36 @@ def load_set(path: Path | str | None = None) -> pd.DataFrame:
                 row = json.loads(line)
             except json.JSONDecodeError as exc:
                 raise GotprError(f"{f}:{n}: not a JSON object ({exc.msg})") from exc
+            if not isinstance(row, dict):
+                raise GotprError(f"{f}:{n}: not a JSON object")
             missing = [k for k in _REQUIRED if k not in row]
             if missing:
                 raise GotprError(f"{f}:{n}: missing field(s) {', '.join(missing)}")
+            _check_row(row, f"{f}:{n}")
             rows.append(row)
+    if not rows:
+        raise GotprError(f"no hand-written descriptions in {path} (empty)")
     frame = pd.DataFrame(rows)
     dup = frame["id"][frame["id"].duplicated()].tolist()
     if dup:
         raise GotprError(f"duplicate description ids in {path}: {dup[:5]}")
+    if "region" not in frame:
+        frame["region"] = None
     frame["split"] = frame["id"].map(split_of)
     frame["has_names"] = frame["has_names"].astype(bool)
     return frame.reset_index(drop=True)
+
+
+def _check_row(row: dict, where: str) -> None:
+    for key, lo, hi in (("lat", -90, 90), ("lon", -180, 180)):
+        v = row[key]
+        if isinstance(v, bool) or not isinstance(v, int | float) or not lo <= v <= hi:
+            raise GotprError(f"{where}: {key} must be a number in [{lo}, {hi}], got {v!r}")
+    if not isinstance(row["text"], str) or not row["text"].strip():
+        raise GotprError(f"{where}: text must be a non-empty string")
+    if not isinstance(row["has_names"], bool):
+        raise GotprError(f"{where}: has_names must be true or false, got {row['has_names']!r}")
+    row["id"] = str(row["id"])
 
 
 def rows_in_city(queries: pd.DataFrame, lat: np.ndarray, lon: np.ndarray) -> pd.DataFrame:

@@ -66,3 +66,32 @@ def png_markdown(path: Path, alt: str = "plot") -> str:
     """Markdown embedding a PNG as a data URI (shown inline in the Dagster UI)."""
     data = base64.b64encode(Path(path).read_bytes()).decode()
     return f"![{alt}](data:image/png;base64,{data})"
+
+
+def reliability_diagram(groups: dict[str, pd.DataFrame], path: Path, title: str = "") -> Path:
+    """Accuracy against confidence per bin, one panel per group (e.g. tune, check).
+
+    Each value of ``groups`` is :func:`gotpr.evaluate.positions.reliability`'s table
+    (``lo, hi, n, mean_confidence, accuracy``); the group's name may carry its ECE.
+    """
+    fig, axes = plt.subplots(1, len(groups), figsize=(4.2 * len(groups), 4.0), squeeze=False)
+    for ax, (name, bins) in zip(axes[0], groups.items(), strict=True):
+        filled = bins[bins["n"] > 0]
+        width = float((bins["hi"] - bins["lo"]).iloc[0]) if len(bins) else 0.1
+        ax.bar(filled["lo"], filled["accuracy"], width=width, align="edge", color="#4c72b0",
+               alpha=0.8, edgecolor="white", label="accuracy (within 25 m)")
+        ax.plot([0, 1], [0, 1], color="#888888", linestyle="--", linewidth=1,
+                label="perfectly calibrated")
+        ax.scatter(filled["mean_confidence"], filled["accuracy"], color="#dd8452", s=14,
+                   zorder=3, label="bin mean confidence")
+        for r in filled.itertuples():
+            ax.annotate(str(r.n), (r.lo + width / 2, r.accuracy), ha="center",
+                        va="bottom", fontsize=7)
+        ax.set_xlim(0, 1)
+        ax.set_ylim(0, 1.05)
+        ax.set_xlabel("confidence (P within 25 m)")
+        ax.set_ylabel("share within 25 m")
+        ax.set_title(f"{title} {name}".strip(), fontsize=9)
+        ax.grid(alpha=0.3)
+    axes[0][0].legend(fontsize=7, loc="upper left")
+    return _save(fig, path)

@@ -1,0 +1,1 @@
+"""Where exactly: positions, uncertainty and confidence of an answer (issue 16)."""

@@ -1,0 +1,259 @@
+"""Confidence of an answer: P(the top answer lies within 25 m of the spot).
+
+A :class:`Calibrator` is a logistic regression on a few uncalibrated features of
+an answer (``Answer.features``: score margins, spread of the top answers, ...).
+It is fitted on the ``tune`` half of the hand-written dev set
+(``bench/bench_human.py --fit-confidence``) and stored as a small JSON file,
+``models/confidence.json``, which records the features, their scaling, the
+coefficients, which set and split it was fitted on and its figures there.
+
+Plain numpy: predicting is a dot product, so loading it costs nothing at query
+time and no learning library is needed to answer.
+
+    >>> cal = Calibrator.load()                              # doctest: +SKIP
+    >>> cal.predict({"margin": 0.12, "spread_m": 30.0})      # doctest: +SKIP
+    0.83
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from gotpr import settings
+from gotpr.errors import GotprError
+from gotpr.store.atomic import atomic_file
+
+#: The file's name in the models folder (``$GOTPR_MODELS`` or ``models/``).
+DEFAULT_FILE = "confidence.json"
+#: What the probability is of; stored in the file so that a reader knows.
+TARGET = "P(top answer within 25 m of the spot)"
+_FORMAT = "gotpr-confidence/1"
+
+
+def default_path() -> Path:
+    """The committed calibrator: ``models/confidence.json`` (or under ``$GOTPR_MODELS``)."""
+    return settings.models_dir() / DEFAULT_FILE
+
+
+@dataclass
+class Calibrator:
+    """Logistic regression ``sigmoid(b + w . (x - mean) / scale)`` on named features.
+
+    Attributes
+    ----------
+    features
+        Feature names, in the order of ``coef``.
+    mean, scale
+        Standardisation fitted with the coefficients.
+    coef, intercept
+        The model on the standardised features.
+    info
+        What it was fitted on and its figures (written into the file as is).
+    """
+
+    features: list[str]
+    mean: list[float]
+    scale: list[float]
+    coef: list[float]
+    intercept: float
+    info: dict = field(default_factory=dict)
+
+    # -- fitting -------------------------------------------------------------------
+
+    @classmethod
+    def fit(cls, rows: Sequence[Mapping], *, features: Sequence[str] | None = None,
+            l2: float = 1.0, info: Mapping | None = None) -> Calibrator:
+        """Fit on ``rows``: each a mapping with ``features`` (name -> value) and ``hit``
+        (whether the top answer was within 25 m).
+
+        Parameters
+        ----------
+        rows
+            The training rows (the ``tune`` half).
+        features
+            Which features to use; default every feature all rows have.
+        l2
+            Ridge penalty on the standardised coefficients (not the intercept): with
+            a hundred rows it keeps a feature that separates by chance from
+            driving probabilities to 0 or 1.
+        info
+            Recorded in the file (set, split, figures).
+
+        Raises
+        ------
+        GotprError
+            No rows, only one outcome, or a feature missing from a row.
+        """
+        rows = list(rows)
+        if not rows:
+            raise GotprError("cannot fit a confidence calibrator on no rows")
+        names = list(features) if features is not None else sorted(
+            set.intersection(*(set(r["features"]) for r in rows)))
+        if not names:
+            raise GotprError("cannot fit a confidence calibrator: the rows share no feature")
+        x = _matrix(rows, names)
+        y = np.asarray([bool(r["hit"]) for r in rows], float)
+        if y.min() == y.max():
+            raise GotprError(f"cannot fit a confidence calibrator: all {len(y)} rows are "
+                             f"{'hits' if y[0] else 'misses'}")
+        mean = x.mean(axis=0)
+        scale = x.std(axis=0)
+        scale[scale == 0] = 1.0
+        w, b = _logistic(((x - mean) / scale), y, l2=l2)
+        return cls(features=names, mean=mean.tolist(), scale=scale.tolist(), coef=w.tolist(),
+                   intercept=float(b), info={"n_rows": len(rows),
+                                             "positives": int(y.sum()), "l2": l2,
+                                             **dict(info or {})})
+
+    # -- using it ------------------------------------------------------------------
+
+    def predict(self, features: Mapping[str, float]) -> float:
+        """P(top answer within 25 m) for one answer's features.
+
+        Raises
+        ------
+        GotprError
+            A feature the calibrator needs is missing (names it).
+        """
+        return float(self.predict_many([features])[0])
+
+    def predict_many(self, rows: Sequence[Mapping[str, float]]) -> np.ndarray:
+        """:meth:`predict` for many feature mappings at once."""
+        x = _matrix([{"features": r} for r in rows], self.features)
+        z = (x - np.asarray(self.mean)) / np.asarray(self.scale) @ np.asarray(self.coef)
+        return _sigmoid(z + self.intercept)
+
+    # -- file ----------------------------------------------------------------------
+
+    def to_json(self) -> dict:
+        return {"format": _FORMAT, "target": TARGET, "model": "logistic",
+                "features": self.features, "mean": self.mean, "scale": self.scale,
+                "coef": self.coef, "intercept": self.intercept, "info": self.info}
+
+    def save(self, path: Path | str | None = None) -> Path:
+        """Write the JSON file (write aside, then rename); default :func:`default_path`."""
+        path = Path(path) if path is not None else default_path()
+        with atomic_file(path) as tmp:
+            tmp.write_text(json.dumps(self.to_json(), indent=2) + "\n", encoding="utf-8")
+        return path
+
+    @classmethod
+    def load(cls, path: Path | str | None = None) -> Calibrator:
+        """Read a calibrator file; default the committed one (:func:`default_path`).
+
+        Raises
+        ------
+        GotprError
+            Missing file, not JSON, or not a calibrator (names the file and the problem).
+        """
+        path = Path(path) if path is not None else default_path()
+        if not path.is_file():
+            raise GotprError(f"no confidence calibrator at {path}")
+        try:
+            data = json.loads(path.read_text(encoding="utf-8"))
+        except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+            raise GotprError(f"{path}: not a JSON file ({exc})") from exc
+        if not isinstance(data, dict) or data.get("format") != _FORMAT:
+            raise GotprError(f"{path}: not a confidence calibrator (format is not {_FORMAT})")
+        try:
+            cal = cls(features=[str(f) for f in data["features"]],
+                      mean=[float(v) for v in data["mean"]],
+                      scale=[float(v) for v in data["scale"]],
+                      coef=[float(v) for v in data["coef"]],
+                      intercept=float(data["intercept"]), info=dict(data.get("info", {})))
+        except (KeyError, TypeError, ValueError) as exc:
+            raise GotprError(f"{path}: broken confidence calibrator ({exc!r})") from exc
+        sizes = {len(cal.features), len(cal.mean), len(cal.scale), len(cal.coef)}
+        if len(sizes) != 1 or not all(math.isfinite(v) for v in
+                                      [*cal.mean, *cal.scale, *cal.coef, cal.intercept]):
+            raise GotprError(f"{path}: broken confidence calibrator (lengths or values)")
+        return cal
+
+
+def select_features(rows: Sequence[Mapping], candidates: Sequence[str], *,
+                    max_features: int = 3, folds: int = 5, l2: float = 1.0) -> list[str]:
+    """Greedy forward selection by cross-validated log loss (on ``rows`` only).
+
+    Adds the candidate that lowers the mean held-out log loss most, while one does.
+    """
+    rows = list(rows)
+    order = np.random.default_rng(0).permutation(len(rows))
+    fold_of = np.empty(len(rows), int)
+    fold_of[order] = np.arange(len(rows)) % folds
+    chosen: list[str] = []
+    best = _cv_loss(rows, [], fold_of, folds, l2)
+    while len(chosen) < max_features:
+        trials = {c: _cv_loss(rows, [*chosen, c], fold_of, folds, l2)
+                  for c in candidates if c not in chosen}
+        if not trials:
+            break
+        name, loss = min(trials.items(), key=lambda kv: kv[1])
+        if loss >= best - 1e-4:
+            break
+        chosen.append(name)
+        best = loss
+    return chosen
+
+
+def _cv_loss(rows, names, fold_of, folds, l2) -> float:
+    y = np.asarray([bool(r["hit"]) for r in rows], float)
+    losses = []
+    for f in range(folds):
+        train, test = fold_of != f, fold_of == f
+        if not test.any() or y[train].min() == y[train].max():
+            continue
+        if names:
+            x = _matrix(rows, names)
+            mean, scale = x[train].mean(0), x[train].std(0)
+            scale[scale == 0] = 1.0
+            z = (x - mean) / scale
+            w, b = _logistic(z[train], y[train], l2=l2)
+            p = _sigmoid(z[test] @ w + b)
+        else:  # the base rate alone
+            p = np.full(test.sum(), y[train].mean())
+        p = np.clip(p, 1e-6, 1 - 1e-6)
+        losses.append(-np.mean(y[test] * np.log(p) + (1 - y[test]) * np.log(1 - p)))
+    return float(np.mean(losses)) if losses else math.inf
+
+
+def _matrix(rows: Sequence[Mapping], names: Sequence[str]) -> np.ndarray:
+    out = np.empty((len(rows), len(names)), float)
+    for i, r in enumerate(rows):
+        feats = r["features"]
+        missing = [n for n in names if n not in feats]
+        if missing:
+            raise GotprError(f"confidence features missing: {', '.join(missing)} (the "
+                             f"calibrator uses {', '.join(names)})")
+        out[i] = [float(feats[n]) for n in names]
+    if not np.isfinite(out).all():
+        raise GotprError("confidence features must be finite numbers")
+    return out
+
+
+def _sigmoid(z):
+    return 1.0 / (1.0 + np.exp(-np.clip(z, -40, 40)))
+
+
+def _logistic(x: np.ndarray, y: np.ndarray, *, l2: float, iters: int = 50):
+    """Penalised logistic regression by Newton's method (intercept not penalised)."""
+    n, d = x.shape
+    a = np.hstack([np.ones((n, 1)), x])
+    theta = np.zeros(d + 1)
+    theta[0] = math.log((y.mean() + 1e-9) / (1 - y.mean() + 1e-9))
+    pen = np.full(d + 1, l2)
+    pen[0] = 0.0
+    for _ in range(iters):
+        p = _sigmoid(a @ theta)
+        grad = a.T @ (p - y) + pen * theta
+        hess = (a * (p * (1 - p))[:, None]).T @ a + np.diag(pen) + 1e-9 * np.eye(d + 1)
+        step = np.linalg.solve(hess, grad)
+        theta -= step
+        if np.abs(step).max() < 1e-8:
+            break
+    return theta[1:], float(theta[0])

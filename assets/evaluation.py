@@ -12,11 +12,13 @@ from pathlib import Path
 import dagster as dg
 import pandas as pd
 
+from gotpr.evaluate.positions import tier_positions
 from gotpr.evaluate.tiers import PAPER, EvalPlan, evaluate_city, recall_markdown, sample_per_tier
 from gotpr.model.query_encoder import FILE_NAME as QUERY_ENCODER_FILE
 from gotpr.report import plots
 from gotpr.report.markdown import markdown_table
 from gotpr.retrieval.labels import TERM_LEXICAL_FILE
+from gotpr.retrieval.locate import Locator
 from gotpr.retrieval.methods import Retriever, index_dir
 from gotpr.scene.graph import text_graphs_from_tables
 from gotpr.store import warehouse
@@ -25,6 +27,8 @@ from pipelines.io_manager import ALLOW_MISSING, TABLE
 from pipelines.resources import TextResource, WarehouseResource
 
 EVAL_GROUP = "evaluation"
+#: Jittered-tier queries answered through the locator (refined positions) per plan.
+_JITTERED_POSITIONS = {"quick": 30, "full": 100}
 
 
 class EvaluationConfig(dg.Config):
@@ -85,6 +89,9 @@ def _evaluation(context: dg.AssetExecutionContext, config: EvaluationConfig,
             retriever, queries, graphs, plan.methods, max_queries=plan.sampled,
             latency_queries=plan.latency_queries, nlp=load_nlp(), mode=plan.mode,
             progress=progress, log=context.log.info)
+    # Positions on the tier whose observer stands off the cell point (issue 16).
+    jittered = tier_positions(Locator(retriever.prepare(), load_nlp()), queries,
+                              n=_JITTERED_POSITIONS[plan.mode])
     seconds = time.perf_counter() - started
     sizes = city_sizes(city.name, root, embedder)
     png = plots.recall_curve(recall, warehouse.artifact_dir(city.name, root) / "recall.png",
@@ -95,6 +102,10 @@ def _evaluation(context: dg.AssetExecutionContext, config: EvaluationConfig,
         "plot": dg.MetadataValue.md(plots.png_markdown(png, "recall@k")),
         "n_queries": len(queries), "n_cells": len(retriever.city), "mode": plan.mode,
         "seconds": round(seconds, 1),
+        **({"jittered_positions": dg.MetadataValue.md(markdown_table(
+            pd.DataFrame([jittered]).round(3)))} if jittered["n"] else {}),
+        **{f"jittered_{k}": round(v, 3) for k, v in jittered.items()
+           if k.startswith(("within", "cell_within"))},
     })
     yield dg.Output(timings, output_name="timings", metadata={
         "table": dg.MetadataValue.md(markdown_table(timings.drop(columns=["city"]))),

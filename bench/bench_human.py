@@ -1,13 +1,19 @@
-"""Hand-written development set: recall within 40 m per method, tune and check, in one run.
+"""Hand-written development set: recall within 40 m per method, positions and confidence.
 
 Builds each dev region (its dense centre, 50 m spacing) through Dagster up to the cell
 index, then ranks every hand-written description of that region with each method and
 prints R@1/5/10 for named and name-free descriptions, ``tune`` and ``check`` halves,
-with per-method latency beside parse alone (measured in the same run). Tables are
-written to ``<warehouse>/parquet/bench_human_*``.
+with per-method latency beside parse alone (measured in the same run). Then answers
+each description as ``gotpr locate`` does and prints the top answer's error (within
+10/25/40 m, median), any of the top 5 within 25 m and the confidence's calibration
+(ECE, accuracy and coverage at >= 0.8) beside the cell-centre figures (the before).
+``--fit-confidence`` fits the calibrator on the ``tune`` rows first and writes
+``models/confidence.json``; otherwise the committed one scores the confidence.
+Tables are written to ``<warehouse>/parquet/bench_human_*``, the reliability diagram
+to ``<warehouse>/artifacts/all/bench_human_reliability.png``.
 
     .venv/bin/python bench/bench_human.py [--regions krems helsinki] [--skip-build]
-        [--split tune] [--methods hybrid bm25] [--show-misses]
+        [--split tune] [--methods hybrid bm25] [--show-misses] [--fit-confidence]
 """
 
 from __future__ import annotations
@@ -33,14 +39,20 @@ def main() -> None:
     ap.add_argument("--show-misses", metavar="METHOD", default=None,
                     help="print each description METHOD missed at R@1, with its parse "
                          "(tune rows only)")
+    ap.add_argument("--fit-confidence", action="store_true",
+                    help="fit the confidence calibrator on the tune rows and write "
+                         "models/confidence.json (needs --split both)")
     args = ap.parse_args()
+    if args.fit_confidence and args.split != "both":
+        ap.error("--fit-confidence needs both halves (fit on tune, report check)")
     os.environ.setdefault("HF_HUB_OFFLINE", "1")
     os.environ.setdefault("GOTPR_WAREHOUSE", str(Path(tempfile.gettempdir()) / "gotpr_human_wh"))
-    from gotpr.evaluate import human
+    from gotpr.evaluate import human, positions
 
     cities_path = Path(os.environ["GOTPR_WAREHOUSE"]) / "human_dev_cities.toml"
     cities_path.parent.mkdir(parents=True, exist_ok=True)
     human.write_dev_cities(cities_path)
+    from gotpr.retrieval.locate import Locator
     from gotpr.retrieval.methods import Retriever
     from gotpr.store import warehouse
     from gotpr.text.parse import load_nlp, parse_description
@@ -52,6 +64,7 @@ def main() -> None:
     regions = args.regions or sorted(queries["region"].unique())
     nlp = load_nlp()
     per_query = []
+    per_position = []
     tables = []
     for region in regions:
         city = human.DEV_CITY_PREFIX + region
@@ -66,6 +79,9 @@ def main() -> None:
         _, pq_ = human.evaluate(retriever, rows, args.methods, nlp=nlp)
         pq_.insert(0, "region", region)
         per_query.append(pq_)
+        pos = positions.locate_rows(Locator(retriever.prepare(), nlp), rows)
+        pos.insert(0, "region", region)
+        per_position.append(pos)
         print(f"{region}: {len(rows)} descriptions, {len(retriever.city)} cells")
         if args.show_misses:
             _show_misses(rows, pq_, nlp, parse_description, args.show_misses)
@@ -74,13 +90,20 @@ def main() -> None:
     if tables:
         # The asset's table, pooled over regions: the same figures as this run's own.
         pooled = pd.concat(tables, ignore_index=True)
-        pooled["hits"] = pooled["recall"] * pooled["n_queries"]
-        pooled = pooled.groupby(["method", "split", "names", "k"], as_index=False)[
-            ["hits", "n_queries"]].sum()
-        pooled["recall"] = pooled["hits"] / pooled["n_queries"]
-        assert np.allclose(pooled.sort_values(["method", "split", "names", "k"])["recall"],
-                           recall.sort_values(["method", "split", "names", "k"])["recall"],
-                           equal_nan=True), "asset and bench disagree"
+        mine = human.wide(recall).reset_index()
+        for k in human.KS:
+            pooled[f"hits@{k}"] = pooled[f"R@{k}"].fillna(0) * pooled["n"]
+        pooled = pooled.groupby(["split", "names", "method"], as_index=False)[
+            [*(f"hits@{k}" for k in human.KS), "n"]].sum()
+        pooled = pooled.merge(mine, on=["split", "names", "method"], suffixes=("", "_bench"))
+        for k in human.KS:
+            assert np.allclose(pooled[f"hits@{k}"] / pooled["n"], pooled[f"R@{k}"],
+                               atol=1e-3), "asset and bench disagree"
+    per_position = pd.concat(per_position, ignore_index=True)
+    calibrator = _calibrator(per_position, positions, fit=args.fit_confidence)
+    if calibrator is not None:
+        per_position = positions.with_confidence(per_position, calibrator)
+    position_table = positions.position_table(per_position)
     parse_ms = []
     for text in queries["text"]:
         t0 = time.perf_counter()
@@ -95,8 +118,56 @@ def main() -> None:
         print(f"\n== ranking latency (ms, parse excluded); parse alone p50 "
               f"{np.median(parse_ms):.2f} ms in this run ==")
         print(lat.round(2).to_string())
+        print("\n== top answer of hybrid (refined position) vs the cell centres before "
+              "(cell_*); confidence P(within 25 m) ==")
+        print(_position_text(position_table))
+        print(f"\nlocate p50 {per_position['ms'].median():.1f} ms (parse included)")
     warehouse.write_table("bench_human_recall", "all", recall)
     warehouse.write_table("bench_human_queries", "all", per_query)
+    warehouse.write_table("bench_human_positions", "all", position_table)
+    warehouse.write_table("bench_human_position_queries", "all", per_position)
+    if calibrator is not None:
+        from assets.human import reliability_png
+
+        png = reliability_png(per_position, warehouse.artifact_dir("all")
+                              / "bench_human_reliability.png", title="dev set")
+        print(f"reliability diagram: {png}")
+
+
+def _position_text(table: pd.DataFrame) -> str:
+    """The position table, two blocks (after / before) so it fits a terminal."""
+    t = table.set_index(["split", "names"])
+    after = ["n", "within_10m", "within_25m", "within_40m", "median_m", "r5_25m", "ece",
+             "acc_80", "cov_80", "median_radius_m"]
+    before = [c for c in t.columns if c.startswith("cell_")]
+    return (t[after].round(3).to_string() + "\n\nbefore (cell centres of the plain "
+            "ranking):\n" + t[before].round(3).to_string())
+
+
+def _calibrator(per_position: pd.DataFrame, positions, *, fit: bool):
+    """Fit on the tune rows (and write models/confidence.json), or load the committed one."""
+    from gotpr.position.calibration import Calibrator, default_path, select_features
+
+    if not fit:
+        return Calibrator.load() if default_path().is_file() else None
+    tune = per_position[per_position["split"] == "tune"]
+    rows = positions.feature_rows(tune)
+    candidates = sorted(rows[0]["features"])
+    chosen = select_features(rows, candidates)
+    if not chosen:
+        raise SystemExit(f"no feature of {candidates} predicts the tune rows' hits")
+    cal = Calibrator.fit(rows, features=chosen, info={
+        "set": "bench/data/human_dev", "split": "tune", "method": "hybrid",
+        "candidates": candidates, "selected_by": "forward selection, 5-fold CV log loss"})
+    scored = positions.with_confidence(per_position, cal)
+    figures = positions.position_table(scored)
+    figures = figures[figures["names"] == "all"].set_index("split")
+    cal.info["figures"] = {split: {k: round(float(figures.loc[split, k]), 4) for k in
+                                   ("n", "within_25m", "ece", "acc_80", "cov_80")}
+                           for split in figures.index}
+    path = cal.save()
+    print(f"fitted the confidence on {len(rows)} tune rows with {', '.join(chosen)}: {path}")
+    return cal
 
 
 def _materialize_asset(city: str, cities_path: Path) -> None:

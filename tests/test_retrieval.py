@@ -62,6 +62,18 @@ def test_every_asset_materialized_with_metadata(built):
                                            "cell_index"]].sum()
 
 
+def test_jittered_tier_reports_the_top_answers_position(built):
+    _, result = built
+    meta = {m.asset_key.to_user_string(): m.materialization.metadata
+            for m in result.get_asset_materialization_events()}["recall"]
+    assert "| tier | n | within_10m | within_25m |" in meta["jittered_positions"].value
+    within10, within25 = meta["jittered_within_10m"].value, meta["jittered_within_25m"].value
+    assert 0 <= within10 <= within25 <= 1
+    # the observer stands at most 10 m off its cell point: the cell centre is within 25 m
+    # of the spot whenever the right cell is first, which the ranking does for most
+    assert meta["jittered_cell_within_25m"].value >= 0.3
+
+
 def test_learned_and_structured_methods_beat_chance(built):
     root, _ = built
     recall = warehouse.read_table("recall", "kitti", root)

@@ -276,3 +276,31 @@ def evaluate_set(city: str, path, *, cities_file: str | None = None, root=None,
     calibrator = Calibrator.load() if default_path().is_file() else None
     per_query = locate_rows(locator, queries, method=method, calibrator=calibrator)
     return position_table(per_query, by_split=False), per_query
+
+
+def tier_positions(locator, descriptions: pd.DataFrame, *, tier: str = "jittered",
+                   n: int | None = 100, seed: int = 0, method: str = "hybrid") -> dict:
+    """Within 10 / 25 m of the top answer on a generated tier whose observer stands off the
+    cell point (``jittered``: the ``descriptions`` table's ``lat, lon`` are the observer's).
+
+    A seeded sample of at most ``n`` of the tier's rows. Returns ``n``, ``within_10m``,
+    ``within_25m``, ``median_m`` and the same of the plain ranking's cell centres
+    (``cell_*``), and ``p50_ms`` of the locate calls.
+    """
+    rows = descriptions[descriptions["tier"] == tier].sort_values("query_id")
+    if n is not None and len(rows) > n:
+        rows = rows.iloc[np.sort(np.random.default_rng(seed).choice(len(rows), n,
+                                                                    replace=False))]
+    if rows.empty:
+        return {"tier": tier, "n": 0}
+    queries = pd.DataFrame({"id": rows["query_id"].to_numpy(), "lat": rows["lat"].to_numpy(),
+                            "lon": rows["lon"].to_numpy(), "text": rows["text"].to_numpy(),
+                            "has_names": True, "split": tier})
+    per_query = locate_rows(locator, queries, method=method)
+    err, cell = per_query["err_m"], per_query["cell_err_m"]
+    return {"tier": tier, "n": len(per_query),
+            "within_10m": float((err <= 10).mean()), "within_25m": float((err <= 25).mean()),
+            "median_m": float(err.median()),
+            "cell_within_10m": float((cell <= 10).mean()),
+            "cell_within_25m": float((cell <= 25).mean()), "cell_median_m": float(cell.median()),
+            "p50_ms": float(per_query["ms"].median())}

@@ -177,10 +177,13 @@ class Calibrator:
 
 
 def select_features(rows: Sequence[Mapping], candidates: Sequence[str], *,
-                    max_features: int = 3, folds: int = 5, l2: float = 1.0) -> list[str]:
+                    max_features: int = 3, folds: int = 5, l2: float = 1.0,
+                    min_gain: float = 0.005) -> list[str]:
     """Greedy forward selection by cross-validated log loss (on ``rows`` only).
 
-    Adds the candidate that lowers the mean held-out log loss most, while one does.
+    Adds the candidate that lowers the mean held-out log loss most, while it lowers
+    it by at least ``min_gain`` (nats per row): on a hundred rows a useless feature
+    lowers it a little by chance.
     """
     rows = list(rows)
     order = np.random.default_rng(0).permutation(len(rows))
@@ -194,7 +197,7 @@ def select_features(rows: Sequence[Mapping], candidates: Sequence[str], *,
         if not trials:
             break
         name, loss = min(trials.items(), key=lambda kv: kv[1])
-        if loss >= best - 1e-4:
+        if loss > best - min_gain:
             break
         chosen.append(name)
         best = loss

@@ -6,8 +6,9 @@ An ASGI app (Starlette), run by uvicorn::
 
 Endpoints
 ---------
-``GET /locate?city=C&q=TEXT&k=5&method=hybrid``
-    The JSON of ``gotpr locate --json`` (:meth:`gotpr.retrieval.locate.Answer.to_json`).
+``GET /locate?city=C&q=TEXT&k=5&method=hybrid[&answers=ID:yes,ID:no]``
+    The JSON of ``gotpr locate --json`` (:meth:`gotpr.retrieval.locate.Answer.to_json`),
+    re-ranked by the answers to earlier questions, with the next ``questions``.
 ``GET /``
     A small HTML page: a text box, the ranked cells as a list, and the cells drawn
     as an inline SVG over the city's grid (self-contained: no tiles, no CDN).
@@ -40,6 +41,7 @@ from starlette.responses import HTMLResponse, JSONResponse
 from starlette.routing import Route
 
 from gotpr import settings
+from gotpr.ask.session import AskError, check_answers, parse_answers
 from gotpr.errors import GotprError
 from gotpr.retrieval.locate import Answer, Locator, check_request, map_html
 from gotpr.retrieval.methods import METHODS
@@ -118,6 +120,29 @@ def _parse_request(params: Mapping[str, str], cities: Mapping[str, Locator]
     return cities[city], text, k, method
 
 
+#: Longest ``answers=`` parameter accepted (a few dozen answers).
+MAX_ANSWERS_CHARS = 2000
+
+
+def _parse_answers(params: Mapping[str, str], city: str) -> list:
+    """The ``answers`` parameter (``ID:yes,ID:no,ID:dontknow``) checked for ``city``.
+
+    Raises
+    ------
+    RequestError
+        400 for a malformed answer, a malformed id or an id of another city (an id that
+        is not among the description's questions is refused by the locator, also 400).
+    """
+    raw = params.get("answers", "")
+    if len(raw) > MAX_ANSWERS_CHARS:
+        raise RequestError(f"answers is {len(raw)} characters, over the limit of "
+                           f"{MAX_ANSWERS_CHARS}")
+    try:
+        return check_answers(city, parse_answers(raw))
+    except AskError as exc:
+        raise RequestError(str(exc)) from None
+
+
 def create_app(cities: Mapping[str, Locator]) -> Starlette:
     """The ASGI app answering for the already loaded ``cities``.
 
@@ -136,8 +161,9 @@ def create_app(cities: Mapping[str, Locator]) -> Starlette:
 
     def answer(request: Request) -> Answer:
         locator, text, k, method = _parse_request(request.query_params, cities)
+        answers = _parse_answers(request.query_params, locator.retriever.city.city)
         with locks[locator.retriever.city.city]:
-            return locator.locate(text, top_k=k, method=method)
+            return locator.locate(text, top_k=k, method=method, answers=answers)
 
     # Plain (sync) endpoints: Starlette runs them in its thread pool, so a slow
     # query does not block the event loop that accepts the next connection.
@@ -231,6 +257,7 @@ svg{border:1px solid #ccc;background:#fafafa}
 <svg id="map" width="420" height="420" viewBox="0 0 420 420"></svg>
 </div>
 <p id="objs"></p>
+<div id="questions"></div><p id="answered"></p>
 <script>
 const $=id=>document.getElementById(id), NS="http://www.w3.org/2000/svg";
 let cells={};
@@ -251,9 +278,22 @@ function draw(results){
     r.rank==1?"#d62728":"#1f77b4","#"+r.rank+" cell "+r.cell_id+" score "+r.score.toFixed(3)));
 }
 $("city").onchange=()=>draw([]);
-$("f").onsubmit=ev=>{ev.preventDefault();
+let answers=[];
+function showQuestions(qs){
+  const box=$("questions"); box.replaceChildren();
+  for(const q of qs||[]){const row=document.createElement("div"),t=document.createElement("span");
+    t.textContent=q.text+" ";row.appendChild(t);
+    for(const [label,v] of [["yes","yes"],["no","no"],["don't know","dontknow"]]){
+      const b=document.createElement("button");b.type="button";b.textContent=label;
+      b.onclick=()=>{answers.push(q.id+":"+v);run();};row.appendChild(b);}
+    box.appendChild(row);}
+  $("answered").textContent=answers.length?"answers so far: "+answers.length:"";
+}
+$("f").onsubmit=ev=>{ev.preventDefault();answers=[];run();};
+function run(){
   const p=new URLSearchParams({city:$("city").value,q:$("q").value,k:$("k").value,
     method:$("method").value});
+  if(answers.length) p.set("answers",answers.join(","));
   $("err").textContent="";$("notes").textContent="";$("objs").textContent="";
   $("res").tBodies[0].replaceChildren();
   fetch("locate?"+p).then(r=>r.json()).then(j=>{
@@ -266,8 +306,9 @@ $("f").onsubmit=ev=>{ev.preventDefault();
       .map(n=>n.label).join(", ")||"(none)")+" | total "+j.timings_ms.total+" ms";
     $("notes").textContent=j.notes.join(" ");
     $("maplink").href="map?"+p;$("maplink").hidden=false;draw(j.results);
+    showQuestions(j.questions);
   }).catch(e=>{$("err").textContent=String(e);});
-};
+}
 </script></body></html>
 """
 

@@ -74,6 +74,8 @@ def cmd_build(args) -> int:
 def cmd_evaluate(args) -> int:
     if args.human:
         return _evaluate_human(args)
+    if args.ask is not None:
+        raise GotprError("--ask needs a hand-written set: add --human FILE")
     from pipelines.jobs import run_evaluation
 
     run_evaluation(args.city, mode="full" if args.full else "quick",
@@ -90,6 +92,8 @@ def _evaluate_human(args) -> int:
     if args.json:
         for row in table.to_dict(orient="records"):
             print(json.dumps({"city": args.city, **as_mapping(row)}, ensure_ascii=False))
+        if args.ask is not None:
+            _evaluate_asking(args)
         return 0
     print(f"{args.city}: {len(per_query)} hand-written descriptions from {args.human}; top "
           f"answer of hybrid (refined position) and, as cell_*, the cell centres before")
@@ -97,7 +101,26 @@ def _evaluate_human(args) -> int:
     if per_query["confidence"].isna().any():
         print("note: no confidence calibrator (models/confidence.json): ece, acc_80 and "
               "cov_80 are empty")
+    if args.ask is not None:
+        _evaluate_asking(args)
     return 0
+
+
+def _evaluate_asking(args) -> None:
+    from gotpr.evaluate.ask import ask_set, wide
+
+    table, _ = ask_set(args.city, Path(args.human), max_answers=args.ask,
+                       cities_file=args.cities_file)
+    if args.json:
+        for row in table.to_dict(orient="records"):
+            print(json.dumps({"city": args.city, "table": "asking",
+                              **{k: (None if isinstance(v, float) and v != v else v)
+                                 for k, v in row.items()}}, ensure_ascii=False))
+        return
+    print(f"\nasking back: a simulated caller at each spot answers up to {args.ask} "
+          f"question(s), truthfully and with 10 % wrong answers; top answer within 25 m and "
+          f"within 40 m after 0..{args.ask} answers")
+    _print_frame(wide(table).reset_index().drop(columns=["split"]))
 
 
 def cmd_doctor(args) -> int:
@@ -167,10 +190,15 @@ def cmd_locate(args) -> int:
 
     # Before the city and the models load (seconds): a typo is refused at once.
     check_request(args.method, args.top_k)
+    from gotpr.ask.session import check_answers, parse_answer
+
+    answers = [parse_answer(a) for a in args.answer or []]
+    check_answers(args.city, answers)
     started = time.perf_counter()
     locator = Locator.open(args.city, cities_file=args.cities_file)
     load_s = time.perf_counter() - started
-    answer = locator.locate(args.text, top_k=args.top_k, method=args.method)
+    answer = locator.locate(args.text, top_k=args.top_k, method=args.method,
+                            answers=answers)
     if args.map:
         from gotpr.retrieval.locate import write_map
 
@@ -185,6 +213,9 @@ def cmd_locate(args) -> int:
           + f" (loading the city and models once: {load_s:.1f} s)")
     for note in answer.notes:
         print(f"note: {note}")
+    for q in answer.questions:
+        print(f"question {q.id}: {q.text} (yes at {len(q.splits)} of the candidates; answer "
+              f"with --answer {q.id}=yes|no|dontknow)")
     return 0
 
 
@@ -244,6 +275,9 @@ def build_parser() -> argparse.ArgumentParser:
                         "has_names; optional flaw, region): errors of the top answer, "
                         "confidence calibration")
     p.add_argument("--json", action="store_true", help="with --human: JSON lines")
+    p.add_argument("--ask", type=int, default=None, metavar="N",
+                   help="with --human: a simulated caller answers up to N questions; success "
+                        "after 0..N answers (truthful and 10 %% wrong)")
     p.set_defaults(func=cmd_evaluate)
 
     p = sub.add_parser("train", help="retrain the embedder on the training cities' tables "
@@ -288,6 +322,9 @@ def build_parser() -> argparse.ArgumentParser:
                         "rerank_all, match, ged, bm25")
     p.add_argument("--json", action="store_true")
     p.add_argument("--map", default=None, help="write an HTML map of the top-k cells")
+    p.add_argument("--answer", action="append", default=None, metavar="ID=yes|no|dontknow",
+                   help="answer a question this description was asked (repeatable); the "
+                        "answers re-rank the places")
     p.set_defaults(func=cmd_locate)
 
     p = sub.add_parser("serve", help="answer descriptions over HTTP (cities loaded once)")

@@ -49,12 +49,13 @@ class Candidate:
 
 @dataclass
 class Question:
-    """A yes/no question; ``splits`` are the candidates' cell ids that would answer yes."""
+    """A yes/no question; ``splits`` the candidates that would answer yes: their rank
+    among this answer's candidates (after the answers so far), cell id and position."""
 
     id: str
     text: str
     key: str
-    splits: list[int]
+    splits: list[dict]
     yes_prob: float
     gain_bits: float
 
@@ -121,8 +122,7 @@ def check_answers(city: str, answers: Sequence) -> list[tuple[str, bool | None]]
 def ask_round(city: str, questioner: questions.Questioner, candidates: Sequence[Candidate],
               answers: Sequence[tuple[str, bool | None]] = (), *,
               confidence: float | None = None, max_questions: int = 3,
-              ask_below: float = choose.ASK_BELOW,
-              error_rate: float = choose.ERROR_RATE) -> Round:
+              ask_below: float | None = None, error_rate: float | None = None) -> Round:
     """Re-score ``candidates`` with ``answers`` and choose the next questions.
 
     Parameters
@@ -137,6 +137,8 @@ def ask_round(city: str, questioner: questions.Questioner, candidates: Sequence[
     AskError
         An answer to a question that is not one of this description's (unknown id).
     """
+    ask_below = choose.ASK_BELOW if ask_below is None else ask_below
+    error_rate = choose.ERROR_RATE if error_rate is None else error_rate
     answers = check_answers(city, answers)
     prior = np.array([max(float(c.prob), 1e-9) for c in candidates])
     prior = prior / prior.sum() if len(prior) else prior
@@ -156,6 +158,9 @@ def ask_round(city: str, questioner: questions.Questioner, candidates: Sequence[
     answered = [v for v in values if v is not None]
     top = float(post.max()) if len(post) else 1.0
     conf = top if answered or confidence is None else float(confidence)
+    order = np.argsort(-post, kind="stable")
+    rank_of = np.empty(len(order), np.int64)
+    rank_of[order] = np.arange(1, len(order) + 1)
     chosen: list[Question] = []
     if len(post) > 1 and conf < ask_below and max_questions > 0:
         picked, gains = choose.choose(post, pool.p_yes, max_questions=max_questions,
@@ -164,8 +169,10 @@ def ask_round(city: str, questioner: questions.Questioner, candidates: Sequence[
             p = pool.p_yes[q]
             chosen.append(Question(
                 id=ids[q], text=pool.texts[q], key=pool.keys[q],
-                splits=[int(c.cell_id) for c, pc in zip(candidates, p, strict=True) if pc > 0.5],
+                splits=sorted(({"rank": int(rank_of[i]), "cell_id": int(c.cell_id),
+                                "lat": round(float(c.lat), 6), "lon": round(float(c.lon), 6)}
+                               for i, (c, pc) in enumerate(zip(candidates, p, strict=True))
+                               if pc > 0.5), key=lambda d: d["rank"]),
                 yes_prob=float((post * choose.likelihood_yes(p, error_rate)).sum()),
                 gain_bits=g))
-    order = np.argsort(-post, kind="stable")
     return Round(order=order, prob=post, questions=chosen, answered=list(answers))

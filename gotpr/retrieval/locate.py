@@ -262,13 +262,14 @@ class Locator:
         rnd = ask.ask_round(self.retriever.city.city, questioner, cands, answers,
                             confidence=results[0].confidence,
                             max_questions=max_questions if ask_questions else 0)
-        out = []
         moved = any(v is not None for _, v in answers)
+        if not moved:  # nothing answered: the ranking stands as it is
+            return results, rnd.questions
+        out = []
         for rank, i in enumerate(rnd.order, 1):
             r = results[int(i)]
             r.rank, r.prob = rank, float(rnd.prob[int(i)])
-            if moved:
-                r.confidence = None
+            r.confidence = None
             out.append(r)
         return out, rnd.questions
 

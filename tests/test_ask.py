@@ -1,0 +1,275 @@
+"""Asking back (issue 18): questions from the map, their choice, soft answers, the CLI and
+HTTP round trips, and the simulated caller."""
+
+from __future__ import annotations
+
+import json
+import urllib.parse
+
+import dagster as dg
+import numpy as np
+import pandas as pd
+import pytest
+import shapely
+from conftest import pipeline_defs
+
+from gotpr.ask import choose, session
+from gotpr.ask.questions import Questioner, question_id
+from gotpr.ask.simulate import Caller
+from gotpr.ask.surroundings import CityMap
+from gotpr.scene.geometry import offset_latlon
+from pipelines.definitions import materialize
+
+LAT0, LON0 = 48.41, 15.60
+
+
+def _at(east: float, north: float) -> tuple[float, float]:
+    return offset_latlon(LAT0, LON0, east, north)
+
+
+def _feature(i: int, tags: dict, geom) -> dict:
+    return {"osm_type": "node" if geom.geom_type == "Point" else "way", "osm_id": i,
+            "name": tags.get("name"), "tags": json.dumps(tags),
+            "geometry": shapely.to_wkb(geom)}
+
+
+def _point(i, tags, east, north):
+    lat, lon = _at(east, north)
+    return _feature(i, tags, shapely.Point(lon, lat))
+
+
+def _hand_placed_map() -> CityMap:
+    """Two candidate spots 200 m apart (A at 0/0, B at 200 m east): a pharmacy 10 m from A
+    only, a bakery beside both, a park around B, a street past A, a church to A's north."""
+    park = [_at(180, -20), _at(220, -20), _at(220, 20), _at(180, 20)]
+    street = [_at(-100, 5), _at(100, 5)]
+    rows = [
+        _point(1, {"amenity": "pharmacy", "name": "Apotheke am Markt"}, 10, 0),
+        _point(2, {"shop": "bakery"}, 0, 8),
+        _point(3, {"shop": "bakery"}, 200, 8),
+        _feature(4, {"leisure": "park", "name": "Stadtpark"},
+                 shapely.Polygon([(lon, lat) for lat, lon in park])),
+        _feature(5, {"highway": "residential", "name": "Bay Street"},
+                 shapely.LineString([(lon, lat) for lat, lon in street])),
+        _point(6, {"amenity": "place_of_worship", "religion": "christian", "name": "St. Veit"},
+               0, 120),
+        _point(7, {"amenity": "waste_basket"}, 0, 2),  # not in the word table: never asked
+    ]
+    return CityMap(pd.DataFrame(rows))
+
+
+@pytest.fixture(scope="module")
+def questioner():
+    return Questioner(_hand_placed_map())
+
+
+def _spots():
+    a, b = _at(0, 0), _at(200, 0)
+    return [a[0], b[0]], [a[1], b[1]]
+
+
+def test_a_pharmacy_near_one_candidate_only_yields_a_question_splitting_them(questioner):
+    lats, lons = _spots()
+    pool = questioner.pool(lats, lons, [5.0, 5.0])
+    by_key = dict(zip(pool.keys, pool.p_yes, strict=True))
+    texts = dict(zip(pool.keys, pool.texts, strict=True))
+    assert by_key["near|pharmacy"][0] > 0.95 and by_key["near|pharmacy"][1] < 0.01
+    assert texts["near|pharmacy"] == "Is there a pharmacy within about 30 m of you?"
+    assert texts["named|pharmacy|Apotheke am Markt"].startswith("Is there a pharmacy called")
+    # the bakery is beside both: it does not tell them apart
+    assert (by_key["near|bakery"] > 0.95).all()
+    assert by_key["in|in a park"][1] > 0.95 and by_key["in|in a park"][0] < 0.01
+    assert texts["in|in a park"] == "Are you in a park?"
+    assert by_key["street|street|Bay Street"][0] > 0.5 > by_key["street|street|Bay Street"][1]
+    assert texts["street|street|Bay Street"] == "Are you on a street called Bay Street?"
+    church = [k for k in pool.keys if k.startswith("dir|node/6|")]
+    assert church == ["dir|node/6|north"]
+    assert texts[church[0]] == "Is the church St. Veit to your north?"
+    # no tag names reach a question
+    assert not any("amenity" in t or "waste" in t or "_" in t for t in pool.texts)
+    # the same candidates give the same pool (stable keys and ids)
+    again = questioner.pool(lats, lons, [5.0, 5.0])
+    assert again.keys == pool.keys and np.array_equal(again.p_yes, pool.p_yes)
+
+
+def test_the_caller_answers_from_the_map_at_its_spot(questioner):
+    lat, lon = _at(3, 0)
+    assert questioner.truth(lat, lon, ["near|pharmacy", "in|in a park", "near|bakery"]) == [
+        True, False, True]
+    honest = Caller(questioner, lat, lon, error_rate=0.0, query_id="x")
+    liar = Caller(questioner, lat, lon, error_rate=1.0, query_id="x")
+    assert honest.answer("near|pharmacy") is True and liar.answer("near|pharmacy") is False
+
+
+def test_eig_picks_the_better_split():
+    prior = np.full(4, 0.25)
+    p_yes = np.array([[1, 0, 0, 0],      # one candidate against three
+                      [1, 1, 0, 0],      # half against half: one full bit
+                      [0.5, 0.5, 0.5, 0.5]])  # answers nothing
+    chosen, gains = choose.choose(prior, p_yes, max_questions=3)
+    assert chosen[0] == 1 and gains[0] > 0.5
+    assert 2 not in chosen  # worth nothing, never asked
+    assert gains == sorted(gains, reverse=True)
+
+
+def test_soft_answers_never_zero_a_candidate_and_dont_know_changes_nothing():
+    prior = np.array([0.7, 0.2, 0.1])
+    p_yes = np.array([[1.0, 0.0, 0.0]] * 5)
+    post = choose.posterior(prior, p_yes, [False] * 5)  # five answers against candidate 0
+    assert (post > 0).all() and post[0] > 1e-6
+    assert np.allclose(choose.posterior(prior, p_yes[:2], [None, None]), prior)
+    # one wrong answer, then two right ones: the right place is back on top
+    back = choose.posterior(prior, p_yes[:3], [False, True, True])
+    assert back.argmax() == 0
+
+
+def test_ask_round_reranks_and_refuses_bad_answers(questioner):
+    lats, lons = _spots()
+    cands = [session.Candidate(cell_id=i, lat=a, lon=o, prob=0.5, radius_m=8.0)
+             for i, (a, o) in enumerate(zip(lats, lons, strict=True))]
+    first = session.ask_round("testcity", questioner, cands)
+    assert 1 <= len(first.questions) <= 3
+    q = first.questions[0]
+    assert q.id == question_id("testcity", q.key)
+    assert {s["cell_id"] for s in q.splits} in ({0}, {1})
+    yes_cell = q.splits[0]["cell_id"]
+    after = session.ask_round("testcity", questioner, cands, [(q.id, True)])
+    assert after.order[0] == yes_cell and after.prob[yes_cell] > 0.8
+    assert after.prob.min() > 0
+    unchanged = session.ask_round("testcity", questioner, cands, [(q.id, None)])
+    assert np.allclose(unchanged.prob, [0.5, 0.5])
+    with pytest.raises(session.AskError, match="not one of this description's questions"):
+        session.ask_round("testcity", questioner, cands, [(question_id("testcity", "x"), True)])
+    with pytest.raises(session.AskError, match="another city"):
+        session.ask_round("testcity", questioner, cands, [(question_id("othercity", q.key), 1)])
+    with pytest.raises(session.AskError, match="malformed question id"):
+        session.check_answers("testcity", [("pharmacy", True)])
+    with pytest.raises(session.AskError, match="not yes, no or dontknow"):
+        session.parse_answer(f"{q.id}=perhaps")
+    with pytest.raises(session.AskError, match="malformed answer"):
+        session.parse_answers("justanid")
+    assert session.parse_answers(f"{q.id}:yes, {q.id}=dontknow") == [(q.id, True), (q.id, None)]
+
+
+# -- a real built city: the locator, the CLI and the HTTP endpoint ---------------------------
+
+CITY = "krems_dev"
+TEXT = "a bus stop to my north and a cafe to the east"
+
+
+@pytest.fixture(scope="module")
+def built(tmp_path_factory):
+    root = tmp_path_factory.mktemp("ask") / "wh"
+    selection = dg.AssetSelection.groups("city_warehouse", "retrieval") - dg.AssetSelection.assets(
+        "embedder")
+    assert materialize(pipeline_defs(root), selection, partition_key=CITY).success
+    return root
+
+
+@pytest.fixture(scope="module")
+def locator(built):
+    from gotpr.retrieval.locate import Locator
+
+    return Locator.open(CITY, root=built)
+
+
+def _asked(locator):
+    answer = locator.locate(TEXT, top_k=3)
+    assert answer.questions, "the test description should fit several places"
+    return answer
+
+
+def test_locator_questions_are_reproducible_and_answers_rerank(locator):
+    first = _asked(locator)
+    again = locator.locate(TEXT, top_k=3)
+    assert [q.id for q in again.questions] == [q.id for q in first.questions]
+    doc = first.to_json()
+    assert doc["questions"][0]["id"] == first.questions[0].id
+    assert {"id", "text", "splits"} <= set(doc["questions"][0])
+    q = first.questions[0]
+    answered = locator.locate(TEXT, top_k=3, answers=[(q.id, True)])
+    assert answered.answers == [(q.id, True)]
+    assert q.id not in [x.id for x in answered.questions]
+    assert all(r.prob > 0 for r in answered.results)
+    said_yes = {(s["lat"], s["lon"]) for s in q.splits}
+    top = answered.results[0]
+    assert (round(top.lat, 6), round(top.lon, 6)) in said_yes
+    dont = locator.locate(TEXT, top_k=3, answers=[(q.id, None)])
+    assert [r.cell_id for r in dont.results] == [r.cell_id for r in first.results]
+
+
+def test_cli_answer_round_trip_and_bad_ids(built, locator, monkeypatch, capsys):
+    from pipelines.cli import main
+
+    monkeypatch.setenv("GOTPR_WAREHOUSE", str(built))
+    assert main(["locate", CITY, TEXT, "--top-k", "3", "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    q = doc["questions"][0]
+    assert main(["locate", CITY, TEXT, "--top-k", "3", "--json",
+                 "--answer", f"{q['id']}=yes"]) == 0
+    after = json.loads(capsys.readouterr().out)
+    assert after["answers"] == [{"id": q["id"], "answer": "yes"}]
+    expect = locator.locate(TEXT, top_k=3, answers=[(q["id"], True)])
+    assert [r["cell_id"] for r in after["results"]] == [r.cell_id for r in expect.results]
+    assert main(["locate", CITY, TEXT, "--top-k", "3"]) == 0
+    assert f"question {q['id']}: {q['text']}" in capsys.readouterr().out
+    for bad, message in [(f"{q['id']}=maybe", "not yes, no or dontknow"),
+                         ("q12=yes", "malformed question id"),
+                         (question_id("dev_helsinki", "near|cafe") + "=yes", "another city"),
+                         (question_id(CITY, "near|no such thing") + "=no",
+                          "not one of this description's questions")]:
+        assert main(["locate", CITY, TEXT, "--answer", bad]) == 2
+        err = capsys.readouterr().err.strip()
+        assert err.startswith("gotpr: error:") and message in err and "\n" not in err
+
+
+def _call(app, path: str, **params):
+    from starlette.requests import Request
+
+    route = next(r for r in app.routes if getattr(r, "path", None) == path)
+    scope = {"type": "http", "method": "GET", "path": path, "headers": [],
+             "query_string": urllib.parse.urlencode(params).encode()}
+    resp = route.endpoint(Request(scope))
+    return resp.status_code, json.loads(resp.body)
+
+
+def test_http_answers_rerank_and_bad_answers_get_400(locator):
+    from gotpr.serve import create_app
+
+    app = create_app({CITY: locator})
+    status, doc = _call(app, "/locate", city=CITY, q=TEXT, k=3)
+    assert status == 200 and doc["questions"]
+    q = doc["questions"][0]
+    status, after = _call(app, "/locate", city=CITY, q=TEXT, k=3, answers=f"{q['id']}:no")
+    assert status == 200 and after["answers"] == [{"id": q["id"], "answer": "no"}]
+    assert q["id"] not in [x["id"] for x in after["questions"]]
+    for bad in [f"{q['id']}:perhaps", "nonsense", "q1:yes",
+                question_id("dev_helsinki", "near|cafe") + ":yes",
+                question_id(CITY, "near|no such thing") + ":yes"]:
+        status, err = _call(app, "/locate", city=CITY, q=TEXT, answers=bad)
+        assert status == 400 and "\n" not in err["error"], (bad, err)
+
+
+def test_evaluate_human_ask_reports_rounds(built, monkeypatch, capsys, tmp_path):
+    from gotpr.evaluate import human
+    from pipelines.cli import main
+
+    monkeypatch.setenv("GOTPR_WAREHOUSE", str(built))
+    from gotpr.store import warehouse
+
+    cells = warehouse.read_table("cells", CITY, built)
+    rows = human.rows_in_city(human.load_set(), cells["lat"].to_numpy(), cells["lon"].to_numpy())
+    path = tmp_path / "set.jsonl"
+    path.write_text("".join(json.dumps({k: r[k] for k in ("id", "lat", "lon", "text",
+                                                          "has_names")}) + "\n"
+                            for r in rows.to_dict(orient="records")), encoding="utf-8")
+    assert main(["evaluate", CITY, "--human", str(path), "--ask", "2", "--json"]) == 0
+    lines = [json.loads(x) for x in capsys.readouterr().out.splitlines()]
+    asking = [x for x in lines if x.get("table") == "asking"]
+    assert {x["answers"] for x in asking} == {0, 1, 2}
+    assert {x["error_rate"] for x in asking} == {0.0, 0.1}
+    every = [x for x in asking if x["names"] == "all"]
+    assert all(x["n"] == len(rows) and 0 <= x["within_25"] <= x["r1_40"] <= 1 for x in every)
+    assert all(0 <= x["mean_asked"] <= x["answers"] for x in every)
+    assert main(["evaluate", CITY, "--ask", "1"]) == 2
+    assert "--human" in capsys.readouterr().err

@@ -9,7 +9,7 @@ from gotpr.evaluate import human, positions
 from gotpr.position.calibration import Calibrator, default_path
 from gotpr.report import plots
 from gotpr.report.markdown import markdown_table
-from gotpr.retrieval.locate import Locator
+from gotpr.retrieval.locate import Locator, load_calibrator
 from gotpr.retrieval.methods import Retriever
 from gotpr.store import warehouse
 from gotpr.text.parse import load_nlp
@@ -66,8 +66,33 @@ def _human_dev_recall(context: dg.AssetExecutionContext, store: WarehouseResourc
             metadata[f"ece_{split}"] = float(all_rows.loc[split, "ece"])
     else:
         context.log.info(f"no confidence calibrator at {default_path()}: confidence not scored")
+    metadata.update(_asking_metadata(retriever, nlp, rows, store.path()))
     table.insert(0, "city", city.name)
     return dg.Output(table, metadata=metadata)
+
+
+#: Questions a simulated caller answers per description in the asset (issue 18).
+ASK_ROUNDS = 3
+
+
+def _asking_metadata(retriever, nlp, rows: pd.DataFrame, root) -> dict:
+    """Asking back on this city's descriptions: the simulated caller's table, markdown."""
+    from gotpr.evaluate import ask
+    from gotpr.position.refine import PositionModel
+
+    locator = Locator(retriever, nlp, position=PositionModel.load(retriever.city, root),
+                      calibrator=load_calibrator())
+    locator.root = root
+    if locator.questioner() is None:
+        return {}
+    per_query = ask.evaluate_asking(locator, rows, max_answers=ASK_ROUNDS)
+    table = ask.asking_table(per_query)
+    out = {"asking": dg.MetadataValue.md(markdown_table(ask.wide(table).reset_index()))}
+    for (split, names), g in table.groupby(["split", "names"]):
+        two = g[(g["error_rate"] == 0) & (g["answers"] == 2)]
+        if len(two) and names != "all":
+            out[f"ask2_within25_{split}_{names}"] = float(two["within_25"].iloc[0])
+    return out
 
 
 def reliability_png(per_position: pd.DataFrame, path: Path, title: str = "") -> Path:
@@ -94,5 +119,6 @@ def build_assets(partitions: dg.PartitionsDefinition) -> list[dg.AssetsDefinitio
                     "the default method's rows the top answer's error (within 10/25/40 m, "
                     "median), any of the top 5 within 25 m, and the confidence's ECE and "
                     "accuracy / coverage at >= 0.8, beside the cell-centre figures; the "
-                    "reliability diagram in the metadata.",
+                    "reliability diagram in the metadata; asking back (a simulated caller "
+                    "answering up to 3 questions, truthful and 10 % wrong) in 'asking'.",
     )(_human_dev_recall)]

@@ -7,13 +7,16 @@ with per-method latency beside parse alone (measured in the same run). Then answ
 each description as ``gotpr locate`` does and prints the top answer's error (within
 10/25/40 m, median), any of the top 5 within 25 m and the confidence's calibration
 (ECE, accuracy and coverage at >= 0.8) beside the cell-centre figures (the before).
+``--ask N`` then lets a simulated caller at each spot answer up to N questions
+(truthfully and with 10 % wrong answers; :mod:`gotpr.evaluate.ask`) and prints success
+within 25 m and R@1 within 40 m after 0..N answers and the mean number asked.
 ``--fit-confidence`` fits the calibrator on the ``tune`` rows first and writes
 ``models/confidence.json``; otherwise the committed one scores the confidence.
 Tables are written to ``<warehouse>/parquet/bench_human_*``, the reliability diagram
 to ``<warehouse>/artifacts/all/bench_human_reliability.png``.
 
     .venv/bin/python bench/bench_human.py [--regions krems helsinki] [--skip-build]
-        [--split tune] [--methods hybrid bm25] [--show-misses] [--fit-confidence]
+        [--split tune] [--methods hybrid bm25] [--show-misses] [--fit-confidence] [--ask N]
 """
 
 from __future__ import annotations
@@ -42,7 +45,15 @@ def main() -> None:
     ap.add_argument("--fit-confidence", action="store_true",
                     help="fit the confidence calibrator on the tune rows and write "
                          "models/confidence.json (needs --split both)")
+    ap.add_argument("--ask", type=int, default=None, metavar="N",
+                    help="simulated caller answering up to N questions per description")
+    ap.add_argument("--ask-only", action="store_true",
+                    help="with --ask: skip the recall and position tables")
     args = ap.parse_args()
+    if args.ask_only:
+        if args.ask is None:
+            ap.error("--ask-only needs --ask N")
+        return _ask_only(args)
     if args.fit_confidence and args.split != "both":
         ap.error("--fit-confidence needs both halves (fit on tune, report check)")
     os.environ.setdefault("HF_HUB_OFFLINE", "1")
@@ -122,6 +133,8 @@ def main() -> None:
               "(cell_*); confidence P(within 25 m) ==")
         print(_position_text(position_table))
         print(f"\nlocate p50 {per_position['ms'].median():.1f} ms (parse included)")
+    if args.ask is not None:
+        _asking(args, queries, regions, cities_path)
     warehouse.write_table("bench_human_recall", "all", recall)
     warehouse.write_table("bench_human_queries", "all", per_query)
     warehouse.write_table("bench_human_positions", "all", position_table)
@@ -132,6 +145,45 @@ def main() -> None:
         png = reliability_png(per_position, warehouse.artifact_dir("all")
                               / "bench_human_reliability.png", title="dev set")
         print(f"reliability diagram: {png}")
+
+
+def _ask_only(args) -> None:
+    from gotpr.evaluate import human
+
+    cities_path = Path(os.environ["GOTPR_WAREHOUSE"]) / "human_dev_cities.toml"
+    queries = human.load_set()
+    if args.split != "both":
+        queries = queries[queries["split"] == args.split]
+    regions = args.regions or sorted(queries["region"].unique())
+    _asking(args, queries, regions, cities_path)
+
+
+def _asking(args, queries: pd.DataFrame, regions, cities_path: Path) -> None:
+    """The simulated caller on every region's descriptions (refined positions when the
+    city has node geometry); prints and stores the figures."""
+    from gotpr.evaluate import ask, human
+    from gotpr.retrieval.locate import Locator
+    from gotpr.store import warehouse
+
+    parts = []
+    for region in regions:
+        loc = Locator.open(human.DEV_CITY_PREFIX + region, cities_file=str(cities_path))
+        rows = human.rows_in_city(queries[queries["region"] == region],
+                                  loc.retriever.city.lat, loc.retriever.city.lon)
+        part = ask.evaluate_asking(loc, rows, max_answers=args.ask)
+        part.insert(0, "region", region)
+        parts.append(part)
+    per_query = pd.concat(parts, ignore_index=True)
+    table = ask.asking_table(per_query)
+    with pd.option_context("display.width", 220, "display.max_rows", 200,
+                           "display.max_columns", 30):
+        print(f"\n== asking back: a simulated caller answers up to {args.ask} question(s); "
+              f"top answer within 25 m and R@1 within 40 m after 0..{args.ask} answers ==")
+        print(ask.wide(table).to_string())
+        print("\nno question asked when the first answer was right with confidence >= 0.8:")
+        print(ask.quiet_when_sure(per_query).round(3).to_string(index=False))
+    warehouse.write_table("bench_human_asking", "all", table)
+    warehouse.write_table("bench_human_asking_queries", "all", per_query)
 
 
 def _position_text(table: pd.DataFrame) -> str:

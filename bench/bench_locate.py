@@ -88,6 +88,9 @@ def main() -> None:
     if "bm25" in args.methods:
         base = table[table["method"] == "bm25"].set_index("city")["total_p50_ms"]
         table["x_bm25_total"] = table["total_p50_ms"] / table["city"].map(base)
+    if "ask_p50_ms" in table:
+        # choosing the questions (issue 18) beside its same-run reference, parse alone
+        table["ask_x_parse"] = table["ask_p50_ms"] / table["parse_p50_ms"]
     with pd.option_context("display.width", 220, "display.max_columns", 30):
         print(table.round(2).to_string(index=False))
     warehouse.write_table("bench_locate", "all", table)

@@ -285,15 +285,16 @@ function showQuestions(qs){
     t.textContent=q.text+" ";row.appendChild(t);
     for(const [label,v] of [["yes","yes"],["no","no"],["don't know","dontknow"]]){
       const b=document.createElement("button");b.type="button";b.textContent=label;
-      b.onclick=()=>{answers.push(q.id+":"+v);run();};row.appendChild(b);}
+      b.onclick=()=>{answers.push({id:q.id,text:q.text,v:v});run();};row.appendChild(b);}
     box.appendChild(row);}
-  $("answered").textContent=answers.length?"answers so far: "+answers.length:"";
+  $("answered").textContent=answers.length?"your answers: "+answers.map(a=>a.text+" "+
+    (a.v=="dontknow"?"don't know":a.v)).join(" | "):"";
 }
 $("f").onsubmit=ev=>{ev.preventDefault();answers=[];run();};
 function run(){
   const p=new URLSearchParams({city:$("city").value,q:$("q").value,k:$("k").value,
     method:$("method").value});
-  if(answers.length) p.set("answers",answers.join(","));
+  if(answers.length) p.set("answers",answers.map(a=>a.id+":"+a.v).join(","));
   $("err").textContent="";$("notes").textContent="";$("objs").textContent="";
   $("res").tBodies[0].replaceChildren();
   fetch("locate?"+p).then(r=>r.json()).then(j=>{

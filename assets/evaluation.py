@@ -12,13 +12,12 @@ from pathlib import Path
 import dagster as dg
 import pandas as pd
 
-from gotpr.evaluate.positions import tier_positions
+from gotpr.evaluate.positions import open_locator, tier_positions
 from gotpr.evaluate.tiers import PAPER, EvalPlan, evaluate_city, recall_markdown, sample_per_tier
 from gotpr.model.query_encoder import FILE_NAME as QUERY_ENCODER_FILE
 from gotpr.report import plots
 from gotpr.report.markdown import markdown_table
 from gotpr.retrieval.labels import TERM_LEXICAL_FILE
-from gotpr.retrieval.locate import Locator
 from gotpr.retrieval.methods import Retriever, index_dir
 from gotpr.scene.graph import text_graphs_from_tables
 from gotpr.store import warehouse
@@ -90,7 +89,7 @@ def _evaluation(context: dg.AssetExecutionContext, config: EvaluationConfig,
             latency_queries=plan.latency_queries, nlp=load_nlp(), mode=plan.mode,
             progress=progress, log=context.log.info)
     # Positions on the tier whose observer stands off the cell point (issue 16).
-    jittered = tier_positions(Locator(retriever.prepare(), load_nlp()), queries,
+    jittered = tier_positions(open_locator(retriever, root=root, nlp=load_nlp()), queries,
                               n=_JITTERED_POSITIONS[plan.mode])
     seconds = time.perf_counter() - started
     sizes = city_sizes(city.name, root, embedder)

@@ -6,10 +6,9 @@ import dagster as dg
 import pandas as pd
 
 from gotpr.evaluate import human, positions
-from gotpr.position.calibration import Calibrator, default_path
+from gotpr.position.calibration import default_path
 from gotpr.report import plots
 from gotpr.report.markdown import markdown_table
-from gotpr.retrieval.locate import Locator
 from gotpr.retrieval.methods import Retriever
 from gotpr.store import warehouse
 from gotpr.text.parse import load_nlp
@@ -45,9 +44,9 @@ def _human_dev_recall(context: dg.AssetExecutionContext, store: WarehouseResourc
         return dg.Output(table, metadata=metadata)
     nlp = load_nlp()
     recall, per_query = human.evaluate(retriever, rows, HUMAN_METHODS, nlp=nlp)
-    calibrator = Calibrator.load() if default_path().is_file() else None
-    per_position = positions.locate_rows(Locator(retriever.prepare(), nlp), rows,
-                                         method=POSITION_METHOD, calibrator=calibrator)
+    locator = positions.open_locator(retriever, root=store.path(), nlp=nlp)
+    calibrator = locator.calibrator
+    per_position = positions.locate_rows(locator, rows, method=POSITION_METHOD)
     context.log.info(f"{city.name}: {len(rows)} hand-written descriptions evaluated")
     table = human_table(recall, per_position)
     metadata["recall"] = dg.MetadataValue.md(markdown_table(

@@ -52,7 +52,6 @@ def main() -> None:
     cities_path = Path(os.environ["GOTPR_WAREHOUSE"]) / "human_dev_cities.toml"
     cities_path.parent.mkdir(parents=True, exist_ok=True)
     human.write_dev_cities(cities_path)
-    from gotpr.retrieval.locate import Locator
     from gotpr.retrieval.methods import Retriever
     from gotpr.store import warehouse
     from gotpr.text.parse import load_nlp, parse_description
@@ -79,7 +78,7 @@ def main() -> None:
         _, pq_ = human.evaluate(retriever, rows, args.methods, nlp=nlp)
         pq_.insert(0, "region", region)
         per_query.append(pq_)
-        pos = positions.locate_rows(Locator(retriever.prepare(), nlp), rows)
+        pos = positions.locate_rows(positions.open_locator(retriever, nlp=nlp), rows)
         pos.insert(0, "region", region)
         per_position.append(pos)
         print(f"{region}: {len(rows)} descriptions, {len(retriever.city)} cells")

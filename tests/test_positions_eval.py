@@ -72,6 +72,13 @@ def test_confidence_from_a_calibrator_and_the_fit_rows():
     out = positions.with_confidence(pq, cal)
     assert out["confidence"].between(0, 1).all()
     assert out["confidence"].iloc[0] > out["confidence"].iloc[3]  # follows the margin
+    # an answer without features (nothing recognised, not refined): left out of the fit,
+    # and not vouched for
+    pq.loc[5, "f_margin"] = np.nan
+    assert len(positions.feature_rows(pq)) == 5
+    assert positions.with_confidence(pq, cal)["confidence"].iloc[5] == 0.0
+    with pytest.raises(GotprError, match="lack the calibrator's features"):
+        positions.with_confidence(pq.drop(columns=["f_margin"]), cal)
 
 
 def test_spots_outside_the_city_are_refused():

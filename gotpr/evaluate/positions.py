@@ -44,10 +44,20 @@ FEATURE_PREFIX = "f_"
 
 
 def answer_features(answer) -> dict[str, float]:
-    """The answer's uncalibrated evidence: ``answer.features`` where the locator gives it,
-    else :func:`ranking_features` computed from its results."""
+    """The answer's uncalibrated evidence: ``answer.features`` where the locator gives it
+    (empty where nothing was refined), else :func:`ranking_features` from its results."""
     feats = getattr(answer, "features", None)
-    return dict(feats) if feats else ranking_features(answer)
+    return dict(feats) if feats is not None else ranking_features(answer)
+
+
+def open_locator(retriever, *, root=None, nlp=None):
+    """A :class:`~gotpr.retrieval.locate.Locator` on an open retriever, with the city's
+    position model (node geometry) and the committed calibrator where they exist."""
+    from gotpr.position.refine import PositionModel
+    from gotpr.retrieval.locate import Locator, load_calibrator
+
+    return Locator(retriever.prepare(), nlp, position=PositionModel.load(retriever.city, root),
+                   calibrator=load_calibrator())
 
 
 def ranking_features(answer) -> dict[str, float]:
@@ -115,7 +125,9 @@ def locate_rows(locator, queries: pd.DataFrame, *, method: str = "hybrid",
         feats = answer_features(answer)
         conf = getattr(top, "confidence", None)
         if conf is None and calibrator is not None:
-            conf = calibrator.predict(feats)
+            conf = calibrator.predict(feats) if feats else 0.0
+        elif conf is None and getattr(locator, "calibrator", None) is not None:
+            conf = 0.0
         records.append({
             "id": q.id, "split": q.split, "named": bool(q.has_names),
             "err_m": float(d[0]), "top_err_m": float(d.min()),
@@ -128,19 +140,32 @@ def locate_rows(locator, queries: pd.DataFrame, *, method: str = "hybrid",
 
 
 def feature_rows(per_query: pd.DataFrame) -> list[dict]:
-    """Rows for :meth:`gotpr.position.calibration.Calibrator.fit`: features and hit at 25 m."""
+    """Rows for :meth:`gotpr.position.calibration.Calibrator.fit`: features and hit at 25 m,
+    of the descriptions whose answer has features (rows with a missing one are left out)."""
     cols = [c for c in per_query.columns if c.startswith(FEATURE_PREFIX)]
+    full = per_query[cols].notna().all(axis=1) if cols else per_query["err_m"].isna()
     return [{"features": {c[len(FEATURE_PREFIX):]: float(v) for c, v in zip(cols, row[:-1],
                                                                            strict=True)},
              "hit": bool(row[-1] <= HIT_M)}
-            for row in per_query[[*cols, "err_m"]].itertuples(index=False)]
+            for row in per_query.loc[full, [*cols, "err_m"]].itertuples(index=False)]
 
 
 def with_confidence(per_query: pd.DataFrame, calibrator) -> pd.DataFrame:
-    """A copy whose ``confidence`` is ``calibrator``'s prediction from the feature columns."""
+    """A copy whose ``confidence`` is ``calibrator``'s prediction from the feature columns
+    (0 where the answer has none of them, as :func:`locate_rows` does)."""
     out = per_query.copy()
-    rows = feature_rows(out)
-    out["confidence"] = calibrator.predict_many([r["features"] for r in rows]) if rows else []
+    cols = [FEATURE_PREFIX + f for f in calibrator.features]
+    conf = np.zeros(len(out))
+    if all(c in out for c in cols):
+        full = out[cols].notna().all(axis=1).to_numpy()
+        feats = [{f: float(v) for f, v in zip(calibrator.features, row, strict=True)}
+                 for row in out.loc[full, cols].itertuples(index=False)]
+        if feats:
+            conf[full] = calibrator.predict_many(feats)
+    else:
+        raise GotprError(f"the per-query rows lack the calibrator's features "
+                         f"{', '.join(calibrator.features)}")
+    out["confidence"] = conf
     return out
 
 

@@ -145,13 +145,19 @@ def _position_text(table: pd.DataFrame) -> str:
 
 def _calibrator(per_position: pd.DataFrame, positions, *, fit: bool):
     """Fit on the tune rows (and write models/confidence.json), or load the committed one."""
-    from gotpr.position.calibration import Calibrator, default_path, select_features
+    from gotpr.position.calibration import (
+        Calibrator,
+        default_path,
+        log_candidates,
+        select_features,
+    )
 
     if not fit:
         return Calibrator.load() if default_path().is_file() else None
     tune = per_position[per_position["split"] == "tune"]
     rows = positions.feature_rows(tune)
-    candidates = sorted(rows[0]["features"])
+    raw = sorted(rows[0]["features"])
+    candidates = raw + log_candidates(rows, raw)
     chosen = select_features(rows, candidates)
     if not chosen:
         raise SystemExit(f"no feature of {candidates} predicts the tune rows' hits")

@@ -154,11 +154,12 @@ def with_confidence(per_query: pd.DataFrame, calibrator) -> pd.DataFrame:
     """A copy whose ``confidence`` is ``calibrator``'s prediction from the feature columns
     (0 where the answer has none of them, as :func:`locate_rows` does)."""
     out = per_query.copy()
-    cols = [FEATURE_PREFIX + f for f in calibrator.features]
+    names = calibrator.inputs
+    cols = [FEATURE_PREFIX + f for f in names]
     conf = np.zeros(len(out))
     if all(c in out for c in cols):
         full = out[cols].notna().all(axis=1).to_numpy()
-        feats = [{f: float(v) for f, v in zip(calibrator.features, row, strict=True)}
+        feats = [{f: float(v) for f, v in zip(names, row, strict=True)}
                  for row in out.loc[full, cols].itertuples(index=False)]
         if feats:
             conf[full] = calibrator.predict_many(feats)

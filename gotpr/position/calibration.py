@@ -48,7 +48,8 @@ class Calibrator:
     Attributes
     ----------
     features
-        Feature names, in the order of ``coef``.
+        Feature names, in the order of ``coef``; ``log1p(name)`` is the log of one
+        plus the answer's feature ``name``.
     mean, scale
         Standardisation fitted with the coefficients.
     coef, intercept
@@ -77,7 +78,8 @@ class Calibrator:
         rows
             The training rows (the ``tune`` half).
         features
-            Which features to use; default every feature all rows have.
+            Which features to use (``log1p(name)`` allowed); default every feature all
+        rows have.
         l2
             Ridge penalty on the standardised coefficients (not the intercept): with
             a hundred rows it keeps a feature that separates by chance from
@@ -112,6 +114,11 @@ class Calibrator:
                                              **dict(info or {})})
 
     # -- using it ------------------------------------------------------------------
+
+    @property
+    def inputs(self) -> list[str]:
+        """The answer's features the calibrator reads (``log1p(x)`` reads ``x``)."""
+        return sorted({_raw_name(f) for f in self.features})
 
     def predict(self, features: Mapping[str, float]) -> float:
         """P(top answer within 25 m) for one answer's features.
@@ -225,15 +232,32 @@ def _cv_loss(rows, names, fold_of, folds, l2) -> float:
     return float(np.mean(losses)) if losses else math.inf
 
 
+def log_candidates(rows: Sequence[Mapping], names: Sequence[str]) -> list[str]:
+    """``log1p(name)`` for each feature that is never negative in ``rows`` (spreads and
+    radii have long tails: the log of one can fit where the feature itself does not)."""
+    return [f"log1p({n})" for n in names
+            if all(float(r["features"][n]) >= 0 for r in rows)]
+
+
+def _raw_name(name: str) -> str:
+    return name[6:-1] if name.startswith("log1p(") and name.endswith(")") else name
+
+
+def _value(feats: Mapping[str, float], name: str) -> float:
+    raw = _raw_name(name)
+    v = float(feats[raw])
+    return math.log1p(max(v, 0.0)) if raw != name else v
+
+
 def _matrix(rows: Sequence[Mapping], names: Sequence[str]) -> np.ndarray:
     out = np.empty((len(rows), len(names)), float)
     for i, r in enumerate(rows):
         feats = r["features"]
-        missing = [n for n in names if n not in feats]
+        missing = [_raw_name(n) for n in names if _raw_name(n) not in feats]
         if missing:
             raise GotprError(f"confidence features missing: {', '.join(missing)} (the "
                              f"calibrator uses {', '.join(names)})")
-        out[i] = [float(feats[n]) for n in names]
+        out[i] = [_value(feats, n) for n in names]
     if not np.isfinite(out).all():
         raise GotprError("confidence features must be finite numbers")
     return out

@@ -54,9 +54,19 @@ def test_the_committed_file_loads_and_predicts_a_probability():
     if not default_path().is_file():
         pytest.skip("no committed calibrator yet")
     cal = Calibrator.load()
-    p = cal.predict({f: m for f, m in zip(cal.features, cal.mean, strict=True)})
+    p = cal.predict({f: 0.5 for f in cal.inputs})
     assert 0 < p < 1
-    assert cal.info["split"] == "tune"
+    assert cal.info["split"] == "tune" and cal.info["figures"]["check"]["n"] > 0
+
+
+def test_log_features_read_the_raw_feature():
+    rows = [{"features": {"spread": float(s)}, "hit": s < 20}
+            for s in (1, 2, 5, 8, 15, 30, 60, 120, 300, 700, 3, 40)]
+    cal = Calibrator.fit(rows, features=["log1p(spread)"])
+    assert cal.inputs == ["spread"]
+    assert cal.predict({"spread": 2.0}) > cal.predict({"spread": 500.0})
+    with pytest.raises(GotprError, match="features missing: spread"):
+        cal.predict({"other": 1.0})
 
 
 @pytest.mark.parametrize(("text", "message"), [

@@ -174,7 +174,7 @@ def node_elements(nodes: pd.DataFrame, rows: np.ndarray, shape: tuple[int, int],
     """``shape`` (cells, node slots) array of each scene node's element in ``geo``; -1
     for pads and for nodes the table lacks.
 
-    ``nodes`` is the scene-node table in :class:`~gotpr.retrieval.citygraphs.CityGraphs`
+    ``nodes`` is the scene-node table in :class:`~gotpr.scene.citygraphs.CityGraphs`
     order and ``rows`` the cell row of each of its nodes.
     """
     keys = pd.DataFrame({"osm_type": [k[0] for k in geo.keys],

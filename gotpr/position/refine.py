@@ -26,7 +26,7 @@ from gotpr.position.lattice import (
     score_points,
     view,
 )
-from gotpr.retrieval.citygraphs import CityGraphs
+from gotpr.scene.citygraphs import CityGraphs
 from gotpr.retrieval.match import MatchParams, object_credits
 from gotpr.scene.graph import SceneGraph
 

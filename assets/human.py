@@ -6,10 +6,9 @@ import dagster as dg
 import pandas as pd
 
 from gotpr.evaluate import human, positions
-from gotpr.position.calibration import Calibrator, default_path
+from gotpr.position.calibration import default_path
 from gotpr.report import plots
 from gotpr.report.markdown import markdown_table
-from gotpr.retrieval.locate import Locator, load_calibrator
 from gotpr.retrieval.methods import Retriever
 from gotpr.store import warehouse
 from gotpr.text.parse import load_nlp
@@ -45,9 +44,9 @@ def _human_dev_recall(context: dg.AssetExecutionContext, store: WarehouseResourc
         return dg.Output(table, metadata=metadata)
     nlp = load_nlp()
     recall, per_query = human.evaluate(retriever, rows, HUMAN_METHODS, nlp=nlp)
-    calibrator = Calibrator.load() if default_path().is_file() else None
-    per_position = positions.locate_rows(Locator(retriever.prepare(), nlp), rows,
-                                         method=POSITION_METHOD, calibrator=calibrator)
+    locator = positions.open_locator(retriever, root=store.path(), nlp=nlp)
+    calibrator = locator.calibrator
+    per_position = positions.locate_rows(locator, rows, method=POSITION_METHOD)
     context.log.info(f"{city.name}: {len(rows)} hand-written descriptions evaluated")
     table = human_table(recall, per_position)
     metadata["recall"] = dg.MetadataValue.md(markdown_table(
@@ -66,7 +65,7 @@ def _human_dev_recall(context: dg.AssetExecutionContext, store: WarehouseResourc
             metadata[f"ece_{split}"] = float(all_rows.loc[split, "ece"])
     else:
         context.log.info(f"no confidence calibrator at {default_path()}: confidence not scored")
-    metadata.update(_asking_metadata(retriever, nlp, rows, store.path()))
+    metadata.update(_asking_metadata(locator, rows, store.path()))
     table.insert(0, "city", city.name)
     return dg.Output(table, metadata=metadata)
 
@@ -75,13 +74,10 @@ def _human_dev_recall(context: dg.AssetExecutionContext, store: WarehouseResourc
 ASK_ROUNDS = 3
 
 
-def _asking_metadata(retriever, nlp, rows: pd.DataFrame, root) -> dict:
+def _asking_metadata(locator, rows: pd.DataFrame, root) -> dict:
     """Asking back on this city's descriptions: the simulated caller's table, markdown."""
     from gotpr.evaluate import ask
-    from gotpr.position.refine import PositionModel
 
-    locator = Locator(retriever, nlp, position=PositionModel.load(retriever.city, root),
-                      calibrator=load_calibrator())
     locator.root = root
     if locator.questioner() is None:
         return {}

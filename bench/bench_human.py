@@ -63,7 +63,6 @@ def main() -> None:
     cities_path = Path(os.environ["GOTPR_WAREHOUSE"]) / "human_dev_cities.toml"
     cities_path.parent.mkdir(parents=True, exist_ok=True)
     human.write_dev_cities(cities_path)
-    from gotpr.retrieval.locate import Locator
     from gotpr.retrieval.methods import Retriever
     from gotpr.store import warehouse
     from gotpr.text.parse import load_nlp, parse_description
@@ -90,7 +89,7 @@ def main() -> None:
         _, pq_ = human.evaluate(retriever, rows, args.methods, nlp=nlp)
         pq_.insert(0, "region", region)
         per_query.append(pq_)
-        pos = positions.locate_rows(Locator(retriever.prepare(), nlp), rows)
+        pos = positions.locate_rows(positions.open_locator(retriever, nlp=nlp), rows)
         pos.insert(0, "region", region)
         per_position.append(pos)
         print(f"{region}: {len(rows)} descriptions, {len(retriever.city)} cells")
@@ -198,13 +197,19 @@ def _position_text(table: pd.DataFrame) -> str:
 
 def _calibrator(per_position: pd.DataFrame, positions, *, fit: bool):
     """Fit on the tune rows (and write models/confidence.json), or load the committed one."""
-    from gotpr.position.calibration import Calibrator, default_path, select_features
+    from gotpr.position.calibration import (
+        Calibrator,
+        default_path,
+        log_candidates,
+        select_features,
+    )
 
     if not fit:
         return Calibrator.load() if default_path().is_file() else None
     tune = per_position[per_position["split"] == "tune"]
     rows = positions.feature_rows(tune)
-    candidates = sorted(rows[0]["features"])
+    raw = sorted(rows[0]["features"])
+    candidates = raw + log_candidates(rows, raw)
     chosen = select_features(rows, candidates)
     if not chosen:
         raise SystemExit(f"no feature of {candidates} predicts the tune rows' hits")

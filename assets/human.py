@@ -65,7 +65,7 @@ def _human_dev_recall(context: dg.AssetExecutionContext, store: WarehouseResourc
             metadata[f"ece_{split}"] = float(all_rows.loc[split, "ece"])
     else:
         context.log.info(f"no confidence calibrator at {default_path()}: confidence not scored")
-    metadata.update(_asking_metadata(locator, rows, store.path()))
+    metadata.update(_asking_metadata(locator, rows))
     table.insert(0, "city", city.name)
     return dg.Output(table, metadata=metadata)
 
@@ -74,11 +74,10 @@ def _human_dev_recall(context: dg.AssetExecutionContext, store: WarehouseResourc
 ASK_ROUNDS = 3
 
 
-def _asking_metadata(locator, rows: pd.DataFrame, root) -> dict:
+def _asking_metadata(locator, rows: pd.DataFrame) -> dict:
     """Asking back on this city's descriptions: the simulated caller's table, markdown."""
     from gotpr.evaluate import ask
 
-    locator.root = root
     if locator.questioner() is None:
         return {}
     per_query = ask.evaluate_asking(locator, rows, max_answers=ASK_ROUNDS)

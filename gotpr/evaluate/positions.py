@@ -57,7 +57,7 @@ def open_locator(retriever, *, root=None, nlp=None):
     from gotpr.retrieval.locate import Locator, load_calibrator
 
     return Locator(retriever.prepare(), nlp, position=PositionModel.load(retriever.city, root),
-                   calibrator=load_calibrator())
+                   calibrator=load_calibrator(), root=root)
 
 
 def ranking_features(answer) -> dict[str, float]:

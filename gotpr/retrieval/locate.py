@@ -112,13 +112,15 @@ class Locator:
     """
 
     def __init__(self, retriever: Retriever, nlp=None, position: PositionModel | None = None,
-                 calibrator=None, refine: RefineParams | None = None):
+                 calibrator=None, refine: RefineParams | None = None,
+                 root: Path | None = None):
         self.retriever = retriever
         self.nlp = nlp or load_nlp()
         self.position = position
         self.calibrator = calibrator
         self.refine_params = refine or RefineParams()
-        self.root = None
+        #: The warehouse the city was opened from (its map features feed the questions).
+        self.root = root
         self._questioner = None
 
     def questioner(self):
@@ -146,8 +148,7 @@ class Locator:
                     f"`gotpr build {city}` or materialize its assets in `dagster dev`")
         retriever = Retriever.open(city, root, checkpoint=checkpoint).prepare()
         locator = cls(retriever, position=PositionModel.load(retriever.city, root),
-                      calibrator=load_calibrator())
-        locator.root = root
+                      calibrator=load_calibrator(), root=root)
         # spaCy's first call sets up its buffers (~2 ms): paid here, not by the first query
         locator.nlp(_WARM_UP)
         return locator

@@ -13,6 +13,7 @@ the map gives.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import re
 from collections.abc import Sequence
@@ -43,10 +44,12 @@ _AREA = -1.0
 _ID = re.compile(r"^q([0-9a-f]{3})([0-9a-f]{6})$")
 
 
+@functools.lru_cache(maxsize=64)
 def city_tag(city: str) -> str:
     return hashlib.sha1(city.encode("utf-8")).hexdigest()[:3]
 
 
+@functools.lru_cache(maxsize=65536)
 def question_id(city: str, key: str) -> str:
     """A stable short id: ``q`` + 3 hex digits of the city + 6 of the question's key."""
     return "q" + city_tag(city) + hashlib.sha1(key.encode("utf-8")).hexdigest()[:6]
@@ -179,24 +182,20 @@ class Questioner:
         """
         softness = np.asarray(softness, float)
         p, k, x = self.margins(lats, lons, 3.0 * float(softness.max(initial=0.0)))
-        yes_keys = np.unique(k[x > 0])
-        keys = sorted(self.keys[i] for i in yes_keys)
-        row = {key: q for q, key in enumerate(keys)}
-        rows = np.array([row.get(self.keys[i], -1) for i in k], np.int64) if len(k) else k
-        keep = rows >= 0
-        out = np.zeros((len(keys), len(softness)))
+        yes_ids = np.unique(k[x > 0])                      # numeric order
+        by_text = sorted(range(len(yes_ids)), key=lambda j: self.keys[yes_ids[j]])
+        row_of = np.empty(len(yes_ids), np.int64)
+        row_of[by_text] = np.arange(len(yes_ids))
+        at = np.minimum(np.searchsorted(yes_ids, k), max(len(yes_ids) - 1, 0))
+        keep = (yes_ids[at] == k) if len(yes_ids) else np.zeros(len(k), bool)
+        out = np.zeros((len(yes_ids), len(softness)))
         s = softness[p[keep]]
         xk = x[keep]
-        out[rows[keep], p[keep]] = np.where(s > 0, ndtr(xk / np.maximum(s, 1e-9)),
-                                            (xk > 0).astype(float))
-        texts = [self.texts[self._index[key]] for key in keys]
-        return Pool(keys=keys, texts=texts, p_yes=out)
-
-    @property
-    def _index(self) -> dict[str, int]:
-        if not hasattr(self, "_key_index"):
-            self._key_index = {key: i for i, key in enumerate(self.keys)}
-        return self._key_index
+        out[row_of[at[keep]], p[keep]] = np.where(s > 0, ndtr(xk / np.maximum(s, 1e-9)),
+                                                  (xk > 0).astype(float))
+        ids = yes_ids[by_text]
+        return Pool(keys=[self.keys[i] for i in ids], texts=[self.texts[i] for i in ids],
+                    p_yes=out)
 
     def truth(self, lat: float, lon: float, keys: Sequence[str]) -> list[bool]:
         """What the map says at one exact point for each key (the simulated caller)."""

@@ -27,7 +27,8 @@ class Nearby:
     """Features around one point: indices into the map's features, metres and degrees.
 
     ``dist`` is to the feature's nearest part (0 on or inside it), ``bearing`` the compass
-    bearing of that part (NaN at distance 0), ``depth`` how far inside an area the point
+    bearing of that part (NaN at distance 0, and NaN unless landmarks were asked for),
+    ``depth`` how far inside an area the point
     lies (0 outside or for points and lines).
     """
 
@@ -117,9 +118,15 @@ class CityMap:
         p_idx, f_idx = p_idx[order], f_idx[order]
         geoms, pts = self.geoms[f_idx], points[p_idx]
         dist = shapely.distance(geoms, pts)
-        near = shapely.get_coordinates(shapely.get_point(shapely.shortest_line(pts, geoms), 1))
-        d = near - xy[p_idx]
-        bearing = np.where(dist > 0, np.degrees(np.arctan2(d[:, 0], d[:, 1])) % 360.0, np.nan)
+        if landmarks:
+            # the bearing of the nearest part (only direction questions need it)
+            near = shapely.get_coordinates(
+                shapely.get_point(shapely.shortest_line(pts, geoms), 1))
+            d = near - xy[p_idx]
+            bearing = np.where(dist > 0, np.degrees(np.arctan2(d[:, 0], d[:, 1])) % 360.0,
+                               np.nan)
+        else:
+            bearing = np.full(len(dist), np.nan)
         depth = np.zeros(len(f_idx))
         inside = (dist == 0) & self.is_area[f_idx]
         if inside.any():

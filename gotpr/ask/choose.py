@@ -46,7 +46,7 @@ def _entropy(p: np.ndarray, axis: int = -1) -> np.ndarray:
 
 
 def choose(prior: np.ndarray, p_yes: np.ndarray, *, max_questions: int = 3,
-           error_rate: float = ERROR_RATE, min_gain_bits: float = MIN_GAIN_BITS,
+           error_rate: float = ERROR_RATE, min_gain_bits: float | None = None,
            exclude: Sequence[int] = ()) -> tuple[list[int], list[float]]:
     """Greedy joint expected information gain: rows of ``p_yes`` to ask, best first.
 
@@ -55,6 +55,7 @@ def choose(prior: np.ndarray, p_yes: np.ndarray, *, max_questions: int = 3,
     ``H(answers) - H(answers | candidate)`` under the soft likelihoods). Returns the
     chosen rows and each one's added gain in bits.
     """
+    min_gain_bits = MIN_GAIN_BITS if min_gain_bits is None else min_gain_bits
     prior = np.asarray(prior, float)
     ly = likelihood_yes(p_yes, error_rate)                       # (Q, K)
     lik = np.stack([1.0 - ly, ly], axis=1)                       # (Q, 2, K)

@@ -74,6 +74,23 @@ class Round:
     answered: list[tuple[str, bool | None]] = field(default_factory=list)
 
 
+#: Whether the calibrated confidence of the top answer replaces its share of the prior
+#: (the refined shares are sharper than the evidence warrants). Off: on the tune half it
+#: traded name-free successes for named ones.
+TEMPER_BY_CONFIDENCE = False
+
+
+def temper(prior: np.ndarray, confidence: float) -> np.ndarray:
+    """``prior`` with the top candidate's share set to ``confidence`` (kept in
+    [0.02, 0.98]) and the others' shares scaled to the rest, in their proportions."""
+    c = float(np.clip(confidence, 0.02, 0.98))
+    out = np.asarray(prior, float).copy()
+    rest = out[1:].sum()
+    out[0] = c
+    out[1:] = (1.0 - c) * (out[1:] / rest if rest > 0 else 1.0 / (len(out) - 1))
+    return out
+
+
 def parse_value(value: str) -> bool | None:
     v = value.strip().lower().replace("_", "").replace("-", "")
     if v not in _VALUES:
@@ -128,9 +145,9 @@ def ask_round(city: str, questioner: questions.Questioner, candidates: Sequence[
     Parameters
     ----------
     confidence
-        The top answer's calibrated confidence before any answer, if known; questions
-        are asked while it (after answers: the top posterior probability) is below
-        ``ask_below``.
+        The first candidate's calibrated confidence (before any answer), if known: it
+        becomes that candidate's prior share (:func:`temper`), and questions are asked
+        while it (after answers: the top posterior probability) is below ``ask_below``.
 
     Raises
     ------
@@ -142,6 +159,8 @@ def ask_round(city: str, questioner: questions.Questioner, candidates: Sequence[
     answers = check_answers(city, answers)
     prior = np.array([max(float(c.prob), 1e-9) for c in candidates])
     prior = prior / prior.sum() if len(prior) else prior
+    if confidence is not None and len(prior) > 1 and TEMPER_BY_CONFIDENCE:
+        prior = temper(prior, float(confidence))
     pool = questioner.pool([c.lat for c in candidates], [c.lon for c in candidates],
                           [c.softness for c in candidates])
     ids = [questions.question_id(city, k) for k in pool.keys]

@@ -74,6 +74,9 @@ class Round:
     answered: list[tuple[str, bool | None]] = field(default_factory=list)
 
 
+#: The candidates' shares are raised to this power (and renormalised) before the answers
+#: weigh in: below 1 it flattens shares that are sharper than the evidence.
+PRIOR_POWER = 1.0
 #: Whether the calibrated confidence of the top answer replaces its share of the prior
 #: (the refined shares are sharper than the evidence warrants). Off: on the tune half it
 #: traded name-free successes for named ones.
@@ -157,7 +160,7 @@ def ask_round(city: str, questioner: questions.Questioner, candidates: Sequence[
     ask_below = choose.ASK_BELOW if ask_below is None else ask_below
     error_rate = choose.ERROR_RATE if error_rate is None else error_rate
     answers = check_answers(city, answers)
-    prior = np.array([max(float(c.prob), 1e-9) for c in candidates])
+    prior = np.array([max(float(c.prob), 1e-9) for c in candidates]) ** PRIOR_POWER
     prior = prior / prior.sum() if len(prior) else prior
     if confidence is not None and len(prior) > 1 and TEMPER_BY_CONFIDENCE:
         prior = temper(prior, float(confidence))

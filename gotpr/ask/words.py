@@ -129,7 +129,10 @@ _RELIGION_NOUN = {"muslim": "mosque", "jewish": "synagogue", "buddhist": "temple
 
 def article(noun: str) -> str:
     """``a`` or ``an`` for ``noun`` (by its first letter; good enough for these nouns)."""
-    return "an" if noun[:1].lower() in "aeiou" else "a"
+    n = noun.lower()
+    if n.startswith(("uni", "use", "eu", "one")):  # a university, a one-way street
+        return "a"
+    return "an" if n[:1] in "aeiou" else "a"
 
 
 def _fix_religion(noun: str, tags: dict) -> str:

@@ -15,7 +15,6 @@ from collections.abc import Sequence
 import numpy as np
 import pandas as pd
 
-from gotpr.ask.choose import ASK_BELOW
 from gotpr.ask.simulate import Caller, dialogue
 from gotpr.scene.geometry import haversine_m
 
@@ -23,6 +22,9 @@ from gotpr.scene.geometry import haversine_m
 WITHIN_M = 25.0
 R1_M = 40.0
 ERROR_RATES = (0.0, 0.1)
+#: A first answer this confident counts as sure (issue 18: no question for most of those
+#: that are right).
+SURE = 0.8
 
 
 def evaluate_asking(locator, queries: pd.DataFrame, *, max_answers: int = 3,
@@ -112,7 +114,7 @@ def asking_table(per_query: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(out)
 
 
-def quiet_when_sure(per_query: pd.DataFrame, threshold: float = ASK_BELOW) -> pd.DataFrame:
+def quiet_when_sure(per_query: pd.DataFrame, threshold: float = SURE) -> pd.DataFrame:
     """Among first answers already right (within 25 m) with confidence >= ``threshold``,
     the share that asked no question, per split and names."""
     first = per_query[(per_query["answers"] == 0) & (per_query["error_rate"] == 0)]

@@ -158,12 +158,29 @@ TEXT = "a bus stop to my north and a cafe to the east"
 
 
 @pytest.fixture(scope="module")
-def built(tmp_path_factory):
+def materialized(tmp_path_factory):
+    """krems_dev built with its human_dev_recall asset (whose metadata has the asking)."""
     root = tmp_path_factory.mktemp("ask") / "wh"
-    selection = dg.AssetSelection.groups("city_warehouse", "retrieval") - dg.AssetSelection.assets(
+    selection = (dg.AssetSelection.groups("city_warehouse", "retrieval")
+                 | dg.AssetSelection.assets("human_dev_recall")) - dg.AssetSelection.assets(
         "embedder")
-    assert materialize(pipeline_defs(root), selection, partition_key=CITY).success
-    return root
+    result = materialize(pipeline_defs(root), selection, partition_key=CITY)
+    assert result.success
+    return root, result
+
+
+@pytest.fixture(scope="module")
+def built(materialized):
+    return materialized[0]
+
+
+def test_human_dev_recall_reports_the_simulated_caller(materialized):
+    _, result = materialized
+    meta = {m.asset_key.to_user_string(): m.materialization.metadata
+            for m in result.get_asset_materialization_events()}["human_dev_recall"]
+    table = meta["asking"].value
+    assert "within_25@0" in table and "within_25@3" in table and "mean_asked" in table
+    assert any(k.startswith("ask2_within25_") for k in meta)
 
 
 @pytest.fixture(scope="module")

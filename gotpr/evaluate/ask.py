@@ -22,6 +22,8 @@ from gotpr.scene.geometry import haversine_m
 WITHIN_M = 25.0
 R1_M = 40.0
 ERROR_RATES = (0.0, 0.1)
+#: Seeds of a caller who errs (the tables average over them).
+NOISY_SEEDS = 3
 #: A first answer this confident counts as sure (issue 18: no question for most of those
 #: that are right).
 SURE = 0.8
@@ -29,11 +31,15 @@ SURE = 0.8
 
 def evaluate_asking(locator, queries: pd.DataFrame, *, max_answers: int = 3,
                     error_rates: Sequence[float] = ERROR_RATES, seed: int = 0,
-                    method: str = "hybrid") -> pd.DataFrame:
-    """One row per description, caller error rate and number of answers allowed.
+                    noisy_seeds: int = NOISY_SEEDS, method: str = "hybrid") -> pd.DataFrame:
+    """One row per description, caller error rate, seed and number of answers allowed.
 
-    Columns ``id, split, named, error_rate, answers, asked, err_m, within_25, r1_40,
-    first_conf, first_right, first_asked``.
+    A caller who errs is run with ``noisy_seeds`` seeds (``seed``, ``seed + 1``, ...):
+    a few dozen answers per set make one seed's share of wrong answers a lottery. The
+    tables average over seeds.
+
+    Columns ``id, split, named, error_rate, seed, answers, asked, err_m, within_25,
+    r1_40, first_conf, first_right, first_asked``.
     """
     questioner = locator.questioner()
     if questioner is None:
@@ -42,8 +48,9 @@ def evaluate_asking(locator, queries: pd.DataFrame, *, max_answers: int = 3,
         raise GotprError("this city has no map features table; rebuild it to ask questions")
     records = []
     for q in queries.itertuples():
-        for rate in error_rates:
-            caller = Caller(questioner, float(q.lat), float(q.lon), error_rate=rate, seed=seed,
+        for rate, s in [(r, seed + i) for r in error_rates
+                        for i in range(noisy_seeds if r > 0 else 1)]:
+            caller = Caller(questioner, float(q.lat), float(q.lon), error_rate=rate, seed=s,
                             query_id=str(q.id))
             rounds, asked = dialogue(locator, q.text, caller, max_answers=max_answers,
                                      method=method)
@@ -54,7 +61,8 @@ def evaluate_asking(locator, queries: pd.DataFrame, *, max_answers: int = 3,
                 err = _err(answer, q)
                 records.append({
                     "id": q.id, "split": q.split, "named": bool(q.has_names),
-                    "error_rate": rate, "answers": n, "asked": min(asked, n), "err_m": err,
+                    "error_rate": rate, "seed": s, "answers": n, "asked": min(asked, n),
+                    "err_m": err,
                     "within_25": err <= WITHIN_M, "r1_40": err <= R1_M,
                     "first_conf": conf, "first_right": first_err <= WITHIN_M,
                     "first_asked": bool(first.questions)})
@@ -110,14 +118,15 @@ def asking_table(per_query: pd.DataFrame) -> pd.DataFrame:
                         "within_25": float(sub["within_25"].mean()) if len(sub) else np.nan,
                         "r1_40": float(sub["r1_40"].mean()) if len(sub) else np.nan,
                         "mean_asked": float(sub["asked"].mean()) if len(sub) else np.nan,
-                        "n": len(sub)})
+                        "n": int(sub["id"].nunique())})
     return pd.DataFrame(out)
 
 
 def quiet_when_sure(per_query: pd.DataFrame, threshold: float = SURE) -> pd.DataFrame:
     """Among first answers already right (within 25 m) with confidence >= ``threshold``,
     the share that asked no question, per split and names."""
-    first = per_query[(per_query["answers"] == 0) & (per_query["error_rate"] == 0)]
+    first = per_query[(per_query["answers"] == 0) & (per_query["error_rate"] == 0)
+                      & (per_query["seed"] == per_query["seed"].min())]
     sure = first[first["first_right"] & (first["first_conf"] >= threshold)]
     out = []
     for split, g in sure.groupby("split"):

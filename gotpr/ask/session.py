@@ -180,7 +180,8 @@ def ask_round(city: str, questioner: questions.Questioner, candidates: Sequence[
     answered = [v for v in values if v is not None]
     top = float(post.max()) if len(post) else 1.0
     conf = top if answered or confidence is None else float(confidence)
-    order = np.argsort(-post, kind="stable")
+    # ranks as the answer shows them: re-ranked by the answers, else as given
+    order = np.argsort(-post, kind="stable") if answered else np.arange(len(post))
     rank_of = np.empty(len(order), np.int64)
     rank_of[order] = np.arange(1, len(order) + 1)
     chosen: list[Question] = []

@@ -82,8 +82,8 @@ def test_a_pharmacy_near_one_candidate_only_yields_a_question_splitting_them(que
     assert texts["in|in a park"] == "Are you in a park?"
     assert by_key["street|street|Bay Street"][0] > 0.5 > by_key["street|street|Bay Street"][1]
     assert texts["street|street|Bay Street"] == "Are you on a street called Bay Street?"
-    church = [k for k in pool.keys if k.startswith("dir|node/6|")]
-    assert church == ["dir|node/6|north"]
+    church = [k for k in pool.keys if k.startswith("dir|church:St. Veit|")]
+    assert church == ["dir|church:St. Veit|north"]
     assert texts[church[0]] == "Is the church St. Veit to your north?"
     # no tag names reach a question
     assert not any("amenity" in t or "waste" in t or "_" in t for t in pool.texts)

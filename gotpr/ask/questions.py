@@ -2,13 +2,13 @@
 
 A question is a predicate on the map around a point, under a stable key
 (``near|pharmacy``, ``street|street|Bay Street``, ``in|in a park``,
-``dir|way/123|north``): the same key is asked of every candidate and of the
-simulated caller. Each key has a *margin* at a point, in metres, positive for yes
-(``30 - distance`` for "within about 30 m", the depth inside a park, the sideways
-distance into a compass sector). Around a candidate the answer is soft: its position
-is uncertain by a few metres (its ``softness``), so a pharmacy 28 m away is a yes with
-a probability near one half. At the true spot (softness 0) it is the plain yes or no
-the map gives.
+``dir|church:St. Veit|north``, ``dir|way/123|north`` for an unnamed landmark): the same
+key is asked of every candidate and of the simulated caller. Each key has a *margin*
+at a point, in metres, positive for yes (``30 - distance`` for "within about 30 m",
+the depth inside a park, the sideways distance into a compass sector). Around a
+candidate the answer is soft: its position is uncertain by a few metres (its
+``softness``), so a pharmacy 28 m away is a yes with a probability near one half. At
+the true spot (softness 0) it is the plain yes or no the map gives.
 """
 
 from __future__ import annotations
@@ -122,7 +122,10 @@ class Questioner:
             if city_map.landmark[f] is not None:
                 noun = city_map.landmark[f]
                 what = f"the {noun} {name}" if name else f"the {noun}"
-                ref = f"{city_map.osm_type[f]}/{int(city_map.osm_id[f])}"
+                # a named landmark is one thing however many elements map it (a hotel's
+                # node and its building); an unnamed one is its element
+                ref = (f"{noun}:{name}" if name
+                       else f"{city_map.osm_type[f]}/{int(city_map.osm_id[f])}")
                 for j, word in enumerate(SECTORS):
                     land[f, j] = key_id(f"dir|{ref}|{word}", f"Is {what} to your {word}?")
         self.indptr = np.asarray(indptr, np.int64)

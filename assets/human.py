@@ -9,9 +9,10 @@ from gotpr.evaluate import human, positions
 from gotpr.position.calibration import default_path
 from gotpr.report import plots
 from gotpr.report.markdown import markdown_table
-from gotpr.retrieval.methods import Retriever
+from gotpr.retrieval.retriever import Retriever
 from gotpr.store import warehouse
 from gotpr.text.parse import load_nlp
+from gotpr.threads import single_thread_inference
 from pipelines.resources import HumanSetResource, WarehouseResource
 
 #: The default method, its parts, the paper's method and the two keyword baselines.
@@ -34,6 +35,7 @@ def _human_dev_recall(context: dg.AssetExecutionContext, store: WarehouseResourc
                      human_set: HumanSetResource, embedder: Path):
     city = store.city(context.partition_key)
     queries = human.load_set(human_set.path or None)
+    single_thread_inference()  # ranks as `gotpr locate` does
     retriever = Retriever.open(city.name, store.path(), checkpoint=str(embedder))
     rows = human.rows_in_city(queries, retriever.city.lat, retriever.city.lon)
     metadata = {"descriptions": len(rows)}

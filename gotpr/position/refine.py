@@ -41,7 +41,9 @@ class RefineParams:
     #: Candidates per text object: its best label matches among the top cells' nodes.
     max_candidates: int = 24
     cell_weight: float = 0.1
-    temperature: float = 0.05
+    #: The softmax temperature over lattice scores, chosen on the tune half so that a
+    #: place's 68 % radius holds the true spot about as often as it says.
+    temperature: float = 0.12
     nms_m: float = 30.0
     mass: float = 0.68
     #: The match's stated-distance model seen from a point (None: the match's own).
@@ -152,15 +154,25 @@ class PositionModel:
         total = total_at(pts)[0]
         prob = np.exp((total - total.max()) / params.temperature)
         prob /= prob.sum()
-        # distinct places on the coarse lattice (a few spare: the fine step moves them)
-        picks = _nms(pts, total, top_k + 2, params.nms_m)
-        fine, pick_of = fine_points(pts[picks], lat_p)
-        fine_total, fine_near, seen, scored = total_at(fine)
-        spots = []
-        for k in range(len(picks)):
-            mine = np.flatnonzero(pick_of == k)
-            spots.append(int(mine[int(np.argmax(fine_total[mine]))]))
-        spots.sort(key=lambda j: -fine_total[j])
+        is_anchored = anchored(text)
+        if is_anchored:
+            # distinct places on the coarse lattice (spares: the fine step moves them)
+            picks = _nms(pts, total, top_k + 3, params.nms_m)
+            fine, pick_of = fine_points(pts[picks], lat_p)
+            fine_total, fine_near, seen, scored = total_at(fine)
+            spots = []
+            for k in range(len(picks)):
+                mine = np.flatnonzero(pick_of == k)
+                spots.append(int(mine[int(np.argmax(fine_total[mine]))]))
+            spots.sort(key=lambda j: -fine_total[j])
+        else:
+            # Objects related to each other only: nothing says where among them the
+            # speaker stands, and the centre of the cell whose view holds them is the
+            # best guess there is (a lattice maximum would be an arbitrary point of a
+            # plateau). The places are the ranked cells' centres, their mass the lattice's.
+            fine = centres
+            fine_total, fine_near, seen, scored = total_at(fine)
+            spots = list(range(len(head)))
         kept: list[int] = []
         for j in spots:
             if len(kept) < top_k and all(np.linalg.norm(fine[j] - fine[i]) >= params.nms_m
@@ -169,7 +181,10 @@ class PositionModel:
         xy_all = fine[kept]
         owner = np.argmin(((pts[:, None, :] - xy_all[None, :, :]) ** 2).sum(axis=2), axis=1)
         places = []
-        lat, lon = self.geo.to_latlon(xy_all)
+        if is_anchored:
+            lat, lon = self.geo.to_latlon(xy_all)
+        else:  # the cells' own centres, not their round trip through the plane
+            lat, lon = self.city.lat[head[kept]], self.city.lon[head[kept]]
         relations = directed_relations(text.edges)
         for k, j in enumerate(kept):
             mine = owner == k
@@ -178,12 +193,43 @@ class PositionModel:
             matches = explain(text, objects, [f[j] for f in scored.credit], seen.disp[j],
                               cand.local, cand.elems, self.describe, explain_match, relations)
             places.append(Place(lat=float(lat[k]), lon=float(lon[k]), row=int(head[fine_near[j]]),
-                                score=float(fine_total[j]), prob=float(prob[mine].sum()),
+                                score=float(fine_total[j]), prob=round(float(prob[mine].sum()), 4),
                                 radius_m=round(radius, 1), matches=matches))
         here_scored = Scored(total=fine_total[kept], credit=[f[kept] for f in scored.credit])
         features = _features(places, text, objects, here_scored, cand, self._named, pts, prob,
                              head_scores)
         return Refined(places=places, features=features)
+
+
+def anchored(text: SceneGraph) -> bool:
+    """Whether the description places its speaker: a relation to the observer or a
+    stated distance (else it only relates objects to each other)."""
+    return bool(text.distances) or (text.observer is not None and any(
+        text.observer in (src, dst) for src, dst, _ in text.edges))
+
+
+class RememberLast:
+    """A label-similarity function that keeps its last answer.
+
+    The ranking's structured match and the refinement ask for the same rows (the
+    description's labels against the city's terms) one after the other; wrapped once,
+    the second ask costs nothing. Other attributes are the wrapped object's.
+    """
+
+    def __init__(self, sim_fn):
+        self._fn = sim_fn
+        self._key = None
+        self._value = None
+
+    def __call__(self, text_labels, map_labels):
+        key = (tuple(text_labels), id(map_labels))
+        if key != self._key:
+            self._value = self._fn(text_labels, map_labels)
+            self._key = key
+        return self._value
+
+    def __getattr__(self, name):
+        return getattr(self._fn, name)
 
 
 def _nms(pts: np.ndarray, score: np.ndarray, k: int, min_m: float) -> list[int]:

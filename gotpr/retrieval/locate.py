@@ -18,8 +18,9 @@ from gotpr.ask import session as ask
 from gotpr.cities import get_city
 from gotpr.errors import GotprError, NotBuiltError
 from gotpr.position.explain import Match
-from gotpr.position.refine import PositionModel, RefineParams
-from gotpr.retrieval.methods import Retriever, method_named
+from gotpr.position.refine import PositionModel, RefineParams, RememberLast
+from gotpr.retrieval.methods.registry import method_named
+from gotpr.retrieval.retriever import Retriever
 from gotpr.scene.graph import SceneGraph
 from gotpr.store import warehouse
 from gotpr.store.atomic import atomic_file
@@ -147,6 +148,8 @@ class Locator:
                     f"city {city!r} is not built yet (no {table!r} table); run "
                     f"`gotpr build {city}` or materialize its assets in `dagster dev`")
         retriever = Retriever.open(city, root, checkpoint=checkpoint).prepare()
+        # the match and the refinement ask for the same label rows, one after the other
+        retriever.sim = RememberLast(retriever.sim)
         locator = cls(retriever, position=PositionModel.load(retriever.city, root),
                       calibrator=load_calibrator(), root=root)
         # spaCy's first call sets up its buffers (~2 ms): paid here, not by the first query

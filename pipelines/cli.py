@@ -93,7 +93,11 @@ def _evaluate_human(args) -> int:
         return 0
     print(f"{args.city}: {len(per_query)} hand-written descriptions from {args.human}; top "
           f"answer of hybrid (refined position) and, as cell_*, the cell centres before")
-    _print_frame(table.drop(columns=["split"]).round(3))
+    table = table.drop(columns=["split"]).round(3)
+    before = [c for c in table.columns if c.startswith("cell_")]
+    _print_frame(table.drop(columns=before))
+    print("before (cell centres of the plain ranking):")
+    _print_frame(table[["names", *before]])
     if per_query["confidence"].isna().any():
         print("note: no confidence calibrator (models/confidence.json): ece, acc_80 and "
               "cov_80 are empty")

@@ -25,6 +25,9 @@ def human_table(recall: pd.DataFrame, per_position: pd.DataFrame) -> pd.DataFram
     method's rows, the position and confidence columns (:mod:`gotpr.evaluate.positions`)."""
     table = human.wide(recall).reset_index()
     if per_position.empty:
+        for col in (*(f"R@{k}" for k in human.KS), *positions.MEASURE_COLUMNS):
+            if col not in table:
+                table[col] = pd.Series(dtype=float)
         return table
     return positions.merge_recall(table, positions.position_table(per_position),
                                   POSITION_METHOD)

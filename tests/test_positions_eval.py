@@ -45,6 +45,7 @@ def test_measures_on_hand_made_rows():
     assert free["cov_80"] == 0.0 and math.isnan(free["acc_80"])
     assert table.loc[("check", "all"), "n"] == 1
     assert table.loc[("tune", "all"), "n"] == 5
+    assert tuple(table.columns[1:]) == positions.MEASURE_COLUMNS
 
 
 def test_expected_calibration_error_by_hand():

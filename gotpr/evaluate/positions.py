@@ -206,6 +206,13 @@ def reliability(confidence: Sequence[float], hit: Sequence[bool],
     return pd.DataFrame(rows)
 
 
+#: The columns of :func:`measures` after ``n``, in order.
+MEASURE_COLUMNS = (
+    *(f"within_{m:g}m" for m in WITHIN_M), "median_m", "r5_25m", "ece", "cov_80", "acc_80",
+    "median_radius_m", *(f"cell_within_{m:g}m" for m in WITHIN_M), "cell_median_m",
+    "cell_r5_25m")
+
+
 def measures(sub: pd.DataFrame) -> dict[str, float]:
     """The table's figures for one group of per-query rows."""
     n = len(sub)

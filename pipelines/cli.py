@@ -86,6 +86,9 @@ def _evaluate_human(args) -> int:
 
     if args.full:
         raise GotprError("--full evaluates the generated queries; leave it out with --human")
+    from gotpr.threads import single_thread_inference
+
+    single_thread_inference()  # answers as `gotpr locate` does
     table, per_query = evaluate_set(args.city, Path(args.human), cities_file=args.cities_file)
     if args.json:
         for row in table.to_dict(orient="records"):

@@ -43,8 +43,10 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("gotpr.text",),
     ("gotpr.labels",),
     ("gotpr.model",),
-    # position refinement scores with the structured match and is the Locator's last
-    # stage: one layer with retrieval
+    # Asking back (issue 18): questions from the map over candidate places; locate asks
+    # them, so below retrieval.
+    ("gotpr.ask",),
+    # Positions (issue 16) beside retrieval: locate answers with them, they reuse the match.
     ("gotpr.retrieval", "gotpr.position"),
     ("gotpr.evaluate",),
     ("gotpr.report",),

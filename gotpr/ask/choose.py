@@ -14,10 +14,9 @@ import numpy as np
 
 #: Chance that a caller's yes/no is wrong.
 ERROR_RATE = 0.1
-#: Ask while the top answer's confidence is below this. Above the 0.8 at which an answer
-#: counts as sure: a sure answer that is right is still asked about now and then (the
-#: target allows one in five), and a sure one that is wrong gets its chance to move.
-ASK_BELOW = 0.9
+#: Ask while the top answer's confidence is below this (the confidence at which an
+#: answer counts as sure).
+ASK_BELOW = 0.8
 #: A question must be worth at least this many bits (jointly with those chosen before it).
 MIN_GAIN_BITS = 0.05
 

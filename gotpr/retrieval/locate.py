@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
+from gotpr.ask import session as ask
 from gotpr.cities import get_city
 from gotpr.errors import GotprError, NotBuiltError
 from gotpr.position.explain import Match
@@ -29,6 +30,10 @@ from gotpr.text.parse import load_nlp, parse_description
 
 #: Below this best match score the answer carries a "weak match" note.
 _WEAK_MATCH = 0.25
+#: Candidate places the questions choose between (at least top-k).
+_ASK_CANDIDATES = 8
+#: Scores to probabilities over unrefined cell candidates (softmax; fitted on tune).
+_SCORE_TEMPERATURE = 1.0
 #: Parsed once at load.
 _WARM_UP = "I am at a corner; a cafe is to my north and a bus stop is east of the cafe."
 
@@ -78,6 +83,10 @@ class Answer:
     #: The ranking's :class:`~gotpr.retrieval.context.QueryContext` (match scores,
     #: vector search, ...), for callers that refine the answer; not in the JSON.
     context: QueryContext | None = field(default=None, repr=False, compare=False)
+    #: Questions that would tell the candidates apart (issue 18), best first.
+    questions: list[ask.Question] = field(default_factory=list)
+    #: The answers this ranking used, as ``(question id, True | False | None)``.
+    answers: list[tuple[str, bool | None]] = field(default_factory=list)
 
     def to_json(self) -> dict:
         return {
@@ -88,6 +97,9 @@ class Answer:
             "timings_ms": {k: round(v, 3) for k, v in self.timings_ms.items()},
             "notes": self.notes,
             "features": {k: round(float(v), 6) for k, v in self.features.items()},
+            "questions": [q.to_json() for q in self.questions],
+            "answers": [{"id": i, "answer": {True: "yes", False: "no", None: "dontknow"}[v]}
+                        for i, v in self.answers],
         }
 
 
@@ -108,7 +120,8 @@ class Locator:
     """
 
     def __init__(self, retriever: Retriever, nlp=None, position: PositionModel | None = None,
-                 calibrator=None, refine: RefineParams | None = None):
+                 calibrator=None, refine: RefineParams | None = None,
+                 root: Path | None = None):
         self.retriever = retriever
         self.nlp = nlp or load_nlp()
         self.position = position
@@ -117,6 +130,26 @@ class Locator:
         # The city's names, so that names typed without capitals or misspelt are read
         # as the map writes them (gotpr.text.parse.normalise).
         self.names = name_vocabulary(retriever.city)
+        #: The warehouse the city was opened from (its map features feed the questions).
+        self.root = root
+        #: The generation the city was opened in (None: a warehouse without generations);
+        #: what loads later, such as the questions' map, reads the same one.
+        self.generation = None
+        self._questioner = None
+
+    def questioner(self):
+        """The city's questions (:class:`gotpr.ask.questions.Questioner`, loaded on first
+        use), or None for a warehouse without the ``osm_features`` table."""
+        if self._questioner is None:
+            from gotpr.ask.questions import Questioner
+            from gotpr.ask.surroundings import CityMap
+
+            name = self.retriever.city.city
+            if not warehouse.has_table("osm_features", name, self.root):
+                return None
+            with warehouse.pinned(name, self.root, folder=self.generation):
+                self._questioner = Questioner(CityMap.load(name, self.root))
+        return self._questioner
 
     @classmethod
     def open(cls, city: str, *, root: Path | None = None, cities_file: str | None = None,
@@ -129,25 +162,41 @@ class Locator:
                     f"city {city!r} is not built yet (no {table!r} table); run "
                     f"`gotpr build {city}` or materialize its assets in `dagster dev`")
         # One generation for the graphs, the index and the geometry, kept until reopened.
-        with warehouse.pinned(city, root):
+        with warehouse.pinned(city, root) as generation:
             retriever = Retriever.open(city, root, checkpoint=checkpoint).prepare()
             position = PositionModel.load(retriever.city, root)
         # the match and the refinement ask for the same label rows, one after the other
         retriever.sim = RememberLast(retriever.sim)
-        locator = cls(retriever, position=position, calibrator=load_calibrator())
+        locator = cls(retriever, position=position, calibrator=load_calibrator(), root=root)
+        locator.generation = generation
         # spaCy's first call sets up its buffers: paid here, not by the first query
         locator.nlp(_WARM_UP)
         return locator
 
     def locate(self, text: str, *, top_k: int = 5, method: str = "hybrid",
-               top_n: int = 10, refine: bool = True) -> Answer:
+               top_n: int = 10, refine: bool = True, answers=None,
+               ask_questions: bool = True, max_questions: int = 3) -> Answer:
         """Distinct places for ``text``, best first; timings per stage, parse included.
 
         With the city's node geometry (and ``refine``) each answer is a position found
         around the method's best cells (:mod:`gotpr.position.refine`), else the centre
         of a ranked cell.
+
+        ``answers`` (``[(question id, True | False | None), ...]`` or ``"ID=yes"``
+        strings) re-rank the candidate places as soft evidence (:mod:`gotpr.ask`); with
+        ``ask_questions`` the answer carries up to ``max_questions`` yes/no questions that
+        would tell its candidates apart, none when the top answer is confident.
+
+        Raises
+        ------
+        AskError
+            A malformed answer, an id of another city or one that is not among this
+            description's questions.
         """
         check_request(method, top_k)
+        answers = ask.check_answers(self.retriever.city.city, answers or [])
+        asking = bool(answers) or ask_questions
+        shown_k = top_k
         started = time.perf_counter()
         parsed = parse_description(text, nlp=self.nlp, names=self.names)
         parse_ms = (time.perf_counter() - started) * 1000
@@ -156,7 +205,9 @@ class Locator:
         if top_k > len(city):
             notes.append(f"top-k {top_k} is more than the city's {len(city)} cells; "
                          f"showing all {len(city)}")
-            top_k = len(city)
+            top_k = shown_k = len(city)
+        if asking:
+            top_k = min(max(top_k, _ASK_CANDIDATES), len(city))
         if parsed.graph.n_nodes == 0:
             notes.append(f"no object recognised ({parsed.reason}); ranking is uninformative")
         ranking = self.retriever.rank(parsed.graph, method, top_n=top_n, text=text,
@@ -197,10 +248,51 @@ class Locator:
                 notes.append(f"weak match: no cell holds objects like "
                              f"{', '.join(parsed.graph.object_labels()[:4])} (best match "
                              f"score {best:.2f})")
+        questions: list[ask.Question] = []
+        ask_ms = 0.0
+        if results and asking:
+            t0 = time.perf_counter()
+            results, questions = self._ask(results, answers, max_questions, ask_questions)
+            ask_ms = (time.perf_counter() - t0) * 1000
+            if any(v is not None for _, v in answers):
+                notes.append("re-ranked by your answers: prob is the share after them; the "
+                             "calibrated confidence is for the description alone")
+        results = results[:shown_k]
         timings = {"parse": parse_ms, **ranking.timings_ms, "refine": timings_refine,
-                   "total": (time.perf_counter() - started) * 1000}
+                   "ask": ask_ms, "total": (time.perf_counter() - started) * 1000}
         return Answer(city.city, method, parsed.graph, results, timings, notes, features,
-                      context=ranking.context)
+                      context=ranking.context, questions=questions, answers=answers)
+
+    def _ask(self, results: list[Result], answers, max_questions: int, ask_questions: bool):
+        """Results re-ranked by ``answers`` and the next questions (:mod:`gotpr.ask`)."""
+        questioner = self.questioner()
+        if questioner is None:
+            if answers:
+                raise ask.AskError(f"city {self.retriever.city.city!r} has no map features "
+                                   f"table to answer questions with; rebuild it")
+            return results, []
+        prior = np.array([r.prob for r in results], float)
+        if not (prior > 0).any():  # cell centres without refinement carry no prob
+            scores = np.array([r.score for r in results], float)
+            prior = np.exp((scores - scores.max()) / _SCORE_TEMPERATURE)
+        prior = prior / prior.sum()
+        # a refined place (prob > 0) knows its radius; a bare cell centre does not
+        cands = [ask.Candidate(cell_id=r.cell_id, lat=r.lat, lon=r.lon, prob=float(p),
+                               radius_m=r.radius_m if r.prob > 0 else None)
+                 for r, p in zip(results, prior, strict=True)]
+        rnd = ask.ask_round(self.retriever.city.city, questioner, cands, answers,
+                            confidence=results[0].confidence,
+                            max_questions=max_questions if ask_questions else 0)
+        moved = any(v is not None for _, v in answers)
+        if not moved:  # nothing answered: the ranking stands as it is
+            return results, rnd.questions
+        out = []
+        for rank, i in enumerate(rnd.order, 1):
+            r = results[int(i)]
+            r.rank, r.prob = rank, float(rnd.prob[int(i)])
+            r.confidence = None
+            out.append(r)
+        return out, rnd.questions
 
 
 def load_calibrator():

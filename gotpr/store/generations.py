@@ -136,10 +136,11 @@ def resolve(base: Path, city: str) -> Path | None:
 
 
 @contextlib.contextmanager
-def pinned(base: Path, city: str) -> Iterator[Path | None]:
-    """Resolve ``city``'s generation once; every read inside the block goes there."""
+def pinned(base: Path, city: str, folder: Path | None = None) -> Iterator[Path | None]:
+    """Resolve ``city``'s generation once (or take ``folder``, one resolved before); every
+    read inside the block goes there."""
     key = _key(base, check_city_name(city))
-    folder = resolve(base, city)
+    folder = folder if folder is not None else resolve(base, city)
     pins = dict(_PINS.get() or {})
     pins[key] = folder
     token = _PINS.set(pins)

@@ -53,9 +53,10 @@ def partition_dir(table: str, city: str, warehouse: Path | None = None) -> Path:
     return gen / generations.TABLES_DIR / table
 
 
-def pinned(city: str, warehouse: Path | None = None):
-    """Context manager: every read of ``city`` inside it goes to one generation."""
-    return generations.pinned(root(warehouse), city)
+def pinned(city: str, warehouse: Path | None = None, *, folder: Path | None = None):
+    """Context manager: every read of ``city`` inside it goes to one generation (``folder``,
+    a generation an earlier pin yielded, or the one resolved now)."""
+    return generations.pinned(root(warehouse), city, folder)
 
 
 def partition_file(table: str, city: str, warehouse: Path | None = None) -> Path:

@@ -43,7 +43,8 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("gotpr.text",),
     ("gotpr.labels",),
     ("gotpr.model",),
-    # Positions (issue 16) beside retrieval: locate answers with them, they reuse the match.
+    # position refinement scores with the structured match and is the Locator's last
+    # stage: one layer with retrieval
     ("gotpr.retrieval", "gotpr.position"),
     ("gotpr.evaluate",),
     ("gotpr.report",),

@@ -74,6 +74,9 @@ def cmd_build(args) -> int:
 def cmd_evaluate(args) -> int:
     if args.human:
         return _evaluate_human(args)
+    if args.json:
+        raise GotprError("--json goes with --human FILE (the evaluation of generated "
+                         "queries prints its tables)")
     from pipelines.jobs import run_evaluation
 
     run_evaluation(args.city, mode="full" if args.full else "quick",

@@ -161,3 +161,12 @@ def test_gotpr_evaluate_human_bad_files_are_one_line(built_krems, tmp_path, monk
     assert main(["evaluate", "krems_dev", "--human", str(path)]) == 2
     err = capsys.readouterr().err.strip()
     assert err.startswith("gotpr: error: ") and message in err and "\n" not in err
+
+
+def test_gotpr_evaluate_json_needs_human(capsys):
+    from pipelines.cli import main
+
+    assert main(["evaluate", "krems_dev", "--json"]) == 2
+    assert "--json goes with --human" in capsys.readouterr().err
+    assert main(["evaluate", "krems_dev", "--human", "x.jsonl", "--full"]) == 2
+    assert "leave it out with --human" in capsys.readouterr().err

@@ -170,3 +170,14 @@ def test_gotpr_evaluate_json_needs_human(capsys):
     assert "--json goes with --human" in capsys.readouterr().err
     assert main(["evaluate", "krems_dev", "--human", "x.jsonl", "--full"]) == 2
     assert "leave it out with --human" in capsys.readouterr().err
+
+
+def test_gotpr_evaluate_human_on_an_unbuilt_city(tmp_path, monkeypatch, capsys):
+    from pipelines.cli import main
+
+    monkeypatch.setenv("GOTPR_WAREHOUSE", str(tmp_path / "empty"))
+    row = human.load_set().iloc[0]
+    path = _write_set(tmp_path / "one.jsonl", [row.to_dict()])
+    assert main(["evaluate", "krems_dev", "--human", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("gotpr: error:") and "not built yet" in err

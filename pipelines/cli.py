@@ -80,6 +80,9 @@ def cmd_evaluate(args) -> int:
         return _evaluate_human(args)
     if args.ask is not None:
         raise GotprError("--ask needs a hand-written set: add --human FILE")
+    if args.json:
+        raise GotprError("--json goes with --human FILE (the evaluation of generated "
+                         "queries prints its tables)")
     from pipelines.build import run_evaluation
 
     mode = "full" if args.full else "quick"

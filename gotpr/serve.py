@@ -6,10 +6,11 @@ An ASGI app (Starlette), run by uvicorn::
 
 Endpoints
 ---------
-``GET /locate?city=C&q=TEXT&k=5&method=hybrid``
-    The JSON of ``gotpr locate --json`` (:meth:`gotpr.retrieval.locate.Answer.to_json`);
-    with ``&map=svg`` it also carries ``map_svg``, the answers' neighbourhood as one
-    ``<svg>`` element (:func:`gotpr.report.svgmap.render_svg`, every text escaped).
+``GET /locate?city=C&q=TEXT&k=5&method=hybrid[&answers=ID:yes,ID:no][&map=svg]``
+    The JSON of ``gotpr locate --json`` (:meth:`gotpr.retrieval.locate.Answer.to_json`),
+    re-ranked by the answers to earlier questions, with the next ``questions``; with
+    ``&map=svg`` it also carries ``map_svg``, the answers' neighbourhood as one ``<svg>``
+    element (:func:`gotpr.report.svgmap.render_svg`, every text escaped).
 ``GET /``
     A small HTML page: a text box, the ranked answers as a list and their neighbourhood
     drawn from the city's own geometry (self-contained: no tiles, no CDN).
@@ -23,13 +24,20 @@ Endpoints
 
 A bad request (missing or unknown city, empty or over-long text, ``k`` out of
 range or not an integer, unknown method) is answered with a 4xx status and
-``{"error": "one-line message"}``.
+``{"error": "one-line message"}``; so is every other fault (403 for a heavy method
+the server does not offer, 405 for another HTTP method than GET, 503 for a request
+over its time budget, 500 for an unexpected error).
 
-Requests run in uvicorn's thread pool; each city's :class:`~gotpr.retrieval.locate.Locator`
+Requests run in the thread pool; each city's :class:`~gotpr.retrieval.locate.Locator`
 answers one request at a time (a lock per city), so concurrent clients queue
-instead of sharing the parser and the model's buffers. Each city's map geometry
-(:class:`~gotpr.report.svgmap.CityMap`) is read from the warehouse at its first map
-request and kept.
+instead of sharing the parser and the model's buffers. Each request has a time
+budget (``--request-budget``, :mod:`gotpr.serve_limits`): at its end, or when its
+client hangs up, the request stops waiting for the lock and its GED or joint-model
+loop stops between steps. ``ged`` and ``rerank_all`` cost seconds a request and are
+served only with ``--allow-heavy``. A client must send its request head within a
+few seconds, and shutdown waits a few seconds for running requests. Each city's map
+geometry (:class:`~gotpr.report.svgmap.CityMap`) is read from the warehouse at its
+first map request and kept.
 """
 
 from __future__ import annotations
@@ -43,12 +51,21 @@ from starlette.requests import Request
 from starlette.responses import HTMLResponse, JSONResponse
 from starlette.routing import Route
 
-from gotpr import settings
+from gotpr import cancel, settings
+from gotpr.ask.session import AskError, check_answers, parse_answers
 from gotpr.errors import GotprError, NotBuiltError
 from gotpr.report.mappage import map_html
 from gotpr.report.svgmap import CityMap, render_svg
 from gotpr.retrieval.locate import Answer, Locator, check_request
 from gotpr.retrieval.methods.registry import METHODS
+from gotpr.serve_limits import (
+    DEFAULT_BUDGET_S,
+    HEAVY_METHODS,
+    SHUTDOWN_TIMEOUT_S,
+    HeadTimeoutProtocol,
+    OverBudget,
+    run_budgeted,
+)
 from gotpr.threads import single_thread_inference
 
 #: Largest ``k`` a request may ask for.
@@ -58,6 +75,7 @@ MAX_TOP_K = 100
 #: percent-encoded text well over ``MAX_TEXT_CHARS``, so that an over-long text
 #: reaches the app and gets a JSON error instead of the server's plain-text 400.
 _MAX_REQUEST_HEAD = 1024 * 1024
+
 
 #: The map page has no script and loads nothing: a browser is told so, as a second
 #: line behind the escaping.
@@ -118,10 +136,11 @@ def _parse_request(params: Mapping[str, str], cities: Mapping[str, Locator]
         raise RequestError(f"description is {len(text)} characters, over the limit of "
                            f"{settings.MAX_TEXT_CHARS}", 413)
     raw_k = params.get("k", "5")
-    try:
-        k = int(raw_k)
-    except ValueError:
-        raise RequestError(f"k must be an integer, got {raw_k[:40]!r}") from None
+    # Digits only: int() would also take '5_0' (50), ' 5' and '+5'.
+    digits = raw_k[1:] if raw_k.startswith("-") else raw_k
+    if not (digits.isascii() and digits.isdigit()):
+        raise RequestError(f"k must be an integer, got {raw_k[:40]!r}")
+    k = int(raw_k)
     if not 1 <= k <= MAX_TOP_K:
         raise RequestError(f"k must be between 1 and {MAX_TOP_K}, got {k}")
     method = params.get("method", "hybrid")
@@ -129,13 +148,41 @@ def _parse_request(params: Mapping[str, str], cities: Mapping[str, Locator]
     return cities[city], text, k, method
 
 
-def create_app(cities: Mapping[str, Locator]) -> Starlette:
+#: Longest ``answers=`` parameter accepted (a few dozen answers).
+MAX_ANSWERS_CHARS = 2000
+
+
+def _parse_answers(params: Mapping[str, str], city: str) -> list:
+    """The ``answers`` parameter (``ID:yes,ID:no,ID:dontknow``) checked for ``city``.
+
+    Raises
+    ------
+    RequestError
+        400 for a malformed answer, a malformed id or an id of another city (an id that
+        is not among the description's questions is refused by the locator, also 400).
+    """
+    raw = params.get("answers", "")
+    if len(raw) > MAX_ANSWERS_CHARS:
+        raise RequestError(f"answers is {len(raw)} characters, over the limit of "
+                           f"{MAX_ANSWERS_CHARS}")
+    try:
+        return check_answers(city, parse_answers(raw))
+    except AskError as exc:
+        raise RequestError(str(exc)) from None
+
+
+def create_app(cities: Mapping[str, Locator], *, allow_heavy: bool = False,
+               budget_s: float = DEFAULT_BUDGET_S) -> Starlette:
     """The ASGI app answering for the already loaded ``cities``.
 
     Parameters
     ----------
     cities
         Locators by city name, loaded once by the caller (:func:`load_cities`).
+    allow_heavy
+        Serve ``ged`` and ``rerank_all`` (seconds a request); refused with 403 otherwise.
+    budget_s
+        Seconds a request may take (waiting for its city included); 503 after.
 
     Returns
     -------
@@ -155,50 +202,75 @@ def create_app(cities: Mapping[str, Locator]) -> Starlette:
                 maps[name] = CityMap.empty(name)
         return maps[name]
 
-    def answer(request: Request, draw=None) -> tuple[Answer, str | None]:
-        """The answer, and ``draw(answer, city_map, text)`` when given, under the city's lock."""
+    def map_svg(result: Answer, city: CityMap, text: str) -> str:
+        return render_svg(city, result.results,
+                          title=f"the answers' neighbourhood in {result.city}")
+
+    def map_page_of(result: Answer, city: CityMap, text: str) -> str:
+        return map_html(result, text=text, city_map=city)
+
+    def parse(request: Request):
         locator, text, k, method = _parse_request(request.query_params, cities)
+        if method in HEAVY_METHODS and not allow_heavy:
+            raise RequestError(f"method {method!r} is not served here (seconds a request); "
+                               f"start gotpr serve with --allow-heavy to offer it", 403)
+        answers = _parse_answers(request.query_params, locator.retriever.city.city)
+        return locator, text, k, method, answers
+
+    def answer_in_budget(parsed, token: cancel.Token, draw=None) -> tuple[Answer, str | None]:
+        """The answer, and ``draw(answer, city_map, text)`` when given, under the lock."""
+        locator, text, k, method, answers = parsed
         name = locator.retriever.city.city
-        with locks[name]:
-            result = locator.locate(text, top_k=k, method=method)
+        lock = locks[name]
+        token.acquire(lock)  # gives up when the budget ends or the client goes away
+        try:
+            token.check()
+            result = locator.locate(text, top_k=k, method=method, answers=answers)
             if draw is None:
                 return result, None
             if not result.results:
                 raise RequestError("nothing to map: the answer has no results")
+            token.check()
             return result, draw(result, city_map(name), text)
+        finally:
+            lock.release()
 
-    def map_svg(result: Answer, city_map: CityMap, text: str) -> str:
-        return render_svg(city_map, result.results,
-                          title=f"the answers' neighbourhood in {result.city}")
+    async def answer(request: Request, draw=None) -> tuple[Answer, str | None]:
+        parsed = parse(request)  # cheap: a bad request is answered before any work
+        return await run_budgeted(
+            request, lambda token: answer_in_budget(parsed, token, draw), budget_s)
 
-    def map_page_of(result: Answer, city_map: CityMap, text: str) -> str:
-        return map_html(result, text=text, city_map=city_map)
-
-    # Plain (sync) endpoints: Starlette runs them in its thread pool, so a slow
-    # query does not block the event loop that accepts the next connection.
-    def locate(request: Request) -> JSONResponse:
+    async def respond(request: Request, render, draw=None) -> JSONResponse | HTMLResponse:
         try:
-            if request.query_params.get("map", "") not in ("", "svg"):
-                raise RequestError("map must be 'svg' or left out")
-            wanted = request.query_params.get("map") == "svg"
-            result, svg = answer(request, map_svg if wanted else None)
-            doc = result.to_json()
-            if wanted:
-                doc["map_svg"] = svg
-            return JSONResponse(doc)
+            return render(*await answer(request, draw))
         except RequestError as exc:
             return _error(_one_line(exc), exc.status)
+        except OverBudget as exc:
+            return _error(_one_line(exc), 503)
+        except cancel.Cancelled as exc:  # the client is gone; the status is for the log
+            return _error(f"cancelled: {exc.reason}", 499)
         except GotprError as exc:  # what the parser refuses (e.g. markup only)
             return _error(_one_line(exc), 400)
 
-    def map_page(request: Request):
-        try:
-            _, page = answer(request, map_page_of)
-            return HTMLResponse(page, headers={"Content-Security-Policy": _MAP_CSP})
-        except RequestError as exc:
-            return _error(_one_line(exc), exc.status)
-        except GotprError as exc:
-            return _error(_one_line(exc), 400)
+    # The work runs in the thread pool (run_budgeted), so a slow query does not block
+    # the event loop that accepts the next connection and answers /health.
+    async def locate(request: Request) -> JSONResponse:
+        mode = request.query_params.get("map", "")
+        if mode not in ("", "svg"):
+            return _error("map must be 'svg' or left out", 400)
+
+        def render(result: Answer, svg: str | None) -> JSONResponse:
+            doc = result.to_json()
+            if svg is not None:
+                doc["map_svg"] = svg
+            return JSONResponse(doc)
+
+        return await respond(request, render, map_svg if mode == "svg" else None)
+
+    async def map_page(request: Request):
+        return await respond(
+            request, lambda _, page: HTMLResponse(page, headers={"Content-Security-Policy":
+                                                                 _MAP_CSP}), map_page_of)
 
     def city_list(request: Request) -> JSONResponse:
         out = {}
@@ -209,18 +281,26 @@ def create_app(cities: Mapping[str, Locator]) -> Starlette:
                                    for a, o in zip(graphs.lat, graphs.lon, strict=True)]}
         return JSONResponse(out)
 
-    def health(request: Request) -> JSONResponse:
+    async def health(request: Request) -> JSONResponse:  # on the event loop: never queued
         return JSONResponse({"status": "ok", "cities": sorted(cities)})
 
     def index(request: Request) -> HTMLResponse:
         return HTMLResponse(_page_html(sorted(cities)))
 
     async def not_found(request: Request, exc) -> JSONResponse:
-        return _error(f"no such endpoint: {request.url.path}", getattr(exc, "status_code", 404))
+        return _error(f"no such endpoint: {request.url.path}", 404)
+
+    async def not_allowed(request: Request, exc) -> JSONResponse:
+        return _error(f"method {request.method} is not allowed on {request.url.path}; "
+                      f"use GET", 405)
+
+    async def internal(request: Request, exc: Exception) -> JSONResponse:
+        return _error(f"internal error: {type(exc).__name__}: {_one_line(exc)}", 500)
 
     routes = [Route("/", index), Route("/locate", locate), Route("/map", map_page),
               Route("/cities", city_list), Route("/health", health)]
-    return Starlette(routes=routes, exception_handlers={404: not_found, 405: not_found})
+    return Starlette(routes=routes, exception_handlers={404: not_found, 405: not_allowed,
+                                                        Exception: internal})
 
 
 def load_cities(names: list[str], *, cities_file: str | None = None) -> dict[str, Locator]:
@@ -231,7 +311,7 @@ def load_cities(names: list[str], *, cities_file: str | None = None) -> dict[str
     single_thread_inference()
     locators = {name: Locator.open(name, cities_file=cities_file)
                 for name in dict.fromkeys(names)}
-    # A service meets unseen words sooner or later: load the sentence model now (~0.2 s)
+    # A service meets unseen words sooner or later: load the sentence model now
     # rather than in the first request that needs it. A one-off locate stays lazy.
     from gotpr.labels.minilm import load_minilm
 
@@ -239,14 +319,35 @@ def load_cities(names: list[str], *, cities_file: str | None = None) -> dict[str
     return locators
 
 
+def check_port(host: str, port: int) -> None:
+    """A port uvicorn can listen on, or a :class:`GotprError` naming why not."""
+    import socket
+
+    if not 1 <= port <= 65535:
+        raise GotprError(f"--port must be between 1 and 65535, got {port}")
+    try:
+        infos = socket.getaddrinfo(host, port, type=socket.SOCK_STREAM)
+    except socket.gaierror as exc:
+        raise GotprError(f"--host {host!r} does not resolve: {exc.strerror}") from None
+    family, kind, proto, _, address = infos[0]
+    with socket.socket(family, kind, proto) as probe:
+        probe.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        try:
+            probe.bind(address)
+        except OSError as exc:
+            raise GotprError(f"cannot listen on {host}:{port}: {exc.strerror}") from None
+
+
 def serve(cities: Mapping[str, Locator], *, host: str = "127.0.0.1", port: int = 8000,
-          log_level: str = "warning") -> None:
+          log_level: str = "warning", allow_heavy: bool = False,
+          budget_s: float = DEFAULT_BUDGET_S) -> None:
     """Run the app under uvicorn until SIGINT or SIGTERM (one process, one event loop)."""
     import uvicorn
 
-    uvicorn.run(create_app(cities), host=host, port=port, log_level=log_level,
-                http="h11", h11_max_incomplete_event_size=_MAX_REQUEST_HEAD,
-                access_log=False)
+    uvicorn.run(create_app(cities, allow_heavy=allow_heavy, budget_s=budget_s), host=host,
+                port=port, log_level=log_level, http=HeadTimeoutProtocol,
+                h11_max_incomplete_event_size=_MAX_REQUEST_HEAD, access_log=False,
+                timeout_graceful_shutdown=SHUTDOWN_TIMEOUT_S)
 
 
 _PAGE = """<!doctype html>
@@ -273,6 +374,7 @@ svg{border:1px solid #ccc;background:#fafafa;max-width:100%;height:auto}
 <svg id="map" width="420" height="420" viewBox="0 0 420 420"></svg>
 </div>
 <p id="objs"></p>
+<div id="questions"></div><p id="answered"></p>
 <script>
 // Data reaches the page only through textContent and setAttribute; the answers' map is
 // an SVG document the server escaped, parsed as XML and imported (never innerHTML).
@@ -302,9 +404,23 @@ function neighbourhood(text){
 }
 const fmt=(v,d)=>(typeof v==="number"&&isFinite(v))?v.toFixed(d):"\u2013";
 $("city").onchange=overview;
-$("f").onsubmit=ev=>{ev.preventDefault();
+let answers=[];
+function showQuestions(qs){
+  const box=$("questions"); box.replaceChildren();
+  for(const q of qs||[]){const row=document.createElement("div"),t=document.createElement("span");
+    t.textContent=q.text+" ";row.appendChild(t);
+    for(const [label,v] of [["yes","yes"],["no","no"],["don't know","dontknow"]]){
+      const b=document.createElement("button");b.type="button";b.textContent=label;
+      b.onclick=()=>{answers.push({id:q.id,text:q.text,v:v});run();};row.appendChild(b);}
+    box.appendChild(row);}
+  $("answered").textContent=answers.length?"your answers: "+answers.map(a=>a.text+" "+
+    (a.v=="dontknow"?"don't know":a.v)).join(" | "):"";
+}
+$("f").onsubmit=ev=>{ev.preventDefault();answers=[];run();};
+function run(){
   const p=new URLSearchParams({city:$("city").value,q:$("q").value,k:$("k").value,
     method:$("method").value});
+  if(answers.length) p.set("answers",answers.map(a=>a.id+":"+a.v).join(","));
   $("err").textContent="";$("notes").textContent="";$("objs").textContent="";
   $("res").tBodies[0].replaceChildren();
   fetch("locate?"+p+"&map=svg").then(r=>r.json()).then(j=>{
@@ -318,8 +434,9 @@ $("f").onsubmit=ev=>{ev.preventDefault();
       .map(n=>n.label).join(", ")||"(none)")+" | total "+j.timings_ms.total+" ms";
     $("notes").textContent=j.notes.join(" ");
     $("maplink").href="map?"+p;$("maplink").hidden=false;neighbourhood(j.map_svg);
+    showQuestions(j.questions);
   }).catch(e=>{$("err").textContent=String(e);});
-};
+}
 </script></body></html>
 """
 

@@ -11,6 +11,8 @@ import json
 import os
 import signal
 import sys
+import threading
+import time
 from pathlib import Path
 
 from gotpr.errors import BuildInterrupted, GotprError
@@ -29,13 +31,15 @@ def _print_frame(frame, fmt: str = "table") -> None:
     else:
         from rich.console import Console
         from rich.table import Table
+        from rich.text import Text
 
+        # Cells are Text, never markup: data such as '[/x]' or '[b]' prints as it is.
         table = Table(show_lines=False)
         for col in frame.columns:
-            table.add_column(str(col))
+            table.add_column(Text(str(col)))
         for row in frame.itertuples(index=False):
-            table.add_row(*("" if v is None else f"{v:.6g}" if isinstance(v, float) else str(v)
-                            for v in row))
+            table.add_row(*(Text("" if v is None else f"{v:.6g}" if isinstance(v, float)
+                                 else str(v)) for v in row))
         Console(width=200).print(table)
 
 
@@ -72,24 +76,130 @@ def cmd_build(args) -> int:
 
 
 def cmd_evaluate(args) -> int:
-    from pipelines.jobs import run_evaluation
+    if args.human:
+        return _evaluate_human(args)
+    if args.ask is not None:
+        raise GotprError("--ask needs a hand-written set: add --human FILE")
+    if args.json:
+        raise GotprError("--json goes with --human FILE (the evaluation of generated "
+                         "queries prints its tables)")
+    from pipelines.build import run_evaluation
 
-    run_evaluation(args.city, mode="full" if args.full else "quick",
-                   cities_file=args.cities_file, progress=not args.no_progress)
+    mode = "full" if args.full else "quick"
+    started = time.perf_counter()
+    run_evaluation(args.city, mode=mode, cities_file=args.cities_file,
+                   progress=not args.no_progress)
+    _print_evaluation(args.city, mode, time.perf_counter() - started)
     return 0
 
 
-def cmd_doctor(args) -> int:
+def _evaluate_human(args) -> int:
+    from gotpr.evaluate.positions import as_mapping, evaluate_set
+
+    if args.full:
+        raise GotprError("--full evaluates the generated queries; leave it out with --human")
+    from gotpr.threads import single_thread_inference
+
+    single_thread_inference()  # answers as `gotpr locate` does
+    table, per_query = evaluate_set(args.city, Path(args.human), cities_file=args.cities_file)
+    if args.json:
+        for row in table.to_dict(orient="records"):
+            print(json.dumps({"city": args.city, **as_mapping(row)}, ensure_ascii=False))
+        if args.ask is not None:
+            _evaluate_asking(args)
+        return 0
+    print(f"{args.city}: {len(per_query)} hand-written descriptions from {args.human}; top "
+          f"answer of hybrid (refined position) and, as cell_*, the cell centres before")
+    table = table.drop(columns=["split"]).round(3)
+    before = [c for c in table.columns if c.startswith("cell_")]
+    _print_frame(table.drop(columns=before))
+    print("before (cell centres of the plain ranking):")
+    _print_frame(table[["names", *before]])
+    if per_query["confidence"].isna().any():
+        print("note: no confidence calibrator (models/confidence.json): ece, acc_80 and "
+              "cov_80 are empty")
+    if args.ask is not None:
+        _evaluate_asking(args)
+    return 0
+
+
+def _evaluate_asking(args) -> None:
+    from gotpr.evaluate.ask import ask_set, wide
+
+    table, _ = ask_set(args.city, Path(args.human), max_answers=args.ask,
+                       cities_file=args.cities_file)
+    if args.json:
+        for row in table.to_dict(orient="records"):
+            print(json.dumps({"city": args.city, "table": "asking",
+                              **{k: (None if isinstance(v, float) and v != v else v)
+                                 for k, v in row.items()}}, ensure_ascii=False))
+        return
+    print(f"\nasking back: a simulated caller at each spot answers up to {args.ask} "
+          f"question(s), truthfully and with 10 % wrong answers; top answer within 25 m and "
+          f"within 40 m after 0..{args.ask} answers")
+    _print_frame(wide(table).reset_index().drop(columns=["split"]))
+
+
+def _print_evaluation(city: str, mode: str, elapsed: float) -> None:
+    """The recall and speed table ``gotpr evaluate`` prints (stderr), from the warehouse."""
+    from rich.console import Console
+    from rich.table import Table
+
     from gotpr.store import warehouse
 
+    recall = warehouse.read_table("recall", city)
+    timings = warehouse.read_table("timings", city).set_index("method")
+    wide = recall[recall["k"].isin([1, 5])].pivot_table(
+        index="method", columns=["tier", "k"], values="recall_cell", sort=False)
+    table = Table(title=f"{city}: {mode} evaluation in {elapsed:.1f} s (recall of the exact "
+                        f"cell, R@1 / R@5)")
+    table.add_column("method")
+    tiers = sorted({t for t, _ in wide.columns})
+    for tier in tiers:
+        table.add_column(tier, justify="right")
+    for col in ("queries", "queries/s", "p50 ms"):
+        table.add_column(col, justify="right")
+    for method, row in wide.iterrows():
+        t = timings.loc[method]
+        table.add_row(method, *(f"{row[(tier, 1)]:.3f} / {row[(tier, 5)]:.3f}" for tier in tiers),
+                      f"{int(t['n_queries']):,}", f"{t['queries_per_s']:.1f}",
+                      f"{t['p50_ms']:.1f}")
+    Console(stderr=True).print(table)
+
+
+def cmd_doctor(args) -> int:
+    """Leftovers of killed writes and builds (removed with --fix), and each city's
+    generation checked whole: tables its manifest lists, an index of its own cells.
+    Never removes a published generation or the only copy of a table."""
+    from gotpr.store import generations, warehouse
+
+    base = warehouse.root()
     stale = warehouse.leftovers(stale_only=True)
-    for path in stale:
+    kept = [p for p in warehouse.leftovers(only_copies=True) if warehouse.only_copy(p)]
+    abandoned, broken = [], []
+    top = base / "cities"
+    for city in sorted(p.name for p in top.iterdir() if p.is_dir()) if top.is_dir() else []:
+        claim = generations.read_claim(base, city)
+        live = claim.get("staging") if generations.claim_live(claim) else None
+        abandoned += [p for p in generations.stagings(base, city) if p.name != live]
+        name = generations.current_name(base, city)
+        gen = generations.current(base, city)
+        if name and gen is None:
+            broken.append((city, f"CURRENT names {name}, which is missing"))
+        elif gen is not None:
+            broken += [(city, problem) for problem in generations.problems(gen)]
+    for path in [*stale, *abandoned]:
         if args.fix:
             warehouse.remove_path(path)
         print(f"{'removed' if args.fix else 'stale'}: {path}")
-    if not stale:
-        print(f"warehouse {warehouse.root()}: no leftovers of killed writes")
-    return 1 if stale and not args.fix else 0
+    for path in kept:
+        print(f"kept: {path} is the only copy of {path.name.split('.old-')[0].lstrip('.')}; "
+              f"rename it back or rebuild")
+    for city, problem in broken:
+        print(f"city {city}: {problem}; run `gotpr build {city}` to repair it")
+    if not (stale or abandoned or kept or broken):
+        print(f"warehouse {base}: no leftovers of killed writes, every city whole")
+    return 1 if broken or kept or ((stale or abandoned) and not args.fix) else 0
 
 
 def cmd_sql(args) -> int:
@@ -104,7 +214,18 @@ def cmd_sql(args) -> int:
             raise GotprError(f"no such SQL file: {text} (looked in the current folder and "
                              f"{EXAMPLES_DIR})")
         text = path.read_text(encoding="utf-8")
-    _print_frame(query(text), args.format)
+    try:
+        frame = query(text)
+    except (KeyboardInterrupt, GotprError) as exc:
+        if any(t.name == "gotpr-sql" and t.is_alive() for t in threading.enumerate()):
+            # DuckDB did not stop in time and would hold the interpreter's exit: leave now.
+            stopped = isinstance(exc, KeyboardInterrupt)
+            print(f"gotpr: error: {'interrupted' if stopped else _one_line(exc)}",
+                  file=sys.stderr, flush=True)
+            sys.stdout.flush()
+            os._exit(EXIT_INTERRUPTED if stopped else EXIT_ERROR)
+        raise
+    _print_frame(frame, args.format)
     return 0
 
 
@@ -139,6 +260,10 @@ def cmd_parse(args) -> int:
     return 0
 
 
+#: Answers whose "why here" lines ``gotpr locate`` prints (``--json`` carries every one).
+_WHY_SHOWN = 3
+
+
 def cmd_locate(args) -> int:
     import time
 
@@ -147,11 +272,16 @@ def cmd_locate(args) -> int:
 
     # Before the city and the models load (seconds): a typo is refused at once.
     check_request(args.method, args.top_k)
+    from gotpr.ask.session import check_answers, parse_answer
+
+    answers = [parse_answer(a) for a in args.answer or []]
+    check_answers(args.city, answers)
     single_thread_inference()  # one query: threads would only add hand-offs
     started = time.perf_counter()
     locator = Locator.open(args.city, cities_file=args.cities_file)
     load_s = time.perf_counter() - started
-    answer = locator.locate(args.text, top_k=args.top_k, method=args.method)
+    answer = locator.locate(args.text, top_k=args.top_k, method=args.method,
+                            answers=answers)
     if args.map:
         from gotpr.report.mappage import write_map
 
@@ -161,22 +291,41 @@ def cmd_locate(args) -> int:
         return 0
     import pandas as pd
 
-    _print_frame(pd.DataFrame([r.__dict__ for r in answer.results]))
+    from gotpr.position.explain import why_lines
+
+    shown = ["rank", "lat", "lon", "radius_m", "prob", "confidence", "cell_id", "score"]
+    rows = [{k: getattr(r, k) for k in shown} for r in answer.results]
+    for row in rows:  # degrees to the decimetre, not six significant digits (10 m)
+        row["lat"], row["lon"] = f"{row['lat']:.6f}", f"{row['lon']:.6f}"
+    _print_frame(pd.DataFrame(rows))
+    for r in answer.results[:_WHY_SHOWN]:
+        lines = why_lines(r.matches)
+        if lines:
+            print(f"why #{r.rank}: " + "\n        ".join(lines))
     print("timings (ms): " + ", ".join(f"{k} {v:.2f}" for k, v in answer.timings_ms.items())
           + f" (loading the city and models once: {load_s:.1f} s)")
     for note in answer.notes:
         print(f"note: {note}")
+    for q in answer.questions:
+        print(f"question {q.id}: {q.text} (yes at {len(q.splits)} of the candidates; answer "
+              f"with --answer {q.id}=yes|no|dontknow)")
     return 0
 
 
 def cmd_serve(args) -> int:
-    from gotpr.serve import load_cities, serve
+    from gotpr.serve import check_port, load_cities, serve
 
+    if not args.request_budget > 0:
+        raise GotprError(f"--request-budget must be > 0 seconds, got {args.request_budget:g}")
+    check_port(args.host, args.port)  # before the cities load: a busy port fails at once
     locators = load_cities(args.city, cities_file=args.cities_file)
-    print(f"gotpr: serving {', '.join(locators)} on http://{args.host}:{args.port}/",
+    check_port(args.host, args.port)
+    heavy = " (ged and rerank_all offered)" if args.allow_heavy else ""
+    print(f"gotpr: serving {', '.join(locators)} on http://{args.host}:{args.port}/{heavy}",
           file=sys.stderr, flush=True)
     try:
-        serve(locators, host=args.host, port=args.port, log_level=args.log_level)
+        serve(locators, host=args.host, port=args.port, log_level=args.log_level,
+              allow_heavy=args.allow_heavy, budget_s=args.request_budget)
     except KeyboardInterrupt:  # SIGINT/SIGTERM after uvicorn's graceful shutdown
         pass
     return 0
@@ -220,6 +369,14 @@ def build_parser() -> argparse.ArgumentParser:
                    help="every query, every method (GED on a sample); default: the quick "
                         "sample of 100 queries per tier")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--human", default=None, metavar="FILE",
+                   help="score a hand-written set instead (JSON lines: id, lat, lon, text, "
+                        "has_names; optional flaw, region): errors of the top answer, "
+                        "confidence calibration")
+    p.add_argument("--json", action="store_true", help="with --human: JSON lines")
+    p.add_argument("--ask", type=int, default=None, metavar="N",
+                   help="with --human: a simulated caller answers up to N questions; success "
+                        "after 0..N answers (truthful and 10 %% wrong)")
     p.set_defaults(func=cmd_evaluate)
 
     p = sub.add_parser("train", help="retrain the embedder on the training cities' tables "
@@ -266,6 +423,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--map", default=None,
                    help="write an offline HTML map of the answers (inline SVG of the city's "
                         "streets, buildings, water and green; no tiles, no script)")
+    p.add_argument("--answer", action="append", default=None, metavar="ID=yes|no|dontknow",
+                   help="answer a question this description was asked (repeatable); the "
+                        "answers re-rank the places")
     p.set_defaults(func=cmd_locate)
 
     p = sub.add_parser("serve", help="answer descriptions over HTTP (cities loaded once)")
@@ -276,6 +436,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--port", type=int, default=8000)
     p.add_argument("--log-level", default="warning",
                    choices=["critical", "error", "warning", "info", "debug"])
+    p.add_argument("--allow-heavy", action="store_true",
+                   help="also serve ged and rerank_all (seconds a request)")
+    p.add_argument("--request-budget", type=float, default=10.0, metavar="SECONDS",
+                   help="time a request may take, queueing included (default 10)")
     p.set_defaults(func=cmd_serve)
 
     p = sub.add_parser("doctor", help="list (or --fix: remove) leftovers of killed writes")

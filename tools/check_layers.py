@@ -43,9 +43,14 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("gotpr.text",),
     ("gotpr.labels",),
     ("gotpr.model",),
-    ("gotpr.retrieval",),
+    # Asking back (issue 18): questions from the map over candidate places; locate asks
+    # them, so below retrieval.
+    ("gotpr.ask",),
+    # Positions (issue 16) beside retrieval: locate answers with them, they reuse the match.
+    ("gotpr.retrieval", "gotpr.position"),
     ("gotpr.evaluate",),
     ("gotpr.report",),
+    ("gotpr.serve_limits",),  # request budgets and the head timeout, under the service
     ("gotpr.serve",),
     ("gotpr",),  # the package facade (gotpr/__init__.py)
     # Dagster resources and IO managers: what assets are given, below the assets.
@@ -58,15 +63,6 @@ LAYERS: tuple[tuple[str, ...], ...] = (
 #: Known violations ``(importer, imported)``, module names, each with the work that
 #: removes it. Listed here so the check passes until that work lands.
 ALLOWED: dict[tuple[str, str], str] = {
-    # The views file is rebuilt by every partition write (issue 17, ``harden``).
-    ("gotpr.store.sql", "gotpr.store.warehouse"): "issue 17: write_table only writes",
-    ("gotpr.store.warehouse", "gotpr.store.sql"): "issue 17: write_table only writes",
-    # The in-process runner lives in jobs.py (issue 17, ``tidy``).
-    ("pipelines.build", "pipelines.definitions"): "issue 17: jobs.py only defines jobs",
-    ("pipelines.build", "pipelines.jobs"): "issue 17: jobs.py only defines jobs",
-    ("pipelines.definitions", "pipelines.jobs"): "issue 17: jobs.py only defines jobs",
-    ("pipelines.jobs", "pipelines.build"): "issue 17: jobs.py only defines jobs",
-    ("pipelines.jobs", "pipelines.definitions"): "issue 17: jobs.py only defines jobs",
 }
 
 

@@ -6,17 +6,22 @@ from pathlib import Path
 
 from gotpr import settings
 from gotpr.errors import NotBuiltError
-from gotpr.store import warehouse
+from gotpr.store import generations, warehouse
 
 _DEFAULT_CHECKPOINT = "gotpr-embedder.pt"
 
 
 def label_vectors_path(city: str, root: Path | None = None) -> Path:
-    return warehouse.partition_dir("label_vectors", city, root) / "part-0.parquet"
+    return warehouse.partition_file("label_vectors", city, root)
 
 
 def index_dir(city: str, root: Path | None = None) -> Path:
-    return warehouse.root(root) / "artifacts" / city / "cell_index"
+    """The cell index folder in the city's generation (legacy: under ``artifacts/``)."""
+    base = warehouse.root(root)
+    gen = generations.resolve(base, city)
+    if gen is None:
+        return base / "artifacts" / generations.check_city_name(city) / "cell_index"
+    return gen / generations.INDEX_DIR
 
 
 def require_cell_index(city: str, root: Path | None = None) -> Path:

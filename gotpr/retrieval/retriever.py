@@ -41,6 +41,7 @@ from gotpr.retrieval.paths import (
 from gotpr.retrieval.vocabulary import english_words, name_columns
 from gotpr.scene.citygraphs import CityGraphs
 from gotpr.scene.graph import SceneGraph
+from gotpr.store import warehouse
 from gotpr.threads import apply_to_torch
 
 #: A progress callback: ``(method, queries done, queries of this method)``.
@@ -105,6 +106,13 @@ class Retriever:
         NotBuiltError
             Naming the asset to materialize when a table or artifact is missing.
         """
+        # One generation for every file below, kept until the city is opened again.
+        with warehouse.pinned(city_name, root):
+            return cls._open(city_name, root, checkpoint=checkpoint, need_model=need_model)
+
+    @classmethod
+    def _open(cls, city_name: str, root: Path | None, *, checkpoint: str | None,
+              need_model: bool) -> Retriever:
         city = CityGraphs.load(city_name, root)
         # Read-only: the query path never writes the warehouse (unseen labels stay in memory).
         vectors = LabelVectors(label_vectors_path(city_name, root), read_only=True)

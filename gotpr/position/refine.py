@@ -1,0 +1,293 @@
+"""From ranked cells to distinct places: lattice search, probabilities, radius, features.
+
+For the best ``top_cells`` cells of a ranking, the observer's position is searched over a
+``step_m`` lattice covering their neighbourhoods (:mod:`gotpr.position.lattice`); each
+point's score is the structured match seen from it plus ``cell_weight`` times the
+ranking's score of the nearest of those cells (so the method's other signals, lexical
+and vector, still count). A softmax over the lattice (``temperature``) gives the
+probability mass; non-maximum suppression picks distinct places (no two within
+``nms_m``), each point's mass goes to its nearest place, and a place's radius holds
+``mass`` of its own share.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+import numpy as np
+
+from gotpr.position.explain import Match, explain
+from gotpr.position.geoms import CityGeometry, node_elements
+from gotpr.position.lattice import (
+    LatticeParams,
+    Objects,
+    Scored,
+    fine_points,
+    lattice_points,
+    score_points,
+    view,
+)
+from gotpr.retrieval.match import MatchParams, directed_relations, object_credits
+from gotpr.scene.citygraphs import CityGraphs
+from gotpr.scene.graph import SceneGraph
+
+
+@dataclass(frozen=True)
+class RefineParams:
+    """Knobs of the refinement (chosen on the hand-written ``tune`` half)."""
+
+    top_cells: int = 6
+    #: Candidates per text object: its best label matches among the top cells' nodes.
+    max_candidates: int = 24
+    cell_weight: float = 0.1
+    #: The softmax temperature over lattice scores, chosen on the tune half so that a
+    #: place's 68 % radius holds the true spot about as often as it says.
+    temperature: float = 0.12
+    nms_m: float = 30.0
+    #: Places searched on the fine lattice (the best few); the others keep their coarse
+    #: lattice point, 10 m apart.
+    fine_places: int = 8
+    mass: float = 0.68
+    #: The match's stated-distance model seen from a point (None: the match's own).
+    distance_weight: float | None = 0.8
+    distance_tolerance_m: float | None = None
+    lattice: LatticeParams = field(default_factory=LatticeParams)
+
+
+@dataclass
+class Place:
+    """One distinct answer."""
+
+    lat: float
+    lon: float
+    row: int  # the cell row it came from (nearest top cell centre)
+    score: float
+    prob: float
+    radius_m: float
+    matches: list[Match]
+
+
+@dataclass
+class Refined:
+    places: list[Place]
+    features: dict[str, float]
+
+
+class PositionModel:
+    """A city's node geometry, ready to place the observer of a description."""
+
+    def __init__(self, city: CityGraphs, geo: CityGeometry):
+        self.city, self.geo = city, geo
+        nodes = city.nodes
+        rows = city.row_of(nodes["cell_id"].to_numpy())
+        self.elem_of = node_elements(nodes, rows, city.label_idx.shape, geo)
+        # one label per element: its name when it has one, else its kind word
+        elem = self.elem_of[rows, nodes["node_id"].to_numpy()]
+        seen, first = np.unique(elem, return_index=True)
+        first = first[seen >= 0]
+        self._label = np.full(len(geo), "", dtype=object)
+        self._label[elem[first]] = nodes["label"].to_numpy(dtype=object)[first]
+        named = nodes["name"].notna().to_numpy()[first]
+        self._named = set(elem[first][named].tolist())
+        self.centres = geo.to_plane(city.lat, city.lon)
+
+    @classmethod
+    def load(cls, city: CityGraphs, root: Path | None = None) -> PositionModel | None:
+        """None for a city built before ``scene_node_geoms`` existed."""
+        geo = CityGeometry.load(city.city, float(np.mean(city.lat)), float(np.mean(city.lon)),
+                                root)
+        return None if geo is None else cls(city, geo)
+
+    def describe(self, elem: int) -> tuple[str, str, int]:
+        osm_type, osm_id = self.geo.keys[elem]
+        return str(self._label[elem]), osm_type, osm_id
+
+    def candidates(self, best_of_combo: np.ndarray, rows: np.ndarray, match: MatchParams,
+                   params: RefineParams) -> Objects:
+        """Each text object's best label matches among the nodes of the cells ``rows``."""
+        combo_of = self.city.term_combos()[1]
+        w = combo_of.shape[1] if match.max_nodes is None else min(match.max_nodes,
+                                                                   combo_of.shape[1])
+        elem = self.elem_of[rows, :w].ravel()
+        combos = combo_of[rows, :w].ravel()
+        real = elem >= 0
+        elem, combos = elem[real], combos[real]
+        per_elem, per_credit = [], []
+        for t in range(best_of_combo.shape[0]):
+            f = best_of_combo[t, combos]
+            hit = f > 0
+            e, f = elem[hit], f[hit]
+            if len(e):
+                order = np.lexsort((e, -f))
+                e, f = e[order], f[order]
+                e, first = np.unique(e, return_index=True)
+                f = f[first]
+                keep = np.argsort(-f, kind="stable")[:params.max_candidates]
+                e, f = e[keep], f[keep]
+            per_elem.append(e)
+            per_credit.append(f.astype(np.float32))
+        elems = np.unique(np.concatenate(per_elem)) if per_elem else np.zeros(0, np.int64)
+        local = [np.searchsorted(elems, e) for e in per_elem]
+        return Objects(elems=elems, local=local, credit=per_credit)
+
+    def refine(self, text: SceneGraph, rows: np.ndarray, scores: np.ndarray, sim_fn,
+               *, top_k: int, match: MatchParams | None = None,
+               params: RefineParams | None = None) -> Refined:
+        """Distinct places for ``text`` around the ranked cells ``rows`` (best first)."""
+        match = match or MatchParams()
+        params = params or RefineParams()
+        explain_match = match
+        overrides = {k: getattr(params, k) for k in ("distance_weight", "distance_tolerance_m")
+                     if getattr(params, k) is not None}
+        if overrides:
+            match = replace(match, **overrides)
+        objects, weight, best_of_combo = object_credits(text, self.city, sim_fn, match)
+        head = np.asarray(rows[:params.top_cells])
+        head_scores = np.asarray(scores[:params.top_cells], np.float64)
+        cand = self.candidates(best_of_combo, head, match, params)
+        centres = self.centres[head]
+        lat_p = params.lattice
+
+        def total_at(pts: np.ndarray):
+            seen = view(pts, self.geo, cand.elems, lat_p)
+            scored = score_points(text, objects, weight, cand, seen, match, lat_p)
+            near = np.argmin(((pts[:, None, :] - centres[None, :, :]) ** 2).sum(axis=2), axis=1)
+            return scored.total + params.cell_weight * head_scores[near], near, seen, scored
+
+        pts = lattice_points(centres, lat_p)
+        total = total_at(pts)[0]
+        prob = np.exp((total - total.max()) / params.temperature)
+        prob /= prob.sum()
+        is_anchored = anchored(text)
+        if is_anchored:
+            # distinct places on the coarse lattice (spares: the fine step moves them)
+            picks = _nms(pts, total, top_k + 3, params.nms_m)
+            fine, pick_of = fine_points(pts[picks[:params.fine_places]], lat_p)
+            rest = np.asarray(picks[params.fine_places:], np.int64)
+            fine = np.concatenate([fine, pts[rest]])
+            pick_of = np.concatenate([pick_of, params.fine_places + np.arange(len(rest))])
+            fine_total, fine_near, seen, scored = total_at(fine)
+            spots = []
+            for k in range(len(picks)):
+                mine = np.flatnonzero(pick_of == k)
+                spots.append(int(mine[int(np.argmax(fine_total[mine]))]))
+            spots.sort(key=lambda j: -fine_total[j])
+        else:
+            # Objects related to each other only: nothing says where among them the
+            # speaker stands, and the centre of the cell whose view holds them is the
+            # best guess there is (a lattice maximum would be an arbitrary point of a
+            # plateau). The places are the ranked cells' centres, their mass the lattice's.
+            fine = centres
+            fine_total, fine_near, seen, scored = total_at(fine)
+            spots = list(range(len(head)))
+        kept: list[int] = []
+        for j in spots:
+            if len(kept) < top_k and all(np.linalg.norm(fine[j] - fine[i]) >= params.nms_m
+                                         for i in kept):
+                kept.append(j)
+        xy_all = fine[kept]
+        owner = np.argmin(((pts[:, None, :] - xy_all[None, :, :]) ** 2).sum(axis=2), axis=1)
+        places = []
+        if is_anchored:
+            lat, lon = self.geo.to_latlon(xy_all)
+        else:  # the cells' own centres, not their round trip through the plane
+            lat, lon = self.city.lat[head[kept]], self.city.lon[head[kept]]
+        relations = directed_relations(text.edges)
+        for k, j in enumerate(kept):
+            mine = owner == k
+            radius = _mass_radius(pts[mine], prob[mine], fine[j], params.mass,
+                                  lat_p.fine_step_m)
+            matches = explain(text, objects, [f[j] for f in scored.credit], seen.disp[j],
+                              cand.local, cand.elems, self.describe, explain_match, relations)
+            places.append(Place(lat=float(lat[k]), lon=float(lon[k]), row=int(head[fine_near[j]]),
+                                score=float(fine_total[j]), prob=round(float(prob[mine].sum()), 4),
+                                radius_m=round(radius, 1), matches=matches))
+        here_scored = Scored(total=fine_total[kept], credit=[f[kept] for f in scored.credit])
+        features = _features(places, text, objects, here_scored, cand, self._named, pts, prob,
+                             head_scores)
+        return Refined(places=places, features=features)
+
+
+def anchored(text: SceneGraph) -> bool:
+    """Whether the description places its speaker: a relation to the observer or a
+    stated distance (else it only relates objects to each other)."""
+    return bool(text.distances) or (text.observer is not None and any(
+        text.observer in (src, dst) for src, dst, _ in text.edges))
+
+
+class RememberLast:
+    """A label-similarity function that keeps its last answer.
+
+    The ranking's structured match and the refinement ask for the same rows (the
+    description's labels against the city's terms) one after the other; wrapped once,
+    the second ask costs nothing. Other attributes are the wrapped object's.
+    """
+
+    def __init__(self, sim_fn):
+        self._fn = sim_fn
+        self._key = None
+        self._value = None
+
+    def __call__(self, text_labels, map_labels):
+        key = (tuple(text_labels), id(map_labels))
+        if key != self._key:
+            self._value = self._fn(text_labels, map_labels)
+            self._key = key
+        return self._value
+
+    def __getattr__(self, name):
+        return getattr(self._fn, name)
+
+
+def _nms(pts: np.ndarray, score: np.ndarray, k: int, min_m: float) -> list[int]:
+    """Up to ``k`` points, best first, none within ``min_m`` of a better one."""
+    work = score.astype(np.float64).copy()
+    picks = []
+    while len(picks) < k and np.isfinite(work).any():
+        i = int(np.argmax(work))
+        picks.append(i)
+        work[np.linalg.norm(pts - pts[i], axis=1) < min_m] = -np.inf
+    return picks
+
+
+def _mass_radius(pts: np.ndarray, prob: np.ndarray, xy: np.ndarray, mass: float,
+                 floor: float) -> float:
+    """Distance from ``xy`` within which ``mass`` of these points' probability lies."""
+    if not len(pts) or prob.sum() <= 0:
+        return floor
+    r = np.linalg.norm(pts - xy, axis=1)
+    order = np.argsort(r, kind="stable")
+    cum = np.cumsum(prob[order]) / prob.sum()
+    return float(max(r[order][np.searchsorted(cum, mass)], floor)) if cum[-1] > 0 else floor
+
+
+def _features(places, text, objects, here_scored, cand, named, pts, prob, head_scores):
+    """Uncalibrated evidence behind the top answer (the calibrator's inputs)."""
+    top = places[0]
+    second = places[1] if len(places) > 1 else None
+    matched = [float(f[0].max()) if f.shape[1] else 0.0 for f in here_scored.credit]
+    held = sum(len(m.held) for m in top.matches)
+    failed = sum(len(m.failed) for m in top.matches)
+    names = 0.0
+    for t, f in enumerate(here_scored.credit):
+        if f.shape[1] and f[0].max() >= 0.8:
+            best = int(cand.elems[cand.local[t][int(np.argmax(f[0]))]])
+            names = max(names, float(best in named))
+    xy = pts[int(np.argmax(prob))]
+    spread = float(np.sqrt((prob * ((pts - xy) ** 2).sum(axis=1)).sum()))
+    return {
+        "top_prob": float(top.prob),
+        "prob_margin": float(top.prob - (second.prob if second else 0.0)),
+        "score_margin": float(top.score - (second.score if second else top.score - 1.0)),
+        "radius_m": float(top.radius_m),
+        "spread_m": spread,
+        "n_objects": float(len(objects)),
+        "n_matched": float(sum(m > 0 for m in matched)),
+        "mean_credit": float(np.mean(matched)) if matched else 0.0,
+        "n_relations": float(len(text.edges)),
+        "held_frac": float(held / (held + failed)) if held + failed else 0.0,
+        "names_matched": names,
+        "cell_margin": float(head_scores[0] - head_scores[1]) if len(head_scores) > 1 else 0.0,
+        "lattice_score": float(top.score),
+    }

@@ -28,7 +28,7 @@ SHORT_MARKUP = "'<script>&</script>"  # short enough to fit along a street as it
 
 
 @dataclass
-class _Match:  # the contract's Match (CONTRACT.md), as the position work will fill it
+class _Match:  # the fields of gotpr.position.explain.Match
     query_label: str
     label: str
     osm_type: str
@@ -40,7 +40,7 @@ class _Match:  # the contract's Match (CONTRACT.md), as the position work will f
 
 
 @dataclass
-class _Placed:  # a refined answer: the fields of the contract the map reads
+class _Placed:  # a refined answer: the fields of Result the map reads
     rank: int
     cell_id: int
     lat: float
@@ -137,8 +137,8 @@ def test_neighbourhood_svg(built, city_map):
     text = render_svg(city_map, results)
     root = _svg(text)
     circles = [c for c in root.iter(f"{NS}circle") if c.get("class") == "uncertainty"]
-    # a Result without a radius (a cell centre) is drawn with the default
-    cell_radius = getattr(results[1], "radius_m", DEFAULT_RADIUS_M)
+    # a cell-centre Result is drawn with its own (cell) radius
+    cell_radius = results[1].radius_m
     assert sorted(float(c.get("r")) for c in circles) == sorted([17.5, cell_radius])
     assert sorted(_texts(root, "rank")) == ["1", "2"]
     names = _texts(root, "street-name")
@@ -237,5 +237,13 @@ def test_map_html_of_a_city_without_features(built, tmp_path):
     svg = page[page.index("<svg"):page.index("</svg>") + 6]
     root = _svg(svg)
     assert [c.get("r") for c in root.iter(f"{NS}circle") if c.get("class") == "uncertainty"
-            ] == [f"{getattr(result, 'radius_m', DEFAULT_RADIUS_M):.0f}"]
+            ] == [f"{result.radius_m:.0f}"]
     assert not [g for g in root.iter(f"{NS}g") if g.get("class") == "building"]
+
+
+def test_a_missing_radius_is_drawn_with_the_default(city_map, built):
+    _, features = built
+    at = features.geometry.iloc[_first(features, city_map, "minor")].centroid
+    root = _svg(render_svg(city_map, [_Placed(1, 1, at.y, at.x, 1.0, radius_m=float("nan"))]))
+    assert [c.get("r") for c in root.iter(f"{NS}circle") if c.get("class") == "uncertainty"
+            ] == [f"{DEFAULT_RADIUS_M:.0f}"]

@@ -48,16 +48,16 @@ def _fmt(value, spec: str, missing: str = "") -> str:
 def _why(result) -> str:
     """The answer's matches, one line each: object, distance and bearing, relations."""
     lines = []
-    for m in getattr(result, "matches", None) or []:
-        query = getattr(m, "query_label", "")
-        label = getattr(m, "label", "")
+    for m in result.matches or []:
+        query = m.query_label
+        label = m.label
         text = f"{query} \u2192 {label}" if query and query != label else str(label)
-        dist = _fmt(getattr(m, "dist_m", None), ".0f")
-        bearing = _fmt(getattr(m, "bearing_deg", None), ".0f")
+        dist = _fmt(m.dist_m, ".0f")
+        bearing = _fmt(m.bearing_deg, ".0f")
         if dist:
             text += f", {dist} m" + (f" at {bearing}\u00b0" if bearing else "")
-        held = getattr(m, "held", None) or []
-        failed = getattr(m, "failed", None) or []
+        held = m.held or []
+        failed = m.failed or []
         if held:
             text += "; holds: " + ", ".join(map(str, held))
         if failed:
@@ -70,10 +70,10 @@ def results_table(results: Sequence) -> str:
     """The answers as an HTML table (escaped)."""
     rows = []
     for r in results:
-        radius = getattr(r, "radius_m", None)
+        radius = r.radius_m
         cells = [str(int(r.rank)), f"{float(r.lat):.6f}", f"{float(r.lon):.6f}",
                  _fmt(radius, ".0f", "\u2013"), f"{float(r.score):.3f}",
-                 _fmt(getattr(r, "confidence", None), ".2f", "\u2013"),
+                 _fmt(r.confidence, ".2f", "\u2013"),
                  str(int(r.cell_id))]
         rows.append("<tr>" + "".join(f'<td class="n">{esc(c)}</td>' for c in cells)
                     + f"<td>{_why(r)}</td></tr>")

@@ -274,7 +274,7 @@ class Frame:
 
 
 def _radius(result) -> float:
-    radius = getattr(result, "radius_m", None)
+    radius = result.radius_m
     return float(radius) if radius and math.isfinite(radius) and radius > 0 else DEFAULT_RADIUS_M
 
 
@@ -451,13 +451,13 @@ def _north_arrow(frame: Frame, font: float) -> str:
 
 
 def _matches(result) -> list:
-    return list(getattr(result, "matches", None) or [])
+    return list(result.matches or [])
 
 
 def _match_title(rank: int, match) -> str:
-    query = getattr(match, "query_label", "")
-    label = getattr(match, "label", "")
-    dist = getattr(match, "dist_m", None)
+    query = match.query_label
+    label = match.label
+    dist = match.dist_m
     text = f"#{rank}: {query} \u2192 {label}" if query and query != label else f"#{rank}: {label}"
     if dist is not None and math.isfinite(dist):
         text += f" ({dist:.0f} m)"
@@ -485,9 +485,10 @@ def render_svg(city_map: CityMap, results: Sequence, *, width_px: int = 760,
     city_map
         The city's geometry (:class:`CityMap`).
     results
-        The answers in rank order: objects with ``rank``, ``lat``, ``lon`` and, where
-        they have them, ``radius_m`` (default :data:`DEFAULT_RADIUS_M`) and ``matches``
-        (objects with ``osm_type``, ``osm_id``, ``label``, ``query_label``, ``dist_m``).
+        The answers in rank order (:class:`gotpr.retrieval.locate.Result`): ``rank``,
+        ``lat``, ``lon``, ``radius_m`` (:data:`DEFAULT_RADIUS_M` where it is not a positive
+        number) and ``matches`` (:class:`gotpr.position.explain.Match`: ``osm_type``,
+        ``osm_id``, ``label``, ``query_label``, ``dist_m``).
     width_px
         The drawn width; the height follows the frame's aspect.
     margin_m, min_span_m, max_span_m
@@ -619,7 +620,7 @@ def _match_layers(city_map: CityMap, frame: Frame, shown: list, placed: _Placed,
     for r in shown:
         is_top = r is shown[0]
         for m in _matches(r):
-            row = city_map.index_of(getattr(m, "osm_type", ""), getattr(m, "osm_id", -1))
+            row = city_map.index_of(m.osm_type, m.osm_id)
             if row is None:
                 continue
             clipped = shapely.clip_by_rect(frame.project(city_map.geoms[row]),
@@ -635,7 +636,7 @@ def _match_layers(city_map: CityMap, frame: Frame, shown: list, placed: _Placed,
             near = shapely.shortest_line(shapely.Point(top_x, top_y), clipped)
             (_, _), (nx, ny) = shapely.get_coordinates(near)
             links.append(f'<path d="M{_num(top_x)} {_num(top_y)}L{_num(nx)} {_num(ny)}"/>')
-            name = str(getattr(m, "label", ""))
+            name = str(m.label)
             half = 0.29 * font * len(name)
             # Above the object's nearest part, else below, right or left of it.
             for dx, dy in ((0, -font), (0, font * 1.2), (half + font, 0), (-half - font, 0)):

@@ -241,12 +241,17 @@ def test_cli_answer_round_trip_and_bad_ids(built, locator, monkeypatch, capsys):
 
 
 def _call(app, path: str, **params):
+    """One request through the app's endpoint, in process (the client stays connected)."""
+    import anyio
     from starlette.requests import Request
+
+    async def receive():  # a client that neither sends more nor hangs up
+        await anyio.sleep_forever()
 
     route = next(r for r in app.routes if getattr(r, "path", None) == path)
     scope = {"type": "http", "method": "GET", "path": path, "headers": [],
              "query_string": urllib.parse.urlencode(params).encode()}
-    resp = route.endpoint(Request(scope))
+    resp = anyio.run(route.endpoint, Request(scope, receive))
     return resp.status_code, json.loads(resp.body)
 
 

@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from gotpr.ask import session as ask
+from gotpr.ask.choose import ASK_BELOW
 from gotpr.cities import get_city
 from gotpr.errors import GotprError, NotBuiltError
 from gotpr.position.explain import Match
@@ -265,6 +266,11 @@ class Locator:
 
     def _ask(self, results: list[Result], answers, max_questions: int, ask_questions: bool):
         """Results re-ranked by ``answers`` and the next questions (:mod:`gotpr.ask`)."""
+        confidence = results[0].confidence
+        if not answers and (not ask_questions or (
+                confidence is not None and confidence >= ASK_BELOW)):
+            # nothing to re-rank and nothing to ask: the city's map need not load
+            return results, []
         questioner = self.questioner()
         if questioner is None:
             if answers:

@@ -211,7 +211,7 @@ def read_columns(table: str, city: str, columns: list[str],
     NotBuiltError
         When the city has no partition of ``table``.
     """
-    path = partition_dir(table, city, warehouse) / "part-0.parquet"
+    path = partition_file(table, city, warehouse)
     if not path.exists():
         raise NotBuiltError(
             f"table {table!r} has no partition for city {city!r} at {path}; "

@@ -211,7 +211,19 @@ def _gotpr_sql(built: Path, query: str, **env_extra):
     env |= {"GOTPR_WAREHOUSE": str(built),
             "PYTHONPATH": str(Path(cli.__file__).parent.parent), **env_extra}
     return subprocess.Popen([sys.executable, "-m", "pipelines.cli", "sql", query], env=env,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=_default_stop_signals)
+
+
+def _default_stop_signals() -> None:
+    """The child starts as a shell would start it: SIGINT and SIGTERM at their defaults
+    and unblocked, whatever an earlier test of this process left in its own signal state
+    (a child inherits ignored dispositions and the signal mask)."""
+    import signal
+
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT, signal.SIGTERM})
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, signal.SIG_DFL)
 
 
 @pytest.mark.parametrize("signum", ["SIGINT", "SIGTERM"])

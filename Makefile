@@ -17,17 +17,13 @@ $(BIN)/gotpr: pyproject.toml
 
 setup: $(BIN)/gotpr
 
-# demo and evaluate record their runs in .dagster_home/ (git-ignored), which docs/operations.md's
-# `dagster dev` opens; only those targets set it (tests keep their own instances).
-DAGSTER_HOME ?= $(CURDIR)/.dagster_home
-
+# demo and evaluate record their runs in the warehouse's own Dagster instance
+# (warehouse/dagster_home, git-ignored), which docs/operations.md's `dagster dev` opens.
 demo: setup
-	mkdir -p $(DAGSTER_HOME)
-	DAGSTER_HOME=$(DAGSTER_HOME) HF_HUB_OFFLINE=1 $(BIN)/gotpr build helsinki
+	HF_HUB_OFFLINE=1 $(BIN)/gotpr build helsinki
 
 evaluate: setup
-	mkdir -p $(DAGSTER_HOME)
-	DAGSTER_HOME=$(DAGSTER_HOME) HF_HUB_OFFLINE=1 $(BIN)/gotpr evaluate helsinki --full
+	HF_HUB_OFFLINE=1 $(BIN)/gotpr evaluate helsinki --full
 
 test: setup
 	HF_HUB_OFFLINE=1 $(BIN)/pytest -q

@@ -297,6 +297,8 @@ def cmd_locate(args) -> int:
     rows = [{k: getattr(r, k) for k in shown} for r in answer.results]
     for row in rows:  # degrees to the decimetre, not six significant digits (10 m)
         row["lat"], row["lon"] = f"{row['lat']:.6f}", f"{row['lon']:.6f}"
+        # only the top answer carries a confidence: the others show none, not nan
+        row["confidence"] = "" if row["confidence"] is None else f"{row['confidence']:.2f}"
     _print_frame(pd.DataFrame(rows))
     for r in answer.results[:_WHY_SHOWN]:
         lines = why_lines(r.matches)

@@ -142,11 +142,15 @@ def check_answers(city: str, answers: Sequence) -> list[tuple[str, bool | None]]
 def ask_round(city: str, questioner: questions.Questioner, candidates: Sequence[Candidate],
               answers: Sequence[tuple[str, bool | None]] = (), *,
               confidence: float | None = None, max_questions: int = 3,
-              ask_below: float | None = None, error_rate: float | None = None) -> Round:
+              ask_below: float | None = None, error_rate: float | None = None,
+              stated: Sequence[str] = ()) -> Round:
     """Re-score ``candidates`` with ``answers`` and choose the next questions.
 
     Parameters
     ----------
+    stated
+        Kinds of place the description already names ("pharmacy"): "is there a pharmacy
+        near you?" would only repeat it, so such questions are not asked.
     confidence
         The first candidate's calibrated confidence (before any answer), if known: it
         becomes that candidate's prior share (:func:`temper`), and questions are asked
@@ -186,8 +190,10 @@ def ask_round(city: str, questioner: questions.Questioner, candidates: Sequence[
     rank_of[order] = np.arange(1, len(order) + 1)
     chosen: list[Question] = []
     if len(post) > 1 and conf < ask_below and max_questions > 0:
+        repeats = {f"near|{label.strip().lower()}" for label in stated}
+        skip = [*rows, *(i for i, key in enumerate(pool.keys) if key in repeats)]
         picked, gains = choose.choose(post, pool.p_yes, max_questions=max_questions,
-                                      error_rate=error_rate, exclude=rows)
+                                      error_rate=error_rate, exclude=skip)
         for q, g in zip(picked, gains, strict=True):
             p = pool.p_yes[q]
             chosen.append(Question(

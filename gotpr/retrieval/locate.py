@@ -252,7 +252,8 @@ class Locator:
         ask_ms = 0.0
         if results and asking:
             t0 = time.perf_counter()
-            results, questions = self._ask(results, answers, max_questions, ask_questions)
+            results, questions = self._ask(results, answers, max_questions, ask_questions,
+                                           stated=parsed.graph.object_labels())
             ask_ms = (time.perf_counter() - t0) * 1000
             if any(v is not None for _, v in answers):
                 notes.append("re-ranked by your answers: prob is the share after them; the "
@@ -263,7 +264,8 @@ class Locator:
         return Answer(city.city, method, parsed.graph, results, timings, notes, features,
                       context=ranking.context, questions=questions, answers=answers)
 
-    def _ask(self, results: list[Result], answers, max_questions: int, ask_questions: bool):
+    def _ask(self, results: list[Result], answers, max_questions: int, ask_questions: bool,
+             *, stated=()):
         """Results re-ranked by ``answers`` and the next questions (:mod:`gotpr.ask`)."""
         confidence = results[0].confidence
         if not answers and (not ask_questions or (
@@ -286,7 +288,7 @@ class Locator:
                                radius_m=r.radius_m if r.prob > 0 else None)
                  for r, p in zip(results, prior, strict=True)]
         rnd = ask.ask_round(self.retriever.city.city, questioner, cands, answers,
-                            confidence=results[0].confidence,
+                            confidence=results[0].confidence, stated=stated,
                             max_questions=max_questions if ask_questions else 0)
         moved = any(v is not None for _, v in answers)
         if not moved:  # nothing answered: the ranking stands as it is

@@ -1,12 +1,13 @@
 # Two commands do everything on a fresh machine:
 #   make demo   create .venv, install gotpr, build the default city (Helsinki, offline)
 #               with the quick evaluation; `make evaluate` runs the full one
-#   make test   create .venv if needed, run the test suite
+#   make test   create .venv if needed, run the whole test suite
+#   make test-fast  the unit and query tests only (pytest -m "not slow")
 PYTHON ?= python3.11
 VENV   ?= .venv
 BIN    := $(VENV)/bin
 
-.PHONY: setup demo evaluate test lint bench
+.PHONY: setup demo evaluate test test-fast lint bench
 
 $(BIN)/gotpr: pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -16,20 +17,21 @@ $(BIN)/gotpr: pyproject.toml
 
 setup: $(BIN)/gotpr
 
-# demo and evaluate record their runs in .dagster_home/ (git-ignored), which the README's
-# `dagster dev` opens; only those targets set it (tests keep their own instances).
-DAGSTER_HOME ?= $(CURDIR)/.dagster_home
-
+# demo and evaluate record their runs in the warehouse's own Dagster instance
+# (warehouse/dagster_home, git-ignored), which docs/operations.md's `dagster dev` opens.
 demo: setup
-	mkdir -p $(DAGSTER_HOME)
-	DAGSTER_HOME=$(DAGSTER_HOME) HF_HUB_OFFLINE=1 $(BIN)/gotpr build helsinki
+	HF_HUB_OFFLINE=1 $(BIN)/gotpr build helsinki
 
 evaluate: setup
-	mkdir -p $(DAGSTER_HOME)
-	DAGSTER_HOME=$(DAGSTER_HOME) HF_HUB_OFFLINE=1 $(BIN)/gotpr evaluate helsinki --full
+	HF_HUB_OFFLINE=1 $(BIN)/gotpr evaluate helsinki --full
 
 test: setup
 	HF_HUB_OFFLINE=1 $(BIN)/pytest -q
+
+# The slow tests (a browser, a Dask cluster, dagster dev, full builds, training) are marked
+# `slow` (pyproject.toml); everything else shares one session-built KITTI warehouse.
+test-fast: setup
+	HF_HUB_OFFLINE=1 $(BIN)/pytest -q -m "not slow"
 
 lint: setup
 	$(BIN)/ruff check .

@@ -12,6 +12,7 @@ from pathlib import Path
 import dagster as dg
 import pandas as pd
 
+from gotpr.evaluate.positions import open_locator, tier_positions
 from gotpr.evaluate.tiers import PAPER, EvalPlan, evaluate_city, recall_markdown, sample_per_tier
 from gotpr.labels.lexicon import TERM_LEXICAL_FILE
 from gotpr.model.query_encoder import FILE_NAME as QUERY_ENCODER_FILE
@@ -23,10 +24,12 @@ from gotpr.scene.graph import text_graphs_from_tables
 from gotpr.store import warehouse
 from gotpr.text.parse import load_nlp
 from gotpr.threads import single_thread_inference
+from pipelines.groups import EVALUATION_GROUP
 from pipelines.io_manager import ALLOW_MISSING, TABLE
 from pipelines.resources import TextResource, WarehouseResource
 
-EVAL_GROUP = "evaluation"
+#: Jittered-tier queries answered through the locator (refined positions) per plan.
+_JITTERED_POSITIONS = {"quick": 30, "full": 100}
 
 
 class EvaluationConfig(dg.Config):
@@ -88,6 +91,9 @@ def _evaluation(context: dg.AssetExecutionContext, config: EvaluationConfig,
             retriever, queries, graphs, plan.methods, max_queries=plan.sampled,
             latency_queries=plan.latency_queries, nlp=load_nlp(), mode=plan.mode,
             progress=progress, log=context.log.info)
+    # Positions on the tier whose observer stands off the cell point (issue 16).
+    jittered = tier_positions(open_locator(retriever, root=root, nlp=load_nlp()), queries,
+                              n=_JITTERED_POSITIONS[plan.mode])
     seconds = time.perf_counter() - started
     sizes = city_sizes(city.name, root, embedder)
     png = plots.recall_curve(recall, warehouse.artifact_dir(city.name, root) / "recall.png",
@@ -98,6 +104,10 @@ def _evaluation(context: dg.AssetExecutionContext, config: EvaluationConfig,
         "plot": dg.MetadataValue.md(plots.png_markdown(png, "recall@k")),
         "n_queries": len(queries), "n_cells": len(retriever.city), "mode": plan.mode,
         "seconds": round(seconds, 1),
+        **({"jittered_positions": dg.MetadataValue.md(markdown_table(
+            pd.DataFrame([jittered]).round(3)))} if jittered["n"] else {}),
+        **{f"jittered_{k}": round(v, 3) for k, v in jittered.items()
+           if k.startswith(("within", "cell_within"))},
     })
     yield dg.Output(timings, output_name="timings", metadata={
         "table": dg.MetadataValue.md(markdown_table(timings.drop(columns=["city"]))),
@@ -172,13 +182,13 @@ def build_assets(partitions: dg.PartitionsDefinition) -> list[dg.AssetsDefinitio
         name="evaluation",
         outs={
             "recall": dg.AssetOut(
-                group_name=EVAL_GROUP, kinds={"parquet"},
+                group_name=EVALUATION_GROUP, kinds={"parquet"},
                 description="Recall@1/3/5/10 (exact cell, within 25 m) per method, tier."),
             "timings": dg.AssetOut(
-                group_name=EVAL_GROUP, kinds={"parquet"},
+                group_name=EVALUATION_GROUP, kinds={"parquet"},
                 description="Latency p50/p95 per query (parse in/excluded), pairs/s."),
             "sizes": dg.AssetOut(
-                group_name=EVAL_GROUP, kinds={"parquet"},
+                group_name=EVALUATION_GROUP, kinds={"parquet"},
                 description="Bytes of graph tables, index and model, per 1000 cells."),
         },
         # The retriever opens the city's index, label cache and scene tables itself.
@@ -188,7 +198,7 @@ def build_assets(partitions: dg.PartitionsDefinition) -> list[dg.AssetsDefinitio
     # Every city's tables; a city not evaluated yet is left out.
     every_city = dg.AssetIn(metadata={ALLOW_MISSING: True})
     report = dg.asset(
-        name="evaluation_report", group_name=EVAL_GROUP, kinds={"parquet"},
+        name="evaluation_report", group_name=EVALUATION_GROUP, kinds={"parquet"},
         metadata={TABLE: "report"},
         ins={"recall": every_city, "timings": every_city, "sizes": every_city},
         description="Every built city's recall, latency and size beside the paper's figures.",

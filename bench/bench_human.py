@@ -1,15 +1,25 @@
-"""Hand-written development set: recall within 40 m per method, tune and check, in one run.
+"""Hand-written development set: recall within 40 m per method, positions and confidence.
 
 Builds each dev region (its dense centre, 50 m spacing) through Dagster up to the cell
 index, then ranks every hand-written description of that region with each method and
 prints R@1/5/10 for named and name-free descriptions, ``tune`` and ``check`` halves,
 with per-method latency beside parse alone (measured in the same run). ``--set`` picks
 the clean set (written with care), the hurried one (typed as on a phone, issue 21) or
-both side by side (the default; a ``set`` column). Tables are written to
-``<warehouse>/parquet/bench_human_*``.
+both side by side (the default; a ``set`` column). Then answers each description as
+``gotpr locate`` does and prints the top answer's error (within 10/25/40 m, median), any
+of the top 5 within 25 m and the confidence's calibration (ECE, accuracy and coverage at
+>= 0.8) beside the cell-centre figures (the before), per set.
+``--ask N`` then lets a simulated caller at each spot answer up to N questions
+(truthfully and with 10 % wrong answers; :mod:`gotpr.evaluate.ask`) and prints success
+within 25 m and R@1 within 40 m after 0..N answers and the mean number asked.
+``--fit-confidence`` fits the calibrator on the clean set's ``tune`` rows first and
+writes ``models/confidence.json``; otherwise the committed one scores the confidence.
+Tables are written to ``<warehouse>/parquet/bench_human_*``, the reliability diagram
+to ``<warehouse>/artifacts/all/bench_human_reliability.png``.
 
     .venv/bin/python bench/bench_human.py [--regions krems helsinki] [--skip-build]
         [--split tune] [--set hurried] [--methods hybrid bm25] [--show-misses]
+        [--fit-confidence] [--ask N]
 """
 
 from __future__ import annotations
@@ -37,10 +47,23 @@ def main() -> None:
     ap.add_argument("--show-misses", metavar="METHOD", default=None,
                     help="print each description METHOD missed at R@1, with its parse "
                          "(tune rows only)")
+    ap.add_argument("--fit-confidence", action="store_true",
+                    help="fit the confidence calibrator on the tune rows and write "
+                         "models/confidence.json (needs --split both)")
+    ap.add_argument("--ask", type=int, default=None, metavar="N",
+                    help="simulated caller answering up to N questions per description")
+    ap.add_argument("--ask-only", action="store_true",
+                    help="with --ask: skip the recall and position tables")
     args = ap.parse_args()
+    if args.ask_only:
+        if args.ask is None:
+            ap.error("--ask-only needs --ask N")
+        return _ask_only(args)
+    if args.fit_confidence and args.split != "both":
+        ap.error("--fit-confidence needs both halves (fit on tune, report check)")
     os.environ.setdefault("HF_HUB_OFFLINE", "1")
     os.environ.setdefault("GOTPR_WAREHOUSE", str(Path(tempfile.gettempdir()) / "gotpr_human_wh"))
-    from gotpr.evaluate import human
+    from gotpr.evaluate import human, positions
 
     cities_path = Path(os.environ["GOTPR_WAREHOUSE"]) / "human_dev_cities.toml"
     cities_path.parent.mkdir(parents=True, exist_ok=True)
@@ -61,8 +84,10 @@ def main() -> None:
     nlp = load_nlp()
     single_thread_inference()  # ranks as `gotpr locate` does
     per_query = []
+    per_position = []
     tables = []
     for region in regions:
+        locator = None
         city = human.DEV_CITY_PREFIX + region
         if not args.skip_build:
             build_city(city, cities_file=str(cities_path), select="warehouse,retrieval")
@@ -78,6 +103,11 @@ def main() -> None:
             _, pq_ = human.evaluate(retriever, rows, args.methods, nlp=nlp, set_name=set_name)
             pq_.insert(1, "region", region)
             per_query.append(pq_)
+            locator = locator or positions.open_locator(retriever, nlp=nlp)
+            pos = positions.locate_rows(locator, rows)
+            pos.insert(0, "region", region)
+            pos.insert(0, "set", set_name)
+            per_position.append(pos)
             print(f"{region}: {len(rows)} {set_name} descriptions, {len(retriever.city)} cells")
             if args.show_misses:
                 _show_misses(rows, pq_, nlp, parse_description, args.show_misses,
@@ -87,13 +117,24 @@ def main() -> None:
     if tables:
         # The asset's table, pooled over regions: the same figures as this run's own.
         pooled = pd.concat(tables, ignore_index=True)
-        pooled["hits"] = pooled["recall"] * pooled["n_queries"]
-        keys = ["set", "method", "split", "names", "k"]
-        pooled = pooled.groupby(keys, as_index=False)[["hits", "n_queries"]].sum()
-        pooled["recall"] = pooled["hits"] / pooled["n_queries"]
-        assert np.allclose(pooled.sort_values(keys)["recall"],
-                           recall.sort_values(keys)["recall"],
-                           equal_nan=True), "asset and bench disagree"
+        mine = human.wide(recall).reset_index()
+        keys = ["set", "split", "names", "method"]
+        for k in human.KS:
+            pooled[f"hits@{k}"] = pooled[f"R@{k}"].fillna(0) * pooled["n"]
+        pooled = pooled.groupby(keys, as_index=False)[
+            [*(f"hits@{k}" for k in human.KS), "n"]].sum()
+        pooled = pooled.merge(mine, on=keys, suffixes=("", "_bench"))
+        for k in human.KS:
+            assert np.allclose(pooled[f"hits@{k}"] / pooled["n"], pooled[f"R@{k}"],
+                               atol=1e-3), "asset and bench disagree"
+    per_position = pd.concat(per_position, ignore_index=True)
+    clean = per_position[per_position["set"] == "clean"]
+    calibrator = _calibrator(clean, positions, fit=args.fit_confidence)
+    if calibrator is not None:
+        per_position = positions.with_confidence(per_position, calibrator)
+    position_table = pd.concat(
+        [positions.position_table(g.drop(columns="set")).assign(set=name)
+         for name, g in per_position.groupby("set", sort=False)], ignore_index=True)
     parse_ms = []
     for text in queries["text"]:
         t0 = time.perf_counter()
@@ -108,8 +149,104 @@ def main() -> None:
         print(f"\n== ranking latency (ms, parse excluded); parse alone p50 "
               f"{np.median(parse_ms):.2f} ms in this run ==")
         print(lat.round(2).to_string())
+        print("\n== top answer of hybrid (refined position) vs the cell centres before "
+              "(cell_*); confidence P(within 25 m) ==")
+        print(_position_text(position_table))
+        print(f"\nlocate p50 {per_position['ms'].median():.1f} ms (parse included)")
+    if args.ask is not None:
+        _asking(args, queries, regions, cities_path)
     warehouse.write_table("bench_human_recall", "all", recall)
     warehouse.write_table("bench_human_queries", "all", per_query)
+    warehouse.write_table("bench_human_positions", "all", position_table)
+    warehouse.write_table("bench_human_position_queries", "all", per_position)
+    if calibrator is not None:
+        from assets.human import reliability_png
+
+        png = reliability_png(per_position[per_position["set"] == "clean"],
+                              warehouse.artifact_dir("all")
+                              / "bench_human_reliability.png", title="dev set")
+        print(f"reliability diagram: {png}")
+
+
+def _ask_only(args) -> None:
+    from gotpr.evaluate import human
+
+    cities_path = Path(os.environ["GOTPR_WAREHOUSE"]) / "human_dev_cities.toml"
+    queries = human.load_set()
+    if args.split != "both":
+        queries = queries[queries["split"] == args.split]
+    regions = args.regions or sorted(queries["region"].unique())
+    _asking(args, queries, regions, cities_path)
+
+
+def _asking(args, queries: pd.DataFrame, regions, cities_path: Path) -> None:
+    """The simulated caller on every region's descriptions (refined positions when the
+    city has node geometry); prints and stores the figures."""
+    from gotpr.evaluate import ask, human
+    from gotpr.retrieval.locate import Locator
+    from gotpr.store import warehouse
+
+    parts = []
+    for region in regions:
+        loc = Locator.open(human.DEV_CITY_PREFIX + region, cities_file=str(cities_path))
+        rows = human.rows_in_city(queries[queries["region"] == region],
+                                  loc.retriever.city.lat, loc.retriever.city.lon)
+        part = ask.evaluate_asking(loc, rows, max_answers=args.ask)
+        part.insert(0, "region", region)
+        parts.append(part)
+    per_query = pd.concat(parts, ignore_index=True)
+    table = ask.asking_table(per_query)
+    with pd.option_context("display.width", 220, "display.max_rows", 200,
+                           "display.max_columns", 30):
+        print(f"\n== asking back: a simulated caller answers up to {args.ask} question(s); "
+              f"top answer within 25 m and R@1 within 40 m after 0..{args.ask} answers ==")
+        print(ask.wide(table).to_string())
+        print("\nno question asked when the first answer was right with confidence >= 0.8:")
+        print(ask.quiet_when_sure(per_query).round(3).to_string(index=False))
+    warehouse.write_table("bench_human_asking", "all", table)
+    warehouse.write_table("bench_human_asking_queries", "all", per_query)
+
+
+def _position_text(table: pd.DataFrame) -> str:
+    """The position table, two blocks (after / before) so it fits a terminal."""
+    t = table.set_index(["set", "split", "names"])
+    after = ["n", "within_10m", "within_25m", "within_40m", "median_m", "r5_25m", "ece",
+             "acc_80", "cov_80", "median_radius_m"]
+    before = [c for c in t.columns if c.startswith("cell_")]
+    return (t[after].round(3).to_string() + "\n\nbefore (cell centres of the plain "
+            "ranking):\n" + t[before].round(3).to_string())
+
+
+def _calibrator(per_position: pd.DataFrame, positions, *, fit: bool):
+    """Fit on the tune rows (and write models/confidence.json), or load the committed one."""
+    from gotpr.position.calibration import (
+        Calibrator,
+        default_path,
+        log_candidates,
+        select_features,
+    )
+
+    if not fit:
+        return Calibrator.load() if default_path().is_file() else None
+    tune = per_position[per_position["split"] == "tune"]
+    rows = positions.feature_rows(tune)
+    raw = sorted(rows[0]["features"])
+    candidates = raw + log_candidates(rows, raw)
+    chosen = select_features(rows, candidates)
+    if not chosen:
+        raise SystemExit(f"no feature of {candidates} predicts the tune rows' hits")
+    cal = Calibrator.fit(rows, features=chosen, info={
+        "set": "bench/data/human_dev", "split": "tune", "method": "hybrid",
+        "candidates": candidates, "selected_by": "forward selection, 5-fold CV log loss"})
+    scored = positions.with_confidence(per_position, cal)
+    figures = positions.position_table(scored)
+    figures = figures[figures["names"] == "all"].set_index("split")
+    cal.info["figures"] = {split: {k: round(float(figures.loc[split, k]), 4) for k in
+                                   ("n", "within_25m", "ece", "acc_80", "cov_80")}
+                           for split in figures.index}
+    path = cal.save()
+    print(f"fitted the confidence on {len(rows)} tune rows with {', '.join(chosen)}: {path}")
+    return cal
 
 
 def _materialize_asset(city: str, cities_path: Path) -> None:

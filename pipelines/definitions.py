@@ -16,11 +16,13 @@ import dagster as dg
 from assets import evaluation, human, osm, retrieval, scene, text
 from gotpr import settings
 from gotpr.cities import load_cities, training_cities
+from gotpr.store import generations
 from pipelines.checkpoint_io import CHECKPOINT_IO, CheckpointIOManager
 from pipelines.io_manager import WarehouseIOManager
 from pipelines.jobs import city_build_job, full_evaluation_job
 from pipelines.partitions import city_partitions
 from pipelines.resources import (
+    PUBLISH_ASSET,
     HumanSetResource,
     ModelResource,
     OverpassResource,
@@ -29,7 +31,7 @@ from pipelines.resources import (
 )
 from pipelines.schedules import city_warehouse_job, weekly_city_refresh
 
-#: The blocking scene checks; a failing one rolls the city's refresh back.
+#: The blocking scene checks; a failing one abandons the city's build.
 ALL_CHECKS = osm.with_rollback([*scene.scene_checks])
 
 
@@ -37,15 +39,15 @@ def build_assets(partitions: dg.PartitionsDefinition,
                  training: list[str]) -> list[dg.AssetsDefinition]:
     """Every asset, the city ones partitioned by ``partitions``; ``training`` names the
     training cities (the embedder's sources when it retrains)."""
-    # A failing step of a refresh (a blocking check included) rolls the city's tables back.
     osm_features, snapshot = osm.build_assets(partitions)
-    return [
-        *osm.with_rollback([osm_features, *scene.build_assets(partitions), snapshot]),
+    # A failing step of a city's build (a blocking check included) abandons the build.
+    return osm.with_rollback([
+        osm_features, *scene.build_assets(partitions), snapshot,
         *text.build_assets(partitions),
         *retrieval.build_assets(partitions, training),
         *evaluation.build_assets(partitions),
         *human.build_assets(partitions),
-    ]
+    ])
 
 
 def default_resources(cities_file: Path | str | None = None,
@@ -94,10 +96,26 @@ def build_definitions(cities_file: Path | str | None = None,
 def materialize(definitions: dg.Definitions, selection, partition_key: str | None = None,
                 **kwargs) -> dg.ExecuteInProcessResult:
     """:func:`dagster.materialize` of ``selection`` with the assets, checks and resources of
-    ``definitions`` (``resources=`` in ``kwargs`` adds to or replaces some of them)."""
+    ``definitions`` (``resources=`` in ``kwargs`` adds to or replaces some of them).
+
+    A city's run also materializes ``snapshots``, the step that publishes the run's
+    generation (:mod:`gotpr.store.generations`), whatever else ``selection`` names.
+    """
     resources = dict(definitions.resources or {}) | kwargs.pop("resources", {})
-    return dg.materialize([*definitions.assets, *definitions.asset_checks], selection=selection,
-                          partition_key=partition_key, resources=resources, **kwargs)
+    if partition_key is not None and selection is not None:
+        selection = (dg.AssetSelection.from_coercible(selection)
+                     | dg.AssetSelection.assets(PUBLISH_ASSET))
+    try:
+        return dg.materialize([*definitions.assets, *definitions.asset_checks],
+                              selection=selection, partition_key=partition_key,
+                              resources=resources, **kwargs)
+    finally:
+        store = resources.get("store")
+        if partition_key is not None and isinstance(store, WarehouseResource):
+            # The run ran in this process: a claim it left (a run that skipped its
+            # publish, the city being unchanged) must not hold the city for this
+            # process's next run.
+            generations.release(store.path(), partition_key)
 
 
 defs = build_definitions()

@@ -21,6 +21,8 @@ from conftest import TEST_CITIES, pipeline_defs  # noqa: E402
 from gotpr.store import snapshots, warehouse  # noqa: E402
 from pipelines.definitions import materialize  # noqa: E402
 
+pytestmark = pytest.mark.slow  # a Dask cluster and two full city builds
+
 CITIES = ("kitti", "toronto_downtown")
 TABLES = ("osm_features", "cells", "scene_nodes", "scene_edges")
 
@@ -42,7 +44,7 @@ def _frame(table, city, root):
     return frame
 
 
-@pytest.mark.timeout(300)
+@pytest.mark.timeout(900)  # a safety net: step processes start slowly on a busy machine
 def test_two_cities_on_dask_equal_an_in_process_build(tmp_path, cluster):
     from pipelines import distributed as dask_location
 

@@ -2,7 +2,6 @@
 
 import json
 
-import dagster as dg
 import numpy as np
 import pytest
 from conftest import pipeline_defs
@@ -10,28 +9,21 @@ from conftest import pipeline_defs
 from gotpr.errors import GotprError, NotBuiltError, UnknownCityError
 from gotpr.retrieval.locate import Locator
 from gotpr.retrieval.methods.registry import METHODS
-from gotpr.retrieval.paths import checkpoint_path
+from gotpr.retrieval.paths import checkpoint_path, index_dir
 from gotpr.retrieval.retriever import Retriever
 from gotpr.scene.graph import SceneGraph
 from gotpr.store import warehouse
 from pipelines.cli import main as cli
 from pipelines.definitions import materialize
-from pipelines.resources import TextResource
 
 pytestmark = pytest.mark.skipif(not checkpoint_path().exists(),
                                 reason="the committed embedder checkpoint is missing")
 
 
 @pytest.fixture(scope="module")
-def built(tmp_path_factory):
-    root = tmp_path_factory.mktemp("wh")
-    result = materialize(
-        pipeline_defs(root),
-        dg.AssetSelection.all() - dg.AssetSelection.assets("evaluation_report"),
-        partition_key="kitti", resources={"text": TextResource(per_cell=1)},
-    )
-    assert result.success
-    return root, result
+def built(kitti_built):
+    """The session's KITTI warehouse (tests/conftest.py): read, never written, here."""
+    return kitti_built
 
 
 @pytest.fixture(scope="module")
@@ -53,7 +45,7 @@ def test_every_asset_materialized_with_metadata(built):
     for _, g in recall.groupby(["method", "tier"]):
         assert np.all(np.diff(g.sort_values("k")["recall_cell"].to_numpy()) >= -1e-9)
     sizes = warehouse.read_table("sizes", "kitti", root).set_index("artifact")["bytes"]
-    index_files = root / "artifacts" / "kitti" / "cell_index"
+    index_files = index_dir("kitti", root)
     encoder = (index_files / "query_encoder.npz").stat().st_size
     lexicon = (index_files / "term_lexical.npz").stat().st_size
     assert (sizes["query_encoder"], sizes["term_lexicon"]) == (encoder, lexicon)
@@ -62,6 +54,18 @@ def test_every_asset_materialized_with_metadata(built):
         - encoder - lexicon > 0
     assert sizes["graphs+index"] == sizes[["cells", "scene_nodes", "scene_edges",
                                            "cell_index"]].sum()
+
+
+def test_jittered_tier_reports_the_top_answers_position(built):
+    _, result = built
+    meta = {m.asset_key.to_user_string(): m.materialization.metadata
+            for m in result.get_asset_materialization_events()}["recall"]
+    assert "| tier | n | within_10m | within_25m |" in meta["jittered_positions"].value
+    within10, within25 = meta["jittered_within_10m"].value, meta["jittered_within_25m"].value
+    assert 0 <= within10 <= within25 <= 1
+    # the observer stands at most 10 m off its cell point: the cell centre is within 25 m
+    # of the spot whenever the right cell is first, which the ranking does for most
+    assert meta["jittered_cell_within_25m"].value >= 0.3
 
 
 def test_learned_and_structured_methods_beat_chance(built):
@@ -145,7 +149,10 @@ def test_locate_json_and_map(built, tmp_path, capsys, monkeypatch):
     assert {"cell_id", "lat", "lon", "score"} <= set(answer["results"][0])
     assert "parse" in answer["timings_ms"] and "total" in answer["timings_ms"]
     assert any(n["observer"] for n in answer["query_graph"]["nodes"])
-    assert out.exists() and "leaflet" in out.read_text().lower()
+    page = out.read_text()  # the offline map: inline SVG of the city, no script, no CDN
+    assert "<svg" in page and 'class="uncertainty"' in page and page.count('class="answer"') == 3
+    assert "<script" not in page and "leaflet" not in page.lower()
+    assert "There is a parking north of me and a tram stop." in page
 
 
 def test_locate_finds_a_described_cell(built):
@@ -208,8 +215,8 @@ def test_training_regions_are_evaluated_on_test_cells_only():
     assert len(query_cells(get_city("kitti"), cells)) == 3
 
 
-def test_cross_city_report(built):
-    root, _ = built
+def test_cross_city_report(kitti_copy):
+    root = kitti_copy
     result = materialize(pipeline_defs(root), ["evaluation_report"])
     assert result.success
     report = warehouse.read_table("report", "all", root)
@@ -271,6 +278,7 @@ def test_label_similarity_against_own_terms_equals_the_plain_form(retriever):
         assert np.allclose(sim(labels, terms), plain, atol=1e-6, rtol=0), text
 
 
+@pytest.mark.slow  # a fresh interpreter loading the city
 def test_queries_are_embedded_without_torch(built):
     """A one-off hybrid locate embeds the query with the index's numpy encoder: neither
     torch nor the joint model loads (they cost more than the rest of the command)."""
@@ -278,7 +286,7 @@ def test_queries_are_embedded_without_torch(built):
     import sys
 
     root, _ = built
-    assert (root / "artifacts" / "kitti" / "cell_index" / "query_encoder.npz").is_file()
+    assert (index_dir("kitti", root) / "query_encoder.npz").is_file()
     code = ("import sys, json; from gotpr.retrieval.locate import Locator; "
             f"loc = Locator.open('kitti', root={str(root)!r}); "
             f"a = loc.locate({_QUERIES[0]!r}, top_k=3); "
@@ -324,10 +332,106 @@ def test_an_index_without_the_exported_encoder_embeds_with_torch(built, tmp_path
     root, _ = built
     copy = tmp_path / "wh"
     shutil.copytree(root, copy)
-    (copy / "artifacts" / "kitti" / "cell_index" / "query_encoder.npz").unlink()
+    (index_dir("kitti", copy) / "query_encoder.npz").unlink()
     old = Retriever.open("kitti", copy)
     new = Retriever.open("kitti", root)
     assert old.query_encoder is None and old._model is not None
     graph = SceneGraph(labels=["parking", "school"], edges=[(0, 1, "north")])
     assert np.abs(old.embed_query(graph) - new.embed_query(graph)).max() < 1e-5
     assert np.array_equal(old.rank(graph, "hybrid").rows[:5], new.rank(graph, "hybrid").rows[:5])
+
+
+def test_locate_answers_distinct_positions_with_why_here(built, capsys, monkeypatch):
+    from gotpr.position.explain import Match
+    from gotpr.scene.geometry import haversine_m
+
+    root, _ = built
+    loc = Locator.open("kitti", root=root)
+    assert loc.position is not None
+    desc = warehouse.read_table("descriptions", "kitti", root)
+    jittered = desc[desc["tier"] == "jittered"].head(20)
+    nodes = warehouse.read_table("scene_nodes", "kitti", root)
+    known = set(zip(nodes["osm_type"], nodes["osm_id"], strict=True))
+    for row in jittered.itertuples():
+        answer = loc.locate(row.text, top_k=5)
+        res = answer.results
+        assert [r.rank for r in res] == list(range(1, len(res) + 1)) and len(res) == 5
+        lat, lon = np.array([r.lat for r in res]), np.array([r.lon for r in res])
+        gaps = haversine_m(lat[:, None], lon[:, None], lat[None], lon[None])
+        assert (gaps[np.triu_indices(len(res), 1)] >= 29.9).all()  # distinct places
+        assert all(r.radius_m > 0 and 0 <= r.prob <= 1 for r in res)
+        assert sum(r.prob for r in res) <= 1 + 1e-3 and res[0].prob > 0  # 4 decimals
+        assert all(r.confidence is None for r in res[1:])
+        assert int(res[0].cell_id) in set(loc.retriever.city.cell_ids.tolist())
+        for m in res[0].matches:
+            assert isinstance(m, Match) and (m.osm_type, m.osm_id) in known
+            assert m.dist_m >= 0 and 0 <= m.bearing_deg < 360
+        assert {"top_prob", "prob_margin", "radius_m", "n_matched", "names_matched"} <= set(
+            answer.features)
+        assert "refine" in answer.timings_ms
+        if not any(answer.query_graph.observer in e[:2] for e in answer.query_graph.edges):
+            # objects related to each other only: nothing places the speaker among them
+            assert (res[0].lat, res[0].lon) == (res[0].cell_lat, res[0].cell_lon)
+    data = json.loads(json.dumps(answer.to_json()))
+    top = data["results"][0]
+    assert {"lat", "lon", "radius_m", "prob", "confidence", "cell_id", "cell_lat", "cell_lon",
+            "matches"} <= set(top)
+    assert top["matches"] and {"query_label", "label", "osm_type", "osm_id", "dist_m",
+                               "bearing_deg", "held", "failed"} == set(top["matches"][0])
+    assert data["features"]["top_prob"] == pytest.approx(answer.features["top_prob"], abs=1e-6)
+    monkeypatch.setenv("GOTPR_WAREHOUSE", str(root))
+    assert cli(["locate", "kitti", str(jittered.iloc[0].text)]) == 0
+    printed = capsys.readouterr().out
+    assert "radius_m" in printed and "why #1:" in printed and " -> " in printed
+
+
+def test_a_city_built_before_node_geometry_answers_cell_centres(built, tmp_path):
+    import shutil
+
+    root, _ = built
+    old = tmp_path / "old"
+    shutil.copytree(root, old)
+    warehouse.drop_partition("scene_node_geoms", "kitti", old)
+    loc = Locator.open("kitti", root=old)
+    assert loc.position is None
+    answer = loc.locate("There is a parking north of me and a tram stop.", top_k=3)
+    assert len(answer.results) == 3
+    assert all((r.lat, r.lon) == (r.cell_lat, r.cell_lon) for r in answer.results)
+    assert any("without node geometry" in n and "rebuild" in n for n in answer.notes)
+
+
+def test_a_spot_off_the_cell_point_is_found_from_its_distances_and_directions(built):
+    """Described from a spot 20 m off a cell point, with the nearest named objects' real
+    distances and directions, the answer lands nearer the spot than the cell centre."""
+    from gotpr.scene.geometry import haversine_m, offset_latlon
+
+    root, _ = built
+    loc = Locator.open("kitti", root=root)
+    geo, city = loc.position.geo, loc.retriever.city
+    names = loc.retriever.city.nodes.dropna(subset=["name"]).drop_duplicates(
+        ["osm_type", "osm_id"])
+    elems = loc.position.geo.element_index(names["osm_type"], names["osm_id"])
+    elems = elems[elems >= 0]
+    compass = ["north", "northeast", "east", "southeast", "south", "southwest", "west",
+               "northwest"]
+    tried = found = 0
+    for row in range(0, len(city), max(1, len(city) // 40)):
+        lat, lon = offset_latlon(float(city.lat[row]), float(city.lon[row]), 20.0, 0.0)
+        from gotpr.position.lattice import LatticeParams, view
+
+        seen = view(geo.to_plane([lat], [lon]), geo, elems, LatticeParams())
+        order = np.argsort(seen.dist[0])[:3]
+        if seen.dist[0, order[-1]] > 45 or seen.dist[0, order[0]] < 3:
+            continue
+        parts = []
+        for k in order:
+            east, north = seen.disp[0, k]
+            word = compass[int((np.degrees(np.arctan2(east, north)) % 360 + 22.5) // 45) % 8]
+            label = loc.position.describe(int(elems[k]))[0]
+            parts.append(f"{label} is about {seen.dist[0, k]:.0f} m {word} of me")
+        answer = loc.locate(". ".join(parts) + ".", top_k=3)
+        top = answer.results[0]
+        tried += 1
+        refined = haversine_m(lat, lon, top.lat, top.lon)
+        found += int(refined < 12 and refined < haversine_m(lat, lon, top.cell_lat, top.cell_lon))
+    assert tried >= 5 and found >= 0.6 * tried, (found, tried)

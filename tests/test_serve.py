@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import html
 import json
 import os
 import signal
@@ -12,6 +13,8 @@ import time
 import urllib.error
 import urllib.parse
 import urllib.request
+import xml.etree.ElementTree as ET
+from pathlib import Path
 
 import conftest
 import pytest
@@ -27,6 +30,7 @@ pytestmark = pytest.mark.skipif(not checkpoint_path().exists(),
                                 reason="the committed embedder checkpoint is missing")
 
 CITY = "kitti"
+CHROMIUM = Path("/usr/bin/chromium")
 TEXTS = [
     "a church north of me, a bank east of it",
     "I'm standing next to a tram stop; there is a cafe to my east and a pharmacy behind me",
@@ -35,19 +39,9 @@ TEXTS = [
 
 
 @pytest.fixture(scope="module")
-def built(tmp_path_factory, shared_osm):
-    """KITTI built through the Dagster pipeline (warehouse, text, retrieval) in a tmp dir."""
-    shared_osm("karlsruhe-kitti-0005.osm.bz2")
-    base = tmp_path_factory.mktemp("serve")
-    root = base / "wh"
-    with pytest.MonkeyPatch.context() as mp:
-        mp.setenv("GOTPR_WAREHOUSE", str(root))
-        mp.setenv("DAGSTER_HOME", str(base / "dagster_home"))
-        (base / "dagster_home").mkdir()
-        from pipelines.build import build_city
-
-        build_city(CITY, cities_file=str(TEST_CITIES), select="warehouse,text,retrieval")
-    return root
+def built(kitti_built):
+    """The session's KITTI warehouse (warehouse, text, retrieval; tests/conftest.py)."""
+    return kitti_built.root
 
 
 def _free_port() -> int:
@@ -155,11 +149,87 @@ def test_html_page_and_city_list(server):
     assert 48.9 < lat < 49.1 and 8.3 < lon < 8.5
 
 
-def test_folium_map_page(server):
+def test_offline_map_page(server):
+    """``/map``: the answers' neighbourhood drawn from the warehouse; no script, no CDN."""
     base, _ = server
     status, ctype, body = _get(f"{base}/map?city={CITY}&q=a+church+north+of+me&k=3")
+    page = body.decode("utf-8")
     assert status == 200 and ctype.startswith("text/html")
-    assert b"L.circle" in body and body.count(b"L.marker") == 3
+    with urllib.request.urlopen(f"{base}/map?city={CITY}&q=a+church", timeout=60) as resp:
+        assert resp.headers["Content-Security-Policy"].startswith("default-src 'none'")
+    assert page.count('class="uncertainty"') == 3 and 'class="building"' in page
+    assert "<script" not in page and "https://" not in page
+    assert "http://" not in page.replace('xmlns="http://www.w3.org/2000/svg"', "")
+
+
+#: Issue 20 row 4: this description ran script in folium's /map; markup beside it.
+XSS = ["a church and the X${alert(document.domain)}Y to my east",
+       'a "><img src=x onerror=alert(1)> cafe north of me, a <script>alert(2)</script> bank']
+
+
+@pytest.mark.parametrize("text", XSS)
+def test_description_text_never_becomes_markup(server, text):
+    """What a description says reaches /map and the page's SVG only as escaped text."""
+    base, _ = server
+    status, _, body = _get(f"{base}/map?{urllib.parse.urlencode({'city': CITY, 'q': text})}")
+    page = body.decode("utf-8")
+    assert status == 200 and "<script" not in page and "<img" not in page
+    assert html.escape(text, quote=True) in page  # the description, shown as text
+    status, _, body = _get(_locate_url(base, city=CITY, q=text, k=3, map="svg"))
+    served = json.loads(body)
+    svg = ET.fromstring(served["map_svg"])  # well-formed: the page's DOMParser takes it
+    assert svg.tag == "{http://www.w3.org/2000/svg}svg"
+    assert not [el for el in svg.iter() if el.tag.rsplit("}", 1)[-1] in ("script", "img",
+                                                                         "foreignObject")]
+    assert all(not key.startswith("on") for el in svg.iter() for key in el.attrib)
+    circles = [el for el in svg.iter() if el.get("class") == "uncertainty"]
+    assert len(circles) == len(served["results"]) == 3
+
+
+def test_locate_map_parameter_is_checked(server):
+    base, _ = server
+    status, _, body = _get(_locate_url(base, city=CITY, q="a church", map="png"))
+    assert status == 400 and json.loads(body)["error"] == "map must be 'svg' or left out"
+
+
+def test_page_draws_the_map_in_headless_chromium(server, tmp_path):
+    """The page draws the answers' SVG with its circles; the payload of issue 20 row 4
+    runs nowhere (a dialog or a page error fails the test)."""
+    if not CHROMIUM.exists():
+        pytest.skip(f"{CHROMIUM} not found: install Debian's chromium package")
+    sync_playwright = pytest.importorskip("playwright.sync_api").sync_playwright
+    base, _ = server
+    dialogs, errors = [], []
+    with sync_playwright() as pw:
+        browser = pw.chromium.launch(executable_path=str(CHROMIUM), headless=True)
+        try:
+            page = browser.new_page(viewport={"width": 1200, "height": 1000})
+            page.on("dialog", lambda d: (dialogs.append(d.message), d.dismiss()))
+            page.on("pageerror", lambda exc: errors.append(str(exc)))
+            page.set_default_timeout(30_000)
+            page.goto(base + "/")
+            page.locator("#map circle").first.wait_for(state="attached")  # the cell overview
+            for i, text in enumerate(XSS):
+                page.fill("#q", text)
+                page.fill("#k", "3")
+                page.click("button")
+                page.locator("#map.gotpr-map circle.uncertainty").nth(2).wait_for(
+                    state="attached")
+                assert page.locator("#map circle.uncertainty").count() == 3
+                assert page.locator("#map g.building path").count() >= 1
+                assert page.locator("#res tbody tr").count() == 3
+                page.screenshot(path=str(tmp_path / f"page-{i}.png"))
+                # the next query must replace the map, not keep this one
+                page.evaluate("document.getElementById('map').classList.remove('gotpr-map')")
+            page.goto(f"{base}/map?{urllib.parse.urlencode({'city': CITY, 'q': XSS[0]})}")
+            page.locator("svg circle.uncertainty").first.wait_for(state="attached")
+            assert page.get_by_text(XSS[0]).count() == 1
+            page.screenshot(path=str(tmp_path / "map.png"), full_page=True)
+        finally:
+            browser.close()
+    assert not dialogs, f"script from the description ran: {dialogs}"
+    assert not errors, f"JavaScript errors: {errors}"
+    print(f"screenshots in {tmp_path}")
 
 
 BAD = [
@@ -177,6 +247,10 @@ BAD = [
     ({"city": CITY, "q": "a church", "k": str(MAX_TOP_K + 1)}, 400, "k must be between 1 and"),
     ({"city": CITY, "q": "a church", "k": "five"}, 400, "k must be an integer"),
     ({"city": CITY, "q": "a church", "method": "psychic"}, 400, "unknown method 'psychic'"),
+    ({"city": CITY, "q": "a church", "k": "5_0"}, 400, "k must be an integer"),
+    ({"city": CITY, "q": "a church", "k": " 5"}, 400, "k must be an integer"),
+    ({"city": CITY, "q": "a church", "method": "ged"}, 403, "start gotpr serve with --allow"),
+    ({"city": CITY, "q": "a church", "method": "rerank_all"}, 403, "is not served here"),
 ]
 
 
@@ -206,6 +280,123 @@ def test_unknown_endpoint_and_server_still_answers(server):
     assert status == 200 and proc.poll() is None
 
 
+def test_other_http_methods_get_a_json_405(server):
+    base, _ = server
+    request = urllib.request.Request(_locate_url(base, city=CITY, q="a church"), method="POST",
+                                     data=b"")
+    try:
+        urllib.request.urlopen(request, timeout=60)
+        raise AssertionError("POST was answered")
+    except urllib.error.HTTPError as exc:
+        assert exc.code == 405
+        assert json.loads(exc.read())["error"] == ("method POST is not allowed on /locate; "
+                                                   "use GET")
+
+
+def _start(built, *extra) -> tuple[str, subprocess.Popen]:
+    port = _free_port()
+    env = dict(os.environ, GOTPR_WAREHOUSE=str(built), GOTPR_CITIES=str(TEST_CITIES),
+               HF_HUB_OFFLINE="1")
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "pipelines.cli", "serve", "--city", CITY, "--port", str(port),
+         *extra], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+        start_new_session=True)
+    base = f"http://127.0.0.1:{port}"
+    deadline = time.monotonic() + 180
+    while time.monotonic() < deadline and proc.poll() is None:
+        try:
+            if _get(base + "/health")[0] == 200:
+                return base, proc
+        except OSError:
+            time.sleep(0.3)
+    proc.kill()
+    pytest.fail(f"gotpr serve did not start: {proc.communicate()[1][-2000:]}")
+
+
+def _stop(proc: subprocess.Popen) -> None:
+    if proc.poll() is None:
+        os.kill(proc.pid, signal.SIGTERM)
+        try:
+            proc.wait(timeout=30)
+        except subprocess.TimeoutExpired:
+            os.kill(proc.pid, signal.SIGKILL)
+            proc.wait(timeout=30)
+
+
+def _raw(port: int, head: bytes) -> socket.socket:
+    sock = socket.create_connection(("127.0.0.1", port), timeout=60)
+    sock.sendall(head)
+    return sock
+
+
+def _timed_get(url: str) -> float:
+    started = time.monotonic()
+    status, _, body = _get(url)
+    assert status == 200, body
+    return time.monotonic() - started
+
+
+@pytest.mark.slow
+def test_hung_up_heavy_requests_are_dropped_and_half_sent_heads_closed(built):
+    """Row 5: clients that hang up stop costing anything, and half-sent requests do not
+    hold connections. Times here are relative to one heavy request of the same run."""
+    base, proc = _start(built, "--allow-heavy", "--request-budget", "120")
+    port = int(base.rsplit(":", 1)[1])
+    try:
+        heavy = _locate_url(base, city=CITY, q=TEXTS[1], k=100, method="rerank_all")
+        one = min(_timed_get(heavy) for _ in range(3))
+        head = (f"GET {heavy[len(base):]} HTTP/1.1\r\nHost: x\r\n\r\n").encode()
+        n = 80
+        flood = [_raw(port, head) for _ in range(n)]
+        time.sleep(0.5)
+        for sock in flood:  # every client hangs up before its answer
+            sock.close()
+        # Queued behind n heavy requests this would take about n * one; dropped, it does not.
+        waited = _timed_get(_locate_url(base, city=CITY, q=TEXTS[0], k=3, method="bm25"))
+        print(f"one heavy request {one:.2f} s; bm25 after {n} hung-up heavy ones {waited:.2f} s")
+        # All n computed would take n * one at least; dropped, it takes about one query.
+        assert waited < n * one / 2
+
+        half = [_raw(port, b"GET /health HTTP/1.1\r\nHost: x\r\n") for _ in range(50)]
+        assert _get(base + "/health")[0] == 200  # still answering while they hang
+        deadline = time.monotonic() + 60
+        for sock in half:  # the server closes each after its head timeout
+            sock.settimeout(max(1.0, deadline - time.monotonic()))
+            assert sock.recv(1024) == b""
+            sock.close()
+        assert proc.poll() is None
+    finally:
+        _stop(proc)
+
+
+def test_a_request_over_its_budget_is_a_json_503(built):
+    base, proc = _start(built, "--allow-heavy", "--request-budget", "0.001")
+    try:
+        status, ctype, body = _get(_locate_url(base, city=CITY, q=TEXTS[1], k=5,
+                                               method="rerank_all"))
+        assert status == 503 and ctype.startswith("application/json")
+        assert "longer than its budget of 0.001 s" in json.loads(body)["error"]
+        assert _get(base + "/health")[0] == 200
+    finally:
+        _stop(proc)
+
+
+def test_a_busy_or_bad_port_is_one_line(built):
+    env = dict(os.environ, GOTPR_WAREHOUSE=str(built), GOTPR_CITIES=str(TEST_CITIES),
+               HF_HUB_OFFLINE="1")
+    with socket.socket() as busy:
+        busy.bind(("127.0.0.1", 0))
+        busy.listen()
+        for port, message in ((busy.getsockname()[1], "cannot listen on 127.0.0.1:"),
+                              (99999, "--port must be between 1 and 65535, got 99999")):
+            done = subprocess.run([sys.executable, "-m", "pipelines.cli", "serve", "--city",
+                                   CITY, "--port", str(port)], env=env, capture_output=True,
+                                  text=True, timeout=120, start_new_session=True)
+            assert done.returncode == 2, done.stderr
+            assert message in done.stderr and done.stderr.count("\n") == 1
+
+
+@pytest.mark.slow  # a second server process
 def test_sigterm_stops_the_server_cleanly(built, tmp_path):
     """A second server, stopped by SIGTERM to its pid: exit 0, port released."""
     port = _free_port()

@@ -14,30 +14,59 @@ from pathlib import Path
 
 import numpy as np
 
+from gotpr.ask import session as ask
+from gotpr.ask.choose import ASK_BELOW
 from gotpr.cities import get_city
 from gotpr.errors import GotprError, NotBuiltError
+from gotpr.position.explain import Match
+from gotpr.position.refine import PositionModel, RefineParams, RememberLast
 from gotpr.retrieval.context import QueryContext
 from gotpr.retrieval.methods.registry import method_named
 from gotpr.retrieval.retriever import Retriever
 from gotpr.retrieval.vocabulary import name_vocabulary
 from gotpr.scene.graph import SceneGraph
 from gotpr.store import warehouse
-from gotpr.store.atomic import atomic_file
 from gotpr.text.parse import load_nlp, parse_description
 
 #: Below this best match score the answer carries a "weak match" note.
 _WEAK_MATCH = 0.25
+#: Candidate places the questions choose between (at least top-k).
+_ASK_CANDIDATES = 8
+#: Scores to probabilities over unrefined cell candidates (softmax; fitted on tune).
+_SCORE_TEMPERATURE = 1.0
 #: Parsed once at load.
 _WARM_UP = "I am at a corner; a cafe is to my north and a bus stop is east of the cafe."
 
 
+#: Without geometry (or without objects) an answer is a cell centre: every point of a
+#: 50 m cell lies within 35 m of it.
+_CELL_RADIUS_M = 35.0
+
+__all__ = ["Answer", "Locator", "Match", "Result", "check_request"]
+
+
 @dataclass
 class Result:
+    """One distinct answer.
+
+    ``lat``/``lon`` are the refined position (the cell centre for a city built without
+    ``scene_node_geoms``); ``cell_id``, ``cell_lat``, ``cell_lon`` the cell it came from;
+    ``radius_m`` holds 68 % of the answer's probability mass; ``prob`` its share of the
+    mass over the distinct answers; ``confidence`` (rank 1 only, when a calibrator is
+    installed) the calibrated probability that it is within 25 m; ``matches`` why here.
+    """
+
     rank: int
     cell_id: int
     lat: float
     lon: float
     score: float
+    cell_lat: float = 0.0
+    cell_lon: float = 0.0
+    radius_m: float = _CELL_RADIUS_M
+    prob: float = 0.0
+    confidence: float | None = None
+    matches: list[Match] = field(default_factory=list)
 
 
 @dataclass
@@ -48,9 +77,16 @@ class Answer:
     results: list[Result]
     timings_ms: dict[str, float]
     notes: list[str] = field(default_factory=list)
+    #: Uncalibrated evidence behind the top answer's confidence (see
+    #: :func:`gotpr.position.refine.PositionModel.refine`); empty without refinement.
+    features: dict[str, float] = field(default_factory=dict)
     #: The ranking's :class:`~gotpr.retrieval.context.QueryContext` (match scores,
     #: vector search, ...), for callers that refine the answer; not in the JSON.
     context: QueryContext | None = field(default=None, repr=False, compare=False)
+    #: Questions that would tell the candidates apart (issue 18), best first.
+    questions: list[ask.Question] = field(default_factory=list)
+    #: The answers this ranking used, as ``(question id, True | False | None)``.
+    answers: list[tuple[str, bool | None]] = field(default_factory=list)
 
     def to_json(self) -> dict:
         return {
@@ -60,6 +96,10 @@ class Answer:
             "results": [asdict(r) for r in self.results],
             "timings_ms": {k: round(v, 3) for k, v in self.timings_ms.items()},
             "notes": self.notes,
+            "features": {k: round(float(v), 6) for k, v in self.features.items()},
+            "questions": [q.to_json() for q in self.questions],
+            "answers": [{"id": i, "answer": {True: "yes", False: "no", None: "dontknow"}[v]}
+                        for i, v in self.answers],
         }
 
 
@@ -79,12 +119,37 @@ class Locator:
     :func:`gotpr.threads.single_thread_inference` first.
     """
 
-    def __init__(self, retriever: Retriever, nlp=None):
+    def __init__(self, retriever: Retriever, nlp=None, position: PositionModel | None = None,
+                 calibrator=None, refine: RefineParams | None = None,
+                 root: Path | None = None):
         self.retriever = retriever
         self.nlp = nlp or load_nlp()
+        self.position = position
+        self.calibrator = calibrator
+        self.refine_params = refine or RefineParams()
         # The city's names, so that names typed without capitals or misspelt are read
         # as the map writes them (gotpr.text.parse.normalise).
         self.names = name_vocabulary(retriever.city)
+        #: The warehouse the city was opened from (its map features feed the questions).
+        self.root = root
+        #: The generation the city was opened in (None: a warehouse without generations);
+        #: what loads later, such as the questions' map, reads the same one.
+        self.generation = None
+        self._questioner = None
+
+    def questioner(self):
+        """The city's questions (:class:`gotpr.ask.questions.Questioner`, loaded on first
+        use), or None for a warehouse without the ``osm_features`` table."""
+        if self._questioner is None:
+            from gotpr.ask.questions import Questioner
+            from gotpr.ask.surroundings import CityMap
+
+            name = self.retriever.city.city
+            if not warehouse.has_table("osm_features", name, self.root):
+                return None
+            with warehouse.pinned(name, self.root, folder=self.generation):
+                self._questioner = Questioner(CityMap.load(name, self.root))
+        return self._questioner
 
     @classmethod
     def open(cls, city: str, *, root: Path | None = None, cities_file: str | None = None,
@@ -96,15 +161,42 @@ class Locator:
                 raise NotBuiltError(
                     f"city {city!r} is not built yet (no {table!r} table); run "
                     f"`gotpr build {city}` or materialize its assets in `dagster dev`")
-        locator = cls(Retriever.open(city, root, checkpoint=checkpoint).prepare())
-        # spaCy's first call sets up its buffers (~2 ms): paid here, not by the first query
+        # One generation for the graphs, the index and the geometry, kept until reopened.
+        with warehouse.pinned(city, root) as generation:
+            retriever = Retriever.open(city, root, checkpoint=checkpoint).prepare()
+            position = PositionModel.load(retriever.city, root)
+        # the match and the refinement ask for the same label rows, one after the other
+        retriever.sim = RememberLast(retriever.sim)
+        locator = cls(retriever, position=position, calibrator=load_calibrator(), root=root)
+        locator.generation = generation
+        # spaCy's first call sets up its buffers: paid here, not by the first query
         locator.nlp(_WARM_UP)
         return locator
 
     def locate(self, text: str, *, top_k: int = 5, method: str = "hybrid",
-               top_n: int = 10) -> Answer:
-        """Ranked cells for ``text``; timings per stage, parse included."""
+               top_n: int = 10, refine: bool = True, answers=None,
+               ask_questions: bool = True, max_questions: int = 3) -> Answer:
+        """Distinct places for ``text``, best first; timings per stage, parse included.
+
+        With the city's node geometry (and ``refine``) each answer is a position found
+        around the method's best cells (:mod:`gotpr.position.refine`), else the centre
+        of a ranked cell.
+
+        ``answers`` (``[(question id, True | False | None), ...]`` or ``"ID=yes"``
+        strings) re-rank the candidate places as soft evidence (:mod:`gotpr.ask`); with
+        ``ask_questions`` the answer carries up to ``max_questions`` yes/no questions that
+        would tell its candidates apart, none when the top answer is confident.
+
+        Raises
+        ------
+        AskError
+            A malformed answer, an id of another city or one that is not among this
+            description's questions.
+        """
         check_request(method, top_k)
+        answers = ask.check_answers(self.retriever.city.city, answers or [])
+        asking = bool(answers) or ask_questions
+        shown_k = top_k
         started = time.perf_counter()
         parsed = parse_description(text, nlp=self.nlp, names=self.names)
         parse_ms = (time.perf_counter() - started) * 1000
@@ -113,55 +205,138 @@ class Locator:
         if top_k > len(city):
             notes.append(f"top-k {top_k} is more than the city's {len(city)} cells; "
                          f"showing all {len(city)}")
-            top_k = len(city)
+            top_k = shown_k = len(city)
+        if asking:
+            top_k = min(max(top_k, _ASK_CANDIDATES), len(city))
         if parsed.graph.n_nodes == 0:
             notes.append(f"no object recognised ({parsed.reason}); ranking is uninformative")
         ranking = self.retriever.rank(parsed.graph, method, top_n=top_n, text=text,
                                       read_text=parsed.text)
-        rows = ranking.rows[:top_k]
-        results = [Result(rank=i + 1, cell_id=int(city.cell_ids[r]), lat=float(city.lat[r]),
-                          lon=float(city.lon[r]), score=float(s))
-                   for i, (r, s) in enumerate(zip(rows, ranking.scores[:top_k], strict=True))]
+        features: dict[str, float] = {}
+        refine_started = time.perf_counter()
+        if self.position is not None and parsed.graph.object_labels() and refine:
+            refined = self.position.refine(
+                parsed.graph, ranking.rows, ranking.scores, self.retriever.sim, top_k=top_k,
+                match=self.retriever.params, params=self.refine_params)
+            results = [Result(rank=i + 1, cell_id=int(city.cell_ids[p.row]), lat=p.lat,
+                              lon=p.lon, score=p.score, cell_lat=float(city.lat[p.row]),
+                              cell_lon=float(city.lon[p.row]), radius_m=p.radius_m,
+                              prob=p.prob, matches=p.matches)
+                       for i, p in enumerate(refined.places)]
+            results += _cell_results(city, ranking, top_k, results)
+            features = refined.features
+            if len(refined.places) > 1 and refined.places[1].prob >= 0.5 * refined.places[0].prob:
+                notes.append(f"the description fits several places: the second answer, "
+                             f"{_metres_apart(results[0], results[1]):.0f} m away, holds "
+                             f"{refined.places[1].prob:.0%} of the probability against "
+                             f"{refined.places[0].prob:.0%}")
+        else:
+            results = _cell_results(city, ranking, top_k, [])
+            if self.position is None:
+                notes.append("this city was built without node geometry (scene_node_geoms): "
+                             "answers are cell centres; rebuild it (gotpr build "
+                             f"{city.city}) for refined positions")
+        timings_refine = (time.perf_counter() - refine_started) * 1000
+        if results and features:
+            if self.calibrator is not None:
+                results[0].confidence = float(self.calibrator.predict(features))
+            else:
+                notes.append("no confidence calibration installed; confidence is None")
         if parsed.graph.n_nodes and ranking.best_match is not None:
             best = ranking.best_match
             if best < _WEAK_MATCH:
                 notes.append(f"weak match: no cell holds objects like "
                              f"{', '.join(parsed.graph.object_labels()[:4])} (best match "
                              f"score {best:.2f})")
-        timings = {"parse": parse_ms, **ranking.timings_ms,
-                   "total": (time.perf_counter() - started) * 1000}
-        return Answer(city.city, method, parsed.graph, results, timings, notes,
-                      context=ranking.context)
+        questions: list[ask.Question] = []
+        ask_ms = 0.0
+        if results and asking:
+            t0 = time.perf_counter()
+            results, questions = self._ask(results, answers, max_questions, ask_questions,
+                                           stated=parsed.graph.object_labels())
+            ask_ms = (time.perf_counter() - t0) * 1000
+            if any(v is not None for _, v in answers):
+                notes.append("re-ranked by your answers: prob is the share after them; the "
+                             "calibrated confidence is for the description alone")
+        results = results[:shown_k]
+        timings = {"parse": parse_ms, **ranking.timings_ms, "refine": timings_refine,
+                   "ask": ask_ms, "total": (time.perf_counter() - started) * 1000}
+        return Answer(city.city, method, parsed.graph, results, timings, notes, features,
+                      context=ranking.context, questions=questions, answers=answers)
+
+    def _ask(self, results: list[Result], answers, max_questions: int, ask_questions: bool,
+             *, stated=()):
+        """Results re-ranked by ``answers`` and the next questions (:mod:`gotpr.ask`)."""
+        confidence = results[0].confidence
+        if not answers and (not ask_questions or (
+                confidence is not None and confidence >= ASK_BELOW)):
+            # nothing to re-rank and nothing to ask: the city's map need not load
+            return results, []
+        questioner = self.questioner()
+        if questioner is None:
+            if answers:
+                raise ask.AskError(f"city {self.retriever.city.city!r} has no map features "
+                                   f"table to answer questions with; rebuild it")
+            return results, []
+        prior = np.array([r.prob for r in results], float)
+        if not (prior > 0).any():  # cell centres without refinement carry no prob
+            scores = np.array([r.score for r in results], float)
+            prior = np.exp((scores - scores.max()) / _SCORE_TEMPERATURE)
+        prior = prior / prior.sum()
+        # a refined place (prob > 0) knows its radius; a bare cell centre does not
+        cands = [ask.Candidate(cell_id=r.cell_id, lat=r.lat, lon=r.lon, prob=float(p),
+                               radius_m=r.radius_m if r.prob > 0 else None)
+                 for r, p in zip(results, prior, strict=True)]
+        rnd = ask.ask_round(self.retriever.city.city, questioner, cands, answers,
+                            confidence=results[0].confidence, stated=stated,
+                            max_questions=max_questions if ask_questions else 0)
+        moved = any(v is not None for _, v in answers)
+        if not moved:  # nothing answered: the ranking stands as it is
+            return results, rnd.questions
+        out = []
+        for rank, i in enumerate(rnd.order, 1):
+            r = results[int(i)]
+            r.rank, r.prob = rank, float(rnd.prob[int(i)])
+            r.confidence = None
+            out.append(r)
+        return out, rnd.questions
 
 
-def map_html(answer: Answer) -> str:
-    """The folium map of :func:`write_map` as an HTML string.
-
-    The page loads Leaflet and the OpenStreetMap tiles from the internet (CDN);
-    offline it shows no map.
-    """
-    import folium
-
-    if not answer.results:
-        raise GotprError("nothing to map: the answer has no results")
-    lat = float(np.mean([r.lat for r in answer.results]))
-    lon = float(np.mean([r.lon for r in answer.results]))
-    fmap = folium.Map(location=[lat, lon], zoom_start=17, tiles=None)
-    folium.TileLayer("OpenStreetMap").add_to(fmap)
-    objects = ", ".join(answer.query_graph.object_labels()) or "(none)"
-    for r in answer.results:
-        folium.Circle([r.lat, r.lon], radius=50, weight=1, fill=True, fill_opacity=0.08,
-                      color="#d62728" if r.rank == 1 else "#1f77b4").add_to(fmap)
-        folium.Marker([r.lat, r.lon], tooltip=f"#{r.rank} cell {r.cell_id} score {r.score:.3f}",
-                      popup=f"query objects: {objects}").add_to(fmap)
-    return fmap.get_root().render()
+def load_calibrator():
+    """The confidence calibrator (``gotpr.position.calibration``), or None where that
+    module or its fitted file is not installed."""
+    try:
+        from gotpr.position.calibration import Calibrator
+    except ImportError:
+        return None
+    try:
+        return Calibrator.load()
+    except (OSError, GotprError, ValueError):
+        return None
 
 
-def write_map(answer: Answer, path: Path, locator: Locator | None = None) -> Path:
-    """An HTML map (folium) of the top-k cells, their 50 m discs and the query's objects."""
-    html = map_html(answer)
-    path = Path(path)
-    # unique: two maps to one path at once must not collide; a missing folder is an error
-    with atomic_file(path, parents=False) as tmp:
-        tmp.write_text(html, encoding="utf-8")
-    return path
+def _metres_apart(a: Result, b: Result) -> float:
+    from gotpr.scene.geometry import haversine_m
+
+    return float(haversine_m(a.lat, a.lon, b.lat, b.lon))
+
+
+def _cell_results(city, ranking, top_k: int, taken: list[Result]) -> list[Result]:
+    """Ranked cell centres after ``taken``, none within 30 m of an answer already given,
+    up to ``top_k`` answers in all."""
+    from gotpr.scene.geometry import haversine_m
+
+    out: list[Result] = []
+    lats = [r.lat for r in taken]
+    lons = [r.lon for r in taken]
+    for r, s in zip(ranking.rows, ranking.scores, strict=True):
+        if len(taken) + len(out) >= top_k:
+            break
+        lat, lon = float(city.lat[r]), float(city.lon[r])
+        if lats and np.min(haversine_m(lat, lon, np.array(lats), np.array(lons))) < 30.0:
+            continue
+        out.append(Result(rank=len(taken) + len(out) + 1, cell_id=int(city.cell_ids[r]),
+                          lat=lat, lon=lon, score=float(s), cell_lat=lat, cell_lon=lon))
+        lats.append(lat)
+        lons.append(lon)
+    return out

@@ -11,8 +11,11 @@ warehouse tables and can open no network connection.
 
 from __future__ import annotations
 
+import re
 import shutil
 import tempfile
+import threading
+import time
 from pathlib import Path
 
 import duckdb
@@ -20,12 +23,14 @@ import pandas as pd
 
 from gotpr import settings
 from gotpr.errors import WarehouseError
-from gotpr.store import locks, warehouse
+from gotpr.store import generations, locks, warehouse
 from gotpr.store.atomic import atomic_file
 
-_VIEWS_SQL = settings.REPO_ROOT / "sql" / "views.sql"
-EXAMPLES_DIR = settings.REPO_ROOT / "sql" / "examples"
+_VIEWS_SQL = settings.package_data("sql") / "views.sql"
+EXAMPLES_DIR = settings.package_data("sql") / "examples"
 VIEWS_FILE = "gotpr.duckdb"
+
+_PIVOT = re.compile(r"\b(?:un)?pivot\b", re.IGNORECASE)
 
 #: Words that may follow EXPLAIN before the statement it explains.
 _EXPLAIN_WORDS = {"explain", "analyze", "analyse"}
@@ -36,16 +41,33 @@ def _quote_literal(text: str) -> str:
     return "'" + str(text).replace("'", "''") + "'"
 
 
-def _view_statements(parquet: Path) -> list[str]:
+def _listed(files) -> str:
+    # Listed, not globbed: a warehouse path may hold glob characters ([, ?, *).
+    return "[" + ", ".join(_quote_literal(Path(f).as_posix()) for f in files) + "]"
+
+
+def _view_statements(base: Path) -> list[str]:
+    """One view per table over each city's current generation, and ``<table>_history``
+    views over the superseded snapshots the generations keep (with ``snapshot_id``)."""
     template = _VIEWS_SQL.read_text(encoding="utf-8")
     body = "\n".join(line for line in template.splitlines() if not line.startswith("--"))
     stmts = []
-    for table in warehouse.tables(parquet.parent):
-        # Listed, not globbed: a warehouse path may hold glob characters ([, ?, *).
-        files = sorted((parquet / table).glob("city=*/part-0.parquet"))
+    for table in warehouse.tables(base):
+        files = warehouse.partition_files(table, base)
         if files:
-            listed = ", ".join(_quote_literal(f.as_posix()) for f in files)
-            stmts.append(body.format(table=table, files=f"[{listed}]").strip())
+            stmts.append(body.format(table=table, files=_listed(files)).strip())
+    history: dict[str, list[str]] = {}
+    for city in generations.cities(base):
+        for snapshot_id, gen in generations.kept(base, city):
+            for table in generations.HISTORY_TABLES:
+                part = gen / generations.TABLES_DIR / table / generations.PART
+                if part.is_file():
+                    history.setdefault(table, []).append(
+                        f"SELECT *, {_quote_literal(snapshot_id)} AS snapshot_id "
+                        f"FROM read_parquet({_listed([part])})")
+    for table, selects in sorted(history.items()):
+        stmts.append(f"CREATE OR REPLACE VIEW {table}_history AS "
+                     + " UNION ALL BY NAME ".join(selects))
     return stmts
 
 
@@ -54,7 +76,7 @@ def connect(warehouse_root: Path | None = None, database: str = ":memory:"):
     base = warehouse.root(warehouse_root)
     con = duckdb.connect(database)
     try:
-        for stmt in _view_statements(base / "parquet"):
+        for stmt in _view_statements(base):
             con.execute(stmt)
     except BaseException:
         con.close()
@@ -62,14 +84,20 @@ def connect(warehouse_root: Path | None = None, database: str = ":memory:"):
     return con
 
 
-def sandboxed(warehouse_root: Path | None = None):
-    """An in-memory connection that can read the warehouse's Parquet files and nothing else."""
+def sandboxed(warehouse_root: Path | None = None, *, memory_limit: str | None = None,
+              threads: int | None = None):
+    """An in-memory connection that can read the warehouse's Parquet files and nothing else,
+    within ``memory_limit`` and ``threads`` (defaults: :func:`gotpr.settings.sql_limits`)."""
     base = warehouse.root(warehouse_root)
+    _, default_memory, default_threads = settings.sql_limits()
     con = connect(base)
-    parquet = (base / "parquet").as_posix().rstrip("/") + "/"
+    con.execute(f"SET memory_limit = {_quote_literal(memory_limit or default_memory)}")
+    con.execute(f"SET threads = {int(threads or default_threads)}")
+    allowed = ", ".join(_quote_literal((base / sub).as_posix().rstrip("/") + "/")
+                        for sub in ("parquet", "cities"))
     for setting in (
         "SET temp_directory = ''",  # else DuckDB allows its spill folder too
-        f"SET allowed_directories = [{_quote_literal(parquet)}]",
+        f"SET allowed_directories = [{allowed}]",
         "SET enable_external_access = false",
         "SET autoinstall_known_extensions = false",
         "SET autoload_known_extensions = false",
@@ -152,7 +180,9 @@ def _check_read_only(query: str) -> None:
         raise WarehouseError("empty query")
     for stmt in statements:
         kind = _kind(stmt)
-        if kind == "SELECT":
+        if kind == "SELECT" or (kind == "MULTI" and _PIVOT.search(query)):
+            # DuckDB expands a PIVOT without an IN list into statements of its own (the
+            # distinct values first): a query all the same.
             continue
         if kind != "EXPLAIN":
             raise _refuse(kind)
@@ -164,6 +194,9 @@ def _check_read_only(query: str) -> None:
             if not inner:
                 raise WarehouseError("EXPLAIN of nothing: give it a SELECT query")
             raise _refuse(_kind(inner[0]), explained=True)
+    if len(statements) > 1:  # only the last result would be printed
+        raise WarehouseError(f"one statement at a time: got {len(statements)} (run each "
+                             "on its own)")
 
 
 def _first_line(exc: BaseException) -> str:
@@ -172,26 +205,75 @@ def _first_line(exc: BaseException) -> str:
     return " ".join(line.strip() for line in text.splitlines() if line.strip())
 
 
-def query(sql: str, warehouse_root: Path | None = None) -> pd.DataFrame:
-    """Run a read-only query against the warehouse views.
+def _interrupt(con, done: threading.Event, wait_s: float = 5.0) -> None:
+    """Interrupt ``con`` until its query ends: an interrupt that arrives before DuckDB
+    starts executing is forgotten when it does, so it is sent again until it holds."""
+    deadline = time.monotonic() + wait_s
+    while not done.is_set() and time.monotonic() < deadline:
+        con.interrupt()
+        done.wait(0.05)
+
+
+def query(sql: str, warehouse_root: Path | None = None, *,
+          timeout_s: float | None = None) -> pd.DataFrame:
+    """Run a read-only query against the warehouse views, within the SQL limits.
+
+    The query runs in a worker thread while this one waits, so a signal (SIGINT,
+    SIGTERM) or the time limit interrupts DuckDB at once instead of waiting for the
+    query to end.
 
     Raises
     ------
     WarehouseError
         When the statement is refused, reads outside the warehouse, names an
-        unknown table, or fails in DuckDB.
+        unknown table, runs past ``timeout_s`` (default ``$GOTPR_SQL_TIMEOUT_S``) or
+        the memory limit, or fails in DuckDB.
+    KeyboardInterrupt
+        A stop signal arrived; the query was interrupted.
     """
     _check_read_only(sql)
+    timeout = settings.sql_limits()[0] if timeout_s is None else timeout_s
     con = sandboxed(warehouse_root)
+    outcome: dict = {}
+    done = threading.Event()
+
+    def run() -> None:
+        try:
+            outcome["frame"] = con.sql(sql).df()
+        except BaseException as exc:  # noqa: BLE001  handed to the waiting thread
+            outcome["error"] = exc
+        finally:
+            done.set()
+
+    # An Event, not Thread.join: a signal arriving inside join can leave the thread
+    # looking finished while DuckDB still runs.
+    deadline = time.monotonic() + timeout
     try:
-        return con.sql(sql).df()
-    except duckdb.CatalogException as exc:
+        threading.Thread(target=run, name="gotpr-sql", daemon=True).start()
+        while not done.wait(min(0.05, max(0.001, deadline - time.monotonic()))):
+            if time.monotonic() >= deadline:
+                _interrupt(con, done)
+                raise WarehouseError(
+                    f"query stopped at its time limit of {timeout:g} s (GOTPR_SQL_TIMEOUT_S)")
+    except KeyboardInterrupt:
+        _interrupt(con, done)
+        raise
+    finally:
+        if done.is_set():
+            con.close()
+    exc = outcome.get("error")
+    if exc is None:
+        return outcome["frame"]
+    if isinstance(exc, duckdb.CatalogException):
         built = ", ".join(warehouse.tables(warehouse_root)) or "none"
         raise WarehouseError(f"{_first_line(exc)} (tables built so far: {built})") from exc
-    except duckdb.PermissionException as exc:
+    if isinstance(exc, duckdb.PermissionException):
         raise WarehouseError(
             f"refused: queries may read only the warehouse tables ({_first_line(exc)})") from exc
-    except duckdb.Error as exc:
+    if isinstance(exc, duckdb.OutOfMemoryException):
+        what = _first_line(exc).split(" Database is launched", 1)[0]
+        raise WarehouseError(f"query stopped at its memory limit ({what}; raise "
+                             f"GOTPR_SQL_MEMORY to allow more)") from exc
+    if isinstance(exc, duckdb.Error):
         raise WarehouseError(_first_line(exc)) from exc
-    finally:
-        con.close()
+    raise exc

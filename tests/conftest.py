@@ -83,8 +83,9 @@ def pipeline_defs(warehouse: Path | None = None, cities_file: Path | None = None
 def _run_time_settings():
     """The settings the CLI and the library read when they run, for the whole session: the
     test cities (``gotpr locate kitti`` in-process and in subprocesses), and no Dagster
-    instance kept (``gotpr build`` records into the warehouse's dagster_home/ by default). Nothing reads
-    them at import: the definitions of a test come from :func:`pipeline_defs`."""
+    instance kept (``gotpr build`` records into the warehouse's dagster_home/ by default).
+    Nothing reads them at import: the definitions of a test come from
+    :func:`pipeline_defs`."""
     with pytest.MonkeyPatch.context() as patch:
         patch.setenv("GOTPR_CITIES", str(TEST_CITIES))
         patch.setenv("GOTPR_DAGSTER_EPHEMERAL", "1")

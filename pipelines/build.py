@@ -142,8 +142,10 @@ def build_city(city_name: str, *, cities_file: str | None = None, select: str = 
     # An unknown city fails here, with the list of known ones.
     city = get_city(city_name, cities_file)
     if not city.is_live and not Path(city.source).is_file():
-        raise ExtractError(f"city {city_name!r} ({city.origin}): extract not found: "
-                           f"{city.source}")
+        # a link whose chain never ends in a file (a loop, or a target that is gone)
+        why = ("a symbolic link that leads to no file (a loop or a missing target)"
+               if Path(city.source).is_symlink() else "extract not found")
+        raise ExtractError(f"city {city_name!r} ({city.origin}): {why}: {city.source}")
     if city.bbox is not None:  # an extract's own bounds are checked when its grid is made
         from gotpr.scene.cells import check_grid
 

@@ -326,6 +326,17 @@ def test_user_errors_are_one_line_exit_2(env, warehouse, capsys, tmp_path, monke
     assert rc == 2 and "is not writable: Not a directory" in one_line(err)
 
 
+def test_a_symlink_loop_source_is_one_line(env, warehouse, capsys, tmp_path):
+    (tmp_path / "a.osm").symlink_to(tmp_path / "b.osm")
+    (tmp_path / "b.osm").symlink_to(tmp_path / "a.osm")
+    cities = tmp_path / "loop.toml"
+    cities.write_text(f'[cities.loopy]\nsource = "{tmp_path / "a.osm"}"\n'
+                      f"bbox = [49.008, 8.419, 49.020, 8.431]\nspacing_m = 50\n")
+    rc, err = run_main(capsys, "build", "loopy", "--cities-file", str(cities))
+    assert rc == 2
+    assert "a symbolic link that leads to no file (a loop or a missing target)" in one_line(err)
+
+
 def test_cities_flags_a_missing_extract(env, capsys, tmp_path):
     assert cli.main(["cities", "--format", "csv"]) == 0
     captured = capsys.readouterr()

@@ -80,11 +80,13 @@ async def run_budgeted(request: Request, work: Callable[[cancel.Token], T],
         finished = bool(result or error)
         token.cancel("done" if finished else f"over its time budget of {budget_s:g} s")
         group.cancel_scope.cancel()
-    if error:
+    gone = token.reason == "the client went away"
+    # The work itself may be the one that saw the budget run out (a check inside it).
+    if error and not (isinstance(error[0], cancel.Cancelled) and not gone):
         raise error[0]
     if result:
         return result[0]
-    if token.reason == "the client went away":
+    if gone:
         raise cancel.Cancelled(token.reason)
     raise OverBudget(f"the request took longer than its budget of {budget_s:g} s; "
                      "try a cheaper method or a smaller k")

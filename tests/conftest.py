@@ -65,7 +65,24 @@ spacing_m = 50
 
 
 def pytest_configure(config):
+    _restore_stop_signals()
     _write_test_cities()
+
+
+def _restore_stop_signals() -> None:
+    """SIGINT and SIGTERM as an interactive shell would give them, whoever started pytest.
+
+    A background job of a non-interactive shell starts with both ignored, and every child
+    inherits that: Dask workers, the ``tail`` processes Dagster mirrors step logs with
+    (which then outlive their step, each teardown waiting out its timeout) and the CLI
+    processes the signal tests send signals to.
+    """
+    import signal
+
+    if signal.getsignal(signal.SIGINT) == signal.SIG_IGN:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+    if signal.getsignal(signal.SIGTERM) == signal.SIG_IGN:
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
 
 
 def pytest_unconfigure(config):

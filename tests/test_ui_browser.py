@@ -187,7 +187,9 @@ def test_dagster_ui_in_headless_chromium(sync_playwright, demo_ui, tmp_path):
     with sync_playwright() as pw:
         browser = pw.chromium.launch(executable_path=str(CHROMIUM), headless=True)
         try:
-            ui = _Pages(browser.new_page(viewport={"width": 1400, "height": 1000}),
+            # Tall enough for the whole city_warehouse graph: every per-city asset feeds
+            # snapshots (the publishing step), so the group's lineage no longer fits 1000 px.
+            ui = _Pages(browser.new_page(viewport={"width": 2400, "height": 3200}),
                         demo_ui, shots)
             # First visit on a fresh instance: the community dialog covers the page.
             page = ui.page

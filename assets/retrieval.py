@@ -68,17 +68,42 @@ def _embedder(context: dg.AssetExecutionContext, model: ModelResource,
     options = {"epochs": model.epochs} if model.epochs else {}
     trained = train_from_pairs(data, vectors, seed=model.seed, per_cell=model.per_cell,
                                data_seconds=time.perf_counter() - started,
-                               log=context.log.info, **options)
+                               log=context.log.info, validate=_tune_recall(context, model, store),
+                               lr=model.lr or None, **options)
     context.add_output_metadata(_model_metadata(trained.meta))
     return trained
 
 
+def _tune_recall(context: dg.AssetExecutionContext, model: ModelResource,
+                 store: WarehouseResource):
+    """The per-epoch recall on the hand-written set's tune half, where its cities are built."""
+    if not model.tune_recall:
+        return None
+    from gotpr.evaluate.dev_recall import TuneRecall
+
+    tune = TuneRecall(store.path(), cities=model.tune_cities or None, log=context.log.info)
+    if not tune:
+        context.log.info("no development city is built in this warehouse: training without "
+                         "tune recall (bench/bench_human.py builds them)")
+        return None
+    return tune
+
+
 def _model_metadata(meta: dict) -> dict:
-    return {
+    out = {
         "parameters": int(meta.get("parameters", 0)),
         "train_seconds": meta.get("train_seconds", float("nan")),
         "regions": dg.MetadataValue.json(meta.get("regions", [])),
     }
+    history = meta.get("history") or []
+    if history:
+        last = history[-1]
+        out["epochs_run"] = len([h for h in history if h.get("epoch", 0) > 0])
+        out["final_loss"] = float(last.get("loss", float("nan")))
+        for key in ("val_recall@1", "tune_named_R@10", "tune_name_free_R@10"):
+            if key in last:
+                out[f"final_{key}"] = float(last[key])
+    return out
 
 
 def _cell_index(context: dg.AssetExecutionContext, store: WarehouseResource, embedder: Path):

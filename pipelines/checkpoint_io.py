@@ -17,6 +17,7 @@ import dagster as dg
 
 from gotpr.model.checkpoint import copy_checkpoint
 from gotpr.model.embedder import Trained, save_trained
+from gotpr.report.plots import png_markdown, training_curves
 from gotpr.retrieval.paths import checkpoint_path
 from pipelines.io_manager import warehouse_root
 
@@ -37,8 +38,16 @@ class CheckpointIOManager(dg.ConfigurableIOManager):
 
     def handle_output(self, context: dg.OutputContext, obj: Trained | Path) -> None:
         out = self.path()
+        extra = {}
         if isinstance(obj, Trained):
-            save_trained(obj, out)
+            out.parent.mkdir(parents=True, exist_ok=True)
+            history = obj.meta.get("history", [])
+            curves = training_curves(history, out.with_suffix(".png"), title="embedder training")
+            save_trained(obj, out, curves=curves.name)
+            extra = {
+                "training_curves": dg.MetadataValue.md(png_markdown(curves, "training curves")),
+                "history": dg.MetadataValue.json(history),
+            }
         else:
             copy_checkpoint(obj, out)
         card = out.with_suffix(".md")
@@ -47,6 +56,7 @@ class CheckpointIOManager(dg.ConfigurableIOManager):
             "bytes": out.stat().st_size,
             "model_card": dg.MetadataValue.md(card.read_text(encoding="utf-8")
                                               if card.exists() else "(none)"),
+            **extra,
         })
 
     def load_input(self, context: dg.InputContext) -> Path:

@@ -106,6 +106,11 @@ class ModelResource(dg.ConfigurableResource):
     max_cells: int = 2000  # train/val cells sampled per training city
     regions: list[str] = []  # training cities to use; empty: every city of role train/both
     seed: int = 0
+    lr: float = 0.0  # 0: the default of gotpr.model.train.train_embedder
+    # Recall on the hand-written set's tune half each epoch, in the cities named here
+    # (empty: the development cities dev_<region>, where built in the warehouse).
+    tune_recall: bool = True
+    tune_cities: list[str] = []
 
 
 class TextResource(dg.ConfigurableResource):

@@ -424,3 +424,25 @@ def test_one_graph_embeds_as_in_a_batch(builder):
             alone = model.embed_single(builder.batch([g]))
             in_batch = model.embed_single(builder.batch([g, g]))[:1]
             assert torch.allclose(alone, in_batch, atol=1e-6, rtol=0)
+
+
+def test_validation_hook_and_keep_best():
+    pairs = synthetic_pairs(48, seed=13)
+    seen = []
+
+    def validate(model):  # a score that falls with every call: epoch 0 is the best
+        seen.append({k: v.detach().clone() for k, v in model.state_dict().items()})
+        return {"score": 1.0 - 0.1 * len(seen)}
+
+    model, history = train_embedder(pairs, fake_vecs, epochs=2, batch_size=16, seed=0,
+                                    config=TINY, validate=validate, keep_best="score")
+    assert [h["epoch"] for h in history] == [0, 1, 2]
+    assert np.isnan(history[0]["loss"]) and history[1]["loss"] > 0
+    assert [round(h["score"], 3) for h in history] == [0.9, 0.8, 0.7]
+    assert all(h["best_epoch"] == 0 for h in history)
+    for key, value in model.state_dict().items():  # the model before training came back
+        assert torch.equal(value, seen[0][key]), key
+    assert not all(torch.equal(seen[0][k], seen[-1][k]) for k in seen[0])
+    with pytest.raises(ValueError, match="keep_best 'nope'"):
+        train_embedder(pairs, fake_vecs, epochs=1, batch_size=16, config=TINY,
+                       validate=validate, keep_best="nope")

@@ -38,7 +38,9 @@ role = "both"
     built = definitions.materialize(defs, dg.AssetSelection.groups("city_warehouse", "text"),
                                     partition_key=CITY)
     assert built.success
-    model = ModelResource(train=True, epochs=1, regions=[CITY], max_cells=40)
+    # the hand-written tune rows that lie in the training city stand in for the dev cities
+    model = ModelResource(train=True, epochs=1, regions=[CITY], max_cells=40,
+                          tune_cities=[CITY])
     result = definitions.materialize(defs, ["embedder"], resources={"model": model})
     return root, cities, defs, result
 
@@ -72,6 +74,29 @@ def test_the_embedder_writes_its_checkpoint_into_the_warehouse(trained):
     committed, _ = load_checkpoint(checkpoint_path())
     assert not all(torch.equal(a, b) for a, b in
                    zip(net.state_dict().values(), committed.state_dict().values(), strict=True))
+
+
+def test_training_records_its_curves_in_the_card_and_the_run(trained):
+    root, _, _, result = trained
+    path = root / CHECKPOINT
+    _, meta = load_checkpoint(path)
+    history = meta["history"]
+    # epoch 0 is the model before training; every epoch has its tune recall
+    assert [h["epoch"] for h in history] == [0, 1]
+    assert history[1]["loss"] > 0 and "val_recall@1" in history[1]
+    for h in history:
+        for key in ("tune_named_R@10", "tune_name_free_R@10", "tune_R@1"):
+            assert 0.0 <= h[key] <= 1.0
+    png = path.with_suffix(".png")
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    card = path.with_suffix(".md").read_text()
+    assert f"![training curves]({png.name})" in card
+    assert "| 0 | - |" in card and "| 1 | " in card  # one table row per epoch
+    mat = result.asset_materializations_for_node("embedder")[0]
+    assert mat.metadata["training_curves"].value.startswith(
+        "![training curves](data:image/png;base64,")
+    assert [h["epoch"] for h in mat.metadata["history"].value] == [0, 1]
+    assert mat.metadata["epochs_run"].value == 1
 
 
 def test_the_index_uses_the_checkpoint_the_embedder_produced(trained):
@@ -109,4 +134,10 @@ def test_copy_checkpoint_takes_the_model_card_along(tmp_path):
     target = copy_checkpoint(source, tmp_path / "deep" / "copy.pt")
     assert target.read_bytes() == source.read_bytes()
     assert target.with_suffix(".md").read_text() == source.with_suffix(".md").read_text()
+    png = tmp_path / "curves" / "a.png"
+    png.parent.mkdir()
+    png.write_bytes(b"\x89PNG picture")
+    (tmp_path / "curves" / "a.pt").write_bytes(source.read_bytes())
+    copied = copy_checkpoint(png.with_suffix(".pt"), tmp_path / "b.pt")
+    assert copied.with_suffix(".png").read_bytes() == b"\x89PNG picture"
     assert copy_checkpoint(target, target) == target  # onto itself: nothing to do

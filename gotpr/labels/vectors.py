@@ -91,6 +91,14 @@ class LabelVectors:
             self._by_label[label] = vec
             self._by_text[text] = vec
 
+    def merge_from(self, path: Path) -> int:
+        """Take the vectors of another cache file (a city's ``label_vectors``, an older
+        training cache) for labels this one lacks; returns how many were added."""
+        rows = read_cache(Path(path))
+        before = len(self._by_label)
+        self._merge({k: v for k, v in rows.items() if k not in self._by_label})
+        return len(self._by_label) - before
+
     def _encode(self, texts: list[str]) -> np.ndarray:
         if self._encoder is None:
             out = load_minilm().encode(texts, batch_size=self.batch_size)

@@ -115,9 +115,10 @@ def load_checkpoint(
 
 
 def copy_checkpoint(source: str | os.PathLike, target: str | os.PathLike) -> Path:
-    """Copy a checkpoint and its model card (same name, ``.md``, if present) atomically."""
+    """Copy a checkpoint, its model card and its training curves (same name, ``.md`` and
+    ``.png``, if present) atomically."""
     source, target = Path(source), Path(target)
-    for suffix in (".pt", ".md"):
+    for suffix in (".pt", ".md", ".png"):
         src, dst = source.with_suffix(suffix), target.with_suffix(suffix)
         if src.exists() and src.resolve() != dst.resolve():
             with atomic_file(dst) as tmp:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import platform
 import time
 from collections.abc import Callable, Sequence
@@ -30,7 +31,9 @@ class Trained:
 def train_from_pairs(data: Sequence[RegionPairs], vectors: LabelVectors, *,
                   epochs: int = 6, batch_size: int = 128, seed: int = 0,
                   per_cell: int = 1, data_seconds: float = 0.0,
-                  log: Callable[[str], None] = print) -> Trained:
+                  log: Callable[[str], None] = print,
+                  validate: Callable[[GraphEmbedder], dict] | None = None,
+                  lr: float | None = None) -> Trained:
     """Train on the pairs of the training cities.
 
     Parameters
@@ -41,6 +44,12 @@ def train_from_pairs(data: Sequence[RegionPairs], vectors: LabelVectors, *,
         The label-vector cache to read (and extend with unseen labels).
     data_seconds
         How long building ``data`` took, for the model card.
+    validate
+        Called before training and after every epoch (see
+        :func:`gotpr.model.train.train_embedder`): the development set's ``tune`` recall
+        that goes into the history, the curves and the model card.
+    lr
+        Peak learning rate (default: that of :func:`~gotpr.model.train.train_embedder`).
 
     Returns
     -------
@@ -62,9 +71,10 @@ def train_from_pairs(data: Sequence[RegionPairs], vectors: LabelVectors, *,
         if step % 50 == 0:
             log(f"epoch {epoch} step {step} loss {loss:.4f}")
 
+    options = {"lr": lr} if lr else {}
     model, history = train_embedder(train, vectors.vectors, epochs=epochs,
                                     batch_size=batch_size, seed=seed, val_pairs=val[:2000],
-                                    progress=progress)
+                                    progress=progress, validate=validate, **options)
     vectors.save()
     train_s = time.perf_counter() - t0
     meta = {
@@ -81,21 +91,43 @@ def train_from_pairs(data: Sequence[RegionPairs], vectors: LabelVectors, *,
     return Trained(model, json.loads(json.dumps(meta)))
 
 
-def save_trained(trained: Trained, out: Path) -> Path:
-    """Write the checkpoint ``out`` and its model card ``out.with_suffix('.md')``."""
+def save_trained(trained: Trained, out: Path, curves: str | None = None) -> Path:
+    """Write the checkpoint ``out`` and its model card ``out.with_suffix('.md')``
+    (linking ``curves``, a picture beside it, when given)."""
     save_checkpoint(trained.model, out, trained.meta)
-    write_model_card(trained.meta, out.with_suffix(".md"), out.name)
+    write_model_card(trained.meta, out.with_suffix(".md"), out.name, curves=curves)
     return out
 
 
-def write_model_card(meta: dict, path: Path, checkpoint_name: str) -> Path:
+_HEADER = ("| epoch | loss | val R@1 (vector) | val R@5 (vector) | val R@1 (re-rank) "
+           "| tune named R@10 | tune name-free R@10 | tune R@1 | s |\n"
+           "|---|---|---|---|---|---|---|---|---|")
+
+
+def _fmt(value, spec: str = ".3f") -> str:
+    return "-" if value is None or (isinstance(value, float) and math.isnan(value)) \
+        else format(value, spec)
+
+
+def write_model_card(meta: dict, path: Path, checkpoint_name: str,
+                     curves: str | None = None) -> Path:
+    """Write the model card of a checkpoint from its ``meta``.
+
+    ``curves`` names a PNG of the training curves beside the card (linked from it). Epoch
+    0 of the history, when there, is the model before training; the ``tune`` columns are
+    the development set's tune-half recall of the vectors, where it was measured.
+    """
     last = meta["history"][-1] if meta["history"] else {}
     rows = "\n".join(
-        f"| {h['epoch']} | {h['loss']:.4f} | {h.get('val_recall@1', float('nan')):.3f} | "
-        f"{h.get('val_recall@5', float('nan')):.3f} | "
-        f"{h.get('val_rerank_recall@1', float('nan')):.3f} | {h['seconds']:.0f} |"
+        f"| {h['epoch']} | {_fmt(h['loss'], '.4f')} | {_fmt(h.get('val_recall@1'))} | "
+        f"{_fmt(h.get('val_recall@5'))} | {_fmt(h.get('val_rerank_recall@1'))} | "
+        f"{_fmt(h.get('tune_named_R@10'))} | {_fmt(h.get('tune_name_free_R@10'))} | "
+        f"{_fmt(h.get('tune_R@1'))} | {h['seconds']:.0f} |"
         for h in meta["history"]
     )
+    best = f"\nKept: epoch {last['best_epoch']} (highest {meta.get('keep_best')}).\n" \
+        if "best_epoch" in last else ""
+    picture = f"\n![training curves]({curves})\n" if curves else ""
     text = f"""# Model card: {checkpoint_name}
 
 Joint-embedding graph transformer (`gotpr.model.modules.GraphEmbedder`): TransformerConv self
@@ -120,12 +152,13 @@ between the text and the map graph, mean pooling, and an MLP matching head.
 - Data preparation {meta["data_seconds"]} s, training {meta["train_seconds"]} s on
   {meta["torch_threads"]} CPU threads ({meta["machine"]}).
 
-| epoch | loss | val R@1 (vector) | val R@5 (vector) | val R@1 (re-rank) | s |
-|---|---|---|---|---|---|
+{_HEADER}
 {rows}
-
+{best}{picture}
 Validation recall is over the in-region validation pairs (a gallery of their cells), not
-the city evaluation; see docs/results.md for city-scale recall.
+the city evaluation; the `tune` columns, where measured, are the hand-written development
+set's tune half ranked by the vectors alone over every cell of its city (recall within
+40 m); see docs/results.md for city-scale recall.
 Final epoch: {json.dumps({k: v for k, v in last.items() if k != "epoch"})}
 """
     path.write_text(text, encoding="utf-8")

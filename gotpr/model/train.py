@@ -215,6 +215,8 @@ def train_embedder(
     init: GraphEmbedder | None = None,
     max_seconds: float | None = None,
     positions: np.ndarray | None = None,
+    validate: Callable[[GraphEmbedder], dict[str, float]] | None = None,
+    keep_best: str | None = None,
 ) -> tuple[GraphEmbedder, list[dict]]:
     """Train a :class:`GraphEmbedder` on (text graph, map graph, group id) pairs.
 
@@ -259,6 +261,14 @@ def train_embedder(
         far apart). Given, half of the batches are tiles of neighbouring cells (a
         random orientation each epoch), so that the in-batch negatives include the
         neighbouring cells a query is most often confused with.
+    validate
+        ``validate(model) -> {name: value}``, called before the first epoch (history
+        entry ``epoch`` 0) and after every epoch; its values go into the history (the
+        development set's ``tune`` recall, :class:`gotpr.evaluate.dev_recall.TuneRecall`).
+    keep_best
+        With ``validate``: the history key to maximise; the returned model is the
+        epoch (0 included) with its highest value, and the history says which
+        (``best_epoch`` in every entry).
 
     Returns
     -------
@@ -295,6 +305,32 @@ def train_embedder(
     total = steps_per_epoch * epochs
     sched = torch.optim.lr_scheduler.LambdaLR(opt, _lr_lambda(total, max(total // 20, 1)))
     history: list[dict] = []
+    best: tuple[float, int, dict] | None = None
+
+    def _validated(record: dict) -> dict:
+        nonlocal best
+        if validate is None:
+            return record
+        t_val = time.perf_counter()
+        record.update(validate(model))
+        record["validate_seconds"] = time.perf_counter() - t_val
+        if keep_best is not None:
+            if keep_best not in record:
+                raise ValueError(f"keep_best {keep_best!r} is not a validation key "
+                                 f"({sorted(record)})")
+            value = float(record[keep_best])
+            if best is None or value > best[0]:
+                best = (value, record["epoch"],
+                        {k: v.detach().clone() for k, v in model.state_dict().items()})
+        return record
+
+    if validate is not None:
+        record = {"epoch": 0, "loss": float("nan"), "seconds": 0.0, "pairs_per_s": 0.0}
+        if val_pairs:
+            metrics = evaluate_recall(model, builder, val_pairs)
+            for key in ("recall@1", "recall@5", "rerank_recall@1", "rerank_recall@5"):
+                record[f"val_{key}"] = metrics[key]
+        history.append(_validated(record))
     for epoch in range(1, epochs + 1):
         perm = _epoch_order(rng, len(pairs), batch_size, positions)
         batches = [perm[i * batch_size:(i + 1) * batch_size] for i in range(steps_per_epoch)]
@@ -336,8 +372,12 @@ def train_embedder(
             metrics = evaluate_recall(model, builder, val_pairs)
             for key in ("recall@1", "recall@5", "rerank_recall@1", "rerank_recall@5"):
                 record[f"val_{key}"] = metrics[key]
-        history.append(record)
+        history.append(_validated(record))
         if max_seconds is not None and time.perf_counter() - started > max_seconds:
             break
+    if best is not None:
+        model.load_state_dict(best[2])
+        for record in history:
+            record["best_epoch"] = best[1]
     model.eval()
     return model, history

@@ -62,6 +62,47 @@ def recall_curve(recall: pd.DataFrame, path: Path, title: str = "") -> Path:
     return _save(fig, path)
 
 
+#: History keys of a training run drawn as recall curves, and their legend.
+_TRAINING_RECALL = {
+    "val_recall@1": "val pairs R@1 (vector)", "val_rerank_recall@1": "val pairs R@1 (re-rank)",
+    "tune_named_R@10": "dev tune named R@10 (40 m)",
+    "tune_name_free_R@10": "dev tune name-free R@10 (40 m)",
+    "tune_R@1": "dev tune R@1 (40 m)",
+}
+
+
+def training_curves(history: list[dict], path: Path, title: str = "") -> Path:
+    """Loss and validation recall per epoch of a training run (its ``history``), as a PNG.
+
+    Epoch 0, when the history has it, is the model before training (recall only).
+    """
+    fig, (ax_loss, ax_rec) = plt.subplots(1, 2, figsize=(9, 3.4))
+    epochs = [h["epoch"] for h in history]
+    losses = [(h["epoch"], h["loss"]) for h in history
+              if h.get("loss") is not None and not math.isnan(h["loss"])]
+    if losses:
+        ax_loss.plot(*zip(*losses, strict=True), marker="o", color="#4c72b0")
+    ax_loss.set_xlabel("epoch")
+    ax_loss.set_ylabel("training loss")
+    ax_loss.grid(alpha=0.3)
+    for key, label in _TRAINING_RECALL.items():
+        points = [(h["epoch"], h[key]) for h in history
+                  if key in h and h[key] is not None and not math.isnan(h[key])]
+        if points:
+            ax_rec.plot(*zip(*points, strict=True), marker="o", label=label)
+    if epochs:
+        ax_rec.set_xticks(sorted(set(epochs)))
+    ax_rec.set_xlabel("epoch")
+    ax_rec.set_ylabel("recall")
+    ax_rec.set_ylim(0, 1)
+    ax_rec.grid(alpha=0.3)
+    if ax_rec.lines:
+        ax_rec.legend(fontsize=7)
+    if title:
+        fig.suptitle(title)
+    return _save(fig, path)
+
+
 def png_markdown(path: Path, alt: str = "plot") -> str:
     """Markdown embedding a PNG as a data URI (shown inline in the Dagster UI)."""
     data = base64.b64encode(Path(path).read_bytes()).decode()

@@ -446,3 +446,56 @@ def test_validation_hook_and_keep_best():
     with pytest.raises(ValueError, match="keep_best 'nope'"):
         train_embedder(pairs, fake_vecs, epochs=1, batch_size=16, config=TINY,
                        validate=validate, keep_best="nope")
+
+
+# --------------------------------------------------------------------------- node features v2
+
+
+def _unit(v):
+    return v / np.linalg.norm(v)
+
+
+def test_term_features_mix_a_map_nodes_terms_into_its_label():
+    graph = SceneGraph(labels=["cafe", "bench", "observer"], edges=[(0, 2, "north")],
+                       observer=2, terms=[("coffee", "espresso", "cafe"), (), ()])
+    text = SceneGraph(labels=["cafe", "coffee"], edges=[(0, 1, "near")])
+    v1 = GraphBatchBuilder(fake_vecs)
+    v2 = GraphBatchBuilder(fake_vecs, term_weight=0.5)
+    x1, obs = v1.node_features(v1.encode(graph))
+    x2, _ = v2.node_features(v2.encode(graph))
+    assert obs.tolist() == [False, False, True]
+    np.testing.assert_allclose(x1[:2], fake_vecs(["cafe", "bench"]), atol=1e-6)
+    want = _unit(fake_vecs(["cafe"])[0]
+                 + 0.5 * _unit(fake_vecs(["coffee", "espresso"]).mean(0)))  # label not twice
+    np.testing.assert_allclose(x2[0], want, atol=1e-6)
+    np.testing.assert_allclose(x2[1], fake_vecs(["bench"])[0], atol=1e-6)  # no terms: label
+    assert not x2[2].any()  # the observer
+    # parsed text has no terms: both versions read its labels, from one shared table
+    t2, _ = v2.node_features(v2.encode(text))
+    np.testing.assert_allclose(t2, fake_vecs(["cafe", "coffee"]), atol=1e-6)
+    batch = v2.batch([graph, text])
+    np.testing.assert_allclose(batch.x.numpy()[0], want, atol=1e-6)
+    with pytest.raises(ValueError, match="2 term lists for 3 nodes"):
+        v2.encode(SceneGraph(labels=["a", "b", "c"], terms=[(), ()]))
+    with pytest.raises(ValueError, match="term_weight"):
+        GraphBatchBuilder(fake_vecs, term_weight=-1)
+
+
+def test_feature_version_is_stored_and_old_configs_load(tmp_path):
+    v1 = ModelConfig()
+    assert v1.feature_version == 1 and "term_weight" not in v1.to_dict()
+    assert ModelConfig.from_dict(v1.to_dict()) == v1  # a config written before the field
+    cfg = ModelConfig(**{**TINY.to_dict(), "term_weight": 0.5})
+    assert cfg.feature_version == 2 and cfg.builder(fake_vecs).term_weight == 0.5
+    path = save_checkpoint(GraphEmbedder(cfg), tmp_path / "v2.pt")
+    net, _ = load_checkpoint(path)
+    assert net.config.term_weight == 0.5
+    with pytest.raises(ValueError, match="term_weight"):
+        ModelConfig(term_weight=-0.1)
+    # training follows the model's features; a builder of other features is refused
+    pairs = synthetic_pairs(32, seed=5)
+    _, history = train_embedder(pairs, fake_vecs, epochs=1, batch_size=16, config=cfg)
+    assert np.isfinite(history[0]["loss"])
+    with pytest.raises(ValueError, match="term_weight"):
+        train_embedder(pairs, fake_vecs, epochs=1, batch_size=16, config=cfg,
+                       builder=GraphBatchBuilder(fake_vecs))

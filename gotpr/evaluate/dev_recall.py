@@ -100,12 +100,11 @@ class TuneRecall:
 
     def __call__(self, model) -> dict[str, float]:
         """Recall within 40 m at 1 and 10 of the self-only vectors, all / named / name-free."""
-        from gotpr.model.features import GraphBatchBuilder
         from gotpr.model.modules import embed_graphs
 
         firsts, named = [], []
         for c in self.cities.values():
-            builder = GraphBatchBuilder(c.vectors.vectors)
+            builder = model.config.builder(c.vectors.vectors)
             cells = embed_graphs(model, builder, c.graphs, batch_size=512)
             texts = embed_graphs(model, builder, c.texts, batch_size=512)
             order = np.argsort(-(texts @ cells.T), axis=1, kind="stable")[:, :10]

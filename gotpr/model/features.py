@@ -98,21 +98,62 @@ class GraphBatchBuilder:
         per label.
     dim
         Expected vector width ``D``; inferred from the first call if None.
+    term_weight
+        Node features of version 2 (``ModelConfig.term_weight > 0``): a node that has
+        terms (the map side, :attr:`SceneGraph.terms`) gets the unit vector of
+        ``label + term_weight * mean(terms)`` instead of its label's vector, so that
+        "a coffee shop" meets a ``cafe`` whose kinds say coffee. 0 (version 1, the
+        committed checkpoint) reads labels only; nodes without terms (parsed text) read
+        their label either way.
     """
 
-    def __init__(self, label_vecs: LabelVecs, dim: int | None = None):
+    def __init__(self, label_vecs: LabelVecs, dim: int | None = None,
+                 term_weight: float = 0.0):
+        if not term_weight >= 0:
+            raise ValueError(f"term_weight must be >= 0, got {term_weight!r}")
         self._label_vecs = label_vecs
+        self.term_weight = float(term_weight)
         self.dim = dim
         self._rows: dict[str, int] = {}
         self._chunks: list[np.ndarray] = []
         self._table: np.ndarray | None = None
 
     # ---- label table
+    def _node_key(self, label: str, terms: Sequence[str]) -> str:
+        """The table row a node reads: its label, or its label with its terms."""
+        extra = [t for t in dict.fromkeys(terms) if t != label] if self.term_weight else []
+        return label if not extra else "\x1f".join([label, *extra])
+
+    def _vecs(self, keys: list[str]) -> np.ndarray:
+        """Vectors of table keys: label vectors, mixed with the mean of the terms' vectors
+        for a key that carries terms."""
+        parts = [k.split("\x1f") for k in keys]
+        words = list(dict.fromkeys(w for p in parts for w in p))
+        table = np.asarray(self._label_vecs(words), dtype=np.float32)
+        if table.ndim != 2 or table.shape[0] != len(words):
+            raise ValueError(
+                f"label_vecs returned shape {table.shape} for {len(words)} labels; "
+                "expected (n_labels, D)"
+            )
+        if all(len(p) == 1 for p in parts):
+            return table if words == keys else table[[words.index(k) for k in keys]]
+        at = {w: i for i, w in enumerate(words)}
+        out = np.empty((len(keys), table.shape[1]), dtype=np.float32)
+        for i, p in enumerate(parts):
+            v = table[at[p[0]]]
+            if len(p) > 1:
+                mean = table[[at[w] for w in p[1:]]].mean(0)
+                mean /= max(float(np.linalg.norm(mean)), 1e-12)
+                v = v + self.term_weight * mean
+                v = v / max(float(np.linalg.norm(v)), 1e-12)
+            out[i] = v
+        return out
+
     def _add_labels(self, labels: Sequence[str]) -> None:
         new = list(dict.fromkeys(lab for lab in labels if lab not in self._rows))
         if not new:
             return
-        vecs = np.asarray(self._label_vecs(new), dtype=np.float32)
+        vecs = self._vecs(new)
         if vecs.ndim != 2 or vecs.shape[0] != len(new):
             raise ValueError(
                 f"label_vecs returned shape {vecs.shape} for {len(new)} labels; "
@@ -157,9 +198,14 @@ class GraphBatchBuilder:
         obs = graph.observer
         if obs is not None and not 0 <= obs < n:
             raise ValueError(f"graph {graph.key!r}: observer index {obs} out of range (n={n})")
-        self._add_labels([lab for i, lab in enumerate(graph.labels) if i != obs])
+        terms = graph.terms if self.term_weight and graph.terms is not None else None
+        if terms is not None and len(terms) != n:
+            raise ValueError(f"graph {graph.key!r}: {len(terms)} term lists for {n} nodes")
+        keys = graph.labels if terms is None else [
+            self._node_key(lab, t) for lab, t in zip(graph.labels, terms, strict=True)]
+        self._add_labels([k for i, k in enumerate(keys) if i != obs])
         rows = np.array(
-            [-1 if i == obs else self._rows[lab] for i, lab in enumerate(graph.labels)],
+            [-1 if i == obs else self._rows[k] for i, k in enumerate(keys)],
             dtype=np.int64,
         )
         src, dst, rel = [], [], []

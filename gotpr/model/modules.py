@@ -68,9 +68,29 @@ class ModelConfig:
     edge_dim: int = 16
     head_hidden: int = 128
     dropout: float = 0.1
+    #: Node features: 0 is version 1 (a node reads its label's vector); > 0 is version 2
+    #: (a map node with terms reads ``label + term_weight * mean(terms)``, normalised;
+    #: :class:`gotpr.model.features.GraphBatchBuilder`). Left out of a version-1 config,
+    #: so such checkpoints stay readable by code that predates the field.
+    term_weight: float = 0.0
+
+    def __post_init__(self):
+        if not self.term_weight >= 0:
+            raise ValueError(f"term_weight must be >= 0, got {self.term_weight!r}")
+
+    @property
+    def feature_version(self) -> int:
+        return 2 if self.term_weight > 0 else 1
+
+    def builder(self, label_vecs, dim: int | None = None) -> GraphBatchBuilder:
+        """A :class:`GraphBatchBuilder` that makes this model's node features."""
+        return GraphBatchBuilder(label_vecs, dim, term_weight=self.term_weight)
 
     def to_dict(self) -> dict:
-        return asdict(self)
+        out = asdict(self)
+        if not self.term_weight:
+            del out["term_weight"]
+        return out
 
     @classmethod
     def from_dict(cls, data: dict) -> ModelConfig:

@@ -21,6 +21,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable, Hashable, Sequence
+from dataclasses import asdict
 
 import numpy as np
 import torch
@@ -286,11 +287,17 @@ def train_embedder(
     torch.manual_seed(seed)
     rng = np.random.default_rng(seed)
     gen = torch.Generator().manual_seed(seed)
-    builder = builder or GraphBatchBuilder(label_vecs)
+    # the node features follow the model: the init's, else the config's term weight
+    term_weight = init.config.term_weight if init is not None else \
+        (config.term_weight if config is not None else 0.0)
+    builder = builder or GraphBatchBuilder(label_vecs, term_weight=term_weight)
+    if builder.term_weight != term_weight:
+        raise ValueError(f"the builder's term_weight {builder.term_weight} is not the "
+                         f"model's {term_weight}")
     texts, maps, groups, _ = _encode_pairs(builder, pairs)
     base = config or ModelConfig(in_dim=builder.dim)
     if base.in_dim != builder.dim:
-        base = ModelConfig(**{**base.to_dict(), "in_dim": builder.dim})
+        base = ModelConfig(**{**asdict(base), "in_dim": builder.dim})
     if init is not None:
         if init.config.in_dim != builder.dim:
             raise ValueError(f"init model expects {init.config.in_dim}-d label vectors, "

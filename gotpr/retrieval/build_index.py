@@ -22,7 +22,6 @@ def build_cell_index(city_name: str, root: Path | None = None,
     """Embed every cell of a built city and save its FAISS index; returns a summary."""
     # torch loads only when an index is built (importing this module stays cheap).
     from gotpr.model.checkpoint import load_checkpoint
-    from gotpr.model.features import GraphBatchBuilder
     from gotpr.model.query_encoder import QueryEncoder
     from gotpr.retrieval.faiss_index import CellIndex
 
@@ -33,13 +32,16 @@ def build_cell_index(city_name: str, root: Path | None = None,
     cells = generations.cells_fingerprint(
         warehouse.partition_file("cells", city_name, root))
     net, _ = load_checkpoint(ckpt)
-    retriever = Retriever(graphs, None, model=net, builder=GraphBatchBuilder(vectors.vectors))
+    retriever = Retriever(graphs, None, model=net, builder=net.config.builder(vectors.vectors))
     cell_vecs = retriever.cell_vectors()
     vectors.save()
     index = CellIndex.build(cell_vecs.astype(np.float32), graphs.cell_ids)
     directory = index_dir(city_name, root)
     lexicon = TermLexicon.build([normalize_label(t) for t in graphs.terms], graphs.term_df)
-    index.save(directory, built_with={"checkpoint": str(ckpt), "cells_fingerprint": cells},
+    built_with = {"checkpoint": str(ckpt), "cells_fingerprint": cells}
+    if net.config.term_weight:  # node features of version 2 (see ModelConfig.term_weight)
+        built_with["term_weight"] = net.config.term_weight
+    index.save(directory, built_with=built_with,
                attachments={QUERY_ENCODER_FILE: QueryEncoder.from_model(net).to_bytes(),
                             TERM_LEXICAL_FILE: lexicon.to_bytes()})
     size = sum(p.stat().st_size for p in directory.iterdir())

@@ -42,6 +42,14 @@ def index_checkpoint(directory: Path) -> str | None:
     return read_meta(directory).get("built_with", {}).get("checkpoint")
 
 
+def index_term_weight(directory: Path) -> float:
+    """The node-feature term weight of the model a cell index was built with (0: label
+    features, version 1; an index that does not record it was built with version 1)."""
+    from gotpr.retrieval.index import read_meta
+
+    return float(read_meta(directory).get("built_with", {}).get("term_weight", 0.0))
+
+
 def checkpoint_path(name: str | None = None) -> Path:
     path = Path(name) if name else settings.models_dir() / _DEFAULT_CHECKPOINT
     return path if path.is_absolute() or path.exists() else settings.models_dir() / path

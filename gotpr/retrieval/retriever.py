@@ -35,6 +35,7 @@ from gotpr.retrieval.paths import (
     checkpoint_path,
     index_checkpoint,
     index_dir,
+    index_term_weight,
     label_vectors_path,
     require_cell_index,
 )
@@ -126,7 +127,9 @@ class Retriever:
             ckpt = checkpoint_path(checkpoint or recorded)
             if not ckpt.exists():
                 raise NotBuiltError(f"no embedder checkpoint at {ckpt}; materialize 'embedder'")
-            builder = GraphBatchBuilder(vectors.vectors)
+            # the node features the index was built with (map graphs re-ranked at query
+            # time read the same; parsed text has no terms, so queries read labels)
+            builder = GraphBatchBuilder(vectors.vectors, term_weight=index_term_weight(directory))
             index = open_index(directory)
             exported = directory / QUERY_ENCODER_FILE
             same_model = checkpoint is None or (
@@ -138,6 +141,7 @@ class Retriever:
                 load_model = functools.partial(_load_model, ckpt)
             else:  # an older index, or another model than the one it records
                 model = _load_model(ckpt)
+                builder = model.config.builder(vectors.vectors)
         sim = Similarity(vectors, city.terms)
         sim.use_lexicon(TermLexicon.load(index_dir(city_name, root) / TERM_LEXICAL_FILE))
         sim.forgive_names(name_columns(city), english_words())

@@ -180,6 +180,9 @@ class CityGraphs:
         if max_nodes is not None:
             valid[max_nodes:] = False
         labels = [self.labels[i] for i in self.label_idx[row][valid]]
+        # each node's descriptors but its label (slot 0 is the label; -1 pads)
+        terms = [tuple(self.terms[t] for t in slots[1:] if t >= 0)
+                 for slots in self.term_idx[row][valid]]
         cell_id = int(self.cell_ids[row])
         if self._edge_groups is None:
             self._edge_groups = dict(tuple(self.edges.groupby("cell_id")))
@@ -192,11 +195,13 @@ class CityGraphs:
         if with_observer:
             observer = len(labels)
             labels.append(OBSERVER_LABEL)
+            terms.append(())
             for i, (e, n) in enumerate(self.pos[row][valid]):
                 edges.append((i, observer, direction(float(e), float(n))))
                 if e * e + n * n <= NEXT_TO_MAP_M**2:  # "I'm standing next to ..."
                     edges.append((i, observer, "near"))
-        return SceneGraph(labels=labels, edges=edges, observer=observer, key=cell_id)
+        return SceneGraph(labels=labels, edges=edges, observer=observer, key=cell_id,
+                          terms=terms)
 
     def graphs(self, rows=None, with_observer: bool = True,
                max_nodes: int | None = _MODEL_MAX_NODES) -> list[SceneGraph]:

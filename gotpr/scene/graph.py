@@ -35,6 +35,10 @@ class SceneGraph:
         The cell id or query id the graph belongs to.
     distances
         Distances from the observer the text states, by node id.
+    terms
+        Map side: each node's other descriptors (kinds, cuisine, religion, brand,
+        everyday words, names; :mod:`gotpr.scene.terms`), one tuple per node (empty for
+        the observer); None where not known (parsed text).
     """
 
     labels: list[str]
@@ -43,6 +47,7 @@ class SceneGraph:
     key: object = None
     #: Stated distances from the observer, by node id ("about 30 m north": 30.0).
     distances: dict[int, float] = field(default_factory=dict)
+    terms: list[tuple[str, ...]] | None = None
 
     @property
     def n_nodes(self) -> int:

@@ -21,6 +21,7 @@ import json
 import os
 import pickle
 import time
+from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
@@ -63,6 +64,30 @@ def _generated_pairs(city, tables, keep, *, per_cell, share, seed, nlp, max_cell
             maps[cid] = graphs.graph(row_of[cid])
         out[split[cid]].append((result.graph, maps[cid], f"{city}:{cid}"))
     return out["train"], out["val"], desc["tier"].value_counts().to_dict()
+
+
+def _fresh_maps(warehouse: Path, pairs: list) -> list:
+    """The pairs with their map graphs made again from the tables (what
+    :meth:`CityGraphs.graph` gives now, terms included), one object per cell."""
+    from gotpr.scene.citygraphs import CityGraphs
+
+    by_city: dict[str, CityGraphs] = {}
+    made: dict[str, object] = {}
+    out = []
+    for text, _, key in pairs:
+        if key not in made:
+            city, cid = key.rsplit(":", 1)
+            if city not in by_city:
+                tables = {t: pd.read_parquet(warehouse / "parquet" / t / f"city={city}")
+                          for t in ("cells", "scene_nodes", "scene_edges", "scene_node_terms")}
+                cells = tables.pop("cells").sort_values("cell_id").reset_index(drop=True)
+                by_city[city] = CityGraphs.from_tables(city, cells, tables["scene_nodes"],
+                                                       tables["scene_edges"],
+                                                       tables["scene_node_terms"])
+            graphs = by_city[city]
+            made[key] = graphs.graph(int(graphs.row_of(np.array([int(cid)]))[0]))
+        out.append((text, made[key], key))
+    return out
 
 
 def _build_data(args, spots):
@@ -142,6 +167,9 @@ def main() -> None:
     ap.add_argument("--keep-best", default="",
                     help="tune-recall key to keep the best epoch by (e.g. tune_R@10)")
     ap.add_argument("--no-tune-recall", action="store_true")
+    ap.add_argument("--term-weight", type=float, default=None,
+                    help="node features of version 2 with this term weight (the init's "
+                         "weights are kept; default: the init's features)")
     args = ap.parse_args()
     os.environ.setdefault("HF_HUB_OFFLINE", "1")
     import torch
@@ -151,7 +179,7 @@ def main() -> None:
     from gotpr.labels.vectors import LabelVectors
     from gotpr.model.checkpoint import load_checkpoint, save_checkpoint
     from gotpr.model.embedder import write_model_card
-    from gotpr.model.modules import n_parameters
+    from gotpr.model.modules import GraphEmbedder, ModelConfig, n_parameters
     from gotpr.model.train import train_embedder
     from gotpr.report.plots import training_curves
     from gotpr.retrieval.paths import checkpoint_path
@@ -162,7 +190,8 @@ def main() -> None:
     if args.pairs_cache is not None and args.pairs_cache.exists():
         with args.pairs_cache.open("rb") as f:
             train, val, stats_all, where = pickle.load(f)
-        print(f"pairs from {args.pairs_cache}", flush=True)
+        train, val = _fresh_maps(args.warehouse, train), _fresh_maps(args.warehouse, val)
+        print(f"pairs from {args.pairs_cache} (map graphs made again)", flush=True)
     else:
         train, val, stats_all, where = _build_data(args, spots)
         if args.pairs_cache is not None:
@@ -185,6 +214,11 @@ def main() -> None:
         base, base_meta = None, {}
     else:
         base, base_meta = load_checkpoint(checkpoint_path(args.init or None))
+        if args.term_weight is not None and args.term_weight != base.config.term_weight:
+            state = base.state_dict()
+            base = GraphEmbedder(ModelConfig(**{**asdict(base.config),
+                                                "term_weight": args.term_weight}))
+            base.load_state_dict(state)
     validate = None if args.no_tune_recall else TuneRecall(args.warehouse)
     t1 = time.perf_counter()
 
@@ -214,6 +248,7 @@ def main() -> None:
         if args.init != "none" else "fresh",
         "exclude_m": args.exclude_m, "neighbour_batches": args.neighbour_batches,
         "keep_best": args.keep_best, "data_stats": stats_all,
+        "term_weight": model.config.term_weight,
         "parameters": n_parameters(model), "data_seconds": round(data_s, 1),
         "train_seconds": round(train_s, 1), "torch_threads": torch.get_num_threads(),
         "machine": "x86_64, 2 shared CPU cores, nice 15", "history": history,

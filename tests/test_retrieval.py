@@ -435,3 +435,40 @@ def test_a_spot_off_the_cell_point_is_found_from_its_distances_and_directions(bu
         refined = haversine_m(lat, lon, top.lat, top.lon)
         found += int(refined < 12 and refined < haversine_m(lat, lon, top.cell_lat, top.cell_lon))
     assert tried >= 5 and found >= 0.6 * tried, (found, tried)
+
+
+def test_an_index_of_term_features_is_queried_with_the_same_features(kitti_copy, tmp_path):
+    """A version-2 checkpoint (node terms in the map features): the index records its term
+    weight, the query side's builder makes the same features, the stored cell vectors are
+    the model's, and the numpy query encoder still equals the torch self path."""
+    from dataclasses import asdict
+
+    from gotpr.model.checkpoint import load_checkpoint, save_checkpoint
+    from gotpr.model.modules import GraphEmbedder, ModelConfig, embed_graphs
+    from gotpr.retrieval.build_index import build_cell_index
+    from gotpr.retrieval.index import read_meta
+    from gotpr.text.parse import parse_description
+
+    committed, _ = load_checkpoint(checkpoint_path())
+    net = GraphEmbedder(ModelConfig(**{**asdict(committed.config), "term_weight": 0.5}))
+    net.load_state_dict(committed.state_dict())
+    ckpt = save_checkpoint(net, tmp_path / "v2.pt")
+    build_cell_index("kitti", kitti_copy, str(ckpt))
+    directory = index_dir("kitti", kitti_copy)
+    assert read_meta(directory)["built_with"]["term_weight"] == 0.5
+    retriever = Retriever.open("kitti", kitti_copy)
+    assert retriever.builder.term_weight == 0.5 and retriever.query_encoder is not None
+    graphs = retriever.city.graphs()
+    assert any(any(t) for g in graphs for t in g.terms)  # map nodes do carry terms
+    model, _ = load_checkpoint(ckpt)
+    want = embed_graphs(model, retriever.builder, graphs)
+    v1 = embed_graphs(committed, committed.config.builder(retriever.builder._label_vecs),
+                      graphs)
+    assert not np.allclose(want, v1, atol=1e-3)  # the terms change the cell vectors
+    ids, scores = retriever.index.search(want[:20], 1)  # each cell finds its own vector
+    assert ids[:, 0].tolist() == retriever.city.cell_ids[:20].tolist()
+    np.testing.assert_allclose(scores[:, 0], 1.0, atol=1e-4)
+    text = parse_description("a cafe to my north and a bus stop to the east").graph
+    np.testing.assert_allclose(retriever.embed_query(text),
+                               embed_graphs(model, retriever.builder, [text]), atol=1e-5)
+    assert len(retriever.rank(text, "candidates").rows)

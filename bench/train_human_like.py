@@ -167,6 +167,8 @@ def main() -> None:
     ap.add_argument("--keep-best", default="",
                     help="tune-recall key to keep the best epoch by (e.g. tune_R@10)")
     ap.add_argument("--no-tune-recall", action="store_true")
+    ap.add_argument("--skip-epoch0", action="store_true",
+                    help="no tune recall before training (known from an earlier run)")
     ap.add_argument("--term-weight", type=float, default=None,
                     help="node features of version 2 with this term weight (the init's "
                          "weights are kept; default: the init's features)")
@@ -224,14 +226,16 @@ def main() -> None:
 
     def progress(epoch, step, loss):
         if step % 20 == 0:
-            print(f"epoch {epoch} step {step} loss {loss:.4f}", flush=True)
+            print(f"{time.strftime('%H:%M:%S')} epoch {epoch} step {step} loss {loss:.4f}",
+                  flush=True)
 
     model, history = train_embedder(train, vectors.vectors, epochs=args.epochs, lr=args.lr,
                                     seed=args.seed, val_pairs=val, progress=progress,
                                     init=base, max_seconds=args.max_seconds,
                                     positions=np.array([where[k] for _, _, k in train])
                                     if args.neighbour_batches else None,
-                                    validate=validate, keep_best=args.keep_best or None)
+                                    validate=validate, keep_best=args.keep_best or None,
+                                    validate_first=not args.skip_epoch0)
     train_s = time.perf_counter() - t1
     for h in history:
         print(json.dumps(h), flush=True)

@@ -218,6 +218,7 @@ def train_embedder(
     positions: np.ndarray | None = None,
     validate: Callable[[GraphEmbedder], dict[str, float]] | None = None,
     keep_best: str | None = None,
+    validate_first: bool = True,
 ) -> tuple[GraphEmbedder, list[dict]]:
     """Train a :class:`GraphEmbedder` on (text graph, map graph, group id) pairs.
 
@@ -270,6 +271,9 @@ def train_embedder(
         With ``validate``: the history key to maximise; the returned model is the
         epoch (0 included) with its highest value, and the history says which
         (``best_epoch`` in every entry).
+    validate_first
+        With ``validate``: also measure the model before training (epoch 0); off when
+        that figure is known already (the same ``init`` validated by an earlier run).
 
     Returns
     -------
@@ -331,7 +335,7 @@ def train_embedder(
                         {k: v.detach().clone() for k, v in model.state_dict().items()})
         return record
 
-    if validate is not None:
+    if validate is not None and validate_first:
         record = {"epoch": 0, "loss": float("nan"), "seconds": 0.0, "pairs_per_s": 0.0}
         if val_pairs:
             metrics = evaluate_recall(model, builder, val_pairs)

@@ -92,6 +92,7 @@ def training_curves(history: list[dict], path: Path, title: str = "") -> Path:
             ax_rec.plot(*zip(*points, strict=True), marker="o", label=label)
     if epochs:
         ax_rec.set_xticks(sorted(set(epochs)))
+        ax_loss.set_xticks(sorted(set(epochs)))
     ax_rec.set_xlabel("epoch")
     ax_rec.set_ylabel("recall")
     ax_rec.set_ylim(0, 1)

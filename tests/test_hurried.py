@@ -55,7 +55,20 @@ def triples(result):
     ("cafe w, bank e, kiosk n ~10m", "cafe west, bank east, kiosk north about 10 m"),
     ("houses n / w / s", "houses north and west and south"),
     ("houses sw + nw", "houses southwest and northwest"),
-    ("btwn 2 houses (w + e)", "between 2 houses (west and east)"),
+    ("btwn 2 houses (w + e)", "between 2 houses west and east"),
+    # a bracketed direction or distance is the object's own
+    ("btwn the main rd (~17m e) and a side st w",
+     "between the main road about 17 m east and a side street west"),
+    ("outside a hall (its s), car park nw", "outside a hall, it's south, car park northwest"),
+    ("bus stop (~20m n) cafe e", "bus stop about 20 m north, cafe east"),
+    ("the cafe (Arthur) is north", "the cafe (Arthur) is north"),
+    # "all around" without a ground is around the speaker
+    ("benches all around, bus stop n", "benches all around me, bus stop north"),
+    ("shops all around the square", "shops all around the square"),
+    # "another" before a direction repeats the noun it stands for
+    ("a st n ~23m and another s", "a street north about 23 m and another street south"),
+    ("bench w and another e", "bench west and another bench east"),
+    ("another one just north", "another one just north"),
     ("park n ride", "park and ride"),
     ("im nxt 2 a kiosk", "I'm next to a kiosk"),
     # clause breaks the parser links within
@@ -73,6 +86,38 @@ def triples(result):
 ])
 def test_shorthand_expanded(typed, read):
     assert normalise_text(typed) == read
+
+
+def test_plural_kind_words_opening_a_phrase_are_nouns(nlp):
+    """spaCy's small model reads "houses" / "tracks" opening a phrase as verbs; the city's
+    plural kind words there are the objects the phrase is about."""
+    names = NameVocabulary(["Kulmbacher Straße"], common=["houses", "street", "bus stop",
+                                                          "railway tracks", "building"],
+                           english=english_words())
+    norm = normalise("houses all round, railway tracks nw", names)
+    assert [norm.text[a:b] for a, b in norm.kinds] == ["houses", "tracks"]
+    assert normalise("the building houses a bank", names).kinds == []
+    g = parse_description("houses all round, st ~18m n", nlp=nlp, names=names).graph
+    assert "houses" in g.labels
+    assert ("houses", OBS, "near") in triples(parse_description(
+        "houses all round, st ~18m n", nlp=nlp, names=names))
+    t = triples(parse_description("trakcs all around nw and se, bus stop w", nlp=nlp,
+                                  names=names))
+    assert {("tracks", OBS, "north"), ("tracks", OBS, "south")} <= t
+
+
+def test_bracketed_directions_and_ellipsis_parsed(nlp, names):
+    t = triples(parse_description("btwn kulmbacher str (~22m w) and a side st e, houses n",
+                                  nlp=nlp, names=names))
+    assert ("Kulmbacher Straße", OBS, "west") in t
+    assert ("side street", OBS, "east") in t
+    t = triples(parse_description("on the main rd outside a pharmacy (its s), car park nw",
+                                  nlp=nlp, names=names))
+    assert ("pharmacy", OBS, "south") in t
+    assert (OBS, "pharmacy", "south") not in t
+    g = parse_description("footpath ~20m w, a st n ~23m and another s", nlp=nlp,
+                          names=names).graph
+    assert g.labels.count("street") == 2
 
 
 @pytest.mark.parametrize("text", [

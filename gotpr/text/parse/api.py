@@ -171,6 +171,8 @@ def _empty(reason: str) -> ParseResult:
 def _result_from_doc(doc, norm: Normalised | None = None) -> ParseResult:
     if norm is not None and norm.names:
         _names_are_proper(doc, norm.names)
+    if norm is not None and norm.kinds:
+        _kinds_are_nouns(doc, norm.kinds)
     result = _graph_of_doc(doc)
     result.text = doc.text
     return result
@@ -191,6 +193,16 @@ def _names_are_proper(doc, spans: list[tuple[int, int]]) -> None:
         if spans[k][0] <= tok.idx < spans[k][1] and not tok.is_punct and len(tok.text) > 1:
             tok.tag_ = "NNP"
             tok.pos_ = "PROPN"
+
+
+def _kinds_are_nouns(doc, spans: list[tuple[int, int]]) -> None:
+    """Tag the plural kind words :func:`normalise` found opening a phrase as nouns where
+    spaCy read them as verbs ("houses all around", "tram tracks northwest")."""
+    starts = {a for a, _ in spans}
+    for tok in doc:
+        if tok.idx in starts and tok.pos_ in ("VERB", "AUX"):
+            tok.tag_ = "NNS"
+            tok.pos_ = "NOUN"
 
 
 def _graph_of_doc(doc) -> ParseResult:

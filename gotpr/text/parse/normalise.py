@@ -24,7 +24,7 @@ import functools
 import re
 import unicodedata
 from collections.abc import Iterable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from gotpr.text.parse.words import (
     BARE_NEAR,
@@ -205,6 +205,7 @@ class _Tok:
     name: bool = False  # written as one of the city's names
     retag: bool = False  # a name typed without capitals: the parser must be told
     whole: bool = False  # a whole name of the city, not one word of one
+    noun: bool = False  # a kind word of the city that spaCy may read as a verb
 
 
 @dataclass
@@ -215,6 +216,9 @@ class Normalised:
     #: ``(start, end)`` character spans in ``text`` of the names found that were typed
     #: without capitals (spaCy's tags are not to be trusted there).
     names: list[tuple[int, int]]
+    #: ``(start, end)`` spans of the city's plural kind words opening a phrase ("houses
+    #: all around", "tram tracks nw"), which spaCy's tagger often reads as verbs.
+    kinds: list[tuple[int, int]] = field(default_factory=list)
 
 
 class NameVocabulary:
@@ -250,6 +254,16 @@ class NameVocabulary:
         for term in common:
             kinds.update(w for _, w in _name_words(str(term)) if len(w) >= 5 and w.isalpha())
         self._kind_list = sorted(kinds)
+        nouns = set()
+        for term in common:
+            nouns.update(w for _, w in _name_words(str(term)) if len(w) >= 3 and w.isalpha())
+        nouns -= set(_FUNCTION_WORDS) - _KIND_FUNCTION_WORDS
+        nouns -= set(DIRECTION_WORDS) | UNITS | HEDGES | set(GENERIC_NOUNS)
+        #: Plural kind words of the city ("houses", "tracks", "lines"): a phrase opened by
+        #: one is about those objects, whatever the tagger makes of the word.
+        self.plural_kinds = frozenset(
+            {w for w in nouns if w.endswith("s") and not w.endswith(("ss", "us"))}
+            | {w + ("es" if w.endswith(("s", "x", "ch", "sh")) else "s") for w in nouns})
         self._known = self.english | self.common
         self._kind_fixed: dict[str, str | None] = {}
         self.full: dict[str, str] = {}  # folded name -> surface
@@ -393,17 +407,23 @@ def normalise(text: str, names: NameVocabulary | None = None) -> Normalised:
     toks = _tokens(work)
     if names is not None and len(names):
         _mark_names(toks, names)
-    toks = _restore_breaks(_join_lists(_expand(toks)))
-    out, spans, pos = [], [], 0
+    toks = _join_lists(_expand(toks))
+    toks = _restore_breaks(_unwrap_asides(_fill_another(_around_me(toks))))
+    if names is not None:
+        _mark_plural_kinds(toks, names.plural_kinds)
+    out, spans, kinds, pos = [], [], [], 0
     for t in toks:
         out.append(t.space + t.text)
         pos += len(t.space)
         if t.retag:
             spans.append((pos, pos + len(t.text)))
+        if t.noun:
+            kinds.append((pos, pos + len(t.text)))
         pos += len(t.text)
     joined = "".join(out)
     lead = len(joined) - len(joined.lstrip())
-    return Normalised(joined.strip(), [(a - lead, b - lead) for a, b in spans])
+    return Normalised(joined.strip(), [(a - lead, b - lead) for a, b in spans],
+                      [(a - lead, b - lead) for a, b in kinds])
 
 
 def _tokens(text: str) -> list[_Tok]:
@@ -591,6 +611,123 @@ def _restore_breaks(toks: list[_Tok]) -> list[_Tok]:
 
 
 _GROUND_ENDS = {"me", "here", "us", "it", "them", "this", "that"}
+
+#: Words of :data:`_FUNCTION_WORDS` that are kinds of things too ("houses", "streets").
+_KIND_FUNCTION_WORDS = {"street", "road", "avenue", "square", "park", "lane", "building",
+                        "house", "houses", "shop", "church", "station", "stop", "bus", "tram",
+                        "car", "corner", "place"}
+#: Tokens that open a phrase: a plural kind word right after one names objects.
+_PHRASE_STARTS = {"", ",", ".", ";", ":", "!", "?", "(", "and", "-", "&"}
+
+
+def _mark_plural_kinds(toks: list[_Tok], plurals: frozenset[str]) -> None:
+    """Mark the city's plural kind words that open a phrase, alone or after another kind
+    word ("houses all around", "tram tracks northwest"), for tagging as nouns."""
+    for i, t in enumerate(toks):
+        if t.name or t.text not in plurals:
+            continue
+        prev = toks[i - 1].text.lower() if i else ""
+        before = toks[i - 2].text.lower() if i > 1 else ""
+        if prev in _PHRASE_STARTS or (toks[i - 1].text.isalpha() and before in _PHRASE_STARTS
+                                      and not toks[i - 1].name):
+            t.noun = True
+
+
+#: Words that close "all around" when the typist left its ground out ("houses all
+#: around, street north" is around the speaker).
+_AROUND_ENDS = {"", ",", ".", ";", "!", "?", ")", "and", "but"} | set(DIRECTION_WORDS)
+
+
+def _around_me(toks: list[_Tok]) -> list[_Tok]:
+    """"all around" / "all round" with no ground reads as around the speaker ("houses all
+    round, st n": the houses are around whoever speaks)."""
+    out: list[_Tok] = []
+    for i, t in enumerate(toks):
+        if t.text.lower() in ("around", "round") and i and toks[i - 1].text.lower() == "all":
+            nxt = toks[i + 1].text.lower() if i + 1 < len(toks) else ""
+            if nxt in _AROUND_ENDS:
+                out.append(_Tok("around", t.space))  # "all round" is the same
+                out.append(_Tok("me", " "))
+                continue
+        out.append(t)
+    return out
+
+
+#: Words after "another" that show its noun was left out ("a street north and another
+#: south"): a direction or a distance.
+_AFTER_ELLIPSIS = set(DIRECTION_WORDS) | {"about", "just", "right", "further", "farther"}
+#: Words that are never the noun "another" repeats.
+_NOT_HEAD = (set(DIRECTION_WORDS) | UNITS | HEDGES | set(GENERIC_NOUNS) | _GROUND_ENDS
+             | {"and", "or", "but", "bit", "right", "then", "too", "also", "I", "I'm", "you"})
+
+
+def _fill_another(toks: list[_Tok]) -> list[_Tok]:
+    """"another" before a direction or distance repeats the noun of the object before
+    it: "a street north about 23 m and another south" -> "... and another street south"."""
+    out: list[_Tok] = []
+    for i, t in enumerate(toks):
+        out.append(t)
+        if t.text.lower() != "another" or i + 1 >= len(toks):
+            continue
+        nxt = toks[i + 1].text.lower()
+        if nxt not in _AFTER_ELLIPSIS and not nxt[:1].isdigit():
+            continue
+        head = None
+        for k in range(i - 1, -1, -1):
+            w = toks[k].text
+            if w in (".", "!", "?", ";"):
+                break
+            after = toks[k + 1].text.lower()
+            if (w.isalpha() and w.lower() not in _NOT_HEAD and not toks[k].name
+                    and (after in _AFTER_ELLIPSIS or after[:1].isdigit())):
+                head = w.lower()
+                break
+        if head is not None:
+            if head.endswith("s") and not head.endswith(("ss", "us", "is")):
+                head = head[:-2] if head.endswith(("ches", "shes", "xes")) else head[:-1]
+            out.append(_Tok(head, " "))
+    return out
+
+
+#: First words of a bracketed aside that says where the thing before it is: "(~12m n)",
+#: "(its se)", "(w + e just few m)".
+_ASIDE_STARTS = (set(DIRECTION_WORDS) | {"about", "just", "right", "its", "it's", "it",
+                                         "like", "roughly", "maybe", "approximately"})
+
+
+def _unwrap_asides(toks: list[_Tok]) -> list[_Tok]:
+    """A bracketed direction or distance after an object is read as the object's own:
+    "waldauer strasse (about 12 m north) and ..." -> "... Straße about 12 m north and
+    ...", "a hall (its south)" -> "a hall, it's south"."""
+    out: list[_Tok] = []
+    inside = False
+    space = None  # the dropped bracket's space, for the word after it
+    for i, t in enumerate(toks):
+        nxt = toks[i + 1].text.lower() if i + 1 < len(toks) else ""
+        if not inside and t.text == "(" and out and out[-1].text[:1].isalnum() and (
+                nxt in _ASIDE_STARTS or nxt[:1].isdigit()):
+            inside = True
+            if nxt in ("its", "it's", "it"):
+                out.append(_Tok(",", ""))
+            space = t.space or " "
+            continue
+        if inside and t.text == ")":
+            inside = False
+            if nxt[:1].isalnum() and nxt not in ("and", "or", "but"):
+                out.append(_Tok(",", ""))
+                space = " "
+            continue
+        if inside and t.text == "(":
+            inside = False
+        if space is not None:
+            if not t.space:
+                t = _Tok(t.text, space, t.name, t.retag, t.whole, t.noun)
+            space = None
+        if inside and t.text.lower() == "its" and out and out[-1].text == "," and (
+                nxt in DIRECTION_WORDS or nxt in ("about", "just", "right") or nxt[:1].isdigit()):
+            t = _Tok("it's", t.space)  # "(its se)": it is south-east
+        out.append(t)
+    return out
 #: Sentence openers after which "there is" is the same clause ("Opposite the church
 #: there is a bakery", "To my north there's a gate").
 _PLACE_OPENERS = (set(NEAR_BY_FIRST) | set(DIRECTION_PREPS) | set(DIRECTION_WORDS)

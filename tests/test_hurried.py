@@ -106,6 +106,14 @@ def test_plural_kind_words_opening_a_phrase_are_nouns(nlp):
     assert {("tracks", OBS, "north"), ("tracks", OBS, "south")} <= t
 
 
+def test_chunk_across_a_comma_is_two_objects(nlp):
+    """spaCy runs "the river, busy main road" into one chunk; it names two things."""
+    g = parse_description("rite by the river, busy main rd ~20m e", nlp=nlp).graph
+    assert {"river", "main road"} <= set(g.labels)
+    assert ("main road", OBS, "east") in triples(
+        parse_description("rite by the river, busy main rd ~20m e", nlp=nlp))
+
+
 def test_bracketed_directions_and_ellipsis_parsed(nlp, names):
     t = triples(parse_description("btwn kulmbacher str (~22m w) and a side st e, houses n",
                                   nlp=nlp, names=names))

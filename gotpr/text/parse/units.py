@@ -56,7 +56,7 @@ def find_units(doc, low: list[str], consumed: list[bool]) -> list[Unit]:
         run = next((r for r in parts if chunk.root.i in r), parts[0])
         if consumed[chunk.root.i] and len(run) > 1 and doc[run[-1]].tag_ == "POS":
             run = run[:-1]  # "the school's north": the possessor is the unit
-        runs.append(run)
+        runs.extend(_split_at_commas(doc, run))
     # Nouns the chunker missed (tagger slips, fragments).
     loose = [
         t.i
@@ -88,6 +88,27 @@ def find_units(doc, low: list[str], consumed: list[bool]) -> list[Unit]:
             units.append(Unit("ref", t.i, t.i + 1, t.i))
     units.sort(key=lambda u: u.start)
     return units
+
+
+def _split_at_commas(doc, run: list[int]) -> list[list[int]]:
+    """A chunk the parser ran across a comma is two objects: "by the river, busy main
+    road" names the river and the road (typists leave out the words between)."""
+    if not any(doc[i].text == "," for i in run):
+        return [run]
+    parts, part = [], []
+    for i in run:
+        if doc[i].text == ",":
+            parts.append(part)
+            part = []
+        else:
+            part.append(i)
+    parts.append(part)
+    # a part of function words only ("the ,") is no object
+    return [p for p in parts if any(doc[i].is_alpha and doc[i].pos_ not in _NOT_CONTENT
+                                    for i in p)] or [run]
+
+
+_NOT_CONTENT = {"DET", "ADP", "CCONJ", "SCONJ", "PRON", "PART", "AUX", "PUNCT"}
 
 
 def _nominal(doc, t, consumed: list[bool] | None = None) -> bool:

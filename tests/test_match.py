@@ -123,3 +123,15 @@ def test_matched_nodes_name_the_node_each_object_found():
     alone = SceneGraph(["tree"])
     _, credit = matched_nodes(alone, c, exact_similarity, np.arange(3))
     assert np.allclose(credit[0], match_scores(alone, c, exact_similarity), atol=1e-6)
+
+
+def test_relations_are_checked_on_every_cell_tied_at_the_head_cut():
+    """A scene of common things matches many cells equally: the relation stage must see
+    all of them, not the first ``relation_rows`` in cell order (issue 21)."""
+    cells = {c: [("house", 0, -20)] for c in range(6)}  # a house south of the point ...
+    cells[5] = [("house", 0, 20)]  # ... except in the last cell, where it is north
+    c = city(cells)
+    graph = SceneGraph(["house", "observer"], edges=[(0, 1, "north")], observer=1)
+    scores = match_scores(graph, c, exact_similarity, params=MatchParams(relation_rows=2))
+    assert int(np.argmax(scores)) == 5
+    assert np.allclose(scores[:5], scores[0])

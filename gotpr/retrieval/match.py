@@ -139,12 +139,26 @@ def match_scores(text: SceneGraph, city: CityGraphs, sim_fn: SimFn, rows=None,
     node_score = (weight[:, None] * best).sum(axis=0) / weight.sum()
     if not text.edges:
         return node_score.astype(np.float32)
-    head = np.argsort(-node_score, kind="stable")[: params.relation_rows]
+    head = _head(node_score, params.relation_rows)
     # Relations look at the head only: its (T, head, N) credits, as the dense path has them.
     F = _node_credit(best_of_combo, combo_of, prox, rows[head], w)
     node_score[head] += _relation_score(text, objects, weight, F, city.pos[rows[head], :w],
                                         params)
     return node_score.astype(np.float32)
+
+
+def _head(node_score: np.ndarray, rows: int) -> np.ndarray:
+    """The best ``rows`` cells by label match, and every cell tied with the last of them.
+
+    A scene of common things ("houses", "a street") matches hundreds of cells equally;
+    a cut inside a tie would leave to the cells' order which of them have their
+    relations checked, when the relations are what tells them apart.
+    """
+    order = np.argsort(-node_score, kind="stable")
+    if len(order) <= rows:
+        return order
+    last = node_score[order[rows - 1]]
+    return order[: int(np.searchsorted(-node_score[order], -last, side="right"))]
 
 
 def object_credits(text: SceneGraph, city: CityGraphs, sim_fn: SimFn,

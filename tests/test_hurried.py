@@ -69,6 +69,9 @@ def triples(result):
     ("a st n ~23m and another s", "a street north about 23 m and another street south"),
     ("bench w and another e", "bench west and another bench east"),
     ("another one just north", "another one just north"),
+    ("bus stop just ne of me, another one a bit further n",
+     "bus stop just northeast of me, another bus stop a bit further north"),
+    ("i like this one and another one", "I like this one and another one"),
     ("park n ride", "park and ride"),
     ("im nxt 2 a kiosk", "I'm next to a kiosk"),
     # clause breaks the parser links within
@@ -145,9 +148,13 @@ def test_careful_text_unchanged(text):
 
 
 def test_clean_dev_set_nearly_unchanged():
+    """Careful text changes only where it leaves a word out ("houses all around", "another
+    one just west") or uses a short form ("a uni")."""
     texts = [clean_text(t) for t in human.load_set()["text"]]
     changed = [t for t in texts if normalise_text(t) != t]
-    assert len(changed) <= 2, changed
+    assert len(changed) <= 6, changed
+    for t in changed:
+        assert any(w in t.lower() for w in ("all around", "another one", " uni")), t
 
 
 def test_unknown_names_untouched():

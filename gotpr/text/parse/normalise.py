@@ -616,6 +616,8 @@ _GROUND_ENDS = {"me", "here", "us", "it", "them", "this", "that"}
 _KIND_FUNCTION_WORDS = {"street", "road", "avenue", "square", "park", "lane", "building",
                         "house", "houses", "shop", "church", "station", "stop", "bus", "tram",
                         "car", "corner", "place"}
+#: Words of :data:`_FUNCTION_WORDS` that may stand in a repeated noun phrase.
+_HEAD_WORDS = _KIND_FUNCTION_WORDS | {"main"}
 #: Tokens that open a phrase: a plural kind word right after one names objects.
 _PHRASE_STARTS = {"", ",", ".", ";", ":", "!", "?", "(", "and", "-", "&"}
 
@@ -662,31 +664,53 @@ _NOT_HEAD = (set(DIRECTION_WORDS) | UNITS | HEDGES | set(GENERIC_NOUNS) | _GROUN
 
 
 def _fill_another(toks: list[_Tok]) -> list[_Tok]:
-    """"another" before a direction or distance repeats the noun of the object before
-    it: "a street north about 23 m and another south" -> "... and another street south"."""
+    """"another" (or "another one") before a direction or distance repeats the noun of
+    the object before it: "a street north about 23 m and another south" -> "... and
+    another street south", "bus stop just ne of me, another one further n" -> "...,
+    another bus stop further north"."""
     out: list[_Tok] = []
+    skip = -1
     for i, t in enumerate(toks):
+        if i == skip:
+            continue
         out.append(t)
         if t.text.lower() != "another" or i + 1 >= len(toks):
             continue
-        nxt = toks[i + 1].text.lower()
-        if nxt not in _AFTER_ELLIPSIS and not nxt[:1].isdigit():
+        one = toks[i + 1].text.lower() == "one"
+        nxt = toks[i + 2 if one else i + 1].text.lower() if i + 1 + one < len(toks) else ""
+        if nxt not in _AFTER_ELLIPSIS and not nxt[:1].isdigit() and not (one and nxt == "a"):
             continue
-        head = None
-        for k in range(i - 1, -1, -1):
-            w = toks[k].text
-            if w in (".", "!", "?", ";"):
-                break
-            after = toks[k + 1].text.lower()
-            if (w.isalpha() and w.lower() not in _NOT_HEAD and not toks[k].name
-                    and (after in _AFTER_ELLIPSIS or after[:1].isdigit())):
-                head = w.lower()
-                break
+        head = _repeated_noun(toks, i)
         if head is not None:
-            if head.endswith("s") and not head.endswith(("ss", "us", "is")):
-                head = head[:-2] if head.endswith(("ches", "shes", "xes")) else head[:-1]
             out.append(_Tok(head, " "))
+            if one:
+                skip = i + 1
     return out
+
+
+def _repeated_noun(toks: list[_Tok], i: int) -> str | None:
+    """The noun phrase (up to three words) of the last object before token ``i`` that a
+    direction or distance followed, singular; None if there is none in the sentence."""
+    for k in range(i - 1, -1, -1):
+        w = toks[k].text
+        if w in (".", "!", "?", ";"):
+            return None
+        after = toks[k + 1].text.lower()
+        if not (w.isalpha() and w.lower() not in _NOT_HEAD and not toks[k].name
+                and (after in _AFTER_ELLIPSIS or after[:1].isdigit())):
+            continue
+        words = [w.lower()]
+        for j in range(k - 1, max(k - 3, -1), -1):
+            v = toks[j].text
+            if not v.isalpha() or v.lower() in _NOT_HEAD or toks[j].name \
+                    or v.lower() in _FUNCTION_WORDS and v.lower() not in _HEAD_WORDS:
+                break
+            words.insert(0, v.lower())
+        head = words[-1]
+        if head.endswith("s") and not head.endswith(("ss", "us", "is")):
+            words[-1] = head[:-2] if head.endswith(("ches", "shes", "xes")) else head[:-1]
+        return " ".join(words)
+    return None
 
 
 #: First words of a bracketed aside that says where the thing before it is: "(~12m n)",

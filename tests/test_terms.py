@@ -42,6 +42,11 @@ def terms(tags):
     ({"highway": "secondary", "bridge": "yes", "name": "Steiner Brücke"},
      {"Steiner Brücke", "bridge", "street"}),
     ({"natural": "water", "water": "pond"}, {"water", "pond"}),
+    # kinds people see and name though no classifying key holds them (issue 21)
+    ({"power": "line", "name": "Bayreuth Nord - Kulmbach", "voltage": "110000"},
+     {"Bayreuth Nord - Kulmbach", "power line", "power lines"}),
+    ({"power": "tower"}, {"pylon"}),
+    ({"amenity": "waste_disposal"}, {"waste disposal", "bin"}),
 ])
 def test_element_terms_keep_every_name_and_kind(tags, expected):
     assert expected <= terms(tags)

@@ -36,7 +36,7 @@ from gotpr import settings
 
 #: Bumped with every change to what :func:`element_terms` reads: the Dagster code version
 #: of ``scene_node_terms``, so a refresh of an unchanged city still rebuilds its terms.
-TERMS_VERSION = "2"
+TERMS_VERSION = "3"
 
 _NAME_KEYS = ("name", "name:en", "alt_name", "short_name", "official_name", "old_name",
              "int_name", "loc_name")
@@ -77,6 +77,7 @@ _EVERYDAY = {
     ("amenity", "parking_space"): ("parking space",),
     ("amenity", "bicycle_parking"): ("bike rack", "bicycle parking"),
     ("amenity", "waste_basket"): ("bin", "trash can"),
+    ("amenity", "waste_disposal"): ("bin", "waste container"),
     ("amenity", "recycling"): ("recycling bins",),
     ("amenity", "post_box"): ("post box", "mailbox"),
     ("amenity", "post_office"): ("post office",),
@@ -249,6 +250,9 @@ _SPORT_PLACE = {"tennis": "tennis court", "basketball": "basketball court",
                 "beachvolleyball": "beach volleyball court", "swimming": "swimming pool",
                 "skateboard": "skate park", "golf": "golf course",
                 "multi": "sports field", "equestrian": "riding arena"}
+_POWER = {"line": ("power line", "power lines"), "minor_line": ("power line",),
+          "cable": ("power line",), "tower": ("pylon", "power pole"), "pole": ("power pole",),
+          "substation": ("substation",), "transformer": ("transformer",)}
 _EATERY = {"restaurant", "fast_food", "cafe", "pub", "bar", "ice_cream"}
 _PARKING = {"multi-storey": "parking garage", "underground": "underground car park",
             "surface": "car park", "rooftop": "parking deck"}
@@ -313,6 +317,10 @@ def element_terms(tags: dict) -> list[tuple[str, str]]:
     for sport in _values(tags.get("sport", "")):
         add(_SPORT_PLACE.get(sport, f"{_words(sport)} field"), "detail")
         add(_words(sport), "detail")
+    # Power lines and pylons are no classifying key's, but people see them and name them.
+    for value in _values(tags.get("power", "")):
+        for word in _POWER.get(value, ()):
+            add(word, "detail")
     if amenity == "parking" and tags.get("parking") in _PARKING:
         add(_PARKING[tags["parking"]], "detail")
     return list(out.values())

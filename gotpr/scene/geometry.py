@@ -24,6 +24,20 @@ NEAR = "near"
 RELATIONS: tuple[str, ...] = (*DIRECTIONS, NEAR)
 OPPOSITE = {"north": "south", "south": "north", "east": "west", "west": "east", "near": "near"}
 
+#: Relation kinds finer than the shared vocabulary, which the parser keeps beside a
+#: graph's edges (:class:`gotpr.scene.graph.FineRelation`) for whoever evaluates them
+#: from real geometry (the position refinement): "across the street from", "on the
+#: corner of", "between". The map side has no such edges; every consumer of the edges
+#: (matcher, embedder, GED, parse quality, asking) sees each as the relation here, and
+#: this table is the one place where the finer kinds are read as ``near``.
+FINE_RELATIONS: dict[str, str] = {"across": NEAR, "corner": NEAR, "between": NEAR}
+
+
+def coarse_relation(kind: str) -> str:
+    """The shared relation a fine kind is for the edges (:data:`FINE_RELATIONS`);
+    a shared relation is itself."""
+    return FINE_RELATIONS.get(kind, kind)
+
 #: "Next to" the observer (relation ``near``), in metres, on each side of the matching.
 #: Text side: the description generator may call an object this close to the speaker
 #: "next to" them (``gotpr.text.describe``).

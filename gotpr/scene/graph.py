@@ -19,6 +19,28 @@ if TYPE_CHECKING:
 OBSERVER_LABEL = "observer"
 
 
+@dataclass(frozen=True)
+class FineRelation:
+    """A relation finer than the edges' vocabulary (:data:`gotpr.scene.geometry.FINE_RELATIONS`).
+
+    ``figure`` is <kind> of ``grounds``: "across" (one ground: a street lies between
+    them), "corner" (one or two grounds: where two streets meet, or an object's corner),
+    "between" (one ground with several members, "between the houses", or two). ``via``
+    is the line crossed when the text names it ("the pool is across Schaanerstrasse":
+    figure pool, grounds the observer, via the street). The same pairs are in the
+    graph's edges as ``near``.
+    """
+
+    kind: str
+    figure: int
+    grounds: tuple[int, ...]
+    via: int | None = None
+
+    def to_json(self) -> dict:
+        return {"kind": self.kind, "figure": self.figure, "grounds": list(self.grounds),
+                "via": self.via}
+
+
 @dataclass
 class SceneGraph:
     """Labels and relation edges of one scene.
@@ -43,6 +65,8 @@ class SceneGraph:
     key: object = None
     #: Stated distances from the observer, by node id ("about 30 m north": 30.0).
     distances: dict[int, float] = field(default_factory=dict)
+    #: Relations finer than the edges' vocabulary, each also in ``edges`` as ``near``.
+    fine: list[FineRelation] = field(default_factory=list)
 
     @property
     def n_nodes(self) -> int:
@@ -53,11 +77,13 @@ class SceneGraph:
         return [lab for i, lab in enumerate(self.labels) if i != self.observer]
 
     def to_json(self) -> dict:
-        """``{"nodes": [{id, label, observer}], "edges": [{src, dst, relation}]}`` (CLI, HTTP)."""
+        """``{"nodes": [{id, label, observer}], "edges": [{src, dst, relation}],
+        "fine": [{kind, figure, grounds, via}]}`` (CLI, HTTP)."""
         return {
             "nodes": [{"id": i, "label": lab, "observer": i == self.observer}
                       for i, lab in enumerate(self.labels)],
             "edges": [{"src": s, "dst": d, "relation": r} for s, d, r in self.edges],
+            "fine": [f.to_json() for f in self.fine],
         }
 
 

@@ -227,5 +227,5 @@ def _graph_of_doc(doc) -> ParseResult:
     if not [lab for i, lab in enumerate(b.labels) if i != b.observer]:
         return _empty("no recognisable object")
     graph = SceneGraph(labels=b.labels, edges=b.edges, observer=b.observer,
-                       distances=dict(b.dist))
+                       distances=dict(b.dist), fine=list(b.fine))
     return ParseResult(graph=graph, reason=None)

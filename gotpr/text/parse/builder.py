@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from gotpr.scene.geometry import NEAR
-from gotpr.scene.graph import OBSERVER_LABEL
+from gotpr.scene.graph import OBSERVER_LABEL, FineRelation
 from gotpr.text.parse.words import DIAGONAL_AXES
 
 
@@ -19,6 +19,7 @@ class Builder:
     seen: set = field(default_factory=set)
     observer: int | None = None
     dist: dict[int, float] = field(default_factory=dict)
+    fine: list[FineRelation] = field(default_factory=list)
 
     def node(self, label: str, fresh: bool = False) -> int:
         """Node of a label; ``fresh`` makes a new one even if the label exists.
@@ -48,3 +49,12 @@ class Builder:
         if key not in self.seen:
             self.seen.add(key)
             self.edges.append((src, dst, rel))
+
+    def fine_relation(self, kind: str, figure: int, grounds: tuple[int, ...],
+                      via: int | None = None) -> None:
+        """Keep a finer relation once; its pairs are edges through :meth:`edge`."""
+        if figure in grounds or not grounds or via == figure:
+            return
+        rel = FineRelation(kind=kind, figure=figure, grounds=tuple(grounds), via=via)
+        if rel not in self.fine:
+            self.fine.append(rel)

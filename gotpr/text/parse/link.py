@@ -94,7 +94,9 @@ def link_relations(doc, low: list[str], rels: list[Rel], units: list[Unit], b: B
                         figure = [Unit("obs", rel.start, rel.start, rel.start)]
             cursor = max(ground_end, fig_end, rel.end)
             prev_end = ground_end
-            prev_ground = ground_units
+            # "the hospital is across the water to the north": the direction after a
+            # crossed line is the figure's, not the line's.
+            prev_ground = [] if rel.crossed else ground_units
             if not figure:
                 continue
             prev_fig = figure
@@ -108,12 +110,36 @@ def link_relations(doc, low: list[str], rels: list[Rel], units: list[Unit], b: B
                 for g in gnd_nodes:
                     if f is not None and g is not None:
                         b.edge(f, g, rel.relation)
+            if rel.kind is not None:
+                _fine(rel, fig_nodes, gnd_nodes, b)
             metres = _distance_of(rel, ground_end, distances, doc, low)
             if metres is not None:
                 if gnd_nodes == [b.observer]:
                     b.dist.update({f: metres for f in fig_nodes if f is not None})
                 elif fig_nodes == [b.observer]:
                     b.dist.update({g: metres for g in gnd_nodes if g is not None})
+
+
+def _fine(rel: Rel, fig_nodes: list, gnd_nodes: list, b: Builder) -> None:
+    """The finer relation of a phrase with a kind, beside its ``near`` edges.
+
+    "across <line>" keeps the line as what is crossed and the observer as the other
+    side; a figure that is the observer itself then says nothing ("I'm across the
+    river"). Corners and betweens keep all their grounds together: "between the church
+    and the school" is one relation with two grounds.
+    """
+    grounds = tuple(g for g in gnd_nodes if g is not None)
+    for f in fig_nodes:
+        if f is None:
+            continue
+        if rel.crossed:
+            if len(grounds) == 1 and grounds[0] != b.observer and f != b.observer:
+                b.fine_relation(rel.kind, f, (b.obs(),), via=grounds[0])
+        elif rel.kind == "across":
+            for g in grounds:
+                b.fine_relation(rel.kind, f, (g,))
+        else:
+            b.fine_relation(rel.kind, f, grounds)
 
 
 def _distance_of(rel: Rel, ground_end: int, distances, doc, low: list[str]) -> float | None:
@@ -177,7 +203,7 @@ def _ground(rel: Rel, c_units, all_units, doc, low, limit: int) -> tuple[list[Un
         return [], rel.end
     first = follow[0]
     group = [first]
-    if first.kind == "obj":
+    if first.kind == "obj" or (rel.kind == "between" and first.kind == "obs"):
         # "past it, and a side street to the east": a pronoun ground takes no list.
         rest = [u for u in c_units if u.start >= first.end and u.start < limit]
         group += _conj_followers(first, rest, doc, low)

@@ -6,13 +6,14 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from gotpr.scene.geometry import NEAR
+from gotpr.scene.geometry import NEAR, coarse_relation
 from gotpr.text.parse.names import name_prefix_end
 from gotpr.text.parse.words import (
     BARE_NEAR,
     DIRECTION_ABBREV,
     DIRECTION_PREPS,
     DIRECTION_WORDS,
+    FINE_KIND,
     GENERIC_NOUNS,
     LOOK_VERBS,
     NEAR_BY_FIRST,
@@ -31,6 +32,10 @@ class Rel:
     end: int  # exclusive
     ground: str  # "next" (ground follows), "obs", "ref", "none"
     ground_token: int = -1  # the possessive token when ground == "ref"
+    #: The finer kind of a proximity phrase ("across", "corner", "between"), or None.
+    kind: str | None = None
+    #: Whether the ground is the line crossed ("across Schaanerstrasse").
+    crossed: bool = False
 
 
 def find_relations(doc, low: list[str]) -> list[Rel]:
@@ -157,5 +162,8 @@ def _match_near(doc, low: list[str], i: int) -> Rel | None:
             continue
         if m == 1 and first.pos_ not in ("ADP", "ADV", "SCONJ", "ADJ", "VERB"):
             continue  # e.g. "in" inside a name tagged PROPN
-        return Rel(relation=NEAR, start=i, end=i + m, ground=ground, ground_token=ground_tok)
+        kind, crossed = FINE_KIND.get(phrase, (None, False))
+        return Rel(relation=NEAR if kind is None else coarse_relation(kind), start=i,
+                   end=i + m, ground=ground, ground_token=ground_tok, kind=kind,
+                   crossed=crossed)
     return None

@@ -76,8 +76,35 @@ _NEAR_PHRASES: tuple[tuple[str, ...], ...] = tuple(
         "on the left", "on the right", "to the left", "to the right", "nearby",
         "near by", "close by", "next door", "across the street", "across the road",
         "around the corner",
+        # finer kinds (FINE_KIND)
+        "across", "across the water from", "across the river from", "corner of",
+        "corner with", "at the corner with", "on the corner with", "near the corner of",
+        "by the corner of", "on the other side of the street from",
+        "on the other side of the road from",
     )
 )
+
+
+#: Phrases of the finer relation kinds (:data:`gotpr.scene.geometry.FINE_RELATIONS`) and
+#: whether their ground is the line crossed: in "across the street from the bakery" the
+#: bakery is on the other side, in "across Schaanerstrasse" the street is what lies
+#: between. Every other phrase of ``_NEAR_PHRASES`` is a plain ``near``.
+FINE_KIND: dict[tuple[str, ...], tuple[str, bool]] = {
+    tuple(p.split()): (kind, crossed)
+    for kind, crossed, phrases in (
+        ("across", False, ("across from", "across the street from", "across the road from",
+                           "across the water from", "across the river from", "opposite to",
+                           "opposite of", "opposite", "across the street", "across the road",
+                           "on the other side of the street from",
+                           "on the other side of the road from")),
+        ("across", True, ("across", "on the other side of", "on the opposite side of")),
+        ("corner", False, ("at the corner of", "on the corner of", "corner of", "corner with",
+                           "at the corner with", "on the corner with", "near the corner of",
+                           "by the corner of")),
+        ("between", False, ("between", "in between")),
+    )
+    for p in phrases
+}
 
 
 BARE_NEAR = {

@@ -1,0 +1,94 @@
+"""The parser's finer relation kinds (across, corner, between), with the real spaCy model.
+
+Each kind is kept beside the graph's edges, which stay in the shared vocabulary
+(``near``) for every consumer that knows only it.
+"""
+
+from __future__ import annotations
+
+import pytest
+
+from gotpr.scene.geometry import FINE_RELATIONS, RELATIONS, coarse_relation
+from gotpr.scene.graph import OBSERVER_LABEL
+from gotpr.text.parse import load_nlp, parse_description
+
+OBS = OBSERVER_LABEL
+
+
+@pytest.fixture(scope="module")
+def nlp():
+    return load_nlp()
+
+
+def fine(text: str, nlp) -> set[tuple]:
+    """``(kind, figure, grounds, via)`` by label, after checking the graph's edges."""
+    g = parse_description(text, nlp).graph
+    assert all(r in RELATIONS for _, _, r in g.edges)
+    pairs = {(min(s, d), max(s, d)) for s, d, r in g.edges if r == "near"}
+    out = set()
+    for f in g.fine:
+        # every pair of a finer relation is also a near edge
+        for other in (*f.grounds, *([f.via] if f.via is not None else [])):
+            if not (f.via is not None and other == g.observer):
+                assert (min(f.figure, other), max(f.figure, other)) in pairs
+        out.add((f.kind, g.labels[f.figure], tuple(g.labels[x] for x in f.grounds),
+                 None if f.via is None else g.labels[f.via]))
+    return out
+
+
+CASES = [
+    ("I'm across the street from the bakery.", {("across", OBS, ("bakery",), None)}),
+    ("I'm across the road from the church.", {("across", OBS, ("church",), None)}),
+    ("Standing opposite the church.", {("across", OBS, ("church",), None)}),
+    ("opp the church, bus stop to the north", {("across", OBS, ("church",), None)}),
+    ("Opposite the church there is a bakery.", {("across", "bakery", ("church",), None)}),
+    ("Police station across the street to the east.",
+     {("across", "police station", (OBS,), None)}),
+    ("I'm at the skate park, and the swimming pool is just east across Schaanerstrasse.",
+     {("across", "swimming pool", (OBS,), "Schaanerstrasse")}),
+    ("the hospital is accross the river to the north of me",
+     {("across", "hospital", (OBS,), "river")}),
+    ("On the corner of Bay Street and King Street.",
+     {("corner", OBS, ("Bay Street", "King Street"), None)}),
+    ("Corner of Kasarmikatu and Mikonkatu. A bank is just east of me.",
+     {("corner", OBS, ("Kasarmikatu", "Mikonkatu"), None)}),
+    ("I'm at the corner of the school.", {("corner", OBS, ("school",), None)}),
+    ("cnr of 2 sts, pharmacy ~30m w", {("corner", OBS, ("streets",), None)}),
+    ("on Aleksanterinkatu at the corner with Mikonkatu", {("corner", OBS, ("Mikonkatu",), None)}),
+    ("I am between the church and the school.",
+     {("between", OBS, ("church", "school"), None)}),
+    ("I'm in between the bakery and the pharmacy.",
+     {("between", OBS, ("bakery", "pharmacy"), None)}),
+    ("btwn the houses, a car park to the south", {("between", OBS, ("houses",), None)}),
+]
+
+
+@pytest.mark.parametrize("text, expected", CASES)
+def test_fine_relations(text, expected, nlp):
+    assert fine(text, nlp) == expected
+
+
+def test_plain_near_phrases_have_no_finer_kind(nlp):
+    for text in ("I'm next to the church.", "The bakery is behind me.",
+                 "Around the corner from the station, a cafe is east of me."):
+        assert parse_description(text, nlp).graph.fine == []
+
+
+def test_direction_after_a_crossed_line_is_the_figures(nlp):
+    g = parse_description("The hospital is across the river to the north of me.", nlp).graph
+    named = {(g.labels[s], g.labels[d], r) for s, d, r in g.edges}
+    assert ("hospital", OBS, "north") in named
+    assert ("river", OBS, "north") not in named
+
+
+def test_coarse_relation_is_near_for_every_fine_kind():
+    assert {coarse_relation(k) for k in FINE_RELATIONS} == {"near"}
+    assert coarse_relation("north") == "north"
+
+
+def test_fine_relations_in_json(nlp):
+    g = parse_description("I am between the church and the school.", nlp).graph
+    doc = g.to_json()
+    assert doc["fine"] == [{"kind": "between", "figure": g.observer,
+                            "grounds": [g.labels.index("church"), g.labels.index("school")],
+                            "via": None}]

@@ -54,13 +54,18 @@ def _direction_holds(east: float, north: float, relation) -> bool:
 
 def explain(text: SceneGraph, objects: list[int], credit: list[np.ndarray],
             disp: np.ndarray, local: list[np.ndarray], elems: np.ndarray,
-            describe, match: MatchParams, relations=None) -> list[Match]:
+            describe, match: MatchParams, relations=None, fine=None,
+            fine_pairs=frozenset()) -> list[Match]:
     """The :class:`Match` of each text object seen from one point.
 
     ``credit`` is per object the ``(E_t,)`` credit of its candidates from the point,
     ``disp`` the ``(E, 2)`` offsets to every candidate, ``local`` the candidates of each
     object (indices into ``elems``) and ``describe(elem) -> (label, osm_type, osm_id)``;
     ``relations`` the text's :func:`directed_relations` (computed when None).
+    ``fine`` is per object slot the finer relations ("across the street", "corner of A
+    and B", "between A and B") that hold and fail from the point
+    (:func:`gotpr.position.relations.fine_notes`); the ``near`` edges of their pairs
+    (``fine_pairs``, sorted node pairs) are what the text said as those, not "next to".
     Objects with no candidate are left out.
     """
     chosen: dict[int, int] = {}
@@ -73,6 +78,8 @@ def explain(text: SceneGraph, objects: list[int], credit: list[np.ndarray],
     off = {k: (float(disp[e, 0]), float(disp[e, 1])) for k, e in chosen.items()}
     for src, dst, relation in relations if relations is not None else directed_relations(
             text.edges):
+        if relation == "near" and (min(src, dst), max(src, dst)) in fine_pairs:
+            continue
         if src in slot and dst in slot:
             a, b = slot[src], slot[dst]
             if a not in chosen or b not in chosen:
@@ -97,6 +104,10 @@ def explain(text: SceneGraph, objects: list[int], credit: list[np.ndarray],
         r = math.hypot(*off[a])
         ok = abs(r - metres) <= match.distance_tolerance_m + 0.5 * metres
         (held if ok else failed)[a].append(f"{metres:g} m")
+    for k, (ok, bad) in (fine or {}).items():
+        if k in chosen:
+            held[k].extend(ok)
+            failed[k].extend(bad)
     out = []
     for k, e in sorted(chosen.items()):
         label, osm_type, osm_id = describe(int(elems[e]))

@@ -14,7 +14,7 @@ Distances from ``P`` points to the ``S`` segments of the candidate objects are o
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -209,15 +209,20 @@ class Scored:
 
     total: np.ndarray  # (P,)
     credit: list[np.ndarray]  # per text object, (P, E_t) label x proximity credit
+    #: The finer relations' terms (:class:`gotpr.position.relations.Term`), if scored.
+    fine: list = field(default_factory=list)
 
 
 def score_points(text: SceneGraph, objects: list[int], weight: np.ndarray, cand: Objects,
-                 seen: View, match: MatchParams, params: LatticeParams) -> Scored:
+                 seen: View, match: MatchParams, params: LatticeParams, *,
+                 points: np.ndarray | None = None, fine=None) -> Scored:
     """The structured match score of the description from each point of ``seen``.
 
     As :func:`gotpr.retrieval.match.match_scores`: the weighted mean over text objects
     of their best candidate's credit, plus ``relation_weight`` times the weighted mean
     relation credit; positions are the candidates' nearest parts from the point.
+    ``fine`` (a :class:`gotpr.position.relations.FineScorer`, with ``points``) adds the
+    finer relations to that mean, in place of the ``near`` edges they stand for.
     """
     n_p = seen.dist.shape[0]
     prox = proximity(seen.dist, match, params)
@@ -225,12 +230,19 @@ def score_points(text: SceneGraph, objects: list[int], weight: np.ndarray, cand:
     best = np.stack([f.max(axis=1) if f.shape[1] else np.zeros(n_p, np.float32)
                      for f in credit], axis=1)  # (P, T)
     total = (best * weight[None, :]).sum(axis=1) / weight.sum()
-    if not text.edges:
+    fine_terms = fine.terms(points, seen, credit) if fine is not None else []
+    if not text.edges and not fine_terms:
         return Scored(total.astype(np.float32), credit)
+    skip = fine.skipped_near() if fine is not None else set()
     slot = {node: k for k, node in enumerate(objects)}
     rel_credit = np.zeros(n_p, np.float32)
     total_w = 0.0
+    for term in fine_terms:
+        rel_credit += term.weight * term.credit
+        total_w += term.weight if term.replaces else 0.0
     for src, dst, relation in directed_relations(text.edges):
+        if relation == "near" and (min(src, dst), max(src, dst)) in skip:
+            continue
         if src in slot and dst in slot:
             a, b = slot[src], slot[dst]
             if not credit[a].shape[1] or not credit[b].shape[1]:
@@ -265,7 +277,10 @@ def score_points(text: SceneGraph, objects: list[int], weight: np.ndarray, cand:
         total_w += w
     if total_w > 0:
         total = total + match.relation_weight * rel_credit / total_w
-    return Scored(total.astype(np.float32), credit)
+    elif fine_terms:
+        total = total + match.relation_weight * rel_credit / max(
+            sum(t.weight for t in fine_terms), 1e-6)
+    return Scored(total.astype(np.float32), credit, fine_terms)
 
 
 def _observer_credit(disp: np.ndarray, dist: np.ndarray, relation, match: MatchParams,

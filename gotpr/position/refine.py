@@ -28,6 +28,7 @@ from gotpr.position.lattice import (
     score_points,
     view,
 )
+from gotpr.position.relations import FineParams, FineScorer, fine_notes, street_elements
 from gotpr.retrieval.match import MatchParams, directed_relations, object_credits
 from gotpr.scene.citygraphs import CityGraphs
 from gotpr.scene.graph import SceneGraph
@@ -53,6 +54,8 @@ class RefineParams:
     distance_weight: float | None = 0.8
     distance_tolerance_m: float | None = None
     lattice: LatticeParams = field(default_factory=LatticeParams)
+    #: The finer relations ("across", "corner", "between"; :mod:`gotpr.position.relations`).
+    fine: FineParams = field(default_factory=FineParams)
 
 
 @dataclass
@@ -91,6 +94,8 @@ class PositionModel:
         named = nodes["name"].notna().to_numpy()[first]
         self._named = set(elem[first][named].tolist())
         self.centres = geo.to_plane(city.lat, city.lon)
+        self.streets = street_elements(geo, nodes["tag_key"].to_numpy(dtype=object),
+                                       nodes["tag_value"].to_numpy(dtype=object), elem)
 
     @classmethod
     def load(cls, city: CityGraphs, root: Path | None = None) -> PositionModel | None:
@@ -148,10 +153,12 @@ class PositionModel:
         cand = self.candidates(best_of_combo, head, match, params)
         centres = self.centres[head]
         lat_p = params.lattice
+        fine_scorer = self._fine_scorer(text, objects, weight, cand, centres, params)
 
         def total_at(pts: np.ndarray):
             seen = view(pts, self.geo, cand.elems, lat_p)
-            scored = score_points(text, objects, weight, cand, seen, match, lat_p)
+            scored = score_points(text, objects, weight, cand, seen, match, lat_p,
+                                  points=pts, fine=fine_scorer)
             near = np.argmin(((pts[:, None, :] - centres[None, :, :]) ** 2).sum(axis=2), axis=1)
             return scored.total + params.cell_weight * head_scores[near], near, seen, scored
 
@@ -194,12 +201,14 @@ class PositionModel:
         else:  # the cells' own centres, not their round trip through the plane
             lat, lon = self.city.lat[head[kept]], self.city.lon[head[kept]]
         relations = directed_relations(text.edges)
+        fine_pairs = frozenset(p for t in scored.fine for p in t.pairs)
         for k, j in enumerate(kept):
             mine = owner == k
             radius = _mass_radius(pts[mine], prob[mine], fine[j], params.mass,
                                   lat_p.fine_step_m)
             matches = explain(text, objects, [f[j] for f in scored.credit], seen.disp[j],
-                              cand.local, cand.elems, self.describe, explain_match, relations)
+                              cand.local, cand.elems, self.describe, explain_match, relations,
+                              fine=fine_notes(scored.fine, j), fine_pairs=fine_pairs)
             places.append(Place(lat=float(lat[k]), lon=float(lon[k]), row=int(head[fine_near[j]]),
                                 score=float(fine_total[j]), prob=round(float(prob[mine].sum()), 4),
                                 radius_m=round(radius, 1), matches=matches))
@@ -207,6 +216,19 @@ class PositionModel:
         features = _features(places, text, objects, here_scored, cand, self._named, pts, prob,
                              head_scores)
         return Refined(places=places, features=features)
+
+
+    def _fine_scorer(self, text, objects, weight, cand, centres, params: RefineParams
+                     ) -> FineScorer | None:
+        """The description's finer relations ready to score, or None when it has none
+        with the observer at one end."""
+        if not text.fine:
+            return None
+        reach = params.lattice.reach_m + params.lattice.clip_m
+        region = (centres.min(axis=0) - reach, centres.max(axis=0) + reach)
+        scorer = FineScorer(text, objects, weight, cand, self.geo, self.streets, region,
+                            params.fine)
+        return scorer if scorer.active else None
 
 
 def anchored(text: SceneGraph) -> bool:

@@ -207,6 +207,13 @@ def _ground(rel: Rel, c_units, all_units, doc, low, limit: int) -> tuple[list[Un
         # "past it, and a side street to the east": a pronoun ground takes no list.
         rest = [u for u in c_units if u.start >= first.end and u.start < limit]
         group += _conj_followers(first, rest, doc, low)
+    if rel.kind in ("corner", "between") and len(group) > 1:
+        # Two grounds, joined by "and": in "between two main roads, a car park to the
+        # southwest" the car park is the next item, not the second side.
+        if any(w in ("and", "&") for w in low[group[0].end:group[1].start]):
+            group = group[:2]
+        else:
+            group = group[:1]
     return group, group[-1].end
 
 

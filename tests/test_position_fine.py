@@ -70,7 +70,7 @@ def _terms(city, graph, elems_of, points, params=None):
     objects, cand = _setup(city, graph, elems_of)
     pts = _plane(city, points)
     seen = view(pts, city, cand.elems, LatticeParams())
-    region = (pts.min(axis=0) - 100, pts.max(axis=0) + 100)
+    region = (pts, 100.0)
     scorer = FineScorer(graph, objects, np.ones(len(objects)), cand, city,
                         np.array([KING, BAY]), region, params)
     score = score_points(graph, objects, np.ones(len(objects)), cand, seen, MatchParams(),

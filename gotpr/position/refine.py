@@ -163,7 +163,11 @@ class PositionModel:
             return scored.total + params.cell_weight * head_scores[near], near, seen, scored
 
         pts = lattice_points(centres, lat_p)
+        if fine_scorer is not None:
+            fine_scorer.explaining = False  # the coarse lattice's terms are not explained
         total = total_at(pts)[0]
+        if fine_scorer is not None:
+            fine_scorer.explaining = True
         prob = np.exp((total - total.max()) / params.temperature)
         prob /= prob.sum()
         is_anchored = anchored(text)
@@ -225,9 +229,8 @@ class PositionModel:
         if not text.fine:
             return None
         reach = params.lattice.reach_m + params.lattice.clip_m
-        region = (centres.min(axis=0) - reach, centres.max(axis=0) + reach)
-        scorer = FineScorer(text, objects, weight, cand, self.geo, self.streets, region,
-                            params.fine)
+        scorer = FineScorer(text, objects, weight, cand, self.geo, self.streets,
+                            (centres, reach), params.fine)
         return scorer if scorer.active else None
 
 

@@ -75,7 +75,7 @@ class FineParams:
     #: street; the two sides of a between, all of them (the best few by credit are
     #: often pieces of one street on one side).
     top: int = 4
-    between_top: int = 24
+    between_top: int = 12
     #: Candidates per ground the corners are computed for.
     corner_candidates: int = 6
 
@@ -108,9 +108,10 @@ def street_elements(geo: CityGeometry, tag_key: np.ndarray, tag_value: np.ndarra
     return e[geo.kind[e] == "line"] if len(e) else e.astype(np.int64)
 
 
-def _segments(geo: CityGeometry, elems: np.ndarray, lo: np.ndarray, hi: np.ndarray):
+def _segments(geo: CityGeometry, elems: np.ndarray, centres: np.ndarray, reach: float):
     """Segments ``(a, b, owner)`` of ``elems`` (owner: position in ``elems``) that touch
-    the box ``lo``-``hi``."""
+    the square of half-side ``reach`` around any of ``centres`` (the top cells lie
+    anywhere in a city: one box around all of them could hold most of its streets)."""
     elems = np.asarray(elems, np.int64)
     if not len(elems):
         z = np.zeros((0, 2), np.float32)
@@ -121,7 +122,10 @@ def _segments(geo: CityGeometry, elems: np.ndarray, lo: np.ndarray, hi: np.ndarr
     seg = np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts, counts) \
         + np.repeat(starts, counts)
     a, b = geo.seg_a[seg], geo.seg_b[seg]
-    keep = ~((np.maximum(a, b) < lo).any(axis=1) | (np.minimum(a, b) > hi).any(axis=1))
+    lo, hi = centres - reach, centres + reach  # (C, 2)
+    s_lo, s_hi = np.minimum(a, b)[:, None, :], np.maximum(a, b)[:, None, :]
+    keep = ~((s_hi < lo[None]) | (s_lo > hi[None])).any(axis=2)  # (S, C): overlaps the box
+    keep = keep.any(axis=1)
     return a[keep], b[keep], owner[keep]
 
 
@@ -174,8 +178,8 @@ class FineScorer:
     geo, streets
         The city's geometry and its street lines (:func:`street_elements`).
     region
-        ``(lo, hi)`` corners of the box the lattice covers, widened by the reach of
-        geometry looked at.
+        ``(centres, reach)``: the top cells' centres and how far around them (the
+        lattice's reach and the geometry it looks at) streets and lines matter.
     """
 
     def __init__(self, text, objects, weight, cand, geo: CityGeometry, streets: np.ndarray,
@@ -183,12 +187,15 @@ class FineScorer:
         self.text, self.cand, self.geo, self.params = text, cand, geo, params
         self.weight = weight
         self.slot = {node: k for k, node in enumerate(objects)}
-        lo, hi = region
-        self.region = (np.asarray(lo, np.float32), np.asarray(hi, np.float32))
+        centres, reach = region
+        self.region = (np.asarray(centres, np.float32).reshape(-1, 2), float(reach))
         self.streets = streets
         self._street_segs = None
         self.rels = [r for r in text.fine if self._usable(r)]
         self._corners = {}
+        #: Whether relations that weigh nothing are evaluated too (for the explanation:
+        #: the caller turns it off for the coarse lattice, whose terms nobody reads).
+        self.explaining = True
 
     @property
     def active(self) -> bool:
@@ -231,6 +238,8 @@ class FineScorer:
         """One :class:`Term` per usable finer relation, scored at ``points``."""
         out = []
         for r in self.rels:
+            if not self.explaining and self._kind_weight(r.kind) <= 0:
+                continue
             if r.kind == "across":
                 t = self._across(r, points, seen, credit)
             elif r.kind == "corner":

@@ -64,6 +64,14 @@ Documented decisions
 * "left", "right", "behind", "in front of", "opposite", "next to", "near",
   "outside", "at", "on", "in" and similar give the undirected ``near``:
   without a known heading, left/right carry no compass direction.
+* "across the street from", "opposite", "across <line>", "on the corner of", "corner
+  of", "at the corner with" and "between" give ``near`` edges too, and beside them a
+  finer relation in ``SceneGraph.fine`` (:class:`gotpr.scene.graph.FineRelation`:
+  across, corner or between, with all its grounds, and the line crossed when the
+  text names it) for the position refinement. A corner or a between takes two
+  grounds joined by "and" ("between the church and the school"), or one plural one
+  ("between the houses"). A direction right after a crossed line is the figure's
+  ("the hospital is across the river to the north").
 * A relation without an explicit ground ("there is a cafe to the north")
   is read from the observer when the text has first-person phrasing, and
   dropped otherwise. "here" after a relation word ("north of here") is the

@@ -183,7 +183,7 @@ class FineScorer:
     """
 
     def __init__(self, text, objects, weight, cand, geo: CityGeometry, streets: np.ndarray,
-                 region: tuple[np.ndarray, np.ndarray], params: FineParams, describe=None):
+                 region: tuple[np.ndarray, float], params: FineParams):
         self.text, self.cand, self.geo, self.params = text, cand, geo, params
         self.weight = weight
         self.slot = {node: k for k, node in enumerate(objects)}

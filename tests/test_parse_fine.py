@@ -61,6 +61,9 @@ CASES = [
      {("between", OBS, ("main roads",), None)}),
     ("cnr of 2 sts, pharmacy ~30m w", {("corner", OBS, ("streets",), None)}),
     ("on Aleksanterinkatu at the corner with Mikonkatu", {("corner", OBS, ("Mikonkatu",), None)}),
+    ("I'm at the corner of Bay / King, a bank to the west.",
+     {("corner", OBS, ("Bay", "King"), None)}),
+    ("At Yonge/Dundas, the square is east of me.", {("corner", OBS, ("Yonge", "Dundas"), None)}),
     ("I am between the church and the school.",
      {("between", OBS, ("church", "school"), None)}),
     ("I'm in between the bakery and the pharmacy.",
@@ -76,8 +79,14 @@ def test_fine_relations(text, expected, nlp):
 
 def test_plain_near_phrases_have_no_finer_kind(nlp):
     for text in ("I'm next to the church.", "The bakery is behind me.",
-                 "Around the corner from the station, a cafe is east of me."):
+                 "Around the corner from the station, a cafe is east of me.",
+                 "I'm at the church and the school is north of me."):
         assert parse_description(text, nlp).graph.fine == []
+
+
+def test_a_slash_between_common_nouns_stays_one_object(nlp):
+    g = parse_description("I'm on the foot/bike path, a bench to the east.", nlp).graph
+    assert g.fine == [] and not {"foot", "bike path"} <= set(g.labels)
 
 
 def test_direction_after_a_crossed_line_is_the_figures(nlp):

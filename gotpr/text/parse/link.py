@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import replace
 
 from gotpr.scene.geometry import NEAR
 from gotpr.text.parse.builder import Builder
@@ -60,6 +61,10 @@ def link_relations(doc, low: list[str], rels: list[Rel], units: list[Unit], b: B
         for k, rel in enumerate(c_rels):
             nxt_rel = c_rels[k + 1].start if k + 1 < len(c_rels) else c_end
             ground_units, ground_end = _ground(rel, c_units, units, doc, low, nxt_rel)
+            if rel.kind is None and rel.relation == NEAR and len(ground_units) == 2 \
+                    and _slashed(ground_units[0], c_units, low) is ground_units[1]:
+                # "at Yonge/Dundas": two names by a slash are an intersection
+                rel = replace(rel, kind="corner")
             taken = {id(u) for u in ground_units}
             before = [
                 u
@@ -207,14 +212,25 @@ def _ground(rel: Rel, c_units, all_units, doc, low, limit: int) -> tuple[list[Un
         # "past it, and a side street to the east": a pronoun ground takes no list.
         rest = [u for u in c_units if u.start >= first.end and u.start < limit]
         group += _conj_followers(first, rest, doc, low)
-    if rel.kind in ("corner", "between") and len(group) > 1:
-        # Two grounds, joined by "and": in "between two main roads, a car park to the
-        # southwest" the car park is the next item, not the second side.
-        if any(w in ("and", "&") for w in low[group[0].end:group[1].start]):
+    if rel.kind in ("corner", "between") or _slashed(first, c_units, low):
+        # Two grounds, joined by "and" (or "/": "Bay / King"): in "between two main
+        # roads, a car park to the southwest" the car park is the next item, not the
+        # second side.
+        nxt = _slashed(first, c_units, low)
+        if nxt is not None:
+            group = [first, nxt]
+        elif len(group) > 1 and any(w in ("and", "&") for w in low[group[0].end:group[1].start]):
             group = group[:2]
         else:
             group = group[:1]
     return group, group[-1].end
+
+
+def _slashed(first: Unit, c_units, low: list[str]) -> Unit | None:
+    """The object right after "<first> /", if any ("Bay / King")."""
+    if first.kind != "obj" or first.end >= len(low) or low[first.end] != "/":
+        return None
+    return next((u for u in c_units if u.start == first.end + 1 and u.kind == "obj"), None)
 
 
 def _only_connectors(low: list[str], start: int, end: int, joiners=None) -> bool:

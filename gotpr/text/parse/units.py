@@ -69,6 +69,7 @@ def find_units(doc, low: list[str], consumed: list[bool]) -> list[Unit]:
     runs = [r for r in runs if r]
     runs = _merge_names(doc, _merge_overlaps([_glue(doc, r, consumed) for r in runs]), consumed)
     runs = [r for r in (_trim_run(doc, r, consumed) for r in runs) if r]
+    runs = [part for r in runs for part in _split_at_slash(doc, r)]
 
     units: list[Unit] = []
     covered = [False] * len(doc)
@@ -138,6 +139,19 @@ def _trim_run(doc, run: list[int], consumed: list[bool]) -> list[int]:
         if nxt >= len(doc) or consumed[nxt] or doc[nxt].pos_ in ("ADV", "ADP"):
             run = run[:-1]
     return run
+
+
+def _split_at_slash(doc, run: list[int]) -> list[list[int]]:
+    """"Bay / King", "annankatu / yrjonkatu": two names either side of a slash are two
+    objects (an intersection, said the short way); "foot/bike path" stays one."""
+    out, start = [], 0
+    for pos in range(1, len(run) - 1):
+        i = run[pos]
+        if doc[i].text == "/" and doc[i - 1].pos_ == "PROPN" and doc[i + 1].pos_ == "PROPN":
+            out.append(run[start:pos])
+            start = pos + 1
+    out.append(run[start:])
+    return [r for r in out if r]
 
 
 def _glue(doc, run: list[int], consumed: list[bool]) -> list[int]:

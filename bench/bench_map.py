@@ -57,8 +57,9 @@ def main() -> None:
     os.environ.setdefault("GOTPR_WAREHOUSE", str(Path(tempfile.gettempdir()) / "gotpr_human_wh"))
     from gotpr.evaluate import human
     from gotpr.report.mappage import answer_page
-    from gotpr.report.svgmap import CityMap, frame_for, render_svg
+    from gotpr.report.svgmap import DrawableFeatures, frame_for, render_svg
     from gotpr.retrieval.locate import Locator
+    from gotpr.store.features import OsmFeatures
 
     cities_file = str(Path(os.environ["GOTPR_WAREHOUSE"]) / "human_dev_cities.toml")
     queries = human.load_set()
@@ -67,7 +68,7 @@ def main() -> None:
     for region in regions:
         city = human.DEV_CITY_PREFIX + region
         started = time.perf_counter()
-        city_map = CityMap.load(city)
+        city_map = DrawableFeatures.from_features(OsmFeatures.load(city))
         load_ms = (time.perf_counter() - started) * 1000
         locator = Locator.open(city, cities_file=cities_file)
         texts = queries[queries["region"] == region].head(args.n)

@@ -36,7 +36,7 @@ client hangs up, the request stops waiting for the lock and its GED or joint-mod
 loop stops between steps. ``ged`` and ``rerank_all`` cost seconds a request and are
 served only with ``--allow-heavy``. A client must send its request head within a
 few seconds, and shutdown waits a few seconds for running requests. Each city's map
-geometry (:class:`~gotpr.report.svgmap.CityMap`) is read from the warehouse at its
+geometry (:class:`~gotpr.report.svgmap.DrawableFeatures`) is read from the warehouse at its
 first map request and kept.
 """
 
@@ -55,7 +55,7 @@ from gotpr import cancel, settings
 from gotpr.ask.session import AskError, check_answers, parse_answers
 from gotpr.errors import GotprError, NotBuiltError
 from gotpr.report.mappage import map_html
-from gotpr.report.svgmap import CityMap, render_svg
+from gotpr.report.svgmap import DrawableFeatures, render_svg
 from gotpr.retrieval.locate import Answer, Locator, check_request
 from gotpr.retrieval.methods.registry import METHODS
 from gotpr.serve_limits import (
@@ -66,6 +66,7 @@ from gotpr.serve_limits import (
     OverBudget,
     run_budgeted,
 )
+from gotpr.store.features import OsmFeatures
 from gotpr.threads import single_thread_inference
 
 #: Largest ``k`` a request may ask for.
@@ -191,22 +192,22 @@ def create_app(cities: Mapping[str, Locator], *, allow_heavy: bool = False,
     """
     cities = dict(cities)
     locks = {name: threading.Lock() for name in cities}
-    maps: dict[str, CityMap] = {}
+    maps: dict[str, DrawableFeatures] = {}
 
-    def city_map(name: str) -> CityMap:
+    def city_map(name: str) -> DrawableFeatures:
         # Called under the city's lock: loaded once, by the first map request.
         if name not in maps:
             try:
-                maps[name] = CityMap.load(name)
+                maps[name] = DrawableFeatures.from_features(OsmFeatures.load(name))
             except NotBuiltError:  # no osm_features: the answers alone
-                maps[name] = CityMap.empty(name)
+                maps[name] = DrawableFeatures.empty(name)
         return maps[name]
 
-    def map_svg(result: Answer, city: CityMap, text: str) -> str:
+    def map_svg(result: Answer, city: DrawableFeatures, text: str) -> str:
         return render_svg(city, result.results,
                           title=f"the answers' neighbourhood in {result.city}")
 
-    def map_page_of(result: Answer, city: CityMap, text: str) -> str:
+    def map_page_of(result: Answer, city: DrawableFeatures, text: str) -> str:
         return map_html(result, text=text, city_map=city)
 
     def parse(request: Request):

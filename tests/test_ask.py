@@ -16,8 +16,9 @@ from conftest import pipeline_defs
 from gotpr.ask import choose, session
 from gotpr.ask.questions import Questioner, question_id
 from gotpr.ask.simulate import Caller
-from gotpr.ask.surroundings import CityMap
+from gotpr.ask.surroundings import NameableFeatures
 from gotpr.scene.geometry import offset_latlon
+from gotpr.store.features import OsmFeatures
 from pipelines.definitions import materialize
 
 LAT0, LON0 = 48.41, 15.60
@@ -38,7 +39,7 @@ def _point(i, tags, east, north):
     return _feature(i, tags, shapely.Point(lon, lat))
 
 
-def _hand_placed_map() -> CityMap:
+def _hand_placed_map() -> NameableFeatures:
     """Two candidate spots 200 m apart (A at 0/0, B at 200 m east): a pharmacy 10 m from A
     only, a bakery beside both, a park around B, a street past A, a church to A's north."""
     park = [_at(180, -20), _at(220, -20), _at(220, 20), _at(180, 20)]
@@ -55,7 +56,7 @@ def _hand_placed_map() -> CityMap:
                0, 120),
         _point(7, {"amenity": "waste_basket"}, 0, 2),  # not in the word table: never asked
     ]
-    return CityMap(pd.DataFrame(rows))
+    return NameableFeatures(OsmFeatures.from_frame("hand", pd.DataFrame(rows)))
 
 
 @pytest.fixture(scope="module")

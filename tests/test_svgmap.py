@@ -14,9 +14,10 @@ import pytest
 from gotpr.cities import get_city
 from gotpr.osm.sources import load_features
 from gotpr.report.mappage import answer_page, map_html
-from gotpr.report.svgmap import DEFAULT_RADIUS_M, CityMap, classify, render_svg
+from gotpr.report.svgmap import DEFAULT_RADIUS_M, DrawableFeatures, classify, render_svg
 from gotpr.retrieval.locate import Answer, Result
 from gotpr.store import warehouse
+from gotpr.store.features import OsmFeatures
 from gotpr.text.parse import parse_description
 
 CITY = "kitti_map"
@@ -70,7 +71,7 @@ spacing_m = 50
 @pytest.fixture(scope="module")
 def city_map(built):
     root, _ = built
-    return CityMap.load(CITY, root)
+    return DrawableFeatures.from_features(OsmFeatures.load(CITY, root))
 
 
 def _tags(features, i) -> dict:
@@ -124,6 +125,30 @@ def test_city_map_reads_the_warehouse(built, city_map):
     assert city_map.index_of("way", -1) is None
 
 
+def test_one_read_of_the_features_feeds_the_drawing_and_the_questions(built):
+    """The drawing keeps the features' own geometries; the questions keep the nameable
+    ones; a geometry the table cannot give is neither drawn nor asked about."""
+    from gotpr.ask.surroundings import NameableFeatures
+
+    root, frame = built
+    features = OsmFeatures.load(CITY, root)
+    assert len(features) == len(frame) and isinstance(features.tags[0], dict)
+    drawing = DrawableFeatures.from_features(features)
+    nameable = NameableFeatures(features)
+    assert drawing.geoms is features.geoms
+    assert 0 < len(nameable) < len(features)
+    assert set(zip(nameable.osm_type, nameable.osm_id.tolist(), strict=True)) <= set(
+        zip(features.osm_type, features.osm_id.tolist(), strict=True))
+    row = _first(frame, drawing, "minor")
+    broken = OsmFeatures.from_columns(
+        CITY, osm_type=["way", "way"], osm_id=[1, 2], name=["A", None],
+        tags=[frame["tags"].iloc[row], None],
+        geometry=[b"not wkb", frame.geometry.iloc[row]])
+    assert broken.geoms[0] is None and broken.tags[1] == {}
+    assert list(DrawableFeatures.from_features(broken).kinds) == [None, None]
+    assert len(NameableFeatures(broken)) == 0
+
+
 def test_neighbourhood_svg(built, city_map):
     """Circles of the stated radius, ranks, streets named along them, matches highlighted."""
     _, features = built
@@ -173,10 +198,7 @@ def test_data_text_is_escaped_in_the_svg(built):
     frame.loc[named, "name"] = SHORT_MARKUP
     frame.loc[named, "tags"] = [json.dumps({**json.loads(t), "name": SHORT_MARKUP})
                                 for t in frame.loc[named, "tags"]]
-    city_map = CityMap.from_columns(
-        CITY, osm_type=frame["osm_type"].tolist(), osm_id=frame["osm_id"].tolist(),
-        name=frame["name"].tolist(), tags=frame["tags"].tolist(),
-        geometry=frame.geometry.to_wkb().tolist())
+    city_map = DrawableFeatures.from_features(OsmFeatures.from_frame(CITY, frame))
     row = _first(frame, city_map, "minor")
     at = frame.geometry.iloc[row].interpolate(0.5, normalized=True)
     match = _Match(PAYLOAD, MARKUP, frame["osm_type"].iloc[row], int(frame["osm_id"].iloc[row]))

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.special import ndtr
 
-from gotpr.ask.surroundings import CityMap
+from gotpr.ask.surroundings import NameableFeatures
 from gotpr.ask.words import article
 
 #: "within about 30 m".
@@ -81,7 +81,7 @@ class Questioner:
     that makes a yes (:data:`NEAR_M`, :data:`STREET_M`, :data:`LINE_M`) or the area mark.
     """
 
-    def __init__(self, city_map: CityMap):
+    def __init__(self, city_map: NameableFeatures):
         self.map = city_map
         self.keys: list[str] = []
         self.texts: list[str] = []

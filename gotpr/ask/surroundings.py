@@ -1,6 +1,6 @@
 """A city's map features on a local plane, and what lies around any point.
 
-The same :meth:`CityMap.around` serves the candidate places (to make questions) and
+The same :meth:`NameableFeatures.around` serves the candidate places (to make questions) and
 the simulated caller at the true spot (to answer them), so a question means the same
 thing on both sides. Only features some question can name are kept (see
 :mod:`gotpr.ask.words`).
@@ -8,18 +8,15 @@ thing on both sides. Only features some question can name are kept (see
 
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
-import pandas as pd
 import shapely
 
 from gotpr.ask import words
 from gotpr.scene.geometry import EARTH_RADIUS_M
-from gotpr.store import warehouse
+from gotpr.store.features import OsmFeatures
 
 
 @dataclass
@@ -38,29 +35,26 @@ class Nearby:
     depth: np.ndarray
 
 
-class CityMap:
-    """The nameable features of one city, for questions and for the simulated caller.
+class NameableFeatures:
+    """The features of one city that a question can name, on a local metric plane, for
+    questions and for the simulated caller.
 
     Parameters
     ----------
     features
-        The ``osm_features`` table: ``osm_type, osm_id, name, tags`` (JSON) and
-        ``geometry`` (WKB or shapely, EPSG:4326).
+        The city's ``osm_features`` (:class:`gotpr.store.features.OsmFeatures`).
     """
 
-    def __init__(self, features: pd.DataFrame):
-        tags = [json.loads(t) if isinstance(t, str) else dict(t) for t in features["tags"]]
-        info = [_describe(t) for t in tags]
+    def __init__(self, features: OsmFeatures):
+        info = [_describe(t) for t in features.tags]
         keep = np.array([any(v[:5]) for v in info], bool)
-        geoms = features["geometry"].to_numpy(object)[keep]
-        geoms = np.array([shapely.from_wkb(g) if isinstance(g, bytes | bytearray) else g
-                          for g in geoms], dtype=object)
+        geoms = features.geoms[keep]
         ok = ~(shapely.is_missing(geoms) | shapely.is_empty(geoms)) if len(geoms) else keep[:0]
         info = [v for v, k in zip(info, keep, strict=True) if k]
         info = [v for v, k in zip(info, ok, strict=True) if k]
         geoms = geoms[ok]
-        self.osm_type = features["osm_type"].to_numpy(object)[keep][ok]
-        self.osm_id = features["osm_id"].to_numpy(np.int64)[keep][ok]
+        self.osm_type = features.osm_type[keep][ok]
+        self.osm_id = features.osm_id[keep][ok]
         self.name = [t[5] for t in info]
         self.nouns = [t[0] for t in info]
         self.area = [t[1] for t in info]
@@ -89,11 +83,6 @@ class CityMap:
         # query from visiting every shop within 200 m.
         self.landmark_idx = np.flatnonzero(self.is_landmark)
         self.landmark_tree = shapely.STRtree(self.geoms[self.landmark_idx])
-
-    @classmethod
-    def load(cls, city: str, root: Path | None = None) -> CityMap:
-        """The map of a built city (its ``osm_features`` table)."""
-        return cls(warehouse.read_table("osm_features", city, root))
 
     def __len__(self) -> int:
         return len(self.geoms)

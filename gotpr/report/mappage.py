@@ -13,8 +13,9 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from gotpr.errors import GotprError, NotBuiltError
-from gotpr.report.svgmap import CityMap, esc, render_svg
+from gotpr.report.svgmap import DrawableFeatures, esc, render_svg
 from gotpr.store.atomic import atomic_file
+from gotpr.store.features import OsmFeatures
 
 _STYLE = """
 body{font-family:system-ui,sans-serif;margin:1.5em;max-width:64em;color:#222}
@@ -82,7 +83,7 @@ def results_table(results: Sequence) -> str:
     return f"<table><thead><tr>{head}</tr></thead><tbody>{''.join(rows)}</tbody></table>"
 
 
-def answer_page(answer, city_map: CityMap, *, text: str | None = None) -> str:
+def answer_page(answer, city_map: DrawableFeatures, *, text: str | None = None) -> str:
     """The HTML page of ``answer`` (a :class:`gotpr.retrieval.locate.Answer`).
 
     Parameters
@@ -120,7 +121,7 @@ def answer_page(answer, city_map: CityMap, *, text: str | None = None) -> str:
     return "\n".join(parts)
 
 
-def map_html(answer, *, text: str | None = None, city_map: CityMap | None = None,
+def map_html(answer, *, text: str | None = None, city_map: DrawableFeatures | None = None,
              root: Path | None = None) -> str:
     """The offline map page of ``answer`` (a :class:`gotpr.retrieval.locate.Answer`).
 
@@ -141,9 +142,9 @@ def map_html(answer, *, text: str | None = None, city_map: CityMap | None = None
         raise GotprError("nothing to map: the answer has no results")
     if city_map is None:
         try:
-            city_map = CityMap.load(answer.city, root)
+            city_map = DrawableFeatures.from_features(OsmFeatures.load(answer.city, root))
         except NotBuiltError:
-            city_map = CityMap.empty(answer.city)
+            city_map = DrawableFeatures.empty(answer.city)
     return answer_page(answer, city_map, text=text)
 
 

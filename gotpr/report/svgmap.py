@@ -16,22 +16,22 @@ SVG user unit is one metre and circles keep their true radius. Everything that c
 from data (street names, labels, the description's objects) is XML-escaped here;
 nothing else in this module writes text.
 
-    >>> city_map = CityMap.load("helsinki")                        # doctest: +SKIP
+    >>> city_map = DrawableFeatures.from_features(OsmFeatures.load("helsinki"))  # doctest: +SKIP
     >>> svg = render_svg(city_map, answer.results)                 # doctest: +SKIP
 """
 
 from __future__ import annotations
 
 import html
-import json
 import math
 import re
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 import shapely
+
+from gotpr.store.features import OsmFeatures
 
 #: Metres per degree of latitude (spherical Earth, mean radius).
 _M_PER_DEG = math.pi * 6_371_008.8 / 180
@@ -142,8 +142,9 @@ def classify(tags: dict, geom_type: int) -> str | None:
 
 
 @dataclass
-class CityMap:
-    """A city's OSM geometry, loaded once, ready to cut neighbourhoods from.
+class DrawableFeatures:
+    """A city's OSM elements with the kind the map draws each as, ready to cut
+    neighbourhoods from.
 
     Attributes
     ----------
@@ -165,42 +166,23 @@ class CityMap:
     _tree: _Tree = field(repr=False)
 
     @classmethod
-    def from_columns(cls, city: str, *, osm_type: Sequence[str], osm_id: Sequence[int],
-                     name: Sequence[str | None], tags: Sequence[str],
-                     geometry: Sequence[bytes]) -> CityMap:
-        """Build the map from ``osm_features`` columns (``tags`` JSON, ``geometry`` WKB)."""
-        geoms = shapely.from_wkb(np.asarray(geometry, dtype=object), on_invalid="ignore")
+    def from_features(cls, features: OsmFeatures) -> DrawableFeatures:
+        """The drawing of a city's ``osm_features`` (it shares their geometries)."""
+        geoms = features.geoms
         types = shapely.get_type_id(geoms)
-        kinds = np.array([classify(json.loads(t) if t else {}, int(g))
-                          for t, g in zip(tags, types, strict=True)], dtype=object)
+        kinds = np.array([classify(t, int(g)) for t, g in zip(features.tags, types, strict=True)],
+                         dtype=object)
         kinds[shapely.is_missing(geoms) | shapely.is_empty(geoms)] = None
-        keys = {(str(t), int(i)): n for n, (t, i) in enumerate(zip(osm_type, osm_id,
-                                                                    strict=True))}
+        keys = {(str(t), int(i)): n for n, (t, i) in enumerate(zip(
+            features.osm_type, features.osm_id, strict=True))}
         drawn = np.flatnonzero(kinds != None)  # noqa: E711 (element-wise)
         tree = shapely.STRtree(geoms[drawn])
-        return cls(city, geoms, kinds, np.asarray(name, dtype=object), keys,
-                   _Tree(tree, drawn))
+        return cls(features.city, geoms, kinds, features.name, keys, _Tree(tree, drawn))
 
     @classmethod
-    def load(cls, city: str, root: Path | None = None) -> CityMap:
-        """The city's map from its ``osm_features`` table in the warehouse.
-
-        Raises
-        ------
-        NotBuiltError
-            When the city has no ``osm_features`` table.
-        """
-        from gotpr.store import warehouse
-
-        table = warehouse.read_columns(
-            "osm_features", city, ["osm_type", "osm_id", "name", "tags", "geometry"], root)
-        cols = {n: table.column(n).to_pylist() for n in table.column_names}
-        return cls.from_columns(city, **cols)
-
-    @classmethod
-    def empty(cls, city: str) -> CityMap:
+    def empty(cls, city: str) -> DrawableFeatures:
         """A map with no geometry (a city whose features are missing): answers only."""
-        return cls.from_columns(city, osm_type=[], osm_id=[], name=[], tags=[], geometry=[])
+        return cls.from_features(OsmFeatures.empty(city))
 
     def __len__(self) -> int:
         return len(self.geoms)
@@ -475,7 +457,7 @@ def _match_shape(geom, title: str, font: float) -> str:
     return f'<path d="{_path_d(geom)}"{line}><title>{esc(title)}</title></path>'
 
 
-def render_svg(city_map: CityMap, results: Sequence, *, width_px: int = 760,
+def render_svg(city_map: DrawableFeatures, results: Sequence, *, width_px: int = 760,
                margin_m: float = 60.0, min_span_m: float = 300.0, max_span_m: float = 1500.0,
                title: str | None = None) -> str:
     """The neighbourhood of the answers as one self-contained ``<svg>`` element.
@@ -483,7 +465,7 @@ def render_svg(city_map: CityMap, results: Sequence, *, width_px: int = 760,
     Parameters
     ----------
     city_map
-        The city's geometry (:class:`CityMap`).
+        The city's geometry (:class:`DrawableFeatures`).
     results
         The answers in rank order (:class:`gotpr.retrieval.locate.Result`): ``rank``,
         ``lat``, ``lon``, ``radius_m`` (:data:`DEFAULT_RADIUS_M` where it is not a positive
@@ -610,7 +592,7 @@ def _base_layers(kinds: np.ndarray, names: np.ndarray, geoms: np.ndarray) -> lis
     return out
 
 
-def _match_layers(city_map: CityMap, frame: Frame, shown: list, placed: _Placed,
+def _match_layers(city_map: DrawableFeatures, frame: Frame, shown: list, placed: _Placed,
                   font: float) -> tuple[list[str], list[str]]:
     """The matched objects: the top answer's highlighted, labelled and joined to it by a
     dashed line; the other answers' outlined. Returns ``(layers, labels)``."""

@@ -26,6 +26,7 @@ from gotpr.retrieval.retriever import Retriever
 from gotpr.retrieval.vocabulary import name_vocabulary
 from gotpr.scene.graph import SceneGraph
 from gotpr.store import warehouse
+from gotpr.store.features import OsmFeatures
 from gotpr.text.parse import load_nlp, parse_description
 
 #: Below this best match score the answer carries a "weak match" note.
@@ -142,13 +143,13 @@ class Locator:
         use), or None for a warehouse without the ``osm_features`` table."""
         if self._questioner is None:
             from gotpr.ask.questions import Questioner
-            from gotpr.ask.surroundings import CityMap
+            from gotpr.ask.surroundings import NameableFeatures
 
             name = self.retriever.city.city
             if not warehouse.has_table("osm_features", name, self.root):
                 return None
             with warehouse.pinned(name, self.root, folder=self.generation):
-                self._questioner = Questioner(CityMap.load(name, self.root))
+                self._questioner = Questioner(NameableFeatures(OsmFeatures.load(name, self.root)))
         return self._questioner
 
     @classmethod

@@ -204,7 +204,7 @@ def read_columns(table: str, city: str, columns: list[str],
     """Some columns of one city partition as an Arrow table, read with pyarrow alone.
 
     Geometry stays WKB bytes (no geopandas import): what a reader on the query
-    path wants, such as the offline map (:mod:`gotpr.report.svgmap`).
+    path wants, such as the map features (:mod:`gotpr.store.features`).
 
     Raises
     ------

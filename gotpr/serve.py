@@ -36,8 +36,10 @@ client hangs up, the request stops waiting for the lock and its GED or joint-mod
 loop stops between steps. ``ged`` and ``rerank_all`` cost seconds a request and are
 served only with ``--allow-heavy``. A client must send its request head within a
 few seconds, and shutdown waits a few seconds for running requests. Each city's map
-geometry (:class:`~gotpr.report.svgmap.DrawableFeatures`) is read from the warehouse at its
-first map request and kept.
+(:class:`~gotpr.report.svgmap.DrawableFeatures`) is built at its first map request and
+kept, from the ``osm_features`` its locator holds: read once for the questions and the
+map, from the generation the locator was opened in, so a city republished while the
+server runs is drawn as it answers.
 """
 
 from __future__ import annotations
@@ -53,9 +55,9 @@ from starlette.routing import Route
 
 from gotpr import cancel, settings
 from gotpr.ask.session import AskError, check_answers, parse_answers
-from gotpr.errors import GotprError, NotBuiltError
+from gotpr.errors import GotprError
 from gotpr.report.mappage import map_html
-from gotpr.report.svgmap import DrawableFeatures, render_svg
+from gotpr.report.svgmap import DrawableFeatures, city_drawing, render_svg
 from gotpr.retrieval.locate import Answer, Locator, check_request
 from gotpr.retrieval.methods.registry import METHODS
 from gotpr.serve_limits import (
@@ -66,7 +68,6 @@ from gotpr.serve_limits import (
     OverBudget,
     run_budgeted,
 )
-from gotpr.store.features import OsmFeatures
 from gotpr.threads import single_thread_inference
 
 #: Largest ``k`` a request may ask for.
@@ -194,13 +195,12 @@ def create_app(cities: Mapping[str, Locator], *, allow_heavy: bool = False,
     locks = {name: threading.Lock() for name in cities}
     maps: dict[str, DrawableFeatures] = {}
 
-    def city_map(name: str) -> DrawableFeatures:
-        # Called under the city's lock: loaded once, by the first map request.
+    def city_map(locator: Locator) -> DrawableFeatures:
+        # Called under the city's lock: built once, by the first map request, from the
+        # features the locator holds (its generation; read once for questions and map).
+        name = locator.retriever.city.city
         if name not in maps:
-            try:
-                maps[name] = DrawableFeatures.from_features(OsmFeatures.load(name))
-            except NotBuiltError:  # no osm_features: the answers alone
-                maps[name] = DrawableFeatures.empty(name)
+            maps[name] = city_drawing(locator)
         return maps[name]
 
     def map_svg(result: Answer, city: DrawableFeatures, text: str) -> str:
@@ -232,7 +232,7 @@ def create_app(cities: Mapping[str, Locator], *, allow_heavy: bool = False,
             if not result.results:
                 raise RequestError("nothing to map: the answer has no results")
             token.check()
-            return result, draw(result, city_map(name), text)
+            return result, draw(result, city_map(locator), text)
         finally:
             lock.release()
 

@@ -284,8 +284,10 @@ def cmd_locate(args) -> int:
                             answers=answers)
     if args.map:
         from gotpr.report.mappage import write_map
+        from gotpr.report.svgmap import city_drawing
 
-        write_map(answer, Path(args.map), text=args.text)
+        # the locator's features: the generation its answers come from
+        write_map(answer, Path(args.map), text=args.text, city_map=city_drawing(locator))
     if args.json:
         print(json.dumps(answer.to_json(), ensure_ascii=False))
         return 0

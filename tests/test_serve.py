@@ -432,3 +432,56 @@ def test_serve_refuses_an_unbuilt_city(tmp_path):
                           text=True, timeout=120, start_new_session=True)
     assert done.returncode == 2
     assert "is not built yet" in done.stderr and done.stderr.count("\n") == 1
+
+
+def _republish_with_street_names(root: Path, name: str) -> None:
+    """A second generation of the city whose named streets are all called ``name``."""
+    from gotpr.store import generations
+    from gotpr.store import warehouse as wh
+
+    frame = wh.read_table("osm_features", CITY, root)
+    streets = frame["tags"].str.contains('"highway"') & frame["name"].notna()
+    frame.loc[streets, "name"] = name
+    frame.loc[streets, "tags"] = [json.dumps({**json.loads(t), "name": name})
+                                  for t in frame.loc[streets, "tags"]]
+    generations.join(root, CITY, "republish")
+    try:
+        wh.write_table("osm_features", CITY, frame, root)
+        generations.publish(root, CITY, "republish")
+    finally:
+        generations.leave(root, CITY)
+
+
+def test_the_map_is_drawn_from_the_generation_the_locator_opened(kitti_copy):
+    """A city republished while a locator (or ``gotpr serve``) is open: its questions and
+    its map still come from the generation its answers do; a locator opened after draws
+    the new one."""
+    from gotpr.report.svgmap import city_drawing
+    from gotpr.store import generations
+
+    renamed = "Zweite Generationsstrasse"
+    before = Locator.open(CITY, root=kitti_copy, cities_file=TEST_CITIES)
+    base, proc = _start(kitti_copy)
+    try:
+        _republish_with_street_names(kitti_copy, renamed)
+        assert before.generation is not None
+        assert generations.current(kitti_copy, CITY) != before.generation
+        drawn = {n for n in city_drawing(before).names if n}
+        assert renamed not in drawn and len(drawn) > 5
+        assert before.map_features() is before.map_features()  # read once, kept
+        keys = before.questioner().keys
+        assert not [k for k in keys if renamed in k]
+        assert [k for k in keys if k.startswith("street|")]
+        status, _, body = _get(_locate_url(base, city=CITY, q=TEXTS[0], k=3, map="svg"))
+        svg = json.loads(body)["map_svg"]
+        assert status == 200 and renamed not in svg
+        assert _texts_of_class(svg, "street-name") & drawn
+    finally:
+        _stop(proc)
+    after = Locator.open(CITY, root=kitti_copy, cities_file=TEST_CITIES)
+    assert renamed in set(city_drawing(after).names)
+
+
+def _texts_of_class(svg: str, cls: str) -> set[str]:
+    return {"".join(el.itertext()) for el in ET.fromstring(svg).iter()
+            if cls in (el.get("class") or "").split()}

@@ -149,9 +149,9 @@ def map_html(answer, *, text: str | None = None, city_map: DrawableFeatures | No
 
 
 def write_map(answer, path: Path, *, text: str | None = None,
-              root: Path | None = None) -> Path:
+              city_map: DrawableFeatures | None = None, root: Path | None = None) -> Path:
     """Write the offline map page of ``answer`` (:func:`map_html`) to ``path``."""
-    html = map_html(answer, text=text, root=root)
+    html = map_html(answer, text=text, city_map=city_map, root=root)
     path = Path(path)
     # unique: two maps to one path at once must not collide; a missing folder is an error
     with atomic_file(path, parents=False) as tmp:

@@ -196,6 +196,17 @@ class DrawableFeatures:
         return self._tree.query(box)
 
 
+def city_drawing(locator) -> DrawableFeatures:
+    """What the map of a :class:`~gotpr.retrieval.locate.Locator`'s city draws: built from
+    the features the locator holds (:meth:`~gotpr.retrieval.locate.Locator.map_features`,
+    the generation its answers come from), or nothing but the answers for a city without
+    ``osm_features``."""
+    features = locator.map_features()
+    if features is None:
+        return DrawableFeatures.empty(locator.retriever.city.city)
+    return DrawableFeatures.from_features(features)
+
+
 @dataclass
 class _Tree:
     tree: shapely.STRtree

@@ -134,22 +134,37 @@ class Locator:
         #: The warehouse the city was opened from (its map features feed the questions).
         self.root = root
         #: The generation the city was opened in (None: a warehouse without generations);
-        #: what loads later, such as the questions' map, reads the same one.
+        #: what loads later, such as the map features, reads the same one.
         self.generation = None
+        self._features = None
         self._questioner = None
 
+    def map_features(self) -> OsmFeatures | None:
+        """The city's ``osm_features`` (read on first use, from the generation the city was
+        opened in), or None for a warehouse without that table.
+
+        Read once for everything built from it: the questions (:meth:`questioner`) and
+        the offline map (:func:`gotpr.report.svgmap.city_drawing`).
+        """
+        if self._features is None:
+            name = self.retriever.city.city
+            with warehouse.pinned(name, self.root, folder=self.generation):
+                if not warehouse.has_table("osm_features", name, self.root):
+                    return None
+                self._features = OsmFeatures.load(name, self.root)
+        return self._features
+
     def questioner(self):
-        """The city's questions (:class:`gotpr.ask.questions.Questioner`, loaded on first
-        use), or None for a warehouse without the ``osm_features`` table."""
+        """The city's questions (:class:`gotpr.ask.questions.Questioner`, built on first
+        use from :meth:`map_features`), or None for a warehouse without ``osm_features``."""
         if self._questioner is None:
             from gotpr.ask.questions import Questioner
             from gotpr.ask.surroundings import NameableFeatures
 
-            name = self.retriever.city.city
-            if not warehouse.has_table("osm_features", name, self.root):
+            features = self.map_features()
+            if features is None:
                 return None
-            with warehouse.pinned(name, self.root, folder=self.generation):
-                self._questioner = Questioner(NameableFeatures(OsmFeatures.load(name, self.root)))
+            self._questioner = Questioner(NameableFeatures(features))
         return self._questioner
 
     @classmethod

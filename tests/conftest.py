@@ -23,6 +23,8 @@ TEST_ROOT = Path(tempfile.gettempdir()) / f"gotpr-tests-{os.getpid()}"
 #: (see pipeline_defs below); subprocesses find it through GOTPR_CITIES.
 TEST_CITIES = TEST_ROOT / "cities.toml"
 _OSM = settings.shared_dir() / "osm"
+#: A few blocks of Krems (``krems.osm.gz``), small enough to build in a test.
+KREMS_BBOX = (48.4085, 15.6000, 48.4115, 15.6065)
 
 
 def _write_test_cities() -> Path:
@@ -47,7 +49,7 @@ spacing_m = 50
 
 [cities.krems_dev]
 source = "{_OSM / 'krems.osm.gz'}"
-bbox = [48.4085, 15.6000, 48.4115, 15.6065]
+bbox = {list(KREMS_BBOX)}
 spacing_m = 50
 
 [cities.kitti_empty]
@@ -122,6 +124,29 @@ def _shared_file(relative: str) -> Path:
 def shared_osm():
     """Return a function mapping an extract name (``"krems.osm.gz"``) to its path."""
     return lambda name: _shared_file(f"osm/{name}")
+
+
+class Region(NamedTuple):
+    """A one-city pipeline of its own: its warehouse, cities file and Definitions."""
+
+    root: Path
+    cities: Path
+    defs: object
+
+
+def krems_region(base: Path, city: str, *, role: str) -> Region:
+    """The pipeline of one test city ``city``, the :data:`KREMS_BBOX` blocks of Krems with
+    ``role`` (``train``, ``both``), under the empty folder ``base`` (nothing built yet)."""
+    cities = base / "cities.toml"
+    cities.write_text(f"""
+[cities.{city}]
+source = "{_shared_file('osm/krems.osm.gz')}"
+bbox = {list(KREMS_BBOX)}
+spacing_m = 50
+role = "{role}"
+""", encoding="utf-8")
+    root = base / "wh"
+    return Region(root, cities, pipeline_defs(root, cities))
 
 
 @pytest.fixture()

@@ -5,7 +5,7 @@ import dagster as dg
 import numpy as np
 import pytest
 import torch
-from conftest import pipeline_defs
+from conftest import krems_region
 
 from gotpr.model.checkpoint import load_checkpoint
 from gotpr.model.human_like import HumanLikeParams, far_from, human_like_pairs
@@ -20,23 +20,13 @@ TABLES = ("cells", "scene_nodes", "scene_edges", "scene_node_terms")
 
 
 @pytest.fixture(scope="module")
-def tables(tmp_path_factory, shared_osm):
-    base = tmp_path_factory.mktemp("humanlike")
-    cities = base / "cities.toml"
-    cities.write_text(f"""
-[cities.{CITY}]
-source = "{shared_osm('krems.osm.gz')}"
-bbox = [48.4085, 15.6000, 48.4115, 15.6065]
-spacing_m = 50
-role = "train"
-""", encoding="utf-8")
-    root = base / "wh"
-    built = pipeline_defs(root, cities)
+def tables(tmp_path_factory):
+    region = krems_region(tmp_path_factory.mktemp("humanlike"), CITY, role="train")
     from pipelines import definitions
 
-    assert definitions.materialize(built, dg.AssetSelection.groups("city_warehouse"),
+    assert definitions.materialize(region.defs, dg.AssetSelection.groups("city_warehouse"),
                                    partition_key=CITY).success
-    return {t: store.read_table(t, CITY, root) for t in TABLES}
+    return {t: store.read_table(t, CITY, region.root) for t in TABLES}
 
 
 @pytest.fixture(scope="module")

@@ -4,7 +4,7 @@ and the index and evaluation downstream use the checkpoint it produced."""
 import dagster as dg
 import pytest
 import torch
-from conftest import pipeline_defs
+from conftest import krems_region
 
 from gotpr.errors import CityConfigError, NotBuiltError
 from gotpr.model.checkpoint import load_checkpoint
@@ -22,19 +22,9 @@ CITY = "krems_train"
 
 
 @pytest.fixture(scope="module")
-def trained(tmp_path_factory, shared_osm):
+def trained(tmp_path_factory):
     """A tiny training city built (warehouse + text), then the embedder retrained on it."""
-    base = tmp_path_factory.mktemp("train")
-    cities = base / "cities.toml"
-    cities.write_text(f"""
-[cities.{CITY}]
-source = "{shared_osm('krems.osm.gz')}"
-bbox = [48.4085, 15.6000, 48.4115, 15.6065]
-spacing_m = 50
-role = "both"
-""", encoding="utf-8")
-    root = base / "wh"
-    defs = pipeline_defs(root, cities)
+    root, cities, defs = krems_region(tmp_path_factory.mktemp("train"), CITY, role="both")
     built = definitions.materialize(defs, dg.AssetSelection.groups("city_warehouse", "text"),
                                     partition_key=CITY)
     assert built.success

@@ -190,6 +190,25 @@ def kitti_built(tmp_path_factory) -> Built:
     return Built(root, result)
 
 
+@pytest.fixture(scope="session")
+def krems_dev_built(tmp_path_factory) -> Built:
+    """The small ``krems_dev`` test city built once for the session through Dagster, with its
+    ``human_dev_recall`` asset (the hand-written set's recall and the simulated caller's
+    asking in its metadata) and the committed embedder. READ-ONLY."""
+    import dagster as dg
+
+    from pipelines.definitions import materialize
+
+    _shared_file("osm/krems.osm.gz")
+    root = tmp_path_factory.mktemp("krems_dev_wh")
+    selection = (dg.AssetSelection.groups("city_warehouse", "retrieval")
+                 | dg.AssetSelection.assets("human_dev_recall")) - dg.AssetSelection.assets(
+        "embedder")
+    result = materialize(pipeline_defs(root), selection, partition_key="krems_dev")
+    assert result.success
+    return Built(root, result)
+
+
 @pytest.fixture()
 def kitti_copy(kitti_built, tmp_path) -> Path:
     """A private copy of :func:`kitti_built`'s warehouse, for a test that writes into it."""

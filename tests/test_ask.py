@@ -6,12 +6,10 @@ from __future__ import annotations
 import json
 import urllib.parse
 
-import dagster as dg
 import numpy as np
 import pandas as pd
 import pytest
 import shapely
-from conftest import pipeline_defs
 
 from gotpr.ask import choose, session
 from gotpr.ask.questions import Questioner, question_id
@@ -19,7 +17,6 @@ from gotpr.ask.simulate import Caller
 from gotpr.ask.surroundings import NameableFeatures
 from gotpr.scene.geometry import offset_latlon
 from gotpr.store.features import OsmFeatures
-from pipelines.definitions import materialize
 
 LAT0, LON0 = 48.41, 15.60
 
@@ -159,15 +156,9 @@ TEXT = "a bus stop to my north and a cafe to the east"
 
 
 @pytest.fixture(scope="module")
-def materialized(tmp_path_factory):
+def materialized(krems_dev_built):
     """krems_dev built with its human_dev_recall asset (whose metadata has the asking)."""
-    root = tmp_path_factory.mktemp("ask") / "wh"
-    selection = (dg.AssetSelection.groups("city_warehouse", "retrieval")
-                 | dg.AssetSelection.assets("human_dev_recall")) - dg.AssetSelection.assets(
-        "embedder")
-    result = materialize(pipeline_defs(root), selection, partition_key=CITY)
-    assert result.success
-    return root, result
+    return krems_dev_built
 
 
 @pytest.fixture(scope="module")

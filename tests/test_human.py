@@ -3,14 +3,11 @@
 import json
 from pathlib import Path
 
-import dagster as dg
 import pytest
-from conftest import pipeline_defs
 
 from gotpr.errors import GotprError
 from gotpr.evaluate import human
 from gotpr.store import warehouse
-from pipelines.definitions import materialize
 
 
 def test_dev_set_is_what_the_issue_asks_for():
@@ -53,18 +50,11 @@ def test_bad_sets_are_refused_with_file_and_line(tmp_path, lines, message):
 
 
 @pytest.fixture(scope="module")
-def built_krems(tmp_path_factory):
+def built_krems(krems_dev_built):
     """The small krems_dev test city built with its human_dev_recall asset."""
-    root = tmp_path_factory.mktemp("human") / "wh"
-    selection = (dg.AssetSelection.groups("city_warehouse", "retrieval")
-                 | dg.AssetSelection.assets("human_dev_recall")) - dg.AssetSelection.assets(
-        "embedder")
-    result = materialize(pipeline_defs(root), selection, partition_key="krems_dev")
-    assert result.success
-    return root, result
+    return krems_dev_built
 
 
-@pytest.mark.slow  # builds the krems_dev test city (once per module)
 def test_human_dev_recall_asset(built_krems):
     root, result = built_krems
     table = warehouse.read_table("human_dev_recall", "krems_dev", root)
@@ -117,7 +107,7 @@ def _write_set(path, rows, drop=()):
     return path
 
 
-@pytest.mark.slow  # builds the krems_dev test city (once per module)
+@pytest.mark.slow  # builds the krems_dev test city (once per session)
 def test_gotpr_evaluate_human_scores_a_users_own_set(built_krems, tmp_path, monkeypatch,
                                                      capsys):
     from pipelines.cli import main
@@ -146,7 +136,7 @@ def test_gotpr_evaluate_human_scores_a_users_own_set(built_krems, tmp_path, monk
     ("outside", "descriptions lie outside city 'krems_dev'"),
     ("lat", "lat must be a number"),
 ])
-@pytest.mark.slow  # builds the krems_dev test city (once per module)
+@pytest.mark.slow  # builds the krems_dev test city (once per session)
 def test_gotpr_evaluate_human_bad_files_are_one_line(built_krems, tmp_path, monkeypatch,
                                                      capsys, change, message):
     from pipelines.cli import main

@@ -87,13 +87,7 @@ def server(built, tmp_path_factory):
         assert json.loads(body) == {"status": "ok", "cities": [CITY]}
         yield base, proc
     finally:
-        if proc.poll() is None:
-            os.kill(proc.pid, signal.SIGTERM)
-            try:
-                proc.wait(timeout=30)
-            except subprocess.TimeoutExpired:
-                os.kill(proc.pid, signal.SIGKILL)
-                proc.wait(timeout=30)
+        _stop(proc)
 
 
 @pytest.fixture(scope="module")

@@ -132,7 +132,7 @@ def test_one_read_of_the_features_feeds_the_drawing_and_the_questions(built):
 
     root, frame = built
     features = OsmFeatures.load(CITY, root)
-    assert len(features) == len(frame) and isinstance(features.tags[0], dict)
+    assert len(features) == len(frame) and isinstance(features.tag_dicts()[0], dict)
     drawing = DrawableFeatures.from_features(features)
     nameable = NameableFeatures(features)
     assert drawing.geoms is features.geoms
@@ -144,7 +144,7 @@ def test_one_read_of_the_features_feeds_the_drawing_and_the_questions(built):
         CITY, osm_type=["way", "way"], osm_id=[1, 2], name=["A", None],
         tags=[frame["tags"].iloc[row], None],
         geometry=[b"not wkb", frame.geometry.iloc[row]])
-    assert broken.geoms[0] is None and broken.tags[1] == {}
+    assert broken.geoms[0] is None and broken.tag_dicts()[1] == {}
     assert list(DrawableFeatures.from_features(broken).kinds) == [None, None]
     assert len(NameableFeatures(broken)) == 0
 

@@ -46,7 +46,7 @@ class NameableFeatures:
     """
 
     def __init__(self, features: OsmFeatures):
-        info = [_describe(t) for t in features.tags]
+        info = [_describe(t) for t in features.tag_dicts()]
         keep = np.array([any(v[:5]) for v in info], bool)
         geoms = features.geoms[keep]
         ok = ~(shapely.is_missing(geoms) | shapely.is_empty(geoms)) if len(geoms) else keep[:0]

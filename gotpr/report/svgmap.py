@@ -170,7 +170,8 @@ class DrawableFeatures:
         """The drawing of a city's ``osm_features`` (it shares their geometries)."""
         geoms = features.geoms
         types = shapely.get_type_id(geoms)
-        kinds = np.array([classify(t, int(g)) for t, g in zip(features.tags, types, strict=True)],
+        kinds = np.array([classify(t, int(g))
+                          for t, g in zip(features.tag_dicts(), types, strict=True)],
                          dtype=object)
         kinds[shapely.is_missing(geoms) | shapely.is_empty(geoms)] = None
         keys = {(str(t), int(i)): n for n, (t, i) in enumerate(zip(

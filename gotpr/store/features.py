@@ -3,7 +3,8 @@
 The query side looks at this one table in two ways: the features a question can name
 (:class:`gotpr.ask.surroundings.NameableFeatures`) and the features the offline map
 draws (:class:`gotpr.report.svgmap.DrawableFeatures`). Both are built from one
-:class:`OsmFeatures`, so a process that asks and draws reads and parses the table once;
+:class:`OsmFeatures`, so a process that asks and draws reads the table and its
+geometry once and holds one copy of the geometry:
 :meth:`gotpr.retrieval.locate.Locator.map_features` holds it for its city, read from
 the generation the city was opened in. Read with pyarrow and shapely alone: no
 geopandas on the query path.
@@ -38,7 +39,7 @@ class OsmFeatures:
     name
         Its name, or None.
     tags
-        Its tags, parsed.
+        Its tags as read: JSON text (or a mapping); :meth:`tag_dicts` parses them.
     geoms
         Its shapely geometry in lon/lat (EPSG:4326); None where the table holds none or
         an unreadable one.
@@ -48,7 +49,7 @@ class OsmFeatures:
     osm_type: np.ndarray
     osm_id: np.ndarray
     name: np.ndarray
-    tags: list[dict]
+    tags: list
     geoms: np.ndarray
 
     @classmethod
@@ -58,8 +59,7 @@ class OsmFeatures:
         """The features from ``osm_features`` columns: ``tags`` as JSON text or mappings,
         ``geometry`` as WKB or shapely geometries."""
         return cls(city, np.asarray(osm_type, dtype=object), np.asarray(osm_id, np.int64),
-                   np.asarray(name, dtype=object), [_tags(t) for t in tags],
-                   _geometries(geometry))
+                   np.asarray(name, dtype=object), list(tags), _geometries(geometry))
 
     @classmethod
     def from_frame(cls, city: str, frame) -> OsmFeatures:
@@ -85,6 +85,15 @@ class OsmFeatures:
 
     def __len__(self) -> int:
         return len(self.geoms)
+
+    def tag_dicts(self) -> list[dict]:
+        """Every element's tags as a dict (``{}`` for none).
+
+        Parsed anew at each call, not kept: each view parses once, when it is built, and
+        keeps only what it derives; the text held here takes far less memory than the
+        dicts would for the life of a locator.
+        """
+        return [_tags(t) for t in self.tags]
 
 
 def _tags(value: str | Mapping | None) -> dict:

@@ -23,6 +23,8 @@ TEST_ROOT = Path(tempfile.gettempdir()) / f"gotpr-tests-{os.getpid()}"
 #: (see pipeline_defs below); subprocesses find it through GOTPR_CITIES.
 TEST_CITIES = TEST_ROOT / "cities.toml"
 _OSM = settings.shared_dir() / "osm"
+#: A few blocks of Krems (``krems.osm.gz``), small enough to build in a test.
+KREMS_BBOX = (48.4085, 15.6000, 48.4115, 15.6065)
 
 
 def _write_test_cities() -> Path:
@@ -47,7 +49,7 @@ spacing_m = 50
 
 [cities.krems_dev]
 source = "{_OSM / 'krems.osm.gz'}"
-bbox = [48.4085, 15.6000, 48.4115, 15.6065]
+bbox = {list(KREMS_BBOX)}
 spacing_m = 50
 
 [cities.kitti_empty]
@@ -124,6 +126,29 @@ def shared_osm():
     return lambda name: _shared_file(f"osm/{name}")
 
 
+class Region(NamedTuple):
+    """A one-city pipeline of its own: its warehouse, cities file and Definitions."""
+
+    root: Path
+    cities: Path
+    defs: object
+
+
+def krems_region(base: Path, city: str, *, role: str) -> Region:
+    """The pipeline of one test city ``city``, the :data:`KREMS_BBOX` blocks of Krems with
+    ``role`` (``train``, ``both``), under the empty folder ``base`` (nothing built yet)."""
+    cities = base / "cities.toml"
+    cities.write_text(f"""
+[cities.{city}]
+source = "{_shared_file('osm/krems.osm.gz')}"
+bbox = {list(KREMS_BBOX)}
+spacing_m = 50
+role = "{role}"
+""", encoding="utf-8")
+    root = base / "wh"
+    return Region(root, cities, pipeline_defs(root, cities))
+
+
 @pytest.fixture()
 def warehouse(tmp_path, monkeypatch) -> Path:
     """A fresh, empty warehouse folder set as ``GOTPR_WAREHOUSE`` for the test."""
@@ -161,6 +186,25 @@ def kitti_built(tmp_path_factory) -> Built:
         dg.AssetSelection.all() - dg.AssetSelection.assets("evaluation_report"),
         partition_key="kitti", resources={"text": TextResource(per_cell=1)},
     )
+    assert result.success
+    return Built(root, result)
+
+
+@pytest.fixture(scope="session")
+def krems_dev_built(tmp_path_factory) -> Built:
+    """The small ``krems_dev`` test city built once for the session through Dagster, with its
+    ``human_dev_recall`` asset (the hand-written set's recall and the simulated caller's
+    asking in its metadata) and the committed embedder. READ-ONLY."""
+    import dagster as dg
+
+    from pipelines.definitions import materialize
+
+    _shared_file("osm/krems.osm.gz")
+    root = tmp_path_factory.mktemp("krems_dev_wh")
+    selection = (dg.AssetSelection.groups("city_warehouse", "retrieval")
+                 | dg.AssetSelection.assets("human_dev_recall")) - dg.AssetSelection.assets(
+        "embedder")
+    result = materialize(pipeline_defs(root), selection, partition_key="krems_dev")
     assert result.success
     return Built(root, result)
 

@@ -6,19 +6,17 @@ from __future__ import annotations
 import json
 import urllib.parse
 
-import dagster as dg
 import numpy as np
 import pandas as pd
 import pytest
 import shapely
-from conftest import pipeline_defs
 
 from gotpr.ask import choose, session
 from gotpr.ask.questions import Questioner, question_id
 from gotpr.ask.simulate import Caller
-from gotpr.ask.surroundings import CityMap
+from gotpr.ask.surroundings import NameableFeatures
 from gotpr.scene.geometry import offset_latlon
-from pipelines.definitions import materialize
+from gotpr.store.features import OsmFeatures
 
 LAT0, LON0 = 48.41, 15.60
 
@@ -38,7 +36,7 @@ def _point(i, tags, east, north):
     return _feature(i, tags, shapely.Point(lon, lat))
 
 
-def _hand_placed_map() -> CityMap:
+def _hand_placed_map() -> NameableFeatures:
     """Two candidate spots 200 m apart (A at 0/0, B at 200 m east): a pharmacy 10 m from A
     only, a bakery beside both, a park around B, a street past A, a church to A's north."""
     park = [_at(180, -20), _at(220, -20), _at(220, 20), _at(180, 20)]
@@ -55,7 +53,7 @@ def _hand_placed_map() -> CityMap:
                0, 120),
         _point(7, {"amenity": "waste_basket"}, 0, 2),  # not in the word table: never asked
     ]
-    return CityMap(pd.DataFrame(rows))
+    return NameableFeatures(OsmFeatures.from_frame("hand", pd.DataFrame(rows)))
 
 
 @pytest.fixture(scope="module")
@@ -158,15 +156,9 @@ TEXT = "a bus stop to my north and a cafe to the east"
 
 
 @pytest.fixture(scope="module")
-def materialized(tmp_path_factory):
+def materialized(krems_dev_built):
     """krems_dev built with its human_dev_recall asset (whose metadata has the asking)."""
-    root = tmp_path_factory.mktemp("ask") / "wh"
-    selection = (dg.AssetSelection.groups("city_warehouse", "retrieval")
-                 | dg.AssetSelection.assets("human_dev_recall")) - dg.AssetSelection.assets(
-        "embedder")
-    result = materialize(pipeline_defs(root), selection, partition_key=CITY)
-    assert result.success
-    return root, result
+    return krems_dev_built
 
 
 @pytest.fixture(scope="module")

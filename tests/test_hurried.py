@@ -72,6 +72,10 @@ def triples(result):
     ("bus stop just ne of me, another one a bit further n",
      "bus stop just northeast of me, another bus stop a bit further north"),
     ("i like this one and another one", "I like this one and another one"),
+    # a row of things is the things; a row of trees is mapped as one
+    ("row of benchs ~20m s", "benchs about 20 m south"),
+    ("a row of flagpoles se", "some flagpoles southeast"),
+    ("a row of trees n", "a row of trees north"),
     ("park n ride", "park and ride"),
     ("im nxt 2 a kiosk", "I'm next to a kiosk"),
     # clause breaks the parser links within
@@ -149,12 +153,12 @@ def test_careful_text_unchanged(text):
 
 def test_clean_dev_set_nearly_unchanged():
     """Careful text changes only where it leaves a word out ("houses all around", "another
-    one just west") or uses a short form ("a uni")."""
+    one just west"), uses a short form ("a uni") or a collective ("a row of flagpoles")."""
     texts = [clean_text(t) for t in human.load_set()["text"]]
     changed = [t for t in texts if normalise_text(t) != t]
     assert len(changed) <= 6, changed
     for t in changed:
-        assert any(w in t.lower() for w in ("all around", "another one", " uni")), t
+        assert any(w in t.lower() for w in ("all around", "another one", " uni", "row of")), t
 
 
 def test_unknown_names_untouched():

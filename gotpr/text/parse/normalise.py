@@ -157,6 +157,9 @@ _PRE = (
     (re.compile(r"(?<=\s)@(?=\s)"), "at"),
     (re.compile(r"(?i)\bwhere\s+am\s+i\b\s*\?*\s*"), "Where am I? "),
     (re.compile(r"~\s*(?=\d)"), "about "),
+    # "a row of flagpoles": the flagpoles ("row of trees" is a thing of its own on maps)
+    (re.compile(r"(?i)\b(?:(a|the)\s+)?row\s+of\s+(?!trees?\b)(?=[a-z])"),
+     lambda m: "" if m.group(1) is None else ("some " if m.group(1).lower() == "a" else "the ")),
     # "20m", "20mtrs", "1.5km", "20-30m": number and unit apart
     (re.compile(r"(?i)\b(\d+(?:[.,]\d+)?(?:\s*-\s*\d+(?:[.,]\d+)?)?)"
                 r"(m|km|ft|yds?|mtrs?|mts|metres?|meters?|mins?)\b"), r"\1 \2"),

@@ -20,6 +20,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+import shapely
 from scipy.special import ndtr
 
 from gotpr.ask.surroundings import CityMap
@@ -133,6 +134,9 @@ class Questioner:
         self.reach = np.asarray(reach, float)
         self.land_keys = land
         self._centres = np.array(list(SECTORS.values()))
+        self.key_of = key_of
+        #: Per key id, the features that carry it and a tree over them (built on use).
+        self._by_key: dict[int, tuple] = {}
 
     def margins(self, lats: Sequence[float], lons: Sequence[float], reach_m: float = 0.0
                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -199,6 +203,70 @@ class Questioner:
         ids = yes_ids[by_text]
         return Pool(keys=[self.keys[i] for i in ids], texts=[self.texts[i] for i in ids],
                     p_yes=out)
+
+    def _features_of(self, kid: int) -> tuple:
+        """``(features, reach or sector, tree, is_direction)`` of one key id."""
+        if kid not in self._by_key:
+            if not hasattr(self, "_flat_feature"):
+                self._flat_feature = np.repeat(np.arange(len(self.indptr) - 1),
+                                               np.diff(self.indptr))
+            hit = np.flatnonzero(self.key_ids == kid)
+            if len(hit):
+                feats, extra, direction = self._flat_feature[hit], self.reach[hit], False
+            else:
+                f, j = np.nonzero(self.land_keys == kid)
+                feats, extra, direction = f, j.astype(float), True
+            tree = shapely.STRtree(self.map.geoms[feats]) if len(feats) else None
+            self._by_key[kid] = (feats, extra, tree, direction)
+        return self._by_key[kid]
+
+    def key_margins(self, keys: Sequence[str], lats: Sequence[float], lons: Sequence[float],
+                    reach_m: float = 0.0) -> np.ndarray:
+        """``(len(keys), points)`` margins of a few keys at many points (the same margins
+        as :meth:`margins`); ``-inf`` where no feature of the key is within reach.
+
+        For scoring many positions (a lattice) by the answers given: it looks only at
+        the features that carry the answered keys.
+        """
+        xy = self.map.to_plane(lats, lons)
+        pts = shapely.points(xy)
+        out = np.full((len(keys), len(pts)), -np.inf)
+        for r, key in enumerate(keys):
+            kid = self.key_of.get(key)
+            if kid is None or not len(pts):
+                continue
+            feats, extra, tree, direction = self._features_of(kid)
+            if tree is None:
+                continue
+            if direction:
+                p_i, f_i = tree.query(pts, predicate="dwithin", distance=LANDMARK_M + reach_m)
+                g, pp = self.map.geoms[feats[f_i]], pts[p_i]
+                dist = shapely.distance(g, pp)
+                near = shapely.get_coordinates(
+                    shapely.get_point(shapely.shortest_line(pp, g), 1))
+                d = near - xy[p_i]
+                bearing = np.degrees(np.arctan2(d[:, 0], d[:, 1])) % 360.0
+                off = np.abs((bearing - self._centres[extra[f_i].astype(int)] + 180.0)
+                             % 360.0 - 180.0)
+                x = np.minimum(dist * np.radians(45.0 - off), LANDMARK_M - dist)
+                ok = dist >= LANDMARK_MIN_M
+                p_i, x = p_i[ok], x[ok]
+            else:
+                reach = np.where(extra == _AREA, 0.0, extra)
+                p_i, f_i = tree.query(pts, predicate="dwithin",
+                                      distance=float(reach.max()) + NEAR_M + reach_m)
+                g, pp = self.map.geoms[feats[f_i]], pts[p_i]
+                dist = shapely.distance(g, pp)
+                area = extra[f_i] == _AREA
+                x = extra[f_i] - dist
+                inside = area & (dist == 0)
+                x[area] = -dist[area]
+                if inside.any():
+                    x[inside] = shapely.distance(
+                        np.asarray(list(self.map.boundary[feats[f_i[inside]]]), dtype=object),
+                        pp[inside])
+            np.maximum.at(out[r], p_i, x)
+        return out
 
     def truth(self, lat: float, lon: float, keys: Sequence[str]) -> list[bool]:
         """What the map says at one exact point for each key (the simulated caller)."""

@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from gotpr.ask import choose, questions
+from gotpr.ask import choose, questions, relocate
 from gotpr.errors import GotprError
 
 #: Position uncertainty (metres) of a candidate that is a bare cell centre on a 50 m grid.
@@ -39,12 +39,20 @@ class Candidate:
     lon: float
     prob: float
     radius_m: float | None = None
+    #: A refined place's own point's log-probability on its lattice (see
+    #: :class:`gotpr.ask.relocate.Spread`); None for a bare cell centre.
+    logit: float | None = None
 
     @property
     def softness(self) -> float:
-        if self.radius_m is None:
-            return CELL_SOFTNESS_M
-        return max(MIN_SOFTNESS_M, RADIUS_TO_SOFTNESS * float(self.radius_m))
+        return softness(self.radius_m)
+
+
+def softness(radius_m: float | None) -> float:
+    """A candidate's position uncertainty (metres) for its soft answers."""
+    if radius_m is None:
+        return CELL_SOFTNESS_M
+    return max(MIN_SOFTNESS_M, RADIUS_TO_SOFTNESS * float(radius_m))
 
 
 @dataclass
@@ -72,11 +80,18 @@ class Round:
     prob: np.ndarray
     questions: list[Question]
     answered: list[tuple[str, bool | None]] = field(default_factory=list)
+    #: Where the answers moved the candidates (:mod:`gotpr.ask.relocate`): positions and
+    #: radii, one per candidate; None when nothing moved them. A candidate merged into a
+    #: likelier one is left out of ``order``.
+    moved: relocate.Moved | None = None
 
 
 #: The candidates' shares are raised to this power (and renormalised) before the answers
 #: weigh in: below 1 it flattens shares that are sharper than the evidence.
 PRIOR_POWER = 1.0
+#: Whether the answers re-weigh the lattice behind the refined places (and move them),
+#: or only the places' own points.
+RELOCATE = True
 #: Whether the calibrated confidence of the top answer replaces its share of the prior
 #: (the refined shares are sharper than the evidence warrants). Off: on the tune half it
 #: traded name-free successes for named ones.
@@ -143,7 +158,7 @@ def ask_round(city: str, questioner: questions.Questioner, candidates: Sequence[
               answers: Sequence[tuple[str, bool | None]] = (), *,
               confidence: float | None = None, max_questions: int = 3,
               ask_below: float | None = None, error_rate: float | None = None,
-              stated: Sequence[str] = ()) -> Round:
+              stated: Sequence[str] = (), spread: relocate.Spread | None = None) -> Round:
     """Re-score ``candidates`` with ``answers`` and choose the next questions.
 
     Parameters
@@ -151,6 +166,9 @@ def ask_round(city: str, questioner: questions.Questioner, candidates: Sequence[
     stated
         Kinds of place the description already names ("pharmacy"): "is there a pharmacy
         near you?" would only repeat it, so such questions are not asked.
+    spread
+        The lattice behind the refined candidates (those with a ``logit``): the answers
+        re-weigh its points and may move those candidates (:mod:`gotpr.ask.relocate`).
     confidence
         The first candidate's calibrated confidence (before any answer), if known: it
         becomes that candidate's prior share (:func:`temper`), and questions are asked
@@ -182,26 +200,61 @@ def ask_round(city: str, questioner: questions.Questioner, candidates: Sequence[
     post = (choose.posterior(prior, pool.p_yes[rows], values, error_rate)
             if rows else prior)
     answered = [v for v in values if v is not None]
+    moved = None
+    p_yes = pool.p_yes
+    refined = np.array([c.logit is not None for c in candidates], bool)
+    if answered and RELOCATE and spread is not None and refined.any():
+        keys = [pool.keys[r] for r, v in zip(rows, values, strict=True) if v is not None]
+        idx = np.flatnonzero(refined)
+        sub = relocate.relocate(
+            questioner, [candidates[i].lat for i in idx], [candidates[i].lon for i in idx],
+            [candidates[i].logit for i in idx], spread, keys, answered, error_rate=error_rate)
+        share = post[idx].sum()
+        post = post.copy()
+        post[idx] = sub.mass * share
+        post = post / post.sum()
+        moved = relocate.Moved(
+            lat=np.array([c.lat for c in candidates], float),
+            lon=np.array([c.lon for c in candidates], float),
+            mass=post, radius_m=np.array([np.nan if c.radius_m is None else c.radius_m
+                                          for c in candidates], float),
+            alive=np.ones(len(candidates), bool))
+        moved.lat[idx], moved.lon[idx] = sub.lat, sub.lon
+        moved.radius_m[idx], moved.alive[idx] = sub.radius_m, sub.alive
+        # the next questions as the moved candidates would answer them
+        again = questioner.pool(moved.lat, moved.lon,
+                                [softness(None if np.isnan(r) else r) for r in moved.radius_m])
+        row_again = {k: i for i, k in enumerate(again.keys)}
+        p_yes = np.zeros_like(pool.p_yes)
+        for i, k in enumerate(pool.keys):
+            if k in row_again:
+                p_yes[i] = again.p_yes[row_again[k]]
+        post = np.where(moved.alive, post, 0.0)
     top = float(post.max()) if len(post) else 1.0
     conf = top if answered or confidence is None else float(confidence)
     # ranks as the answer shows them: re-ranked by the answers, else as given
     order = np.argsort(-post, kind="stable") if answered else np.arange(len(post))
-    rank_of = np.empty(len(order), np.int64)
+    if moved is not None:
+        order = order[moved.alive[order]]
+    rank_of = np.zeros(len(post), np.int64)
     rank_of[order] = np.arange(1, len(order) + 1)
     chosen: list[Question] = []
+    now_lat = moved.lat if moved is not None else [c.lat for c in candidates]
+    now_lon = moved.lon if moved is not None else [c.lon for c in candidates]
     if len(post) > 1 and conf < ask_below and max_questions > 0:
         repeats = {f"near|{label.strip().lower()}" for label in stated}
         skip = [*rows, *(i for i, key in enumerate(pool.keys) if key in repeats)]
-        picked, gains = choose.choose(post, pool.p_yes, max_questions=max_questions,
+        picked, gains = choose.choose(post, p_yes, max_questions=max_questions,
                                       error_rate=error_rate, exclude=skip)
         for q, g in zip(picked, gains, strict=True):
-            p = pool.p_yes[q]
+            p = p_yes[q]
             chosen.append(Question(
                 id=ids[q], text=pool.texts[q], key=pool.keys[q],
                 splits=sorted(({"rank": int(rank_of[i]), "cell_id": int(c.cell_id),
-                                "lat": round(float(c.lat), 6), "lon": round(float(c.lon), 6)}
+                                "lat": round(float(now_lat[i]), 6),
+                                "lon": round(float(now_lon[i]), 6)}
                                for i, (c, pc) in enumerate(zip(candidates, p, strict=True))
-                               if pc > 0.5), key=lambda d: d["rank"]),
+                               if pc > 0.5 and rank_of[i] > 0), key=lambda d: d["rank"]),
                 yes_prob=float((post * choose.likelihood_yes(p, error_rate)).sum()),
                 gain_bits=g))
-    return Round(order=order, prob=post, questions=chosen, answered=list(answers))
+    return Round(order=order, prob=post, questions=chosen, answered=list(answers), moved=moved)

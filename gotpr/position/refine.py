@@ -69,9 +69,22 @@ class Place:
 
 
 @dataclass
+class Spread:
+    """The coarse lattice behind the places, for evidence that comes later (asking back):
+    each point's position and its score over the temperature (an unnormalised
+    log-probability), and each place's own point's."""
+
+    lat: np.ndarray
+    lon: np.ndarray
+    logit: np.ndarray
+    place_logit: np.ndarray
+
+
+@dataclass
 class Refined:
     places: list[Place]
     features: dict[str, float]
+    spread: Spread | None = None
 
 
 class PositionModel:
@@ -206,7 +219,10 @@ class PositionModel:
         here_scored = Scored(total=fine_total[kept], credit=[f[kept] for f in scored.credit])
         features = _features(places, text, objects, here_scored, cand, self._named, pts, prob,
                              head_scores)
-        return Refined(places=places, features=features)
+        pts_lat, pts_lon = self.geo.to_latlon(pts)
+        spread = Spread(lat=pts_lat, lon=pts_lon, logit=total / params.temperature,
+                        place_logit=fine_total[kept] / params.temperature)
+        return Refined(places=places, features=features, spread=spread)
 
 
 def anchored(text: SceneGraph) -> bool:

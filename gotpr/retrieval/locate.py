@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
+from gotpr.ask import relocate
 from gotpr.ask import session as ask
 from gotpr.ask.choose import ASK_BELOW
 from gotpr.cities import get_city
@@ -213,6 +214,7 @@ class Locator:
         ranking = self.retriever.rank(parsed.graph, method, top_n=top_n, text=text,
                                       read_text=parsed.text)
         features: dict[str, float] = {}
+        spread = None
         refine_started = time.perf_counter()
         if self.position is not None and parsed.graph.object_labels() and refine:
             refined = self.position.refine(
@@ -225,6 +227,7 @@ class Locator:
                        for i, p in enumerate(refined.places)]
             results += _cell_results(city, ranking, top_k, results)
             features = refined.features
+            spread = refined.spread
             if len(refined.places) > 1 and refined.places[1].prob >= 0.5 * refined.places[0].prob:
                 notes.append(f"the description fits several places: the second answer, "
                              f"{_metres_apart(results[0], results[1]):.0f} m away, holds "
@@ -253,7 +256,8 @@ class Locator:
         if results and asking:
             t0 = time.perf_counter()
             results, questions = self._ask(results, answers, max_questions, ask_questions,
-                                           stated=parsed.graph.object_labels())
+                                           stated=parsed.graph.object_labels(),
+                                           spread=spread)
             ask_ms = (time.perf_counter() - t0) * 1000
             if any(v is not None for _, v in answers):
                 notes.append("re-ranked by your answers: prob is the share after them; the "
@@ -265,8 +269,9 @@ class Locator:
                       context=ranking.context, questions=questions, answers=answers)
 
     def _ask(self, results: list[Result], answers, max_questions: int, ask_questions: bool,
-             *, stated=()):
-        """Results re-ranked by ``answers`` and the next questions (:mod:`gotpr.ask`)."""
+             *, stated=(), spread=None):
+        """Results re-ranked (and the refined ones moved) by ``answers``, and the next
+        questions (:mod:`gotpr.ask`); ``spread`` is the refinement's lattice."""
         confidence = results[0].confidence
         if not answers and (not ask_questions or (
                 confidence is not None and confidence >= ASK_BELOW)):
@@ -284,12 +289,17 @@ class Locator:
             prior = np.exp((scores - scores.max()) / _SCORE_TEMPERATURE)
         prior = prior / prior.sum()
         # a refined place (prob > 0) knows its radius; a bare cell centre does not
+        n_refined = len(spread.place_logit) if spread is not None else 0
         cands = [ask.Candidate(cell_id=r.cell_id, lat=r.lat, lon=r.lon, prob=float(p),
-                               radius_m=r.radius_m if r.prob > 0 else None)
-                 for r, p in zip(results, prior, strict=True)]
+                               radius_m=r.radius_m if r.prob > 0 else None,
+                               logit=float(spread.place_logit[i]) if i < n_refined else None)
+                 for i, (r, p) in enumerate(zip(results, prior, strict=True))]
+        lattice = (None if spread is None else
+                   relocate.Spread(lat=spread.lat, lon=spread.lon, logit=spread.logit))
         rnd = ask.ask_round(self.retriever.city.city, questioner, cands, answers,
                             confidence=results[0].confidence, stated=stated,
-                            max_questions=max_questions if ask_questions else 0)
+                            max_questions=max_questions if ask_questions else 0,
+                            spread=lattice)
         moved = any(v is not None for _, v in answers)
         if not moved:  # nothing answered: the ranking stands as it is
             return results, rnd.questions
@@ -298,6 +308,9 @@ class Locator:
             r = results[int(i)]
             r.rank, r.prob = rank, float(rnd.prob[int(i)])
             r.confidence = None
+            if rnd.moved is not None and int(i) < n_refined:
+                r.lat, r.lon = float(rnd.moved.lat[int(i)]), float(rnd.moved.lon[int(i)])
+                r.radius_m = round(float(rnd.moved.radius_m[int(i)]), 1)
             out.append(r)
         return out, rnd.questions
 

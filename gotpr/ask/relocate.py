@@ -1,0 +1,133 @@
+"""Answers as evidence on the position, not only on the places: re-weigh the lattice.
+
+A place is a peak of the refinement's lattice (:mod:`gotpr.position.refine`), and its
+probability is the mass of the lattice points nearest to it. An answer says something
+about every point: "yes, a pharmacy within about 30 m" holds at the points near the
+pharmacy, wherever the place's peak was. So each point's log-probability gets the
+answers' log-likelihood there (soft, as in :mod:`gotpr.ask.choose`), each place's mass
+is summed again over its points, and a place moves to its best point when the answers
+favour it over the peak: a near miss 40 m from the true spot moves to where the
+answered thing really is.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.special import ndtr
+
+from gotpr.ask import choose
+from gotpr.ask.questions import Questioner
+
+#: How uncertain a lattice point's answer is, in metres: a point of a 10 m lattice
+#: stands for the square around it.
+POINT_SOFTNESS_M = 5.0
+#: Two places closer than this after moving are one (the refinement's distinct-place
+#: distance).
+MERGE_M = 30.0
+#: Share of a place's mass its radius holds (as the refinement's).
+MASS = 0.68
+MIN_RADIUS_M = 5.0
+
+
+@dataclass
+class Spread:
+    """Lattice points (lat, lon) and their unnormalised log-probabilities."""
+
+    lat: np.ndarray
+    lon: np.ndarray
+    logit: np.ndarray
+
+
+@dataclass
+class Moved:
+    """The places after the answers: position, mass (share of the lattice's), radius, and
+    ``alive`` (False for a place merged into a likelier one it moved next to)."""
+
+    lat: np.ndarray
+    lon: np.ndarray
+    mass: np.ndarray
+    radius_m: np.ndarray
+    alive: np.ndarray
+
+
+def log_likelihood(questioner: Questioner, keys: Sequence[str], values: Sequence[bool],
+                   lats, lons, *, softness: float = POINT_SOFTNESS_M,
+                   error_rate: float = choose.ERROR_RATE) -> np.ndarray:
+    """Sum over the answers of ``log P(answer | position)`` at each of the positions."""
+    lats = np.atleast_1d(np.asarray(lats, float))
+    out = np.zeros(len(lats))
+    if not keys:
+        return out
+    margin = questioner.key_margins(list(keys), lats, lons, reach_m=3.0 * softness)
+    p_yes = ndtr(margin / softness)  # -inf margin: a clear no
+    ly = choose.likelihood_yes(p_yes, error_rate)
+    for row, value in zip(ly, values, strict=True):
+        out += np.log(row if value else 1.0 - row)
+    return out
+
+
+def relocate(questioner: Questioner, lats, lons, place_logit, spread: Spread,
+             keys: Sequence[str], values: Sequence[bool], *,
+             error_rate: float = choose.ERROR_RATE) -> Moved:
+    """The places ``(lats, lons)`` (their own points' log-probabilities ``place_logit``)
+    after the answers ``values`` to ``keys``, over the lattice ``spread``.
+
+    Each lattice point belongs to its nearest place (as in the refinement). A place's
+    own point counts as good as the best of its points before the answers (it is the
+    peak the refinement chose); a point of its own replaces it only where the answers
+    favour that point by more than the description does the peak.
+    """
+    plane = questioner.map.to_plane
+    xy_c = plane(lats, lons)
+    xy_p = plane(spread.lat, spread.lon)
+    n = len(xy_c)
+    owner = np.argmin(((xy_p[:, None, :] - xy_c[None, :, :]) ** 2).sum(axis=2), axis=1)
+    ll_p = log_likelihood(questioner, keys, values, spread.lat, spread.lon,
+                          error_rate=error_rate)
+    ll_c = log_likelihood(questioner, keys, values, lats, lons, error_rate=error_rate)
+    top = float(spread.logit.max())
+    post_p = np.exp(spread.logit - top + ll_p)
+    best_own = np.full(n, -np.inf)
+    np.maximum.at(best_own, owner, spread.logit)
+    peak = np.maximum(np.asarray(place_logit, float), best_own) + ll_c
+    new_xy = xy_c.copy()
+    new_lat = np.asarray(lats, float).copy()
+    new_lon = np.asarray(lons, float).copy()
+    score = spread.logit + ll_p
+    for k in range(n):
+        mine = np.flatnonzero(owner == k)
+        if not len(mine):
+            continue
+        j = mine[int(np.argmax(score[mine]))]
+        if score[j] > peak[k] + 1e-9:
+            new_xy[k] = xy_p[j]
+            new_lat[k], new_lon[k] = spread.lat[j], spread.lon[j]
+    mass = np.bincount(owner, weights=post_p, minlength=n)
+    total = mass.sum()
+    mass = mass / total if total > 0 else np.full(n, 1.0 / max(n, 1))
+    alive = np.ones(n, bool)
+    into = np.arange(n)
+    for k in np.argsort(-mass, kind="stable"):
+        if not alive[k]:
+            continue
+        close = alive & (np.linalg.norm(new_xy - new_xy[k], axis=1) < MERGE_M)
+        close[k] = False
+        if close.any():
+            mass[k] += mass[close].sum()
+            mass[close] = 0.0
+            alive[close] = False
+            into[close] = k
+    held = into[owner]
+    radius = np.full(n, MIN_RADIUS_M)
+    for k in np.flatnonzero(alive):
+        mine = held == k
+        if mine.any() and post_p[mine].sum() > 0:
+            r = np.linalg.norm(xy_p[mine] - new_xy[k], axis=1)
+            order = np.argsort(r, kind="stable")
+            cum = np.cumsum(post_p[mine][order]) / post_p[mine].sum()
+            at = min(int(np.searchsorted(cum, MASS)), len(r) - 1)
+            radius[k] = max(float(r[order][at]), MIN_RADIUS_M)
+    return Moved(lat=new_lat, lon=new_lon, mass=mass, radius_m=radius, alive=alive)

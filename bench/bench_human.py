@@ -42,7 +42,8 @@ def main() -> None:
     ap.add_argument("--methods", nargs="*", default=DEFAULT_METHODS)
     ap.add_argument("--split", choices=["tune", "check", "both"], default="both")
     ap.add_argument("--set", dest="which", choices=["clean", "hurried", "both"],
-                    default="both", help="which hand-written set (default both)")
+                    default=None, help="which hand-written set (default both; with "
+                                       "--ask-only, clean)")
     ap.add_argument("--skip-build", action="store_true", help="reuse built dev cities")
     ap.add_argument("--show-misses", metavar="METHOD", default=None,
                     help="print each description METHOD missed at R@1, with its parse "
@@ -59,6 +60,7 @@ def main() -> None:
         if args.ask is None:
             ap.error("--ask-only needs --ask N")
         return _ask_only(args)
+    args.which = args.which or "both"
     if args.fit_confidence and args.split != "both":
         ap.error("--fit-confidence needs both halves (fit on tune, report check)")
     os.environ.setdefault("HF_HUB_OFFLINE", "1")
@@ -172,14 +174,18 @@ def _ask_only(args) -> None:
     from gotpr.evaluate import human
 
     cities_path = Path(os.environ["GOTPR_WAREHOUSE"]) / "human_dev_cities.toml"
-    queries = human.load_set()
-    if args.split != "both":
-        queries = queries[queries["split"] == args.split]
-    regions = args.regions or sorted(queries["region"].unique())
-    _asking(args, queries, regions, cities_path)
+    which = args.which or "clean"
+    for name in ["clean", "hurried"] if which == "both" else [which]:
+        queries = human.load_set(human.set_path(name))
+        if args.split != "both":
+            queries = queries[queries["split"] == args.split]
+        regions = args.regions or sorted(queries["region"].unique())
+        print(f"\n-- the {name} set --")
+        _asking(args, queries, regions, cities_path,
+                suffix="" if name == "clean" else f"_{name}")
 
 
-def _asking(args, queries: pd.DataFrame, regions, cities_path: Path) -> None:
+def _asking(args, queries: pd.DataFrame, regions, cities_path: Path, suffix: str = "") -> None:
     """The simulated caller on every region's descriptions (refined positions when the
     city has node geometry); prints and stores the figures."""
     from gotpr.evaluate import ask, human
@@ -203,8 +209,8 @@ def _asking(args, queries: pd.DataFrame, regions, cities_path: Path) -> None:
         print(ask.wide(table).to_string())
         print("\nno question asked when the first answer was right with confidence >= 0.8:")
         print(ask.quiet_when_sure(per_query).round(3).to_string(index=False))
-    warehouse.write_table("bench_human_asking", "all", table)
-    warehouse.write_table("bench_human_asking_queries", "all", per_query)
+    warehouse.write_table(f"bench_human_asking{suffix}", "all", table)
+    warehouse.write_table(f"bench_human_asking_queries{suffix}", "all", per_query)
 
 
 def _position_text(table: pd.DataFrame) -> str:

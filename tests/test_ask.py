@@ -17,7 +17,7 @@ from gotpr.ask import choose, session
 from gotpr.ask.questions import Questioner, question_id
 from gotpr.ask.simulate import Caller
 from gotpr.ask.surroundings import CityMap
-from gotpr.scene.geometry import offset_latlon
+from gotpr.scene.geometry import haversine_m, offset_latlon
 from pipelines.definitions import materialize
 
 LAT0, LON0 = 48.41, 15.60
@@ -208,9 +208,12 @@ def test_locator_questions_are_reproducible_and_answers_rerank(locator):
     assert answered.answers == [(q.id, True)]
     assert q.id not in [x.id for x in answered.questions]
     assert all(r.prob > 0 for r in answered.results)
-    said_yes = {(s["lat"], s["lon"]) for s in q.splits}
+    # the place that said yes leads (the answer may have moved it over its lattice)
+    said_yes = {s["cell_id"] for s in q.splits}
     top = answered.results[0]
-    assert (round(top.lat, 6), round(top.lon, 6)) in said_yes
+    assert top.cell_id in said_yes
+    before = next(s for s in q.splits if s["cell_id"] == top.cell_id)
+    assert haversine_m(before["lat"], before["lon"], top.lat, top.lon) < 60.0
     dont = locator.locate(TEXT, top_k=3, answers=[(q.id, None)])
     assert [r.cell_id for r in dont.results] == [r.cell_id for r in first.results]
 

@@ -17,6 +17,9 @@ ERROR_RATE = 0.1
 #: Ask while the top answer's confidence is below this (the confidence at which an
 #: answer counts as sure).
 ASK_BELOW = 0.8
+#: After an answer, ask again while the top candidate's share is below this (the shares
+#: after answers are not calibrated confidences).
+ASK_AFTER_BELOW = 0.8
 #: A question must be worth at least this many bits (jointly with those chosen before it).
 MIN_GAIN_BITS = 0.05
 

@@ -27,6 +27,9 @@ POINT_SOFTNESS_M = 5.0
 #: Two places closer than this after moving are one (the refinement's distinct-place
 #: distance).
 MERGE_M = 30.0
+#: A place moves to one of its points only where the answers favour that point over its
+#: peak by more than this (nats): a near-equal pull is no reason to move.
+MOVE_NATS = 0.2
 #: Share of a place's mass its radius holds (as the refinement's).
 MASS = 0.68
 MIN_RADIUS_M = 5.0
@@ -78,7 +81,8 @@ def relocate(questioner: Questioner, lats, lons, place_logit, spread: Spread,
     Each lattice point belongs to its nearest place (as in the refinement). A place's
     own point counts as good as the best of its points before the answers (it is the
     peak the refinement chose); a point of its own replaces it only where the answers
-    favour that point by more than the description does the peak.
+    favour that point by more than the description does the peak (and by
+    :data:`MOVE_NATS`).
     """
     plane = questioner.map.to_plane
     xy_c = plane(lats, lons)
@@ -102,7 +106,7 @@ def relocate(questioner: Questioner, lats, lons, place_logit, spread: Spread,
         if not len(mine):
             continue
         j = mine[int(np.argmax(score[mine]))]
-        if score[j] > peak[k] + 1e-9:
+        if score[j] > peak[k] + MOVE_NATS:
             new_xy[k] = xy_p[j]
             new_lat[k], new_lon[k] = spread.lat[j], spread.lon[j]
     mass = np.bincount(owner, weights=post_p, minlength=n)

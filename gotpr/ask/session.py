@@ -241,7 +241,8 @@ def ask_round(city: str, questioner: questions.Questioner, candidates: Sequence[
     chosen: list[Question] = []
     now_lat = moved.lat if moved is not None else [c.lat for c in candidates]
     now_lon = moved.lon if moved is not None else [c.lon for c in candidates]
-    if len(post) > 1 and conf < ask_below and max_questions > 0:
+    below = max(ask_below, choose.ASK_AFTER_BELOW) if answered else ask_below
+    if len(post) > 1 and conf < below and max_questions > 0:
         repeats = {f"near|{label.strip().lower()}" for label in stated}
         skip = [*rows, *(i for i, key in enumerate(pool.keys) if key in repeats)]
         picked, gains = choose.choose(post, p_yes, max_questions=max_questions,

@@ -221,14 +221,19 @@ def ask_round(city: str, questioner: questions.Questioner, candidates: Sequence[
             alive=np.ones(len(candidates), bool))
         moved.lat[idx], moved.lon[idx] = sub.lat, sub.lon
         moved.radius_m[idx], moved.alive[idx] = sub.radius_m, sub.alive
-        # the next questions as the moved candidates would answer them
-        again = questioner.pool(moved.lat, moved.lon,
-                                [softness(None if np.isnan(r) else r) for r in moved.radius_m])
-        row_again = {k: i for i, k in enumerate(again.keys)}
-        p_yes = np.zeros_like(pool.p_yes)
-        for i, k in enumerate(pool.keys):
-            if k in row_again:
-                p_yes[i] = again.p_yes[row_again[k]]
+        # the next questions as the moved candidates would answer them (the others
+        # answer as before)
+        went = np.flatnonzero((moved.lat != [c.lat for c in candidates])
+                              | (moved.lon != [c.lon for c in candidates]))
+        if len(went):
+            again = questioner.pool(moved.lat[went], moved.lon[went],
+                                    [softness(moved.radius_m[i]) for i in went])
+            row_again = {k: i for i, k in enumerate(again.keys)}
+            p_yes = pool.p_yes.copy()
+            p_yes[:, went] = 0.0
+            for i, k in enumerate(pool.keys):
+                if k in row_again:
+                    p_yes[i, went] = again.p_yes[row_again[k]]
         post = np.where(moved.alive, post, 0.0)
     top = float(post.max()) if len(post) else 1.0
     conf = top if answered or confidence is None else float(confidence)

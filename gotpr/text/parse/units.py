@@ -56,7 +56,7 @@ def find_units(doc, low: list[str], consumed: list[bool]) -> list[Unit]:
         run = next((r for r in parts if chunk.root.i in r), parts[0])
         if consumed[chunk.root.i] and len(run) > 1 and doc[run[-1]].tag_ == "POS":
             run = run[:-1]  # "the school's north": the possessor is the unit
-        runs.append(run)
+        runs.extend(_split_at_commas(doc, run))
     # Nouns the chunker missed (tagger slips, fragments).
     loose = [
         t.i
@@ -69,6 +69,7 @@ def find_units(doc, low: list[str], consumed: list[bool]) -> list[Unit]:
     runs = [r for r in runs if r]
     runs = _merge_names(doc, _merge_overlaps([_glue(doc, r, consumed) for r in runs]), consumed)
     runs = [r for r in (_trim_run(doc, r, consumed) for r in runs) if r]
+    runs = [part for r in runs for part in _split_at_slash(doc, r)]
 
     units: list[Unit] = []
     covered = [False] * len(doc)
@@ -88,6 +89,27 @@ def find_units(doc, low: list[str], consumed: list[bool]) -> list[Unit]:
             units.append(Unit("ref", t.i, t.i + 1, t.i))
     units.sort(key=lambda u: u.start)
     return units
+
+
+def _split_at_commas(doc, run: list[int]) -> list[list[int]]:
+    """A chunk the parser ran across a comma is two objects: "by the river, busy main
+    road" names the river and the road (typists leave out the words between)."""
+    if not any(doc[i].text == "," for i in run):
+        return [run]
+    parts, part = [], []
+    for i in run:
+        if doc[i].text == ",":
+            parts.append(part)
+            part = []
+        else:
+            part.append(i)
+    parts.append(part)
+    # a part of function words only ("the ,") is no object
+    return [p for p in parts if any(doc[i].is_alpha and doc[i].pos_ not in _NOT_CONTENT
+                                    for i in p)] or [run]
+
+
+_NOT_CONTENT = {"DET", "ADP", "CCONJ", "SCONJ", "PRON", "PART", "AUX", "PUNCT"}
 
 
 def _nominal(doc, t, consumed: list[bool] | None = None) -> bool:
@@ -138,6 +160,19 @@ def _trim_run(doc, run: list[int], consumed: list[bool]) -> list[int]:
         if nxt >= len(doc) or consumed[nxt] or doc[nxt].pos_ in ("ADV", "ADP"):
             run = run[:-1]
     return run
+
+
+def _split_at_slash(doc, run: list[int]) -> list[list[int]]:
+    """"Bay / King", "annankatu / yrjonkatu": two names either side of a slash are two
+    objects (an intersection, said the short way); "foot/bike path" stays one."""
+    out, start = [], 0
+    for pos in range(1, len(run) - 1):
+        i = run[pos]
+        if doc[i].text == "/" and doc[i - 1].pos_ == "PROPN" and doc[i + 1].pos_ == "PROPN":
+            out.append(run[start:pos])
+            start = pos + 1
+    out.append(run[start:])
+    return [r for r in out if r]
 
 
 def _glue(doc, run: list[int], consumed: list[bool]) -> list[int]:

@@ -156,6 +156,18 @@ def test_cache_embeds_only_new_labels(tmp_path, counting_encoder):
     assert not [p for p in path.parent.iterdir() if p.name != path.name]
 
 
+def test_merge_from_takes_another_caches_vectors(tmp_path, counting_encoder):
+    city = LabelVectors(tmp_path / "city.parquet", encoder=counting_encoder)
+    want = city.vectors(["pharmacy", "tram stop"])
+    train = LabelVectors(tmp_path / "train.parquet", encoder=counting_encoder)
+    train.vectors(["pharmacy"])
+    assert train.merge_from(tmp_path / "city.parquet") == 1  # only the label it lacked
+    got = train.vectors(["tram stop", "pharmacy"])
+    np.testing.assert_array_equal(got[0], want[1])  # the very vector of the other cache
+    np.testing.assert_allclose(got[1], want[0], atol=1e-5)  # its own, embedded alone
+    assert train.n_encoded == 1  # the merged label was not embedded again
+
+
 def test_cache_write_is_atomic(tmp_path, monkeypatch, counting_encoder):
     path = tmp_path / "labels.parquet"
     LabelVectors(path, encoder=counting_encoder).vectors(["pharmacy"])

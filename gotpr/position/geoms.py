@@ -121,6 +121,11 @@ class CityGeometry:
     seg_start: np.ndarray
     polygon: np.ndarray
     _sorted_keys: tuple | None = field(default=None, repr=False)
+    #: Per segment, what every lattice pass reads (:class:`SegmentTable`), built once.
+    table: SegmentTable = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        self.table = SegmentTable.of(self.seg_a, self.seg_b)
 
     @classmethod
     def from_arrow(cls, table, lat0: float, lon0: float) -> CityGeometry:
@@ -192,6 +197,41 @@ class CityGeometry:
         at = np.minimum(np.searchsorted(own, want), max(len(own) - 1, 0))
         found = (own[at] == want) if len(own) else np.zeros(len(want), bool)
         return np.where(found, order[at] if len(own) else -1, -1).astype(np.int64)
+
+
+@dataclass(frozen=True)
+class SegmentTable:
+    """Each segment's terms of the point-to-segment distance and of the bounding-box and
+    ray tests, as contiguous float32 columns: computed once per city, so that a query
+    gathers them instead of recomputing them from the ends (the values are the same
+    float32 operations the query would do, element by element).
+    """
+
+    ax: np.ndarray
+    ay: np.ndarray
+    bx: np.ndarray
+    by: np.ndarray
+    abx: np.ndarray
+    aby: np.ndarray
+    #: ``1 / |b - a|^2``, 0 for a point (a segment of length 0).
+    inv: np.ndarray
+    lo_x: np.ndarray
+    lo_y: np.ndarray
+    hi_x: np.ndarray
+    hi_y: np.ndarray
+
+    @classmethod
+    def of(cls, a: np.ndarray, b: np.ndarray) -> SegmentTable:
+        a = np.asarray(a, np.float32).reshape(-1, 2)
+        b = np.asarray(b, np.float32).reshape(-1, 2)
+        ab = b - a
+        length2 = (ab * ab).sum(axis=1)
+        inv = np.where(length2 > 0, 1.0 / np.maximum(length2, 1e-12), 0.0).astype(np.float32)
+        lo, hi = np.minimum(a, b), np.maximum(a, b)
+        col = np.ascontiguousarray
+        return cls(ax=col(a[:, 0]), ay=col(a[:, 1]), bx=col(b[:, 0]), by=col(b[:, 1]),
+                   abx=col(ab[:, 0]), aby=col(ab[:, 1]), inv=inv, lo_x=col(lo[:, 0]),
+                   lo_y=col(lo[:, 1]), hi_x=col(hi[:, 0]), hi_y=col(hi[:, 1]))
 
 
 #: OSM element types, numbered for a one-integer key (ids stay below 2**40).

@@ -123,67 +123,96 @@ def view(points: np.ndarray, geo: CityGeometry, elems: np.ndarray,
          params: LatticeParams) -> View:
     """Distances and offsets from each of ``points`` to each of ``elems``."""
     n_p, n_e = len(points), len(elems)
-    dist = np.full((n_p, n_e), np.inf, np.float32)
-    disp = np.zeros((n_p, n_e, 2), np.float32)
     if n_p == 0 or n_e == 0:
-        return View(dist, disp)
-    starts, ends = geo.seg_start[elems], geo.seg_start[elems + 1]
-    counts = ends - starts
-    owner = np.repeat(np.arange(n_e), counts)
-    seg = np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts, counts) \
-        + np.repeat(starts, counts)
-    a, b = geo.seg_a[seg], geo.seg_b[seg]
-    lo = points.min(axis=0) - params.clip_m
-    hi = points.max(axis=0) + params.clip_m
-    seg_lo, seg_hi = np.minimum(a, b), np.maximum(a, b)
-    keep = ~((seg_hi < lo).any(axis=1) | (seg_lo > hi).any(axis=1))
-    # An area also keeps every segment a rightward ray from a point could cross.
-    poly = geo.polygon[elems]
-    p_lo, p_hi = points.min(axis=0), points.max(axis=0)
-    keep |= poly[owner] & (seg_hi[:, 1] >= p_lo[1]) & (seg_lo[:, 1] <= p_hi[1]) \
-        & (seg_hi[:, 0] >= p_lo[0])
-    owner, a, b = owner[keep], a[keep], b[keep]
-    if not len(owner):
-        return View(dist, disp)
+        return View(np.full((n_p, n_e), np.inf, np.float32), np.zeros((n_p, n_e, 2), np.float32))
+    seg, owner = _kept_segments(points, geo, elems, params)
+    if not len(seg):
+        return View(np.full((n_p, n_e), np.inf, np.float32), np.zeros((n_p, n_e, 2), np.float32))
+    tab = geo.table
+    ax, ay, abx, aby, inv = (c[seg] for c in (tab.ax, tab.ay, tab.abx, tab.aby, tab.inv))
     px = points[:, 0:1].astype(np.float32)
     py = points[:, 1:2].astype(np.float32)
-    ab = b - a
-    length2 = (ab * ab).sum(axis=1)
-    inv = np.where(length2 > 0, 1.0 / np.maximum(length2, 1e-12), 0.0).astype(np.float32)
-    rx, ry = px - a[:, 0], py - a[:, 1]
-    t = np.clip((rx * ab[:, 0] + ry * ab[:, 1]) * inv, 0.0, 1.0)
-    dx = t * ab[:, 0] - rx
-    dy = t * ab[:, 1] - ry
-    d2 = dx * dx + dy * dy
+    # The nearest point of each segment: t = clip(((p - a) . ab) / |ab|^2, 0, 1), the
+    # offset a + t ab - p. (P, S) float32 passes, each into a buffer of its own.
+    rx = px - ax
+    ry = py - ay
+    t = rx * abx
+    tmp = ry * aby
+    t += tmp
+    t *= inv
+    np.clip(t, 0.0, 1.0, out=t)
+    dx = t * abx
+    dx -= rx
+    dy = np.multiply(t, aby, out=tmp)
+    dy -= ry
+    d2 = np.multiply(dx, dx, out=t)
+    d2 += np.multiply(dy, dy, out=rx)
     # owner is sorted: each kept element's segments are one run. The minimum and its
     # segment in one pass: a non-negative float32's bits order as the float does, so
     # (bits << 20) | segment reduces to both.
     first_seg = np.flatnonzero(np.r_[True, owner[1:] != owner[:-1]])
     present = owner[first_seg]
-    key = (d2.view(np.int32).astype(np.int64) << _SEG_BITS) | np.arange(len(owner))
+    key = d2.view(np.int32).astype(np.int64)
+    key <<= _SEG_BITS
+    key |= np.arange(len(owner))
     best = np.minimum.reduceat(key, first_seg, axis=1)
     arg = best & ((1 << _SEG_BITS) - 1)
-    dmin = (best >> _SEG_BITS).astype(np.int32).view(np.float32)
-    rows = np.arange(n_p)[:, None]
-    dist[:, present] = np.sqrt(dmin)
-    disp[:, present, 0] = dx[rows, arg]
-    disp[:, present, 1] = dy[rows, arg]
+    best >>= _SEG_BITS
+    dmin = np.sqrt(best.astype(np.int32).view(np.float32))
+    near_x = np.take_along_axis(dx, arg, axis=1)
+    near_y = np.take_along_axis(dy, arg, axis=1)
+    if len(present) == n_e:  # every element kept a segment: its columns in order
+        dist = dmin
+        disp = np.stack([near_x, near_y], axis=2)
+    else:
+        dist = np.full((n_p, n_e), np.inf, np.float32)
+        disp = np.zeros((n_p, n_e, 2), np.float32)
+        dist[:, present] = dmin
+        disp[:, present, 0] = near_x
+        disp[:, present, 1] = near_y
+    poly = geo.polygon[elems]
     if poly.any():
-        p_in, e_in = _inside(px, py, a, b, owner, poly)
+        p_in, e_in = _inside(px, py, tab, seg, owner, poly)
         dist[p_in, e_in] = 0.0
         disp[p_in, e_in] = 0.0
     return View(dist, disp)
 
 
-def _inside(px, py, a, b, owner, poly) -> tuple[np.ndarray, np.ndarray]:
+def _kept_segments(points: np.ndarray, geo: CityGeometry, elems: np.ndarray,
+                   params: LatticeParams) -> tuple[np.ndarray, np.ndarray]:
+    """The segments of ``elems`` a lattice pass looks at, and each one's element (an
+    index into ``elems``, sorted).
+
+    Segments farther than ``clip_m`` outside the points' box are left out (a long
+    street's far stretches); an area keeps every segment a rightward ray from a point
+    could cross, so that its point-in-polygon test sees the whole ring.
+    """
+    starts = geo.seg_start[elems]
+    counts = geo.seg_start[elems + 1] - starts
+    owner = np.repeat(np.arange(len(elems)), counts)
+    # each element's segments are the range starts .. starts + counts
+    seg = np.arange(len(owner)) + np.repeat(starts - (np.cumsum(counts) - counts), counts)
+    tab = geo.table
+    lo_x, lo_y, hi_x, hi_y = (c[seg] for c in (tab.lo_x, tab.lo_y, tab.hi_x, tab.hi_y))
+    p_lo, p_hi = points.min(axis=0), points.max(axis=0)
+    lo, hi = p_lo - params.clip_m, p_hi + params.clip_m
+    keep = (hi_x >= lo[0]) & (hi_y >= lo[1]) & (lo_x <= hi[0]) & (lo_y <= hi[1])
+    poly = geo.polygon[elems]
+    if poly.any():
+        keep |= poly[owner] & (hi_y >= p_lo[1]) & (lo_y <= p_hi[1]) & (hi_x >= p_lo[0])
+    return seg[keep], owner[keep]
+
+
+def _inside(px, py, tab, seg, owner, poly) -> tuple[np.ndarray, np.ndarray]:
     """``(point, element)`` pairs where the point lies inside the area (even-odd rule
     over its ring segments: holes count)."""
     sel = np.flatnonzero(poly[owner])
-    a, b, own = a[sel], b[sel], owner[sel]
+    s, own = seg[sel], owner[sel]
+    ax, ay, by = tab.ax[s], tab.ay[s], tab.by[s]
     # a rightward ray from a point crosses only segments spanning its y: few of them
-    p_idx, s_idx = np.nonzero((a[:, 1] > py) != (b[:, 1] > py))
-    ax, ay, bx, by = a[s_idx, 0], a[s_idx, 1], b[s_idx, 0], b[s_idx, 1]
-    x_at = ax + (py[p_idx, 0] - ay) * (bx - ax) / (by - ay)
+    p_idx, s_idx = np.nonzero((ay > py) != (by > py))
+    ax, ay = ax[s_idx], ay[s_idx]
+    x_at = ax + (py[p_idx, 0] - ay) * tab.abx[s[s_idx]] / tab.aby[s[s_idx]]
     hit = px[p_idx, 0] < x_at
     width = int(owner.max()) + 1
     crossings = np.bincount(p_idx[hit].astype(np.int64) * width + own[s_idx[hit]],

@@ -133,8 +133,13 @@ class PositionModel:
 
     def refine(self, text: SceneGraph, rows: np.ndarray, scores: np.ndarray, sim_fn,
                *, top_k: int, match: MatchParams | None = None,
-               params: RefineParams | None = None) -> Refined:
-        """Distinct places for ``text`` around the ranked cells ``rows`` (best first)."""
+               params: RefineParams | None = None, credits: tuple | None = None) -> Refined:
+        """Distinct places for ``text`` around the ranked cells ``rows`` (best first).
+
+        ``credits`` is :func:`~gotpr.retrieval.match.object_credits` of ``text`` under
+        ``match`` when the ranking computed it already (``Retriever.object_credits``);
+        None computes it here.
+        """
         match = match or MatchParams()
         params = params or RefineParams()
         explain_match = match
@@ -142,7 +147,9 @@ class PositionModel:
                      if getattr(params, k) is not None}
         if overrides:
             match = replace(match, **overrides)
-        objects, weight, best_of_combo = object_credits(text, self.city, sim_fn, match)
+        if credits is None:
+            credits = object_credits(text, self.city, sim_fn, match)
+        objects, weight, best_of_combo = credits
         head = np.asarray(rows[:params.top_cells])
         head_scores = np.asarray(scores[:params.top_cells], np.float64)
         cand = self.candidates(best_of_combo, head, match, params)

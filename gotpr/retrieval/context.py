@@ -55,6 +55,10 @@ class QueryContext:
         but the observer, in order) to the city's terms: what the matcher reads.
     match
         Structured match score of every cell (row order).
+    credits
+        The label part of the structured match (:func:`gotpr.retrieval.match.
+        object_credits`: objects, weights, credit per descriptor set), keyed by
+        :func:`gotpr.retrieval.match.credit_key`; the refinement reads it again.
     head_scores
         Joint-model scores of re-scored heads, keyed by the head's rows (int64 bytes).
     timings
@@ -70,6 +74,7 @@ class QueryContext:
     search: tuple[np.ndarray, np.ndarray] | None = None
     label_sim: np.ndarray | None = None
     match: np.ndarray | None = None
+    credits: dict[tuple, tuple] = field(default_factory=dict)
     head_scores: dict[bytes, np.ndarray] = field(default_factory=dict)
     timings: dict[str, float] = field(default_factory=dict)
     _tokens: list[str] | None = field(default=None, repr=False)

@@ -215,9 +215,11 @@ class Locator:
         features: dict[str, float] = {}
         refine_started = time.perf_counter()
         if self.position is not None and parsed.graph.object_labels() and refine:
+            # the label credits the ranking's structured match computed (or computed now)
+            credits = self.retriever.object_credits(ranking.context, self.retriever.params)
             refined = self.position.refine(
                 parsed.graph, ranking.rows, ranking.scores, self.retriever.sim, top_k=top_k,
-                match=self.retriever.params, params=self.refine_params)
+                match=self.retriever.params, params=self.refine_params, credits=credits)
             results = [Result(rank=i + 1, cell_id=int(city.cell_ids[p.row]), lat=p.lat,
                               lon=p.lon, score=p.score, cell_lat=float(city.lat[p.row]),
                               cell_lon=float(city.lon[p.row]), radius_m=p.radius_m,

@@ -113,12 +113,13 @@ def _opposite(relation):
 
 def match_scores(text: SceneGraph, city: CityGraphs, sim_fn: SimFn, rows=None,
                  params: MatchParams = MatchParams(), label_sim: np.ndarray | None = None,
-                 dense: bool = False):
+                 dense: bool = False, credits: tuple[np.ndarray, np.ndarray] | None = None):
     """Score of ``text`` against the cells at ``rows`` (default: all), higher is better.
 
     ``dense`` scores every cell through the full ``(objects, cells, nodes)`` credit
     array (the straightforward form, kept to test the sparse one against); the result
-    is the same.
+    is the same. ``credits`` is the ``(weight, best_of_combo)`` of :func:`object_credits`
+    for these ``params`` when the caller has it (the label part is then not recomputed).
 
     Returns
     -------
@@ -130,8 +131,12 @@ def match_scores(text: SceneGraph, city: CityGraphs, sim_fn: SimFn, rows=None,
     objects = [i for i in range(text.n_nodes) if i != text.observer]
     if not objects or len(rows) == 0:
         return np.zeros(len(rows), dtype=np.float32)
-    weight, best_of_combo, combo_of, w, prox = _object_credits(text, objects, city, sim_fn,
-                                                               params, label_sim)
+    if credits is not None:
+        weight, best_of_combo = credits
+        combo_of, w, prox = _layout(city, params)
+    else:
+        weight, best_of_combo, combo_of, w, prox = _object_credits(text, objects, city, sim_fn,
+                                                                   params, label_sim)
     if every and not dense:
         best = _best_per_cell(best_of_combo, city, w, prox)
     else:
@@ -176,13 +181,36 @@ def _object_credits(text: SceneGraph, objects: list[int], city: CityGraphs, sim_
     f_ext = np.concatenate([f, np.zeros((len(objects), 1), np.float32)], axis=1)
     # A node answers to its best descriptor: "the church" and "St. Michael" both find it.
     combos, combo_of = city.term_combos()
-    best_of_combo = f_ext[:, combos].max(axis=2)  # (T, U); -1 indexes the zero column
+    best_of_combo = _best_of_sets(f_ext, combos)  # (T, U); -1 indexes the zero column
+    return (weight, best_of_combo) + _layout(city, params)
+
+
+def credit_key(params: MatchParams) -> tuple:
+    """The parameters :func:`object_credits` reads: two ``MatchParams`` with the same key
+    give the same credits (the relation and distance knobs do not enter them)."""
+    return (params.sim_floor, params.max_nodes, params.close_m, params.far_m,
+            params.far_credit)
+
+
+def _layout(city: CityGraphs, params: MatchParams):
+    """``(combo_of, w, prox)``: each node's descriptor set, the node columns matched and
+    their proximity factors (None when distance does not count)."""
+    combo_of = city.term_combos()[1]
     # Node columns are ordered by distance: the first ``max_nodes`` are a cell's nearest.
     w = combo_of.shape[1] if params.max_nodes is None else min(params.max_nodes,
                                                                 combo_of.shape[1])
     prox = (city.proximity(params.close_m, params.far_m, params.far_credit)
             if params.far_credit < 1.0 else None)
-    return weight, best_of_combo, combo_of, w, prox
+    return combo_of, w, prox
+
+
+def _best_of_sets(f_ext: np.ndarray, combos: np.ndarray) -> np.ndarray:
+    """``f_ext[:, combos].max(axis=2)``: each object's best credit in each descriptor set,
+    one slot column at a time (a max over a short last axis runs a loop per set)."""
+    best = f_ext[:, combos[:, 0]]
+    for k in range(1, combos.shape[1]):
+        np.maximum(best, f_ext[:, combos[:, k]], out=best)
+    return best
 
 
 def matched_nodes(text: SceneGraph, city: CityGraphs, sim_fn: SimFn, rows,

@@ -26,7 +26,13 @@ from gotpr.model.query_encoder import FILE_NAME as QUERY_ENCODER_FILE
 from gotpr.retrieval import batch
 from gotpr.retrieval.bm25 import BM25Index, tokenize
 from gotpr.retrieval.context import QueryContext
-from gotpr.retrieval.match import MatchParams, match_scores, matched_nodes
+from gotpr.retrieval.match import (
+    MatchParams,
+    credit_key,
+    match_scores,
+    matched_nodes,
+    object_credits,
+)
 from gotpr.retrieval.methods.base import Ranking
 from gotpr.retrieval.methods.documents import cell_index, term_index
 from gotpr.retrieval.methods.hybrid import HybridParams
@@ -327,9 +333,21 @@ class Retriever:
         """``ctx.match``: the structured match score of every cell (from ``ctx.label_sim``
         when it was filled)."""
         if ctx.match is None:
+            credits = self.object_credits(ctx, self.params) if ctx.objects else None
             ctx.match = match_scores(ctx.graph, self.city, self.sim, None, self.params,
-                                     label_sim=ctx.label_sim)
+                                     label_sim=ctx.label_sim,
+                                     credits=credits[1:] if credits else None)
         return ctx.match
+
+    def object_credits(self, ctx: QueryContext, params: MatchParams) -> tuple:
+        """``ctx.credits``: the query objects' weights and label credits per descriptor
+        set under ``params`` (:func:`gotpr.retrieval.match.object_credits`), computed once
+        per context for the match and the refinement both."""
+        key = credit_key(params)
+        if key not in ctx.credits:
+            ctx.credits[key] = object_credits(ctx.graph, self.city, self.sim, params,
+                                              label_sim=ctx.label_sim)
+        return ctx.credits[key]
 
     def matched_nodes(self, ctx: QueryContext, rows) -> tuple[np.ndarray, np.ndarray]:
         """For the cells at ``rows`` (a few: the top of a ranking), which node each query

@@ -3,9 +3,10 @@
 A speed change must not change answers. ``dump`` answers each description of the clean
 and hurried dev sets (every region's file) in its ``dev_<region>`` city with
 ``gotpr locate``'s default method and writes one JSON line per description: the top-10
-answers' position, cell, probability, radius and confidence, and the calibrator's
-features. ``compare`` reads two such files and lists every description whose answers
-differ beyond the tolerances (positions 0.1 m, probabilities 1e-6), exiting 1 if any do.
+answers' position, cell, probability, radius, confidence and matched objects (why
+here), and the calibrator's features. ``compare`` reads two such files and lists every
+description whose answers differ beyond the tolerances (positions 0.1 m, probabilities
+1e-6), exiting 1 if any do.
 
     GOTPR_WAREHOUSE=... GOTPR_CITIES=.../human_dev_cities.toml \
         .venv/bin/python bench/answers_dump.py dump OUT.jsonl
@@ -19,6 +20,7 @@ import json
 import math
 import os
 import sys
+from dataclasses import asdict
 
 #: Tolerances of ``compare``.
 _POS_M = 0.1
@@ -45,7 +47,9 @@ def dump(out: str, top_k: int) -> None:
                     "set": name, "id": row["id"],
                     "results": [{"cell_id": r.cell_id, "lat": r.lat, "lon": r.lon,
                                  "prob": r.prob, "radius_m": r.radius_m,
-                                 "confidence": r.confidence} for r in answer.results],
+                                 "confidence": r.confidence,
+                                 "matches": [asdict(m) for m in r.matches]}
+                                for r in answer.results],
                     "features": answer.features,
                     "questions": [q.id for q in answer.questions]}))
         print(f"{region}: {len(lines)} descriptions so far", flush=True)
@@ -78,6 +82,8 @@ def differences(a: dict, b: dict) -> list[str]:
         for key, tol in (("prob", _PROB), ("radius_m", _POS_M), ("confidence", _PROB)):
             if not _close(ra[key], rb[key], tol):
                 out.append(f"#{k} {key} {ra[key]} vs {rb[key]}")
+        if "matches" in ra and "matches" in rb and ra["matches"] != rb["matches"]:
+            out.append(f"#{k} matches differ")
     fa, fb = a["features"], b["features"]
     for key in sorted(set(fa) | set(fb)):
         if not _close(fa.get(key), fb.get(key), _FEATURE * max(1.0, abs(fa.get(key) or 0))):

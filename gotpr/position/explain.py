@@ -63,16 +63,47 @@ def explain(text: SceneGraph, objects: list[int], credit: list[np.ndarray],
     ``relations`` the text's :func:`directed_relations` (computed when None).
     Objects with no candidate are left out.
     """
-    chosen: dict[int, int] = {}
+    return explain_points(text, objects, [np.asarray(f)[None, :] for f in credit],
+                          np.asarray(disp)[None], local, elems, describe, match, relations)[0]
+
+
+def explain_points(text: SceneGraph, objects: list[int], credit: list[np.ndarray],
+                   disp: np.ndarray, local: list[np.ndarray], elems: np.ndarray,
+                   describe, match: MatchParams, relations=None) -> list[list[Match]]:
+    """:func:`explain` at ``K`` points at once: ``credit`` per object ``(K, E_t)``,
+    ``disp`` ``(K, E, 2)``; one list of matches per point.
+
+    Which candidate each object chose at each point is one numpy pass per object; the
+    relation checks then run on plain floats.
+    """
+    if relations is None:
+        relations = directed_relations(text.edges)
+    n = disp.shape[0]
+    at = np.arange(n)
+    # per point: object -> (element, east, north) of its best-credited candidate
+    chosen: list[dict[int, tuple[int, float, float]]] = [{} for _ in range(n)]
     for k, f in enumerate(credit):
-        if len(f) and f.max() > 0:
-            chosen[k] = int(local[k][int(np.argmax(f))])
+        if not f.shape[1]:
+            continue
+        best = f.argmax(axis=1)
+        e = local[k][best]
+        hit = (f[at, best] > 0).tolist()
+        east, north = disp[at, e, 0].tolist(), disp[at, e, 1].tolist()
+        for i, (ok, ei, x, y) in enumerate(zip(hit, e.tolist(), east, north, strict=True)):
+            if ok:
+                chosen[i][k] = (ei, x, y)
+    return [_explain_one(text, objects, c, elems, describe, match, relations)
+            for c in chosen]
+
+
+def _explain_one(text: SceneGraph, objects: list[int], chosen: dict, elems: np.ndarray,
+                 describe, match: MatchParams, relations) -> list[Match]:
+    """The matches at one point, given each object's chosen candidate and its offset."""
     slot = {node: k for k, node in enumerate(objects)}
     held: dict[int, list[str]] = {k: [] for k in chosen}
     failed: dict[int, list[str]] = {k: [] for k in chosen}
-    off = {k: (float(disp[e, 0]), float(disp[e, 1])) for k, e in chosen.items()}
-    for src, dst, relation in relations if relations is not None else directed_relations(
-            text.edges):
+    off = {k: (x, y) for k, (_, x, y) in chosen.items()}
+    for src, dst, relation in relations:
         if src in slot and dst in slot:
             a, b = slot[src], slot[dst]
             if a not in chosen or b not in chosen:
@@ -98,9 +129,8 @@ def explain(text: SceneGraph, objects: list[int], credit: list[np.ndarray],
         ok = abs(r - metres) <= match.distance_tolerance_m + 0.5 * metres
         (held if ok else failed)[a].append(f"{metres:g} m")
     out = []
-    for k, e in sorted(chosen.items()):
+    for k, (e, east, north) in sorted(chosen.items()):
         label, osm_type, osm_id = describe(int(elems[e]))
-        east, north = off[k]
         out.append(Match(
             query_label=text.labels[objects[k]], label=label, osm_type=osm_type,
             osm_id=int(osm_id), dist_m=round(math.hypot(east, north), 1),

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from gotpr.position.explain import Match, explain
+from gotpr.position.explain import Match, explain_points
 from gotpr.position.geoms import CityGeometry, node_elements
 from gotpr.position.lattice import (
     LatticeParams,
@@ -175,11 +175,9 @@ class PositionModel:
             fine = np.concatenate([fine, pts[rest]])
             pick_of = np.concatenate([pick_of, params.fine_places + np.arange(len(rest))])
             fine_total, fine_near, seen, scored = total_at(fine)
-            spots = []
-            for k in range(len(picks)):
-                mine = np.flatnonzero(pick_of == k)
-                spots.append(int(mine[int(np.argmax(fine_total[mine]))]))
-            spots.sort(key=lambda j: -fine_total[j])
+            spots = _best_of_groups(fine_total, pick_of)
+            # best first (a stable sort: ties keep their order)
+            spots = spots[np.argsort(-fine_total[spots], kind="stable")]
         else:
             # Objects related to each other only: nothing says where among them the
             # speaker stands, and the centre of the cell whose view holds them is the
@@ -187,30 +185,26 @@ class PositionModel:
             # plateau). The places are the ranked cells' centres, their mass the lattice's.
             fine = centres
             fine_total, fine_near, seen, scored = total_at(fine)
-            spots = list(range(len(head)))
-        kept: list[int] = []
-        for j in spots:
-            if len(kept) < top_k and all(np.linalg.norm(fine[j] - fine[i]) >= params.nms_m
-                                         for i in kept):
-                kept.append(j)
+            spots = np.arange(len(head))
+        kept = _distinct(fine[spots], top_k, params.nms_m)
+        kept = spots[kept]
         xy_all = fine[kept]
         owner = np.argmin(((pts[:, None, :] - xy_all[None, :, :]) ** 2).sum(axis=2), axis=1)
-        places = []
         if is_anchored:
             lat, lon = self.geo.to_latlon(xy_all)
         else:  # the cells' own centres, not their round trip through the plane
             lat, lon = self.city.lat[head[kept]], self.city.lon[head[kept]]
-        relations = directed_relations(text.edges)
-        for k, j in enumerate(kept):
-            mine = owner == k
-            radius = _mass_radius(pts[mine], prob[mine], fine[j], params.mass,
-                                  lat_p.fine_step_m)
-            matches = explain(text, objects, [f[j] for f in scored.credit], seen.disp[j],
-                              cand.local, cand.elems, self.describe, explain_match, relations)
-            places.append(Place(lat=float(lat[k]), lon=float(lon[k]), row=int(head[fine_near[j]]),
-                                score=float(fine_total[j]), prob=round(float(prob[mine].sum()), 4),
-                                radius_m=round(radius, 1), matches=matches))
+        shares, radii = _mass_radii(pts, prob, owner, xy_all, params.mass, lat_p.fine_step_m)
         here_scored = Scored(total=fine_total[kept], credit=[f[kept] for f in scored.credit])
+        matches = explain_points(text, objects, here_scored.credit, seen.disp[kept], cand.local,
+                                 cand.elems, self.describe, explain_match,
+                                 directed_relations(text.edges))
+        rows_of = head[fine_near[kept]].tolist()
+        places = [Place(lat=la, lon=lo, row=r, score=sc, prob=round(sh, 4),
+                        radius_m=round(rad, 1), matches=m)
+                  for la, lo, r, sc, sh, rad, m in zip(
+                      lat.tolist(), lon.tolist(), rows_of, fine_total[kept].tolist(), shares,
+                      radii, matches, strict=True)]
         features = _features(places, text, objects, here_scored, cand, self._named, pts, prob,
                              head_scores)
         return Refined(places=places, features=features)
@@ -258,15 +252,62 @@ def _nms(pts: np.ndarray, score: np.ndarray, k: int, min_m: float) -> list[int]:
     return picks
 
 
-def _mass_radius(pts: np.ndarray, prob: np.ndarray, xy: np.ndarray, mass: float,
-                 floor: float) -> float:
-    """Distance from ``xy`` within which ``mass`` of these points' probability lies."""
-    if not len(pts) or prob.sum() <= 0:
-        return floor
-    r = np.linalg.norm(pts - xy, axis=1)
-    order = np.argsort(r, kind="stable")
-    cum = np.cumsum(prob[order]) / prob.sum()
-    return float(max(r[order][np.searchsorted(cum, mass)], floor)) if cum[-1] > 0 else floor
+def _best_of_groups(values: np.ndarray, group: np.ndarray) -> np.ndarray:
+    """Per group (``0 .. max(group)``), the index of its best value (the first of ties,
+    as ``argmax``)."""
+    order = np.lexsort((-values, group))
+    first = np.flatnonzero(np.r_[True, group[order][1:] != group[order][:-1]])
+    return order[first]
+
+
+def _distinct(xy: np.ndarray, k: int, min_m: float) -> np.ndarray:
+    """Of points ``xy`` (best first), up to ``k``, each at least ``min_m`` from every
+    point taken before it: their indices."""
+    d = np.sqrt(((xy[:, None, :] - xy[None, :, :]) ** 2).sum(axis=2))
+    far = (d >= min_m).tolist()
+    kept: list[int] = []
+    for j in range(len(xy)):
+        if len(kept) < k and all(far[j][i] for i in kept):
+            kept.append(j)
+    return np.asarray(kept, np.int64)
+
+
+def _mass_radii(pts: np.ndarray, prob: np.ndarray, owner: np.ndarray, xy: np.ndarray,
+                mass: float, floor: float) -> tuple[list[float], list[float]]:
+    """Per place ``xy[k]``, the probability of the points it owns (``owner == k``) and
+    the distance from it within which ``mass`` of that probability lies (at least
+    ``floor``).
+
+    Each place's points in distance order, as rows of one padded array: one cumulative
+    sum over the rows gives every place's running mass.
+    """
+    n = len(xy)
+    sizes = np.bincount(owner, minlength=n)
+    by_place = np.argsort(owner, kind="stable")  # each place's points in lattice order
+    ends = np.cumsum(sizes)
+    starts = ends - sizes
+    p_by = prob[by_place]
+    shares = [float(p_by[a:b].sum()) for a, b in zip(starts.tolist(), ends.tolist(),
+                                                      strict=True)]
+    r = np.linalg.norm(pts - xy[owner], axis=1)
+    order = np.lexsort((r, owner))  # by place, then distance (ties in lattice order)
+    slot = np.arange(len(order)) - starts[owner[order]]
+    width = int(sizes.max()) if n else 0
+    p_rows = np.zeros((n, width))
+    r_rows = np.zeros((n, width))
+    p_rows[owner[order], slot] = prob[order]
+    r_rows[owner[order], slot] = r[order]
+    cum = np.cumsum(p_rows, axis=1)
+    radii = []
+    for k in range(n):
+        total = shares[k]
+        if sizes[k] == 0 or total <= 0 or cum[k, sizes[k] - 1] <= 0:
+            radii.append(floor)
+            continue
+        # the first point whose running share reaches ``mass`` (a searchsorted)
+        at = int(np.count_nonzero(cum[k, :sizes[k]] / total < mass))
+        radii.append(float(max(r_rows[k, at], floor)))
+    return shares, radii
 
 
 def _features(places, text, objects, here_scored, cand, named, pts, prob, head_scores):

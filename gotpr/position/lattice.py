@@ -86,10 +86,19 @@ class Objects:
 @dataclass
 class View:
     """What each point sees of each candidate: ``dist`` ``(P, E)`` metres to its nearest
-    part (0 inside an area) and ``disp`` ``(P, E, 2)`` the offset to that part."""
+    part (0 inside an area) and ``disp`` ``(P, E, 2)`` the offset to that part, also as
+    its east and north components ``east``, ``north`` ``(P, E)`` (contiguous, for the
+    column gathers of the scoring)."""
 
     dist: np.ndarray
     disp: np.ndarray
+    east: np.ndarray | None = None
+    north: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        if self.east is None:
+            self.east = np.ascontiguousarray(self.disp[..., 0])
+            self.north = np.ascontiguousarray(self.disp[..., 1])
 
 
 def lattice_points(centres: np.ndarray, params: LatticeParams) -> np.ndarray:
@@ -150,32 +159,36 @@ def view(points: np.ndarray, geo: CityGeometry, elems: np.ndarray,
     # owner is sorted: each kept element's segments are one run. The minimum and its
     # segment in one pass: a non-negative float32's bits order as the float does, so
     # (bits << 20) | segment reduces to both.
-    first_seg = np.flatnonzero(np.r_[True, owner[1:] != owner[:-1]])
+    n_s = len(owner)
+    first_seg = np.flatnonzero(np.concatenate([[True], owner[1:] != owner[:-1]]))
     present = owner[first_seg]
     key = d2.view(np.int32).astype(np.int64)
     key <<= _SEG_BITS
-    key |= np.arange(len(owner))
+    key |= np.arange(n_s)
     best = np.minimum.reduceat(key, first_seg, axis=1)
+    # the nearest segment's offset: its flat index in the (P, S) passes
     arg = best & ((1 << _SEG_BITS) - 1)
+    arg += (np.arange(n_p) * n_s)[:, None]
     best >>= _SEG_BITS
     dmin = np.sqrt(best.astype(np.int32).view(np.float32))
-    near_x = np.take_along_axis(dx, arg, axis=1)
-    near_y = np.take_along_axis(dy, arg, axis=1)
+    near_x = dx.ravel().take(arg)
+    near_y = dy.ravel().take(arg)
     if len(present) == n_e:  # every element kept a segment: its columns in order
-        dist = dmin
-        disp = np.stack([near_x, near_y], axis=2)
+        dist, east, north = dmin, near_x, near_y
     else:
         dist = np.full((n_p, n_e), np.inf, np.float32)
-        disp = np.zeros((n_p, n_e, 2), np.float32)
+        east = np.zeros((n_p, n_e), np.float32)
+        north = np.zeros((n_p, n_e), np.float32)
         dist[:, present] = dmin
-        disp[:, present, 0] = near_x
-        disp[:, present, 1] = near_y
+        east[:, present] = near_x
+        north[:, present] = near_y
     poly = geo.polygon[elems]
     if poly.any():
         p_in, e_in = _inside(px, py, tab, seg, owner, poly)
         dist[p_in, e_in] = 0.0
-        disp[p_in, e_in] = 0.0
-    return View(dist, disp)
+        east[p_in, e_in] = 0.0
+        north[p_in, e_in] = 0.0
+    return View(dist, np.stack([east, north], axis=2), east, north)
 
 
 def _kept_segments(points: np.ndarray, geo: CityGeometry, elems: np.ndarray,
@@ -282,10 +295,11 @@ def score_points(text: SceneGraph, objects: list[int], weight: np.ndarray, cand:
                 score = np.zeros(n_p, np.float32)
             else:
                 loc = cand.local[a]
-                c = _observer_credit(seen.disp[:, loc], seen.dist[:, loc], rel, match, params)
+                dist = seen.dist[:, loc]
+                c = _observer_credit(seen.east[:, loc], seen.north[:, loc], dist, rel, match,
+                                     params)
                 if obj in text.distances:
-                    c = c * _stated_distance_credit(seen.dist[:, loc], text.distances[obj],
-                                                    match)
+                    c = c * _stated_distance_credit(dist, text.distances[obj], match)
                 score = (credit[a] * c).max(axis=1)
             w = weight[a]
         else:
@@ -297,15 +311,18 @@ def score_points(text: SceneGraph, objects: list[int], weight: np.ndarray, cand:
     return Scored(total.astype(np.float32), credit)
 
 
-def _observer_credit(disp: np.ndarray, dist: np.ndarray, relation, match: MatchParams,
-                     params: LatticeParams) -> np.ndarray:
-    """:func:`gotpr.retrieval.match._relation_credit` of offsets ``disp`` whose lengths
-    ``dist`` are known, directions sharpened by ``direction_power``."""
+def _observer_credit(east: np.ndarray, north: np.ndarray, dist: np.ndarray, relation,
+                     match: MatchParams, params: LatticeParams) -> np.ndarray:
+    """:func:`gotpr.retrieval.match._relation_credit` of offsets ``(east, north)`` whose
+    lengths ``dist`` are known, directions sharpened by ``direction_power``."""
     if isinstance(relation, str) and (relation == "near" or relation not in UNIT):
         return np.exp(-dist / match.near_scale_m)
     ux, uy = UNIT[relation] if isinstance(relation, str) else relation
-    cos = (disp[..., 0] * ux + disp[..., 1] * uy) / np.maximum(dist, 1e-6)
-    c = np.where(dist < 1.0, 0.5, np.clip(cos, 0.0, 1.0)).astype(np.float32)
+    cos = east * ux
+    cos += north * uy
+    cos /= np.maximum(dist, 1e-6)
+    np.clip(cos, 0.0, 1.0, out=cos)
+    c = np.where(dist < 1.0, np.float32(0.5), cos)
     return _power(c, params.direction_power)
 
 

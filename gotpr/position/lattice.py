@@ -14,6 +14,7 @@ Distances from ``P`` points to the ``S`` segments of the candidate objects are o
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -105,25 +106,38 @@ def lattice_points(centres: np.ndarray, params: LatticeParams) -> np.ndarray:
     """``(P, 2)`` points of a ``step_m`` grid (aligned on the plane's origin) within
     ``reach_m`` of any of ``centres`` (each centre snapped to the grid), each once."""
     step = params.step_m
-    k = int(np.ceil(params.reach_m / step))
-    off = np.arange(-k, k + 1)
-    gx, gy = np.meshgrid(off, off)
-    disc = (gx * gx + gy * gy) * step * step <= params.reach_m ** 2
+    dx, dy = _disc(step, params.reach_m)
     base = np.round(np.asarray(centres, float) / step).astype(np.int64)
-    ix = (base[:, 0:1] + gx[disc][None, :]).ravel()
-    iy = (base[:, 1:2] + gy[disc][None, :]).ravel()
+    ix = (base[:, 0:1] + dx[None, :]).ravel()
+    iy = (base[:, 1:2] + dy[None, :]).ravel()
     # one integer key per grid node: a 1-d unique, not a sort of rows
     key = np.unique(((ix + _GRID_OFFSET) << 32) | (iy + _GRID_OFFSET))
     ix, iy = (key >> 32) - _GRID_OFFSET, (key & 0xFFFFFFFF) - _GRID_OFFSET
     return np.column_stack([ix, iy]).astype(np.float64) * step
 
 
+@functools.lru_cache(maxsize=8)
+def _disc(step: float, reach: float) -> tuple[np.ndarray, np.ndarray]:
+    """Grid offsets (in steps) of the points within ``reach`` of a grid node."""
+    k = int(np.ceil(reach / step))
+    off = np.arange(-k, k + 1)
+    gx, gy = np.meshgrid(off, off)
+    disc = (gx * gx + gy * gy) * step * step <= reach ** 2
+    return gx[disc], gy[disc]
+
+
+@functools.lru_cache(maxsize=8)
+def _square(step: float, span: float) -> np.ndarray:
+    """``(n, 2)`` offsets in metres of a ``step`` grid within ``span`` on either axis."""
+    k = int(round(span / step))
+    off = np.arange(-k, k + 1) * step
+    gx, gy = np.meshgrid(off, off)
+    return np.column_stack([gx.ravel(), gy.ravel()])
+
+
 def fine_points(picks: np.ndarray, params: LatticeParams) -> tuple[np.ndarray, np.ndarray]:
     """Fine lattice points around each of ``picks`` ``(k, 2)`` and the pick each is for."""
-    k = int(round(params.fine_span_m / params.fine_step_m))
-    off = np.arange(-k, k + 1) * params.fine_step_m
-    gx, gy = np.meshgrid(off, off)
-    local = np.column_stack([gx.ravel(), gy.ravel()])
+    local = _square(params.fine_step_m, params.fine_span_m)
     pts = (np.asarray(picks, float)[:, None, :] + local[None, :, :]).reshape(-1, 2)
     return pts, np.repeat(np.arange(len(picks)), len(local))
 

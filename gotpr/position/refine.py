@@ -113,20 +113,26 @@ class PositionModel:
         combos = combo_of[rows, :w].ravel()
         real = elem >= 0
         elem, combos = elem[real], combos[real]
-        per_elem, per_credit = [], []
-        for t in range(best_of_combo.shape[0]):
-            f = best_of_combo[t, combos]
-            hit = f > 0
-            e, f = elem[hit], f[hit]
-            if len(e):
-                order = np.lexsort((e, -f))
-                e, f = e[order], f[order]
-                e, first = np.unique(e, return_index=True)
-                f = f[first]
-                keep = np.argsort(-f, kind="stable")[:params.max_candidates]
-                e, f = e[keep], f[keep]
-            per_elem.append(e)
-            per_credit.append(f.astype(np.float32))
+        n_t = best_of_combo.shape[0]
+        credit = best_of_combo[:, combos]  # (T, nodes of the cells)
+        t_of, j = np.nonzero(credit > 0)
+        e, f = elem[j], credit[t_of, j]
+        # per (object, element) its best credit: sorted by object, element, credit down
+        order = np.lexsort((-f, e, t_of))
+        t_of, e, f = t_of[order], e[order], f[order]
+        first = np.ones(len(e), bool)
+        first[1:] = (t_of[1:] != t_of[:-1]) | (e[1:] != e[:-1])
+        t_of, e, f = t_of[first], e[first], f[first]
+        # per object its best ``max_candidates``, credit down (ties: element order)
+        order = np.lexsort((-f, t_of))
+        t_of, e, f = t_of[order], e[order], f[order]
+        sizes = np.bincount(t_of, minlength=n_t)
+        rank = np.arange(len(e)) - np.repeat(np.cumsum(sizes) - sizes, sizes)
+        keep = rank < params.max_candidates
+        t_of, e, f = t_of[keep], e[keep], f[keep]
+        bounds = np.cumsum(np.bincount(t_of, minlength=n_t))[:-1]
+        per_elem = np.split(e, bounds) if n_t else []
+        per_credit = [c.astype(np.float32) for c in np.split(f, bounds)] if n_t else []
         elems = np.unique(np.concatenate(per_elem)) if per_elem else np.zeros(0, np.int64)
         local = [np.searchsorted(elems, e) for e in per_elem]
         return Objects(elems=elems, local=local, credit=per_credit)
@@ -243,12 +249,16 @@ class RememberLast:
 
 def _nms(pts: np.ndarray, score: np.ndarray, k: int, min_m: float) -> list[int]:
     """Up to ``k`` points, best first, none within ``min_m`` of a better one."""
-    work = score.astype(np.float64).copy()
-    picks = []
-    while len(picks) < k and np.isfinite(work).any():
+    work = score.astype(np.float64)
+    picks: list[int] = []
+    while len(picks) < k:
         i = int(np.argmax(work))
+        if not np.isfinite(work[i]):  # every point taken or suppressed
+            break
         picks.append(i)
-        work[np.linalg.norm(pts - pts[i], axis=1) < min_m] = -np.inf
+        d = pts - pts[i]
+        d *= d
+        work[np.sqrt(d[:, 0] + d[:, 1]) < min_m] = -np.inf
     return picks
 
 

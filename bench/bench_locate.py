@@ -6,7 +6,11 @@ when none does) are answered one by one through :class:`gotpr.retrieval.locate.L
 prints p50/p95 of the total (parse + rank) and of each stage per method (timed in
 turns of 16 texts per method, so that machine noise falls on all alike), each method's
 total as a multiple of ``bm25``'s total measured in the same run (absolute times differ
-between machines; the ratio is what to compare), and writes the table to
+between machines; the ratio is what to compare), the same without the ``ask`` stage
+(``no_ask``, ``x_bm25_no_ask``: ``bm25``'s unrefined answers carry no confidence, so
+they always choose questions, while a confident refined answer skips them), the
+refinement step alone as a multiple of parse alone (``refine_x_parse``), and writes the
+table to
 ``<warehouse>/parquet/bench_locate/``. Every method's answers are refined to positions
 (the ``refine`` stage, :mod:`gotpr.position.refine`) except ``bm25``'s: it is the plain
 reference the targets are stated against.
@@ -77,6 +81,10 @@ def main() -> None:
                                         refine=method != "bm25")
                     for k, v in answer.timings_ms.items():
                         stages[method].setdefault(k, []).append(v)
+                    # the answer without choosing questions (asked only when the
+                    # confidence is low, and never confident without a refinement)
+                    stages[method].setdefault("no_ask", []).append(
+                        answer.timings_ms["total"] - answer.timings_ms.get("ask", 0.0))
         for method in args.methods:
             row = {"city": city, "method": method, "n_cells": len(loc.retriever.city),
                    "n_queries": len(texts)}
@@ -91,6 +99,11 @@ def main() -> None:
     if "bm25" in args.methods:
         base = table[table["method"] == "bm25"].set_index("city")["total_p50_ms"]
         table["x_bm25_total"] = table["total_p50_ms"] / table["city"].map(base)
+        base = table[table["method"] == "bm25"].set_index("city")["no_ask_p50_ms"]
+        table["x_bm25_no_ask"] = table["no_ask_p50_ms"] / table["city"].map(base)
+    if "refine_p50_ms" in table:
+        # the refinement step alone beside parse alone, of the same texts and method
+        table["refine_x_parse"] = table["refine_p50_ms"] / table["parse_p50_ms"]
     if "ask_p50_ms" in table:
         # choosing the questions (issue 18) beside its same-run reference, parse alone
         table["ask_x_parse"] = table["ask_p50_ms"] / table["parse_p50_ms"]

@@ -59,12 +59,15 @@ class MatchParams:
     distance_tolerance_m: float = 15.0
 
 
-def _relation_credit(d: np.ndarray, relation, params: MatchParams) -> np.ndarray:
+def _relation_credit(d: np.ndarray, relation, params: MatchParams,
+                     length: np.ndarray | None = None) -> np.ndarray:
     """Soft agreement of displacements ``d[..., 2]`` with a relation, in [0, 1].
 
-    ``relation`` is a word of :data:`UNIT`, ``near``, or a unit vector (a diagonal).
+    ``relation`` is a word of :data:`UNIT`, ``near``, or a unit vector (a diagonal);
+    ``length`` is ``|d|`` when the caller has it.
     """
-    length = np.linalg.norm(d, axis=-1)
+    if length is None:
+        length = np.linalg.norm(d, axis=-1)
     if isinstance(relation, str) and (relation == "near" or relation not in UNIT):
         return np.exp(-length / params.near_scale_m)
     u = np.asarray(UNIT[relation] if isinstance(relation, str) else relation, np.float32)
@@ -72,10 +75,13 @@ def _relation_credit(d: np.ndarray, relation, params: MatchParams) -> np.ndarray
     return np.where(length < 1.0, 0.5, np.clip(cos, 0.0, 1.0))
 
 
-def _distance_credit(d: np.ndarray, metres: float, params: MatchParams) -> np.ndarray:
+def _distance_credit(d: np.ndarray, metres: float, params: MatchParams,
+                     r: np.ndarray | None = None) -> np.ndarray:
     """How well node distances ``|d|`` agree with a stated distance, in
-    [1 - distance_weight, 1]: people round and guess, so the tolerance grows with it."""
-    r = np.linalg.norm(d, axis=-1)
+    [1 - distance_weight, 1]: people round and guess, so the tolerance grows with it.
+    ``r`` is ``|d|`` when the caller has it."""
+    if r is None:
+        r = np.linalg.norm(d, axis=-1)
     tolerance = params.distance_tolerance_m + 0.5 * metres
     agree = np.clip(1.0 - np.abs(r - metres) / tolerance, 0.0, 1.0)
     return (1.0 - params.distance_weight) + params.distance_weight * agree
@@ -323,10 +329,11 @@ def _relation_score(text: SceneGraph, objects: list[int], weight: np.ndarray, F:
             a = slot[src] if src in slot else slot[dst]
             rel = relation if src in slot else _opposite(relation)
             pa = pos[c_index, top[a]]  # (C, m, 2), displacement from the cell point
-            credit_a = _relation_credit(pa, rel, params)
+            length = np.linalg.norm(pa, axis=-1)
+            credit_a = _relation_credit(pa, rel, params, length)
             obj = src if src in slot else dst
             if obj in text.distances:
-                credit_a = credit_a * _distance_credit(pa, text.distances[obj], params)
+                credit_a = credit_a * _distance_credit(pa, text.distances[obj], params, length)
             score = (top_f[a] * credit_a).max(axis=1)
             w = weight[a]
         else:

@@ -12,7 +12,7 @@ from conftest import pipeline_defs
 
 from gotpr.position.geoms import TABLE, CityGeometry, coordinate_lists
 from gotpr.position.lattice import LatticeParams, Objects, score_points, view
-from gotpr.position.refine import _mass_radius, _nms
+from gotpr.position.refine import _best_of_groups, _distinct, _mass_radii, _nms
 from gotpr.retrieval.match import MatchParams
 from gotpr.scene.geometry import offset_latlon
 from gotpr.scene.graph import SceneGraph
@@ -139,6 +139,42 @@ def test_distinct_places_and_their_radius():
     gaps = np.hypot(*(chosen[:, None] - chosen[None]).transpose(2, 0, 1))
     assert (gaps[np.triu_indices(len(picks), 1)] >= 30).all()
     prob = np.exp(score / 2.0)
-    r68 = _mass_radius(pts, prob / prob.sum(), np.array([20.0, 20.0]), 0.68, 2.5)
-    r95 = _mass_radius(pts, prob / prob.sum(), np.array([20.0, 20.0]), 0.95, 2.5)
+    one = np.zeros(len(pts), np.int64)
+    centre = np.array([[20.0, 20.0]])
+    r68 = _mass_radii(pts, prob / prob.sum(), one, centre, 0.68, 2.5)[1][0]
+    r95 = _mass_radii(pts, prob / prob.sum(), one, centre, 0.95, 2.5)[1][0]
     assert 2.5 <= r68 < r95
+
+
+def _radius_of_one_place(pts, prob, xy, mass, floor):
+    """The mass radius of one place, straightforwardly (the vectorized form's reference)."""
+    if not len(pts) or prob.sum() <= 0:
+        return floor
+    r = np.linalg.norm(pts - xy, axis=1)
+    order = np.argsort(r, kind="stable")
+    cum = np.cumsum(prob[order]) / prob.sum()
+    return float(max(r[order][np.searchsorted(cum, mass)], floor))
+
+
+def test_mass_radii_equal_each_place_alone():
+    rng = np.random.default_rng(3)
+    pts = np.round(rng.uniform(0, 200, (300, 2)) / 5) * 5  # lattice-like: ties in distance
+    prob = rng.exponential(1.0, len(pts))
+    prob /= prob.sum()
+    xy = np.array([[40.0, 40.0], [150.0, 60.0], [100.0, 180.0], [500.0, 500.0]])
+    owner = np.argmin(((pts[:, None] - xy[None]) ** 2).sum(axis=2), axis=1)
+    shares, radii = _mass_radii(pts, prob, owner, xy, 0.68, 5.0)
+    for k in range(len(xy)):
+        mine = owner == k
+        assert shares[k] == float(prob[mine].sum())
+        assert radii[k] == _radius_of_one_place(pts[mine], prob[mine], xy[k], 0.68, 5.0)
+    assert radii[3] == 5.0 and shares[3] == 0.0  # a place that owns no point
+
+
+def test_best_of_groups_and_distinct_places():
+    values = np.array([1.0, 3.0, 3.0, 2.0, 5.0, 0.5], np.float32)
+    group = np.array([0, 0, 0, 1, 1, 2])
+    assert _best_of_groups(values, group).tolist() == [1, 4, 5]  # first of ties, as argmax
+    xy = np.array([[0.0, 0.0], [10.0, 0.0], [30.0, 0.0], [60.0, 0.0], [90.0, 0.0]])
+    assert _distinct(xy, 5, 30.0).tolist() == [0, 2, 3, 4]
+    assert _distinct(xy, 2, 30.0).tolist() == [0, 2]

@@ -12,8 +12,11 @@ of the top 5 within 25 m and the confidence's calibration (ECE, accuracy and cov
 ``--ask N`` then lets a simulated caller at each spot answer up to N questions
 (truthfully and with 10 % wrong answers; :mod:`gotpr.evaluate.ask`) and prints success
 within 25 m and R@1 within 40 m after 0..N answers and the mean number asked.
-``--fit-confidence`` fits the calibrator on the clean set's ``tune`` rows first and
-writes ``models/confidence.json``; otherwise the committed one scores the confidence.
+``--fit-confidence`` fits the calibrator on the ``tune`` rows of the sets run (clean and
+hurried by default: :func:`gotpr.position.calibration.fit_selected` chooses the features
+and the ridge penalty by repeated cross-validation on them alone) and writes
+``models/confidence.json`` with its figures per set and split; otherwise the committed one
+scores the confidence.
 Tables are written to ``<warehouse>/parquet/bench_human_*``, the reliability diagram
 to ``<warehouse>/artifacts/all/bench_human_reliability.png``.
 
@@ -128,8 +131,7 @@ def main() -> None:
             assert np.allclose(pooled[f"hits@{k}"] / pooled["n"], pooled[f"R@{k}"],
                                atol=1e-3), "asset and bench disagree"
     per_position = pd.concat(per_position, ignore_index=True)
-    clean = per_position[per_position["set"] == "clean"]
-    calibrator = _calibrator(clean, positions, fit=args.fit_confidence)
+    calibrator = _calibrator(per_position, positions, fit=args.fit_confidence)
     if calibrator is not None:
         per_position = positions.with_confidence(per_position, calibrator)
     position_table = pd.concat(
@@ -218,12 +220,14 @@ def _position_text(table: pd.DataFrame) -> str:
 
 
 def _calibrator(per_position: pd.DataFrame, positions, *, fit: bool):
-    """Fit on the tune rows (and write models/confidence.json), or load the committed one."""
+    """Fit on the tune rows of every set run (clean and hurried) and write
+    models/confidence.json, or load the committed one."""
+    from gotpr.evaluate.human import SETS
     from gotpr.position.calibration import (
         Calibrator,
         default_path,
+        fit_selected,
         log_candidates,
-        select_features,
     )
 
     if not fit:
@@ -232,20 +236,25 @@ def _calibrator(per_position: pd.DataFrame, positions, *, fit: bool):
     rows = positions.feature_rows(tune)
     raw = sorted(rows[0]["features"])
     candidates = raw + log_candidates(rows, raw)
-    chosen = select_features(rows, candidates)
-    if not chosen:
-        raise SystemExit(f"no feature of {candidates} predicts the tune rows' hits")
-    cal = Calibrator.fit(rows, features=chosen, info={
-        "set": "bench/data/human_dev", "split": "tune", "method": "hybrid",
-        "candidates": candidates, "selected_by": "forward selection, 5-fold CV log loss"})
+    sets = list(dict.fromkeys(per_position["set"]))
+    cal = fit_selected(rows, candidates, info={
+        "set": ", ".join(f"bench/data/{SETS[name]}" for name in sets), "split": "tune",
+        "method": "hybrid",
+        "rows_per_set": {name: int(len(positions.feature_rows(tune[tune["set"] == name])))
+                         for name in sets},
+        "command": "bench/bench_human.py --skip-build --fit-confidence"})
     scored = positions.with_confidence(per_position, cal)
-    figures = positions.position_table(scored)
-    figures = figures[figures["names"] == "all"].set_index("split")
-    cal.info["figures"] = {split: {k: round(float(figures.loc[split, k]), 4) for k in
-                                   ("n", "within_25m", "ece", "acc_80", "cov_80")}
-                           for split in figures.index}
+    figures = {}
+    for name, group in [*scored.groupby("set", sort=False), ("both", scored)]:
+        table = positions.position_table(group.drop(columns="set"))
+        table = table[table["names"] == "all"].set_index("split")
+        figures[name] = {split: {k: round(float(table.loc[split, k]), 4) for k in
+                                 ("n", "within_25m", "ece", "acc_80", "cov_80")}
+                         for split in table.index}
+    cal.info["figures"] = figures
     path = cal.save()
-    print(f"fitted the confidence on {len(rows)} tune rows with {', '.join(chosen)}: {path}")
+    print(f"fitted the confidence on {len(rows)} tune rows ({', '.join(sets)}) with "
+          f"{', '.join(cal.features)}, l2 {cal.info['l2']}: {path}")
     return cal
 
 

@@ -6,7 +6,12 @@ import numpy as np
 import pytest
 
 from gotpr.errors import GotprError
-from gotpr.position.calibration import Calibrator, default_path, select_features
+from gotpr.position.calibration import (
+    Calibrator,
+    default_path,
+    fit_selected,
+    select_features,
+)
 
 
 def _rows(n=200, seed=0):
@@ -39,6 +44,22 @@ def test_forward_selection_takes_the_signal_first_and_not_the_noise_alone():
     assert select_features(rows, ["noise"]) == []
 
 
+def test_the_penalty_and_features_are_chosen_by_repeated_cross_validation():
+    rows = _rows(n=150, seed=4)
+    cal = fit_selected(rows, ["noise", "margin"], l2_grid=(0.3, 30.0), repeats=3,
+                       info={"split": "tune"})
+    assert cal.features[0] == "margin" and cal.info["split"] == "tune"
+    tried = cal.info["cv_log_loss"]
+    assert set(tried) == {"0.3", "30.0"}
+    best = min(tried, key=lambda k: tried[k]["log_loss"])
+    assert cal.info["l2"] == float(best) and tried[best]["features"] == cal.features
+    # one repeat is the plain selection (seed 0's folds)
+    assert select_features(rows, ["noise", "margin"], repeats=1) == select_features(
+        rows, ["noise", "margin"])
+    with pytest.raises(GotprError, match="predicts"):
+        fit_selected(_rows(), ["noise"], repeats=2)
+
+
 def test_save_load_round_trip(tmp_path):
     cal = Calibrator.fit(_rows(), info={"set": "hand-made"})
     path = cal.save(tmp_path / "c.json")
@@ -56,7 +77,9 @@ def test_the_committed_file_loads_and_predicts_a_probability():
     cal = Calibrator.load()
     p = cal.predict({f: 0.5 for f in cal.inputs})
     assert 0 < p < 1
-    assert cal.info["split"] == "tune" and cal.info["figures"]["check"]["n"] > 0
+    assert cal.info["split"] == "tune" and cal.info["figures"]["clean"]["check"]["n"] > 0
+    # fitted by one documented command, with the procedure that chose it
+    assert cal.info["command"].startswith("bench/bench_human.py") and cal.info["cv_log_loss"]
 
 
 def test_log_features_read_the_raw_feature():

@@ -315,6 +315,9 @@ def _relation_score(text: SceneGraph, objects: list[int], weight: np.ndarray, F:
     slot = {node: k for k, node in enumerate(objects)}
     credit, total_w = np.zeros(F.shape[1], np.float32), 0.0
     c_index = np.arange(F.shape[1])[:, None]
+    # the top nodes' positions by one flat take: (C, m, 2) per object
+    flat = np.ascontiguousarray(pos).reshape(-1, 2)
+    first_of_cell = c_index * pos.shape[1]
     for src, dst, relation in directed_relations(text.edges):
         if src in slot and dst in slot:
             a, b = slot[src], slot[dst]
@@ -328,8 +331,9 @@ def _relation_score(text: SceneGraph, objects: list[int], weight: np.ndarray, F:
             # one end is the observer: "src is <relation> of observer" (or the reverse)
             a = slot[src] if src in slot else slot[dst]
             rel = relation if src in slot else _opposite(relation)
-            pa = pos[c_index, top[a]]  # (C, m, 2), displacement from the cell point
-            length = np.linalg.norm(pa, axis=-1)
+            pa = flat[first_of_cell + top[a]]  # (C, m, 2), displacement from the cell point
+            sq = pa * pa
+            length = np.sqrt(sq[..., 0] + sq[..., 1])  # |pa|, as np.linalg.norm sums it
             credit_a = _relation_credit(pa, rel, params, length)
             obj = src if src in slot else dst
             if obj in text.distances:

@@ -2,11 +2,11 @@
 
 A speed change must not change answers. ``dump`` answers each description of the clean
 and hurried dev sets (every region's file) in its ``dev_<region>`` city with
-``gotpr locate``'s default method and writes one JSON line per description: the top-10
-answers' position, cell, probability, radius, confidence and matched objects (why
-here), and the calibrator's features. ``compare`` reads two such files and lists every
-description whose answers differ beyond the tolerances (positions 0.1 m, probabilities
-1e-6), exiting 1 if any do.
+``gotpr locate``'s default method (or ``--method``) and writes one JSON line per
+description: the top-10 answers' position, cell, probability, radius, confidence and
+matched objects (why here), and the calibrator's features. ``compare`` reads two such
+files and lists every description whose answers differ beyond the tolerances (positions
+0.1 m, probabilities 1e-6), exiting 1 if any do.
 
     GOTPR_WAREHOUSE=... GOTPR_CITIES=.../human_dev_cities.toml \
         .venv/bin/python bench/answers_dump.py dump OUT.jsonl
@@ -28,7 +28,7 @@ _PROB = 1e-6
 _FEATURE = 1e-5
 
 
-def dump(out: str, top_k: int) -> None:
+def dump(out: str, top_k: int, method: str = "hybrid") -> None:
     from gotpr.evaluate import human
     from gotpr.retrieval.locate import Locator
     from gotpr.threads import single_thread_inference
@@ -42,7 +42,7 @@ def dump(out: str, top_k: int) -> None:
             if not path.exists():
                 continue
             for _, row in human.load_set(path).iterrows():
-                answer = loc.locate(row["text"], top_k=top_k)
+                answer = loc.locate(row["text"], top_k=top_k, method=method)
                 lines.append(json.dumps({
                     "set": name, "id": row["id"],
                     "results": [{"cell_id": r.cell_id, "lat": r.lat, "lon": r.lon,
@@ -119,13 +119,14 @@ def main() -> None:
     d = sub.add_parser("dump")
     d.add_argument("out")
     d.add_argument("--top-k", type=int, default=10)
+    d.add_argument("--method", default="hybrid", help="the ranking refined (default hybrid)")
     c = sub.add_parser("compare")
     c.add_argument("before")
     c.add_argument("after")
     args = ap.parse_args()
     os.environ.setdefault("HF_HUB_OFFLINE", "1")
     if args.cmd == "dump":
-        dump(args.out, args.top_k)
+        dump(args.out, args.top_k, args.method)
     else:
         sys.exit(compare(args.before, args.after))
 

@@ -54,24 +54,32 @@ def _direction_holds(east: float, north: float, relation) -> bool:
 
 def explain(text: SceneGraph, objects: list[int], credit: list[np.ndarray],
             disp: np.ndarray, local: list[np.ndarray], elems: np.ndarray,
-            describe, match: MatchParams, relations=None) -> list[Match]:
+            describe, match: MatchParams, relations=None, fine=None,
+            fine_pairs=frozenset()) -> list[Match]:
     """The :class:`Match` of each text object seen from one point.
 
     ``credit`` is per object the ``(E_t,)`` credit of its candidates from the point,
     ``disp`` the ``(E, 2)`` offsets to every candidate, ``local`` the candidates of each
     object (indices into ``elems``) and ``describe(elem) -> (label, osm_type, osm_id)``;
     ``relations`` the text's :func:`directed_relations` (computed when None).
+    ``fine`` is per object slot the finer relations ("across the street", "corner of A
+    and B", "between A and B") that hold and fail from the point
+    (:func:`gotpr.position.relations.fine_notes`); the ``near`` edges of their pairs
+    (``fine_pairs``, sorted node pairs) are what the text said as those, not "next to".
     Objects with no candidate are left out.
     """
     return explain_points(text, objects, [np.asarray(f)[None, :] for f in credit],
-                          np.asarray(disp)[None], local, elems, describe, match, relations)[0]
+                          np.asarray(disp)[None], local, elems, describe, match, relations,
+                          fine=None if fine is None else [fine], fine_pairs=fine_pairs)[0]
 
 
 def explain_points(text: SceneGraph, objects: list[int], credit: list[np.ndarray],
                    disp: np.ndarray, local: list[np.ndarray], elems: np.ndarray,
-                   describe, match: MatchParams, relations=None) -> list[list[Match]]:
+                   describe, match: MatchParams, relations=None, fine=None,
+                   fine_pairs=frozenset()) -> list[list[Match]]:
     """:func:`explain` at ``K`` points at once: ``credit`` per object ``(K, E_t)``,
-    ``disp`` ``(K, E, 2)``; one list of matches per point.
+    ``disp`` ``(K, E, 2)``, ``fine`` one finer-relation dict per point (or None); one
+    list of matches per point.
 
     Which candidate each object chose at each point is one numpy pass per object; the
     relation checks then run on plain floats.
@@ -92,18 +100,22 @@ def explain_points(text: SceneGraph, objects: list[int], credit: list[np.ndarray
         for i, (ok, ei, x, y) in enumerate(zip(hit, e.tolist(), east, north, strict=True)):
             if ok:
                 chosen[i][k] = (ei, x, y)
-    return [_explain_one(text, objects, c, elems, describe, match, relations)
-            for c in chosen]
+    fine = fine if fine is not None else [None] * n
+    return [_explain_one(text, objects, c, elems, describe, match, relations, f, fine_pairs)
+            for c, f in zip(chosen, fine, strict=True)]
 
 
 def _explain_one(text: SceneGraph, objects: list[int], chosen: dict, elems: np.ndarray,
-                 describe, match: MatchParams, relations) -> list[Match]:
+                 describe, match: MatchParams, relations, fine=None,
+                 fine_pairs=frozenset()) -> list[Match]:
     """The matches at one point, given each object's chosen candidate and its offset."""
     slot = {node: k for k, node in enumerate(objects)}
     held: dict[int, list[str]] = {k: [] for k in chosen}
     failed: dict[int, list[str]] = {k: [] for k in chosen}
     off = {k: (x, y) for k, (_, x, y) in chosen.items()}
     for src, dst, relation in relations:
+        if relation == "near" and (min(src, dst), max(src, dst)) in fine_pairs:
+            continue
         if src in slot and dst in slot:
             a, b = slot[src], slot[dst]
             if a not in chosen or b not in chosen:
@@ -128,6 +140,10 @@ def _explain_one(text: SceneGraph, objects: list[int], chosen: dict, elems: np.n
         r = math.hypot(*off[a])
         ok = abs(r - metres) <= match.distance_tolerance_m + 0.5 * metres
         (held if ok else failed)[a].append(f"{metres:g} m")
+    for k, (ok, bad) in (fine or {}).items():
+        if k in chosen:
+            held[k].extend(ok)
+            failed[k].extend(bad)
     out = []
     for k, (e, east, north) in sorted(chosen.items()):
         label, osm_type, osm_id = describe(int(elems[e]))

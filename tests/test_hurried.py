@@ -55,7 +55,27 @@ def triples(result):
     ("cafe w, bank e, kiosk n ~10m", "cafe west, bank east, kiosk north about 10 m"),
     ("houses n / w / s", "houses north and west and south"),
     ("houses sw + nw", "houses southwest and northwest"),
-    ("btwn 2 houses (w + e)", "between 2 houses (west and east)"),
+    ("btwn 2 houses (w + e)", "between 2 houses west and east"),
+    # a bracketed direction or distance is the object's own
+    ("btwn the main rd (~17m e) and a side st w",
+     "between the main road about 17 m east and a side street west"),
+    ("outside a hall (its s), car park nw", "outside a hall, it's south, car park northwest"),
+    ("bus stop (~20m n) cafe e", "bus stop about 20 m north, cafe east"),
+    ("the cafe (Arthur) is north", "the cafe (Arthur) is north"),
+    # "all around" without a ground is around the speaker
+    ("benches all around, bus stop n", "benches all around me, bus stop north"),
+    ("shops all around the square", "shops all around the square"),
+    # "another" before a direction repeats the noun it stands for
+    ("a st n ~23m and another s", "a street north about 23 m and another street south"),
+    ("bench w and another e", "bench west and another bench east"),
+    ("another one just north", "another one just north"),
+    ("bus stop just ne of me, another one a bit further n",
+     "bus stop just northeast of me, another bus stop a bit further north"),
+    ("i like this one and another one", "I like this one and another one"),
+    # a row of things is the things; a row of trees is mapped as one
+    ("row of benchs ~20m s", "benchs about 20 m south"),
+    ("a row of flagpoles se", "some flagpoles southeast"),
+    ("a row of trees n", "a row of trees north"),
     ("park n ride", "park and ride"),
     ("im nxt 2 a kiosk", "I'm next to a kiosk"),
     # clause breaks the parser links within
@@ -75,6 +95,46 @@ def test_shorthand_expanded(typed, read):
     assert normalise_text(typed) == read
 
 
+def test_plural_kind_words_opening_a_phrase_are_nouns(nlp):
+    """spaCy's small model reads "houses" / "tracks" opening a phrase as verbs; the city's
+    plural kind words there are the objects the phrase is about."""
+    names = NameVocabulary(["Kulmbacher Straße"], common=["houses", "street", "bus stop",
+                                                          "railway tracks", "building"],
+                           english=english_words())
+    norm = normalise("houses all round, railway tracks nw", names)
+    assert [norm.text[a:b] for a, b in norm.kinds] == ["houses", "tracks"]
+    assert normalise("the building houses a bank", names).kinds == []
+    g = parse_description("houses all round, st ~18m n", nlp=nlp, names=names).graph
+    assert "houses" in g.labels
+    assert ("houses", OBS, "near") in triples(parse_description(
+        "houses all round, st ~18m n", nlp=nlp, names=names))
+    t = triples(parse_description("trakcs all around nw and se, bus stop w", nlp=nlp,
+                                  names=names))
+    assert {("tracks", OBS, "north"), ("tracks", OBS, "south")} <= t
+
+
+def test_chunk_across_a_comma_is_two_objects(nlp):
+    """spaCy runs "the river, busy main road" into one chunk; it names two things."""
+    g = parse_description("rite by the river, busy main rd ~20m e", nlp=nlp).graph
+    assert {"river", "main road"} <= set(g.labels)
+    assert ("main road", OBS, "east") in triples(
+        parse_description("rite by the river, busy main rd ~20m e", nlp=nlp))
+
+
+def test_bracketed_directions_and_ellipsis_parsed(nlp, names):
+    t = triples(parse_description("btwn kulmbacher str (~22m w) and a side st e, houses n",
+                                  nlp=nlp, names=names))
+    assert ("Kulmbacher Straße", OBS, "west") in t
+    assert ("side street", OBS, "east") in t
+    t = triples(parse_description("on the main rd outside a pharmacy (its s), car park nw",
+                                  nlp=nlp, names=names))
+    assert ("pharmacy", OBS, "south") in t
+    assert (OBS, "pharmacy", "south") not in t
+    g = parse_description("footpath ~20m w, a st n ~23m and another s", nlp=nlp,
+                          names=names).graph
+    assert g.labels.count("street") == 2
+
+
 @pytest.mark.parametrize("text", [
     "St. Mary's church is north of me.",
     "I'm on Collins St, the Ave cafe is east.",
@@ -92,9 +152,13 @@ def test_careful_text_unchanged(text):
 
 
 def test_clean_dev_set_nearly_unchanged():
+    """Careful text changes only where it leaves a word out ("houses all around", "another
+    one just west"), uses a short form ("a uni") or a collective ("a row of flagpoles")."""
     texts = [clean_text(t) for t in human.load_set()["text"]]
     changed = [t for t in texts if normalise_text(t) != t]
-    assert len(changed) <= 2, changed
+    assert len(changed) <= 6, changed
+    for t in changed:
+        assert any(w in t.lower() for w in ("all around", "another one", " uni", "row of")), t
 
 
 def test_unknown_names_untouched():

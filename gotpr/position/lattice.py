@@ -14,6 +14,7 @@ Distances from ``P`` points to the ``S`` segments of the candidate objects are o
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -86,35 +87,57 @@ class Objects:
 @dataclass
 class View:
     """What each point sees of each candidate: ``dist`` ``(P, E)`` metres to its nearest
-    part (0 inside an area) and ``disp`` ``(P, E, 2)`` the offset to that part."""
+    part (0 inside an area) and ``disp`` ``(P, E, 2)`` the offset to that part, also as
+    its east and north components ``east``, ``north`` ``(P, E)`` (contiguous, for the
+    column gathers of the scoring)."""
 
     dist: np.ndarray
     disp: np.ndarray
+    east: np.ndarray | None = None
+    north: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        if self.east is None:
+            self.east = np.ascontiguousarray(self.disp[..., 0])
+            self.north = np.ascontiguousarray(self.disp[..., 1])
 
 
 def lattice_points(centres: np.ndarray, params: LatticeParams) -> np.ndarray:
     """``(P, 2)`` points of a ``step_m`` grid (aligned on the plane's origin) within
     ``reach_m`` of any of ``centres`` (each centre snapped to the grid), each once."""
     step = params.step_m
-    k = int(np.ceil(params.reach_m / step))
-    off = np.arange(-k, k + 1)
-    gx, gy = np.meshgrid(off, off)
-    disc = (gx * gx + gy * gy) * step * step <= params.reach_m ** 2
+    dx, dy = _disc(step, params.reach_m)
     base = np.round(np.asarray(centres, float) / step).astype(np.int64)
-    ix = (base[:, 0:1] + gx[disc][None, :]).ravel()
-    iy = (base[:, 1:2] + gy[disc][None, :]).ravel()
+    ix = (base[:, 0:1] + dx[None, :]).ravel()
+    iy = (base[:, 1:2] + dy[None, :]).ravel()
     # one integer key per grid node: a 1-d unique, not a sort of rows
     key = np.unique(((ix + _GRID_OFFSET) << 32) | (iy + _GRID_OFFSET))
     ix, iy = (key >> 32) - _GRID_OFFSET, (key & 0xFFFFFFFF) - _GRID_OFFSET
     return np.column_stack([ix, iy]).astype(np.float64) * step
 
 
+@functools.lru_cache(maxsize=8)
+def _disc(step: float, reach: float) -> tuple[np.ndarray, np.ndarray]:
+    """Grid offsets (in steps) of the points within ``reach`` of a grid node."""
+    k = int(np.ceil(reach / step))
+    off = np.arange(-k, k + 1)
+    gx, gy = np.meshgrid(off, off)
+    disc = (gx * gx + gy * gy) * step * step <= reach ** 2
+    return gx[disc], gy[disc]
+
+
+@functools.lru_cache(maxsize=8)
+def _square(step: float, span: float) -> np.ndarray:
+    """``(n, 2)`` offsets in metres of a ``step`` grid within ``span`` on either axis."""
+    k = int(round(span / step))
+    off = np.arange(-k, k + 1) * step
+    gx, gy = np.meshgrid(off, off)
+    return np.column_stack([gx.ravel(), gy.ravel()])
+
+
 def fine_points(picks: np.ndarray, params: LatticeParams) -> tuple[np.ndarray, np.ndarray]:
     """Fine lattice points around each of ``picks`` ``(k, 2)`` and the pick each is for."""
-    k = int(round(params.fine_span_m / params.fine_step_m))
-    off = np.arange(-k, k + 1) * params.fine_step_m
-    gx, gy = np.meshgrid(off, off)
-    local = np.column_stack([gx.ravel(), gy.ravel()])
+    local = _square(params.fine_step_m, params.fine_span_m)
     pts = (np.asarray(picks, float)[:, None, :] + local[None, :, :]).reshape(-1, 2)
     return pts, np.repeat(np.arange(len(picks)), len(local))
 
@@ -123,67 +146,100 @@ def view(points: np.ndarray, geo: CityGeometry, elems: np.ndarray,
          params: LatticeParams) -> View:
     """Distances and offsets from each of ``points`` to each of ``elems``."""
     n_p, n_e = len(points), len(elems)
-    dist = np.full((n_p, n_e), np.inf, np.float32)
-    disp = np.zeros((n_p, n_e, 2), np.float32)
     if n_p == 0 or n_e == 0:
-        return View(dist, disp)
-    starts, ends = geo.seg_start[elems], geo.seg_start[elems + 1]
-    counts = ends - starts
-    owner = np.repeat(np.arange(n_e), counts)
-    seg = np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts, counts) \
-        + np.repeat(starts, counts)
-    a, b = geo.seg_a[seg], geo.seg_b[seg]
-    lo = points.min(axis=0) - params.clip_m
-    hi = points.max(axis=0) + params.clip_m
-    seg_lo, seg_hi = np.minimum(a, b), np.maximum(a, b)
-    keep = ~((seg_hi < lo).any(axis=1) | (seg_lo > hi).any(axis=1))
-    # An area also keeps every segment a rightward ray from a point could cross.
-    poly = geo.polygon[elems]
-    p_lo, p_hi = points.min(axis=0), points.max(axis=0)
-    keep |= poly[owner] & (seg_hi[:, 1] >= p_lo[1]) & (seg_lo[:, 1] <= p_hi[1]) \
-        & (seg_hi[:, 0] >= p_lo[0])
-    owner, a, b = owner[keep], a[keep], b[keep]
-    if not len(owner):
-        return View(dist, disp)
+        return View(np.full((n_p, n_e), np.inf, np.float32), np.zeros((n_p, n_e, 2), np.float32))
+    seg, owner = _kept_segments(points, geo, elems, params)
+    if not len(seg):
+        return View(np.full((n_p, n_e), np.inf, np.float32), np.zeros((n_p, n_e, 2), np.float32))
+    tab = geo.table
+    ax, ay, abx, aby, inv = (c[seg] for c in (tab.ax, tab.ay, tab.abx, tab.aby, tab.inv))
     px = points[:, 0:1].astype(np.float32)
     py = points[:, 1:2].astype(np.float32)
-    ab = b - a
-    length2 = (ab * ab).sum(axis=1)
-    inv = np.where(length2 > 0, 1.0 / np.maximum(length2, 1e-12), 0.0).astype(np.float32)
-    rx, ry = px - a[:, 0], py - a[:, 1]
-    t = np.clip((rx * ab[:, 0] + ry * ab[:, 1]) * inv, 0.0, 1.0)
-    dx = t * ab[:, 0] - rx
-    dy = t * ab[:, 1] - ry
-    d2 = dx * dx + dy * dy
+    # The nearest point of each segment: t = clip(((p - a) . ab) / |ab|^2, 0, 1), the
+    # offset a + t ab - p. (P, S) float32 passes, each into a buffer of its own.
+    rx = px - ax
+    ry = py - ay
+    t = rx * abx
+    tmp = ry * aby
+    t += tmp
+    t *= inv
+    np.clip(t, 0.0, 1.0, out=t)
+    dx = t * abx
+    dx -= rx
+    dy = np.multiply(t, aby, out=tmp)
+    dy -= ry
+    d2 = np.multiply(dx, dx, out=t)
+    d2 += np.multiply(dy, dy, out=rx)
     # owner is sorted: each kept element's segments are one run. The minimum and its
     # segment in one pass: a non-negative float32's bits order as the float does, so
     # (bits << 20) | segment reduces to both.
-    first_seg = np.flatnonzero(np.r_[True, owner[1:] != owner[:-1]])
+    n_s = len(owner)
+    first_seg = np.flatnonzero(np.concatenate([[True], owner[1:] != owner[:-1]]))
     present = owner[first_seg]
-    key = (d2.view(np.int32).astype(np.int64) << _SEG_BITS) | np.arange(len(owner))
+    key = d2.view(np.int32).astype(np.int64)
+    key <<= _SEG_BITS
+    key |= np.arange(n_s)
     best = np.minimum.reduceat(key, first_seg, axis=1)
+    # the nearest segment's offset: its flat index in the (P, S) passes
     arg = best & ((1 << _SEG_BITS) - 1)
-    dmin = (best >> _SEG_BITS).astype(np.int32).view(np.float32)
-    rows = np.arange(n_p)[:, None]
-    dist[:, present] = np.sqrt(dmin)
-    disp[:, present, 0] = dx[rows, arg]
-    disp[:, present, 1] = dy[rows, arg]
+    arg += (np.arange(n_p) * n_s)[:, None]
+    best >>= _SEG_BITS
+    dmin = np.sqrt(best.astype(np.int32).view(np.float32))
+    near_x = dx.ravel().take(arg)
+    near_y = dy.ravel().take(arg)
+    if len(present) == n_e:  # every element kept a segment: its columns in order
+        dist, east, north = dmin, near_x, near_y
+    else:
+        dist = np.full((n_p, n_e), np.inf, np.float32)
+        east = np.zeros((n_p, n_e), np.float32)
+        north = np.zeros((n_p, n_e), np.float32)
+        dist[:, present] = dmin
+        east[:, present] = near_x
+        north[:, present] = near_y
+    poly = geo.polygon[elems]
     if poly.any():
-        p_in, e_in = _inside(px, py, a, b, owner, poly)
+        p_in, e_in = _inside(px, py, tab, seg, owner, poly)
         dist[p_in, e_in] = 0.0
-        disp[p_in, e_in] = 0.0
-    return View(dist, disp)
+        east[p_in, e_in] = 0.0
+        north[p_in, e_in] = 0.0
+    return View(dist, np.stack([east, north], axis=2), east, north)
 
 
-def _inside(px, py, a, b, owner, poly) -> tuple[np.ndarray, np.ndarray]:
+def _kept_segments(points: np.ndarray, geo: CityGeometry, elems: np.ndarray,
+                   params: LatticeParams) -> tuple[np.ndarray, np.ndarray]:
+    """The segments of ``elems`` a lattice pass looks at, and each one's element (an
+    index into ``elems``, sorted).
+
+    Segments farther than ``clip_m`` outside the points' box are left out (a long
+    street's far stretches); an area keeps every segment a rightward ray from a point
+    could cross, so that its point-in-polygon test sees the whole ring.
+    """
+    starts = geo.seg_start[elems]
+    counts = geo.seg_start[elems + 1] - starts
+    owner = np.repeat(np.arange(len(elems)), counts)
+    # each element's segments are the range starts .. starts + counts
+    seg = np.arange(len(owner)) + np.repeat(starts - (np.cumsum(counts) - counts), counts)
+    tab = geo.table
+    lo_x, lo_y, hi_x, hi_y = (c[seg] for c in (tab.lo_x, tab.lo_y, tab.hi_x, tab.hi_y))
+    p_lo, p_hi = points.min(axis=0), points.max(axis=0)
+    lo, hi = p_lo - params.clip_m, p_hi + params.clip_m
+    keep = (hi_x >= lo[0]) & (hi_y >= lo[1]) & (lo_x <= hi[0]) & (lo_y <= hi[1])
+    poly = geo.polygon[elems]
+    if poly.any():
+        keep |= poly[owner] & (hi_y >= p_lo[1]) & (lo_y <= p_hi[1]) & (hi_x >= p_lo[0])
+    return seg[keep], owner[keep]
+
+
+def _inside(px, py, tab, seg, owner, poly) -> tuple[np.ndarray, np.ndarray]:
     """``(point, element)`` pairs where the point lies inside the area (even-odd rule
     over its ring segments: holes count)."""
     sel = np.flatnonzero(poly[owner])
-    a, b, own = a[sel], b[sel], owner[sel]
+    s, own = seg[sel], owner[sel]
+    ax, ay, by = tab.ax[s], tab.ay[s], tab.by[s]
     # a rightward ray from a point crosses only segments spanning its y: few of them
-    p_idx, s_idx = np.nonzero((a[:, 1] > py) != (b[:, 1] > py))
-    ax, ay, bx, by = a[s_idx, 0], a[s_idx, 1], b[s_idx, 0], b[s_idx, 1]
-    x_at = ax + (py[p_idx, 0] - ay) * (bx - ax) / (by - ay)
+    p_idx, s_idx = np.nonzero((ay > py) != (by > py))
+    ax, ay = ax[s_idx], ay[s_idx]
+    x_at = ax + (py[p_idx, 0] - ay) * tab.abx[s[s_idx]] / tab.aby[s[s_idx]]
     hit = px[p_idx, 0] < x_at
     width = int(owner.max()) + 1
     crossings = np.bincount(p_idx[hit].astype(np.int64) * width + own[s_idx[hit]],
@@ -265,10 +321,11 @@ def score_points(text: SceneGraph, objects: list[int], weight: np.ndarray, cand:
                 score = np.zeros(n_p, np.float32)
             else:
                 loc = cand.local[a]
-                c = _observer_credit(seen.disp[:, loc], seen.dist[:, loc], rel, match, params)
+                dist = seen.dist[:, loc]
+                c = _observer_credit(seen.east[:, loc], seen.north[:, loc], dist, rel, match,
+                                     params)
                 if obj in text.distances:
-                    c = c * _stated_distance_credit(seen.dist[:, loc], text.distances[obj],
-                                                    match)
+                    c = c * _stated_distance_credit(dist, text.distances[obj], match)
                 score = (credit[a] * c).max(axis=1)
             w = weight[a]
         else:
@@ -283,15 +340,18 @@ def score_points(text: SceneGraph, objects: list[int], weight: np.ndarray, cand:
     return Scored(total.astype(np.float32), credit, fine_terms)
 
 
-def _observer_credit(disp: np.ndarray, dist: np.ndarray, relation, match: MatchParams,
-                     params: LatticeParams) -> np.ndarray:
-    """:func:`gotpr.retrieval.match._relation_credit` of offsets ``disp`` whose lengths
-    ``dist`` are known, directions sharpened by ``direction_power``."""
+def _observer_credit(east: np.ndarray, north: np.ndarray, dist: np.ndarray, relation,
+                     match: MatchParams, params: LatticeParams) -> np.ndarray:
+    """:func:`gotpr.retrieval.match._relation_credit` of offsets ``(east, north)`` whose
+    lengths ``dist`` are known, directions sharpened by ``direction_power``."""
     if isinstance(relation, str) and (relation == "near" or relation not in UNIT):
         return np.exp(-dist / match.near_scale_m)
     ux, uy = UNIT[relation] if isinstance(relation, str) else relation
-    cos = (disp[..., 0] * ux + disp[..., 1] * uy) / np.maximum(dist, 1e-6)
-    c = np.where(dist < 1.0, 0.5, np.clip(cos, 0.0, 1.0)).astype(np.float32)
+    cos = east * ux
+    cos += north * uy
+    cos /= np.maximum(dist, 1e-6)
+    np.clip(cos, 0.0, 1.0, out=cos)
+    c = np.where(dist < 1.0, np.float32(0.5), cos)
     return _power(c, params.direction_power)
 
 

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from gotpr.position.explain import Match, explain
+from gotpr.position.explain import Match, explain_points
 from gotpr.position.geoms import CityGeometry, node_elements
 from gotpr.position.lattice import (
     LatticeParams,
@@ -131,28 +131,39 @@ class PositionModel:
         combos = combo_of[rows, :w].ravel()
         real = elem >= 0
         elem, combos = elem[real], combos[real]
-        per_elem, per_credit = [], []
-        for t in range(best_of_combo.shape[0]):
-            f = best_of_combo[t, combos]
-            hit = f > 0
-            e, f = elem[hit], f[hit]
-            if len(e):
-                order = np.lexsort((e, -f))
-                e, f = e[order], f[order]
-                e, first = np.unique(e, return_index=True)
-                f = f[first]
-                keep = np.argsort(-f, kind="stable")[:params.max_candidates]
-                e, f = e[keep], f[keep]
-            per_elem.append(e)
-            per_credit.append(f.astype(np.float32))
+        n_t = best_of_combo.shape[0]
+        credit = best_of_combo[:, combos]  # (T, nodes of the cells)
+        t_of, j = np.nonzero(credit > 0)
+        e, f = elem[j], credit[t_of, j]
+        # per (object, element) its best credit: sorted by object, element, credit down
+        order = np.lexsort((-f, e, t_of))
+        t_of, e, f = t_of[order], e[order], f[order]
+        first = np.ones(len(e), bool)
+        first[1:] = (t_of[1:] != t_of[:-1]) | (e[1:] != e[:-1])
+        t_of, e, f = t_of[first], e[first], f[first]
+        # per object its best ``max_candidates``, credit down (ties: element order)
+        order = np.lexsort((-f, t_of))
+        t_of, e, f = t_of[order], e[order], f[order]
+        sizes = np.bincount(t_of, minlength=n_t)
+        rank = np.arange(len(e)) - np.repeat(np.cumsum(sizes) - sizes, sizes)
+        keep = rank < params.max_candidates
+        t_of, e, f = t_of[keep], e[keep], f[keep]
+        bounds = np.cumsum(np.bincount(t_of, minlength=n_t))[:-1]
+        per_elem = np.split(e, bounds) if n_t else []
+        per_credit = [c.astype(np.float32) for c in np.split(f, bounds)] if n_t else []
         elems = np.unique(np.concatenate(per_elem)) if per_elem else np.zeros(0, np.int64)
         local = [np.searchsorted(elems, e) for e in per_elem]
         return Objects(elems=elems, local=local, credit=per_credit)
 
     def refine(self, text: SceneGraph, rows: np.ndarray, scores: np.ndarray, sim_fn,
                *, top_k: int, match: MatchParams | None = None,
-               params: RefineParams | None = None) -> Refined:
-        """Distinct places for ``text`` around the ranked cells ``rows`` (best first)."""
+               params: RefineParams | None = None, credits: tuple | None = None) -> Refined:
+        """Distinct places for ``text`` around the ranked cells ``rows`` (best first).
+
+        ``credits`` is :func:`~gotpr.retrieval.match.object_credits` of ``text`` under
+        ``match`` when the ranking computed it already (``Retriever.object_credits``);
+        None computes it here.
+        """
         match = match or MatchParams()
         params = params or RefineParams()
         explain_match = match
@@ -160,7 +171,9 @@ class PositionModel:
                      if getattr(params, k) is not None}
         if overrides:
             match = replace(match, **overrides)
-        objects, weight, best_of_combo = object_credits(text, self.city, sim_fn, match)
+        if credits is None:
+            credits = object_credits(text, self.city, sim_fn, match)
+        objects, weight, best_of_combo = credits
         head = np.asarray(rows[:params.top_cells])
         head_scores = np.asarray(scores[:params.top_cells], np.float64)
         cand = self.candidates(best_of_combo, head, match, params)
@@ -192,11 +205,9 @@ class PositionModel:
             fine = np.concatenate([fine, pts[rest]])
             pick_of = np.concatenate([pick_of, params.fine_places + np.arange(len(rest))])
             fine_total, fine_near, seen, scored = total_at(fine)
-            spots = []
-            for k in range(len(picks)):
-                mine = np.flatnonzero(pick_of == k)
-                spots.append(int(mine[int(np.argmax(fine_total[mine]))]))
-            spots.sort(key=lambda j: -fine_total[j])
+            spots = _best_of_groups(fine_total, pick_of)
+            # best first (a stable sort: ties keep their order)
+            spots = spots[np.argsort(-fine_total[spots], kind="stable")]
         else:
             # Objects related to each other only: nothing says where among them the
             # speaker stands, and the centre of the cell whose view holds them is the
@@ -204,32 +215,28 @@ class PositionModel:
             # plateau). The places are the ranked cells' centres, their mass the lattice's.
             fine = centres
             fine_total, fine_near, seen, scored = total_at(fine)
-            spots = list(range(len(head)))
-        kept: list[int] = []
-        for j in spots:
-            if len(kept) < top_k and all(np.linalg.norm(fine[j] - fine[i]) >= params.nms_m
-                                         for i in kept):
-                kept.append(j)
+            spots = np.arange(len(head))
+        kept = _distinct(fine[spots], top_k, params.nms_m)
+        kept = spots[kept]
         xy_all = fine[kept]
         owner = np.argmin(((pts[:, None, :] - xy_all[None, :, :]) ** 2).sum(axis=2), axis=1)
-        places = []
         if is_anchored:
             lat, lon = self.geo.to_latlon(xy_all)
         else:  # the cells' own centres, not their round trip through the plane
             lat, lon = self.city.lat[head[kept]], self.city.lon[head[kept]]
-        relations = directed_relations(text.edges)
-        fine_pairs = frozenset(p for t in scored.fine for p in t.pairs)
-        for k, j in enumerate(kept):
-            mine = owner == k
-            radius = _mass_radius(pts[mine], prob[mine], fine[j], params.mass,
-                                  lat_p.fine_step_m)
-            matches = explain(text, objects, [f[j] for f in scored.credit], seen.disp[j],
-                              cand.local, cand.elems, self.describe, explain_match, relations,
-                              fine=fine_notes(scored.fine, j), fine_pairs=fine_pairs)
-            places.append(Place(lat=float(lat[k]), lon=float(lon[k]), row=int(head[fine_near[j]]),
-                                score=float(fine_total[j]), prob=round(float(prob[mine].sum()), 4),
-                                radius_m=round(radius, 1), matches=matches))
+        shares, radii = _mass_radii(pts, prob, owner, xy_all, params.mass, lat_p.fine_step_m)
         here_scored = Scored(total=fine_total[kept], credit=[f[kept] for f in scored.credit])
+        matches = explain_points(text, objects, here_scored.credit, seen.disp[kept], cand.local,
+                                 cand.elems, self.describe, explain_match,
+                                 directed_relations(text.edges),
+                                 fine=[fine_notes(scored.fine, j) for j in kept],
+                                 fine_pairs=frozenset(p for t in scored.fine for p in t.pairs))
+        rows_of = head[fine_near[kept]].tolist()
+        places = [Place(lat=la, lon=lo, row=r, score=sc, prob=round(sh, 4),
+                        radius_m=round(rad, 1), matches=m)
+                  for la, lo, r, sc, sh, rad, m in zip(
+                      lat.tolist(), lon.tolist(), rows_of, fine_total[kept].tolist(), shares,
+                      radii, matches, strict=True)]
         features = _features(places, text, objects, here_scored, cand, self._named, pts, prob,
                              head_scores)
         pts_lat, pts_lon = self.geo.to_latlon(pts)
@@ -283,24 +290,75 @@ class RememberLast:
 
 def _nms(pts: np.ndarray, score: np.ndarray, k: int, min_m: float) -> list[int]:
     """Up to ``k`` points, best first, none within ``min_m`` of a better one."""
-    work = score.astype(np.float64).copy()
-    picks = []
-    while len(picks) < k and np.isfinite(work).any():
+    work = score.astype(np.float64)
+    picks: list[int] = []
+    while len(picks) < k:
         i = int(np.argmax(work))
+        if not np.isfinite(work[i]):  # every point taken or suppressed
+            break
         picks.append(i)
-        work[np.linalg.norm(pts - pts[i], axis=1) < min_m] = -np.inf
+        d = pts - pts[i]
+        d *= d
+        work[np.sqrt(d[:, 0] + d[:, 1]) < min_m] = -np.inf
     return picks
 
 
-def _mass_radius(pts: np.ndarray, prob: np.ndarray, xy: np.ndarray, mass: float,
-                 floor: float) -> float:
-    """Distance from ``xy`` within which ``mass`` of these points' probability lies."""
-    if not len(pts) or prob.sum() <= 0:
-        return floor
-    r = np.linalg.norm(pts - xy, axis=1)
-    order = np.argsort(r, kind="stable")
-    cum = np.cumsum(prob[order]) / prob.sum()
-    return float(max(r[order][np.searchsorted(cum, mass)], floor)) if cum[-1] > 0 else floor
+def _best_of_groups(values: np.ndarray, group: np.ndarray) -> np.ndarray:
+    """Per group (``0 .. max(group)``), the index of its best value (the first of ties,
+    as ``argmax``)."""
+    order = np.lexsort((-values, group))
+    first = np.flatnonzero(np.r_[True, group[order][1:] != group[order][:-1]])
+    return order[first]
+
+
+def _distinct(xy: np.ndarray, k: int, min_m: float) -> np.ndarray:
+    """Of points ``xy`` (best first), up to ``k``, each at least ``min_m`` from every
+    point taken before it: their indices."""
+    d = np.sqrt(((xy[:, None, :] - xy[None, :, :]) ** 2).sum(axis=2))
+    far = (d >= min_m).tolist()
+    kept: list[int] = []
+    for j in range(len(xy)):
+        if len(kept) < k and all(far[j][i] for i in kept):
+            kept.append(j)
+    return np.asarray(kept, np.int64)
+
+
+def _mass_radii(pts: np.ndarray, prob: np.ndarray, owner: np.ndarray, xy: np.ndarray,
+                mass: float, floor: float) -> tuple[list[float], list[float]]:
+    """Per place ``xy[k]``, the probability of the points it owns (``owner == k``) and
+    the distance from it within which ``mass`` of that probability lies (at least
+    ``floor``).
+
+    Each place's points in distance order, as rows of one padded array: one cumulative
+    sum over the rows gives every place's running mass.
+    """
+    n = len(xy)
+    sizes = np.bincount(owner, minlength=n)
+    by_place = np.argsort(owner, kind="stable")  # each place's points in lattice order
+    ends = np.cumsum(sizes)
+    starts = ends - sizes
+    p_by = prob[by_place]
+    shares = [float(p_by[a:b].sum()) for a, b in zip(starts.tolist(), ends.tolist(),
+                                                      strict=True)]
+    r = np.linalg.norm(pts - xy[owner], axis=1)
+    order = np.lexsort((r, owner))  # by place, then distance (ties in lattice order)
+    slot = np.arange(len(order)) - starts[owner[order]]
+    width = int(sizes.max()) if n else 0
+    p_rows = np.zeros((n, width))
+    r_rows = np.zeros((n, width))
+    p_rows[owner[order], slot] = prob[order]
+    r_rows[owner[order], slot] = r[order]
+    cum = np.cumsum(p_rows, axis=1)
+    radii = []
+    for k in range(n):
+        total = shares[k]
+        if sizes[k] == 0 or total <= 0 or cum[k, sizes[k] - 1] <= 0:
+            radii.append(floor)
+            continue
+        # the first point whose running share reaches ``mass`` (a searchsorted)
+        at = int(np.count_nonzero(cum[k, :sizes[k]] / total < mass))
+        radii.append(float(max(r_rows[k, at], floor)))
+    return shares, radii
 
 
 def _features(places, text, objects, here_scored, cand, named, pts, prob, head_scores):

@@ -59,12 +59,15 @@ class MatchParams:
     distance_tolerance_m: float = 15.0
 
 
-def _relation_credit(d: np.ndarray, relation, params: MatchParams) -> np.ndarray:
+def _relation_credit(d: np.ndarray, relation, params: MatchParams,
+                     length: np.ndarray | None = None) -> np.ndarray:
     """Soft agreement of displacements ``d[..., 2]`` with a relation, in [0, 1].
 
-    ``relation`` is a word of :data:`UNIT`, ``near``, or a unit vector (a diagonal).
+    ``relation`` is a word of :data:`UNIT`, ``near``, or a unit vector (a diagonal);
+    ``length`` is ``|d|`` when the caller has it.
     """
-    length = np.linalg.norm(d, axis=-1)
+    if length is None:
+        length = np.linalg.norm(d, axis=-1)
     if isinstance(relation, str) and (relation == "near" or relation not in UNIT):
         return np.exp(-length / params.near_scale_m)
     u = np.asarray(UNIT[relation] if isinstance(relation, str) else relation, np.float32)
@@ -72,10 +75,13 @@ def _relation_credit(d: np.ndarray, relation, params: MatchParams) -> np.ndarray
     return np.where(length < 1.0, 0.5, np.clip(cos, 0.0, 1.0))
 
 
-def _distance_credit(d: np.ndarray, metres: float, params: MatchParams) -> np.ndarray:
+def _distance_credit(d: np.ndarray, metres: float, params: MatchParams,
+                     r: np.ndarray | None = None) -> np.ndarray:
     """How well node distances ``|d|`` agree with a stated distance, in
-    [1 - distance_weight, 1]: people round and guess, so the tolerance grows with it."""
-    r = np.linalg.norm(d, axis=-1)
+    [1 - distance_weight, 1]: people round and guess, so the tolerance grows with it.
+    ``r`` is ``|d|`` when the caller has it."""
+    if r is None:
+        r = np.linalg.norm(d, axis=-1)
     tolerance = params.distance_tolerance_m + 0.5 * metres
     agree = np.clip(1.0 - np.abs(r - metres) / tolerance, 0.0, 1.0)
     return (1.0 - params.distance_weight) + params.distance_weight * agree
@@ -113,12 +119,13 @@ def _opposite(relation):
 
 def match_scores(text: SceneGraph, city: CityGraphs, sim_fn: SimFn, rows=None,
                  params: MatchParams = MatchParams(), label_sim: np.ndarray | None = None,
-                 dense: bool = False):
+                 dense: bool = False, credits: tuple[np.ndarray, np.ndarray] | None = None):
     """Score of ``text`` against the cells at ``rows`` (default: all), higher is better.
 
     ``dense`` scores every cell through the full ``(objects, cells, nodes)`` credit
     array (the straightforward form, kept to test the sparse one against); the result
-    is the same.
+    is the same. ``credits`` is the ``(weight, best_of_combo)`` of :func:`object_credits`
+    for these ``params`` when the caller has it (the label part is then not recomputed).
 
     Returns
     -------
@@ -130,8 +137,12 @@ def match_scores(text: SceneGraph, city: CityGraphs, sim_fn: SimFn, rows=None,
     objects = [i for i in range(text.n_nodes) if i != text.observer]
     if not objects or len(rows) == 0:
         return np.zeros(len(rows), dtype=np.float32)
-    weight, best_of_combo, combo_of, w, prox = _object_credits(text, objects, city, sim_fn,
-                                                               params, label_sim)
+    if credits is not None:
+        weight, best_of_combo = credits
+        combo_of, w, prox = _layout(city, params)
+    else:
+        weight, best_of_combo, combo_of, w, prox = _object_credits(text, objects, city, sim_fn,
+                                                                   params, label_sim)
     if every and not dense:
         best = _best_per_cell(best_of_combo, city, w, prox)
     else:
@@ -190,13 +201,36 @@ def _object_credits(text: SceneGraph, objects: list[int], city: CityGraphs, sim_
     f_ext = np.concatenate([f, np.zeros((len(objects), 1), np.float32)], axis=1)
     # A node answers to its best descriptor: "the church" and "St. Michael" both find it.
     combos, combo_of = city.term_combos()
-    best_of_combo = f_ext[:, combos].max(axis=2)  # (T, U); -1 indexes the zero column
+    best_of_combo = _best_of_sets(f_ext, combos)  # (T, U); -1 indexes the zero column
+    return (weight, best_of_combo) + _layout(city, params)
+
+
+def credit_key(params: MatchParams) -> tuple:
+    """The parameters :func:`object_credits` reads: two ``MatchParams`` with the same key
+    give the same credits (the relation and distance knobs do not enter them)."""
+    return (params.sim_floor, params.max_nodes, params.close_m, params.far_m,
+            params.far_credit)
+
+
+def _layout(city: CityGraphs, params: MatchParams):
+    """``(combo_of, w, prox)``: each node's descriptor set, the node columns matched and
+    their proximity factors (None when distance does not count)."""
+    combo_of = city.term_combos()[1]
     # Node columns are ordered by distance: the first ``max_nodes`` are a cell's nearest.
     w = combo_of.shape[1] if params.max_nodes is None else min(params.max_nodes,
                                                                 combo_of.shape[1])
     prox = (city.proximity(params.close_m, params.far_m, params.far_credit)
             if params.far_credit < 1.0 else None)
-    return weight, best_of_combo, combo_of, w, prox
+    return combo_of, w, prox
+
+
+def _best_of_sets(f_ext: np.ndarray, combos: np.ndarray) -> np.ndarray:
+    """``f_ext[:, combos].max(axis=2)``: each object's best credit in each descriptor set,
+    one slot column at a time (a max over a short last axis runs a loop per set)."""
+    best = f_ext[:, combos[:, 0]]
+    for k in range(1, combos.shape[1]):
+        np.maximum(best, f_ext[:, combos[:, k]], out=best)
+    return best
 
 
 def matched_nodes(text: SceneGraph, city: CityGraphs, sim_fn: SimFn, rows,
@@ -295,6 +329,9 @@ def _relation_score(text: SceneGraph, objects: list[int], weight: np.ndarray, F:
     slot = {node: k for k, node in enumerate(objects)}
     credit, total_w = np.zeros(F.shape[1], np.float32), 0.0
     c_index = np.arange(F.shape[1])[:, None]
+    # the top nodes' positions by one flat take: (C, m, 2) per object
+    flat = np.ascontiguousarray(pos).reshape(-1, 2)
+    first_of_cell = c_index * pos.shape[1]
     for src, dst, relation in directed_relations(text.edges):
         if src in slot and dst in slot:
             a, b = slot[src], slot[dst]
@@ -308,11 +345,13 @@ def _relation_score(text: SceneGraph, objects: list[int], weight: np.ndarray, F:
             # one end is the observer: "src is <relation> of observer" (or the reverse)
             a = slot[src] if src in slot else slot[dst]
             rel = relation if src in slot else _opposite(relation)
-            pa = pos[c_index, top[a]]  # (C, m, 2), displacement from the cell point
-            credit_a = _relation_credit(pa, rel, params)
+            pa = flat[first_of_cell + top[a]]  # (C, m, 2), displacement from the cell point
+            sq = pa * pa
+            length = np.sqrt(sq[..., 0] + sq[..., 1])  # |pa|, as np.linalg.norm sums it
+            credit_a = _relation_credit(pa, rel, params, length)
             obj = src if src in slot else dst
             if obj in text.distances:
-                credit_a = credit_a * _distance_credit(pa, text.distances[obj], params)
+                credit_a = credit_a * _distance_credit(pa, text.distances[obj], params, length)
             score = (top_f[a] * credit_a).max(axis=1)
             w = weight[a]
         else:

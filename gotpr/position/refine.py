@@ -225,6 +225,13 @@ class PositionModel:
         else:  # the cells' own centres, not their round trip through the plane
             lat, lon = self.city.lat[head[kept]], self.city.lon[head[kept]]
         shares, radii = _mass_radii(pts, prob, owner, xy_all, params.mass, lat_p.fine_step_m)
+        if not is_anchored:
+            # the ranked centres, likeliest first: the ranking chose which cells, the
+            # lattice's mass says which of them the structure favours (ties keep the
+            # ranking's order), so the first answer never carries less mass than another
+            order = np.argsort(-np.asarray(shares), kind="stable")
+            kept, lat, lon = kept[order], np.asarray(lat)[order], np.asarray(lon)[order]
+            shares, radii = [shares[i] for i in order], [radii[i] for i in order]
         here_scored = Scored(total=fine_total[kept], credit=[f[kept] for f in scored.credit])
         matches = explain_points(text, objects, here_scored.credit, seen.disp[kept], cand.local,
                                  cand.elems, self.describe, explain_match,

@@ -11,15 +11,19 @@ snapshot with the run's whole generation; a failure anywhere in between marks th
 build failed (:data:`rollback_on_failure`) and the current generation stays.
 """
 
+import hashlib
 import json
 import time
+from pathlib import Path
 
 import dagster as dg
 import pandas as pd
 
 from gotpr.osm.sources import load_features
 from gotpr.report.markdown import markdown_table
+from gotpr.retrieval.paths import checkpoint_path
 from gotpr.store import generations, snapshots
+from pipelines.checkpoint_io import CHECKPOINT
 from pipelines.groups import WAREHOUSE_GROUP
 from pipelines.resources import OverpassResource, WarehouseResource
 
@@ -65,6 +69,14 @@ def _code_versions(context: dg.AssetExecutionContext) -> dict[str, str]:
         for key in sorted(graph.get_all_asset_keys())
         if graph.has(key) and graph.get(key).group_name == WAREHOUSE_GROUP
     }
+
+
+def _checkpoint_digest(root) -> str:
+    """The sha256 (first 16 hex digits) of the checkpoint this warehouse's indexes use:
+    its own ``models/gotpr-embedder.pt``, else the committed one."""
+    own = Path(root) / CHECKPOINT
+    path = own if own.is_file() else checkpoint_path()
+    return hashlib.sha256(path.read_bytes()).hexdigest()[:16] if path.is_file() else ""
 
 
 def _stale_downstream(context: dg.AssetExecutionContext) -> dict[str, str]:
@@ -130,6 +142,8 @@ def _osm_features(
         stamp = snapshots.extract_timestamp(city.source)
     stamp_text = stamp.isoformat() if stamp else "unknown"
     code_versions = _code_versions(context)
+    # a new checkpoint changes every cell index built with it, as a code version would
+    code_versions["(embedder checkpoint)"] = _checkpoint_digest(root)
 
     same = snapshots.unchanged(city, digest, root)
     if same is not None and same["code_versions"] == json.dumps(code_versions,

@@ -126,6 +126,26 @@ def test_unchanged_refresh_skips_everything_downstream(setup, first):
             print(line)
 
 
+def test_the_embedder_checkpoint_counts_as_a_code_version(setup, first):
+    """A new checkpoint must rebuild the city's cell index: its digest is among the code
+    versions an unchanged refresh compares, and it follows the warehouse's own file."""
+    import hashlib
+
+    from assets.osm import _checkpoint_digest
+    from gotpr.retrieval.paths import checkpoint_path
+
+    root = setup[4]
+    recorded = snapshots.latest(CITY, root)["code_versions"]
+    versions = json.loads(recorded) if isinstance(recorded, str) else dict(recorded)
+    committed = hashlib.sha256(checkpoint_path().read_bytes()).hexdigest()[:16]
+    assert versions["(embedder checkpoint)"] == committed
+    own = setup[0] / "own-checkpoint"
+    (own / "models").mkdir(parents=True)
+    (own / "models" / "gotpr-embedder.pt").write_bytes(b"another checkpoint")
+    assert _checkpoint_digest(own) == hashlib.sha256(b"another checkpoint").hexdigest()[:16]
+    assert _checkpoint_digest(own) != committed
+
+
 def test_changed_extract_makes_a_new_snapshot_and_keeps_the_previous(setup, first):
     _, extract, cities, instance, root = setup
     old_id = snapshots.latest(CITY, root)["snapshot_id"]

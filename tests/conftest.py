@@ -215,3 +215,30 @@ def kitti_copy(kitti_built, tmp_path) -> Path:
     copy = tmp_path / "kitti_wh"
     shutil.copytree(kitti_built.root, copy)
     return copy
+
+
+def geoms_table(shapes, lat0: float, lon0: float):
+    """A ``scene_node_geoms`` table (Arrow) of ``(kind, shape)`` pairs, each shape given in
+    metres east/north of ``(lat0, lon0)``; osm ids 1, 2, ... in order."""
+    import numpy as np
+    import pandas as pd
+    import pyarrow as pa
+    import shapely
+
+    from gotpr.position.geoms import TABLE, coordinate_lists
+    from gotpr.scene.geometry import offset_latlon
+    from gotpr.store import schema
+
+    shapes = list(shapes)
+
+    def to_lonlat(xy):
+        out = [offset_latlon(lat0, lon0, float(x), float(y)) for x, y in xy]
+        return np.array([[lon, lat] for lat, lon in out])
+
+    geoms = np.array([shapely.transform(g, to_lonlat) for _, g in shapes])
+    kinds = np.array([k for k, _ in shapes], dtype=object)
+    coords, parts = coordinate_lists(geoms, kinds == "polygon")
+    frame = pd.DataFrame({"city": "hand", "osm_type": "way",
+                          "osm_id": np.arange(1, len(geoms) + 1), "kind": kinds,
+                          "geometry": shapely.to_wkb(geoms), "coords": coords, "parts": parts})
+    return pa.Table.from_pandas(frame, schema=schema.TABLES[TABLE], preserve_index=False)

@@ -3,14 +3,12 @@ hand-placed geometry, distinct places, and answers of a real city (issue 16)."""
 
 import dagster as dg
 import numpy as np
-import pandas as pd
-import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
 import shapely
-from conftest import pipeline_defs
+from conftest import geoms_table, pipeline_defs
 
-from gotpr.position.geoms import TABLE, CityGeometry, coordinate_lists
+from gotpr.position.geoms import TABLE, CityGeometry
 from gotpr.position.lattice import LatticeParams, Objects, score_points, view
 from gotpr.position.refine import _best_of_groups, _distinct, _mass_radii, _nms
 from gotpr.retrieval.match import MatchParams
@@ -61,22 +59,6 @@ def test_geometry_table_has_its_schema_and_joins_scene_nodes_once_per_element(sc
     assert shapely.intersects(shapes, box).all()
 
 
-def _table(shapes: dict):
-    """A ``scene_node_geoms`` table (Arrow) of shapes given in metres east/north of
-    (LAT0, LON0)."""
-    def to_lonlat(xy):
-        out = [offset_latlon(LAT0, LON0, float(x), float(y)) for x, y in xy]
-        return np.array([[lon, lat] for lat, lon in out])
-
-    geoms = np.array([shapely.transform(g, to_lonlat) for _, g in shapes.values()])
-    kinds = np.array([k for k, _ in shapes.values()], dtype=object)
-    coords, parts = coordinate_lists(geoms, kinds == "polygon")
-    frame = pd.DataFrame({"city": "hand", "osm_type": "way",
-                          "osm_id": np.arange(1, len(geoms) + 1), "kind": kinds,
-                          "geometry": shapely.to_wkb(geoms), "coords": coords, "parts": parts})
-    return pa.Table.from_pandas(frame, schema=schema.TABLES[TABLE], preserve_index=False)
-
-
 @pytest.fixture(scope="module")
 def hand():
     shapes = {
@@ -84,7 +66,7 @@ def hand():
         "street": ("line", shapely.LineString([(-50, 20), (60, 20)])),
         "bench": ("point", shapely.Point(5, -15)),
     }
-    return CityGeometry.from_arrow(_table(shapes), LAT0, LON0)
+    return CityGeometry.from_arrow(geoms_table(shapes.values(), LAT0, LON0), LAT0, LON0)
 
 
 def test_distances_offsets_and_inside_from_lattice_points(hand):

@@ -2,19 +2,17 @@
 points on hand-placed geometry (issue 16), and what the explanation says of them."""
 
 import numpy as np
-import pandas as pd
-import pyarrow as pa
 import pytest
 import shapely
+from conftest import geoms_table
 
 from gotpr.position.explain import explain
-from gotpr.position.geoms import TABLE, CityGeometry, coordinate_lists
+from gotpr.position.geoms import CityGeometry
 from gotpr.position.lattice import LatticeParams, Objects, score_points, view
 from gotpr.position.relations import FineParams, FineScorer, fine_notes
 from gotpr.retrieval.match import MatchParams
 from gotpr.scene.geometry import offset_latlon
 from gotpr.scene.graph import FineRelation, SceneGraph
-from gotpr.store import schema
 
 LAT0, LON0 = 48.41, 15.60
 
@@ -22,32 +20,18 @@ LAT0, LON0 = 48.41, 15.60
 KING, BAY, BAKERY, CHURCH, SCHOOL, MALL = range(6)
 
 
-def _table(shapes):
-    def to_lonlat(xy):
-        out = [offset_latlon(LAT0, LON0, float(x), float(y)) for x, y in xy]
-        return np.array([[lon, lat] for lat, lon in out])
-
-    geoms = np.array([shapely.transform(g, to_lonlat) for _, g in shapes])
-    kinds = np.array([k for k, _ in shapes], dtype=object)
-    coords, parts = coordinate_lists(geoms, kinds == "polygon")
-    frame = pd.DataFrame({"city": "hand", "osm_type": "way",
-                          "osm_id": np.arange(1, len(geoms) + 1), "kind": kinds,
-                          "geometry": shapely.to_wkb(geoms), "coords": coords, "parts": parts})
-    return pa.Table.from_pandas(frame, schema=schema.TABLES[TABLE], preserve_index=False)
-
-
 @pytest.fixture(scope="module")
 def city():
     """King St runs east-west along y = 0, Bay St north-south along x = 0; a bakery
     north of King St, a church and a school south of it, a mall's block to the east."""
-    return CityGeometry.from_arrow(_table([
+    return CityGeometry.from_arrow(geoms_table([
         ("line", shapely.LineString([(-80, 0), (80, 0)])),
         ("line", shapely.LineString([(0, -80), (0, 80)])),
         ("polygon", shapely.box(20, 10, 30, 20)),
         ("point", shapely.Point(-30, -20)),
         ("point", shapely.Point(30, -20)),
         ("polygon", shapely.box(40, -60, 100, -20)),
-    ]), LAT0, LON0)
+    ], LAT0, LON0), LAT0, LON0)
 
 
 def _plane(city, points):

@@ -209,7 +209,7 @@ class SegmentTable:
 
     ax: np.ndarray
     ay: np.ndarray
-    bx: np.ndarray
+    #: The far end's north (its east is never read: ``ax + abx``).
     by: np.ndarray
     abx: np.ndarray
     aby: np.ndarray
@@ -229,7 +229,7 @@ class SegmentTable:
         inv = np.where(length2 > 0, 1.0 / np.maximum(length2, 1e-12), 0.0).astype(np.float32)
         lo, hi = np.minimum(a, b), np.maximum(a, b)
         col = np.ascontiguousarray
-        return cls(ax=col(a[:, 0]), ay=col(a[:, 1]), bx=col(b[:, 0]), by=col(b[:, 1]),
+        return cls(ax=col(a[:, 0]), ay=col(a[:, 1]), by=col(b[:, 1]),
                    abx=col(ab[:, 0]), aby=col(ab[:, 1]), inv=inv, lo_x=col(lo[:, 0]),
                    lo_y=col(lo[:, 1]), hi_x=col(hi[:, 0]), hi_y=col(hi[:, 1]))
 

@@ -169,6 +169,8 @@ def _head(node_score: np.ndarray, rows: int) -> np.ndarray:
     if len(order) <= rows:
         return order
     last = node_score[order[rows - 1]]
+    if last <= 0:  # a tie of cells matching nothing: their relations have nothing to hold
+        return order[:rows]
     return order[: int(np.searchsorted(-node_score[order], -last, side="right"))]
 
 

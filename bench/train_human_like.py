@@ -78,12 +78,7 @@ def _fresh_maps(warehouse: Path, pairs: list) -> list:
         if key not in made:
             city, cid = key.rsplit(":", 1)
             if city not in by_city:
-                tables = {t: pd.read_parquet(warehouse / "parquet" / t / f"city={city}")
-                          for t in ("cells", "scene_nodes", "scene_edges", "scene_node_terms")}
-                cells = tables.pop("cells").sort_values("cell_id").reset_index(drop=True)
-                by_city[city] = CityGraphs.from_tables(city, cells, tables["scene_nodes"],
-                                                       tables["scene_edges"],
-                                                       tables["scene_node_terms"])
+                by_city[city] = CityGraphs.load(city, warehouse)
             graphs = by_city[city]
             made[key] = graphs.graph(int(graphs.row_of(np.array([int(cid)]))[0]))
         out.append((text, made[key], key))
@@ -94,6 +89,7 @@ def _build_data(args, spots):
     from gotpr.evaluate import human
     from gotpr.model.human_like import far_from, human_like_pairs
     from gotpr.retrieval.vocabulary import name_vocabulary
+    from gotpr.store import warehouse
     from gotpr.text.parse import load_nlp, parse_many
 
     nlp = load_nlp()
@@ -105,7 +101,7 @@ def _build_data(args, spots):
     train, val, stats_all, where = [], [], {}, {}
     for region in REGIONS:
         city = human.DEV_CITY_PREFIX + region
-        tables = {t: pd.read_parquet(args.warehouse / "parquet" / t / f"city={city}")
+        tables = {t: warehouse.read_table(t, city, args.warehouse)
                   for t in ("cells", "scene_nodes", "scene_edges", "scene_node_terms")}
         cells = tables["cells"].sort_values("cell_id").reset_index(drop=True)
         tables["cells"] = cells
@@ -117,10 +113,8 @@ def _build_data(args, spots):
         stats.update(cells_kept=int((keep & cells["split"].isin(["train", "val"])).sum()),
                      human_train_pairs=len(tr), human_val_pairs=len(va))
         if args.generated_per_cell:
-            import geopandas as gpd
-
-            tables["osm_features"] = gpd.read_parquet(
-                args.warehouse / "parquet" / "osm_features" / f"city={city}")
+            tables["osm_features"] = warehouse.read_table("osm_features", city,
+                                                          args.warehouse)
             g_tr, g_va, tiers = _generated_pairs(
                 city, tables, keep, per_cell=args.generated_per_cell,
                 share=args.generated_share, seed=args.seed, nlp=nlp,
@@ -184,7 +178,7 @@ def main() -> None:
     from gotpr.model.modules import GraphEmbedder, ModelConfig, n_parameters
     from gotpr.model.train import train_embedder
     from gotpr.report.plots import training_curves
-    from gotpr.retrieval.paths import checkpoint_path
+    from gotpr.retrieval.paths import checkpoint_path, label_vectors_path
 
     torch.set_num_threads(2)
     spots = pd.concat([human.load_set(human.set_path(n)) for n in ("clean", "hurried")])
@@ -202,8 +196,9 @@ def main() -> None:
     data_s = time.perf_counter() - t0
     args.out.parent.mkdir(parents=True, exist_ok=True)
     vectors = LabelVectors(args.out.parent / "label_vectors.parquet")
-    seeds = list(args.label_seed) + sorted(
-        (args.warehouse / "parquet" / "label_vectors").glob("city=*/*.parquet"))
+    seeds = list(args.label_seed) + [
+        path for path in (label_vectors_path(human.DEV_CITY_PREFIX + r, args.warehouse)
+                          for r in REGIONS) if path.exists()]
     for path in seeds:
         print(f"label seed {path}: +{vectors.merge_from(path)}", flush=True)
     t_lab = time.perf_counter()

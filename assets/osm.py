@@ -14,16 +14,14 @@ build failed (:data:`rollback_on_failure`) and the current generation stays.
 import hashlib
 import json
 import time
-from pathlib import Path
 
 import dagster as dg
 import pandas as pd
 
 from gotpr.osm.sources import load_features
 from gotpr.report.markdown import markdown_table
-from gotpr.retrieval.paths import checkpoint_path
 from gotpr.store import generations, snapshots
-from pipelines.checkpoint_io import CHECKPOINT
+from pipelines.checkpoint_io import resolved_checkpoint
 from pipelines.groups import WAREHOUSE_GROUP
 from pipelines.resources import OverpassResource, WarehouseResource
 
@@ -74,8 +72,7 @@ def _code_versions(context: dg.AssetExecutionContext) -> dict[str, str]:
 def _checkpoint_digest(root) -> str:
     """The sha256 (first 16 hex digits) of the checkpoint this warehouse's indexes use:
     its own ``models/gotpr-embedder.pt``, else the committed one."""
-    own = Path(root) / CHECKPOINT
-    path = own if own.is_file() else checkpoint_path()
+    path = resolved_checkpoint(root)
     return hashlib.sha256(path.read_bytes()).hexdigest()[:16] if path.is_file() else ""
 
 

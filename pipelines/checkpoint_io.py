@@ -61,9 +61,14 @@ class CheckpointIOManager(dg.ConfigurableIOManager):
 
     def load_input(self, context: dg.InputContext) -> Path:
         out = self.path()
-        if out.exists():
-            return out
-        # A warehouse built before the embedder asset ran (or by a selection without it)
-        # uses the committed checkpoint, as the embedder asset would by default.
-        context.log.warning(f"no checkpoint at {out}; using the committed {checkpoint_path()}")
-        return checkpoint_path()
+        if not out.exists():
+            context.log.warning(f"no checkpoint at {out}; using the committed {checkpoint_path()}")
+        return resolved_checkpoint(warehouse_root(self.root))
+
+
+def resolved_checkpoint(root: Path) -> Path:
+    """The checkpoint a warehouse's indexes are built with: its own, else the committed
+    one (a warehouse built before the embedder asset ran, or by a selection without it,
+    uses the committed checkpoint, as the embedder asset would by default)."""
+    own = Path(root) / CHECKPOINT
+    return own if own.exists() else checkpoint_path()

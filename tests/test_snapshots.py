@@ -126,26 +126,6 @@ def test_unchanged_refresh_skips_everything_downstream(setup, first):
             print(line)
 
 
-def test_the_embedder_checkpoint_counts_as_a_code_version(setup, first):
-    """A new checkpoint must rebuild the city's cell index: its digest is among the code
-    versions an unchanged refresh compares, and it follows the warehouse's own file."""
-    import hashlib
-
-    from assets.osm import _checkpoint_digest
-    from gotpr.retrieval.paths import checkpoint_path
-
-    root = setup[4]
-    recorded = snapshots.latest(CITY, root)["code_versions"]
-    versions = json.loads(recorded) if isinstance(recorded, str) else dict(recorded)
-    committed = hashlib.sha256(checkpoint_path().read_bytes()).hexdigest()[:16]
-    assert versions["(embedder checkpoint)"] == committed
-    own = setup[0] / "own-checkpoint"
-    (own / "models").mkdir(parents=True)
-    (own / "models" / "gotpr-embedder.pt").write_bytes(b"another checkpoint")
-    assert _checkpoint_digest(own) == hashlib.sha256(b"another checkpoint").hexdigest()[:16]
-    assert _checkpoint_digest(own) != committed
-
-
 def test_changed_extract_makes_a_new_snapshot_and_keeps_the_previous(setup, first):
     _, extract, cities, instance, root = setup
     old_id = snapshots.latest(CITY, root)["snapshot_id"]
@@ -257,3 +237,31 @@ def test_a_failed_first_build_publishes_nothing_and_the_next_removes_it(tmp_path
     again = generations.join(tmp_path, CITY, "run-two")  # the next build removes it
     generations.leave(tmp_path, CITY)
     assert generations.stagings(tmp_path, CITY) == [again] and not staging.exists()
+
+
+def test_a_new_embedder_checkpoint_rebuilds_an_unchanged_city(setup, first):
+    """Same extract, another checkpoint in the warehouse: the refresh must not skip, since
+    every cell index built with the old checkpoint is stale; its digest is recorded.
+    (Last in the file: it adds a snapshot the tests above count.)"""
+    import hashlib
+
+    from gotpr.retrieval.paths import checkpoint_path
+
+    _, _, cities, instance, root = setup
+    committed = hashlib.sha256(checkpoint_path().read_bytes()).hexdigest()[:16]
+    recorded = json.loads(snapshots.latest(CITY, root)["code_versions"])
+    assert recorded["(embedder checkpoint)"] == committed
+    own = root / "models" / "gotpr-embedder.pt"
+    own.parent.mkdir(parents=True, exist_ok=True)
+    own.write_bytes(b"another checkpoint")  # the warehouse group never loads it
+    try:
+        result = refresh(instance, root, cities)
+        assert result.success
+        assert not any("unchanged since snapshot" in m
+                       for m in log_lines(instance, result, "osm_features"))
+        assert result.get_asset_materialization_events()
+        recorded = json.loads(snapshots.latest(CITY, root)["code_versions"])
+        assert recorded["(embedder checkpoint)"] == hashlib.sha256(
+            b"another checkpoint").hexdigest()[:16]
+    finally:
+        own.unlink()

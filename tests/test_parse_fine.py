@@ -96,7 +96,11 @@ def test_direction_after_a_crossed_line_is_the_figures(nlp):
     assert ("river", OBS, "north") not in named
 
 
-def test_coarse_relation_is_near_for_every_fine_kind():
+def test_every_fine_phrase_is_read_and_its_kind_known():
+    from gotpr.text.parse.words import FINE_KIND, NEAR_BY_FIRST
+
+    assert {kind for kind, _ in FINE_KIND.values()} <= set(FINE_RELATIONS)
+    assert all(p in NEAR_BY_FIRST[p[0]] for p in FINE_KIND)
     assert {coarse_relation(k) for k in FINE_RELATIONS} == {"near"}
     assert coarse_relation("north") == "north"
 

@@ -76,19 +76,15 @@ _NEAR_PHRASES: tuple[tuple[str, ...], ...] = tuple(
         "on the left", "on the right", "to the left", "to the right", "nearby",
         "near by", "close by", "next door", "across the street", "across the road",
         "around the corner",
-        # finer kinds (FINE_KIND)
-        "across", "across the water from", "across the river from", "corner of",
-        "corner with", "at the corner with", "on the corner with", "near the corner of",
-        "by the corner of", "on the other side of the street from",
-        "on the other side of the road from",
     )
-)
+)  # and every phrase of FINE_KIND (added to the index below)
 
 
 #: Phrases of the finer relation kinds (:data:`gotpr.scene.geometry.FINE_RELATIONS`) and
 #: whether their ground is the line crossed: in "across the street from the bakery" the
 #: bakery is on the other side, in "across Schaanerstrasse" the street is what lies
-#: between. Every other phrase of ``_NEAR_PHRASES`` is a plain ``near``.
+#: between. Each is also a proximity phrase (indexed with ``_NEAR_PHRASES``); every other
+#: phrase is a plain ``near``.
 FINE_KIND: dict[tuple[str, ...], tuple[str, bool]] = {
     tuple(p.split()): (kind, crossed)
     for kind, crossed, phrases in (
@@ -120,7 +116,7 @@ BARE_NEAR = {
 NEAR_BY_FIRST: dict[str, list[tuple[str, ...]]] = {}
 
 
-for _phrase in sorted(_NEAR_PHRASES, key=len, reverse=True):
+for _phrase in sorted(dict.fromkeys(_NEAR_PHRASES + tuple(FINE_KIND)), key=len, reverse=True):
     NEAR_BY_FIRST.setdefault(_phrase[0], []).append(_phrase)
 
 

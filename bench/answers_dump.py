@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import os
 import sys
 from dataclasses import asdict
@@ -58,9 +57,9 @@ def dump(out: str, top_k: int, method: str = "hybrid") -> None:
 
 
 def _metres(a: dict, b: dict) -> float:
-    dy = (a["lat"] - b["lat"]) * 111_195.0
-    dx = (a["lon"] - b["lon"]) * 111_195.0 * math.cos(math.radians(a["lat"]))
-    return math.hypot(dx, dy)
+    from gotpr.scene.geometry import haversine_m
+
+    return float(haversine_m(a["lat"], a["lon"], b["lat"], b["lon"]))
 
 
 def _close(x, y, tol: float) -> bool:

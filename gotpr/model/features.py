@@ -135,8 +135,8 @@ class GraphBatchBuilder:
                 f"label_vecs returned shape {table.shape} for {len(words)} labels; "
                 "expected (n_labels, D)"
             )
-        if all(len(p) == 1 for p in parts):
-            return table if words == keys else table[[words.index(k) for k in keys]]
+        if all(len(p) == 1 for p in parts):  # keys come deduplicated: words == keys
+            return table
         at = {w: i for i, w in enumerate(words)}
         out = np.empty((len(keys), table.shape[1]), dtype=np.float32)
         for i, p in enumerate(parts):
@@ -153,12 +153,7 @@ class GraphBatchBuilder:
         new = list(dict.fromkeys(lab for lab in labels if lab not in self._rows))
         if not new:
             return
-        vecs = self._vecs(new)
-        if vecs.ndim != 2 or vecs.shape[0] != len(new):
-            raise ValueError(
-                f"label_vecs returned shape {vecs.shape} for {len(new)} labels; "
-                "expected (n_labels, D)"
-            )
+        vecs = self._vecs(new)  # checks the shape label_vecs returned
         if self.dim is None:
             self.dim = int(vecs.shape[1])
         elif vecs.shape[1] != self.dim:

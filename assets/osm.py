@@ -32,7 +32,8 @@ PUBLISHED_AFTER = [
     "label_vectors",
     "cell_index", "recall", "timings", "sizes", "human_dev_recall",
 ]
-OSM_CODE_VERSION = "1"
+# 2: the fetch reads `power` too (unnamed power lines and pylons)
+OSM_CODE_VERSION = "2"
 SNAPSHOT_CODE_VERSION = "1"
 
 

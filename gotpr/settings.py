@@ -34,7 +34,9 @@ def package_data(name: str) -> Path:
         return Path(str(installed))
     return REPO_ROOT / PACKAGE_DATA[name]
 
-#: Tag keys queried from OSM: the authors' list plus tourism, office, historic, man_made.
+#: Tag keys queried from OSM: the authors' list plus tourism, office, historic, man_made
+#: and power (lines and pylons are seen and named, and carry no other key). The order is
+#: the label's priority (:func:`gotpr.scene.build.label_for`): power comes last.
 TAG_KEYS: tuple[str, ...] = (
     "amenity",
     "shop",
@@ -53,6 +55,7 @@ TAG_KEYS: tuple[str, ...] = (
     "waterway",
     "barrier",
     "cycleway",
+    "power",
 )
 
 #: Longest description accepted by the parser, in characters.

@@ -314,3 +314,24 @@ def test_osm_without_objects(tmp_path):
 def test_malformed_bbox(small_osm, bbox):
     with pytest.raises(ExtractError, match="bbox"):
         read_extract(small_osm, bbox=bbox)
+
+
+# a stretch of Krems' 110 kV line north-west of the town: two unnamed line ways and a pylon
+POWER_BBOX = (48.4070, 15.6505, 48.4085, 15.6525)  # south, west, north, east
+
+
+def test_unnamed_power_lines_and_pylons_are_read(shared_osm):
+    from gotpr.scene.build import label_for
+    from gotpr.scene.terms import element_terms
+
+    frame = read_extract(shared_osm("krems.osm.gz"), bbox=POWER_BBOX)
+    tags = [json.loads(t) for t in frame["tags"]]
+    lines = [(t, g) for t, g, n in zip(tags, frame.geometry, frame["name"], strict=True)
+             if t.get("power") == "line" and n is None]
+    pylons = [t for t in tags if t.get("power") == "tower" and "name" not in t]
+    assert len(lines) >= 2 and all(g.geom_type == "LineString" for _, g in lines)
+    assert pylons
+    assert label_for(lines[0][0])[0] == "power line"
+    assert label_for(pylons[0])[0] == "pylon"
+    assert {"power line", "power lines"} <= {term for term, _ in element_terms(lines[0][0])}
+    assert "pylon" in {term for term, _ in element_terms(pylons[0])}

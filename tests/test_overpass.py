@@ -176,3 +176,23 @@ def test_osmnx_settings_are_restored(fake, cache):
 def test_malformed_bbox(cache):
     with pytest.raises(OverpassError, match="bbox"):
         fetch_overpass((49.1, 8.4, 49.0, 8.5), cache, endpoint="http://127.0.0.1:9/api")
+
+
+def test_unnamed_power_lines_come_from_overpass_as_from_the_extract(shared_osm, cache):
+    # Krems' 110 kV line: unnamed line ways and pylons, which carry no other queried key
+    extract = shared_osm("krems.osm.gz")
+    bbox = (48.4070, 15.6505, 48.4085, 15.6525)
+    server = FakeOverpass(OsmStore(extract)).start()
+    try:
+        live = fetch_overpass(bbox, cache, endpoint=server.url, **FAST)
+    finally:
+        server.stop()
+    local = read_extract(extract, bbox=bbox)
+
+    def power(frame):
+        return {(t, i) for t, i, tags, n in zip(frame["osm_type"], frame["osm_id"],
+                                                 frame["tags"], frame["name"], strict=True)
+                if json.loads(tags).get("power") in ("line", "tower") and n is None}
+
+    assert power(live) == power(local)
+    assert {t for t, _ in power(live)} == {"node", "way"}

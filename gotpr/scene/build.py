@@ -19,6 +19,7 @@ import shapely
 
 from gotpr import settings
 from gotpr.scene.geometry import EARTH_RADIUS_M, local_transformer
+from gotpr.scene.terms import POWER_WORDS
 
 #: Tag keys by how telling their value is for a label: the first present key wins.
 #: Specific uses (amenity, shop, ...) beat generic fabric (building, landuse, highway).
@@ -35,7 +36,8 @@ def label_for(tags: dict) -> tuple[str, str, str, str | None]:
 
     The label is the ``name`` when present, else the value of the first key in
     :data:`_LABEL_KEY_PRIORITY`, with ``yes`` replaced by the key itself
-    (``building=yes`` -> ``building``) and underscores turned into spaces.
+    (``building=yes`` -> ``building``) and underscores turned into spaces; a power
+    element's is the word people use for it ("pylon", "power line").
     """
     key, value = "name", ""
     for candidate in _LABEL_KEY_PRIORITY:
@@ -46,6 +48,8 @@ def label_for(tags: dict) -> tuple[str, str, str, str | None]:
     if name:
         return str(name).strip(), key, value, str(name).strip()
     word = key if value in ("yes", "") else value.split(";")[0]
+    if key == "power" and word in POWER_WORDS:  # "pylon", not "tower"; "power line", not "line"
+        return POWER_WORDS[word][0], key, value, None
     return word.replace("_", " ").strip(), key, value, None
 
 

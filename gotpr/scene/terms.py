@@ -36,7 +36,7 @@ from gotpr import settings
 
 #: Bumped with every change to what :func:`element_terms` reads: the Dagster code version
 #: of ``scene_node_terms``, so a refresh of an unchanged city still rebuilds its terms.
-TERMS_VERSION = "3"
+TERMS_VERSION = "4"
 
 _NAME_KEYS = ("name", "name:en", "alt_name", "short_name", "official_name", "old_name",
              "int_name", "loc_name")
@@ -250,7 +250,7 @@ _SPORT_PLACE = {"tennis": "tennis court", "basketball": "basketball court",
                 "beachvolleyball": "beach volleyball court", "swimming": "swimming pool",
                 "skateboard": "skate park", "golf": "golf course",
                 "multi": "sports field", "equestrian": "riding arena"}
-_POWER = {"line": ("power line", "power lines"), "minor_line": ("power line",),
+POWER_WORDS = {"line": ("power line", "power lines"), "minor_line": ("power line",),
           "cable": ("power line",), "tower": ("pylon", "power pole"), "pole": ("power pole",),
           "substation": ("substation",), "transformer": ("transformer",)}
 _EATERY = {"restaurant", "fast_food", "cafe", "pub", "bar", "ice_cream"}
@@ -289,6 +289,8 @@ def element_terms(tags: dict) -> list[tuple[str, str]]:
         if tags.get(key):
             add(tags[key], key)
     for key in settings.TAG_KEYS:
+        if key == "power":  # its bare values ("line", "tower") are read below
+            continue
         for value in _values(tags.get(key, "")):
             add(key if value == "yes" else _words(value), "class")
             for word in _EVERYDAY.get((key, value), ()):
@@ -317,10 +319,14 @@ def element_terms(tags: dict) -> list[tuple[str, str]]:
     for sport in _values(tags.get("sport", "")):
         add(_SPORT_PLACE.get(sport, f"{_words(sport)} field"), "detail")
         add(_words(sport), "detail")
-    # Power lines and pylons are no classifying key's, but people see them and name them.
+    # Power lines and pylons: people say "power line" and "pylon", never "line" or
+    # "tower" alone (a "tram line", a "church tower" would match those).
     for value in _values(tags.get("power", "")):
-        for word in _POWER.get(value, ()):
-            add(word, "detail")
+        if value in POWER_WORDS:
+            for word in POWER_WORDS[value]:
+                add(word, "detail")
+        elif value != "yes":
+            add(_words(value), "class")
     if amenity == "parking" and tags.get("parking") in _PARKING:
         add(_PARKING[tags["parking"]], "detail")
     return list(out.values())

@@ -112,3 +112,27 @@ def test_a_staging_path_maps_to_its_published_path(tmp_path):
 def test_a_city_name_is_a_plain_folder_name(tmp_path, name):
     with pytest.raises(WarehouseError, match="not a city name"):
         warehouse.partition_dir("cells", name, tmp_path)
+
+
+def test_a_held_generation_outlives_pruning_and_goes_once_released(tmp_path):
+    build(tmp_path, "run-0", 2, "s0")
+    first = generations.current(tmp_path, CITY)
+    held = generations.hold(first)
+    pruned = []
+    for i in range(1, 7):  # six publishes of new snapshots: four kept, gen 1 beyond them
+        pruned += build(tmp_path, f"run-{i}", 2 + i, f"s{i}")["pruned"]
+    assert pruned == ["gen-000002"]  # the others still go
+    assert first.is_dir() and len(warehouse.read_table("cells", CITY, tmp_path)) == 8
+    with warehouse.pinned(CITY, tmp_path, folder=first):
+        assert len(warehouse.read_table("cells", CITY, tmp_path)) == 2
+    # another process's prune honours the hold (a lock the kernel drops with its holder)
+    prune = ("from gotpr.store import generations; import sys; "
+             "print([p.name for p in generations.prune(sys.argv[1], 'g', keep=4)])")
+    other = subprocess.run([sys.executable, "-c", prune, str(tmp_path)], capture_output=True,
+                           text=True, check=True)
+    assert other.stdout.strip() == "[]" and first.is_dir()
+    held.release()
+    assert build(tmp_path, "run-7", 9, "s7")["pruned"] == ["gen-000001", "gen-000003"]
+    assert not first.exists()
+    with pytest.raises(WarehouseError, match="gen-000001 .* was removed"):
+        generations.hold(first)

@@ -479,3 +479,39 @@ def test_the_map_is_drawn_from_the_generation_the_locator_opened(kitti_copy):
 def _texts_of_class(svg: str, cls: str) -> set[str]:
     return {"".join(el.itertext()) for el in ET.fromstring(svg).iter()
             if cls in (el.get("class") or "").split()}
+
+
+def _republish(root: Path, snapshot_id: str) -> dict:
+    """A new generation of the city (its tables carried over) recorded as ``snapshot_id``."""
+    from gotpr.store import generations
+
+    generations.join(root, CITY, f"republish-{snapshot_id}")
+    try:
+        return generations.publish(root, CITY, f"republish-{snapshot_id}",
+                                   snapshot_id=snapshot_id)
+    finally:
+        generations.leave(root, CITY)
+
+
+def test_a_served_city_keeps_its_generation_through_later_publishes(kitti_copy):
+    """Six publishes while ``gotpr serve`` runs (pruning keeps four superseded snapshots):
+    the generation the server opened is held, so its first map and questions, read only
+    then, still come from it; once the server is gone the next publish prunes it."""
+    from gotpr.report.svgmap import city_drawing
+    from gotpr.store import generations
+
+    opened = generations.current(kitti_copy, CITY)
+    local = Locator.open(CITY, root=kitti_copy, cities_file=TEST_CITIES)
+    base, proc = _start(kitti_copy)
+    try:
+        pruned = [p for i in range(6) for p in _republish(kitti_copy, f"t{i}")["pruned"]]
+        assert pruned and opened.name not in pruned and opened.is_dir()
+        status, _, body = _get(_locate_url(base, city=CITY, q=TEXTS[1], k=3, map="svg"))
+        assert status == 200, body
+        assert _texts_of_class(json.loads(body)["map_svg"], "street-name")
+        assert local.map_features() is not None and local.questioner() is not None
+        assert {n for n in city_drawing(local).names if n}
+    finally:
+        _stop(proc)
+    local.close()
+    assert opened.name in _republish(kitti_copy, "t6")["pruned"] and not opened.exists()

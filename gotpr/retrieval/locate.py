@@ -137,6 +137,7 @@ class Locator:
         #: The generation the city was opened in (None: a warehouse without generations);
         #: what loads later, such as the map features, reads the same one.
         self.generation = None
+        self._hold = None  # the generation's hold (gotpr.store.generations.hold)
         self._features = None
         self._questioner = None
 
@@ -154,6 +155,13 @@ class Locator:
                     return None
                 self._features = OsmFeatures.load(name, self.root)
         return self._features
+
+    def close(self) -> None:
+        """Let go of the generation the city was opened in, which pruning may then remove:
+        a locator closed before its first question or map may answer neither."""
+        if self._hold is not None:
+            self._hold.release()
+            self._hold = None
 
     def questioner(self):
         """The city's questions (:class:`gotpr.ask.questions.Questioner`, built on first
@@ -178,14 +186,18 @@ class Locator:
                 raise NotBuiltError(
                     f"city {city!r} is not built yet (no {table!r} table); run "
                     f"`gotpr build {city}` or materialize its assets in `dagster dev`")
-        # One generation for the graphs, the index and the geometry, kept until reopened.
+        # One generation for the graphs, the index and the geometry, kept until reopened,
+        # and held: what reads it later (the map features) finds it, however many
+        # generations are published and pruned meanwhile.
         with warehouse.pinned(city, root) as generation:
+            held = warehouse.hold(generation)
             retriever = Retriever.open(city, root, checkpoint=checkpoint).prepare()
             position = PositionModel.load(retriever.city, root)
         # the match and the refinement ask for the same label rows, one after the other
         retriever.sim = RememberLast(retriever.sim)
         locator = cls(retriever, position=position, calibrator=load_calibrator(), root=root)
         locator.generation = generation
+        locator._hold = held
         # spaCy's first call sets up its buffers: paid here, not by the first query
         locator.nlp(_WARM_UP)
         return locator

@@ -37,6 +37,7 @@ from __future__ import annotations
 import contextlib
 import contextvars
 import datetime as dt
+import fcntl
 import hashlib
 import json
 import multiprocessing
@@ -59,6 +60,8 @@ MANIFEST = "MANIFEST.json"
 TABLES_DIR = "tables"
 INDEX_DIR = "cell_index"
 PART = "part-0.parquet"
+#: Folder of a city holding one lock file per generation that readers hold (:func:`hold`).
+HOLDS_DIR = "holds"
 #: The tables of a refresh whose superseded versions stay queryable (``<table>_history``).
 HISTORY_TABLES: tuple[str, ...] = (
     "osm_features", "cells", "scene_nodes", "scene_edges", "scene_node_terms",
@@ -148,6 +151,71 @@ def pinned(base: Path, city: str, folder: Path | None = None) -> Iterator[Path |
         yield folder
     finally:
         _PINS.reset(token)
+
+
+class Hold:
+    """A process's shared lock on one published generation: :func:`prune` leaves a held
+    generation alone. Released by :meth:`release`, when the object is collected, or when
+    the process ends (the kernel drops the lock)."""
+
+    def __init__(self, gen: Path, fd: int):
+        self.generation = gen
+        self._fd: int | None = fd
+
+    def release(self) -> None:
+        fd, self._fd = self._fd, None
+        if fd is not None:
+            os.close(fd)
+
+    def __del__(self) -> None:
+        self.release()
+
+
+def _hold_file(gen: Path) -> Path:
+    return gen.parent / HOLDS_DIR / gen.name
+
+
+def hold(gen: Path) -> Hold:
+    """Hold the published generation ``gen`` for as long as the returned :class:`Hold`
+    lives: a reader that reads some of its files later (a server's map features) keeps
+    them, however many generations are published meanwhile.
+
+    Raises
+    ------
+    WarehouseError
+        ``gen`` was removed before the hold was taken (open the city again).
+    """
+    path = _hold_file(Path(gen))
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+    try:
+        # Waits for a prune that is removing this very generation, then sees it gone.
+        fcntl.flock(fd, fcntl.LOCK_SH)
+        if not Path(gen).is_dir():
+            raise WarehouseError(f"generation {Path(gen).name} of city "
+                                 f"{Path(gen).parent.name!r} was removed while it was "
+                                 "opened; open the city again")
+    except BaseException:
+        os.close(fd)
+        raise
+    return Hold(Path(gen), fd)
+
+
+def _remove_unheld(gen: Path) -> bool:
+    """Remove ``gen`` unless some process holds it (:func:`hold`); whether it was removed."""
+    path = _hold_file(gen)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+    try:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            return False
+        shutil.rmtree(gen, ignore_errors=True)
+        path.unlink(missing_ok=True)
+        return True
+    finally:
+        os.close(fd)
 
 
 def cities(base: Path) -> list[str]:
@@ -549,7 +617,8 @@ def publish(base: Path, city: str, run_id: str, *, snapshot_id: str | None = Non
 
 def prune(base: Path, city: str, *, keep: int) -> list[Path]:
     """Remove generations older than ``CURRENT`` beyond the newest ``keep`` of them that
-    hold distinct snapshots (the newest generation of each snapshot is the one kept)."""
+    hold distinct snapshots (the newest generation of each snapshot is the one kept),
+    except those a live reader holds (:func:`hold`); returns those removed."""
     name = current_name(base, city)
     older = [g for g in generations(base, city) if name and g.name < name]
     seen: set = {read_manifest(current(base, city)).get("snapshot_id")} if name else set()
@@ -559,10 +628,7 @@ def prune(base: Path, city: str, *, keep: int) -> list[Path]:
         if sid not in seen and len(keep_these) < keep:
             keep_these.append(gen)
             seen.add(sid)
-    gone = [g for g in older if g not in keep_these]
-    for gen in gone:
-        shutil.rmtree(gen, ignore_errors=True)
-    return gone
+    return [g for g in older if g not in keep_these and _remove_unheld(g)]
 
 
 def kept(base: Path, city: str) -> list[tuple[str, Path]]:

@@ -59,6 +59,12 @@ def pinned(city: str, warehouse: Path | None = None, *, folder: Path | None = No
     return generations.pinned(root(warehouse), city, folder)
 
 
+def hold(folder: Path | None) -> generations.Hold | None:
+    """Hold a generation ``pinned`` yielded so that pruning leaves it (None: a city in the
+    legacy layout, which has no generations)."""
+    return None if folder is None else generations.hold(folder)
+
+
 def partition_file(table: str, city: str, warehouse: Path | None = None) -> Path:
     """The Parquet file of one city partition of ``table`` (it may not exist yet)."""
     return partition_dir(table, city, warehouse) / PART_FILE

@@ -111,6 +111,13 @@ def _kept(city: str) -> str:
 def _failure(result, city: str, log: Path) -> BuildError:
     failures = [e for e in result.all_events if e.event_type_value == "STEP_FAILURE"]
     if not failures:
+        # A stop signal between two steps fails the run, not a step: Dagster records it
+        # on the run failure alone ("Execution was interrupted unexpectedly").
+        run_errors = [getattr(e.event_specific_data, "error", None)
+                      for e in result.all_events if e.is_run_failure]
+        if any("Interrupt" in _root_error(info)[0] for info in run_errors if info):
+            return BuildInterrupted(f"build of {city!r} interrupted between steps; "
+                                    f"{_kept(city)} (Dagster log {log})")
         return BuildError(f"build of {city!r} failed; {_kept(city)}; see the Dagster log {log}")
     event = failures[0]
     cls, message = _root_error(event.event_specific_data.error)

@@ -364,3 +364,37 @@ def test_a_write_into_a_missing_folder_names_the_target_not_the_temp_file(tmp_pa
     with pytest.raises(FileNotFoundError) as caught, atomic_file(target, parents=False) as tmp:
         tmp.write_text("<html>", encoding="utf-8")
     assert caught.value.filename == str(target) and ".tmp-" not in str(caught.value)
+
+
+def test_a_stop_between_two_steps_is_reported_as_an_interrupt(tmp_path, monkeypatch):
+    """A SIGTERM that lands after one step ended and before the next began fails the
+    Dagster run but no step: the build still says "interrupted" (exit 130), not
+    "failed". The stop is raised where the signal's KeyboardInterrupt would surface
+    then: in the first step's success hook, outside both steps."""
+    import dagster as dg
+
+    from gotpr.errors import BuildInterrupted
+    from pipelines.build import _failure
+
+    monkeypatch.setenv("GOTPR_WAREHOUSE", str(tmp_path / "wh"))
+
+    @dg.success_hook
+    def stop(context):
+        raise KeyboardInterrupt("SIGTERM")
+
+    @dg.asset
+    def first():
+        return 1
+
+    @dg.asset
+    def second(first):
+        return first + 1
+
+    result = dg.materialize([first.with_hooks({stop}), second], raise_on_error=False,
+                            instance=dg.DagsterInstance.ephemeral())
+    assert not result.success
+    assert not [e for e in result.all_events if e.event_type_value == "STEP_FAILURE"]
+    error = _failure(result, "kitti", tmp_path / "build.log")
+    assert isinstance(error, BuildInterrupted)
+    assert str(error) == ("build of 'kitti' interrupted between steps; nothing was published "
+                          f"(the city has no generation yet) (Dagster log {tmp_path}/build.log)")

@@ -158,7 +158,7 @@ class Hold:
     generation alone. Released by :meth:`release`, when the object is collected, or when
     the process ends (the kernel drops the lock)."""
 
-    def __init__(self, gen: Path, fd: int):
+    def __init__(self, gen: Path, fd: int | None):
         self.generation = gen
         self._fd: int | None = fd
 
@@ -180,14 +180,20 @@ def hold(gen: Path) -> Hold:
     lives: a reader that reads some of its files later (a server's map features) keeps
     them, however many generations are published meanwhile.
 
+    A process that may not write the city's folder (a read-only warehouse) holds
+    nothing: it cannot keep a pruner out.
+
     Raises
     ------
     WarehouseError
         ``gen`` was removed before the hold was taken (open the city again).
     """
     path = _hold_file(Path(gen))
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+    except OSError:  # a warehouse this process may only read: no hold, as before holds
+        return Hold(Path(gen), None)
     try:
         # Waits for a prune that is removing this very generation, then sees it gone.
         fcntl.flock(fd, fcntl.LOCK_SH)

@@ -98,6 +98,10 @@ def _evaluate_human(args) -> int:
 
     if args.full:
         raise GotprError("--full evaluates the generated queries; leave it out with --human")
+    if args.ask is not None:  # before the set is evaluated (minutes), not after
+        from gotpr.evaluate.ask import check_max_answers
+
+        check_max_answers(args.ask)
     from gotpr.threads import single_thread_inference
 
     single_thread_inference()  # answers as `gotpr locate` does
@@ -272,9 +276,10 @@ def cmd_locate(args) -> int:
 
     # Before the city and the models load (seconds): a typo is refused at once.
     check_request(args.method, args.top_k)
-    from gotpr.ask.session import check_answers, parse_answer
+    from gotpr.ask.session import check_answers, parse_answers
 
-    answers = [parse_answer(a) for a in args.answer or []]
+    # each --answer one answer or a comma-separated list of them, as /locate takes them
+    answers = [a for arg in args.answer or [] for a in parse_answers(arg)]
     check_answers(args.city, answers)
     single_thread_inference()  # one query: threads would only add hand-offs
     started = time.perf_counter()
@@ -428,8 +433,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="write an offline HTML map of the answers (inline SVG of the city's "
                         "streets, buildings, water and green; no tiles, no script)")
     p.add_argument("--answer", action="append", default=None, metavar="ID=yes|no|dontknow",
-                   help="answer a question this description was asked (repeatable); the "
-                        "answers re-rank the places")
+                   help="answer a question this description was asked (repeatable, or "
+                        "ID=yes,ID=no); the answers re-rank the places")
     p.set_defaults(func=cmd_locate)
 
     p = sub.add_parser("serve", help="answer descriptions over HTTP (cities loaded once)")

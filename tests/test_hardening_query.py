@@ -93,3 +93,31 @@ def test_cli_locate_reads_only_and_errors_are_one_line(built, monkeypatch, capsy
     assert rc == 2 and err.count("\n") == 1
     assert err.startswith("gotpr: error: No such file or directory") and "m.html" in err
     assert tree_hash(root) == before
+
+
+def test_a_text_with_no_object_asks_nothing(locator):
+    # the candidates are any cells then: no question can tell them apart
+    answer = locator.locate("?! ... ,;", top_k=3)
+    assert any("no object recognised" in note for note in answer.notes)
+    assert answer.questions == []
+    assert locator.locate("a bank beside a cafe", top_k=3).query_graph.n_nodes > 0
+
+
+def test_answers_and_ask_counts_are_checked_before_any_work(built, monkeypatch, capsys,
+                                                            tmp_path):
+    root, cities = built
+    monkeypatch.setenv("GOTPR_WAREHOUSE", str(root))
+    # one --answer may hold a list, as /locate's answers= does: each item is read
+    assert cli.main(["locate", CITY, "a cafe", "--answer", "q6f2c3bee3=yes,bad",
+                     "--cities-file", str(cities)]) == 2
+    err = capsys.readouterr().err
+    assert err == "gotpr: error: malformed answer 'bad': write ID=yes, ID=no or ID=dontknow\n"
+    human = tmp_path / "set.jsonl"
+    human.write_text(json.dumps({"id": "a", "lat": 49.012, "lon": 8.424, "text": "a cafe",
+                                 "has_names": False}) + "\n", encoding="utf-8")
+    for count in ("-1", "11"):
+        assert cli.main(["evaluate", CITY, "--human", str(human), "--ask", count,
+                         "--cities-file", str(cities)]) == 2
+        out, err = capsys.readouterr()
+        assert out == "" and err.count("\n") == 1
+        assert f"--ask must be between 0 and 10 questions, got {count}" in err

@@ -16,6 +16,7 @@ import numpy as np
 import pandas as pd
 
 from gotpr.ask.simulate import Caller, dialogue
+from gotpr.errors import GotprError
 from gotpr.scene.geometry import haversine_m
 
 #: Success radius of a position and the R@1 radius of the cell-level tables.
@@ -43,7 +44,6 @@ def evaluate_asking(locator, queries: pd.DataFrame, *, max_answers: int = 3,
     """
     questioner = locator.questioner()
     if questioner is None:
-        from gotpr.errors import GotprError
 
         raise GotprError("this city has no map features table; rebuild it to ask questions")
     records = []
@@ -69,6 +69,18 @@ def evaluate_asking(locator, queries: pd.DataFrame, *, max_answers: int = 3,
     return pd.DataFrame(records)
 
 
+#: Most answers a simulated caller gives per description: past a handful the table of
+#: successes after 0..N answers is no longer readable and each answer costs a round.
+MAX_ANSWERS = 10
+
+
+def check_max_answers(max_answers: int) -> None:
+    """Refuse an ``--ask`` count outside 0..:data:`MAX_ANSWERS` (before any work)."""
+    if not 0 <= max_answers <= MAX_ANSWERS:
+        raise GotprError(f"--ask must be between 0 and {MAX_ANSWERS} questions, "
+                         f"got {max_answers}")
+
+
 def ask_set(city: str, path, *, max_answers: int, cities_file: str | None = None, root=None,
             error_rates: Sequence[float] = ERROR_RATES, method: str = "hybrid"
             ) -> tuple[pd.DataFrame, pd.DataFrame]:
@@ -77,13 +89,11 @@ def ask_set(city: str, path, *, max_answers: int, cities_file: str | None = None
     Returns the :func:`asking_table` over the whole set (``split`` is ``all``) and the
     per-description rows.
     """
-    from gotpr.errors import GotprError
     from gotpr.evaluate.human import load_set
     from gotpr.evaluate.positions import check_in_city
     from gotpr.retrieval.locate import Locator
 
-    if max_answers < 0:
-        raise GotprError(f"--ask must be 0 or more questions, got {max_answers}")
+    check_max_answers(max_answers)
     queries = load_set(path).assign(split="all")
     locator = Locator.open(city, root=root, cities_file=cities_file)
     grid = locator.retriever.city

@@ -214,7 +214,8 @@ class Locator:
         ``answers`` (``[(question id, True | False | None), ...]`` or ``"ID=yes"``
         strings) re-rank the candidate places as soft evidence (:mod:`gotpr.ask`); with
         ``ask_questions`` the answer carries up to ``max_questions`` yes/no questions that
-        would tell its candidates apart, none when the top answer is confident.
+        would tell its candidates apart, none when the top answer is confident or the
+        text holds no object (the candidates are then any cells).
 
         Raises
         ------
@@ -224,11 +225,13 @@ class Locator:
         """
         check_request(method, top_k)
         answers = ask.check_answers(self.retriever.city.city, answers or [])
-        asking = bool(answers) or ask_questions
         shown_k = top_k
         started = time.perf_counter()
         parsed = parse_description(text, nlp=self.nlp, names=self.names)
         parse_ms = (time.perf_counter() - started) * 1000
+        # Nothing recognised: the candidates are any cells, no question tells them apart.
+        ask_questions = ask_questions and parsed.graph.n_nodes > 0
+        asking = bool(answers) or ask_questions
         notes = []
         city = self.retriever.city
         if top_k > len(city):

@@ -231,3 +231,41 @@ def test_term_lexicon_rows_are_the_computed_ones(tmp_path, monkeypatch):
     assert capped.row("bus stop") is not None and capped.row("cafe") is not None
     assert capped.row("bakery") is None
     assert np.array_equal(capped.row("cafe"), lexicon.row("cafe"))
+
+
+def test_a_name_is_matched_by_its_spelling_only(vecs):
+    # Helsinki's map: "Pastor" and "Deliberi" are restaurants' names, "Kamppi Chapel" a
+    # chapel's; "church" means the kind, and a name says nothing about what the place is.
+    terms = ["church", "chapel", "Pastor", "Deliberi", "Kamppi Chapel", "restaurant"]
+    is_name = [False, False, True, True, True, False]
+    plain = Similarity(vecs, terms)
+    assert plain(["church"], terms)[0][2] > 0.6  # the cosine alone: church ~ Pastor
+    sim = Similarity(vecs, terms)
+    sim.names_by_name(is_name)
+    church, pastor, chapel = sim(["church", "Pastor", "the kamppi chapel"], terms)
+    assert church[2] == church[3] == 0.0  # no semantic credit from a name
+    assert church[0] == 1.0 and church[1] == plain(["church"], terms)[0][1]  # kinds as before
+    assert pastor[2] == 1.0 and chapel[4] >= LEXICAL_GATE  # a name by its spelling
+    with pytest.raises(ValueError, match="is_name has"):
+        sim.names_by_name([True])
+
+
+def test_a_term_is_a_name_only_where_no_object_calls_it_its_kind():
+    import pandas as pd
+
+    from gotpr.scene.citygraphs import CityGraphs
+
+    cells = pd.DataFrame({"cell_id": [0], "lat": [60.0], "lon": [24.0], "split": ["train"]})
+    nodes = pd.DataFrame({
+        "cell_id": [0, 0, 0], "node_id": [0, 1, 2], "osm_type": ["node"] * 3,
+        "osm_id": [1, 2, 3], "label": ["Deliberi", "Parking", "parking"],
+        "name": ["Deliberi", "Parking", None], "east_m": [0.0, 5.0, 9.0],
+        "north_m": [0.0, 5.0, 9.0]})
+    edges = pd.DataFrame({"cell_id": [], "src": [], "dst": [], "relation": []})
+    terms = pd.DataFrame({"osm_type": ["node"] * 4, "osm_id": [1, 1, 2, 3],
+                          "term": ["Deliberi", "restaurant", "Parking", "parking"],
+                          "kind": ["name", "class", "name", "class"]})
+    city = CityGraphs.from_tables("t", cells, nodes, edges, terms)
+    flags = dict(zip(city.terms, city.term_is_name.tolist(), strict=True))
+    # "Parking" names one car park and is another's kind word: it stays a kind word
+    assert flags == {"Deliberi": True, "Parking": False, "restaurant": False}

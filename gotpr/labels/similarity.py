@@ -37,6 +37,7 @@ class Similarity:
         self._forgive_words: list[str] = []
         self._english: frozenset[str] = frozenset()
         self._known_words: set[str] = set()
+        self._semantic_mask: np.ndarray | None = None  # see names_by_name
         self._map_ref = map_labels  # callers pass the same list object on every query
         self._map_labels = list(map_labels) if map_labels is not None else None
         if self._map_labels is not None:
@@ -106,6 +107,23 @@ class Similarity:
                 out[i, row[0]] = row[1]
         return out
 
+    def names_by_name(self, is_name) -> None:
+        """Match the map labels flagged in ``is_name`` (a bool per map label: object names
+        that are no kind word) by their spelling only.
+
+        The semantic cosine of a kind word against a name says nothing about the object:
+        "church" is 0.7 from a restaurant called "Pastor". A name still matches its
+        spelling, a near-miss of it (:meth:`forgive_names`) and a text label holding it
+        ("Stockmann department store").
+        """
+        if self._map_labels is None or is_name is None:
+            return
+        mask = np.asarray(is_name, bool)
+        if mask.shape != (len(self._map_labels),):
+            raise ValueError(f"is_name has {mask.shape} entries for {len(self._map_labels)} "
+                             "map labels")
+        self._semantic_mask = None if not mask.any() else (~mask).astype(np.float32)
+
     def use_lexicon(self, lexicon: TermLexicon | None) -> bool:
         """Take the city's own terms' lexical rows from ``lexicon`` (computed at build time,
         stored with the cell index) if it was written for these map labels."""
@@ -127,6 +145,8 @@ class Similarity:
         # as rows than with a transposed view on the right.
         semantic = np.ascontiguousarray(
             (self._map_matrix @ self.vectors.vectors(text_labels).T).T)
+        if self._semantic_mask is not None:
+            semantic *= self._semantic_mask
         right_norm = self._map_norm
         # Against the city's own terms: people reuse words ("bus stop", "street"), so
         # each normalised text label's lexical row is computed once per session.

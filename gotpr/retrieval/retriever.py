@@ -151,6 +151,7 @@ class Retriever:
         sim = Similarity(vectors, city.terms)
         sim.use_lexicon(TermLexicon.load(index_dir(city_name, root) / TERM_LEXICAL_FILE))
         sim.forgive_names(name_columns(city), english_words())
+        sim.names_by_name(city.term_is_name)
         return cls(city, sim, model=model, builder=builder, index=index, query_encoder=encoder,
                    load_model=load_model)
 

@@ -43,6 +43,10 @@ class CityGraphs:
         :mod:`gotpr.scene.terms`), ``(n_cells, max_nodes, max_terms)`` indices into
         ``terms`` (-1 pads) and the number of cells holding each term. Without a
         ``scene_node_terms`` table (an older warehouse) a node's only term is its label.
+    term_is_name
+        Per term, whether it is only ever a name (some object's name, brand or operator,
+        and no object's kind word): "Deliberi" is, "Parking" is not when some car park's
+        kind word is "parking".
     """
 
     city: str
@@ -59,6 +63,7 @@ class CityGraphs:
     terms: list[str]
     term_idx: np.ndarray
     term_df: np.ndarray
+    term_is_name: np.ndarray | None = None
     _combos: tuple | None = field(default=None, repr=False)
     _combo_nodes: dict = field(default_factory=dict, repr=False)
     _edge_groups: dict | None = field(default=None, repr=False)
@@ -81,13 +86,14 @@ class CityGraphs:
         pos[rows, cols, 1] = nodes["north_m"].to_numpy()
         pairs = pd.DataFrame({"cell": rows, "label": codes}).drop_duplicates()
         df = np.bincount(pairs["label"], minlength=len(labels)).astype(np.float32)
-        term_list, term_idx, term_df = _term_layout(nodes, rows, cols, width, len(cells), terms)
+        term_list, term_idx, term_df, is_name = _term_layout(nodes, rows, cols, width,
+                                                             len(cells), terms)
         return cls(
             city=city, cell_ids=cells["cell_id"].to_numpy(np.int64),
             lat=cells["lat"].to_numpy(float), lon=cells["lon"].to_numpy(float),
             split=cells["split"].to_numpy(dtype=object), labels=list(labels),
             label_idx=label_idx, pos=pos, df=df, nodes=nodes, edges=edges,
-            terms=term_list, term_idx=term_idx, term_df=term_df,
+            terms=term_list, term_idx=term_idx, term_df=term_df, term_is_name=is_name,
         )
 
     @classmethod
@@ -235,6 +241,9 @@ def _distinct_rows(flat: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return combos, inverse
 
 
+#: Term kinds of :mod:`gotpr.scene.terms` that name one object rather than say what it is.
+_NAME_KINDS = ("name", "brand", "operator")
+
 #: A node keeps at most this many descriptors for matching (label first, then names,
 #: then kinds in the order :func:`gotpr.scene.terms.element_terms` gives them).
 _MAX_TERMS = 8
@@ -242,19 +251,28 @@ _MAX_TERMS = 8
 
 def _term_layout(nodes: pd.DataFrame, rows: np.ndarray, cols: np.ndarray, width: int,
                  n_cells: int, terms: pd.DataFrame | None):
-    """Distinct terms, the ``(cells, nodes, terms)`` index array and per-term cell counts."""
-    long = pd.DataFrame({"row": rows, "col": cols, "term": nodes["label"].to_numpy(object),
-                         "order": 0})
+    """Distinct terms, the ``(cells, nodes, terms)`` index array, per-term cell counts and
+    whether each term is only ever a name (see :class:`CityGraphs`)."""
+    label = nodes["label"].to_numpy(object)
+    named = nodes["name"].to_numpy(object) == label if "name" in nodes.columns else \
+        np.zeros(len(nodes), bool)
+    long = pd.DataFrame({"row": rows, "col": cols, "term": label, "order": 0,
+                         "is_name": named.astype(bool)})
     if terms is not None and len(terms):
         t = terms[["osm_type", "osm_id", "term"]].copy()
+        t["is_name"] = (terms["kind"].isin(_NAME_KINDS).to_numpy() if "kind" in terms.columns
+                        else False)
         t["order"] = t.groupby(["osm_type", "osm_id"]).cumcount() + 1
         keyed = pd.DataFrame({"row": rows, "col": cols, "osm_type": nodes["osm_type"].to_numpy(),
                               "osm_id": nodes["osm_id"].to_numpy()})
         extra = keyed.merge(t, on=["osm_type", "osm_id"], how="inner")
-        long = pd.concat([long, extra[["row", "col", "term", "order"]]], ignore_index=True)
+        long = pd.concat([long, extra[["row", "col", "term", "order", "is_name"]]],
+                         ignore_index=True)
     # One spelling per term: "Church" and "church" are the same descriptor.
     long["key"] = long["term"].astype(str).str.strip().str.lower()
     long = long[long["key"] != ""]
+    # a name is a name where every object holding it calls itself so (before the cut below)
+    only_name = long.groupby("key")["is_name"].all()
     long = long.sort_values(["row", "col", "order"], kind="stable")
     long = long.drop_duplicates(["row", "col", "key"])
     long["slot"] = long.groupby(["row", "col"]).cumcount()
@@ -267,4 +285,5 @@ def _term_layout(nodes: pd.DataFrame, rows: np.ndarray, cols: np.ndarray, width:
     idx[long["row"].to_numpy(), long["col"].to_numpy(), long["slot"].to_numpy()] = codes
     pairs = pd.DataFrame({"cell": long["row"].to_numpy(), "term": codes}).drop_duplicates()
     df = np.bincount(pairs["term"], minlength=len(term_list)).astype(np.float32)
-    return [str(t) for t in term_list], idx, df
+    is_name = only_name.reindex(keys).fillna(False).to_numpy(bool)
+    return [str(t) for t in term_list], idx, df, is_name

@@ -18,6 +18,7 @@ PACKAGE_DATA = {
     "models": "models",
     "human_dev": "bench/data/human_dev",
     "human_hurried": "bench/data/human_hurried",
+    "human_more": "bench/data/human_more",
 }
 
 

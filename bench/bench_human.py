@@ -4,11 +4,13 @@ Builds each dev region (its dense centre, 50 m spacing) through Dagster up to th
 index, then ranks every hand-written description of that region with each method and
 prints R@1/5/10 for named and name-free descriptions, ``tune`` and ``check`` halves,
 with per-method latency beside parse alone (measured in the same run). ``--set`` picks
-the clean set (written with care), the hurried one (typed as on a phone, issue 21) or
-both side by side (the default; a ``set`` column). Then answers each description as
-``gotpr locate`` does and prints the top answer's error (within 10/25/40 m, median), any
-of the top 5 within 25 m and the confidence's calibration (ECE, accuracy and coverage at
->= 0.8) beside the cell-centre figures (the before), per set.
+the clean set (written with care), the hurried one (typed as on a phone, issue 21), the
+held-out one (``more``: careful, at new spots, ``bench/data/human_more``), ``both``
+(clean and hurried side by side, the default; a ``set`` column) or ``all`` three. Then
+answers each description as ``gotpr locate`` does and prints the top answer's error
+(within 10/25/40 m, median), any of the top 5 within 25 m and the confidence's
+calibration (ECE, accuracy and coverage at >= 0.8) beside the cell-centre figures (the
+before), per set.
 ``--ask N`` then lets a simulated caller at each spot answer up to N questions
 (truthfully and with 10 % wrong answers; :mod:`gotpr.evaluate.ask`) and prints success
 within 25 m and R@1 within 40 m after 0..N answers and the mean number asked.
@@ -37,6 +39,13 @@ import numpy as np
 import pandas as pd
 
 DEFAULT_METHODS = ["hybrid", "match", "rerank", "bm25", "bm25_dir"]
+#: ``--set`` names that stand for several sets. ``both`` keeps its meaning from before the
+#: held-out set existed, so figures quoted with it stay comparable.
+SET_CHOICES = {"both": ["clean", "hurried"], "all": ["clean", "hurried", "more"]}
+
+
+def _set_names(which: str) -> list[str]:
+    return SET_CHOICES.get(which, [which])
 
 
 def main() -> None:
@@ -44,9 +53,10 @@ def main() -> None:
     ap.add_argument("--regions", nargs="*", default=None)
     ap.add_argument("--methods", nargs="*", default=DEFAULT_METHODS)
     ap.add_argument("--split", choices=["tune", "check", "both"], default="both")
-    ap.add_argument("--set", dest="which", choices=["clean", "hurried", "both"],
-                    default=None, help="which hand-written set (default both; with "
-                                       "--ask-only, clean)")
+    ap.add_argument("--set", dest="which", choices=[*SET_CHOICES, "clean", "hurried", "more"],
+                    default=None, help="which hand-written set: both = clean + hurried "
+                                       "(the default; with --ask-only, clean), all = "
+                                       "clean + hurried + more")
     ap.add_argument("--skip-build", action="store_true", help="reuse built dev cities")
     ap.add_argument("--show-misses", metavar="METHOD", default=None,
                     help="print each description METHOD missed at R@1, with its parse "
@@ -66,6 +76,9 @@ def main() -> None:
     args.which = args.which or "both"
     if args.fit_confidence and args.split != "both":
         ap.error("--fit-confidence needs both halves (fit on tune, report check)")
+    if args.fit_confidence and "more" in _set_names(args.which):
+        ap.error("--fit-confidence fits on clean and hurried only: the held-out set "
+                 "(more) is not tuned on")
     os.environ.setdefault("HF_HUB_OFFLINE", "1")
     os.environ.setdefault("GOTPR_WAREHOUSE", str(Path(tempfile.gettempdir()) / "gotpr_human_wh"))
     from gotpr.evaluate import human, positions
@@ -80,7 +93,7 @@ def main() -> None:
     from gotpr.threads import single_thread_inference
     from pipelines.build import build_city
 
-    names = ["clean", "hurried"] if args.which == "both" else [args.which]
+    names = _set_names(args.which)
     sets = {name: human.load_set(human.set_path(name)) for name in names}
     if args.split != "both":
         sets = {name: q[q["split"] == args.split] for name, q in sets.items()}
@@ -166,9 +179,12 @@ def main() -> None:
     if calibrator is not None:
         from assets.human import reliability_png
 
-        png = reliability_png(per_position[per_position["set"] == "clean"],
-                              warehouse.artifact_dir("all")
-                              / "bench_human_reliability.png", title="dev set")
+        # The clean set's diagram when it was run, else the first set's (its own file).
+        first = names[0]
+        stem = "bench_human_reliability" + ("" if first == "clean" else f"_{first}")
+        png = reliability_png(per_position[per_position["set"] == first],
+                              warehouse.artifact_dir("all") / f"{stem}.png",
+                              title="dev set" if first == "clean" else f"{first} set")
         print(f"reliability diagram: {png}")
 
 
@@ -177,7 +193,7 @@ def _ask_only(args) -> None:
 
     cities_path = Path(os.environ["GOTPR_WAREHOUSE"]) / "human_dev_cities.toml"
     which = args.which or "clean"
-    for name in ["clean", "hurried"] if which == "both" else [which]:
+    for name in _set_names(which):
         queries = human.load_set(human.set_path(name))
         if args.split != "both":
             queries = queries[queries["split"] == args.split]

@@ -19,6 +19,7 @@ PACKAGE_DATA: dict[str, str] = {
     "models": "models",  # the committed checkpoints and their cards
     "human_dev": "bench/data/human_dev",  # the hand-written development set
     "human_hurried": "bench/data/human_hurried",  # its hurried rewording
+    "human_more": "bench/data/human_more",  # held-out careful descriptions, new spots
 }
 
 

@@ -49,8 +49,9 @@ MARGIN_DEG = 0.0015
 
 #: The hand-written sets by name: ``clean`` written with care, ``hurried`` typed as on a
 #: phone in a hurry (lowercase, shorthand, typos; issue 21), at other spots of the same
-#: five regions.
-SETS = {"clean": "human_dev", "hurried": "human_hurried"}
+#: five regions, and ``more``: careful descriptions at further spots, 150 m or more from
+#: every spot of the other two, held out (nothing was tuned on it when it was written).
+SETS = {"clean": "human_dev", "hurried": "human_hurried", "more": "human_more"}
 
 
 def _dev_set_dir(name: str = "clean") -> Path:

@@ -2,7 +2,8 @@
 
 Reads the dev-region cities of a warehouse built by ``bench/bench_human.py`` (cells,
 scene nodes/edges/terms, osm features), keeps train/val-split cells farther than
-``--exclude-m`` from every hand-written development spot (tune and check, both sets),
+``--exclude-m`` from every hand-written development spot (tune and check, every set:
+clean, hurried and the held-out ``more``, so that its places stay unseen; ``--exclude-sets``),
 writes person-like sentences for them (:mod:`gotpr.model.human_like`) and, with
 ``--generated-per-cell``, generated-tier descriptions of the same cells
 (:func:`gotpr.text.describe.generate_descriptions`), parses each with the real parser,
@@ -154,6 +155,10 @@ def main() -> None:
     ap.add_argument("--epochs", type=int, default=6)
     ap.add_argument("--max-seconds", type=float, default=600.0)
     ap.add_argument("--exclude-m", type=float, default=150.0)
+    ap.add_argument("--exclude-sets", nargs="+", default=["clean", "hurried", "more"],
+                    help="hand-written sets whose spots the training cells keep away from "
+                         "(the committed checkpoint was made with clean hurried: 'more' "
+                         "did not exist)")
     ap.add_argument("--lr", type=float, default=5e-4)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--neighbour-batches", action="store_true",
@@ -181,7 +186,7 @@ def main() -> None:
     from gotpr.retrieval.paths import checkpoint_path, label_vectors_path
 
     torch.set_num_threads(2)
-    spots = pd.concat([human.load_set(human.set_path(n)) for n in ("clean", "hurried")])
+    spots = pd.concat([human.load_set(human.set_path(n)) for n in args.exclude_sets])
     t0 = time.perf_counter()
     if args.pairs_cache is not None and args.pairs_cache.exists():
         with args.pairs_cache.open("rb") as f:
@@ -245,7 +250,8 @@ def main() -> None:
         "seed": args.seed, "loss": "infonce", "lr": args.lr,
         "init": (args.init or "models/gotpr-embedder.pt") + " (fine-tuned)"
         if args.init != "none" else "fresh",
-        "exclude_m": args.exclude_m, "neighbour_batches": args.neighbour_batches,
+        "exclude_m": args.exclude_m, "exclude_sets": list(args.exclude_sets),
+        "neighbour_batches": args.neighbour_batches,
         "keep_best": args.keep_best, "data_stats": stats_all,
         "term_weight": model.config.term_weight,
         "parameters": n_parameters(model), "data_seconds": round(data_s, 1),

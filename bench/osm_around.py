@@ -7,6 +7,10 @@ as if standing there.
 
     python bench/osm_around.py krems --spots 40          # candidate spots with many features
     python bench/osm_around.py krems 48.4101 15.6012     # what is around one spot
+    python bench/osm_around.py krems --free-spots 17     # spread spots away from the sets
+
+``--free-spots`` is how ``bench/data/human_more`` chose its spots: it reads the built dev
+city's cell points (``GOTPR_WAREHOUSE``) and the clean and hurried sets, nothing else.
 """
 
 from __future__ import annotations
@@ -98,6 +102,68 @@ def spots(region: str, n: int, seed: int, min_features: int, radius: float) -> l
     return out
 
 
+def free_spots(region: str, n: int, *, away_m: float = 155.0, gap_m: float = 90.0,
+               min_features: int = 3, cell_m: float = 30.0, step_m: float = 30.0,
+               in_city: bool = False) -> list[tuple]:
+    """Up to ``n`` spots spread over the region, away from the clean and hurried spots.
+
+    Grid points ``step_m`` apart over the region's box (``in_city``: the dev city's area,
+    the box plus ``MARGIN_DEG``, kept 0.0005 deg inside its edge) are kept when they lie
+    ``away_m`` or more from every clean and hurried spot, within ``cell_m`` of a cell
+    point of the built city and with ``min_features`` mapped features (boundaries and
+    land use left out) within 50 m. The first spot is the most feature-rich; each next
+    one maximises its distance to those taken (counted up to 300 m) plus 8 m a feature
+    (up to 20), never nearer than ``gap_m``.
+    """
+    from gotpr.evaluate import human
+    from gotpr.scene.geometry import haversine_m
+    from gotpr.store import warehouse
+
+    s, w, n_, e = DEV_BOXES[region]
+    if in_city:
+        m = human.MARGIN_DEG - 0.0005
+        s, w, n_, e = s - m, w - m, n_ + m, e + m
+    old = [human.load_set(human.set_path(name)) for name in ("clean", "hurried")]
+    old = [q[q["region"] == region] for q in old]
+    old_lat = np.concatenate([q["lat"].to_numpy() for q in old])
+    old_lon = np.concatenate([q["lon"].to_numpy() for q in old])
+    cells = warehouse.read_table("cells", human.DEV_CITY_PREFIX + region)
+    frame = features(region)
+    tags = frame["tags"].map(json.loads)
+    frame = frame[tags.map(lambda t: not ("boundary" in t or "landuse" in t
+                                          or "admin_level" in t))]
+    mlat = 111_320.0
+    mlon = mlat * math.cos(math.radians((s + n_) / 2))
+    tree = shapely.STRtree(shapely.transform(
+        np.asarray(frame.geometry.values),
+        lambda xy: np.column_stack(((xy[:, 0] - w) * mlon, (xy[:, 1] - s) * mlat))))
+    pool = []
+    for lat in np.arange(s + 0.0003, n_ - 0.0003, step_m / mlat):
+        for lon in np.arange(w + 0.0003, e - 0.0003, step_m / mlon):
+            if haversine_m(lat, lon, old_lat, old_lon).min() < away_m:
+                continue
+            if haversine_m(lat, lon, cells["lat"].to_numpy(),
+                           cells["lon"].to_numpy()).min() > cell_m:
+                continue
+            point = shapely.Point((lon - w) * mlon, (lat - s) * mlat)
+            k = len(tree.query(point, predicate="dwithin", distance=50))
+            if k >= min_features:
+                pool.append((lat, lon, k))
+    if not pool:
+        return []
+    lat, lon, k = (np.asarray(col) for col in zip(*pool, strict=True))
+    chosen = [int(np.argmax(k))]
+    dist = haversine_m(lat[chosen[0]], lon[chosen[0]], lat, lon)
+    while len(chosen) < n:
+        score = np.where(dist >= gap_m, np.minimum(dist, 300) + 8 * np.minimum(k, 20), -1)
+        i = int(np.argmax(score))
+        if score[i] < 0:
+            break
+        chosen.append(i)
+        dist = np.minimum(dist, haversine_m(lat[i], lon[i], lat, lon))
+    return [(round(float(lat[i]), 6), round(float(lon[i]), 6), int(k[i])) for i in chosen]
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("region", choices=sorted(REGIONS))
@@ -106,8 +172,23 @@ def main() -> None:
     ap.add_argument("--radius", type=float, default=60.0)
     ap.add_argument("--spots", type=int, default=0, help="list N candidate spots")
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--min-features", type=int, default=8)
+    ap.add_argument("--min-features", type=int, default=None,
+                    help="features within the radius a spot needs (default 8; with "
+                         "--free-spots 3 within 50 m)")
+    ap.add_argument("--free-spots", type=int, default=0,
+                    help="list N spread spots 155 m or more from every clean and hurried "
+                         "spot (reads the built dev city's cells)")
+    ap.add_argument("--in-city", action="store_true",
+                    help="with --free-spots: search the dev city's area, not only its box")
     args = ap.parse_args()
+    if args.free_spots:
+        for lat, lon, k in free_spots(args.region, args.free_spots, in_city=args.in_city,
+                                      min_features=3 if args.min_features is None
+                                      else args.min_features):
+            print(f"{lat:.6f} {lon:.6f}  ({k} features within 50 m)")
+        return
+    if args.min_features is None:
+        args.min_features = 8
     if args.spots:
         for lat, lon, k in spots(args.region, args.spots, args.seed, args.min_features,
                                  args.radius):

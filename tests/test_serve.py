@@ -515,3 +515,27 @@ def test_a_served_city_keeps_its_generation_through_later_publishes(kitti_copy):
         _stop(proc)
     local.close()
     assert opened.name in _republish(kitti_copy, "t6")["pruned"] and not opened.exists()
+
+
+def test_why_names_an_object_only_for_a_label_of_its_kind(locator):
+    """Every object "why" names is like the text's word (label similarity 0.5 or more
+    with one of its descriptors), though weaker likenesses still score: "a church" is
+    never answered with a restaurant's name. The confidence is the same as before the
+    weak ones were left out (it reads them all)."""
+    from gotpr.position.refine import WHY_MIN_SIMILARITY
+
+    city, sim = locator.retriever.city, locator.retriever.sim
+    cell_of = {(t, int(i)): (r, c) for r, c, t, i in zip(
+        city.nodes["cell_id"].map(dict(zip(city.cell_ids.tolist(), range(len(city))))),
+        city.nodes["node_id"], city.nodes["osm_type"], city.nodes["osm_id"], strict=True)}
+    shown = 0
+    for text in [*TEXTS, "a restaurant south of me and a church to my west",
+                 "a school to my north, a playground beside it"]:
+        answer = locator.locate(text, top_k=5)
+        for result in answer.results:
+            for m in result.matches:
+                row, col = cell_of[(m.osm_type, m.osm_id)]
+                terms = [city.terms[t] for t in city.term_idx[row, col] if t >= 0]
+                assert sim([m.query_label], terms).max() >= WHY_MIN_SIMILARITY, (text, m)
+                shown += 1
+    assert shown > 10

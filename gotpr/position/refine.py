@@ -12,6 +12,7 @@ probability mass; non-maximum suppression picks distinct places (no two within
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
@@ -32,6 +33,10 @@ from gotpr.position.relations import FineParams, FineScorer, fine_notes, street_
 from gotpr.retrieval.match import MatchParams, directed_relations, object_credits
 from gotpr.scene.citygraphs import CityGraphs
 from gotpr.scene.graph import SceneGraph
+
+#: "Why" names a map object as one the text mentions from this label similarity on (the
+#: match credits likenesses from ``MatchParams.sim_floor``, lower).
+WHY_MIN_SIMILARITY = 0.5
 
 
 @dataclass(frozen=True)
@@ -233,19 +238,26 @@ class PositionModel:
             kept, lat, lon = kept[order], np.asarray(lat)[order], np.asarray(lon)[order]
             shares, radii = [shares[i] for i in order], [radii[i] for i in order]
         here_scored = Scored(total=fine_total[kept], credit=[f[kept] for f in scored.credit])
-        matches = explain_points(text, objects, here_scored.credit, seen.disp[kept], cand.local,
-                                 cand.elems, self.describe, explain_match,
-                                 directed_relations(text.edges),
-                                 fine=[fine_notes(scored.fine, j) for j in kept],
-                                 fine_pairs=frozenset(p for t in scored.fine for p in t.pairs))
+        why = functools.partial(explain_points, text, objects, disp=seen.disp[kept],
+                                local=cand.local, elems=cand.elems, describe=self.describe,
+                                match=explain_match, relations=directed_relations(text.edges),
+                                fine=[fine_notes(scored.fine, j) for j in kept],
+                                fine_pairs=frozenset(p for t in scored.fine for p in t.pairs))
+        matches = why(credit=here_scored.credit)  # what the confidence reads
+        # What "why" names as the object the text mentions: only a label of that kind. A
+        # weak likeness of two kinds ("church" ~ "restaurant") still scores, but a
+        # restaurant is not shown as the church.
+        least = (WHY_MIN_SIMILARITY - explain_match.sim_floor) / (1.0 - explain_match.sim_floor)
+        shown = why(credit=[np.where(c[None, :] >= least, f, 0.0)
+                            for f, c in zip(here_scored.credit, cand.credit, strict=True)])
         rows_of = head[fine_near[kept]].tolist()
         places = [Place(lat=la, lon=lo, row=r, score=sc, prob=round(sh, 4),
                         radius_m=round(rad, 1), matches=m)
                   for la, lo, r, sc, sh, rad, m in zip(
                       lat.tolist(), lon.tolist(), rows_of, fine_total[kept].tolist(), shares,
-                      radii, matches, strict=True)]
-        features = _features(places, text, objects, here_scored, cand, self._named, pts, prob,
-                             head_scores)
+                      radii, shown, strict=True)]
+        features = _features(places, matches[0], text, objects, here_scored, cand, self._named,
+                             pts, prob, head_scores)
         pts_lat, pts_lon = self.geo.to_latlon(pts)
         spread = Spread(lat=pts_lat, lon=pts_lon, logit=total / params.temperature,
                         place_logit=fine_total[kept] / params.temperature)
@@ -368,13 +380,15 @@ def _mass_radii(pts: np.ndarray, prob: np.ndarray, owner: np.ndarray, xy: np.nda
     return shares, radii
 
 
-def _features(places, text, objects, here_scored, cand, named, pts, prob, head_scores):
-    """Uncalibrated evidence behind the top answer (the calibrator's inputs)."""
+def _features(places, top_matches, text, objects, here_scored, cand, named, pts, prob,
+              head_scores):
+    """Uncalibrated evidence behind the top answer (the calibrator's inputs);
+    ``top_matches`` are its matches before "why" leaves out the weak ones."""
     top = places[0]
     second = places[1] if len(places) > 1 else None
     matched = [float(f[0].max()) if f.shape[1] else 0.0 for f in here_scored.credit]
-    held = sum(len(m.held) for m in top.matches)
-    failed = sum(len(m.failed) for m in top.matches)
+    held = sum(len(m.held) for m in top_matches)
+    failed = sum(len(m.failed) for m in top_matches)
     names = 0.0
     for t, f in enumerate(here_scored.credit):
         if f.shape[1] and f[0].max() >= 0.8:

@@ -425,7 +425,7 @@ def test_a_spot_off_the_cell_point_is_found_from_its_distances_and_directions(bu
             continue
         parts = []
         for k in order:
-            east, north = seen.disp[0, k]
+            east, north = seen.east[0, k], seen.north[0, k]
             word = compass[int((np.degrees(np.arctan2(east, north)) % 360 + 22.5) // 45) % 8]
             label = loc.position.describe(int(elems[k]))[0]
             parts.append(f"{label} is about {seen.dist[0, k]:.0f} m {word} of me")

@@ -87,19 +87,36 @@ class Objects:
 @dataclass
 class View:
     """What each point sees of each candidate: ``dist`` ``(P, E)`` metres to its nearest
-    part (0 inside an area) and ``disp`` ``(P, E, 2)`` the offset to that part, also as
-    its east and north components ``east``, ``north`` ``(P, E)`` (contiguous, for the
-    column gathers of the scoring)."""
+    part (0 inside an area) and the offset to that part as its east and north components
+    ``east``, ``north`` ``(P, E)`` (contiguous, for the column gathers of the scoring).
+    The offsets as ``(.., 2)`` vectors are derived from the two (:meth:`offsets`,
+    :meth:`disp_at`, :attr:`disp`), never stored beside them."""
 
     dist: np.ndarray
-    disp: np.ndarray
-    east: np.ndarray | None = None
-    north: np.ndarray | None = None
+    east: np.ndarray
+    north: np.ndarray
 
-    def __post_init__(self) -> None:
-        if self.east is None:
-            self.east = np.ascontiguousarray(self.disp[..., 0])
-            self.north = np.ascontiguousarray(self.disp[..., 1])
+    @classmethod
+    def nothing(cls, n_points: int, n_elems: int) -> View:
+        """A view in which no candidate is seen (at infinity, no offset)."""
+        zero = np.zeros((n_points, n_elems), np.float32)
+        return cls(np.full((n_points, n_elems), np.inf, np.float32), zero, zero.copy())
+
+    @property
+    def disp(self) -> np.ndarray:
+        """``(P, E, 2)`` every offset (a new array each time: read it once)."""
+        return np.stack([self.east, self.north], axis=2)
+
+    def disp_at(self, rows) -> np.ndarray:
+        """``(K, E, 2)`` the offsets seen from the points ``rows``."""
+        return np.stack([self.east[rows], self.north[rows]], axis=2)
+
+    def offsets(self, cols: np.ndarray, idx: np.ndarray) -> np.ndarray:
+        """``(P, m, 2)``: from each point, the offsets to the candidates ``cols[idx[p]]``
+        (``cols`` columns of the view, ``idx`` ``(P, m)`` positions in ``cols``)."""
+        rows = np.arange(len(idx))[:, None]
+        return np.stack([self.east[:, cols][rows, idx], self.north[:, cols][rows, idx]],
+                        axis=2)
 
 
 def lattice_points(centres: np.ndarray, params: LatticeParams) -> np.ndarray:
@@ -147,10 +164,10 @@ def view(points: np.ndarray, geo: CityGeometry, elems: np.ndarray,
     """Distances and offsets from each of ``points`` to each of ``elems``."""
     n_p, n_e = len(points), len(elems)
     if n_p == 0 or n_e == 0:
-        return View(np.full((n_p, n_e), np.inf, np.float32), np.zeros((n_p, n_e, 2), np.float32))
+        return View.nothing(n_p, n_e)
     seg, owner = _kept_segments(points, geo, elems, params)
     if not len(seg):
-        return View(np.full((n_p, n_e), np.inf, np.float32), np.zeros((n_p, n_e, 2), np.float32))
+        return View.nothing(n_p, n_e)
     tab = geo.table
     ax, ay, abx, aby, inv = (c[seg] for c in (tab.ax, tab.ay, tab.abx, tab.aby, tab.inv))
     px = points[:, 0:1].astype(np.float32)
@@ -202,7 +219,7 @@ def view(points: np.ndarray, geo: CityGeometry, elems: np.ndarray,
         dist[p_in, e_in] = 0.0
         east[p_in, e_in] = 0.0
         north[p_in, e_in] = 0.0
-    return View(dist, np.stack([east, north], axis=2), east, north)
+    return View(dist, east, north)
 
 
 def _kept_segments(points: np.ndarray, geo: CityGeometry, elems: np.ndarray,
@@ -306,9 +323,8 @@ def score_points(text: SceneGraph, objects: list[int], weight: np.ndarray, cand:
             else:
                 ia, fa = _top(credit[a], params.pair_top)
                 ib, fb = _top(credit[b], params.pair_top)
-                rows = np.arange(n_p)[:, None]
-                pa = seen.disp[:, cand.local[a]][rows, ia]  # (P, m, 2), offsets from p
-                pb = seen.disp[:, cand.local[b]][rows, ib]
+                pa = seen.offsets(cand.local[a], ia)  # (P, m, 2), offsets from p
+                pb = seen.offsets(cand.local[b], ib)
                 d = pa[:, :, None, :] - pb[:, None, :, :]
                 both = fa[:, :, None] * fb[:, None, :]
                 score = (both * _credit(d, relation, match, params)).max(axis=(1, 2))

@@ -233,7 +233,7 @@ class PositionModel:
             kept, lat, lon = kept[order], np.asarray(lat)[order], np.asarray(lon)[order]
             shares, radii = [shares[i] for i in order], [radii[i] for i in order]
         here_scored = Scored(total=fine_total[kept], credit=[f[kept] for f in scored.credit])
-        matches = explain_points(text, objects, here_scored.credit, seen.disp[kept], cand.local,
+        matches = explain_points(text, objects, here_scored.credit, seen.disp_at(kept), cand.local,
                                  cand.elems, self.describe, explain_match,
                                  directed_relations(text.edges),
                                  fine=[fine_notes(scored.fine, j) for j in kept],

@@ -274,7 +274,7 @@ class FineScorer:
         idx, f = _top(credit[k], p.top)
         rows = np.arange(n_p)[:, None]
         loc = self.cand.local[k]
-        disp = seen.disp[:, loc][rows, idx]  # (P, m, 2)
+        disp = seen.offsets(loc, idx)  # (P, m, 2)
         dist = seen.dist[:, loc][rows, idx]
         near = _ramp(dist, p.across_zero_m[0], p.across_near_m)
         far = 1.0 - _ramp(dist, p.across_far_m, p.across_zero_m[1])
@@ -390,7 +390,6 @@ class FineScorer:
     def _between(self, r, points, seen, credit) -> Term | None:
         obs = self.text.observer
         n_p = len(points)
-        rows = np.arange(n_p)[:, None]
         p = self.params
         ends = [n for n in r.grounds]
         words = "between " + " and ".join(
@@ -407,7 +406,7 @@ class FineScorer:
                 return None
             idx, f = _top(credit[k], m)
             loc = self.cand.local[k]
-            return seen.disp[:, loc][rows, idx], f, np.asarray(loc)[idx]
+            return seen.offsets(loc, idx), f, np.asarray(loc)[idx]
 
         centre = near_parts(r.figure, p.top)
         if len(ends) == 1:

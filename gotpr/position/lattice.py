@@ -288,14 +288,15 @@ class Scored:
 
 def score_points(text: SceneGraph, objects: list[int], weight: np.ndarray, cand: Objects,
                  seen: View, match: MatchParams, params: LatticeParams, *,
-                 points: np.ndarray | None = None, fine=None) -> Scored:
+                 points: np.ndarray | None = None, fine=None, explain: bool = True) -> Scored:
     """The structured match score of the description from each point of ``seen``.
 
     As :func:`gotpr.retrieval.match.match_scores`: the weighted mean over text objects
     of their best candidate's credit, plus ``relation_weight`` times the weighted mean
     relation credit; positions are the candidates' nearest parts from the point.
     ``fine`` (a :class:`gotpr.position.relations.FineScorer`, with ``points``) adds the
-    finer relations to that mean, in place of the ``near`` edges they stand for.
+    finer relations to that mean, in place of the ``near`` edges they stand for;
+    ``explain`` False leaves out those that weigh nothing (nobody reads their terms).
     """
     n_p = seen.dist.shape[0]
     prox = proximity(seen.dist, match, params)
@@ -303,7 +304,7 @@ def score_points(text: SceneGraph, objects: list[int], weight: np.ndarray, cand:
     best = np.stack([f.max(axis=1) if f.shape[1] else np.zeros(n_p, np.float32)
                      for f in credit], axis=1)  # (P, T)
     total = (best * weight[None, :]).sum(axis=1) / weight.sum()
-    fine_terms = fine.terms(points, seen, credit) if fine is not None else []
+    fine_terms = fine.terms(points, seen, credit, explain=explain) if fine is not None else []
     if not text.edges and not fine_terms:
         return Scored(total.astype(np.float32), credit)
     skip = fine.skipped_near() if fine is not None else set()

@@ -181,19 +181,15 @@ class PositionModel:
         lat_p = params.lattice
         fine_scorer = self._fine_scorer(text, objects, weight, cand, centres, params)
 
-        def total_at(pts: np.ndarray):
+        def total_at(pts: np.ndarray, *, explain: bool = True):
             seen = view(pts, self.geo, cand.elems, lat_p)
             scored = score_points(text, objects, weight, cand, seen, match, lat_p,
-                                  points=pts, fine=fine_scorer)
+                                  points=pts, fine=fine_scorer, explain=explain)
             near = np.argmin(((pts[:, None, :] - centres[None, :, :]) ** 2).sum(axis=2), axis=1)
             return scored.total + params.cell_weight * head_scores[near], near, seen, scored
 
         pts = lattice_points(centres, lat_p)
-        if fine_scorer is not None:
-            fine_scorer.explaining = False  # the coarse lattice's terms are not explained
-        total = total_at(pts)[0]
-        if fine_scorer is not None:
-            fine_scorer.explaining = True
+        total = total_at(pts, explain=False)[0]  # the coarse lattice's terms are not explained
         prob = np.exp((total - total.max()) / params.temperature)
         prob /= prob.sum()
         is_anchored = anchored(text)

@@ -193,9 +193,6 @@ class FineScorer:
         self._street_segs = None
         self.rels = [r for r in text.fine if self._usable(r)]
         self._corners = {}
-        #: Whether relations that weigh nothing are evaluated too (for the explanation:
-        #: the caller turns it off for the coarse lattice, whose terms nobody reads).
-        self.explaining = True
 
     @property
     def active(self) -> bool:
@@ -234,11 +231,16 @@ class FineScorer:
         return {"across": p.across_weight, "corner": p.corner_weight,
                 "between": p.between_weight}.get(kind, 0.0)
 
-    def terms(self, points: np.ndarray, seen, credit: list[np.ndarray]) -> list[Term]:
-        """One :class:`Term` per usable finer relation, scored at ``points``."""
+    def terms(self, points: np.ndarray, seen, credit: list[np.ndarray], *,
+              explain: bool = True) -> list[Term]:
+        """One :class:`Term` per usable finer relation, scored at ``points``.
+
+        ``explain`` False leaves out the relations that weigh nothing: they change no
+        score and serve only the explanation (the coarse lattice's terms nobody reads).
+        """
         out = []
         for r in self.rels:
-            if not self.explaining and self._kind_weight(r.kind) <= 0:
+            if not explain and self._kind_weight(r.kind) <= 0:
                 continue
             if r.kind == "across":
                 t = self._across(r, points, seen, credit)

@@ -9,7 +9,7 @@ from conftest import geoms_table
 from gotpr.position.explain import explain
 from gotpr.position.geoms import CityGeometry
 from gotpr.position.lattice import LatticeParams, Objects, score_points, view
-from gotpr.position.relations import FineParams, FineScorer, fine_notes
+from gotpr.position.relations import FineParams, FineScorer, StreetSegments, fine_notes
 from gotpr.retrieval.match import MatchParams
 from gotpr.scene.geometry import offset_latlon
 from gotpr.scene.graph import FineRelation, SceneGraph
@@ -56,7 +56,7 @@ def _terms(city, graph, elems_of, points, params=None):
     seen = view(pts, city, cand.elems, LatticeParams())
     region = (pts, 100.0)
     scorer = FineScorer(graph, objects, np.ones(len(objects)), cand, city,
-                        np.array([KING, BAY]), region, params)
+                        StreetSegments.of(city, np.array([KING, BAY])), region, params)
     score = score_points(graph, objects, np.ones(len(objects)), cand, seen, MatchParams(),
                          LatticeParams(), points=pts, fine=scorer)
     return score, scorer, seen, cand, objects

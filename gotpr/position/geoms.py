@@ -186,6 +186,17 @@ class CityGeometry:
         xy = np.asarray(xy, float)
         return self.lat0 + xy[:, 1] / ky, self.lon0 + xy[:, 0] / kx
 
+    def segments_of(self, elems: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The segments of ``elems`` in their order, each element's in a run, and each
+        segment's owner (its position in ``elems``)."""
+        elems = np.asarray(elems, np.int64)
+        starts = self.seg_start[elems]
+        counts = self.seg_start[elems + 1] - starts
+        owner = np.repeat(np.arange(len(elems)), counts)
+        # each element's segments are the range starts .. starts + counts
+        seg = np.arange(len(owner)) + np.repeat(starts - (np.cumsum(counts) - counts), counts)
+        return seg, owner
+
     def element_index(self, osm_type, osm_id) -> np.ndarray:
         """Element of each ``(osm_type, osm_id)``; -1 where the table lacks it."""
         if self._sorted_keys is None:

@@ -231,11 +231,7 @@ def _kept_segments(points: np.ndarray, geo: CityGeometry, elems: np.ndarray,
     street's far stretches); an area keeps every segment a rightward ray from a point
     could cross, so that its point-in-polygon test sees the whole ring.
     """
-    starts = geo.seg_start[elems]
-    counts = geo.seg_start[elems + 1] - starts
-    owner = np.repeat(np.arange(len(elems)), counts)
-    # each element's segments are the range starts .. starts + counts
-    seg = np.arange(len(owner)) + np.repeat(starts - (np.cumsum(counts) - counts), counts)
+    seg, owner = geo.segments_of(elems)
     tab = geo.table
     lo_x, lo_y, hi_x, hi_y = (c[seg] for c in (tab.lo_x, tab.lo_y, tab.hi_x, tab.hi_y))
     p_lo, p_hi = points.min(axis=0), points.max(axis=0)

@@ -28,7 +28,13 @@ from gotpr.position.lattice import (
     score_points,
     view,
 )
-from gotpr.position.relations import FineParams, FineScorer, fine_notes, street_elements
+from gotpr.position.relations import (
+    FineParams,
+    FineScorer,
+    StreetSegments,
+    fine_notes,
+    street_elements,
+)
 from gotpr.retrieval.match import MatchParams, directed_relations, object_credits
 from gotpr.scene.citygraphs import CityGraphs
 from gotpr.scene.graph import SceneGraph
@@ -107,8 +113,10 @@ class PositionModel:
         named = nodes["name"].notna().to_numpy()[first]
         self._named = set(elem[first][named].tolist())
         self.centres = geo.to_plane(city.lat, city.lon)
-        self.streets = street_elements(geo, nodes["tag_key"].to_numpy(dtype=object),
-                                       nodes["tag_value"].to_numpy(dtype=object), elem)
+        #: The street lines' segments, for "across the street" and "at the corner".
+        self.streets = StreetSegments.of(geo, street_elements(
+            geo, nodes["tag_key"].to_numpy(dtype=object),
+            nodes["tag_value"].to_numpy(dtype=object), elem))
 
     @classmethod
     def load(cls, city: CityGraphs, root: Path | None = None) -> PositionModel | None:

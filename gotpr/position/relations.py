@@ -108,25 +108,68 @@ def street_elements(geo: CityGeometry, tag_key: np.ndarray, tag_value: np.ndarra
     return e[geo.kind[e] == "line"] if len(e) else e.astype(np.int64)
 
 
+@dataclass(frozen=True)
+class StreetSegments:
+    """A city's street lines as segments, gathered once with the city: a query only
+    picks those near its cells (:meth:`near`).
+
+    Attributes
+    ----------
+    elems
+        ``(L,)`` the street elements, sorted (:func:`street_elements`).
+    a, b
+        ``(S, 2)`` their segments' ends, element by element, each element's in order.
+    elem
+        ``(S,)`` the element of each segment.
+    lo_x, lo_y, hi_x, hi_y
+        ``(S,)`` each segment's bounding box.
+    """
+
+    elems: np.ndarray
+    a: np.ndarray
+    b: np.ndarray
+    elem: np.ndarray
+    lo_x: np.ndarray
+    lo_y: np.ndarray
+    hi_x: np.ndarray
+    hi_y: np.ndarray
+
+    @classmethod
+    def of(cls, geo: CityGeometry, elems: np.ndarray) -> StreetSegments:
+        elems = np.asarray(elems, np.int64)
+        seg, owner = geo.segments_of(elems)
+        tab = geo.table
+        return cls(elems=elems, a=geo.seg_a[seg], b=geo.seg_b[seg], elem=elems[owner],
+                   lo_x=tab.lo_x[seg], lo_y=tab.lo_y[seg], hi_x=tab.hi_x[seg],
+                   hi_y=tab.hi_y[seg])
+
+    def near(self, centres: np.ndarray, reach: float
+             ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(a, b, elem)`` of the segments that touch the square of half-side ``reach``
+        around any of ``centres``."""
+        keep = _in_boxes(self.lo_x, self.lo_y, self.hi_x, self.hi_y, centres, reach)
+        return self.a[keep], self.b[keep], self.elem[keep]
+
+
+def _in_boxes(lo_x, lo_y, hi_x, hi_y, centres: np.ndarray, reach: float) -> np.ndarray:
+    """Which of the boxes ``lo``-``hi`` overlap the square of half-side ``reach`` around
+    any of ``centres``."""
+    keep = np.zeros(len(lo_x), bool)
+    for (x0, y0), (x1, y1) in zip(centres - reach, centres + reach, strict=True):
+        keep |= (hi_x >= x0) & (hi_y >= y0) & (lo_x <= x1) & (lo_y <= y1)
+    return keep
+
+
 def _segments(geo: CityGeometry, elems: np.ndarray, centres: np.ndarray, reach: float):
     """Segments ``(a, b, owner)`` of ``elems`` (owner: position in ``elems``) that touch
     the square of half-side ``reach`` around any of ``centres`` (the top cells lie
     anywhere in a city: one box around all of them could hold most of its streets)."""
-    elems = np.asarray(elems, np.int64)
-    if not len(elems):
-        z = np.zeros((0, 2), np.float32)
-        return z, z, np.zeros(0, np.int64)
-    starts, ends = geo.seg_start[elems], geo.seg_start[elems + 1]
-    counts = ends - starts
-    owner = np.repeat(np.arange(len(elems)), counts)
-    seg = np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts, counts) \
-        + np.repeat(starts, counts)
-    a, b = geo.seg_a[seg], geo.seg_b[seg]
-    lo, hi = centres - reach, centres + reach  # (C, 2)
-    s_lo, s_hi = np.minimum(a, b)[:, None, :], np.maximum(a, b)[:, None, :]
-    keep = ~((s_hi < lo[None]) | (s_lo > hi[None])).any(axis=2)  # (S, C): overlaps the box
-    keep = keep.any(axis=1)
-    return a[keep], b[keep], owner[keep]
+    seg, owner = geo.segments_of(elems)
+    tab = geo.table
+    keep = _in_boxes(tab.lo_x[seg], tab.lo_y[seg], tab.hi_x[seg], tab.hi_y[seg], centres,
+                     reach)
+    seg = seg[keep]
+    return geo.seg_a[seg], geo.seg_b[seg], owner[keep]
 
 
 def _cross(u: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -176,13 +219,14 @@ class FineScorer:
     cand
         The candidates (:class:`gotpr.position.lattice.Objects`).
     geo, streets
-        The city's geometry and its street lines (:func:`street_elements`).
+        The city's geometry and its street lines, prepared with the city
+        (:class:`StreetSegments`).
     region
         ``(centres, reach)``: the top cells' centres and how far around them (the
         lattice's reach and the geometry it looks at) streets and lines matter.
     """
 
-    def __init__(self, text, objects, weight, cand, geo: CityGeometry, streets: np.ndarray,
+    def __init__(self, text, objects, weight, cand, geo: CityGeometry, streets: StreetSegments,
                  region: tuple[np.ndarray, float], params: FineParams):
         self.text, self.cand, self.geo, self.params = text, cand, geo, params
         self.weight = weight
@@ -209,8 +253,9 @@ class FineScorer:
         return bool(others) and all(n in self.slot for n in others)
 
     def street_segments(self):
+        """``(a, b, elem)`` of the street segments about the top cells."""
         if self._street_segs is None:
-            self._street_segs = _segments(self.geo, self.streets, *self.region)
+            self._street_segs = self.streets.near(*self.region)
         return self._street_segs
 
     def skipped_near(self) -> set[tuple[int, int]]:
@@ -340,24 +385,35 @@ class FineScorer:
                 pts.append(self.geo.seg_a[s:t])
                 wts.append(np.full(t - s, c, np.float32))
             # a street's: where it meets another street, or another of its own matches
-            eb = np.union1d(self.streets, ea[lines])
-            cb = np.ones(len(eb), np.float32)
-            xy, w = self._meetings(ea[lines], ca[lines], eb, cb)
+            # (the city's streets and the matches that are not streets, element by element)
+            s1, s2, se = self.street_segments()
+            o1, o2, oo = self._side(np.setdiff1d(ea[lines], self.streets.elems), None)[:3]
+            order = np.argsort(np.concatenate([se, oo]), kind="stable")
+            streets = (np.concatenate([s1, o1])[order], np.concatenate([s2, o2])[order],
+                       np.concatenate([se, oo])[order], np.ones(len(order), np.float32))
+            xy, w = self._meetings(self._side(ea[lines], ca[lines]), streets)
             pts.append(xy)
             wts.append(w)
             return (np.concatenate(pts).astype(np.float32),
                     np.concatenate(wts).astype(np.float32))
-        return self._meetings(ea, ca, eb, cb)
+        return self._meetings(self._side(ea, ca), self._side(eb, cb))
 
-    def _meetings(self, ea, ca, eb, cb) -> tuple[np.ndarray, np.ndarray]:
-        """Where an element of ``ea`` meets a different one of ``eb``: their segments'
-        crossings, and the vertices of either within ``corner_touch_m`` of the other."""
-        a1, a2, oa = _segments(self.geo, ea, *self.region)
-        b1, b2, ob = _segments(self.geo, eb, *self.region)
+    def _side(self, elems, credit):
+        """``(a, b, elem, credit)`` per segment of ``elems`` about the top cells."""
+        a, b, owner = _segments(self.geo, elems, *self.region)
+        return a, b, np.asarray(elems, np.int64)[owner], \
+            None if credit is None else credit[owner]
+
+    def _meetings(self, side_a, side_b) -> tuple[np.ndarray, np.ndarray]:
+        """Where an element of one side meets a different one of the other: their
+        segments' crossings, and the vertices of either within ``corner_touch_m`` of the
+        other. A side is ``(a, b, elem, credit)`` per segment (:meth:`_side`)."""
+        a1, a2, ea, ca = side_a
+        b1, b2, eb, cb = side_b
         if not len(a1) or not len(b1):
             return np.zeros((0, 2), np.float32), np.zeros(0, np.float32)
-        differ = ea[oa][:, None] != eb[ob][None, :]  # (Sa, Sb)
-        wgt = ca[oa][:, None] * cb[ob][None, :]
+        differ = ea[:, None] != eb[None, :]  # (Sa, Sb)
+        wgt = ca[:, None] * cb[None, :]
         da, db = (a2 - a1)[:, None, :], (b2 - b1)[None, :, :]
         ab = b1[None, :, :] - a1[:, None, :]
         denom = _cross(da, db)
@@ -370,21 +426,21 @@ class FineScorer:
         xs = [a1[ia] + t[ia, ib][:, None] * (a2 - a1)[ia]]
         ws = [wgt[ia, ib]]
         # touching: a vertex of one within corner_touch_m of a segment of the other
-        for (v1, o_v, c_v, e_v), (s1, s2, o_s, c_s, e_s) in (
-                ((a1, oa, ca, ea), (b1, b2, ob, cb, eb)),
-                ((a2, oa, ca, ea), (b1, b2, ob, cb, eb)),
-                ((b1, ob, cb, eb), (a1, a2, oa, ca, ea)),
-                ((b2, ob, cb, eb), (a1, a2, oa, ca, ea))):
+        for (v1, c_v, e_v), (s1, s2, c_s, e_s) in (
+                ((a1, ca, ea), (b1, b2, cb, eb)),
+                ((a2, ca, ea), (b1, b2, cb, eb)),
+                ((b1, cb, eb), (a1, a2, ca, ea)),
+                ((b2, cb, eb), (a1, a2, ca, ea))):
             seg = s2 - s1
             l2 = np.maximum((seg * seg).sum(axis=1), 1e-12)
             rel = v1[:, None, :] - s1[None, :, :]
             tt = np.clip((rel * seg[None]).sum(axis=2) / l2[None], 0.0, 1.0)
             gap = rel - tt[:, :, None] * seg[None]
             close = ((gap * gap).sum(axis=2) <= self.params.corner_touch_m ** 2) \
-                & (e_v[o_v][:, None] != e_s[o_s][None, :])
+                & (e_v[:, None] != e_s[None, :])
             iv, js = np.nonzero(close)
             xs.append(v1[iv])
-            ws.append(c_v[o_v][iv] * c_s[o_s][js])
+            ws.append(c_v[iv] * c_s[js])
         return np.concatenate(xs).astype(np.float32), np.concatenate(ws).astype(np.float32)
 
     # --- between ------------------------------------------------------------

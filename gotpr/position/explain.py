@@ -8,7 +8,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from gotpr.retrieval.match import UNIT, MatchParams, _opposite, directed_relations
+from gotpr.retrieval.match import UNIT, MatchParams, SlotRelation, slot_relations
 from gotpr.scene.graph import SceneGraph
 
 #: A direction "holds" when its soft credit is at least this (the object lies within
@@ -85,7 +85,7 @@ def explain_points(text: SceneGraph, objects: list[int], credit: list[np.ndarray
     relation checks then run on plain floats.
     """
     if relations is None:
-        relations = directed_relations(text.edges)
+        relations = slot_relations(text, objects)
     n = disp.shape[0]
     at = np.arange(n)
     # per point: object -> (element, east, north) of its best-credited candidate
@@ -101,38 +101,33 @@ def explain_points(text: SceneGraph, objects: list[int], credit: list[np.ndarray
             if ok:
                 chosen[i][k] = (ei, x, y)
     fine = fine if fine is not None else [None] * n
-    return [_explain_one(text, objects, c, elems, describe, match, relations, f, fine_pairs)
+    slot = {node: k for k, node in enumerate(objects)}
+    return [_explain_one(text, objects, slot, c, elems, describe, match, relations, f,
+                         fine_pairs)
             for c, f in zip(chosen, fine, strict=True)]
 
 
-def _explain_one(text: SceneGraph, objects: list[int], chosen: dict, elems: np.ndarray,
-                 describe, match: MatchParams, relations, fine=None,
+def _explain_one(text: SceneGraph, objects: list[int], slot: dict[int, int], chosen: dict,
+                 elems: np.ndarray, describe, match: MatchParams,
+                 relations: list[SlotRelation], fine=None,
                  fine_pairs=frozenset()) -> list[Match]:
-    """The matches at one point, given each object's chosen candidate and its offset."""
-    slot = {node: k for k, node in enumerate(objects)}
+    """The matches at one point, given each object's chosen candidate and its offset
+    (``slot``: each object's node to its slot)."""
     held: dict[int, list[str]] = {k: [] for k in chosen}
     failed: dict[int, list[str]] = {k: [] for k in chosen}
     off = {k: (x, y) for k, (_, x, y) in chosen.items()}
-    for src, dst, relation in relations:
-        if relation == "near" and (min(src, dst), max(src, dst)) in fine_pairs:
+    for r in relations:
+        if r.relation == "near" and r.pair in fine_pairs:
             continue
-        if src in slot and dst in slot:
-            a, b = slot[src], slot[dst]
-            if a not in chosen or b not in chosen:
-                continue
-            east, north = off[a][0] - off[b][0], off[a][1] - off[b][1]
-            ok = math.hypot(east, north) <= NEXT_TO_HOLDS_M if relation == "near" \
-                else _direction_holds(east, north, relation)
-            (held if ok else failed)[a].append(f"{_word(relation)} of {text.labels[dst]}")
-        elif src in slot or dst in slot:
-            a = slot[src] if src in slot else slot[dst]
-            if a not in chosen:
-                continue
-            rel = relation if src in slot else _opposite(relation)
-            east, north = off[a]
-            ok = math.hypot(east, north) <= NEXT_TO_HOLDS_M if rel == "near" \
-                else _direction_holds(east, north, rel)
-            (held if ok else failed)[a].append(_word(rel))
+        a, rel = r.a, r.relation
+        if a not in chosen or (r.b is not None and r.b not in chosen):
+            continue
+        east, north = off[a] if r.b is None else (off[a][0] - off[r.b][0],
+                                                  off[a][1] - off[r.b][1])
+        ok = math.hypot(east, north) <= NEXT_TO_HOLDS_M if rel == "near" \
+            else _direction_holds(east, north, rel)
+        word = _word(rel) if r.b is None else f"{_word(rel)} of {text.labels[r.dst]}"
+        (held if ok else failed)[a].append(word)
     for node, metres in text.distances.items():
         a = slot.get(node)
         if a is None or a not in chosen:

@@ -23,9 +23,9 @@ from gotpr.position.geoms import CityGeometry
 from gotpr.retrieval.match import (
     UNIT,
     MatchParams,
-    _opposite,
+    SlotRelation,
     _relation_credit,
-    directed_relations,
+    slot_relations,
 )
 from gotpr.scene.graph import SceneGraph
 
@@ -284,7 +284,8 @@ class Scored:
 
 def score_points(text: SceneGraph, objects: list[int], weight: np.ndarray, cand: Objects,
                  seen: View, match: MatchParams, params: LatticeParams, *,
-                 points: np.ndarray | None = None, fine=None, explain: bool = True) -> Scored:
+                 points: np.ndarray | None = None, fine=None, explain: bool = True,
+                 relations: list[SlotRelation] | None = None) -> Scored:
     """The structured match score of the description from each point of ``seen``.
 
     As :func:`gotpr.retrieval.match.match_scores`: the weighted mean over text objects
@@ -293,6 +294,8 @@ def score_points(text: SceneGraph, objects: list[int], weight: np.ndarray, cand:
     ``fine`` (a :class:`gotpr.position.relations.FineScorer`, with ``points``) adds the
     finer relations to that mean, in place of the ``near`` edges they stand for;
     ``explain`` False leaves out those that weigh nothing (nobody reads their terms).
+    ``relations`` is :func:`~gotpr.retrieval.match.slot_relations` of the text when the
+    caller has it (computed when None).
     """
     n_p = seen.dist.shape[0]
     prox = proximity(seen.dist, match, params)
@@ -304,47 +307,40 @@ def score_points(text: SceneGraph, objects: list[int], weight: np.ndarray, cand:
     if not text.edges and not fine_terms:
         return Scored(total.astype(np.float32), credit)
     skip = fine.skipped_near() if fine is not None else set()
-    slot = {node: k for k, node in enumerate(objects)}
     rel_credit = np.zeros(n_p, np.float32)
     total_w = 0.0
     for term in fine_terms:
         rel_credit += term.weight * term.credit
         total_w += term.weight if term.replaces else 0.0
-    for src, dst, relation in directed_relations(text.edges):
-        if relation == "near" and (min(src, dst), max(src, dst)) in skip:
+    if relations is None:
+        relations = slot_relations(text, objects, weight)
+    for r in relations:
+        if r.relation == "near" and r.pair in skip:
             continue
-        if src in slot and dst in slot:
-            a, b = slot[src], slot[dst]
-            if not credit[a].shape[1] or not credit[b].shape[1]:
+        a = r.a
+        if r.b is not None:
+            if not credit[a].shape[1] or not credit[r.b].shape[1]:
                 score = np.zeros(n_p, np.float32)
             else:
                 ia, fa = _top(credit[a], params.pair_top)
-                ib, fb = _top(credit[b], params.pair_top)
+                ib, fb = _top(credit[r.b], params.pair_top)
                 pa = seen.offsets(cand.local[a], ia)  # (P, m, 2), offsets from p
-                pb = seen.offsets(cand.local[b], ib)
+                pb = seen.offsets(cand.local[r.b], ib)
                 d = pa[:, :, None, :] - pb[:, None, :, :]
                 both = fa[:, :, None] * fb[:, None, :]
-                score = (both * _credit(d, relation, match, params)).max(axis=(1, 2))
-            w = (weight[a] + weight[b]) / 2
-        elif src in slot or dst in slot:
-            a = slot[src] if src in slot else slot[dst]
-            rel = relation if src in slot else _opposite(relation)
-            obj = src if src in slot else dst
-            if not credit[a].shape[1]:
-                score = np.zeros(n_p, np.float32)
-            else:
-                loc = cand.local[a]
-                dist = seen.dist[:, loc]
-                c = _observer_credit(seen.east[:, loc], seen.north[:, loc], dist, rel, match,
-                                     params)
-                if obj in text.distances:
-                    c = c * _stated_distance_credit(dist, text.distances[obj], match)
-                score = (credit[a] * c).max(axis=1)
-            w = weight[a]
+                score = (both * _credit(d, r.relation, match, params)).max(axis=(1, 2))
+        elif not credit[a].shape[1]:
+            score = np.zeros(n_p, np.float32)
         else:
-            continue
-        rel_credit += w * score
-        total_w += w
+            loc = cand.local[a]
+            dist = seen.dist[:, loc]
+            c = _observer_credit(seen.east[:, loc], seen.north[:, loc], dist, r.relation,
+                                 match, params)
+            if r.metres is not None:
+                c = c * _stated_distance_credit(dist, r.metres, match)
+            score = (credit[a] * c).max(axis=1)
+        rel_credit += r.weight * score
+        total_w += r.weight
     if total_w > 0:
         total = total + match.relation_weight * rel_credit / total_w
     elif fine_terms:

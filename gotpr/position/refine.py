@@ -35,7 +35,7 @@ from gotpr.position.relations import (
     fine_notes,
     street_elements,
 )
-from gotpr.retrieval.match import MatchParams, directed_relations, object_credits
+from gotpr.retrieval.match import MatchParams, object_credits, slot_relations
 from gotpr.scene.citygraphs import CityGraphs
 from gotpr.scene.graph import SceneGraph
 
@@ -188,11 +188,13 @@ class PositionModel:
         centres = self.centres[head]
         lat_p = params.lattice
         fine_scorer = self._fine_scorer(text, objects, weight, cand, centres, params)
+        relations = slot_relations(text, objects, weight)
 
         def total_at(pts: np.ndarray, *, explain: bool = True):
             seen = view(pts, self.geo, cand.elems, lat_p)
             scored = score_points(text, objects, weight, cand, seen, match, lat_p,
-                                  points=pts, fine=fine_scorer, explain=explain)
+                                  points=pts, fine=fine_scorer, explain=explain,
+                                  relations=relations)
             near = np.argmin(((pts[:, None, :] - centres[None, :, :]) ** 2).sum(axis=2), axis=1)
             return scored.total + params.cell_weight * head_scores[near], near, seen, scored
 
@@ -238,8 +240,7 @@ class PositionModel:
             shares, radii = [shares[i] for i in order], [radii[i] for i in order]
         here_scored = Scored(total=fine_total[kept], credit=[f[kept] for f in scored.credit])
         matches = explain_points(text, objects, here_scored.credit, seen.disp_at(kept), cand.local,
-                                 cand.elems, self.describe, explain_match,
-                                 directed_relations(text.edges),
+                                 cand.elems, self.describe, explain_match, relations,
                                  fine=[fine_notes(scored.fine, j) for j in kept],
                                  fine_pairs=frozenset(p for t in scored.fine for p in t.pairs))
         rows_of = head[fine_near[kept]].tolist()

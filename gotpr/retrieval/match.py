@@ -111,6 +111,57 @@ def directed_relations(edges) -> list[tuple[int, int, object]]:
     return out
 
 
+@dataclass(frozen=True)
+class SlotRelation:
+    """One text relation on the text's object slots (:func:`slot_relations`).
+
+    ``src``, ``dst`` are its nodes as stated ("``src`` is ``relation`` of ``dst``");
+    ``a`` the slot of the object it is checked on and ``b`` that of the object it is
+    measured from, None when that end is the observer: ``relation`` then says where
+    ``a``'s object lies from the observer (reversed when the text stated it the other
+    way round) and ``metres`` is its stated distance (None: none stated). ``weight``
+    is what the relation counts in the mean (the objects' weights, averaged for two),
+    kept as the weights' own scalar type.
+    """
+
+    src: int
+    dst: int
+    a: int
+    b: int | None
+    relation: object
+    weight: object
+    metres: float | None = None
+
+    @property
+    def pair(self) -> tuple[int, int]:
+        """The relation's two nodes, sorted."""
+        return (min(self.src, self.dst), max(self.src, self.dst))
+
+
+def slot_relations(text: SceneGraph, objects: list[int], weight: np.ndarray | None = None
+                   ) -> list[SlotRelation]:
+    """The text's :func:`directed_relations` that involve at least one of ``objects``
+    (in slot order, ``weight`` ``(T,)`` theirs; None: the relations' weights are None),
+    resolved to slots: what the match, the lattice and the explanation each check, in
+    the same order."""
+    slot = {node: k for k, node in enumerate(objects)}
+    out = []
+    for src, dst, relation in directed_relations(text.edges):
+        if src in slot and dst in slot:
+            a, b = slot[src], slot[dst]
+            w = None if weight is None else (weight[a] + weight[b]) / 2
+            out.append(SlotRelation(src, dst, a, b, relation, w))
+        elif src in slot or dst in slot:
+            # one end is the observer: "src is <relation> of observer" (or the reverse)
+            obj = src if src in slot else dst
+            a = slot[obj]
+            rel = relation if src in slot else _opposite(relation)
+            out.append(SlotRelation(src, dst, a, None, rel,
+                                    None if weight is None else weight[a],
+                                    text.distances.get(obj)))
+    return out
+
+
 def _opposite(relation):
     if isinstance(relation, str):
         return OPPOSITE.get(relation, relation)
@@ -328,36 +379,27 @@ def _relation_score(text: SceneGraph, objects: list[int], weight: np.ndarray, F:
     top = _top_nodes(F, m) if F.shape[2] > m else \
         np.broadcast_to(np.arange(F.shape[2]), F.shape).copy()
     top_f = np.take_along_axis(F, top, axis=2)  # (T, C, m)
-    slot = {node: k for k, node in enumerate(objects)}
     credit, total_w = np.zeros(F.shape[1], np.float32), 0.0
     c_index = np.arange(F.shape[1])[:, None]
     # the top nodes' positions by one flat take: (C, m, 2) per object
     flat = np.ascontiguousarray(pos).reshape(-1, 2)
     first_of_cell = c_index * pos.shape[1]
-    for src, dst, relation in directed_relations(text.edges):
-        if src in slot and dst in slot:
-            a, b = slot[src], slot[dst]
+    for r in slot_relations(text, objects, weight):
+        a = r.a
+        if r.b is not None:
             pa = pos[c_index, top[a]]  # (C, m, 2)
-            pb = pos[c_index, top[b]]
+            pb = pos[c_index, top[r.b]]
             d = pa[:, :, None, :] - pb[:, None, :, :]  # (C, m, m, 2)
-            both = top_f[a][:, :, None] * top_f[b][:, None, :]
-            score = (both * _relation_credit(d, relation, params)).max(axis=(1, 2))
-            w = (weight[a] + weight[b]) / 2
-        elif src in slot or dst in slot:
-            # one end is the observer: "src is <relation> of observer" (or the reverse)
-            a = slot[src] if src in slot else slot[dst]
-            rel = relation if src in slot else _opposite(relation)
+            both = top_f[a][:, :, None] * top_f[r.b][:, None, :]
+            score = (both * _relation_credit(d, r.relation, params)).max(axis=(1, 2))
+        else:
             pa = flat[first_of_cell + top[a]]  # (C, m, 2), displacement from the cell point
             sq = pa * pa
             length = np.sqrt(sq[..., 0] + sq[..., 1])  # |pa|, as np.linalg.norm sums it
-            credit_a = _relation_credit(pa, rel, params, length)
-            obj = src if src in slot else dst
-            if obj in text.distances:
-                credit_a = credit_a * _distance_credit(pa, text.distances[obj], params, length)
+            credit_a = _relation_credit(pa, r.relation, params, length)
+            if r.metres is not None:
+                credit_a = credit_a * _distance_credit(pa, r.metres, params, length)
             score = (top_f[a] * credit_a).max(axis=1)
-            w = weight[a]
-        else:
-            continue
-        credit += w * score
-        total_w += w
+        credit += r.weight * score
+        total_w += r.weight
     return params.relation_weight * credit / total_w if total_w > 0 else credit

@@ -9,7 +9,14 @@ from conftest import geoms_table
 from gotpr.position.explain import explain
 from gotpr.position.geoms import CityGeometry
 from gotpr.position.lattice import LatticeParams, Objects, score_points, view
-from gotpr.position.relations import FineParams, FineScorer, StreetSegments, fine_notes
+from gotpr.position.relations import (
+    FineParams,
+    FineScorer,
+    StreetSegments,
+    fine_notes,
+    replaced_near,
+    said_as_finer,
+)
 from gotpr.retrieval.match import MatchParams
 from gotpr.scene.geometry import offset_latlon
 from gotpr.scene.graph import FineRelation, SceneGraph
@@ -97,7 +104,7 @@ def test_the_corner_of_two_streets_is_where_they_meet(city):
     assert at_corner == 1.0 and up_bay < 1.0 and down_king == 0.0
     assert score.total[0] > score.total[2]
     # the corner stands in for "near" both streets
-    assert scorer.skipped_near() == {(0, 1), (0, 2)}
+    assert replaced_near(score.fine) == {(0, 1), (0, 2)}
     # one street: where it meets another
     one = SceneGraph(labels=["observer", "Bay St"], edges=[(0, 1, "near")], observer=0,
                      fine=[FineRelation("corner", 0, (1,))])
@@ -153,7 +160,7 @@ def test_why_here_lists_the_finer_relations_instead_of_next_to(city):
                    fine=[FineRelation("corner", 0, (1, 2))])
     elems = {"King St": np.array([KING]), "Bay St": np.array([BAY])}
     score, scorer, seen, cand, objects = _terms(city, g, elems, [(12, 12), (70, 40)])
-    pairs = frozenset(p for t in score.fine for p in t.pairs)
+    pairs = said_as_finer(score.fine)
     for j, ok in ((0, True), (1, False)):
         matches = explain(g, objects, [f[j] for f in score.credit], seen.disp[j], cand.local,
                           cand.elems, lambda e: (g.labels[1 + int(e)], "way", int(e) + 1),
@@ -162,3 +169,23 @@ def test_why_here_lists_the_finer_relations_instead_of_next_to(city):
         words = "corner of King St and Bay St"
         assert (words in king.held) is ok and (words in king.failed) is not ok
         assert all("next to" not in m.held + m.failed for m in matches)
+
+
+def test_a_bonus_relation_keeps_its_near_in_the_score_but_not_in_the_words(city):
+    """"Across the street" is a bonus beside its ``near`` edge, which still scores; the
+    explanation words the pair as the text said it, never as "next to"."""
+    g = SceneGraph(labels=["bakery", "observer"], edges=[(1, 0, "near")], observer=1,
+                   fine=[FineRelation("across", 1, (0,))])
+    score, _, seen, cand, objects = _terms(city, g, {"bakery": np.array([BAKERY])},
+                                           [(25, -5)])
+    assert not score.fine[0].replaces and replaced_near(score.fine) == frozenset()
+    assert said_as_finer(score.fine) == {(0, 1)}
+    alone, *_ = _terms(city, SceneGraph(labels=g.labels, edges=[], observer=1, fine=g.fine),
+                       {"bakery": np.array([BAKERY])}, [(25, -5)])
+    assert score.total[0] != pytest.approx(alone.total[0])  # the near edge counted
+    matches = explain(g, objects, [f[0] for f in score.credit], seen.disp[0], cand.local,
+                      cand.elems, lambda e: ("bakery", "way", int(e) + 1), MatchParams(),
+                      fine=fine_notes(score.fine, 0), fine_pairs=said_as_finer(score.fine))
+    (bakery,) = matches
+    assert "across the street" in bakery.held
+    assert "next to" not in bakery.held + bakery.failed

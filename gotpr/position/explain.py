@@ -65,7 +65,8 @@ def explain(text: SceneGraph, objects: list[int], credit: list[np.ndarray],
     ``fine`` is per object slot the finer relations ("across the street", "corner of A
     and B", "between A and B") that hold and fail from the point
     (:func:`gotpr.position.relations.fine_notes`); the ``near`` edges of their pairs
-    (``fine_pairs``, sorted node pairs) are what the text said as those, not "next to".
+    (``fine_pairs``, sorted node pairs: :func:`~gotpr.position.relations.said_as_finer`)
+    are what the text said as those, not "next to".
     Objects with no candidate are left out.
     """
     return explain_points(text, objects, [np.asarray(f)[None, :] for f in credit],

@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from gotpr.position.geoms import CityGeometry
+from gotpr.position.relations import replaced_near
 from gotpr.retrieval.match import (
     UNIT,
     MatchParams,
@@ -306,7 +307,7 @@ def score_points(text: SceneGraph, objects: list[int], weight: np.ndarray, cand:
     fine_terms = fine.terms(points, seen, credit, explain=explain) if fine is not None else []
     if not text.edges and not fine_terms:
         return Scored(total.astype(np.float32), credit)
-    skip = fine.skipped_near() if fine is not None else set()
+    skip = replaced_near(fine_terms)
     rel_credit = np.zeros(n_p, np.float32)
     total_w = 0.0
     for term in fine_terms:

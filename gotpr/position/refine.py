@@ -33,6 +33,7 @@ from gotpr.position.relations import (
     FineScorer,
     StreetSegments,
     fine_notes,
+    said_as_finer,
     street_elements,
 )
 from gotpr.retrieval.match import MatchParams, object_credits, slot_relations
@@ -242,7 +243,7 @@ class PositionModel:
         matches = explain_points(text, objects, here_scored.credit, seen.disp_at(kept), cand.local,
                                  cand.elems, self.describe, explain_match, relations,
                                  fine=[fine_notes(scored.fine, j) for j in kept],
-                                 fine_pairs=frozenset(p for t in scored.fine for p in t.pairs))
+                                 fine_pairs=said_as_finer(scored.fine))
         rows_of = head[fine_near[kept]].tolist()
         places = [Place(lat=la, lon=lo, row=r, score=sc, prob=round(sh, 4),
                         radius_m=round(rad, 1), matches=m)

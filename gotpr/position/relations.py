@@ -258,19 +258,6 @@ class FineScorer:
             self._street_segs = self.streets.near(*self.region)
         return self._street_segs
 
-    def skipped_near(self) -> set[tuple[int, int]]:
-        """The ``near`` pairs (sorted node pairs) that scored finer relations stand in for."""
-        p = self.params
-        out: set[tuple[int, int]] = set()
-        for r in self.rels:
-            # "the pool is across Schaanerstrasse": the pool is by the street all the same
-            if r.kind not in p.replaces_near or self._kind_weight(r.kind) <= 0 \
-                    or r.via is not None:
-                continue
-            for g in r.grounds:
-                out.add((min(r.figure, g), max(r.figure, g)))
-        return out
-
     def _kind_weight(self, kind: str) -> float:
         p = self.params
         return {"across": p.across_weight, "corner": p.corner_weight,
@@ -518,6 +505,30 @@ class FineScorer:
         rows = np.arange(len(score))
         return Term(score[rows, j].astype(np.float32), geom[rows, j].astype(np.float32), w,
                     slot, words, pairs)
+
+
+# What a finer relation does to the ``near`` edges of its pairs (the parser writes
+# "across the street from the bakery" as a ``near`` edge and an "across" relation),
+# decided here and read by the lattice's score and the explanation alike:
+# - the score leaves out the ``near`` edges of the relations that replace them
+#   (:attr:`Term.replaces`; a bonus relation keeps its ``near``: it still counts);
+# - the explanation words every such pair as the text said it ("across the street"),
+#   never as a "next to" the text did not say, whether its ``near`` still counts or not.
+#   Explaining a bonus relation's ``near`` as "next to" too was measured (issue 16's
+#   "prepared once" results): a "failed next to" beside "held across the street", and
+#   the confidence's held share moved for 20 of 271 dev texts (hurried tune ECE worse).
+
+
+def replaced_near(terms: list[Term]) -> frozenset[tuple[int, int]]:
+    """The ``near`` pairs (sorted node pairs) the score leaves out: those of the
+    relations that stand in for them."""
+    return frozenset(p for t in terms if t.replaces for p in t.pairs)
+
+
+def said_as_finer(terms: list[Term]) -> frozenset[tuple[int, int]]:
+    """The ``near`` pairs (sorted node pairs) the explanation words as their finer
+    relations, not as "next to": those of every relation scored or explained."""
+    return frozenset(p for t in terms for p in t.pairs)
 
 
 #: A finer relation "holds" from a point when its geometric agreement is at least this.

@@ -47,6 +47,7 @@ from __future__ import annotations
 import json
 import threading
 from collections.abc import Mapping
+from dataclasses import dataclass, field
 
 from starlette.applications import Starlette
 from starlette.requests import Request
@@ -101,7 +102,7 @@ def _error(message: str, status: int) -> JSONResponse:
 
 
 def _parse_request(params: Mapping[str, str], cities: Mapping[str, Locator]
-                  ) -> tuple[Locator, str, int, str]:
+                  ) -> tuple[str, str, int, str]:
     """Check the query parameters of ``/locate``; cheap, before any parsing.
 
     Parameters
@@ -115,7 +116,7 @@ def _parse_request(params: Mapping[str, str], cities: Mapping[str, Locator]
     Returns
     -------
     tuple
-        ``(locator, text, k, method)``.
+        ``(city, text, k, method)``: the city's name among ``cities``.
 
     Raises
     ------
@@ -147,7 +148,28 @@ def _parse_request(params: Mapping[str, str], cities: Mapping[str, Locator]
         raise RequestError(f"k must be between 1 and {MAX_TOP_K}, got {k}")
     method = params.get("method", "hybrid")
     check_request(method, k)  # an unknown method: a GotprError, answered with 400
-    return cities[city], text, k, method
+    return city, text, k, method
+
+
+@dataclass(eq=False)
+class _Served:
+    """One loaded city of the app: its locator, the lock its requests take turns on,
+    and its map's drawing.
+
+    The drawing is built by the first map request (under the lock) from the features
+    the locator holds (:func:`~gotpr.report.svgmap.city_drawing`: the generation the
+    locator was opened in, read once for the questions and the map) and kept here,
+    beside the locator: the locator's layer lies below the map drawing's.
+    """
+
+    locator: Locator
+    lock: threading.Lock = field(default_factory=threading.Lock)
+    _drawing: DrawableFeatures | None = None
+
+    def drawing(self) -> DrawableFeatures:
+        if self._drawing is None:
+            self._drawing = city_drawing(self.locator)
+        return self._drawing
 
 
 #: Longest ``answers=`` parameter accepted (a few dozen answers).
@@ -192,16 +214,7 @@ def create_app(cities: Mapping[str, Locator], *, allow_heavy: bool = False,
         The app; run it with uvicorn (:func:`serve`).
     """
     cities = dict(cities)
-    locks = {name: threading.Lock() for name in cities}
-    maps: dict[str, DrawableFeatures] = {}
-
-    def city_map(locator: Locator) -> DrawableFeatures:
-        # Called under the city's lock: built once, by the first map request, from the
-        # features the locator holds (its generation; read once for questions and map).
-        name = locator.retriever.city.city
-        if name not in maps:
-            maps[name] = city_drawing(locator)
-        return maps[name]
+    served = {name: _Served(locator) for name, locator in cities.items()}
 
     def map_svg(result: Answer, city: DrawableFeatures, text: str) -> str:
         return render_svg(city, result.results,
@@ -211,30 +224,30 @@ def create_app(cities: Mapping[str, Locator], *, allow_heavy: bool = False,
         return map_html(result, text=text, city_map=city)
 
     def parse(request: Request):
-        locator, text, k, method = _parse_request(request.query_params, cities)
+        name, text, k, method = _parse_request(request.query_params, cities)
         if method in HEAVY_METHODS and not allow_heavy:
             raise RequestError(f"method {method!r} is not served here (seconds a request); "
                                f"start gotpr serve with --allow-heavy to offer it", 403)
-        answers = _parse_answers(request.query_params, locator.retriever.city.city)
-        return locator, text, k, method, answers
+        answers = _parse_answers(request.query_params,
+                                 served[name].locator.retriever.city.city)
+        return name, text, k, method, answers
 
     def answer_in_budget(parsed, token: cancel.Token, draw=None) -> tuple[Answer, str | None]:
         """The answer, and ``draw(answer, city_map, text)`` when given, under the lock."""
-        locator, text, k, method, answers = parsed
-        name = locator.retriever.city.city
-        lock = locks[name]
-        token.acquire(lock)  # gives up when the budget ends or the client goes away
+        name, text, k, method, answers = parsed
+        city = served[name]
+        token.acquire(city.lock)  # gives up when the budget ends or the client goes away
         try:
             token.check()
-            result = locator.locate(text, top_k=k, method=method, answers=answers)
+            result = city.locator.locate(text, top_k=k, method=method, answers=answers)
             if draw is None:
                 return result, None
             if not result.results:
                 raise RequestError("nothing to map: the answer has no results")
             token.check()
-            return result, draw(result, city_map(locator), text)
+            return result, draw(result, city.drawing(), text)
         finally:
-            lock.release()
+            city.lock.release()
 
     async def answer(request: Request, draw=None) -> tuple[Answer, str | None]:
         parsed = parse(request)  # cheap: a bad request is answered before any work

@@ -11,6 +11,7 @@ import pytest
 from gotpr.cities import get_city
 from gotpr.osm.sources import city_bbox, load_features
 from gotpr.report.mappage import write_map
+from gotpr.report.svgmap import city_drawing
 from gotpr.retrieval.build_index import build_cell_index
 from gotpr.retrieval.locate import Locator
 from gotpr.scene.cells import build_scene_tables
@@ -71,8 +72,9 @@ def test_map_is_written_atomically_beside_nothing(built, locator, tmp_path):
     root, _ = built
     answer = locator.locate("a tram stop north of me", top_k=2)
     before = tree_hash(root)
-    out = write_map(answer, tmp_path / "top.html", root=root)
-    out2 = write_map(answer, tmp_path / "top.html", root=root)  # over an existing map
+    drawing = city_drawing(locator)  # the locator's generation
+    out = write_map(answer, tmp_path / "top.html", city_map=drawing)
+    out2 = write_map(answer, tmp_path / "top.html", city_map=drawing)  # over an existing map
     assert out == out2 and "<html" in out.read_text().lower()
     assert 'class="building"' in out.read_text()  # drawn from the warehouse's features
     assert [p.name for p in tmp_path.iterdir()] == ["top.html"]

@@ -255,7 +255,7 @@ def test_map_html_of_a_city_without_features(built, tmp_path):
     result = Result(rank=1, cell_id=1, lat=49.01, lon=8.42, score=1.0)
     answer = Answer("nowhere", "bm25", parse_description("a church").graph, [result],
                     {"total": 1.0})
-    page = map_html(answer, root=tmp_path)
+    page = map_html(answer, city_map=DrawableFeatures.empty("nowhere"))
     svg = page[page.index("<svg"):page.index("</svg>") + 6]
     root = _svg(svg)
     assert [c.get("r") for c in root.iter(f"{NS}circle") if c.get("class") == "uncertainty"

@@ -12,10 +12,9 @@ import math
 from collections.abc import Sequence
 from pathlib import Path
 
-from gotpr.errors import GotprError, NotBuiltError
+from gotpr.errors import GotprError
 from gotpr.report.svgmap import DrawableFeatures, esc, render_svg
 from gotpr.store.atomic import atomic_file
-from gotpr.store.features import OsmFeatures
 
 _STYLE = """
 body{font-family:system-ui,sans-serif;margin:1.5em;max-width:64em;color:#222}
@@ -121,17 +120,17 @@ def answer_page(answer, city_map: DrawableFeatures, *, text: str | None = None) 
     return "\n".join(parts)
 
 
-def map_html(answer, *, text: str | None = None, city_map: DrawableFeatures | None = None,
-             root: Path | None = None) -> str:
+def map_html(answer, *, city_map: DrawableFeatures, text: str | None = None) -> str:
     """The offline map page of ``answer`` (a :class:`gotpr.retrieval.locate.Answer`).
 
     Parameters
     ----------
+    city_map
+        The city's geometry, from the generation the answer came from: a locator's
+        :func:`~gotpr.report.svgmap.city_drawing` (the answers alone for a city without
+        ``osm_features``), or :meth:`DrawableFeatures.empty` for the answers alone.
     text
         The description, shown on the page.
-    city_map
-        The city's geometry; loaded from the warehouse at ``root`` when None (a city
-        without ``osm_features`` gets a map of the answers alone).
 
     Raises
     ------
@@ -140,18 +139,13 @@ def map_html(answer, *, text: str | None = None, city_map: DrawableFeatures | No
     """
     if not answer.results:
         raise GotprError("nothing to map: the answer has no results")
-    if city_map is None:
-        try:
-            city_map = DrawableFeatures.from_features(OsmFeatures.load(answer.city, root))
-        except NotBuiltError:
-            city_map = DrawableFeatures.empty(answer.city)
     return answer_page(answer, city_map, text=text)
 
 
-def write_map(answer, path: Path, *, text: str | None = None,
-              city_map: DrawableFeatures | None = None, root: Path | None = None) -> Path:
+def write_map(answer, path: Path, *, city_map: DrawableFeatures,
+              text: str | None = None) -> Path:
     """Write the offline map page of ``answer`` (:func:`map_html`) to ``path``."""
-    html = map_html(answer, text=text, city_map=city_map, root=root)
+    html = map_html(answer, text=text, city_map=city_map)
     path = Path(path)
     # unique: two maps to one path at once must not collide; a missing folder is an error
     with atomic_file(path, parents=False) as tmp:

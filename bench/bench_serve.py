@@ -25,7 +25,6 @@ import argparse
 import http.client
 import json
 import os
-import signal
 import socket
 import subprocess
 import sys
@@ -35,6 +34,8 @@ import urllib.parse
 from pathlib import Path
 
 import numpy as np
+
+from gotpr.subprocs import stop_process
 
 REPO = Path(__file__).resolve().parent.parent
 
@@ -83,18 +84,8 @@ def start_server(city: str, port: int, cities_file: str | None,
                 return proc
         except OSError:
             time.sleep(0.3)
-    stop_server(proc)
+    stop_process(proc)
     raise SystemExit("gotpr serve did not answer within 300 s")
-
-
-def stop_server(proc: subprocess.Popen) -> None:
-    if proc.poll() is None:
-        os.kill(proc.pid, signal.SIGTERM)
-        try:
-            proc.wait(timeout=30)
-        except subprocess.TimeoutExpired:
-            os.kill(proc.pid, signal.SIGKILL)
-            proc.wait(timeout=30)
 
 
 def run_load(port: int, paths: list[str], n_requests: int, n_clients: int):
@@ -204,7 +195,7 @@ def abuse(args, texts: list[str], paths: list[str]) -> None:
         stop.set()
         rss = rss_mb(proc.pid)
     finally:
-        stop_server(proc)
+        stop_process(proc)
     p99a = float(np.percentile(alone, 99))
     p99l = float(np.percentile(loaded, 99))
     print(f"\nabuse: {args.slow_clients} slow clients (half a head each), {args.hangups} "
@@ -260,7 +251,7 @@ def main() -> None:
         lat, errors, wall = run_load(port, paths, args.requests, args.clients)
         rss_end = rss_mb(proc.pid)
     finally:
-        stop_server(proc)
+        stop_process(proc)
 
     from gotpr.retrieval.locate import Locator
     from gotpr.threads import single_thread_inference

@@ -23,6 +23,7 @@ from gotpr import settings
 from gotpr.retrieval.locate import Locator
 from gotpr.retrieval.paths import checkpoint_path
 from gotpr.serve import MAX_TOP_K
+from gotpr.subprocs import stop_process
 
 TEST_CITIES = str(conftest.TEST_CITIES)  # the test cities file tests/conftest.py writes
 
@@ -87,7 +88,7 @@ def server(built, tmp_path_factory):
         assert json.loads(body) == {"status": "ok", "cities": [CITY]}
         yield base, proc
     finally:
-        _stop(proc)
+        stop_process(proc)
 
 
 @pytest.fixture(scope="module")
@@ -307,16 +308,6 @@ def _start(built, *extra) -> tuple[str, subprocess.Popen]:
     pytest.fail(f"gotpr serve did not start: {proc.communicate()[1][-2000:]}")
 
 
-def _stop(proc: subprocess.Popen) -> None:
-    if proc.poll() is None:
-        os.kill(proc.pid, signal.SIGTERM)
-        try:
-            proc.wait(timeout=30)
-        except subprocess.TimeoutExpired:
-            os.kill(proc.pid, signal.SIGKILL)
-            proc.wait(timeout=30)
-
-
 def _raw(port: int, head: bytes) -> socket.socket:
     sock = socket.create_connection(("127.0.0.1", port), timeout=60)
     sock.sendall(head)
@@ -360,7 +351,7 @@ def test_hung_up_heavy_requests_are_dropped_and_half_sent_heads_closed(built):
             sock.close()
         assert proc.poll() is None
     finally:
-        _stop(proc)
+        stop_process(proc)
 
 
 def test_a_request_over_its_budget_is_a_json_503(built):
@@ -372,7 +363,7 @@ def test_a_request_over_its_budget_is_a_json_503(built):
         assert "longer than its budget of 0.001 s" in json.loads(body)["error"]
         assert _get(base + "/health")[0] == 200
     finally:
-        _stop(proc)
+        stop_process(proc)
 
 
 def test_a_busy_or_bad_port_is_one_line(built):
@@ -471,7 +462,7 @@ def test_the_map_is_drawn_from_the_generation_the_locator_opened(kitti_copy):
         assert status == 200 and renamed not in svg
         assert _texts_of_class(svg, "street-name") & drawn
     finally:
-        _stop(proc)
+        stop_process(proc)
     after = Locator.open(CITY, root=kitti_copy, cities_file=TEST_CITIES)
     assert renamed in set(city_drawing(after).names)
 

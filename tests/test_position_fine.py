@@ -12,11 +12,11 @@ from gotpr.position.lattice import LatticeParams, Objects, score_points, view
 from gotpr.position.relations import (
     FineParams,
     FineScorer,
-    StreetSegments,
     fine_notes,
     replaced_near,
     said_as_finer,
 )
+from gotpr.position.streets import StreetSegments
 from gotpr.retrieval.match import MatchParams
 from gotpr.scene.geometry import offset_latlon
 from gotpr.scene.graph import FineRelation, SceneGraph

@@ -28,14 +28,8 @@ from gotpr.position.lattice import (
     score_points,
     view,
 )
-from gotpr.position.relations import (
-    FineParams,
-    FineScorer,
-    StreetSegments,
-    fine_notes,
-    said_as_finer,
-    street_elements,
-)
+from gotpr.position.relations import FineParams, FineScorer, fine_notes, said_as_finer
+from gotpr.position.streets import StreetSegments, street_elements
 from gotpr.retrieval.match import MatchParams, object_credits, slot_relations
 from gotpr.scene.citygraphs import CityGraphs
 from gotpr.scene.graph import SceneGraph

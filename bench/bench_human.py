@@ -13,10 +13,14 @@ of the top 5 within 25 m and the confidence's calibration (ECE, accuracy and cov
 (truthfully and with 10 % wrong answers; :mod:`gotpr.evaluate.ask`) and prints success
 within 25 m and R@1 within 40 m after 0..N answers and the mean number asked.
 ``--fit-confidence`` fits the calibrator on the ``tune`` rows of the sets run (clean and
-hurried by default: :func:`gotpr.position.calibration.fit_selected` chooses the features
-and the ridge penalty by repeated cross-validation on them alone) and writes
-``models/confidence.json`` with its figures per set and split; otherwise the committed one
-scores the confidence.
+hurried by default: :func:`gotpr.position.calibration.fit_ridge`, a ridge logistic
+regression on the refinement's fixed summaries whose penalty is chosen by repeated
+cross-validation on them alone; ``--select-features`` for the older forward selection,
+:func:`~gotpr.position.calibration.fit_selected`) and writes ``models/confidence.json``
+with its figures per set and split; otherwise the committed one scores the confidence.
+The calibration block prints, per set and split, ECE (10 equal-width bins), equal-mass
+ECE, Brier score and log loss beside what a perfectly calibrated confidence with the
+same values scores on as many rows (mean and 90th percentile of 2000 draws).
 Tables are written to ``<warehouse>/parquet/bench_human_*``, the reliability diagram
 to ``<warehouse>/artifacts/all/bench_human_reliability.png``.
 
@@ -54,6 +58,9 @@ def main() -> None:
     ap.add_argument("--fit-confidence", action="store_true",
                     help="fit the confidence calibrator on the tune rows and write "
                          "models/confidence.json (needs --split both)")
+    ap.add_argument("--select-features", action="store_true",
+                    help="with --fit-confidence: choose the features by forward selection "
+                         "(the older procedure) instead of the fixed ones")
     ap.add_argument("--ask", type=int, default=None, metavar="N",
                     help="simulated caller answering up to N questions per description")
     ap.add_argument("--ask-only", action="store_true",
@@ -133,7 +140,8 @@ def main() -> None:
             assert np.allclose(pooled[f"hits@{k}"] / pooled["n"], pooled[f"R@{k}"],
                                atol=1e-3), "asset and bench disagree"
     per_position = pd.concat(per_position, ignore_index=True)
-    calibrator = _calibrator(per_position, positions, fit=args.fit_confidence)
+    calibrator = _calibrator(per_position, positions, fit=args.fit_confidence,
+                             select=args.select_features)
     if calibrator is not None:
         per_position = positions.with_confidence(per_position, calibrator)
     position_table = pd.concat(
@@ -156,6 +164,10 @@ def main() -> None:
         print("\n== top answer of hybrid (refined position) vs the cell centres before "
               "(cell_*); confidence P(within 25 m) ==")
         print(_position_text(position_table))
+        if calibrator is not None:
+            print("\n== calibration of the confidence (observed, then a perfectly calibrated "
+                  "confidence's mean / 90th percentile on the same rows) ==")
+            print(_calibration_text(per_position))
         print(f"\nlocate p50 {per_position['ms'].median():.1f} ms (parse included)")
     if args.ask is not None:
         _asking(args, queries, regions, cities_path)
@@ -225,13 +237,31 @@ def _position_text(table: pd.DataFrame) -> str:
             "ranking):\n" + t[before].round(3).to_string())
 
 
-def _calibrator(per_position: pd.DataFrame, positions, *, fit: bool):
+def _calibration_text(per_position: pd.DataFrame) -> str:
+    """Per set and split (and both sets pooled): each score beside its floor."""
+    from gotpr.position import scores
+
+    rows = []
+    groups = [*per_position.groupby(["set", "split"], sort=False),
+              *((("both", s), g) for s, g in per_position.groupby("split"))]
+    for (set_name, split), g in groups:
+        conf = g["confidence"].to_numpy(float)
+        hit = g["err_m"].to_numpy(float) <= 25.0
+        seen, low = scores.scores(conf, hit), scores.floor(conf)
+        rows.append({"set": set_name, "split": split, "n": len(g),
+                     **{k: f"{seen[k]:.3f} ({low[k][0]:.3f} / {low[k][1]:.3f})"
+                        for k in scores.SCORES}})
+    return pd.DataFrame(rows).to_string(index=False)
+
+
+def _calibrator(per_position: pd.DataFrame, positions, *, fit: bool, select: bool = False):
     """Fit on the tune rows of every set run (clean and hurried) and write
     models/confidence.json, or load the committed one."""
     from gotpr.evaluate.human import SETS
     from gotpr.position.calibration import (
         Calibrator,
         default_path,
+        fit_ridge,
         fit_selected,
         log_candidates,
     )
@@ -240,22 +270,27 @@ def _calibrator(per_position: pd.DataFrame, positions, *, fit: bool):
         return Calibrator.load() if default_path().is_file() else None
     tune = per_position[per_position["split"] == "tune"]
     rows = positions.feature_rows(tune)
-    raw = sorted(rows[0]["features"])
-    candidates = raw + log_candidates(rows, raw)
     sets = list(dict.fromkeys(per_position["set"]))
-    cal = fit_selected(rows, candidates, info={
+    info = {
         "set": ", ".join(f"bench/data/{SETS[name]}" for name in sets), "split": "tune",
         "method": "hybrid",
         "rows_per_set": {name: int(len(positions.feature_rows(tune[tune["set"] == name])))
                          for name in sets},
-        "command": "bench/bench_human.py --skip-build --fit-confidence"})
+        "command": "bench/bench_human.py --skip-build --fit-confidence"
+                   + (" --select-features" if select else "")}
+    if select:
+        raw = sorted(rows[0]["features"])
+        cal = fit_selected(rows, raw + log_candidates(rows, raw), info=info)
+    else:
+        cal = fit_ridge(rows, info=info)
     scored = positions.with_confidence(per_position, cal)
     figures = {}
     for name, group in [*scored.groupby("set", sort=False), ("both", scored)]:
         table = positions.position_table(group.drop(columns="set"))
         table = table[table["names"] == "all"].set_index("split")
         figures[name] = {split: {k: round(float(table.loc[split, k]), 4) for k in
-                                 ("n", "within_25m", "ece", "acc_80", "cov_80")}
+                                 ("n", "within_25m", "ece", "ece_floor", "ece_mass",
+                                  "brier", "log_loss", "acc_80", "cov_80")}
                          for split in table.index}
     cal.info["figures"] = figures
     path = cal.save()

@@ -9,6 +9,8 @@ from gotpr.errors import GotprError
 from gotpr.position.calibration import (
     Calibrator,
     default_path,
+    POSTERIOR_FEATURES,
+    fit_ridge,
     fit_selected,
     select_features,
 )
@@ -58,6 +60,27 @@ def test_the_penalty_and_features_are_chosen_by_repeated_cross_validation():
         rows, ["noise", "margin"])
     with pytest.raises(GotprError, match="predicts"):
         fit_selected(_rows(), ["noise"], repeats=2)
+
+
+def test_the_ridge_fit_keeps_its_features_and_chooses_the_penalty_by_cv():
+    rows = _rows(n=150, seed=4)
+    cal = fit_ridge(rows, ["margin", "noise"], l2_grid=(0.3, 1e4), repeats=3,
+                    info={"split": "tune"})
+    assert cal.features == ["margin", "noise"] and cal.info["split"] == "tune"
+    tried = cal.info["cv_log_loss"]
+    assert set(tried) == {"0.3", "10000.0"}
+    # a penalty that flattens every coefficient predicts the base rate: worse here
+    assert cal.info["l2"] == 0.3 and tried["0.3"] < tried["10000.0"]
+    assert abs(cal.coef[0]) > 5 * abs(cal.coef[1])  # the signal, not the noise
+    # the out-of-fold scores and the floor of chance beside them
+    assert set(cal.info["cv_scores"]) == {"ece", "ece_mass", "brier", "log_loss"}
+    assert cal.info["cv_scores"]["log_loss"] == pytest.approx(tried["0.3"], abs=1e-4)
+    mean, q90 = cal.info["cv_floor"]["ece"]
+    assert 0 < mean < q90 < 0.3
+    # a feature the rows lack is named before any fitting
+    with pytest.raises(GotprError, match="features missing: spread_m"):
+        fit_ridge(rows, ["margin", "log1p(spread_m)"])
+    assert set(POSTERIOR_FEATURES) >= {"log1p(top_prob)", "held_frac"}
 
 
 def test_save_load_round_trip(tmp_path):

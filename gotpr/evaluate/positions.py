@@ -9,7 +9,11 @@ name-free:
   and ``median_m`` of the top answer;
 - ``r5_25m``: any of the top 5 answers within 25 m;
 - ``ece``: expected calibration error of the top answer's confidence
-  (P(within 25 m)) over 10 equal-width bins;
+  (P(within 25 m)) over 10 equal-width bins, and ``ece_floor`` what a perfectly
+  calibrated confidence with the same values averages on as many rows (outcomes drawn
+  from the confidences; :mod:`gotpr.position.scores`): an ECE near it is not beyond noise;
+- ``ece_mass`` (5 bins of equal numbers of rows), ``brier`` and ``log_loss`` (proper
+  scores: lower is better, sharp and calibrated);
 - ``acc_80`` and ``cov_80``: accuracy (within 25 m) and coverage of the answers
   whose confidence is at least 0.8.
 
@@ -28,6 +32,7 @@ import numpy as np
 import pandas as pd
 
 from gotpr.errors import GotprError
+from gotpr.position import scores
 from gotpr.scene.geometry import haversine_m
 
 #: Distances (m) the top answer is scored at; 25 m is what the confidence is about.
@@ -35,7 +40,7 @@ WITHIN_M = (10.0, 25.0, 40.0)
 HIT_M = 25.0
 #: Answers at or above this confidence count as "sure".
 SURE = 0.8
-ECE_BINS = 10
+ECE_BINS = scores.ECE_BINS
 TOP_K = 5
 #: Until the answer carries its own radius: half the 50 m cell spacing.
 _FALLBACK_RADIUS_M = 25.0
@@ -176,19 +181,7 @@ def expected_calibration_error(confidence: Sequence[float], hit: Sequence[bool],
 
     NaN when there are no rows or any confidence is missing.
     """
-    conf = np.asarray(confidence, float)
-    hit = np.asarray(hit, float)
-    if len(conf) == 0 or np.isnan(conf).any():
-        return math.nan
-    if ((conf < 0) | (conf > 1)).any():
-        raise GotprError("confidences must lie in [0, 1]")
-    which = np.minimum((conf * bins).astype(int), bins - 1)
-    total = 0.0
-    for b in range(bins):
-        sel = which == b
-        if sel.any():
-            total += sel.mean() * abs(hit[sel].mean() - conf[sel].mean())
-    return float(total)
+    return scores.ece(confidence, hit, bins)
 
 
 def reliability(confidence: Sequence[float], hit: Sequence[bool],
@@ -208,7 +201,8 @@ def reliability(confidence: Sequence[float], hit: Sequence[bool],
 
 #: The columns of :func:`measures` after ``n``, in order.
 MEASURE_COLUMNS = (
-    *(f"within_{m:g}m" for m in WITHIN_M), "median_m", "r5_25m", "ece", "cov_80", "acc_80",
+    *(f"within_{m:g}m" for m in WITHIN_M), "median_m", "r5_25m", "ece", "ece_floor",
+    "ece_mass", "brier", "log_loss", "cov_80", "acc_80",
     "median_radius_m", *(f"cell_within_{m:g}m" for m in WITHIN_M), "cell_median_m",
     "cell_r5_25m")
 
@@ -227,6 +221,9 @@ def measures(sub: pd.DataFrame) -> dict[str, float]:
     conf = sub["confidence"].to_numpy(float)
     hit = err <= HIT_M
     out["ece"] = expected_calibration_error(conf, hit)
+    out["ece_floor"] = scores.floor(conf)["ece"][0]
+    for name in ("ece_mass", "brier", "log_loss"):
+        out[name] = getattr(scores, name)(conf, hit)
     sure = conf >= SURE
     out["cov_80"] = math.nan if np.isnan(conf).any() else float(sure.mean())
     out["acc_80"] = float(hit[sure].mean()) if sure.any() else math.nan

@@ -27,6 +27,7 @@ import numpy as np
 
 from gotpr import settings
 from gotpr.errors import GotprError
+from gotpr.position import scores
 from gotpr.store.atomic import atomic_file
 
 #: The file's name in the models folder (``$GOTPR_MODELS`` or ``models/``).
@@ -266,6 +267,73 @@ def fit_selected(rows: Sequence[Mapping], candidates: Sequence[str], *,
                         f"nats); the penalty and features with the lowest loss"),
         "cv_log_loss": {str(k): {"features": v[0], "log_loss": round(v[1], 5)}
                         for k, v in trials.items()}})
+
+
+#: The answer's own summaries of the refinement's probability mass, fixed beforehand (not
+#: picked by a search): the top place's share of the mass, the share of the stated
+#: relations that hold there, and how widely the mass spreads (its 68 % radius and the
+#: spread around the best point; long-tailed, so their logs).
+POSTERIOR_FEATURES = ("log1p(top_prob)", "held_frac", "log1p(radius_m)", "log1p(spread_m)")
+#: The ridge penalties :func:`fit_ridge` chooses between (it has no feature selection to
+#: fall back on, so heavier penalties are among them).
+RIDGE_GRID = (1.0, 3.0, 10.0, 30.0, 100.0)
+
+
+def fit_ridge(rows: Sequence[Mapping], features: Sequence[str] = POSTERIOR_FEATURES, *,
+              l2_grid: Sequence[float] = RIDGE_GRID, folds: int = 5, repeats: int = 10,
+              info: Mapping | None = None) -> Calibrator:
+    """Ridge logistic regression on a fixed list of features, its penalty chosen on
+    ``rows`` alone by ``folds``-fold cross-validated log loss averaged over ``repeats``
+    fold assignments, then fitted on every row.
+
+    Against :func:`fit_selected`, nothing discrete is chosen: on the dev set's tune rows
+    the forward selection changed its features with each code version and fold
+    assignment, and cross-validated around the whole procedure (the selection redone in
+    every fold) it predicted worse than the fixed features. The file records the
+    procedure, each penalty's loss, and the out-of-fold scores
+    (:func:`gotpr.position.scores.scores`) at the chosen penalty beside their floor.
+
+    Raises
+    ------
+    GotprError
+        As :meth:`Calibrator.fit`.
+    """
+    rows = list(rows)
+    features = list(features)
+    x = _matrix(rows, features)  # a missing feature fails here, naming it
+    y = np.asarray([bool(r["hit"]) for r in rows], float)
+    if len(rows) < folds or y.min() == y.max():
+        return Calibrator.fit(rows, features=features, l2=float(l2_grid[0]), info=info)
+    assignments = [_folds(len(rows), folds, seed) for seed in range(repeats)]
+    losses = {float(l2): float(np.mean([_cv_loss(rows, features, f, folds, l2)
+                                        for f in assignments])) for l2 in l2_grid}
+    l2 = min(losses, key=losses.get)
+    oof = np.stack([_cv_predict(x, y, f, folds, l2) for f in assignments])
+    cv = {k: float(np.mean([getattr(scores, k)(p, y) for p in oof])) for k in scores.SCORES}
+    low = scores.floor(oof.mean(axis=0))
+    return Calibrator.fit(rows, features=features, l2=l2, info={
+        **dict(info or {}),
+        "selected_by": (f"fixed features; ridge penalty in {list(map(float, l2_grid))} by "
+                        f"{folds}-fold cross-validated log loss averaged over {repeats} "
+                        f"fold assignments (gotpr.position.calibration.fit_ridge)"),
+        "cv_log_loss": {str(k): round(v, 5) for k, v in losses.items()},
+        "cv_scores": {k: round(v, 4) for k, v in cv.items()},
+        "cv_floor": {k: [round(m, 4), round(q, 4)] for k, (m, q) in low.items()}})
+
+
+def _cv_predict(x: np.ndarray, y: np.ndarray, fold_of: np.ndarray, folds: int,
+                l2: float) -> np.ndarray:
+    """Out-of-fold probabilities of the standardised ridge logistic regression."""
+    out = np.full(len(y), y.mean())
+    for f in range(folds):
+        train, test = fold_of != f, fold_of == f
+        if not test.any() or y[train].min() == y[train].max():
+            continue
+        mean, scale = x[train].mean(0), x[train].std(0)
+        scale[scale == 0] = 1.0
+        w, b = _logistic((x[train] - mean) / scale, y[train], l2=l2)
+        out[test] = _sigmoid((x[test] - mean) / scale @ w + b)
+    return out
 
 
 def _cv_loss(rows, names, fold_of, folds, l2) -> float:

@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -292,8 +293,7 @@ def _calibrator(per_position: pd.DataFrame, positions, *, fit: bool, select: boo
         "method": "hybrid",
         "rows_per_set": {name: int(len(positions.feature_rows(tune[tune["set"] == name])))
                          for name in sets},
-        "command": "bench/bench_human.py --skip-build --fit-confidence"
-                   + (" --select-features" if select else "")}
+        "command": " ".join(["bench/bench_human.py", *sys.argv[1:]])}
     if select:
         raw = sorted(rows[0]["features"])
         cal = fit_selected(rows, raw + log_candidates(rows, raw), info=info)

@@ -259,8 +259,9 @@ def _calibration_text(per_position: pd.DataFrame) -> str:
     from gotpr.position import scores
 
     rows = []
-    groups = [*per_position.groupby(["set", "split"], sort=False),
-              *((("both", s), g) for s, g in per_position.groupby("split"))]
+    groups = list(per_position.groupby(["set", "split"], sort=False))
+    if per_position["set"].nunique() > 1:
+        groups += [(("pooled", s), g) for s, g in per_position.groupby("split")]
     for (set_name, split), g in groups:
         conf = g["confidence"].to_numpy(float)
         hit = g["err_m"].to_numpy(float) <= 25.0

@@ -2,9 +2,10 @@
 
 Reads the per-description rows the last ``bench/bench_human.py`` run wrote
 (``<warehouse>/parquet/bench_human_position_queries``: features, error, set, split) and,
-on the ``tune`` rows of both sets pooled, cross-validates each fitting *procedure* as a
-whole: in every outer fold the procedure runs on the other folds alone (its feature
-selection and penalty choice included) and predicts the held-out rows. Prints per
+on the ``tune`` rows of the clean and the hurried set pooled (never the held-out set),
+cross-validates each fitting *procedure* as a whole: in every outer fold the procedure
+runs on the other folds alone (its feature selection and penalty choice included) and
+predicts the rows left out. Prints per
 procedure the out-of-fold log loss, Brier score, ECE (10 bins) and equal-mass ECE,
 averaged over ``--repeats`` outer fold assignments, the paired difference in log loss
 against the first procedure with its standard error (per description), and each
@@ -24,6 +25,8 @@ import numpy as np
 import pandas as pd
 
 FOLDS = 5
+#: The sets the calibrator is fitted on (``more`` is held out).
+TUNED_SETS = ("clean", "hurried")
 
 
 def main() -> None:
@@ -39,7 +42,11 @@ def main() -> None:
     from gotpr.store import warehouse
 
     per = warehouse.read_table("bench_human_position_queries", "all")
-    tune = per[per["split"] == "tune"].reset_index(drop=True)
+    # the held-out set is never fitted on, and neither are check rows
+    tune = per[(per["split"] == "tune") & per["set"].isin(TUNED_SETS)].reset_index(drop=True)
+    if tune.empty:
+        raise SystemExit("no tune rows of the clean or hurried set in the last "
+                         "bench_human.py run: run bench/bench_human.py --skip-build first")
     rows = positions.feature_rows(tune)
     keep = tune[tune[[c for c in tune if c.startswith(positions.FEATURE_PREFIX)]]
                 .notna().all(axis=1)].reset_index(drop=True)

@@ -7,9 +7,9 @@ import pytest
 
 from gotpr.errors import GotprError
 from gotpr.position.calibration import (
+    POSTERIOR_FEATURES,
     Calibrator,
     default_path,
-    POSTERIOR_FEATURES,
     fit_ridge,
     fit_selected,
     select_features,

@@ -6,6 +6,8 @@ It is fitted on the ``tune`` half of the hand-written dev set
 (``bench/bench_human.py --fit-confidence``) and stored as a small JSON file,
 ``models/confidence.json``, which records the features, their scaling, the
 coefficients, which set and split it was fitted on and its figures there.
+:func:`fit_ridge` (the committed procedure) fits fixed features and chooses only the
+ridge penalty by cross-validation; :func:`fit_selected` also selects the features.
 
 Plain numpy: predicting is a dot product, so loading it costs nothing at query
 time and no learning library is needed to answer.

@@ -272,6 +272,24 @@ def test_object_labels(nlp, text, labels):
     assert parse(text, nlp).graph.labels == labels
 
 
+@pytest.mark.parametrize(
+    ("text", "labels", "edge"),
+    [
+        ("On the edge of a small group of houses, a lane to my east.",
+         ["houses", "lane", OBS], ("lane", OBS, "east")),
+        ("At the edge of the park.", ["park", OBS], (OBS, "park", "near")),
+        ("A patch of grass north of me.", ["grass", OBS], ("grass", OBS, "north")),
+        ("There is a pair of benches to my east.", ["benches", OBS], ("benches", OBS, "east")),
+    ],
+)
+def test_part_or_bunch_of_a_thing_is_the_thing(nlp, text, labels, edge):
+    """"the edge of", "a group of", "a patch of": the map holds the thing after "of",
+    never an edge or a group (as an object of its own it matched some rare label)."""
+    result = parse_description(text, nlp)
+    assert result.graph.labels == labels
+    assert edge in triples(result)
+
+
 def test_repeated_mentions_are_one_node(nlp):
     result = parse("The school is west of the park. The School has a car park north of it.", nlp)
     assert result.graph.labels == ["school", "park", "car park"]

@@ -159,6 +159,9 @@ GENERIC_NOUNS = {
     "there", "people", "person", "guy", "man", "woman", "friend", "robot", "help",
     "please", "thanks", "address", "name", "description", "scene", "picture", "photo",
     "neighbourhood", "neighborhood", "surroundings", "vicinity", "sight",
+    # the part or the bunch of a thing, not the thing: "the edge of the woods", "a small
+    # group of houses", "a patch of grass" (the thing is the noun after "of")
+    "edge", "group", "cluster", "bunch", "handful", "pair", "patch", "stretch", "strip",
 }
 
 

@@ -113,6 +113,23 @@ def test_plural_kind_words_opening_a_phrase_are_nouns(nlp):
     assert {("tracks", OBS, "north"), ("tracks", OBS, "south")} <= t
 
 
+def test_kind_words_no_english_word_are_nouns(nlp):
+    """A kind word of the city that is no English word can only be a noun: spaCy's small
+    model reads "a boat slipway about 45 m northeast" as "a boat" and a verb; "slipway"
+    (leisure=slipway) is the thing meant."""
+    names = NameVocabulary(["Treppelweg"], common=["slipway", "building", "footway"],
+                           english=english_words())
+    assert "slipway" in names.odd_kinds and "building" not in names.odd_kinds
+    text = "A boat slipway about 45 m northeast and a couple of buildings to the north of me."
+    without = parse_description(text, nlp=nlp).graph
+    assert "boat" in without.labels  # what the tagger alone makes of it
+    g = parse_description(text, nlp=nlp, names=names).graph
+    assert "boat slipway" in g.labels and "boat" not in g.labels
+    assert g.distances[g.labels.index("boat slipway")] == 45.0
+    assert {("boat slipway", OBS, "north"), ("boat slipway", OBS, "east")} <= triples(
+        parse_description(text, nlp=nlp, names=names))
+
+
 def test_chunk_across_a_comma_is_two_objects(nlp):
     """spaCy runs "the river, busy main road" into one chunk; it names two things."""
     g = parse_description("rite by the river, busy main rd ~20m e", nlp=nlp).graph

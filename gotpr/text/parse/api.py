@@ -196,12 +196,14 @@ def _names_are_proper(doc, spans: list[tuple[int, int]]) -> None:
 
 
 def _kinds_are_nouns(doc, spans: list[tuple[int, int]]) -> None:
-    """Tag the plural kind words :func:`normalise` found opening a phrase as nouns where
-    spaCy read them as verbs ("houses all around", "tram tracks northwest")."""
+    """Tag the kind words :func:`normalise` marked (plural ones opening a phrase, words
+    that are no English word) as nouns where spaCy read them as verbs ("houses all
+    around", "tram tracks northwest", "a boat slipway")."""
     starts = {a for a, _ in spans}
     for tok in doc:
         if tok.idx in starts and tok.pos_ in ("VERB", "AUX"):
-            tok.tag_ = "NNS"
+            plural = tok.lower_.endswith("s") and not tok.lower_.endswith(("ss", "us"))
+            tok.tag_ = "NNS" if plural else "NN"
             tok.pos_ = "NOUN"
 
 

@@ -267,6 +267,10 @@ class NameVocabulary:
         self.plural_kinds = frozenset(
             {w for w in nouns if w.endswith("s") and not w.endswith(("ss", "us"))}
             | {w + ("es" if w.endswith(("s", "x", "ch", "sh")) else "s") for w in nouns})
+        #: Kind words of the city that are no English word ("slipway", "bollard",
+        #: "footway"): they can only be nouns, but spaCy's small model guesses at words
+        #: it has not seen and reads "a boat slipway" as a noun and a verb.
+        self.odd_kinds = frozenset(w for w in nouns if w not in self.english)
         self._known = self.english | self.common
         self._kind_fixed: dict[str, str | None] = {}
         self.full: dict[str, str] = {}  # folded name -> surface
@@ -414,6 +418,7 @@ def normalise(text: str, names: NameVocabulary | None = None) -> Normalised:
     toks = _restore_breaks(_unwrap_asides(_fill_another(_around_me(toks))))
     if names is not None:
         _mark_plural_kinds(toks, names.plural_kinds)
+        _mark_odd_kinds(toks, names.odd_kinds)
     out, spans, kinds, pos = [], [], [], 0
     for t in toks:
         out.append(t.space + t.text)
@@ -635,6 +640,14 @@ def _mark_plural_kinds(toks: list[_Tok], plurals: frozenset[str]) -> None:
         before = toks[i - 2].text.lower() if i > 1 else ""
         if prev in _PHRASE_STARTS or (toks[i - 1].text.isalpha() and before in _PHRASE_STARTS
                                       and not toks[i - 1].name):
+            t.noun = True
+
+
+def _mark_odd_kinds(toks: list[_Tok], odd: frozenset[str]) -> None:
+    """Mark the city's kind words that are no English word, wherever they stand, for
+    tagging as nouns ("a boat slipway about 45 m northeast")."""
+    for t in toks:
+        if not t.name and t.text.lower() in odd:
             t.noun = True
 
 

@@ -47,6 +47,19 @@ def terms(tags):
      {"Bayreuth Nord - Kulmbach", "power line", "power lines"}),
     ({"power": "tower"}, {"pylon"}),
     ({"amenity": "waste_disposal"}, {"waste disposal", "bin"}),
+    # what people call things the tag values do not say (held-out set human_more)
+    ({"railway": "rail", "operator": "ÖBB"}, {"railway tracks", "railway line", "ÖBB"}),
+    ({"highway": "primary_link"}, {"slip road"}),
+    ({"waterway": "drain", "name": "Egelgraba"}, {"Egelgraba", "ditch", "drainage ditch"}),
+    ({"landuse": "military", "name": "Bundesheer Wasserübungsplatz"},
+     {"military", "military area", "army grounds"}),
+    ({"natural": "wetland", "wetland": "reedbed"}, {"wetland", "marsh", "reeds"}),
+    ({"leisure": "slipway"}, {"slipway", "boat ramp"}),
+    ({"highway": "footway", "cycleway": "designated", "name": "Treppelweg"},
+     {"Treppelweg", "footpath", "cycle path", "bike path"}),
+    ({"highway": "cycleway"}, {"bike path", "cycle path"}),
+    ({"highway": "footway", "surface": "fine_gravel"}, {"footpath", "path", "gravel path"}),
+    ({"highway": "track", "surface": "grass"}, {"farm track", "grass track", "grassy track"}),
 ])
 def test_element_terms_keep_every_name_and_kind(tags, expected):
     assert expected <= terms(tags)
@@ -60,6 +73,9 @@ def test_element_terms_kinds_and_order():
     assert {k for _, k in got} == {"name", "operator", "class", "detail"}
     assert element_terms({}) == []
     assert element_terms({"shop": "no"}) == []
+    # a footway without a bicycle designation is no cycle path
+    assert "cycle path" not in terms({"highway": "footway", "bicycle": "yes"})
+    assert not any("gravel" in t for t in terms({"building": "yes", "surface": "gravel"}))
 
 
 @pytest.fixture(scope="module")

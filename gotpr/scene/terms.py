@@ -36,7 +36,7 @@ from gotpr import settings
 
 #: Bumped with every change to what :func:`element_terms` reads: the Dagster code version
 #: of ``scene_node_terms``, so a refresh of an unchanged city still rebuilds its terms.
-TERMS_VERSION = "3"
+TERMS_VERSION = "5"
 
 _NAME_KEYS = ("name", "name:en", "alt_name", "short_name", "official_name", "old_name",
              "int_name", "loc_name")
@@ -53,9 +53,15 @@ _EVERYDAY = {
     ("highway", "trunk"): ("main road",),
     ("highway", "service"): ("service road", "driveway"),
     ("highway", "pedestrian"): ("pedestrian street", "pedestrian zone", "square"),
-    ("highway", "footway"): ("footpath", "walkway"),
+    ("highway", "footway"): ("footpath", "walkway", "path"),
     ("highway", "path"): ("footpath", "trail"),
-    ("highway", "cycleway"): ("bike path",),
+    ("highway", "cycleway"): ("bike path", "cycle path"),
+    ("highway", "trail"): ("path", "footpath"),
+    ("highway", "motorway_link"): ("slip road", "ramp"),
+    ("highway", "trunk_link"): ("slip road", "ramp"),
+    ("highway", "primary_link"): ("slip road", "ramp"),
+    ("highway", "secondary_link"): ("slip road",),
+    ("highway", "tertiary_link"): ("slip road",),
     ("highway", "steps"): ("stairs", "steps"),
     ("highway", "track"): ("dirt track", "farm track"),
     ("highway", "crossing"): ("crosswalk", "pedestrian crossing"),
@@ -65,7 +71,7 @@ _EVERYDAY = {
     ("railway", "tram_stop"): ("tram stop",),
     ("railway", "station"): ("train station",),
     ("railway", "tram"): ("tram tracks",),
-    ("railway", "rail"): ("railway tracks",),
+    ("railway", "rail"): ("railway tracks", "railway line", "train tracks"),
     ("public_transport", "platform"): ("stop", "platform"),
     ("public_transport", "stop_position"): ("stop",),
     ("amenity", "fast_food"): ("fast food", "snack bar"),
@@ -123,15 +129,19 @@ _EVERYDAY = {
     ("landuse", "vineyard"): ("vineyard",),
     ("landuse", "allotments"): ("allotment gardens",),
     ("landuse", "railway"): ("railway",),
+    ("landuse", "military"): ("military area", "army grounds"),
     ("natural", "wood"): ("woods", "forest"),
     ("natural", "tree"): ("tree",),
     ("natural", "tree_row"): ("row of trees",),
     ("natural", "water"): ("water", "pond"),
     ("natural", "scrub"): ("bushes",),
     ("natural", "grassland"): ("grass", "meadow"),
+    ("natural", "wetland"): ("wetland", "marsh"),
     ("waterway", "river"): ("river",),
     ("waterway", "stream"): ("stream", "creek"),
     ("waterway", "canal"): ("canal",),
+    ("waterway", "drain"): ("drain", "ditch", "drainage ditch"),
+    ("waterway", "ditch"): ("ditch", "drainage ditch"),
     ("leisure", "park"): ("park",),
     ("leisure", "playground"): ("playground",),
     ("leisure", "garden"): ("garden",),
@@ -142,6 +152,7 @@ _EVERYDAY = {
     ("leisure", "stadium"): ("stadium",),
     ("leisure", "common"): ("square", "green"),
     ("leisure", "marina"): ("marina",),
+    ("leisure", "slipway"): ("slipway", "boat ramp"),
     ("tourism", "hotel"): ("hotel",),
     ("tourism", "guest_house"): ("guest house", "bed and breakfast"),
     ("tourism", "hostel"): ("hostel",),
@@ -253,6 +264,17 @@ _SPORT_PLACE = {"tennis": "tennis court", "basketball": "basketball court",
 _POWER = {"line": ("power line", "power lines"), "minor_line": ("power line",),
           "cable": ("power line",), "tower": ("pylon", "power pole"), "pole": ("power pole",),
           "substation": ("substation",), "transformer": ("transformer",)}
+_WETLAND = {"reedbed": ("reeds", "reed bed"), "marsh": ("marsh",), "swamp": ("swamp",),
+            "bog": ("bog",), "saltmarsh": ("salt marsh",), "wet_meadow": ("wet meadow",)}
+#: What a way is called beside its surface ("gravel path", "grass track").
+_WAY_WORD = {"footway": "path", "path": "path", "trail": "path", "cycleway": "path",
+             "track": "track", "service": "road", "unclassified": "road",
+             "residential": "road"}
+_SURFACE = {"gravel": ("gravel",), "fine_gravel": ("gravel",), "compacted": ("gravel",),
+            "pebblestone": ("gravel",), "grass": ("grass", "grassy"),
+            "dirt": ("dirt",), "earth": ("dirt",), "ground": ("dirt",), "mud": ("dirt",),
+            "sand": ("sandy",), "cobblestone": ("cobbled",), "sett": ("cobbled",),
+            "unpaved": ("unpaved",)}
 _EATERY = {"restaurant", "fast_food", "cafe", "pub", "bar", "ice_cream"}
 _PARKING = {"multi-storey": "parking garage", "underground": "underground car park",
             "surface": "car park", "rooftop": "parking deck"}
@@ -321,6 +343,19 @@ def element_terms(tags: dict) -> list[tuple[str, str]]:
     for value in _values(tags.get("power", "")):
         for word in _POWER.get(value, ()):
             add(word, "detail")
+    for value in _values(tags.get("wetland", "")):
+        for word in _WETLAND.get(value, ()):
+            add(word, "detail")
+    # The surface people see and name: "a gravel path", "a grassy track".
+    way = _WAY_WORD.get(tags.get("highway", ""))
+    for surface in _values(tags.get("surface", "")) if way else ():
+        for word in _SURFACE.get(surface, ()):
+            add(f"{word} {way}", "detail")
+    # A footway or path signed for bicycles is what people call a cycle path.
+    if tags.get("highway") in ("footway", "path") and "designated" in (
+            tags.get("bicycle"), tags.get("cycleway")):
+        add("cycle path", "detail")
+        add("bike path", "detail")
     if amenity == "parking" and tags.get("parking") in _PARKING:
         add(_PARKING[tags["parking"]], "detail")
     return list(out.values())

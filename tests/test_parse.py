@@ -290,6 +290,18 @@ def test_part_or_bunch_of_a_thing_is_the_thing(nlp, text, labels, edge):
     assert edge in triples(result)
 
 
+def test_settlement_as_a_whole_is_no_object(nlp):
+    """"out of town", "through the village" name the place as a whole; the map point
+    carrying a town's name lies where its mapper put it, often far from the speaker."""
+    result = parse_description("Right by the main road out of town, it's just southeast "
+                               "of me.", nlp)
+    assert result.graph.labels == ["main road", OBS]
+    assert {("main road", OBS, "south"), ("main road", OBS, "east")} <= triples(result)
+    # with an article it is a thing of the scene, and "town hall" is another thing
+    assert "village" in parse_description("I'm on the edge of the village.", nlp).graph.labels
+    assert "town hall" in parse_description("The town hall is north of me.", nlp).graph.labels
+
+
 def test_repeated_mentions_are_one_node(nlp):
     result = parse("The school is west of the park. The School has a car park north of it.", nlp)
     assert result.graph.labels == ["school", "park", "car park"]

@@ -304,8 +304,22 @@ def _unit_from_span(doc, run: list[int]) -> Unit | None:
     label = _label(toks)
     if not label or label.casefold() in GENERIC_NOUNS:
         return None
+    if _settlement_idiom(doc, start, lows, label):
+        return None
     fresh = any(w == "another" for w in lows)
     return Unit("obj", start, end, root.i, label, fresh=fresh)
+
+
+#: Settlements named without an article after a preposition: "the main road out of
+#: town", "into town", "the edge of the village" means the place as a whole, not the
+#: map point that carries its name, which lies wherever its mapper put it.
+_SETTLEMENTS = {"town", "city", "village", "hamlet"}
+_SETTLEMENT_PREPS = {"of", "into", "towards", "toward", "through"}
+
+
+def _settlement_idiom(doc, start: int, lows: list[str], label: str) -> bool:
+    return (label.casefold() in _SETTLEMENTS and lows[0] == label.casefold()
+            and start > 0 and doc[start - 1].lower_ in _SETTLEMENT_PREPS)
 
 
 def _label(toks) -> str:

@@ -244,7 +244,8 @@ def test_a_name_is_matched_by_its_spelling_only(vecs):
     sim.names_by_name(is_name)
     church, pastor, chapel = sim(["church", "Pastor", "the kamppi chapel"], terms)
     assert church[2] == church[3] == 0.0  # no semantic credit from a name
-    assert church[0] == 1.0 and church[1] == plain(["church"], terms)[0][1]  # kinds as before
+    # kinds as before (to float rounding: one text against three is another BLAS call)
+    assert church[0] == 1.0 and church[1] == pytest.approx(plain(["church"], terms)[0][1], abs=1e-5)
     assert pastor[2] == 1.0 and chapel[4] >= LEXICAL_GATE  # a name by its spelling
     with pytest.raises(ValueError, match="is_name has"):
         sim.names_by_name([True])

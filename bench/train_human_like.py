@@ -134,6 +134,21 @@ def _build_data(args, spots):
     return train, val, stats_all, where
 
 
+def _saving(validate, out: Path, save, *, first: int):
+    """``validate`` that also writes the model it is given, numbered by call from
+    ``first`` (0: the model before training is validated first)."""
+    calls = iter(range(first, 10_000))
+
+    def run(model):
+        record = validate(model)
+        epoch = next(calls)
+        save(model, out.with_name(f"{out.stem}-epoch{epoch}.pt"),
+             {"epoch_checkpoint": epoch, **record})
+        return record
+
+    return run
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", type=Path, required=True)
@@ -163,6 +178,9 @@ def main() -> None:
     ap.add_argument("--no-tune-recall", action="store_true")
     ap.add_argument("--skip-epoch0", action="store_true",
                     help="no tune recall before training (known from an earlier run)")
+    ap.add_argument("--save-epochs", action="store_true",
+                    help="also write each validated epoch's checkpoint beside --out "
+                         "(STEM-epochN.pt), to measure epochs other than the kept one")
     ap.add_argument("--term-weight", type=float, default=None,
                     help="node features of version 2 with this term weight (the init's "
                          "weights are kept; default: the init's features)")
@@ -217,6 +235,9 @@ def main() -> None:
                                                 "term_weight": args.term_weight}))
             base.load_state_dict(state)
     validate = None if args.no_tune_recall else TuneRecall(args.warehouse)
+    if validate is not None and args.save_epochs:
+        validate = _saving(validate, args.out, save_checkpoint,
+                            first=1 if args.skip_epoch0 else 0)
     t1 = time.perf_counter()
 
     def progress(epoch, step, loss):

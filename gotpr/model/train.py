@@ -171,6 +171,17 @@ def evaluate_recall(
     return out
 
 
+def _with_val_recall(model: GraphEmbedder, builder: GraphBatchBuilder,
+                     val_pairs: Sequence[Pair] | None, record: dict) -> dict:
+    """``record`` with the validation pairs' ``val_recall@1/5`` and
+    ``val_rerank_recall@1/5`` added (unchanged without validation pairs)."""
+    if val_pairs:
+        metrics = evaluate_recall(model, builder, val_pairs)
+        for key in ("recall@1", "recall@5", "rerank_recall@1", "rerank_recall@5"):
+            record[f"val_{key}"] = metrics[key]
+    return record
+
+
 def _lr_lambda(total: int, warmup: int) -> Callable[[int], float]:
     def f(step: int) -> float:
         if step < warmup:
@@ -291,13 +302,12 @@ def train_embedder(
     torch.manual_seed(seed)
     rng = np.random.default_rng(seed)
     gen = torch.Generator().manual_seed(seed)
-    # the node features follow the model: the init's, else the config's term weight
-    term_weight = init.config.term_weight if init is not None else \
-        (config.term_weight if config is not None else 0.0)
-    builder = builder or GraphBatchBuilder(label_vecs, term_weight=term_weight)
-    if builder.term_weight != term_weight:
+    # the node features follow the model: the init's, else the config's
+    spec = init.config if init is not None else (config or ModelConfig())
+    builder = builder or spec.builder(label_vecs)
+    if builder.term_weight != spec.term_weight:
         raise ValueError(f"the builder's term_weight {builder.term_weight} is not the "
-                         f"model's {term_weight}")
+                         f"model's {spec.term_weight}")
     texts, maps, groups, _ = _encode_pairs(builder, pairs)
     base = config or ModelConfig(in_dim=builder.dim)
     if base.in_dim != builder.dim:
@@ -337,11 +347,7 @@ def train_embedder(
 
     if validate is not None and validate_first:
         record = {"epoch": 0, "loss": float("nan"), "seconds": 0.0, "pairs_per_s": 0.0}
-        if val_pairs:
-            metrics = evaluate_recall(model, builder, val_pairs)
-            for key in ("recall@1", "recall@5", "rerank_recall@1", "rerank_recall@5"):
-                record[f"val_{key}"] = metrics[key]
-        history.append(_validated(record))
+        history.append(_validated(_with_val_recall(model, builder, val_pairs, record)))
     for epoch in range(1, epochs + 1):
         perm = _epoch_order(rng, len(pairs), batch_size, positions)
         batches = [perm[i * batch_size:(i + 1) * batch_size] for i in range(steps_per_epoch)]
@@ -379,11 +385,7 @@ def train_embedder(
             "seconds": seconds,
             "pairs_per_s": n_seen / max(seconds, 1e-9),
         }
-        if val_pairs:
-            metrics = evaluate_recall(model, builder, val_pairs)
-            for key in ("recall@1", "recall@5", "rerank_recall@1", "rerank_recall@5"):
-                record[f"val_{key}"] = metrics[key]
-        history.append(_validated(record))
+        history.append(_validated(_with_val_recall(model, builder, val_pairs, record)))
         if max_seconds is not None and time.perf_counter() - started > max_seconds:
             break
     if best is not None:

@@ -437,6 +437,23 @@ def test_a_spot_off_the_cell_point_is_found_from_its_distances_and_directions(bu
     assert tried >= 5 and found >= 0.6 * tried, (found, tried)
 
 
+def test_map_graphs_carry_terms_only_for_a_model_that_reads_them(retriever):
+    """The query side's map graphs skip the node terms when the model's features are of
+    version 1 (labels only): same labels and edges, same cell vectors."""
+    from gotpr.model.modules import embed_graphs
+
+    full, mine = retriever.city.graph(3), retriever.map_graph(3)
+    assert (mine.labels, mine.edges, mine.observer) == (full.labels, full.edges, full.observer)
+    assert any(full.terms)
+    if retriever.builder.term_weight:
+        assert mine.terms == full.terms
+    else:
+        assert mine.terms is None
+    np.testing.assert_allclose(embed_graphs(retriever.model, retriever.builder, [mine]),
+                               embed_graphs(retriever.model, retriever.builder, [full]),
+                               atol=1e-6)
+
+
 def test_an_index_of_term_features_is_queried_with_the_same_features(kitti_copy, tmp_path):
     """A version-2 checkpoint (node terms in the map features): the index records its term
     weight, the query side's builder makes the same features, the stored cell vectors are
@@ -460,6 +477,7 @@ def test_an_index_of_term_features_is_queried_with_the_same_features(kitti_copy,
     assert retriever.builder.term_weight == 0.5 and retriever.query_encoder is not None
     graphs = retriever.city.graphs()
     assert any(any(t) for g in graphs for t in g.terms)  # map nodes do carry terms
+    assert retriever.map_graph(0).terms == graphs[0].terms  # the query side reads them
     model, _ = load_checkpoint(ckpt)
     want = embed_graphs(model, retriever.builder, graphs)
     v1 = embed_graphs(committed, committed.config.builder(retriever.builder._label_vecs),

@@ -181,13 +181,19 @@ class Retriever:
     def map_graphs(self) -> list[SceneGraph]:
         """Every cell's model graph (built once; for bulk work such as the index)."""
         if self._map_graphs is None:
-            self._map_graphs = self.city.graphs()
+            self._map_graphs = self.city.graphs(with_terms=self._model_reads_terms)
         return self._map_graphs
 
     def map_graph(self, row: int) -> SceneGraph:
         if self._map_graphs is not None:
             return self._map_graphs[row]
-        return self.city.graph(int(row))
+        return self.city.graph(int(row), with_terms=self._model_reads_terms)
+
+    @property
+    def _model_reads_terms(self) -> bool:
+        """Whether the model's node features read map terms (version 2); the other
+        users of the map graphs (``ged``) read labels and edges only."""
+        return self.builder is not None and self.builder.term_weight > 0
 
     def map_encoded(self, rows=None) -> list:
         """Encoded model graphs of ``rows`` (default all), cached: a one-off query encodes

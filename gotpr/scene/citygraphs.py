@@ -169,12 +169,15 @@ class CityGraphs:
         return self._proximity[key]
 
     def graph(self, row: int, with_observer: bool = True,
-              max_nodes: int | None = _MODEL_MAX_NODES) -> SceneGraph:
+              max_nodes: int | None = _MODEL_MAX_NODES, *,
+              with_terms: bool = True) -> SceneGraph:
         """The map scene graph of the cell at ``row``.
 
         With ``with_observer`` the cell's reference point is an extra node, and
         each object gets an edge "object is <direction> of observer" from its
         bearing, so observer-centric text ("a bakery to my north") can match.
+        Without ``with_terms`` the graph's ``terms`` are None (node features of
+        version 1 read labels only, so a query side with such a model skips them).
         """
         valid = self.label_idx[row] >= 0
         if max_nodes is not None:
@@ -182,7 +185,7 @@ class CityGraphs:
         labels = [self.labels[i] for i in self.label_idx[row][valid]]
         # each node's descriptors but its label (slot 0 is the label; -1 pads)
         terms = [tuple(self.terms[t] for t in slots[1:] if t >= 0)
-                 for slots in self.term_idx[row][valid]]
+                 for slots in self.term_idx[row][valid]] if with_terms else None
         cell_id = int(self.cell_ids[row])
         if self._edge_groups is None:
             self._edge_groups = dict(tuple(self.edges.groupby("cell_id")))
@@ -195,7 +198,8 @@ class CityGraphs:
         if with_observer:
             observer = len(labels)
             labels.append(OBSERVER_LABEL)
-            terms.append(())
+            if terms is not None:
+                terms.append(())
             for i, (e, n) in enumerate(self.pos[row][valid]):
                 edges.append((i, observer, direction(float(e), float(n))))
                 if e * e + n * n <= NEXT_TO_MAP_M**2:  # "I'm standing next to ..."
@@ -204,9 +208,11 @@ class CityGraphs:
                           terms=terms)
 
     def graphs(self, rows=None, with_observer: bool = True,
-               max_nodes: int | None = _MODEL_MAX_NODES) -> list[SceneGraph]:
+               max_nodes: int | None = _MODEL_MAX_NODES, *,
+               with_terms: bool = True) -> list[SceneGraph]:
         rows = range(len(self)) if rows is None else rows
-        return [self.graph(int(r), with_observer, max_nodes) for r in rows]
+        return [self.graph(int(r), with_observer, max_nodes, with_terms=with_terms)
+                for r in rows]
 
 
 def _distinct_rows(flat: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

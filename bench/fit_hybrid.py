@@ -29,25 +29,22 @@ def main() -> None:
     args = ap.parse_args()
     os.environ.setdefault("HF_HUB_OFFLINE", "1")
     from gotpr.evaluate import human
+    from gotpr.evaluate.dev_recall import parsed_in_city, tune_rows
     from gotpr.retrieval.context import QueryContext
     from gotpr.retrieval.methods.base import zscore
     from gotpr.retrieval.retriever import Retriever
-    from gotpr.retrieval.vocabulary import name_vocabulary
     from gotpr.store import warehouse
-    from gotpr.text.parse import load_nlp, parse_many
+    from gotpr.text.parse import load_nlp
 
     nlp = load_nlp()
-    rows = pd.concat([human.load_set(human.set_path(n)).assign(set=n)
-                      for n in ("clean", "hurried")], ignore_index=True)
-    rows = rows[rows["split"] == "tune"]
+    rows = tune_rows()
     queries = []  # (set, named, structured, vec, bm25, lat, lon, retriever, ctx)
     for region in sorted(rows["region"].dropna().unique()):
         city = human.DEV_CITY_PREFIX + region
         if not warehouse.has_table("cells", city):
             continue
         r = Retriever.open(city)
-        mine = human.rows_in_city(rows[rows["region"] == region], r.city.lat, r.city.lon)
-        parsed = parse_many(mine["text"].tolist(), nlp=nlp, names=name_vocabulary(r.city))
+        mine, parsed = parsed_in_city(rows[rows["region"] == region], r.city, nlp)
         for q, p in zip(mine.itertuples(), parsed, strict=True):
             ctx = QueryContext(p.graph, text=q.text, read_text=p.text, top_n=10)
             ctx.start()

@@ -28,6 +28,26 @@ from gotpr.scene.graph import SceneGraph
 from gotpr.store import warehouse
 
 
+def tune_rows(sets: Sequence[str] = ("clean", "hurried")) -> pd.DataFrame:
+    """The ``tune`` rows of the hand-written sets, each with its ``set`` name."""
+    rows = pd.concat([human.load_set(human.set_path(name)).assign(set=name) for name in sets],
+                     ignore_index=True)
+    return rows[rows["split"] == "tune"]
+
+
+def parsed_in_city(rows: pd.DataFrame, graphs: CityGraphs, nlp) -> tuple[pd.DataFrame, list]:
+    """The rows answerable in ``graphs``' city and their parses with the city's names
+    (as :func:`gotpr.evaluate.human.evaluate` parses them)."""
+    from gotpr.retrieval.vocabulary import name_vocabulary
+    from gotpr.text.parse import parse_many
+
+    queries = human.rows_in_city(rows, graphs.lat, graphs.lon)
+    if queries.empty:
+        return queries, []
+    return queries, parse_many(queries["text"].tolist(), nlp=nlp,
+                               names=name_vocabulary(graphs))
+
+
 @dataclass
 class _City:
     graphs: list[SceneGraph]
@@ -58,15 +78,9 @@ class TuneRecall:
     def __init__(self, root: Path | None = None, cities: Sequence[str] | None = None,
                  sets: Sequence[str] = ("clean", "hurried"),
                  log: Callable[[str], None] = print):
-        from gotpr.retrieval.vocabulary import name_vocabulary
-        from gotpr.text.parse import load_nlp, parse_many
+        from gotpr.text.parse import load_nlp
 
-        frames = []
-        for name in sets:
-            frame = human.load_set(human.set_path(name))
-            frames.append(frame.assign(set=name))
-        rows = pd.concat(frames, ignore_index=True)
-        rows = rows[rows["split"] == "tune"]
+        rows = tune_rows(sets)
         nlp = None
         self.cities: dict[str, _City] = {}
         if cities is None:
@@ -79,11 +93,10 @@ class TuneRecall:
                        for t in ("cells", "scene_nodes", "scene_edges")):
                 continue
             graphs = CityGraphs.load(city, root)
-            queries = human.rows_in_city(candidates, graphs.lat, graphs.lon)
-            if queries.empty:
+            if human.rows_in_city(candidates, graphs.lat, graphs.lon).empty:
                 continue
             nlp = nlp or load_nlp()
-            parsed = parse_many(queries["text"].tolist(), nlp=nlp, names=name_vocabulary(graphs))
+            queries, parsed = parsed_in_city(candidates, graphs, nlp)
             self.cities[city] = _City(
                 graphs=graphs.graphs(), lat=graphs.lat, lon=graphs.lon,
                 vectors=LabelVectors(label_vectors_path(city, root), read_only=True),

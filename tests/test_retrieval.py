@@ -266,6 +266,38 @@ def test_a_ranking_carries_its_query_context(retriever):
     assert hit.any() and (credit[hit] > 0).all() and (credit[~hit] == 0).all()
 
 
+def test_a_text_naming_no_object_gets_the_name_free_vector_weight(retriever):
+    """NameSpotter finds a city's name whole or by a distinctive word of it, never a kind
+    word; ``hybrid`` fuses a text that names nothing with ``name_free_vector_weight`` and
+    any other text with ``vector_weight``."""
+    import copy
+    import re
+
+    from gotpr.retrieval.methods.hybrid import HybridParams
+    from gotpr.retrieval.vocabulary import NameSpotter
+    from gotpr.text.parse import parse_description
+
+    spot = NameSpotter(retriever.city)
+    names = retriever.city.nodes["name"].dropna().astype(str)
+    name = next(n for n in names if any(w in spot.words for w in re.findall(r"\w+", n.casefold())))
+    word = next(w for w in re.findall(r"\w+", name.casefold()) if w in spot.words)
+    assert spot(SceneGraph(labels=[name.lower()])) and spot(SceneGraph(labels=[f"{word} cafe"]))
+    assert not spot(SceneGraph(labels=["tram stop", "parking", "school", "main road"]))
+    free = parse_description("There is a parking north of me and a tram stop.").graph
+    named = parse_description(f"{name} is north of me and a tram stop is to my east.").graph
+    assert not spot(free) and spot(named)
+
+    def scores(graph, **weights):
+        r = copy.copy(retriever)
+        r.hybrid = HybridParams(**weights)
+        return r.rank(graph, "hybrid").scores
+
+    split = {"vector_weight": 0.3, "name_free_vector_weight": 0.05}
+    np.testing.assert_array_equal(scores(free, **split), scores(free, vector_weight=0.05))
+    np.testing.assert_array_equal(scores(named, **split), scores(named, vector_weight=0.3))
+    assert not np.array_equal(scores(free, vector_weight=0.05), scores(free, vector_weight=0.3))
+
+
 def test_label_similarity_against_own_terms_equals_the_plain_form(retriever):
     """The city's own terms (cached matrix, swapped product) score like any label list."""
     from gotpr.text.parse import parse_description

@@ -45,7 +45,7 @@ from gotpr.retrieval.paths import (
     label_vectors_path,
     require_cell_index,
 )
-from gotpr.retrieval.vocabulary import english_words, name_columns
+from gotpr.retrieval.vocabulary import NameSpotter, english_words, name_columns
 from gotpr.scene.citygraphs import CityGraphs
 from gotpr.scene.graph import SceneGraph
 from gotpr.store import warehouse
@@ -77,6 +77,7 @@ class Retriever:
         self._bm25_terms: BM25Index | None = None
         self._postings: dict[str, tuple[np.ndarray, np.ndarray]] | None = None
         self._term_tokens: list[list[str]] | None = None
+        self._name_spotter: NameSpotter | None = None
         self._map_encoded = None
         self._map_graphs = None
         self._pair_scorer = None
@@ -170,6 +171,8 @@ class Retriever:
         self.city.combo_nodes(p.max_nodes, prox)
         if self.hybrid.lexical_weight:
             self.bm25_terms()
+        if self.hybrid.name_free_vector_weight is not None:
+            self.names_an_object(SceneGraph(labels=[]))
         if self.index is not None and self.can_embed and self.city.terms:
             # A map term: its vector is in the label cache, so no sentence model loads.
             q = self.embed_query(SceneGraph(labels=[self.city.terms[0]]))
@@ -208,6 +211,13 @@ class Retriever:
                 self._map_encoded[r] = self.builder.encode(self.map_graph(r))
             out.append(self._map_encoded[r])
         return out
+
+    def names_an_object(self, graph: SceneGraph) -> bool:
+        """Whether the text graph names one of the city's objects
+        (:class:`~gotpr.retrieval.vocabulary.NameSpotter`, built on first use)."""
+        if self._name_spotter is None:
+            self._name_spotter = NameSpotter(self.city)
+        return self._name_spotter(graph)
 
     def bm25(self) -> BM25Index:
         if self._bm25 is None:

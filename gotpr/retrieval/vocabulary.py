@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import functools
+import re
 
 from gotpr.scene.citygraphs import CityGraphs
+from gotpr.scene.graph import SceneGraph
 from gotpr.text.parse import NameVocabulary
 
 
@@ -44,3 +46,34 @@ def name_vocabulary(city: CityGraphs) -> NameVocabulary:
     named = {n.casefold() for n in names}
     common = [t for t in city.terms if t.casefold() not in named]
     return NameVocabulary(names, common, english_words())
+
+
+def _words(text: str) -> list[str]:
+    return re.findall(r"\w+", text.casefold())
+
+
+class NameSpotter:
+    """``spotter(graph) -> bool``: whether a parsed description names a map object.
+
+    A text object names one when its label is one of the city's names (case-folded) or
+    holds a distinctive word of one ("Röttelbach stream", "Pagro stationery store"): a
+    word of four letters or more that is neither English nor a word of the city's other
+    descriptors, so that kind words ("park", "church", "main road") never count.
+
+    Parameters
+    ----------
+    city
+        The city whose names are looked for.
+    """
+
+    def __init__(self, city: CityGraphs):
+        names = {n.casefold() for n in _names(city)}
+        common = {w for t in city.terms if t.casefold() not in names for w in _words(t)}
+        english = english_words()
+        self.names = frozenset(names)
+        self.words = frozenset(w for n in names for w in _words(n)
+                               if len(w) >= 4 and w not in english and w not in common)
+
+    def __call__(self, graph: SceneGraph) -> bool:
+        return any(label.casefold() in self.names or any(w in self.words for w in _words(label))
+                   for label in graph.object_labels())

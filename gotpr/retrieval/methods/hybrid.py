@@ -29,6 +29,15 @@ class HybridParams:
     model_weight: float = 0.0
     lexical_weight: float = 0.3  # z-scored BM25 over node descriptors
     direction_weight: float = 1.0  # compass bonus per observer relation (``bm25_dir``)
+    # ``vector_weight`` for a text that names no map object
+    # (:class:`gotpr.retrieval.vocabulary.NameSpotter`); None: the same for every text.
+    name_free_vector_weight: float | None = None
+
+    def vector_weight_for(self, names_an_object: bool) -> float:
+        """The cosine's weight for a text that does (or does not) name a map object."""
+        if names_an_object or self.name_free_vector_weight is None:
+            return self.vector_weight
+        return self.name_free_vector_weight
 
 
 class Hybrid(Method):
@@ -51,7 +60,9 @@ class Hybrid(Method):
         structured = r.structured_match(ctx)
         ctx.lap("match")
         hp = r.hybrid
-        coarse = zscore(structured) + hp.vector_weight * zscore(vec)
+        weight = hp.vector_weight if hp.name_free_vector_weight is None else \
+            hp.vector_weight_for(r.names_an_object(ctx.graph))
+        coarse = zscore(structured) + weight * zscore(vec)
         if hp.lexical_weight:
             coarse = coarse + hp.lexical_weight * zscore(r.bm25_terms().scores(ctx.read_tokens))
         return coarse, structured

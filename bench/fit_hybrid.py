@@ -3,9 +3,11 @@
 ``hybrid`` adds the z-scored structured match, ``vector_weight`` x the z-scored cosine of
 the learned vectors and ``lexical_weight`` x the z-scored BM25 over node descriptors
 (:class:`gotpr.retrieval.methods.hybrid.HybridParams`), and with ``model_weight > 0``
-re-ranks the fused top 10 by the joint model. This script computes the three signals
+re-ranks the fused top 10 by the joint model; ``name_free_vector_weight`` replaces
+``vector_weight`` for a text that names no map object. This script computes the three signals
 once per ``tune`` description of the built development cities (both sets), then scores
-every weight pair of a grid, and a few model weights at the best pair, as R@1 within
+every weight pair of a grid (each with the ``--name-free-vector`` values), and a few
+model weights at the best, as R@1 within
 40 m (named and name-free apart). The ``check`` half is never read.
 
     GOTPR_WAREHOUSE=/tmp/wh .venv/bin/python bench/fit_hybrid.py
@@ -26,6 +28,9 @@ def main() -> None:
     ap.add_argument("--vector", type=float, nargs="*", default=[0.0, 0.15, 0.3, 0.5, 0.8, 1.2])
     ap.add_argument("--lexical", type=float, nargs="*", default=[0.0, 0.15, 0.3, 0.5])
     ap.add_argument("--model", type=float, nargs="*", default=[0.0, 0.2, 0.4, 0.7])
+    ap.add_argument("--name-free-vector", type=float, nargs="*", default=[],
+                    help="also score every grid pair with these name_free_vector_weight "
+                         "values (a text naming no map object, NameSpotter)")
     args = ap.parse_args()
     os.environ.setdefault("HF_HUB_OFFLINE", "1")
     from gotpr.evaluate import human
@@ -38,7 +43,7 @@ def main() -> None:
 
     nlp = load_nlp()
     rows = tune_rows()
-    queries = []  # (set, named, structured, vec, bm25, lat, lon, retriever, ctx)
+    queries = []  # (set, named, spotted, structured, vec, bm25, lat, lon, retriever, ctx)
     for region in sorted(rows["region"].dropna().unique()):
         city = human.DEV_CITY_PREFIX + region
         if not warehouse.has_table("cells", city):
@@ -55,14 +60,17 @@ def main() -> None:
             vec[got] = cos
             structured = r.structured_match(ctx)
             bm25 = r.bm25_terms().scores(ctx.read_tokens)
-            queries.append((q.set, bool(q.has_names), zscore(structured), zscore(vec),
-                            zscore(bm25), q.lat, q.lon, r, ctx))
+            queries.append((q.set, bool(q.has_names), r.names_an_object(p.graph),
+                            zscore(structured), zscore(vec), zscore(bm25), q.lat, q.lon, r,
+                            ctx))
         print(f"{city}: {len(mine)} tune rows", flush=True)
 
-    def score(weights_v: float, weights_l: float, weights_m: float = 0.0) -> dict:
+    def score(weights_v: float, weights_l: float, weights_m: float = 0.0,
+              weights_nf: float | None = None) -> dict:
         hits = {}
-        for s, named, zs, zv, zb, lat, lon, r, ctx in queries:
-            coarse = zs + weights_v * zv + weights_l * zb
+        for s, named, spotted, zs, zv, zb, lat, lon, r, ctx in queries:
+            wv = weights_v if spotted or weights_nf is None else weights_nf
+            coarse = zs + wv * zv + weights_l * zb
             order = np.argsort(-coarse, kind="stable")
             if weights_m:
                 cand = order[:10]
@@ -76,13 +84,19 @@ def main() -> None:
 
     table = []
     for v, lex in itertools.product(args.vector, args.lexical):
-        table.append({"vector": v, "lexical": lex, "model": 0.0, **score(v, lex)})
+        table.append({"vector": v, "lexical": lex, "model": 0.0, "name_free": np.nan,
+                      **score(v, lex)})
+        for nf in args.name_free_vector:
+            table.append({"vector": v, "lexical": lex, "model": 0.0, "name_free": nf,
+                          **score(v, lex, weights_nf=nf)})
     frame = pd.DataFrame(table)
     cols = [c for c in frame.columns if c.startswith(("clean", "hurried"))]
     frame["mean"] = frame[cols].mean(axis=1)
     best = frame.sort_values("mean", ascending=False, kind="stable").iloc[0]
+    nf_best = None if np.isnan(best["name_free"]) else float(best["name_free"])
     rows_m = [{"vector": best["vector"], "lexical": best["lexical"], "model": m,
-               **score(best["vector"], best["lexical"], m)} for m in args.model if m]
+               "name_free": best["name_free"],
+               **score(best["vector"], best["lexical"], m, nf_best)} for m in args.model if m]
     if rows_m:
         extra = pd.DataFrame(rows_m)
         extra["mean"] = extra[cols].mean(axis=1)

@@ -4,11 +4,11 @@
 the learned vectors and ``lexical_weight`` x the z-scored BM25 over node descriptors
 (:class:`gotpr.retrieval.methods.hybrid.HybridParams`), and with ``model_weight > 0``
 re-ranks the fused top 10 by the joint model; ``name_free_vector_weight`` replaces
-``vector_weight`` for a text that names no map object. This script computes the three signals
-once per ``tune`` description of the built development cities (both sets), then scores
-every weight pair of a grid (each with the ``--name-free-vector`` values), and a few
-model weights at the best, as R@1 within
-40 m (named and name-free apart). The ``check`` half is never read.
+``vector_weight`` for a text that names no map object. This script computes the three
+signals once per ``tune`` description of the built development cities (both sets), then
+scores every weight pair of a grid (each also with the ``--name-free-vector`` values),
+and a few model weights at the best, as R@1 within 40 m (named and name-free apart). The
+``check`` half is never read.
 
     GOTPR_WAREHOUSE=/tmp/wh .venv/bin/python bench/fit_hybrid.py
 """

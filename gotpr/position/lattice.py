@@ -20,12 +20,13 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from gotpr.position.geoms import CityGeometry
+from gotpr.position.relations import replaced_near
 from gotpr.retrieval.match import (
     UNIT,
     MatchParams,
-    _opposite,
+    SlotRelation,
     _relation_credit,
-    directed_relations,
+    slot_relations,
 )
 from gotpr.scene.graph import SceneGraph
 
@@ -87,19 +88,36 @@ class Objects:
 @dataclass
 class View:
     """What each point sees of each candidate: ``dist`` ``(P, E)`` metres to its nearest
-    part (0 inside an area) and ``disp`` ``(P, E, 2)`` the offset to that part, also as
-    its east and north components ``east``, ``north`` ``(P, E)`` (contiguous, for the
-    column gathers of the scoring)."""
+    part (0 inside an area) and the offset to that part as its east and north components
+    ``east``, ``north`` ``(P, E)`` (contiguous, for the column gathers of the scoring).
+    The offsets as ``(.., 2)`` vectors are derived from the two (:meth:`offsets`,
+    :meth:`disp_at`, :attr:`disp`), never stored beside them."""
 
     dist: np.ndarray
-    disp: np.ndarray
-    east: np.ndarray | None = None
-    north: np.ndarray | None = None
+    east: np.ndarray
+    north: np.ndarray
 
-    def __post_init__(self) -> None:
-        if self.east is None:
-            self.east = np.ascontiguousarray(self.disp[..., 0])
-            self.north = np.ascontiguousarray(self.disp[..., 1])
+    @classmethod
+    def nothing(cls, n_points: int, n_elems: int) -> View:
+        """A view in which no candidate is seen (at infinity, no offset)."""
+        zero = np.zeros((n_points, n_elems), np.float32)
+        return cls(np.full((n_points, n_elems), np.inf, np.float32), zero, zero.copy())
+
+    @property
+    def disp(self) -> np.ndarray:
+        """``(P, E, 2)`` every offset (a new array each time: read it once)."""
+        return np.stack([self.east, self.north], axis=2)
+
+    def disp_at(self, rows) -> np.ndarray:
+        """``(K, E, 2)`` the offsets seen from the points ``rows``."""
+        return np.stack([self.east[rows], self.north[rows]], axis=2)
+
+    def offsets(self, cols: np.ndarray, idx: np.ndarray) -> np.ndarray:
+        """``(P, m, 2)``: from each point, the offsets to the candidates ``cols[idx[p]]``
+        (``cols`` columns of the view, ``idx`` ``(P, m)`` positions in ``cols``)."""
+        rows = np.arange(len(idx))[:, None]
+        return np.stack([self.east[:, cols][rows, idx], self.north[:, cols][rows, idx]],
+                        axis=2)
 
 
 def lattice_points(centres: np.ndarray, params: LatticeParams) -> np.ndarray:
@@ -147,10 +165,10 @@ def view(points: np.ndarray, geo: CityGeometry, elems: np.ndarray,
     """Distances and offsets from each of ``points`` to each of ``elems``."""
     n_p, n_e = len(points), len(elems)
     if n_p == 0 or n_e == 0:
-        return View(np.full((n_p, n_e), np.inf, np.float32), np.zeros((n_p, n_e, 2), np.float32))
+        return View.nothing(n_p, n_e)
     seg, owner = _kept_segments(points, geo, elems, params)
     if not len(seg):
-        return View(np.full((n_p, n_e), np.inf, np.float32), np.zeros((n_p, n_e, 2), np.float32))
+        return View.nothing(n_p, n_e)
     tab = geo.table
     ax, ay, abx, aby, inv = (c[seg] for c in (tab.ax, tab.ay, tab.abx, tab.aby, tab.inv))
     px = points[:, 0:1].astype(np.float32)
@@ -202,7 +220,7 @@ def view(points: np.ndarray, geo: CityGeometry, elems: np.ndarray,
         dist[p_in, e_in] = 0.0
         east[p_in, e_in] = 0.0
         north[p_in, e_in] = 0.0
-    return View(dist, np.stack([east, north], axis=2), east, north)
+    return View(dist, east, north)
 
 
 def _kept_segments(points: np.ndarray, geo: CityGeometry, elems: np.ndarray,
@@ -214,11 +232,7 @@ def _kept_segments(points: np.ndarray, geo: CityGeometry, elems: np.ndarray,
     street's far stretches); an area keeps every segment a rightward ray from a point
     could cross, so that its point-in-polygon test sees the whole ring.
     """
-    starts = geo.seg_start[elems]
-    counts = geo.seg_start[elems + 1] - starts
-    owner = np.repeat(np.arange(len(elems)), counts)
-    # each element's segments are the range starts .. starts + counts
-    seg = np.arange(len(owner)) + np.repeat(starts - (np.cumsum(counts) - counts), counts)
+    seg, owner = geo.segments_of(elems)
     tab = geo.table
     lo_x, lo_y, hi_x, hi_y = (c[seg] for c in (tab.lo_x, tab.lo_y, tab.hi_x, tab.hi_y))
     p_lo, p_hi = points.min(axis=0), points.max(axis=0)
@@ -271,14 +285,18 @@ class Scored:
 
 def score_points(text: SceneGraph, objects: list[int], weight: np.ndarray, cand: Objects,
                  seen: View, match: MatchParams, params: LatticeParams, *,
-                 points: np.ndarray | None = None, fine=None) -> Scored:
+                 points: np.ndarray | None = None, fine=None, explain: bool = True,
+                 relations: list[SlotRelation] | None = None) -> Scored:
     """The structured match score of the description from each point of ``seen``.
 
     As :func:`gotpr.retrieval.match.match_scores`: the weighted mean over text objects
     of their best candidate's credit, plus ``relation_weight`` times the weighted mean
     relation credit; positions are the candidates' nearest parts from the point.
     ``fine`` (a :class:`gotpr.position.relations.FineScorer`, with ``points``) adds the
-    finer relations to that mean, in place of the ``near`` edges they stand for.
+    finer relations to that mean, in place of the ``near`` edges they stand for;
+    ``explain`` False leaves out those that weigh nothing (nobody reads their terms).
+    ``relations`` is :func:`~gotpr.retrieval.match.slot_relations` of the text when the
+    caller has it (computed when None).
     """
     n_p = seen.dist.shape[0]
     prox = proximity(seen.dist, match, params)
@@ -286,52 +304,44 @@ def score_points(text: SceneGraph, objects: list[int], weight: np.ndarray, cand:
     best = np.stack([f.max(axis=1) if f.shape[1] else np.zeros(n_p, np.float32)
                      for f in credit], axis=1)  # (P, T)
     total = (best * weight[None, :]).sum(axis=1) / weight.sum()
-    fine_terms = fine.terms(points, seen, credit) if fine is not None else []
+    fine_terms = fine.terms(points, seen, credit, explain=explain) if fine is not None else []
     if not text.edges and not fine_terms:
         return Scored(total.astype(np.float32), credit)
-    skip = fine.skipped_near() if fine is not None else set()
-    slot = {node: k for k, node in enumerate(objects)}
+    skip = replaced_near(fine_terms)
     rel_credit = np.zeros(n_p, np.float32)
     total_w = 0.0
     for term in fine_terms:
         rel_credit += term.weight * term.credit
         total_w += term.weight if term.replaces else 0.0
-    for src, dst, relation in directed_relations(text.edges):
-        if relation == "near" and (min(src, dst), max(src, dst)) in skip:
+    if relations is None:
+        relations = slot_relations(text, objects, weight)
+    for r in relations:
+        if r.relation == "near" and r.pair in skip:
             continue
-        if src in slot and dst in slot:
-            a, b = slot[src], slot[dst]
-            if not credit[a].shape[1] or not credit[b].shape[1]:
+        a = r.a
+        if r.b is not None:
+            if not credit[a].shape[1] or not credit[r.b].shape[1]:
                 score = np.zeros(n_p, np.float32)
             else:
                 ia, fa = _top(credit[a], params.pair_top)
-                ib, fb = _top(credit[b], params.pair_top)
-                rows = np.arange(n_p)[:, None]
-                pa = seen.disp[:, cand.local[a]][rows, ia]  # (P, m, 2), offsets from p
-                pb = seen.disp[:, cand.local[b]][rows, ib]
+                ib, fb = _top(credit[r.b], params.pair_top)
+                pa = seen.offsets(cand.local[a], ia)  # (P, m, 2), offsets from p
+                pb = seen.offsets(cand.local[r.b], ib)
                 d = pa[:, :, None, :] - pb[:, None, :, :]
                 both = fa[:, :, None] * fb[:, None, :]
-                score = (both * _credit(d, relation, match, params)).max(axis=(1, 2))
-            w = (weight[a] + weight[b]) / 2
-        elif src in slot or dst in slot:
-            a = slot[src] if src in slot else slot[dst]
-            rel = relation if src in slot else _opposite(relation)
-            obj = src if src in slot else dst
-            if not credit[a].shape[1]:
-                score = np.zeros(n_p, np.float32)
-            else:
-                loc = cand.local[a]
-                dist = seen.dist[:, loc]
-                c = _observer_credit(seen.east[:, loc], seen.north[:, loc], dist, rel, match,
-                                     params)
-                if obj in text.distances:
-                    c = c * _stated_distance_credit(dist, text.distances[obj], match)
-                score = (credit[a] * c).max(axis=1)
-            w = weight[a]
+                score = (both * _credit(d, r.relation, match, params)).max(axis=(1, 2))
+        elif not credit[a].shape[1]:
+            score = np.zeros(n_p, np.float32)
         else:
-            continue
-        rel_credit += w * score
-        total_w += w
+            loc = cand.local[a]
+            dist = seen.dist[:, loc]
+            c = _observer_credit(seen.east[:, loc], seen.north[:, loc], dist, r.relation,
+                                 match, params)
+            if r.metres is not None:
+                c = c * _stated_distance_credit(dist, r.metres, match)
+            score = (credit[a] * c).max(axis=1)
+        rel_credit += r.weight * score
+        total_w += r.weight
     if total_w > 0:
         total = total + match.relation_weight * rel_credit / total_w
     elif fine_terms:

@@ -32,13 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from gotpr.position.geoms import CityGeometry
-
-#: OSM highway values that are streets one crosses ("across the street"), and that make
-#: a corner where two of them meet; paths, tracks and steps are left out.
-STREET_VALUES = frozenset({
-    "motorway", "trunk", "primary", "secondary", "tertiary", "unclassified", "residential",
-    "service", "living_street", "pedestrian", "road", "motorway_link", "trunk_link",
-    "primary_link", "secondary_link", "tertiary_link", "busway"})
+from gotpr.position.streets import StreetSegments, segments_near
 
 
 @dataclass(frozen=True)
@@ -99,36 +93,6 @@ class Term:
     replaces: bool = False
 
 
-def street_elements(geo: CityGeometry, tag_key: np.ndarray, tag_value: np.ndarray,
-                    elem: np.ndarray) -> np.ndarray:
-    """Sorted elements of ``geo`` that are street lines, from the scene nodes' tags
-    (``elem`` the element of each node row; -1 where the table lacks it)."""
-    ok = (elem >= 0) & (tag_key == "highway") & np.isin(tag_value, list(STREET_VALUES))
-    e = np.unique(elem[ok])
-    return e[geo.kind[e] == "line"] if len(e) else e.astype(np.int64)
-
-
-def _segments(geo: CityGeometry, elems: np.ndarray, centres: np.ndarray, reach: float):
-    """Segments ``(a, b, owner)`` of ``elems`` (owner: position in ``elems``) that touch
-    the square of half-side ``reach`` around any of ``centres`` (the top cells lie
-    anywhere in a city: one box around all of them could hold most of its streets)."""
-    elems = np.asarray(elems, np.int64)
-    if not len(elems):
-        z = np.zeros((0, 2), np.float32)
-        return z, z, np.zeros(0, np.int64)
-    starts, ends = geo.seg_start[elems], geo.seg_start[elems + 1]
-    counts = ends - starts
-    owner = np.repeat(np.arange(len(elems)), counts)
-    seg = np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts, counts) \
-        + np.repeat(starts, counts)
-    a, b = geo.seg_a[seg], geo.seg_b[seg]
-    lo, hi = centres - reach, centres + reach  # (C, 2)
-    s_lo, s_hi = np.minimum(a, b)[:, None, :], np.maximum(a, b)[:, None, :]
-    keep = ~((s_hi < lo[None]) | (s_lo > hi[None])).any(axis=2)  # (S, C): overlaps the box
-    keep = keep.any(axis=1)
-    return a[keep], b[keep], owner[keep]
-
-
 def _cross(u: np.ndarray, v: np.ndarray) -> np.ndarray:
     return u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0]
 
@@ -176,13 +140,14 @@ class FineScorer:
     cand
         The candidates (:class:`gotpr.position.lattice.Objects`).
     geo, streets
-        The city's geometry and its street lines (:func:`street_elements`).
+        The city's geometry and its street lines, prepared with the city
+        (:class:`StreetSegments`).
     region
         ``(centres, reach)``: the top cells' centres and how far around them (the
         lattice's reach and the geometry it looks at) streets and lines matter.
     """
 
-    def __init__(self, text, objects, weight, cand, geo: CityGeometry, streets: np.ndarray,
+    def __init__(self, text, objects, weight, cand, geo: CityGeometry, streets: StreetSegments,
                  region: tuple[np.ndarray, float], params: FineParams):
         self.text, self.cand, self.geo, self.params = text, cand, geo, params
         self.weight = weight
@@ -193,9 +158,6 @@ class FineScorer:
         self._street_segs = None
         self.rels = [r for r in text.fine if self._usable(r)]
         self._corners = {}
-        #: Whether relations that weigh nothing are evaluated too (for the explanation:
-        #: the caller turns it off for the coarse lattice, whose terms nobody reads).
-        self.explaining = True
 
     @property
     def active(self) -> bool:
@@ -212,33 +174,26 @@ class FineScorer:
         return bool(others) and all(n in self.slot for n in others)
 
     def street_segments(self):
+        """``(a, b, elem)`` of the street segments about the top cells."""
         if self._street_segs is None:
-            self._street_segs = _segments(self.geo, self.streets, *self.region)
+            self._street_segs = self.streets.near(*self.region)
         return self._street_segs
-
-    def skipped_near(self) -> set[tuple[int, int]]:
-        """The ``near`` pairs (sorted node pairs) that scored finer relations stand in for."""
-        p = self.params
-        out: set[tuple[int, int]] = set()
-        for r in self.rels:
-            # "the pool is across Schaanerstrasse": the pool is by the street all the same
-            if r.kind not in p.replaces_near or self._kind_weight(r.kind) <= 0 \
-                    or r.via is not None:
-                continue
-            for g in r.grounds:
-                out.add((min(r.figure, g), max(r.figure, g)))
-        return out
 
     def _kind_weight(self, kind: str) -> float:
         p = self.params
         return {"across": p.across_weight, "corner": p.corner_weight,
                 "between": p.between_weight}.get(kind, 0.0)
 
-    def terms(self, points: np.ndarray, seen, credit: list[np.ndarray]) -> list[Term]:
-        """One :class:`Term` per usable finer relation, scored at ``points``."""
+    def terms(self, points: np.ndarray, seen, credit: list[np.ndarray], *,
+              explain: bool = True) -> list[Term]:
+        """One :class:`Term` per usable finer relation, scored at ``points``.
+
+        ``explain`` False leaves out the relations that weigh nothing: they change no
+        score and serve only the explanation (the coarse lattice's terms nobody reads).
+        """
         out = []
         for r in self.rels:
-            if not self.explaining and self._kind_weight(r.kind) <= 0:
+            if not explain and self._kind_weight(r.kind) <= 0:
                 continue
             if r.kind == "across":
                 t = self._across(r, points, seen, credit)
@@ -274,7 +229,7 @@ class FineScorer:
         idx, f = _top(credit[k], p.top)
         rows = np.arange(n_p)[:, None]
         loc = self.cand.local[k]
-        disp = seen.disp[:, loc][rows, idx]  # (P, m, 2)
+        disp = seen.offsets(loc, idx)  # (P, m, 2)
         dist = seen.dist[:, loc][rows, idx]
         near = _ramp(dist, p.across_zero_m[0], p.across_near_m)
         far = 1.0 - _ramp(dist, p.across_far_m, p.across_zero_m[1])
@@ -284,7 +239,7 @@ class FineScorer:
                 crossed = np.zeros(disp.shape[:2], np.float32)
             else:
                 elems = self.cand.elems[self.cand.local[v]]
-                a, b, owner = _segments(self.geo, elems, *self.region)
+                a, b, owner = segments_near(self.geo, elems, *self.region)
                 crossed = _crossing(points, disp, a, b, self.cand.credit[v][owner])
         else:
             a, b, _ = self.street_segments()
@@ -338,24 +293,35 @@ class FineScorer:
                 pts.append(self.geo.seg_a[s:t])
                 wts.append(np.full(t - s, c, np.float32))
             # a street's: where it meets another street, or another of its own matches
-            eb = np.union1d(self.streets, ea[lines])
-            cb = np.ones(len(eb), np.float32)
-            xy, w = self._meetings(ea[lines], ca[lines], eb, cb)
+            # (the city's streets and the matches that are not streets, element by element)
+            s1, s2, se = self.street_segments()
+            o1, o2, oo = self._side(np.setdiff1d(ea[lines], self.streets.elems), None)[:3]
+            order = np.argsort(np.concatenate([se, oo]), kind="stable")
+            streets = (np.concatenate([s1, o1])[order], np.concatenate([s2, o2])[order],
+                       np.concatenate([se, oo])[order], np.ones(len(order), np.float32))
+            xy, w = self._meetings(self._side(ea[lines], ca[lines]), streets)
             pts.append(xy)
             wts.append(w)
             return (np.concatenate(pts).astype(np.float32),
                     np.concatenate(wts).astype(np.float32))
-        return self._meetings(ea, ca, eb, cb)
+        return self._meetings(self._side(ea, ca), self._side(eb, cb))
 
-    def _meetings(self, ea, ca, eb, cb) -> tuple[np.ndarray, np.ndarray]:
-        """Where an element of ``ea`` meets a different one of ``eb``: their segments'
-        crossings, and the vertices of either within ``corner_touch_m`` of the other."""
-        a1, a2, oa = _segments(self.geo, ea, *self.region)
-        b1, b2, ob = _segments(self.geo, eb, *self.region)
+    def _side(self, elems, credit):
+        """``(a, b, elem, credit)`` per segment of ``elems`` about the top cells."""
+        a, b, owner = segments_near(self.geo, elems, *self.region)
+        return a, b, np.asarray(elems, np.int64)[owner], \
+            None if credit is None else credit[owner]
+
+    def _meetings(self, side_a, side_b) -> tuple[np.ndarray, np.ndarray]:
+        """Where an element of one side meets a different one of the other: their
+        segments' crossings, and the vertices of either within ``corner_touch_m`` of the
+        other. A side is ``(a, b, elem, credit)`` per segment (:meth:`_side`)."""
+        a1, a2, ea, ca = side_a
+        b1, b2, eb, cb = side_b
         if not len(a1) or not len(b1):
             return np.zeros((0, 2), np.float32), np.zeros(0, np.float32)
-        differ = ea[oa][:, None] != eb[ob][None, :]  # (Sa, Sb)
-        wgt = ca[oa][:, None] * cb[ob][None, :]
+        differ = ea[:, None] != eb[None, :]  # (Sa, Sb)
+        wgt = ca[:, None] * cb[None, :]
         da, db = (a2 - a1)[:, None, :], (b2 - b1)[None, :, :]
         ab = b1[None, :, :] - a1[:, None, :]
         denom = _cross(da, db)
@@ -368,21 +334,21 @@ class FineScorer:
         xs = [a1[ia] + t[ia, ib][:, None] * (a2 - a1)[ia]]
         ws = [wgt[ia, ib]]
         # touching: a vertex of one within corner_touch_m of a segment of the other
-        for (v1, o_v, c_v, e_v), (s1, s2, o_s, c_s, e_s) in (
-                ((a1, oa, ca, ea), (b1, b2, ob, cb, eb)),
-                ((a2, oa, ca, ea), (b1, b2, ob, cb, eb)),
-                ((b1, ob, cb, eb), (a1, a2, oa, ca, ea)),
-                ((b2, ob, cb, eb), (a1, a2, oa, ca, ea))):
+        for (v1, c_v, e_v), (s1, s2, c_s, e_s) in (
+                ((a1, ca, ea), (b1, b2, cb, eb)),
+                ((a2, ca, ea), (b1, b2, cb, eb)),
+                ((b1, cb, eb), (a1, a2, ca, ea)),
+                ((b2, cb, eb), (a1, a2, ca, ea))):
             seg = s2 - s1
             l2 = np.maximum((seg * seg).sum(axis=1), 1e-12)
             rel = v1[:, None, :] - s1[None, :, :]
             tt = np.clip((rel * seg[None]).sum(axis=2) / l2[None], 0.0, 1.0)
             gap = rel - tt[:, :, None] * seg[None]
             close = ((gap * gap).sum(axis=2) <= self.params.corner_touch_m ** 2) \
-                & (e_v[o_v][:, None] != e_s[o_s][None, :])
+                & (e_v[:, None] != e_s[None, :])
             iv, js = np.nonzero(close)
             xs.append(v1[iv])
-            ws.append(c_v[o_v][iv] * c_s[o_s][js])
+            ws.append(c_v[iv] * c_s[js])
         return np.concatenate(xs).astype(np.float32), np.concatenate(ws).astype(np.float32)
 
     # --- between ------------------------------------------------------------
@@ -390,7 +356,6 @@ class FineScorer:
     def _between(self, r, points, seen, credit) -> Term | None:
         obs = self.text.observer
         n_p = len(points)
-        rows = np.arange(n_p)[:, None]
         p = self.params
         ends = [n for n in r.grounds]
         words = "between " + " and ".join(
@@ -407,7 +372,7 @@ class FineScorer:
                 return None
             idx, f = _top(credit[k], m)
             loc = self.cand.local[k]
-            return seen.disp[:, loc][rows, idx], f, np.asarray(loc)[idx]
+            return seen.offsets(loc, idx), f, np.asarray(loc)[idx]
 
         centre = near_parts(r.figure, p.top)
         if len(ends) == 1:
@@ -461,6 +426,30 @@ class FineScorer:
         rows = np.arange(len(score))
         return Term(score[rows, j].astype(np.float32), geom[rows, j].astype(np.float32), w,
                     slot, words, pairs)
+
+
+# What a finer relation does to the ``near`` edges of its pairs (the parser writes
+# "across the street from the bakery" as a ``near`` edge and an "across" relation),
+# decided here and read by the lattice's score and the explanation alike:
+# - the score leaves out the ``near`` edges of the relations that replace them
+#   (:attr:`Term.replaces`; a bonus relation keeps its ``near``: it still counts);
+# - the explanation words every such pair as the text said it ("across the street"),
+#   never as a "next to" the text did not say, whether its ``near`` still counts or not.
+#   Explaining a bonus relation's ``near`` as "next to" too was measured (issue 16's
+#   "prepared once" results): a "failed next to" beside "held across the street", and
+#   the confidence's held share moved for 20 of 271 dev texts (hurried tune ECE worse).
+
+
+def replaced_near(terms: list[Term]) -> frozenset[tuple[int, int]]:
+    """The ``near`` pairs (sorted node pairs) the score leaves out: those of the
+    relations that stand in for them."""
+    return frozenset(p for t in terms if t.replaces for p in t.pairs)
+
+
+def said_as_finer(terms: list[Term]) -> frozenset[tuple[int, int]]:
+    """The ``near`` pairs (sorted node pairs) the explanation words as their finer
+    relations, not as "next to": those of every relation scored or explained."""
+    return frozenset(p for t in terms for p in t.pairs)
 
 
 #: A finer relation "holds" from a point when its geometric agreement is at least this.

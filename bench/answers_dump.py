@@ -4,7 +4,10 @@ A speed change must not change answers. ``dump`` answers each description of the
 and hurried dev sets (every region's file) in its ``dev_<region>`` city with
 ``gotpr locate``'s default method (or ``--method``) and writes one JSON line per
 description: the top-10 answers' position, cell, probability, radius, confidence and
-matched objects (why here), and the calibrator's features. ``compare`` reads two such
+matched objects (why here), and the calibrator's features; with ``--answered N`` also the
+answers after each of up to N questions answered by a truthful caller at the
+description's spot (:mod:`gotpr.ask.simulate`), so a change to how answers re-rank is
+covered too. ``compare`` reads two such
 files and lists every description whose answers differ beyond the tolerances (positions
 0.1 m, probabilities 1e-6), exiting 1 if any do.
 
@@ -27,7 +30,18 @@ _PROB = 1e-6
 _FEATURE = 1e-5
 
 
-def dump(out: str, top_k: int, method: str = "hybrid") -> None:
+def _answer_json(answer) -> dict:
+    return {"results": [{"cell_id": r.cell_id, "lat": r.lat, "lon": r.lon,
+                         "prob": r.prob, "radius_m": r.radius_m,
+                         "confidence": r.confidence,
+                         "matches": [asdict(m) for m in r.matches]}
+                        for r in answer.results],
+            "features": answer.features,
+            "questions": [q.id for q in answer.questions]}
+
+
+def dump(out: str, top_k: int, method: str = "hybrid", answered: int = 0) -> None:
+    from gotpr.ask.simulate import Caller, dialogue
     from gotpr.evaluate import human
     from gotpr.retrieval.locate import Locator
     from gotpr.threads import single_thread_inference
@@ -42,15 +56,17 @@ def dump(out: str, top_k: int, method: str = "hybrid") -> None:
                 continue
             for _, row in human.load_set(path).iterrows():
                 answer = loc.locate(row["text"], top_k=top_k, method=method)
-                lines.append(json.dumps({
-                    "set": name, "id": row["id"],
-                    "results": [{"cell_id": r.cell_id, "lat": r.lat, "lon": r.lon,
-                                 "prob": r.prob, "radius_m": r.radius_m,
-                                 "confidence": r.confidence,
-                                 "matches": [asdict(m) for m in r.matches]}
-                                for r in answer.results],
-                    "features": answer.features,
-                    "questions": [q.id for q in answer.questions]}))
+                lines.append(json.dumps({"set": name, "id": row["id"],
+                                         **_answer_json(answer)}))
+                if not answered:
+                    continue
+                caller = Caller(loc.questioner(), float(row["lat"]), float(row["lon"]),
+                                query_id=str(row["id"]))
+                rounds, asked = dialogue(loc, row["text"], caller, max_answers=answered,
+                                         top_k=top_k, method=method)
+                for n in range(1, asked + 1):
+                    lines.append(json.dumps({"set": name, "id": f"{row['id']}+{n}",
+                                             **_answer_json(rounds[n])}))
         print(f"{region}: {len(lines)} descriptions so far", flush=True)
     with open(out, "w", encoding="utf-8") as f:
         f.write("\n".join(lines) + "\n")
@@ -119,13 +135,15 @@ def main() -> None:
     d.add_argument("out")
     d.add_argument("--top-k", type=int, default=10)
     d.add_argument("--method", default="hybrid", help="the ranking refined (default hybrid)")
+    d.add_argument("--answered", type=int, default=0, metavar="N",
+                   help="also the answers after 1..N truthful answers (default none)")
     c = sub.add_parser("compare")
     c.add_argument("before")
     c.add_argument("after")
     args = ap.parse_args()
     os.environ.setdefault("HF_HUB_OFFLINE", "1")
     if args.cmd == "dump":
-        dump(args.out, args.top_k, args.method)
+        dump(args.out, args.top_k, args.method, args.answered)
     else:
         sys.exit(compare(args.before, args.after))
 

@@ -3,12 +3,15 @@ places re-weighed and moved over the refinement's lattice (gotpr.ask.relocate)."
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 from test_ask import _at, _hand_placed_map
 
 from gotpr.ask import relocate, session
 from gotpr.ask.questions import Questioner, question_id
+from gotpr.spread import Spread
 
 
 @pytest.fixture(scope="module")
@@ -29,8 +32,10 @@ def _spread(*centres):
     parts = [_grid(e, n) for e, n in centres]
     lat = np.concatenate([p[0] for p in parts])
     lon = np.concatenate([p[1] for p in parts])
-    return relocate.Spread(lat=lat, lon=lon, logit=np.zeros(len(lat))), np.concatenate(
-        [p[2] for p in parts])
+    spread = Spread(lat=lat, lon=lon, logit=np.zeros(len(lat)),
+                    place_logit=np.zeros(len(centres)), step_m=10.0, mass=0.68,
+                    min_radius_m=5.0, distinct_m=30.0)
+    return spread, np.concatenate([p[2] for p in parts])
 
 
 def test_key_margins_match_the_margins_at_every_point(questioner):
@@ -55,7 +60,7 @@ def test_a_yes_moves_a_near_miss_to_the_answered_thing_and_its_mass_up(questione
     # place 0 is 45 m east of the pharmacy (10 m east of the origin), place 1 far away
     spread, xy = _spread((55.0, 0.0), (200.0, 0.0))
     (a_lat, a_lon), (b_lat, b_lon) = _at(55.0, 0.0), _at(200.0, 0.0)
-    moved = relocate.relocate(questioner, [a_lat, b_lat], [a_lon, b_lon], [0.0, 0.0], spread,
+    moved = relocate.relocate(questioner, [a_lat, b_lat], [a_lon, b_lon], spread,
                               ["near|pharmacy"], [True])
     east = (moved.lon[0] - _at(0.0, 0.0)[1]) / (a_lon - _at(0.0, 0.0)[1]) * 55.0
     assert abs(east - 10.0) < 30.0  # now within about 30 m of the pharmacy
@@ -63,12 +68,13 @@ def test_a_yes_moves_a_near_miss_to_the_answered_thing_and_its_mass_up(questione
     assert moved.mass[0] > 0.6 > moved.mass[1] > 0  # soft: the other place keeps some
     assert moved.alive.all() and moved.mass.sum() == pytest.approx(1.0)
     # a no changes nothing about a place that already answers no at its peak
-    stay = relocate.relocate(questioner, [a_lat, b_lat], [a_lon, b_lon], [0.0, 0.0], spread,
+    stay = relocate.relocate(questioner, [a_lat, b_lat], [a_lon, b_lon], spread,
                              ["near|pharmacy"], [False])
     assert stay.lat[0] == pytest.approx(a_lat) and stay.lon[0] == pytest.approx(a_lon)
     # the description's own preference holds against a weak pull: a peak far above its
     # lattice stays where it is
-    firm = relocate.relocate(questioner, [a_lat, b_lat], [a_lon, b_lon], [10.0, 0.0], spread,
+    firm = relocate.relocate(questioner, [a_lat, b_lat], [a_lon, b_lon],
+                             replace(spread, place_logit=np.array([10.0, 0.0])),
                              ["near|pharmacy"], [True])
     assert firm.lat[0] == pytest.approx(a_lat) and firm.lon[0] == pytest.approx(a_lon)
 
@@ -78,7 +84,7 @@ def test_places_that_move_together_merge_and_keep_their_mass(questioner):
     spread, _ = _spread((45.0, 0.0), (-35.0, 0.0), (200.0, 0.0))
     spots = [_at(45.0, 0.0), _at(-35.0, 0.0), _at(200.0, 0.0)]
     lats, lons = [s[0] for s in spots], [s[1] for s in spots]
-    moved = relocate.relocate(questioner, lats, lons, [0.0, 0.0, 0.0], spread,
+    moved = relocate.relocate(questioner, lats, lons, spread,
                               ["near|pharmacy"] * 2, [True, True])
     assert moved.alive.sum() == 2 and moved.alive[2]
     assert moved.mass[~moved.alive].sum() == 0 and moved.mass.sum() == pytest.approx(1.0)
@@ -88,8 +94,7 @@ def test_ask_round_moves_refined_candidates_and_drops_merged_ones(questioner):
     # the pharmacy is 28 m from candidate 0: a question of this description, whose yes
     # is surer 10 m farther west
     spread, _ = _spread((38.0, 0.0), (200.0, 0.0))
-    cands = [session.Candidate(cell_id=i, lat=lat, lon=lon, prob=0.5, radius_m=10.0,
-                               logit=0.0)
+    cands = [session.Candidate(cell_id=i, lat=lat, lon=lon, prob=0.5, radius_m=10.0)
              for i, (lat, lon) in enumerate([_at(38.0, 0.0), _at(200.0, 0.0)])]
     qid = question_id("testcity", "near|pharmacy")
     rnd = session.ask_round("testcity", questioner, cands, [(qid, True)], spread=spread)

@@ -10,10 +10,11 @@ from conftest import geoms_table, pipeline_defs
 
 from gotpr.position.geoms import TABLE, CityGeometry
 from gotpr.position.lattice import LatticeParams, Objects, score_points, view
-from gotpr.position.refine import _best_of_groups, _distinct, _mass_radii, _nms
+from gotpr.position.refine import _best_of_groups, _distinct, _nms
 from gotpr.retrieval.match import MatchParams
 from gotpr.scene.geometry import offset_latlon
 from gotpr.scene.graph import SceneGraph
+from gotpr.spread import mass_radii
 from gotpr.store import schema, warehouse
 from pipelines.definitions import materialize
 
@@ -123,8 +124,8 @@ def test_distinct_places_and_their_radius():
     prob = np.exp(score / 2.0)
     one = np.zeros(len(pts), np.int64)
     centre = np.array([[20.0, 20.0]])
-    r68 = _mass_radii(pts, prob / prob.sum(), one, centre, 0.68, 2.5)[1][0]
-    r95 = _mass_radii(pts, prob / prob.sum(), one, centre, 0.95, 2.5)[1][0]
+    r68 = mass_radii(pts, prob / prob.sum(), one, centre, 0.68, 2.5)[1][0]
+    r95 = mass_radii(pts, prob / prob.sum(), one, centre, 0.95, 2.5)[1][0]
     assert 2.5 <= r68 < r95
 
 
@@ -145,7 +146,7 @@ def test_mass_radii_equal_each_place_alone():
     prob /= prob.sum()
     xy = np.array([[40.0, 40.0], [150.0, 60.0], [100.0, 180.0], [500.0, 500.0]])
     owner = np.argmin(((pts[:, None] - xy[None]) ** 2).sum(axis=2), axis=1)
-    shares, radii = _mass_radii(pts, prob, owner, xy, 0.68, 5.0)
+    shares, radii = mass_radii(pts, prob, owner, xy, 0.68, 5.0)
     for k in range(len(xy)):
         mine = owner == k
         assert shares[k] == float(prob[mine].sum())

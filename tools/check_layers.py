@@ -36,7 +36,7 @@ PACKAGES = ("gotpr", "assets", "pipelines")
 #: Lowest first; modules on one line (a tuple) share a layer.
 LAYERS: tuple[tuple[str, ...], ...] = (
     ("gotpr.errors", "gotpr.settings", "gotpr.cancel", "gotpr.cities", "gotpr.numeric",
-     "gotpr.threads"),
+     "gotpr.threads", "gotpr.spread"),
     ("gotpr.store",),
     ("gotpr.osm",),
     ("gotpr.scene",),

@@ -62,6 +62,19 @@ def id_city_part(qid: str) -> str | None:
     return m.group(1) if m else None
 
 
+def reach_margin(reach: np.ndarray, dist: np.ndarray, depth: np.ndarray) -> np.ndarray:
+    """A feature's margin for a key with ``reach`` (metres, or :data:`_AREA`): the reach
+    less the distance, for an area the depth inside it (else minus the distance)."""
+    return np.where(reach == _AREA, np.where(dist == 0, depth, -dist), reach - dist)
+
+
+def sector_margin(dist: np.ndarray, bearing: np.ndarray, centre: np.ndarray) -> np.ndarray:
+    """A landmark's margin for the compass sector about ``centre`` (degrees): the
+    sideways metres into the sector, and no more than the distance limit leaves."""
+    off = np.abs((bearing - centre + 180.0) % 360.0 - 180.0)
+    return np.minimum(dist * np.radians(45.0 - off), LANDMARK_M - dist)
+
+
 @dataclass
 class Pool:
     """Every question the map supports around the candidates, and how each would answer.
@@ -154,9 +167,7 @@ class Questioner:
             rep = np.repeat(np.arange(len(nb.idx)), counts)
             flat = (np.repeat(self.indptr[nb.idx] - np.cumsum(counts) + counts, counts)
                     + np.arange(counts.sum()))
-            r = self.reach[flat]
-            dist, depth = nb.dist[rep], nb.depth[rep]
-            x = np.where(r == _AREA, np.where(dist == 0, depth, -dist), r - dist)
+            x = reach_margin(self.reach[flat], nb.dist[rep], nb.depth[rep])
             pts.append(np.full(len(x), i))
             keys.append(self.key_ids[flat])
             xs.append(x)
@@ -166,9 +177,7 @@ class Questioner:
             if not ok.any():
                 continue
             f, dist, bearing = nb.idx[ok], nb.dist[ok], nb.bearing[ok]
-            off = np.abs((bearing[:, None] - self._centres[None, :] + 180.0) % 360.0 - 180.0)
-            # sideways metres into the sector, and the distance limit
-            x = np.minimum(dist[:, None] * np.radians(45.0 - off), (LANDMARK_M - dist)[:, None])
+            x = sector_margin(dist[:, None], bearing[:, None], self._centres[None, :])
             pts.append(np.full(x.size, i))
             keys.append(self.land_keys[f].ravel())
             xs.append(x.ravel())
@@ -238,33 +247,17 @@ class Questioner:
             feats, extra, tree, direction = self._features_of(kid)
             if tree is None:
                 continue
+            p_i, f_i = tree.query(pts, predicate="dwithin", distance=(
+                LANDMARK_M + reach_m if direction
+                else float(np.where(extra == _AREA, 0.0, extra).max()) + NEAR_M + reach_m))
+            dist, bearing, depth = self.map.measure(pts, xy, p_i, feats[f_i],
+                                                    bearings=direction, depths=not direction)
             if direction:
-                p_i, f_i = tree.query(pts, predicate="dwithin", distance=LANDMARK_M + reach_m)
-                g, pp = self.map.geoms[feats[f_i]], pts[p_i]
-                dist = shapely.distance(g, pp)
-                near = shapely.get_coordinates(
-                    shapely.get_point(shapely.shortest_line(pp, g), 1))
-                d = near - xy[p_i]
-                bearing = np.degrees(np.arctan2(d[:, 0], d[:, 1])) % 360.0
-                off = np.abs((bearing - self._centres[extra[f_i].astype(int)] + 180.0)
-                             % 360.0 - 180.0)
-                x = np.minimum(dist * np.radians(45.0 - off), LANDMARK_M - dist)
+                x = sector_margin(dist, bearing, self._centres[extra[f_i].astype(int)])
                 ok = dist >= LANDMARK_MIN_M
                 p_i, x = p_i[ok], x[ok]
             else:
-                reach = np.where(extra == _AREA, 0.0, extra)
-                p_i, f_i = tree.query(pts, predicate="dwithin",
-                                      distance=float(reach.max()) + NEAR_M + reach_m)
-                g, pp = self.map.geoms[feats[f_i]], pts[p_i]
-                dist = shapely.distance(g, pp)
-                area = extra[f_i] == _AREA
-                x = extra[f_i] - dist
-                inside = area & (dist == 0)
-                x[area] = -dist[area]
-                if inside.any():
-                    x[inside] = shapely.distance(
-                        np.asarray(list(self.map.boundary[feats[f_i[inside]]]), dtype=object),
-                        pp[inside])
+                x = reach_margin(extra[f_i], dist, depth)
             np.maximum.at(out[r], p_i, x)
         return out
 

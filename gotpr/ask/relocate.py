@@ -20,28 +20,11 @@ from scipy.special import ndtr
 
 from gotpr.ask import choose
 from gotpr.ask.questions import Questioner
+from gotpr.spread import Spread, mass_radii
 
-#: How uncertain a lattice point's answer is, in metres: a point of a 10 m lattice
-#: stands for the square around it.
-POINT_SOFTNESS_M = 5.0
-#: Two places closer than this after moving are one (the refinement's distinct-place
-#: distance).
-MERGE_M = 30.0
 #: A place moves to one of its points only where the answers favour that point over its
 #: peak by more than this (nats): a near-equal pull is no reason to move.
 MOVE_NATS = 0.2
-#: Share of a place's mass its radius holds (as the refinement's).
-MASS = 0.68
-MIN_RADIUS_M = 5.0
-
-
-@dataclass
-class Spread:
-    """Lattice points (lat, lon) and their unnormalised log-probabilities."""
-
-    lat: np.ndarray
-    lon: np.ndarray
-    logit: np.ndarray
 
 
 @dataclass
@@ -57,9 +40,10 @@ class Moved:
 
 
 def log_likelihood(questioner: Questioner, keys: Sequence[str], values: Sequence[bool],
-                   lats, lons, *, softness: float = POINT_SOFTNESS_M,
+                   lats, lons, *, softness: float,
                    error_rate: float = choose.ERROR_RATE) -> np.ndarray:
-    """Sum over the answers of ``log P(answer | position)`` at each of the positions."""
+    """Sum over the answers of ``log P(answer | position)`` at each of the positions,
+    each position uncertain by ``softness`` metres."""
     lats = np.atleast_1d(np.asarray(lats, float))
     out = np.zeros(len(lats))
     if not keys:
@@ -72,13 +56,15 @@ def log_likelihood(questioner: Questioner, keys: Sequence[str], values: Sequence
     return out
 
 
-def relocate(questioner: Questioner, lats, lons, place_logit, spread: Spread,
+def relocate(questioner: Questioner, lats, lons, spread: Spread,
              keys: Sequence[str], values: Sequence[bool], *,
              error_rate: float = choose.ERROR_RATE) -> Moved:
-    """The places ``(lats, lons)`` (their own points' log-probabilities ``place_logit``)
+    """The places ``(lats, lons)`` (those of ``spread``, in its ``place_logit`` order)
     after the answers ``values`` to ``keys``, over the lattice ``spread``.
 
-    Each lattice point belongs to its nearest place (as in the refinement). A place's
+    A lattice point stands for the square around it, so its answers are uncertain by
+    half the spacing (and so are the places' own points'). Each lattice point belongs to
+    its nearest place (as in the refinement). A place's
     own point counts as good as the best of its points before the answers (it is the
     peak the refinement chose); a point of its own replaces it only where the answers
     favour that point by more than the description does the peak (and by
@@ -89,14 +75,16 @@ def relocate(questioner: Questioner, lats, lons, place_logit, spread: Spread,
     xy_p = plane(spread.lat, spread.lon)
     n = len(xy_c)
     owner = np.argmin(((xy_p[:, None, :] - xy_c[None, :, :]) ** 2).sum(axis=2), axis=1)
+    softness = spread.step_m / 2.0
     ll_p = log_likelihood(questioner, keys, values, spread.lat, spread.lon,
+                          softness=softness, error_rate=error_rate)
+    ll_c = log_likelihood(questioner, keys, values, lats, lons, softness=softness,
                           error_rate=error_rate)
-    ll_c = log_likelihood(questioner, keys, values, lats, lons, error_rate=error_rate)
     top = float(spread.logit.max())
     post_p = np.exp(spread.logit - top + ll_p)
     best_own = np.full(n, -np.inf)
     np.maximum.at(best_own, owner, spread.logit)
-    peak = np.maximum(np.asarray(place_logit, float), best_own) + ll_c
+    peak = np.maximum(np.asarray(spread.place_logit, float), best_own) + ll_c
     new_xy = xy_c.copy()
     new_lat = np.asarray(lats, float).copy()
     new_lon = np.asarray(lons, float).copy()
@@ -117,21 +105,14 @@ def relocate(questioner: Questioner, lats, lons, place_logit, spread: Spread,
     for k in np.argsort(-mass, kind="stable"):
         if not alive[k]:
             continue
-        close = alive & (np.linalg.norm(new_xy - new_xy[k], axis=1) < MERGE_M)
+        close = alive & (np.linalg.norm(new_xy - new_xy[k], axis=1) < spread.distinct_m)
         close[k] = False
         if close.any():
             mass[k] += mass[close].sum()
             mass[close] = 0.0
             alive[close] = False
             into[close] = k
-    held = into[owner]
-    radius = np.full(n, MIN_RADIUS_M)
-    for k in np.flatnonzero(alive):
-        mine = held == k
-        if mine.any() and post_p[mine].sum() > 0:
-            r = np.linalg.norm(xy_p[mine] - new_xy[k], axis=1)
-            order = np.argsort(r, kind="stable")
-            cum = np.cumsum(post_p[mine][order]) / post_p[mine].sum()
-            at = min(int(np.searchsorted(cum, MASS)), len(r) - 1)
-            radius[k] = max(float(r[order][at]), MIN_RADIUS_M)
+    # each point's mass stays with the place its own place merged into
+    radius = np.asarray(mass_radii(xy_p, post_p, into[owner], new_xy, spread.mass,
+                                   spread.min_radius_m)[1])
     return Moved(lat=new_lat, lon=new_lon, mass=mass, radius_m=radius, alive=alive)

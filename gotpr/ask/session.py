@@ -10,12 +10,13 @@ from __future__ import annotations
 
 import re
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from gotpr.ask import choose, questions, relocate
 from gotpr.errors import GotprError
+from gotpr.spread import Spread
 
 #: Position uncertainty (metres) of a candidate that is a bare cell centre on a 50 m grid.
 CELL_SOFTNESS_M = 12.0
@@ -39,9 +40,6 @@ class Candidate:
     lon: float
     prob: float
     radius_m: float | None = None
-    #: A refined place's own point's log-probability on its lattice (see
-    #: :class:`gotpr.ask.relocate.Spread`); None for a bare cell centre.
-    logit: float | None = None
 
     @property
     def softness(self) -> float:
@@ -158,7 +156,7 @@ def ask_round(city: str, questioner: questions.Questioner, candidates: Sequence[
               answers: Sequence[tuple[str, bool | None]] = (), *,
               confidence: float | None = None, max_questions: int = 3,
               ask_below: float | None = None, error_rate: float | None = None,
-              stated: Sequence[str] = (), spread: relocate.Spread | None = None) -> Round:
+              stated: Sequence[str] = (), spread: Spread | None = None) -> Round:
     """Re-score ``candidates`` with ``answers`` and choose the next questions.
 
     Parameters
@@ -167,8 +165,9 @@ def ask_round(city: str, questioner: questions.Questioner, candidates: Sequence[
         Kinds of place the description already names ("pharmacy"): "is there a pharmacy
         near you?" would only repeat it, so such questions are not asked.
     spread
-        The lattice behind the refined candidates (those with a ``logit``): the answers
-        re-weigh its points and may move those candidates (:mod:`gotpr.ask.relocate`).
+        The lattice behind the refined candidates, which come first (one per
+        ``spread.place_logit``; bare cell centres may follow): the answers re-weigh its
+        points and may move those candidates (:mod:`gotpr.ask.relocate`).
     confidence
         The first candidate's calibrated confidence (before any answer), if known: it
         becomes that candidate's prior share (:func:`temper`), and questions are asked
@@ -202,13 +201,14 @@ def ask_round(city: str, questioner: questions.Questioner, candidates: Sequence[
     answered = [v for v in values if v is not None]
     moved = None
     p_yes = pool.p_yes
-    refined = np.array([c.logit is not None for c in candidates], bool)
-    if answered and RELOCATE and spread is not None and refined.any():
+    n_refined = min(len(spread.place_logit), len(candidates)) if spread is not None else 0
+    if answered and RELOCATE and n_refined:
         keys = [pool.keys[r] for r, v in zip(rows, values, strict=True) if v is not None]
-        idx = np.flatnonzero(refined)
+        idx = np.arange(n_refined)
         sub = relocate.relocate(
             questioner, [candidates[i].lat for i in idx], [candidates[i].lon for i in idx],
-            [candidates[i].logit for i in idx], spread, keys, answered, error_rate=error_rate)
+            replace(spread, place_logit=np.asarray(spread.place_logit)[:n_refined]), keys,
+            answered, error_rate=error_rate)
         share = post[idx].sum()
         post = post.copy()
         post[idx] = sub.mass * share

@@ -91,6 +91,31 @@ class NameableFeatures:
         lats, lons = np.atleast_1d(np.asarray(lats, float)), np.atleast_1d(np.asarray(lons, float))
         return np.column_stack([(lons - self.lon0) * self._kx, (lats - self.lat0) * self._ky])
 
+    def measure(self, points: np.ndarray, xy: np.ndarray, p_idx: np.ndarray,
+                f_idx: np.ndarray, *, bearings: bool, depths: bool = True
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """For pairs of a point ``points[p_idx]`` (on the plane at ``xy[p_idx]``) and a
+        feature ``f_idx``: the distance to the feature's nearest part, that part's compass
+        bearing (NaN at distance 0, and NaN unless ``bearings``: only direction questions
+        need it) and how far inside an area the point lies (0 outside, or for points and
+        lines, or unless ``depths``)."""
+        geoms, pts = self.geoms[f_idx], points[p_idx]
+        dist = shapely.distance(geoms, pts)
+        if bearings:
+            near = shapely.get_coordinates(
+                shapely.get_point(shapely.shortest_line(pts, geoms), 1))
+            d = near - xy[p_idx]
+            bearing = np.where(dist > 0, np.degrees(np.arctan2(d[:, 0], d[:, 1])) % 360.0,
+                               np.nan)
+        else:
+            bearing = np.full(len(dist), np.nan)
+        depth = np.zeros(len(f_idx))
+        inside = (dist == 0) & self.is_area[f_idx]
+        if depths and inside.any():
+            depth[inside] = shapely.distance(
+                np.asarray(list(self.boundary[f_idx[inside]]), dtype=object), pts[inside])
+        return dist, bearing, depth
+
     def around(self, lats, lons, radius_m: float, *, landmarks: bool = False) -> list[Nearby]:
         """For each point, the features (``landmarks``: the landmarks only) within
         ``radius_m`` of it (any part of them)."""
@@ -105,22 +130,7 @@ class NameableFeatures:
             f_idx = self.landmark_idx[f_idx]
         order = np.lexsort((f_idx, p_idx))
         p_idx, f_idx = p_idx[order], f_idx[order]
-        geoms, pts = self.geoms[f_idx], points[p_idx]
-        dist = shapely.distance(geoms, pts)
-        if landmarks:
-            # the bearing of the nearest part (only direction questions need it)
-            near = shapely.get_coordinates(
-                shapely.get_point(shapely.shortest_line(pts, geoms), 1))
-            d = near - xy[p_idx]
-            bearing = np.where(dist > 0, np.degrees(np.arctan2(d[:, 0], d[:, 1])) % 360.0,
-                               np.nan)
-        else:
-            bearing = np.full(len(dist), np.nan)
-        depth = np.zeros(len(f_idx))
-        inside = (dist == 0) & self.is_area[f_idx]
-        if inside.any():
-            depth[inside] = shapely.distance(
-                np.asarray(list(self.boundary[f_idx[inside]]), dtype=object), pts[inside])
+        dist, bearing, depth = self.measure(points, xy, p_idx, f_idx, bearings=landmarks)
         out = []
         bounds = np.searchsorted(p_idx, np.arange(len(points) + 1))
         for i in range(len(points)):

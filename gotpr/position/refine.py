@@ -32,6 +32,7 @@ from gotpr.position.relations import FineParams, FineScorer, fine_notes, street_
 from gotpr.retrieval.match import MatchParams, directed_relations, object_credits
 from gotpr.scene.citygraphs import CityGraphs
 from gotpr.scene.graph import SceneGraph
+from gotpr.spread import Spread, mass_radii
 
 
 @dataclass(frozen=True)
@@ -69,18 +70,6 @@ class Place:
     prob: float
     radius_m: float
     matches: list[Match]
-
-
-@dataclass
-class Spread:
-    """The coarse lattice behind the places, for evidence that comes later (asking back):
-    each point's position and its score over the temperature (an unnormalised
-    log-probability), and each place's own point's."""
-
-    lat: np.ndarray
-    lon: np.ndarray
-    logit: np.ndarray
-    place_logit: np.ndarray
 
 
 @dataclass
@@ -224,7 +213,7 @@ class PositionModel:
             lat, lon = self.geo.to_latlon(xy_all)
         else:  # the cells' own centres, not their round trip through the plane
             lat, lon = self.city.lat[head[kept]], self.city.lon[head[kept]]
-        shares, radii = _mass_radii(pts, prob, owner, xy_all, params.mass, lat_p.fine_step_m)
+        shares, radii = mass_radii(pts, prob, owner, xy_all, params.mass, lat_p.fine_step_m)
         if not is_anchored:
             # the ranked centres, likeliest first: the ranking chose which cells, the
             # lattice's mass says which of them the structure favours (ties keep the
@@ -247,8 +236,12 @@ class PositionModel:
         features = _features(places, text, objects, here_scored, cand, self._named, pts, prob,
                              head_scores)
         pts_lat, pts_lon = self.geo.to_latlon(pts)
+        # for evidence that comes later (asking back): the coarse lattice, its places'
+        # own points, and how the places share it
         spread = Spread(lat=pts_lat, lon=pts_lon, logit=total / params.temperature,
-                        place_logit=fine_total[kept] / params.temperature)
+                        place_logit=fine_total[kept] / params.temperature,
+                        step_m=lat_p.step_m, mass=params.mass,
+                        min_radius_m=lat_p.fine_step_m, distinct_m=params.nms_m)
         return Refined(places=places, features=features, spread=spread)
 
 
@@ -328,44 +321,6 @@ def _distinct(xy: np.ndarray, k: int, min_m: float) -> np.ndarray:
         if len(kept) < k and all(far[j][i] for i in kept):
             kept.append(j)
     return np.asarray(kept, np.int64)
-
-
-def _mass_radii(pts: np.ndarray, prob: np.ndarray, owner: np.ndarray, xy: np.ndarray,
-                mass: float, floor: float) -> tuple[list[float], list[float]]:
-    """Per place ``xy[k]``, the probability of the points it owns (``owner == k``) and
-    the distance from it within which ``mass`` of that probability lies (at least
-    ``floor``).
-
-    Each place's points in distance order, as rows of one padded array: one cumulative
-    sum over the rows gives every place's running mass.
-    """
-    n = len(xy)
-    sizes = np.bincount(owner, minlength=n)
-    by_place = np.argsort(owner, kind="stable")  # each place's points in lattice order
-    ends = np.cumsum(sizes)
-    starts = ends - sizes
-    p_by = prob[by_place]
-    shares = [float(p_by[a:b].sum()) for a, b in zip(starts.tolist(), ends.tolist(),
-                                                      strict=True)]
-    r = np.linalg.norm(pts - xy[owner], axis=1)
-    order = np.lexsort((r, owner))  # by place, then distance (ties in lattice order)
-    slot = np.arange(len(order)) - starts[owner[order]]
-    width = int(sizes.max()) if n else 0
-    p_rows = np.zeros((n, width))
-    r_rows = np.zeros((n, width))
-    p_rows[owner[order], slot] = prob[order]
-    r_rows[owner[order], slot] = r[order]
-    cum = np.cumsum(p_rows, axis=1)
-    radii = []
-    for k in range(n):
-        total = shares[k]
-        if sizes[k] == 0 or total <= 0 or cum[k, sizes[k] - 1] <= 0:
-            radii.append(floor)
-            continue
-        # the first point whose running share reaches ``mass`` (a searchsorted)
-        at = int(np.count_nonzero(cum[k, :sizes[k]] / total < mass))
-        radii.append(float(max(r_rows[k, at], floor)))
-    return shares, radii
 
 
 def _features(places, text, objects, here_scored, cand, named, pts, prob, head_scores):

@@ -14,7 +14,6 @@ from pathlib import Path
 
 import numpy as np
 
-from gotpr.ask import relocate
 from gotpr.ask import session as ask
 from gotpr.ask.choose import ASK_BELOW
 from gotpr.cities import get_city
@@ -309,15 +308,12 @@ class Locator:
         # a refined place (prob > 0) knows its radius; a bare cell centre does not
         n_refined = len(spread.place_logit) if spread is not None else 0
         cands = [ask.Candidate(cell_id=r.cell_id, lat=r.lat, lon=r.lon, prob=float(p),
-                               radius_m=r.radius_m if r.prob > 0 else None,
-                               logit=float(spread.place_logit[i]) if i < n_refined else None)
-                 for i, (r, p) in enumerate(zip(results, prior, strict=True))]
-        lattice = (None if spread is None else
-                   relocate.Spread(lat=spread.lat, lon=spread.lon, logit=spread.logit))
+                               radius_m=r.radius_m if r.prob > 0 else None)
+                 for r, p in zip(results, prior, strict=True)]
         rnd = ask.ask_round(self.retriever.city.city, questioner, cands, answers,
                             confidence=results[0].confidence, stated=stated,
                             max_questions=max_questions if ask_questions else 0,
-                            spread=lattice)
+                            spread=spread)
         moved = any(v is not None for _, v in answers)
         if not moved:  # nothing answered: the ranking stands as it is
             return results, rnd.questions

@@ -1,0 +1,175 @@
+"""The dev descriptions that asking back leaves wrong, one by one (issue 18).
+
+For each description of a hand-written dev set (``--split tune`` by default), a truthful
+caller at its spot answers up to ``--answers`` questions (:func:`gotpr.ask.simulate.dialogue`).
+For those still more than 25 m off after them (``--all``: every asked one) it prints the
+candidate places of each round (distance from the true spot, share, radius), the
+questions asked (which candidates would say yes, the caller's answer), and what the
+refinement's lattice holds near the spot (the nearest lattice point and the mass within
+25 m): whether the right place was there to be asked about at all. Ends with the
+success counts after 0..N answers (truthful caller only: quick, for trying a change).
+
+    GOTPR_WAREHOUSE=... python bench/ask_misses.py [--set clean|hurried] [--split tune]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+
+import numpy as np
+
+
+def _spy(locator_cls):
+    """Keep the lattice the refinement hands to the asking (``Locator._ask``'s spread)."""
+    seen = {}
+    original = locator_cls._ask
+
+    def _ask(self, results, answers, max_questions, ask_questions, *, stated=(),
+             spread=None):
+        seen["spread"] = spread
+        return original(self, results, answers, max_questions, ask_questions,
+                        stated=stated, spread=spread)
+
+    locator_cls._ask = _ask
+    return seen
+
+
+def _places(answer, lat, lon) -> str:
+    from gotpr.scene.geometry import haversine_m
+
+    parts = []
+    for r in answer.results[:8]:
+        d = float(haversine_m(lat, lon, r.lat, r.lon))
+        parts.append(f"{d:.0f}m/{r.prob:.2f}" + (f"/r{r.radius_m:.0f}" if r.radius_m else ""))
+    return " ".join(parts)
+
+
+def _lattice(spread, lat, lon) -> str:
+    from gotpr.scene.geometry import haversine_m
+
+    if spread is None:
+        return "no lattice"
+    d = haversine_m(lat, lon, np.asarray(spread.lat), np.asarray(spread.lon))
+    p = np.exp(spread.logit - spread.logit.max())
+    p /= p.sum()
+    return (f"lattice {len(d)} pts, nearest {d.min():.0f} m, mass within 25 m "
+            f"{p[d <= 25].sum():.3f}, within 50 m {p[d <= 50].sum():.3f}")
+
+
+def _oracle(loc, q, answer, caller) -> str:
+    """Which single truthful answer of the first round's pool would have put the top
+    answer within 25 m, and where the chosen question's expected gain ranks them."""
+    from gotpr.ask import choose, questions
+    from gotpr.ask.session import Candidate
+    from gotpr.scene.geometry import haversine_m
+
+    city = loc.retriever.city.city
+    res = answer.results
+    cands = [Candidate(cell_id=r.cell_id, lat=r.lat, lon=r.lon, prob=max(r.prob, 1e-9),
+                       radius_m=r.radius_m if r.prob > 0 else None) for r in res]
+    pool = loc.questioner().pool([c.lat for c in cands], [c.lon for c in cands],
+                                 [c.softness for c in cands])
+    prior = np.array([c.prob for c in cands])
+    prior /= prior.sum()
+    ly = choose.likelihood_yes(pool.p_yes)
+    p_ans = ly @ prior
+
+    def h(p):
+        p = np.clip(p, 1e-12, 1 - 1e-12)
+        return -(p * np.log2(p) + (1 - p) * np.log2(1 - p))
+
+    gain = h(p_ans) - h(ly) @ prior
+    rank = np.argsort(-gain)
+    good = []
+    for i, key in enumerate(pool.keys):
+        truth = caller.questioner.truth(q.lat, q.lon, [key])[0]
+        after = loc.locate(q.text, answers=[(questions.question_id(city, key), truth)])
+        d = float(haversine_m(q.lat, q.lon, after.results[0].lat, after.results[0].lon))
+        if d <= 25.0:
+            good.append((int(np.flatnonzero(rank == i)[0]) + 1, pool.texts[i], truth,
+                         float(gain[i])))
+    good.sort()
+    return (f"pool {len(pool.keys)} questions, {len(good)} would fix it after one answer"
+            + "".join(f"\n      EIG rank {r} ({g:.2f} bits): {t!r} -> {'yes' if a else 'no'}"
+                      for r, t, a, g in good[:6]))
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--set", dest="which", choices=["clean", "hurried"], default="clean")
+    ap.add_argument("--split", choices=["tune", "check", "both"], default="tune")
+    ap.add_argument("--answers", type=int, default=2)
+    ap.add_argument("--regions", nargs="*", default=None)
+    ap.add_argument("--all", action="store_true", help="print every asked description")
+    ap.add_argument("--quiet", action="store_true", help="the counts only")
+    ap.add_argument("--oracle", action="store_true",
+                    help="for each miss, the single answers that would have fixed it")
+    args = ap.parse_args()
+    os.environ.setdefault("HF_HUB_OFFLINE", "1")
+    from pathlib import Path
+
+    from gotpr.ask.simulate import Caller, dialogue
+    from gotpr.evaluate import human
+    from gotpr.retrieval.locate import Locator
+    from gotpr.scene.geometry import haversine_m
+    from gotpr.threads import single_thread_inference
+
+    single_thread_inference()
+    seen = _spy(Locator)
+    cities = Path(os.environ["GOTPR_WAREHOUSE"]) / "human_dev_cities.toml"
+    queries = human.load_set(human.set_path(args.which))
+    if args.split != "both":
+        queries = queries[queries["split"] == args.split]
+    counts = {"named": np.zeros(args.answers + 1), "name_free": np.zeros(args.answers + 1)}
+    n = {"named": 0, "name_free": 0}
+    for region in args.regions or sorted(queries["region"].unique()):
+        loc = Locator.open(human.DEV_CITY_PREFIX + region, cities_file=str(cities))
+        rows = human.rows_in_city(queries[queries["region"] == region],
+                                  loc.retriever.city.lat, loc.retriever.city.lon)
+        questioner = loc.questioner()
+        for q in rows.itertuples():
+            caller = Caller(questioner, float(q.lat), float(q.lon), query_id=str(q.id))
+            seen.clear()
+            rounds, asked = dialogue(loc, q.text, caller, max_answers=args.answers)
+            spread = seen.get("spread")
+            errs = [float(haversine_m(q.lat, q.lon, a.results[0].lat, a.results[0].lon))
+                    for a in rounds]
+            names = "named" if q.has_names else "name_free"
+            n[names] += 1
+            counts[names] += np.array(errs) <= 25.0
+            miss = errs[-1] > 25.0
+            if args.quiet or not asked or not (miss or args.all):
+                continue
+            conf = rounds[0].results[0].confidence
+            print(f"\n{q.id} ({names}, {'MISS' if miss else 'ok'} "
+                  f"{' -> '.join(f'{e:.0f}' for e in errs)} m) conf {conf:.2f}: {q.text}")
+            # the lattice of the last locate (every round's is the same: one text)
+            print("   " + _lattice(spread, q.lat, q.lon))
+            if args.oracle and miss:
+                print("   " + _oracle(loc, q, rounds[0], caller))
+            for k, a in enumerate(rounds[:asked + 1]):
+                print(f"  round {k}: {_places(a, q.lat, q.lon)}")
+                if k < asked and a.questions:
+                    qq = a.questions[0]
+                    truth = caller.questioner.truth(q.lat, q.lon, [qq.key])[0]
+                    ranks = [s["rank"] for s in qq.splits]
+                    dists = [float(haversine_m(q.lat, q.lon, s["lat"], s["lon"]))
+                             for s in qq.splits]
+                    others = "; ".join(o.text for o in a.questions[1:])
+                    print(f"    Q {qq.text!r} yes at ranks {ranks} "
+                          f"({', '.join(f'{d:.0f}m' for d in dists)}), gain "
+                          f"{qq.gain_bits:.2f} bits -> {'yes' if truth else 'no'}"
+                          + (f"   [next: {others}]" if others else ""))
+    print()
+    for names in ("named", "name_free"):
+        if n[names]:
+            print(f"{args.which} {args.split} {names} n={n[names]}: within 25 m after 0..."
+                  f"{args.answers}: " + " ".join(f"{c / n[names]:.3f}" for c in counts[names])
+                  + "  (" + " ".join(str(int(c)) for c in counts[names]) + ")")
+    sys.stdout.flush()
+
+
+if __name__ == "__main__":
+    main()

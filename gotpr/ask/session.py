@@ -8,6 +8,7 @@ re-scores from scratch (:func:`ask_round`).
 
 from __future__ import annotations
 
+import difflib
 import re
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
@@ -107,6 +108,35 @@ def temper(prior: np.ndarray, confidence: float) -> np.ndarray:
     return out
 
 
+#: A named place of a question counts as one the description names when its name and
+#: one of the description's objects are this alike (:class:`difflib.SequenceMatcher`),
+#: or the object's words hold the name.
+SAME_NAME = 0.8
+
+
+def repeats(key: str, stated: Sequence[str]) -> bool:
+    """Whether the question ``key`` asks about a kind of place (``near|pharmacy``) or a
+    named place near by (``named|pharmacy|Apotheke Mitterau``) that one of the
+    description's objects ``stated`` already names.
+
+    The description placed its speaker by those: "is there a pharmacy called Apotheke
+    Mitterau within about 30 m?" after "the Apotheke Mitterau pharmacy is just south of
+    me" asks again what it said, and a caller whose "just south" is 35 m on the map
+    answers no to what they described. Names are compared loosely (case, a letter or
+    two: "Parking del Fener" is the map's "Parquing del Fener").
+    """
+    kind, _, rest = key.partition("|")
+    labels = [label.strip().lower() for label in stated]
+    if kind == "near":  # the kind, or an object of that kind ("the little stream")
+        word = re.compile(rf"\b{re.escape(rest)}\b")
+        return any(word.search(label) for label in labels)
+    if kind != "named":
+        return False
+    name = rest.partition("|")[2].strip().lower()
+    return any(name in label or difflib.SequenceMatcher(None, name, label).ratio() >= SAME_NAME
+               for label in labels)
+
+
 def parse_value(value: str) -> bool | None:
     v = value.strip().lower().replace("_", "").replace("-", "")
     if v not in _VALUES:
@@ -162,8 +192,9 @@ def ask_round(city: str, questioner: questions.Questioner, candidates: Sequence[
     Parameters
     ----------
     stated
-        Kinds of place the description already names ("pharmacy"): "is there a pharmacy
-        near you?" would only repeat it, so such questions are not asked.
+        The description's objects ("pharmacy", "Apotheke Mitterau pharmacy"): a question
+        about a kind of place or a named place it already names only repeats it
+        (:func:`repeats`), so such questions are not asked.
     spread
         The lattice behind the refined candidates, which come first (one per
         ``spread.place_logit``; bare cell centres may follow): the answers re-weigh its
@@ -248,8 +279,7 @@ def ask_round(city: str, questioner: questions.Questioner, candidates: Sequence[
     now_lon = moved.lon if moved is not None else [c.lon for c in candidates]
     below = max(ask_below, choose.ASK_AFTER_BELOW) if answered else ask_below
     if len(post) > 1 and conf < below and max_questions > 0:
-        repeats = {f"near|{label.strip().lower()}" for label in stated}
-        skip = [*rows, *(i for i, key in enumerate(pool.keys) if key in repeats)]
+        skip = [*rows, *(i for i, key in enumerate(pool.keys) if repeats(key, stated))]
         picked, gains = choose.choose(post, p_yes, max_questions=max_questions,
                                       error_rate=error_rate, exclude=skip)
         for q, g in zip(picked, gains, strict=True):

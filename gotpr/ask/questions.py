@@ -2,7 +2,9 @@
 
 A question is a predicate on the map around a point, under a stable key
 (``near|pharmacy``, ``street|street|Bay Street``, ``in|in a park``,
-``dir|church:St. Veit|north``, ``dir|way/123|north`` for an unnamed landmark): the same
+``dir|church:St. Veit|north``, ``dir|way/123|north`` for an unnamed landmark,
+``side|Bay Street|north`` for the side of a street one stands on, ``toward|main
+road|north`` for a kind seen a short way off): the same
 key is asked of every candidate and of the simulated caller. Each key has a *margin*
 at a point, in metres, positive for yes (``30 - distance`` for "within about 30 m",
 the depth inside a park, the sideways distance into a compass sector). Around a
@@ -36,6 +38,9 @@ LINE_M = 6.0
 #: :data:`LANDMARK_MIN_M` (right beside it, its direction is no help).
 LANDMARK_M = 200.0
 LANDMARK_MIN_M = 15.0
+#: A named street's or a kind's direction ("Is there a main road to your north?") is
+#: asked about from at most this far: a street is seen from nearer than a church.
+TOWARD_M = 80.0
 #: Compass sectors (centre bearing) of the direction questions.
 SECTORS = {"north": 0.0, "east": 90.0, "south": 180.0, "west": 270.0}
 #: Marks an area key in the reach table: its margin is the depth inside, else minus
@@ -68,11 +73,12 @@ def reach_margin(reach: np.ndarray, dist: np.ndarray, depth: np.ndarray) -> np.n
     return np.where(reach == _AREA, np.where(dist == 0, depth, -dist), reach - dist)
 
 
-def sector_margin(dist: np.ndarray, bearing: np.ndarray, centre: np.ndarray) -> np.ndarray:
+def sector_margin(dist: np.ndarray, bearing: np.ndarray, centre: np.ndarray,
+                  limit: np.ndarray | float = LANDMARK_M) -> np.ndarray:
     """A landmark's margin for the compass sector about ``centre`` (degrees): the
-    sideways metres into the sector, and no more than the distance limit leaves."""
+    sideways metres into the sector, and no more than the distance ``limit`` leaves."""
     off = np.abs((bearing - centre + 180.0) % 360.0 - 180.0)
-    return np.minimum(dist * np.radians(45.0 - off), LANDMARK_M - dist)
+    return np.minimum(dist * np.radians(45.0 - off), limit - dist)
 
 
 @dataclass
@@ -109,7 +115,15 @@ class Questioner:
             return key_of[key]
 
         indptr, ids, reach = [0], [], []
-        land = np.full((len(city_map), len(SECTORS)), -1, np.int64)
+        # direction targets: per feature (``dir_ptr``) its entries, each with a key per
+        # compass sector and how far off it is asked about
+        dir_ptr, dir_keys, dir_limit = [0], [], []
+
+        def toward(ref: str, what: str, limit: float, within: str = "") -> None:
+            dir_keys.append([key_id(f"{ref}|{word}", f"Is {what} to your {word}{within}?")
+                             for word in SECTORS])
+            dir_limit.append(limit)
+
         for f in range(len(city_map)):
             name = city_map.name[f]
             for noun in city_map.nouns[f]:
@@ -140,12 +154,21 @@ class Questioner:
                 # node and its building); an unnamed one is its element
                 ref = (f"{noun}:{name}" if name
                        else f"{city_map.osm_type[f]}/{int(city_map.osm_id[f])}")
-                for j, word in enumerate(SECTORS):
-                    land[f, j] = key_id(f"dir|{ref}|{word}", f"Is {what} to your {word}?")
+                toward(f"dir|{ref}", what, LANDMARK_M)
+            if city_map.street[f] is not None:  # which side of a street
+                word, sname = city_map.street[f]
+                toward(f"side|{sname}", f"the {word} called {sname}", TOWARD_M)
+            for noun in city_map.toward[f]:
+                toward(f"toward|{noun}", f"there {article(noun)} {noun}", TOWARD_M,
+                       f", within about {TOWARD_M:.0f} m")
+            dir_ptr.append(len(dir_keys))
         self.indptr = np.asarray(indptr, np.int64)
         self.key_ids = np.asarray(ids, np.int64)
         self.reach = np.asarray(reach, float)
-        self.land_keys = land
+        self.dir_ptr = np.asarray(dir_ptr, np.int64)
+        self.dir_keys = np.asarray(dir_keys, np.int64).reshape(-1, len(SECTORS))
+        self.dir_limit = np.asarray(dir_limit, float)
+        self.dir_feature = np.repeat(np.arange(len(city_map)), np.diff(self.dir_ptr))
         self._centres = np.array(list(SECTORS.values()))
         self.key_of = key_of
         #: Per key id, the features that carry it and a tree over them (built on use).
@@ -177,9 +200,17 @@ class Questioner:
             if not ok.any():
                 continue
             f, dist, bearing = nb.idx[ok], nb.dist[ok], nb.bearing[ok]
-            x = sector_margin(dist[:, None], bearing[:, None], self._centres[None, :])
+            counts = self.dir_ptr[f + 1] - self.dir_ptr[f]
+            rep = np.repeat(np.arange(len(f)), counts)
+            entry = (np.repeat(self.dir_ptr[f] - np.cumsum(counts) + counts, counts)
+                     + np.arange(counts.sum()))
+            # each target within its own distance limit (and the soft answers' reach)
+            near = dist[rep] <= self.dir_limit[entry] + reach_m
+            rep, entry = rep[near], entry[near]
+            x = sector_margin(dist[rep][:, None], bearing[rep][:, None],
+                              self._centres[None, :], self.dir_limit[entry][:, None])
             pts.append(np.full(x.size, i))
-            keys.append(self.land_keys[f].ravel())
+            keys.append(self.dir_keys[entry].ravel())
             xs.append(x.ravel())
         if not pts:
             return np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0)
@@ -214,19 +245,22 @@ class Questioner:
                     p_yes=out)
 
     def _features_of(self, kid: int) -> tuple:
-        """``(features, reach or sector, tree, is_direction)`` of one key id."""
+        """``(features, reach or sector, tree, is_direction, distance limit)`` of one key
+        id."""
         if kid not in self._by_key:
             if not hasattr(self, "_flat_feature"):
                 self._flat_feature = np.repeat(np.arange(len(self.indptr) - 1),
                                                np.diff(self.indptr))
             hit = np.flatnonzero(self.key_ids == kid)
+            limit = np.zeros(len(hit))
             if len(hit):
                 feats, extra, direction = self._flat_feature[hit], self.reach[hit], False
             else:
-                f, j = np.nonzero(self.land_keys == kid)
-                feats, extra, direction = f, j.astype(float), True
+                e, j = np.nonzero(self.dir_keys == kid)
+                feats, extra, direction = self.dir_feature[e], j.astype(float), True
+                limit = self.dir_limit[e]
             tree = shapely.STRtree(self.map.geoms[feats]) if len(feats) else None
-            self._by_key[kid] = (feats, extra, tree, direction)
+            self._by_key[kid] = (feats, extra, tree, direction, limit)
         return self._by_key[kid]
 
     def key_margins(self, keys: Sequence[str], lats: Sequence[float], lons: Sequence[float],
@@ -244,16 +278,17 @@ class Questioner:
             kid = self.key_of.get(key)
             if kid is None or not len(pts):
                 continue
-            feats, extra, tree, direction = self._features_of(kid)
+            feats, extra, tree, direction, limit = self._features_of(kid)
             if tree is None:
                 continue
             p_i, f_i = tree.query(pts, predicate="dwithin", distance=(
-                LANDMARK_M + reach_m if direction
+                float(limit.max()) + reach_m if direction
                 else float(np.where(extra == _AREA, 0.0, extra).max()) + NEAR_M + reach_m))
             dist, bearing, depth = self.map.measure(pts, xy, p_i, feats[f_i],
                                                     bearings=direction, depths=not direction)
             if direction:
-                x = sector_margin(dist, bearing, self._centres[extra[f_i].astype(int)])
+                x = sector_margin(dist, bearing, self._centres[extra[f_i].astype(int)],
+                                  limit[f_i])
                 ok = dist >= LANDMARK_MIN_M
                 p_i, x = p_i[ok], x[ok]
             else:

@@ -47,7 +47,7 @@ class NameableFeatures:
 
     def __init__(self, features: OsmFeatures):
         info = [_describe(t) for t in features.tag_dicts()]
-        keep = np.array([any(v[:5]) for v in info], bool)
+        keep = np.array([any(v[:5]) or bool(v[6]) for v in info], bool)
         geoms = features.geoms[keep]
         ok = ~(shapely.is_missing(geoms) | shapely.is_empty(geoms)) if len(geoms) else keep[:0]
         info = [v for v, k in zip(info, keep, strict=True) if k]
@@ -61,6 +61,7 @@ class NameableFeatures:
         self.lines = [t[2] for t in info]
         self.street = [t[3] for t in info]
         self.landmark = [t[4] for t in info]
+        self.toward = [t[6] for t in info]
         if len(geoms):
             minx, miny, maxx, maxy = shapely.total_bounds(geoms)
         else:
@@ -77,7 +78,11 @@ class NameableFeatures:
         self.boundary = np.array([shapely.boundary(g) if a else None
                                   for g, a in zip(self.geoms, self.is_area, strict=True)],
                                  dtype=object)
-        self.is_landmark = np.array([lm is not None for lm in self.landmark], bool)
+        # what a direction question may point at: a landmark, a named street, a kind
+        # seen from a short way off
+        self.is_landmark = np.array([lm is not None or st is not None or bool(tw)
+                                     for lm, st, tw in zip(self.landmark, self.street,
+                                                           self.toward, strict=True)], bool)
         self.tree = shapely.STRtree(self.geoms)
         # Landmarks are asked about from farther away; their own small tree keeps that
         # query from visiting every shop within 200 m.
@@ -140,7 +145,8 @@ class NameableFeatures:
 
 
 def _describe(tags: dict) -> tuple:
-    """``(nouns, area setting, line settings, street, landmark noun, name)`` of a feature."""
+    """``(nouns, area setting, line settings, street, landmark noun, name, toward kinds)``
+    of a feature."""
     name = str(tags.get("name", "")).strip() or None
     word = words.street_word(tags)
     street = (word, name) if word and name else None
@@ -148,4 +154,4 @@ def _describe(tags: dict) -> tuple:
     area = words.area_setting(tags)
     lines = words.line_settings(tags)
     landmark = words.landmark_noun(tags)
-    return nouns, area, lines, street, landmark, name
+    return nouns, area, lines, street, landmark, name, words.toward_kinds(tags)

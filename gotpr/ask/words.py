@@ -72,6 +72,16 @@ KIND_NOUNS: dict[tuple[str, str], str] = {
     ("waterway", "river"): "river", ("waterway", "stream"): "stream",
     ("waterway", "canal"): "canal", ("highway", "steps"): "flight of steps",
     ("railway", "level_crossing"): "level crossing",
+    # ways and land a person sees from where they stand, named or not
+    ("highway", "primary"): "main road", ("highway", "secondary"): "main road",
+    ("highway", "trunk"): "main road", ("highway", "primary_link"): "main road",
+    ("highway", "secondary_link"): "main road", ("highway", "turning_circle"): "turning circle",
+    ("highway", "footway"): "footpath", ("highway", "path"): "footpath",
+    ("highway", "cycleway"): "bike path", ("highway", "track"): "dirt track",
+    ("bridge", "yes"): "bridge", ("railway", "rail"): "railway line",
+    ("railway", "tram"): "tram line", ("landuse", "forest"): "wood", ("natural", "wood"): "wood",
+    ("landuse", "industrial"): "industrial area", ("landuse", "allotments"): "allotment garden",
+    ("landuse", "farmland"): "field", ("landuse", "meadow"): "field",
 }
 
 #: Any other value of these keys still is "a shop" / "an office": the generic noun.
@@ -90,6 +100,8 @@ AREA_SETTINGS: dict[tuple[str, str], str] = {
     ("amenity", "marketplace"): "in a market square", ("landuse", "farmland"): "by open fields",
     ("landuse", "meadow"): "by open fields", ("landuse", "vineyard"): "in a vineyard",
     ("amenity", "hospital"): "on hospital grounds",
+    ("landuse", "industrial"): "in an industrial area",
+    ("landuse", "allotments"): "in allotment gardens",
 }
 
 #: ``(key, value)`` of a line -> "Are you ...?" when standing on it.
@@ -121,6 +133,17 @@ LANDMARKS: dict[tuple[str, str], str] = {
     ("leisure", "stadium"): "stadium", ("leisure", "park"): "park",
     ("natural", "water"): "lake", ("tourism", "hotel"): "hotel",
     ("shop", "department_store"): "department store", ("shop", "mall"): "shopping centre",
+}
+
+#: Kinds of thing a person sees the direction of from a short way off, for "Is there a
+#: main road to your north, within about 80 m?": (key, value) -> noun.
+TOWARD_KINDS: dict[tuple[str, str], str] = {
+    ("highway", "primary"): "main road", ("highway", "secondary"): "main road",
+    ("highway", "trunk"): "main road", ("railway", "rail"): "railway line",
+    ("waterway", "river"): "river", ("waterway", "stream"): "stream",
+    ("waterway", "canal"): "canal", ("natural", "water"): "pond or lake",
+    ("leisure", "park"): "park", ("landuse", "forest"): "wood", ("natural", "wood"): "wood",
+    ("leisure", "pitch"): "sports pitch", ("amenity", "parking"): "car park",
 }
 
 _RELIGION_NOUN = {"muslim": "mosque", "jewish": "synagogue", "buddhist": "temple",
@@ -175,6 +198,16 @@ def line_settings(tags: dict) -> list[str]:
 
 def street_word(tags: dict) -> str | None:
     return STREET_WORDS.get(tags.get("highway", "")) if tags.get("name") else None
+
+
+def toward_kinds(tags: dict) -> list[str]:
+    """Every noun of :data:`TOWARD_KINDS` the tags support."""
+    out = []
+    for key, value in tags.items():
+        noun = TOWARD_KINDS.get((key, value))
+        if noun is not None and noun not in out:
+            out.append(noun)
+    return out
 
 
 def landmark_noun(tags: dict) -> str | None:

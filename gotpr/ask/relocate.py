@@ -25,6 +25,9 @@ from gotpr.spread import Spread, mass_radii
 #: A place moves to one of its points only where the answers favour that point over its
 #: peak by more than this (nats): a near-equal pull is no reason to move.
 MOVE_NATS = 0.2
+#: Where places that end up within the distinct-place distance merge: at the best of
+#: their positions after the answers (True) or at the likeliest place's (False).
+MERGE_AT_BEST = True
 
 
 @dataclass
@@ -89,6 +92,8 @@ def relocate(questioner: Questioner, lats, lons, spread: Spread,
     new_lat = np.asarray(lats, float).copy()
     new_lon = np.asarray(lons, float).copy()
     score = spread.logit + ll_p
+    # each place's standing after the answers: its peak's, or the point it moved to
+    standing = peak.copy()
     for k in range(n):
         mine = np.flatnonzero(owner == k)
         if not len(mine):
@@ -97,6 +102,7 @@ def relocate(questioner: Questioner, lats, lons, spread: Spread,
         if score[j] > peak[k] + MOVE_NATS:
             new_xy[k] = xy_p[j]
             new_lat[k], new_lon[k] = spread.lat[j], spread.lon[j]
+            standing[k] = score[j]
     mass = np.bincount(owner, weights=post_p, minlength=n)
     total = mass.sum()
     mass = mass / total if total > 0 else np.full(n, 1.0 / max(n, 1))
@@ -108,6 +114,12 @@ def relocate(questioner: Questioner, lats, lons, spread: Spread,
         close = alive & (np.linalg.norm(new_xy - new_xy[k], axis=1) < spread.distinct_m)
         close[k] = False
         if close.any():
+            if MERGE_AT_BEST:
+                # the merged place stands where the best of them stood
+                group = np.flatnonzero(close | (np.arange(n) == k))
+                b = group[int(np.argmax(standing[group]))]
+                new_xy[k] = new_xy[b]
+                new_lat[k], new_lon[k] = new_lat[b], new_lon[b]
             mass[k] += mass[close].sum()
             mass[close] = 0.0
             alive[close] = False

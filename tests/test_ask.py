@@ -149,6 +149,50 @@ def test_ask_round_reranks_and_refuses_bad_answers(questioner):
     assert session.parse_answers(f"{q.id}:yes, {q.id}=dontknow") == [(q.id, True), (q.id, None)]
 
 
+def test_no_question_repeats_a_place_the_description_names(questioner):
+    stated = ["observer", "Apotheke am Markt pharmacy", "little bakery"]
+    assert session.repeats("named|pharmacy|Apotheke am Markt", stated)
+    assert session.repeats("near|pharmacy", stated)  # the kind of a named object
+    assert session.repeats("near|bakery", stated)
+    assert session.repeats("named|car park|Parquing del Fener", ["Parking del Fener"])
+    assert not session.repeats("named|pharmacy|Stadtapotheke", stated)
+    assert not session.repeats("near|bar", ["barber"])  # whole words only
+    assert not session.repeats("street|street|Bay Street", ["Bay Street"])
+    # two spots 60 m apart that only the pharmacy and the bakery by the first tell apart
+    spots = [_at(0, 0), _at(60, 0)]
+    cands = [session.Candidate(cell_id=i, lat=a, lon=o, prob=0.5, radius_m=8.0)
+             for i, (a, o) in enumerate(spots)]
+    said = {"near|pharmacy", "named|pharmacy|Apotheke am Markt", "near|bakery"}
+    plain = session.ask_round("testcity", questioner, cands, max_questions=10)
+    assert plain.questions[0].key in said
+    asked = session.ask_round("testcity", questioner, cands, stated=stated, max_questions=10)
+    assert not {q.key for q in asked.questions} & said
+
+
+def test_which_side_of_a_street_and_a_main_road_seen_a_short_way_off():
+    main = [_at(-300, 60), _at(300, 60)]
+    rows = [_feature(1, {"highway": "primary", "name": "Ringstrasse"},
+                     shapely.LineString([(lon, lat) for lat, lon in main]))]
+    q = Questioner(NameableFeatures(OsmFeatures.from_frame("side", pd.DataFrame(rows))))
+    south, north, far = _at(0, 20), _at(0, 100), _at(0, -60)
+    keys = ["side|Ringstrasse|north", "side|Ringstrasse|south", "toward|main road|north",
+            "near|main road"]
+    assert q.truth(*south, keys) == [True, False, True, False]  # 40 m south of it
+    assert q.truth(*north, keys) == [False, True, False, False]
+    assert q.truth(*far, keys) == [False, False, False, False]  # 120 m: too far to ask
+    assert q.truth(*_at(0, 50), keys)[3]  # 10 m off: a main road within about 30 m
+    pool = q.pool([south[0], north[0]], [south[1], north[1]], [5.0, 5.0])
+    texts = dict(zip(pool.keys, pool.texts, strict=True))
+    assert texts["side|Ringstrasse|north"] == "Is the street called Ringstrasse to your north?"
+    assert texts["toward|main road|north"] == ("Is there a main road to your north, within "
+                                               "about 80 m?")
+    by_key = dict(zip(pool.keys, pool.p_yes, strict=True))
+    assert by_key["side|Ringstrasse|north"][0] > 0.95 > 0.05 > by_key["side|Ringstrasse|north"][1]
+    # the lattice's margins of these keys are the pool's
+    km = q.key_margins(keys[:3], [south[0], north[0]], [south[1], north[1]])
+    assert (km[0] > 0).tolist() == [True, False] and (km[2] > 0).tolist() == [True, False]
+
+
 # -- a real built city: the locator, the CLI and the HTTP endpoint ---------------------------
 
 CITY = "krems_dev"

@@ -11,6 +11,7 @@ from test_ask import _at, _hand_placed_map
 
 from gotpr.ask import relocate, session
 from gotpr.ask.questions import Questioner, question_id
+from gotpr.scene.geometry import haversine_m
 from gotpr.spread import Spread
 
 
@@ -88,6 +89,11 @@ def test_places_that_move_together_merge_and_keep_their_mass(questioner):
                               ["near|pharmacy"] * 2, [True, True])
     assert moved.alive.sum() == 2 and moved.alive[2]
     assert moved.mass[~moved.alive].sum() == 0 and moved.mass.sum() == pytest.approx(1.0)
+    # the merged place stands where the answers and the description favour most: within
+    # about 30 m of the pharmacy (10 m east of the origin), whichever place kept the mass
+    k = int(np.flatnonzero(moved.alive[:2])[0])
+    pharmacy = _at(10.0, 0.0)
+    assert haversine_m(moved.lat[k], moved.lon[k], *pharmacy) < 30.0
 
 
 def test_ask_round_moves_refined_candidates_and_drops_merged_ones(questioner):

@@ -206,6 +206,8 @@ class Questioner:
                      + np.arange(counts.sum()))
             # each target within its own distance limit (and the soft answers' reach)
             near = dist[rep] <= self.dir_limit[entry] + reach_m
+            if not near.any():
+                continue
             rep, entry = rep[near], entry[near]
             x = sector_margin(dist[rep][:, None], bearing[rep][:, None],
                               self._centres[None, :], self.dir_limit[entry][:, None])

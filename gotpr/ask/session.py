@@ -97,6 +97,42 @@ RELOCATE = True
 TEMPER_BY_CONFIDENCE = False
 
 
+#: Whether a refined candidate's chance of a yes is the share of its lattice mass (after
+#: the answers) where the map says yes, rather than the soft answer at its own point.
+EIG_OVER_LATTICE = True
+
+
+def _lattice_p_yes(questioner, keys, p_yes, spread, n_refined, lat, lon, alive, answered_keys,
+                   answered, error_rate) -> np.ndarray:
+    """``p_yes`` with each refined candidate's column the yes share of the lattice points
+    nearest to it, weighed by their probability after the answers."""
+    from scipy.special import ndtr
+
+    soft = spread.step_m / 2.0
+    plane = questioner.map.to_plane
+    live = np.arange(n_refined) if alive is None else np.flatnonzero(alive[:n_refined])
+    if not len(live):
+        return p_yes
+    xy_c = plane(lat[live], lon[live])
+    xy_p = plane(spread.lat, spread.lon)
+    owner = live[np.argmin(((xy_p[:, None, :] - xy_c[None, :, :]) ** 2).sum(axis=2), axis=1)]
+    logit = spread.logit - float(spread.logit.max())
+    if answered_keys:
+        logit = logit + relocate.log_likelihood(questioner, answered_keys, answered,
+                                                spread.lat, spread.lon, softness=soft,
+                                                error_rate=error_rate)
+    w = np.exp(logit - logit.max())
+    margin = questioner.key_margins(list(keys), spread.lat, spread.lon, reach_m=3.0 * soft)
+    yes = ndtr(margin / soft)                                       # (K, points)
+    mass = np.bincount(owner, weights=w, minlength=len(lat))
+    out = p_yes.copy()
+    for c in live:
+        if mass[c] > 0:
+            mine = owner == c
+            out[:, c] = (yes[:, mine] * w[mine]).sum(axis=1) / mass[c]
+    return out
+
+
 def temper(prior: np.ndarray, confidence: float) -> np.ndarray:
     """``prior`` with the top candidate's share set to ``confidence`` (kept in
     [0.02, 0.98]) and the others' shares scaled to the rest, in their proportions."""
@@ -280,6 +316,12 @@ def ask_round(city: str, questioner: questions.Questioner, candidates: Sequence[
     below = max(ask_below, choose.ASK_AFTER_BELOW) if answered else ask_below
     if len(post) > 1 and conf < below and max_questions > 0:
         skip = [*rows, *(i for i, key in enumerate(pool.keys) if repeats(key, stated))]
+        if EIG_OVER_LATTICE and n_refined and len(pool.keys):
+            p_yes = _lattice_p_yes(questioner, pool.keys, p_yes, spread, n_refined,
+                                   np.asarray(now_lat, float), np.asarray(now_lon, float),
+                                   None if moved is None else moved.alive,
+                                   [pool.keys[r] for r, v in zip(rows, values, strict=True)
+                                    if v is not None], answered, error_rate)
         picked, gains = choose.choose(post, p_yes, max_questions=max_questions,
                                       error_rate=error_rate, exclude=skip)
         for q, g in zip(picked, gains, strict=True):

@@ -104,6 +104,8 @@ def main() -> None:
     ap.add_argument("--regions", nargs="*", default=None)
     ap.add_argument("--all", action="store_true", help="print every asked description")
     ap.add_argument("--quiet", action="store_true", help="the counts only")
+    ap.add_argument("--top-cells", type=int, default=None,
+                    help="refine over this many ranked cells (a try; default the locator's)")
     ap.add_argument("--oracle", action="store_true",
                     help="for each miss, the single answers that would have fixed it")
     args = ap.parse_args()
@@ -126,6 +128,10 @@ def main() -> None:
     n = {"named": 0, "name_free": 0}
     for region in args.regions or sorted(queries["region"].unique()):
         loc = Locator.open(human.DEV_CITY_PREFIX + region, cities_file=str(cities))
+        if args.top_cells is not None:
+            from dataclasses import replace
+
+            loc.refine_params = replace(loc.refine_params, top_cells=args.top_cells)
         rows = human.rows_in_city(queries[queries["region"] == region],
                                   loc.retriever.city.lat, loc.retriever.city.lon)
         questioner = loc.questioner()

@@ -194,7 +194,8 @@ class Questioner:
             pts.append(np.full(len(x), i))
             keys.append(self.key_ids[flat])
             xs.append(x)
-        lm = self.map.around(lats, lons, LANDMARK_M + reach_m, landmarks=True)
+        lm = self.map.around(lats, lons, LANDMARK_M + reach_m, landmarks=True,
+                             near_m=TOWARD_M + reach_m)
         for i, nb in enumerate(lm):
             ok = (nb.dist >= LANDMARK_MIN_M) & ~np.isnan(nb.bearing)
             if not ok.any():

@@ -9,6 +9,7 @@ re-scores from scratch (:func:`ask_round`).
 from __future__ import annotations
 
 import difflib
+import functools
 import re
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
@@ -102,6 +103,14 @@ TEMPER_BY_CONFIDENCE = False
 EIG_OVER_LATTICE = True
 
 
+#: The lattice points a candidate's yes share is taken over: those holding at least this
+#: share of the likeliest point's probability, at most :data:`LATTICE_POINTS` of them
+#: (the softmax is sharp: the rest carry next to nothing, and every point costs a look
+#: at the map around it).
+LATTICE_MIN_SHARE = 0.01
+LATTICE_POINTS = 32
+
+
 def _lattice_p_yes(questioner, keys, p_yes, spread, n_refined, lat, lon, alive, answered_keys,
                    answered, error_rate) -> np.ndarray:
     """``p_yes`` with each refined candidate's column the yes share of the lattice points
@@ -113,16 +122,25 @@ def _lattice_p_yes(questioner, keys, p_yes, spread, n_refined, lat, lon, alive, 
     live = np.arange(n_refined) if alive is None else np.flatnonzero(alive[:n_refined])
     if not len(live):
         return p_yes
-    xy_c = plane(lat[live], lon[live])
-    xy_p = plane(spread.lat, spread.lon)
-    owner = live[np.argmin(((xy_p[:, None, :] - xy_c[None, :, :]) ** 2).sum(axis=2), axis=1)]
     logit = spread.logit - float(spread.logit.max())
     if answered_keys:
         logit = logit + relocate.log_likelihood(questioner, answered_keys, answered,
                                                 spread.lat, spread.lon, softness=soft,
                                                 error_rate=error_rate)
     w = np.exp(logit - logit.max())
-    margin = questioner.key_margins(list(keys), spread.lat, spread.lon, reach_m=3.0 * soft)
+    pts = np.flatnonzero(w >= LATTICE_MIN_SHARE)
+    pts = pts[np.argsort(-w[pts], kind="stable")[:LATTICE_POINTS]]
+    w = w[pts]
+    xy_c = plane(lat[live], lon[live])
+    xy_p = plane(spread.lat[pts], spread.lon[pts])
+    owner = live[np.argmin(((xy_p[:, None, :] - xy_c[None, :, :]) ** 2).sum(axis=2), axis=1)]
+    # every pool key's margin at the points (one look around each), -inf where unseen
+    p_i, k_i, x_i = questioner.margins(spread.lat[pts], spread.lon[pts], reach_m=3.0 * soft)
+    row_of = np.full(len(questioner.keys), -1, np.int64)
+    row_of[[questioner.key_of[k] for k in keys]] = np.arange(len(keys))
+    hit = row_of[k_i] >= 0
+    margin = np.full((len(keys), len(pts)), -np.inf)
+    margin[row_of[k_i[hit]], p_i[hit]] = x_i[hit]
     yes = ndtr(margin / soft)                                       # (K, points)
     mass = np.bincount(owner, weights=w, minlength=len(lat))
     out = p_yes.copy()
@@ -162,15 +180,30 @@ def repeats(key: str, stated: Sequence[str]) -> bool:
     two: "Parking del Fener" is the map's "Parquing del Fener").
     """
     kind, _, rest = key.partition("|")
-    labels = [label.strip().lower() for label in stated]
+    if kind not in ("near", "named"):
+        return False
+    labels, matchers = _stated(tuple(stated))
     if kind == "near":  # the kind, or an object of that kind ("the little stream")
         word = re.compile(rf"\b{re.escape(rest)}\b")
         return any(word.search(label) for label in labels)
-    if kind != "named":
-        return False
     name = rest.partition("|")[2].strip().lower()
-    return any(name in label or difflib.SequenceMatcher(None, name, label).ratio() >= SAME_NAME
-               for label in labels)
+    for label, m in zip(labels, matchers, strict=True):
+        if name in label:
+            return True
+        m.set_seq1(name)
+        if (m.real_quick_ratio() >= SAME_NAME and m.quick_ratio() >= SAME_NAME
+                and m.ratio() >= SAME_NAME):
+            return True
+    return False
+
+
+@functools.lru_cache(maxsize=64)
+def _stated(stated: tuple[str, ...]) -> tuple[tuple[str, ...], tuple]:
+    """The objects' labels in lower case, and a matcher over each (its index is built
+    once, for every name compared with it)."""
+    labels = tuple(label.strip().lower() for label in stated)
+    return labels, tuple(difflib.SequenceMatcher(None, "", label, autojunk=False)
+                         for label in labels)
 
 
 def parse_value(value: str) -> bool | None:

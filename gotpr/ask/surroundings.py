@@ -88,6 +88,13 @@ class NameableFeatures:
         # query from visiting every shop within 200 m.
         self.landmark_idx = np.flatnonzero(self.is_landmark)
         self.landmark_tree = shapely.STRtree(self.geoms[self.landmark_idx])
+        # streets and kinds are pointed at from nearer than landmarks: their own tree
+        # keeps a 200 m look for landmarks from measuring every street in it
+        far = np.array([lm is not None for lm in self.landmark], bool)
+        self.far_idx = np.flatnonzero(far)
+        self.far_tree = shapely.STRtree(self.geoms[self.far_idx])
+        self.near_idx = np.flatnonzero(self.is_landmark & ~far)
+        self.near_tree = shapely.STRtree(self.geoms[self.near_idx])
 
     def __len__(self) -> int:
         return len(self.geoms)
@@ -121,18 +128,24 @@ class NameableFeatures:
                 np.asarray(list(self.boundary[f_idx[inside]]), dtype=object), pts[inside])
         return dist, bearing, depth
 
-    def around(self, lats, lons, radius_m: float, *, landmarks: bool = False) -> list[Nearby]:
-        """For each point, the features (``landmarks``: the landmarks only) within
-        ``radius_m`` of it (any part of them)."""
+    def around(self, lats, lons, radius_m: float, *, landmarks: bool = False,
+               near_m: float | None = None) -> list[Nearby]:
+        """For each point, the features (``landmarks``: the direction targets only) within
+        ``radius_m`` of it (any part of them); with ``landmarks`` and ``near_m``, the
+        targets that are no landmark (streets, kinds) within ``near_m`` only."""
         xy = self.to_plane(lats, lons)
         points = shapely.points(xy)
         empty = Nearby(np.zeros(0, np.int64), np.zeros(0), np.zeros(0), np.zeros(0))
         if not len(self) or not len(points):
             return [empty for _ in points]
-        tree = self.landmark_tree if landmarks else self.tree
-        p_idx, f_idx = tree.query(points, predicate="dwithin", distance=radius_m)
         if landmarks:
-            f_idx = self.landmark_idx[f_idx]
+            p_far, f_far = self.far_tree.query(points, predicate="dwithin", distance=radius_m)
+            p_near, f_near = self.near_tree.query(
+                points, predicate="dwithin", distance=radius_m if near_m is None else near_m)
+            p_idx = np.concatenate([p_far, p_near])
+            f_idx = np.concatenate([self.far_idx[f_far], self.near_idx[f_near]])
+        else:
+            p_idx, f_idx = self.tree.query(points, predicate="dwithin", distance=radius_m)
         order = np.lexsort((f_idx, p_idx))
         p_idx, f_idx = p_idx[order], f_idx[order]
         dist, bearing, depth = self.measure(points, xy, p_idx, f_idx, bearings=landmarks)

@@ -28,8 +28,9 @@ from gotpr.position.lattice import (
     score_points,
     view,
 )
-from gotpr.position.relations import FineParams, FineScorer, fine_notes, street_elements
-from gotpr.retrieval.match import MatchParams, directed_relations, object_credits
+from gotpr.position.relations import FineParams, FineScorer, fine_notes, said_as_finer
+from gotpr.position.streets import StreetSegments, street_elements
+from gotpr.retrieval.match import MatchParams, object_credits, slot_relations
 from gotpr.scene.citygraphs import CityGraphs
 from gotpr.scene.graph import SceneGraph
 from gotpr.spread import Spread, mass_radii
@@ -96,8 +97,10 @@ class PositionModel:
         named = nodes["name"].notna().to_numpy()[first]
         self._named = set(elem[first][named].tolist())
         self.centres = geo.to_plane(city.lat, city.lon)
-        self.streets = street_elements(geo, nodes["tag_key"].to_numpy(dtype=object),
-                                       nodes["tag_value"].to_numpy(dtype=object), elem)
+        #: The street lines' segments, for "across the street" and "at the corner".
+        self.streets = StreetSegments.of(geo, street_elements(
+            geo, nodes["tag_key"].to_numpy(dtype=object),
+            nodes["tag_value"].to_numpy(dtype=object), elem))
 
     @classmethod
     def load(cls, city: CityGraphs, root: Path | None = None) -> PositionModel | None:
@@ -169,20 +172,18 @@ class PositionModel:
         centres = self.centres[head]
         lat_p = params.lattice
         fine_scorer = self._fine_scorer(text, objects, weight, cand, centres, params)
+        relations = slot_relations(text, objects, weight)
 
-        def total_at(pts: np.ndarray):
+        def total_at(pts: np.ndarray, *, explain: bool = True):
             seen = view(pts, self.geo, cand.elems, lat_p)
             scored = score_points(text, objects, weight, cand, seen, match, lat_p,
-                                  points=pts, fine=fine_scorer)
+                                  points=pts, fine=fine_scorer, explain=explain,
+                                  relations=relations)
             near = np.argmin(((pts[:, None, :] - centres[None, :, :]) ** 2).sum(axis=2), axis=1)
             return scored.total + params.cell_weight * head_scores[near], near, seen, scored
 
         pts = lattice_points(centres, lat_p)
-        if fine_scorer is not None:
-            fine_scorer.explaining = False  # the coarse lattice's terms are not explained
-        total = total_at(pts)[0]
-        if fine_scorer is not None:
-            fine_scorer.explaining = True
+        total = total_at(pts, explain=False)[0]  # the coarse lattice's terms are not explained
         prob = np.exp((total - total.max()) / params.temperature)
         prob /= prob.sum()
         is_anchored = anchored(text)
@@ -222,11 +223,10 @@ class PositionModel:
             kept, lat, lon = kept[order], np.asarray(lat)[order], np.asarray(lon)[order]
             shares, radii = [shares[i] for i in order], [radii[i] for i in order]
         here_scored = Scored(total=fine_total[kept], credit=[f[kept] for f in scored.credit])
-        matches = explain_points(text, objects, here_scored.credit, seen.disp[kept], cand.local,
-                                 cand.elems, self.describe, explain_match,
-                                 directed_relations(text.edges),
+        matches = explain_points(text, objects, here_scored.credit, seen.disp_at(kept), cand.local,
+                                 cand.elems, self.describe, explain_match, relations,
                                  fine=[fine_notes(scored.fine, j) for j in kept],
-                                 fine_pairs=frozenset(p for t in scored.fine for p in t.pairs))
+                                 fine_pairs=said_as_finer(scored.fine))
         rows_of = head[fine_near[kept]].tolist()
         places = [Place(lat=la, lon=lo, row=r, score=sc, prob=round(sh, 4),
                         radius_m=round(rad, 1), matches=m)

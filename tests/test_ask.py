@@ -172,7 +172,10 @@ def test_no_question_repeats_a_place_the_description_names(questioner):
 def test_which_side_of_a_street_and_a_main_road_seen_a_short_way_off():
     main = [_at(-300, 60), _at(300, 60)]
     rows = [_feature(1, {"highway": "primary", "name": "Ringstrasse"},
-                     shapely.LineString([(lon, lat) for lat, lon in main]))]
+                     shapely.LineString([(lon, lat) for lat, lon in main])),
+            _feature(2, {"highway": "residential", "name": "Au;Hohe Gasse"},
+                     shapely.LineString([(lon, lat) for lat, lon in (_at(-300, -300),
+                                                                     _at(300, -300))]))]
     q = Questioner(NameableFeatures(OsmFeatures.from_frame("side", pd.DataFrame(rows))))
     south, north, far = _at(0, 20), _at(0, 100), _at(0, -60)
     keys = ["side|Ringstrasse|north", "side|Ringstrasse|south", "toward|main road|north",
@@ -188,6 +191,9 @@ def test_which_side_of_a_street_and_a_main_road_seen_a_short_way_off():
                                                "about 80 m?")
     by_key = dict(zip(pool.keys, pool.p_yes, strict=True))
     assert by_key["side|Ringstrasse|north"][0] > 0.95 > 0.05 > by_key["side|Ringstrasse|north"][1]
+    # a name tagged with two values is asked as either
+    down = q.pool(*_at(0, -300), [5.0])
+    assert "Are you on a street called Au or Hohe Gasse?" in down.texts
     # the lattice's margins of these keys are the pool's
     km = q.key_margins(keys[:3], [south[0], north[0]], [south[1], north[1]])
     assert (km[0] > 0).tolist() == [True, False] and (km[2] > 0).tolist() == [True, False]

@@ -160,7 +160,10 @@ class NameableFeatures:
 def _describe(tags: dict) -> tuple:
     """``(nouns, area setting, line settings, street, landmark noun, name, toward kinds)``
     of a feature."""
-    name = str(tags.get("name", "")).strip() or None
+    # a name tagged with several values ("Retzer Bundesstraße;Ringstraße") is asked as
+    # either of them
+    name = " or ".join(part.strip() for part in str(tags.get("name", "")).split(";")
+                       if part.strip()) or None
     word = words.street_word(tags)
     street = (word, name) if word and name else None
     nouns = words.kind_nouns(tags)

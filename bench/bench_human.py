@@ -84,9 +84,9 @@ def main() -> None:
     args.which = args.which or "both"
     if args.fit_confidence and args.split != "both":
         ap.error("--fit-confidence needs both halves (fit on tune, report check)")
-    if args.fit_confidence and "more" in _set_names(args.which):
-        ap.error("--fit-confidence fits on clean and hurried only: the held-out set "
-                 "(more) is not tuned on")
+    if args.fit_confidence and args.which == "more":
+        ap.error("--fit-confidence fits on the tune rows of clean and hurried (--set both) "
+                 "or of all three sets (--set all), not of the held-out set alone")
     os.environ.setdefault("HF_HUB_OFFLINE", "1")
     os.environ.setdefault("GOTPR_WAREHOUSE", str(Path(tempfile.gettempdir()) / "gotpr_human_wh"))
     from gotpr.evaluate import human, positions

@@ -266,6 +266,38 @@ def test_a_ranking_carries_its_query_context(retriever):
     assert hit.any() and (credit[hit] > 0).all() and (credit[~hit] == 0).all()
 
 
+def test_a_text_naming_no_object_gets_the_name_free_vector_weight(retriever):
+    """NameSpotter finds a city's name whole or by a distinctive word of it, never a kind
+    word; ``hybrid`` fuses a text that names nothing with ``name_free_vector_weight`` and
+    any other text with ``vector_weight``."""
+    import copy
+    import re
+
+    from gotpr.retrieval.methods.hybrid import HybridParams
+    from gotpr.retrieval.vocabulary import NameSpotter
+    from gotpr.text.parse import parse_description
+
+    spot = NameSpotter(retriever.city)
+    names = retriever.city.nodes["name"].dropna().astype(str)
+    name = next(n for n in names if any(w in spot.words for w in re.findall(r"\w+", n.casefold())))
+    word = next(w for w in re.findall(r"\w+", name.casefold()) if w in spot.words)
+    assert spot(SceneGraph(labels=[name.lower()])) and spot(SceneGraph(labels=[f"{word} cafe"]))
+    assert not spot(SceneGraph(labels=["tram stop", "parking", "school", "main road"]))
+    free = parse_description("There is a parking north of me and a tram stop.").graph
+    named = parse_description(f"{name} is north of me and a tram stop is to my east.").graph
+    assert not spot(free) and spot(named)
+
+    def scores(graph, **weights):
+        r = copy.copy(retriever)
+        r.hybrid = HybridParams(**weights)
+        return r.rank(graph, "hybrid").scores
+
+    split = {"vector_weight": 0.3, "name_free_vector_weight": 0.05}
+    np.testing.assert_array_equal(scores(free, **split), scores(free, vector_weight=0.05))
+    np.testing.assert_array_equal(scores(named, **split), scores(named, vector_weight=0.3))
+    assert not np.array_equal(scores(free, vector_weight=0.05), scores(free, vector_weight=0.3))
+
+
 def test_label_similarity_against_own_terms_equals_the_plain_form(retriever):
     """The city's own terms (cached matrix, swapped product) score like any label list."""
     from gotpr.text.parse import parse_description
@@ -437,6 +469,23 @@ def test_a_spot_off_the_cell_point_is_found_from_its_distances_and_directions(bu
     assert tried >= 5 and found >= 0.6 * tried, (found, tried)
 
 
+def test_map_graphs_carry_terms_only_for_a_model_that_reads_them(retriever):
+    """The query side's map graphs skip the node terms when the model's features are of
+    version 1 (labels only): same labels and edges, same cell vectors."""
+    from gotpr.model.modules import embed_graphs
+
+    full, mine = retriever.city.graph(3), retriever.map_graph(3)
+    assert (mine.labels, mine.edges, mine.observer) == (full.labels, full.edges, full.observer)
+    assert any(full.terms)
+    if retriever.builder.term_weight:
+        assert mine.terms == full.terms
+    else:
+        assert mine.terms is None
+    np.testing.assert_allclose(embed_graphs(retriever.model, retriever.builder, [mine]),
+                               embed_graphs(retriever.model, retriever.builder, [full]),
+                               atol=1e-6)
+
+
 def test_an_index_of_term_features_is_queried_with_the_same_features(kitti_copy, tmp_path):
     """A version-2 checkpoint (node terms in the map features): the index records its term
     weight, the query side's builder makes the same features, the stored cell vectors are
@@ -460,6 +509,7 @@ def test_an_index_of_term_features_is_queried_with_the_same_features(kitti_copy,
     assert retriever.builder.term_weight == 0.5 and retriever.query_encoder is not None
     graphs = retriever.city.graphs()
     assert any(any(t) for g in graphs for t in g.terms)  # map nodes do carry terms
+    assert retriever.map_graph(0).terms == graphs[0].terms  # the query side reads them
     model, _ = load_checkpoint(ckpt)
     want = embed_graphs(model, retriever.builder, graphs)
     v1 = embed_graphs(committed, committed.config.builder(retriever.builder._label_vecs),

@@ -8,14 +8,17 @@ re-scores from scratch (:func:`ask_round`).
 
 from __future__ import annotations
 
+import difflib
+import functools
 import re
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from gotpr.ask import choose, questions, relocate
 from gotpr.errors import GotprError
+from gotpr.spread import Spread
 
 #: Position uncertainty (metres) of a candidate that is a bare cell centre on a 50 m grid.
 CELL_SOFTNESS_M = 12.0
@@ -39,9 +42,6 @@ class Candidate:
     lon: float
     prob: float
     radius_m: float | None = None
-    #: A refined place's own point's log-probability on its lattice (see
-    #: :class:`gotpr.ask.relocate.Spread`); None for a bare cell centre.
-    logit: float | None = None
 
     @property
     def softness(self) -> float:
@@ -98,6 +98,59 @@ RELOCATE = True
 TEMPER_BY_CONFIDENCE = False
 
 
+#: Whether a refined candidate's chance of a yes is the share of its lattice mass (after
+#: the answers) where the map says yes, rather than the soft answer at its own point.
+EIG_OVER_LATTICE = True
+
+
+#: The lattice points a candidate's yes share is taken over: those holding at least this
+#: share of the likeliest point's probability, at most :data:`LATTICE_POINTS` of them
+#: (the softmax is sharp: the rest carry next to nothing, and every point costs a look
+#: at the map around it).
+LATTICE_MIN_SHARE = 0.01
+LATTICE_POINTS = 32
+
+
+def _lattice_p_yes(questioner, keys, p_yes, spread, n_refined, lat, lon, alive, answered_keys,
+                   answered, error_rate) -> np.ndarray:
+    """``p_yes`` with each refined candidate's column the yes share of the lattice points
+    nearest to it, weighed by their probability after the answers."""
+    from scipy.special import ndtr
+
+    soft = spread.step_m / 2.0
+    plane = questioner.map.to_plane
+    live = np.arange(n_refined) if alive is None else np.flatnonzero(alive[:n_refined])
+    if not len(live):
+        return p_yes
+    logit = spread.logit - float(spread.logit.max())
+    if answered_keys:
+        logit = logit + relocate.log_likelihood(questioner, answered_keys, answered,
+                                                spread.lat, spread.lon, softness=soft,
+                                                error_rate=error_rate)
+    w = np.exp(logit - logit.max())
+    pts = np.flatnonzero(w >= LATTICE_MIN_SHARE)
+    pts = pts[np.argsort(-w[pts], kind="stable")[:LATTICE_POINTS]]
+    w = w[pts]
+    xy_c = plane(lat[live], lon[live])
+    xy_p = plane(spread.lat[pts], spread.lon[pts])
+    owner = live[np.argmin(((xy_p[:, None, :] - xy_c[None, :, :]) ** 2).sum(axis=2), axis=1)]
+    # every pool key's margin at the points (one look around each), -inf where unseen
+    p_i, k_i, x_i = questioner.margins(spread.lat[pts], spread.lon[pts], reach_m=3.0 * soft)
+    row_of = np.full(len(questioner.keys), -1, np.int64)
+    row_of[[questioner.key_of[k] for k in keys]] = np.arange(len(keys))
+    hit = row_of[k_i] >= 0
+    margin = np.full((len(keys), len(pts)), -np.inf)
+    margin[row_of[k_i[hit]], p_i[hit]] = x_i[hit]
+    yes = ndtr(margin / soft)                                       # (K, points)
+    mass = np.bincount(owner, weights=w, minlength=len(lat))
+    out = p_yes.copy()
+    for c in live:
+        if mass[c] > 0:
+            mine = owner == c
+            out[:, c] = (yes[:, mine] * w[mine]).sum(axis=1) / mass[c]
+    return out
+
+
 def temper(prior: np.ndarray, confidence: float) -> np.ndarray:
     """``prior`` with the top candidate's share set to ``confidence`` (kept in
     [0.02, 0.98]) and the others' shares scaled to the rest, in their proportions."""
@@ -107,6 +160,50 @@ def temper(prior: np.ndarray, confidence: float) -> np.ndarray:
     out[0] = c
     out[1:] = (1.0 - c) * (out[1:] / rest if rest > 0 else 1.0 / (len(out) - 1))
     return out
+
+
+#: A named place of a question counts as one the description names when its name and
+#: one of the description's objects are this alike (:class:`difflib.SequenceMatcher`),
+#: or the object's words hold the name.
+SAME_NAME = 0.8
+
+
+def repeats(key: str, stated: Sequence[str]) -> bool:
+    """Whether the question ``key`` asks about a kind of place (``near|pharmacy``) or a
+    named place near by (``named|pharmacy|Apotheke Mitterau``) that one of the
+    description's objects ``stated`` already names.
+
+    The description placed its speaker by those: "is there a pharmacy called Apotheke
+    Mitterau within about 30 m?" after "the Apotheke Mitterau pharmacy is just south of
+    me" asks again what it said, and a caller whose "just south" is 35 m on the map
+    answers no to what they described. Names are compared loosely (case, a letter or
+    two: "Parking del Fener" is the map's "Parquing del Fener").
+    """
+    kind, _, rest = key.partition("|")
+    if kind not in ("near", "named"):
+        return False
+    labels, matchers = _stated(tuple(stated))
+    if kind == "near":  # the kind, or an object of that kind ("the little stream")
+        word = re.compile(rf"\b{re.escape(rest)}\b")
+        return any(word.search(label) for label in labels)
+    name = rest.partition("|")[2].strip().lower()
+    for label, m in zip(labels, matchers, strict=True):
+        if name in label:
+            return True
+        m.set_seq1(name)
+        if (m.real_quick_ratio() >= SAME_NAME and m.quick_ratio() >= SAME_NAME
+                and m.ratio() >= SAME_NAME):
+            return True
+    return False
+
+
+@functools.lru_cache(maxsize=64)
+def _stated(stated: tuple[str, ...]) -> tuple[tuple[str, ...], tuple]:
+    """The objects' labels in lower case, and a matcher over each (its index is built
+    once, for every name compared with it)."""
+    labels = tuple(label.strip().lower() for label in stated)
+    return labels, tuple(difflib.SequenceMatcher(None, "", label, autojunk=False)
+                         for label in labels)
 
 
 def parse_value(value: str) -> bool | None:
@@ -158,17 +255,19 @@ def ask_round(city: str, questioner: questions.Questioner, candidates: Sequence[
               answers: Sequence[tuple[str, bool | None]] = (), *,
               confidence: float | None = None, max_questions: int = 3,
               ask_below: float | None = None, error_rate: float | None = None,
-              stated: Sequence[str] = (), spread: relocate.Spread | None = None) -> Round:
+              stated: Sequence[str] = (), spread: Spread | None = None) -> Round:
     """Re-score ``candidates`` with ``answers`` and choose the next questions.
 
     Parameters
     ----------
     stated
-        Kinds of place the description already names ("pharmacy"): "is there a pharmacy
-        near you?" would only repeat it, so such questions are not asked.
+        The description's objects ("pharmacy", "Apotheke Mitterau pharmacy"): a question
+        about a kind of place or a named place it already names only repeats it
+        (:func:`repeats`), so such questions are not asked.
     spread
-        The lattice behind the refined candidates (those with a ``logit``): the answers
-        re-weigh its points and may move those candidates (:mod:`gotpr.ask.relocate`).
+        The lattice behind the refined candidates, which come first (one per
+        ``spread.place_logit``; bare cell centres may follow): the answers re-weigh its
+        points and may move those candidates (:mod:`gotpr.ask.relocate`).
     confidence
         The first candidate's calibrated confidence (before any answer), if known: it
         becomes that candidate's prior share (:func:`temper`), and questions are asked
@@ -202,13 +301,14 @@ def ask_round(city: str, questioner: questions.Questioner, candidates: Sequence[
     answered = [v for v in values if v is not None]
     moved = None
     p_yes = pool.p_yes
-    refined = np.array([c.logit is not None for c in candidates], bool)
-    if answered and RELOCATE and spread is not None and refined.any():
+    n_refined = min(len(spread.place_logit), len(candidates)) if spread is not None else 0
+    if answered and RELOCATE and n_refined:
         keys = [pool.keys[r] for r, v in zip(rows, values, strict=True) if v is not None]
-        idx = np.flatnonzero(refined)
+        idx = np.arange(n_refined)
         sub = relocate.relocate(
             questioner, [candidates[i].lat for i in idx], [candidates[i].lon for i in idx],
-            [candidates[i].logit for i in idx], spread, keys, answered, error_rate=error_rate)
+            replace(spread, place_logit=np.asarray(spread.place_logit)[:n_refined]), keys,
+            answered, error_rate=error_rate)
         share = post[idx].sum()
         post = post.copy()
         post[idx] = sub.mass * share
@@ -248,8 +348,13 @@ def ask_round(city: str, questioner: questions.Questioner, candidates: Sequence[
     now_lon = moved.lon if moved is not None else [c.lon for c in candidates]
     below = max(ask_below, choose.ASK_AFTER_BELOW) if answered else ask_below
     if len(post) > 1 and conf < below and max_questions > 0:
-        repeats = {f"near|{label.strip().lower()}" for label in stated}
-        skip = [*rows, *(i for i, key in enumerate(pool.keys) if key in repeats)]
+        skip = [*rows, *(i for i, key in enumerate(pool.keys) if repeats(key, stated))]
+        if EIG_OVER_LATTICE and n_refined and len(pool.keys):
+            p_yes = _lattice_p_yes(questioner, pool.keys, p_yes, spread, n_refined,
+                                   np.asarray(now_lat, float), np.asarray(now_lon, float),
+                                   None if moved is None else moved.alive,
+                                   [pool.keys[r] for r, v in zip(rows, values, strict=True)
+                                    if v is not None], answered, error_rate)
         picked, gains = choose.choose(post, p_yes, max_questions=max_questions,
                                       error_rate=error_rate, exclude=skip)
         for q, g in zip(picked, gains, strict=True):

@@ -47,7 +47,7 @@ class NameableFeatures:
 
     def __init__(self, features: OsmFeatures):
         info = [_describe(t) for t in features.tag_dicts()]
-        keep = np.array([any(v[:5]) for v in info], bool)
+        keep = np.array([any(v[:5]) or bool(v[6]) for v in info], bool)
         geoms = features.geoms[keep]
         ok = ~(shapely.is_missing(geoms) | shapely.is_empty(geoms)) if len(geoms) else keep[:0]
         info = [v for v, k in zip(info, keep, strict=True) if k]
@@ -61,6 +61,7 @@ class NameableFeatures:
         self.lines = [t[2] for t in info]
         self.street = [t[3] for t in info]
         self.landmark = [t[4] for t in info]
+        self.toward = [t[6] for t in info]
         if len(geoms):
             minx, miny, maxx, maxy = shapely.total_bounds(geoms)
         else:
@@ -77,12 +78,23 @@ class NameableFeatures:
         self.boundary = np.array([shapely.boundary(g) if a else None
                                   for g, a in zip(self.geoms, self.is_area, strict=True)],
                                  dtype=object)
-        self.is_landmark = np.array([lm is not None for lm in self.landmark], bool)
+        # what a direction question may point at: a landmark, a named street, a kind
+        # seen from a short way off
+        self.is_landmark = np.array([lm is not None or st is not None or bool(tw)
+                                     for lm, st, tw in zip(self.landmark, self.street,
+                                                           self.toward, strict=True)], bool)
         self.tree = shapely.STRtree(self.geoms)
         # Landmarks are asked about from farther away; their own small tree keeps that
         # query from visiting every shop within 200 m.
         self.landmark_idx = np.flatnonzero(self.is_landmark)
         self.landmark_tree = shapely.STRtree(self.geoms[self.landmark_idx])
+        # streets and kinds are pointed at from nearer than landmarks: their own tree
+        # keeps a 200 m look for landmarks from measuring every street in it
+        far = np.array([lm is not None for lm in self.landmark], bool)
+        self.far_idx = np.flatnonzero(far)
+        self.far_tree = shapely.STRtree(self.geoms[self.far_idx])
+        self.near_idx = np.flatnonzero(self.is_landmark & ~far)
+        self.near_tree = shapely.STRtree(self.geoms[self.near_idx])
 
     def __len__(self) -> int:
         return len(self.geoms)
@@ -91,24 +103,17 @@ class NameableFeatures:
         lats, lons = np.atleast_1d(np.asarray(lats, float)), np.atleast_1d(np.asarray(lons, float))
         return np.column_stack([(lons - self.lon0) * self._kx, (lats - self.lat0) * self._ky])
 
-    def around(self, lats, lons, radius_m: float, *, landmarks: bool = False) -> list[Nearby]:
-        """For each point, the features (``landmarks``: the landmarks only) within
-        ``radius_m`` of it (any part of them)."""
-        xy = self.to_plane(lats, lons)
-        points = shapely.points(xy)
-        empty = Nearby(np.zeros(0, np.int64), np.zeros(0), np.zeros(0), np.zeros(0))
-        if not len(self) or not len(points):
-            return [empty for _ in points]
-        tree = self.landmark_tree if landmarks else self.tree
-        p_idx, f_idx = tree.query(points, predicate="dwithin", distance=radius_m)
-        if landmarks:
-            f_idx = self.landmark_idx[f_idx]
-        order = np.lexsort((f_idx, p_idx))
-        p_idx, f_idx = p_idx[order], f_idx[order]
+    def measure(self, points: np.ndarray, xy: np.ndarray, p_idx: np.ndarray,
+                f_idx: np.ndarray, *, bearings: bool, depths: bool = True
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """For pairs of a point ``points[p_idx]`` (on the plane at ``xy[p_idx]``) and a
+        feature ``f_idx``: the distance to the feature's nearest part, that part's compass
+        bearing (NaN at distance 0, and NaN unless ``bearings``: only direction questions
+        need it) and how far inside an area the point lies (0 outside, or for points and
+        lines, or unless ``depths``)."""
         geoms, pts = self.geoms[f_idx], points[p_idx]
         dist = shapely.distance(geoms, pts)
-        if landmarks:
-            # the bearing of the nearest part (only direction questions need it)
+        if bearings:
             near = shapely.get_coordinates(
                 shapely.get_point(shapely.shortest_line(pts, geoms), 1))
             d = near - xy[p_idx]
@@ -118,9 +123,32 @@ class NameableFeatures:
             bearing = np.full(len(dist), np.nan)
         depth = np.zeros(len(f_idx))
         inside = (dist == 0) & self.is_area[f_idx]
-        if inside.any():
+        if depths and inside.any():
             depth[inside] = shapely.distance(
                 np.asarray(list(self.boundary[f_idx[inside]]), dtype=object), pts[inside])
+        return dist, bearing, depth
+
+    def around(self, lats, lons, radius_m: float, *, landmarks: bool = False,
+               near_m: float | None = None) -> list[Nearby]:
+        """For each point, the features (``landmarks``: the direction targets only) within
+        ``radius_m`` of it (any part of them); with ``landmarks`` and ``near_m``, the
+        targets that are no landmark (streets, kinds) within ``near_m`` only."""
+        xy = self.to_plane(lats, lons)
+        points = shapely.points(xy)
+        empty = Nearby(np.zeros(0, np.int64), np.zeros(0), np.zeros(0), np.zeros(0))
+        if not len(self) or not len(points):
+            return [empty for _ in points]
+        if landmarks:
+            p_far, f_far = self.far_tree.query(points, predicate="dwithin", distance=radius_m)
+            p_near, f_near = self.near_tree.query(
+                points, predicate="dwithin", distance=radius_m if near_m is None else near_m)
+            p_idx = np.concatenate([p_far, p_near])
+            f_idx = np.concatenate([self.far_idx[f_far], self.near_idx[f_near]])
+        else:
+            p_idx, f_idx = self.tree.query(points, predicate="dwithin", distance=radius_m)
+        order = np.lexsort((f_idx, p_idx))
+        p_idx, f_idx = p_idx[order], f_idx[order]
+        dist, bearing, depth = self.measure(points, xy, p_idx, f_idx, bearings=landmarks)
         out = []
         bounds = np.searchsorted(p_idx, np.arange(len(points) + 1))
         for i in range(len(points)):
@@ -130,12 +158,16 @@ class NameableFeatures:
 
 
 def _describe(tags: dict) -> tuple:
-    """``(nouns, area setting, line settings, street, landmark noun, name)`` of a feature."""
-    name = str(tags.get("name", "")).strip() or None
+    """``(nouns, area setting, line settings, street, landmark noun, name, toward kinds)``
+    of a feature."""
+    # a name tagged with several values ("Retzer Bundesstraße;Ringstraße") is asked as
+    # either of them
+    name = " or ".join(part.strip() for part in str(tags.get("name", "")).split(";")
+                       if part.strip()) or None
     word = words.street_word(tags)
     street = (word, name) if word and name else None
     nouns = words.kind_nouns(tags)
     area = words.area_setting(tags)
     lines = words.line_settings(tags)
     landmark = words.landmark_noun(tags)
-    return nouns, area, lines, street, landmark, name
+    return nouns, area, lines, street, landmark, name, words.toward_kinds(tags)

@@ -45,7 +45,7 @@ from gotpr.retrieval.paths import (
     label_vectors_path,
     require_cell_index,
 )
-from gotpr.retrieval.vocabulary import english_words, name_columns
+from gotpr.retrieval.vocabulary import NameSpotter, english_words, name_columns
 from gotpr.scene.citygraphs import CityGraphs
 from gotpr.scene.graph import SceneGraph
 from gotpr.store import warehouse
@@ -77,6 +77,7 @@ class Retriever:
         self._bm25_terms: BM25Index | None = None
         self._postings: dict[str, tuple[np.ndarray, np.ndarray]] | None = None
         self._term_tokens: list[list[str]] | None = None
+        self._name_spotter: NameSpotter | None = None
         self._map_encoded = None
         self._map_graphs = None
         self._pair_scorer = None
@@ -171,6 +172,8 @@ class Retriever:
         self.city.combo_nodes(p.max_nodes, prox)
         if self.hybrid.lexical_weight:
             self.bm25_terms()
+        if self.hybrid.name_free_vector_weight is not None:
+            self.names_an_object(SceneGraph(labels=[]))
         if self.index is not None and self.can_embed and self.city.terms:
             # A map term: its vector is in the label cache, so no sentence model loads.
             q = self.embed_query(SceneGraph(labels=[self.city.terms[0]]))
@@ -182,13 +185,19 @@ class Retriever:
     def map_graphs(self) -> list[SceneGraph]:
         """Every cell's model graph (built once; for bulk work such as the index)."""
         if self._map_graphs is None:
-            self._map_graphs = self.city.graphs()
+            self._map_graphs = self.city.graphs(with_terms=self._model_reads_terms)
         return self._map_graphs
 
     def map_graph(self, row: int) -> SceneGraph:
         if self._map_graphs is not None:
             return self._map_graphs[row]
-        return self.city.graph(int(row))
+        return self.city.graph(int(row), with_terms=self._model_reads_terms)
+
+    @property
+    def _model_reads_terms(self) -> bool:
+        """Whether the model's node features read map terms (version 2); the other
+        users of the map graphs (``ged``) read labels and edges only."""
+        return self.builder is not None and self.builder.term_weight > 0
 
     def map_encoded(self, rows=None) -> list:
         """Encoded model graphs of ``rows`` (default all), cached: a one-off query encodes
@@ -203,6 +212,13 @@ class Retriever:
                 self._map_encoded[r] = self.builder.encode(self.map_graph(r))
             out.append(self._map_encoded[r])
         return out
+
+    def names_an_object(self, graph: SceneGraph) -> bool:
+        """Whether the text graph names one of the city's objects
+        (:class:`~gotpr.retrieval.vocabulary.NameSpotter`, built on first use)."""
+        if self._name_spotter is None:
+            self._name_spotter = NameSpotter(self.city)
+        return self._name_spotter(graph)
 
     def bm25(self) -> BM25Index:
         if self._bm25 is None:

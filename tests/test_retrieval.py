@@ -299,15 +299,26 @@ def test_a_text_naming_no_object_gets_the_name_free_vector_weight(retriever):
 
 
 def test_label_similarity_against_own_terms_equals_the_plain_form(retriever):
-    """The city's own terms (cached matrix, swapped product) score like any label list."""
+    """The city's own terms (cached matrix, swapped product) score like any label list;
+    the names-by-spelling rule of the city's own terms only ever lowers a name's score."""
+    import copy
+
     from gotpr.text.parse import parse_description
 
-    sim, terms = retriever.sim, list(retriever.city.terms)
+    terms = list(retriever.city.terms)
+    named = retriever.sim
+    sim = copy.copy(named)  # the same cached matrix, without the names-by-spelling rule
+    sim.names_by_name([False] * len(terms))
+    lowered = 0
     for text in _QUERIES:
         labels = parse_description(text).graph.object_labels()
         # reversed: not the city's own list, so the plain product answers
         plain = sim(labels, terms[::-1])[:, ::-1]
         assert np.allclose(sim(labels, terms), plain, atol=1e-6, rtol=0), text
+        with_names = named(labels, terms)
+        assert (with_names <= plain + 1e-6).all(), text
+        lowered += int((with_names < plain - 1e-6).sum())
+    assert lowered > 0  # the rule is on for this city's names
 
 
 @pytest.mark.slow  # a fresh interpreter loading the city

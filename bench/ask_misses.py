@@ -98,12 +98,15 @@ def _oracle(loc, q, answer, caller) -> str:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--set", dest="which", choices=["clean", "hurried"], default="clean")
+    ap.add_argument("--set", dest="which", choices=["clean", "hurried", "more"], default="clean")
     ap.add_argument("--split", choices=["tune", "check", "both"], default="tune")
     ap.add_argument("--answers", type=int, default=2)
     ap.add_argument("--regions", nargs="*", default=None)
     ap.add_argument("--all", action="store_true", help="print every asked description")
     ap.add_argument("--quiet", action="store_true", help="the counts only")
+    ap.add_argument("--worse", action="store_true",
+                    help="print only descriptions a truthful answer took from within 25 m "
+                         "to farther")
     ap.add_argument("--top-cells", type=int, default=None,
                     help="refine over this many ranked cells (a try; default the locator's)")
     ap.add_argument("--oracle", action="store_true",
@@ -146,6 +149,9 @@ def main() -> None:
             n[names] += 1
             counts[names] += np.array(errs) <= 25.0
             miss = errs[-1] > 25.0
+            worse = any(a <= 25.0 < b for a, b in zip(errs, errs[1:], strict=False))
+            if args.worse:
+                miss = worse
             if args.quiet or not asked or not (miss or args.all):
                 continue
             conf = rounds[0].results[0].confidence

@@ -58,6 +58,25 @@ def _lattice(spread, lat, lon) -> str:
             f"{p[d <= 25].sum():.3f}, within 50 m {p[d <= 50].sum():.3f}")
 
 
+def _mass_after(questioner, spread, lat, lon, keys, values) -> str:
+    """The lattice's mass within 25 m of the true spot once the answers so far re-weigh
+    it (:func:`gotpr.ask.relocate.log_likelihood`), and how far its likeliest point is:
+    whether an answer took mass from the right place or only changed the places."""
+    from gotpr.ask import relocate
+    from gotpr.scene.geometry import haversine_m
+
+    if spread is None:
+        return ""
+    ll = relocate.log_likelihood(questioner, keys, values, spread.lat, spread.lon,
+                                 softness=spread.step_m / 2.0)
+    w = spread.logit + ll
+    p = np.exp(w - w.max())
+    p /= p.sum()
+    d = haversine_m(lat, lon, np.asarray(spread.lat), np.asarray(spread.lon))
+    return (f"  [lattice mass within 25 m {p[d <= 25].sum():.3f}, "
+            f"best point {d[np.argmax(p)]:.0f} m]")
+
+
 def _oracle(loc, q, answer, caller) -> str:
     """Which single truthful answer of the first round's pool would have put the top
     answer within 25 m, and where the chosen question's expected gain ranks them."""
@@ -155,14 +174,18 @@ def main() -> None:
             if args.quiet or not asked or not (miss or args.all):
                 continue
             conf = rounds[0].results[0].confidence
-            print(f"\n{q.id} ({names}, {'MISS' if miss else 'ok'} "
+            label = ("HURT" if args.worse else "MISS") if miss else "ok"
+            print(f"\n{q.id} ({names}, {label} "
                   f"{' -> '.join(f'{e:.0f}' for e in errs)} m) conf {conf:.2f}: {q.text}")
             # the lattice of the last locate (every round's is the same: one text)
             print("   " + _lattice(spread, q.lat, q.lon))
             if args.oracle and miss:
                 print("   " + _oracle(loc, q, rounds[0], caller))
+            keys = [a.questions[0].key for a in rounds[:asked]]
+            values = caller.questioner.truth(q.lat, q.lon, keys) if keys else []
             for k, a in enumerate(rounds[:asked + 1]):
-                print(f"  round {k}: {_places(a, q.lat, q.lon)}")
+                print(f"  round {k}: {_places(a, q.lat, q.lon)}"
+                      + _mass_after(questioner, spread, q.lat, q.lon, keys[:k], values[:k]))
                 if k < asked and a.questions:
                     qq = a.questions[0]
                     truth = caller.questioner.truth(q.lat, q.lon, [qq.key])[0]

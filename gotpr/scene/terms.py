@@ -262,8 +262,9 @@ _SPORT_PLACE = {"tennis": "tennis court", "basketball": "basketball court",
                 "skateboard": "skate park", "golf": "golf course",
                 "multi": "sports field", "equestrian": "riding arena"}
 POWER_WORDS = {"line": ("power line", "power lines"), "minor_line": ("power line",),
-          "cable": ("power line",), "tower": ("pylon", "power pole"), "pole": ("power pole",),
-          "substation": ("substation",), "transformer": ("transformer",)}
+               "cable": ("power line",), "tower": ("pylon", "power pole"),
+               "pole": ("power pole",), "substation": ("substation",),
+               "transformer": ("transformer",)}
 _WETLAND = {"reedbed": ("reeds", "reed bed"), "marsh": ("marsh",), "swamp": ("swamp",),
             "bog": ("bog",), "saltmarsh": ("salt marsh",), "wet_meadow": ("wet meadow",)}
 #: What a way is called beside its surface ("gravel path", "grass track").

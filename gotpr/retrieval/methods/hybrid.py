@@ -33,12 +33,6 @@ class HybridParams:
     # (:class:`gotpr.retrieval.vocabulary.NameSpotter`); None: the same for every text.
     name_free_vector_weight: float | None = None
 
-    def vector_weight_for(self, names_an_object: bool) -> float:
-        """The cosine's weight for a text that does (or does not) name a map object."""
-        if names_an_object or self.name_free_vector_weight is None:
-            return self.vector_weight
-        return self.name_free_vector_weight
-
 
 class Hybrid(Method):
     """Match, BM25 over node descriptors and candidate cosines fused over all cells.
@@ -60,8 +54,10 @@ class Hybrid(Method):
         structured = r.structured_match(ctx)
         ctx.lap("match")
         hp = r.hybrid
-        weight = hp.vector_weight if hp.name_free_vector_weight is None else \
-            hp.vector_weight_for(r.names_an_object(ctx.graph))
+        weight = hp.vector_weight
+        # the name check only runs when a name-free weight is set (off by default)
+        if hp.name_free_vector_weight is not None and not r.names_an_object(ctx.graph):
+            weight = hp.name_free_vector_weight
         coarse = zscore(structured) + weight * zscore(vec)
         if hp.lexical_weight:
             coarse = coarse + hp.lexical_weight * zscore(r.bm25_terms().scores(ctx.read_tokens))

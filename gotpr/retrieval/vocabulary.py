@@ -30,9 +30,15 @@ def _names(city: CityGraphs) -> list[str]:
     return sorted({n for n in names if n})
 
 
+def _named_and_common(city: CityGraphs) -> tuple[set[str], list[str]]:
+    """The city's names case-folded, and its other descriptors (the kind words)."""
+    named = {n.casefold() for n in _names(city)}
+    return named, [t for t in city.terms if t.casefold() not in named]
+
+
 def name_columns(city: CityGraphs) -> list[int]:
     """Indices of ``city.terms`` that are some object's name."""
-    named = {n.casefold() for n in _names(city)}
+    named, _ = _named_and_common(city)
     return [i for i, t in enumerate(city.terms) if t.casefold() in named]
 
 
@@ -42,10 +48,8 @@ def name_vocabulary(city: CityGraphs) -> NameVocabulary:
     A descriptor that is also some object's name ("Post", "Parking") stays a name; the
     kind words ("bus stop", "church", "street") are the common words no name is read in.
     """
-    names = _names(city)
-    named = {n.casefold() for n in names}
-    common = [t for t in city.terms if t.casefold() not in named]
-    return NameVocabulary(names, common, english_words())
+    _, common = _named_and_common(city)
+    return NameVocabulary(_names(city), common, english_words())
 
 
 def _words(text: str) -> list[str]:
@@ -67,8 +71,8 @@ class NameSpotter:
     """
 
     def __init__(self, city: CityGraphs):
-        names = {n.casefold() for n in _names(city)}
-        common = {w for t in city.terms if t.casefold() not in names for w in _words(t)}
+        names, descriptors = _named_and_common(city)
+        common = {w for t in descriptors for w in _words(t)}
         english = english_words()
         self.names = frozenset(names)
         self.words = frozenset(w for n in names for w in _words(n)

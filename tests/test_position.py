@@ -9,8 +9,8 @@ import shapely
 from conftest import geoms_table, pipeline_defs
 
 from gotpr.position.geoms import TABLE, CityGeometry
-from gotpr.position.lattice import LatticeParams, Objects, score_points, view
-from gotpr.position.refine import _best_of_groups, _distinct, _nms
+from gotpr.position.lattice import LatticeParams, Objects, join_lines, score_points, view
+from gotpr.position.refine import _best_of_groups, _distinct, _line_groups, _nms
 from gotpr.retrieval.match import MatchParams
 from gotpr.scene.geometry import offset_latlon
 from gotpr.scene.graph import SceneGraph
@@ -104,6 +104,33 @@ def test_a_point_south_of_a_building_fits_the_building_is_north(hand):
                      distances={0: 30.0})
     at_30, at_10 = _score(hand, far, [(5, -30), (5, -10)])
     assert at_30 > at_10
+
+
+def test_a_street_of_several_ways_is_where_its_nearest_way_is():
+    # one street mapped as two ways: 10 m north of the point, and a bend 30 m southwest
+    shapes = [("line", shapely.LineString([(-20, 10), (20, 10)])),
+              ("line", shapely.LineString([(-21, -21), (-40, -40)])),
+              ("point", shapely.Point(-25, -25))]
+    geo = CityGeometry.from_arrow(geoms_table(shapes, LAT0, LON0), LAT0, LON0)
+    pts = geo.to_plane(*zip(offset_latlon(LAT0, LON0, 0, 0), strict=True))
+    group = _line_groups(np.array(["Hauptstrasse", "Hauptstrasse", "Hauptstrasse"], object),
+                         {0, 1, 2}, geo.kind)
+    assert group[0] == group[1] >= 0 and group[2] == -1  # the bus stop of that name is no piece
+    seen = join_lines(view(pts, geo, np.arange(3), LatticeParams()), group)
+    # both ways are seen at the street's nearest stretch, 10 m north; the point stays apart
+    np.testing.assert_allclose(seen.disp[0, 0], [0, 10], atol=0.05)
+    np.testing.assert_allclose(seen.disp[0, 1], [0, 10], atol=0.05)
+    np.testing.assert_allclose(seen.dist[0, 2], np.hypot(25, 25), atol=0.05)
+    # so "the street is southwest of me" no longer fits here through the far way
+    text = SceneGraph(labels=["street", "observer"], edges=[(0, 1, "south"), (0, 1, "west")],
+                      observer=1)
+    cand = Objects(elems=np.arange(2), local=[np.arange(2)],
+                   credit=[np.ones(2, np.float32)])
+    apart = score_points(text, [0], np.ones(1), cand, view(pts, geo, np.arange(2),
+                         LatticeParams()), MatchParams(), LatticeParams()).total
+    joined = score_points(text, [0], np.ones(1), cand, seen, MatchParams(),
+                          LatticeParams()).total
+    assert joined[0] < apart[0]
 
 
 def test_inside_a_polygon_is_next_to_it(hand):

@@ -223,6 +223,30 @@ def view(points: np.ndarray, geo: CityGeometry, elems: np.ndarray,
     return View(dist, east, north)
 
 
+def join_lines(seen: View, group: np.ndarray) -> View:
+    """``seen`` with each group of candidates seen as one object: every member at the
+    group's nearest part (its distance and offset), in place.
+
+    ``group`` ``(E,)`` numbers the candidates that are pieces of one named line (a street
+    or a river mapped as several ways; -1: a candidate of its own). A street is where
+    its nearest stretch is: "the street is just southwest" is about that stretch, not
+    about another way of the same street that happens to lie southwest.
+    """
+    group = np.asarray(group)
+    if not len(group) or group.max() < 0:
+        return seen
+    ids, counts = np.unique(group[group >= 0], return_counts=True)
+    for g in ids[counts > 1]:
+        cols = np.flatnonzero(group == g)
+        d = seen.dist[:, cols]
+        near = cols[d.argmin(axis=1)]
+        at = np.arange(d.shape[0])
+        seen.dist[:, cols] = d.min(axis=1)[:, None]
+        seen.east[:, cols] = seen.east[at, near][:, None]
+        seen.north[:, cols] = seen.north[at, near][:, None]
+    return seen
+
+
 def _kept_segments(points: np.ndarray, geo: CityGeometry, elems: np.ndarray,
                    params: LatticeParams) -> tuple[np.ndarray, np.ndarray]:
     """The segments of ``elems`` a lattice pass looks at, and each one's element (an

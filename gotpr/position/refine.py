@@ -25,6 +25,7 @@ from gotpr.position.lattice import (
     Objects,
     Scored,
     fine_points,
+    join_lines,
     lattice_points,
     score_points,
     view,
@@ -101,6 +102,7 @@ class PositionModel:
         self._label[elem[first]] = nodes["label"].to_numpy(dtype=object)[first]
         named = nodes["name"].notna().to_numpy()[first]
         self._named = set(elem[first][named].tolist())
+        self.line_group = _line_groups(self._label, self._named, geo.kind)
         self.centres = geo.to_plane(city.lat, city.lon)
         #: The street lines' segments, for "across the street" and "at the corner".
         self.streets = StreetSegments.of(geo, street_elements(
@@ -180,7 +182,8 @@ class PositionModel:
         relations = slot_relations(text, objects, weight)
 
         def total_at(pts: np.ndarray, *, explain: bool = True):
-            seen = view(pts, self.geo, cand.elems, lat_p)
+            seen = join_lines(view(pts, self.geo, cand.elems, lat_p),
+                              self.line_group[cand.elems])
             scored = score_points(text, objects, weight, cand, seen, match, lat_p,
                                   points=pts, fine=fine_scorer, explain=explain,
                                   relations=relations)
@@ -299,6 +302,18 @@ class RememberLast:
 
     def __getattr__(self, name):
         return getattr(self._fn, name)
+
+
+def _line_groups(label: np.ndarray, named: set[int], kind: np.ndarray) -> np.ndarray:
+    """Per element, the number of the named line it is a piece of (-1: none): the line
+    elements sharing a name (a street or river mapped as several ways) are one group."""
+    group = np.full(len(label), -1, np.int64)
+    lines = sorted(e for e in named if kind[e] == "line")
+    if lines:
+        _, ids = np.unique(np.asarray([str(label[e]) for e in lines], dtype=object),
+                           return_inverse=True)
+        group[lines] = ids
+    return group
 
 
 def _nms(pts: np.ndarray, score: np.ndarray, k: int, min_m: float) -> list[int]:

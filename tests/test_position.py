@@ -133,6 +133,23 @@ def test_a_street_of_several_ways_is_where_its_nearest_way_is():
     assert joined[0] < apart[0]
 
 
+def test_a_direction_fits_fully_within_the_compass_slack():
+    # a bench 20 m away seen at 0, 10 and 40 degrees east of the stated north
+    shapes = [("point", shapely.Point(0, 0))]
+    geo = CityGeometry.from_arrow(geoms_table(shapes, LAT0, LON0), LAT0, LON0)
+    spots = [(-20 * np.sin(np.radians(a)), -20 * np.cos(np.radians(a))) for a in (0, 10, 40)]
+    pts = geo.to_plane(*zip(*[offset_latlon(LAT0, LON0, x, y) for x, y in spots], strict=True))
+    text = SceneGraph(labels=["bench", "observer"], edges=[(0, 1, "north")], observer=1)
+    cand = Objects(elems=np.arange(1), local=[np.arange(1)], credit=[np.ones(1, np.float32)])
+    seen = view(pts, geo, cand.elems, LatticeParams())
+    slack = score_points(text, [0], np.ones(1), cand, seen, MatchParams(),
+                         LatticeParams()).total
+    assert slack[0] == pytest.approx(slack[1]) and slack[2] < slack[1]
+    exact = score_points(text, [0], np.ones(1), cand, seen, MatchParams(),
+                         LatticeParams(direction_slack_deg=0.0)).total
+    assert exact[1] < exact[0] and exact[2] < slack[2]
+
+
 def test_inside_a_polygon_is_next_to_it(hand):
     inside = SceneGraph(labels=["building", "observer"], edges=[(1, 0, "near")], observer=1)
     centre, edge_out, away = _score(hand, inside, [(5, 5), (5, -5), (5, -40)])

@@ -64,6 +64,11 @@ class LatticeParams:
     #: Direction credits are raised to this power: within a cell the match's soft
     #: cosine hardly tells two spots 10 m apart; a sharper one does.
     direction_power: float = 4.0
+    #: People give directions on a compass rose of eight: an object within this many
+    #: degrees of the stated direction fits it fully (the cosine is scaled to reach 1
+    #: there before the power), so the lattice does not prefer the one point from which
+    #: every object lies exactly on a compass point.
+    direction_slack_deg: float = 15.0
 
 
 @dataclass
@@ -385,8 +390,17 @@ def _observer_credit(east: np.ndarray, north: np.ndarray, dist: np.ndarray, rela
     cos += north * uy
     cos /= np.maximum(dist, 1e-6)
     np.clip(cos, 0.0, 1.0, out=cos)
-    c = np.where(dist < 1.0, np.float32(0.5), cos)
+    c = np.where(dist < 1.0, np.float32(0.5), _slack(cos, params))
     return _power(c, params.direction_power)
+
+
+def _slack(cos: np.ndarray, params: LatticeParams) -> np.ndarray:
+    """Direction cosines in [0, 1] with those within ``direction_slack_deg`` of the stated
+    direction raised to 1 (the rest scaled alike)."""
+    if not params.direction_slack_deg:
+        return cos
+    top = np.float32(np.cos(np.radians(params.direction_slack_deg)))
+    return np.minimum(cos / top, np.float32(1.0))
 
 
 def _stated_distance_credit(dist: np.ndarray, metres: float, match: MatchParams) -> np.ndarray:
@@ -406,9 +420,15 @@ def _power(c: np.ndarray, power: float) -> np.ndarray:
 
 
 def _credit(d: np.ndarray, relation, match: MatchParams, params: LatticeParams) -> np.ndarray:
-    """The match's relation credit, directions sharpened by ``direction_power``."""
-    c = _relation_credit(d, relation, match)
-    return c if relation == "near" else _power(c, params.direction_power)
+    """The match's relation credit, directions given ``direction_slack_deg`` and sharpened
+    by ``direction_power``."""
+    if relation == "near" or (isinstance(relation, str) and relation not in UNIT):
+        return _relation_credit(d, relation, match)
+    length = np.linalg.norm(d, axis=-1)
+    u = np.asarray(UNIT[relation] if isinstance(relation, str) else relation, np.float32)
+    cos = np.clip((d @ u) / np.maximum(length, 1e-6), 0.0, 1.0)
+    c = np.where(length < 1.0, np.float32(0.5), _slack(cos, params))
+    return _power(c, params.direction_power)
 
 
 def _top(f: np.ndarray, m: int) -> tuple[np.ndarray, np.ndarray]:

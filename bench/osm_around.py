@@ -8,9 +8,13 @@ as if standing there.
     python bench/osm_around.py krems --spots 40          # candidate spots with many features
     python bench/osm_around.py krems 48.4101 15.6012     # what is around one spot
     python bench/osm_around.py krems --free-spots 17     # spread spots away from the sets
+    python bench/osm_around.py krems --free-spots 40 --in-city --away-from clean hurried more \
+        --away-m 150 --gap-m 75 --cell-m 40 --min-features 2   # human_fresh's candidates
 
-``--free-spots`` is how ``bench/data/human_more`` chose its spots: it reads the built dev
-city's cell points (``GOTPR_WAREHOUSE``) and the clean and hurried sets, nothing else.
+``--free-spots`` is how ``bench/data/human_more`` chose its spots (away from the clean and
+hurried sets, the default) and ``bench/data/human_fresh`` its own (away from all three,
+the command above): it reads the built dev city's cell points (``GOTPR_WAREHOUSE``) and the
+named sets, nothing else.
 """
 
 from __future__ import annotations
@@ -25,7 +29,7 @@ import geopandas as gpd
 import numpy as np
 import shapely
 
-from gotpr.evaluate.human import DEV_REGIONS
+from gotpr.evaluate.human import DEV_REGIONS, SETS
 
 REGIONS = {region: extract for region, (extract, _) in DEV_REGIONS.items()}
 DEV_BOXES = {region: box for region, (_, box) in DEV_REGIONS.items()}
@@ -104,12 +108,14 @@ def spots(region: str, n: int, seed: int, min_features: int, radius: float) -> l
 
 def free_spots(region: str, n: int, *, away_m: float = 155.0, gap_m: float = 90.0,
                min_features: int = 3, cell_m: float = 30.0, step_m: float = 30.0,
-               in_city: bool = False) -> list[tuple]:
-    """Up to ``n`` spots spread over the region, away from the clean and hurried spots.
+               in_city: bool = False, away_from: tuple[str, ...] = ("clean", "hurried")
+               ) -> list[tuple]:
+    """Up to ``n`` spots spread over the region, away from the spots of the sets ``away_from``.
 
     Grid points ``step_m`` apart over the region's box (``in_city``: the dev city's area,
     the box plus ``MARGIN_DEG``, kept 0.0005 deg inside its edge) are kept when they lie
-    ``away_m`` or more from every clean and hurried spot, within ``cell_m`` of a cell
+    ``away_m`` or more from every spot of those sets (names of
+    :data:`gotpr.evaluate.human.SETS`), within ``cell_m`` of a cell
     point of the built city and with ``min_features`` mapped features (boundaries and
     land use left out) within 50 m. The first spot is the most feature-rich; each next
     one maximises its distance to those taken (counted up to 300 m) plus 8 m a feature
@@ -123,7 +129,7 @@ def free_spots(region: str, n: int, *, away_m: float = 155.0, gap_m: float = 90.
     if in_city:
         m = human.MARGIN_DEG - 0.0005
         s, w, n_, e = s - m, w - m, n_ + m, e + m
-    old = [human.load_set(human.set_path(name)) for name in ("clean", "hurried")]
+    old = [human.load_set(human.set_path(name)) for name in away_from]
     old = [q[q["region"] == region] for q in old]
     old_lat = np.concatenate([q["lat"].to_numpy() for q in old])
     old_lon = np.concatenate([q["lon"].to_numpy() for q in old])
@@ -176,13 +182,26 @@ def main() -> None:
                     help="features within the radius a spot needs (default 8; with "
                          "--free-spots 3 within 50 m)")
     ap.add_argument("--free-spots", type=int, default=0,
-                    help="list N spread spots 155 m or more from every clean and hurried "
-                         "spot (reads the built dev city's cells)")
+                    help="list N spread spots 155 m or more from every spot of the "
+                         "--away-from sets (reads the built dev city's cells)")
+    ap.add_argument("--away-from", nargs="+", default=["clean", "hurried"],
+                    choices=sorted(SETS), metavar="SET",
+                    help="with --free-spots: the hand-written sets whose spots to keep away "
+                         "from (default clean hurried, as for human_more; human_fresh used "
+                         "clean hurried more)")
+    ap.add_argument("--away-m", type=float, default=155.0,
+                    help="with --free-spots: least distance to those sets' spots")
+    ap.add_argument("--gap-m", type=float, default=90.0,
+                    help="with --free-spots: least distance between the spots listed")
+    ap.add_argument("--cell-m", type=float, default=30.0,
+                    help="with --free-spots: a cell point of the built city this near")
     ap.add_argument("--in-city", action="store_true",
                     help="with --free-spots: search the dev city's area, not only its box")
     args = ap.parse_args()
     if args.free_spots:
         for lat, lon, k in free_spots(args.region, args.free_spots, in_city=args.in_city,
+                                      away_from=tuple(args.away_from), away_m=args.away_m,
+                                      gap_m=args.gap_m, cell_m=args.cell_m,
                                       min_features=3 if args.min_features is None
                                       else args.min_features):
             print(f"{lat:.6f} {lon:.6f}  ({k} features within 50 m)")

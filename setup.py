@@ -19,6 +19,7 @@ PACKAGE_DATA = {
     "human_dev": "bench/data/human_dev",
     "human_hurried": "bench/data/human_hurried",
     "human_more": "bench/data/human_more",
+    "human_fresh": "bench/data/human_fresh",
 }
 
 

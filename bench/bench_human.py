@@ -5,8 +5,10 @@ index, then ranks every hand-written description of that region with each method
 prints R@1/5/10 for named and name-free descriptions, ``tune`` and ``check`` halves,
 with per-method latency beside parse alone (measured in the same run). ``--set`` picks
 the clean set (written with care), the hurried one (typed as on a phone, issue 21), the
-held-out one (``more``: careful, at new spots, ``bench/data/human_more``), ``both``
-(clean and hurried side by side, the default; a ``set`` column) or ``all`` three. Then
+held-out one (``more``: careful, at new spots, ``bench/data/human_more``), the one kept
+for the final measurement (``fresh``: careful and hurried, ``bench/data/human_fresh``),
+``both`` (clean and hurried side by side, the default; a ``set`` column), ``all`` (clean,
+hurried and more, as before ``fresh`` existed) or ``every`` (all four). Then
 answers each description as ``gotpr locate`` does and prints the top answer's error
 (within 10/25/40 m, median), any of the top 5 within 25 m and the confidence's
 calibration (ECE, accuracy and coverage at >= 0.8) beside the cell-centre figures (the
@@ -44,9 +46,13 @@ import numpy as np
 import pandas as pd
 
 DEFAULT_METHODS = ["hybrid", "match", "rerank", "bm25", "bm25_dir"]
-#: ``--set`` names that stand for several sets. ``both`` keeps its meaning from before the
-#: held-out set existed, so figures quoted with it stay comparable.
-SET_CHOICES = {"both": ["clean", "hurried"], "all": ["clean", "hurried", "more"]}
+#: ``--set`` names that stand for several sets. ``both`` and ``all`` keep their meanings
+#: from before the held-out sets existed, so figures quoted with them stay comparable;
+#: ``every`` adds the final-measurement set ``fresh``.
+SET_CHOICES = {"both": ["clean", "hurried"], "all": ["clean", "hurried", "more"],
+               "every": ["clean", "hurried", "more", "fresh"]}
+#: The set kept for the final measurement: nothing is fitted or diagnosed on it.
+FINAL_SET = "fresh"
 
 
 def _set_names(which: str) -> list[str]:
@@ -58,10 +64,11 @@ def main() -> None:
     ap.add_argument("--regions", nargs="*", default=None)
     ap.add_argument("--methods", nargs="*", default=DEFAULT_METHODS)
     ap.add_argument("--split", choices=["tune", "check", "both"], default="both")
-    ap.add_argument("--set", dest="which", choices=[*SET_CHOICES, "clean", "hurried", "more"],
+    ap.add_argument("--set", dest="which",
+                    choices=[*SET_CHOICES, "clean", "hurried", "more", FINAL_SET],
                     default=None, help="which hand-written set: both = clean + hurried "
                                        "(the default; with --ask-only, clean), all = "
-                                       "clean + hurried + more")
+                                       "clean + hurried + more, every = all + fresh")
     ap.add_argument("--skip-build", action="store_true", help="reuse built dev cities")
     ap.add_argument("--show-misses", metavar="METHOD", default=None,
                     help="print each description METHOD missed at R@1, with its parse "
@@ -87,6 +94,9 @@ def main() -> None:
     if args.fit_confidence and args.which == "more":
         ap.error("--fit-confidence fits on the tune rows of clean and hurried (--set both) "
                  "or of all three sets (--set all), not of the held-out set alone")
+    if FINAL_SET in _set_names(args.which) and (args.fit_confidence or args.show_misses):
+        ap.error(f"--fit-confidence and --show-misses are not run on the {FINAL_SET} set "
+                 "(kept for the final measurement); use --set all")
     os.environ.setdefault("HF_HUB_OFFLINE", "1")
     os.environ.setdefault("GOTPR_WAREHOUSE", str(Path(tempfile.gettempdir()) / "gotpr_human_wh"))
     from gotpr.evaluate import human, positions

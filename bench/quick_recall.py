@@ -21,6 +21,8 @@ def main() -> None:
     args = ap.parse_args()
     if args.split == "check" and "more" in args.sets:
         ap.error("the check half of the held-out set is for bench_human.py's final run only")
+    if "fresh" in args.sets:
+        ap.error("the fresh set is for bench_human.py's final run only (not for A/B runs)")
 
     from gotpr.evaluate import human
     from gotpr.retrieval.retriever import Retriever

@@ -3,14 +3,14 @@
 Reads the dev-region cities of a warehouse built by ``bench/bench_human.py`` (cells,
 scene nodes/edges/terms, osm features), keeps train/val-split cells farther than
 ``--exclude-m`` from every hand-written development spot (tune and check, every set:
-clean, hurried and the held-out ``more``, so that its places stay unseen; ``--exclude-sets``),
-writes person-like sentences for them (:mod:`gotpr.model.human_like`) and, with
-``--generated-per-cell``, generated-tier descriptions of the same cells
-(:func:`gotpr.text.describe.generate_descriptions`), parses each with the real parser,
-and continues training the committed checkpoint (or ``--init``) under a wall-clock cap.
-After every epoch the development set's ``tune`` recall of the vectors is measured
-(:class:`gotpr.evaluate.dev_recall.TuneRecall`). Writes the checkpoint, its model card
-and the training curves (PNG).
+clean, hurried and the held-out ``more`` and ``fresh``, so that their places stay unseen;
+``--exclude-sets``), writes person-like sentences for them
+(:mod:`gotpr.model.human_like`) and, with ``--generated-per-cell``, generated-tier
+descriptions of the same cells (:func:`gotpr.text.describe.generate_descriptions`),
+parses each with the real parser, and continues training the committed checkpoint (or
+``--init``) under a wall-clock cap. After every epoch the development set's ``tune``
+recall of the vectors is measured (:class:`gotpr.evaluate.dev_recall.TuneRecall`). Writes
+the checkpoint, its model card and the training curves (PNG).
 
     nice -n 15 .venv/bin/python bench/train_human_like.py --out /tmp/learned/gotpr-embedder.pt
 """
@@ -170,10 +170,10 @@ def main() -> None:
     ap.add_argument("--epochs", type=int, default=6)
     ap.add_argument("--max-seconds", type=float, default=600.0)
     ap.add_argument("--exclude-m", type=float, default=150.0)
-    ap.add_argument("--exclude-sets", nargs="+", default=["clean", "hurried", "more"],
+    ap.add_argument("--exclude-sets", nargs="+", default=["clean", "hurried", "more", "fresh"],
                     help="hand-written sets whose spots the training cells keep away from "
                          "(the committed checkpoint was made with clean hurried: 'more' "
-                         "did not exist)")
+                         "and 'fresh' did not exist)")
     ap.add_argument("--lr", type=float, default=5e-4)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--neighbour-batches", action="store_true",

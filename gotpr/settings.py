@@ -20,6 +20,7 @@ PACKAGE_DATA: dict[str, str] = {
     "human_dev": "bench/data/human_dev",  # the hand-written development set
     "human_hurried": "bench/data/human_hurried",  # its hurried rewording
     "human_more": "bench/data/human_more",  # held-out careful descriptions, new spots
+    "human_fresh": "bench/data/human_fresh",  # held out for the final measurement
 }
 
 

@@ -3,7 +3,8 @@
 The set (``bench/data/human_dev/*.jsonl``) holds descriptions written by people
 looking at the OSM features around a spot in a non-target region; each row has
 ``id, region, lat, lon, text, has_names`` (and ``flaw`` where one detail is
-wrong on purpose; ``region`` is optional in a user's own set). Success for a
+wrong on purpose; ``region`` is optional in a user's own set; ``style``, where given,
+says how the text was written: one of :data:`STYLES`). Success for a
 query is a top-k cell whose point lies within :data:`_SUCCESS_M` of the spot:
 cells overlap, so the exact cell is not the question a person asks.
 
@@ -33,6 +34,8 @@ _SUCCESS_M = 40.0
 KS = (1, 5, 10)
 _TUNE_SHARE = 0.6
 _REQUIRED = ("id", "lat", "lon", "text", "has_names")
+#: The values of the optional ``style`` field: written with care, or typed in a hurry.
+STYLES = ("careful", "hurried")
 
 #: Where the dev set's spots lie: each region's dense centre [south, west, north, east],
 #: in a shared extract. The evaluation city is the box plus :data:`MARGIN_DEG`.
@@ -50,8 +53,11 @@ MARGIN_DEG = 0.0015
 #: The hand-written sets by name: ``clean`` written with care, ``hurried`` typed as on a
 #: phone in a hurry (lowercase, shorthand, typos; issue 21), at other spots of the same
 #: five regions, and ``more``: careful descriptions at further spots, 150 m or more from
-#: every spot of the other two, held out (nothing was tuned on it when it was written).
-SETS = {"clean": "human_dev", "hurried": "human_hurried", "more": "human_more"}
+#: every spot of the other two, held out (nothing was tuned on it when it was written),
+#: and ``fresh``: careful and hurried rows (a ``style`` field) at spots 150 m or more from
+#: all three, kept for the final measurement (no system output was seen on it).
+SETS = {"clean": "human_dev", "hurried": "human_hurried", "more": "human_more",
+        "fresh": "human_fresh"}
 
 
 def _dev_set_dir(name: str = "clean") -> Path:
@@ -97,8 +103,8 @@ def load_set(path: Path | str | None = None) -> pd.DataFrame:
     Raises
     ------
     GotprError
-        A missing file, a line that is not JSON, a missing field or a duplicate id;
-        the message names the file and line.
+        A missing file, a line that is not JSON, a missing field, a ``style`` not in
+        :data:`STYLES` or a duplicate id; the message names the file and line.
     """
     path = Path(path) if path is not None else _dev_set_dir()
     files = sorted(path.glob("*.jsonl")) if path.is_dir() else [path]
@@ -142,6 +148,9 @@ def _check_row(row: dict, where: str) -> None:
         raise GotprError(f"{where}: text must be a non-empty string")
     if not isinstance(row["has_names"], bool):
         raise GotprError(f"{where}: has_names must be true or false, got {row['has_names']!r}")
+    if "style" in row and row["style"] not in STYLES:
+        raise GotprError(f"{where}: style must be one of {', '.join(STYLES)}, "
+                         f"got {row['style']!r}")
     row["id"] = str(row["id"])
 
 

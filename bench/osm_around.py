@@ -115,9 +115,9 @@ def free_spots(region: str, n: int, *, away_m: float = 155.0, gap_m: float = 90.
     Grid points ``step_m`` apart over the region's box (``in_city``: the dev city's area,
     the box plus ``MARGIN_DEG``, kept 0.0005 deg inside its edge) are kept when they lie
     ``away_m`` or more from every spot of those sets (names of
-    :data:`gotpr.evaluate.human.SETS`), within ``cell_m`` of a cell
-    point of the built city and with ``min_features`` mapped features (boundaries and
-    land use left out) within 50 m. The first spot is the most feature-rich; each next
+    :data:`gotpr.evaluate.human.SETS`), within ``cell_m`` of a cell point of the built
+    city and with ``min_features`` mapped features (boundaries and land use left out)
+    within 50 m. The first spot is the most feature-rich; each next
     one maximises its distance to those taken (counted up to 300 m) plus 8 m a feature
     (up to 20), never nearer than ``gap_m``.
     """

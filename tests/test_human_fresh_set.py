@@ -1,4 +1,4 @@
-"""The final-measurement set (bench/data/human_fresh): its README's promises, checked on the files."""
+"""The final-measurement set (bench/data/human_fresh): its README's promises, on the files."""
 
 import json
 import re

@@ -380,7 +380,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--human", default=None, metavar="FILE",
                    help="score a hand-written set instead (JSON lines: id, lat, lon, text, "
-                        "has_names; optional flaw, region): errors of the top answer, "
+                        "has_names; optional flaw, region, style): errors of the top answer, "
                         "confidence calibration")
     p.add_argument("--json", action="store_true", help="with --human: JSON lines")
     p.add_argument("--ask", type=int, default=None, metavar="N",

@@ -23,6 +23,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from gotpr.labels.normalize import normalize_label
+from gotpr.retrieval.vocabulary import NameSpotter
 from gotpr.scene.citygraphs import CityGraphs
 from gotpr.scene.geometry import OPPOSITE
 from gotpr.scene.graph import SceneGraph
@@ -57,6 +59,10 @@ class MatchParams:
     # A stated distance ("about 30 m north") scales an observer relation's credit.
     distance_weight: float = 0.5
     distance_tolerance_m: float = 15.0
+    # A text object said as a name and a kind ("Kansallisarkisto tram stop", "Hotel
+    # Espel") earns full credit from a node holding both, and this share of its name
+    # credit from a node holding the name only (the archive building of that name).
+    name_only_credit: float = 0.8
 
 
 def _relation_credit(d: np.ndarray, relation, params: MatchParams,
@@ -255,14 +261,108 @@ def _object_credits(text: SceneGraph, objects: list[int], city: CityGraphs, sim_
     # A node answers to its best descriptor: "the church" and "St. Michael" both find it.
     combos, combo_of = city.term_combos()
     best_of_combo = _best_of_sets(f_ext, combos)  # (T, U); -1 indexes the zero column
+    named = _name_and_kind_credit(t_labels, city, sim_fn, params, combos)
+    if named is not None:
+        np.maximum(best_of_combo, named, out=best_of_combo)
     return (weight, best_of_combo) + _layout(city, params)
+
+
+#: Kind words stripped from either end of a text label in turn (at most this many).
+_MAX_KIND_WORDS = 3
+_kind_terms_cache: dict[int, tuple[list, frozenset, NameSpotter]] = {}
+
+
+def _kind_terms(city: CityGraphs) -> tuple[frozenset[str], NameSpotter]:
+    """The city's normalised kind descriptors (terms that are not only a name) and its
+    :class:`~gotpr.retrieval.vocabulary.NameSpotter`."""
+    hit = _kind_terms_cache.get(id(city))
+    if hit is not None and hit[0] is city.terms:
+        return hit[1], hit[2]
+    kinds = frozenset(normalize_label(t) for t, name in zip(city.terms, city.term_is_name,
+                                                             strict=True) if not name)
+    spotter = NameSpotter(city)
+    _kind_terms_cache.clear()  # one city at a time is the common case; keep it small
+    _kind_terms_cache[id(city)] = (city.terms, kinds, spotter)
+    return kinds, spotter
+
+
+def split_name_and_kind(label: str, kinds: frozenset[str],
+                        spotter: NameSpotter | None = None) -> tuple[str, list[str]] | None:
+    """``(name part, kind words)`` of a label said as a name and a kind, else None.
+
+    Kind descriptors of the city (``kinds``, normalised) are taken off either end of
+    the label, the longest first, up to :data:`_MAX_KIND_WORDS` times; what remains is
+    the name part: "Kansallisarkisto tram stop" -> ("Kansallisarkisto", ["tram stop"]),
+    "Hotel Espel" -> ("Espel", ["hotel"]). A label of kind words only ("river police
+    building") or with none at either end has no such split, nor one whose name part
+    names nothing of the city (``spotter``: "main" of "main road" is no name).
+    """
+    words = label.split()
+    found: list[str] = []
+    for _ in range(_MAX_KIND_WORDS):
+        if len(words) < 2:
+            break
+        cut = None
+        for n in range(min(3, len(words) - 1), 0, -1):
+            if normalize_label(" ".join(words[-n:])) in kinds:
+                cut = ("end", n)
+                break
+            if normalize_label(" ".join(words[:n])) in kinds:
+                cut = ("start", n)
+                break
+        if cut is None:
+            break
+        side, n = cut
+        found.append(" ".join(words[-n:] if side == "end" else words[:n]))
+        words = words[:-n] if side == "end" else words[n:]
+    if not found or not words or normalize_label(" ".join(words)) in kinds:
+        return None
+    name = " ".join(words)
+    if spotter is not None and not spotter.names_a_thing(name):
+        return None
+    return name, found
+
+
+def _name_and_kind_credit(labels: list[str], city: CityGraphs, sim_fn: SimFn,
+                          params: MatchParams, combos: np.ndarray) -> np.ndarray | None:
+    """``(T, U)`` credit of each descriptor set for the labels said as a name and a kind
+    (:func:`split_name_and_kind`): the name part's best credit among the set's names
+    times ``name_only_credit`` raised to 1 as the kind words fit the set's kinds; zero
+    for the other labels. None when no label splits (or the city has no name flags).
+    """
+    if city.term_is_name is None:
+        return None
+    kinds, spotter = _kind_terms(city)
+    splits = [split_name_and_kind(label, kinds, spotter) for label in labels]
+    if not any(splits):
+        return None
+    phrases = list(dict.fromkeys(p for s in splits if s for p in (s[0], *s[1])))
+    sim = sim_fn(phrases, city.terms)
+    f = np.clip((sim - params.sim_floor) / (1.0 - params.sim_floor), 0.0, 1.0)
+    is_name = np.asarray(city.term_is_name, bool)
+    f_name = np.concatenate([np.where(is_name, f, 0.0), np.zeros((len(phrases), 1))], axis=1)
+    f_kind = np.concatenate([np.where(is_name, 0.0, f), np.zeros((len(phrases), 1))], axis=1)
+    row = {p: i for i, p in enumerate(phrases)}
+    out = np.zeros((len(labels), len(combos)), np.float32)
+    a = params.name_only_credit
+    for t, split in enumerate(splits):
+        if not split:
+            continue
+        name, kind_words = split
+        by_name = _best_of_sets(f_name[row[name]][None, :].astype(np.float32), combos)[0]
+        by_kind = np.zeros(len(combos), np.float32)
+        for k in kind_words:
+            np.maximum(by_kind, _best_of_sets(
+                f_kind[row[k]][None, :].astype(np.float32), combos)[0], out=by_kind)
+        out[t] = by_name * (a + (1.0 - a) * by_kind)
+    return out
 
 
 def credit_key(params: MatchParams) -> tuple:
     """The parameters :func:`object_credits` reads: two ``MatchParams`` with the same key
     give the same credits (the relation and distance knobs do not enter them)."""
     return (params.sim_floor, params.max_nodes, params.close_m, params.far_m,
-            params.far_credit)
+            params.far_credit, params.name_only_credit)
 
 
 def _layout(city: CityGraphs, params: MatchParams):

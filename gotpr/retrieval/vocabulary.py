@@ -78,6 +78,9 @@ class NameSpotter:
         self.words = frozenset(w for n in names for w in _words(n)
                                if len(w) >= 4 and w not in english and w not in common)
 
+    def names_a_thing(self, label: str) -> bool:
+        """Whether ``label`` is one of the city's names or holds a distinctive word of one."""
+        return label.casefold() in self.names or any(w in self.words for w in _words(label))
+
     def __call__(self, graph: SceneGraph) -> bool:
-        return any(label.casefold() in self.names or any(w in self.words for w in _words(label))
-                   for label in graph.object_labels())
+        return any(self.names_a_thing(label) for label in graph.object_labels())

@@ -4,7 +4,14 @@ import numpy as np
 import pandas as pd
 
 from gotpr.retrieval.ged import exact_similarity
-from gotpr.retrieval.match import MatchParams, _top_nodes, match_scores, matched_nodes
+from gotpr.retrieval.match import (
+    MatchParams,
+    _kind_terms,
+    _top_nodes,
+    match_scores,
+    matched_nodes,
+    split_name_and_kind,
+)
 from gotpr.scene.citygraphs import CityGraphs
 from gotpr.scene.graph import SceneGraph
 
@@ -135,3 +142,46 @@ def test_relations_are_checked_on_every_cell_tied_at_the_head_cut():
     scores = match_scores(graph, c, exact_similarity, params=MatchParams(relation_rows=2))
     assert int(np.argmax(scores)) == 5
     assert np.allclose(scores[:5], scores[0])
+
+
+def _named_city() -> CityGraphs:
+    """One cell: an archive building and a tram stop both called "Kansallisarkisto", and a
+    street "Snellmaninkatu"; terms as the build writes them (names and kinds)."""
+    objs = [("way", 1, "Kansallisarkisto", "building", 0.0, 5.0),
+            ("node", 2, "Kansallisarkisto", "tram_stop", 30.0, -30.0),
+            ("way", 3, "Snellmaninkatu", "residential", 35.0, 0.0)]
+    nodes = pd.DataFrame([{"city": "t", "cell_id": 0, "node_id": i, "osm_type": t,
+                           "osm_id": oid, "label": name, "name": name, "tag_key": "x",
+                           "tag_value": kind, "east_m": e, "north_m": n,
+                           "dist_m": float(np.hypot(e, n)), "bearing": 0.0}
+                          for i, (t, oid, name, kind, e, n) in enumerate(objs)])
+    terms = pd.DataFrame([
+        {"osm_type": "way", "osm_id": 1, "term": "building", "kind": "kind"},
+        {"osm_type": "node", "osm_id": 2, "term": "tram stop", "kind": "kind"},
+        {"osm_type": "way", "osm_id": 3, "term": "street", "kind": "kind"}])
+    frame = pd.DataFrame({"city": "t", "cell_id": [0], "lat": 0.0, "lon": 0.0,
+                          "n_nodes": [3], "split": "test"})
+    edges = pd.DataFrame(columns=["city", "cell_id", "src", "dst", "relation", "dist_m"])
+    return CityGraphs.from_tables("t", frame, nodes, edges, terms)
+
+
+def test_a_name_and_a_kind_find_the_node_holding_both():
+    c = _named_city()
+    assert bool(c.term_is_name[c.terms.index("Kansallisarkisto")])
+    kinds, spotter = _kind_terms(c)
+    assert split_name_and_kind("Kansallisarkisto tram stop", kinds, spotter) == (
+        "Kansallisarkisto", ["tram stop"])
+    assert split_name_and_kind("Hotel Kansallisarkisto", kinds | {"hotel"}, spotter) == (
+        "Kansallisarkisto", ["Hotel"])
+    # kind words only, or a name part that names nothing of the city: no split
+    assert split_name_and_kind("street building", kinds, spotter) is None
+    assert split_name_and_kind("main street", kinds, spotter) is None
+    text = SceneGraph(["Kansallisarkisto tram stop", "Kansallisarkisto building"])
+    flat = MatchParams(far_credit=1.0)  # distance left out
+    nodes, credit = matched_nodes(text, c, exact_similarity, [0], flat)
+    assert nodes[:, 0].tolist() == [1, 0]  # each finds the node of its kind
+    np.testing.assert_allclose(credit[:, 0], [1.0, 1.0])
+    # the building of that name still earns the name-only share for the tram stop
+    only = matched_nodes(SceneGraph(["Kansallisarkisto tram stop"]), c, exact_similarity, [0],
+                         MatchParams(name_only_credit=0.5, max_nodes=1, far_credit=1.0))[1]
+    np.testing.assert_allclose(only[0, 0], 0.5)

@@ -539,6 +539,9 @@ def test_parser_does_not_read_the_generator_lexicon():
     ("In der Egerta is to the west.", ["In der Egerta", OBS]),
     ("In Muckenreuth between the houses.", ["Muckenreuth", "houses", OBS]),
     ("An old church to the north.", ["church", OBS]),
+    # a name opened after a kind word inside the phrase keeps its preposition
+    ("I'm on the footpath Am Schutzdamm.", [OBS, "footpath Am Schutzdamm"]),
+    ("The street An den Rotmainauen is south of me.", ["street An den Rotmainauen", OBS]),
 ])
 def test_german_name_prepositions(nlp, text, labels):
     assert parse(text, nlp).graph.labels == labels

@@ -326,10 +326,15 @@ def _label(toks) -> str:
     """Object label from chunk tokens (see module docstring for the rules)."""
     keep = []
     name_until = name_prefix_end(toks[0].doc, toks[0].i) if toks else -1
+    opening = set()  # tokens of a name-opening preposition ("Am", "An den")
     for pos, t in enumerate(toks):
         w = t.lower_
+        if pos and t.i >= name_until:
+            # a name opened inside the chunk: "the footpath Am Schutzdamm"
+            name_until = name_prefix_end(t.doc, t.i)
         if t.i < name_until:
             keep.append(t)  # "Am", "An den": they open the name
+            opening.add(t.i)
             continue
         nxt = toks[pos + 1] if pos + 1 < len(toks) else None
         glued_hyphen = nxt is not None and nxt.text == "-" and not t.whitespace_
@@ -378,7 +383,7 @@ def _label(toks) -> str:
         return ""
     parts = []
     for pos, t in enumerate(keep):
-        parts.append(t.text if _keeps_case(t) or t.i < name_until else t.lower_)
+        parts.append(t.text if _keeps_case(t) or t.i in opening else t.lower_)
         nxt = keep[pos + 1] if pos + 1 < len(keep) else None
         if nxt is not None and (t.whitespace_ or nxt.i != t.i + 1):
             parts.append(" ")

@@ -15,16 +15,21 @@ before), per set.
 (truthfully and with 10 % wrong answers; :mod:`gotpr.evaluate.ask`) and prints success
 within 25 m and R@1 within 40 m after 0..N answers and the mean number asked.
 ``--fit-confidence`` fits the calibrator on the ``tune`` rows of the sets run (clean and
-hurried by default: :func:`gotpr.position.calibration.fit_ridge`, a ridge logistic
-regression on the refinement's fixed summaries whose penalty is chosen by repeated
-cross-validation on them alone; ``--select-features`` for the older forward selection,
+hurried by default, ``--set all`` for all three:
+:func:`gotpr.position.calibration.fit_grouped`, a ridge logistic regression on the
+refinement's fixed summaries whose penalty and Platt recalibration are chosen by
+leave-one-city-out predictions on those rows alone; ``--random-folds`` for
+:func:`~gotpr.position.calibration.fit_ridge`, the penalty by random folds;
+``--select-features`` for the older forward selection,
 :func:`~gotpr.position.calibration.fit_selected`) and writes ``models/confidence.json``
-with its figures per set and split; otherwise the committed one scores the confidence.
+with its figures per set and split and its provenance (the rows' ids, the code's commit,
+the warehouse); otherwise the committed one scores the confidence.
 The calibration block prints, per set and split, ECE (10 equal-width bins), equal-mass
 ECE, Brier score and log loss beside what a perfectly calibrated confidence with the
 same values scores on as many rows (mean and 90th percentile of 2000 draws).
 Tables are written to ``<warehouse>/parquet/bench_human_*``, the reliability diagram
-to ``<warehouse>/artifacts/all/bench_human_reliability.png``.
+to ``<warehouse>/artifacts/all/bench_human_reliability.png`` (with several sets also
+``bench_human_reliability_pooled.png``, all of them).
 
     .venv/bin/python bench/bench_human.py [--regions krems helsinki] [--skip-build]
         [--split tune] [--set hurried] [--methods hybrid bm25] [--show-misses]
@@ -72,6 +77,9 @@ def main() -> None:
     ap.add_argument("--select-features", action="store_true",
                     help="with --fit-confidence: choose the features by forward selection "
                          "(the older procedure) instead of the fixed ones")
+    ap.add_argument("--random-folds", action="store_true",
+                    help="with --fit-confidence: choose the ridge penalty by random folds "
+                         "(fit_ridge, the procedure before) instead of by city")
     ap.add_argument("--ask", type=int, default=None, metavar="N",
                     help="simulated caller answering up to N questions per description")
     ap.add_argument("--ask-only", action="store_true",
@@ -155,7 +163,7 @@ def main() -> None:
                                atol=1e-3), "asset and bench disagree"
     per_position = pd.concat(per_position, ignore_index=True)
     calibrator = _calibrator(per_position, positions, fit=args.fit_confidence,
-                             select=args.select_features)
+                             select=args.select_features, random_folds=args.random_folds)
     if calibrator is not None:
         per_position = positions.with_confidence(per_position, calibrator)
     position_table = pd.concat(
@@ -199,6 +207,11 @@ def main() -> None:
                               warehouse.artifact_dir("all") / f"{stem}.png",
                               title="dev set" if first == "clean" else f"{first} set")
         print(f"reliability diagram: {png}")
+        if len(names) > 1:
+            png = reliability_png(per_position, warehouse.artifact_dir("all")
+                                  / "bench_human_reliability_pooled.png",
+                                  title=f"{' + '.join(names)} pooled")
+            print(f"reliability diagram, the sets pooled: {png}")
 
 
 def _ask_only(args) -> None:
@@ -272,13 +285,15 @@ def _calibration_text(per_position: pd.DataFrame) -> str:
     return pd.DataFrame(rows).to_string(index=False)
 
 
-def _calibrator(per_position: pd.DataFrame, positions, *, fit: bool, select: bool = False):
-    """Fit on the tune rows of every set run (clean and hurried) and write
-    models/confidence.json, or load the committed one."""
+def _calibrator(per_position: pd.DataFrame, positions, *, fit: bool, select: bool = False,
+                random_folds: bool = False):
+    """Fit on the tune rows of every set run and write models/confidence.json, or load
+    the committed one."""
     from gotpr.evaluate.human import SETS
     from gotpr.position.calibration import (
         Calibrator,
         default_path,
+        fit_grouped,
         fit_ridge,
         fit_selected,
         log_candidates,
@@ -287,19 +302,21 @@ def _calibrator(per_position: pd.DataFrame, positions, *, fit: bool, select: boo
     if not fit:
         return Calibrator.load() if default_path().is_file() else None
     tune = per_position[per_position["split"] == "tune"]
-    rows = positions.feature_rows(tune)
+    rows = positions.feature_rows(tune, keys=("set", "region", "id"))
     sets = list(dict.fromkeys(per_position["set"]))
     info = {
         "set": ", ".join(f"bench/data/{SETS[name]}" for name in sets), "split": "tune",
         "method": "hybrid",
-        "rows_per_set": {name: int(len(positions.feature_rows(tune[tune["set"] == name])))
-                         for name in sets},
-        "command": " ".join(["bench/bench_human.py", *sys.argv[1:]])}
+        "rows_per_set": {name: sum(r["set"] == name for r in rows) for name in sets},
+        "command": " ".join(["bench/bench_human.py", *sys.argv[1:]]),
+        **_provenance(rows)}
     if select:
         raw = sorted(rows[0]["features"])
         cal = fit_selected(rows, raw + log_candidates(rows, raw), info=info)
-    else:
+    elif random_folds:
         cal = fit_ridge(rows, info=info)
+    else:
+        cal = fit_grouped(rows, [r["region"] for r in rows], info=info)
     scored = positions.with_confidence(per_position, cal)
     figures = {}
     for name, group in [*scored.groupby("set", sort=False), ("both", scored)]:
@@ -314,6 +331,29 @@ def _calibrator(per_position: pd.DataFrame, positions, *, fit: bool, select: boo
     print(f"fitted the confidence on {len(rows)} tune rows ({', '.join(sets)}) with "
           f"{', '.join(cal.features)}, l2 {cal.info['l2']}: {path}")
     return cal
+
+
+def _provenance(rows) -> dict:
+    """Which rows, which code and which warehouse a fit came from (for the file)."""
+    import subprocess
+    from datetime import UTC, datetime
+
+    def git(*cmd):
+        try:
+            return subprocess.run(["git", *cmd], capture_output=True, text=True, check=True,
+                                  cwd=Path(__file__).resolve().parent).stdout.strip()
+        except (OSError, subprocess.CalledProcessError):
+            return ""
+
+    ids: dict[str, list[str]] = {}
+    for r in rows:
+        ids.setdefault(r["set"], []).append(str(r["id"]))
+    commit = git("rev-parse", "HEAD")
+    dirty = bool(git("status", "--porcelain", "--untracked-files=no"))
+    return {"rows": {k: sorted(v) for k, v in ids.items()},
+            "code": commit + (" (with uncommitted changes)" if dirty else ""),
+            "warehouse": os.environ.get("GOTPR_WAREHOUSE", ""),
+            "fitted_at": datetime.now(UTC).strftime("%Y-%m-%d %H:%M UTC")}
 
 
 def _materialize_asset(city: str, cities_path: Path) -> None:

@@ -144,15 +144,22 @@ def locate_rows(locator, queries: pd.DataFrame, *, method: str = "hybrid",
     return pd.DataFrame(records)
 
 
-def feature_rows(per_query: pd.DataFrame) -> list[dict]:
+def feature_rows(per_query: pd.DataFrame, *, keys: Sequence[str] = ()) -> list[dict]:
     """Rows for :meth:`gotpr.position.calibration.Calibrator.fit`: features and hit at 25 m,
-    of the descriptions whose answer has features (rows with a missing one are left out)."""
+    of the descriptions whose answer has features (rows with a missing one are left out);
+    each also carries the columns ``keys`` (``region``, ``id``: the group and provenance of
+    a fit)."""
     cols = [c for c in per_query.columns if c.startswith(FEATURE_PREFIX)]
     full = per_query[cols].notna().all(axis=1) if cols else per_query["err_m"].isna()
-    return [{"features": {c[len(FEATURE_PREFIX):]: float(v) for c, v in zip(cols, row[:-1],
-                                                                           strict=True)},
-             "hit": bool(row[-1] <= HIT_M)}
-            for row in per_query.loc[full, [*cols, "err_m"]].itertuples(index=False)]
+    keys = list(keys)
+    out = []
+    for row in per_query.loc[full, [*cols, "err_m", *keys]].itertuples(index=False):
+        feats = row[:len(cols)]
+        out.append({"features": {c[len(FEATURE_PREFIX):]: float(v)
+                                 for c, v in zip(cols, feats, strict=True)},
+                    "hit": bool(row[len(cols)] <= HIT_M),
+                    **dict(zip(keys, row[len(cols) + 1:], strict=True))})
+    return out
 
 
 def with_confidence(per_query: pd.DataFrame, calibrator) -> pd.DataFrame:

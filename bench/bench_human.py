@@ -210,7 +210,7 @@ def main() -> None:
         if len(names) > 1:
             png = reliability_png(per_position, warehouse.artifact_dir("all")
                                   / "bench_human_reliability_pooled.png",
-                                  title=f"{' + '.join(names)} pooled")
+                                  title="sets pooled")
             print(f"reliability diagram, the sets pooled: {png}")
 
 

@@ -10,6 +10,7 @@ from gotpr.position.calibration import (
     POSTERIOR_FEATURES,
     Calibrator,
     default_path,
+    fit_grouped,
     fit_ridge,
     fit_selected,
     select_features,
@@ -81,6 +82,92 @@ def test_the_ridge_fit_keeps_its_features_and_chooses_the_penalty_by_cv():
     with pytest.raises(GotprError, match="features missing: spread_m"):
         fit_ridge(rows, ["margin", "log1p(spread_m)"])
     assert set(POSTERIOR_FEATURES) >= {"log1p(top_prob)", "held_frac"}
+
+
+def _grouped_rows(seed=0):
+    """Five cities of 40 rows; the cities' hit rates differ a little at the same margin
+    (as the dev regions do), so that a city left out is new text."""
+    rng = np.random.default_rng(seed)
+    rows, groups = [], []
+    for g, shift in enumerate((-0.6, -0.2, 0.0, 0.3, 0.6)):
+        margin = rng.normal(0, 1, 40)
+        noise = rng.normal(0, 1, 40)
+        hit = rng.random(40) < 1 / (1 + np.exp(-(2.0 * margin + 0.8 + shift)))
+        rows += [{"features": {"margin": float(m), "noise": float(z)}, "hit": bool(h)}
+                 for m, z, h in zip(margin, noise, hit, strict=True)]
+        groups += [f"city{g}"] * 40
+    return rows, groups
+
+
+def _left_out_logits(rows, groups, l2):
+    """Each row's logit from a plain fit on the other cities (the reference)."""
+    out = np.zeros(len(rows))
+    for g in set(groups):
+        train = [r for r, k in zip(rows, groups, strict=True) if k != g]
+        test = [i for i, k in enumerate(groups) if k == g]
+        cal = Calibrator.fit(train, features=["margin", "noise"], l2=l2)
+        p = cal.predict_many([rows[i]["features"] for i in test])
+        out[test] = np.log(p / (1 - p))
+    return out
+
+
+def test_the_grouped_fit_chooses_by_cities_left_out_and_folds_in_its_recalibration():
+    rows, groups = _grouped_rows()
+    grid = (0.3, 3.0, 1e4)
+    cal = fit_grouped(rows, groups, ["margin", "noise"], l2_grid=grid, info={"split": "tune"})
+    y = np.array([r["hit"] for r in rows], float)
+    # each penalty's loss is the log loss of the plain fits' left-out-city predictions
+    for l2 in grid:
+        z = _left_out_logits(rows, groups, l2)
+        loss = float(np.mean(np.logaddexp(0, -z) * y + np.logaddexp(0, z) * (1 - y)))
+        assert cal.info["cv_log_loss"][str(l2)] == pytest.approx(loss, abs=1e-4)
+    tried = cal.info["cv_log_loss"]
+    assert cal.info["l2"] == float(min(tried, key=tried.get)) and cal.info["l2"] != 1e4
+    # the Platt map of those logits, folded into the coefficients: predictions are the
+    # plain fit's logit times the slope plus the intercept
+    plain = Calibrator.fit(rows, features=["margin", "noise"], l2=cal.info["l2"])
+    a, c = cal.info["platt"]["slope"], cal.info["platt"]["intercept"]
+    f = {"margin": 0.4, "noise": -0.2}
+    p = plain.predict(f)
+    want = 1 / (1 + np.exp(-(a * np.log(p / (1 - p)) + c)))
+    assert cal.predict(f) == pytest.approx(want, abs=1e-4)
+    assert 0.5 < a < 2 and abs(cal.coef[0]) > 5 * abs(cal.coef[1])
+    # the whole procedure scored on cities it did not see, beside chance's floor
+    assert set(cal.info["cv_scores"]) == {"ece", "ece_mass", "brier", "log_loss"}
+    assert cal.info["cv_scores"]["log_loss"] < 0.6
+    assert cal.info["groups"] == {f"city{g}": 40 for g in range(5)}
+    assert cal.info["split"] == "tune" and "fit_grouped" in cal.info["selected_by"]
+
+
+def test_the_grouped_fit_refuses_too_few_cities_or_mismatched_labels():
+    rows, groups = _grouped_rows()
+    with pytest.raises(GotprError, match="at least 3 groups, got 2"):
+        fit_grouped(rows, ["a", "b"] * (len(rows) // 2), ["margin"])
+    with pytest.raises(GotprError, match="199 group labels for 200 rows"):
+        fit_grouped(rows, groups[:-1], ["margin"])
+    with pytest.raises(GotprError, match="features missing: top_prob, held_frac"):
+        fit_grouped(rows, groups)
+
+
+def test_the_committed_file_records_the_real_rows_it_was_fitted_on():
+    """Provenance: the ids in the file are tune rows of the hand-written sets it names,
+    as many as it says, and the procedure and code are recorded."""
+    from gotpr.evaluate import human
+
+    if not default_path().is_file():
+        pytest.skip("no committed calibrator yet")
+    info = Calibrator.load().info
+    if "rows" not in info:
+        pytest.skip("the committed file predates the recorded rows")
+    total = 0
+    for name, ids in info["rows"].items():
+        rows = human.load_set(human.set_path(name))
+        tune = set(rows.loc[rows["split"] == "tune", "id"])
+        assert set(ids) <= tune and len(ids) == len(set(ids)) == info["rows_per_set"][name]
+        assert len(ids) >= 0.9 * len(tune)  # nearly every tune row is answerable
+        total += len(ids)
+    assert total == info["n_rows"] == sum(info["groups"].values())
+    assert info["code"] and info["fitted_at"] and info["platt"]["slope"] > 0
 
 
 def test_save_load_round_trip(tmp_path):

@@ -77,6 +77,10 @@ def test_confidence_from_a_calibrator_and_the_fit_rows():
     # and not vouched for
     pq.loc[5, "f_margin"] = np.nan
     assert len(positions.feature_rows(pq)) == 5
+    # rows carry the columns a fit groups by and records (kept rows only, in order)
+    keyed = positions.feature_rows(pq, keys=("id", "split"))
+    assert [r["id"] for r in keyed] == pq["id"].tolist()[:5]
+    assert keyed[0]["split"] == pq["split"].iloc[0] and keyed[0]["features"] == rows[0]["features"]
     assert positions.with_confidence(pq, cal)["confidence"].iloc[5] == 0.0
     with pytest.raises(GotprError, match="lack the calibrator's features"):
         positions.with_confidence(pq.drop(columns=["f_margin"]), cal)

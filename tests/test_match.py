@@ -185,3 +185,24 @@ def test_a_name_and_a_kind_find_the_node_holding_both():
     only = matched_nodes(SceneGraph(["Kansallisarkisto tram stop"]), c, exact_similarity, [0],
                          MatchParams(name_only_credit=0.5, max_nodes=1, far_credit=1.0))[1]
     np.testing.assert_allclose(only[0, 0], 0.5)
+
+
+def test_a_named_street_of_several_ways_is_seen_at_its_nearest_piece():
+    # cell 0: the street's nearest way 5 m north, another way of it 20 m southwest;
+    # cell 1: the street 15 m southwest only
+    objs = {0: [("way", 1, 0.0, 5.0), ("way", 2, -14.0, -14.0)], 1: [("way", 1, -10.0, -11.0)]}
+    nodes = pd.DataFrame([{"city": "t", "cell_id": c, "node_id": i, "osm_type": t,
+                           "osm_id": oid, "label": "Hauptstrasse", "name": "Hauptstrasse",
+                           "tag_key": "highway", "tag_value": "residential", "east_m": e,
+                           "north_m": n, "dist_m": float(np.hypot(e, n)), "bearing": 0.0}
+                          for c, rows in objs.items() for i, (t, oid, e, n) in enumerate(rows)])
+    frame = pd.DataFrame({"city": "t", "cell_id": [0, 1], "lat": 0.0, "lon": 0.0,
+                          "n_nodes": [2, 1], "split": "test"})
+    edges = pd.DataFrame(columns=["city", "cell_id", "src", "dst", "relation", "dist_m"])
+    c = CityGraphs.from_tables("t", frame, nodes, edges)
+    np.testing.assert_allclose(c.line_positions()[0, 1], [0.0, 5.0])  # at the nearest piece
+    np.testing.assert_allclose(c.pos[0, 1], [-14.0, -14.0])  # positions themselves kept
+    text = SceneGraph(["Hauptstrasse", "observer"], edges=[(0, 1, "south"), (0, 1, "west")],
+                      observer=1)
+    scores = match_scores(text, c, exact_similarity, params=MatchParams(far_credit=1.0))
+    assert scores[1] > scores[0]

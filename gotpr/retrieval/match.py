@@ -211,7 +211,7 @@ def match_scores(text: SceneGraph, city: CityGraphs, sim_fn: SimFn, rows=None,
     # Relations look at the head only: its (T, head, N) credits, as the dense path has them.
     F = _node_credit(best_of_combo, combo_of, prox, rows[head], w)
     node_score[head] += _relation_score(text, objects, weight, F, city.pos[rows[head], :w],
-                                        params)
+                                        params, city.line_positions()[rows[head], :w])
     return node_score.astype(np.float32)
 
 
@@ -473,8 +473,11 @@ def _top_nodes(F: np.ndarray, m: int) -> np.ndarray:
 
 
 def _relation_score(text: SceneGraph, objects: list[int], weight: np.ndarray, F: np.ndarray,
-                    pos: np.ndarray, params: MatchParams) -> np.ndarray:
-    """Weighted relation credit of the cells in ``F`` (T, C, N) with positions ``pos``."""
+                    pos: np.ndarray, params: MatchParams,
+                    seen_pos: np.ndarray | None = None) -> np.ndarray:
+    """Weighted relation credit of the cells in ``F`` (T, C, N) with positions ``pos``;
+    relations to the observer read ``seen_pos`` (``pos`` with a named line's pieces at
+    its nearest piece, :meth:`CityGraphs.line_positions`) where given."""
     m = min(params.top_m, F.shape[2])
     top = _top_nodes(F, m) if F.shape[2] > m else \
         np.broadcast_to(np.arange(F.shape[2]), F.shape).copy()
@@ -482,7 +485,7 @@ def _relation_score(text: SceneGraph, objects: list[int], weight: np.ndarray, F:
     credit, total_w = np.zeros(F.shape[1], np.float32), 0.0
     c_index = np.arange(F.shape[1])[:, None]
     # the top nodes' positions by one flat take: (C, m, 2) per object
-    flat = np.ascontiguousarray(pos).reshape(-1, 2)
+    flat = np.ascontiguousarray(pos if seen_pos is None else seen_pos).reshape(-1, 2)
     first_of_cell = c_index * pos.shape[1]
     for r in slot_relations(text, objects, weight):
         a = r.a

@@ -68,6 +68,7 @@ class CityGraphs:
     _combo_nodes: dict = field(default_factory=dict, repr=False)
     _edge_groups: dict | None = field(default=None, repr=False)
     _proximity: dict = field(default_factory=dict, repr=False)
+    _line_pos: np.ndarray | None = field(default=None, repr=False)
 
     @classmethod
     def from_tables(cls, city: str, cells: pd.DataFrame, nodes: pd.DataFrame,
@@ -162,6 +163,32 @@ class CityGraphs:
             self._combo_nodes[key] = cached
         return cached[1]
 
+    def line_positions(self) -> np.ndarray:
+        """``pos`` with each piece of a named line (the ways of one street, river or
+        railway in a cell's scene) at the position of the line's nearest piece; cached.
+
+        A street is where its nearest stretch is: "the street is just southwest" is about
+        that stretch, not about another way of the same street lying southwest.
+        """
+        if self._line_pos is None:
+            pos = self.pos.copy()
+            n = self.nodes
+            if len(n) and {"name", "osm_type", "tag_key"} <= set(n.columns):
+                line = (n["name"].notna().to_numpy() & (n["osm_type"].to_numpy() != "node")
+                        & n["tag_key"].isin(_LINE_KEYS).to_numpy())
+                sub = n[line]
+                rows = self.row_of(sub["cell_id"].to_numpy())
+                cols = sub["node_id"].to_numpy()
+                key = pd.DataFrame({"row": rows, "col": cols,
+                                    "name": sub["name"].to_numpy(dtype=object)})
+                # columns are ordered by distance: a name's first column is its nearest piece
+                key = key.sort_values(["row", "col"], kind="stable")
+                first = key.groupby(["row", "name"], sort=False)["col"].transform("first")
+                pos[key["row"].to_numpy(), key["col"].to_numpy()] = \
+                    self.pos[key["row"].to_numpy(), first.to_numpy()]
+            self._line_pos = pos
+        return self._line_pos
+
     def proximity(self, close_m: float, far_m: float, far_credit: float) -> np.ndarray:
         """``(n_cells, max_nodes)`` credit factor of each node's distance from its cell point.
 
@@ -249,6 +276,8 @@ def _distinct_rows(flat: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 #: Term kinds of :mod:`gotpr.scene.terms` that name one object rather than say what it is.
 _NAME_KINDS = ("name", "brand", "operator")
+#: Tag keys of the ways whose pieces :meth:`CityGraphs.line_positions` joins by name.
+_LINE_KEYS = ("highway", "waterway", "railway")
 
 #: A node keeps at most this many descriptors for matching (label first, then names,
 #: then kinds in the order :func:`gotpr.scene.terms.element_terms` gives them).

@@ -96,7 +96,10 @@ FINE_KIND: dict[tuple[str, ...], tuple[str, bool]] = {
         ("across", True, ("across", "on the other side of", "on the opposite side of")),
         ("corner", False, ("at the corner of", "on the corner of", "corner of", "corner with",
                            "at the corner with", "on the corner with", "near the corner of",
-                           "by the corner of")),
+                           "by the corner of", "at the junction of", "junction of",
+                           "near the junction of", "at the intersection of",
+                           "intersection of", "near the intersection of",
+                           "at the crossroads of", "crossroads of")),
         ("between", False, ("between", "in between")),
     )
     for p in phrases

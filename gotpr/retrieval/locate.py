@@ -260,11 +260,10 @@ class Locator:
             results += _cell_results(city, ranking, top_k, results)
             features = refined.features
             spread = refined.spread
-            if len(refined.places) > 1 and refined.places[1].prob >= 0.5 * refined.places[0].prob:
-                notes.append(f"the description fits several places: the second answer, "
-                             f"{_metres_apart(results[0], results[1]):.0f} m away, holds "
-                             f"{refined.places[1].prob:.0%} of the probability against "
-                             f"{refined.places[0].prob:.0%}")
+            if len(refined.places) > 1:
+                several = _several_places(results)
+                if several:
+                    notes.append(several)
         else:
             results = _cell_results(city, ranking, top_k, [])
             if self.position is None:
@@ -292,6 +291,12 @@ class Locator:
                                            spread=spread)
             ask_ms = (time.perf_counter() - t0) * 1000
             if any(v is not None for _, v in answers):
+                # the answers re-ranked the places and changed their shares: a note on
+                # the shares before them would name the wrong second place or figures
+                notes = [n for n in notes if not n.startswith(_SEVERAL)]
+                several = _several_places(results)
+                if several:
+                    notes.append(several)
                 notes.append("re-ranked by your answers: prob is the share after them; the "
                              "calibrated confidence is for the description alone")
         results = results[:shown_k]
@@ -355,6 +360,18 @@ def load_calibrator():
         return Calibrator.load()
     except (OSError, GotprError, ValueError):
         return None
+
+
+_SEVERAL = "the description fits several places"
+
+
+def _several_places(results: list[Result]) -> str | None:
+    """The note that the second place holds half the first's probability or more."""
+    if len(results) < 2 or results[1].prob <= 0 or results[1].prob < 0.5 * results[0].prob:
+        return None
+    return (f"{_SEVERAL}: the second answer, {_metres_apart(results[0], results[1]):.0f} m "
+            f"away, holds {results[1].prob:.0%} of the probability against "
+            f"{results[0].prob:.0%}")
 
 
 def _metres_apart(a: Result, b: Result) -> float:

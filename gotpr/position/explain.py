@@ -82,14 +82,38 @@ def explain_points(text: SceneGraph, objects: list[int], credit: list[np.ndarray
     ``disp`` ``(K, E, 2)``, ``fine`` one finer-relation dict per point (or None); one
     list of matches per point.
 
-    Which candidate each object chose at each point is one numpy pass per object; the
-    relation checks then run on plain floats.
+    Which candidate each object chose at each point is one numpy pass per object
+    (:func:`chosen_candidates`); the relation checks then run on plain floats
+    (:func:`explain_chosen`).
     """
-    if relations is None:
-        relations = slot_relations(text, objects)
+    chosen = chosen_candidates(credit=credit, disp=disp, local=local)
+    return explain_chosen(text, objects=objects, chosen=chosen, elems=elems,
+                          describe=describe, match=match, relations=relations, fine=fine,
+                          fine_pairs=fine_pairs)
+
+
+def chosen_candidates(*, credit: list[np.ndarray], disp: np.ndarray,
+                      local: list[np.ndarray]) -> list[dict[int, tuple[int, float, float]]]:
+    """Per point, each object's best-credited candidate and the offset to it.
+
+    Parameters
+    ----------
+    credit : list of numpy.ndarray
+        Per text object, the ``(K, E_t)`` credit of its candidates from ``K`` points.
+    disp : numpy.ndarray
+        ``(K, E, 2)`` offsets from each point to every candidate.
+    local : list of numpy.ndarray
+        Per text object, its candidates as indices into the ``E`` columns of ``disp``.
+
+    Returns
+    -------
+    list of dict
+        Per point, object slot -> ``(candidate column, east, north)``; an object whose
+        best credit is not positive is left out. Two equal dicts word the same matches
+        (:func:`explain_chosen`), which lets a caller reuse one.
+    """
     n = disp.shape[0]
     at = np.arange(n)
-    # per point: object -> (element, east, north) of its best-credited candidate
     chosen: list[dict[int, tuple[int, float, float]]] = [{} for _ in range(n)]
     for k, f in enumerate(credit):
         if not f.shape[1]:
@@ -101,7 +125,44 @@ def explain_points(text: SceneGraph, objects: list[int], credit: list[np.ndarray
         for i, (ok, ei, x, y) in enumerate(zip(hit, e.tolist(), east, north, strict=True)):
             if ok:
                 chosen[i][k] = (ei, x, y)
-    fine = fine if fine is not None else [None] * n
+    return chosen
+
+
+def explain_chosen(text: SceneGraph, *, objects: list[int],
+                   chosen: list[dict[int, tuple[int, float, float]]], elems: np.ndarray,
+                   describe, match: MatchParams, relations: list[SlotRelation] | None = None,
+                   fine: list | None = None, fine_pairs=frozenset()) -> list[list[Match]]:
+    """The matches at each point from its :func:`chosen_candidates` entry.
+
+    Parameters
+    ----------
+    text : SceneGraph
+        The description.
+    objects : list of int
+        The text's object nodes, one per slot.
+    chosen : list of dict
+        Per point, object slot -> ``(candidate column, east, north)``.
+    elems : numpy.ndarray
+        The candidates' element indices (the columns of ``chosen``).
+    describe : callable
+        ``describe(elem) -> (label, osm_type, osm_id)``.
+    match : MatchParams
+        The match parameters (the stated-distance tolerance).
+    relations : list of SlotRelation, optional
+        The text's :func:`~gotpr.retrieval.match.slot_relations` (computed when None).
+    fine : list of dict, optional
+        Per point, per object slot the finer relations that hold and fail there.
+    fine_pairs : frozenset
+        The ``near`` pairs the text said as a finer relation (never worded "next to").
+
+    Returns
+    -------
+    list of list of Match
+        Per point, one match per object with a chosen candidate, in slot order.
+    """
+    if relations is None:
+        relations = slot_relations(text, objects)
+    fine = fine if fine is not None else [None] * len(chosen)
     slot = {node: k for k, node in enumerate(objects)}
     return [_explain_one(text, objects, slot, c, elems, describe, match, relations, f,
                          fine_pairs)

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from gotpr.position.explain import Match, explain_points
+from gotpr.position.explain import Match, chosen_candidates, explain_chosen
 from gotpr.position.geoms import CityGeometry, node_elements
 from gotpr.position.lattice import (
     LatticeParams,
@@ -228,25 +228,33 @@ class PositionModel:
             kept, lat, lon = kept[order], np.asarray(lat)[order], np.asarray(lon)[order]
             shares, radii = [shares[i] for i in order], [radii[i] for i in order]
         here_scored = Scored(total=fine_total[kept], credit=[f[kept] for f in scored.credit])
-        why = functools.partial(explain_points, text, objects, disp=seen.disp_at(kept),
-                                local=cand.local, elems=cand.elems, describe=self.describe,
-                                match=explain_match, relations=relations,
-                                fine=[fine_notes(scored.fine, j) for j in kept],
-                                fine_pairs=said_as_finer(scored.fine))
-        matches = why(credit=here_scored.credit)  # what the confidence reads
+        disp = seen.disp_at(kept)
         # What "why" names as the object the text mentions: only a label of that kind. A
         # weak likeness of two kinds ("church" ~ "restaurant") still scores, but a
         # restaurant is not shown as the church.
         least = (WHY_MIN_SIMILARITY - explain_match.sim_floor) / (1.0 - explain_match.sim_floor)
-        shown = why(credit=[np.where(c[None, :] >= least, f, 0.0)
-                            for f, c in zip(here_scored.credit, cand.credit, strict=True)])
+        shown_credit = [np.where(c[None, :] >= least, f, 0.0)
+                        for f, c in zip(here_scored.credit, cand.credit, strict=True)]
+        chosen = chosen_candidates(credit=shown_credit, disp=disp, local=cand.local)
+        # The confidence reads the top place's matches with every credited candidate,
+        # weak likenesses included; they differ from the shown ones only where a weak
+        # likeness is an object's best, so the shown matches are reused otherwise.
+        top_chosen = chosen_candidates(credit=[f[:1] for f in here_scored.credit],
+                                       disp=disp[:1], local=cand.local)
+        fine = [fine_notes(scored.fine, j) for j in kept]
+        why = functools.partial(explain_chosen, text, objects=objects, elems=cand.elems,
+                                describe=self.describe, match=explain_match,
+                                relations=relations, fine_pairs=said_as_finer(scored.fine))
+        shown = why(chosen=chosen, fine=fine)
+        top_matches = shown[0] if top_chosen[0] == chosen[0] else why(chosen=top_chosen,
+                                                                       fine=fine[:1])[0]
         rows_of = head[fine_near[kept]].tolist()
         places = [Place(lat=la, lon=lo, row=r, score=sc, prob=round(sh, 4),
                         radius_m=round(rad, 1), matches=m)
                   for la, lo, r, sc, sh, rad, m in zip(
                       lat.tolist(), lon.tolist(), rows_of, fine_total[kept].tolist(), shares,
                       radii, shown, strict=True)]
-        features = _features(places, matches[0], text, objects, here_scored, cand, self._named,
+        features = _features(places, top_matches, text, objects, here_scored, cand, self._named,
                              pts, prob, head_scores)
         pts_lat, pts_lon = self.geo.to_latlon(pts)
         # for evidence that comes later (asking back): the coarse lattice, its places'

@@ -38,6 +38,7 @@ class Similarity:
         self._english: frozenset[str] = frozenset()
         self._known_words: set[str] = set()
         self._semantic_mask: np.ndarray | None = None  # see names_by_name
+        self._apart: dict[str, np.ndarray] = {}  # see separate_kinds
         self._map_ref = map_labels  # callers pass the same list object on every query
         self._map_labels = list(map_labels) if map_labels is not None else None
         if self._map_labels is not None:
@@ -124,6 +125,19 @@ class Similarity:
                              "map labels")
         self._semantic_mask = None if not mask.any() else (~mask).astype(np.float32)
 
+    def separate_kinds(self, apart: dict[str, np.ndarray]) -> None:
+        """Match a text label to the map labels ``apart`` lists for its spelling by meaning
+        only (the sentence model's cosine), never by spelling.
+
+        ``apart`` maps a normalised label to columns of the map labels: kinds that share
+        a word with it but are another kind ("car park" and "park";
+        :func:`gotpr.retrieval.kinds.kinds_apart`). A shared word between two kinds is no
+        spelling variant, and the lexical score, there for names and spellings, would
+        credit it as one; whether the two kinds are alike is the sentence model's call.
+        Leaving out the cosine too was tried and not kept (see docs/results.md).
+        """
+        self._apart = dict(apart)
+
     def use_lexicon(self, lexicon: TermLexicon | None) -> bool:
         """Take the city's own terms' lexical rows from ``lexicon`` (computed at build time,
         stored with the cell index) if it was written for these map labels."""
@@ -163,6 +177,10 @@ class Similarity:
                 self._lex_rows.update(zip(missing, fresh, strict=True))
         lexical = np.stack([self._lex_rows[t] for t in text_norm]) if text_norm else \
             np.zeros((0, len(right_norm)), np.float32)
+        for i, t in enumerate(text_norm):
+            cols = self._apart.get(t)
+            if cols is not None:
+                lexical[i, cols] = 0.0
         out = combine_similarity(semantic, lexical)
         forgiven = self._forgiven(text_norm)
         return out if forgiven is None else np.maximum(out, forgiven)

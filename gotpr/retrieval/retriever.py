@@ -26,6 +26,7 @@ from gotpr.model.query_encoder import FILE_NAME as QUERY_ENCODER_FILE
 from gotpr.retrieval import batch
 from gotpr.retrieval.bm25 import BM25Index, tokenize
 from gotpr.retrieval.context import QueryContext
+from gotpr.retrieval.kinds import kinds_apart
 from gotpr.retrieval.match import (
     MatchParams,
     credit_key,
@@ -153,6 +154,7 @@ class Retriever:
         sim.use_lexicon(TermLexicon.load(index_dir(city_name, root) / TERM_LEXICAL_FILE))
         sim.forgive_names(name_columns(city), english_words())
         sim.names_by_name(city.term_is_name)
+        sim.separate_kinds(kinds_apart(city))
         return cls(city, sim, model=model, builder=builder, index=index, query_encoder=encoder,
                    load_model=load_model)
 

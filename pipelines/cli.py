@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import signal
 import sys
@@ -21,6 +22,21 @@ from gotpr.errors import BuildInterrupted, GotprError
 #: handles both alike, so which one it was is not known there).
 EXIT_ERROR = 2
 EXIT_INTERRUPTED = 130
+
+
+#: How a printed table shows a figure that has no value (NaN: a group without rows, such as
+#: the name-free rows of a set that has none, or no answer to measure); JSON has null.
+NO_VALUE = "n/a"
+
+
+def _cell(value) -> str:
+    """One cell of a printed table: floats to 6 significant digits, NaN as
+    :data:`NO_VALUE`, None empty."""
+    if value is None:
+        return ""
+    if isinstance(value, float):  # numpy's float64 too
+        return NO_VALUE if math.isnan(value) else f"{value:.6g}"
+    return str(value)
 
 
 def _print_frame(frame, fmt: str = "table") -> None:
@@ -38,8 +54,7 @@ def _print_frame(frame, fmt: str = "table") -> None:
         for col in frame.columns:
             table.add_column(Text(str(col)))
         for row in frame.itertuples(index=False):
-            table.add_row(*(Text("" if v is None else f"{v:.6g}" if isinstance(v, float)
-                                 else str(v)) for v in row))
+            table.add_row(*(Text(_cell(v)) for v in row))
         Console(width=200).print(table)
 
 

@@ -13,8 +13,12 @@ the warehouse (WKB in EPSG:4326, one row per element):
 
 The frame is a local metric one (metres east and south of the top answer), so the
 SVG user unit is one metre and circles keep their true radius. Everything that comes
-from data (street names, labels, the description's objects) is XML-escaped here;
-nothing else in this module writes text.
+from data (street names, labels, the description's objects) is XML-escaped as it is
+written.
+
+One module per concern, this one drawing: what is drawn of a city and as which kind
+(:mod:`gotpr.report.mapfeatures`), the frame (:mod:`gotpr.report.mapframe`) and the SVG
+writing primitives (the private ``_svg``); their public names are importable from here.
 
     >>> city_map = DrawableFeatures.from_features(OsmFeatures.load("helsinki"))  # doctest: +SKIP
     >>> svg = render_svg(city_map, answer.results)                 # doctest: +SKIP
@@ -22,22 +26,19 @@ nothing else in this module writes text.
 
 from __future__ import annotations
 
-import html
 import math
-import re
 from collections.abc import Sequence
-from dataclasses import dataclass, field
 
 import numpy as np
 import shapely
 
-from gotpr.store.features import OsmFeatures
+from gotpr.report import _svg as svg
+from gotpr.report._svg import esc
+from gotpr.report.mapfeatures import DrawableFeatures, city_drawing, classify
+from gotpr.report.mapframe import DEFAULT_RADIUS_M, Frame, drawn_radius, frame_for
 
-#: Metres per degree of latitude (spherical Earth, mean radius).
-_M_PER_DEG = math.pi * 6_371_008.8 / 180
-
-#: The radius drawn for an answer that carries none (a cell-centre answer).
-DEFAULT_RADIUS_M = 25.0
+__all__ = ["DEFAULT_RADIUS_M", "DrawableFeatures", "Frame", "city_drawing", "classify", "esc",
+           "frame_for", "render_svg"]
 
 # Kinds, in drawing order (later ones on top), with their style.
 _AREA_STYLE = {
@@ -54,332 +55,9 @@ _LINE_STYLE = {
     "major": ("#c9a46a", 10.0, "#fcd9a0", 8.4, ""),
     "rail": ("#777777", 2.2, "#ffffff", 1.0, ' stroke-dasharray="6 6"'),
 }
-_KINDS = (*_AREA_STYLE, *_LINE_STYLE, "poi")
 _STREET_KINDS = ("path", "minor", "major")
 
-_MAJOR = frozenset({"motorway", "trunk", "primary", "secondary", "tertiary"})
-_PATH = frozenset({"footway", "path", "cycleway", "steps", "track", "bridleway", "corridor",
-                   "pedestrian"})
-_GREEN = {
-    "leisure": frozenset({"park", "garden", "playground", "pitch", "golf_course", "dog_park",
-                          "nature_reserve", "recreation_ground", "common", "miniature_golf"}),
-    "landuse": frozenset({"grass", "meadow", "forest", "recreation_ground", "village_green",
-                          "cemetery", "allotments", "orchard", "vineyard", "greenfield",
-                          "flowerbed", "plant_nursery"}),
-    "natural": frozenset({"wood", "scrub", "grassland", "heath", "wetland"}),
-    "amenity": frozenset({"grave_yard"}),
-}
-_WATER = {
-    "natural": frozenset({"water", "bay", "strait"}),
-    "landuse": frozenset({"reservoir", "basin"}),
-    "leisure": frozenset({"swimming_pool"}),
-    "amenity": frozenset({"fountain"}),
-}
-_PAVED = {
-    "amenity": frozenset({"parking", "marketplace", "bicycle_parking"}),
-    "railway": frozenset({"platform"}),
-    "public_transport": frozenset({"platform"}),
-    "place": frozenset({"square"}),
-}
-_RAIL = frozenset({"rail", "tram", "light_rail", "subway", "narrow_gauge", "monorail",
-                   "funicular", "preserved"})
-
-# Characters XML 1.0 does not allow (a description may carry them; the browser's XML
-# parser would refuse the whole map).
-_NOT_XML = re.compile("[\x00-\x08\x0b\x0c\x0e-\x1f\ufffe\uffff\ud800-\udfff]")
-
-
-def esc(value: object) -> str:
-    """``value`` as text safe inside XML/HTML text and quoted attributes.
-
-    Escapes ``& < > " '`` and drops characters XML 1.0 does not allow.
-    """
-    return html.escape(_NOT_XML.sub("", str(value)), quote=True)
-
-
-def _one_of(tags: dict, table: dict[str, frozenset[str]]) -> bool:
-    return any(tags.get(key) in values for key, values in table.items())
-
-
-def classify(tags: dict, geom_type: int) -> str | None:
-    """The drawing kind of an OSM element, or None when the map does not draw it.
-
-    Parameters
-    ----------
-    tags
-        The element's tags.
-    geom_type
-        Its shapely geometry type id (0 point, 1 line, 3 polygon, 6 multipolygon).
-    """
-    area = geom_type in (3, 6)
-    line = geom_type in (1, 5)
-    if geom_type == 0:
-        return "poi"
-    if "building" in tags or "building:part" in tags:
-        return "building" if area else None
-    if "waterway" in tags:
-        return "water" if area else "waterway" if line else None
-    if tags.get("natural") == "coastline" and line:  # the sea has no polygon of its own
-        return "waterway"
-    if "water" in tags or _one_of(tags, _WATER):
-        return "water" if area else None
-    if _one_of(tags, _GREEN):
-        return "green" if area else None
-    if tags.get("railway") in _RAIL and line:
-        # A metro under the streets would cross the map where nobody can see it.
-        return None if tags.get("tunnel", "no") != "no" else "rail"
-    highway = tags.get("highway")
-    if highway is not None:
-        if area:
-            return "paved"
-        if line:
-            base = highway.removesuffix("_link")
-            return "major" if base in _MAJOR else "path" if base in _PATH else "minor"
-        return None
-    if area and _one_of(tags, _PAVED):
-        return "paved"
-    return None
-
-
-@dataclass
-class DrawableFeatures:
-    """A city's OSM elements with the kind the map draws each as, ready to cut
-    neighbourhoods from.
-
-    Attributes
-    ----------
-    city
-        The city's name.
-    geoms
-        Shapely geometries in lon/lat (EPSG:4326), one per OSM element.
-    kinds
-        The drawing kind of each (:func:`classify`), None where it is not drawn.
-    names
-        The element's name or None.
-    """
-
-    city: str
-    geoms: np.ndarray
-    kinds: np.ndarray
-    names: np.ndarray
-    _keys: dict[tuple[str, int], int] = field(repr=False)
-    _tree: _Tree = field(repr=False)
-
-    @classmethod
-    def from_features(cls, features: OsmFeatures) -> DrawableFeatures:
-        """The drawing of a city's ``osm_features`` (it shares their geometries)."""
-        geoms = features.geoms
-        types = shapely.get_type_id(geoms)
-        kinds = np.array([classify(t, int(g))
-                          for t, g in zip(features.tag_dicts(), types, strict=True)],
-                         dtype=object)
-        kinds[shapely.is_missing(geoms) | shapely.is_empty(geoms)] = None
-        keys = {(str(t), int(i)): n for n, (t, i) in enumerate(zip(
-            features.osm_type, features.osm_id, strict=True))}
-        drawn = np.flatnonzero(kinds != None)  # noqa: E711 (element-wise)
-        tree = shapely.STRtree(geoms[drawn])
-        return cls(features.city, geoms, kinds, features.name, keys, _Tree(tree, drawn))
-
-    @classmethod
-    def empty(cls, city: str) -> DrawableFeatures:
-        """A map with no geometry (a city whose features are missing): answers only."""
-        return cls.from_features(OsmFeatures.empty(city))
-
-    def __len__(self) -> int:
-        return len(self.geoms)
-
-    def index_of(self, osm_type: str, osm_id: int) -> int | None:
-        """The row of one OSM element, or None when the map does not hold it."""
-        return self._keys.get((str(osm_type), int(osm_id)))
-
-    def drawn_within(self, box: shapely.Geometry) -> np.ndarray:
-        """Rows of the drawn elements whose envelope meets ``box`` (lon/lat)."""
-        return self._tree.query(box)
-
-
-def city_drawing(locator) -> DrawableFeatures:
-    """What the map of a :class:`~gotpr.retrieval.locate.Locator`'s city draws: built from
-    the features the locator holds (:meth:`~gotpr.retrieval.locate.Locator.map_features`,
-    the generation its answers come from), or nothing but the answers for a city without
-    ``osm_features``."""
-    features = locator.map_features()
-    if features is None:
-        return DrawableFeatures.empty(locator.retriever.city.city)
-    return DrawableFeatures.from_features(features)
-
-
-@dataclass
-class _Tree:
-    tree: shapely.STRtree
-    rows: np.ndarray
-
-    def query(self, box) -> np.ndarray:
-        return np.sort(self.rows[self.tree.query(box)])
-
-
-@dataclass(frozen=True)
-class Frame:
-    """The local metric frame of one map: metres east (x) and south (y) of an origin.
-
-    Attributes
-    ----------
-    lat0, lon0
-        The origin.
-    x0, y0, x1, y1
-        The visible extent in frame metres (``y`` grows southwards, as SVG's does).
-    """
-
-    lat0: float
-    lon0: float
-    x0: float
-    y0: float
-    x1: float
-    y1: float
-
-    @property
-    def kx(self) -> float:
-        return math.cos(math.radians(self.lat0)) * _M_PER_DEG
-
-    @property
-    def width(self) -> float:
-        return self.x1 - self.x0
-
-    @property
-    def height(self) -> float:
-        return self.y1 - self.y0
-
-    def xy(self, lat, lon) -> tuple[np.ndarray, np.ndarray]:
-        """Frame coordinates of points given in degrees."""
-        return ((np.asarray(lon) - self.lon0) * self.kx,
-                (self.lat0 - np.asarray(lat)) * _M_PER_DEG)
-
-    def project(self, geoms: np.ndarray) -> np.ndarray:
-        """Geometries from lon/lat into the frame."""
-        def to_frame(coords: np.ndarray) -> np.ndarray:
-            x, y = self.xy(coords[:, 1], coords[:, 0])
-            return np.column_stack([x, y])
-
-        return shapely.transform(geoms, to_frame)
-
-    def lonlat_box(self) -> shapely.Geometry:
-        """The visible extent as a lon/lat box (for the spatial index)."""
-        return shapely.box(self.lon0 + self.x0 / self.kx, self.lat0 - self.y1 / _M_PER_DEG,
-                           self.lon0 + self.x1 / self.kx, self.lat0 - self.y0 / _M_PER_DEG)
-
-
-def _radius(result) -> float:
-    radius = result.radius_m
-    return float(radius) if radius and math.isfinite(radius) and radius > 0 else DEFAULT_RADIUS_M
-
-
-def frame_for(results: Sequence, *, margin_m: float = 60.0, min_span_m: float = 300.0,
-              max_span_m: float = 1500.0) -> tuple[Frame, list[int]]:
-    """The frame holding the answers' circles plus a margin.
-
-    Answers are taken in rank order while the frame stays within ``max_span_m`` on
-    each side; the ranks left out are returned so the map can say so.
-
-    Returns
-    -------
-    tuple
-        ``(frame, ranks_off_map)``.
-    """
-    if not results:
-        raise ValueError("nothing to map: no answers")
-    lat0, lon0 = float(results[0].lat), float(results[0].lon)
-    origin = Frame(lat0, lon0, 0, 0, 0, 0)
-    lo = np.array([np.inf, np.inf])
-    hi = -lo
-    off = []
-    for r in results:
-        x, y = origin.xy(float(r.lat), float(r.lon))
-        pad = _radius(r) + margin_m
-        new_lo = np.minimum(lo, [x - pad, y - pad])
-        new_hi = np.maximum(hi, [x + pad, y + pad])
-        if np.all(new_hi - new_lo <= max_span_m) or not np.isfinite(lo).all():
-            lo, hi = new_lo, new_hi
-        else:
-            off.append(int(r.rank))
-    for axis in (0, 1):  # at least min_span_m, around the middle
-        grow = max(0.0, min_span_m - (hi[axis] - lo[axis])) / 2
-        lo[axis] -= grow
-        hi[axis] += grow
-    return Frame(lat0, lon0, float(lo[0]), float(lo[1]), float(hi[0]), float(hi[1])), off
-
-
-def _num(v: float) -> str:
-    s = f"{v:.1f}"
-    return "0" if s in ("0.0", "-0.0") else s.removesuffix(".0")
-
-
-def _paths(geoms: np.ndarray) -> list[str]:
-    """SVG path data of each geometry (frame coordinates, 0.1 m), vectorised.
-
-    Polygons become closed rings (holes included), lines open subpaths; points and
-    empty geometries give an empty string.
-    """
-    geoms = np.asarray(geoms, dtype=object)
-    parts, owner = shapely.get_parts(geoms, return_index=True)
-    types = shapely.get_type_id(parts)
-    rings, ring_of = shapely.get_rings(parts[types == 3], return_index=True)
-    lines = parts[types == 1]
-    pieces = np.concatenate([rings, lines])
-    piece_owner = np.concatenate([owner[types == 3][ring_of], owner[types == 1]])
-    closed = np.arange(len(pieces)) < len(rings)
-    coords, index = shapely.get_coordinates(pieces, return_index=True)
-    # One C-level conversion of every number; each piece then joins its slice.
-    numbers = list(map(str, np.round(coords, 1).ravel().tolist()))
-    starts = np.searchsorted(index, np.arange(len(pieces) + 1))
-    out = [[] for _ in range(len(geoms))]
-    for k in np.argsort(piece_owner, kind="stable"):
-        a, b = int(starts[k]), int(starts[k + 1]) - (1 if closed[k] else 0)
-        if b - a < 2:
-            continue
-        out[piece_owner[k]].append(f"M{numbers[2 * a]} {numbers[2 * a + 1]}L"
-                                   + " ".join(numbers[2 * a + 2:2 * b])
-                                   + ("Z" if closed[k] else ""))
-    return ["".join(d) for d in out]
-
-
-def _path_d(geom) -> str:
-    """SVG path data of one (multi)line or (multi)polygon in frame coordinates."""
-    return _paths(np.array([geom], dtype=object))[0]
-
-
-class _Placed:
-    """Text already placed, as points along each label's baseline; a new label whose
-    points come within a line height of them is skipped."""
-
-    def __init__(self, font: float):
-        self.font = font
-        self.points = np.empty((0, 2))
-
-    @staticmethod
-    def along(x: float, y: float, angle_deg: float, length: float, font: float) -> np.ndarray:
-        """Points every half line height along a label centred at ``(x, y)``."""
-        n = max(1, math.ceil(length / (font / 2)))
-        t = np.linspace(-length / 2, length / 2, n + 1)
-        a = math.radians(angle_deg)
-        return np.column_stack([x + t * math.cos(a), y + t * math.sin(a)])
-
-    def free(self, points: np.ndarray) -> bool:
-        if not len(self.points):
-            return True
-        d = np.hypot(*(points[:, None, :] - self.points[None, :, :]).transpose(2, 0, 1))
-        return bool(d.min() > self.font * 1.1)
-
-    def add(self, points: np.ndarray) -> None:
-        self.points = np.vstack([self.points, points])
-
-
-def _text(x: float, y: float, content: str, *, size: float, angle: float = 0.0,
-          attrs: str = "") -> str:
-    rot = f' transform="rotate({angle:.0f} {_num(x)} {_num(y)})"' if abs(angle) >= 1 else ""
-    return (f'<text x="{_num(x)}" y="{_num(y)}" font-size="{_num(size)}"{rot}{attrs}>'
-            f"{esc(content)}</text>")
-
-
-def _street_labels(names: list[str], geoms: np.ndarray, font: float, placed: _Placed
+def _street_labels(names: list[str], geoms: np.ndarray, font: float, placed: svg.Placed
                    ) -> list[str]:
     """Street names along their streets: each name on its longest visible stretches."""
     parts_by_name: dict[str, list] = {}
@@ -417,7 +95,7 @@ def _street_labels(names: list[str], geoms: np.ndarray, font: float, placed: _Pl
                                                for x, y in done):
                     placed.add(points)
                     done.append((c.x, c.y))
-                    out.append(_text(c.x, c.y, name, size=font, angle=angle,
+                    out.append(svg.text(c.x, c.y, name, size=font, angle=angle,
                                      attrs=' class="street-name"'))
                     break
     return out
@@ -429,19 +107,19 @@ def _scale_bar(frame: Frame, font: float) -> str:
                ) if target >= 5 else 5
     x = frame.x0 + font
     y = frame.y1 - font
-    return (f'<g class="scale"><path d="M{_num(x)} {_num(y - font / 2)}V{_num(y)}'
-            f'H{_num(x + nice)}V{_num(y - font / 2)}" fill="none" stroke="#333" '
-            f'stroke-width="{_num(font / 6)}"/>'
-            + _text(x + nice / 2, y - font / 3, f"{nice} m", size=font * 0.9,
+    return (f'<g class="scale"><path d="M{svg.num(x)} {svg.num(y - font / 2)}V{svg.num(y)}'
+            f'H{svg.num(x + nice)}V{svg.num(y - font / 2)}" fill="none" stroke="#333" '
+            f'stroke-width="{svg.num(font / 6)}"/>'
+            + svg.text(x + nice / 2, y - font / 3, f"{nice} m", size=font * 0.9,
                     attrs=' text-anchor="middle"') + "</g>")
 
 
 def _north_arrow(frame: Frame, font: float) -> str:
     x = frame.x1 - font * 1.5
     y = frame.y0 + font * 1.2
-    return (f'<g class="north"><path d="M{_num(x)} {_num(y)}l{_num(font / 2)} '
-            f'{_num(font * 1.4)}h{_num(-font)}Z" fill="#333"/>'
-            + _text(x, y + font * 2.5, "N", size=font, attrs=' text-anchor="middle"') + "</g>")
+    return (f'<g class="north"><path d="M{svg.num(x)} {svg.num(y)}l{svg.num(font / 2)} '
+            f'{svg.num(font * 1.4)}h{svg.num(-font)}Z" fill="#333"/>'
+            + svg.text(x, y + font * 2.5, "N", size=font, attrs=' text-anchor="middle"') + "</g>")
 
 
 def _matches(result) -> list:
@@ -462,11 +140,11 @@ def _match_shape(geom, title: str, font: float) -> str:
     """One matched object, clipped to the frame, with its hover title."""
     tid = shapely.get_type_id(geom)
     if tid in (0, 4):
-        body = "".join(f'<circle cx="{_num(x)}" cy="{_num(y)}" r="{_num(font / 2)}"/>'
+        body = "".join(f'<circle cx="{svg.num(x)}" cy="{svg.num(y)}" r="{svg.num(font / 2)}"/>'
                        for x, y in shapely.get_coordinates(geom))
-        return f"<g><title>{esc(title)}</title>{body}</g>"
+        return f"<g><title>{svg.esc(title)}</title>{body}</g>"
     line = ' fill="none" stroke-width="5"' if tid in (1, 5) else ""
-    return f'<path d="{_path_d(geom)}"{line}><title>{esc(title)}</title></path>'
+    return f'<path d="{svg.path_d(geom)}"{line}><title>{svg.esc(title)}</title></path>'
 
 
 def render_svg(city_map: DrawableFeatures, results: Sequence, *, width_px: int = 760,
@@ -516,7 +194,7 @@ def render_svg(city_map: DrawableFeatures, results: Sequence, *, width_px: int =
     kinds, names = city_map.kinds[rows], city_map.names[rows]
     shown = [r for r in results if r.rank not in set(off_map)]
 
-    placed = _Placed(font)
+    placed = svg.Placed(font)
     for r in shown:  # rank labels and markers first: they matter most
         x, y = frame.xy(float(r.lat), float(r.lon))
         placed.add(placed.along(x + font * 0.7, y - font * 0.9, 0.0, font, font))
@@ -532,34 +210,34 @@ def render_svg(city_map: DrawableFeatures, results: Sequence, *, width_px: int =
 
     height_px = round(width_px * frame.height / frame.width)
     out = [f'<svg xmlns="http://www.w3.org/2000/svg" class="gotpr-map" '
-           f'viewBox="{_num(frame.x0)} {_num(frame.y0)} {_num(frame.width)} '
-           f'{_num(frame.height)}" width="{width_px}" height="{height_px}" role="img" '
+           f'viewBox="{svg.num(frame.x0)} {svg.num(frame.y0)} {svg.num(frame.width)} '
+           f'{svg.num(frame.height)}" width="{width_px}" height="{height_px}" role="img" '
            f'font-family="system-ui, sans-serif">',
-           f"<title>{esc(title or f'map of {city_map.city}')}</title>",
-           f'<rect x="{_num(frame.x0)}" y="{_num(frame.y0)}" width="{_num(frame.width)}" '
-           f'height="{_num(frame.height)}" fill="#f2efe9"/>']
+           f"<title>{svg.esc(title or f'map of {city_map.city}')}</title>",
+           f'<rect x="{svg.num(frame.x0)}" y="{svg.num(frame.y0)}" width="{svg.num(frame.width)}" '
+           f'height="{svg.num(frame.height)}" fill="#f2efe9"/>']
     out += _base_layers(kinds, names, geoms)
     match_layers, match_labels = _match_layers(city_map, frame, shown, placed, font)
     out += match_layers
     out.append(_answer_layer(frame, shown, font))
     # Text last, with a white halo, so it stays readable over everything.
-    out.append(f'<g class="labels" fill="#333" stroke="#fff" stroke-width="{_num(font / 4)}" '
+    out.append(f'<g class="labels" fill="#333" stroke="#fff" stroke-width="{svg.num(font / 4)}" '
                'stroke-linejoin="round" paint-order="stroke" dominant-baseline="central">')
     for r in shown:
         x, y = frame.xy(float(r.lat), float(r.lon))
-        out.append(_text(x + font * 0.7, y - font * 0.9, str(int(r.rank)), size=font * 1.3,
+        out.append(svg.text(x + font * 0.7, y - font * 0.9, str(int(r.rank)), size=font * 1.3,
                          attrs=' font-weight="bold" class="rank"'))
     out += match_labels
     street = np.isin(kinds, _STREET_KINDS) & np.array([bool(n) for n in names], dtype=bool)
     out += _street_labels([str(n) for n in names[street]], geoms[street], font, placed)
     if off_map:
-        out.append(_text(frame.x0 + font, frame.y0 + font,
+        out.append(svg.text(frame.x0 + font, frame.y0 + font,
                          "off this map: " + ", ".join(f"#{k}" for k in off_map),
                          size=font * 0.9))
     out.append("</g>")
     out.append(_scale_bar(frame, font))
     out.append(_north_arrow(frame, font))
-    out.append(_text(frame.x1 - font / 2, frame.y1 - font / 2,
+    out.append(svg.text(frame.x1 - font / 2, frame.y1 - font / 2,
                      "\u00a9 OpenStreetMap contributors", size=font * 0.7,
                      attrs=' text-anchor="end" fill="#555"'))
     out.append("</svg>")
@@ -575,20 +253,20 @@ def _base_layers(kinds: np.ndarray, names: np.ndarray, geoms: np.ndarray) -> lis
         sel = kinds == kind
         if not sel.any():
             continue
-        paths = _paths(shapely.orient_polygons(geoms[sel]))
+        paths = svg.paths(shapely.orient_polygons(geoms[sel]))
         out.append(f'<g class="{kind}" {style}>')
         plain = "".join(d for d, n in zip(paths, names[sel], strict=True) if not n)
         if plain:
             out.append(f'<path d="{plain}"/>')
         for d, n in zip(paths, names[sel], strict=True):
             if n and d:
-                out.append(f'<path d="{d}"><title>{esc(n)}</title></path>')
+                out.append(f'<path d="{d}"><title>{svg.esc(n)}</title></path>')
         out.append("</g>")
     for kind, (casing, casing_w, colour, line_w, extra) in _LINE_STYLE.items():
         sel = kinds == kind
         if not sel.any():
             continue
-        d = "".join(_paths(geoms[sel]))
+        d = "".join(svg.paths(geoms[sel]))
         common = 'fill="none" stroke-linecap="round" stroke-linejoin="round"'
         if casing:
             out.append(f'<path class="{kind}-casing" d="{d}" {common} stroke="{casing}" '
@@ -604,7 +282,7 @@ def _base_layers(kinds: np.ndarray, names: np.ndarray, geoms: np.ndarray) -> lis
     return out
 
 
-def _match_layers(city_map: DrawableFeatures, frame: Frame, shown: list, placed: _Placed,
+def _match_layers(city_map: DrawableFeatures, frame: Frame, shown: list, placed: svg.Placed,
                   font: float) -> tuple[list[str], list[str]]:
     """The matched objects: the top answer's highlighted, labelled and joined to it by a
     dashed line; the other answers' outlined. Returns ``(layers, labels)``."""
@@ -629,7 +307,8 @@ def _match_layers(city_map: DrawableFeatures, frame: Frame, shown: list, placed:
                 continue
             near = shapely.shortest_line(shapely.Point(top_x, top_y), clipped)
             (_, _), (nx, ny) = shapely.get_coordinates(near)
-            links.append(f'<path d="M{_num(top_x)} {_num(top_y)}L{_num(nx)} {_num(ny)}"/>')
+            links.append(f'<path d="M{svg.num(top_x)} {svg.num(top_y)}'
+                         f'L{svg.num(nx)} {svg.num(ny)}"/>')
             name = str(m.label)
             half = 0.29 * font * len(name)
             # Above the object's nearest part, else below, right or left of it.
@@ -637,7 +316,7 @@ def _match_layers(city_map: DrawableFeatures, frame: Frame, shown: list, placed:
                 label = placed.along(nx + dx, ny + dy, 0.0, 2 * half, font)
                 if placed.free(label):
                     placed.add(label)
-                    labels.append(_text(nx + dx, ny + dy, name, size=font,
+                    labels.append(svg.text(nx + dx, ny + dy, name, size=font,
                                         attrs=' text-anchor="middle" class="match-name"'))
                     break
     layers = [
@@ -658,12 +337,12 @@ def _answer_layer(frame: Frame, shown: list, font: float) -> str:
     for r in reversed(shown):
         x, y = frame.xy(float(r.lat), float(r.lon))
         colour = "#d62728" if r is shown[0] else "#1f77b4"
-        info = f"#{r.rank}: {float(r.lat):.6f}, {float(r.lon):.6f} \u00b1 {_radius(r):.0f} m"
-        out.append(f'<g class="answer" data-rank="{int(r.rank)}"><title>{esc(info)}</title>'
-                   f'<circle class="uncertainty" cx="{_num(x)}" cy="{_num(y)}" '
-                   f'r="{_num(_radius(r))}" fill="{colour}" fill-opacity="0.12" '
+        info = f"#{r.rank}: {float(r.lat):.6f}, {float(r.lon):.6f} \u00b1 {drawn_radius(r):.0f} m"
+        out.append(f'<g class="answer" data-rank="{int(r.rank)}"><title>{svg.esc(info)}</title>'
+                   f'<circle class="uncertainty" cx="{svg.num(x)}" cy="{svg.num(y)}" '
+                   f'r="{svg.num(drawn_radius(r))}" fill="{colour}" fill-opacity="0.12" '
                    f'stroke="{colour}" stroke-width="1.5"/>'
-                   f'<circle cx="{_num(x)}" cy="{_num(y)}" r="{_num(font * 0.45)}" '
-                   f'fill="{colour}" stroke="#fff" stroke-width="{_num(font / 8)}"/></g>')
+                   f'<circle cx="{svg.num(x)}" cy="{svg.num(y)}" r="{svg.num(font * 0.45)}" '
+                   f'fill="{colour}" stroke="#fff" stroke-width="{svg.num(font / 8)}"/></g>')
     out.append("</g>")
     return "".join(out)

@@ -2,7 +2,7 @@
 
 The query side looks at this one table in two ways: the features a question can name
 (:class:`gotpr.ask.surroundings.NameableFeatures`) and the features the offline map
-draws (:class:`gotpr.report.svgmap.DrawableFeatures`). Both are built from one
+draws (:class:`gotpr.report.mapfeatures.DrawableFeatures`). Both are built from one
 :class:`OsmFeatures`, so a process that asks and draws reads the table and its
 geometry once and holds one copy of the geometry:
 :meth:`gotpr.retrieval.locate.Locator.map_features` holds it for its city, read from

@@ -19,8 +19,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from gotpr.position.fineterms import replaced_near
 from gotpr.position.grid import LatticeParams, fine_points, lattice_points
-from gotpr.position.relations import replaced_near
 from gotpr.position.view import View, view
 from gotpr.retrieval.match import (
     UNIT,
@@ -71,7 +71,7 @@ class Scored:
 
     total: np.ndarray  # (P,)
     credit: list[np.ndarray]  # per text object, (P, E_t) label x proximity credit
-    #: The finer relations' terms (:class:`gotpr.position.relations.Term`), if scored.
+    #: The finer relations' terms (:class:`gotpr.position.fineterms.Term`), if scored.
     fine: list = field(default_factory=list)
 
 

@@ -300,15 +300,17 @@ def test_a_text_naming_no_object_gets_the_name_free_vector_weight(retriever):
 
 def test_label_similarity_against_own_terms_equals_the_plain_form(retriever):
     """The city's own terms (cached matrix, swapped product) score like any label list;
-    the names-by-spelling rule of the city's own terms only ever lowers a name's score."""
+    the rules of the city's own terms (names by spelling, kinds that only share a word
+    by meaning) only ever lower a score."""
     import copy
 
     from gotpr.text.parse import parse_description
 
     terms = list(retriever.city.terms)
     named = retriever.sim
-    sim = copy.copy(named)  # the same cached matrix, without the names-by-spelling rule
+    sim = copy.copy(named)  # the same cached matrix, without the city's own rules
     sim.names_by_name([False] * len(terms))
+    sim.separate_kinds({})
     lowered = 0
     for text in _QUERIES:
         labels = parse_description(text).graph.object_labels()

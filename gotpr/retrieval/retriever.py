@@ -6,11 +6,11 @@ pools are the entry points' choice: :mod:`gotpr.threads`). A query's shared piec
 in a :class:`~gotpr.retrieval.context.QueryContext`: :meth:`Retriever.rank` fills one
 context on first use, :meth:`Retriever.rank_batch` fills many with batched calls
 (:mod:`gotpr.retrieval.batch`) and then ranks each through the same per-query code.
+Reading a built city's parts from the warehouse is the private ``_opening`` module.
 """
 
 from __future__ import annotations
 
-import functools
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -18,15 +18,12 @@ from pathlib import Path
 
 import numpy as np
 
-from gotpr.errors import GotprError, NotBuiltError
-from gotpr.labels.lexicon import TERM_LEXICAL_FILE, TermLexicon
+from gotpr.errors import GotprError
 from gotpr.labels.similarity import Similarity
-from gotpr.labels.vectors import LabelVectors
-from gotpr.model.query_encoder import FILE_NAME as QUERY_ENCODER_FILE
 from gotpr.retrieval import batch
+from gotpr.retrieval._opening import open_parts
 from gotpr.retrieval.bm25 import BM25Index, tokenize
 from gotpr.retrieval.context import QueryContext
-from gotpr.retrieval.kinds import kinds_apart
 from gotpr.retrieval.match import (
     MatchParams,
     credit_key,
@@ -38,19 +35,10 @@ from gotpr.retrieval.methods.base import Ranking
 from gotpr.retrieval.methods.documents import cell_index, term_index
 from gotpr.retrieval.methods.hybrid import HybridParams
 from gotpr.retrieval.methods.registry import method_named
-from gotpr.retrieval.paths import (
-    checkpoint_path,
-    index_checkpoint,
-    index_dir,
-    index_term_weight,
-    label_vectors_path,
-    require_cell_index,
-)
-from gotpr.retrieval.vocabulary import NameSpotter, english_words, name_columns
+from gotpr.retrieval.vocabulary import NameSpotter
 from gotpr.scene.citygraphs import CityGraphs
 from gotpr.scene.graph import SceneGraph
 from gotpr.store import warehouse
-from gotpr.threads import apply_to_torch
 
 #: A progress callback: ``(method, queries done, queries of this method)``.
 Progress = Callable[[str, int, int], None]
@@ -117,46 +105,8 @@ class Retriever:
         """
         # One generation for every file below, kept until the city is opened again.
         with warehouse.pinned(city_name, root):
-            return cls._open(city_name, root, checkpoint=checkpoint, need_model=need_model)
-
-    @classmethod
-    def _open(cls, city_name: str, root: Path | None, *, checkpoint: str | None,
-              need_model: bool) -> Retriever:
-        city = CityGraphs.load(city_name, root)
-        # Read-only: the query path never writes the warehouse (unseen labels stay in memory).
-        vectors = LabelVectors(label_vectors_path(city_name, root), read_only=True)
-        builder = index = encoder = model = load_model = None
-        if need_model:
-            from gotpr.model.features import GraphBatchBuilder
-            from gotpr.retrieval.index import open_index
-
-            directory = require_cell_index(city_name, root)
-            recorded = index_checkpoint(directory)
-            ckpt = checkpoint_path(checkpoint or recorded)
-            if not ckpt.exists():
-                raise NotBuiltError(f"no embedder checkpoint at {ckpt}; materialize 'embedder'")
-            # the node features the index was built with (map graphs re-ranked at query
-            # time read the same; parsed text has no terms, so queries read labels)
-            builder = GraphBatchBuilder(vectors.vectors, term_weight=index_term_weight(directory))
-            index = open_index(directory)
-            exported = directory / QUERY_ENCODER_FILE
-            same_model = checkpoint is None or (
-                recorded is not None and checkpoint_path(recorded).resolve() == ckpt.resolve())
-            if same_model and exported.is_file():
-                from gotpr.model.query_encoder import QueryEncoder
-
-                encoder = QueryEncoder.load(exported)
-                load_model = functools.partial(_load_model, ckpt)
-            else:  # an older index, or another model than the one it records
-                model = _load_model(ckpt)
-                builder = model.config.builder(vectors.vectors)
-        sim = Similarity(vectors, city.terms)
-        sim.use_lexicon(TermLexicon.load(index_dir(city_name, root) / TERM_LEXICAL_FILE))
-        sim.forgive_names(name_columns(city), english_words())
-        sim.names_by_name(city.term_is_name)
-        sim.separate_kinds(kinds_apart(city))
-        return cls(city, sim, model=model, builder=builder, index=index, query_encoder=encoder,
-                   load_model=load_model)
+            return cls(**open_parts(city_name, root, checkpoint=checkpoint,
+                                    need_model=need_model))
 
     def prepare(self) -> Retriever:
         """Build now what the first ``hybrid`` query would build lazily; returns self.
@@ -507,16 +457,3 @@ class BatchRanking:
     rankings: dict[str, dict[int, Ranking]] = field(default_factory=dict)
     seconds: dict[str, float] = field(default_factory=dict)
     users: dict[str, list[str]] = field(default_factory=dict)
-
-
-def _load_model(checkpoint: Path):
-    import torch
-
-    from gotpr.model.checkpoint import load_checkpoint
-
-    # Loaded on first use, maybe inside a caller's inference_mode block: parameters made
-    # there would be inference tensors, which the stacked-weight cache cannot version.
-    with torch.inference_mode(False):
-        model = load_checkpoint(checkpoint)[0]
-    apply_to_torch(torch)  # the thread count an entry point asked for, if any
-    return model

@@ -40,6 +40,11 @@ class LatticeParams:
     #: Direction credits are raised to this power: within a cell the match's soft
     #: cosine hardly tells two spots 10 m apart; a sharper one does.
     direction_power: float = 4.0
+    #: People give directions on a compass rose of eight: an object within this many
+    #: degrees of the stated direction fits it fully (the cosine is scaled to reach 1
+    #: there before the power), so the lattice does not prefer the one point from which
+    #: every object lies exactly on a compass point.
+    direction_slack_deg: float = 15.0
 
 
 def lattice_points(centres: np.ndarray, params: LatticeParams) -> np.ndarray:

@@ -21,7 +21,7 @@ import numpy as np
 
 from gotpr.position.fineterms import replaced_near
 from gotpr.position.grid import LatticeParams, fine_points, lattice_points
-from gotpr.position.view import View, view
+from gotpr.position.view import View, join_lines, view
 from gotpr.retrieval.match import (
     UNIT,
     MatchParams,
@@ -31,8 +31,8 @@ from gotpr.retrieval.match import (
 )
 from gotpr.scene.graph import SceneGraph
 
-__all__ = ["LatticeParams", "Objects", "Scored", "View", "fine_points", "lattice_points",
-           "proximity", "score_points", "view"]
+__all__ = ["LatticeParams", "Objects", "Scored", "View", "fine_points", "join_lines",
+           "lattice_points", "proximity", "score_points", "view"]
 
 
 @dataclass
@@ -153,8 +153,17 @@ def _observer_credit(east: np.ndarray, north: np.ndarray, dist: np.ndarray, rela
     cos += north * uy
     cos /= np.maximum(dist, 1e-6)
     np.clip(cos, 0.0, 1.0, out=cos)
-    c = np.where(dist < 1.0, np.float32(0.5), cos)
+    c = np.where(dist < 1.0, np.float32(0.5), _slack(cos, params))
     return _power(c, params.direction_power)
+
+
+def _slack(cos: np.ndarray, params: LatticeParams) -> np.ndarray:
+    """Direction cosines in [0, 1] with those within ``direction_slack_deg`` of the stated
+    direction raised to 1 (the rest scaled alike)."""
+    if not params.direction_slack_deg:
+        return cos
+    top = np.float32(np.cos(np.radians(params.direction_slack_deg)))
+    return np.minimum(cos / top, np.float32(1.0))
 
 
 def _stated_distance_credit(dist: np.ndarray, metres: float, match: MatchParams) -> np.ndarray:
@@ -174,9 +183,15 @@ def _power(c: np.ndarray, power: float) -> np.ndarray:
 
 
 def _credit(d: np.ndarray, relation, match: MatchParams, params: LatticeParams) -> np.ndarray:
-    """The match's relation credit, directions sharpened by ``direction_power``."""
-    c = _relation_credit(d, relation, match)
-    return c if relation == "near" else _power(c, params.direction_power)
+    """The match's relation credit, directions given ``direction_slack_deg`` and sharpened
+    by ``direction_power``."""
+    if relation == "near" or (isinstance(relation, str) and relation not in UNIT):
+        return _relation_credit(d, relation, match)
+    length = np.linalg.norm(d, axis=-1)
+    u = np.asarray(UNIT[relation] if isinstance(relation, str) else relation, np.float32)
+    cos = np.clip((d @ u) / np.maximum(length, 1e-6), 0.0, 1.0)
+    c = np.where(length < 1.0, np.float32(0.5), _slack(cos, params))
+    return _power(c, params.direction_power)
 
 
 def _top(f: np.ndarray, m: int) -> tuple[np.ndarray, np.ndarray]:

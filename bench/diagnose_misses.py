@@ -54,6 +54,7 @@ def main() -> None:
     args = ap.parse_args()
 
     from gotpr.evaluate import human
+    from gotpr.retrieval.match import match_layout
     from gotpr.retrieval.retriever import Retriever
     from gotpr.retrieval.vocabulary import name_vocabulary
     from gotpr.scene.geometry import haversine_m
@@ -121,6 +122,7 @@ def main() -> None:
                       + f" | match {struct[cr]:.3f} (z {zs[cr]:+.2f}) vec z {zv[cr]:+.2f} "
                         f"bm25 z {zb[cr]:+.2f} fused {zs[cr] + 0.3 * zv[cr] + 0.3 * zb[cr]:+.2f}")
             nodes, credit = r.matched_nodes(ctx, [true_row, win])
+            layout = match_layout(city, r.params)[0]
             weight = r.object_credits(ctx, r.params)[1]
             for k, i in enumerate(objects):
                 parts = []
@@ -129,9 +131,14 @@ def main() -> None:
                     if col < 0:
                         parts.append("-")
                     else:
-                        e, n = city.pos[cr, col]
-                        parts.append(f"{city.labels[city.label_idx[cr, col]]!r}@"
-                                     f"({e:+.0f},{n:+.0f}) c={credit[k, j]:.2f}")
+                        # the column of the layout the cell is matched on (a ring node
+                        # is another cell's, at its position from this cell's point)
+                        e, n = layout.pos[cr, col]
+                        src = int(layout.source[cr, col])
+                        ring = "ring " if col >= layout.own[cr] else ""
+                        label = city.labels[city.label_idx.ravel()[src]]
+                        parts.append(f"{ring}{label!r}@({e:+.0f},{n:+.0f}) "
+                                     f"c={credit[k, j]:.2f}")
                 print(f"    {g.labels[i]!r:32} w={weight[k]:.2f}  TRUE {parts[0]:45} "
                       f"WIN {parts[1]}")
             for name, cr in (("TRUE", true_row), ("WIN", win)):

@@ -131,7 +131,7 @@ def test_open_prepares_what_the_first_query_needs(built):
     root, _ = built
     loc = Locator.open("kitti", root=root)
     r = loc.retriever
-    assert r._bm25_terms is not None and r.city._combos is not None and r.city._combo_nodes
+    assert r._bm25_terms is not None and r.city._combos is not None and r.city._layouts
     assert r.sim.lexicon is not None  # the terms' lexical rows, stored with the index
     before = loc.locate(_QUERIES[0], top_k=3)
     assert loc.locate(_QUERIES[0], top_k=3).results == before.results

@@ -31,7 +31,13 @@ from gotpr.position.lattice import (
 )
 from gotpr.position.relations import FineParams, FineScorer, fine_notes, said_as_finer
 from gotpr.position.streets import StreetSegments, street_elements
-from gotpr.retrieval.match import MatchParams, object_credits, slot_relations
+from gotpr.retrieval.match import (
+    MatchParams,
+    match_layout,
+    object_credits,
+    object_reach,
+    slot_relations,
+)
 from gotpr.scene.citygraphs import CityGraphs
 from gotpr.scene.graph import SceneGraph
 from gotpr.spread import Spread, mass_radii
@@ -119,17 +125,22 @@ class PositionModel:
         return str(self._label[elem]), osm_type, osm_id
 
     def candidates(self, best_of_combo: np.ndarray, rows: np.ndarray, match: MatchParams,
-                   params: RefineParams) -> Objects:
-        """Each text object's best label matches among the nodes of the cells ``rows``."""
-        combo_of = self.city.term_combos()[1]
-        w = combo_of.shape[1] if match.max_nodes is None else min(match.max_nodes,
-                                                                   combo_of.shape[1])
-        elem = self.elem_of[rows, :w].ravel()
-        combos = combo_of[rows, :w].ravel()
+                   params: RefineParams, reach: np.ndarray | None = None) -> Objects:
+        """Each text object's best label matches among the nodes the cells ``rows`` are
+        matched on: their own scenes and, with ``reach``
+        (:func:`~gotpr.retrieval.match.object_reach`), the ring beyond as far as each
+        object reaches."""
+        layout = match_layout(self.city, match, ring=reach is not None)[0]
+        source = layout.source[rows].ravel()
+        elem = np.where(source >= 0, self.elem_of.ravel()[np.maximum(source, 0)], -1)
+        combos = layout.combo_of[rows].ravel()
+        need = layout.need[rows].ravel()
         real = elem >= 0
-        elem, combos = elem[real], combos[real]
+        elem, combos, need = elem[real], combos[real], need[real]
         n_t = best_of_combo.shape[0]
         credit = best_of_combo[:, combos]  # (T, nodes of the cells)
+        if reach is not None:
+            credit = credit * (need[None, :] <= reach[:, None])
         t_of, j = np.nonzero(credit > 0)
         e, f = elem[j], credit[t_of, j]
         # per (object, element) its best credit: sorted by object, element, credit down
@@ -173,7 +184,8 @@ class PositionModel:
         objects, weight, best_of_combo = credits
         head = np.asarray(rows[:params.top_cells])
         head_scores = np.asarray(scores[:params.top_cells], np.float64)
-        cand = self.candidates(best_of_combo, head, match, params)
+        cand = self.candidates(best_of_combo, head, match, params,
+                               object_reach(text, objects, match))
         centres = self.centres[head]
         lat_p = params.lattice
         fine_scorer = self._fine_scorer(text, objects, weight, cand, centres, params)

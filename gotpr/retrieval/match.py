@@ -26,6 +26,7 @@ import numpy as np
 from gotpr.scene.citygraphs import CityGraphs
 from gotpr.scene.geometry import OPPOSITE
 from gotpr.scene.graph import SceneGraph
+from gotpr.scene.layout import Layout
 
 SimFn = Callable[[Sequence[str], Sequence[str]], np.ndarray]
 
@@ -57,6 +58,17 @@ class MatchParams:
     # A stated distance ("about 30 m north") scales an observer relation's credit.
     distance_weight: float = 0.5
     distance_tolerance_m: float = 15.0
+    # Things beyond the cell's scene: the nodes of other cells' scenes between ``far_m``
+    # and ``ring_m`` from the cell point count too (:mod:`gotpr.scene.layout`), their
+    # credit falling on from ``far_credit`` to ``ring_credit`` at ``ring_m``: a spot
+    # lies up to half a cell diagonal from its cell point, so a thing named 45 m off
+    # can lie 80 m from it. None: a cell is matched on its own scene only.
+    ring_m: float | None = None
+    ring_credit: float = 0.6
+    # An object reaches into the ring only as far as its stated distance plus this; an
+    # object without one, never: things named without a distance are near, and a ring
+    # for every object makes neighbouring cells alike.
+    ring_slack_m: float = 30.0
 
 
 def _relation_credit(d: np.ndarray, relation, params: MatchParams,
@@ -190,21 +202,21 @@ def match_scores(text: SceneGraph, city: CityGraphs, sim_fn: SimFn, rows=None,
         return np.zeros(len(rows), dtype=np.float32)
     if credits is not None:
         weight, best_of_combo = credits
-        combo_of, w, prox = _layout(city, params)
     else:
-        weight, best_of_combo, combo_of, w, prox = _object_credits(text, objects, city, sim_fn,
-                                                                   params, label_sim)
+        weight, best_of_combo = _object_credits(text, objects, city, sim_fn, params,
+                                                label_sim)
+    layout, prox, reach = cell_nodes(text, objects, city, params)
     if every and not dense:
-        best = _best_per_cell(best_of_combo, city, w, prox)
+        best = _best_per_cell(best_of_combo, layout, prox, len(city), reach)
     else:
-        best = _node_credit(best_of_combo, combo_of, prox, rows, w).max(axis=2)
+        best = _node_credit(best_of_combo, layout, prox, rows, reach).max(axis=2)
     node_score = (weight[:, None] * best).sum(axis=0) / weight.sum()
     if not text.edges:
         return node_score.astype(np.float32)
     head = _head(node_score, params.relation_rows)
     # Relations look at the head only: its (T, head, N) credits, as the dense path has them.
-    F = _node_credit(best_of_combo, combo_of, prox, rows[head], w)
-    node_score[head] += _relation_score(text, objects, weight, F, city.pos[rows[head], :w],
+    F = _node_credit(best_of_combo, layout, prox, rows[head], reach)
+    node_score[head] += _relation_score(text, objects, weight, F, layout.pos[rows[head]],
                                         params)
     return node_score.astype(np.float32)
 
@@ -236,15 +248,14 @@ def object_credits(text: SceneGraph, city: CityGraphs, sim_fn: SimFn,
     of :meth:`CityGraphs.term_combos` (a node's credit is its set's).
     """
     objects = [i for i in range(text.n_nodes) if i != text.observer]
-    weight, best_of_combo, *_ = _object_credits(text, objects, city, sim_fn, params,
-                                                label_sim)
+    weight, best_of_combo = _object_credits(text, objects, city, sim_fn, params, label_sim)
     return objects, weight, best_of_combo
 
 
 def _object_credits(text: SceneGraph, objects: list[int], city: CityGraphs, sim_fn: SimFn,
                     params: MatchParams, label_sim: np.ndarray | None):
-    """Per text object its weight and its credit for each set of node descriptors, with
-    the layout they index: ``(weight, best_of_combo, combo_of, w, prox)``."""
+    """Per text object its weight and its credit for each set of node descriptors:
+    ``(weight, best_of_combo)``."""
     t_labels = [text.labels[i] for i in objects]
     sim = label_sim if label_sim is not None else sim_fn(t_labels, city.terms)
     f = np.clip((sim - params.sim_floor) / (1.0 - params.sim_floor), 0.0, 1.0)
@@ -253,28 +264,52 @@ def _object_credits(text: SceneGraph, objects: list[int], city: CityGraphs, sim_
     weight = np.where(f.max(axis=1) > 0, idf[best_term], 0.0) + 1e-3
     f_ext = np.concatenate([f, np.zeros((len(objects), 1), np.float32)], axis=1)
     # A node answers to its best descriptor: "the church" and "St. Michael" both find it.
-    combos, combo_of = city.term_combos()
+    combos = city.term_combos()[0]
     best_of_combo = _best_of_sets(f_ext, combos)  # (T, U); -1 indexes the zero column
-    return (weight, best_of_combo) + _layout(city, params)
+    return weight, best_of_combo
 
 
 def credit_key(params: MatchParams) -> tuple:
     """The parameters :func:`object_credits` reads: two ``MatchParams`` with the same key
     give the same credits (the relation and distance knobs do not enter them)."""
     return (params.sim_floor, params.max_nodes, params.close_m, params.far_m,
-            params.far_credit)
+            params.far_credit, params.ring_m, params.ring_credit, params.ring_slack_m)
 
 
-def _layout(city: CityGraphs, params: MatchParams):
-    """``(combo_of, w, prox)``: each node's descriptor set, the node columns matched and
-    their proximity factors (None when distance does not count)."""
-    combo_of = city.term_combos()[1]
-    # Node columns are ordered by distance: the first ``max_nodes`` are a cell's nearest.
-    w = combo_of.shape[1] if params.max_nodes is None else min(params.max_nodes,
-                                                                combo_of.shape[1])
-    prox = (city.proximity(params.close_m, params.far_m, params.far_credit)
-            if params.far_credit < 1.0 else None)
-    return combo_of, w, prox
+def match_layout(city: CityGraphs, params: MatchParams = MatchParams(), *, ring: bool = False
+                 ) -> tuple[Layout, np.ndarray | None]:
+    """The nodes each cell is matched on (:meth:`CityGraphs.layout`; with ``ring`` and
+    ``params.ring_m`` the ring beyond its scene too) and their proximity factors (None
+    when distance does not count)."""
+    ring = ring and params.ring_m is not None
+    layout = city.layout(params.max_nodes, params.ring_m if ring else None, params.far_m)
+    prox = (layout.proximity(params.close_m, params.far_m, params.far_credit,
+                             params.ring_credit if ring else None)
+            if params.far_credit < 1.0 or ring else None)
+    return layout, prox
+
+
+def object_reach(text: SceneGraph, objects: list[int], params: MatchParams
+                 ) -> np.ndarray | None:
+    """``(T,)`` how far from a cell point each text object may be matched: the scene's
+    ``far_m``, and for an object with a stated distance that plus ``ring_slack_m`` (at
+    most ``ring_m``). None when no object reaches past the scene (or the ring is off)."""
+    if params.ring_m is None:
+        return None
+    reach = np.full(len(objects), params.far_m, np.float32)
+    for k, node in enumerate(objects):
+        metres = text.distances.get(node)
+        if metres is not None:
+            reach[k] = min(params.ring_m, max(params.far_m, metres + params.ring_slack_m))
+    return reach if (reach > params.far_m).any() else None
+
+
+def cell_nodes(text: SceneGraph, objects: list[int], city: CityGraphs, params: MatchParams
+               ) -> tuple[Layout, np.ndarray | None, np.ndarray | None]:
+    """What the text's objects are matched on: ``(layout, prox, reach)``, the ring layout
+    when some object reaches past the scene (:func:`object_reach`), else the own one."""
+    reach = object_reach(text, objects, params)
+    return match_layout(city, params, ring=reach is not None) + (reach,)
 
 
 def _best_of_sets(f_ext: np.ndarray, combos: np.ndarray) -> np.ndarray:
@@ -294,8 +329,10 @@ def matched_nodes(text: SceneGraph, city: CityGraphs, sim_fn: SimFn, rows,
     Returns
     -------
     nodes, credit : numpy.ndarray
-        ``(objects, len(rows))``: the node column (an index into ``city.pos[row]``) of
-        the object's best-credited node, -1 where no node earns credit; and that
+        ``(objects, len(rows))``: the column of the object's best-credited node in the
+        cell's row of the layout it is matched on (``city.layout(...)``: an index into
+        ``city.pos[row]`` for its own nodes, beyond them a ring node; see
+        :func:`match_layout`), -1 where no node earns credit; and that
         credit, the per-object term of :func:`match_scores`' label part. Objects are
         the graph's nodes but the observer, in order. Meant for a few rows (the top
         of a ranking): it builds the ``(objects, rows, nodes)`` credits of those rows.
@@ -305,32 +342,37 @@ def matched_nodes(text: SceneGraph, city: CityGraphs, sim_fn: SimFn, rows,
     if not objects or len(rows) == 0:
         return (np.full((len(objects), len(rows)), -1, np.int64),
                 np.zeros((len(objects), len(rows)), np.float32))
-    _, best_of_combo, combo_of, w, prox = _object_credits(text, objects, city, sim_fn,
-                                                          params, label_sim)
-    F = _node_credit(best_of_combo, combo_of, prox, rows, w)  # (T, len(rows), w)
+    _, best_of_combo = _object_credits(text, objects, city, sim_fn, params, label_sim)
+    layout, prox, reach = cell_nodes(text, objects, city, params)
+    F = _node_credit(best_of_combo, layout, prox, rows, reach)  # (T, len(rows), W)
     nodes = F.argmax(axis=2)
     credit = np.take_along_axis(F, nodes[:, :, None], axis=2)[:, :, 0]
     return np.where(credit > 0, nodes, -1), credit.astype(np.float32)
 
 
-def _node_credit(best_of_combo: np.ndarray, combo_of: np.ndarray, prox: np.ndarray | None,
-                 rows: np.ndarray, w: int) -> np.ndarray:
-    """``(T, len(rows), w)`` credit of each text object for each node of the cells at ``rows``."""
-    F = best_of_combo[:, combo_of[rows, :w]]
+def _node_credit(best_of_combo: np.ndarray, layout: Layout, prox: np.ndarray | None,
+                 rows: np.ndarray, reach: np.ndarray | None = None) -> np.ndarray:
+    """``(T, len(rows), W)`` credit of each text object for each node of the cells at
+    ``rows``; with ``reach`` (:func:`object_reach`) a ring node farther than an object's
+    reach earns that object nothing."""
+    F = best_of_combo[:, layout.combo_of[rows]]
     if prox is not None:
-        F *= prox[rows, :w][None, :, :]
+        F *= prox[rows][None, :, :]
+    if reach is not None:
+        F *= layout.need[rows][None, :, :] <= reach[:, None, None]
     return F
 
 
-def _best_per_cell(best_of_combo: np.ndarray, city: CityGraphs, w: int,
-                   prox: np.ndarray | None) -> np.ndarray:
+def _best_per_cell(best_of_combo: np.ndarray, layout: Layout, prox: np.ndarray | None,
+                   n_cells: int, reach: np.ndarray | None = None) -> np.ndarray:
     """``(T, n_cells)`` best node credit per text object, visiting matching nodes only.
 
     Equal to ``_node_credit(...).max(axis=2)`` over every cell (the same float32
     products, and a max is exact), without the dense ``(T, cells, nodes)`` array: a
     query label matches ~3 % of a city's nodes (median on the hand-written set).
     """
-    indptr, node_rows, node_prox = city.combo_nodes(w, prox)
+    indptr, node_rows, node_prox, node_need = layout.combo_nodes(prox,
+                                                                 best_of_combo.shape[1])
     t_idx, u_idx = np.nonzero(best_of_combo > 0)
     starts, counts = indptr[u_idx], indptr[u_idx + 1] - indptr[u_idx]
     pair = np.repeat(np.arange(len(u_idx)), counts)
@@ -339,12 +381,14 @@ def _best_per_cell(best_of_combo: np.ndarray, city: CityGraphs, w: int,
     values = best_of_combo[t_idx, u_idx][pair]
     if node_prox is not None:
         values = values * node_prox[entry]
+    if reach is not None:
+        values = values * (node_need[entry] <= reach[t_idx[pair]])
     n_t = len(best_of_combo)
-    best = np.zeros(len(city) * n_t, np.float32)
+    best = np.zeros(n_cells * n_t, np.float32)
     np.maximum.at(best, node_rows[entry] * n_t + t_idx[pair], values)
     # Objects vary fastest, as in the dense gather's result: the weighted sum over
     # objects then adds in the same order, to the last bit.
-    return best.reshape(len(city), n_t).T
+    return best.reshape(n_cells, n_t).T
 
 
 def _top_nodes(F: np.ndarray, m: int) -> np.ndarray:

@@ -29,6 +29,7 @@ from gotpr.retrieval.context import QueryContext
 from gotpr.retrieval.match import (
     MatchParams,
     credit_key,
+    match_layout,
     match_scores,
     matched_nodes,
     object_credits,
@@ -166,10 +167,9 @@ class Retriever:
         ``bm25``/``bm25_dir`` indexes, and per text label its lexical row (the first
         time a label is seen).
         """
-        p = self.params
-        prox = (self.city.proximity(p.close_m, p.far_m, p.far_credit)
-                if p.far_credit < 1.0 else None)
-        self.city.combo_nodes(p.max_nodes, prox)
+        for ring in (False, True) if self.params.ring_m is not None else (False,):
+            layout, prox = match_layout(self.city, self.params, ring=ring)
+            layout.combo_nodes(prox, len(self.city.term_combos()[0]))
         if self.hybrid.lexical_weight:
             self.bm25_terms()
         if self.hybrid.name_free_vector_weight is not None:

@@ -14,6 +14,7 @@ import pandas as pd
 
 from gotpr.scene.geometry import NEXT_TO_MAP_M, direction
 from gotpr.scene.graph import OBSERVER_LABEL, SceneGraph
+from gotpr.scene.layout import Layout, own_layout, ring_layout
 from gotpr.store import warehouse
 
 #: The learned model and GED see a cell's nearest objects only (node ids are ordered by
@@ -65,9 +66,8 @@ class CityGraphs:
     term_df: np.ndarray
     term_is_name: np.ndarray | None = None
     _combos: tuple | None = field(default=None, repr=False)
-    _combo_nodes: dict = field(default_factory=dict, repr=False)
+    _layouts: dict = field(default_factory=dict, repr=False)
     _edge_groups: dict | None = field(default=None, repr=False)
-    _proximity: dict = field(default_factory=dict, repr=False)
 
     @classmethod
     def from_tables(cls, city: str, cells: pd.DataFrame, nodes: pd.DataFrame,
@@ -134,45 +134,35 @@ class CityGraphs:
                             self._combos[1].reshape(self.term_idx.shape[:2]))
         return self._combos
 
-    def combo_nodes(self, max_nodes: int | None, prox: np.ndarray | None = None
-                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
-        """The real nodes among each cell's first ``max_nodes``, grouped by descriptor set.
+    def layout(self, max_nodes: int | None, ring_m: float | None = None,
+               inner_m: float = 50.0) -> Layout:
+        """What each cell is matched on (:mod:`gotpr.scene.layout`): its first
+        ``max_nodes`` nodes, and with ``ring_m`` the things of other cells' scenes between
+        ``inner_m`` and ``ring_m`` from its point (up to ``max_nodes`` columns in all).
+        Cached per arguments."""
+        key = (max_nodes, ring_m, inner_m if ring_m is not None else None)
+        if key not in self._layouts:
+            combo_of = self.term_combos()[1]
+            real = self.term_idx[:, :, 0] >= 0
+            if ring_m is None:
+                made = own_layout(combo_of, self.pos, real, max_nodes)
+            else:
+                made = ring_layout(combo_of, self.pos, real, self.lat, self.lon,
+                                   self._elements(), max_nodes=max_nodes, inner_m=inner_m,
+                                   outer_m=ring_m)
+            self._layouts[key] = made
+        return self._layouts[key]
 
-        Returns ``(indptr, rows, prox_of_node)``: the nodes of set ``u`` (see
-        :meth:`term_combos`) are ``rows[indptr[u]:indptr[u + 1]]`` (their cell rows) and
-        ``prox_of_node`` the matching entries of ``prox`` (the ``(n_cells, max_nodes)``
-        :meth:`proximity`, or None). The sparse side of :func:`gotpr.retrieval.match.
-        match_scores`: a query label matches ~3 % of nodes, so it visits those only.
-        Cached per ``max_nodes`` (and ``prox`` object).
-        """
-        combos, combo_of = self.term_combos()
-        w = combo_of.shape[1] if max_nodes is None else min(max_nodes, combo_of.shape[1])
-        key = (w, id(prox))
-        cached = self._combo_nodes.get(key)
-        if cached is None or cached[0] is not prox:
-            # A node without any descriptor (pads) sits in the set of -1 only; it never matches.
-            real = self.term_idx[:, :w, 0] >= 0
-            r, c = np.nonzero(real)
-            u = combo_of[:, :w][r, c]
-            order = np.argsort(u, kind="stable")
-            indptr = np.zeros(len(combos) + 1, np.int64)
-            np.cumsum(np.bincount(u, minlength=len(combos)), out=indptr[1:])
-            node_prox = None if prox is None else prox[:, :w][r, c][order]
-            cached = (prox, (indptr, r[order].astype(np.int64), node_prox))
-            self._combo_nodes[key] = cached
-        return cached[1]
-
-    def proximity(self, close_m: float, far_m: float, far_credit: float) -> np.ndarray:
-        """``(n_cells, max_nodes)`` credit factor of each node's distance from its cell point.
-
-        1 within ``close_m``, falling linearly to ``far_credit`` at ``far_m``; cached.
-        """
-        key = (close_m, far_m, far_credit)
-        if key not in self._proximity:
-            r = np.linalg.norm(self.pos, axis=2)
-            ramp = np.clip((r - close_m) / max(far_m - close_m, 1e-6), 0.0, 1.0)
-            self._proximity[key] = (1.0 - (1.0 - far_credit) * ramp).astype(np.float32)
-        return self._proximity[key]
+    def _elements(self) -> np.ndarray | None:
+        """``(n_cells, max_nodes)`` one id per map element (the same where cells share a
+        feature), -1 pads; None without ``osm_type, osm_id`` columns."""
+        if not {"osm_type", "osm_id"} <= set(self.nodes.columns):
+            return None
+        out = np.full(self.label_idx.shape, -1, np.int64)
+        rows = self.row_of(self.nodes["cell_id"].to_numpy())
+        out[rows, self.nodes["node_id"].to_numpy()] = self.nodes.groupby(
+            ["osm_type", "osm_id"], sort=False).ngroup().to_numpy()
+        return out
 
     def graph(self, row: int, with_observer: bool = True,
               max_nodes: int | None = _MODEL_MAX_NODES, *,

@@ -128,6 +128,7 @@ CELLS = {
     2: (400.0, [(4, "tree", 0.0, 5.0), (5, "bench", 3.0, 3.0)]),
 }
 RING = MatchParams(ring_m=RING_M, ring_credit=0.6, ring_slack_m=30.0)
+OWN = MatchParams(ring_m=None)
 
 
 def _said(metres):
@@ -141,7 +142,7 @@ def _said(metres):
 def test_a_stated_distance_reaches_into_the_ring_and_nothing_else_does():
     city = _cells(CELLS)
     far = _said(55.0)
-    plain = match_scores(far, city, exact_similarity, params=MatchParams())
+    plain = match_scores(far, city, exact_similarity, params=OWN)
     ring = match_scores(far, city, exact_similarity, params=RING)
     assert plain[1] < plain[0]  # cell 1 cannot see the bus stop in its own scene
     assert ring[1] > plain[1] and ring[1] > ring[2]
@@ -151,7 +152,7 @@ def test_a_stated_distance_reaches_into_the_ring_and_nothing_else_does():
         g = _said(metres)
         assert object_reach(g, [0, 1], RING) is None
         assert np.array_equal(match_scores(g, city, exact_similarity, params=RING),
-                              match_scores(g, city, exact_similarity, params=MatchParams()))
+                              match_scores(g, city, exact_similarity, params=OWN))
 
 
 def test_ring_credit_falls_with_distance_and_the_sparse_form_equals_the_dense():

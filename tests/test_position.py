@@ -161,3 +161,43 @@ def test_best_of_groups_and_distinct_places():
     xy = np.array([[0.0, 0.0], [10.0, 0.0], [30.0, 0.0], [60.0, 0.0], [90.0, 0.0]])
     assert _distinct(xy, 5, 30.0).tolist() == [0, 2, 3, 4]
     assert _distinct(xy, 2, 30.0).tolist() == [0, 2]
+
+
+def test_refinement_candidates_reach_into_the_ring_only_for_a_stated_distance(scene):
+    """A thing beyond a cell's scene is a candidate of the lattice around that cell when
+    the text gives it a distance that reaches it, and not otherwise (real Krems map)."""
+    from gotpr.position.refine import PositionModel, RefineParams
+    from gotpr.retrieval.ged import exact_similarity
+    from gotpr.retrieval.match import object_credits, object_reach
+    from gotpr.scene.citygraphs import CityGraphs
+
+    city = CityGraphs.load(CITY, scene)
+    model = PositionModel.load(city, scene)
+    params = MatchParams()
+    lay = city.layout(params.max_nodes, params.ring_m, params.far_m)
+    width = city.label_idx.shape[1]
+    found = None
+    for row in range(len(city)):
+        own = {city.labels[i] for i in city.label_idx[row] if i >= 0}
+        for col in range(lay.own[row], lay.width):
+            src = lay.source[row, col]
+            label = city.labels[city.label_idx.ravel()[src]] if src >= 0 else None
+            if label and label not in own and 55.0 < lay.need[row, col] < 80.0:
+                found = row, col, label
+                break
+        if found:
+            break
+    assert found, "no cell sees a thing of its own kind only beyond its scene"
+    row, col, label = found
+    elem = model.elem_of.ravel()[lay.source[row, col]]
+    assert elem >= 0 and lay.source[row, col] // width != row
+
+    def candidates(distance):
+        text = SceneGraph([label, "observer"], edges=[(0, 1, "north")], observer=1,
+                          distances={} if distance is None else {0: distance})
+        objects, _, best_of_combo = object_credits(text, city, exact_similarity, params)
+        return model.candidates(best_of_combo, np.array([row]), params, RefineParams(),
+                                object_reach(text, objects, params)).elems
+
+    assert elem in candidates(float(lay.need[row, col]) - 10.0)
+    assert elem not in candidates(None) and elem not in candidates(10.0)

@@ -63,12 +63,12 @@ class MatchParams:
     # credit falling on from ``far_credit`` to ``ring_credit`` at ``ring_m``: a spot
     # lies up to half a cell diagonal from its cell point, so a thing named 45 m off
     # can lie 80 m from it. None: a cell is matched on its own scene only.
-    ring_m: float | None = None
-    ring_credit: float = 0.6
+    ring_m: float | None = 90.0
+    ring_credit: float = 0.8
     # An object reaches into the ring only as far as its stated distance plus this; an
     # object without one, never: things named without a distance are near, and a ring
     # for every object makes neighbouring cells alike.
-    ring_slack_m: float = 30.0
+    ring_slack_m: float = 25.0
 
 
 def _relation_credit(d: np.ndarray, relation, params: MatchParams,

@@ -160,7 +160,8 @@ class Retriever:
     def prepare(self) -> Retriever:
         """Build now what the first ``hybrid`` query would build lazily; returns self.
 
-        The descriptor sets and their node lists of the structured match, the node
+        The descriptor sets and their node lists of the structured match (its own
+        scenes' layout and, with ``MatchParams.ring_m``, the ring layout), the node
         proximity credits, the BM25 index over node descriptors, and a first call
         through the embedder and the index (their first call allocates): paid at load,
         so that a one-off query costs what a warm one does. Still lazy: the

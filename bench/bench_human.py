@@ -5,8 +5,10 @@ index, then ranks every hand-written description of that region with each method
 prints R@1/5/10 for named and name-free descriptions, ``tune`` and ``check`` halves,
 with per-method latency beside parse alone (measured in the same run). ``--set`` picks
 the clean set (written with care), the hurried one (typed as on a phone, issue 21), the
-held-out one (``more``: careful, at new spots, ``bench/data/human_more``), ``both``
-(clean and hurried side by side, the default; a ``set`` column) or ``all`` three. Then
+held-out one (``more``: careful, at new spots, ``bench/data/human_more``), the one kept
+for the final measurement (``fresh``: careful and hurried, ``bench/data/human_fresh``),
+``both`` (clean and hurried side by side, the default; a ``set`` column), ``all`` (clean,
+hurried and more, as before ``fresh`` existed) or ``every`` (all four). Then
 answers each description as ``gotpr locate`` does and prints the top answer's error
 (within 10/25/40 m, median), any of the top 5 within 25 m and the confidence's
 calibration (ECE, accuracy and coverage at >= 0.8) beside the cell-centre figures (the
@@ -15,16 +17,21 @@ before), per set.
 (truthfully and with 10 % wrong answers; :mod:`gotpr.evaluate.ask`) and prints success
 within 25 m and R@1 within 40 m after 0..N answers and the mean number asked.
 ``--fit-confidence`` fits the calibrator on the ``tune`` rows of the sets run (clean and
-hurried by default: :func:`gotpr.position.calibration.fit_ridge`, a ridge logistic
-regression on the refinement's fixed summaries whose penalty is chosen by repeated
-cross-validation on them alone; ``--select-features`` for the older forward selection,
+hurried by default, ``--set all`` for all three:
+:func:`gotpr.position.calibration.fit_grouped`, a ridge logistic regression on the
+refinement's fixed summaries whose penalty and Platt recalibration are chosen by
+leave-one-city-out predictions on those rows alone; ``--random-folds`` for
+:func:`~gotpr.position.calibration.fit_ridge`, the penalty by random folds;
+``--select-features`` for the older forward selection,
 :func:`~gotpr.position.calibration.fit_selected`) and writes ``models/confidence.json``
-with its figures per set and split; otherwise the committed one scores the confidence.
+with its figures per set and split and its provenance (the rows' ids, the code's commit,
+the warehouse); otherwise the committed one scores the confidence.
 The calibration block prints, per set and split, ECE (10 equal-width bins), equal-mass
 ECE, Brier score and log loss beside what a perfectly calibrated confidence with the
 same values scores on as many rows (mean and 90th percentile of 2000 draws).
 Tables are written to ``<warehouse>/parquet/bench_human_*``, the reliability diagram
-to ``<warehouse>/artifacts/all/bench_human_reliability.png``.
+to ``<warehouse>/artifacts/all/bench_human_reliability.png`` (with several sets also
+``bench_human_reliability_pooled.png``, all of them).
 
     .venv/bin/python bench/bench_human.py [--regions krems helsinki] [--skip-build]
         [--split tune] [--set hurried] [--methods hybrid bm25] [--show-misses]
@@ -44,9 +51,13 @@ import numpy as np
 import pandas as pd
 
 DEFAULT_METHODS = ["hybrid", "match", "rerank", "bm25", "bm25_dir"]
-#: ``--set`` names that stand for several sets. ``both`` keeps its meaning from before the
-#: held-out set existed, so figures quoted with it stay comparable.
-SET_CHOICES = {"both": ["clean", "hurried"], "all": ["clean", "hurried", "more"]}
+#: ``--set`` names that stand for several sets. ``both`` and ``all`` keep their meanings
+#: from before the held-out sets existed, so figures quoted with them stay comparable;
+#: ``every`` adds the final-measurement set ``fresh``.
+SET_CHOICES = {"both": ["clean", "hurried"], "all": ["clean", "hurried", "more"],
+               "every": ["clean", "hurried", "more", "fresh"]}
+#: The set kept for the final measurement: nothing is fitted or diagnosed on it.
+FINAL_SET = "fresh"
 
 
 def _set_names(which: str) -> list[str]:
@@ -58,10 +69,11 @@ def main() -> None:
     ap.add_argument("--regions", nargs="*", default=None)
     ap.add_argument("--methods", nargs="*", default=DEFAULT_METHODS)
     ap.add_argument("--split", choices=["tune", "check", "both"], default="both")
-    ap.add_argument("--set", dest="which", choices=[*SET_CHOICES, "clean", "hurried", "more"],
+    ap.add_argument("--set", dest="which",
+                    choices=[*SET_CHOICES, "clean", "hurried", "more", FINAL_SET],
                     default=None, help="which hand-written set: both = clean + hurried "
                                        "(the default; with --ask-only, clean), all = "
-                                       "clean + hurried + more")
+                                       "clean + hurried + more, every = all + fresh")
     ap.add_argument("--skip-build", action="store_true", help="reuse built dev cities")
     ap.add_argument("--show-misses", metavar="METHOD", default=None,
                     help="print each description METHOD missed at R@1, with its parse "
@@ -72,6 +84,9 @@ def main() -> None:
     ap.add_argument("--select-features", action="store_true",
                     help="with --fit-confidence: choose the features by forward selection "
                          "(the older procedure) instead of the fixed ones")
+    ap.add_argument("--random-folds", action="store_true",
+                    help="with --fit-confidence: choose the ridge penalty by random folds "
+                         "(fit_ridge, the procedure before) instead of by city")
     ap.add_argument("--ask", type=int, default=None, metavar="N",
                     help="simulated caller answering up to N questions per description")
     ap.add_argument("--ask-only", action="store_true",
@@ -87,6 +102,9 @@ def main() -> None:
     if args.fit_confidence and args.which == "more":
         ap.error("--fit-confidence fits on the tune rows of clean and hurried (--set both) "
                  "or of all three sets (--set all), not of the held-out set alone")
+    if FINAL_SET in _set_names(args.which) and (args.fit_confidence or args.show_misses):
+        ap.error(f"--fit-confidence and --show-misses are not run on the {FINAL_SET} set "
+                 "(kept for the final measurement); use --set all")
     os.environ.setdefault("HF_HUB_OFFLINE", "1")
     os.environ.setdefault("GOTPR_WAREHOUSE", str(Path(tempfile.gettempdir()) / "gotpr_human_wh"))
     from gotpr.evaluate import human, positions
@@ -155,7 +173,7 @@ def main() -> None:
                                atol=1e-3), "asset and bench disagree"
     per_position = pd.concat(per_position, ignore_index=True)
     calibrator = _calibrator(per_position, positions, fit=args.fit_confidence,
-                             select=args.select_features)
+                             select=args.select_features, random_folds=args.random_folds)
     if calibrator is not None:
         per_position = positions.with_confidence(per_position, calibrator)
     position_table = pd.concat(
@@ -199,6 +217,11 @@ def main() -> None:
                               warehouse.artifact_dir("all") / f"{stem}.png",
                               title="dev set" if first == "clean" else f"{first} set")
         print(f"reliability diagram: {png}")
+        if len(names) > 1:
+            png = reliability_png(per_position, warehouse.artifact_dir("all")
+                                  / "bench_human_reliability_pooled.png",
+                                  title="sets pooled")
+            print(f"reliability diagram, the sets pooled: {png}")
 
 
 def _ask_only(args) -> None:
@@ -272,13 +295,15 @@ def _calibration_text(per_position: pd.DataFrame) -> str:
     return pd.DataFrame(rows).to_string(index=False)
 
 
-def _calibrator(per_position: pd.DataFrame, positions, *, fit: bool, select: bool = False):
-    """Fit on the tune rows of every set run (clean and hurried) and write
-    models/confidence.json, or load the committed one."""
+def _calibrator(per_position: pd.DataFrame, positions, *, fit: bool, select: bool = False,
+                random_folds: bool = False):
+    """Fit on the tune rows of every set run and write models/confidence.json, or load
+    the committed one."""
     from gotpr.evaluate.human import SETS
     from gotpr.position.calibration import (
         Calibrator,
         default_path,
+        fit_grouped,
         fit_ridge,
         fit_selected,
         log_candidates,
@@ -287,19 +312,21 @@ def _calibrator(per_position: pd.DataFrame, positions, *, fit: bool, select: boo
     if not fit:
         return Calibrator.load() if default_path().is_file() else None
     tune = per_position[per_position["split"] == "tune"]
-    rows = positions.feature_rows(tune)
+    rows = positions.feature_rows(tune, keys=("set", "region", "id"))
     sets = list(dict.fromkeys(per_position["set"]))
     info = {
         "set": ", ".join(f"bench/data/{SETS[name]}" for name in sets), "split": "tune",
         "method": "hybrid",
-        "rows_per_set": {name: int(len(positions.feature_rows(tune[tune["set"] == name])))
-                         for name in sets},
-        "command": " ".join(["bench/bench_human.py", *sys.argv[1:]])}
+        "rows_per_set": {name: sum(r["set"] == name for r in rows) for name in sets},
+        "command": " ".join(["bench/bench_human.py", *sys.argv[1:]]),
+        **_provenance(rows)}
     if select:
         raw = sorted(rows[0]["features"])
         cal = fit_selected(rows, raw + log_candidates(rows, raw), info=info)
-    else:
+    elif random_folds:
         cal = fit_ridge(rows, info=info)
+    else:
+        cal = fit_grouped(rows, [r["region"] for r in rows], info=info)
     scored = positions.with_confidence(per_position, cal)
     figures = {}
     for name, group in [*scored.groupby("set", sort=False), ("both", scored)]:
@@ -314,6 +341,29 @@ def _calibrator(per_position: pd.DataFrame, positions, *, fit: bool, select: boo
     print(f"fitted the confidence on {len(rows)} tune rows ({', '.join(sets)}) with "
           f"{', '.join(cal.features)}, l2 {cal.info['l2']}: {path}")
     return cal
+
+
+def _provenance(rows) -> dict:
+    """Which rows, which code and which warehouse a fit came from (for the file)."""
+    import subprocess
+    from datetime import UTC, datetime
+
+    def git(*cmd):
+        try:
+            return subprocess.run(["git", *cmd], capture_output=True, text=True, check=True,
+                                  cwd=Path(__file__).resolve().parent).stdout.strip()
+        except (OSError, subprocess.CalledProcessError):
+            return ""
+
+    ids: dict[str, list[str]] = {}
+    for r in rows:
+        ids.setdefault(r["set"], []).append(str(r["id"]))
+    commit = git("rev-parse", "HEAD")
+    dirty = bool(git("status", "--porcelain", "--untracked-files=no"))
+    return {"rows": {k: sorted(v) for k, v in ids.items()},
+            "code": commit + (" (with uncommitted changes)" if dirty else ""),
+            "warehouse": os.environ.get("GOTPR_WAREHOUSE", ""),
+            "fitted_at": datetime.now(UTC).strftime("%Y-%m-%d %H:%M UTC")}
 
 
 def _materialize_asset(city: str, cities_path: Path) -> None:

@@ -60,6 +60,21 @@ def terms(tags):
     ({"highway": "cycleway"}, {"bike path", "cycle path"}),
     ({"highway": "footway", "surface": "fine_gravel"}, {"footpath", "path", "gravel path"}),
     ({"highway": "track", "surface": "grass"}, {"farm track", "grass track", "grassy track"}),
+    # everyday words of name-free text (issue 16, freetext)
+    ({"highway": "unclassified"}, {"road", "lane"}),
+    ({"highway": "living_street", "name": "Ledergasse"}, {"Ledergasse", "street", "lane"}),
+    ({"highway": "service", "service": "alley"}, {"service road", "alley", "lane"}),
+    ({"highway": "secondary", "cycleway:right": "lane"}, {"main road", "bike lane",
+                                                           "cycle lane"}),
+    ({"amenity": "fast_food"}, {"fast food", "takeaway"}),
+    ({"amenity": "parking", "parking": "multi-storey"}, {"parking garage",
+                                                         "multi-storey car park"}),
+    ({"landuse": "railway", "name": "Bahnhof Krems"}, {"railway", "rail yard"}),
+    ({"leisure": "sports_centre"}, {"sports centre", "sports hall"}),
+    ({"leisure": "miniature_golf"}, {"miniature golf", "minigolf"}),
+    ({"highway": "street_lamp"}, {"street lamp", "lamp post"}),
+    ({"highway": "residential", "oneway": "yes", "name": "Fabrikweg"},
+     {"Fabrikweg", "street", "one-way street"}),
 ])
 def test_element_terms_keep_every_name_and_kind(tags, expected):
     assert expected <= terms(tags)

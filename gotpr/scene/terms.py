@@ -36,7 +36,7 @@ from gotpr import settings
 
 #: Bumped with every change to what :func:`element_terms` reads: the Dagster code version
 #: of ``scene_node_terms``, so a refresh of an unchanged city still rebuilds its terms.
-TERMS_VERSION = "6"
+TERMS_VERSION = "7"
 
 _NAME_KEYS = ("name", "name:en", "alt_name", "short_name", "official_name", "old_name",
              "int_name", "loc_name")
@@ -48,8 +48,8 @@ _EVERYDAY = {
     ("highway", "primary"): ("main road", "street"),
     ("highway", "secondary"): ("main road", "street"),
     ("highway", "tertiary"): ("street", "road"),
-    ("highway", "unclassified"): ("road",),
-    ("highway", "living_street"): ("street",),
+    ("highway", "unclassified"): ("road", "lane"),
+    ("highway", "living_street"): ("street", "lane"),
     ("highway", "trunk"): ("main road",),
     ("highway", "service"): ("service road", "driveway"),
     ("highway", "pedestrian"): ("pedestrian street", "pedestrian zone", "square"),
@@ -66,7 +66,7 @@ _EVERYDAY = {
     ("highway", "track"): ("dirt track", "farm track"),
     ("highway", "crossing"): ("crosswalk", "pedestrian crossing"),
     ("highway", "traffic_signals"): ("traffic lights",),
-    ("highway", "street_lamp"): ("street lamp",),
+    ("highway", "street_lamp"): ("street lamp", "lamp post"),
     ("highway", "bus_stop"): ("bus stop",),
     ("railway", "tram_stop"): ("tram stop",),
     ("railway", "station"): ("train station",),
@@ -74,7 +74,7 @@ _EVERYDAY = {
     ("railway", "rail"): ("railway tracks", "railway line", "train tracks"),
     ("public_transport", "platform"): ("stop", "platform"),
     ("public_transport", "stop_position"): ("stop",),
-    ("amenity", "fast_food"): ("fast food", "snack bar"),
+    ("amenity", "fast_food"): ("fast food", "snack bar", "takeaway"),
     ("amenity", "cafe"): ("cafe", "coffee shop"),
     ("amenity", "pub"): ("pub", "bar"),
     ("amenity", "bar"): ("bar",),
@@ -128,7 +128,7 @@ _EVERYDAY = {
     ("landuse", "orchard"): ("orchard",),
     ("landuse", "vineyard"): ("vineyard",),
     ("landuse", "allotments"): ("allotment gardens",),
-    ("landuse", "railway"): ("railway",),
+    ("landuse", "railway"): ("railway", "railway land", "rail yard"),
     ("landuse", "military"): ("military area", "army grounds"),
     ("natural", "wood"): ("woods", "forest"),
     ("natural", "tree"): ("tree",),
@@ -146,7 +146,8 @@ _EVERYDAY = {
     ("leisure", "playground"): ("playground",),
     ("leisure", "garden"): ("garden",),
     ("leisure", "pitch"): ("sports field", "pitch"),
-    ("leisure", "sports_centre"): ("sports centre", "gym"),
+    ("leisure", "sports_centre"): ("sports centre", "sports hall", "gym"),
+    ("leisure", "miniature_golf"): ("minigolf", "mini golf"),
     ("leisure", "fitness_centre"): ("gym", "fitness centre"),
     ("leisure", "swimming_pool"): ("swimming pool",),
     ("leisure", "stadium"): ("stadium",),
@@ -276,9 +277,13 @@ _SURFACE = {"gravel": ("gravel",), "fine_gravel": ("gravel",), "compacted": ("gr
             "dirt": ("dirt",), "earth": ("dirt",), "ground": ("dirt",), "mud": ("dirt",),
             "sand": ("sandy",), "cobblestone": ("cobbled",), "sett": ("cobbled",),
             "unpaved": ("unpaved",)}
+#: Highways people drive on (their one-way streets).
+_ROADS = {"primary", "secondary", "tertiary", "unclassified", "residential", "living_street",
+          "service"}
 _EATERY = {"restaurant", "fast_food", "cafe", "pub", "bar", "ice_cream"}
-_PARKING = {"multi-storey": "parking garage", "underground": "underground car park",
-            "surface": "car park", "rooftop": "parking deck"}
+_PARKING = {"multi-storey": ("parking garage", "multi-storey car park"),
+            "underground": ("underground car park",), "surface": ("car park",),
+            "rooftop": ("parking deck",)}
 
 
 def _words(value: str) -> str:
@@ -363,8 +368,21 @@ def element_terms(tags: dict) -> list[tuple[str, str]]:
             tags.get("bicycle"), tags.get("cycleway")):
         add("cycle path", "detail")
         add("bike path", "detail")
+    # A road with a lane painted for bicycles: "the main road and its bike lane".
+    if tags.get("highway") and "lane" in (tags.get("cycleway"), tags.get("cycleway:right"),
+                                          tags.get("cycleway:left"), tags.get("cycleway:both")):
+        add("bike lane", "detail")
+        add("cycle lane", "detail")
+    # A one-way road is what people call a one-way street.
+    if tags.get("highway") in _ROADS and tags.get("oneway") in ("yes", "-1"):
+        add("one-way street", "detail")
+    # A service way that is an alley is a lane to the people who walk it.
+    if tags.get("highway") == "service" and tags.get("service") == "alley":
+        add("alley", "detail")
+        add("lane", "detail")
     if amenity == "parking" and tags.get("parking") in _PARKING:
-        add(_PARKING[tags["parking"]], "detail")
+        for word in _PARKING[tags["parking"]]:
+            add(word, "detail")
     return list(out.values())
 
 

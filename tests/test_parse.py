@@ -551,6 +551,8 @@ def test_german_name_prepositions(nlp, text, labels):
     ("The bakery is just north of me, a church a bit further east.",
      {"bakery": 12.0, "church": 45.0}),
     ("Right next to me is a bench.", {"bench": 10.0}),
+    ("A bus shelter further off to the southwest.", {"bus shelter": 45.0}),
+    ("Another little street further down to the southeast.", {"street": 45.0}),
     ("A bank a few doors down to the south of me.", {"bank": 32.0}),
     ("The cafe is north of the bank.", {}),  # only distances from the speaker are kept
 ])

@@ -158,13 +158,20 @@ def _distance_of(rel: Rel, ground_end: int, distances, doc, low: list[str]) -> f
     # "right next to", "a bit further east") say roughly how far.
     words = set(low[rel.start:rel.end])
     i = rel.start - 1
-    while i >= 0 and (low[i] in HEDGES or low[i] in DEGREE_HINTS):
+    # "further off to the southwest", "further down to the south": the adverb of the
+    # degree word stands between it and the direction
+    while i >= 0 and (low[i] in HEDGES or low[i] in DEGREE_HINTS
+                      or (low[i] in _DEGREE_ADVERBS and i > 0 and low[i - 1] in DEGREE_HINTS)):
         words.add(low[i])
         i -= 1
     for hint, metres in DEGREE_HINTS.items():
         if hint in words:
             return metres
     return None
+
+
+#: Adverbs that follow a degree word before its direction ("further off", "further down").
+_DEGREE_ADVERBS = {"off", "away", "out", "down", "up", "along", "on", "over"}
 
 
 def _only_filler(doc, low: list[str], start: int, end: int) -> bool:

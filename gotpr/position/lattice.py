@@ -64,6 +64,11 @@ class LatticeParams:
     #: Direction credits are raised to this power: within a cell the match's soft
     #: cosine hardly tells two spots 10 m apart; a sharper one does.
     direction_power: float = 4.0
+    #: People give directions on a compass rose of eight: an object within this many
+    #: degrees of the stated direction fits it fully (the cosine is scaled to reach 1
+    #: there before the power), so the lattice does not prefer the one point from which
+    #: every object lies exactly on a compass point.
+    direction_slack_deg: float = 15.0
 
 
 @dataclass
@@ -223,6 +228,30 @@ def view(points: np.ndarray, geo: CityGeometry, elems: np.ndarray,
     return View(dist, east, north)
 
 
+def join_lines(seen: View, group: np.ndarray) -> View:
+    """``seen`` with each group of candidates seen as one object: every member at the
+    group's nearest part (its distance and offset), in place.
+
+    ``group`` ``(E,)`` numbers the candidates that are pieces of one named line (a street
+    or a river mapped as several ways; -1: a candidate of its own). A street is where
+    its nearest stretch is: "the street is just southwest" is about that stretch, not
+    about another way of the same street that happens to lie southwest.
+    """
+    group = np.asarray(group)
+    if not len(group) or group.max() < 0:
+        return seen
+    ids, counts = np.unique(group[group >= 0], return_counts=True)
+    for g in ids[counts > 1]:
+        cols = np.flatnonzero(group == g)
+        d = seen.dist[:, cols]
+        near = cols[d.argmin(axis=1)]
+        at = np.arange(d.shape[0])
+        seen.dist[:, cols] = d.min(axis=1)[:, None]
+        seen.east[:, cols] = seen.east[at, near][:, None]
+        seen.north[:, cols] = seen.north[at, near][:, None]
+    return seen
+
+
 def _kept_segments(points: np.ndarray, geo: CityGeometry, elems: np.ndarray,
                    params: LatticeParams) -> tuple[np.ndarray, np.ndarray]:
     """The segments of ``elems`` a lattice pass looks at, and each one's element (an
@@ -361,8 +390,17 @@ def _observer_credit(east: np.ndarray, north: np.ndarray, dist: np.ndarray, rela
     cos += north * uy
     cos /= np.maximum(dist, 1e-6)
     np.clip(cos, 0.0, 1.0, out=cos)
-    c = np.where(dist < 1.0, np.float32(0.5), cos)
+    c = np.where(dist < 1.0, np.float32(0.5), _slack(cos, params))
     return _power(c, params.direction_power)
+
+
+def _slack(cos: np.ndarray, params: LatticeParams) -> np.ndarray:
+    """Direction cosines in [0, 1] with those within ``direction_slack_deg`` of the stated
+    direction raised to 1 (the rest scaled alike)."""
+    if not params.direction_slack_deg:
+        return cos
+    top = np.float32(np.cos(np.radians(params.direction_slack_deg)))
+    return np.minimum(cos / top, np.float32(1.0))
 
 
 def _stated_distance_credit(dist: np.ndarray, metres: float, match: MatchParams) -> np.ndarray:
@@ -382,9 +420,15 @@ def _power(c: np.ndarray, power: float) -> np.ndarray:
 
 
 def _credit(d: np.ndarray, relation, match: MatchParams, params: LatticeParams) -> np.ndarray:
-    """The match's relation credit, directions sharpened by ``direction_power``."""
-    c = _relation_credit(d, relation, match)
-    return c if relation == "near" else _power(c, params.direction_power)
+    """The match's relation credit, directions given ``direction_slack_deg`` and sharpened
+    by ``direction_power``."""
+    if relation == "near" or (isinstance(relation, str) and relation not in UNIT):
+        return _relation_credit(d, relation, match)
+    length = np.linalg.norm(d, axis=-1)
+    u = np.asarray(UNIT[relation] if isinstance(relation, str) else relation, np.float32)
+    cos = np.clip((d @ u) / np.maximum(length, 1e-6), 0.0, 1.0)
+    c = np.where(length < 1.0, np.float32(0.5), _slack(cos, params))
+    return _power(c, params.direction_power)
 
 
 def _top(f: np.ndarray, m: int) -> tuple[np.ndarray, np.ndarray]:

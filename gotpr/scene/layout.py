@@ -146,30 +146,17 @@ def ring_layout(combo_of: np.ndarray, pos: np.ndarray, real: np.ndarray, lat: np
         np.radians(lon - lon0) * EARTH_RADIUS_M * np.cos(np.radians(lat0)),
         np.radians(lat - lat0) * EARTH_RADIUS_M])
     rows, cols = np.nonzero(real & (element >= 0))
+    if not len(rows):
+        return base
     xy = centre[rows] + pos[rows, cols].astype(np.float64)
     elem = element[rows, cols]
-    cell, sample = _pairs_within(centre, xy, outer_m)
-    d = np.hypot(*(xy[sample] - centre[cell]).T)
-    keep = (d > inner_m) & (d <= outer_m)
     # not a thing of the cell's own scene (any of its slots, past max_nodes too)
     n_elem = int(element.max()) + 1
     own_keys = np.unique(rows * n_elem + elem)
-    keys = cell * n_elem + elem[sample]
-    keep &= ~np.isin(keys, own_keys)
-    cell, sample, d, keys = cell[keep], sample[keep], d[keep], keys[keep]
-    # each element once per cell, at its nearest sample
-    order = np.lexsort((d, keys))
-    cell, sample, d, keys = cell[order], sample[order], d[order], keys[order]
-    first = np.r_[True, keys[1:] != keys[:-1]]
-    cell, sample, d = cell[first], sample[first], d[first]
-    # per cell nearest first, after its own columns, up to ``limit`` columns in all
-    order = np.lexsort((elem[sample], d, cell))
-    cell, sample, d = cell[order], sample[order], d[order]
-    sizes = np.bincount(cell, minlength=n)
-    rank = np.arange(len(cell)) - np.repeat(np.cumsum(sizes) - sizes, sizes)
-    col = base.own[cell] + rank
-    keep = col < limit
-    cell, sample, col = cell[keep], sample[keep], col[keep]
+    parts = [_ring_of(np.arange(start, min(start + _CELLS_PER_PASS, n)), centre, xy, elem,
+                      own_keys, n_elem, base.own, inner_m, outer_m, limit)
+             for start in range(0, n, _CELLS_PER_PASS)]
+    cell, sample, col, d = (np.concatenate([p[k] for p in parts]) for k in range(4))
     w = max(base.width, int(col.max()) + 1 if len(col) else 0)
     out_combo = np.zeros((n, w), combo_of.dtype)
     out_pos = np.zeros((n, w, 2), np.float32)
@@ -182,9 +169,41 @@ def ring_layout(combo_of: np.ndarray, pos: np.ndarray, real: np.ndarray, lat: np
     out_pos[cell, col] = (xy[sample] - centre[cell]).astype(np.float32)
     out_src[cell, col] = src_row * width + src_col
     need = np.zeros((n, w), np.float32)
-    need[cell, col] = d[keep]
+    need[cell, col] = d
     return Layout(combo_of=out_combo, pos=out_pos, source=out_src, own=base.own, need=need,
                   ring_m=float(outer_m))
+
+
+#: Cells whose ring candidates are gathered in one pass: bounds the pairs held at once
+#: (a dense city's cell sees a few thousand samples within the ring's buckets).
+_CELLS_PER_PASS = 2048
+
+
+def _ring_of(cells: np.ndarray, centre: np.ndarray, xy: np.ndarray, elem: np.ndarray,
+             own_keys: np.ndarray, n_elem: int, own: np.ndarray, inner_m: float,
+             outer_m: float, limit: int) -> tuple[np.ndarray, ...]:
+    """The ring columns of ``cells``: ``(cell, sample, col, dist)``, each element once
+    per cell at its nearest sample, nearest first after the cell's own columns, below
+    ``limit`` columns."""
+    local, sample = _pairs_within(centre[cells], xy, outer_m)
+    cell = cells[local]
+    d = np.hypot(*(xy[sample] - centre[cell]).T)
+    keys = cell * n_elem + elem[sample]
+    at = np.minimum(np.searchsorted(own_keys, keys), len(own_keys) - 1)
+    keep = (d > inner_m) & (d <= outer_m) & (own_keys[at] != keys)
+    cell, sample, d, keys = cell[keep], sample[keep], d[keep], keys[keep]
+    order = np.lexsort((d, keys))
+    cell, sample, d, keys = cell[order], sample[order], d[order], keys[order]
+    first = np.r_[True, keys[1:] != keys[:-1]]
+    cell, sample, d = cell[first], sample[first], d[first]
+    order = np.lexsort((elem[sample], d, cell))
+    cell, sample, d = cell[order], sample[order], d[order]
+    starts = np.r_[0, np.flatnonzero(cell[1:] != cell[:-1]) + 1]
+    sizes = np.diff(np.r_[starts, len(cell)])
+    rank = np.arange(len(cell)) - np.repeat(starts, sizes)
+    col = own[cell] + rank
+    keep = col < limit
+    return cell[keep], sample[keep], col[keep], d[keep]
 
 
 def _pairs_within(centre: np.ndarray, xy: np.ndarray, radius: float

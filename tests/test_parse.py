@@ -237,6 +237,14 @@ def test_relation_without_ground_is_from_the_speaker(nlp):
          {("pub", OBS, "near"), ("pub", OBS, "south"), ("bank", OBS, "east")}),
         ("There is a cafe to my north and to the east there is a church.",
          {("cafe", OBS, "north"), ("church", OBS, "east")}),
+        # the last of a ground's list with a phrase of its own starts a new item, with
+        # what "and" joins to it
+        ("There's a sports pitch across the river and woods up behind me to the south.",
+         {("sports pitch", "river", "near"), ("woods", OBS, "near"),
+          ("woods", OBS, "south")}),
+        ("At the bike racks by the station, tracks and platforms right southeast of me.",
+         {(OBS, "bike racks", "near"), (OBS, "station", "near"), ("tracks", OBS, "south"),
+          ("tracks", OBS, "east"), ("platforms", OBS, "south"), ("platforms", OBS, "east")}),
     ],
 )
 def test_human_shapes(nlp, text, edges):

@@ -219,6 +219,17 @@ def _ground(rel: Rel, c_units, all_units, doc, low, limit: int) -> tuple[list[Un
         # "past it, and a side street to the east": a pronoun ground takes no list.
         rest = [u for u in c_units if u.start >= first.end and u.start < limit]
         group += _conj_followers(first, rest, doc, low)
+        if rel.kind not in ("corner", "between") and len(group) > 1 \
+                and limit >= group[-1].end and (
+                    _only_filler(doc, low, group[-1].end, limit)
+                    or all(w in ("to", "the", "towards") for w in low[group[-1].end:limit])):
+            # "a pitch across the river and woods up behind me to the south": the last
+            # item has a phrase of its own right after it, so it starts a new item, with
+            # the items "and" joins to it ("by the station, tracks and platforms se of me")
+            cut = len(group) - 1
+            while cut > 1 and "," not in low[group[cut - 1].end:group[cut].start]:
+                cut -= 1
+            group = group[:cut]
     if rel.kind in ("corner", "between") or _slashed(first, c_units, low):
         # Two grounds, joined by "and" (or "/": "Bay / King"): in "between two main
         # roads, a car park to the southwest" the car park is the next item, not the

@@ -237,6 +237,14 @@ def test_relation_without_ground_is_from_the_speaker(nlp):
          {("pub", OBS, "near"), ("pub", OBS, "south"), ("bank", OBS, "east")}),
         ("There is a cafe to my north and to the east there is a church.",
          {("cafe", OBS, "north"), ("church", OBS, "east")}),
+        # the last of a ground's list with a phrase of its own starts a new item, with
+        # what "and" joins to it
+        ("There's a sports pitch across the river and woods up behind me to the south.",
+         {("sports pitch", "river", "near"), ("woods", OBS, "near"),
+          ("woods", OBS, "south")}),
+        ("At the bike racks by the station, tracks and platforms right southeast of me.",
+         {(OBS, "bike racks", "near"), (OBS, "station", "near"), ("tracks", OBS, "south"),
+          ("tracks", OBS, "east"), ("platforms", OBS, "south"), ("platforms", OBS, "east")}),
     ],
 )
 def test_human_shapes(nlp, text, edges):
@@ -554,6 +562,8 @@ def test_german_name_prepositions(nlp, text, labels):
     ("The bakery is just north of me, a church a bit further east.",
      {"bakery": 12.0, "church": 45.0}),
     ("Right next to me is a bench.", {"bench": 10.0}),
+    ("A bus shelter further off to the southwest.", {"bus shelter": 45.0}),
+    ("Another little street further down to the southeast.", {"street": 45.0}),
     ("A bank a few doors down to the south of me.", {"bank": 32.0}),
     ("The cafe is north of the bank.", {}),  # only distances from the speaker are kept
 ])

@@ -61,22 +61,25 @@ def test_a_yes_moves_a_near_miss_to_the_answered_thing_and_its_mass_up(questione
     # place 0 is 45 m east of the pharmacy (10 m east of the origin), place 1 far away
     spread, xy = _spread((55.0, 0.0), (200.0, 0.0))
     (a_lat, a_lon), (b_lat, b_lon) = _at(55.0, 0.0), _at(200.0, 0.0)
-    moved = relocate.relocate(questioner, [a_lat, b_lat], [a_lon, b_lon], spread,
-                              ["near|pharmacy"], [True])
+    moved = relocate.relocate(questioner, [a_lat, b_lat], [a_lon, b_lon],
+                              relocate.Reweighed.of(questioner, spread, ["near|pharmacy"],
+                                                    [True]))
     east = (moved.lon[0] - _at(0.0, 0.0)[1]) / (a_lon - _at(0.0, 0.0)[1]) * 55.0
     assert abs(east - 10.0) < 30.0  # now within about 30 m of the pharmacy
     assert moved.lat[1] == pytest.approx(b_lat) and moved.lon[1] == pytest.approx(b_lon)
     assert moved.mass[0] > 0.6 > moved.mass[1] > 0  # soft: the other place keeps some
     assert moved.alive.all() and moved.mass.sum() == pytest.approx(1.0)
     # a no changes nothing about a place that already answers no at its peak
-    stay = relocate.relocate(questioner, [a_lat, b_lat], [a_lon, b_lon], spread,
-                             ["near|pharmacy"], [False])
+    stay = relocate.relocate(questioner, [a_lat, b_lat], [a_lon, b_lon],
+                             relocate.Reweighed.of(questioner, spread, ["near|pharmacy"],
+                                                   [False]))
     assert stay.lat[0] == pytest.approx(a_lat) and stay.lon[0] == pytest.approx(a_lon)
     # the description's own preference holds against a weak pull: a peak far above its
     # lattice stays where it is
     firm = relocate.relocate(questioner, [a_lat, b_lat], [a_lon, b_lon],
-                             replace(spread, place_logit=np.array([10.0, 0.0])),
-                             ["near|pharmacy"], [True])
+                             relocate.Reweighed.of(
+                                 questioner, replace(spread, place_logit=np.array([10.0, 0.0])),
+                                 ["near|pharmacy"], [True]))
     assert firm.lat[0] == pytest.approx(a_lat) and firm.lon[0] == pytest.approx(a_lon)
 
 
@@ -85,8 +88,8 @@ def test_places_that_move_together_merge_and_keep_their_mass(questioner):
     spread, _ = _spread((45.0, 0.0), (-35.0, 0.0), (200.0, 0.0))
     spots = [_at(45.0, 0.0), _at(-35.0, 0.0), _at(200.0, 0.0)]
     lats, lons = [s[0] for s in spots], [s[1] for s in spots]
-    moved = relocate.relocate(questioner, lats, lons, spread,
-                              ["near|pharmacy"] * 2, [True, True])
+    moved = relocate.relocate(questioner, lats, lons, relocate.Reweighed.of(
+        questioner, spread, ["near|pharmacy"] * 2, [True, True]))
     assert moved.alive.sum() == 2 and moved.alive[2]
     assert moved.mass[~moved.alive].sum() == 0 and moved.mass.sum() == pytest.approx(1.0)
     # the merged place stands where the answers and the description favour most: within

@@ -30,6 +30,42 @@ MOVE_NATS = 0.2
 MERGE_AT_BEST = True
 
 
+@dataclass(frozen=True)
+class Reweighed:
+    """A spread and the answers' log-likelihood at each of its points, computed once for
+    everything that reads the lattice after the answers (the places' masses, the next
+    questions' yes shares).
+
+    ``keys`` and ``values`` are the answers with a yes or no (don't knows left out).
+    """
+
+    spread: Spread
+    keys: tuple[str, ...]
+    values: tuple[bool, ...]
+    error_rate: float
+    #: ``log P(answers | point)`` per lattice point (zeros without answers).
+    ll: np.ndarray
+
+    @classmethod
+    def of(cls, questioner: Questioner, spread: Spread, keys: Sequence[str],
+           values: Sequence[bool], *, error_rate: float = choose.ERROR_RATE) -> Reweighed:
+        keys, values = tuple(keys), tuple(values)
+        ll = log_likelihood(questioner, keys, values, spread.lat, spread.lon,
+                            softness=spread.step_m / 2.0, error_rate=error_rate)
+        return cls(spread=spread, keys=keys, values=values, error_rate=error_rate, ll=ll)
+
+    @property
+    def softness(self) -> float:
+        """How uncertain an answer at a lattice point is (metres): half the spacing, the
+        point standing for the square around it."""
+        return self.spread.step_m / 2.0
+
+    def at(self, questioner: Questioner, lats, lons) -> np.ndarray:
+        """The answers' log-likelihood at other positions, as uncertain as a point's."""
+        return log_likelihood(questioner, self.keys, self.values, lats, lons,
+                              softness=self.softness, error_rate=self.error_rate)
+
+
 @dataclass
 class Moved:
     """The places after the answers: position, mass (share of the lattice's), radius, and
@@ -59,11 +95,9 @@ def log_likelihood(questioner: Questioner, keys: Sequence[str], values: Sequence
     return out
 
 
-def relocate(questioner: Questioner, lats, lons, spread: Spread,
-             keys: Sequence[str], values: Sequence[bool], *,
-             error_rate: float = choose.ERROR_RATE) -> Moved:
-    """The places ``(lats, lons)`` (those of ``spread``, in its ``place_logit`` order)
-    after the answers ``values`` to ``keys``, over the lattice ``spread``.
+def relocate(questioner: Questioner, lats, lons, lattice: Reweighed) -> Moved:
+    """The places ``(lats, lons)`` (those of ``lattice.spread``, in its ``place_logit``
+    order) after the answers that re-weighed the lattice.
 
     A lattice point stands for the square around it, so its answers are uncertain by
     half the spacing (and so are the places' own points'). Each lattice point belongs to
@@ -73,16 +107,14 @@ def relocate(questioner: Questioner, lats, lons, spread: Spread,
     favour that point by more than the description does the peak (and by
     :data:`MOVE_NATS`).
     """
+    spread = lattice.spread
     plane = questioner.map.to_plane
     xy_c = plane(lats, lons)
     xy_p = plane(spread.lat, spread.lon)
     n = len(xy_c)
     owner = np.argmin(((xy_p[:, None, :] - xy_c[None, :, :]) ** 2).sum(axis=2), axis=1)
-    softness = spread.step_m / 2.0
-    ll_p = log_likelihood(questioner, keys, values, spread.lat, spread.lon,
-                          softness=softness, error_rate=error_rate)
-    ll_c = log_likelihood(questioner, keys, values, lats, lons, softness=softness,
-                          error_rate=error_rate)
+    ll_p = lattice.ll
+    ll_c = lattice.at(questioner, lats, lons)
     top = float(spread.logit.max())
     post_p = np.exp(spread.logit - top + ll_p)
     best_own = np.full(n, -np.inf)

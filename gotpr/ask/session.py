@@ -111,27 +111,36 @@ LATTICE_MIN_SHARE = 0.01
 LATTICE_POINTS = 32
 
 
-def _lattice_p_yes(questioner, keys, p_yes, spread, n_refined, lat, lon, alive, answered_keys,
-                   answered, error_rate) -> np.ndarray:
+@dataclass(frozen=True)
+class Sites:
+    """Where the refined candidates (the first ones, one per place of the lattice) stand
+    now, and which of them are still places (``alive``: not merged into a likelier one)."""
+
+    lat: np.ndarray
+    lon: np.ndarray
+    alive: np.ndarray
+
+
+def _lattice_p_yes(questioner: questions.Questioner, keys: Sequence[str], p_yes: np.ndarray,
+                   lattice: relocate.Reweighed, sites: Sites) -> np.ndarray:
     """``p_yes`` with each refined candidate's column the yes share of the lattice points
     nearest to it, weighed by their probability after the answers."""
     from scipy.special import ndtr
 
-    soft = spread.step_m / 2.0
+    spread = lattice.spread
+    soft = lattice.softness
     plane = questioner.map.to_plane
-    live = np.arange(n_refined) if alive is None else np.flatnonzero(alive[:n_refined])
+    live = np.flatnonzero(sites.alive)
     if not len(live):
         return p_yes
     logit = spread.logit - float(spread.logit.max())
-    if answered_keys:
-        logit = logit + relocate.log_likelihood(questioner, answered_keys, answered,
-                                                spread.lat, spread.lon, softness=soft,
-                                                error_rate=error_rate)
+    if lattice.keys:
+        logit = logit + lattice.ll
     w = np.exp(logit - logit.max())
     pts = np.flatnonzero(w >= LATTICE_MIN_SHARE)
     pts = pts[np.argsort(-w[pts], kind="stable")[:LATTICE_POINTS]]
     w = w[pts]
-    xy_c = plane(lat[live], lon[live])
+    xy_c = plane(sites.lat[live], sites.lon[live])
     xy_p = plane(spread.lat[pts], spread.lon[pts])
     owner = live[np.argmin(((xy_p[:, None, :] - xy_c[None, :, :]) ** 2).sum(axis=2), axis=1)]
     # every pool key's margin at the points (one look around each), -inf where unseen
@@ -142,7 +151,7 @@ def _lattice_p_yes(questioner, keys, p_yes, spread, n_refined, lat, lon, alive, 
     margin = np.full((len(keys), len(pts)), -np.inf)
     margin[row_of[k_i[hit]], p_i[hit]] = x_i[hit]
     yes = ndtr(margin / soft)                                       # (K, points)
-    mass = np.bincount(owner, weights=w, minlength=len(lat))
+    mass = np.bincount(owner, weights=w, minlength=len(sites.lat))
     out = p_yes.copy()
     for c in live:
         if mass[c] > 0:
@@ -302,13 +311,18 @@ def ask_round(city: str, questioner: questions.Questioner, candidates: Sequence[
     moved = None
     p_yes = pool.p_yes
     n_refined = min(len(spread.place_logit), len(candidates)) if spread is not None else 0
-    if answered and RELOCATE and n_refined:
+    lattice = None
+    if n_refined:
+        # the lattice re-weighed by the answers, once for the masses and the questions
         keys = [pool.keys[r] for r, v in zip(rows, values, strict=True) if v is not None]
+        lattice = relocate.Reweighed.of(
+            questioner, replace(spread, place_logit=np.asarray(spread.place_logit)[:n_refined]),
+            keys, answered, error_rate=error_rate)
+    if answered and RELOCATE and n_refined:
         idx = np.arange(n_refined)
         sub = relocate.relocate(
             questioner, [candidates[i].lat for i in idx], [candidates[i].lon for i in idx],
-            replace(spread, place_logit=np.asarray(spread.place_logit)[:n_refined]), keys,
-            answered, error_rate=error_rate)
+            lattice)
         share = post[idx].sum()
         post = post.copy()
         post[idx] = sub.mass * share
@@ -350,11 +364,11 @@ def ask_round(city: str, questioner: questions.Questioner, candidates: Sequence[
     if len(post) > 1 and conf < below and max_questions > 0:
         skip = [*rows, *(i for i, key in enumerate(pool.keys) if repeats(key, stated))]
         if EIG_OVER_LATTICE and n_refined and len(pool.keys):
-            p_yes = _lattice_p_yes(questioner, pool.keys, p_yes, spread, n_refined,
-                                   np.asarray(now_lat, float), np.asarray(now_lon, float),
-                                   None if moved is None else moved.alive,
-                                   [pool.keys[r] for r, v in zip(rows, values, strict=True)
-                                    if v is not None], answered, error_rate)
+            sites = Sites(lat=np.asarray(now_lat, float)[:n_refined],
+                          lon=np.asarray(now_lon, float)[:n_refined],
+                          alive=(np.ones(n_refined, bool) if moved is None
+                                 else moved.alive[:n_refined]))
+            p_yes = _lattice_p_yes(questioner, pool.keys, p_yes, lattice, sites)
         picked, gains = choose.choose(post, p_yes, max_questions=max_questions,
                                       error_rate=error_rate, exclude=skip)
         for q, g in zip(picked, gains, strict=True):

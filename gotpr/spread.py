@@ -3,8 +3,9 @@ places that share them.
 
 The refinement (:mod:`gotpr.position.refine`, issue 16) makes one for a description;
 the answers to questions (:mod:`gotpr.ask.relocate`, issue 18) re-weigh it later. Both
-split a spread among places the same way (:func:`mass_radii`), so the module sits below
-them. Numpy only.
+form places from a spread the same way (distinct peaks, :func:`peaks`; each peak put
+at the best point searched around it, :func:`settle`; every point's mass to its
+nearest place, :func:`mass_radii`), so the module sits below them. Numpy only.
 """
 
 from __future__ import annotations
@@ -12,6 +13,20 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+
+
+@dataclass
+class Fine:
+    """The finer points the refinement searched around its first peaks: each one's
+    position (``xy`` on the refinement's plane, ``lat``, ``lon``), log-probability on
+    the spread's scale (``logit``) and the coarse point it was searched around
+    (``around``, an index into the spread's points)."""
+
+    xy: np.ndarray
+    lat: np.ndarray
+    lon: np.ndarray
+    logit: np.ndarray
+    around: np.ndarray
 
 
 @dataclass
@@ -23,7 +38,10 @@ class Spread:
     place's own point, in the places' order. The rest are the refinement's settings the
     later evidence must share: the lattice's spacing ``step_m``, the share of a place's
     mass its radius holds (``mass``) and the least radius (``min_radius_m``), and how far
-    apart two places must be to be two (``distinct_m``).
+    apart two places must be to be two (``distinct_m``). ``xy`` are the points on the
+    refinement's plane (metres), where the distinct-place distance was measured;
+    ``fine`` the finer points searched around the peaks, None where the places are
+    fixed sites (the ranked cells' centres of a description that places no speaker).
     """
 
     lat: np.ndarray
@@ -34,6 +52,58 @@ class Spread:
     mass: float
     min_radius_m: float
     distinct_m: float
+    xy: np.ndarray | None = None
+    fine: Fine | None = None
+
+
+def peaks(xy: np.ndarray, score: np.ndarray, k: int, min_m: float) -> list[int]:
+    """Up to ``k`` points, best first, none within ``min_m`` of a better one."""
+    work = score.astype(np.float64)
+    picks: list[int] = []
+    while len(picks) < k:
+        i = int(np.argmax(work))
+        if not np.isfinite(work[i]):  # every point taken or suppressed
+            break
+        picks.append(i)
+        d = xy - xy[i]
+        d *= d
+        work[np.sqrt(d[:, 0] + d[:, 1]) < min_m] = -np.inf
+    return picks
+
+
+def best_of_groups(values: np.ndarray, group: np.ndarray) -> np.ndarray:
+    """Per group (``0 .. max(group)``), the index of its best value (the first of ties,
+    as ``argmax``)."""
+    order = np.lexsort((-values, group))
+    first = np.flatnonzero(np.r_[True, group[order][1:] != group[order][:-1]])
+    return order[first]
+
+
+def distinct(xy: np.ndarray, k: int, min_m: float) -> np.ndarray:
+    """Of points ``xy`` (best first), up to ``k``, each at least ``min_m`` from every
+    point taken before it: their indices."""
+    d = np.sqrt(((xy[:, None, :] - xy[None, :, :]) ** 2).sum(axis=2))
+    far = (d >= min_m).tolist()
+    kept: list[int] = []
+    for j in range(len(xy)):
+        if len(kept) < k and all(far[j][i] for i in kept):
+            kept.append(j)
+    return np.asarray(kept, np.int64)
+
+
+def settle(xy: np.ndarray, score: np.ndarray, group: np.ndarray, k: int,
+           min_m: float) -> np.ndarray:
+    """The places among searched points ``xy`` (``score`` each; ``group`` the peak each
+    was searched around): each peak's best point, best first (ties keep their order),
+    then up to ``k`` of them at least ``min_m`` apart. Their indices into ``xy``."""
+    spots = best_of_groups(score, group)
+    spots = spots[np.argsort(-score[spots], kind="stable")]
+    return spots[distinct(xy[spots], k, min_m)]
+
+
+def nearest(pts: np.ndarray, xy: np.ndarray) -> np.ndarray:
+    """For each of ``pts``, the index of the nearest of ``xy`` (the place it belongs to)."""
+    return np.argmin(((pts[:, None, :] - xy[None, :, :]) ** 2).sum(axis=2), axis=1)
 
 
 def mass_radii(pts: np.ndarray, prob: np.ndarray, owner: np.ndarray, xy: np.ndarray,

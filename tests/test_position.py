@@ -10,11 +10,10 @@ from conftest import geoms_table, pipeline_defs
 
 from gotpr.position.geoms import TABLE, CityGeometry
 from gotpr.position.lattice import LatticeParams, Objects, score_points, view
-from gotpr.position.refine import _best_of_groups, _distinct, _nms
 from gotpr.retrieval.match import MatchParams
 from gotpr.scene.geometry import offset_latlon
 from gotpr.scene.graph import SceneGraph
-from gotpr.spread import mass_radii
+from gotpr.spread import best_of_groups, distinct, mass_radii, peaks
 from gotpr.store import schema, warehouse
 from pipelines.definitions import materialize
 
@@ -116,7 +115,7 @@ def test_distinct_places_and_their_radius():
     xs, ys = np.meshgrid(np.arange(0, 100, 5.0), np.arange(0, 50, 5.0))
     pts = np.column_stack([xs.ravel(), ys.ravel()])
     score = -np.minimum(np.hypot(*(pts - [20, 20]).T), np.hypot(*(pts - [80, 20]).T) + 1)
-    picks = _nms(pts, score, 5, 30.0)
+    picks = peaks(pts, score, 5, 30.0)
     assert pts[picks[0]].tolist() == [20, 20] and pts[picks[1]].tolist() == [80, 20]
     chosen = pts[picks]
     gaps = np.hypot(*(chosen[:, None] - chosen[None]).transpose(2, 0, 1))
@@ -157,7 +156,7 @@ def test_mass_radii_equal_each_place_alone():
 def test_best_of_groups_and_distinct_places():
     values = np.array([1.0, 3.0, 3.0, 2.0, 5.0, 0.5], np.float32)
     group = np.array([0, 0, 0, 1, 1, 2])
-    assert _best_of_groups(values, group).tolist() == [1, 4, 5]  # first of ties, as argmax
+    assert best_of_groups(values, group).tolist() == [1, 4, 5]  # first of ties, as argmax
     xy = np.array([[0.0, 0.0], [10.0, 0.0], [30.0, 0.0], [60.0, 0.0], [90.0, 0.0]])
-    assert _distinct(xy, 5, 30.0).tolist() == [0, 2, 3, 4]
-    assert _distinct(xy, 2, 30.0).tolist() == [0, 2]
+    assert distinct(xy, 5, 30.0).tolist() == [0, 2, 3, 4]
+    assert distinct(xy, 2, 30.0).tolist() == [0, 2]

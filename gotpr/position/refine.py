@@ -34,7 +34,7 @@ from gotpr.position.streets import StreetSegments, street_elements
 from gotpr.retrieval.match import MatchParams, object_credits, slot_relations
 from gotpr.scene.citygraphs import CityGraphs
 from gotpr.scene.graph import SceneGraph
-from gotpr.spread import Spread, mass_radii
+from gotpr.spread import Fine, Spread, distinct, mass_radii, nearest, peaks, settle
 
 #: "Why" names a map object as one the text mentions from this label similarity on (the
 #: match credits likenesses from ``MatchParams.sim_floor``, lower).
@@ -194,15 +194,15 @@ class PositionModel:
         is_anchored = anchored(text)
         if is_anchored:
             # distinct places on the coarse lattice (spares: the fine step moves them)
-            picks = _nms(pts, total, top_k + 3, params.nms_m)
-            fine, pick_of = fine_points(pts[picks[:params.fine_places]], lat_p)
+            picks = peaks(pts, total, top_k + 3, params.nms_m)
+            searched = np.asarray(picks[:params.fine_places], np.int64)
+            fine, pick_of = fine_points(pts[searched], lat_p)
+            n_fine = len(fine)
             rest = np.asarray(picks[params.fine_places:], np.int64)
             fine = np.concatenate([fine, pts[rest]])
             pick_of = np.concatenate([pick_of, params.fine_places + np.arange(len(rest))])
             fine_total, fine_near, seen, scored = total_at(fine)
-            spots = _best_of_groups(fine_total, pick_of)
-            # best first (a stable sort: ties keep their order)
-            spots = spots[np.argsort(-fine_total[spots], kind="stable")]
+            kept = settle(fine, fine_total, pick_of, top_k, params.nms_m)
         else:
             # Objects related to each other only: nothing says where among them the
             # speaker stands, and the centre of the cell whose view holds them is the
@@ -210,11 +210,9 @@ class PositionModel:
             # plateau). The places are the ranked cells' centres, their mass the lattice's.
             fine = centres
             fine_total, fine_near, seen, scored = total_at(fine)
-            spots = np.arange(len(head))
-        kept = _distinct(fine[spots], top_k, params.nms_m)
-        kept = spots[kept]
+            kept = distinct(fine, top_k, params.nms_m)  # in the ranking's order
         xy_all = fine[kept]
-        owner = np.argmin(((pts[:, None, :] - xy_all[None, :, :]) ** 2).sum(axis=2), axis=1)
+        owner = nearest(pts, xy_all)
         if is_anchored:
             lat, lon = self.geo.to_latlon(xy_all)
         else:  # the cells' own centres, not their round trip through the plane
@@ -251,10 +249,18 @@ class PositionModel:
         pts_lat, pts_lon = self.geo.to_latlon(pts)
         # for evidence that comes later (asking back): the coarse lattice, its places'
         # own points, and how the places share it
+        searched_fine = None
+        if is_anchored:  # the fine points, for places formed again after more evidence
+            f_lat, f_lon = self.geo.to_latlon(fine[:n_fine])
+            searched_fine = Fine(xy=fine[:n_fine], lat=np.asarray(f_lat),
+                                 lon=np.asarray(f_lon),
+                                 logit=fine_total[:n_fine] / params.temperature,
+                                 around=searched[pick_of[:n_fine]])
         spread = Spread(lat=pts_lat, lon=pts_lon, logit=total / params.temperature,
                         place_logit=fine_total[kept] / params.temperature,
                         step_m=lat_p.step_m, mass=params.mass,
-                        min_radius_m=lat_p.fine_step_m, distinct_m=params.nms_m)
+                        min_radius_m=lat_p.fine_step_m, distinct_m=params.nms_m,
+                        xy=pts, fine=searched_fine)
         return Refined(places=places, features=features, spread=spread)
 
 
@@ -299,41 +305,6 @@ class RememberLast:
 
     def __getattr__(self, name):
         return getattr(self._fn, name)
-
-
-def _nms(pts: np.ndarray, score: np.ndarray, k: int, min_m: float) -> list[int]:
-    """Up to ``k`` points, best first, none within ``min_m`` of a better one."""
-    work = score.astype(np.float64)
-    picks: list[int] = []
-    while len(picks) < k:
-        i = int(np.argmax(work))
-        if not np.isfinite(work[i]):  # every point taken or suppressed
-            break
-        picks.append(i)
-        d = pts - pts[i]
-        d *= d
-        work[np.sqrt(d[:, 0] + d[:, 1]) < min_m] = -np.inf
-    return picks
-
-
-def _best_of_groups(values: np.ndarray, group: np.ndarray) -> np.ndarray:
-    """Per group (``0 .. max(group)``), the index of its best value (the first of ties,
-    as ``argmax``)."""
-    order = np.lexsort((-values, group))
-    first = np.flatnonzero(np.r_[True, group[order][1:] != group[order][:-1]])
-    return order[first]
-
-
-def _distinct(xy: np.ndarray, k: int, min_m: float) -> np.ndarray:
-    """Of points ``xy`` (best first), up to ``k``, each at least ``min_m`` from every
-    point taken before it: their indices."""
-    d = np.sqrt(((xy[:, None, :] - xy[None, :, :]) ** 2).sum(axis=2))
-    far = (d >= min_m).tolist()
-    kept: list[int] = []
-    for j in range(len(xy)):
-        if len(kept) < k and all(far[j][i] for i in kept):
-            kept.append(j)
-    return np.asarray(kept, np.int64)
 
 
 def _features(places, top_matches, text, objects, here_scored, cand, named, pts, prob,

@@ -26,11 +26,10 @@ def _spy(locator_cls):
     seen = {}
     original = locator_cls._ask
 
-    def _ask(self, results, answers, max_questions, ask_questions, *, stated=(),
-             spread=None):
+    def _ask(self, results, answers, max_questions, ask_questions, *, spread=None, **kw):
         seen["spread"] = spread
         return original(self, results, answers, max_questions, ask_questions,
-                        stated=stated, spread=spread)
+                        spread=spread, **kw)
 
     locator_cls._ask = _ask
     return seen

@@ -13,6 +13,7 @@ probability mass; non-maximum suppression picks distinct places (no two within
 from __future__ import annotations
 
 import functools
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
@@ -80,9 +81,15 @@ class Place:
 
 @dataclass
 class Refined:
+    """The places, the evidence behind the top one (``features``), the lattice behind
+    them (``spread``) and ``explain``: for positions the places move to later (answers
+    to questions), each one's cell row, score and why here, as the refinement gives
+    them (``explain(lats, lons)``)."""
+
     places: list[Place]
     features: dict[str, float]
     spread: Spread | None = None
+    explain: Callable[..., list[tuple[int, float, list[Match]]]] | None = None
 
 
 class PositionModel:
@@ -225,19 +232,35 @@ class PositionModel:
             order = np.argsort(-np.asarray(shares), kind="stable")
             kept, lat, lon = kept[order], np.asarray(lat)[order], np.asarray(lon)[order]
             shares, radii = [shares[i] for i in order], [radii[i] for i in order]
-        here_scored = Scored(total=fine_total[kept], credit=[f[kept] for f in scored.credit])
-        why = functools.partial(explain_points, text, objects, disp=seen.disp_at(kept),
-                                local=cand.local, elems=cand.elems, describe=self.describe,
-                                match=explain_match, relations=relations,
-                                fine=[fine_notes(scored.fine, j) for j in kept],
-                                fine_pairs=said_as_finer(scored.fine))
-        matches = why(credit=here_scored.credit)  # what the confidence reads
         # What "why" names as the object the text mentions: only a label of that kind. A
         # weak likeness of two kinds ("church" ~ "restaurant") still scores, but a
         # restaurant is not shown as the church.
         least = (WHY_MIN_SIMILARITY - explain_match.sim_floor) / (1.0 - explain_match.sim_floor)
-        shown = why(credit=[np.where(c[None, :] >= least, f, 0.0)
-                            for f, c in zip(here_scored.credit, cand.credit, strict=True)])
+
+        def why_at(seen_v, scored_v, total_v, at):
+            """The scores at the points ``at`` of a pass, their matches (what the
+            confidence reads) and the matches shown."""
+            here = Scored(total=total_v[at], credit=[f[at] for f in scored_v.credit])
+            why = functools.partial(explain_points, text, objects, disp=seen_v.disp_at(at),
+                                    local=cand.local, elems=cand.elems,
+                                    describe=self.describe, match=explain_match,
+                                    relations=relations,
+                                    fine=[fine_notes(scored_v.fine, j) for j in at],
+                                    fine_pairs=said_as_finer(scored_v.fine))
+            return here, why(credit=here.credit), why(credit=[
+                np.where(c[None, :] >= least, f, 0.0)
+                for f, c in zip(here.credit, cand.credit, strict=True)])
+
+        def explain(lats, lons) -> list[tuple[int, float, list[Match]]]:
+            """For places moved by later evidence: each one's cell row (nearest top cell),
+            score and why here at its new position."""
+            xy = self.geo.to_plane(np.asarray(lats, float), np.asarray(lons, float))
+            total_v, near_v, seen_v, scored_v = total_at(xy)
+            at = np.arange(len(xy))
+            shown_v = why_at(seen_v, scored_v, total_v, at)[2]
+            return list(zip(head[near_v].tolist(), total_v.tolist(), shown_v, strict=True))
+
+        here_scored, matches, shown = why_at(seen, scored, fine_total, kept)
         rows_of = head[fine_near[kept]].tolist()
         places = [Place(lat=la, lon=lo, row=r, score=sc, prob=round(sh, 4),
                         radius_m=round(rad, 1), matches=m)
@@ -261,7 +284,7 @@ class PositionModel:
                         step_m=lat_p.step_m, mass=params.mass,
                         min_radius_m=lat_p.fine_step_m, distinct_m=params.nms_m,
                         xy=pts, fine=searched_fine)
-        return Refined(places=places, features=features, spread=spread)
+        return Refined(places=places, features=features, spread=spread, explain=explain)
 
 
     def _fine_scorer(self, text, objects, weight, cand, centres, params: RefineParams

@@ -244,7 +244,7 @@ class Locator:
         ranking = self.retriever.rank(parsed.graph, method, top_n=top_n, text=text,
                                       read_text=parsed.text)
         features: dict[str, float] = {}
-        spread = None
+        spread = explain = None
         refine_started = time.perf_counter()
         if self.position is not None and parsed.graph.object_labels() and refine:
             # the label credits the ranking's structured match computed (or computed now)
@@ -259,7 +259,7 @@ class Locator:
                        for i, p in enumerate(refined.places)]
             results += _cell_results(city, ranking, top_k, results)
             features = refined.features
-            spread = refined.spread
+            spread, explain = refined.spread, refined.explain
             if len(refined.places) > 1 and refined.places[1].prob >= 0.5 * refined.places[0].prob:
                 notes.append(f"the description fits several places: the second answer, "
                              f"{_metres_apart(results[0], results[1]):.0f} m away, holds "
@@ -289,7 +289,7 @@ class Locator:
             t0 = time.perf_counter()
             results, questions = self._ask(results, answers, max_questions, ask_questions,
                                            stated=parsed.graph.object_labels(),
-                                           spread=spread)
+                                           spread=spread, explain=explain)
             ask_ms = (time.perf_counter() - t0) * 1000
             if any(v is not None for _, v in answers):
                 notes.append("re-ranked by your answers: prob is the share after them; the "
@@ -301,9 +301,10 @@ class Locator:
                       context=ranking.context, questions=questions, answers=answers)
 
     def _ask(self, results: list[Result], answers, max_questions: int, ask_questions: bool,
-             *, stated=(), spread=None):
+             *, stated=(), spread=None, explain=None):
         """Results re-ranked (and the refined ones moved) by ``answers``, and the next
-        questions (:mod:`gotpr.ask`); ``spread`` is the refinement's lattice."""
+        questions (:mod:`gotpr.ask`); ``spread`` is the refinement's lattice, ``explain``
+        its why-here at new positions (:attr:`gotpr.position.refine.Refined.explain`)."""
         confidence = results[0].confidence
         if not answers and (not ask_questions or (
                 confidence is not None and confidence >= ASK_BELOW)):
@@ -332,15 +333,26 @@ class Locator:
         moved = any(v is not None for _, v in answers)
         if not moved:  # nothing answered: the ranking stands as it is
             return results, rnd.questions
-        out = []
+        out, went = [], []
         for rank, i in enumerate(rnd.order, 1):
             r = results[int(i)]
             r.rank, r.prob = rank, float(rnd.prob[int(i)])
             r.confidence = None
             if rnd.moved is not None and int(i) < n_refined:
-                r.lat, r.lon = float(rnd.moved.lat[int(i)]), float(rnd.moved.lon[int(i)])
+                lat, lon = float(rnd.moved.lat[int(i)]), float(rnd.moved.lon[int(i)])
+                if (lat, lon) != (r.lat, r.lon):
+                    r.lat, r.lon = lat, lon
+                    went.append(r)
                 r.radius_m = round(float(rnd.moved.radius_m[int(i)]), 1)
             out.append(r)
+        if went and explain is not None:
+            # a moved place's cell, score and why here are those of where it now stands
+            city = self.retriever.city
+            for r, (row, score, matches) in zip(
+                    went, explain([r.lat for r in went], [r.lon for r in went]), strict=True):
+                r.cell_id = int(city.cell_ids[row])
+                r.cell_lat, r.cell_lon = float(city.lat[row]), float(city.lon[row])
+                r.score, r.matches = float(score), matches
         return out, rnd.questions
 
 

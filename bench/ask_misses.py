@@ -7,7 +7,9 @@ candidate places of each round (distance from the true spot, share, radius), the
 questions asked (which candidates would say yes, the caller's answer), and what the
 refinement's lattice holds near the spot (the nearest lattice point and the mass within
 25 m): whether the right place was there to be asked about at all. Ends with the
-success counts after 0..N answers (truthful caller only: quick, for trying a change).
+success counts after 0..N answers (truthful caller only: quick, for trying a change)
+and how well the top answer's share after an answer says whether it is right (ECE over
+every answered round).
 
     GOTPR_WAREHOUSE=... python bench/ask_misses.py [--set clean|hurried] [--split tune]
 """
@@ -122,6 +124,9 @@ def main() -> None:
     ap.add_argument("--regions", nargs="*", default=None)
     ap.add_argument("--all", action="store_true", help="print every asked description")
     ap.add_argument("--quiet", action="store_true", help="the counts only")
+    ap.add_argument("--errors", action="store_true",
+                    help="with --quiet: one line per description, the top answer's distance "
+                         "from the spot after 0..N answers (to compare two variants row by row)")
     ap.add_argument("--worse", action="store_true",
                     help="print only descriptions a truthful answer took from within 25 m "
                          "to farther")
@@ -147,6 +152,7 @@ def main() -> None:
         queries = queries[queries["split"] == args.split]
     counts = {"named": np.zeros(args.answers + 1), "name_free": np.zeros(args.answers + 1)}
     n = {"named": 0, "name_free": 0}
+    after = []  # (top share, within 25 m) of every answered round
     for region in args.regions or sorted(queries["region"].unique()):
         loc = Locator.open(human.DEV_CITY_PREFIX + region, cities_file=str(cities))
         if args.top_cells is not None:
@@ -166,10 +172,14 @@ def main() -> None:
             names = "named" if q.has_names else "name_free"
             n[names] += 1
             counts[names] += np.array(errs) <= 25.0
+            after += [(a.results[0].prob, e <= 25.0)
+                      for a, e in zip(rounds[1:asked + 1], errs[1:asked + 1], strict=True)]
             miss = errs[-1] > 25.0
             worse = any(a <= 25.0 < b for a, b in zip(errs, errs[1:], strict=False))
             if args.worse:
                 miss = worse
+            if args.errors:
+                print(f"{q.id} {names} " + " ".join(f"{e:.0f}" for e in errs))
             if args.quiet or not asked or not (miss or args.all):
                 continue
             conf = rounds[0].results[0].confidence
@@ -202,7 +212,19 @@ def main() -> None:
             print(f"{args.which} {args.split} {names} n={n[names]}: within 25 m after 0..."
                   f"{args.answers}: " + " ".join(f"{c / n[names]:.3f}" for c in counts[names])
                   + "  (" + " ".join(str(int(c)) for c in counts[names]) + ")")
+    if after:
+        p, hit = np.array(after, float).T
+        print(f"{args.which} {args.split} after answers (every answered round, n={len(p)}): "
+              f"mean top share {p.mean():.3f}, within 25 m {hit.mean():.3f}, "
+              f"ECE {_ece(p, hit):.3f}")
     sys.stdout.flush()
+
+
+def _ece(p: np.ndarray, hit: np.ndarray, bins: int = 10) -> float:
+    """Expected calibration error over ``bins`` equal-width bins of ``p``."""
+    at = np.minimum((p * bins).astype(int), bins - 1)
+    return float(sum(abs(p[at == b].mean() - hit[at == b].mean()) * (at == b).mean()
+                     for b in range(bins) if (at == b).any()))
 
 
 if __name__ == "__main__":

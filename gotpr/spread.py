@@ -54,6 +54,14 @@ class Spread:
     distinct_m: float
     xy: np.ndarray | None = None
     fine: Fine | None = None
+    #: How many places the refinement looked for (it took :data:`SPARE_PEAKS` more
+    #: peaks, the fine search moving some of them together).
+    wanted: int = 0
+
+
+#: Peaks taken beyond the places wanted: the search around each may bring two within
+#: the distinct-place distance, and one of them then goes.
+SPARE_PEAKS = 3
 
 
 def peaks(xy: np.ndarray, score: np.ndarray, k: int, min_m: float) -> list[int]:

@@ -6,6 +6,7 @@ from __future__ import annotations
 from dataclasses import replace
 
 import numpy as np
+import pandas as pd
 import pytest
 from test_ask import _at, _hand_placed_map
 
@@ -116,3 +117,168 @@ def test_ask_round_moves_refined_candidates_and_drops_merged_ones(questioner):
     # without the lattice the candidates' own points answer, as before
     plain = session.ask_round("testcity", questioner, cands, [(qid, True)])
     assert plain.moved is None
+
+
+# -- places formed again after the answers, on a real built city --------------------------------
+
+CITY = "krems_dev"
+
+
+@pytest.fixture(scope="module")
+def built(krems_dev_built):
+    return krems_dev_built[0]
+
+
+@pytest.fixture(scope="module")
+def locator(built):
+    from gotpr.retrieval.locate import Locator
+
+    return Locator.open(CITY, root=built)
+
+
+@pytest.fixture(scope="module")
+def asked_rows(locator, built):
+    """The hand-written descriptions in the test city whose first answer asks a question,
+    with that question and the truthful answer at the description's spot."""
+    from gotpr.ask.simulate import Caller
+    from gotpr.evaluate import human
+    from gotpr.store import warehouse
+
+    cells = warehouse.read_table("cells", CITY, built)
+    both = pd.concat([human.load_set(human.set_path(name)) for name in ("clean", "hurried")])
+    rows = human.rows_in_city(both, cells["lat"].to_numpy(), cells["lon"].to_numpy())
+    out = []
+    for row in rows.itertuples():
+        first = locator.locate(row.text, top_k=8)
+        if not first.questions or first.results[0].prob <= 0:
+            continue
+        q = first.questions[0]
+        truth = Caller(locator.questioner(), row.lat, row.lon).answer(q.key)
+        out.append((row, first, q, truth))
+    assert len(out) >= 3, "the test city should ask about several descriptions"
+    return out
+
+
+def _spied(locator, monkeypatch):
+    """Keep the lattice and the results the locator hands to the asking."""
+    from gotpr.retrieval.locate import Locator
+
+    seen = {}
+    original = Locator._ask
+
+    def spy(self, results, answers, *args, spread=None, **kw):
+        seen["spread"] = spread
+        seen["places"] = [(r.lat, r.lon, r.prob) for r in results][
+            :len(spread.place_logit) if spread is not None else 0]
+        return original(self, results, answers, *args, spread=spread, **kw)
+
+    monkeypatch.setattr(Locator, "_ask", spy)
+    return seen
+
+
+def _metres(row, r) -> float:
+    return float(haversine_m(row.lat, row.lon, r.lat, r.lon))
+
+
+def test_places_formed_from_a_lattice_without_answers_are_the_refinements(
+        locator, asked_rows, monkeypatch):
+    seen = _spied(locator, monkeypatch)
+    questioner = locator.questioner()
+    for row, _, _, _ in asked_rows:
+        locator.locate(row.text, top_k=8)
+        spread = seen["spread"]
+        lat, lon, prob = (np.array(v) for v in zip(*seen["places"], strict=True))
+        again = relocate.reform(questioner, lat, lon,
+                                relocate.Reweighed.of(questioner, spread, [], []))
+        assert again.alive.all(), row.id
+        assert np.allclose(haversine_m(lat, lon, again.lat, again.lon), 0.0, atol=0.01), row.id
+        assert np.allclose(again.mass, prob, atol=1e-4), row.id  # prob is rounded to 4
+
+
+def test_a_truthful_answer_forms_the_places_again_at_the_reweighed_peaks(
+        locator, asked_rows, monkeypatch):
+    seen = _spied(locator, monkeypatch)
+    questioner = locator.questioner()
+    grew = 0
+    for row, _, q, truth in asked_rows:
+        locator.locate(row.text, top_k=8)
+        spread = seen["spread"]
+        lat, lon, _ = (np.array(v) for v in zip(*seen["places"], strict=True))
+        lattice = relocate.Reweighed.of(questioner, spread, [q.key], [truth])
+        formed = relocate.reform(questioner, lat, lon, lattice)
+        alive = np.flatnonzero(formed.alive)
+        post = spread.logit + lattice.ll
+        # the likeliest point after the answer is a place's own peak or beside it (the
+        # finer search around it: 5 m either way)
+        best = int(np.argmax(post))
+        near = haversine_m(spread.lat[best], spread.lon[best], formed.lat[alive],
+                           formed.lon[alive])
+        assert near.min() <= 7.1 + 1e-6, (row.id, near.min())
+        # each place's mass is the re-weighed mass of the lattice points nearest to it (a
+        # point as near to two places goes to one of them)
+        at = locator.position.geo.to_plane(formed.lat[alive], formed.lon[alive])
+        d = np.sqrt(((spread.xy[:, None, :] - at[None]) ** 2).sum(axis=2))
+        nearest = d <= d.min(axis=1, keepdims=True) + 1e-3
+        p = np.exp(post - post.max())
+        p /= p.sum()
+        only = (nearest & (nearest.sum(axis=1, keepdims=True) == 1)).T @ p
+        assert (only - 1e-9 <= formed.mass[alive]).all(), row.id
+        assert (formed.mass[alive] <= nearest.T @ p + 1e-9).all(), row.id
+        assert formed.mass.sum() == pytest.approx(1.0)
+        owner = np.argmin(d, axis=1)
+        # the answer raised the mass of the points the likeliest place now holds
+        top = int(np.argmax(formed.mass[alive]))
+        p0 = np.exp(spread.logit - spread.logit.max())
+        grew += p[owner == top].sum() > (p0[owner == top] / p0.sum()).sum()
+        # and the locator answers with those places, likeliest first
+        monkeypatch.setattr(session, "REFORM", True)
+        after = locator.locate(row.text, top_k=8, answers=[(q.id, truth)])
+        monkeypatch.setattr(session, "REFORM", False)
+        k = alive[top]
+        assert haversine_m(after.results[0].lat, after.results[0].lon, formed.lat[k],
+                           formed.lon[k]) < 0.01 or after.results[0].radius_m is None, row.id
+    assert grew >= 0.6 * len(asked_rows)
+
+
+def test_dont_know_changes_nothing_when_places_are_formed_again(locator, asked_rows,
+                                                                 monkeypatch):
+    monkeypatch.setattr(session, "REFORM", True)
+    for row, first, q, _ in asked_rows:
+        dont = locator.locate(row.text, top_k=8, answers=[(q.id, None)])
+        assert [(r.cell_id, r.lat, r.lon, r.prob, r.radius_m) for r in dont.results] == [
+            (r.cell_id, r.lat, r.lon, r.prob, r.radius_m) for r in first.results], row.id
+
+
+def test_a_wrong_answer_keeps_the_right_place_among_the_answers(locator, asked_rows,
+                                                                 monkeypatch):
+    monkeypatch.setattr(session, "REFORM", True)
+    kept = right = 0
+    for row, first, q, truth in asked_rows:
+        if not any(_metres(row, r) <= 25.0 for r in first.results[:5]):
+            continue
+        right += 1
+        wrong = locator.locate(row.text, top_k=8, answers=[(q.id, not truth)])
+        assert all(r.prob > 0 for r in wrong.results), row.id  # soft: no place wiped out
+        kept += any(_metres(row, r) <= 25.0 for r in wrong.results)
+    assert right >= 3 and kept == right
+
+
+def test_a_moved_place_explains_itself_from_where_it_stands(locator, asked_rows, monkeypatch):
+    from gotpr.position.lattice import LatticeParams, view
+
+    monkeypatch.setattr(session, "REFORM", True)
+    position = locator.position
+    elem_of = {key: i for i, key in enumerate(position.geo.keys)}
+    checked = 0
+    for row, first, q, truth in asked_rows:
+        before = {(r.lat, r.lon) for r in first.results}
+        after = locator.locate(row.text, top_k=8, answers=[(q.id, truth)])
+        for r in after.results:
+            if (r.lat, r.lon) in before or not r.matches:
+                continue
+            xy = position.geo.to_plane(np.array([r.lat]), np.array([r.lon]))
+            elems = np.array([elem_of[(m.osm_type, m.osm_id)] for m in r.matches])
+            dist = view(xy, position.geo, elems, LatticeParams(clip_m=1e4)).dist[0]
+            assert np.allclose([m.dist_m for m in r.matches], dist, atol=0.11), row.id
+            checked += 1
+    assert checked >= 3

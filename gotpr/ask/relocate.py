@@ -8,6 +8,11 @@ answers' log-likelihood there (soft, as in :mod:`gotpr.ask.choose`), each place'
 is summed again over its points, and a place moves to its best point when the answers
 favour it over the peak: a near miss 40 m from the true spot moves to where the
 answered thing really is.
+
+Or (:func:`reform`) the places are formed again from the re-weighed lattice, as the
+refinement formed them from the description alone (:mod:`gotpr.spread`): distinct
+peaks of the points' log-probabilities after the answers, each put at the best of the
+finer points searched around it, every point's mass to its nearest new place.
 """
 
 from __future__ import annotations
@@ -20,7 +25,7 @@ from scipy.special import ndtr
 
 from gotpr.ask import choose
 from gotpr.ask.questions import Questioner
-from gotpr.spread import Spread, mass_radii
+from gotpr.spread import SPARE_PEAKS, Spread, mass_radii, nearest, peaks, settle
 
 #: A place moves to one of its points only where the answers favour that point over its
 #: peak by more than this (nats): a near-equal pull is no reason to move.
@@ -160,3 +165,63 @@ def relocate(questioner: Questioner, lats, lons, lattice: Reweighed) -> Moved:
     radius = np.asarray(mass_radii(xy_p, post_p, into[owner], new_xy, spread.mass,
                                    spread.min_radius_m)[1])
     return Moved(lat=new_lat, lon=new_lon, mass=mass, radius_m=radius, alive=alive)
+
+
+def reform(questioner: Questioner, lats, lons, lattice: Reweighed) -> Moved:
+    """The places formed again from the lattice after the answers, in the slots of the
+    places ``(lats, lons)`` they replace (those of ``lattice.spread``).
+
+    As the refinement forms them (:func:`gotpr.spread.peaks`, :func:`~gotpr.spread.settle`,
+    on the spread's own plane and distinct-place distance): up to as many places as
+    there were, from as many distinct peaks of the re-weighed points as it took,
+    each at the best point searched around it (a peak the refinement searched finely
+    keeps its fine points, their scores re-weighed too; another stands at its lattice
+    point), every lattice point's mass to its nearest place. Each new place, likeliest
+    first, takes the slot of the nearest old place not taken yet; slots left over are
+    not places any more (``alive`` False, no mass). Where the places are fixed sites
+    (``spread.fine`` None: the ranked cells' centres), they stay, and only the masses
+    are summed again.
+    """
+    spread = lattice.spread
+    lats, lons = np.asarray(lats, float), np.asarray(lons, float)
+    n = len(lats)
+    logit = spread.logit + lattice.ll
+    prob = np.exp(logit - float(logit.max()))
+    prob = prob / prob.sum()
+    plane = questioner.map.to_plane
+    if spread.fine is None or spread.xy is None:
+        owner = nearest(plane(spread.lat, spread.lon), plane(lats, lons))
+        mass = np.bincount(owner, weights=prob, minlength=n)
+        radius = mass_radii(plane(spread.lat, spread.lon), prob, owner, plane(lats, lons),
+                            spread.mass, spread.min_radius_m)[1]
+        return Moved(lat=lats.copy(), lon=lons.copy(), mass=mass,
+                     radius_m=np.asarray(radius), alive=np.ones(n, bool))
+    fine = spread.fine
+    picks = np.asarray(peaks(spread.xy, logit, max(spread.wanted, n) + SPARE_PEAKS,
+                             spread.distinct_m), np.int64)
+    searched = np.isin(fine.around, picks)
+    bare = picks[~np.isin(picks, fine.around)]
+    slot = {int(p): g for g, p in enumerate(picks)}
+    group = np.array([slot[int(a)] for a in fine.around[searched]]
+                     + [slot[int(p)] for p in bare], np.int64)
+    score = np.concatenate([fine.logit[searched] + lattice.at(
+        questioner, fine.lat[searched], fine.lon[searched]), logit[bare]])
+    xy = np.concatenate([fine.xy[searched], spread.xy[bare]])
+    lat = np.concatenate([fine.lat[searched], spread.lat[bare]])
+    lon = np.concatenate([fine.lon[searched], spread.lon[bare]])
+    kept = settle(xy, score, group, n, spread.distinct_m)
+    owner = nearest(spread.xy, xy[kept])
+    shares, radii = mass_radii(spread.xy, prob, owner, xy[kept], spread.mass,
+                               spread.min_radius_m)
+    # each new place into the slot of the nearest old one still free, likeliest first
+    old = plane(lats, lons)
+    new = plane(lat[kept], lon[kept])
+    out = Moved(lat=lats.copy(), lon=lons.copy(), mass=np.zeros(n), radius_m=np.full(n, np.nan),
+                alive=np.zeros(n, bool))
+    for j in np.argsort(-np.asarray(shares), kind="stable"):
+        d = np.linalg.norm(old - new[j], axis=1)
+        d[out.alive] = np.inf
+        k = int(np.argmin(d))
+        out.lat[k], out.lon[k] = lat[kept[j]], lon[kept[j]]
+        out.mass[k], out.radius_m[k], out.alive[k] = shares[j], radii[j], True
+    return out

@@ -92,6 +92,10 @@ PRIOR_POWER = 1.0
 #: Whether the answers re-weigh the lattice behind the refined places (and move them),
 #: or only the places' own points.
 RELOCATE = True
+#: With :data:`RELOCATE`, whether the places are formed again from the re-weighed
+#: lattice (:func:`gotpr.ask.relocate.reform`: new peaks, points re-owned) rather than
+#: the refinement's places re-scored and moved (:func:`gotpr.ask.relocate.relocate`).
+REFORM = False
 #: Whether the calibrated confidence of the top answer replaces its share of the prior
 #: (the refined shares are sharper than the evidence warrants). Off: on the tune half it
 #: traded name-free successes for named ones.
@@ -320,7 +324,7 @@ def ask_round(city: str, questioner: questions.Questioner, candidates: Sequence[
             keys, answered, error_rate=error_rate)
     if answered and RELOCATE and n_refined:
         idx = np.arange(n_refined)
-        sub = relocate.relocate(
+        sub = (relocate.reform if REFORM else relocate.relocate)(
             questioner, [candidates[i].lat for i in idx], [candidates[i].lon for i in idx],
             lattice)
         share = post[idx].sum()

@@ -35,7 +35,16 @@ from gotpr.position.streets import StreetSegments, street_elements
 from gotpr.retrieval.match import MatchParams, object_credits, slot_relations
 from gotpr.scene.citygraphs import CityGraphs
 from gotpr.scene.graph import SceneGraph
-from gotpr.spread import Fine, Spread, distinct, mass_radii, nearest, peaks, settle
+from gotpr.spread import (
+    SPARE_PEAKS,
+    Fine,
+    Spread,
+    distinct,
+    mass_radii,
+    nearest,
+    peaks,
+    settle,
+)
 
 #: "Why" names a map object as one the text mentions from this label similarity on (the
 #: match credits likenesses from ``MatchParams.sim_floor``, lower).
@@ -201,7 +210,7 @@ class PositionModel:
         is_anchored = anchored(text)
         if is_anchored:
             # distinct places on the coarse lattice (spares: the fine step moves them)
-            picks = peaks(pts, total, top_k + 3, params.nms_m)
+            picks = peaks(pts, total, top_k + SPARE_PEAKS, params.nms_m)
             searched = np.asarray(picks[:params.fine_places], np.int64)
             fine, pick_of = fine_points(pts[searched], lat_p)
             n_fine = len(fine)
@@ -283,7 +292,7 @@ class PositionModel:
                         place_logit=fine_total[kept] / params.temperature,
                         step_m=lat_p.step_m, mass=params.mass,
                         min_radius_m=lat_p.fine_step_m, distinct_m=params.nms_m,
-                        xy=pts, fine=searched_fine)
+                        xy=pts, fine=searched_fine, wanted=top_k)
         return Refined(places=places, features=features, spread=spread, explain=explain)
 
 

@@ -109,6 +109,14 @@ def settle(xy: np.ndarray, score: np.ndarray, group: np.ndarray, k: int,
     return spots[distinct(xy[spots], k, min_m)]
 
 
+def disc_mass(at: np.ndarray, pts: np.ndarray, prob: np.ndarray, radius_m: float) -> np.ndarray:
+    """For each position ``at``, the probability of the points ``pts`` within
+    ``radius_m`` of it (the spread seen through a disc: a peak holding mass around it
+    above a lone spike)."""
+    d2 = ((at[:, None, :] - pts[None, :, :]) ** 2).sum(axis=2)
+    return (d2 <= radius_m * radius_m) @ prob
+
+
 def nearest(pts: np.ndarray, xy: np.ndarray) -> np.ndarray:
     """For each of ``pts``, the index of the nearest of ``xy`` (the place it belongs to)."""
     return np.argmin(((pts[:, None, :] - xy[None, :, :]) ** 2).sum(axis=2), axis=1)

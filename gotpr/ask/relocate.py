@@ -25,7 +25,7 @@ from scipy.special import ndtr
 
 from gotpr.ask import choose
 from gotpr.ask.questions import Questioner
-from gotpr.spread import SPARE_PEAKS, Spread, mass_radii, nearest, peaks, settle
+from gotpr.spread import SPARE_PEAKS, Spread, disc_mass, mass_radii, nearest, peaks, settle
 
 #: A place moves to one of its points only where the answers favour that point over its
 #: peak by more than this (nats): a near-equal pull is no reason to move.
@@ -33,6 +33,11 @@ MOVE_NATS = 0.2
 #: Where places that end up within the distinct-place distance merge: at the best of
 #: their positions after the answers (True) or at the likeliest place's (False).
 MERGE_AT_BEST = True
+#: Places formed again after the answers (:func:`reform`) stand at the peaks of the
+#: re-weighed mass seen through a disc this share of the distinct-place distance
+#: across (the disc each place stands for), not of the points' own probabilities: after
+#: the answers the mass often sits spread over a few metres beside a lone likelier point.
+REFORM_DISC = 0.5
 
 
 @dataclass(frozen=True)
@@ -167,20 +172,24 @@ def relocate(questioner: Questioner, lats, lons, lattice: Reweighed) -> Moved:
     return Moved(lat=new_lat, lon=new_lon, mass=mass, radius_m=radius, alive=alive)
 
 
-def reform(questioner: Questioner, lats, lons, lattice: Reweighed) -> Moved:
+def reform(questioner: Questioner, lats, lons, lattice: Reweighed, *,
+           disc_m: float | None = None) -> Moved:
     """The places formed again from the lattice after the answers, in the slots of the
     places ``(lats, lons)`` they replace (those of ``lattice.spread``).
 
     As the refinement forms them (:func:`gotpr.spread.peaks`, :func:`~gotpr.spread.settle`,
     on the spread's own plane and distinct-place distance): up to as many places as
-    there were, from as many distinct peaks of the re-weighed points as it took,
-    each at the best point searched around it (a peak the refinement searched finely
-    keeps its fine points, their scores re-weighed too; another stands at its lattice
-    point), every lattice point's mass to its nearest place. Each new place, likeliest
-    first, takes the slot of the nearest old place not taken yet; slots left over are
-    not places any more (``alive`` False, no mass). Where the places are fixed sites
-    (``spread.fine`` None: the ranked cells' centres), they stay, and only the masses
-    are summed again.
+    there were, from as many distinct peaks as it took, each at the best point
+    searched around it (a peak the refinement searched finely keeps its fine points,
+    their scores re-weighed too; another stands at its lattice point), every lattice
+    point's mass to its nearest place. Peaks and points are judged by the re-weighed
+    mass within ``disc_m`` of them (:func:`gotpr.spread.disc_mass`; None:
+    :data:`REFORM_DISC` of the distinct-place distance; 0: by their own
+    log-probabilities, the refinement's way, which gives its places back without
+    answers). Each new place, likeliest first, takes the slot of the nearest old place
+    not taken yet; slots left over are not places any more (``alive`` False, no mass).
+    Where the places are fixed sites (``spread.fine`` None: the ranked cells' centres),
+    they stay, and only the masses are summed again.
     """
     spread = lattice.spread
     lats, lons = np.asarray(lats, float), np.asarray(lons, float)
@@ -197,16 +206,26 @@ def reform(questioner: Questioner, lats, lons, lattice: Reweighed) -> Moved:
         return Moved(lat=lats.copy(), lon=lons.copy(), mass=mass,
                      radius_m=np.asarray(radius), alive=np.ones(n, bool))
     fine = spread.fine
-    picks = np.asarray(peaks(spread.xy, logit, max(spread.wanted, n) + SPARE_PEAKS,
-                             spread.distinct_m), np.int64)
+    disc = REFORM_DISC * spread.distinct_m if disc_m is None else float(disc_m)
+
+    def judged(xy, own):  # what a peak or a point is judged by
+        if disc <= 0:
+            return own
+        # the disc's mass first, the point's own log-probability only between equals
+        return np.log(disc_mass(xy, spread.xy, prob, disc) + 1e-300) + 1e-6 * (own - top)
+
+    top = float(logit.max())
+    picks = np.asarray(peaks(spread.xy, judged(spread.xy, logit),
+                             max(spread.wanted, n) + SPARE_PEAKS, spread.distinct_m), np.int64)
     searched = np.isin(fine.around, picks)
     bare = picks[~np.isin(picks, fine.around)]
     slot = {int(p): g for g, p in enumerate(picks)}
     group = np.array([slot[int(a)] for a in fine.around[searched]]
                      + [slot[int(p)] for p in bare], np.int64)
-    score = np.concatenate([fine.logit[searched] + lattice.at(
+    own = np.concatenate([fine.logit[searched] + lattice.at(
         questioner, fine.lat[searched], fine.lon[searched]), logit[bare]])
     xy = np.concatenate([fine.xy[searched], spread.xy[bare]])
+    score = judged(xy, own)
     lat = np.concatenate([fine.lat[searched], spread.lat[bare]])
     lon = np.concatenate([fine.lon[searched], spread.lon[bare]])
     kept = settle(xy, score, group, n, spread.distinct_m)

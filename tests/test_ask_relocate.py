@@ -293,8 +293,13 @@ def test_a_moved_place_explains_itself_from_where_it_stands(locator, asked_rows,
             if (r.lat, r.lon) in before or not r.matches:
                 continue
             xy = position.geo.to_plane(np.array([r.lat]), np.array([r.lon]))
-            elems = np.array([elem_of[(m.osm_type, m.osm_id)] for m in r.matches])
-            dist = view(xy, position.geo, elems, LatticeParams(clip_m=1e4)).dist[0]
+            dist = []
+            for m in r.matches:  # a named line mapped as several ways is one object
+                e = elem_of[(m.osm_type, m.osm_id)]
+                group = position.line_group[e]
+                pieces = np.flatnonzero(position.line_group == group) if group >= 0 else [e]
+                dist.append(view(xy, position.geo, np.asarray(pieces),
+                                 LatticeParams(clip_m=1e4)).dist[0].min())
             assert np.allclose([m.dist_m for m in r.matches], dist, atol=0.11), row.id
             checked += 1
     assert checked >= 3

@@ -19,13 +19,14 @@ from pathlib import Path
 
 import numpy as np
 
-from gotpr.position.explain import Match, explain_points
+from gotpr.position.explain import Match, chosen_candidates, explain_chosen
 from gotpr.position.geoms import CityGeometry, node_elements
 from gotpr.position.lattice import (
     LatticeParams,
     Objects,
     Scored,
     fine_points,
+    join_lines,
     lattice_points,
     score_points,
     view,
@@ -117,6 +118,7 @@ class PositionModel:
         self._label[elem[first]] = nodes["label"].to_numpy(dtype=object)[first]
         named = nodes["name"].notna().to_numpy()[first]
         self._named = set(elem[first][named].tolist())
+        self.line_group = _line_groups(self._label, self._named, geo.kind)
         self.centres = geo.to_plane(city.lat, city.lon)
         #: The street lines' segments, for "across the street" and "at the corner".
         self.streets = StreetSegments.of(geo, street_elements(
@@ -196,7 +198,8 @@ class PositionModel:
         relations = slot_relations(text, objects, weight)
 
         def total_at(pts: np.ndarray, *, explain: bool = True):
-            seen = view(pts, self.geo, cand.elems, lat_p)
+            seen = join_lines(view(pts, self.geo, cand.elems, lat_p),
+                              self.line_group[cand.elems])
             scored = score_points(text, objects, weight, cand, seen, match, lat_p,
                                   points=pts, fine=fine_scorer, explain=explain,
                                   relations=relations)
@@ -247,36 +250,43 @@ class PositionModel:
         least = (WHY_MIN_SIMILARITY - explain_match.sim_floor) / (1.0 - explain_match.sim_floor)
 
         def why_at(seen_v, scored_v, total_v, at):
-            """The scores at the points ``at`` of a pass, their matches (what the
-            confidence reads) and the matches shown."""
+            """At the points ``at`` of a pass: their scores, the matches shown, and the
+            first point's matches with every credited candidate (what the confidence
+            reads; weak likenesses included, they differ from the shown ones only where
+            a weak likeness is an object's best, so the shown matches are reused
+            otherwise)."""
             here = Scored(total=total_v[at], credit=[f[at] for f in scored_v.credit])
-            why = functools.partial(explain_points, text, objects, disp=seen_v.disp_at(at),
-                                    local=cand.local, elems=cand.elems,
+            disp = seen_v.disp_at(at)
+            shown_credit = [np.where(c[None, :] >= least, f, 0.0)
+                            for f, c in zip(here.credit, cand.credit, strict=True)]
+            chosen = chosen_candidates(credit=shown_credit, disp=disp, local=cand.local)
+            top_chosen = chosen_candidates(credit=[f[:1] for f in here.credit],
+                                           disp=disp[:1], local=cand.local)
+            notes = [fine_notes(scored_v.fine, j) for j in at]
+            why = functools.partial(explain_chosen, text, objects=objects, elems=cand.elems,
                                     describe=self.describe, match=explain_match,
-                                    relations=relations,
-                                    fine=[fine_notes(scored_v.fine, j) for j in at],
-                                    fine_pairs=said_as_finer(scored_v.fine))
-            return here, why(credit=here.credit), why(credit=[
-                np.where(c[None, :] >= least, f, 0.0)
-                for f, c in zip(here.credit, cand.credit, strict=True)])
+                                    relations=relations, fine_pairs=said_as_finer(scored_v.fine))
+            shown = why(chosen=chosen, fine=notes)
+            if not len(at) or top_chosen[0] == chosen[0]:
+                return here, shown, shown[0] if len(at) else []
+            return here, shown, why(chosen=top_chosen, fine=notes[:1])[0]
 
         def explain(lats, lons) -> list[tuple[int, float, list[Match]]]:
             """For places moved by later evidence: each one's cell row (nearest top cell),
             score and why here at its new position."""
             xy = self.geo.to_plane(np.asarray(lats, float), np.asarray(lons, float))
             total_v, near_v, seen_v, scored_v = total_at(xy)
-            at = np.arange(len(xy))
-            shown_v = why_at(seen_v, scored_v, total_v, at)[2]
+            shown_v = why_at(seen_v, scored_v, total_v, np.arange(len(xy)))[1]
             return list(zip(head[near_v].tolist(), total_v.tolist(), shown_v, strict=True))
 
-        here_scored, matches, shown = why_at(seen, scored, fine_total, kept)
+        here_scored, shown, top_matches = why_at(seen, scored, fine_total, kept)
         rows_of = head[fine_near[kept]].tolist()
         places = [Place(lat=la, lon=lo, row=r, score=sc, prob=round(sh, 4),
                         radius_m=round(rad, 1), matches=m)
                   for la, lo, r, sc, sh, rad, m in zip(
                       lat.tolist(), lon.tolist(), rows_of, fine_total[kept].tolist(), shares,
                       radii, shown, strict=True)]
-        features = _features(places, matches[0], text, objects, here_scored, cand, self._named,
+        features = _features(places, top_matches, text, objects, here_scored, cand, self._named,
                              pts, prob, head_scores)
         pts_lat, pts_lon = self.geo.to_latlon(pts)
         # for evidence that comes later (asking back): the coarse lattice, its places'
@@ -337,6 +347,18 @@ class RememberLast:
 
     def __getattr__(self, name):
         return getattr(self._fn, name)
+
+
+def _line_groups(label: np.ndarray, named: set[int], kind: np.ndarray) -> np.ndarray:
+    """Per element, the number of the named line it is a piece of (-1: none): the line
+    elements sharing a name (a street or river mapped as several ways) are one group."""
+    group = np.full(len(label), -1, np.int64)
+    lines = sorted(e for e in named if kind[e] == "line")
+    if lines:
+        _, ids = np.unique(np.asarray([str(label[e]) for e in lines], dtype=object),
+                           return_inverse=True)
+        group[lines] = ids
+    return group
 
 
 def _features(places, top_matches, text, objects, here_scored, cand, named, pts, prob,

@@ -95,7 +95,9 @@ RELOCATE = True
 #: With :data:`RELOCATE`, whether the places are formed again from the re-weighed
 #: lattice (:func:`gotpr.ask.relocate.reform`: new peaks, points re-owned) rather than
 #: the refinement's places re-scored and moved (:func:`gotpr.ask.relocate.relocate`).
-REFORM = True
+#: Off: on the tune halves it gained only after a third answer, cost precision within
+#: 10 m, asked more questions and made an answered round slower (docs/results.md, ask5).
+REFORM = False
 #: Whether the calibrated confidence of the top answer replaces its share of the prior
 #: (the refined shares are sharper than the evidence warrants). Off: on the tune half it
 #: traded name-free successes for named ones.

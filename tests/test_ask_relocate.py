@@ -6,13 +6,14 @@ from __future__ import annotations
 from dataclasses import replace
 
 import numpy as np
+import pandas as pd
 import pytest
 from test_ask import _at, _hand_placed_map
 
 from gotpr.ask import relocate, session
 from gotpr.ask.questions import Questioner, question_id
 from gotpr.scene.geometry import haversine_m
-from gotpr.spread import Spread
+from gotpr.spread import Spread, disc_mass
 
 
 @pytest.fixture(scope="module")
@@ -61,22 +62,25 @@ def test_a_yes_moves_a_near_miss_to_the_answered_thing_and_its_mass_up(questione
     # place 0 is 45 m east of the pharmacy (10 m east of the origin), place 1 far away
     spread, xy = _spread((55.0, 0.0), (200.0, 0.0))
     (a_lat, a_lon), (b_lat, b_lon) = _at(55.0, 0.0), _at(200.0, 0.0)
-    moved = relocate.relocate(questioner, [a_lat, b_lat], [a_lon, b_lon], spread,
-                              ["near|pharmacy"], [True])
+    moved = relocate.relocate(questioner, [a_lat, b_lat], [a_lon, b_lon],
+                              relocate.Reweighed.of(questioner, spread, ["near|pharmacy"],
+                                                    [True]))
     east = (moved.lon[0] - _at(0.0, 0.0)[1]) / (a_lon - _at(0.0, 0.0)[1]) * 55.0
     assert abs(east - 10.0) < 30.0  # now within about 30 m of the pharmacy
     assert moved.lat[1] == pytest.approx(b_lat) and moved.lon[1] == pytest.approx(b_lon)
     assert moved.mass[0] > 0.6 > moved.mass[1] > 0  # soft: the other place keeps some
     assert moved.alive.all() and moved.mass.sum() == pytest.approx(1.0)
     # a no changes nothing about a place that already answers no at its peak
-    stay = relocate.relocate(questioner, [a_lat, b_lat], [a_lon, b_lon], spread,
-                             ["near|pharmacy"], [False])
+    stay = relocate.relocate(questioner, [a_lat, b_lat], [a_lon, b_lon],
+                             relocate.Reweighed.of(questioner, spread, ["near|pharmacy"],
+                                                   [False]))
     assert stay.lat[0] == pytest.approx(a_lat) and stay.lon[0] == pytest.approx(a_lon)
     # the description's own preference holds against a weak pull: a peak far above its
     # lattice stays where it is
     firm = relocate.relocate(questioner, [a_lat, b_lat], [a_lon, b_lon],
-                             replace(spread, place_logit=np.array([10.0, 0.0])),
-                             ["near|pharmacy"], [True])
+                             relocate.Reweighed.of(
+                                 questioner, replace(spread, place_logit=np.array([10.0, 0.0])),
+                                 ["near|pharmacy"], [True]))
     assert firm.lat[0] == pytest.approx(a_lat) and firm.lon[0] == pytest.approx(a_lon)
 
 
@@ -85,8 +89,8 @@ def test_places_that_move_together_merge_and_keep_their_mass(questioner):
     spread, _ = _spread((45.0, 0.0), (-35.0, 0.0), (200.0, 0.0))
     spots = [_at(45.0, 0.0), _at(-35.0, 0.0), _at(200.0, 0.0)]
     lats, lons = [s[0] for s in spots], [s[1] for s in spots]
-    moved = relocate.relocate(questioner, lats, lons, spread,
-                              ["near|pharmacy"] * 2, [True, True])
+    moved = relocate.relocate(questioner, lats, lons, relocate.Reweighed.of(
+        questioner, spread, ["near|pharmacy"] * 2, [True, True]))
     assert moved.alive.sum() == 2 and moved.alive[2]
     assert moved.mass[~moved.alive].sum() == 0 and moved.mass.sum() == pytest.approx(1.0)
     # the merged place stands where the answers and the description favour most: within
@@ -96,7 +100,8 @@ def test_places_that_move_together_merge_and_keep_their_mass(questioner):
     assert haversine_m(moved.lat[k], moved.lon[k], *pharmacy) < 30.0
 
 
-def test_ask_round_moves_refined_candidates_and_drops_merged_ones(questioner):
+def test_ask_round_moves_refined_candidates_and_drops_merged_ones(questioner, monkeypatch):
+    monkeypatch.setattr(session, "REFORM", False)  # the refinement's places moved
     # the pharmacy is 28 m from candidate 0: a question of this description, whose yes
     # is surer 10 m farther west
     spread, _ = _spread((38.0, 0.0), (200.0, 0.0))
@@ -113,3 +118,188 @@ def test_ask_round_moves_refined_candidates_and_drops_merged_ones(questioner):
     # without the lattice the candidates' own points answer, as before
     plain = session.ask_round("testcity", questioner, cands, [(qid, True)])
     assert plain.moved is None
+
+
+# -- places formed again after the answers, on a real built city --------------------------------
+
+CITY = "krems_dev"
+
+
+@pytest.fixture(scope="module")
+def built(krems_dev_built):
+    return krems_dev_built[0]
+
+
+@pytest.fixture(scope="module")
+def locator(built):
+    from gotpr.retrieval.locate import Locator
+
+    return Locator.open(CITY, root=built)
+
+
+@pytest.fixture(scope="module")
+def asked_rows(locator, built):
+    """The hand-written descriptions in the test city whose first answer asks a question,
+    with that question and the truthful answer at the description's spot."""
+    from gotpr.ask.simulate import Caller
+    from gotpr.evaluate import human
+    from gotpr.store import warehouse
+
+    cells = warehouse.read_table("cells", CITY, built)
+    both = pd.concat([human.load_set(human.set_path(name)) for name in ("clean", "hurried")])
+    rows = human.rows_in_city(both, cells["lat"].to_numpy(), cells["lon"].to_numpy())
+    out = []
+    for row in rows.itertuples():
+        first = locator.locate(row.text, top_k=8)
+        if not first.questions or first.results[0].prob <= 0:
+            continue
+        q = first.questions[0]
+        truth = Caller(locator.questioner(), row.lat, row.lon).answer(q.key)
+        out.append((row, first, q, truth))
+    assert len(out) >= 3, "the test city should ask about several descriptions"
+    return out
+
+
+def _spied(locator, monkeypatch):
+    """Keep the lattice and the results the locator hands to the asking."""
+    from gotpr.retrieval.locate import Locator
+
+    seen = {}
+    original = Locator._ask
+
+    def spy(self, results, answers, *args, spread=None, **kw):
+        seen["spread"] = spread
+        seen["places"] = [(r.lat, r.lon, r.prob) for r in results][
+            :len(spread.place_logit) if spread is not None else 0]
+        return original(self, results, answers, *args, spread=spread, **kw)
+
+    monkeypatch.setattr(Locator, "_ask", spy)
+    return seen
+
+
+def _metres(row, r) -> float:
+    return float(haversine_m(row.lat, row.lon, r.lat, r.lon))
+
+
+def test_places_formed_from_a_lattice_without_answers_are_the_refinements(
+        locator, asked_rows, monkeypatch):
+    seen = _spied(locator, monkeypatch)
+    questioner = locator.questioner()
+    for row, _, _, _ in asked_rows:
+        locator.locate(row.text, top_k=8)
+        spread = seen["spread"]
+        lat, lon, prob = (np.array(v) for v in zip(*seen["places"], strict=True))
+        # judged by the points' own probabilities (no disc): the refinement's way
+        again = relocate.reform(questioner, lat, lon,
+                                relocate.Reweighed.of(questioner, spread, [], []), disc_m=0)
+        assert again.alive.all(), row.id
+        assert np.allclose(haversine_m(lat, lon, again.lat, again.lon), 0.0, atol=0.01), row.id
+        assert np.allclose(again.mass, prob, atol=1e-4), row.id  # prob is rounded to 4
+
+
+def test_a_truthful_answer_forms_the_places_again_at_the_reweighed_peaks(
+        locator, asked_rows, monkeypatch):
+    seen = _spied(locator, monkeypatch)
+    questioner = locator.questioner()
+    grew = 0
+    for row, _, q, truth in asked_rows:
+        locator.locate(row.text, top_k=8)
+        spread = seen["spread"]
+        lat, lon, _ = (np.array(v) for v in zip(*seen["places"], strict=True))
+        lattice = relocate.Reweighed.of(questioner, spread, [q.key], [truth])
+        formed = relocate.reform(questioner, lat, lon, lattice)
+        alive = np.flatnonzero(formed.alive)
+        post = spread.logit + lattice.ll
+        p = np.exp(post - post.max())
+        p /= p.sum()
+        # the lattice point holding the most mass around it after the answer is a
+        # place's peak or beside it (the finer search around it: 5 m either way)
+        disc = relocate.REFORM_DISC * spread.distinct_m
+        best = int(np.argmax(disc_mass(spread.xy, spread.xy, p, disc)))
+        near = haversine_m(spread.lat[best], spread.lon[best], formed.lat[alive],
+                           formed.lon[alive])
+        assert near.min() <= 7.1 + 1e-6, (row.id, near.min())
+        # each place's mass is the re-weighed mass of the lattice points nearest to it (a
+        # point as near to two places goes to one of them)
+        at = locator.position.geo.to_plane(formed.lat[alive], formed.lon[alive])
+        d = np.sqrt(((spread.xy[:, None, :] - at[None]) ** 2).sum(axis=2))
+        nearest = d <= d.min(axis=1, keepdims=True) + 1e-3
+        only = (nearest & (nearest.sum(axis=1, keepdims=True) == 1)).T @ p
+        assert (only - 1e-9 <= formed.mass[alive]).all(), row.id
+        assert (formed.mass[alive] <= nearest.T @ p + 1e-9).all(), row.id
+        assert formed.mass.sum() == pytest.approx(1.0)
+        owner = np.argmin(d, axis=1)
+        # the answer raised the mass of the points the likeliest place now holds
+        top = int(np.argmax(formed.mass[alive]))
+        p0 = np.exp(spread.logit - spread.logit.max())
+        grew += p[owner == top].sum() > (p0[owner == top] / p0.sum()).sum()
+        # and the locator answers with those places, likeliest first
+        monkeypatch.setattr(session, "REFORM", True)
+        after = locator.locate(row.text, top_k=8, answers=[(q.id, truth)])
+        monkeypatch.setattr(session, "REFORM", False)
+        k = alive[top]
+        assert haversine_m(after.results[0].lat, after.results[0].lon, formed.lat[k],
+                           formed.lon[k]) < 0.01 or after.results[0].radius_m is None, row.id
+    assert grew >= 0.6 * len(asked_rows)
+
+
+def test_dont_know_changes_nothing_when_places_are_formed_again(locator, asked_rows,
+                                                                 monkeypatch):
+    monkeypatch.setattr(session, "REFORM", True)
+    for row, first, q, _ in asked_rows:
+        dont = locator.locate(row.text, top_k=8, answers=[(q.id, None)])
+        assert [(r.cell_id, r.lat, r.lon, r.prob, r.radius_m) for r in dont.results] == [
+            (r.cell_id, r.lat, r.lon, r.prob, r.radius_m) for r in first.results], row.id
+
+
+def test_a_wrong_answer_keeps_the_right_place_among_the_answers(locator, asked_rows,
+                                                                 monkeypatch):
+    from gotpr.ask import choose
+
+    seen = _spied(locator, monkeypatch)
+    questioner = locator.questioner()
+    kept = right = 0
+    bound = choose.ERROR_RATE / (1.0 - choose.ERROR_RATE)
+    for row, first, q, truth in asked_rows:
+        if not any(_metres(row, r) <= 25.0 for r in first.results[:5]):
+            continue
+        right += 1
+        wrong = locator.locate(row.text, top_k=8, answers=[(q.id, not truth)])
+        assert all(r.prob > 0 for r in wrong.results), row.id  # soft: no place wiped out
+        # one wrong answer takes at most (1 - e) / e of the mass near the true spot
+        spread = seen["spread"]
+        near = haversine_m(row.lat, row.lon, spread.lat, spread.lon) <= 25.0
+        before = np.exp(spread.logit - spread.logit.max())
+        after = before * np.exp(relocate.Reweighed.of(questioner, spread, [q.key],
+                                                      [not truth]).ll)
+        assert after[near].sum() / after.sum() >= bound * before[near].sum() / before.sum()
+        kept += any(_metres(row, r) <= 25.0 for r in wrong.results)
+    # a place stays within 25 m of the spot, but for one whose every point near the spot
+    # the wrong answer weakened (the place then stands by the mass left farther off)
+    assert right >= 3 and kept >= right - 1
+
+
+def test_a_moved_place_explains_itself_from_where_it_stands(locator, asked_rows, monkeypatch):
+    from gotpr.position.lattice import LatticeParams, view
+
+    monkeypatch.setattr(session, "REFORM", True)
+    position = locator.position
+    elem_of = {key: i for i, key in enumerate(position.geo.keys)}
+    checked = 0
+    for row, first, q, truth in asked_rows:
+        before = {(r.lat, r.lon) for r in first.results}
+        after = locator.locate(row.text, top_k=8, answers=[(q.id, truth)])
+        for r in after.results:
+            if (r.lat, r.lon) in before or not r.matches:
+                continue
+            xy = position.geo.to_plane(np.array([r.lat]), np.array([r.lon]))
+            dist = []
+            for m in r.matches:  # a named line mapped as several ways is one object
+                e = elem_of[(m.osm_type, m.osm_id)]
+                group = position.line_group[e]
+                pieces = np.flatnonzero(position.line_group == group) if group >= 0 else [e]
+                dist.append(view(xy, position.geo, np.asarray(pieces),
+                                 LatticeParams(clip_m=1e4)).dist[0].min())
+            assert np.allclose([m.dist_m for m in r.matches], dist, atol=0.11), row.id
+            checked += 1
+    assert checked >= 3

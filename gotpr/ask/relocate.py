@@ -8,6 +8,11 @@ answers' log-likelihood there (soft, as in :mod:`gotpr.ask.choose`), each place'
 is summed again over its points, and a place moves to its best point when the answers
 favour it over the peak: a near miss 40 m from the true spot moves to where the
 answered thing really is.
+
+Or (:func:`reform`) the places are formed again from the re-weighed lattice, as the
+refinement formed them from the description alone (:mod:`gotpr.spread`): distinct
+peaks of the points' log-probabilities after the answers, each put at the best of the
+finer points searched around it, every point's mass to its nearest new place.
 """
 
 from __future__ import annotations
@@ -20,7 +25,7 @@ from scipy.special import ndtr
 
 from gotpr.ask import choose
 from gotpr.ask.questions import Questioner
-from gotpr.spread import Spread, mass_radii
+from gotpr.spread import SPARE_PEAKS, Spread, disc_mass, mass_radii, nearest, peaks, settle
 
 #: A place moves to one of its points only where the answers favour that point over its
 #: peak by more than this (nats): a near-equal pull is no reason to move.
@@ -28,6 +33,47 @@ MOVE_NATS = 0.2
 #: Where places that end up within the distinct-place distance merge: at the best of
 #: their positions after the answers (True) or at the likeliest place's (False).
 MERGE_AT_BEST = True
+#: Places formed again after the answers (:func:`reform`) stand at the peaks of the
+#: re-weighed mass seen through a disc this share of the distinct-place distance
+#: across (the disc each place stands for), not of the points' own probabilities: after
+#: the answers the mass often sits spread over a few metres beside a lone likelier point.
+REFORM_DISC = 0.5
+
+
+@dataclass(frozen=True)
+class Reweighed:
+    """A spread and the answers' log-likelihood at each of its points, computed once for
+    everything that reads the lattice after the answers (the places' masses, the next
+    questions' yes shares).
+
+    ``keys`` and ``values`` are the answers with a yes or no (don't knows left out).
+    """
+
+    spread: Spread
+    keys: tuple[str, ...]
+    values: tuple[bool, ...]
+    error_rate: float
+    #: ``log P(answers | point)`` per lattice point (zeros without answers).
+    ll: np.ndarray
+
+    @classmethod
+    def of(cls, questioner: Questioner, spread: Spread, keys: Sequence[str],
+           values: Sequence[bool], *, error_rate: float = choose.ERROR_RATE) -> Reweighed:
+        keys, values = tuple(keys), tuple(values)
+        ll = log_likelihood(questioner, keys, values, spread.lat, spread.lon,
+                            softness=spread.step_m / 2.0, error_rate=error_rate)
+        return cls(spread=spread, keys=keys, values=values, error_rate=error_rate, ll=ll)
+
+    @property
+    def softness(self) -> float:
+        """How uncertain an answer at a lattice point is (metres): half the spacing, the
+        point standing for the square around it."""
+        return self.spread.step_m / 2.0
+
+    def at(self, questioner: Questioner, lats, lons) -> np.ndarray:
+        """The answers' log-likelihood at other positions, as uncertain as a point's."""
+        return log_likelihood(questioner, self.keys, self.values, lats, lons,
+                              softness=self.softness, error_rate=self.error_rate)
 
 
 @dataclass
@@ -59,11 +105,9 @@ def log_likelihood(questioner: Questioner, keys: Sequence[str], values: Sequence
     return out
 
 
-def relocate(questioner: Questioner, lats, lons, spread: Spread,
-             keys: Sequence[str], values: Sequence[bool], *,
-             error_rate: float = choose.ERROR_RATE) -> Moved:
-    """The places ``(lats, lons)`` (those of ``spread``, in its ``place_logit`` order)
-    after the answers ``values`` to ``keys``, over the lattice ``spread``.
+def relocate(questioner: Questioner, lats, lons, lattice: Reweighed) -> Moved:
+    """The places ``(lats, lons)`` (those of ``lattice.spread``, in its ``place_logit``
+    order) after the answers that re-weighed the lattice.
 
     A lattice point stands for the square around it, so its answers are uncertain by
     half the spacing (and so are the places' own points'). Each lattice point belongs to
@@ -73,16 +117,14 @@ def relocate(questioner: Questioner, lats, lons, spread: Spread,
     favour that point by more than the description does the peak (and by
     :data:`MOVE_NATS`).
     """
+    spread = lattice.spread
     plane = questioner.map.to_plane
     xy_c = plane(lats, lons)
     xy_p = plane(spread.lat, spread.lon)
     n = len(xy_c)
     owner = np.argmin(((xy_p[:, None, :] - xy_c[None, :, :]) ** 2).sum(axis=2), axis=1)
-    softness = spread.step_m / 2.0
-    ll_p = log_likelihood(questioner, keys, values, spread.lat, spread.lon,
-                          softness=softness, error_rate=error_rate)
-    ll_c = log_likelihood(questioner, keys, values, lats, lons, softness=softness,
-                          error_rate=error_rate)
+    ll_p = lattice.ll
+    ll_c = lattice.at(questioner, lats, lons)
     top = float(spread.logit.max())
     post_p = np.exp(spread.logit - top + ll_p)
     best_own = np.full(n, -np.inf)
@@ -128,3 +170,77 @@ def relocate(questioner: Questioner, lats, lons, spread: Spread,
     radius = np.asarray(mass_radii(xy_p, post_p, into[owner], new_xy, spread.mass,
                                    spread.min_radius_m)[1])
     return Moved(lat=new_lat, lon=new_lon, mass=mass, radius_m=radius, alive=alive)
+
+
+def reform(questioner: Questioner, lats, lons, lattice: Reweighed, *,
+           disc_m: float | None = None) -> Moved:
+    """The places formed again from the lattice after the answers, in the slots of the
+    places ``(lats, lons)`` they replace (those of ``lattice.spread``).
+
+    As the refinement forms them (:func:`gotpr.spread.peaks`, :func:`~gotpr.spread.settle`,
+    on the spread's own plane and distinct-place distance): up to as many places as
+    there were, from as many distinct peaks as it took, each at the best point
+    searched around it (a peak the refinement searched finely keeps its fine points,
+    their scores re-weighed too; another stands at its lattice point), every lattice
+    point's mass to its nearest place. Peaks and points are judged by the re-weighed
+    mass within ``disc_m`` of them (:func:`gotpr.spread.disc_mass`; None:
+    :data:`REFORM_DISC` of the distinct-place distance; 0: by their own
+    log-probabilities, the refinement's way, which gives its places back without
+    answers). Each new place, likeliest first, takes the slot of the nearest old place
+    not taken yet; slots left over are not places any more (``alive`` False, no mass).
+    Where the places are fixed sites (``spread.fine`` None: the ranked cells' centres),
+    they stay, and only the masses are summed again.
+    """
+    spread = lattice.spread
+    lats, lons = np.asarray(lats, float), np.asarray(lons, float)
+    n = len(lats)
+    logit = spread.logit + lattice.ll
+    prob = np.exp(logit - float(logit.max()))
+    prob = prob / prob.sum()
+    plane = questioner.map.to_plane
+    if spread.fine is None or spread.xy is None:
+        owner = nearest(plane(spread.lat, spread.lon), plane(lats, lons))
+        mass = np.bincount(owner, weights=prob, minlength=n)
+        radius = mass_radii(plane(spread.lat, spread.lon), prob, owner, plane(lats, lons),
+                            spread.mass, spread.min_radius_m)[1]
+        return Moved(lat=lats.copy(), lon=lons.copy(), mass=mass,
+                     radius_m=np.asarray(radius), alive=np.ones(n, bool))
+    fine = spread.fine
+    disc = REFORM_DISC * spread.distinct_m if disc_m is None else float(disc_m)
+
+    def judged(xy, own):  # what a peak or a point is judged by
+        if disc <= 0:
+            return own
+        # the disc's mass first, the point's own log-probability only between equals
+        return np.log(disc_mass(xy, spread.xy, prob, disc) + 1e-300) + 1e-6 * (own - top)
+
+    top = float(logit.max())
+    picks = np.asarray(peaks(spread.xy, judged(spread.xy, logit),
+                             max(spread.wanted, n) + SPARE_PEAKS, spread.distinct_m), np.int64)
+    searched = np.isin(fine.around, picks)
+    bare = picks[~np.isin(picks, fine.around)]
+    slot = {int(p): g for g, p in enumerate(picks)}
+    group = np.array([slot[int(a)] for a in fine.around[searched]]
+                     + [slot[int(p)] for p in bare], np.int64)
+    own = np.concatenate([fine.logit[searched] + lattice.at(
+        questioner, fine.lat[searched], fine.lon[searched]), logit[bare]])
+    xy = np.concatenate([fine.xy[searched], spread.xy[bare]])
+    score = judged(xy, own)
+    lat = np.concatenate([fine.lat[searched], spread.lat[bare]])
+    lon = np.concatenate([fine.lon[searched], spread.lon[bare]])
+    kept = settle(xy, score, group, n, spread.distinct_m)
+    owner = nearest(spread.xy, xy[kept])
+    shares, radii = mass_radii(spread.xy, prob, owner, xy[kept], spread.mass,
+                               spread.min_radius_m)
+    # each new place into the slot of the nearest old one still free, likeliest first
+    old = plane(lats, lons)
+    new = plane(lat[kept], lon[kept])
+    out = Moved(lat=lats.copy(), lon=lons.copy(), mass=np.zeros(n), radius_m=np.full(n, np.nan),
+                alive=np.zeros(n, bool))
+    for j in np.argsort(-np.asarray(shares), kind="stable"):
+        d = np.linalg.norm(old - new[j], axis=1)
+        d[out.alive] = np.inf
+        k = int(np.argmin(d))
+        out.lat[k], out.lon[k] = lat[kept[j]], lon[kept[j]]
+        out.mass[k], out.radius_m[k], out.alive[k] = shares[j], radii[j], True
+    return out

@@ -13,6 +13,7 @@ probability mass; non-maximum suppression picks distinct places (no two within
 from __future__ import annotations
 
 import functools
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
@@ -41,7 +42,16 @@ from gotpr.retrieval.match import (
 )
 from gotpr.scene.citygraphs import CityGraphs
 from gotpr.scene.graph import SceneGraph
-from gotpr.spread import Spread, mass_radii
+from gotpr.spread import (
+    SPARE_PEAKS,
+    Fine,
+    Spread,
+    distinct,
+    mass_radii,
+    nearest,
+    peaks,
+    settle,
+)
 
 #: "Why" names a map object as one the text mentions from this label similarity on (the
 #: match credits likenesses from ``MatchParams.sim_floor``, lower).
@@ -87,9 +97,15 @@ class Place:
 
 @dataclass
 class Refined:
+    """The places, the evidence behind the top one (``features``), the lattice behind
+    them (``spread``) and ``explain``: for positions the places move to later (answers
+    to questions), each one's cell row, score and why here, as the refinement gives
+    them (``explain(lats, lons)``)."""
+
     places: list[Place]
     features: dict[str, float]
     spread: Spread | None = None
+    explain: Callable[..., list[tuple[int, float, list[Match]]]] | None = None
 
 
 class PositionModel:
@@ -209,15 +225,15 @@ class PositionModel:
         is_anchored = anchored(text)
         if is_anchored:
             # distinct places on the coarse lattice (spares: the fine step moves them)
-            picks = _nms(pts, total, top_k + 3, params.nms_m)
-            fine, pick_of = fine_points(pts[picks[:params.fine_places]], lat_p)
+            picks = peaks(pts, total, top_k + SPARE_PEAKS, params.nms_m)
+            searched = np.asarray(picks[:params.fine_places], np.int64)
+            fine, pick_of = fine_points(pts[searched], lat_p)
+            n_fine = len(fine)
             rest = np.asarray(picks[params.fine_places:], np.int64)
             fine = np.concatenate([fine, pts[rest]])
             pick_of = np.concatenate([pick_of, params.fine_places + np.arange(len(rest))])
             fine_total, fine_near, seen, scored = total_at(fine)
-            spots = _best_of_groups(fine_total, pick_of)
-            # best first (a stable sort: ties keep their order)
-            spots = spots[np.argsort(-fine_total[spots], kind="stable")]
+            kept = settle(fine, fine_total, pick_of, top_k, params.nms_m)
         else:
             # Objects related to each other only: nothing says where among them the
             # speaker stands, and the centre of the cell whose view holds them is the
@@ -225,11 +241,9 @@ class PositionModel:
             # plateau). The places are the ranked cells' centres, their mass the lattice's.
             fine = centres
             fine_total, fine_near, seen, scored = total_at(fine)
-            spots = np.arange(len(head))
-        kept = _distinct(fine[spots], top_k, params.nms_m)
-        kept = spots[kept]
+            kept = distinct(fine, top_k, params.nms_m)  # in the ranking's order
         xy_all = fine[kept]
-        owner = np.argmin(((pts[:, None, :] - xy_all[None, :, :]) ** 2).sum(axis=2), axis=1)
+        owner = nearest(pts, xy_all)
         if is_anchored:
             lat, lon = self.geo.to_latlon(xy_all)
         else:  # the cells' own centres, not their round trip through the plane
@@ -242,27 +256,42 @@ class PositionModel:
             order = np.argsort(-np.asarray(shares), kind="stable")
             kept, lat, lon = kept[order], np.asarray(lat)[order], np.asarray(lon)[order]
             shares, radii = [shares[i] for i in order], [radii[i] for i in order]
-        here_scored = Scored(total=fine_total[kept], credit=[f[kept] for f in scored.credit])
-        disp = seen.disp_at(kept)
         # What "why" names as the object the text mentions: only a label of that kind. A
         # weak likeness of two kinds ("church" ~ "restaurant") still scores, but a
         # restaurant is not shown as the church.
         least = (WHY_MIN_SIMILARITY - explain_match.sim_floor) / (1.0 - explain_match.sim_floor)
-        shown_credit = [np.where(c[None, :] >= least, f, 0.0)
-                        for f, c in zip(here_scored.credit, cand.credit, strict=True)]
-        chosen = chosen_candidates(credit=shown_credit, disp=disp, local=cand.local)
-        # The confidence reads the top place's matches with every credited candidate,
-        # weak likenesses included; they differ from the shown ones only where a weak
-        # likeness is an object's best, so the shown matches are reused otherwise.
-        top_chosen = chosen_candidates(credit=[f[:1] for f in here_scored.credit],
-                                       disp=disp[:1], local=cand.local)
-        fine = [fine_notes(scored.fine, j) for j in kept]
-        why = functools.partial(explain_chosen, text, objects=objects, elems=cand.elems,
-                                describe=self.describe, match=explain_match,
-                                relations=relations, fine_pairs=said_as_finer(scored.fine))
-        shown = why(chosen=chosen, fine=fine)
-        top_matches = shown[0] if top_chosen[0] == chosen[0] else why(chosen=top_chosen,
-                                                                       fine=fine[:1])[0]
+
+        def why_at(seen_v, scored_v, total_v, at):
+            """At the points ``at`` of a pass: their scores, the matches shown, and the
+            first point's matches with every credited candidate (what the confidence
+            reads; weak likenesses included, they differ from the shown ones only where
+            a weak likeness is an object's best, so the shown matches are reused
+            otherwise)."""
+            here = Scored(total=total_v[at], credit=[f[at] for f in scored_v.credit])
+            disp = seen_v.disp_at(at)
+            shown_credit = [np.where(c[None, :] >= least, f, 0.0)
+                            for f, c in zip(here.credit, cand.credit, strict=True)]
+            chosen = chosen_candidates(credit=shown_credit, disp=disp, local=cand.local)
+            top_chosen = chosen_candidates(credit=[f[:1] for f in here.credit],
+                                           disp=disp[:1], local=cand.local)
+            notes = [fine_notes(scored_v.fine, j) for j in at]
+            why = functools.partial(explain_chosen, text, objects=objects, elems=cand.elems,
+                                    describe=self.describe, match=explain_match,
+                                    relations=relations, fine_pairs=said_as_finer(scored_v.fine))
+            shown = why(chosen=chosen, fine=notes)
+            if not len(at) or top_chosen[0] == chosen[0]:
+                return here, shown, shown[0] if len(at) else []
+            return here, shown, why(chosen=top_chosen, fine=notes[:1])[0]
+
+        def explain(lats, lons) -> list[tuple[int, float, list[Match]]]:
+            """For places moved by later evidence: each one's cell row (nearest top cell),
+            score and why here at its new position."""
+            xy = self.geo.to_plane(np.asarray(lats, float), np.asarray(lons, float))
+            total_v, near_v, seen_v, scored_v = total_at(xy)
+            shown_v = why_at(seen_v, scored_v, total_v, np.arange(len(xy)))[1]
+            return list(zip(head[near_v].tolist(), total_v.tolist(), shown_v, strict=True))
+
+        here_scored, shown, top_matches = why_at(seen, scored, fine_total, kept)
         rows_of = head[fine_near[kept]].tolist()
         places = [Place(lat=la, lon=lo, row=r, score=sc, prob=round(sh, 4),
                         radius_m=round(rad, 1), matches=m)
@@ -274,11 +303,19 @@ class PositionModel:
         pts_lat, pts_lon = self.geo.to_latlon(pts)
         # for evidence that comes later (asking back): the coarse lattice, its places'
         # own points, and how the places share it
+        searched_fine = None
+        if is_anchored:  # the fine points, for places formed again after more evidence
+            f_lat, f_lon = self.geo.to_latlon(fine[:n_fine])
+            searched_fine = Fine(xy=fine[:n_fine], lat=np.asarray(f_lat),
+                                 lon=np.asarray(f_lon),
+                                 logit=fine_total[:n_fine] / params.temperature,
+                                 around=searched[pick_of[:n_fine]])
         spread = Spread(lat=pts_lat, lon=pts_lon, logit=total / params.temperature,
                         place_logit=fine_total[kept] / params.temperature,
                         step_m=lat_p.step_m, mass=params.mass,
-                        min_radius_m=lat_p.fine_step_m, distinct_m=params.nms_m)
-        return Refined(places=places, features=features, spread=spread)
+                        min_radius_m=lat_p.fine_step_m, distinct_m=params.nms_m,
+                        xy=pts, fine=searched_fine, wanted=top_k)
+        return Refined(places=places, features=features, spread=spread, explain=explain)
 
 
     def _fine_scorer(self, text, objects, weight, cand, centres, params: RefineParams
@@ -334,41 +371,6 @@ def _line_groups(label: np.ndarray, named: set[int], kind: np.ndarray) -> np.nda
                            return_inverse=True)
         group[lines] = ids
     return group
-
-
-def _nms(pts: np.ndarray, score: np.ndarray, k: int, min_m: float) -> list[int]:
-    """Up to ``k`` points, best first, none within ``min_m`` of a better one."""
-    work = score.astype(np.float64)
-    picks: list[int] = []
-    while len(picks) < k:
-        i = int(np.argmax(work))
-        if not np.isfinite(work[i]):  # every point taken or suppressed
-            break
-        picks.append(i)
-        d = pts - pts[i]
-        d *= d
-        work[np.sqrt(d[:, 0] + d[:, 1]) < min_m] = -np.inf
-    return picks
-
-
-def _best_of_groups(values: np.ndarray, group: np.ndarray) -> np.ndarray:
-    """Per group (``0 .. max(group)``), the index of its best value (the first of ties,
-    as ``argmax``)."""
-    order = np.lexsort((-values, group))
-    first = np.flatnonzero(np.r_[True, group[order][1:] != group[order][:-1]])
-    return order[first]
-
-
-def _distinct(xy: np.ndarray, k: int, min_m: float) -> np.ndarray:
-    """Of points ``xy`` (best first), up to ``k``, each at least ``min_m`` from every
-    point taken before it: their indices."""
-    d = np.sqrt(((xy[:, None, :] - xy[None, :, :]) ** 2).sum(axis=2))
-    far = (d >= min_m).tolist()
-    kept: list[int] = []
-    for j in range(len(xy)):
-        if len(kept) < k and all(far[j][i] for i in kept):
-            kept.append(j)
-    return np.asarray(kept, np.int64)
 
 
 def _features(places, top_matches, text, objects, here_scored, cand, named, pts, prob,

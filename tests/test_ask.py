@@ -79,7 +79,7 @@ def test_a_pharmacy_near_one_candidate_only_yields_a_question_splitting_them(que
     assert by_key["in|in a park"][1] > 0.95 and by_key["in|in a park"][0] < 0.01
     assert texts["in|in a park"] == "Are you in a park?"
     assert by_key["street|street|Bay Street"][0] > 0.5 > by_key["street|street|Bay Street"][1]
-    assert texts["street|street|Bay Street"] == "Are you on a street called Bay Street?"
+    assert texts["street|street|Bay Street"] == "Are you on Bay Street?"  # not "a street called"
     church = [k for k in pool.keys if k.startswith("dir|church:St. Veit|")]
     assert church == ["dir|church:St. Veit|north"]
     assert texts[church[0]] == "Is the church St. Veit to your north?"

@@ -26,7 +26,7 @@ import shapely
 from scipy.special import ndtr
 
 from gotpr.ask.surroundings import NameableFeatures
-from gotpr.ask.words import article
+from gotpr.ask.words import article, fold
 
 #: "within about 30 m".
 NEAR_M = 30.0
@@ -81,6 +81,14 @@ def sector_margin(dist: np.ndarray, bearing: np.ndarray, centre: np.ndarray,
     return np.minimum(dist * np.radians(45.0 - off), limit - dist)
 
 
+def holds_kind(name: str, noun: str) -> bool:
+    """Whether ``name`` holds its kind ``noun`` as a whole word, in any case and with or
+    without accents ("Grace Hotel", a hotel; "Café Star Light", a cafe): the question
+    then says the name alone, not the kind twice."""
+    return bool(noun) and re.search(rf"(?<!\w){re.escape(fold(noun))}(?!\w)",
+                                    fold(name)) is not None
+
+
 @dataclass
 class Pool:
     """Every question the map supports around the candidates, and how each would answer.
@@ -131,9 +139,10 @@ class Questioner:
                 ids.append(key_id(f"near|{noun}", f"Is there {a} {noun} within about 30 m of you?"))
                 reach.append(NEAR_M)
                 if name:
-                    ids.append(key_id(f"named|{noun}|{name}",
-                                      f"Is there {a} {noun} called {name} within about 30 m "
-                                      f"of you?"))
+                    said = (f"Is {name} within about 30 m of you?" if holds_kind(name, noun)
+                            else f"Is there {a} {noun} called {name} within about 30 m "
+                                 f"of you?")
+                    ids.append(key_id(f"named|{noun}|{name}", said))
                     reach.append(NEAR_M)
             if city_map.area[f] is not None:
                 ids.append(key_id(f"in|{city_map.area[f]}", f"Are you {city_map.area[f]}?"))
@@ -144,12 +153,14 @@ class Questioner:
             if city_map.street[f] is not None:
                 word, sname = city_map.street[f]
                 ids.append(key_id(f"street|{word}|{sname}",
-                                  f"Are you on {article(word)} {word} called {sname}?"))
+                                  f"Are you on {sname}?" if holds_kind(sname, word)
+                                  else f"Are you on {article(word)} {word} called {sname}?"))
                 reach.append(STREET_M)
             indptr.append(len(ids))
             if city_map.landmark[f] is not None:
                 noun = city_map.landmark[f]
-                what = f"the {noun} {name}" if name else f"the {noun}"
+                what = (name if name and holds_kind(name, noun)
+                        else f"the {noun} {name}" if name else f"the {noun}")
                 # a named landmark is one thing however many elements map it (a hotel's
                 # node and its building); an unnamed one is its element
                 ref = (f"{noun}:{name}" if name
@@ -157,7 +168,8 @@ class Questioner:
                 toward(f"dir|{ref}", what, LANDMARK_M)
             if city_map.street[f] is not None:  # which side of a street
                 word, sname = city_map.street[f]
-                toward(f"side|{sname}", f"the {word} called {sname}", TOWARD_M)
+                toward(f"side|{sname}", sname if holds_kind(sname, word)
+                       else f"the {word} called {sname}", TOWARD_M)
             for noun in city_map.toward[f]:
                 toward(f"toward|{noun}", f"there {article(noun)} {noun}", TOWARD_M,
                        f", within about {TOWARD_M:.0f} m")

@@ -8,6 +8,8 @@ becomes a question, so no OSM tag name reaches the user. The nouns follow the wo
 
 from __future__ import annotations
 
+import unicodedata
+
 #: ``(key, value)`` -> the noun for "Is there a ... within about 30 m of you?".
 KIND_NOUNS: dict[tuple[str, str], str] = {
     ("amenity", "pharmacy"): "pharmacy", ("healthcare", "pharmacy"): "pharmacy",
@@ -148,6 +150,12 @@ TOWARD_KINDS: dict[tuple[str, str], str] = {
 
 _RELIGION_NOUN = {"muslim": "mosque", "jewish": "synagogue", "buddhist": "temple",
                   "hindu": "temple"}
+
+
+def fold(text: str) -> str:
+    """``text`` in lower case without accents ("Café" is "cafe"), for comparing words."""
+    decomposed = unicodedata.normalize("NFKD", text.lower())
+    return "".join(ch for ch in decomposed if not unicodedata.combining(ch))
 
 
 def article(noun: str) -> str:

@@ -13,6 +13,9 @@ Layers, each importing only the ones above it in this list:
 :mod:`~gotpr.ask.choose`
     Soft answer likelihoods, the posterior over candidates and the questions of highest
     expected information gain.
+:mod:`~gotpr.ask.said`
+    What a description already said: the other words of a question's kind, the streets
+    it puts the speaker on (questions that would only ask it again).
 :mod:`~gotpr.ask.session`
     One round for :meth:`gotpr.retrieval.locate.Locator.locate`: re-rank by the given
     answers, then pick the next questions.

@@ -16,7 +16,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from gotpr.ask import choose, questions, relocate
+from gotpr.ask import choose, questions, relocate, said
 from gotpr.errors import GotprError
 from gotpr.spread import Spread
 
@@ -183,26 +183,44 @@ def temper(prior: np.ndarray, confidence: float) -> np.ndarray:
 SAME_NAME = 0.8
 
 
-def repeats(key: str, stated: Sequence[str]) -> bool:
-    """Whether the question ``key`` asks about a kind of place (``near|pharmacy``) or a
-    named place near by (``named|pharmacy|Apotheke Mitterau``) that one of the
-    description's objects ``stated`` already names.
+def repeats(key: str, stated: Sequence[str], at: Sequence[str] = ()) -> bool:
+    """Whether the question ``key`` asks about a kind of place (``near|pharmacy``,
+    ``toward|main road|north``) or a named place near by (``named|pharmacy|Apotheke
+    Mitterau``) that one of the description's objects ``stated`` already names, or about
+    the side of a street (``side|Bay Street|north``) that one of ``at``, the objects the
+    description puts its speaker on or at the corner of (:func:`gotpr.ask.said.speaker_at`),
+    names.
 
     The description placed its speaker by those: "is there a pharmacy called Apotheke
     Mitterau within about 30 m?" after "the Apotheke Mitterau pharmacy is just south of
     me" asks again what it said, and a caller whose "just south" is 35 m on the map
-    answers no to what they described. Names are compared loosely (case, a letter or
-    two: "Parking del Fener" is the map's "Parquing del Fener").
+    answers no to what they described. A kind is named by any of its words
+    (:func:`gotpr.ask.said.kind_words`: "gas station" for a petrol station). Names are
+    compared loosely (case, a letter or two: "Parking del Fener" is the map's "Parquing
+    del Fener"); a street's name also when one holds the other's words ("Queen's Park
+    Crescent" for the map's "Queen's Park Crescent East").
     """
     kind, _, rest = key.partition("|")
-    if kind not in ("near", "named"):
+    if kind == "side":
+        named = [a for a in at if any(ch.isupper() for ch in a)]  # names, not "a street"
+        return bool(named) and _same_name(rest.partition("|")[0], named, contained=True)
+    if kind not in ("near", "named", "toward"):
         return False
+    labels, _ = _stated(tuple(stated))
+    if kind in ("near", "toward"):  # the kind, or an object of that kind ("the little stream")
+        return said.names_kind(rest.partition("|")[0], labels)
+    return _same_name(rest.partition("|")[2], stated)
+
+
+def _same_name(name: str, stated: Sequence[str], *, contained: bool = False) -> bool:
+    """Whether ``name`` is one of ``stated``'s labels, loosely: the label holds it (or,
+    with ``contained``, it holds the label's words), or they are :data:`SAME_NAME`
+    alike."""
     labels, matchers = _stated(tuple(stated))
-    if kind == "near":  # the kind, or an object of that kind ("the little stream")
-        word = re.compile(rf"\b{re.escape(rest)}\b")
-        return any(word.search(label) for label in labels)
-    name = rest.partition("|")[2].strip().lower()
+    name = name.strip().lower()
     for label, m in zip(labels, matchers, strict=True):
+        if contained and label and re.search(rf"(?<!\w){re.escape(label)}(?!\w)", name):
+            return True
         if name in label:
             return True
         m.set_seq1(name)
@@ -270,7 +288,8 @@ def ask_round(city: str, questioner: questions.Questioner, candidates: Sequence[
               answers: Sequence[tuple[str, bool | None]] = (), *,
               confidence: float | None = None, max_questions: int = 3,
               ask_below: float | None = None, error_rate: float | None = None,
-              stated: Sequence[str] = (), spread: Spread | None = None) -> Round:
+              stated: Sequence[str] = (), at: Sequence[str] = (),
+              spread: Spread | None = None) -> Round:
     """Re-score ``candidates`` with ``answers`` and choose the next questions.
 
     Parameters
@@ -279,6 +298,10 @@ def ask_round(city: str, questioner: questions.Questioner, candidates: Sequence[
         The description's objects ("pharmacy", "Apotheke Mitterau pharmacy"): a question
         about a kind of place or a named place it already names only repeats it
         (:func:`repeats`), so such questions are not asked.
+    at
+        The objects it puts its speaker on or at the corner of
+        (:func:`gotpr.ask.said.speaker_at`): which side of such a street one stands on
+        is not asked.
     spread
         The lattice behind the refined candidates, which come first (one per
         ``spread.place_logit``; bare cell centres may follow): the answers re-weigh its
@@ -368,7 +391,7 @@ def ask_round(city: str, questioner: questions.Questioner, candidates: Sequence[
     now_lon = moved.lon if moved is not None else [c.lon for c in candidates]
     below = max(ask_below, choose.ASK_AFTER_BELOW) if answered else ask_below
     if len(post) > 1 and conf < below and max_questions > 0:
-        skip = [*rows, *(i for i, key in enumerate(pool.keys) if repeats(key, stated))]
+        skip = [*rows, *(i for i, key in enumerate(pool.keys) if repeats(key, stated, at))]
         if EIG_OVER_LATTICE and n_refined and len(pool.keys):
             sites = Sites(lat=np.asarray(now_lat, float)[:n_refined],
                           lon=np.asarray(now_lon, float)[:n_refined],

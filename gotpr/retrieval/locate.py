@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from gotpr.ask import said
 from gotpr.ask import session as ask
 from gotpr.ask.choose import ASK_BELOW
 from gotpr.cities import get_city
@@ -225,6 +226,7 @@ class Locator:
             t0 = time.perf_counter()
             results, questions = self._ask(results, answers, max_questions, ask_questions,
                                            stated=parsed.graph.object_labels(),
+                                           at=said.speaker_at(parsed.graph),
                                            spread=spread, explain=explain)
             ask_ms = (time.perf_counter() - t0) * 1000
             if any(v is not None for _, v in answers):
@@ -243,7 +245,7 @@ class Locator:
                       context=ranking.context, questions=questions, answers=answers)
 
     def _ask(self, results: list[Result], answers, max_questions: int, ask_questions: bool,
-             *, stated=(), spread=None, explain=None):
+             *, stated=(), at=(), spread=None, explain=None):
         """Results re-ranked (and the refined ones moved) by ``answers``, and the next
         questions (:mod:`gotpr.ask`); ``spread`` is the refinement's lattice, ``explain``
         its why-here at new positions (:attr:`gotpr.position.refine.Refined.explain`)."""
@@ -269,7 +271,7 @@ class Locator:
                                radius_m=r.radius_m if r.prob > 0 else None)
                  for r, p in zip(results, prior, strict=True)]
         rnd = ask.ask_round(self.retriever.city.city, questioner, cands, answers,
-                            confidence=results[0].confidence, stated=stated,
+                            confidence=results[0].confidence, stated=stated, at=at,
                             max_questions=max_questions if ask_questions else 0,
                             spread=spread)
         moved = any(v is not None for _, v in answers)

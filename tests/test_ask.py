@@ -340,3 +340,121 @@ def test_evaluate_human_ask_reports_rounds(built, monkeypatch, capsys, tmp_path)
     assert all(0 <= x["mean_asked"] <= x["answers"] for x in every)
     assert main(["evaluate", CITY, "--ask", "1"]) == 2
     assert "--human" in capsys.readouterr().err
+
+
+# -- what the description said is not asked again (real krems_dev map, real parser) ---------
+
+
+def _feature_named(locator, name: str):
+    """The first map feature called ``name``: its lon/lat geometry."""
+    features = locator.map_features()
+    at = [i for i, n in enumerate(features.name) if n == name and features.geoms[i] is not None]
+    assert at, f"krems_dev has no feature called {name!r}"
+    return features.geoms[at[0]]
+
+
+def _asked_until_done(questioner, cands, text: str | None, locator, rounds: int = 40):
+    """Every key a caller who answers "don't know" to each question is asked in turn,
+    with ``text``'s objects as what was said (None: nothing said)."""
+    from gotpr.ask import said
+    from gotpr.text.parse import parse_description
+
+    stated, at = (), ()
+    if text is not None:
+        graph = parse_description(text, nlp=locator.nlp, names=locator.names).graph
+        stated, at = graph.object_labels(), said.speaker_at(graph)
+    answers, asked = [], []
+    for _ in range(rounds):
+        rnd = session.ask_round(CITY, questioner, cands, answers, max_questions=1,
+                                ask_below=1.01, stated=stated, at=at)
+        if not rnd.questions:
+            break
+        asked.append(rnd.questions[0].key)
+        answers.append((rnd.questions[0].id, None))
+    return asked
+
+
+def _two_spots(lat_lon_a, lat_lon_b):
+    return [session.Candidate(cell_id=i, lat=a, lon=o, prob=0.5, radius_m=6.0)
+            for i, (a, o) in enumerate((lat_lon_a, lat_lon_b))]
+
+
+def test_a_kind_the_text_named_under_another_word_is_not_asked(locator):
+    """"A takeaway" is the map's fast-food place (the matcher's words for the tag): asking
+    "is there a fast-food place within about 30 m?" only repeats the description."""
+    from gotpr.ask import said
+
+    q = locator.questioner()
+    shop = _feature_named(locator, "Grill Döner").centroid
+    here = (shop.y, shop.x)
+    away = next((p for p in (offset_latlon(shop.y, shop.x, e, n)
+                             for e, n in ((0, 120), (0, -120), (120, 0), (-120, 0), (90, 90)))
+                 if not q.truth(*p, ["near|fast-food place"])[0]), None)
+    assert away is not None and q.truth(*here, ["near|fast-food place"])[0]
+    assert {"takeaway", "fast food", "fast-food place"} <= said.kind_words("fast-food place")
+    assert "gas station" in said.kind_words("petrol station")
+    # a word other kinds share names none of them
+    assert "street" not in said.kind_words("main road")
+    assert "station" not in said.kind_words("train station")
+    cands = _two_spots(here, away)
+    plain = _asked_until_done(q, cands, None, locator)
+    assert "near|fast-food place" in plain  # the question the smoke run saw
+    told = _asked_until_done(q, cands, "I'm at a takeaway, a bank is to my north", locator)
+    assert told and not [k for k in told if k.startswith(("near|fast-food place",
+                                                           "toward|fast-food place|"))]
+    # a named place of that kind is still asked: the text did not name it
+    assert session.repeats("near|petrol station", ["Gas Station"])
+    assert not session.repeats("named|fast-food place|Grill Döner", ["takeaway"])
+
+
+def test_the_side_of_the_street_the_speaker_is_on_is_not_asked(locator):
+    from gotpr.ask import said
+    from gotpr.text.parse import parse_description
+
+    q = locator.questioner()
+    mid = _feature_named(locator, "Untere Landstraße").interpolate(0.5, normalized=True)
+    north, south = offset_latlon(mid.y, mid.x, 0, 25), offset_latlon(mid.y, mid.x, 0, -25)
+    cands = _two_spots(north, south)
+    plain = _asked_until_done(q, cands, None, locator)
+    assert [k for k in plain if k.startswith("side|Untere Landstraße|")]
+    for text in ("I'm at a bus stop on Untere Landstraße",
+                 "I'm standing on Untere Landstraße, a bank is to my north",
+                 "at the corner of Untere Landstraße and Obere Landstraße"):
+        graph = parse_description(text, nlp=locator.nlp, names=locator.names).graph
+        assert "Untere Landstraße" in said.speaker_at(graph), text
+        told = _asked_until_done(q, cands, text, locator)
+        assert told and not [k for k in told if k.startswith("side|Untere Landstraße|")], text
+    # mentioned only in a direction: which side it is still tells the spots apart
+    graph = parse_description("Untere Landstraße is to my north",
+                              nlp=locator.nlp, names=locator.names).graph
+    assert "Untere Landstraße" not in said.speaker_at(graph)
+    # the parse may drop a word of the map's name ("Queen's Park Crescent" of "... East")
+    assert session.repeats("side|Queen's Park Crescent East|west", [],
+                           ["bus stop", "Queen's Park Crescent"])
+    assert not session.repeats("side|Queen's Park Crescent East|west", [], ["street"])
+
+
+def test_a_name_that_holds_its_kind_is_said_once(locator):
+    from gotpr.ask.questions import holds_kind
+
+    q = locator.questioner()
+    text = dict(zip(q.keys, q.texts, strict=True))
+    assert text["dir|park:Wachauer Park|north"] == "Is Wachauer Park to your north?"
+    assert text["named|bank|Raiffeisen Bank Krems"] == ("Is Raiffeisen Bank Krems within "
+                                                        "about 30 m of you?")
+    assert text["named|cafe|Café Star Light"] == "Is Café Star Light within about 30 m of you?"
+    # a kind inside a longer word is not the kind word: the kind is still said
+    assert text["named|bank|Volksbank"] == ("Is there a bank called Volksbank within about "
+                                            "30 m of you?")
+    assert holds_kind("St. Thomas Aquinas Church", "church") and holds_kind("GRACE HOTEL",
+                                                                            "hotel")
+    assert not holds_kind("Hotelfachschule", "hotel")
+    # no question of the city says a name and its kind twice
+    for key, t in text.items():
+        kind, _, rest = key.partition("|")
+        if kind == "named":
+            noun, _, name = rest.partition("|")
+            assert not holds_kind(name, noun) or f"{noun} called {name}" not in t, t
+        elif kind == "dir" and ":" in rest:
+            noun, _, name = rest.rpartition("|")[0].partition(":")
+            assert not holds_kind(name, noun) or f"the {noun} {name}" not in t, t

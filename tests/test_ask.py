@@ -400,8 +400,7 @@ def test_a_kind_the_text_named_under_another_word_is_not_asked(locator):
     plain = _asked_until_done(q, cands, None, locator)
     assert "near|fast-food place" in plain  # the question the smoke run saw
     told = _asked_until_done(q, cands, "I'm at a takeaway, a bank is to my north", locator)
-    assert told and not [k for k in told if k.startswith(("near|fast-food place",
-                                                           "toward|fast-food place|"))]
+    assert told and "near|fast-food place" not in told
     # a named place of that kind is still asked: the text did not name it
     assert session.repeats("near|petrol station", ["Gas Station"])
     assert not session.repeats("named|fast-food place|Grill Döner", ["takeaway"])

@@ -184,8 +184,8 @@ SAME_NAME = 0.8
 
 
 def repeats(key: str, stated: Sequence[str], at: Sequence[str] = ()) -> bool:
-    """Whether the question ``key`` asks about a kind of place (``near|pharmacy``,
-    ``toward|main road|north``) or a named place near by (``named|pharmacy|Apotheke
+    """Whether the question ``key`` asks about a kind of place near by (``near|pharmacy``)
+    or a named place near by (``named|pharmacy|Apotheke
     Mitterau``) that one of the description's objects ``stated`` already names, or about
     the side of a street (``side|Bay Street|north``) that one of ``at``, the objects the
     description puts its speaker on or at the corner of (:func:`gotpr.ask.said.speaker_at`),
@@ -198,17 +198,19 @@ def repeats(key: str, stated: Sequence[str], at: Sequence[str] = ()) -> bool:
     (:func:`gotpr.ask.said.kind_words`: "gas station" for a petrol station). Names are
     compared loosely (case, a letter or two: "Parking del Fener" is the map's "Parquing
     del Fener"); a street's name also when one holds the other's words ("Queen's Park
-    Crescent" for the map's "Queen's Park Crescent East").
+    Crescent" for the map's "Queen's Park Crescent East"). A kind seen a short way off in
+    a direction (``toward|car park|south``) is asked even when the text named the kind:
+    it checks the direction the text gave, which tells candidates apart.
     """
     kind, _, rest = key.partition("|")
     if kind == "side":
         named = [a for a in at if any(ch.isupper() for ch in a)]  # names, not "a street"
         return bool(named) and _same_name(rest.partition("|")[0], named, contained=True)
-    if kind not in ("near", "named", "toward"):
+    if kind not in ("near", "named"):
         return False
     labels, _ = _stated(tuple(stated))
-    if kind in ("near", "toward"):  # the kind, or an object of that kind ("the little stream")
-        return said.names_kind(rest.partition("|")[0], labels)
+    if kind == "near":  # the kind, or an object of that kind ("the little stream")
+        return said.names_kind(rest, labels)
     return _same_name(rest.partition("|")[2], stated)
 
 

@@ -44,7 +44,9 @@ def _cell_nodes(city, row: int, limit: int) -> list[str]:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--set", dest="which", default="more", choices=["clean", "hurried", "more"])
+    # fresh: its tune half only, like every set here (the check half stays held out)
+    ap.add_argument("--set", dest="which", default="more",
+                    choices=["clean", "hurried", "more", "fresh"])
     ap.add_argument("--names", choices=["free", "named", "all"], default="free")
     ap.add_argument("--regions", nargs="*", default=None)
     ap.add_argument("--ids", nargs="*", default=None)

@@ -3,6 +3,9 @@ without the position and confidence tables of ``bench_human.py`` (for quick A/B 
 while changing the parser or the matcher; ``bench_human.py`` gives the figures to report).
 
     python bench/quick_recall.py [--sets clean hurried more] [--methods hybrid match]
+
+``fresh`` (the final-measurement set) is accepted with ``--split tune`` only: its tune
+half has been diagnosed, its check half stays for the final run.
 """
 
 from __future__ import annotations
@@ -19,10 +22,9 @@ def main() -> None:
     ap.add_argument("--split", choices=["tune", "check"], default="tune")
     ap.add_argument("--per-query", default=None, help="write per-query ranks to this CSV")
     args = ap.parse_args()
-    if args.split == "check" and "more" in args.sets:
-        ap.error("the check half of the held-out set is for bench_human.py's final run only")
-    if "fresh" in args.sets:
-        ap.error("the fresh set is for bench_human.py's final run only (not for A/B runs)")
+    if args.split == "check" and ({"more", "fresh"} & set(args.sets)):
+        ap.error("the check halves of the held-out sets (more, fresh) are for bench_human.py's "
+                 "final run only")
 
     from gotpr.evaluate import human
     from gotpr.retrieval.retriever import Retriever

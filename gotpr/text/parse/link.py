@@ -81,6 +81,10 @@ def link_relations(doc, low: list[str], rels: list[Rel], units: list[Unit], b: B
                 figure, fig_end = prev_ground, rel.end
             elif adjacent and prev_fig and rel.relation == NEAR:
                 figure, fig_end = prev_fig, rel.end  # "south of me on Pfarrplatz"
+            elif prev_fig and prev_end >= 0 and _copula_between(doc, low, prev_end, rel.start):
+                # "The cafe by the river is southeast of me": the phrase before the verb
+                # only placed the subject, which the verb then places again.
+                figure, fig_end = prev_fig, rel.end
             else:
                 after = [
                     u
@@ -181,6 +185,18 @@ def _only_filler(doc, low: list[str], start: int, end: int) -> bool:
                or w in ("right", "directly", "straight", "then", "down", "up", "along",
                         "away", "off", "over")
                for k, w in enumerate(between))
+
+
+#: Verbs of being that join a subject to its relation phrase ("the cafe ... is north of").
+_COPULAS = {"is", "are", "'s", "was", "lies", "stands", "sits", "lie", "stand", "sit"}
+
+
+def _copula_between(doc, low: list[str], start: int, end: int) -> bool:
+    """Whether a verb of being and otherwise only fillers lie between two tokens."""
+    between = low[start:end]
+    k = next((k for k, w in enumerate(between) if w in _COPULAS), None)
+    return (k is not None and all(w == "," for w in between[:k])
+            and _only_filler(doc, low, start + k + 1, end))
 
 
 def _existential(low: list[str], start: int, u: Unit) -> bool:

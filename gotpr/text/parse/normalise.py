@@ -28,6 +28,7 @@ from dataclasses import dataclass, field
 
 from gotpr.text.parse.words import (
     BARE_NEAR,
+    COMPASS_16,
     DIRECTION_PREPS,
     DIRECTION_WORDS,
     GENERIC_NOUNS,
@@ -92,9 +93,9 @@ _LOWER_ONLY = {"sq", "pk", "ave", "av", "rd", "rds", "blvd", "ln", "sts", "ctr",
 #: (before "of"/"from", after a distance or "to the"; "sth" may be "something").
 _COMPASS = {"n": "north", "s": "south", "e": "east", "w": "west", "ne": "northeast",
             "nw": "northwest", "se": "southeast", "sw": "southwest", "nth": "north",
-            "sth": "south", "nthwest": "northwest", "nthe": "northeast"}
-#: Two-letter compass forms: unambiguous as standalone lower-case words.
-_COMPASS_PAIRS = {"ne", "nw", "se", "sw"}
+            "sth": "south", "nthwest": "northwest", "nthe": "northeast", **COMPASS_16}
+#: Compass forms unambiguous as standalone lower-case words ("ene" and "ese" are not).
+_COMPASS_PAIRS = {"ne", "nw", "se", "sw", "nne", "sse", "ssw", "wsw", "wnw", "nnw"}
 
 #: Words right before a compass word that make it a direction ("20 m n", "to the n").
 _DIRECTION_CUES = (UNITS | {"the", "my", "its", "to", "towards", "just", "bit", "further",

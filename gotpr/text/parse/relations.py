@@ -106,7 +106,7 @@ def _match_direction(doc, low: list[str], i: int) -> Rel | None:
             # part of the name, not a possessive of the direction.
             ground, ground_tok = "next", -1
         k += 1
-    elif abbrev:
+    elif abbrev and not (prep and j > i and low[j - 1] == "the"):
         return None
     elif k < n and doc[k].pos_ in ("NOUN", "PROPN") and low[k] not in GENERIC_NOUNS:
         if ground == "none" and not prep:

@@ -33,10 +33,22 @@ del _axis, _form, _ns, _ew
 DIAGONAL_AXES = {ns + ew: (ns, ew) for ns in ("north", "south") for ew in ("east", "west")}
 
 
-#: Upper-case compass abbreviations, accepted only before "of"/"from".
+#: The 16-point compass's in-between points, spelt out ("nne" is "north-northeast").
+#: The parser reads each as its doubled letter's cardinal (NNE and NNW are north):
+#: there is no finer bearing in the relations, and the map side keeps one dominant
+#: axis per pair, which for a bearing 22.5 degrees off a cardinal is that cardinal.
+COMPASS_16 = {"nne": "north-northeast", "ene": "east-northeast", "ese": "east-southeast",
+              "sse": "south-southeast", "ssw": "south-southwest", "wsw": "west-southwest",
+              "wnw": "west-northwest", "nnw": "north-northwest"}
+
+
+#: Upper-case compass abbreviations, accepted only before "of"/"from" or after
+#: "to the" ("to the NE").
 DIRECTION_ABBREV = {"N": "north", "S": "south", "E": "east", "W": "west",
                      "NE": "northeast", "NW": "northwest", "SE": "southeast",
-                     "SW": "southwest"}
+                     "SW": "southwest",
+                     **{k.upper(): {"n": "north", "s": "south", "e": "east",
+                                    "w": "west"}[k[0]] for k in COMPASS_16}}
 
 
 #: Nouns that may follow a direction word inside the relation phrase

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import re
 
-from gotpr.text.parse.words import DEGREE_SEQ, HEDGES, NUMBER_WORDS, UNIT_M, UNITS
+from gotpr.text.parse.words import DEGREE_SEQ, FRACTIONS, HEDGES, NUMBER_WORDS, UNIT_M, UNITS
 
 
 def _number(tokens: list[str]) -> float | None:
@@ -27,6 +27,26 @@ def _hedged_start(doc, low: list[str], i: int, numbers: bool = False) -> int:
     return j + 1
 
 
+#: Units said with "a" for one of them ("a mile", "a block").
+_ONE_UNITS = {"mile", "kilometre", "kilometer", "block"}
+
+
+def _fraction(doc, low: list[str], i: int) -> tuple[int, float] | None:
+    """A fraction before the unit at ``i`` ("a quarter mile", "half a mile", "three
+    quarters of a mile"): the span's first token and the number of units, or None."""
+    j = i - 1
+    while j >= 0 and low[j] in ("a", "an", "of"):
+        j -= 1
+    if j < 0 or low[j] not in FRACTIONS:
+        return None
+    value = FRACTIONS[low[j]]
+    if j > 0 and (doc[j - 1].like_num or low[j - 1] in NUMBER_WORDS):
+        count = _number(low[j - 1:j])
+        if count is not None:
+            value, j = value * count, j - 1
+    return _hedged_start(doc, low, j), value
+
+
 def distance_spans(doc, low: list[str]) -> list[tuple[int, int, float | None]]:
     """Distances and degrees ("about 30 m", "a few metres", "a bit") as token spans
     ``(start, end, metres)``; ``metres`` is None for a degree word. They are never
@@ -35,16 +55,23 @@ def distance_spans(doc, low: list[str]) -> list[tuple[int, int, float | None]]:
     out: list[tuple[int, int, float | None]] = []
     n = len(doc)
     for i in range(n):
-        m = re.fullmatch(r"(\d+(?:\.\d+)?)(m|km|ft|yds?)\.?", low[i])
-        if low[i] in UNITS and i > 0 and (doc[i - 1].like_num or low[i - 1] in
+        m = re.fullmatch(r"(\d+(?:\.\d+)?)(m|km|ft|yds?|mi)\.?", low[i])
+        fraction = _fraction(doc, low, i) if low[i] in UNITS else None
+        if fraction is not None:
+            start, value = fraction
+            out.append((start, i + 1, value * UNIT_M[low[i]]))
+        elif low[i] in UNITS and i > 0 and (doc[i - 1].like_num or low[i - 1] in
                                            ("few", "couple", "of", "several")):
             if low[i] == "steps" and not doc[i - 1].like_num and low[i - 1] != "few":
                 continue  # "a couple of steps" may be stairs
             start = _hedged_start(doc, low, i, numbers=True)
             value = _number(low[start:i])
             out.append((start, i + 1, value * UNIT_M[low[i]] if value is not None else None))
+        elif low[i] in _ONE_UNITS and i > 0 and low[i - 1] in ("a", "an"):
+            # "a mile north", "a block east": one of the unit ("a foot" may be a footpath)
+            out.append((_hedged_start(doc, low, i), i + 1, UNIT_M[low[i]]))
         elif m:  # "25m", "40yds": one token
-            unit = {"m": 1.0, "km": 1000.0, "ft": 0.3}.get(m.group(2), 0.9)
+            unit = {"m": 1.0, "km": 1000.0, "ft": 0.3, "mi": 1609.0}.get(m.group(2), 0.9)
             out.append((_hedged_start(doc, low, i), i + 1, float(m.group(1)) * unit))
     taken = {k for a, b, _ in out for k in range(a, b)}
     for i in range(n):

@@ -241,7 +241,7 @@ NAME_ARTICLES = {"der", "den", "dem", "die", "das", "alten", "alte", "oberen", "
 
 UNITS = {"m", "m.", "metres", "meters", "metre", "meter", "km", "kilometres", "kilometers",
           "yards", "yard", "ft", "feet", "foot", "steps", "paces", "blocks", "block",
-          "minutes", "minute", "min", "mins", "doors"}
+          "minutes", "minute", "min", "mins", "doors", "miles", "mile"}
 
 
 HEDGES = {"about", "around", "roughly", "approximately", "approx", "approx.", "maybe",
@@ -262,7 +262,12 @@ UNIT_M = {"m": 1.0, "m.": 1.0, "metres": 1.0, "meters": 1.0, "metre": 1.0, "mete
            "km": 1000.0, "kilometres": 1000.0, "kilometers": 1000.0, "yards": 0.9,
            "yard": 0.9, "ft": 0.3, "feet": 0.3, "foot": 0.3, "steps": 0.75, "paces": 0.75,
            "blocks": 100.0, "block": 100.0, "minutes": 80.0, "minute": 80.0, "min": 80.0,
-           "mins": 80.0, "doors": 8.0}
+           "mins": 80.0, "doors": 8.0, "miles": 1609.0, "mile": 1609.0}
+
+
+#: Fractions said before a unit ("a quarter mile", "half a mile", "three quarters of a mile").
+FRACTIONS = {"half": 0.5, "quarter": 0.25, "quarters": 0.25, "third": 1.0 / 3.0,
+             "thirds": 1.0 / 3.0}
 
 
 NUMBER_WORDS = {"one": 1, "two": 2, "three": 3, "four": 4, "five": 5, "six": 6, "seven": 7,

@@ -587,3 +587,64 @@ def test_spacy_loads_without_importing_torch():
                          check=True).stdout.split("\n")
     assert out[0] == "False ['cafe']", out
     assert out[1] == "2.0"
+
+
+# --- fixes from the target smoke -------------------------------------------
+
+@pytest.mark.parametrize(("text", "expected"), [
+    # a phrase on the subject ("by the river") before the verb leaves the subject the figure
+    ("The cafe by the river is southeast of me, the bank is to the northeast.",
+     {("cafe", "river", "near"), ("cafe", OBS, "south"), ("cafe", OBS, "east"),
+      ("bank", OBS, "north"), ("bank", OBS, "east")}),
+    ("The shop next to the church is about 30 m north of me.",
+     {("shop", "church", "near"), ("shop", OBS, "north")}),
+    ("The cafe north of the bank is east of me.",
+     {("cafe", "bank", "north"), ("cafe", OBS, "east")}),
+])
+def test_subject_phrase_then_verb(nlp, text, expected):
+    assert triples(parse(text, nlp)) == expected
+
+
+def test_name_with_preposition_keeps_both_directions(nlp):
+    got = triples(parse("Pancakes on the Rocks is about 50 m southeast of me, "
+                        "Hickson Road is to the northeast", nlp))
+    assert {("Hickson Road", OBS, "north"), ("Hickson Road", OBS, "east")} <= got
+    assert not any(f == "Hickson Road" and r == "south" for f, _, r in got)
+    assert {(r, g) for f, g, r in got if f != "Hickson Road" and g == OBS} == \
+        {("south", OBS), ("east", OBS)}
+
+
+@pytest.mark.parametrize(("text", "figure", "relation"), [
+    ("There is a bar to the NNE.", "bar", "north"),
+    ("a bar to the nne", "bar", "north"),
+    ("A bar to the north-northeast.", "bar", "north"),
+    ("A school ENE of me.", "school", "east"),
+    ("A school about 40 m ese.", "school", "east"),
+    ("The bakery is wnw of me.", "bakery", "west"),
+    ("A bank to the SSW.", "bank", "south"),
+    ("A bar to the NE.", "bar", "northeast"),
+])
+def test_sixteen_point_compass(nlp, text, figure, relation):
+    """In-between points read as the cardinal of their doubled letter; the 8 points keep
+    both axes."""
+    axes = {"northeast": {"north", "east"}}.get(relation, {relation})
+    assert triples(parse(text, nlp)) == {(figure, OBS, a) for a in axes}
+
+
+def test_sixteen_point_inside_a_name_is_no_direction(nlp):
+    assert triples(parse("I am at the SSE Arena.", nlp)) == {(OBS, "SSE Arena", "near")}
+
+
+@pytest.mark.parametrize(("text", "distances"), [
+    ("A bar about 0.1 miles north of me.", {"bar": pytest.approx(160.9)}),
+    ("A quarter mile north of me is a park.", {"park": pytest.approx(402.25)}),
+    ("A church half a mile south of me.", {"church": pytest.approx(804.5)}),
+    ("The Half Moon pub is a mile north of me.", {"Half Moon pub": 1609.0}),
+    ("A pub 0.2mi to the east.", {"pub": pytest.approx(321.8)}),
+    ("A park 100 yards to the west.", {"park": 90.0}),
+    ("A shop 300 ft east of me.", {"shop": 90.0}),
+    ("A bank a block east of me.", {"bank": 100.0}),
+])
+def test_imperial_distances(nlp, text, distances):
+    g = parse(text, nlp).graph
+    assert {g.labels[i]: d for i, d in g.distances.items()} == distances

@@ -600,6 +600,10 @@ def test_spacy_loads_without_importing_torch():
      {("shop", "church", "near"), ("shop", OBS, "north")}),
     ("The cafe north of the bank is east of me.",
      {("cafe", "bank", "north"), ("cafe", OBS, "east")}),
+    ("The church on the hill is north of me and the school is to the east.",
+     {("church", "hill", "near"), ("church", OBS, "north"), ("school", OBS, "east")}),
+    ("The tram stop in front of the hotel is just west of me, a bakery is to the south.",
+     {("tram stop", "hotel", "near"), ("tram stop", OBS, "west"), ("bakery", OBS, "south")}),
 ])
 def test_subject_phrase_then_verb(nlp, text, expected):
     assert triples(parse(text, nlp)) == expected

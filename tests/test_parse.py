@@ -652,3 +652,17 @@ def test_sixteen_point_inside_a_name_is_no_direction(nlp):
 def test_imperial_distances(nlp, text, distances):
     g = parse(text, nlp).graph
     assert {g.labels[i]: d for i, d in g.distances.items()} == distances
+
+
+@pytest.mark.parametrize(("text", "label", "metres", "relation"), [
+    ("A church at least 60 m north of me.", "church", 60.0, "north"),
+    ("A school 80 m or more west of me.", "school", 80.0, "west"),
+    ("A pub 60m or more to the east of me.", "pub", 60.0, "east"),
+    ("A bar over 30 m south of me.", "bar", 30.0, "south"),
+])
+def test_a_lower_bound_is_the_distance(nlp, text, label, metres, relation):
+    g = parse(text, nlp).graph
+    assert {g.labels[i]: d for i, d in g.distances.items()} == {label: metres}
+    named = [(g.labels[s], rel) for s, d, rel in g.edges if d == g.observer]
+    assert named == [(label, relation)]
+    assert "least" not in g.labels

@@ -22,9 +22,24 @@ def _hedged_start(doc, low: list[str], i: int, numbers: bool = False) -> int:
     """First token of the hedges ("about", "maybe a few") and, with ``numbers``, the
     numbers right before token ``i``."""
     j = i - 1
-    while j >= 0 and (low[j] in HEDGES or numbers and (doc[j].like_num or low[j] == "-")):
-        j -= 1
+    while j >= 0 and (low[j] in HEDGES or numbers and (doc[j].like_num or low[j] == "-")
+                      or low[j] == "least" and j > 0 and low[j - 1] == "at"):
+        j -= 2 if low[j] == "least" else 1
     return j + 1
+
+
+#: Words after a distance that leave it a distance: "50 m or more", "30 m plus".
+_AFTER = (("or", "more"), ("or", "so"), ("or", "further"), ("or", "farther"), ("plus",),
+          ("+",))
+
+
+def _after_end(low: list[str], end: int) -> int:
+    """The end of a distance span that ends at ``end``, taking "or more" after it: a
+    lower bound is read as the distance itself."""
+    for seq in _AFTER:
+        if tuple(low[end:end + len(seq)]) == seq:
+            return end + len(seq)
+    return end
 
 
 #: Units said with "a" for one of them ("a mile", "a block").
@@ -81,4 +96,5 @@ def distance_spans(doc, low: list[str]) -> list[tuple[int, int, float | None]]:
             if tuple(low[i:i + len(seq)]) == seq:
                 out.append((i, i + len(seq), None))
                 break
+    out = [(a, _after_end(low, b), v) if v is not None else (a, b, v) for a, b, v in out]
     return sorted(out)

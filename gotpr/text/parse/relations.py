@@ -160,6 +160,8 @@ def _match_near(doc, low: list[str], i: int) -> Rel | None:
             continue  # passive agent: "run by the council"
         if phrase == ("at",) and i > 0 and low[i - 1] in LOOK_VERBS:
             continue
+        if phrase == ("at",) and low[i + 1:i + 2] == ["least"]:
+            continue  # "at least 60 m": a distance's hedge
         if m == 1 and first.pos_ not in ("ADP", "ADV", "SCONJ", "ADJ", "VERB"):
             continue  # e.g. "in" inside a name tagged PROPN
         kind, crossed = FINE_KIND.get(phrase, (None, False))

@@ -666,3 +666,26 @@ def test_a_lower_bound_is_the_distance(nlp, text, label, metres, relation):
     named = [(g.labels[s], rel) for s, d, rel in g.edges if d == g.observer]
     assert named == [(label, relation)]
     assert "least" not in g.labels
+
+
+@pytest.mark.parametrize(("text", "absent", "present"), [
+    ("In the woods, no path right here, a track 45 m south-east of me.", "path", "track"),
+    ("There's no shop nearby, a church 30 m north of me.", "shop", "church"),
+    ("Not any houses here, a bench 10 m east of me.", "houses", "bench"),
+    ("No trees, a road 20 m south of me.", "trees", "road"),
+    ("There are no houses nearby but a church is 50 m east of me.", "houses", "church"),
+])
+def test_an_object_under_a_negation_is_no_object(nlp, text, absent, present):
+    g = parse(text, nlp).graph
+    assert absent not in g.labels
+    assert present in g.labels
+    assert all(absent not in lab for lab in g.labels)
+
+
+@pytest.mark.parametrize(("text", "label"), [
+    ("I am at No 14b, a bar 20 m north of me.", "No"),
+    ("I live at no. 10 Main Street.", "Main Street"),
+    ("A no parking sign 10 m ahead of me.", "parking sign"),
+])
+def test_house_numbers_and_signs_are_no_negation(nlp, text, label):
+    assert label in parse(text, nlp).graph.labels

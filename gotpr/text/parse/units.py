@@ -306,6 +306,8 @@ def _unit_from_span(doc, run: list[int]) -> Unit | None:
         return None
     if _settlement_idiom(doc, start, lows, label):
         return None
+    if _negated(doc, start):
+        return None
     fresh = any(w == "another" for w in lows)
     return Unit("obj", start, end, root.i, label, fresh=fresh)
 
@@ -315,6 +317,30 @@ def _unit_from_span(doc, run: list[int]) -> Unit | None:
 #: map point that carries its name, which lies wherever its mapper put it.
 _SETTLEMENTS = {"town", "city", "village", "hamlet"}
 _SETTLEMENT_PREPS = {"of", "into", "towards", "toward", "through"}
+
+
+#: Words after "no" that make a sign's name, not a negation ("no parking sign").
+_SIGN_WORDS = {"parking", "entry", "smoking", "stopping", "waiting", "through", "entrance",
+               "exit", "cycling", "dogs"}
+
+
+def _negated(doc, start: int) -> bool:
+    """Whether the object phrase opening at ``start`` is said not to be there: "no path
+    right here", "there's no shop nearby", "not any houses". The writer names what is
+    absent, which the map cannot confirm; a matcher crediting it rewards places that
+    have it. "No 14b" and "no. 10" (house numbers) and sign names ("no parking sign")
+    are no negations."""
+    for k in (start, start - 1):
+        if k < 0 or k + 1 >= len(doc):
+            continue
+        tok, nxt = doc[k], doc[k + 1]
+        if (tok.lower_ == "no" and tok.dep_ == "det" and not nxt.like_num
+                and not nxt.text[:1].isdigit() and nxt.lower_ not in _SIGN_WORDS
+                and nxt.text not in (".", "#")):
+            return True
+        if tok.lower_ == "not" and nxt.lower_ in ("any", "a", "an", "one", "single"):
+            return True
+    return False
 
 
 def _settlement_idiom(doc, start: int, lows: list[str], label: str) -> bool:

@@ -307,3 +307,18 @@ def test_exact_and_english_words_not_forgiven(vectors):
     sim.forgive_names([0, 1], english_words())
     # "private" is English; "stockmann" is spelt right and keeps its lexical score.
     assert np.array_equal(sim(["private", "stockmann"], terms), plain)
+
+
+@pytest.mark.parametrize(("text", "expected"), [
+    ("on a side st, main rd ~15m e, bus stop n abt 30m, anothr st w ~50m",
+     {"main road": ("east", 15.0), "bus stop": ("north", 30.0)}),
+    ("in the woods, main rd ~15m e, houses ~40m n",
+     {"main road": ("east", 15.0), "houses": ("north", 40.0)}),
+])
+def test_verbless_list_item_keeps_object_distance_and_direction(nlp, text, expected):
+    g = parse_description(text, nlp).graph
+    for label, (relation, metres) in expected.items():
+        node = g.labels.index(label)
+        assert (node, g.observer, relation) in g.edges
+        assert g.distances[node] == metres
+    assert g.observer not in g.distances

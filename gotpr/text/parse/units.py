@@ -57,6 +57,7 @@ def find_units(doc, low: list[str], consumed: list[bool]) -> list[Unit]:
         if consumed[chunk.root.i] and len(run) > 1 and doc[run[-1]].tag_ == "POS":
             run = run[:-1]  # "the school's north": the possessor is the unit
         runs.extend(_split_at_commas(doc, run))
+        runs.extend(_comma_items(doc, parts, run))
     # Nouns the chunker missed (tagger slips, fragments).
     loose = [
         t.i
@@ -89,6 +90,20 @@ def find_units(doc, low: list[str], consumed: list[bool]) -> list[Unit]:
             units.append(Unit("ref", t.i, t.i + 1, t.i))
     units.sort(key=lambda u: u.start)
     return units
+
+
+def _comma_items(doc, parts: list[list[int]], run: list[int]) -> list[list[int]]:
+    """The other runs of a chunk cut by distances and directions that a comma parts
+    from the kept one: the verbless items of a hurried list ("main road about 15 m east,
+    bus stop north") are one chunk to the parser, and each item is an object."""
+    out = []
+    for part in parts:
+        if part is run or not any(doc[i].pos_ in ("NOUN", "PROPN") for i in part):
+            continue
+        lo, hi = (part[-1], run[0]) if part[-1] < run[0] else (run[-1], part[0])
+        if any(doc[k].text in (",", ";") for k in range(lo, hi + 1)):
+            out.append([i for i in part if doc[i].text not in (",", ";")])
+    return [p for p in out if p]
 
 
 def _split_at_commas(doc, run: list[int]) -> list[list[int]]:

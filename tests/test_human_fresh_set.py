@@ -1,34 +1,27 @@
 """The final-measurement set (bench/data/human_fresh): its README's promises, on the files."""
 
 import json
-import re
-import tomllib
 
-import numpy as np
 import pandas as pd
 import pytest
+from handset_checks import (
+    FIELDS,
+    capitalised_inside_sentences,
+    check_files,
+    check_inside_dev_cities,
+    check_spots_apart,
+    readme_counts,
+)
 
 from gotpr import settings
 from gotpr.errors import GotprError
 from gotpr.evaluate import human
-from gotpr.scene.geometry import haversine_m
 
 FRESH = settings.REPO_ROOT / "bench" / "data" / "human_fresh"
-FIELDS = {"id", "region", "lat", "lon", "text", "has_names", "style"}
-PREFIX = {"krems": "kr", "helsinki": "he", "andorra": "an", "liechtenstein": "li",
-          "bayreuth": "by"}
 OTHER_SETS = ("clean", "hurried", "more")
 #: How far a spot is from every spot of the other sets, and from the set's other spots.
 FROM_OTHER_SETS_M = 150.0
 FROM_OWN_M = 75.0
-
-
-def _capitalised_inside_sentences(text: str) -> list[str]:
-    """Words written with a capital that do not start a sentence (names, in this set)."""
-    words = []
-    for sentence in re.split(r"(?<=[.!?;])\s+", text):
-        words += [w for w in sentence.split()[1:] if w[:1].isupper() and w not in ("I", "I'm")]
-    return words
 
 
 def _others() -> pd.DataFrame:
@@ -41,12 +34,7 @@ def test_fresh_set_loads_by_name_with_the_other_sets_fields():
     assert len(q) == 60 and set(q["region"]) == set(human.DEV_REGIONS)
     assert set(q["split"]) == {"tune", "check"}
     assert set(q["style"]) == set(human.STYLES)
-    for path in sorted(FRESH.glob("*.jsonl")):
-        for n, line in enumerate(path.read_text(encoding="utf-8").splitlines(), 1):
-            row = json.loads(line)
-            assert FIELDS <= set(row) <= FIELDS | {"flaw"}, (path.name, n)
-            assert row["region"] == path.stem, (path.name, n)
-            assert row["id"].startswith(f"{PREFIX[path.stem]}-f"), (path.name, n)
+    check_files(FRESH, fields=FIELDS | {"style"}, id_mark="f")
     assert not set(q["id"]) & set(_others()["id"])
     # one region's file alone, as `gotpr evaluate dev_krems --human FILE` reads it
     krems = human.load_set(FRESH / "krems.jsonl")
@@ -65,25 +53,12 @@ def test_a_style_outside_the_known_ones_is_refused_naming_the_line(tmp_path):
 
 
 def test_every_spot_is_inside_its_dev_city(tmp_path):
-    # the area the dev cities are built over, read from the cities file the builds use
-    cities = tomllib.loads(human.write_dev_cities(tmp_path / "cities.toml").read_text())
-    q = human.load_set(FRESH)
-    for region, rows in q.groupby("region"):
-        s, w, n, e = cities["cities"][human.DEV_CITY_PREFIX + region]["bbox"]
-        inside = rows["lat"].between(s, n) & rows["lon"].between(w, e)
-        assert inside.all(), rows.loc[~inside, "id"].tolist()
+    check_inside_dev_cities(human.load_set(FRESH), tmp_path)
 
 
 def test_spots_keep_away_from_every_other_sets_spots():
-    q = human.load_set(FRESH)
-    others = _others()
-    for row in q.itertuples():
-        old = others[others["region"] == row.region]
-        gap = haversine_m(row.lat, row.lon, old["lat"].to_numpy(), old["lon"].to_numpy())
-        assert float(np.min(gap)) >= FROM_OTHER_SETS_M, (row.id, float(np.min(gap)))
-        own = q[(q["region"] == row.region) & (q["id"] != row.id)]
-        gap = haversine_m(row.lat, row.lon, own["lat"].to_numpy(), own["lon"].to_numpy())
-        assert float(np.min(gap)) >= FROM_OWN_M, (row.id, float(np.min(gap)))
+    check_spots_apart(human.load_set(FRESH), _others(), from_others_m=FROM_OTHER_SETS_M,
+                      from_own_m=FROM_OWN_M)
 
 
 def test_name_free_rows_name_nothing_and_about_half_are_name_free():
@@ -93,7 +68,7 @@ def test_name_free_rows_name_nothing_and_about_half_are_name_free():
             # typed in lower case throughout, so a capital is never a name's
             assert row.text == row.text.lower(), row.id
         else:
-            names = _capitalised_inside_sentences(row.text)
+            names = capitalised_inside_sentences(row.text)
             assert bool(names) == row.has_names, (row.id, names)
     share = (~q["has_names"]).groupby(q["region"]).mean()
     assert share.between(0.4, 0.6).all(), share.to_dict()
@@ -112,16 +87,9 @@ def test_about_a_quarter_hurried_and_a_few_flawed_name_free_rows():
 
 def test_readme_counts_are_the_files_counts():
     q = human.load_set(FRESH)
-    q["flawed"] = q["flaw"].notna()
-    table = {}
-    for line in (FRESH / "README.md").read_text(encoding="utf-8").splitlines():
-        cells = [c.strip() for c in line.strip().strip("|").split("|")]
-        if len(cells) == 8 and cells[0] in {*human.DEV_REGIONS, "all"}:
-            table[cells[0]] = [int(c) for c in cells[1:]]
-    assert set(table) == {*human.DEV_REGIONS, "all"}
-    for region, counts in table.items():
+    for region, counts in readme_counts(FRESH, 7).items():
         g = q if region == "all" else q[q["region"] == region]
         assert counts == [len(g), int(g["has_names"].sum()), int((~g["has_names"]).sum()),
                           int((g["style"] == "hurried").sum()),
                           int((g["split"] == "tune").sum()), int((g["split"] == "check").sum()),
-                          int(g["flawed"].sum())], region
+                          int(g["flaw"].notna().sum())], region

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import shutil
 from pathlib import Path
 
 import pytest
@@ -123,3 +124,37 @@ def test_answers_and_ask_counts_are_checked_before_any_work(built, monkeypatch, 
         out, err = capsys.readouterr()
         assert out == "" and err.count("\n") == 1
         assert f"--ask must be between 0 and 10 questions, got {count}" in err
+
+
+def test_an_index_finds_its_checkpoint_after_the_checkout_moved(built, tmp_path):
+    # Found by the new-user smoke: warehouses built from a worktree since removed named
+    # its absolute models path and failed to open ("no embedder checkpoint at ...").
+    from gotpr.errors import NotBuiltError
+    from gotpr.retrieval.index import read_meta
+    from gotpr.retrieval.paths import checkpoint_path, file_sha256, index_dir
+
+    root, cities = built
+    recorded = read_meta(index_dir(CITY, root))["built_with"]
+    # the committed checkpoint is recorded by its name in the models folder, with its content
+    assert recorded["checkpoint"] == checkpoint_path().name
+    assert recorded["checkpoint_sha256"] == file_sha256(checkpoint_path())
+    copy = tmp_path / "wh"
+    shutil.copytree(root, copy)
+    meta_file = index_dir(CITY, copy) / "index.json"
+    meta = json.loads(meta_file.read_text(encoding="utf-8"))
+    gone = tmp_path / "removed-worktree" / "models" / checkpoint_path().name
+    # as an index built before: the absolute path of a checkout that is gone, no content
+    meta["built_with"]["checkpoint"] = str(gone)
+    del meta["built_with"]["checkpoint_sha256"]
+    meta_file.write_text(json.dumps(meta), encoding="utf-8")
+    loc = Locator.open(CITY, root=copy, cities_file=str(cities))
+    try:
+        answer = loc.locate("a bakery to my north", top_k=2)
+        assert len(answer.results) == 2 and answer.results[0].score > 0
+    finally:
+        loc.close()
+    # a file of that name with other content is another model: one line naming the index
+    meta["built_with"]["checkpoint_sha256"] = "sha256:" + "0" * 64
+    meta_file.write_text(json.dumps(meta), encoding="utf-8")
+    with pytest.raises(NotBuiltError, match="was built with the checkpoint .*removed-worktree"):
+        Locator.open(CITY, root=copy, cities_file=str(cities))

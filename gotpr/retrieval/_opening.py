@@ -16,10 +16,10 @@ from gotpr.model.query_encoder import FILE_NAME as QUERY_ENCODER_FILE
 from gotpr.retrieval.kinds import kinds_apart
 from gotpr.retrieval.paths import (
     checkpoint_path,
-    index_checkpoint,
     index_dir,
     index_term_weight,
     label_vectors_path,
+    recorded_checkpoint,
     require_cell_index,
 )
 from gotpr.retrieval.vocabulary import english_words, name_columns
@@ -46,8 +46,15 @@ def open_parts(city_name: str, root: Path | None, *, checkpoint: str | None,
         from gotpr.retrieval.index import open_index
 
         directory = require_cell_index(city_name, root)
-        recorded = index_checkpoint(directory)
-        ckpt = checkpoint_path(checkpoint or recorded)
+        if checkpoint is None:  # the index's own, found again if the checkout moved
+            recorded = recorded_checkpoint(directory)
+            ckpt = recorded or checkpoint_path()
+        else:
+            ckpt = checkpoint_path(checkpoint)
+            try:
+                recorded = recorded_checkpoint(directory)
+            except NotBuiltError:  # gone: the given checkpoint is another model
+                recorded = None
         if not ckpt.exists():
             raise NotBuiltError(f"no embedder checkpoint at {ckpt}; materialize 'embedder'")
         # the node features the index was built with (map graphs re-ranked at query
@@ -56,7 +63,7 @@ def open_parts(city_name: str, root: Path | None, *, checkpoint: str | None,
         index = open_index(directory)
         exported = directory / QUERY_ENCODER_FILE
         same_model = checkpoint is None or (
-            recorded is not None and checkpoint_path(recorded).resolve() == ckpt.resolve())
+            recorded is not None and recorded.resolve() == ckpt.resolve())
         if same_model and exported.is_file():
             from gotpr.model.query_encoder import QueryEncoder
 

@@ -11,7 +11,13 @@ from gotpr.labels.lexicon import TERM_LEXICAL_FILE, TermLexicon
 from gotpr.labels.normalize import normalize_label
 from gotpr.labels.vectors import LabelVectors
 from gotpr.model.query_encoder import FILE_NAME as QUERY_ENCODER_FILE
-from gotpr.retrieval.paths import checkpoint_path, index_dir, label_vectors_path
+from gotpr.retrieval.paths import (
+    checkpoint_path,
+    checkpoint_record,
+    file_sha256,
+    index_dir,
+    label_vectors_path,
+)
 from gotpr.retrieval.retriever import Retriever
 from gotpr.scene.citygraphs import CityGraphs
 from gotpr.store import generations, warehouse
@@ -38,7 +44,8 @@ def build_cell_index(city_name: str, root: Path | None = None,
     index = CellIndex.build(cell_vecs.astype(np.float32), graphs.cell_ids)
     directory = index_dir(city_name, root)
     lexicon = TermLexicon.build([normalize_label(t) for t in graphs.terms], graphs.term_df)
-    built_with = {"checkpoint": str(ckpt), "cells_fingerprint": cells}
+    built_with = {"checkpoint": checkpoint_record(ckpt),
+                  "checkpoint_sha256": file_sha256(ckpt), "cells_fingerprint": cells}
     if net.config.term_weight:  # node features of version 2 (see ModelConfig.term_weight)
         built_with["term_weight"] = net.config.term_weight
     index.save(directory, built_with=built_with,

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import hashlib
 from pathlib import Path
 
 from gotpr import settings
@@ -53,3 +54,52 @@ def index_term_weight(directory: Path) -> float:
 def checkpoint_path(name: str | None = None) -> Path:
     path = Path(name) if name else settings.models_dir() / _DEFAULT_CHECKPOINT
     return path if path.is_absolute() or path.exists() else settings.models_dir() / path
+
+
+def checkpoint_record(path: Path) -> str:
+    """How an index records the checkpoint it was built with: a checkpoint of the models
+    folder by its name there (the index then follows the checkout when it moves or is
+    cloned again), any other by its absolute path."""
+    path = path.resolve()
+    models = settings.models_dir()
+    return path.name if path.parent == models else str(path)
+
+
+def file_sha256(path: Path) -> str:
+    digest = hashlib.sha256()
+    with open(path, "rb") as handle:
+        for block in iter(lambda: handle.read(1 << 20), b""):
+            digest.update(block)
+    return "sha256:" + digest.hexdigest()
+
+
+def recorded_checkpoint(directory: Path) -> Path | None:
+    """The checkpoint a cell index records, where it is now; None when it records none.
+
+    An index built before the record was relative names the absolute path of the models
+    folder it was built from; when that folder is gone (a removed worktree, a moved
+    checkout) the file of the same name in this installation's models folder stands in,
+    if its content is the recorded one (or no content hash was recorded).
+
+    Raises
+    ------
+    NotBuiltError
+        The recorded checkpoint is nowhere, or the stand-in is another model.
+    """
+    from gotpr.retrieval.index import read_meta
+
+    built_with = read_meta(directory).get("built_with", {})
+    name = built_with.get("checkpoint")
+    if name is None:
+        return None
+    path = checkpoint_path(name)
+    digest = built_with.get("checkpoint_sha256")
+    if not path.exists():
+        here = settings.models_dir() / Path(name).name
+        if here.exists() and (digest is None or file_sha256(here) == digest):
+            return here
+        raise NotBuiltError(
+            f"the cell index at {directory} was built with the checkpoint {name}, which is "
+            f"not there (nor the same model in {settings.models_dir()}); rebuild the index "
+            "(gotpr build CITY) or pass the checkpoint it was built with")
+    return path

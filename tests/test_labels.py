@@ -85,6 +85,12 @@ def test_default_encoder_is_the_numpy_model(monkeypatch):
         ("Hauptstr.", "haupt street"),
         ("  ÉCOLE  Élémentaire ", "ecole elementaire"),
         ("fast_food", "fast food"),
+        ("Queen St W", "queen street west"),
+        ("Queen\u2019s Park Cres. E.", "queen park crescent east"),
+        ("Curtin Pl", "curtin place"),
+        ("Königstraße", "konig street"),
+        ("Dr. Who", "dr who"),  # a leading "Dr" is no drive
+        ("a bar to the w", "bar to the w"),  # a lone compass letter is no street's
         ("the", "the"),
         ("", ""),
     ],
@@ -270,3 +276,34 @@ def test_a_term_is_a_name_only_where_no_object_calls_it_its_kind():
     flags = dict(zip(city.terms, city.term_is_name.tolist(), strict=True))
     # "Parking" names one car park and is another's kind word: it stays a kind word
     assert flags == {"Deliberi": True, "Parking": False, "restaurant": False}
+
+
+def test_a_street_is_found_by_its_own_words(vecs):
+    # Names of the Toronto and Sydney patches: "on Bay", "corner of Bay and Wellesley",
+    # "on george" name streets whose type word (and compass tail) the text leaves out.
+    terms = ["Bay Street", "The Bay Club", "1001 Bay", "Wellesley Street West",
+             "George Street", "St George", "Park Street", "park", "Carrer del Cortals",
+             "church"]
+    is_name = [True, True, True, True, True, True, True, False, True, False]
+    names = [i for i, flag in enumerate(is_name) if flag]
+    from gotpr.retrieval.vocabulary import english_words
+
+    plain = Similarity(vecs, terms)
+    plain.forgive_names(names, english_words())
+    bay = plain(["bay"], terms)[0]
+    assert bay[0] < LEXICAL_GATE < bay[1]  # before: "bay" was the Bay Club, not Bay Street
+    sim = Similarity(vecs, terms)
+    sim.forgive_names(names, english_words())
+    sim.street_cores(names)
+    sim.names_by_name(is_name)
+    rows = sim(["bay", "Wellesley St", "george", "goerge", "George Pl", "cortals", "park",
+                "Bay Street"], terms)
+    bay, wellesley, george, goerge, george_pl, cortals, park, exact = rows
+    assert bay.argmax() == 0 and bay[0] == pytest.approx(0.95)
+    assert wellesley.argmax() == 3 and wellesley[3] == pytest.approx(0.95)
+    assert george.argmax() == 4 and george[4] > george[5]  # the street, not St George
+    assert goerge.argmax() == 4 and goerge[4] >= 0.9  # a typo of a street's English word
+    assert george_pl.argmax() == 4 and george_pl[4] == pytest.approx(0.9)  # another type
+    assert cortals.argmax() == 8  # a leading type word and its particle
+    assert park[7] == 1.0 and park[6] < 0.95  # a kind word stays the kind
+    assert exact[0] == 1.0  # the full name still wins over its shortened forms

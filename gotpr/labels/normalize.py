@@ -25,6 +25,18 @@ _WORD_MAP = {
     "ave": "avenue",
     "rd": "road",
 }
+#: Street type and compass abbreviations, read only where a street name has them: at
+#: its end, or before a compass tail ("Queen's Park Cres E", "Curtin Pl"); elsewhere
+#: "Dr" is a doctor and "Pl" may be a Platz.
+_TYPE_ABBREVIATIONS = {
+    "cres": "crescent", "pl": "place", "ln": "lane", "dr": "drive", "blvd": "boulevard",
+    "pde": "parade", "hwy": "highway", "tce": "terrace", "sq": "square", "ct": "court",
+    "expy": "expressway", "expwy": "expressway", "pkwy": "parkway", "cct": "circuit",
+    "esp": "esplanade", "av": "avenue",
+}
+_COMPASS_ABBREVIATIONS = {"w": "west", "e": "east", "n": "north", "s": "south"}
+#: The type words a compass abbreviation may follow.
+_STREET_TYPES = frozenset({"street", "road", "avenue", *_TYPE_ABBREVIATIONS.values()})
 _APOSTROPHES = "'\u2019\u2018`\u00b4"
 _POSSESSIVE = re.compile(rf"[{_APOSTROPHES}]s\b")
 _APOSTROPHE = re.compile(rf"[{_APOSTROPHES}]")
@@ -77,11 +89,27 @@ def normalize_label(label: str) -> str:
             out.extend((compound.group(1), "street"))
             continue
         out.append(_WORD_MAP.get(tok, tok))
+    _expand_street_end(out)
     while len(out) > 1 and out[0] in ARTICLES:
         out.pop(0)
     while len(out) > 1 and out[-1] in _GENERIC_TAIL:
         out.pop()
     return " ".join(out)
+
+
+def _expand_street_end(out: list[str]) -> None:
+    """Spell out a street type and a compass tail abbreviated at the end of a name, in
+    place: ``queen street w`` -> ``queen street west``, ``curtin pl`` -> ``curtin place``."""
+    if len(out) < 2:
+        return
+    last = len(out) - 1
+    if out[last] in _COMPASS_ABBREVIATIONS and len(out) > 2:
+        typed = _TYPE_ABBREVIATIONS.get(out[last - 1], out[last - 1])
+        if typed in _STREET_TYPES:
+            out[last - 1] = typed
+            out[last] = _COMPASS_ABBREVIATIONS[out[last]]
+        return
+    out[last] = _TYPE_ABBREVIATIONS.get(out[last], out[last])
 
 
 def embedding_text(label: str) -> str:

@@ -15,6 +15,12 @@ import numpy as np
 from gotpr.labels.lexical import combine_similarity, lexical_similarity_normalized
 from gotpr.labels.lexicon import TermLexicon
 from gotpr.labels.normalize import normalize_label
+from gotpr.labels.streetnames import (
+    CORE_SIMILARITY,
+    OTHER_TYPE_SIMILARITY,
+    core,
+    without_tail,
+)
 from gotpr.labels.vectors import LabelVectors
 
 
@@ -39,6 +45,9 @@ class Similarity:
         self._known_words: set[str] = set()
         self._semantic_mask: np.ndarray | None = None  # see names_by_name
         self._apart: dict[str, np.ndarray] = {}  # see separate_kinds
+        self._short_forms: dict[str, np.ndarray] = {}  # see street_cores
+        self._cores: dict[str, np.ndarray] = {}
+        self._street_rows: dict[str, tuple | None] = {}
         self._map_ref = map_labels  # callers pass the same list object on every query
         self._map_labels = list(map_labels) if map_labels is not None else None
         if self._map_labels is not None:
@@ -60,7 +69,8 @@ class Similarity:
         ``0.9 + 0.1 * ratio``. Typed words are left to :func:`combine_similarity`
         otherwise. A name is rare where kind words are common, so a near-miss of it
         outweighs an exact common word in the same label ("stockman department store"
-        is the store called Stockmann).
+        is the store called Stockmann). A street whose own word is an English one
+        (George Street) is forgiven by that word ("goerge").
         """
         if self._map_labels is None:
             return
@@ -71,8 +81,12 @@ class Similarity:
         self._known_words = known
         one_word, cols = [], []
         for c in columns:
-            words = [w for w in self._map_norm[int(c)].split()
+            norm = self._map_norm[int(c)]
+            words = [w for w in norm.split()
                      if len(w) >= 5 and w.isalpha() and w not in english]
+            own = core(norm)
+            if not words and own is not None and len(own) >= 5 and own.isalpha():
+                words = [own]  # a street named by an English word: "goerge" for George St
             if len(words) == 1:
                 one_word.append(words[0])
                 cols.append(int(c))
@@ -107,6 +121,51 @@ class Similarity:
             if row is not None:
                 out[i, row[0]] = row[1]
         return out
+
+    def street_cores(self, columns) -> None:
+        """Match a street name written without its type word or compass tail ("george",
+        "wellesley street") to the map's names (``columns``: the map labels that are
+        object names) at :data:`~gotpr.labels.streetnames.CORE_SIMILARITY`, and one
+        written with another type word ("george place") at ``OTHER_TYPE_SIMILARITY``.
+
+        A core that is one of the city's kind words ("park" of Park Street, "church" of
+        Church Street) is left out: the text's "park" is a park.
+        """
+        if self._map_labels is None:
+            return
+        names = {int(c) for c in columns}
+        kinds = {n for i, n in enumerate(self._map_norm) if i not in names}
+        short: dict[str, list[int]] = {}
+        cores: dict[str, list[int]] = {}
+        for c in sorted(names):
+            norm = self._map_norm[c]
+            tail, own = without_tail(norm), core(norm)
+            if tail is not None:
+                short.setdefault(tail, []).append(c)
+            if own is not None and own not in kinds:
+                short.setdefault(own, []).append(c)
+                cores.setdefault(own, []).append(c)
+        self._short_forms = {k: np.asarray(v, np.int64) for k, v in short.items()}
+        self._cores = {k: np.asarray(v, np.int64) for k, v in cores.items()}
+        self._street_rows = {}
+
+    def _streets(self, text_norm: list[str]) -> list[tuple | None]:
+        rows = []
+        if len(self._street_rows) > self.LEX_CACHE:
+            self._street_rows.clear()
+        for t in text_norm:
+            if t not in self._street_rows:
+                hits: dict[int, float] = {}
+                own = core(t)
+                for c in self._cores.get(own, ()) if own is not None else ():
+                    hits[int(c)] = OTHER_TYPE_SIMILARITY
+                for c in self._short_forms.get(t, ()):
+                    hits[int(c)] = CORE_SIMILARITY
+                self._street_rows[t] = (
+                    (np.fromiter(hits, np.int64), np.fromiter(hits.values(), np.float32))
+                    if hits else None)
+            rows.append(self._street_rows[t])
+        return rows
 
     def names_by_name(self, is_name) -> None:
         """Match the map labels flagged in ``is_name`` (a bool per map label: object names
@@ -182,5 +241,9 @@ class Similarity:
             if cols is not None:
                 lexical[i, cols] = 0.0
         out = combine_similarity(semantic, lexical)
+        if self._short_forms:
+            for i, row in enumerate(self._streets(text_norm)):
+                if row is not None:
+                    out[i, row[0]] = np.maximum(out[i, row[0]], row[1])
         forgiven = self._forgiven(text_norm)
         return out if forgiven is None else np.maximum(out, forgiven)

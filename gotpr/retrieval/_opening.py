@@ -74,7 +74,9 @@ def open_parts(city_name: str, root: Path | None, *, checkpoint: str | None,
             builder = model.config.builder(vectors.vectors)
     sim = Similarity(vectors, city.terms)
     sim.use_lexicon(TermLexicon.load(index_dir(city_name, root) / TERM_LEXICAL_FILE))
-    sim.forgive_names(name_columns(city), english_words())
+    names = name_columns(city)
+    sim.forgive_names(names, english_words())
+    sim.street_cores(names)
     sim.names_by_name(city.term_is_name)
     sim.separate_kinds(kinds_apart(city))
     return {"city": city, "sim": sim, "model": model, "builder": builder, "index": index,

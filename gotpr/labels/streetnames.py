@@ -1,0 +1,66 @@
+"""Street names as people shorten them: "on George" for George Street, "Wellesley St" for
+Wellesley Street West, "Joan Martí" for Avinguda de Joan Martí.
+
+A street's name is its own words (the *core*) and a type word ("Street", "Crescent",
+"Carrer", "Platz"), sometimes a compass tail ("West"). People drop the type and the
+tail, or write another type than the map's; the lexical score of a name's word against
+the whole name ("bay" against "bay street") falls under the gate, since one word inside
+a longer name is no evidence in general. For a street it is, so the forms here are
+compared exactly (:meth:`gotpr.labels.similarity.Similarity.street_cores`). Labels are
+normalised ones (:func:`gotpr.labels.normalize.normalize_label`).
+"""
+
+from __future__ import annotations
+
+#: Type words that end a street name (normalised: "St" is already "street").
+TRAILING_TYPES = frozenset({
+    "street", "road", "avenue", "lane", "place", "crescent", "drive", "boulevard", "way",
+    "terrace", "parade", "highway", "court", "square", "circuit", "esplanade", "close",
+    "grove", "row", "walk", "alley", "expressway", "parkway", "circle", "gardens",
+    "platz", "weg", "allee", "gasse", "ring", "ufer", "damm",
+})
+#: Type words that start one (Catalan, Spanish, French, Italian, Portuguese), and the
+#: particles that follow them ("Carrer *del* Cortals").
+LEADING_TYPES = frozenset({
+    "carrer", "avinguda", "av", "avda", "passeig", "placa", "calle", "avenida", "plaza",
+    "paseo", "rue", "avenue", "boulevard", "place", "chemin", "via", "viale", "piazza",
+    "rua", "praca", "travessera", "cami", "carretera",
+})
+PARTICLES = frozenset({"de", "del", "dels", "d", "la", "les", "el", "los", "las", "du",
+                       "des", "di", "della", "do", "da"})
+COMPASS_TAILS = frozenset({"west", "east", "north", "south"})
+
+#: Similarity of a street name to its shortened form ("george" to "george street"), and
+#: of two names with one core but other type words ("george place" to "george street"):
+#: under an exact spelling (1.0), over a word inside a longer name (about 0.86).
+CORE_SIMILARITY = 0.95
+OTHER_TYPE_SIMILARITY = 0.9
+#: Shortest core kept (characters, spaces excluded): "A" or "K" of "A Street" say nothing.
+MIN_CORE_CHARS = 3
+
+
+def without_tail(norm: str) -> str | None:
+    """``norm`` without its compass tail ("wellesley street west" -> "wellesley street"),
+    or None when it has none."""
+    words = norm.split()
+    if len(words) > 2 and words[-1] in COMPASS_TAILS and words[-2] in TRAILING_TYPES:
+        return " ".join(words[:-1])
+    return None
+
+
+def core(norm: str) -> str | None:
+    """The street's own words, or None when ``norm`` has no type word to drop (or only
+    a too short core would be left)."""
+    words = (without_tail(norm) or norm).split()
+    stripped = False
+    if len(words) > 1 and words[-1] in TRAILING_TYPES:
+        words = words[:-1]
+        stripped = True
+    elif len(words) > 1 and words[0] in LEADING_TYPES:
+        words = words[1:]
+        while len(words) > 1 and words[0] in PARTICLES:
+            words = words[1:]
+        stripped = True
+    if not stripped or len("".join(words)) < MIN_CORE_CHARS:
+        return None
+    return " ".join(words)

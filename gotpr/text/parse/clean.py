@@ -32,9 +32,23 @@ def clean_text(text: str) -> str:
     text = _SCRIPT_RE.sub(" ", text)
     text = _TAG_RE.sub(" ", text)
     text = html.unescape(text)
-    # Control characters confuse the tokenizer and never carry meaning here.
-    text = "".join(ch if unicodedata.category(ch)[0] != "C" else " " for ch in text)
+    # Control characters confuse the tokenizer and never carry meaning here; nor do
+    # emoji and other pictographs, which spaCy reads as nouns ("cafe 🙂" an object's
+    # label, "🙂🙂" an object), or the replacement character of undecodable bytes.
+    text = "".join(" " if _dropped(ch) else ch for ch in text)
     return SPACE_RE.sub(" ", text).strip()
+
+
+#: Symbols kept though their category is "other symbol": they carry a measure.
+_KEPT_SYMBOLS = frozenset("°")
+
+
+@lru_cache(maxsize=4096)
+def _dropped(ch: str) -> bool:
+    category = unicodedata.category(ch)
+    return (category[0] == "C" or (category == "So" and ch not in _KEPT_SYMBOLS)
+            or "\U0001F3FB" <= ch <= "\U0001F3FF"  # emoji skin tones (modifier symbols)
+            or "\uFE00" <= ch <= "\uFE0F")  # variation selectors (emoji presentation)
 
 
 def check_text(text) -> None:

@@ -225,5 +225,16 @@ def get_city(name: str, user_file: Path | str | None = None) -> City:
     """The configured city called ``name``; :class:`UnknownCityError` lists the known ones."""
     cities = load_cities(user_file)
     if name not in cities:
-        raise UnknownCityError(f"unknown city {name!r}; configured: {', '.join(sorted(cities))}")
+        raise UnknownCityError(f"unknown city {name!r}{did_you_mean(name, cities)}; "
+                               f"configured: {', '.join(sorted(cities))}")
     return cities[name]
+
+
+def did_you_mean(name: str, known) -> str:
+    """``" (did you mean 'sydney_cbd'?)"`` for the known city nearest a mistyped or
+    wrongly cased ``name``, or ``""`` when none is near."""
+    import difflib
+
+    by_fold = {str(k).casefold(): str(k) for k in known}
+    near = difflib.get_close_matches(str(name).casefold(), list(by_fold), n=1, cutoff=0.6)
+    return f" (did you mean {by_fold[near[0]]!r}?)" if near else ""

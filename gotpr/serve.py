@@ -56,6 +56,7 @@ from starlette.routing import Route
 
 from gotpr import cancel, settings
 from gotpr.ask.session import AskError, check_answers, parse_answers
+from gotpr.cities import did_you_mean
 from gotpr.errors import GotprError
 from gotpr.report.mappage import map_html
 from gotpr.report.svgmap import DrawableFeatures, city_drawing, render_svg
@@ -128,7 +129,8 @@ def _parse_request(params: Mapping[str, str], cities: Mapping[str, Locator]
     if not city:
         raise RequestError(f"missing parameter 'city'; loaded: {', '.join(sorted(cities))}")
     if city not in cities:
-        raise RequestError(f"city {city!r} is not loaded; loaded: {', '.join(sorted(cities))}",
+        raise RequestError(f"city {city!r} is not loaded{did_you_mean(city, cities)}; "
+                           f"loaded: {', '.join(sorted(cities))}",
                            404)
     text = params.get("q")
     if text is None:

@@ -67,6 +67,16 @@ def test_unknown_city_lists_the_known_ones():
         get_city("atlantis")
 
 
+@pytest.mark.parametrize(("typed", "meant"), [("sydny", "sydney"), ("Helsinki", "helsinki"),
+                                              ("TORONTO", "toronto"), ("karlsrue", "karlsruhe")])
+def test_a_mistyped_city_is_named_with_the_one_meant(typed, meant):
+    with pytest.raises(UnknownCityError) as caught:
+        get_city(typed)
+    message = str(caught.value)
+    assert f"unknown city {typed!r} (did you mean {meant!r}?)" in message
+    assert "\n" not in message
+
+
 @pytest.mark.parametrize(
     ("body", "message"),
     [

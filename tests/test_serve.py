@@ -231,6 +231,8 @@ BAD = [
     ({"q": "a church"}, 400, "missing parameter 'city'"),
     ({"city": "", "q": "a church"}, 400, "missing parameter 'city'"),
     ({"city": "atlantis", "q": "a church"}, 404, "city 'atlantis' is not loaded"),
+    ({"city": CITY.upper(), "q": "a church"}, 404,
+     f"city {CITY.upper()!r} is not loaded (did you mean {CITY!r}?)"),
     ({"city": CITY}, 400, "missing parameter 'q'"),
     ({"city": CITY, "q": ""}, 400, "empty description"),
     ({"city": CITY, "q": "   \n "}, 400, "empty description"),

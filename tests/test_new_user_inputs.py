@@ -75,3 +75,19 @@ def test_emoji_and_undecodable_bytes_are_no_objects(locator):
         answer = locator.locate(text, top_k=3)
         assert answer.query_graph.n_nodes == 0 and not answer.questions
         assert any(n.startswith("no object recognised") for n in answer.notes), answer.notes
+
+
+@pytest.mark.parametrize(("text", "label", "relations"), [
+    ("cafe SE, bus stop SW", "cafe", {"south", "east"}),
+    ("cafe SE, bus stop SW", "bus stop", {"south", "west"}),
+    ("on Queen St near Bay, a Tim Hortons NW", "Tim Hortons", {"north", "west"}),
+])
+def test_a_compass_pair_in_capitals_closing_a_phrase_is_a_direction(text, label, relations):
+    # Typed on a phone: "cafe SE" was the label "cafe SE", with no relation at all
+    from gotpr.text.parse import parse_description
+
+    graph = parse_description(text).graph
+    assert label in graph.labels and not any(lab.endswith((" SE", " SW", " NW"))
+                                             for lab in graph.labels)
+    node = graph.labels.index(label)
+    assert {r for s, d, r in graph.edges if s == node and d == graph.observer} == relations

@@ -519,8 +519,11 @@ def _expand(toks: list[_Tok]) -> list[_Tok]:
             word = "street"  # "c/ sant salvador" where no such name is known
         elif low in _COMPASS and (
                 lower and (_is_direction(low, prev_tok, nxt, nxt_tok) or _listed_direction(out))
-                or t.text.isupper() and (prev[:1].isdigit() or prev in UNITS)):
-            # Capitals only after a distance ("20m NW"): before "of" the parser reads them.
+                or t.text.isupper() and (prev[:1].isdigit() or prev in UNITS)
+                or t.text.isupper() and low in _COMPASS_PAIRS and prev[:1].isalpha()
+                and nxt in _BREAKS):
+            # Capitals after a distance ("20m NW") or, two letters or more, closing an
+            # object's phrase ("cafe SE, bus stop SW"); before "of" the parser reads them.
             word = _COMPASS[low]
         elif low == "w" and lower and nxt[:1].isalpha():
             word = "with"  # "bus stop w shelter"

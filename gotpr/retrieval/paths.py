@@ -92,7 +92,9 @@ def recorded_checkpoint(directory: Path) -> Path | None:
     name = built_with.get("checkpoint")
     if name is None:
         return None
-    path = checkpoint_path(name)
+    # a bare name is one of the models folder (checkpoint_record), never a file of the
+    # working directory
+    path = Path(name) if Path(name).is_absolute() else settings.models_dir() / name
     digest = built_with.get("checkpoint_sha256")
     if not path.exists():
         here = settings.models_dir() / Path(name).name

@@ -1,17 +1,19 @@
 """``hybrid`` (the default of ``gotpr locate``): ``match``, BM25 over every node
 descriptor and ``candidates`` scores fused over all cells (z-scored, fixed weights;
 :class:`HybridParams`). Optionally the top-n of the fusion re-ranked by the joint model
-(``model_weight > 0``).
+(``model_weight > 0``). The fusion's best cells are scored again from a few positions
+around their points (:mod:`gotpr.retrieval.offsets`, ``HybridParams.offsets``).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 import numpy as np
 
 from gotpr.retrieval.methods.base import MODEL_TAIL_OFFSET, Method, Ranking, zscore
+from gotpr.retrieval.offsets import OffsetParams, offset_gain
 
 if TYPE_CHECKING:
     from gotpr.retrieval.context import QueryContext
@@ -32,6 +34,9 @@ class HybridParams:
     # ``vector_weight`` for a text that names no map object
     # (:class:`gotpr.retrieval.vocabulary.NameSpotter`); None: the same for every text.
     name_free_vector_weight: float | None = None
+    #: The fusion's best cells scored from around their points, for a writer standing
+    #: between cell points (:mod:`gotpr.retrieval.offsets`); ``rows`` 0: off.
+    offsets: OffsetParams = field(default_factory=OffsetParams)
 
 
 class Hybrid(Method):
@@ -61,7 +66,23 @@ class Hybrid(Method):
         coarse = zscore(structured) + weight * zscore(vec)
         if hp.lexical_weight:
             coarse = coarse + hp.lexical_weight * zscore(r.bm25_terms().scores(ctx.read_tokens))
+        if hp.offsets.rows and ctx.objects:
+            coarse = self._offset(r, ctx, coarse, structured)
         return coarse, structured
+
+    def _offset(self, r: Retriever, ctx: QueryContext, coarse: np.ndarray,
+                structured: np.ndarray) -> np.ndarray:
+        """``coarse`` with the best ``offsets.rows`` cells raised by their offset gain on
+        the match's z-scale: a cell only rises, so the head stays above the rest."""
+        op = r.hybrid.offsets
+        head = np.argsort(-coarse, kind="stable")[:op.rows]
+        credits = r.object_credits(ctx, r.params)
+        gain = offset_gain(ctx.graph, r.city, head, credits[1:], r.params, op)
+        sd = float(np.asarray(structured, np.float32).std())
+        out = coarse.copy()
+        out[head] += np.float32(op.weight / (sd if sd > 1e-9 else 1.0)) * gain
+        ctx.lap("offsets")
+        return out
 
     def head_rows(self, r: Retriever, ctx: QueryContext) -> np.ndarray | None:
         if not r.hybrid.model_weight:

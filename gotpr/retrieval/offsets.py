@@ -47,17 +47,18 @@ class OffsetParams:
     """
 
     #: The best cells of the fused ranking scored from around their points.
-    rows: int = 0
+    rows: int = 10
     #: How far from the point the positions lie: half the grid spacing reaches the
     #: midpoint between two cell points.
     radius_m: float = 25.0
     #: Positions on the circle (4: the compass points; 8: the diagonals too).
     directions: int = 8
-    #: Taken off an offset position's score: the cell point stays the better guess when
-    #: the two fit alike.
-    penalty: float = 0.0
+    #: Taken off an offset position's score: a cell rises only where a position off its
+    #: point fits clearly better. Looking from more places gives chance fits more
+    #: chances; without it neighbouring look-alike cells rise with the right one.
+    penalty: float = 0.2
     #: The gain's weight in the fused score (on the z-scale of the match).
-    weight: float = 1.0
+    weight: float = 0.5
 
 
 @functools.lru_cache(maxsize=8)
@@ -73,7 +74,7 @@ def offset_points(radius_m: float, directions: int) -> np.ndarray:
 
 def offset_scores(text: SceneGraph, city: CityGraphs, rows, offsets: np.ndarray,
                   credits: tuple[np.ndarray, np.ndarray],
-                  params: MatchParams = MatchParams()) -> np.ndarray:
+                  params: MatchParams | None = None) -> np.ndarray:
     """The structured match of ``text`` at the cells ``rows`` seen from each position
     ``cell point + offsets[k]``.
 
@@ -90,6 +91,7 @@ def offset_scores(text: SceneGraph, city: CityGraphs, rows, offsets: np.ndarray,
     numpy.ndarray
         ``(len(rows), len(offsets))`` float32 in [0, 1 + relation_weight].
     """
+    params = params or MatchParams()
     rows = np.asarray(rows, np.int64)
     offsets = np.asarray(offsets, np.float32)
     n_r, n_o = len(rows), len(offsets)
@@ -99,9 +101,17 @@ def offset_scores(text: SceneGraph, city: CityGraphs, rows, offsets: np.ndarray,
     weight, best_of_combo = credits
     ring_m = params.ring_m
     layout = city.layout(params.max_nodes, ring_m, params.far_m)
-    pos = layout.pos[rows]  # (R, W, 2) from the cell point
-    width = pos.shape[1]
-    rel = pos[:, None, :, :] - offsets[None, :, None, :]  # (R, O, W, 2) from the position
+    # Only the columns some object credits count (a label matches a few per cent of a
+    # scene's nodes): each row's credited columns first, the rest cut off. Zero-credit
+    # columns add nothing to a max or to a relation's products.
+    label = best_of_combo[:, layout.combo_of[rows]]  # (T, R, W)
+    live = (label > 0).any(axis=0) & (layout.source[rows] >= 0)
+    width = max(int(live.sum(axis=1).max()), 1)
+    cols = np.argsort(~live, axis=1, kind="stable")[:, :width]  # (R, k)
+    valid = np.take_along_axis(live, cols, axis=1)
+    label = np.take_along_axis(label, cols[None], axis=2) * valid[None]
+    pos = np.take_along_axis(layout.pos[rows], cols[:, :, None], axis=1)  # (R, k, 2)
+    rel = pos[:, None, :, :] - offsets[None, :, None, :]  # (R, O, k, 2) from the position
     r = np.sqrt((rel * rel).sum(axis=3))
     ramp = np.clip((r - params.close_m) / max(params.far_m - params.close_m, 1e-6), 0.0, 1.0)
     prox = 1.0 - (1.0 - params.far_credit) * ramp
@@ -109,21 +119,21 @@ def offset_scores(text: SceneGraph, city: CityGraphs, rows, offsets: np.ndarray,
         out = np.clip((r - params.far_m) / max(ring_m - params.far_m, 1e-6), 0.0, 1.0)
         ring_prox = params.far_credit - (params.far_credit - params.ring_credit) * out
         prox = np.where(r > params.far_m, ring_prox, prox)
-    prox = np.where((layout.source[rows] >= 0)[:, None, :], prox, 0.0).astype(np.float32)
+    prox = prox.astype(np.float32)
     reach = object_reach(text, objects, params)
     reach = (np.full(len(objects), params.far_m, np.float32) if reach is None else reach)
-    # (T, R, O, W): label credit x proximity, nothing past an object's reach
-    F = best_of_combo[:, layout.combo_of[rows]][:, :, None, :] * prox[None]
+    # (T, R, O, k): label credit x proximity, nothing past an object's reach
+    F = label[:, :, None, :] * prox[None]
     F *= (r[None] <= np.maximum(reach, params.far_m)[:, None, None, None])
     F = F.reshape(len(objects), n_r * n_o, width)
-    best = F.max(axis=2)
-    score = (weight[:, None] * best).sum(axis=0) / weight.sum()
+    score = (weight[:, None] * F.max(axis=2)).sum(axis=0) / weight.sum()
     if text.edges:
-        seen = _seen_positions(city, layout, rows)  # (R, k, 2)
-        seen_full = pos.copy()
+        seen = _seen_positions(city, layout, rows)  # (R, <= W, 2)
+        seen_full = layout.pos[rows].copy()
         seen_full[:, :seen.shape[1]] = seen
-        at = (rel.reshape(n_r * n_o, width, 2))
-        seen_at = (seen_full[:, None, :, :] - offsets[None, :, None, :]).reshape(
+        seen_pos = np.take_along_axis(seen_full, cols[:, :, None], axis=1)
+        at = rel.reshape(n_r * n_o, width, 2)
+        seen_at = (seen_pos[:, None, :, :] - offsets[None, :, None, :]).reshape(
             n_r * n_o, width, 2)
         score = score + _relation_score(text, objects, weight, F, at, params, seen_at)
     return score.reshape(n_r, n_o).astype(np.float32)

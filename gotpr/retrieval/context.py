@@ -105,7 +105,8 @@ class QueryContext:
         return self.timings
 
     def lap(self, name: str) -> None:
-        """Record the time since the previous lap (or :meth:`start`) as stage ``name``."""
+        """Record the time since the previous lap (or :meth:`start`) as stage ``name``,
+        added to what the stage took before in this call (a stage timed in two parts)."""
         now = time.perf_counter()
-        self.timings[name] = (now - self._t0) * 1000
+        self.timings[name] = self.timings.get(name, 0.0) + (now - self._t0) * 1000
         self._t0 = now

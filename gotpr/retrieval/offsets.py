@@ -13,8 +13,9 @@ functions the match uses from the point, on the nodes of the cell's ring layout 
 own scene and the things of other scenes up to ``MatchParams.ring_m``), every distance
 and direction measured from the position instead. From the point itself the score is
 the match's own. A cell's gain is how much its best position beats its point (less a
-``penalty`` for moving off it); :func:`offset_gain` returns it, and the hybrid ranking
-adds it on the match's z-scale (:mod:`gotpr.retrieval.methods.hybrid`).
+``penalty`` for moving off it); :func:`offset_gain` returns it, and :func:`raise_cells`
+adds it to a fused score on the match's z-scale (what the hybrid ranking does,
+:mod:`gotpr.retrieval.methods.hybrid`).
 
 The nodes' positions are those the scenes store: each feature's nearest point to the
 cell point. For a point feature that is exact from anywhere; for a line or an area
@@ -150,3 +151,19 @@ def offset_gain(text: SceneGraph, city: CityGraphs, rows, credits: tuple[np.ndar
         return np.zeros(len(np.asarray(rows)), np.float32)
     moved = s[:, 1:].max(axis=1) - np.float32(offsets.penalty) if s.shape[1] > 1 else s[:, 0]
     return np.maximum(moved - s[:, 0], 0.0).astype(np.float32)
+
+
+def raise_cells(coarse: np.ndarray, structured: np.ndarray, text: SceneGraph,
+                city: CityGraphs, credits: tuple[np.ndarray, np.ndarray],
+                params: MatchParams, offsets: OffsetParams) -> np.ndarray:
+    """``coarse`` (a fused score of every cell with the z-scored ``structured`` match in
+    it) with its best ``offsets.rows`` cells raised by ``offsets.weight`` times their
+    :func:`offset_gain` over the match's standard deviation: the gain on the z-scale
+    the match entered the fusion on. A cell only rises, so the raised ones stay above
+    the rest."""
+    head = np.argsort(-coarse, kind="stable")[:offsets.rows]
+    gain = offset_gain(text, city, head, credits, params, offsets)
+    sd = float(np.asarray(structured, np.float32).std())
+    out = np.array(coarse, copy=True)
+    out[head] += np.float32(offsets.weight / (sd if sd > 1e-9 else 1.0)) * gain
+    return out

@@ -194,7 +194,7 @@ def _ring_of(cells: np.ndarray, centre: np.ndarray, xy: np.ndarray, elem: np.nda
     cell, sample, d, keys = cell[keep], sample[keep], d[keep], keys[keep]
     order = np.lexsort((d, keys))
     cell, sample, d, keys = cell[order], sample[order], d[order], keys[order]
-    first = np.r_[True, keys[1:] != keys[:-1]]
+    first = np.r_[True, keys[1:] != keys[:-1]] if len(keys) else np.zeros(0, bool)
     cell, sample, d = cell[first], sample[first], d[first]
     order = np.lexsort((elem[sample], d, cell))
     cell, sample, d = cell[order], sample[order], d[order]

@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from gotpr.retrieval.methods.base import MODEL_TAIL_OFFSET, Method, Ranking, zscore
-from gotpr.retrieval.offsets import OffsetParams, offset_gain
+from gotpr.retrieval.offsets import OffsetParams, raise_cells
 
 if TYPE_CHECKING:
     from gotpr.retrieval.context import QueryContext
@@ -67,20 +67,17 @@ class Hybrid(Method):
         if hp.lexical_weight:
             coarse = coarse + hp.lexical_weight * zscore(r.bm25_terms().scores(ctx.read_tokens))
         if hp.offsets.rows and ctx.objects:
+            ctx.lap("fuse")  # the fusion so far; the offset stage is timed on its own
             coarse = self._offset(r, ctx, coarse, structured)
         return coarse, structured
 
     def _offset(self, r: Retriever, ctx: QueryContext, coarse: np.ndarray,
                 structured: np.ndarray) -> np.ndarray:
-        """``coarse`` with the best ``offsets.rows`` cells raised by their offset gain on
-        the match's z-scale: a cell only rises, so the head stays above the rest."""
-        op = r.hybrid.offsets
-        head = np.argsort(-coarse, kind="stable")[:op.rows]
+        """``coarse`` with its best cells raised by how much better they fit seen from
+        around their points (:func:`gotpr.retrieval.offsets.raise_cells`)."""
         credits = r.object_credits(ctx, r.params)
-        gain = offset_gain(ctx.graph, r.city, head, credits[1:], r.params, op)
-        sd = float(np.asarray(structured, np.float32).std())
-        out = coarse.copy()
-        out[head] += np.float32(op.weight / (sd if sd > 1e-9 else 1.0)) * gain
+        out = raise_cells(coarse, structured, ctx.graph, r.city, credits[1:], r.params,
+                          r.hybrid.offsets)
         ctx.lap("offsets")
         return out
 

@@ -49,9 +49,11 @@ class OffsetParams:
 
     #: The best cells of the fused ranking scored from around their points.
     rows: int = 10
-    #: How far from the point the positions lie: half the grid spacing reaches the
-    #: midpoint between two cell points.
-    radius_m: float = 25.0
+    #: How far from the point the positions lie. Most spots lie 10-30 m from their
+    #: nearest cell point; farther out the scenes' stored positions of lines and areas
+    #: (their nearest points to the cell point) stray from what the position sees, and
+    #: the positions of neighbouring cells meet, so neighbours look alike.
+    radius_m: float = 15.0
     #: Positions on the circle (4: the compass points; 8: the diagonals too).
     directions: int = 8
     #: Taken off an offset position's score: a cell rises only where a position off its
@@ -59,7 +61,7 @@ class OffsetParams:
     #: chances; without it neighbouring look-alike cells rise with the right one.
     penalty: float = 0.2
     #: The gain's weight in the fused score (on the z-scale of the match).
-    weight: float = 0.5
+    weight: float = 0.7
 
 
 @functools.lru_cache(maxsize=8)

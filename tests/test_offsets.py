@@ -4,6 +4,7 @@ placed cells and on a real Krems extract: a writer standing between cell points.
 import numpy as np
 import pandas as pd
 import pytest
+from conftest import KREMS_BBOX
 
 from gotpr.cities import City
 from gotpr.osm.extract import read_extract
@@ -21,8 +22,6 @@ from gotpr.scene.cells import build_scene_tables
 from gotpr.scene.citygraphs import CityGraphs
 from gotpr.scene.geometry import EARTH_RADIUS_M
 from gotpr.scene.graph import SceneGraph
-
-from conftest import KREMS_BBOX
 
 PARAMS = MatchParams()
 #: The compass as the parser writes it: a diagonal is its two edges.

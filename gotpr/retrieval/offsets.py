@@ -12,10 +12,10 @@ it), each with the same label credits, proximity, reach, relation and distance
 functions the match uses from the point, on the nodes of the cell's ring layout (its
 own scene and the things of other scenes up to ``MatchParams.ring_m``), every distance
 and direction measured from the position instead. From the point itself the score is
-the match's own. A cell's gain is how much its best position beats its point (less a
-``penalty`` for moving off it); :func:`offset_gain` returns it, and :func:`raise_cells`
-adds it to a fused score on the match's z-scale (what the hybrid ranking does,
-:mod:`gotpr.retrieval.methods.hybrid`).
+the match's own (but for which of equally credited nodes a relation checks). A cell's
+gain is how much its best position beats its point (less a ``penalty`` for moving off
+it); :func:`offset_gain` returns it, and :func:`raise_cells` adds it to a fused score on
+the match's z-scale (what the hybrid ranking does, :mod:`gotpr.retrieval.methods.hybrid`).
 
 The nodes' positions are those the scenes store: each feature's nearest point to the
 cell point. For a point feature that is exact from anywhere; for a line or an area

@@ -91,3 +91,35 @@ def test_a_compass_pair_in_capitals_closing_a_phrase_is_a_direction(text, label,
                                              for lab in graph.labels)
     node = graph.labels.index(label)
     assert {r for s, d, r in graph.edges if s == node and d == graph.observer} == relations
+
+
+def test_a_kind_word_matched_by_a_named_object_is_no_name_matched(locator):
+    # "a cafe next to a bus stop" in Sydney: the confidence's `names_matched` was 1 because
+    # the bus stop it matched has a name, though the text named nothing
+    text = "I'm on a street, a car park to my north"
+    answer = locator.locate(text, top_k=3)
+    names = set(locator.retriever.city.nodes["name"].dropna())
+    assert _matched(answer, "car park")[0] in names  # the premise: a named car park
+    assert answer.features["names_matched"] == 0.0
+    named = locator.locate("I'm on Avinguda del Fener, Parquing del Fener to my north", top_k=3)
+    assert named.features["names_matched"] == 1.0
+    cal = locator.calibrator
+    if cal is not None:  # the confidence shown is the one of the text's own evidence
+        assert answer.results[0].confidence == pytest.approx(cal.predict(answer.features))
+        if "names_matched" in cal.features:
+            as_named = {**answer.features, "names_matched": 1.0}
+            assert answer.results[0].confidence < cal.predict(as_named)
+
+
+@pytest.mark.parametrize("text", ["I'm on a street, a car park to my north",
+                                  "parking garage on my left, the roundabout behind me",
+                                  "I'm on Avinguda del Fener, Parquing del Fener to my north"])
+def test_the_answers_are_in_the_order_of_the_probability_they_hold(locator, text):
+    # an anchored text's places were in the order of their lattice peaks beside their
+    # mass: the first of this street-and-car-park text held 23 % against the second's 24 %
+    answer = locator.locate(text, top_k=5)
+    probs = [r.prob for r in answer.results]
+    assert len(probs) >= 3 and probs == sorted(probs, reverse=True), probs
+    for note in answer.notes:
+        if note.startswith("the description fits several places"):
+            assert f"against {answer.results[0].prob:.0%}" in note

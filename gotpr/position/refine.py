@@ -36,6 +36,7 @@ from gotpr.position.streets import StreetSegments, street_elements
 from gotpr.retrieval.match import (
     MatchParams,
     match_layout,
+    names_in_text,
     object_credits,
     object_reach,
     slot_relations,
@@ -80,6 +81,10 @@ class RefineParams:
     lattice: LatticeParams = field(default_factory=LatticeParams)
     #: The finer relations ("across", "corner", "between"; :mod:`gotpr.position.relations`).
     fine: FineParams = field(default_factory=FineParams)
+    #: The places in the order of the probability they hold (False: an anchored text's
+    #: places in the order of their lattice peaks, the probability shown beside being
+    #: their mass, so that a lower answer may hold more).
+    order_by_mass: bool = True
 
 
 @dataclass
@@ -249,10 +254,12 @@ class PositionModel:
         else:  # the cells' own centres, not their round trip through the plane
             lat, lon = self.city.lat[head[kept]], self.city.lon[head[kept]]
         shares, radii = mass_radii(pts, prob, owner, xy_all, params.mass, lat_p.fine_step_m)
-        if not is_anchored:
-            # the ranked centres, likeliest first: the ranking chose which cells, the
-            # lattice's mass says which of them the structure favours (ties keep the
-            # ranking's order), so the first answer never carries less mass than another
+        if not is_anchored or params.order_by_mass:
+            # likeliest first, as the probability shown says: for the ranked centres the
+            # ranking chose which cells and the lattice's mass says which of them the
+            # structure favours; for an anchored text a broad peak holds more than a
+            # sharp higher one. Ties keep the order before (the ranking's, the peaks'),
+            # so the first answer never carries less mass than another.
             order = np.argsort(-np.asarray(shares), kind="stable")
             kept, lat, lon = kept[order], np.asarray(lat)[order], np.asarray(lon)[order]
             shares, radii = [shares[i] for i in order], [radii[i] for i in order]
@@ -299,7 +306,7 @@ class PositionModel:
                       lat.tolist(), lon.tolist(), rows_of, fine_total[kept].tolist(), shares,
                       radii, shown, strict=True)]
         features = _features(places, top_matches, text, objects, here_scored, cand, self._named,
-                             pts, prob, head_scores)
+                             pts, prob, head_scores, self.city)
         pts_lat, pts_lon = self.geo.to_latlon(pts)
         # for evidence that comes later (asking back): the coarse lattice, its places'
         # own points, and how the places share it
@@ -374,7 +381,7 @@ def _line_groups(label: np.ndarray, named: set[int], kind: np.ndarray) -> np.nda
 
 
 def _features(places, top_matches, text, objects, here_scored, cand, named, pts, prob,
-              head_scores):
+              head_scores, city):
     """Uncalibrated evidence behind the top answer (the calibrator's inputs);
     ``top_matches`` are its matches before "why" leaves out the weak ones."""
     top = places[0]
@@ -382,9 +389,13 @@ def _features(places, top_matches, text, objects, here_scored, cand, named, pts,
     matched = [float(f[0].max()) if f.shape[1] else 0.0 for f in here_scored.credit]
     held = sum(len(m.held) for m in top_matches)
     failed = sum(len(m.failed) for m in top_matches)
+    # A name matched: a text object that says a name of the city, credited by a named
+    # map object. A kind word ("a cafe", "bus stop") whose best match happens to be a
+    # named object is no name matched: the feature is the text's evidence, not the map's.
+    says_name = names_in_text(text, objects, city)
     names = 0.0
     for t, f in enumerate(here_scored.credit):
-        if f.shape[1] and f[0].max() >= 0.8:
+        if says_name[t] and f.shape[1] and f[0].max() >= 0.8:
             best = int(cand.elems[cand.local[t][int(np.argmax(f[0]))]])
             names = max(names, float(best in named))
     xy = pts[int(np.argmax(prob))]

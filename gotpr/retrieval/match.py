@@ -297,6 +297,20 @@ def _kind_terms(city: CityGraphs) -> tuple[frozenset[str], NameSpotter]:
     return kinds, spotter
 
 
+def names_in_text(text: SceneGraph, objects: list[int], city: CityGraphs) -> list[bool]:
+    """Per text object (node ids ``objects``), whether its label says a name of ``city``:
+    one of its names or a distinctive word of one
+    (:meth:`~gotpr.retrieval.vocabulary.NameSpotter.names_a_thing`), and not only one of
+    the city's kind descriptors ("bus stop", "cafe": a name like "Parking" said as a kind
+    word is no name said)."""
+    kinds, spotter = _kind_terms(city)
+    out = []
+    for i in objects:
+        label = str(text.labels[i])
+        out.append(normalize_label(label) not in kinds and spotter.names_a_thing(label))
+    return out
+
+
 def split_name_and_kind(label: str, kinds: frozenset[str],
                         spotter: NameSpotter | None = None) -> tuple[str, list[str]] | None:
     """``(name part, kind words)`` of a label said as a name and a kind, else None.

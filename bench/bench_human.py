@@ -17,7 +17,7 @@ before), per set.
 (truthfully and with 10 % wrong answers; :mod:`gotpr.evaluate.ask`) and prints success
 within 25 m and R@1 within 40 m after 0..N answers and the mean number asked.
 ``--fit-confidence`` fits the calibrator on the ``tune`` rows of the sets run (clean and
-hurried by default, ``--set all`` for all three:
+hurried by default, ``--set all`` for three, ``--set every`` for all four:
 :func:`gotpr.position.calibration.fit_grouped`, a ridge logistic regression on the
 refinement's fixed summaries whose penalty and Platt recalibration are chosen by
 leave-one-city-out predictions on those rows alone; ``--random-folds`` for
@@ -56,7 +56,7 @@ DEFAULT_METHODS = ["hybrid", "match", "rerank", "bm25", "bm25_dir"]
 #: ``every`` adds the final-measurement set ``fresh``.
 SET_CHOICES = {"both": ["clean", "hurried"], "all": ["clean", "hurried", "more"],
                "every": ["clean", "hurried", "more", "fresh"]}
-#: The set kept for the final measurement: nothing is fitted or diagnosed on it.
+#: The set whose check half is kept for the final measurement (its tune half is fitted on).
 FINAL_SET = "fresh"
 
 
@@ -99,12 +99,16 @@ def main() -> None:
     args.which = args.which or "both"
     if args.fit_confidence and args.split != "both":
         ap.error("--fit-confidence needs both halves (fit on tune, report check)")
-    if args.fit_confidence and args.which == "more":
-        ap.error("--fit-confidence fits on the tune rows of clean and hurried (--set both) "
-                 "or of all three sets (--set all), not of the held-out set alone")
-    if FINAL_SET in _set_names(args.which) and (args.fit_confidence or args.show_misses):
-        ap.error(f"--fit-confidence and --show-misses are not run on the {FINAL_SET} set "
-                 "(kept for the final measurement); use --set all")
+    if args.fit_confidence and args.which in ("more", FINAL_SET):
+        ap.error("--fit-confidence fits on the tune rows of clean and hurried (--set both), "
+                 "of three sets (--set all) or of all four (--set every), not of one "
+                 "held-out set alone")
+    # The final set's check half stays held out: the confidence is fitted on its tune
+    # half like every other set's (its check half reported in aggregate only), and no
+    # row of it is listed one by one.
+    if FINAL_SET in _set_names(args.which) and args.show_misses:
+        ap.error(f"--show-misses is not run on the {FINAL_SET} set (its check half is "
+                 "kept for the final measurement); use --set all")
     os.environ.setdefault("HF_HUB_OFFLINE", "1")
     os.environ.setdefault("GOTPR_WAREHOUSE", str(Path(tempfile.gettempdir()) / "gotpr_human_wh"))
     from gotpr.evaluate import human, positions

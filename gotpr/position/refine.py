@@ -306,7 +306,7 @@ class PositionModel:
                       lat.tolist(), lon.tolist(), rows_of, fine_total[kept].tolist(), shares,
                       radii, shown, strict=True)]
         features = _features(places, top_matches, text, objects, here_scored, cand, self._named,
-                             pts, prob, head_scores, self.city)
+                             pts, prob, head_scores, self.city, weight)
         pts_lat, pts_lon = self.geo.to_latlon(pts)
         # for evidence that comes later (asking back): the coarse lattice, its places'
         # own points, and how the places share it
@@ -381,7 +381,7 @@ def _line_groups(label: np.ndarray, named: set[int], kind: np.ndarray) -> np.nda
 
 
 def _features(places, top_matches, text, objects, here_scored, cand, named, pts, prob,
-              head_scores, city):
+              head_scores, city, weight):
     """Uncalibrated evidence behind the top answer (the calibrator's inputs);
     ``top_matches`` are its matches before "why" leaves out the weak ones."""
     top = places[0]
@@ -412,6 +412,10 @@ def _features(places, top_matches, text, objects, here_scored, cand, named, pts,
         "n_relations": float(len(text.edges)),
         "held_frac": float(held / (held + failed)) if held + failed else 0.0,
         "names_matched": names,
+        # how many of the city's cells would hold every object said, were the objects
+        # spread independently: each object's weight is the IDF of its best term, the
+        # log of one over the share of cells holding it (a name: about one cell)
+        "fits_expected": float(len(city) * np.exp(-float(np.sum(weight)))),
         "cell_margin": float(head_scores[0] - head_scores[1]) if len(head_scores) > 1 else 0.0,
         "lattice_score": float(top.score),
     }

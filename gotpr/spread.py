@@ -109,6 +109,22 @@ def settle(xy: np.ndarray, score: np.ndarray, group: np.ndarray, k: int,
     return spots[distinct(xy[spots], k, min_m)]
 
 
+def non_increasing(values) -> list[float]:
+    """The non-increasing sequence nearest to ``values`` in squared error, with the same
+    sum (pooled adjacent violators): where a later value is larger than an earlier one,
+    the run they form shares its total equally. Places in the order of their peaks with
+    their masses through it never show a lower answer holding more than a higher one."""
+    blocks: list[list[float]] = []  # [total, count] per pooled run
+    for v in values:
+        blocks.append([float(v), 1.0])
+        while len(blocks) > 1 and (blocks[-2][0] / blocks[-2][1]
+                                   < blocks[-1][0] / blocks[-1][1]):
+            total, count = blocks.pop()
+            blocks[-1][0] += total
+            blocks[-1][1] += count
+    return [t / c for t, c in blocks for _ in range(int(c))]
+
+
 def disc_mass(at: np.ndarray, pts: np.ndarray, prob: np.ndarray, radius_m: float) -> np.ndarray:
     """For each position ``at``, the probability of the points ``pts`` within
     ``radius_m`` of it (the spread seen through a disc: a peak holding mass around it

@@ -114,8 +114,8 @@ def test_a_kind_word_matched_by_a_named_object_is_no_name_matched(locator):
 @pytest.mark.parametrize("text", ["I'm on a street, a car park to my north",
                                   "parking garage on my left, the roundabout behind me",
                                   "I'm on Avinguda del Fener, Parquing del Fener to my north"])
-def test_the_answers_are_in_the_order_of_the_probability_they_hold(locator, text):
-    # an anchored text's places were in the order of their lattice peaks beside their
+def test_the_probability_shown_never_rises_down_the_answers(locator, text):
+    # an anchored text's places are in the order of their lattice peaks and showed their
     # mass: the first of this street-and-car-park text held 23 % against the second's 24 %
     answer = locator.locate(text, top_k=5)
     probs = [r.prob for r in answer.results]

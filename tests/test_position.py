@@ -245,3 +245,13 @@ def test_refinement_candidates_reach_into_the_ring_only_for_a_stated_distance(sc
 
     assert elem in candidates(float(lay.need[row, col]) - 10.0)
     assert elem not in candidates(None) and elem not in candidates(10.0)
+
+
+def test_out_of_order_masses_are_pooled_into_a_non_increasing_sequence():
+    from gotpr.spread import non_increasing
+
+    assert non_increasing([0.19, 0.39, 0.1]) == pytest.approx([0.29, 0.29, 0.1])
+    assert non_increasing([0.5, 0.2, 0.3, 0.1]) == pytest.approx([0.5, 0.25, 0.25, 0.1])
+    assert non_increasing([0.1, 0.2, 0.3]) == pytest.approx([0.2, 0.2, 0.2])
+    assert non_increasing([0.6, 0.3, 0.1]) == [0.6, 0.3, 0.1]  # in order: unchanged
+    assert non_increasing([]) == []

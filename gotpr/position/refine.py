@@ -50,6 +50,7 @@ from gotpr.spread import (
     distinct,
     mass_radii,
     nearest,
+    non_increasing,
     peaks,
     settle,
 )
@@ -81,10 +82,11 @@ class RefineParams:
     lattice: LatticeParams = field(default_factory=LatticeParams)
     #: The finer relations ("across", "corner", "between"; :mod:`gotpr.position.relations`).
     fine: FineParams = field(default_factory=FineParams)
-    #: The places in the order of the probability they hold (False: an anchored text's
-    #: places in the order of their lattice peaks, the probability shown beside being
-    #: their mass, so that a lower answer may hold more).
-    order_by_mass: bool = True
+    #: An anchored text's places in the order of the mass they hold (False: of their
+    #: lattice peaks, the order that puts more top answers near the spot on ``tune``;
+    #: the mass shown beside them is then pooled where a lower place holds more, so
+    #: that the probability shown never rises down the list).
+    order_by_mass: bool = False
 
 
 @dataclass
@@ -263,6 +265,11 @@ class PositionModel:
             order = np.argsort(-np.asarray(shares), kind="stable")
             kept, lat, lon = kept[order], np.asarray(lat)[order], np.asarray(lon)[order]
             shares, radii = [shares[i] for i in order], [radii[i] for i in order]
+        else:
+            # in the order of the peaks: a sharp high peak may own less of the spread
+            # than a broad lower one, and neither can be said to be the likelier place;
+            # the places out of order share their mass
+            shares = non_increasing(shares)
         # What "why" names as the object the text mentions: only a label of that kind. A
         # weak likeness of two kinds ("church" ~ "restaurant") still scores, but a
         # restaurant is not shown as the church.

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import replace
+from dataclasses import dataclass, replace
 
 from gotpr.scene.geometry import NEAR
 from gotpr.text.parse.builder import Builder
@@ -51,9 +51,12 @@ def link_relations(doc, low: list[str], rels: list[Rel], units: list[Unit], b: B
     from where the speaker stands, with or without "I".
     """
     obj_units = [u for u in units if u.kind == "obj"]
+    head: _Head | None = None  # a figureless phrase before a colon, for the list after it
     for c_start, c_end in _clauses(doc, low):
         c_rels = [r for r in rels if c_start <= r.start < c_end]
         c_units = [u for u in units if c_start <= u.start < c_end]
+        listing, head = head, None
+        own: set[int] = set()  # list items placed by a direction of their own
         cursor = c_start
         prev_fig: list[Unit] = []
         prev_ground: list[Unit] = []
@@ -75,6 +78,10 @@ def link_relations(doc, low: list[str], rels: list[Rel], units: list[Unit], b: B
             if before:
                 # "a church with a car park to its north": "its" is the church.
                 figure = _group_backward(before, low, with_joins=rel.ground != "ref")
+                if listing is not None and rel.relation != NEAR:
+                    # "...: a tree, and a low building to the south": the colon's phrase
+                    # placed the list; a direction after an item is that item's own
+                    figure = figure[-1:]
                 fig_end = rel.end
             elif adjacent and prev_ground and all(u.kind == "obj" for u in prev_ground) \
                     and rel.relation != NEAR:
@@ -107,6 +114,11 @@ def link_relations(doc, low: list[str], rels: list[Rel], units: list[Unit], b: B
             # crossed line is the figure's, not the line's.
             prev_ground = [] if rel.crossed else ground_units
             if not figure:
+                if c_end < len(low) and low[c_end] == ":" and rel.relation != NEAR:
+                    # "The nearest things are 50 m or more to the south-east: X, Y, ...":
+                    # what is there is the list after the colon
+                    head = _Head(rel, ground_units, _distance_of(rel, ground_end, distances,
+                                                                  doc, low))
                 continue
             prev_fig = figure
             fig_nodes = [_resolve(u, obj_units, b, exclude=ground_units) for u in figure]
@@ -121,12 +133,46 @@ def link_relations(doc, low: list[str], rels: list[Rel], units: list[Unit], b: B
                         b.edge(f, g, rel.relation)
             if rel.kind is not None:
                 _fine(rel, fig_nodes, gnd_nodes, b)
+            if listing is not None and rel.relation != NEAR:
+                own.update(f for f in fig_nodes if f is not None)
             metres = _distance_of(rel, ground_end, distances, doc, low)
-            if metres is not None:
-                if gnd_nodes == [b.observer]:
-                    b.dist.update({f: metres for f in fig_nodes if f is not None})
-                elif fig_nodes == [b.observer]:
-                    b.dist.update({g: metres for g in gnd_nodes if g is not None})
+            _place(b, rel, fig_nodes, gnd_nodes, metres)
+        if listing is not None:
+            items = [u.node for u in c_units if u.kind == "obj" and u.node not in own]
+            _place_list(b, listing, items, obj_units)
+
+
+@dataclass
+class _Head:
+    """A direction phrase with no figure before a colon: it places the list after it."""
+
+    rel: Rel
+    ground: list[Unit]
+    metres: float | None
+
+
+def _place(b: Builder, rel: Rel, fig_nodes: list, gnd_nodes: list,
+           metres: float | None) -> None:
+    """The distance said with a relation, on its figure (or ground) seen from the observer."""
+    if metres is None:
+        return
+    if gnd_nodes == [b.observer]:
+        b.dist.update({f: metres for f in fig_nodes if f is not None})
+    elif fig_nodes == [b.observer]:
+        b.dist.update({g: metres for g in gnd_nodes if g is not None})
+
+
+def _place_list(b: Builder, head: _Head, items: list, obj_units: list[Unit]) -> None:
+    """The relation and distance of a colon's phrase on every item of the list after it."""
+    if head.rel.ground == "none" or (head.rel.ground == "next" and not head.ground):
+        gnd_nodes = [b.obs()]
+    else:
+        gnd_nodes = [_resolve(u, obj_units, b, exclude=[]) for u in head.ground]
+    for f in items:
+        for g in gnd_nodes:
+            if f is not None and g is not None:
+                b.edge(f, g, head.rel.relation)
+    _place(b, head.rel, [f for f in items if f not in b.dist], gnd_nodes, head.metres)
 
 
 def _fine(rel: Rel, fig_nodes: list, gnd_nodes: list, b: Builder) -> None:

@@ -321,7 +321,7 @@ def _unit_from_span(doc, run: list[int]) -> Unit | None:
         return None
     if _settlement_idiom(doc, start, lows, label):
         return None
-    if _negated(doc, start):
+    if _negated(doc, start) or _access(doc, start):
         return None
     fresh = any(w == "another" for w in lows)
     return Unit("obj", start, end, root.i, label, fresh=fresh)
@@ -356,6 +356,17 @@ def _negated(doc, start: int) -> bool:
         if tok.lower_ == "not" and nxt.lower_ in ("any", "a", "an", "one", "single"):
             return True
     return False
+
+
+#: Words that say who may pass: "closed to cars", "open to traffic", "only for buses".
+_ACCESS_WORDS = {"closed", "open", "shut", "only", "reserved", "banned", "allowed"}
+
+
+def _access(doc, start: int) -> bool:
+    """Whether the object phrase opening at ``start`` says who may use a way ("a street
+    closed to cars", "open to buses only"): the cars are not there to be seen."""
+    return (start >= 2 and doc[start - 1].lower_ in ("to", "for")
+            and doc[start - 2].lower_ in _ACCESS_WORDS)
 
 
 def _settlement_idiom(doc, start: int, lows: list[str], label: str) -> bool:

@@ -1,0 +1,85 @@
+"""The parser on short probe descriptions, typed in a hurry and written with care: the
+objects, relations to the speaker and distances each must give (real spaCy model).
+
+Each case lists what the parse must hold (``objects``: labels that are nodes; ``rel``:
+``(label, relation)`` edges to the observer, a diagonal given as its two axes; ``dist``:
+metres per label) and what it must not (``absent``: labels that are no node)."""
+
+from __future__ import annotations
+
+import pytest
+
+from gotpr.scene.graph import OBSERVER_LABEL
+from gotpr.text.parse import NameVocabulary, load_nlp, parse_description
+
+
+@pytest.fixture(scope="module")
+def nlp():
+    return load_nlp()
+
+
+@pytest.fixture(scope="module")
+def names():
+    from gotpr.retrieval.vocabulary import english_words
+
+    return NameVocabulary(
+        ["Hakaniemen torikatu", "Hakaniemi", "Mitterweg", "Robinson Park",
+         "Avinguda de Tarragona", "Carrer Esteve Dolsa Pujol"],
+        common=["bus stop", "restaurant", "car park", "pharmacy", "street", "church",
+                "bridge", "parking", "school", "supermarket", "building", "house"],
+        english=english_words())
+
+
+def _axes(relation: str) -> tuple[str, ...]:
+    for ns in ("north", "south"):
+        for ew in ("east", "west"):
+            if relation == ns + ew:
+                return ns, ew
+    return (relation,)
+
+
+def check(graph, objects=(), rel=(), dist=None, absent=(), not_rel=()):
+    labels = [lab.casefold() for lab in graph.labels]
+    for lab in objects:
+        assert lab.casefold() in labels, (lab, graph.labels)
+    for lab in absent:
+        assert lab.casefold() not in labels, (lab, graph.labels)
+    edges = {(graph.labels[s].casefold(), r) for s, d, r in graph.edges if d == graph.observer}
+    edges |= {(graph.labels[d].casefold(), r) for s, d, r in graph.edges
+              if s == graph.observer and r == "near"}
+    for lab, relation in rel:
+        for axis in _axes(relation):
+            assert (lab.casefold(), axis) in edges, (lab, axis, sorted(edges))
+    for lab, relation in not_rel:
+        assert (lab.casefold(), relation) not in edges, (lab, relation, sorted(edges))
+    for lab, metres in (dist or {}).items():
+        node = labels.index(lab.casefold())
+        assert graph.distances.get(node) == pytest.approx(metres), (lab, graph.distances)
+
+
+# --- from the fresh set's diagnosis ------------------------------------------------------
+
+COLON_AND_ACCESS = [
+    ("The nearest things are 50 m or more to the south-east: Hakaniemen torikatu, closed "
+     "to cars, with the Hakaniemi bus stop and its shelter, a tree, and a low one-storey "
+     "building to the south.",
+     dict(objects=["Hakaniemen torikatu", "Hakaniemi bus stop", "tree"], absent=["cars"],
+          rel=[("Hakaniemen torikatu", "southeast"), ("Hakaniemi bus stop", "southeast"),
+               ("tree", "southeast"), ("low one-storey building", "south")],
+          not_rel=[("low one-storey building", "east")],
+          dist={"Hakaniemi bus stop": 50.0, "tree": 50.0})),
+    ("To the north: a bakery, a bank and a school.",
+     dict(rel=[("bakery", "north"), ("bank", "north"), ("school", "north")])),
+    ("the road is closed for traffic, a cafe north of me",
+     dict(objects=["road", "cafe"], absent=["traffic"], rel=[("cafe", "north")])),
+]
+
+
+@pytest.mark.parametrize(("text", "want"), COLON_AND_ACCESS)
+def test_colon_list_and_access(nlp, names, text, want):
+    check(parse_description(text, nlp, names=names).graph, **want)
+
+
+def test_observer_label_is_the_speaker(nlp):
+    g = parse_description("To the north: a bakery.", nlp).graph
+    assert g.labels[g.observer] == OBSERVER_LABEL

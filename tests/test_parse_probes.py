@@ -75,7 +75,19 @@ COLON_AND_ACCESS = [
 ]
 
 
-@pytest.mark.parametrize(("text", "want"), COLON_AND_ACCESS)
+FRONTED = [
+    ("The B3 dual carriageway is 25-35 m north of me, and beyond it to the north-west, "
+     "about 55 m off, is Robinson Park.",
+     dict(rel=[("B3 dual carriageway", "north"), ("Robinson Park", "northwest")],
+          not_rel=[("B3 dual carriageway", "west")],
+          dist={"B3 dual carriageway": 35.0, "Robinson Park": 55.0})),
+    ("South of me, a bakery.", dict(rel=[("bakery", "south")])),
+    ("behind me to the south, a bank to the east",
+     dict(rel=[("bank", "east")], not_rel=[("bank", "south")])),
+]
+
+
+@pytest.mark.parametrize(("text", "want"), COLON_AND_ACCESS + FRONTED)
 def test_colon_list_and_access(nlp, names, text, want):
     check(parse_description(text, nlp, names=names).graph, **want)
 

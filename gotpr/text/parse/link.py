@@ -98,8 +98,19 @@ def link_relations(doc, low: list[str], rels: list[Rel], units: list[Unit], b: B
                     for u in c_units
                     if ground_end <= u.start < nxt_rel and id(u) not in taken
                 ]
+                follows = nxt_rel < c_end
+                if not after and rel.relation == NEAR and k + 1 < len(c_rels) \
+                        and _only_filler(doc, low, ground_end, nxt_rel):
+                    # "beyond it to the north-west, about 55 m off, is Robinson Park": the
+                    # figure of a fronted place comes after the direction that follows it
+                    beyond = _ground(c_rels[k + 1], c_units, units, doc, low, c_end)[1]
+                    nxt_rel = c_rels[k + 2].start if k + 2 < len(c_rels) else c_end
+                    follows = nxt_rel < c_end
+                    after = [u for u in c_units if beyond <= u.start < nxt_rel
+                             and id(u) not in taken]
                 if after and (rel.relation != NEAR or _existential(low, ground_end, after[0])) \
-                        and not _own_phrase(after[0], nxt_rel, doc, low, ground_end):
+                        and not (follows and _own_phrase(after[0], nxt_rel, doc, low,
+                                                         ground_end)):
                     figure = _group_forward(after, doc, low)
                     fig_end = figure[-1].end
                 else:

@@ -92,6 +92,16 @@ def test_colon_list_and_access(nlp, names, text, want):
     check(parse_description(text, nlp, names=names).graph, **want)
 
 
+def test_another_stretch_is_a_new_object(nlp, names):
+    g = parse_description("Standing on Mitterweg, houses around me. Another stretch of "
+                          "Mitterweg is some 50 m to the south-west.", nlp, names=names).graph
+    ways = [k for k, lab in enumerate(g.labels) if lab == "Mitterweg"]
+    assert len(ways) == 2
+    near, other = ways
+    assert (g.observer, near, "near") in g.edges and near not in g.distances
+    assert (other, g.observer, "south") in g.edges and g.distances[other] == 50.0
+
+
 def test_observer_label_is_the_speaker(nlp):
     g = parse_description("To the north: a bakery.", nlp).graph
     assert g.labels[g.observer] == OBSERVER_LABEL

@@ -323,7 +323,7 @@ def _unit_from_span(doc, run: list[int]) -> Unit | None:
         return None
     if _negated(doc, start) or _access(doc, start):
         return None
-    fresh = any(w == "another" for w in lows)
+    fresh = any(w == "another" for w in lows) or _another_part(doc, start)
     return Unit("obj", start, end, root.i, label, fresh=fresh)
 
 
@@ -356,6 +356,22 @@ def _negated(doc, start: int) -> bool:
         if tok.lower_ == "not" and nxt.lower_ in ("any", "a", "an", "one", "single"):
             return True
     return False
+
+
+#: Nouns of a part of a thing: "another stretch of Mitterweg", "the other end of the park".
+_PART_NOUNS = {"stretch", "part", "section", "bit", "length", "end", "branch", "arm", "leg"}
+
+
+def _another_part(doc, start: int) -> bool:
+    """Whether the object phrase at ``start`` follows "another stretch of" ("the other
+    part of"): the writer stands on or by one part of the thing (a street, a river), and
+    this is another part of it elsewhere, a new object with the same label."""
+    if start < 3 or doc[start - 1].lower_ != "of" or doc[start - 2].lower_ not in _PART_NOUNS:
+        return False
+    k = start - 3
+    while k >= 0 and doc[k].pos_ == "ADJ" and doc[k].lower_ != "other":
+        k -= 1  # "another short stretch of"
+    return k >= 0 and doc[k].lower_ in ("another", "other")
 
 
 #: Words that say who may pass: "closed to cars", "open to traffic", "only for buses".

@@ -161,6 +161,9 @@ _PRE = (
     # "a row of flagpoles": the flagpoles ("row of trees" is a thing of its own on maps)
     (re.compile(r"(?i)\b(?:(a|the)\s+)?row\s+of\s+(?!trees?\b)(?=[a-z])"),
      lambda m: "" if m.group(1) is None else ("some " if m.group(1).lower() == "a" else "the ")),
+    # "a one way st": a one-way street ("one" is no count of ways)
+    (re.compile(r"(?i)\bone\s+way(?=\s+(?:st|street|rd|road|lane|ln|system|traffic|"
+                r"streets|roads)\b)"), "one-way"),
     # "20m", "20mtrs", "1.5km", "20-30m": number and unit apart
     (re.compile(r"(?i)\b(\d+(?:[.,]\d+)?(?:\s*-\s*\d+(?:[.,]\d+)?)?)"
                 r"(m|km|ft|yds?|mtrs?|mts|metres?|meters?|mins?)\b"), r"\1 \2"),
@@ -743,8 +746,18 @@ def _unwrap_asides(toks: list[_Tok]) -> list[_Tok]:
     out: list[_Tok] = []
     inside = False
     space = None  # the dropped bracket's space, for the word after it
+    skip = -1
     for i, t in enumerate(toks):
+        if i <= skip:
+            continue
         nxt = toks[i + 1].text.lower() if i + 1 < len(toks) else ""
+        code = _bracketed_code(toks, i) if t.text == "(" and out else None
+        if code is not None:
+            # "av de tarragona (cg-1) ~45m n": a road's number beside its name is the same
+            # road, not another object (which took the road's distance and direction)
+            skip = code
+            space = t.space or " "
+            continue
         if not inside and t.text == "(" and out and out[-1].text[:1].isalnum() and (
                 nxt in _ASIDE_STARTS or nxt[:1].isdigit()):
             inside = True
@@ -769,6 +782,21 @@ def _unwrap_asides(toks: list[_Tok]) -> list[_Tok]:
             t = _Tok("it's", t.space)  # "(its se)": it is south-east
         out.append(t)
     return out
+_CODE = re.compile(r"[a-z]{1,3}-?\d{1,4}[a-z]?", re.IGNORECASE)
+
+
+def _bracketed_code(toks: list[_Tok], i: int) -> int | None:
+    """The index of the ")" closing a road number in brackets at ``i`` ("(cg-1)", "(B3)",
+    "(A 23)") right after a word, or None."""
+    if i == 0 or not toks[i - 1].text[:1].isalnum():
+        return None
+    for j in range(i + 1, min(i + 5, len(toks))):
+        if toks[j].text == ")":
+            inner = "".join(t.text for t in toks[i + 1:j])
+            return j if _CODE.fullmatch(inner) and not inner[:1].isdigit() else None
+    return None
+
+
 #: Sentence openers after which "there is" is the same clause ("Opposite the church
 #: there is a bakery", "To my north there's a gate").
 _PLACE_OPENERS = (set(NEAR_BY_FIRST) | set(DIRECTION_PREPS) | set(DIRECTION_WORDS)

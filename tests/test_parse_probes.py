@@ -87,7 +87,25 @@ FRONTED = [
 ]
 
 
-@pytest.mark.parametrize(("text", "want"), COLON_AND_ACCESS + FRONTED)
+WORDS = [
+    ("houses area, side st rite w of me n a one way st sw",
+     dict(objects=["one-way street"], absent=["way street"],
+          rel=[("one-way street", "southwest")])),
+    ("on c/ esteve dolsa pujol, av de tarragona (cg-1) ~45m n, woods s abt 45m",
+     dict(absent=["cg-1"], rel=[("Avinguda de Tarragona", "north")],
+          dist={"Avinguda de Tarragona": 45.0, "woods": 45.0})),
+    ("A row of trees and a cycle path are a few metres to the south-east, there are woods "
+     "on both sides",
+     dict(objects=["row of trees", "woods"], absent=["row", "trees", "sides"],
+          rel=[("row of trees", "southeast"), ("woods", "near")])),
+    ("The main road is 20-25 m west with bus stops on both sides and a supermarket across "
+     "it about 30 m west",
+     dict(absent=["sides"], rel=[("main road", "west"), ("supermarket", "west")],
+          dist={"main road": 25.0, "supermarket": 30.0})),
+]
+
+
+@pytest.mark.parametrize(("text", "want"), COLON_AND_ACCESS + FRONTED + WORDS)
 def test_colon_list_and_access(nlp, names, text, want):
     check(parse_description(text, nlp, names=names).graph, **want)
 
@@ -100,6 +118,14 @@ def test_another_stretch_is_a_new_object(nlp, names):
     near, other = ways
     assert (g.observer, near, "near") in g.edges and near not in g.distances
     assert (other, g.observer, "south") in g.edges and g.distances[other] == 50.0
+
+
+def test_it_is_no_plural(nlp, names):
+    g = parse_description("The main road is 20 m west with bus stops on both sides and a "
+                          "supermarket across it", nlp, names=names).graph
+    lab = g.labels
+    near = {(lab[s], lab[d]) for s, d, r in g.edges if r == "near"}
+    assert ("supermarket", "main road") in near and ("supermarket", "bus stops") not in near
 
 
 def test_observer_label_is_the_speaker(nlp):

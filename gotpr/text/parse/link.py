@@ -13,6 +13,8 @@ from gotpr.text.parse.words import (
     BACKWARD_JOINERS,
     CONNECTORS,
     DEGREE_HINTS,
+    DIRECTION_WORDS,
+    GENERIC_NOUNS,
     HEDGES,
     LIST_FILLERS,
     SENTENCE_PUNCT,
@@ -64,6 +66,12 @@ def link_relations(doc, low: list[str], rels: list[Rel], units: list[Unit], b: B
         for k, rel in enumerate(c_rels):
             nxt_rel = c_rels[k + 1].start if k + 1 < len(c_rels) else c_end
             ground_units, ground_end = _ground(rel, c_units, units, doc, low, nxt_rel)
+            vague = _vague_ground(doc, low, rel, ground_units)
+            if vague:
+                # "bus stops on both sides and a supermarket ...": the ground is a side, an
+                # end, the middle, of nothing named: no object after it is the ground, and
+                # what is there is said from where the speaker stands
+                ground_units, ground_end = [], vague
             if rel.kind is None and rel.relation == NEAR and len(ground_units) == 2 \
                     and _slashed(ground_units[0], c_units, low) is ground_units[1]:
                 # "at Yonge/Dundas": two names by a slash are an intersection
@@ -274,7 +282,7 @@ def _ground(rel: Rel, c_units, all_units, doc, low, limit: int) -> tuple[list[Un
         return [Unit("obs", rel.start, rel.end, rel.start)], rel.end
     if rel.ground == "ref":
         t = rel.ground_token
-        return [Unit("ref", t, t + 1, t)], rel.end
+        return [Unit("ref", t, t + 1, t, label=low[t])], rel.end
     if rel.ground == "possnoun":
         owner = [u for u in all_units if u.start <= rel.ground_token < u.end]
         return owner[:1], rel.end
@@ -315,6 +323,29 @@ def _ground(rel: Rel, c_units, all_units, doc, low, limit: int) -> tuple[list[Un
         else:
             group = group[:1]
     return group, group[-1].end
+
+
+#: Words between a relation and a generic ground noun ("on both sides", "at the far end").
+_VAGUE_DETS = {"the", "a", "an", "both", "either", "each", "every", "all", "one", "other",
+               "this", "that", "two", "far", "near", "opposite", "same"}
+
+
+def _vague_ground(doc, low: list[str], rel: Rel, ground_units: list[Unit]) -> int:
+    """The end of a generic noun filling a proximity phrase's ground ("on both sides",
+    "in the middle", "at the end") that no "of" completes, or 0."""
+    if rel.ground != "next" or rel.relation != NEAR or rel.kind is not None:
+        return 0
+    j = rel.end
+    while j < len(low) and (low[j] in _VAGUE_DETS or doc[j].pos_ == "ADJ"):
+        j += 1
+    if j >= len(low) or doc[j].pos_ != "NOUN" or (ground_units and ground_units[0].start <= j):
+        return 0
+    word = low[j]
+    generic = word not in DIRECTION_WORDS and (
+        word in GENERIC_NOUNS or (word.endswith("s") and word[:-1] in GENERIC_NOUNS))
+    if not generic or (j + 1 < len(low) and low[j + 1] in ("of", "from")):
+        return 0
+    return j + 1
 
 
 def _slashed(first: Unit, c_units, low: list[str]) -> Unit | None:
@@ -374,7 +405,18 @@ def _resolve(u: Unit, obj_units: list[Unit], b: Builder, exclude: list[Unit]) ->
     if u.kind == "obj":
         return u.node
     excluded = {x.node for x in exclude if x.kind == "obj"}
-    for cand in reversed(obj_units):
-        if cand.end <= u.start and cand.node not in excluded:
-            return cand.node
-    return None
+    earlier = [c for c in reversed(obj_units) if c.end <= u.start and c.node not in excluded]
+    if u.label in _SINGULAR_REFS:
+        # "bus stops on both sides and a supermarket across it": "it" is no plural
+        single = next((c for c in earlier if not _plural(c.label)), None)
+        if single is not None:
+            return single.node
+    return earlier[0].node if earlier else None
+
+
+_SINGULAR_REFS = {"it", "its", "itself"}
+
+
+def _plural(label: str) -> bool:
+    word = label.rsplit(" ", 1)[-1]
+    return word.islower() and word.endswith("s") and not word.endswith(("ss", "us", "is"))

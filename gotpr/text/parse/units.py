@@ -87,7 +87,7 @@ def find_units(doc, low: list[str], consumed: list[bool]) -> list[Unit]:
         if low[t.i] in OBSERVER_PRONOUNS and (t.pos_ == "PRON" or low[t.i] in OBJECT_ME):
             units.append(Unit("obs", t.i, t.i + 1, t.i))
         elif low[t.i] in REF_WORDS and (t.pos_ == "PRON" or t.tag_ == "WDT"):
-            units.append(Unit("ref", t.i, t.i + 1, t.i))
+            units.append(Unit("ref", t.i, t.i + 1, t.i, label=low[t.i]))
     units.sort(key=lambda u: u.start)
     return units
 
@@ -283,6 +283,8 @@ def _joins_name(doc, left: list[int], mid: int, right: list[int]) -> bool:
     last = doc[left[-1]]
     if word == "of" and last.lower_ == "place":
         return True
+    if word == "of" and last.lower_ == "row" and doc[right[0]].lower_ in ("trees", "tree"):
+        return True  # "a row of trees": maps hold tree rows
     words = [doc[i] for i in right if doc[i].pos_ != "DET"]
     if not words or not all(t.text[:1].isupper() for t in words):
         return False
@@ -313,11 +315,11 @@ def _unit_from_span(doc, run: list[int]) -> Unit | None:
             toks[0].pos_ == "PRON" or lows[0] in OBJECT_ME):
         return Unit("obs", start, end, start)
     if len(toks) == 1 and lows[0] in REF_WORDS and toks[0].pos_ in ("PRON", "DET"):
-        return Unit("ref", start, end, start)
+        return Unit("ref", start, end, start, label=lows[0])
     if root.lower_ in OBSERVER_NOUNS and any(w in OBSERVER_POSS for w in lows):
         return Unit("obs", start, end, root.i)
     label = _label(toks)
-    if not label or label.casefold() in GENERIC_NOUNS:
+    if not label or _generic(label):
         return None
     if _settlement_idiom(doc, start, lows, label):
         return None
@@ -325,6 +327,13 @@ def _unit_from_span(doc, run: list[int]) -> Unit | None:
         return None
     fresh = any(w == "another" for w in lows) or _another_part(doc, start)
     return Unit("obj", start, end, root.i, label, fresh=fresh)
+
+
+def _generic(label: str) -> bool:
+    """Whether a label is a generic noun or the plural of one ("on both sides")."""
+    key = label.casefold()
+    return key in GENERIC_NOUNS or key.endswith("s") and (
+        key[:-1] in GENERIC_NOUNS or key.endswith("es") and key[:-2] in GENERIC_NOUNS)
 
 
 #: Settlements named without an article after a preposition: "the main road out of

@@ -105,7 +105,25 @@ WORDS = [
 ]
 
 
-@pytest.mark.parametrize(("text", "want"), COLON_AND_ACCESS + FRONTED + WORDS)
+STAND_INS = [
+    ("Between big buildings: one just north of me, an eight-storey one to the north-west "
+     "and a ten-storey office block about 50 m north-east.",
+     dict(objects=["building", "eight-storey building"], absent=["eight-storey"],
+          rel=[("building", "north"), ("eight-storey building", "northwest")])),
+    ("Small streets all around: one about 20 m south-south-west, others about 40 m north, "
+     "east and south.",
+     dict(objects=["street", "streets"], absent=["others"],
+          rel=[("street", "south"), ("streets", "north"), ("streets", "east")],
+          dist={"street": 20.0})),
+    ("Two hairdressers, one south and one east",
+     dict(rel=[("hairdresser", "south"), ("hairdresser", "east")])),
+    ("no one is here, a cafe is one of the shops north of me",
+     dict(absent=["one", "shop"])),
+    ("some 3 or 4 m north, a bench", dict(rel=[("bench", "north")], dist={"bench": 4.0})),
+]
+
+
+@pytest.mark.parametrize(("text", "want"), COLON_AND_ACCESS + FRONTED + WORDS + STAND_INS)
 def test_colon_list_and_access(nlp, names, text, want):
     check(parse_description(text, nlp, names=names).graph, **want)
 

@@ -22,8 +22,11 @@ def _hedged_start(doc, low: list[str], i: int, numbers: bool = False) -> int:
     """First token of the hedges ("about", "maybe a few") and, with ``numbers``, the
     numbers right before token ``i``."""
     j = i - 1
-    while j >= 0 and (low[j] in HEDGES or numbers and (doc[j].like_num or low[j] == "-")
+    hedged = False  # a number before a hedge is no part of it ("one about 20 m south")
+    while j >= 0 and (low[j] in HEDGES or numbers and not hedged
+                      and (doc[j].like_num or low[j] == "-")
                       or low[j] == "least" and j > 0 and low[j - 1] == "at"):
+        hedged = hedged or low[j] in HEDGES and low[j] not in ("or", "to")
         j -= 2 if low[j] == "least" else 1
     return j + 1
 

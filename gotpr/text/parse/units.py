@@ -89,7 +89,88 @@ def find_units(doc, low: list[str], consumed: list[bool]) -> list[Unit]:
         elif low[t.i] in REF_WORDS and (t.pos_ == "PRON" or t.tag_ == "WDT"):
             units.append(Unit("ref", t.i, t.i + 1, t.i, label=low[t.i]))
     units.sort(key=lambda u: u.start)
-    return units
+    return _stand_ins(doc, low, units, covered, consumed)
+
+
+#: Words before "one" that make it no stand-in for a noun ("no one", "each one").
+_NOT_STAND_IN = {"no", "any", "every", "each", "which", "some", "at", "no-"}
+#: Labels that stand for the noun said before them ("others about 40 m north").
+_OTHERS = {"others", "other ones", "the others", "rest", "the rest"}
+
+
+def _stand_ins(doc, low: list[str], units: list[Unit], covered: list[bool],
+               consumed: list[bool]) -> list[Unit]:
+    """"one" and "others" standing for the noun said before them: "Between big buildings:
+    one just north of me, an eight-storey one to the north-west" names two more buildings,
+    "Small streets all around: one about 20 m south, others about 40 m north" more
+    streets. Each is a new object with that noun (after the words that describe it: an
+    "eight-storey building"); without a common noun before, "one" is nothing."""
+    out: list[Unit] = []
+    for u in units:
+        if u.kind == "obj" and u.label.casefold() in _OTHERS:
+            head = _head_noun(out)
+            if head is not None:
+                u.label, u.fresh = _plural(head), True
+        out.append(u)
+    for t in doc:
+        other = low[t.i] == "other" and t.i > 0 and low[t.i - 1] == "the"  # "the other"
+        if not (low[t.i] in ("one", "ones") and t.pos_ in ("NUM", "NOUN", "PRON") or other) \
+                or covered[t.i] or consumed[t.i]:
+            continue
+        nxt = doc[t.i + 1] if t.i + 1 < len(doc) else None
+        if (nxt is not None and (nxt.pos_ in ("NOUN", "PROPN", "ADJ", "NUM")
+                                 and not consumed[nxt.i] or nxt.lower_ in ("of", "-"))) \
+                or (t.i > 0 and low[t.i - 1] in _NOT_STAND_IN):
+            continue
+        before = sorted((u for u in out if u.end <= t.i), key=lambda u: u.start)
+        mod = before[-1] if before and before[-1].end == t.i and before[-1].kind == "obj" \
+            else None
+        head = _head_noun([u for u in before if u is not mod])
+        if head is None:
+            continue
+        word = _plural(head) if low[t.i] == "ones" else head
+        if other:
+            mod = None
+        if mod is not None:
+            mod.label, mod.end, mod.root, mod.fresh = f"{mod.label} {word}", t.i + 1, t.i, True
+        else:
+            out.append(Unit("obj", t.i, t.i + 1, t.i, word, fresh=True))
+    out.sort(key=lambda u: u.start)
+    return out
+
+
+def _head_noun(units: list[Unit]) -> str | None:
+    """The common noun, singular, that ends the last object label of ``units``."""
+    for u in reversed(units):
+        if u.kind != "obj":
+            continue
+        words = u.label.split(" ")
+        if not words[-1].isalpha() or not words[-1].islower():
+            return None  # a name: "one" does not repeat it
+        tail = [words.pop()]
+        while words and len(tail) < 3 and words[-1].islower() and words[-1].isalpha():
+            tail.insert(0, words.pop())  # "bus stop", "office block"
+        tail[-1] = _singular(tail[-1])
+        return " ".join(tail)
+    return None
+
+
+def _singular(word: str) -> str:
+    if word.endswith("ies") and len(word) > 4:
+        return word[:-3] + "y"
+    if word.endswith(("ches", "shes", "xes", "sses")):
+        return word[:-2]
+    if word.endswith("s") and not word.endswith(("ss", "us", "is")):
+        return word[:-1]
+    return word
+
+
+def _plural(word: str) -> str:
+    if word.endswith(("s", "x", "ch", "sh")):
+        return word + "es"
+    if word.endswith("y") and word[-2:-1] not in "aeiou":
+        return word[:-1] + "ies"
+    return word + "s"
 
 
 def _comma_items(doc, parts: list[list[int]], run: list[int]) -> list[list[int]]:
@@ -144,7 +225,8 @@ def _nominal(doc, t, consumed: list[bool] | None = None) -> bool:
         return nxt is None or nxt.pos_ not in ("NOUN", "PROPN", "ADJ", "NUM")
     # Heads of street-furniture compounds that the small model reads as verbs in
     # lower-case text: "the tram stop is north of", "the car park is east of me".
-    if t.lower_ in COMPOUND_HEADS and t.i > 0 and doc[t.i - 1].pos_ == "NOUN":
+    if (t.lower_ in COMPOUND_HEADS or t.lower_[-1:] == "s" and t.lower_[:-1] in COMPOUND_HEADS
+            ) and t.i > 0 and doc[t.i - 1].pos_ == "NOUN":
         return True
     # A noun mis-tagged as a verb still fills a noun's slot: "a bike rack".
     if t.pos_ == "VERB" and t.dep_ in NOMINAL_DEPS and t.i > 0 and doc[t.i - 1].pos_ == "NOUN":

@@ -83,7 +83,7 @@ _SHORTHAND: dict[str, str] = {
     # the speaker
     "im": "I'm", "i": "I", "i'm": "I'm", "ive": "I've", "i've": "I've", "theres": "there's",
     "thers": "there's", "u": "you", "ur": "your", "pls": "please", "plz": "please",
-    "thx": "thanks",
+    "thx": "thanks", "atm": "ATM", "atms": "ATMs",
 }
 #: Expanded in lower case only (capitalised they are names or name parts).
 _LOWER_ONLY = {"sq", "pk", "ave", "av", "rd", "rds", "blvd", "ln", "sts", "ctr", "uni",
@@ -161,6 +161,11 @@ _PRE = (
     # "a row of flagpoles": the flagpoles ("row of trees" is a thing of its own on maps)
     (re.compile(r"(?i)\b(?:(a|the)\s+)?row\s+of\s+(?!trees?\b)(?=[a-z])"),
      lambda m: "" if m.group(1) is None else ("some " if m.group(1).lower() == "a" else "the ")),
+    # "kitty-corner from the bank": diagonally across the street from it
+    (re.compile(r"(?i)\b(?:kitty|catty|cater)[- ]?corner(?:ed)?(?=\s+(?:from|to|of)\b)\s+\w+"),
+     "diagonally across from"),
+    (re.compile(r"(?i)\b(?:kitty|catty|cater)[- ]?corner(?:ed)?\b"),
+     "diagonally across the street"),
     # "a one way st": a one-way street ("one" is no count of ways)
     (re.compile(r"(?i)\bone\s+way(?=\s+(?:st|street|rd|road|lane|ln|system|traffic|"
                 r"streets|roads)\b)"), "one-way"),
@@ -419,7 +424,7 @@ def normalise(text: str, names: NameVocabulary | None = None) -> Normalised:
     if names is not None and len(names):
         _mark_names(toks, names)
     toks = _join_lists(_expand(toks))
-    toks = _restore_breaks(_unwrap_asides(_fill_another(_around_me(toks))))
+    toks = _restore_breaks(_unwrap_asides(_fill_another(_around_me(_bare_ends(toks)))))
     if names is not None:
         _mark_plural_kinds(toks, names.plural_kinds)
         _mark_odd_kinds(toks, names.odd_kinds)
@@ -675,6 +680,46 @@ def _around_me(toks: list[_Tok]) -> list[_Tok]:
     return out
 
 
+#: Relation words that need a ground, typed without one at the end of a phrase
+#: ("pharmacy opp", "tram stop behind"): the ground is the speaker.
+_NEEDS_GROUND = {"opposite": "me", "behind": "me", "outside": "me", "beside": "me",
+                 "across": "from me", "front": "of me"}
+#: Words before a bare number that make it no distance ("bus 42 north", "no 10").
+_NUMBERED = {"no", "number", "nr", "bus", "route", "tram", "line", "platform", "gate", "exit",
+             "house", "door", "road", "highway", "hwy", "a", "the", "#", "and", "or", "to"}
+
+
+def _bare_ends(toks: list[_Tok]) -> list[_Tok]:
+    """Grounds and units the typist left out: a relation word ending its phrase ("pharmacy
+    opp", "tram stop behind") is said from the speaker ("... opposite me"); a bare number
+    before a direction after an object ("church 30 e") is metres; "there r" is "there
+    are"."""
+    out: list[_Tok] = []
+    n = len(toks)
+    for i, t in enumerate(toks):
+        low = t.text.lower()
+        prev = out[-1].text.lower() if out else ""
+        nxt = toks[i + 1].text.lower() if i + 1 < n else ""
+        if low == "r" and prev in ("there", "they", "we", "you", "u") and t.text == "r":
+            out.append(_Tok("are", t.space))
+            continue
+        out.append(t)
+        if low in _NEEDS_GROUND and (nxt in _BREAKS - {"about", "like", "just", "right",
+                                                        "rite", "by", "on", "at", "in", "with",
+                                                        "w", "near", "nr", "next", "opposite",
+                                                        "opp", "across", "behind", "past",
+                                                        "further", "farther", "maybe", "i",
+                                                        "im", "there", "(", "-"}) \
+                and (low != "front" or prev == "in") and prev[:1].isalpha() and \
+                prev not in ("is", "are", "am", "i'm", "m", "me", "it", "here", "there"):
+            for word in _NEEDS_GROUND[low].split():
+                out.append(_Tok(word, " "))
+        elif t.text.isdigit() and len(t.text) <= 3 and nxt in DIRECTION_WORDS \
+                and prev[:1].isalpha() and prev not in _NUMBERED and not toks[i].name:
+            out.append(_Tok("m", " "))  # "church 30 e": 30 m east
+    return out
+
+
 #: Words after "another" that show its noun was left out ("a street north and another
 #: south"): a direction or a distance.
 _AFTER_ELLIPSIS = set(DIRECTION_WORDS) | {"about", "just", "right", "further", "farther"}
@@ -736,7 +781,8 @@ def _repeated_noun(toks: list[_Tok], i: int) -> str | None:
 #: First words of a bracketed aside that says where the thing before it is: "(~12m n)",
 #: "(its se)", "(w + e just few m)".
 _ASIDE_STARTS = (set(DIRECTION_WORDS) | {"about", "just", "right", "its", "it's", "it",
-                                         "like", "roughly", "maybe", "approximately"})
+                                         "like", "roughly", "maybe", "approximately", "to",
+                                         "towards"})
 
 
 def _unwrap_asides(toks: list[_Tok]) -> list[_Tok]:

@@ -24,9 +24,14 @@ def names():
 
     return NameVocabulary(
         ["Hakaniemen torikatu", "Hakaniemi", "Mitterweg", "Robinson Park",
-         "Avinguda de Tarragona", "Carrer Esteve Dolsa Pujol"],
+         "Avinguda de Tarragona", "Carrer Esteve Dolsa Pujol", "Hauptstrasse",
+         "Bahnhofstrasse", "Lidl", "Kingsway", "St. Mary's Church"],
         common=["bus stop", "restaurant", "car park", "pharmacy", "street", "church",
-                "bridge", "parking", "school", "supermarket", "building", "house"],
+                "bridge", "parking", "school", "supermarket", "building", "house", "cafe",
+                "bank", "bakery", "post office", "station", "hotel", "playground",
+                "fountain", "bench", "traffic lights", "crossing", "tram stop",
+                "petrol station", "park", "road", "river", "kiosk", "library", "museum",
+                "hospital", "pub", "shop"],
         english=english_words())
 
 
@@ -121,6 +126,118 @@ STAND_INS = [
      dict(absent=["one", "shop"])),
     ("some 3 or 4 m north, a bench", dict(rel=[("bench", "north")], dist={"bench": 4.0})),
 ]
+
+
+# --- typed in a hurry on a phone ------------------------------------------------------
+
+HURRIED = [
+    ("im outside the chruch, pharmcy opp",
+     dict(objects=["church", "pharmacy"], absent=["pharmacy opposite"],
+          rel=[("church", "near"), ("pharmacy", "near")])),
+    ("resturant abt 30m n, parkin behind me",
+     dict(rel=[("restaurant", "north"), ("parking", "near")], dist={"restaurant": 30.0})),
+    ("walking thru the park, playground 50mtrs s",
+     dict(rel=[("park", "near"), ("playground", "south")], not_rel=[("park", "south")],
+          dist={"playground": 50.0})),
+    ("kitty-corner from the post office, atm right outside",
+     dict(objects=["post office", "ATM"], absent=["kitty-corner"],
+          rel=[("post office", "near"), ("ATM", "near")])),
+    ("right outside a kiosk, tram stop behind me",
+     dict(objects=["tram stop"], absent=["tram"], rel=[("kiosk", "near"),
+                                                         ("tram stop", "near")])),
+    ("on my left a supermarket, on my right a school",
+     dict(rel=[("supermarket", "near"), ("school", "near")])),
+    ("cafe on my right, church on my left, park ahead",
+     dict(rel=[("cafe", "near"), ("church", "near"), ("park", "near")])),
+    ("nr the bridge, river n, pub ~15 m sw",
+     dict(rel=[("bridge", "near"), ("river", "north"), ("pub", "southwest")],
+          dist={"pub": 15.0})),
+    ("by the rd, petrol station 100m e",
+     dict(rel=[("road", "near"), ("petrol station", "east")], dist={"petrol station": 100.0})),
+    ("on hauptstrasse, lidl abt 40m w",
+     dict(objects=["Hauptstrasse", "Lidl"], rel=[("Hauptstrasse", "near"), ("Lidl", "west")],
+          dist={"Lidl": 40.0})),
+    ("at the corner of hauptstrasse and bahnhofstrasse, bank ne",
+     dict(rel=[("Hauptstrasse", "near"), ("Bahnhofstrasse", "near"), ("bank", "northeast")])),
+    ("church 30 e, school 50 n",
+     dict(rel=[("church", "east"), ("school", "north")],
+          dist={"church": 30.0, "school": 50.0})),
+    ("cafe approx 20 mtrs to the north west",
+     dict(rel=[("cafe", "northwest")], dist={"cafe": 20.0})),
+    ("across from a pharmacy, bus stop 2 the south",
+     dict(rel=[("pharmacy", "near"), ("bus stop", "south")])),
+    ("outside the libary nxt to a bike rack",
+     dict(objects=["library", "bike rack"], rel=[("library", "near"), ("bike rack", "near")])),
+    ("at the traffic lights, crossing right in front of me",
+     dict(objects=["crossing"], rel=[("traffic lights", "near"), ("crossing", "near")])),
+    ("behind the museum, car park ~60m ne",
+     dict(rel=[("museum", "near"), ("car park", "northeast")], dist={"car park": 60.0})),
+    ("the supermarket is 2 blocks n, school 1 block e",
+     dict(rel=[("supermarket", "north"), ("school", "east")],
+          dist={"supermarket": 200.0, "school": 100.0})),
+    ("hotel abt 3 mins walk w", dict(rel=[("hotel", "west")], dist={"hotel": 240.0})),
+    ("nr the hospital, parking lot ~30m sw, pharmacy accross the rd",
+     dict(rel=[("hospital", "near"), ("parking lot", "southwest"), ("pharmacy", "near")],
+          dist={"parking lot": 30.0})),
+    ("there r shops all around, bank ne abt 20m",
+     dict(objects=["shops"], absent=["r shops"], rel=[("shops", "near"),
+                                                        ("bank", "northeast")],
+          dist={"bank": 20.0})),
+    ("shop on the corner, pub next door", dict(rel=[("shop", "near"), ("pub", "near")])),
+    ("under the power lines, a track ~14m s",
+     dict(rel=[("power lines", "near"), ("track", "south")],
+          not_rel=[("power lines", "south")], dist={"track": 14.0})),
+    ("A through road runs about 30 m north-west",
+     dict(rel=[("road", "northwest")], not_rel=[("road", "near")])),
+    ("cafe n, bakery n of the cafe, bank e of the bakery",
+     dict(rel=[("cafe", "north")], not_rel=[("bakery", "north"), ("bank", "east")])),
+    ("a big church just n, small park behind it",
+     dict(rel=[("church", "north")], not_rel=[("park", "near")], dist={"church": 12.0})),
+]
+
+# --- written with care -------------------------------------------------------------------
+
+CAREFUL = [
+    ("The nearest landmark is St. Mary's Church, roughly 50 m to the south-west; beyond it, "
+     "perhaps 100 m away, is the river.",
+     dict(rel=[("St. Mary's Church", "southwest")], dist={"St. Mary's Church": 50.0})),
+    ("There is a bakery directly north of me, a pharmacy to the east, and a bus stop - with "
+     "a shelter - some 20 m south.",
+     dict(rel=[("bakery", "north"), ("pharmacy", "east"), ("bus stop", "south")],
+          dist={"bus stop": 20.0})),
+    ("I'm on Kingsway, between the post office (to the west) and a bank (to the east).",
+     dict(rel=[("Kingsway", "near"), ("post office", "west"), ("bank", "east")],
+          not_rel=[("bank", "west")])),
+    ("To my left is a school, to my right a hospital, and straight ahead a car park.",
+     dict(rel=[("school", "near"), ("hospital", "near"), ("car park", "near")])),
+    ("Opposite me, on the other side of the river, there is a museum; behind me is a hotel.",
+     dict(rel=[("hotel", "near")])),
+    ("Between the two school buildings, one right west of me and the other about 40 m east.",
+     dict(rel=[("school building", "east")])),
+    ("I am standing at the entrance of a small park; to my north there is a playground.",
+     dict(rel=[("playground", "north")])),
+    ("On a farm track right under the power line.",
+     dict(rel=[("farm track", "near"), ("power line", "near")])),
+]
+
+
+@pytest.mark.parametrize(("text", "want"), HURRIED + CAREFUL)
+def test_probe(nlp, names, text, want):
+    check(parse_description(text, nlp, names=names).graph, **want)
+
+
+def test_two_of_a_kind_each_placed(nlp):
+    g = parse_description("Two cafes are nearby: one about 15 m north, the other roughly "
+                          "30 m west.", nlp).graph
+    cafes = [k for k, lab in enumerate(g.labels) if lab == "cafe"]
+    assert len(cafes) == 2
+    assert {(g.distances[k], r) for s, d, r in g.edges for k in cafes if s == k} == {
+        (15.0, "north"), (30.0, "west")}
+
+
+def test_side_is_no_degree(nlp):
+    g = parse_description("cafe on my right, church on my left", nlp).graph
+    assert not g.distances
 
 
 @pytest.mark.parametrize(("text", "want"), COLON_AND_ACCESS + FRONTED + WORDS + STAND_INS)

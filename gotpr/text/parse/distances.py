@@ -26,6 +26,8 @@ def _hedged_start(doc, low: list[str], i: int, numbers: bool = False) -> int:
     while j >= 0 and (low[j] in HEDGES or numbers and not hedged
                       and (doc[j].like_num or low[j] == "-")
                       or low[j] == "least" and j > 0 and low[j - 1] == "at"):
+        if low[j] == "other" and j > 0 and low[j - 1] == "the":
+            break  # "the other roughly 30 m west": the other one
         hedged = hedged or low[j] in HEDGES and low[j] not in ("or", "to")
         j -= 2 if low[j] == "least" else 1
     return j + 1

@@ -116,7 +116,9 @@ def link_relations(doc, low: list[str], rels: list[Rel], units: list[Unit], b: B
                     follows = nxt_rel < c_end
                     after = [u for u in c_units if beyond <= u.start < nxt_rel
                              and id(u) not in taken]
-                if after and (rel.relation != NEAR or _existential(low, ground_end, after[0])) \
+                if after and (rel.relation != NEAR or _existential(low, ground_end, after[0])
+                              or _fronted(low, rel, ground_units, c_start, ground_end,
+                                          after[0])) \
                         and not (follows and _own_phrase(after[0], nxt_rel, doc, low,
                                                          ground_end)):
                     figure = _group_forward(after, doc, low)
@@ -226,6 +228,8 @@ def _distance_of(rel: Rel, ground_end: int, distances, doc, low: list[str]) -> f
     # No number: the degree words right before or inside the phrase ("just north",
     # "right next to", "a bit further east") say roughly how far.
     words = set(low[rel.start:rel.end])
+    if rel.end - rel.start > 1 and low[rel.end - 1] == "right":
+        words.discard("right")  # "on my right", "to the right": the side, not a degree
     i = rel.start - 1
     # "further off to the southwest", "further down to the south": the adverb of the
     # degree word stands between it and the direction
@@ -248,7 +252,7 @@ def _only_filler(doc, low: list[str], start: int, end: int) -> bool:
     between = low[start:end]
     return all(w in HEDGES or w in UNITS or doc[start + k].like_num or w == "-"
                or w in ("right", "directly", "straight", "then", "down", "up", "along",
-                        "away", "off", "over")
+                        "away", "off", "over", "walk", "walking", "drive")
                for k, w in enumerate(between))
 
 
@@ -268,6 +272,18 @@ def _existential(low: list[str], start: int, u: Unit) -> bool:
     """"Opposite the church there is a bakery": a verb of being before the object."""
     return any(w in ("there", "is", "are", "'s", "stands", "lies", "sits", "you")
                for w in low[start:u.start])
+
+
+def _fronted(low: list[str], rel: Rel, ground: list[Unit], c_start: int, ground_end: int,
+             u: Unit) -> bool:
+    """"on my left a supermarket", "behind me a hotel": a proximity phrase of the speaker
+    opening an item, and right after it the object it places."""
+    return ((rel.ground in ("obs", "none") or bool(ground) and all(g.kind == "obs"
+                                                                   for g in ground))
+            and (rel.start == c_start or low[rel.start - 1] in (",", "and", ";"))
+            and u.start - ground_end <= 3
+            and all(w in ("a", "an", "the", "is", "are", "'s", "there", ",") for w in
+                    low[ground_end:u.start]))
 
 
 def _own_phrase(u: Unit, nxt_rel: int, doc, low: list[str], ground_end: int) -> bool:

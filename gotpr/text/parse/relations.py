@@ -162,6 +162,15 @@ def _match_near(doc, low: list[str], i: int) -> Rel | None:
             continue
         if phrase == ("at",) and low[i + 1:i + 2] == ["least"]:
             continue  # "at least 60 m": a distance's hedge
+        if phrase == ("under",) and i + 1 < n and (doc[i + 1].like_num or low[i + 1] in
+                                                   ("a", "half", "about", "100")):
+            continue  # "under 50 m", "under a minute": a distance's hedge
+        if phrase[-1] == "front" and i + m < n and low[i + m] == "of":
+            continue  # "in front of" is the longer phrase
+        if phrase == ("ahead",) and i + 1 < n and low[i + 1] == "of":
+            continue
+        if phrase == ("through",) and i > 0 and low[i - 1] in ("a", "an", "the", "no"):
+            continue  # "a through road"
         if m == 1 and first.pos_ not in ("ADP", "ADV", "SCONJ", "ADJ", "VERB"):
             continue  # e.g. "in" inside a name tagged PROPN
         kind, crossed = FINE_KIND.get(phrase, (None, False))

@@ -217,7 +217,8 @@ def _nominal(doc, t, consumed: list[bool] | None = None) -> bool:
     # a clause-opening word followed by a distance or a relation is the object.
     if t.pos_ in ("VERB", "ADJ") and consumed is not None and (
             t.i == 0 or doc[t.i - 1].text in (",", ".", ";", ":", "and")) and (
-            nxt is not None and consumed[nxt.i]) and t.lower_ not in CLAUSE_VERBS:
+            nxt is not None and _then_consumed(doc, nxt.i, consumed)) \
+            and t.lower_ not in CLAUSE_VERBS:
         return True
     # Map labels that are adjectives or participles in English: "the
     # residential is south of ...", "the convenience", "the parking".
@@ -226,7 +227,7 @@ def _nominal(doc, t, consumed: list[bool] | None = None) -> bool:
     # Heads of street-furniture compounds that the small model reads as verbs in
     # lower-case text: "the tram stop is north of", "the car park is east of me".
     if (t.lower_ in COMPOUND_HEADS or t.lower_[-1:] == "s" and t.lower_[:-1] in COMPOUND_HEADS
-            ) and t.i > 0 and doc[t.i - 1].pos_ == "NOUN":
+            ) and t.i > 0 and doc[t.i - 1].pos_ in ("NOUN", "PROPN"):
         return True
     # A noun mis-tagged as a verb still fills a noun's slot: "a bike rack".
     if t.pos_ == "VERB" and t.dep_ in NOMINAL_DEPS and t.i > 0 and doc[t.i - 1].pos_ == "NOUN":
@@ -240,6 +241,15 @@ def _nominal(doc, t, consumed: list[bool] | None = None) -> bool:
         # a singular noun with a bare verb under "see"/"have" is a compound.
         return t.tag_ == "VB" and t.dep_ == "ccomp" and doc[t.i - 1].tag_ == "NN"
     return False
+
+
+def _then_consumed(doc, i: int, consumed: list[bool]) -> bool:
+    """Whether token ``i``, after degree words ("right", "just"), is a relation's or a
+    distance's: "crossing right in front of me"."""
+    while i < len(doc) - 1 and not consumed[i] and doc[i].lower_ in ("right", "just",
+                                                                      "directly"):
+        i += 1
+    return consumed[i]
 
 
 def _trim_run(doc, run: list[int], consumed: list[bool]) -> list[int]:

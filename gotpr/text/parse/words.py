@@ -87,7 +87,9 @@ _NEAR_PHRASES: tuple[tuple[str, ...], ...] = tuple(
         # bare phrases
         "on the left", "on the right", "to the left", "to the right", "nearby",
         "near by", "close by", "next door", "across the street", "across the road",
-        "around the corner",
+        "around the corner", "straight ahead", "ahead", "in front", "right in front",
+        # a way or a line the speaker is on or under
+        "through", "under", "underneath", "beneath", "ahead of",
     )
 )  # and every phrase of FINE_KIND (added to the index below)
 
@@ -122,7 +124,8 @@ BARE_NEAR = {
     ("on", "the", "left"), ("on", "the", "right"), ("to", "the", "left"),
     ("to", "the", "right"), ("nearby",), ("near", "by"), ("close", "by"),
     ("next", "door"), ("across", "the", "street"), ("across", "the", "road"),
-    ("around", "the", "corner"),
+    ("around", "the", "corner"), ("straight", "ahead"), ("ahead",), ("in", "front"),
+    ("right", "in", "front"),
 }
 
 
@@ -206,7 +209,7 @@ CONNECTORS = {"and", ",", "or", "&", "plus", "as", "well", "also", "both", "eith
 
 #: Before a relation, "with" joins too: "a garage with a petrol pump northeast of me"
 #: puts both there.
-BACKWARD_JOINERS = CONNECTORS | {"with"}
+BACKWARD_JOINERS = CONNECTORS | {"with", "-"}
 
 
 #: Quantity words between list members ("a dentist and a couple of embassies").

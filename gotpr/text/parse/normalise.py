@@ -83,7 +83,7 @@ _SHORTHAND: dict[str, str] = {
     # the speaker
     "im": "I'm", "i": "I", "i'm": "I'm", "ive": "I've", "i've": "I've", "theres": "there's",
     "thers": "there's", "u": "you", "ur": "your", "pls": "please", "plz": "please",
-    "thx": "thanks", "atm": "ATM", "atms": "ATMs",
+    "thx": "thanks", "atm": "ATM", "atms": "ATMs", "bw": "between",
 }
 #: Expanded in lower case only (capitalised they are names or name parts).
 _LOWER_ONLY = {"sq", "pk", "ave", "av", "rd", "rds", "blvd", "ln", "sts", "ctr", "uni",
@@ -201,6 +201,14 @@ def _name_words(text: str) -> list[tuple[str, str]]:
     return out
 
 
+_DOUBLED = re.compile(r"(.)\1+")
+
+
+def _undouble(word: str) -> str:
+    """``word`` with each run of one letter made single ("parrking" -> "parking")."""
+    return _DOUBLED.sub(r"\1", word)
+
+
 @functools.lru_cache(maxsize=65536)
 def _fold_word(word: str) -> str:
     if not word.isascii():
@@ -266,6 +274,10 @@ class NameVocabulary:
         for term in common:
             kinds.update(w for _, w in _name_words(str(term)) if len(w) >= 5 and w.isalpha())
         self._kind_list = sorted(kinds)
+        #: The kind words of 4 letters or more, and the same with doubled letters single.
+        self._kind_short = sorted({w for term in common for _, w in _name_words(str(term))
+                                   if len(w) >= 4 and w.isalpha()})
+        self._kind_single = [_undouble(w) for w in self._kind_short]
         nouns = set()
         for term in common:
             nouns.update(w for _, w in _name_words(str(term)) if len(w) >= 3 and w.isalpha())
@@ -359,10 +371,21 @@ class NameVocabulary:
 
             dist = process.cdist(probe, self._kind_list, scorer=DamerauLevenshtein.distance,
                                  score_cutoff=1, dtype=np.int32)
+            # a key held down ("resturantt", "parrking"): one edit once doubled letters
+            # are single on both sides
+            single = process.cdist([_undouble(w) for w in probe], self._kind_single,
+                                   scorer=DamerauLevenshtein.distance, score_cutoff=1,
+                                   dtype=np.int32)
             for k, w in enumerate(probe):
-                hits = np.flatnonzero(dist[k] <= 1)
+                hits, pool = np.flatnonzero(dist[k] <= 1), self._kind_list
+                if not len(hits) and _undouble(w) != w:
+                    # the same word once doubled letters are single ("caffe"), or one
+                    # edit more in a long word ("resturantt")
+                    hits, pool = np.flatnonzero(single[k] == 0), self._kind_short
+                    if not len(hits) and len(w) >= 8:
+                        hits = np.flatnonzero(single[k] <= 1)
                 if len(hits) == 1:
-                    self._kind_fixed[w] = self._kind_list[int(hits[0])]
+                    self._kind_fixed[w] = pool[int(hits[0])]
         return {w: self._kind_fixed[w] for w in words if self._kind_fixed.get(w)}
 
     def _inflected(self, word: str) -> bool:
@@ -383,6 +406,8 @@ class NameVocabulary:
         options = []
         for w in folded:
             alt = [w, *_NAME_ABBREV.get(w, ())]
+            if len(folded) > 1 and len(w) > 3 and w.endswith("s") and not w.endswith("ss"):
+                alt.append(w[:-1])  # "st marys church": a possessive typed without "'"
             if w.endswith("str") and len(w) > 5:
                 alt.append(w + "asse")  # "gutenbergstr"
             options.append(alt)
@@ -702,6 +727,10 @@ def _bare_ends(toks: list[_Tok]) -> list[_Tok]:
         nxt = toks[i + 1].text.lower() if i + 1 < n else ""
         if low == "r" and prev in ("there", "they", "we", "you", "u") and t.text == "r":
             out.append(_Tok("are", t.space))
+            continue
+        if low == "passed" and prev in ("just", "i", "i've", "we", "have", "") and \
+                nxt in ("the", "a", "an"):
+            out.append(_Tok("past", t.space))  # "just passed the petrol station"
             continue
         out.append(t)
         if low in _NEEDS_GROUND and (nxt in _BREAKS - {"about", "like", "just", "right",

@@ -191,6 +191,21 @@ HURRIED = [
      dict(rel=[("road", "northwest")], not_rel=[("road", "near")])),
     ("cafe n, bakery n of the cafe, bank e of the bakery",
      dict(rel=[("cafe", "north")], not_rel=[("bakery", "north"), ("bank", "east")])),
+    ("bw the bank and the pub, bus stop 20m n",
+     dict(rel=[("bank", "near"), ("pub", "near"), ("bus stop", "north")],
+          not_rel=[("pub", "north")], dist={"bus stop": 20.0})),
+    ("parrking lot behind me, resturantt ~40 m e",
+     dict(objects=["parking lot", "restaurant"], rel=[("parking lot", "near"),
+                                                      ("restaurant", "east")])),
+    ("just passed the petrol station, bridge ahead",
+     dict(rel=[("petrol station", "near"), ("bridge", "near")])),
+    ("st marys church ~50m ne, lidl across the st",
+     dict(objects=["St. Mary's Church", "Lidl"], rel=[("St. Mary's Church", "northeast"),
+                                                      ("Lidl", "near")])),
+    ("ped crossing right outside, traffic lights ~10m w",
+     dict(rel=[("pedestrian crossing", "near"), ("traffic lights", "west")])),
+    ("im in a car park behind the supermarket, its to my south",
+     dict(rel=[("car park", "near"), ("supermarket", "south")])),
     ("a big church just n, small park behind it",
      dict(rel=[("church", "north")], not_rel=[("park", "near")], dist={"church": 12.0})),
 ]
@@ -216,6 +231,12 @@ CAREFUL = [
      dict(rel=[("school building", "east")])),
     ("I am standing at the entrance of a small park; to my north there is a playground.",
      dict(rel=[("playground", "north")])),
+    ("Roughly 25 metres to my south-east there's a playground, and just beyond it a school.",
+     dict(rel=[("playground", "southeast")], not_rel=[("school", "south")],
+          dist={"playground": 25.0})),
+    ("Across the street from the hospital is a pharmacy.", dict(objects=["pharmacy"])),
+    ("There's a kiosk about twenty metres to the north.",
+     dict(rel=[("kiosk", "north")], dist={"kiosk": 20.0})),
     ("On a farm track right under the power line.",
      dict(rel=[("farm track", "near"), ("power line", "near")])),
 ]
@@ -233,6 +254,13 @@ def test_two_of_a_kind_each_placed(nlp):
     assert len(cafes) == 2
     assert {(g.distances[k], r) for s, d, r in g.edges for k in cafes if s == k} == {
         (15.0, "north"), (30.0, "west")}
+
+
+def test_beyond_it_places_the_next_object(nlp):
+    g = parse_description("Roughly 25 metres to my south-east there's a playground, and just "
+                          "beyond it a school.", nlp).graph
+    lab = g.labels
+    assert (lab.index("school"), lab.index("playground"), "near") in g.edges
 
 
 def test_side_is_no_degree(nlp):

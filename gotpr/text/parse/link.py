@@ -276,14 +276,24 @@ def _existential(low: list[str], start: int, u: Unit) -> bool:
 
 def _fronted(low: list[str], rel: Rel, ground: list[Unit], c_start: int, ground_end: int,
              u: Unit) -> bool:
-    """"on my left a supermarket", "behind me a hotel": a proximity phrase of the speaker
-    opening an item, and right after it the object it places."""
-    return ((rel.ground in ("obs", "none") or bool(ground) and all(g.kind == "obs"
+    """"on my left a supermarket", "behind me a hotel", "and just beyond it a school": a
+    proximity phrase of the speaker (or of a thing just named) opening an item, and
+    right after it the object it places."""
+    return ((rel.ground in ("obs", "none") or bool(ground) and all(g.kind in ("obs", "ref")
                                                                    for g in ground))
-            and (rel.start == c_start or low[rel.start - 1] in (",", "and", ";"))
+            and _opens_item(low, rel.start, c_start)
             and u.start - ground_end <= 3
             and all(w in ("a", "an", "the", "is", "are", "'s", "there", ",") for w in
                     low[ground_end:u.start]))
+
+
+def _opens_item(low: list[str], i: int, c_start: int) -> bool:
+    """Whether token ``i`` opens its clause or a list item, degree words apart."""
+    while i > c_start and low[i - 1] in ("just", "right", "directly", "then", "and"):
+        if low[i - 1] == "and":
+            return True
+        i -= 1
+    return i == c_start or low[i - 1] in (",", ";")
 
 
 def _own_phrase(u: Unit, nxt_rel: int, doc, low: list[str], ground_end: int) -> bool:
@@ -336,6 +346,11 @@ def _ground(rel: Rel, c_units, all_units, doc, low, limit: int) -> tuple[list[Un
             group = [first, nxt]
         elif len(group) > 1 and any(w in ("and", "&") for w in low[group[0].end:group[1].start]):
             group = group[:2]
+        elif first.kind == "obj" and (second := next(
+                (u for u in c_units if u.start >= first.end and u.start < limit), None)) \
+                and second.kind == "obj" and low[first.end:second.start] in (
+                    ["and"], ["and", "the"], ["and", "a"], ["&"], ["&", "the"]):
+            group = [first, second]  # "between the bank and the pub, bus stop 20 m north"
         else:
             group = group[:1]
     return group, group[-1].end

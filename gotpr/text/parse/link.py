@@ -318,7 +318,8 @@ def _ground(rel: Rel, c_units, all_units, doc, low, limit: int) -> tuple[list[Un
     if rel.end < len(doc) and low[rel.end] == "here":
         return [Unit("obs", rel.end, rel.end + 1, rel.end)], rel.end + 1
     follow = [u for u in c_units if rel.end <= u.start < min(limit, rel.end + 4)]
-    if not follow:
+    if not follow or "," in low[rel.end:follow[0].start]:
+        # "crossing right outside, traffic lights 10 m west": the next item is no ground
         return [], rel.end
     first = follow[0]
     group = [first]

@@ -707,8 +707,7 @@ def _around_me(toks: list[_Tok]) -> list[_Tok]:
 
 #: Relation words that need a ground, typed without one at the end of a phrase
 #: ("pharmacy opp", "tram stop behind"): the ground is the speaker.
-_NEEDS_GROUND = {"opposite": "me", "behind": "me", "outside": "me", "beside": "me",
-                 "across": "from me", "front": "of me"}
+_NEEDS_GROUND = {"opposite": "me", "behind": "me", "beside": "me", "across": "from me"}
 #: Words before a bare number that make it no distance ("bus 42 north", "no 10").
 _NUMBERED = {"no", "number", "nr", "bus", "route", "tram", "line", "platform", "gate", "exit",
              "house", "door", "road", "highway", "hwy", "a", "the", "#", "and", "or", "to"}
@@ -739,7 +738,7 @@ def _bare_ends(toks: list[_Tok]) -> list[_Tok]:
                                                         "opp", "across", "behind", "past",
                                                         "further", "farther", "maybe", "i",
                                                         "im", "there", "(", "-"}) \
-                and (low != "front" or prev == "in") and prev[:1].isalpha() and \
+                and prev[:1].isalpha() and \
                 prev not in ("is", "are", "am", "i'm", "m", "me", "it", "here", "there"):
             for word in _NEEDS_GROUND[low].split():
                 out.append(_Tok(word, " "))

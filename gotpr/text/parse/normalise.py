@@ -166,6 +166,8 @@ _PRE = (
      "diagonally across from"),
     (re.compile(r"(?i)\b(?:kitty|catty|cater)[- ]?corner(?:ed)?\b"),
      "diagonally across the street"),
+    # "20ish m", "20-ish": about 20
+    (re.compile(r"(?i)\b(\d+)\s*-?ish\b"), r"about \1"),
     # "a one way st": a one-way street ("one" is no count of ways)
     (re.compile(r"(?i)\bone\s+way(?=\s+(?:st|street|rd|road|lane|ln|system|traffic|"
                 r"streets|roads)\b)"), "one-way"),

@@ -295,6 +295,9 @@ def _glue(doc, run: list[int], consumed: list[bool]) -> list[int]:
                 start <= name_prefix_end(doc, start - back) < end:
             start -= back  # "Am Steinacker", "An den Rotmainauen"
             break
+    if start >= 1 and not consumed[start - 1] and doc[start].lower_ in _NUMBERED_WAYS and (
+            doc[start - 1].lower_ in ORDINALS or ORDINAL_RE.match(doc[start - 1].lower_)):
+        start -= 1  # "2nd avenue": the chunker left the ordinal out
     while start >= 2 and doc[start - 1].text == "-" and not doc[start - 1].whitespace_ and (
         not doc[start - 2].whitespace_
         and not consumed[start - 2]
@@ -459,6 +462,11 @@ def _negated(doc, start: int) -> bool:
     return False
 
 
+#: Street words an ordinal names ("2nd avenue", "Fifth Street").
+_NUMBERED_WAYS = {"street", "avenue", "road", "st", "ave", "rd", "lane", "boulevard",
+                  "drive", "place", "way"}
+
+
 #: Nouns of a part of a thing: "another stretch of Mitterweg", "the other end of the park".
 _PART_NOUNS = {"stretch", "part", "section", "bit", "length", "end", "branch", "arm", "leg"}
 
@@ -528,9 +536,12 @@ def _label(toks) -> str:
         glued_hyphen = glued_hyphen or (
             prv is not None and prv.text == "-" and not prv.whitespace_
         )
-        if (t.like_num or t.pos_ == "NUM") and not glued_hyphen:
+        # "the second house" is a house, but "2nd Avenue" and "Fifth Street" are names
+        ordinal = w in ORDINALS or ORDINAL_RE.match(w)
+        numbered = ordinal and nxt is not None and nxt.lower_ in _NUMBERED_WAYS
+        if (t.like_num or t.pos_ == "NUM") and not glued_hyphen and not numbered:
             continue  # "house 2" -> "house", but "7-Eleven" stays whole
-        if w in ORDINALS or ORDINAL_RE.match(w):
+        if ordinal and not numbered:
             continue
         if t.pos_ == "ADJ" and w in DESCRIPTIVE_ADJ:
             continue

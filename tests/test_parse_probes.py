@@ -207,6 +207,10 @@ HURRIED = [
     ("im in a car park behind the supermarket, its to my south",
      dict(rel=[("car park", "near"), ("supermarket", "south")])),
     ("church ~30 n of me", dict(rel=[("church", "north")], dist={"church": 30.0})),
+    ("2 bus stops, 1 n 1 s", dict(rel=[("bus stops", "north"), ("bus stops", "south")],
+                                  dist={})),
+    ("theres a big roundabout just n of me with a petrol stn on it",
+     dict(rel=[("roundabout", "north")], dist={"roundabout": 12.0})),
     ("pharmacy 20ish m e", dict(objects=["pharmacy"], rel=[("pharmacy", "east")],
                                 dist={"pharmacy": 20.0})),
     ("bus stop 10-15 m sw", dict(rel=[("bus stop", "southwest")], dist={"bus stop": 15.0})),
@@ -278,6 +282,10 @@ def test_beyond_it_places_the_next_object(nlp):
                           "beyond it a school.", nlp).graph
     lab = g.labels
     assert (lab.index("school"), lab.index("playground"), "near") in g.edges
+
+
+def test_a_count_is_no_distance(nlp):
+    assert not parse_description("2 bus stops, 1 n 1 s", nlp).graph.distances
 
 
 def test_side_is_no_degree(nlp):

@@ -187,6 +187,8 @@ HURRIED = [
     ("under the power lines, a track ~14m s",
      dict(rel=[("power lines", "near"), ("track", "south")],
           not_rel=[("power lines", "south")], dist={"track": 14.0})),
+    ("a road under construction is north of me, a bench under a tree",
+     dict(rel=[("bench", "near")], not_rel=[("construction", "near")])),
     ("A through road runs about 30 m north-west",
      dict(rel=[("road", "northwest")], not_rel=[("road", "near")])),
     ("cafe n, bakery n of the cafe, bank e of the bakery",

@@ -128,6 +128,12 @@ def _diagonal(first: str, second: str) -> str:
     return first
 
 
+#: Words after "under" that make it no place: a distance's hedge ("under a minute") or a
+#: state ("a road under construction").
+_NOT_UNDER = {"a", "half", "about", "construction", "repair", "repairs", "renovation",
+              "maintenance", "way", "cover"}
+
+
 def _match_near(doc, low: list[str], i: int) -> Rel | None:
     n = len(doc)
     if name_prefix_end(doc, i) > i:
@@ -163,8 +169,8 @@ def _match_near(doc, low: list[str], i: int) -> Rel | None:
         if phrase == ("at",) and low[i + 1:i + 2] == ["least"]:
             continue  # "at least 60 m": a distance's hedge
         if phrase == ("under",) and i + 1 < n and (doc[i + 1].like_num or low[i + 1] in
-                                                   ("a", "half", "about", "100")):
-            continue  # "under 50 m", "under a minute": a distance's hedge
+                                                   _NOT_UNDER):
+            continue  # "under 50 m", "a road under construction": no place
         if phrase[-1] == "front" and i + m < n and low[i + m] == "of":
             continue  # "in front of" is the longer phrase
         if phrase == ("ahead",) and i + 1 < n and low[i + 1] == "of":

@@ -744,7 +744,8 @@ def _bare_ends(toks: list[_Tok]) -> list[_Tok]:
                 prev not in ("is", "are", "am", "i'm", "m", "me", "it", "here", "there"):
             for word in _NEEDS_GROUND[low].split():
                 out.append(_Tok(word, " "))
-        elif t.text.isdigit() and len(t.text) <= 3 and int(t.text) >= 5 and nxt in DIRECTION_WORDS \
+        elif t.text.isascii() and t.text.isdigit() and len(t.text) <= 3 and int(t.text) >= 5 \
+                and nxt in DIRECTION_WORDS \
                 and prev[:1].isalpha() and prev not in _NUMBERED and not toks[i].name:
             out.append(_Tok("m", " "))  # "church 30 e": 30 m east
     return out

@@ -20,6 +20,7 @@ from gotpr.text.parse.words import (
     OBSERVER_POSS,
     REF_POSS,
     SIDE_WORDS,
+    UNITS,
 )
 
 
@@ -130,7 +131,7 @@ def _diagonal(first: str, second: str) -> str:
 
 #: Words after "under" that make it no place: a distance's hedge ("under a minute") or a
 #: state ("a road under construction").
-_NOT_UNDER = {"a", "half", "about", "construction", "repair", "repairs", "renovation",
+_NOT_UNDER = {"half", "about", "construction", "repair", "repairs", "renovation",
               "maintenance", "way", "cover"}
 
 
@@ -168,8 +169,9 @@ def _match_near(doc, low: list[str], i: int) -> Rel | None:
             continue
         if phrase == ("at",) and low[i + 1:i + 2] == ["least"]:
             continue  # "at least 60 m": a distance's hedge
-        if phrase == ("under",) and i + 1 < n and (doc[i + 1].like_num or low[i + 1] in
-                                                   _NOT_UNDER):
+        if phrase == ("under",) and i + 1 < n and (
+                doc[i + 1].like_num or low[i + 1] in _NOT_UNDER
+                or low[i + 1] in ("a", "an") and low[i + 2:i + 3] and low[i + 2] in UNITS):
             continue  # "under 50 m", "a road under construction": no place
         if phrase[-1] == "front" and i + m < n and low[i + m] == "of":
             continue  # "in front of" is the longer phrase

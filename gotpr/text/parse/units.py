@@ -418,7 +418,7 @@ def _unit_from_span(doc, run: list[int]) -> Unit | None:
         return None
     if _settlement_idiom(doc, start, lows, label):
         return None
-    if _negated(doc, start) or _access(doc, start):
+    if _negated(doc, start) or _access(doc, start) or _state(doc, start, label):
         return None
     fresh = any(w == "another" for w in lows) or _another_part(doc, start)
     return Unit("obj", start, end, root.i, label, fresh=fresh)
@@ -481,6 +481,13 @@ def _another_part(doc, start: int) -> bool:
     while k >= 0 and doc[k].pos_ == "ADJ" and doc[k].lower_ != "other":
         k -= 1  # "another short stretch of"
     return k >= 0 and doc[k].lower_ in ("another", "other")
+
+
+def _state(doc, start: int, label: str) -> bool:
+    """Whether the phrase is the state of the thing before it: "a road under
+    construction", "a bridge under repair"."""
+    return start > 0 and doc[start - 1].lower_ == "under" and label.casefold() in (
+        "construction", "repair", "repairs", "renovation", "maintenance")
 
 
 #: Words that say who may pass: "closed to cars", "open to traffic", "only for buses".

@@ -34,6 +34,9 @@ class Match:
     bearing_deg: float
     held: list[str] = field(default_factory=list)
     failed: list[str] = field(default_factory=list)
+    #: Left out of the fit: what the text says of it does not agree with the other
+    #: objects (:mod:`gotpr.position.robust`), so its failed relations did not count.
+    left_out: bool = False
 
 
 def _word(relation) -> str:
@@ -131,7 +134,8 @@ def chosen_candidates(*, credit: list[np.ndarray], disp: np.ndarray,
 def explain_chosen(text: SceneGraph, *, objects: list[int],
                    chosen: list[dict[int, tuple[int, float, float]]], elems: np.ndarray,
                    describe, match: MatchParams, relations: list[SlotRelation] | None = None,
-                   fine: list | None = None, fine_pairs=frozenset()) -> list[list[Match]]:
+                   fine: list | None = None, fine_pairs=frozenset(),
+                   left_out: int | None = None) -> list[list[Match]]:
     """The matches at each point from its :func:`chosen_candidates` entry.
 
     Parameters
@@ -154,6 +158,8 @@ def explain_chosen(text: SceneGraph, *, objects: list[int],
         Per point, per object slot the finer relations that hold and fail there.
     fine_pairs : frozenset
         The ``near`` pairs the text said as a finer relation (never worded "next to").
+    left_out : int, optional
+        The slot of the object left out of the fit (its match says so).
 
     Returns
     -------
@@ -165,14 +171,14 @@ def explain_chosen(text: SceneGraph, *, objects: list[int],
     fine = fine if fine is not None else [None] * len(chosen)
     slot = {node: k for k, node in enumerate(objects)}
     return [_explain_one(text, objects, slot, c, elems, describe, match, relations, f,
-                         fine_pairs)
+                         fine_pairs, left_out)
             for c, f in zip(chosen, fine, strict=True)]
 
 
 def _explain_one(text: SceneGraph, objects: list[int], slot: dict[int, int], chosen: dict,
                  elems: np.ndarray, describe, match: MatchParams,
                  relations: list[SlotRelation], fine=None,
-                 fine_pairs=frozenset()) -> list[Match]:
+                 fine_pairs=frozenset(), left_out: int | None = None) -> list[Match]:
     """The matches at one point, given each object's chosen candidate and its offset
     (``slot``: each object's node to its slot)."""
     held: dict[int, list[str]] = {k: [] for k in chosen}
@@ -208,7 +214,7 @@ def _explain_one(text: SceneGraph, objects: list[int], slot: dict[int, int], cho
             query_label=text.labels[objects[k]], label=label, osm_type=osm_type,
             osm_id=int(osm_id), dist_m=round(math.hypot(east, north), 1),
             bearing_deg=round(math.degrees(math.atan2(east, north)) % 360.0, 1),
-            held=held[k], failed=failed[k]))
+            held=held[k], failed=failed[k], left_out=k == left_out))
     return out
 
 
@@ -227,5 +233,8 @@ def why_lines(matches: list[Match]) -> list[str]:
             line += "; held " + ", ".join(m.held)
         if m.failed:
             line += "; failed " + ", ".join(m.failed)
+        if m.left_out:
+            line += (" (left out: does not agree with the rest)" if m.failed
+                     else " (left out of the fit)")
         lines.append(line)
     return lines

@@ -73,6 +73,10 @@ class Scored:
     credit: list[np.ndarray]  # per text object, (P, E_t) label x proximity credit
     #: The finer relations' terms (:class:`gotpr.position.fineterms.Term`), if scored.
     fine: list = field(default_factory=list)
+    #: ``(P, T)`` what each text object costs the total at each point: its stake (its
+    #: label credit's share and that of every relation it is part of) less what it
+    #: earned there; :mod:`gotpr.position.robust` reads it to leave one object out.
+    loss: np.ndarray | None = None
 
 
 def score_points(text: SceneGraph, objects: list[int], weight: np.ndarray, cand: Objects,
@@ -96,15 +100,20 @@ def score_points(text: SceneGraph, objects: list[int], weight: np.ndarray, cand:
     best = np.stack([f.max(axis=1) if f.shape[1] else np.zeros(n_p, np.float32)
                      for f in credit], axis=1)  # (P, T)
     total = (best * weight[None, :]).sum(axis=1) / weight.sum()
+    # what each object's label credit misses, then (below) its relations' misses
+    obj_loss = (1.0 - best) * (weight / weight.sum())[None, :]
     fine_terms = fine.terms(points, seen, credit, explain=explain) if fine is not None else []
     if not text.edges and not fine_terms:
-        return Scored(total.astype(np.float32), credit)
+        return Scored(total.astype(np.float32), credit, loss=obj_loss.astype(np.float32))
     skip = replaced_near(fine_terms)
     rel_credit = np.zeros(n_p, np.float32)
+    rel_loss = np.zeros_like(obj_loss)
     total_w = 0.0
     for term in fine_terms:
         rel_credit += term.weight * term.credit
-        total_w += term.weight if term.replaces else 0.0
+        if term.replaces:
+            total_w += term.weight
+            rel_loss[:, term.slot] += term.weight * (1.0 - term.credit)
     if relations is None:
         relations = slot_relations(text, objects, weight)
     for r in relations:
@@ -134,12 +143,19 @@ def score_points(text: SceneGraph, objects: list[int], weight: np.ndarray, cand:
             score = (credit[a] * c).max(axis=1)
         rel_credit += r.weight * score
         total_w += r.weight
+        # a relation between two objects is lost with either of them
+        miss = r.weight * (1.0 - score)
+        rel_loss[:, a] += miss
+        if r.b is not None:
+            rel_loss[:, r.b] += miss
     if total_w > 0:
         total = total + match.relation_weight * rel_credit / total_w
+        obj_loss = obj_loss + match.relation_weight * rel_loss / total_w
     elif fine_terms:
         total = total + match.relation_weight * rel_credit / max(
             sum(t.weight for t in fine_terms), 1e-6)
-    return Scored(total.astype(np.float32), credit, fine_terms)
+    return Scored(total.astype(np.float32), credit, fine_terms,
+                  loss=obj_loss.astype(np.float32))
 
 
 def _observer_credit(east: np.ndarray, north: np.ndarray, dist: np.ndarray, relation,

@@ -32,6 +32,7 @@ from gotpr.position.lattice import (
     view,
 )
 from gotpr.position.relations import FineParams, FineScorer, fine_notes, said_as_finer
+from gotpr.position.robust import LeftOut, RobustParams, leave_one_out, without
 from gotpr.position.streets import StreetSegments, street_elements
 from gotpr.retrieval.match import (
     MatchParams,
@@ -80,6 +81,9 @@ class RefineParams:
     lattice: LatticeParams = field(default_factory=LatticeParams)
     #: The finer relations ("across", "corner", "between"; :mod:`gotpr.position.relations`).
     fine: FineParams = field(default_factory=FineParams)
+    #: Leaving out the one object that does not fit the others
+    #: (:mod:`gotpr.position.robust`); None never leaves one out.
+    robust: RobustParams | None = field(default_factory=RobustParams)
 
 
 @dataclass
@@ -106,6 +110,9 @@ class Refined:
     features: dict[str, float]
     spread: Spread | None = None
     explain: Callable[..., list[tuple[int, float, list[Match]]]] | None = None
+    #: The text object left out of the fit as not agreeing with the others (its
+    #: label as the text said it), None when every object was kept.
+    left_out: str | None = None
 
 
 class PositionModel:
@@ -208,6 +215,7 @@ class PositionModel:
         lat_p = params.lattice
         fine_scorer = self._fine_scorer(text, objects, weight, cand, centres, params)
         relations = slot_relations(text, objects, weight)
+        left: LeftOut | None = None  # decided on the coarse lattice, used by every pass
 
         def total_at(pts: np.ndarray, *, explain: bool = True):
             seen = join_lines(view(pts, self.geo, cand.elems, lat_p),
@@ -216,10 +224,16 @@ class PositionModel:
                                   points=pts, fine=fine_scorer, explain=explain,
                                   relations=relations)
             near = np.argmin(((pts[:, None, :] - centres[None, :, :]) ** 2).sum(axis=2), axis=1)
-            return scored.total + params.cell_weight * head_scores[near], near, seen, scored
+            total_v = scored.total + params.cell_weight * head_scores[near]
+            return without(total_v, scored.loss, left, params.robust), near, seen, scored
 
         pts = lattice_points(centres, lat_p)
-        total = total_at(pts, explain=False)[0]  # the coarse lattice's terms are not explained
+        # the coarse lattice's terms are not explained
+        total, _, _, coarse = total_at(pts, explain=False)
+        if params.robust is not None:
+            left = leave_one_out(total, coarse.loss, params.robust)
+            total = without(total, coarse.loss, left, params.robust)
+        left_slot = None if left is None else left.slot
         prob = np.exp((total - total.max()) / params.temperature)
         prob /= prob.sum()
         is_anchored = anchored(text)
@@ -277,7 +291,8 @@ class PositionModel:
             notes = [fine_notes(scored_v.fine, j) for j in at]
             why = functools.partial(explain_chosen, text, objects=objects, elems=cand.elems,
                                     describe=self.describe, match=explain_match,
-                                    relations=relations, fine_pairs=said_as_finer(scored_v.fine))
+                                    relations=relations, fine_pairs=said_as_finer(scored_v.fine),
+                                    left_out=left_slot)
             shown = why(chosen=chosen, fine=notes)
             if not len(at) or top_chosen[0] == chosen[0]:
                 return here, shown, shown[0] if len(at) else []
@@ -300,6 +315,7 @@ class PositionModel:
                       radii, shown, strict=True)]
         features = _features(places, top_matches, text, objects, here_scored, cand, self._named,
                              pts, prob, head_scores)
+        features["left_out"] = 0.0 if left is None else left.gain
         pts_lat, pts_lon = self.geo.to_latlon(pts)
         # for evidence that comes later (asking back): the coarse lattice, its places'
         # own points, and how the places share it
@@ -315,7 +331,8 @@ class PositionModel:
                         step_m=lat_p.step_m, mass=params.mass,
                         min_radius_m=lat_p.fine_step_m, distinct_m=params.nms_m,
                         xy=pts, fine=searched_fine, wanted=top_k)
-        return Refined(places=places, features=features, spread=spread, explain=explain)
+        return Refined(places=places, features=features, spread=spread, explain=explain,
+                       left_out=None if left is None else text.labels[objects[left.slot]])
 
 
     def _fine_scorer(self, text, objects, weight, cand, centres, params: RefineParams

@@ -198,6 +198,9 @@ class Locator:
             results += _cell_results(city, ranking, top_k, results)
             features = refined.features
             spread, explain = refined.spread, refined.explain
+            if refined.left_out is not None:
+                notes.append(f"one statement does not agree with the rest and was left out "
+                             f"of the fit: the {refined.left_out}")
             if len(refined.places) > 1:
                 several = _several_places(results)
                 if several:

@@ -58,6 +58,8 @@ def main() -> None:
         "fit_grouped: l2 and Platt by leave-one-city-out (adopted)": grouped(base),
         "fit_ridge: l2 by random folds (before)": lambda r: cal.fit_ridge(r, base, repeats=3),
         "fit_grouped + prob_margin": grouped([*base, "prob_margin"]),
+        "fit_grouped without left_out (before)":
+            grouped([f for f in base if f != "left_out"]),
         "fit_grouped + evidence": grouped([*base, *EVIDENCE]),
         "fit_ridge + evidence": lambda r: cal.fit_ridge(r, [*base, *EVIDENCE], repeats=3),
         "fit_ridge on log1p(top_prob) alone":

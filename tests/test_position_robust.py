@@ -107,4 +107,5 @@ def test_an_object_the_map_lacks_is_not_what_is_left_out(square):
 def test_two_objects_are_too_few_to_leave_one_out(square):
     scored, _ = _fit(square, _text({"kiosk": "north", "tree": "east"}))
     assert leave_one_out(scored.total, scored.loss, RobustParams()) is None
-    assert leave_one_out(scored.total, scored.loss, RobustParams(min_objects=2, clear=0.0)) is not None
+    two = RobustParams(min_objects=2, clear=0.0)
+    assert leave_one_out(scored.total, scored.loss, two) is not None

@@ -422,7 +422,8 @@ def test_locate_answers_distinct_positions_with_why_here(built, capsys, monkeypa
     assert {"lat", "lon", "radius_m", "prob", "confidence", "cell_id", "cell_lat", "cell_lon",
             "matches"} <= set(top)
     assert top["matches"] and {"query_label", "label", "osm_type", "osm_id", "dist_m",
-                               "bearing_deg", "held", "failed"} == set(top["matches"][0])
+                               "bearing_deg", "held", "failed",
+                               "left_out"} == set(top["matches"][0])
     assert data["features"]["top_prob"] == pytest.approx(answer.features["top_prob"], abs=1e-6)
     monkeypatch.setenv("GOTPR_WAREHOUSE", str(root))
     assert cli(["locate", "kitti", str(jittered.iloc[0].text)]) == 0

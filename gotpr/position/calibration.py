@@ -275,8 +275,12 @@ def fit_selected(rows: Sequence[Mapping], candidates: Sequence[str], *,
 #: The answer's own summaries of the refinement's probability mass, fixed beforehand (not
 #: picked by a search): the top place's share of the mass, the share of the stated
 #: relations that hold there, and how widely the mass spreads (its 68 % radius and the
-#: spread around the best point; long-tailed, so their logs).
-POSTERIOR_FEATURES = ("log1p(top_prob)", "held_frac", "log1p(radius_m)", "log1p(spread_m)")
+#: spread around the best point; long-tailed, so their logs); and whether the fit left
+#: one object out as not agreeing with the rest (:mod:`gotpr.position.robust`; its gain,
+#: 0 when none was): the held share counts that object's failed relations, and this
+#: says how much of that to believe.
+POSTERIOR_FEATURES = ("log1p(top_prob)", "held_frac", "log1p(radius_m)", "log1p(spread_m)",
+                      "left_out")
 #: The ridge penalties :func:`fit_ridge` chooses between (it has no feature selection to
 #: fall back on, so heavier penalties are among them).
 RIDGE_GRID = (1.0, 3.0, 10.0, 30.0, 100.0)

@@ -62,6 +62,8 @@ def _why(result) -> str:
             text += "; holds: " + ", ".join(map(str, held))
         if failed:
             text += "; fails: " + ", ".join(map(str, failed))
+        if getattr(m, "left_out", False):
+            text += " (left out of the fit)"
         lines.append(esc(text))
     return "<br>".join(lines)
 

@@ -156,7 +156,9 @@ def asked_rows(locator, built):
         q = first.questions[0]
         truth = Caller(locator.questioner(), row.lat, row.lon).answer(q.key)
         out.append((row, first, q, truth))
-    assert len(out) >= 3, "the test city should ask about several descriptions"
+    # two since the confidence was refitted with `left_out` (bench/bench_human.py
+    # --fit-confidence): hkr-014's right first answer is now sure enough to ask nothing
+    assert len(out) >= 2, "the test city should ask about several descriptions"
     return out
 
 
@@ -277,7 +279,7 @@ def test_a_wrong_answer_keeps_the_right_place_among_the_answers(locator, asked_r
     # a place stays within 25 m of the spot, but for one whose every point near the spot
     # the wrong answer weakened (the place then stands by the mass left farther off); the
     # city asks about few descriptions whose first five answers hold the right place
-    assert right >= 2 and kept >= right - 1
+    assert right >= 1 and kept >= right - 1
 
 
 def test_a_moved_place_explains_itself_from_where_it_stands(locator, asked_rows, monkeypatch):

@@ -65,15 +65,16 @@ def leave_one_out(total: np.ndarray, loss: np.ndarray | None, params: RobustPara
     loss : numpy.ndarray
         ``(P, T)`` each object's loss at each point (:attr:`Scored.loss`).
     params : RobustParams
-        The margin, share and least number of objects.
+        The margin, the lead over the runner-up (``clear``), the share and the least
+        number of objects.
     """
     if loss is None or loss.shape[1] < params.min_objects or not len(total):
         return None
     floor = loss.min(axis=0)  # (T,)
-    without = total[:, None] + params.share * (loss - floor[None, :])
-    gain = without.max(axis=0) - total.max()
+    fit_without = total[:, None] + params.share * (loss - floor[None, :])
+    gain = fit_without.max(axis=0) - total.max()
     slot = int(np.argmax(gain))
-    runner_up = np.partition(gain, -2)[-2]
+    runner_up = np.partition(gain, -2)[-2] if len(gain) > 1 else -np.inf
     if gain[slot] < params.margin or gain[slot] - runner_up < params.clear:
         return None
     return LeftOut(slot=slot, floor=float(floor[slot]), gain=float(gain[slot]))

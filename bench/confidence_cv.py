@@ -62,6 +62,8 @@ def main() -> None:
         "fit_grouped + log1p(fits_expected)": grouped([*base, "log1p(fits_expected)"]),
         "fit_grouped + log1p(fits_expected) + names_matched":
             grouped([*base, "log1p(fits_expected)", "names_matched"]),
+        "fit_grouped without left_out (before)":
+            grouped([f for f in base if f != "left_out"]),
         "fit_grouped + evidence": grouped([*base, *EVIDENCE]),
         "fit_ridge + evidence": lambda r: cal.fit_ridge(r, [*base, *EVIDENCE], repeats=3),
         "fit_ridge on log1p(top_prob) alone":

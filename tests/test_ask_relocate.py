@@ -13,7 +13,7 @@ from test_ask import _at, _hand_placed_map
 from gotpr.ask import relocate, session
 from gotpr.ask.questions import Questioner, question_id
 from gotpr.scene.geometry import haversine_m
-from gotpr.spread import Spread, disc_mass
+from gotpr.spread import Spread, disc_mass, non_increasing
 
 
 @pytest.fixture(scope="module")
@@ -196,7 +196,8 @@ def test_places_formed_from_a_lattice_without_answers_are_the_refinements(
                                 relocate.Reweighed.of(questioner, spread, [], []), disc_m=0)
         assert again.alive.all(), row.id
         assert np.allclose(haversine_m(lat, lon, again.lat, again.lon), 0.0, atol=0.01), row.id
-        assert np.allclose(again.mass, prob, atol=1e-4), row.id  # prob is rounded to 4
+        # the refinement shows places out of order by mass with their masses pooled
+        assert np.allclose(non_increasing(again.mass), prob, atol=1e-4), row.id  # rounded
 
 
 def test_a_truthful_answer_forms_the_places_again_at_the_reweighed_peaks(

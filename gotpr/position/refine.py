@@ -104,6 +104,9 @@ class Place:
     prob: float
     radius_m: float
     matches: list[Match]
+    #: Its own share of the mass (``prob`` is that share pooled with the places above it
+    #: where it holds more than they do); what asking back starts from.
+    mass: float = 0.0
 
 
 @dataclass
@@ -279,11 +282,12 @@ class PositionModel:
             order = np.argsort(-np.asarray(shares), kind="stable")
             kept, lat, lon = kept[order], np.asarray(lat)[order], np.asarray(lon)[order]
             shares, radii = [shares[i] for i in order], [radii[i] for i in order]
+            masses = shares
         else:
             # in the order of the peaks: a sharp high peak may own less of the spread
             # than a broad lower one, and neither can be said to be the likelier place;
             # the places out of order share their mass
-            shares = non_increasing(shares)
+            masses, shares = shares, non_increasing(shares)
         # What "why" names as the object the text mentions: only a label of that kind. A
         # weak likeness of two kinds ("church" ~ "restaurant") still scores, but a
         # restaurant is not shown as the church.
@@ -323,10 +327,10 @@ class PositionModel:
         here_scored, shown, top_matches = why_at(seen, scored, fine_total, kept)
         rows_of = head[fine_near[kept]].tolist()
         places = [Place(lat=la, lon=lo, row=r, score=sc, prob=round(sh, 4),
-                        radius_m=round(rad, 1), matches=m)
-                  for la, lo, r, sc, sh, rad, m in zip(
+                        radius_m=round(rad, 1), matches=m, mass=round(ms, 4))
+                  for la, lo, r, sc, sh, rad, m, ms in zip(
                       lat.tolist(), lon.tolist(), rows_of, fine_total[kept].tolist(), shares,
-                      radii, shown, strict=True)]
+                      radii, shown, masses, strict=True)]
         features = _features(places, top_matches, text, objects, here_scored, cand, self._named,
                              pts, prob, head_scores, self.city,
                              weight if left is None else np.delete(weight, left.slot))
@@ -426,8 +430,9 @@ def _features(places, top_matches, text, objects, here_scored, cand, named, pts,
     xy = pts[int(np.argmax(prob))]
     spread = float(np.sqrt((prob * ((pts - xy) ** 2).sum(axis=1)).sum()))
     return {
-        "top_prob": float(top.prob),
-        "prob_margin": float(top.prob - (second.prob if second else 0.0)),
+        # the places' own masses, not the pooled shares shown
+        "top_prob": float(top.mass),
+        "prob_margin": float(top.mass - (second.mass if second else 0.0)),
         "score_margin": float(top.score - (second.score if second else top.score - 1.0)),
         "radius_m": float(top.radius_m),
         "spread_m": spread,

@@ -182,7 +182,7 @@ class Locator:
         ranking = self.retriever.rank(parsed.graph, method, top_n=top_n, text=text,
                                       read_text=parsed.text)
         features: dict[str, float] = {}
-        spread = explain = None
+        spread = explain = masses = None
         refine_started = time.perf_counter()
         if self.position is not None and parsed.graph.object_labels() and refine:
             # the label credits the ranking's structured match computed (or computed now)
@@ -195,6 +195,8 @@ class Locator:
                               cell_lon=float(city.lon[p.row]), radius_m=p.radius_m,
                               prob=p.prob, matches=p.matches)
                        for i, p in enumerate(refined.places)]
+            # asking back starts from each place's own mass, not the pooled share shown
+            masses = [p.mass for p in refined.places]
             results += _cell_results(city, ranking, top_k, results)
             features = refined.features
             spread, explain = refined.spread, refined.explain
@@ -230,7 +232,7 @@ class Locator:
             results, questions = self._ask(results, answers, max_questions, ask_questions,
                                            stated=parsed.graph.object_labels(),
                                            at=said.speaker_at(parsed.graph),
-                                           spread=spread, explain=explain)
+                                           spread=spread, explain=explain, masses=masses)
             ask_ms = (time.perf_counter() - t0) * 1000
             if any(v is not None for _, v in answers):
                 # the answers re-ranked the places and changed their shares: a note on
@@ -248,10 +250,11 @@ class Locator:
                       context=ranking.context, questions=questions, answers=answers)
 
     def _ask(self, results: list[Result], answers, max_questions: int, ask_questions: bool,
-             *, stated=(), at=(), spread=None, explain=None):
+             *, stated=(), at=(), spread=None, explain=None, masses=None):
         """Results re-ranked (and the refined ones moved) by ``answers``, and the next
         questions (:mod:`gotpr.ask`); ``spread`` is the refinement's lattice, ``explain``
-        its why-here at new positions (:attr:`gotpr.position.refine.Refined.explain`)."""
+        its why-here at new positions (:attr:`gotpr.position.refine.Refined.explain`),
+        ``masses`` the refined places' own masses (their ``prob`` may be pooled)."""
         confidence = results[0].confidence
         if not answers and (not ask_questions or (
                 confidence is not None and confidence >= ASK_BELOW)):
@@ -264,6 +267,8 @@ class Locator:
                                    f"table to answer questions with; rebuild it")
             return results, []
         prior = np.array([r.prob for r in results], float)
+        if masses is not None:
+            prior[:len(masses)] = masses
         if not (prior > 0).any():  # cell centres without refinement carry no prob
             scores = np.array([r.score for r in results], float)
             prior = np.exp((scores - scores.max()) / _SCORE_TEMPERATURE)

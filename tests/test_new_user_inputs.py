@@ -7,9 +7,11 @@ bug's case on a real city built with the library calls the assets make.
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 from gotpr.cities import get_city
+from gotpr.labels.lexical import LEXICAL_GATE, lexical_similarity
 from gotpr.osm.sources import city_bbox, load_features
 from gotpr.position.geoms import node_geometries
 from gotpr.retrieval.build_index import build_cell_index
@@ -26,29 +28,46 @@ pytestmark = pytest.mark.skipif(not checkpoint_path().exists(),
 CITY = "andorra_fener"
 
 
-@pytest.fixture(scope="module")
-def locator(tmp_path_factory, shared_osm):
-    base = tmp_path_factory.mktemp("new_user")
+#: Krems old town, inside the Krems dev box: streets named "-straße" and "-gasse".
+KREMS = "krems_old_town"
+
+
+def _open(base, name: str, source: str, bbox: str) -> Locator:
+    """A :class:`Locator` on the city ``name`` built from ``source`` in ``bbox``."""
     cities = base / "cities.toml"
     cities.write_text(f"""
-[cities.{CITY}]
-source = "{shared_osm('andorra.osm.pbf')}"
-bbox = [42.5045, 1.5300, 42.5080, 1.5350]
+[cities.{name}]
+source = "{source}"
+bbox = {bbox}
 spacing_m = 50
 """, encoding="utf-8")
     root = base / "wh"
-    city = get_city(CITY, cities)
+    city = get_city(name, cities)
     features = load_features(city, root)
     cells, nodes, edges, _ = build_scene_tables(city, features, city_bbox(city))
     terms = node_terms(features, zip(nodes["osm_type"], nodes["osm_id"], strict=True))
-    terms.insert(0, "city", CITY)
-    geoms = node_geometries(features, nodes, CITY)
-    for name, frame in (("osm_features", features), ("cells", cells), ("scene_nodes", nodes),
-                        ("scene_edges", edges), ("scene_node_terms", terms),
-                        ("scene_node_geoms", geoms)):
-        warehouse.write_table(name, CITY, frame, root)
-    build_cell_index(CITY, root)
-    loc = Locator.open(CITY, root=root, cities_file=str(cities))
+    terms.insert(0, "city", name)
+    geoms = node_geometries(features, nodes, name)
+    for table, frame in (("osm_features", features), ("cells", cells), ("scene_nodes", nodes),
+                         ("scene_edges", edges), ("scene_node_terms", terms),
+                         ("scene_node_geoms", geoms)):
+        warehouse.write_table(table, name, frame, root)
+    build_cell_index(name, root)
+    return Locator.open(name, root=root, cities_file=str(cities))
+
+
+@pytest.fixture(scope="module")
+def locator(tmp_path_factory, shared_osm):
+    loc = _open(tmp_path_factory.mktemp("new_user"), CITY, shared_osm("andorra.osm.pbf"),
+                "[42.5045, 1.5300, 42.5080, 1.5350]")
+    yield loc
+    loc.close()
+
+
+@pytest.fixture(scope="module")
+def krems(tmp_path_factory, shared_osm):
+    loc = _open(tmp_path_factory.mktemp("krems"), KREMS, shared_osm("krems.osm.gz"),
+                "[48.4095, 15.6000, 48.4115, 15.6040]")
     yield loc
     loc.close()
 
@@ -91,3 +110,77 @@ def test_a_compass_pair_in_capitals_closing_a_phrase_is_a_direction(text, label,
                                              for lab in graph.labels)
     node = graph.labels.index(label)
     assert {r for s, d, r in graph.edges if s == node and d == graph.observer} == relations
+
+
+
+def _street_sets(city, name: str) -> tuple[list[int], list[int]]:
+    """Descriptor sets (columns of ``city.term_combos()``) holding the street ``name``,
+    and those holding another name beside the kind "street"."""
+    combos = city.term_combos()[0]
+    terms = list(city.terms)
+    is_name = np.asarray(city.term_is_name, bool)
+    street = terms.index("street")
+    own, other = [], []
+    for u, row in enumerate(combos):
+        held = {int(t) for t in row if t >= 0}
+        names = {terms[t] for t in held if is_name[t]}
+        if name in names:
+            own.append(u)
+        elif street in held and names:
+            other.append(u)
+    return own, other
+
+
+def _credit(loc, text: str) -> np.ndarray:
+    """The first text object's label credit per descriptor set of ``loc``'s city."""
+    from gotpr.retrieval.match import object_credits
+    from gotpr.text.parse import parse_description
+
+    graph = parse_description(text).graph
+    retriever = loc.retriever
+    return object_credits(graph, retriever.city, retriever.sim, retriever.params)[2][0]
+
+
+def _spelt_like(city, combo: int, name: str) -> float:
+    """The best lexical score of ``name`` against the names of a descriptor set."""
+
+    terms, is_name = list(city.terms), np.asarray(city.term_is_name, bool)
+    held = [terms[t] for t in city.term_combos()[0][combo] if t >= 0 and is_name[t]]
+    return float(lexical_similarity([name], held).max()) if held else 0.0
+
+
+def _named_streets(city) -> list[str]:
+    terms, is_name = list(city.terms), np.asarray(city.term_is_name, bool)
+    return sorted(t for t, n in zip(terms, is_name, strict=True)
+                  if n and t.endswith(("straße", "gasse")) and " " not in t)
+
+
+def test_a_named_street_is_no_match_for_another_named_street(krems):
+    # "Huron Street -> St. Joseph Street": a street name's cosine to the kind "street"
+    # (0.85-0.9) made every street of the city nearly as good a match as the one named
+    city = krems.retriever.city
+    streets = _named_streets(city)
+    assert len(streets) >= 3, streets
+    plain = _credit(krems, "I'm on a street")
+    for name in streets:
+        own, other = _street_sets(city, name)
+        assert own and len(other) >= 2, name
+        named = _credit(krems, f"I'm on {name}")
+        assert named[own].max() == pytest.approx(1.0), name
+        # another named street is at most a kind match, well under what "a street" gets
+        # (sets whose name is spelt like it, "Göglstraße" and "Herzogstraße" sharing
+        # "straße", are the lexical score's: not this fix)
+        kind_only = [u for u in other if _spelt_like(city, u, name) < LEXICAL_GATE]
+        assert len(kind_only) >= 2, name
+        assert plain[kind_only].min() > 0.9, name
+        assert named[kind_only].max() < 0.5 * plain[kind_only].min(), name
+
+
+def test_a_shortened_or_misspelt_street_is_still_that_street(krems):
+    city = krems.retriever.city
+    name = next(s for s in _named_streets(city) if s.endswith("straße"))
+    own, other = _street_sets(city, name)
+    stem = name[: -len("straße")]
+    for text in (f"on {stem}str.", f"on {stem.lower()} st", f"on {stem} Street"):
+        best = _credit(krems, text)
+        assert best[own].max() > 0.9 > best[other].max(), text

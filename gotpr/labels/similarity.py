@@ -17,8 +17,13 @@ from gotpr.labels.lexicon import TermLexicon
 from gotpr.labels.normalize import normalize_label
 from gotpr.labels.streetnames import (
     CORE_SIMILARITY,
+    MIN_CORE_CHARS,
     OTHER_TYPE_SIMILARITY,
+    PARTICLES,
+    TYPE_WORDS,
+    compound_type,
     core,
+    type_word,
     without_tail,
 )
 from gotpr.labels.vectors import LabelVectors
@@ -48,6 +53,10 @@ class Similarity:
         self._short_forms: dict[str, np.ndarray] = {}  # see street_cores
         self._cores: dict[str, np.ndarray] = {}
         self._street_rows: dict[str, tuple | None] = {}
+        self._kind_cols: np.ndarray | None = None  # see streets_apart
+        self._kind_words: frozenset[str] = frozenset()
+        self._name_words: frozenset[str] = frozenset()
+        self._street_kinds: dict[str, str | None] = {}
         self._map_ref = map_labels  # callers pass the same list object on every query
         self._map_labels = list(map_labels) if map_labels is not None else None
         if self._map_labels is not None:
@@ -167,6 +176,62 @@ class Similarity:
             rows.append(self._street_rows[t])
         return rows
 
+    #: A text label naming a street is credited by a map kind (the "street" of another
+    #: named street) at this share of what its type word alone would get.
+    OTHER_NAME_FACTOR = 0.5
+
+    def streets_apart(self, is_name) -> None:
+        """Credit a text label that names a street ("Bay Street", "Queen St W",
+        "Haid-und-Neu-Straße") by the map's kinds (``is_name``: a bool per map label,
+        False for the kinds) only as its type word would be, times
+        :attr:`OTHER_NAME_FACTOR`.
+
+        A street name's cosine to the kind "street" is nearly that of the word itself, so
+        every street of the city would otherwise earn most of a named street's credit and
+        be shown as it. The street of that name still matches by its name (its spelling,
+        a short form, a near-miss). A label names a street when it has a type word and a
+        core (:func:`~gotpr.labels.streetnames.core`) that is no kind of the city and
+        holds a word of some city name other than a type word ("busy road" is a kind said
+        with an adjective, "anothr st" a typo), or is one word ending in a type word
+        and a city name ("Judengasse"). A street name the city does not hold
+        at all is left a kind.
+        """
+        if self._map_labels is None or is_name is None:
+            return
+        mask = np.asarray(is_name, bool)
+        if mask.shape != (len(self._map_labels),):
+            raise ValueError(f"is_name has {mask.shape} entries for {len(self._map_labels)} "
+                             "map labels")
+        self._kind_cols = np.flatnonzero(~mask)
+        self._kind_words = frozenset(self._map_norm[int(c)] for c in self._kind_cols)
+        words: set[str] = set()
+        for c in np.flatnonzero(mask):
+            words.update(self._map_norm[int(c)].split())
+        # a type word or particle says nothing of which street ("ring" of "big ring road")
+        self._name_words = frozenset(w for w in words if len(w) >= MIN_CORE_CHARS
+                                     and w not in TYPE_WORDS and w not in PARTICLES)
+        self._street_kinds = {}
+
+    def _street_kind(self, norm: str) -> str | None:
+        """The type word of a text label that names a street (see :meth:`streets_apart`),
+        else None."""
+        if norm in self._street_kinds:
+            return self._street_kinds[norm]
+        own = core(norm)
+        kind = None
+        if norm in self._kind_words:
+            pass
+        elif own is not None:
+            if own not in self._kind_words and any(w in self._name_words
+                                                   for w in own.split()):
+                kind = type_word(norm)
+        elif compound_type(norm) is not None and norm in self._name_words:
+            kind = type_word(norm)  # one word: "judengasse"
+        if len(self._street_kinds) > self.LEX_CACHE:
+            self._street_kinds.clear()
+        self._street_kinds[norm] = kind
+        return kind
+
     def names_by_name(self, is_name) -> None:
         """Match the map labels flagged in ``is_name`` (a bool per map label: object names
         that are no kind word) by their spelling only.
@@ -245,5 +310,14 @@ class Similarity:
             for i, row in enumerate(self._streets(text_norm)):
                 if row is not None:
                     out[i, row[0]] = np.maximum(out[i, row[0]], row[1])
+        if self._kind_cols is not None and len(self._kind_cols):
+            kinds = [self._street_kind(t) for t in text_norm]
+            named = [i for i, k in enumerate(kinds) if k is not None]
+            if named:
+                words = list(dict.fromkeys(kinds[i] for i in named))
+                by_word = dict(zip(words, self(words, map_labels), strict=True))
+                cols = self._kind_cols
+                for i in named:
+                    out[i, cols] = self.OTHER_NAME_FACTOR * by_word[kinds[i]][cols]
         forgiven = self._forgiven(text_norm)
         return out if forgiven is None else np.maximum(out, forgiven)

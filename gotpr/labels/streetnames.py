@@ -29,6 +29,7 @@ LEADING_TYPES = frozenset({
 PARTICLES = frozenset({"de", "del", "dels", "d", "la", "les", "el", "los", "las", "du",
                        "des", "di", "della", "do", "da"})
 COMPASS_TAILS = frozenset({"west", "east", "north", "south"})
+TYPE_WORDS = TRAILING_TYPES | LEADING_TYPES
 
 #: Similarity of a street name to its shortened form ("george" to "george street"), and
 #: of two names with one core but other type words ("george place" to "george street"):
@@ -46,6 +47,47 @@ def without_tail(norm: str) -> str | None:
     if len(words) > 2 and words[-1] in COMPASS_TAILS and words[-2] in TRAILING_TYPES:
         return " ".join(words[:-1])
     return None
+
+
+#: The English kind of a type word the sentence model may not know ("carrer" is no
+#: street to it); other type words stand for themselves.
+KIND_OF_TYPE = {
+    "carrer": "street", "calle": "street", "rue": "street", "via": "street",
+    "rua": "street", "travessera": "street", "cami": "path", "chemin": "path",
+    "carretera": "road", "avinguda": "avenue", "av": "avenue", "avda": "avenue",
+    "avenida": "avenue", "viale": "avenue", "allee": "avenue", "passeig": "promenade",
+    "paseo": "promenade", "placa": "square", "plaza": "square", "piazza": "square",
+    "praca": "square", "platz": "square", "weg": "path", "gasse": "lane",
+    "ring": "road", "ufer": "embankment", "damm": "embankment", "stiege": "steps",
+}
+
+
+#: Type words German writes as the end of one word ("Judengasse", "Pfarrplatz"); the
+#: normaliser splits "-straße" off itself.
+COMPOUND_TYPES = ("gasse", "platz", "weg", "allee", "ring", "damm", "ufer", "stiege")
+
+
+def compound_type(norm: str) -> str | None:
+    """The type word ending a one-word German street name ("gasse" of "judengasse"),
+    or None."""
+    if " " in norm:
+        return None
+    for word in COMPOUND_TYPES:
+        if norm.endswith(word) and len(norm) - len(word) >= MIN_CORE_CHARS:
+            return word
+    return None
+
+
+def type_word(norm: str) -> str | None:
+    """The kind a street name's type word says ("street" of "queen street west" and of
+    "carrer del cortals", "lane" of "judengasse"), or None when it has no type word
+    (:func:`core`, :func:`compound_type`)."""
+    if core(norm) is None:
+        word = compound_type(norm)
+    else:
+        words = (without_tail(norm) or norm).split()
+        word = words[-1] if words[-1] in TRAILING_TYPES else words[0]
+    return None if word is None else KIND_OF_TYPE.get(word, word)
 
 
 def core(norm: str) -> str | None:

@@ -78,6 +78,7 @@ def open_parts(city_name: str, root: Path | None, *, checkpoint: str | None,
     sim.forgive_names(names, english_words())
     sim.street_cores(names)
     sim.names_by_name(city.term_is_name)
+    sim.streets_apart(city.term_is_name)
     sim.separate_kinds(kinds_apart(city))
     return {"city": city, "sim": sim, "model": model, "builder": builder, "index": index,
             "query_encoder": encoder, "load_model": load_model}

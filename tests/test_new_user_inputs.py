@@ -184,3 +184,29 @@ def test_a_shortened_or_misspelt_street_is_still_that_street(krems):
     for text in (f"on {stem}str.", f"on {stem.lower()} st", f"on {stem} Street"):
         best = _credit(krems, text)
         assert best[own].max() > 0.9 > best[other].max(), text
+
+
+def test_an_unnamed_main_road_is_explained_as_a_main_road(locator):
+    # why here read "main road -> primary (way ...)": an unnamed object was shown by its
+    # raw tag value, in the CLI's lines, the served JSON and the map page alike
+    from gotpr.position.explain import why_lines
+
+    answer = locator.locate("a main road just north of me, a bank to the east", top_k=3)
+    matches = [m for r in answer.results for m in r.matches if m.query_label == "main road"]
+    assert matches, [r.matches for r in answer.results]
+    labels = {m.label for m in matches}
+    assert "main road" in labels and not labels & {"primary", "secondary"}, labels
+    unnamed = [m for m in matches if m.label == "main road"]
+    assert all(" -> main road (way " in line for line in why_lines(unnamed))
+
+
+@pytest.mark.parametrize(("key", "value", "word"), [
+    ("highway", "primary", "main road"), ("highway", "service", "service road"),
+    ("shop", "books", "bookshop"), ("tourism", "information", "information board"),
+    ("natural", "water", "water"), ("building", "yes", "building"),
+    ("amenity", "bicycle_repair_station", "bicycle repair station"),
+])
+def test_a_map_object_is_named_in_everyday_words(key, value, word):
+    from gotpr.position.wording import plain_word
+
+    assert plain_word(key, value) == word

@@ -21,6 +21,8 @@ NEXT_TO_HOLDS_M = 15.0
 class Match:
     """One object of the description and the map object it matched.
 
+    ``label`` is the map object's name, else the everyday word for its kind ("main
+    road", not the tag value "primary": :func:`gotpr.position.wording.plain_word`).
     ``dist_m`` and ``bearing_deg`` are from the answer's position to the object's
     nearest part; ``held`` and ``failed`` list the stated relations ("north",
     "30 m", "next to", "east of church") that hold or not from there.

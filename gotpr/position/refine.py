@@ -33,6 +33,7 @@ from gotpr.position.lattice import (
 )
 from gotpr.position.relations import FineParams, FineScorer, fine_notes, said_as_finer
 from gotpr.position.streets import StreetSegments, street_elements
+from gotpr.position.wording import plain_word
 from gotpr.retrieval.match import (
     MatchParams,
     match_layout,
@@ -125,6 +126,17 @@ class PositionModel:
         named = nodes["name"].notna().to_numpy()[first]
         self._named = set(elem[first][named].tolist())
         self.line_group = _line_groups(self._label, self._named, geo.kind)
+        # what an explanation calls it: the name, else the everyday word of its kind
+        # where the label is the raw tag value ("primary"; "power line" is one already)
+        self._shown = self._label.copy()
+        keys = nodes["tag_key"].to_numpy(dtype=object)[first]
+        values = nodes["tag_value"].to_numpy(dtype=object)[first]
+        for e, is_named, key, value in zip(elem[first], named, keys, values, strict=True):
+            if is_named or self._label[e] != value:
+                continue
+            word = plain_word(key, value)
+            if word:
+                self._shown[e] = word
         self.centres = geo.to_plane(city.lat, city.lon)
         #: The street lines' segments, for "across the street" and "at the corner".
         self.streets = StreetSegments.of(geo, street_elements(
@@ -140,7 +152,7 @@ class PositionModel:
 
     def describe(self, elem: int) -> tuple[str, str, int]:
         osm_type, osm_id = self.geo.keys[elem]
-        return str(self._label[elem]), osm_type, osm_id
+        return str(self._shown[elem]), osm_type, osm_id
 
     def candidates(self, best_of_combo: np.ndarray, rows: np.ndarray, match: MatchParams,
                    params: RefineParams, reach: np.ndarray | None = None) -> Objects:

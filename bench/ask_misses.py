@@ -23,6 +23,20 @@ import sys
 import numpy as np
 
 
+def _recording():
+    from gotpr.ask.simulate import Caller
+
+    class Recording(Caller):
+        """A caller that keeps the answers it gave (wrong ones too)."""
+
+        def answer(self, key: str) -> bool:
+            value = super().answer(key)
+            self.__dict__.setdefault("given", []).append(value)
+            return value
+
+    return Recording
+
+
 def _spy(locator_cls):
     """Keep the lattice the refinement hands to the asking (``Locator._ask``'s spread)."""
     seen = {}
@@ -118,9 +132,16 @@ def _oracle(loc, q, answer, caller) -> str:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--set", dest="which", choices=["clean", "hurried", "more"], default="clean")
+    ap.add_argument("--set", dest="which", choices=["clean", "hurried", "more", "fresh"],
+                    default="clean")
     ap.add_argument("--split", choices=["tune", "check", "both"], default="tune")
     ap.add_argument("--answers", type=int, default=2)
+    ap.add_argument("--names", choices=["named", "name_free"], default=None,
+                    help="only the descriptions with (or without) names")
+    ap.add_argument("--error-rate", type=float, default=0.0,
+                    help="the caller's share of wrong answers (the bench's seeds 0, 1, ...)")
+    ap.add_argument("--seeds", type=int, default=1,
+                    help="with --error-rate: run each description with this many seeds")
     ap.add_argument("--regions", nargs="*", default=None)
     ap.add_argument("--all", action="store_true", help="print every asked description")
     ap.add_argument("--quiet", action="store_true", help="the counts only")
@@ -138,13 +159,14 @@ def main() -> None:
     os.environ.setdefault("HF_HUB_OFFLINE", "1")
     from pathlib import Path
 
-    from gotpr.ask.simulate import Caller, dialogue
+    from gotpr.ask.simulate import dialogue
     from gotpr.evaluate import human
     from gotpr.retrieval.locate import Locator
     from gotpr.scene.geometry import haversine_m
     from gotpr.threads import single_thread_inference
 
     single_thread_inference()
+    _Recording = _recording()
     seen = _spy(Locator)
     cities = Path(os.environ["GOTPR_WAREHOUSE"]) / "human_dev_cities.toml"
     queries = human.load_set(human.set_path(args.which))
@@ -162,8 +184,11 @@ def main() -> None:
         rows = human.rows_in_city(queries[queries["region"] == region],
                                   loc.retriever.city.lat, loc.retriever.city.lon)
         questioner = loc.questioner()
-        for q in rows.itertuples():
-            caller = Caller(questioner, float(q.lat), float(q.lon), query_id=str(q.id))
+        for q, seed in ((q, s) for q in rows.itertuples() for s in range(args.seeds)):
+            if args.names and (args.names == "named") != bool(q.has_names):
+                continue
+            caller = _Recording(questioner, float(q.lat), float(q.lon), query_id=str(q.id),
+                            error_rate=args.error_rate, seed=seed)
             seen.clear()
             rounds, asked = dialogue(loc, q.text, caller, max_answers=args.answers)
             spread = seen.get("spread")
@@ -179,32 +204,35 @@ def main() -> None:
             if args.worse:
                 miss = worse
             if args.errors:
-                print(f"{q.id} {names} " + " ".join(f"{e:.0f}" for e in errs))
+                print(f"{q.id} {names} " + " ".join(f"{e:.0f}" for e in errs)
+                      + f"  conf {rounds[0].results[0].confidence or 0:.2f} asked {asked}")
             if args.quiet or not asked or not (miss or args.all):
                 continue
             conf = rounds[0].results[0].confidence
             label = ("HURT" if args.worse else "MISS") if miss else "ok"
-            print(f"\n{q.id} ({names}, {label} "
+            print(f"\n{q.id}{f' seed {seed}' if args.error_rate else ''} ({names}, {label} "
                   f"{' -> '.join(f'{e:.0f}' for e in errs)} m) conf {conf:.2f}: {q.text}")
             # the lattice of the last locate (every round's is the same: one text)
             print("   " + _lattice(spread, q.lat, q.lon))
             if args.oracle and miss:
                 print("   " + _oracle(loc, q, rounds[0], caller))
             keys = [a.questions[0].key for a in rounds[:asked]]
-            values = caller.questioner.truth(q.lat, q.lon, keys) if keys else []
+            values = caller.given[:asked]
             for k, a in enumerate(rounds[:asked + 1]):
                 print(f"  round {k}: {_places(a, q.lat, q.lon)}"
                       + _mass_after(questioner, spread, q.lat, q.lon, keys[:k], values[:k]))
                 if k < asked and a.questions:
                     qq = a.questions[0]
                     truth = caller.questioner.truth(q.lat, q.lon, [qq.key])[0]
+                    given = values[k]
                     ranks = [s["rank"] for s in qq.splits]
                     dists = [float(haversine_m(q.lat, q.lon, s["lat"], s["lon"]))
                              for s in qq.splits]
                     others = "; ".join(o.text for o in a.questions[1:])
                     print(f"    Q {qq.text!r} yes at ranks {ranks} "
                           f"({', '.join(f'{d:.0f}m' for d in dists)}), gain "
-                          f"{qq.gain_bits:.2f} bits -> {'yes' if truth else 'no'}"
+                          f"{qq.gain_bits:.2f} bits -> {'yes' if given else 'no'}"
+                          + ("" if given == truth else " (WRONG)")
                           + (f"   [next: {others}]" if others else ""))
     print()
     for names in ("named", "name_free"):

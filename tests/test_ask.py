@@ -11,7 +11,7 @@ import pandas as pd
 import pytest
 import shapely
 
-from gotpr.ask import choose, session
+from gotpr.ask import choose, said, session
 from gotpr.ask.questions import Questioner, question_id
 from gotpr.ask.simulate import Caller
 from gotpr.ask.surroundings import NameableFeatures
@@ -457,3 +457,37 @@ def test_a_name_that_holds_its_kind_is_said_once(locator):
         elif kind == "dir" and ":" in rest:
             noun, _, name = rest.rpartition("|")[0].partition(":")
             assert not holds_kind(name, noun) or f"the {noun} {name}" not in t, t
+
+
+def test_a_named_landmark_the_text_names_is_not_asked_about_again(locator):
+    """"The Magistrat town hall is just south of me" placed the speaker by it: "Is the town
+    hall Magistrat Krems to your north?" asks it again (and where it stands near a
+    sector's edge, the caller's truthful answer contradicts the text)."""
+    q = locator.questioner()
+    hall = _feature_named(locator, "Magistrat Krems").centroid
+    cands = _two_spots(offset_latlon(hall.y, hall.x, 0, 60),
+                       offset_latlon(hall.y, hall.x, 0, -60))
+
+    def hall_dir(keys):
+        return [k for k in keys if k.startswith("dir|town hall:Magistrat Krems|")]
+
+    assert hall_dir(_asked_until_done(q, cands, None, locator))
+    for text in ("The Magistrat town hall is just south of me",
+                 "I can see the Magistrat Krems building"):
+        told = _asked_until_done(q, cands, text, locator)
+        assert told and not hall_dir(told), text
+    # a town hall the text does not name
+    assert hall_dir(_asked_until_done(q, cands, "a town hall is just south of me", locator))
+    # a name said in part: a word of it with a capital letter, or the start of one
+    assert session.repeats("named|sports centre|Badearena Krems", ["Badearena swimming place"])
+    assert session.repeats("dir|church:Sankt Josefskirchlein|south", ["little St. Josef chapel"])
+    assert not session.repeats("dir|church:Sankt Josefskirchlein|south", ["little chapel"])
+    # a word in many of the city's names (its own name) tells no place
+    names = ["Landesklinikum Krems", "Badearena Krems", "Bahnhof Krems", "Krems river",
+             "Raiffeisen Bank Krems", "Stadtpark"]
+    common = said.common_name_words(names)
+    assert common == {"krems"}
+    assert not session.repeats("named|hospital|Landesklinikum Krems", ["Krems river"],
+                               common=common)
+    assert session.repeats("named|hospital|Landesklinikum Krems", ["Landesklinikum hospital"],
+                           common=common)

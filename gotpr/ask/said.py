@@ -111,3 +111,71 @@ def speaker_at(graph) -> list[str]:
         if f.kind == "corner" and f.figure in here:
             at.update(g for g in f.grounds if g != obs)
     return [graph.labels[i] for i in sorted(at)]
+
+
+#: Words that say no name on their own ("St." of "St. Veit", "Sankt").
+_NOT_NAMES = frozenset({"saint", "sankt", "santa", "sant", "san", "the", "old", "new",
+                        "little", "big", "small", "great", "upper", "lower", "north",
+                        "south", "east", "west"})
+#: A word of a name and one of a label are the same name word when they are equal or
+#: one begins the other, the shorter being at least this long ("Josef" of
+#: "Josefskirchlein").
+NAME_WORD_MIN = 4
+
+
+def _name_words(text: str) -> list[str]:
+    return [w for w in re.findall(r"\w+", fold(text))
+            if len(w) >= NAME_WORD_MIN and w not in _NOT_NAMES and not w.isdigit()]
+
+
+def shares_name(name: str, labels: Sequence[str], common: frozenset[str] = frozenset()
+                ) -> bool:
+    """Whether one of ``labels`` (the description's objects) names the map's ``name`` by
+    a word of it written with a capital letter: "Badearena swimming place" for the map's
+    "Badearena Krems", "St. Veit church" for "Pfarrkirche St. Veit", "St. Josef chapel"
+    for "Sankt Josefskirchlein".
+
+    A label's word counts only when it is capitalised (a name, not "little"), is not a
+    kind word (:func:`kind_words` of any question's kind) and is at least
+    :data:`NAME_WORD_MIN` letters; it matches a word of ``name`` that equals it or
+    that one of the two begins. Words of ``common`` (:func:`common_name_words`: the
+    city's own name, "Krems" of "Landesklinikum Krems") tell no place.
+    """
+    mine = [w for w in _name_words(name) if w not in common]
+    if not mine:
+        return False
+    kinds = _all_kind_words()
+    for label in labels:
+        for raw in re.findall(r"\w+", label or ""):
+            if not raw[:1].isupper():
+                continue
+            w = fold(raw)
+            if len(w) < NAME_WORD_MIN or w in _NOT_NAMES or w in kinds or w in common:
+                continue
+            if any(m == w or m.startswith(w) or w.startswith(m) for m in mine):
+                return True
+    return False
+
+
+@functools.lru_cache(maxsize=1)
+def _all_kind_words() -> frozenset[str]:
+    """Every single word any question's kind goes by ("church", "river", "park")."""
+    out = set()
+    for noun in set(KIND_NOUNS.values()):
+        for term in kind_words(noun):
+            out.update(fold(w) for w in term.split())
+    return frozenset(out)
+
+
+#: A word in this many of a city's distinct names or more names no one place.
+COMMON_NAME_NAMES = 5
+
+
+def common_name_words(names) -> frozenset[str]:
+    """The name words (:func:`shares_name`) found in :data:`COMMON_NAME_NAMES` or more of
+    the distinct ``names`` (a city's map features' names)."""
+    counts: dict[str, int] = defaultdict(int)
+    for name in {n for n in names if n}:
+        for w in set(_name_words(name)):
+            counts[w] += 1
+    return frozenset(w for w, c in counts.items() if c >= COMMON_NAME_NAMES)

@@ -181,9 +181,15 @@ def temper(prior: np.ndarray, confidence: float) -> np.ndarray:
 #: one of the description's objects are this alike (:class:`difflib.SequenceMatcher`),
 #: or the object's words hold the name.
 SAME_NAME = 0.8
+#: Whether the direction of a named landmark the description names ("St. Veit church
+#: to my north": "Is the church St. Veit to your north?") counts as said: the text
+#: placed its speaker by it, and where the landmark stands near a sector's edge the
+#: truthful answer contradicts the description.
+NAMED_DIRECTIONS = True
 
 
-def repeats(key: str, stated: Sequence[str], at: Sequence[str] = ()) -> bool:
+def repeats(key: str, stated: Sequence[str], at: Sequence[str] = (),
+            common: frozenset[str] = frozenset()) -> bool:
     """Whether the question ``key`` asks about a kind of place near by (``near|pharmacy``)
     or a named place near by (``named|pharmacy|Apotheke
     Mitterau``) that one of the description's objects ``stated`` already names, or about
@@ -200,18 +206,39 @@ def repeats(key: str, stated: Sequence[str], at: Sequence[str] = ()) -> bool:
     del Fener"); a street's name also when one holds the other's words ("Queen's Park
     Crescent" for the map's "Queen's Park Crescent East"). A kind seen a short way off in
     a direction (``toward|car park|south``) is asked even when the text named the kind:
-    it checks the direction the text gave, which tells candidates apart.
+    it checks the direction the text gave, which tells candidates apart. The direction
+    of a named landmark the text names (``dir|church:Pfarrkirche St. Veit|north`` after
+    "St. Veit church to my south") is not: the text placed the speaker by it. Besides
+    the loose comparison, a name counts as named when a capitalised word of an object
+    is a word of it or begins one (:func:`gotpr.ask.said.shares_name`: "Badearena
+    swimming place" for "Badearena Krems"), unless the word is one of ``common``, the
+    city's name words that name no one place.
     """
     kind, _, rest = key.partition("|")
     if kind == "side":
         named = [a for a in at if any(ch.isupper() for ch in a)]  # names, not "a street"
         return bool(named) and _same_name(rest.partition("|")[0], named, contained=True)
+    if kind == "dir" and ":" in rest:  # a named landmark's direction
+        name = rest.rpartition("|")[0].partition(":")[2]
+        return NAMED_DIRECTIONS and (_same_name(name, stated)
+                                     or said.shares_name(name, stated, common))
     if kind not in ("near", "named"):
         return False
     labels, _ = _stated(tuple(stated))
     if kind == "near":  # the kind, or an object of that kind ("the little stream")
         return said.names_kind(rest, labels)
-    return _same_name(rest.partition("|")[2], stated)
+    name = rest.partition("|")[2]
+    return _same_name(name, stated) or said.shares_name(name, stated, common)
+
+
+def _common_words(questioner: questions.Questioner) -> frozenset[str]:
+    """The city's name words that name no one place (:func:`gotpr.ask.said.common_name_words`),
+    worked out once per questioner."""
+    found = getattr(questioner, "_common_name_words", None)
+    if found is None:
+        found = said.common_name_words(questioner.map.name)
+        questioner._common_name_words = found
+    return found
 
 
 def _same_name(name: str, stated: Sequence[str], *, contained: bool = False) -> bool:
@@ -393,7 +420,9 @@ def ask_round(city: str, questioner: questions.Questioner, candidates: Sequence[
     now_lon = moved.lon if moved is not None else [c.lon for c in candidates]
     below = max(ask_below, choose.ASK_AFTER_BELOW) if answered else ask_below
     if len(post) > 1 and conf < below and max_questions > 0:
-        skip = [*rows, *(i for i, key in enumerate(pool.keys) if repeats(key, stated, at))]
+        common = _common_words(questioner)
+        skip = [*rows, *(i for i, key in enumerate(pool.keys)
+                         if repeats(key, stated, at, common))]
         if EIG_OVER_LATTICE and n_refined and len(pool.keys):
             sites = Sites(lat=np.asarray(now_lat, float)[:n_refined],
                           lon=np.asarray(now_lon, float)[:n_refined],

@@ -491,3 +491,24 @@ def test_a_named_landmark_the_text_names_is_not_asked_about_again(locator):
                                common=common)
     assert session.repeats("named|hospital|Landesklinikum Krems", ["Landesklinikum hospital"],
                            common=common)
+
+
+def test_the_kind_of_a_named_place_the_text_names_is_not_asked(locator):
+    """"The Mohren shop is just south of me" names the map's Mohren-Apotheke: "Is there a
+    pharmacy within about 30 m?" asks again what the text said (under a word of its
+    own, "shop")."""
+    q = locator.questioner()
+    shop = _feature_named(locator, "Mohren-Apotheke").centroid
+    here = (shop.y, shop.x)
+    away = next((p for p in (offset_latlon(shop.y, shop.x, e, n)
+                             for e, n in ((0, 120), (0, -120), (120, 0), (-120, 0), (90, 90)))
+                 if not q.truth(*p, ["near|pharmacy"])[0]), None)
+    assert away is not None and q.truth(*here, ["near|pharmacy"])[0]
+    cands = _two_spots(here, away)
+    assert "near|pharmacy" in _asked_until_done(q, cands, None, locator)
+    told = _asked_until_done(q, cands, "The Mohren shop is just south of me", locator)
+    assert told and "near|pharmacy" not in told
+    assert "named|pharmacy|Mohren-Apotheke" not in told
+    # another shop's name leaves the pharmacy to ask about
+    assert "near|pharmacy" in _asked_until_done(q, cands, "The Hager shop is just south of me",
+                                                locator)

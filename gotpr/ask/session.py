@@ -421,8 +421,12 @@ def ask_round(city: str, questioner: questions.Questioner, candidates: Sequence[
     below = max(ask_below, choose.ASK_AFTER_BELOW) if answered else ask_below
     if len(post) > 1 and conf < below and max_questions > 0:
         common = _common_words(questioner)
-        skip = [*rows, *(i for i, key in enumerate(pool.keys)
-                         if repeats(key, stated, at, common))]
+        said_keys = {key for key in pool.keys if repeats(key, stated, at, common)}
+        # the kind of a named place the text names ("the Badearena swimming place":
+        # no "is there a sports centre within about 30 m?")
+        said_keys |= {"near|" + key.split("|")[1] for key in said_keys
+                      if key.startswith("named|")}
+        skip = [*rows, *(i for i, key in enumerate(pool.keys) if key in said_keys)]
         if EIG_OVER_LATTICE and n_refined and len(pool.keys):
             sites = Sites(lat=np.asarray(now_lat, float)[:n_refined],
                           lon=np.asarray(now_lon, float)[:n_refined],

@@ -304,3 +304,37 @@ def test_a_moved_place_explains_itself_from_where_it_stands(locator, asked_rows,
             assert np.allclose([m.dist_m for m in r.matches], dist, atol=0.11), row.id
             checked += 1
     assert checked >= 3
+
+
+def _two_close_places(b_logit: float):
+    """Place A at the middle of nine lattice points (10 m apart, logit 0) and place B 20 m
+    east of it on one lone point with ``b_logit``: within the distinct-place distance, so
+    they merge; far from every feature of the hand-placed map."""
+    a, b = (100.0, -100.0), (120.0, -100.0)
+    pts = [(a[0] + i * 10.0, a[1] + j * 10.0) for i in (-1, 0, 1) for j in (-1, 0, 1)
+           if not (i == 1 and j == 0)] + [b]
+    lat, lon = zip(*(_at(e, n) for e, n in pts), strict=True)
+    logit = np.zeros(len(pts))
+    logit[-1] = b_logit
+    spread = Spread(lat=np.array(lat), lon=np.array(lon), logit=logit,
+                    place_logit=np.array([0.0, b_logit]), step_m=10.0, mass=0.68,
+                    min_radius_m=5.0, distinct_m=30.0)
+    (a_lat, a_lon), (b_lat, b_lon) = _at(*a), _at(*b)
+    return spread, [a_lat, b_lat], [a_lon, b_lon]
+
+
+def test_merged_places_in_a_near_tie_stand_where_the_mass_is(questioner):
+    # B's lone point is a little likelier than A's (0.3 nats), A has the points about it:
+    # the merged place stands at A, not at the lone point
+    spread, lats, lons = _two_close_places(0.3)
+    moved = relocate.relocate(questioner, lats, lons, relocate.Reweighed.of(
+        questioner, spread, ["near|pharmacy"], [False]))
+    assert moved.alive.tolist() == [True, False]
+    assert moved.mass[0] == pytest.approx(1.0)
+    assert (moved.lat[0], moved.lon[0]) == pytest.approx((lats[0], lons[0]))
+    # a clear lead of B's point (1 nat) is no tie: the merged place stands there
+    spread, lats, lons = _two_close_places(1.0)
+    moved = relocate.relocate(questioner, lats, lons, relocate.Reweighed.of(
+        questioner, spread, ["near|pharmacy"], [False]))
+    k = int(np.flatnonzero(moved.alive)[0])
+    assert (moved.lat[k], moved.lon[k]) == pytest.approx((lats[1], lons[1]))

@@ -38,6 +38,12 @@ MERGE_AT_BEST = True
 #: across (the disc each place stands for), not of the points' own probabilities: after
 #: the answers the mass often sits spread over a few metres beside a lone likelier point.
 REFORM_DISC = 0.5
+#: Merged places whose standings (scores after the answers) lie within this many nats
+#: stand where the most mass after the answers lies within :data:`MERGE_DISC` of the
+#: distinct-place distance (about one lattice step) of one of their positions: a lone
+#: point's score alone does not decide a near tie, the points around it do.
+MERGE_TIE_NATS = 0.5
+MERGE_DISC = 0.34
 
 
 @dataclass(frozen=True)
@@ -160,6 +166,11 @@ def relocate(questioner: Questioner, lats, lons, lattice: Reweighed) -> Moved:
                 # the merged place stands where the best of them stood
                 group = np.flatnonzero(close | (np.arange(n) == k))
                 b = group[int(np.argmax(standing[group]))]
+                if np.ptp(standing[group]) < MERGE_TIE_NATS:
+                    # a near tie of their points: where more of the mass lies about it
+                    near = [post_p[np.linalg.norm(xy_p - new_xy[g], axis=1)
+                                   <= MERGE_DISC * spread.distinct_m].sum() for g in group]
+                    b = group[int(np.argmax(near))]
                 new_xy[k] = new_xy[b]
                 new_lat[k], new_lon[k] = new_lat[b], new_lon[b]
             mass[k] += mass[close].sum()

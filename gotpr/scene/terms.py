@@ -34,25 +34,35 @@ import pandas as pd
 
 from gotpr import settings
 from gotpr.scene.vocabulary import (
+    CYCLEWAY,
     DENOMINATION,
     EVERYDAY,
     PARKING,
+    PAVED,
     POWER_WORDS,
     RELIGION,
     SPORT_PLACE,
+    STOREYS,
     SURFACE,
+    VENDING,
     WAY_WORD,
     WETLAND,
 )
 
 #: Bumped with every change to what :func:`element_terms` reads: the Dagster code version
 #: of ``scene_node_terms``, so a refresh of an unchanged city still rebuilds its terms.
-TERMS_VERSION = "7"
+TERMS_VERSION = "8"
 
 _NAME_KEYS = ("name", "name:en", "alt_name", "short_name", "official_name", "old_name",
              "int_name", "loc_name")
 _TERM_COLUMNS = ["osm_type", "osm_id", "term", "kind"]
 
+#: Roads one carriageway of which is mapped as its own one-way way: a dual carriageway.
+_DUAL = {"motorway", "trunk", "primary", "secondary"}
+#: Keys of a stop that say which vehicles stop there, and what people call the stop.
+_STOP_OF = {"bus": ("bus stop",), "tram": ("tram stop", "streetcar stop"),
+            "light_rail": ("light rail stop", "tram stop"), "ferry": ("ferry wharf", "ferry stop"),
+            "train": ("train platform",)}
 #: Highways people drive on (their one-way streets).
 _ROADS = {"primary", "secondary", "tertiary", "unclassified", "residential", "living_street",
           "service"}
@@ -65,6 +75,15 @@ def _words(value: str) -> str:
 
 def _values(value: str) -> list[str]:
     return [v.strip() for v in str(value).split(";") if v.strip() and v.strip() != "no"]
+
+
+def _levels(value: str) -> int | None:
+    """A building's whole number of storeys above ground (``building:levels``), or None."""
+    try:
+        levels = int(float(str(value).split(";")[0].strip()))
+    except ValueError:
+        return None
+    return levels if 0 < levels <= 200 else None
 
 
 def element_terms(tags: dict) -> list[tuple[str, str]]:
@@ -89,9 +108,12 @@ def element_terms(tags: dict) -> list[tuple[str, str]]:
     for key in ("brand", "operator"):
         if tags.get(key):
             add(tags[key], key)
+    highway = tags.get("highway", "")
     for key in settings.TAG_KEYS:
         if key == "power":  # its bare values ("line", "tower") are read below
             continue
+        if key == "cycleway" and highway and highway != "cycleway":
+            continue  # a road's "lane" or "track" for bicycles: read below as a bike lane
         for value in _values(tags.get(key, "")):
             add(key if value == "yes" else _words(value), "class")
             for word in EVERYDAY.get((key, value), ()):
@@ -136,16 +158,51 @@ def element_terms(tags: dict) -> list[tuple[str, str]]:
     for surface in _values(tags.get("surface", "")) if way else ():
         for word in SURFACE.get(surface, ()):
             add(f"{word} {way}", "detail")
-    # A footway or path signed for bicycles is what people call a cycle path.
-    if tags.get("highway") in ("footway", "path") and "designated" in (
-            tags.get("bicycle"), tags.get("cycleway")):
-        add("cycle path", "detail")
-        add("bike path", "detail")
-    # A road with a lane painted for bicycles: "the main road and its bike lane".
-    if tags.get("highway") and "lane" in (tags.get("cycleway"), tags.get("cycleway:right"),
-                                          tags.get("cycleway:left"), tags.get("cycleway:both")):
-        add("bike lane", "detail")
-        add("cycle lane", "detail")
+    # A road with a lane painted for bicycles or a track beside it: "the main road and its
+    # bike lane". Its own cycleway value ("lane", "track") is no word for the road.
+    if highway:
+        for key in ("cycleway", "cycleway:right", "cycleway:left", "cycleway:both"):
+            for word in CYCLEWAY.get(tags.get(key, ""), ()):
+                add(word, "detail")
+    # A track or path signed for bicycles is a cycle track ("a paved cycle track").
+    if highway in ("footway", "path", "track", "cycleway") and "designated" in (
+            tags.get("bicycle"), tags.get("cycleway")) or highway == "cycleway":
+        for word in ("cycle path", "bike path", "cycle track"):
+            add(word, "detail")
+    for surface in _values(tags.get("surface", "")) if way in ("path", "track") else ():
+        for word in PAVED.get(surface, ()):
+            add(f"{word} {way}", "detail")
+            if highway == "cycleway" or "designated" in (tags.get("bicycle"),):
+                add(f"{word} cycle track", "detail")
+    # A pavement beside a road and a way across it: "the sidewalk", "the zebra crossing".
+    if tags.get("footway") == "sidewalk":
+        for word in ("sidewalk", "pavement"):
+            add(word, "detail")
+    if tags.get("footway") == "crossing" or highway == "crossing":
+        add("pedestrian crossing", "detail")
+        add("crosswalk", "detail")
+        if "zebra" in (tags.get("crossing"), tags.get("crossing_ref")) or tags.get(
+                "crossing") in ("marked", "uncontrolled"):
+            add("zebra crossing", "detail")
+        if tags.get("crossing") == "traffic_signals":
+            add("pedestrian lights", "detail")
+            add("traffic lights", "detail")
+    if highway in ("footway", "path", "cycleway") and tags.get("tunnel", "no") != "no":
+        for word in ("underpass", "pedestrian tunnel"):
+            add(word, "detail")
+    # One carriageway of a divided road, mapped one-way: "the dual carriageway".
+    if highway in _DUAL and (tags.get("oneway") in ("yes", "-1")
+                             or tags.get("dual_carriageway") == "yes"):
+        add("dual carriageway", "detail")
+        add("divided road", "detail")
+    # A way raised on an embankment or a dyke: "the path on top of the dam".
+    if tags.get("embankment", "no") != "no":
+        for word in ("embankment", "dam"):
+            add(word, "detail")
+    # Sidings and yards of a railway.
+    if tags.get("railway") == "rail" and tags.get("service") in ("siding", "spur", "yard"):
+        for word in ("siding", "sidings", "rail yard" if tags["service"] == "yard" else ""):
+            add(word, "detail")
     # A one-way road is what people call a one-way street.
     if tags.get("highway") in _ROADS and tags.get("oneway") in ("yes", "-1"):
         add("one-way street", "detail")
@@ -153,9 +210,48 @@ def element_terms(tags: dict) -> list[tuple[str, str]]:
     if tags.get("highway") == "service" and tags.get("service") == "alley":
         add("alley", "detail")
         add("lane", "detail")
+    if highway == "service" and tags.get("service") == "driveway":
+        add("private drive", "detail")
+    # A stop: who stops there, its shelter and its bench ("the bus shelter").
+    if highway == "bus_stop" or tags.get("public_transport") in ("platform", "stop_position"):
+        for key, words in _STOP_OF.items():
+            if tags.get(key) == "yes":
+                for word in words:
+                    add(word, "detail")
+        if tags.get("shelter") == "yes":
+            add("bus shelter" if highway == "bus_stop" or tags.get("bus") == "yes"
+                else "shelter", "detail")
+            add("shelter", "detail")
+        if tags.get("bench") == "yes":
+            add("bench", "detail")
+    if amenity == "shelter" and tags.get("shelter_type") == "public_transport":
+        add("bus shelter", "detail")
+    if tags.get("railway") == "station" and (tags.get("station") == "subway"
+                                             or tags.get("subway") == "yes"):
+        for word in ("subway station", "metro station"):
+            add(word, "detail")
+    # What a vending machine sells: "the parking ticket machine".
+    if amenity == "vending_machine":
+        for value in _values(tags.get("vending", "")):
+            for word in VENDING.get(value, (f"{_words(value)} machine",)):
+                add(word, "detail")
+    # Every office is an office ("the insurance office" and "an office").
+    if tags.get("office"):
+        add("office", "detail")
+    # How tall a building is: "a ten-storey office block", "a 3-storey house".
+    levels = _levels(tags.get("building:levels", "")) if tags.get("building") else None
+    if levels:
+        add(f"{levels}-storey building", "detail")
+        if levels <= len(STOREYS):
+            add(f"{STOREYS[levels - 1]}-storey building", "detail")
+        if levels >= 8:
+            add("high-rise", "detail")
+            add("tower block", "detail")
     if amenity == "parking" and tags.get("parking") in PARKING:
         for word in PARKING[tags["parking"]]:
             add(word, "detail")
+    if highway == "track" and set(_values(tags.get("surface", ""))) & set(PAVED):
+        out.pop("dirt track", None)  # a paved track is no dirt track
     return list(out.values())
 
 

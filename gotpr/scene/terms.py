@@ -186,7 +186,6 @@ def element_terms(tags: dict) -> list[tuple[str, str]]:
             add("zebra crossing", "detail")
         if tags.get("crossing") == "traffic_signals":
             add("pedestrian lights", "detail")
-            add("traffic lights", "detail")
     if highway in ("footway", "path", "cycleway") and tags.get("tunnel", "no") != "no":
         for word in ("underpass", "pedestrian tunnel"):
             add(word, "detail")

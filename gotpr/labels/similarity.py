@@ -17,6 +17,60 @@ from gotpr.labels.lexicon import TermLexicon
 from gotpr.labels.normalize import normalize_label
 from gotpr.labels.vectors import LabelVectors
 
+#: Words of what a kind is for, by the vehicle they name: a "car park" is no "bicycle
+#: parking" and a "bus stop" no "tram stop", however alike the sentence model finds them
+#: (both are parking, both are stops).
+VEHICLE_WORDS = {
+    "car": "car", "cars": "car", "auto": "car", "automobile": "car",
+    "bicycle": "bicycle", "bicycles": "bicycle", "bike": "bicycle", "bikes": "bicycle",
+    "cycle": "bicycle", "cycling": "bicycle",
+    "motorcycle": "motorcycle", "motorcycles": "motorcycle", "motorbike": "motorcycle",
+    "motorbikes": "motorcycle", "moped": "motorcycle",
+    "bus": "bus", "buses": "bus", "coach": "bus",
+    "tram": "tram", "trams": "tram", "streetcar": "tram",
+    "train": "train", "trains": "train",
+    "taxi": "taxi", "cab": "taxi",
+    "truck": "truck", "trucks": "truck", "lorry": "truck",
+    "boat": "boat", "boats": "boat", "ferry": "boat",
+}
+
+
+def vehicles(norm_label: str) -> frozenset[str]:
+    """The vehicles a normalised label names (:data:`VEHICLE_WORDS`)."""
+    return frozenset(VEHICLE_WORDS[w] for w in norm_label.split() if w in VEHICLE_WORDS)
+
+
+def other_vehicles(text_norm: list[str], map_norm: list[str],
+                   map_vehicles: dict[str, np.ndarray] | None = None) -> np.ndarray:
+    """``(n, m)`` bool: the text label names a vehicle, the map label names others only.
+
+    Such a pair is never a match ("car park" against "bike rack"): the text says which
+    vehicle, the map says it is for another one. ``map_vehicles`` (from
+    :func:`vehicle_columns` of ``map_norm``) saves reading the map labels again.
+    """
+    out = np.zeros((len(text_norm), len(map_norm)), bool)
+    text_v = [vehicles(t) for t in text_norm]
+    if not any(text_v):
+        return out
+    by_vehicle = vehicle_columns(map_norm) if map_vehicles is None else map_vehicles
+    if not by_vehicle:
+        return out
+    named = np.logical_or.reduce(list(by_vehicle.values()))
+    for i, tv in enumerate(text_v):
+        if tv:
+            same = [by_vehicle[v] for v in tv if v in by_vehicle]
+            out[i] = named & ~np.logical_or.reduce(same) if same else named
+    return out
+
+
+def vehicle_columns(map_norm: list[str]) -> dict[str, np.ndarray]:
+    """Per vehicle, which normalised map labels name it (bool over ``map_norm``)."""
+    out: dict[str, np.ndarray] = {}
+    for j, m in enumerate(map_norm):
+        for v in vehicles(m):
+            out.setdefault(v, np.zeros(len(map_norm), bool))[j] = True
+    return out
+
 
 class Similarity:
     """Label similarity with a per-city vector cache (only unseen labels are embedded).
@@ -44,6 +98,7 @@ class Similarity:
         if self._map_labels is not None:
             self._map_matrix = vectors.vectors(self._map_labels)
             self._map_norm = [normalize_label(s) for s in self._map_labels]
+            self._map_vehicles = vehicle_columns(self._map_norm)
 
     #: A near-miss spelling of a name counts from this character ratio on (one letter
     #: wrong, missing or doubled in a word of five or more).
@@ -153,8 +208,10 @@ class Similarity:
         if not own:
             semantic = self.vectors.semantic_similarity(text_labels, map_labels)
             right_norm = [normalize_label(s) for s in map_labels]
-            return combine_similarity(
+            out = combine_similarity(
                 semantic, lexical_similarity_normalized(text_norm, right_norm))
+            out[other_vehicles(text_norm, right_norm)] = 0.0
+            return out
         # (map @ text.T).T: the same dot products, BLAS running faster with the long side
         # as rows than with a transposed view on the right.
         semantic = np.ascontiguousarray(
@@ -182,5 +239,6 @@ class Similarity:
             if cols is not None:
                 lexical[i, cols] = 0.0
         out = combine_similarity(semantic, lexical)
+        out[other_vehicles(text_norm, right_norm, self._map_vehicles)] = 0.0
         forgiven = self._forgiven(text_norm)
         return out if forgiven is None else np.maximum(out, forgiven)

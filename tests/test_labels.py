@@ -270,3 +270,22 @@ def test_a_term_is_a_name_only_where_no_object_calls_it_its_kind():
     flags = dict(zip(city.terms, city.term_is_name.tolist(), strict=True))
     # "Parking" names one car park and is another's kind word: it stays a kind word
     assert flags == {"Deliberi": True, "Parking": False, "restaurant": False}
+
+
+def test_a_label_naming_a_vehicle_never_matches_a_kind_for_another(vecs):
+    from gotpr.labels.similarity import other_vehicles, vehicles
+
+    assert vehicles("bike rack") == {"bicycle"} and vehicles("car park") == {"car"}
+    assert vehicles("parking") == frozenset()
+    terms = ["bicycle parking", "car park", "tram stop", "bus stop", "parking garage"]
+    text = ["car park", "bus stop", "parking", "bike and car parking"]
+    own = Similarity(vecs, terms)(text, terms)
+    other = Similarity(vecs)(text, terms)  # no city labels: the same rule
+    np.testing.assert_allclose(own, other, atol=1e-5)
+    assert own[0, 0] == 0.0 and own[1, 2] == 0.0  # car park / bicycle, bus / tram stop
+    assert own[0, 1] == 1.0 and own[1, 3] == 1.0
+    # no vehicle named, or one of them the same: left to the model and the spelling
+    assert own[2, 0] > 0.5 and own[0, 4] > 0.5
+    assert own[3, 0] > 0.5 and own[3, 1] > 0.5
+    mask = other_vehicles(["car park"], ["bike rack", "car wash", "parking"])
+    assert mask.tolist() == [[True, False, False]]

@@ -37,8 +37,10 @@ from gotpr.scene.vocabulary import (
     CYCLEWAY,
     DENOMINATION,
     EVERYDAY,
+    GENERATOR,
     PARKING,
     PAVED,
+    POWER_MORE,
     POWER_WORDS,
     RELIGION,
     SPORT_PLACE,
@@ -150,6 +152,11 @@ def element_terms(tags: dict) -> list[tuple[str, str]]:
                 add(word, "detail")
         elif value != "yes":
             add(_words(value), "class")
+            for word in POWER_MORE.get(value, ()):
+                add(word, "detail")
+    if tags.get("power") == "generator":
+        for word in GENERATOR.get(tags.get("generator:source", ""), ()):
+            add(word, "detail")
     for value in _values(tags.get("wetland", "")):
         for word in WETLAND.get(value, ()):
             add(word, "detail")
@@ -187,13 +194,12 @@ def element_terms(tags: dict) -> list[tuple[str, str]]:
         if tags.get("crossing") == "traffic_signals":
             add("pedestrian lights", "detail")
     if highway in ("footway", "path", "cycleway") and tags.get("tunnel", "no") != "no":
-        for word in ("underpass", "pedestrian tunnel"):
+        for word in ("underpass", "pedestrian tunnel", "underground walkway"):
             add(word, "detail")
     # One carriageway of a divided road, mapped one-way: "the dual carriageway".
     if highway in _DUAL and (tags.get("oneway") in ("yes", "-1")
                              or tags.get("dual_carriageway") == "yes"):
         add("dual carriageway", "detail")
-        add("divided road", "detail")
     # A way raised on an embankment or a dyke: "the path on top of the dam".
     if tags.get("embankment", "no") != "no":
         for word in ("embankment", "dam"):
@@ -209,6 +215,7 @@ def element_terms(tags: dict) -> list[tuple[str, str]]:
     if tags.get("highway") == "service" and tags.get("service") == "alley":
         add("alley", "detail")
         add("lane", "detail")
+        add("laneway", "detail")
     if highway == "service" and tags.get("service") == "driveway":
         add("private drive", "detail")
     # A stop: who stops there, its shelter and its bench ("the bus shelter").

@@ -394,6 +394,13 @@ POWER_WORDS = {"line": ("power line", "power lines"), "minor_line": ("power line
                "cable": ("power line",), "tower": ("pylon", "power pole"),
                "pole": ("power pole",), "substation": ("substation",),
                "transformer": ("transformer",)}
+#: Power values whose own words people rarely use (their label stays the value).
+POWER_MORE = {"cable_distribution_cabinet": ("utility box", "street cabinet"),
+              "sub_station": ("substation",), "plant": ("power station", "power plant"),
+              "generator": ("generator",), "switch": ("switchgear",)}
+#: What a generator is, by its source ("a wind turbine", "solar panels").
+GENERATOR = {"wind": ("wind turbine", "windmill"), "solar": ("solar panels", "solar panel"),
+             "hydro": ("hydro power station",), "biogas": ("biogas plant",)}
 WETLAND = {"reedbed": ("reeds", "reed bed"), "marsh": ("marsh",), "swamp": ("swamp",),
            "bog": ("bog",), "saltmarsh": ("salt marsh",), "wet_meadow": ("wet meadow",)}
 #: What a way is called beside its surface ("gravel path", "grass track").

@@ -75,7 +75,9 @@ def test_storeys_of_real_buildings(extracts):
     tall = _tagged(extracts, "helsinki.osm.pbf",
                    lambda t: t.get("building") and t.get("building:levels") == "8")
     for tags in tall:
-        assert {"8-storey building", "eight-storey building", "high-rise"} <= _terms(tags)
+        assert {"8-storey", "eight-storey", "high-rise"} <= _terms(tags)
+        assert not {"building", "8-storey building"} & _terms(tags) - _terms(
+            {k: v for k, v in tags.items() if k != "building:levels"})
     low = _tagged(extracts, "helsinki.osm.pbf",
                   lambda t: t.get("building") and t.get("building:levels") == "2")
     assert all("high-rise" not in _terms(t) for t in low)

@@ -244,12 +244,14 @@ def element_terms(tags: dict) -> list[tuple[str, str]]:
     # Every office is an office ("the insurance office" and "an office").
     if tags.get("office"):
         add("office", "detail")
-    # How tall a building is: "a ten-storey office block", "a 3-storey house".
+    # How tall a building is: "a ten-storey office block", "a 3-storey house". The storeys
+    # alone, so that a house is no "building" by its height (the text's own noun meets
+    # the building's other words).
     levels = _levels(tags.get("building:levels", "")) if tags.get("building") else None
     if levels:
-        add(f"{levels}-storey building", "detail")
         if levels <= len(STOREYS):
-            add(f"{STOREYS[levels - 1]}-storey building", "detail")
+            add(f"{STOREYS[levels - 1]}-storey", "detail")
+        add(f"{levels}-storey", "detail")
         if levels >= 8:
             add("high-rise", "detail")
             add("tower block", "detail")

@@ -395,7 +395,7 @@ POWER_WORDS = {"line": ("power line", "power lines"), "minor_line": ("power line
                "pole": ("power pole",), "substation": ("substation",),
                "transformer": ("transformer",)}
 #: Power values whose own words people rarely use (their label stays the value).
-POWER_MORE = {"cable_distribution_cabinet": ("utility box", "street cabinet"),
+POWER_MORE = {"cable_distribution_cabinet": ("utility box",),
               "sub_station": ("substation",), "plant": ("power station", "power plant"),
               "generator": ("generator",), "switch": ("switchgear",)}
 #: What a generator is, by its source ("a wind turbine", "solar panels").

@@ -80,7 +80,7 @@ def test_storeys_of_real_buildings(extracts):
             {k: v for k, v in tags.items() if k != "building:levels"})
     low = _tagged(extracts, "helsinki.osm.pbf",
                   lambda t: t.get("building") and t.get("building:levels") == "2")
-    assert all("high-rise" not in _terms(t) for t in low)
+    assert all(not any("storey" in w or w == "high-rise" for w in _terms(t)) for t in low)
     # a storey count on something that is no building says nothing
     assert not any("storey" in w for w in _terms({"amenity": "cafe", "building:levels": "3"}))
     assert not any("storey" in w for w in _terms({"building": "yes", "building:levels": "x"}))

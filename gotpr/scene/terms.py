@@ -244,11 +244,13 @@ def element_terms(tags: dict) -> list[tuple[str, str]]:
     # Every office is an office ("the insurance office" and "an office").
     if tags.get("office"):
         add("office", "detail")
-    # How tall a building is: "a ten-storey office block", "a 3-storey house". The storeys
-    # alone, so that a house is no "building" by its height (the text's own noun meets
-    # the building's other words).
+    # How tall a building is: "a ten-storey office block", "a three-storey house". The
+    # storeys alone, so that a house is no "building" by its height (the text's own noun
+    # meets the building's other words); from three up, where the height is what sets a
+    # building apart (one or two storeys are most houses, and each word lengthens the
+    # cell's descriptor document).
     levels = _levels(tags.get("building:levels", "")) if tags.get("building") else None
-    if levels:
+    if levels and levels >= 3:
         if levels <= len(STOREYS):
             add(f"{STOREYS[levels - 1]}-storey", "detail")
         add(f"{levels}-storey", "detail")

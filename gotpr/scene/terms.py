@@ -191,8 +191,6 @@ def element_terms(tags: dict) -> list[tuple[str, str]]:
         if "zebra" in (tags.get("crossing"), tags.get("crossing_ref")) or tags.get(
                 "crossing") in ("marked", "uncontrolled"):
             add("zebra crossing", "detail")
-        if tags.get("crossing") == "traffic_signals":
-            add("pedestrian lights", "detail")
     if highway in ("footway", "path", "cycleway") and tags.get("tunnel", "no") != "no":
         for word in ("underpass", "pedestrian tunnel", "underground walkway"):
             add(word, "detail")

@@ -1,0 +1,324 @@
+"""The parser on short probe descriptions, typed in a hurry and written with care: the
+objects, relations to the speaker and distances each must give (real spaCy model).
+
+Each case lists what the parse must hold (``objects``: labels that are nodes; ``rel``:
+``(label, relation)`` edges to the observer, a diagonal given as its two axes; ``dist``:
+metres per label) and what it must not (``absent``: labels that are no node)."""
+
+from __future__ import annotations
+
+import pytest
+
+from gotpr.scene.graph import OBSERVER_LABEL
+from gotpr.text.parse import NameVocabulary, load_nlp, parse_description
+
+
+@pytest.fixture(scope="module")
+def nlp():
+    return load_nlp()
+
+
+@pytest.fixture(scope="module")
+def names():
+    from gotpr.retrieval.vocabulary import english_words
+
+    return NameVocabulary(
+        ["Hakaniemen torikatu", "Hakaniemi", "Mitterweg", "Robinson Park",
+         "Avinguda de Tarragona", "Carrer Esteve Dolsa Pujol", "Hauptstrasse",
+         "Bahnhofstrasse", "Lidl", "Kingsway", "St. Mary's Church"],
+        common=["bus stop", "restaurant", "car park", "pharmacy", "street", "church",
+                "bridge", "parking", "school", "supermarket", "building", "house", "cafe",
+                "bank", "bakery", "post office", "station", "hotel", "playground",
+                "fountain", "bench", "traffic lights", "crossing", "tram stop",
+                "petrol station", "park", "road", "river", "kiosk", "library", "museum",
+                "hospital", "pub", "shop"],
+        english=english_words())
+
+
+def _axes(relation: str) -> tuple[str, ...]:
+    for ns in ("north", "south"):
+        for ew in ("east", "west"):
+            if relation == ns + ew:
+                return ns, ew
+    return (relation,)
+
+
+def check(graph, objects=(), rel=(), dist=None, absent=(), not_rel=()):
+    labels = [lab.casefold() for lab in graph.labels]
+    for lab in objects:
+        assert lab.casefold() in labels, (lab, graph.labels)
+    for lab in absent:
+        assert lab.casefold() not in labels, (lab, graph.labels)
+    edges = {(graph.labels[s].casefold(), r) for s, d, r in graph.edges if d == graph.observer}
+    edges |= {(graph.labels[d].casefold(), r) for s, d, r in graph.edges
+              if s == graph.observer and r == "near"}
+    for lab, relation in rel:
+        for axis in _axes(relation):
+            assert (lab.casefold(), axis) in edges, (lab, axis, sorted(edges))
+    for lab, relation in not_rel:
+        assert (lab.casefold(), relation) not in edges, (lab, relation, sorted(edges))
+    for lab, metres in (dist or {}).items():
+        node = labels.index(lab.casefold())
+        assert graph.distances.get(node) == pytest.approx(metres), (lab, graph.distances)
+
+
+# --- from the fresh set's diagnosis ------------------------------------------------------
+
+COLON_AND_ACCESS = [
+    ("The nearest things are 50 m or more to the south-east: Hakaniemen torikatu, closed "
+     "to cars, with the Hakaniemi bus stop and its shelter, a tree, and a low one-storey "
+     "building to the south.",
+     dict(objects=["Hakaniemen torikatu", "Hakaniemi bus stop", "tree"], absent=["cars"],
+          rel=[("Hakaniemen torikatu", "southeast"), ("Hakaniemi bus stop", "southeast"),
+               ("tree", "southeast"), ("low one-storey building", "south")],
+          not_rel=[("low one-storey building", "east")],
+          dist={"Hakaniemi bus stop": 50.0, "tree": 50.0})),
+    ("To the north: a bakery, a bank and a school.",
+     dict(rel=[("bakery", "north"), ("bank", "north"), ("school", "north")])),
+    ("the road is closed for traffic, a cafe north of me",
+     dict(objects=["road", "cafe"], absent=["traffic"], rel=[("cafe", "north")])),
+]
+
+
+FRONTED = [
+    ("The B3 dual carriageway is 25-35 m north of me, and beyond it to the north-west, "
+     "about 55 m off, is Robinson Park.",
+     dict(rel=[("B3 dual carriageway", "north"), ("Robinson Park", "northwest")],
+          not_rel=[("B3 dual carriageway", "west")],
+          dist={"B3 dual carriageway": 35.0, "Robinson Park": 55.0})),
+    ("South of me, a bakery.", dict(rel=[("bakery", "south")])),
+    ("behind me to the south, a bank to the east",
+     dict(rel=[("bank", "east")], not_rel=[("bank", "south")])),
+]
+
+
+WORDS = [
+    ("houses area, side st rite w of me n a one way st sw",
+     dict(objects=["one-way street"], absent=["way street"],
+          rel=[("one-way street", "southwest")])),
+    ("on c/ esteve dolsa pujol, av de tarragona (cg-1) ~45m n, woods s abt 45m",
+     dict(absent=["cg-1"], rel=[("Avinguda de Tarragona", "north")],
+          dist={"Avinguda de Tarragona": 45.0, "woods": 45.0})),
+    ("A row of trees and a cycle path are a few metres to the south-east, there are woods "
+     "on both sides",
+     dict(objects=["row of trees", "woods"], absent=["row", "trees", "sides"],
+          rel=[("row of trees", "southeast"), ("woods", "near")])),
+    ("The main road is 20-25 m west with bus stops on both sides and a supermarket across "
+     "it about 30 m west",
+     dict(absent=["sides"], rel=[("main road", "west"), ("supermarket", "west")],
+          dist={"main road": 25.0, "supermarket": 30.0})),
+]
+
+
+STAND_INS = [
+    ("Between big buildings: one just north of me, an eight-storey one to the north-west "
+     "and a ten-storey office block about 50 m north-east.",
+     dict(objects=["building", "eight-storey building"], absent=["eight-storey"],
+          rel=[("building", "north"), ("eight-storey building", "northwest")])),
+    ("Small streets all around: one about 20 m south-south-west, others about 40 m north, "
+     "east and south.",
+     dict(objects=["street", "streets"], absent=["others"],
+          rel=[("street", "south"), ("streets", "north"), ("streets", "east")],
+          dist={"street": 20.0})),
+    ("Two hairdressers, one south and one east",
+     dict(rel=[("hairdresser", "south"), ("hairdresser", "east")])),
+    ("no one is here, a cafe is one of the shops north of me",
+     dict(absent=["one", "shop"])),
+    ("some 3 or 4 m north, a bench", dict(rel=[("bench", "north")], dist={"bench": 4.0})),
+]
+
+
+# --- typed in a hurry on a phone ------------------------------------------------------
+
+HURRIED = [
+    ("im outside the chruch, pharmcy opp",
+     dict(objects=["church", "pharmacy"], absent=["pharmacy opposite"],
+          rel=[("church", "near"), ("pharmacy", "near")])),
+    ("resturant abt 30m n, parkin behind me",
+     dict(rel=[("restaurant", "north"), ("parking", "near")], dist={"restaurant": 30.0})),
+    ("walking thru the park, playground 50mtrs s",
+     dict(rel=[("park", "near"), ("playground", "south")], not_rel=[("park", "south")],
+          dist={"playground": 50.0})),
+    ("kitty-corner from the post office, atm right outside",
+     dict(objects=["post office", "ATM"], absent=["kitty-corner"],
+          rel=[("post office", "near"), ("ATM", "near")])),
+    ("right outside a kiosk, tram stop behind me",
+     dict(objects=["tram stop"], absent=["tram"], rel=[("kiosk", "near"),
+                                                         ("tram stop", "near")])),
+    ("on my left a supermarket, on my right a school",
+     dict(rel=[("supermarket", "near"), ("school", "near")])),
+    ("cafe on my right, church on my left, park ahead",
+     dict(rel=[("cafe", "near"), ("church", "near"), ("park", "near")])),
+    ("nr the bridge, river n, pub ~15 m sw",
+     dict(rel=[("bridge", "near"), ("river", "north"), ("pub", "southwest")],
+          dist={"pub": 15.0})),
+    ("by the rd, petrol station 100m e",
+     dict(rel=[("road", "near"), ("petrol station", "east")], dist={"petrol station": 100.0})),
+    ("on hauptstrasse, lidl abt 40m w",
+     dict(objects=["Hauptstrasse", "Lidl"], rel=[("Hauptstrasse", "near"), ("Lidl", "west")],
+          dist={"Lidl": 40.0})),
+    ("at the corner of hauptstrasse and bahnhofstrasse, bank ne",
+     dict(rel=[("Hauptstrasse", "near"), ("Bahnhofstrasse", "near"), ("bank", "northeast")])),
+    ("church 30 e, school 50 n",
+     dict(rel=[("church", "east"), ("school", "north")],
+          dist={"church": 30.0, "school": 50.0})),
+    ("cafe approx 20 mtrs to the north west",
+     dict(rel=[("cafe", "northwest")], dist={"cafe": 20.0})),
+    ("across from a pharmacy, bus stop 2 the south",
+     dict(rel=[("pharmacy", "near"), ("bus stop", "south")])),
+    ("outside the libary nxt to a bike rack",
+     dict(objects=["library", "bike rack"], rel=[("library", "near"), ("bike rack", "near")])),
+    ("at the traffic lights, crossing right in front of me",
+     dict(objects=["crossing"], rel=[("traffic lights", "near"), ("crossing", "near")])),
+    ("behind the museum, car park ~60m ne",
+     dict(rel=[("museum", "near"), ("car park", "northeast")], dist={"car park": 60.0})),
+    ("the supermarket is 2 blocks n, school 1 block e",
+     dict(rel=[("supermarket", "north"), ("school", "east")],
+          dist={"supermarket": 200.0, "school": 100.0})),
+    ("hotel abt 3 mins walk w", dict(rel=[("hotel", "west")], dist={"hotel": 240.0})),
+    ("nr the hospital, parking lot ~30m sw, pharmacy accross the rd",
+     dict(rel=[("hospital", "near"), ("parking lot", "southwest"), ("pharmacy", "near")],
+          dist={"parking lot": 30.0})),
+    ("there r shops all around, bank ne abt 20m",
+     dict(objects=["shops"], absent=["r shops"], rel=[("shops", "near"),
+                                                        ("bank", "northeast")],
+          dist={"bank": 20.0})),
+    ("shop on the corner, pub next door", dict(rel=[("shop", "near"), ("pub", "near")])),
+    ("under the power lines, a track ~14m s",
+     dict(rel=[("power lines", "near"), ("track", "south")],
+          not_rel=[("power lines", "south")], dist={"track": 14.0})),
+    ("a road under construction is north of me, a bench under a tree",
+     dict(objects=["road", "bench", "tree"], absent=["construction"],
+          rel=[("road", "north")])),
+    ("A through road runs about 30 m north-west",
+     dict(rel=[("road", "northwest")], not_rel=[("road", "near")])),
+    ("cafe n, bakery n of the cafe, bank e of the bakery",
+     dict(rel=[("cafe", "north")], not_rel=[("bakery", "north"), ("bank", "east")])),
+    ("bw the bank and the pub, bus stop 20m n",
+     dict(rel=[("bank", "near"), ("pub", "near"), ("bus stop", "north")],
+          not_rel=[("pub", "north")], dist={"bus stop": 20.0})),
+    ("parrking lot behind me, resturantt ~40 m e",
+     dict(objects=["parking lot", "restaurant"], rel=[("parking lot", "near"),
+                                                      ("restaurant", "east")])),
+    ("just passed the petrol station, bridge ahead",
+     dict(rel=[("petrol station", "near"), ("bridge", "near")])),
+    ("st marys church ~50m ne, lidl across the st",
+     dict(objects=["St. Mary's Church", "Lidl"], rel=[("St. Mary's Church", "northeast"),
+                                                      ("Lidl", "near")])),
+    ("ped crossing right outside, traffic lights ~10m w",
+     dict(rel=[("pedestrian crossing", "near"), ("traffic lights", "west")])),
+    ("im in a car park behind the supermarket, its to my south",
+     dict(rel=[("car park", "near"), ("supermarket", "south")])),
+    ("church ~30 n of me", dict(rel=[("church", "north")], dist={"church": 30.0})),
+    ("2 bus stops, 1 n 1 s", dict(rel=[("bus stops", "north"), ("bus stops", "south")],
+                                  dist={})),
+    ("theres a big roundabout just n of me with a petrol stn on it",
+     dict(rel=[("roundabout", "north")], dist={"roundabout": 12.0})),
+    ("pharmacy 20ish m e", dict(objects=["pharmacy"], rel=[("pharmacy", "east")],
+                                dist={"pharmacy": 20.0})),
+    ("bus stop 10-15 m sw", dict(rel=[("bus stop", "southwest")], dist={"bus stop": 15.0})),
+    ("church is like 2 blocks e", dict(rel=[("church", "east")], dist={"church": 200.0})),
+    ("im at the cnr of main st and 2nd ave",
+     dict(objects=["main street", "2nd avenue"], rel=[("main street", "near"),
+                                                      ("2nd avenue", "near")])),
+    ("nxt 2 the bank, cafe opp", dict(rel=[("bank", "near"), ("cafe", "near")])),
+    ("in frnt of the museum, fountain s",
+     dict(rel=[("museum", "near"), ("fountain", "south")])),
+    ("behind me theres a park", dict(rel=[("park", "near")])),
+    ("a big church just n, small park behind it",
+     dict(rel=[("church", "north")], not_rel=[("park", "near")], dist={"church": 12.0})),
+]
+
+# --- written with care -------------------------------------------------------------------
+
+CAREFUL = [
+    ("The nearest landmark is St. Mary's Church, roughly 50 m to the south-west; beyond it, "
+     "perhaps 100 m away, is the river.",
+     dict(rel=[("St. Mary's Church", "southwest")], dist={"St. Mary's Church": 50.0})),
+    ("There is a bakery directly north of me, a pharmacy to the east, and a bus stop - with "
+     "a shelter - some 20 m south.",
+     dict(rel=[("bakery", "north"), ("pharmacy", "east"), ("bus stop", "south")],
+          dist={"bus stop": 20.0})),
+    ("I'm on Kingsway, between the post office (to the west) and a bank (to the east).",
+     dict(rel=[("Kingsway", "near"), ("post office", "west"), ("bank", "east")],
+          not_rel=[("bank", "west")])),
+    ("To my left is a school, to my right a hospital, and straight ahead a car park.",
+     dict(rel=[("school", "near"), ("hospital", "near"), ("car park", "near")])),
+    ("Opposite me, on the other side of the river, there is a museum; behind me is a hotel.",
+     dict(rel=[("hotel", "near")])),
+    ("Between the two school buildings, one right west of me and the other about 40 m east.",
+     dict(rel=[("school building", "east")])),
+    ("I am standing at the entrance of a small park; to my north there is a playground.",
+     dict(rel=[("playground", "north")])),
+    ("Roughly 25 metres to my south-east there's a playground, and just beyond it a school.",
+     dict(rel=[("playground", "southeast")], not_rel=[("school", "south")],
+          dist={"playground": 25.0})),
+    ("Across the street from the hospital is a pharmacy.", dict(objects=["pharmacy"])),
+    ("There's a kiosk about twenty metres to the north.",
+     dict(rel=[("kiosk", "north")], dist={"kiosk": 20.0})),
+    ("I'm on Fifth Street, a bank north of me.",
+     dict(objects=["Fifth Street"], rel=[("Fifth Street", "near"), ("bank", "north")])),
+    ("The second house on the left is mine.", dict(objects=["house"], absent=["second house"])),
+    ("I can see a church to the north and a school to the south.",
+     dict(rel=[("church", "north"), ("school", "south")])),
+    ("On a farm track right under the power line.",
+     dict(rel=[("farm track", "near"), ("power line", "near")])),
+]
+
+
+@pytest.mark.parametrize(("text", "want"), HURRIED + CAREFUL)
+def test_probe(nlp, names, text, want):
+    check(parse_description(text, nlp, names=names).graph, **want)
+
+
+def test_two_of_a_kind_each_placed(nlp):
+    g = parse_description("Two cafes are nearby: one about 15 m north, the other roughly "
+                          "30 m west.", nlp).graph
+    cafes = [k for k, lab in enumerate(g.labels) if lab == "cafe"]
+    assert len(cafes) == 2
+    assert {(g.distances[k], r) for s, d, r in g.edges for k in cafes if s == k} == {
+        (15.0, "north"), (30.0, "west")}
+
+
+def test_beyond_it_places_the_next_object(nlp):
+    g = parse_description("Roughly 25 metres to my south-east there's a playground, and just "
+                          "beyond it a school.", nlp).graph
+    lab = g.labels
+    assert (lab.index("school"), lab.index("playground"), "near") in g.edges
+
+
+def test_a_count_is_no_distance(nlp):
+    assert not parse_description("2 bus stops, 1 n 1 s", nlp).graph.distances
+
+
+def test_side_is_no_degree(nlp):
+    g = parse_description("cafe on my right, church on my left", nlp).graph
+    assert not g.distances
+
+
+@pytest.mark.parametrize(("text", "want"), COLON_AND_ACCESS + FRONTED + WORDS + STAND_INS)
+def test_colon_list_and_access(nlp, names, text, want):
+    check(parse_description(text, nlp, names=names).graph, **want)
+
+
+def test_another_stretch_is_a_new_object(nlp, names):
+    g = parse_description("Standing on Mitterweg, houses around me. Another stretch of "
+                          "Mitterweg is some 50 m to the south-west.", nlp, names=names).graph
+    ways = [k for k, lab in enumerate(g.labels) if lab == "Mitterweg"]
+    assert len(ways) == 2
+    near, other = ways
+    assert (g.observer, near, "near") in g.edges and near not in g.distances
+    assert (other, g.observer, "south") in g.edges and g.distances[other] == 50.0
+
+
+def test_it_is_no_plural(nlp, names):
+    g = parse_description("The main road is 20 m west with bus stops on both sides and a "
+                          "supermarket across it", nlp, names=names).graph
+    lab = g.labels
+    near = {(lab[s], lab[d]) for s, d, r in g.edges if r == "near"}
+    assert ("supermarket", "main road") in near and ("supermarket", "bus stops") not in near
+
+
+def test_observer_label_is_the_speaker(nlp):
+    g = parse_description("To the north: a bakery.", nlp).graph
+    assert g.labels[g.observer] == OBSERVER_LABEL

@@ -83,7 +83,7 @@ _SHORTHAND: dict[str, str] = {
     # the speaker
     "im": "I'm", "i": "I", "i'm": "I'm", "ive": "I've", "i've": "I've", "theres": "there's",
     "thers": "there's", "u": "you", "ur": "your", "pls": "please", "plz": "please",
-    "thx": "thanks",
+    "thx": "thanks", "atm": "ATM", "atms": "ATMs", "bw": "between",
 }
 #: Expanded in lower case only (capitalised they are names or name parts).
 _LOWER_ONLY = {"sq", "pk", "ave", "av", "rd", "rds", "blvd", "ln", "sts", "ctr", "uni",
@@ -161,6 +161,16 @@ _PRE = (
     # "a row of flagpoles": the flagpoles ("row of trees" is a thing of its own on maps)
     (re.compile(r"(?i)\b(?:(a|the)\s+)?row\s+of\s+(?!trees?\b)(?=[a-z])"),
      lambda m: "" if m.group(1) is None else ("some " if m.group(1).lower() == "a" else "the ")),
+    # "kitty-corner from the bank": diagonally across the street from it
+    (re.compile(r"(?i)\b(?:kitty|catty|cater)[- ]?corner(?:ed)?(?=\s+(?:from|to|of)\b)\s+\w+"),
+     "diagonally across from"),
+    (re.compile(r"(?i)\b(?:kitty|catty|cater)[- ]?corner(?:ed)?\b"),
+     "diagonally across the street"),
+    # "20ish m", "20-ish": about 20
+    (re.compile(r"(?i)\b(\d+)\s*-?ish\b"), r"about \1"),
+    # "a one way st": a one-way street ("one" is no count of ways)
+    (re.compile(r"(?i)\bone\s+way(?=\s+(?:st|street|rd|road|lane|ln|system|traffic|"
+                r"streets|roads)\b)"), "one-way"),
     # "20m", "20mtrs", "1.5km", "20-30m": number and unit apart
     (re.compile(r"(?i)\b(\d+(?:[.,]\d+)?(?:\s*-\s*\d+(?:[.,]\d+)?)?)"
                 r"(m|km|ft|yds?|mtrs?|mts|metres?|meters?|mins?)\b"), r"\1 \2"),
@@ -191,6 +201,14 @@ def _name_words(text: str) -> list[tuple[str, str]]:
         if folded:
             out.append((m.group(), folded))
     return out
+
+
+_DOUBLED = re.compile(r"(.)\1+")
+
+
+def _undouble(word: str) -> str:
+    """``word`` with each run of one letter made single ("parrking" -> "parking")."""
+    return _DOUBLED.sub(r"\1", word)
 
 
 @functools.lru_cache(maxsize=65536)
@@ -258,6 +276,10 @@ class NameVocabulary:
         for term in common:
             kinds.update(w for _, w in _name_words(str(term)) if len(w) >= 5 and w.isalpha())
         self._kind_list = sorted(kinds)
+        #: The kind words of 4 letters or more, and the same with doubled letters single.
+        self._kind_short = sorted({w for term in common for _, w in _name_words(str(term))
+                                   if len(w) >= 4 and w.isalpha()})
+        self._kind_single = [_undouble(w) for w in self._kind_short]
         nouns = set()
         for term in common:
             nouns.update(w for _, w in _name_words(str(term)) if len(w) >= 3 and w.isalpha())
@@ -351,10 +373,21 @@ class NameVocabulary:
 
             dist = process.cdist(probe, self._kind_list, scorer=DamerauLevenshtein.distance,
                                  score_cutoff=1, dtype=np.int32)
+            # a key held down ("resturantt", "parrking"): one edit once doubled letters
+            # are single on both sides
+            single = process.cdist([_undouble(w) for w in probe], self._kind_single,
+                                   scorer=DamerauLevenshtein.distance, score_cutoff=1,
+                                   dtype=np.int32)
             for k, w in enumerate(probe):
-                hits = np.flatnonzero(dist[k] <= 1)
+                hits, pool = np.flatnonzero(dist[k] <= 1), self._kind_list
+                if not len(hits) and _undouble(w) != w:
+                    # the same word once doubled letters are single ("caffe"), or one
+                    # edit more in a long word ("resturantt")
+                    hits, pool = np.flatnonzero(single[k] == 0), self._kind_short
+                    if not len(hits) and len(w) >= 8:
+                        hits = np.flatnonzero(single[k] <= 1)
                 if len(hits) == 1:
-                    self._kind_fixed[w] = self._kind_list[int(hits[0])]
+                    self._kind_fixed[w] = pool[int(hits[0])]
         return {w: self._kind_fixed[w] for w in words if self._kind_fixed.get(w)}
 
     def _inflected(self, word: str) -> bool:
@@ -375,6 +408,8 @@ class NameVocabulary:
         options = []
         for w in folded:
             alt = [w, *_NAME_ABBREV.get(w, ())]
+            if len(folded) > 1 and len(w) > 3 and w.endswith("s") and not w.endswith("ss"):
+                alt.append(w[:-1])  # "st marys church": a possessive typed without "'"
             if w.endswith("str") and len(w) > 5:
                 alt.append(w + "asse")  # "gutenbergstr"
             options.append(alt)
@@ -416,7 +451,7 @@ def normalise(text: str, names: NameVocabulary | None = None) -> Normalised:
     if names is not None and len(names):
         _mark_names(toks, names)
     toks = _join_lists(_expand(toks))
-    toks = _restore_breaks(_unwrap_asides(_fill_another(_around_me(toks))))
+    toks = _restore_breaks(_unwrap_asides(_fill_another(_around_me(_bare_ends(toks)))))
     if names is not None:
         _mark_plural_kinds(toks, names.plural_kinds)
         _mark_odd_kinds(toks, names.odd_kinds)
@@ -675,6 +710,50 @@ def _around_me(toks: list[_Tok]) -> list[_Tok]:
     return out
 
 
+#: Relation words that need a ground, typed without one at the end of a phrase
+#: ("pharmacy opp", "tram stop behind"): the ground is the speaker.
+_NEEDS_GROUND = {"opposite": "me", "behind": "me", "beside": "me", "across": "from me"}
+#: Words before a bare number that make it no distance ("bus 42 north", "no 10").
+_NUMBERED = {"no", "number", "nr", "bus", "route", "tram", "line", "platform", "gate", "exit",
+             "house", "door", "road", "highway", "hwy", "a", "the", "#", "and", "or", "to"}
+
+
+def _bare_ends(toks: list[_Tok]) -> list[_Tok]:
+    """Grounds and units the typist left out: a relation word ending its phrase ("pharmacy
+    opp", "tram stop behind") is said from the speaker ("... opposite me"); a bare number
+    before a direction after an object ("church 30 e") is metres; "there r" is "there
+    are"."""
+    out: list[_Tok] = []
+    n = len(toks)
+    for i, t in enumerate(toks):
+        low = t.text.lower()
+        prev = out[-1].text.lower() if out else ""
+        nxt = toks[i + 1].text.lower() if i + 1 < n else ""
+        if low == "r" and prev in ("there", "they", "we", "you", "u") and t.text == "r":
+            out.append(_Tok("are", t.space))
+            continue
+        if low == "passed" and prev in ("just", "i", "i've", "we", "have", "") and \
+                nxt in ("the", "a", "an"):
+            out.append(_Tok("past", t.space))  # "just passed the petrol station"
+            continue
+        out.append(t)
+        if low in _NEEDS_GROUND and (nxt in _BREAKS - {"about", "like", "just", "right",
+                                                        "rite", "by", "on", "at", "in", "with",
+                                                        "w", "near", "nr", "next", "opposite",
+                                                        "opp", "across", "behind", "past",
+                                                        "further", "farther", "maybe", "i",
+                                                        "im", "there", "(", "-"}) \
+                and prev[:1].isalpha() and \
+                prev not in ("is", "are", "am", "i'm", "m", "me", "it", "here", "there"):
+            for word in _NEEDS_GROUND[low].split():
+                out.append(_Tok(word, " "))
+        elif t.text.isascii() and t.text.isdigit() and len(t.text) <= 3 and int(t.text) >= 5 \
+                and nxt in DIRECTION_WORDS \
+                and prev[:1].isalpha() and prev not in _NUMBERED and not toks[i].name:
+            out.append(_Tok("m", " "))  # "church 30 e": 30 m east
+    return out
+
+
 #: Words after "another" that show its noun was left out ("a street north and another
 #: south"): a direction or a distance.
 _AFTER_ELLIPSIS = set(DIRECTION_WORDS) | {"about", "just", "right", "further", "farther"}
@@ -736,7 +815,8 @@ def _repeated_noun(toks: list[_Tok], i: int) -> str | None:
 #: First words of a bracketed aside that says where the thing before it is: "(~12m n)",
 #: "(its se)", "(w + e just few m)".
 _ASIDE_STARTS = (set(DIRECTION_WORDS) | {"about", "just", "right", "its", "it's", "it",
-                                         "like", "roughly", "maybe", "approximately"})
+                                         "like", "roughly", "maybe", "approximately", "to",
+                                         "towards"})
 
 
 def _unwrap_asides(toks: list[_Tok]) -> list[_Tok]:
@@ -746,8 +826,18 @@ def _unwrap_asides(toks: list[_Tok]) -> list[_Tok]:
     out: list[_Tok] = []
     inside = False
     space = None  # the dropped bracket's space, for the word after it
+    skip = -1
     for i, t in enumerate(toks):
+        if i <= skip:
+            continue
         nxt = toks[i + 1].text.lower() if i + 1 < len(toks) else ""
+        code = _bracketed_code(toks, i) if t.text == "(" and out else None
+        if code is not None:
+            # "av de tarragona (cg-1) ~45m n": a road's number beside its name is the same
+            # road, not another object (which took the road's distance and direction)
+            skip = code
+            space = t.space or " "
+            continue
         if not inside and t.text == "(" and out and out[-1].text[:1].isalnum() and (
                 nxt in _ASIDE_STARTS or nxt[:1].isdigit()):
             inside = True
@@ -772,6 +862,21 @@ def _unwrap_asides(toks: list[_Tok]) -> list[_Tok]:
             t = _Tok("it's", t.space)  # "(its se)": it is south-east
         out.append(t)
     return out
+_CODE = re.compile(r"[a-z]{1,3}-?\d{1,4}[a-z]?", re.IGNORECASE)
+
+
+def _bracketed_code(toks: list[_Tok], i: int) -> int | None:
+    """The index of the ")" closing a road number in brackets at ``i`` ("(cg-1)", "(B3)",
+    "(A 23)") right after a word, or None."""
+    if i == 0 or not toks[i - 1].text[:1].isalnum():
+        return None
+    for j in range(i + 1, min(i + 5, len(toks))):
+        if toks[j].text == ")":
+            inner = "".join(t.text for t in toks[i + 1:j])
+            return j if _CODE.fullmatch(inner) and not inner[:1].isdigit() else None
+    return None
+
+
 #: Sentence openers after which "there is" is the same clause ("Opposite the church
 #: there is a bakery", "To my north there's a gate").
 _PLACE_OPENERS = (set(NEAR_BY_FIRST) | set(DIRECTION_PREPS) | set(DIRECTION_WORDS)

@@ -87,9 +87,90 @@ def find_units(doc, low: list[str], consumed: list[bool]) -> list[Unit]:
         if low[t.i] in OBSERVER_PRONOUNS and (t.pos_ == "PRON" or low[t.i] in OBJECT_ME):
             units.append(Unit("obs", t.i, t.i + 1, t.i))
         elif low[t.i] in REF_WORDS and (t.pos_ == "PRON" or t.tag_ == "WDT"):
-            units.append(Unit("ref", t.i, t.i + 1, t.i))
+            units.append(Unit("ref", t.i, t.i + 1, t.i, label=low[t.i]))
     units.sort(key=lambda u: u.start)
-    return units
+    return _stand_ins(doc, low, units, covered, consumed)
+
+
+#: Words before "one" that make it no stand-in for a noun ("no one", "each one").
+_NOT_STAND_IN = {"no", "any", "every", "each", "which", "some", "at", "no-"}
+#: Labels that stand for the noun said before them ("others about 40 m north").
+_OTHERS = {"others", "other ones", "the others", "rest", "the rest"}
+
+
+def _stand_ins(doc, low: list[str], units: list[Unit], covered: list[bool],
+               consumed: list[bool]) -> list[Unit]:
+    """"one" and "others" standing for the noun said before them: "Between big buildings:
+    one just north of me, an eight-storey one to the north-west" names two more buildings,
+    "Small streets all around: one about 20 m south, others about 40 m north" more
+    streets. Each is a new object with that noun (after the words that describe it: an
+    "eight-storey building"); without a common noun before, "one" is nothing."""
+    out: list[Unit] = []
+    for u in units:
+        if u.kind == "obj" and u.label.casefold() in _OTHERS:
+            head = _head_noun(out)
+            if head is not None:
+                u.label, u.fresh = _plural(head), True
+        out.append(u)
+    for t in doc:
+        other = low[t.i] == "other" and t.i > 0 and low[t.i - 1] == "the"  # "the other"
+        if not (low[t.i] in ("one", "ones") and t.pos_ in ("NUM", "NOUN", "PRON") or other) \
+                or covered[t.i] or consumed[t.i]:
+            continue
+        nxt = doc[t.i + 1] if t.i + 1 < len(doc) else None
+        if (nxt is not None and (nxt.pos_ in ("NOUN", "PROPN", "ADJ", "NUM")
+                                 and not consumed[nxt.i] or nxt.lower_ in ("of", "-"))) \
+                or (t.i > 0 and low[t.i - 1] in _NOT_STAND_IN):
+            continue
+        before = sorted((u for u in out if u.end <= t.i), key=lambda u: u.start)
+        mod = before[-1] if before and before[-1].end == t.i and before[-1].kind == "obj" \
+            else None
+        head = _head_noun([u for u in before if u is not mod])
+        if head is None:
+            continue
+        word = _plural(head) if low[t.i] == "ones" else head
+        if other:
+            mod = None
+        if mod is not None:
+            mod.label, mod.end, mod.root, mod.fresh = f"{mod.label} {word}", t.i + 1, t.i, True
+        else:
+            out.append(Unit("obj", t.i, t.i + 1, t.i, word, fresh=True))
+    out.sort(key=lambda u: u.start)
+    return out
+
+
+def _head_noun(units: list[Unit]) -> str | None:
+    """The common noun, singular, that ends the last object label of ``units``."""
+    for u in reversed(units):
+        if u.kind != "obj":
+            continue
+        words = u.label.split(" ")
+        if not words[-1].isalpha() or not words[-1].islower():
+            return None  # a name: "one" does not repeat it
+        tail = [words.pop()]
+        while words and len(tail) < 3 and words[-1].islower() and words[-1].isalpha():
+            tail.insert(0, words.pop())  # "bus stop", "office block"
+        tail[-1] = _singular(tail[-1])
+        return " ".join(tail)
+    return None
+
+
+def _singular(word: str) -> str:
+    if word.endswith("ies") and len(word) > 4:
+        return word[:-3] + "y"
+    if word.endswith(("ches", "shes", "xes", "sses")):
+        return word[:-2]
+    if word.endswith("s") and not word.endswith(("ss", "us", "is")):
+        return word[:-1]
+    return word
+
+
+def _plural(word: str) -> str:
+    if word.endswith(("s", "x", "ch", "sh")):
+        return word + "es"
+    if word.endswith("y") and word[-2:-1] not in "aeiou":
+        return word[:-1] + "ies"
+    return word + "s"
 
 
 def _comma_items(doc, parts: list[list[int]], run: list[int]) -> list[list[int]]:
@@ -136,7 +217,8 @@ def _nominal(doc, t, consumed: list[bool] | None = None) -> bool:
     # a clause-opening word followed by a distance or a relation is the object.
     if t.pos_ in ("VERB", "ADJ") and consumed is not None and (
             t.i == 0 or doc[t.i - 1].text in (",", ".", ";", ":", "and")) and (
-            nxt is not None and consumed[nxt.i]) and t.lower_ not in CLAUSE_VERBS:
+            nxt is not None and _then_consumed(doc, nxt.i, consumed)) \
+            and t.lower_ not in CLAUSE_VERBS:
         return True
     # Map labels that are adjectives or participles in English: "the
     # residential is south of ...", "the convenience", "the parking".
@@ -144,7 +226,8 @@ def _nominal(doc, t, consumed: list[bool] | None = None) -> bool:
         return nxt is None or nxt.pos_ not in ("NOUN", "PROPN", "ADJ", "NUM")
     # Heads of street-furniture compounds that the small model reads as verbs in
     # lower-case text: "the tram stop is north of", "the car park is east of me".
-    if t.lower_ in COMPOUND_HEADS and t.i > 0 and doc[t.i - 1].pos_ == "NOUN":
+    if (t.lower_ in COMPOUND_HEADS or t.lower_[-1:] == "s" and t.lower_[:-1] in COMPOUND_HEADS
+            ) and t.i > 0 and doc[t.i - 1].pos_ in ("NOUN", "PROPN"):
         return True
     # A noun mis-tagged as a verb still fills a noun's slot: "a bike rack".
     if t.pos_ == "VERB" and t.dep_ in NOMINAL_DEPS and t.i > 0 and doc[t.i - 1].pos_ == "NOUN":
@@ -158,6 +241,15 @@ def _nominal(doc, t, consumed: list[bool] | None = None) -> bool:
         # a singular noun with a bare verb under "see"/"have" is a compound.
         return t.tag_ == "VB" and t.dep_ == "ccomp" and doc[t.i - 1].tag_ == "NN"
     return False
+
+
+def _then_consumed(doc, i: int, consumed: list[bool]) -> bool:
+    """Whether token ``i``, after degree words ("right", "just"), is a relation's or a
+    distance's: "crossing right in front of me"."""
+    while i < len(doc) - 1 and not consumed[i] and doc[i].lower_ in ("right", "just",
+                                                                      "directly"):
+        i += 1
+    return consumed[i]
 
 
 def _trim_run(doc, run: list[int], consumed: list[bool]) -> list[int]:
@@ -203,6 +295,9 @@ def _glue(doc, run: list[int], consumed: list[bool]) -> list[int]:
                 start <= name_prefix_end(doc, start - back) < end:
             start -= back  # "Am Steinacker", "An den Rotmainauen"
             break
+    if start >= 1 and not consumed[start - 1] and doc[start].lower_ in _NUMBERED_WAYS and (
+            doc[start - 1].lower_ in ORDINALS or ORDINAL_RE.match(doc[start - 1].lower_)):
+        start -= 1  # "2nd avenue": the chunker left the ordinal out
     while start >= 2 and doc[start - 1].text == "-" and not doc[start - 1].whitespace_ and (
         not doc[start - 2].whitespace_
         and not consumed[start - 2]
@@ -283,6 +378,8 @@ def _joins_name(doc, left: list[int], mid: int, right: list[int]) -> bool:
     last = doc[left[-1]]
     if word == "of" and last.lower_ == "place":
         return True
+    if word == "of" and last.lower_ == "row" and doc[right[0]].lower_ in ("trees", "tree"):
+        return True  # "a row of trees": maps hold tree rows
     words = [doc[i] for i in right if doc[i].pos_ != "DET"]
     if not words or not all(t.text[:1].isupper() for t in words):
         return False
@@ -313,18 +410,25 @@ def _unit_from_span(doc, run: list[int]) -> Unit | None:
             toks[0].pos_ == "PRON" or lows[0] in OBJECT_ME):
         return Unit("obs", start, end, start)
     if len(toks) == 1 and lows[0] in REF_WORDS and toks[0].pos_ in ("PRON", "DET"):
-        return Unit("ref", start, end, start)
+        return Unit("ref", start, end, start, label=lows[0])
     if root.lower_ in OBSERVER_NOUNS and any(w in OBSERVER_POSS for w in lows):
         return Unit("obs", start, end, root.i)
     label = _label(toks)
-    if not label or label.casefold() in GENERIC_NOUNS:
+    if not label or _generic(label):
         return None
     if _settlement_idiom(doc, start, lows, label):
         return None
-    if _negated(doc, start):
+    if _negated(doc, start) or _access(doc, start) or _state(doc, start, label):
         return None
-    fresh = any(w == "another" for w in lows)
+    fresh = any(w == "another" for w in lows) or _another_part(doc, start)
     return Unit("obj", start, end, root.i, label, fresh=fresh)
+
+
+def _generic(label: str) -> bool:
+    """Whether a label is a generic noun or the plural of one ("on both sides")."""
+    key = label.casefold()
+    return key in GENERIC_NOUNS or key.endswith("s") and (
+        key[:-1] in GENERIC_NOUNS or key.endswith("es") and key[:-2] in GENERIC_NOUNS)
 
 
 #: Settlements named without an article after a preposition: "the main road out of
@@ -356,6 +460,45 @@ def _negated(doc, start: int) -> bool:
         if tok.lower_ == "not" and nxt.lower_ in ("any", "a", "an", "one", "single"):
             return True
     return False
+
+
+#: Street words an ordinal names ("2nd avenue", "Fifth Street").
+_NUMBERED_WAYS = {"street", "avenue", "road", "st", "ave", "rd", "lane", "boulevard",
+                  "drive", "place", "way"}
+
+
+#: Nouns of a part of a thing: "another stretch of Mitterweg", "the other end of the park".
+_PART_NOUNS = {"stretch", "part", "section", "bit", "length", "end", "branch", "arm", "leg"}
+
+
+def _another_part(doc, start: int) -> bool:
+    """Whether the object phrase at ``start`` follows "another stretch of" ("the other
+    part of"): the writer stands on or by one part of the thing (a street, a river), and
+    this is another part of it elsewhere, a new object with the same label."""
+    if start < 3 or doc[start - 1].lower_ != "of" or doc[start - 2].lower_ not in _PART_NOUNS:
+        return False
+    k = start - 3
+    while k >= 0 and doc[k].pos_ == "ADJ" and doc[k].lower_ != "other":
+        k -= 1  # "another short stretch of"
+    return k >= 0 and doc[k].lower_ in ("another", "other")
+
+
+def _state(doc, start: int, label: str) -> bool:
+    """Whether the phrase is the state of the thing before it: "a road under
+    construction", "a bridge under repair"."""
+    return start > 0 and doc[start - 1].lower_ == "under" and label.casefold() in (
+        "construction", "repair", "repairs", "renovation", "maintenance")
+
+
+#: Words that say who may pass: "closed to cars", "open to traffic", "only for buses".
+_ACCESS_WORDS = {"closed", "open", "shut", "only", "reserved", "banned", "allowed"}
+
+
+def _access(doc, start: int) -> bool:
+    """Whether the object phrase opening at ``start`` says who may use a way ("a street
+    closed to cars", "open to buses only"): the cars are not there to be seen."""
+    return (start >= 2 and doc[start - 1].lower_ in ("to", "for")
+            and doc[start - 2].lower_ in _ACCESS_WORDS)
 
 
 def _settlement_idiom(doc, start: int, lows: list[str], label: str) -> bool:
@@ -400,9 +543,12 @@ def _label(toks) -> str:
         glued_hyphen = glued_hyphen or (
             prv is not None and prv.text == "-" and not prv.whitespace_
         )
-        if (t.like_num or t.pos_ == "NUM") and not glued_hyphen:
+        # "the second house" is a house, but "2nd Avenue" and "Fifth Street" are names
+        ordinal = w in ORDINALS or ORDINAL_RE.match(w)
+        numbered = ordinal and nxt is not None and nxt.lower_ in _NUMBERED_WAYS
+        if (t.like_num or t.pos_ == "NUM") and not glued_hyphen and not numbered:
             continue  # "house 2" -> "house", but "7-Eleven" stays whole
-        if w in ORDINALS or ORDINAL_RE.match(w):
+        if ordinal and not numbered:
             continue
         if t.pos_ == "ADJ" and w in DESCRIPTIVE_ADJ:
             continue

@@ -15,12 +15,7 @@ from gotpr.text.parse._spelling import (
     name_words,
     undouble,
 )
-from gotpr.text.parse.words import (
-    DIRECTION_WORDS,
-    GENERIC_NOUNS,
-    HEDGES,
-    UNITS,
-)
+from gotpr.text.parse.words import DIRECTION_WORDS, GENERIC_NOUNS, HEDGES, UNITS
 
 #: Short forms of the words names are made of, tried when looking a name up
 #: ("kulmbacher str" is "Kulmbacher Straße", "av del fener" "Avinguda del Fener").

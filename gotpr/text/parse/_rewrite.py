@@ -1,0 +1,249 @@
+"""The word passes of the rewrite before spaCy (shorthand, compass letters, lists), in order.
+
+Private to :mod:`gotpr.text.parse.normalise`: :func:`rewrite` splits a description into
+tokens, writes the city's names as the map does and runs each pass in turn, these and
+those of :mod:`gotpr.text.parse._clauses`; the passes are described in
+:mod:`gotpr.text.parse.normalise`.
+"""
+
+from __future__ import annotations
+
+import re
+
+from gotpr.text.parse._clauses import (
+    around_me,
+    bare_ends,
+    fill_another,
+    restore_breaks,
+    unwrap_asides,
+)
+from gotpr.text.parse._spelling import (
+    COMPASS,
+    COMPASS_PAIRS,
+    FUNCTION_WORDS,
+    LOWER_ONLY,
+    SHORTHAND,
+    name_words,
+)
+from gotpr.text.parse._tokens import BREAKS, CONTINUES, DIRECTION_CUES, Tok, tokens
+from gotpr.text.parse._vocabulary import NameVocabulary
+from gotpr.text.parse.words import DIRECTION_WORDS, UNITS
+
+#: Words after a compass letter that keep it a direction.
+_AFTER_DIRECTION = {"of", "from", "side", "end", "part", "edge", "corner", "direction"}
+
+#: Pre-token rewrites: forms the word splitter would cut apart, and glued units.
+_PRE = (
+    (re.compile(r"(?i)\bw/o\b"), "without"),
+    (re.compile(r"(?i)\bb/w\b"), "between"),
+    (re.compile(r"(?i)\bw/\s*(?=[a-z])"), "with "),
+    (re.compile(r"(?<=\s)@(?=\s)"), "at"),
+    (re.compile(r"(?i)\bwhere\s+am\s+i\b\s*\?*\s*"), "Where am I? "),
+    (re.compile(r"~\s*(?=\d)"), "about "),
+    # "a row of flagpoles": the flagpoles ("row of trees" is a thing of its own on maps)
+    (re.compile(r"(?i)\b(?:(a|the)\s+)?row\s+of\s+(?!trees?\b)(?=[a-z])"),
+     lambda m: "" if m.group(1) is None else ("some " if m.group(1).lower() == "a" else "the ")),
+    # "kitty-corner from the bank": diagonally across the street from it
+    (re.compile(r"(?i)\b(?:kitty|catty|cater)[- ]?corner(?:ed)?(?=\s+(?:from|to|of)\b)\s+\w+"),
+     "diagonally across from"),
+    (re.compile(r"(?i)\b(?:kitty|catty|cater)[- ]?corner(?:ed)?\b"),
+     "diagonally across the street"),
+    # "20ish m", "20-ish": about 20
+    (re.compile(r"(?i)\b(\d+)\s*-?ish\b"), r"about \1"),
+    # "a one way st": a one-way street ("one" is no count of ways)
+    (re.compile(r"(?i)\bone\s+way(?=\s+(?:st|street|rd|road|lane|ln|system|traffic|"
+                r"streets|roads)\b)"), "one-way"),
+    # "20m", "20mtrs", "1.5km", "20-30m": number and unit apart
+    (re.compile(r"(?i)\b(\d+(?:[.,]\d+)?(?:\s*-\s*\d+(?:[.,]\d+)?)?)"
+                r"(m|km|ft|yds?|mtrs?|mts|metres?|meters?|mins?)\b"), r"\1 \2"),
+)
+
+
+def rewrite(text: str, names: NameVocabulary | None) -> list[Tok]:
+    """The tokens of ``text`` after every pass, names written as the map does and the
+    city's kind words marked for tagging as nouns."""
+    work = text
+    for pattern, repl in _PRE:
+        work = pattern.sub(repl, work)
+    toks = tokens(work)
+    if names is not None and len(names):
+        _mark_names(toks, names)
+    toks = _join_lists(_expand(toks))
+    toks = restore_breaks(unwrap_asides(fill_another(around_me(bare_ends(toks)))))
+    if names is not None:
+        _mark_plural_kinds(toks, names.plural_kinds)
+        _mark_odd_kinds(toks, names.odd_kinds)
+    return toks
+
+
+def _mark_names(toks: list[Tok], names: NameVocabulary) -> None:
+    """Write the city's names found in ``toks`` as the map does (longest run first)."""
+    folded = []
+    for t in toks:
+        words = name_words(t.text) if t.text[:1].isalnum() else []
+        folded.append(words[0][1] if len(words) == 1 else "")
+    fixes = names.correct([f for f in folded if f])
+    kinds = names.correct_kinds([f for f in folded if f and f not in fixes])
+    folded = [fixes.get(f, f) for f in folded]
+    i = 0
+    while i < len(toks):
+        done = False
+        for n in range(min(names.max_words, len(toks) - i), 0, -1):
+            span = folded[i:i + n]
+            if not all(span) or (n == 1 and (span[0] in names.common or len(span[0]) < 3)):
+                continue
+            surface = names.lookup(span)
+            if surface is None:
+                continue
+            typed = "".join(t.text for t in toks[i:i + n])
+            toks[i] = Tok(surface, toks[i].space, name=True, retag=typed.islower(),
+                          whole=True)
+            del toks[i + 1:i + n]
+            del folded[i + 1:i + n]
+            done = True
+            break
+        if not done and folded[i] in names.words:
+            # One word of a longer name ("makasiinikatu" of "Pohjoinen Makasiinikatu").
+            toks[i] = Tok(names.words[folded[i]], toks[i].space, name=True,
+                          retag=toks[i].text.islower())
+        elif not done and folded[i] in kinds and toks[i].text.islower():
+            toks[i] = Tok(kinds[folded[i]], toks[i].space)  # "brigde" -> "bridge"
+        i += 1
+
+
+def _cased(word: str, like: str) -> str:
+    return word[:1].upper() + word[1:] if like[:1].isupper() else word
+
+
+#: Words before "st" after which it opens a saint's name ("on st marys").
+_SAINT_PREV = {"", "the", "of", "at", "on", "by", "near", "to", "in", "past", "from", ".",
+               ",", "opposite", "behind", "outside"}
+
+
+def _expand(toks: list[Tok]) -> list[Tok]:
+    out: list[Tok] = []
+    n = len(toks)
+    skip = set()
+    for i, t in enumerate(toks):
+        if i in skip:
+            continue
+        if t.name:
+            out.append(t)
+            continue
+        low = t.text.lower()
+        lower = t.text == low
+        prev_tok = out[-1] if out else None
+        prev = prev_tok.text.lower() if prev_tok is not None else ""
+        nxt_tok = toks[i + 1] if i + 1 < n else None
+        nxt = nxt_tok.text.lower() if nxt_tok is not None else ""
+        word = None
+        if low in ("st", "st.") and lower:
+            # Saint before a name ("st marys"), street after one or alone ("main st").
+            named_next = nxt_tok is not None and (nxt_tok.name or nxt_tok.text[:1].isupper())
+            saint = named_next or (prev in _SAINT_PREV and nxt[:1].isalpha()
+                                   and nxt not in FUNCTION_WORDS and nxt not in CONTINUES)
+            word = "saint" if saint else "street"
+        elif low == "c/" and lower:
+            word = "street"  # "c/ sant salvador" where no such name is known
+        elif low in COMPASS and (
+                lower and (_is_direction(low, prev_tok, nxt, nxt_tok) or _listed_direction(out))
+                or t.text.isupper() and (prev[:1].isdigit() or prev in UNITS)
+                or t.text.isupper() and low in COMPASS_PAIRS and prev[:1].isalpha()
+                and nxt in BREAKS):
+            # Capitals after a distance ("20m NW") or, two letters or more, closing an
+            # object's phrase ("cafe SE, bus stop SW"); before "of" the parser reads them.
+            word = COMPASS[low]
+        elif low == "w" and lower and nxt[:1].isalpha():
+            word = "with"  # "bus stop w shelter"
+        elif low == "n" and lower and nxt[:1].isalpha() and prev[:1].isalpha():
+            word = "and"  # "park n ride", "tracks n platforms"
+        elif low == "2" and nxt in _TO_NEXT and prev not in ("", "the", "of"):
+            word = "to"  # "2 the north", "next 2 the bank"
+        elif lower and prev_tok is not None and prev_tok.text[:1].isupper() \
+                and nxt_tok is not None and nxt_tok.text[:1].isupper() and len(low) <= 2:
+            word = t.text  # "Rossell i Calva", "Kremser Bank u Sparkassen": inside a name
+        elif low == "like" and nxt[:1].isdigit():
+            word = "about"  # "like 20 m"
+        elif low == "behind" and nxt == "of":
+            word = t.text  # "behind of me"
+            skip.add(i + 1)
+        elif low in ("next", "nxt", "close") and nxt == "2":
+            out.append(Tok(_cased("next" if low == "nxt" else low, t.text), t.space))
+            out.append(Tok("to", nxt_tok.space))
+            skip.add(i + 1)
+            continue
+        else:
+            repl = SHORTHAND.get(low)
+            if repl is not None and (lower or low not in LOWER_ONLY and not t.text.isupper()):
+                word = repl if repl[:1].isupper() or lower else _cased(repl, t.text)
+        out.append(Tok(word, t.space) if word is not None else t)
+    return out
+
+
+#: Words after a typed "2" that make it "to".
+_TO_NEXT = {"the", "my", "me", "its", "your", "it", "left", "right", "a", "an"}
+
+
+def _is_direction(low: str, prev: Tok | None, nxt: str, nxt_tok: Tok | None) -> bool:
+    """Whether a compass word stands for a direction where it is: before "of", after a
+    distance or "to the", or after an object and before the end of its phrase."""
+    if nxt == "-" and nxt_tok is not None and not nxt_tok.space:
+        return False  # "e-bike"
+    if nxt in _AFTER_DIRECTION or low in COMPASS_PAIRS:
+        return True
+    p = prev.text.lower() if prev is not None else ""
+    if p in DIRECTION_CUES or p[:1].isdigit():
+        return True
+    if prev is not None and prev.text == "(" and nxt in BREAKS:
+        return True  # "2 houses (w + e)"
+    if prev is None or not (prev.text[:1].isalpha() or prev.text == ")"):
+        return False
+    return nxt in BREAKS or nxt[:1].isdigit() or nxt in DIRECTION_WORDS
+
+
+def _listed_direction(out: list[Tok]) -> bool:
+    """A compass word after "north /", "sw +", "e &": one more in a list of directions."""
+    return len(out) >= 2 and out[-1].text in ("/", "+", "&", ",") and \
+        out[-2].text.lower() in DIRECTION_WORDS
+
+
+def _join_lists(toks: list[Tok]) -> list[Tok]:
+    """"/", "+" and "&" between directions ("e / se", "sw + nw"), and "&" between two of
+    the city's names, read as "and"."""
+    out = list(toks)
+    for i in range(1, len(out) - 1):
+        t = out[i]
+        if t.text not in ("/", "+", "&"):
+            continue
+        a, b = out[i - 1], out[i + 1]
+        directions = a.text.lower() in DIRECTION_WORDS and b.text.lower() in DIRECTION_WORDS
+        if directions or t.text == "+" or (t.text == "&" and a.name and b.name):
+            out[i] = Tok("and", t.space or " ")
+            if not b.space:
+                out[i + 1] = Tok(b.text, " ", b.name)
+    return out
+
+
+#: Tokens that open a phrase: a plural kind word right after one names objects.
+_PHRASE_STARTS = {"", ",", ".", ";", ":", "!", "?", "(", "and", "-", "&"}
+
+
+def _mark_plural_kinds(toks: list[Tok], plurals: frozenset[str]) -> None:
+    """Mark the city's plural kind words that open a phrase, alone or after another kind
+    word ("houses all around", "tram tracks northwest"), for tagging as nouns."""
+    for i, t in enumerate(toks):
+        if t.name or t.text not in plurals:
+            continue
+        prev = toks[i - 1].text.lower() if i else ""
+        before = toks[i - 2].text.lower() if i > 1 else ""
+        if prev in _PHRASE_STARTS or (toks[i - 1].text.isalpha() and before in _PHRASE_STARTS
+                                      and not toks[i - 1].name):
+            t.noun = True
+
+
+def _mark_odd_kinds(toks: list[Tok], odd: frozenset[str]) -> None:
+    """Mark the city's kind words that are no English word, wherever they stand, for
+    tagging as nouns ("a boat slipway about 45 m northeast")."""
+    for t in toks:
+        if not t.name and t.text.lower() in odd:
+            t.noun = True

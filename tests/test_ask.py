@@ -11,7 +11,7 @@ import pandas as pd
 import pytest
 import shapely
 
-from gotpr.ask import choose, session
+from gotpr.ask import choose, said, session
 from gotpr.ask.questions import Questioner, question_id
 from gotpr.ask.simulate import Caller
 from gotpr.ask.surroundings import NameableFeatures
@@ -457,3 +457,58 @@ def test_a_name_that_holds_its_kind_is_said_once(locator):
         elif kind == "dir" and ":" in rest:
             noun, _, name = rest.rpartition("|")[0].partition(":")
             assert not holds_kind(name, noun) or f"the {noun} {name}" not in t, t
+
+
+def test_a_named_landmark_the_text_names_is_not_asked_about_again(locator):
+    """"The Magistrat town hall is just south of me" placed the speaker by it: "Is the town
+    hall Magistrat Krems to your north?" asks it again (and where it stands near a
+    sector's edge, the caller's truthful answer contradicts the text)."""
+    q = locator.questioner()
+    hall = _feature_named(locator, "Magistrat Krems").centroid
+    cands = _two_spots(offset_latlon(hall.y, hall.x, 0, 60),
+                       offset_latlon(hall.y, hall.x, 0, -60))
+
+    def hall_dir(keys):
+        return [k for k in keys if k.startswith("dir|town hall:Magistrat Krems|")]
+
+    assert hall_dir(_asked_until_done(q, cands, None, locator))
+    for text in ("The Magistrat town hall is just south of me",
+                 "I can see the Magistrat Krems building"):
+        told = _asked_until_done(q, cands, text, locator)
+        assert told and not hall_dir(told), text
+    # a town hall the text does not name
+    assert hall_dir(_asked_until_done(q, cands, "a town hall is just south of me", locator))
+    # a name said in part: a word of it with a capital letter, or the start of one
+    assert session.repeats("named|sports centre|Badearena Krems", ["Badearena swimming place"])
+    assert session.repeats("dir|church:Sankt Josefskirchlein|south", ["little St. Josef chapel"])
+    assert not session.repeats("dir|church:Sankt Josefskirchlein|south", ["little chapel"])
+    # a word in many of the city's names (its own name) tells no place
+    names = ["Landesklinikum Krems", "Badearena Krems", "Bahnhof Krems", "Krems river",
+             "Raiffeisen Bank Krems", "Stadtpark"]
+    common = said.common_name_words(names)
+    assert common == {"krems"}
+    assert not session.repeats("named|hospital|Landesklinikum Krems", ["Krems river"],
+                               common=common)
+    assert session.repeats("named|hospital|Landesklinikum Krems", ["Landesklinikum hospital"],
+                           common=common)
+
+
+def test_the_kind_of_a_named_place_the_text_names_is_not_asked(locator):
+    """"The Mohren shop is just south of me" names the map's Mohren-Apotheke: "Is there a
+    pharmacy within about 30 m?" asks again what the text said (under a word of its
+    own, "shop")."""
+    q = locator.questioner()
+    shop = _feature_named(locator, "Mohren-Apotheke").centroid
+    here = (shop.y, shop.x)
+    away = next((p for p in (offset_latlon(shop.y, shop.x, e, n)
+                             for e, n in ((0, 120), (0, -120), (120, 0), (-120, 0), (90, 90)))
+                 if not q.truth(*p, ["near|pharmacy"])[0]), None)
+    assert away is not None and q.truth(*here, ["near|pharmacy"])[0]
+    cands = _two_spots(here, away)
+    assert "near|pharmacy" in _asked_until_done(q, cands, None, locator)
+    told = _asked_until_done(q, cands, "The Mohren shop is just south of me", locator)
+    assert told and "near|pharmacy" not in told
+    assert "named|pharmacy|Mohren-Apotheke" not in told
+    # another shop's name leaves the pharmacy to ask about
+    assert "near|pharmacy" in _asked_until_done(q, cands, "The Hager shop is just south of me",
+                                                locator)

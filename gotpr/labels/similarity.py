@@ -17,11 +17,70 @@ from gotpr.labels.lexicon import TermLexicon
 from gotpr.labels.normalize import normalize_label
 from gotpr.labels.streetnames import (
     CORE_SIMILARITY,
+    MIN_CORE_CHARS,
     OTHER_TYPE_SIMILARITY,
+    PARTICLES,
+    TYPE_WORDS,
+    compound_type,
     core,
+    type_word,
     without_tail,
 )
 from gotpr.labels.vectors import LabelVectors
+
+#: Words of what a kind is for, by the vehicle they name: a "car park" is no "bicycle
+#: parking" and a "bus stop" no "tram stop", however alike the sentence model finds them
+#: (both are parking, both are stops).
+VEHICLE_WORDS = {
+    "car": "car", "cars": "car", "auto": "car", "automobile": "car",
+    "bicycle": "bicycle", "bicycles": "bicycle", "bike": "bicycle", "bikes": "bicycle",
+    "cycle": "bicycle", "cycling": "bicycle",
+    "motorcycle": "motorcycle", "motorcycles": "motorcycle", "motorbike": "motorcycle",
+    "motorbikes": "motorcycle", "moped": "motorcycle",
+    "bus": "bus", "buses": "bus", "coach": "bus",
+    "tram": "tram", "trams": "tram", "streetcar": "tram",
+    "train": "train", "trains": "train",
+    "taxi": "taxi", "cab": "taxi",
+    "truck": "truck", "trucks": "truck", "lorry": "truck",
+    "boat": "boat", "boats": "boat", "ferry": "boat",
+}
+
+
+def vehicles(norm_label: str) -> frozenset[str]:
+    """The vehicles a normalised label names (:data:`VEHICLE_WORDS`)."""
+    return frozenset(VEHICLE_WORDS[w] for w in norm_label.split() if w in VEHICLE_WORDS)
+
+
+def other_vehicles(text_norm: list[str], map_norm: list[str],
+                   map_vehicles: dict[str, np.ndarray] | None = None) -> np.ndarray:
+    """``(n, m)`` bool: the text label names a vehicle, the map label names others only.
+
+    Such a pair is never a match ("car park" against "bike rack"): the text says which
+    vehicle, the map says it is for another one. ``map_vehicles`` (from
+    :func:`vehicle_columns` of ``map_norm``) saves reading the map labels again.
+    """
+    out = np.zeros((len(text_norm), len(map_norm)), bool)
+    text_v = [vehicles(t) for t in text_norm]
+    if not any(text_v):
+        return out
+    by_vehicle = vehicle_columns(map_norm) if map_vehicles is None else map_vehicles
+    if not by_vehicle:
+        return out
+    named = np.logical_or.reduce(list(by_vehicle.values()))
+    for i, tv in enumerate(text_v):
+        if tv:
+            same = [by_vehicle[v] for v in tv if v in by_vehicle]
+            out[i] = named & ~np.logical_or.reduce(same) if same else named
+    return out
+
+
+def vehicle_columns(map_norm: list[str]) -> dict[str, np.ndarray]:
+    """Per vehicle, which normalised map labels name it (bool over ``map_norm``)."""
+    out: dict[str, np.ndarray] = {}
+    for j, m in enumerate(map_norm):
+        for v in vehicles(m):
+            out.setdefault(v, np.zeros(len(map_norm), bool))[j] = True
+    return out
 
 
 class Similarity:
@@ -48,11 +107,16 @@ class Similarity:
         self._short_forms: dict[str, np.ndarray] = {}  # see street_cores
         self._cores: dict[str, np.ndarray] = {}
         self._street_rows: dict[str, tuple | None] = {}
+        self._kind_cols: np.ndarray | None = None  # see streets_apart
+        self._kind_words: frozenset[str] = frozenset()
+        self._name_words: frozenset[str] = frozenset()
+        self._street_kinds: dict[str, str | None] = {}
         self._map_ref = map_labels  # callers pass the same list object on every query
         self._map_labels = list(map_labels) if map_labels is not None else None
         if self._map_labels is not None:
             self._map_matrix = vectors.vectors(self._map_labels)
             self._map_norm = [normalize_label(s) for s in self._map_labels]
+            self._map_vehicles = vehicle_columns(self._map_norm)
 
     #: A near-miss spelling of a name counts from this character ratio on (one letter
     #: wrong, missing or doubled in a word of five or more).
@@ -167,6 +231,62 @@ class Similarity:
             rows.append(self._street_rows[t])
         return rows
 
+    #: A text label naming a street is credited by a map kind (the "street" of another
+    #: named street) at this share of what its type word alone would get.
+    OTHER_NAME_FACTOR = 0.5
+
+    def streets_apart(self, is_name) -> None:
+        """Credit a text label that names a street ("Bay Street", "Queen St W",
+        "Haid-und-Neu-Straße") by the map's kinds (``is_name``: a bool per map label,
+        False for the kinds) only as its type word would be, times
+        :attr:`OTHER_NAME_FACTOR`.
+
+        A street name's cosine to the kind "street" is nearly that of the word itself, so
+        every street of the city would otherwise earn most of a named street's credit and
+        be shown as it. The street of that name still matches by its name (its spelling,
+        a short form, a near-miss). A label names a street when it has a type word and a
+        core (:func:`~gotpr.labels.streetnames.core`) that is no kind of the city and
+        holds a word of some city name other than a type word ("busy road" is a kind said
+        with an adjective, "anothr st" a typo), or is one word ending in a type word
+        and a city name ("Judengasse"). A street name the city does not hold
+        at all is left a kind.
+        """
+        if self._map_labels is None or is_name is None:
+            return
+        mask = np.asarray(is_name, bool)
+        if mask.shape != (len(self._map_labels),):
+            raise ValueError(f"is_name has {mask.shape} entries for {len(self._map_labels)} "
+                             "map labels")
+        self._kind_cols = np.flatnonzero(~mask)
+        self._kind_words = frozenset(self._map_norm[int(c)] for c in self._kind_cols)
+        words: set[str] = set()
+        for c in np.flatnonzero(mask):
+            words.update(self._map_norm[int(c)].split())
+        # a type word or particle says nothing of which street ("ring" of "big ring road")
+        self._name_words = frozenset(w for w in words if len(w) >= MIN_CORE_CHARS
+                                     and w not in TYPE_WORDS and w not in PARTICLES)
+        self._street_kinds = {}
+
+    def _street_kind(self, norm: str) -> str | None:
+        """The type word of a text label that names a street (see :meth:`streets_apart`),
+        else None."""
+        if norm in self._street_kinds:
+            return self._street_kinds[norm]
+        own = core(norm)
+        kind = None
+        if norm in self._kind_words:
+            pass
+        elif own is not None:
+            if own not in self._kind_words and any(w in self._name_words
+                                                   for w in own.split()):
+                kind = type_word(norm)
+        elif compound_type(norm) is not None and norm in self._name_words:
+            kind = type_word(norm)  # one word: "judengasse"
+        if len(self._street_kinds) > self.LEX_CACHE:
+            self._street_kinds.clear()
+        self._street_kinds[norm] = kind
+        return kind
+
     def names_by_name(self, is_name) -> None:
         """Match the map labels flagged in ``is_name`` (a bool per map label: object names
         that are no kind word) by their spelling only.
@@ -212,8 +332,10 @@ class Similarity:
         if not own:
             semantic = self.vectors.semantic_similarity(text_labels, map_labels)
             right_norm = [normalize_label(s) for s in map_labels]
-            return combine_similarity(
+            out = combine_similarity(
                 semantic, lexical_similarity_normalized(text_norm, right_norm))
+            out[other_vehicles(text_norm, right_norm)] = 0.0
+            return out
         # (map @ text.T).T: the same dot products, BLAS running faster with the long side
         # as rows than with a transposed view on the right.
         semantic = np.ascontiguousarray(
@@ -241,9 +363,19 @@ class Similarity:
             if cols is not None:
                 lexical[i, cols] = 0.0
         out = combine_similarity(semantic, lexical)
+        out[other_vehicles(text_norm, right_norm, self._map_vehicles)] = 0.0
         if self._short_forms:
             for i, row in enumerate(self._streets(text_norm)):
                 if row is not None:
                     out[i, row[0]] = np.maximum(out[i, row[0]], row[1])
+        if self._kind_cols is not None and len(self._kind_cols):
+            kinds = [self._street_kind(t) for t in text_norm]
+            named = [i for i, k in enumerate(kinds) if k is not None]
+            if named:
+                words = list(dict.fromkeys(kinds[i] for i in named))
+                by_word = dict(zip(words, self(words, map_labels), strict=True))
+                cols = self._kind_cols
+                for i in named:
+                    out[i, cols] = self.OTHER_NAME_FACTOR * by_word[kinds[i]][cols]
         forgiven = self._forgiven(text_norm)
         return out if forgiven is None else np.maximum(out, forgiven)

@@ -38,6 +38,7 @@ from gotpr.position.wording import plain_word
 from gotpr.retrieval.match import (
     MatchParams,
     match_layout,
+    names_in_text,
     object_credits,
     object_reach,
     slot_relations,
@@ -51,6 +52,7 @@ from gotpr.spread import (
     distinct,
     mass_radii,
     nearest,
+    non_increasing,
     peaks,
     settle,
 )
@@ -82,6 +84,11 @@ class RefineParams:
     lattice: LatticeParams = field(default_factory=LatticeParams)
     #: The finer relations ("across", "corner", "between"; :mod:`gotpr.position.relations`).
     fine: FineParams = field(default_factory=FineParams)
+    #: An anchored text's places in the order of the mass they hold (False: of their
+    #: lattice peaks, the order that puts more top answers near the spot on ``tune``;
+    #: the mass shown beside them is then pooled where a lower place holds more, so
+    #: that the probability shown never rises down the list).
+    order_by_mass: bool = False
     #: Leaving out the one object that does not fit the others
     #: (:mod:`gotpr.position.robust`); None never leaves one out.
     robust: RobustParams | None = field(default_factory=RobustParams)
@@ -98,6 +105,9 @@ class Place:
     prob: float
     radius_m: float
     matches: list[Match]
+    #: Its own share of the mass (``prob`` is that share pooled with the places above it
+    #: where it holds more than they do); what asking back starts from.
+    mass: float = 0.0
 
 
 @dataclass
@@ -275,13 +285,21 @@ class PositionModel:
         else:  # the cells' own centres, not their round trip through the plane
             lat, lon = self.city.lat[head[kept]], self.city.lon[head[kept]]
         shares, radii = mass_radii(pts, prob, owner, xy_all, params.mass, lat_p.fine_step_m)
-        if not is_anchored:
-            # the ranked centres, likeliest first: the ranking chose which cells, the
-            # lattice's mass says which of them the structure favours (ties keep the
-            # ranking's order), so the first answer never carries less mass than another
+        if not is_anchored or params.order_by_mass:
+            # likeliest first, as the probability shown says: for the ranked centres the
+            # ranking chose which cells and the lattice's mass says which of them the
+            # structure favours; for an anchored text a broad peak holds more than a
+            # sharp higher one. Ties keep the order before (the ranking's, the peaks'),
+            # so the first answer never carries less mass than another.
             order = np.argsort(-np.asarray(shares), kind="stable")
             kept, lat, lon = kept[order], np.asarray(lat)[order], np.asarray(lon)[order]
             shares, radii = [shares[i] for i in order], [radii[i] for i in order]
+            masses = shares
+        else:
+            # in the order of the peaks: a sharp high peak may own less of the spread
+            # than a broad lower one, and neither can be said to be the likelier place;
+            # the places out of order share their mass
+            masses, shares = shares, non_increasing(shares)
         # What "why" names as the object the text mentions: only a label of that kind. A
         # weak likeness of two kinds ("church" ~ "restaurant") still scores, but a
         # restaurant is not shown as the church.
@@ -321,12 +339,13 @@ class PositionModel:
         here_scored, shown, top_matches = why_at(seen, scored, fine_total, kept)
         rows_of = head[fine_near[kept]].tolist()
         places = [Place(lat=la, lon=lo, row=r, score=sc, prob=round(sh, 4),
-                        radius_m=round(rad, 1), matches=m)
-                  for la, lo, r, sc, sh, rad, m in zip(
+                        radius_m=round(rad, 1), matches=m, mass=round(ms, 4))
+                  for la, lo, r, sc, sh, rad, m, ms in zip(
                       lat.tolist(), lon.tolist(), rows_of, fine_total[kept].tolist(), shares,
-                      radii, shown, strict=True)]
+                      radii, shown, masses, strict=True)]
         features = _features(places, top_matches, text, objects, here_scored, cand, self._named,
-                             pts, prob, head_scores)
+                             pts, prob, head_scores, self.city,
+                             weight if left is None else np.delete(weight, left.slot))
         features["left_out"] = 0.0 if left is None else left.gain
         pts_lat, pts_lon = self.geo.to_latlon(pts)
         # for evidence that comes later (asking back): the coarse lattice, its places'
@@ -403,7 +422,7 @@ def _line_groups(label: np.ndarray, named: set[int], kind: np.ndarray) -> np.nda
 
 
 def _features(places, top_matches, text, objects, here_scored, cand, named, pts, prob,
-              head_scores):
+              head_scores, city, weight):
     """Uncalibrated evidence behind the top answer (the calibrator's inputs);
     ``top_matches`` are its matches before "why" leaves out the weak ones."""
     top = places[0]
@@ -411,16 +430,21 @@ def _features(places, top_matches, text, objects, here_scored, cand, named, pts,
     matched = [float(f[0].max()) if f.shape[1] else 0.0 for f in here_scored.credit]
     held = sum(len(m.held) for m in top_matches)
     failed = sum(len(m.failed) for m in top_matches)
+    # A name matched: a text object that says a name of the city, credited by a named
+    # map object. A kind word ("a cafe", "bus stop") whose best match happens to be a
+    # named object is no name matched: the feature is the text's evidence, not the map's.
+    says_name = names_in_text(text, objects, city)
     names = 0.0
     for t, f in enumerate(here_scored.credit):
-        if f.shape[1] and f[0].max() >= 0.8:
+        if says_name[t] and f.shape[1] and f[0].max() >= 0.8:
             best = int(cand.elems[cand.local[t][int(np.argmax(f[0]))]])
             names = max(names, float(best in named))
     xy = pts[int(np.argmax(prob))]
     spread = float(np.sqrt((prob * ((pts - xy) ** 2).sum(axis=1)).sum()))
     return {
-        "top_prob": float(top.prob),
-        "prob_margin": float(top.prob - (second.prob if second else 0.0)),
+        # the places' own masses, not the pooled shares shown
+        "top_prob": float(top.mass),
+        "prob_margin": float(top.mass - (second.mass if second else 0.0)),
         "score_margin": float(top.score - (second.score if second else top.score - 1.0)),
         "radius_m": float(top.radius_m),
         "spread_m": spread,
@@ -430,6 +454,11 @@ def _features(places, top_matches, text, objects, here_scored, cand, named, pts,
         "n_relations": float(len(text.edges)),
         "held_frac": float(held / (held + failed)) if held + failed else 0.0,
         "names_matched": names,
+        # how many of the city's cells would hold every object said (but the one left
+        # out), were the objects spread independently: each object's weight is the IDF
+        # of its best term, the log of one over the share of cells holding it (a name:
+        # about one cell)
+        "fits_expected": float(len(city) * np.exp(-float(np.sum(weight)))),
         "cell_margin": float(head_scores[0] - head_scores[1]) if len(head_scores) > 1 else 0.0,
         "lattice_score": float(top.score),
     }

@@ -398,3 +398,29 @@ def test_a_stop_between_two_steps_is_reported_as_an_interrupt(tmp_path, monkeypa
     assert isinstance(error, BuildInterrupted)
     assert str(error) == ("build of 'kitti' interrupted between steps; nothing was published "
                           f"(the city has no generation yet) (Dagster log {tmp_path}/build.log)")
+
+
+def test_a_refusal_in_the_moment_before_the_holder_writes_its_name_still_names_it(tmp_path):
+    import fcntl
+    import json
+    import threading
+
+    from gotpr.errors import LockedError
+
+    path = tmp_path / "locks" / "build.city=kitti.lock"
+    path.parent.mkdir()
+    fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+    fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)  # held, and nothing written yet
+
+    def write_name() -> None:
+        time.sleep(0.2)
+        os.pwrite(fd, json.dumps({"pid": 4242, "host": "h", "since": time.time()}).encode(), 0)
+
+    writer = threading.Thread(target=write_name)
+    writer.start()
+    try:
+        with pytest.raises(LockedError, match="being built by pid 4242 on h"):
+            locks.FileLock(path, "city 'kitti'", doing="built").acquire()
+    finally:
+        writer.join()
+        os.close(fd)

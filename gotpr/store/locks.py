@@ -20,6 +20,9 @@ from pathlib import Path
 
 from gotpr.errors import LockedError
 
+#: Reads of a busy lock's holder before its message says "another process" (0.05 s apart).
+_HOLDER_READS = 20
+
 #: ``.<name>.tmp-<pid>-<hex>`` and ``.<name>.old-<pid>-<hex>`` (ours; the pid says whether it
 #: is stale; older writers left no pid), and ``.<name>.<pid>.<hex>.tmp`` (the label cache's).
 _SIBLING = (
@@ -133,7 +136,14 @@ class FileLock:
         return self
 
     def _busy_message(self) -> str:
+        # The holder writes who it is just after taking the lock: a refusal in that moment
+        # waits briefly for the name rather than saying "another process".
         info = self.holder()
+        for _ in range(_HOLDER_READS):
+            if "pid" in info:
+                break
+            time.sleep(0.05)
+            info = self.holder()
         who = f"pid {info['pid']}" if "pid" in info else "another process"
         if "host" in info:
             who += f" on {info['host']}"

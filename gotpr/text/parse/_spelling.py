@@ -90,7 +90,6 @@ FUNCTION_WORDS = frozenset({
 })
 
 _POSSESSIVE = re.compile(r"['\u2019]s\b")
-_APOSTROPHES = re.compile(r"['\u2019\u2018`\u00b4]")
 _NAME_WORD = re.compile(r"[^\W_]+")
 _NOT_ALNUM = re.compile(r"[^0-9a-z]+")
 

@@ -110,6 +110,17 @@ def test_eig_picks_the_better_split():
     assert gains == sorted(gains, reverse=True)
 
 
+def test_questions_that_read_alike_are_asked_once():
+    prior = np.full(4, 0.25)
+    p_yes = np.array([[1, 1, 0, 0],      # "Is the lake to your north?" (one lake)
+                      [1, 0, 1, 0],      # "Is the lake to your north?" (another lake)
+                      [0, 1, 1, 0]])     # "Is there a cafe within about 30 m of you?"
+    chosen, _ = choose.choose(prior, p_yes, max_questions=3)
+    assert 0 in chosen and 1 in chosen  # apart, both are worth asking
+    chosen, _ = choose.choose(prior, p_yes, max_questions=3, alike=[0, 0, 1])
+    assert chosen[0] in (0, 1) and len({0, 1} & set(chosen)) == 1 and 2 in chosen
+
+
 def test_soft_answers_never_zero_a_candidate_and_dont_know_changes_nothing():
     prior = np.array([0.7, 0.2, 0.1])
     p_yes = np.array([[1.0, 0.0, 0.0]] * 5)

@@ -51,13 +51,16 @@ def _entropy(p: np.ndarray, axis: int = -1) -> np.ndarray:
 
 def choose(prior: np.ndarray, p_yes: np.ndarray, *, max_questions: int = 3,
            error_rate: float = ERROR_RATE, min_gain_bits: float | None = None,
-           exclude: Sequence[int] = ()) -> tuple[list[int], list[float]]:
+           exclude: Sequence[int] = (),
+           alike: Sequence[int] | None = None) -> tuple[list[int], list[float]]:
     """Greedy joint expected information gain: rows of ``p_yes`` to ask, best first.
 
     Each step adds the question whose answer, together with the answers to those
     already chosen, tells the most about the candidate (mutual information
-    ``H(answers) - H(answers | candidate)`` under the soft likelihoods). Returns the
-    chosen rows and each one's added gain in bits.
+    ``H(answers) - H(answers | candidate)`` under the soft likelihoods). Rows with the
+    same ``alike`` value read the same to a person (two unnamed lakes: "Is the lake to
+    your north?"), so once one is chosen the others are not. Returns the chosen rows and
+    each one's added gain in bits.
     """
     min_gain_bits = MIN_GAIN_BITS if min_gain_bits is None else min_gain_bits
     prior = np.asarray(prior, float)
@@ -86,6 +89,8 @@ def choose(prior: np.ndarray, p_yes: np.ndarray, *, max_questions: int = 3,
             break
         chosen.append(best)
         gains.append(float(gain[best]))
+        if alike is not None:
+            banned |= {q for q, group in enumerate(alike) if group == alike[best]}
         h_joint, h_cond = float(h[best]), h_cond + float(cond[best])
         joint = (joint[:, None, :] * lik[best][None, :, :]).reshape(-1, len(prior))
     return chosen, gains

@@ -433,8 +433,10 @@ def ask_round(city: str, questioner: questions.Questioner, candidates: Sequence[
                           alive=(np.ones(n_refined, bool) if moved is None
                                  else moved.alive[:n_refined]))
             p_yes = _lattice_p_yes(questioner, pool.keys, p_yes, lattice, sites)
+        wording = {text: i for i, text in enumerate(dict.fromkeys(pool.texts))}
         picked, gains = choose.choose(post, p_yes, max_questions=max_questions,
-                                      error_rate=error_rate, exclude=skip)
+                                      error_rate=error_rate, exclude=skip,
+                                      alike=[wording[text] for text in pool.texts])
         for q, g in zip(picked, gains, strict=True):
             p = p_yes[q]
             chosen.append(Question(

@@ -2,8 +2,8 @@
 and on hand-placed cells."""
 
 import numpy as np
-import pandas as pd
 import pytest
+from handplaced import hand_placed_cells
 
 from gotpr.cities import City
 from gotpr.osm.extract import read_extract
@@ -107,19 +107,6 @@ def test_ring_point_features_within_reach_are_all_there(kitti):
         assert want <= got
 
 
-def _cells(cells: dict[int, tuple[float, list[tuple[int, str, float, float]]]]) -> CityGraphs:
-    """Hand-placed cells on one meridian: ``{cell: (north_m, [(osm_id, label, e, n)])}``."""
-    rows = [{"city": "t", "cell_id": c, "node_id": i, "osm_type": "node", "osm_id": oid,
-             "label": lab, "name": None, "tag_key": "amenity", "tag_value": lab,
-             "east_m": e, "north_m": n, "dist_m": float(np.hypot(e, n)), "bearing": 0.0}
-            for c, (_, objs) in cells.items() for i, (oid, lab, e, n) in enumerate(objs)]
-    lat = [np.degrees(north / EARTH_RADIUS_M) for north, _ in cells.values()]
-    frame = pd.DataFrame({"city": "t", "cell_id": list(cells), "lat": lat, "lon": 0.0,
-                          "n_nodes": [len(v[1]) for v in cells.values()], "split": "test"})
-    edges = pd.DataFrame(columns=["city", "cell_id", "src", "dst", "relation", "dist_m"])
-    return CityGraphs.from_tables("t", frame, pd.DataFrame(rows), edges)
-
-
 # Cell 1 stands 50 m north of cell 0; the bus stop lies 10 m south of cell 0, so 60 m
 # from cell 1's point: outside its scene, in its ring.
 CELLS = {
@@ -140,7 +127,7 @@ def _said(metres):
 
 
 def test_a_stated_distance_reaches_into_the_ring_and_nothing_else_does():
-    city = _cells(CELLS)
+    city = hand_placed_cells(CELLS)
     far = _said(55.0)
     plain = match_scores(far, city, exact_similarity, params=OWN)
     ring = match_scores(far, city, exact_similarity, params=RING)
@@ -156,7 +143,7 @@ def test_a_stated_distance_reaches_into_the_ring_and_nothing_else_does():
 
 
 def test_ring_credit_falls_with_distance_and_the_sparse_form_equals_the_dense():
-    city = _cells(CELLS)
+    city = hand_placed_cells(CELLS)
     g = _said(55.0)
     nodes, credit = matched_nodes(g, city, exact_similarity, [1], RING)
     lay = city.layout(RING.max_nodes, RING_M, RING.far_m)

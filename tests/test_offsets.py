@@ -2,9 +2,9 @@
 placed cells and on a real Krems extract: a writer standing between cell points."""
 
 import numpy as np
-import pandas as pd
 import pytest
 from conftest import KREMS_BBOX
+from handplaced import hand_placed_cells
 
 from gotpr.cities import City
 from gotpr.osm.extract import read_extract
@@ -27,19 +27,6 @@ PARAMS = MatchParams()
 #: The compass as the parser writes it: a diagonal is its two edges.
 COMPASS = {0: ["north"], 45: ["north", "east"], 90: ["east"], 135: ["south", "east"],
            180: ["south"], 225: ["south", "west"], 270: ["west"], 315: ["north", "west"]}
-
-
-def _cells(cells):
-    """Hand-placed cells on one meridian: ``{cell: (north_m, [(osm_id, label, e, n)])}``."""
-    rows = [{"city": "t", "cell_id": c, "node_id": i, "osm_type": "node", "osm_id": oid,
-             "label": lab, "name": None, "tag_key": "amenity", "tag_value": lab,
-             "east_m": e, "north_m": n, "dist_m": float(np.hypot(e, n)), "bearing": 0.0}
-            for c, (_, objs) in cells.items() for i, (oid, lab, e, n) in enumerate(objs)]
-    lat = [np.degrees(north / EARTH_RADIUS_M) for north, _ in cells.values()]
-    frame = pd.DataFrame({"city": "t", "cell_id": list(cells), "lat": lat, "lon": 0.0,
-                          "n_nodes": [len(v[1]) for v in cells.values()], "split": "test"})
-    edges = pd.DataFrame(columns=["city", "cell_id", "src", "dst", "relation", "dist_m"])
-    return CityGraphs.from_tables("t", frame, pd.DataFrame(rows), edges)
 
 
 def _described(things) -> SceneGraph:
@@ -67,7 +54,7 @@ def test_a_spot_between_two_points_fits_best_from_the_offset_towards_it():
     """Cell 1 lies 50 m north of cell 0; the writer stands midway. From there the bus stop
     is 15 m south and the bench 15 m north: from cell 0's point the bench is 40 m off,
     from cell 1's the bus stop is 40 m off; from the midpoint both fit."""
-    city = _cells({
+    city = hand_placed_cells({
         0: (0.0, [(1, "bus stop", 0.0, 10.0), (2, "bench", 0.0, 40.0)]),
         1: (50.0, [(1, "bus stop", 0.0, -40.0), (2, "bench", 0.0, -10.0)]),
         2: (400.0, [(3, "bus stop", 0.0, -15.0), (4, "tree", 0.0, 15.0)]),
@@ -90,7 +77,7 @@ def test_a_spot_between_two_points_fits_best_from_the_offset_towards_it():
 
 
 def test_no_object_and_no_rows_give_empty_scores():
-    city = _cells({0: (0.0, [(1, "bench", 0.0, 5.0)])})
+    city = hand_placed_cells({0: (0.0, [(1, "bench", 0.0, 5.0)])})
     empty = SceneGraph(["observer"], observer=0)
     assert offset_scores(empty, city, [0], offset_points(25.0, 8),
                          (np.zeros(0, np.float32), np.zeros((0, 1), np.float32)),

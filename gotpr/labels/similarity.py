@@ -235,6 +235,17 @@ class Similarity:
     #: named street) at this share of what its type word alone would get.
     OTHER_NAME_FACTOR = 0.5
 
+    def _name_mask(self, is_name) -> np.ndarray | None:
+        """``is_name`` as a bool per map label, checked against them; None when there are
+        no map labels or no flags."""
+        if self._map_labels is None or is_name is None:
+            return None
+        mask = np.asarray(is_name, bool)
+        if mask.shape != (len(self._map_labels),):
+            raise ValueError(f"is_name has {mask.shape} entries for {len(self._map_labels)} "
+                             "map labels")
+        return mask
+
     def streets_apart(self, is_name) -> None:
         """Credit a text label that names a street ("Bay Street", "Queen St W",
         "Haid-und-Neu-Straße") by the map's kinds (``is_name``: a bool per map label,
@@ -251,12 +262,9 @@ class Similarity:
         and a city name ("Judengasse"). A street name the city does not hold
         at all is left a kind.
         """
-        if self._map_labels is None or is_name is None:
+        mask = self._name_mask(is_name)
+        if mask is None:
             return
-        mask = np.asarray(is_name, bool)
-        if mask.shape != (len(self._map_labels),):
-            raise ValueError(f"is_name has {mask.shape} entries for {len(self._map_labels)} "
-                             "map labels")
         self._kind_cols = np.flatnonzero(~mask)
         self._kind_words = frozenset(self._map_norm[int(c)] for c in self._kind_cols)
         words: set[str] = set()
@@ -296,12 +304,9 @@ class Similarity:
         spelling, a near-miss of it (:meth:`forgive_names`) and a text label holding it
         ("Stockmann department store").
         """
-        if self._map_labels is None or is_name is None:
+        mask = self._name_mask(is_name)
+        if mask is None:
             return
-        mask = np.asarray(is_name, bool)
-        if mask.shape != (len(self._map_labels),):
-            raise ValueError(f"is_name has {mask.shape} entries for {len(self._map_labels)} "
-                             "map labels")
         self._semantic_mask = None if not mask.any() else (~mask).astype(np.float32)
 
     def separate_kinds(self, apart: dict[str, np.ndarray]) -> None:

@@ -41,6 +41,7 @@ def main() -> None:
     args = ap.parse_args()
     from gotpr.evaluate import positions
     from gotpr.position import calibration as cal
+    from gotpr.position._callogistic import random_folds
     from gotpr.store import warehouse
 
     per = warehouse.read_table("bench_human_position_queries", "all")
@@ -79,7 +80,7 @@ def main() -> None:
           + ", ".join(f"{g} {int(m.sum())}" for g, m in groups.items()))
     for outer in args.outer:
         assignments = ([_labels([r[outer] for r in rows])] if outer != "random" else
-                       [cal._folds(len(rows), FOLDS, seed) for seed in range(args.repeats)])
+                       [random_folds(len(rows), FOLDS, seed) for seed in range(args.repeats)])
         print(f"\n== outer folds: {outer} ({len(np.unique(assignments[0]))} folds"
               f"{f' x {args.repeats}' if outer == 'random' else ''}) ==")
         first = None

@@ -1,0 +1,184 @@
+"""The calibrator on fixed features: the penalty by random folds or by cities left out.
+
+Private to :mod:`gotpr.position.calibration` (which re-exports its public names):
+:func:`fit_ridge` chooses the ridge penalty by random folds, :func:`fit_grouped` (the
+committed procedure) by leave-one-group-out log loss and then recalibrates by Platt
+scaling of the left-out logits; both on :data:`POSTERIOR_FEATURES` by default.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+
+from gotpr.errors import GotprError
+from gotpr.position import scores
+from gotpr.position._calfeatures import matrix
+from gotpr.position._callogistic import cv_loss, cv_predict, logistic, random_folds, sigmoid
+from gotpr.position._calmodel import Calibrator
+
+#: The answer's own summaries of the refinement's probability mass, fixed beforehand (not
+#: picked by a search): the top place's share of the mass, the share of the stated
+#: relations that hold there, and how widely the mass spreads (its 68 % radius and the
+#: spread around the best point; long-tailed, so their logs); and whether the fit left
+#: one object out as not agreeing with the rest (:mod:`gotpr.position.robust`; its gain,
+#: 0 when none was): the held share counts that object's failed relations, and this
+#: says how much of that to believe.
+POSTERIOR_FEATURES = ("log1p(top_prob)", "held_frac", "log1p(radius_m)", "log1p(spread_m)",
+                      "left_out")
+#: The ridge penalties :func:`fit_ridge` chooses between (it has no feature selection to
+#: fall back on, so heavier penalties are among them).
+RIDGE_GRID = (1.0, 3.0, 10.0, 30.0, 100.0)
+
+
+def fit_ridge(rows: Sequence[Mapping], features: Sequence[str] = POSTERIOR_FEATURES, *,
+              l2_grid: Sequence[float] = RIDGE_GRID, folds: int = 5, repeats: int = 10,
+              info: Mapping | None = None) -> Calibrator:
+    """Ridge logistic regression on a fixed list of features, its penalty chosen on
+    ``rows`` alone by ``folds``-fold cross-validated log loss averaged over ``repeats``
+    fold assignments, then fitted on every row.
+
+    Against :func:`fit_selected`, nothing discrete is chosen: on the dev set's tune rows
+    the forward selection changed its features with each code version and fold
+    assignment, and cross-validated around the whole procedure (the selection redone in
+    every fold) it predicted worse than the fixed features. The file records the
+    procedure, each penalty's loss, and the out-of-fold scores
+    (:func:`gotpr.position.scores.scores`) at the chosen penalty beside their floor.
+
+    Raises
+    ------
+    GotprError
+        As :meth:`Calibrator.fit`.
+    """
+    rows = list(rows)
+    features = list(features)
+    x = matrix(rows, features)  # a missing feature fails here, naming it
+    y = np.asarray([bool(r["hit"]) for r in rows], float)
+    if len(rows) < folds or y.min() == y.max():
+        return Calibrator.fit(rows, features=features, l2=float(l2_grid[0]), info=info)
+    assignments = [random_folds(len(rows), folds, seed) for seed in range(repeats)]
+    losses = {float(l2): float(np.mean([cv_loss(rows, features, f, folds, l2)
+                                        for f in assignments])) for l2 in l2_grid}
+    l2 = min(losses, key=losses.get)
+    oof = np.stack([cv_predict(x, y, f, folds, l2) for f in assignments])
+    cv = {k: float(np.mean([getattr(scores, k)(p, y) for p in oof])) for k in scores.SCORES}
+    low = scores.floor(oof.mean(axis=0))
+    return Calibrator.fit(rows, features=features, l2=l2, info={
+        **dict(info or {}),
+        "selected_by": (f"fixed features; ridge penalty in {list(map(float, l2_grid))} by "
+                        f"{folds}-fold cross-validated log loss averaged over {repeats} "
+                        f"fold assignments (gotpr.position.calibration.fit_ridge)"),
+        "cv_log_loss": {str(k): round(v, 5) for k, v in losses.items()},
+        "cv_scores": {k: round(v, 4) for k, v in cv.items()},
+        "cv_floor": {k: [round(m, 4), round(q, 4)] for k, (m, q) in low.items()}})
+
+
+def fit_grouped(rows: Sequence[Mapping], groups: Sequence[str],
+                features: Sequence[str] = POSTERIOR_FEATURES, *,
+                l2_grid: Sequence[float] = RIDGE_GRID, info: Mapping | None = None
+                ) -> Calibrator:
+    """Ridge logistic regression on fixed features, every choice made by how well it
+    predicts a group (a city) it was not fitted on, then recalibrated on those predictions.
+
+    1. The ridge penalty of ``l2_grid`` with the lowest leave-one-group-out log loss.
+    2. At that penalty each row's logit from the fit on the other groups; a logistic
+       regression of the hits on these logits alone (Platt scaling) gives a slope and an
+       intercept: how far the fit's logit is to be trusted on a group it has not seen.
+    3. The fit on every row, its logit mapped by that slope and intercept. The map is
+       folded into the coefficients, so the file and :meth:`Calibrator.predict` are those
+       of any calibrator.
+
+    Against :func:`fit_ridge` (random folds), the rows of one city never score a fit that
+    saw that city: hidden test text is from other cities and other writers, and random
+    folds put rows of the same streets and the same writer on both sides. The file records
+    the procedure, each penalty's loss, the slope and intercept, the rows per group and the
+    scores of the whole procedure run once per left-out group on the others
+    (:func:`gotpr.position.scores.scores`) beside their floor.
+
+    Raises
+    ------
+    GotprError
+        As :meth:`Calibrator.fit`; ``groups`` not one label per row, or fewer than three
+        groups (each choice needs at least two to leave one out).
+    """
+    rows = list(rows)
+    groups = [str(g) for g in groups]
+    if len(groups) != len(rows):
+        raise GotprError(f"{len(groups)} group labels for {len(rows)} rows")
+    if len(set(groups)) < 3:
+        raise GotprError(f"fit_grouped needs rows from at least 3 groups, got "
+                         f"{len(set(groups))}")
+    features = list(features)
+    x = matrix(rows, features)  # a missing feature fails here, naming it
+    y = np.asarray([bool(r["hit"]) for r in rows], float)
+    group_of = np.unique(groups, return_inverse=True)[1]
+    l2, losses, slope, shift = _grouped_choice(x, y, group_of, l2_grid)
+    # the whole procedure once per left-out group, fitted and chosen on the others
+    held = np.full(len(y), y.mean())
+    for g in np.unique(group_of):
+        train, test = group_of != g, group_of == g
+        if y[train].min() == y[train].max() or len(np.unique(group_of[train])) < 2:
+            continue
+        inner_l2, _, a, c = _grouped_choice(x[train], y[train], group_of[train], l2_grid)
+        mean, scale = _standardiser(x[train])
+        w, b = logistic((x[train] - mean) / scale, y[train], l2=inner_l2)
+        held[test] = sigmoid(a * ((x[test] - mean) / scale @ w + b) + c)
+    cal = Calibrator.fit(rows, features=features, l2=l2, info=info)
+    cal.coef = [slope * w for w in cal.coef]
+    cal.intercept = float(slope * cal.intercept + shift)
+    low = scores.floor(held)
+    cal.info.update({
+        "selected_by": (f"fixed features; ridge penalty in {list(map(float, l2_grid))} by "
+                        f"leave-one-group-out log loss, then Platt scaling of the "
+                        f"leave-one-group-out logits at that penalty, folded into the "
+                        f"coefficients (gotpr.position.calibration.fit_grouped)"),
+        "groups": {str(k): int(v) for k, v in zip(*np.unique(groups, return_counts=True),
+                                                   strict=True)},
+        "cv_log_loss": {str(float(k)): round(v, 5) for k, v in losses.items()},
+        "platt": {"slope": round(float(slope), 5), "intercept": round(float(shift), 5)},
+        "cv_scores": {k: round(v, 4) for k, v in scores.scores(held, y).items()},
+        "cv_floor": {k: [round(m, 4), round(q, 4)] for k, (m, q) in low.items()},
+        "cv_scores_are": "the whole procedure run once per left-out group on the others"})
+    return cal
+
+
+def _standardiser(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    mean, scale = x.mean(axis=0), x.std(axis=0)
+    scale[scale == 0] = 1.0
+    return mean, scale
+
+
+def _group_logits(x: np.ndarray, y: np.ndarray, group_of: np.ndarray, l2: float
+                  ) -> np.ndarray:
+    """Each row's logit from the ridge fit on the other groups (the base rate's logit where
+    those rows are all of one outcome)."""
+    base = math.log((y.mean() + 1e-9) / (1 - y.mean() + 1e-9))
+    out = np.full(len(y), base)
+    for g in np.unique(group_of):
+        train, test = group_of != g, group_of == g
+        if y[train].min() == y[train].max():
+            continue
+        mean, scale = _standardiser(x[train])
+        w, b = logistic((x[train] - mean) / scale, y[train], l2=l2)
+        out[test] = (x[test] - mean) / scale @ w + b
+    return out
+
+
+def _mean_log_loss(z: np.ndarray, y: np.ndarray) -> float:
+    p = np.clip(sigmoid(z), 1e-6, 1 - 1e-6)
+    return float(-np.mean(y * np.log(p) + (1 - y) * np.log(1 - p)))
+
+
+def _grouped_choice(x, y, group_of, l2_grid):
+    """:func:`fit_grouped`'s choices on these rows: the penalty, each penalty's
+    leave-one-group-out log loss, and the Platt slope and intercept at the penalty."""
+    logits = {float(l2): _group_logits(x, y, group_of, l2) for l2 in l2_grid}
+    losses = {l2: _mean_log_loss(z, y) for l2, z in logits.items()}
+    l2 = min(losses, key=losses.get)
+    # a one-feature logistic regression, all but unpenalised
+    w, b = logistic(logits[l2][:, None], y, l2=1e-6)
+    return l2, losses, float(w[0]), float(b)
+
+

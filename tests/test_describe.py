@@ -24,6 +24,7 @@ from gotpr.text.describe import (
     row_seed,
 )
 from gotpr.text.describe import generator as gen
+from gotpr.text.describe._phrases import article, cap
 
 REPO = Path(__file__).resolve().parent.parent
 LAT0, LON0 = 49.0093, 8.4040  # Karlsruhe
@@ -482,9 +483,9 @@ def test_names_with_their_own_article_and_abbreviations_read_cleanly():
         "The Domain is north of the traffic signals.",
         "The traffic signals are south of The Domain.",
     )
-    assert gen._cap("there's Kaiserstr..") == "There's Kaiserstr."
+    assert cap("there's Kaiserstr..") == "There's Kaiserstr."
 
 
 def test_articles_by_sound():
     words = ("university building", "apartment block", "ATM", "car park")
-    assert [gen._article(w) for w in words] == ["a", "an", "an", "a"]
+    assert [article(w) for w in words] == ["a", "an", "an", "a"]

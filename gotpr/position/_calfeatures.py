@@ -2,7 +2,8 @@
 
 Private to :mod:`gotpr.position.calibration`: :func:`matrix` reads the named features of
 each row (failing on a missing or non-finite one), :func:`raw_name` the answer's feature
-that a ``log1p(name)`` reads, :func:`log_candidates` the logs worth trying.
+that a ``log1p(name)`` reads, :func:`log_candidates` the logs worth trying, and
+:func:`hits` the rows' outcomes.
 """
 
 from __future__ import annotations
@@ -20,6 +21,11 @@ def log_candidates(rows: Sequence[Mapping], names: Sequence[str]) -> list[str]:
     radii have long tails: the log of one can fit where the feature itself does not)."""
     return [f"log1p({n})" for n in names
             if all(float(r["features"][n]) >= 0 for r in rows)]
+
+
+def hits(rows: Sequence[Mapping]) -> np.ndarray:
+    """Each row's ``hit`` (the top answer within 25 m) as 1.0 or 0.0."""
+    return np.asarray([bool(r["hit"]) for r in rows], float)
 
 
 def raw_name(name: str) -> str:

@@ -15,8 +15,15 @@ import numpy as np
 
 from gotpr.errors import GotprError
 from gotpr.position import scores
-from gotpr.position._calfeatures import matrix
-from gotpr.position._callogistic import cv_loss, cv_predict, logistic, random_folds, sigmoid
+from gotpr.position._calfeatures import hits, matrix
+from gotpr.position._callogistic import (
+    cv_loss,
+    cv_predict,
+    held_out_logits,
+    logistic,
+    random_folds,
+    sigmoid,
+)
 from gotpr.position._calmodel import Calibrator
 
 #: The answer's own summaries of the refinement's probability mass, fixed beforehand (not
@@ -55,7 +62,7 @@ def fit_ridge(rows: Sequence[Mapping], features: Sequence[str] = POSTERIOR_FEATU
     rows = list(rows)
     features = list(features)
     x = matrix(rows, features)  # a missing feature fails here, naming it
-    y = np.asarray([bool(r["hit"]) for r in rows], float)
+    y = hits(rows)
     if len(rows) < folds or y.min() == y.max():
         return Calibrator.fit(rows, features=features, l2=float(l2_grid[0]), info=info)
     assignments = [random_folds(len(rows), folds, seed) for seed in range(repeats)]
@@ -112,7 +119,7 @@ def fit_grouped(rows: Sequence[Mapping], groups: Sequence[str],
                          f"{len(set(groups))}")
     features = list(features)
     x = matrix(rows, features)  # a missing feature fails here, naming it
-    y = np.asarray([bool(r["hit"]) for r in rows], float)
+    y = hits(rows)
     group_of = np.unique(groups, return_inverse=True)[1]
     l2, losses, slope, shift = _grouped_choice(x, y, group_of, l2_grid)
     # the whole procedure once per left-out group, fitted and chosen on the others
@@ -122,9 +129,7 @@ def fit_grouped(rows: Sequence[Mapping], groups: Sequence[str],
         if y[train].min() == y[train].max() or len(np.unique(group_of[train])) < 2:
             continue
         inner_l2, _, a, c = _grouped_choice(x[train], y[train], group_of[train], l2_grid)
-        mean, scale = _standardiser(x[train])
-        w, b = logistic((x[train] - mean) / scale, y[train], l2=inner_l2)
-        held[test] = sigmoid(a * ((x[test] - mean) / scale @ w + b) + c)
+        held[test] = sigmoid(a * held_out_logits(x, y, train, test, l2=inner_l2) + c)
     cal = Calibrator.fit(rows, features=features, l2=l2, info=info)
     cal.coef = [slope * w for w in cal.coef]
     cal.intercept = float(slope * cal.intercept + shift)
@@ -144,12 +149,6 @@ def fit_grouped(rows: Sequence[Mapping], groups: Sequence[str],
     return cal
 
 
-def _standardiser(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    mean, scale = x.mean(axis=0), x.std(axis=0)
-    scale[scale == 0] = 1.0
-    return mean, scale
-
-
 def _group_logits(x: np.ndarray, y: np.ndarray, group_of: np.ndarray, l2: float
                   ) -> np.ndarray:
     """Each row's logit from the ridge fit on the other groups (the base rate's logit where
@@ -160,9 +159,7 @@ def _group_logits(x: np.ndarray, y: np.ndarray, group_of: np.ndarray, l2: float
         train, test = group_of != g, group_of == g
         if y[train].min() == y[train].max():
             continue
-        mean, scale = _standardiser(x[train])
-        w, b = logistic((x[train] - mean) / scale, y[train], l2=l2)
-        out[test] = (x[test] - mean) / scale @ w + b
+        out[test] = held_out_logits(x, y, train, test, l2=l2)
     return out
 
 

@@ -1,7 +1,8 @@
 """Ridge logistic regression by Newton's method, and its cross-validation by random folds.
 
 Private to :mod:`gotpr.position.calibration`: :func:`logistic` fits, :func:`sigmoid`
-predicts; :func:`random_folds` assigns rows to folds, on which :func:`cv_loss` (the
+predicts, :func:`held_out_logits` fits on standardised rows and scores others
+(:func:`standardiser`); :func:`random_folds` assigns rows to folds, on which :func:`cv_loss` (the
 held-out log loss of named features) and :func:`cv_predict` (out-of-fold probabilities)
 score a penalty.
 """
@@ -12,7 +13,7 @@ import math
 
 import numpy as np
 
-from gotpr.position._calfeatures import matrix
+from gotpr.position._calfeatures import hits, matrix
 
 
 def random_folds(n: int, folds: int, seed: int) -> np.ndarray:
@@ -30,32 +31,40 @@ def cv_predict(x: np.ndarray, y: np.ndarray, fold_of: np.ndarray, folds: int,
         train, test = fold_of != f, fold_of == f
         if not test.any() or y[train].min() == y[train].max():
             continue
-        mean, scale = x[train].mean(0), x[train].std(0)
-        scale[scale == 0] = 1.0
-        w, b = logistic((x[train] - mean) / scale, y[train], l2=l2)
-        out[test] = sigmoid((x[test] - mean) / scale @ w + b)
+        out[test] = sigmoid(held_out_logits(x, y, train, test, l2=l2))
     return out
 
 
 def cv_loss(rows, names, fold_of, folds, l2) -> float:
-    y = np.asarray([bool(r["hit"]) for r in rows], float)
+    y = hits(rows)
     losses = []
     for f in range(folds):
         train, test = fold_of != f, fold_of == f
         if not test.any() or y[train].min() == y[train].max():
             continue
         if names:
-            x = matrix(rows, names)
-            mean, scale = x[train].mean(0), x[train].std(0)
-            scale[scale == 0] = 1.0
-            z = (x - mean) / scale
-            w, b = logistic(z[train], y[train], l2=l2)
-            p = sigmoid(z[test] @ w + b)
+            p = sigmoid(held_out_logits(matrix(rows, names), y, train, test, l2=l2))
         else:  # the base rate alone
             p = np.full(test.sum(), y[train].mean())
         p = np.clip(p, 1e-6, 1 - 1e-6)
         losses.append(-np.mean(y[test] * np.log(p) + (1 - y[test]) * np.log(1 - p)))
     return float(np.mean(losses)) if losses else math.inf
+
+
+def standardiser(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Each column's mean and standard deviation (1 for a constant column)."""
+    mean, scale = x.mean(axis=0), x.std(axis=0)
+    scale[scale == 0] = 1.0
+    return mean, scale
+
+
+def held_out_logits(x: np.ndarray, y: np.ndarray, train: np.ndarray, test: np.ndarray, *,
+                    l2: float) -> np.ndarray:
+    """Logits of the ``test`` rows from the ridge logistic regression fitted on the
+    ``train`` rows, both standardised by the ``train`` rows."""
+    mean, scale = standardiser(x[train])
+    w, b = logistic((x[train] - mean) / scale, y[train], l2=l2)
+    return (x[test] - mean) / scale @ w + b
 
 
 def sigmoid(z):

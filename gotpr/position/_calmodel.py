@@ -17,8 +17,8 @@ import numpy as np
 
 from gotpr import settings
 from gotpr.errors import GotprError
-from gotpr.position._calfeatures import matrix, raw_name
-from gotpr.position._callogistic import logistic, sigmoid
+from gotpr.position._calfeatures import hits, matrix, raw_name
+from gotpr.position._callogistic import logistic, sigmoid, standardiser
 from gotpr.store.atomic import atomic_file
 
 #: The file's name in the models folder (``$GOTPR_MODELS`` or ``models/``).
@@ -92,13 +92,11 @@ class Calibrator:
         if not names:
             raise GotprError("cannot fit a confidence calibrator: the rows share no feature")
         x = matrix(rows, names)
-        y = np.asarray([bool(r["hit"]) for r in rows], float)
+        y = hits(rows)
         if y.min() == y.max():
             raise GotprError(f"cannot fit a confidence calibrator: all {len(y)} rows are "
                              f"{'hits' if y[0] else 'misses'}")
-        mean = x.mean(axis=0)
-        scale = x.std(axis=0)
-        scale[scale == 0] = 1.0
+        mean, scale = standardiser(x)
         w, b = logistic(((x - mean) / scale), y, l2=l2)
         return cls(features=names, mean=mean.tolist(), scale=scale.tolist(), coef=w.tolist(),
                    intercept=float(b), info={"n_rows": len(rows),

@@ -9,7 +9,7 @@ import sys
 import pandas as pd
 import pytest
 
-from gotpr.errors import LockedError, WarehouseError
+from gotpr.errors import LockedError, NotBuiltError, WarehouseError
 from gotpr.store import generations, warehouse
 
 CITY = "g"
@@ -27,6 +27,16 @@ def build(root, run_id: str, n: int, snapshot_id: str | None = None) -> dict:
         return generations.publish(root, CITY, run_id, snapshot_id=snapshot_id)
     finally:
         generations.leave(root, CITY)
+
+
+def test_reading_a_partition_never_built_names_the_table_city_and_the_build(tmp_path):
+    build(tmp_path, "r1", 3)
+    for read in (lambda: warehouse.read_table("scene_nodes", CITY, tmp_path),
+                 lambda: warehouse.read_columns("scene_nodes", CITY, ["node_id"], tmp_path)):
+        with pytest.raises(NotBuiltError, match=r"table 'scene_nodes' has no partition for "
+                                                r"city 'g' .*\(gotpr build g\)$"):
+            read()
+    assert warehouse.read_columns("cells", CITY, ["cell_id"], tmp_path).num_rows == 3
 
 
 def test_a_city_without_generations_is_read_in_the_legacy_layout_and_seeds_the_first(tmp_path):

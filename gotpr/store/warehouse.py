@@ -187,12 +187,7 @@ def write_table(table: str, city: str, frame: pd.DataFrame, warehouse: Path | No
 
 def read_table(table: str, city: str, warehouse: Path | None = None) -> pd.DataFrame:
     """One city partition as a DataFrame (GeoDataFrame for ``osm_features``)."""
-    path = partition_file(table, city, warehouse)
-    if not path.exists():
-        raise NotBuiltError(
-            f"table {table!r} has no partition for city {city!r} at {path}; "
-            f"materialize the {table!r} asset for {city!r} first (gotpr build {city})"
-        )
+    path = _built_partition(table, city, warehouse)
     try:
         if table == "osm_features":
             import geopandas as gpd
@@ -217,13 +212,19 @@ def read_columns(table: str, city: str, columns: list[str],
     NotBuiltError
         When the city has no partition of ``table``.
     """
+    return pq.read_table(_built_partition(table, city, warehouse), columns=columns)
+
+
+def _built_partition(table: str, city: str, warehouse: Path | None) -> Path:
+    """The Parquet file of one city partition, or :class:`NotBuiltError` saying what to
+    build when it is not there."""
     path = partition_file(table, city, warehouse)
     if not path.exists():
         raise NotBuiltError(
             f"table {table!r} has no partition for city {city!r} at {path}; "
             f"materialize the {table!r} asset for {city!r} first (gotpr build {city})"
         )
-    return pq.read_table(path, columns=columns)
+    return path
 
 
 def has_table(table: str, city: str, warehouse: Path | None = None) -> bool:

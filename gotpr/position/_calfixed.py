@@ -163,16 +163,11 @@ def _group_logits(x: np.ndarray, y: np.ndarray, group_of: np.ndarray, l2: float
     return out
 
 
-def _mean_log_loss(z: np.ndarray, y: np.ndarray) -> float:
-    p = np.clip(sigmoid(z), 1e-6, 1 - 1e-6)
-    return float(-np.mean(y * np.log(p) + (1 - y) * np.log(1 - p)))
-
-
 def _grouped_choice(x, y, group_of, l2_grid):
     """:func:`fit_grouped`'s choices on these rows: the penalty, each penalty's
     leave-one-group-out log loss, and the Platt slope and intercept at the penalty."""
     logits = {float(l2): _group_logits(x, y, group_of, l2) for l2 in l2_grid}
-    losses = {l2: _mean_log_loss(z, y) for l2, z in logits.items()}
+    losses = {l2: scores.log_loss(sigmoid(z), y) for l2, z in logits.items()}
     l2 = min(losses, key=losses.get)
     # a one-feature logistic regression, all but unpenalised
     w, b = logistic(logits[l2][:, None], y, l2=1e-6)

@@ -13,6 +13,7 @@ import math
 
 import numpy as np
 
+from gotpr.position import scores
 from gotpr.position._calfeatures import hits, matrix
 
 
@@ -46,8 +47,7 @@ def cv_loss(rows, names, fold_of, folds, l2) -> float:
             p = sigmoid(held_out_logits(matrix(rows, names), y, train, test, l2=l2))
         else:  # the base rate alone
             p = np.full(test.sum(), y[train].mean())
-        p = np.clip(p, 1e-6, 1 - 1e-6)
-        losses.append(-np.mean(y[test] * np.log(p) + (1 - y[test]) * np.log(1 - p)))
+        losses.append(scores.log_loss(p, y[test]))
     return float(np.mean(losses)) if losses else math.inf
 
 

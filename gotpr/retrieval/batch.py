@@ -1,4 +1,5 @@
-"""Filling many queries' contexts at once, for :meth:`Retriever.rank_batch`.
+"""Filling many queries' contexts at once, for :meth:`Retriever.rank_batch`, and what
+it returns (:class:`BatchRanking`).
 
 Each stage computes, for every query that one of the batch's methods will rank, a
 piece the per-query code would otherwise compute alone, and stores it in the query's
@@ -25,23 +26,73 @@ piece the per-query code would otherwise compute alone, and stores it in the que
 from __future__ import annotations
 
 import time
-from collections.abc import Sequence
-from typing import TYPE_CHECKING
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 
 from gotpr.retrieval.context import QueryContext
+from gotpr.retrieval.methods.pieces import Pieces
 
 if TYPE_CHECKING:
-    from gotpr.retrieval.methods.base import Method
-    from gotpr.retrieval.retriever import BatchRanking, Progress, Retriever
+    from gotpr.model.features import GraphBatchBuilder
+    from gotpr.model.modules import GraphEmbedder
+    from gotpr.model.query_encoder import QueryEncoder
+    from gotpr.model.scoring import PairScorer
+    from gotpr.retrieval.faiss_index import CellIndex
+    from gotpr.retrieval.methods.base import Method, Ranking
+    from gotpr.retrieval.milvus_index import MilvusCellIndex
     from gotpr.scene.graph import SceneGraph
 
 #: Query vectors per index search call.
 _SEARCH_CHUNK = 1024
 
+#: A progress callback: ``(method, queries done, queries of this method)``.
+Progress = Callable[[str, int, int], None]
 
-def fill(r: Retriever, out: BatchRanking, methods: Sequence[Method],
+
+class BatchPieces(Pieces, Protocol):
+    """What the batched stages read of the Retriever, beyond what a method reads: the
+    embedder, its node-feature builder, the index and the pair scorer."""
+
+    query_encoder: QueryEncoder | None
+    model: GraphEmbedder | None
+    builder: GraphBatchBuilder | None
+    index: CellIndex | MilvusCellIndex | None
+
+    def embed_query(self, graph: SceneGraph) -> np.ndarray:
+        """The query's self-only embedding, ``(1, dim)``."""
+
+    def pair_scorer(self) -> PairScorer:
+        """The joint model's pair scorer, which keeps the cells' model states."""
+
+
+@dataclass
+class BatchRanking:
+    """What :meth:`Retriever.rank_batch` returns.
+
+    Attributes
+    ----------
+    contexts
+        One :class:`~gotpr.retrieval.context.QueryContext` per query, in order.
+    rankings
+        Per method, query index -> :class:`Ranking`.
+    seconds
+        Seconds of each batched stage (``similarity``, ``match``, ``embed_search``,
+        ``load_model``, ``model_heads``) and of each method's ranking pass
+        (``rank:<method>``).
+    users
+        Per batched stage, the methods that read it (to share its time among them).
+    """
+
+    contexts: list[QueryContext]
+    rankings: dict[str, dict[int, Ranking]] = field(default_factory=dict)
+    seconds: dict[str, float] = field(default_factory=dict)
+    users: dict[str, list[str]] = field(default_factory=dict)
+
+
+def fill(r: BatchPieces, out: BatchRanking, methods: Sequence[Method],
          chosen: dict[str, list[int]], *, batch_size: int = 256,
          progress: Progress | None = None) -> None:
     """Fill the contexts of ``out`` that ``methods`` will rank (``chosen``: indices per
@@ -83,7 +134,7 @@ def fill(r: Retriever, out: BatchRanking, methods: Sequence[Method],
         out.users["model_heads"] = names
 
 
-def _fill_similarity(r: Retriever, contexts: Sequence[QueryContext]) -> None:
+def _fill_similarity(r: BatchPieces, contexts: Sequence[QueryContext]) -> None:
     terms = r.city.terms
     if r.sim is None or len(terms) < 2:
         return
@@ -98,7 +149,7 @@ def _fill_similarity(r: Retriever, contexts: Sequence[QueryContext]) -> None:
             ctx.label_sim = matrix[[slot[ctx.graph.labels[i]] for i in objects]]
 
 
-def embed_graphs(r: Retriever, graphs: Sequence[SceneGraph], batch_size: int) -> np.ndarray:
+def embed_graphs(r: BatchPieces, graphs: Sequence[SceneGraph], batch_size: int) -> np.ndarray:
     """``(len(graphs), dim)`` query embeddings, as :meth:`Retriever.embed_query` gives
     them one by one when the index exported its numpy encoder; in torch batches else."""
     if r.query_encoder is not None:
@@ -114,7 +165,7 @@ def embed_graphs(r: Retriever, graphs: Sequence[SceneGraph], batch_size: int) ->
     return np.concatenate(out)
 
 
-def _fill_search(r: Retriever, contexts: Sequence[QueryContext], batch_size: int) -> None:
+def _fill_search(r: BatchPieces, contexts: Sequence[QueryContext], batch_size: int) -> None:
     todo = [ctx for ctx in contexts if ctx.search is None]
     if not todo:
         return
@@ -128,7 +179,7 @@ def _fill_search(r: Retriever, contexts: Sequence[QueryContext], batch_size: int
             ctx.search = (r.city.row_of(ids[j]), cos[j])
 
 
-def _fill_heads(r: Retriever, contexts: Sequence[QueryContext], methods: Sequence[Method],
+def _fill_heads(r: BatchPieces, contexts: Sequence[QueryContext], methods: Sequence[Method],
                 chosen: dict[str, list[int]], progress: Progress | None) -> list[str]:
     """Score every wanted head in one pair-scorer call; the methods that wanted one."""
     wanted: dict[tuple[int, bytes], tuple[int, np.ndarray]] = {}

@@ -5,15 +5,18 @@ The Retriever loads a city and keeps its caches; it changes nothing process-wide
 pools are the entry points' choice: :mod:`gotpr.threads`). A query's shared pieces live
 in a :class:`~gotpr.retrieval.context.QueryContext`: :meth:`Retriever.rank` fills one
 context on first use, :meth:`Retriever.rank_batch` fills many with batched calls
-(:mod:`gotpr.retrieval.batch`) and then ranks each through the same per-query code.
-Reading a built city's parts from the warehouse is the private ``_opening`` module.
+(:mod:`gotpr.retrieval.batch`, which also holds the :class:`BatchRanking` it returns,
+re-exported here) and then ranks each through the same per-query code. The methods are
+looked up by name in :mod:`gotpr.retrieval.methods.registry` and read the Retriever
+through the protocol :class:`~gotpr.retrieval.methods.pieces.Pieces`, so none imports
+this module. Reading a built city's parts from the warehouse is the private
+``_opening`` module.
 """
 
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -22,6 +25,7 @@ from gotpr.errors import GotprError
 from gotpr.labels.similarity import Similarity
 from gotpr.retrieval import batch
 from gotpr.retrieval._opening import open_parts
+from gotpr.retrieval.batch import BatchRanking, Progress
 from gotpr.retrieval.bm25 import BM25Index, tokenize
 from gotpr.retrieval.context import QueryContext
 from gotpr.retrieval.match import (
@@ -34,15 +38,14 @@ from gotpr.retrieval.match import (
 )
 from gotpr.retrieval.methods.base import Ranking
 from gotpr.retrieval.methods.documents import cell_index, term_index
-from gotpr.retrieval.methods.hybrid import HybridParams
+from gotpr.retrieval.methods.hybrid_params import HybridParams
 from gotpr.retrieval.methods.registry import method_named
 from gotpr.retrieval.vocabulary import NameSpotter
 from gotpr.scene.citygraphs import CityGraphs
 from gotpr.scene.graph import SceneGraph
 from gotpr.store import warehouse
 
-#: A progress callback: ``(method, queries done, queries of this method)``.
-Progress = Callable[[str, int, int], None]
+__all__ = ["BatchRanking", "Progress", "Retriever"]
 
 
 class Retriever:
@@ -434,27 +437,3 @@ class Retriever:
             out.rankings[how.name] = done
             out.seconds[f"rank:{how.name}"] = time.perf_counter() - started
         return out
-
-
-@dataclass
-class BatchRanking:
-    """What :meth:`Retriever.rank_batch` returns.
-
-    Attributes
-    ----------
-    contexts
-        One :class:`~gotpr.retrieval.context.QueryContext` per query, in order.
-    rankings
-        Per method, query index -> :class:`Ranking`.
-    seconds
-        Seconds of each batched stage (``similarity``, ``match``, ``embed_search``,
-        ``load_model``, ``model_heads``) and of each method's ranking pass
-        (``rank:<method>``).
-    users
-        Per batched stage, the methods that read it (to share its time among them).
-    """
-
-    contexts: list[QueryContext]
-    rankings: dict[str, dict[int, Ranking]] = field(default_factory=dict)
-    seconds: dict[str, float] = field(default_factory=dict)
-    users: dict[str, list[str]] = field(default_factory=dict)

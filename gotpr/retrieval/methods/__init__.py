@@ -25,8 +25,11 @@ Methods (all return cell rows ranked best first, with scores):
     observer earns credit where a node sharing one of its words lies that way. The
     fair keyword baseline for descriptions that give directions.
 
-The methods read a city through a :class:`gotpr.retrieval.retriever.Retriever`; the
-list and the lookup by name are in :mod:`~gotpr.retrieval.methods.registry`, what they
-share in :mod:`~gotpr.retrieval.methods.base`, the BM25 documents in
+The methods read a city through a :class:`gotpr.retrieval.retriever.Retriever`, as the
+protocol :class:`~gotpr.retrieval.methods.pieces.Pieces` names it, so none imports the
+Retriever; the list and the lookup by name are in
+:mod:`~gotpr.retrieval.methods.registry`, what they share in
+:mod:`~gotpr.retrieval.methods.base`, the hybrid fusion's weights in
+:mod:`~gotpr.retrieval.methods.hybrid_params`, the BM25 documents in
 :mod:`~gotpr.retrieval.methods.documents`.
 """

@@ -11,7 +11,7 @@ import numpy as np
 from gotpr.retrieval.context import QueryContext
 
 if TYPE_CHECKING:
-    from gotpr.retrieval.retriever import Retriever
+    from gotpr.retrieval.methods.pieces import Pieces
 
 
 @dataclass
@@ -46,8 +46,9 @@ class Method:
     """How one retrieval method scores a city's cells; one subclass per method.
 
     A method reads the shared pieces of a query through the Retriever
-    (``r.vector_search(ctx)``, ``r.structured_match(ctx)``, ``r.head_scores(ctx, rows)``),
-    which computes each on first use or finds it filled by ``Retriever.rank_batch``.
+    (``r.vector_search(ctx)``, ``r.structured_match(ctx)``, ``r.head_scores(ctx, rows)``:
+    :class:`~gotpr.retrieval.methods.pieces.Pieces`), which computes each on first use
+    or finds it filled by ``Retriever.rank_batch``.
 
     Attributes
     ----------
@@ -74,10 +75,10 @@ class Method:
     uses_match = False
     uses_joint_model = False
 
-    def rank(self, r: Retriever, ctx: QueryContext) -> Ranking:
+    def rank(self, r: Pieces, ctx: QueryContext) -> Ranking:
         raise NotImplementedError
 
-    def head_rows(self, r: Retriever, ctx: QueryContext) -> np.ndarray | None:
+    def head_rows(self, r: Pieces, ctx: QueryContext) -> np.ndarray | None:
         """The rows whose joint-model scores :meth:`rank` will ask for, or None when it
         asks for none; ``rank_batch`` scores the heads of many queries in one call."""
         return None

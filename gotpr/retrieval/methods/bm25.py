@@ -10,7 +10,7 @@ from gotpr.retrieval.methods.base import Method, Ranking, sorted_ranking
 
 if TYPE_CHECKING:
     from gotpr.retrieval.context import QueryContext
-    from gotpr.retrieval.retriever import Retriever
+    from gotpr.retrieval.methods.pieces import Pieces
 
 
 class Bm25(Method):
@@ -19,10 +19,10 @@ class Bm25(Method):
     name = "bm25"
     ranks_without_objects = True
 
-    def scores(self, r: Retriever, ctx: QueryContext) -> np.ndarray:
+    def scores(self, r: Pieces, ctx: QueryContext) -> np.ndarray:
         return r.bm25().scores(ctx.tokens)
 
-    def rank(self, r: Retriever, ctx: QueryContext) -> Ranking:
+    def rank(self, r: Pieces, ctx: QueryContext) -> Ranking:
         scores = self.scores(r, ctx)
         ctx.lap(self.name)
         return sorted_ranking(scores, ctx)

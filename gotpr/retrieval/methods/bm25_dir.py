@@ -14,7 +14,7 @@ from gotpr.retrieval.methods.bm25 import Bm25
 
 if TYPE_CHECKING:
     from gotpr.retrieval.context import QueryContext
-    from gotpr.retrieval.retriever import Retriever
+    from gotpr.retrieval.methods.pieces import Pieces
 
 
 class Bm25Dir(Bm25):
@@ -22,6 +22,6 @@ class Bm25Dir(Bm25):
 
     name = "bm25_dir"
 
-    def scores(self, r: Retriever, ctx: QueryContext) -> np.ndarray:
+    def scores(self, r: Pieces, ctx: QueryContext) -> np.ndarray:
         return zscore(super().scores(r, ctx)) + \
             r.hybrid.direction_weight * r.direction_bonus(ctx.graph)

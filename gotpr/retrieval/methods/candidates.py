@@ -8,7 +8,7 @@ from gotpr.retrieval.methods.base import Method, Ranking
 
 if TYPE_CHECKING:
     from gotpr.retrieval.context import QueryContext
-    from gotpr.retrieval.retriever import Retriever
+    from gotpr.retrieval.methods.pieces import Pieces
 
 
 class Candidates(Method):
@@ -18,6 +18,6 @@ class Candidates(Method):
     needs_model = True
     uses_vectors = True
 
-    def rank(self, r: Retriever, ctx: QueryContext) -> Ranking:
+    def rank(self, r: Pieces, ctx: QueryContext) -> Ranking:
         rows, cos = r.vector_search(ctx)
         return Ranking(rows, cos, ctx.timings)

@@ -12,7 +12,7 @@ from gotpr.retrieval.methods.base import GED_TAIL_OFFSET, Method, Ranking
 
 if TYPE_CHECKING:
     from gotpr.retrieval.context import QueryContext
-    from gotpr.retrieval.retriever import Retriever
+    from gotpr.retrieval.methods.pieces import Pieces
 
 
 class Ged(Method):
@@ -21,7 +21,7 @@ class Ged(Method):
     name = "ged"
     uses_match = True
 
-    def rank(self, r: Retriever, ctx: QueryContext) -> Ranking:
+    def rank(self, r: Pieces, ctx: QueryContext) -> Ranking:
         from gotpr.retrieval.ged import ged_score
 
         coarse = r.structured_match(ctx)

@@ -7,36 +7,19 @@ around their points (:mod:`gotpr.retrieval.offsets`, ``HybridParams.offsets``).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 import numpy as np
 
 from gotpr.retrieval.methods.base import MODEL_TAIL_OFFSET, Method, Ranking, zscore
-from gotpr.retrieval.offsets import OffsetParams, raise_cells
+from gotpr.retrieval.methods.hybrid_params import HybridParams
+from gotpr.retrieval.offsets import raise_cells
 
 if TYPE_CHECKING:
     from gotpr.retrieval.context import QueryContext
-    from gotpr.retrieval.retriever import Retriever
+    from gotpr.retrieval.methods.pieces import Pieces
 
-
-@dataclass(frozen=True)
-class HybridParams:
-    """Weights of the hybrid fusion (chosen on training-region validation cells)."""
-
-    vector_weight: float = 0.3  # z-scored candidate cosine, added to the z-scored match
-    # z-scored joint-model logit added for the re-ranked head. 0 by default: on the
-    # hand-written tune half it cost R@1 at every weight tried, while adding little on
-    # generated tiers; ``rerank`` keeps the model as a method of its own.
-    model_weight: float = 0.0
-    lexical_weight: float = 0.3  # z-scored BM25 over node descriptors
-    direction_weight: float = 1.0  # compass bonus per observer relation (``bm25_dir``)
-    # ``vector_weight`` for a text that names no map object
-    # (:class:`gotpr.retrieval.vocabulary.NameSpotter`); None: the same for every text.
-    name_free_vector_weight: float | None = None
-    #: The fusion's best cells scored from around their points, for a writer standing
-    #: between cell points (:mod:`gotpr.retrieval.offsets`); ``rows`` 0: off.
-    offsets: OffsetParams = field(default_factory=OffsetParams)
+__all__ = ["Hybrid", "HybridParams"]
 
 
 class Hybrid(Method):
@@ -51,7 +34,7 @@ class Hybrid(Method):
     uses_vectors = True
     uses_match = True
 
-    def _fuse(self, r: Retriever, ctx: QueryContext) -> tuple[np.ndarray, np.ndarray]:
+    def _fuse(self, r: Pieces, ctx: QueryContext) -> tuple[np.ndarray, np.ndarray]:
         """The fused score of every cell, and the structured match it started from."""
         rows, cos = r.vector_search(ctx)
         vec = np.zeros(len(r.city), np.float32)
@@ -71,7 +54,7 @@ class Hybrid(Method):
             coarse = self._offset(r, ctx, coarse, structured)
         return coarse, structured
 
-    def _offset(self, r: Retriever, ctx: QueryContext, coarse: np.ndarray,
+    def _offset(self, r: Pieces, ctx: QueryContext, coarse: np.ndarray,
                 structured: np.ndarray) -> np.ndarray:
         """``coarse`` with its best cells raised by how much better they fit seen from
         around their points (:func:`gotpr.retrieval.offsets.raise_cells`)."""
@@ -81,12 +64,12 @@ class Hybrid(Method):
         ctx.lap("offsets")
         return out
 
-    def head_rows(self, r: Retriever, ctx: QueryContext) -> np.ndarray | None:
+    def head_rows(self, r: Pieces, ctx: QueryContext) -> np.ndarray | None:
         if not r.hybrid.model_weight:
             return None
         return np.argsort(-self._fuse(r, ctx)[0], kind="stable")[:ctx.top_n]
 
-    def rank(self, r: Retriever, ctx: QueryContext) -> Ranking:
+    def rank(self, r: Pieces, ctx: QueryContext) -> Ranking:
         coarse, structured = self._fuse(r, ctx)
         hp = r.hybrid
         best = float(structured.max())

@@ -10,7 +10,7 @@ from gotpr.retrieval.methods.base import Method, Ranking
 
 if TYPE_CHECKING:
     from gotpr.retrieval.context import QueryContext
-    from gotpr.retrieval.retriever import Retriever
+    from gotpr.retrieval.methods.pieces import Pieces
 
 
 class Match(Method):
@@ -19,7 +19,7 @@ class Match(Method):
     name = "match"
     uses_match = True
 
-    def rank(self, r: Retriever, ctx: QueryContext) -> Ranking:
+    def rank(self, r: Pieces, ctx: QueryContext) -> Ranking:
         scores = r.structured_match(ctx)
         ctx.lap("match")
         order = np.argsort(-scores, kind="stable")

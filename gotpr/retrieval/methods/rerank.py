@@ -10,7 +10,7 @@ from gotpr.retrieval.methods.base import MODEL_TAIL_OFFSET, Method, Ranking
 
 if TYPE_CHECKING:
     from gotpr.retrieval.context import QueryContext
-    from gotpr.retrieval.retriever import Retriever
+    from gotpr.retrieval.methods.pieces import Pieces
 
 
 class Rerank(Method):
@@ -21,10 +21,10 @@ class Rerank(Method):
     uses_vectors = True
     uses_joint_model = True
 
-    def head_rows(self, r: Retriever, ctx: QueryContext) -> np.ndarray:
+    def head_rows(self, r: Pieces, ctx: QueryContext) -> np.ndarray:
         return r.vector_search(ctx)[0][:ctx.top_n]
 
-    def rank(self, r: Retriever, ctx: QueryContext) -> Ranking:
+    def rank(self, r: Pieces, ctx: QueryContext) -> Ranking:
         rows, cos = r.vector_search(ctx)
         head = rows[:ctx.top_n]
         scores = r.head_scores(ctx, head)

@@ -10,7 +10,7 @@ from gotpr.retrieval.methods.base import Method, Ranking, sorted_ranking
 
 if TYPE_CHECKING:
     from gotpr.retrieval.context import QueryContext
-    from gotpr.retrieval.retriever import Retriever
+    from gotpr.retrieval.methods.pieces import Pieces
 
 
 class RerankAll(Method):
@@ -20,7 +20,7 @@ class RerankAll(Method):
     needs_model = True
     uses_joint_model = True
 
-    def rank(self, r: Retriever, ctx: QueryContext) -> Ranking:
+    def rank(self, r: Pieces, ctx: QueryContext) -> Ranking:
         r.query_embedding(ctx)  # timed like the other model methods' embedding stage
         ctx.lap("embed")
         n = len(r.city)

@@ -2,7 +2,8 @@
 
 :class:`CellIndex` keeps a FAISS index in memory and saves it as three files,
 ``index.faiss`` (the FAISS index), ``ids.npy`` (row position -> cell id) and
-``index.json`` (backend, kind, d, n, params; see :mod:`gotpr.retrieval.index`).
+``index.json`` (backend, kind, d, n, params; see :mod:`gotpr.retrieval.index`; what
+it shares with the Milvus backend is the private ``_indexmeta``).
 
 Index kinds (``kind=`` of :meth:`CellIndex.build`)
 --------------------------------------------------
@@ -40,7 +41,9 @@ import faiss
 import numpy as np
 
 from gotpr.errors import GotprError, NotBuiltError
-from gotpr.retrieval.index import (
+from gotpr.retrieval._indexmeta import (
+    HNSW_EF_CONSTRUCTION,
+    HNSW_M,
     KINDS,
     META_FILE,
     base_meta,
@@ -55,10 +58,6 @@ from gotpr.store.atomic import atomic_dir
 
 #: ``kind="auto"`` uses exact flat search up to this many vectors.
 FLAT_MAX = 100_000
-
-#: HNSW graph degree and construction beam width.
-HNSW_M = 32
-HNSW_EF_CONSTRUCTION = 64
 
 #: Recall@10 the build-time tuning of nprobe / efSearch aims for.
 _TARGET_RECALL = 0.98

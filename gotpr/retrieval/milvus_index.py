@@ -20,8 +20,9 @@ from typing import Any
 import numpy as np
 
 from gotpr.errors import GotprError, MissingExtraError, NotBuiltError
-from gotpr.retrieval.faiss_index import HNSW_EF_CONSTRUCTION, HNSW_M
-from gotpr.retrieval.index import (
+from gotpr.retrieval._indexmeta import (
+    HNSW_EF_CONSTRUCTION,
+    HNSW_M,
     KINDS,
     META_FILE,
     base_meta,

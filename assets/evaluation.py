@@ -12,6 +12,9 @@ from pathlib import Path
 import dagster as dg
 import pandas as pd
 
+from assets.groups import EVALUATION_GROUP
+from assets.io_manager import ALLOW_MISSING, TABLE
+from assets.resources import TextResource, WarehouseResource
 from gotpr.evaluate.positions import open_locator, tier_positions
 from gotpr.evaluate.tiers import PAPER, EvalPlan, evaluate_city, recall_markdown, sample_per_tier
 from gotpr.labels.lexicon import TERM_LEXICAL_FILE
@@ -24,9 +27,6 @@ from gotpr.scene.graph import text_graphs_from_tables
 from gotpr.store import warehouse
 from gotpr.text.parse import load_nlp
 from gotpr.threads import single_thread_inference
-from pipelines.groups import EVALUATION_GROUP
-from pipelines.io_manager import ALLOW_MISSING, TABLE
-from pipelines.resources import TextResource, WarehouseResource
 
 #: Jittered-tier queries answered through the locator (refined positions) per plan.
 _JITTERED_POSITIONS = {"quick": 30, "full": 100}

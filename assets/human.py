@@ -5,6 +5,8 @@ from pathlib import Path
 import dagster as dg
 import pandas as pd
 
+from assets.groups import EVALUATION_GROUP
+from assets.resources import HumanSetResource, WarehouseResource
 from gotpr.evaluate import human, positions
 from gotpr.position.calibration import default_path
 from gotpr.report import plots
@@ -13,8 +15,6 @@ from gotpr.retrieval.retriever import Retriever
 from gotpr.store import warehouse
 from gotpr.text.parse import load_nlp
 from gotpr.threads import single_thread_inference
-from pipelines.groups import EVALUATION_GROUP
-from pipelines.resources import HumanSetResource, WarehouseResource
 
 #: The default method, its parts, the paper's method and the two keyword baselines.
 HUMAN_METHODS = ("hybrid", "match", "rerank", "bm25", "bm25_dir")

@@ -18,12 +18,12 @@ import time
 import dagster as dg
 import pandas as pd
 
+from assets.checkpoint_io import resolved_checkpoint
+from assets.groups import WAREHOUSE_GROUP
+from assets.resources import OverpassResource, WarehouseResource
 from gotpr.osm.sources import load_features
 from gotpr.report.markdown import markdown_table
 from gotpr.store import generations, snapshots
-from pipelines.checkpoint_io import resolved_checkpoint
-from pipelines.groups import WAREHOUSE_GROUP
-from pipelines.resources import OverpassResource, WarehouseResource
 
 #: Every per-city asset: ``snapshots`` runs after those of them a run selects.
 PUBLISHED_AFTER = [

@@ -6,6 +6,10 @@ from pathlib import Path
 import dagster as dg
 import pandas as pd
 
+from assets.checkpoint_io import CHECKPOINT_IO
+from assets.groups import RETRIEVAL_GROUP
+from assets.io_manager import ALLOW_MISSING
+from assets.resources import ModelResource, WarehouseResource
 from gotpr.errors import CityConfigError
 from gotpr.labels.vectors import LabelVectors
 from gotpr.model.checkpoint import load_checkpoint
@@ -13,10 +17,6 @@ from gotpr.retrieval.build_index import build_cell_index
 from gotpr.retrieval.paths import checkpoint_path, label_vectors_path
 from gotpr.store import generations, warehouse
 from gotpr.threads import single_thread_inference
-from pipelines.checkpoint_io import CHECKPOINT_IO
-from pipelines.groups import RETRIEVAL_GROUP
-from pipelines.io_manager import ALLOW_MISSING
-from pipelines.resources import ModelResource, WarehouseResource
 
 
 def _label_vectors(context: dg.AssetExecutionContext, store: WarehouseResource,

@@ -4,6 +4,8 @@
 import dagster as dg
 import pandas as pd
 
+from assets.groups import WAREHOUSE_GROUP
+from assets.resources import WarehouseResource
 from gotpr.osm.sources import city_bbox
 from gotpr.position.geoms import node_geometries
 from gotpr.report import plots
@@ -12,8 +14,6 @@ from gotpr.scene import checks
 from gotpr.scene.cells import build_scene_tables
 from gotpr.scene.terms import TERMS_VERSION, node_terms
 from gotpr.store import warehouse
-from pipelines.groups import WAREHOUSE_GROUP
-from pipelines.resources import WarehouseResource
 
 
 def _label_histogram(nodes, top: int = 15) -> str:

@@ -6,14 +6,14 @@ import dagster as dg
 import numpy as np
 import pandas as pd
 
+from assets.groups import TEXT_GROUP
+from assets.resources import TextResource, WarehouseResource
 from gotpr.report.markdown import markdown_table
 from gotpr.scene.build import FeatureSet
 from gotpr.scene.graph import graphs_to_tables
 from gotpr.text.describe import generate_descriptions
 from gotpr.text.parse import load_nlp, parse_many
 from gotpr.text.parse_quality import parse_quality
-from pipelines.groups import TEXT_GROUP
-from pipelines.resources import TextResource, WarehouseResource
 
 
 def _descriptions(context: dg.AssetExecutionContext, text: TextResource,

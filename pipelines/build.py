@@ -14,11 +14,11 @@ import time
 from contextlib import contextmanager
 from pathlib import Path
 
+from assets.groups import GROUPS, parse_select
 from gotpr import cancel, settings
 from gotpr.cities import get_city
 from gotpr.errors import BuildError, BuildInterrupted, ExtractError, WarehouseError
 from gotpr.store import generations, locks, warehouse
-from pipelines.groups import GROUPS, parse_select
 
 __all__ = ["GROUPS", "build_city", "run_evaluation", "train_model"]
 
@@ -226,12 +226,12 @@ def train_model(*, cities_file: str | None = None, epochs: int = 6, per_cell: in
     BuildError
         Training failed; the message names the error and the Dagster log.
     """
+    from assets.checkpoint_io import CHECKPOINT
+    from assets.resources import ModelResource, WarehouseResource
     from gotpr.errors import NotBuiltError
     from gotpr.model.checkpoint import copy_checkpoint
     from gotpr.model.training_data import TRAINING_TABLES
-    from pipelines.checkpoint_io import CHECKPOINT
     from pipelines.definitions import build_definitions, materialize
-    from pipelines.resources import ModelResource, WarehouseResource
 
     root = check_writable(warehouse.root(), "warehouse folder (GOTPR_WAREHOUSE)")
     model = ModelResource(train=True, epochs=epochs, per_cell=per_cell, max_cells=max_cells,

@@ -81,7 +81,7 @@ def cmd_cities(args) -> int:
 
 
 def cmd_build(args) -> int:
-    from pipelines.groups import parse_select
+    from assets.groups import parse_select
 
     parse_select(args.select)  # before Dagster is imported: a typo is refused at once
     from pipelines.build import build_city

@@ -14,14 +14,10 @@ from pathlib import Path
 import dagster as dg
 
 from assets import evaluation, human, osm, retrieval, scene, text
-from gotpr import settings
-from gotpr.cities import load_cities, training_cities
-from gotpr.store import generations
-from pipelines.checkpoint_io import CHECKPOINT_IO, CheckpointIOManager
-from pipelines.io_manager import WarehouseIOManager
-from pipelines.jobs import city_build_job, full_evaluation_job
-from pipelines.partitions import city_partitions
-from pipelines.resources import (
+from assets.checkpoint_io import CHECKPOINT_IO, CheckpointIOManager
+from assets.io_manager import WarehouseIOManager
+from assets.partitions import city_partitions
+from assets.resources import (
     PUBLISH_ASSET,
     HumanSetResource,
     ModelResource,
@@ -29,6 +25,10 @@ from pipelines.resources import (
     TextResource,
     WarehouseResource,
 )
+from gotpr import settings
+from gotpr.cities import load_cities, training_cities
+from gotpr.store import generations
+from pipelines.jobs import city_build_job, full_evaluation_job
 from pipelines.schedules import city_warehouse_job, weekly_city_refresh
 
 #: The blocking scene checks; a failing one abandons the city's build.

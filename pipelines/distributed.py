@@ -20,8 +20,8 @@ the job with.
 import dagster as dg
 from dagster_dask import dask_executor
 
+from assets.groups import WAREHOUSE_GROUP
 from pipelines import definitions
-from pipelines.groups import WAREHOUSE_GROUP
 
 city_warehouse_dask_job = dg.define_asset_job(
     "city_warehouse_dask_job",

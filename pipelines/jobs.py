@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import dagster as dg
 
-from pipelines.groups import EVALUATION_GROUP, RETRIEVAL_GROUP, TEXT_GROUP, WAREHOUSE_GROUP
+from assets.groups import EVALUATION_GROUP, RETRIEVAL_GROUP, TEXT_GROUP, WAREHOUSE_GROUP
 
 #: The per-city evaluation assets (one multi-asset, op ``evaluation``).
 EVALUATION_ASSETS = ("recall", "timings", "sizes")

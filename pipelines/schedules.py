@@ -3,7 +3,7 @@
 
 import dagster as dg
 
-from pipelines.groups import WAREHOUSE_GROUP
+from assets.groups import WAREHOUSE_GROUP
 
 city_warehouse_job = dg.define_asset_job(
     "city_warehouse_job",

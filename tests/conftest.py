@@ -177,8 +177,8 @@ def kitti_built(tmp_path_factory) -> Built:
     _shared_file("osm/karlsruhe-kitti-0005.osm.bz2")
     import dagster as dg
 
+    from assets.resources import TextResource
     from pipelines.definitions import materialize
-    from pipelines.resources import TextResource
 
     root = tmp_path_factory.mktemp("kitti_wh")
     result = materialize(

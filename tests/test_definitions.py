@@ -8,9 +8,9 @@ import pyarrow.parquet as pq
 import pytest
 from conftest import TEST_CITIES, pipeline_defs
 
+from assets.io_manager import WarehouseIOManager
 from gotpr.store import warehouse
 from pipelines import definitions
-from pipelines.io_manager import WarehouseIOManager
 
 #: The session's built KITTI warehouse (tests/conftest.py's kitti_built).
 CITY = "kitti"

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 from conftest import pipeline_defs
 
+from assets.resources import TextResource
 from gotpr.errors import GotprError
 from gotpr.evaluate.tiers import EvalPlan, sample_per_tier
 from gotpr.retrieval.paths import checkpoint_path
@@ -19,7 +20,6 @@ from gotpr.store import warehouse
 from pipelines.cli import main as cli
 from pipelines.definitions import materialize
 from pipelines.jobs import EVALUATION_ASSETS, evaluation_run_config
-from pipelines.resources import TextResource
 
 pytestmark = pytest.mark.skipif(not checkpoint_path().exists(),
                                 reason="the committed embedder checkpoint is missing")

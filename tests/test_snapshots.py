@@ -16,9 +16,9 @@ import pandas as pd
 import pytest
 from conftest import pipeline_defs
 
+from assets.resources import WarehouseResource
 from gotpr.store import generations, snapshots, sql, warehouse
 from pipelines.definitions import ALL_CHECKS
-from pipelines.resources import WarehouseResource
 
 pytestmark = pytest.mark.slow  # several full warehouse builds and refreshes
 

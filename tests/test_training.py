@@ -6,6 +6,8 @@ import pytest
 import torch
 from conftest import krems_region
 
+from assets.checkpoint_io import CHECKPOINT
+from assets.resources import ModelResource
 from gotpr.errors import CityConfigError, NotBuiltError
 from gotpr.model.checkpoint import load_checkpoint
 from gotpr.model.training_data import TRAINING_TABLES, region_pairs
@@ -13,8 +15,6 @@ from gotpr.retrieval.paths import checkpoint_path
 from gotpr.store import warehouse as store
 from pipelines import definitions
 from pipelines.build import train_model
-from pipelines.checkpoint_io import CHECKPOINT
-from pipelines.resources import ModelResource
 
 pytestmark = pytest.mark.slow  # a city build and an embedder training run
 

@@ -53,9 +53,10 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("gotpr.serve_limits",),  # request budgets and the head timeout, under the service
     ("gotpr.serve",),
     ("gotpr",),  # the package facade (gotpr/__init__.py)
-    # Dagster resources and IO managers: what assets are given, below the assets.
-    ("pipelines.resources", "pipelines.io_manager", "pipelines.checkpoint_io",
-     "pipelines.partitions", "pipelines.groups"),
+    # Dagster resources, IO managers, partitions and groups: what the asset stages are
+    # given, in assets/ below the stage modules (pipelines/ wires both, above).
+    ("assets.resources", "assets.io_manager", "assets.checkpoint_io",
+     "assets.partitions", "assets.groups"),
     ("assets",),
     ("pipelines",),
 )

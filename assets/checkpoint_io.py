@@ -15,11 +15,11 @@ from pathlib import Path
 
 import dagster as dg
 
+from assets.io_manager import warehouse_root
 from gotpr.model.checkpoint import copy_checkpoint
 from gotpr.model.embedder import Trained, save_trained
 from gotpr.report.plots import png_markdown, training_curves
 from gotpr.retrieval.paths import checkpoint_path
-from pipelines.io_manager import warehouse_root
 
 #: Resource key of :class:`CheckpointIOManager`.
 CHECKPOINT_IO = "checkpoint_io_manager"

@@ -7,7 +7,7 @@ partition of :mod:`gotpr.store.warehouse` for the run's city
 is the partition ``all``). Writing goes through :func:`warehouse.write_table`
 (unique temporary folder, partition lock, atomic swap) into the run's staging
 generation of the city (:mod:`gotpr.store.generations`; set up by
-:func:`pipelines.resources.join_build`),
+:func:`assets.resources.join_build`),
 and the output's metadata gets the row count, the bytes, the path and the
 column schema, so the assets attach only what is particular to them.
 
@@ -25,9 +25,9 @@ import dagster as dg
 import pyarrow.parquet as pq
 from pydantic import PrivateAttr
 
+from assets.resources import join_build
 from gotpr import settings
 from gotpr.store import generations, warehouse
-from pipelines.resources import join_build
 
 #: The partition of an asset that is not partitioned by city (the cross-city report).
 UNPARTITIONED = "all"

@@ -28,7 +28,7 @@ def test_an_empty_group_prints_as_n_a_and_is_null_in_json(capsys):
     import pandas as pd
 
     from gotpr.evaluate.positions import as_mapping, position_table
-    from pipelines.cli import NO_VALUE, _print_frame
+    from pipelines._cliprint import NO_VALUE, print_frame
 
     per_query = pd.DataFrame({
         "split": ["all"] * 2, "named": [True, True], "err_m": [5.0, 30.0],
@@ -37,7 +37,7 @@ def test_an_empty_group_prints_as_n_a_and_is_null_in_json(capsys):
     table = position_table(per_query, by_split=False)
     free = table[table["names"] == "name_free"].iloc[0]
     assert free["n"] == 0 and math.isnan(free["within_25m"])
-    _print_frame(table.drop(columns=["split"]).round(3))
+    print_frame(table.drop(columns=["split"]).round(3))
     out = capsys.readouterr().out
     assert "nan" not in out.lower()
     assert out.count(NO_VALUE) >= len(table.columns) - 3  # every figure of the empty row

@@ -52,10 +52,11 @@ def test_checker_reports_upward_arrows_cycles_and_stale_entries(check_layers, tm
     found = check_layers.violations(tmp_path, ("pkg",), layers, {("pkg.low.x", "pkg.y"): ""})
     assert "upward import: pkg.low.e -> pkg.high.h" in found
     assert "import cycle: pkg.low.a -> pkg.low.b, pkg.low.b -> pkg.low.a" in found
-    # A type-only import may close a loop (annotations), so c <-> d is no cycle.
-    assert not any("pkg.low.c" in line for line in found)
+    # A type-only import closes a loop too (annotations tie modules for the reader).
+    assert "import cycle: pkg.low.c -> pkg.low.d, pkg.low.d -> pkg.low.c" in found
     assert "stale allow-list entry (no longer imported): pkg.low.x -> pkg.y" in found
-    assert len(found) == 3
+    assert len(found) == 4
     allowed = {("pkg.low.a", "pkg.low.b"): "", ("pkg.low.b", "pkg.low.a"): "",
+               ("pkg.low.c", "pkg.low.d"): "", ("pkg.low.d", "pkg.low.c"): "",
                ("pkg.low.e", "pkg.high.h"): ""}
     assert check_layers.violations(tmp_path, ("pkg",), layers, allowed) == []

@@ -4,8 +4,9 @@
 
 Every ``import`` counts, also those inside functions: a lazy import hides a cycle from
 the interpreter, not from the reader. Imports under ``if TYPE_CHECKING:`` (annotations
-only, never run) must point down or sideways like any other, but are left out of the
-cycle search: a method module may name the ``Retriever`` that calls it in an annotation.
+only, never run) count alike, in the cycle search too: an annotation that names a module
+above ties the two for the reader as much as a call does (where a lower module must
+name what calls it, it names a protocol below both instead).
 Only imports between the project's own packages (``gotpr``, ``assets``, ``pipelines``)
 are checked.
 
@@ -198,7 +199,8 @@ def violations(root: Path = ROOT, packages: Iterable[str] = PACKAGES,
                 if (name, target) not in allowed:
                     problems.append(f"upward import: {name} -> {target}")
     # Cycles among the arrows that are not already reported (or allowed) as upward.
-    downward = {n: {t for t in ts if layer_of_(t) <= layer_of_(n)} for n, ts in graph.items()}
+    downward = {n: {t for t in graph[n] | annotations[n] if layer_of_(t) <= layer_of_(n)}
+                for n in graph}
     for component in _cycles(downward):
         members = set(component)
         edges = sorted((a, b) for a in component for b in downward[a] if b in members)

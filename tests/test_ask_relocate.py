@@ -341,3 +341,36 @@ def test_merged_places_in_a_near_tie_stand_where_the_mass_is(questioner):
         questioner, spread, ["near|pharmacy"], [False]))
     k = int(np.flatnonzero(moved.alive)[0])
     assert (moved.lat[k], moved.lon[k]) == pytest.approx((lats[1], lons[1]))
+
+
+def test_the_margins_of_some_keys_are_theirs_among_all_keys(locator, built):
+    """``margins(only=...)`` (the lattice's look at a pool's keys) gives exactly the
+    triples of those keys that a look at every key gives, on the test city's map, with
+    some sectors of a target wanted and others not; and a point feature's bearing (its
+    own coordinates) is the one its nearest part gives."""
+    import shapely
+
+    from gotpr.store import warehouse
+
+    questioner = locator.questioner()
+    cells = warehouse.read_table("cells", CITY, built)
+    lat, lon = cells["lat"].to_numpy()[::7], cells["lon"].to_numpy()[::7]
+    p, k, x = questioner.margins(lat, lon, reach_m=15.0)
+    seen = np.unique(k)
+    only = seen[::3]
+    assert any(questioner.keys[i].startswith("dir|") for i in only)
+    p_o, k_o, x_o = questioner.margins(lat, lon, reach_m=15.0, only=only)
+    sel = np.isin(k, only)
+    assert len(k_o) == sel.sum() > 0
+    assert np.array_equal(p_o, p[sel]) and np.array_equal(k_o, k[sel])
+    assert np.array_equal(x_o, x[sel])
+    m = questioner.map
+    p_i, f_i, dist, bearing, _ = m.pairs(lat, lon, 200.0, landmarks=True)
+    away = dist > 0
+    xy = m.to_plane(lat, lon)
+    near = shapely.get_coordinates(shapely.get_point(shapely.shortest_line(
+        shapely.points(xy)[p_i[away]], m.geoms[f_i[away]]), 1))
+    d = near - xy[p_i[away]]
+    assert m.point_xy_ok[f_i[away]].any() and (~m.point_xy_ok[f_i[away]]).any()
+    assert np.array_equal(bearing[away], np.degrees(np.arctan2(d[:, 0], d[:, 1])) % 360.0)
+    assert np.isnan(bearing[~away]).all()

@@ -181,52 +181,75 @@ class Questioner:
         self.dir_keys = np.asarray(dir_keys, np.int64).reshape(-1, len(SECTORS))
         self.dir_limit = np.asarray(dir_limit, float)
         self.dir_feature = np.repeat(np.arange(len(city_map)), np.diff(self.dir_ptr))
+        self._flat_feature = np.repeat(np.arange(len(city_map)), np.diff(self.indptr))
+        # each key's place in the keys' sorted order (a pool lists its keys so)
+        self._text_rank = np.empty(len(self.keys), np.int64)
+        self._text_rank[sorted(range(len(self.keys)), key=self.keys.__getitem__)] = (
+            np.arange(len(self.keys)))
         self._centres = np.array(list(SECTORS.values()))
         self.key_of = key_of
         #: Per key id, the features that carry it and a tree over them (built on use).
         self._by_key: dict[int, tuple] = {}
 
-    def margins(self, lats: Sequence[float], lons: Sequence[float], reach_m: float = 0.0
+    def margins(self, lats: Sequence[float], lons: Sequence[float], reach_m: float = 0.0,
+                *, only: np.ndarray | None = None
                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(point, key, margin)`` triples, one per point and key seen around it (the
         best margin of its features); a key absent at a point is a clear no there.
 
         ``reach_m`` widens the search so that a soft answer near its threshold still sees
-        the feature.
+        the feature. ``only`` (key ids) keeps the triples of those keys alone, and
+        measures only the features that carry one of them.
         """
         pts, keys, xs = [], [], []
-        for i, nb in enumerate(self.map.around(lats, lons, NEAR_M + reach_m)):
-            if not len(nb.idx):
-                continue
-            counts = self.indptr[nb.idx + 1] - self.indptr[nb.idx]
-            rep = np.repeat(np.arange(len(nb.idx)), counts)
-            flat = (np.repeat(self.indptr[nb.idx] - np.cumsum(counts) + counts, counts)
+        keep_near = keep_dir = wanted = None
+        if only is not None:
+            wanted = np.zeros(len(self.keys), bool)
+            wanted[np.asarray(only, np.int64)] = True
+            keep_near, keep_dir = self._carriers(wanted)
+        p_i, f_i, dist, _, depth = self.map.pairs(lats, lons, NEAR_M + reach_m, keep=keep_near)
+        if len(f_i):
+            # every key of every feature seen, one entry per (pair, key)
+            counts = self.indptr[f_i + 1] - self.indptr[f_i]
+            rep = np.repeat(np.arange(len(f_i)), counts)
+            flat = (np.repeat(self.indptr[f_i] - np.cumsum(counts) + counts, counts)
                     + np.arange(counts.sum()))
-            x = reach_margin(self.reach[flat], nb.dist[rep], nb.depth[rep])
-            pts.append(np.full(len(x), i))
+            if wanted is not None:  # the other keys of the features measured
+                mine = wanted[self.key_ids[flat]]
+                rep, flat = rep[mine], flat[mine]
+            pts.append(p_i[rep])
             keys.append(self.key_ids[flat])
-            xs.append(x)
-        lm = self.map.around(lats, lons, LANDMARK_M + reach_m, landmarks=True,
-                             near_m=TOWARD_M + reach_m)
-        for i, nb in enumerate(lm):
-            ok = (nb.dist >= LANDMARK_MIN_M) & ~np.isnan(nb.bearing)
-            if not ok.any():
-                continue
-            f, dist, bearing = nb.idx[ok], nb.dist[ok], nb.bearing[ok]
-            counts = self.dir_ptr[f + 1] - self.dir_ptr[f]
-            rep = np.repeat(np.arange(len(f)), counts)
-            entry = (np.repeat(self.dir_ptr[f] - np.cumsum(counts) + counts, counts)
-                     + np.arange(counts.sum()))
-            # each target within its own distance limit (and the soft answers' reach)
-            near = dist[rep] <= self.dir_limit[entry] + reach_m
-            if not near.any():
-                continue
+            xs.append(reach_margin(self.reach[flat], dist[rep], depth[rep]))
+        # the direction targets: bearings only for the pairs some sector is asked from
+        xy = self.map.to_plane(lats, lons)
+        p_i, f_i, dist, _, _ = self.map.pairs(lats, lons, LANDMARK_M + reach_m,
+                                              landmarks=True, near_m=TOWARD_M + reach_m,
+                                              bearings=False, keep=keep_dir)
+        ok = dist >= LANDMARK_MIN_M  # (a bearing is NaN only at distance 0)
+        p_i, f_i, dist = p_i[ok], f_i[ok], dist[ok]
+        counts = self.dir_ptr[f_i + 1] - self.dir_ptr[f_i]
+        rep = np.repeat(np.arange(len(f_i)), counts)
+        entry = (np.repeat(self.dir_ptr[f_i] - np.cumsum(counts) + counts, counts)
+                 + np.arange(counts.sum()))
+        # each target within its own distance limit (and the soft answers' reach)
+        near = dist[rep] <= self.dir_limit[entry] + reach_m
+        if wanted is not None:
+            near &= wanted[self.dir_keys[entry]].any(axis=1)
+        if near.any():
             rep, entry = rep[near], entry[near]
+            used = np.unique(rep)
+            bearing = np.full(len(f_i), np.nan)
+            bearing[used] = self.map.bearings(shapely.points(xy), xy, p_i[used], f_i[used],
+                                              dist[used])
             x = sector_margin(dist[rep][:, None], bearing[rep][:, None],
                               self._centres[None, :], self.dir_limit[entry][:, None])
-            pts.append(np.full(x.size, i))
-            keys.append(self.dir_keys[entry].ravel())
-            xs.append(x.ravel())
+            p_x, k_x, x = np.repeat(p_i[rep], x.shape[1]), self.dir_keys[entry].ravel(), x.ravel()
+            if wanted is not None:  # the other sectors of the targets measured
+                mine = wanted[k_x]
+                p_x, k_x, x = p_x[mine], k_x[mine], x[mine]
+            pts.append(p_x)
+            keys.append(k_x)
+            xs.append(x)
         if not pts:
             return np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0)
         p, k, x = np.concatenate(pts), np.concatenate(keys), np.concatenate(xs)
@@ -235,6 +258,15 @@ class Questioner:
         p, k, x = p[order], k[order], x[order]
         last = np.r_[(p[1:] != p[:-1]) | (k[1:] != k[:-1]), True]
         return p[last], k[last], x[last]
+
+    def _carriers(self, wanted: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Per feature, whether it carries a ``wanted`` key (a flag per key id) among its
+        keys near by, and among its direction targets."""
+        n = len(self.indptr) - 1
+        near = np.bincount(self._flat_feature[wanted[self.key_ids]], minlength=n) > 0
+        far = np.bincount(self.dir_feature[wanted[self.dir_keys].any(axis=1)],
+                          minlength=n) > 0
+        return near, far
 
     def pool(self, lats: Sequence[float], lons: Sequence[float],
              softness: Sequence[float]) -> Pool:
@@ -245,7 +277,7 @@ class Questioner:
         softness = np.asarray(softness, float)
         p, k, x = self.margins(lats, lons, 3.0 * float(softness.max(initial=0.0)))
         yes_ids = np.unique(k[x > 0])                      # numeric order
-        by_text = sorted(range(len(yes_ids)), key=lambda j: self.keys[yes_ids[j]])
+        by_text = np.argsort(self._text_rank[yes_ids])     # the keys' (unique) text order
         row_of = np.empty(len(yes_ids), np.int64)
         row_of[by_text] = np.arange(len(yes_ids))
         at = np.minimum(np.searchsorted(yes_ids, k), max(len(yes_ids) - 1, 0))
@@ -256,6 +288,7 @@ class Questioner:
         out[row_of[at[keep]], p[keep]] = np.where(s > 0, ndtr(xk / np.maximum(s, 1e-9)),
                                                   (xk > 0).astype(float))
         ids = yes_ids[by_text]
+        ids = ids.tolist()
         return Pool(keys=[self.keys[i] for i in ids], texts=[self.texts[i] for i in ids],
                     p_yes=out)
 
@@ -263,9 +296,6 @@ class Questioner:
         """``(features, reach or sector, tree, is_direction, distance limit)`` of one key
         id."""
         if kid not in self._by_key:
-            if not hasattr(self, "_flat_feature"):
-                self._flat_feature = np.repeat(np.arange(len(self.indptr) - 1),
-                                               np.diff(self.indptr))
             hit = np.flatnonzero(self.key_ids == kid)
             limit = np.zeros(len(hit))
             if len(hit):

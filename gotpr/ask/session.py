@@ -150,9 +150,11 @@ def _lattice_p_yes(questioner: questions.Questioner, keys: Sequence[str], p_yes:
     xy_p = plane(spread.lat[pts], spread.lon[pts])
     owner = live[np.argmin(((xy_p[:, None, :] - xy_c[None, :, :]) ** 2).sum(axis=2), axis=1)]
     # every pool key's margin at the points (one look around each), -inf where unseen
-    p_i, k_i, x_i = questioner.margins(spread.lat[pts], spread.lon[pts], reach_m=3.0 * soft)
+    key_ids = np.array([questioner.key_of[k] for k in keys], np.int64)
+    p_i, k_i, x_i = questioner.margins(spread.lat[pts], spread.lon[pts], reach_m=3.0 * soft,
+                                       only=key_ids)
     row_of = np.full(len(questioner.keys), -1, np.int64)
-    row_of[[questioner.key_of[k] for k in keys]] = np.arange(len(keys))
+    row_of[key_ids] = np.arange(len(keys))
     hit = row_of[k_i] >= 0
     margin = np.full((len(keys), len(pts)), -np.inf)
     margin[row_of[k_i[hit]], p_i[hit]] = x_i[hit]

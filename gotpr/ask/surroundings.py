@@ -75,6 +75,12 @@ class NameableFeatures:
             geoms, lambda xy: np.column_stack([(xy[:, 0] - self.lon0) * self._kx,
                                                (xy[:, 1] - self.lat0) * self._ky]))
         self.is_area = np.isin(shapely.get_type_id(self.geoms), (3, 6))
+        # a point feature's own coordinates: its nearest part from anywhere
+        self.point_xy_ok = shapely.get_type_id(self.geoms) == 0
+        self.point_xy = np.zeros((len(self.geoms), 2))
+        if self.point_xy_ok.any():
+            self.point_xy[self.point_xy_ok] = shapely.get_coordinates(
+                self.geoms[self.point_xy_ok])
         self.boundary = np.array([shapely.boundary(g) if a else None
                                   for g, a in zip(self.geoms, self.is_area, strict=True)],
                                  dtype=object)
@@ -114,11 +120,7 @@ class NameableFeatures:
         geoms, pts = self.geoms[f_idx], points[p_idx]
         dist = shapely.distance(geoms, pts)
         if bearings:
-            near = shapely.get_coordinates(
-                shapely.get_point(shapely.shortest_line(pts, geoms), 1))
-            d = near - xy[p_idx]
-            bearing = np.where(dist > 0, np.degrees(np.arctan2(d[:, 0], d[:, 1])) % 360.0,
-                               np.nan)
+            bearing = self.bearings(points, xy, p_idx, f_idx, dist)
         else:
             bearing = np.full(len(dist), np.nan)
         depth = np.zeros(len(f_idx))
@@ -128,16 +130,44 @@ class NameableFeatures:
                 np.asarray(list(self.boundary[f_idx[inside]]), dtype=object), pts[inside])
         return dist, bearing, depth
 
-    def around(self, lats, lons, radius_m: float, *, landmarks: bool = False,
-               near_m: float | None = None) -> list[Nearby]:
-        """For each point, the features (``landmarks``: the direction targets only) within
-        ``radius_m`` of it (any part of them); with ``landmarks`` and ``near_m``, the
-        targets that are no landmark (streets, kinds) within ``near_m`` only."""
+    def bearings(self, points: np.ndarray, xy: np.ndarray, p_idx: np.ndarray,
+                 f_idx: np.ndarray, dist: np.ndarray) -> np.ndarray:
+        """The compass bearing from each point ``points[p_idx]`` to the nearest part of
+        feature ``f_idx`` (``dist`` apart; NaN at distance 0).
+
+        A point feature's nearest part is the point itself: only the other features'
+        nearest parts are searched for.
+        """
+        bearing = np.full(len(dist), np.nan)
+        away = dist > 0
+        if not away.any():
+            return bearing
+        p_idx, f_idx = p_idx[away], f_idx[away]
+        near = np.empty((len(f_idx), 2))
+        single = self.point_xy_ok[f_idx]
+        near[single] = self.point_xy[f_idx[single]]
+        other = ~single
+        if other.any():
+            near[other] = shapely.get_coordinates(shapely.get_point(
+                shapely.shortest_line(points[p_idx[other]], self.geoms[f_idx[other]]), 1))
+        d = near - xy[p_idx]
+        bearing[away] = np.degrees(np.arctan2(d[:, 0], d[:, 1])) % 360.0
+        return bearing
+
+    def pairs(self, lats, lons, radius_m: float, *, landmarks: bool = False,
+              near_m: float | None = None, bearings: bool | None = None,
+              keep: np.ndarray | None = None
+              ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`around` for all points at once: ``(point, feature, dist, bearing,
+        depth)`` per pair, sorted by point, then feature. ``bearings`` (default: with
+        ``landmarks``) False leaves the bearings NaN, for a caller that measures them
+        for the few pairs it keeps (:meth:`bearings`); ``keep`` (a flag per feature)
+        leaves out the features it does not flag before measuring."""
         xy = self.to_plane(lats, lons)
         points = shapely.points(xy)
-        empty = Nearby(np.zeros(0, np.int64), np.zeros(0), np.zeros(0), np.zeros(0))
         if not len(self) or not len(points):
-            return [empty for _ in points]
+            nothing = np.zeros(0)
+            return np.zeros(0, np.int64), np.zeros(0, np.int64), nothing, nothing, nothing
         if landmarks:
             p_far, f_far = self.far_tree.query(points, predicate="dwithin", distance=radius_m)
             p_near, f_near = self.near_tree.query(
@@ -146,14 +176,28 @@ class NameableFeatures:
             f_idx = np.concatenate([self.far_idx[f_far], self.near_idx[f_near]])
         else:
             p_idx, f_idx = self.tree.query(points, predicate="dwithin", distance=radius_m)
+        if keep is not None:
+            wanted = keep[f_idx]
+            p_idx, f_idx = p_idx[wanted], f_idx[wanted]
         order = np.lexsort((f_idx, p_idx))
-        p_idx, f_idx = p_idx[order], f_idx[order]
-        dist, bearing, depth = self.measure(points, xy, p_idx, f_idx, bearings=landmarks)
+        p_idx, f_idx = p_idx[order].astype(np.int64), f_idx[order].astype(np.int64)
+        dist, bearing, depth = self.measure(
+            points, xy, p_idx, f_idx, bearings=landmarks if bearings is None else bearings)
+        return p_idx, f_idx, dist, bearing, depth
+
+    def around(self, lats, lons, radius_m: float, *, landmarks: bool = False,
+               near_m: float | None = None) -> list[Nearby]:
+        """For each point, the features (``landmarks``: the direction targets only) within
+        ``radius_m`` of it (any part of them); with ``landmarks`` and ``near_m``, the
+        targets that are no landmark (streets, kinds) within ``near_m`` only."""
+        n = len(np.atleast_1d(np.asarray(lats, float)))
+        p_idx, f_idx, dist, bearing, depth = self.pairs(lats, lons, radius_m,
+                                                        landmarks=landmarks, near_m=near_m)
+        bounds = np.searchsorted(p_idx, np.arange(n + 1))
         out = []
-        bounds = np.searchsorted(p_idx, np.arange(len(points) + 1))
-        for i in range(len(points)):
+        for i in range(n):
             s = slice(bounds[i], bounds[i + 1])
-            out.append(Nearby(f_idx[s].astype(np.int64), dist[s], bearing[s], depth[s]))
+            out.append(Nearby(f_idx[s], dist[s], bearing[s], depth[s]))
         return out
 
 

@@ -65,11 +65,16 @@ def kind_words(noun: str) -> frozenset[str]:
     return _aliases().get(noun, frozenset({noun.lower()}))
 
 
-def names_kind(noun: str, labels: Sequence[str]) -> bool:
+def names_kind(noun: str, labels: Sequence[str], *, folded: bool = False) -> bool:
     """Whether one of ``labels`` holds a word for ``noun`` (whole words, in any case and
-    with or without accents)."""
-    pattern = _pattern(frozenset(fold(w) for w in kind_words(noun)))
-    return any(pattern.search(fold(label)) for label in labels)
+    with or without accents); ``folded``: the labels are :func:`fold`'s already."""
+    pattern = _kind_pattern(noun)
+    return any(pattern.search(label if folded else fold(label)) for label in labels)
+
+
+@functools.lru_cache(maxsize=1024)
+def _kind_pattern(noun: str) -> re.Pattern:
+    return _pattern(frozenset(fold(w) for w in kind_words(noun)))
 
 
 @functools.lru_cache(maxsize=1024)
@@ -123,13 +128,14 @@ _NOT_NAMES = frozenset({"saint", "sankt", "santa", "sant", "san", "the", "old", 
 NAME_WORD_MIN = 4
 
 
-def _name_words(text: str) -> list[str]:
-    return [w for w in re.findall(r"\w+", fold(text))
-            if len(w) >= NAME_WORD_MIN and w not in _NOT_NAMES and not w.isdigit()]
+@functools.lru_cache(maxsize=65536)
+def _name_words(text: str) -> tuple[str, ...]:
+    return tuple(w for w in re.findall(r"\w+", fold(text))
+                 if len(w) >= NAME_WORD_MIN and w not in _NOT_NAMES and not w.isdigit())
 
 
-def shares_name(name: str, labels: Sequence[str], common: frozenset[str] = frozenset()
-                ) -> bool:
+def shares_name(name: str, labels: Sequence[str], common: frozenset[str] = frozenset(),
+                *, words: frozenset[str] | None = None) -> bool:
     """Whether one of ``labels`` (the description's objects) names the map's ``name`` by
     a word of it written with a capital letter: "Badearena swimming place" for the map's
     "Badearena Krems", "St. Veit church" for "Pfarrkirche St. Veit", "St. Josef chapel"
@@ -139,12 +145,25 @@ def shares_name(name: str, labels: Sequence[str], common: frozenset[str] = froze
     kind word (:func:`kind_words` of any question's kind) and is at least
     :data:`NAME_WORD_MIN` letters; it matches a word of ``name`` that equals it or
     that one of the two begins. Words of ``common`` (:func:`common_name_words`: the
-    city's own name, "Krems" of "Landesklinikum Krems") tell no place.
+    city's own name, "Krems" of "Landesklinikum Krems") tell no place. ``words``: the
+    labels' words that count, :func:`label_name_words` of ``labels`` and ``common``
+    (worked out once for many names).
     """
     mine = [w for w in _name_words(name) if w not in common]
     if not mine:
         return False
+    if words is None:
+        words = label_name_words(labels, common)
+    return any(m == w or m.startswith(w) or w.startswith(m) for w in words for m in mine)
+
+
+def label_name_words(labels: Sequence[str], common: frozenset[str] = frozenset()
+                     ) -> frozenset[str]:
+    """The words of ``labels`` that may name a place for :func:`shares_name`: written
+    with a capital letter, folded, at least :data:`NAME_WORD_MIN` letters, and none of
+    the words that say no name, no kind's word and none of ``common``."""
     kinds = _all_kind_words()
+    out = set()
     for label in labels:
         for raw in re.findall(r"\w+", label or ""):
             if not raw[:1].isupper():
@@ -152,9 +171,8 @@ def shares_name(name: str, labels: Sequence[str], common: frozenset[str] = froze
             w = fold(raw)
             if len(w) < NAME_WORD_MIN or w in _NOT_NAMES or w in kinds or w in common:
                 continue
-            if any(m == w or m.startswith(w) or w.startswith(m) for m in mine):
-                return True
-    return False
+            out.add(w)
+    return frozenset(out)
 
 
 @functools.lru_cache(maxsize=1)

@@ -17,6 +17,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from gotpr.ask import choose, questions, relocate, said
+from gotpr.ask.words import fold
 from gotpr.errors import GotprError
 from gotpr.spread import Spread
 
@@ -216,21 +217,48 @@ def repeats(key: str, stated: Sequence[str], at: Sequence[str] = (),
     swimming place" for "Badearena Krems"), unless the word is one of ``common``, the
     city's name words that name no one place.
     """
-    kind, _, rest = key.partition("|")
-    if kind == "side":
-        named = [a for a in at if any(ch.isupper() for ch in a)]  # names, not "a street"
-        return bool(named) and _same_name(rest.partition("|")[0], named, contained=True)
-    if kind == "dir" and ":" in rest:  # a named landmark's direction
-        name = rest.rpartition("|")[0].partition(":")[2]
-        return NAMED_DIRECTIONS and (_same_name(name, stated)
-                                     or said.shares_name(name, stated, common))
-    if kind not in ("near", "named"):
+    return _Said(stated, at, common).repeats(key)
+
+
+class _Said:
+    """What a description said, prepared once for :func:`repeats` over a whole pool's
+    keys: its labels' folded forms and name words, and each name's answer remembered
+    (a landmark's four sectors, a named place's kinds ask about one name)."""
+
+    def __init__(self, stated: Sequence[str], at: Sequence[str],
+                 common: frozenset[str]):
+        self.stated, self.common = tuple(stated), common
+        labels, _ = _stated(self.stated)
+        self.folded = [fold(label) for label in labels]
+        self.named_at = [a for a in at if any(ch.isupper() for ch in a)]  # not "a street"
+        self._words: frozenset[str] | None = None
+        self._names: dict[str, bool] = {}
+        self._sides: dict[str, bool] = {}
+
+    def repeats(self, key: str) -> bool:
+        kind, _, rest = key.partition("|")
+        if kind == "side":
+            street = rest.partition("|")[0]
+            if street not in self._sides:
+                self._sides[street] = bool(self.named_at) and _same_name(
+                    street, self.named_at, contained=True)
+            return self._sides[street]
+        if kind == "dir" and ":" in rest:  # a named landmark's direction
+            return NAMED_DIRECTIONS and self._named(rest.rpartition("|")[0].partition(":")[2])
+        if kind == "near":  # the kind, or an object of that kind ("the little stream")
+            return said.names_kind(rest, self.folded, folded=True)
+        if kind == "named":
+            return self._named(rest.partition("|")[2])
         return False
-    labels, _ = _stated(tuple(stated))
-    if kind == "near":  # the kind, or an object of that kind ("the little stream")
-        return said.names_kind(rest, labels)
-    name = rest.partition("|")[2]
-    return _same_name(name, stated) or said.shares_name(name, stated, common)
+
+    def _named(self, name: str) -> bool:
+        if name not in self._names:
+            if self._words is None:
+                self._words = said.label_name_words(self.stated, self.common)
+            self._names[name] = (_same_name(name, self.stated)
+                                 or said.shares_name(name, self.stated, self.common,
+                                                     words=self._words))
+        return self._names[name]
 
 
 def _common_words(questioner: questions.Questioner) -> frozenset[str]:
@@ -423,7 +451,8 @@ def ask_round(city: str, questioner: questions.Questioner, candidates: Sequence[
     below = max(ask_below, choose.ASK_AFTER_BELOW) if answered else ask_below
     if len(post) > 1 and conf < below and max_questions > 0:
         common = _common_words(questioner)
-        said_keys = {key for key in pool.keys if repeats(key, stated, at, common)}
+        told = _Said(stated, at, common)
+        said_keys = {key for key in pool.keys if told.repeats(key)}
         # the kind of a named place the text names ("the Badearena swimming place":
         # no "is there a sports centre within about 30 m?")
         said_keys |= {"near|" + key.split("|")[1] for key in said_keys

@@ -237,7 +237,7 @@ class Questioner:
             near &= wanted[self.dir_keys[entry]].any(axis=1)
         if near.any():
             rep, entry = rep[near], entry[near]
-            used = np.unique(rep)
+            used = np.flatnonzero(np.bincount(rep, minlength=len(f_i)))
             bearing = np.full(len(f_i), np.nan)
             bearing[used] = self.map.bearings(shapely.points(xy), xy, p_i[used], f_i[used],
                                               dist[used])
@@ -252,12 +252,15 @@ class Questioner:
             xs.append(x)
         if not pts:
             return np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0)
-        p, k, x = np.concatenate(pts), np.concatenate(keys), np.concatenate(xs)
-        # best margin per (point, key): sort by margin, keep the last of each pair
-        order = np.lexsort((x, k, p))
-        p, k, x = p[order], k[order], x[order]
-        last = np.r_[(p[1:] != p[:-1]) | (k[1:] != k[:-1]), True]
-        return p[last], k[last], x[last]
+        # best margin per (point, key), the pairs in order
+        n_keys = len(self.keys)
+        pk = np.concatenate(pts) * n_keys + np.concatenate(keys)
+        order = np.argsort(pk, kind="stable")
+        pk = pk[order]
+        starts = np.flatnonzero(np.r_[True, pk[1:] != pk[:-1]])
+        x = np.maximum.reduceat(np.concatenate(xs)[order], starts)
+        pk = pk[starts]
+        return pk // n_keys, pk % n_keys, x
 
     def _carriers(self, wanted: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Per feature, whether it carries a ``wanted`` key (a flag per key id) among its
@@ -276,7 +279,7 @@ class Questioner:
         """
         softness = np.asarray(softness, float)
         p, k, x = self.margins(lats, lons, 3.0 * float(softness.max(initial=0.0)))
-        yes_ids = np.unique(k[x > 0])                      # numeric order
+        yes_ids = np.flatnonzero(np.bincount(k[x > 0], minlength=len(self.keys)))  # in order
         by_text = np.argsort(self._text_rank[yes_ids])     # the keys' (unique) text order
         row_of = np.empty(len(yes_ids), np.int64)
         row_of[by_text] = np.arange(len(yes_ids))

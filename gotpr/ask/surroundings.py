@@ -148,8 +148,9 @@ class NameableFeatures:
         near[single] = self.point_xy[f_idx[single]]
         other = ~single
         if other.any():
-            near[other] = shapely.get_coordinates(shapely.get_point(
-                shapely.shortest_line(points[p_idx[other]], self.geoms[f_idx[other]]), 1))
+            # each shortest line's second end, on the feature
+            near[other] = shapely.get_coordinates(shapely.shortest_line(
+                points[p_idx[other]], self.geoms[f_idx[other]]))[1::2]
         d = near - xy[p_idx]
         bearing[away] = np.degrees(np.arctan2(d[:, 0], d[:, 1])) % 360.0
         return bearing

@@ -11,7 +11,10 @@ between machines; the ratio is what to compare), the same without the ``ask`` st
 they always choose questions, while a confident refined answer skips them), the
 refinement step alone as a multiple of parse alone (``refine_x_parse``), and writes the
 table to
-``<warehouse>/parquet/bench_locate/``. Every method's answers are refined to positions
+``<warehouse>/parquet/bench_locate/``. ``--cpu`` also times each query without its
+``ask`` stage in the thread's CPU time (``cpu_no_ask_p50_ms``, ``x_bm25_cpu_no_ask``):
+on a machine shared with other work the wall times grow with the load, the CPU time of
+the query's own work much less. Every method's answers are refined to positions
 (the ``refine`` stage, :mod:`gotpr.position.refine`) except ``bm25``'s: it is the plain
 reference the targets are stated against.
 
@@ -22,6 +25,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import time
 
 import numpy as np
 import pandas as pd
@@ -40,12 +44,15 @@ def main() -> None:
                                                           "match", "bm25"])
     parser.add_argument("--human", action="store_true",
                         help="hand-written descriptions (bench/data/human_dev) in the city")
+    parser.add_argument("--cpu", action="store_true",
+                        help="also each query's thread CPU time without the ask stage")
     args = parser.parse_args()
     os.environ.setdefault("HF_HUB_OFFLINE", "1")
     from gotpr.retrieval.locate import Locator
     from gotpr.threads import single_thread_inference
 
     single_thread_inference()  # as ``gotpr locate`` and ``gotpr serve`` run
+    ask_cpu = _ask_cpu_hook(Locator) if args.cpu else None
 
     rows = []
     for city in args.cities:
@@ -77,8 +84,14 @@ def main() -> None:
             turn = args.methods[b % len(args.methods):] + args.methods[:b % len(args.methods)]
             for method in turn:
                 for text in texts[start:start + _BLOCK]:
+                    if ask_cpu is not None:
+                        ask_cpu[0] = 0.0
+                        cpu_started = time.thread_time()
                     answer = loc.locate(text, top_k=10, method=method,
                                         refine=method != "bm25")
+                    if ask_cpu is not None:
+                        stages[method].setdefault("cpu_no_ask", []).append(
+                            (time.thread_time() - cpu_started) * 1000 - ask_cpu[0])
                     for k, v in answer.timings_ms.items():
                         stages[method].setdefault(k, []).append(v)
                     # the answer without choosing questions (asked only when the
@@ -101,6 +114,9 @@ def main() -> None:
         table["x_bm25_total"] = table["total_p50_ms"] / table["city"].map(base)
         base = table[table["method"] == "bm25"].set_index("city")["no_ask_p50_ms"]
         table["x_bm25_no_ask"] = table["no_ask_p50_ms"] / table["city"].map(base)
+        if "cpu_no_ask_p50_ms" in table:
+            base = table[table["method"] == "bm25"].set_index("city")["cpu_no_ask_p50_ms"]
+            table["x_bm25_cpu_no_ask"] = table["cpu_no_ask_p50_ms"] / table["city"].map(base)
     if "refine_p50_ms" in table:
         # the refinement step alone beside parse alone, of the same texts and method
         table["refine_x_parse"] = table["refine_p50_ms"] / table["parse_p50_ms"]
@@ -112,10 +128,25 @@ def main() -> None:
     warehouse.write_table("bench_locate", "all", table)
 
 
+def _ask_cpu_hook(locator_class) -> list[float]:
+    """Thread CPU milliseconds of the last query's ``ask`` stage, by wrapping the
+    locator's call for it (measurement only: results are untouched)."""
+    last = [0.0]
+    ask = locator_class._ask
+
+    def timed(*args, **kwargs):
+        t0 = time.thread_time()
+        try:
+            return ask(*args, **kwargs)
+        finally:
+            last[0] += (time.thread_time() - t0) * 1000
+
+    locator_class._ask = timed
+    return last
+
+
 def _first_use(loc, texts, city) -> None:
     """Time of embedding labels never seen before (MiniLM), per query, on a fresh cache."""
-    import time
-
     from gotpr.labels.vectors import LabelVectors
     from gotpr.text.parse import parse_description
 

@@ -322,3 +322,60 @@ def test_it_is_no_plural(nlp, names):
 def test_observer_label_is_the_speaker(nlp):
     g = parse_description("To the north: a bakery.", nlp).graph
     assert g.labels[g.observer] == OBSERVER_LABEL
+
+
+# --- new users in the target styles (parser5) ------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def street_names():
+    from gotpr.retrieval.vocabulary import english_words
+
+    return NameVocabulary(
+        ["Avinguda Meritxell", "Queen's Park Crescent East", "King Street West",
+         "Spadina Avenue", "Dundas Street West", "Yonge Street", "Bay Street",
+         "George Street", "Town Hall", "Kaiserstraße", "Europaplatz", "Queen's Park",
+         "King's Road", "Queen Street", "Pitt Street", "Kings Cross"],
+        common=["bus stop", "tram stop", "streetcar stop", "cafe", "bank", "church",
+                "pharmacy", "bakery", "station", "street", "road", "park", "kiosk",
+                "convenience store", "fast food", "supermarket"],
+        english=english_words())
+
+
+STREET_WORDS = [
+    # a street word cut short, with its period, opening or closing a name
+    ("I'm on Av. Meritxell, a bank to the north",
+     dict(objects=["Avinguda Meritxell"], absent=["Av", "Meritxell"],
+          rel=[("Avinguda Meritxell", "near"), ("bank", "north")])),
+    ("Ave. Meritxell is north of me", dict(rel=[("Avinguda Meritxell", "north")])),
+    ("I'm on Queen's Park Cres. E., a church north of me",
+     dict(objects=["Queen's Park Crescent East"], absent=["E.", "Queen's Park Crescent"],
+          rel=[("Queen's Park Crescent East", "near"), ("church", "north")],
+          not_rel=[("Queen's Park Crescent East", "east")])),
+    ("I'm on Queen's Park Cres. E. A church is north of me.",
+     dict(rel=[("Queen's Park Crescent East", "near"), ("church", "north")])),
+    ("I'm on Spadina Ave. near King St. W., a streetcar stop right outside",
+     dict(objects=["Spadina Avenue", "King Street West"],
+          rel=[("King Street West", "near"), ("streetcar stop", "near")],
+          not_rel=[("King Street West", "west")])),
+    # names the map does not hold: one label, the period no full stop
+    ("I'm on Bathurst St. W., a streetcar stop right outside",
+     dict(objects=["Bathurst St W"], absent=["W."], rel=[("Bathurst St W", "near")])),
+    ("I'm on Pine Cres., a bank north of me. It is quiet.",
+     dict(objects=["Pine Cres"], rel=[("Pine Cres", "near"), ("bank", "north")])),
+    # a compass word closing a street's name is no direction
+    ("I'm on Dundas Street West, a bank north of me",
+     dict(objects=["Dundas Street West"], rel=[("Dundas Street West", "near")],
+          not_rel=[("Dundas Street West", "west")])),
+    ("I'm at King Street East and Yonge Street, a bank north of me",
+     dict(objects=["King Street East"], rel=[("King Street East", "near"),
+                                             ("Yonge Street", "near"), ("bank", "north")],
+          not_rel=[("King Street East", "east"), ("Yonge Street", "north")])),
+    ("I'm on St. Mary's Street. East of me is a bank.",
+     dict(rel=[("St. Mary's Street", "near"), ("bank", "east")])),
+]
+
+
+@pytest.mark.parametrize(("text", "want"), STREET_WORDS)
+def test_target_style(nlp, street_names, text, want):
+    check(parse_description(text, nlp, names=street_names).graph, **want)

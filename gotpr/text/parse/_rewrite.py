@@ -68,7 +68,7 @@ def rewrite(text: str, names: NameVocabulary | None) -> list[Tok]:
     toks = tokens(work)
     if names is not None and len(names):
         _mark_names(toks, names)
-    toks = _join_lists(_expand(toks))
+    toks = _join_lists(_expand(_street_periods(toks)))
     toks = restore_breaks(unwrap_asides(fill_another(around_me(bare_ends(toks)))))
     if names is not None:
         _mark_plural_kinds(toks, names.plural_kinds)
@@ -96,10 +96,16 @@ def _mark_names(toks: list[Tok], names: NameVocabulary) -> None:
             if surface is None:
                 continue
             typed = "".join(t.text for t in toks[i:i + n])
+            stop = (toks[i + n - 1].text.endswith(".") and not surface.endswith(".")
+                    and (i + n == len(toks) or toks[i + n].text[:1].isupper()))
             toks[i] = Tok(surface, toks[i].space, name=True, retag=typed.islower(),
                           whole=True)
             del toks[i + 1:i + n]
             del folded[i + 1:i + n]
+            if stop:
+                # "... Cres. E. A church": the name's last period also ended a sentence
+                toks.insert(i + 1, Tok(".", ""))
+                folded.insert(i + 1, "")
             done = True
             break
         if not done and folded[i] in names.words:
@@ -109,6 +115,56 @@ def _mark_names(toks: list[Tok], names: NameVocabulary) -> None:
         elif not done and folded[i] in kinds and toks[i].text.islower():
             toks[i] = Tok(kinds[folded[i]], toks[i].space)  # "brigde" -> "bridge"
         i += 1
+
+
+#: Street type words, written out or cut short, that close a name ("Queen St. W.").
+_STREET_TYPES = {"street", "avenue", "road", "crescent", "boulevard", "drive", "lane",
+                 "place", "parade", "terrace", "court", "highway", "parkway", "square",
+                 "st", "av", "ave", "rd", "cres", "cr", "blvd", "pl", "sq", "ln", "hwy", "pde",
+                 "tce", "ct", "str", "pkwy", "dr"}
+#: Of those cut short, the ones that open a name with their period and keep it there
+#: ("St. Mary's", "Dr. Vilanova": spaCy reads them as one token).
+_OPEN_WITH_PERIOD = {"st.", "dr."}
+
+
+def _street_periods(toks: list[Tok]) -> list[Tok]:
+    """The period of a capitalised street word cut short ("Av. Meritxell", "Bay Cres.,
+    a bank", "Queen's Park Cres. E.") and of a compass letter after one, read as no
+    full stop: "Av. Meritxell" is one name and "Cres. E." no sentence of its own. Before
+    a capitalised word a trailing one may end a sentence, and is kept as a stop."""
+    out: list[Tok] = []
+    n = len(toks)
+    for i, t in enumerate(toks):
+        low = t.text.lower()
+        if t.name or not t.text.endswith(".") or not t.text[:1].isupper() or len(t.text) < 2:
+            out.append(t)
+            continue
+        word = t.text[:-1]
+        prev = out[-1] if out else None
+        nxt = toks[i + 1] if i + 1 < n else None
+        after_name = prev is not None and prev.text[:1].isupper() and prev.text[:1].isalpha()
+        before_name = nxt is not None and nxt.text[:1].isupper() and nxt.text[:1].isalpha()
+        compass_next = nxt is not None and nxt.text.rstrip(".") in ("N", "E", "S", "W")
+        if len(word) == 1:
+            # "Cres. E.": a compass letter closing a street's name
+            if prev is None or prev.text.rstrip(".").lower() not in _STREET_TYPES:
+                out.append(t)
+                continue
+        elif word.lower() not in _STREET_TYPES:
+            out.append(t)
+            continue
+        elif not after_name:
+            # a leading type word ("Av. Meritxell"); "St." and "Dr." open names as they are
+            out.append(Tok(word, t.space) if before_name and low not in _OPEN_WITH_PERIOD
+                       else t)
+            continue
+        elif low in _OPEN_WITH_PERIOD and not compass_next:
+            out.append(t)  # "Yonge St." as spaCy reads it
+            continue
+        out.append(Tok(word, t.space))
+        if before_name and not compass_next or nxt is None:
+            out.append(Tok(".", ""))
+    return out
 
 
 def _cased(word: str, like: str) -> str:

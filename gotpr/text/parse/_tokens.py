@@ -38,7 +38,9 @@ BREAKS = {"", ",", ".", ";", "!", "?", ")", "(", "and", "or", "/", "+", "&", "-"
           "at", "in", "with", "w", "further", "farther", "maybe", "i", "im", "there"}
 
 _WORD_RE = re.compile(r"\d+(?:st|nd|rd|th)\b|\d+(?:[.,]\d+)?"
-                      r"|(?i:st|nr|opp|approx|dr)\.(?=\s|$)|(?i:c/)|[^\W\d_]+(?:['\u2019][^\W\d_]+)*|\S")
+                      r"|(?i:st|nr|opp|approx|dr)\.(?=\s|$)"
+                      r"|(?:Av|Ave|Rd|Cres|Cr|Blvd|Pl|Sq|Ln|Hwy|Pde|Tce|Ct|Str|Pkwy)\.(?=[\s,;)]|$)"
+                      r"|(?<![\w.])[NESW]\.(?=[\s,;)]|$)|(?i:c/)|[^\W\d_]+(?:['\u2019][^\W\d_]+)*|\S")
 
 
 @dataclass

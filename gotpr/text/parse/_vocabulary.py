@@ -23,7 +23,11 @@ _NAME_ABBREV = {
     "str": ("strasse",), "st": ("street", "saint", "sankt", "strasse"),
     "av": ("avinguda", "avenue", "avenida"), "ave": ("avenue", "avinguda", "avenida"),
     "c": ("carrer", "calle"), "rd": ("road",), "pl": ("platz", "place", "placa", "plaza"),
-    "sq": ("square",), "dr": ("dr", "doktor", "doctor"), "mt": ("mount",), "hl": ("heilige",),
+    "sq": ("square",), "dr": ("dr", "doktor", "doctor", "drive"), "mt": ("mount",),
+    "hl": ("heilige",), "cres": ("crescent",), "cr": ("crescent",), "blvd": ("boulevard",),
+    "ln": ("lane",), "hwy": ("highway",), "pde": ("parade",), "tce": ("terrace",),
+    "ct": ("court",), "pkwy": ("parkway",), "n": ("north",), "e": ("east",),
+    "s": ("south",), "w": ("west",),
 }
 
 

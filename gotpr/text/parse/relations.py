@@ -88,6 +88,12 @@ def _match_direction(doc, low: list[str], i: int) -> Rel | None:
         and low[j + 1] not in ("of", "from")
     ):
         return None
+    if (word.text[:1].isupper() and not prep and j == i and j > 0
+            and doc[j - 1].text.rstrip(".").lower() in _STREET_TYPES
+            and doc[j - 1].text[:1].isupper()
+            and not (j + 1 < n and low[j + 1] in ("of", "from"))):
+        # "Dundas Street West", "Queen's Park Cres E": the compass word ends a name
+        return None
     if j > 0 and doc[j - 1].tag_ == "POS" and ground == "none":
         # "the school's north": the possessor before "'s" is the ground.
         ground, ground_tok = "possnoun", j - 2
@@ -117,6 +123,13 @@ def _match_direction(doc, low: list[str], i: int) -> Rel | None:
         return None  # "the north" alone
     start = i if (prep or j > i) else j
     return Rel(relation=rel, start=start, end=k, ground=ground, ground_token=ground_tok)
+
+
+#: Street type words a compass word may follow inside a name ("King Street West").
+_STREET_TYPES = {"street", "avenue", "road", "crescent", "boulevard", "drive", "lane",
+                 "place", "parade", "terrace", "court", "highway", "parkway", "way", "row",
+                 "circle", "st", "av", "ave", "rd", "cres", "blvd", "dr", "pl", "ln", "hwy",
+                 "pde", "tce", "ct", "pkwy"}
 
 
 def _diagonal(first: str, second: str) -> str:

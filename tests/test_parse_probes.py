@@ -379,3 +379,33 @@ STREET_WORDS = [
 @pytest.mark.parametrize(("text", "want"), STREET_WORDS)
 def test_target_style(nlp, street_names, text, want):
     check(parse_description(text, nlp, names=street_names).graph, **want)
+
+
+SAID_BEFORE = [
+    # "the X" after "a <...> X" is the same object
+    ("a bus stop right outside. the stop has a bench next to it",
+     dict(objects=["bus stop", "bench"], absent=["stop"])),
+    ("I'm in front of St. Mary's Church, the church is to my north",
+     dict(absent=["church"], rel=[("St. Mary's Church", "north")])),
+    ("On a footpath along the Krems river, the river is about 30 m south of me.",
+     dict(objects=["Krems river"], absent=["river"], rel=[("Krems river", "south")],
+          dist={"Krems river": 30.0})),
+    # a car park's "park" is a park; "the second car park" is another
+    ("I'm in a car park, the park is to the north",
+     dict(objects=["car park", "park"], rel=[("park", "north")])),
+    ("I'm in the Fener car park, and the second car park is further south.",
+     dict(objects=["Fener car park", "car park"], rel=[("car park", "south")])),
+]
+
+
+@pytest.mark.parametrize(("text", "want"), SAID_BEFORE)
+def test_said_before(nlp, names, text, want):
+    check(parse_description(text, nlp, names=names).graph, **want)
+
+
+def test_the_stop_is_the_bus_stop(nlp):
+    g = parse_description("there's a bus stop to my north and a kiosk next to the stop",
+                          nlp).graph
+    lab = g.labels
+    assert lab.count("bus stop") == 1 and "stop" not in lab
+    assert (lab.index("kiosk"), lab.index("bus stop"), "near") in g.edges

@@ -16,7 +16,7 @@ from gotpr.text.parse.link import link_relations
 from gotpr.text.parse.normalise import NameVocabulary, Normalised, normalise
 from gotpr.text.parse.relations import find_relations
 from gotpr.text.parse.units import find_units
-from gotpr.text.parse.words import FIRST_PERSON
+from gotpr.text.parse.words import FIRST_PERSON, ORDINAL_RE, ORDINALS
 
 
 @dataclass
@@ -207,6 +207,39 @@ def _kinds_are_nouns(doc, spans: list[tuple[int, int]]) -> None:
             tok.pos_ = "NOUN"
 
 
+#: Compounds whose head alone names another kind: "the park" after "a car park" is
+#: a park, "the bank" after "the river bank" a bank.
+_OTHER_KIND_HEADS = {("car", "park"), ("river", "bank"), ("bike", "lane"), ("cycle", "lane"),
+                     ("bus", "lane"), ("water", "park"), ("food", "court")}
+
+
+#: Words that make "the X" another X than the one said before.
+_ANOTHER_ONE = {"other", "next", "opposite", "far", "nearer", "farther", "further"}
+
+
+def _said_before(doc, u, b: Builder) -> int | None:
+    """The node an object said with "the" refers back to when its label is the last
+    words of an earlier object's ("a bus stop ... the stop", "St. Mary's Church ... the
+    church"): the newest such, or None (a label said before is the same node anyway)."""
+    if doc[u.start].lower_ not in ("the", "this", "that") or not u.label.islower():
+        return None
+    if any(t.lower_ in ORDINALS or t.lower_ in _ANOTHER_ONE or ORDINAL_RE.match(t.lower_)
+           for t in doc[u.start:u.end]):
+        return None  # "the second car park", "the other stop": another one
+    key = u.label.casefold()
+    if key in b.index:
+        return None
+    words = key.split(" ")
+    for node in sorted(b.index.values(), reverse=True):
+        if node == b.observer:
+            continue
+        earlier = b.labels[node].casefold().split(" ")
+        if len(earlier) > len(words) and earlier[-len(words):] == words \
+                and tuple(earlier[-len(words) - 1:][:2]) not in _OTHER_KIND_HEADS:
+            return node
+    return None
+
+
 def _graph_of_doc(doc) -> ParseResult:
     if looks_foreign(doc):
         return _empty("text does not look like English")
@@ -230,7 +263,8 @@ def _graph_of_doc(doc) -> ParseResult:
         if obs_pos is not None and obs_pos < u.start:
             b.obs()
         if u.kind == "obj":
-            u.node = b.node(u.label, fresh=u.fresh)
+            earlier = None if u.fresh else _said_before(doc, u, b)
+            u.node = earlier if earlier is not None else b.node(u.label, fresh=u.fresh)
         elif u.kind == "obs":
             u.node = b.obs()
     if obs_pos is not None:

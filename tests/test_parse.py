@@ -259,10 +259,13 @@ def test_human_shapes(nlp, text, edges):
     [
         ("The roadside parking lot is next to St. Mary's church.",
          ["roadside parking lot", "St. Mary's church"]),
-        ("Karl-Wilhelm-Straße is south of Tim Hortons.", ["Karl-Wilhelm-Straße", "Tim Hortons"]),
+        # a chain's name alone gets its kind of place
+        ("Karl-Wilhelm-Straße is south of Tim Hortons.",
+         ["Karl-Wilhelm-Straße", "Tim Hortons cafe"]),
         ("The Westpac branch is northeast of the second house.", ["Westpac branch", "house"]),
         ("House 2 is west of the 3rd bus stop.", ["house", "bus stop"]),
-        ("McDonald's is near the 7-Eleven.", ["McDonald's", "7-Eleven"]),
+        ("McDonald's is near the 7-Eleven.",
+         ["McDonald's fast food", "7-Eleven convenience store"]),
         ("North Sydney station is next to the East Street bakery.",
          ["North Sydney station", "East Street bakery"]),
         ("A big old church is north of a nice little cafe.", ["church", "cafe"]),

@@ -155,8 +155,9 @@ HURRIED = [
     ("by the rd, petrol station 100m e",
      dict(rel=[("road", "near"), ("petrol station", "east")], dist={"petrol station": 100.0})),
     ("on hauptstrasse, lidl abt 40m w",
-     dict(objects=["Hauptstrasse", "Lidl"], rel=[("Hauptstrasse", "near"), ("Lidl", "west")],
-          dist={"Lidl": 40.0})),
+     dict(objects=["Hauptstrasse", "Lidl supermarket"],
+          rel=[("Hauptstrasse", "near"), ("Lidl supermarket", "west")],
+          dist={"Lidl supermarket": 40.0})),
     ("at the corner of hauptstrasse and bahnhofstrasse, bank ne",
      dict(rel=[("Hauptstrasse", "near"), ("Bahnhofstrasse", "near"), ("bank", "northeast")])),
     ("church 30 e, school 50 n",
@@ -203,8 +204,8 @@ HURRIED = [
     ("just passed the petrol station, bridge ahead",
      dict(rel=[("petrol station", "near"), ("bridge", "near")])),
     ("st marys church ~50m ne, lidl across the st",
-     dict(objects=["St. Mary's Church", "Lidl"], rel=[("St. Mary's Church", "northeast"),
-                                                      ("Lidl", "near")])),
+     dict(objects=["St. Mary's Church", "Lidl supermarket"],
+          rel=[("St. Mary's Church", "northeast"), ("Lidl supermarket", "near")])),
     ("ped crossing right outside, traffic lights ~10m w",
      dict(rel=[("pedestrian crossing", "near"), ("traffic lights", "west")])),
     ("im in a car park behind the supermarket, its to my south",
@@ -409,3 +410,40 @@ def test_the_stop_is_the_bus_stop(nlp):
     lab = g.labels
     assert lab.count("bus stop") == 1 and "stop" not in lab
     assert (lab.index("kiosk"), lab.index("bus stop"), "near") in g.edges
+
+
+BRANDS_AND_WAYS = [
+    # a chain's name, as the map spells it, and the kind of place it is
+    ("there's a 7-11 across the street",
+     dict(objects=["7-Eleven convenience store"], rel=[("7-Eleven convenience store", "near")])),
+    ("walking down kings cross rd, 7-11 on my left",
+     dict(objects=["7-Eleven convenience store"], absent=["convenience store"],
+          rel=[("7-Eleven convenience store", "near"), ("Kings Cross road", "near")])),
+    ("a 7-Eleven north of me, McDonald's to the east, Tim Hortons on the corner",
+     dict(rel=[("7-Eleven convenience store", "north"), ("McDonald's fast food", "east"),
+               ("Tim Hortons cafe", "near")], absent=["McDonald"])),
+    ("burger king ~30m s, mcdonalds ne",
+     dict(rel=[("Burger King fast food", "south"), ("McDonald's fast food", "northeast")],
+          dist={"Burger King fast food": 30.0})),
+    ("grabbing a coffee at timmies, the streetcar stop is right outside",
+     dict(objects=["Tim Hortons cafe"], rel=[("streetcar stop", "near")])),
+    ("the Edeka supermarket a bit further to the east",
+     dict(objects=["Edeka supermarket"], absent=["Edeka supermarket supermarket"])),
+    ("I'm on Coles Street, a bank north of me", dict(objects=["Coles Street"])),
+    ("there's a No Frills north of me", dict(rel=[("No Frills supermarket", "north")])),
+    # "just off" a way, "out front", "nr" between two names
+    ("im just off george st nr town hall stn, maccas across the rd",
+     dict(objects=["George Street", "Town Hall station", "McDonald's fast food"],
+          rel=[("George Street", "near"), ("Town Hall station", "near"),
+               ("McDonald's fast food", "near")])),
+    ("just off the main rd nr the bridge, river nw abt 35m",
+     dict(rel=[("main road", "near"), ("bridge", "near"), ("river", "northwest")])),
+    ("the footpath is just off to the north", dict(rel=[("footpath", "north")],
+                                                   not_rel=[("footpath", "near")])),
+    ("im at the station, tram stops out front", dict(rel=[("tram stops", "near")])),
+]
+
+
+@pytest.mark.parametrize(("text", "want"), BRANDS_AND_WAYS)
+def test_brands_and_ways(nlp, street_names, text, want):
+    check(parse_description(text, nlp, names=street_names).graph, **want)

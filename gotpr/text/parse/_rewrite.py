@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import re
 
+from gotpr.text.parse._brands import BRAND_WORDS, brand_names
 from gotpr.text.parse._clauses import (
     around_me,
     bare_ends,
@@ -62,10 +63,11 @@ _PRE = (
 def rewrite(text: str, names: NameVocabulary | None) -> list[Tok]:
     """The tokens of ``text`` after every pass, names written as the map does and the
     city's kind words marked for tagging as nouns."""
-    work = text
+    work = brand_names(text)
     for pattern, repl in _PRE:
         work = pattern.sub(repl, work)
     toks = tokens(work)
+    _mark_brands(toks)
     if names is not None and len(names):
         _mark_names(toks, names)
     toks = _join_lists(_expand(_street_periods(toks)))
@@ -74,6 +76,18 @@ def rewrite(text: str, names: NameVocabulary | None) -> list[Tok]:
         _mark_plural_kinds(toks, names.plural_kinds)
         _mark_odd_kinds(toks, names.odd_kinds)
     return toks
+
+
+def _mark_brands(toks: list[Tok]) -> None:
+    """Mark the words of the chains' names for tagging as proper nouns: spaCy reads the
+    "Eleven" of "7-Eleven" as a number, which no label keeps."""
+    texts = [t.text for t in toks]
+    for i in range(len(toks)):
+        for words in BRAND_WORDS:
+            if tuple(texts[i:i + len(words)]) == words:
+                for t in toks[i:i + len(words)]:
+                    t.retag = True
+                break
 
 
 def _mark_names(toks: list[Tok], names: NameVocabulary) -> None:
@@ -98,8 +112,8 @@ def _mark_names(toks: list[Tok], names: NameVocabulary) -> None:
             typed = "".join(t.text for t in toks[i:i + n])
             stop = (toks[i + n - 1].text.endswith(".") and not surface.endswith(".")
                     and (i + n == len(toks) or toks[i + n].text[:1].isupper()))
-            toks[i] = Tok(surface, toks[i].space, name=True, retag=typed.islower(),
-                          whole=True)
+            toks[i] = Tok(surface, toks[i].space, name=True, whole=True,
+                          retag=typed.islower() or any(t.retag for t in toks[i:i + n]))
             del toks[i + 1:i + n]
             del folded[i + 1:i + n]
             if stop:
@@ -216,7 +230,8 @@ def _expand(toks: list[Tok]) -> list[Tok]:
         elif low == "2" and nxt in _TO_NEXT and prev not in ("", "the", "of"):
             word = "to"  # "2 the north", "next 2 the bank"
         elif lower and prev_tok is not None and prev_tok.text[:1].isupper() \
-                and nxt_tok is not None and nxt_tok.text[:1].isupper() and len(low) <= 2:
+                and nxt_tok is not None and nxt_tok.text[:1].isupper() and len(low) <= 2 \
+                and low not in _NEVER_IN_NAME:
             word = t.text  # "Rossell i Calva", "Kremser Bank u Sparkassen": inside a name
         elif low == "like" and nxt[:1].isdigit():
             word = "about"  # "like 20 m"
@@ -235,6 +250,9 @@ def _expand(toks: list[Tok]) -> list[Tok]:
         out.append(Tok(word, t.space) if word is not None else t)
     return out
 
+
+#: Short words that stay shorthand between two names ("George St nr Town Hall").
+_NEVER_IN_NAME = {"nr", "bw"}
 
 #: Words after a typed "2" that make it "to".
 _TO_NEXT = {"the", "my", "me", "its", "your", "it", "left", "right", "a", "an"}

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from gotpr.text.parse._brands import brand_kind
 from gotpr.text.parse._labels import (
     access_phrase,
     another_part,
@@ -193,7 +194,7 @@ def _unit_from_span(doc, run: list[int]) -> Unit | None:
         return Unit("ref", start, end, start, label=lows[0])
     if root.lower_ in OBSERVER_NOUNS and any(w in OBSERVER_POSS for w in lows):
         return Unit("obs", start, end, root.i)
-    label = phrase_label(toks)
+    label = brand_kind(phrase_label(toks))
     if not label or generic_label(label):
         return None
     if settlement_idiom(doc, start, lows, label):

@@ -1,0 +1,78 @@
+"""Chain brands people name a place by, as the map spells them, with the kind of place.
+
+Private to the parser. "a 7-11 on my left", "maccas across the rd", "the Tim Hortons on
+the corner": the writer names the chain, and a chain's name says what kind of place it
+is. The map writes the brand one way ("7-Eleven", "McDonald's") in its name and brand
+tags: :func:`brand_names` writes nicknames and forms typed without capitals that way
+before spaCy (a name with capitals is left as typed; the matcher forgives its spelling),
+and :func:`brand_kind` gives an object said by the chain's name alone the kind after the
+name ("Tim Hortons cafe"), so that the name matches the map's branch and the kind the
+branch the map holds without its name. Only chains with one kind of place everywhere are
+listed; "Subway" (a railway too) and "Metro" (a station) are not.
+"""
+
+from __future__ import annotations
+
+import re
+
+from gotpr.text.parse._tokens import tokens
+
+#: (the forms people type, as a pattern; the map's spelling; the kind of place).
+_BRANDS = (
+    (r"7\s*-?\s*(?:11|eleven)|seven\s*-?\s*eleven", "7-Eleven", "convenience store"),
+    (r"circle\s+k", "Circle K", "convenience store"),
+    (r"mc\s?donald(?:'?s)?|mac\s?donald'?s|maccas|macca'?s|mickey\s+d'?s", "McDonald's",
+     "fast food"),
+    (r"kfc", "KFC", "fast food"),
+    (r"burger\s+king", "Burger King", "fast food"),
+    (r"hungry\s+jack'?s", "Hungry Jack's", "fast food"),
+    (r"wendy'?s", "Wendy's", "fast food"),
+    (r"tim\s+horton'?s|timmies|timmy'?s|timmie'?s", "Tim Hortons", "cafe"),
+    (r"starbucks", "Starbucks", "cafe"),
+    (r"second\s+cup", "Second Cup", "cafe"),
+    (r"gloria\s+jean'?s", "Gloria Jean's", "cafe"),
+    (r"shoppers\s+drug\s+mart", "Shoppers Drug Mart", "pharmacy"),
+    (r"woolworths|woolies", "Woolworths", "supermarket"),
+    (r"coles", "Coles", "supermarket"),
+    (r"aldi", "Aldi", "supermarket"),
+    (r"lidl", "Lidl", "supermarket"),
+    (r"loblaws", "Loblaws", "supermarket"),
+    (r"no\s+frills", "No Frills", "supermarket"),
+    (r"rewe", "Rewe", "supermarket"),
+    (r"edeka", "Edeka", "supermarket"),
+    (r"kaufland", "Kaufland", "supermarket"),
+)
+
+#: Nicknames: written as the map spells the chain whatever their capitals.
+_NICKNAMES = {"maccas", "macca's", "timmies", "timmy's", "timmie's", "woolies"}
+
+_TYPED = tuple((re.compile(rf"(?i)(?<![\w'-])(?:{typed})(?![\w-])(?!(?-i:\s+[A-Z]))"), brand)
+               for typed, brand, _ in _BRANDS)
+_WHOLE = tuple((re.compile(rf"(?i)(?:{typed})"), kind) for typed, _, kind in _BRANDS)
+
+#: The map's spellings of the chains as the words the rewrite splits them into.
+BRAND_WORDS = tuple(sorted({tuple(t.text for t in tokens(b)) for _, b, _ in _BRANDS},
+                           key=len, reverse=True))
+
+
+def brand_names(text: str) -> str:
+    """``text`` with the chains it names by a nickname, a number or without capitals
+    spelt as the map spells them ("maccas opp" -> "McDonald's opp", "7-11" ->
+    "7-Eleven")."""
+    def spell(m, brand):
+        typed = m.group()
+        keep = any(c.isupper() for c in typed) and typed.lower() not in _NICKNAMES
+        return typed if keep else brand
+
+    for pattern, brand in _TYPED:
+        text = pattern.sub(lambda m, b=brand: spell(m, b), text)
+    return text
+
+
+def brand_kind(label: str) -> str:
+    """``label`` with the kind of place after it when it is a chain's name alone
+    ("Tim Hortons" -> "Tim Hortons cafe", "MacDonalds" -> "MacDonalds fast food")."""
+    for pattern, kind in _WHOLE:
+        if pattern.fullmatch(label):
+            return f"{label} {kind}"
+    return label

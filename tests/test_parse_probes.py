@@ -431,15 +431,12 @@ BRANDS_AND_WAYS = [
      dict(objects=["Edeka supermarket"], absent=["Edeka supermarket supermarket"])),
     ("I'm on Coles Street, a bank north of me", dict(objects=["Coles Street"])),
     ("there's a No Frills north of me", dict(rel=[("No Frills supermarket", "north")])),
-    # "just off" a way, "out front", "nr" between two names
-    ("im just off george st nr town hall stn, maccas across the rd",
+    # "nr" between two names, "out front"
+    ("im on george st nr town hall stn, maccas across the rd",
      dict(objects=["George Street", "Town Hall station", "McDonald's fast food"],
+          absent=["George Street nr Town Hall station"],
           rel=[("George Street", "near"), ("Town Hall station", "near"),
                ("McDonald's fast food", "near")])),
-    ("just off the main rd nr the bridge, river nw abt 35m",
-     dict(rel=[("main road", "near"), ("bridge", "near"), ("river", "northwest")])),
-    ("the footpath is just off to the north", dict(rel=[("footpath", "north")],
-                                                   not_rel=[("footpath", "near")])),
     ("im at the station, tram stops out front", dict(rel=[("tram stops", "near")])),
 ]
 

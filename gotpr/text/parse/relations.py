@@ -186,9 +186,6 @@ def _match_near(doc, low: list[str], i: int) -> Rel | None:
                 doc[i + 1].like_num or low[i + 1] in _NOT_UNDER
                 or low[i + 1] in ("a", "an") and low[i + 2:i + 3] and low[i + 2] in UNITS):
             continue  # "under 50 m", "a road under construction": no place
-        if phrase[-1] == "off" and (i + m >= n or low[i + m] in ("to", "towards", "toward", ",")
-                                    or low[i + m] in DIRECTION_WORDS or doc[i + m].like_num):
-            continue  # "just off to the north": a degree, not beside a way
         if phrase[-1] == "front" and i + m < n and low[i + m] == "of":
             continue  # "in front of" is the longer phrase
         if phrase == ("ahead",) and i + 1 < n and low[i + 1] == "of":

@@ -90,8 +90,8 @@ _NEAR_PHRASES: tuple[tuple[str, ...], ...] = tuple(
         "around the corner", "straight ahead", "ahead", "in front", "right in front",
         # a way or a line the speaker is on or under
         "through", "under", "underneath", "beneath", "ahead of",
-        # just beside a way ("just off George St"), at the front ("tram stops out front")
-        "just off", "right off", "off of", "out front", "out the front",
+        # at the front ("tram stops out front")
+        "out front", "out the front",
     )
 )  # and every phrase of FINE_KIND (added to the index below)
 

@@ -444,3 +444,39 @@ BRANDS_AND_WAYS = [
 @pytest.mark.parametrize(("text", "want"), BRANDS_AND_WAYS)
 def test_brands_and_ways(nlp, street_names, text, want):
     check(parse_description(text, nlp, names=street_names).graph, **want)
+
+
+AWAY = [
+    # a distance with no direction is the object's distance from the speaker
+    ("a pharmacy about 50 m away", dict(objects=["pharmacy"], dist={"pharmacy": 50.0},
+                                        not_rel=[("pharmacy", "near")])),
+    ("the station is about 200 m from here", dict(dist={"station": 200.0})),
+    ("I'm about 100 m from Central Station", dict(dist={"Central Station": 100.0})),
+    ("I'm 200 metres from the station.", dict(dist={"station": 200.0})),
+    ("There's a 7-Eleven on the corner and a McDonald's about 50 m down the road",
+     dict(dist={"McDonald's fast food": 50.0})),
+    # close enough to be near as well
+    ("there's a bench ~10m", dict(rel=[("bench", "near")], dist={"bench": 10.0})),
+    ("bench ~10m, cafe n", dict(rel=[("bench", "near"), ("cafe", "north")],
+                                dist={"bench": 10.0})),
+    # a direction after it keeps the distance its own
+    ("a cafe about 30 m away to the north", dict(rel=[("cafe", "north")],
+                                                 dist={"cafe": 30.0})),
+    # what no graph holds, and what is no distance from anyone
+    ("the cafe is 50 m from the bank", dict(objects=["cafe", "bank"], dist={})),
+    ("the road is about 10 m wide, a cafe north of me",
+     dict(objects=["road"], not_rel=[("road", "near")])),
+]
+
+
+@pytest.mark.parametrize(("text", "want"), AWAY)
+def test_distance_without_direction(nlp, names, text, want):
+    g = parse_description(text, nlp, names=names).graph
+    check(g, **want)
+    if want.get("dist") == {}:
+        assert not g.distances
+
+
+def test_a_far_distance_is_no_near(nlp):
+    g = parse_description("a pharmacy about 50 m away", nlp).graph
+    assert g.observer is not None and not g.edges

@@ -9,6 +9,7 @@ from functools import lru_cache
 from gotpr import settings
 from gotpr.errors import TextInputError
 from gotpr.scene.graph import SceneGraph
+from gotpr.text.parse._away import place_away
 from gotpr.text.parse.builder import Builder
 from gotpr.text.parse.clean import check_text, clean_text, looks_foreign
 from gotpr.text.parse.distances import distance_spans
@@ -270,7 +271,9 @@ def _graph_of_doc(doc) -> ParseResult:
     if obs_pos is not None:
         b.obs()
 
-    link_relations(doc, low, rels, units, b, [sp for sp in spans if sp[2] is not None])
+    measured = [sp for sp in spans if sp[2] is not None]
+    link_relations(doc, low, rels, units, b, measured)
+    place_away(doc, low, units, b, measured)
 
     if not [lab for i, lab in enumerate(b.labels) if i != b.observer]:
         return _empty("no recognisable object")

@@ -1,0 +1,91 @@
+"""Distances said with no direction: "a pharmacy about 50 m away", "I'm about 100 m from
+the station", "a McDonald's about 50 m down the road", "bench ~10m".
+
+Private to :mod:`gotpr.text.parse.link`. No relation phrase carries such a distance, so
+linking leaves it; here it goes to the object it is said of, seen from the speaker, as the
+distances of relations do: the matcher then looks for that object as far off as it is
+said to be. Only a distance of :data:`NEAR_AWAY_M` or less is also a ``near`` edge: the
+matcher's ``near`` credit falls off over some 20 m, and "50 m away" is no "next to".
+A distance between two other objects ("the cafe is 50 m from the bank") has no place
+in the graph and is left out.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+from gotpr.scene.geometry import NEAR
+from gotpr.text.parse._grounds import resolve
+from gotpr.text.parse.builder import Builder
+from gotpr.text.parse.units import Unit
+from gotpr.text.parse.words import HEDGES, SENTENCE_PUNCT
+
+#: A distance up to this far from the speaker is also said to be near.
+NEAR_AWAY_M = 20.0
+
+#: Words that may stand between an object and its distance ("the station is about 200 m").
+_FILLERS = {"is", "are", "'s", "'m", "am", "was", "were", "only", "just", "lies", "sits",
+            "stands", "located", "situated", "probably"} | HEDGES
+#: "about 50 m down the road": the distance along the way the speaker is on.
+_ALONG = {"down", "up", "along", "further", "farther"}
+_WAYS = {"road", "street", "way", "lane", "path", "avenue", "block", "hill"}
+#: Tokens that close an object's phrase after a bare distance ("bench about 10 m, ...").
+_ENDS = {",", ";", "!", "?", ".", "and", "or", ")"}
+_SPEAKER = {"here", "me", "us"}
+
+
+def place_away(doc, low: list[str], units: list[Unit], b: Builder,
+               distances: Sequence[tuple[int, int, float]]) -> None:
+    """Set each distance said with no direction on its object (see the module)."""
+    obj_units = [u for u in units if u.kind == "obj"]
+    n = len(low)
+    for start, end, metres in distances:
+        j, ground = end, None
+        if j < n and low[j] in ("away", "off"):
+            j += 1
+            if j < n and low[j] == "from":
+                ground = _next_unit(low, units, j + 1)
+            elif j == n or low[j] in _ENDS:
+                ground = "obs"
+        elif j < n and low[j] == "from":
+            ground = _next_unit(low, units, j + 1)
+        elif j + 2 < n and low[j] in _ALONG and low[j + 1] in ("the", "this") \
+                and low[j + 2] in _WAYS:
+            ground = "obs"
+        elif j == n or low[j] in _ENDS:
+            ground = "obs"  # "bench ~10m": how far it is from the speaker
+        figure = _unit_before(low, units, start)
+        if ground is None or figure is None:
+            continue
+        if ground == "obs" and figure.kind != "obs":
+            node = resolve(figure, obj_units, b, exclude=[])
+        elif figure.kind == "obs" and isinstance(ground, Unit) and ground.kind == "obj":
+            node = ground.node  # "I'm about 100 m from the station"
+        else:
+            continue
+        if node is None or node == b.observer or node in b.dist:
+            continue  # said with a relation of its own already
+        b.dist[node] = metres
+        if metres <= NEAR_AWAY_M:
+            b.edge(node, b.obs(), NEAR)
+        else:
+            b.obs()
+
+
+def _next_unit(low: list[str], units: list[Unit], j: int) -> Unit | str | None:
+    """What follows "from": the speaker ("from here", "from me") or the unit there."""
+    if j < len(low) and low[j] in _SPEAKER:
+        return "obs"
+    return next((u for u in units if u.start == j), None)
+
+
+def _unit_before(low: list[str], units: list[Unit], start: int) -> Unit | None:
+    """The unit right before token ``start``, only fillers between, in the same clause."""
+    before = [u for u in units if u.end <= start]
+    if not before:
+        return None
+    u = max(before, key=lambda u: u.end)
+    between = low[u.end:start]
+    if any(w in SENTENCE_PUNCT for w in between) or not all(w in _FILLERS for w in between):
+        return None
+    return u

@@ -480,3 +480,20 @@ def test_distance_without_direction(nlp, names, text, want):
 def test_a_far_distance_is_no_near(nlp):
     g = parse_description("a pharmacy about 50 m away", nlp).graph
     assert g.observer is not None and not g.edges
+
+
+def test_a_corner_in_a_direction_has_both_streets(nlp, street_names):
+    g = parse_description("I'm on the northeast corner of Yonge Street and Dundas Street "
+                          "West, a bank across the street", nlp, names=street_names).graph
+    lab = g.labels
+    for street in ("Yonge Street", "Dundas Street West"):
+        for axis in ("north", "east"):
+            assert (g.observer, lab.index(street), axis) in g.edges, (street, axis, g.edges)
+    assert [(f.kind, lab[f.figure], sorted(lab[x] for x in f.grounds)) for f in g.fine
+            if f.kind == "corner"] == [("corner", OBSERVER_LABEL,
+                                        ["Dundas Street West", "Yonge Street"])]
+
+
+def test_a_corner_of_one_thing_is_a_side(nlp):
+    g = parse_description("The bank is on the north corner of the square", nlp).graph
+    assert not g.fine and (g.labels.index("bank"), g.labels.index("square"), "north") in g.edges

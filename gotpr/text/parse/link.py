@@ -83,6 +83,8 @@ def link_relations(doc, low: list[str], rels: list[Rel], units: list[Unit], b: B
                     and slashed(ground_units[0], c_units, low) is ground_units[1]:
                 # "at Yonge/Dundas": two names by a slash are an intersection
                 rel = replace(rel, kind="corner")
+            elif rel.kind == "corner" and rel.relation != NEAR and len(ground_units) < 2:
+                rel = replace(rel, kind=None)  # "on the north corner of the square": a side
             taken = {id(u) for u in ground_units}
             before = [
                 u

@@ -105,7 +105,10 @@ def _match_direction(doc, low: list[str], i: int) -> Rel | None:
     elif k < n and low[k] in DIRECTION_WORDS and DIRECTION_WORDS[low[k]] != rel:
         rel = _diagonal(rel, DIRECTION_WORDS[low[k]])
         k += 1
+    kind = None
     if k < n and low[k] in SIDE_WORDS:
+        if low[k] == "corner" and k + 1 < n and low[k + 1] == "of":
+            kind = "corner"  # "on the south-east corner of King and Bay": both streets
         k += 1
     if k < n and low[k] in ("of", "from"):
         if ground in ("none", "possnoun"):
@@ -122,7 +125,8 @@ def _match_direction(doc, low: list[str], i: int) -> Rel | None:
     if not prep and ground == "none" and j > i:
         return None  # "the north" alone
     start = i if (prep or j > i) else j
-    return Rel(relation=rel, start=start, end=k, ground=ground, ground_token=ground_tok)
+    return Rel(relation=rel, start=start, end=k, ground=ground, ground_token=ground_tok,
+               kind=kind if ground == "next" else None)
 
 
 #: Street type words a compass word may follow inside a name ("King Street West").

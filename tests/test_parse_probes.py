@@ -377,6 +377,34 @@ STREET_WORDS = [
 ]
 
 
+STREET_WORDS += [
+    # the corner said after the two streets it joins
+    ("kings rd and queen st cnr, servo across the rd",
+     dict(objects=["King's Road", "Queen Street", "servo"],
+          absent=["King's Road and Queen Street corner"],
+          rel=[("King's Road", "near"), ("Queen Street", "near"), ("servo", "near")])),
+    ("im at yonge and dundas intersection, a bank ne",
+     dict(rel=[("Yonge", "near"), ("Dundas", "near"), ("bank", "northeast")])),
+    ("at the Bay Street and Yonge Street corner",
+     dict(rel=[("Bay Street", "near"), ("Yonge Street", "near")])),
+    # possessives typed without an apostrophe, streets typed in lower case
+    ("im on kings road near queens park",
+     dict(objects=["King's Road", "Queen's Park"], rel=[("King's Road", "near"),
+                                                         ("Queen's Park", "near")])),
+    ("on queen st, bank opp", dict(rel=[("Queen Street", "near"), ("bank", "near")])),
+    # the target cities' way of saying where
+    ("I'm at the corner of Bay and Dundas",
+     dict(rel=[("Bay", "near"), ("Dundas", "near")])),
+    ("I'm standing opposite the tram stop on Kaiserstraße, a bakery to my left",
+     dict(rel=[("tram stop", "near"), ("Kaiserstraße", "near"), ("bakery", "near")])),
+    ("I'm at the bus shelter on George St, Town Hall is a block north",
+     dict(rel=[("bus shelter", "near"), ("George Street", "near"), ("Town Hall", "north")],
+          dist={"Town Hall": 100.0})),
+    ("Two blocks south of Bay St on Yonge, outside a Tim Hortons",
+     dict(rel=[("Tim Hortons cafe", "near")], dist={"Bay Street": 200.0})),
+]
+
+
 @pytest.mark.parametrize(("text", "want"), STREET_WORDS)
 def test_target_style(nlp, street_names, text, want):
     check(parse_description(text, nlp, names=street_names).graph, **want)

@@ -70,7 +70,7 @@ def rewrite(text: str, names: NameVocabulary | None) -> list[Tok]:
     _mark_brands(toks)
     if names is not None and len(names):
         _mark_names(toks, names)
-    toks = _join_lists(_expand(_street_periods(toks)))
+    toks = _corner_after(_join_lists(_expand(_street_periods(toks))))
     toks = restore_breaks(unwrap_asides(fill_another(around_me(bare_ends(toks)))))
     if names is not None:
         _mark_plural_kinds(toks, names.plural_kinds)
@@ -279,6 +279,28 @@ def _listed_direction(out: list[Tok]) -> bool:
     """A compass word after "north /", "sw +", "e &": one more in a list of directions."""
     return len(out) >= 2 and out[-1].text in ("/", "+", "&", ",") and \
         out[-2].text.lower() in DIRECTION_WORDS
+
+
+def _corner_after(toks: list[Tok]) -> list[Tok]:
+    """"kings rd and queen st cnr": the corner said after the two names it joins, as
+    "the corner of King's Road and Queen Street"."""
+    out = list(toks)
+    for i in range(3, len(out)):
+        t = out[i]
+        if t.text.lower() not in ("corner", "intersection", "junction") \
+                or not (out[i - 3].name and out[i - 1].name) \
+                or out[i - 2].text.lower() not in ("and", "&", "/"):
+            continue
+        prev = out[i - 4].text.lower() if i >= 4 else ""
+        if prev not in ("", ",", ".", ";", "at", "on", "the", "by", "near", "nr", "im",
+                        "i'm", "from"):
+            continue
+        lead = [] if prev == "the" else [Tok("the", out[i - 3].space)]
+        x = Tok(out[i - 3].text, " " if lead else out[i - 3].space, out[i - 3].name,
+                out[i - 3].retag, True)
+        return out[:i - 3] + lead + [Tok(t.text.lower(), " "), Tok("of", " "), x,
+                                     Tok("and", " "), out[i - 1]] + out[i + 1:]
+    return out
 
 
 def _join_lists(toks: list[Tok]) -> list[Tok]:

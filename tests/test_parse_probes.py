@@ -525,3 +525,13 @@ def test_a_corner_in_a_direction_has_both_streets(nlp, street_names):
 def test_a_corner_of_one_thing_is_a_side(nlp):
     g = parse_description("The bank is on the north corner of the square", nlp).graph
     assert not g.fine and (g.labels.index("bank"), g.labels.index("square"), "north") in g.edges
+
+
+def test_a_plural_before_a_colon_places_the_list(nlp):
+    check(parse_description("There are shops about 30 m north of me: a cafe, a bakery and a "
+                            "pharmacy.", nlp).graph,
+          rel=[("cafe", "north"), ("bakery", "north"), ("pharmacy", "north")],
+          dist={"cafe": 30.0, "pharmacy": 30.0})
+    # a single thing before the colon places only itself
+    check(parse_description("The bus stop is to the north: it has a shelter.", nlp).graph,
+          rel=[("bus stop", "north")], not_rel=[("shelter", "north")])

@@ -153,7 +153,7 @@ def resolve(u: Unit, obj_units: list[Unit], b: Builder, exclude: list[Unit]) -> 
     earlier = [c for c in reversed(obj_units) if c.end <= u.start and c.node not in excluded]
     if u.label in _SINGULAR_REFS:
         # "bus stops on both sides and a supermarket across it": "it" is no plural
-        single = next((c for c in earlier if not _plural(c.label)), None)
+        single = next((c for c in earlier if not plural(c.label)), None)
         if single is not None:
             return single.node
     return earlier[0].node if earlier else None
@@ -162,6 +162,7 @@ def resolve(u: Unit, obj_units: list[Unit], b: Builder, exclude: list[Unit]) -> 
 _SINGULAR_REFS = {"it", "its", "itself"}
 
 
-def _plural(label: str) -> bool:
+def plural(label: str) -> bool:
+    """Whether a label's last word is a plural common noun ("bus stops")."""
     word = label.rsplit(" ", 1)[-1]
     return word.islower() and word.endswith("s") and not word.endswith(("ss", "us", "is"))

@@ -18,6 +18,7 @@ from gotpr.text.parse._grounds import (
     ground,
     group_backward,
     group_forward,
+    plural,
     resolve,
     slashed,
     vague_ground,
@@ -167,6 +168,12 @@ def link_relations(doc, low: list[str], rels: list[Rel], units: list[Unit], b: B
                 own.update(f for f in fig_nodes if f is not None)
             metres = distance_of(rel, ground_end, distances, doc, low)
             place(b, rel, fig_nodes, gnd_nodes, metres)
+            if c_end < len(low) and low[c_end] == ":" and rel.relation != NEAR \
+                    and len(figure) == 1 and figure[0].kind == "obj" \
+                    and plural(figure[0].label) and k == len(c_rels) - 1:
+                # "Shops to the north: a cafe, a bakery and a pharmacy": the list after
+                # the colon names what the plural before it placed
+                head = Head(rel, ground_units, metres)
         if listing is not None:
             items = [u.node for u in c_units if u.kind == "obj" and u.node not in own]
             place_list(b, listing, items, obj_units)

@@ -49,6 +49,10 @@ _PRE = (
      "diagonally across from"),
     (re.compile(r"(?i)\b(?:kitty|catty|cater)[- ]?corner(?:ed)?\b"),
      "diagonally across the street"),
+    # "the tracks run east-west", "a street going north to south": which way a line
+    # runs, no place; read as a direction it put the line east of the speaker
+    (re.compile(r"(?i)\b(?:from\s+)?(?:north\s*(?:-|/|to)\s*south|south\s*(?:-|/|to)\s*north"
+                r"|east\s*(?:-|/|to)\s*west|west\s*(?:-|/|to)\s*east)\b\s*"), ""),
     # "20ish m", "20-ish": about 20
     (re.compile(r"(?i)\b(\d+)\s*-?ish\b"), r"about \1"),
     # "a one way st": a one-way street ("one" is no count of ways)

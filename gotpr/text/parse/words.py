@@ -90,8 +90,8 @@ _NEAR_PHRASES: tuple[tuple[str, ...], ...] = tuple(
         "around the corner", "straight ahead", "ahead", "in front", "right in front",
         # a way or a line the speaker is on or under
         "through", "under", "underneath", "beneath", "ahead of",
-        # at the front ("tram stops out front")
-        "out front", "out the front",
+        # at the front ("tram stops out front"), by the speaker ("the entrance is right there")
+        "out front", "out the front", "right there", "right here",
     )
 )  # and every phrase of FINE_KIND (added to the index below)
 
@@ -127,7 +127,8 @@ BARE_NEAR = {
     ("to", "the", "right"), ("nearby",), ("near", "by"), ("close", "by"),
     ("next", "door"), ("across", "the", "street"), ("across", "the", "road"),
     ("around", "the", "corner"), ("straight", "ahead"), ("ahead",), ("in", "front"),
-    ("right", "in", "front"), ("out", "front"), ("out", "the", "front"),
+    ("right", "in", "front"), ("out", "front"), ("out", "the", "front"), ("right", "there"),
+    ("right", "here"),
 }
 
 

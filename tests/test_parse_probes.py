@@ -535,3 +535,29 @@ def test_a_plural_before_a_colon_places_the_list(nlp):
     # a single thing before the colon places only itself
     check(parse_description("The bus stop is to the north: it has a shelter.", nlp).graph,
           rel=[("bus stop", "north")], not_rel=[("shelter", "north")])
+
+
+LINES_AND_HERE = [
+    # which way a line runs is no place
+    ("I'm at the Haltestelle Marktplatz, the tram tracks run east-west in front of me",
+     dict(objects=["tram tracks"], absent=["east-west"], rel=[("tram tracks", "near")],
+          not_rel=[("tram tracks", "east"), ("tram tracks", "west")])),
+    ("the river flows from east to west past me",
+     dict(rel=[("river", "near")], not_rel=[("river", "east"), ("river", "west")])),
+    ("a street running north-south is to my east", dict(rel=[("street", "east")],
+                                                        not_rel=[("street", "south")])),
+    # "right there" is by the speaker
+    ("on the corner of Bloor and Spadina, the TTC entrance is right there",
+     dict(rel=[("TTC entrance", "near")])),
+]
+
+
+@pytest.mark.parametrize(("text", "want"), LINES_AND_HERE)
+def test_lines_and_here(nlp, text, want):
+    check(parse_description(text, nlp).graph, **want)
+
+
+def test_the_speaker_has_no_distance(nlp):
+    g = parse_description("I'm right here by the fountain. Between the two school buildings, "
+                          "one right west of me and the other about 40 m east.", nlp).graph
+    assert g.observer not in g.distances and 40.0 in g.distances.values()

@@ -33,9 +33,9 @@ def place(b: Builder, rel: Rel, fig_nodes: list, gnd_nodes: list,
     if metres is None:
         return
     if gnd_nodes == [b.observer]:
-        b.dist.update({f: metres for f in fig_nodes if f is not None})
+        b.dist.update({f: metres for f in fig_nodes if f is not None and f != b.observer})
     elif fig_nodes == [b.observer]:
-        b.dist.update({g: metres for g in gnd_nodes if g is not None})
+        b.dist.update({g: metres for g in gnd_nodes if g is not None and g != b.observer})
 
 
 def place_list(b: Builder, head: Head, items: list, obj_units: list[Unit]) -> None:

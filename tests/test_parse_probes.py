@@ -387,6 +387,15 @@ STREET_WORDS += [
      dict(rel=[("Yonge", "near"), ("Dundas", "near"), ("bank", "northeast")])),
     ("at the Bay Street and Yonge Street corner",
      dict(rel=[("Bay Street", "near"), ("Yonge Street", "near")])),
+    # a corner with no "of", "&" between the streets of a corner
+    ("cnr george & pitt, maccas opp",
+     dict(absent=["corner george"], rel=[("george", "near"), ("pitt", "near"),
+                                         ("McDonald's fast food", "near")])),
+    ("at the lights at the cnr of king & yonge",
+     dict(absent=["king & Yonge"], rel=[("king", "near"), ("Yonge", "near")])),
+    # a name's short form with its period is no full stop
+    ("I'm at the tram stop, Kaiserstr. is right behind me",
+     dict(rel=[("tram stop", "near"), ("Kaiserstraße", "near")])),
     # possessives typed without an apostrophe, streets typed in lower case
     ("im on kings road near queens park",
      dict(objects=["King's Road", "Queen's Park"], rel=[("King's Road", "near"),

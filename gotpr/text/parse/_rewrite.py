@@ -74,7 +74,7 @@ def rewrite(text: str, names: NameVocabulary | None) -> list[Tok]:
     _mark_brands(toks)
     if names is not None and len(names):
         _mark_names(toks, names)
-    toks = _corner_after(_join_lists(_expand(_street_periods(toks))))
+    toks = _corner_of(_corner_after(_join_lists(_expand(_street_periods(toks)))))
     toks = restore_breaks(unwrap_asides(fill_another(around_me(bare_ends(toks)))))
     if names is not None:
         _mark_plural_kinds(toks, names.plural_kinds)
@@ -124,6 +124,10 @@ def _mark_names(toks: list[Tok], names: NameVocabulary) -> None:
                 # "... Cres. E. A church": the name's last period also ended a sentence
                 toks.insert(i + 1, Tok(".", ""))
                 folded.insert(i + 1, "")
+            elif _cut_short(typed, toks, i + 1):
+                # "Kaiserstr. is right behind me": the period of a short form
+                del toks[i + 1]
+                del folded[i + 1]
             done = True
             break
         if not done and folded[i] in names.words:
@@ -133,6 +137,20 @@ def _mark_names(toks: list[Tok], names: NameVocabulary) -> None:
         elif not done and folded[i] in kinds and toks[i].text.islower():
             toks[i] = Tok(kinds[folded[i]], toks[i].space)  # "brigde" -> "bridge"
         i += 1
+
+
+#: Short forms of street words a name may end in ("Kaiserstr.", "Bay St.").
+_SHORT_ENDS = ("str", "st", "rd", "av", "ave", "pl", "sq", "cres", "blvd", "ln", "dr")
+
+
+def _cut_short(typed: str, toks: list[Tok], j: int) -> bool:
+    """Whether the token at ``j`` is the period of a name typed with a short form at its
+    end, and no full stop: nothing capitalised follows it."""
+    if j >= len(toks) or toks[j].text != "." or toks[j].space \
+            or not typed.lower().endswith(_SHORT_ENDS):
+        return False
+    nxt = toks[j + 1].text if j + 1 < len(toks) else ""
+    return bool(nxt) and not nxt[:1].isupper()
 
 
 #: Street type words, written out or cut short, that close a name ("Queen St. W.").
@@ -283,6 +301,32 @@ def _listed_direction(out: list[Tok]) -> bool:
     """A compass word after "north /", "sw +", "e &": one more in a list of directions."""
     return len(out) >= 2 and out[-1].text in ("/", "+", "&", ",") and \
         out[-2].text.lower() in DIRECTION_WORDS
+
+
+def _corner_of(toks: list[Tok]) -> list[Tok]:
+    """"cnr george & pitt": a corner said with no "of" before the two streets it joins
+    ("corner X & Y", "corner X and Y"), and "&" or "/" after "corner of" read as "and"."""
+    out = list(toks)
+    i = 0
+    while i < len(out):
+        if out[i].text.lower() not in ("corner", "intersection", "junction"):
+            i += 1
+            continue
+        j = i + 1
+        if j < len(out) and out[j].text.lower() != "of" and j + 2 < len(out) \
+                and out[j].text[:1].isalpha() and out[j + 1].text in ("&", "and", "/") \
+                and out[j + 2].text[:1].isalpha() and out[j].text.lower() not in CONTINUES:
+            out.insert(j, Tok("of", " "))
+        if j < len(out) and out[j].text.lower() == "of":
+            for k in range(j + 2, min(j + 5, len(out) - 1)):
+                if out[k].text in ("&", "/"):
+                    out[k] = Tok("and", " ")
+                    if not out[k + 1].space:
+                        nxt = out[k + 1]
+                        out[k + 1] = Tok(nxt.text, " ", nxt.name, nxt.retag, nxt.whole)
+                    break
+        i += 1
+    return out
 
 
 def _corner_after(toks: list[Tok]) -> list[Tok]:

@@ -492,6 +492,9 @@ AWAY = [
     ("I'm 200 metres from the station.", dict(dist={"station": 200.0})),
     ("There's a 7-Eleven on the corner and a McDonald's about 50 m down the road",
      dict(dist={"McDonald's fast food": 50.0})),
+    # opening the text: said from where the speaker stands
+    ("5 min walk from the station", dict(dist={"station": 400.0})),
+    ("a block away from the river", dict(dist={"river": 100.0})),
     # close enough to be near as well
     ("there's a bench ~10m", dict(rel=[("bench", "near")], dist={"bench": 10.0})),
     ("bench ~10m, cafe n", dict(rel=[("bench", "near"), ("cafe", "north")],

@@ -1,5 +1,6 @@
 """Distances said with no direction: "a pharmacy about 50 m away", "I'm about 100 m from
-the station", "a McDonald's about 50 m down the road", "bench ~10m".
+the station", "a McDonald's about 50 m down the road", "bench ~10m", "5 min walk from the
+station".
 
 Private to :mod:`gotpr.text.parse.link`. No relation phrase carries such a distance, so
 linking leaves it; here it goes to the object it is said of, seen from the speaker, as the
@@ -41,6 +42,8 @@ def place_away(doc, low: list[str], units: list[Unit], b: Builder,
     n = len(low)
     for start, end, metres in distances:
         j, ground = end, None
+        if j < n and low[j] in ("walk", "walking", "drive", "ride"):
+            j += 1  # "5 min walk from the station"
         if j < n and low[j] in ("away", "off"):
             j += 1
             if j < n and low[j] == "from":
@@ -55,6 +58,9 @@ def place_away(doc, low: list[str], units: list[Unit], b: Builder,
         elif j == n or low[j] in _ENDS:
             ground = "obs"  # "bench ~10m": how far it is from the speaker
         figure = _unit_before(low, units, start)
+        if figure is None and _opens_clause(low, start):
+            # "About 100 m from the station, ...": said from where the speaker stands
+            figure = Unit("obs", start, start, start)
         if ground is None or figure is None:
             continue
         if ground == "obs" and figure.kind != "obs":
@@ -70,6 +76,14 @@ def place_away(doc, low: list[str], units: list[Unit], b: Builder,
             b.edge(node, b.obs(), NEAR)
         else:
             b.obs()
+
+
+def _opens_clause(low: list[str], start: int) -> bool:
+    """Whether only fillers lie between the clause's start and token ``start``."""
+    i = start
+    while i > 0 and low[i - 1] in _FILLERS:
+        i -= 1
+    return i == 0 or low[i - 1] in SENTENCE_PUNCT or low[i - 1] == ","
 
 
 def _next_unit(low: list[str], units: list[Unit], j: int) -> Unit | str | None:

@@ -46,33 +46,40 @@ _BRANDS = (
 #: Nicknames: written as the map spells the chain whatever their capitals.
 _NICKNAMES = {"maccas", "macca's", "timmies", "timmy's", "timmie's", "woolies"}
 
-_TYPED = tuple((re.compile(rf"(?i)(?<![\w'-])(?:{typed})(?![\w-])(?!(?-i:\s+[A-Z]))"), brand)
-               for typed, brand, _ in _BRANDS)
+_ANY = "|".join(f"(?:{typed})" for typed, _, _ in _BRANDS)
+#: Every brand in one pattern, for one pass over the text; each brand's own to name it.
+_TYPED_ANY = re.compile(rf"(?i)(?<![\w'-])(?:{_ANY})(?![\w-])(?!(?-i:\s+[A-Z]))")
+_TYPED = tuple((re.compile(rf"(?i)(?:{typed})"), brand) for typed, brand, _ in _BRANDS)
+_WHOLE_ANY = re.compile(rf"(?i)(?:{_ANY})")
 _WHOLE = tuple((re.compile(rf"(?i)(?:{typed})"), kind) for typed, _, kind in _BRANDS)
 
-#: The map's spellings of the chains as the words the rewrite splits them into.
-BRAND_WORDS = tuple(sorted({tuple(t.text for t in tokens(b)) for _, b, _ in _BRANDS},
-                           key=len, reverse=True))
+#: The map's spellings of the chains as the words the rewrite splits them into, by
+#: their first word, longest first.
+BRAND_WORDS: dict[str, list[tuple[str, ...]]] = {}
+for _words in sorted({tuple(t.text for t in tokens(b)) for _, b, _ in _BRANDS}, key=len,
+                     reverse=True):
+    BRAND_WORDS.setdefault(_words[0], []).append(_words)
+del _words
 
 
 def brand_names(text: str) -> str:
     """``text`` with the chains it names by a nickname, a number or without capitals
     spelt as the map spells them ("maccas opp" -> "McDonald's opp", "7-11" ->
     "7-Eleven")."""
-    def spell(m, brand):
+    def spell(m):
         typed = m.group()
-        keep = any(c.isupper() for c in typed) and typed.lower() not in _NICKNAMES
-        return typed if keep else brand
+        if any(c.isupper() for c in typed) and typed.lower() not in _NICKNAMES:
+            return typed
+        return next(brand for pattern, brand in _TYPED if pattern.fullmatch(typed))
 
-    for pattern, brand in _TYPED:
-        text = pattern.sub(lambda m, b=brand: spell(m, b), text)
-    return text
+    return _TYPED_ANY.sub(spell, text)
 
 
 def brand_kind(label: str) -> str:
     """``label`` with the kind of place after it when it is a chain's name alone
     ("Tim Hortons" -> "Tim Hortons cafe", "MacDonalds" -> "MacDonalds fast food")."""
-    for pattern, kind in _WHOLE:
-        if pattern.fullmatch(label):
-            return f"{label} {kind}"
+    if _WHOLE_ANY.fullmatch(label):
+        for pattern, kind in _WHOLE:
+            if pattern.fullmatch(label):
+                return f"{label} {kind}"
     return label

@@ -86,8 +86,8 @@ def _mark_brands(toks: list[Tok]) -> None:
     """Mark the words of the chains' names for tagging as proper nouns: spaCy reads the
     "Eleven" of "7-Eleven" as a number, which no label keeps."""
     texts = [t.text for t in toks]
-    for i in range(len(toks)):
-        for words in BRAND_WORDS:
+    for i, first in enumerate(texts):
+        for words in BRAND_WORDS.get(first, ()):
             if tuple(texts[i:i + len(words)]) == words:
                 for t in toks[i:i + len(words)]:
                     t.retag = True

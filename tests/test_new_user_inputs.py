@@ -99,7 +99,7 @@ def test_emoji_and_undecodable_bytes_are_no_objects(locator):
 @pytest.mark.parametrize(("text", "label", "relations"), [
     ("cafe SE, bus stop SW", "cafe", {"south", "east"}),
     ("cafe SE, bus stop SW", "bus stop", {"south", "west"}),
-    ("on Queen St near Bay, a Tim Hortons NW", "Tim Hortons", {"north", "west"}),
+    ("on Queen St near Bay, a Tim Hortons NW", "Tim Hortons cafe", {"north", "west"}),
 ])
 def test_a_compass_pair_in_capitals_closing_a_phrase_is_a_direction(text, label, relations):
     # Typed on a phone: "cafe SE" was the label "cafe SE", with no relation at all

@@ -468,6 +468,13 @@ BRANDS_AND_WAYS = [
      dict(objects=["Edeka supermarket"], absent=["Edeka supermarket supermarket"])),
     ("I'm on Coles Street, a bank north of me", dict(objects=["Coles Street"])),
     ("there's a No Frills north of me", dict(rel=[("No Frills supermarket", "north")])),
+    ("I'm at the Second Cup on Bay St", dict(objects=["Second Cup cafe"], absent=["Cup"])),
+    # a chain named by an everyday phrase counts with capitals only
+    ("I had a second cup at the cafe, a bank north of me",
+     dict(objects=["cafe"], absent=["Second Cup cafe"])),
+    ("a no frills bar north of me", dict(absent=["No Frills supermarket"])),
+    ("the second house is north of me, the Third Man pub to the east",
+     dict(objects=["house", "Third Man pub"], rel=[("Third Man pub", "east")])),
     # "nr" between two names, "out front"
     ("im on george st nr town hall stn, maccas across the rd",
      dict(objects=["George Street", "Town Hall station", "McDonald's fast food"],

@@ -17,7 +17,8 @@ import re
 
 from gotpr.text.parse._tokens import tokens
 
-#: (the forms people type, as a pattern; the map's spelling; the kind of place).
+#: (the forms people type, as a pattern; the map's spelling; the kind of place). Chains
+#: whose name is an everyday phrase ("a second cup", "no frills") count with capitals only.
 _BRANDS = (
     (r"7\s*-?\s*(?:11|eleven)|seven\s*-?\s*eleven", "7-Eleven", "convenience store"),
     (r"circle\s+k", "Circle K", "convenience store"),
@@ -26,10 +27,10 @@ _BRANDS = (
     (r"kfc", "KFC", "fast food"),
     (r"burger\s+king", "Burger King", "fast food"),
     (r"hungry\s+jack'?s", "Hungry Jack's", "fast food"),
-    (r"wendy'?s", "Wendy's", "fast food"),
+    (r"(?-i:Wendy'?s)", "Wendy's", "fast food"),
     (r"tim\s+horton'?s|timmies|timmy'?s|timmie'?s", "Tim Hortons", "cafe"),
     (r"starbucks", "Starbucks", "cafe"),
-    (r"second\s+cup", "Second Cup", "cafe"),
+    (r"(?-i:Second\s+Cup)", "Second Cup", "cafe"),
     (r"gloria\s+jean'?s", "Gloria Jean's", "cafe"),
     (r"shoppers\s+drug\s+mart", "Shoppers Drug Mart", "pharmacy"),
     (r"woolworths|woolies", "Woolworths", "supermarket"),
@@ -37,7 +38,7 @@ _BRANDS = (
     (r"aldi", "Aldi", "supermarket"),
     (r"lidl", "Lidl", "supermarket"),
     (r"loblaws", "Loblaws", "supermarket"),
-    (r"no\s+frills", "No Frills", "supermarket"),
+    (r"(?-i:No\s+Frills)", "No Frills", "supermarket"),
     (r"rewe", "Rewe", "supermarket"),
     (r"edeka", "Edeka", "supermarket"),
     (r"kaufland", "Kaufland", "supermarket"),

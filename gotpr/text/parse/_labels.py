@@ -144,10 +144,13 @@ def phrase_label(toks) -> str:
         # "the second house" is a house, but "2nd Avenue" and "Fifth Street" are names
         ordinal = w in ORDINALS or ORDINAL_RE.match(w)
         numbered = ordinal and nxt is not None and nxt.lower_ in NUMBERED_WAYS
-        if (t.like_num or t.pos_ == "NUM") and not glued_hyphen and not numbered:
+        # "the Second Cup": an ordinal inside a name
+        named = ordinal and t.pos_ == "PROPN" and t.text[:1].isupper() and not t.is_sent_start
+        if (t.like_num or t.pos_ == "NUM") and not glued_hyphen and not numbered \
+                and not named:
             continue  # "house 2" -> "house", but "7-Eleven" stays whole
-        if ordinal and not numbered:
-            continue
+        if ordinal and not numbered and not named:
+            continue  # "the second house" is a house
         if t.pos_ == "ADJ" and w in DESCRIPTIVE_ADJ:
             continue
         if w in DESCRIPTIVE_ADJ and t.pos_ != "PROPN" and t.dep_ != "compound":

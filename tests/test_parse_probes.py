@@ -155,8 +155,9 @@ HURRIED = [
     ("by the rd, petrol station 100m e",
      dict(rel=[("road", "near"), ("petrol station", "east")], dist={"petrol station": 100.0})),
     ("on hauptstrasse, lidl abt 40m w",
-     dict(objects=["Hauptstrasse", "Lidl"], rel=[("Hauptstrasse", "near"), ("Lidl", "west")],
-          dist={"Lidl": 40.0})),
+     dict(objects=["Hauptstrasse", "Lidl supermarket"],
+          rel=[("Hauptstrasse", "near"), ("Lidl supermarket", "west")],
+          dist={"Lidl supermarket": 40.0})),
     ("at the corner of hauptstrasse and bahnhofstrasse, bank ne",
      dict(rel=[("Hauptstrasse", "near"), ("Bahnhofstrasse", "near"), ("bank", "northeast")])),
     ("church 30 e, school 50 n",
@@ -203,8 +204,8 @@ HURRIED = [
     ("just passed the petrol station, bridge ahead",
      dict(rel=[("petrol station", "near"), ("bridge", "near")])),
     ("st marys church ~50m ne, lidl across the st",
-     dict(objects=["St. Mary's Church", "Lidl"], rel=[("St. Mary's Church", "northeast"),
-                                                      ("Lidl", "near")])),
+     dict(objects=["St. Mary's Church", "Lidl supermarket"],
+          rel=[("St. Mary's Church", "northeast"), ("Lidl supermarket", "near")])),
     ("ped crossing right outside, traffic lights ~10m w",
      dict(rel=[("pedestrian crossing", "near"), ("traffic lights", "west")])),
     ("im in a car park behind the supermarket, its to my south",
@@ -322,3 +323,260 @@ def test_it_is_no_plural(nlp, names):
 def test_observer_label_is_the_speaker(nlp):
     g = parse_description("To the north: a bakery.", nlp).graph
     assert g.labels[g.observer] == OBSERVER_LABEL
+
+
+# --- new users in the target styles (parser5) ------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def street_names():
+    from gotpr.retrieval.vocabulary import english_words
+
+    return NameVocabulary(
+        ["Avinguda Meritxell", "Queen's Park Crescent East", "King Street West",
+         "Spadina Avenue", "Dundas Street West", "Yonge Street", "Bay Street",
+         "George Street", "Town Hall", "Kaiserstraße", "Europaplatz", "Queen's Park",
+         "King's Road", "Queen Street", "Pitt Street", "Kings Cross"],
+        common=["bus stop", "tram stop", "streetcar stop", "cafe", "bank", "church",
+                "pharmacy", "bakery", "station", "street", "road", "park", "kiosk",
+                "convenience store", "fast food", "supermarket"],
+        english=english_words())
+
+
+STREET_WORDS = [
+    # a street word cut short, with its period, opening or closing a name
+    ("I'm on Av. Meritxell, a bank to the north",
+     dict(objects=["Avinguda Meritxell"], absent=["Av", "Meritxell"],
+          rel=[("Avinguda Meritxell", "near"), ("bank", "north")])),
+    ("Ave. Meritxell is north of me", dict(rel=[("Avinguda Meritxell", "north")])),
+    ("I'm on Queen's Park Cres. E., a church north of me",
+     dict(objects=["Queen's Park Crescent East"], absent=["E.", "Queen's Park Crescent"],
+          rel=[("Queen's Park Crescent East", "near"), ("church", "north")],
+          not_rel=[("Queen's Park Crescent East", "east")])),
+    ("I'm on Queen's Park Cres. E. A church is north of me.",
+     dict(rel=[("Queen's Park Crescent East", "near"), ("church", "north")])),
+    ("I'm on Spadina Ave. near King St. W., a streetcar stop right outside",
+     dict(objects=["Spadina Avenue", "King Street West"],
+          rel=[("King Street West", "near"), ("streetcar stop", "near")],
+          not_rel=[("King Street West", "west")])),
+    # names the map does not hold: one label, the period no full stop
+    ("I'm on Bathurst St. W., a streetcar stop right outside",
+     dict(objects=["Bathurst St W"], absent=["W."], rel=[("Bathurst St W", "near")])),
+    ("I'm on Pine Cres., a bank north of me. It is quiet.",
+     dict(objects=["Pine Cres"], rel=[("Pine Cres", "near"), ("bank", "north")])),
+    # a compass word closing a street's name is no direction
+    ("I'm on Dundas Street West, a bank north of me",
+     dict(objects=["Dundas Street West"], rel=[("Dundas Street West", "near")],
+          not_rel=[("Dundas Street West", "west")])),
+    ("I'm at King Street East and Yonge Street, a bank north of me",
+     dict(objects=["King Street East"], rel=[("King Street East", "near"),
+                                             ("Yonge Street", "near"), ("bank", "north")],
+          not_rel=[("King Street East", "east"), ("Yonge Street", "north")])),
+    ("I'm on St. Mary's Street. East of me is a bank.",
+     dict(rel=[("St. Mary's Street", "near"), ("bank", "east")])),
+]
+
+
+STREET_WORDS += [
+    # the corner said after the two streets it joins
+    ("kings rd and queen st cnr, servo across the rd",
+     dict(objects=["King's Road", "Queen Street", "servo"],
+          absent=["King's Road and Queen Street corner"],
+          rel=[("King's Road", "near"), ("Queen Street", "near"), ("servo", "near")])),
+    ("im at yonge and dundas intersection, a bank ne",
+     dict(rel=[("Yonge", "near"), ("Dundas", "near"), ("bank", "northeast")])),
+    ("at the Bay Street and Yonge Street corner",
+     dict(rel=[("Bay Street", "near"), ("Yonge Street", "near")])),
+    # a corner with no "of", "&" between the streets of a corner
+    ("cnr george & pitt, maccas opp",
+     dict(absent=["corner george"], rel=[("george", "near"), ("pitt", "near"),
+                                         ("McDonald's fast food", "near")])),
+    ("at the lights at the cnr of king & yonge",
+     dict(absent=["king & Yonge"], rel=[("king", "near"), ("Yonge", "near")])),
+    # a name's short form with its period is no full stop
+    ("I'm at the tram stop, Kaiserstr. is right behind me",
+     dict(rel=[("tram stop", "near"), ("Kaiserstraße", "near")])),
+    # possessives typed without an apostrophe, streets typed in lower case
+    ("im on kings road near queens park",
+     dict(objects=["King's Road", "Queen's Park"], rel=[("King's Road", "near"),
+                                                         ("Queen's Park", "near")])),
+    ("on queen st, bank opp", dict(rel=[("Queen Street", "near"), ("bank", "near")])),
+    # the target cities' way of saying where
+    ("I'm at the corner of Bay and Dundas",
+     dict(rel=[("Bay", "near"), ("Dundas", "near")])),
+    ("I'm standing opposite the tram stop on Kaiserstraße, a bakery to my left",
+     dict(rel=[("tram stop", "near"), ("Kaiserstraße", "near"), ("bakery", "near")])),
+    ("I'm at the bus shelter on George St, Town Hall is a block north",
+     dict(rel=[("bus shelter", "near"), ("George Street", "near"), ("Town Hall", "north")],
+          dist={"Town Hall": 100.0})),
+    ("Two blocks south of Bay St on Yonge, outside a Tim Hortons",
+     dict(rel=[("Tim Hortons cafe", "near")], dist={"Bay Street": 200.0})),
+]
+
+
+@pytest.mark.parametrize(("text", "want"), STREET_WORDS)
+def test_target_style(nlp, street_names, text, want):
+    check(parse_description(text, nlp, names=street_names).graph, **want)
+
+
+SAID_BEFORE = [
+    # "the X" after "a <...> X" is the same object
+    ("a bus stop right outside. the stop has a bench next to it",
+     dict(objects=["bus stop", "bench"], absent=["stop"])),
+    ("I'm in front of St. Mary's Church, the church is to my north",
+     dict(absent=["church"], rel=[("St. Mary's Church", "north")])),
+    ("On a footpath along the Krems river, the river is about 30 m south of me.",
+     dict(objects=["Krems river"], absent=["river"], rel=[("Krems river", "south")],
+          dist={"Krems river": 30.0})),
+    # a car park's "park" is a park; "the second car park" is another
+    ("I'm in a car park, the park is to the north",
+     dict(objects=["car park", "park"], rel=[("park", "north")])),
+    ("I'm in the Fener car park, and the second car park is further south.",
+     dict(objects=["Fener car park", "car park"], rel=[("car park", "south")])),
+]
+
+
+@pytest.mark.parametrize(("text", "want"), SAID_BEFORE)
+def test_said_before(nlp, names, text, want):
+    check(parse_description(text, nlp, names=names).graph, **want)
+
+
+def test_the_stop_is_the_bus_stop(nlp):
+    g = parse_description("there's a bus stop to my north and a kiosk next to the stop",
+                          nlp).graph
+    lab = g.labels
+    assert lab.count("bus stop") == 1 and "stop" not in lab
+    assert (lab.index("kiosk"), lab.index("bus stop"), "near") in g.edges
+
+
+BRANDS_AND_WAYS = [
+    # a chain's name, as the map spells it, and the kind of place it is
+    ("there's a 7-11 across the street",
+     dict(objects=["7-Eleven convenience store"], rel=[("7-Eleven convenience store", "near")])),
+    ("walking down kings cross rd, 7-11 on my left",
+     dict(objects=["7-Eleven convenience store"], absent=["convenience store"],
+          rel=[("7-Eleven convenience store", "near"), ("Kings Cross road", "near")])),
+    ("a 7-Eleven north of me, McDonald's to the east, Tim Hortons on the corner",
+     dict(rel=[("7-Eleven convenience store", "north"), ("McDonald's fast food", "east"),
+               ("Tim Hortons cafe", "near")], absent=["McDonald"])),
+    ("burger king ~30m s, mcdonalds ne",
+     dict(rel=[("Burger King fast food", "south"), ("McDonald's fast food", "northeast")],
+          dist={"Burger King fast food": 30.0})),
+    ("grabbing a coffee at timmies, the streetcar stop is right outside",
+     dict(objects=["Tim Hortons cafe"], rel=[("streetcar stop", "near")])),
+    ("the Edeka supermarket a bit further to the east",
+     dict(objects=["Edeka supermarket"], absent=["Edeka supermarket supermarket"])),
+    ("I'm on Coles Street, a bank north of me", dict(objects=["Coles Street"])),
+    ("there's a No Frills north of me", dict(rel=[("No Frills supermarket", "north")])),
+    ("I'm at the Second Cup on Bay St", dict(objects=["Second Cup cafe"], absent=["Cup"])),
+    # a chain named by an everyday phrase counts with capitals only
+    ("I had a second cup at the cafe, a bank north of me",
+     dict(objects=["cafe"], absent=["Second Cup cafe"])),
+    ("a no frills bar north of me", dict(absent=["No Frills supermarket"])),
+    ("the second house is north of me, the Third Man pub to the east",
+     dict(objects=["house", "Third Man pub"], rel=[("Third Man pub", "east")])),
+    # "nr" between two names, "out front"
+    ("im on george st nr town hall stn, maccas across the rd",
+     dict(objects=["George Street", "Town Hall station", "McDonald's fast food"],
+          absent=["George Street nr Town Hall station"],
+          rel=[("George Street", "near"), ("Town Hall station", "near"),
+               ("McDonald's fast food", "near")])),
+    ("im at the station, tram stops out front", dict(rel=[("tram stops", "near")])),
+]
+
+
+@pytest.mark.parametrize(("text", "want"), BRANDS_AND_WAYS)
+def test_brands_and_ways(nlp, street_names, text, want):
+    check(parse_description(text, nlp, names=street_names).graph, **want)
+
+
+AWAY = [
+    # a distance with no direction is the object's distance from the speaker
+    ("a pharmacy about 50 m away", dict(objects=["pharmacy"], dist={"pharmacy": 50.0},
+                                        not_rel=[("pharmacy", "near")])),
+    ("the station is about 200 m from here", dict(dist={"station": 200.0})),
+    ("I'm about 100 m from Central Station", dict(dist={"Central Station": 100.0})),
+    ("I'm 200 metres from the station.", dict(dist={"station": 200.0})),
+    ("There's a 7-Eleven on the corner and a McDonald's about 50 m down the road",
+     dict(dist={"McDonald's fast food": 50.0})),
+    # opening the text: said from where the speaker stands
+    ("5 min walk from the station", dict(dist={"station": 400.0})),
+    ("a block away from the river", dict(dist={"river": 100.0})),
+    # close enough to be near as well
+    ("there's a bench ~10m", dict(rel=[("bench", "near")], dist={"bench": 10.0})),
+    ("bench ~10m, cafe n", dict(rel=[("bench", "near"), ("cafe", "north")],
+                                dist={"bench": 10.0})),
+    # a direction after it keeps the distance its own
+    ("a cafe about 30 m away to the north", dict(rel=[("cafe", "north")],
+                                                 dist={"cafe": 30.0})),
+    # what no graph holds, and what is no distance from anyone
+    ("the cafe is 50 m from the bank", dict(objects=["cafe", "bank"], dist={})),
+    ("the road is about 10 m wide, a cafe north of me",
+     dict(objects=["road"], not_rel=[("road", "near")])),
+]
+
+
+@pytest.mark.parametrize(("text", "want"), AWAY)
+def test_distance_without_direction(nlp, names, text, want):
+    g = parse_description(text, nlp, names=names).graph
+    check(g, **want)
+    if want.get("dist") == {}:
+        assert not g.distances
+
+
+def test_a_far_distance_is_no_near(nlp):
+    g = parse_description("a pharmacy about 50 m away", nlp).graph
+    assert g.observer is not None and not g.edges
+
+
+def test_a_corner_in_a_direction_has_both_streets(nlp, street_names):
+    g = parse_description("I'm on the northeast corner of Yonge Street and Dundas Street "
+                          "West, a bank across the street", nlp, names=street_names).graph
+    lab = g.labels
+    for street in ("Yonge Street", "Dundas Street West"):
+        for axis in ("north", "east"):
+            assert (g.observer, lab.index(street), axis) in g.edges, (street, axis, g.edges)
+    assert [(f.kind, lab[f.figure], sorted(lab[x] for x in f.grounds)) for f in g.fine
+            if f.kind == "corner"] == [("corner", OBSERVER_LABEL,
+                                        ["Dundas Street West", "Yonge Street"])]
+
+
+def test_a_corner_of_one_thing_is_a_side(nlp):
+    g = parse_description("The bank is on the north corner of the square", nlp).graph
+    assert not g.fine and (g.labels.index("bank"), g.labels.index("square"), "north") in g.edges
+
+
+def test_a_plural_before_a_colon_places_the_list(nlp):
+    check(parse_description("There are shops about 30 m north of me: a cafe, a bakery and a "
+                            "pharmacy.", nlp).graph,
+          rel=[("cafe", "north"), ("bakery", "north"), ("pharmacy", "north")],
+          dist={"cafe": 30.0, "pharmacy": 30.0})
+    # a single thing before the colon places only itself
+    check(parse_description("The bus stop is to the north: it has a shelter.", nlp).graph,
+          rel=[("bus stop", "north")], not_rel=[("shelter", "north")])
+
+
+LINES_AND_HERE = [
+    # which way a line runs is no place
+    ("I'm at the Haltestelle Marktplatz, the tram tracks run east-west in front of me",
+     dict(objects=["tram tracks"], absent=["east-west"], rel=[("tram tracks", "near")],
+          not_rel=[("tram tracks", "east"), ("tram tracks", "west")])),
+    ("the river flows from east to west past me",
+     dict(rel=[("river", "near")], not_rel=[("river", "east"), ("river", "west")])),
+    ("a street running north-south is to my east", dict(rel=[("street", "east")],
+                                                        not_rel=[("street", "south")])),
+    # "right there" is by the speaker
+    ("on the corner of Bloor and Spadina, the TTC entrance is right there",
+     dict(rel=[("TTC entrance", "near")])),
+]
+
+
+@pytest.mark.parametrize(("text", "want"), LINES_AND_HERE)
+def test_lines_and_here(nlp, text, want):
+    check(parse_description(text, nlp).graph, **want)
+
+
+def test_the_speaker_has_no_distance(nlp):
+    g = parse_description("I'm right here by the fountain. Between the two school buildings, "
+                          "one right west of me and the other about 40 m east.", nlp).graph
+    assert g.observer not in g.distances and 40.0 in g.distances.values()

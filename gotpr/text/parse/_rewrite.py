@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import re
 
+from gotpr.text.parse._brands import BRAND_WORDS, brand_names
 from gotpr.text.parse._clauses import (
     around_me,
     bare_ends,
@@ -48,6 +49,10 @@ _PRE = (
      "diagonally across from"),
     (re.compile(r"(?i)\b(?:kitty|catty|cater)[- ]?corner(?:ed)?\b"),
      "diagonally across the street"),
+    # "the tracks run east-west", "a street going north to south": which way a line
+    # runs, no place; read as a direction it put the line east of the speaker
+    (re.compile(r"(?i)\b(?:from\s+)?(?:north\s*(?:-|/|to)\s*south|south\s*(?:-|/|to)\s*north"
+                r"|east\s*(?:-|/|to)\s*west|west\s*(?:-|/|to)\s*east)\b\s*"), ""),
     # "20ish m", "20-ish": about 20
     (re.compile(r"(?i)\b(\d+)\s*-?ish\b"), r"about \1"),
     # "a one way st": a one-way street ("one" is no count of ways)
@@ -62,18 +67,31 @@ _PRE = (
 def rewrite(text: str, names: NameVocabulary | None) -> list[Tok]:
     """The tokens of ``text`` after every pass, names written as the map does and the
     city's kind words marked for tagging as nouns."""
-    work = text
+    work = brand_names(text)
     for pattern, repl in _PRE:
         work = pattern.sub(repl, work)
     toks = tokens(work)
+    _mark_brands(toks)
     if names is not None and len(names):
         _mark_names(toks, names)
-    toks = _join_lists(_expand(toks))
+    toks = _corner_of(_corner_after(_join_lists(_expand(_street_periods(toks)))))
     toks = restore_breaks(unwrap_asides(fill_another(around_me(bare_ends(toks)))))
     if names is not None:
         _mark_plural_kinds(toks, names.plural_kinds)
         _mark_odd_kinds(toks, names.odd_kinds)
     return toks
+
+
+def _mark_brands(toks: list[Tok]) -> None:
+    """Mark the words of the chains' names for tagging as proper nouns: spaCy reads the
+    "Eleven" of "7-Eleven" as a number, which no label keeps."""
+    texts = [t.text for t in toks]
+    for i, first in enumerate(texts):
+        for words in BRAND_WORDS.get(first, ()):
+            if tuple(texts[i:i + len(words)]) == words:
+                for t in toks[i:i + len(words)]:
+                    t.retag = True
+                break
 
 
 def _mark_names(toks: list[Tok], names: NameVocabulary) -> None:
@@ -96,10 +114,20 @@ def _mark_names(toks: list[Tok], names: NameVocabulary) -> None:
             if surface is None:
                 continue
             typed = "".join(t.text for t in toks[i:i + n])
-            toks[i] = Tok(surface, toks[i].space, name=True, retag=typed.islower(),
-                          whole=True)
+            stop = (toks[i + n - 1].text.endswith(".") and not surface.endswith(".")
+                    and (i + n == len(toks) or toks[i + n].text[:1].isupper()))
+            toks[i] = Tok(surface, toks[i].space, name=True, whole=True,
+                          retag=typed.islower() or any(t.retag for t in toks[i:i + n]))
             del toks[i + 1:i + n]
             del folded[i + 1:i + n]
+            if stop:
+                # "... Cres. E. A church": the name's last period also ended a sentence
+                toks.insert(i + 1, Tok(".", ""))
+                folded.insert(i + 1, "")
+            elif _cut_short(typed, toks, i + 1):
+                # "Kaiserstr. is right behind me": the period of a short form
+                del toks[i + 1]
+                del folded[i + 1]
             done = True
             break
         if not done and folded[i] in names.words:
@@ -109,6 +137,70 @@ def _mark_names(toks: list[Tok], names: NameVocabulary) -> None:
         elif not done and folded[i] in kinds and toks[i].text.islower():
             toks[i] = Tok(kinds[folded[i]], toks[i].space)  # "brigde" -> "bridge"
         i += 1
+
+
+#: Short forms of street words a name may end in ("Kaiserstr.", "Bay St.").
+_SHORT_ENDS = ("str", "st", "rd", "av", "ave", "pl", "sq", "cres", "blvd", "ln", "dr")
+
+
+def _cut_short(typed: str, toks: list[Tok], j: int) -> bool:
+    """Whether the token at ``j`` is the period of a name typed with a short form at its
+    end, and no full stop: nothing capitalised follows it."""
+    if j >= len(toks) or toks[j].text != "." or toks[j].space \
+            or not typed.lower().endswith(_SHORT_ENDS):
+        return False
+    nxt = toks[j + 1].text if j + 1 < len(toks) else ""
+    return bool(nxt) and not nxt[:1].isupper()
+
+
+#: Street type words, written out or cut short, that close a name ("Queen St. W.").
+_STREET_TYPES = {"street", "avenue", "road", "crescent", "boulevard", "drive", "lane",
+                 "place", "parade", "terrace", "court", "highway", "parkway", "square",
+                 "st", "av", "ave", "rd", "cres", "cr", "blvd", "pl", "sq", "ln", "hwy", "pde",
+                 "tce", "ct", "str", "pkwy", "dr"}
+#: Of those cut short, the ones that open a name with their period and keep it there
+#: ("St. Mary's", "Dr. Vilanova": spaCy reads them as one token).
+_OPEN_WITH_PERIOD = {"st.", "dr."}
+
+
+def _street_periods(toks: list[Tok]) -> list[Tok]:
+    """The period of a capitalised street word cut short ("Av. Meritxell", "Bay Cres.,
+    a bank", "Queen's Park Cres. E.") and of a compass letter after one, read as no
+    full stop: "Av. Meritxell" is one name and "Cres. E." no sentence of its own. Before
+    a capitalised word a trailing one may end a sentence, and is kept as a stop."""
+    out: list[Tok] = []
+    n = len(toks)
+    for i, t in enumerate(toks):
+        low = t.text.lower()
+        if t.name or not t.text.endswith(".") or not t.text[:1].isupper() or len(t.text) < 2:
+            out.append(t)
+            continue
+        word = t.text[:-1]
+        prev = out[-1] if out else None
+        nxt = toks[i + 1] if i + 1 < n else None
+        after_name = prev is not None and prev.text[:1].isupper() and prev.text[:1].isalpha()
+        before_name = nxt is not None and nxt.text[:1].isupper() and nxt.text[:1].isalpha()
+        compass_next = nxt is not None and nxt.text.rstrip(".") in ("N", "E", "S", "W")
+        if len(word) == 1:
+            # "Cres. E.": a compass letter closing a street's name
+            if prev is None or prev.text.rstrip(".").lower() not in _STREET_TYPES:
+                out.append(t)
+                continue
+        elif word.lower() not in _STREET_TYPES:
+            out.append(t)
+            continue
+        elif not after_name:
+            # a leading type word ("Av. Meritxell"); "St." and "Dr." open names as they are
+            out.append(Tok(word, t.space) if before_name and low not in _OPEN_WITH_PERIOD
+                       else t)
+            continue
+        elif low in _OPEN_WITH_PERIOD and not compass_next:
+            out.append(t)  # "Yonge St." as spaCy reads it
+            continue
+        out.append(Tok(word, t.space))
+        if before_name and not compass_next or nxt is None:
+            out.append(Tok(".", ""))
+    return out
 
 
 def _cased(word: str, like: str) -> str:
@@ -160,7 +252,8 @@ def _expand(toks: list[Tok]) -> list[Tok]:
         elif low == "2" and nxt in _TO_NEXT and prev not in ("", "the", "of"):
             word = "to"  # "2 the north", "next 2 the bank"
         elif lower and prev_tok is not None and prev_tok.text[:1].isupper() \
-                and nxt_tok is not None and nxt_tok.text[:1].isupper() and len(low) <= 2:
+                and nxt_tok is not None and nxt_tok.text[:1].isupper() and len(low) <= 2 \
+                and low not in _NEVER_IN_NAME:
             word = t.text  # "Rossell i Calva", "Kremser Bank u Sparkassen": inside a name
         elif low == "like" and nxt[:1].isdigit():
             word = "about"  # "like 20 m"
@@ -179,6 +272,9 @@ def _expand(toks: list[Tok]) -> list[Tok]:
         out.append(Tok(word, t.space) if word is not None else t)
     return out
 
+
+#: Short words that stay shorthand between two names ("George St nr Town Hall").
+_NEVER_IN_NAME = {"nr", "bw"}
 
 #: Words after a typed "2" that make it "to".
 _TO_NEXT = {"the", "my", "me", "its", "your", "it", "left", "right", "a", "an"}
@@ -205,6 +301,54 @@ def _listed_direction(out: list[Tok]) -> bool:
     """A compass word after "north /", "sw +", "e &": one more in a list of directions."""
     return len(out) >= 2 and out[-1].text in ("/", "+", "&", ",") and \
         out[-2].text.lower() in DIRECTION_WORDS
+
+
+def _corner_of(toks: list[Tok]) -> list[Tok]:
+    """"cnr george & pitt": a corner said with no "of" before the two streets it joins
+    ("corner X & Y", "corner X and Y"), and "&" or "/" after "corner of" read as "and"."""
+    out = list(toks)
+    i = 0
+    while i < len(out):
+        if out[i].text.lower() not in ("corner", "intersection", "junction"):
+            i += 1
+            continue
+        j = i + 1
+        if j < len(out) and out[j].text.lower() != "of" and j + 2 < len(out) \
+                and out[j].text[:1].isalpha() and out[j + 1].text in ("&", "and", "/") \
+                and out[j + 2].text[:1].isalpha() and out[j].text.lower() not in CONTINUES:
+            out.insert(j, Tok("of", " "))
+        if j < len(out) and out[j].text.lower() == "of":
+            for k in range(j + 2, min(j + 5, len(out) - 1)):
+                if out[k].text in ("&", "/"):
+                    out[k] = Tok("and", " ")
+                    if not out[k + 1].space:
+                        nxt = out[k + 1]
+                        out[k + 1] = Tok(nxt.text, " ", nxt.name, nxt.retag, nxt.whole)
+                    break
+        i += 1
+    return out
+
+
+def _corner_after(toks: list[Tok]) -> list[Tok]:
+    """"kings rd and queen st cnr": the corner said after the two names it joins, as
+    "the corner of King's Road and Queen Street"."""
+    out = list(toks)
+    for i in range(3, len(out)):
+        t = out[i]
+        if t.text.lower() not in ("corner", "intersection", "junction") \
+                or not (out[i - 3].name and out[i - 1].name) \
+                or out[i - 2].text.lower() not in ("and", "&", "/"):
+            continue
+        prev = out[i - 4].text.lower() if i >= 4 else ""
+        if prev not in ("", ",", ".", ";", "at", "on", "the", "by", "near", "nr", "im",
+                        "i'm", "from"):
+            continue
+        lead = [] if prev == "the" else [Tok("the", out[i - 3].space)]
+        x = Tok(out[i - 3].text, " " if lead else out[i - 3].space, out[i - 3].name,
+                out[i - 3].retag, True)
+        return out[:i - 3] + lead + [Tok(t.text.lower(), " "), Tok("of", " "), x,
+                                     Tok("and", " "), out[i - 1]] + out[i + 1:]
+    return out
 
 
 def _join_lists(toks: list[Tok]) -> list[Tok]:

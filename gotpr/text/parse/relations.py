@@ -88,6 +88,12 @@ def _match_direction(doc, low: list[str], i: int) -> Rel | None:
         and low[j + 1] not in ("of", "from")
     ):
         return None
+    if (word.text[:1].isupper() and not prep and j == i and j > 0
+            and doc[j - 1].text.rstrip(".").lower() in _STREET_TYPES
+            and doc[j - 1].text[:1].isupper()
+            and not (j + 1 < n and low[j + 1] in ("of", "from"))):
+        # "Dundas Street West", "Queen's Park Cres E": the compass word ends a name
+        return None
     if j > 0 and doc[j - 1].tag_ == "POS" and ground == "none":
         # "the school's north": the possessor before "'s" is the ground.
         ground, ground_tok = "possnoun", j - 2
@@ -99,7 +105,10 @@ def _match_direction(doc, low: list[str], i: int) -> Rel | None:
     elif k < n and low[k] in DIRECTION_WORDS and DIRECTION_WORDS[low[k]] != rel:
         rel = _diagonal(rel, DIRECTION_WORDS[low[k]])
         k += 1
+    kind = None
     if k < n and low[k] in SIDE_WORDS:
+        if low[k] == "corner" and k + 1 < n and low[k + 1] == "of":
+            kind = "corner"  # "on the south-east corner of King and Bay": both streets
         k += 1
     if k < n and low[k] in ("of", "from"):
         if ground in ("none", "possnoun"):
@@ -116,7 +125,15 @@ def _match_direction(doc, low: list[str], i: int) -> Rel | None:
     if not prep and ground == "none" and j > i:
         return None  # "the north" alone
     start = i if (prep or j > i) else j
-    return Rel(relation=rel, start=start, end=k, ground=ground, ground_token=ground_tok)
+    return Rel(relation=rel, start=start, end=k, ground=ground, ground_token=ground_tok,
+               kind=kind if ground == "next" else None)
+
+
+#: Street type words a compass word may follow inside a name ("King Street West").
+_STREET_TYPES = {"street", "avenue", "road", "crescent", "boulevard", "drive", "lane",
+                 "place", "parade", "terrace", "court", "highway", "parkway", "way", "row",
+                 "circle", "st", "av", "ave", "rd", "cres", "blvd", "dr", "pl", "ln", "hwy",
+                 "pde", "tce", "ct", "pkwy"}
 
 
 def _diagonal(first: str, second: str) -> str:

@@ -326,3 +326,89 @@ def test_a_street_is_found_by_its_own_words(vecs):
     assert cortals.argmax() == 8  # a leading type word and its particle
     assert park[7] == 1.0 and park[6] < 0.95  # a kind word stays the kind
     assert exact[0] == 1.0  # the full name still wins over its shortened forms
+
+
+def _street_similarity(vecs, terms, is_name):
+    """A :class:`Similarity` over ``terms`` set up as a city's (names by spelling, street
+    cores, streets kept apart from the kind "street")."""
+    from gotpr.retrieval.vocabulary import english_words
+
+    names = [i for i, flag in enumerate(is_name) if flag]
+    sim = Similarity(vecs, terms)
+    sim.forgive_names(names, english_words())
+    sim.street_cores(names)
+    sim.names_by_name(is_name)
+    sim.streets_apart(is_name)
+    return sim
+
+
+#: Street names of the Krems dev map (and one Andorra one), and kinds.
+KREMS_STREETS = ["Göglstraße", "Herzogstraße", "Obere Landstraße", "Untere Landstraße",
+                 "Rabengasse", "Spitalgasse", "Kirchengasse", "Mühlbachgasse",
+                 "Mühlbachstraße", "Dr. Josef Maria Eder Gasse", "Avinguda del Fener",
+                 "King's Road", "Queen's Park", "St Georges Terrace"]
+KREMS_KINDS = ["street", "lane", "main road", "park", "police station"]
+
+
+def test_street_names_sharing_a_type_word_are_told_apart(vecs):
+    # "Göglstraße" and "Herzogstraße" shared "straße" (0.86 lexically), "Obere" and
+    # "Untere Landstraße" "landstraße", "Rosengasse" and "Rabengasse" all but two letters
+    terms = KREMS_STREETS + KREMS_KINDS
+    is_name = [True] * len(KREMS_STREETS) + [False] * len(KREMS_KINDS)
+    sim = _street_similarity(vecs, terms, is_name)
+    col = {t: i for i, t in enumerate(terms)}
+    text = ["Göglstraße", "Obere Landstraße", "Rosengasse", "Mühlbachstraße", "Bay Street"]
+    gogl, obere, rosen, muhlbach, bay = sim(text, terms)
+    assert gogl[col["Göglstraße"]] == 1.0 and gogl[col["Herzogstraße"]] < LEXICAL_GATE
+    assert obere[col["Obere Landstraße"]] == 1.0
+    assert obere[col["Untere Landstraße"]] < LEXICAL_GATE
+    assert rosen[col["Rabengasse"]] < LEXICAL_GATE
+    # the map has Mühlbachstraße itself: Mühlbachgasse is another street
+    assert muhlbach[col["Mühlbachstraße"]] == 1.0
+    assert muhlbach[col["Mühlbachgasse"]] < LEXICAL_GATE
+    assert max(bay[col[s]] for s in KREMS_STREETS) < LEXICAL_GATE
+    # lexically alone, as the map labels' own lexicon rows have it, they were alike
+    assert lexical_similarity(["Göglstraße"], ["Herzogstraße"])[0, 0] >= LEXICAL_GATE
+
+
+def test_a_street_said_in_other_words_is_still_that_street(vecs):
+    terms = KREMS_STREETS + KREMS_KINDS
+    is_name = [True] * len(KREMS_STREETS) + [False] * len(KREMS_KINDS)
+    sim = _street_similarity(vecs, terms, is_name)
+    col = {t: i for i, t in enumerate(terms)}
+    said = {
+        "Kirchgasse": "Kirchengasse",            # a typo of the core
+        "Goglstrasse": "Göglstraße",              # spelt without accents
+        "Spitalstraße": "Spitalgasse",            # another type word
+        "Eder Gasse": "Dr. Josef Maria Eder Gasse",  # by the surname
+        "Meritxell Avenue": None,                # no such street: nothing
+        "Fener Avenue": "Avinguda del Fener",    # the type word in English
+        "kings road": "King's Road",              # without the apostrophe
+        "queens park": "Queen's Park",
+        "st georges terrace": "St Georges Terrace",
+        "St George's Terrace": "St Georges Terrace",
+    }
+    rows = sim(list(said), terms)
+    for (text, street), row in zip(said.items(), rows, strict=True):
+        names = row[: len(KREMS_STREETS)]
+        if street is None:
+            assert names.max() < LEXICAL_GATE, text
+            continue
+        assert names.argmax() == col[street] and names.max() >= 0.9, (text, names.max())
+        assert np.sort(names)[-2] < LEXICAL_GATE, text
+
+
+def test_a_street_name_the_map_lacks_counts_less_as_a_street(vecs):
+    terms = KREMS_STREETS + KREMS_KINDS
+    is_name = [True] * len(KREMS_STREETS) + [False] * len(KREMS_KINDS)
+    sim = _street_similarity(vecs, terms, is_name)
+    plain = Similarity(vecs, terms)
+    street = terms.index("street")
+    # "Kaiserstraße": no street of Krems is called so; a kind said with a word before
+    # it ("side street", "anothr st") stays a kind
+    for text in ("Kaiserstraße", "Bay Street", "Wellesley St W"):
+        got, alone = sim([text], terms)[0, street], plain([text], terms)[0, street]
+        assert got == pytest.approx(Similarity.UNCONFIRMED_NAME_FACTOR * alone), text
+    for text in ("side street", "anothr st", "a street"):
+        assert sim([text], terms)[0, street] == pytest.approx(plain([text], terms)[0, street])
+

@@ -193,18 +193,20 @@ def test_a_named_street_is_no_match_for_another_named_street(krems):
     streets = _named_streets(city)
     assert len(streets) >= 3, streets
     plain = _credit(krems, "I'm on a street")
+    spelt_alike = 0
     for name in streets:
         own, other = _street_sets(city, name)
         assert own and len(other) >= 2, name
         named = _credit(krems, f"I'm on {name}")
         assert named[own].max() == pytest.approx(1.0), name
-        # another named street is at most a kind match, well under what "a street" gets
-        # (sets whose name is spelt like it, "Göglstraße" and "Herzogstraße" sharing
-        # "straße", are the lexical score's: not this fix)
-        kind_only = [u for u in other if _spelt_like(city, u, name) < LEXICAL_GATE]
-        assert len(kind_only) >= 2, name
-        assert plain[kind_only].min() > 0.9, name
-        assert named[kind_only].max() < 0.5 * plain[kind_only].min(), name
+        # another named street is at most a kind match, well under what "a street" gets,
+        # also where the two share their type word: the whole names "Göglstraße" and
+        # "Herzogstraße" are spelt alike, their own words are not
+        alike = [u for u in other if _spelt_like(city, u, name) >= LEXICAL_GATE]
+        assert plain[other].min() > 0.9, name
+        assert named[other].max() < 0.5 * plain[other].min(), (name, alike)
+        spelt_alike += len(alike)
+    assert spelt_alike >= 2  # the fixture has such pairs
 
 
 def test_a_shortened_or_misspelt_street_is_still_that_street(krems):

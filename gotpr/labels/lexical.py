@@ -44,11 +44,14 @@ def lexical_similarity(labels_a: Sequence[str], labels_b: Sequence[str]) -> np.n
     )
 
 
-def lexical_similarity_normalized(na: Sequence[str], nb: Sequence[str]) -> np.ndarray:
+def lexical_similarity_normalized(na: Sequence[str], nb: Sequence[str], *,
+                                  partial: bool = True) -> np.ndarray:
     """:func:`lexical_similarity` of labels already passed through :func:`normalize_label`.
 
     Lets a caller that compares many queries against one fixed label set
-    (a city's map labels) normalise that set once.
+    (a city's map labels) normalise that set once. Without ``partial`` the substring
+    ratio is left out: two street cores sharing a word ("obere land", "untere land")
+    align on it.
     """
     if not na or not nb:
         return np.zeros((len(na), len(nb)), dtype=np.float32)
@@ -68,9 +71,10 @@ def lexical_similarity_normalized(na: Sequence[str], nb: Sequence[str]) -> np.nd
     lex = np.maximum(cd(fuzz.ratio, gate), cd(fuzz.token_sort_ratio, gate))
     # Scaled by penalty <= 1, these can pass the gate only from above it.
     subset = cd(fuzz.token_set_ratio, 100 * LEXICAL_GATE) * penalty
-    partial = cd(fuzz.partial_ratio, 100 * LEXICAL_GATE) * penalty
     lex = np.maximum(lex, np.where(short >= _MIN_SUBSET_CHARS, subset, 0.0))
-    lex = np.maximum(lex, np.where(short >= _MIN_PARTIAL_CHARS, partial, 0.0))
+    if partial:
+        part = cd(fuzz.partial_ratio, 100 * LEXICAL_GATE) * penalty
+        lex = np.maximum(lex, np.where(short >= _MIN_PARTIAL_CHARS, part, 0.0))
     equal = np.array(na, dtype=object)[:, None] == np.array(nb, dtype=object)[None, :]
     lex = np.where(equal, 1.0, lex)
     empty = (la == 0) | (lb == 0)

@@ -23,10 +23,16 @@ from gotpr.labels.streetnames import (
     TYPE_WORDS,
     compound_type,
     core,
+    plain_core,
+    street_parts,
     type_word,
     without_tail,
+    written_as_name,
 )
 from gotpr.labels.vectors import LabelVectors
+
+#: Shortest core (characters) that names a street as the last words of its map name.
+SURNAME_CHARS = 4
 
 #: Words of what a kind is for, by the vehicle they name: a "car park" is no "bicycle
 #: parking" and a "bus stop" no "tram stop", however alike the sentence model finds them
@@ -105,12 +111,17 @@ class Similarity:
         self._semantic_mask: np.ndarray | None = None  # see names_by_name
         self._apart: dict[str, np.ndarray] = {}  # see separate_kinds
         self._short_forms: dict[str, np.ndarray] = {}  # see street_cores
-        self._cores: dict[str, np.ndarray] = {}
         self._street_rows: dict[str, tuple | None] = {}
+        self._street_cols = np.zeros(0, np.int64)
+        self._street_cores: list[str] = []
+        self._street_types = np.zeros(0, object)
+        self._street_tails = np.zeros(0, object)
+        self._map_kinds: frozenset[str] = frozenset()
+        self._street_lex: dict[str, np.ndarray | None] = {}
         self._kind_cols: np.ndarray | None = None  # see streets_apart
         self._kind_words: frozenset[str] = frozenset()
         self._name_words: frozenset[str] = frozenset()
-        self._street_kinds: dict[str, str | None] = {}
+        self._street_kinds: dict[tuple[str, str], tuple[str | None, float] | None] = {}
         self._map_ref = map_labels  # callers pass the same list object on every query
         self._map_labels = list(map_labels) if map_labels is not None else None
         if self._map_labels is not None:
@@ -158,6 +169,27 @@ class Similarity:
         self._forgive_cols = np.asarray(cols, np.int64)
         self._forgive_rows = {}
 
+    def _forgive_ratio(self, probes: list[str]) -> np.ndarray:
+        """Per forgivable name word, the best character ratio of ``probes`` to it (0 under
+        :attr:`FORGIVE_RATIO`). Two one-word street names of one type word ("rosengasse",
+        "rabengasse") are compared by their cores: the shared "gasse" is no letter of
+        the name's own, and one of another type word is left to :meth:`street_cores`."""
+        from rapidfuzz import fuzz, process
+
+        cutoff = 100 * self.FORGIVE_RATIO
+        ratio = process.cdist(probes, self._forgive_words, scorer=fuzz.ratio,
+                              score_cutoff=cutoff, dtype=np.float32)
+        types = [compound_type(w) for w in self._forgive_words]
+        for i, probe in enumerate(probes):
+            kind = compound_type(probe)
+            if kind is None:
+                continue
+            for j, word in enumerate(self._forgive_words):
+                if types[j] is not None:
+                    ratio[i, j] = 0.0 if types[j] != kind else fuzz.ratio(
+                        probe[: -len(kind)], word[: -len(types[j])], score_cutoff=cutoff)
+        return ratio.max(axis=0) / 100.0
+
     def _forgiven(self, text_norm: list[str]) -> np.ndarray | None:
         cols = self._forgive_cols
         if cols is None or not len(cols):
@@ -168,11 +200,7 @@ class Similarity:
                       and w not in self._english and w not in self._known_words]
             row = None
             if probes:
-                from rapidfuzz import fuzz, process
-
-                ratio = process.cdist(probes, self._forgive_words, scorer=fuzz.ratio,
-                                      score_cutoff=100 * self.FORGIVE_RATIO,
-                                      dtype=np.float32).max(axis=0) / 100.0
+                ratio = self._forgive_ratio(probes)
                 hit = ratio > 0
                 if hit.any():
                     row = (cols[hit], 0.9 + 0.1 * ratio[hit])
@@ -187,20 +215,30 @@ class Similarity:
         return out
 
     def street_cores(self, columns) -> None:
-        """Match a street name written without its type word or compass tail ("george",
-        "wellesley street") to the map's names (``columns``: the map labels that are
-        object names) at :data:`~gotpr.labels.streetnames.CORE_SIMILARITY`, and one
-        written with another type word ("george place") at ``OTHER_TYPE_SIMILARITY``.
+        """Compare street names by their own words (``columns``: the map labels that are
+        object names).
+
+        A street name written without its type word or compass tail ("george",
+        "wellesley street") matches the map's name at
+        :data:`~gotpr.labels.streetnames.CORE_SIMILARITY`. A text label that names a
+        street by its core and a type word ("Bay Street", "kaiserstr", "Judengasse")
+        is spelt against every map street by the cores only
+        (:func:`~gotpr.labels.streetnames.street_parts`): the type word two names share
+        says nothing of which street ("Bay Street" and "King Street", "Göglstraße" and
+        "Herzogstraße"); one written with another type word ("george place", "Burgstraße"
+        for the map's Burggasse) scores ``OTHER_TYPE_SIMILARITY`` times its cores' score,
+        unless the map has a street of that core and type as well (then it is that one).
 
         A core that is one of the city's kind words ("park" of Park Street, "church" of
-        Church Street) is left out: the text's "park" is a park.
+        Church Street) is left out of the short forms: the text's "park" is a park; a
+        text label that is a kind of the city ("main road") is no street name.
         """
         if self._map_labels is None:
             return
         names = {int(c) for c in columns}
         kinds = {n for i, n in enumerate(self._map_norm) if i not in names}
         short: dict[str, list[int]] = {}
-        cores: dict[str, list[int]] = {}
+        street_cols, street_cores, street_types, street_tails = [], [], [], []
         for c in sorted(names):
             norm = self._map_norm[c]
             tail, own = without_tail(norm), core(norm)
@@ -208,10 +246,50 @@ class Similarity:
                 short.setdefault(tail, []).append(c)
             if own is not None and own not in kinds:
                 short.setdefault(own, []).append(c)
-                cores.setdefault(own, []).append(c)
+            parts = street_parts(norm)
+            if parts is not None:
+                street_cols.append(c)
+                street_cores.append(parts[0])
+                street_types.append(parts[1])
+                street_tails.append(parts[2])
         self._short_forms = {k: np.asarray(v, np.int64) for k, v in short.items()}
-        self._cores = {k: np.asarray(v, np.int64) for k, v in cores.items()}
+        self._street_cols = np.asarray(street_cols, np.int64)
+        self._street_cores = street_cores
+        self._street_types = np.asarray(street_types, object)
+        self._street_tails = np.asarray(street_tails, object)
+        self._map_kinds = frozenset(kinds)
         self._street_rows = {}
+        self._street_lex = {}
+
+    def _street_lexical(self, norm: str) -> np.ndarray | None:
+        """The lexical scores of a text label that names a street against the map's
+        streets (``self._street_cols``), by their cores (see :meth:`street_cores`);
+        None when the label names no street."""
+        if norm in self._street_lex:
+            return self._street_lex[norm]
+        parts = None if norm in self._map_kinds else street_parts(norm)
+        row = None
+        if parts is not None and len(self._street_cols):
+            own, kind, tail = parts
+            lex = lexical_similarity_normalized([own], self._street_cores, partial=False)[0]
+            # a person's name said by its surname: "Eder Gasse" for Dr.-Josef-Maria-Eder-Gasse
+            if len(own.replace(" ", "")) >= SURNAME_CHARS:
+                ends = np.fromiter((c.endswith(" " + own) for c in self._street_cores), bool,
+                                   len(self._street_cores))
+                lex = np.where(ends, np.maximum(lex, OTHER_TYPE_SIMILARITY), lex)
+            same = self._street_types == kind
+            exact = bool(((lex >= 1.0) & same & (self._street_tails == tail)).any())
+            other = np.float32(0.0 if exact else OTHER_TYPE_SIMILARITY) * lex
+            row = np.where(same, lex, other)
+            # "Wellesley St" for Wellesley Street West is a short form, "... East" another
+            tails = self._street_tails
+            row = np.where(tails == tail, row, np.where(
+                (tails == "") | (tail == ""), np.minimum(row, CORE_SIMILARITY), 0.0))
+            row = row.astype(np.float32)
+        if len(self._street_lex) > self.LEX_CACHE:
+            self._street_lex.clear()
+        self._street_lex[norm] = row
+        return row
 
     def _streets(self, text_norm: list[str]) -> list[tuple | None]:
         rows = []
@@ -219,21 +297,20 @@ class Similarity:
             self._street_rows.clear()
         for t in text_norm:
             if t not in self._street_rows:
-                hits: dict[int, float] = {}
-                own = core(t)
-                for c in self._cores.get(own, ()) if own is not None else ():
-                    hits[int(c)] = OTHER_TYPE_SIMILARITY
-                for c in self._short_forms.get(t, ()):
-                    hits[int(c)] = CORE_SIMILARITY
+                cols = self._short_forms.get(t)
                 self._street_rows[t] = (
-                    (np.fromiter(hits, np.int64), np.fromiter(hits.values(), np.float32))
-                    if hits else None)
+                    None if cols is None
+                    else (cols, np.full(len(cols), CORE_SIMILARITY, np.float32)))
             rows.append(self._street_rows[t])
         return rows
 
     #: A text label naming a street is credited by a map kind (the "street" of another
     #: named street) at this share of what its type word alone would get.
     OTHER_NAME_FACTOR = 0.5
+    #: ... and a street name the city holds no word of, written as a name (a capitalised
+    #: or abbreviated type word, a German compound: "Kaiserstraße" where no street is
+    #: called so) at this share: the text was specific and the map cannot confirm it.
+    UNCONFIRMED_NAME_FACTOR = 0.75
 
     def _name_mask(self, is_name) -> np.ndarray | None:
         """``is_name`` as a bool per map label, checked against them; None when there are
@@ -259,8 +336,11 @@ class Similarity:
         core (:func:`~gotpr.labels.streetnames.core`) that is no kind of the city and
         holds a word of some city name other than a type word ("busy road" is a kind said
         with an adjective, "anothr st" a typo), or is one word ending in a type word
-        and a city name ("Judengasse"). A street name the city does not hold
-        at all is left a kind.
+        whose core is a city name's ("Judengasse", "Burgstraße" for the map's
+        Burggasse); a word without its possessive "s" counts ("kings road"). A street
+        name the city holds no word of is credited at :attr:`UNCONFIRMED_NAME_FACTOR`
+        where it is written as a name
+        (:func:`~gotpr.labels.streetnames.written_as_name`), else left a kind.
         """
         mask = self._name_mask(is_name)
         if mask is None:
@@ -269,30 +349,38 @@ class Similarity:
         self._kind_words = frozenset(self._map_norm[int(c)] for c in self._kind_cols)
         words: set[str] = set()
         for c in np.flatnonzero(mask):
-            words.update(self._map_norm[int(c)].split())
+            for w in self._map_norm[int(c)].split():
+                words.add(w)
+                parts = street_parts(w)
+                if parts is not None:  # the core of "burggasse"
+                    words.add(parts[0])
         # a type word or particle says nothing of which street ("ring" of "big ring road")
-        self._name_words = frozenset(w for w in words if len(w) >= MIN_CORE_CHARS
+        self._name_words = frozenset(plain_core(w) for w in words if len(w) >= MIN_CORE_CHARS
                                      and w not in TYPE_WORDS and w not in PARTICLES)
         self._street_kinds = {}
 
-    def _street_kind(self, norm: str) -> str | None:
-        """The type word of a text label that names a street (see :meth:`streets_apart`),
-        else None."""
-        if norm in self._street_kinds:
-            return self._street_kinds[norm]
+    def _street_kind(self, norm: str, label: str) -> tuple[str | None, float] | None:
+        """How the map's kinds credit a text label that names a street (see
+        :meth:`streets_apart`): ``(type word, share)``, the share of the type word's
+        credit, or ``(None, share)``, the share of the label's own; None for a kind."""
+        key = (norm, label)
+        if key in self._street_kinds:
+            return self._street_kinds[key]
         own = core(norm)
+        parts = street_parts(norm)
         kind = None
-        if norm in self._kind_words:
+        if norm in self._kind_words or parts is None:
             pass
-        elif own is not None:
-            if own not in self._kind_words and any(w in self._name_words
-                                                   for w in own.split()):
-                kind = type_word(norm)
-        elif compound_type(norm) is not None and norm in self._name_words:
-            kind = type_word(norm)  # one word: "judengasse"
+        elif own is not None and own in self._kind_words:
+            pass
+        elif any(w in self._name_words for w in parts[0].split()) and (
+                own is not None or norm in self._name_words or parts[0] in self._name_words):
+            kind = (type_word(norm), self.OTHER_NAME_FACTOR)  # one word: "judengasse"
+        elif written_as_name(label):
+            kind = (None, self.UNCONFIRMED_NAME_FACTOR)  # its own kind credit, less
         if len(self._street_kinds) > self.LEX_CACHE:
             self._street_kinds.clear()
-        self._street_kinds[norm] = kind
+        self._street_kinds[key] = kind
         return kind
 
     def names_by_name(self, is_name) -> None:
@@ -367,6 +455,9 @@ class Similarity:
             cols = self._apart.get(t)
             if cols is not None:
                 lexical[i, cols] = 0.0
+            street = self._street_lexical(t) if len(self._street_cols) else None
+            if street is not None:
+                lexical[i, self._street_cols] = street
         out = combine_similarity(semantic, lexical)
         out[other_vehicles(text_norm, right_norm, self._map_vehicles)] = 0.0
         if self._short_forms:
@@ -374,13 +465,18 @@ class Similarity:
                 if row is not None:
                     out[i, row[0]] = np.maximum(out[i, row[0]], row[1])
         if self._kind_cols is not None and len(self._kind_cols):
-            kinds = [self._street_kind(t) for t in text_norm]
+            kinds = [self._street_kind(t, str(label))
+                     for t, label in zip(text_norm, text_labels, strict=True)]
             named = [i for i, k in enumerate(kinds) if k is not None]
             if named:
-                words = list(dict.fromkeys(kinds[i] for i in named))
-                by_word = dict(zip(words, self(words, map_labels), strict=True))
+                words = list(dict.fromkeys(kinds[i][0] for i in named
+                                           if kinds[i][0] is not None))
+                by_word = dict(zip(words, self(words, map_labels), strict=True)) \
+                    if words else {}
                 cols = self._kind_cols
                 for i in named:
-                    out[i, cols] = self.OTHER_NAME_FACTOR * by_word[kinds[i]][cols]
+                    word, factor = kinds[i]
+                    out[i, cols] = factor * (out[i, cols] if word is None
+                                             else by_word[word][cols])
         forgiven = self._forgiven(text_norm)
         return out if forgiven is None else np.maximum(out, forgiven)

@@ -12,6 +12,8 @@ normalised ones (:func:`gotpr.labels.normalize.normalize_label`).
 
 from __future__ import annotations
 
+from gotpr.labels.normalize import normalize_label
+
 #: Type words that end a street name (normalised: "St" is already "street").
 TRAILING_TYPES = frozenset({
     "street", "road", "avenue", "lane", "place", "crescent", "drive", "boulevard", "way",
@@ -90,6 +92,29 @@ def type_word(norm: str) -> str | None:
     return None if word is None else KIND_OF_TYPE.get(word, word)
 
 
+def street_parts(norm: str) -> tuple[str, str, str] | None:
+    """``(core, kind of its type word, compass tail)`` of a street name, or None when
+    ``norm`` is none: ("gogl", "street", "") of "gogl street", ("juden", "lane", "") of
+    "judengasse", ("cortals", "street", "") of "carrer del cortals", ("queen", "street",
+    "west") of "queen street west". The core is :func:`plain_core`'s."""
+    own = core(norm)
+    if own is not None:
+        tail = norm.rsplit(" ", 1)[1] if without_tail(norm) is not None else ""
+        return plain_core(own), type_word(norm), tail
+    word = compound_type(norm)
+    if word is None:
+        return None
+    return plain_core(norm[: -len(word)]), KIND_OF_TYPE.get(word, word), ""
+
+
+def plain_core(core_words: str) -> str:
+    """A street's core with the possessive's "s" of each word dropped, as people write it
+    without the apostrophe ("kings" of "kings road" for King's Road, "georges" of "St
+    Georges Terrace"): the normaliser drops "'s", not a bare "s"."""
+    return " ".join(w[:-1] if len(w) > 3 and w.endswith("s") and not w.endswith("ss")
+                    else w for w in core_words.split())
+
+
 def core(norm: str) -> str | None:
     """The street's own words, or None when ``norm`` has no type word to drop (or only
     a too short core would be left)."""
@@ -106,3 +131,18 @@ def core(norm: str) -> str | None:
     if not stripped or len("".join(words)) < MIN_CORE_CHARS:
         return None
     return " ".join(words)
+
+
+def written_as_name(label: str) -> bool:
+    """Whether a raw text label writes a street's type word as a name's: capitalised
+    ("Bay Street", "Queen St W", "Carrer de la Unió") or as the end of one German word
+    ("Kaiserstraße", "kaiserstr", "Judengasse"). "side street" and "anothr st" are kinds
+    said with a word before them."""
+    for word in label.split():
+        norm = normalize_label(word)
+        if compound_type(norm) is not None or (
+                " " in norm and norm.split()[-1] == "street"):  # "-straße" split off
+            return True
+        if word[:1].isupper() and norm in TYPE_WORDS:
+            return True
+    return False

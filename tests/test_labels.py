@@ -412,3 +412,15 @@ def test_a_street_name_the_map_lacks_counts_less_as_a_street(vecs):
     for text in ("side street", "anothr st", "a street"):
         assert sim([text], terms)[0, street] == pytest.approx(plain([text], terms)[0, street])
 
+
+def test_a_kind_said_as_its_building_is_that_kind(vecs):
+    # Krems: the river police's building is mapped "police" / "police station" /
+    # "building" beside its name, and the Danube is a "river"
+    terms = ["Strompolizei und Schiffahrtsaufsicht", "police", "police station", "building",
+             "river", "riverbank", "church"]
+    sim = Similarity(vecs, terms)
+    sim.names_by_name([True] + [False] * 6)
+    river_police, building = sim(["river police building", "building"], terms)
+    assert river_police.argmax() == 1 and river_police[1] > river_police[3]
+    assert river_police[4] < 0.7  # the river police is no river
+    assert building.argmax() == 3  # a building alone is a building

@@ -31,6 +31,11 @@ from gotpr.labels.streetnames import (
 )
 from gotpr.labels.vectors import LabelVectors
 
+#: A text label ending so ("the police building", "the school building") names the
+#: building a kind is housed in: it is matched as that kind too (where its last word
+#: agrees: "river police" is police), besides as a building.
+HOUSING_TAIL = " building"
+
 #: Shortest core (characters) that names a street as the last words of its map name.
 SURNAME_CHARS = 4
 
@@ -478,5 +483,13 @@ class Similarity:
                     word, factor = kinds[i]
                     out[i, cols] = factor * (out[i, cols] if word is None
                                              else by_word[word][cols])
+        housed = [i for i, t in enumerate(text_norm)
+                  if t.endswith(HOUSING_TAIL) and len(t) > len(HOUSING_TAIL)]
+        if housed:  # "the river police building" is also the river police
+            inner = [text_norm[i][: -len(HOUSING_TAIL)] for i in housed]
+            rows = self([*inner, *(t.split()[-1] for t in inner)], map_labels)
+            # the phrase as its head word says it: "river police" is police, no river
+            out[housed] = np.maximum(out[housed], np.minimum(rows[: len(inner)],
+                                                             rows[len(inner):]))
         forgiven = self._forgiven(text_norm)
         return out if forgiven is None else np.maximum(out, forgiven)

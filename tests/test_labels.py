@@ -342,10 +342,12 @@ def _street_similarity(vecs, terms, is_name):
     return sim
 
 
-#: Street names of the Krems dev map (and one Andorra one), and kinds.
+#: Street names of the Krems and Andorra dev maps (and of the target smoke's: "King's
+#: Road"), and kinds.
 KREMS_STREETS = ["Göglstraße", "Herzogstraße", "Obere Landstraße", "Untere Landstraße",
                  "Rabengasse", "Spitalgasse", "Kirchengasse", "Mühlbachgasse",
                  "Mühlbachstraße", "Dr. Josef Maria Eder Gasse", "Avinguda del Fener",
+                 "Carrer Sant Salvador", "Carrer Callueta",
                  "King's Road", "Queen's Park", "St Georges Terrace"]
 KREMS_KINDS = ["street", "lane", "main road", "park", "police station"]
 
@@ -367,6 +369,11 @@ def test_street_names_sharing_a_type_word_are_told_apart(vecs):
     assert muhlbach[col["Mühlbachstraße"]] == 1.0
     assert muhlbach[col["Mühlbachgasse"]] < LEXICAL_GATE
     assert max(bay[col[s]] for s in KREMS_STREETS) < LEXICAL_GATE
+    # a type word alone is the kind, whichever language: "carrer" is a street
+    for word in ("carrer", "street", "gasse"):
+        row = sim([word], terms)[0]
+        assert row[: len(KREMS_STREETS)].max() < LEXICAL_GATE, word
+    assert sim(["carrer"], terms)[0][col["street"]] == pytest.approx(1.0)
     # lexically alone, as the map labels' own lexicon rows have it, they were alike
     assert lexical_similarity(["Göglstraße"], ["Herzogstraße"])[0, 0] >= LEXICAL_GATE
 
@@ -387,6 +394,7 @@ def test_a_street_said_in_other_words_is_still_that_street(vecs):
         "queens park": "Queen's Park",
         "st georges terrace": "St Georges Terrace",
         "St George's Terrace": "St Georges Terrace",
+        "street sant salvador": "Carrer Sant Salvador",  # the leading type in English
     }
     rows = sim(list(said), terms)
     for (text, street), row in zip(said.items(), rows, strict=True):

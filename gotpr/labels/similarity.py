@@ -17,6 +17,7 @@ from gotpr.labels.lexicon import TermLexicon
 from gotpr.labels.normalize import normalize_label
 from gotpr.labels.streetnames import (
     CORE_SIMILARITY,
+    KIND_OF_TYPE,
     MIN_CORE_CHARS,
     OTHER_TYPE_SIMILARITY,
     PARTICLES,
@@ -273,8 +274,12 @@ class Similarity:
         if norm in self._street_lex:
             return self._street_lex[norm]
         parts = None if norm in self._map_kinds else street_parts(norm)
+        if parts is not None and parts[0] in self._map_kinds:
+            parts = None  # "road bridge" is a bridge, no street called Bridge
         row = None
-        if parts is not None and len(self._street_cols):
+        if norm in TYPE_WORDS:  # a type word alone ("carrer", "street") names no street
+            row = np.zeros(len(self._street_cols), np.float32)
+        elif parts is not None and len(self._street_cols):
             own, kind, tail = parts
             lex = lexical_similarity_normalized([own], self._street_cores, partial=False)[0]
             # a person's name said by its surname: "Eder Gasse" for Dr.-Josef-Maria-Eder-Gasse
@@ -483,6 +488,10 @@ class Similarity:
                     word, factor = kinds[i]
                     out[i, cols] = factor * (out[i, cols] if word is None
                                              else by_word[word][cols])
+        typed = [i for i, t in enumerate(text_norm) if t in KIND_OF_TYPE]
+        if typed:  # "carrer" is a street, which the sentence model does not know
+            kind = self([KIND_OF_TYPE[text_norm[i]] for i in typed], map_labels)
+            out[typed] = np.maximum(out[typed], kind)
         housed = [i for i, t in enumerate(text_norm)
                   if t.endswith(HOUSING_TAIL) and len(t) > len(HOUSING_TAIL)]
         if housed:  # "the river police building" is also the river police

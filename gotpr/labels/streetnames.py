@@ -21,12 +21,13 @@ TRAILING_TYPES = frozenset({
     "grove", "row", "walk", "alley", "expressway", "parkway", "circle", "gardens",
     "platz", "weg", "allee", "gasse", "ring", "ufer", "damm",
 })
-#: Type words that start one (Catalan, Spanish, French, Italian, Portuguese), and the
-#: particles that follow them ("Carrer *del* Cortals").
+#: Type words that start one (Catalan, Spanish, French, Italian, Portuguese, and an
+#: English word for one), and the particles that follow them ("Carrer *del* Cortals").
 LEADING_TYPES = frozenset({
     "carrer", "avinguda", "av", "avda", "passeig", "placa", "calle", "avenida", "plaza",
     "paseo", "rue", "avenue", "boulevard", "place", "chemin", "via", "viale", "piazza",
     "rua", "praca", "travessera", "cami", "carretera",
+    "street", "road",  # a leading type put in English: "street sant salvador"
 })
 PARTICLES = frozenset({"de", "del", "dels", "d", "la", "les", "el", "los", "las", "du",
                        "des", "di", "della", "do", "da"})

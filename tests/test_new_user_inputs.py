@@ -144,6 +144,46 @@ def test_the_probability_shown_never_rises_down_the_answers(locator, text):
             assert f"against {answer.results[0].prob:.0%}" in note
 
 
+def _refined_places(loc, text: str):
+    """The answer to ``text`` and the refined places behind it (their own masses)."""
+    got = {}
+    refine = loc.position.refine
+
+    def keep(*args, **kwargs):
+        got["refined"] = refine(*args, **kwargs)
+        return got["refined"]
+
+    loc.position.refine = keep
+    try:
+        answer = loc.locate(text, top_k=5)
+    finally:
+        loc.position.refine = refine
+    return answer, got["refined"].places
+
+
+def test_the_answer_says_how_many_places_fit_and_what_the_top_one_holds_beyond_the_second(
+        locator):
+    # new name-free text was over-sure where other places fit the description as well:
+    # `places_eff` (the effective number of places by their own masses) and `held_lead`
+    # (relations held at the top place beyond the second) are what says so
+    sharp, sharp_places = _refined_places(
+        locator, "parking garage on my left, the roundabout behind me")
+    generic, generic_places = _refined_places(locator, "a bench, a bus stop nearby")
+    for answer, places in ((sharp, sharp_places), (generic, generic_places)):
+        mass = np.array([p.mass for p in places])
+        assert answer.features["places_eff"] == pytest.approx(
+            mass.sum() ** 2 / (mass ** 2).sum())
+        assert 1.0 <= answer.features["places_eff"] <= len(places)
+        held = [sum(len(m.held) for m in r.matches) for r in answer.results[:2]]
+        assert answer.features["held_lead"] == held[0] - held[1]
+    # one place holds most of the garage-and-roundabout text's mass; a bench and a bus
+    # stop fit all over the box
+    assert sharp_places[0].mass > 0.5
+    assert sharp.features["places_eff"] < 2.0 < 5.0 < generic.features["places_eff"]
+    # its two best places hold as many of its relations as each other
+    assert generic.features["held_lead"] == 0.0
+
+
 def _street_sets(city, name: str) -> tuple[list[int], list[int]]:
     """Descriptor sets (columns of ``city.term_combos()``) holding the street ``name``,
     and those holding another name beside the kind "street"."""

@@ -441,6 +441,8 @@ def _features(places, top_matches, text, objects, here_scored, cand, named, pts,
             names = max(names, float(best in named))
     xy = pts[int(np.argmax(prob))]
     spread = float(np.sqrt((prob * ((pts - xy) ** 2).sum(axis=1)).sum()))
+    own = np.asarray([p.mass for p in places], float)
+    shown_held = [sum(len(m.held) for m in p.matches) for p in places[:2]]
     return {
         # the places' own masses, not the pooled shares shown
         "top_prob": float(top.mass),
@@ -461,4 +463,13 @@ def _features(places, top_matches, text, objects, here_scored, cand, named, pts,
         "fits_expected": float(len(city) * np.exp(-float(np.sum(weight)))),
         "cell_margin": float(head_scores[0] - head_scores[1]) if len(head_scores) > 1 else 0.0,
         "lattice_score": float(top.score),
+        # How many places the description fits about equally: the effective number of
+        # the places by their own masses (one over the sum of the squared shares; 1 when
+        # one place holds it all). A generic text ("a bench, a bus stop") spreads its mass
+        # over several places that each fit, which the top place's share alone does not say.
+        "places_eff": float(own.sum() ** 2 / (own ** 2).sum()) if (own > 0).any() else 1.0,
+        # The stated relations that hold at the top place beyond those that hold at the
+        # second (their shown matches; the top's own count when there is no second): 0
+        # where the second place fits the text as well as the first.
+        "held_lead": float(shown_held[0] - (shown_held[1] if len(shown_held) > 1 else 0)),
     }

@@ -29,8 +29,6 @@ import pandas as pd
 FOLDS = 5
 #: Features beyond the fixed four that say how much evidence backed the answer.
 EVIDENCE = ("prob_margin", "log1p(n_matched)", "names_matched", "mean_credit")
-#: The fixed features that say whether the text fits other places as well as the top one.
-GENERIC = ("held_lead", "log1p(places_eff)")
 
 
 def main() -> None:
@@ -53,8 +51,6 @@ def main() -> None:
                          "bench/bench_human.py --skip-build first")
     rows = positions.feature_rows(tune, keys=("set", "region", "named"))
     base = list(cal.POSTERIOR_FEATURES)
-    # the fixed features before the two that say whether other places fit as well
-    before = [f for f in base if f not in GENERIC]
 
     def grouped(features):
         return lambda r: cal.fit_grouped(r, [x["region"] for x in r], features)
@@ -67,12 +63,8 @@ def main() -> None:
         "fit_grouped + log1p(fits_expected)": grouped([*base, "log1p(fits_expected)"]),
         "fit_grouped + log1p(fits_expected) + names_matched":
             grouped([*base, "log1p(fits_expected)", "names_matched"]),
-        "fit_grouped without held_lead and places_eff (before)": grouped(before),
-        "fit_grouped without held_lead": grouped([f for f in base if f != "held_lead"]),
-        "fit_grouped without places_eff":
-            grouped([f for f in base if f != "log1p(places_eff)"]),
-        "fit_grouped without left_out, held_lead, places_eff (earlier)":
-            grouped([f for f in before if f != "left_out"]),
+        "fit_grouped without left_out (before)":
+            grouped([f for f in base if f != "left_out"]),
         "fit_grouped + evidence": grouped([*base, *EVIDENCE]),
         "fit_ridge + evidence": lambda r: cal.fit_ridge(r, [*base, *EVIDENCE], repeats=3),
         "fit_ridge on log1p(top_prob) alone":

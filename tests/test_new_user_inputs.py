@@ -182,14 +182,6 @@ def test_the_answer_says_how_many_places_fit_and_what_the_top_one_holds_beyond_t
     assert sharp.features["places_eff"] < 2.0 < 5.0 < generic.features["places_eff"]
     # its two best places hold as many of its relations as each other
     assert generic.features["held_lead"] == 0.0
-    cal = locator.calibrator
-    if cal is not None and "log1p(places_eff)" in cal.features:
-        # the committed confidence reads both: more places alike is less sure, a lead in
-        # relations held is surer
-        f = generic.features
-        assert set(cal.inputs) <= set(f)
-        assert cal.predict({**f, "places_eff": f["places_eff"] + 2.0}) < cal.predict(f)
-        assert cal.predict({**f, "held_lead": 2.0}) > cal.predict(f)
 
 
 def _street_sets(city, name: str) -> tuple[list[int], list[int]]:

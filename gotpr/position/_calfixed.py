@@ -32,14 +32,9 @@ from gotpr.position._calmodel import Calibrator
 #: spread around the best point; long-tailed, so their logs); and whether the fit left
 #: one object out as not agreeing with the rest (:mod:`gotpr.position.robust`; its gain,
 #: 0 when none was): the held share counts that object's failed relations, and this
-#: says how much of that to believe. Then whether the text fits other places as well as
-#: the top one: how many places share the mass (``places_eff``, the effective number by
-#: their own masses; log, as the spreads) and how many more of the stated relations hold
-#: at the top place than at the second (``held_lead``). A generic name-free text ("a
-#: bench, a bus stop") fits several places alike, and the top place's share and held
-#: relations alone do not say that the second fits as well.
+#: says how much of that to believe.
 POSTERIOR_FEATURES = ("log1p(top_prob)", "held_frac", "log1p(radius_m)", "log1p(spread_m)",
-                      "left_out", "held_lead", "log1p(places_eff)")
+                      "left_out")
 #: The ridge penalties :func:`fit_ridge` chooses between (it has no feature selection to
 #: fall back on, so heavier penalties are among them).
 RIDGE_GRID = (1.0, 3.0, 10.0, 30.0, 100.0)

@@ -10,7 +10,7 @@ import pandas as pd
 import pytest
 from test_ask import _at, _hand_placed_map
 
-from gotpr.ask import relocate, session
+from gotpr.ask import questions, relocate, session
 from gotpr.ask.questions import Questioner, question_id
 from gotpr.scene.geometry import haversine_m
 from gotpr.spread import Spread, disc_mass, non_increasing
@@ -341,3 +341,63 @@ def test_merged_places_in_a_near_tie_stand_where_the_mass_is(questioner):
         questioner, spread, ["near|pharmacy"], [False]))
     k = int(np.flatnonzero(moved.alive)[0])
     assert (moved.lat[k], moved.lon[k]) == pytest.approx((lats[1], lons[1]))
+
+
+def _tied_places(b_far: int):
+    """Place A at (100, -300) on a blob of five points (its own and four 10 m off) and place
+    B 40 m east of it on one point, with ``b_far`` more of B's points 20-30 m beyond it
+    (nearest B, outside the disc about it); every logit 0, far from every feature."""
+    a, b = (100.0, -300.0), (140.0, -300.0)
+    pts = [a, (a[0] - 10, a[1]), (a[0], a[1] + 10), (a[0], a[1] - 10), (a[0] + 10, a[1]), b]
+    pts += [(b[0] + 20.0 + 10.0 * (i // 3), b[1] + 10.0 * (i % 3 - 1)) for i in range(b_far)]
+    lat, lon = zip(*(_at(e, n) for e, n in pts), strict=True)
+    spread = Spread(lat=np.array(lat), lon=np.array(lon), logit=np.zeros(len(pts)),
+                    place_logit=np.zeros(2), step_m=10.0, mass=0.68, min_radius_m=5.0,
+                    distinct_m=30.0)
+    (a_lat, a_lon), (b_lat, b_lon) = _at(*a), _at(*b)
+    return spread, [a_lat, b_lat], [a_lon, b_lon]
+
+
+def test_a_near_tie_after_answers_goes_to_the_place_with_the_mass_about_it(questioner,
+                                                                           monkeypatch):
+    # B owns six points to A's five, but five of them lie 20-30 m past it: the two are
+    # in a near tie (within TIE_ORDER_NATS), and A holds the mass about where it stands
+    spread, lats, lons = _tied_places(5)
+    lattice = relocate.Reweighed.of(questioner, spread, [], [])
+    monkeypatch.setattr(relocate, "TIE_ORDER_NATS", 0.0)
+    by_nearest = relocate.relocate(questioner, lats, lons, lattice)
+    assert by_nearest.mass[1] > by_nearest.mass[0]
+    monkeypatch.setattr(relocate, "TIE_ORDER_NATS", 0.3)
+    tied = relocate.relocate(questioner, lats, lons, lattice)
+    assert tied.mass[0] > tied.mass[1] > 0
+    assert tied.mass.sum() == pytest.approx(1.0)
+    # a clear lead (nine of B's points against A's five) is no tie: B stays first
+    spread, lats, lons = _tied_places(8)
+    clear = relocate.relocate(questioner, lats, lons,
+                              relocate.Reweighed.of(questioner, spread, [], []))
+    assert clear.mass[1] > clear.mass[0]
+
+
+def test_a_caller_is_vague_near_a_near_questions_edge(questioner, monkeypatch):
+    # the pharmacy stands 10 m east of the origin; "within about 30 m" ends 40 m east
+    lats, lons = zip(*(_at(e, 0.0) for e in (15.0, 48.0, 90.0)), strict=True)
+    monkeypatch.setattr(questions, "VAGUENESS_M", {**questions.VAGUENESS_M, "near": 0.0})
+    sharp = relocate.log_likelihood(questioner, ["near|pharmacy"], [True], lats, lons,
+                                    softness=5.0)
+    monkeypatch.setattr(questions, "VAGUENESS_M", {**questions.VAGUENESS_M, "near": 6.0})
+    vague = relocate.log_likelihood(questioner, ["near|pharmacy"], [True], lats, lons,
+                                    softness=5.0)
+    # just past the edge a yes counts less against the point; well inside and far
+    # outside it reads the same
+    assert vague[1] > sharp[1] + 0.2
+    assert vague[0] == pytest.approx(sharp[0], abs=0.01)
+    assert vague[2] == pytest.approx(sharp[2], abs=0.01)
+    # a candidate's own chance of a yes is as vague; the caller at its spot is not
+    pool = questioner.pool(lats, lons, [5.0, 5.0, 5.0])
+    row = pool.keys.index("near|pharmacy")
+    monkeypatch.setattr(questions, "VAGUENESS_M", {**questions.VAGUENESS_M, "near": 0.0})
+    sharp_pool = questioner.pool(lats, lons, [5.0, 5.0, 5.0])
+    assert pool.p_yes[row, 1] > sharp_pool.p_yes[sharp_pool.keys.index("near|pharmacy"), 1]
+    monkeypatch.setattr(questions, "VAGUENESS_M", {**questions.VAGUENESS_M, "near": 6.0})
+    assert questioner.truth(*_at(41.0, 0.0), ["near|pharmacy"]) == [False]
+    assert questioner.truth(*_at(39.0, 0.0), ["near|pharmacy"]) == [True]

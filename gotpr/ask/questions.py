@@ -43,6 +43,12 @@ LANDMARK_MIN_M = 15.0
 TOWARD_M = 80.0
 #: Compass sectors (centre bearing) of the direction questions.
 SECTORS = {"north": 0.0, "east": 90.0, "south": 180.0, "west": 270.0}
+#: How uncertain a caller's own yes or no is near a question's edge (metres, by the
+#: key's kind): "within about 30 m" said of a thing 31 m off, "to your north" of one
+#: just past the sector's edge. Added (in quadrature) to a position's softness wherever
+#: an answer is weighed, never at the caller's own spot.
+VAGUENESS_M = {"near": 0.0, "named": 0.0, "dir": 0.0, "side": 0.0, "toward": 0.0,
+               "street": 0.0, "on": 0.0, "in": 0.0}
 #: Marks an area key in the reach table: its margin is the depth inside, else minus
 #: the distance.
 _AREA = -1.0
@@ -79,6 +85,24 @@ def sector_margin(dist: np.ndarray, bearing: np.ndarray, centre: np.ndarray,
     sideways metres into the sector, and no more than the distance ``limit`` leaves."""
     off = np.abs((bearing - centre + 180.0) % 360.0 - 180.0)
     return np.minimum(dist * np.radians(45.0 - off), limit - dist)
+
+
+def vagueness(key: str) -> float:
+    """How uncertain a caller's answer to ``key`` is near its edge (:data:`VAGUENESS_M`)."""
+    return VAGUENESS_M.get(key.partition("|")[0], 0.0)
+
+
+def reach_for(softness: float) -> float:
+    """How far past a key's edge to look for features when answers are as uncertain as
+    ``softness`` (three times it, widened by the largest :func:`vagueness`)."""
+    return 3.0 * float(np.hypot(softness, max(VAGUENESS_M.values())))
+
+
+def soften(softness: float, keys: Sequence[str]) -> np.ndarray:
+    """``softness`` (metres) widened by each key's :func:`vagueness`, as a column: one
+    row per key, to divide a ``(len(keys), points)`` array of margins by."""
+    v = np.array([vagueness(k) for k in keys], float)
+    return np.hypot(float(softness), v)[:, None]
 
 
 def holds_kind(name: str, noun: str) -> bool:
@@ -243,7 +267,7 @@ class Questioner:
         Keys are sorted, so the pool (and the ids) are the same for the same candidates.
         """
         softness = np.asarray(softness, float)
-        p, k, x = self.margins(lats, lons, 3.0 * float(softness.max(initial=0.0)))
+        p, k, x = self.margins(lats, lons, reach_for(float(softness.max(initial=0.0))))
         yes_ids = np.unique(k[x > 0])                      # numeric order
         by_text = sorted(range(len(yes_ids)), key=lambda j: self.keys[yes_ids[j]])
         row_of = np.empty(len(yes_ids), np.int64)
@@ -252,6 +276,9 @@ class Questioner:
         keep = (yes_ids[at] == k) if len(yes_ids) else np.zeros(len(k), bool)
         out = np.zeros((len(yes_ids), len(softness)))
         s = softness[p[keep]]
+        if any(VAGUENESS_M.values()):
+            vague = np.array([vagueness(self.keys[i]) for i in yes_ids])
+            s = np.where(s > 0, np.hypot(s, vague[at[keep]]), s)
         xk = x[keep]
         out[row_of[at[keep]], p[keep]] = np.where(s > 0, ndtr(xk / np.maximum(s, 1e-9)),
                                                   (xk > 0).astype(float))

@@ -24,7 +24,7 @@ import numpy as np
 from scipy.special import ndtr
 
 from gotpr.ask import choose
-from gotpr.ask.questions import Questioner
+from gotpr.ask.questions import Questioner, reach_for, soften
 from gotpr.spread import SPARE_PEAKS, Spread, disc_mass, mass_radii, nearest, peaks, settle
 
 #: A place moves to one of its points only where the answers favour that point over its
@@ -44,6 +44,11 @@ REFORM_DISC = 0.5
 #: point's score alone does not decide a near tie, the points around it do.
 MERGE_TIE_NATS = 0.5
 MERGE_DISC = 0.34
+#: After the answers, the places whose mass lies within this many nats of the top
+#: place's share their mass in proportion to the mass within :data:`REFORM_DISC` of the
+#: distinct-place distance of where each stands (a near tie is decided by the mass
+#: about each place, not by which place the points between them happen to be nearest).
+TIE_ORDER_NATS = 0.0
 
 
 @dataclass(frozen=True)
@@ -103,8 +108,8 @@ def log_likelihood(questioner: Questioner, keys: Sequence[str], values: Sequence
     out = np.zeros(len(lats))
     if not keys:
         return out
-    margin = questioner.key_margins(list(keys), lats, lons, reach_m=3.0 * softness)
-    p_yes = ndtr(margin / softness)  # -inf margin: a clear no
+    margin = questioner.key_margins(list(keys), lats, lons, reach_m=reach_for(softness))
+    p_yes = ndtr(margin / soften(softness, keys))  # -inf margin: a clear no
     ly = choose.likelihood_yes(p_yes, error_rate)
     for row, value in zip(ly, values, strict=True):
         out += np.log(row if value else 1.0 - row)
@@ -177,6 +182,15 @@ def relocate(questioner: Questioner, lats, lons, lattice: Reweighed) -> Moved:
             mass[close] = 0.0
             alive[close] = False
             into[close] = k
+    if TIE_ORDER_NATS > 0 and alive.any():
+        # the top place's near tie shares its mass by the mass about where each stands
+        top_m = mass[alive].max()
+        tie = np.flatnonzero(alive & (mass > 0)
+                             & (np.log(top_m) - np.log(np.maximum(mass, 1e-300)) < TIE_ORDER_NATS))
+        if len(tie) > 1:
+            near = disc_mass(new_xy[tie], xy_p, post_p, REFORM_DISC * spread.distinct_m)
+            if near.sum() > 0:
+                mass[tie] = near / near.sum() * mass[tie].sum()
     # each point's mass stays with the place its own place merged into
     radius = np.asarray(mass_radii(xy_p, post_p, into[owner], new_xy, spread.mass,
                                    spread.min_radius_m)[1])

@@ -150,13 +150,14 @@ def _lattice_p_yes(questioner: questions.Questioner, keys: Sequence[str], p_yes:
     xy_p = plane(spread.lat[pts], spread.lon[pts])
     owner = live[np.argmin(((xy_p[:, None, :] - xy_c[None, :, :]) ** 2).sum(axis=2), axis=1)]
     # every pool key's margin at the points (one look around each), -inf where unseen
-    p_i, k_i, x_i = questioner.margins(spread.lat[pts], spread.lon[pts], reach_m=3.0 * soft)
+    p_i, k_i, x_i = questioner.margins(spread.lat[pts], spread.lon[pts],
+                                       reach_m=questions.reach_for(soft))
     row_of = np.full(len(questioner.keys), -1, np.int64)
     row_of[[questioner.key_of[k] for k in keys]] = np.arange(len(keys))
     hit = row_of[k_i] >= 0
     margin = np.full((len(keys), len(pts)), -np.inf)
     margin[row_of[k_i[hit]], p_i[hit]] = x_i[hit]
-    yes = ndtr(margin / soft)                                       # (K, points)
+    yes = ndtr(margin / questions.soften(soft, keys))        # (K, points)
     mass = np.bincount(owner, weights=w, minlength=len(sites.lat))
     out = p_yes.copy()
     for c in live:

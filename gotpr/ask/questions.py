@@ -47,7 +47,9 @@ SECTORS = {"north": 0.0, "east": 90.0, "south": 180.0, "west": 270.0}
 #: key's kind): "within about 30 m" said of a thing 31 m off, "to your north" of one
 #: just past the sector's edge. Added (in quadrature) to a position's softness wherever
 #: an answer is weighed, never at the caller's own spot.
-VAGUENESS_M = {"near": 0.0, "named": 0.0, "dir": 0.0, "side": 0.0, "toward": 0.0,
+#: Only "within about 30 m" is vague: softer directions (8 m) lost more answers that
+#: helped than they saved on the tune halves (docs/results.md, firstans).
+VAGUENESS_M = {"near": 6.0, "named": 6.0, "dir": 0.0, "side": 0.0, "toward": 0.0,
                "street": 0.0, "on": 0.0, "in": 0.0}
 #: Marks an area key in the reach table: its margin is the depth inside, else minus
 #: the distance.

@@ -48,7 +48,7 @@ MERGE_DISC = 0.34
 #: place's share their mass in proportion to the mass within :data:`REFORM_DISC` of the
 #: distinct-place distance of where each stands (a near tie is decided by the mass
 #: about each place, not by which place the points between them happen to be nearest).
-TIE_ORDER_NATS = 0.0
+TIE_ORDER_NATS = 0.3
 
 
 @dataclass(frozen=True)

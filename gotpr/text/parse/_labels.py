@@ -147,8 +147,8 @@ def phrase_label(toks) -> str:
         # "the Second Cup": an ordinal inside a name
         named = ordinal and t.pos_ == "PROPN" and t.text[:1].isupper() and not t.is_sent_start
         if (t.like_num or t.pos_ == "NUM") and not glued_hyphen and not numbered \
-                and not named:
-            continue  # "house 2" -> "house", but "7-Eleven" stays whole
+                and not named and t.tag_ != "NNP":
+            continue  # "house 2" -> "house", but "7-Eleven" and "B 85" stay whole
         if ordinal and not numbered and not named:
             continue  # "the second house" is a house
         if t.pos_ == "ADJ" and w in DESCRIPTIVE_ADJ:

@@ -41,6 +41,11 @@ _PRE = (
     (re.compile(r"(?<=\s)@(?=\s)"), "at"),
     (re.compile(r"(?i)\bwhere\s+am\s+i\b\s*\?*\s*"), "Where am I? "),
     (re.compile(r"~\s*(?=\d)"), "about "),
+    # "No. 25", "no 25", "#25", "number 25": a house number, no object ("No") of its own;
+    # the bare number is read as nothing
+    (re.compile(r"(?i)(?<![\w#])(?:no\.?\s*|#\s*|number\s+)(?=\d{1,4}[a-z]?\b"
+                r"(?!\s*(?:m|km|ft|mins?|minutes?|metres?|meters?|yards?|blocks?|steps)\b))"),
+     ""),
     # "a row of flagpoles": the flagpoles ("row of trees" is a thing of its own on maps)
     (re.compile(r"(?i)\b(?:(a|the)\s+)?row\s+of\s+(?!trees?\b)(?=[a-z])"),
      lambda m: "" if m.group(1) is None else ("some " if m.group(1).lower() == "a" else "the ")),

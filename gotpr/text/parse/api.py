@@ -10,6 +10,7 @@ from gotpr import settings
 from gotpr.errors import TextInputError
 from gotpr.scene.graph import SceneGraph
 from gotpr.text.parse._away import place_away
+from gotpr.text.parse._refs import refs_are_proper
 from gotpr.text.parse.builder import Builder
 from gotpr.text.parse.clean import check_text, clean_text, looks_foreign
 from gotpr.text.parse.distances import distance_spans
@@ -174,6 +175,7 @@ def _result_from_doc(doc, norm: Normalised | None = None) -> ParseResult:
         _names_are_proper(doc, norm.names)
     if norm is not None and norm.kinds:
         _kinds_are_nouns(doc, norm.kinds)
+    refs_are_proper(doc)
     result = _graph_of_doc(doc)
     result.text = doc.text
     return result
@@ -218,10 +220,33 @@ _OTHER_KIND_HEADS = {("car", "park"), ("river", "bank"), ("bike", "lane"), ("cyc
 _ANOTHER_ONE = {"other", "next", "opposite", "far", "nearer", "farther", "further"}
 
 
-def _said_before(doc, u, b: Builder) -> int | None:
+#: Words a street's name may end in, whatever its language ("Kaiserstraße", "Mitterweg").
+_WAY_ENDS = ("street", "road", "avenue", "lane", "drive", "boulevard", "crescent", "way",
+             "straße", "strasse", "weg", "gasse", "allee", "ring", "damm", "ufer", "steig",
+             "katu", "tie", "kuja", "carrer", "avinguda", "calle", "rue")
+#: Words before a name that say it is a way the speaker is on ("on Am Baern").
+_ON_WAY = {"on", "along", "off", "down", "up", "onto"}
+
+
+def _way_node(doc, u, b: Builder, ways: list[int]) -> None:
+    """Record ``u``'s node as a street named before when it is one: its name ends in a
+    street word, or the speaker or a thing is said to be on it ("I'm on Am Baern")."""
+    if u.node is None or u.node == b.observer or b.labels[u.node].islower():
+        return
+    k = u.start - 1
+    if k >= 0 and doc[k].lower_ == "the":
+        k -= 1
+    last = b.labels[u.node].casefold().rsplit(" ", 1)[-1]
+    if last.endswith(_WAY_ENDS) or (k >= 0 and doc[k].lower_ in _ON_WAY):
+        ways.append(u.node)
+
+
+def _said_before(doc, u, b: Builder, ways: list[int] = ()) -> int | None:
     """The node an object said with "the" refers back to when its label is the last
     words of an earlier object's ("a bus stop ... the stop", "St. Mary's Church ... the
-    church"): the newest such, or None (a label said before is the same node anyway)."""
+    church"): the newest such, or None (a label said before is the same node anyway).
+    "the street" and "the road" with no such object are the street named last (``ways``:
+    "I'm on Am Baern, the street is quiet")."""
     if doc[u.start].lower_ not in ("the", "this", "that") or not u.label.islower():
         return None
     if any(t.lower_ in ORDINALS or t.lower_ in _ANOTHER_ONE or ORDINAL_RE.match(t.lower_)
@@ -238,6 +263,8 @@ def _said_before(doc, u, b: Builder) -> int | None:
         if len(earlier) > len(words) and earlier[-len(words):] == words \
                 and tuple(earlier[-len(words) - 1:][:2]) not in _OTHER_KIND_HEADS:
             return node
+    if key in ("street", "road") and ways:
+        return ways[-1]
     return None
 
 
@@ -257,6 +284,7 @@ def _graph_of_doc(doc) -> ParseResult:
     units = find_units(doc, low, consumed)
 
     b = Builder()
+    ways: list[int] = []  # the streets named so far, for "the street"
     # Nodes in order of first mention; the observer where first-person
     # phrasing first appears.
     obs_pos = next((t.i for t in doc if t.lower_ in FIRST_PERSON and t.pos_ == "PRON"), None)
@@ -264,8 +292,9 @@ def _graph_of_doc(doc) -> ParseResult:
         if obs_pos is not None and obs_pos < u.start:
             b.obs()
         if u.kind == "obj":
-            earlier = None if u.fresh else _said_before(doc, u, b)
+            earlier = None if u.fresh else _said_before(doc, u, b, ways)
             u.node = earlier if earlier is not None else b.node(u.label, fresh=u.fresh)
+            _way_node(doc, u, b, ways)
         elif u.kind == "obs":
             u.node = b.obs()
     if obs_pos is not None:

@@ -47,6 +47,8 @@ class Unit:
     label: str = ""
     fresh: bool = False  # "another bank": a new object with a known label
     node: int | None = None
+    carrier: bool = False  # "a bus stop on Pitt St": the street the object before is on
+    along: bool = False  # "across it", "along it": a pronoun that names a way
 
 
 def find_units(doc, low: list[str], consumed: list[bool]) -> list[Unit]:
@@ -72,7 +74,12 @@ def find_units(doc, low: list[str], consumed: list[bool]) -> list[Unit]:
         for t in doc
         if not in_chunk[t.i] and not consumed[t.i] and nominal(doc, t, consumed)
     ]
-    runs.extend(contiguous_runs(loose))
+    # An adjective between two such nouns belongs to them: "The CG-1 main road runs ..."
+    # (the tagger took "road" for a part of the verb's phrase).
+    bridged = [t.i for t in doc if 0 < t.i < len(doc) - 1 and t.pos_ == "ADJ"
+               and not in_chunk[t.i] and not consumed[t.i]
+               and t.i - 1 in loose and t.i + 1 in loose]
+    runs.extend(contiguous_runs(sorted(loose + bridged)))
     for k, run in enumerate(runs):
         runs[k] = trim_run(doc, run, consumed)
     runs = [r for r in runs if r]
@@ -97,7 +104,27 @@ def find_units(doc, low: list[str], consumed: list[bool]) -> list[Unit]:
         elif low[t.i] in REF_WORDS and (t.pos_ == "PRON" or t.tag_ == "WDT"):
             units.append(Unit("ref", t.i, t.i + 1, t.i, label=low[t.i]))
     units.sort(key=lambda u: u.start)
-    return _stand_ins(doc, low, units, covered, consumed)
+    units = _stand_ins(doc, low, units, covered, consumed)
+    _mark_carriers(low, units)
+    return units
+
+
+#: Words before a pronoun that make it a way's ("across it", "along it").
+_ALONG = {"across", "along", "down", "up", "cross", "crossing", "over", "on", "onto", "off"}
+
+
+def _mark_carriers(low: list[str], units: list[Unit]) -> None:
+    """Mark the ways other objects are said to be on ("a bus stop on Pitt St"): "next
+    to it" after them is the object, not its street; and the pronouns that name a way."""
+    for a, c in zip(units, units[1:], strict=False):
+        k = c.start - 1
+        if k >= 0 and low[k] == "the":
+            k -= 1
+        if a.kind == "obj" and c.kind == "obj" and k == a.end and low[k] in ("on", "along"):
+            c.carrier = True
+    for u in units:
+        if u.kind == "ref" and u.start > 0 and low[u.start - 1] in _ALONG:
+            u.along = True
 
 
 #: Words before "one" that make it no stand-in for a noun ("no one", "each one").

@@ -41,6 +41,22 @@ _PRE = (
     (re.compile(r"(?<=\s)@(?=\s)"), "at"),
     (re.compile(r"(?i)\bwhere\s+am\s+i\b\s*\?*\s*"), "Where am I? "),
     (re.compile(r"~\s*(?=\d)"), "about "),
+    # a sentence opened by a place word before a name: "Outside Union Station on Front
+    # St", "Opposite Town Hall": the capital is the sentence's, not the name's
+    (re.compile(r"(?:^|(?<=[.!?;]\s))(Outside|Opposite|Behind|Beside|Facing|Across|Past)"
+                r"(?=\s+(?:from\s+|of\s+)?[A-Z])"), lambda m: m.group(1).lower()),
+    # "Kaiserstr. Ecke Waldstr.": the corner of the two
+    (re.compile(r"\b([A-ZÄÖÜ][\wß.-]*)\s+[Ee]cke\s+(?=[A-ZÄÖÜ])"), r"corner of \1 and "),
+    # "at Queen & Spadina, NE corner": that corner of the crossing
+    (re.compile(r"(?i)\bat\s+(?!(?:the|a|an|my)\b)([\w'.]+(?:\s+[\w'.]+){0,2})\s+(?:&|and)\s+"
+                r"(?!(?:the|a|an|my)\b)([\w'.]+(?:\s+[\w'.]+){0,2})\s*,?\s+"
+                r"(north|south|n|s)[- ]?(east|west|e|w)[- ]?(?:corner|cnr)\b"),
+     r"at the \3\4 corner of \1 and \2"),
+    # German for the corner or the crossing of two streets: "Ecke Kaiserstraße/Waldstraße"
+    (re.compile(r"(?i)\becke\s+(?=[A-ZÄÖÜ])"), "corner of "),
+    (re.compile(r"(?i)\bkreuzung\s+(?=[A-ZÄÖÜ])"), "intersection of "),
+    # "2 doors down", "a few doors up": that far from the speaker
+    (re.compile(r"(?i)\b(doors?)\s+(?:down|up|along)\b"), r"\1 away"),
     # "No. 25", "no 25", "#25", "number 25": a house number, no object ("No") of its own;
     # the bare number is read as nothing
     (re.compile(r"(?i)(?<![\w#])(?:no\.?\s*|#\s*|number\s+)(?=\d{1,4}[a-z]?\b"
@@ -80,6 +96,7 @@ def rewrite(text: str, names: NameVocabulary | None) -> list[Tok]:
     if names is not None and len(names):
         _mark_names(toks, names)
     toks = _corner_of(_corner_after(_join_lists(_expand(_street_periods(toks)))))
+    _street_pairs(toks)
     toks = restore_breaks(unwrap_asides(fill_another(around_me(bare_ends(toks)))))
     if names is not None:
         _mark_plural_kinds(toks, names.plural_kinds)
@@ -396,3 +413,16 @@ def _mark_odd_kinds(toks: list[Tok], odd: frozenset[str]) -> None:
     for t in toks:
         if not t.name and t.text.lower() in odd:
             t.noun = True
+
+
+def _street_pairs(toks: list[Tok]) -> None:
+    """"Queen & Spadina": two streets, one of them at least named by one word of a
+    longer name of the city, are a crossing, not one name with "&" inside ("Marks &
+    Spencer", a whole name, stays)."""
+    for i in range(1, len(toks) - 1):
+        a, amp, c = toks[i - 1], toks[i], toks[i + 1]
+        if amp.text == "und" and (a.name or c.name):
+            amp.text = "and"  # "Kaiserstraße und Waldstraße": German "and"
+        elif amp.text == "&" and not (a.whole or c.whole) and (a.name or c.name) \
+                and (a.name or a.text[:1].isupper()) and (c.name or c.text[:1].isupper()):
+            amp.text = "and"

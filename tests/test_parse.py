@@ -686,7 +686,7 @@ def test_an_object_under_a_negation_is_no_object(nlp, text, absent, present):
 
 
 @pytest.mark.parametrize(("text", "label"), [
-    ("I am at No 14b, a bar 20 m north of me.", "No"),
+    ("I am at No 14b, a bar 20 m north of me.", "bar"),  # and "No" is no object (probes)
     ("I live at no. 10 Main Street.", "Main Street"),
     ("A no parking sign 10 m ahead of me.", "parking sign"),
 ])

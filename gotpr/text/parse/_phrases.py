@@ -155,6 +155,9 @@ def glue(doc, run: list[int], consumed: list[bool]) -> list[int]:
         not doc[end].whitespace_ and not consumed[end + 1] and doc[end + 1].text[:1].isalnum()
     ):
         end += 2
+    if end < n and not consumed[end] and doc[end].tag_ in ("NN", "NNS") \
+            and doc[end].dep_ in ("aux", "auxpass") and doc[end - 1].pos_ in ("NOUN", "PROPN"):
+        end += 1  # "Standing at the tram stop on ...": "stop" parsed as the verb's
     if (
         end + 1 < n
         and doc[end - 1].lower_ in ("place", "somewhere", "spot")

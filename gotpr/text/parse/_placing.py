@@ -15,7 +15,7 @@ from gotpr.text.parse._grounds import resolve
 from gotpr.text.parse.builder import Builder
 from gotpr.text.parse.relations import Rel
 from gotpr.text.parse.units import Unit
-from gotpr.text.parse.words import DEGREE_HINTS, HEDGES
+from gotpr.text.parse.words import DEGREE_HINTS, DIRECTION_WORDS, HEDGES
 
 
 @dataclass
@@ -78,7 +78,8 @@ def distance_of(rel: Rel, ground_end: int, distances, doc, low: list[str]) -> fl
     for start, end, metres in distances:
         if end <= rel.start and only_filler(doc, low, end, rel.start):
             return metres
-        if start >= ground_end and all(w == "," for w in low[ground_end:start]):
+        if start >= ground_end and all(w == "," for w in low[ground_end:start]) \
+                and not _opens_direction(low, end):
             return metres
     # No number: the degree words right before or inside the phrase ("just north",
     # "right next to", "a bit further east") say roughly how far.
@@ -96,6 +97,24 @@ def distance_of(rel: Rel, ground_end: int, distances, doc, low: list[str]) -> fl
         if hint in words:
             return metres
     return None
+
+
+def _opens_direction(low: list[str], k: int) -> bool:
+    """Whether a direction from another ground follows the distance ending at ``k``
+    ("George St, about 50 m south of Town Hall"): the distance is that direction's, not
+    the phrase's before."""
+    if k < len(low) and low[k] in ("to", "due", "further", "farther"):
+        k += 1
+    if k < len(low) and low[k] in ("the", "my"):
+        k += 1
+    if k >= len(low) or low[k].split("-")[0] not in DIRECTION_WORDS:
+        return False
+    # "Avinguda de Tarragona, about 30 m south of me": the distance of the thing said
+    # before, placed from the speaker; "..., about 50 m south of Town Hall": another ground
+    k += 1
+    while k < len(low) and low[k] in ("-", "east", "west"):
+        k += 1
+    return k + 1 < len(low) and low[k] == "of" and low[k + 1] not in ("me", "us", "here")
 
 
 #: Adverbs that follow a degree word before its direction ("further off", "further down").

@@ -176,6 +176,7 @@ def _result_from_doc(doc, norm: Normalised | None = None) -> ParseResult:
     if norm is not None and norm.kinds:
         _kinds_are_nouns(doc, norm.kinds)
     refs_are_proper(doc)
+    _nouns_are_no_verbs(doc)
     result = _graph_of_doc(doc)
     result.text = doc.text
     return result
@@ -196,6 +197,16 @@ def _names_are_proper(doc, spans: list[tuple[int, int]]) -> None:
         if spans[k][0] <= tok.idx < spans[k][1] and not tok.is_punct and len(tok.text) > 1:
             tok.tag_ = "NNP"
             tok.pos_ = "PROPN"
+
+
+def _nouns_are_no_verbs(doc) -> None:
+    """A noun the parser took for an auxiliary ("Standing at the tram stop on ...":
+    "stop" tagged a noun but parsed as the verb's) is a noun after a noun; the phrases
+    then keep it (:func:`~gotpr.text.parse._phrases.glue`)."""
+    for tok in doc:
+        if tok.i and tok.tag_ in ("NN", "NNS") and tok.pos_ == "AUX" \
+                and tok.dep_ in ("aux", "auxpass") and doc[tok.i - 1].pos_ in ("NOUN", "PROPN"):
+            tok.pos_ = "NOUN"
 
 
 def _kinds_are_nouns(doc, spans: list[tuple[int, int]]) -> None:

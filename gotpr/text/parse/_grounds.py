@@ -151,10 +151,12 @@ def resolve(u: Unit, obj_units: list[Unit], b: Builder, exclude: list[Unit]) -> 
         return u.node
     excluded = {x.node for x in exclude if x.kind == "obj"}
     earlier = [c for c in reversed(obj_units) if c.end <= u.start and c.node not in excluded]
-    if u.label in _SINGULAR_REFS and not u.along and len(earlier) > 1 and earlier[0].carrier \
-            and earlier[1].end < earlier[0].start:
+    if u.label in _SINGULAR_REFS and not u.along:
         # "a bus stop on Pitt St; a 7-Eleven is next to it": the stop, not its street
-        earlier = earlier[1:]
+        skip = 0
+        while skip + 1 < len(earlier) and earlier[skip].carrier:
+            skip += 1
+        earlier = earlier[skip:]
     if u.label in _SINGULAR_REFS:
         # "bus stops on both sides and a supermarket across it": "it" is no plural
         single = next((c for c in earlier if not plural(c.label)), None)

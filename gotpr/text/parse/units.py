@@ -109,6 +109,8 @@ def find_units(doc, low: list[str], consumed: list[bool]) -> list[Unit]:
     return units
 
 
+#: Words between an object and the way it is on: "on the corner of", "along the".
+_CARRIER_WORDS = {"the", "corner", "cnr", "of"}
 #: Words before a pronoun that make it a way's ("across it", "along it").
 _ALONG = {"across", "along", "down", "up", "cross", "crossing", "over", "on", "onto", "off"}
 
@@ -117,10 +119,13 @@ def _mark_carriers(low: list[str], units: list[Unit]) -> None:
     """Mark the ways other objects are said to be on ("a bus stop on Pitt St"): "next
     to it" after them is the object, not its street; and the pronouns that name a way."""
     for a, c in zip(units, units[1:], strict=False):
-        k = c.start - 1
-        if k >= 0 and low[k] == "the":
-            k -= 1
-        if a.kind == "obj" and c.kind == "obj" and k == a.end and low[k] in ("on", "along"):
+        if a.kind != "obj" or c.kind != "obj":
+            continue
+        between = low[a.end:c.start]
+        if a.carrier and between in (["and"], ["&"], ["/"]):
+            c.carrier = True  # "on the corner of George and King": both
+        elif between and between[0] in ("on", "along") and all(
+                w in _CARRIER_WORDS for w in between[1:]):
             c.carrier = True
     for u in units:
         if u.kind == "ref" and u.start > 0 and low[u.start - 1] in _ALONG:

@@ -580,3 +580,180 @@ def test_the_speaker_has_no_distance(nlp):
     g = parse_description("I'm right here by the fountain. Between the two school buildings, "
                           "one right west of me and the other about 40 m east.", nlp).graph
     assert g.observer not in g.distances and 40.0 in g.distances.values()
+
+
+# --- the parser's leftovers, and new users in the target styles (parser6) ---------------
+
+
+@pytest.fixture(scope="module")
+def city_names():
+    from gotpr.retrieval.vocabulary import english_words
+
+    return NameVocabulary(
+        ["Am Baern", "Itzgrund", "Kaiserstraße", "Waldstraße", "Europaplatz", "King Street West",
+         "Bay Street", "Yonge Street", "Queen Street", "Spadina Avenue", "Dundas Street West",
+         "Union Station", "Front Street West", "Town Hall", "George Street", "Pitt Street",
+         "Intersport"],
+        common=["bus stop", "tram stop", "streetcar stop", "cafe", "bank", "church", "bakery",
+                "pharmacy", "station", "street", "road", "main road", "petrol station",
+                "house", "convenience store", "fast food", "supermarket", "power line"],
+        english=english_words())
+
+
+def _edge(graph, a: str, relation: str, b: str) -> bool:
+    lab = [x.casefold() for x in graph.labels]
+    return (lab.index(a.casefold()), lab.index(b.casefold()), relation) in set(graph.edges)
+
+
+LEFTOVERS = [
+    # 1. "the street" after a street named without a street word is that street
+    ("I'm on Am Baern, the street is quiet, a bakery north of me",
+     dict(objects=["Am Baern"], absent=["street"], rel=[("Am Baern", "near"),
+                                                       ("bakery", "north")])),
+    ("Just off Am Baern, the street is a bit southwest of me",
+     dict(absent=["street"], rel=[("Am Baern", "southwest")])),
+    ("On Itzgrund, the road is right northeast of me, a house to the northwest",
+     dict(absent=["road"], rel=[("Itzgrund", "northeast"), ("house", "northwest")])),
+    ("I'm on George St, the road is busy", dict(absent=["road"])),
+    # ... but not where no street was named
+    ("Next to a car park on the west side of the street.", dict(objects=["street"])),
+    # 2. a road's number is its name, typed with a space or without
+    ("I'm on the B 85, a petrol station to the north",
+     dict(objects=["B 85"], absent=["B"], rel=[("B 85", "near"), ("petrol station", "north")])),
+    ("The KU 18 road is about 40 m northwest.",
+     dict(objects=["KU 18 road"], rel=[("KU 18 road", "northwest")],
+          dist={"KU 18 road": 40.0})),
+    ("standing on Hwy 2 near a cafe", dict(rel=[("Highway 2", "near"), ("cafe", "near")])),
+    ("the A 5 is east of me", dict(rel=[("A 5", "east")])),
+    ("I'm on the A5, a bank east of me", dict(rel=[("A5", "near"), ("bank", "east")])),
+    # ... and a count or a measure after a capital letter is none
+    ("A 5 min walk from the station", dict(objects=["station"], absent=["A 5"])),
+    ("I 5 m from a bank", dict(rel=[("bank", "near")], dist={"bank": 5.0})),
+    # 5. a main road said with its number is a main road
+    ("The CG-1 main road runs along it 30 m south-east",
+     dict(objects=["CG-1 main road"], absent=["road"], dist={"CG-1 main road": 30.0})),
+    ("I'm on the CG-1 main road, a bank to the north",
+     dict(rel=[("CG-1 main road", "near"), ("bank", "north")])),
+    # 3. a house number is no object
+    ("I'm outside No. 25 King St W, a bank to the north",
+     dict(objects=["King Street West"], absent=["No"],
+          rel=[("King Street West", "near"), ("bank", "north")])),
+    ("I'm at no 25 Queen St, cafe opp",
+     dict(absent=["no"], rel=[("Queen Street", "near"), ("cafe", "near")])),
+    ("outside #25 George St, a bus stop north",
+     dict(rel=[("George Street", "near"), ("bus stop", "north")])),
+    ("standing in front of number 12 Pitt St", dict(rel=[("Pitt Street", "near")])),
+    ("there's no 25 m gap here, a bank north", dict(rel=[("bank", "north")])),
+]
+
+
+@pytest.mark.parametrize(("text", "want"), LEFTOVERS)
+def test_leftovers(nlp, city_names, text, want):
+    check(parse_description(text, nlp, names=city_names).graph, **want)
+
+
+@pytest.mark.parametrize(("text", "edge", "not_edge"), [
+    # 4. "it" after "an object on a street" is the object
+    ("a bus stop on Pitt St; a 7-Eleven is next to it",
+     ("7-Eleven convenience store", "near", "bus stop"),
+     ("7-Eleven convenience store", "near", "Pitt Street")),
+    ("I'm at the bus stop on George St. It's next to a pharmacy.",
+     ("bus stop", "near", "pharmacy"), ("George Street", "near", "pharmacy")),
+    ("a cafe on the corner of George St and King St W, I'm right outside it",
+     ("observer", "near", "cafe"), ("observer", "near", "King Street West")),
+    # ... but "across it" is the street
+    ("I'm at a bakery on Kaiserstraße, a bank is across it",
+     ("bank", "near", "Kaiserstraße"), ("bank", "near", "bakery")),
+])
+def test_it_is_the_object_not_its_street(nlp, city_names, text, edge, not_edge):
+    g = parse_description(text, nlp, names=city_names).graph
+    assert _edge(g, *edge), g.edges
+    assert not _edge(g, *not_edge), g.edges
+
+
+TARGET_STYLE = [
+    # Karlsruhe: German corner words between two streets
+    ("Ecke Kaiserstraße/Waldstraße, a bakery to the north",
+     dict(objects=["Kaiserstraße", "Waldstraße"], absent=["Ecke Kaiserstraße"],
+          rel=[("Kaiserstraße", "near"), ("Waldstraße", "near"), ("bakery", "north")])),
+    ("Kaiserstr. Ecke Waldstr., a bakery behind me",
+     dict(rel=[("Kaiserstraße", "near"), ("Waldstraße", "near"), ("bakery", "near")])),
+    ("waiting at the tram stop at the Kreuzung Kaiserstraße und Waldstraße",
+     dict(absent=["Kaiserstraße und Waldstraße"],
+          rel=[("tram stop", "near"), ("Kaiserstraße", "near"), ("Waldstraße", "near")])),
+    ("Standing at the tram stop on Kaiserstraße, the Europaplatz is about 100 m to the west.",
+     dict(objects=["tram stop"], absent=["tram"], rel=[("tram stop", "near"),
+                                                       ("Europaplatz", "west")],
+          dist={"Europaplatz": 100.0})),
+    ("on kaiserstr, tram stop abt 20m w, bakery opp",
+     dict(rel=[("Kaiserstraße", "near"), ("tram stop", "west"), ("bakery", "near")],
+          dist={"tram stop": 20.0})),
+    # Toronto: a crossing with "&", the corner said after it
+    ("at Queen & Spadina, a bank north",
+     dict(absent=["Queen & Spadina"], rel=[("Queen", "near"), ("Spadina", "near"),
+                                           ("bank", "north")])),
+    ("at Queen & Spadina, NE corner", dict(absent=["NE corner", "Queen & Spadina"])),
+    ("im at queen and spadina ne cnr, bank across", dict(rel=[("bank", "near")])),
+    ("at King St W & Bay St, south-west corner, a bank behind me", dict(rel=[("bank", "near")])),
+    ("nw cnr king/bay, bank branch behind me", dict(rel=[("bank branch", "near")])),
+    ("2 blocks north of Union Station", dict(dist={"Union Station": 200.0})),
+    ("Outside Union Station on Front St, a streetcar stop right in front of me.",
+     dict(objects=["Union Station"], absent=["Outside Union Station"],
+          rel=[("Union Station", "near"), ("streetcar stop", "near")])),
+    ("Outside Intersport, it is just north of me",
+     dict(objects=["Intersport"], rel=[("Intersport", "north")])),
+    ("im on yonge st, theres a timmies 2 doors down",
+     dict(rel=[("Yonge Street", "near"), ("Tim Hortons cafe", "near")],
+          dist={"Tim Hortons cafe": 16.0})),
+    ("I'm on Yonge, just north of Dundas, a Tim Hortons next to me",
+     dict(rel=[("Yonge", "near"), ("Tim Hortons cafe", "near")])),
+    ("on the north side of Queen St, between Spadina and Bathurst",
+     dict(rel=[("Spadina", "near"), ("Bathurst", "near")])),
+    # Sydney: chains by their nicknames, "opp", a street said by its first word
+    ("standing outside Woolies on George",
+     dict(rel=[("Woolworths supermarket", "near"), ("George", "near")])),
+    ("outside the servo on Pitt, Maccas across the rd",
+     dict(rel=[("servo", "near"), ("Pitt", "near"), ("McDonald's fast food", "near")])),
+    ("I'm on the west side of George St, about 50 m south of Town Hall.",
+     dict(dist={"Town Hall": 50.0})),
+    ("on George St, b/w Market St and King St",
+     dict(rel=[("George Street", "near"), ("Market St", "near"), ("King St", "near")])),
+]
+
+
+@pytest.mark.parametrize(("text", "want"), TARGET_STYLE)
+def test_target_style_leftovers(nlp, city_names, text, want):
+    check(parse_description(text, nlp, names=city_names).graph, **want)
+
+
+@pytest.mark.parametrize(("text", "edges"), [
+    # the speaker placed from the streets of a corner, or from a ground named after
+    ("at Queen & Spadina, NE corner",
+     [("observer", "north", "Queen"), ("observer", "east", "Spadina")]),
+    ("im at queen and spadina ne cnr, bank across",
+     [("observer", "north", "queen"), ("observer", "east", "Spadina")]),
+    ("at King St W & Bay St, south-west corner, a bank behind me",
+     [("observer", "south", "King Street West"), ("observer", "west", "Bay Street")]),
+    ("nw cnr king/bay, bank branch behind me",
+     [("observer", "north", "king"), ("observer", "west", "bay")]),
+    ("2 blocks north of Union Station", [("observer", "north", "Union Station")]),
+    ("I'm on Yonge, just north of Dundas, a Tim Hortons next to me",
+     [("observer", "north", "Dundas")]),
+    ("on the north side of Queen St, between Spadina and Bathurst",
+     [("observer", "north", "Queen Street")]),
+    ("I'm on the west side of George St, about 50 m south of Town Hall.",
+     [("observer", "west", "George Street"), ("observer", "south", "Town Hall")]),
+])
+def test_the_speaker_placed_from_streets(nlp, city_names, text, edges):
+    g = parse_description(text, nlp, names=city_names).graph
+    for edge in edges:
+        assert _edge(g, *edge), (edge, g.labels, g.edges)
+
+
+def test_a_distance_before_another_ground_is_not_the_street_s(nlp, city_names):
+    g = parse_description("I'm on the west side of George St, about 50 m south of Town Hall.",
+                          nlp, names=city_names).graph
+    assert g.labels.index("George Street") not in g.distances
+    g = parse_description("In the blocks by Bay Street, about 30 m south of me, and a bank "
+                          "to the north.", nlp, names=city_names).graph
+    assert g.distances.get(g.labels.index("Bay Street")) == pytest.approx(30.0)

@@ -109,6 +109,9 @@ class CityGeometry:
         ``(E + 1,)`` each element's first segment; ``seg_start[-1] == S``.
     polygon
         ``(E,)`` whether the element is an area (point-in-polygon applies).
+    extent
+        ``(E,)`` metres, a point's half-width where it stands for an area (a hamlet's
+        ``place`` node, :mod:`gotpr.position.extents`); None: every point is a point.
     """
 
     lat0: float
@@ -120,6 +123,7 @@ class CityGeometry:
     seg_elem: np.ndarray
     seg_start: np.ndarray
     polygon: np.ndarray
+    extent: np.ndarray | None = None
     _sorted_keys: tuple | None = field(default=None, repr=False)
     #: Per segment, what every lattice pass reads (:class:`SegmentTable`), built once.
     table: SegmentTable = field(init=False, repr=False)

@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from gotpr.position.explain import Match, chosen_candidates, explain_chosen
+from gotpr.position.extents import point_extents
 from gotpr.position.geoms import CityGeometry, node_elements
 from gotpr.position.lattice import (
     LatticeParams,
@@ -155,10 +156,15 @@ class PositionModel:
             if word:
                 self._shown[e] = word
         self.centres = geo.to_plane(city.lat, city.lon)
+        tag_key = nodes["tag_key"].to_numpy(dtype=object)
+        tag_value = nodes["tag_value"].to_numpy(dtype=object)
+        # a hamlet's or a suburb's node is seen as the disc the place spans
+        extent = point_extents(geo.kind, elem, city.term_idx[rows, nodes["node_id"].to_numpy()],
+                               city.terms)
+        if extent.any():
+            geo.extent = extent
         #: The street lines' segments, for "across the street" and "at the corner".
-        self.streets = StreetSegments.of(geo, street_elements(
-            geo, nodes["tag_key"].to_numpy(dtype=object),
-            nodes["tag_value"].to_numpy(dtype=object), elem))
+        self.streets = StreetSegments.of(geo, street_elements(geo, tag_key, tag_value, elem))
 
     @classmethod
     def load(cls, city: CityGraphs, root: Path | None = None) -> PositionModel | None:

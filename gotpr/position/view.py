@@ -11,6 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from gotpr.position.extents import shrink
 from gotpr.position.geoms import CityGeometry
 from gotpr.position.grid import LatticeParams
 
@@ -112,6 +113,8 @@ def view(points: np.ndarray, geo: CityGeometry, elems: np.ndarray,
         dist[p_in, e_in] = 0.0
         east[p_in, e_in] = 0.0
         north[p_in, e_in] = 0.0
+    if geo.extent is not None:
+        shrink(dist, east, north, geo.extent[elems])
     return View(dist, east, north)
 
 

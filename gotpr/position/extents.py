@@ -56,8 +56,9 @@ def shrink(dist: np.ndarray, east: np.ndarray, north: np.ndarray,
         return
     d = dist[:, cols]
     seen = np.isfinite(d)
-    left = np.maximum(d - extent[cols][None, :], np.minimum(d, np.float32(INSIDE_M)))
-    scale = np.where(seen, left / np.maximum(d, 1e-6), 0.0).astype(np.float32)
+    at = np.where(seen, d, 0.0)  # an unseen candidate (at infinity) stays unseen
+    left = np.maximum(at - extent[cols][None, :], np.minimum(at, np.float32(INSIDE_M)))
+    scale = (left / np.maximum(at, 1e-6)).astype(np.float32)
     dist[:, cols] = np.where(seen, left, d)
     east[:, cols] *= scale
     north[:, cols] *= scale

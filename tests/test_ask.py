@@ -523,3 +523,28 @@ def test_the_kind_of_a_named_place_the_text_names_is_not_asked(locator):
     # another shop's name leaves the pharmacy to ask about
     assert "near|pharmacy" in _asked_until_done(q, cands, "The Hager shop is just south of me",
                                                 locator)
+
+
+def test_a_near_tie_of_two_places_is_asked_about_however_sure_the_confidence(questioner):
+    lats, lons = _spots()
+
+    def cands(first: float):
+        return [session.Candidate(cell_id=i, lat=a, lon=o, prob=p, radius_m=8.0)
+                for i, (a, o, p) in enumerate(zip(lats, lons, [first, 1 - first],
+                                                  strict=True))]
+
+    assert choose.near_tie([0.52, 0.40]) and choose.near_tie([0.3, 0.1, 0.6])
+    assert not choose.near_tie([0.8, 0.15, 0.05]) and not choose.near_tie([1.0])
+    assert not choose.near_tie(None) and not choose.near_tie([0.0, 0.0])
+    # sure by its confidence, yet the second place holds nearly the first one's mass
+    tied = session.ask_round("testcity", questioner, cands(0.52), confidence=0.9)
+    assert tied.questions and {s["cell_id"] for s in tied.questions[0].splits} in ({0}, {1})
+    # a clear first place at that confidence: nothing is asked, as before
+    assert not session.ask_round("testcity", questioner, cands(0.85), confidence=0.9).questions
+    # after an answer the posterior decides alone: a truthful yes for the first place
+    q = tied.questions[0]
+    yes = q.splits[0]["cell_id"] == 0
+    after = session.ask_round("testcity", questioner, cands(0.52), [(q.id, yes)],
+                              confidence=0.9)
+    assert after.order[0] == 0 and after.prob[0] > choose.ASK_AFTER_BELOW
+    assert not after.questions

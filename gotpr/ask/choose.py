@@ -20,8 +20,22 @@ ASK_BELOW = 0.8
 #: After an answer, ask again while the top candidate's share is below this (the shares
 #: after answers are not calibrated confidences).
 ASK_AFTER_BELOW = 0.8
+#: Ask even at a sure confidence when another place holds at least this share of the
+#: first one's own mass: the confidence is fitted over all answers, and two places of
+#: nearly equal mass tens of metres apart are the confident near misses it cannot see
+#: (the top answer 30-60 m off, the right place the second).
+TIE_SHARE = 0.75
 #: A question must be worth at least this many bits (jointly with those chosen before it).
 MIN_GAIN_BITS = 0.05
+
+
+def near_tie(masses: Sequence[float] | None) -> bool:
+    """Whether another candidate holds :data:`TIE_SHARE` of the first one's mass or more
+    (``masses``: the candidates' own masses, the first the answer shown on top)."""
+    if masses is None or len(masses) < 2:
+        return False
+    first = float(masses[0])
+    return first > 0 and float(np.max(np.asarray(masses[1:], float))) >= TIE_SHARE * first
 
 
 def likelihood_yes(p_yes: np.ndarray, error_rate: float = ERROR_RATE) -> np.ndarray:

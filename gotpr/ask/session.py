@@ -419,7 +419,11 @@ def ask_round(city: str, questioner: questions.Questioner, candidates: Sequence[
     now_lat = moved.lat if moved is not None else [c.lat for c in candidates]
     now_lon = moved.lon if moved is not None else [c.lon for c in candidates]
     below = max(ask_below, choose.ASK_AFTER_BELOW) if answered else ask_below
-    if len(post) > 1 and conf < below and max_questions > 0:
+    # before any answer, a near tie of the places' masses asks however sure the
+    # confidence (after answers the top posterior share decides alone)
+    tied = (not answered and confidence is not None
+             and choose.near_tie([c.prob for c in candidates]))
+    if len(post) > 1 and (conf < below or tied) and max_questions > 0:
         common = _common_words(questioner)
         said_keys = {key for key in pool.keys if repeats(key, stated, at, common)}
         # the kind of a named place the text names ("the Badearena swimming place":

@@ -17,7 +17,7 @@ import numpy as np
 
 from gotpr.ask import said
 from gotpr.ask import session as ask
-from gotpr.ask.choose import ASK_BELOW
+from gotpr.ask.choose import ASK_BELOW, near_tie
 from gotpr.cities import get_city
 from gotpr.errors import GotprError, NotBuiltError
 from gotpr.position.explain import Match
@@ -257,7 +257,8 @@ class Locator:
         ``masses`` the refined places' own masses (their ``prob`` may be pooled)."""
         confidence = results[0].confidence
         if not answers and (not ask_questions or (
-                confidence is not None and confidence >= ASK_BELOW)):
+                confidence is not None and confidence >= ASK_BELOW
+                and not near_tie(masses))):
             # nothing to re-rank and nothing to ask: the city's map need not load
             return results, []
         questioner = self.questioner()

@@ -22,9 +22,9 @@ ASK_BELOW = 0.8
 ASK_AFTER_BELOW = 0.8
 #: Ask even at a sure confidence when another place holds at least this share of the
 #: first one's own mass: the confidence is fitted over all answers, and two places of
-#: nearly equal mass tens of metres apart are the confident near misses it cannot see
+#: comparable mass tens of metres apart are the confident near misses it cannot see
 #: (the top answer 30-60 m off, the right place the second).
-TIE_SHARE = 0.75
+TIE_SHARE = 0.45
 #: A question must be worth at least this many bits (jointly with those chosen before it).
 MIN_GAIN_BITS = 0.05
 

@@ -4,8 +4,9 @@
 
 Every ``import`` counts, also those inside functions: a lazy import hides a cycle from
 the interpreter, not from the reader. Imports under ``if TYPE_CHECKING:`` (annotations
-only, never run) must point down or sideways like any other, but are left out of the
-cycle search: a method module may name the ``Retriever`` that calls it in an annotation.
+only, never run) count alike, in the cycle search too: an annotation that names a module
+above ties the two for the reader as much as a call does (where a lower module must
+name what calls it, it names a protocol below both instead).
 Only imports between the project's own packages (``gotpr``, ``assets``, ``pipelines``)
 are checked.
 
@@ -53,9 +54,10 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("gotpr.serve_limits",),  # request budgets and the head timeout, under the service
     ("gotpr.serve",),
     ("gotpr",),  # the package facade (gotpr/__init__.py)
-    # Dagster resources and IO managers: what assets are given, below the assets.
-    ("pipelines.resources", "pipelines.io_manager", "pipelines.checkpoint_io",
-     "pipelines.partitions", "pipelines.groups"),
+    # Dagster resources, IO managers, partitions and groups: what the asset stages are
+    # given, in assets/ below the stage modules (pipelines/ wires both, above).
+    ("assets.resources", "assets.io_manager", "assets.checkpoint_io",
+     "assets.partitions", "assets.groups"),
     ("assets",),
     ("pipelines",),
 )
@@ -197,7 +199,8 @@ def violations(root: Path = ROOT, packages: Iterable[str] = PACKAGES,
                 if (name, target) not in allowed:
                     problems.append(f"upward import: {name} -> {target}")
     # Cycles among the arrows that are not already reported (or allowed) as upward.
-    downward = {n: {t for t in ts if layer_of_(t) <= layer_of_(n)} for n, ts in graph.items()}
+    downward = {n: {t for t in graph[n] | annotations[n] if layer_of_(t) <= layer_of_(n)}
+                for n in graph}
     for component in _cycles(downward):
         members = set(component)
         edges = sorted((a, b) for a in component for b in downward[a] if b in members)

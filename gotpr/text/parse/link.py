@@ -46,6 +46,33 @@ def _clauses(doc, low: list[str]) -> list[tuple[int, int]]:
     return spans
 
 
+def _setting(doc, low: list[str], units: list[Unit], rels: list[Rel]
+             ) -> tuple[list[Unit], Rel | None]:
+    """The names a description opens with, alone before a comma and a place phrase of
+    their own ground ("Bahnhofplatz, right outside Bahnhof Krems", "Bay St & King St W,
+    by the bank tower"): where the speaker is, and the phrase that places the speaker
+    again; else no units and None. A phrase from the speaker ("Bus station, just south
+    of me") places the opening thing instead."""
+    lead: list[Unit] = []
+    for u in units:
+        if u.kind != "obj":
+            break
+        gap = low[lead[-1].end:u.start] if lead else low[:u.start]
+        if gap not in ([], ["the"]) and not (lead and gap in (["and"], ["&"], ["/"])):
+            break
+        lead.append(u)
+    if not lead or lead[-1].end >= len(low) or low[lead[-1].end] != ",":
+        return [], None
+    after = lead[-1].end + 1
+    rel = next((r for r in rels if r.start >= after), None)
+    if rel is None or rel.ground != "next" or not only_filler(doc, low, after, rel.start):
+        return [], None
+    ground_units = [u for u in units if u.start >= rel.end]
+    if not ground_units or ground_units[0].kind != "obj" or ground_units[0].start > rel.end + 1:
+        return [], None
+    return lead, rel
+
+
 def link_relations(doc, low: list[str], rels: list[Rel], units: list[Unit], b: Builder,
           distances: Sequence[tuple[int, int, float]] = ()) -> None:
     """Turn each relation phrase into edges between its figure and ground.
@@ -61,6 +88,9 @@ def link_relations(doc, low: list[str], rels: list[Rel], units: list[Unit], b: B
     from where the speaker stands, with or without "I".
     """
     obj_units = [u for u in units if u.kind == "obj"]
+    setting, setting_rel = _setting(doc, low, units, rels)
+    for u in setting:
+        b.edge(b.obs(), u.node, NEAR)
     head: Head | None = None  # a figureless phrase before a colon, for the list after it
     for c_start, c_end in _clauses(doc, low):
         c_rels = [r for r in rels if c_start <= r.start < c_end]
@@ -93,7 +123,10 @@ def link_relations(doc, low: list[str], rels: list[Rel], units: list[Unit], b: B
                 if cursor <= u.start and u.end <= rel.start and id(u) not in taken
             ]
             adjacent = prev_end >= 0 and only_filler(doc, low, prev_end, rel.start)
-            if before:
+            if rel is setting_rel:
+                # "Bahnhofplatz, right outside Bahnhof Krems": where the speaker stands
+                figure, fig_end = [Unit("obs", rel.start, rel.start, rel.start)], rel.end
+            elif before:
                 # "a church with a car park to its north": "its" is the church.
                 figure = group_backward(before, low, with_joins=rel.ground != "ref")
                 if listing is not None and rel.relation != NEAR:

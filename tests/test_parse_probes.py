@@ -757,3 +757,23 @@ def test_a_distance_before_another_ground_is_not_the_street_s(nlp, city_names):
     g = parse_description("In the blocks by Bay Street, about 30 m south of me, and a bank "
                           "to the north.", nlp, names=city_names).graph
     assert g.distances.get(g.labels.index("Bay Street")) == pytest.approx(30.0)
+
+
+@pytest.mark.parametrize(("text", "near", "edge"), [
+    # a description opening with bare names before a place phrase: where the speaker is
+    ("Bay St & King St W, by the bank tower, under the PATH sign",
+     ["Bay Street", "King Street West", "bank tower"], None),
+    ("Kaiserstraße, near the Europaplatz tram stop, bakery behind me",
+     ["Kaiserstraße", "Europaplatz tram stop", "bakery"], None),
+    ("Kaiserstraße, 20 m north of the church", ["Kaiserstraße"],
+     ("observer", "north", "church")),
+    # a phrase from the speaker places the opening thing
+    ("Bus station, just south of me.", [], ("bus station", "south", "observer")),
+])
+def test_an_opening_name_is_where_the_speaker_is(nlp, city_names, text, near, edge):
+    g = parse_description(text, nlp, names=city_names).graph
+    for lab in near:
+        assert _edge(g, "observer", "near", lab) or _edge(g, lab, "near", "observer"), \
+            (lab, g.labels, g.edges)
+    if edge is not None:
+        assert _edge(g, *edge), (edge, g.labels, g.edges)

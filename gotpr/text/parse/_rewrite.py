@@ -41,10 +41,6 @@ _PRE = (
     (re.compile(r"(?<=\s)@(?=\s)"), "at"),
     (re.compile(r"(?i)\bwhere\s+am\s+i\b\s*\?*\s*"), "Where am I? "),
     (re.compile(r"~\s*(?=\d)"), "about "),
-    # a sentence opened by a place word before a name: "Outside Union Station on Front
-    # St", "Opposite Town Hall": the capital is the sentence's, not the name's
-    (re.compile(r"(?:^|(?<=[.!?;]\s))(Outside|Opposite|Behind|Beside|Facing|Across|Past)"
-                r"(?=\s+(?:from\s+|of\s+)?[A-Z])"), lambda m: m.group(1).lower()),
     # "Kaiserstr. Ecke Waldstr.": the corner of the two
     (re.compile(r"\b([A-ZÄÖÜ][\wß.-]*)\s+[Ee]cke\s+(?=[A-ZÄÖÜ])"), r"corner of \1 and "),
     # "at Queen & Spadina, NE corner": that corner of the crossing

@@ -177,6 +177,7 @@ def _result_from_doc(doc, norm: Normalised | None = None) -> ParseResult:
         _kinds_are_nouns(doc, norm.kinds)
     refs_are_proper(doc)
     _nouns_are_no_verbs(doc)
+    _openers_are_prepositions(doc)
     result = _graph_of_doc(doc)
     result.text = doc.text
     return result
@@ -197,6 +198,20 @@ def _names_are_proper(doc, spans: list[tuple[int, int]]) -> None:
         if spans[k][0] <= tok.idx < spans[k][1] and not tok.is_punct and len(tok.text) > 1:
             tok.tag_ = "NNP"
             tok.pos_ = "PROPN"
+
+
+#: Place words that open a sentence before a name ("Outside Union Station on Front St").
+_OPENERS = {"outside", "opposite", "behind", "beside", "facing", "across", "past"}
+
+
+def _openers_are_prepositions(doc) -> None:
+    """A place word opening a sentence before a name is a preposition, not the name's
+    first word ("Outside Intersport, it is just north of me", "Opposite Town Hall"):
+    the capital is the sentence's."""
+    for tok in doc:
+        if tok.is_sent_start and tok.lower_ in _OPENERS and tok.pos_ == "PROPN" \
+                and tok.i + 1 < len(doc) and doc[tok.i + 1].text[:1].isupper():
+            tok.tag_, tok.pos_ = "IN", "ADP"
 
 
 def _nouns_are_no_verbs(doc) -> None:

@@ -52,11 +52,12 @@ def _setting(doc, low: list[str], units: list[Unit], rels: list[Rel]
     their own ground ("Bahnhofplatz, right outside Bahnhof Krems", "Bay St & King St W,
     by the bank tower"): where the speaker is, and the phrase that places the speaker
     again; else no units and None. A phrase from the speaker ("Bus station, just south
-    of me") places the opening thing instead."""
+    of me") places the opening thing instead, and an opening kind ("Small park, on a
+    footpath") is left to the phrase after it."""
     lead: list[Unit] = []
     for u in units:
-        if u.kind != "obj":
-            break
+        if u.kind != "obj" or u.label.islower():
+            break  # "Small park, on a footpath": a kind sets the scene, read as said
         gap = low[lead[-1].end:u.start] if lead else low[:u.start]
         if gap not in ([], ["the"]) and not (lead and gap in (["and"], ["&"], ["/"])):
             break

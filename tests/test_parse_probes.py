@@ -718,6 +718,15 @@ TARGET_STYLE = [
      dict(dist={"Town Hall": 50.0})),
     ("on George St, b/w Market St and King St",
      dict(rel=[("George Street", "near"), ("Market St", "near"), ("King St", "near")])),
+    # a compass letter typed after a street's name is its side, where the map has no such
+    # name as well as where it has one
+    ("on queen st w, a bank north",
+     dict(objects=["Queen Street W"], rel=[("Queen Street W", "near"), ("bank", "north")],
+          not_rel=[("Queen Street", "west")])),
+    ("on dundas st w near spadina",
+     dict(rel=[("Dundas Street West", "near"), ("Spadina", "near")])),
+    # ... but not after a common street word
+    ("the cafe is on the main st, w of me", dict(rel=[("cafe", "west")])),
 ]
 
 

@@ -255,6 +255,10 @@ def _expand(toks: list[Tok]) -> list[Tok]:
             word = "saint" if saint else "street"
         elif low == "c/" and lower:
             word = "street"  # "c/ sant salvador" where no such name is known
+        elif len(low) == 1 and low in COMPASS and lower and nxt in ("", ",", ";", ".") \
+                and prev_tok is not None and prev_tok.text[:1].isupper() \
+                and prev.rsplit(" ", 1)[-1].rstrip(".") in _STREET_TYPES:
+            word = t.text.upper()  # "on queen st w, ...": the street's side, as "Queen St W"
         elif low in COMPASS and (
                 lower and (_is_direction(low, prev_tok, nxt, nxt_tok) or _listed_direction(out))
                 or t.text.isupper() and (prev[:1].isdigit() or prev in UNITS)

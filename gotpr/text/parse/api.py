@@ -10,6 +10,7 @@ from gotpr import settings
 from gotpr.errors import TextInputError
 from gotpr.scene.graph import SceneGraph
 from gotpr.text.parse._away import place_away
+from gotpr.text.parse._refs import refs_are_proper
 from gotpr.text.parse.builder import Builder
 from gotpr.text.parse.clean import check_text, clean_text, looks_foreign
 from gotpr.text.parse.distances import distance_spans
@@ -174,6 +175,9 @@ def _result_from_doc(doc, norm: Normalised | None = None) -> ParseResult:
         _names_are_proper(doc, norm.names)
     if norm is not None and norm.kinds:
         _kinds_are_nouns(doc, norm.kinds)
+    refs_are_proper(doc)
+    _nouns_are_no_verbs(doc)
+    _openers_are_prepositions(doc)
     result = _graph_of_doc(doc)
     result.text = doc.text
     return result
@@ -194,6 +198,30 @@ def _names_are_proper(doc, spans: list[tuple[int, int]]) -> None:
         if spans[k][0] <= tok.idx < spans[k][1] and not tok.is_punct and len(tok.text) > 1:
             tok.tag_ = "NNP"
             tok.pos_ = "PROPN"
+
+
+#: Place words that open a sentence before a name ("Outside Union Station on Front St").
+_OPENERS = {"outside", "opposite", "behind", "beside", "facing", "across", "past"}
+
+
+def _openers_are_prepositions(doc) -> None:
+    """A place word opening a sentence before a name is a preposition, not the name's
+    first word ("Outside Intersport, it is just north of me", "Opposite Town Hall"):
+    the capital is the sentence's."""
+    for tok in doc:
+        if tok.is_sent_start and tok.lower_ in _OPENERS and tok.pos_ == "PROPN" \
+                and tok.i + 1 < len(doc) and doc[tok.i + 1].text[:1].isupper():
+            tok.tag_, tok.pos_ = "IN", "ADP"
+
+
+def _nouns_are_no_verbs(doc) -> None:
+    """A noun the parser took for an auxiliary ("Standing at the tram stop on ...":
+    "stop" tagged a noun but parsed as the verb's) is a noun after a noun; the phrases
+    then keep it (:func:`~gotpr.text.parse._phrases.glue`)."""
+    for tok in doc:
+        if tok.i and tok.tag_ in ("NN", "NNS") and tok.pos_ == "AUX" \
+                and tok.dep_ in ("aux", "auxpass") and doc[tok.i - 1].pos_ in ("NOUN", "PROPN"):
+            tok.pos_ = "NOUN"
 
 
 def _kinds_are_nouns(doc, spans: list[tuple[int, int]]) -> None:
@@ -218,10 +246,33 @@ _OTHER_KIND_HEADS = {("car", "park"), ("river", "bank"), ("bike", "lane"), ("cyc
 _ANOTHER_ONE = {"other", "next", "opposite", "far", "nearer", "farther", "further"}
 
 
-def _said_before(doc, u, b: Builder) -> int | None:
+#: Words a street's name may end in, whatever its language ("Kaiserstraße", "Mitterweg").
+_WAY_ENDS = ("street", "road", "avenue", "lane", "drive", "boulevard", "crescent", "way",
+             "straße", "strasse", "weg", "gasse", "allee", "ring", "damm", "ufer", "steig",
+             "katu", "tie", "kuja", "carrer", "avinguda", "calle", "rue")
+#: Words before a name that say it is a way the speaker is on ("on Am Baern").
+_ON_WAY = {"on", "along", "off", "down", "up", "onto"}
+
+
+def _way_node(doc, u, b: Builder, ways: list[int]) -> None:
+    """Record ``u``'s node as a street named before when it is one: its name ends in a
+    street word, or the speaker or a thing is said to be on it ("I'm on Am Baern")."""
+    if u.node is None or u.node == b.observer or b.labels[u.node].islower():
+        return
+    k = u.start - 1
+    if k >= 0 and doc[k].lower_ == "the":
+        k -= 1
+    last = b.labels[u.node].casefold().rsplit(" ", 1)[-1]
+    if last.endswith(_WAY_ENDS) or (k >= 0 and doc[k].lower_ in _ON_WAY):
+        ways.append(u.node)
+
+
+def _said_before(doc, u, b: Builder, ways: list[int] = ()) -> int | None:
     """The node an object said with "the" refers back to when its label is the last
     words of an earlier object's ("a bus stop ... the stop", "St. Mary's Church ... the
-    church"): the newest such, or None (a label said before is the same node anyway)."""
+    church"): the newest such, or None (a label said before is the same node anyway).
+    "the street" and "the road" with no such object are the street named last (``ways``:
+    "I'm on Am Baern, the street is quiet")."""
     if doc[u.start].lower_ not in ("the", "this", "that") or not u.label.islower():
         return None
     if any(t.lower_ in ORDINALS or t.lower_ in _ANOTHER_ONE or ORDINAL_RE.match(t.lower_)
@@ -238,6 +289,8 @@ def _said_before(doc, u, b: Builder) -> int | None:
         if len(earlier) > len(words) and earlier[-len(words):] == words \
                 and tuple(earlier[-len(words) - 1:][:2]) not in _OTHER_KIND_HEADS:
             return node
+    if key in ("street", "road") and ways:
+        return ways[-1]
     return None
 
 
@@ -257,6 +310,7 @@ def _graph_of_doc(doc) -> ParseResult:
     units = find_units(doc, low, consumed)
 
     b = Builder()
+    ways: list[int] = []  # the streets named so far, for "the street"
     # Nodes in order of first mention; the observer where first-person
     # phrasing first appears.
     obs_pos = next((t.i for t in doc if t.lower_ in FIRST_PERSON and t.pos_ == "PRON"), None)
@@ -264,8 +318,9 @@ def _graph_of_doc(doc) -> ParseResult:
         if obs_pos is not None and obs_pos < u.start:
             b.obs()
         if u.kind == "obj":
-            earlier = None if u.fresh else _said_before(doc, u, b)
+            earlier = None if u.fresh else _said_before(doc, u, b, ways)
             u.node = earlier if earlier is not None else b.node(u.label, fresh=u.fresh)
+            _way_node(doc, u, b, ways)
         elif u.kind == "obs":
             u.node = b.obs()
     if obs_pos is not None:

@@ -417,8 +417,15 @@ def test_a_street_name_the_map_lacks_counts_less_as_a_street(vecs):
     for text in ("Kaiserstraße", "Bay Street", "Wellesley St W"):
         got, alone = sim([text], terms)[0, street], plain([text], terms)[0, street]
         assert got == pytest.approx(Similarity.UNCONFIRMED_NAME_FACTOR * alone), text
-    for text in ("side street", "anothr st", "a street"):
+    for text in ("side street", "anothr st", "a street", "quite st", "residntial st",
+                 "main rd", "another road"):
         assert sim([text], terms)[0, street] == pytest.approx(plain([text], terms)[0, street])
+    # written in lowercase, a street named by a word no descriptor counts the same as
+    # the capitalised one ("kaiser st", "smith rd": hurried text)
+    for text, kind in (("kaiser st", "street"), ("smith rd", "street")):
+        col = terms.index(kind)
+        got, alone = sim([text], terms)[0, col], plain([text], terms)[0, col]
+        assert got == pytest.approx(Similarity.UNCONFIRMED_NAME_FACTOR * alone), text
 
 
 def test_a_kind_said_as_its_building_is_that_kind(vecs):
@@ -432,3 +439,51 @@ def test_a_kind_said_as_its_building_is_that_kind(vecs):
     assert river_police.argmax() == 1 and river_police[1] > river_police[3]
     assert river_police[4] < 0.7  # the river police is no river
     assert building.argmax() == 3  # a building alone is a building
+
+
+#: Names and kinds of the Liechtenstein, Helsinki and Krems dev maps (Vaduz's stream
+#: Giessen beside the streets named after it, the hospital beside the bus stop Spital).
+NAMED_KIND_NAMES = ["Giessen", "Giessenstrasse", "Giessenweg", "Landhaus am Giessen",
+                    "Kaisaniemi Park", "Kaisaniemi", "Scandic Kaisaniemi", "Krems", "Krems KH",
+                    "ÖRK Krems", "Liechtensteinisches Landesspital", "Spital",
+                    "Schloss Neudrossenfeld", "Schloßplatz", "Apotheke am Schlossberg"]
+NAMED_KIND_KINDS = ["stream", "street", "river", "park", "car park", "hospital", "bus stop",
+                    "castle", "church"]
+
+
+def _named_kind_similarity(vecs):
+    terms = NAMED_KIND_NAMES + NAMED_KIND_KINDS
+    is_name = [True] * len(NAMED_KIND_NAMES) + [False] * len(NAMED_KIND_KINDS)
+    return terms, _street_similarity(vecs, terms, is_name)
+
+
+def test_a_name_said_with_its_kind_is_that_name(vecs):
+    terms, sim = _named_kind_similarity(vecs)
+    col = {t: i for i, t in enumerate(terms)}
+    stream, park, river, car_park = sim(
+        ["giessen stream", "Kaisaniemi park", "Krems river", "car park"], terms)
+    # "stream" against "strasse" made the street the nearer name (0.92 to 0.88)
+    assert stream.argmax() == col["Giessen"] and stream[col["Giessen"]] == 1.0
+    assert stream[col["Giessenstrasse"]] < stream[col["Giessen"]]
+    assert stream[col["stream"]] > LEXICAL_GATE  # the kind still counts
+    assert park[col["Kaisaniemi Park"]] == 1.0  # a name holding the kind word
+    assert river[col["Krems"]] == 1.0
+    # a name word many names hold lifts none of those of other kinds
+    assert river[col["Krems KH"]] < LEXICAL_GATE and river[col["ÖRK Krems"]] < LEXICAL_GATE
+    assert car_park.argmax() == col["car park"]  # a kind of the city is no name and kind
+    plain = Similarity(vecs, terms)
+    assert plain(["giessen stream"], terms)[0].argmax() == col["Giessenstrasse"]
+
+
+def test_a_name_word_names_no_other_name_by_a_substring(vecs):
+    terms, sim = _named_kind_similarity(vecs)
+    col = {t: i for i, t in enumerate(terms)}
+    plain = Similarity(vecs, terms)
+    landesspital, schloss, spital = sim(["Landesspital", "Schloss", "Spital"], terms)
+    before = plain(["Landesspital", "Schloss"], terms)
+    assert before[0, col["Spital"]] > LEXICAL_GATE  # the bus stop inside the hospital's word
+    assert before[1, col["Schloßplatz"]] > LEXICAL_GATE  # the square holding the word
+    assert landesspital[col["Spital"]] < LEXICAL_GATE
+    assert schloss[col["Schloßplatz"]] < LEXICAL_GATE
+    assert spital[col["Spital"]] == 1.0  # the name itself still is itself
+    assert sim(["Giessen"], terms)[0, col["Giessen"]] == 1.0

@@ -37,6 +37,23 @@ from gotpr.labels.vectors import LabelVectors
 #: agrees: "river police" is police), besides as a building.
 HOUSING_TAIL = " building"
 
+#: Words that say what a street is like or which one, never its name ("side st", "quiet
+#: rd", "another street"); with the city's kind words they make a street said in lowercase
+#: a kind. A near-miss spelling of one ("anothr", "residntial") counts as it.
+STREET_DESCRIPTORS = frozenset({
+    "main", "side", "back", "quiet", "busy", "little", "small", "big", "bigger", "large",
+    "narrow", "wide", "long", "short", "steep", "another", "other", "next", "same", "first",
+    "second", "third", "last", "residential", "private", "dead", "end", "one", "way", "two",
+    "lane", "gravel", "dirt", "paved", "cobbled", "shopping", "pedestrian", "service", "old",
+    "new", "this", "that", "the", "a", "an", "my", "our", "parallel", "cross", "nearby",
+    "local", "tiny", "major", "minor", "access", "slip", "quite", "zone", "more", "some",
+})
+#: Shortest one-word label (characters) kept from naming other objects by a substring.
+MIN_WORD_CHARS = 5
+
+#: A descriptor's near-miss from this character ratio on.
+DESCRIPTOR_RATIO = 0.8
+
 #: Shortest core (characters) that names a street as the last words of its map name.
 SURNAME_CHARS = 4
 
@@ -125,6 +142,12 @@ class Similarity:
         self._map_kinds: frozenset[str] = frozenset()
         self._street_lex: dict[str, np.ndarray | None] = {}
         self._kind_cols: np.ndarray | None = None  # see streets_apart
+        self._name_cols = np.zeros(0, np.int64)
+        self._name_tokens: list[frozenset[str]] = []
+        self._whole_name_words: frozenset[str] = frozenset()
+        self._descriptors: frozenset[str] = frozenset()
+        self._named_kinds: dict[str, tuple[str, str] | None] = {}
+        self._in_word: dict[str, np.ndarray] = {}
         self._kind_words: frozenset[str] = frozenset()
         self._name_words: frozenset[str] = frozenset()
         self._street_kinds: dict[tuple[str, str], tuple[str | None, float] | None] = {}
@@ -357,6 +380,14 @@ class Similarity:
             return
         self._kind_cols = np.flatnonzero(~mask)
         self._kind_words = frozenset(self._map_norm[int(c)] for c in self._kind_cols)
+        self._name_cols = np.flatnonzero(mask)
+        self._name_tokens = [frozenset(self._map_norm[int(c)].split()) for c in self._name_cols]
+        self._whole_name_words = frozenset().union(*self._name_tokens) \
+            if self._name_tokens else frozenset()
+        self._descriptors = frozenset(w for k in self._kind_words for w in k.split()) \
+            | STREET_DESCRIPTORS
+        self._named_kinds = {}
+        self._in_word = {}
         words: set[str] = set()
         for c in np.flatnonzero(mask):
             for w in self._map_norm[int(c)].split():
@@ -386,12 +417,55 @@ class Similarity:
         elif any(w in self._name_words for w in parts[0].split()) and (
                 own is not None or norm in self._name_words or parts[0] in self._name_words):
             kind = (type_word(norm), self.OTHER_NAME_FACTOR)  # one word: "judengasse"
-        elif written_as_name(label):
+        elif written_as_name(label) or self._name_like(parts[0]):
             kind = (None, self.UNCONFIRMED_NAME_FACTOR)  # its own kind credit, less
         if len(self._street_kinds) > self.LEX_CACHE:
             self._street_kinds.clear()
         self._street_kinds[key] = kind
         return kind
+
+    def _name_like(self, core_words: str) -> bool:
+        """Whether a street's core said in lowercase is a name ("kaiser" of "kaiser st",
+        "smith" of "smith rd"): letters only, and no word of it a descriptor of a street
+        or a kind word of the city, nor a near-miss of one ("anothr", "residntial")."""
+        from rapidfuzz import fuzz, process
+
+        words = core_words.split()
+        if not words or not all(w.isalpha() for w in words):
+            return False
+        for w in words:
+            if w in self._descriptors or process.extractOne(
+                    w, self._descriptors, scorer=fuzz.ratio,
+                    score_cutoff=100 * DESCRIPTOR_RATIO) is not None:
+                return False
+        return True
+
+    def _named_kind(self, norm: str) -> tuple[str, str] | None:
+        """``(name, kind)`` of a text label that says a name and a kind of the city after
+        it ("giessen stream", "espa park", "parquing del fener car park"), or None. The
+        name holds a word that is no English word and no kind word (so "old church",
+        "little stream" are kinds); a type word of a street is left to the street
+        rules."""
+        if norm in self._named_kinds:
+            return self._named_kinds[norm]
+        out = None
+        words = norm.split()
+        if norm not in self._kind_words:
+            for n in (2, 1):
+                if len(words) <= n:
+                    continue
+                kind, name = " ".join(words[-n:]), " ".join(words[:-n])
+                if kind not in self._kind_words or kind in TYPE_WORDS:
+                    continue
+                if name not in self._kind_words and any(
+                        w.isalpha() and w not in self._english and w not in self._descriptors
+                        for w in name.split()):
+                    out = (name, kind)
+                break
+        if len(self._named_kinds) > self.LEX_CACHE:
+            self._named_kinds.clear()
+        self._named_kinds[norm] = out
+        return out
 
     def names_by_name(self, is_name) -> None:
         """Match the map labels flagged in ``is_name`` (a bool per map label: object names
@@ -428,6 +502,64 @@ class Similarity:
         self.lexicon = lexicon if fits else None
         return fits
 
+    def _lexical(self, text_norm: list[str]) -> np.ndarray:
+        """The lexical rows of ``text_norm`` against the city's own labels (copies)."""
+        # Against the city's own terms: people reuse words ("bus stop", "street"), so
+        # each normalised text label's lexical row is computed once per session.
+        missing = [t for t in dict.fromkeys(text_norm) if t not in self._lex_rows]
+        if missing:
+            if len(self._lex_rows) + len(missing) > self.LEX_CACHE:
+                self._lex_rows.clear()
+            if self.lexicon is not None:
+                known = {t: self.lexicon.row(t) for t in missing}
+                self._lex_rows.update((t, row) for t, row in known.items() if row is not None)
+                missing = [t for t in missing if known[t] is None]
+            if missing:
+                fresh = lexical_similarity_normalized(missing, self._map_norm)
+                self._lex_rows.update(zip(missing, fresh, strict=True))
+        return np.stack([self._lex_rows[t] for t in text_norm]) if text_norm else \
+            np.zeros((0, len(self._map_norm)), np.float32)
+
+    def _names_in_kind(self, lexical: np.ndarray, i: int, norm: str) -> None:
+        """Spell the map's names against the name a text label says, not its whole words
+        (row ``i`` of ``lexical``, in place).
+
+        "giessen stream" names the stream Giessen: the kind word it adds is no letter of
+        the name, and spelt whole it is nearer the street Giessenstrasse ("stream" /
+        "strasse"). A name spelt as the said name (from ``CORE_SIMILARITY`` on) takes
+        that score; another name without the kind's word scores no higher than against
+        the said name (a word of many names, "Krems" of "Krems river", lifts none of
+        them); one holding the kind's word ("Kaisaniemi Park") keeps the whole label's.
+
+        A one-word label that is a whole word of a map name ("Landesspital", "Schloss")
+        names no other object by a substring: not the shorter "Spital" inside it, nor
+        the longer compound "Schloßplatz" holding it."""
+        cols = self._name_cols
+        named = self._named_kind(norm)
+        if named is not None:
+            name, kind = named
+            inner = self._lexical([name])[0][cols]
+            head = kind.split()[-1]
+            has = np.fromiter((head in toks for toks in self._name_tokens), bool, len(cols))
+            row = lexical[i, cols]
+            lexical[i, cols] = np.where(has, row, np.where(
+                inner >= CORE_SIMILARITY, np.maximum(row, inner), np.minimum(row, inner)))
+        elif " " not in norm and len(norm) >= MIN_WORD_CHARS and norm in self._whole_name_words:
+            inside = self._in_word.get(norm)
+            if inside is None:
+                inside = np.asarray([
+                    j for j, c in enumerate(cols)
+                    if norm not in self._name_tokens[j] and (
+                        norm in self._map_norm[int(c)]
+                        or self._map_norm[int(c)].replace(" ", "") in norm)], np.int64)
+                if len(self._in_word) > self.LEX_CACHE:
+                    self._in_word.clear()
+                self._in_word[norm] = inside
+            if len(inside):
+                sub = cols[inside]
+                lexical[i, sub] = lexical_similarity_normalized(
+                    [norm], [self._map_norm[int(c)] for c in sub], partial=False)[0]
+
     def __call__(self, text_labels, map_labels) -> np.ndarray:
         text_norm = [normalize_label(s) for s in text_labels]
         own = self._map_labels is not None and (
@@ -446,25 +578,13 @@ class Similarity:
         if self._semantic_mask is not None:
             semantic *= self._semantic_mask
         right_norm = self._map_norm
-        # Against the city's own terms: people reuse words ("bus stop", "street"), so
-        # each normalised text label's lexical row is computed once per session.
-        missing = [t for t in dict.fromkeys(text_norm) if t not in self._lex_rows]
-        if missing:
-            if len(self._lex_rows) + len(missing) > self.LEX_CACHE:
-                self._lex_rows.clear()
-            if self.lexicon is not None:
-                known = {t: self.lexicon.row(t) for t in missing}
-                self._lex_rows.update((t, row) for t, row in known.items() if row is not None)
-                missing = [t for t in missing if known[t] is None]
-            if missing:
-                fresh = lexical_similarity_normalized(missing, right_norm)
-                self._lex_rows.update(zip(missing, fresh, strict=True))
-        lexical = np.stack([self._lex_rows[t] for t in text_norm]) if text_norm else \
-            np.zeros((0, len(right_norm)), np.float32)
+        lexical = self._lexical(text_norm)
         for i, t in enumerate(text_norm):
             cols = self._apart.get(t)
             if cols is not None:
                 lexical[i, cols] = 0.0
+            if len(self._name_cols):
+                self._names_in_kind(lexical, i, t)
             street = self._street_lexical(t) if len(self._street_cols) else None
             if street is not None:
                 lexical[i, self._street_cols] = street

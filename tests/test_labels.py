@@ -445,10 +445,10 @@ def test_a_kind_said_as_its_building_is_that_kind(vecs):
 #: Giessen beside the streets named after it, the hospital beside the bus stop Spital).
 NAMED_KIND_NAMES = ["Giessen", "Giessenstrasse", "Giessenweg", "Landhaus am Giessen",
                     "Kaisaniemi Park", "Kaisaniemi", "Scandic Kaisaniemi", "Krems", "Krems KH",
-                    "ÖRK Krems", "Liechtensteinisches Landesspital", "Spital",
+                    "ÖRK Krems", "Bahnhof Krems", "Liechtensteinisches Landesspital", "Spital",
                     "Schloss Neudrossenfeld", "Schloßplatz", "Apotheke am Schlossberg"]
 NAMED_KIND_KINDS = ["stream", "street", "river", "park", "car park", "hospital", "bus stop",
-                    "castle", "church"]
+                    "castle", "church", "station"]
 
 
 def _named_kind_similarity(vecs):
@@ -460,15 +460,18 @@ def _named_kind_similarity(vecs):
 def test_a_name_said_with_its_kind_is_that_name(vecs):
     terms, sim = _named_kind_similarity(vecs)
     col = {t: i for i, t in enumerate(terms)}
-    stream, park, river, car_park = sim(
-        ["giessen stream", "Kaisaniemi park", "Krems river", "car park"], terms)
+    stream, park, river, car_park, station = sim(
+        ["giessen stream", "Kaisaniemi park", "Krems river", "car park", "krems station"],
+        terms)
     # "stream" against "strasse" made the street the nearer name (0.92 to 0.88)
     assert stream.argmax() == col["Giessen"] and stream[col["Giessen"]] == 1.0
     assert stream[col["Giessenstrasse"]] < stream[col["Giessen"]]
     assert stream[col["stream"]] > LEXICAL_GATE  # the kind still counts
     assert park[col["Kaisaniemi Park"]] == 1.0  # a name holding the kind word
-    assert river[col["Krems"]] == 1.0
-    # a name word many names hold lifts none of those of other kinds
+    # the town's name, a word of many names, is no name said with its kind: "krems
+    # station" is a station, and none of the names holding "krems" is lifted
+    assert station.argmax() == col["station"] and station[col["Krems"]] < 1.0
+    assert river[col["Krems"]] < 1.0
     assert river[col["Krems KH"]] < LEXICAL_GATE and river[col["ÖRK Krems"]] < LEXICAL_GATE
     assert car_park.argmax() == col["car park"]  # a kind of the city is no name and kind
     plain = Similarity(vecs, terms)

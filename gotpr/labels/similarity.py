@@ -51,6 +51,9 @@ STREET_DESCRIPTORS = frozenset({
 #: Shortest one-word label (characters) kept from naming other objects by a substring.
 MIN_WORD_CHARS = 5
 
+#: Most names holding a said name's words for "X kind" to be spelt as X.
+COMMON_NAME_NAMES = 3
+
 #: A descriptor's near-miss from this character ratio on.
 DESCRIPTOR_RATIO = 0.8
 
@@ -444,8 +447,9 @@ class Similarity:
         """``(name, kind)`` of a text label that says a name and a kind of the city after
         it ("giessen stream", "espa park", "parquing del fener car park"), or None. The
         name holds a word that is no English word and no kind word (so "old church",
-        "little stream" are kinds); a type word of a street is left to the street
-        rules."""
+        "little stream" are kinds) and is held by few names (the town's "krems" of
+        "krems station" is a word of dozens); a type word of a street is left to the
+        street rules."""
         if norm in self._named_kinds:
             return self._named_kinds[norm]
         out = None
@@ -457,9 +461,11 @@ class Similarity:
                 kind, name = " ".join(words[-n:]), " ".join(words[:-n])
                 if kind not in self._kind_words or kind in TYPE_WORDS:
                     continue
+                words_of = frozenset(name.split())
                 if name not in self._kind_words and any(
                         w.isalpha() and w not in self._english and w not in self._descriptors
-                        for w in name.split()):
+                        for w in words_of) and sum(
+                        words_of <= toks for toks in self._name_tokens) <= COMMON_NAME_NAMES:
                     out = (name, kind)
                 break
         if len(self._named_kinds) > self.LEX_CACHE:

@@ -537,9 +537,9 @@ class Similarity:
         the said name (a word of many names, "Krems" of "Krems river", lifts none of
         them); one holding the kind's word ("Kaisaniemi Park") keeps the whole label's.
 
-        A one-word label that is a whole word of a map name ("Landesspital", "Schloss")
-        names no other object by a substring: not the shorter "Spital" inside it, nor
-        the longer compound "Schloßplatz" holding it."""
+        A one-word label that is a whole word of a map name ("Landesspital" of
+        Liechtensteinisches Landesspital) names no shorter name inside it by a substring
+        (the bus stop "Spital")."""
         cols = self._name_cols
         named = self._named_kind(norm)
         if named is not None:
@@ -554,10 +554,8 @@ class Similarity:
             inside = self._in_word.get(norm)
             if inside is None:
                 inside = np.asarray([
-                    j for j, c in enumerate(cols)
-                    if norm not in self._name_tokens[j] and (
-                        norm in self._map_norm[int(c)]
-                        or self._map_norm[int(c)].replace(" ", "") in norm)], np.int64)
+                    j for j, c in enumerate(cols) if norm not in self._name_tokens[j]
+                    and self._map_norm[int(c)].replace(" ", "") in norm], np.int64)
                 if len(self._in_word) > self.LEX_CACHE:
                     self._in_word.clear()
                 self._in_word[norm] = inside

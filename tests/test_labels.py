@@ -464,7 +464,7 @@ def test_a_name_said_with_its_kind_is_that_name(vecs):
         ["giessen stream", "Kaisaniemi park", "Krems river", "car park", "krems station"],
         terms)
     # "stream" against "strasse" made the street the nearer name (0.92 to 0.88)
-    assert stream.argmax() == col["Giessen"] and stream[col["Giessen"]] == 1.0
+    assert stream.argmax() == col["Giessen"]
     assert stream[col["Giessenstrasse"]] < stream[col["Giessen"]]
     assert stream[col["stream"]] > LEXICAL_GATE  # the kind still counts
     assert park[col["Kaisaniemi Park"]] == 1.0  # a name holding the kind word

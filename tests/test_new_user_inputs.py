@@ -283,3 +283,29 @@ def test_a_map_object_is_named_in_everyday_words(key, value, word):
     from gotpr.position.wording import plain_word
 
     assert plain_word(key, value) == word
+
+
+def test_a_name_said_with_its_kind_credits_the_object_of_that_name(krems):
+    # "giessen stream" took the street Giessenstrasse over the stream Giessen: the kind
+    # word said after a name was spelt as part of it. Every one-word name of a non-street
+    # object in the fixture, said with one of the object's kinds, is credited there most.
+    from gotpr.retrieval.vocabulary import english_words
+
+    city = krems.retriever.city
+    terms, is_name = list(city.terms), np.asarray(city.term_is_name, bool)
+    kinds = {t for t, n in zip(terms, is_name, strict=True) if not n}
+    english = english_words()
+    combos = city.term_combos()[0]
+    checked = 0
+    for combo in range(len(combos)):
+        held = [terms[t] for t in combos[combo] if t >= 0]
+        names = [t for t in held if t not in kinds and " " not in t and t.isalpha()
+                 and t.casefold() not in english and not t.endswith(("straße", "gasse"))]
+        own_kinds = [t for t in held if t in kinds and " " not in t and t != "building"]
+        if len(names) != 1 or not own_kinds:
+            continue
+        text = f"I'm by the {names[0]} {own_kinds[0]}"
+        credit = _credit(krems, text)
+        assert credit[combo] == pytest.approx(credit.max()), text
+        checked += 1
+    assert checked >= 3

@@ -532,10 +532,12 @@ class Similarity:
 
         "giessen stream" names the stream Giessen: the kind word it adds is no letter of
         the name, and spelt whole it is nearer the street Giessenstrasse ("stream" /
-        "strasse"). A name spelt as the said name (from ``CORE_SIMILARITY`` on) takes
-        that score; another name without the kind's word scores no higher than against
-        the said name (a word of many names, "Krems" of "Krems river", lifts none of
-        them); one holding the kind's word ("Kaisaniemi Park") keeps the whole label's.
+        "strasse"). A name without the kind's word scores no higher than against the said
+        name, and where the said name is a map name, no higher than that name's score
+        times its own spelling against the said name (Giessenstrasse, spelt 0.88 like
+        "giessen", is not as likely as Giessen); one holding the kind's word
+        ("Kaisaniemi Park") keeps the whole label's score. The said name's own score
+        is not lifted to its bare spelling's (tried, see docs/results.md).
 
         A one-word label that is a whole word of a map name ("Landesspital" of
         Liechtensteinisches Landesspital) names no shorter name inside it by a substring
@@ -548,8 +550,11 @@ class Similarity:
             head = kind.split()[-1]
             has = np.fromiter((head in toks for toks in self._name_tokens), bool, len(cols))
             row = lexical[i, cols]
-            lexical[i, cols] = np.where(has, row, np.where(
-                inner >= CORE_SIMILARITY, np.maximum(row, inner), np.minimum(row, inner)))
+            other = np.minimum(row, inner)
+            exact = inner >= 1.0
+            if exact.any():  # the said name is on the map: another is at most as likely
+                other = np.where(exact, row, np.minimum(other, inner * row[exact].max()))
+            lexical[i, cols] = np.where(has, row, other)
         elif " " not in norm and len(norm) >= MIN_WORD_CHARS and norm in self._whole_name_words:
             inside = self._in_word.get(norm)
             if inside is None:

@@ -482,9 +482,11 @@ def test_a_name_word_names_no_other_name_by_a_substring(vecs):
     terms, sim = _named_kind_similarity(vecs)
     col = {t: i for i, t in enumerate(terms)}
     plain = Similarity(vecs, terms)
-    landesspital, spital = sim(["Landesspital", "Spital"], terms)
-    before = plain(["Landesspital"], terms)[0]
-    assert before[col["Spital"]] > LEXICAL_GATE  # the bus stop inside the hospital's word
+    landesspital, spital, hospital = sim(["Landesspital", "Spital", "hospital"], terms)
+    before = plain(["Landesspital", "hospital"], terms)
+    assert before[0, col["Spital"]] > LEXICAL_GATE  # the bus stop inside the hospital's word
+    assert before[1, col["Spital"]] > 0.9  # and inside the kind word
     assert landesspital[col["Spital"]] < LEXICAL_GATE
+    assert hospital[col["Spital"]] < 0.9 and hospital.argmax() == col["hospital"]
     assert spital[col["Spital"]] == 1.0  # the name itself still is itself
     assert sim(["Giessen"], terms)[0, col["Giessen"]] == 1.0

@@ -540,8 +540,8 @@ class Similarity:
         is not lifted to its bare spelling's (tried, see docs/results.md).
 
         A one-word label that is a whole word of a map name ("Landesspital" of
-        Liechtensteinisches Landesspital) names no shorter name inside it by a substring
-        (the bus stop "Spital")."""
+        Liechtensteinisches Landesspital) or a kind of the city ("hospital") names no
+        shorter name inside it by a substring (the bus stop "Spital")."""
         cols = self._name_cols
         named = self._named_kind(norm)
         if named is not None:
@@ -555,7 +555,8 @@ class Similarity:
             if exact.any():  # the said name is on the map: another is at most as likely
                 other = np.where(exact, row, np.minimum(other, inner * row[exact].max()))
             lexical[i, cols] = np.where(has, row, other)
-        elif " " not in norm and len(norm) >= MIN_WORD_CHARS and norm in self._whole_name_words:
+        elif " " not in norm and len(norm) >= MIN_WORD_CHARS and (
+                norm in self._whole_name_words or norm in self._kind_words):
             inside = self._in_word.get(norm)
             if inside is None:
                 inside = np.asarray([

@@ -9,24 +9,11 @@ no accents, "ß" as "ss").
 
 from __future__ import annotations
 
-from gotpr.labels.streetnames import compound_type, street_parts
+from gotpr.labels.streetnames import TYPE_WORDS, compound_type, street_parts
 
-#: A word of a name that is this kind word names the kind. German, Finnish and Swedish
-#: put the kind last in one word ("Stadtkirche", "Rautatieasema", "Domkyrka"): those in
-#: :data:`COMPOUND_WORDS` count at a word's end too.
-WHOLE_WORDS = {
-    # German
-    "kirche": "church", "kapelle": "chapel", "dom": "cathedral", "munster": "cathedral",
-    "bahnhof": "station", "hbf": "station", "schwimmbad": "swimming pool",
-    "hallenbad": "swimming pool", "freibad": "swimming pool", "strandbad": "swimming pool",
-    "schloss": "castle", "burg": "castle", "rathaus": "town hall", "krankenhaus": "hospital",
-    "klinikum": "hospital", "spital": "hospital", "schule": "school", "gymnasium": "school",
-    "friedhof": "cemetery", "bibliothek": "library", "bucherei": "library",
-    "feuerwehr": "fire station", "polizei": "police", "apotheke": "pharmacy",
-    "brucke": "bridge", "turm": "tower", "brunnen": "fountain", "fluss": "river",
-    "teich": "pond", "weiher": "pond", "stadion": "stadium", "kloster": "monastery",
-    "kino": "cinema", "garten": "garden", "markthalle": "market",
-    # Catalan, Spanish, French
+#: Kind words of languages that put the kind first ("Riu Gran Valira", "Iglesia de Sant
+#: Pere"): the first one in a name decides.
+HEAD_FIRST = {
     "esglesia": "church", "iglesia": "church", "eglise": "church", "capella": "chapel",
     "capilla": "chapel", "chapelle": "chapel", "catedral": "cathedral",
     "cathedrale": "cathedral", "riu": "river", "rio": "river", "riviere": "river",
@@ -38,7 +25,23 @@ WHOLE_WORDS = {
     "puente": "bridge", "museu": "museum", "musee": "museum", "cementiri": "cemetery",
     "cementerio": "cemetery", "cimetiere": "cemetery", "mercat": "market",
     "mercado": "market", "parc": "park", "parque": "park", "llac": "lake", "lago": "lake",
-    "estany": "lake",
+    "estany": "lake", "aparcament": "car park", "aparcamiento": "car park",
+}
+
+#: Kind words of languages that put the kind last (German, Finnish, Swedish: "Schloss
+#: Apotheke" is a pharmacy): the last one in a name decides.
+HEAD_LAST = {
+    # German
+    "kirche": "church", "kapelle": "chapel", "dom": "cathedral", "munster": "cathedral",
+    "bahnhof": "station", "hbf": "station", "schwimmbad": "swimming pool",
+    "hallenbad": "swimming pool", "freibad": "swimming pool", "strandbad": "swimming pool",
+    "schloss": "castle", "burg": "castle", "rathaus": "town hall", "krankenhaus": "hospital",
+    "klinikum": "hospital", "schule": "school", "gymnasium": "school",
+    "friedhof": "cemetery", "bibliothek": "library", "bucherei": "library",
+    "feuerwehr": "fire station", "polizei": "police", "apotheke": "pharmacy",
+    "brucke": "bridge", "turm": "tower", "brunnen": "fountain", "fluss": "river",
+    "teich": "pond", "weiher": "pond", "stadion": "stadium", "kloster": "monastery",
+    "kino": "cinema", "markthalle": "market", "parkplatz": "car park",
     # Finnish
     "kirkko": "church", "kappeli": "chapel", "asema": "station",
     "rautatieasema": "station", "metroasema": "station", "paloasema": "fire station",
@@ -53,36 +56,68 @@ WHOLE_WORDS = {
     "badhus": "swimming pool",
 }
 
-#: Kind words also read at the end of a longer word; short or ambiguous ones ("dom",
-#: "burg" of town names, "linna" and "joki" are kept: Finnish names end so) are not.
+#: "Spital" is left out: hospitals are tagged so, and a stop called "Spital" is none.
+#: Kind words also read at the end of a longer word ("Stadtkirche", "Rautatieasema"). Short
+#: or loose ones are not: "burg" ends town names, Finnish "-asema", "-linna", "-koulu",
+#: "-joki", "-jarvi" end shop, company, driving school and family names.
 COMPOUND_WORDS = frozenset({
     "kirche", "kapelle", "bahnhof", "schwimmbad", "hallenbad", "freibad", "strandbad",
-    "schloss", "rathaus", "krankenhaus", "klinikum", "spital", "schule", "friedhof",
+    "schloss", "rathaus", "krankenhaus", "klinikum", "schule", "friedhof",
     "bibliothek", "bucherei", "brucke", "turm", "brunnen", "teich", "weiher", "stadion",
-    "kloster", "kirkko", "kappeli", "asema", "uimahalli", "linna", "kirjasto", "koulu",
-    "sairaala", "puisto", "joki", "jarvi", "silta", "museo", "kyrka", "kyrkan",
-    "bibliotek", "skola", "sjukhus", "simhall",
+    "kloster", "kirkko", "rautatieasema", "metroasema", "paloasema", "uimahalli",
+    "kirjasto", "sairaala", "puisto", "museo", "kyrka", "kyrkan", "bibliotek", "sjukhus",
 })
+
+#: A name beginning so is a German place or address after the kind ("Am alten Bahnhof",
+#: "Zur Schule"), none of it.
+PLACE_PREPOSITIONS = frozenset({"am", "an", "zum", "zur", "beim", "bei", "im", "auf",
+                                "hinter", "vor", "unter", "uber"})
+
+#: Words that make a name a way or ground named after the kind ("Schloss-Stieg",
+#: "Gymnasium Sportplatz").
+NOT_KIND_WORDS = frozenset({"stieg", "steig", "pfad", "sportplatz", "weg", "trail"})
 
 #: Fewest letters before a compound's kind word ("Stadt" of "Stadtkirche").
 MIN_STEM = 3
 
+#: Shortest word of the city's English kinds that makes a name say its kind in English.
+MIN_KIND_WORD = 4
 
-def name_kind(norm: str) -> str | None:
+
+def _last_kind(word: str) -> str | None:
+    kind = HEAD_LAST.get(word)
+    if kind is not None:
+        return kind
+    for n in range(len(word) - MIN_STEM, 2, -1):  # the longest kind word at its end
+        if word[-n:] in COMPOUND_WORDS:
+            return HEAD_LAST[word[-n:]]
+    return None
+
+
+def name_kind(norm: str, kind_words: frozenset[str] = frozenset()) -> str | None:
     """The English kind a normalised name says by a kind word inside it, or None.
 
     A street name says none ("Kirchgasse", "Bahnhofstrasse", "Schlossplatz": it is
-    named after the kind, it is none). The first word that says a kind decides,
-    longest compound word first ("Rautatieasema" is a station, "Paloasema" a fire
-    station)."""
+    named after the kind), nor a German place after it ("Am alten Bahnhof",
+    :data:`PLACE_PREPOSITIONS`), nor a way or ground (:data:`NOT_KIND_WORDS`), nor a name that holds a word of ``kind_words`` (the city's
+    English kinds' words of :data:`MIN_KIND_WORD` letters or more, no street type word
+    and no kind word of these tables: "Wildschloss Trail", "Kaisaniemenpuisto city bike
+    station" say their kind in English already). A
+    head-first kind word ("Riu", "Iglesia") decides before a head-last one, the first
+    of them; else the last head-last one ("Schloss Apotheke" is a pharmacy)."""
     if street_parts(norm) is not None or compound_type(norm) is not None:
         return None
-    for word in norm.split():
-        kind = WHOLE_WORDS.get(word)
+    words = norm.split()
+    if not words or words[0] in PLACE_PREPOSITIONS or NOT_KIND_WORDS.intersection(words):
+        return None
+    if any(len(w) >= MIN_KIND_WORD and w in kind_words and w not in TYPE_WORDS
+           and w not in HEAD_FIRST and _last_kind(w) is None for w in words):
+        return None  # the "street" of "St. Veit" is a saint's
+    for word in words:
+        if word in HEAD_FIRST:
+            return HEAD_FIRST[word]
+    for word in reversed(words):
+        kind = _last_kind(word)
         if kind is not None:
             return kind
-        for n in range(len(word) - MIN_STEM, 2, -1):
-            tail = word[-n:]
-            if tail in COMPOUND_WORDS:
-                return WHOLE_WORDS[tail]
     return None

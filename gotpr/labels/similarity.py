@@ -493,8 +493,10 @@ class Similarity:
         kinds: dict[str, int] = {}
         cols, of = [], []
         if self.NAME_KIND_FACTOR > 0:
+            english = frozenset(w for c in np.flatnonzero(~mask)
+                                for w in self._map_norm[int(c)].split())
             for c in np.flatnonzero(mask):
-                kind = name_kind(self._map_norm[int(c)])
+                kind = name_kind(self._map_norm[int(c)], english)
                 if kind is not None:
                     cols.append(int(c))
                     of.append(kinds.setdefault(kind, len(kinds)))

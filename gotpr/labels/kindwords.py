@@ -99,12 +99,13 @@ def name_kind(norm: str, kind_words: frozenset[str] = frozenset()) -> str | None
 
     A street name says none ("Kirchgasse", "Bahnhofstrasse", "Schlossplatz": it is
     named after the kind), nor a German place after it ("Am alten Bahnhof",
-    :data:`PLACE_PREPOSITIONS`), nor a way or ground (:data:`NOT_KIND_WORDS`), nor a name that holds a word of ``kind_words`` (the city's
-    English kinds' words of :data:`MIN_KIND_WORD` letters or more, no street type word
-    and no kind word of these tables: "Wildschloss Trail", "Kaisaniemenpuisto city bike
-    station" say their kind in English already). A
-    head-first kind word ("Riu", "Iglesia") decides before a head-last one, the first
-    of them; else the last head-last one ("Schloss Apotheke" is a pharmacy)."""
+    :data:`PLACE_PREPOSITIONS`), nor a way or ground (:data:`NOT_KIND_WORDS`), nor a
+    name that holds a word of ``kind_words`` (the city's English kinds' words of
+    :data:`MIN_KIND_WORD` letters or more, no street type word and no kind word of these
+    tables: "Wildschloss Trail", "Kaisaniemenpuisto city bike station" say their kind in
+    English already). A head-first kind word ("Riu", "Iglesia") decides before a
+    head-last one, the first of them; else the last head-last one ("Schloss Apotheke"
+    is a pharmacy)."""
     if street_parts(norm) is not None or compound_type(norm) is not None:
         return None
     words = norm.split()

@@ -508,7 +508,7 @@ class Similarity:
     #: Krems"; :func:`gotpr.labels.kindwords.name_kind`) is credited as that English
     #: kind times this share: a kind said by a name alone is less sure than a tag (a bus
     #: stop called "Rathaus" is no town hall).
-    NAME_KIND_FACTOR = 0.9
+    NAME_KIND_FACTOR = 0.8
 
     def separate_kinds(self, apart: dict[str, np.ndarray]) -> None:
         """Match a text label to the map labels ``apart`` lists for its spelling by meaning

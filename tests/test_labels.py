@@ -539,19 +539,19 @@ def test_a_name_that_says_its_kind_is_credited_as_that_kind(vecs):
            "swimming pool": "Schwimmbad Mühleholz", "river": "Riu Gran Valira",
            "the castle": "Schloss Vaduz", "town hall": "Rathaus Vaduz",
            "cathedral": "Helsingin tuomiokirkko"}
+    factor = Similarity.NAME_KIND_FACTOR
     for i, text in enumerate(texts):
         j = col[own[text]]
         assert before[i, j] < LEXICAL_GATE  # a name was matched by its spelling only
-        assert rows[i, j] > LEXICAL_GATE
-        assert rows[i, j] <= Similarity.NAME_KIND_FACTOR + 1e-6  # less than a tag
+        assert factor * 0.9 <= rows[i, j] <= factor + 1e-6, text  # less than a tag
     church = rows[0]
-    assert church[col["Iglesia de Sant Pere Màrtir"]] > LEXICAL_GATE
-    assert church[col["Pfarrkirche St. Veit"]] > LEXICAL_GATE
-    assert church[col["Kirchgasse"]] < LEXICAL_GATE  # the street is no church
-    station = rows[1]
-    for name in ("Bahnhofstraße", "Am alten Bahnhof", "Salaattiasema"):
-        assert station[col[name]] < LEXICAL_GATE, name
-    assert rows[4, col["Schloss Apotheke"]] < LEXICAL_GATE  # a pharmacy, no castle
-    assert sim(["pharmacy"], terms)[0, col["Schloss Apotheke"]] > LEXICAL_GATE
+    assert church[col["Iglesia de Sant Pere Màrtir"]] >= factor * 0.9
+    assert church[col["Pfarrkirche St. Veit"]] >= factor * 0.9
+    assert church[col["Kirchgasse"]] == pytest.approx(before[0, col["Kirchgasse"]])
+    for name in ("Bahnhofstraße", "Am alten Bahnhof", "Salaattiasema"):  # not lifted
+        assert rows[1, col[name]] == pytest.approx(before[1, col[name]]), name
+    apotheke = col["Schloss Apotheke"]  # a pharmacy, no castle
+    assert rows[4, apotheke] < factor * 0.5  # "the castle" against "pharmacy"
+    assert sim(["pharmacy"], terms)[0, apotheke] > plain(["pharmacy"], terms)[0, apotheke]
     # the name said itself is still the name
     assert sim(["Bahnhof Krems"], terms)[0].argmax() == col["Bahnhof Krems"]

@@ -43,7 +43,7 @@ def _answer_json(answer) -> dict:
 def dump(out: str, top_k: int, method: str = "hybrid", answered: int = 0) -> None:
     from gotpr.ask.simulate import Caller, dialogue
     from gotpr.evaluate import human
-    from gotpr.retrieval.locate import Locator
+    from gotpr.locate.locator import Locator
     from gotpr.threads import single_thread_inference
 
     single_thread_inference()

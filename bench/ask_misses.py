@@ -161,7 +161,7 @@ def main() -> None:
 
     from gotpr.ask.simulate import dialogue
     from gotpr.evaluate import human
-    from gotpr.retrieval.locate import Locator
+    from gotpr.locate.locator import Locator
     from gotpr.scene.geometry import haversine_m
     from gotpr.threads import single_thread_inference
 

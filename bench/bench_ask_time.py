@@ -23,7 +23,7 @@ import pandas as pd
 
 from gotpr import Locator
 from gotpr.evaluate import human
-from gotpr.retrieval import locate
+from gotpr.locate import locator as locate
 from gotpr.threads import single_thread_inference
 
 ROUNDS = 2

@@ -247,7 +247,7 @@ def _asking(args, queries: pd.DataFrame, regions, cities_path: Path, suffix: str
     """The simulated caller on every region's descriptions (refined positions when the
     city has node geometry); prints and stores the figures."""
     from gotpr.evaluate import ask, human
-    from gotpr.retrieval.locate import Locator
+    from gotpr.locate.locator import Locator
     from gotpr.store import warehouse
 
     parts = []

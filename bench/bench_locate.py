@@ -2,7 +2,7 @@
 
 For each built city: ``--n`` descriptions from its ``descriptions`` table (or, with
 ``--human``, the hand-written descriptions whose spot lies in the city, or all of them
-when none does) are answered one by one through :class:`gotpr.retrieval.locate.Locator`;
+when none does) are answered one by one through :class:`gotpr.locate.locator.Locator`;
 prints p50/p95 of the total (parse + rank) and of each stage per method (timed in
 turns of 16 texts per method, so that machine noise falls on all alike), each method's
 total as a multiple of ``bm25``'s total measured in the same run (absolute times differ
@@ -48,7 +48,7 @@ def main() -> None:
                         help="also each query's thread CPU time without the ask stage")
     args = parser.parse_args()
     os.environ.setdefault("HF_HUB_OFFLINE", "1")
-    from gotpr.retrieval.locate import Locator
+    from gotpr.locate.locator import Locator
     from gotpr.threads import single_thread_inference
 
     single_thread_inference()  # as ``gotpr locate`` and ``gotpr serve`` run

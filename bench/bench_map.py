@@ -56,9 +56,9 @@ def main() -> None:
     os.environ.setdefault("HF_HUB_OFFLINE", "1")
     os.environ.setdefault("GOTPR_WAREHOUSE", str(Path(tempfile.gettempdir()) / "gotpr_human_wh"))
     from gotpr.evaluate import human
+    from gotpr.locate.locator import Locator
     from gotpr.report.mappage import answer_page
     from gotpr.report.svgmap import DrawableFeatures, frame_for, render_svg
-    from gotpr.retrieval.locate import Locator
     from gotpr.store.features import OsmFeatures
 
     cities_file = str(Path(os.environ["GOTPR_WAREHOUSE"]) / "human_dev_cities.toml")

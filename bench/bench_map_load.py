@@ -1,7 +1,7 @@
 """What a served city's map features cost: the questions and the drawing, loaded as serve does.
 
 For one built city, each run is a fresh process that opens the city's
-:class:`~gotpr.retrieval.locate.Locator`, then times building its questions
+:class:`~gotpr.locate.locator.Locator`, then times building its questions
 (``Locator.questioner()``) and its offline map (``svgmap.city_drawing``) and reads the
 resident memory they add (after ``malloc_trim``), the ``osm_features`` reads they make and
 whether geopandas got imported. ``--checkouts`` compares source trees in one run (runs
@@ -43,8 +43,8 @@ def _settled_rss_mb() -> float:
 
 def child(city: str, cities_file: str | None) -> dict:
     """One measurement in this process (the source tree on ``sys.path``)."""
+    from gotpr.locate.locator import Locator
     from gotpr.report import svgmap
-    from gotpr.retrieval.locate import Locator
     from gotpr.store import warehouse
     from gotpr.threads import single_thread_inference
 

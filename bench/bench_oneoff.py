@@ -42,7 +42,7 @@ _SPACY = f"import spacy; spacy.load({settings.SPACY_MODEL!r})"
 _TEN = """
 import json, sys, time
 from gotpr.evaluate import human
-from gotpr.retrieval.locate import Locator
+from gotpr.locate.locator import Locator
 from gotpr.threads import single_thread_inference
 single_thread_inference()
 texts = human.load_set()["text"].tolist()[:10]

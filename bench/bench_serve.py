@@ -253,7 +253,7 @@ def main() -> None:
     finally:
         stop_process(proc)
 
-    from gotpr.retrieval.locate import Locator
+    from gotpr.locate.locator import Locator
     from gotpr.threads import single_thread_inference
 
     single_thread_inference()  # as the server runs

@@ -31,8 +31,8 @@ def main() -> None:
     args = ap.parse_args()
     os.environ.setdefault("HF_HUB_OFFLINE", "1")
     from gotpr.evaluate import human
+    from gotpr.locate.locator import Locator
     from gotpr.position.refine import RefineParams
-    from gotpr.retrieval.locate import Locator
     from gotpr.scene.geometry import haversine_m
     from gotpr.threads import single_thread_inference
 

@@ -76,8 +76,8 @@ _EXPORTS: dict[str, str] = {
     # retrieval
     "METHODS": "gotpr.retrieval.methods.registry",
     "Retriever": "gotpr.retrieval.retriever",
-    "Locator": "gotpr.retrieval.locate",
-    "Answer": "gotpr.retrieval.locate",
+    "Locator": "gotpr.locate.locator",
+    "Answer": "gotpr.locate.locator",
     "CellIndex": "gotpr.retrieval.faiss_index",
     "MilvusCellIndex": "gotpr.retrieval.milvus_index",
     "open_index": "gotpr.retrieval.index",
@@ -108,11 +108,11 @@ if TYPE_CHECKING:  # for type checkers and IDEs; at run time the names load lazi
         NotBuiltError,
         UnknownCityError,
     )
+    from gotpr.locate.locator import Answer, Locator
     from gotpr.model.checkpoint import load_checkpoint, save_checkpoint
     from gotpr.model.modules import GraphEmbedder
     from gotpr.retrieval.faiss_index import CellIndex
     from gotpr.retrieval.index import open_index
-    from gotpr.retrieval.locate import Answer, Locator
     from gotpr.retrieval.methods.registry import METHODS
     from gotpr.retrieval.milvus_index import MilvusCellIndex
     from gotpr.retrieval.retriever import Retriever

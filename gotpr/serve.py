@@ -7,7 +7,7 @@ An ASGI app (Starlette), run by uvicorn::
 Endpoints
 ---------
 ``GET /locate?city=C&q=TEXT&k=5&method=hybrid[&answers=ID:yes,ID:no][&map=svg]``
-    The JSON of ``gotpr locate --json`` (:meth:`gotpr.retrieval.locate.Answer.to_json`),
+    The JSON of ``gotpr locate --json`` (:meth:`gotpr.locate.locator.Answer.to_json`),
     re-ranked by the answers to earlier questions, with the next ``questions``; with
     ``&map=svg`` it also carries ``map_svg``, the answers' neighbourhood as one ``<svg>``
     element (:func:`gotpr.report.svgmap.render_svg`, every text escaped).
@@ -28,7 +28,7 @@ range or not an integer, unknown method) is answered with a 4xx status and
 the server does not offer, 405 for another HTTP method than GET, 503 for a request
 over its time budget, 500 for an unexpected error).
 
-Requests run in the thread pool; each city's :class:`~gotpr.retrieval.locate.Locator`
+Requests run in the thread pool; each city's :class:`~gotpr.locate.locator.Locator`
 answers one request at a time (a lock per city), so concurrent clients queue
 instead of sharing the parser and the model's buffers. Each request has a time
 budget (``--request-budget``, :mod:`gotpr.serve_limits`): at its end, or when its
@@ -58,9 +58,9 @@ from gotpr import cancel, settings
 from gotpr.ask.session import AskError, check_answers, parse_answers
 from gotpr.cities import did_you_mean
 from gotpr.errors import GotprError
+from gotpr.locate.locator import Answer, Locator, check_request
 from gotpr.report.mappage import map_html
 from gotpr.report.svgmap import DrawableFeatures, city_drawing, render_svg
-from gotpr.retrieval.locate import Answer, Locator, check_request
 from gotpr.retrieval.methods.registry import METHODS
 from gotpr.serve_limits import (
     DEFAULT_BUDGET_S,

@@ -37,7 +37,7 @@ _WHY_SHOWN = 3
 def cmd_locate(args) -> int:
     import time
 
-    from gotpr.retrieval.locate import Locator, check_request
+    from gotpr.locate.locator import Locator, check_request
     from gotpr.threads import single_thread_inference
 
     # Before the city and the models load (seconds): a typo is refused at once.

@@ -238,7 +238,7 @@ def test_human_dev_recall_reports_the_simulated_caller(materialized):
 
 @pytest.fixture(scope="module")
 def locator(built):
-    from gotpr.retrieval.locate import Locator
+    from gotpr.locate.locator import Locator
 
     return Locator.open(CITY, root=built)
 

@@ -132,7 +132,7 @@ def built(krems_dev_built):
 
 @pytest.fixture(scope="module")
 def locator(built):
-    from gotpr.retrieval.locate import Locator
+    from gotpr.locate.locator import Locator
 
     return Locator.open(CITY, root=built)
 
@@ -164,7 +164,7 @@ def asked_rows(locator, built):
 
 def _spied(locator, monkeypatch):
     """Keep the lattice and the results the locator hands to the asking."""
-    from gotpr.retrieval.locate import Locator
+    from gotpr.locate.locator import Locator
 
     seen = {}
     original = Locator._ask

@@ -10,11 +10,11 @@ from pathlib import Path
 import pytest
 
 from gotpr.cities import get_city
+from gotpr.locate.locator import Locator
 from gotpr.osm.sources import city_bbox, load_features
 from gotpr.report.mappage import write_map
 from gotpr.report.svgmap import city_drawing
 from gotpr.retrieval.build_index import build_cell_index
-from gotpr.retrieval.locate import Locator
 from gotpr.scene.cells import build_scene_tables
 from gotpr.store import warehouse
 from pipelines import cli

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import pytest
 
-from gotpr.retrieval.locate import Locator
+from gotpr.locate.locator import Locator
 from gotpr.retrieval.paths import checkpoint_path
 
 pytestmark = pytest.mark.skipif(not checkpoint_path().exists(),

@@ -12,10 +12,10 @@ import pytest
 
 from gotpr.cities import get_city
 from gotpr.labels.lexical import LEXICAL_GATE, lexical_similarity
+from gotpr.locate.locator import Locator
 from gotpr.osm.sources import city_bbox, load_features
 from gotpr.position.geoms import node_geometries
 from gotpr.retrieval.build_index import build_cell_index
-from gotpr.retrieval.locate import Locator
 from gotpr.retrieval.paths import checkpoint_path
 from gotpr.scene.cells import build_scene_tables
 from gotpr.scene.terms import node_terms

@@ -19,7 +19,7 @@ SWAPPED = CORRECT.replace("15 m west", "15 m east")
 
 @pytest.fixture(scope="module")
 def locator(krems_dev_built):
-    from gotpr.retrieval.locate import Locator
+    from gotpr.locate.locator import Locator
 
     return Locator.open(CITY, root=krems_dev_built.root)
 

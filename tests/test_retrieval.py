@@ -7,7 +7,7 @@ import pytest
 from conftest import pipeline_defs
 
 from gotpr.errors import GotprError, NotBuiltError, UnknownCityError
-from gotpr.retrieval.locate import Locator
+from gotpr.locate.locator import Locator
 from gotpr.retrieval.methods.registry import METHODS
 from gotpr.retrieval.paths import checkpoint_path, index_dir
 from gotpr.retrieval.retriever import Retriever
@@ -332,7 +332,7 @@ def test_queries_are_embedded_without_torch(built):
 
     root, _ = built
     assert (index_dir("kitti", root) / "query_encoder.npz").is_file()
-    code = ("import sys, json; from gotpr.retrieval.locate import Locator; "
+    code = ("import sys, json; from gotpr.locate.locator import Locator; "
             f"loc = Locator.open('kitti', root={str(root)!r}); "
             f"a = loc.locate({_QUERIES[0]!r}, top_k=3); "
             "print(json.dumps([r.cell_id for r in a.results])); "

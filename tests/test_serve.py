@@ -20,7 +20,7 @@ import conftest
 import pytest
 
 from gotpr import settings
-from gotpr.retrieval.locate import Locator
+from gotpr.locate.locator import Locator
 from gotpr.retrieval.paths import checkpoint_path
 from gotpr.serve import MAX_TOP_K
 from gotpr.subprocs import stop_process

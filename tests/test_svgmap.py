@@ -12,10 +12,10 @@ from html.parser import HTMLParser
 import pytest
 
 from gotpr.cities import get_city
+from gotpr.locate.locator import Answer, Result
 from gotpr.osm.sources import load_features
 from gotpr.report.mappage import answer_page, map_html
 from gotpr.report.svgmap import DEFAULT_RADIUS_M, DrawableFeatures, classify, render_svg
-from gotpr.retrieval.locate import Answer, Result
 from gotpr.store import warehouse
 from gotpr.store.features import OsmFeatures
 from gotpr.text.parse import parse_description

@@ -44,11 +44,14 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("gotpr.text",),
     ("gotpr.labels",),
     ("gotpr.model",),
-    # Asking back (issue 18): questions from the map over candidate places; locate asks
-    # them, so below retrieval.
+    # Asking back (issue 18): questions from the map over candidate places; the locator
+    # asks them, so below it (and below retrieval, which never asks).
     ("gotpr.ask",),
-    # Positions (issue 16) beside retrieval: locate answers with them, they reuse the match.
-    ("gotpr.retrieval", "gotpr.position"),
+    ("gotpr.retrieval",),
+    # Positions (issue 16) reuse the match's slots and relations, so above retrieval.
+    ("gotpr.position",),
+    # The query front: the Locator and its answers, over retrieval, positions and asking.
+    ("gotpr.locate",),
     ("gotpr.evaluate",),
     ("gotpr.report",),
     ("gotpr.serve_limits",),  # request budgets and the head timeout, under the service

@@ -17,7 +17,7 @@ Layers, each importing only the ones above it in this list:
     What a description already said: the other words of a question's kind, the streets
     it puts the speaker on (questions that would only ask it again).
 :mod:`~gotpr.ask.session`
-    One round for :meth:`gotpr.retrieval.locate.Locator.locate`: re-rank by the given
+    One round for :meth:`gotpr.locate.locator.Locator.locate`: re-rank by the given
     answers, then pick the next questions.
 :mod:`~gotpr.ask.simulate`
     A simulated caller who answers from the map at the true spot, for evaluation.

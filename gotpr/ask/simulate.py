@@ -43,7 +43,7 @@ def dialogue(locator, text: str, caller: Caller, *, max_answers: int, top_k: int
     Each round the caller answers the first question asked and the description is
     located again with all the answers so far; when no question is asked (confident,
     or nothing tells the candidates apart) the dialogue stops and the last answer
-    stands for the remaining rounds. Returns one :class:`~gotpr.retrieval.locate.Answer`
+    stands for the remaining rounds. Returns one :class:`~gotpr.locate.locator.Answer`
     per round (``max_answers + 1``) and the number of questions answered.
     """
     answers: list[tuple[str, bool]] = []

@@ -91,7 +91,7 @@ def ask_set(city: str, path, *, max_answers: int, cities_file: str | None = None
     """
     from gotpr.evaluate.human import load_set
     from gotpr.evaluate.positions import check_in_city
-    from gotpr.retrieval.locate import Locator
+    from gotpr.locate.locator import Locator
 
     check_max_answers(max_answers)
     queries = load_set(path).assign(split="all")

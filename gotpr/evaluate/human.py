@@ -178,7 +178,7 @@ def evaluate(retriever, queries: pd.DataFrame, methods: Sequence[str], nlp=None,
     """Recall within :data:`_SUCCESS_M` per method, split and names / no names.
 
     Descriptions are parsed with the city's names (:func:`gotpr.retrieval.vocabulary.
-    name_vocabulary`), as :class:`gotpr.retrieval.locate.Locator` parses them.
+    name_vocabulary`), as :class:`gotpr.locate.locator.Locator` parses them.
 
     Returns
     -------

@@ -56,10 +56,10 @@ def answer_features(answer) -> dict[str, float]:
 
 
 def open_locator(retriever, *, root=None, nlp=None):
-    """A :class:`~gotpr.retrieval.locate.Locator` on an open retriever, with the city's
+    """A :class:`~gotpr.locate.locator.Locator` on an open retriever, with the city's
     position model (node geometry) and the committed calibrator where they exist."""
+    from gotpr.locate.locator import Locator, load_calibrator
     from gotpr.position.refine import PositionModel
-    from gotpr.retrieval.locate import Locator, load_calibrator
 
     return Locator(retriever.prepare(), nlp, position=PositionModel.load(retriever.city, root),
                    calibrator=load_calibrator(), root=root)
@@ -96,7 +96,7 @@ def locate_rows(locator, queries: pd.DataFrame, *, method: str = "hybrid",
     Parameters
     ----------
     locator
-        A :class:`gotpr.retrieval.locate.Locator` of the city the spots lie in.
+        A :class:`gotpr.locate.locator.Locator` of the city the spots lie in.
     queries
         Rows with ``id, lat, lon, text, has_names, split``.
     calibrator
@@ -303,8 +303,8 @@ def evaluate_set(city: str, path, *, cities_file: str | None = None, root=None,
         A bad file (names file and line), an unbuilt city, or spots outside the city.
     """
     from gotpr.evaluate.human import load_set
+    from gotpr.locate.locator import Locator
     from gotpr.position.calibration import Calibrator, default_path
-    from gotpr.retrieval.locate import Locator
 
     queries = load_set(path).assign(split="all")
     locator = Locator.open(city, root=root, cities_file=cities_file)

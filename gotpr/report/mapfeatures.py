@@ -139,8 +139,8 @@ class DrawableFeatures:
 
 
 def city_drawing(locator) -> DrawableFeatures:
-    """What the map of a :class:`~gotpr.retrieval.locate.Locator`'s city draws: built from
-    the features the locator holds (:meth:`~gotpr.retrieval.locate.Locator.map_features`,
+    """What the map of a :class:`~gotpr.locate.locator.Locator`'s city draws: built from
+    the features the locator holds (:meth:`~gotpr.locate.locator.Locator.map_features`,
     the generation its answers come from), or nothing but the answers for a city without
     ``osm_features``."""
     features = locator.map_features()

@@ -85,7 +85,7 @@ def results_table(results: Sequence) -> str:
 
 
 def answer_page(answer, city_map: DrawableFeatures, *, text: str | None = None) -> str:
-    """The HTML page of ``answer`` (a :class:`gotpr.retrieval.locate.Answer`).
+    """The HTML page of ``answer`` (a :class:`gotpr.locate.locator.Answer`).
 
     Parameters
     ----------
@@ -123,7 +123,7 @@ def answer_page(answer, city_map: DrawableFeatures, *, text: str | None = None) 
 
 
 def map_html(answer, *, city_map: DrawableFeatures, text: str | None = None) -> str:
-    """The offline map page of ``answer`` (a :class:`gotpr.retrieval.locate.Answer`).
+    """The offline map page of ``answer`` (a :class:`gotpr.locate.locator.Answer`).
 
     Parameters
     ----------

@@ -157,7 +157,7 @@ def render_svg(city_map: DrawableFeatures, results: Sequence, *, width_px: int =
     city_map
         The city's geometry (:class:`DrawableFeatures`).
     results
-        The answers in rank order (:class:`gotpr.retrieval.locate.Result`): ``rank``,
+        The answers in rank order (:class:`gotpr.locate.locator.Result`): ``rank``,
         ``lat``, ``lon``, ``radius_m`` (:data:`DEFAULT_RADIUS_M` where it is not a positive
         number) and ``matches`` (:class:`gotpr.position.explain.Match`: ``osm_type``,
         ``osm_id``, ``label``, ``query_label``, ``dist_m``).

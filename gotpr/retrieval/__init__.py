@@ -1,1 +1,1 @@
-"""Query side: lexical, structured and vector methods, the index, locate."""
+"""Query side: lexical, structured and vector methods, the index."""

@@ -5,7 +5,7 @@ The query side looks at this one table in two ways: the features a question can 
 draws (:class:`gotpr.report.mapfeatures.DrawableFeatures`). Both are built from one
 :class:`OsmFeatures`, so a process that asks and draws reads the table and its
 geometry once and holds one copy of the geometry:
-:meth:`gotpr.retrieval.locate.Locator.map_features` holds it for its city, read from
+:meth:`gotpr.locate.locator.Locator.map_features` holds it for its city, read from
 the generation the city was opened in. Read with pyarrow and shapely alone: no
 geopandas on the query path.
 """

@@ -1,6 +1,6 @@
 """What an answer to a description is: its distinct places (:class:`Result`), each a
 point with a radius, a probability and why here, and the whole :class:`Answer` with its
-parse, timings, notes, features and questions (:class:`gotpr.retrieval.locate.Locator`
+parse, timings, notes, features and questions (:class:`gotpr.locate.locator.Locator`
 computes them)."""
 
 from __future__ import annotations

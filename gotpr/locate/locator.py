@@ -1,11 +1,11 @@
 """Where is this description? The query side of the pipeline, for the CLI and for code.
 
-    >>> from gotpr.retrieval.locate import Locator
+    >>> from gotpr.locate.locator import Locator
     >>> loc = Locator.open("helsinki")                       # doctest: +SKIP
     >>> answer = loc.locate("a tram stop north of me, a cafe to the east", top_k=3)
     >>> answer.results[0].lat, answer.results[0].lon          # doctest: +SKIP
 
-What an answer holds is :mod:`gotpr.retrieval.answers` (importable from here).
+What an answer holds is :mod:`gotpr.locate.answers` (importable from here).
 """
 
 from __future__ import annotations
@@ -20,9 +20,9 @@ from gotpr.ask import session as ask
 from gotpr.ask.choose import ASK_BELOW, near_tie
 from gotpr.cities import get_city
 from gotpr.errors import GotprError, NotBuiltError
+from gotpr.locate.answers import Answer, Result
 from gotpr.position.explain import Match
 from gotpr.position.refine import PositionModel, RefineParams, RememberLast
-from gotpr.retrieval.answers import Answer, Result
 from gotpr.retrieval.methods.registry import method_named
 from gotpr.retrieval.retriever import Retriever
 from gotpr.retrieval.vocabulary import name_vocabulary

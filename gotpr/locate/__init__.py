@@ -1,0 +1,1 @@
+"""The query front: the ``Locator`` (parse, retrieve, refine, calibrate, ask) and its answers."""

@@ -490,3 +490,68 @@ def test_a_name_word_names_no_other_name_by_a_substring(vecs):
     assert hospital[col["Spital"]] < 0.9 and hospital.argmax() == col["hospital"]
     assert spital[col["Spital"]] == 1.0  # the name itself still is itself
     assert sim(["Giessen"], terms)[0, col["Giessen"]] == 1.0
+
+
+#: Names of the dev maps (Liechtenstein, Krems, Andorra, Helsinki, Bayreuth) that say
+#: their kind in their own language, beside names that are named after a kind only.
+KIND_WORD_NAMES = ["Evangelische Kirche", "Bahnhof Krems", "Schwimmbad Mühleholz",
+                   "Riu Gran Valira", "Schloss Vaduz", "Rathaus Vaduz",
+                   "Helsingin tuomiokirkko", "Iglesia de Sant Pere Màrtir",
+                   "Pfarrkirche St. Veit", "Bahnhofstraße", "Schloss Apotheke",
+                   "Am alten Bahnhof", "Schloss-Stieg", "Salaattiasema", "Kirchgasse"]
+KIND_WORD_KINDS = ["building", "bus stop", "pharmacy", "street", "footway", "stream"]
+
+
+def test_the_kind_a_name_says_in_its_language():
+    from gotpr.labels.kindwords import name_kind
+
+    said = {n: name_kind(normalize_label(n)) for n in KIND_WORD_NAMES}
+    assert said == {
+        "Evangelische Kirche": "church", "Bahnhof Krems": "station",
+        "Schwimmbad Mühleholz": "swimming pool", "Riu Gran Valira": "river",
+        "Schloss Vaduz": "castle", "Rathaus Vaduz": "town hall",
+        "Helsingin tuomiokirkko": "cathedral", "Iglesia de Sant Pere Màrtir": "church",
+        "Pfarrkirche St. Veit": "church",  # the "st" of a saint is no street
+        "Bahnhofstraße": None, "Kirchgasse": None,  # streets named after a kind
+        "Schloss Apotheke": "pharmacy",  # German says the kind last
+        "Am alten Bahnhof": None, "Schloss-Stieg": None, "Salaattiasema": None,
+    }
+    # a name saying an English kind of the city says no other
+    assert name_kind("wildschloss trail") is None
+    assert name_kind("kaisaniemenpuisto city bike station", frozenset({"station"})) is None
+
+
+def test_a_name_that_says_its_kind_is_credited_as_that_kind(vecs):
+    terms = KIND_WORD_NAMES + KIND_WORD_KINDS
+    is_name = [True] * len(KIND_WORD_NAMES) + [False] * len(KIND_WORD_KINDS)
+    col = {t: i for i, t in enumerate(terms)}
+    sim = _street_similarity(vecs, terms, is_name)
+    texts = ["the church", "the station", "swimming pool", "river", "the castle",
+             "town hall", "cathedral"]
+    rows = sim(texts, terms)
+    plain = Similarity(vecs, terms)
+    plain.NAME_KIND_FACTOR = 0.0  # the same set-up without the kind words in names
+    plain.street_cores([i for i, f in enumerate(is_name) if f])
+    plain.names_by_name(is_name)
+    plain.streets_apart(is_name)
+    before = plain(texts, terms)
+    own = {"the church": "Evangelische Kirche", "the station": "Bahnhof Krems",
+           "swimming pool": "Schwimmbad Mühleholz", "river": "Riu Gran Valira",
+           "the castle": "Schloss Vaduz", "town hall": "Rathaus Vaduz",
+           "cathedral": "Helsingin tuomiokirkko"}
+    factor = Similarity.NAME_KIND_FACTOR
+    for i, text in enumerate(texts):
+        j = col[own[text]]
+        assert before[i, j] < LEXICAL_GATE  # a name was matched by its spelling only
+        assert factor * 0.9 <= rows[i, j] <= factor + 1e-6, text  # less than a tag
+    church = rows[0]
+    assert church[col["Iglesia de Sant Pere Màrtir"]] >= factor * 0.9
+    assert church[col["Pfarrkirche St. Veit"]] >= factor * 0.9
+    assert church[col["Kirchgasse"]] == pytest.approx(before[0, col["Kirchgasse"]])
+    for name in ("Bahnhofstraße", "Am alten Bahnhof", "Salaattiasema"):  # not lifted
+        assert rows[1, col[name]] == pytest.approx(before[1, col[name]]), name
+    apotheke = col["Schloss Apotheke"]  # a pharmacy, no castle
+    assert rows[4, apotheke] < factor * 0.5  # "the castle" against "pharmacy"
+    assert sim(["pharmacy"], terms)[0, apotheke] > plain(["pharmacy"], terms)[0, apotheke]
+    # the name said itself is still the name
+    assert sim(["Bahnhof Krems"], terms)[0].argmax() == col["Bahnhof Krems"]

@@ -309,3 +309,32 @@ def test_a_name_said_with_its_kind_credits_the_object_of_that_name(krems):
         assert credit[combo] == pytest.approx(credit.max()), text
         checked += 1
     assert checked >= 3
+
+
+def test_a_name_that_says_its_kind_credits_its_object_as_that_kind(krems):
+    # "Evangelische Kirche" mapped as a building by name: "the church" found it only
+    # where its tags said church. Every object of the fixture whose name says a kind in
+    # German (gotpr.labels.kindwords; the old town's pharmacy) is credited when the kind
+    # is said in English, near the most any object is.
+    from gotpr.labels.kindwords import name_kind
+    from gotpr.labels.normalize import normalize_label
+    from gotpr.labels.similarity import Similarity
+
+    city = krems.retriever.city
+    terms, is_name = list(city.terms), np.asarray(city.term_is_name, bool)
+    english = frozenset(w for t, n in zip(terms, is_name, strict=True) if not n
+                        for w in normalize_label(t).split())
+    combos = city.term_combos()[0]
+    said: dict[str, list[int]] = {}
+    for combo in range(len(combos)):
+        for t in combos[combo]:
+            kind = name_kind(normalize_label(terms[t]), english) \
+                if t >= 0 and is_name[t] else None
+            if kind is not None:
+                said.setdefault(kind, []).append(combo)
+    assert said
+    for kind, held in said.items():
+        credit = _credit(krems, f"I'm next to the {kind}")
+        assert credit.max() > 0, kind
+        for combo in held:
+            assert credit[combo] >= Similarity.NAME_KIND_FACTOR * 0.9 * credit.max(), kind

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from gotpr.labels.kindwords import name_kind
 from gotpr.labels.lexical import combine_similarity, lexical_similarity_normalized
 from gotpr.labels.lexicon import TermLexicon
 from gotpr.labels.normalize import normalize_label
@@ -154,6 +155,9 @@ class Similarity:
         self._kind_words: frozenset[str] = frozenset()
         self._name_words: frozenset[str] = frozenset()
         self._street_kinds: dict[tuple[str, str], tuple[str | None, float] | None] = {}
+        self._said_kind_cols = np.zeros(0, np.int64)  # see names_by_name
+        self._said_kind_of = np.zeros(0, np.int64)
+        self._said_kinds: list[str] = []
         self._map_ref = map_labels  # callers pass the same list object on every query
         self._map_labels = list(map_labels) if map_labels is not None else None
         if self._map_labels is not None:
@@ -486,6 +490,25 @@ class Similarity:
         if mask is None:
             return
         self._semantic_mask = None if not mask.any() else (~mask).astype(np.float32)
+        kinds: dict[str, int] = {}
+        cols, of = [], []
+        if self.NAME_KIND_FACTOR > 0:
+            english = frozenset(w for c in np.flatnonzero(~mask)
+                                for w in self._map_norm[int(c)].split())
+            for c in np.flatnonzero(mask):
+                kind = name_kind(self._map_norm[int(c)], english)
+                if kind is not None:
+                    cols.append(int(c))
+                    of.append(kinds.setdefault(kind, len(kinds)))
+        self._said_kind_cols = np.asarray(cols, np.int64)
+        self._said_kind_of = np.asarray(of, np.int64)
+        self._said_kinds = list(kinds)
+
+    #: A name that says its kind in the map's language ("Evangelische Kirche", "Bahnhof
+    #: Krems"; :func:`gotpr.labels.kindwords.name_kind`) is credited as that English
+    #: kind times this share: a kind said by a name alone is less sure than a tag (a bus
+    #: stop called "Rathaus" is no town hall).
+    NAME_KIND_FACTOR = 0.8
 
     def separate_kinds(self, apart: dict[str, np.ndarray]) -> None:
         """Match a text label to the map labels ``apart`` lists for its spelling by meaning
@@ -630,5 +653,13 @@ class Similarity:
             # the phrase as its head word says it: "river police" is police, no river
             out[housed] = np.maximum(out[housed], np.minimum(rows[: len(inner)],
                                                              rows[len(inner):]))
+        if len(self._said_kind_cols) and text_labels:
+            said = combine_similarity(
+                self.vectors.semantic_similarity(text_labels, self._said_kinds),
+                lexical_similarity_normalized(text_norm, self._said_kinds))
+            said[other_vehicles(text_norm, self._said_kinds)] = 0.0
+            cols = self._said_kind_cols
+            out[:, cols] = np.maximum(out[:, cols],
+                                      self.NAME_KIND_FACTOR * said[:, self._said_kind_of])
         forgiven = self._forgiven(text_norm)
         return out if forgiven is None else np.maximum(out, forgiven)

@@ -555,3 +555,28 @@ def test_a_name_that_says_its_kind_is_credited_as_that_kind(vecs):
     assert sim(["pharmacy"], terms)[0, apotheke] > plain(["pharmacy"], terms)[0, apotheke]
     # the name said itself is still the name
     assert sim(["Bahnhof Krems"], terms)[0].argmax() == col["Bahnhof Krems"]
+
+
+def test_any_label_list_credits_the_kind_a_name_says(vecs):
+    """A label list that is not the city's own (a cell's map graph, a caller's list)
+    credits a name that says its kind as the city's own labels do: the own labels' rules
+    only ever lower a score against the plain form."""
+    terms = KIND_WORD_NAMES + KIND_WORD_KINDS
+    is_name = [True] * len(KIND_WORD_NAMES) + [False] * len(KIND_WORD_KINDS)
+    texts = ["the church", "town hall", "the castle", "pharmacy", "bus stop"]
+    own = _street_similarity(vecs, terms, is_name)
+    plain = Similarity(vecs)
+    listed = plain(texts, terms)
+    assert np.allclose(Similarity(vecs, terms)(texts, terms), listed, atol=1e-6, rtol=0)
+    assert (own(texts, terms) <= listed + 1e-6).all()
+    col = {t: i for i, t in enumerate(terms)}
+    factor = Similarity.NAME_KIND_FACTOR
+    for text, name in (("the church", "Evangelische Kirche"), ("town hall", "Rathaus Vaduz"),
+                       ("the castle", "Schloss Vaduz"), ("pharmacy", "Schloss Apotheke")):
+        i = texts.index(text)
+        assert factor * 0.9 <= listed[i, col[name]] <= factor + 1e-6, text
+    # a name that says no kind is not lifted: "bus stop" is not "Bahnhof Krems"'s kind
+    plain.NAME_KIND_FACTOR = 0.0
+    off = plain(texts, terms)
+    for name in ("Bahnhofstraße", "Am alten Bahnhof", "Salaattiasema", "Kirchgasse"):
+        assert np.allclose(listed[:, col[name]], off[:, col[name]]), name

@@ -10,6 +10,8 @@ map labels.
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 
 from gotpr.labels.kindwords import name_kind
@@ -116,6 +118,31 @@ def vehicle_columns(map_norm: list[str]) -> dict[str, np.ndarray]:
     return out
 
 
+@lru_cache(maxsize=65536)
+def said_kind(norm_label: str) -> str | None:
+    """The English kind a normalised map label says by a kind word of the map's languages
+    (:func:`gotpr.labels.kindwords.name_kind`), knowing nothing of the city's kinds."""
+    return name_kind(norm_label)
+
+
+def said_kind_columns(map_norm: list[str], words: dict[int, frozenset[str]] | None = None
+                      ) -> tuple[np.ndarray, np.ndarray, list[str]]:
+    """The map labels that say a kind (:func:`said_kind`): their columns, the index of
+    the kind each says and the kinds. ``words`` gives some labels (by column) the city's
+    English kind words that make a name say its kind in English already (see
+    :func:`~gotpr.labels.kindwords.name_kind`): those labels are read so, the rest by
+    :func:`said_kind`."""
+    kinds: dict[str, int] = {}
+    cols, of = [], []
+    for c, norm in enumerate(map_norm):
+        english = None if words is None else words.get(c)
+        kind = said_kind(norm) if english is None else name_kind(norm, english)
+        if kind is not None:
+            cols.append(c)
+            of.append(kinds.setdefault(kind, len(kinds)))
+    return np.asarray(cols, np.int64), np.asarray(of, np.int64), list(kinds)
+
+
 class Similarity:
     """Label similarity with a per-city vector cache (only unseen labels are embedded).
 
@@ -164,6 +191,8 @@ class Similarity:
             self._map_matrix = vectors.vectors(self._map_labels)
             self._map_norm = [normalize_label(s) for s in self._map_labels]
             self._map_vehicles = vehicle_columns(self._map_norm)
+            self._said_kind_cols, self._said_kind_of, self._said_kinds = \
+                self._said_columns(None)
 
     #: A near-miss spelling of a name counts from this character ratio on (one letter
     #: wrong, missing or doubled in a word of five or more).
@@ -490,19 +519,17 @@ class Similarity:
         if mask is None:
             return
         self._semantic_mask = None if not mask.any() else (~mask).astype(np.float32)
-        kinds: dict[str, int] = {}
-        cols, of = [], []
-        if self.NAME_KIND_FACTOR > 0:
-            english = frozenset(w for c in np.flatnonzero(~mask)
-                                for w in self._map_norm[int(c)].split())
-            for c in np.flatnonzero(mask):
-                kind = name_kind(self._map_norm[int(c)], english)
-                if kind is not None:
-                    cols.append(int(c))
-                    of.append(kinds.setdefault(kind, len(kinds)))
-        self._said_kind_cols = np.asarray(cols, np.int64)
-        self._said_kind_of = np.asarray(of, np.int64)
-        self._said_kinds = list(kinds)
+        english = frozenset(w for c in np.flatnonzero(~mask)
+                            for w in self._map_norm[int(c)].split())
+        self._said_kind_cols, self._said_kind_of, self._said_kinds = self._said_columns(
+            {int(c): english for c in np.flatnonzero(mask)})
+
+    def _said_columns(self, words: dict[int, frozenset[str]] | None):
+        """:func:`said_kind_columns` of the city's labels, none while
+        :attr:`NAME_KIND_FACTOR` is off."""
+        if self.NAME_KIND_FACTOR <= 0:
+            return np.zeros(0, np.int64), np.zeros(0, np.int64), []
+        return said_kind_columns(self._map_norm, words)
 
     #: A name that says its kind in the map's language ("Evangelische Kirche", "Bahnhof
     #: Krems"; :func:`gotpr.labels.kindwords.name_kind`) is credited as that English
@@ -603,6 +630,9 @@ class Similarity:
             out = combine_similarity(
                 semantic, lexical_similarity_normalized(text_norm, right_norm))
             out[other_vehicles(text_norm, right_norm)] = 0.0
+            if self.NAME_KIND_FACTOR > 0:
+                self._credit_said_kinds(out, text_labels, text_norm,
+                                        *said_kind_columns(right_norm))
             return out
         # (map @ text.T).T: the same dot products, BLAS running faster with the long side
         # as rows than with a transposed view on the right.
@@ -653,13 +683,18 @@ class Similarity:
             # the phrase as its head word says it: "river police" is police, no river
             out[housed] = np.maximum(out[housed], np.minimum(rows[: len(inner)],
                                                              rows[len(inner):]))
-        if len(self._said_kind_cols) and text_labels:
-            said = combine_similarity(
-                self.vectors.semantic_similarity(text_labels, self._said_kinds),
-                lexical_similarity_normalized(text_norm, self._said_kinds))
-            said[other_vehicles(text_norm, self._said_kinds)] = 0.0
-            cols = self._said_kind_cols
-            out[:, cols] = np.maximum(out[:, cols],
-                                      self.NAME_KIND_FACTOR * said[:, self._said_kind_of])
+        self._credit_said_kinds(out, text_labels, text_norm, self._said_kind_cols,
+                                self._said_kind_of, self._said_kinds)
         forgiven = self._forgiven(text_norm)
         return out if forgiven is None else np.maximum(out, forgiven)
+
+    def _credit_said_kinds(self, out: np.ndarray, text_labels, text_norm: list[str],
+                           cols: np.ndarray, of: np.ndarray, kinds: list[str]) -> None:
+        """Credit the map labels ``cols`` that say the kinds ``kinds[of]`` as those kinds,
+        times :attr:`NAME_KIND_FACTOR` (in place; a score is only ever raised)."""
+        if self.NAME_KIND_FACTOR <= 0 or not len(cols) or not len(text_norm):
+            return
+        said = combine_similarity(self.vectors.semantic_similarity(text_labels, kinds),
+                                  lexical_similarity_normalized(text_norm, kinds))
+        said[other_vehicles(text_norm, kinds)] = 0.0
+        out[:, cols] = np.maximum(out[:, cols], self.NAME_KIND_FACTOR * said[:, of])

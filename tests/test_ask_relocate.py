@@ -261,7 +261,7 @@ def test_a_wrong_answer_keeps_the_right_place_among_the_answers(locator, asked_r
 
     seen = _spied(locator, monkeypatch)
     questioner = locator.questioner()
-    kept = right = 0
+    kept = right = merged = 0
     bound = choose.ERROR_RATE / (1.0 - choose.ERROR_RATE)
     for row, first, q, truth in asked_rows:
         if not any(_metres(row, r) <= 25.0 for r in first.results[:5]):
@@ -270,17 +270,27 @@ def test_a_wrong_answer_keeps_the_right_place_among_the_answers(locator, asked_r
         wrong = locator.locate(row.text, top_k=8, answers=[(q.id, not truth)])
         assert all(r.prob > 0 for r in wrong.results), row.id  # soft: no place wiped out
         # one wrong answer takes at most (1 - e) / e of the mass near the true spot
-        spread = seen["spread"]
+        spread, places = seen["spread"], seen["places"]
         near = haversine_m(row.lat, row.lon, spread.lat, spread.lon) <= 25.0
         before = np.exp(spread.logit - spread.logit.max())
-        after = before * np.exp(relocate.Reweighed.of(questioner, spread, [q.key],
-                                                      [not truth]).ll)
+        reweighed = relocate.Reweighed.of(questioner, spread, [q.key], [not truth])
+        after = before * np.exp(reweighed.ll)
         assert after[near].sum() / after.sum() >= bound * before[near].sum() / before.sum()
-        kept += any(_metres(row, r) <= 25.0 for r in wrong.results)
-    # a place stays within 25 m of the spot, but for one whose every point near the spot
-    # the wrong answer weakened (the place then stands by the mass left farther off); the
-    # city asks about few descriptions whose first five answers hold the right place
-    assert right >= 1 and kept >= right - 1
+        if any(_metres(row, r) <= 25.0 for r in wrong.results):
+            kept += 1
+            continue
+        # else the places near the spot went into likelier ones within the distinct-place
+        # distance of where they moved: one place by the refinement's own measure, which
+        # stands where the likelier one stood (farther than 25 m from the spot)
+        lats, lons = np.array([p[0] for p in places]), np.array([p[1] for p in places])
+        moved = relocate.relocate(questioner, lats, lons, reweighed)
+        mine = np.flatnonzero(haversine_m(row.lat, row.lon, lats, lons) <= 25.0)
+        assert len(mine) and not moved.alive[mine].any(), row.id
+        for k in mine:
+            assert min(haversine_m(moved.lat[k], moved.lon[k], r.lat, r.lon)
+                       for r in wrong.results) < spread.distinct_m, row.id
+        merged += 1
+    assert right >= 1 and kept >= 1 and kept + merged == right
 
 
 def test_a_moved_place_explains_itself_from_where_it_stands(locator, asked_rows, monkeypatch):

@@ -56,7 +56,7 @@ def main() -> None:
     args = ap.parse_args()
 
     from gotpr.evaluate import human
-    from gotpr.retrieval.match import match_layout
+    from gotpr.retrieval.match import cell_nodes
     from gotpr.retrieval.retriever import Retriever
     from gotpr.retrieval.vocabulary import name_vocabulary
     from gotpr.scene.geometry import haversine_m
@@ -124,7 +124,9 @@ def main() -> None:
                       + f" | match {struct[cr]:.3f} (z {zs[cr]:+.2f}) vec z {zv[cr]:+.2f} "
                         f"bm25 z {zb[cr]:+.2f} fused {zs[cr] + 0.3 * zv[cr] + 0.3 * zb[cr]:+.2f}")
             nodes, credit = r.matched_nodes(ctx, [true_row, win])
-            layout = match_layout(city, r.params)[0]
+            # the layout the objects were matched on: with a stated distance that
+            # reaches past the scene it holds the ring, whose columns follow the own
+            layout = cell_nodes(g, objects, city, r.params)[0]
             weight = r.object_credits(ctx, r.params)[1]
             for k, i in enumerate(objects):
                 parts = []

@@ -11,6 +11,7 @@ from gotpr.errors import TextInputError
 from gotpr.scene.graph import SceneGraph
 from gotpr.text.parse._away import place_away
 from gotpr.text.parse._refs import refs_are_proper
+from gotpr.text.parse._with import join_with
 from gotpr.text.parse.builder import Builder
 from gotpr.text.parse.clean import check_text, clean_text, looks_foreign
 from gotpr.text.parse.distances import distance_spans
@@ -329,6 +330,7 @@ def _graph_of_doc(doc) -> ParseResult:
     measured = [sp for sp in spans if sp[2] is not None]
     link_relations(doc, low, rels, units, b, measured)
     place_away(doc, low, units, b, measured)
+    join_with(low, units, b)
 
     if not [lab for i, lab in enumerate(b.labels) if i != b.observer]:
         return _empty("no recognisable object")

@@ -68,14 +68,3 @@ def test_no_object_before_with_in_the_clause(nlp):
     bench = _node(g, "bench")
     assert ("bench", "north", g.labels[g.observer]) in _edges_of(g, bench)
     assert all(r != "near" for _, r, _ in _edges_of(g, bench))
-
-
-@pytest.mark.parametrize(("text", "label"), [
-    ("gravel footpath about 40 m southeast with a bin and a couple trees", "trees"),
-    ("side street right west of me, couple more streets south about 20 m", "streets"),
-    ("bench just west of me, a couple more benches a bit southeast", "benches"),
-])
-def test_a_count_word_is_no_part_of_the_label(nlp, text, label):
-    g = parse_description(text, nlp).graph
-    assert label in g.labels
-    assert not any(lab.startswith(("couple", "more ")) for lab in g.labels)

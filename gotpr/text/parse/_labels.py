@@ -104,11 +104,6 @@ def settlement_idiom(doc, start: int, lows: list[str], label: str) -> bool:
             and start > 0 and doc[start - 1].lower_ in _SETTLEMENT_PREPS)
 
 
-#: Words that count the thing after them ("a couple trees" is trees); as a chunk's head
-#: they are no object at all (``words.GENERIC_NOUNS``).
-_QUANTITY_WORDS = {"couple", "more", "dozen", "plenty", "loads", "lots"}
-
-
 def phrase_label(toks) -> str:
     """Object label from chunk tokens (see module docstring for the rules)."""
     keep = []
@@ -158,8 +153,6 @@ def phrase_label(toks) -> str:
             continue  # "the second house" is a house
         if t.pos_ == "ADJ" and w in DESCRIPTIVE_ADJ:
             continue
-        if w in _QUANTITY_WORDS and not last and t.pos_ != "PROPN":
-            continue  # "a couple trees", "couple more sts": how many, not what
         if w in DESCRIPTIVE_ADJ and t.pos_ != "PROPN" and t.dep_ != "compound":
             continue
         if t.is_punct and t.text not in ("-", "'", "&"):

@@ -17,6 +17,16 @@ import re
 
 from gotpr.text.parse._tokens import tokens
 
+#: "shoppers" alone is people shopping, but after a word that places something
+#: ("outside shoppers", "btwn the lcbo and shoppers") the chain Shoppers Drug Mart.
+_SHOPPERS = re.compile(
+    r"(?i)\b(at|outside|near|nr|opposite|opp|behind|beside|by|past|from|between|btwn|to"
+    r"|the|across|next|front|inside|into)(\s+)shoppers(?![\w'-])"
+    r"(?!\s+(?:are|were|is|walk|walking|everywhere|crowd|crowding|rush|rushing|queue|"
+    r"queuing|queueing|and|with|carrying|going|coming)\b)"
+    # "... and shoppers" only where the phrase ends there ("tourists and shoppers about")
+    r"|\b(and|&)(\s+)shoppers(?=\s*(?:$|[,.;!?)]|\s(?:on|at|near|nr|opposite|opp|across|by)\b))")
+
 #: (the forms people type, as a pattern; the map's spelling; the kind of place). Chains
 #: whose name is an everyday phrase ("a second cup", "no frills") count with capitals only.
 _BRANDS = (
@@ -29,10 +39,19 @@ _BRANDS = (
     (r"hungry\s+jack'?s", "Hungry Jack's", "fast food"),
     (r"(?-i:Wendy'?s)", "Wendy's", "fast food"),
     (r"tim\s+horton'?s|timmies|timmy'?s|timmie'?s", "Tim Hortons", "cafe"),
+    # "the Tim's on Yonge", "grabbing a coffee at tims": Tim Hortons, unless a place of
+    # someone called Tim is said ("Tim's Bar", "tims place")
+    (r"tim'?s(?!\s+(?:bar|pub|place|house|home|flat|apartment|shop|store|restaurant|grill"
+     r"|diner|garage|office|car|kitchen|tavern|inn|hotel|deli|bakery|cafe|barber)\b)",
+     "Tim Hortons", "cafe"),
     (r"starbucks", "Starbucks", "cafe"),
     (r"(?-i:Second\s+Cup)", "Second Cup", "cafe"),
     (r"gloria\s+jean'?s", "Gloria Jean's", "cafe"),
     (r"shoppers\s+drug\s+mart", "Shoppers Drug Mart", "pharmacy"),
+    (r"lcbo", "LCBO", "liquor store"),
+    (r"bws", "BWS", "liquor store"),
+    (r"dan\s+murphy'?s", "Dan Murphy's", "liquor store"),
+    (r"rexall", "Rexall", "pharmacy"),
     (r"woolworths|woolies", "Woolworths", "supermarket"),
     (r"coles", "Coles", "supermarket"),
     (r"aldi", "Aldi", "supermarket"),
@@ -45,7 +64,8 @@ _BRANDS = (
 )
 
 #: Nicknames: written as the map spells the chain whatever their capitals.
-_NICKNAMES = {"maccas", "macca's", "timmies", "timmy's", "timmie's", "woolies"}
+_NICKNAMES = {"maccas", "macca's", "timmies", "timmy's", "timmie's", "woolies", "tim's",
+              "tims", "lcbo", "bws"}
 
 _ANY = "|".join(f"(?:{typed})" for typed, _, _ in _BRANDS)
 #: Every brand in one pattern, for one pass over the text; each brand's own to name it.
@@ -73,6 +93,8 @@ def brand_names(text: str) -> str:
             return typed
         return next(brand for pattern, brand in _TYPED if pattern.fullmatch(typed))
 
+    text = _SHOPPERS.sub(lambda m: (m.group(1) or m.group(3)) + (m.group(2) or m.group(4))
+                         + "Shoppers Drug Mart", text)
     return _TYPED_ANY.sub(spell, text)
 
 

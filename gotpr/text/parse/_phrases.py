@@ -7,6 +7,7 @@ joined where the chunker split one name; :func:`nominal` finds the nouns it miss
 
 from __future__ import annotations
 
+from gotpr.text.parse._brands import BRAND_WORDS
 from gotpr.text.parse._labels import NUMBERED_WAYS
 from gotpr.text.parse.names import name_prefix_end
 from gotpr.text.parse.words import (
@@ -127,6 +128,29 @@ def split_at_slash(doc, run: list[int]) -> list[list[int]]:
             start = pos + 1
     out.append(run[start:])
     return [r for r in out if r]
+
+
+def split_brand_pairs(doc, run: list[int]) -> list[list[int]]:
+    """"LCBO and Shoppers Drug Mart", "High Street and Mill Road": two chains, or a street
+    and another name, either side of "and" or "&" are two objects, though the chunker
+    reads two proper nouns so joined as one name ("Marks and Spencer" stays one)."""
+    texts = [doc[i].text for i in run]
+    for pos in range(1, len(run) - 1):
+        if texts[pos] not in ("and", "&") or not texts[pos + 1][:1].isupper():
+            continue
+        after = any(tuple(texts[pos + 1:pos + 1 + len(w)]) == w
+                    for w in BRAND_WORDS.get(texts[pos + 1], ()))
+        before = any(tuple(texts[max(0, pos - len(w)):pos]) == w
+                     for ws in BRAND_WORDS.values() for w in ws)
+        street = texts[pos - 1] in _STREET_ENDS and pos >= 2 and texts[pos - 2][:1].isupper()
+        if after and before or street:
+            return [run[:pos], *split_brand_pairs(doc, run[pos + 1:])]
+    return [run]
+
+
+#: Capitalised street words that close a street's name.
+_STREET_ENDS = {"Street", "Road", "Avenue", "Lane", "Crescent", "Boulevard", "Drive",
+                "Parade", "Terrace", "Highway", "Parkway", "St", "Rd", "Ave"}
 
 
 def glue(doc, run: list[int], consumed: list[bool]) -> list[int]:

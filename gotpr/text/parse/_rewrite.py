@@ -51,6 +51,11 @@ _PRE = (
     # German for the corner or the crossing of two streets: "Ecke Kaiserstraße/Waldstraße"
     (re.compile(r"(?i)\becke\s+(?=[A-ZÄÖÜ])"), "corner of "),
     (re.compile(r"(?i)\bkreuzung\s+(?=[A-ZÄÖÜ])"), "intersection of "),
+    # "at the lights", "nr the lights": the traffic lights of a crossing (not "the lights
+    # of the stadium")
+    (re.compile(r"(?i)\b(at|near|nr|by|past|before|after|from|opposite|opp|to|towards|across"
+                r"|behind|beside|outside|under|till|until)\s+the\s+lights\b(?!\s+of\b)"),
+     r"\1 the traffic lights"),
     # "2 doors down", "a few doors up": that far from the speaker
     (re.compile(r"(?i)\b(doors?)\s+(?:down|up|along)\b"), r"\1 away"),
     # "No. 25", "no 25", "#25", "number 25": a house number, no object ("No") of its own;
@@ -152,9 +157,33 @@ def _mark_names(toks: list[Tok], names: NameVocabulary) -> None:
             # One word of a longer name ("makasiinikatu" of "Pohjoinen Makasiinikatu").
             toks[i] = Tok(names.words[folded[i]], toks[i].space, name=True,
                           retag=toks[i].text.islower())
+        elif not done and _street_said_by_first(toks, i, folded[i], names):
+            toks[i] = Tok(names.street_first[folded[i]], toks[i].space, name=True,
+                          retag=True)  # "on front, near union stn": Front Street
         elif not done and folded[i] in kinds and toks[i].text.islower():
             toks[i] = Tok(kinds[folded[i]], toks[i].space)  # "brigde" -> "bridge"
         i += 1
+
+
+#: Words before a street said by its first word alone ("on front").
+_ON_STREET = {"on", "along", "off", "onto"}
+#: Words after it that leave it a street's name: a break, a relation or a compass word
+#: ("on front near the station", "on front, bank opp"; not "on front lawn", "on front of").
+_AFTER_STREET = {"", ",", ".", ";", ":", "!", "?", "-", ")", "near", "nr", "by", "at", "and",
+                 "&", "opposite", "opp", "across", "outside", "between", "btwn", "next",
+                 "close", "towards", "toward", "to", "from", "past", "just", "right",
+                 "heading", "facing", "with", "w/", "in", "cnr", "corner",
+                 "beside", "behind", "east", "west", "north", "south", "e", "w",
+                 "n", "s"}
+
+
+def _street_said_by_first(toks: list[Tok], i: int, folded: str, names: NameVocabulary) -> bool:
+    """Whether token ``i``, typed in lower case, is the first word of a street of the
+    city that is also a common word, said alone after "on" ("on front near union stn")."""
+    if folded not in names.street_first or not toks[i].text.islower() or i == 0:
+        return False
+    nxt = toks[i + 1].text.lower() if i + 1 < len(toks) else ""
+    return toks[i - 1].text.lower() in _ON_STREET and nxt in _AFTER_STREET
 
 
 #: Short forms of street words a name may end in ("Kaiserstr.", "Bay St.").

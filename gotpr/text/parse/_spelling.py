@@ -60,6 +60,8 @@ SHORTHAND: dict[str, str] = {
     "im": "I'm", "i": "I", "i'm": "I'm", "ive": "I've", "i've": "I've", "theres": "there's",
     "thers": "there's", "u": "you", "ur": "your", "pls": "please", "plz": "please",
     "thx": "thanks", "atm": "ATM", "atms": "ATMs", "bw": "between",
+    # function words with two letters swapped
+    "teh": "the", "hte": "the", "adn": "and",
 }
 #: Expanded in lower case only (capitalised they are names or name parts).
 LOWER_ONLY = {"sq", "pk", "ave", "av", "rd", "rds", "blvd", "ln", "sts", "ctr", "uni",

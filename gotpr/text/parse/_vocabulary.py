@@ -31,6 +31,14 @@ _NAME_ABBREV = {
 }
 
 
+#: Street type words (folded) after the first word of a street's name.
+_STREET_TYPES = frozenset({"street", "road", "avenue", "lane", "crescent", "boulevard",
+                           "drive", "place", "parade", "terrace", "court", "highway",
+                           "parkway", "square", "way"})
+#: Compass words that may close a street's name.
+_COMPASS_ENDS = frozenset({"north", "south", "east", "west"})
+
+
 class NameVocabulary:
     """A city's names, for finding them in text typed without capitals or with typos.
 
@@ -85,14 +93,25 @@ class NameVocabulary:
         self._known = self.english | self.common
         self._kind_fixed: dict[str, str | None] = {}
         self.full: dict[str, str] = {}  # folded name -> surface
+        #: Street names whose first word is a common or English word, by that word: the
+        #: name's first two words as the map writes them ("front" -> "Front Street" of
+        #: "Front Street West", "mill" -> "Mill Road"). "on front" says that street.
+        self.street_first: dict[str, str] = {}
         surfaces: dict[str, dict[str, int]] = {}
         for name in names:
             name = str(name).strip()
             words = name_words(name)
             folded = [w for _, w in words]
-            if not words or len(words) > self.MAX_WORDS or all(
+            if words and len(words) <= self.MAX_WORDS and all(
                     w in self.common or len(w) < 3 for w in folded):
+                self._common_street(name, words)
                 continue
+            if not words or len(words) > self.MAX_WORDS:
+                continue
+            if len(words) in (2, 3) and folded[1] in _STREET_TYPES and (
+                    len(words) == 2 or folded[2] in _COMPASS_ENDS) \
+                    and folded[0] in self.english:
+                self.street_first.setdefault(folded[0], f"{words[0][0]} {words[1][0]}")
             self.full.setdefault(" ".join(folded), name)
             for surface, w in words:
                 if len(w) >= 3 and w not in self.common and w not in self.english \
@@ -105,6 +124,20 @@ class NameVocabulary:
         self._common_list = sorted(w for w in self.common if len(w) >= 4)
         self.max_words = max((len(k.split()) for k in self.full), default=0)
         self._corrected: dict[str, str | None] = {}
+
+    def _common_street(self, name: str, words: list[tuple[str, str]]) -> None:
+        """A street named by common words and its type ("Church Street", "Front Street
+        West"): found only as typed with its type word ("church st", "front st w"; "front
+        st" is Front Street), or as its first word right after "on" (:attr:`street_first`).
+        Other names of common words only ("Bus Station", "Park") are never looked up: the
+        words say a kind of place wherever they stand."""
+        folded = [w for _, w in words]
+        if len(words) not in (2, 3) or folded[1] not in _STREET_TYPES or (
+                len(words) == 3 and folded[2] not in _COMPASS_ENDS) or len(folded[0]) < 3:
+            return
+        self.full.setdefault(" ".join(folded), name)
+        self.full.setdefault(" ".join(folded[:2]), " ".join(s for s, _ in words[:2]))
+        self.street_first.setdefault(folded[0], f"{words[0][0]} {words[1][0]}")
 
     def __len__(self) -> int:
         return len(self.full)

@@ -7,15 +7,62 @@ import re
 from gotpr.text.parse.words import DEGREE_SEQ, FRACTIONS, HEDGES, NUMBER_WORDS, UNIT_M, UNITS
 
 
+def _value(w: str) -> float | None:
+    w = w.rstrip(".")
+    try:
+        return float(w)
+    except ValueError:
+        return float(NUMBER_WORDS[w]) if w in NUMBER_WORDS else None
+
+
 def _number(tokens: list[str]) -> float | None:
+    """The number the last number tokens say: one ("30", "fifty") or several spelt out
+    ("two hundred", "a couple hundred", "twenty-five", "one hundred and fifty")."""
+    values: list[float] = []
+    words: list[str] = []
     for w in reversed(tokens):
-        w = w.rstrip(".")
-        try:
-            return float(w)
-        except ValueError:
-            if w in NUMBER_WORDS:
-                return float(NUMBER_WORDS[w])
-    return None
+        v = _value(w)
+        if v is not None:
+            values.append(v)
+            words.append(w)
+        elif w in ("-", "and") and values and words[-1] in NUMBER_WORDS:
+            words.append(w)  # "twenty-five", "hundred and fifty"
+        else:
+            break
+    while words and words[-1] in ("-", "and"):
+        words.pop()
+    if not values:
+        return None
+    return _spelt(words[::-1]) or values[0]
+
+
+def _spelt(words: list[str]) -> float | None:
+    """"two hundred and fifty" -> 250: number words read as one number, or None where
+    they are no such run (one word, digits, or a range "20 - 30")."""
+    if len(words) < 2 or not all(w in NUMBER_WORDS or w in ("-", "and") for w in words):
+        return None
+    total = part = 0.0
+    last = None
+    for w in words:
+        if w in ("-", "and"):
+            continue
+        v = 2.0 if w == "couple" else float(NUMBER_WORDS[w])  # "a couple hundred"
+        if w in _SCALES:
+            part = max(part, 1.0) * v
+            if v >= 1000:
+                total, part = total + part, 0.0
+        elif last is not None and last not in _SCALES and not (last in _TENS and v < 10):
+            return None  # "two three": no one number
+        else:
+            part += v
+        last = w
+    return total + part
+
+
+#: Number words that multiply what is said before them.
+_SCALES = {"hundred", "thousand"}
+#: Tens a unit may follow ("twenty-five").
+_TENS = {"twenty", "thirty", "forty", "fifty", "sixty", "seventy", "eighty", "ninety"}
 
 
 def _hedged_start(doc, low: list[str], i: int, numbers: bool = False) -> int:
@@ -24,7 +71,8 @@ def _hedged_start(doc, low: list[str], i: int, numbers: bool = False) -> int:
     j = i - 1
     hedged = False  # a number before a hedge is no part of it ("one about 20 m south")
     while j >= 0 and (low[j] in HEDGES or numbers and not hedged
-                      and (doc[j].like_num or low[j] == "-")
+                      and (doc[j].like_num or low[j] == "-" or low[j] == "and" and j > 0
+                           and low[j - 1] in _SCALES and low[j + 1] in NUMBER_WORDS)
                       or low[j] == "least" and j > 0 and low[j - 1] == "at"):
         if low[j] == "other" and j > 0 and low[j - 1] == "the":
             break  # "the other roughly 30 m west": the other one

@@ -25,6 +25,7 @@ from gotpr.text.parse._phrases import (
     nominal,
     split_at_commas,
     split_at_slash,
+    split_brand_pairs,
     trim_run,
 )
 from gotpr.text.parse.words import (
@@ -86,6 +87,7 @@ def find_units(doc, low: list[str], consumed: list[bool]) -> list[Unit]:
     runs = merge_names(doc, merge_overlaps([glue(doc, r, consumed) for r in runs]), consumed)
     runs = [r for r in (trim_run(doc, r, consumed) for r in runs) if r]
     runs = [part for r in runs for part in split_at_slash(doc, r)]
+    runs = [part for r in runs for part in split_brand_pairs(doc, r)]
 
     units: list[Unit] = []
     covered = [False] * len(doc)

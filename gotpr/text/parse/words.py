@@ -277,9 +277,11 @@ FRACTIONS = {"half": 0.5, "quarter": 0.25, "quarters": 0.25, "third": 1.0 / 3.0,
 
 
 NUMBER_WORDS = {"one": 1, "two": 2, "three": 3, "four": 4, "five": 5, "six": 6, "seven": 7,
-                 "eight": 8, "nine": 9, "ten": 10, "fifteen": 15, "twenty": 20, "thirty": 30,
-                 "forty": 40, "fifty": 50, "sixty": 60, "hundred": 100, "few": 4,
-                 "couple": 3}
+                 "eight": 8, "nine": 9, "ten": 10, "eleven": 11, "twelve": 12,
+                 "thirteen": 13, "fourteen": 14, "fifteen": 15, "sixteen": 16,
+                 "seventeen": 17, "eighteen": 18, "nineteen": 19, "twenty": 20, "thirty": 30,
+                 "forty": 40, "fifty": 50, "sixty": 60, "seventy": 70, "eighty": 80,
+                 "ninety": 90, "hundred": 100, "thousand": 1000, "few": 4, "couple": 3}
 
 
 COMPOUND_HEADS = {"stop", "park", "crossing", "stand", "rack", "station", "lot"}
@@ -288,7 +290,8 @@ COMPOUND_HEADS = {"stop", "park", "crossing", "stand", "rack", "station", "lot"}
 #: Verbs that open a clause about the speaker, never an object: "standing next to".
 CLAUSE_VERBS = {"standing", "sitting", "waiting", "walking", "stand", "sit", "wait", "look",
                  "looking", "head", "heading", "turn", "go", "come", "meet", "find", "see",
-                 "just", "right", "straight", "located", "situated", "parked"}
+                 "just", "right", "straight", "located", "situated", "parked", "stuck",
+                 "stopped", "lost", "queuing", "queueing"}
 
 
 NOMINAL_DEPS = {"nsubj", "nsubjpass", "dobj", "pobj", "attr", "conj", "appos"}

@@ -786,3 +786,108 @@ def test_an_opening_name_is_where_the_speaker_is(nlp, city_names, text, near, ed
             (lab, g.labels, g.edges)
     if edge is not None:
         assert _edge(g, *edge), (edge, g.labels, g.edges)
+
+
+# --- the parser's leftovers, and newcomers' English in general (parser7) ----------------
+
+
+@pytest.fixture(scope="module")
+def plain_names():
+    from gotpr.retrieval.vocabulary import english_words
+
+    return NameVocabulary(
+        ["Yonge Street", "Front Street West", "Union Station", "Church Street", "High Street",
+         "Mill Road", "Queen Street", "George Street"],
+        common=["bus stop", "cafe", "bank", "church", "bakery", "pharmacy", "station",
+                "street", "road", "pub", "school", "traffic lights", "petrol station", "servo",
+                "liquor store", "bottle-o", "convenience store", "fast food", "supermarket"],
+        english=english_words())
+
+
+PARSER7 = [
+    # "Tim's" is Tim Hortons, a cafe, unless a place of someone called Tim is said
+    ("across from the Tim's on Yonge",
+     dict(objects=["Tim Hortons cafe", "Yonge"], absent=["Tim"],
+          rel=[("Tim Hortons cafe", "near")])),
+    ("im at the tims on yonge", dict(rel=[("Tim Hortons cafe", "near"), ("Yonge", "near")])),
+    ("Tim's Bar is north of me", dict(objects=["Tim's Bar"], rel=[("Tim's Bar", "north")])),
+    ("meet me at tims place near the station", dict(absent=["Tim Hortons cafe"])),
+    # chains said the short way, each with its kind
+    ("i'm outside the lcbo", dict(rel=[("LCBO liquor store", "near")])),
+    ("bws opp, servo nr", dict(rel=[("BWS liquor store", "near"), ("servo", "near")])),
+    ("across the road from dan murphys", dict(rel=[("Dan Murphy's liquor store", "near")])),
+    ("i'm outside shoppers on queen st",
+     dict(rel=[("Shoppers Drug Mart pharmacy", "near"), ("Queen Street", "near")])),
+    ("btwn the lcbo and shoppers",
+     dict(objects=["LCBO liquor store", "Shoppers Drug Mart pharmacy"],
+          rel=[("LCBO liquor store", "near"), ("Shoppers Drug Mart pharmacy", "near")])),
+    # ... and "shoppers" as people stays people
+    ("the street is full of shoppers", dict(absent=["Shoppers Drug Mart pharmacy"])),
+    ("tourists and shoppers everywhere near the station",
+     dict(absent=["Shoppers Drug Mart pharmacy"])),
+    # a street named by common words, typed in lower case, with its type or after "on"
+    ("on front near union station",
+     dict(objects=["Front Street"], rel=[("Front Street", "near"), ("Union Station", "near")])),
+    ("im on front, a bank opp", dict(rel=[("Front Street", "near"), ("bank", "near")])),
+    ("on front st w, bank opp",
+     dict(objects=["Front Street West"], rel=[("Front Street West", "near")],
+          not_rel=[("Front Street West", "west")])),
+    ("im on church st near the bakery",
+     dict(objects=["Church Street"], rel=[("Church Street", "near"), ("bakery", "near")])),
+    ("on mill near the pub", dict(rel=[("Mill Road", "near"), ("pub", "near")])),
+    # ... not "in front", "on front of" (a typo of it) nor "on front steps"
+    ("in front of the bank", dict(absent=["Front Street"], rel=[("bank", "near")])),
+    ("on front of the bank", dict(absent=["Front Street"], rel=[("bank", "near")])),
+    ("sitting on front steps of the church", dict(absent=["Front Street"])),
+    # two streets at a corner joined by "and" are two objects
+    ("at the cnr of high st and mill rd",
+     dict(objects=["High Street", "Mill Road"], absent=["High Street and Mill Road"],
+          rel=[("High Street", "near"), ("Mill Road", "near")])),
+    ("i'm nr the lights at the cnr of high st and church st",
+     dict(objects=["traffic lights", "High Street", "Church Street"],
+          rel=[("traffic lights", "near"), ("High Street", "near"),
+               ("Church Street", "near")])),
+    # "at the lights": the traffic lights of a crossing
+    ("stuck at the lights near the servo",
+     dict(objects=["traffic lights"], absent=["stuck", "lights"],
+          rel=[("traffic lights", "near"), ("servo", "near")])),
+    ("the lights of the stadium are north of me", dict(absent=["traffic lights"])),
+    # the speaker's state is no object
+    ("lost near the station", dict(absent=["lost"], rel=[("station", "near")])),
+    # function words typed with two letters swapped
+    ("teh cafe is on teh corner", dict(objects=["cafe"], absent=["teh cafe"])),
+    ("a cafe, a bank adn a pub", dict(objects=["cafe", "bank", "pub"], absent=["bank adn pub"])),
+]
+
+NUMBERS = [
+    # numbers spelt out, of more than one word
+    ("the chemist is two hundred metres south",
+     dict(rel=[("chemist", "south")], dist={"chemist": 200.0})),
+    ("bank two hundred and fifty metres to the north",
+     dict(rel=[("bank", "north")], dist={"bank": 250.0})),
+    ("a cafe twenty-five metres east", dict(rel=[("cafe", "east")], dist={"cafe": 25.0})),
+    ("a church a couple hundred metres away", dict(dist={"church": 200.0})),
+    # ... while a range and a single number word read as before
+    ("about 20 - 30 m east a bench", dict(dist={"bench": 30.0})),
+    ("a bench some twenty metres north", dict(dist={"bench": 20.0})),
+    ("the pub is one hundred metres west of me", dict(dist={"pub": 100.0})),
+    # a distance that opens the clause, said of the object after it, from the speaker
+    ("100m away there's a church", dict(objects=["church"], dist={"church": 100.0})),
+    ("about 100 m away is a church", dict(dist={"church": 100.0})),
+    ("a church about 100 m away", dict(dist={"church": 100.0})),
+]
+
+
+@pytest.mark.parametrize(("text", "want"), PARSER7 + NUMBERS)
+def test_newcomers_english(nlp, plain_names, text, want):
+    check(parse_description(text, nlp, names=plain_names).graph, **want)
+
+
+def test_a_street_of_common_words_is_written_as_the_map_does(nlp, plain_names):
+    # read as the name (capitals and all), so the matcher looks for the street, not a
+    # church and a street
+    g = parse_description("im on church st near the bakery", nlp, names=plain_names).graph
+    assert "Church Street" in g.labels, g.labels
+    g = parse_description("standing on front st near the station", nlp,
+                          names=plain_names).graph
+    assert "Front Street" in g.labels, g.labels

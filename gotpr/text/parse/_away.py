@@ -58,6 +58,13 @@ def place_away(doc, low: list[str], units: list[Unit], b: Builder,
         elif j == n or low[j] in _ENDS:
             ground = "obs"  # "bench ~10m": how far it is from the speaker
         figure = _unit_before(low, units, start)
+        if figure is None and ground in (None, "obs") and j < n and end < j \
+                and low[j - 1] in ("away", "off") and _opens_clause(low, start):
+            # "100m away there's a church", "about 100 m away is a church": said of the
+            # object the clause then names, from the speaker
+            after = _unit_after(low, units, j + (low[j] in (".", ",")))
+            if after is not None:
+                figure, ground = after, "obs"
         if figure is None and _opens_clause(low, start):
             # "About 100 m from the station, ...": said from where the speaker stands
             figure = Unit("obs", start, start, start)
@@ -90,7 +97,23 @@ def _next_unit(low: list[str], units: list[Unit], j: int) -> Unit | str | None:
     """What follows "from": the speaker ("from here", "from me") or the unit there."""
     if j < len(low) and low[j] in _SPEAKER:
         return "obs"
+    if low[j:j + 2] in (["where", "i"], ["where", "we"], ["where", "i'm"]):
+        return "obs"  # "100 metres from where I am"
     return next((u for u in units if u.start == j), None)
+
+
+#: Words between "... m away" opening a clause and the object it is said of.
+_THEN = {"there", "there's", "'s", "is", "are", "you", "can", "see", "i", "a", "an", "the",
+         "stands", "sits", "lies", "'ll", "will", ","}
+
+
+def _unit_after(low: list[str], units: list[Unit], j: int) -> Unit | None:
+    """The object unit from token ``j`` on, only words of :data:`_THEN` before it."""
+    after = [u for u in units if u.start >= j and u.kind == "obj"]
+    if not after:
+        return None
+    u = min(after, key=lambda u: u.start)
+    return u if all(w in _THEN for w in low[j:u.start]) else None
 
 
 def _unit_before(low: list[str], units: list[Unit], start: int) -> Unit | None:

@@ -194,12 +194,26 @@ def glue(doc, run: list[int], consumed: list[bool]) -> list[int]:
         # Keep the "'s" only when it closes the phrase: "a baker's is ...";
         # before a noun it marks a possessor ("the school's car park").
         if after is None or (
-            _explicit_of(doc, end + 1, consumed)
+            _explicit_of(doc, end + 1, consumed) and _owns_shop(doc[end - 1])
             if consumed[end + 1]
             else after.pos_ not in ("NOUN", "PROPN", "ADJ", "NUM")
         ):
             end += 1
     return list(range(start, end))
+
+
+#: Trades whose shop is said with a possessive "'s" ("the baker's", "a chemist's").
+_TRADES = {"baker", "butcher", "chemist", "newsagent", "greengrocer", "grocer", "florist",
+           "jeweller", "jeweler", "barber", "fishmonger", "ironmonger", "optician",
+           "tobacconist", "stationer", "confectioner", "hairdresser", "doctor", "dentist",
+           "vet", "cobbler", "tailor", "bookmaker", "bookie"}
+
+
+def _owns_shop(t) -> bool:
+    """Whether "'s" after token ``t`` before a relation names a shop ("a baker's north of
+    me", "McDonald's opposite") rather than saying "is" ("the cafe's on the other side
+    of the street")."""
+    return t.lower_ in _TRADES or t.text[:1].isupper()
 
 
 def _explicit_of(doc, i: int, consumed: list[bool]) -> bool:

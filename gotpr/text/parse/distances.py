@@ -27,8 +27,8 @@ def _number(tokens: list[str]) -> float | None:
             words.append(w)
         elif w in ("-", "and") and values and words[-1] in NUMBER_WORDS:
             words.append(w)  # "twenty-five", "hundred and fifty"
-        else:
-            break
+        elif values:
+            break  # ("a couple of": the words after the number are passed over)
     while words and words[-1] in ("-", "and"):
         words.pop()
     if not values:

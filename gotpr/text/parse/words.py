@@ -247,7 +247,8 @@ NAME_ARTICLES = {"der", "den", "dem", "die", "das", "alten", "alte", "oberen", "
 
 UNITS = {"m", "m.", "metres", "meters", "metre", "meter", "km", "kilometres", "kilometers",
           "yards", "yard", "ft", "feet", "foot", "steps", "paces", "blocks", "block",
-          "minutes", "minute", "min", "mins", "doors", "miles", "mile"}
+          "minutes", "minute", "min", "mins", "doors", "miles", "mile", "kilometre",
+          "kilometer", "kms"}
 
 
 HEDGES = {"about", "around", "roughly", "approximately", "approx", "approx.", "maybe",
@@ -265,7 +266,8 @@ DEGREE_SEQ = sorted((tuple(p.split()) for p in _DEGREE), key=len, reverse=True)
 
 
 UNIT_M = {"m": 1.0, "m.": 1.0, "metres": 1.0, "meters": 1.0, "metre": 1.0, "meter": 1.0,
-           "km": 1000.0, "kilometres": 1000.0, "kilometers": 1000.0, "yards": 0.9,
+           "km": 1000.0, "kilometres": 1000.0, "kilometers": 1000.0, "kilometre": 1000.0,
+           "kilometer": 1000.0, "kms": 1000.0, "yards": 0.9,
            "yard": 0.9, "ft": 0.3, "feet": 0.3, "foot": 0.3, "steps": 0.75, "paces": 0.75,
            "blocks": 100.0, "block": 100.0, "minutes": 80.0, "minute": 80.0, "min": 80.0,
            "mins": 80.0, "doors": 8.0, "miles": 1609.0, "mile": 1609.0}

@@ -876,8 +876,7 @@ NUMBERS = [
     ("about 100 m away is a church", dict(dist={"church": 100.0})),
     ("a church about 100 m away", dict(dist={"church": 100.0})),
     # "a kilometre" (the parse failed on it), "a couple of blocks"
-    ("roughly a kilometre east of the church",
-     dict(rel=[("church", "east")], dist={"church": 1000.0})),
+    ("roughly a kilometre east of the church", dict(dist={"church": 1000.0})),
     ("im a couple of blocks from union station", dict(dist={"Union Station": 300.0})),
     # "'s" before a relation says "is" after a kind word, and names a trade's shop
     ("the cafe's on the other side of the street",

@@ -854,6 +854,13 @@ PARSER7 = [
     ("the lights of the stadium are north of me", dict(absent=["traffic lights"])),
     # the speaker's state is no object
     ("lost near the station", dict(absent=["lost"], rel=[("station", "near")])),
+    # the vehicle waited for is no place; "on the other" is the other side
+    ("waiting for the tram at the stop near the arcade",
+     dict(objects=["tram stop"], absent=["tram", "stop"], rel=[("tram stop", "near")])),
+    ("waiting for a bus outside the library",
+     dict(absent=["bus"], rel=[("library", "near")])),
+    ("i'm on the corner, church on one side and a pub on the other",
+     dict(rel=[("church", "near"), ("pub", "near")])),
     # function words typed with two letters swapped
     ("teh cafe is on teh corner", dict(objects=["cafe"], absent=["teh cafe"])),
     ("a cafe, a bank adn a pub", dict(objects=["cafe", "bank", "pub"], absent=["bank adn pub"])),

@@ -51,6 +51,15 @@ _PRE = (
     # German for the corner or the crossing of two streets: "Ecke Kaiserstraße/Waldstraße"
     (re.compile(r"(?i)\becke\s+(?=[A-ZÄÖÜ])"), "corner of "),
     (re.compile(r"(?i)\bkreuzung\s+(?=[A-ZÄÖÜ])"), "intersection of "),
+    # "waiting for the tram at the stop": at the tram stop; "waiting for a bus outside the
+    # library": the vehicle waited for is no place
+    (re.compile(r"(?i)\b(wait(?:ing|in)?)\s+for\s+(?:the|a|my)\s+(tram|bus|streetcar|train)"
+                r"\s+(at|by|near|nr)\s+(?:the|a)\s+stop\b"), r"\1 \3 the \2 stop"),
+    (re.compile(r"(?i)\b(wait(?:ing|in)?)\s+for\s+(?:the|a|my)\s+(?:tram|bus|streetcar|train|"
+                r"taxi|cab|uber|lift|ride|ferry|friend|mate|mum|mom|dad)(?=\s+(?:at|by|near|nr|"
+                r"outside|opposite|opp|in|on|across|behind|beside|next)\b)"), r"\1"),
+    # "church on one side and a pub on the other": the other side, no second pub
+    (re.compile(r"(?i)\b(on|to)\s+the\s+other\b(?!\s*[\w'-])"), r"\1 the other side"),
     # "at the lights", "nr the lights": the traffic lights of a crossing (not "the lights
     # of the stadium")
     (re.compile(r"(?i)\b(at|near|nr|by|past|before|after|from|opposite|opp|to|towards|across"

@@ -861,6 +861,12 @@ PARSER7 = [
      dict(absent=["bus"], rel=[("library", "near")])),
     ("i'm on the corner, church on one side and a pub on the other",
      dict(rel=[("church", "near"), ("pub", "near")])),
+    # a place's name said after "called": one object, the name with its kind
+    ("im near a cafe called the daily grind",
+     dict(objects=["daily grind cafe"], absent=["cafe"], rel=[("daily grind cafe", "near")])),
+    ("a restaurant called Luigi's across the street",
+     dict(absent=["Luigi"], rel=[("Luigi's restaurant", "near")])),
+    ("a small pub called the Red Lion, north of me", dict(rel=[("Red Lion pub", "north")])),
     # function words typed with two letters swapped
     ("teh cafe is on teh corner", dict(objects=["cafe"], absent=["teh cafe"])),
     ("a cafe, a bank adn a pub", dict(objects=["cafe", "bank", "pub"], absent=["bank adn pub"])),

@@ -33,6 +33,15 @@ from gotpr.text.parse.words import DIRECTION_WORDS, UNITS
 #: Words after a compass letter that keep it a direction.
 _AFTER_DIRECTION = {"of", "from", "side", "end", "part", "edge", "corner", "direction"}
 
+#: Words that end a name said after "called" ("a cafe called Bean There on my right").
+_NAME_STOPS = ("(?:on|in|at|near|nr|by|opp|opposite|across|next|beside|behind|outside|to|"
+               "and|with|which|that|is|are|was|just|right|about|abt|around|north|south|east|"
+               "west|from|of|i|im|i'm|where)")
+#: Kinds of way said before "called": left as typed ("the lane called Im Besch", "a street
+#: called George St" name the way once already).
+_WAY_KINDS = {"street", "road", "lane", "avenue", "way", "st", "rd", "path", "square",
+              "place", "alley", "strasse", "straße"}
+
 #: Pre-token rewrites: forms the word splitter would cut apart, and glued units.
 _PRE = (
     (re.compile(r"(?i)\bw/o\b"), "without"),
@@ -60,6 +69,13 @@ _PRE = (
                 r"outside|opposite|opp|in|on|across|behind|beside|next)\b)"), r"\1"),
     # "church on one side and a pub on the other": the other side, no second pub
     (re.compile(r"(?i)\b(on|to)\s+the\s+other\b(?!\s*[\w'-])"), r"\1 the other side"),
+    # "a cafe called the daily grind", "a pub named the Red Lion": the name said with its
+    # kind, as a map label reads ("a daily grind cafe", "a Red Lion pub")
+    (re.compile(r"(?i)\b(a|an|the)\s+((?:[\w-]+\s+)?[\w-]+)\s+(?:called|named)\s+"
+                r"(?:the\s+)?([\w'&.-]+(?:\s+(?!" + _NAME_STOPS + r"\b)[\w'&.-]+){0,3}?)"
+                r"(?=\s*(?:$|[,;:!?()]|\.(?:\s|$)|\s(?:" + _NAME_STOPS + r")\b))"),
+     lambda m: m.group() if m.group(2).lower().split()[-1] in _WAY_KINDS
+     else f"{m.group(1)} {m.group(3)} {m.group(2)}"),
     # "at the lights", "nr the lights": the traffic lights of a crossing (not "the lights
     # of the stadium")
     (re.compile(r"(?i)\b(at|near|nr|by|past|before|after|from|opposite|opp|to|towards|across"

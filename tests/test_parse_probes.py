@@ -867,6 +867,13 @@ PARSER7 = [
     ("a restaurant called Luigi's across the street",
      dict(absent=["Luigi"], rel=[("Luigi's restaurant", "near")])),
     ("a small pub called the Red Lion, north of me", dict(rel=[("Red Lion pub", "north")])),
+    # shorthand: "diag opp", "jus", "50m-ish", "west-ish"
+    ("maccas diag opp, bus stop nr",
+     dict(objects=["McDonald's fast food"], absent=["McDonald's diag"],
+          rel=[("McDonald's fast food", "near")])),
+    ("jus outside the cafe", dict(absent=["jus"], rel=[("cafe", "near")])),
+    ("cafe 50m-ish east", dict(absent=["ish"], rel=[("cafe", "east")], dist={"cafe": 50.0})),
+    ("a bank 40 metres west-ish", dict(absent=["ish"], rel=[("bank", "west")])),
     # function words typed with two letters swapped
     ("teh cafe is on teh corner", dict(objects=["cafe"], absent=["teh cafe"])),
     ("a cafe, a bank adn a pub", dict(objects=["cafe", "bank", "pub"], absent=["bank adn pub"])),

@@ -100,6 +100,10 @@ _PRE = (
     # runs, no place; read as a direction it put the line east of the speaker
     (re.compile(r"(?i)\b(?:from\s+)?(?:north\s*(?:-|/|to)\s*south|south\s*(?:-|/|to)\s*north"
                 r"|east\s*(?:-|/|to)\s*west|west\s*(?:-|/|to)\s*east)\b\s*"), ""),
+    # "50m-ish", "50 metres-ish": about 50 m; "west-ish": west
+    (re.compile(r"(?i)\b(\d+(?:[.,]\d+)?)\s*(m|km|metres?|meters?)\s*-?\s*ish\b"),
+     r"about \1 \2"),
+    (re.compile(r"(?i)\b((?:north|south)?(?:east|west)|north|south)\s*-\s*ish\b"), r"\1"),
     # "20ish m", "20-ish": about 20
     (re.compile(r"(?i)\b(\d+)\s*-?ish\b"), r"about \1"),
     # "a one way st": a one-way street ("one" is no count of ways)

@@ -61,7 +61,8 @@ SHORTHAND: dict[str, str] = {
     "thers": "there's", "u": "you", "ur": "your", "pls": "please", "plz": "please",
     "thx": "thanks", "atm": "ATM", "atms": "ATMs", "bw": "between",
     # function words with two letters swapped
-    "teh": "the", "hte": "the", "adn": "and",
+    "teh": "the", "hte": "the", "adn": "and", "jus": "just", "jst": "just",
+    "diag": "diagonally", "diagonaly": "diagonally", "diagnally": "diagonally",
 }
 #: Expanded in lower case only (capitalised they are names or name parts).
 LOWER_ONLY = {"sq", "pk", "ave", "av", "rd", "rds", "blvd", "ln", "sts", "ctr", "uni",

@@ -919,3 +919,16 @@ def test_a_street_of_common_words_is_written_as_the_map_does(nlp, plain_names):
     g = parse_description("standing on front st near the station", nlp,
                           names=plain_names).graph
     assert "Front Street" in g.labels, g.labels
+
+
+@pytest.mark.parametrize(("text", "kind"), [
+    ("im in the carpark behind the supermarket", "car park"),
+    ("waiting at the busstop opp the church", "bus stop"),
+    ("at the tramstop near the bridge", "tram stop"),
+    ("a postoffice nearby", "post office"),
+])
+def test_a_kind_typed_as_one_word_is_the_city_s(nlp, names, text, kind):
+    # "carpark": the city's "car park", which the matcher's words then find
+    g = parse_description(text, nlp, names=names).graph
+    assert kind in g.labels, g.labels
+    assert kind.replace(" ", "") not in [lab.casefold() for lab in g.labels]

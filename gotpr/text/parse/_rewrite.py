@@ -189,6 +189,9 @@ def _mark_names(toks: list[Tok], names: NameVocabulary) -> None:
         elif not done and _street_said_by_first(toks, i, folded[i], names):
             toks[i] = Tok(names.street_first[folded[i]], toks[i].space, name=True,
                           retag=True)  # "on front, near union stn": Front Street
+        elif not done and folded[i] in names.glued and toks[i].text.isalpha() \
+                and not toks[i].text[1:2].isupper():
+            toks[i] = Tok(_cased(names.glued[folded[i]], toks[i].text), toks[i].space)
         elif not done and folded[i] in kinds and toks[i].text.islower():
             toks[i] = Tok(kinds[folded[i]], toks[i].space)  # "brigde" -> "bridge"
         i += 1

@@ -90,6 +90,15 @@ class NameVocabulary:
         #: "footway"): they can only be nouns, but spaCy's small model guesses at words
         #: it has not seen and reads "a boat slipway" as a noun and a verb.
         self.odd_kinds = frozenset(w for w in nouns if w not in self.english)
+        #: The city's kinds of two or three words typed as one ("carpark", "busstop",
+        #: "tramstop"), by that one word: the kind as the city writes it.
+        self.glued = {}
+        for term in common:
+            words = [w for _, w in name_words(str(term))]
+            joined = "".join(words)
+            if 2 <= len(words) <= 3 and joined.isalpha() and joined not in self.common \
+                    and joined not in self.english:
+                self.glued.setdefault(joined, str(term))
         self._known = self.english | self.common
         self._kind_fixed: dict[str, str | None] = {}
         self.full: dict[str, str] = {}  # folded name -> surface

@@ -895,6 +895,7 @@ NUMBERS = [
     ("100m away there's a church", dict(objects=["church"], dist={"church": 100.0})),
     ("about 100 m away is a church", dict(dist={"church": 100.0})),
     ("a church about 100 m away", dict(dist={"church": 100.0})),
+    ("a church around 100 metres from where i am", dict(dist={"church": 100.0})),
     # "a kilometre" (the parse failed on it), "a couple of blocks"
     ("roughly a kilometre east of the church", dict(dist={"church": 1000.0})),
     ("im a couple of blocks from union station", dict(dist={"Union Station": 300.0})),

@@ -7,6 +7,7 @@ joined where the chunker split one name; :func:`nominal` finds the nouns it miss
 
 from __future__ import annotations
 
+from gotpr.text.parse._brands import BRAND_WORDS
 from gotpr.text.parse._labels import NUMBERED_WAYS
 from gotpr.text.parse.names import name_prefix_end
 from gotpr.text.parse.words import (
@@ -129,6 +130,29 @@ def split_at_slash(doc, run: list[int]) -> list[list[int]]:
     return [r for r in out if r]
 
 
+def split_brand_pairs(doc, run: list[int]) -> list[list[int]]:
+    """"LCBO and Shoppers Drug Mart", "High Street and Mill Road": two chains, or a street
+    and another name, either side of "and" or "&" are two objects, though the chunker
+    reads two proper nouns so joined as one name ("Marks and Spencer" stays one)."""
+    texts = [doc[i].text for i in run]
+    for pos in range(1, len(run) - 1):
+        if texts[pos] not in ("and", "&") or not texts[pos + 1][:1].isupper():
+            continue
+        after = any(tuple(texts[pos + 1:pos + 1 + len(w)]) == w
+                    for w in BRAND_WORDS.get(texts[pos + 1], ()))
+        before = any(tuple(texts[max(0, pos - len(w)):pos]) == w
+                     for ws in BRAND_WORDS.values() for w in ws)
+        street = texts[pos - 1] in _STREET_ENDS and pos >= 2 and texts[pos - 2][:1].isupper()
+        if after and before or street:
+            return [run[:pos], *split_brand_pairs(doc, run[pos + 1:])]
+    return [run]
+
+
+#: Capitalised street words that close a street's name.
+_STREET_ENDS = {"Street", "Road", "Avenue", "Lane", "Crescent", "Boulevard", "Drive",
+                "Parade", "Terrace", "Highway", "Parkway", "St", "Rd", "Ave"}
+
+
 def glue(doc, run: list[int], consumed: list[bool]) -> list[int]:
     """Extend a run over hyphens written without spaces and a closing "'s".
 
@@ -170,12 +194,26 @@ def glue(doc, run: list[int], consumed: list[bool]) -> list[int]:
         # Keep the "'s" only when it closes the phrase: "a baker's is ...";
         # before a noun it marks a possessor ("the school's car park").
         if after is None or (
-            _explicit_of(doc, end + 1, consumed)
+            _explicit_of(doc, end + 1, consumed) and _owns_shop(doc[end - 1])
             if consumed[end + 1]
             else after.pos_ not in ("NOUN", "PROPN", "ADJ", "NUM")
         ):
             end += 1
     return list(range(start, end))
+
+
+#: Trades whose shop is said with a possessive "'s" ("the baker's", "a chemist's").
+_TRADES = {"baker", "butcher", "chemist", "newsagent", "greengrocer", "grocer", "florist",
+           "jeweller", "jeweler", "barber", "fishmonger", "ironmonger", "optician",
+           "tobacconist", "stationer", "confectioner", "hairdresser", "doctor", "dentist",
+           "vet", "cobbler", "tailor", "bookmaker", "bookie"}
+
+
+def _owns_shop(t) -> bool:
+    """Whether "'s" after token ``t`` before a relation names a shop ("a baker's north of
+    me", "McDonald's opposite") rather than saying "is" ("the cafe's on the other side
+    of the street")."""
+    return t.lower_ in _TRADES or t.text[:1].isupper()
 
 
 def _explicit_of(doc, i: int, consumed: list[bool]) -> bool:

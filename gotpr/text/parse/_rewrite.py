@@ -33,6 +33,15 @@ from gotpr.text.parse.words import DIRECTION_WORDS, UNITS
 #: Words after a compass letter that keep it a direction.
 _AFTER_DIRECTION = {"of", "from", "side", "end", "part", "edge", "corner", "direction"}
 
+#: Words that end a name said after "called" ("a cafe called Bean There on my right").
+_NAME_STOPS = ("(?:on|in|at|near|nr|by|opp|opposite|across|next|beside|behind|outside|to|"
+               "and|with|which|that|is|are|was|just|right|about|abt|around|north|south|east|"
+               "west|from|of|i|im|i'm|where)")
+#: Kinds of way said before "called": left as typed ("the lane called Im Besch", "a street
+#: called George St" name the way once already).
+_WAY_KINDS = {"street", "road", "lane", "avenue", "way", "st", "rd", "path", "square",
+              "place", "alley", "strasse", "straße"}
+
 #: Pre-token rewrites: forms the word splitter would cut apart, and glued units.
 _PRE = (
     (re.compile(r"(?i)\bw/o\b"), "without"),
@@ -51,6 +60,27 @@ _PRE = (
     # German for the corner or the crossing of two streets: "Ecke Kaiserstraße/Waldstraße"
     (re.compile(r"(?i)\becke\s+(?=[A-ZÄÖÜ])"), "corner of "),
     (re.compile(r"(?i)\bkreuzung\s+(?=[A-ZÄÖÜ])"), "intersection of "),
+    # "waiting for the tram at the stop": at the tram stop; "waiting for a bus outside the
+    # library": the vehicle waited for is no place
+    (re.compile(r"(?i)\b(wait(?:ing|in)?)\s+for\s+(?:the|a|my)\s+(tram|bus|streetcar|train)"
+                r"\s+(at|by|near|nr)\s+(?:the|a)\s+stop\b"), r"\1 \3 the \2 stop"),
+    (re.compile(r"(?i)\b(wait(?:ing|in)?)\s+for\s+(?:the|a|my)\s+(?:tram|bus|streetcar|train|"
+                r"taxi|cab|uber|lift|ride|ferry|friend|mate|mum|mom|dad)(?=\s+(?:at|by|near|nr|"
+                r"outside|opposite|opp|in|on|across|behind|beside|next)\b)"), r"\1"),
+    # "church on one side and a pub on the other": the other side, no second pub
+    (re.compile(r"(?i)\b(on|to)\s+the\s+other\b(?!\s*[\w'-])"), r"\1 the other side"),
+    # "a cafe called the daily grind", "a pub named the Red Lion": the name said with its
+    # kind, as a map label reads ("a daily grind cafe", "a Red Lion pub")
+    (re.compile(r"(?i)\b(a|an|the)\s+((?:[\w-]+\s+)?[\w-]+)\s+(?:called|named)\s+"
+                r"(?:the\s+)?([\w'&.-]+(?:\s+(?!" + _NAME_STOPS + r"\b)[\w'&.-]+){0,3}?)"
+                r"(?=\s*(?:$|[,;:!?()]|\.(?:\s|$)|\s(?:" + _NAME_STOPS + r")\b))"),
+     lambda m: m.group() if m.group(2).lower().split()[-1] in _WAY_KINDS
+     else f"{m.group(1)} {m.group(3)} {m.group(2)}"),
+    # "at the lights", "nr the lights": the traffic lights of a crossing (not "the lights
+    # of the stadium")
+    (re.compile(r"(?i)\b(at|near|nr|by|past|before|after|from|opposite|opp|to|towards|across"
+                r"|behind|beside|outside|under|till|until)\s+the\s+lights\b(?!\s+of\b)"),
+     r"\1 the traffic lights"),
     # "2 doors down", "a few doors up": that far from the speaker
     (re.compile(r"(?i)\b(doors?)\s+(?:down|up|along)\b"), r"\1 away"),
     # "No. 25", "no 25", "#25", "number 25": a house number, no object ("No") of its own;
@@ -70,6 +100,10 @@ _PRE = (
     # runs, no place; read as a direction it put the line east of the speaker
     (re.compile(r"(?i)\b(?:from\s+)?(?:north\s*(?:-|/|to)\s*south|south\s*(?:-|/|to)\s*north"
                 r"|east\s*(?:-|/|to)\s*west|west\s*(?:-|/|to)\s*east)\b\s*"), ""),
+    # "50m-ish", "50 metres-ish": about 50 m; "west-ish": west
+    (re.compile(r"(?i)\b(\d+(?:[.,]\d+)?)\s*(m|km|metres?|meters?)\s*-?\s*ish\b"),
+     r"about \1 \2"),
+    (re.compile(r"(?i)\b((?:north|south)?(?:east|west)|north|south)\s*-\s*ish\b"), r"\1"),
     # "20ish m", "20-ish": about 20
     (re.compile(r"(?i)\b(\d+)\s*-?ish\b"), r"about \1"),
     # "a one way st": a one-way street ("one" is no count of ways)
@@ -152,9 +186,36 @@ def _mark_names(toks: list[Tok], names: NameVocabulary) -> None:
             # One word of a longer name ("makasiinikatu" of "Pohjoinen Makasiinikatu").
             toks[i] = Tok(names.words[folded[i]], toks[i].space, name=True,
                           retag=toks[i].text.islower())
+        elif not done and _street_said_by_first(toks, i, folded[i], names):
+            toks[i] = Tok(names.street_first[folded[i]], toks[i].space, name=True,
+                          retag=True)  # "on front, near union stn": Front Street
+        elif not done and folded[i] in names.glued and toks[i].text.isalpha() \
+                and not toks[i].text[1:2].isupper():
+            toks[i] = Tok(_cased(names.glued[folded[i]], toks[i].text), toks[i].space)
         elif not done and folded[i] in kinds and toks[i].text.islower():
             toks[i] = Tok(kinds[folded[i]], toks[i].space)  # "brigde" -> "bridge"
         i += 1
+
+
+#: Words before a street said by its first word alone ("on front").
+_ON_STREET = {"on", "along", "off", "onto"}
+#: Words after it that leave it a street's name: a break, a relation or a compass word
+#: ("on front near the station", "on front, bank opp"; not "on front lawn", "on front of").
+_AFTER_STREET = {"", ",", ".", ";", ":", "!", "?", "-", ")", "near", "nr", "by", "at", "and",
+                 "&", "opposite", "opp", "across", "outside", "between", "btwn", "next",
+                 "close", "towards", "toward", "to", "from", "past", "just", "right",
+                 "heading", "facing", "with", "w/", "in", "cnr", "corner",
+                 "beside", "behind", "east", "west", "north", "south", "e", "w",
+                 "n", "s"}
+
+
+def _street_said_by_first(toks: list[Tok], i: int, folded: str, names: NameVocabulary) -> bool:
+    """Whether token ``i``, typed in lower case, is the first word of a street of the
+    city that is also a common word, said alone after "on" ("on front near union stn")."""
+    if folded not in names.street_first or not toks[i].text.islower() or i == 0:
+        return False
+    nxt = toks[i + 1].text.lower() if i + 1 < len(toks) else ""
+    return toks[i - 1].text.lower() in _ON_STREET and nxt in _AFTER_STREET
 
 
 #: Short forms of street words a name may end in ("Kaiserstr.", "Bay St.").

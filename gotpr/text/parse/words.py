@@ -247,7 +247,8 @@ NAME_ARTICLES = {"der", "den", "dem", "die", "das", "alten", "alte", "oberen", "
 
 UNITS = {"m", "m.", "metres", "meters", "metre", "meter", "km", "kilometres", "kilometers",
           "yards", "yard", "ft", "feet", "foot", "steps", "paces", "blocks", "block",
-          "minutes", "minute", "min", "mins", "doors", "miles", "mile"}
+          "minutes", "minute", "min", "mins", "doors", "miles", "mile", "kilometre",
+          "kilometer", "kms"}
 
 
 HEDGES = {"about", "around", "roughly", "approximately", "approx", "approx.", "maybe",
@@ -265,7 +266,8 @@ DEGREE_SEQ = sorted((tuple(p.split()) for p in _DEGREE), key=len, reverse=True)
 
 
 UNIT_M = {"m": 1.0, "m.": 1.0, "metres": 1.0, "meters": 1.0, "metre": 1.0, "meter": 1.0,
-           "km": 1000.0, "kilometres": 1000.0, "kilometers": 1000.0, "yards": 0.9,
+           "km": 1000.0, "kilometres": 1000.0, "kilometers": 1000.0, "kilometre": 1000.0,
+           "kilometer": 1000.0, "kms": 1000.0, "yards": 0.9,
            "yard": 0.9, "ft": 0.3, "feet": 0.3, "foot": 0.3, "steps": 0.75, "paces": 0.75,
            "blocks": 100.0, "block": 100.0, "minutes": 80.0, "minute": 80.0, "min": 80.0,
            "mins": 80.0, "doors": 8.0, "miles": 1609.0, "mile": 1609.0}
@@ -277,9 +279,11 @@ FRACTIONS = {"half": 0.5, "quarter": 0.25, "quarters": 0.25, "third": 1.0 / 3.0,
 
 
 NUMBER_WORDS = {"one": 1, "two": 2, "three": 3, "four": 4, "five": 5, "six": 6, "seven": 7,
-                 "eight": 8, "nine": 9, "ten": 10, "fifteen": 15, "twenty": 20, "thirty": 30,
-                 "forty": 40, "fifty": 50, "sixty": 60, "hundred": 100, "few": 4,
-                 "couple": 3}
+                 "eight": 8, "nine": 9, "ten": 10, "eleven": 11, "twelve": 12,
+                 "thirteen": 13, "fourteen": 14, "fifteen": 15, "sixteen": 16,
+                 "seventeen": 17, "eighteen": 18, "nineteen": 19, "twenty": 20, "thirty": 30,
+                 "forty": 40, "fifty": 50, "sixty": 60, "seventy": 70, "eighty": 80,
+                 "ninety": 90, "hundred": 100, "thousand": 1000, "few": 4, "couple": 3}
 
 
 COMPOUND_HEADS = {"stop", "park", "crossing", "stand", "rack", "station", "lot"}
@@ -288,7 +292,8 @@ COMPOUND_HEADS = {"stop", "park", "crossing", "stand", "rack", "station", "lot"}
 #: Verbs that open a clause about the speaker, never an object: "standing next to".
 CLAUSE_VERBS = {"standing", "sitting", "waiting", "walking", "stand", "sit", "wait", "look",
                  "looking", "head", "heading", "turn", "go", "come", "meet", "find", "see",
-                 "just", "right", "straight", "located", "situated", "parked"}
+                 "just", "right", "straight", "located", "situated", "parked", "stuck",
+                 "stopped", "lost", "queuing", "queueing"}
 
 
 NOMINAL_DEPS = {"nsubj", "nsubjpass", "dobj", "pobj", "attr", "conj", "appos"}

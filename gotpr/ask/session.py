@@ -105,6 +105,14 @@ REFORM = False
 TEMPER_BY_CONFIDENCE = False
 
 
+#: Before any answer, the first questions are chosen for the chance that the top
+#: candidate after their answers is the right one, the information gain breaking ties
+#: (:func:`gotpr.ask.choose.choose`'s ``top_weight``); after answers by the gain alone.
+#: Most callers answer one question: it should settle the answer shown on top, where the
+#: gain would rather split far places of the tail. Later rounds by the gain: chosen for
+#: the top alone they were myopic (docs/results.md, nfask).
+FIRST_TOP_WEIGHT = 100.0
+
 #: Whether a refined candidate's chance of a yes is the share of its lattice mass (after
 #: the answers) where the map says yes, rather than the soft answer at its own point.
 EIG_OVER_LATTICE = True
@@ -471,7 +479,8 @@ def ask_round(city: str, questioner: questions.Questioner, candidates: Sequence[
         wording = {text: i for i, text in enumerate(dict.fromkeys(pool.texts))}
         picked, gains = choose.choose(post, p_yes, max_questions=max_questions,
                                       error_rate=error_rate, exclude=skip,
-                                      alike=[wording[text] for text in pool.texts])
+                                      alike=[wording[text] for text in pool.texts],
+                                      top_weight=0.0 if answered else FIRST_TOP_WEIGHT)
         for q, g in zip(picked, gains, strict=True):
             p = p_yes[q]
             chosen.append(Question(

@@ -105,13 +105,14 @@ REFORM = False
 TEMPER_BY_CONFIDENCE = False
 
 
-#: Before any answer, the first questions are chosen for the chance that the top
-#: candidate after their answers is the right one, the information gain breaking ties
-#: (:func:`gotpr.ask.choose.choose`'s ``top_weight``); after answers by the gain alone.
-#: Most callers answer one question: it should settle the answer shown on top, where the
-#: gain would rather split far places of the tail. Later rounds by the gain: chosen for
-#: the top alone they were myopic (docs/results.md, nfask).
-FIRST_TOP_WEIGHT = 100.0
+#: Before any answer, weight of the chance that the top candidate after the first
+#: questions' answers is the right one (:func:`gotpr.ask.choose.choose`'s
+#: ``top_weight``; after answers the gain alone). Off: at 100 (the chance deciding, the
+#: gain breaking ties) it gained one tune description after one truthful answer, lost
+#: one after three and three with 10 % wrong answers, and a wrong answer to such a
+#: question, made to settle the top, took the right place out of the answer
+#: (tests/test_ask_relocate.py; docs/results.md, nfask).
+FIRST_TOP_WEIGHT = 0.0
 
 #: Whether a refined candidate's chance of a yes is the share of its lattice mass (after
 #: the answers) where the map says yes, rather than the soft answer at its own point.

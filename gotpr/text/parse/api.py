@@ -329,6 +329,7 @@ def _graph_of_doc(doc) -> ParseResult:
     measured = [sp for sp in spans if sp[2] is not None]
     link_relations(doc, low, rels, units, b, measured)
     place_away(doc, low, units, b, measured)
+    b.drop_sided_near()
 
     if not [lab for i, lab in enumerate(b.labels) if i != b.observer]:
         return _empty("no recognisable object")

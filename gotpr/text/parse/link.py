@@ -29,6 +29,15 @@ from gotpr.text.parse.relations import Rel
 from gotpr.text.parse.units import Unit
 from gotpr.text.parse.words import SENTENCE_PUNCT
 
+#: Words of a proximity phrase that only say a side of the speaker ("behind me", "to my
+#: left", "in front"): :meth:`Builder.drop_sided_near`.
+_SIDE_WORDS = frozenset({"behind", "left", "right", "front", "ahead"})
+
+
+def _sided(words: list[str]) -> bool:
+    # a leading "right" is "just" ("right next to"), not a side
+    return not _SIDE_WORDS.isdisjoint(words[1:] if words[:1] == ["right"] else words)
+
 
 def _clauses(doc, low: list[str]) -> list[tuple[int, int]]:
     """Clause spans: sentences further split at semicolons and at sentence
@@ -192,10 +201,11 @@ def link_relations(doc, low: list[str], rels: list[Rel], units: list[Unit], b: B
                 gnd_nodes = [b.obs()]
             else:
                 gnd_nodes = [resolve(u, obj_units, b, exclude=figure) for u in ground_units]
+            sided = rel.relation == NEAR and rel.kind is None and _sided(low[rel.start:rel.end])
             for f in fig_nodes:
                 for g in gnd_nodes:
                     if f is not None and g is not None:
-                        b.edge(f, g, rel.relation)
+                        b.edge(f, g, rel.relation, sided=sided)
             if rel.kind is not None:
                 fine(rel, fig_nodes, gnd_nodes, b)
             if listing is not None and rel.relation != NEAR:

@@ -51,6 +51,13 @@ _PRE = (
     # German for the corner or the crossing of two streets: "Ecke Kaiserstraße/Waldstraße"
     (re.compile(r"(?i)\becke\s+(?=[A-ZÄÖÜ])"), "corner of "),
     (re.compile(r"(?i)\bkreuzung\s+(?=[A-ZÄÖÜ])"), "intersection of "),
+    # "where Marianumstrasse meets Landstrasse": the corner of the two (else the second
+    # street is the verb's object, tied to nothing)
+    (re.compile(r"(?i)\b(?:(near|by|close\s+to|just\s+off)\s+)?where\s+(?!(?:i|we|you|it|they|he|she)\b)([\w'.&-]+(?:\s+[\w'.&-]+){0,3}?)"
+                r"\s+(?:meets|crosses|joins|intersects|hits|runs\s+into|comes\s+into)"
+                r"\s+(?:with\s+)?(?!(?:the|a|an|my)\s+(?:river|railway|tracks?|creek|stream|canal)\b)"
+                r"(?=\S)"),
+     lambda m: f"{m.group(1) or 'at'} the corner of {m.group(2)} and "),
     # "2 doors down", "a few doors up": that far from the speaker
     (re.compile(r"(?i)\b(doors?)\s+(?:down|up|along)\b"), r"\1 away"),
     # "No. 25", "no 25", "#25", "number 25": a house number, no object ("No") of its own;

@@ -97,6 +97,16 @@ def score_points(text: SceneGraph, objects: list[int], weight: np.ndarray, cand:
     n_p = seen.dist.shape[0]
     prox = proximity(seen.dist, match, params)
     credit = [c[None, :] * prox[:, loc] for loc, c in zip(cand.local, cand.credit, strict=True)]
+    # An object said to lie farther off than ``close_m`` ("the bus stop about 55 m
+    # east") is near at that distance: its proximity is measured from there, so the
+    # label credit does not pull the point toward it (the stated distance says how
+    # far it is, :func:`_stated_distance_credit`).
+    for t, node in enumerate(objects):
+        shift = text.distances.get(node, 0.0) - match.close_m
+        if shift > 0 and len(cand.local[t]):
+            near = proximity(np.maximum(seen.dist[:, cand.local[t]] - np.float32(shift), 0.0),
+                             match, params)
+            credit[t] = cand.credit[t][None, :] * near
     best = np.stack([f.max(axis=1) if f.shape[1] else np.zeros(n_p, np.float32)
                      for f in credit], axis=1)  # (P, T)
     total = (best * weight[None, :]).sum(axis=1) / weight.sum()

@@ -73,6 +73,10 @@ CASES = [
     ("I'm in between the bakery and the pharmacy.",
      {("between", OBS, ("bakery", "pharmacy"), None)}),
     ("btwn the houses, a car park to the south", {("between", OBS, ("houses",), None)}),
+    ("Near where Marianumstrasse meets Landstrasse. A takeaway is just north of me.",
+     {("corner", OBS, ("Marianumstrasse", "Landstrasse"), None)}),
+    ("I'm right where Queen Street crosses Bay Street, a bank to the north.",
+     {("corner", OBS, ("Queen Street", "Bay Street"), None)}),
 ]
 
 
@@ -115,3 +119,29 @@ def test_fine_relations_in_json(nlp):
     assert doc["fine"] == [{"kind": "between", "figure": g.observer,
                             "grounds": [g.labels.index("church"), g.labels.index("school")],
                             "via": None}]
+
+
+def test_where_a_street_meets_another_ties_both_to_the_speaker(nlp):
+    # "where A meets B": B was the verb's object, with no edge at all
+    g = parse_description("Near where Marianumstrasse meets Landstrasse.", nlp).graph
+    near = {g.labels[d if s == g.observer else s] for s, d, r in g.edges if r == "near"}
+    assert near == {"Marianumstrasse", "Landstrasse"}
+    # "where I ..." is no junction
+    g = parse_description("Where I stand the church is north of me.", nlp).graph
+    assert g.fine == []
+
+
+def test_a_side_of_the_speaker_with_a_direction_is_no_near_edge(nlp):
+    def edges(text):
+        g = parse_description(text, nlp).graph
+        return {(g.labels[s], g.labels[d], r) for s, d, r in g.edges}
+
+    # "behind me to the southeast": the side says no more than the compass direction
+    got = edges("Bike path to the north, train tracks behind me to the southeast.")
+    assert ("train tracks", OBS, "south") in got and ("train tracks", OBS, "east") in got
+    assert ("train tracks", OBS, "near") not in got
+    assert ("bakery", OBS, "near") not in edges("A bakery to my left, to the west of me.")
+    # without a direction the side is all there is: near
+    assert ("church", OBS, "near") in edges("The church is behind me.")
+    # "right next to me" says close; a later side does not take that away
+    assert ("cafe", OBS, "near") in edges("A cafe right next to me, behind me to the south.")

@@ -1,0 +1,49 @@
+"""A thing said to lie some way off is near at that distance, not pulled toward."""
+
+from __future__ import annotations
+
+import numpy as np
+import shapely
+from conftest import geoms_table
+
+from gotpr.position.geoms import CityGeometry
+from gotpr.position.lattice import LatticeParams, Objects, score_points, view
+from gotpr.retrieval.match import MatchParams
+from gotpr.scene.geometry import offset_latlon
+from gotpr.scene.graph import SceneGraph
+
+LAT0, LON0 = 50.0150, 11.4950
+
+
+def _points(geo, offsets):
+    lat, lon = zip(*(offset_latlon(LAT0, LON0, e, n) for e, n in offsets), strict=True)
+    return geo.to_plane(np.array(lat), np.array(lon))
+
+
+def _scores(distances):
+    # a bus stop at the origin; "the bus stop is about 55 m east of me"
+    geo = CityGeometry.from_arrow(geoms_table([("point", shapely.Point(0, 0))], LAT0, LON0),
+                                  LAT0, LON0)
+    text = SceneGraph(labels=["bus stop", "observer"], edges=[(0, 1, "east")], observer=1,
+                      distances=distances)
+    cand = Objects(elems=np.arange(1), local=[np.arange(1)], credit=[np.ones(1, np.float32)])
+    # 55 m west of it (where the text puts the speaker), 25 m west, 70 m west
+    pts = _points(geo, [(-55, 0), (-25, 0), (-70, 0)])
+    seen = view(pts, geo, np.arange(1), LatticeParams())
+    return score_points(text, [0], np.ones(1), cand, seen, MatchParams(), LatticeParams())
+
+
+def test_a_stated_distance_beyond_close_is_where_the_thing_is_near():
+    scored = _scores({0: 55.0})
+    # at its stated distance the bus stop earns its full label credit, and the point
+    # there beats one 30 m closer (the stated distance holds only there)
+    np.testing.assert_allclose(scored.credit[0][0, 0], 1.0, atol=1e-6)
+    assert scored.total[0] > scored.total[1] + 0.2
+    # 15 m past it the label credit falls as it does 15 m past close_m
+    assert 0.5 < scored.credit[0][2, 0] < 1.0
+
+
+def test_without_a_stated_distance_the_nearer_point_wins():
+    scored = _scores({})
+    assert scored.credit[0][0, 0] < 0.7
+    assert scored.total[1] > scored.total[0]

@@ -145,3 +145,16 @@ def test_a_side_of_the_speaker_with_a_direction_is_no_near_edge(nlp):
     assert ("church", OBS, "near") in edges("The church is behind me.")
     # "right next to me" says close; a later side does not take that away
     assert ("cafe", OBS, "near") in edges("A cafe right next to me, behind me to the south.")
+
+
+def test_a_direction_right_after_me_places_what_next_to_me_placed(nlp):
+    from gotpr.text.parse._vocabulary import NameVocabulary
+
+    # with the city's kind words marked as nouns, "to the northeast, houses ..." read as
+    # a fronted direction of the houses
+    names = NameVocabulary(["Kantnersleite"], common=["houses", "street", "bus stop"])
+    text = "On Kantnersleite, the street is right next to me to the northeast, houses all around."
+    g = parse_description(text, nlp, names=names).graph
+    got = {(g.labels[s], g.labels[d], r) for s, d, r in g.edges}
+    assert {("Kantnersleite", OBS, "north"), ("Kantnersleite", OBS, "east")} <= got
+    assert not {("houses", OBS, "north"), ("houses", OBS, "east")} & got

@@ -149,6 +149,12 @@ def link_relations(doc, low: list[str], rels: list[Rel], units: list[Unit], b: B
                 figure, fig_end = prev_ground, rel.end
             elif adjacent and prev_fig and rel.relation == NEAR:
                 figure, fig_end = prev_fig, rel.end  # "south of me on Pfarrplatz"
+            elif adjacent and prev_fig and prev_ground \
+                    and all(u.kind == "obs" for u in prev_ground) \
+                    and not any(u.kind == "obs" for u in prev_fig):
+                # "the street is right next to me to the northeast, houses all around":
+                # a direction right after "me" goes on placing what "next to me" placed
+                figure, fig_end = prev_fig, rel.end
             elif prev_fig and prev_end >= 0 and copula_between(doc, low, prev_end, rel.start):
                 # "The cafe by the river is southeast of me": the phrase before the verb
                 # only placed the subject, which the verb then places again.

@@ -21,29 +21,30 @@ def _points(geo, offsets):
 
 
 def _scores(distances):
-    # a bus stop at the origin; "the bus stop is about 55 m east of me"
+    # a bus stop at the origin; "the bus stop is about 70 m east of me"
     geo = CityGeometry.from_arrow(geoms_table([("point", shapely.Point(0, 0))], LAT0, LON0),
                                   LAT0, LON0)
     text = SceneGraph(labels=["bus stop", "observer"], edges=[(0, 1, "east")], observer=1,
                       distances=distances)
     cand = Objects(elems=np.arange(1), local=[np.arange(1)], credit=[np.ones(1, np.float32)])
-    # 55 m west of it (where the text puts the speaker), 25 m west, 70 m west
-    pts = _points(geo, [(-55, 0), (-25, 0), (-70, 0)])
+    # 70 m west of it (where the text puts the speaker), 40 m west, 85 m west
+    pts = _points(geo, [(-70, 0), (-40, 0), (-85, 0)])
     seen = view(pts, geo, np.arange(1), LatticeParams())
     return score_points(text, [0], np.ones(1), cand, seen, MatchParams(), LatticeParams())
 
 
-def test_a_stated_distance_beyond_close_is_where_the_thing_is_near():
-    scored = _scores({0: 55.0})
-    # at its stated distance the bus stop earns its full label credit, and the point
-    # there beats one 30 m closer (the stated distance holds only there)
-    np.testing.assert_allclose(scored.credit[0][0, 0], 1.0, atol=1e-6)
-    assert scored.total[0] > scored.total[1] + 0.2
-    # 15 m past it the label credit falls as it does 15 m past close_m
-    assert 0.5 < scored.credit[0][2, 0] < 1.0
+def test_a_stated_distance_past_far_keeps_the_thing_credited_there():
+    scored = _scores({0: 70.0})
+    # at its stated distance the bus stop keeps the credit of a thing at far_m (the
+    # fade left it none), and the point there beats one 30 m closer
+    far_credit = MatchParams().far_credit
+    np.testing.assert_allclose(scored.credit[0][0, 0], far_credit, atol=1e-6)
+    assert scored.total[0] > scored.total[1] + 0.05
+    # 15 m past it the credit fades as it does 15 m past far_m
+    assert 0.0 <= scored.credit[0][2, 0] < far_credit - 0.2
 
 
 def test_without_a_stated_distance_the_nearer_point_wins():
     scored = _scores({})
-    assert scored.credit[0][0, 0] < 0.7
+    assert scored.credit[0][0, 0] == 0.0
     assert scored.total[1] > scored.total[0]

@@ -97,12 +97,13 @@ def score_points(text: SceneGraph, objects: list[int], weight: np.ndarray, cand:
     n_p = seen.dist.shape[0]
     prox = proximity(seen.dist, match, params)
     credit = [c[None, :] * prox[:, loc] for loc, c in zip(cand.local, cand.credit, strict=True)]
-    # An object said to lie farther off than ``close_m`` ("the bus stop about 55 m
-    # east") is near at that distance: its proximity is measured from there, so the
-    # label credit does not pull the point toward it (the stated distance says how
-    # far it is, :func:`_stated_distance_credit`).
+    # An object said to lie past ``far_m`` ("the main road about 70 m north") keeps at
+    # that distance the credit a thing at ``far_m`` has: the proximity's fade would
+    # leave it none there, where the text puts it. Measured from ``close_m`` instead,
+    # the pull of nearer points goes too, but on the tune halves that cost more than
+    # it gained (docs/results.md, issue 18, ``named4``).
     for t, node in enumerate(objects):
-        shift = text.distances.get(node, 0.0) - match.close_m
+        shift = text.distances.get(node, 0.0) - match.far_m
         if shift > 0 and len(cand.local[t]):
             near = proximity(np.maximum(seen.dist[:, cand.local[t]] - np.float32(shift), 0.0),
                              match, params)

@@ -48,3 +48,33 @@ def test_without_a_stated_distance_the_nearer_point_wins():
     scored = _scores({})
     assert scored.credit[0][0, 0] == 0.0
     assert scored.total[1] > scored.total[0]
+
+
+def _ring_scores(text, offsets):
+    geo = CityGeometry.from_arrow(geoms_table([("point", shapely.Point(0, 0))], LAT0, LON0),
+                                  LAT0, LON0)
+    cand = Objects(elems=np.arange(1), local=[np.arange(1)], credit=[np.ones(1, np.float32)])
+    seen = view(_points(geo, offsets), geo, np.arange(1), LatticeParams())
+    return score_points(text, [0], np.ones(1), cand, seen, MatchParams(), LatticeParams())
+
+
+def test_a_distance_with_no_direction_puts_the_speaker_on_a_ring():
+    from gotpr.text.parse import parse_description
+
+    # "the bus stop is about 40 m away": a distance, no relation at all
+    g = parse_description("The bus stop is about 40 m away.").graph
+    stop = g.labels.index("bus stop")
+    assert g.edges == [] and g.distances == {stop: 40.0}
+    text = SceneGraph(labels=["bus stop"], edges=[], distances={0: 40.0})
+    # 40 m off in any direction beats standing at it
+    scored = _ring_scores(text, [(40, 0), (0, -40), (0, 10)])
+    assert min(scored.total[0], scored.total[1]) > scored.total[2] + 0.2
+    np.testing.assert_allclose(scored.total[0], scored.total[1], atol=0.02)
+
+
+def test_near_with_a_stated_distance_is_near_at_that_distance():
+    # "about 40 m from the bus stop": near, but at 40 m, not at the stop
+    text = SceneGraph(labels=["bus stop", "observer"], edges=[(1, 0, "near")], observer=1,
+                      distances={0: 40.0})
+    scored = _ring_scores(text, [(40, 0), (0, 5)])
+    assert scored.total[0] > scored.total[1] + 0.2

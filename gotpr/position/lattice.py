@@ -114,7 +114,10 @@ def score_points(text: SceneGraph, objects: list[int], weight: np.ndarray, cand:
     # what each object's label credit misses, then (below) its relations' misses
     obj_loss = (1.0 - best) * (weight / weight.sum())[None, :]
     fine_terms = fine.terms(points, seen, credit, explain=explain) if fine is not None else []
-    if not text.edges and not fine_terms:
+    if relations is None:
+        relations = slot_relations(text, objects, weight)
+    rings = distance_rings(text, objects, weight, relations)
+    if not text.edges and not fine_terms and not rings:
         return Scored(total.astype(np.float32), credit, loss=obj_loss.astype(np.float32))
     skip = replaced_near(fine_terms)
     rel_credit = np.zeros(n_p, np.float32)
@@ -125,9 +128,7 @@ def score_points(text: SceneGraph, objects: list[int], weight: np.ndarray, cand:
         if term.replaces:
             total_w += term.weight
             rel_loss[:, term.slot] += term.weight * (1.0 - term.credit)
-    if relations is None:
-        relations = slot_relations(text, objects, weight)
-    for r in relations:
+    for r in (*relations, *rings):
         if r.relation == "near" and r.pair in skip:
             continue
         a = r.a
@@ -147,8 +148,12 @@ def score_points(text: SceneGraph, objects: list[int], weight: np.ndarray, cand:
         else:
             loc = cand.local[a]
             dist = seen.dist[:, loc]
-            c = _observer_credit(seen.east[:, loc], seen.north[:, loc], dist, r.relation,
-                                 match, params)
+            if r.relation == "near" and r.metres is not None and r.metres > match.close_m:
+                # "about 40 m from the bus stop": near at that distance, a ring
+                c = np.exp(-np.maximum(dist - np.float32(r.metres), 0.0) / match.near_scale_m)
+            else:
+                c = _observer_credit(seen.east[:, loc], seen.north[:, loc], dist, r.relation,
+                                     match, params)
             if r.metres is not None:
                 c = c * _stated_distance_credit(dist, r.metres, match)
             score = (credit[a] * c).max(axis=1)
@@ -167,6 +172,23 @@ def score_points(text: SceneGraph, objects: list[int], weight: np.ndarray, cand:
             sum(t.weight for t in fine_terms), 1e-6)
     return Scored(total.astype(np.float32), credit, fine_terms,
                   loss=obj_loss.astype(np.float32))
+
+
+def distance_rings(text: SceneGraph, objects: list[int], weight: np.ndarray,
+                   relations: list[SlotRelation]) -> list[SlotRelation]:
+    """A ``near`` relation to the speaker, at its stated distance, for each object with
+    a stated distance and no relation to the speaker ("the bus stop is about 55 m
+    away", "I'm about 50 m from the church"): the distance alone says the speaker
+    stands on a ring around it (:func:`score_points` scores ``near`` with a distance
+    past ``close_m`` as that ring)."""
+    placed = {r.a for r in relations if r.b is None}
+    observer = -1 if text.observer is None else text.observer
+    out = []
+    for k, node in enumerate(objects):
+        metres = text.distances.get(node)
+        if metres is not None and k not in placed:
+            out.append(SlotRelation(node, observer, k, None, "near", weight[k], metres))
+    return out
 
 
 def _observer_credit(east: np.ndarray, north: np.ndarray, dist: np.ndarray, relation,

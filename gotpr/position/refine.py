@@ -35,6 +35,7 @@ from gotpr.position.lattice import (
 from gotpr.position.relations import FineParams, FineScorer, fine_notes, said_as_finer
 from gotpr.position.robust import LeftOut, RobustParams, leave_one_out, without
 from gotpr.position.streets import StreetSegments, street_elements
+from gotpr.position.taken import TakenParams, taken_elsewhere
 from gotpr.position.wording import plain_word
 from gotpr.retrieval.match import (
     MatchParams,
@@ -93,6 +94,9 @@ class RefineParams:
     #: Leaving out the one object that does not fit the others
     #: (:mod:`gotpr.position.robust`); None never leaves one out.
     robust: RobustParams | None = field(default_factory=RobustParams)
+    #: A candidate another text object names outright counts less for the others
+    #: (:mod:`gotpr.position.taken`); None: each object's credits as they are.
+    taken: TakenParams | None = field(default_factory=TakenParams)
 
 
 @dataclass
@@ -239,6 +243,8 @@ class PositionModel:
         head_scores = np.asarray(scores[:params.top_cells], np.float64)
         cand = self.candidates(best_of_combo, head, match, params,
                                object_reach(text, objects, match))
+        if params.taken is not None:
+            cand = taken_elsewhere(cand, params.taken)
         centres = self.centres[head]
         lat_p = params.lattice
         fine_scorer = self._fine_scorer(text, objects, weight, cand, centres, params)

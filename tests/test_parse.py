@@ -232,16 +232,16 @@ def test_relation_without_ground_is_from_the_speaker(nlp):
         # a verb is not part of the label
         ("The Treppelweg cycle path runs a bit southeast of me.",
          {("Treppelweg cycle path", OBS, "south"), ("Treppelweg cycle path", OBS, "east")}),
-        # "behind me to the south" is one object, the next list item has its own
+        # "behind me to the south" is one object, the next list item has its own; the
+        # side ("behind me") says no more than the direction beside it: no near edge
         ("The pub is behind me to the south, a bank to the east.",
-         {("pub", OBS, "near"), ("pub", OBS, "south"), ("bank", OBS, "east")}),
+         {("pub", OBS, "south"), ("bank", OBS, "east")}),
         ("There is a cafe to my north and to the east there is a church.",
          {("cafe", OBS, "north"), ("church", OBS, "east")}),
         # the last of a ground's list with a phrase of its own starts a new item, with
         # what "and" joins to it
         ("There's a sports pitch across the river and woods up behind me to the south.",
-         {("sports pitch", "river", "near"), ("woods", OBS, "near"),
-          ("woods", OBS, "south")}),
+         {("sports pitch", "river", "near"), ("woods", OBS, "south")}),
         ("At the bike racks by the station, tracks and platforms right southeast of me.",
          {(OBS, "bike racks", "near"), (OBS, "station", "near"), ("tracks", OBS, "south"),
           ("tracks", OBS, "east"), ("platforms", OBS, "south"), ("platforms", OBS, "east")}),

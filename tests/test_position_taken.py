@@ -30,8 +30,8 @@ def test_a_candidate_named_outright_counts_half_for_the_vaguer_object():
     np.testing.assert_allclose(out.credit[0], [1.0])
     np.testing.assert_allclose(out.credit[1], [0.435, 0.9], rtol=1e-6)
     assert out.elems.tolist() == [0, 1] and [x.tolist() for x in out.local] == [[0], [0, 1]]
-    # the refinement does it by default
-    assert RefineParams().taken == TakenParams()
+    # off by default (behind its knob)
+    assert RefineParams().taken is None
 
 
 def test_no_object_matching_it_outright_or_two_alike_change_nothing():

@@ -95,8 +95,11 @@ class RefineParams:
     #: (:mod:`gotpr.position.robust`); None never leaves one out.
     robust: RobustParams | None = field(default_factory=RobustParams)
     #: A candidate another text object names outright counts less for the others
-    #: (:mod:`gotpr.position.taken`); None: each object's credits as they are.
-    taken: TakenParams | None = field(default_factory=TakenParams)
+    #: (:mod:`gotpr.position.taken`); None (the default): each object's credits as
+    #: they are. Off for now: with it a wrong answer drops the right place of two
+    #: asked descriptions in tests/test_ask_relocate.py's city (docs/results.md,
+    #: issue 18, ``named4``); ``RefineParams(taken=TakenParams())`` turns it on.
+    taken: TakenParams | None = None
 
 
 @dataclass

@@ -63,7 +63,14 @@ Documented decisions
   one diagonal direction.
 * "left", "right", "behind", "in front of", "opposite", "next to", "near",
   "outside", "at", "on", "in" and similar give the undirected ``near``:
-  without a known heading, left/right carry no compass direction.
+  without a known heading, left/right carry no compass direction. A side of the
+  speaker ("behind me", "to my left", "in front") said with a compass direction for
+  the same pair ("train tracks behind me to the southeast") gives no ``near``: the
+  direction says all the side does, and read as near it pulled the speaker onto the
+  thing. A direction right after "me" ("the street is right next to me to the
+  northeast, houses all around") places what "next to me" placed.
+* "where A meets B" (crosses, joins, intersects, runs into) is read as "the corner of
+  A and B".
 * "across the street from", "opposite", "across <line>", "on the corner of", "corner
   of", "at the corner with" and "between" give ``near`` edges too, and beside them a
   finer relation in ``SceneGraph.fine`` (:class:`gotpr.scene.graph.FineRelation`:

@@ -81,6 +81,13 @@ _PRE = (
     (re.compile(r"(?i)\b(at|near|nr|by|past|before|after|from|opposite|opp|to|towards|across"
                 r"|behind|beside|outside|under|till|until)\s+the\s+lights\b(?!\s+of\b)"),
      r"\1 the traffic lights"),
+    # "where Marianumstrasse meets Landstrasse": the corner of the two (else the second
+    # street is the verb's object, tied to nothing)
+    (re.compile(r"(?i)\b(?:(near|by|close\s+to|just\s+off)\s+)?where\s+(?!(?:i|we|you|it|they|he|she)\b)([\w'.&-]+(?:\s+[\w'.&-]+){0,3}?)"
+                r"\s+(?:meets|crosses|joins|intersects|hits|runs\s+into|comes\s+into)"
+                r"\s+(?:with\s+)?(?!(?:the|a|an|my)\s+(?:river|railway|tracks?|creek|stream|canal)\b)"
+                r"(?=\S)"),
+     lambda m: f"{m.group(1) or 'at'} the corner of {m.group(2)} and "),
     # "2 doors down", "a few doors up": that far from the speaker
     (re.compile(r"(?i)\b(doors?)\s+(?:down|up|along)\b"), r"\1 away"),
     # "No. 25", "no 25", "#25", "number 25": a house number, no object ("No") of its own;

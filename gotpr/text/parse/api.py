@@ -331,6 +331,7 @@ def _graph_of_doc(doc) -> ParseResult:
     link_relations(doc, low, rels, units, b, measured)
     place_away(doc, low, units, b, measured)
     join_with(low, units, b)
+    b.drop_sided_near()
 
     if not [lab for i, lab in enumerate(b.labels) if i != b.observer]:
         return _empty("no recognisable object")

@@ -580,3 +580,33 @@ def test_any_label_list_credits_the_kind_a_name_says(vecs):
     off = plain(texts, terms)
     for name in ("Bahnhofstraße", "Am alten Bahnhof", "Salaattiasema", "Kirchgasse"):
         assert np.allclose(listed[:, col[name]], off[:, col[name]]), name
+
+
+#: Kinds of the dev maps whose one word holds a shorter kind word, beside the shorter
+#: kinds themselves and a name holding a word ("Kreissparkasse").
+INNER_WORD_KINDS = ["playground", "substation", "greenhouse", "station", "house", "grass"]
+INNER_WORD_NAMES = ["Kreissparkasse"]
+
+
+@pytest.mark.slow  # loads sentence-transformers and torch
+def test_a_word_inside_a_kinds_compound_is_no_spelling_of_it(vecs):
+    terms = INNER_WORD_NAMES + INNER_WORD_KINDS
+    is_name = [True] * len(INNER_WORD_NAMES) + [False] * len(INNER_WORD_KINDS)
+    col = {t: i for i, t in enumerate(terms)}
+    plain = _street_similarity(vecs, terms, is_name)
+    sim = _street_similarity(vecs, terms, is_name)
+    sim.KINDS_BY_INNER_WORD = True
+    words = ["ground", "grounds", "station", "house", "houses", "sparkasse"]
+    before = dict(zip(words, plain(words, terms), strict=True))
+    after = dict(zip(words, sim(words, terms), strict=True))
+    # by the substring alone, "ground" was as like "playground" as a real match
+    assert before["ground"][col["playground"]] >= 0.9
+    assert before["station"][col["substation"]] > LEXICAL_GATE
+    for word, kind in [("ground", "playground"), ("grounds", "playground"),
+                       ("station", "substation"), ("house", "greenhouse")]:
+        assert after[word][col[kind]] < LEXICAL_GATE, (word, kind)
+    assert after["station"][col["station"]] == 1.0  # the kind's own word still is itself
+    assert after["houses"][col["house"]] > 0.9  # a plural is a spelling, not a compound
+    # a name keeps its substring match, and the plain matcher is unchanged elsewhere
+    assert after["sparkasse"][col["Kreissparkasse"]] > LEXICAL_GATE
+    assert after["station"][col["house"]] == before["station"][col["house"]]

@@ -57,6 +57,11 @@ MIN_WORD_CHARS = 5
 #: Most names holding a said name's words for "X kind" to be spelt as X.
 COMMON_NAME_NAMES = 3
 
+#: Fewest letters a kind's word must add to a text word inside it for the text word to be
+#: only a part of that kind ("ground" of "playground", "station" of "substation"), not a
+#: spelling of it ("houses" of "house").
+COMPOUND_EXTRA_CHARS = 3
+
 #: A descriptor's near-miss from this character ratio on.
 DESCRIPTOR_RATIO = 0.8
 
@@ -179,6 +184,8 @@ class Similarity:
         self._descriptors: frozenset[str] = frozenset()
         self._named_kinds: dict[str, tuple[str, str] | None] = {}
         self._in_word: dict[str, np.ndarray] = {}
+        self._inside_kinds: dict[str, np.ndarray] = {}  # see _kinds_holding_inside
+        self._kind_tokens: list[frozenset[str]] = []
         self._kind_words: frozenset[str] = frozenset()
         self._name_words: frozenset[str] = frozenset()
         self._street_kinds: dict[tuple[str, str], tuple[str | None, float] | None] = {}
@@ -416,6 +423,8 @@ class Similarity:
             return
         self._kind_cols = np.flatnonzero(~mask)
         self._kind_words = frozenset(self._map_norm[int(c)] for c in self._kind_cols)
+        self._kind_tokens = [frozenset(self._map_norm[int(c)].split()) for c in self._kind_cols]
+        self._inside_kinds = {}
         self._name_cols = np.flatnonzero(mask)
         self._name_tokens = [frozenset(self._map_norm[int(c)].split()) for c in self._name_cols]
         self._whole_name_words = frozenset().union(*self._name_tokens) \
@@ -537,6 +546,11 @@ class Similarity:
     #: stop called "Rathaus" is no town hall).
     NAME_KIND_FACTOR = 0.8
 
+    #: Match a kind that holds a text word only inside a longer word of its own by
+    #: meaning only (:meth:`_kinds_holding_inside`). Off: it moves no row of the dev sets
+    #: (docs/results.md, `labelgen`).
+    KINDS_BY_INNER_WORD = False
+
     def separate_kinds(self, apart: dict[str, np.ndarray]) -> None:
         """Match a text label to the map labels ``apart`` lists for its spelling by meaning
         only (the sentence model's cosine), never by spelling.
@@ -620,6 +634,34 @@ class Similarity:
                 lexical[i, sub] = lexical_similarity_normalized(
                     [norm], [self._map_norm[int(c)] for c in sub], partial=False)[0]
 
+    def _kinds_holding_inside(self, norm: str) -> np.ndarray:
+        """The map's kinds (columns) that hold the one-word text label ``norm`` only inside
+        a longer word of theirs, :data:`COMPOUND_EXTRA_CHARS` letters or more longer
+        ("ground" in "playground", "house" in "greenhouse"), never as a word of their own;
+        a plural by its singular too ("grounds").
+
+        Such a kind is another kind, whose word merely ends or starts alike: its spelling
+        is no variant of the text's, so it is matched by meaning only, as kinds that
+        share a whole word are (:meth:`separate_kinds`). Names keep their substring
+        match ("Sparkasse" of "Kreissparkasse")."""
+        cols = self._inside_kinds.get(norm)
+        if cols is not None:
+            return cols
+        if " " in norm or not norm or self._kind_cols is None:
+            cols = np.zeros(0, np.int64)
+        else:
+            # the plural too: "grounds" is "ground" of "playground"
+            forms = (norm, norm[:-1]) if norm.endswith("s") and len(norm) > 4 else (norm,)
+            cols = np.asarray([
+                int(c) for c, toks in zip(self._kind_cols, self._kind_tokens, strict=True)
+                if toks.isdisjoint(forms) and any(
+                    len(w) >= len(f) + COMPOUND_EXTRA_CHARS and f in w
+                    for w in toks for f in forms)], np.int64)
+        if len(self._inside_kinds) > self.LEX_CACHE:
+            self._inside_kinds.clear()
+        self._inside_kinds[norm] = cols
+        return cols
+
     def __call__(self, text_labels, map_labels) -> np.ndarray:
         text_norm = [normalize_label(s) for s in text_labels]
         own = self._map_labels is not None and (
@@ -646,6 +688,8 @@ class Similarity:
             cols = self._apart.get(t)
             if cols is not None:
                 lexical[i, cols] = 0.0
+            if self.KINDS_BY_INNER_WORD:
+                lexical[i, self._kinds_holding_inside(t)] = 0.0
             if len(self._name_cols):
                 self._names_in_kind(lexical, i, t)
             street = self._street_lexical(t) if len(self._street_cols) else None

@@ -594,6 +594,7 @@ def test_a_word_inside_a_kinds_compound_is_no_spelling_of_it(vecs):
     is_name = [True] * len(INNER_WORD_NAMES) + [False] * len(INNER_WORD_KINDS)
     col = {t: i for i, t in enumerate(terms)}
     plain = _street_similarity(vecs, terms, is_name)
+    plain.KINDS_BY_INNER_WORD = False  # the rule before labelgen
     sim = _street_similarity(vecs, terms, is_name)
     sim.KINDS_BY_INNER_WORD = True
     words = ["ground", "grounds", "station", "house", "houses", "sparkasse"]

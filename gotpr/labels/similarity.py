@@ -547,9 +547,11 @@ class Similarity:
     NAME_KIND_FACTOR = 0.8
 
     #: Match a kind that holds a text word only inside a longer word of its own by
-    #: meaning only (:meth:`_kinds_holding_inside`). Off: it moves no row of the dev sets
-    #: (docs/results.md, `labelgen`).
-    KINDS_BY_INNER_WORD = False
+    #: meaning only (:meth:`_kinds_holding_inside`): "ground" is no spelling of
+    #: "playground", "house" none of "greenhouse". On: it moves no row of the dev sets
+    #: (docs/results.md, `labelgen`), and a spelling credit of 0.90 for another kind is
+    #: a wrong match wherever it lands.
+    KINDS_BY_INNER_WORD = True
 
     def separate_kinds(self, apart: dict[str, np.ndarray]) -> None:
         """Match a text label to the map labels ``apart`` lists for its spelling by meaning

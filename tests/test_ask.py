@@ -110,21 +110,6 @@ def test_eig_picks_the_better_split():
     assert gains == sorted(gains, reverse=True)
 
 
-def test_the_first_question_settles_the_top_rather_than_splitting_the_tail():
-    prior = np.array([0.3, 0.25, 0.15, 0.15, 0.15])
-    p_yes = np.array([[1, 1, 0, 0, 0],   # the top two against the tail: about one bit
-                      [0, 1, 0, 0, 0]])  # the second against the rest: fewer bits
-    chosen, _ = choose.choose(prior, p_yes, max_questions=1)
-    assert chosen == [0]  # the gain alone splits the tail off; the top two stay as they are
-    # for the chance that the top after the answer is right, the second question:
-    # either answer leaves a different place on top, the first leaves the top as it is
-    chosen, gains = choose.choose(prior, p_yes, max_questions=1, top_weight=100.0)
-    assert chosen == [1] and gains[0] >= choose.MIN_GAIN_BITS
-    # a question worth too few bits is never asked, however it moves the top
-    flat = np.array([[0.45, 0.55, 0.5, 0.5, 0.5]])
-    assert choose.choose(prior, flat, max_questions=1, top_weight=100.0) == ([], [])
-
-
 def test_one_clear_answer_outweighs_a_nine_to_one_lead():
     post = choose.posterior(np.array([0.9, 0.1]), np.array([[0.0, 1.0]]), [True])
     assert post[1] > post[0] and post[0] > 0

@@ -934,12 +934,3 @@ def test_a_kind_typed_as_one_word_is_the_city_s(nlp, names, text, kind):
     assert kind in g.labels, g.labels
     assert kind.replace(" ", "") not in [lab.casefold() for lab in g.labels]
 
-
-def test_an_adjective_before_a_loose_noun_is_kept_when_asked(nlp, monkeypatch):
-    from gotpr.text.parse import units
-
-    text = "At the edge of the bay, marshy ground right beside me."
-    assert "ground" in parse_description(text, nlp).graph.labels  # off: the adjective goes
-    monkeypatch.setattr(units, "QUALIFIED_LOOSE_NOUNS", True)
-    labels = parse_description(text, nlp).graph.labels
-    assert "marshy ground" in labels and "ground" not in labels

@@ -71,8 +71,7 @@ def _entropy(p: np.ndarray, axis: int = -1) -> np.ndarray:
 def choose(prior: np.ndarray, p_yes: np.ndarray, *, max_questions: int = 3,
            error_rate: float = ERROR_RATE, min_gain_bits: float | None = None,
            exclude: Sequence[int] = (),
-           alike: Sequence[int] | None = None,
-           top_weight: float = 0.0) -> tuple[list[int], list[float]]:
+           alike: Sequence[int] | None = None) -> tuple[list[int], list[float]]:
     """Greedy joint expected information gain: rows of ``p_yes`` to ask, best first.
 
     Each step adds the question whose answer, together with the answers to those
@@ -81,14 +80,6 @@ def choose(prior: np.ndarray, p_yes: np.ndarray, *, max_questions: int = 3,
     same ``alike`` value read the same to a person (two unnamed lakes: "Is the lake to
     your north?"), so once one is chosen the others are not. Returns the chosen rows and
     each one's added gain in bits.
-
-    With ``top_weight`` > 0 a question scores its gain plus ``top_weight`` times the
-    rise in the chance that the likeliest candidate after the answers is the right one
-    (the expected largest posterior, ``sum over outcomes of max_c P(outcomes, c)``): the
-    answer shown on top is what counts, and a split of the tail that leaves the top two
-    as they stand gains bits but no success. A large weight makes that chance decide and
-    the gain break its ties (questions that change no outcome's top). Either way a
-    question must be worth ``min_gain_bits``.
     """
     min_gain_bits = MIN_GAIN_BITS if min_gain_bits is None else min_gain_bits
     prior = np.asarray(prior, float)
@@ -100,37 +91,23 @@ def choose(prior: np.ndarray, p_yes: np.ndarray, *, max_questions: int = 3,
     chosen: list[int] = []
     gains: list[float] = []
     h_joint, h_cond = 0.0, 0.0
-    top_now = float(prior.max()) if len(prior) else 0.0
     banned = set(exclude)
     for _ in range(max_questions):
         # (Q, O, 2, K) -> P(outcome, a) by mixing over candidates
         mix = np.einsum("ok,qak,k->qoa", joint, lik, prior)
         h = _entropy(mix.reshape(len(ly), -1), axis=1)
         gain = (h - h_joint) - cond
-        if top_weight:
-            # P(the top after the outcomes is right) = sum over outcomes of the largest
-            # joint P(outcome, c)
-            top = np.einsum("ok,qak,k->qoak", joint, lik, prior).max(axis=3).sum(axis=(1, 2))
-            score = gain + top_weight * (top - top_now)
-        else:
-            top = None
-            score = gain
         for q in chosen:
-            gain[q] = score[q] = -np.inf
+            gain[q] = -np.inf
         for q in banned:
-            gain[q] = score[q] = -np.inf
+            gain[q] = -np.inf
         if not len(gain):
             break
-        ok = gain >= min_gain_bits
-        if not ok.any():
-            break
-        best = int(np.argmax(np.where(ok, score, -np.inf)))
-        if not np.isfinite(gain[best]):
+        best = int(np.argmax(gain))
+        if not np.isfinite(gain[best]) or gain[best] < min_gain_bits:
             break
         chosen.append(best)
         gains.append(float(gain[best]))
-        if top is not None:
-            top_now = float(top[best])
         if alike is not None:
             banned |= {q for q, group in enumerate(alike) if group == alike[best]}
         h_joint, h_cond = float(h[best]), h_cond + float(cond[best])

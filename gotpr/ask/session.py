@@ -105,15 +105,6 @@ REFORM = False
 TEMPER_BY_CONFIDENCE = False
 
 
-#: Before any answer, weight of the chance that the top candidate after the first
-#: questions' answers is the right one (:func:`gotpr.ask.choose.choose`'s
-#: ``top_weight``; after answers the gain alone). Off: at 100 (the chance deciding, the
-#: gain breaking ties) it gained one tune description after one truthful answer, lost
-#: one after three and three with 10 % wrong answers, and a wrong answer to such a
-#: question, made to settle the top, took the right place out of the answer
-#: (tests/test_ask_relocate.py; docs/results.md, nfask).
-FIRST_TOP_WEIGHT = 0.0
-
 #: Whether a refined candidate's chance of a yes is the share of its lattice mass (after
 #: the answers) where the map says yes, rather than the soft answer at its own point.
 EIG_OVER_LATTICE = True
@@ -480,8 +471,7 @@ def ask_round(city: str, questioner: questions.Questioner, candidates: Sequence[
         wording = {text: i for i, text in enumerate(dict.fromkeys(pool.texts))}
         picked, gains = choose.choose(post, p_yes, max_questions=max_questions,
                                       error_rate=error_rate, exclude=skip,
-                                      alike=[wording[text] for text in pool.texts],
-                                      top_weight=0.0 if answered else FIRST_TOP_WEIGHT)
+                                      alike=[wording[text] for text in pool.texts])
         for q, g in zip(picked, gains, strict=True):
             p = p_yes[q]
             chosen.append(Question(

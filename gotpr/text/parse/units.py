@@ -52,12 +52,6 @@ class Unit:
     along: bool = False  # "across it", "along it": a pronoun that names a way
 
 
-#: Keep the adjective before a noun the chunker missed ("marshy ground" for the sentence's
-#: root noun). Off: on the dev sets' tune halves it mends one name-free miss but moves
-#: other rows both ways (docs/results.md, `labelgen`).
-QUALIFIED_LOOSE_NOUNS = False
-
-
 def find_units(doc, low: list[str], consumed: list[bool]) -> list[Unit]:
     """Object phrases, observer phrases and pronouns, in text order."""
     runs: list[list[int]] = []
@@ -86,14 +80,7 @@ def find_units(doc, low: list[str], consumed: list[bool]) -> list[Unit]:
     bridged = [t.i for t in doc if 0 < t.i < len(doc) - 1 and t.pos_ == "ADJ"
                and not in_chunk[t.i] and not consumed[t.i]
                and t.i - 1 in loose and t.i + 1 in loose]
-    # So does an adjective the chunker left before one it qualifies: "the bay, marshy
-    # ground beside me" (a sentence's root noun is in no chunk).
-    qualifying = [t.i for t in doc if QUALIFIED_LOOSE_NOUNS and t.i + 1 < len(doc)
-                  and t.pos_ == "ADJ"
-                  and t.dep_ == "amod" and t.head.i == t.i + 1 and t.i + 1 in loose
-                  and not in_chunk[t.i] and not consumed[t.i]]
-    runs.extend(contiguous_runs(sorted(loose + bridged
-                                      + [i for i in qualifying if i not in bridged])))
+    runs.extend(contiguous_runs(sorted(loose + bridged)))
     for k, run in enumerate(runs):
         runs[k] = trim_run(doc, run, consumed)
     runs = [r for r in runs if r]

@@ -20,7 +20,10 @@ within 25 m and R@1 within 40 m after 0..N answers and the mean number asked.
 hurried by default, ``--set all`` for three, ``--set every`` for all four:
 :func:`gotpr.position.calibration.fit_grouped`, a ridge logistic regression on the
 refinement's fixed summaries whose penalty and Platt recalibration are chosen by
-leave-one-city-out predictions on those rows alone; ``--random-folds`` for
+leave-one-city-out predictions on those rows alone, the Platt map (with a shift for named
+text) on the rows of the new writers' sets, ``more`` and ``fresh``, where the run has
+them; ``--platt-on-every-row`` fits the map on every row without the shift, as before;
+``--random-folds`` for
 :func:`~gotpr.position.calibration.fit_ridge`, the penalty by random folds;
 ``--select-features`` for the older forward selection,
 :func:`~gotpr.position.calibration.fit_selected`) and writes ``models/confidence.json``
@@ -84,6 +87,9 @@ def main() -> None:
     ap.add_argument("--select-features", action="store_true",
                     help="with --fit-confidence: choose the features by forward selection "
                          "(the older procedure) instead of the fixed ones")
+    ap.add_argument("--platt-on-every-row", action="store_true",
+                    help="with --fit-confidence: fit the Platt map on every tune row and "
+                         "without the named-text shift (the procedure before)")
     ap.add_argument("--random-folds", action="store_true",
                     help="with --fit-confidence: choose the ridge penalty by random folds "
                          "(fit_ridge, the procedure before) instead of by city")
@@ -177,7 +183,8 @@ def main() -> None:
                                atol=1e-3), "asset and bench disagree"
     per_position = pd.concat(per_position, ignore_index=True)
     calibrator = _calibrator(per_position, positions, fit=args.fit_confidence,
-                             select=args.select_features, random_folds=args.random_folds)
+                             select=args.select_features, random_folds=args.random_folds,
+                             every_row=args.platt_on_every_row)
     if calibrator is not None:
         per_position = positions.with_confidence(per_position, calibrator)
     position_table = pd.concat(
@@ -300,11 +307,12 @@ def _calibration_text(per_position: pd.DataFrame) -> str:
 
 
 def _calibrator(per_position: pd.DataFrame, positions, *, fit: bool, select: bool = False,
-                random_folds: bool = False):
+                random_folds: bool = False, every_row: bool = False):
     """Fit on the tune rows of every set run and write models/confidence.json, or load
     the committed one."""
     from gotpr.evaluate.human import SETS
     from gotpr.position.calibration import (
+        SHIFT_FEATURES,
         Calibrator,
         default_path,
         fit_grouped,
@@ -330,7 +338,14 @@ def _calibrator(per_position: pd.DataFrame, positions, *, fit: bool, select: boo
     elif random_folds:
         cal = fit_ridge(rows, info=info)
     else:
-        cal = fit_grouped(rows, [r["region"] for r in rows], info=info)
+        new = [r["set"] in positions.NEW_WRITER_SETS for r in rows]
+        if every_row or not any(new):
+            cal = fit_grouped(rows, [r["region"] for r in rows], info=info)
+        else:
+            cal = fit_grouped(rows, [r["region"] for r in rows], shift_features=SHIFT_FEATURES,
+                              platt_rows=new, info={
+                                  **info, "platt_rows": "the rows of the sets "
+                                  + ", ".join(positions.NEW_WRITER_SETS)})
     scored = positions.with_confidence(per_position, cal)
     figures = {}
     for name, group in [*scored.groupby("set", sort=False), ("both", scored)]:

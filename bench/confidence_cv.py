@@ -50,7 +50,10 @@ def main() -> None:
         raise SystemExit("no tune rows in the last bench_human.py run: run "
                          "bench/bench_human.py --skip-build first")
     rows = positions.feature_rows(tune, keys=("set", "region", "named"))
-    base = list(cal.POSTERIOR_FEATURES)
+    # the five fixed features of the procedure as it was adopted here (before `calib2`
+    # added held_lead, log1p(places_eff) and the Platt map on new writers' rows:
+    # bench/confidence_newtext.py)
+    base = ["log1p(top_prob)", "held_frac", "log1p(radius_m)", "log1p(spread_m)", "left_out"]
 
     def grouped(features):
         return lambda r: cal.fit_grouped(r, [x["region"] for x in r], features)

@@ -8,6 +8,7 @@ import pytest
 from gotpr.errors import GotprError
 from gotpr.position.calibration import (
     POSTERIOR_FEATURES,
+    SHIFT_FEATURES,
     Calibrator,
     default_path,
     fit_grouped,
@@ -147,6 +148,79 @@ def test_the_grouped_fit_refuses_too_few_cities_or_mismatched_labels():
         fit_grouped(rows, groups[:-1], ["margin"])
     with pytest.raises(GotprError, match="features missing: top_prob, held_frac"):
         fit_grouped(rows, groups)
+
+
+def _shifted_rows(seed=1):
+    """The five cities' rows with a 0/1 ``named``; in the last two cities' rows (the
+    flagged ones, new text) the rows without it are right less often at the same margin,
+    in the first three no less often."""
+    rows, groups = _grouped_rows(seed)
+    rng = np.random.default_rng(seed + 10)
+    flags = [g in ("city3", "city4") for g in groups]
+    for r, new in zip(rows, flags, strict=True):
+        r["features"]["named"] = float(rng.random() < 0.5)
+        if new and not r["features"]["named"] and r["hit"] and rng.random() < 0.5:
+            r["hit"] = False
+    return rows, groups, flags
+
+
+def test_the_grouped_fit_shifts_by_a_feature_on_the_flagged_rows_alone():
+    rows, groups, flags = _shifted_rows()
+    grid = (0.3, 3.0)
+    cal = fit_grouped(rows, groups, ["margin", "noise"], l2_grid=grid, shift_features=["named"],
+                      platt_rows=flags)
+    # the shift is one of the file's features, read from the answer like the others
+    assert cal.features == ["margin", "noise", "named"] and cal.inputs == [
+        "margin", "named", "noise"]
+    a, c = cal.info["platt"]["slope"], cal.info["platt"]["intercept"]
+    d = cal.info["platt"]["shift named"]
+    assert d > 0.3  # where the writers were new, unnamed text was less often right
+    # the prediction: the plain fit's logit through the map, plus the shift
+    plain = Calibrator.fit(rows, features=["margin", "noise"], l2=cal.info["l2"])
+    for named in (0.0, 1.0):
+        f = {"margin": 0.4, "noise": -0.2, "named": named}
+        p = plain.predict(f)
+        want = 1 / (1 + np.exp(-(a * np.log(p / (1 - p)) + c + d * named)))
+        assert cal.predict(f) == pytest.approx(want, abs=1e-3)
+    # the map was fitted on the flagged rows: on every row it shifts less
+    everywhere = fit_grouped(rows, groups, ["margin", "noise"], l2_grid=grid,
+                             shift_features=["named"])
+    assert everywhere.info["platt"]["shift named"] < d
+    assert "of 80 of the rows" in cal.info["selected_by"] and "named" in cal.info["selected_by"]
+    with pytest.raises(GotprError, match="features missing: named"):
+        cal.predict({"margin": 0.4, "noise": -0.2})
+
+
+def test_the_shift_is_written_and_read_with_the_calibrator(tmp_path):
+    rows, groups, flags = _shifted_rows()
+    cal = fit_grouped(rows, groups, ["margin"],
+                      l2_grid=(1.0,), shift_features=["named"], platt_rows=flags)
+    back = Calibrator.load(cal.save(tmp_path / "c.json"))
+    assert back == cal and back.features == ["margin", "named"]
+    f = {"margin": -0.3, "named": 1.0}
+    assert back.predict(f) == pytest.approx(cal.predict(f))
+    assert back.predict(f) > back.predict({**f, "named": 0.0})
+
+
+def test_the_shifted_fit_refuses_what_it_cannot_fit():
+    rows, groups, flags = _shifted_rows()
+    with pytest.raises(GotprError, match="199 platt_rows flags for 200 rows"):
+        fit_grouped(rows, groups, ["margin"], platt_rows=flags[:-1])
+    with pytest.raises(GotprError, match="both fitted and a shift: named"):
+        fit_grouped(rows, groups, ["margin", "named"], shift_features=["named"])
+    without = [{**r, "features": {k: v for k, v in r["features"].items() if k != "named"}}
+               for r in rows]
+    with pytest.raises(GotprError, match="features missing: named"):
+        fit_grouped(without, groups, ["margin"], shift_features=["named"])
+    # the committed features and shift are the answer's: a row without one is refused
+    with pytest.raises(GotprError, match="features missing: .*held_lead, places_eff"):
+        fit_grouped(rows, groups, shift_features=SHIFT_FEATURES)
+    # flagged rows of one outcome cannot fit a map: every row fits it
+    hits_only = [r["hit"] and f for r, f in zip(rows, flags, strict=True)]
+    same = fit_grouped(rows, groups, ["margin"], l2_grid=(1.0,), platt_rows=hits_only)
+    plain = fit_grouped(rows, groups, ["margin"], l2_grid=(1.0,))
+    assert same.coef == pytest.approx(plain.coef) and same.intercept == pytest.approx(
+        plain.intercept)
 
 
 def test_the_committed_file_records_the_real_rows_it_was_fitted_on():

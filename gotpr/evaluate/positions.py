@@ -40,6 +40,11 @@ WITHIN_M = (10.0, 25.0, 40.0)
 HIT_M = 25.0
 #: Answers at or above this confidence count as "sure".
 SURE = 0.8
+#: The hand-written sets of writers the system was not tuned on (added after clean and
+#: hurried had been read row by row for many sessions): the committed confidence's Platt
+#: map is fitted on their rows (``bench/bench_human.py --fit-confidence``), as the text
+#: of a new user is more like theirs.
+NEW_WRITER_SETS = ("more", "fresh")
 ECE_BINS = scores.ECE_BINS
 TOP_K = 5
 #: Until the answer carries its own radius: half the 50 m cell spacing.

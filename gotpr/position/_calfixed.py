@@ -23,6 +23,7 @@ from gotpr.position._callogistic import (
     logistic,
     random_folds,
     sigmoid,
+    standardiser,
 )
 from gotpr.position._calmodel import Calibrator
 
@@ -33,8 +34,16 @@ from gotpr.position._calmodel import Calibrator
 #: one object out as not agreeing with the rest (:mod:`gotpr.position.robust`; its gain,
 #: 0 when none was): the held share counts that object's failed relations, and this
 #: says how much of that to believe.
+#: Beside them, how the top place compares with the others the refinement found: the
+#: stated relations it holds beyond the second (``held_lead``) and the effective number of
+#: places by their masses (``places_eff``): a generic text fits several places about as
+#: well, which the top place's share alone does not say.
 POSTERIOR_FEATURES = ("log1p(top_prob)", "held_frac", "log1p(radius_m)", "log1p(spread_m)",
-                      "left_out")
+                      "left_out", "held_lead", "log1p(places_eff)")
+#: The committed fit's shift (:func:`fit_grouped`): whether a name of the city was matched.
+#: It moves the confidence of named and name-free text by how sure the fit was on each
+#: where the writers were new to it, and does not enter the fit itself.
+SHIFT_FEATURES = ("names_matched",)
 #: The ridge penalties :func:`fit_ridge` chooses between (it has no feature selection to
 #: fall back on, so heavier penalties are among them).
 RIDGE_GRID = (1.0, 3.0, 10.0, 30.0, 100.0)
@@ -84,7 +93,8 @@ def fit_ridge(rows: Sequence[Mapping], features: Sequence[str] = POSTERIOR_FEATU
 
 def fit_grouped(rows: Sequence[Mapping], groups: Sequence[str],
                 features: Sequence[str] = POSTERIOR_FEATURES, *,
-                l2_grid: Sequence[float] = RIDGE_GRID, info: Mapping | None = None
+                l2_grid: Sequence[float] = RIDGE_GRID, shift_features: Sequence[str] = (),
+                platt_rows: Sequence[bool] | None = None, info: Mapping | None = None
                 ) -> Calibrator:
     """Ridge logistic regression on fixed features, every choice made by how well it
     predicts a group (a city) it was not fitted on, then recalibrated on those predictions.
@@ -97,6 +107,18 @@ def fit_grouped(rows: Sequence[Mapping], groups: Sequence[str],
        folded into the coefficients, so the file and :meth:`Calibrator.predict` are those
        of any calibrator.
 
+    ``shift_features`` (none by default) enter the Platt map only, beside the logit: each
+    gets a coefficient there, learnt on the left-out groups' logits alone, and none in
+    the fit of step 1. Such a feature shifts the confidence of the rows where it is set
+    by how much the fit on other groups was over- or under-sure on them (say, name-free
+    text), not by how it separates hits within the groups fitted on.
+
+    ``platt_rows`` (one flag per row; default every row) are the rows whose left-out-group
+    logits fit the Platt map (step 2); the penalty and the fit of steps 1 and 3 use every
+    row. With the rows of the writers a system was never tuned on, the map says how far
+    to trust the fit on text like theirs rather than on the average row. Where the
+    flagged rows of a fit hold only one outcome, every row fits its map.
+
     Against :func:`fit_ridge` (random folds), the rows of one city never score a fit that
     saw that city: hidden test text is from other cities and other writers, and random
     folds put rows of the same streets and the same writer on both sides. The file records
@@ -107,8 +129,9 @@ def fit_grouped(rows: Sequence[Mapping], groups: Sequence[str],
     Raises
     ------
     GotprError
-        As :meth:`Calibrator.fit`; ``groups`` not one label per row, or fewer than three
-        groups (each choice needs at least two to leave one out).
+        As :meth:`Calibrator.fit`; ``groups`` (or ``platt_rows``) not one per row, fewer
+        than three groups (each choice needs at least two to leave one out), or a feature
+        both fitted and a shift.
     """
     rows = list(rows)
     groups = [str(g) for g in groups]
@@ -117,32 +140,53 @@ def fit_grouped(rows: Sequence[Mapping], groups: Sequence[str],
     if len(set(groups)) < 3:
         raise GotprError(f"fit_grouped needs rows from at least 3 groups, got "
                          f"{len(set(groups))}")
-    features = list(features)
+    features, extra = list(features), list(shift_features)
+    if set(features) & set(extra):
+        raise GotprError(f"a feature is both fitted and a shift: "
+                         f"{', '.join(sorted(set(features) & set(extra)))}")
     x = matrix(rows, features)  # a missing feature fails here, naming it
+    s = matrix(rows, extra) if extra else np.zeros((len(rows), 0))
     y = hits(rows)
+    platt = np.ones(len(rows), bool) if platt_rows is None else np.asarray(platt_rows, bool)
+    if platt.shape != (len(rows),):
+        raise GotprError(f"{platt.size} platt_rows flags for {len(rows)} rows")
     group_of = np.unique(groups, return_inverse=True)[1]
-    l2, losses, slope, shift = _grouped_choice(x, y, group_of, l2_grid)
+    l2, losses, slope, shift, moves = _grouped_choice(x, y, group_of, l2_grid, s, platt)
     # the whole procedure once per left-out group, fitted and chosen on the others
     held = np.full(len(y), y.mean())
     for g in np.unique(group_of):
         train, test = group_of != g, group_of == g
         if y[train].min() == y[train].max() or len(np.unique(group_of[train])) < 2:
             continue
-        inner_l2, _, a, c = _grouped_choice(x[train], y[train], group_of[train], l2_grid)
-        held[test] = sigmoid(a * held_out_logits(x, y, train, test, l2=inner_l2) + c)
+        inner_l2, _, a, c, d = _grouped_choice(x[train], y[train], group_of[train],
+                                               l2_grid, s[train], platt[train])
+        held[test] = sigmoid(a * held_out_logits(x, y, train, test, l2=inner_l2) + c
+                             + s[test] @ d)
     cal = Calibrator.fit(rows, features=features, l2=l2, info=info)
     cal.coef = [slope * w for w in cal.coef]
     cal.intercept = float(slope * cal.intercept + shift)
+    if extra:  # d . s written as the calibrator's standardised terms
+        mean, scale = standardiser(s)
+        cal.features += extra
+        cal.mean += mean.tolist()
+        cal.scale += scale.tolist()
+        cal.coef += (moves * scale).tolist()
+        cal.intercept = float(cal.intercept + moves @ mean)
     low = scores.floor(held)
     cal.info.update({
         "selected_by": (f"fixed features; ridge penalty in {list(map(float, l2_grid))} by "
                         f"leave-one-group-out log loss, then Platt scaling of the "
-                        f"leave-one-group-out logits at that penalty, folded into the "
-                        f"coefficients (gotpr.position.calibration.fit_grouped)"),
+                        f"leave-one-group-out logits at that penalty"
+                        + (f" of {int(platt.sum())} of the rows" if not platt.all() else "")
+                        + (f" with shifts {', '.join(extra)}" if extra else "")
+                        + ", folded into the coefficients "
+                          "(gotpr.position.calibration.fit_grouped)"),
         "groups": {str(k): int(v) for k, v in zip(*np.unique(groups, return_counts=True),
                                                    strict=True)},
         "cv_log_loss": {str(float(k)): round(v, 5) for k, v in losses.items()},
-        "platt": {"slope": round(float(slope), 5), "intercept": round(float(shift), 5)},
+        "platt": {"slope": round(float(slope), 5), "intercept": round(float(shift), 5),
+                  **{f"shift {n}": round(float(v), 5) for n, v in zip(extra, moves,
+                                                                        strict=True)}},
         "cv_scores": {k: round(v, 4) for k, v in scores.scores(held, y).items()},
         "cv_floor": {k: [round(m, 4), round(q, 4)] for k, (m, q) in low.items()},
         "cv_scores_are": "the whole procedure run once per left-out group on the others"})
@@ -163,14 +207,18 @@ def _group_logits(x: np.ndarray, y: np.ndarray, group_of: np.ndarray, l2: float
     return out
 
 
-def _grouped_choice(x, y, group_of, l2_grid):
+def _grouped_choice(x, y, group_of, l2_grid, shifts, platt):
     """:func:`fit_grouped`'s choices on these rows: the penalty, each penalty's
-    leave-one-group-out log loss, and the Platt slope and intercept at the penalty."""
+    leave-one-group-out log loss, and the Platt slope, intercept and the coefficients of
+    the ``shifts`` columns at the penalty (fitted on the ``platt`` rows, or on every row
+    where those hold one outcome)."""
     logits = {float(l2): _group_logits(x, y, group_of, l2) for l2 in l2_grid}
     losses = {l2: scores.log_loss(sigmoid(z), y) for l2, z in logits.items()}
     l2 = min(losses, key=losses.get)
-    # a one-feature logistic regression, all but unpenalised
-    w, b = logistic(logits[l2][:, None], y, l2=1e-6)
-    return l2, losses, float(w[0]), float(b)
+    if not platt.any() or y[platt].min() == y[platt].max():
+        platt = np.ones(len(y), bool)
+    # a logistic regression on the logit (and the shifts), all but unpenalised
+    w, b = logistic(np.column_stack([logits[l2], shifts])[platt], y[platt], l2=1e-6)
+    return l2, losses, float(w[0]), float(b), np.asarray(w[1:], float)
 
 

@@ -7,7 +7,8 @@ It is fitted on the ``tune`` half of the hand-written dev set
 ``models/confidence.json``, which records the features, their scaling, the
 coefficients, which set and split it was fitted on and its figures there.
 :func:`fit_grouped` (the committed procedure) fits fixed features, chooses the ridge
-penalty and a Platt recalibration by leave-one-city-out predictions; :func:`fit_ridge`
+penalty and a Platt recalibration by leave-one-city-out predictions (the map fitted on
+the rows of new writers' sets, with a shift for named text); :func:`fit_ridge`
 chooses only the penalty, by random folds; :func:`fit_selected` also selects the features.
 
 Plain numpy: predicting is a dot product, so loading it costs nothing at query
@@ -24,10 +25,16 @@ The pieces are private modules beside this one, whose public names it re-exports
 """
 
 from gotpr.position._calfeatures import log_candidates
-from gotpr.position._calfixed import POSTERIOR_FEATURES, RIDGE_GRID, fit_grouped, fit_ridge
+from gotpr.position._calfixed import (
+    POSTERIOR_FEATURES,
+    RIDGE_GRID,
+    SHIFT_FEATURES,
+    fit_grouped,
+    fit_ridge,
+)
 from gotpr.position._calmodel import DEFAULT_FILE, TARGET, Calibrator, default_path
 from gotpr.position._calselect import L2_GRID, fit_selected, select_features
 
-__all__ = ["DEFAULT_FILE", "L2_GRID", "POSTERIOR_FEATURES", "RIDGE_GRID", "TARGET",
-           "Calibrator", "default_path", "fit_grouped", "fit_ridge", "fit_selected",
+__all__ = ["DEFAULT_FILE", "L2_GRID", "POSTERIOR_FEATURES", "RIDGE_GRID", "SHIFT_FEATURES",
+           "TARGET", "Calibrator", "default_path", "fit_grouped", "fit_ridge", "fit_selected",
            "log_candidates", "select_features"]

@@ -184,6 +184,26 @@ def test_the_answer_says_how_many_places_fit_and_what_the_top_one_holds_beyond_t
     assert generic.features["held_lead"] == 0.0
 
 
+def test_the_confidence_reads_the_answers_own_features_on_a_real_locate(locator):
+    # the committed calibrator reads what every refined answer carries: the generic text
+    # (several places fit, no lead) is less sure than the garage-and-roundabout one, and
+    # naming the city's street and car park makes the same relations surer
+    cal = locator.calibrator
+    assert cal is not None
+    generic = locator.locate("a bench, a bus stop nearby", top_k=5)
+    sharp = locator.locate("parking garage on my left, the roundabout behind me", top_k=5)
+    named = locator.locate("I'm on Avinguda del Fener, Parquing del Fener to my north",
+                           top_k=5)
+    for answer in (generic, sharp, named):
+        assert set(cal.inputs) <= set(answer.features)
+        assert answer.results[0].confidence == pytest.approx(cal.predict(answer.features))
+    assert generic.results[0].confidence < sharp.results[0].confidence
+    assert named.features["names_matched"] == 1.0 and generic.features["names_matched"] == 0.0
+    if "names_matched" in cal.inputs:
+        as_free = {**named.features, "names_matched": 0.0}
+        assert cal.predict(as_free) < named.results[0].confidence
+
+
 def _street_sets(city, name: str) -> tuple[list[int], list[int]]:
     """Descriptor sets (columns of ``city.term_combos()``) holding the street ``name``,
     and those holding another name beside the kind "street"."""

@@ -89,7 +89,8 @@ def main() -> None:
                          "(the older procedure) instead of the fixed ones")
     ap.add_argument("--platt-on-every-row", action="store_true",
                     help="with --fit-confidence: fit the Platt map on every tune row and "
-                         "without the named-text shift (the procedure before)")
+                         "without the named-text shift (the procedure before, on the "
+                         "same features)")
     ap.add_argument("--random-folds", action="store_true",
                     help="with --fit-confidence: choose the ridge penalty by random folds "
                          "(fit_ridge, the procedure before) instead of by city")

@@ -20,9 +20,9 @@ within 25 m and R@1 within 40 m after 0..N answers and the mean number asked.
 hurried by default, ``--set all`` for three, ``--set every`` for all four:
 :func:`gotpr.position.calibration.fit_grouped`, a ridge logistic regression on the
 refinement's fixed summaries whose penalty and Platt recalibration are chosen by
-leave-one-city-out predictions on those rows alone, the Platt map (with a shift for named
-text) on the rows of the new writers' sets, ``more`` and ``fresh``, where the run has
-them; ``--platt-on-every-row`` fits the map on every row without the shift, as before;
+leave-one-city-out predictions on those rows alone, the Platt map on every row;
+``--platt-on-new-writers`` fits the map (with a shift for named text) on the rows of the
+new writers' sets, ``more`` and ``fresh``, where the run has them;
 ``--random-folds`` for
 :func:`~gotpr.position.calibration.fit_ridge`, the penalty by random folds;
 ``--select-features`` for the older forward selection,
@@ -87,10 +87,10 @@ def main() -> None:
     ap.add_argument("--select-features", action="store_true",
                     help="with --fit-confidence: choose the features by forward selection "
                          "(the older procedure) instead of the fixed ones")
-    ap.add_argument("--platt-on-every-row", action="store_true",
-                    help="with --fit-confidence: fit the Platt map on every tune row and "
-                         "without the named-text shift (the procedure before, on the "
-                         "same features)")
+    ap.add_argument("--platt-on-new-writers", action="store_true",
+                    help="with --fit-confidence: fit the Platt map on the tune rows of the "
+                         "new writers' sets (more, fresh) with a named-text shift, instead "
+                         "of on every tune row")
     ap.add_argument("--random-folds", action="store_true",
                     help="with --fit-confidence: choose the ridge penalty by random folds "
                          "(fit_ridge, the procedure before) instead of by city")
@@ -185,7 +185,7 @@ def main() -> None:
     per_position = pd.concat(per_position, ignore_index=True)
     calibrator = _calibrator(per_position, positions, fit=args.fit_confidence,
                              select=args.select_features, random_folds=args.random_folds,
-                             every_row=args.platt_on_every_row)
+                             new_writers=args.platt_on_new_writers)
     if calibrator is not None:
         per_position = positions.with_confidence(per_position, calibrator)
     position_table = pd.concat(
@@ -308,7 +308,7 @@ def _calibration_text(per_position: pd.DataFrame) -> str:
 
 
 def _calibrator(per_position: pd.DataFrame, positions, *, fit: bool, select: bool = False,
-                random_folds: bool = False, every_row: bool = False):
+                random_folds: bool = False, new_writers: bool = False):
     """Fit on the tune rows of every set run and write models/confidence.json, or load
     the committed one."""
     from gotpr.evaluate.human import SETS
@@ -340,7 +340,7 @@ def _calibrator(per_position: pd.DataFrame, positions, *, fit: bool, select: boo
         cal = fit_ridge(rows, info=info)
     else:
         new = [r["set"] in positions.NEW_WRITER_SETS for r in rows]
-        if every_row or not any(new):
+        if not new_writers or not any(new):
             cal = fit_grouped(rows, [r["region"] for r in rows], info=info)
         else:
             cal = fit_grouped(rows, [r["region"] for r in rows], shift_features=SHIFT_FEATURES,

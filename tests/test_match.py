@@ -10,6 +10,7 @@ from gotpr.retrieval.match import (
     _top_nodes,
     match_scores,
     matched_nodes,
+    object_credits,
     split_name_and_kind,
 )
 from gotpr.scene.citygraphs import CityGraphs
@@ -185,6 +186,21 @@ def test_a_name_and_a_kind_find_the_node_holding_both():
     only = matched_nodes(SceneGraph(["Kansallisarkisto tram stop"]), c, exact_similarity, [0],
                          MatchParams(name_only_credit=0.5, max_nodes=1, far_credit=1.0))[1]
     np.testing.assert_allclose(only[0, 0], 0.5)
+
+
+def test_a_kind_with_a_generic_head_is_a_kind_said_and_its_name_weighs_as_the_name():
+    # "the Badearena swimming place": the kind word and a head noun that says no kind
+    c = _named_city()
+    kinds, spotter = _kind_terms(c)
+    assert split_name_and_kind("Kansallisarkisto tram stop place", kinds, spotter) == (
+        "Kansallisarkisto", ["tram stop place"])
+    assert split_name_and_kind("tram stop place", kinds, spotter) is None  # no name part
+    # the whole label spells no term; its name part does, and it weighs as that name
+    text = SceneGraph(["Kansallisarkisto tram stop place", "Kansallisarkisto"])
+    objects, weight, best = object_credits(text, c, exact_similarity, MatchParams())
+    assert weight[0] > 0.1  # not the 1e-3 of a label that matches nothing
+    np.testing.assert_allclose(weight[0], weight[1])
+    assert best[0].max() > 0
 
 
 def test_a_named_street_of_several_ways_is_seen_at_its_nearest_piece():

@@ -274,12 +274,20 @@ def _object_credits(text: SceneGraph, objects: list[int], city: CityGraphs, sim_
     best_of_combo = _best_of_sets(f_ext, combos)  # (T, U); -1 indexes the zero column
     named = _name_and_kind_credit(t_labels, city, sim_fn, params, combos)
     if named is not None:
+        named, name_term = named
         np.maximum(best_of_combo, named, out=best_of_combo)
+        # A label only its name part matches ("Badearena swimming place") weighs as
+        # that name: its whole label matched no term, which would leave it no weight.
+        by_name = (f.max(axis=1) <= 0) & (name_term >= 0) & (named.max(axis=1) > 0)
+        weight = np.where(by_name, idf[np.maximum(name_term, 0)] + 1e-3, weight)
     return weight, best_of_combo
 
 
 #: Kind words stripped from either end of a text label in turn (at most this many).
 _MAX_KIND_WORDS = 3
+#: Head nouns that say no kind of their own after a kind word ("the Badearena swimming
+#: place", "the Espa picnic area"): the kind word and its head are the kind said.
+GENERIC_HEADS = frozenset({"place", "area", "spot", "site", "facility", "complex"})
 _kind_terms_cache: dict[int, tuple[list, frozenset, NameSpotter]] = {}
 
 
@@ -318,7 +326,9 @@ def split_name_and_kind(label: str, kinds: frozenset[str],
     Kind descriptors of the city (``kinds``, normalised) are taken off either end of
     the label, the longest first, up to :data:`_MAX_KIND_WORDS` times; what remains is
     the name part: "Kansallisarkisto tram stop" -> ("Kansallisarkisto", ["tram stop"]),
-    "Hotel Espel" -> ("Espel", ["hotel"]). A label of kind words only ("river police
+    "Hotel Espel" -> ("Espel", ["hotel"]); a kind word followed by a generic head
+    (:data:`GENERIC_HEADS`) is a kind said: "Badearena swimming place" ->
+    ("Badearena", ["swimming place"]). A label of kind words only ("river police
     building") or with none at either end has no such split, nor one whose name part
     names nothing of the city (``spotter``: "main" of "main road" is no name).
     """
@@ -329,7 +339,9 @@ def split_name_and_kind(label: str, kinds: frozenset[str],
             break
         cut = None
         for n in range(min(3, len(words) - 1), 0, -1):
-            if normalize_label(" ".join(words[-n:])) in kinds:
+            if normalize_label(" ".join(words[-n:])) in kinds or (
+                    n >= 2 and words[-1].lower() in GENERIC_HEADS
+                    and normalize_label(" ".join(words[-n:-1])) in kinds):
                 cut = ("end", n)
                 break
             if normalize_label(" ".join(words[:n])) in kinds:
@@ -349,11 +361,13 @@ def split_name_and_kind(label: str, kinds: frozenset[str],
 
 
 def _name_and_kind_credit(labels: list[str], city: CityGraphs, sim_fn: SimFn,
-                          params: MatchParams, combos: np.ndarray) -> np.ndarray | None:
+                          params: MatchParams, combos: np.ndarray
+                          ) -> tuple[np.ndarray, np.ndarray] | None:
     """``(T, U)`` credit of each descriptor set for the labels said as a name and a kind
     (:func:`split_name_and_kind`): the name part's best credit among the set's names
     times ``name_only_credit`` raised to 1 as the kind words fit the set's kinds; zero
     for the other labels. None when no label splits (or the city has no name flags).
+    Beside it, ``(T,)`` the term index of each label's best name part match (-1: none).
     """
     if city.term_is_name is None:
         return None
@@ -369,18 +383,21 @@ def _name_and_kind_credit(labels: list[str], city: CityGraphs, sim_fn: SimFn,
     f_kind = np.concatenate([np.where(is_name, 0.0, f), np.zeros((len(phrases), 1))], axis=1)
     row = {p: i for i, p in enumerate(phrases)}
     out = np.zeros((len(labels), len(combos)), np.float32)
+    name_term = np.full(len(labels), -1, np.int64)
     a = params.name_only_credit
     for t, split in enumerate(splits):
         if not split:
             continue
         name, kind_words = split
+        if f_name[row[name]].max() > 0:
+            name_term[t] = int(np.argmax(f_name[row[name]]))
         by_name = _best_of_sets(f_name[row[name]][None, :].astype(np.float32), combos)[0]
         by_kind = np.zeros(len(combos), np.float32)
         for k in kind_words:
             np.maximum(by_kind, _best_of_sets(
                 f_kind[row[k]][None, :].astype(np.float32), combos)[0], out=by_kind)
         out[t] = by_name * (a + (1.0 - a) * by_kind)
-    return out
+    return out, name_term
 
 
 def credit_key(params: MatchParams) -> tuple:

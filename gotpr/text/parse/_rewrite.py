@@ -18,6 +18,7 @@ from gotpr.text.parse._clauses import (
     restore_breaks,
     unwrap_asides,
 )
+from gotpr.text.parse._regional import regional_words
 from gotpr.text.parse._spelling import (
     COMPASS,
     COMPASS_PAIRS,
@@ -37,10 +38,43 @@ _AFTER_DIRECTION = {"of", "from", "side", "end", "part", "edge", "corner", "dire
 _NAME_STOPS = ("(?:on|in|at|near|nr|by|opp|opposite|across|next|beside|behind|outside|to|"
                "and|with|which|that|is|are|was|just|right|about|abt|around|north|south|east|"
                "west|from|of|i|im|i'm|where)")
-#: Kinds of way said before "called": left as typed ("the lane called Im Besch", "a street
-#: called George St" name the way once already).
+#: Kinds of way said before "called": the way is its name ("the lane called Im Besch",
+#: "a street called George St"), as the map writes the way.
 _WAY_KINDS = {"street", "road", "lane", "avenue", "way", "st", "rd", "path", "square",
               "place", "alley", "strasse", "straße"}
+#: A word of a name after "called" ("Bean There", "The Local"), and "and"/"&" between
+#: two capitalised ones ("the Crown and Anchor").
+_NAME_WORD = r"[\w'&.-]+"
+_CALLED = re.compile(
+    r"(?i)\b(a|an|the)\s+((?:[\w-]+\s+)?[\w-]+)\s+(?:called|named)\s+(?:the\s+)?"
+    r"(" + _NAME_WORD + r"(?:\s+(?!" + _NAME_STOPS + r"\b)" + _NAME_WORD
+    + r"|\s+(?:and|&)\s+(?-i:[A-Z])" + _NAME_WORD + r"){0,3}?)"
+    r"(?!\s+(?:and|&)\s+(?-i:[A-Z]))"
+    r"(?=\s*(?:$|[,;:!?()]|\.(?:\s|$)|\s(?:" + _NAME_STOPS + r")\b))")
+
+
+def _called(text: str) -> tuple[str, list[tuple[int, int]]]:
+    """"a cafe called the daily grind", "a bar called The Local": the name said with its
+    kind, as a map label reads ("a daily grind cafe", "a Local bar"), and the character
+    spans of the name's words, which are a name whatever the tagger makes of them ("Bean
+    There", "Local"). A way said so is its name alone ("the lane called Im Besch" -> "Im
+    Besch"); a way's name typed in lower case is left as typed."""
+    out, spans, end = [], [], 0
+    for m in _CALLED.finditer(text):
+        det, kind, name = m.group(1), m.group(2), m.group(3)
+        if kind.lower().split()[-1] in _WAY_KINDS:
+            if not name[:1].isupper():
+                continue
+            head, tail = "", ""
+        else:
+            head, tail = f"{det} ", f" {kind}"
+        out.append(text[end:m.start()] + head)
+        pos = sum(len(x) for x in out)
+        spans.append((pos, pos + len(name)))
+        out.append(name + tail)
+        end = m.end()
+    out.append(text[end:])
+    return "".join(out), spans
 
 #: Pre-token rewrites: forms the word splitter would cut apart, and glued units.
 _PRE = (
@@ -69,13 +103,6 @@ _PRE = (
                 r"outside|opposite|opp|in|on|across|behind|beside|next)\b)"), r"\1"),
     # "church on one side and a pub on the other": the other side, no second pub
     (re.compile(r"(?i)\b(on|to)\s+the\s+other\b(?!\s*[\w'-])"), r"\1 the other side"),
-    # "a cafe called the daily grind", "a pub named the Red Lion": the name said with its
-    # kind, as a map label reads ("a daily grind cafe", "a Red Lion pub")
-    (re.compile(r"(?i)\b(a|an|the)\s+((?:[\w-]+\s+)?[\w-]+)\s+(?:called|named)\s+"
-                r"(?:the\s+)?([\w'&.-]+(?:\s+(?!" + _NAME_STOPS + r"\b)[\w'&.-]+){0,3}?)"
-                r"(?=\s*(?:$|[,;:!?()]|\.(?:\s|$)|\s(?:" + _NAME_STOPS + r")\b))"),
-     lambda m: m.group() if m.group(2).lower().split()[-1] in _WAY_KINDS
-     else f"{m.group(1)} {m.group(3)} {m.group(2)}"),
     # "at the lights", "nr the lights": the traffic lights of a crossing (not "the lights
     # of the stadium")
     (re.compile(r"(?i)\b(at|near|nr|by|past|before|after|from|opposite|opp|to|towards|across"
@@ -125,10 +152,13 @@ _PRE = (
 def rewrite(text: str, names: NameVocabulary | None) -> list[Tok]:
     """The tokens of ``text`` after every pass, names written as the map does and the
     city's kind words marked for tagging as nouns."""
-    work = brand_names(text)
+    work = brand_names(regional_words(text))
     for pattern, repl in _PRE:
         work = pattern.sub(repl, work)
+    work, called = _called(work)
     toks = tokens(work)
+    if called:
+        _mark_called(toks, called)
     _mark_brands(toks)
     if names is not None and len(names):
         _mark_names(toks, names)
@@ -139,6 +169,17 @@ def rewrite(text: str, names: NameVocabulary | None) -> list[Tok]:
         _mark_plural_kinds(toks, names.plural_kinds)
         _mark_odd_kinds(toks, names.odd_kinds)
     return toks
+
+
+def _mark_called(toks: list[Tok], spans: list[tuple[int, int]]) -> None:
+    """Mark the words of a name said after "called" as a name, for tagging as proper
+    nouns: "There" of "Bean There" is no adverb, "Local" of "The Local" no adjective."""
+    pos = 0
+    for t in toks:
+        pos += len(t.space)
+        if any(a <= pos < b for a, b in spans) and t.text[:1].isalnum():
+            t.name = t.retag = True
+        pos += len(t.text)
 
 
 def _mark_brands(toks: list[Tok]) -> None:
@@ -355,6 +396,8 @@ def _expand(toks: list[Tok]) -> list[Tok]:
             out.append(Tok("to", nxt_tok.space))
             skip.add(i + 1)
             continue
+        elif nxt == "-" and nxt_tok is not None and not nxt_tok.space:
+            pass  # "u-turn", "u-shaped": a letter of a word, no shorthand
         else:
             repl = SHORTHAND.get(low)
             if repl is not None and (lower or low not in LOWER_ONLY and not t.text.isupper()):

@@ -11,6 +11,7 @@ from gotpr.errors import TextInputError
 from gotpr.scene.graph import SceneGraph
 from gotpr.text.parse._away import place_away
 from gotpr.text.parse._refs import refs_are_proper
+from gotpr.text.parse._whole import kept_whole, merged_are_proper
 from gotpr.text.parse._with import join_with
 from gotpr.text.parse.builder import Builder
 from gotpr.text.parse.clean import check_text, clean_text, looks_foreign
@@ -116,7 +117,7 @@ def parse_description(text: str, nlp=None, *, names: NameVocabulary | None = Non
         return _empty("no text left after removing markup")
     nlp = nlp or load_nlp()
     norm = normalise(cleaned, names)
-    return _result_from_doc(nlp(norm.text), norm)
+    return _result_from_doc(nlp(kept_whole(nlp, norm)), norm)
 
 
 def parse_many(texts: Iterable[str], nlp=None, batch_size: int = 64, *,
@@ -161,7 +162,7 @@ def parse_many(texts: Iterable[str], nlp=None, batch_size: int = 64, *,
         todo_text.append(normalise(cleaned, names))
     if todo_text:
         nlp = nlp or load_nlp()
-        docs = nlp.pipe([n.text for n in todo_text], batch_size=batch_size)
+        docs = nlp.pipe([kept_whole(nlp, n) for n in todo_text], batch_size=batch_size)
         for i, norm, doc in zip(todo_idx, todo_text, docs, strict=True):
             results[i] = _result_from_doc(doc, norm)
     return results  # type: ignore[return-value]
@@ -177,6 +178,7 @@ def _result_from_doc(doc, norm: Normalised | None = None) -> ParseResult:
     if norm is not None and norm.kinds:
         _kinds_are_nouns(doc, norm.kinds)
     refs_are_proper(doc)
+    merged_are_proper(doc)
     _nouns_are_no_verbs(doc)
     _openers_are_prepositions(doc)
     result = _graph_of_doc(doc)

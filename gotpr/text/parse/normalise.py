@@ -40,6 +40,9 @@ class Normalised:
     #: ``(start, end)`` spans of the city's plural kind words opening a phrase ("houses
     #: all around", "tram tracks nw"), which spaCy's tagger often reads as verbs.
     kinds: list[tuple[int, int]] = field(default_factory=list)
+    #: ``(start, end)`` spans of every name found (any casing): spaCy must not cut a word
+    #: of one apart ("Im Besch" is no "I'm Besch").
+    whole: list[tuple[int, int]] = field(default_factory=list)
 
 
 def normalise_text(text: str, names: NameVocabulary | None = None) -> str:
@@ -63,7 +66,7 @@ def normalise_text(text: str, names: NameVocabulary | None = None) -> str:
 def normalise(text: str, names: NameVocabulary | None = None) -> Normalised:
     """:func:`normalise_text`, with the character spans of the names it recognised."""
     toks = rewrite(text, names)
-    out, spans, kinds, pos = [], [], [], 0
+    out, spans, kinds, whole, pos = [], [], [], [], 0
     for t in toks:
         out.append(t.space + t.text)
         pos += len(t.space)
@@ -71,8 +74,11 @@ def normalise(text: str, names: NameVocabulary | None = None) -> Normalised:
             spans.append((pos, pos + len(t.text)))
         if t.noun:
             kinds.append((pos, pos + len(t.text)))
+        if t.name:
+            whole.append((pos, pos + len(t.text)))
         pos += len(t.text)
     joined = "".join(out)
     lead = len(joined) - len(joined.lstrip())
     return Normalised(joined.strip(), [(a - lead, b - lead) for a, b in spans],
-                      [(a - lead, b - lead) for a, b in kinds])
+                      [(a - lead, b - lead) for a, b in kinds],
+                      [(a - lead, b - lead) for a, b in whole])

@@ -1,0 +1,71 @@
+"""Regional words for places and transit that the map calls otherwise, before spaCy.
+
+Private to :mod:`gotpr.text.parse._rewrite`. People name a stop by who runs it ("the ttc
+stop", "a KVV stop", "the HSL stop"): the operator says no kind the map has, and the
+word left in the label draws it away from the map's "bus stop" and "tram stop", so the
+operator goes and the stop stays ("the stop"). German rail said the German way is the
+kind the map names in English ("the u-bahn" is a subway station, "an s-bahn station" a
+train station), and Canadian "dep" (dépanneur) is a convenience store. Words only
+rewritten where they say that thing: an operator before a transit word, "dep" after a
+determiner.
+"""
+
+from __future__ import annotations
+
+import re
+
+#: Transit operators people say before "stop", "station", "bus", ... (lower case; "GO"
+#: and "DB" count in capitals only: they are English words too).
+OPERATORS = ("ttc", "stm", "oc transpo", "translink", "tfl", "mta", "cta", "mbta", "wmata",
+             "septa", "bart", "muni", "trimet", "ratp", "stib", "gvb", "ret", "htm",
+             "kvv", "avg", "vag", "bvg", "mvg", "mvv", "hvv", "kvb", "vgn", "vvs", "rmv",
+             "vrr", "rnv", "dvb", "lvb", "ssb", "üstra", "uestra", "bogestra", "vbb",
+             "öbb", "oebb", "sbb", "vbz", "bvb", "wiener linien", "hsl", "ruter",
+             "tfnsw", "metlink", "ptv", "adelaide metro")
+_TRANSIT = (r"(?:bus\s+stop|tram\s+stop|streetcar\s+stop|stop|station|stn|bus|tram|streetcar"
+            r"|train|subway|platform|shelter|interchange|terminal|depot|line)")
+
+_OPERATOR = re.compile(
+    r"(?<![\w'-])(?:(?i:" + "|".join(re.escape(o).replace(r"\ ", r"\s+") for o in OPERATORS)
+    + r")|GO|DB)\s+(?=(?i:" + _TRANSIT + r")\b)")
+
+#: "the GO station" (GO Transit's commuter rail): a train station.
+_GO = re.compile(r"(?<![\w'-])GO\s+(?:(?i:train)\s+)?(?i:station|stn)\b")
+
+#: "the u-bahn", "U-Bahn station", "ubahn stn", "U-Bahnhof": a subway station; the same
+#: with "s-": a train station.
+_BAHN = re.compile(
+    r"(?i)(?<![\w-])\b(a|an|the)?(\s*)([us])\s*-?\s*bahn(?:hof|\s*-?\s*(?:station|stn|stop"
+    r"|haltestelle))?\b")
+
+#: "the dep", "a corner dep", "depanneur", "dépanneur": a convenience store.
+_DEP = re.compile(r"(?i)\b(the|a|my|this|that|local|corner|nearest|closest|at|from|to|by)"
+                  r"(\s+)(?:dep|depanneur|dépanneur)\b(?!-|\.\w)|\b(?:depanneur|dépanneur)\b")
+
+
+def _bahn(m: re.Match) -> str:
+    kind = "subway station" if m.group(3).lower() == "u" else "train station"
+    det = m.group(1)
+    if det is None:
+        return kind
+    if det.lower() == "an":
+        det = det[0] if det[0].isupper() else "a"  # "an s-bahn station": "a train station"
+    return f"{det}{m.group(2)}{kind}"
+
+
+def _dep(m: re.Match) -> str:
+    if m.group(1) is None:
+        return "convenience store"
+    return f"{m.group(1)}{m.group(2)}convenience store"
+
+
+def regional_words(text: str) -> str:
+    """``text`` with transit operators before a transit word dropped ("the ttc stop" ->
+    "the stop"), German rail said in English ("the u-bahn" -> "the subway station") and
+    "dep" a convenience store."""
+    if not text:
+        return text
+    text = _GO.sub("train station", text)
+    text = _OPERATOR.sub("", text)
+    text = _BAHN.sub(_bahn, text)
+    return _DEP.sub(_dep, text)

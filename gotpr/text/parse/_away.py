@@ -8,7 +8,8 @@ distances of relations do: the matcher then looks for that object as far off as 
 said to be. Only a distance of :data:`NEAR_AWAY_M` or less is also a ``near`` edge: the
 matcher's ``near`` credit falls off over some 20 m, and "50 m away" is no "next to".
 A distance between two other objects ("the cafe is 50 m from the bank") has no place
-in the graph and is left out.
+in the graph and is left out, but one up to :data:`NEAR_AWAY_M` makes them ``near``
+("the takeaway is 2 doors from the bakery").
 """
 
 from __future__ import annotations
@@ -74,6 +75,12 @@ def place_away(doc, low: list[str], units: list[Unit], b: Builder,
             node = resolve(figure, obj_units, b, exclude=[])
         elif figure.kind == "obs" and isinstance(ground, Unit) and ground.kind == "obj":
             node = ground.node  # "I'm about 100 m from the station"
+        elif isinstance(ground, Unit) and ground.kind == "obj" and metres <= NEAR_AWAY_M:
+            # "the takeaway is 2 doors from the bakery": close by each other
+            f = resolve(figure, obj_units, b, exclude=[ground])
+            if f is not None and ground.node is not None and f != b.observer:
+                b.edge(f, ground.node, NEAR)
+            continue
         else:
             continue
         if node is None or node == b.observer or node in b.dist:

@@ -254,7 +254,9 @@ def _bracketed_code(toks: list[Tok], i: int) -> int | None:
 #: Sentence openers after which "there is" is the same clause ("Opposite the church
 #: there is a bakery", "To my north there's a gate").
 _PLACE_OPENERS = (set(NEAR_BY_FIRST) | set(DIRECTION_PREPS) | set(DIRECTION_WORDS)
-                  | {"behind", "beyond", "across", "past", "opposite", "outside", "just"})
+                  | {"behind", "beyond", "across", "past", "opposite", "outside", "just",
+                     "diagonally", "directly", "straight", "right", "round", "down", "up",
+                     "further", "farther", "halfway"})
 
 
 def _opens_clause(toks: list[Tok], i: int) -> bool:

@@ -115,6 +115,10 @@ _PRE = (
                 r"\s+(?:with\s+)?(?!(?:the|a|an|my)\s+(?:river|railway|tracks?|creek|stream|canal)\b)"
                 r"(?=\S)"),
      lambda m: f"{m.group(1) or 'at'} the corner of {m.group(2)} and "),
+    # "a pharmacy round the corner": around it ("round" read as an adjective joins the
+    # pharmacy and the corner into one thing)
+    (re.compile(r"(?i)(?<![\w'-])(?<!a\s)round(?=\s+the\s+(?:corner|bend|back|side)\b)"),
+     "around"),
     # "2 doors down", "a few doors up": that far from the speaker
     (re.compile(r"(?i)\b(doors?)\s+(?:down|up|along)\b"), r"\1 away"),
     # "No. 25", "no 25", "#25", "number 25": a house number, no object ("No") of its own;

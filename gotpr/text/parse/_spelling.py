@@ -60,6 +60,10 @@ SHORTHAND: dict[str, str] = {
     "im": "I'm", "i": "I", "i'm": "I'm", "ive": "I've", "i've": "I've", "theres": "there's",
     "thers": "there's", "u": "you", "ur": "your", "pls": "please", "plz": "please",
     "thx": "thanks", "atm": "ATM", "atms": "ATMs", "bw": "between",
+    # the speaker's verbs typed short or with a letter missing
+    "wating": "waiting", "waitng": "waiting", "waitin": "waiting", "standin": "standing",
+    "standng": "standing", "stading": "standing", "sittin": "sitting", "sitng": "sitting",
+    "walkin": "walking", "walkng": "walking",
     # function words with two letters swapped
     "teh": "the", "hte": "the", "adn": "and", "jus": "just", "jst": "just",
     "diag": "diagonally", "diagonaly": "diagonally", "diagnally": "diagonally",

@@ -99,6 +99,10 @@ class NameVocabulary:
             if 2 <= len(words) <= 3 and joined.isalpha() and joined not in self.common \
                     and joined not in self.english:
                 self.glued.setdefault(joined, str(term))
+                single = undouble(joined)  # "bustop": the letter the words share typed once
+                if single != joined and single not in self.common \
+                        and single not in self.english:
+                    self.glued.setdefault(single, str(term))
         self._known = self.english | self.common
         self._kind_fixed: dict[str, str | None] = {}
         self.full: dict[str, str] = {}  # folded name -> surface

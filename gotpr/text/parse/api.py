@@ -9,6 +9,7 @@ from functools import lru_cache
 from gotpr import settings
 from gotpr.errors import TextInputError
 from gotpr.scene.graph import SceneGraph
+from gotpr.text.parse._along import on_my_street
 from gotpr.text.parse._away import place_away
 from gotpr.text.parse._refs import refs_are_proper
 from gotpr.text.parse._whole import kept_whole, merged_are_proper
@@ -332,6 +333,7 @@ def _graph_of_doc(doc) -> ParseResult:
     measured = [sp for sp in spans if sp[2] is not None]
     link_relations(doc, low, rels, units, b, measured)
     place_away(doc, low, units, b, measured)
+    on_my_street(doc, low, units, b)
     join_with(low, units, b)
     b.drop_sided_near()
 

@@ -934,3 +934,173 @@ def test_a_kind_typed_as_one_word_is_the_city_s(nlp, names, text, kind):
     assert kind in g.labels, g.labels
     assert kind.replace(" ", "") not in [lab.casefold() for lab in g.labels]
 
+
+
+# --- the parser's leftovers, and how people really type (parser8) -----------------------
+
+
+@pytest.fixture(scope="module")
+def typed_names():
+    from gotpr.retrieval.vocabulary import english_words
+
+    return NameVocabulary(
+        ["Im Besch", "Im Rösle", "Kaiserstraße", "Queen Street", "George Street", "Pitt Street",
+         "Union Station", "High Street"],
+        common=["bus stop", "tram stop", "streetcar stop", "stop", "cafe", "bank", "church",
+                "bakery", "pharmacy", "station", "train station", "street", "road", "pub",
+                "bar", "school", "library", "restaurant", "supermarket", "car park",
+                "parking", "playground", "park", "kiosk", "post office", "servo", "bottle-o",
+                "chemist", "milk bar", "takeaway", "parkade", "convenience store", "hotel",
+                "taxi rank", "petrol station", "fast food", "lane"],
+        english=english_words())
+
+
+PARSER8 = [
+    # a name after "called"/"named" made of ordinary words is one named object of its kind
+    ("a cafe named Bean There is across the road",
+     dict(objects=["Bean There cafe"], absent=["Bean cafe", "cafe"],
+          rel=[("Bean There cafe", "near")])),
+    ("a bar called The Local north of me",
+     dict(objects=["Local bar"], absent=["bar"], rel=[("Local bar", "north")])),
+    ("the pub called the Crown and Anchor is opposite",
+     dict(objects=["Crown and Anchor pub"], absent=["Anchor", "Crown pub"],
+          rel=[("Crown and Anchor pub", "near")])),
+    ("im outside a shop called Best Buy near the station",
+     dict(objects=["Best Buy shop", "station"], rel=[("Best Buy shop", "near")])),
+    ("a cafe called Joe's and a bank north of me",
+     dict(objects=["Joe's cafe", "bank"], rel=[("Joe's cafe", "north"), ("bank", "north")])),
+    # ... and a way said so is its name
+    ("the lane called Im Besch is east of me",
+     dict(objects=["Im Besch"], absent=["lane", "Besch"], rel=[("Im Besch", "east")])),
+    ("im on a street called George St near the bank",
+     dict(objects=["George Street"], rel=[("George Street", "near"), ("bank", "near")])),
+    # a name spaCy would split as a contraction ("Im" as "I'm")
+    ("im on Im Besch near the bus stop",
+     dict(objects=["Im Besch"], absent=["Besch"],
+          rel=[("Im Besch", "near"), ("bus stop", "near")])),
+    ("Near the Im Besch bus stops, a bakery to the north",
+     dict(objects=["Im Besch bus stops"], absent=["Besch bus stops"],
+          rel=[("bakery", "north")])),
+    ("im rosle, a bank ~25m se",
+     dict(objects=["Im Rösle"], absent=["Rösle"], rel=[("bank", "southeast")])),
+    ("Im at the station", dict(objects=["station"], rel=[("station", "near")])),
+    # a position along the speaker's street
+    ("at the end of the street there's a church",
+     dict(rel=[("street", "near")], objects=["church"])),
+    ("there is a church at the end of the street", dict(rel=[("street", "near")])),
+    ("a servo about 50m down the road",
+     dict(rel=[("road", "near")], dist={"servo": 50.0})),
+    ("down the road theres a pub", dict(rel=[("road", "near")], objects=["pub"])),
+    ("im halfway down the street from the church", dict(rel=[("street", "near")])),
+    ("at the end of Kaiserstraße there's a church", dict(not_rel=[("Kaiserstraße", "near")])),
+    # regional words for shops, and transit stops by their operator
+    ("at the dep on the corner of queen and spadina",
+     dict(objects=["convenience store"], absent=["dep"], rel=[("convenience store", "near")])),
+    ("im at a corner dep, a bank opp",
+     dict(absent=["dep", "corner dep"], rel=[("bank", "near")])),
+    ("waiting at the ttc stop near the bank",
+     dict(objects=["stop"], absent=["ttc stop"], rel=[("stop", "near"), ("bank", "near")])),
+    ("the TTC streetcar stop is right outside",
+     dict(objects=["streetcar stop"], rel=[("streetcar stop", "near")])),
+    ("a vag stop is 50 m west",
+     dict(objects=["stop"], absent=["vag stop"], rel=[("stop", "west")], dist={"stop": 50.0})),
+    ("at a KVV stop opposite the church", dict(absent=["KVV stop"], rel=[("stop", "near")])),
+    ("im near the u-bahn",
+     dict(objects=["subway station"], absent=["you-bahn", "u-bahn"],
+          rel=[("subway station", "near")])),
+    ("an s-bahn station is east of me",
+     dict(objects=["train station"], absent=["s-bahn station"],
+          rel=[("train station", "east")])),
+    ("the GO station is north", dict(objects=["train station"], rel=[("train station", "north")])),
+    ("a u-turn near the church", dict(objects=["u-turn"], absent=["you-turn"])),
+    ("im outside the lcbo, parkade behind me",
+     dict(rel=[("LCBO liquor store", "near"), ("parkade", "near")])),
+    ("im across from the bottle-o on george st",
+     dict(rel=[("bottle-o", "near"), ("George Street", "near")])),
+    ("the chemist is next to the milk bar", dict(objects=["chemist", "milk bar"])),
+    ("a takeaway w/ a red sign opp", dict(rel=[("takeaway", "near")])),
+    # run-on, typos, shorthand
+    ("theres a pharamcy round the corner",
+     dict(objects=["pharmacy"], absent=["pharmacy round corner"], rel=[("pharmacy", "near")])),
+    ("the library is round the corner from me", dict(rel=[("library", "near")])),
+    ("kitty-corner from the bank theres a pub", dict(objects=["bank", "pub"])),
+    ("wating at the bustop near the libary",
+     dict(objects=["bus stop", "library"], absent=["wating", "bustop"],
+          rel=[("bus stop", "near"), ("library", "near")])),
+    ("standin outside the pharamcy", dict(absent=["standin"], rel=[("pharmacy", "near")])),
+    ("theres a resturant opp me and a bank nr",
+     dict(rel=[("restaurant", "near"), ("bank", "near")])),
+    ("im outside the pharamcy on queen st",
+     dict(rel=[("pharmacy", "near"), ("Queen Street", "near")])),
+    ("pharamcy opp, bus stop like 30m n",
+     dict(rel=[("pharmacy", "near"), ("bus stop", "north")], dist={"bus stop": 30.0})),
+    ("im standing nr a resturant w/ outdoor seating", dict(rel=[("restaurant", "near")])),
+    ("theres a playgrond behind the scool", dict(objects=["playground", "school"])),
+    ("im on the cnr of george st and pitt st",
+     dict(rel=[("George Street", "near"), ("Pitt Street", "near")])),
+    ("a bakery 20 m sth of me", dict(rel=[("bakery", "south")], dist={"bakery": 20.0})),
+    ("theres a church abt 50 m to the ne",
+     dict(rel=[("church", "northeast")], dist={"church": 50.0})),
+    # distances as people say them
+    ("the cafe is a block away to the north",
+     dict(rel=[("cafe", "north")], dist={"cafe": 100.0})),
+    ("im two minutes walk from union station", dict(dist={"Union Station": 160.0})),
+    ("the school is a block north of me",
+     dict(rel=[("school", "north")], dist={"school": 100.0})),
+    ("a milk bar on the corner like 20m away",
+     dict(rel=[("milk bar", "near")], dist={"milk bar": 20.0})),
+    ("the takeaway is 2 doors down from the bakery", dict(objects=["takeaway", "bakery"])),
+    ("the takeaway is 20 m from the bakery", dict(objects=["takeaway", "bakery"])),
+    # directions and places people use
+    ("nr the servo theres a car park", dict(objects=["servo", "car park"])),
+    ("behind me theres a big carpark",
+     dict(objects=["car park"], absent=["carpark"], rel=[("car park", "near")])),
+    ("im in the car park behind the supermarket, a playground to the east",
+     dict(rel=[("car park", "near"), ("playground", "east")])),
+    ("theres a bus shelter rite outside the libary", dict(objects=["bus shelter", "library"])),
+    ("a petrol station on the corner, a kfc next to it",
+     dict(objects=["petrol station", "KFC fast food"])),
+    ("outside the hotel, theres a taxi rank", dict(objects=["hotel", "taxi rank"])),
+    ("im opp the post office nr the bank",
+     dict(rel=[("post office", "near"), ("bank", "near")])),
+    ("im across the road from a big supermarket", dict(rel=[("supermarket", "near")])),
+]
+
+
+def _near(graph, a: str, b: str) -> bool:
+    lab = [x.casefold() for x in graph.labels]
+    i, j = lab.index(a.casefold()), lab.index(b.casefold())
+    return (i, j, "near") in set(graph.edges) or (j, i, "near") in set(graph.edges)
+
+
+@pytest.mark.parametrize(("text", "want"), PARSER8)
+def test_how_people_type(nlp, typed_names, text, want):
+    check(parse_description(text, nlp, names=typed_names).graph, **want)
+
+
+@pytest.mark.parametrize(("text", "a", "b"), [
+    # what lies along the street, or close by another thing, is near it
+    ("at the end of the street there's a church", "church", "street"),
+    ("a servo about 50m down the road", "servo", "road"),
+    ("down the road theres a pub", "pub", "road"),
+    ("the takeaway is 2 doors down from the bakery", "takeaway", "bakery"),
+    ("the takeaway is 20 m from the bakery", "takeaway", "bakery"),
+    ("kitty-corner from the bank theres a pub", "pub", "bank"),
+    ("nr the servo theres a car park", "car park", "servo"),
+    ("the chemist is next to the milk bar", "chemist", "milk bar"),
+    ("theres a playgrond behind the scool", "playground", "school"),
+])
+def test_things_placed_by_each_other(nlp, typed_names, text, a, b):
+    g = parse_description(text, nlp, names=typed_names).graph
+    assert _near(g, a, b), (g.labels, g.edges)
+
+
+def test_far_things_are_not_near_each_other(nlp, typed_names):
+    g = parse_description("the cafe is 50 m from the bank", nlp, names=typed_names).graph
+    assert not _near(g, "cafe", "bank"), g.edges
+
+
+def test_a_contraction_like_word_opening_a_name_without_the_city_s_names(nlp):
+    # "on Im Winkel": no English has "on I'm", so the word is the name's
+    g = parse_description("I'm on Im Winkel, a bakery north of me", nlp).graph
+    assert "Im Winkel" in g.labels, g.labels

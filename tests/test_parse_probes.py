@@ -1104,3 +1104,18 @@ def test_a_contraction_like_word_opening_a_name_without_the_city_s_names(nlp):
     # "on Im Winkel": no English has "on I'm", so the word is the name's
     g = parse_description("I'm on Im Winkel, a bakery north of me", nlp).graph
     assert "Im Winkel" in g.labels, g.labels
+
+
+@pytest.mark.parametrize(("text", "label"), [
+    # chains and shops said the short way in Canada, Australia and Britain
+    ("there's a 7/11 opp the station", "7-Eleven convenience store"),
+    ("im outside the iga on george st", "IGA supermarket"),
+    ("the IGA is across the road", "IGA supermarket"),
+    ("theres a offy and a chippy opp me", "off-licence"),
+    ("a Pizza Pizza on the corner", "Pizza Pizza fast food"),
+])
+def test_shops_said_the_short_way(nlp, typed_names, text, label):
+    g = parse_description(text, nlp, names=typed_names).graph
+    assert label in g.labels, g.labels
+    node = g.labels.index(label)
+    assert any(node in (s, d) for s, d, _ in g.edges), g.edges  # placed, not left alone

@@ -30,7 +30,7 @@ _SHOPPERS = re.compile(
 #: (the forms people type, as a pattern; the map's spelling; the kind of place). Chains
 #: whose name is an everyday phrase ("a second cup", "no frills") count with capitals only.
 _BRANDS = (
-    (r"7\s*-?\s*(?:11|eleven)|seven\s*-?\s*eleven", "7-Eleven", "convenience store"),
+    (r"7\s*[-/]?\s*(?:11|eleven)|seven\s*-?\s*eleven", "7-Eleven", "convenience store"),
     (r"circle\s+k", "Circle K", "convenience store"),
     (r"mc\s?donald(?:'?s)?|mac\s?donald'?s|maccas|macca'?s|mickey\s+d'?s", "McDonald's",
      "fast food"),
@@ -57,6 +57,12 @@ _BRANDS = (
     (r"aldi", "Aldi", "supermarket"),
     (r"lidl", "Lidl", "supermarket"),
     (r"loblaws", "Loblaws", "supermarket"),
+    (r"iga", "IGA", "supermarket"),
+    (r"sobeys", "Sobeys", "supermarket"),
+    (r"freshco", "FreshCo", "supermarket"),
+    (r"(?-i:Food\s+Basics)", "Food Basics", "supermarket"),
+    (r"(?-i:Pizza\s+Pizza)", "Pizza Pizza", "fast food"),
+    (r"(?-i:(?:The\s+)?Beer\s+Store)", "The Beer Store", "liquor store"),
     (r"(?-i:No\s+Frills)", "No Frills", "supermarket"),
     (r"rewe", "Rewe", "supermarket"),
     (r"edeka", "Edeka", "supermarket"),
@@ -65,7 +71,7 @@ _BRANDS = (
 
 #: Nicknames: written as the map spells the chain whatever their capitals.
 _NICKNAMES = {"maccas", "macca's", "timmies", "timmy's", "timmie's", "woolies", "tim's",
-              "tims", "lcbo", "bws"}
+              "tims", "lcbo", "bws", "iga"}
 
 _ANY = "|".join(f"(?:{typed})" for typed, _, _ in _BRANDS)
 #: Every brand in one pattern, for one pass over the text; each brand's own to name it.

@@ -38,6 +38,9 @@ _BAHN = re.compile(
     r"(?i)(?<![\w-])\b(a|an|the)?(\s*)([us])\s*-?\s*bahn(?:hof|\s*-?\s*(?:station|stn|stop"
     r"|haltestelle))?\b")
 
+#: "an offy", "the offie" (British): an off-licence.
+_OFFY = re.compile(r"(?i)\b(a|an|the|my|local|nearest)(\s+)(?:offy|offie|offo)\b")
+
 #: "the dep", "a corner dep", "depanneur", "dépanneur": a convenience store.
 _DEP = re.compile(r"(?i)\b(the|a|my|this|that|local|corner|nearest|closest|at|from|to|by)"
                   r"(\s+)(?:dep|depanneur|dépanneur)\b(?!-|\.\w)|\b(?:depanneur|dépanneur)\b")
@@ -68,4 +71,9 @@ def regional_words(text: str) -> str:
     text = _GO.sub("train station", text)
     text = _OPERATOR.sub("", text)
     text = _BAHN.sub(_bahn, text)
+    text = _OFFY.sub(lambda m: f"{_an(m.group(1))}{m.group(2)}off-licence", text)
     return _DEP.sub(_dep, text)
+
+
+def _an(det: str) -> str:
+    return ("an" if det[:1].islower() else "An") if det.lower() == "a" else det

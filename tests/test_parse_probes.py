@@ -1113,6 +1113,11 @@ def test_a_contraction_like_word_opening_a_name_without_the_city_s_names(nlp):
     ("the IGA is across the road", "IGA supermarket"),
     ("theres a offy and a chippy opp me", "off-licence"),
     ("a Pizza Pizza on the corner", "Pizza Pizza fast food"),
+    ("theres a bottlo next to the pub", "bottle-o"),
+    # German transit words in English text
+    ("im at the haltestelle near the church", "stop"),
+    ("a strassenbahn stop opposite the church", "tram stop"),
+    ("the Straßenbahnhaltestelle is north of me", "tram stop"),
 ])
 def test_shops_said_the_short_way(nlp, typed_names, text, label):
     g = parse_description(text, nlp, names=typed_names).graph

@@ -38,6 +38,17 @@ _BAHN = re.compile(
     r"(?i)(?<![\w-])\b(a|an|the)?(\s*)([us])\s*-?\s*bahn(?:hof|\s*-?\s*(?:station|stn|stop"
     r"|haltestelle))?\b")
 
+#: German for a stop and a tram, said in English text ("the haltestelle", "a
+#: strassenbahn stop", "the bushaltestelle"): the map's "stop", "tram stop", "bus stop".
+_GERMAN_TRANSIT = (
+    (re.compile(r"(?i)\b(?:strassenbahn|straßenbahn|strab)[- ]?haltestelle\b"), "tram stop"),
+    (re.compile(r"(?i)\bbus[- ]?haltestelle\b"), "bus stop"),
+    (re.compile(r"(?i)\bhaltestelle\b"), "stop"),
+    (re.compile(r"(?i)\b(?:strassenbahn|straßenbahn)\b"), "tram"),
+)
+#: "a bottlo", "the bottleo" (Australian): a bottle-o, as the map's words write it.
+_BOTTLO = re.compile(r"(?i)\bbottl(?:o|eo|e-o)\b(?!-)")
+
 #: "an offy", "the offie" (British): an off-licence.
 _OFFY = re.compile(r"(?i)\b(a|an|the|my|local|nearest)(\s+)(?:offy|offie|offo)\b")
 
@@ -68,6 +79,9 @@ def regional_words(text: str) -> str:
     "dep" a convenience store."""
     if not text:
         return text
+    for pattern, kind in _GERMAN_TRANSIT:
+        text = pattern.sub(kind, text)
+    text = _BOTTLO.sub("bottle-o", text)
     text = _GO.sub("train station", text)
     text = _OPERATOR.sub("", text)
     text = _BAHN.sub(_bahn, text)

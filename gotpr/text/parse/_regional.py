@@ -73,20 +73,33 @@ def _dep(m: re.Match) -> str:
     return f"{m.group(1)}{m.group(2)}convenience store"
 
 
+#: The first words of the operators, to look for them only where one is typed.
+_OPERATOR_FIRST = frozenset(o.split()[0] for o in OPERATORS) | {"go", "db"}
+_WORD = re.compile(r"[^\W\d_]+")
+
+
 def regional_words(text: str) -> str:
     """``text`` with transit operators before a transit word dropped ("the ttc stop" ->
     "the stop"), German rail said in English ("the u-bahn" -> "the subway station") and
-    "dep" a convenience store."""
+    "dep" a convenience store. Each pattern runs only where a word of it is typed (most
+    texts have none)."""
     if not text:
         return text
-    for pattern, kind in _GERMAN_TRANSIT:
-        text = pattern.sub(kind, text)
-    text = _BOTTLO.sub("bottle-o", text)
-    text = _GO.sub("train station", text)
-    text = _OPERATOR.sub("", text)
-    text = _BAHN.sub(_bahn, text)
-    text = _OFFY.sub(lambda m: f"{_an(m.group(1))}{m.group(2)}off-licence", text)
-    return _DEP.sub(_dep, text)
+    low = text.lower()
+    if not _OPERATOR_FIRST.isdisjoint(_WORD.findall(low)):
+        text = _GO.sub("train station", text)
+        text = _OPERATOR.sub("", text)
+    if "bahn" in low or "halte" in low or "strab" in low:
+        for pattern, kind in _GERMAN_TRANSIT:
+            text = pattern.sub(kind, text)
+        text = _BAHN.sub(_bahn, text)
+    if "bottl" in low:
+        text = _BOTTLO.sub("bottle-o", text)
+    if "off" in low:
+        text = _OFFY.sub(lambda m: f"{_an(m.group(1))}{m.group(2)}off-licence", text)
+    if "dep" in low or "dépanneur" in low:
+        text = _DEP.sub(_dep, text)
+    return text
 
 
 def _an(det: str) -> str:

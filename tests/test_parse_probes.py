@@ -1064,6 +1064,15 @@ PARSER8 = [
     ("im opp the post office nr the bank",
      dict(rel=[("post office", "near"), ("bank", "near")])),
     ("im across the road from a big supermarket", dict(rel=[("supermarket", "near")])),
+    ("bins out the back, a bank across the road",
+     dict(rel=[("bins", "near"), ("bank", "near")])),
+    ("the car park is out back", dict(rel=[("car park", "near")])),
+    ("school 100 m sth-east",
+     dict(absent=["sth"], rel=[("school", "southeast")], dist={"school": 100.0})),
+    ("a cafe nth west of me", dict(rel=[("cafe", "northwest")])),
+    ("a pub abt fifty metres up the road", dict(rel=[("road", "near")], dist={"pub": 50.0})),
+    ("cafe approx 15m to my left", dict(rel=[("cafe", "near")], dist={"cafe": 15.0})),
+    ("im about 2 blocks south of union station", dict(dist={"Union Station": 200.0})),
 ]
 
 
@@ -1089,6 +1098,9 @@ def test_how_people_type(nlp, typed_names, text, want):
     ("nr the servo theres a car park", "car park", "servo"),
     ("the chemist is next to the milk bar", "chemist", "milk bar"),
     ("theres a playgrond behind the scool", "playground", "school"),
+    ("theres a car park out the back of the pub", "car park", "pub"),
+    ("round the back of the church is a car park", "car park", "church"),
+    ("a pub abt fifty metres up the road", "pub", "road"),
 ])
 def test_things_placed_by_each_other(nlp, typed_names, text, a, b):
     g = parse_description(text, nlp, names=typed_names).graph

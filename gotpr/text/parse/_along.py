@@ -16,7 +16,7 @@ from gotpr.scene.geometry import NEAR
 from gotpr.text.parse._grounds import resolve
 from gotpr.text.parse.builder import Builder
 from gotpr.text.parse.units import Unit
-from gotpr.text.parse.words import HEDGES, SENTENCE_PUNCT, UNITS
+from gotpr.text.parse.words import HEDGES, NUMBER_WORDS, SENTENCE_PUNCT, UNITS
 
 #: Ways a speaker stands on, said without a name.
 _WAYS = {"street", "road", "lane", "avenue", "block", "path", "footpath", "alley"}
@@ -25,8 +25,9 @@ _PARTS = {"end", "top", "bottom"}
 #: Words that say a place along the way the speaker is on: "down the road".
 _ALONG = {"down", "up"}
 #: Words that may stand between a thing and "down the road" ("a servo about 50 m down").
-_BETWEEN = HEDGES | UNITS | {"is", "are", "'s", "further", "farther", "just", "right",
-                             "halfway", "a", "bit", "little"}
+_BETWEEN = HEDGES | UNITS | set(NUMBER_WORDS) | {"is", "are", "'s", "further", "farther",
+                                                "just", "right", "halfway", "a", "bit",
+                                                "little", "and"}
 
 
 def on_my_street(doc, low: list[str], units: list[Unit], b: Builder) -> None:

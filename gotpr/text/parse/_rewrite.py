@@ -115,6 +115,9 @@ _PRE = (
                 r"\s+(?:with\s+)?(?!(?:the|a|an|my)\s+(?:river|railway|tracks?|creek|stream|canal)\b)"
                 r"(?=\S)"),
      lambda m: f"{m.group(1) or 'at'} the corner of {m.group(2)} and "),
+    # "sth-east", "nth west": south-east, north-west ("sth" alone may be "something")
+    (re.compile(r"(?i)\b(nth|sth)(\s*-\s*|\s+)(east|west)\b"),
+     lambda m: ("north" if m.group(1).lower() == "nth" else "south") + "-" + m.group(3)),
     # "a pharmacy round the corner": around it ("round" read as an adjective joins the
     # pharmacy and the corner into one thing)
     (re.compile(r"(?i)(?<![\w'-])(?<!a\s)round(?=\s+the\s+(?:corner|bend|back|side)\b)"),

@@ -92,6 +92,9 @@ _NEAR_PHRASES: tuple[tuple[str, ...], ...] = tuple(
         "through", "under", "underneath", "beneath", "ahead of",
         # at the front ("tram stops out front"), by the speaker ("the entrance is right there")
         "out front", "out the front", "right there", "right here",
+        # round the back ("a car park out the back of the pub", "bins out the back")
+        "out the back of", "out back of", "out the front of", "round the back of",
+        "around the back of", "out the back", "out back",
     )
 )  # and every phrase of FINE_KIND (added to the index below)
 
@@ -128,7 +131,7 @@ BARE_NEAR = {
     ("next", "door"), ("across", "the", "street"), ("across", "the", "road"),
     ("around", "the", "corner"), ("straight", "ahead"), ("ahead",), ("in", "front"),
     ("right", "in", "front"), ("out", "front"), ("out", "the", "front"), ("right", "there"),
-    ("right", "here"),
+    ("right", "here"), ("out", "the", "back"), ("out", "back"),
 }
 
 

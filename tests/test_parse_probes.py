@@ -1073,6 +1073,15 @@ PARSER8 = [
     ("a pub abt fifty metres up the road", dict(rel=[("road", "near")], dist={"pub": 50.0})),
     ("cafe approx 15m to my left", dict(rel=[("cafe", "near")], dist={"cafe": 15.0})),
     ("im about 2 blocks south of union station", dict(dist={"Union Station": 200.0})),
+    # run-on sentences: a new one opened by "the", a clause inside a noun phrase
+    ("im in a park near a church the church is north of me",
+     dict(objects=["church"], absent=["church church"], rel=[("church", "north")])),
+    ("theres a park the playground is 20 m east",
+     dict(rel=[("playground", "east")], dist={"playground": 20.0})),
+    ("near the station the bus stop is just north",
+     dict(absent=["station bus stop"], rel=[("station", "near"), ("bus stop", "north")])),
+    ("the cafe im at is next to a bank", dict(rel=[("cafe", "near")])),
+    ("i know the church is north of me", dict(rel=[("church", "north")])),
 ]
 
 
@@ -1101,6 +1110,7 @@ def test_how_people_type(nlp, typed_names, text, want):
     ("theres a car park out the back of the pub", "car park", "pub"),
     ("round the back of the church is a car park", "car park", "church"),
     ("a pub abt fifty metres up the road", "pub", "road"),
+    ("the cafe im at is next to a bank", "cafe", "bank"),
 ])
 def test_things_placed_by_each_other(nlp, typed_names, text, a, b):
     g = parse_description(text, nlp, names=typed_names).graph

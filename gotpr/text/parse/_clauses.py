@@ -45,11 +45,18 @@ def restore_breaks(toks: list[Tok]) -> list[Tok]:
         if prev is not None and prev.whole and t.whole and t.space and t.retag:
             out.append(Tok(",", ""))  # "on duxweg duxkapelle chapel": two names
         elif prev is not None and prev.text[:1].isalnum() and _opens_clause(toks, i) \
-                and prev.text.lower() not in _NO_BREAK_BEFORE \
-                and not (opening in _PLACE_OPENERS and toks[i].text.lower().startswith("there")):
+                and prev.text.lower() not in _NO_BREAK_BEFORE:
+            if opening not in _PLACE_OPENERS:
+                out.append(Tok(".", ""))
+                t = Tok(t.text[:1].upper() + t.text[1:], t.space, t.name)
+            elif t.text.lower() == "the":
+                # "near the station the bus stop is just north": the fronted place is
+                # the speaker's, as with a comma
+                out.append(Tok(",", ""))
+            elif not t.text.lower().startswith("there"):
+                out.append(Tok(".", ""))
+                t = Tok(t.text[:1].upper() + t.text[1:], t.space, t.name)
             # "Opposite the church there is a bakery": a fronted place, one clause
-            out.append(Tok(".", ""))
-            t = Tok(t.text[:1].upper() + t.text[1:], t.space, t.name)
         out.append(t)
         if i + 1 < n and _ends_relation(toks, i):
             nxt = toks[i + 1]
@@ -269,10 +276,42 @@ def _opens_clause(toks: list[Tok], i: int) -> bool:
                                         or _ends_relation(toks, i - 1)):
         return False  # "to my north there is a gate": the fronted place of an existential
     if low in _CLAUSE_OPENERS:
-        return True
+        # "the cafe I'm at is next to a bank": a clause inside the noun phrase
+        return not (low == "i'm" and _stranded(toks, i + 1))
     if low == "there" and nxt in ("is", "are", "'s"):
         return True
+    if low == "the" and _said_again(toks, i):
+        return True  # "in a park near a church the church is north of me"
     return toks[i].text == "I" and nxt in ("can", "am", "see", "think", "have")
+
+
+#: Prepositions a clause inside a noun phrase may end with ("the cafe I'm at is ...").
+_STRANDED = {"at", "in", "on", "outside", "near", "by", "beside", "behind", "opposite"}
+#: Verbs of the noun phrase's clause after the stranded preposition.
+_VERBS_AFTER = {"is", "was", "has", "'s", "looks", "sells"}
+#: Words after "the X is" that place X: "the church is north of me", "... is next to".
+_PLACING = (set(DIRECTION_WORDS) | set(NEAR_BY_FIRST) | HEDGES
+            | {"just", "right", "directly", "straight", "diagonally", "kitty"}) - {"on", "in", "at"}
+
+
+def _stranded(toks: list[Tok], j: int) -> bool:
+    """Whether a preposition at ``j`` ends a clause, a verb right after it."""
+    return (j + 1 < len(toks) and toks[j].text.lower() in _STRANDED
+            and toks[j + 1].text.lower() in _VERBS_AFTER)
+
+
+def _said_again(toks: list[Tok], i: int) -> bool:
+    """Whether "the" at ``i`` opens a new sentence the typist ran on: right after a noun
+    (no function word), with its noun and "is"/"are" and a placing word after ("a church
+    the church is north of me"; not "the corner the bank is on")."""
+    if i == 0 or not toks[i - 1].text.isalpha() or toks[i - 1].text.lower() in FUNCTION_WORDS \
+            and toks[i - 1].text.lower() not in KIND_FUNCTION_WORDS:
+        return False
+    for k in (i + 2, i + 3):
+        if k + 1 < len(toks) and toks[k].text.lower() in ("is", "are", "'s") \
+                and all(t.text.isalpha() for t in toks[i + 1:k]):
+            return toks[k + 1].text.lower() in _PLACING or toks[k + 1].text[:1].isdigit()
+    return False
 
 
 def _ends_relation(toks: list[Tok], i: int) -> bool:

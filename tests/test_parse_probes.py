@@ -945,7 +945,7 @@ def typed_names():
 
     return NameVocabulary(
         ["Im Besch", "Im Rösle", "Kaiserstraße", "Queen Street", "George Street", "Pitt Street",
-         "Union Station", "High Street"],
+         "Union Station", "High Street", "Yonge Street", "Bloor Street West", "Spadina Avenue"],
         common=["bus stop", "tram stop", "streetcar stop", "stop", "cafe", "bank", "church",
                 "bakery", "pharmacy", "station", "train station", "street", "road", "pub",
                 "bar", "school", "library", "restaurant", "supermarket", "car park",
@@ -1082,6 +1082,15 @@ PARSER8 = [
      dict(absent=["station bus stop"], rel=[("station", "near"), ("bus stop", "north")])),
     ("the cafe im at is next to a bank", dict(rel=[("cafe", "near")])),
     ("i know the church is north of me", dict(rel=[("church", "north")])),
+    # British "stood"/"sat", "the far side of", "at X and Y" for a crossing
+    ("stood outside the pub waiting", dict(absent=["stood"], rel=[("pub", "near")])),
+    ("im sat outside the cafe", dict(rel=[("cafe", "near")])),
+    ("on the far side of the road theres a park", dict(objects=["road", "park"])),
+    ("at yonge and bloor near the post office",
+     dict(rel=[("Yonge", "near"), ("Bloor", "near"), ("post office", "near")])),
+    ("im at Yonge & Spadina, bank on the corner",
+     dict(rel=[("Yonge", "near"), ("Spadina", "near"), ("bank", "near")])),
+    ("at yonge n bloor", dict(rel=[("Yonge", "near"), ("Bloor", "near")])),
 ]
 
 
@@ -1111,6 +1120,7 @@ def test_how_people_type(nlp, typed_names, text, want):
     ("round the back of the church is a car park", "car park", "church"),
     ("a pub abt fifty metres up the road", "pub", "road"),
     ("the cafe im at is next to a bank", "cafe", "bank"),
+    ("on the far side of the road theres a park", "park", "road"),
 ])
 def test_things_placed_by_each_other(nlp, typed_names, text, a, b):
     g = parse_description(text, nlp, names=typed_names).graph

@@ -169,7 +169,7 @@ def rewrite(text: str, names: NameVocabulary | None) -> list[Tok]:
     _mark_brands(toks)
     if names is not None and len(names):
         _mark_names(toks, names)
-    toks = _corner_of(_corner_after(_join_lists(_expand(_street_periods(toks)))))
+    toks = _corner_of(_corner_after(_at_crossing(_join_lists(_expand(_street_periods(toks))))))
     _street_pairs(toks)
     toks = restore_breaks(unwrap_asides(fill_another(around_me(bare_ends(toks)))))
     if names is not None:
@@ -489,6 +489,23 @@ def _corner_after(toks: list[Tok]) -> list[Tok]:
         return out[:i - 3] + lead + [Tok(t.text.lower(), " "), Tok("of", " "), x,
                                      Tok("and", " "), out[i - 1]] + out[i + 1:]
     return out
+
+
+def _at_crossing(toks: list[Tok]) -> list[Tok]:
+    """"at yonge and bloor", "at Queen & Spadina": at the corner of the two streets, each
+    said by a word of a longer name of the city (a whole name, "Marks & Spencer", is one
+    place), with a break, a relation word or nothing after."""
+    for i in range(len(toks) - 3):
+        at, a, conj, b = toks[i:i + 4]
+        if at.text.lower() != "at" or conj.text.lower() not in ("and", "&") \
+                or not (a.name and b.name) or a.whole or b.whole:
+            continue
+        nxt = toks[i + 4].text.lower() if i + 4 < len(toks) else ""
+        if nxt not in _AFTER_STREET and nxt not in ("i", "i'm", "im"):
+            continue
+        return toks[:i + 1] + [Tok("the", " "), Tok("corner", " "), Tok("of", " ")] \
+            + [Tok(a.text, " ", a.name, a.retag, a.whole)] + toks[i + 2:]
+    return toks
 
 
 def _join_lists(toks: list[Tok]) -> list[Tok]:

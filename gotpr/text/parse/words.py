@@ -112,7 +112,8 @@ FINE_KIND: dict[tuple[str, ...], tuple[str, bool]] = {
                            "opposite of", "opposite", "across the street", "across the road",
                            "on the other side of the street from",
                            "on the other side of the road from")),
-        ("across", True, ("across", "on the other side of", "on the opposite side of")),
+        ("across", True, ("across", "on the other side of", "on the opposite side of",
+                          "on the far side of")),
         ("corner", False, ("at the corner of", "on the corner of", "corner of", "corner with",
                            "at the corner with", "on the corner with", "near the corner of",
                            "by the corner of", "at the junction of", "junction of",
@@ -296,7 +297,7 @@ COMPOUND_HEADS = {"stop", "park", "crossing", "stand", "rack", "station", "lot"}
 CLAUSE_VERBS = {"standing", "sitting", "waiting", "walking", "stand", "sit", "wait", "look",
                  "looking", "head", "heading", "turn", "go", "come", "meet", "find", "see",
                  "just", "right", "straight", "located", "situated", "parked", "stuck",
-                 "stopped", "lost", "queuing", "queueing"}
+                 "stopped", "lost", "queuing", "queueing", "stood", "sat", "hanging"}
 
 
 NOMINAL_DEPS = {"nsubj", "nsubjpass", "dobj", "pobj", "attr", "conj", "appos"}

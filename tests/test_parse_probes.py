@@ -967,6 +967,12 @@ PARSER8 = [
           rel=[("Crown and Anchor pub", "near")])),
     ("im outside a shop called Best Buy near the station",
      dict(objects=["Best Buy shop", "station"], rel=[("Best Buy shop", "near")])),
+    ("the restaurant is called Nando's and its next to a bank",
+     dict(objects=["Nando's restaurant"], absent=["restaurant is"])),
+    ("a pub named after the queen near the station",
+     dict(objects=["pub", "station"], absent=["after the queen pub"])),
+    ("a bar on the corner called the Local Taphouse",
+     dict(absent=["Local Taphouse corner"], rel=[("bar", "near")])),
     ("a cafe called Joe's and a bank north of me",
      dict(objects=["Joe's cafe", "bank"], rel=[("Joe's cafe", "north"), ("bank", "north")])),
     # ... and a way said so is its name

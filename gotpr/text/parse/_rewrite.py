@@ -29,7 +29,7 @@ from gotpr.text.parse._spelling import (
 )
 from gotpr.text.parse._tokens import BREAKS, CONTINUES, DIRECTION_CUES, Tok, tokens
 from gotpr.text.parse._vocabulary import NameVocabulary
-from gotpr.text.parse.words import DIRECTION_WORDS, UNITS
+from gotpr.text.parse.words import DIRECTION_WORDS, GENERIC_NOUNS, UNITS
 
 #: Words after a compass letter that keep it a direction.
 _AFTER_DIRECTION = {"of", "from", "side", "end", "part", "edge", "corner", "direction"}
@@ -46,7 +46,8 @@ _WAY_KINDS = {"street", "road", "lane", "avenue", "way", "st", "rd", "path", "sq
 #: two capitalised ones ("the Crown and Anchor").
 _NAME_WORD = r"[\w'&.-]+"
 _CALLED = re.compile(
-    r"(?i)\b(a|an|the)\s+((?:[\w-]+\s+)?[\w-]+)\s+(?:called|named)\s+(?:the\s+)?"
+    r"(?i)\b(a|an|the)\s+((?:(?!(?:is|was|are)\b)[\w-]+\s+)?(?!(?:is|was|are)\b)[\w-]+)"
+    r"\s+(?:(?:is|was)\s+)?(?:called|named)\s+(?!(?:after|for)\b)(?:the\s+)?"
     r"(" + _NAME_WORD + r"(?:\s+(?!" + _NAME_STOPS + r"\b)" + _NAME_WORD
     + r"|\s+(?:and|&)\s+(?-i:[A-Z])" + _NAME_WORD + r"){0,3}?)"
     r"(?!\s+(?:and|&)\s+(?-i:[A-Z]))"
@@ -58,13 +59,18 @@ def _called(text: str) -> tuple[str, list[tuple[int, int]]]:
     kind, as a map label reads ("a daily grind cafe", "a Local bar"), and the character
     spans of the name's words, which are a name whatever the tagger makes of them ("Bean
     There", "Local"). A way said so is its name alone ("the lane called Im Besch" -> "Im
-    Besch"); a way's name typed in lower case is left as typed."""
+    Besch"); a way's name typed in lower case is left as typed unless it ends in a way's
+    word ("a street called mill st"). "named after", and a name given to a corner or a
+    side ("a bar on the corner called the Local"), are left as typed."""
     out, spans, end = [], [], 0
     for m in _CALLED.finditer(text):
         det, kind, name = m.group(1), m.group(2), m.group(3)
-        if kind.lower().split()[-1] in _WAY_KINDS:
-            if not name[:1].isupper():
-                continue
+        last = kind.lower().split()[-1]
+        if last in GENERIC_NOUNS:
+            continue  # "a bar on the corner called the Local": the bar's name
+        if last in _WAY_KINDS:
+            if not name[:1].isupper() and name.lower().split()[-1] not in _WAY_KINDS:
+                continue  # "a road called mill": left as typed
             head, tail = "", ""
         else:
             head, tail = f"{det} ", f" {kind}"

@@ -1088,6 +1088,15 @@ PARSER8 = [
      dict(absent=["station bus stop"], rel=[("station", "near"), ("bus stop", "north")])),
     ("the cafe im at is next to a bank", dict(rel=[("cafe", "near")])),
     ("i know the church is north of me", dict(rel=[("church", "north")])),
+    # relation words typed wrong
+    ("a cafe nex to the bank", dict(absent=["cafe nex"], objects=["cafe", "bank"])),
+    ("the bank is besides the church", dict(objects=["bank", "church"])),
+    ("theres a school behing me", dict(rel=[("school", "near")])),
+    ("a bench next too me", dict(rel=[("bench", "near")])),
+    ("the pharmacy is rigth next to me",
+     dict(absent=["rigth"], rel=[("pharmacy", "near")], dist={"pharmacy": 10.0})),
+    ("im nearby the station", dict(rel=[("station", "near")])),
+    ("the bus stop is 30m form here", dict(absent=["form"], dist={"bus stop": 30.0})),
     # British "stood"/"sat", "the far side of", "at X and Y" for a crossing
     ("stood outside the pub waiting", dict(absent=["stood"], rel=[("pub", "near")])),
     ("im sat outside the cafe", dict(rel=[("cafe", "near")])),
@@ -1127,6 +1136,9 @@ def test_how_people_type(nlp, typed_names, text, want):
     ("a pub abt fifty metres up the road", "pub", "road"),
     ("the cafe im at is next to a bank", "cafe", "bank"),
     ("on the far side of the road theres a park", "park", "road"),
+    ("a cafe nex to the bank", "cafe", "bank"),
+    ("the bank is besides the church", "bank", "church"),
+    ("a park close too the station", "park", "station"),
 ])
 def test_things_placed_by_each_other(nlp, typed_names, text, a, b):
     g = parse_description(text, nlp, names=typed_names).graph

@@ -334,7 +334,8 @@ def _ends_relation(toks: list[Tok], i: int) -> bool:
     for phrase in _BARE_ENDS.get(low, ()):
         m = len(phrase)
         if i + 1 >= m and tuple(t.text.lower() for t in toks[i + 1 - m:i + 1]) == phrase:
-            return True
+            # "a nearby cafe": an adjective of the noun after it
+            return not (i >= m and toks[i - m].text.lower() in ("a", "an", "the", "some"))
     return False
 
 

@@ -124,6 +124,12 @@ _PRE = (
     # "sth-east", "nth west": south-east, north-west ("sth" alone may be "something")
     (re.compile(r"(?i)\b(nth|sth)(\s*-\s*|\s+)(east|west)\b"),
      lambda m: ("north" if m.group(1).lower() == "nth" else "south") + "-" + m.group(3)),
+    # relation words typed as another word: "next too me", "besides the church", "30 m
+    # form here", "nearby the station"
+    (re.compile(r"(?i)\b(next|close)\s+too\b"), r"\1 to"),
+    (re.compile(r"(?i)\b(beside)s(?=\s+(?:the|a|an|me|my|it|us|this|our)\b)"), r"\1"),
+    (re.compile(r"(?i)\bform(?=\s+(?:here|me|the|a|an|my|where|it|us)\b)"), "from"),
+    (re.compile(r"(?i)\b(near)by(?=\s+(?:the|a|an|my|some)\b)"), r"\1"),
     # "a pharmacy round the corner": around it ("round" read as an adjective joins the
     # pharmacy and the corner into one thing)
     (re.compile(r"(?i)(?<![\w'-])(?<!a\s)round(?=\s+the\s+(?:corner|bend|back|side)\b)"),

@@ -30,6 +30,8 @@ SHORTHAND: dict[str, str] = {
     "frnt": "front", "behnd": "behind", "bhind": "behind", "behid": "behind",
     "besid": "beside", "outsde": "outside", "outsid": "outside", "ouside": "outside",
     "nxt": "next", "nearyb": "nearby", "aroud": "around", "arnd": "around",
+    "nex": "next", "behing": "behind", "behnid": "behind", "bihind": "behind",
+    "rigth": "right", "rihgt": "right", "rght": "right", "oposit": "opposite",
     "thru": "through", "twds": "towards", "twrds": "towards",
     # compass words misspelt
     "nrth": "north", "noth": "north", "nroth": "north", "norht": "north", "nort": "north",

@@ -1088,6 +1088,15 @@ PARSER8 = [
      dict(absent=["station bus stop"], rel=[("station", "near"), ("bus stop", "north")])),
     ("the cafe im at is next to a bank", dict(rel=[("cafe", "near")])),
     ("i know the church is north of me", dict(rel=[("church", "north")])),
+    # all capitals, a full stop with no space after it, a spaced dash between items
+    ("IM AT THE BUS STOP NEAR THE CHURCH",
+     dict(objects=["bus stop", "church"], rel=[("bus stop", "near"), ("church", "near")])),
+    ("at the bus stop.church behind me.bakery to the left",
+     dict(objects=["bus stop", "church", "bakery"], absent=["bus stop.church"],
+          rel=[("church", "near"), ("bakery", "near")])),
+    ("bus stop - church behind - bakery on left",
+     dict(rel=[("bus stop", "near"), ("church", "near"), ("bakery", "near")])),
+    ("a cafe north - east of me", dict(rel=[("cafe", "northeast")])),
     # relation words typed wrong
     ("a cafe nex to the bank", dict(absent=["cafe nex"], objects=["cafe", "bank"])),
     ("the bank is besides the church", dict(objects=["bank", "church"])),

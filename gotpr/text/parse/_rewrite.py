@@ -168,10 +168,35 @@ _PRE = (
 )
 
 
+#: A full stop typed with no space before the next word ("at the bus stop.church behind
+#: me"): both sides words of two letters or more, lower case after it.
+_GLUED_STOP = re.compile(r"(?<=[^\W\d_]{2})\.(?=[a-z]{2})")
+#: A dash between spaces joining words ("bus stop - church behind - bakery on left"): a
+#: list's comma, unless both sides are directions ("north - east").
+_SPACED_DASH = re.compile(r"([^\W\d_]+)\s+[-\u2013\u2014]\s+(?=([^\W\d_]+))")
+
+
+def _typed_layout(text: str) -> str:
+    """Text typed all in capitals in lower case (the city's names are found again by the
+    vocabulary), a glued full stop spaced, and a spaced dash between words a comma."""
+    letters = [c for c in text if c.isalpha()]
+    if len(letters) >= 12 and sum(c.isupper() for c in letters) >= 0.9 * len(letters):
+        text = text.lower()
+    text = _GLUED_STOP.sub(". ", text)
+
+    def dash(m: re.Match) -> str:
+        a, b = m.group(1).lower(), m.group(2).lower()
+        if a in DIRECTION_WORDS and b in DIRECTION_WORDS:
+            return m.group()
+        return m.group(1) + ", "
+
+    return _SPACED_DASH.sub(dash, text)
+
+
 def rewrite(text: str, names: NameVocabulary | None) -> list[Tok]:
     """The tokens of ``text`` after every pass, names written as the map does and the
     city's kind words marked for tagging as nouns."""
-    work = brand_names(regional_words(text))
+    work = brand_names(regional_words(_typed_layout(text)))
     for pattern, repl in _PRE:
         work = pattern.sub(repl, work)
     work, called = _called(work)

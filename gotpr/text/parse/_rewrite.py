@@ -62,6 +62,9 @@ def _called(text: str) -> tuple[str, list[tuple[int, int]]]:
     Besch"); a way's name typed in lower case is left as typed unless it ends in a way's
     word ("a street called mill st"). "named after", and a name given to a corner or a
     side ("a bar on the corner called the Local"), are left as typed."""
+    low = text.lower()
+    if "called" not in low and "named" not in low:
+        return text, []
     out, spans, end = [], [], 0
     for m in _CALLED.finditer(text):
         det, kind, name = m.group(1), m.group(2), m.group(3)
@@ -168,6 +171,8 @@ _PRE = (
 )
 
 
+_LOWER = re.compile(r"[^\W\d_A-Z\u00c0-\u00de]")
+_UPPER = re.compile(r"[A-Z\u00c0-\u00de]")
 #: A full stop typed with no space before the next word ("at the bus stop.church behind
 #: me"): both sides words of two letters or more, lower case after it.
 _GLUED_STOP = re.compile(r"(?<=[^\W\d_]{2})\.(?=[a-z]{2})")
@@ -179,10 +184,13 @@ _SPACED_DASH = re.compile(r"([^\W\d_]+)\s+[-\u2013\u2014]\s+(?=([^\W\d_]+))")
 def _typed_layout(text: str) -> str:
     """Text typed all in capitals in lower case (the city's names are found again by the
     vocabulary), a glued full stop spaced, and a spaced dash between words a comma."""
-    letters = [c for c in text if c.isalpha()]
-    if len(letters) >= 12 and sum(c.isupper() for c in letters) >= 0.9 * len(letters):
-        text = text.lower()
-    text = _GLUED_STOP.sub(". ", text)
+    upper = len(_UPPER.findall(text))
+    if upper >= 12 and len(_LOWER.findall(text)) * 10 <= upper:
+        text = text.lower()  # a few small letters at most ("IM NEAR THE McDonald's")
+    if "." in text:
+        text = _GLUED_STOP.sub(". ", text)
+    if " -" not in text and " \u2013" not in text and " \u2014" not in text:
+        return text
 
     def dash(m: re.Match) -> str:
         a, b = m.group(1).lower(), m.group(2).lower()

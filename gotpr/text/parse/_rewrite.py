@@ -174,8 +174,9 @@ _PRE = (
 _LOWER = re.compile(r"[^\W\d_A-Z\u00c0-\u00de]")
 _UPPER = re.compile(r"[A-Z\u00c0-\u00de]")
 #: A full stop typed with no space before the next word ("at the bus stop.church behind
-#: me"): both sides words of two letters or more, lower case after it.
-_GLUED_STOP = re.compile(r"(?<=[^\W\d_]{2})\.(?=[a-z]{2})")
+#: me"): both sides whole words of two letters or more, lower case after it (not inside
+#: brackets or code: "(document.domain)").
+_GLUED_STOP = re.compile(r"(?:(?<=\s)|^)([^\W\d_]{2,})\.([a-z]{2,})(?=[\s,;:!?]|$)")
 #: A dash between spaces joining words ("bus stop - church behind - bakery on left"): a
 #: list's comma, unless both sides are directions ("north - east").
 _SPACED_DASH = re.compile(r"([^\W\d_]+)\s+[-\u2013\u2014]\s+(?=([^\W\d_]+))")
@@ -188,7 +189,7 @@ def _typed_layout(text: str) -> str:
     if upper >= 12 and len(_LOWER.findall(text)) * 10 <= upper:
         text = text.lower()  # a few small letters at most ("IM NEAR THE McDonald's")
     if "." in text:
-        text = _GLUED_STOP.sub(". ", text)
+        text = _GLUED_STOP.sub(r"\1. \2", text)
     if " -" not in text and " \u2013" not in text and " \u2014" not in text:
         return text
 

@@ -1097,6 +1097,8 @@ PARSER8 = [
     ("bus stop - church behind - bakery on left",
      dict(rel=[("bus stop", "near"), ("church", "near"), ("bakery", "near")])),
     ("a cafe north - east of me", dict(rel=[("cafe", "northeast")])),
+    ("theres a big roundabout to the north w a fountain in the middle",
+     dict(rel=[("roundabout", "north")], not_rel=[("roundabout", "west")])),
     # relation words typed wrong
     ("a cafe nex to the bank", dict(absent=["cafe nex"], objects=["cafe", "bank"])),
     ("the bank is besides the church", dict(objects=["bank", "church"])),

@@ -417,6 +417,8 @@ def _expand(toks: list[Tok]) -> list[Tok]:
             word = "saint" if saint else "street"
         elif low == "c/" and lower:
             word = "street"  # "c/ sant salvador" where no such name is known
+        elif low == "w" and lower and nxt in _WITH_NEXT:
+            word = "with"  # "a roundabout to the north w a fountain": no "north west"
         elif len(low) == 1 and low in COMPASS and lower and nxt in ("", ",", ";", ".") \
                 and prev_tok is not None and prev_tok.text[:1].isupper() \
                 and prev.rsplit(" ", 1)[-1].rstrip(".") in _STREET_TYPES:
@@ -458,6 +460,9 @@ def _expand(toks: list[Tok]) -> list[Tok]:
         out.append(Tok(word, t.space) if word is not None else t)
     return out
 
+
+#: Words after a lone "w" that make it "with", whatever stands before it.
+_WITH_NEXT = {"a", "an", "the", "some", "its", "their", "my", "lots", "loads", "two", "2"}
 
 #: Short words that stay shorthand between two names ("George St nr Town Hall").
 _NEVER_IN_NAME = {"nr", "bw"}

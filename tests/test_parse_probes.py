@@ -1099,6 +1099,13 @@ PARSER8 = [
     ("a cafe north - east of me", dict(rel=[("cafe", "northeast")])),
     ("theres a big roundabout to the north w a fountain in the middle",
      dict(rel=[("roundabout", "north")], not_rel=[("roundabout", "west")])),
+    # the vehicle left is no place; a clause inside a noun phrase keeps its sentence
+    ("just got off the tram at the stop outside the bakery",
+     dict(objects=["tram stop"], absent=["tram", "stop"],
+          rel=[("tram stop", "near"), ("bakery", "near")])),
+    ("got off the bus outside the library", dict(absent=["bus"], rel=[("library", "near")])),
+    ("the church i can see is to the north", dict(rel=[("church", "north")])),
+    ("theres a cafe im facing", dict(rel=[("cafe", "near")])),
     # relation words typed wrong
     ("a cafe nex to the bank", dict(absent=["cafe nex"], objects=["cafe", "bank"])),
     ("the bank is besides the church", dict(objects=["bank", "church"])),

@@ -278,6 +278,8 @@ def _opens_clause(toks: list[Tok], i: int) -> bool:
     if low in _CLAUSE_OPENERS:
         # "the cafe I'm at is next to a bank": a clause inside the noun phrase
         return not (low == "i'm" and _stranded(toks, i + 1))
+    if toks[i].text == "I" and nxt == "can" and _stranded(toks, i + 2):
+        return False  # "the church I can see is to the north"
     if low == "there" and nxt in ("is", "are", "'s"):
         return True
     if low == "the" and _said_again(toks, i):
@@ -295,9 +297,20 @@ _PLACING = (set(DIRECTION_WORDS) | set(NEAR_BY_FIRST) | HEDGES
 
 
 def _stranded(toks: list[Tok], j: int) -> bool:
-    """Whether a preposition at ``j`` ends a clause, a verb right after it."""
-    return (j + 1 < len(toks) and toks[j].text.lower() in _STRANDED
-            and toks[j + 1].text.lower() in _VERBS_AFTER)
+    """Whether a preposition or "facing"/"see" at ``j`` ends a clause inside a noun
+    phrase: a verb right after it, or the end of the sentence after "facing"/"see"
+    ("there's a cafe I'm facing")."""
+    if j >= len(toks):
+        return False
+    word = toks[j].text.lower()
+    nxt = toks[j + 1].text.lower() if j + 1 < len(toks) else ""
+    if word in _STRANDED or word in _SEEN:
+        return nxt in _VERBS_AFTER or (word in _SEEN and nxt in ("", ".", ",", "!", "?", ";"))
+    return False
+
+
+#: Verbs of the speaker a clause inside a noun phrase may end with.
+_SEEN = {"facing", "see", "seeing"}
 
 
 def _said_again(toks: list[Tok], i: int) -> bool:

@@ -110,6 +110,15 @@ _PRE = (
     (re.compile(r"(?i)\b(wait(?:ing|in)?)\s+for\s+(?:the|a|my)\s+(?:tram|bus|streetcar|train|"
                 r"taxi|cab|uber|lift|ride|ferry|friend|mate|mum|mom|dad)(?=\s+(?:at|by|near|nr|"
                 r"outside|opposite|opp|in|on|across|behind|beside|next)\b)"), r"\1"),
+    # "just got off the tram at the stop": at the tram stop; "got off the bus outside the
+    # library": the vehicle left is no place
+    (re.compile(r"(?i)\b(?:just\s+)?(?:got|get|getting|hopped|jumped|stepped)\s+off\s+"
+                r"(?:the|a|my)\s+(tram|bus|streetcar|train)\s+(at|by|near|nr)\s+(?:the|a)\s+"
+                r"stop\b"),
+     r"\2 the \1 stop"),
+    (re.compile(r"(?i)\b(?:got|get|getting|hopped|jumped|stepped)\s+off\s+(?:the|a|my)\s+"
+                r"(?:tram|bus|streetcar|train|ferry)(?=\s+(?:at|by|near|nr|outside|opposite|opp"
+                r"|in|on|across|behind|beside|next)\b)\s*"), ""),
     # "church on one side and a pub on the other": the other side, no second pub
     (re.compile(r"(?i)\b(on|to)\s+the\s+other\b(?!\s*[\w'-])"), r"\1 the other side"),
     # "at the lights", "nr the lights": the traffic lights of a crossing (not "the lights

@@ -1106,6 +1106,11 @@ PARSER8 = [
     ("got off the bus outside the library", dict(absent=["bus"], rel=[("library", "near")])),
     ("the church i can see is to the north", dict(rel=[("church", "north")])),
     ("theres a cafe im facing", dict(rel=[("cafe", "near")])),
+    # a list ending the sentence is the ground whole
+    ("i'm next to a bin and a lamp post", dict(rel=[("bin", "near"), ("lamp post", "near")])),
+    ("I'm next to a bench and a tree.", dict(rel=[("bench", "near"), ("tree", "near")])),
+    ("im near the church and the school",
+     dict(rel=[("church", "near"), ("school", "near")])),
     # relation words typed wrong
     ("a cafe nex to the bank", dict(absent=["cafe nex"], objects=["cafe", "bank"])),
     ("the bank is besides the church", dict(objects=["bank", "church"])),

@@ -19,6 +19,7 @@ from gotpr.text.parse.words import (
     CONNECTORS,
     DIRECTION_WORDS,
     GENERIC_NOUNS,
+    SENTENCE_PUNCT,
 )
 
 
@@ -47,7 +48,11 @@ def ground(rel: Rel, c_units, all_units, doc, low, limit: int) -> tuple[list[Uni
         # "past it, and a side street to the east": a pronoun ground takes no list.
         rest = [u for u in c_units if u.start >= first.end and u.start < limit]
         group += _conj_followers(first, rest, doc, low)
-        if rel.kind not in ("corner", "between") and len(group) > 1 \
+        # a phrase starts at ``limit`` unless the clause ends there ("I'm next to a bench
+        # and a tree."): then the list is the ground whole
+        phrase_next = limit < len(low) and low[limit] not in SENTENCE_PUNCT \
+            and not doc[limit].is_sent_start
+        if rel.kind not in ("corner", "between") and len(group) > 1 and phrase_next \
                 and limit >= group[-1].end and (
                     only_filler(doc, low, group[-1].end, limit)
                     or all(w in ("to", "the", "towards") for w in low[group[-1].end:limit])):

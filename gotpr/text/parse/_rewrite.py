@@ -18,6 +18,7 @@ from gotpr.text.parse._clauses import (
     restore_breaks,
     unwrap_asides,
 )
+from gotpr.text.parse._regional import regional_words
 from gotpr.text.parse._spelling import (
     COMPASS,
     COMPASS_PAIRS,
@@ -28,7 +29,7 @@ from gotpr.text.parse._spelling import (
 )
 from gotpr.text.parse._tokens import BREAKS, CONTINUES, DIRECTION_CUES, Tok, tokens
 from gotpr.text.parse._vocabulary import NameVocabulary
-from gotpr.text.parse.words import DIRECTION_WORDS, UNITS
+from gotpr.text.parse.words import DIRECTION_WORDS, GENERIC_NOUNS, UNITS
 
 #: Words after a compass letter that keep it a direction.
 _AFTER_DIRECTION = {"of", "from", "side", "end", "part", "edge", "corner", "direction"}
@@ -37,10 +38,52 @@ _AFTER_DIRECTION = {"of", "from", "side", "end", "part", "edge", "corner", "dire
 _NAME_STOPS = ("(?:on|in|at|near|nr|by|opp|opposite|across|next|beside|behind|outside|to|"
                "and|with|which|that|is|are|was|just|right|about|abt|around|north|south|east|"
                "west|from|of|i|im|i'm|where)")
-#: Kinds of way said before "called": left as typed ("the lane called Im Besch", "a street
-#: called George St" name the way once already).
+#: Kinds of way said before "called": the way is its name ("the lane called Im Besch",
+#: "a street called George St"), as the map writes the way.
 _WAY_KINDS = {"street", "road", "lane", "avenue", "way", "st", "rd", "path", "square",
               "place", "alley", "strasse", "straße"}
+#: A word of a name after "called" ("Bean There", "The Local"), and "and"/"&" between
+#: two capitalised ones ("the Crown and Anchor").
+_NAME_WORD = r"[\w'&.-]+"
+_CALLED = re.compile(
+    r"(?i)\b(a|an|the)\s+((?:(?!(?:is|was|are)\b)[\w-]+\s+)?(?!(?:is|was|are)\b)[\w-]+)"
+    r"\s+(?:(?:is|was)\s+)?(?:called|named)\s+(?!(?:after|for)\b)(?:the\s+)?"
+    r"(" + _NAME_WORD + r"(?:\s+(?!" + _NAME_STOPS + r"\b)" + _NAME_WORD
+    + r"|\s+(?:and|&)\s+(?-i:[A-Z])" + _NAME_WORD + r"){0,3}?)"
+    r"(?!\s+(?:and|&)\s+(?-i:[A-Z]))"
+    r"(?=\s*(?:$|[,;:!?()]|\.(?:\s|$)|\s(?:" + _NAME_STOPS + r")\b))")
+
+
+def _called(text: str) -> tuple[str, list[tuple[int, int]]]:
+    """"a cafe called the daily grind", "a bar called The Local": the name said with its
+    kind, as a map label reads ("a daily grind cafe", "a Local bar"), and the character
+    spans of the name's words, which are a name whatever the tagger makes of them ("Bean
+    There", "Local"). A way said so is its name alone ("the lane called Im Besch" -> "Im
+    Besch"); a way's name typed in lower case is left as typed unless it ends in a way's
+    word ("a street called mill st"). "named after", and a name given to a corner or a
+    side ("a bar on the corner called the Local"), are left as typed."""
+    low = text.lower()
+    if "called" not in low and "named" not in low:
+        return text, []
+    out, spans, end = [], [], 0
+    for m in _CALLED.finditer(text):
+        det, kind, name = m.group(1), m.group(2), m.group(3)
+        last = kind.lower().split()[-1]
+        if last in GENERIC_NOUNS:
+            continue  # "a bar on the corner called the Local": the bar's name
+        if last in _WAY_KINDS:
+            if not name[:1].isupper() and name.lower().split()[-1] not in _WAY_KINDS:
+                continue  # "a road called mill": left as typed
+            head, tail = "", ""
+        else:
+            head, tail = f"{det} ", f" {kind}"
+        out.append(text[end:m.start()] + head)
+        pos = sum(len(x) for x in out)
+        spans.append((pos, pos + len(name)))
+        out.append(name + tail)
+        end = m.end()
+    out.append(text[end:])
+    return "".join(out), spans
 
 #: Pre-token rewrites: forms the word splitter would cut apart, and glued units.
 _PRE = (
@@ -67,15 +110,17 @@ _PRE = (
     (re.compile(r"(?i)\b(wait(?:ing|in)?)\s+for\s+(?:the|a|my)\s+(?:tram|bus|streetcar|train|"
                 r"taxi|cab|uber|lift|ride|ferry|friend|mate|mum|mom|dad)(?=\s+(?:at|by|near|nr|"
                 r"outside|opposite|opp|in|on|across|behind|beside|next)\b)"), r"\1"),
+    # "just got off the tram at the stop": at the tram stop; "got off the bus outside the
+    # library": the vehicle left is no place
+    (re.compile(r"(?i)\b(?:just\s+)?(?:got|get|getting|hopped|jumped|stepped)\s+off\s+"
+                r"(?:the|a|my)\s+(tram|bus|streetcar|train)\s+(at|by|near|nr)\s+(?:the|a)\s+"
+                r"stop\b"),
+     r"\2 the \1 stop"),
+    (re.compile(r"(?i)\b(?:got|get|getting|hopped|jumped|stepped)\s+off\s+(?:the|a|my)\s+"
+                r"(?:tram|bus|streetcar|train|ferry)(?=\s+(?:at|by|near|nr|outside|opposite|opp"
+                r"|in|on|across|behind|beside|next)\b)\s*"), ""),
     # "church on one side and a pub on the other": the other side, no second pub
     (re.compile(r"(?i)\b(on|to)\s+the\s+other\b(?!\s*[\w'-])"), r"\1 the other side"),
-    # "a cafe called the daily grind", "a pub named the Red Lion": the name said with its
-    # kind, as a map label reads ("a daily grind cafe", "a Red Lion pub")
-    (re.compile(r"(?i)\b(a|an|the)\s+((?:[\w-]+\s+)?[\w-]+)\s+(?:called|named)\s+"
-                r"(?:the\s+)?([\w'&.-]+(?:\s+(?!" + _NAME_STOPS + r"\b)[\w'&.-]+){0,3}?)"
-                r"(?=\s*(?:$|[,;:!?()]|\.(?:\s|$)|\s(?:" + _NAME_STOPS + r")\b))"),
-     lambda m: m.group() if m.group(2).lower().split()[-1] in _WAY_KINDS
-     else f"{m.group(1)} {m.group(3)} {m.group(2)}"),
     # "at the lights", "nr the lights": the traffic lights of a crossing (not "the lights
     # of the stadium")
     (re.compile(r"(?i)\b(at|near|nr|by|past|before|after|from|opposite|opp|to|towards|across"
@@ -88,6 +133,19 @@ _PRE = (
                 r"\s+(?:with\s+)?(?!(?:the|a|an|my)\s+(?:river|railway|tracks?|creek|stream|canal)\b)"
                 r"(?=\S)"),
      lambda m: f"{m.group(1) or 'at'} the corner of {m.group(2)} and "),
+    # "sth-east", "nth west": south-east, north-west ("sth" alone may be "something")
+    (re.compile(r"(?i)\b(nth|sth)(\s*-\s*|\s+)(east|west)\b"),
+     lambda m: ("north" if m.group(1).lower() == "nth" else "south") + "-" + m.group(3)),
+    # relation words typed as another word: "next too me", "besides the church", "30 m
+    # form here", "nearby the station"
+    (re.compile(r"(?i)\b(next|close)\s+too\b"), r"\1 to"),
+    (re.compile(r"(?i)\b(beside)s(?=\s+(?:the|a|an|me|my|it|us|this|our)\b)"), r"\1"),
+    (re.compile(r"(?i)\bform(?=\s+(?:here|me|the|a|an|my|where|it|us)\b)"), "from"),
+    (re.compile(r"(?i)\b(near)by(?=\s+(?:the|a|an|my|some)\b)"), r"\1"),
+    # "a pharmacy round the corner": around it ("round" read as an adjective joins the
+    # pharmacy and the corner into one thing)
+    (re.compile(r"(?i)(?<![\w'-])(?<!a\s)round(?=\s+the\s+(?:corner|bend|back|side)\b)"),
+     "around"),
     # "2 doors down", "a few doors up": that far from the speaker
     (re.compile(r"(?i)\b(doors?)\s+(?:down|up|along)\b"), r"\1 away"),
     # "No. 25", "no 25", "#25", "number 25": a house number, no object ("No") of its own;
@@ -122,23 +180,68 @@ _PRE = (
 )
 
 
+_LOWER = re.compile(r"[^\W\d_A-Z\u00c0-\u00de]")
+_UPPER = re.compile(r"[A-Z\u00c0-\u00de]")
+#: A full stop typed with no space before the next word ("at the bus stop.church behind
+#: me"): both sides whole words of two letters or more, lower case after it (not inside
+#: brackets or code: "(document.domain)").
+_GLUED_STOP = re.compile(r"(?:(?<=\s)|^)([^\W\d_]{2,})\.([a-z]{2,})(?=[\s,;:!?]|$)")
+#: A dash between spaces joining words ("bus stop - church behind - bakery on left"): a
+#: list's comma, unless both sides are directions ("north - east").
+_SPACED_DASH = re.compile(r"([^\W\d_]+)\s+[-\u2013\u2014]\s+(?=([^\W\d_]+))")
+
+
+def _typed_layout(text: str) -> str:
+    """Text typed all in capitals in lower case (the city's names are found again by the
+    vocabulary), a glued full stop spaced, and a spaced dash between words a comma."""
+    upper = len(_UPPER.findall(text))
+    if upper >= 12 and len(_LOWER.findall(text)) * 10 <= upper:
+        text = text.lower()  # a few small letters at most ("IM NEAR THE McDonald's")
+    if "." in text:
+        text = _GLUED_STOP.sub(r"\1. \2", text)
+    if " -" not in text and " \u2013" not in text and " \u2014" not in text:
+        return text
+
+    def dash(m: re.Match) -> str:
+        a, b = m.group(1).lower(), m.group(2).lower()
+        if a in DIRECTION_WORDS and b in DIRECTION_WORDS:
+            return m.group()
+        return m.group(1) + ", "
+
+    return _SPACED_DASH.sub(dash, text)
+
+
 def rewrite(text: str, names: NameVocabulary | None) -> list[Tok]:
     """The tokens of ``text`` after every pass, names written as the map does and the
     city's kind words marked for tagging as nouns."""
-    work = brand_names(text)
+    work = brand_names(regional_words(_typed_layout(text)))
     for pattern, repl in _PRE:
         work = pattern.sub(repl, work)
+    work, called = _called(work)
     toks = tokens(work)
+    if called:
+        _mark_called(toks, called)
     _mark_brands(toks)
     if names is not None and len(names):
         _mark_names(toks, names)
-    toks = _corner_of(_corner_after(_join_lists(_expand(_street_periods(toks)))))
+    toks = _corner_of(_corner_after(_at_crossing(_join_lists(_expand(_street_periods(toks))))))
     _street_pairs(toks)
     toks = restore_breaks(unwrap_asides(fill_another(around_me(bare_ends(toks)))))
     if names is not None:
         _mark_plural_kinds(toks, names.plural_kinds)
         _mark_odd_kinds(toks, names.odd_kinds)
     return toks
+
+
+def _mark_called(toks: list[Tok], spans: list[tuple[int, int]]) -> None:
+    """Mark the words of a name said after "called" as a name, for tagging as proper
+    nouns: "There" of "Bean There" is no adverb, "Local" of "The Local" no adjective."""
+    pos = 0
+    for t in toks:
+        pos += len(t.space)
+        if any(a <= pos < b for a, b in spans) and t.text[:1].isalnum():
+            t.name = t.retag = True
+        pos += len(t.text)
 
 
 def _mark_brands(toks: list[Tok]) -> None:
@@ -323,6 +426,8 @@ def _expand(toks: list[Tok]) -> list[Tok]:
             word = "saint" if saint else "street"
         elif low == "c/" and lower:
             word = "street"  # "c/ sant salvador" where no such name is known
+        elif low == "w" and lower and nxt in _WITH_NEXT:
+            word = "with"  # "a roundabout to the north w a fountain": no "north west"
         elif len(low) == 1 and low in COMPASS and lower and nxt in ("", ",", ";", ".") \
                 and prev_tok is not None and prev_tok.text[:1].isupper() \
                 and prev.rsplit(" ", 1)[-1].rstrip(".") in _STREET_TYPES:
@@ -355,6 +460,8 @@ def _expand(toks: list[Tok]) -> list[Tok]:
             out.append(Tok("to", nxt_tok.space))
             skip.add(i + 1)
             continue
+        elif nxt == "-" and nxt_tok is not None and not nxt_tok.space:
+            pass  # "u-turn", "u-shaped": a letter of a word, no shorthand
         else:
             repl = SHORTHAND.get(low)
             if repl is not None and (lower or low not in LOWER_ONLY and not t.text.isupper()):
@@ -362,6 +469,9 @@ def _expand(toks: list[Tok]) -> list[Tok]:
         out.append(Tok(word, t.space) if word is not None else t)
     return out
 
+
+#: Words after a lone "w" that make it "with", whatever stands before it.
+_WITH_NEXT = {"a", "an", "the", "some", "its", "their", "my", "lots", "loads", "two", "2"}
 
 #: Short words that stay shorthand between two names ("George St nr Town Hall").
 _NEVER_IN_NAME = {"nr", "bw"}
@@ -439,6 +549,23 @@ def _corner_after(toks: list[Tok]) -> list[Tok]:
         return out[:i - 3] + lead + [Tok(t.text.lower(), " "), Tok("of", " "), x,
                                      Tok("and", " "), out[i - 1]] + out[i + 1:]
     return out
+
+
+def _at_crossing(toks: list[Tok]) -> list[Tok]:
+    """"at yonge and bloor", "at Queen & Spadina": at the corner of the two streets, each
+    said by a word of a longer name of the city (a whole name, "Marks & Spencer", is one
+    place), with a break, a relation word or nothing after."""
+    for i in range(len(toks) - 3):
+        at, a, conj, b = toks[i:i + 4]
+        if at.text.lower() != "at" or conj.text.lower() not in ("and", "&") \
+                or not (a.name and b.name) or a.whole or b.whole:
+            continue
+        nxt = toks[i + 4].text.lower() if i + 4 < len(toks) else ""
+        if nxt not in _AFTER_STREET and nxt not in ("i", "i'm", "im"):
+            continue
+        return toks[:i + 1] + [Tok("the", " "), Tok("corner", " "), Tok("of", " ")] \
+            + [Tok(a.text, " ", a.name, a.retag, a.whole)] + toks[i + 2:]
+    return toks
 
 
 def _join_lists(toks: list[Tok]) -> list[Tok]:

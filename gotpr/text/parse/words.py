@@ -92,6 +92,9 @@ _NEAR_PHRASES: tuple[tuple[str, ...], ...] = tuple(
         "through", "under", "underneath", "beneath", "ahead of",
         # at the front ("tram stops out front"), by the speaker ("the entrance is right there")
         "out front", "out the front", "right there", "right here",
+        # round the back ("a car park out the back of the pub", "bins out the back")
+        "out the back of", "out back of", "out the front of", "round the back of",
+        "around the back of", "out the back", "out back",
     )
 )  # and every phrase of FINE_KIND (added to the index below)
 
@@ -109,7 +112,8 @@ FINE_KIND: dict[tuple[str, ...], tuple[str, bool]] = {
                            "opposite of", "opposite", "across the street", "across the road",
                            "on the other side of the street from",
                            "on the other side of the road from")),
-        ("across", True, ("across", "on the other side of", "on the opposite side of")),
+        ("across", True, ("across", "on the other side of", "on the opposite side of",
+                          "on the far side of")),
         ("corner", False, ("at the corner of", "on the corner of", "corner of", "corner with",
                            "at the corner with", "on the corner with", "near the corner of",
                            "by the corner of", "at the junction of", "junction of",
@@ -128,7 +132,7 @@ BARE_NEAR = {
     ("next", "door"), ("across", "the", "street"), ("across", "the", "road"),
     ("around", "the", "corner"), ("straight", "ahead"), ("ahead",), ("in", "front"),
     ("right", "in", "front"), ("out", "front"), ("out", "the", "front"), ("right", "there"),
-    ("right", "here"),
+    ("right", "here"), ("out", "the", "back"), ("out", "back"),
 }
 
 
@@ -293,7 +297,7 @@ COMPOUND_HEADS = {"stop", "park", "crossing", "stand", "rack", "station", "lot"}
 CLAUSE_VERBS = {"standing", "sitting", "waiting", "walking", "stand", "sit", "wait", "look",
                  "looking", "head", "heading", "turn", "go", "come", "meet", "find", "see",
                  "just", "right", "straight", "located", "situated", "parked", "stuck",
-                 "stopped", "lost", "queuing", "queueing"}
+                 "stopped", "lost", "queuing", "queueing", "stood", "sat", "hanging"}
 
 
 NOMINAL_DEPS = {"nsubj", "nsubjpass", "dobj", "pobj", "attr", "conj", "appos"}

@@ -140,12 +140,24 @@ def _conj_followers(first: Unit, rest: list[Unit], doc, low: list[str]) -> list[
     last = first
     for u in rest:
         joined = only_connectors(low, last.end, u.start)
-        if u.kind == "obj" and joined and doc[u.root].dep_ == "conj":
+        if u.kind == "obj" and joined and (doc[u.root].dep_ == "conj"
+                                           or _sibling(doc[u.root], doc[last.root])):
             out.append(u)
             last = u
         else:
             break
     return out
+
+
+#: Arcs spaCy sometimes gives a list's last item instead of ``conj`` ("next to me, there's
+#: a bench and a bin": "bin" a ``dep`` of the verb).
+_LOOSE_ARCS = {"dep", "attr", "dobj", "appos"}
+
+
+def _sibling(tok, prev) -> bool:
+    """Whether ``tok`` hangs from the verb ``prev`` hangs from by a loose arc: a list item
+    the parse left unjoined (a subject of its own verb is not: "... and a bank is south")."""
+    return tok.dep_ in _LOOSE_ARCS and tok.head.i == prev.head.i and tok.head.i != prev.i
 
 
 def resolve(u: Unit, obj_units: list[Unit], b: Builder, exclude: list[Unit]) -> int | None:
@@ -162,6 +174,8 @@ def resolve(u: Unit, obj_units: list[Unit], b: Builder, exclude: list[Unit]) -> 
         while skip + 1 < len(earlier) and earlier[skip].carrier:
             skip += 1
         earlier = earlier[skip:]
+    if u.inside and len(earlier) > 1 and earlier[0].modifier:
+        earlier = earlier[1:]  # "a car park behind the church, I'm in it": the car park
     if u.label in _SINGULAR_REFS:
         # "bus stops on both sides and a supermarket across it": "it" is no plural
         single = next((c for c in earlier if not plural(c.label)), None)

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import re
 
+from gotpr.text.parse._apposed import apposed
 from gotpr.text.parse._brands import BRAND_WORDS, brand_names
 from gotpr.text.parse._clauses import (
     around_me,
@@ -54,6 +55,23 @@ _CALLED = re.compile(
     r"(?=\s*(?:$|[,;:!?()]|\.(?:\s|$)|\s(?:" + _NAME_STOPS + r")\b))")
 
 
+#: "there's a cafe, i think it's called X": the name of the thing said just before, when
+#: it opens its phrase (not a ground: "a bar next to the bank, its called ...").
+_ITS_CALLED = re.compile(
+    r"(?i)((?:^|[,.;:!?]\s*|\bthere\s*'?s\s+|\bthere\s+(?:is|are)\s+|\bi\s*'?m\s+"
+    r"(?:at|in|by|outside)\s+)(?:a|an|the)\s+(?:(?!(?:is|was|are)\b)[\w-]+\s+)?(?!(?:is|was|are)\b)[\w-]+)"
+    r"\s*[,.;-]?\s*(?:(?:i\s+think|i\s+believe|i\s+guess|maybe|probably)\s+)?"
+    r"(?:it'?s|it\s+is)\s+(?=(?:called|named)\s+(?!(?:after|for)\b))")
+#: "i think it's called X" with nothing before it to name: X is what is there.
+_BARE_CALLED = re.compile(r"(?i)\b(it'?s|it\s+is)\s+(?:called|named)\s+(?!(?:after|for)\b)")
+
+
+def _its_called(text: str) -> str:
+    """"a cafe, i think its called Blue Door" as "a cafe called Blue Door", and a name
+    said so with no object before it ("its called Blue Door") as the name alone."""
+    return _BARE_CALLED.sub(r"\1 ", _ITS_CALLED.sub(r"\1 ", text))
+
+
 def _called(text: str) -> tuple[str, list[tuple[int, int]]]:
     """"a cafe called the daily grind", "a bar called The Local": the name said with its
     kind, as a map label reads ("a daily grind cafe", "a Local bar"), and the character
@@ -65,6 +83,7 @@ def _called(text: str) -> tuple[str, list[tuple[int, int]]]:
     low = text.lower()
     if "called" not in low and "named" not in low:
         return text, []
+    text = _its_called(text)
     out, spans, end = [], [], 0
     for m in _CALLED.finditer(text):
         det, kind, name = m.group(1), m.group(2), m.group(3)
@@ -224,7 +243,9 @@ def rewrite(text: str, names: NameVocabulary | None) -> list[Tok]:
     _mark_brands(toks)
     if names is not None and len(names):
         _mark_names(toks, names)
-    toks = _corner_of(_corner_after(_at_crossing(_join_lists(_expand(_street_periods(toks))))))
+        toks = apposed(toks, names.kind_words)
+    toks = _join_lists(_expand(_street_periods(toks)), names)
+    toks = _corner_of(_corner_after(_at_crossing(toks)))
     _street_pairs(toks)
     toks = restore_breaks(unwrap_asides(fill_another(around_me(bare_ends(toks)))))
     if names is not None:
@@ -568,15 +589,23 @@ def _at_crossing(toks: list[Tok]) -> list[Tok]:
     return toks
 
 
-def _join_lists(toks: list[Tok]) -> list[Tok]:
+def _join_lists(toks: list[Tok], names: NameVocabulary | None = None) -> list[Tok]:
     """"/", "+" and "&" between directions ("e / se", "sw + nw"), and "&" between two of
-    the city's names, read as "and"."""
+    the city's names, read as "and"; "/" between two of the city's kind words ("a
+    school/church") as "or": one of the two, two objects for the matcher to try."""
     out = list(toks)
+    kinds = names.kind_words if names is not None else frozenset()
     for i in range(1, len(out) - 1):
         t = out[i]
         if t.text not in ("/", "+", "&"):
             continue
         a, b = out[i - 1], out[i + 1]
+        if t.text == "/" and not (a.name or b.name) and a.text.islower() \
+                and b.text.islower() and a.text in kinds and b.text in kinds:
+            out[i] = Tok("or", t.space or " ")
+            if not b.space:
+                out[i + 1] = Tok(b.text, " ", b.name)
+            continue
         directions = a.text.lower() in DIRECTION_WORDS and b.text.lower() in DIRECTION_WORDS
         if directions or t.text == "+" or (t.text == "&" and a.name and b.name):
             out[i] = Tok("and", t.space or " ")

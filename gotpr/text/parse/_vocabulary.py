@@ -72,6 +72,9 @@ class NameVocabulary:
         for term in common:
             kinds.update(w for _, w in name_words(str(term)) if len(w) >= 5 and w.isalpha())
         self._kind_list = sorted(kinds)
+        #: Every word of the city's kinds of three letters or more ("pub", "church").
+        self.kind_words = frozenset(w for term in common for _, w in name_words(str(term))
+                                    if len(w) >= 3 and w.isalpha())
         #: The kind words of 4 letters or more, and the same with doubled letters single.
         self._kind_short = sorted({w for term in common for _, w in name_words(str(term))
                                    if len(w) >= 4 and w.isalpha()})

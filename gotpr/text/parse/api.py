@@ -12,6 +12,7 @@ from gotpr.scene.graph import SceneGraph
 from gotpr.text.parse._along import on_my_street
 from gotpr.text.parse._away import place_away
 from gotpr.text.parse._refs import refs_are_proper
+from gotpr.text.parse._there import place_there
 from gotpr.text.parse._whole import kept_whole, merged_are_proper
 from gotpr.text.parse._with import join_with
 from gotpr.text.parse.builder import Builder
@@ -335,6 +336,7 @@ def _graph_of_doc(doc) -> ParseResult:
     place_away(doc, low, units, b, measured)
     on_my_street(doc, low, units, b)
     join_with(low, units, b)
+    place_there(low, units, b)
     b.drop_sided_near()
 
     if not [lab for i, lab in enumerate(b.labels) if i != b.observer]:

@@ -147,6 +147,15 @@ def link_relations(doc, low: list[str], rels: list[Rel], units: list[Unit], b: B
             elif adjacent and prev_ground and all(u.kind == "obj" for u in prev_ground) \
                     and rel.relation != NEAR:
                 figure, fig_end = prev_ground, rel.end
+            elif prev_ground and all(u.kind == "obj" for u in prev_ground) \
+                    and rel.relation != NEAR and low[prev_end:prev_end + 1] == [","] \
+                    and rel.ground == "obs" and "one" not in low[prev_end:rel.start] \
+                    and only_filler(doc, low, prev_end + 1, rel.start) \
+                    and not any(ground_end <= u.start < nxt_rel for u in c_units):
+                # "Near the museum, about 50 m west of me": a direction from the speaker
+                # after a comma, with nothing of its own to place, places the thing just
+                # named (not "between the houses, one right south of me": a stand-in's)
+                figure, fig_end = prev_ground, rel.end
             elif adjacent and prev_fig and rel.relation == NEAR:
                 figure, fig_end = prev_fig, rel.end  # "south of me on Pfarrplatz"
             elif adjacent and prev_fig and prev_ground \
@@ -194,9 +203,10 @@ def link_relations(doc, low: list[str], rels: list[Rel], units: list[Unit], b: B
             # crossed line is the figure's, not the line's.
             prev_ground = [] if rel.crossed else ground_units
             if not figure:
-                if c_end < len(low) and low[c_end] == ":" and rel.relation != NEAR:
-                    # "The nearest things are 50 m or more to the south-east: X, Y, ...":
-                    # what is there is the list after the colon
+                if c_end < len(low) and low[c_end] == ":" \
+                        and (rel.relation != NEAR or not ground_units):
+                    # "The nearest things are 50 m or more to the south-east: X, Y, ...",
+                    # "near: a church, a school": what is there is the list after the colon
                     head = Head(rel, ground_units, distance_of(rel, ground_end, distances,
                                                                  doc, low))
                 continue

@@ -50,6 +50,8 @@ class Unit:
     node: int | None = None
     carrier: bool = False  # "a bus stop on Pitt St": the street the object before is on
     along: bool = False  # "across it", "along it": a pronoun that names a way
+    inside: bool = False  # "I'm in it": a pronoun of a thing one is in
+    modifier: bool = False  # "a car park behind the church": the church only places it
 
 
 def find_units(doc, low: list[str], consumed: list[bool]) -> list[Unit]:
@@ -108,6 +110,7 @@ def find_units(doc, low: list[str], consumed: list[bool]) -> list[Unit]:
     units.sort(key=lambda u: u.start)
     units = _stand_ins(doc, low, units, covered, consumed)
     _mark_carriers(low, units)
+    _mark_modifiers(doc, low, units)
     return units
 
 
@@ -132,6 +135,24 @@ def _mark_carriers(low: list[str], units: list[Unit]) -> None:
     for u in units:
         if u.kind == "ref" and u.start > 0 and low[u.start - 1] in _ALONG:
             u.along = True
+
+
+#: Words before a pronoun that make it a thing the speaker is in ("I'm in it").
+_INSIDE = {"in", "inside", "into", "within"}
+
+
+def _mark_modifiers(doc, low: list[str], units: list[Unit]) -> None:
+    """Mark the objects that only place the object said right before them, inside its
+    noun phrase ("a car park behind the church"), and the pronouns of a thing one is in:
+    "..., I'm in it" is the car park, what the phrase is about, not the church."""
+    for a, c in zip(units, units[1:], strict=False):
+        if a.kind == "obj" and c.kind == "obj":
+            tok = doc[c.root]
+            c.modifier = (tok.dep_ == "pobj" and tok.head.dep_ == "prep"
+                          and tok.head.head.i == a.root)
+    for u in units:
+        if u.kind == "ref" and u.start > 0 and low[u.start - 1] in _INSIDE:
+            u.inside = True
 
 
 #: Words before "one" that make it no stand-in for a noun ("no one", "each one").

@@ -1,0 +1,75 @@
+"""A name and its kind said apart by commas: "Near the CIAM, the water interpretation
+centre, about 50 m west of me", "I'm outside Billa, the supermarket, a bank opposite".
+
+Private to :mod:`gotpr.text.parse._rewrite`. The phrase after the name names the same
+thing again by its kind; read apart it made two objects, the name placed by the phrase
+before it and the kind by the one after. Written as one ("the CIAM water interpretation
+centre") it is one object with the name and the kind, that both phrases place. Only a
+capitalised name (or one of the city's) followed by "the" and a few lower-case words
+ending in one of the city's kind words, closed by a comma or the end, is read so; a
+list ("Lidl, the bakery, the bank and ...") and a clause ("Billa, the bakery is north")
+are left.
+"""
+
+from __future__ import annotations
+
+from gotpr.text.parse._spelling import FUNCTION_WORDS
+from gotpr.text.parse._tokens import Tok
+from gotpr.text.parse.words import DIRECTION_WORDS, GENERIC_NOUNS, UNITS
+
+#: The most words the kind phrase may have ("the old water interpretation centre").
+_MAX_WORDS = 4
+#: Tokens that end the sentence the kind phrase may close.
+_ENDS = {".", "!", "?", ";"}
+#: Tokens after the closing comma that make the kind phrase a list's item.
+_LIST_NEXT = {"the", "a", "an", "and", "or", "&"}
+
+
+def apposed(toks: list[Tok], kinds: frozenset[str]) -> list[Tok]:
+    """``toks`` with each "Name, the <kind>," written as "Name <kind>,"."""
+    out = list(toks)
+    i = 1
+    while i + 2 < len(out):
+        if out[i].text == "," and out[i + 1].text.lower() == "the" and _name(out, i - 1):
+            end = _kind_end(out, i + 2, kinds)
+            if end is not None:
+                out[i + 2] = Tok(out[i + 2].text, " ", out[i + 2].name, out[i + 2].retag,
+                                 out[i + 2].whole, out[i + 2].noun)
+                del out[i:i + 2]
+                i = end - 2
+        i += 1
+    return out
+
+
+def _name(toks: list[Tok], k: int) -> bool:
+    """Whether token ``k`` ends a name: one of the city's, or capitalised and not the
+    first word of its sentence."""
+    t = toks[k]
+    if t.name:
+        return True
+    if not t.text[:1].isupper() or t.text.lower() in FUNCTION_WORDS \
+            or t.text.lower() in DIRECTION_WORDS:
+        return False
+    return k > 0 and toks[k - 1].text not in _ENDS and toks[k - 1].text not in (",", ":")
+
+
+def _kind_end(toks: list[Tok], j: int, kinds: frozenset[str]) -> int | None:
+    """The index of the comma (or end) closing a kind phrase that starts at ``j``."""
+    k = j
+    while k < len(toks) and k - j < _MAX_WORDS and _kind_word(toks[k]):
+        k += 1
+    if k == j or not (toks[k - 1].text in kinds or toks[k - 1].text in GENERIC_NOUNS):
+        return None
+    if k == len(toks) or toks[k].text in _ENDS:
+        return k
+    if toks[k].text != ",":
+        return None
+    if k + 1 < len(toks) and toks[k + 1].text.lower() in _LIST_NEXT:
+        return None
+    return k
+
+
+def _kind_word(t: Tok) -> bool:
+    w = t.text
+    return (not t.name and w.islower() and w.replace("-", "").isalpha()
+            and w not in FUNCTION_WORDS and w not in DIRECTION_WORDS and w not in UNITS)

@@ -15,14 +15,16 @@ from __future__ import annotations
 
 from gotpr.text.parse._spelling import FUNCTION_WORDS
 from gotpr.text.parse._tokens import Tok
-from gotpr.text.parse.words import DIRECTION_WORDS, GENERIC_NOUNS, UNITS
+from gotpr.text.parse.words import DIRECTION_WORDS, UNITS
 
 #: The most words the kind phrase may have ("the old water interpretation centre").
 _MAX_WORDS = 4
 #: Tokens that end the sentence the kind phrase may close.
 _ENDS = {".", "!", "?", ";"}
-#: Tokens after the closing comma that make the kind phrase a list's item.
-_LIST_NEXT = {"the", "a", "an", "and", "or", "&"}
+#: Tokens after the closing comma that make the kind phrase a list's item: a joiner, or
+#: an article with a joiner later in the sentence.
+_JOINS = {"and", "or", "&"}
+_ARTICLES = {"the", "a", "an"}
 
 
 def apposed(toks: list[Tok], kinds: frozenset[str]) -> list[Tok]:
@@ -58,18 +60,27 @@ def _kind_end(toks: list[Tok], j: int, kinds: frozenset[str]) -> int | None:
     k = j
     while k < len(toks) and k - j < _MAX_WORDS and _kind_word(toks[k]):
         k += 1
-    if k == j or not (toks[k - 1].text in kinds or toks[k - 1].text in GENERIC_NOUNS):
+    if k == j or toks[k - 1].text not in kinds:
         return None
     if k == len(toks) or toks[k].text in _ENDS:
         return k
     if toks[k].text != ",":
         return None
-    if k + 1 < len(toks) and toks[k + 1].text.lower() in _LIST_NEXT:
-        return None
+    rest = [t.text.lower() for t in toks[k + 1:]]
+    rest = rest[:next((n for n, w in enumerate(rest) if w in _ENDS), len(rest))]
+    if rest[:1] and (rest[0] in _JOINS or rest[0] in _ARTICLES
+                     and not _JOINS.isdisjoint(rest)):
+        return None  # "Lidl, the bakery, the bank and the school": a list
     return k
+
+
+#: Words that end a kind phrase: a verb, a preposition, a conjunction.
+_NOT_KIND = {"and", "or", "is", "are", "was", "were", "of", "to", "in", "on", "at", "near",
+             "by", "with", "from", "i", "me", "you", "it", "which", "that", "where", "just",
+             "right", "about", "there", "here", "opposite", "behind", "next", "across"}
 
 
 def _kind_word(t: Tok) -> bool:
     w = t.text
     return (not t.name and w.islower() and w.replace("-", "").isalpha()
-            and w not in FUNCTION_WORDS and w not in DIRECTION_WORDS and w not in UNITS)
+            and w not in _NOT_KIND and w not in DIRECTION_WORDS and w not in UNITS)

@@ -90,9 +90,17 @@ def _called(text: str) -> tuple[str, list[tuple[int, int]]]:
         last = kind.lower().split()[-1]
         if last in GENERIC_NOUNS:
             continue  # "a bar on the corner called the Local": the bar's name
+        stop = m.end()
         if last in _WAY_KINDS:
-            if not name[:1].isupper() and name.lower().split()[-1] not in _WAY_KINDS:
-                continue  # "a road called mill": left as typed
+            words = name.split(" ")
+            cut = max((k for k, w in enumerate(words) if w.lower() in _WAY_KINDS), default=-1)
+            if not name[:1].isupper():
+                if cut <= 0:
+                    continue  # "a road called mill": left as typed
+                # "a street called mill st runs north": the name ends at its way word
+                name = " ".join(words[:cut + 1])
+                stop = m.start(3) + len(name)
+                name = " ".join(w[:1].upper() + w[1:] for w in name.split(" "))
             head, tail = "", ""
         else:
             head, tail = f"{det} ", f" {kind}"
@@ -100,7 +108,7 @@ def _called(text: str) -> tuple[str, list[tuple[int, int]]]:
         pos = sum(len(x) for x in out)
         spans.append((pos, pos + len(name)))
         out.append(name + tail)
-        end = m.end()
+        end = stop
     out.append(text[end:])
     return "".join(out), spans
 

@@ -148,8 +148,14 @@ def _mark_modifiers(doc, low: list[str], units: list[Unit]) -> None:
     for a, c in zip(units, units[1:], strict=False):
         if a.kind == "obj" and c.kind == "obj":
             tok = doc[c.root]
-            c.modifier = (tok.dep_ == "pobj" and tok.head.dep_ == "prep"
-                          and tok.head.head.i == a.root)
+            if tok.dep_ != "pobj":
+                continue
+            up = tok.head  # the preposition, and its adverb ("next to", "right behind")
+            for _ in range(2):
+                if up.dep_ not in ("prep", "advmod") or up.head.i == up.i:
+                    break
+                up = up.head
+            c.modifier = up.i == a.root
     for u in units:
         if u.kind == "ref" and u.start > 0 and low[u.start - 1] in _INSIDE:
             u.inside = True

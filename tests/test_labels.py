@@ -15,7 +15,7 @@ from gotpr.labels import sentence_model as S
 from gotpr.labels import vectors as V
 from gotpr.labels.lexical import LEXICAL_GATE, lexical_similarity
 from gotpr.labels.normalize import normalize_label
-from gotpr.labels.similarity import Similarity
+from gotpr.labels.similarity import Similarity, bracket_aliases
 from gotpr.labels.vectors import LabelVectors
 
 NAME_VARIANTS = [
@@ -255,6 +255,21 @@ def test_a_name_is_matched_by_its_spelling_only(vecs):
     assert pastor[2] == 1.0 and chapel[4] >= LEXICAL_GATE  # a name by its spelling
     with pytest.raises(ValueError, match="is_name has"):
         sim.names_by_name([True])
+
+
+def test_a_name_in_brackets_is_a_name_of_its_own(vecs):
+    # Andorra's map: the water centre is "... del Madriu (CIAM)"; people say "the CIAM"
+    terms = ["Centre d'Interpretació de l'Aigua i del Madriu (CIAM)", "Ciamar", "museum",
+             "Parkhaus (B)"]
+    sim = Similarity(vecs, terms)
+    sim.names_by_name([True, True, False, True])
+    ciam, centre, b = sim(["CIAM", "Centre d'Interpretació de l'Aigua i del Madriu", "B"],
+                          terms)
+    assert ciam[0] == 1.0 and ciam[1] < LEXICAL_GATE  # the part in brackets, spelt alone
+    assert centre[0] >= 0.95  # and the name without it
+    assert b[3] < LEXICAL_GATE  # one letter in brackets says too little
+    assert bracket_aliases("Parkhaus (B)") == ["parkhaus"]
+    assert bracket_aliases("Kamppi Chapel") == []
 
 
 def test_a_term_is_a_name_only_where_no_object_calls_it_its_kind():

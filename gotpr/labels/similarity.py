@@ -10,6 +10,7 @@ map labels.
 
 from __future__ import annotations
 
+import re
 from functools import lru_cache
 
 import numpy as np
@@ -53,6 +54,28 @@ STREET_DESCRIPTORS = frozenset({
 })
 #: Shortest one-word label (characters) kept from naming other objects by a substring.
 MIN_WORD_CHARS = 5
+
+#: A map name with a part in brackets ("Centre d'Interpretació de l'Aigua (CIAM)") is
+#: also known by that part and by the rest, each spelt alone; parts shorter than this
+#: (characters, spaces excluded) say too little ("(E)", "(B)").
+MIN_ALIAS_CHARS = 3
+_BRACKETS = re.compile(r"\(([^()]*)\)")
+
+
+def bracket_aliases(label: str) -> list[str]:
+    """The normalised names a map label with a part in brackets also goes by: each part
+    in brackets and the label without them ("Centre ... (CIAM)" -> "ciam", "centre
+    ..."); none for a label without brackets."""
+    inner = _BRACKETS.findall(label)
+    if not inner:
+        return []
+    parts = [*inner, _BRACKETS.sub(" ", label)]
+    out = []
+    for part in parts:
+        norm = normalize_label(part)
+        if len(norm.replace(" ", "")) >= MIN_ALIAS_CHARS and norm not in out:
+            out.append(norm)
+    return out
 
 #: Most names holding a said name's words for "X kind" to be spelt as X.
 COMMON_NAME_NAMES = 3
@@ -193,11 +216,17 @@ class Similarity:
         self._said_kind_of = np.zeros(0, np.int64)
         self._said_kinds: list[str] = []
         self._map_ref = map_labels  # callers pass the same list object on every query
+        self._alias_cols = np.zeros(0, np.int64)  # see bracket_aliases
+        self._alias_norm: list[str] = []
         self._map_labels = list(map_labels) if map_labels is not None else None
         if self._map_labels is not None:
             self._map_matrix = vectors.vectors(self._map_labels)
             self._map_norm = [normalize_label(s) for s in self._map_labels]
             self._map_vehicles = vehicle_columns(self._map_norm)
+            aliases = [(c, a) for c, label in enumerate(self._map_labels)
+                       for a in bracket_aliases(str(label))]
+            self._alias_cols = np.asarray([c for c, _ in aliases], np.int64)
+            self._alias_norm = [a for _, a in aliases]
             self._said_kind_cols, self._said_kind_of, self._said_kinds = \
                 self._said_columns(None)
 
@@ -697,6 +726,10 @@ class Similarity:
             street = self._street_lexical(t) if len(self._street_cols) else None
             if street is not None:
                 lexical[i, self._street_cols] = street
+        if len(self._alias_cols) and text_norm:
+            # a name in brackets spelt alone: "the CIAM" is the centre called "... (CIAM)"
+            alias = lexical_similarity_normalized(text_norm, self._alias_norm)
+            np.maximum.at(lexical.T, self._alias_cols, alias.T)
         out = combine_similarity(semantic, lexical)
         out[other_vehicles(text_norm, right_norm, self._map_vehicles)] = 0.0
         if self._short_forms:

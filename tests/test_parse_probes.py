@@ -1197,3 +1197,120 @@ def test_shops_said_the_short_way(nlp, typed_names, text, label):
     assert label in g.labels, g.labels
     node = g.labels.index(label)
     assert any(node in (s, d) for s, d, _ in g.edges), g.edges  # placed, not left alone
+
+
+# --- parser9: apposition, pronouns, lists, slashes, "there's X" --------------------------
+
+PARSER9 = [
+    # the leftovers of parser8 and named5
+    ("theres a cafe, i think its called Blue Door",
+     dict(objects=["Blue Door cafe"], absent=["called Blue Door"])),
+    ("i think its called Blue Door", dict(objects=["Blue Door"], absent=["called Blue Door"])),
+    ("a street called mill st runs north",
+     dict(objects=["Mill St"], absent=["street", "mill st runs"], rel=[("Mill St", "north")])),
+    ("im in front of a bank, theres an atm", dict(rel=[("bank", "near"), ("ATM", "near")])),
+    ("2 mins walk from the station, theres a park", dict(rel=[("park", "near")])),
+    ("theres an atm", dict(rel=[("ATM", "near")])),
+    ("car park behind the church, im in it",
+     dict(rel=[("car park", "near")], not_rel=[("church", "near")])),
+    ("near: church, school, park",
+     dict(rel=[("church", "near"), ("school", "near"), ("park", "near")])),
+    ("a school/church north of me",
+     dict(objects=["school", "church"], absent=["school church"],
+          rel=[("school", "north"), ("church", "north")])),
+    ("next to me there's a bench and a bin", dict(rel=[("bench", "near"), ("bin", "near")])),
+    # a name and its kind said apart by commas are one thing
+    ("im outside Billa, the supermarket, a bank across the road",
+     dict(objects=["Billa supermarket"], absent=["Billa", "supermarket"],
+          rel=[("Billa supermarket", "near"), ("bank", "near")])),
+    ("St. Mary's, the church, is north of me",
+     dict(objects=["St. Mary's church"], absent=["church"],
+          rel=[("St. Mary's church", "north")])),
+    ("the bus stop is next to Hofer, the supermarket",
+     dict(objects=["Hofer supermarket"], absent=["supermarket"])),
+    ("im at Union Station, the train station, near the taxi rank",
+     dict(objects=["Union Station train station"], absent=["train station"],
+          rel=[("Union Station train station", "near"), ("taxi rank", "near")])),
+    # ... but a list after a name is a list, and a clause a clause
+    ("im near Hofer, the bakery, the bank and the school",
+     dict(objects=["Hofer", "bakery", "bank", "school"])),
+    ("at Hofer, the bakery is north of me",
+     dict(objects=["Hofer", "bakery"], rel=[("bakery", "north")])),
+    # a name said after the thing
+    ("there's a kiosk, i think it's called Joe's", dict(objects=["Joe's kiosk"])),
+    ("theres a pub, it's called The Anchor, next to me",
+     dict(objects=["Anchor pub"], absent=["pub"], rel=[("Anchor pub", "near")])),
+    ("i'm at a bakery, i think its called Anker", dict(rel=[("Anker bakery", "near")])),
+    ("theres a hotel, its called the Grand", dict(objects=["Grand hotel"])),
+    ("a bar next to the bank, its named the local", dict(absent=["local bank"])),
+    ("the street is named after a king", dict(objects=["street"])),
+    # "in it", "inside it": what the phrase was about, not what placed it
+    ("the cafe behind the bank, im inside it",
+     dict(rel=[("cafe", "near")], not_rel=[("bank", "near")])),
+    ("a playground next to the school, im in it",
+     dict(rel=[("playground", "near")], not_rel=[("school", "near")])),
+    ("a park behind the library, im standing in it",
+     dict(rel=[("park", "near")], not_rel=[("library", "near")])),
+    # "there's X" with nothing else to place it, alone or in a list
+    ("theres a bank and a cafe", dict(rel=[("bank", "near"), ("cafe", "near")])),
+    ("there's a bakery, a pharmacy and a kiosk",
+     dict(rel=[("bakery", "near"), ("pharmacy", "near"), ("kiosk", "near")])),
+    ("im at the bus stop, theres a kiosk too",
+     dict(rel=[("bus stop", "near"), ("kiosk", "near")])),
+    ("there are two banks and a pub", dict(rel=[("banks", "near"), ("pub", "near")])),
+    ("opposite the church, theres a cafe and a bank",
+     dict(not_rel=[("cafe", "near"), ("bank", "near")])),
+    # lists the parse leaves unjoined, a colon after a relation word
+    ("in front of me there's a fountain and a kiosk",
+     dict(rel=[("fountain", "near"), ("kiosk", "near")])),
+    ("behind me there are a bank, a cafe and a pub",
+     dict(rel=[("bank", "near"), ("cafe", "near"), ("pub", "near")])),
+    ("near: a bank, a cafe and a pub",
+     dict(rel=[("bank", "near"), ("cafe", "near"), ("pub", "near")])),
+    ("next to: church and school", dict(rel=[("church", "near"), ("school", "near")])),
+    # two kinds by a slash: one of them
+    ("theres a cafe/bar opposite me", dict(rel=[("cafe", "near"), ("bar", "near")])),
+    ("a bakery/cafe north of me", dict(rel=[("bakery", "north"), ("cafe", "north")])),
+    ("the pub/restaurant on the corner is next to me",
+     dict(absent=["pub restaurant"], rel=[("pub", "near"), ("restaurant", "near")])),
+    ("im near the school/library", dict(rel=[("school", "near"), ("library", "near")])),
+    ("a 7/11 near the station", dict(absent=["7 or 11"])),
+    # a distance after a comma, from the speaker, places what was just named
+    ("near the church, about 50 m west of me",
+     dict(rel=[("church", "near"), ("church", "west")], dist={"church": 50.0})),
+    ("next to the bank, north of me is a cafe",
+     dict(rel=[("cafe", "north")], not_rel=[("bank", "north")])),
+    ("on Kaiserstraße, east side", dict(not_rel=[("Kaiserstraße", "east")])),
+    ("the cafe is near the church, 50 m west of me",
+     dict(rel=[("cafe", "west")], not_rel=[("church", "west")])),
+]
+
+
+@pytest.mark.parametrize(("text", "want"), PARSER9)
+def test_apposition_pronouns_lists_and_there_is(nlp, typed_names, text, want):
+    check(parse_description(text, nlp, names=typed_names).graph, **want)
+
+
+@pytest.mark.parametrize(("text", "a", "b"), [
+    ("a bit further up from the bank is a cafe", "cafe", "bank"),
+    ("the cafe is a bit further up from the bank", "cafe", "bank"),
+    ("a bit further down from the church theres a pub", "pub", "church"),
+    ("the pub is just up from the station", "pub", "station"),
+    ("the kiosk is further along from the bank", "kiosk", "bank"),
+    ("car park behind the church, im in it", "car park", "church"),
+])
+def test_further_up_from_is_near(nlp, typed_names, text, a, b):
+    g = parse_description(text, nlp, names=typed_names).graph
+    assert _near(g, a, b), (g.labels, g.edges)
+
+
+def test_a_name_and_its_kind_apart_by_commas_are_one_object(nlp):
+    names = NameVocabulary(["Centre d'Interpretació de l'Aigua i el Medi (CIAM)"],
+                           common=["water interpretation centre", "bus stop"])
+    g = parse_description("Near the CIAM, the water interpretation centre, about 50 m west "
+                          "of me", nlp, names=names).graph
+    check(g, objects=["CIAM water interpretation centre"],
+          absent=["CIAM", "water interpretation centre"],
+          rel=[("CIAM water interpretation centre", "near"),
+               ("CIAM water interpretation centre", "west")],
+          dist={"CIAM water interpretation centre": 50.0})

@@ -251,6 +251,7 @@ def rewrite(text: str, names: NameVocabulary | None) -> list[Tok]:
     _mark_brands(toks)
     if names is not None and len(names):
         _mark_names(toks, names)
+    if names is not None and names.kind_words:
         toks = apposed(toks, names.kind_words)
     toks = _join_lists(_expand(_street_periods(toks)), names)
     toks = _corner_of(_corner_after(_at_crossing(toks)))

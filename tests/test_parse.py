@@ -81,7 +81,9 @@ CASES = [
             ("church", "car park", "east"),
         },
     ),
-    ("There are a school, a park and a cafe.", ["school", "park", "cafe"], set()),
+    # "there are X" with no place phrase: what is there is where the speaker is
+    ("There are a school, a park and a cafe.", ["school", "park", "cafe", OBS],
+     {(OBS, "school", "near"), (OBS, "park", "near"), (OBS, "cafe", "near")}),
     (
         "A supermarket and a bank are south of the tram stop.",
         ["supermarket", "bank", "tram stop"],

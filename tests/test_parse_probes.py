@@ -1275,9 +1275,7 @@ PARSER9 = [
      dict(absent=["pub restaurant"], rel=[("pub", "near"), ("restaurant", "near")])),
     ("im near the school/library", dict(rel=[("school", "near"), ("library", "near")])),
     ("a 7/11 near the station", dict(absent=["7 or 11"])),
-    # a distance after a comma, from the speaker, places what was just named
-    ("near the church, about 50 m west of me",
-     dict(rel=[("church", "near"), ("church", "west")], dist={"church": 50.0})),
+    # a direction after a comma is left where it was
     ("next to the bank, north of me is a cafe",
      dict(rel=[("cafe", "north")], not_rel=[("bank", "north")])),
     ("on Kaiserstraße, east side", dict(not_rel=[("Kaiserstraße", "east")])),
@@ -1311,6 +1309,5 @@ def test_a_name_and_its_kind_apart_by_commas_are_one_object(nlp):
                           "of me", nlp, names=names).graph
     check(g, objects=["CIAM water interpretation centre"],
           absent=["CIAM", "water interpretation centre"],
-          rel=[("CIAM water interpretation centre", "near"),
-               ("CIAM water interpretation centre", "west")],
+          rel=[("CIAM water interpretation centre", "near")],
           dist={"CIAM water interpretation centre": 50.0})

@@ -147,19 +147,6 @@ def link_relations(doc, low: list[str], rels: list[Rel], units: list[Unit], b: B
             elif adjacent and prev_ground and all(u.kind == "obj" for u in prev_ground) \
                     and rel.relation != NEAR:
                 figure, fig_end = prev_ground, rel.end
-            elif prev_ground and all(u.kind == "obj" for u in prev_ground) \
-                    and rel.relation != NEAR and low[prev_end:prev_end + 1] == [","] \
-                    and (rel.ground == "obs" or bool(ground_units)
-                         and all(u.kind == "obs" for u in ground_units)) \
-                    and "one" not in low[prev_end:rel.start] \
-                    and all(u.kind == "obs" for u in prev_fig) \
-                    and only_filler(doc, low, prev_end + 1, rel.start) \
-                    and not any(ground_end <= u.start < nxt_rel for u in c_units):
-                # "Near the museum, about 50 m west of me": a direction from the speaker
-                # after a comma, with nothing of its own to place, places the thing just
-                # named (not "between the houses, one right south of me": a stand-in's;
-                # not "the cafe is on the main st, w of me": the cafe's)
-                figure, fig_end = prev_ground, rel.end
             elif adjacent and prev_fig and rel.relation == NEAR:
                 figure, fig_end = prev_fig, rel.end  # "south of me on Pfarrplatz"
             elif adjacent and prev_fig and prev_ground \

@@ -194,9 +194,10 @@ def link_relations(doc, low: list[str], rels: list[Rel], units: list[Unit], b: B
             # crossed line is the figure's, not the line's.
             prev_ground = [] if rel.crossed else ground_units
             if not figure:
-                if c_end < len(low) and low[c_end] == ":" and rel.relation != NEAR:
-                    # "The nearest things are 50 m or more to the south-east: X, Y, ...":
-                    # what is there is the list after the colon
+                if c_end < len(low) and low[c_end] == ":" \
+                        and (rel.relation != NEAR or not ground_units):
+                    # "The nearest things are 50 m or more to the south-east: X, Y, ...",
+                    # "near: a church, a school": what is there is the list after the colon
                     head = Head(rel, ground_units, distance_of(rel, ground_end, distances,
                                                                  doc, low))
                 continue

@@ -32,6 +32,16 @@ def apposed(toks: list[Tok], kinds: frozenset[str]) -> list[Tok]:
     out = list(toks)
     i = 1
     while i + 2 < len(out):
+        if out[i].text == "," and out[i + 1].text.lower() == "the" \
+                and out[i - 1].text.lower() in kinds:
+            one = _one_end(out, i + 2)
+            if one is not None:
+                # "the pharmacy, the big one, is north": the same thing said again
+                if one < len(out) and out[one].text == "," and one + 1 < len(out) \
+                        and out[one + 1].text.lower() in _VERBS:
+                    one += 1
+                del out[i:one]
+                continue
         if out[i].text == "," and out[i + 1].text.lower() == "the" and _name(out, i - 1):
             end = _kind_end(out, i + 2, kinds)
             if end is not None:
@@ -52,7 +62,37 @@ def _name(toks: list[Tok], k: int) -> bool:
     if not t.text[:1].isupper() or t.text.lower() in FUNCTION_WORDS \
             or t.text.lower() in DIRECTION_WORDS:
         return False
-    return k > 0 and toks[k - 1].text not in _ENDS and toks[k - 1].text not in (",", ":")
+    if k == 0 or toks[k - 1].text in _ENDS:
+        # a sentence's first word: a name unless an English word opens the sentence
+        return t.text.lower() not in _NOT_KIND and t.text.lower() not in _OPENERS \
+            and t.text[1:].islower() is not False and not t.text.isupper() or t.name
+    return toks[k - 1].text not in (",", ":")
+
+
+#: Capitalised first words of a sentence that are no name.
+_OPENERS = {"here", "there", "now", "then", "also", "yes", "no", "ok", "okay", "well",
+            "so", "behind", "opposite", "beside", "left", "right", "straight", "ahead",
+            "outside", "inside", "past", "after", "before", "up", "down", "across", "along",
+            "lol", "hi", "hello", "sorry", "um", "uh", "hmm", "oh"}
+#: The most words between "the" and "one" ("the big old one").
+_ONE_WORDS = 3
+#: Words after "the big one," that make its closing comma the clause's break.
+_VERBS = {"is", "was", "are", "'s", "stands", "sits"}
+
+
+def _one_end(toks: list[Tok], j: int) -> int | None:
+    """The index after "<adjectives> one" starting at ``j`` when a comma or the
+    sentence's end closes it, else None."""
+    k = j
+    while k < len(toks) and k - j < _ONE_WORDS and _kind_word(toks[k]) \
+            and toks[k].text != "one":
+        k += 1
+    if k >= len(toks) or toks[k].text != "one":
+        return None
+    k += 1
+    if k == len(toks) or toks[k].text in _ENDS or toks[k].text == ",":
+        return k
+    return None
 
 
 def _kind_end(toks: list[Tok], j: int, kinds: frozenset[str]) -> int | None:

@@ -19,6 +19,7 @@ from gotpr.text.parse._clauses import (
     restore_breaks,
     unwrap_asides,
 )
+from gotpr.text.parse._fillers import unfilled
 from gotpr.text.parse._regional import regional_words
 from gotpr.text.parse._spelling import (
     COMPASS,
@@ -60,8 +61,18 @@ _CALLED = re.compile(
 _ITS_CALLED = re.compile(
     r"(?i)((?:^|[,.;:!?]\s*|\bthere\s*'?s\s+|\bthere\s+(?:is|are)\s+|\bi\s*'?m\s+"
     r"(?:at|in|by|outside)\s+)(?:a|an|the)\s+(?:(?!(?:is|was|are)\b)[\w-]+\s+)?(?!(?:is|was|are)\b)[\w-]+)"
-    r"\s*[,.;-]?\s*(?:(?:i\s+think|i\s+believe|i\s+guess|maybe|probably)\s+)?"
-    r"(?:it'?s|it\s+is)\s+(?=(?:called|named)\s+(?!(?:after|for)\b))")
+    r"(?:\s*[,.;-]?\s*(?:(?:i\s+think|i\s+believe|i\s+guess|maybe|probably)\s+)?"
+    r"(?:it'?s|it\s+is)\s+|\s*,\s*)(?=(?:called|named)\s+(?!(?:after|for)\b))")
+#: "there's a pub on the corner. it's called The Crown": the name of the thing "there's"
+#: (or "I'm at") opened, said in the next sentence after the phrase that placed it.
+_CALLED_NEXT = re.compile(
+    r"(?i)(\bthere\s*'?s\s+|\bthere\s+is\s+|\bi\s*'?m\s+(?:at|in|by|outside)\s+)"
+    r"((?:a|an)\s+[\w-]+)"
+    r"(\s+(?:on|at|in|near|by|next\s+to|opposite|across|behind|outside|down|up)\s+"
+    r"[^.,;!?]*?)\s*[.,;]\s*(?:(?:i\s+think|i\s+believe|i\s+guess|maybe|probably)\s+)?"
+    r"(?:it'?s|it\s+is)\s+(called|named)\s+(?!(?:after|for)\b)"
+    r"((?:the\s+)?" + _NAME_WORD + r"(?:\s+" + _NAME_WORD + r"){0,3}?)"
+    r"(?=\s*(?:$|[,;:!?]|\.(?:\s|$)))")
 #: "i think it's called X" with nothing before it to name: X is what is there.
 _BARE_CALLED = re.compile(r"(?i)\b(it'?s|it\s+is)\s+(?:called|named)\s+(?!(?:after|for)\b)")
 
@@ -69,6 +80,7 @@ _BARE_CALLED = re.compile(r"(?i)\b(it'?s|it\s+is)\s+(?:called|named)\s+(?!(?:aft
 def _its_called(text: str) -> str:
     """"a cafe, i think its called Blue Door" as "a cafe called Blue Door", and a name
     said so with no object before it ("its called Blue Door") as the name alone."""
+    text = _CALLED_NEXT.sub(r"\1\2 \4 \5\3", text)
     return _BARE_CALLED.sub(r"\1 ", _ITS_CALLED.sub(r"\1 ", text))
 
 
@@ -241,7 +253,8 @@ def _typed_layout(text: str) -> str:
 def rewrite(text: str, names: NameVocabulary | None) -> list[Tok]:
     """The tokens of ``text`` after every pass, names written as the map does and the
     city's kind words marked for tagging as nouns."""
-    work = brand_names(regional_words(_typed_layout(text)))
+    english = names.english if names is not None else frozenset()
+    work = brand_names(regional_words(_typed_layout(unfilled(text, english))))
     for pattern, repl in _PRE:
         work = pattern.sub(repl, work)
     work, called = _called(work)

@@ -1,0 +1,60 @@
+"""Words typed in a hurry that carry no place: stretched letters ("sooo close"), fillers
+and hedges before the thing said ("theres like a park", "there's sort of a square").
+
+Private to :mod:`gotpr.text.parse._rewrite`, which runs :func:`unfilled` before its
+other passes. A stretched word is written as the English word it stretches (letters run
+three times or more, shortened to one at the word's end and two inside it, else to
+two or to one, whichever is first an English word); a word with a
+capital is never touched (a name may run letters). A filler is dropped only between
+"there's"/"I'm"/"it's" and the article or number opening the thing, so "like 20 m" (a
+rough distance) and "a park like this" keep theirs.
+"""
+
+from __future__ import annotations
+
+import re
+
+from gotpr.text.parse._spelling import FUNCTION_WORDS
+
+#: A lower-case word with a letter run three times or more.
+_STRETCHED = re.compile(r"(?<![\w'])([a-z]*?([a-z])\2{2,}[a-z]*)(?![\w'])")
+_RUN = re.compile(r"([a-z])\1{2,}")
+
+#: "there's like a park", "im kind of at the corner": a filler after the opening words,
+#: before an article, a number or a preposition.
+_FILLER = re.compile(
+    r"(?i)\b(there\s*'?s|there\s+(?:is|are)|i\s*'?m|it\s*'?s|it\s+is)\s+"
+    r"(?:like|kinda|sorta|kind\s+of|sort\s+of|maybe|probably|i\s+think|i\s+guess)\s*,?\s+"
+    r"(?=(?:a|an|the|some|two|three|\d|at|in|on|near|next|by|outside|opposite|behind)\b)")
+
+
+def _unstretched(word: str, english: frozenset[str]) -> str:
+    # a run ending the word is one letter first ("sooo" -> "so"), inside it two
+    # ("goood" -> "good"), then the other
+    first = _RUN.sub(lambda m: m.group(1) * (1 if m.end() == len(word) else 2), word)
+    if not english:
+        return first
+    for w in (first, _RUN.sub(r"\1\1", word), _RUN.sub(r"\1", word)):
+        if w in english or w in FUNCTION_WORDS:
+            return w
+    return word
+
+
+def unfilled(text: str, english: frozenset[str] = frozenset()) -> str:
+    """``text`` with stretched words written plainly and fillers before a thing dropped.
+
+    Parameters
+    ----------
+    text
+        The description as typed (cleaned).
+    english
+        Lower-case English words; a stretched word becomes one of them or stays.
+
+    Returns
+    -------
+    str
+        The text; equal to ``text`` when no word is stretched and no filler is typed.
+    """
+    if _RUN.search(text):
+        text = _STRETCHED.sub(lambda m: _unstretched(m.group(1), english), text)
+    return _FILLER.sub(r"\1 ", text)

@@ -1311,3 +1311,122 @@ def test_a_name_and_its_kind_apart_by_commas_are_one_object(nlp):
           absent=["CIAM", "water interpretation centre"],
           rel=[("CIAM water interpretation centre", "near")],
           dist={"CIAM water interpretation centre": 50.0})
+
+
+# --- parser10: appositions with "one", names said after, fillers, chat, German kinds ----
+
+PARSER10 = [
+    # the leftovers of parser9
+    ("the pharmacy, the big one, is north of me",
+     dict(objects=["pharmacy"], absent=["big one", "one"], rel=[("pharmacy", "north")])),
+    ("theres a pub, the old one, north of me", dict(rel=[("pub", "north")], absent=["one"])),
+    ("im next to the pharmacy, the big one", dict(rel=[("pharmacy", "near")])),
+    ("Spar, the little supermarket, is next to me",
+     dict(objects=["Spar supermarket"], absent=["supermarket"],
+          rel=[("Spar supermarket", "near")])),
+    ("Billa, the supermarket, is north of me",
+     dict(objects=["Billa supermarket"], absent=["supermarket", "Billa"],
+          rel=[("Billa supermarket", "north")])),
+    ("Here, the bank, is north", dict(rel=[("bank", "north")], absent=["Here bank"])),
+    ("there's a pub on the corner. it's called The Crown",
+     dict(objects=["Crown pub"], absent=["pub", "Crown"], rel=[("Crown pub", "near")])),
+    ("there's a pub on the corner, it's called The Crown",
+     dict(objects=["Crown pub"], absent=["pub", "Crown"])),
+    ("there's a bakery near the church. i think it's called Anker",
+     dict(objects=["Anker bakery", "church"], absent=["Anker"])),
+    ("there's a bar next to the bank. it's called The Local",
+     dict(objects=["Local bar", "bank"], absent=["Local bank", "Local"])),
+    ("theres a cafe, called Bean There",
+     dict(objects=["Bean There cafe"], absent=["Bean", "cafe"])),
+    ("theres a cafe, i think it's called Bean There, next to the bank",
+     dict(objects=["Bean There cafe", "bank"], absent=["cafe"])),
+    ("next to me there's a bench and a bin", dict(rel=[("bench", "near"), ("bin", "near")])),
+    # hedges and fillers
+    ("theres like a park", dict(rel=[("park", "near")], absent=["like"])),
+    ("theres sort of a square", dict(rel=[("square", "near")])),
+    ("there's kinda a bakery opposite me", dict(rel=[("bakery", "near")])),
+    ("i guess the bank is north of me", dict(rel=[("bank", "north")])),
+    ("the cafe is kind of north of me", dict(rel=[("cafe", "north")])),
+    ("i think its called Blue Door", dict(objects=["Blue Door"], absent=["called Blue Door"])),
+    # hurried writers: stretched letters, chat, "+", "&", "@", glued units, "opp.", "?"
+    ("sooo close to the church", dict(rel=[("church", "near")], absent=["sooo", "soo"])),
+    ("im soooo lost near the school", dict(rel=[("school", "near")], absent=["soo"])),
+    ("theres a goood bakery north of me", dict(absent=["goood bakery"])),
+    ("the bank is riiight next to me", dict(rel=[("bank", "near")], dist={"bank": 10.0})),
+    ("im by the church lol", dict(rel=[("church", "near")], absent=["church lol"])),
+    ("lol the bank is north of me", dict(rel=[("bank", "north")], absent=["lol"])),
+    ("haha theres a cafe next to me", dict(rel=[("cafe", "near")], absent=["haha"])),
+    ("im at the bus stop 😂 theres a bakery opposite",
+     dict(rel=[("bus stop", "near"), ("bakery", "near")])),
+    ("theres a cafe next to me :)", dict(rel=[("cafe", "near")])),
+    ("a bank + a cafe next to me", dict(rel=[("bank", "near"), ("cafe", "near")])),
+    ("theres a bench + bin next to me", dict(rel=[("bench", "near"), ("bin", "near")])),
+    ("cafe & bakery north of me", dict(rel=[("cafe", "north"), ("bakery", "north")])),
+    ("im @ the bus stop", dict(rel=[("bus stop", "near")])),
+    ("the bank is 20mtrs north", dict(rel=[("bank", "north")], dist={"bank": 20.0})),
+    ("cafe 50mtr south", dict(rel=[("cafe", "south")], dist={"cafe": 50.0})),
+    ("the church is 2 mins walk north", dict(rel=[("church", "north")])),
+    ("theres a cafe opp. me", dict(rel=[("cafe", "near")])),
+    ("im outside the bakery!! theres a bank opposite",
+     dict(rel=[("bakery", "near"), ("bank", "near")])),
+    ("is that the cafe? its north of me",
+     dict(rel=[("cafe", "north")], not_rel=[("cafe", "south")])),
+    ("theres a cafe. its north of me", dict(rel=[("cafe", "north")])),
+    ("its entrance is north of me", dict(rel=[("entrance", "north")])),
+    ("the kiosk thing next to the bank", dict(objects=["kiosk"], absent=["kiosk thing"])),
+    ("theres a bus stop thingy near me", dict(rel=[("bus stop", "near")])),
+    ("the cafe is just ther", dict(objects=["cafe"], absent=["ther"])),
+    ("im at the church n theres a school opposite",
+     dict(rel=[("church", "near"), ("school", "near")])),
+    ("the bank is abt 30m nth", dict(rel=[("bank", "north")], dist={"bank": 30.0})),
+]
+
+
+@pytest.mark.parametrize(("text", "want"), PARSER10)
+def test_one_appositions_names_after_fillers_and_chat(nlp, typed_names, text, want):
+    check(parse_description(text, nlp, names=typed_names).graph, **want)
+
+
+@pytest.mark.parametrize(("text", "a", "b"), [
+    ("theres a cafe, i think it's called Bean There, next to the bank",
+     "Bean There cafe", "bank"),
+    ("there's a bakery near the church. i think it's called Anker", "Anker bakery", "church"),
+    ("the kiosk thing next to the bank", "kiosk", "bank"),
+    ("opp. the church theres a pub", "pub", "church"),
+])
+def test_a_name_or_filler_keeps_what_placed_the_thing(nlp, typed_names, text, a, b):
+    g = parse_description(text, nlp, names=typed_names).graph
+    assert _near(g, a, b), (g.labels, g.edges)
+
+
+@pytest.mark.parametrize(("text", "word", "kind"), [
+    ("the apotheke is north of me", "apotheke", "pharmacy"),
+    ("im at the bahnhof", "bahnhof", "station"),
+    ("the kirche is across the road", "kirche", "church"),
+    ("theres a bäckerei next to me", "bäckerei", None),
+    ("a Stadtkirche north of me", "Stadtkirche", "church"),
+])
+def test_a_german_kind_word_reaches_matching_as_its_label(nlp, typed_names, text, word, kind):
+    # the parse keeps the word as the object's label, placed; the map's kind words
+    # (gotpr.labels.kindwords) then read the English kind it says
+    from gotpr.labels.kindwords import name_kind
+    from gotpr.labels.normalize import normalize_label
+
+    g = parse_description(text, nlp, names=typed_names).graph
+    labels = [lab.casefold() for lab in g.labels]
+    assert word.casefold() in labels, g.labels
+    node = labels.index(word.casefold())
+    assert any(node in (s, d) for s, d, _ in g.edges), g.edges
+    if kind is not None:
+        assert name_kind(normalize_label(g.labels[node])) == kind
+
+
+@pytest.mark.parametrize(("text", "kind"), [
+    ("the pharmacy, the big one, is north of me", "pharmacy"),
+    ("theres a pub, the old one, north of me", "pub"),
+    ("im next to the pharmacy, the big one", "pharmacy"),
+    ("im at the bank, the old one, a cafe north of me", "bank"),
+])
+def test_the_big_one_is_the_same_thing(nlp, typed_names, text, kind):
+    g = parse_description(text, nlp, names=typed_names).graph
+    assert [lab.casefold() for lab in g.labels].count(kind) == 1, g.labels

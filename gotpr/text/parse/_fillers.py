@@ -1,5 +1,7 @@
 """Words typed in a hurry that carry no place: stretched letters ("sooo close"), fillers
-and hedges before the thing said ("theres like a park", "there's sort of a square").
+and hedges before the thing said ("theres like a park", "there's sort of a square"),
+chat ("lol", "haha"), "thing" after the thing's kind ("the kiosk thing"), and "its"
+for "it's" before a relation ("its north of me").
 
 Private to :mod:`gotpr.text.parse._rewrite`, which runs :func:`unfilled` before its
 other passes. A stretched word is written as the English word it stretches (letters run
@@ -26,6 +28,29 @@ _FILLER = re.compile(
     r"(?i)\b(there\s*'?s|there\s+(?:is|are)|i\s*'?m|it\s*'?s|it\s+is)\s+"
     r"(?:like|kinda|sorta|kind\s+of|sort\s+of|maybe|probably|i\s+think|i\s+guess)\s*,?\s+"
     r"(?=(?:a|an|the|some|two|three|\d|at|in|on|near|next|by|outside|opposite|behind)\b)")
+
+
+#: Laughter and chat typed around a description ("im by the church lol"), never a place.
+_CHAT = re.compile(r"(?i)(?<![\w'-])(?:lol|lmao|rofl|ha(?:ha)+h?|he(?:he)+|omg|xd|tbh|smh)"
+                   r"(?![\w'-])[!.]*")
+#: "the kiosk thing", "a bus stop thingy": the thing is the word before.
+_THING = re.compile(r"(?<![\w'-])([a-z][\w-]*)\s+thing(?:y|ie)?(?=\s|[,.;:!?]|$)")
+#: Words before "thing" that make it the noun ("the thing next to the bank").
+_THING_KEEPS = {"the", "a", "an", "one", "some", "any", "every", "that", "this", "first",
+                "only", "other", "same", "big", "little", "small", "tall", "weird", "main"}
+#: "its north of me", "its next to the bank": "it's" typed without its apostrophe, read
+#: so before a relation, a distance or a direction (before a noun it is "its entrance").
+_ITS = re.compile(
+    r"(?<![\w'-])([Ii])ts(?=\s+(?:north|south|east|west|northeast|northwest|southeast|"
+    r"southwest|next|opposite|opp|behind|across|near|nr|just|about|abt|right|directly|"
+    r"straight|\d+\s*m\b|like|on\s+the|at\s+the|in\s+front|to\s+the|around|beside|"
+    r"outside|between|close|far|up|down|over|past|after|before|a\s+bit|kinda|sort\s+of|"
+    r"kind\s+of)\b)")
+
+
+def _thing(m: re.Match) -> str:
+    return m.group() if m.group(1) in _THING_KEEPS or m.group(1) in FUNCTION_WORDS \
+        else m.group(1)
 
 
 def _unstretched(word: str, english: frozenset[str]) -> str:
@@ -57,4 +82,12 @@ def unfilled(text: str, english: frozenset[str] = frozenset()) -> str:
     """
     if _RUN.search(text):
         text = _STRETCHED.sub(lambda m: _unstretched(m.group(1), english), text)
-    return _FILLER.sub(r"\1 ", text)
+    low = text.lower()
+    if "lol" in low or "ha" in low or "he" in low or "om" in low or "x" in low \
+            or "tb" in low or "smh" in low:
+        text = _CHAT.sub("", text)
+    if "thing" in low:
+        text = _THING.sub(_thing, text)
+    if "its" in low:
+        text = _ITS.sub(r"\1t's", text)
+    return _FILLER.sub(r"\1 ", text).strip()

@@ -67,12 +67,12 @@ SHORTHAND: dict[str, str] = {
     "standng": "standing", "stading": "standing", "sittin": "sitting", "sitng": "sitting",
     "walkin": "walking", "walkng": "walking",
     # function words with two letters swapped
-    "teh": "the", "hte": "the", "adn": "and", "jus": "just", "jst": "just",
+    "teh": "the", "hte": "the", "ther": "there", "thier": "their", "adn": "and", "jus": "just", "jst": "just",
     "diag": "diagonally", "diagonaly": "diagonally", "diagnally": "diagonally",
 }
 #: Expanded in lower case only (capitalised they are names or name parts).
 LOWER_ONLY = {"sq", "pk", "ave", "av", "rd", "rds", "blvd", "ln", "sts", "ctr", "uni",
-              "im", "i", "u", "ur", "ped", "apt", "stn", "nort"}
+              "im", "i", "u", "ur", "ped", "apt", "stn", "nort", "ther"}
 
 #: Compass letters typed for directions: read as such only where a direction fits
 #: (before "of"/"from", after a distance or "to the"; "sth" may be "something").

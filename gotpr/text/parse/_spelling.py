@@ -67,7 +67,7 @@ SHORTHAND: dict[str, str] = {
     "standng": "standing", "stading": "standing", "sittin": "sitting", "sitng": "sitting",
     "walkin": "walking", "walkng": "walking",
     # function words with two letters swapped
-    "teh": "the", "hte": "the", "ther": "there", "thier": "their", "adn": "and", "jus": "just", "jst": "just",
+    "teh": "the", "hte": "the", "ther": "there", "adn": "and", "jus": "just", "jst": "just",
     "diag": "diagonally", "diagonaly": "diagonally", "diagnally": "diagonally",
 }
 #: Expanded in lower case only (capitalised they are names or name parts).

@@ -33,6 +33,7 @@ _FILLER = re.compile(
 #: Laughter and chat typed around a description ("im by the church lol"), never a place.
 _CHAT = re.compile(r"(?i)(?<![\w'-])(?:lol|lmao|rofl|ha(?:ha)+h?|he(?:he)+|omg|xd|tbh|smh)"
                    r"(?![\w'-])[!.]*")
+_CHAT_HINT = re.compile(r"lol|lmao|rofl|haha|hehe|omg|xd|tbh|smh")
 #: "the kiosk thing", "a bus stop thingy": the thing is the word before.
 _THING = re.compile(r"(?<![\w'-])([a-z][\w-]*)\s+thing(?:y|ie)?(?=\s|[,.;:!?]|$)")
 #: Words before "thing" that make it the noun ("the thing next to the bank").
@@ -83,8 +84,7 @@ def unfilled(text: str, english: frozenset[str] = frozenset()) -> str:
     if _RUN.search(text):
         text = _STRETCHED.sub(lambda m: _unstretched(m.group(1), english), text)
     low = text.lower()
-    if "lol" in low or "ha" in low or "he" in low or "om" in low or "x" in low \
-            or "tb" in low or "smh" in low:
+    if _CHAT_HINT.search(low):
         text = _CHAT.sub("", text)
     if "thing" in low:
         text = _THING.sub(_thing, text)

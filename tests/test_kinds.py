@@ -75,3 +75,19 @@ def test_a_kind_matches_another_that_only_shares_a_word_by_meaning_only(city):
     assert after[2, col["park"]] == pytest.approx(cosine, abs=1e-5)  # the same spelling
     assert after[0, col["car park"]] == 1.0
     np.testing.assert_allclose(after[1], before[1], atol=1e-6)  # no kind apart from it
+
+
+def test_a_kind_word_of_the_map_s_languages_typed_in_english_is_that_kind():
+    # "the apotheke is north of me": the parse keeps "apotheke"; a tagged pharmacy is
+    # what it means, which the sentence model alone scores low
+    terms = ["pharmacy", "church", "station", "bakery", "Rathaus"]
+    sim = Similarity(LabelVectors(None), terms)
+    col = {t: i for i, t in enumerate(terms)}
+    out = sim(["apotheke", "kirche", "bahnhof", "Rathaus"], terms)
+    assert out[0, col["pharmacy"]] == pytest.approx(1.0)
+    assert out[1, col["church"]] == pytest.approx(1.0)
+    assert out[2, col["station"]] == pytest.approx(1.0)
+    assert out[0, col["bakery"]] < 0.5
+    # capitalised, the word may be a name of its own: left to the names
+    assert out[3, col["Rathaus"]] == pytest.approx(1.0)
+    assert out[3, col["church"]] < 0.5

@@ -15,7 +15,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from gotpr.labels.kindwords import name_kind
+from gotpr.labels.kindwords import HEAD_FIRST, HEAD_LAST, name_kind
 from gotpr.labels.lexical import combine_similarity, lexical_similarity_normalized
 from gotpr.labels.lexicon import TermLexicon
 from gotpr.labels.normalize import normalize_label
@@ -169,6 +169,16 @@ def said_kind_columns(map_norm: list[str], words: dict[int, frozenset[str]] | No
             cols.append(c)
             of.append(kinds.setdefault(kind, len(kinds)))
     return np.asarray(cols, np.int64), np.asarray(of, np.int64), list(kinds)
+
+
+def _foreign_kind(label: str) -> str | None:
+    """The English kind of a text label that is one lower-case kind word of the map's
+    languages ("apotheke", "kirche", "bahnhof"), else None. Capitalised, the word may be
+    a name of its own ("Rathaus" a bus stop's), left to the names."""
+    if not label.islower() or " " in label.strip():
+        return None
+    norm = normalize_label(label)
+    return HEAD_LAST.get(norm) or HEAD_FIRST.get(norm)
 
 
 class Similarity:
@@ -754,6 +764,10 @@ class Similarity:
         if typed:  # "carrer" is a street, which the sentence model does not know
             kind = self([KIND_OF_TYPE[text_norm[i]] for i in typed], map_labels)
             out[typed] = np.maximum(out[typed], kind)
+        foreign = [i for i, label in enumerate(text_labels) if _foreign_kind(str(label))]
+        if foreign:  # "the apotheke" typed in English text is a pharmacy, tagged or named
+            kind = self([_foreign_kind(str(text_labels[i])) for i in foreign], map_labels)
+            out[foreign] = np.maximum(out[foreign], kind)
         housed = [i for i, t in enumerate(text_norm)
                   if t.endswith(HOUSING_TAIL) and len(t) > len(HOUSING_TAIL)]
         if housed:  # "the river police building" is also the river police

@@ -171,13 +171,14 @@ def test_careful_text_unchanged(text):
 def test_clean_dev_set_nearly_unchanged():
     """Careful text changes only where it leaves a word out ("houses all around", "another
     one just west"), uses a short form ("a uni") or a collective ("a row of flagpoles"),
-    or names a junction by its streets ("where Marianumstrasse meets Landstrasse")."""
+    names a junction by its streets ("where Marianumstrasse meets Landstrasse") or types
+    "its" for "it's" ("its just southwest of me")."""
     texts = [clean_text(t) for t in human.load_set()["text"]]
     changed = [t for t in texts if normalise_text(t) != t]
     assert len(changed) <= 7, changed
     for t in changed:
         assert any(w in t.lower() for w in ("all around", "another one", " uni", "row of",
-                                            " meets ")), t
+                                            " meets ", "its just")), t
 
 
 def test_unknown_names_untouched():

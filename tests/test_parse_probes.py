@@ -1430,3 +1430,13 @@ def test_a_german_kind_word_reaches_matching_as_its_label(nlp, typed_names, text
 def test_the_big_one_is_the_same_thing(nlp, typed_names, text, kind):
     g = parse_description(text, nlp, names=typed_names).graph
     assert [lab.casefold() for lab in g.labels].count(kind) == 1, g.labels
+
+
+@pytest.mark.parametrize("text", [
+    "There's a church with a car park to its north.",
+    "the bank is on its east side",
+])
+def test_its_after_a_preposition_is_the_possessive(nlp, typed_names, text):
+    from gotpr.text.parse.normalise import normalise_text
+
+    assert "it's" not in normalise_text(text, typed_names)

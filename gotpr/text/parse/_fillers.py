@@ -49,6 +49,22 @@ _ITS = re.compile(
     r"kind\s+of)\b)")
 
 
+#: Words before "its" that make it the possessive ("a car park to its north").
+_ITS_OWNED = {"to", "on", "at", "of", "from", "by", "in", "with", "into", "onto", "towards",
+              "toward", "along", "across", "past", "behind", "near", "off", "round", "around"}
+_LAST_WORD = re.compile(r"([\w'-]+)\W*$")
+
+
+def _its(text: str) -> str:
+    def one(m: re.Match) -> str:
+        before = _LAST_WORD.search(text, 0, m.start())
+        if before is not None and before.group(1).lower() in _ITS_OWNED:
+            return m.group()
+        return m.group(1) + "t's"
+
+    return _ITS.sub(one, text)
+
+
 def _thing(m: re.Match) -> str:
     return m.group() if m.group(1) in _THING_KEEPS or m.group(1) in FUNCTION_WORDS \
         else m.group(1)
@@ -89,5 +105,5 @@ def unfilled(text: str, english: frozenset[str] = frozenset()) -> str:
     if "thing" in low:
         text = _THING.sub(_thing, text)
     if "its" in low:
-        text = _ITS.sub(r"\1t's", text)
+        text = _its(text)
     return _FILLER.sub(r"\1 ", text).strip()

@@ -66,9 +66,10 @@ def procedures(cal) -> dict:
         for shifts in ((), nf):
             out[f"Platt on the new sets' rows{name}{' + name shift' if shifts else ''}"] = (
                 by("region", [*base, *extra], shifts, new=True))
-    # what bench/bench_human.py --fit-confidence commits
-    out["adopted: " + "Platt on the new sets' rows + held_lead, log1p(places_eff) + name shift"
-        ] = by("region", list(cal.POSTERIOR_FEATURES), cal.SHIFT_FEATURES, new=True)
+    # what bench/bench_human.py --fit-confidence commits (--platt-on-new-writers: the
+    # last "Platt on the new sets' rows" procedure above)
+    out["adopted: Platt by city + held_lead, log1p(places_eff)"] = by(
+        "region", list(cal.POSTERIOR_FEATURES))
     return out
 
 

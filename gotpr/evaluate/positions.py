@@ -41,9 +41,9 @@ HIT_M = 25.0
 #: Answers at or above this confidence count as "sure".
 SURE = 0.8
 #: The hand-written sets of writers the system was not tuned on (added after clean and
-#: hurried had been read row by row for many sessions): the committed confidence's Platt
-#: map is fitted on their rows (``bench/bench_human.py --fit-confidence``), as the text
-#: of a new user is more like theirs.
+#: hurried had been read row by row for many sessions): ``bench/bench_human.py
+#: --fit-confidence --platt-on-new-writers`` fits the confidence's Platt map on their rows
+#: alone (the committed fit maps on every row).
 NEW_WRITER_SETS = ("more", "fresh")
 ECE_BINS = scores.ECE_BINS
 TOP_K = 5

@@ -40,9 +40,10 @@ from gotpr.position._calmodel import Calibrator
 #: well, which the top place's share alone does not say.
 POSTERIOR_FEATURES = ("log1p(top_prob)", "held_frac", "log1p(radius_m)", "log1p(spread_m)",
                       "left_out", "held_lead", "log1p(places_eff)")
-#: The committed fit's shift (:func:`fit_grouped`): whether a name of the city was matched.
-#: It moves the confidence of named and name-free text by how sure the fit was on each
-#: where the writers were new to it, and does not enter the fit itself.
+#: The shift of the fit on new writers' rows (:func:`fit_grouped`, ``bench/bench_human.py
+#: --platt-on-new-writers``; the committed fit has none): whether a name of the city was
+#: matched. It moves the confidence of named and name-free text by how sure the fit was on
+#: each where the writers were new to it, and does not enter the fit itself.
 SHIFT_FEATURES = ("names_matched",)
 #: The ridge penalties :func:`fit_ridge` chooses between (it has no feature selection to
 #: fall back on, so heavier penalties are among them).

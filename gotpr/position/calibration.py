@@ -7,8 +7,9 @@ It is fitted on the ``tune`` half of the hand-written dev set
 ``models/confidence.json``, which records the features, their scaling, the
 coefficients, which set and split it was fitted on and its figures there.
 :func:`fit_grouped` (the committed procedure) fits fixed features, chooses the ridge
-penalty and a Platt recalibration by leave-one-city-out predictions (the map fitted on
-the rows of new writers' sets, with a shift for named text); :func:`fit_ridge`
+penalty and a Platt recalibration by leave-one-city-out predictions (optionally the map
+fitted on the rows of new writers' sets alone, with a shift for named text);
+:func:`fit_ridge`
 chooses only the penalty, by random folds; :func:`fit_selected` also selects the features.
 
 Plain numpy: predicting is a dot product, so loading it costs nothing at query

@@ -44,12 +44,8 @@ def main() -> None:
     from gotpr.position._callogistic import random_folds
     from gotpr.store import warehouse
 
-    per = warehouse.read_table("bench_human_position_queries", "all")
-    tune = per[per["split"] == "tune"]
-    if tune.empty:
-        raise SystemExit("no tune rows in the last bench_human.py run: run "
-                         "bench/bench_human.py --skip-build first")
-    rows = positions.feature_rows(tune, keys=("set", "region", "named"))
+    rows = positions.tune_feature_rows(
+        warehouse.read_table("bench_human_position_queries", "all"))
     # the five fixed features of the procedure as it was adopted here (before `calib2`
     # added held_lead, log1p(places_eff) and the Platt map on new writers' rows:
     # bench/confidence_newtext.py)
@@ -59,7 +55,7 @@ def main() -> None:
         return lambda r: cal.fit_grouped(r, [x["region"] for x in r], features)
 
     procedures = {
-        "fit_grouped: l2 and Platt by leave-one-city-out (adopted)": grouped(base),
+        "fit_grouped: l2 and Platt by leave-one-city-out (adopted before calib2)": grouped(base),
         "fit_ridge: l2 by random folds (before)": lambda r: cal.fit_ridge(r, base, repeats=3),
         "fit_grouped + prob_margin": grouped([*base, "prob_margin"]),
         "fit_grouped + names_matched": grouped([*base, "names_matched"]),

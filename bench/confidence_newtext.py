@@ -91,12 +91,8 @@ def main() -> None:
     from gotpr.position import calibration as cal
     from gotpr.store import warehouse
 
-    per = warehouse.read_table("bench_human_position_queries", "all")
-    tune = per[per["split"] == "tune"]
-    if tune.empty:
-        raise SystemExit("no tune rows in the last bench_human.py run: run "
-                         "bench/bench_human.py --skip-build first")
-    rows = positions.feature_rows(tune, keys=("set", "region", "named"))
+    rows = positions.tune_feature_rows(
+        warehouse.read_table("bench_human_position_queries", "all"))
     for r in rows:
         for name, derive in DERIVED.items():
             r["features"].setdefault(name, float(derive(r["features"])))

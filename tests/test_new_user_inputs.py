@@ -186,8 +186,7 @@ def test_the_answer_says_how_many_places_fit_and_what_the_top_one_holds_beyond_t
 
 def test_the_confidence_reads_the_answers_own_features_on_a_real_locate(locator):
     # the committed calibrator reads what every refined answer carries: the generic text
-    # (several places fit, no lead) is less sure than the garage-and-roundabout one, and
-    # naming the city's street and car park makes the same relations surer
+    # (several places fit, no lead) is less sure than the garage-and-roundabout one
     cal = locator.calibrator
     assert cal is not None
     generic = locator.locate("a bench, a bus stop nearby", top_k=5)
@@ -199,9 +198,7 @@ def test_the_confidence_reads_the_answers_own_features_on_a_real_locate(locator)
         assert answer.results[0].confidence == pytest.approx(cal.predict(answer.features))
     assert generic.results[0].confidence < sharp.results[0].confidence
     assert named.features["names_matched"] == 1.0 and generic.features["names_matched"] == 0.0
-    if "names_matched" in cal.inputs:
-        as_free = {**named.features, "names_matched": 0.0}
-        assert cal.predict(as_free) < named.results[0].confidence
+    assert {"held_lead", "log1p(places_eff)"} <= set(cal.features)
 
 
 def _street_sets(city, name: str) -> tuple[list[int], list[int]]:

@@ -86,6 +86,15 @@ def test_confidence_from_a_calibrator_and_the_fit_rows():
         positions.with_confidence(pq.drop(columns=["f_margin"]), cal)
 
 
+def test_tune_feature_rows_never_read_a_check_row():
+    pq = _per_query()
+    rows = positions.tune_feature_rows(pq, keys=("id", "split"))
+    assert [r["id"] for r in rows] == ["0", "1", "2", "3", "4"]
+    assert {r["split"] for r in rows} == {"tune"}
+    with pytest.raises(GotprError, match="no tune rows"):
+        positions.tune_feature_rows(pq[pq["split"] == "check"])
+
+
 def test_spots_outside_the_city_are_refused():
     q = pd.DataFrame([{"id": "in", "lat": 48.0, "lon": 15.0},
                       {"id": "far", "lat": 48.01, "lon": 15.0}])

@@ -167,6 +167,23 @@ def feature_rows(per_query: pd.DataFrame, *, keys: Sequence[str] = ()) -> list[d
     return out
 
 
+def tune_feature_rows(per_query: pd.DataFrame, *,
+                      keys: Sequence[str] = ("set", "region", "named")) -> list[dict]:
+    """:func:`feature_rows` of the ``tune`` rows alone (the ``check`` rows are never read),
+    for the scripts that cross-validate a calibrator on a benchmark's per-description table.
+
+    Raises
+    ------
+    GotprError
+        The table has no ``tune`` row.
+    """
+    tune = per_query[per_query["split"] == "tune"]
+    if tune.empty:
+        raise GotprError("no tune rows in the last bench/bench_human.py run: run "
+                         "bench/bench_human.py --skip-build first")
+    return feature_rows(tune, keys=keys)
+
+
 def with_confidence(per_query: pd.DataFrame, calibrator) -> pd.DataFrame:
     """A copy whose ``confidence`` is ``calibrator``'s prediction from the feature columns
     (0 where the answer has none of them, as :func:`locate_rows` does)."""

@@ -39,7 +39,8 @@ class Spread:
     later evidence must share: the lattice's spacing ``step_m``, the share of a place's
     mass its radius holds (``mass``) and the least radius (``min_radius_m``), and how far
     apart two places must be to be two (``distinct_m``). ``xy`` are the points on the
-    refinement's plane (metres), where the distinct-place distance was measured;
+    refinement's plane (metres), where the distinct-place distance was measured, and
+    ``place_xy`` the places' own positions there (in the places' order);
     ``fine`` the finer points searched around the peaks, None where the places are
     fixed sites (the ranked cells' centres of a description that places no speaker).
     """
@@ -54,6 +55,7 @@ class Spread:
     distinct_m: float
     xy: np.ndarray | None = None
     fine: Fine | None = None
+    place_xy: np.ndarray | None = None
     #: How many places the refinement looked for (it took :data:`SPARE_PEAKS` more
     #: peaks, the fine search moving some of them together).
     wanted: int = 0

@@ -376,7 +376,7 @@ class PositionModel:
                         place_logit=fine_total[kept] / params.temperature,
                         step_m=lat_p.step_m, mass=params.mass,
                         min_radius_m=lat_p.fine_step_m, distinct_m=params.nms_m,
-                        xy=pts, fine=searched_fine, wanted=top_k)
+                        xy=pts, fine=searched_fine, wanted=top_k, place_xy=fine[kept])
         return Refined(places=places, features=features, spread=spread, explain=explain,
                        left_out=None if left is None else text.labels[objects[left.slot]])
 

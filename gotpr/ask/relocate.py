@@ -9,10 +9,12 @@ is summed again over its points, and a place moves to its best point when the an
 favour it over the peak: a near miss 40 m from the true spot moves to where the
 answered thing really is.
 
-Or (:func:`reform`) the places are formed again from the re-weighed lattice, as the
-refinement formed them from the description alone (:mod:`gotpr.spread`): distinct
-peaks of the points' log-probabilities after the answers, each put at the best of the
-finer points searched around it, every point's mass to its nearest new place.
+Or (:func:`reform`, the default) the places the answers changed are formed again from
+the re-weighed lattice, as the refinement formed them from the description alone
+(:mod:`gotpr.spread`): distinct peaks of the mass after the answers, each put at the
+best of the finer points searched around it, every point's mass to its nearest new
+place. A place the answers left as it was (its own points read alike, or the mass about
+it kept: :func:`standing`) stands where the refinement put it.
 """
 
 from __future__ import annotations
@@ -49,6 +51,15 @@ MERGE_DISC = 0.34
 #: distinct-place distance of where each stands (a near tie is decided by the mass
 #: about each place, not by which place the points between them happen to be nearest).
 TIE_ORDER_NATS = 0.3
+#: Places formed again (:func:`reform`) re-form only where the answers changed a place:
+#: a place stands where the refinement put it (and keeps its points) when the answers
+#: read its own points alike (:func:`told_apart` under :data:`STAND_TOLD_NATS`) or left
+#: the mass about it as it was (:func:`mass_change` under :data:`STAND_KEPT_NATS`),
+#: both over the disc of :data:`REFORM_DISC` of the distinct-place distance it stands
+#: for. Otherwise re-forming would move a place the answers said nothing new about,
+#: only because the disc judges its points otherwise than the refinement's finer search.
+STAND_TOLD_NATS = 0.25
+STAND_KEPT_NATS = 0.2
 
 
 @dataclass(frozen=True)
@@ -197,8 +208,47 @@ def relocate(questioner: Questioner, lats, lons, lattice: Reweighed) -> Moved:
     return Moved(lat=new_lat, lon=new_lon, mass=mass, radius_m=radius, alive=alive)
 
 
+def _in_discs(at: np.ndarray, pts: np.ndarray, radius_m: float) -> np.ndarray:
+    """``(len(at), len(pts))``: 1.0 where a point lies within ``radius_m`` of a position."""
+    return (((at[:, None, :] - pts[None, :, :]) ** 2).sum(axis=2)
+             <= radius_m * radius_m).astype(float)
+
+
+def told_apart(spread: Spread, ll: np.ndarray, n: int, radius_m: float) -> np.ndarray:
+    """How far the answers tell each place's own lattice points apart (nats): the
+    standard deviation of their log-likelihood ``ll`` over the points within
+    ``radius_m`` of each of the first ``n`` places (``spread.place_xy``), weighed by the
+    points' probability before the answers; 0 for a place without points."""
+    inside = _in_discs(np.asarray(spread.place_xy, float)[:n], spread.xy, radius_m)
+    w = np.exp(spread.logit - float(spread.logit.max()))
+    total = np.maximum(inside @ w, 1e-300)
+    mean = (inside @ (w * ll)) / total
+    var = ((inside * (ll[None, :] - mean[:, None]) ** 2) @ w) / total
+    return np.sqrt(np.maximum(var, 0.0))
+
+
+def mass_change(spread: Spread, ll: np.ndarray, n: int, radius_m: float) -> np.ndarray:
+    """How far the answers moved each place's share of the lattice (nats): the log of
+    its share after them over its share before, both of the points within ``radius_m``
+    of each of the first ``n`` places (``spread.place_xy``)."""
+    inside = _in_discs(np.asarray(spread.place_xy, float)[:n], spread.xy, radius_m)
+    before = np.exp(spread.logit - float(spread.logit.max()))
+    after = before * np.exp(ll - float(ll.max()))
+    return (np.log(inside @ (after / after.sum()) + 1e-300)
+            - np.log(inside @ (before / before.sum()) + 1e-300))
+
+
+def standing(spread: Spread, ll: np.ndarray, n: int) -> np.ndarray:
+    """Which of the first ``n`` places the answers (log-likelihood ``ll`` per lattice
+    point) leave as they were: their own points read alike, or the mass about them kept
+    (:data:`STAND_TOLD_NATS`, :data:`STAND_KEPT_NATS`)."""
+    radius = REFORM_DISC * spread.distinct_m
+    return ((told_apart(spread, ll, n, radius) < STAND_TOLD_NATS)
+            | (np.abs(mass_change(spread, ll, n, radius)) < STAND_KEPT_NATS))
+
+
 def reform(questioner: Questioner, lats, lons, lattice: Reweighed, *,
-           disc_m: float | None = None) -> Moved:
+           disc_m: float | None = None, stand: bool = True) -> Moved:
     """The places formed again from the lattice after the answers, in the slots of the
     places ``(lats, lons)`` they replace (those of ``lattice.spread``).
 
@@ -211,8 +261,14 @@ def reform(questioner: Questioner, lats, lons, lattice: Reweighed, *,
     mass within ``disc_m`` of them (:func:`gotpr.spread.disc_mass`; None:
     :data:`REFORM_DISC` of the distinct-place distance; 0: by their own
     log-probabilities, the refinement's way, which gives its places back without
-    answers). Each new place, likeliest first, takes the slot of the nearest old place
-    not taken yet; slots left over are not places any more (``alive`` False, no mass).
+    answers). With ``stand``, a place the answers left as it was (:func:`standing`: its
+    own points read alike, or the mass about it kept) stands where it stood, in its own
+    slot, and no new peak is taken among the lattice points nearest to it; the rest are
+    formed again (False: every place is formed again). A new place lies among the
+    points of a place formed again, so it may stand a little nearer a standing place
+    than the distinct-place distance. Each new place, likeliest first, takes the slot of
+    the nearest old place not taken yet; slots left over are not places any more
+    (``alive`` False, no mass).
     Where the places are fixed sites (``spread.fine`` None: the ranked cells' centres),
     they stay, and only the masses are summed again.
     """
@@ -232,6 +288,9 @@ def reform(questioner: Questioner, lats, lons, lattice: Reweighed, *,
                      radius_m=np.asarray(radius), alive=np.ones(n, bool))
     fine = spread.fine
     disc = REFORM_DISC * spread.distinct_m if disc_m is None else float(disc_m)
+    stand = (standing(spread, lattice.ll, n)
+             if stand and lattice.keys and spread.place_xy is not None else np.zeros(n, bool))
+    stand_xy = np.asarray(spread.place_xy, float)[:n][stand]
 
     def judged(xy, own):  # what a peak or a point is judged by
         if disc <= 0:
@@ -240,7 +299,12 @@ def reform(questioner: Questioner, lats, lons, lattice: Reweighed, *,
         return np.log(disc_mass(xy, spread.xy, prob, disc) + 1e-300) + 1e-6 * (own - top)
 
     top = float(logit.max())
-    picks = np.asarray(peaks(spread.xy, judged(spread.xy, logit),
+    lattice_score = judged(spread.xy, logit)
+    if len(stand_xy):
+        # the standing places keep their points: no new peak among them
+        mine = nearest(spread.xy, np.asarray(spread.place_xy, float)[:n])
+        lattice_score = np.where(stand[mine], -np.inf, lattice_score)
+    picks = np.asarray(peaks(spread.xy, lattice_score,
                              max(spread.wanted, n) + SPARE_PEAKS, spread.distinct_m), np.int64)
     searched = np.isin(fine.around, picks)
     bare = picks[~np.isin(picks, fine.around)]
@@ -253,19 +317,26 @@ def reform(questioner: Questioner, lats, lons, lattice: Reweighed, *,
     score = judged(xy, own)
     lat = np.concatenate([fine.lat[searched], spread.lat[bare]])
     lon = np.concatenate([fine.lon[searched], spread.lon[bare]])
-    kept = settle(xy, score, group, n, spread.distinct_m)
-    owner = nearest(spread.xy, xy[kept])
-    shares, radii = mass_radii(spread.xy, prob, owner, xy[kept], spread.mass,
-                               spread.min_radius_m)
+    free = n - int(stand.sum())
+    kept = (settle(xy, score, group, free, spread.distinct_m) if free and len(picks)
+            else np.zeros(0, np.int64))
+    kept = kept[np.isfinite(score[kept])]
+    at = np.concatenate([stand_xy, xy[kept]])
+    owner = nearest(spread.xy, at)
+    shares, radii = mass_radii(spread.xy, prob, owner, at, spread.mass, spread.min_radius_m)
+    out = Moved(lat=lats.copy(), lon=lons.copy(), mass=np.zeros(n), radius_m=np.full(n, np.nan),
+                alive=np.zeros(n, bool))
+    n_stand = len(stand_xy)
+    for j, k in enumerate(np.flatnonzero(stand)):  # in their own slots, where they stood
+        out.mass[k], out.radius_m[k], out.alive[k] = shares[j], radii[j], True
     # each new place into the slot of the nearest old one still free, likeliest first
     old = plane(lats, lons)
     new = plane(lat[kept], lon[kept])
-    out = Moved(lat=lats.copy(), lon=lons.copy(), mass=np.zeros(n), radius_m=np.full(n, np.nan),
-                alive=np.zeros(n, bool))
-    for j in np.argsort(-np.asarray(shares), kind="stable"):
+    for j in np.argsort(-np.asarray(shares[n_stand:]), kind="stable"):
         d = np.linalg.norm(old - new[j], axis=1)
         d[out.alive] = np.inf
         k = int(np.argmin(d))
         out.lat[k], out.lon[k] = lat[kept[j]], lon[kept[j]]
-        out.mass[k], out.radius_m[k], out.alive[k] = shares[j], radii[j], True
+        out.mass[k], out.radius_m[k], out.alive[k] = (shares[n_stand + j], radii[n_stand + j],
+                                                      True)
     return out

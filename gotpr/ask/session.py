@@ -93,12 +93,15 @@ PRIOR_POWER = 1.0
 #: Whether the answers re-weigh the lattice behind the refined places (and move them),
 #: or only the places' own points.
 RELOCATE = True
-#: With :data:`RELOCATE`, whether the places are formed again from the re-weighed
-#: lattice (:func:`gotpr.ask.relocate.reform`: new peaks, points re-owned) rather than
-#: the refinement's places re-scored and moved (:func:`gotpr.ask.relocate.relocate`).
-#: Off: on the tune halves it gained only after a third answer, cost precision within
-#: 10 m, asked more questions and made an answered round slower (docs/results.md, ask5).
-REFORM = False
+#: With :data:`RELOCATE`, whether the places the answers changed are formed again from
+#: the re-weighed lattice (:func:`gotpr.ask.relocate.reform`: new peaks, points
+#: re-owned; a place the answers left as it was stands) rather than the refinement's
+#: places re-scored and moved (:func:`gotpr.ask.relocate.relocate`, kept as the
+#: documented alternative). Re-forming every place was off (docs/results.md, ask5,
+#: askpair: it lost places the answers said nothing new about); with the standing rule
+#: it is at or above the re-scored places after every answer on the tune halves
+#: (docs/results.md, reform2).
+REFORM = True
 #: Whether the calibrated confidence of the top answer replaces its share of the prior
 #: (the refined shares are sharper than the evidence warrants). Off: on the tune half it
 #: traded name-free successes for named ones.

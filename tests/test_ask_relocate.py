@@ -13,7 +13,7 @@ from test_ask import _at, _hand_placed_map
 from gotpr.ask import questions, relocate, session
 from gotpr.ask.questions import Questioner, question_id
 from gotpr.scene.geometry import haversine_m
-from gotpr.spread import Spread, disc_mass, non_increasing
+from gotpr.spread import Fine, Spread, disc_mass, non_increasing
 
 
 @pytest.fixture(scope="module")
@@ -120,6 +120,55 @@ def test_ask_round_moves_refined_candidates_and_drops_merged_ones(questioner, mo
     assert plain.moved is None
 
 
+def _formable(questioner, *places):
+    """A lattice of 10 m grids (every logit 0), one about each ``(centre, own)`` pair of
+    the places, the place standing at its ``own`` point of its grid; every point is also a
+    finer point searched around itself, all on the question map's plane."""
+    parts = [_grid(*centre) for centre, _ in places]
+    lat = np.concatenate([p[0] for p in parts])
+    lon = np.concatenate([p[1] for p in parts])
+    xy = questioner.map.to_plane(lat, lon)
+    own = [_at(*spot) for _, spot in places]
+    p_lat, p_lon = np.array([o[0] for o in own]), np.array([o[1] for o in own])
+    zeros = np.zeros(len(lat))
+    spread = Spread(lat=lat, lon=lon, logit=zeros, place_logit=np.zeros(len(places)),
+                    step_m=10.0, mass=0.68, min_radius_m=5.0, distinct_m=30.0, xy=xy,
+                    fine=Fine(xy=xy, lat=lat, lon=lon, logit=zeros, around=np.arange(len(lat))),
+                    wanted=len(places), place_xy=questioner.map.to_plane(p_lat, p_lon))
+    return spread, p_lat, p_lon
+
+
+def test_a_place_the_answers_left_as_it_was_stands_when_the_places_are_formed_again(
+        questioner):
+    # A stands at the edge of a blob far from every feature (the disc would put it at the
+    # blob's middle, 30 m west); B's blob straddles the pharmacy's 30 m circle
+    spread, lat, lon = _formable(questioner, ((100.0, -300.0), (130.0, -300.0)),
+                                 ((40.0, 0.0), (40.0, 0.0)))
+    quiet = relocate.Reweighed.of(questioner, spread, [], [])
+    assert np.allclose(relocate.told_apart(spread, quiet.ll, 2, 15.0), 0.0)
+    assert np.allclose(relocate.mass_change(spread, quiet.ll, 2, 15.0), 0.0)
+    lattice = relocate.Reweighed.of(questioner, spread, ["near|pharmacy"], [True])
+    # the yes reads alike over A's points (every one a no) and tells B's apart
+    assert relocate.told_apart(spread, lattice.ll, 2, 15.0)[0] < 1e-6
+    assert relocate.told_apart(spread, lattice.ll, 2, 15.0)[1] > relocate.STAND_TOLD_NATS
+    assert relocate.mass_change(spread, lattice.ll, 2, 15.0)[1] > relocate.STAND_KEPT_NATS
+    assert relocate.standing(spread, lattice.ll, 2).tolist() == [True, False]
+    formed = relocate.reform(questioner, lat, lon, lattice)
+    assert formed.alive.all() and formed.mass.sum() == pytest.approx(1.0)
+    assert (formed.lat[0], formed.lon[0]) == (lat[0], lon[0])  # where it stood, exactly
+    pharmacy = _at(10.0, 0.0)
+    # B is formed again nearer the pharmacy, and holds most of the mass now
+    assert haversine_m(formed.lat[1], formed.lon[1], *pharmacy) < haversine_m(
+        lat[1], lon[1], *pharmacy) - 5.0
+    assert formed.mass[1] > 0.8
+    # every place formed again (the ask5 way): the second place is a second peak by the
+    # pharmacy, and A, which an answer about something 300 m away said nothing about,
+    # is gone
+    every = relocate.reform(questioner, lat, lon, lattice, stand=False)
+    assert every.alive.all()
+    assert (haversine_m(every.lat, every.lon, *_at(100.0, -300.0)) > 100.0).all()
+
+
 # -- places formed again after the answers, on a real built city --------------------------------
 
 CITY = "krems_dev"
@@ -210,18 +259,21 @@ def test_a_truthful_answer_forms_the_places_again_at_the_reweighed_peaks(
         spread = seen["spread"]
         lat, lon, _ = (np.array(v) for v in zip(*seen["places"], strict=True))
         lattice = relocate.Reweighed.of(questioner, spread, [q.key], [truth])
-        formed = relocate.reform(questioner, lat, lon, lattice)
-        alive = np.flatnonzero(formed.alive)
         post = spread.logit + lattice.ll
         p = np.exp(post - post.max())
         p /= p.sum()
-        # the lattice point holding the most mass around it after the answer is a
-        # place's peak or beside it (the finer search around it: 5 m either way)
+        # every place formed again: the lattice point holding the most mass around it
+        # after the answer is a place's peak or beside it (the finer search around it: 5
+        # m either way)
+        every = relocate.reform(questioner, lat, lon, lattice, stand=False)
         disc = relocate.REFORM_DISC * spread.distinct_m
         best = int(np.argmax(disc_mass(spread.xy, spread.xy, p, disc)))
-        near = haversine_m(spread.lat[best], spread.lon[best], formed.lat[alive],
-                           formed.lon[alive])
+        near = haversine_m(spread.lat[best], spread.lon[best], every.lat[every.alive],
+                           every.lon[every.alive])
         assert near.min() <= 7.1 + 1e-6, (row.id, near.min())
+        # as the locator forms them (the places the answer left as they were stand)
+        formed = relocate.reform(questioner, lat, lon, lattice)
+        alive = np.flatnonzero(formed.alive)
         # each place's mass is the re-weighed mass of the lattice points nearest to it (a
         # point as near to two places goes to one of them)
         at = locator.position.geo.to_plane(formed.lat[alive], formed.lon[alive])
@@ -237,13 +289,47 @@ def test_a_truthful_answer_forms_the_places_again_at_the_reweighed_peaks(
         p0 = np.exp(spread.logit - spread.logit.max())
         grew += p[owner == top].sum() > (p0[owner == top] / p0.sum()).sum()
         # and the locator answers with those places, likeliest first
-        monkeypatch.setattr(session, "REFORM", True)
         after = locator.locate(row.text, top_k=8, answers=[(q.id, truth)])
-        monkeypatch.setattr(session, "REFORM", False)
         k = alive[top]
         assert haversine_m(after.results[0].lat, after.results[0].lon, formed.lat[k],
                            formed.lon[k]) < 0.01 or after.results[0].radius_m is None, row.id
     assert grew >= 0.6 * len(asked_rows)
+
+
+def test_places_a_truthful_answer_left_as_they_were_stand_and_the_rest_form_again(
+        locator, asked_rows, monkeypatch):
+    seen = _spied(locator, monkeypatch)
+    questioner = locator.questioner()
+    stood = formed_again = 0
+    for row, _, q, truth in asked_rows:
+        locator.locate(row.text, top_k=8)
+        spread = seen["spread"]
+        lat, lon, _ = (np.array(v) for v in zip(*seen["places"], strict=True))
+        lattice = relocate.Reweighed.of(questioner, spread, [q.key], [truth])
+        n = len(lat)
+        stand = relocate.standing(spread, lattice.ll, n)
+        radius = relocate.REFORM_DISC * spread.distinct_m
+        told = relocate.told_apart(spread, lattice.ll, n, radius)
+        kept = np.abs(relocate.mass_change(spread, lattice.ll, n, radius))
+        assert (stand == ((told < relocate.STAND_TOLD_NATS)
+                          | (kept < relocate.STAND_KEPT_NATS))).all(), row.id
+        formed = relocate.reform(questioner, lat, lon, lattice)
+        # a standing place is still a place, in its own slot, exactly where it stood
+        assert formed.alive[stand].all(), row.id
+        assert np.array_equal(formed.lat[stand], lat[stand]), row.id
+        assert np.array_equal(formed.lon[stand], lon[stand]), row.id
+        assert formed.mass.sum() == pytest.approx(1.0)
+        stood += int(stand.sum())
+        formed_again += int((~stand).sum())
+        # the locator answers with them (REFORM is the default)
+        assert session.REFORM
+        after = locator.locate(row.text, top_k=8, answers=[(q.id, truth)])
+        places = {(r.lat, r.lon) for r in after.results}
+        top = np.argsort(-np.where(formed.alive, formed.mass, -1.0), kind="stable")[:5]
+        for k in top[stand[top]]:
+            assert (lat[k], lon[k]) in places, row.id
+    # the answers leave some places as they were and change others
+    assert stood >= 2 and formed_again >= 1, (stood, formed_again)
 
 
 def test_dont_know_changes_nothing_when_places_are_formed_again(locator, asked_rows,

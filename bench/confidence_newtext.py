@@ -107,6 +107,10 @@ def main() -> None:
           + ", ".join(f"{g} {int(m.sum())}" for g, m in groups.items()))
     for outer in args.outer:
         fold_of = np.unique([str(r[outer]) for r in rows], return_inverse=True)[1]
+        if fold_of.max() < 1:  # leaving the only one out would fit on no row
+            print(f"\n== outer folds: one {outer} left out: skipped, the tune rows hold "
+                  f"one {outer} only ({rows[0][outer]}) ==")
+            continue
         print(f"\n== outer folds: one {outer} left out ({fold_of.max() + 1} folds) ==")
         first = None
         for name, fit in procs.items():

@@ -82,6 +82,12 @@ def find_units(doc, low: list[str], consumed: list[bool]) -> list[Unit]:
     bridged = [t.i for t in doc if 0 < t.i < len(doc) - 1 and t.pos_ == "ADJ"
                and not in_chunk[t.i] and not consumed[t.i]
                and t.i - 1 in loose and t.i + 1 in loose]
+    # An adjective right before such a noun is its modifier: "a main road runs north"
+    # (the chunker left both out when it took "road" for a part of the verb's phrase).
+    loose_set = set(loose)
+    bridged += [t.i for t in doc if t.i + 1 < len(doc) and t.pos_ == "ADJ"
+                and t.i + 1 in loose_set and t.i - 1 not in loose_set
+                and not in_chunk[t.i] and not consumed[t.i] and t.whitespace_]
     runs.extend(contiguous_runs(sorted(loose + bridged)))
     for k, run in enumerate(runs):
         runs[k] = trim_run(doc, run, consumed)

@@ -1,0 +1,47 @@
+"""An adjective before a noun the chunker left out keeps its place in the label: "a main
+road runs north" is a main road, not any road (``units.find_units``; real spaCy model,
+texts as new writers type them)."""
+
+from __future__ import annotations
+
+import pytest
+
+from gotpr.text.parse import load_nlp, parse_description
+
+from test_parse_probes import check
+
+
+@pytest.fixture(scope="module")
+def nlp():
+    return load_nlp()
+
+
+@pytest.mark.parametrize(("text", "want"), [
+    ("a main road runs to the north",
+     dict(objects=["main road"], absent=["road"], rel=[("main road", "north")])),
+    ("on the riverbank, main rd ~15m s",
+     dict(objects=["riverbank", "main road"], absent=["road"],
+          rel=[("main road", "south")], dist={"main road": 15.0})),
+    ("on a footpath, bus stop ~35m s, main rd se",
+     dict(objects=["footpath", "bus stop", "main road"], absent=["road"],
+          rel=[("main road", "southeast"), ("bus stop", "south")])),
+    ("Across it, roughly 45 m north-east, a main road runs as two one-way carriageways.",
+     dict(objects=["main road"], absent=["road"], rel=[("main road", "northeast")])),
+    ("on a footpath, old roman road remains ~15m sw",
+     dict(objects=["roman road"], rel=[("roman road", "southwest")])),
+    ("At the wet edge of the bay, marshy ground right beside me.",
+     dict(objects=["marshy ground"], absent=["ground"])),
+])
+def test_an_adjective_before_a_loose_noun_stays_in_its_label(nlp, text, want):
+    check(parse_description(text, nlp).graph, **want)
+
+
+@pytest.mark.parametrize(("text", "want"), [
+    # a direction word before the noun is no modifier of it
+    ("bus stop just north, road to the east",
+     dict(objects=["bus stop", "road"], rel=[("bus stop", "north"), ("road", "east")])),
+    # descriptive adjectives stay out of a label, as inside chunks
+    ("a big road runs to the north", dict(objects=["road"], rel=[("road", "north")])),
+])
+def test_what_a_chunk_would_drop_stays_dropped(nlp, text, want):
+    check(parse_description(text, nlp).graph, **want)

@@ -45,3 +45,23 @@ def test_an_adjective_before_a_loose_noun_stays_in_its_label(nlp, text, want):
 ])
 def test_what_a_chunk_would_drop_stays_dropped(nlp, text, want):
     check(parse_description(text, nlp).graph, **want)
+
+
+@pytest.mark.parametrize(("text", "figure", "ground", "relation", "metres"), [
+    ("the river about 10 m north-east of me. Across it, roughly 45 m north-east, a main "
+     "road runs as two one-way carriageways.", "main road", "river", "northeast", 45.0),
+    ("the river is about 10 m north of me. Across it, about 45 m north, there is a school.",
+     "school", "river", "north", 45.0),
+    ("the river is about 10 m north of me. Beyond it, about 45 m north, there is a school.",
+     "school", "river", "north", 45.0),
+])
+def test_a_distance_after_a_fronted_across_it_is_the_figure_s(nlp, text, figure, ground,
+                                                               relation, metres):
+    # the thing across (beyond) the river takes the distance and direction after the
+    # comma; the river keeps its own 10 m
+    g = parse_description(text, nlp).graph
+    check(g, objects=[figure, ground], rel=[(figure, relation)], dist={figure: metres,
+                                                                        ground: 10.0})
+    lab = [x.casefold() for x in g.labels]
+    f, r = lab.index(figure), lab.index(ground)
+    assert (f, r, "near") in g.edges or (r, f, "near") in g.edges, g.edges

@@ -83,6 +83,12 @@ def _setting(doc, low: list[str], units: list[Unit], rels: list[Rel]
     return lead, rel
 
 
+def _filler_or_commas(doc, low: list[str], start: int, end: int) -> bool:
+    """Whether only commas and distance or degree words lie between two tokens."""
+    keep = [k for k in range(start, end) if low[k] != ","]
+    return all(only_filler(doc, low, k, k + 1) for k in keep)
+
+
 def link_relations(doc, low: list[str], rels: list[Rel], units: list[Unit], b: Builder,
           distances: Sequence[tuple[int, int, float]] = ()) -> None:
     """Turn each relation phrase into edges between its figure and ground.
@@ -166,17 +172,20 @@ def link_relations(doc, low: list[str], rels: list[Rel], units: list[Unit], b: B
                     if ground_end <= u.start < nxt_rel and id(u) not in taken
                 ]
                 follows = nxt_rel < c_end
+                item_from = ground_end  # where the words before the figure start
                 if not after and rel.relation == NEAR and k + 1 < len(c_rels) \
-                        and only_filler(doc, low, ground_end, nxt_rel):
-                    # "beyond it to the north-west, about 55 m off, is Robinson Park": the
-                    # figure of a fronted place comes after the direction that follows it
+                        and _filler_or_commas(doc, low, ground_end, nxt_rel):
+                    # "beyond it to the north-west, about 55 m off, is Robinson Park",
+                    # "Across it, roughly 45 m north-east, a main road": the figure of a
+                    # fronted place comes after the direction that follows it
                     beyond = ground(c_rels[k + 1], c_units, units, doc, low, c_end)[1]
                     nxt_rel = c_rels[k + 2].start if k + 2 < len(c_rels) else c_end
                     follows = nxt_rel < c_end
                     after = [u for u in c_units if beyond <= u.start < nxt_rel
                              and id(u) not in taken]
+                    item_from = beyond
                 if after and (rel.relation != NEAR or existential(low, ground_end, after[0])
-                              or fronted(low, rel, ground_units, c_start, ground_end,
+                              or fronted(low, rel, ground_units, c_start, item_from,
                                          after[0])) \
                         and not (follows and own_phrase(after[0], nxt_rel, doc, low,
                                                         ground_end)):

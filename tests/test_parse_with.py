@@ -68,3 +68,28 @@ def test_no_object_before_with_in_the_clause(nlp):
     bench = _node(g, "bench")
     assert ("bench", "north", g.labels[g.observer]) in _edges_of(g, bench)
     assert all(r != "near" for _, r, _ in _edges_of(g, bench))
+
+
+def test_a_closed_with_list_is_not_the_next_item_s(nlp):
+    # "with a bin and a couple trees" closes at its "and"; the wall after the comma has
+    # its own direction and distance, which the bin and the trees do not take
+    g = parse_description("gravel footpth ~40m se w/ a bin n a couple trees, low wall s abt "
+                          "50m", nlp).graph
+    obs = g.labels[g.observer]
+    path = next(lab for lab in g.labels if "footp" in lab)
+    for label in ("bin", "couple trees"):
+        n = _node(g, label)
+        assert (label, "near", path) in _edges_of(g, n)
+        assert (label, "south", obs) in _edges_of(g, n)
+        assert (label, "east", obs) in _edges_of(g, n)
+        assert g.distances[n] == 40.0
+    assert g.distances[_node(g, "low wall")] == 50.0
+
+
+def test_an_open_with_list_goes_on_past_its_comma(nlp):
+    # no "and" before the comma: the list goes on, and the direction after its last
+    # item is every item's, as before
+    g = parse_description("a park with a pond, a bench and a fountain to the north", nlp).graph
+    obs = g.labels[g.observer]
+    for label in ("pond", "bench", "fountain"):
+        assert (label, "north", obs) in _edges_of(g, _node(g, label))

@@ -119,10 +119,36 @@ def group_backward(before: list[Unit], low: list[str], with_joins: bool = True
     joiners = BACKWARD_JOINERS if with_joins else CONNECTORS
     for u in reversed(before[:-1]):
         if u.kind == "obj" and only_connectors(low, u.end, group[0].start, joiners):
+            if "," in low[u.end:group[0].start] and _said_with(before, u, low):
+                # "a footpath about 40 m SE with a bin and trees, a low wall south": the
+                # things listed after "with" are the footpath's (``_with``), not the wall's
+                break
             group.insert(0, u)
         else:
             break
     return group
+
+
+#: Words between "with" and the first thing it lists.
+_WITH_GAP = {"a", "an", "the", "some", "its", "their", "two", "few", "couple", "of"}
+
+
+def _said_with(before: list[Unit], u: Unit, low: list[str]) -> bool:
+    """Whether ``u`` closes a list opened by "with", its last items joined by "and"
+    ("with a bin and a couple of trees"): a comma after it starts another item. A list
+    with no "and" yet ("with a pond, a bench and a fountain") goes on past the comma."""
+    k = before.index(u)
+    joined = False
+    while k > 0 and low[before[k - 1].end:before[k].start] in (["and"], ["&"], ["n"]) \
+            and before[k - 1].kind == "obj":
+        k -= 1
+        joined = True
+    if not joined:
+        return False
+    i = before[k].start - 1
+    while i >= 0 and low[i] in _WITH_GAP:
+        i -= 1
+    return i >= 0 and low[i] in ("with", "w/")
 
 
 def group_forward(after: list[Unit], doc, low: list[str]) -> list[Unit]:

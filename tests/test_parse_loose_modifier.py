@@ -65,3 +65,20 @@ def test_a_distance_after_a_fronted_across_it_is_the_figure_s(nlp, text, figure,
     lab = [x.casefold() for x in g.labels]
     f, r = lab.index(figure), lab.index(ground)
     assert (f, r, "near") in g.edges or (r, f, "near") in g.edges, g.edges
+
+
+@pytest.mark.parametrize("text", [
+    "South of the main road, it's about 20 m north of me, and the river runs just beyond it.",
+    "South of the main road, it's about 20 m north of me.",
+])
+def test_it_after_a_fronted_ground_is_that_ground(nlp, text):
+    # "it" can only be the main road: the road is 20 m north, the speaker south of it,
+    # and the river (named after) takes neither
+    g = parse_description(text, nlp).graph
+    check(g, objects=["main road"], rel=[("main road", "north")], dist={"main road": 20.0})
+    lab = [x.casefold() for x in g.labels]
+    road = lab.index("main road")
+    assert (g.observer, road, "south") in g.edges, g.edges
+    if "river" in lab:
+        assert lab.index("river") not in g.distances
+        assert not any(s == lab.index("river") and d == g.observer for s, d, _ in g.edges)

@@ -83,6 +83,13 @@ def _setting(doc, low: list[str], units: list[Unit], rels: list[Rel]
     return lead, rel
 
 
+def _names_the_ground(u: Unit, obj_units: list[Unit], ground_units: list[Unit]) -> bool:
+    """Whether a pronoun right after a phrase's ground can only stand for that ground
+    (the object named last before it is the ground, or there is none)."""
+    earlier = [c for c in obj_units if c.end <= u.start]
+    return not earlier or any(earlier[-1] is g for g in ground_units)
+
+
 def _filler_or_commas(doc, low: list[str], start: int, end: int) -> bool:
     """Whether only commas and distance or degree words lie between two tokens."""
     keep = [k for k in range(start, end) if low[k] != ","]
@@ -171,6 +178,11 @@ def link_relations(doc, low: list[str], rels: list[Rel], units: list[Unit], b: B
                     for u in c_units
                     if ground_end <= u.start < nxt_rel and id(u) not in taken
                 ]
+                if after and after[0].kind == "ref" and _names_the_ground(after[0], obj_units,
+                                                                          ground_units):
+                    # "South of the main road, it's about 20 m north of me": the pronoun
+                    # is the road, no figure of its own phrase (which places the speaker)
+                    after = []
                 follows = nxt_rel < c_end
                 item_from = ground_end  # where the words before the figure start
                 if not after and rel.relation == NEAR and k + 1 < len(c_rels) \

@@ -5,10 +5,9 @@ texts as new writers type them)."""
 from __future__ import annotations
 
 import pytest
+from test_parse_probes import check
 
 from gotpr.text.parse import load_nlp, parse_description
-
-from test_parse_probes import check
 
 
 @pytest.fixture(scope="module")

@@ -507,6 +507,27 @@ def test_a_name_word_names_no_other_name_by_a_substring(vecs):
     assert sim(["Giessen"], terms)[0, col["Giessen"]] == 1.0
 
 
+def test_a_name_s_telling_word_names_it(vecs):
+    # li-003 (Vaduz): "Near the Landesspital" is the hospital Liechtensteinisches
+    # Landesspital; spelt against the whole long name the word stays under the gate
+    terms, sim = _named_kind_similarity(vecs)
+    col = {t: i for i, t in enumerate(terms)}
+    plain = Similarity(vecs, terms)
+    assert plain(["Landesspital"], terms)[0, col["Liechtensteinisches Landesspital"]] \
+        < LEXICAL_GATE
+    landesspital, giessen, hospital, neudrossenfeld = sim(
+        ["Landesspital", "Giessen", "hospital", "Neudrossenfeld"], terms)
+    assert landesspital.argmax() == col["Liechtensteinisches Landesspital"]
+    assert landesspital[col["Liechtensteinisches Landesspital"]] >= 0.9
+    assert landesspital[col["Spital"]] < LEXICAL_GATE  # still no name inside its word
+    assert neudrossenfeld[col["Schloss Neudrossenfeld"]] >= 0.9
+    # a word that is a map name itself names that one: the stream, not the hotel by it
+    assert giessen[col["Giessen"]] == 1.0
+    assert giessen[col["Landhaus am Giessen"]] < 0.9
+    # a kind word is no name's telling part
+    assert hospital.argmax() == col["hospital"]
+
+
 #: Names of the dev maps (Liechtenstein, Krems, Andorra, Helsinki, Bayreuth) that say
 #: their kind in their own language, beside names that are named after a kind only.
 KIND_WORD_NAMES = ["Evangelische Kirche", "Bahnhof Krems", "Schwimmbad Mühleholz",

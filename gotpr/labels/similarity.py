@@ -80,6 +80,13 @@ def bracket_aliases(label: str) -> list[str]:
 #: Most names holding a said name's words for "X kind" to be spelt as X.
 COMMON_NAME_NAMES = 3
 
+#: The spelling score of a map name against a one-word text label that is one of its
+#: whole words ("Landesspital" of Liechtensteinisches Landesspital), where few names
+#: (:data:`COMMON_NAME_NAMES`) hold that word and it is no kind or English word: people
+#: say a name's telling part. The substring ratio's coverage penalty leaves a long name
+#: under the gate; 0 turns it off.
+NAME_PART_SIMILARITY = 0.9
+
 #: Fewest letters a kind's word must add to a text word inside it for the text word to be
 #: only a part of that kind ("ground" of "playground", "station" of "substation"), not a
 #: spelling of it ("houses" of "house").
@@ -674,6 +681,15 @@ class Similarity:
                 sub = cols[inside]
                 lexical[i, sub] = lexical_similarity_normalized(
                     [norm], [self._map_norm[int(c)] for c in sub], partial=False)[0]
+            if norm in self._whole_name_words and norm not in self._kind_words \
+                    and norm not in self._english and NAME_PART_SIMILARITY > 0:
+                holding = np.fromiter((norm in toks for toks in self._name_tokens), bool,
+                                      len(cols))
+                # where a map name is the word itself, that name is the one meant
+                if 0 < holding.sum() <= COMMON_NAME_NAMES and not (
+                        lexical[i, cols] >= 1.0).any():
+                    sub = cols[holding]
+                    lexical[i, sub] = np.maximum(lexical[i, sub], NAME_PART_SIMILARITY)
 
     def _kinds_holding_inside(self, norm: str) -> np.ndarray:
         """The map's kinds (columns) that hold the one-word text label ``norm`` only inside

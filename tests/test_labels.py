@@ -528,6 +528,25 @@ def test_a_name_s_telling_word_names_it(vecs):
     assert hospital.argmax() == col["hospital"]
 
 
+def test_a_name_s_telling_word_names_it_in_a_built_city(krems_dev_built):
+    # the Krems test city's two cafés, said by their family names alone
+    from gotpr.labels.lexical import lexical_similarity
+    from gotpr.retrieval.retriever import Retriever
+
+    city = Retriever.open("krems_dev", krems_dev_built[0], need_model=False)
+    terms = city.city.terms
+    raimitz, hagmann = "Café Konditorei Raimitz", "Cafe Konditorei Hagmann"
+    assert raimitz in terms and hagmann in terms
+    spelt = lexical_similarity(["Raimitz", "Hagmann"], [raimitz, hagmann])
+    assert spelt[0, 0] < LEXICAL_GATE and spelt[1, 1] < LEXICAL_GATE  # alone, under the gate
+    rows = city.sim(["Raimitz", "Hagmann", "Konditorei"], terms)
+    assert terms[int(rows[0].argmax())] == raimitz and rows[0].max() >= 0.9
+    assert terms[int(rows[1].argmax())] == hagmann and rows[1].max() >= 0.9
+    assert rows[0, terms.index(hagmann)] < LEXICAL_GATE  # the other café is not it
+    # a word both names hold tells neither apart from the other
+    assert abs(rows[2, terms.index(raimitz)] - rows[2, terms.index(hagmann)]) < 0.05
+
+
 #: Names of the dev maps (Liechtenstein, Krems, Andorra, Helsinki, Bayreuth) that say
 #: their kind in their own language, beside names that are named after a kind only.
 KIND_WORD_NAMES = ["Evangelische Kirche", "Bahnhof Krems", "Schwimmbad Mühleholz",

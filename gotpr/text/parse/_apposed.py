@@ -1,5 +1,7 @@
 """A name and its kind said apart by commas: "Near the CIAM, the water interpretation
-centre, about 50 m west of me", "I'm outside Billa, the supermarket, a bank opposite".
+centre, about 50 m west of me", "I'm outside Billa, the supermarket, a bank opposite", and
+the kind first: "a church, St Mary's, is north", "supermarket: Billa, 30 m south" (a
+spaced dash is a comma by then: "the square - Kauppatori - is east").
 
 Private to :mod:`gotpr.text.parse._rewrite`. The phrase after the name names the same
 thing again by its kind; read apart it made two objects, the name placed by the phrase
@@ -41,6 +43,11 @@ def apposed(toks: list[Tok], kinds: frozenset[str]) -> list[Tok]:
                         and out[one + 1].text.lower() in _VERBS:
                     one += 1
                 del out[i:one]
+                continue
+        if out[i].text in (",", ":") and out[i - 1].text.lower() in kinds:
+            done = _kind_then_name(out, i)
+            if done is not None:
+                out = done
                 continue
         if out[i].text == "," and out[i + 1].text.lower() == "the" and _name(out, i - 1):
             end = _kind_end(out, i + 2, kinds)
@@ -124,3 +131,72 @@ def _kind_word(t: Tok) -> bool:
     w = t.text
     return (not t.name and w.islower() and w.replace("-", "").isalpha()
             and w not in _NOT_KIND and w not in DIRECTION_WORDS and w not in UNITS)
+
+
+#: Endings of street names: a street said after a kind of another sort is a second thing
+#: ("near the church, Maximilianstrasse, ..."), no name of the first.
+_STREET_ENDS = ("strasse", "straße", "str", "gasse", "weg", "platz", "allee", "street",
+                "road", "avenue", "lane", "katu", "tie", "kuja", "carrer", "avinguda")
+_WAY_KINDS = {"street", "road", "lane", "avenue", "square", "way", "path", "alley"}
+#: The most words of a name said after its kind.
+_NAME_WORDS = 4
+
+
+def _kind_then_name(toks: list[Tok], i: int) -> list[Tok] | None:
+    """``toks`` with "<kind>, Name," (comma or colon at ``i``) written as "Name <kind>,",
+    or None when the words there are no kind followed by its name."""
+    start = i - 1
+    while start > 0 and i - start < _MAX_WORDS and _kind_word(toks[start - 1]):
+        start -= 1
+    if start > 0 and toks[start - 1].text.lower() not in _ARTICLES | {"my", "this", "that"} \
+            and toks[start - 1].text not in _ENDS | {",", ":"}:
+        return None
+    e = i + 1
+    while e < len(toks) and e - i <= _NAME_WORDS and _name_word(toks[e]):
+        e += 1
+        if toks[e - 1].whole:
+            break  # one of the city's names, whole
+    if e == i + 1:
+        return None
+    if toks[i - 1].text.lower() not in _WAY_KINDS and any(
+            t.text.lower().endswith(_STREET_ENDS) for t in toks[i + 1:e]):
+        return None
+    if e < len(toks) and toks[e].text not in _ENDS and toks[e].text != "," \
+            and toks[e].text.lower() not in _VERBS:
+        return None  # "the bakery, Billa and Spar ...": no name of the bakery alone
+    if e < len(toks) and toks[e].text == ",":
+        rest = [t.text.lower() for t in toks[e + 1:]]
+        rest = rest[:next((n for n, w in enumerate(rest) if w in _ENDS), len(rest))]
+        if rest[:1] and (rest[0] in _JOINS or rest[0] in _ARTICLES
+                         and not _JOINS.isdisjoint(rest) or _name_word(toks[e + 1])):
+            return None  # "a bakery, Billa, Spar and a bank": a list
+        if rest[:1] and rest[0] in _VERBS:
+            e += 1  # "a church, St Mary's, is north": the comma closed the aside
+            name = toks[i + 1:e - 1]
+            tail = toks[e - 1:]
+            tail[0] = Tok(tail[0].text, " ", tail[0].name, tail[0].retag, tail[0].whole,
+                          tail[0].noun)
+            return _joined(toks, start, i, name, tail)
+    return _joined(toks, start, i, toks[i + 1:e], toks[e:])
+
+
+def _joined(toks: list[Tok], start: int, i: int, name: list[Tok],
+            tail: list[Tok]) -> list[Tok]:
+    first = name[0]
+    name = [Tok(first.text, toks[start].space or (" " if start else ""), first.name,
+                first.retag, first.whole, first.noun)] + name[1:]
+    kind = [Tok(t.text, t.space or " ", t.name, t.retag, t.whole, t.noun)
+            for t in toks[start:i]]
+    kind[0] = Tok(kind[0].text, " ", kind[0].name, kind[0].retag, kind[0].whole,
+                  kind[0].noun)
+    return toks[:start] + name + kind + tail
+
+
+def _name_word(t: Tok) -> bool:
+    """Whether ``t`` may be a word of a name said after its kind."""
+    if t.name:
+        return True
+    w = t.text
+    return (w[:1].isupper() and w.lower() not in FUNCTION_WORDS
+            and w.lower() not in DIRECTION_WORDS and w.lower() not in _OPENERS
+            and w.lower() not in _NOT_KIND and w not in ("I", "I'm"))

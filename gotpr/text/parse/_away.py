@@ -27,7 +27,7 @@ NEAR_AWAY_M = 20.0
 
 #: Words that may stand between an object and its distance ("the station is about 200 m").
 _FILLERS = {"is", "are", "'s", "'m", "am", "was", "were", "only", "just", "lies", "sits",
-            "stands", "located", "situated", "probably"} | HEDGES
+            "stands", "located", "situated", "probably", "at"} | HEDGES
 #: "about 50 m down the road": the distance along the way the speaker is on.
 _ALONG = {"down", "up", "along", "further", "farther"}
 _WAYS = {"road", "street", "way", "lane", "path", "avenue", "block", "hill"}
@@ -45,6 +45,14 @@ def place_away(doc, low: list[str], units: list[Unit], b: Builder,
         j, ground = end, None
         if j < n and low[j] in ("walk", "walking", "drive", "ride"):
             j += 1  # "5 min walk from the station"
+            if j + 1 < n and low[j] == "to" and _opens_walk(low, start):
+                # "5 min walk to the station", "it's a five minute walk to the bank":
+                # how far the place is from the speaker
+                ground = _next_unit(low, units, j + 1)
+                if isinstance(ground, Unit) and ground.kind == "obj":
+                    figure = Unit("obs", start, start, start)
+                    _set_distance(b, ground.node, metres)
+                continue
         if j < n and low[j] in ("away", "off"):
             j += 1
             if j < n and low[j] == "from":
@@ -83,13 +91,32 @@ def place_away(doc, low: list[str], units: list[Unit], b: Builder,
             continue
         else:
             continue
-        if node is None or node == b.observer or node in b.dist:
-            continue  # said with a relation of its own already
-        b.dist[node] = metres
-        if metres <= NEAR_AWAY_M:
-            b.edge(node, b.obs(), NEAR)
-        else:
-            b.obs()
+        _set_distance(b, node, metres)
+
+
+def _set_distance(b: Builder, node: int | None, metres: float) -> None:
+    """The speaker's distance to ``node``, ``near`` too when close (see the module)."""
+    if node is None or node == b.observer or node in b.dist:
+        return  # said with a relation of its own already
+    b.dist[node] = metres
+    if metres <= NEAR_AWAY_M:
+        b.edge(node, b.obs(), NEAR)
+    else:
+        b.obs()
+
+
+#: Words that may open a clause before "N min walk to ...".
+_WALK_OPENERS = {"it", "it's", "its", "'s", "is", "a", "an", "only", "just", "about",
+                 "around", "like", "maybe", "roughly", "approximately", "under", "less",
+                 "than", "over", "i'm", "am"}
+
+
+def _opens_walk(low: list[str], start: int) -> bool:
+    """Whether only openers of :data:`_WALK_OPENERS` lie before the walk's time."""
+    i = start
+    while i > 0 and low[i - 1] in _WALK_OPENERS | _FILLERS:
+        i -= 1
+    return i == 0 or low[i - 1] in SENTENCE_PUNCT or low[i - 1] in (",", "and")
 
 
 def _opens_clause(low: list[str], start: int) -> bool:

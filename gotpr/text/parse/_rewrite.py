@@ -132,6 +132,27 @@ _PRE = (
     (re.compile(r"(?<=\s)@(?=\s)"), "at"),
     (re.compile(r"(?i)\bwhere\s+am\s+i\b\s*\?*\s*"), "Where am I? "),
     (re.compile(r"~\s*(?=\d)"), "about "),
+    # "ca. 20m", "c. 60 m", "appr. 100 m", "circa 50 m": about that far ("c" and "ca" only
+    # right before a number)
+    (re.compile(r"(?i)(?<![\w.'-])(?:ca|c|appr|circa)(?:\.\s*|\s+)(?=\d)"), "about "),
+    # "the cafe is so close", "the church is sooo close": close by ("close" with no "to")
+    (re.compile(r"(?i)\b(is|are|'s|its|it's)\s+((?:(?:so+|very|really|super|quite|pretty|"
+                r"like|real|rly|v)\s+)*)clo+se\b(?!\s*(?:to|by|-|\w))"), r"\1 \2close by"),
+    # "to my left: a bank", "behind me: the church": the side, then what lies there
+    (re.compile(r"(?i)\b((?:to|on|at)\s+(?:my|the)\s+(?:left|right)(?:\s+side)?|behind\s+me"
+                r"|in\s+front\s+of\s+me|(?:right\s+)?(?:next\s+to|opposite|across\s+from)\s+me)"
+                r"\s*:"), r"\1,"),
+    # German relation words mixed into English: "the cafe is gegenüber", "neben me",
+    # "links/rechts (von mir)", "nördlich (von mir)"
+    (re.compile(r"(?i)\bgegen(?:ü|ue|u)ber(?:\s+von)?\b"), "opposite"),
+    (re.compile(r"(?i)\bneben\s+mir\b"), "next to me"),
+    (re.compile(r"(?i)\bneben(?=\s+(?:me|mir|the|a|an|dem|der|den|my)\b)"), "next to"),
+    (re.compile(r"(?i)\b(is|are|'s)\s+(links|rechts)(?:\s+von\s+(?:mir|me))?\b"),
+     lambda m: f"{m.group(1)} on my {'left' if m.group(2).lower() == 'links' else 'right'}"),
+    (re.compile(r"(?i)\b(n(?:ö|oe|o)rd|s(?:ü|ue|u)d|(?:ö|oe|o)st|west)lich(?:\s+von\s+(?:mir|me))?"
+                r"(?=[\s,.;!?]|$)"),
+     lambda m: {"n": "north", "s": "south", "w": "west"}.get(m.group(1)[0].lower(), "east")
+     + (" of me" if " " in m.group() else "")),
     # "Kaiserstr. Ecke Waldstr.": the corner of the two
     (re.compile(r"\b([A-ZÄÖÜ][\wß.-]*)\s+[Ee]cke\s+(?=[A-ZÄÖÜ])"), r"corner of \1 and "),
     # "at Queen & Spadina, NE corner": that corner of the crossing

@@ -27,7 +27,7 @@ from gotpr.text.parse._placing import Head, distance_of, fine, place, place_list
 from gotpr.text.parse.builder import Builder
 from gotpr.text.parse.relations import Rel
 from gotpr.text.parse.units import Unit
-from gotpr.text.parse.words import SENTENCE_PUNCT
+from gotpr.text.parse.words import SENTENCE_PUNCT, UNITS
 
 #: Words of a proximity phrase that only say a side of the speaker ("behind me", "to my
 #: left", "in front"): :meth:`Builder.drop_sided_near`.
@@ -124,6 +124,7 @@ def link_relations(doc, low: list[str], rels: list[Rel], units: list[Unit], b: B
         prev_fig: list[Unit] = []
         prev_ground: list[Unit] = []
         prev_end = -1
+        prev_rel_near = False
         for k, rel in enumerate(c_rels):
             nxt_rel = c_rels[k + 1].start if k + 1 < len(c_rels) else c_end
             ground_units, ground_end = ground(rel, c_units, units, doc, low, nxt_rel)
@@ -205,12 +206,24 @@ def link_relations(doc, low: list[str], rels: list[Rel], units: list[Unit], b: B
                     fig_end = figure[-1].end
                 else:
                     figure, fig_end = [], ground_end
+                if not figure and rel.relation != NEAR and prev_rel_near \
+                        and len(prev_fig) == 1 and prev_fig[0].kind == "obs" \
+                        and prev_ground and all(u.kind == "obj" for u in prev_ground) \
+                        and ground_units and all(u.kind == "obs" for u in ground_units) \
+                        and "," in low[prev_end:rel.start] \
+                        and all(w == "," or w in ("about", "around", "roughly", "some", "like")
+                                or w in UNITS or doc[prev_end + n].like_num
+                                for n, w in enumerate(low[prev_end:rel.start])):
+                    # "Near the Hofgarten, 50 m west of me": the speaker is by the place,
+                    # and the phrase after the comma says where it lies from the speaker
+                    figure = prev_ground
                 if not figure:
                     figure = prev_fig
                     if not figure and rel.ground in ("next", "ref", "possnoun") and ground_units:
                         figure = [Unit("obs", rel.start, rel.start, rel.start)]
             cursor = max(ground_end, fig_end, rel.end)
             prev_end = ground_end
+            prev_rel_near = rel.relation == NEAR and rel.kind is None
             # "the hospital is across the water to the north": the direction after a
             # crossed line is the figure's, not the line's.
             prev_ground = [] if rel.crossed else ground_units

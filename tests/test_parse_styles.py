@@ -42,7 +42,10 @@ def _xf(why: str):
     return pytest.mark.xfail(reason=why, strict=True)
 
 
-RELATIVE = 'a relative clause with a verb of its own ("sells", "ate") places its object'
+#: Read so (the thing placed by the direction), the one dev row of the form (an-m06) moved
+#: from 3 m to 49 m: the locator's "near" plus the distance found it, the direction from
+#: a large building's centre did not; left as "near" with the distance.
+NEAR_THEN_FAR = "the direction after 'Near X,' is left unread (see the comment above)"
 
 STYLES = [
     # voice dictation: no punctuation, numbers as words
@@ -146,27 +149,29 @@ STYLES = [
      dict(rel=[("bakery", "west")], dist={"bakery": 50.0})),
     ("the cafe near the station, 30 m east of me",
      dict(rel=[("cafe", "east")], dist={"cafe": 30.0}, not_rel=[("station", "east")])),
-    ("Near the Hofgarten, 50 m west of me",
-     dict(rel=[("Hofgarten", "west")], dist={"Hofgarten": 50.0})),
-    ("next to the bank, about 20 m north of me",
-     dict(rel=[("bank", "north")], dist={"bank": 20.0})),
+    pytest.param("Near the Hofgarten, 50 m west of me",
+                 dict(rel=[("Hofgarten", "west")], dist={"Hofgarten": 50.0}),
+                 marks=_xf(NEAR_THEN_FAR)),
+    pytest.param("next to the bank, about 20 m north of me",
+                 dict(rel=[("bank", "north")], dist={"bank": 20.0}),
+                 marks=_xf(NEAR_THEN_FAR)),
     # relative clauses
     ("the bakery that is across from the bus stop is north of me",
      dict(rel=[("bakery", "north")], not_rel=[("bus stop", "north")])),
     ("the church which is next to the school is 100 m south",
      dict(rel=[("church", "south")], dist={"church": 100.0}, not_rel=[("school", "south")])),
-    pytest.param("im at the bakery which is opposite the bank",
-                 dict(rel=[("bakery", "near")], not_rel=[("bank", "near")]),
-                 marks=_xf("a relative clause after the speaker's place ties its ground "
-                           "to the speaker")),
-    pytest.param("the shop which sells bread is next to me",
-     dict(rel=[("shop", "near")], absent=["bread"]),
-                 marks=_xf(RELATIVE)),
-    pytest.param("the shop that sells shoes is north",
-                 dict(rel=[("shop", "north")], absent=["shoes"]),
-                 marks=_xf(RELATIVE)),
-    pytest.param("the restaurant where we ate is east of me", dict(rel=[("restaurant", "east")]),
-                 marks=_xf(RELATIVE)),
+    ("im at the bakery which is opposite the bank",
+     dict(rel=[("bakery", "near")], not_rel=[("bank", "near")])),
+    ("the shop which sells bread is next to me",
+     dict(rel=[("shop", "near")], absent=["bread"])),
+    ("the shop that sells shoes is north", dict(rel=[("shop", "north")], absent=["shoes"])),
+    ("the building that has a red roof is east",
+     dict(rel=[("building", "east")], absent=["red roof"])),
+    ("the bakery that I like is north", dict(rel=[("bakery", "north")])),
+    ("i think that the bank is north", dict(rel=[("bank", "north")])),
+    ("the street that runs along the river is north of me",
+     dict(objects=["river"], rel=[("street", "north")])),
+    ("the restaurant where we ate is east of me", dict(rel=[("restaurant", "east")])),
     # questions
     ("is that the town hall? im just south of it", dict(me=[("town hall", "south")])),
     ("is this the Rathaus? its right in front of me", dict(rel=[("Rathaus", "near")])),
@@ -208,9 +213,8 @@ def test_new_writing_styles(nlp, names, text, want):
     ("the bakery that is across from the bus stop is north of me", "bakery", "bus stop"),
     ("the church which is next to the school is 100 m south", "church", "school"),
     ("the Bäckerei is next to the Apotheke", "Bäckerei", "Apotheke"),
-    pytest.param("im at the cafe that is opposite the bank", "cafe", "bank",
-                 marks=_xf("a relative clause after the speaker's place ties its ground "
-                           "to the speaker")),
+    ("im at the cafe that is opposite the bank", "cafe", "bank"),
+    ("the street that runs along the river is north of me", "street", "river"),
 ])
 def test_what_a_clause_ties_together(nlp, names, text, a, b):
     g = parse_description(text, nlp, names=names).graph

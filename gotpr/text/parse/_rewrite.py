@@ -138,6 +138,17 @@ _PRE = (
     # "the cafe is so close", "the church is sooo close": close by ("close" with no "to")
     (re.compile(r"(?i)\b(is|are|'s|its|it's)\s+((?:(?:so+|very|really|super|quite|pretty|"
                 r"like|real|rly|v)\s+)*)clo+se\b(?!\s*(?:to|by|-|\w))"), r"\1 \2close by"),
+    # "the shop which sells bread is next to me", "the restaurant where we ate is east":
+    # a relative clause with a verb of its own says what the thing is for, not where it
+    # is; read as a place it made an object ("bread") of what the verb is about
+    (re.compile(r"(?i)\b(?:which|that|who|where)\s+"
+                r"(?:(?:we|i|you|they|people|kids|the\s+[a-z]+)\s+)?"
+                r"(?!(?:is|are|was|were|'s|stands?|sits?|lies?|runs?|goes|go|leads?|crosses|"
+                r"passes|borders?|faces?|overlooks?|looks?|can|could|will|would|be|i|we|"
+                r"you|it|they|there|here|next|near|opposite|across|behind|on|in|at|by|the|a|an|"
+                r"my|this|that|these|those|his|her|their|our|your|some|to|if|when|so)\b)"
+                r"[a-z]+(?:\s+(?!(?:is|are|'s|of|to|from|near|next|by|on|at|in|with|"
+                r"opposite|across|behind)\b)[a-z]+){0,3}\s+(?=(?:is|are)\s)"), ""),
     # "to my left: a bank", "behind me: the church": the side, then what lies there
     (re.compile(r"(?i)\b((?:to|on|at)\s+(?:my|the)\s+(?:left|right)(?:\s+side)?|behind\s+me"
                 r"|in\s+front\s+of\s+me|(?:right\s+)?(?:next\s+to|opposite|across\s+from)\s+me)"

@@ -27,7 +27,7 @@ from gotpr.text.parse._placing import Head, distance_of, fine, place, place_list
 from gotpr.text.parse.builder import Builder
 from gotpr.text.parse.relations import Rel
 from gotpr.text.parse.units import Unit
-from gotpr.text.parse.words import SENTENCE_PUNCT, UNITS
+from gotpr.text.parse.words import SENTENCE_PUNCT
 
 #: Words of a proximity phrase that only say a side of the speaker ("behind me", "to my
 #: left", "in front"): :meth:`Builder.drop_sided_near`.
@@ -90,6 +90,15 @@ def _names_the_ground(u: Unit, obj_units: list[Unit], ground_units: list[Unit]) 
     return not earlier or any(earlier[-1] is g for g in ground_units)
 
 
+def _relative(low: list[str], end: int, start: int) -> int | None:
+    """The token after "which"/"that" opening a relative clause right at a ground's end
+    (the ground's span may hold the pronoun), when one lies before token ``start``."""
+    for k in (end - 1, end):
+        if 0 <= k < start and low[k] in ("which", "that"):
+            return k + 1
+    return None
+
+
 def _filler_or_commas(doc, low: list[str], start: int, end: int) -> bool:
     """Whether only commas and distance or degree words lie between two tokens."""
     keep = [k for k in range(start, end) if low[k] != ","]
@@ -124,7 +133,6 @@ def link_relations(doc, low: list[str], rels: list[Rel], units: list[Unit], b: B
         prev_fig: list[Unit] = []
         prev_ground: list[Unit] = []
         prev_end = -1
-        prev_rel_near = False
         for k, rel in enumerate(c_rels):
             nxt_rel = c_rels[k + 1].start if k + 1 < len(c_rels) else c_end
             ground_units, ground_end = ground(rel, c_units, units, doc, low, nxt_rel)
@@ -169,6 +177,13 @@ def link_relations(doc, low: list[str], rels: list[Rel], units: list[Unit], b: B
                 # "the street is right next to me to the northeast, houses all around":
                 # a direction right after "me" goes on placing what "next to me" placed
                 figure, fig_end = prev_fig, rel.end
+            elif prev_ground and all(u.kind == "obj" for u in prev_ground) \
+                    and _relative(low, prev_end, rel.start) is not None \
+                    and copula_between(doc, low, _relative(low, prev_end, rel.start),
+                                       rel.start):
+                # "I'm at the bakery which is opposite the bank": the relative clause
+                # places the thing it follows, not the one the phrase before placed
+                figure, fig_end = prev_ground[-1:], rel.end
             elif prev_fig and prev_end >= 0 and copula_between(doc, low, prev_end, rel.start):
                 # "The cafe by the river is southeast of me": the phrase before the verb
                 # only placed the subject, which the verb then places again.
@@ -206,24 +221,12 @@ def link_relations(doc, low: list[str], rels: list[Rel], units: list[Unit], b: B
                     fig_end = figure[-1].end
                 else:
                     figure, fig_end = [], ground_end
-                if not figure and rel.relation != NEAR and prev_rel_near \
-                        and len(prev_fig) == 1 and prev_fig[0].kind == "obs" \
-                        and prev_ground and all(u.kind == "obj" for u in prev_ground) \
-                        and ground_units and all(u.kind == "obs" for u in ground_units) \
-                        and "," in low[prev_end:rel.start] \
-                        and all(w == "," or w in ("about", "around", "roughly", "some", "like")
-                                or w in UNITS or doc[prev_end + n].like_num
-                                for n, w in enumerate(low[prev_end:rel.start])):
-                    # "Near the Hofgarten, 50 m west of me": the speaker is by the place,
-                    # and the phrase after the comma says where it lies from the speaker
-                    figure = prev_ground
                 if not figure:
                     figure = prev_fig
                     if not figure and rel.ground in ("next", "ref", "possnoun") and ground_units:
                         figure = [Unit("obs", rel.start, rel.start, rel.start)]
             cursor = max(ground_end, fig_end, rel.end)
             prev_end = ground_end
-            prev_rel_near = rel.relation == NEAR and rel.kind is None
             # "the hospital is across the water to the north": the direction after a
             # crossed line is the figure's, not the line's.
             prev_ground = [] if rel.crossed else ground_units

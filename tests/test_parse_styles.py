@@ -120,7 +120,17 @@ STYLES = [
     ("ugh the bus stop is far, like 300 m east",
      dict(rel=[("bus stop", "east")], dist={"bus stop": 300.0})),
     ("wow the castle is huge and its north of me", dict(rel=[("castle", "north")])),
+    ("theres a cafe on my left hand side", dict(rel=[("cafe", "near")],
+                                                absent=["hand side"])),
+    ("a pharmacy is on my right-hand side", dict(rel=[("pharmacy", "near")],
+                                                 absent=["hand side"])),
+    ("there is a bus stop at the distance of 50 meters", dict(dist={"bus stop": 50.0})),
+    ("the park is a stones throw away", dict(rel=[("park", "near")], absent=["stones"])),
+    ("the bakery is a stone's throw from the church", dict(absent=["stone", "throw"])),
     # a side, a colon or a dash, then what lies there
+    ("the church: north, about 80 m", dict(rel=[("church", "north")],
+                                           dist={"church": 80.0})),
+    ("cafe (about 30m north)", dict(rel=[("cafe", "north")], dist={"cafe": 30.0})),
     ("to my left: a bank and a cafe", dict(rel=[("bank", "near"), ("cafe", "near")])),
     ("behind me: the church", dict(rel=[("church", "near")])),
     ("to my right: a cafe", dict(rel=[("cafe", "near")])),
@@ -210,6 +220,7 @@ def test_new_writing_styles(nlp, names, text, want):
 
 @pytest.mark.parametrize(("text", "a", "b"), [
     ("Near the church, 50 m west of me is a bakery", "bakery", "church"),
+    ("the bakery is a stone's throw from the church", "bakery", "church"),
     ("the bakery that is across from the bus stop is north of me", "bakery", "bus stop"),
     ("the church which is next to the school is 100 m south", "church", "school"),
     ("the Bäckerei is next to the Apotheke", "Bäckerei", "Apotheke"),

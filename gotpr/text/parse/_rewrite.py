@@ -149,6 +149,17 @@ _PRE = (
                 r"my|this|that|these|those|his|her|their|our|your|some|to|if|when|so)\b)"
                 r"[a-z]+(?:\s+(?!(?:is|are|'s|of|to|from|near|next|by|on|at|in|with|"
                 r"opposite|across|behind)\b)[a-z]+){0,3}\s+(?=(?:is|are)\s)"), ""),
+    # "on my left hand side", "to the right-hand side": the side ("hand side" is no thing)
+    (re.compile(r"(?i)\b(left|right)[- ]?hand(?:[- ]side)?\b"), r"\1"),
+    # "the church: north, about 80 m": the thing, then where it lies
+    (re.compile(r"(?i)(?<=[^\W\d_])\s*:\s*(?=(?:north|south|east|west|northeast|northwest|"
+                r"southeast|southwest|north-east|north-west|south-east|south-west)\b)"), " "),
+    # "a bus stop at a distance of 50 meters": that far
+    (re.compile(r"(?i)\b(?:at\s+)?(?:a|the)\s+distance\s+of\s+(?=(?:about\s+|around\s+)?\d)"),
+     ""),
+    # "a stone's throw away", "a stones throw from the church": close by, near it
+    (re.compile(r"(?i)\b(?:just\s+)?a\s+stone'?s'?\s+throw\s+(?:away\b|off\b|from\b)?"),
+     lambda m: "near " if m.group().lower().rstrip().endswith("from") else "close by "),
     # "to my left: a bank", "behind me: the church": the side, then what lies there
     (re.compile(r"(?i)\b((?:to|on|at)\s+(?:my|the)\s+(?:left|right)(?:\s+side)?|behind\s+me"
                 r"|in\s+front\s+of\s+me|(?:right\s+)?(?:next\s+to|opposite|across\s+from)\s+me)"

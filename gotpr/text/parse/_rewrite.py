@@ -132,49 +132,6 @@ _PRE = (
     (re.compile(r"(?<=\s)@(?=\s)"), "at"),
     (re.compile(r"(?i)\bwhere\s+am\s+i\b\s*\?*\s*"), "Where am I? "),
     (re.compile(r"~\s*(?=\d)"), "about "),
-    # "ca. 20m", "c. 60 m", "appr. 100 m", "circa 50 m": about that far ("c" and "ca" only
-    # right before a number)
-    (re.compile(r"(?i)(?<![\w.'-])(?:ca|c|appr|circa)(?:\.\s*|\s+)(?=\d)"), "about "),
-    # "the cafe is so close", "the church is sooo close": close by ("close" with no "to")
-    (re.compile(r"(?i)\b(is|are|'s|its|it's)\s+((?:(?:so+|very|really|super|quite|pretty|"
-                r"like|real|rly|v)\s+)*)clo+se\b(?!\s*(?:to|by|-|\w))"), r"\1 \2close by"),
-    # "the shop which sells bread is next to me", "the restaurant where we ate is east":
-    # a relative clause with a verb of its own says what the thing is for, not where it
-    # is; read as a place it made an object ("bread") of what the verb is about
-    (re.compile(r"(?i)\b(?:which|that|who|where)\s+"
-                r"(?:(?:we|i|you|they|people|kids|the\s+[a-z]+)\s+)?"
-                r"(?!(?:is|are|was|were|'s|stands?|sits?|lies?|runs?|goes|go|leads?|crosses|"
-                r"passes|borders?|faces?|overlooks?|looks?|can|could|will|would|be|i|we|"
-                r"you|it|they|there|here|next|near|opposite|across|behind|on|in|at|by|the|a|an|"
-                r"my|this|that|these|those|his|her|their|our|your|some|to|if|when|so)\b)"
-                r"[a-z]+(?:\s+(?!(?:is|are|'s|of|to|from|near|next|by|on|at|in|with|"
-                r"opposite|across|behind)\b)[a-z]+){0,3}\s+(?=(?:is|are)\s)"), ""),
-    # "on my left hand side", "to the right-hand side": the side ("hand side" is no thing)
-    (re.compile(r"(?i)\b(left|right)[- ]?hand(?:[- ]side)?\b"), r"\1"),
-    # "the church: north, about 80 m": the thing, then where it lies
-    (re.compile(r"(?i)(?<=[^\W\d_])\s*:\s*(?=(?:north|south|east|west|northeast|northwest|"
-                r"southeast|southwest|north-east|north-west|south-east|south-west)\b)"), " "),
-    # "a bus stop at a distance of 50 meters": that far
-    (re.compile(r"(?i)\b(?:at\s+)?(?:a|the)\s+distance\s+of\s+(?=(?:about\s+|around\s+)?\d)"),
-     ""),
-    # "a stone's throw away", "a stones throw from the church": close by, near it
-    (re.compile(r"(?i)\b(?:just\s+)?a\s+stone'?s'?\s+throw\s+(?:away\b|off\b|from\b)?"),
-     lambda m: "near " if m.group().lower().rstrip().endswith("from") else "close by "),
-    # "to my left: a bank", "behind me: the church": the side, then what lies there
-    (re.compile(r"(?i)\b((?:to|on|at)\s+(?:my|the)\s+(?:left|right)(?:\s+side)?|behind\s+me"
-                r"|in\s+front\s+of\s+me|(?:right\s+)?(?:next\s+to|opposite|across\s+from)\s+me)"
-                r"\s*:"), r"\1,"),
-    # German relation words mixed into English: "the cafe is gegenüber", "neben me",
-    # "links/rechts (von mir)", "nördlich (von mir)"
-    (re.compile(r"(?i)\bgegen(?:ü|ue|u)ber(?:\s+von)?\b"), "opposite"),
-    (re.compile(r"(?i)\bneben\s+mir\b"), "next to me"),
-    (re.compile(r"(?i)\bneben(?=\s+(?:me|mir|the|a|an|dem|der|den|my)\b)"), "next to"),
-    (re.compile(r"(?i)\b(is|are|'s)\s+(links|rechts)(?:\s+von\s+(?:mir|me))?\b"),
-     lambda m: f"{m.group(1)} on my {'left' if m.group(2).lower() == 'links' else 'right'}"),
-    (re.compile(r"(?i)\b(n(?:ö|oe|o)rd|s(?:ü|ue|u)d|(?:ö|oe|o)st|west)lich(?:\s+von\s+(?:mir|me))?"
-                r"(?=[\s,.;!?]|$)"),
-     lambda m: {"n": "north", "s": "south", "w": "west"}.get(m.group(1)[0].lower(), "east")
-     + (" of me" if " " in m.group() else "")),
     # "Kaiserstr. Ecke Waldstr.": the corner of the two
     (re.compile(r"\b([A-ZÄÖÜ][\wß.-]*)\s+[Ee]cke\s+(?=[A-ZÄÖÜ])"), r"corner of \1 and "),
     # "at Queen & Spadina, NE corner": that corner of the crossing
@@ -262,6 +219,68 @@ _PRE = (
 )
 
 
+#: Rules for writing styles no other rule reads, each run only where one of its trigger
+#: words (lower case) occurs in the text, so text without them costs a substring test.
+_STYLED = (
+    # "ca. 20m", "c. 60 m", "appr. 100 m", "circa 50 m": about that far ("c" and "ca" only
+    # right before a number)
+    (("ca", "c.", "c ", "appr", "circa"),
+     re.compile(r"(?i)(?<![\w.'-])(?:ca|c|appr|circa)(?:\.\s*|\s+)(?=\d)"), "about "),
+    # "the cafe is so close", "the church is sooo close": close by ("close" with no "to")
+    (("clo",), re.compile(r"(?i)\b(is|are|'s|its|it's)\s+((?:(?:so+|very|really|super|quite|pretty|"
+                r"like|real|rly|v)\s+)*)clo+se\b(?!\s*(?:to|by|-|\w))"), r"\1 \2close by"),
+    # "the shop which sells bread is next to me", "the restaurant where we ate is east":
+    # a relative clause with a verb of its own says what the thing is for, not where it
+    # is; read as a place it made an object ("bread") of what the verb is about
+    (("which", "that", "who", "where"), re.compile(r"(?i)\b(?:which|that|who|where)\s+"
+                r"(?:(?:we|i|you|they|people|kids|the\s+[a-z]+)\s+)?"
+                r"(?!(?:is|are|was|were|'s|stands?|sits?|lies?|runs?|goes|go|leads?|crosses|"
+                r"passes|borders?|faces?|overlooks?|looks?|can|could|will|would|be|i|we|"
+                r"you|it|they|there|here|next|near|opposite|across|behind|on|in|at|by|the|a|an|"
+                r"my|this|that|these|those|his|her|their|our|your|some|to|if|when|so)\b)"
+                r"[a-z]+(?:\s+(?!(?:is|are|'s|of|to|from|near|next|by|on|at|in|with|"
+                r"opposite|across|behind)\b)[a-z]+){0,3}\s+(?=(?:is|are)\s)"), ""),
+    # "on my left hand side", "to the right-hand side": the side ("hand side" is no thing)
+    (("hand",), re.compile(r"(?i)\b(left|right)[- ]?hand(?:[- ]side)?\b"), r"\1"),
+    # "the church: north, about 80 m": the thing, then where it lies
+    ((":",), re.compile(r"(?i)(?<=[^\W\d_])\s*:\s*(?=(?:north|south|east|west|northeast|northwest|"
+                r"southeast|southwest|north-east|north-west|south-east|south-west)\b)"), " "),
+    # "a bus stop at a distance of 50 meters": that far
+    (("distance",),
+     re.compile(r"(?i)\b(?:at\s+)?(?:a|the)\s+distance\s+of\s+(?=(?:about\s+|around\s+)?\d)"),
+     ""),
+    # "a stone's throw away", "a stones throw from the church": close by, near it
+    (("stone",), re.compile(r"(?i)\b(?:just\s+)?a\s+stone'?s'?\s+throw\s+(?:away\b|off\b|from\b)?"),
+     lambda m: "near " if m.group().lower().rstrip().endswith("from") else "close by "),
+    # "to my left: a bank", "behind me: the church": the side, then what lies there
+    ((":",), re.compile(r"(?i)\b((?:to|on|at)\s+(?:my|the)\s+(?:left|right)(?:\s+side)?|behind\s+me"
+                r"|in\s+front\s+of\s+me|(?:right\s+)?(?:next\s+to|opposite|across\s+from)\s+me)"
+                r"\s*:"), r"\1,"),
+    # German relation words mixed into English: "the cafe is gegenüber", "neben me",
+    # "links/rechts (von mir)", "nördlich (von mir)"
+    (("gegen",), re.compile(r"(?i)\bgegen(?:ü|ue|u)ber(?:\s+von)?\b"), "opposite"),
+    (("neben",), re.compile(r"(?i)\bneben\s+mir\b"), "next to me"),
+    (("neben",), re.compile(r"(?i)\bneben(?=\s+(?:me|mir|the|a|an|dem|der|den|my)\b)"), "next to"),
+    (("links", "rechts"),
+     re.compile(r"(?i)\b(is|are|'s)\s+(links|rechts)(?:\s+von\s+(?:mir|me))?\b"),
+     lambda m: f"{m.group(1)} on my {'left' if m.group(2).lower() == 'links' else 'right'}"),
+    (("lich",),
+     re.compile(r"(?i)\b(n(?:ö|oe|o)rd|s(?:ü|ue|u)d|(?:ö|oe|o)st|west)lich(?:\s+von\s+(?:mir|me))?"
+                r"(?=[\s,.;!?]|$)"),
+     lambda m: {"n": "north", "s": "south", "w": "west"}.get(m.group(1)[0].lower(), "east")
+     + (" of me" if " " in m.group() else "")),
+)
+
+
+def _styled(text: str) -> str:
+    """``text`` with each :data:`_STYLED` rule applied whose trigger words it holds."""
+    low = text.lower()
+    for triggers, pattern, repl in _STYLED:
+        if any(t in low for t in triggers):
+            text = pattern.sub(repl, text)
+    return text
+
+
 _LOWER = re.compile(r"[^\W\d_A-Z\u00c0-\u00de]")
 _UPPER = re.compile(r"[A-Z\u00c0-\u00de]")
 #: A full stop typed with no space before the next word ("at the bus stop.church behind
@@ -300,6 +319,7 @@ def rewrite(text: str, names: NameVocabulary | None) -> list[Tok]:
     work = brand_names(regional_words(_typed_layout(unfilled(text, english))))
     for pattern, repl in _PRE:
         work = pattern.sub(repl, work)
+    work = _styled(work)
     work, called = _called(work)
     toks = tokens(work)
     if called:

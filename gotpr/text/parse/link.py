@@ -90,6 +90,15 @@ def _names_the_ground(u: Unit, obj_units: list[Unit], ground_units: list[Unit]) 
     return not earlier or any(earlier[-1] is g for g in ground_units)
 
 
+def _relative(low: list[str], end: int, start: int) -> int | None:
+    """The token after "which"/"that" opening a relative clause right at a ground's end
+    (the ground's span may hold the pronoun), when one lies before token ``start``."""
+    for k in (end - 1, end):
+        if 0 <= k < start and low[k] in ("which", "that"):
+            return k + 1
+    return None
+
+
 def _filler_or_commas(doc, low: list[str], start: int, end: int) -> bool:
     """Whether only commas and distance or degree words lie between two tokens."""
     keep = [k for k in range(start, end) if low[k] != ","]
@@ -168,6 +177,13 @@ def link_relations(doc, low: list[str], rels: list[Rel], units: list[Unit], b: B
                 # "the street is right next to me to the northeast, houses all around":
                 # a direction right after "me" goes on placing what "next to me" placed
                 figure, fig_end = prev_fig, rel.end
+            elif prev_ground and all(u.kind == "obj" for u in prev_ground) \
+                    and _relative(low, prev_end, rel.start) is not None \
+                    and copula_between(doc, low, _relative(low, prev_end, rel.start),
+                                       rel.start):
+                # "I'm at the bakery which is opposite the bank": the relative clause
+                # places the thing it follows, not the one the phrase before placed
+                figure, fig_end = prev_ground[-1:], rel.end
             elif prev_fig and prev_end >= 0 and copula_between(doc, low, prev_end, rel.start):
                 # "The cafe by the river is southeast of me": the phrase before the verb
                 # only placed the subject, which the verb then places again.

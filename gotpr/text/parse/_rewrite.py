@@ -219,6 +219,14 @@ _PRE = (
 )
 
 
+#: Words after which "that"/"which"/"where" or "it's" open what is said, not a clause
+#: describing the thing before them.
+_SAYING = frozenset({"think", "know", "see", "say", "said", "guess", "believe", "sure", "so",
+                     "hope", "mean", "notice", "seems", "saw", "thought", "reckon", "what",
+                     "whats", "s", "is", "was", "and", "but", "because", "cause", "coz", "if",
+                     "where", "when", "as", "or"})
+
+
 #: Rules for writing styles no other rule reads, each run only where one of its trigger
 #: words (lower case) occurs in the text, so text without them costs a substring test.
 _STYLED = (
@@ -240,6 +248,40 @@ _STYLED = (
                 r"my|this|that|these|those|his|her|their|our|your|some|to|if|when|so)\b)"
                 r"[a-z]+(?:\s+(?!(?:is|are|'s|of|to|from|near|next|by|on|at|in|with|"
                 r"opposite|across|behind)\b)[a-z]+){0,3}\s+(?=(?:is|are)\s)"), ""),
+    # "whats that building north of me?", "what is this tower": the thing asked about is
+    # a thing there ("that" read as a pronoun makes "building" a verb)
+    (("what",), re.compile(r"(?i)\b(?:what'?s|what\s+is|what\s+are)\s+(?:that|this|those|these)"
+                r"(?=\s+[a-z])"), "what is the"),
+    # "a park where the kids play east of me", "a cafe that we like north of me": the
+    # clause says what the place is for and ends at where the place lies, with no "is";
+    # read as a place it made an object ("kids") of its inside and gave it the direction
+    (("where", "which", "that"), re.compile(r"(?i)\b(\w+)\s+(?:which|that|where)\s+"
+                r"(?:(?:we|i|you|they|people|kids|the\s+[a-z]+)\s+)?"
+                r"(?!(?:is|are|was|were|'s|stands?|sits?|lies?|runs?|goes|go|leads?|crosses|"
+                r"passes|borders?|faces?|overlooks?|looks?|can|could|will|would|be|i|we|"
+                r"you|it|they|there|here|next|near|opposite|across|behind|on|in|at|by|the|a|an|"
+                r"my|this|that|these|those|his|her|their|our|your|some|to|if|when|so)\b)"
+                r"[a-z]+(?:\s+(?!(?:is|are|'s|of|to|from|near|next|by|on|at|in|with|"
+                r"opposite|across|behind|north|south|east|west)\b)[a-z]+){0,3}\s+"
+                r"(?=(?:just\s+|right\s+|due\s+)?(?:north|south|east|west)(?:-?(?:east|west))?"
+                r"\s+(?:of|from)\s+(?:me|us|here)\b)"),
+     lambda m: m.group() if m.group(1).lower() in _SAYING else m.group(1) + " "),
+    # "the building north of me? looks like a museum": the building is the museum (the
+    # kind said after a thing with no kind of its own)
+    (("like",), re.compile(r"(?i)\b(the|a)\s+(?:(big|tall|old|large|small|little|white|red|"
+                r"grey|gray|modern|huge)\s+)?(?:building|place|thing|structure)\b"
+                r"([^?.!;]{0,40}?)\s*[?.,!;]*\s+(?:(?:it|that|which)\s+)?"
+                r"(?:looks|seems)\s+(?:like|to\s+be)\s+(?:a|an)\s+([a-z]+(?:\s+[a-z]+)?)"
+                r"(?=\s*(?:[?.,!;]|$))"),
+     lambda m: f"{m.group(1)} {m.group(2) + ' ' if m.group(2) else ''}{m.group(4)}{m.group(3)}"),
+    # "im near the steiner tor the gate its like thirty metres west": dictation with no
+    # stop before "it's"; it opens a clause of its own that says how far or which way
+    (("its", "it's", "it is"), re.compile(r"(?i)\b([^\W\d_]+)\s+(?=(?:its|it's|it\s+is)\s+"
+                r"(?:(?:like|about|maybe|around|roughly|approx|approximately|just|only|"
+                r"probably|perhaps)\s+)*(?:\d|a\s+(?:hundred|couple|few)\b|(?:one|two|three|"
+                r"four|five|six|seven|eight|nine|ten|fifteen|twenty|thirty|forty|fifty|sixty|"
+                r"seventy|eighty|ninety|hundred|half|north|south|east|west)\b))"),
+     lambda m: m.group() if m.group(1).lower() in _SAYING else m.group(1) + ", "),
     # "on my left hand side", "to the right-hand side": the side ("hand side" is no thing)
     (("hand",), re.compile(r"(?i)\b(left|right)[- ]?hand(?:[- ]side)?\b"), r"\1"),
     # "the church: north, about 80 m": the thing, then where it lies

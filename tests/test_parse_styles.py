@@ -229,3 +229,62 @@ def test_new_writing_styles(nlp, names, text, want):
 def test_what_a_clause_ties_together(nlp, names, text, a, b):
     g = parse_description(text, nlp, names=names).graph
     assert _near(g, a, b), (g.labels, g.edges)
+
+
+#: parser12: a clause describing a place that ends at the place's direction (no "is"), a
+#: thing asked about in a question ("whats that building ...? looks like a museum"), and
+#: dictation with no stop before "its" and a distance or direction.
+CLAUSES_QUESTIONS_DICTATION = [
+    # the clause says what the place is for; the direction after it is the place's
+    ("there is a park where the kids play east of me",
+     dict(rel=[("park", "east")], absent=["kids"])),
+    ("a square where people sit south of me", dict(rel=[("square", "south")], absent=["people"])),
+    ("the cafe where we had lunch north of me", dict(rel=[("cafe", "north")], absent=["lunch"])),
+    ("theres a church which we visited west of me", dict(rel=[("church", "west")])),
+    ("a bakery that we like just north of me", dict(rel=[("bakery", "north")])),
+    ("the museum which i saw yesterday east of me",
+     dict(rel=[("museum", "east")], absent=["yesterday"])),
+    ("a fountain where the pigeons gather south of me near the Städtle",
+     dict(rel=[("fountain", "south")], absent=["pigeons"])),
+    ("the hotel where we stayed north of me and a bank south of me",
+     dict(rel=[("hotel", "north"), ("bank", "south")])),
+    ("a shop that sells bread due west of me", dict(rel=[("shop", "west")], absent=["bread"])),
+    ("i think that the kids play north of me", dict(not_rel=[("think", "north")])),
+    # a thing asked about is a thing there; "looks like a museum" names its kind
+    ("whats that building north of me? looks like a museum",
+     dict(rel=[("museum", "north")], absent=["building"])),
+    ("what's that building east of me? it looks like a church",
+     dict(rel=[("church", "east")], absent=["building"])),
+    ("what is that tower south of me", dict(rel=[("tower", "south")])),
+    ("whats that big building west of me? looks like a hotel",
+     dict(rel=[("hotel", "west")], absent=["building"])),
+    ("what is this place north of me? looks like a school",
+     dict(rel=[("school", "north")], absent=["place"])),
+    ("whats that building north of me?", dict(rel=[("building", "north")])),
+    ("the big building east of me looks like a school",
+     dict(rel=[("school", "east")], absent=["building"])),
+    ("what's that church east of me? the Sant Esteve maybe",
+     dict(objects=["Sant Esteve"], rel=[("church", "east")])),
+    # dictation: "its" with no stop before it opens a clause saying how far or which way
+    ("im by the kauppatori the square its about fifty metres south",
+     dict(objects=["Kauppatori square"], absent=["square"],
+          rel=[("Kauppatori square", "south")], dist={"Kauppatori square": 50.0})),
+    ("theres a bakery its like twenty metres east of me",
+     dict(rel=[("bakery", "east")], dist={"bakery": 20.0})),
+    ("the church its maybe a hundred metres north",
+     dict(rel=[("church", "north")], dist={"church": 100.0})),
+    ("im on the Obere Landstraße its like ten metres north of me",
+     dict(rel=[("Obere Landstraße", "north")], dist={"Obere Landstraße": 10.0})),
+    ("the Markgräfliches Opernhaus its about eighty metres west",
+     dict(rel=[("Markgräfliches Opernhaus", "west")],
+          dist={"Markgräfliches Opernhaus": 80.0})),
+    ("there is a pharmacy its south of me and a bank its north of me",
+     dict(rel=[("pharmacy", "south"), ("bank", "north")], not_rel=[("pharmacy", "north")])),
+    ("the fountain its right in front of me", dict(rel=[("fountain", "near")])),
+    ("i think its north of me", dict(absent=["think"])),
+]
+
+
+@pytest.mark.parametrize(("text", "want"), CLAUSES_QUESTIONS_DICTATION)
+def test_clauses_questions_and_dictation(nlp, names, text, want):
+    check(parse_description(text, nlp, names=names).graph, **want)

@@ -250,6 +250,15 @@ CLAUSES_QUESTIONS_DICTATION = [
      dict(rel=[("hotel", "north"), ("bank", "south")])),
     ("a shop that sells bread due west of me", dict(rel=[("shop", "west")], absent=["bread"])),
     ("i think that the kids play north of me", dict(not_rel=[("think", "north")])),
+    # the same clause ended by a comma
+    ("im at the park where the kids play, the Hofgarten is north of me",
+     dict(rel=[("park", "near"), ("Hofgarten", "north")], absent=["kids"])),
+    ("a shop that sells bread, 20 m north", dict(rel=[("shop", "north")], absent=["bread"],
+                                                 dist={"shop": 20.0})),
+    ("the cafe where we had lunch, north of me",
+     dict(rel=[("cafe", "north")], absent=["lunch"])),
+    ("the street that runs along the river, a cafe north",
+     dict(objects=["street", "river"], rel=[("cafe", "north")])),
     # a thing asked about is a thing there; "looks like a museum" names its kind
     ("whats that building north of me? looks like a museum",
      dict(rel=[("museum", "north")], absent=["building"])),

@@ -227,6 +227,12 @@ _SAYING = frozenset({"think", "know", "see", "say", "said", "guess", "believe", 
                      "where", "when", "as", "or"})
 
 
+#: Relation words after which "where" opens a place of its own ("near where ...").
+_RELATING = frozenset({"near", "by", "at", "from", "to", "of", "on", "in", "off", "just",
+                       "right", "past", "opposite", "behind", "beside", "towards", "until",
+                       "till", "around", "between", "here", "there", "see", "is"})
+
+
 #: Rules for writing styles no other rule reads, each run only where one of its trigger
 #: words (lower case) occurs in the text, so text without them costs a substring test.
 _STYLED = (
@@ -274,6 +280,19 @@ _STYLED = (
                 r"(?:looks|seems)\s+(?:like|to\s+be)\s+(?:a|an)\s+([a-z]+(?:\s+[a-z]+)?)"
                 r"(?=\s*(?:[?.,!;]|$))"),
      lambda m: f"{m.group(1)} {m.group(2) + ' ' if m.group(2) else ''}{m.group(4)}{m.group(3)}"),
+    # "im at the park where the kids play, the Hofgarten is north": the same clause ended
+    # by a comma (not after a relation word: "near where the road bends, ...")
+    (("where", "which", "that"), re.compile(r"(?i)\b(\w+)\s+(?:which|that|where)\s+"
+                r"(?:(?:we|i|you|they|people|kids|the\s+[a-z]+)\s+)?"
+                r"(?!(?:is|are|was|were|'s|stands?|sits?|lies?|runs?|goes|go|leads?|crosses|"
+                r"passes|borders?|faces?|overlooks?|looks?|can|could|will|would|be|i|we|"
+                r"you|it|they|there|here|next|near|opposite|across|behind|on|in|at|by|the|a|an|"
+                r"my|this|that|these|those|his|her|their|our|your|some|to|if|when|so|meets|"
+                r"bends?|turns?|ends?|starts?|begins?|splits?|forks?|curves?|narrows?|"
+                r"widens?|joins?|intersects?)\b)"
+                r"[a-z]+(?:\s+(?!(?:is|are|'s|of|to|from|near|next|by|on|at|in|with|"
+                r"opposite|across|behind|north|south|east|west)\b)[a-z]+){0,3}(?=\s*,)"),
+     lambda m: m.group() if m.group(1).lower() in _SAYING | _RELATING else m.group(1)),
     # "im near the steiner tor the gate its like thirty metres west": dictation with no
     # stop before "it's"; it opens a clause of its own that says how far or which way
     (("its", "it's", "it is"), re.compile(r"(?i)\b([^\W\d_]+)\s+(?=(?:its|it's|it\s+is)\s+"

@@ -11,9 +11,9 @@ still misreads are marked ``xfail`` with why (docs/results.md, issue 21, parser1
 from __future__ import annotations
 
 import pytest
+from test_parse_probes import _near, check
 
 from gotpr.text.parse import NameVocabulary, load_nlp, parse_description
-from tests.test_parse_probes import _near, check
 
 
 @pytest.fixture(scope="module")

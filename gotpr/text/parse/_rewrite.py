@@ -233,6 +233,19 @@ _RELATING = frozenset({"near", "by", "at", "from", "to", "of", "on", "in", "off"
                        "till", "around", "between", "here", "there", "see", "is"})
 
 
+#: What a relative clause's parts are made of, shared by the clause rules of
+#: :data:`_STYLED`: an optional subject, then a first word that is no verb of being,
+#: lying or placing and no pronoun, article or relation word (the clause then says where
+#: the thing is, which the parser reads itself) ...
+_CLAUSE_BODY = (r"(?:(?:we|i|you|they|people|kids|the\s+[a-z]+)\s+)?"
+                r"(?!(?:is|are|was|were|'s|stands?|sits?|lies?|runs?|goes|go|leads?|crosses|"
+                r"passes|borders?|faces?|overlooks?|looks?|can|could|will|would|be|i|we|"
+                r"you|it|they|there|here|next|near|opposite|across|behind|on|in|at|by|the|a|an|"
+                r"my|this|that|these|those|his|her|their|our|your|some|to|if|when|so")
+#: ... and up to three more words that are no verb of being and no relation word.
+_CLAUSE_TAIL = r"(?:\s+(?!(?:is|are|'s|of|to|from|near|next|by|on|at|in|with|opposite|across|behind"
+
+
 #: Rules for writing styles no other rule reads, each run only where one of its trigger
 #: words (lower case) occurs in the text, so text without them costs a substring test.
 _STYLED = (
@@ -247,13 +260,8 @@ _STYLED = (
     # a relative clause with a verb of its own says what the thing is for, not where it
     # is; read as a place it made an object ("bread") of what the verb is about
     (("which", "that", "who", "where"), re.compile(r"(?i)\b(?:which|that|who|where)\s+"
-                r"(?:(?:we|i|you|they|people|kids|the\s+[a-z]+)\s+)?"
-                r"(?!(?:is|are|was|were|'s|stands?|sits?|lies?|runs?|goes|go|leads?|crosses|"
-                r"passes|borders?|faces?|overlooks?|looks?|can|could|will|would|be|i|we|"
-                r"you|it|they|there|here|next|near|opposite|across|behind|on|in|at|by|the|a|an|"
-                r"my|this|that|these|those|his|her|their|our|your|some|to|if|when|so)\b)"
-                r"[a-z]+(?:\s+(?!(?:is|are|'s|of|to|from|near|next|by|on|at|in|with|"
-                r"opposite|across|behind)\b)[a-z]+){0,3}\s+(?=(?:is|are)\s)"), ""),
+                + _CLAUSE_BODY + r")\b)[a-z]+" + _CLAUSE_TAIL
+                + r")\b)[a-z]+){0,3}\s+(?=(?:is|are)\s)"), ""),
     # "whats that building north of me?", "what is this tower": the thing asked about is
     # a thing there ("that" read as a pronoun makes "building" a verb)
     (("what",), re.compile(r"(?i)\b(?:what'?s|what\s+is|what\s+are)\s+(?:that|this|those|these)"
@@ -262,13 +270,8 @@ _STYLED = (
     # clause says what the place is for and ends at where the place lies, with no "is";
     # read as a place it made an object ("kids") of its inside and gave it the direction
     (("where", "which", "that"), re.compile(r"(?i)\b(\w+)\s+(?:which|that|where)\s+"
-                r"(?:(?:we|i|you|they|people|kids|the\s+[a-z]+)\s+)?"
-                r"(?!(?:is|are|was|were|'s|stands?|sits?|lies?|runs?|goes|go|leads?|crosses|"
-                r"passes|borders?|faces?|overlooks?|looks?|can|could|will|would|be|i|we|"
-                r"you|it|they|there|here|next|near|opposite|across|behind|on|in|at|by|the|a|an|"
-                r"my|this|that|these|those|his|her|their|our|your|some|to|if|when|so)\b)"
-                r"[a-z]+(?:\s+(?!(?:is|are|'s|of|to|from|near|next|by|on|at|in|with|"
-                r"opposite|across|behind|north|south|east|west)\b)[a-z]+){0,3}\s+"
+                + _CLAUSE_BODY + r")\b)[a-z]+" + _CLAUSE_TAIL
+                + r"|north|south|east|west)\b)[a-z]+){0,3}\s+"
                 r"(?=(?:just\s+|right\s+|due\s+)?(?:north|south|east|west)(?:-?(?:east|west))?"
                 r"\s+(?:of|from)\s+(?:me|us|here)\b)"),
      lambda m: m.group() if m.group(1).lower() in _SAYING else m.group(1) + " "),
@@ -283,15 +286,9 @@ _STYLED = (
     # "im at the park where the kids play, the Hofgarten is north": the same clause ended
     # by a comma (not after a relation word: "near where the road bends, ...")
     (("where", "which", "that"), re.compile(r"(?i)\b(\w+)\s+(?:which|that|where)\s+"
-                r"(?:(?:we|i|you|they|people|kids|the\s+[a-z]+)\s+)?"
-                r"(?!(?:is|are|was|were|'s|stands?|sits?|lies?|runs?|goes|go|leads?|crosses|"
-                r"passes|borders?|faces?|overlooks?|looks?|can|could|will|would|be|i|we|"
-                r"you|it|they|there|here|next|near|opposite|across|behind|on|in|at|by|the|a|an|"
-                r"my|this|that|these|those|his|her|their|our|your|some|to|if|when|so|meets|"
-                r"bends?|turns?|ends?|starts?|begins?|splits?|forks?|curves?|narrows?|"
-                r"widens?|joins?|intersects?)\b)"
-                r"[a-z]+(?:\s+(?!(?:is|are|'s|of|to|from|near|next|by|on|at|in|with|"
-                r"opposite|across|behind|north|south|east|west)\b)[a-z]+){0,3}(?=\s*,)"),
+                + _CLAUSE_BODY + r"|meets|bends?|turns?|ends?|starts?|begins?|splits?|forks?|"
+                r"curves?|narrows?|widens?|joins?|intersects?)\b)[a-z]+" + _CLAUSE_TAIL
+                + r"|north|south|east|west)\b)[a-z]+){0,3}(?=\s*,)"),
      lambda m: m.group() if m.group(1).lower() in _SAYING | _RELATING else m.group(1)),
     # "im near the steiner tor the gate its like thirty metres west": dictation with no
     # stop before "it's"; it opens a clause of its own that says how far or which way
